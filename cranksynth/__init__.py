@@ -1,0 +1,16 @@
+"""cranksynth: design toolkit for the flexible connecting rod of a slider-crank.
+
+Public names are re-exported here; see docs/ and DESIGN.md section 4.
+"""
+
+from .errors import ConvergenceError, ParameterError
+from .params import Design, Scales, omega_from_rpm
+from .simulate import SimulationOptions, Trajectory, simulate
+from .special import SpecialPoint
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "ConvergenceError", "Design", "ParameterError", "Scales", "SimulationOptions",
+    "SpecialPoint", "Trajectory", "omega_from_rpm", "simulate",
+]

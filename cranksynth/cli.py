@@ -1,0 +1,183 @@
+"""The ``cranksynth`` command line.
+
+Exit status: 0 success, 1 numerical failure (:class:`ConvergenceError`),
+2 bad input (:class:`ParameterError`, malformed files, bad flags).  User
+errors print one line, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tomllib
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from . import _io
+from .errors import ConvergenceError, ParameterError
+from .params import Design
+
+EPILOG = """examples:
+  cranksynth simulate --S 0.5 --xi 0.01 --mu2 0.02 --omega 0.5 --t-end 400 --json -
+  cranksynth simulate --physical rod.toml --omega 0.5 --plot v.png
+"""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit 2 (argparse's convention too)
+        self.exit(2, f"cranksynth: error: {message}\n")
+
+
+def add_design_flags(p: argparse.ArgumentParser) -> None:
+    """The design flags every subcommand shares."""
+    g = p.add_argument_group("design (dimensionless, or --physical)")
+    g.add_argument("--S", type=float, default=None, help="mass ratio m_slider/(rho A L), >= 0 [0.5]")
+    g.add_argument("--xi", type=float, default=None, help="length ratio r/L in (0, 1) [0.01]")
+    g.add_argument("--mu2", type=float, default=None, help="internal damping, >= 0 [0.02]")
+    g.add_argument("--mu3", type=float, default=None, help="bearing friction, >= 0 [0]")
+    g.add_argument("--mu4", type=float, default=None, help="slider friction, >= 0 [0]")
+    g.add_argument("--variant", choices=("printed", "consistent"), default=None,
+                   help="eq. (4.21) as printed (default) or consistent with (4.20)")
+    g.add_argument("--physical", metavar="ROD.toml", default=None,
+                   help="SI description of the rod (keys L r E I A rho m_slider "
+                        "[mu_c mu_b mu_s]); speeds may then be given with --rpm")
+
+
+DEFAULT_DESIGN = {"S": 0.5, "xi": 0.01, "mu2": 0.02, "mu3": 0.0, "mu4": 0.0}
+
+
+def design_from_args(args: argparse.Namespace):
+    """Build (Design, Scales or None) from the shared flags."""
+    flags = {k: getattr(args, k) for k in DEFAULT_DESIGN}
+    variant = args.variant or "printed"
+    if args.physical:
+        if any(v is not None for v in flags.values()):
+            raise ParameterError("--physical", args.physical,
+                                 "not combined with --S/--xi/--mu2/--mu3/--mu4")
+        data = load_toml(args.physical)
+        rod = data.get("rod", data)
+        keys = ("L", "r", "E", "I", "A", "rho", "m_slider", "mu_c", "mu_b", "mu_s")
+        unknown = sorted(set(rod) - set(keys) - {"variant"})
+        if unknown:
+            raise ParameterError(unknown[0], rod[unknown[0]], f"one of {', '.join(keys)}")
+        missing = [k for k in keys[:7] if k not in rod]
+        if missing:
+            raise ParameterError(missing[0], None, "required in the [rod] table (SI units)")
+        kw = {k: rod[k] for k in keys if k in rod}
+        return Design.from_physical(**kw, variant=rod.get("variant", variant))
+    vals = {k: (DEFAULT_DESIGN[k] if v is None else v) for k, v in flags.items()}
+    return Design(**vals, variant=variant), None
+
+
+def load_toml(path: str) -> dict:
+    """Read a TOML file; malformed or missing files are ParameterErrors."""
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise ParameterError("file", path, "an existing TOML file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError("file", path, f"valid TOML ({exc})") from None
+
+
+def omega_from_args(args: argparse.Namespace, scales, single: bool) -> float | tuple[float, float]:
+    """Resolve --omega (dimensionless) or --rpm (needs --physical)."""
+    vals = args.omega
+    if getattr(args, "rpm", None) is not None:
+        if scales is None:
+            raise ParameterError("--rpm", args.rpm, "only with --physical (omega_1t is needed)")
+        vals = [scales.omega_from_rpm(r) for r in args.rpm]
+    if vals is None:
+        raise ParameterError("--omega", None, "a value (or LO HI) > 0")
+    if single:
+        if len(vals) != 1:
+            raise ParameterError("--omega", vals, "exactly one value here")
+        return float(vals[0])
+    if len(vals) != 2:
+        raise ParameterError("--omega", vals, "two values LO HI here")
+    return float(vals[0]), float(vals[1])
+
+
+def add_output_flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--json", metavar="PATH", default=None, help="write results as JSON ('-' = stdout)")
+    p.add_argument("--plot", metavar="PATH", default=None, help="write a figure (png/pdf/svg)")
+    p.add_argument("--quiet", action="store_true", help="no progress or summary output")
+
+
+def add_omega_flags(p: argparse.ArgumentParser, nargs: str = "+") -> None:
+    p.add_argument("--omega", type=float, nargs=nargs, default=None,
+                   help="frequency ratio Omega (one value, or LO HI for a range)")
+    p.add_argument("--rpm", type=float, nargs=nargs, default=None,
+                   help="crank speed in rev/min instead of --omega (needs --physical)")
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from .simulate import simulate
+
+    design, scales = design_from_args(args)
+    omega = omega_from_args(args, scales, single=True)
+    tr = simulate(design, omega, t_end=args.t_end, v0=args.v0, vdot0=args.vdot0)
+    if args.json:
+        _io.write_json(args.json, {"design": design.as_dict(), "omega": omega,
+                                   "t": tr.t, "v": tr.v, "vdot": tr.vdot})
+    if args.plot:
+        from .plotting import plot_trajectory
+
+        _io.save_figure(plot_trajectory(tr), args.plot, dpi=120)
+    if not args.quiet and args.json != "-":
+        print(f"simulated t in [0, {args.t_end:g}] at Omega={omega:.6g}: "
+              f"max|v| over the last period = {np.abs(tr.last_periods(1).v).max():.6e}")
+    return 0
+
+
+COMMANDS: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None], Callable]] = {}
+
+
+def _register_simulate(p: argparse.ArgumentParser) -> None:
+    add_design_flags(p)
+    add_omega_flags(p, nargs=1)
+    p.add_argument("--t-end", type=float, default=400.0, help="final dimensionless time [400]")
+    p.add_argument("--v0", type=float, default=0.0, help="initial deflection [0]")
+    p.add_argument("--vdot0", type=float, default=0.0, help="initial velocity [0]")
+    add_output_flags(p)
+
+
+COMMANDS["simulate"] = ("integrate eq. (4.21) in time", _register_simulate, _cmd_simulate)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="cranksynth", description=__doc__.splitlines()[0] if __doc__ else "",
+                     epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name, (helptext, register, _) in COMMANDS.items():
+        sp = sub.add_parser(name, help=helptext, description=helptext, epilog=EPILOG,
+                            formatter_class=argparse.RawDescriptionHelpFormatter)
+        register(sp)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not args.command:
+        parser.print_help()
+        return 2
+    _, _, run = COMMANDS[args.command]
+    try:
+        return int(run(args) or 0)
+    except ParameterError as exc:
+        print(f"cranksynth: error: {exc}", file=sys.stderr)
+        return 2
+    except ConvergenceError as exc:
+        print(f"cranksynth: numerical failure: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:
+        print(f"cranksynth: error: {exc}", file=sys.stderr)
+        return 2
+
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,208 @@
+"""Design parameters of the flexible connecting rod (dimensionless, section 2.4).
+
+A :class:`Design` is *what is asked*: the mass ratio, the length ratio and the
+damping of one mechanism, plus the model variant.  The operating speed Omega is
+not part of the design; it is passed to the solvers.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, replace
+
+from .errors import ParameterError, check_finite, check_nonnegative, check_positive
+
+VARIANTS = ("printed", "consistent")
+
+#: Names of the design parameters, in the order the model's parameter vector uses.
+DESIGN_FIELDS = ("S", "xi", "mu2", "mu3", "mu4")
+
+
+@dataclass(frozen=True)
+class Design:
+    """Dimensionless parameters of a slider-crank mechanism with an elastic rod.
+
+    Parameters
+    ----------
+    S : float
+        Mass ratio m_slider / (rho A L), >= 0.
+    xi : float
+        Length ratio r / L, in (0, 1).  At xi >= 1 the crank cannot complete a
+        turn (sin(phi) = -xi sin(Omega t) has no solution).
+    mu2 : float
+        Internal (Kelvin-Voigt) damping mu_c omega_1t / (2 E), >= 0.
+    mu3 : float, default 0
+        Bearing friction mu_b pi^4 / (2 rho A L^3 omega_1t), >= 0.
+    mu4 : float, default 0
+        Slider friction mu_s / (2 rho A L omega_1t), >= 0.
+    variant : {"printed", "consistent"}
+        ``"printed"`` is eq. (4.21) as printed in the dissertation (its Table
+        6.2 numbers use it); ``"consistent"`` is the term-by-term
+        nondimensionalization of eq. (4.20), see docs/model.md.
+
+    Examples
+    --------
+    >>> import cranksynth as cs
+    >>> d = cs.Design(S=0.5, xi=0.01, mu2=0.02)
+    >>> d.xi
+    0.01
+    """
+
+    S: float
+    xi: float
+    mu2: float
+    mu3: float = 0.0
+    mu4: float = 0.0
+    variant: str = "printed"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "S", check_nonnegative("S", self.S))
+        xi = check_finite("xi", self.xi)
+        if not 0.0 < xi < 1.0:
+            raise ParameterError(
+                "xi", self.xi, "(0, 1)",
+                "at xi >= 1 the crank cannot complete a turn; xi = r/L must be positive")
+        object.__setattr__(self, "xi", xi)
+        for name in ("mu2", "mu3", "mu4"):
+            object.__setattr__(self, name, check_nonnegative(name, getattr(self, name)))
+        if self.variant not in VARIANTS:
+            raise ParameterError("variant", self.variant, " or ".join(map(repr, VARIANTS)))
+
+    def replace(self, **changes: float | str) -> Design:
+        """A copy with some fields changed (validated again)."""
+        return replace(self, **changes)
+
+    def as_dict(self) -> dict:
+        """Plain dict of the fields (JSON-friendly)."""
+        return asdict(self)
+
+    def vector(self, omega: float) -> list[float]:
+        """The model's parameter vector [S, xi, mu2, mu3, mu4, Omega]."""
+        return [self.S, self.xi, self.mu2, self.mu3, self.mu4, float(omega)]
+
+    @classmethod
+    def from_physical(cls, L: float, r: float, E: float, I: float, A: float,
+                      rho: float, m_slider: float, mu_c: float = 0.0,
+                      mu_b: float = 0.0, mu_s: float = 0.0,
+                      variant: str = "printed") -> tuple[Design, Scales]:
+        """Build a design from SI quantities (section 2.4 of the dissertation).
+
+        Parameters
+        ----------
+        L : float
+            Rod length between the pin joints [m], > 0.
+        r : float
+            Crank radius [m], 0 < r < L.
+        E : float
+            Young's modulus [Pa], > 0.
+        I : float
+            Second moment of area of the section about the bending axis [m^4], > 0.
+        A : float
+            Cross-section area [m^2], > 0.
+        rho : float
+            Density [kg/m^3], > 0.
+        m_slider : float
+            Slider (piston) mass [kg], >= 0.
+        mu_c : float, default 0
+            Kelvin-Voigt internal damping coefficient [Pa s], >= 0.
+        mu_b : float, default 0
+            Bearing friction coefficient [N m s], >= 0 (moment per relative
+            rotational speed).
+        mu_s : float, default 0
+            Slider viscous friction coefficient [N s/m], >= 0.
+
+        Returns
+        -------
+        design : Design
+        scales : Scales
+            omega_1t [rad/s], the length scale L [m] and the time scale.
+
+        Examples
+        --------
+        A slender steel rod of a high-speed mechanism: 0.25 m between pins,
+        a 20 mm x 4 mm section bending about its weak axis, a 12.5 mm crank
+        radius and a 78.5 g slider; the internal damping coefficient is chosen
+        so that mu2 is about 0.02:
+
+        >>> import cranksynth as cs
+        >>> d, sc = cs.Design.from_physical(L=0.25, r=0.0125, E=210e9,
+        ...     I=0.020 * 0.004**3 / 12, A=0.020 * 0.004, rho=7850.0,
+        ...     m_slider=0.0785, mu_c=8.9e6)
+        >>> round(d.xi, 4), round(d.S, 4), round(d.mu2, 4)
+        (0.05, 0.5, 0.02)
+        >>> round(sc.omega_1t, 1)  # rad/s, i.e. about 9006 rpm
+        943.1
+        >>> round(sc.omega_from_rpm(4500.0), 4)  # crank speed -> Omega
+        0.4997
+        """
+        L = check_positive("L", L)
+        r = check_positive("r", r)
+        E = check_positive("E", E)
+        I = check_positive("I", I)  # noqa: E741 -- I is the conventional symbol
+        A = check_positive("A", A)
+        rho = check_positive("rho", rho)
+        m_slider = check_nonnegative("m_slider", m_slider)
+        mu_c = check_nonnegative("mu_c", mu_c)
+        mu_b = check_nonnegative("mu_b", mu_b)
+        mu_s = check_nonnegative("mu_s", mu_s)
+        if r >= L:
+            raise ParameterError("r", r, f"(0, L) = (0, {L})",
+                                 "a crank radius >= rod length cannot complete a turn")
+        rhoAL = rho * A * L
+        omega_1t = math.sqrt(E * I * math.pi**4 / (rho * A * L**4))
+        design = cls(
+            S=m_slider / rhoAL,
+            xi=r / L,
+            mu2=mu_c * omega_1t / (2.0 * E),
+            mu3=mu_b * math.pi**4 / (2.0 * rho * A * L**3 * omega_1t),
+            mu4=mu_s / (2.0 * rhoAL * omega_1t),
+            variant=variant,
+        )
+        return design, Scales(omega_1t=omega_1t, length=L)
+
+
+@dataclass(frozen=True)
+class Scales:
+    """Scales that turn dimensionless results back into SI units.
+
+    Attributes
+    ----------
+    omega_1t : float
+        First flexural natural frequency of the pinned-pinned rod [rad/s].
+    length : float
+        Length scale L [m]: the dimensionless deflection v is v_mid / L.
+    """
+
+    omega_1t: float
+    length: float
+    time: float = field(init=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "time", 1.0 / self.omega_1t)
+
+    def omega_from_rpm(self, rpm: float) -> float:
+        """Frequency ratio Omega for a crank speed in revolutions per minute."""
+        return omega_from_rpm(rpm, self.omega_1t)
+
+    def rpm_from_omega(self, omega: float) -> float:
+        """Crank speed [rpm] for a frequency ratio Omega."""
+        return check_positive("omega", omega) * self.omega_1t * 60.0 / (2.0 * math.pi)
+
+    def deflection_m(self, v: float) -> float:
+        """Mid-span deflection in metres for a dimensionless deflection v."""
+        return v * self.length
+
+
+def omega_from_rpm(rpm: float, omega_1t: float) -> float:
+    """Frequency ratio Omega = (2 pi rpm / 60) / omega_1t.
+
+    Parameters
+    ----------
+    rpm : float
+        Crank speed [rev/min], > 0.
+    omega_1t : float
+        First flexural natural frequency [rad/s], > 0.
+    """
+    rpm = check_positive("rpm", rpm)
+    omega_1t = check_positive("omega_1t", omega_1t)
+    return 2.0 * math.pi * rpm / 60.0 / omega_1t
