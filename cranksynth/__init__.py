@@ -3,6 +3,7 @@
 Public names are re-exported here; see docs/ and DESIGN.md section 4.
 """
 
+from .cases import TABLE_6_1, case
 from .errors import ConvergenceError, ParameterError
 from .params import Design, Scales, omega_from_rpm
 from .simulate import SimulationOptions, Trajectory, simulate
@@ -12,5 +13,5 @@ __version__ = "0.1.0"
 
 __all__ = [
     "ConvergenceError", "Design", "ParameterError", "Scales", "SimulationOptions",
-    "SpecialPoint", "Trajectory", "omega_from_rpm", "simulate",
+    "SpecialPoint", "TABLE_6_1", "Trajectory", "case", "omega_from_rpm", "simulate",
 ]

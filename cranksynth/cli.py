@@ -11,7 +11,6 @@ import argparse
 import sys
 import tomllib
 from collections.abc import Callable, Sequence
-from pathlib import Path
 
 import numpy as np
 

@@ -30,7 +30,7 @@ Two variants:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 
 import casadi as ca
 
@@ -117,7 +117,7 @@ def rhs_expression(sym: Symbols, variant: str = "printed") -> ca.SX:
     return ca.vertcat(sym.x[1], -q / m)
 
 
-@lru_cache(maxsize=None)
+@cache
 def rhs_function(variant: str = "printed") -> ca.Function:
     """Cached CasADi Function ``f(t, x, p) -> xdot``.
 
@@ -138,7 +138,7 @@ def rhs_function(variant: str = "printed") -> ca.Function:
                        [rhs_expression(sym, variant)], ["t", "x", "p"], ["xdot"])
 
 
-@lru_cache(maxsize=None)
+@cache
 def rhs_jacobian_function(variant: str = "printed") -> ca.Function:
     """Cached ``(t, x, p) -> (xdot, df/dx)`` for variational equations."""
     sym = symbols()
