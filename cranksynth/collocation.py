@@ -601,7 +601,7 @@ def _refined_amplitude(orb: PeriodicOrbit, nsub: int = 4) -> float:
             i, qq = divmod(int(np.argmax(sign * Vs)), ns + 1)
             _, val = _poly_extreme(xs[i, 0], hs[i], Ks0[i], coef, qq / ns, sign)
             best = max(best, abs(val), float(np.abs(Vs).max()))
-    return best
+    return float(best)
 
 
 # ---------------------------------------------------------------------------

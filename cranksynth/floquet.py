@@ -36,23 +36,28 @@ def cumulative_products(Phi: np.ndarray) -> np.ndarray:
 def affine_prefix(Phi: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Prefix products of the affine recursion y_j+1 = Phi_j y_j + c_j, y_0 free.
 
-    Returns ``P`` (N+1, n, n) and ``q`` (N+1, n) with ``y_j = P_j y_0 + q_j``.
-    A Hillis-Steele scan (log2 N batched matmuls of (n+1) x (n+1) homogeneous
-    matrices) instead of a Python loop over the intervals: the same products,
-    an order of magnitude less interpreter overhead.
+    ``c`` may carry several right-hand sides: shape (N, n) or (N, n, r).
+    Returns ``P`` (N+1, n, n) and ``q`` (N+1, n[, r]) with
+    ``y_j = P_j y_0 + q_j``.  A Hillis-Steele scan (log2 N batched matmuls of
+    homogeneous matrices) instead of a Python loop over the intervals: the
+    same products, an order of magnitude less interpreter overhead.
     """
     N, n, _ = Phi.shape
-    H = np.zeros((N + 1, n + 1, n + 1))
-    H[:, n, n] = 1.0
+    vec = c.ndim == 2
+    cc = c[:, :, None] if vec else c
+    r = cc.shape[2]
+    H = np.zeros((N + 1, n + r, n + r))
+    H[:, n:, n:] = np.eye(r)
     H[0, :n, :n] = np.eye(n)
     H[1:, :n, :n] = Phi
-    H[1:, :n, n] = c
+    H[1:, :n, n:] = cc
     step = 1
     while step <= N:
         # H_j <- H_j @ H_j-step for j >= step (later factors multiply on the left)
         H[step:] = H[step:] @ H[:-step]
         step *= 2
-    return H[:, :n, :n], H[:, :n, n]
+    q = H[:, :n, n:]
+    return H[:, :n, :n], (q[:, :, 0] if vec else q)
 
 
 def monodromy(Phi: np.ndarray) -> np.ndarray:
