@@ -6,6 +6,13 @@ Public names are re-exported here; see docs/ and DESIGN.md section 4.
 from . import floquet
 from .cases import TABLE_6_1, case
 from .collocation import CollocationOptions, MeshWarning, PeriodicOrbit, periodic_orbit
+from .continuation import (
+    Branch,
+    ContinuationOptions,
+    continuation,
+    frequency_response,
+    period_doubled_branch,
+)
 from .errors import ConvergenceError, ParameterError
 from .params import Design, Scales, omega_from_rpm
 from .simulate import SimulationOptions, Trajectory, simulate
@@ -14,6 +21,7 @@ from .special import SpecialPoint
 __version__ = "0.1.0"
 
 __all__ = [
+    "Branch", "ContinuationOptions", "continuation", "frequency_response", "period_doubled_branch",
     "CollocationOptions", "MeshWarning", "PeriodicOrbit", "floquet", "periodic_orbit",
     "ConvergenceError", "Design", "ParameterError", "Scales", "SimulationOptions",
     "SpecialPoint", "TABLE_6_1", "Trajectory", "case", "omega_from_rpm", "simulate",

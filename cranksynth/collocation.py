@@ -31,6 +31,7 @@ import casadi as ca
 import numpy as np
 
 from . import floquet
+from ._compile import compiled
 from ._gauss import gauss_tableau, integrated_lagrange, lagrange_coefficients, lagrange_values
 from .errors import ConvergenceError, ParameterError, check_omega, check_positive
 from .model import NP, NX, rhs_expression, symbols
@@ -42,6 +43,12 @@ def _basis(ncol: int, s: tuple[float, ...]) -> np.ndarray:
     """Cached W[q, l] = int_0^{s_q} L_l for the Gauss nodes of ncol."""
     c, _, _ = gauss_tableau(ncol)
     return integrated_lagrange(c, np.array(s))
+
+
+@cache
+def _lagrange_coef(ncol: int) -> np.ndarray:
+    c, _, _ = gauss_tableau(ncol)
+    return lagrange_coefficients(c)
 
 
 @cache
@@ -151,8 +158,9 @@ def _interval_function(variant: str, ncol: int) -> ca.Function:
         R.append(Ks[i] - P * f(P * (tau + c[i] * h), Xi, p))
     R = ca.vertcat(*R)
     block = ca.densify(ca.horzcat(R, ca.jacobian(R, K), ca.jacobian(R, xj), ca.jacobian(R, p)))
-    return ca.Function(f"interval_{variant}_{ncol}", [xj, K, tau, h, p, k], [block.T],
-                       ["x", "K", "tau", "h", "p", "k"], ["block"])
+    fun = ca.Function(f"interval_{variant}_{ncol}", [xj, K, tau, h, p, k], [block.T],
+                      ["x", "K", "tau", "h", "p", "k"], ["block"])
+    return compiled(fun)
 
 
 @cache
@@ -524,24 +532,11 @@ def _amplitude(mesh: Mesh, x: np.ndarray, K: np.ndarray, ncol: int) -> tuple[flo
     W = _basis(ncol, tuple(np.arange(ns + 1) / ns))
     V = x[:, None, 0] + mesh.h[:, None] * (K0 @ W.T)                   # (N, ns+1)
     amp = float(np.abs(V).max())
-    c, _, _ = gauss_tableau(ncol)
-    coef = lagrange_coefficients(c)                                   # L_l, highest first
-    for idx in (int(np.argmax(V)), int(np.argmin(V))):
+    coef = _lagrange_coef(ncol)                                       # L_l, highest first
+    for sign, idx in ((1.0, int(np.argmax(V))), (-1.0, int(np.argmin(V)))):
         j, q = divmod(idx, ns + 1)
-        dpoly = mesh.h[j] * (K0[j] @ coef)                            # v'(s), degree m-1
-        vpoly = np.polyint(dpoly)
-        ddpoly = np.polyder(dpoly)
-        sj = q / ns
-        for _ in range(20):
-            d2 = np.polyval(ddpoly, sj)
-            if d2 == 0.0:
-                break
-            step = np.polyval(dpoly, sj) / d2
-            sj -= step
-            if abs(step) < 1e-15:
-                break
-        if 0.0 <= sj <= 1.0:
-            amp = max(amp, abs(x[j, 0] + np.polyval(vpoly, sj) - np.polyval(vpoly, 0.0)))
+        _, val = _poly_extreme(x[j, 0], mesh.h[j], K0[j], coef, q / ns, sign)
+        amp = max(amp, abs(val))
     s, w, Wg = _quadrature(ncol, ncol + 2)   # v^2 has degree 2 ncol: exact
     Vg = x[:, None, 0] + mesh.h[:, None] * (K0 @ Wg.T)
     norm = math.sqrt(float(np.sum(mesh.h[:, None] * w[None, :] * Vg**2)))
@@ -575,7 +570,7 @@ def _refined_amplitude(orb: PeriodicOrbit, nsub: int = 4) -> float:
     system = _system(orb.design.variant, orb.ncol, orb.ntst, orb.k)
     p = np.array(orb.design.vector(orb.omega))
     c, _, _ = gauss_tableau(orb.ncol)
-    coef = lagrange_coefficients(c)
+    coef = _lagrange_coef(orb.ncol)
     N, ns = orb.ntst, 4 * orb.ncol
     W = _basis(orb.ncol, tuple(np.arange(ns + 1) / ns))
     K0 = orb.stages[:, :, 0]

@@ -39,6 +39,9 @@ class SpecialPoint:
         "continuation" or "mms".
     label : str
         Optional human label, e.g. "PD1".
+    orbit : PeriodicOrbit or None
+        The located orbit (continuation only): the start of a period-doubled
+        branch, or a check by the user.
     """
 
     kind: str
@@ -51,6 +54,7 @@ class SpecialPoint:
     index: int = -1
     source: str = "continuation"
     label: str = ""
+    orbit: object = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:

@@ -1,0 +1,76 @@
+"""Compile CasADi Functions to native code, cached on disk.
+
+CasADi's SX virtual machine evaluates the collocation interval function at
+about 10 us per interval; the same graph compiled by a C compiler runs about
+ten times faster, and it is the inner loop of every Newton step.  The C code
+is generated once per graph and compiled into a shared library kept under
+``$CRANKSYNTH_CACHE`` (default ``~/.cache/cranksynth``), keyed by a hash of the
+serialized graph and the CasADi version, so later processes load it in
+milliseconds.
+
+Set ``CRANKSYNTH_JIT=0`` to use the virtual machine instead.  If no C
+compiler works, the virtual machine is used and a warning says so once (the
+results are identical; only speed differs).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+import warnings
+from pathlib import Path
+
+import casadi as ca
+
+_warned = False
+
+
+def cache_dir() -> Path:
+    base = os.environ.get("CRANKSYNTH_CACHE") or os.path.join(
+        os.path.expanduser("~"), ".cache", "cranksynth")
+    return Path(base)
+
+
+def _compiler() -> str | None:
+    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
+    return cc
+
+
+def compiled(f: ca.Function) -> ca.Function:
+    """A natively compiled equivalent of ``f`` (or ``f`` itself on failure)."""
+    global _warned
+    if os.environ.get("CRANKSYNTH_JIT", "1") == "0":
+        return f
+    cc = _compiler()
+    if cc is None:
+        if not _warned:
+            warnings.warn("no C compiler found: CasADi functions run in the (slower) virtual "
+                          "machine", RuntimeWarning, stacklevel=2)
+            _warned = True
+        return f
+    key = hashlib.sha256((ca.__version__ + f.serialize()).encode()).hexdigest()[:20]
+    name = f.name()
+    d = cache_dir()
+    lib = d / f"{name}_{key}.so"
+    if not lib.exists():
+        try:
+            d.mkdir(parents=True, exist_ok=True)
+            with tempfile.TemporaryDirectory(dir=d) as tmp:
+                cfile = Path(tmp) / f"{name}.c"
+                cg = ca.CodeGenerator(f"{name}.c", {"with_header": False})
+                cg.add(f)
+                cg.generate(tmp + os.sep)
+                out = Path(tmp) / f"{name}.so"
+                subprocess.run([cc, "-O2", "-fPIC", "-shared", str(cfile), "-o", str(out), "-lm"],
+                               check=True, capture_output=True, timeout=300)
+                os.replace(out, lib)   # atomic: concurrent processes never see half a file
+        except (OSError, subprocess.SubprocessError) as exc:
+            if not _warned:
+                warnings.warn(f"compiling {name} failed ({exc}); using the CasADi virtual machine",
+                              RuntimeWarning, stacklevel=2)
+                _warned = True
+            return f
+    return ca.external(name, str(lib))
