@@ -146,6 +146,128 @@ def _register_simulate(p: argparse.ArgumentParser) -> None:
 COMMANDS["simulate"] = ("integrate eq. (4.21) in time", _register_simulate, _cmd_simulate)
 
 
+def _parse_assignments(flag: str, specs: Sequence[str] | None) -> list[tuple[str, str]]:
+    out = []
+    for spec in specs or ():
+        name, sep, value = spec.partition("=")
+        if not sep or not name.strip() or not value.strip():
+            raise ParameterError(flag, spec, "NAME=VALUE")
+        out.append((name.strip(), value.strip()))
+    return out
+
+
+def _grid_axis(spec: str, value: str) -> list[float]:
+    """``LO:HI:N`` (N points, ends included) or ``V1,V2,...``."""
+    try:
+        if ":" in value:
+            lo, hi, n = value.split(":")
+            if int(n) < 1:
+                raise ValueError
+            return [float(x) for x in np.linspace(float(lo), float(hi), int(n))]
+        return [float(x) for x in value.split(",")]
+    except ValueError:
+        raise ParameterError("--grid", spec, "NAME=LO:HI:N or NAME=V1,V2,... (numbers, N >= 1)") from None
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    import json
+
+    from . import sweep as sw
+
+    if args.list_tasks:
+        for name, doc in sw.available_tasks().items():
+            print(f"{name}: {doc}")
+        return 0
+    base, scales = design_from_args(args)
+    params: dict = {}
+    for key, raw in _parse_assignments("--param", args.param):
+        try:
+            params[key] = json.loads(raw)
+        except ValueError:
+            params[key] = raw
+    if args.omega is not None or args.rpm is not None:
+        n = len(args.omega if args.omega is not None else args.rpm)
+        params["omega"] = omega_from_args(args, scales, single=n == 1)
+    task = sw.Task(args.task, params)
+    grid = [(name, _grid_axis(f"{name}={val}", val)) for name, val in _parse_assignments("--grid", args.grid)]
+    tols = _parse_assignments("--tol", args.tol)
+    if args.montecarlo is not None:
+        if grid:
+            raise ParameterError("--montecarlo", args.montecarlo, "not combined with --grid")
+        if not tols:
+            raise ParameterError("--tol", None, "at least one NAME=TOL with --montecarlo")
+        tol = {}
+        for name, val in tols:
+            try:
+                tol[name] = float(val)
+            except ValueError:
+                raise ParameterError("--tol", f"{name}={val}", "NAME=TOL with a number") from None
+        designs = sw.tolerance_designs(base, tol, n=args.montecarlo, seed=args.seed,
+                                       distribution=args.distribution)
+    elif tols:
+        raise ParameterError("--tol", tols[0][0], "only with --montecarlo N")
+    elif grid:
+        names = [g[0] for g in grid]
+        dup = next((x for x in names if names.count(x) > 1), None)
+        if dup:
+            raise ParameterError("--grid", dup, "each parameter once")
+        designs = sw.grid_designs(base, dict(grid))
+    else:
+        raise ParameterError("--grid", None, "at least one --grid NAME=LO:HI:N, or --montecarlo N --tol ...")
+    if args.serial and args.scheduler:
+        raise ParameterError("--serial", True, "not combined with --scheduler")
+    if args.scheduler is not None and ":" not in args.scheduler:
+        raise ParameterError("--scheduler", args.scheduler, "a dask scheduler address like tcp://host:8786")
+    executor = "serial" if args.serial else (args.scheduler or "local")
+    res = sw.sweep(designs, task, executor=executor, out=args.out, progress=not args.quiet,
+                   workers=args.workers)
+    if args.json:
+        _io.write_json(args.json, res.as_dict())
+    pv = res.provenance
+    if not args.quiet and args.json != "-":
+        where = f" -> {args.out}" if args.out else ""
+        print(f"sweep {task.name}: {pv['n']} items ({pv['resumed']} resumed, {pv['computed']} computed, "
+              f"{pv['failed']} failed) in {pv['wall_time_s']:.2f} s{where}")
+        for f in res.failures[:5]:
+            print(f"  item {f.index} failed: {f.error}: {f.message}")
+    return 1 if len(res.failures) == len(res.designs) else 0
+
+
+def _register_sweep(p: argparse.ArgumentParser) -> None:
+    add_design_flags(p)
+    g = p.add_argument_group("task")
+    g.add_argument("--task", default="steady_amplitude",
+                   help="registered task name [steady_amplitude]; see --list-tasks")
+    g.add_argument("--param", action="append", metavar="KEY=VALUE",
+                   help="a task parameter (repeatable), e.g. --param rtol=1e-8")
+    g.add_argument("--list-tasks", action="store_true", help="list the registered tasks and exit")
+    add_omega_flags(p)
+    g = p.add_argument_group("designs (around the design flags)")
+    g.add_argument("--grid", action="append", metavar="NAME=LO:HI:N",
+                   help="grid axis (repeatable): N points from LO to HI, or NAME=V1,V2,...")
+    g.add_argument("--montecarlo", type=int, default=None, metavar="N",
+                   help="N random designs within the --tol tolerances")
+    g.add_argument("--tol", action="append", metavar="NAME=TOL",
+                   help="tolerance of a parameter (repeatable), e.g. --tol S=0.05 --tol mu2=0.002")
+    g.add_argument("--distribution", choices=("uniform", "normal"), default="uniform",
+                   help="uniform in +-TOL, or normal with std TOL truncated at 3 std [uniform]")
+    g.add_argument("--seed", type=int, default=None, help="random seed for --montecarlo")
+    g = p.add_argument_group("execution")
+    g.add_argument("--out", metavar="PATH.jsonl", default=None,
+                   help="stream finished items here; rerunning resumes from it")
+    g.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                   help="run on a Dask cluster, e.g. tcp://10.0.0.5:8786 (pip install 'cranksynth[dask]')")
+    g.add_argument("--workers", type=int, default=None,
+                   help="local worker processes [min(2, cpus)]")
+    g.add_argument("--serial", action="store_true", help="run in this process, no workers")
+    p.add_argument("--json", metavar="PATH", default=None, help="write all results as JSON ('-' = stdout)")
+    p.add_argument("--quiet", action="store_true", help="no progress or summary output")
+
+
+COMMANDS["sweep"] = ("evaluate a task over many designs (grid or Monte Carlo), locally or on Dask",
+                     _register_sweep, _cmd_sweep)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="cranksynth", description=__doc__.splitlines()[0] if __doc__ else "",
                      epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)

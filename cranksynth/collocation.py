@@ -97,7 +97,7 @@ class CollocationOptions:
     ncol: int = 4
     ntst: int | None = None
     h_max: float = 0.4
-    ntst_min: int = 16
+    ntst_min: int = 24
     tol: float = 1e-11
     max_iter: int = 25
     mesh_check: bool = False

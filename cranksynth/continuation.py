@@ -310,7 +310,7 @@ class _Tracker:
 
 
 def _psi(M: np.ndarray) -> dict[str, float]:
-    return floquet.test_functions(M)
+    return floquet.event_functions(M)
 
 
 def _mults(M: np.ndarray) -> np.ndarray:

@@ -82,7 +82,7 @@ def multiplier_distance(a: np.ndarray, b: np.ndarray) -> float:
     return float(min(d1, d2))
 
 
-def test_functions(M: np.ndarray) -> dict[str, float]:
+def event_functions(M: np.ndarray) -> dict[str, float]:
     """psi_LP, psi_PD and psi_NS (see module docstring) of a 2 x 2 monodromy."""
     tr = float(np.trace(M))
     det = float(np.linalg.det(M))

@@ -1,0 +1,175 @@
+"""Periodic orbits by collocation against an independent scipy shooting solution."""
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+import reference as ref
+
+import cranksynth as cs
+from cranksynth.collocation import CollocationOptions, mesh_error_estimate
+from cranksynth.floquet import multiplier_distance, variational_monodromy
+
+# Cases of Table 6.1 named by issue 3, at speeds across the whole range:
+# below/at/above the primary resonance, inside the main nose of instability
+# near Omega = 2 (unstable orbits, Newton must still converge) and at 3.
+CASES = (4, 5, 6, 7, 9, 19, 26)
+OMEGAS = (0.3, 0.5, 1.5, 2.0, 3.0)
+
+
+@pytest.fixture(scope="module")
+def shooting():
+    cache = {}
+
+    def get(case, omega, k=1, x0_guess=None):
+        # The shooting Newton is started from the collocation orbit's x0 where
+        # given: with xi = 0.05 the linear guess can lead it to a large,
+        # unphysical orbit (|v| ~ 4 at case 9, Omega = 3).  Newton's root does
+        # not depend on the guess, so agreement is still a real check.
+        key = (case, omega, k)
+        if key not in cache:
+            cache[key] = ref.shooting_orbit(cs.case(case), omega, k=k, x0_guess=x0_guess)
+        return cache[key]
+
+    return get
+
+
+@pytest.mark.parametrize("case", CASES)
+@pytest.mark.parametrize("omega", OMEGAS)
+def test_orbit_matches_shooting(case, omega, shooting):
+    orb = cs.periodic_orbit(cs.case(case), omega)
+    so = shooting(case, omega, x0_guess=orb.x0)
+    # Shooting with DOP853 at rtol 1e-12 is good to ~1e-11 in the multipliers;
+    # the collocation error at the default mesh is below 1e-9 (see the mesh
+    # test), so 1e-8 (the issue's requirement) holds with margin.
+    assert multiplier_distance(orb.multipliers, so.multipliers) < 1e-8
+    assert abs(orb.amplitude - so.amplitude) < 1e-9
+    np.testing.assert_allclose(orb.x0, so.x0, atol=1e-9)
+    assert orb.stable == bool(np.all(np.abs(so.multipliers) < 1))
+
+
+def test_unstable_orbit_in_the_nose(shooting):
+    # Case 5 at Omega = 2 lies between PD1 = 1.8297 and PD2 = 2.2267.
+    orb = cs.periodic_orbit(cs.case(5), 2.0)
+    assert not orb.stable
+    assert orb.multipliers[0].real < -1.0
+    assert multiplier_distance(orb.multipliers, shooting(5, 2.0).multipliers) < 1e-8
+
+
+def test_orbit_near_primary_resonance(shooting):
+    # Largest amplitudes of the stable branch: linear guess is poor at xi=0.05.
+    for case, omega in ((9, 0.5), (7, 0.98), (5, 0.85)):
+        orb = cs.periodic_orbit(cs.case(case), omega)
+        so = ref.shooting_orbit(cs.case(case), omega, x0_guess=orb.x0)
+        assert multiplier_distance(orb.multipliers, so.multipliers) < 1e-8
+        assert abs(orb.amplitude - so.amplitude) < 1e-9
+
+
+@pytest.mark.parametrize("case,omega", [(5, 0.3), (5, 0.95), (8, 1 / 3), (7, 0.5), (8, 2.0)])
+def test_mesh_doubling_changes_multipliers_below_1e9(case, omega):
+    d = cs.case(case)
+    orb = cs.periodic_orbit(d, omega)
+    fine = cs.periodic_orbit(d, omega, guess=orb, options=CollocationOptions(ntst=2 * orb.ntst))
+    assert multiplier_distance(orb.multipliers, fine.multipliers) < 1e-9
+
+
+def test_monodromy_against_variational_equations():
+    d = cs.case(8)
+    for omega in (0.5, 1.2, 2.5):
+        orb = cs.periodic_orbit(d, omega)
+        x_end, M = variational_monodromy(d, omega, orb.x0, orb.period)
+        np.testing.assert_allclose(x_end, orb.x0, atol=1e-10)
+        np.testing.assert_allclose(M, orb.monodromy, atol=2e-9)
+
+
+def test_liouville_determinant():
+    # det M = exp(int tr A dt); tr A = -dq/dv' / m, so with mu3 = mu4 = 0 and
+    # S = 0 the trace is -2 mu2 / m(t, v); at small amplitude det M ~ exp(-2 mu2 T).
+    d = cs.Design(S=0.0, xi=1e-4, mu2=0.02)
+    orb = cs.periodic_orbit(d, 1.5)
+    T = 2 * math.pi / 1.5
+    assert np.linalg.det(orb.monodromy) == pytest.approx(math.exp(-2 * 0.02 * T), rel=1e-5)
+
+
+def test_harmonics_against_quadrature_of_shooting_trace(shooting):
+    # c_n by an independent route: a dense DOP853 trace of the shooting orbit
+    # integrated with the trapezoidal rule (spectrally accurate for periodic
+    # integrands) on 4096 points.
+    d = cs.case(8)
+    omega = 0.5
+    so = ref.shooting_orbit(d, omega)
+    T = 2 * math.pi / omega
+    t = np.linspace(0, T, 4097)[:-1]
+    v = ref.trace(d, omega, so.x0, t)[0]
+    orb = cs.periodic_orbit(d, omega)
+    amp, phase = orb.harmonics(4)
+    for n in range(1, 5):
+        cn = np.mean(v * np.exp(-1j * n * omega * t))
+        assert amp[n] == pytest.approx(2 * abs(cn), abs=1e-11)
+        assert orb.harmonic(n) == amp[n]
+    # superharmonic content at Omega = 1/2 is large at xi = 0.05 (Sec. 4.5)
+    assert amp[2] > 0.1 * amp[1]
+
+
+def test_evaluation_and_dense_output():
+    d = cs.case(5)
+    orb = cs.periodic_orbit(d, 1.5)
+    assert orb.t[0] == 0.0 and orb.t[-1] == pytest.approx(orb.period)
+    np.testing.assert_allclose(orb(orb.t)[:, 0], orb.v, atol=1e-15)
+    np.testing.assert_allclose(orb(orb.t + orb.period), orb(orb.t), atol=1e-14)
+    tr = ref.trace(d, 1.5, orb.x0, np.linspace(0, orb.period, 50)).T
+    # interior points of the collocation polynomial: O(h^5) accurate
+    np.testing.assert_allclose(orb(np.linspace(0, orb.period, 50)), tr, atol=1e-8)
+
+
+def test_period_two_orbit_from_shooting_guess():
+    # inside the nose the period-2 response exists; k = 2 machinery on the
+    # same collocation system must reproduce a period-2 shooting orbit.
+    d = cs.case(5)
+    br = cs.frequency_response(d, omega=(1.7, 1.9))
+    pd = br.points("PD")[0]
+    b2 = cs.period_doubled_branch(pd, omega=(1.5, 1.9))
+    i = len(b2) // 2
+    orb2 = b2.orbit(i)
+    so = ref.shooting_orbit(d, orb2.omega, k=2, x0_guess=orb2.x0)
+    assert orb2.k == 2
+    assert multiplier_distance(orb2.multipliers, so.multipliers) < 1e-8
+    # it is a genuine period-2 orbit, not the period-1 one seen twice
+    assert np.abs(orb2(0.0) - orb2(orb2.period / 2)).max() > 1e-3
+    # a direct period-2 solve from that orbit converges to the same point
+    again = cs.periodic_orbit(d, orb2.omega, guess=orb2, k=2,
+                              options=CollocationOptions(ntst=orb2.ntst))
+    assert multiplier_distance(again.multipliers, orb2.multipliers) < 1e-10
+
+
+def test_convergence_error_carries_history():
+    d = cs.case(5)
+    with pytest.raises(cs.ConvergenceError) as exc:
+        cs.periodic_orbit(d, 1.5, options=CollocationOptions(max_iter=1, tol=1e-20))
+    assert exc.value.residuals and exc.value.iterations >= 1
+
+
+@pytest.mark.parametrize("omega", [0.0, -1.0, float("nan"), float("inf")])
+def test_bad_omega(omega):
+    with pytest.raises(cs.ParameterError) as exc:
+        cs.periodic_orbit(cs.case(5), omega)
+    assert exc.value.name == "omega"
+
+
+@pytest.mark.parametrize("kw,name", [({"ncol": 0}, "ncol"), ({"ntst": 1}, "ntst"),
+                                     ({"tol": 1.0}, "tol"), ({"h_max": -1}, "h_max")])
+def test_bad_options(kw, name):
+    with pytest.raises(cs.ParameterError) as exc:
+        CollocationOptions(**kw)
+    assert exc.value.name == name
+
+
+def test_mesh_check_warns_on_coarse_mesh():
+    d = cs.case(8)
+    with pytest.warns(cs.MeshWarning):
+        cs.periodic_orbit(d, 1 / 3, options=CollocationOptions(ntst=8, mesh_check=True))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        orb = cs.periodic_orbit(d, 1 / 3, options=CollocationOptions(mesh_check=True))
+    assert mesh_error_estimate(orb) < 1e-9
