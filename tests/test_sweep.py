@@ -1,0 +1,411 @@
+"""Parameter sweeps: executors agree, a killed sweep resumes, bad input is named."""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+import uuid
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import cranksynth as cs
+from cranksynth.cli import main
+from cranksynth.sweep import (
+    SweepOptions,
+    Task,
+    grid_designs,
+    read_sweep,
+    steady_amplitude,
+    sweep,
+    tolerance_designs,
+)
+
+BASE = cs.Design(S=0.5, xi=0.01, mu2=0.02)
+TASK = ("steady_amplitude", {"omega": 0.5})
+TESTS = str(Path(__file__).resolve().parent)
+
+
+# ----------------------------------------------------------- tasks run by workers
+
+
+@dataclass(frozen=True)
+class CountingTask:
+    """Leaves one file per call in ``calls`` (so recomputation is visible), then
+    returns the linear response amplitude (4.24) of the design at Omega = 0.5."""
+
+    calls: str = field(compare=False)   # not part of the task's identity
+    delay: float = field(default=0.0, compare=False)
+    omega: float = 0.5
+
+    def __call__(self, design: cs.Design) -> dict[str, float]:
+        Path(self.calls, f"{design.S!r}_{os.getpid()}_{uuid.uuid4().hex}").touch()
+        time.sleep(self.delay)
+        w = self.omega
+        amp = (2 / math.pi) * design.xi * w**2 / math.hypot(1 - w**2, 2 * design.mu2 * w)
+        return {"amplitude": amp, "S": design.S}
+
+
+def calls_by_S(calls: Path) -> dict[float, int]:
+    out: dict[float, int] = {}
+    for f in calls.iterdir():
+        s = float(f.name.split("_")[0])
+        out[s] = out.get(s, 0) + 1
+    return out
+
+
+def fails_above(design: cs.Design) -> dict[str, float]:
+    if design.S > 0.6:
+        raise cs.ConvergenceError(f"synthetic failure at S={design.S}", 3, [1.0, 0.5, 0.4])
+    return {"S2": design.S**2}
+
+
+def buggy(design: cs.Design) -> dict[str, float]:
+    if design.S > 0.6:
+        raise ValueError("a bug in the task")
+    return {"S2": design.S**2}
+
+
+def scaled(design: cs.Design, k: float) -> dict[str, float]:
+    return {"kS": k * design.S}
+
+
+def resume_designs() -> list[cs.Design]:
+    return grid_designs(BASE, {"S": np.linspace(0.0, 1.5, 16)})
+
+
+# ------------------------------------------------------------------ design helpers
+
+
+def test_grid_designs_c_order_and_names():
+    g = grid_designs(BASE, {"S": [0.0, 1.0], "xi": [0.01, 0.05, 0.1]})
+    assert [(d.S, d.xi) for d in g] == [(s, x) for s in (0.0, 1.0) for x in (0.01, 0.05, 0.1)]
+    assert all(d.mu2 == 0.02 for d in g)
+    assert len(grid_designs({"S": 0.5, "xi": 0.01, "mu2": 0.02}, {"mu2": np.linspace(0, 0.1, 5)})) == 5
+    with pytest.raises(cs.ParameterError) as e:
+        grid_designs(BASE, {"Omega": [1, 2]})
+    assert e.value.name == "Omega"
+    with pytest.raises(cs.ParameterError) as e:
+        grid_designs(BASE, {"xi": [0.5, 1.0]})
+    assert e.value.name == "xi"
+    with pytest.raises(cs.ParameterError) as e:
+        grid_designs(BASE, {"S": []})
+    assert e.value.name == "S"
+    with pytest.raises(cs.ParameterError) as e:
+        grid_designs({"S": 0.5, "xi": 0.01}, {"S": [1]})
+    assert e.value.name == "mu2"
+
+
+def test_tolerance_designs_reproducible_and_bounded():
+    a = tolerance_designs(BASE, {"S": 0.05, "mu2": 0.002}, n=200, seed=7)
+    b = tolerance_designs(BASE, {"S": 0.05, "mu2": 0.002}, n=200, seed=7)
+    assert a == b and len(a) == 200
+    S = np.array([d.S for d in a])
+    assert S.min() >= 0.45 and S.max() <= 0.55 and abs(S.mean() - 0.5) < 0.01
+    assert all(d.xi == 0.01 for d in a)
+    n = tolerance_designs(BASE, {"mu2": 0.002}, n=500, seed=1, distribution="normal")
+    mu2 = np.array([d.mu2 for d in n])
+    assert np.abs(mu2 - 0.02).max() <= 3 * 0.002 and 0.0015 < mu2.std() < 0.0025
+
+
+@pytest.mark.parametrize("tol, n, kw, name", [
+    ({"Q": 0.1}, 5, {}, "Q"),
+    ({"variant": 0.1}, 5, {}, "variant"),
+    ({"S": -0.01}, 5, {}, "tolerance of S"),
+    ({"S": float("nan")}, 5, {}, "tolerance of S"),
+    ({"mu2": 0.05}, 5, {}, "tolerance of mu2"),       # 0.02 - 0.05 < 0
+    ({"xi": 0.01}, 5, {}, "tolerance of xi"),         # reaches xi = 0
+    ({"mu2": 0.01}, 5, {"distribution": "normal"}, "tolerance of mu2"),  # 3 sigma < 0
+    ({"S": 0.05}, 0, {}, "n"),
+    ({"S": 0.05}, 2.5, {}, "n"),
+    ({"S": 0.05}, 5, {"distribution": "lognormal"}, "distribution"),
+    ({}, 5, {}, "tolerances"),
+])
+def test_tolerance_designs_bad_input_named(tol, n, kw, name):
+    with pytest.raises(cs.ParameterError) as e:
+        tolerance_designs(BASE, tol, n=n, seed=0, **kw)
+    assert e.value.name == name
+
+
+def test_task_validation_names_the_parameter():
+    with pytest.raises(cs.ParameterError) as e:
+        Task("no_such_task")
+    assert e.value.name == "task"
+    with pytest.raises(cs.ParameterError) as e:
+        Task("steady_amplitude")
+    assert e.value.name == "omega"
+    with pytest.raises(cs.ParameterError) as e:
+        Task("steady_amplitude", {"omega": 0.5, "omga": 1})
+    assert e.value.name == "omga"
+    with pytest.raises(cs.ParameterError) as e:
+        Task("steady_amplitude", {"omega": -0.5})
+    assert e.value.name == "omega"
+    with pytest.raises(cs.ParameterError) as e:
+        sweep([BASE], TASK, executor="serial", progress=False, workers=0)
+    assert e.value.name == "workers"
+    with pytest.raises(cs.ParameterError) as e:
+        sweep([BASE], TASK, executor="nowhere", progress=False)
+    assert e.value.name == "executor"
+    with pytest.raises(cs.ParameterError) as e:
+        sweep([{"S": 0.5, "xi": 0.01, "mu2": 0.02, "Omega": 1.0}], TASK, executor="serial")
+    assert e.value.name == "Omega"
+
+
+# ------------------------------------------------------------- the built-in task
+
+
+def test_steady_amplitude_periods_and_agreement_with_collocation():
+    r = steady_amplitude(BASE, omega=1.5)
+    # the transient rotates by ~2 pi / 3 per period here: must still be period 1
+    assert r["period_multiple"] == 1.0 and r["residual"] <= 1e-6
+    r2 = steady_amplitude(BASE, omega=2.0)  # inside the PD interval (1.8297, 2.2267)
+    assert r2["period_multiple"] == 2.0
+    if hasattr(cs, "periodic_orbit"):
+        for om, res in ((0.5, steady_amplitude(BASE, omega=0.5)), (1.5, r)):
+            assert res["amplitude"] == pytest.approx(cs.periodic_orbit(BASE, om).amplitude, rel=1e-6)
+    with pytest.raises(cs.ConvergenceError):
+        steady_amplitude(BASE.replace(mu2=0.0), omega=0.5, max_periods=30)
+
+
+# -------------------------------------------------------------------- executors
+
+
+def test_serial_and_process_pool_identical():
+    ds = grid_designs(BASE, {"S": [0.0, 0.5, 1.0], "mu2": [0.02, 0.04]})
+    a = sweep(ds, TASK, executor="serial", progress=False)
+    b = sweep(ds, TASK, progress=False, workers=2)
+    assert b.provenance["executor"].startswith("local processes") and b.provenance["workers"] == 2
+    assert a.values == b.values and a.designs == b.designs
+    assert a.ok.all() and not a.failures
+    amp = a.array("amplitude")
+    assert np.all((amp > 1e-3) & (amp < 1e-2))
+    np.testing.assert_array_equal(a.array("S"), [d.S for d in ds])
+    t = a.table()
+    assert t.shape == (6,) and t["ok"].all()
+    np.testing.assert_array_equal(t["amplitude"], amp)
+
+
+def test_dask_local_cluster_same_numbers_as_local(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    ds = grid_designs(BASE, {"S": [0.0, 0.5, 1.0]})
+    local = sweep(ds, TASK, progress=False, workers=2)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:
+        with distributed.Client(cluster) as client:
+            viaclient = sweep(ds, TASK, executor=client, progress=False)
+        # a scheduler address: the sweep opens (and closes) its own client
+        viaaddr = sweep(ds, TASK, executor=cluster.scheduler_address, progress=False,
+                        out=tmp_path / "d.jsonl")
+    assert viaclient.provenance["executor"].startswith("dask:")
+    assert local.values == viaclient.values == viaaddr.values
+    assert read_sweep(tmp_path / "d.jsonl").values == local.values
+
+
+# --------------------------------------------------------------- streaming, resume
+
+
+def test_resume_after_sigkill_recomputes_nothing_finished(tmp_path):
+    out, calls1, calls2, calls3 = (tmp_path / "s.jsonl", tmp_path / "c1", tmp_path / "c2",
+                                   tmp_path / "c3")
+    for c in (calls1, calls2, calls3):
+        c.mkdir()
+    code = (f"import sys; sys.path.insert(0, {TESTS!r})\n"
+            "from test_sweep import CountingTask, resume_designs\n"
+            "from cranksynth.sweep import sweep\n"
+            f"sweep(resume_designs(), CountingTask({str(calls1)!r}, 0.15), out={str(out)!r},"
+            " progress=False, workers=2)\n")
+    proc = subprocess.Popen([sys.executable, "-c", code], start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and proc.poll() is None:
+            if out.exists() and out.read_bytes().count(b'"index"') >= 4:
+                break
+            time.sleep(0.02)
+        assert proc.poll() is None, f"sweep ended before it was killed: {proc.stderr.read()!r}"
+        os.killpg(proc.pid, signal.SIGKILL)  # the sweep and its worker processes
+    finally:
+        proc.wait(timeout=30)
+        proc.stderr.close()
+    lines = out.read_bytes().split(b"\n")[1:-1]
+    finished = {json.loads(x)["design"]["S"] for x in lines}
+    ds = resume_designs()
+    assert 4 <= len(finished) < len(ds)
+
+    res = sweep(ds, CountingTask(str(calls2)), out=out, executor="serial", progress=False)
+    again = calls_by_S(calls2)
+    assert not finished & set(again), "finished items were recomputed"
+    assert set(again) | finished == {d.S for d in ds} and all(n == 1 for n in again.values())
+    assert res.provenance["resumed"] == len(finished)
+    assert res.provenance["computed"] == len(ds) - len(finished)
+    fresh = sweep(ds, CountingTask(str(calls3)), executor="serial", progress=False)
+    assert res.values == fresh.values and res.designs == fresh.designs
+    # a third run reads everything and computes nothing
+    calls4 = tmp_path / "c4"
+    calls4.mkdir()
+    assert sweep(ds, CountingTask(str(calls4)), out=out, progress=False).values == fresh.values
+    assert not any(calls4.iterdir())
+
+
+def test_truncated_last_line_is_discarded(tmp_path):
+    out, calls = tmp_path / "s.jsonl", tmp_path / "c"
+    calls.mkdir()
+    ds = grid_designs(BASE, {"S": [0.0, 0.25, 0.5, 0.75]})
+    full = sweep(ds, CountingTask(str(calls)), out=out, executor="serial", progress=False)
+    data = out.read_bytes()
+    last = data[:-1].rsplit(b"\n", 1)[1]
+    out.write_bytes(data[: len(data) - 1 - len(last) // 2])  # killed mid-write
+    cut = json.loads(last)["design"]["S"]
+    for f in calls.iterdir():
+        f.unlink()
+    res = sweep(ds, CountingTask(str(calls)), out=out, executor="serial", progress=False)
+    assert calls_by_S(calls) == {cut: 1}
+    assert res.values == full.values
+    assert out.read_bytes() .count(b"\n") == 1 + len(ds)  # header + one line per item
+    assert [json.loads(x) for x in out.read_bytes().split(b"\n")[1:-1]]
+
+
+def test_log_of_other_sweep_or_garbage_is_refused(tmp_path):
+    out, out2, out3 = tmp_path / "s.jsonl", tmp_path / "p.jsonl", tmp_path / "c.jsonl"
+    ds = grid_designs(BASE, {"S": [0.0, 0.5]})
+    sweep(ds, fails_above, out=out, executor="serial", progress=False)
+    sweep(ds, functools.partial(scaled, k=1.0), out=out2, executor="serial", progress=False)
+    sweep(ds, CountingTask(str(tmp_path)), out=out3, executor="serial", progress=False)
+    for other, task in ((grid_designs(BASE, {"S": [0.0, 0.6]}), fails_above), (ds, buggy)):
+        with pytest.raises(cs.ParameterError) as e:
+            sweep(other, task, out=out, executor="serial", progress=False)
+        assert e.value.name == "out" and str(out) in str(e.value)
+    for task in (CountingTask(str(tmp_path), omega=0.7), functools.partial(scaled, k=2.0)):
+        with pytest.raises(cs.ParameterError) as e:  # a callable's configuration counts
+            sweep(ds, task, out=out3 if isinstance(task, CountingTask) else out2, executor="serial",
+                  progress=False)
+        assert e.value.name == "out"
+    lines = out.read_text().split("\n")
+    out.write_text("\n".join([lines[0], "{not json", *lines[1:]]))
+    with pytest.raises(cs.ParameterError, match="line 2"):
+        sweep(ds, fails_above, out=out, executor="serial", progress=False)
+    notalog = tmp_path / "x.jsonl"
+    notalog.write_text('{"some": "thing"}\n')
+    with pytest.raises(cs.ParameterError) as e:
+        sweep(ds, fails_above, out=notalog, executor="serial", progress=False)
+    assert e.value.name == "out"
+
+
+def test_log_in_use_by_another_sweep_is_refused(tmp_path):
+    fcntl = pytest.importorskip("fcntl")
+    out = tmp_path / "s.jsonl"
+    with open(out, "ab") as fh:
+        fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        with pytest.raises(cs.ParameterError) as e:
+            sweep([BASE], fails_above, out=out, executor="serial", progress=False)
+    assert e.value.name == "out"
+
+
+def test_failures_recorded_per_item_and_bugs_stop_the_sweep(tmp_path):
+    ds = grid_designs(BASE, {"S": [0.0, 0.5, 1.0, 1.5]})
+    for ex in ("serial", None):
+        res = sweep(ds, fails_above, executor=ex, progress=False, out=tmp_path / f"{ex}.jsonl")
+        assert [f.index for f in res.failures] == [2, 3]
+        assert res.failures[0].error == "ConvergenceError" and "S=1.0" in res.failures[0].message
+        assert res.values[2] is None and res.provenance["failed"] == 2
+        np.testing.assert_array_equal(res.array("S2"), [0.0, 0.25, np.nan, np.nan])
+        again = read_sweep(tmp_path / f"{ex}.jsonl")
+        assert [f.index for f in again.failures] == [2, 3]
+    out = tmp_path / "bug.jsonl"
+    with pytest.raises(ValueError, match="a bug"):
+        sweep(ds, buggy, out=out, executor="serial", progress=False)
+    assert read_sweep(out).provenance["indices"] == [0, 1]  # finished items kept
+    with pytest.raises(ValueError, match="a bug"):
+        sweep(ds, buggy, progress=False, options=SweepOptions(workers=1))
+    # recording other exception types is a choice
+    res = sweep(ds, buggy, executor="serial", progress=False, options=SweepOptions(catch=(ValueError,)))
+    assert [f.error for f in res.failures] == ["ValueError", "ValueError"]
+
+
+def test_progress_bar_runs(capsys):
+    res = sweep(grid_designs(BASE, {"S": [0.0, 1.0]}), fails_above, executor="serial", progress=True)
+    assert len(res.failures) == 1
+    assert "sweep" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------------- CLI
+
+
+def test_cli_sweep_grid_json_and_resume(tmp_path, capsys):
+    out, js = tmp_path / "s.jsonl", tmp_path / "s.json"
+    argv = ["sweep", "--task", "steady_amplitude", "--omega", "0.5", "--grid", "S=0:1:3",
+            "--grid", "mu2=0.02,0.04", "--out", str(out), "--json", str(js), "--serial"]
+    assert main(argv) == 0
+    assert "6 items (0 resumed, 6 computed, 0 failed)" in capsys.readouterr().out
+    data = json.loads(js.read_text())
+    assert len(data["values"]) == 6 and data["provenance"]["task"]["params"]["omega"] == 0.5
+    ref = sweep(grid_designs(BASE, {"S": [0, 0.5, 1], "mu2": [0.02, 0.04]}), TASK,
+                executor="serial", progress=False)
+    assert data["values"] == list(ref.values)
+    assert main(argv + ["--quiet"]) == 0
+    assert main(argv) == 0
+    assert "6 items (6 resumed, 0 computed" in capsys.readouterr().out
+
+
+def test_cli_montecarlo(tmp_path, capsys):
+    js = tmp_path / "mc.json"
+    assert main(["sweep", "--omega", "0.5", "--montecarlo", "3", "--tol", "S=0.05", "--tol",
+                 "mu2=0.002", "--seed", "4", "--json", str(js), "--quiet", "--workers", "1"]) == 0
+    data = json.loads(js.read_text())
+    assert [d["S"] for d in data["designs"]] == [
+        d.S for d in tolerance_designs(BASE, {"S": 0.05, "mu2": 0.002}, n=3, seed=4)]
+
+
+def test_cli_scheduler(tmp_path, capsys):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:
+        assert main(["sweep", "--omega", "0.5", "--grid", "S=0,1", "--scheduler",
+                     cluster.scheduler_address, "--json", "-", "--quiet"]) == 0
+    vals = json.loads(capsys.readouterr().out)["values"]
+    assert vals == list(sweep(grid_designs(BASE, {"S": [0, 1]}), TASK, executor="serial",
+                              progress=False).values)
+
+
+@pytest.mark.parametrize("args, field", [
+    (["--omega", "0.5", "--grid", "Q=0:1:3"], "Q"),
+    (["--omega", "0.5", "--grid", "S=0:1"], "--grid"),
+    (["--omega", "0.5", "--grid", "S"], "--grid"),
+    (["--grid", "S=0:1:3"], "omega"),
+    (["--omega", "-1", "--grid", "S=0:1:3"], "omega"),
+    (["--omega", "0.5"], "--grid"),
+    (["--omega", "0.5", "--montecarlo", "5"], "--tol"),
+    (["--omega", "0.5", "--montecarlo", "5", "--tol", "mu2=0.05"], "tolerance of mu2"),
+    (["--omega", "0.5", "--montecarlo", "5", "--tol", "S=abc"], "--tol"),
+    (["--omega", "0.5", "--tol", "S=0.1", "--grid", "S=0,1"], "--tol"),
+    (["--omega", "0.5", "--grid", "S=0,1", "--task", "nope"], "task"),
+    (["--omega", "0.5", "--grid", "S=0,1", "--param", "omga=2"], "omga"),
+    (["--omega", "0.5", "--grid", "S=0,1", "--workers", "0"], "workers"),
+    (["--omega", "0.5", "--grid", "S=0,1", "--scheduler", "nowhere"], "--scheduler"),
+    (["--omega", "0.5", "--grid", "xi=0.5,1.0"], "xi"),
+])
+def test_cli_bad_input_exits_2_naming_the_field(args, field, capsys):
+    assert main(["sweep", *args, "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith(f"cranksynth: error: {field}=")
+
+
+def test_cli_resume_with_other_task_exits_2(tmp_path, capsys):
+    out = str(tmp_path / "s.jsonl")
+    assert main(["sweep", "--omega", "0.5", "--grid", "S=0,1", "--out", out, "--serial", "--quiet"]) == 0
+    assert main(["sweep", "--omega", "0.6", "--grid", "S=0,1", "--out", out, "--serial", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("cranksynth: error: out=") and "omega=0.5 there, 0.6 now" in err
+
+
+def test_cli_list_tasks(capsys):
+    assert main(["sweep", "--list-tasks"]) == 0
+    assert "steady_amplitude:" in capsys.readouterr().out
