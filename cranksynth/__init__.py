@@ -3,7 +3,7 @@
 Public names are re-exported here; see docs/ and DESIGN.md section 4.
 """
 
-from . import floquet
+from . import floquet, sensitivity, tongues
 from .cases import TABLE_6_1, case
 from .collocation import CollocationOptions, MeshWarning, PeriodicOrbit, periodic_orbit
 from .continuation import (
@@ -17,10 +17,26 @@ from .errors import ConvergenceError, ParameterError
 from .params import Design, Scales, omega_from_rpm
 from .simulate import SimulationOptions, Trajectory, simulate
 from .special import SpecialPoint
+from .sweep import (
+    SweepFailure,
+    SweepOptions,
+    SweepResult,
+    Task,
+    grid_designs,
+    read_sweep,
+    register_task,
+    sweep,
+    tolerance_designs,
+)
+from .tongues import Curve, InstabilityInterval, TongueOptions, instability_width, special_point_curve, tongue
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "Curve", "InstabilityInterval", "TongueOptions", "instability_width", "sensitivity",
+    "special_point_curve", "tongue", "tongues",
+    "SweepFailure", "SweepOptions", "SweepResult", "Task", "grid_designs", "read_sweep",
+    "register_task", "sweep", "tolerance_designs",
     "Branch", "ContinuationOptions", "continuation", "frequency_response", "period_doubled_branch",
     "CollocationOptions", "MeshWarning", "PeriodicOrbit", "floquet", "periodic_orbit",
     "ConvergenceError", "Design", "ParameterError", "Scales", "SimulationOptions",

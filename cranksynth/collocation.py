@@ -224,6 +224,7 @@ class Linearization:
     R : (N, 2m) stage residuals;  C : (N, 2) continuity residuals
     a : (N, 2m); B : (N, 2m, 2); E : (N, 2m, NP)
     Phi : (N, 2, 2); c : (N, 2); G : (N, 2, NP)
+    RK : (N, 2m, 2m) stage Jacobians dR/dK
     """
 
     R: np.ndarray
@@ -234,6 +235,7 @@ class Linearization:
     Phi: np.ndarray
     c: np.ndarray
     G: np.ndarray
+    RK: np.ndarray
 
     def residual_norm(self, period: float) -> float:
         return float(max(np.abs(self.R).max() / period, np.abs(self.C).max()))
@@ -287,7 +289,7 @@ class System:
         Phi = np.eye(NX)[None] - hB @ B
         c = C - h[:, None] * (a @ self.Bmat.T)
         G = -(hB @ E)
-        return Linearization(R, C, a, B, E, Phi, c, G)
+        return Linearization(R, C, a, B, E, Phi, c, G, RK.copy())
 
     def newton_step(self, lin: Linearization):
         """Solve the condensed Newton system for (dx, dK) at fixed parameters.

@@ -389,7 +389,8 @@ def _design_at(design: Design, parameter: str, p: np.ndarray) -> Design:
 
 
 def _continue(tr: _Tracker, start: _Point, lo: float, hi: float, design: Design,
-              parameter: str, opts: ContinuationOptions, stop=None, progress=None):
+              parameter: str, opts: ContinuationOptions, stop=None, progress=None,
+              stop_on: tuple = ()):
     t0 = time.perf_counter()
     ip = tr.ip
     pts = [start]
@@ -452,6 +453,11 @@ def _continue(tr: _Tracker, start: _Point, lo: float, hi: float, design: Design,
             break
         found.sort(key=lambda sp: abs(sp.value - cur.p[ip]))
         specials.extend(found)
+        hit = [sp for sp in found if sp.kind in stop_on]
+        if hit:
+            reason = f"stopped at the first {hit[0].kind} ({parameter}={hit[0].value:.10g})"
+            pts.append(new)
+            break
         for key in ("LP", "PD"):
             dpsi_rate[key] = abs(psi_new[key] - psi_prev[key]) / ds_try
             approaching[key] = abs(psi_new[key]) < abs(psi_prev[key])
