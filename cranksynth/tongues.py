@@ -368,7 +368,7 @@ def instability_width(design: Design, near: float = 2.0, omega: tuple[float, flo
         return InstabilityInterval(None, None, 0.0, True, near, (lo, hi))
     system = _system(design.variant, col.ncol, ntst, 1)
     ends = []
-    for direction, bound in ((-1.0, lo), (1.0, hi)):
+    for direction in (-1.0, 1.0):
         tr = _Tracker(system, PARAM_INDEX["omega"], opts)
         pt = _start_point(tr, orb, tr.ip, direction)
         _, specials, reason, _, _ = _continue(tr, pt, lo, hi, design, "omega", opts,

@@ -1,0 +1,89 @@
+"""Two-parameter LP/PD curves and the instability width."""
+
+import numpy as np
+import pytest
+import reference as ref
+
+import cranksynth as cs
+
+
+@pytest.fixture(scope="module")
+def case5_width():
+    return cs.instability_width(cs.case(5))
+
+
+def test_width_matches_frequency_response_and_shooting(case5_width):
+    iv = case5_width
+    assert iv.complete and iv.pd1.label == "PD1" and iv.pd2.label == "PD2"
+    br = cs.frequency_response(cs.case(5), omega=(1.5, 2.6))
+    pds = [sp.omega for sp in br.points("PD")]
+    assert iv.pd1.omega == pytest.approx(pds[0], abs=1e-9)
+    assert iv.pd2.omega == pytest.approx(pds[1], abs=1e-9)
+    r1 = ref.shooting_special_point(cs.case(5), "PD", (1.5, 2.0))
+    r2 = ref.shooting_special_point(cs.case(5), "PD", (2.0, 2.5))
+    assert iv.width == pytest.approx(r2.omega - r1.omega, abs=1e-8)
+
+
+def test_no_interval_gives_zero_width():
+    # heavy damping, tiny xi: the parametric excitation is below threshold
+    d = cs.Design(S=0.5, xi=0.001, mu2=0.05)
+    orb = cs.periodic_orbit(d, 2.0)
+    assert orb.stable
+    iv = cs.instability_width(d)
+    assert iv.width == 0.0 and iv.pd1 is None and iv.pd2 is None
+
+
+@pytest.fixture(scope="module")
+def xi_tongue(case5_width):
+    return cs.special_point_curve(case5_width.pd1, "xi", (0.0, 0.03), omega=(1.2, 3.0))
+
+
+def test_pd_curve_passes_through_one_parameter_points(xi_tongue):
+    cv = xi_tongue
+    assert cv.kind == "PD" and cv.parameter == "xi"
+    # the curve turns once, at the tip of the tongue, PD1 side below Omega_tip
+    assert len(cv.turning_points) == 1
+    om_tip, xi_tip = cv.turning_points[0]
+    assert 0.0 < xi_tip < 0.01
+    # points of the curve on either side of the tip are the PD1 / PD2 that a
+    # one-parameter continuation at that xi locates
+    for frac in (0.15, 0.4, 0.7, 0.9):
+        i = int(frac * (len(cv.omega) - 1))
+        iv = cs.instability_width(cs.case(5).replace(xi=float(cv.values[i])), near=om_tip)
+        target = iv.pd1.omega if cv.omega[i] < om_tip else iv.pd2.omega
+        assert cv.omega[i] == pytest.approx(target, abs=1e-8)
+
+
+def test_tip_is_the_onset_of_instability(xi_tongue):
+    _, xi_tip = xi_tongue.turning_points[0]
+    below = cs.instability_width(cs.case(5).replace(xi=0.9 * xi_tip))
+    above = cs.instability_width(cs.case(5).replace(xi=1.1 * xi_tip), near=xi_tongue.turning_points[0][0])
+    assert below.width == 0.0
+    assert above.width > 0.0
+
+
+def test_pd_curve_points_are_exact(xi_tongue):
+    # every continued point satisfies psi_PD = 0 on its own orbit: re-solve a few
+    cv = xi_tongue
+    for i in np.linspace(0, len(cv.omega) - 1, 5).astype(int):
+        d = cs.case(5).replace(xi=float(cv.values[i]))
+        orb = cs.periodic_orbit(d, float(cv.omega[i]))
+        assert abs(np.linalg.det(orb.monodromy + np.eye(2))) < 1e-7
+
+
+def test_fold_curve_in_mass_ratio():
+    br = cs.frequency_response(cs.case(5), omega=(0.8, 1.1))
+    lp = br.points("LP")[0]
+    cv = cs.special_point_curve(lp, "S", (0.3, 0.8), omega=(0.8, 1.1), both=True)
+    assert cv.kind == "LP"
+    i = int(np.argmin(np.abs(cv.values - 0.7)))
+    s = float(cv.values[i])
+    br2 = cs.frequency_response(cs.case(5).replace(S=s), omega=(0.8, 1.1))
+    assert min(abs(sp.omega - cv.omega[i]) for sp in br2.points("LP")) < 1e-7
+
+
+def test_bad_inputs(case5_width):
+    with pytest.raises(cs.ParameterError):
+        cs.special_point_curve(case5_width.pd1, "L", (0, 1))
+    with pytest.raises(cs.ParameterError):
+        cs.instability_width(cs.case(5), near=-2.0)
