@@ -3,7 +3,7 @@
 Public names are re-exported here; see docs/ and DESIGN.md section 4.
 """
 
-from . import floquet, sensitivity, tongues
+from . import design, floquet, sensitivity, tongues
 from .cases import TABLE_6_1, case
 from .collocation import CollocationOptions, MeshWarning, PeriodicOrbit, periodic_orbit
 from .continuation import (
@@ -13,6 +13,7 @@ from .continuation import (
     frequency_response,
     period_doubled_branch,
 )
+from .design import DesignProblem, OptimizationResult, optimize
 from .errors import ConvergenceError, ParameterError
 from .params import Design, Scales, omega_from_rpm
 from .simulate import SimulationOptions, Trajectory, simulate
@@ -33,6 +34,7 @@ from .tongues import Curve, InstabilityInterval, TongueOptions, instability_widt
 __version__ = "0.1.0"
 
 __all__ = [
+    "DesignProblem", "OptimizationResult", "design", "optimize",
     "Curve", "InstabilityInterval", "TongueOptions", "instability_width", "sensitivity",
     "special_point_curve", "tongue", "tongues",
     "SweepFailure", "SweepOptions", "SweepResult", "Task", "grid_designs", "read_sweep",

@@ -233,3 +233,70 @@ def special_point_gradient(point) -> np.ndarray:
     g = sol[2].copy()
     g[NP - 1] = 0.0
     return g
+
+
+def harmonic_weights(mesh_tau: np.ndarray, mesh_h: np.ndarray, ncol: int, n: int):
+    """Weights with c_n = sum_j alpha_j v(tau_j) + sum_jl beta_jl K_jl[v].
+
+    The same Gauss quadrature as :meth:`PeriodicOrbit.harmonics` written as a
+    linear functional of the mesh states and stages.
+    """
+    from .collocation import _quadrature
+
+    nq = ncol + 8 + int(np.ceil(2 * n / len(mesh_h)))
+    s, w, W = _quadrature(ncol, nq)
+    tau = mesh_tau[:, None] + s[None, :] * mesh_h[:, None]
+    e = np.exp(-2j * np.pi * n * tau) * (w[None, :] * mesh_h[:, None])     # (N, q)
+    return e.sum(axis=1), mesh_h[:, None] * (e @ W)
+
+
+def harmonic_gradient(orbit, n: int) -> tuple[float, np.ndarray]:
+    """Amplitude 2|c_n| of the n-th harmonic and its gradient over p.
+
+    c_n is linear in the mesh states and stages (the same quadrature as
+    :meth:`PeriodicOrbit.harmonics`), so dc_n/dp follows from the state
+    sensitivities exactly.
+    """
+    if n < 1:
+        raise ValueError("n must be >= 1")
+    system, lin, x, K, p = orbit_linearization(orbit)
+    dx, dK = state_sensitivities(lin)
+    N, m = orbit.ntst, orbit.ncol
+    alpha, beta = harmonic_weights(orbit.mesh_tau, orbit.mesh_h, m, n)
+    K0 = K.reshape(N, m, NX)[:, :, 0]
+    c = np.sum(alpha * x[:, 0]) + np.sum(beta * K0)
+    dK0 = dK.reshape(N, m, NX, -1)[:, :, 0, :]
+    dc = np.einsum("j,jp->p", alpha, dx[:, 0, :]) + np.einsum("jm,jmp->p", beta, dK0)
+    amp = 2 * abs(c)
+    grad = 2 * np.real(np.conj(c) * dc) / abs(c) if abs(c) > 0 else np.zeros(NP)
+    return float(amp), grad
+
+
+def amplitude_gradient(orbit) -> tuple[float, np.ndarray]:
+    """max |v| and its gradient over p (envelope theorem at the maximizer).
+
+    The maximizer t* is located on the collocation polynomial; the value
+    returned is the polynomial's (``orbit.amplitude_fast``) so value and
+    gradient are consistent.
+    """
+    from .collocation import _basis, _lagrange_coef, _poly_extreme
+
+    system, lin, x, K, p = orbit_linearization(orbit)
+    dx, dK = state_sensitivities(lin)
+    N, m = orbit.ntst, orbit.ncol
+    K0 = K.reshape(N, m, NX)[:, :, 0]
+    ns = 4 * m
+    Wd = _basis(m, tuple(np.arange(ns + 1) / ns))
+    V = x[:, None, 0] + orbit.mesh_h[:, None] * (K0 @ Wd.T)
+    coef = _lagrange_coef(m)
+    best = None
+    for sign, idx in ((1.0, int(np.argmax(V))), (-1.0, int(np.argmin(V)))):
+        j, q = divmod(idx, ns + 1)
+        sj, val = _poly_extreme(x[j, 0], orbit.mesh_h[j], K0[j], coef, q / ns, sign)
+        if best is None or abs(val) > abs(best[2]):
+            best = (j, sj, val)
+    j, sj, val = best
+    Ws = _basis(m, (float(sj),))[0]                                   # (m,)
+    dK0 = dK.reshape(N, m, NX, -1)[j, :, 0, :]
+    dv = dx[j, 0, :] + orbit.mesh_h[j] * (Ws @ dK0)
+    return float(abs(val)), float(np.sign(val)) * dv

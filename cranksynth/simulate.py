@@ -120,7 +120,10 @@ def simulate(design: Design, omega: float, t_end: float, v0: float = 0.0,
     vdot0 = check_finite("vdot0", vdot0)
     opts = options or SimulationOptions()
     period = 2 * np.pi / omega
-    n = max(2, int(np.ceil((t_end - t_start) / period * opts.samples_per_period)) + 1)
+    # ceil with a relative tolerance: 2 periods at Omega = 1.5 give a quotient of
+    # 128.00000000000003 in floating point, which must mean 128 intervals.
+    q = (t_end - t_start) / period * opts.samples_per_period
+    n = max(2, int(np.ceil(q - 1e-9 * max(1.0, q))) + 1)
     tgrid = np.linspace(t_start, t_end, n)
     p = design.vector(omega)
     x = np.array([v0, vdot0, t_start])

@@ -251,10 +251,6 @@ def test_trajectory_phase_with_t_start():
     assert np.max(np.abs(tr.vdot - X[1])) < 1e-10
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "simulate.py sizes the grid as ceil((t_end - t_start)/T * samples_per_period) + 1; "
-    "for 2 periods at Omega = 1.5 the quotient is 128.00000000000003 and the grid gets "
-    "129 intervals instead of 128 (spacing 2T/129, not T/64)"))
 def test_grid_spacing_is_one_over_samples_per_period():
     T = 2 * np.pi / 1.5
     tr = cs.simulate(CASE5, 1.5, 3 * T, t_start=T)

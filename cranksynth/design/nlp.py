@@ -1,0 +1,155 @@
+"""Simultaneous collocation NLP (CasADi + IPOPT) for single-speed objectives.
+
+Orbit unknowns (mesh states and stages at each speed) and design variables are
+optimized together, the collocation equations being equality constraints:
+no inner Newton solves, exact first and second derivatives by CasADi.  It
+serves as a cross-check of the SCP method and as a fast path for objectives
+and limits on harmonic amplitudes at fixed speeds.
+"""
+
+from __future__ import annotations
+
+import time
+from functools import cache
+
+import casadi as ca
+import numpy as np
+
+from .. import sensitivity as se
+from .._gauss import gauss_tableau
+from ..collocation import CollocationOptions, periodic_orbit
+from ..errors import ConvergenceError, ParameterError
+from ..model import NP, NX, rhs_expression, symbols
+from ..params import DESIGN_FIELDS
+from .problem import DesignProblem
+from .terms import DampingCost, SuperharmonicAmplitude, SuperharmonicLimit, Weighted
+
+
+@cache
+def _residual(variant: str, ncol: int) -> ca.Function:
+    c, A, _ = gauss_tableau(ncol)
+    sym = symbols()
+    f = ca.Function("f", [sym.t, sym.x, sym.p], [rhs_expression(sym, variant)])
+    xj, K = ca.SX.sym("xj", NX), ca.SX.sym("K", NX * ncol)
+    tau, h, p, k = ca.SX.sym("tau"), ca.SX.sym("h"), ca.SX.sym("p", NP), ca.SX.sym("k")
+    P = 2 * ca.pi * k / p[NP - 1]
+    Ks = [K[NX * i:NX * (i + 1)] for i in range(ncol)]
+    R = [Ks[i] - P * f(P * (tau + c[i] * h), xj + h * sum(A[i, l] * Ks[l] for l in range(ncol)), p)
+         for i in range(ncol)]
+    return ca.Function("R", [xj, K, tau, h, p, k], [ca.vertcat(*R)])
+
+
+def _objective_parts(term):
+    """(list of (weight, SuperharmonicAmplitude), list of (weight, DampingCost))."""
+    if isinstance(term, Weighted):
+        items = list(term.terms)
+    else:
+        items = [(1.0, term)]
+    harm, damp = [], []
+    for w, t in items:
+        if isinstance(t, SuperharmonicAmplitude) and np.ndim(t.omega) == 0:
+            harm.append((w, t))
+        elif isinstance(t, DampingCost):
+            damp.append((w, t))
+        else:
+            raise ParameterError("method", "nlp",
+                                 "objectives made of single-speed superharmonic_amplitude and "
+                                 "damping_cost terms (use method='scp' for the others)")
+    return harm, damp
+
+
+def solve_nlp(problem: DesignProblem, collocation: CollocationOptions | None = None,
+              ipopt_options: dict | None = None):
+    """Solve the problem as one NLP.
+
+    Returns
+    -------
+    (z, objective, status, stats, timings)
+
+    Raises
+    ------
+    ParameterError
+        If the problem has terms this method does not support.
+    ConvergenceError
+        If IPOPT does not report success.
+    """
+    harm, damp = _objective_parts(problem.objective)
+    lims = []
+    for c in problem.constraints:
+        if isinstance(c, SuperharmonicLimit) and np.ndim(c.omega) == 0:
+            lims.append(c)
+        else:
+            raise ParameterError("method", "nlp",
+                                 "constraints that are single-speed superharmonic_limit terms")
+    t0 = time.perf_counter()
+    col = collocation or CollocationOptions()
+    base = problem.base
+    names = problem.names
+    z = ca.MX.sym("z", len(names))
+    pd = []
+    for fld in DESIGN_FIELDS:
+        pd.append(z[names.index(fld)] if fld in names else getattr(base, fld))
+    speeds = sorted({float(t.omega) for _, t in harm} | {float(c.omega) for c in lims})
+    w_vars, w0, g_list = [z], [problem.start], []
+    cn = {}
+    for om in speeds:
+        orb0 = periodic_orbit(problem.design(problem.start), om, options=col)
+        N, m = orb0.ntst, orb0.ncol
+        X = ca.MX.sym(f"x_{om}", NX, N)
+        Kv = ca.MX.sym(f"K_{om}", NX * m, N)
+        w_vars += [ca.vec(X), ca.vec(Kv)]
+        w0 += [orb0.mesh_x[:-1].T.ravel(order="F"), orb0.stages.reshape(N, -1).T.ravel(order="F")]
+        p = ca.vertcat(*pd, om)
+        F = _residual(base.variant, m).map(N, "serial")
+        R = F(X, Kv, orb0.mesh_tau[None, :], orb0.mesh_h[None, :], ca.repmat(p, 1, N), 1)
+        _, _, b = gauss_tableau(m)
+        Bm = np.kron(b[None, :], np.eye(NX))
+        Xn = ca.horzcat(X[:, 1:], X[:, :1])
+        C = X + (Bm @ Kv) * ca.repmat(ca.DM(orb0.mesh_h[None, :]), NX, 1) - Xn
+        g_list += [ca.vec(R), ca.vec(C)]
+        for n in {t.order for _, t in harm if float(t.omega) == om} | \
+                {c.order for c in lims if float(c.omega) == om}:
+            alpha, beta = se.harmonic_weights(orb0.mesh_tau, orb0.mesh_h, m, int(n))
+            v0 = X[0, :]
+            K0 = Kv[0::NX, :]                                   # (m, N): v-component of stages
+            re = ca.mtimes(v0, alpha.real) + ca.sum1(ca.sum2(K0 * ca.DM(beta.real.T)))
+            im = ca.mtimes(v0, alpha.imag) + ca.sum1(ca.sum2(K0 * ca.DM(beta.imag.T)))
+            cn[(om, int(n))] = (re, im)
+    scale = 1.0
+    amp0 = [2 * abs(complex(*[float(ca.Function("e", [ca.vertcat(*w_vars)], [q])(np.concatenate(w0)))
+                              for q in cn[(float(t.omega), int(t.order))]])) for _, t in harm]
+    scale = 1.0 / max(max(amp0, default=1.0), 1e-12)
+    J = 0
+    for w, t in harm:
+        re, im = cn[(float(t.omega), int(t.order))]
+        J += w * scale * 2 * ca.sqrt(re**2 + im**2 + 1e-40)
+    for w, t in damp:
+        for k, wk in t.weights.items():
+            J += w * scale * wk * pd[DESIGN_FIELDS.index(k)]
+    glim = []
+    for c in lims:
+        re, im = cn[(float(c.omega), int(c.order))]
+        glim.append((c.max_amplitude - 2 * ca.sqrt(re**2 + im**2 + 1e-40)) / c.max_amplitude)
+    g_eq = ca.vertcat(*g_list)
+    g = ca.vertcat(g_eq, *glim)
+    wv = ca.vertcat(*w_vars)
+    nlp = {"x": wv, "f": J, "g": g}
+    opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.tol": 1e-12,
+            "ipopt.acceptable_tol": 1e-9, "ipopt.max_iter": 300, "ipopt.sb": "yes"}
+    opts.update(ipopt_options or {})
+    solver = ca.nlpsol("design_nlp", "ipopt", nlp, opts)
+    nw = wv.shape[0]
+    lbx = np.full(nw, -np.inf)
+    ubx = np.full(nw, np.inf)
+    lbx[:len(names)] = problem.lower
+    ubx[:len(names)] = problem.upper
+    ng_eq = g_eq.shape[0]
+    lbg = np.concatenate([np.zeros(ng_eq), np.zeros(len(glim))])
+    ubg = np.concatenate([np.zeros(ng_eq), np.full(len(glim), np.inf)])
+    sol = solver(x0=np.concatenate(w0), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+    stats = solver.stats()
+    status = stats.get("return_status", "unknown")
+    if status not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
+        raise ConvergenceError(f"IPOPT did not succeed: {status}", int(stats.get("iter_count", 0)))
+    zopt = np.asarray(sol["x"]).ravel()[:len(names)]
+    return zopt, float(sol["f"]) / scale, status, stats, {"total": time.perf_counter() - t0}

@@ -1,0 +1,163 @@
+"""Declarative design problems: what to vary, what to minimize, what to respect."""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import ParameterError, check_finite
+from ..params import DESIGN_FIELDS, Design
+from .terms import CONSTRAINTS, OBJECTIVES, Term, Weighted, make_term
+
+
+@dataclass(frozen=True)
+class DesignProblem:
+    """A design optimization problem.
+
+    Parameters
+    ----------
+    base : Design
+        Fixed values of the parameters that are not varied, and the start.
+    variables : dict
+        ``{name: (lo, hi)}`` for names among S, xi, mu2, mu3, mu4; each range
+        must lie in the parameter's domain (xi in (0, 1), the others >= 0).
+    objective : Term
+        An objective from :mod:`cranksynth.design` (minimized).
+    constraints : sequence of Term
+        Constraints ``g >= 0`` (floquet_margin, amplitude_limit, ...).
+    name : str
+        For reports.
+
+    Examples
+    --------
+    >>> import cranksynth as cs
+    >>> from cranksynth import design as dz
+    >>> prob = dz.DesignProblem(base=cs.Design(S=0.5, xi=0.01, mu2=0.02),
+    ...     variables={"S": (0.0, 1.0)}, objective=dz.superharmonic_amplitude(2, 0.5))
+    >>> prob.start.tolist()
+    [0.5]
+    """
+
+    base: Design
+    variables: dict
+    objective: Term
+    constraints: tuple = ()
+    name: str = "design problem"
+    start_values: tuple | None = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.base, Design):
+            raise ParameterError("base", self.base, "a cranksynth.Design")
+        if not isinstance(self.variables, dict) or not self.variables:
+            raise ParameterError("variables", self.variables, "a non-empty {name: (lo, hi)} mapping")
+        clean = {}
+        for name, bounds in self.variables.items():
+            if name not in DESIGN_FIELDS:
+                raise ParameterError("variables", name, f"names among {DESIGN_FIELDS}")
+            try:
+                lo, hi = (check_finite(name, b) for b in bounds)
+            except (TypeError, ValueError):
+                raise ParameterError(name, bounds, "bounds (lo, hi)") from None
+            if not lo < hi:
+                raise ParameterError(name, bounds, "bounds with lo < hi (the range is empty)")
+            if name == "xi" and not (0.0 < lo and hi < 1.0):
+                raise ParameterError(name, bounds, "within (0, 1)")
+            if name != "xi" and lo < 0.0:
+                raise ParameterError(name, bounds, "lo >= 0")
+            clean[name] = (lo, hi)
+        object.__setattr__(self, "variables", clean)
+        if not isinstance(self.objective, Term):
+            raise ParameterError("objective", self.objective, f"an objective term ({sorted(OBJECTIVES)})")
+        cons = tuple(self.constraints)
+        for c in cons:
+            if not isinstance(c, Term) or isinstance(c, Weighted):
+                raise ParameterError("constraints", c, f"constraint terms ({sorted(CONSTRAINTS)})")
+        object.__setattr__(self, "constraints", cons)
+
+    @property
+    def names(self) -> tuple:
+        return tuple(self.variables)
+
+    @property
+    def lower(self) -> np.ndarray:
+        return np.array([b[0] for b in self.variables.values()])
+
+    @property
+    def upper(self) -> np.ndarray:
+        return np.array([b[1] for b in self.variables.values()])
+
+    @property
+    def columns(self) -> list[int]:
+        """Gradient columns (indices into DESIGN_FIELDS) of the variables."""
+        return [DESIGN_FIELDS.index(n) for n in self.names]
+
+    @property
+    def start(self) -> np.ndarray:
+        """The start point: the base design's values, clipped into the bounds."""
+        if self.start_values is not None:
+            z = np.array(self.start_values, float)
+        else:
+            z = np.array([getattr(self.base, n) for n in self.names], float)
+        return np.clip(z, self.lower, self.upper)
+
+    def design(self, z) -> Design:
+        """The Design for variable values z."""
+        return self.base.replace(**{n: float(v) for n, v in zip(self.names, z, strict=True)})
+
+    def with_start(self, z) -> DesignProblem:
+        return DesignProblem(self.base, self.variables, self.objective, self.constraints,
+                             self.name, tuple(float(v) for v in z))
+
+    def as_dict(self) -> dict:
+        return {"name": self.name, "base": self.base.as_dict(),
+                "variables": {k: list(v) for k, v in self.variables.items()},
+                "objective": self.objective.as_dict(),
+                "constraints": [c.as_dict() for c in self.constraints]}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> DesignProblem:
+        """Build from a dict with tables base, variables, objective, constraints."""
+        if not isinstance(data, dict):
+            raise ParameterError("problem", data, "a table")
+        unknown = sorted(set(data) - {"base", "variables", "objective", "constraints", "name",
+                                      "physical", "report"})
+        if unknown:
+            raise ParameterError(unknown[0], data[unknown[0]],
+                                 "tables base, variables, objective, constraints, name")
+        if "physical" in data:
+            rod = dict(data["physical"])
+            base, _ = Design.from_physical(**rod)
+            base = base.replace(**data.get("base", {}))
+        else:
+            b = data.get("base")
+            if not isinstance(b, dict):
+                raise ParameterError("base", b, "a table with S, xi, mu2 (and mu3, mu4, variant)")
+            try:
+                base = Design(**b)
+            except TypeError as exc:
+                raise ParameterError("base", b, f"fields of Design ({exc})") from None
+        variables = data.get("variables")
+        if not isinstance(variables, dict):
+            raise ParameterError("variables", variables, "a table {name = [lo, hi]}")
+        objective = make_term(data.get("objective"), OBJECTIVES)
+        cons = data.get("constraints", [])
+        if not isinstance(cons, list):
+            raise ParameterError("constraints", cons, "an array of tables [[constraints]]")
+        constraints = tuple(make_term(c, CONSTRAINTS) for c in cons)
+        return cls(base=base, variables={k: tuple(v) for k, v in variables.items()},
+                   objective=objective, constraints=constraints,
+                   name=str(data.get("name", "design problem")))
+
+    @classmethod
+    def from_toml(cls, path: str) -> DesignProblem:
+        """Load a problem file (see docs/optimization.md for the format)."""
+        try:
+            with open(path, "rb") as fh:
+                data = tomllib.load(fh)
+        except FileNotFoundError:
+            raise ParameterError("file", path, "an existing TOML file") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise ParameterError("file", path, f"valid TOML ({exc})") from None
+        return cls.from_dict(data)

@@ -1,0 +1,193 @@
+"""Sequential convex programming with cvxpy trust-region subproblems.
+
+At an iterate z_k every objective sample and constraint is linearized with its
+exact gradient; the convex subproblem (an LP) in the scaled step d,
+
+    minimize    sum_g t_g + mu * sum_i s_i
+    subject to  t_g >= (f_j + grad f_j . S d) / f_scale      j in group g
+                (c_i + grad c_i . S d) / c_scale_i + s_i >= 0,  s_i >= 0
+                lo <= z_k + S d <= hi,   ||d||_inf <= r,
+
+(S = diag(hi - lo)) is solved with cvxpy; minimax objectives are in epigraph
+form, and the elastic slacks s keep it feasible so an infeasible problem is
+diagnosed instead of failing.  The step is accepted by the ratio of the true
+to the predicted decrease of the exact-penalty merit
+``f / f_scale + mu * sum_i max(0, -c_i / c_scale_i)``, and r adapts.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import cvxpy as cp
+import numpy as np
+
+from ..errors import ConvergenceError, ParameterError, check_positive
+from .problem import DesignProblem
+from .terms import EvalCache, TermValue, evaluate_objective, scalar_objective
+
+
+@dataclass(frozen=True)
+class SCPOptions:
+    """Options of the SCP method.
+
+    Parameters
+    ----------
+    max_iter : int
+        Iteration limit.
+    radius0, radius_min, radius_max : float
+        Trust-region radius in units of each variable's range, in (0, 1].
+    penalty : float
+        Exact-penalty weight mu on normalized constraint violations.
+    feas_tol : float
+        Allowed normalized violation of a constraint at a solution.
+    opt_tol : float
+        Stop when the predicted merit decrease falls below this (relative).
+    eta : float
+        Accept a step when actual / predicted decrease > eta.
+    solver : str or None
+        cvxpy solver (default: CLARABEL).
+    """
+
+    max_iter: int = 40
+    radius0: float = 0.2
+    radius_min: float = 1e-7
+    radius_max: float = 0.5
+    penalty: float = 100.0
+    feas_tol: float = 1e-6
+    opt_tol: float = 1e-9
+    eta: float = 0.1
+    solver: str | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("radius0", "radius_min", "radius_max", "penalty", "feas_tol", "opt_tol", "eta"):
+            check_positive(name, getattr(self, name))
+        if int(self.max_iter) < 1:
+            raise ParameterError("max_iter", self.max_iter, ">= 1")
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """The problem's terms at one point."""
+
+    z: np.ndarray
+    objective: TermValue
+    constraints: tuple
+    f: float
+    cache: EvalCache
+
+    def violations(self, scales) -> np.ndarray:
+        if not self.constraints:
+            return np.zeros(0)
+        g = np.concatenate([c.values / s for c, s in zip(self.constraints, scales, strict=True)])
+        return np.maximum(0.0, -g)
+
+
+def evaluate(problem: DesignProblem, z: np.ndarray) -> Evaluation:
+    """Evaluate objective and constraints (values and gradients) at z."""
+    cache = EvalCache(problem.design(z))
+    obj = evaluate_objective(problem.objective, cache)
+    cons = tuple(c.evaluate(cache) for c in problem.constraints)
+    return Evaluation(np.array(z, float), obj, cons, scalar_objective(obj), cache)
+
+
+def _merit(ev: Evaluation, fs: float, cs_: list, mu: float) -> float:
+    return ev.f / fs + mu * float(ev.violations(cs_).sum())
+
+
+def scp(problem: DesignProblem, options: SCPOptions | None = None, progress=None):
+    """Run SCP from ``problem.start``.
+
+    Returns
+    -------
+    (Evaluation, history, converged, message, timings)
+    """
+    opts = options or SCPOptions()
+    cols = problem.columns
+    lo, hi = problem.lower, problem.upper
+    Sc = hi - lo
+    z = problem.start
+    t0 = time.perf_counter()
+    t_eval = 0.0
+    t_sub = 0.0
+    ev = evaluate(problem, z)
+    t_eval += time.perf_counter() - t0
+    fs = max(abs(ev.f), 1e-12)
+    cscales = [max(float(np.abs(c.values).max()), 1e-9) for c in ev.constraints]
+    mu = opts.penalty
+    r = opts.radius0
+    history = []
+    converged = False
+    message = "iteration limit reached"
+    for it in range(int(opts.max_iter)):
+        merit0 = _merit(ev, fs, cscales, mu)
+        viol = ev.violations(cscales)
+        history.append({"iteration": it, "z": ev.z.tolist(), "objective": ev.f,
+                        "max_violation": float(viol.max()) if viol.size else 0.0,
+                        "merit": merit0, "radius": r})
+        if progress is not None:
+            progress(it, ev)
+        # --- convex subproblem -------------------------------------------------
+        ts = time.perf_counter()
+        n = len(z)
+        d = cp.Variable(n)
+        groups = ev.objective.info["groups"]
+        t = cp.Variable(len(groups))
+        F = ev.objective.grads[:, cols] * Sc[None, :] / fs
+        f0 = ev.objective.values / fs
+        cons = []
+        for gi, (a, b) in enumerate(groups):
+            cons.append(t[gi] >= f0[a:b] + F[a:b] @ d)
+        slack_terms = 0
+        for c, s in zip(ev.constraints, cscales, strict=True):
+            sl = cp.Variable(len(c.values), nonneg=True)
+            cons.append(c.values / s + (c.grads[:, cols] * Sc[None, :] / s) @ d + sl >= 0)
+            slack_terms = slack_terms + cp.sum(sl)
+        cons += [z + cp.multiply(Sc, d) >= lo, z + cp.multiply(Sc, d) <= hi,
+                 cp.norm_inf(d) <= r]
+        prob = cp.Problem(cp.Minimize(cp.sum(t) + mu * slack_terms), cons)
+        try:
+            prob.solve(solver=opts.solver or cp.CLARABEL)
+        except cp.error.SolverError as exc:
+            raise ConvergenceError(f"SCP subproblem solver failed at iteration {it}: {exc}") from None
+        t_sub += time.perf_counter() - ts
+        if prob.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+            raise ConvergenceError(f"SCP subproblem status {prob.status!r} at iteration {it}")
+        step = np.asarray(d.value).ravel()
+        predicted = merit0 - float(prob.value)
+        if predicted <= opts.opt_tol * max(1.0, abs(merit0)):
+            converged = True
+            message = "converged: no predicted decrease within the trust region"
+            break
+        z_new = np.clip(z + Sc * step, lo, hi)
+        te = time.perf_counter()
+        try:
+            ev_new = evaluate(problem, z_new)
+        except ConvergenceError:
+            ev_new = None
+        t_eval += time.perf_counter() - te
+        if ev_new is None:
+            r *= 0.25
+            history[-1]["accepted"] = False
+            if r < opts.radius_min:
+                message = "trust region collapsed: evaluation failed near the iterate"
+                break
+            continue
+        actual = merit0 - _merit(ev_new, fs, cscales, mu)
+        ratio = actual / predicted
+        history[-1].update({"predicted": predicted, "actual": actual, "accepted": ratio > opts.eta})
+        if ratio > opts.eta:
+            z, ev = z_new, ev_new
+            if ratio > 0.75 and np.abs(step).max() > 0.9 * r:
+                r = min(2.0 * r, opts.radius_max)
+        else:
+            r *= 0.3
+        if ratio < 0.25:
+            r = min(r, 0.5 * max(np.abs(step).max(), opts.radius_min))
+        if r < opts.radius_min:
+            converged = True
+            message = "converged: trust region below radius_min"
+            break
+    timings = {"total": time.perf_counter() - t0, "evaluations": t_eval, "subproblems": t_sub}
+    return ev, history, converged, message, cscales, timings

@@ -1,0 +1,482 @@
+"""Objectives and constraints of design problems, with exact gradients.
+
+Every term evaluates at a Design to a :class:`TermValue`: a vector of values
+(one per speed sample, so minimax objectives and band constraints linearize
+sample by sample) and their gradients with respect to the design parameters
+(S, xi, mu2, mu3, mu4).  Objectives are minimized (their scalar value is the
+max over samples); constraints are ``g >= 0`` sample by sample.
+
+Gradients come from :mod:`cranksynth.sensitivity` (implicit function theorem
+on the collocation system); no finite differences.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import sensitivity as se
+from ..collocation import CollocationOptions, PeriodicOrbit, periodic_orbit
+from ..continuation import ContinuationOptions, frequency_response
+from ..errors import ParameterError, check_nonnegative, check_omega, check_positive
+from ..floquet import jury_margins
+from ..params import DESIGN_FIELDS, Design
+from ..tongues import instability_width as _instability_width
+
+ND = len(DESIGN_FIELDS)
+
+
+@dataclass(frozen=True)
+class TermValue:
+    """Values and gradients of one term at one design.
+
+    Attributes
+    ----------
+    values : (m,) ndarray
+    grads : (m, 5) ndarray
+        d value / d (S, xi, mu2, mu3, mu4).
+    labels : tuple of str
+        One per value, e.g. ``"h2@0.5"``.
+    info : dict
+        Term-specific detail (special points found, the worst sample...).
+    """
+
+    values: np.ndarray
+    grads: np.ndarray
+    labels: tuple
+    info: dict = field(default_factory=dict)
+
+
+class EvalCache:
+    """Orbits and branches of one design, shared by all terms of a problem."""
+
+    def __init__(self, design: Design, collocation: CollocationOptions | None = None) -> None:
+        self.design = design
+        self.col = collocation or CollocationOptions()
+        self._orbits: dict[float, PeriodicOrbit] = {}
+        self._branches: dict[tuple, object] = {}
+        self._widths: dict[float, object] = {}
+
+    def orbit(self, omega: float, guess: PeriodicOrbit | None = None) -> PeriodicOrbit:
+        key = round(float(omega), 12)
+        if key not in self._orbits:
+            if guess is None and self._orbits:
+                near = min(self._orbits, key=lambda w: abs(w - key))
+                guess = self._orbits[near] if abs(near - key) < 0.1 else None
+            self._orbits[key] = periodic_orbit(self.design, float(omega), guess=guess,
+                                               options=self.col)
+        return self._orbits[key]
+
+    def sweep(self, omegas) -> list[PeriodicOrbit]:
+        """Orbits at increasing speeds, each warm-started from the previous
+        (follows the branch the way a run-up of the machine does)."""
+        out, prev = [], None
+        for w in omegas:
+            prev = self.orbit(w, guess=prev)
+            out.append(prev)
+        return out
+
+    def branch(self, lo: float, hi: float):
+        key = (round(lo, 12), round(hi, 12))
+        if key not in self._branches:
+            self._branches[key] = frequency_response(
+                self.design, omega=(lo, hi), options=ContinuationOptions(collocation=self.col))
+        return self._branches[key]
+
+    def width(self, near: float, omega):
+        key = (near, omega)
+        if key not in self._widths:
+            self._widths[key] = _instability_width(self.design, near=near, omega=omega)
+        return self._widths[key]
+
+
+def _speeds(omega, samples: int) -> np.ndarray:
+    if np.ndim(omega) == 0:
+        return np.array([check_omega(omega)])
+    lo, hi = (check_omega(w) for w in omega)
+    if not lo < hi:
+        raise ParameterError("omega", omega, "a speed or a band (lo, hi) with lo < hi")
+    if int(samples) < 2:
+        raise ParameterError("samples", samples, ">= 2 for a band")
+    return np.linspace(lo, hi, int(samples))
+
+
+def _design_grad(g: np.ndarray) -> np.ndarray:
+    return np.asarray(g)[:ND]
+
+
+class Term:
+    """Base class: ``evaluate(cache) -> TermValue``; ``name`` for reports."""
+
+    name = "term"
+
+    def evaluate(self, cache: EvalCache) -> TermValue:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def as_dict(self) -> dict:
+        d = {k: v for k, v in self.__dict__.items() if not k.startswith("_")}
+        d["type"] = self.name
+        return d
+
+
+# ---------------------------------------------------------------------------
+# Objectives
+# ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class SuperharmonicAmplitude(Term):
+    """Amplitude 2|c_order| of the order-th harmonic of the periodic response.
+
+    At one speed, or its peak over a band (sampled; minimax by epigraph).
+    """
+
+    order: int = 2
+    omega: float | tuple = 0.5
+    samples: int = 9
+    name = "superharmonic_amplitude"
+
+    def __post_init__(self) -> None:
+        if int(self.order) < 1:
+            raise ParameterError("order", self.order, "an integer >= 1")
+        _speeds(self.omega, self.samples)
+
+    def evaluate(self, cache: EvalCache) -> TermValue:
+        ws = _speeds(self.omega, self.samples)
+        vals, grads, labels = [], [], []
+        for orb in cache.sweep(ws):
+            a, g = se.harmonic_gradient(orb, int(self.order))
+            vals.append(a)
+            grads.append(_design_grad(g))
+            labels.append(f"h{self.order}@{orb.omega:.6g}")
+        return TermValue(np.array(vals), np.array(grads), tuple(labels))
+
+
+@dataclass(frozen=True, eq=False)
+class PeakAmplitude(Term):
+    """Largest max|v| of the response over a band (e.g. the bent primary
+    resonance).  The branch is continued over the band; the value is the
+    largest amplitude on it and the gradient that of the amplitude at that
+    point with Omega fixed (envelope theorem: d/dOmega = 0 at an interior peak).
+    """
+
+    omega: tuple = (0.8, 1.1)
+    name = "peak_amplitude"
+
+    def __post_init__(self) -> None:
+        _speeds(self.omega, 2)
+
+    def evaluate(self, cache: EvalCache) -> TermValue:
+        lo, hi = self.omega
+        br = cache.branch(lo, hi)
+        i = int(np.argmax(br.amplitude))
+        orb = br.orbit(i)
+        a, g = se.amplitude_gradient(orb)
+        return TermValue(np.array([a]), np.array([_design_grad(g)]), (f"peak@{orb.omega:.6g}",),
+                         {"omega_peak": orb.omega})
+
+
+@dataclass(frozen=True, eq=False)
+class InstabilityWidth(Term):
+    """Width PD2 - PD1 of the principal parametric instability interval.
+
+    Gradient: dOmega_PD2/dp - dOmega_PD1/dp from the extended system.  An end
+    outside the search range is held at the range bound (the width is then a
+    lower bound and ``info["complete"]`` is False); a closed interval has
+    width 0 and gradient 0.
+    """
+
+    near: float = 2.0
+    omega: tuple | None = None
+    name = "instability_width"
+
+    def __post_init__(self) -> None:
+        check_omega(self.near, "near")
+
+    def evaluate(self, cache: EvalCache) -> TermValue:
+        iv = cache.width(self.near, self.omega)
+        g = np.zeros(ND)
+        if iv.pd2 is not None:
+            g += _design_grad(se.special_point_gradient(iv.pd2))
+        if iv.pd1 is not None:
+            g -= _design_grad(se.special_point_gradient(iv.pd1))
+        return TermValue(np.array([iv.width]), g[None, :], (f"width@{self.near:g}",),
+                         {"complete": iv.complete,
+                          "pd1": None if iv.pd1 is None else iv.pd1.omega,
+                          "pd2": None if iv.pd2 is None else iv.pd2.omega})
+
+
+@dataclass(frozen=True, eq=False)
+class DampingCost(Term):
+    """Linear cost of damping treatments: sum_k weight_k * mu_k."""
+
+    weights: dict = field(default_factory=lambda: {"mu2": 1.0})
+    name = "damping_cost"
+
+    def __post_init__(self) -> None:
+        for k, w in self.weights.items():
+            if k not in ("mu2", "mu3", "mu4"):
+                raise ParameterError("weights", k, "keys among mu2, mu3, mu4")
+            check_nonnegative(f"weights[{k}]", w)
+
+    def evaluate(self, cache: EvalCache) -> TermValue:
+        g = np.zeros(ND)
+        v = 0.0
+        for k, w in self.weights.items():
+            i = DESIGN_FIELDS.index(k)
+            g[i] = w
+            v += w * getattr(cache.design, k)
+        return TermValue(np.array([v]), g[None, :], ("damping_cost",))
+
+
+@dataclass(frozen=True, eq=False)
+class Weighted(Term):
+    """Weighted sum of objectives: sum_k w_k * max_j term_k,j."""
+
+    terms: tuple = ()
+    name = "weighted"
+
+    def __post_init__(self) -> None:
+        if not self.terms:
+            raise ParameterError("terms", self.terms, "a non-empty list of (weight, objective)")
+        for w, t in self.terms:
+            check_nonnegative("weight", w)
+            if not isinstance(t, Term) or isinstance(t, Weighted):
+                raise ParameterError("terms", t, "objective terms (not nested weighted sums)")
+
+    def as_dict(self) -> dict:
+        return {"type": self.name, "terms": [{"weight": w, **t.as_dict()} for w, t in self.terms]}
+
+
+# ---------------------------------------------------------------------------
+# Constraints (g >= 0)
+# ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class FloquetMargin(Term):
+    """Spectral radius of the monodromy <= rho_max at every speed of a band.
+
+    Linearized as the Jury conditions on M / rho_max at the band samples
+    (three smooth inequalities in (tr M, det M) per sample).  The branch is
+    also continued over the band: any LP/PD inside is reported, and the
+    branch point of largest spectral radius is added as an extra sample, so
+    an instability between samples cannot slip through.
+    """
+
+    omega: tuple = (0.3, 0.8)
+    rho_max: float = 0.98
+    samples: int = 9
+    name = "floquet_margin"
+
+    def __post_init__(self) -> None:
+        _speeds(self.omega, self.samples)
+        r = check_positive("rho_max", self.rho_max)
+        if r > 1.0:
+            raise ParameterError("rho_max", r, "(0, 1]")
+
+    def evaluate(self, cache: EvalCache) -> TermValue:
+        lo, hi = self.omega
+        br = cache.branch(lo, hi)
+        ws = list(_speeds(self.omega, self.samples))
+        rho_branch = np.abs(br.multipliers).max(axis=1)
+        iw = int(np.argmax(rho_branch))
+        inside = [sp for sp in br.special_points if lo < sp.omega < hi]
+        orbits = cache.sweep(ws)
+        # the worst point of the continued branch joins the samples
+        orbits.append(br.orbit(iw))
+        vals, grads, labels = [], [], []
+        rho = self.rho_max
+        for orb in orbits:
+            M = orb.monodromy
+            gtr = _design_grad(se.monodromy_function_gradient(orb, "trace"))
+            gdet = _design_grad(se.monodromy_function_gradient(orb, "det"))
+            m = jury_margins(M, rho)
+            dm = np.array([-gdet, gdet / rho - gtr, gdet / rho + gtr])
+            vals.extend(m)
+            grads.extend(dm)
+            labels.extend(f"jury{k + 1}@{orb.omega:.6g}" for k in range(3))
+        info = {"max_spectral_radius": float(rho_branch.max()),
+                "omega_worst": float(br.omega[iw]),
+                "special_points": [(sp.kind, sp.omega) for sp in inside]}
+        return TermValue(np.array(vals), np.array(grads), tuple(labels), info)
+
+
+@dataclass(frozen=True, eq=False)
+class AmplitudeLimit(Term):
+    """max|v| <= max_amplitude at one speed or at the samples of a band."""
+
+    omega: float | tuple = 0.5
+    max_amplitude: float = 0.01
+    samples: int = 9
+    name = "amplitude_limit"
+
+    def __post_init__(self) -> None:
+        _speeds(self.omega, self.samples)
+        check_positive("max_amplitude", self.max_amplitude)
+
+    def evaluate(self, cache: EvalCache) -> TermValue:
+        vals, grads, labels = [], [], []
+        for orb in cache.sweep(_speeds(self.omega, self.samples)):
+            a, g = se.amplitude_gradient(orb)
+            vals.append(self.max_amplitude - a)
+            grads.append(-_design_grad(g))
+            labels.append(f"amp@{orb.omega:.6g}")
+        return TermValue(np.array(vals), np.array(grads), tuple(labels))
+
+
+@dataclass(frozen=True, eq=False)
+class SuperharmonicLimit(Term):
+    """Harmonic amplitude 2|c_order| <= max_amplitude (one speed or a band)."""
+
+    order: int = 2
+    omega: float | tuple = 0.5
+    max_amplitude: float = 1e-3
+    samples: int = 9
+    name = "superharmonic_limit"
+
+    def __post_init__(self) -> None:
+        if int(self.order) < 1:
+            raise ParameterError("order", self.order, "an integer >= 1")
+        _speeds(self.omega, self.samples)
+        check_positive("max_amplitude", self.max_amplitude)
+
+    def evaluate(self, cache: EvalCache) -> TermValue:
+        tv = SuperharmonicAmplitude(self.order, self.omega, self.samples).evaluate(cache)
+        return TermValue(self.max_amplitude - tv.values, -tv.grads,
+                         tuple(f"{lab}<={self.max_amplitude:g}" for lab in tv.labels))
+
+
+@dataclass(frozen=True, eq=False)
+class ObjectiveLimit(Term):
+    """Any objective term kept below a bound: ``bound - term >= 0`` (the
+    epsilon-constraint of Pareto fronts)."""
+
+    term: Term = None
+    bound: float = 0.0
+    name = "objective_limit"
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.term, Term):
+            raise ParameterError("term", self.term, "an objective term")
+        if not math.isfinite(float(self.bound)):
+            raise ParameterError("bound", self.bound, "a finite number")
+
+    def evaluate(self, cache: EvalCache) -> TermValue:
+        tv = evaluate_objective(self.term, cache)
+        return TermValue(self.bound - tv.values, -tv.grads,
+                         tuple(f"{lab}<={self.bound:g}" for lab in tv.labels), tv.info)
+
+    def as_dict(self) -> dict:
+        return {"type": self.name, "bound": self.bound, "term": self.term.as_dict()}
+
+
+def evaluate_objective(term: Term, cache: EvalCache) -> TermValue:
+    """Evaluate an objective; a weighted sum returns its terms' values scaled
+    by their weights (the scalar objective is the sum of their maxima)."""
+    if isinstance(term, Weighted):
+        vals, grads, labels, info = [], [], [], {"groups": []}
+        for w, t in term.terms:
+            tv = term_value = t.evaluate(cache)
+            info["groups"].append((len(vals), len(vals) + len(tv.values)))
+            vals.extend(w * term_value.values)
+            grads.extend(w * term_value.grads)
+            labels.extend(tv.labels)
+        return TermValue(np.array(vals), np.array(grads), tuple(labels), info)
+    tv = term.evaluate(cache)
+    return TermValue(tv.values, tv.grads, tv.labels, {**tv.info, "groups": [(0, len(tv.values))]})
+
+
+def scalar_objective(tv: TermValue) -> float:
+    """Sum over groups of the maximum within each group."""
+    return float(sum(tv.values[a:b].max() for a, b in tv.info["groups"]))
+
+
+#: Names accepted in problem files and by :func:`make_term`.
+OBJECTIVES = {"superharmonic_amplitude": SuperharmonicAmplitude, "peak_amplitude": PeakAmplitude,
+              "instability_width": InstabilityWidth, "damping_cost": DampingCost,
+              "weighted": Weighted}
+CONSTRAINTS = {"floquet_margin": FloquetMargin, "amplitude_limit": AmplitudeLimit,
+               "superharmonic_limit": SuperharmonicLimit, "objective_limit": ObjectiveLimit}
+
+
+def _tuplify(v):
+    return tuple(v) if isinstance(v, list) else v
+
+
+def make_term(spec: dict, kinds: dict) -> Term:
+    """Build a term from a dict ``{"type": name, **fields}`` (problem files)."""
+    if not isinstance(spec, dict) or "type" not in spec:
+        raise ParameterError("type", spec, f"a table with a 'type' among {sorted(kinds)}")
+    spec = dict(spec)
+    kind = spec.pop("type")
+    if kind not in kinds:
+        raise ParameterError("type", kind, f"one of {sorted(kinds)}")
+    cls = kinds[kind]
+    if kind == "weighted":
+        terms = spec.pop("terms", [])
+        parsed = []
+        for t in terms:
+            t = dict(t)
+            w = t.pop("weight", 1.0)
+            parsed.append((float(w), make_term(t, OBJECTIVES)))
+        spec["terms"] = tuple(parsed)
+    if kind == "objective_limit":
+        spec["term"] = make_term(spec.get("term", {}), OBJECTIVES)
+    allowed = set(cls.__dataclass_fields__)
+    unknown = sorted(set(spec) - allowed)
+    if unknown:
+        raise ParameterError(unknown[0], spec[unknown[0]], f"a field of {kind}: {sorted(allowed)}")
+    try:
+        return cls(**{k: _tuplify(v) for k, v in spec.items()})
+    except TypeError as exc:
+        raise ParameterError(kind, spec, f"valid fields ({exc})") from None
+
+
+# convenience constructors (the names the issue uses)
+def superharmonic_amplitude(order: int = 2, omega=0.5, samples: int = 9) -> SuperharmonicAmplitude:
+    """Objective: the order-th harmonic amplitude at a speed or over a band."""
+    return SuperharmonicAmplitude(order, _tuplify(omega), samples)
+
+
+def instability_width(near: float = 2.0, omega=None) -> InstabilityWidth:
+    """Objective: PD2 - PD1 of the principal parametric instability interval."""
+    return InstabilityWidth(near, _tuplify(omega))
+
+
+def peak_amplitude(omega=(0.8, 1.1)) -> PeakAmplitude:
+    """Objective: the largest response amplitude over a band."""
+    return PeakAmplitude(_tuplify(omega))
+
+
+def damping_cost(**weights: float) -> DampingCost:
+    """Objective: sum of weight * damping parameter (default mu2 with weight 1)."""
+    return DampingCost(weights or {"mu2": 1.0})
+
+
+def weighted(*terms) -> Weighted:
+    """Objective: weighted sum, ``weighted((1.0, a), (0.5, b))``."""
+    return Weighted(tuple(terms))
+
+
+def floquet_margin(omega=(0.3, 0.8), rho_max: float = 0.98, samples: int = 9) -> FloquetMargin:
+    """Constraint: spectral radius <= rho_max over a speed band."""
+    return FloquetMargin(_tuplify(omega), rho_max, samples)
+
+
+def amplitude_limit(omega=0.5, max_amplitude: float = 0.01, samples: int = 9) -> AmplitudeLimit:
+    """Constraint: max|v| <= max_amplitude at a speed or over a band."""
+    return AmplitudeLimit(_tuplify(omega), max_amplitude, samples)
+
+
+def superharmonic_limit(order: int = 2, omega=0.5, max_amplitude: float = 1e-3,
+                        samples: int = 9) -> SuperharmonicLimit:
+    """Constraint: harmonic amplitude <= max_amplitude."""
+    return SuperharmonicLimit(order, _tuplify(omega), max_amplitude, samples)
+
+
+def objective_limit(term: Term, bound: float) -> ObjectiveLimit:
+    """Constraint: an objective term <= bound."""
+    return ObjectiveLimit(term, bound)
