@@ -80,7 +80,7 @@ class ContinuationOptions:
 
     ds0: float = 0.01
     ds_min: float = 1e-8
-    ds_max: float = 0.05
+    ds_max: float = 0.1
     max_steps: int = 20000
     newton_tol: float = 1e-11
     newton_max_iter: int = 7
