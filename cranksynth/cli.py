@@ -21,6 +21,8 @@ from .params import Design
 EPILOG = """examples:
   cranksynth simulate --S 0.5 --xi 0.01 --mu2 0.02 --omega 0.5 --t-end 400 --json -
   cranksynth simulate --physical rod.toml --omega 0.5 --plot v.png
+  cranksynth orbit --case 5 --omega 1.5 --plot orbit.png
+  cranksynth response --case 5 --omega 0.3 3.0 --pd-branches --json resp.json --plot resp.png
 """
 
 
@@ -42,6 +44,9 @@ def add_design_flags(p: argparse.ArgumentParser) -> None:
     g.add_argument("--physical", metavar="ROD.toml", default=None,
                    help="SI description of the rod (keys L r E I A rho m_slider "
                         "[mu_c mu_b mu_s]); speeds may then be given with --rpm")
+    g.add_argument("--case", type=int, default=None, metavar="N",
+                   help="start from case N (1..27) of the dissertation's Table 6.1; "
+                        "--S/--xi/--mu2/--mu3/--mu4 given as well override it")
 
 
 DEFAULT_DESIGN = {"S": 0.5, "xi": 0.01, "mu2": 0.02, "mu3": 0.0, "mu4": 0.0}
@@ -51,10 +56,13 @@ def design_from_args(args: argparse.Namespace):
     """Build (Design, Scales or None) from the shared flags."""
     flags = {k: getattr(args, k) for k in DEFAULT_DESIGN}
     variant = args.variant or "printed"
+    case_n = getattr(args, "case", None)
     if args.physical:
         if any(v is not None for v in flags.values()):
             raise ParameterError("--physical", args.physical,
                                  "not combined with --S/--xi/--mu2/--mu3/--mu4")
+        if case_n is not None:
+            raise ParameterError("--case", case_n, "not combined with --physical")
         data = load_toml(args.physical)
         rod = data.get("rod", data)
         keys = ("L", "r", "E", "I", "A", "rho", "m_slider", "mu_c", "mu_b", "mu_s")
@@ -66,7 +74,14 @@ def design_from_args(args: argparse.Namespace):
             raise ParameterError(missing[0], None, "required in the [rod] table (SI units)")
         kw = {k: rod[k] for k in keys if k in rod}
         return Design.from_physical(**kw, variant=rod.get("variant", variant))
-    vals = {k: (DEFAULT_DESIGN[k] if v is None else v) for k, v in flags.items()}
+    base = DEFAULT_DESIGN
+    if case_n is not None:
+        from .cases import TABLE_6_1
+
+        if case_n not in TABLE_6_1:
+            raise ParameterError("--case", case_n, f"an integer 1..{max(TABLE_6_1)} (Table 6.1)")
+        base = dict(zip(("xi", "S", "mu2", "mu3", "mu4"), TABLE_6_1[case_n], strict=True))
+    vals = {k: (base[k] if v is None else v) for k, v in flags.items()}
     return Design(**vals, variant=variant), None
 
 
@@ -144,6 +159,247 @@ def _register_simulate(p: argparse.ArgumentParser) -> None:
 
 
 COMMANDS["simulate"] = ("integrate eq. (4.21) in time", _register_simulate, _cmd_simulate)
+
+
+# ---------------------------------------------------------------------------
+# orbit and response
+# ---------------------------------------------------------------------------
+
+
+def _fmt_mult(mu) -> str:
+    mu = complex(mu)
+    if abs(mu.imag) < 1e-12 * max(1.0, abs(mu)):
+        return f"{mu.real:+.8f}"
+    return f"{mu.real:+.6f}{mu.imag:+.6f}j (|mu|={abs(mu):.6f})"
+
+
+def _odd_parts(states: np.ndarray) -> np.ndarray:
+    """Per point of a doubled-period branch, max |x(t) - x(t + P/2)| over the mesh."""
+    n = states.shape[1] // 2
+    return np.abs(states[:, :n] - states[:, n:]).max(axis=(1, 2))
+
+
+def _trim_at_rejoin(branch, rel: float = 1e-3):
+    """Cut a period-doubled branch where it first rejoins the period-1 branch.
+
+    The branch that leaves one PD often returns at another PD (an isola
+    joining the two); past that point continuation follows the same loop
+    again, half a period shifted.  A return shows as a local minimum of the
+    odd part (distance between the orbit and its half-period shift) below
+    ``rel`` times its largest value so far.  Returns (branch, Omega of the
+    return or None).
+    """
+    from dataclasses import replace
+
+    odd = _odd_parts(branch.states)
+    top = np.maximum.accumulate(odd)
+    for i in range(1, len(odd)):
+        at_min = odd[i] <= odd[i - 1] and (i == len(odd) - 1 or odd[i] <= odd[i + 1])
+        if at_min and odd[i] < rel * top[i]:
+            w = float(branch.omega[i])
+            if i == len(odd) - 1:
+                return branch, w
+            sl = slice(0, i + 1)
+            reason = (f"rejoined the period-{branch.k // 2} branch near Omega={w:.8g} "
+                      f"(cut there; continuation had stopped with: {branch.stop_reason})")
+            return replace(
+                branch, values=branch.values[sl], omega=branch.omega[sl],
+                amplitude=branch.amplitude[sl], norm=branch.norm[sl], stable=branch.stable[sl],
+                multipliers=branch.multipliers[sl], x0=branch.x0[sl], states=branch.states[sl],
+                stages=branch.stages[sl], steps=i, stop_reason=reason,
+                special_points=[sp for sp in branch.special_points if sp.index < i]), w
+    return branch, None
+
+
+def period_doubled_branches(branch, omega: tuple[float, float], max_steps: int = 2000,
+                            options=None) -> list:
+    """The period-2 branches that leave the PDs of a frequency response.
+
+    Parameters
+    ----------
+    branch : Branch
+        A period-1 frequency response (:func:`cranksynth.frequency_response`).
+    omega : (float, float)
+        Range in which to follow the new branches.
+    max_steps : int
+        Step limit per branch (when ``options`` is None).
+    options : ContinuationOptions, optional
+
+    Returns
+    -------
+    list of (SpecialPoint, Branch)
+        One entry per distinct branch: the PD it starts from and the branch.
+        A branch that returns to the period-1 response at another PD is cut
+        there (:func:`_trim_at_rejoin`) and that PD gets no branch of its own
+        (it would be the same loop traversed backwards).
+
+    Raises
+    ------
+    ConvergenceError
+        Branch switching failed at a PD.
+    """
+    from .continuation import ContinuationOptions, period_doubled_branch
+
+    if options is not None:
+        tries = [options]
+    else:
+        # A loop back to the period-1 branch is not detected by the
+        # continuation itself, which then goes round again until max_steps: try
+        # a short run first and only go long if it neither rejoined nor ended.
+        tries = [ContinuationOptions(max_steps=n) for n in sorted({min(500, int(max_steps)), int(max_steps)})]
+    out: list = []
+    reached: list[float] = []
+    for pd in branch.points("PD"):
+        if any(abs(pd.omega - w) < 1e-3 for w in reached):
+            continue
+        for opts in tries:
+            b2 = period_doubled_branch(pd, omega=omega, options=opts)
+            b2, w = _trim_at_rejoin(b2)
+            if w is not None or b2.stop_reason != "max_steps":
+                break
+        if w is not None:
+            reached.append(w)
+        out.append((pd, b2))
+    return out
+
+
+def _progress(args: argparse.Namespace, what: str):
+    """A progress callback writing to a terminal's stderr (None otherwise)."""
+    if args.quiet or not sys.stderr.isatty():
+        return None
+
+    def show(value: float) -> None:
+        sys.stderr.write(f"\r{what}: Omega = {value:.5f}   ")
+        sys.stderr.flush()
+
+    return show
+
+
+def _end_progress(cb) -> None:
+    if cb is not None:
+        sys.stderr.write("\r" + " " * 40 + "\r")
+        sys.stderr.flush()
+
+
+def _cmd_orbit(args: argparse.Namespace) -> int:
+    from .collocation import periodic_orbit
+
+    design, scales = design_from_args(args)
+    omega = omega_from_args(args, scales, single=True)
+    if args.k < 1:
+        raise ParameterError("--k", args.k, "an integer >= 1")
+    orb = periodic_orbit(design, omega, k=args.k)
+    repeated = False
+    if orb.k > 1:
+        # a period-k solve may converge to the period-1 orbit: x(t + P/k) = x(t)
+        ts = np.linspace(0.0, orb.period, 257)
+        shift = np.abs(orb(ts + orb.period / orb.k) - orb(ts)).max()
+        repeated = bool(shift < 1e-7 * max(1e-12, float(np.abs(orb.mesh_x).max())))
+    data = {"command": "orbit", **orb.as_dict(), "t": orb.t, "v": orb.v, "vdot": orb.vdot,
+            "period_one_repeated": bool(repeated)}
+    if scales is not None:
+        data["rpm"] = scales.rpm_from_omega(omega)
+    if args.json:
+        _io.write_json(args.json, data)
+    if args.plot:
+        from .plotting import plot_orbit
+
+        _io.save_figure(plot_orbit(orb), args.plot, dpi=120)
+    if not args.quiet and args.json != "-":
+        amps = orb.harmonics(3)[0]
+        print(f"periodic orbit at Omega={omega:.8g} (k={orb.k}, period {orb.period:.8g}): "
+              f"max|v| = {orb.amplitude:.8e}, {'stable' if orb.stable else 'UNSTABLE'}")
+        print("  multipliers: " + ", ".join(_fmt_mult(m) for m in orb.multipliers))
+        print("  harmonics 2|c_n|: " + ", ".join(f"n={n}: {a:.4e}" for n, a in enumerate(amps) if n))
+        print(f"  Newton: {orb.iterations} iterations, residual {orb.residuals[-1]:.1e}; "
+              f"mesh ntst={orb.ntst}, ncol={orb.ncol}")
+        if repeated:
+            print(f"  note: this is the period-1 orbit traversed {orb.k} times; period-doubled "
+                  "orbits are found by `cranksynth response --pd-branches`")
+    return 0
+
+
+def _register_orbit(p: argparse.ArgumentParser) -> None:
+    add_design_flags(p)
+    add_omega_flags(p, nargs=1)
+    p.add_argument("--k", type=int, default=1,
+                   help="period multiple: solve for period k 2 pi/Omega [1]")
+    add_output_flags(p)
+
+
+COMMANDS["orbit"] = ("periodic steady state at one speed, with Floquet multipliers",
+                     _register_orbit, _cmd_orbit)
+
+
+def _special_table(br, indent: str = "  ") -> list[str]:
+    k = br.k
+    rows = [f"{indent}{'point':<10} {'Omega':>13} {'max|v|':>13} {'precision':>9}  multipliers"]
+    for sp in br.special_points:
+        lab = sp.label if k == 1 else f"{sp.label}({k}T)"
+        rows.append(f"{indent}{lab:<10} {sp.omega:13.9f} {sp.amplitude:13.6e} {sp.precision:9.1e}  "
+                    + ", ".join(_fmt_mult(m) for m in sp.multipliers))
+    if not br.special_points:
+        rows.append(f"{indent}(no special points)")
+    return rows
+
+
+def _cmd_response(args: argparse.Namespace) -> int:
+    from .continuation import frequency_response
+
+    design, scales = design_from_args(args)
+    lo, hi = omega_from_args(args, scales, single=False)
+    cb = _progress(args, "period-1 branch")
+    try:
+        br = frequency_response(design, omega=(lo, hi), progress=cb)
+    finally:
+        _end_progress(cb)
+    pd_list = []
+    if args.pd_branches:
+        cb = _progress(args, "period-2 branches")
+        try:
+            pd_list = period_doubled_branches(br, (lo, hi), max_steps=args.pd_max_steps)
+        finally:
+            _end_progress(cb)
+    complete = br.stop_reason.startswith("reached")
+    data = {"command": "response", "design": design.as_dict(), "omega_range": [lo, hi],
+            "complete": complete, "branch": br.as_dict(),
+            "pd_branches": [{"from": pd.label, "from_omega": pd.omega, "branch": b.as_dict()}
+                            for pd, b in pd_list]}
+    if args.json:
+        _io.write_json(args.json, data)
+    if args.plot:
+        from .plotting import design_label, plot_branch
+
+        labels = [design_label(design)] + [f"period-2 from {pd.label}" for pd, _ in pd_list]
+        fig = plot_branch([br] + [b for _, b in pd_list], label=labels)
+        _io.save_figure(fig, args.plot, dpi=120)
+    if not args.quiet and args.json != "-":
+        print(f"frequency response, Omega {lo:g}..{hi:g}: {len(br)} points in {br.wall_time:.2f} s, "
+              f"{br.stop_reason}")
+        print("\n".join(_special_table(br)))
+        for pd, b in pd_list:
+            print(f"period-2 branch from {pd.label} (Omega={pd.omega:.9f}): {len(b)} points, "
+                  f"Omega {b.omega.min():.6g}..{b.omega.max():.6g}, {b.stop_reason}")
+            print("\n".join(_special_table(b, indent="    ")))
+    if not complete:
+        print(f"cranksynth: numerical failure: the branch stopped before Omega={hi:g}: {br.stop_reason}",
+              file=sys.stderr)
+        return 1
+    return 0
+
+
+def _register_response(p: argparse.ArgumentParser) -> None:
+    add_design_flags(p)
+    add_omega_flags(p, nargs=2)
+    p.add_argument("--pd-branches", action="store_true",
+                   help="also follow the period-2 branches from each period doubling (PD)")
+    p.add_argument("--pd-max-steps", type=int, default=2000,
+                   help="continuation step limit per period-2 branch [2000]")
+    add_output_flags(p)
+
+
+COMMANDS["response"] = ("frequency response over an Omega range: LP/PD/NS points, stability",
+                        _register_response, _cmd_response)
 
 
 def _parse_assignments(flag: str, specs: Sequence[str] | None) -> list[tuple[str, str]]:

@@ -1,11 +1,29 @@
-"""Matplotlib figures in the dissertation's style (Agg backend, no display)."""
+"""Matplotlib figures in the dissertation's style (Agg backend, no display).
+
+Every function returns the :class:`matplotlib.figure.Figure` it drew on and
+never calls ``plt.show``; save it with :func:`cranksynth._io.save_figure`
+(atomic) or ``fig.savefig``.  Frequency responses follow chapter 6 of the
+dissertation (Figs. 6.1, 6.4-6.6, 6.12, 6.13): amplitude max |v| against
+Omega, stable parts solid, unstable parts dashed, bifurcation points marked
+and labelled (LP1, PD1, ...).
+"""
 
 from __future__ import annotations
+
+from collections.abc import Sequence
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+#: Line style of stable and unstable parts of a branch.
+STABLE_STYLE = "-"
+UNSTABLE_STYLE = "--"
+
+#: Marker per special-point kind.
+MARKERS = {"LP": "o", "PD": "s", "NS": "^", "BP": "D"}
 
 
 def plot_trajectory(tr, ax=None):
@@ -19,5 +37,228 @@ def plot_trajectory(tr, ax=None):
     ax.set_ylabel("v = v_mid / L")
     d = tr.design
     ax.set_title(f"S={d.S:g}, xi={d.xi:g}, mu2={d.mu2:g}, Omega={tr.omega:g}", fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def design_label(d) -> str:
+    """Short text of a design for titles and legends: "S=0.5, xi=0.01, mu2=0.02"."""
+    text = f"S={d.S:g}, xi={d.xi:g}, mu2={d.mu2:g}"
+    if d.mu3:
+        text += f", mu3={d.mu3:g}"
+    if d.mu4:
+        text += f", mu4={d.mu4:g}"
+    if d.variant != "printed":
+        text += f" ({d.variant})"
+    return text
+
+
+def plot_orbit(orbit, axes=None):
+    """A periodic orbit: v(t) over one period, and its Floquet multipliers.
+
+    Parameters
+    ----------
+    orbit : PeriodicOrbit
+        From :func:`cranksynth.periodic_orbit` (or ``SpecialPoint.orbit``,
+        ``Branch.orbit(i)``).
+    axes : pair of matplotlib Axes, optional
+        Where to draw (time trace, multiplier plane); default a new figure
+        with two panels.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Left panel v(t) for t in [0, period]; right panel the unit circle
+        with the multipliers (crosses), equal aspect.
+
+    Examples
+    --------
+    >>> import cranksynth as cs
+    >>> from cranksynth.plotting import plot_orbit
+    >>> fig = plot_orbit(cs.periodic_orbit(cs.case(5), omega=1.5))
+    >>> len(fig.axes)
+    2
+    """
+    if axes is None:
+        fig, (ax_t, ax_m) = plt.subplots(1, 2, figsize=(9, 3.4),
+                                         gridspec_kw={"width_ratios": [2.2, 1]})
+    else:
+        ax_t, ax_m = axes
+        fig = ax_t.figure
+    ax_t.plot(orbit.t, orbit.v, lw=1.0, color="k")
+    ax_t.axhline(0.0, color="0.7", lw=0.5)
+    ax_t.set_xlim(0.0, orbit.period)
+    ax_t.set_xlabel("dimensionless time t")
+    ax_t.set_ylabel("v = v_mid / L")
+    ax_t.set_title(f"{design_label(orbit.design)}, Omega={orbit.omega:.6g}, k={orbit.k}: "
+                   f"max|v|={orbit.amplitude:.4g}", fontsize=8)
+
+    th = np.linspace(0.0, 2 * np.pi, 361)
+    ax_m.plot(np.cos(th), np.sin(th), color="0.5", lw=0.8)
+    ax_m.axhline(0.0, color="0.85", lw=0.5)
+    ax_m.axvline(0.0, color="0.85", lw=0.5)
+    mu = np.asarray(orbit.multipliers, complex)
+    ax_m.plot(mu.real, mu.imag, "x", color="tab:blue" if orbit.stable else "tab:red", ms=8, mew=1.5)
+    r = max(1.1, 1.1 * float(np.abs(mu).max()) if mu.size else 1.1)
+    ax_m.set_xlim(-r, r)
+    ax_m.set_ylim(-r, r)
+    ax_m.set_aspect("equal")
+    ax_m.set_xlabel("Re")
+    ax_m.set_ylabel("Im")
+    ax_m.set_title(f"Floquet multipliers ({'stable' if orbit.stable else 'unstable'})", fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def stability_segments(stable: np.ndarray) -> list[tuple[int, int, bool]]:
+    """Runs of equal stability along a branch, as (start, stop, stable).
+
+    ``stop`` is exclusive, but each run except the last is extended by one
+    point (``stop = next start + 1``) so that consecutive segments join at
+    the point where stability changes.
+
+    Examples
+    --------
+    >>> stability_segments(np.array([True, True, False, False, True]))
+    [(0, 3, True), (2, 5, False), (4, 5, True)]
+    """
+    s = np.asarray(stable, bool)
+    n = len(s)
+    if n == 0:
+        return []
+    cuts = np.flatnonzero(s[1:] != s[:-1]) + 1
+    starts = np.concatenate([[0], cuts])
+    ends = np.concatenate([cuts, [n]])
+    return [(int(a), int(min(b + 1, n)), bool(s[a])) for a, b in zip(starts, ends, strict=True)]
+
+
+def _as_list(x) -> list:
+    if x is None:
+        return []
+    if isinstance(x, (list, tuple)):
+        return list(x)
+    return [x]
+
+
+def special_label(sp, k: int = 1) -> str:
+    """The label drawn at a special point: "PD1", or "LP1 (2T)" on a period-2 branch."""
+    lab = sp.label or sp.kind
+    return lab if k == 1 else f"{lab} ({k}T)"
+
+
+def plot_branch(branch_or_list, ax=None, special: bool = True, label=None, color=None,
+                kinds: Sequence[str] = ("LP", "PD", "NS", "BP"), annotate: bool = True,
+                legend: bool | None = None, lw: float = 1.2):
+    """Frequency-response curve(s): amplitude against Omega, dissertation style.
+
+    Parameters
+    ----------
+    branch_or_list : Branch or sequence of Branch
+        Branches from :func:`cranksynth.frequency_response` or
+        :func:`cranksynth.period_doubled_branch`; several (e.g. the period-1
+        response and its period-2 branches, or several cases) share one axis.
+    ax : matplotlib Axes, optional
+        Draw into this axis (default: a new figure).
+    special : bool
+        Mark the special points (LP circles, PD squares, NS triangles, BP
+        diamonds) and, with ``annotate``, write their labels next to them.
+    label : str or sequence of str, optional
+        Legend entries.  A sequence gives one per branch (``""``: none).  A
+        single string labels the first branch only (the others are taken as
+        parts of the same response and get no entry).  Default: the design
+        for a period-1 branch, "period-k" for the others.
+    color : color or sequence of colors, optional
+        One colour for all, or one per branch; default matplotlib's colour
+        cycle, one colour per branch.
+    kinds : sequence of str
+        Special-point kinds to draw.
+    annotate : bool
+        Write the labels (``sp.label``; with " (kT)" on period-k branches, k > 1).
+    legend : bool, optional
+        Draw a legend; default when any branch has a label.
+    lw : float
+        Line width.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Notes
+    -----
+    A branch is cut into runs of equal stability
+    (:func:`stability_segments`); stable runs are drawn with
+    :data:`STABLE_STYLE` (solid) and unstable runs with
+    :data:`UNSTABLE_STYLE` (dashed).  Each line carries ``gid`` ``"stable"``
+    or ``"unstable"`` so that tests and callers can find them.  The amplitude
+    on the curve is max |v| on the collocation polynomial
+    (``Branch.amplitude``); special points are drawn at their refined
+    amplitude.
+
+    Examples
+    --------
+    >>> import cranksynth as cs
+    >>> from cranksynth.plotting import plot_branch
+    >>> br = cs.frequency_response(cs.case(5), omega=(0.8, 1.1))
+    >>> fig = plot_branch(br)
+    >>> sorted(t.get_text() for t in fig.axes[0].texts)
+    ['LP1', 'LP2']
+    """
+    branches = _as_list(branch_or_list)
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    else:
+        fig = ax.figure
+    if label is None:
+        labels = [None] * len(branches)
+    elif isinstance(label, str):
+        labels = [label] + [""] * (len(branches) - 1)
+    else:
+        labels = list(label)
+    if len(labels) != len(branches):
+        raise ValueError(f"label: {len(labels)} labels for {len(branches)} branches")
+    if color is None or isinstance(color, str) or np.ndim(color) == 1 and len(color) in (3, 4) \
+            and not isinstance(color[0], str):
+        colors = [color] * len(branches)
+    else:
+        colors = list(color)
+    if len(colors) != len(branches):
+        raise ValueError(f"color: {len(colors)} colors for {len(branches)} branches")
+    cycle = plt.rcParams["axes.prop_cycle"].by_key().get("color", ["k"])
+    any_label = False
+    for br, lab, col in zip(branches, labels, colors, strict=True):
+        if col is None:
+            # one cycle colour per branch, continuing across calls on the same axis
+            n = getattr(ax, "_cranksynth_nbranch", 0)
+            col = cycle[n % len(cycle)]
+            ax._cranksynth_nbranch = n + 1
+        if lab is None:
+            lab = design_label(br.design) if br.k == 1 else f"period-{br.k}"
+        x = np.asarray(br.omega if br.parameter == "omega" else br.values)
+        y = np.asarray(br.amplitude)
+        first = True
+        for a, b, st in stability_segments(br.stable):
+            ax.plot(x[a:b], y[a:b], STABLE_STYLE if st else UNSTABLE_STYLE, color=col, lw=lw,
+                    gid="stable" if st else "unstable",
+                    label=lab if (first and lab) else "_nolegend_")
+            first = False
+        any_label = any_label or bool(lab)
+        if not special:
+            continue
+        for sp in br.special_points:
+            if sp.kind not in kinds:
+                continue
+            xs = sp.omega if br.parameter == "omega" else sp.value
+            ys = sp.amplitude if np.isfinite(sp.amplitude) else np.nan
+            ax.plot([xs], [ys], MARKERS.get(sp.kind, "o"), mfc="white", mec=col, mew=1.2, ms=5,
+                    gid=f"special:{sp.kind}", label="_nolegend_", zorder=3)
+            if annotate:
+                ax.annotate(special_label(sp, br.k), (xs, ys), xytext=(4, 4),
+                            textcoords="offset points", fontsize=7, color=col)
+    pname = "Omega" if all(b.parameter == "omega" for b in branches) else branches[0].parameter
+    ax.set_xlabel(pname if pname != "Omega" else "frequency ratio Omega")
+    ax.set_ylabel("amplitude max |v|")
+    ax.set_ylim(bottom=0.0)
+    if legend or (legend is None and any_label):
+        ax.legend(fontsize=7, frameon=False)
     fig.tight_layout()
     return fig

@@ -1,0 +1,265 @@
+"""The ``cranksynth`` command line: orbit, response, simulate.
+
+Run in-process through ``cli.main`` (a subprocess per test would cost about
+a second of imports each).  Every number a command writes is compared with
+the same computation through the Python API.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import cranksynth as cs
+from cranksynth import cli
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def run(argv, capsys):
+    """(exit code, stdout, stderr) of ``cranksynth argv``; argparse exits become codes."""
+    try:
+        rc = cli.main([str(a) for a in argv])
+    except SystemExit as exc:
+        rc = exc.code
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def pairs(z):
+    return [[float(np.real(m)), float(np.imag(m))] for m in np.asarray(z)]
+
+
+def assert_png(path):
+    data = path.read_bytes()
+    assert data[:8] == PNG_MAGIC
+    import matplotlib.image
+
+    img = matplotlib.image.imread(path)
+    assert img.ndim == 3 and img.shape[0] > 100 and img.shape[1] > 100
+
+
+# ---------------------------------------------------------------------------
+# orbit
+# ---------------------------------------------------------------------------
+
+
+def test_orbit_json_matches_api(tmp_path, capsys):
+    path = tmp_path / "orbit.json"
+    rc, out, err = run(["orbit", "--case", 5, "--omega", 1.5, "--json", path], capsys)
+    assert rc == 0, err
+    data = json.loads(path.read_text())
+    orb = cs.periodic_orbit(cs.case(5), omega=1.5)
+    assert data["design"] == cs.case(5).as_dict()
+    assert data["omega"] == orb.omega and data["k"] == 1
+    assert data["period"] == orb.period
+    assert data["amplitude"] == orb.amplitude
+    assert data["stable"] is bool(orb.stable)
+    assert data["multipliers"] == pairs(orb.multipliers)
+    assert data["harmonics"] == orb.harmonics(6)[0].tolist()
+    assert data["x0"] == orb.x0.tolist()
+    assert data["t"] == orb.t.tolist() and data["v"] == orb.v.tolist()
+    assert data["vdot"] == orb.vdot.tolist()
+    # the summary names the amplitude and the multipliers
+    assert f"{orb.amplitude:.8e}" in out
+    assert "multipliers" in out
+
+
+def test_orbit_json_to_stdout_is_pure_json(capsys):
+    rc, out, err = run(["orbit", "--S", 0.5, "--xi", 0.01, "--mu2", 0.02, "--omega", 0.5,
+                        "--json", "-"], capsys)
+    assert rc == 0, err
+    data = json.loads(out)
+    orb = cs.periodic_orbit(cs.Design(S=0.5, xi=0.01, mu2=0.02), omega=0.5)
+    assert data["amplitude"] == orb.amplitude
+    assert data["multipliers"] == pairs(orb.multipliers)
+
+
+def test_case_flag_is_overridden_by_explicit_flags(capsys):
+    rc, out, err = run(["orbit", "--case", 8, "--mu2", 0.04, "--omega", 2.5, "--json", "-"], capsys)
+    assert rc == 0, err
+    d = json.loads(out)["design"]
+    xi, S, _, mu3, mu4 = cs.TABLE_6_1[8]
+    assert d == cs.Design(S=S, xi=xi, mu2=0.04, mu3=mu3, mu4=mu4).as_dict()
+
+
+def test_orbit_k2_reports_the_repeated_period_one_orbit(capsys):
+    rc, out, err = run(["orbit", "--case", 5, "--omega", 1.5, "--k", 2, "--json", "-"], capsys)
+    assert rc == 0, err
+    data = json.loads(out)
+    orb = cs.periodic_orbit(cs.case(5), omega=1.5, k=2)
+    assert data["k"] == 2 and data["period"] == orb.period
+    assert math.isclose(data["period"], 2 * 2 * math.pi / 1.5, rel_tol=1e-15)
+    assert data["period_one_repeated"] is True
+    assert data["multipliers"] == pairs(orb.multipliers)
+
+
+def test_orbit_plot_writes_png(tmp_path, capsys):
+    path = tmp_path / "sub" / "orbit.png"
+    rc, out, err = run(["orbit", "--case", 5, "--omega", 1.2, "--plot", path, "--quiet"], capsys)
+    assert rc == 0, err
+    assert out == ""
+    assert_png(path)
+    # atomic write: no temporary file left beside it
+    assert [p.name for p in path.parent.iterdir()] == ["orbit.png"]
+
+
+def test_convergence_failure_exits_1(monkeypatch, capsys):
+    import cranksynth.collocation as col
+
+    def fail(*a, **k):
+        raise cs.ConvergenceError("collocation Newton did not converge", 3, [1.0, 0.5, 0.4])
+
+    monkeypatch.setattr(col, "periodic_orbit", fail)
+    rc, out, err = run(["orbit", "--omega", 1.0], capsys)
+    assert rc == 1
+    assert err.count("\n") == 1 and "numerical failure" in err and "Traceback" not in err
+
+
+# ---------------------------------------------------------------------------
+# response
+# ---------------------------------------------------------------------------
+
+
+def test_response_json_and_table_match_api(tmp_path, capsys):
+    path = tmp_path / "resp.json"
+    rc, out, err = run(["response", "--case", 5, "--omega", 0.8, 1.1, "--json", path], capsys)
+    assert rc == 0, err
+    data = json.loads(path.read_text())
+    br = cs.frequency_response(cs.case(5), omega=(0.8, 1.1))
+    b = data["branch"]
+    assert data["omega_range"] == [0.8, 1.1] and data["complete"] is True
+    assert b["omega"] == br.omega.tolist()
+    assert b["amplitude"] == br.amplitude.tolist()
+    assert b["stable"] == br.stable.tolist()
+    assert b["stop_reason"] == br.stop_reason
+    got = [(p["kind"], p["label"], p["omega"], p["amplitude"], p["precision"]) for p in b["special_points"]]
+    want = [(p.kind, p.label, p.omega, p.amplitude, p.precision) for p in br.special_points]
+    assert got == want and len(want) >= 2
+    assert data["pd_branches"] == []
+    # the printed table: one row per special point, Omega to 9 decimals
+    for sp in br.special_points:
+        row = next(line for line in out.splitlines() if line.split()[:1] == [sp.label])
+        assert f"{sp.omega:.9f}" in row
+
+
+def test_response_pd_branches_json_and_plot(tmp_path, capsys):
+    jpath, ppath = tmp_path / "r.json", tmp_path / "r.png"
+    lo, hi = 1.7, 2.4
+    rc, out, err = run(["response", "--case", 5, "--omega", lo, hi, "--pd-branches",
+                        "--json", jpath, "--plot", ppath], capsys)
+    assert rc == 0, err
+    assert_png(ppath)
+    data = json.loads(jpath.read_text())
+    br = cs.frequency_response(cs.case(5), omega=(lo, hi))
+    pds = br.points("PD")
+    assert [p["label"] for p in data["branch"]["special_points"]] == [p.label for p in br.special_points]
+    api = cli.period_doubled_branches(br, (lo, hi))
+    assert len(data["pd_branches"]) == len(api) >= 1
+    for entry, (pd, b2) in zip(data["pd_branches"], api, strict=True):
+        assert entry["from"] == pd.label and entry["from_omega"] == pd.omega
+        assert entry["branch"]["k"] == 2
+        assert entry["branch"]["omega"] == b2.omega.tolist()
+        assert entry["branch"]["amplitude"] == b2.amplitude.tolist()
+        # the branch starts at its PD
+        assert abs(entry["branch"]["omega"][0] - pd.omega) < 1e-9
+    # against the continuation directly (nothing to trim in this short range)
+    direct = cs.period_doubled_branch(pds[0], omega=(lo, hi),
+                                      options=cs.ContinuationOptions(max_steps=500))
+    assert data["pd_branches"][0]["branch"]["omega"] == direct.omega.tolist()
+    assert "period-2 branch from PD1" in out
+
+
+def test_period_doubled_branches_cut_where_the_loop_rejoins():
+    """Case 5: the branch from PD1 returns at PD2; it is cut there, and PD2 gets no second copy."""
+    br = cs.frequency_response(cs.case(5), omega=(0.3, 3.0))
+    pd1, pd2 = br.points("PD")
+    got = cli.period_doubled_branches(br, (0.3, 3.0))
+    assert len(got) == 1 and got[0][0] is pd1
+    b2 = got[0][1]
+    assert abs(b2.omega[-1] - pd2.omega) < 1e-6
+    assert "rejoined" in b2.stop_reason
+    # up to the cut the loop is traversed once: one fold, and it lies below both PDs
+    folds = b2.points("LP")
+    assert len(folds) == 1 and folds[0].omega < pd1.omega
+    # each point of the cut branch is a genuine period-2 orbit away from its ends
+    n = b2.states.shape[1] // 2
+    odd = np.abs(b2.states[:, :n] - b2.states[:, n:]).max(axis=(1, 2))
+    assert odd[len(odd) // 2] > 1e-2
+
+
+# ---------------------------------------------------------------------------
+# simulate
+# ---------------------------------------------------------------------------
+
+
+def test_simulate_json_matches_api(capsys):
+    rc, out, err = run(["simulate", "--case", 5, "--omega", 0.5, "--t-end", 30, "--json", "-"], capsys)
+    assert rc == 0, err
+    data = json.loads(out)
+    tr = cs.simulate(cs.case(5), 0.5, t_end=30.0)
+    assert data["t"] == tr.t.tolist() and data["v"] == tr.v.tolist()
+
+
+# ---------------------------------------------------------------------------
+# bad input: exit 2, one line naming the parameter
+# ---------------------------------------------------------------------------
+
+OMEGA = {"orbit": ["--omega", 1.0], "response": ["--omega", 0.5, 1.5],
+         "simulate": ["--omega", 1.0, "--t-end", 10]}
+
+
+@pytest.mark.parametrize("command", ["orbit", "response", "simulate"])
+@pytest.mark.parametrize("flags, name", [
+    (["--xi", 1.5], "xi"),
+    (["--xi", 0], "xi"),
+    (["--S", -1], "S"),
+    (["--mu2", "nan"], "mu2"),
+    (["--case", 28], "--case"),
+])
+def test_bad_design_exits_2_naming_the_parameter(command, flags, name, capsys):
+    rc, out, err = run([command, *flags, *OMEGA[command]], capsys)
+    assert rc == 2
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert err.startswith(f"cranksynth: error: {name}=")
+
+
+@pytest.mark.parametrize("argv", [
+    ["orbit", "--omega", 0],
+    ["orbit", "--omega", -1.0],
+    ["simulate", "--omega", 0],
+    ["response", "--omega", 0, 3.0],
+    ["response", "--omega", 2.0, 1.0],
+])
+def test_bad_omega_exits_2(argv, capsys):
+    rc, out, err = run(argv, capsys)
+    assert rc == 2
+    assert err.count("\n") == 1 and "omega" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("command", ["orbit", "response", "simulate"])
+def test_missing_omega_exits_2(command, capsys):
+    rc, out, err = run([command, "--case", 5], capsys)
+    assert rc == 2
+    assert err.count("\n") == 1 and "--omega" in err
+
+
+def test_response_needs_two_omegas(capsys):
+    rc, out, err = run(["response", "--omega", 1.0], capsys)
+    assert rc == 2 and err.count("\n") == 1 and "--omega" in err
+
+
+def test_case_and_physical_conflict(tmp_path, capsys):
+    rod = tmp_path / "rod.toml"
+    rod.write_text("[rod]\nL = 0.25\nr = 0.0125\nE = 210e9\nI = 1.0667e-10\nA = 8e-5\n"
+                   "rho = 7850.0\nm_slider = 0.0785\n")
+    rc, out, err = run(["orbit", "--physical", rod, "--case", 5, "--omega", 1.0], capsys)
+    assert rc == 2 and err.startswith("cranksynth: error: --case=")
+
+
+def test_bad_k_exits_2(capsys):
+    rc, out, err = run(["orbit", "--omega", 1.0, "--k", 0], capsys)
+    assert rc == 2 and "--k" in err
