@@ -359,7 +359,10 @@ def _locate(tr: _Tracker, a: _Point, b: _Point, ds: float, fa: float, fb: float,
                 fa *= 0.5
             side = 1
         prec = abs(la - lb) + 0.5 * abs(tb - ta) * abs(sb - sa)
-        if prec < opts.locate_tol:
+        # lambda is accurate long before the point itself at a fold (lambda is
+        # stationary there): also ask for a small arclength bracket, so the
+        # returned orbit has its multiplier at +-1 to ~1e-8.
+        if prec < opts.locate_tol and abs(sb - sa) < 1e-8:
             return pt, prec
     raise ConvergenceError(f"{key} location did not converge (bracket {abs(la - lb):.1e})",
                            opts.locate_max_iter, [abs(la - lb)])
@@ -717,10 +720,20 @@ def period_doubled_branch(point: SpecialPoint, omega: tuple[float, float] | None
         pt.tangent = -pt.tangent
     pd_pt.tangent = pt.tangent
 
-    scale = max(np.abs(x2).max(), 1e-8)
+    # The doubled orbit's odd part x(t) - x(t + T), projected on the initial
+    # offset direction, is a signed distance from the period-1 branch: where the
+    # 2T branch comes back to the T-branch (at another PD, a pitchfork of the
+    # 2T problem) it passes through zero and changes sign.
+    n_half = N
+    direction = w.copy()
+
+    def signed_odd(x: np.ndarray) -> float:
+        return float((x[0] - x[n_half]) @ direction)
+
+    sign0 = np.sign(signed_odd(pt.x))
 
     def rejoined(cur: _Point) -> str:
-        if _odd_part(cur.x) < 1e-7 * scale:
+        if np.sign(signed_odd(cur.x)) != sign0:
             return f"rejoined the period-{orb.k} branch near Omega={cur.p[-1]:.8g}"
         return ""
 
