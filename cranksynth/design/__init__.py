@@ -9,6 +9,21 @@
 ...                  dz.floquet_margin((0.3, 0.8), rho_max=0.98)])
 """
 
+from .certificate import (
+    BandCertificate,
+    Certificate,
+    CertificateOptions,
+    Refutation,
+    RobustCertificate,
+    RobustEstimate,
+    Verification,
+    band_certificate,
+    lyapunov_certificate,
+    lyapunov_refutation,
+    p_norm,
+    robust_certificate,
+    verify_certificate,
+)
 from .optimize import METHODS, OptimizationResult, optimize
 from .problem import DesignProblem
 from .scp import SCPOptions
@@ -35,6 +50,9 @@ from .terms import (
 )
 
 __all__ = [
+    "BandCertificate", "Certificate", "CertificateOptions", "Refutation", "RobustCertificate",
+    "RobustEstimate", "Verification", "band_certificate", "lyapunov_certificate",
+    "lyapunov_refutation", "p_norm", "robust_certificate", "verify_certificate",
     "METHODS", "AmplitudeLimit", "DampingCost", "DesignProblem", "FloquetMargin",
     "InstabilityWidth", "ObjectiveLimit", "OptimizationResult", "PeakAmplitude", "SCPOptions",
     "SuperharmonicAmplitude", "SuperharmonicLimit", "Term", "Weighted", "amplitude_limit",
