@@ -580,7 +580,7 @@ def frequency_response(design: Design, omega: tuple[float, float] = (0.3, 3.0),
     lo, hi = _check_range("omega", omega, lower=0.0)
     check_omega(lo, "omega")
     opts = options or ContinuationOptions()
-    ntst = opts.collocation.intervals(2 * math.pi * k / lo)
+    ntst = opts.collocation.intervals(2 * math.pi * k / lo, design.xi)
     col = replace(opts.collocation, ntst=ntst)
     opts = replace(opts, collocation=col)
     system = _system(design.variant, col.ncol, ntst, int(k))
@@ -629,7 +629,8 @@ def continuation(design: Design, parameter: str, range: tuple[float, float], ome
         raise ParameterError(parameter, val, f"[{lo}, {hi}] (the continuation range)")
     omega = check_omega(omega)
     opts = options or ContinuationOptions()
-    ntst = opts.collocation.intervals(2 * math.pi * k / omega)
+    ntst = opts.collocation.intervals(2 * math.pi * k / omega,
+                                      hi if parameter == "xi" else design.xi)
     col = replace(opts.collocation, ntst=ntst)
     opts = replace(opts, collocation=col)
     system = _system(design.variant, col.ncol, ntst, int(k))

@@ -270,7 +270,8 @@ def special_point_curve(point: SpecialPoint, parameter: str, bounds: tuple[float
     t0 = time.perf_counter()
     iq = PARAM_INDEX[parameter]
     col = opts.collocation
-    ntst = col.intervals(2 * math.pi * orb.k / (opts.omega_min or om_lo))
+    ntst = col.intervals(2 * math.pi * orb.k / (opts.omega_min or om_lo),
+                         hi if parameter == "xi" else orb.design.xi)
     system = _system(orb.design.variant, col.ncol, ntst, orb.k)
     ext = _Extended(system, point.kind, iq, opts)
     start = _start_extended(ext, point, orb.design, col)
@@ -359,7 +360,7 @@ def instability_width(design: Design, near: float = 2.0, omega: tuple[float, flo
     if not lo < near < hi:
         raise ParameterError("near", near, f"inside the search range ({lo}, {hi})")
     opts = options or ContinuationOptions()
-    ntst = opts.collocation.intervals(2 * math.pi / lo)
+    ntst = opts.collocation.intervals(2 * math.pi / lo, design.xi)
     col = replace(opts.collocation, ntst=ntst)
     opts = replace(opts, collocation=col, detect=("PD",))
     orb = periodic_orbit(design, near, options=col)
