@@ -141,13 +141,14 @@ class CollocationOptions:
 # ---------------------------------------------------------------------------
 
 
-@cache
-def _interval_function(variant: str, ncol: int) -> ca.Function:
-    """One interval: (x_j, K_j, tau_j, h_j, p, k) -> [R | dR/dK | dR/dx | dR/dp]^T.
+def stage_residual(variant: str, ncol: int):
+    """Symbols and the SX stage residual of one collocation interval.
 
-    The transposed block layout makes the mapped output, read column-major
-    into a C-ordered numpy array of shape (N, 2m, 1 + 2m + 2 + NP), come out as
-    ``[j, row, column]`` of the per-interval block: no copies or transposes.
+    Returns ``(x_j, K_j, tau_j, h_j, p, k, R)`` with
+    ``R_i = K_i - P f(P (tau_j + c_i h_j), x_j + h_j sum_l a_il K_l, p)``,
+    ``P = 2 pi k / Omega``.  Every function of the interval (residual and
+    Jacobians here, second derivatives in :mod:`.sensitivity`, the NLP's
+    constraints in :mod:`.design.nlp`) is built from this one expression.
     """
     c, A, _ = gauss_tableau(ncol)
     sym = symbols()
@@ -164,7 +165,18 @@ def _interval_function(variant: str, ncol: int) -> ca.Function:
     for i in range(ncol):
         Xi = xj + h * sum(A[i, l] * Ks[l] for l in range(ncol))
         R.append(Ks[i] - P * f(P * (tau + c[i] * h), Xi, p))
-    R = ca.vertcat(*R)
+    return xj, K, tau, h, p, k, ca.vertcat(*R)
+
+
+@cache
+def _interval_function(variant: str, ncol: int) -> ca.Function:
+    """One interval: (x_j, K_j, tau_j, h_j, p, k) -> [R | dR/dK | dR/dx | dR/dp]^T.
+
+    The transposed block layout makes the mapped output, read column-major
+    into a C-ordered numpy array of shape (N, 2m, 1 + 2m + 2 + NP), come out as
+    ``[j, row, column]`` of the per-interval block: no copies or transposes.
+    """
+    xj, K, tau, h, p, k, R = stage_residual(variant, ncol)
     block = ca.densify(ca.horzcat(R, ca.jacobian(R, K), ca.jacobian(R, xj), ca.jacobian(R, p)))
     fun = ca.Function(f"interval_{variant}_{ncol}", [xj, K, tau, h, p, k], [block.T],
                       ["x", "K", "tau", "h", "p", "k"], ["block"])

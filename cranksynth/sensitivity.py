@@ -27,33 +27,17 @@ import numpy as np
 
 from . import floquet
 from ._compile import compiled
-from ._gauss import gauss_tableau
-from .collocation import Linearization, System
-from .model import NP, NX, rhs_expression, symbols
+from .collocation import Linearization, System, stage_residual
+from .model import NP, NX
 
 
 @cache
 def _second_function(variant: str, ncol: int) -> ca.Function:
     """(x, K, tau, h, p, k, Lam, Gam) -> grad_z [Lam : Rx - Gam : RK], z = (x, K, p)."""
-    c, A, _ = gauss_tableau(ncol)
-    sym = symbols()
-    f = ca.Function("f", [sym.t, sym.x, sym.p], [rhs_expression(sym, variant)])
+    xj, K, tau, h, p, k, R = stage_residual(variant, ncol)
     m2 = NX * ncol
-    xj = ca.SX.sym("xj", NX)
-    K = ca.SX.sym("K", m2)
-    tau = ca.SX.sym("tau")
-    h = ca.SX.sym("h")
-    p = ca.SX.sym("p", NP)
-    k = ca.SX.sym("k")
     Lam = ca.SX.sym("Lam", m2, NX)
     Gam = ca.SX.sym("Gam", m2, m2)
-    P = 2 * ca.pi * k / p[NP - 1]
-    Ks = [K[NX * i:NX * (i + 1)] for i in range(ncol)]
-    R = []
-    for i in range(ncol):
-        Xi = xj + h * sum(A[i, l] * Ks[l] for l in range(ncol))
-        R.append(Ks[i] - P * f(P * (tau + c[i] * h), Xi, p))
-    R = ca.vertcat(*R)
     phi = ca.sum1(ca.sum2(Lam * ca.jacobian(R, xj))) - ca.sum1(ca.sum2(Gam * ca.jacobian(R, K)))
     z = ca.vertcat(xj, K, p)
     fun = ca.Function(f"second_{variant}_{ncol}", [xj, K, tau, h, p, k, Lam, Gam],

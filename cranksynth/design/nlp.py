@@ -17,9 +17,9 @@ import numpy as np
 
 from .. import sensitivity as se
 from .._gauss import gauss_tableau
-from ..collocation import CollocationOptions, periodic_orbit
+from ..collocation import CollocationOptions, periodic_orbit, stage_residual
 from ..errors import ConvergenceError, ParameterError
-from ..model import NP, NX, rhs_expression, symbols
+from ..model import NX
 from ..params import DESIGN_FIELDS
 from .problem import DesignProblem
 from .terms import DampingCost, SuperharmonicAmplitude, SuperharmonicLimit, Weighted
@@ -27,16 +27,9 @@ from .terms import DampingCost, SuperharmonicAmplitude, SuperharmonicLimit, Weig
 
 @cache
 def _residual(variant: str, ncol: int) -> ca.Function:
-    c, A, _ = gauss_tableau(ncol)
-    sym = symbols()
-    f = ca.Function("f", [sym.t, sym.x, sym.p], [rhs_expression(sym, variant)])
-    xj, K = ca.SX.sym("xj", NX), ca.SX.sym("K", NX * ncol)
-    tau, h, p, k = ca.SX.sym("tau"), ca.SX.sym("h"), ca.SX.sym("p", NP), ca.SX.sym("k")
-    P = 2 * ca.pi * k / p[NP - 1]
-    Ks = [K[NX * i:NX * (i + 1)] for i in range(ncol)]
-    R = [Ks[i] - P * f(P * (tau + c[i] * h), xj + h * sum(A[i, l] * Ks[l] for l in range(ncol)), p)
-         for i in range(ncol)]
-    return ca.Function("R", [xj, K, tau, h, p, k], [ca.vertcat(*R)])
+    # SX, not compiled: IPOPT needs CasADi's derivatives of it
+    xj, K, tau, h, p, k, R = stage_residual(variant, ncol)
+    return ca.Function("R", [xj, K, tau, h, p, k], [R])
 
 
 def _objective_parts(term):
