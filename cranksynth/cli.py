@@ -524,6 +524,98 @@ COMMANDS["sweep"] = ("evaluate a task over many designs (grid or Monte Carlo), l
                      _register_sweep, _cmd_sweep)
 
 
+# ---------------------------------------------------------------------------
+# optimize
+# ---------------------------------------------------------------------------
+
+
+def _certificate_ok(c) -> bool:
+    """A band certificate's ``certified`` (a plain certificate's ``verified``)."""
+    return bool(getattr(c, "certified", getattr(c, "verified", False)))
+
+
+def _optimize_summary(res) -> list[str]:
+    prob = res.problem
+    status = "success" if res.success else "FAILED"
+    rows = [f"optimized {prob.name!r} by {res.method}: {status} ({res.message})"]
+    for name, v, (lo, hi) in zip(prob.names, res.z, prob.variables.values(), strict=True):
+        rows.append(f"  {name:<4} = {float(v):.8g}   in [{lo:g}, {hi:g}]")
+    rows.append(f"  objective {prob.objective.name} = {res.objective:.8e}")
+    if res.constraints:
+        worst = min(res.constraints, key=res.constraints.get)
+        rows.append(f"  constraints: {len(res.constraints)} samples, tightest {worst}: "
+                    f"{res.constraints[worst]:+.3e} ({'met' if res.constraints[worst] >= 0 else 'violated'}"
+                    f", normalized violation {res.max_violation:.1e})")
+    evals = 1 + sum(1 for h in res.history if "accepted" in h)
+    extra = f", {len(res.starts)} starts" if res.starts else f", {evals} model evaluations"
+    rows.append(f"  {res.iterations} iterations{extra}, {res.timings.get('total', float('nan')):.2f} s")
+    cert = res.certificate
+    if cert is not None:
+        certs = cert if isinstance(cert, list) else [cert]
+        for c in certs:
+            rows.append(f"  certificate: {'verified' if _certificate_ok(c) else 'NOT verified'}"
+                        + (f": {c.claim}" if getattr(c, "claim", None) else ""))
+    return rows
+
+
+def _cmd_optimize(args: argparse.Namespace) -> int:
+    from .design import DesignProblem, optimize
+    from .design.terms import FloquetMargin
+
+    problem = DesignProblem.from_toml(args.problem)
+    if args.grid < 2:
+        raise ParameterError("--grid", args.grid, "an integer >= 2")
+    if args.certify:
+        if not any(isinstance(c, FloquetMargin) for c in problem.constraints):
+            raise ParameterError("--certify", True, "a problem with a floquet_margin constraint "
+                                 "(the speed band to certify)")
+        try:
+            from .design import certificate  # noqa: F401
+        except ImportError:
+            raise ParameterError("--certify", True, "the certificate module "
+                                 "(cranksynth.design.certificate), not installed") from None
+    res = optimize(problem, method=args.method, grid=args.grid, progress=not args.quiet,
+                   certify=args.certify)
+    if args.json:
+        _io.write_json(args.json, res.as_dict())
+    report = res.report(args.report) if args.report else None
+    if not args.quiet and args.json != "-":
+        print("\n".join(_optimize_summary(res)))
+        if report is not None:
+            print(f"  report: {report}")
+    if not res.success:
+        print(f"cranksynth: optimization failed: {res.message}", file=sys.stderr)
+        return 1
+    if args.certify:
+        certs = res.certificate if isinstance(res.certificate, list) else [res.certificate]
+        if not all(_certificate_ok(c) for c in certs):
+            why = "; ".join(r for c in certs for r in getattr(c, "reasons", ()))
+            print("cranksynth: numerical failure: the stability certificate could not be verified"
+                  + (f": {why}" if why else ""), file=sys.stderr)
+            return 1
+    return 0
+
+
+def _register_optimize(p: argparse.ArgumentParser) -> None:
+    p.add_argument("problem", metavar="PROBLEM.toml",
+                   help="problem file: [base] or [physical], [variables], [objective], "
+                        "[[constraints]] (docs/optimization.md)")
+    p.add_argument("--method", choices=("scp", "nlp", "multistart"), default="scp",
+                   help="sequential convex programming, IPOPT simultaneous NLP, or SCP from a "
+                        "grid of starts [scp]")
+    p.add_argument("--grid", type=int, default=3, help="multistart: grid points per variable [3]")
+    p.add_argument("--certify", action="store_true",
+                   help="attach (and require) a Lyapunov stability certificate for the "
+                        "floquet_margin bands")
+    p.add_argument("--json", metavar="PATH", default=None, help="write the result as JSON ('-' = stdout)")
+    p.add_argument("--report", metavar="DIR", default=None, help="write a report into DIR")
+    p.add_argument("--quiet", action="store_true", help="no progress or summary output")
+
+
+COMMANDS["optimize"] = ("optimize S, xi and damping for a problem file (objective, constraints)",
+                        _register_optimize, _cmd_optimize)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="cranksynth", description=__doc__.splitlines()[0] if __doc__ else "",
                      epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)

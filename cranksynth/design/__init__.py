@@ -25,6 +25,7 @@ from .certificate import (
     verify_certificate,
 )
 from .optimize import METHODS, OptimizationResult, optimize
+from .pareto import ParetoFront, ParetoPoint, pareto
 from .problem import DesignProblem
 from .scp import SCPOptions
 from .terms import (
@@ -54,8 +55,9 @@ __all__ = [
     "RobustEstimate", "Verification", "band_certificate", "lyapunov_certificate",
     "lyapunov_refutation", "p_norm", "robust_certificate", "verify_certificate",
     "METHODS", "AmplitudeLimit", "DampingCost", "DesignProblem", "FloquetMargin",
-    "InstabilityWidth", "ObjectiveLimit", "OptimizationResult", "PeakAmplitude", "SCPOptions",
+    "InstabilityWidth", "ObjectiveLimit", "OptimizationResult", "ParetoFront", "ParetoPoint",
+    "PeakAmplitude", "SCPOptions",
     "SuperharmonicAmplitude", "SuperharmonicLimit", "Term", "Weighted", "amplitude_limit",
-    "damping_cost", "floquet_margin", "instability_width", "objective_limit", "optimize",
+    "damping_cost", "floquet_margin", "instability_width", "objective_limit", "optimize", "pareto",
     "peak_amplitude", "superharmonic_amplitude", "superharmonic_limit", "weighted",
 ]

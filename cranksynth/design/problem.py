@@ -127,9 +127,23 @@ class DesignProblem:
             raise ParameterError(unknown[0], data[unknown[0]],
                                  "tables base, variables, objective, constraints, name")
         if "physical" in data:
-            rod = dict(data["physical"])
+            rod = data["physical"]
+            if not isinstance(rod, dict):
+                raise ParameterError("physical", rod, "a table of SI rod fields (L, r, E, I, A, rho, "
+                                     "m_slider; mu_c, mu_b, mu_s, variant)")
+            keys = ("L", "r", "E", "I", "A", "rho", "m_slider", "mu_c", "mu_b", "mu_s", "variant")
+            for k in rod:
+                if k not in keys:
+                    raise ParameterError(f"physical.{k}", rod[k], f"a field among {', '.join(keys)}")
+            for k in keys[:7]:
+                if k not in rod:
+                    raise ParameterError(f"physical.{k}", None, "required (SI units)")
             base, _ = Design.from_physical(**rod)
-            base = base.replace(**data.get("base", {}))
+            extra = data.get("base", {})
+            if not isinstance(extra, dict) or set(extra) - set(DESIGN_FIELDS):
+                raise ParameterError("base", extra, f"a table with fields among {DESIGN_FIELDS} "
+                                     "(overrides of the [physical] design)")
+            base = base.replace(**extra)
         else:
             b = data.get("base")
             if not isinstance(b, dict):
@@ -141,12 +155,19 @@ class DesignProblem:
         variables = data.get("variables")
         if not isinstance(variables, dict):
             raise ParameterError("variables", variables, "a table {name = [lo, hi]}")
+        bounds = {}
+        for k, v in variables.items():
+            if not isinstance(v, (list, tuple)) or len(v) != 2:
+                raise ParameterError(f"variables.{k}", v, "[lo, hi]")
+            bounds[k] = tuple(v)
+        if "objective" not in data:
+            raise ParameterError("objective", None, "an [objective] table with a type")
         objective = make_term(data.get("objective"), OBJECTIVES)
         cons = data.get("constraints", [])
         if not isinstance(cons, list):
             raise ParameterError("constraints", cons, "an array of tables [[constraints]]")
         constraints = tuple(make_term(c, CONSTRAINTS) for c in cons)
-        return cls(base=base, variables={k: tuple(v) for k, v in variables.items()},
+        return cls(base=base, variables=bounds,
                    objective=objective, constraints=constraints,
                    name=str(data.get("name", "design problem")))
 

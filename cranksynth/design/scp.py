@@ -131,21 +131,31 @@ def scp(problem: DesignProblem, options: SCPOptions | None = None, progress=None
         # --- convex subproblem -------------------------------------------------
         ts = time.perf_counter()
         n = len(z)
-        d = cp.Variable(n)
+        # The LP is posed in u = d / r (so its unknowns are O(1) at any
+        # radius), with each objective group shifted by its current maximum
+        # and everything divided by kappa, the largest first-order change
+        # attainable in the region: interior-point gap tolerances are absolute
+        # and relative to |objective|, and unscaled they swamp the tiny model
+        # decreases near a solution (the step then points the wrong way).
+        u = cp.Variable(n)
         groups = ev.objective.info["groups"]
         t = cp.Variable(len(groups))
         F = ev.objective.grads[:, cols] * Sc[None, :] / fs
         f0 = ev.objective.values / fs
+        Gs = [(c.values / s, c.grads[:, cols] * Sc[None, :] / s)
+              for c, s in zip(ev.constraints, cscales, strict=True)]
+        kappa = r * max([float(np.abs(F).sum(axis=1).max())]
+                        + [mu * float(np.abs(G).sum(axis=1).max()) for _, G in Gs if G.size])
+        kappa = kappa if kappa > 0.0 else 1.0
         cons = []
         for gi, (a, b) in enumerate(groups):
-            cons.append(t[gi] >= f0[a:b] + F[a:b] @ d)
+            cons.append(t[gi] >= (f0[a:b] - f0[a:b].max()) / kappa + (r / kappa) * F[a:b] @ u)
         slack_terms = 0
-        for c, s in zip(ev.constraints, cscales, strict=True):
-            sl = cp.Variable(len(c.values), nonneg=True)
-            cons.append(c.values / s + (c.grads[:, cols] * Sc[None, :] / s) @ d + sl >= 0)
+        for c0, G in Gs:
+            sl = cp.Variable(len(c0), nonneg=True)
+            cons.append(c0 / kappa + (r / kappa) * G @ u + sl >= 0)
             slack_terms = slack_terms + cp.sum(sl)
-        cons += [z + cp.multiply(Sc, d) >= lo, z + cp.multiply(Sc, d) <= hi,
-                 cp.norm_inf(d) <= r]
+        cons += [u >= np.maximum(-1.0, (lo - z) / (Sc * r)), u <= np.minimum(1.0, (hi - z) / (Sc * r))]
         prob = cp.Problem(cp.Minimize(cp.sum(t) + mu * slack_terms), cons)
         try:
             prob.solve(solver=opts.solver or cp.CLARABEL)
@@ -154,8 +164,13 @@ def scp(problem: DesignProblem, options: SCPOptions | None = None, progress=None
         t_sub += time.perf_counter() - ts
         if prob.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
             raise ConvergenceError(f"SCP subproblem status {prob.status!r} at iteration {it}")
-        step = np.asarray(d.value).ravel()
-        predicted = merit0 - float(prob.value)
+        step = np.clip(r * np.asarray(u.value).ravel(), -r, r)
+        step = (np.clip(z + Sc * step, lo, hi) - z) / Sc
+        # the predicted decrease of the linear model at the step taken, in
+        # numpy (not the solver's objective value, which carries its tolerance)
+        model = sum(float((f0[a:b] + F[a:b] @ step).max()) for a, b in groups) + mu * sum(
+            float(np.maximum(0.0, -(c0 + G @ step)).sum()) for c0, G in Gs)
+        predicted = merit0 - model
         if predicted <= opts.opt_tol * max(1.0, abs(merit0)):
             converged = True
             message = "converged: no predicted decrease within the trust region"

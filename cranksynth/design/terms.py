@@ -20,7 +20,7 @@ import numpy as np
 from .. import sensitivity as se
 from ..collocation import CollocationOptions, PeriodicOrbit, periodic_orbit
 from ..continuation import ContinuationOptions, frequency_response
-from ..errors import ParameterError, check_nonnegative, check_omega, check_positive
+from ..errors import ConvergenceError, ParameterError, check_nonnegative, check_omega, check_positive
 from ..floquet import jury_margins
 from ..params import DESIGN_FIELDS, Design
 from ..tongues import instability_width as _instability_width
@@ -130,7 +130,11 @@ class Term:
 class SuperharmonicAmplitude(Term):
     """Amplitude 2|c_order| of the order-th harmonic of the periodic response.
 
-    At one speed, or its peak over a band (sampled; minimax by epigraph).
+    At one speed, or its peak over a band (minimax by epigraph): the values
+    are those at the ``samples`` speeds plus, when the largest lies between
+    them, at the located peak (a warm-started sweep resolving the resonance
+    width ~ mu2/order, then a secant on dA/dOmega = 0; ``info["omega_peak"]``),
+    whose gradient at fixed Omega is exact by the envelope theorem.
     """
 
     order: int = 2
@@ -145,13 +149,23 @@ class SuperharmonicAmplitude(Term):
 
     def evaluate(self, cache: EvalCache) -> TermValue:
         ws = _speeds(self.omega, self.samples)
+        orbits = cache.sweep(ws)
+        info = {}
+        if len(ws) > 1:
+            # a resonance peak between the samples joins them, so the band
+            # limit holds over the band, not only at the samples
+            k = int(self.order)
+            peak = _band_peak(cache, self.omega, lambda o: se.harmonic_gradient(o, k), k, self.samples)
+            if peak is not None:
+                orbits.append(peak)
+                info["omega_peak"] = peak.omega
         vals, grads, labels = [], [], []
-        for orb in cache.sweep(ws):
+        for orb in orbits:
             a, g = se.harmonic_gradient(orb, int(self.order))
             vals.append(a)
             grads.append(_design_grad(g))
             labels.append(f"h{self.order}@{orb.omega:.6g}")
-        return TermValue(np.array(vals), np.array(grads), tuple(labels))
+        return TermValue(np.array(vals), np.array(grads), tuple(labels), info)
 
 
 @dataclass(frozen=True, eq=False)
@@ -173,9 +187,86 @@ class PeakAmplitude(Term):
         br = cache.branch(lo, hi)
         i = int(np.argmax(br.amplitude))
         orb = br.orbit(i)
+        refined = False
+        if 0 < i < len(br) - 1:
+            # The largest of the continuation points is not the peak: move to
+            # dA/dOmega = 0, so value and envelope-theorem gradient are those
+            # of the true (smooth) maximum, not of a sample whose speed jumps
+            # with the design.
+            orb, refined = _refine_peak(br, i, orb, cache.col)
         a, g = se.amplitude_gradient(orb)
         return TermValue(np.array([a]), np.array([_design_grad(g)]), (f"peak@{orb.omega:.6g}",),
-                         {"omega_peak": orb.omega})
+                         {"omega_peak": orb.omega, "refined": refined})
+
+
+def _refine_max(fn, solve, o_a: PeriodicOrbit, o_b: PeriodicOrbit, w_lo: float, w_hi: float,
+                tol: float = 1e-11, max_iter: int = 12):
+    """Secant iteration on d fn / dOmega = 0 from the orbits o_a, o_b.
+
+    ``fn(orbit) -> (value, gradient over p)`` (Omega last); ``solve(w, guess)``
+    computes an orbit.  Returns the orbit at the local maximum, or None when
+    the iteration leaves [w_lo, w_hi], fails or does not converge.
+    """
+    def slope(o):
+        return float(fn(o)[1][ND])
+
+    a, b = (o_a.omega, slope(o_a)), (o_b.omega, slope(o_b))
+    cur = o_b
+    for _ in range(max_iter):
+        if b[1] == a[1]:
+            return None
+        w = b[0] - b[1] * (b[0] - a[0]) / (b[1] - a[1])
+        if not w_lo <= w <= w_hi:
+            return None
+        try:
+            cur = solve(w, cur)
+        except ConvergenceError:
+            return None
+        a, b = b, (w, slope(cur))
+        if abs(b[0] - a[0]) < tol:
+            return cur
+    return None
+
+
+def _refine_peak(br, i: int, orb: PeriodicOrbit, col: CollocationOptions):
+    """The maximum of max|v| near branch point i (and its neighbours), on the
+    branch's mesh.  Returns (orbit, refined)."""
+    from dataclasses import replace
+
+    opts = replace(col, ntst=orb.ntst)
+    w_lo, w_hi = sorted((float(br.omega[i - 1]), float(br.omega[i + 1])))
+    fn = se.amplitude_gradient
+    j = i + 1 if fn(orb)[1][ND] > 0 else i - 1
+    best = _refine_max(fn, lambda w, g: periodic_orbit(br.design, w, guess=g, options=opts),
+                       orb, br.orbit(j), w_lo, w_hi)
+    if best is None or best.amplitude < orb.amplitude - 1e-15:
+        return orb, False
+    return best, True
+
+
+def _band_peak(cache: EvalCache, omega: tuple, fn, order: int, samples: int):
+    """The orbit where ``fn`` (value, gradient) peaks over a band, between the
+    samples: a warm-started sweep fine enough to resolve an order-``order``
+    superharmonic resonance (half-width about mu2/order in Omega), then a
+    secant refinement of the best sweep point.  None when the peak is at a
+    band end (a sample already) or cannot be refined.
+    """
+    lo, hi = omega
+    width = max(cache.design.mu2, 1e-3) / (2.0 * max(int(order), 1))
+    n = int(min(400, max(4 * (int(samples) - 1) + 1, math.ceil((hi - lo) / width) + 1)))
+    ws = np.linspace(lo, hi, n)
+    orbits = cache.sweep(ws)
+    vals = np.array([fn(o)[0] for o in orbits])
+    i = int(np.argmax(vals))
+    if i in (0, n - 1):
+        return None
+    o = orbits[i]
+    j = i + 1 if fn(o)[1][ND] > 0 else i - 1
+    best = _refine_max(fn, lambda w, g: cache.orbit(w, guess=g), o, orbits[j],
+                       float(ws[i - 1]), float(ws[i + 1]))
+    if best is None or fn(best)[0] < vals[i]:
+        return o
+    return best
 
 
 @dataclass(frozen=True, eq=False)
@@ -306,7 +397,8 @@ class FloquetMargin(Term):
 
 @dataclass(frozen=True, eq=False)
 class AmplitudeLimit(Term):
-    """max|v| <= max_amplitude at one speed or at the samples of a band."""
+    """max|v| <= max_amplitude at one speed, or over a band: at its samples
+    and at the located peak between them (as in :class:`SuperharmonicAmplitude`)."""
 
     omega: float | tuple = 0.5
     max_amplitude: float = 0.01
@@ -319,7 +411,12 @@ class AmplitudeLimit(Term):
 
     def evaluate(self, cache: EvalCache) -> TermValue:
         vals, grads, labels = [], [], []
-        for orb in cache.sweep(_speeds(self.omega, self.samples)):
+        orbits = cache.sweep(_speeds(self.omega, self.samples))
+        if np.ndim(self.omega) == 1:
+            peak = _band_peak(cache, self.omega, se.amplitude_gradient, 1, self.samples)
+            if peak is not None:
+                orbits.append(peak)
+        for orb in orbits:
             a, g = se.amplitude_gradient(orb)
             vals.append(self.max_amplitude - a)
             grads.append(-_design_grad(g))
@@ -346,7 +443,7 @@ class SuperharmonicLimit(Term):
     def evaluate(self, cache: EvalCache) -> TermValue:
         tv = SuperharmonicAmplitude(self.order, self.omega, self.samples).evaluate(cache)
         return TermValue(self.max_amplitude - tv.values, -tv.grads,
-                         tuple(f"{lab}<={self.max_amplitude:g}" for lab in tv.labels))
+                         tuple(f"{lab}<={self.max_amplitude:g}" for lab in tv.labels), tv.info)
 
 
 @dataclass(frozen=True, eq=False)
@@ -417,6 +514,9 @@ def make_term(spec: dict, kinds: dict) -> Term:
     cls = kinds[kind]
     if kind == "weighted":
         terms = spec.pop("terms", [])
+        if not isinstance(terms, list) or not all(isinstance(t, dict) for t in terms):
+            raise ParameterError("terms", terms, "an array of tables [[objective.terms]] "
+                                 "with weight and type")
         parsed = []
         for t in terms:
             t = dict(t)
@@ -424,14 +524,29 @@ def make_term(spec: dict, kinds: dict) -> Term:
             parsed.append((float(w), make_term(t, OBJECTIVES)))
         spec["terms"] = tuple(parsed)
     if kind == "objective_limit":
-        spec["term"] = make_term(spec.get("term", {}), OBJECTIVES)
+        if not isinstance(spec.get("term"), dict):
+            raise ParameterError("term", spec.get("term"), "a table (e.g. [constraints.term]) "
+                                 "with the objective to bound")
+        spec["term"] = make_term(spec["term"], OBJECTIVES)
     allowed = set(cls.__dataclass_fields__)
     unknown = sorted(set(spec) - allowed)
     if unknown:
         raise ParameterError(unknown[0], spec[unknown[0]], f"a field of {kind}: {sorted(allowed)}")
     try:
         return cls(**{k: _tuplify(v) for k, v in spec.items()})
-    except TypeError as exc:
+    except ParameterError:
+        raise
+    except (TypeError, ValueError, AttributeError) as exc:
+        # name the offending field: build the term with each field alone
+        for k, v in spec.items():
+            if k in ("term", "terms"):
+                continue
+            try:
+                cls(**{k: _tuplify(v)})
+            except ParameterError:
+                raise
+            except (TypeError, ValueError, AttributeError) as e2:
+                raise ParameterError(k, v, f"a valid value of {kind}.{k} ({e2})") from None
         raise ParameterError(kind, spec, f"valid fields ({exc})") from None
 
 
