@@ -690,8 +690,9 @@ def _simulation_guess(system: System, design: Design, omega: float, periods: int
 
     X, ph = linear_response(design.xi, design.mu2, omega)
     Pf = 2 * math.pi / omega
-    # Enough forcing periods for transients to decay by ~exp(-25) at rate mu2.
-    n_per = min(4000, max(periods, int(math.ceil(25.0 / max(design.mu2, 1e-3) / Pf))))
+    # Enough forcing periods for transients to decay by ~exp(-12) at rate mu2:
+    # Newton then converges from there in a few iterations.
+    n_per = min(4000, max(periods, int(math.ceil(12.0 / max(design.mu2, 1e-3) / Pf))))
     tr = simulate(design, omega, t_end=n_per * Pf, v0=-X * math.sin(ph),
                   vdot0=X * omega * math.cos(ph),
                   options=SimulationOptions(rtol=1e-9, atol=1e-12, samples_per_period=4))
