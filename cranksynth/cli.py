@@ -616,6 +616,183 @@ COMMANDS["optimize"] = ("optimize S, xi and damping for a problem file (objectiv
                         _register_optimize, _cmd_optimize)
 
 
+# ---------------------------------------------------------------------------
+# tongue, report, reproduce
+# ---------------------------------------------------------------------------
+
+
+def _cmd_tongue(args: argparse.Namespace) -> int:
+    from .study import _Units, instability_data, tongue_bounds, tongue_data
+    from .tongues import instability_width, special_point_curve
+
+    design, scales = design_from_args(args)
+    par = args.param
+    if par not in DEFAULT_DESIGN:
+        raise ParameterError("--param", par, f"one of {', '.join(DEFAULT_DESIGN)}")
+    if args.range is not None and not args.range[0] < args.range[1]:
+        raise ParameterError("--range", args.range, "LO HI with LO < HI")
+    near = args.near
+    bounds, om = tongue_bounds(design, par, near, args.range,
+                               None if args.omega is None else omega_from_args(args, scales, single=False))
+    iv = instability_width(design, near=near)
+    start = iv.pd1 or iv.pd2
+    if start is None:
+        raise ConvergenceError(f"no period doubling near Omega={near:g} at this design (the response "
+                               f"there is stable against period doubling): no tongue to continue")
+    cv = special_point_curve(start, par, bounds, omega=om)
+    units = _Units(scales)
+    data = {"command": "tongue", "design": design.as_dict(), "instability": instability_data(iv, units),
+            "tongue": tongue_data(cv, design, bounds, om, units, refine=cv.kind == "PD")}
+    if args.json:
+        _io.write_json(args.json, data)
+    if args.plot:
+        from .report._figures import fig_tongue
+
+        sc = None if scales is None else {"rpm_at_omega_1": scales.rpm_from_omega(1.0)}
+        fig = fig_tongue({**data, "design": {"scales": sc}}, {})
+        _io.save_figure(fig, args.plot, dpi=120)
+    if not args.quiet and args.json != "-":
+        t = data["tongue"]
+        print(f"PD curve in (Omega, {par}) from {start.label} (Omega={start.omega:.8g}): "
+              f"{t['n_points']} points, {par} in [{bounds[0]:g}, {bounds[1]:g}], "
+              f"Omega in [{om[0]:g}, {om[1]:g}]; {cv.stop_reason}")
+        print(f"  at {par}={getattr(design, par):g}: PD1 "
+              + (f"{iv.pd1.omega:.8f}" if iv.pd1 else "-") + ", PD2 "
+              + (f"{iv.pd2.omega:.8f}" if iv.pd2 else "-") + f", width {iv.width:.8f}")
+        for w, q in cv.turning_points:
+            print(f"  turning point of the curve: {par} = {q:.8g} at Omega = {w:.8g}")
+        if t["tip"] is not None and t["tip"]["located"]:
+            print(f"  tongue tip (located): {par} = {t['tip']['value']:.10g} at Omega = "
+                  f"{t['tip']['omega']:.10g}")
+    return 0
+
+
+def _register_tongue(p: argparse.ArgumentParser) -> None:
+    add_design_flags(p)
+    p.add_argument("--param", default="xi", help="the second parameter of the tongue [xi]")
+    p.add_argument("--range", type=float, nargs=2, metavar=("LO", "HI"), default=None,
+                   help="bounds of --param [0 .. 3 x its value]")
+    p.add_argument("--near", type=float, default=2.0,
+                   help="a speed inside the instability interval [2.0, the principal parametric resonance]")
+    add_omega_flags(p, nargs=2)
+    add_output_flags(p)
+
+
+COMMANDS["tongue"] = ("instability tongue: the PD curve in (Omega, parameter) and the interval width",
+                      _register_tongue, _cmd_tongue)
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    import time
+
+    from .report import _check_out, write_report
+    from .study import load_study_file, run_study
+
+    t0 = time.perf_counter()
+    _check_out(args.out)            # a bad --out fails before the study runs
+    spec, problem = (None, None) if args.file is None else load_study_file(args.file)
+    res = run_study(spec, quick=args.quick, progress=not args.quiet, problem=problem,
+                    source=args.file or "default study")
+    path = write_report(res, args.out)
+    if not args.quiet:
+        n = len([f for f in path.parent.iterdir() if f.suffix == ".png"])
+        print(f"report written: {path} ({n} figures, data.json) in {time.perf_counter() - t0:.1f} s")
+    for msg in res.failures:
+        print(f"cranksynth: numerical failure: {msg}", file=sys.stderr)
+    return 1 if res.failures else 0
+
+
+def _register_report(p: argparse.ArgumentParser) -> None:
+    p.add_argument("file", nargs="?", default=None, metavar="STUDY_OR_PROBLEM.toml",
+                   help="a study file (tables rod/design, response, operating, ...; see "
+                        "docs/getting-started.md) or a design-problem file (as for `optimize`); "
+                        "default: the embedded default study")
+    p.add_argument("--out", default="report", metavar="DIR",
+                   help="report directory, replaced atomically [report]")
+    p.add_argument("--quick", action="store_true", help="reduced grids (a fast check of the pipeline)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+
+
+COMMANDS["report"] = ("run a study (default: the embedded one) and write an HTML report with figures "
+                      "and data.json", _register_report, _cmd_report)
+
+
+def studies_dir():
+    """The studies/ directory of the source tree (the package's parent)."""
+    from pathlib import Path
+
+    return Path(__file__).resolve().parents[1] / "studies"
+
+
+def available_studies() -> dict:
+    """name -> (path, first docstring line) of the scripts in studies/."""
+    import ast
+
+    root = studies_dir()
+    out = {}
+    if not root.is_dir():
+        return out
+    for f in sorted(root.glob("*.py")):
+        if f.name.startswith("_"):
+            continue
+        try:
+            doc = ast.get_docstring(ast.parse(f.read_text(encoding="utf-8"))) or ""
+        except (SyntaxError, UnicodeDecodeError):
+            doc = ""
+        out[f.stem] = (f, doc.strip().splitlines()[0] if doc.strip() else "")
+    return out
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    import subprocess
+    import time
+    from pathlib import Path
+
+    studies = available_studies()
+    if not studies:
+        raise ParameterError("studies", str(studies_dir()),
+                             "a directory with study scripts (a source checkout)")
+    if args.name is None:
+        print(f"studies in {studies_dir()} (run one with `cranksynth reproduce NAME`, all with `all`):")
+        for name, (_, doc) in studies.items():
+            print(f"  {name:<24} {doc}")
+        return 0
+    names = list(studies) if args.name == "all" else [args.name]
+    for n in names:
+        if n not in studies:
+            raise ParameterError("name", n, "one of " + ", ".join(["all", *studies]))
+    base = Path(args.out) if args.out else studies_dir() / "out"
+    failed = []
+    for n in names:
+        out = base / n
+        t0 = time.perf_counter()
+        if not args.quiet:
+            print(f"reproduce {n} -> {out}", flush=True)
+        rc = subprocess.run([sys.executable, str(studies[n][0]), "--out", str(out)], check=False).returncode
+        if not args.quiet:
+            print(f"  {n}: {'ok' if rc == 0 else f'FAILED (exit {rc})'} in {time.perf_counter() - t0:.1f} s",
+                  flush=True)
+        if rc != 0:
+            failed.append(f"{n} (exit {rc})")
+    if failed:
+        print(f"cranksynth: numerical failure: {len(failed)} of {len(names)} studies failed: "
+              + ", ".join(failed), file=sys.stderr)
+        return 1
+    return 0
+
+
+def _register_reproduce(p: argparse.ArgumentParser) -> None:
+    p.add_argument("name", nargs="?", default=None,
+                   help="a script of studies/ (without .py), or `all`; none: list them")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="parent of the output directories, one per study [studies/out]")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+
+
+COMMANDS["reproduce"] = ("run the scripts in studies/ that reproduce the dissertation's figures and tables",
+                         _register_reproduce, _cmd_reproduce)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="cranksynth", description=__doc__.splitlines()[0] if __doc__ else "",
                      epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)

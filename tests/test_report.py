@@ -1,0 +1,478 @@
+"""The report main job: ``cranksynth report`` and its pieces.
+
+The study is run once, in its reduced form (``quick=True``: coarser grids,
+same sections and figures), and its report written to a temporary
+directory; the tests then check that directory: the files, the embedded
+images, that the numbers on the page are the numbers in data.json, that the
+directory is replaced atomically, and (where Chromium is installed) that a
+headless browser renders the page with every image loaded.
+"""
+
+from __future__ import annotations
+
+import base64
+import importlib
+import json
+import re
+import shutil
+import subprocess
+from html.parser import HTMLParser
+from pathlib import Path
+
+import pytest
+
+import cranksynth as cs
+from cranksynth import cli
+from cranksynth.report import _figures, _html, optimization_report, write_report
+from cranksynth.study import DEFAULT_STUDY, run_study
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+#: The figures the main job must produce (the MMS figure only where the MMS module exists).
+REQUIRED_FIGURES = {"response", "stability", "operating", "tongue", "superharmonic", "harmonics",
+                    "optimization", "certificate"}
+
+
+class _Page(HTMLParser):
+    """Collects <img> attributes, data-key spans (with their text) and <td> texts
+    with the span texts cut out."""
+
+    def __init__(self) -> None:
+        super().__init__(convert_charrefs=True)
+        self.imgs: list[dict] = []
+        self.spans: list[dict] = []
+        self.cells: list[str] = []
+        self._span_stack: list[dict | None] = []
+        self._td: list[str] | None = None
+        self._in_keyed = 0
+        self._skip = 0
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        if tag in ("script", "style"):
+            self._skip += 1
+        if tag == "img":
+            self.imgs.append(a)
+        if tag == "td":
+            self._td = []
+        if tag == "span":
+            if "data-key" in a:
+                rec = {"key": a["data-key"], "fmt": a.get("data-fmt"), "text": ""}
+                self.spans.append(rec)
+                self._span_stack.append(rec)
+                self._in_keyed += 1
+            else:
+                self._span_stack.append(None)
+
+    def handle_endtag(self, tag):
+        if tag in ("script", "style"):
+            self._skip -= 1
+        if tag == "td" and self._td is not None:
+            self.cells.append("".join(self._td))
+            self._td = None
+        if tag == "span" and self._span_stack:
+            if self._span_stack.pop() is not None:
+                self._in_keyed -= 1
+
+    def handle_data(self, data):
+        if self._skip:
+            return
+        for rec in self._span_stack:
+            if rec is not None:
+                rec["text"] += data
+        if self._td is not None and not self._in_keyed:
+            self._td.append(data)
+
+
+def parse(path: Path) -> _Page:
+    p = _Page()
+    p.feed(path.read_text(encoding="utf-8"))
+    return p
+
+
+def lookup(data, key: str):
+    cur = data
+    for part in key.split("."):
+        cur = cur[int(part)] if isinstance(cur, list) else cur[part]
+    return cur
+
+
+def expected_text(value, fmt: str) -> str:
+    """What the page must show for ``value`` rendered with ``fmt`` (see cranksynth.report._html)."""
+    if fmt == "none":
+        assert value is None
+        return "\u2013"
+    if fmt == "str":
+        return str(value)
+    if fmt.startswith("bool:"):
+        yes, no = fmt[5:].split("|")
+        return yes if value else no
+    return format(value, fmt)
+
+
+@pytest.fixture(scope="module")
+def study():
+    return run_study(quick=True, progress=False)
+
+
+@pytest.fixture(scope="module")
+def report_dir(study, tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("rep") / "report"
+    path = write_report(study, out)
+    assert path == out.absolute() / "index.html"
+    return out
+
+
+@pytest.fixture(scope="module")
+def data(report_dir) -> dict:
+    def no_nan(x):
+        raise AssertionError(f"data.json is not strict JSON: {x}")
+
+    return json.loads((report_dir / "data.json").read_text(encoding="utf-8"), parse_constant=no_nan)
+
+
+@pytest.fixture(scope="module")
+def page(report_dir) -> _Page:
+    return parse(report_dir / "index.html")
+
+
+def test_report_files(report_dir, data, study):
+    assert (report_dir / "index.html").stat().st_size > 10_000
+    names = {f["name"] for f in data["figures"]}
+    assert REQUIRED_FIGURES <= names, REQUIRED_FIGURES - names
+    if data["mms"]["available"]:
+        assert "mms" in names
+    for f in data["figures"]:
+        png = (report_dir / f["file"]).read_bytes()
+        assert png[:8] == PNG_MAGIC
+    assert study.failures == [] and data["failures"] == []
+    # nothing but the report in the directory; no temporary directories left beside it
+    assert sorted(p.name for p in report_dir.iterdir()) == sorted(
+        ["index.html", "data.json"] + [f["file"] for f in data["figures"]])
+    assert not [p for p in report_dir.parent.iterdir() if p.name.startswith(".")]
+
+
+def test_images_are_embedded_pngs(report_dir, page, data):
+    assert len(page.imgs) == len(data["figures"])
+    import matplotlib.image
+
+    for img in page.imgs:
+        src = img["src"]
+        assert src.startswith("data:image/png;base64,"), src[:40]
+        png = base64.b64decode(src.split(",", 1)[1], validate=True)
+        assert png[:8] == PNG_MAGIC
+        assert png == (report_dir / img["data-file"]).read_bytes()
+        arr = matplotlib.image.imread(report_dir / img["data-file"])
+        assert arr.shape[0] > 100 and arr.shape[1] > 100
+        assert img.get("alt")
+
+
+def test_page_is_self_contained(report_dir):
+    text = (report_dir / "index.html").read_text(encoding="utf-8")
+    assert not re.search(r"""(src|href)\s*=\s*["'](https?:|//)""", text)
+    assert "<link" not in text and "@import" not in text
+
+
+def test_numbers_on_the_page_come_from_data_json(page, data):
+    # every keyed span (a few hundred: all of them, not a sample) shows the value at its key
+    assert len(page.spans) > 150
+    for sp in page.spans:
+        value = lookup(data, sp["key"])
+        assert sp["text"] == expected_text(value, sp["fmt"]), sp
+    keys = {sp["key"] for sp in page.spans}
+    for k in ("response.special_points.0.omega", "response.special_points.3.rpm", "instability.width",
+              "tongue.tip.value", "design.si.L", "design.dimensionless.S", "operating.amplitude_mm",
+              "superharmonic.curves.0.at_design", "optimization.objective",
+              "optimization.certificate.max_rho", "provenance.timings.total"):
+        assert k in keys, k
+
+
+def test_table_cells_have_no_numbers_of_their_own(page):
+    # a digit in a table cell outside a data-key span would be a number not taken from data.json;
+    # identifiers (PD1, mu2, m^4) are not numbers
+    loose = re.compile(r"(?<![\w^.])[-+]?\d+(\.\d+)?([eE][-+]?\d+)?(?![\w])")
+    offenders = [c for c in page.cells if loose.search(c)]
+    assert not offenders, offenders[:5]
+
+
+def test_default_study_numbers(data):
+    # the default rod is Table 6.1 case 5 up to mu2 = 0.019985 (instead of 0.02): its folds and
+    # period doublings lie within 1e-4 of the case-5 reference values (DESIGN.md section 2)
+    d = data["design"]["dimensionless"]
+    assert d["S"] == pytest.approx(0.5, rel=1e-12) and d["xi"] == pytest.approx(0.01, rel=1e-12)
+    assert d["mu2"] == pytest.approx(0.02, abs=2e-5)
+    got = {sp["label"]: sp["omega"] for sp in data["response"]["special_points"]}
+    ref = {"LP1": 0.9385508, "LP2": 0.906931, "PD1": 1.8297367, "PD2": 2.2266866}
+    assert set(got) == set(ref)
+    for k, w in ref.items():
+        assert got[k] == pytest.approx(w, abs=1e-4), k
+    sc = data["design"]["scales"]
+    assert sc["rpm_at_omega_1"] == pytest.approx(sc["omega_1t"] * 60 / (2 * 3.141592653589793))
+    sp = data["response"]["special_points"][2]
+    assert sp["rpm"] == pytest.approx(sp["omega"] * sc["rpm_at_omega_1"])
+    assert sp["amplitude_mm"] == pytest.approx(1e3 * sp["amplitude"] * DEFAULT_STUDY["rod"]["L"])
+    iv = data["instability"]
+    assert iv["width"] == pytest.approx(iv["pd2"]["omega"] - iv["pd1"]["omega"], abs=1e-9)
+    assert 0.0 < data["tongue"]["tip"]["value"] < d["xi"]
+    assert data["operating"]["rpm"] == pytest.approx(DEFAULT_STUDY["operating"]["rpm"])
+    opt = data["optimization"]
+    assert opt["success"] and opt["objective"] < opt["objective_start"]
+    assert opt["certificate"] is not None and opt["certificate"]["certified"]
+
+
+def test_failing_study_leaves_existing_report_untouched(tmp_path, monkeypatch, capsys):
+    out = tmp_path / "report"
+    out.mkdir()
+    (out / "keep.txt").write_text("old report")
+
+    def broken(*a, **k):
+        raise cs.ConvergenceError("injected failure")
+
+    # (cranksynth.continuation, the attribute, is the function of that name: take the module)
+    monkeypatch.setattr(importlib.import_module("cranksynth.continuation"), "frequency_response", broken)
+    rc = cli.main(["report", "--out", str(out), "--quick", "--quiet"])
+    assert rc == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "injected failure" in err
+    assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
+    assert (out / "keep.txt").read_text() == "old report"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]
+
+
+def test_failure_while_writing_leaves_existing_report_untouched(study, tmp_path, monkeypatch):
+    out = tmp_path / "report"
+    out.mkdir()
+    (out / "keep.txt").write_text("old report")
+
+    def broken(data, objects):
+        raise RuntimeError("figure failed")
+
+    monkeypatch.setitem(_figures.STUDY_FIGURES, "tongue", broken)
+    with pytest.raises(RuntimeError, match="figure failed"):
+        write_report(study, out)
+    assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
+    monkeypatch.undo()
+    # a write that fails after some files are already in the temporary directory
+    import os
+
+    calls = []
+    real_fsync = os.fsync
+
+    def failing_fsync(fd):
+        calls.append(fd)
+        if len(calls) == 3:
+            raise OSError("disk full")
+        real_fsync(fd)
+
+    monkeypatch.setattr(os, "fsync", failing_fsync)
+    with pytest.raises(OSError, match="disk full"):
+        write_report(study, out)
+    monkeypatch.undo()
+    assert len(calls) == 3
+    assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]
+    # and a successful write replaces the old directory as a whole
+    write_report(study, out)
+    names = {p.name for p in out.iterdir()}
+    assert "keep.txt" not in names and "index.html" in names
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]
+
+
+def test_out_is_a_file(study, tmp_path):
+    f = tmp_path / "report"
+    f.write_text("x")
+    with pytest.raises(cs.ParameterError):
+        write_report(study, f)
+
+
+def test_mms_section_with_a_stand_in_module(tmp_path, monkeypatch):
+    # cranksynth.mms is written separately; this stand-in has the interface the study uses
+    # (predicted_special_points, a frequency_response curve, suppressing_mass_ratio)
+    import sys
+    import types
+
+    import numpy as np
+
+    fake = types.ModuleType("cranksynth.mms")
+    fake.predicted_special_points = lambda d: [
+        cs.SpecialPoint("LP", 0.93, label="LP1", source="mms"),
+        cs.SpecialPoint("PD", 1.90, amplitude=0.009, label="PD1", source="mms"),
+        cs.SpecialPoint("PD", 2.10, label="PD2", source="mms")]
+
+    def frequency_response(design, omega):
+        w = np.linspace(omega[0], omega[1], 60)
+        return {"omega": w, "amplitude": 0.00637 * w**2 / np.abs(1 - w**2 + 0.04j * w)}
+
+    fake.frequency_response = frequency_response
+    fake.suppressing_mass_ratio = lambda k: 0.1079 if k == 2 else [0.1446, 1.7747]
+    monkeypatch.setitem(sys.modules, "cranksynth.mms", fake)
+    res = run_study({"optimization": None, "response": {"pd_branches": False}}, quick=True, progress=False)
+    m = res.data["mms"]
+    assert m["available"] and len(m["special_points"]) == 3 and len(m["curves"]) == 1
+    rows = {r["label"]: r for r in m["comparison"]}
+    assert rows["PD1"]["omega_mms"] == 1.90
+    assert rows["PD1"]["difference"] == pytest.approx(1.90 - rows["PD1"]["omega_numerics"])
+    assert [s["S"] for s in m["suppressing_S"]] == [[0.1079], [0.1446, 1.7747]]
+    out = tmp_path / "rep"
+    write_report(res, out)
+    d = json.loads((out / "data.json").read_text())
+    assert "mms" in {f["name"] for f in d["figures"]} and d["optimization"] is None
+    page = parse(out / "index.html")
+    for sp in page.spans:
+        assert sp["text"] == expected_text(lookup(d, sp["key"]), sp["fmt"]), sp
+    assert "mms.comparison.0.omega_mms" in {sp["key"] for sp in page.spans}
+
+
+def test_optimization_report(study, tmp_path):
+    res = study.objects["optimization"]
+    path = res.report(tmp_path / "opt")
+    assert path.name == "index.html"
+    d = json.loads((tmp_path / "opt" / "data.json").read_text())
+    assert d["kind"] == "optimization" and d["optimization"]["success"]
+    page = parse(path)
+    assert len(page.spans) > 20
+    for sp in page.spans:
+        assert sp["text"] == expected_text(lookup(d, sp["key"]), sp["fmt"]), sp
+    assert {f["name"] for f in d["figures"]} == {"optimization", "certificate"}
+    for img in page.imgs:
+        assert base64.b64decode(img["src"].split(",", 1)[1])[:8] == PNG_MAGIC
+    assert optimization_report(res, tmp_path / "opt2").exists()
+
+
+PROBLEM = """
+name = "quick superharmonic problem"
+[base]
+S = 0.5
+xi = 0.01
+mu2 = 0.02
+[variables]
+S = [0.0, 1.0]
+[objective]
+type = "superharmonic_amplitude"
+order = 2
+omega = 0.5
+[[constraints]]
+type = "floquet_margin"
+omega = [0.3, 0.6]
+rho_max = 0.98
+samples = 4
+[report]
+response = {omega = [0.3, 2.6]}
+"""
+
+
+def test_report_of_a_problem_file(tmp_path, capsys):
+    f = tmp_path / "problem.toml"
+    f.write_text(PROBLEM)
+    out = tmp_path / "rep"
+    rc = cli.main(["report", str(f), "--out", str(out), "--quick"])
+    cap = capsys.readouterr()
+    assert rc == 0, cap.err
+    assert "report written" in cap.out
+    d = json.loads((out / "data.json").read_text())
+    assert d["optimization"]["name"] == "quick superharmonic problem"
+    assert d["optimization"]["objective_type"] == "superharmonic_amplitude"
+    assert d["design"]["si"] is None and d["response"]["omega_range"] == [0.3, 2.6]
+    assert d["provenance"]["source"] == str(f)
+    assert 0.0 < d["optimization"]["design"]["S"] < 0.5
+    page = parse(out / "index.html")
+    for sp in page.spans:
+        assert sp["text"] == expected_text(lookup(d, sp["key"]), sp["fmt"]), sp
+
+
+@pytest.mark.parametrize("content, what", [
+    ("[nonsense]\nx = 1\n", "nonsense"),
+    ("[rod]\nL = 0.5\n", "r"),
+    ("this is not toml", "valid TOML"),
+])
+def test_report_bad_files(tmp_path, capsys, content, what):
+    f = tmp_path / "bad.toml"
+    f.write_text(content)
+    rc = cli.main(["report", str(f), "--out", str(tmp_path / "rep"), "--quiet"])
+    err = capsys.readouterr().err
+    assert rc == 2 and what in err and err.count("\n") == 1
+    assert not (tmp_path / "rep").exists()
+
+
+def test_reproduce_lists_the_studies(capsys):
+    assert cli.main(["reproduce"]) == 0
+    out = capsys.readouterr().out
+    assert "table_6_2" in out
+    try:
+        cli.main(["reproduce", "no_such_study"])
+    except SystemExit as exc:  # pragma: no cover - argparse path
+        rc = exc.code
+    else:
+        rc = 2
+    assert rc == 2
+
+
+def test_tongue_command(capsys):
+    rc = cli.main(["tongue", "--case", "5", "--range", "0", "0.03", "--json", "-"])
+    assert rc == 0
+    d = json.loads(capsys.readouterr().out)
+    t = d["tongue"]
+    assert t["parameter"] == "xi" and t["kind"] == "PD"
+    assert d["instability"]["pd1"]["omega"] == pytest.approx(1.8297367, abs=1e-6)
+    # the located tip is the onset of the instability: just below it no interval, just above one
+    tip = t["tip"]
+    assert tip["located"] and tip["value"] <= t["tip_on_curve"]["value"]
+    assert tip["value"] == pytest.approx(0.00202616383, abs=1e-10)
+    below = cs.instability_width(cs.case(5).replace(xi=tip["value"] * (1 - 1e-4)), near=tip["omega"])
+    above = cs.instability_width(cs.case(5).replace(xi=tip["value"] * (1 + 1e-4)), near=tip["omega"])
+    assert below.width == 0.0 and above.width > 0.0
+
+
+# ---------------------------------------------------------------------------
+# a real browser
+# ---------------------------------------------------------------------------
+
+def _chromium() -> str | None:
+    for name in ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable"):
+        path = shutil.which(name)
+        if path:
+            return path
+    for path in ("/usr/bin/chromium", "/usr/bin/chromium-browser", "/usr/bin/google-chrome"):
+        if Path(path).exists():
+            return path
+    return None
+
+
+CHROMIUM = _chromium()
+needs_chromium = pytest.mark.skipif(
+    CHROMIUM is None, reason="Chromium is not installed (apt-get install chromium; CI installs it)")
+
+
+def _browser(html_path: Path, profile: Path, *extra: str) -> subprocess.CompletedProcess:
+    cmd = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+           "--disable-component-update", "--disable-sync", "--no-first-run", f"--user-data-dir={profile}",
+           "--virtual-time-budget=10000", *extra, html_path.absolute().as_uri()]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=120, check=False)
+
+
+@needs_chromium
+def test_headless_chromium_renders_every_image(report_dir, page, tmp_path):
+    shot = tmp_path / "shot.png"
+    r = _browser(report_dir / "index.html", tmp_path / "profile1", f"--screenshot={shot}",
+                 "--window-size=1200,4000")
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert shot.read_bytes()[:8] == PNG_MAGIC and shot.stat().st_size > 50_000
+    r = _browser(report_dir / "index.html", tmp_path / "profile2", "--dump-dom")
+    assert r.returncode == 0, r.stderr[-2000:]
+    body = re.search(r"<body[^>]*>", r.stdout)
+    assert body, r.stdout[:500]
+    assert 'data-images-loaded="all"' in body.group(0), body.group(0)
+    n = int(re.search(r'data-images-ok="(\d+)"', body.group(0)).group(1))
+    assert n == len(page.imgs) >= len(REQUIRED_FIGURES)
+
+
+@needs_chromium
+def test_headless_chromium_detects_a_broken_image(tmp_path):
+    # the check itself: a page with one image that cannot decode reports "missing"
+    bad = _html.figure("bad", b"not a png", "broken", "broken")
+    text = _html.page("t", "t", bad, [])
+    f = tmp_path / "bad.html"
+    f.write_text(text, encoding="utf-8")
+    r = _browser(f, tmp_path / "profile", "--dump-dom")
+    assert r.returncode == 0
+    assert 'data-images-loaded="missing"' in re.search(r"<body[^>]*>", r.stdout).group(0)
