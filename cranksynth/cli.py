@@ -426,9 +426,11 @@ def _grid_axis(spec: str, value: str) -> list[float]:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
+    import importlib
     import json
 
-    from . import sweep as sw
+    # cranksynth.sweep (the attribute) is the function; the module is needed here
+    sw = importlib.import_module("cranksynth.sweep")
 
     if args.list_tasks:
         for name, doc in sw.available_tasks().items():
