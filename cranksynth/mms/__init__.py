@@ -1,0 +1,171 @@
+"""The multiple-scales (MMS) analysis of chapter 4, checked against the numerics.
+
+Each resonance of the dissertation's chapter 4 is a function of a
+:class:`~cranksynth.Design` returning a frozen result with arrays of Omega and
+amplitude, stability flags and the predicted special points, in physical
+variables: the detunings and epsilon-orderings are converted consistently
+(Omega = 2 + 2 epsilon sigma gives s = (Omega - 2)/2, and so on), so nothing
+depends on the bookkeeping epsilon.
+
+=====================================  =========================================
+:func:`linear_response`                (4.23)-(4.26)
+:func:`primary_resonance`              Omega ~ 1: (4.92)-(4.97)
+:func:`parametric_resonance`           Omega ~ 2: (4.45)/(4.46), (4.61)-(4.71)
+:func:`transition_curves`              (4.46) in the (Omega, xi) plane
+:func:`superharmonic_resonance`        Omega ~ 1/2 (4.102)-(4.107), 1/3 (4.110)-(4.120)
+:func:`subharmonic_resonance`          Omega ~ 3: (4.124)-(4.133)
+:func:`nonlinearity_coefficients`      Delta_5 (4.58) beside Delta_2' (5.5)
+:func:`predicted_special_points`       LP and PD as :class:`~cranksynth.SpecialPoint`
+:func:`suppressing_mass_ratio`         S minimizing the 1/2 or 1/3 superharmonic
+:func:`frequency_response`             all curves over an Omega range (overlays)
+=====================================  =========================================
+
+Where the printed formulas are wrong (f7, f8 of Appendix E, the Omega ~ 3
+coupling, the stability statement of (4.70)/(4.71), the conversion behind Table
+6.2's PD column, ...), the module uses re-derived coefficients
+(:mod:`cranksynth.mms.derivation`, confirmed against the numerical periodic
+response); docs/mms.md lists every disagreement.  Speeds outside a resonance's
+neighbourhood raise :class:`MMSValidityWarning` (beyond +-25 %) or
+:class:`~cranksynth.ParameterError` (beyond +-50 %).
+
+Examples
+--------
+>>> import cranksynth as cs
+>>> [(p.kind, round(p.omega, 4)) for p in cs.mms.predicted_special_points(cs.case(5))]
+[('LP', 0.9296), ('LP', 0.8451), ('PD', 1.8067), ('PD', 2.1933)]
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from ..errors import ParameterError, check_positive
+from ..params import Design
+from ..special import SpecialPoint
+from ._common import FAR, NEIGHBOURHOOD, Curve, MMSValidityWarning, check_design, check_int
+from .coefficients import NonlinearityCoefficients, nonlinearity_coefficients
+from .linear import LinearResponse, linear_response
+from .parametric import ParametricResonance, parametric_resonance, transition_curves
+from .primary import PrimaryResonance, primary_resonance
+from .subharmonic import SubharmonicResonance, subharmonic_resonance
+from .superharmonic import SuperharmonicResonance, superharmonic_resonance, suppressing_mass_ratio
+
+__all__ = [
+    "Curve", "FAR", "LinearResponse", "MMSValidityWarning", "NEIGHBOURHOOD", "NonlinearityCoefficients",
+    "ParametricResonance", "PrimaryResonance", "SubharmonicResonance", "SuperharmonicResonance",
+    "frequency_response", "linear_response", "nonlinearity_coefficients", "parametric_resonance",
+    "predicted_special_points", "primary_resonance", "subharmonic_resonance", "superharmonic_resonance",
+    "suppressing_mass_ratio", "transition_curves",
+]
+
+
+def predicted_special_points(design: Design, order: int = 1) -> list[SpecialPoint]:
+    """The folds and period doublings of the period-1 response that MMS predicts.
+
+    Parameters
+    ----------
+    design : Design
+    order : {1, 2}
+        1: the chapter-4 results: PD1, PD2 from (4.46), LPs from (4.92)/(4.97)
+        (and folds of the 1/3 superharmonic, rarely present).  2: the PDs with
+        the O(epsilon^2) correction (not in the dissertation).
+
+    Returns
+    -------
+    list of SpecialPoint
+        Sorted by Omega within each resonance, primary folds first in branch
+        order (like :func:`cranksynth.frequency_response`): kind "LP"/"PD",
+        ``source="mms"``, ``amplitude`` the MMS amplitude (a at an LP; the
+        forced X (4.25) at a PD), ``precision`` the estimated O(epsilon^2)
+        error for first-order PDs (nan otherwise), labels LP1, LP2, PD1, PD2.
+        The subharmonic's folds are on the period-3 branch and not listed
+        (see :func:`subharmonic_resonance`).
+
+    Examples
+    --------
+    >>> import cranksynth as cs
+    >>> pts = cs.mms.predicted_special_points(cs.case(5), order=2)
+    >>> [round(p.omega, 4) for p in pts if p.kind == "PD"]
+    [1.834, 2.2206]
+    """
+    d = check_design(design)
+    order = check_int("order", order, 1, 2)
+    pts: list[SpecialPoint] = []
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", MMSValidityWarning)
+        prim = primary_resonance(d, n=200)
+        third = superharmonic_resonance(d, 3, n=200)
+        par = parametric_resonance(d, n=20)
+    seen = set()
+    for w in caught:
+        msg = str(w.message)
+        # the missing cubic term only concerns the period-doubled branch, not the PD points
+        if issubclass(w.category, MMSValidityWarning) and "no cubic term" not in msg and msg not in seen:
+            seen.add(msg)
+            warnings.warn(msg, MMSValidityWarning, stacklevel=2)
+    pts.extend(prim.special_points)
+    pts.extend(third.special_points)
+    pds = list(par.special_points) if order == 1 else [
+        SpecialPoint("PD", float(w), amplitude=sp.amplitude, source="mms", label=f"PD{k + 1}")
+        for k, (w, sp) in enumerate(zip(par.pd_omega_second_order, par.special_points, strict=True))]
+    for sp in pds:
+        if sp.omega > 0:
+            pts.append(sp)
+        else:
+            warnings.warn(f"parametric resonance: predicted {sp.label} at Omega = {sp.omega:.3g} <= 0 is "
+                          "dropped (xi far too large for the analysis)", MMSValidityWarning, stacklevel=2)
+    return pts
+
+
+def frequency_response(design: Design, omega: tuple[float, float] = (0.3, 3.0),
+                       n: int = 300) -> tuple[Curve, ...]:
+    """Every MMS curve that falls in ``omega`` = (lo, hi): an overlay for the numerics.
+
+    The linear response (4.25) over the whole range, and in each resonance's
+    neighbourhood (+-25 %) that intersects the range: the primary branch, the
+    superharmonics 1/2 and 1/3, the period-doubled branches at 2 and the
+    subharmonic at 3.  Each :class:`Curve` says which harmonic its amplitude is.
+
+    Parameters
+    ----------
+    design : Design
+    omega : (float, float)
+        0 < lo < hi.
+    n : int
+        Points per curve, 10..100000.
+
+    Returns
+    -------
+    tuple of Curve
+    """
+    d = check_design(design)
+    n = check_int("n", n, 10, 100000)
+    try:
+        lo, hi = omega
+    except (TypeError, ValueError):
+        raise ParameterError("omega", omega, "a pair (lo, hi) with 0 < lo < hi") from None
+    lo, hi = check_positive("omega", lo), check_positive("omega", hi)
+    if not lo < hi:
+        raise ParameterError("omega", omega, "a pair (lo, hi) with 0 < lo < hi")
+    out: list[Curve] = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", MMSValidityWarning)
+        lin = linear_response(d, np.linspace(lo, hi, 4 * n)).curve()
+    out.append(lin)
+    for center, make in ((1 / 3, lambda w: superharmonic_resonance(d, 3, w, n)),
+                         (0.5, lambda w: superharmonic_resonance(d, 2, w, n)),
+                         (1.0, lambda w: primary_resonance(d, w, n)),
+                         (2.0, lambda w: parametric_resonance(d, w, n)),
+                         (3.0, lambda w: subharmonic_resonance(d, w, n))):
+        a, b = max(lo, center * (1 - NEIGHBOURHOOD)), min(hi, center * (1 + NEIGHBOURHOOD))
+        if a >= b:
+            continue
+        res = make((a, b))
+        curves = res.curves
+        if center == 2.0:
+            curves = tuple(c for c in curves if c.harmonic != 1.0)   # the trivial branch is `lin`
+        out.extend(curves)
+    return tuple(c for c in out if len(c) > 1)
+
