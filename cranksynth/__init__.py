@@ -3,7 +3,7 @@
 Public names are re-exported here; see docs/ and DESIGN.md section 4.
 """
 
-from . import design, floquet, sensitivity, tongues
+from . import design, floquet, mms, sensitivity, tongues
 from .cases import TABLE_6_1, case
 from .collocation import CollocationOptions, MeshWarning, PeriodicOrbit, periodic_orbit
 from .continuation import (
@@ -34,7 +34,7 @@ from .tongues import Curve, InstabilityInterval, TongueOptions, instability_widt
 __version__ = "0.1.0"
 
 __all__ = [
-    "DesignProblem", "OptimizationResult", "design", "optimize",
+    "DesignProblem", "OptimizationResult", "design", "mms", "optimize",
     "Curve", "InstabilityInterval", "TongueOptions", "instability_width", "sensitivity",
     "special_point_curve", "tongue", "tongues",
     "SweepFailure", "SweepOptions", "SweepResult", "Task", "grid_designs", "read_sweep",
