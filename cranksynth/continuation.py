@@ -347,7 +347,7 @@ def _locate(tr: _Tracker, a: _Point, b: _Point, ds: float, fa: float, fb: float,
         f = _psi(pt.M)[key]
         lam, tl = pt.p[ip], pt.tangent[2]
         if f == 0.0:
-            return pt, 0.0
+            return pt, 4 * np.finfo(float).eps * max(1.0, abs(lam))
         if np.sign(f) == np.sign(fa):
             sa, fa, la, ta = s, f, lam, tl
             if side == -1:
@@ -358,7 +358,9 @@ def _locate(tr: _Tracker, a: _Point, b: _Point, ds: float, fa: float, fb: float,
             if side == 1:
                 fa *= 0.5
             side = 1
-        prec = abs(la - lb) + 0.5 * abs(tb - ta) * abs(sb - sa)
+        # never below the resolution of lambda itself in floating point
+        prec = max(abs(la - lb) + 0.5 * abs(tb - ta) * abs(sb - sa),
+                   4 * np.finfo(float).eps * max(1.0, abs(lam)))
         # lambda is accurate long before the point itself at a fold (lambda is
         # stationary there): also ask for a small arclength bracket, so the
         # returned orbit has its multiplier at +-1 to ~1e-8.
