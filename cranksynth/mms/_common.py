@@ -179,6 +179,24 @@ def join(curves: tuple[Curve, ...], field: str) -> np.ndarray:
     return readonly(np.concatenate(parts))
 
 
+class CurveSet:
+    """Mixin of the resonance results: their ``curves`` joined into arrays
+    (NaN-separated), so ``result.omega``, ``.amplitude``, ``.stable`` plot as
+    one line each."""
+
+    @property
+    def omega(self) -> np.ndarray:
+        return join(self.curves, "omega")
+
+    @property
+    def amplitude(self) -> np.ndarray:
+        return join(self.curves, "amplitude")
+
+    @property
+    def stable(self) -> np.ndarray:
+        return join(self.curves, "stable")
+
+
 def segments(mask: np.ndarray) -> list[slice]:
     """Contiguous True runs of a boolean mask."""
     m = np.asarray(mask, bool)

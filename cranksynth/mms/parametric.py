@@ -14,11 +14,11 @@ from . import coefficients as co
 from ._common import (
     NEIGHBOURHOOD,
     Curve,
+    CurveSet,
     check_choice,
     check_design,
     check_int,
     check_window,
-    join,
     readonly,
     segments,
     warn,
@@ -27,7 +27,7 @@ from .linear import linear_amplitude
 
 
 @dataclass(frozen=True)
-class ParametricResonance:
+class ParametricResonance(CurveSet):
     """The Omega ~ 2 analysis: transition curves, nontrivial branches, stability.
 
     Physical form (s = (Omega - 2)/2, from Omega = 2 + 2 epsilon sigma (4.37),
@@ -79,18 +79,6 @@ class ParametricResonance:
     curves: tuple[Curve, ...]
     branch_fold_omega: float
     special_points: tuple[SpecialPoint, ...]
-
-    @property
-    def omega(self) -> np.ndarray:
-        return join(self.curves, "omega")
-
-    @property
-    def amplitude(self) -> np.ndarray:
-        return join(self.curves, "amplitude")
-
-    @property
-    def stable(self) -> np.ndarray:
-        return join(self.curves, "stable")
 
 
 def _tongue(d: Design) -> tuple[float, float]:

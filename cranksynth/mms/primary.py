@@ -5,19 +5,17 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
 from ..errors import ParameterError
 from ..params import Design
 from ..special import SpecialPoint
 from . import coefficients as co
 from ._common import (
     Curve,
+    CurveSet,
     check_choice,
     check_design,
     check_int,
     check_window,
-    join,
     segments,
     solve_duffing,
     warn,
@@ -29,7 +27,7 @@ DETUNING_LIMIT = 0.25
 
 
 @dataclass(frozen=True)
-class PrimaryResonance:
+class PrimaryResonance(CurveSet):
     """Frequency response near Omega = 1, eqs. (4.92)-(4.97).
 
     ``v ~ a cos(Omega t - Phi)`` with (physical units, s = Omega - 1)::
@@ -69,18 +67,6 @@ class PrimaryResonance:
     special_points: tuple[SpecialPoint, ...]
     detuning: float
     valid: bool
-
-    @property
-    def omega(self) -> np.ndarray:
-        return join(self.curves, "omega")
-
-    @property
-    def amplitude(self) -> np.ndarray:
-        return join(self.curves, "amplitude")
-
-    @property
-    def stable(self) -> np.ndarray:
-        return join(self.curves, "stable")
 
     @property
     def folds(self) -> tuple[float, ...]:

@@ -15,12 +15,12 @@ from . import coefficients as co
 from ._common import (
     FAR,
     Curve,
+    CurveSet,
     check_choice,
     check_design,
     check_int,
     check_points,
     check_window,
-    join,
     readonly,
     segments,
 )
@@ -31,7 +31,7 @@ A_CAP = 0.5
 
 
 @dataclass(frozen=True)
-class SubharmonicResonance:
+class SubharmonicResonance(CurveSet):
     """The Omega ~ 3 subharmonic: a free oscillation at Omega/3 sustained by the
     quadratic terms, ``v ~ a cos(Omega t/3 - Phi/3) + Lambda_4 sin(Omega t)`` (4.134).
 
@@ -74,18 +74,6 @@ class SubharmonicResonance:
     fold_omega: tuple[float, ...]
     special_points: tuple[SpecialPoint, ...]
     slow_flow: tuple[float, float, float, float, float]
-
-    @property
-    def omega(self) -> np.ndarray:
-        return join(self.curves, "omega")
-
-    @property
-    def amplitude(self) -> np.ndarray:
-        return join(self.curves, "amplitude")
-
-    @property
-    def stable(self) -> np.ndarray:
-        return join(self.curves, "stable")
 
     def exists(self, omega) -> np.ndarray:
         """Whether nontrivial subharmonic states exist at these Omega.

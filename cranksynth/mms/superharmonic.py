@@ -14,11 +14,11 @@ from . import coefficients as co
 from ._common import (
     NEIGHBOURHOOD,
     Curve,
+    CurveSet,
     check_choice,
     check_design,
     check_int,
     check_window,
-    join,
     segments,
     solve_duffing,
     warn,
@@ -28,7 +28,7 @@ COEFFICIENTS = ("derived", "printed")
 
 
 @dataclass(frozen=True)
-class SuperharmonicResonance:
+class SuperharmonicResonance(CurveSet):
     """Free oscillation near Omega = 1/order riding on the forced response.
 
     ``v ~ Lambda_4 sin(Omega t) + a cos(order Omega t - Phi)`` ((4.105), (4.115)).
@@ -81,18 +81,6 @@ class SuperharmonicResonance:
     amplitude_at_resonance: float
     special_points: tuple[SpecialPoint, ...]
     suppressing_S: tuple[float, ...]
-
-    @property
-    def omega(self) -> np.ndarray:
-        return join(self.curves, "omega")
-
-    @property
-    def amplitude(self) -> np.ndarray:
-        return join(self.curves, "amplitude")
-
-    @property
-    def stable(self) -> np.ndarray:
-        return join(self.curves, "stable")
 
 
 def _third(d: Design, coefficients: str) -> tuple[complex, complex]:
