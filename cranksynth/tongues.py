@@ -80,8 +80,10 @@ class Curve:
     amplitude : ndarray
         max |v| of the orbit at each point (polynomial value).
     turning_points : list of (omega, value)
-        Points where the parameter is extremal along the curve (the tip of
-        the instability tongue; a cusp of the fold curves).
+        Where the parameter is extremal along the curve (the tip of the
+        instability tongue; a cusp of the fold curves), located by an Illinois
+        iteration on the tangent's parameter component (arclength bracket
+        < 1e-11, so the value is accurate to the discretization).
     stop_reason : str
     design : Design
         The design at the start.
@@ -186,8 +188,49 @@ class _Extended:
         return pt.x + ds * dx, pt.K + ds * dK, pt.p + ds * dp
 
 
+def _locate_turning(ext: _Extended, a: _EPoint, b: _EPoint, ds: float, tol: float = 1e-11,
+                    max_iter: int = 40) -> _EPoint:
+    """The point between a and b where the parameter is extremal along the curve.
+
+    Illinois iteration in arclength on the parameter component of the tangent
+    (it changes sign there); each iterate is a corrected curve point.  The
+    parameter is stationary at the turning point, so its error is quadratic in
+    the arclength bracket, which is driven below ``tol``.
+    """
+    iq = 3
+    sa, sb = 0.0, ds
+    fa, fb = a.tangent[iq], b.tangent[iq]
+    side = 0
+    best = b
+    for _ in range(max_iter):
+        s = sb - fb * (sb - sa) / (fb - fa) if fb != fa else 0.5 * (sa + sb)
+        if not (min(sa, sb) < s < max(sa, sb)):
+            s = 0.5 * (sa + sb)
+        x, K, p = ext.predict(a, s)
+        pt = ext.correct(x, K, p, a.tangent, a.y(ext.iq) + s * a.tangent, max_iter=12)
+        pt.tangent = ext.tangent(pt, a.tangent)
+        f = pt.tangent[iq]
+        best = pt
+        if f == 0.0:
+            break
+        if np.sign(f) == np.sign(fa):
+            sa, fa = s, f
+            if side == -1:
+                fb *= 0.5
+            side = -1
+        else:
+            sb, fb = s, f
+            if side == 1:
+                fa *= 0.5
+            side = 1
+        if abs(sb - sa) < tol:
+            break
+    return best
+
+
 def _curve_one_way(ext: _Extended, start: _EPoint, q_range, omega_range, opts: TongueOptions):
     pts = [start]
+    turning: list[tuple[float, float]] = []
     ds = opts.ds0
     reason = "max_steps"
     cur = start
@@ -206,6 +249,15 @@ def _curve_one_way(ext: _Extended, start: _EPoint, q_range, omega_range, opts: T
         if angle > opts.max_angle and ds > 4 * opts.ds_min:
             ds *= 0.5
             continue
+        if np.sign(new.tangent[3]) != np.sign(cur.tangent[3]):
+            try:
+                tp = _locate_turning(ext, cur, new, ds)
+                turning.append((float(tp.p[-1]), float(tp.p[ext.iq])))
+            except (ConvergenceError, np.linalg.LinAlgError):
+                # keep the better of the two bracketing points rather than nothing
+                q0, q1 = cur.p[ext.iq], new.p[ext.iq]
+                pick = cur if abs(cur.tangent[3]) < abs(new.tangent[3]) else new
+                turning.append((float(pick.p[-1]), float(q0 if pick is cur else q1)))
         pts.append(new)
         cur = new
         ds = min(ds * 1.5, opts.ds_max) if new.iterations <= 3 else max(ds * 0.7, opts.ds_min)
@@ -216,7 +268,7 @@ def _curve_one_way(ext: _Extended, start: _EPoint, q_range, omega_range, opts: T
         if not omega_range[0] <= om <= omega_range[1]:
             reason = f"left the Omega range ({om:.6g})"
             break
-    return pts, reason
+    return pts, reason, turning
 
 
 PARAMETER_NAME = {v: k for k, v in PARAM_INDEX.items()}
@@ -277,23 +329,18 @@ def special_point_curve(point: SpecialPoint, parameter: str, bounds: tuple[float
     start = _start_extended(ext, point, orb.design, col)
     t = ext.tangent(start, np.array([0.0, 0.0, 0.0, 1.0]))
     start.tangent = t
-    fwd, reason_f = _curve_one_way(ext, start, (lo, hi), (om_lo, om_hi), opts)
+    fwd, reason_f, turning = _curve_one_way(ext, start, (lo, hi), (om_lo, om_hi), opts)
     pts = fwd
     reason = reason_f
     if both:
         back_start = _EPoint(start.x, start.K, start.p, start.lin, start.cond, tangent=-t)
-        bwd, reason_b = _curve_one_way(ext, back_start, (lo, hi), (om_lo, om_hi), opts)
+        bwd, reason_b, turn_b = _curve_one_way(ext, back_start, (lo, hi), (om_lo, om_hi), opts)
         pts = bwd[::-1] + fwd[1:]
+        turning = turn_b[::-1] + turning
         reason = f"{reason_b} / {reason_f}"
     omegas = np.array([pt.p[-1] for pt in pts])
     vals = np.array([pt.p[iq] for pt in pts])
     amps = np.array([_amplitude(system.mesh, pt.x, pt.K, system.ncol)[0] for pt in pts])
-    # turning points: local extrema of the parameter along the curve
-    turning = []
-    dv = np.diff(vals)
-    for i in range(1, len(dv)):
-        if dv[i - 1] * dv[i] < 0:
-            turning.append((float(omegas[i]), float(vals[i])))
     return Curve(kind=point.kind, parameter=parameter, omega=omegas, values=vals, amplitude=amps,
                  turning_points=turning, stop_reason=reason, design=orb.design,
                  wall_time=time.perf_counter() - t0)

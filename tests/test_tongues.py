@@ -55,11 +55,21 @@ def test_pd_curve_passes_through_one_parameter_points(xi_tongue):
 
 
 def test_tip_is_the_onset_of_instability(xi_tongue):
-    _, xi_tip = xi_tongue.turning_points[0]
-    below = cs.instability_width(cs.case(5).replace(xi=0.9 * xi_tip))
-    above = cs.instability_width(cs.case(5).replace(xi=1.1 * xi_tip), near=xi_tongue.turning_points[0][0])
+    om_tip, xi_tip = xi_tongue.turning_points[0]
+    below = cs.instability_width(cs.case(5).replace(xi=0.995 * xi_tip), near=om_tip)
+    above = cs.instability_width(cs.case(5).replace(xi=1.005 * xi_tip), near=om_tip)
     assert below.width == 0.0
     assert above.width > 0.0
+
+
+def test_tip_matches_an_independent_minimization(xi_tongue):
+    # study.refine_tip minimizes the boundary q_PD(Omega) (a bracketed root of
+    # det(M + I) in xi at fixed Omega) by Brent's method: a different route.
+    from cranksynth.study import refine_tip
+
+    om, xi = refine_tip(cs.case(5), "xi", xi_tongue)
+    assert xi_tongue.turning_points[0][1] == pytest.approx(xi, rel=1e-8)
+    assert xi_tongue.turning_points[0][0] == pytest.approx(om, abs=1e-6)
 
 
 def test_pd_curve_points_are_exact(xi_tongue):
