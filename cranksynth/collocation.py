@@ -358,12 +358,8 @@ class System:
         return taus, np.full(nsub, hs), xs, Ks
 
 
-def _system(variant: str, ncol: int, ntst: int, k: int) -> System:
-    return _system_cached(variant, ncol, ntst, k)
-
-
 @lru_cache(maxsize=128)
-def _system_cached(variant: str, ncol: int, ntst: int, k: int) -> System:
+def _system(variant: str, ncol: int, ntst: int, k: int) -> System:
     return System(variant, ncol, Mesh.uniform(ntst), k)
 
 
@@ -657,7 +653,9 @@ def _guess_from_orbit(system: System, orbit: PeriodicOrbit, omega: float):
     if (orbit.ntst == system.ntst and orbit.ncol == system.ncol and orbit.k == system.k
             and np.allclose(orbit.mesh_h, system.mesh.h)):
         return orbit.mesh_x[:-1].copy(), orbit.stages.reshape(orbit.ntst, -1).copy()
-    # Different mesh or period multiple: evaluate in phase (tau), so an orbit at
+    if orbit.k != system.k:
+        raise ParameterError("guess", f"orbit with k={orbit.k}", f"an orbit with k={system.k}")
+    # Different mesh: evaluate in phase (tau), so an orbit at
     # a neighbouring Omega maps onto the same forcing phase.
     scale = orbit.period / system.period(omega)
 
@@ -674,8 +672,6 @@ def _guess_from_orbit(system: System, orbit: PeriodicOrbit, omega: float):
         dtau = np.einsum("qm,qmn->qn", L, orbit.stages[j])
         return dtau / orbit.period * scale
 
-    if orbit.k != system.k:
-        raise ParameterError("guess", f"orbit with k={orbit.k}", f"an orbit with k={system.k}")
     return _guess_from_function(system, omega, fun, dfun)
 
 
@@ -841,7 +837,7 @@ def periodic_orbit(design: Design, omega: float, guess: PeriodicOrbit | None = N
         if opts.mesh_check:
             _check_mesh(orb, design, omega, opts)
         return orb
-    name, last = failures[-1]
+    last = failures[-1][1]
     msg = "; ".join(f"from the {n} start: {e}" for n, e in failures)
     raise ConvergenceError(f"no periodic orbit found at Omega={omega}: {msg}", last.iterations,
                            last.residuals)

@@ -192,8 +192,7 @@ class Branch:
             "design": self.design.as_dict(), "parameter": self.parameter, "k": self.k,
             "values": self.values, "omega": self.omega, "amplitude": self.amplitude,
             "norm": self.norm, "stable": self.stable.astype(bool).tolist(),
-            "multipliers": self.multipliers.tolist() if False else
-            [[[float(z.real), float(z.imag)] for z in row] for row in self.multipliers],
+            "multipliers": [[[float(z.real), float(z.imag)] for z in row] for row in self.multipliers],
             "special_points": [sp.as_dict() for sp in self.special_points],
             "stop_reason": self.stop_reason, "steps": self.steps, "rejected": self.rejected,
             "wall_time": self.wall_time,
@@ -309,14 +308,6 @@ class _Tracker:
         return self.correct(x, K, p, np.array([0.0, 0.0, 1.0]), y_pred, max_iter=20)
 
 
-def _psi(M: np.ndarray) -> dict[str, float]:
-    return floquet.event_functions(M)
-
-
-def _mults(M: np.ndarray) -> np.ndarray:
-    return floquet.multipliers(M)
-
-
 # ---------------------------------------------------------------------------
 # Special points
 # ---------------------------------------------------------------------------
@@ -344,7 +335,7 @@ def _locate(tr: _Tracker, a: _Point, b: _Point, ds: float, fa: float, fb: float,
         x, K, p = tr.predict(a, s)
         pt = tr.correct(x, K, p, a.tangent, a.y(ip) + s * a.tangent, max_iter=12)
         pt.tangent = tr.tangent(pt, a.tangent)
-        f = _psi(pt.M)[key]
+        f = floquet.event_functions(pt.M)[key]
         lam, tl = pt.p[ip], pt.tangent[2]
         if f == 0.0:
             return pt, 4 * np.finfo(float).eps * max(1.0, abs(lam))
@@ -404,7 +395,7 @@ def _continue(tr: _Tracker, start: _Point, lo: float, hi: float, design: Design,
     rejected = 0
     reason = "max_steps"
     cur = start
-    psi_prev = _psi(cur.M)
+    psi_prev = floquet.event_functions(cur.M)
     dpsi_rate: dict[str, float] = {}
     approaching: dict[str, bool] = {}
     for _ in range(opts.max_steps):
@@ -434,7 +425,7 @@ def _continue(tr: _Tracker, start: _Point, lo: float, hi: float, design: Design,
             ds = ds_try * 0.5
             rejected += 1
             continue
-        psi_new = _psi(new.M)
+        psi_new = floquet.event_functions(new.M)
         # detection: sign changes between the accepted points
         found = []
         for key in ("LP", "PD", "NS"):
@@ -503,7 +494,7 @@ def _branch_from(pts, specials, reason, rejected, wall, tr: _Tracker, design: De
                  parameter: str, opts: ContinuationOptions) -> Branch:
     ip = tr.ip
     n = len(pts)
-    mults = np.array([_mults(pt.M) for pt in pts])
+    mults = np.array([floquet.multipliers(pt.M) for pt in pts])
     amps = np.empty(n)
     norms = np.empty(n)
     for i, pt in enumerate(pts):
