@@ -3,15 +3,25 @@
 Public names are re-exported here; see docs/ and DESIGN.md section 4.
 """
 
-from . import design, floquet, mms, sensitivity, tongues
+from . import design, floquet, mms, models, sensitivity
 from .cases import TABLE_6_1, case
 from .collocation import CollocationOptions, MeshWarning, PeriodicOrbit, periodic_orbit
 from .continuation import (
     Branch,
     ContinuationOptions,
+    Curve,
+    InstabilityInterval,
+    IntervalStatus,
+    Segment,
+    StopReason,
+    TongueOptions,
     continuation,
     frequency_response,
+    instability_width,
     period_doubled_branch,
+    period_doubled_branches,
+    special_point_curve,
+    tongue,
 )
 from .design import DesignProblem, OptimizationResult, optimize
 from .errors import ConvergenceError, ParameterError
@@ -29,14 +39,13 @@ from .sweep import (
     sweep,
     tolerance_designs,
 )
-from .tongues import Curve, InstabilityInterval, TongueOptions, instability_width, special_point_curve, tongue
 
 __version__ = "0.1.0"
 
 __all__ = [
     "DesignProblem", "OptimizationResult", "design", "mms", "optimize",
-    "Curve", "InstabilityInterval", "TongueOptions", "instability_width", "sensitivity",
-    "special_point_curve", "tongue", "tongues",
+    "Curve", "InstabilityInterval", "IntervalStatus", "Segment", "StopReason", "TongueOptions",
+    "instability_width", "models", "period_doubled_branches", "sensitivity", "special_point_curve", "tongue",
     "SweepFailure", "SweepOptions", "SweepResult", "Task", "grid_designs", "read_sweep",
     "register_task", "sweep", "tolerance_designs",
     "Branch", "ContinuationOptions", "continuation", "frequency_response", "period_doubled_branch",

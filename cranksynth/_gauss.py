@@ -58,3 +58,26 @@ def lagrange_derivatives(c: np.ndarray, s: np.ndarray) -> np.ndarray:
     coef = lagrange_coefficients(np.asarray(c, float))
     s = np.asarray(s, float)
     return np.stack([np.polyval(np.polyder(coef[l]), s) for l in range(len(c))], axis=1)
+
+
+@cache
+def integrated_basis(ncol: int, s: tuple[float, ...]) -> np.ndarray:
+    """Cached W[q, l] = int_0^{s_q} L_l for the Gauss nodes of ncol stages."""
+    c, _, _ = gauss_tableau(ncol)
+    return integrated_lagrange(c, np.array(s))
+
+
+@cache
+def basis_coefficients(ncol: int) -> np.ndarray:
+    """Monomial coefficients of the Lagrange basis on the Gauss nodes of ncol."""
+    c, _, _ = gauss_tableau(ncol)
+    return lagrange_coefficients(c)
+
+
+@cache
+def gauss_rule(ncol: int, nq: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """An nq-point Gauss rule on [0, 1] (nodes, weights) and the integrated
+    basis W of the ncol-stage polynomial at its nodes."""
+    xg, wg = np.polynomial.legendre.leggauss(nq)
+    s = (xg + 1) / 2
+    return s, wg / 2, integrated_basis(ncol, tuple(s))

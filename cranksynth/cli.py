@@ -173,96 +173,6 @@ def _fmt_mult(mu) -> str:
     return f"{mu.real:+.6f}{mu.imag:+.6f}j (|mu|={abs(mu):.6f})"
 
 
-def _odd_parts(states: np.ndarray) -> np.ndarray:
-    """Per point of a doubled-period branch, max |x(t) - x(t + P/2)| over the mesh."""
-    n = states.shape[1] // 2
-    return np.abs(states[:, :n] - states[:, n:]).max(axis=(1, 2))
-
-
-def _trim_at_rejoin(branch, rel: float = 1e-3):
-    """Cut a period-doubled branch where it first rejoins the period-1 branch.
-
-    The branch that leaves one PD often returns at another PD (an isola
-    joining the two); past that point continuation follows the same loop
-    again, half a period shifted.  A return shows as a local minimum of the
-    odd part (distance between the orbit and its half-period shift) below
-    ``rel`` times its largest value so far.  Returns (branch, Omega of the
-    return or None).
-    """
-    from dataclasses import replace
-
-    odd = _odd_parts(branch.states)
-    top = np.maximum.accumulate(odd)
-    for i in range(1, len(odd)):
-        at_min = odd[i] <= odd[i - 1] and (i == len(odd) - 1 or odd[i] <= odd[i + 1])
-        if at_min and odd[i] < rel * top[i]:
-            w = float(branch.omega[i])
-            if i == len(odd) - 1:
-                return branch, w
-            sl = slice(0, i + 1)
-            reason = (f"rejoined the period-{branch.k // 2} branch near Omega={w:.8g} "
-                      f"(cut there; continuation had stopped with: {branch.stop_reason})")
-            return replace(
-                branch, values=branch.values[sl], omega=branch.omega[sl],
-                amplitude=branch.amplitude[sl], norm=branch.norm[sl], stable=branch.stable[sl],
-                multipliers=branch.multipliers[sl], x0=branch.x0[sl], states=branch.states[sl],
-                stages=branch.stages[sl], steps=i, stop_reason=reason,
-                special_points=[sp for sp in branch.special_points if sp.index < i]), w
-    return branch, None
-
-
-def period_doubled_branches(branch, omega: tuple[float, float], max_steps: int = 2000,
-                            options=None) -> list:
-    """The period-2 branches that leave the PDs of a frequency response.
-
-    Parameters
-    ----------
-    branch : Branch
-        A period-1 frequency response (:func:`cranksynth.frequency_response`).
-    omega : (float, float)
-        Range in which to follow the new branches.
-    max_steps : int
-        Step limit per branch (when ``options`` is None).
-    options : ContinuationOptions, optional
-
-    Returns
-    -------
-    list of (SpecialPoint, Branch)
-        One entry per distinct branch: the PD it starts from and the branch.
-        A branch that returns to the period-1 response at another PD is cut
-        there (:func:`_trim_at_rejoin`) and that PD gets no branch of its own
-        (it would be the same loop traversed backwards).
-
-    Raises
-    ------
-    ConvergenceError
-        Branch switching failed at a PD.
-    """
-    from .continuation import ContinuationOptions, period_doubled_branch
-
-    if options is not None:
-        tries = [options]
-    else:
-        # A loop back to the period-1 branch is not detected by the
-        # continuation itself, which then goes round again until max_steps: try
-        # a short run first and only go long if it neither rejoined nor ended.
-        tries = [ContinuationOptions(max_steps=n) for n in sorted({min(500, int(max_steps)), int(max_steps)})]
-    out: list = []
-    reached: list[float] = []
-    for pd in branch.points("PD"):
-        if any(abs(pd.omega - w) < 1e-3 for w in reached):
-            continue
-        for opts in tries:
-            b2 = period_doubled_branch(pd, omega=omega, options=opts)
-            b2, w = _trim_at_rejoin(b2)
-            if w is not None or b2.stop_reason != "max_steps":
-                break
-        if w is not None:
-            reached.append(w)
-        out.append((pd, b2))
-    return out
-
-
 def _progress(args: argparse.Namespace, what: str):
     """A progress callback writing to a terminal's stderr (None otherwise)."""
     if args.quiet or not sys.stderr.isatty():
@@ -344,7 +254,7 @@ def _special_table(br, indent: str = "  ") -> list[str]:
 
 
 def _cmd_response(args: argparse.Namespace) -> int:
-    from .continuation import frequency_response
+    from .continuation import ContinuationOptions, frequency_response, period_doubled_branches
 
     design, scales = design_from_args(args)
     lo, hi = omega_from_args(args, scales, single=False)
@@ -357,10 +267,10 @@ def _cmd_response(args: argparse.Namespace) -> int:
     if args.pd_branches:
         cb = _progress(args, "period-2 branches")
         try:
-            pd_list = period_doubled_branches(br, (lo, hi), max_steps=args.pd_max_steps)
+            pd_list = period_doubled_branches(br, (lo, hi), ContinuationOptions(max_steps=args.pd_max_steps))
         finally:
             _end_progress(cb)
-    complete = br.stop_reason.startswith("reached")
+    complete = br.complete
     data = {"command": "response", "design": design.as_dict(), "omega_range": [lo, hi],
             "complete": complete, "branch": br.as_dict(),
             "pd_branches": [{"from": pd.label, "from_omega": pd.omega, "branch": b.as_dict()}
@@ -375,14 +285,16 @@ def _cmd_response(args: argparse.Namespace) -> int:
         _io.save_figure(fig, args.plot, dpi=120)
     if not args.quiet and args.json != "-":
         print(f"frequency response, Omega {lo:g}..{hi:g}: {len(br)} points in {br.wall_time:.2f} s, "
-              f"{br.stop_reason}")
+              f"{br.stop_detail}")
         print("\n".join(_special_table(br)))
         for pd, b in pd_list:
             print(f"period-2 branch from {pd.label} (Omega={pd.omega:.9f}): {len(b)} points, "
-                  f"Omega {b.omega.min():.6g}..{b.omega.max():.6g}, {b.stop_reason}")
+                  f"Omega {b.omega.min():.6g}..{b.omega.max():.6g}, {b.stop_detail}")
             print("\n".join(_special_table(b, indent="    ")))
     if not complete:
-        print(f"cranksynth: numerical failure: the branch stopped before Omega={hi:g}: {br.stop_reason}",
+        lo_c, hi_c = br.covered
+        print(f"cranksynth: numerical failure: the response covers Omega {lo_c:.6g}..{hi_c:.6g}, not "
+              f"{lo:g}..{hi:g}: {br.stop_detail}",
               file=sys.stderr)
         return 1
     return 0
@@ -580,7 +492,11 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
                    certify=args.certify)
     if args.json:
         _io.write_json(args.json, res.as_dict())
-    report = res.report(args.report) if args.report else None
+    report = None
+    if args.report:
+        from .report import optimization_report
+
+        report = optimization_report(res, args.report)
     if not args.quiet and args.json != "-":
         print("\n".join(_optimize_summary(res)))
         if report is not None:
@@ -624,8 +540,8 @@ COMMANDS["optimize"] = ("optimize S, xi and damping for a problem file (objectiv
 
 
 def _cmd_tongue(args: argparse.Namespace) -> int:
+    from .continuation import instability_width, special_point_curve
     from .study import _Units, instability_data, tongue_bounds, tongue_data
-    from .tongues import instability_width, special_point_curve
 
     design, scales = design_from_args(args)
     par = args.param
@@ -644,7 +560,7 @@ def _cmd_tongue(args: argparse.Namespace) -> int:
     cv = special_point_curve(start, par, bounds, omega=om)
     units = _Units(scales)
     data = {"command": "tongue", "design": design.as_dict(), "instability": instability_data(iv, units),
-            "tongue": tongue_data(cv, design, bounds, om, units, refine=cv.kind == "PD")}
+            "tongue": tongue_data(cv, design, bounds, om, units)}
     if args.json:
         _io.write_json(args.json, data)
     if args.plot:
@@ -657,7 +573,7 @@ def _cmd_tongue(args: argparse.Namespace) -> int:
         t = data["tongue"]
         print(f"PD curve in (Omega, {par}) from {start.label} (Omega={start.omega:.8g}): "
               f"{t['n_points']} points, {par} in [{bounds[0]:g}, {bounds[1]:g}], "
-              f"Omega in [{om[0]:g}, {om[1]:g}]; {cv.stop_reason}")
+              f"Omega in [{om[0]:g}, {om[1]:g}]; {cv.stop_detail}")
         print(f"  at {par}={getattr(design, par):g}: PD1 "
               + (f"{iv.pd1.omega:.8f}" if iv.pd1 else "-") + ", PD2 "
               + (f"{iv.pd2.omega:.8f}" if iv.pd2 else "-") + f", width {iv.width:.8f}")

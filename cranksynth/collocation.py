@@ -3,19 +3,21 @@
 The forced problem fixes the period ``P = k 2 pi / Omega`` and the phase, so no
 phase condition is needed.  Time is scaled to ``tau = t / P`` in [0, 1] so that
 Omega is an ordinary parameter of the residual.  On each mesh interval
-``[tau_j, tau_j + h_j]`` the unknowns are the mesh state ``x_j`` and the ``m``
-stage slopes ``K_j,i`` of the m-stage Gauss-Legendre implicit Runge-Kutta method
-(orthogonal collocation at Gauss points, in the Runge-Kutta basis)::
+``[tau_j, tau_j + h_j]`` the unknowns are the mesh state ``x_j`` (n values) and
+the ``m`` stage slopes ``K_j,i`` of the m-stage Gauss-Legendre implicit
+Runge-Kutta method (orthogonal collocation at Gauss points, in the
+Runge-Kutta basis)::
 
     K_j,i = P f(P (tau_j + c_i h_j), x_j + h_j sum_l a_il K_j,l, p)
     x_j+1 = x_j + h_j sum_i b_i K_j,i,        x_N = x_0.
 
-One CasADi Function evaluates an interval's stage residual and its Jacobians;
-it is ``map``-ped over all intervals and cached per (variant, ncol, ntst).
-Newton is condensed interval by interval (NUMERICS.md): the stages are
-eliminated with batched (2m x 2m) solves, leaving the 2 x 2 periodicity system
-``(I - M) dx_0 = r``, where ``M = Phi_N-1 ... Phi_0`` is the monodromy matrix of
-the discretization.  The same condensation gives the Floquet multipliers
+One CasADi Function evaluates an interval's stage residual and its Jacobians
+for any model (:mod:`cranksynth.models`); it is ``map``-ped over all intervals,
+compiled, and cached per (model, ncol, ntst).  Newton is condensed interval by
+interval (docs/numerics.md): the stages are eliminated with batched
+(n m x n m) solves, leaving the n x n periodicity system
+``(I - M) dx_0 = r``, where ``M = Phi_N-1 ... Phi_0`` is the monodromy matrix
+of the discretization.  The same condensation gives the Floquet multipliers
 (:mod:`cranksynth.floquet`), the continuation's bordered systems and the
 design sensitivities.
 """
@@ -23,6 +25,7 @@ design sensitivities.
 from __future__ import annotations
 
 import math
+import re
 import warnings
 from dataclasses import dataclass, field
 from functools import cache, cached_property, lru_cache
@@ -32,35 +35,40 @@ import numpy as np
 
 from . import floquet
 from ._compile import compiled
-from ._gauss import gauss_tableau, integrated_lagrange, lagrange_coefficients, lagrange_values
-from .errors import ConvergenceError, ParameterError, check_omega, check_positive
-from .model import NP, NX, rhs_expression, symbols
-from .params import Design
+from ._gauss import (
+    basis_coefficients,
+    gauss_rule,
+    gauss_tableau,
+    integrated_basis,
+    integrated_lagrange,
+    lagrange_values,
+)
+from .errors import ConvergenceError, ParameterError, check_int, check_omega, check_positive
+from .models.base import Model, check_system
 
+#: Most mesh intervals one orbit may use.  An orbit at Omega = 0.3 needs 53
+#: (the free period 2 pi holds 1/Omega forced periods' worth of oscillation);
+#: the cap allows Omega down to about 8e-4 at k = 1.
+MAX_INTERVALS = 20000
 
-@cache
-def _basis(ncol: int, s: tuple[float, ...]) -> np.ndarray:
-    """Cached W[q, l] = int_0^{s_q} L_l for the Gauss nodes of ncol."""
-    c, _, _ = gauss_tableau(ncol)
-    return integrated_lagrange(c, np.array(s))
+#: Most memory the collocation blocks of one orbit may take [bytes].
+MAX_BYTES = 2 * 1024**3
 
-
-@cache
-def _lagrange_coef(ncol: int) -> np.ndarray:
-    c, _, _ = gauss_tableau(ncol)
-    return lagrange_coefficients(c)
-
-
-@cache
-def _quadrature(ncol: int, nq: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Gauss rule on [0, 1] (nodes, weights) and the basis W at the nodes."""
-    xg, wg = np.polynomial.legendre.leggauss(nq)
-    s = (xg + 1) / 2
-    return s, wg / 2, _basis(ncol, tuple(s))
+#: Largest period multiple k.
+MAX_K = 64
 
 
 class MeshWarning(UserWarning):
     """The mesh is too coarse for the requested accuracy."""
+
+
+def block_bytes(n: int, ncol: int, ntst: int, npar: int) -> int:
+    """Memory of the per-interval blocks of one Newton step [bytes]: the
+    mapped residual/Jacobian output, the stage Jacobians, the condensed
+    blocks (about three times the output) and the prefix scan."""
+    nm = n * ncol
+    per = nm * (1 + nm + n + npar) * 4 + (n + n + 1) ** 2 * 2
+    return 8 * ntst * per
 
 
 @dataclass(frozen=True)
@@ -72,26 +80,27 @@ class CollocationOptions:
     ncol : int
         Gauss collocation points per interval, 1..7 (order 2 ncol at mesh points).
     ntst : int or None
-        Number of mesh intervals.  None chooses it from the period:
-        ``max(ntst_min, ceil(P / h_max))``.
+        Number of mesh intervals, 2 .. MAX_INTERVALS.  None chooses it from
+        the period: ``max(ntst_min, ceil(P / h))`` with ``h = h_max`` divided
+        by the model's refinement factor (the rod refines beyond xi = 0.05).
     h_max : float
         Largest interval length in dimensionless time when ntst is None
-        (the free period is 2 pi), > 0.
+        (the free period is 2 pi), in (0, 10].
     ntst_min : int
-        Smallest automatic ntst, >= 2.
+        Smallest automatic ntst, 2 .. MAX_INTERVALS.
     tol : float
         Newton tolerance on the scaled residual (stage residuals divided by
         P, continuity residuals), in (0, 1e-3].
     max_iter : int
-        Newton iteration limit, >= 1.
+        Newton iteration limit, 1..200.
     mesh_check : bool
         After convergence, re-solve on a mesh of half the intervals and warn
         (:class:`MeshWarning`) if the Richardson estimate of the multiplier
         error exceeds ``mesh_tol``.
     mesh_tol : float
-        Accuracy asked of the multipliers by the mesh check.
+        Accuracy asked of the multipliers by the mesh check, > 0.
     samples_per_interval : int
-        Dense output samples per interval for ``orbit.t``/``orbit.v``, >= 1.
+        Dense output samples per interval for ``orbit.t``/``orbit.v``, 1..64.
     """
 
     ncol: int = 4
@@ -105,35 +114,77 @@ class CollocationOptions:
     samples_per_interval: int = 8
 
     def __post_init__(self) -> None:
-        if not isinstance(self.ncol, (int, np.integer)) or not 1 <= self.ncol <= 7:
-            raise ParameterError("ncol", self.ncol, "an integer 1..7")
-        if self.ntst is not None and (not isinstance(self.ntst, (int, np.integer)) or self.ntst < 2):
-            raise ParameterError("ntst", self.ntst, "an integer >= 2 or None")
-        check_positive("h_max", self.h_max)
-        if int(self.ntst_min) < 2:
-            raise ParameterError("ntst_min", self.ntst_min, ">= 2")
+        object.__setattr__(self, "ncol", check_int("ncol", self.ncol, 1, 7))
+        if self.ntst is not None:
+            object.__setattr__(self, "ntst", check_int("ntst", self.ntst, 2, MAX_INTERVALS))
+        h = check_positive("h_max", self.h_max)
+        if h > 10.0:
+            raise ParameterError("h_max", self.h_max, "(0, 10]")
+        object.__setattr__(self, "ntst_min", check_int("ntst_min", self.ntst_min, 2, MAX_INTERVALS))
         tol = check_positive("tol", self.tol)
         if tol > 1e-3:
             raise ParameterError("tol", tol, "(0, 1e-3]")
-        if int(self.max_iter) < 1:
-            raise ParameterError("max_iter", self.max_iter, ">= 1")
+        object.__setattr__(self, "max_iter", check_int("max_iter", self.max_iter, 1, 200))
+        if not isinstance(self.mesh_check, bool):
+            raise ParameterError("mesh_check", self.mesh_check, "True or False")
         check_positive("mesh_tol", self.mesh_tol)
-        if int(self.samples_per_interval) < 1:
-            raise ParameterError("samples_per_interval", self.samples_per_interval, ">= 1")
+        object.__setattr__(self, "samples_per_interval",
+                           check_int("samples_per_interval", self.samples_per_interval, 1, 64))
 
-    def intervals(self, period: float, xi: float = 0.0) -> int:
+    def intervals(self, period: float, refine: float = 1.0, n: int = 2, npar: int = 6) -> int:
         """The number of mesh intervals for an orbit of this period.
 
-        Orbits sharpen as the length ratio grows (the response and its
-        nonlinear terms scale with xi), so beyond xi = 0.05 the interval length
-        shrinks as 0.05 / xi: at xi = 0.1 the default 0.4 becomes 0.2, which
-        brings the lower fold of Table 6.1 case 12 within 6e-8 of the
-        tight-tolerance shooting reference (at 0.3 it was 2e-6 off).
+        ``refine`` divides the interval length (the rod's orbits sharpen as
+        the length ratio grows: :func:`mesh_refinement`).  The count is
+        checked against :data:`MAX_INTERVALS` and the memory it would take
+        against :data:`MAX_BYTES` before anything is allocated.
+
+        Raises
+        ------
+        ParameterError
+            The mesh would exceed a cap; the message says what it would cost.
         """
         if self.ntst is not None:
-            return int(self.ntst)
-        h = self.h_max * 0.05 / xi if xi > 0.05 else self.h_max
-        return max(int(self.ntst_min), int(math.ceil(period / h)))
+            N = int(self.ntst)
+        else:
+            q = period * max(float(refine), 1.0) / self.h_max
+            if not math.isfinite(q) or q > MAX_INTERVALS:
+                raise ParameterError(
+                    "omega", f"a forced period of {period:.4g}",
+                    f"a period of at most {MAX_INTERVALS * self.h_max / max(refine, 1.0):.4g} "
+                    f"(a mesh of at most {MAX_INTERVALS} intervals)",
+                    f"the mesh would need {q:.3g} intervals and about "
+                    f"{block_bytes(n, self.ncol, int(min(q, 1e12)), npar) / 1e9:.3g} GB; raise the speed "
+                    f"Omega (or lower the period multiple k) or raise h_max")
+            N = max(int(self.ntst_min), int(math.ceil(q)))
+        nbytes = block_bytes(n, self.ncol, N, npar)
+        if nbytes > MAX_BYTES:
+            raise ParameterError("ntst", N, f"a mesh whose blocks fit in {MAX_BYTES / 1e9:.3g} GB",
+                                 f"{N} intervals of {n} states x {self.ncol} stages need about "
+                                 f"{nbytes / 1e9:.3g} GB; use fewer intervals, stages or states")
+        return N
+
+
+def mesh_refinement(system) -> float:
+    """The factor by which a system's orbits need a finer mesh (>= 1).
+
+    The rod's orbits sharpen as the length ratio grows (the response and its
+    nonlinear terms scale with xi), so beyond xi = 0.05 the interval length
+    shrinks as 0.05 / xi: at xi = 0.1 the default 0.4 becomes 0.2, which
+    brings the lower fold of Table 6.1 case 12 within 6e-8 of the
+    tight-tolerance shooting reference (at 0.3 it was 2e-6 off).  Other
+    models are not refined.
+    """
+    xi = getattr(system, "xi", None) if "xi" in system.model.parameter_names else None
+    if xi is None:
+        return 1.0
+    return max(1.0, float(xi) / 0.05)
+
+
+def intervals_for(system, options: CollocationOptions, period: float) -> int:
+    """The mesh size of an orbit of ``period`` of a configured system."""
+    m = system.model
+    return options.intervals(period, mesh_refinement(system), m.n, m.np)
 
 
 # ---------------------------------------------------------------------------
@@ -141,7 +192,12 @@ class CollocationOptions:
 # ---------------------------------------------------------------------------
 
 
-def stage_residual(variant: str, ncol: int):
+def _cname(model: Model) -> str:
+    """A C identifier for the model's compiled functions."""
+    return re.sub(r"\W", "_", model.name)
+
+
+def stage_residual(model: Model, ncol: int):
     """Symbols and the SX stage residual of one collocation interval.
 
     Returns ``(x_j, K_j, tau_j, h_j, p, k, R)`` with
@@ -151,16 +207,17 @@ def stage_residual(variant: str, ncol: int):
     constraints in :mod:`.design.nlp`) is built from this one expression.
     """
     c, A, _ = gauss_tableau(ncol)
-    sym = symbols()
-    f = ca.Function("f", [sym.t, sym.x, sym.p], [rhs_expression(sym, variant)])
-    xj = ca.SX.sym("xj", NX)
-    K = ca.SX.sym("K", NX * ncol)
+    n, npar = model.n, model.np
+    ts, xs, ps = ca.SX.sym("t"), ca.SX.sym("x", n), ca.SX.sym("p", npar)
+    f = ca.Function("f", [ts, xs, ps], [model.expression(ts, xs, ps)])
+    xj = ca.SX.sym("xj", n)
+    K = ca.SX.sym("K", n * ncol)
     tau = ca.SX.sym("tau")
     h = ca.SX.sym("h")
-    p = ca.SX.sym("p", NP)
+    p = ca.SX.sym("p", npar)
     k = ca.SX.sym("k")
-    P = 2 * ca.pi * k / p[NP - 1]
-    Ks = [K[NX * i:NX * (i + 1)] for i in range(ncol)]
+    P = 2 * ca.pi * k / p[npar - 1]
+    Ks = [K[n * i:n * (i + 1)] for i in range(ncol)]
     R = []
     for i in range(ncol):
         Xi = xj + h * sum(A[i, l] * Ks[l] for l in range(ncol))
@@ -169,39 +226,39 @@ def stage_residual(variant: str, ncol: int):
 
 
 @cache
-def _interval_function(variant: str, ncol: int) -> ca.Function:
+def interval_function(model: Model, ncol: int) -> ca.Function:
     """One interval: (x_j, K_j, tau_j, h_j, p, k) -> [R | dR/dK | dR/dx | dR/dp]^T.
 
     The transposed block layout makes the mapped output, read column-major
-    into a C-ordered numpy array of shape (N, 2m, 1 + 2m + 2 + NP), come out as
-    ``[j, row, column]`` of the per-interval block: no copies or transposes.
+    into a C-ordered numpy array of shape (N, n m, 1 + n m + n + np), come out
+    as ``[j, row, column]`` of the per-interval block: no copies or transposes.
     """
-    xj, K, tau, h, p, k, R = stage_residual(variant, ncol)
+    xj, K, tau, h, p, k, R = stage_residual(model, ncol)
     block = ca.densify(ca.horzcat(R, ca.jacobian(R, K), ca.jacobian(R, xj), ca.jacobian(R, p)))
-    fun = ca.Function(f"interval_{variant}_{ncol}", [xj, K, tau, h, p, k], [block.T],
+    fun = ca.Function(f"interval_{_cname(model)}_{ncol}", [xj, K, tau, h, p, k], [block.T],
                       ["x", "K", "tau", "h", "p", "k"], ["block"])
     return compiled(fun)
 
 
 @cache
-def _mapped(variant: str, ncol: int, ntst: int) -> ca.Function:
+def _mapped(model: Model, ncol: int, ntst: int) -> ca.Function:
     # p and k are shared by all intervals (reduce_in), the rest is mapped.
-    return _interval_function(variant, ncol).map(f"intervals_{ntst}", "serial", ntst, [4, 5], [])
+    return interval_function(model, ncol).map(f"intervals_{ntst}", "serial", ntst, [4, 5], [])
 
 
 class _Evaluator:
     """Zero-copy evaluation of the mapped interval function into numpy buffers."""
 
-    def __init__(self, F: ca.Function, ntst: int, ncol: int) -> None:
-        m2 = NX * ncol
+    def __init__(self, F: ca.Function, ntst: int, ncol: int, n: int, npar: int) -> None:
+        nm = n * ncol
         self.buf, self.trigger = F.buffer()
-        self.x = np.zeros((ntst, NX))
-        self.K = np.zeros((ntst, m2))
+        self.x = np.zeros((ntst, n))
+        self.K = np.zeros((ntst, nm))
         self.tau = np.zeros(ntst)
         self.h = np.zeros(ntst)
-        self.p = np.zeros(NP)
+        self.p = np.zeros(npar)
         self.k = np.zeros(1)
-        self.out = np.zeros((ntst, m2, 1 + m2 + NX + NP))
+        self.out = np.zeros((ntst, nm, 1 + nm + n + npar))
         for i, a in enumerate((self.x, self.K, self.tau, self.h, self.p, self.k)):
             self.buf.set_arg(i, memoryview(a))
         self.buf.set_res(0, memoryview(self.out))
@@ -241,10 +298,10 @@ class Linearization:
 
     Attributes
     ----------
-    R : (N, 2m) stage residuals;  C : (N, 2) continuity residuals
-    a : (N, 2m); B : (N, 2m, 2); E : (N, 2m, NP)
-    Phi : (N, 2, 2); c : (N, 2); G : (N, 2, NP)
-    RK : (N, 2m, 2m) stage Jacobians dR/dK
+    R : (N, nm) stage residuals;  C : (N, n) continuity residuals
+    a : (N, nm); B : (N, nm, n); E : (N, nm, np)
+    Phi : (N, n, n); c : (N, n); G : (N, n, np)
+    RK : (N, nm, nm) stage Jacobians dR/dK
     """
 
     R: np.ndarray
@@ -262,24 +319,26 @@ class Linearization:
 
 
 class System:
-    """The collocation system of one (design variant, ncol, mesh, k).
+    """The collocation system of one (model, ncol, mesh, k).
 
     Parameters are passed at evaluation, so one System serves a whole branch.
     """
 
-    def __init__(self, variant: str, ncol: int, mesh: Mesh, k: int = 1) -> None:
-        self.variant = variant
+    def __init__(self, model: Model, ncol: int, mesh: Mesh, k: int = 1) -> None:
+        self.model = model
+        self.n = model.n
+        self.npar = model.np
         self.ncol = ncol
         self.mesh = mesh
         self.k = int(k)
         self.c, self.A, self.b = gauss_tableau(ncol)
-        self.F = _mapped(variant, ncol, mesh.ntst)
-        self._eval = _Evaluator(self.F, mesh.ntst, ncol)
+        self.F = _mapped(model, ncol, mesh.ntst)
+        self._eval = _Evaluator(self.F, mesh.ntst, ncol, self.n, self.npar)
         self._eval.tau[...] = mesh.tau
         self._eval.h[...] = mesh.h
         self._eval.k[...] = self.k
         # Bmat maps an interval's stacked stages to sum_i b_i K_i.
-        self.Bmat = np.kron(self.b[None, :], np.eye(NX))
+        self.Bmat = np.kron(self.b[None, :], np.eye(self.n))
 
     @property
     def ntst(self) -> int:
@@ -291,22 +350,27 @@ class System:
     def linearize(self, x: np.ndarray, K: np.ndarray, p: np.ndarray) -> Linearization:
         """Evaluate residuals and the condensed linearization.
 
-        x : (N, 2) mesh states x_0..x_N-1;  K : (N, 2m) stages;  p : (NP,)
+        x : (N, n) mesh states x_0..x_N-1;  K : (N, nm) stages;  p : (np,)
+
+        Raises
+        ------
+        numpy.linalg.LinAlgError
+            A singular stage Jacobian (callers turn it into a ConvergenceError).
         """
-        m2 = NX * self.ncol
+        n, nm = self.n, self.n * self.ncol
         blk = self._eval(x, K, p)
-        RK = blk[:, :, 1:1 + m2]
+        RK = blk[:, :, 1:1 + nm]
         R = blk[:, :, 0].copy()
         # Solve for [a | B | E] = RK^-1 [R | Rx | Rp] in one batched call.
-        rhs = np.concatenate([blk[:, :, :1], blk[:, :, 1 + m2:]], axis=2)
+        rhs = np.concatenate([blk[:, :, :1], blk[:, :, 1 + nm:]], axis=2)
         sol = np.linalg.solve(RK, rhs)
-        a, B, E = sol[:, :, 0], sol[:, :, 1:1 + NX], sol[:, :, 1 + NX:]
+        a, B, E = sol[:, :, 0], sol[:, :, 1:1 + n], sol[:, :, 1 + n:]
         h = self.mesh.h
         C = x + h[:, None] * (K @ self.Bmat.T)
         C[:-1] -= x[1:]
         C[-1] -= x[0]
         hB = h[:, None, None] * self.Bmat[None]
-        Phi = np.eye(NX)[None] - hB @ B
+        Phi = np.eye(n)[None] - hB @ B
         c = C - h[:, None] * (a @ self.Bmat.T)
         G = -(hB @ E)
         return Linearization(R, C, a, B, E, Phi, c, G, RK.copy())
@@ -314,11 +378,11 @@ class System:
     def newton_step(self, lin: Linearization):
         """Solve the condensed Newton system for (dx, dK) at fixed parameters.
 
-        Returns dx (N, 2), dK (N, 2m) and the monodromy M.
+        Returns dx (N, n), dK (N, nm) and the monodromy M.
         """
         Ps, qs = floquet.affine_prefix(lin.Phi, lin.c)
         M = Ps[-1]
-        dx0 = np.linalg.solve(np.eye(NX) - M, qs[-1])
+        dx0 = np.linalg.solve(np.eye(self.n) - M, qs[-1])
         dx = (Ps[:-1] @ dx0) + qs[:-1]
         dK = -(lin.a + np.einsum("jab,jb->ja", lin.B, dx))
         return dx, dK, M
@@ -330,18 +394,18 @@ class System:
         The mesh value x_j is superconvergent (error O(h^2m)) but the
         polynomial inside an interval is only O(h^(m+1)); sub-stepping from
         x_j makes interior values about as accurate as the mesh values.  Used
-        to locate max |v| to the accuracy of the multipliers.
+        to locate max |y| to the accuracy of the multipliers.
 
-        Returns the sub-mesh left ends (tau), widths, states (nsub+1, 2) and
-        stages (nsub, 2m).
+        Returns the sub-mesh left ends (tau), widths, states (nsub+1, n) and
+        stages (nsub, nm).
         """
-        fun = _interval_function(self.variant, self.ncol)
+        fun = interval_function(self.model, self.ncol)
         hs = self.mesh.h[j] / nsub
         taus = self.mesh.tau[j] + hs * np.arange(nsub)
-        xs = np.empty((nsub + 1, NX))
-        Ks = np.empty((nsub, NX * self.ncol))
+        n, nm = self.n, self.n * self.ncol
+        xs = np.empty((nsub + 1, n))
+        Ks = np.empty((nsub, nm))
         xs[0] = xj
-        m2 = NX * self.ncol
         for i in range(nsub):
             K = np.asarray(Kguess(taus[i], hs)).ravel()
             for _ in range(20):
@@ -349,7 +413,7 @@ class System:
                 R = blk[:, 0]
                 if np.abs(R).max() < tol * max(1.0, np.abs(K).max()):
                     break
-                K = K - np.linalg.solve(blk[:, 1:1 + m2], R)
+                K = K - np.linalg.solve(blk[:, 1:1 + nm], R)
             else:
                 raise ConvergenceError("sub-step refinement did not converge", 20,
                                        [float(np.abs(R).max())])
@@ -359,8 +423,9 @@ class System:
 
 
 @lru_cache(maxsize=128)
-def _system(variant: str, ncol: int, ntst: int, k: int) -> System:
-    return System(variant, ncol, Mesh.uniform(ntst), k)
+def collocation_system(model: Model, ncol: int, ntst: int, k: int) -> System:
+    """The cached collocation System of a model on a uniform mesh."""
+    return System(model, ncol, Mesh.uniform(ntst), k)
 
 
 # ---------------------------------------------------------------------------
@@ -368,41 +433,63 @@ def _system(variant: str, ncol: int, ntst: int, k: int) -> System:
 # ---------------------------------------------------------------------------
 
 
+def output_weights(model: Model, component: int | None = None, mode: int | None = None) -> np.ndarray:
+    """Weights w of the scalar signal ``w @ x``: the model's primary output,
+    state ``component``, or modal coordinate ``mode`` (models with modes)."""
+    if component is not None and mode is not None:
+        raise ParameterError("component", component, "not given together with mode")
+    if component is not None:
+        i = check_int("component", component, 0, model.n - 1)
+        w = np.zeros(model.n)
+        w[i] = 1.0
+        return w
+    if mode is not None:
+        fn = getattr(model, "mode_weights", None)
+        if fn is None:
+            raise ParameterError("mode", mode, f"not available: model {model.name!r} has no modes "
+                                 "(use component=i)")
+        return fn(mode)
+    return model.output
+
+
 @dataclass(frozen=True)
 class PeriodicOrbit:
-    """A periodic steady state of eq. (4.21) on its collocation mesh.
+    """A periodic steady state of a forced model on its collocation mesh.
 
     Attributes
     ----------
-    design : Design
+    design : Design or Configured
+        The configured system (a rod :class:`~cranksynth.Design` or
+        ``model.at(...)``).
     omega : float
-        Frequency ratio Omega.
+        Forcing frequency (the rod's frequency ratio Omega).
     k : int
         Period multiple: the orbit has period ``k 2 pi / Omega`` (1 for the
         ordinary response, 2 on period-doubled branches).
     period : float
         ``k 2 pi / Omega`` in dimensionless time.
-    mesh_x : (N+1, 2) ndarray
-        States (v, v') at the mesh points tau_j (x_N = x_0).
-    stages : (N, ncol, 2) ndarray
+    mesh_x : (N+1, n) ndarray
+        States at the mesh points tau_j (x_N = x_0); also :attr:`x`.
+    stages : (N, ncol, n) ndarray
         Stage slopes dx/dtau at the Gauss points of each interval.
     t, v, vdot : ndarray
-        Dense samples of the solution over one period (for plotting).
-    monodromy : (2, 2) ndarray
+        Dense samples over one period of the primary output ``y`` (the rod:
+        mid-span deflection v and its rate) for plotting.
+    monodromy : (n, n) ndarray
         Monodromy matrix of the discretization (condensed collocation Jacobian).
-    multipliers : (2,) complex ndarray
+    multipliers : (n,) complex ndarray
         Floquet multipliers, sorted by decreasing modulus.
     stable : bool
         All multipliers strictly inside the unit circle.
     amplitude : float
-        max |v| over the period, computed on first access: located on the
+        max |y| over the period, computed on first access: located on the
         collocation polynomial, then refined by Gauss sub-steps from the
         (superconvergent) mesh state, so it is as accurate as the multipliers.
     amplitude_fast : float
-        max |v| on the collocation polynomial itself (error O(h^(ncol+1));
+        max |y| on the collocation polynomial itself (error O(h^(ncol+1));
         what branches store for plotting).
     norm : float
-        RMS of v over the period, sqrt((1/P) int v^2 dt).
+        RMS of y over the period, sqrt((1/P) int y^2 dt).
     iterations : int
         Newton iterations used.
     residuals : tuple of float
@@ -410,7 +497,7 @@ class PeriodicOrbit:
     options : CollocationOptions
     """
 
-    design: Design
+    design: object
     omega: float
     k: int
     period: float
@@ -426,20 +513,38 @@ class PeriodicOrbit:
     iterations: int
     residuals: tuple = field(repr=False)
     options: CollocationOptions = field(repr=False)
+
+    @property
+    def model(self) -> Model:
+        return self.design.model
+
     @cached_property
-    def _dense(self) -> tuple[np.ndarray, np.ndarray]:
-        n = self.options.samples_per_interval
-        s = np.arange(n) / n
-        W = _basis(self.ncol, tuple(s))                                   # (n, m)
+    def _dense(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        ns = self.options.samples_per_interval
+        s = np.arange(ns) / ns
+        W = integrated_basis(self.ncol, tuple(s))                        # (ns, m)
         X = self.mesh_x[:-1, None, :] + self.mesh_h[:, None, None] * np.einsum(
             "qm,jmn->jqn", W, self.stages)
+        L = lagrange_values(gauss_tableau(self.ncol)[0], s)               # (ns, m)
+        dX = np.einsum("qm,jmn->jqn", L, self.stages) / self.period      # dx/dt on the polynomial
         tau = (self.mesh_tau[:, None] + s[None, :] * self.mesh_h[:, None]).ravel()
-        X = np.vstack([X.reshape(-1, NX), self.mesh_x[-1]])
-        return np.append(tau, 1.0) * self.period, X
+        X = np.vstack([X.reshape(-1, self.n), self.mesh_x[-1]])
+        dX = np.vstack([dX.reshape(-1, self.n), dX.reshape(-1, self.n)[:1]])
+        return np.append(tau, 1.0) * self.period, X, dX
 
     @cached_property
     def amplitude(self) -> float:
-        return _refined_amplitude(self)
+        return refined_amplitude(self)
+
+    @property
+    def n(self) -> int:
+        """State dimension."""
+        return self.mesh_x.shape[1]
+
+    @property
+    def x(self) -> np.ndarray:
+        """Mesh states (N+1, n), x_N = x_0."""
+        return self.mesh_x
 
     @property
     def t(self) -> np.ndarray:
@@ -448,13 +553,16 @@ class PeriodicOrbit:
 
     @property
     def v(self) -> np.ndarray:
-        """Deflection v at :attr:`t`."""
-        return self._dense[1][:, 0]
+        """The primary output y = output @ x at :attr:`t` (the rod: mid-span deflection v)."""
+        return self._dense[1] @ self.model.output
 
     @property
     def vdot(self) -> np.ndarray:
-        """Velocity v' at :attr:`t`."""
-        return self._dense[1][:, 1]
+        """The rate of the primary output at :attr:`t` (the rod: the velocity state)."""
+        rate = getattr(self.model, "output_rate", None)
+        if rate is not None:
+            return self._dense[1] @ rate
+        return self._dense[2] @ self.model.output
 
     @property
     def ntst(self) -> int:
@@ -466,7 +574,7 @@ class PeriodicOrbit:
 
     @property
     def x0(self) -> np.ndarray:
-        """State (v, v') at t = 0."""
+        """State at t = 0."""
         return self.mesh_x[0].copy()
 
     @property
@@ -476,50 +584,63 @@ class PeriodicOrbit:
     def _eval_intervals(self, j: np.ndarray, s: np.ndarray) -> np.ndarray:
         c, _, _ = gauss_tableau(self.ncol)
         W = integrated_lagrange(c, s)                       # (q, m), arbitrary s
-        Kj = self.stages[j]                                 # (q, m, 2)
+        Kj = self.stages[j]                                 # (q, m, n)
         return self.mesh_x[j] + self.mesh_h[j][:, None] * np.einsum("qm,qmn->qn", W, Kj)
 
-    def _locate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def locate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Interval index j and local coordinate s in [0, 1) of times t."""
         tau = np.mod(np.asarray(t, float) / self.period, 1.0)
         edges = np.append(self.mesh_tau, 1.0)
         j = np.clip(np.searchsorted(edges, tau, side="right") - 1, 0, self.ntst - 1)
         s = (tau - self.mesh_tau[j]) / self.mesh_h[j]
         return j, s
 
-    def __call__(self, t: float | np.ndarray) -> np.ndarray:
-        """State (v, v') at times t (periodically extended); shape (..., 2)."""
+    def state(self, t: float | np.ndarray) -> np.ndarray:
+        """State at times t (periodically extended); shape (..., n)."""
         t = np.asarray(t, float)
-        j, s = self._locate(t.ravel())
-        return self._eval_intervals(j, s).reshape(t.shape + (NX,))
+        j, s = self.locate(t.ravel())
+        return self._eval_intervals(j, s).reshape(t.shape + (self.n,))
 
-    def harmonics(self, kmax: int) -> tuple[np.ndarray, np.ndarray]:
-        """Amplitudes 2|c_n| and phases arg(c_n) of v for n = 0..kmax.
+    __call__ = state
 
-        ``c_n = (1/P) int_0^P v(t) exp(-i n 2 pi t / P) dt`` with P the orbit's
-        period, so n counts multiples of the orbit's base frequency
-        (``Omega / k``).  The integral is a Gauss rule with ncol + 8 + 2 kmax/ntst
-        points per interval on the collocation polynomial: exact for the
-        polynomial part and far below the discretization error for the
-        exponential.  The n = 0 entry is the mean |c_0| (not doubled).
+    def stage_rate(self, t: np.ndarray) -> np.ndarray:
+        """dx/dt on the collocation polynomial at times t, shape (len(t), n)."""
+        t = np.asarray(t, float).ravel()
+        j, s = self.locate(t)
+        L = lagrange_values(gauss_tableau(self.ncol)[0], s)
+        return np.einsum("qm,qmn->qn", L, self.stages[j]) / self.period
+
+    def harmonics(self, kmax: int, component: int | None = None,
+                  mode: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Amplitudes 2|c_n| and phases arg(c_n) of a signal for n = 0..kmax.
+
+        The signal is the primary output (default), state ``component`` or
+        modal coordinate ``mode``.  ``c_n = (1/P) int_0^P y(t) exp(-i n 2 pi t
+        / P) dt`` with P the orbit's period, so n counts multiples of the
+        orbit's base frequency (``Omega / k``).  The integral is a Gauss rule
+        with ncol + 8 + 2 kmax/ntst points per interval on the collocation
+        polynomial: exact for the polynomial part and far below the
+        discretization error for the exponential.  The n = 0 entry is the mean
+        |c_0| (not doubled).
         """
-        kmax = int(kmax)
-        if kmax < 0:
-            raise ParameterError("kmax", kmax, ">= 0")
+        kmax = check_int("kmax", kmax, 0)
+        w = output_weights(self.model, component, mode)
         nq = self.ncol + 8 + int(math.ceil(2 * kmax / self.ntst))
-        s, w, W = _quadrature(self.ncol, nq)
-        v = (self.mesh_x[:-1, None, 0] + self.mesh_h[:, None]
-             * np.einsum("qm,jm->jq", W, self.stages[:, :, 0])).ravel()
+        s, wq, W = gauss_rule(self.ncol, nq)
+        v = (self.mesh_x[:-1, None, :] @ w + self.mesh_h[:, None]
+             * np.einsum("qm,jm->jq", W, self.stages @ w)).ravel()
         tau = (self.mesh_tau[:, None] + s[None, :] * self.mesh_h[:, None]).ravel()
-        ww = (w[None, :] * self.mesh_h[:, None]).ravel()
+        ww = (wq[None, :] * self.mesh_h[:, None]).ravel()
         n = np.arange(kmax + 1)
         cn = (np.exp(-2j * np.pi * np.outer(n, tau)) * (ww * v)[None, :]).sum(axis=1)
         amp = 2 * np.abs(cn)
         amp[0] = abs(cn[0].real)
         return amp, np.angle(cn)
 
-    def harmonic(self, n: int) -> float:
-        """Amplitude 2|c_n| of the n-th harmonic of the base frequency Omega/k."""
-        return float(self.harmonics(n)[0][n])
+    def harmonic(self, n: int, component: int | None = None, mode: int | None = None) -> float:
+        """Amplitude 2|c_n| of the n-th harmonic of the base frequency Omega/k
+        (of the primary output, state ``component`` or modal coordinate ``mode``)."""
+        return float(self.harmonics(n, component, mode)[0][n])
 
     def as_dict(self) -> dict:
         return {
@@ -538,32 +659,34 @@ class PeriodicOrbit:
 # ---------------------------------------------------------------------------
 
 
-def _amplitude(mesh: Mesh, x: np.ndarray, K: np.ndarray, ncol: int) -> tuple[float, float]:
-    """max |v| and the RMS norm of v, on the collocation polynomial.
+def orbit_amplitude(mesh: Mesh, x: np.ndarray, K: np.ndarray, ncol: int,
+                    w: np.ndarray) -> tuple[float, float]:
+    """max |y| and the RMS norm of y = w @ x, on the collocation polynomial.
 
     The extreme is bracketed by dense samples, then refined by Newton on
-    v'(s) = 0 within the interval (v is a polynomial of degree ncol there).
+    y'(s) = 0 within the interval (y is a polynomial of degree ncol there).
     """
     N = mesh.ntst
-    K0 = K.reshape(N, ncol, NX)[:, :, 0]
+    K0 = K.reshape(N, ncol, -1) @ w
+    x0 = x @ w
     ns = 4 * ncol
-    W = _basis(ncol, tuple(np.arange(ns + 1) / ns))
-    V = x[:, None, 0] + mesh.h[:, None] * (K0 @ W.T)                   # (N, ns+1)
+    W = integrated_basis(ncol, tuple(np.arange(ns + 1) / ns))
+    V = x0[:, None] + mesh.h[:, None] * (K0 @ W.T)                     # (N, ns+1)
     amp = float(np.abs(V).max())
-    coef = _lagrange_coef(ncol)                                       # L_l, highest first
+    coef = basis_coefficients(ncol)                                   # L_l, highest first
     for sign, idx in ((1.0, int(np.argmax(V))), (-1.0, int(np.argmin(V)))):
         j, q = divmod(idx, ns + 1)
-        _, val = _poly_extreme(x[j, 0], mesh.h[j], K0[j], coef, q / ns, sign)
+        _, val = polynomial_extreme(x0[j], mesh.h[j], K0[j], coef, q / ns, sign)
         amp = max(amp, abs(val))
-    s, w, Wg = _quadrature(ncol, ncol + 2)   # v^2 has degree 2 ncol: exact
-    Vg = x[:, None, 0] + mesh.h[:, None] * (K0 @ Wg.T)
-    norm = math.sqrt(float(np.sum(mesh.h[:, None] * w[None, :] * Vg**2)))
+    s, wq, Wg = gauss_rule(ncol, ncol + 2)   # y^2 has degree 2 ncol: exact
+    Vg = x0[:, None] + mesh.h[:, None] * (K0 @ Wg.T)
+    norm = math.sqrt(float(np.sum(mesh.h[:, None] * wq[None, :] * Vg**2)))
     return amp, norm
 
 
-def _poly_extreme(x0v: float, h: float, K0: np.ndarray, coef: np.ndarray, s0: float,
-                  sign: float) -> tuple[float, float]:
-    """Newton on v'(s) = 0 for one interval's polynomial; returns (s, v(s))."""
+def polynomial_extreme(x0v: float, h: float, K0: np.ndarray, coef: np.ndarray, s0: float,
+                       sign: float) -> tuple[float, float]:
+    """Newton on y'(s) = 0 for one interval's polynomial; returns (s, y(s))."""
     dpoly = h * (K0 @ coef)
     vpoly = np.polyint(dpoly)
     ddpoly = np.polyder(dpoly)
@@ -583,21 +706,22 @@ def _poly_extreme(x0v: float, h: float, K0: np.ndarray, coef: np.ndarray, s0: fl
     return sj, x0v + np.polyval(vpoly, sj) - np.polyval(vpoly, 0.0)
 
 
-def _refined_amplitude(orb: PeriodicOrbit, nsub: int = 4) -> float:
-    """max |v| accurate to the mesh values' superconvergent order."""
-    system = _system(orb.design.variant, orb.ncol, orb.ntst, orb.k)
-    p = np.array(orb.design.vector(orb.omega))
+def refined_amplitude(orb: PeriodicOrbit, nsub: int = 4) -> float:
+    """max |y| accurate to the mesh values' superconvergent order."""
+    system = collocation_system(orb.model, orb.ncol, orb.ntst, orb.k)
+    w = orb.model.output
+    p = np.asarray(orb.design.vector(orb.omega), float)
     c, _, _ = gauss_tableau(orb.ncol)
-    coef = _lagrange_coef(orb.ncol)
+    coef = basis_coefficients(orb.ncol)
     N, ns = orb.ntst, 4 * orb.ncol
-    W = _basis(orb.ncol, tuple(np.arange(ns + 1) / ns))
-    K0 = orb.stages[:, :, 0]
-    V = orb.mesh_x[:-1, None, 0] + orb.mesh_h[:, None] * (K0 @ W.T)
+    W = integrated_basis(orb.ncol, tuple(np.arange(ns + 1) / ns))
+    K0 = orb.stages @ w
+    V = (orb.mesh_x[:-1] @ w)[:, None] + orb.mesh_h[:, None] * (K0 @ W.T)
 
     def kguess(tau, hs):
         # stages of the sub-step from the coarse polynomial's derivative
         ts = (tau + c * hs) * orb.period
-        j, s = orb._locate(ts)
+        j, s = orb.locate(ts)
         L = lagrange_values(c, s)
         return np.einsum("qm,qmn->qn", L, orb.stages[j]).ravel()
 
@@ -609,10 +733,10 @@ def _refined_amplitude(orb: PeriodicOrbit, nsub: int = 4) -> float:
         cands = {j0} | ({(j0 - 1) % N} if q <= 1 else set()) | ({(j0 + 1) % N} if q >= ns - 1 else set())
         for j in cands:
             taus, hs, xs, Ks = system.refine_interval(j, orb.mesh_x[j], kguess, p, nsub)
-            Ks0 = Ks.reshape(nsub, orb.ncol, NX)[:, :, 0]
-            Vs = xs[:-1, None, 0] + hs[:, None] * (Ks0 @ W.T)
+            Ks0 = Ks.reshape(nsub, orb.ncol, -1) @ w
+            Vs = (xs[:-1] @ w)[:, None] + hs[:, None] * (Ks0 @ W.T)
             i, qq = divmod(int(np.argmax(sign * Vs)), ns + 1)
-            _, val = _poly_extreme(xs[i, 0], hs[i], Ks0[i], coef, qq / ns, sign)
+            _, val = polynomial_extreme(xs[i] @ w, hs[i], Ks0[i], coef, qq / ns, sign)
             best = max(best, abs(val), float(np.abs(Vs).max()))
     return float(best)
 
@@ -622,95 +746,84 @@ def _refined_amplitude(orb: PeriodicOrbit, nsub: int = 4) -> float:
 # ---------------------------------------------------------------------------
 
 
-def _linear_guess(system: System, design: Design, omega: float):
-    """Stages and mesh states of the linear response (4.24)-(4.26)."""
-    from .model import linear_response
-
-    X, ph = linear_response(design.xi, design.mu2, omega)
+def _nodes(system: System, omega: float) -> tuple[np.ndarray, np.ndarray]:
+    """Mesh times (N,) and stage times (N, m) of one period."""
     P = system.period(omega)
     tau = system.mesh.tau
-    t = P * tau
-    x = np.stack([X * np.sin(omega * t - ph), X * omega * np.cos(omega * t - ph)], axis=1)
-    ts = P * (tau[:, None] + system.c[None, :] * system.mesh.h[:, None])
-    dv = X * omega * np.cos(omega * ts - ph)
-    dvd = -X * omega**2 * np.sin(omega * ts - ph)
-    K = P * np.stack([dv, dvd], axis=2).reshape(system.ntst, -1)
-    return x, K
+    return P * tau, P * (tau[:, None] + system.c[None, :] * system.mesh.h[:, None])
 
 
-def _guess_from_function(system: System, omega: float, fun, dfun):
-    """Mesh states and stages from callables x(t) and x'(t) (arrays (.., 2))."""
+def guess_from_function(system: System, omega: float, fun, dfun):
+    """Mesh states and stages from callables x(t) and x'(t) (arrays (.., n))."""
     P = system.period(omega)
-    t = P * system.mesh.tau
-    ts = P * (system.mesh.tau[:, None] + system.c[None, :] * system.mesh.h[:, None])
+    t, ts = _nodes(system, omega)
     x = fun(t)
     K = P * dfun(ts.ravel()).reshape(system.ntst, -1)
     return x, K
 
 
-def _guess_from_orbit(system: System, orbit: PeriodicOrbit, omega: float):
+def _model_guess(system: System, cfg, omega: float):
+    """The model's own guess (the rod: the linear response (4.24)); None if it has none."""
+    p = np.asarray(cfg.vector(omega), float)
+    t, ts = _nodes(system, omega)
+    g = system.model.guess(p, omega, t)
+    if g is None:
+        return None
+    x = g[0]
+    K = system.period(omega) * system.model.guess(p, omega, ts.ravel())[1].reshape(system.ntst, -1)
+    return np.asarray(x, float), K
+
+
+def _zero_guess(system: System):
+    return np.zeros((system.ntst, system.n)), np.zeros((system.ntst, system.n * system.ncol))
+
+
+def guess_from_orbit(system: System, orbit: PeriodicOrbit, omega: float):
     """Reuse an orbit as a guess (same mesh: as is; else interpolated)."""
-    if (orbit.ntst == system.ntst and orbit.ncol == system.ncol and orbit.k == system.k
-            and np.allclose(orbit.mesh_h, system.mesh.h)):
-        return orbit.mesh_x[:-1].copy(), orbit.stages.reshape(orbit.ntst, -1).copy()
     if orbit.k != system.k:
         raise ParameterError("guess", f"orbit with k={orbit.k}", f"an orbit with k={system.k}")
+    if orbit.n != system.n:
+        raise ParameterError("guess", f"orbit with {orbit.n} states", f"an orbit with {system.n} states")
+    if (orbit.ntst == system.ntst and orbit.ncol == system.ncol
+            and np.allclose(orbit.mesh_h, system.mesh.h)):
+        return orbit.mesh_x[:-1].copy(), orbit.stages.reshape(orbit.ntst, -1).copy()
     # Different mesh: evaluate in phase (tau), so an orbit at
     # a neighbouring Omega maps onto the same forcing phase.
     scale = orbit.period / system.period(omega)
 
     def fun(t):
-        return orbit(np.asarray(t) * scale)
+        return orbit.state(np.asarray(t) * scale)
 
     def dfun(t):
-        # x'(t) from the polynomial's stage interpolation; the derivative of the
-        # guess in the new time is the old derivative times scale.
-        t = np.asarray(t) * scale
-        j, s = orbit._locate(t)
-        c, _, _ = gauss_tableau(orbit.ncol)
-        L = lagrange_values(c, s)
-        dtau = np.einsum("qm,qmn->qn", L, orbit.stages[j])
-        return dtau / orbit.period * scale
+        # the derivative of the guess in the new time is the old one times scale
+        return orbit.stage_rate(np.asarray(t) * scale) * scale
 
-    return _guess_from_function(system, omega, fun, dfun)
+    return guess_from_function(system, omega, fun, dfun)
 
 
-def _simulation_guess(system: System, design: Design, omega: float, periods: int = 60):
-    """The last period of a long simulation from the linear-response state.
+def _simulation_guess(system: System, cfg, omega: float, periods: int = 60):
+    """The last period of a long simulation from the model's guess (or rest).
 
-    Used where the linear guess is poor (near resonance at larger xi): the
+    Used where the other starts fail (near resonance at larger xi): the
     simulation settles on the stable response that a physical rod would show.
     """
-    from .model import linear_response, rhs_function
-    from .simulate import SimulationOptions, _grid_integrator, simulate
+    from .simulate import SimulationOptions, simulate, state_at_nodes
 
-    X, ph = linear_response(design.xi, design.mu2, omega)
+    g = system.model.guess(np.asarray(cfg.vector(omega), float), omega, np.zeros(1))
+    x0 = np.zeros(system.n) if g is None else np.asarray(g[0][0], float)
     Pf = 2 * math.pi / omega
+    mu = getattr(cfg, "mu2", None)
     # Enough forcing periods for transients to decay by ~exp(-12) at rate mu2:
     # Newton then converges from there in a few iterations.
-    n_per = min(4000, max(periods, int(math.ceil(12.0 / max(design.mu2, 1e-3) / Pf))))
-    tr = simulate(design, omega, t_end=n_per * Pf, v0=-X * math.sin(ph),
-                  vdot0=X * omega * math.cos(ph),
+    rate = max(float(mu), 1e-3) if mu is not None else 0.02
+    n_per = min(4000, max(periods, int(math.ceil(12.0 / rate / Pf))))
+    tr = simulate(cfg, omega, t_end=n_per * Pf, x0=x0,
                   options=SimulationOptions(rtol=1e-9, atol=1e-12, samples_per_period=4))
-    P = system.period(omega)
-    nodes = np.concatenate([P * system.mesh.tau,
-                            (P * (system.mesh.tau[:, None] + system.c[None, :]
-                                  * system.mesh.h[:, None])).ravel()])
-    grid = np.unique(nodes)
-    # One orbit period on exactly the nodes needed, started a whole number of
-    # forcing periods in, so the forcing phase at each node is right.
-    start = grid[0] if grid[0] == 0.0 else 0.0
-    rel = tuple(np.concatenate([[0.0], grid[grid > start]]))
-    F = _grid_integrator(design.variant, 1e-10, 1e-12, 100000, rel)
-    res = F(x0=np.array([tr.v[-1], tr.vdot[-1], n_per * Pf]), p=design.vector(omega))
-    xs = np.vstack([[tr.v[-1], tr.vdot[-1]], np.asarray(res["xf"])[:2].T])
-    states = xs[np.searchsorted(np.asarray(rel), nodes)]
-    f = rhs_function(design.variant)
-    fx = np.asarray(f(nodes[None, :] + n_per * Pf, states.T, design.vector(omega))).T
-    N, m = system.ntst, system.ncol
-    x = states[:N]
-    K = P * fx[N:].reshape(N, m * NX)
-    return x, K
+    t, ts = _nodes(system, omega)
+    nodes = np.concatenate([t, ts.ravel()])
+    states, rates = state_at_nodes(cfg, omega, tr.x[-1], n_per * Pf, nodes)
+    N = system.ntst
+    return states[:N], system.period(omega) * rates[N:].reshape(N, -1)
 
 
 # ---------------------------------------------------------------------------
@@ -724,74 +837,86 @@ def solve_collocation(system: System, p: np.ndarray, x: np.ndarray, K: np.ndarra
 
     Returns
     -------
-    x, K, lin, history
-        The solution, the linearization at it (for the multipliers) and the
-        residual history.
+    x, K, lin, history, iterations
+        The solution, the linearization at it (for the multipliers), the
+        residual history and the number of iterations.
 
     Raises
     ------
     ConvergenceError
+        No convergence in ``max_iter`` iterations, a failed line search or a
+        singular Newton matrix; carries the residual history.
     """
     P = system.period(p[-1])
-    lin = system.linearize(x, K, p)
-    r = lin.residual_norm(P)
-    history = [r]
-    it = 0
-    while r > tol:
-        if it >= max_iter:
-            raise ConvergenceError("collocation Newton did not converge", it, history)
-        dx, dK, _ = system.newton_step(lin)
-        lam = 1.0
-        while True:
-            xt, Kt = x + lam * dx, K + lam * dK
-            lin_t = system.linearize(xt, Kt, p)
-            rt = lin_t.residual_norm(P)
-            # Accept full steps near convergence (quadratic phase) and any step
-            # that reduces the residual; otherwise backtrack.
-            if np.isfinite(rt) and (rt < r or rt < 10 * tol):
-                break
-            lam *= 0.5
-            if lam < 1e-4:
-                raise ConvergenceError("collocation Newton: line search failed", it + 1,
-                                       history + [rt])
-        x, K, lin, r = xt, Kt, lin_t, rt
-        it += 1
+    history: list[float] = []
+    try:
+        lin = system.linearize(x, K, p)
+        r = lin.residual_norm(P)
         history.append(r)
+        if not math.isfinite(r):
+            raise ConvergenceError("collocation Newton: the start is not finite", 0, history)
+        it = 0
+        while r > tol:
+            if it >= max_iter:
+                raise ConvergenceError("collocation Newton did not converge", it, history)
+            dx, dK, _ = system.newton_step(lin)
+            lam = 1.0
+            while True:
+                xt, Kt = x + lam * dx, K + lam * dK
+                lin_t = system.linearize(xt, Kt, p)
+                rt = lin_t.residual_norm(P)
+                # Accept full steps near convergence (quadratic phase) and any step
+                # that reduces the residual; otherwise backtrack.
+                if np.isfinite(rt) and (rt < r or rt < 10 * tol):
+                    break
+                lam *= 0.5
+                if lam < 1e-4:
+                    raise ConvergenceError("collocation Newton: line search failed", it + 1,
+                                           history + [rt])
+            x, K, lin, r = xt, Kt, lin_t, rt
+            it += 1
+            history.append(r)
+    except np.linalg.LinAlgError as exc:
+        raise ConvergenceError(f"collocation Newton: singular Newton matrix ({exc})",
+                               len(history), history) from None
     return x, K, lin, history, it
 
 
-def _build_orbit(system: System, design: Design, omega: float, x: np.ndarray, K: np.ndarray,
-                 lin: Linearization, history, it: int, options: CollocationOptions) -> PeriodicOrbit:
+def build_orbit(system: System, cfg, omega: float, x: np.ndarray, K: np.ndarray,
+                lin: Linearization, history, it: int, options: CollocationOptions) -> PeriodicOrbit:
+    """The PeriodicOrbit of a converged collocation solution."""
     M = floquet.monodromy(lin.Phi)
     mults = floquet.multipliers(M)
-    amp, norm = _amplitude(system.mesh, x, K, system.ncol)
+    amp, norm = orbit_amplitude(system.mesh, x, K, system.ncol, system.model.output)
     return PeriodicOrbit(
-        design=design, omega=float(omega), k=system.k, period=system.period(omega),
+        design=cfg, omega=float(omega), k=system.k, period=system.period(omega),
         mesh_tau=system.mesh.tau, mesh_h=system.mesh.h,
-        mesh_x=np.vstack([x, x[:1]]), stages=K.reshape(system.ntst, system.ncol, NX),
+        mesh_x=np.vstack([x, x[:1]]), stages=K.reshape(system.ntst, system.ncol, system.n),
         monodromy=M, multipliers=mults, stable=bool(np.all(np.abs(mults) < 1.0)),
         amplitude_fast=amp, norm=norm, iterations=it, residuals=tuple(history), options=options)
 
 
-def periodic_orbit(design: Design, omega: float, guess: PeriodicOrbit | None = None,
+def periodic_orbit(design, omega: float, guess: PeriodicOrbit | None = None,
                    options: CollocationOptions | None = None, k: int = 1) -> PeriodicOrbit:
-    """The periodic steady state of eq. (4.21) at frequency ratio ``omega``.
+    """The periodic steady state of a forced model at frequency ``omega``.
 
     Parameters
     ----------
-    design : Design
+    design : Design or Configured
+        The rod design, or any configured model (``model.at(...)``).
     omega : float
-        Frequency ratio Omega > 0.
+        Forcing frequency (the rod's frequency ratio Omega), > 0.
     guess : PeriodicOrbit, optional
         A nearby orbit (e.g. at a neighbouring Omega) to start Newton from.
-        Without one, Newton starts from the linear response (4.24); if that
-        fails, from the last period of a long simulation.
+        Without one, Newton starts from the model's guess (the rod: the
+        linear response (4.24)) or rest; if that fails, from the last period
+        of a long simulation.
     options : CollocationOptions, optional
     k : int, default 1
-        Period multiple: solve for an orbit of period ``k 2 pi / Omega``
+        Period multiple 1..64: solve for an orbit of period ``k 2 pi / Omega``
         (k = 2 for period-doubled responses).  A period-k solve from the
         linear guess converges to the period-1 orbit; start period-doubled
-        branches from :func:`cranksynth.floquet.pd_guess` or continuation.
+        branches from :func:`cranksynth.period_doubled_branch`.
 
     Returns
     -------
@@ -800,7 +925,8 @@ def periodic_orbit(design: Design, omega: float, guess: PeriodicOrbit | None = N
     Raises
     ------
     ParameterError
-        Invalid omega, design or options.
+        Invalid omega, design or options, or a mesh beyond the caps of
+        :class:`CollocationOptions` (the message says what it would cost).
     ConvergenceError
         Newton failed from every start; carries the residual history.
 
@@ -811,31 +937,33 @@ def periodic_orbit(design: Design, omega: float, guess: PeriodicOrbit | None = N
     >>> orb.stable, round(orb.amplitude, 6)
     (True, 0.011463)
     """
-    if not isinstance(design, Design):
-        raise ParameterError("design", design, "a cranksynth.Design")
+    check_system(design, "design")
     omega = check_omega(omega)
-    if not isinstance(k, (int, np.integer)) or k < 1:
-        raise ParameterError("k", k, "an integer >= 1")
+    k = check_int("k", k, 1, MAX_K)
     opts = options or CollocationOptions()
+    if not isinstance(opts, CollocationOptions):
+        raise ParameterError("options", type(opts).__name__, "a CollocationOptions")
+    if guess is not None and not isinstance(guess, PeriodicOrbit):
+        raise ParameterError("guess", type(guess).__name__, "a PeriodicOrbit (or None)")
     P = 2 * math.pi * k / omega
-    system = _system(design.variant, opts.ncol, opts.intervals(P, design.xi), int(k))
-    p = np.array(design.vector(omega))
+    system = collocation_system(design.model, opts.ncol, intervals_for(design, opts, P), k)
+    p = np.asarray(design.vector(omega), float)
     starts = []
     if guess is not None:
-        starts.append(("guess", lambda: _guess_from_orbit(system, guess, omega)))
-    starts.append(("linear", lambda: _linear_guess(system, design, omega)))
+        starts.append(("guess", lambda: guess_from_orbit(system, guess, omega)))
+    starts.append(("model", lambda: _model_guess(system, design, omega) or _zero_guess(system)))
     starts.append(("simulation", lambda: _simulation_guess(system, design, omega)))
     failures = []
     for name, make in starts:
-        x, K = make()
         try:
+            x, K = make()
             x, K, lin, hist, it = solve_collocation(system, p, x, K, opts.tol, opts.max_iter)
         except ConvergenceError as exc:
             failures.append((name, exc))
             continue
-        orb = _build_orbit(system, design, omega, x, K, lin, hist, it, opts)
+        orb = build_orbit(system, design, omega, x, K, lin, hist, it, opts)
         if opts.mesh_check:
-            _check_mesh(orb, design, omega, opts)
+            _check_mesh(orb, omega, opts)
         return orb
     last = failures[-1][1]
     msg = "; ".join(f"from the {n} start: {e}" for n, e in failures)
@@ -857,10 +985,10 @@ def mesh_error_estimate(orbit: PeriodicOrbit) -> float:
     return diff / (2 ** (2 * opts.ncol) - 1)
 
 
-def _check_mesh(orb: PeriodicOrbit, design: Design, omega: float, opts: CollocationOptions) -> None:
+def _check_mesh(orb: PeriodicOrbit, omega: float, opts: CollocationOptions) -> None:
     err = mesh_error_estimate(orb)
     if err > opts.mesh_tol:
         warnings.warn(
-            f"mesh of ntst={orb.ntst} may be too coarse at Omega={omega:g} (xi={design.xi:g}): "
+            f"mesh of ntst={orb.ntst} may be too coarse at Omega={omega:g}: "
             f"estimated multiplier error {err:.1e} > mesh_tol {opts.mesh_tol:.0e}; "
             f"increase ntst or decrease h_max", MeshWarning, stacklevel=3)

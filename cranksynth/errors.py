@@ -12,7 +12,10 @@ Two kinds of failure are distinguished, because users react to them differently:
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Sequence
+
+import numpy as np
 
 
 class ParameterError(ValueError):
@@ -61,8 +64,20 @@ class ConvergenceError(RuntimeError):
         super().__init__(full)
 
 
+class InfeasibleDesign(ConvergenceError):
+    """A design term is undefined at a design (e.g. the instability width of a
+    design whose response is unstable for another reason).  Optimizers treat
+    the design as infeasible; elsewhere it is a numerical failure (CLI exit 1)."""
+
+
 def check_finite(name: str, value: float) -> float:
-    """Return ``float(value)`` or raise :class:`ParameterError` if not finite."""
+    """Return ``float(value)`` or raise :class:`ParameterError` if not finite.
+
+    Booleans and strings are not numbers here (``True`` would be 1.0 and
+    ``"1.5"`` would parse): both are refused.
+    """
+    if isinstance(value, (bool, np.bool_, str, bytes)):
+        raise ParameterError(name, value, "a finite real number")
     try:
         x = float(value)
     except (TypeError, ValueError):
@@ -91,3 +106,26 @@ def check_nonnegative(name: str, value: float) -> float:
 def check_omega(value: float, name: str = "omega") -> float:
     """Validate an operating frequency ratio Omega (> 0, finite)."""
     return check_positive(name, value)
+
+
+def check_int(name: str, value: object, lo: int | None = None, hi: int | None = None) -> int:
+    """An integer in [lo, hi] (either end optional), or :class:`ParameterError`.
+
+    Integral floats (``4.0``) are accepted; ``2.5``, booleans, strings and
+    non-finite numbers are not.
+    """
+    allowed = ("an integer" + (f" >= {lo}" if lo is not None and hi is None else "")
+               + (f" in {lo}..{hi}" if lo is not None and hi is not None else "")
+               + (f" <= {hi}" if hi is not None and lo is None else ""))
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise ParameterError(name, value, allowed)
+    if isinstance(value, numbers.Integral):
+        k = int(value)
+    else:
+        x = float(value)
+        if not math.isfinite(x) or x != int(x):
+            raise ParameterError(name, value, allowed)
+        k = int(x)
+    if (lo is not None and k < lo) or (hi is not None and k > hi):
+        raise ParameterError(name, value, allowed)
+    return k

@@ -1,16 +1,26 @@
 """Floquet multipliers from the condensed collocation Jacobian, test functions,
 and an independent check by the variational equations.
 
-For the 2 x 2 monodromy M the codimension-one events have smooth test
-functions that are polynomials in (tr M, det M) (NUMERICS.md):
+The monodromy M (n x n) is the product of the per-interval transfer matrices
+of the collocation discretization.  The codimension-one events of a forced
+periodic response have smooth test functions of M:
 
-* fold (multiplier +1):            psi_LP = det(M - I) = 1 - tr M + det M
-* period doubling (multiplier -1): psi_PD = det(M + I) = 1 + tr M + det M
-* Neimark-Sacker (complex pair on |z| = 1): psi_NS = det M - 1, relevant only
-  while tr^2 < 4 det.
+* fold (a multiplier through +1):            psi_LP = det(M - I)
+* period doubling (a multiplier through -1): psi_PD = det(M + I)
+* Neimark-Sacker (a complex pair through |z| = 1):
+  psi_NS = prod_{i<j} (lambda_i lambda_j - 1), the determinant of the
+  bialternate product ``M (.) M - I``; it also vanishes at a neutral saddle
+  (a real pair with product 1), which :func:`is_neimark_sacker` tells apart.
 
-Liouville: det M = exp(int tr A dt); with damping it is < 1, so NS cannot
+For n = 2 these are polynomials in (tr M, det M): psi_LP = 1 - tr M + det M,
+psi_PD = 1 + tr M + det M, psi_NS = det M - 1 (used while the pair is complex).
+Liouville: det M = exp(int tr A dt); with damping it is < 1, so an NS cannot
 occur for the damped rod, but it is detected anyway.
+
+Accuracy: the product of the transfer matrices is accurate to about
+``eps * ||M||`` in absolute terms, so multipliers much smaller than the
+largest (strongly damped higher modes, ``exp(-2 pi mu2 n^4 / Omega)``) carry
+that absolute error; the stability decision only needs the leading ones.
 """
 
 from __future__ import annotations
@@ -19,8 +29,9 @@ from functools import cache
 
 import casadi as ca
 import numpy as np
+from scipy.optimize import linear_sum_assignment
 
-from .model import NX, rhs_expression, symbols
+from .models.base import Model
 
 
 def cumulative_products(Phi: np.ndarray) -> np.ndarray:
@@ -75,19 +86,54 @@ def multipliers(M: np.ndarray) -> np.ndarray:
 
 
 def multiplier_distance(a: np.ndarray, b: np.ndarray) -> float:
-    """Largest distance between two multiplier sets, matched optimally (2 x 2)."""
+    """Largest distance between two multiplier sets, optimally matched."""
     a, b = np.asarray(a, complex), np.asarray(b, complex)
-    d1 = max(abs(a[0] - b[0]), abs(a[1] - b[1]))
-    d2 = max(abs(a[0] - b[1]), abs(a[1] - b[0]))
-    return float(min(d1, d2))
+    if a.shape != b.shape:
+        raise ValueError(f"multiplier sets of different sizes ({a.size}, {b.size})")
+    D = np.abs(a[:, None] - b[None, :])
+    if a.size == 2:
+        return float(min(max(D[0, 0], D[1, 1]), max(D[0, 1], D[1, 0])))
+    # bottleneck matching: minimize the largest pairwise distance
+    best = np.inf
+    for thr in np.unique(D):
+        if thr >= best:
+            break
+        r, c = linear_sum_assignment(np.where(D <= thr, 0.0, 1.0))
+        if np.all(D[r, c] <= thr):
+            best = float(thr)
+    return float(best)
+
+
+def ns_function(mults: np.ndarray) -> float:
+    """prod_{i<j} (lambda_i lambda_j - 1): zero where two multipliers have
+    product 1 (a complex pair on the unit circle, or a neutral saddle)."""
+    lam = np.asarray(mults, complex)
+    iu = np.triu_indices(lam.size, 1)
+    return float(np.real(np.prod(lam[iu[0]] * lam[iu[1]] - 1.0)))
 
 
 def event_functions(M: np.ndarray) -> dict[str, float]:
-    """psi_LP, psi_PD and psi_NS (see module docstring) of a 2 x 2 monodromy."""
-    tr = float(np.trace(M))
-    det = float(np.linalg.det(M))
-    return {"LP": 1.0 - tr + det, "PD": 1.0 + tr + det,
-            "NS": (det - 1.0) if tr * tr < 4.0 * det else float("nan")}
+    """psi_LP, psi_PD and psi_NS (see the module docstring) of a monodromy.
+
+    For n = 2, psi_NS is ``det M - 1`` while the pair is complex and nan when
+    it is real (two real multipliers cannot cross the circle as a pair).
+    """
+    n = M.shape[0]
+    if n == 2:
+        tr = float(np.trace(M))
+        det = float(np.linalg.det(M))
+        return {"LP": 1.0 - tr + det, "PD": 1.0 + tr + det,
+                "NS": (det - 1.0) if tr * tr < 4.0 * det else float("nan")}
+    eye = np.eye(n)
+    return {"LP": float(np.linalg.det(M - eye)), "PD": float(np.linalg.det(M + eye)),
+            "NS": ns_function(np.linalg.eigvals(M))}
+
+
+def is_neimark_sacker(mults: np.ndarray, tol: float = 1e-6) -> bool:
+    """True when a complex pair lies on the unit circle (not a neutral saddle)."""
+    lam = np.asarray(mults, complex)
+    on = lam[(np.abs(np.abs(lam) - 1.0) < tol) & (np.abs(lam.imag) > tol)]
+    return on.size >= 2
 
 
 def jury_margins(M: np.ndarray, rho: float) -> np.ndarray:
@@ -101,34 +147,58 @@ def jury_margins(M: np.ndarray, rho: float) -> np.ndarray:
     return np.array([rho**2 - det, rho + det / rho - tr, rho + det / rho + tr])
 
 
+def adjugate(A: np.ndarray) -> np.ndarray:
+    """adj(A) = det(A) A^-1, computed stably (also at singular A) from the SVD.
+
+    With A = U S V^T, adj(A) = det(U) det(V) V diag(prod_{j != i} s_j) U^T.
+    d det(A) / dA = adj(A)^T.
+    """
+    n = A.shape[0]
+    if n == 1:
+        return np.ones((1, 1))
+    if n == 2:
+        return np.array([[A[1, 1], -A[0, 1]], [-A[1, 0], A[0, 0]]])
+    U, s, Vt = np.linalg.svd(A)
+    sign = np.linalg.det(U) * np.linalg.det(Vt)
+    prods = np.array([np.prod(np.delete(s, i)) for i in range(n)])
+    return sign * (Vt.T * prods[None, :]) @ U.T
+
+
 @cache
-def _variational_integrator(variant: str, rtol: float, atol: float) -> ca.Function:
-    sym = symbols()
+def _variational_integrator(model: Model, rtol: float, atol: float) -> ca.Function:
+    n = model.n
+    ts, xs, ps = ca.SX.sym("t"), ca.SX.sym("x", n), ca.SX.sym("p", model.np)
     tau = ca.SX.sym("tau")
-    f = ca.substitute(rhs_expression(sym, variant), sym.t, tau)
-    Y = ca.SX.sym("Y", NX, NX)
-    A = ca.jacobian(f, sym.x)
+    f = ca.substitute(model.expression(ts, xs, ps), ts, tau)
+    Y = ca.SX.sym("Y", n, n)
+    A = ca.jacobian(f, xs)
     ode = ca.vertcat(f, ca.vec(A @ Y), 1)
-    state = ca.vertcat(sym.x, ca.vec(Y), tau)
+    state = ca.vertcat(xs, ca.vec(Y), tau)
     T = ca.SX.sym("T")
     # Integrate on [0, 1] in s = (tau - t0)/T, scaling the ODE by T.
-    return ca.integrator(f"variational_{variant}", "cvodes",
-                         {"x": state, "p": ca.vertcat(sym.p, T), "ode": T * ode},
+    return ca.integrator("variational", "cvodes",
+                         {"x": state, "p": ca.vertcat(ps, T), "ode": T * ode},
                          0.0, 1.0, {"abstol": atol, "reltol": rtol, "max_num_steps": 200000})
 
 
-def variational_monodromy(design, omega: float, x0: np.ndarray, period: float,
+def variational_monodromy(system, omega: float, x0: np.ndarray, period: float,
                           rtol: float = 1e-12, atol: float = 1e-14) -> tuple[np.ndarray, np.ndarray]:
     """Integrate state and variational equations over one period with CVODES.
 
     An independent check of the collocation monodromy.
 
+    Parameters
+    ----------
+    system : Design or Configured
+
     Returns
     -------
-    x_end : (2,) state after one period (equals x0 on a periodic orbit)
-    M : (2, 2) monodromy matrix
+    x_end : (n,) state after one period (equals x0 on a periodic orbit)
+    M : (n, n) monodromy matrix
     """
-    F = _variational_integrator(design.variant, rtol, atol)
-    s0 = np.concatenate([np.asarray(x0, float), np.eye(NX).ravel(order="F"), [0.0]])
-    out = np.asarray(F(x0=s0, p=np.concatenate([design.vector(omega), [period]]))["xf"]).ravel()
-    return out[:NX], out[NX:NX + NX * NX].reshape(NX, NX, order="F")
+    n = system.model.n
+    F = _variational_integrator(system.model, rtol, atol)
+    s0 = np.concatenate([np.asarray(x0, float), np.eye(n).ravel(order="F"), [0.0]])
+    p = np.concatenate([np.asarray(system.vector(omega), float), [period]])
+    out = np.asarray(F(x0=s0, p=p)["xf"]).ravel()
+    return out[:n], out[n:n + n * n].reshape(n, n, order="F")

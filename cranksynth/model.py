@@ -34,9 +34,10 @@ from functools import cache
 
 import casadi as ca
 
-from .params import VARIANTS
-
 PI = ca.pi
+
+#: The forms of the single-mode equation (see the module docstring).
+VARIANTS = ("printed", "consistent")
 
 #: Order of the entries of the parameter vector p.
 PARAMETERS = ("S", "xi", "mu2", "mu3", "mu4", "omega")

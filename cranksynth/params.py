@@ -10,9 +10,11 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field, replace
 
-from .errors import ParameterError, check_finite, check_nonnegative, check_positive
+import numpy as np
 
-VARIANTS = ("printed", "consistent")
+from .errors import ParameterError, check_finite, check_nonnegative, check_positive
+from .model import VARIANTS
+from .models.rod import RodModel, rod
 
 #: Names of the design parameters, in the order the model's parameter vector uses.
 DESIGN_FIELDS = ("S", "xi", "mu2", "mu3", "mu4")
@@ -68,17 +70,39 @@ class Design:
         if self.variant not in VARIANTS:
             raise ParameterError("variant", self.variant, " or ".join(map(repr, VARIANTS)))
 
+    @property
+    def model(self) -> RodModel:
+        """The rod model this design configures (shared per variant)."""
+        return rod(self.variant)
+
     def replace(self, **changes: float | str) -> Design:
         """A copy with some fields changed (validated again)."""
         return replace(self, **changes)
+
+    def value(self, name: str) -> float:
+        """The value of a design parameter (S, xi, mu2, mu3, mu4)."""
+        if name not in DESIGN_FIELDS:
+            raise ParameterError("parameter", name, f"one of {', '.join(DESIGN_FIELDS)}")
+        return getattr(self, name)
 
     def as_dict(self) -> dict:
         """Plain dict of the fields (JSON-friendly)."""
         return asdict(self)
 
-    def vector(self, omega: float) -> list[float]:
+    def vector(self, omega: float) -> np.ndarray:
         """The model's parameter vector [S, xi, mu2, mu3, mu4, Omega]."""
-        return [self.S, self.xi, self.mu2, self.mu3, self.mu4, float(omega)]
+        return np.array([self.S, self.xi, self.mu2, self.mu3, self.mu4, float(omega)])
+
+    def label(self) -> str:
+        """Short text for titles and legends: "S=0.5, xi=0.01, mu2=0.02"."""
+        text = f"S={self.S:g}, xi={self.xi:g}, mu2={self.mu2:g}"
+        if self.mu3:
+            text += f", mu3={self.mu3:g}"
+        if self.mu4:
+            text += f", mu4={self.mu4:g}"
+        if self.variant != "printed":
+            text += f" ({self.variant})"
+        return text
 
     @classmethod
     def from_physical(cls, L: float, r: float, E: float, I: float, A: float,

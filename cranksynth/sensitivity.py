@@ -27,27 +27,36 @@ import numpy as np
 
 from . import floquet
 from ._compile import compiled
-from .collocation import Linearization, System, stage_residual
-from .model import NP, NX
+from ._gauss import basis_coefficients, gauss_rule, integrated_basis
+from .collocation import (
+    Linearization,
+    System,
+    collocation_system,
+    polynomial_extreme,
+    stage_residual,
+)
+from .models.base import Model
 
 
 @cache
-def _second_function(variant: str, ncol: int) -> ca.Function:
+def _second_function(model: Model, ncol: int) -> ca.Function:
     """(x, K, tau, h, p, k, Lam, Gam) -> grad_z [Lam : Rx - Gam : RK], z = (x, K, p)."""
-    xj, K, tau, h, p, k, R = stage_residual(variant, ncol)
-    m2 = NX * ncol
-    Lam = ca.SX.sym("Lam", m2, NX)
+    xj, K, tau, h, p, k, R = stage_residual(model, ncol)
+    n = model.n
+    m2 = n * ncol
+    Lam = ca.SX.sym("Lam", m2, n)
     Gam = ca.SX.sym("Gam", m2, m2)
     phi = ca.sum1(ca.sum2(Lam * ca.jacobian(R, xj))) - ca.sum1(ca.sum2(Gam * ca.jacobian(R, K)))
     z = ca.vertcat(xj, K, p)
-    fun = ca.Function(f"second_{variant}_{ncol}", [xj, K, tau, h, p, k, Lam, Gam],
+    name = "".join(ch if ch.isalnum() else "_" for ch in model.name)
+    fun = ca.Function(f"second_{name}_{ncol}", [xj, K, tau, h, p, k, Lam, Gam],
                       [ca.densify(ca.gradient(phi, z))])
     return compiled(fun)
 
 
 @cache
-def _second_mapped(variant: str, ncol: int, ntst: int) -> ca.Function:
-    return _second_function(variant, ncol).map(f"second_{ntst}", "serial", ntst, [4, 5], [])
+def _second_mapped(model: Model, ncol: int, ntst: int) -> ca.Function:
+    return _second_function(model, ncol).map(f"second_{ntst}", "serial", ntst, [4, 5], [])
 
 
 @dataclass(frozen=True)
@@ -56,9 +65,9 @@ class MonodromyPartials:
 
     Attributes
     ----------
-    gx : (N, 2)    dg/dx_j
-    gK : (N, 2m)   dg/dK_j
-    gp : (NP,)     dg/dp (explicit)
+    gx : (N, n)    dg/dx_j
+    gK : (N, nm)   dg/dK_j
+    gp : (np,)     dg/dp (explicit)
     """
 
     gx: np.ndarray
@@ -79,36 +88,37 @@ def suffix_products(Phi: np.ndarray) -> np.ndarray:
 
 def monodromy_partials(system: System, lin: Linearization, x: np.ndarray, K: np.ndarray,
                        p: np.ndarray, dgdM: np.ndarray) -> MonodromyPartials:
-    """Partials of a scalar g(M) given ``dgdM = dg/dM`` (2 x 2) at M.
+    """Partials of a scalar g(M) given ``dgdM = dg/dM`` (n x n) at M.
 
     Exact: contracts the second derivatives of the stage residuals with the
     adjoint weights of the transfer-matrix product.
     """
-    N, m2 = system.ntst, NX * system.ncol
+    n = system.n
+    N, m2 = system.ntst, n * system.ncol
     Ps = floquet.cumulative_products(lin.Phi)[:-1]           # P_j = Phi_j-1 ... Phi_0
     Ls = suffix_products(lin.Phi)
     W = np.transpose(Ls, (0, 2, 1)) @ dgdM[None] @ np.transpose(Ps, (0, 2, 1))
-    hBW = system.mesh.h[:, None, None] * (system.Bmat.T[None] @ W)     # (N, 2m, 2)
+    hBW = system.mesh.h[:, None, None] * (system.Bmat.T[None] @ W)     # (N, nm, n)
     Lam = np.linalg.solve(np.transpose(lin.RK, (0, 2, 1)), hBW)       # RK^-T (h B^T W)
-    Gam = Lam @ np.transpose(lin.B, (0, 2, 1))                        # (N, 2m, 2m)
-    F = _second_mapped(system.variant, system.ncol, N)
+    Gam = Lam @ np.transpose(lin.B, (0, 2, 1))                        # (N, nm, nm)
+    F = _second_mapped(system.model, system.ncol, N)
     # mapped inputs are the per-interval matrices side by side
     Lam_in = np.concatenate(list(Lam), axis=1)
     Gam_in = np.concatenate(list(Gam), axis=1)
     g = np.asarray(F(x.T, K.T, system.mesh.tau[None, :], system.mesh.h[None, :], p, system.k,
-                     Lam_in, Gam_in))                               # (16, N)
+                     Lam_in, Gam_in))                               # (n + nm + np, N)
     g = -g.T
-    return MonodromyPartials(gx=g[:, :NX], gK=g[:, NX:NX + m2], gp=g[:, NX + m2:].sum(axis=0))
+    return MonodromyPartials(gx=g[:, :n], gK=g[:, n:n + m2], gp=g[:, n + m2:].sum(axis=0))
 
 
 def _cof(M: np.ndarray) -> np.ndarray:
-    """Cofactor matrix: d det(M)/dM for 2 x 2."""
-    return np.array([[M[1, 1], -M[1, 0]], [-M[0, 1], M[0, 0]]])
+    """Cofactor matrix: d det(M)/dM = adj(M)^T."""
+    return floquet.adjugate(M).T
 
 
 def dgdM(kind: str, M: np.ndarray) -> np.ndarray:
-    """dg/dM for g in {"trace", "det", "LP", "PD"} (2 x 2 monodromy)."""
-    eye = np.eye(NX)
+    """dg/dM for g in {"trace", "det", "LP", "PD"} (n x n monodromy)."""
+    eye = np.eye(M.shape[0])
     if kind == "trace":
         return eye
     if kind == "det":
@@ -124,7 +134,7 @@ def dgdM(kind: str, M: np.ndarray) -> np.ndarray:
 class Condensed:
     """Affine maps of the mesh states under a Newton-type correction.
 
-    dx_j = Ps[j] dx_0 + q[j] + S[j] dp  (q: the residual part, S: (N+1, 2, NP))
+    dx_j = Ps[j] dx_0 + q[j] + S[j] dp  (q: the residual part, S: (N+1, n, np))
     """
 
     Ps: np.ndarray
@@ -141,11 +151,11 @@ def condense(lin: Linearization) -> Condensed:
 def row(lin: Linearization, cond: Condensed, part: MonodromyPartials):
     """Linearization of g along a Newton correction: dg = g0 + a . dx_0 + b . dp.
 
-    Returns (g_affine_constant, a (2,), b (NP,)) where the constant collects
+    Returns (g_affine_constant, a (n,), b (np,)) where the constant collects
     the residual terms (zero at a converged point).
     """
     # effective mesh-state weights after eliminating the stages
-    wx = part.gx - np.einsum("jm,jmn->jn", part.gK, lin.B)          # (N, 2)
+    wx = part.gx - np.einsum("jm,jmn->jn", part.gK, lin.B)          # (N, n)
     a = np.einsum("jn,jnk->k", wx, cond.Ps[:-1])
     const = float(np.einsum("jn,jn->", wx, cond.q[:-1]) - np.einsum("jm,jm->", part.gK, lin.a))
     b = (np.einsum("jn,jnp->p", wx, cond.S[:-1]) - np.einsum("jm,jmp->p", part.gK, lin.E)
@@ -154,49 +164,68 @@ def row(lin: Linearization, cond: Condensed, part: MonodromyPartials):
 
 
 def state_sensitivities(lin: Linearization, cond: Condensed | None = None):
-    """dx_j/dp (N, 2, NP) and dK_j/dp (N, 2m, NP) at a converged orbit (IFT)."""
+    """dx_j/dp (N, n, np) and dK_j/dp (N, nm, np) at a converged orbit (IFT)."""
     cond = cond or condense(lin)
     M = cond.Ps[-1]
-    dx0 = np.linalg.solve(np.eye(NX) - M, cond.S[-1])                 # (2, NP)
+    dx0 = np.linalg.solve(np.eye(M.shape[0]) - M, cond.S[-1])         # (n, np)
     dx = cond.Ps[:-1] @ dx0[None] + cond.S[:-1]
     dK = -(lin.B @ dx + lin.E)
     return dx, dK
 
 
 def total_derivative(lin: Linearization, cond: Condensed, part: MonodromyPartials) -> np.ndarray:
-    """dg/dp along the solution manifold (all NP parameters)."""
+    """dg/dp along the solution manifold (all np parameters)."""
     M = cond.Ps[-1]
     _, a, b = row(lin, cond, part)
-    dx0 = np.linalg.solve(np.eye(NX) - M, cond.S[-1])
+    dx0 = np.linalg.solve(np.eye(M.shape[0]) - M, cond.S[-1])
     return a @ dx0 + b
-
 
 
 def orbit_linearization(orbit):
     """(system, lin, x, K, p) at a converged PeriodicOrbit."""
-    from .collocation import _system
-
-    d = orbit.design
-    system = _system(d.variant, orbit.ncol, orbit.ntst, orbit.k)
+    system = collocation_system(orbit.model, orbit.ncol, orbit.ntst, orbit.k)
     x = orbit.mesh_x[:-1]
     K = orbit.stages.reshape(orbit.ntst, -1)
-    p = np.array(d.vector(orbit.omega))
+    p = np.asarray(orbit.design.vector(orbit.omega), float)
     return system, system.linearize(x, K, p), x, K, p
 
 
-def monodromy_function_gradient(orbit, kind: str) -> np.ndarray:
-    """d g(M) / dp along the orbit family, g in {"trace", "det", "LP", "PD"}.
+def monodromy_function_gradient(orbit, kind: str | np.ndarray) -> np.ndarray:
+    """d g(M) / dp along the orbit family, g in {"trace", "det", "LP", "PD"},
+    or any smooth g given by its derivative ``dg/dM`` (an n x n array).
 
-    Returns an array over the model parameters (S, xi, mu2, mu3, mu4, omega).
+    Returns an array over the model's parameters (the rod: S, xi, mu2, mu3, mu4, omega).
     """
     system, lin, x, K, p = orbit_linearization(orbit)
     cond = condense(lin)
-    part = monodromy_partials(system, lin, x, K, p, dgdM(kind, cond.Ps[-1]))
+    G = dgdM(kind, cond.Ps[-1]) if isinstance(kind, str) else np.asarray(kind, float)
+    part = monodromy_partials(system, lin, x, K, p, G)
     return total_derivative(lin, cond, part)
 
 
+def spectral_radius_gradient(orbit) -> tuple[float, np.ndarray]:
+    """The spectral radius |lambda_1| of the monodromy and its gradient over p.
+
+    For a simple leading multiplier with right and left eigenvectors v, u:
+    d lambda / dM_ab = conj(u_a) v_b / (u^H v), so
+    d|lambda|/dM = Re(conj(lambda) conj(u) v^T) / (|lambda| u^H v): one
+    adjoint contraction (:func:`monodromy_function_gradient`).  Smooth where
+    the leading multiplier is simple (a complex pair counts once: both have
+    the same modulus and the same gradient).
+    """
+    M = orbit.monodromy
+    ev, V = np.linalg.eig(M)
+    i = int(np.argmax(np.abs(ev)))
+    lam, v = ev[i], V[:, i]
+    evl, U = np.linalg.eig(M.T)
+    u = U[:, int(np.argmin(np.abs(evl - lam)))]       # u^T M = lambda u^T (u conj-free for real M)
+    W = np.outer(u, v) / (u @ v)                       # d lambda / dM
+    G = np.real(np.conj(lam) * W) / abs(lam)
+    return float(abs(lam)), monodromy_function_gradient(orbit, G)
+
+
 def special_point_gradient(point) -> np.ndarray:
-    """dOmega*/dp of a located LP or PD (p = S, xi, mu2, mu3, mu4; omega entry 0).
+    """dOmega*/dp of a located LP or PD (over the model's parameters; omega entry 0).
 
     The point solves E = [G; psi] = 0 in (X, Omega); by the implicit function
     theorem [[M - I, s_Omega], [a, b_Omega]] [dx_0; dOmega] = -[s_p; b_p].
@@ -205,82 +234,84 @@ def special_point_gradient(point) -> np.ndarray:
     system, lin, x, K, p = orbit_linearization(orb)
     cond = condense(lin)
     M = cond.Ps[-1]
+    n, npar = system.n, system.npar
     part = monodromy_partials(system, lin, x, K, p, dgdM(point.kind, M))
     _, a, b = row(lin, cond, part)
-    A = np.zeros((3, 3))
-    A[:2, :2] = M - np.eye(NX)
-    A[:2, 2] = cond.S[-1][:, NP - 1]
-    A[2, :2] = a
-    A[2, 2] = b[NP - 1]
-    rhs = -np.vstack([cond.S[-1], b[None, :]])          # (3, NP)
+    A = np.zeros((n + 1, n + 1))
+    A[:n, :n] = M - np.eye(n)
+    A[:n, n] = cond.S[-1][:, npar - 1]
+    A[n, :n] = a
+    A[n, n] = b[npar - 1]
+    rhs = -np.vstack([cond.S[-1], b[None, :]])          # (n + 1, np)
     sol = np.linalg.solve(A, rhs)
-    g = sol[2].copy()
-    g[NP - 1] = 0.0
+    g = sol[n].copy()
+    g[npar - 1] = 0.0
     return g
 
 
 def harmonic_weights(mesh_tau: np.ndarray, mesh_h: np.ndarray, ncol: int, n: int):
-    """Weights with c_n = sum_j alpha_j v(tau_j) + sum_jl beta_jl K_jl[v].
+    """Weights with c_n = sum_j alpha_j y(tau_j) + sum_jl beta_jl K_jl[y].
 
     The same Gauss quadrature as :meth:`PeriodicOrbit.harmonics` written as a
-    linear functional of the mesh states and stages.
+    linear functional of the mesh states and stages of a scalar signal y.
     """
-    from .collocation import _quadrature
-
     nq = ncol + 8 + int(np.ceil(2 * n / len(mesh_h)))
-    s, w, W = _quadrature(ncol, nq)
+    s, w, W = gauss_rule(ncol, nq)
     tau = mesh_tau[:, None] + s[None, :] * mesh_h[:, None]
     e = np.exp(-2j * np.pi * n * tau) * (w[None, :] * mesh_h[:, None])     # (N, q)
     return e.sum(axis=1), mesh_h[:, None] * (e @ W)
 
 
-def harmonic_gradient(orbit, n: int) -> tuple[float, np.ndarray]:
+def harmonic_gradient(orbit, n: int, weights: np.ndarray | None = None) -> tuple[float, np.ndarray]:
     """Amplitude 2|c_n| of the n-th harmonic and its gradient over p.
 
-    c_n is linear in the mesh states and stages (the same quadrature as
-    :meth:`PeriodicOrbit.harmonics`), so dc_n/dp follows from the state
-    sensitivities exactly.
+    The signal is ``weights @ x`` (default: the model's primary output, the
+    rod's mid-span deflection).  c_n is linear in the mesh states and stages
+    (the same quadrature as :meth:`PeriodicOrbit.harmonics`), so dc_n/dp
+    follows from the state sensitivities exactly.
     """
     if n < 1:
         raise ValueError("n must be >= 1")
     system, lin, x, K, p = orbit_linearization(orbit)
+    w = orbit.model.output if weights is None else np.asarray(weights, float)
     dx, dK = state_sensitivities(lin)
     N, m = orbit.ntst, orbit.ncol
     alpha, beta = harmonic_weights(orbit.mesh_tau, orbit.mesh_h, m, n)
-    K0 = K.reshape(N, m, NX)[:, :, 0]
-    c = np.sum(alpha * x[:, 0]) + np.sum(beta * K0)
-    dK0 = dK.reshape(N, m, NX, -1)[:, :, 0, :]
-    dc = np.einsum("j,jp->p", alpha, dx[:, 0, :]) + np.einsum("jm,jmp->p", beta, dK0)
+    K0 = K.reshape(N, m, -1) @ w
+    c = np.sum(alpha * (x @ w)) + np.sum(beta * K0)
+    dK0 = np.einsum("jmnp,n->jmp", dK.reshape(N, m, system.n, -1), w)
+    dc = np.einsum("j,jp->p", alpha, np.einsum("jnp,n->jp", dx, w)) + np.einsum("jm,jmp->p", beta, dK0)
     amp = 2 * abs(c)
-    grad = 2 * np.real(np.conj(c) * dc) / abs(c) if abs(c) > 0 else np.zeros(NP)
+    grad = 2 * np.real(np.conj(c) * dc) / abs(c) if abs(c) > 0 else np.zeros(system.npar)
     return float(amp), grad
 
 
 def amplitude_gradient(orbit) -> tuple[float, np.ndarray]:
-    """max |v| and its gradient over p (envelope theorem at the maximizer).
+    """max |y| of the primary output and its gradient over p (envelope theorem
+    at the maximizer).
 
     The maximizer t* is located on the collocation polynomial; the value
     returned is the polynomial's (``orbit.amplitude_fast``) so value and
     gradient are consistent.
     """
-    from .collocation import _basis, _lagrange_coef, _poly_extreme
-
     system, lin, x, K, p = orbit_linearization(orbit)
+    w = orbit.model.output
     dx, dK = state_sensitivities(lin)
     N, m = orbit.ntst, orbit.ncol
-    K0 = K.reshape(N, m, NX)[:, :, 0]
+    K0 = K.reshape(N, m, -1) @ w
+    y = x @ w
     ns = 4 * m
-    Wd = _basis(m, tuple(np.arange(ns + 1) / ns))
-    V = x[:, None, 0] + orbit.mesh_h[:, None] * (K0 @ Wd.T)
-    coef = _lagrange_coef(m)
+    Wd = integrated_basis(m, tuple(np.arange(ns + 1) / ns))
+    V = y[:, None] + orbit.mesh_h[:, None] * (K0 @ Wd.T)
+    coef = basis_coefficients(m)
     best = None
     for sign, idx in ((1.0, int(np.argmax(V))), (-1.0, int(np.argmin(V)))):
         j, q = divmod(idx, ns + 1)
-        sj, val = _poly_extreme(x[j, 0], orbit.mesh_h[j], K0[j], coef, q / ns, sign)
+        sj, val = polynomial_extreme(y[j], orbit.mesh_h[j], K0[j], coef, q / ns, sign)
         if best is None or abs(val) > abs(best[2]):
             best = (j, sj, val)
     j, sj, val = best
-    Ws = _basis(m, (float(sj),))[0]                                   # (m,)
-    dK0 = dK.reshape(N, m, NX, -1)[j, :, 0, :]
-    dv = dx[j, 0, :] + orbit.mesh_h[j] * (Ws @ dK0)
+    Ws = integrated_basis(m, (float(sj),))[0]                         # (m,)
+    dK0 = np.einsum("mnp,n->mp", dK.reshape(N, m, system.n, -1)[j], w)
+    dv = dx[j].T @ w + orbit.mesh_h[j] * (Ws @ dK0)
     return float(abs(val)), float(np.sign(val)) * dv

@@ -1,16 +1,21 @@
-"""Time integration of the rod ODE (CasADi CVODES, tight tolerances)."""
+"""Time integration of a forced model (CasADi CVODES, tight tolerances)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cache, lru_cache
 
 import casadi as ca
 import numpy as np
 
-from .errors import ConvergenceError, ParameterError, check_finite, check_omega, check_positive
-from .model import rhs_expression, symbols
-from .params import Design
+from .errors import ConvergenceError, ParameterError, check_finite, check_int, check_omega, check_positive
+from .models.base import Model, check_system
+
+#: Most forcing periods one simulation may span (about 100 CVODES steps each).
+MAX_PERIODS = 100_000
+
+#: Most output samples one simulation may return (per state).
+MAX_SAMPLES = 4_000_000
 
 
 @dataclass(frozen=True)
@@ -22,9 +27,9 @@ class SimulationOptions:
     rtol, atol : float
         CVODES relative and absolute tolerances, in (0, 1e-2].
     samples_per_period : int
-        Output samples per forcing period 2 pi/Omega (>= 4).
+        Output samples per forcing period 2 pi/Omega, 4 .. 4096.
     max_steps : int
-        CVODES step limit between outputs.
+        CVODES step limit between outputs, 1 .. 10^7.
     """
 
     rtol: float = 1e-11
@@ -37,23 +42,25 @@ class SimulationOptions:
             val = check_positive(name, getattr(self, name))
             if val > 1e-2:
                 raise ParameterError(name, val, "(0, 1e-2]")
-        if int(self.samples_per_period) < 4:
-            raise ParameterError("samples_per_period", self.samples_per_period, ">= 4")
-        if int(self.max_steps) < 1:
-            raise ParameterError("max_steps", self.max_steps, ">= 1")
+        object.__setattr__(self, "samples_per_period",
+                           check_int("samples_per_period", self.samples_per_period, 4, 4096))
+        object.__setattr__(self, "max_steps", check_int("max_steps", self.max_steps, 1, 10**7))
 
 
 @dataclass(frozen=True)
 class Trajectory:
-    """A time trace of the rod's mid-span deflection.
+    """A time trace of a forced model.
 
     Attributes
     ----------
     t : ndarray
-        Dimensionless times omega_1t * t.
+        Dimensionless times (the rod: omega_1t * t).
+    x : (len(t), n) ndarray
+        States at ``t``.
     v, vdot : ndarray
-        Deflection v_mid / L and its time derivative at ``t``.
-    design : Design
+        The primary output (the rod: mid-span deflection v_mid / L) and its
+        time derivative at ``t``.
+    design : Design or Configured
     omega : float
     options : SimulationOptions
     """
@@ -61,35 +68,40 @@ class Trajectory:
     t: np.ndarray
     v: np.ndarray
     vdot: np.ndarray
-    design: Design
+    design: object
     omega: float
     options: SimulationOptions = field(repr=False)
+    x: np.ndarray = field(default=None, repr=False)
 
     def last_periods(self, n: int = 1) -> Trajectory:
         """The samples of the last ``n`` forcing periods."""
         T = 2 * np.pi / self.omega
         keep = self.t >= self.t[-1] - n * T - 1e-12 * max(1.0, self.t[-1])
         return Trajectory(self.t[keep], self.v[keep], self.vdot[keep], self.design,
-                          self.omega, self.options)
+                          self.omega, self.options, None if self.x is None else self.x[keep])
 
 
-def simulate(design: Design, omega: float, t_end: float, v0: float = 0.0,
+def simulate(design, omega: float, t_end: float, v0: float = 0.0,
              vdot0: float = 0.0, t_start: float = 0.0,
-             options: SimulationOptions | None = None) -> Trajectory:
-    """Integrate eq. (4.21) from ``t_start`` to ``t_end``.
+             options: SimulationOptions | None = None, x0=None) -> Trajectory:
+    """Integrate a forced model from ``t_start`` to ``t_end``.
 
     Parameters
     ----------
-    design : Design
+    design : Design or Configured
+        The rod design or any configured model.
     omega : float
-        Frequency ratio Omega = omega / omega_1t, > 0.
+        Forcing frequency (the rod's frequency ratio Omega = omega / omega_1t), > 0.
     t_end : float
-        Final dimensionless time (> t_start).
+        Final dimensionless time (> t_start), at most :data:`MAX_PERIODS`
+        forcing periods after it.
     v0, vdot0 : float
-        Initial deflection and velocity at ``t_start``.
+        Initial deflection and velocity of a two-state model (the rod).
     t_start : float
         Initial time (the forcing phase is Omega t, so this matters).
     options : SimulationOptions, optional
+    x0 : sequence of float, optional
+        Initial state (n values); replaces v0/vdot0.
 
     Returns
     -------
@@ -98,7 +110,8 @@ def simulate(design: Design, omega: float, t_end: float, v0: float = 0.0,
     Raises
     ------
     ParameterError
-        For invalid omega or times.
+        For invalid omega, times or initial state, or a request beyond the
+        caps (the message says its cost).
     ConvergenceError
         When CVODES fails (e.g. the deflection blows up).
 
@@ -109,48 +122,118 @@ def simulate(design: Design, omega: float, t_end: float, v0: float = 0.0,
     >>> bool(abs(tr.v).max() < 0.01)
     True
     """
-    if not isinstance(design, Design):
-        raise ParameterError("design", design, "a cranksynth.Design")
+    check_system(design, "design")
+    model = design.model
     omega = check_omega(omega)
     t_start = check_finite("t_start", t_start)
     t_end = check_finite("t_end", t_end)
     if t_end <= t_start:
         raise ParameterError("t_end", t_end, f"> t_start = {t_start}")
-    v0 = check_finite("v0", v0)
-    vdot0 = check_finite("vdot0", vdot0)
     opts = options or SimulationOptions()
+    if not isinstance(opts, SimulationOptions):
+        raise ParameterError("options", type(opts).__name__, "a SimulationOptions")
+    if x0 is None:
+        v0, vdot0 = check_finite("v0", v0), check_finite("vdot0", vdot0)
+        if model.n != 2 and (v0 or vdot0):
+            raise ParameterError("v0", v0, f"x0 with {model.n} values for model {model.name!r}")
+        xs = np.array([v0, vdot0]) if model.n == 2 else np.zeros(model.n)
+    else:
+        try:
+            xs = np.array(x0, dtype=float).ravel()
+        except (TypeError, ValueError):
+            raise ParameterError("x0", x0, f"{model.n} finite numbers") from None
+        if xs.shape != (model.n,) or not np.all(np.isfinite(xs)):
+            raise ParameterError("x0", x0, f"{model.n} finite numbers")
     period = 2 * np.pi / omega
+    periods = (t_end - t_start) / period
     # ceil with a relative tolerance: 2 periods at Omega = 1.5 give a quotient of
     # 128.00000000000003 in floating point, which must mean 128 intervals.
-    q = (t_end - t_start) / period * opts.samples_per_period
+    q = periods * opts.samples_per_period
+    if periods > MAX_PERIODS or q > MAX_SAMPLES:
+        most = min(MAX_PERIODS, MAX_SAMPLES / opts.samples_per_period)
+        raise ParameterError("t_end", t_end, f"at most {most:.6g} forcing periods after t_start "
+                             f"(t_end <= {t_start + most * period:.6g})",
+                             f"{periods:.3g} periods would take about {periods * 1e-4:.3g} s of integration "
+                             f"and {q * (model.n + 1) * 8 / 1e9:.3g} GB of samples; shorten t_end or lower "
+                             f"samples_per_period")
     n = max(2, int(np.ceil(q - 1e-9 * max(1.0, q))) + 1)
     tgrid = np.linspace(t_start, t_end, n)
-    p = design.vector(omega)
-    x = np.array([v0, vdot0, t_start])
-    out = np.empty((n, 2))
-    out[0] = x[:2]
-    F = _grid_integrator(design.variant, opts.rtol, opts.atol, opts.max_steps, tuple(tgrid - t_start))
+    p = np.asarray(design.vector(omega), float)
+    out = np.empty((n, model.n))
+    out[0] = xs
+    F = grid_integrator(model, opts.rtol, opts.atol, opts.max_steps, tuple(tgrid - t_start))
     try:
-        res = F(x0=x, p=p)
+        res = F(x0=np.concatenate([xs, [t_start]]), p=p)
     except RuntimeError as exc:
-        raise ConvergenceError(f"CVODES failed integrating to t={t_end}: {exc}") from None
+        raise ConvergenceError(f"CVODES failed integrating to t={t_end}: {_first_line(exc)}") from None
     xf = np.asarray(res["xf"])
-    out[1:] = xf[:2, :].T
+    out[1:] = xf[:model.n, :].T
     if not np.all(np.isfinite(out)):
         raise ConvergenceError("integration produced non-finite values")
-    return Trajectory(tgrid, out[:, 0].copy(), out[:, 1].copy(), design, omega, opts)
+    v, vdot = output_and_rate(design, omega, tgrid, out)
+    return Trajectory(tgrid, v, vdot, design, omega, opts, out)
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return text[-1] if text else type(exc).__name__
+
+
+def output_and_rate(design, omega: float, t: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The primary output y = output @ x and its rate at states x (len(t), n)."""
+    model = design.model
+    v = x @ model.output
+    rate = getattr(model, "output_rate", None)
+    if rate is not None:
+        return v, x @ rate
+    f = rhs_function(model)
+    xd = np.asarray(f(t[None, :], x.T, np.asarray(design.vector(omega), float)[:, None])).T
+    return v, xd @ model.output
+
+
+@cache
+def rhs_function(model: Model) -> ca.Function:
+    """Cached CasADi Function ``f(t, x, p) -> x'`` of a model."""
+    t, x, p = ca.SX.sym("t"), ca.SX.sym("x", model.n), ca.SX.sym("p", model.np)
+    return ca.Function("rhs", [t, x, p], [model.expression(t, x, p)], ["t", "x", "p"], ["xdot"])
+
+
+def state_at_nodes(design, omega: float, x_start: np.ndarray, t_start: float,
+                   nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """States and rates at ``t_start + nodes`` (nodes >= 0, within a period),
+    integrated from ``x_start`` at ``t_start``."""
+    model = design.model
+    grid = np.unique(np.asarray(nodes, float))
+    rel = tuple(np.concatenate([[0.0], grid[grid > 0.0]]))
+    F = grid_integrator(model, 1e-10, 1e-12, 100000, rel)
+    try:
+        res = F(x0=np.concatenate([x_start, [t_start]]), p=np.asarray(design.vector(omega), float))
+    except RuntimeError as exc:
+        raise ConvergenceError(f"CVODES failed on the start period: {_first_line(exc)}") from None
+    xs = np.vstack([x_start, np.asarray(res["xf"])[:model.n].T])
+    states = xs[np.searchsorted(np.asarray(rel), nodes)]
+    f = rhs_function(model)
+    rates = np.asarray(f(np.asarray(nodes)[None, :] + t_start, states.T,
+                         np.asarray(design.vector(omega), float)[:, None])).T
+    return states, rates
 
 
 @lru_cache(maxsize=64)
-def _grid_integrator(variant: str, rtol: float, atol: float, max_steps: int,
-                     grid: tuple[float, ...]) -> ca.Function:
-    # Time enters the ODE explicitly; it is carried as a third state with
-    # tdot = 1 so that the output grid can be relative to t_start while the
-    # forcing phase stays Omega * t.  Cached per grid: repeated simulations of
-    # the same length (sweeps, tests) reuse the compiled integrator.
-    sym = symbols()
+def grid_integrator(model: Model, rtol: float, atol: float, max_steps: int,
+                    grid: tuple[float, ...]) -> ca.Function:
+    """CVODES integrator of a model over a relative output grid (cached).
+
+    Time enters the ODE explicitly; it is carried as an extra state with
+    tdot = 1 so that the output grid can be relative to t_start while the
+    forcing phase stays Omega * t.  Cached per grid: repeated simulations of
+    the same length (sweeps, tests) reuse the integrator.
+    """
+    t, x, p = ca.SX.sym("t"), ca.SX.sym("x", model.n), ca.SX.sym("p", model.np)
     tau = ca.SX.sym("tau")
-    f = ca.substitute(rhs_expression(sym, variant), sym.t, tau)
-    dae = {"x": ca.vertcat(sym.x, tau), "p": sym.p, "ode": ca.vertcat(f, 1)}
-    opts = {"abstol": atol, "reltol": rtol, "max_num_steps": max_steps}
-    return ca.integrator(f"rod_sim_{variant}", "cvodes", dae, 0.0, list(grid[1:]), opts)
+    f = ca.substitute(model.expression(t, x, p), t, tau)
+    dae = {"x": ca.vertcat(x, tau), "p": p, "ode": ca.vertcat(f, 1)}
+    # CVODES prints its own failures to stderr; the ConvergenceError says it instead
+    opts = {"abstol": atol, "reltol": rtol, "max_num_steps": max_steps, "disable_internal_warnings": True,
+            "show_eval_warnings": False}
+    return ca.integrator("sim", "cvodes", dae, 0.0, list(grid[1:]), opts)
+

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-KINDS = ("LP", "PD", "NS", "BP")
+KINDS = ("LP", "PD", "NS", "BP", "TP")
 
 
 @dataclass(frozen=True)
@@ -15,10 +15,12 @@ class SpecialPoint:
 
     Attributes
     ----------
-    kind : {"LP", "PD", "NS", "BP"}
+    kind : {"LP", "PD", "NS", "BP", "TP"}
         LP: fold (a multiplier through +1); PD: period doubling (through -1);
         NS: Neimark-Sacker (a complex pair through the unit circle); BP: branch
-        point.
+        point; TP: turning point of a curve of folds or period doublings in
+        two parameters, where the second parameter is extremal (the tip of an
+        instability tongue).
     omega : float
         Frequency ratio at the point.
     amplitude : float

@@ -282,7 +282,8 @@ def _branch_data(br, units: _Units) -> dict:
     return {"k": int(br.k), "n_points": len(br), "omega": _arr(br.omega), "amplitude": _arr(br.amplitude),
             "stable": [bool(s) for s in br.stable], "spectral_radius": _arr(rho),
             "omega_min": _f(np.min(br.omega)), "omega_max": _f(np.max(br.omega)),
-            "stop_reason": br.stop_reason, "steps": int(br.steps), "wall_time": _f(br.wall_time),
+            "stop_reason": br.stop_detail, "stop": br.stop_reason.value, "complete": bool(br.complete),
+            "steps": int(br.steps), "wall_time": _f(br.wall_time),
             "special_points": [_point(sp, units, br.k) for sp in br.special_points]}
 
 
@@ -323,20 +324,6 @@ def _mms():
         return importlib.import_module("cranksynth.mms"), None
     except ImportError as exc:
         return None, f"cranksynth.mms is not available ({exc})"
-
-
-def _pd_branches(br, omega, max_steps):
-    """Period-2 branches from the PDs, cut where they rejoin (the CLI's logic)."""
-    try:
-        from .cli import period_doubled_branches
-    except ImportError:       # pragma: no cover - the CLI ships with the package
-        period_doubled_branches = None
-    if period_doubled_branches is not None:
-        return period_doubled_branches(br, omega, max_steps=max_steps)
-    from .continuation import ContinuationOptions, period_doubled_branch
-
-    return [(pd, period_doubled_branch(pd, omega=omega, options=ContinuationOptions(max_steps=max_steps)))
-            for pd in br.points("PD")]
 
 
 # ---------------------------------------------------------------------------
@@ -449,7 +436,7 @@ def run_study(spec: dict | None = None, quick: bool = False, progress: bool = Tr
             objects["branch"] = br
             d = _branch_data(br, units)
             d.update({"omega_range": [lo, hi], "rpm_range": [units.rpm(lo), units.rpm(hi)],
-                      "complete": br.stop_reason.startswith("reached")})
+                      "complete": bool(br.complete)})
             i = int(np.argmax(br.amplitude))
             d["peak"] = {"omega": _f(br.omega[i]), "rpm": units.rpm(br.omega[i]),
                          "amplitude": _f(br.amplitude[i]), "amplitude_mm": units.mm(br.amplitude[i])}
@@ -460,7 +447,7 @@ def run_study(spec: dict | None = None, quick: bool = False, progress: bool = Tr
             data["response"] = d
             if not d["complete"]:
                 raise ConvergenceError(f"the frequency response stopped at Omega="
-                                       f"{float(br.omega[-1]):.6g} before {hi:g}: {br.stop_reason}")
+                                       f"{float(br.omega[-1]):.6g} before {hi:g}: {br.stop_detail}")
 
         if "response" in dict(steps):
             section("response", response, required=True)
@@ -468,7 +455,10 @@ def run_study(spec: dict | None = None, quick: bool = False, progress: bool = Tr
         # -- 1b. period-2 branches -----------------------------------------------
         def pd_branches() -> None:
             br = objects["branch"]
-            pdl = _pd_branches(br, (lo, hi), int(r_cfg.get("pd_max_steps", 2000)))
+            from .continuation import ContinuationOptions, period_doubled_branches
+
+            pdl = period_doubled_branches(br, (lo, hi), ContinuationOptions(
+                max_steps=int(r_cfg.get("pd_max_steps", 2000))))
             objects["pd_branches"] = pdl
             data["pd_branches"] = {"branches": [{"from": pd.label, "from_omega": _f(pd.omega),
                                                  "from_rpm": units.rpm(pd.omega),
@@ -501,7 +491,7 @@ def run_study(spec: dict | None = None, quick: bool = False, progress: bool = Tr
 
         # -- 3. instability interval and tongue -------------------------------------
         def instability() -> None:
-            from .tongues import instability_width
+            from .continuation import instability_width
 
             iv = instability_width(design, near=near)
             objects["instability"] = iv
@@ -510,7 +500,7 @@ def run_study(spec: dict | None = None, quick: bool = False, progress: bool = Tr
         section("instability", instability)
 
         def tongue() -> None:
-            from .tongues import special_point_curve
+            from .continuation import special_point_curve
 
             iv = objects.get("instability")
             t_cfg = spec["tongue"]
@@ -520,14 +510,14 @@ def run_study(spec: dict | None = None, quick: bool = False, progress: bool = Tr
                                   "note": "the response at the parametric resonance is stable: "
                                           "no period doubling to continue"}
                 return
-            from .tongues import TongueOptions
+            from .continuation import TongueOptions
 
             bounds, om = tongue_bounds(design, par, near, t_cfg.get("bounds"), t_cfg.get("omega"))
             ds = float(t_cfg.get("ds_max", 0.01))
             cv = special_point_curve(iv.pd1 or iv.pd2, par, bounds, omega=om,
                                      options=TongueOptions(ds_max=ds, ds0=min(0.005, ds)))
             objects["tongue"] = cv
-            data["tongue"] = tongue_data(cv, design, bounds, om, units, refine=True)
+            data["tongue"] = tongue_data(cv, design, bounds, om, units)
 
         section("tongue", tongue)
 
@@ -684,6 +674,7 @@ def instability_data(iv, units: _Units | None = None) -> dict:
     units = units or _Units(None)
     sc = units.scales
     return {"near": _f(iv.near), "width": _f(iv.width), "complete": bool(iv.complete),
+            "status": iv.status.value,
             "width_rpm": None if sc is None else _f(iv.width * sc.omega_1t * 60 / (2 * math.pi)),
             "pd1": None if iv.pd1 is None else _point(iv.pd1, units),
             "pd2": None if iv.pd2 is None else _point(iv.pd2, units),
@@ -697,81 +688,23 @@ def _tip_dict(w: float, q: float, par: str, units: _Units) -> dict:
     return tip
 
 
-def refine_tip(design: Design, parameter: str, cv, xtol: float = 1e-9) -> tuple[float, float]:
-    """The tip of a PD tongue, located: the least parameter value on the curve.
-
-    ``cv.turning_points`` are curve points, so their accuracy is the step
-    length (about 1e-4 in xi at the default step).  Here the boundary value
-    ``q_PD(Omega)`` (where det(M + I) = 0 at fixed Omega) is minimized over
-    the Omega interval of the two curve points beside the discrete tip, by
-    Brent's method, each ``q_PD`` by a bracketed root of det(M + I) in q.
-
-    Returns
-    -------
-    (omega, value) : (float, float)
-
-    Raises
-    ------
-    ConvergenceError
-        No sign change of det(M + I) in the bracket (the curve is not a tongue
-        near its turning point).
-    """
-    from scipy.optimize import brentq, minimize_scalar
-
-    from .collocation import periodic_orbit
-
-    vals = np.asarray(cv.values, float)
-    i = int(np.argmin(vals))
-    j0, j1 = max(i - 1, 0), min(i + 1, len(vals) - 1)
-    w_lo, w_hi = sorted((float(cv.omega[j0]), float(cv.omega[j1])))
-    q_hi = float(max(vals[j0], vals[j1])) * 1.05 + 1e-12
-    q_lo = float(vals[i]) * 0.8
-    cache: dict = {"guess": None}
-
-    def psi(q: float, w: float) -> float:
-        orb = periodic_orbit(design.replace(**{parameter: float(q)}), float(w), guess=cache["guess"])
-        cache["guess"] = orb
-        return float(np.linalg.det(orb.monodromy + np.eye(2)))
-
-    def q_pd(w: float) -> float:
-        a, b = q_lo, q_hi
-        fa, fb = psi(a, w), psi(b, w)
-        if fa * fb > 0:
-            raise ConvergenceError(f"tongue tip: det(M + I) does not change sign for {parameter} in "
-                                   f"[{a:.6g}, {b:.6g}] at Omega={w:.8g}")
-        return brentq(lambda q: psi(q, w), a, b, xtol=1e-14, rtol=4 * np.finfo(float).eps)
-
-    if w_hi - w_lo < 1e-12:
-        return float(cv.omega[i]), q_pd(float(cv.omega[i]))
-    res = minimize_scalar(q_pd, bounds=(w_lo, w_hi), method="bounded", options={"xatol": xtol})
-    return float(res.x), float(res.fun)
-
-
-def tongue_data(cv, design: Design, bounds, omega, units: _Units | None = None,
-                refine: bool = False) -> dict:
+def tongue_data(cv, design, bounds, omega, units: _Units | None = None) -> dict:
     """JSON-ready numbers of a PD (or LP) curve in (Omega, parameter).
 
-    ``tip`` is the least parameter value on the curve: located by
-    :func:`refine_tip` when ``refine`` (PD curves; ``tip_on_curve`` then keeps
-    the curve point), else the curve point itself.
+    ``tip`` is the least parameter value among the curve's turning points,
+    each located by the continuation engine (an Illinois iteration on the
+    tangent's parameter component to an arclength bracket of 1e-11).
     """
     units = units or _Units(None)
     par = cv.parameter
-    v = getattr(design, par)
-    tips = [_tip_dict(w, q, par, units) for w, q in cv.turning_points]
+    v = design.value(par)
+    tips = [{**_tip_dict(w, q, par, units), "located": True} for w, q in cv.turning_points]
     tip = dict(min(tips, key=lambda t: t["value"])) if tips else None
-    tip_on_curve = None
-    if tip is not None:
-        tip["located"] = False
-        if refine and cv.kind == "PD":
-            tip_on_curve = tip
-            w, q = refine_tip(design, par, cv)
-            tip = {**_tip_dict(w, q, par, units), "located": True}
     return {"parameter": par, "kind": cv.kind, "available": True, "design_value": _f(v),
             "bounds": _arr(bounds), "omega_bounds": _arr(omega), "omega": _arr(cv.omega),
             "values": _arr(cv.values), "amplitude": _arr(cv.amplitude), "n_points": len(cv.omega),
-            "tip": tip, "tip_on_curve": tip_on_curve, "turning_points": tips,
-            "stop_reason": cv.stop_reason, "wall_time": _f(cv.wall_time),
+            "tip": tip, "turning_points": tips,
+            "stop_reason": cv.stop_detail, "complete": bool(cv.complete), "wall_time": _f(cv.wall_time),
             "margin_factor": None if tip is None or not tip["value"] else _f(v / tip["value"])}
 
 

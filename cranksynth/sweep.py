@@ -49,8 +49,6 @@ import contextlib
 import dataclasses
 import datetime as _dt
 import functools
-import importlib
-import importlib.util
 import itertools
 import json
 import math
@@ -551,11 +549,6 @@ register_task("orbit", orbit_task, defaults={"omega": REQUIRED, "k": 1, "options
 
 
 def _has_instability_width() -> str | None:
-    if importlib.util.find_spec(f"{__package__}.tongues") is None:
-        return "cranksynth.tongues is not in this version"
-    tongues = importlib.import_module(f"{__package__}.tongues")
-    if not callable(getattr(tongues, "instability_width", None)):
-        return "cranksynth.tongues.instability_width is not in this version"
     return None
 
 
@@ -566,8 +559,9 @@ def instability_width_task(design: Design, **options: Any) -> dict[str, float]:
     result is reported as ``width``, a mapping or a result with ``as_dict()``
     as its float-valued fields.
     """
-    tongues = importlib.import_module(f"{__package__}.tongues")
-    res = tongues.instability_width(design, **options)
+    from .continuation import instability_width
+
+    res = instability_width(design, **options)
     if isinstance(res, (int, float, np.floating)):
         return {"width": float(res)}
     if hasattr(res, "as_dict"):

@@ -157,7 +157,7 @@ def test_response_pd_branches_json_and_plot(tmp_path, capsys):
     br = cs.frequency_response(cs.case(5), omega=(lo, hi))
     pds = br.points("PD")
     assert [p["label"] for p in data["branch"]["special_points"]] == [p.label for p in br.special_points]
-    api = cli.period_doubled_branches(br, (lo, hi))
+    api = cs.period_doubled_branches(br, (lo, hi))
     assert len(data["pd_branches"]) == len(api) >= 1
     for entry, (pd, b2) in zip(data["pd_branches"], api, strict=True):
         assert entry["from"] == pd.label and entry["from_omega"] == pd.omega
@@ -171,24 +171,6 @@ def test_response_pd_branches_json_and_plot(tmp_path, capsys):
                                       options=cs.ContinuationOptions(max_steps=500))
     assert data["pd_branches"][0]["branch"]["omega"] == direct.omega.tolist()
     assert "period-2 branch from PD1" in out
-
-
-def test_period_doubled_branches_cut_where_the_loop_rejoins():
-    """Case 5: the branch from PD1 returns at PD2; it is cut there, and PD2 gets no second copy."""
-    br = cs.frequency_response(cs.case(5), omega=(0.3, 3.0))
-    pd1, pd2 = br.points("PD")
-    got = cli.period_doubled_branches(br, (0.3, 3.0))
-    assert len(got) == 1 and got[0][0] is pd1
-    b2 = got[0][1]
-    assert abs(b2.omega[-1] - pd2.omega) < 1e-6
-    assert "rejoined" in b2.stop_reason
-    # up to the cut the loop is traversed once: one fold, and it lies below both PDs
-    folds = b2.points("LP")
-    assert len(folds) == 1 and folds[0].omega < pd1.omega
-    # each point of the cut branch is a genuine period-2 orbit away from its ends
-    n = b2.states.shape[1] // 2
-    odd = np.abs(b2.states[:, :n] - b2.states[:, n:]).max(axis=(1, 2))
-    assert odd[len(odd) // 2] > 1e-2
 
 
 # ---------------------------------------------------------------------------

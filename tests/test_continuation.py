@@ -26,7 +26,9 @@ def test_case5_points_match_design_numbers(case5):
     expected = [0.9385508, 0.906931, 1.8297367, 2.2266866]
     for (_, om), ex in zip(got, expected, strict=True):
         assert om == pytest.approx(ex, abs=1e-6)
-    assert case5.stop_reason == "reached omega=3"
+    assert case5.stop_reason is cs.StopReason.LEFT_RANGE
+    assert case5.segments[0].exit == ("omega", 3.0)
+    assert case5.complete and case5.covered == (0.3, pytest.approx(3.0, abs=1e-12))
     assert case5.values[-1] == pytest.approx(3.0, abs=1e-12)
 
 
@@ -157,8 +159,9 @@ def test_failure_is_recorded_not_silent():
     opts = ContinuationOptions(newton_max_iter=1, ds_min=5e-3, ds0=0.05, ds_max=0.05,
                                newton_tol=1e-13)
     br = cs.frequency_response(cs.case(9), omega=(0.3, 3.0), options=opts)
-    assert br.stop_reason.startswith("corrector failed at the minimum step")
-    assert br.values[-1] < 3.0
+    assert br.stop_reason is cs.StopReason.MIN_STEP
+    assert "minimum step" in br.stop_detail
+    assert br.values[-1] < 3.0 and not br.complete
 
 
 def test_continuation_in_mass_ratio_matches_point_solves():
@@ -179,6 +182,24 @@ def test_period_doubled_branch_from_pd2_is_stable_and_bends_left(case5):
     assert b2.k == 2
     assert b2.omega[5] < pd2.omega and b2.amplitude[5] > b2.amplitude[0]
     assert b2.stable[2:].all()
+
+
+def test_period_doubled_branches_cut_where_the_loop_rejoins():
+    """Case 5: the branch from PD1 returns at PD2; it is cut there, and PD2 gets no second copy."""
+    br = cs.frequency_response(cs.case(5), omega=(0.3, 3.0))
+    pd1, pd2 = br.points("PD")
+    got = cs.period_doubled_branches(br, (0.3, 3.0))
+    assert len(got) == 1 and got[0][0] is pd1
+    b2 = got[0][1]
+    assert abs(b2.omega[-1] - pd2.omega) < 1e-6
+    assert b2.stop_reason is cs.StopReason.REJOINED and "rejoined" in b2.stop_detail
+    # up to the cut the loop is traversed once: one fold, and it lies below both PDs
+    folds = b2.points("LP")
+    assert len(folds) == 1 and folds[0].omega < pd1.omega
+    # each point of the cut branch is a genuine period-2 orbit away from its ends
+    n = b2.states.shape[1] // 2
+    odd = np.abs(b2.states[:, :n] - b2.states[:, n:]).max(axis=(1, 2))
+    assert odd[len(odd) // 2] > 1e-2
 
 
 @pytest.mark.parametrize("kw,name", [({"omega": (0.0, 3.0)}, "omega"), ({"omega": (2.0, 1.0)}, "omega")])

@@ -10,7 +10,7 @@ import cranksynth as cs
 def test_defaults_and_vector():
     d = cs.Design(S=0.5, xi=0.01, mu2=0.02)
     assert (d.mu3, d.mu4, d.variant) == (0.0, 0.0, "printed")
-    assert d.vector(1.5) == [0.5, 0.01, 0.02, 0.0, 0.0, 1.5]
+    assert d.vector(1.5).tolist() == [0.5, 0.01, 0.02, 0.0, 0.0, 1.5]
 
 
 @pytest.mark.parametrize("field,value", [

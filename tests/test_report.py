@@ -325,7 +325,7 @@ def test_mms_section_with_a_stand_in_module(tmp_path, monkeypatch):
 
 def test_optimization_report(study, tmp_path):
     res = study.objects["optimization"]
-    path = res.report(tmp_path / "opt")
+    path = optimization_report(res, tmp_path / "opt")
     assert path.name == "index.html"
     d = json.loads((tmp_path / "opt" / "data.json").read_text())
     assert d["kind"] == "optimization" and d["optimization"]["success"]
@@ -416,7 +416,7 @@ def test_tongue_command(capsys):
     assert d["instability"]["pd1"]["omega"] == pytest.approx(1.8297367, abs=1e-6)
     # the located tip is the onset of the instability: just below it no interval, just above one
     tip = t["tip"]
-    assert tip["located"] and tip["value"] <= t["tip_on_curve"]["value"]
+    assert tip["located"] and tip["value"] <= min(t["values"]) + 1e-15
     assert tip["value"] == pytest.approx(0.00202616383, abs=1e-10)
     below = cs.instability_width(cs.case(5).replace(xi=tip["value"] * (1 - 1e-4)), near=tip["omega"])
     above = cs.instability_width(cs.case(5).replace(xi=tip["value"] * (1 + 1e-4)), near=tip["omega"])

@@ -31,6 +31,18 @@ def test_no_interval_gives_zero_width():
     assert orb.stable
     iv = cs.instability_width(d)
     assert iv.width == 0.0 and iv.pd1 is None and iv.pd2 is None
+    assert iv.status is cs.IntervalStatus.NO_INTERVAL and iv.complete
+
+
+def test_other_instability_is_not_a_zero_width():
+    # a heavy slider (S = 100) buckles the rod: at Omega = 2 a multiplier is
+    # beyond +1, not below -1; there is no parametric interval to measure
+    d = cs.Design(S=100.0, xi=0.01, mu2=0.02)
+    orb = cs.periodic_orbit(d, 2.0)
+    assert orb.multipliers[0].real > 1.0 and abs(orb.multipliers[0].imag) < 1e-12
+    iv = cs.instability_width(d)
+    assert iv.status is cs.IntervalStatus.OTHER_INSTABILITY
+    assert np.isnan(iv.width) and not iv.complete
 
 
 @pytest.fixture(scope="module")
@@ -62,12 +74,34 @@ def test_tip_is_the_onset_of_instability(xi_tongue):
     assert above.width > 0.0
 
 
-def test_tip_matches_an_independent_minimization(xi_tongue):
-    # study.refine_tip minimizes the boundary q_PD(Omega) (a bracketed root of
-    # det(M + I) in xi at fixed Omega) by Brent's method: a different route.
-    from cranksynth.study import refine_tip
+def _tip_by_minimization(design, parameter, cv, xtol=1e-9):
+    """The tip as the minimum over Omega of the boundary q_PD(Omega) (a
+    bracketed root of det(M + I) in q at fixed Omega), by Brent's method on
+    the Omega interval of the two curve points beside the least curve value:
+    a route independent of the curve's turning-point location."""
+    from scipy.optimize import brentq, minimize_scalar
 
-    om, xi = refine_tip(cs.case(5), "xi", xi_tongue)
+    vals = np.asarray(cv.values, float)
+    i = int(np.argmin(vals))
+    w_lo, w_hi = sorted((float(cv.omega[max(i - 1, 0)]), float(cv.omega[min(i + 1, len(vals) - 1)])))
+    q_hi = float(max(vals[max(i - 1, 0)], vals[min(i + 1, len(vals) - 1)])) * 1.05 + 1e-12
+    q_lo = float(vals[i]) * 0.8
+    cache = {"guess": None}
+
+    def psi(q, w):
+        orb = cs.periodic_orbit(design.replace(**{parameter: float(q)}), float(w), guess=cache["guess"])
+        cache["guess"] = orb
+        return float(np.linalg.det(orb.monodromy + np.eye(2)))
+
+    def q_pd(w):
+        return brentq(lambda q: psi(q, w), q_lo, q_hi, xtol=1e-14, rtol=4 * np.finfo(float).eps)
+
+    res = minimize_scalar(q_pd, bounds=(w_lo, w_hi), method="bounded", options={"xatol": xtol})
+    return float(res.x), float(res.fun)
+
+
+def test_tip_matches_an_independent_minimization(xi_tongue):
+    om, xi = _tip_by_minimization(cs.case(5), "xi", xi_tongue)
     assert xi_tongue.turning_points[0][1] == pytest.approx(xi, rel=1e-8)
     assert xi_tongue.turning_points[0][0] == pytest.approx(om, abs=1e-6)
 

@@ -55,7 +55,7 @@ from .. import sensitivity as _sens
 from ..collocation import PeriodicOrbit, periodic_orbit
 from ..continuation import Branch, ContinuationOptions, frequency_response
 from ..errors import ConvergenceError, ParameterError, check_finite, check_positive
-from ..params import DESIGN_FIELDS, Design
+from ..models.base import check_system
 
 __all__ = [
     "BandCertificate", "Certificate", "CertificateOptions", "Refutation", "RobustCertificate",
@@ -66,7 +66,6 @@ __all__ = [
 MODES = ("common", "per_sample")
 DEFAULT_SOLVERS = ("CLARABEL", "SCS")
 #: parameter names of the model vector (sensitivity order)
-_PARAMS = (*DESIGN_FIELDS, "omega")
 
 
 # ---------------------------------------------------------------------------
@@ -930,7 +929,7 @@ def _sample_speeds(samples, lo: float, hi: float) -> np.ndarray:
     return np.unique(w)
 
 
-def _orbits_on_branch(design: Design, br: Branch, speeds: np.ndarray) -> list[PeriodicOrbit]:
+def _orbits_on_branch(design, br: Branch, speeds: np.ndarray) -> list[PeriodicOrbit]:
     """Orbits of the continued branch at the given speeds (first crossing along the arc)."""
     om = br.omega
     col = br.options.collocation
@@ -951,8 +950,7 @@ def _orbits_on_branch(design: Design, br: Branch, speeds: np.ndarray) -> list[Pe
 def _branch_facts(br: Branch, lo: float, hi: float, rho_max: float) -> dict:
     rad = np.max(np.abs(br.multipliers), axis=1)
     inside = tuple(sp for sp in br.special_points if lo <= sp.omega <= hi)
-    reached = bool(br.omega.size and abs(br.omega[-1] - hi) <= 1e-9 * max(1.0, hi))
-    return {"radius": rad, "special": inside, "reached": reached, "stop": br.stop_reason}
+    return {"radius": rad, "special": inside, "reached": br.complete, "stop": br.stop_detail}
 
 
 def _branch_reasons(facts: dict, rho_max: float, where: str = "") -> list[str]:
@@ -965,7 +963,7 @@ def _branch_reasons(facts: dict, rho_max: float, where: str = "") -> list[str]:
     if rad.size and rad.max() >= rho_max:
         out.append(f"{where}branch spectral radius reaches {rad.max():.6f} >= rho_max = {rho_max:g}")
     if not facts["reached"]:
-        out.append(f"{where}the branch did not reach the end of the band ({facts['stop']})")
+        out.append(f"{where}the branch does not cover the band ({facts['stop']})")
     return out
 
 
@@ -975,7 +973,7 @@ class BandCertificate:
 
     Attributes
     ----------
-    design : Design
+    design : Design or Configured
     omega : (float, float)
         The band.
     rho_max : float
@@ -1005,7 +1003,7 @@ class BandCertificate:
     branch : Branch
     """
 
-    design: Design
+    design: object
     omega: tuple
     rho_max: float
     sample_omega: np.ndarray
@@ -1075,7 +1073,7 @@ class BandCertificate:
                 "certificate": self.certificate.as_dict(), "wall_time": self.wall_time}
 
 
-def band_certificate(design: Design, omega=(0.3, 0.8), samples=9, rho_max: float = 0.98, *,
+def band_certificate(design, omega=(0.3, 0.8), samples=9, rho_max: float = 0.98, *,
                      solver=None, options: CertificateOptions | None = None,
                      continuation: ContinuationOptions | None = None) -> BandCertificate:
     """Certify the periodic response of ``design`` sample by sample over a speed band.
@@ -1087,7 +1085,7 @@ def band_certificate(design: Design, omega=(0.3, 0.8), samples=9, rho_max: float
 
     Parameters
     ----------
-    design : Design
+    design : Design or Configured
     omega : (float, float)
         Band 0 < lo < hi.
     samples : int or sequence of float, default 9
@@ -1124,8 +1122,7 @@ def band_certificate(design: Design, omega=(0.3, 0.8), samples=9, rho_max: float
     (False, 'PD1 (PD) at Omega = 1.829736')
     """
     t0 = time.perf_counter()
-    if not isinstance(design, Design):
-        raise ParameterError("design", design, "a cranksynth.Design")
+    check_system(design, "design")
     lo, hi = _check_band(omega)
     speeds = _sample_speeds(samples, lo, hi)
     rho_max = _check_rho_max(rho_max)
@@ -1140,7 +1137,7 @@ def band_certificate(design: Design, omega=(0.3, 0.8), samples=9, rho_max: float
                            certificate=cert, branch_omega=_ro(br.omega),
                            branch_spectral_radius=_ro(facts["radius"]),
                            special_points=facts["special"], branch_reached=facts["reached"],
-                           stop_reason=br.stop_reason, wall_time=time.perf_counter() - t0, branch=br)
+                           stop_reason=br.stop_detail, wall_time=time.perf_counter() - t0, branch=br)
 
 
 # ---------------------------------------------------------------------------
@@ -1219,7 +1216,7 @@ class RobustCertificate:
 
     Attributes
     ----------
-    design : Design
+    design : Design or Configured
         The nominal design.
     omega : (float, float)
     tolerances : dict
@@ -1247,7 +1244,7 @@ class RobustCertificate:
     wall_time : float
     """
 
-    design: Design
+    design: object
     omega: tuple
     tolerances: dict
     grid: int
@@ -1305,18 +1302,18 @@ class RobustCertificate:
                 "wall_time": self.wall_time}
 
 
-def _check_tolerances(design: Design, tolerances) -> dict[str, float]:
+def _check_tolerances(design, tolerances) -> dict[str, float]:
     if not isinstance(tolerances, Mapping):
         raise ParameterError("tolerances", tolerances, "a dict {name: tolerance}")
     out = {}
     for name, tol in tolerances.items():
-        if name not in DESIGN_FIELDS:
-            raise ParameterError("tolerances", name, f"names among {DESIGN_FIELDS}",
+        if name not in design.model.design_parameters:
+            raise ParameterError("tolerances", name, f"names among {design.model.design_parameters}",
                                  "unknown tolerance name (the speed band is given by omega)")
         t = check_finite(f"tolerances[{name!r}]", tol)
         if t < 0:
             raise ParameterError(f"tolerances[{name!r}]", tol, ">= 0")
-        v = getattr(design, name)
+        v = design.value(name)
         for side in (v - t, v + t):
             try:
                 design.replace(**{name: side})
@@ -1328,7 +1325,7 @@ def _check_tolerances(design: Design, tolerances) -> dict[str, float]:
 
 
 def _dM_dp(orbit: PeriodicOrbit) -> np.ndarray:
-    """Exact dM_ab/dp (2, 2, NP) along the orbit family, one adjoint per entry."""
+    """Exact dM_ab/dp (n, n, np) along the orbit family, one adjoint per entry."""
     system, lin, x, K, p = _sens.orbit_linearization(orbit)
     cond = _sens.condense(lin)
     d = cond.Ps[-1].shape[0]
@@ -1342,7 +1339,7 @@ def _dM_dp(orbit: PeriodicOrbit) -> np.ndarray:
     return out
 
 
-def robust_certificate(design: Design, omega=(0.3, 0.8), tolerances: Mapping | None = None,
+def robust_certificate(design, omega=(0.3, 0.8), tolerances: Mapping | None = None,
                        grid: int = 3, samples=33, rho_max: float = 0.98, *, solver=None,
                        options: CertificateOptions | None = None,
                        continuation: ContinuationOptions | None = None) -> RobustCertificate:
@@ -1358,7 +1355,7 @@ def robust_certificate(design: Design, omega=(0.3, 0.8), tolerances: Mapping | N
 
     Parameters
     ----------
-    design : Design
+    design : Design or Configured
         Nominal design (the box centre).
     omega : (float, float)
         Speed band.
@@ -1395,8 +1392,7 @@ def robust_certificate(design: Design, omega=(0.3, 0.8), tolerances: Mapping | N
         Continuation, an orbit or an SDP failed.
     """
     t0 = time.perf_counter()
-    if not isinstance(design, Design):
-        raise ParameterError("design", design, "a cranksynth.Design")
+    check_system(design, "design")
     lo, hi = _check_band(omega)
     speeds = _sample_speeds(samples, lo, hi)
     rho_max = _check_rho_max(rho_max)
@@ -1404,7 +1400,7 @@ def robust_certificate(design: Design, omega=(0.3, 0.8), tolerances: Mapping | N
     if isinstance(grid, bool) or not isinstance(grid, (int, np.integer)) or grid < 2:
         raise ParameterError("grid", grid, "an integer >= 2 (nodes per parameter, vertices included)")
     varied = [k for k, t in tols.items() if t > 0]
-    axes = [np.linspace(getattr(design, k) - tols[k], getattr(design, k) + tols[k], int(grid))
+    axes = [np.linspace(design.value(k) - tols[k], design.value(k) + tols[k], int(grid))
             for k in varied]
     nodes = tuple(design.replace(**dict(zip(varied, vals, strict=True)))
                   for vals in itertools.product(*axes)) if varied else (design,)
@@ -1412,7 +1408,7 @@ def robust_certificate(design: Design, omega=(0.3, 0.8), tolerances: Mapping | N
     for node in nodes:
         br = frequency_response(node, omega=(lo, hi), options=continuation)
         facts = _branch_facts(br, lo, hi, rho_max)
-        where = "node " + ", ".join(f"{k}={getattr(node, k):.6g}" for k in varied) + ": " if varied else ""
+        where = "node " + ", ".join(f"{k}={node.value(k):.6g}" for k in varied) + ": " if varied else ""
         reasons.extend(_branch_reasons(facts, rho_max, where))
         specials.append(facts["special"])
         radii.append(float(np.max(facts["radius"])))
@@ -1430,17 +1426,18 @@ def robust_certificate(design: Design, omega=(0.3, 0.8), tolerances: Mapping | N
 
 
 def _estimate(cert: Certificate, D: np.ndarray, nodes: tuple, varied: list[str], tols: dict,
-              grid: int, speeds: np.ndarray, rho_max: float, center: Design) -> RobustEstimate:
+              grid: int, speeds: np.ndarray, rho_max: float, center) -> RobustEstimate:
     names = list(varied)
-    cols = [_PARAMS.index(k) for k in varied]
+    params = center.model.parameter_names
+    cols = [params.index(k) for k in varied]
     h = [tols[k] / (grid - 1) for k in varied]
     s = len(speeds)
     # node coordinates of matrix g * s + j and the box they live in
-    coord = [np.repeat([getattr(nd, k) for nd in nodes], s) for k in varied]
-    box = [(getattr(center, k) - tols[k], getattr(center, k) + tols[k]) for k in varied]
+    coord = [np.repeat([nd.value(k) for nd in nodes], s) for k in varied]
+    box = [(center.value(k) - tols[k], center.value(k) + tols[k]) for k in varied]
     if s > 1:
         names.append("omega")
-        cols.append(_PARAMS.index("omega"))
+        cols.append(params.index("omega"))
         h.append(0.5 * float(np.max(np.diff(speeds))))
         coord.append(np.tile(speeds, len(nodes)))
         box.append((float(speeds[0]), float(speeds[-1])))

@@ -19,16 +19,15 @@ from .. import sensitivity as se
 from .._gauss import gauss_tableau
 from ..collocation import CollocationOptions, periodic_orbit, stage_residual
 from ..errors import ConvergenceError, ParameterError
-from ..model import NX
-from ..params import DESIGN_FIELDS
+from ..models.base import Model
 from .problem import DesignProblem
 from .terms import DampingCost, SuperharmonicAmplitude, SuperharmonicLimit, Weighted
 
 
 @cache
-def _residual(variant: str, ncol: int) -> ca.Function:
+def _residual(model: Model, ncol: int) -> ca.Function:
     # SX, not compiled: IPOPT needs CasADi's derivatives of it
-    xj, K, tau, h, p, k, R = stage_residual(variant, ncol)
+    xj, K, tau, h, p, k, R = stage_residual(model, ncol)
     return ca.Function("R", [xj, K, tau, h, p, k], [R])
 
 
@@ -77,34 +76,39 @@ def solve_nlp(problem: DesignProblem, collocation: CollocationOptions | None = N
     t0 = time.perf_counter()
     col = collocation or CollocationOptions()
     base = problem.base
+    model = base.model
+    nx = model.n
+    w_out = model.output
+    fields = model.design_parameters
     names = problem.names
     z = ca.MX.sym("z", len(names))
     pd = []
-    for fld in DESIGN_FIELDS:
-        pd.append(z[names.index(fld)] if fld in names else getattr(base, fld))
+    for fld in fields:
+        pd.append(z[names.index(fld)] if fld in names else base.value(fld))
     speeds = sorted({float(t.omega) for _, t in harm} | {float(c.omega) for c in lims})
     w_vars, w0, g_list = [z], [problem.start], []
     cn = {}
     for om in speeds:
         orb0 = periodic_orbit(problem.design(problem.start), om, options=col)
         N, m = orb0.ntst, orb0.ncol
-        X = ca.MX.sym(f"x_{om}", NX, N)
-        Kv = ca.MX.sym(f"K_{om}", NX * m, N)
+        X = ca.MX.sym(f"x_{om}", nx, N)
+        Kv = ca.MX.sym(f"K_{om}", nx * m, N)
         w_vars += [ca.vec(X), ca.vec(Kv)]
         w0 += [orb0.mesh_x[:-1].T.ravel(order="F"), orb0.stages.reshape(N, -1).T.ravel(order="F")]
         p = ca.vertcat(*pd, om)
-        F = _residual(base.variant, m).map(N, "serial")
+        F = _residual(model, m).map(N, "serial")
         R = F(X, Kv, orb0.mesh_tau[None, :], orb0.mesh_h[None, :], ca.repmat(p, 1, N), 1)
         _, _, b = gauss_tableau(m)
-        Bm = np.kron(b[None, :], np.eye(NX))
+        Bm = np.kron(b[None, :], np.eye(nx))
         Xn = ca.horzcat(X[:, 1:], X[:, :1])
-        C = X + (Bm @ Kv) * ca.repmat(ca.DM(orb0.mesh_h[None, :]), NX, 1) - Xn
+        C = X + (Bm @ Kv) * ca.repmat(ca.DM(orb0.mesh_h[None, :]), nx, 1) - Xn
         g_list += [ca.vec(R), ca.vec(C)]
         for n in {t.order for _, t in harm if float(t.omega) == om} | \
                 {c.order for c in lims if float(c.omega) == om}:
             alpha, beta = se.harmonic_weights(orb0.mesh_tau, orb0.mesh_h, m, int(n))
-            v0 = X[0, :]
-            K0 = Kv[0::NX, :]                                   # (m, N): v-component of stages
+            v0 = ca.mtimes(ca.DM(w_out[None, :]), X)             # (1, N): the primary output
+            # (m, N): the output's component of the stages
+            K0 = ca.vertcat(*[ca.mtimes(ca.DM(w_out[None, :]), Kv[i * nx:(i + 1) * nx, :]) for i in range(m)])
             re = ca.mtimes(v0, alpha.real) + ca.sum1(ca.sum2(K0 * ca.DM(beta.real.T)))
             im = ca.mtimes(v0, alpha.imag) + ca.sum1(ca.sum2(K0 * ca.DM(beta.imag.T)))
             cn[(om, int(n))] = (re, im)
@@ -118,7 +122,7 @@ def solve_nlp(problem: DesignProblem, collocation: CollocationOptions | None = N
         J += w * scale * 2 * ca.sqrt(re**2 + im**2 + 1e-40)
     for w, t in damp:
         for k, wk in t.weights.items():
-            J += w * scale * wk * pd[DESIGN_FIELDS.index(k)]
+            J += w * scale * wk * pd[fields.index(k)]
     glim = []
     for c in lims:
         re, im = cn[(float(c.omega), int(c.order))]

@@ -5,13 +5,13 @@ from __future__ import annotations
 import itertools
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
-from .. import _io
+from .. import mms
 from ..errors import ConvergenceError, ParameterError
 from ..params import Design
+from .certificate import band_certificate
 from .problem import DesignProblem
 from .scp import SCPOptions, evaluate, scp
 
@@ -80,17 +80,6 @@ class OptimizationResult:
             (self.certificate.as_dict() if hasattr(self.certificate, "as_dict") else str(self.certificate)),
             "info": self.info,
         }
-
-    def report(self, directory: str | Path) -> Path:
-        """Write the optimization report: ``report.json`` (and ``index.html``
-        where the report module is available) into ``directory``."""
-        d = Path(directory)
-        try:
-            from ..report import optimization_report
-        except ImportError:
-            _io.write_json(d / "report.json", self.as_dict())
-            return d / "report.json"
-        return optimization_report(self, d)
 
 
 def _finish(problem: DesignProblem, ev, cscales, feas_tol: float):
@@ -235,11 +224,7 @@ def _mms_starts(problem: DesignProblem) -> list:
     suppresses a superharmonic), where the objective is one and S varies."""
     from .terms import SuperharmonicAmplitude, Weighted
 
-    if "S" not in problem.names:
-        return []
-    try:
-        from .. import mms
-    except ImportError:
+    if "S" not in problem.names or not isinstance(problem.base, Design):
         return []
     terms = [t for _, t in problem.objective.terms] if isinstance(problem.objective, Weighted) \
         else [problem.objective]
@@ -262,10 +247,6 @@ def _certify(res: OptimizationResult) -> OptimizationResult:
 
     bands = [c for c in res.problem.constraints if isinstance(c, FloquetMargin)]
     if not bands:
-        return res
-    try:
-        from .certificate import band_certificate
-    except ImportError:
         return res
     certs = [band_certificate(res.design, omega=c.omega, samples=c.samples, rho_max=c.rho_max)
              for c in bands]

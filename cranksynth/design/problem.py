@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ParameterError, check_finite
+from ..models.base import check_system
 from ..params import DESIGN_FIELDS, Design
 from .terms import CONSTRAINTS, OBJECTIVES, Term, Weighted, make_term
 
@@ -18,11 +19,13 @@ class DesignProblem:
 
     Parameters
     ----------
-    base : Design
-        Fixed values of the parameters that are not varied, and the start.
+    base : Design or Configured
+        Fixed values of the parameters that are not varied, and the start
+        (a rod Design, or any model's ``model.at(...)``).
     variables : dict
-        ``{name: (lo, hi)}`` for names among S, xi, mu2, mu3, mu4; each range
-        must lie in the parameter's domain (xi in (0, 1), the others >= 0).
+        ``{name: (lo, hi)}`` for names among the model's design parameters
+        (the rod: S, xi, mu2, mu3, mu4); each range must lie in the
+        parameter's domain (the rod: xi in (0, 1), the others >= 0).
     objective : Term
         An objective from :mod:`cranksynth.design` (minimized).
     constraints : sequence of Term
@@ -40,7 +43,7 @@ class DesignProblem:
     [0.5]
     """
 
-    base: Design
+    base: object
     variables: dict
     objective: Term
     constraints: tuple = ()
@@ -48,24 +51,25 @@ class DesignProblem:
     start_values: tuple | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.base, Design):
-            raise ParameterError("base", self.base, "a cranksynth.Design")
+        check_system(self.base, "base")
+        model = self.base.model
         if not isinstance(self.variables, dict) or not self.variables:
             raise ParameterError("variables", self.variables, "a non-empty {name: (lo, hi)} mapping")
         clean = {}
         for name, bounds in self.variables.items():
-            if name not in DESIGN_FIELDS:
-                raise ParameterError("variables", name, f"names among {DESIGN_FIELDS}")
-            try:
-                lo, hi = (check_finite(name, b) for b in bounds)
-            except (TypeError, ValueError):
-                raise ParameterError(name, bounds, "bounds (lo, hi)") from None
+            if name not in model.design_parameters:
+                raise ParameterError("variables", name, f"names among {model.design_parameters}")
+            if isinstance(bounds, (str, bytes)) or not hasattr(bounds, "__len__") or len(bounds) != 2:
+                raise ParameterError(name, bounds, "bounds (lo, hi)")
+            lo, hi = (check_finite(name, b) for b in bounds)
             if not lo < hi:
                 raise ParameterError(name, bounds, "bounds with lo < hi (the range is empty)")
-            if name == "xi" and not (0.0 < lo and hi < 1.0):
-                raise ParameterError(name, bounds, "within (0, 1)")
-            if name != "xi" and lo < 0.0:
-                raise ParameterError(name, bounds, "lo >= 0")
+            for v in (lo, hi):
+                try:
+                    model.check_value(name, v)
+                except ParameterError as exc:
+                    raise ParameterError(name, bounds,
+                                         f"bounds inside the domain of {name}: {exc.allowed}") from None
             clean[name] = (lo, hi)
         object.__setattr__(self, "variables", clean)
         if not isinstance(self.objective, Term):
@@ -90,8 +94,9 @@ class DesignProblem:
 
     @property
     def columns(self) -> list[int]:
-        """Gradient columns (indices into DESIGN_FIELDS) of the variables."""
-        return [DESIGN_FIELDS.index(n) for n in self.names]
+        """Gradient columns (indices into the model's design parameters) of the variables."""
+        fields = self.base.model.design_parameters
+        return [fields.index(n) for n in self.names]
 
     @property
     def start(self) -> np.ndarray:
@@ -99,11 +104,11 @@ class DesignProblem:
         if self.start_values is not None:
             z = np.array(self.start_values, float)
         else:
-            z = np.array([getattr(self.base, n) for n in self.names], float)
+            z = np.array([self.base.value(n) for n in self.names], float)
         return np.clip(z, self.lower, self.upper)
 
-    def design(self, z) -> Design:
-        """The Design for variable values z."""
+    def design(self, z):
+        """The configured system (a Design for the rod) for variable values z."""
         return self.base.replace(**{n: float(v) for n, v in zip(self.names, z, strict=True)})
 
     def with_start(self, z) -> DesignProblem:

@@ -1,10 +1,12 @@
 """Objectives and constraints of design problems, with exact gradients.
 
-Every term evaluates at a Design to a :class:`TermValue`: a vector of values
-(one per speed sample, so minimax objectives and band constraints linearize
-sample by sample) and their gradients with respect to the design parameters
-(S, xi, mu2, mu3, mu4).  Objectives are minimized (their scalar value is the
-max over samples); constraints are ``g >= 0`` sample by sample.
+Every term evaluates at a configured system (a rod Design, or any model's
+``model.at(...)``) to a :class:`TermValue`: a vector of values (one per speed
+sample, so minimax objectives and band constraints linearize sample by
+sample) and their gradients with respect to the design parameters (the
+model's parameters but omega; the rod: S, xi, mu2, mu3, mu4).  Objectives
+are minimized (their scalar value is the max over samples); constraints are
+``g >= 0`` sample by sample.
 
 Gradients come from :mod:`cranksynth.sensitivity` (implicit function theorem
 on the collocation system); no finite differences.
@@ -19,13 +21,17 @@ import numpy as np
 
 from .. import sensitivity as se
 from ..collocation import CollocationOptions, PeriodicOrbit, periodic_orbit
-from ..continuation import ContinuationOptions, frequency_response
-from ..errors import ConvergenceError, ParameterError, check_nonnegative, check_omega, check_positive
+from ..continuation import ContinuationOptions, IntervalStatus, frequency_response
+from ..continuation import instability_width as _instability_width
+from ..errors import (
+    ConvergenceError,
+    InfeasibleDesign,
+    ParameterError,
+    check_nonnegative,
+    check_omega,
+    check_positive,
+)
 from ..floquet import jury_margins
-from ..params import DESIGN_FIELDS, Design
-from ..tongues import instability_width as _instability_width
-
-ND = len(DESIGN_FIELDS)
 
 
 @dataclass(frozen=True)
@@ -35,8 +41,9 @@ class TermValue:
     Attributes
     ----------
     values : (m,) ndarray
-    grads : (m, 5) ndarray
-        d value / d (S, xi, mu2, mu3, mu4).
+    grads : (m, nd) ndarray
+        d value / d (design parameters), the model's order (the rod: S, xi,
+        mu2, mu3, mu4).
     labels : tuple of str
         One per value, e.g. ``"h2@0.5"``.
     info : dict
@@ -52,7 +59,7 @@ class TermValue:
 class EvalCache:
     """Orbits and branches of one design, shared by all terms of a problem."""
 
-    def __init__(self, design: Design, collocation: CollocationOptions | None = None) -> None:
+    def __init__(self, design, collocation: CollocationOptions | None = None) -> None:
         self.design = design
         self.col = collocation or CollocationOptions()
         self._orbits: dict[float, PeriodicOrbit] = {}
@@ -92,6 +99,11 @@ class EvalCache:
         return self._widths[key]
 
 
+def _label(system) -> str:
+    fn = getattr(system, "label", None)
+    return fn() if callable(fn) else repr(system)
+
+
 def _speeds(omega, samples: int) -> np.ndarray:
     if np.ndim(omega) == 0:
         return np.array([check_omega(omega)])
@@ -104,7 +116,8 @@ def _speeds(omega, samples: int) -> np.ndarray:
 
 
 def _design_grad(g: np.ndarray) -> np.ndarray:
-    return np.asarray(g)[:ND]
+    # the parameter vector ends with omega; the design parameters come first
+    return np.asarray(g)[:-1]
 
 
 class Term:
@@ -208,7 +221,7 @@ def _refine_max(fn, solve, o_a: PeriodicOrbit, o_b: PeriodicOrbit, w_lo: float, 
     the iteration leaves [w_lo, w_hi], fails or does not converge.
     """
     def slope(o):
-        return float(fn(o)[1][ND])
+        return float(fn(o)[1][-1])
 
     a, b = (o_a.omega, slope(o_a)), (o_b.omega, slope(o_b))
     cur = o_b
@@ -236,7 +249,7 @@ def _refine_peak(br, i: int, orb: PeriodicOrbit, col: CollocationOptions):
     opts = replace(col, ntst=orb.ntst)
     w_lo, w_hi = sorted((float(br.omega[i - 1]), float(br.omega[i + 1])))
     fn = se.amplitude_gradient
-    j = i + 1 if fn(orb)[1][ND] > 0 else i - 1
+    j = i + 1 if fn(orb)[1][-1] > 0 else i - 1
     best = _refine_max(fn, lambda w, g: periodic_orbit(br.design, w, guess=g, options=opts),
                        orb, br.orbit(j), w_lo, w_hi)
     if best is None or best.amplitude < orb.amplitude - 1e-15:
@@ -261,7 +274,7 @@ def _band_peak(cache: EvalCache, omega: tuple, fn, order: int, samples: int):
     if i in (0, n - 1):
         return None
     o = orbits[i]
-    j = i + 1 if fn(o)[1][ND] > 0 else i - 1
+    j = i + 1 if fn(o)[1][-1] > 0 else i - 1
     best = _refine_max(fn, lambda w, g: cache.orbit(w, guess=g), o, orbits[j],
                        float(ws[i - 1]), float(ws[i + 1]))
     if best is None or fn(best)[0] < vals[i]:
@@ -288,7 +301,12 @@ class InstabilityWidth(Term):
 
     def evaluate(self, cache: EvalCache) -> TermValue:
         iv = cache.width(self.near, self.omega)
-        g = np.zeros(ND)
+        if iv.status is IntervalStatus.OTHER_INSTABILITY:
+            mults = ", ".join(f"{m:.4g}" for m in iv.multipliers if abs(m) > 1.0)
+            raise InfeasibleDesign(f"the instability width near Omega={self.near:g} is undefined at "
+                                   f"{_label(cache.design)}: the response there is unstable for another "
+                                   f"reason (multipliers {mults}), so no parametric interval exists")
+        g = np.zeros(len(cache.design.model.design_parameters))
         if iv.pd2 is not None:
             g += _design_grad(se.special_point_gradient(iv.pd2))
         if iv.pd1 is not None:
@@ -301,24 +319,28 @@ class InstabilityWidth(Term):
 
 @dataclass(frozen=True, eq=False)
 class DampingCost(Term):
-    """Linear cost of damping treatments: sum_k weight_k * mu_k."""
+    """Linear cost of treatments: sum_k weight_k * p_k (the rod: damping mu2, mu3, mu4)."""
 
     weights: dict = field(default_factory=lambda: {"mu2": 1.0})
     name = "damping_cost"
 
     def __post_init__(self) -> None:
+        if not isinstance(self.weights, dict) or not self.weights:
+            raise ParameterError("weights", self.weights, "a non-empty table {parameter: weight}")
         for k, w in self.weights.items():
-            if k not in ("mu2", "mu3", "mu4"):
-                raise ParameterError("weights", k, "keys among mu2, mu3, mu4")
+            if not isinstance(k, str) or not k.isidentifier():
+                raise ParameterError("weights", k, "parameter names (the rod: mu2, mu3, mu4)")
             check_nonnegative(f"weights[{k}]", w)
 
     def evaluate(self, cache: EvalCache) -> TermValue:
-        g = np.zeros(ND)
+        fields = cache.design.model.design_parameters
+        g = np.zeros(len(fields))
         v = 0.0
         for k, w in self.weights.items():
-            i = DESIGN_FIELDS.index(k)
-            g[i] = w
-            v += w * getattr(cache.design, k)
+            if k not in fields:
+                raise ParameterError("weights", k, f"parameters of the model: {', '.join(fields)}")
+            g[fields.index(k)] = w
+            v += w * cache.design.value(k)
         return TermValue(np.array([v]), g[None, :], ("damping_cost",))
 
 
@@ -351,7 +373,9 @@ class FloquetMargin(Term):
     """Spectral radius of the monodromy <= rho_max at every speed of a band.
 
     Linearized as the Jury conditions on M / rho_max at the band samples
-    (three smooth inequalities in (tr M, det M) per sample).  The branch is
+    (three smooth inequalities in (tr M, det M) per sample) for a two-state
+    model, as ``rho_max - |lambda_1|`` with the exact gradient of the leading
+    multiplier's modulus for more states.  The branch is
     also continued over the band: any LP/PD inside is reported, and the
     branch point of largest spectral radius is added as an extra sample, so
     an instability between samples cannot slip through.
@@ -382,13 +406,21 @@ class FloquetMargin(Term):
         rho = self.rho_max
         for orb in orbits:
             M = orb.monodromy
-            gtr = _design_grad(se.monodromy_function_gradient(orb, "trace"))
-            gdet = _design_grad(se.monodromy_function_gradient(orb, "det"))
-            m = jury_margins(M, rho)
-            dm = np.array([-gdet, gdet / rho - gtr, gdet / rho + gtr])
-            vals.extend(m)
-            grads.extend(dm)
-            labels.extend(f"jury{k + 1}@{orb.omega:.6g}" for k in range(3))
+            if M.shape[0] == 2:
+                # Jury's conditions: smooth in (tr M, det M), exact for a 2 x 2 M
+                gtr = _design_grad(se.monodromy_function_gradient(orb, "trace"))
+                gdet = _design_grad(se.monodromy_function_gradient(orb, "det"))
+                m = jury_margins(M, rho)
+                dm = np.array([-gdet, gdet / rho - gtr, gdet / rho + gtr])
+                vals.extend(m)
+                grads.extend(dm)
+                labels.extend(f"jury{k + 1}@{orb.omega:.6g}" for k in range(3))
+            else:
+                # n > 2: the spectral radius itself (smooth where the leading multiplier is simple)
+                r, gr = se.spectral_radius_gradient(orb)
+                vals.append(rho - r)
+                grads.append(-_design_grad(gr))
+                labels.append(f"radius@{orb.omega:.6g}")
         info = {"max_spectral_radius": float(rho_branch.max()),
                 "omega_worst": float(br.omega[iw]),
                 "special_points": [(sp.kind, sp.omega) for sp in inside]}

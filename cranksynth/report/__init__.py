@@ -314,9 +314,6 @@ def _section_instability(r: Renderer, figs: dict) -> str:
                    f"{r.num('tongue.tip.omega', '.5g')}")
             if r.has("tongue.tip.crank_radius_mm"):
                 tip += f" (a crank radius of {r.num('tongue.tip.crank_radius_mm', '.3g')} mm)"
-            if r.get("tongue.tip.located") and r.has("tongue.tip_on_curve"):
-                tip += (f", located between curve points (the nearest curve point has {par} = "
-                        f"{r.num('tongue.tip_on_curve.value', '.5g')})")
             tip += (f"; this design's {par} = {r.num('tongue.design_value', '.5g')} is "
                     f"{r.num('tongue.margin_factor', '.3g')} times that.")
         out.append(f"<p>The PD curve was continued in (Omega, {par}) with "

@@ -1,0 +1,225 @@
+"""Defining systems that the continuation engine follows.
+
+One class, :class:`Problem`, covers every curve cranksynth continues: the
+collocation system ``G(X, p) = 0`` of a forced periodic orbit with ``free``
+parameters, completed by ``extras`` scalar equations on the monodromy
+(``psi_LP = det(M - I) = 0`` for a fold curve, ``psi_PD = det(M + I) = 0``
+for a period-doubling curve).  With one free parameter and no extra it is a
+branch of periodic orbits; with two free parameters and one extra it is a
+curve of folds or period doublings in (Omega, q).
+
+Unknowns are followed in the coordinates ``y = (x_0, p_free)``: the state at
+``t = 0`` and the free parameters.  The forced orbit is determined locally by
+them, and the condensed collocation system (:mod:`cranksynth.collocation`)
+reduces every linear solve to ``(n + n_free) x (n + n_free)``: with the mesh
+recursion ``dx_j+1 = Phi_j dx_j + c_j + G_j dp`` the periodicity condition
+is ``(M - I) dx_0 + S_N dp_free = -q_N``, each extra equation adds the row
+``a . dx_0 + b . dp_free = -(psi + const)`` whose coefficients are exact
+(:mod:`cranksynth.sensitivity`), and the pseudo-arclength condition one more
+row.  The tangent is the null vector of the matrix without that last row.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import floquet
+from .. import sensitivity as sens
+from ..collocation import Linearization, System
+from ..errors import ConvergenceError, ParameterError
+
+
+@dataclass
+class Point:
+    """A corrected point of a problem, with what the engine reuses."""
+
+    x: np.ndarray          # (N, n) mesh states
+    K: np.ndarray          # (N, nm) stages
+    p: np.ndarray          # (np,) parameters
+    lin: Linearization
+    Ps: np.ndarray         # (N+1, n, n) prefix transfer products
+    S: np.ndarray          # (N+1, n, nf) sensitivity of the mesh states to the free parameters
+    J: np.ndarray          # (n + ne, n + nf) the Jacobian whose null vector is the tangent
+    tangent: np.ndarray | None = None   # (n + nf,) unit
+    iterations: int = 0
+
+    @property
+    def M(self) -> np.ndarray:
+        return self.Ps[-1]
+
+
+class Problem:
+    """A forced periodic orbit with free parameters and extra monodromy equations.
+
+    Parameters
+    ----------
+    system : collocation System
+        The model, mesh and period multiple.
+    config : Design or Configured
+        The system's parameter values (for the parameter domain).
+    free : tuple of int
+        Indices of the free parameters in the model's parameter vector.
+    extras : tuple of str
+        Monodromy equations appended to G = 0, among "LP" and "PD";
+        ``len(extras) == len(free) - 1``.
+    newton_tol : float
+    newton_max_iter : int
+    """
+
+    def __init__(self, system: System, config, free: tuple[int, ...], extras: tuple[str, ...] = (),
+                 newton_tol: float = 1e-11, newton_max_iter: int = 7) -> None:
+        if len(extras) != len(free) - 1:
+            raise ValueError("a problem needs one free parameter more than extra equations")
+        self.system = system
+        self.config = config
+        self.model = system.model
+        self.free = tuple(int(i) for i in free)
+        self.extras = tuple(extras)
+        self.n = system.n
+        self.nf = len(self.free)
+        self.newton_tol = newton_tol
+        self.newton_max_iter = newton_max_iter
+        self.names = tuple(self.model.parameter_names[i] for i in self.free)
+
+    # -- coordinates ---------------------------------------------------------------
+
+    def y(self, pt: Point) -> np.ndarray:
+        return np.concatenate([pt.x[0], pt.p[list(self.free)]])
+
+    def _check_domain(self, p: np.ndarray, it: int, hist: list) -> None:
+        for i in self.free:
+            name = self.model.parameter_names[i]
+            try:
+                self.model.check_value(name, p[i])
+            except ParameterError:
+                raise ConvergenceError(f"the corrector left the domain of {name} ({name}={p[i]:.6g})",
+                                       it, hist) from None
+
+    # -- evaluation ----------------------------------------------------------------
+
+    def _evaluate(self, x: np.ndarray, K: np.ndarray, p: np.ndarray):
+        """Linearization, condensed maps, the tangent Jacobian J, the extra
+        residuals and their affine constants."""
+        n, nf, free = self.n, self.nf, list(self.free)
+        lin = self.system.linearize(x, K, p)
+        Ps, Q = floquet.affine_prefix(lin.Phi, np.concatenate([lin.c[:, :, None], lin.G[:, :, free]], axis=2))
+        q, S = Q[:, :, 0], Q[:, :, 1:]
+        M = Ps[-1]
+        J = np.zeros((n + len(self.extras), n + nf))
+        J[:n, :n] = M - np.eye(n)
+        J[:n, n:] = S[-1]
+        psis, consts = [], []
+        for e, kind in enumerate(self.extras):
+            part = sens.monodromy_partials(self.system, lin, x, K, p, sens.dgdM(kind, M))
+            wx = part.gx - np.einsum("jm,jmn->jn", part.gK, lin.B)
+            J[n + e, :n] = np.einsum("jn,jnk->k", wx, Ps[:-1])
+            J[n + e, n:] = (np.einsum("jn,jnp->p", wx, S[:-1])
+                            - np.einsum("jm,jmp->p", part.gK, lin.E[:, :, free]) + part.gp[free])
+            consts.append(float(np.einsum("jn,jn->", wx, q[:-1]) - np.einsum("jm,jm->", part.gK, lin.a)))
+            sgn = -1.0 if kind == "LP" else 1.0
+            psis.append(float(np.linalg.det(M + sgn * np.eye(n))))
+        return lin, Ps, q, S, J, np.array(psis), np.array(consts)
+
+    def correct(self, x: np.ndarray, K: np.ndarray, p: np.ndarray, nvec: np.ndarray, y_pred: np.ndarray,
+                max_iter: int | None = None) -> Point:
+        """Newton on [G = 0; extras = 0; nvec . (y - y_pred) = 0].
+
+        Raises
+        ------
+        ConvergenceError
+            No convergence, divergence, a singular matrix or a parameter
+            leaving its domain; carries the residual history.
+        """
+        n, free = self.n, list(self.free)
+        x, K, p = x.copy(), K.copy(), p.copy()
+        hist: list[float] = []
+        max_iter = self.newton_max_iter if max_iter is None else max_iter
+        for it in range(max_iter + 1):
+            if not np.all(np.isfinite(p)):
+                raise ConvergenceError("the corrector produced non-finite parameters", it, hist)
+            self._check_domain(p, it, hist)
+            try:
+                lin, Ps, q, S, J, psis, consts = self._evaluate(x, K, p)
+            except np.linalg.LinAlgError as exc:
+                raise ConvergenceError(f"singular stage Jacobian ({exc})", it, hist) from None
+            y = np.concatenate([x[0], p[free]])
+            ra = float(nvec @ (y - y_pred))
+            r = max(lin.residual_norm(self.system.period(p[-1])), abs(ra),
+                    float(np.abs(psis).max()) if psis.size else 0.0)
+            hist.append(r)
+            if not math.isfinite(r) or (it > 0 and r > 1e4 * max(hist[0], 1e-12)):
+                raise ConvergenceError("the corrector diverged", it, hist)
+            if r < self.newton_tol:
+                return Point(x, K, p, lin, Ps, S, J, iterations=it)
+            if it == max_iter:
+                break
+            A = np.vstack([J, nvec[None, :]])
+            rhs = np.concatenate([-q[-1], -(psis + consts), [-ra]])
+            try:
+                d = np.linalg.solve(A, rhs)
+            except np.linalg.LinAlgError as exc:
+                raise ConvergenceError(f"singular bordered system ({exc})", it, hist) from None
+            dp = d[n:]
+            dx = Ps[:-1] @ d[:n] + q[:-1] + S[:-1] @ dp
+            dK = -(lin.a + np.einsum("jab,jb->ja", lin.B, dx) + lin.E[:, :, free] @ dp)
+            x += dx
+            K += dK
+            p[free] += dp
+        raise ConvergenceError("the corrector did not converge", max_iter, hist)
+
+    def tangent(self, pt: Point, ref: np.ndarray | None) -> np.ndarray:
+        """Unit null vector of J, oriented along ``ref``."""
+        t = np.linalg.svd(pt.J)[2][-1]
+        if ref is not None and float(t @ ref) < 0:
+            t = -t
+        return t
+
+    def predict(self, pt: Point, ds: float):
+        """Predicted (x, K, p) a step ds along the tangent."""
+        t = pt.tangent
+        n, free = self.n, list(self.free)
+        dx = pt.Ps[:-1] @ t[:n] + pt.S[:-1] @ t[n:]
+        dK = -(np.einsum("jab,jb->ja", pt.lin.B, dx) + pt.lin.E[:, :, free] @ t[n:])
+        p = pt.p.copy()
+        p[free] += ds * t[n:]
+        return pt.x + ds * dx, pt.K + ds * dK, p
+
+    def step(self, pt: Point, ds: float, max_iter: int | None = None) -> Point:
+        """The corrected point at arclength ds along pt's tangent."""
+        x, K, p = self.predict(pt, ds)
+        return self.correct(x, K, p, pt.tangent, self.y(pt) + ds * pt.tangent, max_iter=max_iter)
+
+    def at_value(self, pt: Point, i: int, value: float) -> Point:
+        """The point near pt where free parameter i equals value (natural constraint)."""
+        t = pt.tangent
+        c = self.n + i
+        ds = (value - pt.p[self.free[i]]) / t[c] if abs(t[c]) > 1e-12 else 0.0
+        x, K, p = self.predict(pt, ds)
+        e = np.zeros(self.n + self.nf)
+        e[c] = 1.0
+        y_pred = np.zeros(self.n + self.nf)
+        y_pred[c] = value
+        return self.correct(x, K, p, e, y_pred, max_iter=20)
+
+    def start(self, x: np.ndarray, K: np.ndarray, p: np.ndarray, direction: np.ndarray) -> Point:
+        """Correct a start with the first free parameter held, and orient its
+        tangent along ``direction`` (in y)."""
+        e = np.zeros(self.n + self.nf)
+        e[self.n] = 1.0
+        y_pred = np.zeros(self.n + self.nf)
+        y_pred[self.n] = p[self.free[0]]
+        pt = self.correct(x, K, p, e, y_pred, max_iter=20)
+        pt.tangent = self.tangent(pt, direction)
+        return pt
+
+    # -- events --------------------------------------------------------------------
+
+    def events(self, pt: Point) -> dict[str, float]:
+        """Test functions at a point: psi_LP, psi_PD, psi_NS on orbit branches;
+        TP (the second free parameter's tangent component) on curves."""
+        if self.extras:
+            return {"TP": float(pt.tangent[self.n + 1])}
+        return floquet.event_functions(pt.M)
