@@ -240,16 +240,50 @@ def interval_function(model: Model, ncol: int) -> ca.Function:
     return compiled(fun)
 
 
+#: Largest stage block (n ncol) whose elimination is compiled with the
+#: interval function.  The symbolic solve costs O((n m)^3) operations of
+#: generated code; up to 16 (the rod's 8, four states) it makes an interval
+#: function that returns the condensed blocks directly, about twice as fast
+#: as numpy's batched solve of many small systems; beyond, numpy solves.
+CONDENSE_MAX = 16
+
+
 @cache
-def _mapped(model: Model, ncol: int, ntst: int) -> ca.Function:
+def condensed_interval_function(model: Model, ncol: int) -> ca.Function:
+    """One interval: (x_j, K_j, tau_j, h_j, p, k) -> two blocks, in compiled code:
+
+    * ``[R | a | B | E | dR/dK]^T`` with ``[a | B | E] = (dR/dK)^-1 [R | dR/dx | dR/dp]``
+      (the stage elimination of the condensed Newton step);
+    * ``[e | h Bm a | Phi | G]^T``: the interval's end state
+      ``e = x_j + h Bm K_j``, the transfer matrix ``Phi = I - h Bm B`` and
+      ``G = -h Bm E`` (``Bm`` sums the stages with the weights b).
+    """
+    xj, K, tau, h, p, k, R = stage_residual(model, ncol)
+    n = model.n
+    _, _, bw = gauss_tableau(ncol)
+    Bm = ca.DM(np.kron(bw[None, :], np.eye(n)))
+    RK = ca.jacobian(R, K)
+    sol = ca.solve(RK, ca.horzcat(R, ca.jacobian(R, xj), ca.jacobian(R, p)))
+    a, B, E = sol[:, 0], sol[:, 1:1 + n], sol[:, 1 + n:]
+    block = ca.densify(ca.horzcat(R, sol, RK))
+    mesh = ca.densify(ca.horzcat(xj + h * ca.mtimes(Bm, K), h * ca.mtimes(Bm, a),
+                                 ca.DM.eye(n) - h * ca.mtimes(Bm, B), -h * ca.mtimes(Bm, E)))
+    fun = ca.Function(f"condensed_{_cname(model)}_{ncol}", [xj, K, tau, h, p, k], [block.T, mesh.T],
+                      ["x", "K", "tau", "h", "p", "k"], ["block", "mesh"])
+    return compiled(fun)
+
+
+@cache
+def _mapped(model: Model, ncol: int, ntst: int, condensed: bool) -> ca.Function:
     # p and k are shared by all intervals (reduce_in), the rest is mapped.
-    return interval_function(model, ncol).map(f"intervals_{ntst}", "serial", ntst, [4, 5], [])
+    fun = condensed_interval_function(model, ncol) if condensed else interval_function(model, ncol)
+    return fun.map(f"intervals_{ntst}", "serial", ntst, [4, 5], [])
 
 
 class _Evaluator:
     """Zero-copy evaluation of the mapped interval function into numpy buffers."""
 
-    def __init__(self, F: ca.Function, ntst: int, ncol: int, n: int, npar: int) -> None:
+    def __init__(self, F: ca.Function, ntst: int, ncol: int, n: int, npar: int, condensed: bool) -> None:
         nm = n * ncol
         self.buf, self.trigger = F.buffer()
         self.x = np.zeros((ntst, n))
@@ -258,10 +292,15 @@ class _Evaluator:
         self.h = np.zeros(ntst)
         self.p = np.zeros(npar)
         self.k = np.zeros(1)
-        self.out = np.zeros((ntst, nm, 1 + nm + n + npar))
+        width = 2 + n + npar + nm if condensed else 1 + nm + n + npar
+        self.out = np.zeros((ntst, nm, width))
         for i, a in enumerate((self.x, self.K, self.tau, self.h, self.p, self.k)):
             self.buf.set_arg(i, memoryview(a))
         self.buf.set_res(0, memoryview(self.out))
+        self.mesh = None
+        if condensed:
+            self.mesh = np.zeros((ntst, n, 2 + n + npar))
+            self.buf.set_res(1, memoryview(self.mesh))
 
     def __call__(self, x, K, p) -> np.ndarray:
         self.x[...] = x
@@ -332,8 +371,9 @@ class System:
         self.mesh = mesh
         self.k = int(k)
         self.c, self.A, self.b = gauss_tableau(ncol)
-        self.F = _mapped(model, ncol, mesh.ntst)
-        self._eval = _Evaluator(self.F, mesh.ntst, ncol, self.n, self.npar)
+        self.condensed = self.n * ncol <= CONDENSE_MAX
+        self.F = _mapped(model, ncol, mesh.ntst, self.condensed)
+        self._eval = _Evaluator(self.F, mesh.ntst, ncol, self.n, self.npar, self.condensed)
         self._eval.tau[...] = mesh.tau
         self._eval.h[...] = mesh.h
         self._eval.k[...] = self.k
@@ -357,10 +397,23 @@ class System:
         numpy.linalg.LinAlgError
             A singular stage Jacobian (callers turn it into a ConvergenceError).
         """
-        n, nm = self.n, self.n * self.ncol
+        n, nm, npar = self.n, self.n * self.ncol, self.npar
         blk = self._eval(x, K, p)
-        RK = blk[:, :, 1:1 + nm]
         R = blk[:, :, 0].copy()
+        if self.condensed:
+            sol = blk[:, :, 1:2 + n + npar]
+            if not np.all(np.isfinite(sol)):
+                raise np.linalg.LinAlgError("singular stage Jacobian")
+            a, B, E = sol[:, :, 0].copy(), sol[:, :, 1:1 + n].copy(), sol[:, :, 1 + n:].copy()
+            RK = blk[:, :, 2 + n + npar:].copy()
+            m = self._eval.mesh
+            C = m[:, :, 0].copy()
+            C[:-1] -= x[1:]
+            C[-1] -= x[0]
+            c = C - m[:, :, 1]
+            Phi, G = m[:, :, 2:2 + n].copy(), m[:, :, 2 + n:].copy()
+            return Linearization(R, C, a, B, E, Phi, c, G, RK)
+        RK = blk[:, :, 1:1 + nm]
         # Solve for [a | B | E] = RK^-1 [R | Rx | Rp] in one batched call.
         rhs = np.concatenate([blk[:, :, :1], blk[:, :, 1 + nm:]], axis=2)
         sol = np.linalg.solve(RK, rhs)
@@ -826,14 +879,133 @@ def _simulation_guess(system: System, cfg, omega: float, periods: int = 60):
     return states[:N], system.period(omega) * rates[N:].reshape(N, -1)
 
 
+def _omega_tangent(system: System, lin: Linearization) -> tuple[np.ndarray, np.ndarray]:
+    """d(x, K)/d omega at a converged solution (implicit function theorem on
+    the condensed system: dx_j+1 = Phi_j dx_j + G_j d omega, dx_N = dx_0)."""
+    g = lin.G[:, :, -1]
+    Ps, q = floquet.affine_prefix(lin.Phi, g)
+    dx0 = np.linalg.solve(np.eye(system.n) - Ps[-1], q[-1])
+    dx = Ps[:-1] @ dx0 + q[:-1]
+    dK = -(np.einsum("jab,jb->ja", lin.B, dx) + lin.E[:, :, -1])
+    return dx, dK
+
+
+#: Start speeds of the ramp, as factors of the target, per side: below it
+#: first (the branch a run-up follows), then above (beyond a fold that bends
+#: the branch back, the part above the fold is reached from higher speeds).
+#: The second factor of a side is tried only if the first's start fails.
+RAMP_SIDES = ((0.9, 0.7), (1.15, 1.5))
+
+#: Largest relative change of the orbit the ramp's predictor may make in one step.
+RAMP_CHANGE = 0.5
+
+
+class _Side:
+    """One side of the ramp: a converged orbit at w, marching to the target."""
+
+    def __init__(self, x, K, lin, w: float, omega: float) -> None:
+        self.x, self.K, self.lin, self.w = x, K, lin, w
+        self.step = omega - w
+        # a step this much smaller than the distance means a fold is in the way
+        self.smallest = abs(omega - w) / 50.0
+        self.failed = 0
+        self.fold: tuple[float, float] | None = None
+        self.alive = True
+
+    def fold_ahead(self, lin: Linearization, w: float, omega: float) -> bool:
+        """A fold between w and the target.  A real multiplier approaches +1
+        at a fold, its distance d = 1 - lambda vanishing like the square root
+        of the distance in omega, so d^2 extrapolates linearly to the fold.  (A
+        complex pair must first become real: no fold is near while there is
+        none.)"""
+        mu = floquet.multipliers(floquet.monodromy(lin.Phi))
+        real = mu.real[(np.abs(mu.imag) <= 1e-12 * np.abs(mu)) & (mu.real < 1.0)]
+        d2 = float((1.0 - real.max()) ** 2) if real.size else math.inf
+        ahead = False
+        if self.fold is not None and d2 < self.fold[1]:
+            w_f = w + d2 * (w - self.fold[0]) / (self.fold[1] - d2)
+            ahead = (w_f - w) * (omega - w_f) > 0
+        self.fold = (w, d2)
+        return ahead
+
+
+def _ramp(system: System, cfg, omega: float, opts: CollocationOptions, max_solves: int = 40):
+    """Natural continuation in omega to the target from speeds where the
+    model's own start converges (its linear response is poor only near
+    resonance), one from below and one from above, advanced in turn:
+    tangent predictor, Newton corrector, step halved on failure and grown on
+    success.  A side whose steps keep failing, or that sees a fold ahead,
+    stops; below is the branch a run-up follows, above reaches the part of
+    the branch beyond a fold that bends it back.  Returns the converged
+    (x, K, lin, history, it).
+
+    Raises
+    ------
+    ConvergenceError
+        Neither side reaches the target within ``max_solves`` corrections.
+    """
+    solves = 0
+    hist_all: list[float] = []
+    sides = []
+    for factors in RAMP_SIDES:
+        for f in factors:
+            w = omega * f
+            try:
+                x, K = _model_guess(system, cfg, w) or _zero_guess(system)
+                x, K, lin, _, _ = solve_collocation(system, np.asarray(cfg.vector(w), float), x, K,
+                                                    opts.tol, 12, min_damping=0.1, stall=3)
+            except ConvergenceError as exc:
+                hist_all.extend(exc.residuals)
+                continue
+            sides.append(_Side(x, K, lin, w, omega))
+            break
+    while solves < max_solves and any(sd.alive for sd in sides):
+        for sd in sides:
+            if not sd.alive:
+                continue
+            try:
+                dx, dK = _omega_tangent(system, sd.lin)
+            except np.linalg.LinAlgError:
+                sd.alive = False
+                continue
+            # the predictor may change the orbit by a fraction of its size (a
+            # longer step along a bending branch only costs a failed corrector)
+            reach = RAMP_CHANGE * np.abs(sd.x).max() / max(np.abs(dx).max(), 1e-300)
+            step = np.sign(sd.step) * min(abs(sd.step), reach)
+            w_new = omega if abs(omega - sd.w) <= abs(step) else sd.w + step
+            h = w_new - sd.w
+            solves += 1
+            try:
+                # a corrector far off is abandoned early: the step is halved instead
+                res = solve_collocation(system, np.asarray(cfg.vector(w_new), float), sd.x + h * dx,
+                                        sd.K + h * dK, opts.tol, 8, min_damping=0.2, stall=2)
+            except ConvergenceError as exc:
+                hist_all.extend(exc.residuals)
+                sd.step = 0.5 * h
+                sd.failed += 1
+                sd.alive = sd.failed < 5 and abs(sd.step) >= sd.smallest
+                continue
+            if w_new == omega:
+                return res
+            sd.x, sd.K, sd.lin = res[0], res[1], res[2]
+            sd.alive = not sd.fold_ahead(sd.lin, w_new, omega)
+            sd.w, sd.failed, sd.step = w_new, 0, 1.5 * h
+    raise ConvergenceError(f"no ramp in Omega reached {omega:g} from below or above", solves, hist_all)
+
+
 # ---------------------------------------------------------------------------
 # Newton
 # ---------------------------------------------------------------------------
 
 
 def solve_collocation(system: System, p: np.ndarray, x: np.ndarray, K: np.ndarray,
-                      tol: float, max_iter: int):
+                      tol: float, max_iter: int, min_damping: float = 1e-4, stall: int | None = None):
     """Damped condensed Newton at fixed parameters.
+
+    A step is halved until it reduces the residual; below ``min_damping``
+    the iteration fails (a far-off start), and so it does after ``stall``
+    successive iterations that do not halve the residual (damped crawling
+    far from the solution: a better start is cheaper).
 
     Returns
     -------
@@ -870,12 +1042,15 @@ def solve_collocation(system: System, p: np.ndarray, x: np.ndarray, K: np.ndarra
                 if np.isfinite(rt) and (rt < r or rt < 10 * tol):
                     break
                 lam *= 0.5
-                if lam < 1e-4:
+                if lam < min_damping:
                     raise ConvergenceError("collocation Newton: line search failed", it + 1,
                                            history + [rt])
             x, K, lin, r = xt, Kt, lin_t, rt
             it += 1
             history.append(r)
+            if stall is not None and it >= stall and r > tol and all(
+                    history[-i] > 0.5 * history[-i - 1] for i in range(1, stall + 1)):
+                raise ConvergenceError("collocation Newton: no progress", it, history)
     except np.linalg.LinAlgError as exc:
         raise ConvergenceError(f"collocation Newton: singular Newton matrix ({exc})",
                                len(history), history) from None
@@ -948,16 +1123,23 @@ def periodic_orbit(design, omega: float, guess: PeriodicOrbit | None = None,
     P = 2 * math.pi * k / omega
     system = collocation_system(design.model, opts.ncol, intervals_for(design, opts, P), k)
     p = np.asarray(design.vector(omega), float)
+    def solve(make, max_iter: int, stall: int | None = None):
+        return lambda: solve_collocation(system, p, *make(), opts.tol, max_iter, stall=stall)
+
     starts = []
     if guess is not None:
-        starts.append(("guess", lambda: guess_from_orbit(system, guess, omega)))
-    starts.append(("model", lambda: _model_guess(system, design, omega) or _zero_guess(system)))
-    starts.append(("simulation", lambda: _simulation_guess(system, design, omega)))
+        starts.append(("guess", solve(lambda: guess_from_orbit(system, guess, omega), opts.max_iter)))
+    # A start that has not converged in 12 iterations is far off (near a
+    # resonance the linear response overshoots): the ramp is cheaper than
+    # more iterations from it.
+    starts.append(("model", solve(lambda: _model_guess(system, design, omega) or _zero_guess(system),
+                                  min(opts.max_iter, 12), stall=4)))
+    starts.append(("ramp", lambda: _ramp(system, design, omega, opts)))
+    starts.append(("simulation", solve(lambda: _simulation_guess(system, design, omega), opts.max_iter)))
     failures = []
-    for name, make in starts:
+    for name, run in starts:
         try:
-            x, K = make()
-            x, K, lin, hist, it = solve_collocation(system, p, x, K, opts.tol, opts.max_iter)
+            x, K, lin, hist, it = run()
         except ConvergenceError as exc:
             failures.append((name, exc))
             continue

@@ -36,21 +36,15 @@ def plot_trajectory(tr, ax=None):
     ax.set_xlabel("dimensionless time t")
     ax.set_ylabel("v = v_mid / L")
     d = tr.design
-    ax.set_title(f"S={d.S:g}, xi={d.xi:g}, mu2={d.mu2:g}, Omega={tr.omega:g}", fontsize=9)
+    ax.set_title(f"{design_label(d)}, Omega={tr.omega:g}", fontsize=9)
     fig.tight_layout()
     return fig
 
 
 def design_label(d) -> str:
-    """Short text of a design for titles and legends: "S=0.5, xi=0.01, mu2=0.02"."""
-    text = f"S={d.S:g}, xi={d.xi:g}, mu2={d.mu2:g}"
-    if d.mu3:
-        text += f", mu3={d.mu3:g}"
-    if d.mu4:
-        text += f", mu4={d.mu4:g}"
-    if d.variant != "printed":
-        text += f" ({d.variant})"
-    return text
+    """Short text of a configured system for titles and legends:
+    "S=0.5, xi=0.01, mu2=0.02" for the rod."""
+    return d.label()
 
 
 def plot_orbit(orbit, axes=None):
@@ -132,6 +126,22 @@ def stability_segments(stable: np.ndarray) -> list[tuple[int, int, bool]]:
     return [(int(a), int(min(b + 1, n)), bool(s[a])) for a, b in zip(starts, ends, strict=True)]
 
 
+def branch_pieces(branch) -> list[tuple[int, int]]:
+    """Index ranges (start, stop) of the continuous polylines of a branch:
+    its segments, a joined segment merged into the one before (drawn
+    through), the others apart (a gap between two runs)."""
+    segs = getattr(branch, "segments", None) or ()
+    out: list[list[int]] = []
+    for s in segs:
+        if s.stop <= s.start:
+            continue
+        if getattr(s, "joined", False) and out:
+            out[-1][1] = s.stop
+        else:
+            out.append([s.start, s.stop])
+    return [(a, b) for a, b in out] or [(0, len(branch))]
+
+
 def _as_list(x) -> list:
     if x is None:
         return []
@@ -185,8 +195,9 @@ def plot_branch(branch_or_list, ax=None, special: bool = True, label=None, color
 
     Notes
     -----
-    A branch is cut into runs of equal stability
-    (:func:`stability_segments`); stable runs are drawn with
+    A branch is drawn run by run (:func:`branch_pieces`: a frequency
+    response continued from both ends has a gap between its runs), each cut
+    into pieces of equal stability (:func:`stability_segments`); stable runs are drawn with
     :data:`STABLE_STYLE` (solid) and unstable runs with
     :data:`UNSTABLE_STYLE` (dashed).  Each line carries ``gid`` ``"stable"``
     or ``"unstable"`` so that tests and callers can find them.  The amplitude
@@ -236,11 +247,12 @@ def plot_branch(branch_or_list, ax=None, special: bool = True, label=None, color
         x = np.asarray(br.omega if br.parameter == "omega" else br.values)
         y = np.asarray(br.amplitude)
         first = True
-        for a, b, st in stability_segments(br.stable):
-            ax.plot(x[a:b], y[a:b], STABLE_STYLE if st else UNSTABLE_STYLE, color=col, lw=lw,
-                    gid="stable" if st else "unstable",
-                    label=lab if (first and lab) else "_nolegend_")
-            first = False
+        for p0, p1 in branch_pieces(br):
+            for a, b, st in stability_segments(br.stable[p0:p1]):
+                ax.plot(x[p0 + a:p0 + b], y[p0 + a:p0 + b], STABLE_STYLE if st else UNSTABLE_STYLE,
+                        color=col, lw=lw, gid="stable" if st else "unstable",
+                        label=lab if (first and lab) else "_nolegend_")
+                first = False
         any_label = any_label or bool(lab)
         if not special:
             continue

@@ -168,7 +168,8 @@ class Branch:
         if self.kind != "orbit":
             return all(s.reason in (StopReason.LEFT_RANGE, StopReason.REJOINED) for s in self.segments)
         lo, hi = self.bounds[self.parameter]
-        runs = [self.values[s.start:s.stop] for s in self.segments if s.stop > s.start]
+        # a joined segment continues the previous one from its last point
+        runs = [self.values[max(s.start - s.joined, 0):s.stop] for s in self.segments if s.stop > s.start]
         spans = sorted((float(np.min(v)), float(np.max(v))) for v in runs)
         tol = 1e-9 * max(1.0, abs(lo), abs(hi))
         reach = lo
