@@ -4,6 +4,7 @@ Public names are re-exported here; see docs/ and DESIGN.md section 4.
 """
 
 from . import design, floquet, mms, sensitivity, tongues
+from ._version import __version__  # noqa: F401  (the package version, cs.__version__)
 from .cases import TABLE_6_1, case
 from .collocation import CollocationOptions, MeshWarning, PeriodicOrbit, periodic_orbit
 from .continuation import (
@@ -30,8 +31,6 @@ from .sweep import (
     tolerance_designs,
 )
 from .tongues import Curve, InstabilityInterval, TongueOptions, instability_width, special_point_curve, tongue
-
-__version__ = "0.1.0"
 
 __all__ = [
     "DesignProblem", "OptimizationResult", "design", "mms", "optimize",

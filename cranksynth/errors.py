@@ -12,7 +12,10 @@ Two kinds of failure are distinguished, because users react to them differently:
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Sequence
+
+import numpy as np
 
 
 class ParameterError(ValueError):
@@ -61,28 +64,50 @@ class ConvergenceError(RuntimeError):
         super().__init__(full)
 
 
-def check_finite(name: str, value: float) -> float:
-    """Return ``float(value)`` or raise :class:`ParameterError` if not finite."""
+def _real(name: str, value: object, allowed: str) -> float:
+    """``float(value)`` for a real number; a ParameterError for anything else.
+
+    Booleans and strings are refused although Python converts them
+    (``float(True) == 1.0``, ``float("1.5") == 1.5``): ``S = true`` or
+    ``omega = "1.5"`` in a file is a mistake to report, not a value to guess.
+    """
+    if isinstance(value, (bool, np.bool_, str, bytes, bytearray)):
+        raise ParameterError(name, value, allowed)
+    if isinstance(value, np.ndarray):
+        if value.ndim != 0 or value.dtype.kind not in "iuf":
+            raise ParameterError(name, value, allowed)
+        value = value.item()
+    if not isinstance(value, numbers.Real):
+        raise ParameterError(name, value, allowed)
     try:
         x = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(name, value, "a finite real number") from None
+    except (TypeError, ValueError, OverflowError):
+        raise ParameterError(name, value, allowed) from None
     if not math.isfinite(x):
-        raise ParameterError(name, value, "a finite real number")
+        raise ParameterError(name, value, allowed)
     return x
 
 
+def check_finite(name: str, value: float) -> float:
+    """Return ``float(value)`` for a finite real number, else raise :class:`ParameterError`.
+
+    Integers, floats and numpy scalars (or 0-d arrays) of those are accepted;
+    bool, str, None, complex numbers and sequences are not.
+    """
+    return _real(name, value, "a finite real number")
+
+
 def check_positive(name: str, value: float) -> float:
-    """Finite and strictly positive."""
-    x = check_finite(name, value)
+    """Finite and strictly positive (a real number, see :func:`check_finite`)."""
+    x = _real(name, value, "a finite real number > 0")
     if x <= 0.0:
         raise ParameterError(name, value, "> 0")
     return x
 
 
 def check_nonnegative(name: str, value: float) -> float:
-    """Finite and >= 0."""
-    x = check_finite(name, value)
+    """Finite and >= 0 (a real number, see :func:`check_finite`)."""
+    x = _real(name, value, "a finite real number >= 0")
     if x < 0.0:
         raise ParameterError(name, value, ">= 0")
     return x
@@ -91,3 +116,41 @@ def check_nonnegative(name: str, value: float) -> float:
 def check_omega(value: float, name: str = "omega") -> float:
     """Validate an operating frequency ratio Omega (> 0, finite)."""
     return check_positive(name, value)
+
+
+def check_int(name: str, value: object, lo: int | None = None, hi: int | None = None) -> int:
+    """Return ``int(value)`` for an integer in ``[lo, hi]``, else raise :class:`ParameterError`.
+
+    Python and numpy integers are accepted, and floats with an integral value
+    (``4.0``: TOML and JSON readers may give those); bool, str, non-integral
+    or non-finite floats are not: ``order = 2.5`` is refused, never rounded.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name as the user spells it.
+    value : object
+    lo, hi : int, optional
+        Inclusive bounds.
+    """
+    if lo is not None and hi is not None:
+        allowed = f"an integer {lo}..{hi}"
+    elif lo is not None:
+        allowed = f"an integer >= {lo}"
+    elif hi is not None:
+        allowed = f"an integer <= {hi}"
+    else:
+        allowed = "an integer"
+    if isinstance(value, (bool, np.bool_, str, bytes, bytearray)):
+        raise ParameterError(name, value, allowed)
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value.item()
+    if isinstance(value, numbers.Integral):
+        n = int(value)
+    elif isinstance(value, numbers.Real) and math.isfinite(float(value)) and float(value).is_integer():
+        n = int(float(value))
+    else:
+        raise ParameterError(name, value, allowed)
+    if (lo is not None and n < lo) or (hi is not None and n > hi):
+        raise ParameterError(name, value, allowed)
+    return n

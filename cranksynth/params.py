@@ -148,17 +148,49 @@ class Design:
         if r >= L:
             raise ParameterError("r", r, f"(0, L) = (0, {L})",
                                  "a crank radius >= rod length cannot complete a turn")
-        rhoAL = rho * A * L
-        omega_1t = math.sqrt(E * I * math.pi**4 / (rho * A * L**4))
-        design = cls(
-            S=m_slider / rhoAL,
-            xi=r / L,
-            mu2=mu_c * omega_1t / (2.0 * E),
-            mu3=mu_b * math.pi**4 / (2.0 * rho * A * L**3 * omega_1t),
-            mu4=mu_s / (2.0 * rhoAL * omega_1t),
-            variant=variant,
-        )
+        si = {"L": L, "r": r, "E": E, "I": I, "A": A, "rho": rho, "m_slider": m_slider,
+              "mu_c": mu_c, "mu_b": mu_b, "mu_s": mu_s}
+        rhoAL = _derived("rho A L", lambda: rho * A * L, si, ("rho", "A", "L"))
+        omega_1t = _derived("omega_1t = sqrt(E I pi^4 / (rho A L^4))",
+                            lambda: math.sqrt(E * I * math.pi**4 / (rho * A * L**4)), si,
+                            ("E", "I", "rho", "A", "L"))
+        dimensionless = {
+            "S": _derived("S = m_slider / (rho A L)", lambda: m_slider / rhoAL, si,
+                          ("m_slider", "rho", "A", "L"), zero_ok=m_slider == 0.0),
+            "mu2": _derived("mu2 = mu_c omega_1t / (2 E)", lambda: mu_c * omega_1t / (2.0 * E), si,
+                            ("mu_c", "E", "I", "rho", "A", "L"), zero_ok=mu_c == 0.0),
+            "mu3": _derived("mu3 = mu_b pi^4 / (2 rho A L^3 omega_1t)",
+                            lambda: mu_b * math.pi**4 / (2.0 * rho * A * L**3 * omega_1t), si,
+                            ("mu_b", "rho", "A", "L", "E", "I"), zero_ok=mu_b == 0.0),
+            "mu4": _derived("mu4 = mu_s / (2 rho A L omega_1t)",
+                            lambda: mu_s / (2.0 * rhoAL * omega_1t), si,
+                            ("mu_s", "rho", "A", "L", "E", "I"), zero_ok=mu_s == 0.0),
+        }
+        xi = _derived("xi = r / L", lambda: r / L, si, ("r", "L"))
+        design = cls(xi=xi, variant=variant, **dimensionless)
         return design, Scales(omega_1t=omega_1t, length=L)
+
+
+def _derived(what: str, compute, si: dict, inputs: tuple, zero_ok: bool = False) -> float:
+    """A quantity derived from SI inputs, or a ParameterError naming the input to blame.
+
+    Each input is finite and positive on its own, yet their products can
+    overflow or underflow the floating-point range (``rho=1e-320``, or
+    ``E=I=1e308``); the quantity then comes out as 0, inf or nan and a
+    dimensionless field would be blamed for what is an SI input's fault.  The
+    input named is the one farthest from 1 in order of magnitude among those
+    the quantity depends on: the one that pushed the product out of range.
+    """
+    try:
+        x = compute()
+    except (ZeroDivisionError, OverflowError):
+        x = math.nan
+    if math.isfinite(x) and (x > 0.0 or (zero_ok and x == 0.0)):
+        return x
+    used = [k for k in inputs if si[k] > 0.0]
+    worst = max(used, key=lambda k: abs(math.log10(si[k])))
+    raise ParameterError(worst, si[worst], "an SI value whose derived quantities are finite floating-point "
+                         "numbers (check the units)", f"{what} comes out as {x!r}")
 
 
 @dataclass(frozen=True)
