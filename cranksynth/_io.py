@@ -80,7 +80,30 @@ def write_json(path: str | os.PathLike, data: Any) -> None:
     write_text(path, dumps(data))
 
 
+def figure_format(path: str | os.PathLike) -> str:
+    """The figure format a path asks for: its suffix, lower case (``"png"`` without one)."""
+    return Path(path).suffix.lstrip(".").lower() or "png"
+
+
+def check_figure_format(path: str | os.PathLike, name: str = "--plot") -> str:
+    """The format of ``path`` if matplotlib can write it, else a ParameterError.
+
+    Checked before a computation whose figure goes there (``--plot x.xyz``
+    fails at once, not after the work).
+    """
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    from .errors import ParameterError
+
+    fmt = figure_format(path)
+    formats = sorted(FigureCanvasBase.get_supported_filetypes())
+    if fmt not in formats:
+        raise ParameterError(name, os.fspath(path), "a file name ending in a figure format: ."
+                             + ", .".join(formats))
+    return fmt
+
+
 def save_figure(fig: Any, path: str | os.PathLike, **kw: Any) -> None:
     """Save a matplotlib figure atomically, format from the path's suffix."""
-    fmt = Path(path).suffix.lstrip(".") or "png"
+    fmt = figure_format(path)
     atomic_write(path, lambda tmp: fig.savefig(tmp, format=fmt, **kw))

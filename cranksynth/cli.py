@@ -1,22 +1,37 @@
 """The ``cranksynth`` command line.
 
-Exit status: 0 success, 1 numerical failure (:class:`ConvergenceError`),
-2 bad input (:class:`ParameterError`, malformed files, bad flags).  User
-errors print one line, never a traceback.
+Exit status: 0 success, 1 numerical failure (:class:`ConvergenceError`, an
+infeasible optimization), 2 bad input (:class:`ParameterError`, malformed
+files, bad flags, refused output paths), 130 interrupted (Ctrl-C).  Every
+error prints one line, never a traceback; bad input is found before any
+computation starts.  (An unexpected exception, a bug, prints one line too and
+exits 70; ``CRANKSYNTH_TRACEBACK=1`` shows the traceback.)
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
-import tomllib
 from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from . import _io
-from .errors import ConvergenceError, ParameterError
+from ._util import outdir
+from .errors import ConvergenceError, ParameterError, check_int
 from .params import Design
+
+#: Exit status after Ctrl-C (128 + SIGINT, the shell's convention).
+EXIT_INTERRUPTED = 130
+
+#: Exit status of an internal error (a bug): EX_SOFTWARE of sysexits.h.
+EXIT_BUG = 70
+
+
+class Interrupted(Exception):
+    """Ctrl-C, with the one line to print (what was kept, how to resume)."""
+
 
 EPILOG = """examples:
   cranksynth simulate --S 0.5 --xi 0.01 --mu2 0.02 --omega 0.5 --t-end 400 --json -
@@ -57,23 +72,15 @@ def design_from_args(args: argparse.Namespace):
     flags = {k: getattr(args, k) for k in DEFAULT_DESIGN}
     variant = args.variant or "printed"
     case_n = getattr(args, "case", None)
-    if args.physical:
+    if args.physical is not None:
         if any(v is not None for v in flags.values()):
             raise ParameterError("--physical", args.physical,
                                  "not combined with --S/--xi/--mu2/--mu3/--mu4")
         if case_n is not None:
             raise ParameterError("--case", case_n, "not combined with --physical")
-        data = load_toml(args.physical)
-        rod = data.get("rod", data)
-        keys = ("L", "r", "E", "I", "A", "rho", "m_slider", "mu_c", "mu_b", "mu_s")
-        unknown = sorted(set(rod) - set(keys) - {"variant"})
-        if unknown:
-            raise ParameterError(unknown[0], rod[unknown[0]], f"one of {', '.join(keys)}")
-        missing = [k for k in keys[:7] if k not in rod]
-        if missing:
-            raise ParameterError(missing[0], None, "required in the [rod] table (SI units)")
-        kw = {k: rod[k] for k in keys if k in rod}
-        return Design.from_physical(**kw, variant=rod.get("variant", variant))
+        from .study import load_rod_file
+
+        return load_rod_file(args.physical, variant=args.variant, name="--physical")
     base = DEFAULT_DESIGN
     if case_n is not None:
         from .cases import TABLE_6_1
@@ -85,21 +92,12 @@ def design_from_args(args: argparse.Namespace):
     return Design(**vals, variant=variant), None
 
 
-def load_toml(path: str) -> dict:
-    """Read a TOML file; malformed or missing files are ParameterErrors."""
-    try:
-        with open(path, "rb") as fh:
-            return tomllib.load(fh)
-    except FileNotFoundError:
-        raise ParameterError("file", path, "an existing TOML file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError("file", path, f"valid TOML ({exc})") from None
-
-
 def omega_from_args(args: argparse.Namespace, scales, single: bool) -> float | tuple[float, float]:
-    """Resolve --omega (dimensionless) or --rpm (needs --physical)."""
+    """Resolve --omega (dimensionless) or --rpm (needs --physical), not both."""
     vals = args.omega
     if getattr(args, "rpm", None) is not None:
+        if args.omega is not None:
+            raise ParameterError("--rpm", args.rpm, "not combined with --omega (give the speed once)")
         if scales is None:
             raise ParameterError("--rpm", args.rpm, "only with --physical (omega_1t is needed)")
         vals = [scales.omega_from_rpm(r) for r in args.rpm]
@@ -116,8 +114,19 @@ def omega_from_args(args: argparse.Namespace, scales, single: bool) -> float | t
 
 def add_output_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", metavar="PATH", default=None, help="write results as JSON ('-' = stdout)")
-    p.add_argument("--plot", metavar="PATH", default=None, help="write a figure (png/pdf/svg)")
+    p.add_argument("--plot", metavar="PATH", default=None,
+                   help="write a figure; the format is the suffix (png, pdf, svg, ...)")
     p.add_argument("--quiet", action="store_true", help="no progress or summary output")
+
+
+def check_outputs(args: argparse.Namespace) -> None:
+    """Check the output paths of a command before its computation: a refused path
+    or an unknown figure format costs nothing."""
+    if getattr(args, "json", None) is not None:
+        outdir.check_output_file(args.json, "--json")
+    if getattr(args, "plot", None) is not None:
+        outdir.check_output_file(args.plot, "--plot", stdout_ok=False)
+        _io.check_figure_format(args.plot, "--plot")
 
 
 def add_omega_flags(p: argparse.ArgumentParser, nargs: str = "+") -> None:
@@ -130,6 +139,7 @@ def add_omega_flags(p: argparse.ArgumentParser, nargs: str = "+") -> None:
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from .simulate import simulate
 
+    check_outputs(args)
     design, scales = design_from_args(args)
     omega = omega_from_args(args, scales, single=True)
     tr = simulate(design, omega, t_end=args.t_end, v0=args.v0, vdot0=args.vdot0)
@@ -284,6 +294,7 @@ def _end_progress(cb) -> None:
 def _cmd_orbit(args: argparse.Namespace) -> int:
     from .collocation import periodic_orbit
 
+    check_outputs(args)
     design, scales = design_from_args(args)
     omega = omega_from_args(args, scales, single=True)
     if args.k < 1:
@@ -346,8 +357,10 @@ def _special_table(br, indent: str = "  ") -> list[str]:
 def _cmd_response(args: argparse.Namespace) -> int:
     from .continuation import frequency_response
 
+    check_outputs(args)
     design, scales = design_from_args(args)
     lo, hi = omega_from_args(args, scales, single=False)
+    check_int("--pd-max-steps", args.pd_max_steps, 1)
     cb = _progress(args, "period-1 branch")
     try:
         br = frequency_response(design, omega=(lo, hi), progress=cb)
@@ -412,17 +425,26 @@ def _parse_assignments(flag: str, specs: Sequence[str] | None) -> list[tuple[str
     return out
 
 
-def _grid_axis(spec: str, value: str) -> list[float]:
-    """``LO:HI:N`` (N points, ends included) or ``V1,V2,...``."""
+def _grid_axis(spec: str, value: str) -> tuple[int, Callable[[], list[float]]]:
+    """``LO:HI:N`` (N points, ends included) or ``V1,V2,...``: (number of points, builder).
+
+    The points are built only once the size of the whole grid is known to be
+    within the cap (a grid of 10^8 points is refused before it is allocated).
+    """
+    bad = ParameterError("--grid", spec, "NAME=LO:HI:N or NAME=V1,V2,... (finite numbers, N an integer >= 1)")
     try:
         if ":" in value:
             lo, hi, n = value.split(":")
-            if int(n) < 1:
+            lo, hi, n = float(lo), float(hi), int(n)
+            if n < 1 or not (np.isfinite(lo) and np.isfinite(hi)):
                 raise ValueError
-            return [float(x) for x in np.linspace(float(lo), float(hi), int(n))]
-        return [float(x) for x in value.split(",")]
+            return n, lambda: [float(x) for x in np.linspace(lo, hi, n)]
+        vals = [float(x) for x in value.split(",")]
+        if not all(np.isfinite(vals)):
+            raise ValueError
+        return len(vals), lambda: vals
     except ValueError:
-        raise ParameterError("--grid", spec, "NAME=LO:HI:N or NAME=V1,V2,... (numbers, N >= 1)") from None
+        raise bad from None
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
@@ -436,6 +458,15 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         for name, doc in sw.available_tasks().items():
             print(f"{name}: {doc}")
         return 0
+    if args.json is not None:
+        outdir.check_output_file(args.json, "--json")
+    if args.out is not None:
+        outdir.check_output_file(args.out, "--out", stdout_ok=False)
+    max_items = sw.MAX_ITEMS if args.max_items is None else check_int("--max-items", args.max_items, 1)
+    if args.workers is not None:
+        check_int("--workers", args.workers, 1, sw.max_workers())
+    if args.seed is not None:
+        check_int("--seed", args.seed, 0)
     base, scales = design_from_args(args)
     params: dict = {}
     for key, raw in _parse_assignments("--param", args.param):
@@ -447,10 +478,11 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         n = len(args.omega if args.omega is not None else args.rpm)
         params["omega"] = omega_from_args(args, scales, single=n == 1)
     task = sw.Task(args.task, params)
-    grid = [(name, _grid_axis(f"{name}={val}", val)) for name, val in _parse_assignments("--grid", args.grid)]
+    axes = [(name, *_grid_axis(f"{name}={val}", val))
+            for name, val in _parse_assignments("--grid", args.grid)]
     tols = _parse_assignments("--tol", args.tol)
     if args.montecarlo is not None:
-        if grid:
+        if axes:
             raise ParameterError("--montecarlo", args.montecarlo, "not combined with --grid")
         if not tols:
             raise ParameterError("--tol", None, "at least one NAME=TOL with --montecarlo")
@@ -460,16 +492,23 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
                 tol[name] = float(val)
             except ValueError:
                 raise ParameterError("--tol", f"{name}={val}", "NAME=TOL with a number") from None
+        sw.check_sweep_size(args.montecarlo, max_items, "--montecarlo", args.montecarlo, args.workers,
+                            "a smaller --montecarlo N")
         designs = sw.tolerance_designs(base, tol, n=args.montecarlo, seed=args.seed,
-                                       distribution=args.distribution)
+                                       distribution=args.distribution, max_items=max_items)
     elif tols:
         raise ParameterError("--tol", tols[0][0], "only with --montecarlo N")
-    elif grid:
-        names = [g[0] for g in grid]
+    elif axes:
+        names = [g[0] for g in axes]
         dup = next((x for x in names if names.count(x) > 1), None)
         if dup:
             raise ParameterError("--grid", dup, "each parameter once")
-        designs = sw.grid_designs(base, dict(grid))
+        total = 1
+        for _, n, _ in axes:
+            total *= n
+        sw.check_sweep_size(total, max_items, "--grid", " ".join(args.grid), args.workers,
+                            "fewer points (N in NAME=LO:HI:N)")
+        designs = sw.grid_designs(base, {name: make() for name, _, make in axes}, max_items=max_items)
     else:
         raise ParameterError("--grid", None, "at least one --grid NAME=LO:HI:N, or --montecarlo N --tol ...")
     if args.serial and args.scheduler:
@@ -477,8 +516,19 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     if args.scheduler is not None and ":" not in args.scheduler:
         raise ParameterError("--scheduler", args.scheduler, "a dask scheduler address like tcp://host:8786")
     executor = "serial" if args.serial else (args.scheduler or "local")
-    res = sw.sweep(designs, task, executor=executor, out=args.out, progress=not args.quiet,
-                   workers=args.workers)
+    try:
+        res = sw.sweep(designs, task, executor=executor, out=args.out, progress=not args.quiet,
+                       options=sw.SweepOptions(workers=args.workers, max_items=max_items))
+    except KeyboardInterrupt:
+        if args.out is None:
+            raise Interrupted("interrupted; nothing was kept (give --out PATH.jsonl to keep finished "
+                              "items and resume)") from None
+        try:
+            kept = len(sw.read_sweep(args.out).values)
+        except ParameterError:
+            kept = 0
+        raise Interrupted(f"interrupted; {args.out} keeps the {kept} finished of {len(designs)} items: "
+                          "run the same command again to resume") from None
     if args.json:
         _io.write_json(args.json, res.as_dict())
     pv = res.provenance
@@ -488,7 +538,12 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
               f"{pv['failed']} failed) in {pv['wall_time_s']:.2f} s{where}")
         for f in res.failures[:5]:
             print(f"  item {f.index} failed: {f.error}: {f.message}")
-    return 1 if len(res.failures) == len(res.designs) else 0
+    if len(res.failures) == len(res.designs):
+        first = res.failures[0]
+        print(f"cranksynth: numerical failure: all {len(res.designs)} items of the sweep failed; item "
+              f"{first.index}: {first.error}: {_one_line(first.message)}", file=sys.stderr)
+        return 1
+    return 0
 
 
 def _register_sweep(p: argparse.ArgumentParser) -> None:
@@ -509,14 +564,18 @@ def _register_sweep(p: argparse.ArgumentParser) -> None:
                    help="tolerance of a parameter (repeatable), e.g. --tol S=0.05 --tol mu2=0.002")
     g.add_argument("--distribution", choices=("uniform", "normal"), default="uniform",
                    help="uniform in +-TOL, or normal with std TOL truncated at 3 std [uniform]")
-    g.add_argument("--seed", type=int, default=None, help="random seed for --montecarlo")
+    g.add_argument("--seed", type=int, default=None, help="random seed for --montecarlo, an integer >= 0")
+    g.add_argument("--max-items", type=int, default=None, metavar="N",
+                   help="the largest sweep accepted [100000]; a larger grid or --montecarlo is refused "
+                        "before anything is allocated, with its cost")
     g = p.add_argument_group("execution")
     g.add_argument("--out", metavar="PATH.jsonl", default=None,
                    help="stream finished items here; rerunning resumes from it")
     g.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="run on a Dask cluster, e.g. tcp://10.0.0.5:8786 (pip install 'cranksynth[dask]')")
     g.add_argument("--workers", type=int, default=None,
-                   help="local worker processes [min(2, cpus)]")
+                   help="local worker processes [min(2, cpus)], at most 4 per CPU; they die with "
+                        "this process")
     g.add_argument("--serial", action="store_true", help="run in this process, no workers")
     p.add_argument("--json", metavar="PATH", default=None, help="write all results as JSON ('-' = stdout)")
     p.add_argument("--quiet", action="store_true", help="no progress or summary output")
@@ -545,9 +604,11 @@ def _optimize_summary(res) -> list[str]:
     rows.append(f"  objective {prob.objective.name} = {res.objective:.8e}")
     if res.constraints:
         worst = min(res.constraints, key=res.constraints.get)
-        rows.append(f"  constraints: {len(res.constraints)} samples, tightest {worst}: "
-                    f"{res.constraints[worst]:+.3e} ({'met' if res.constraints[worst] >= 0 else 'violated'}"
-                    f", normalized violation {res.max_violation:.1e})")
+        v = res.constraints[worst]
+        rows.append(f"  constraints: {len(res.constraints)} samples, "
+                    + ("all met" if v >= 0 else f"violated (normalized violation {res.max_violation:.1e})"))
+        if v < 0:
+            rows.append(f"    {res.describe_constraint(worst)}")
     evals = 1 + sum(1 for h in res.history if "accepted" in h)
     extra = f", {len(res.starts)} starts" if res.starts else f", {evals} model evaluations"
     rows.append(f"  {res.iterations} iterations{extra}, {res.timings.get('total', float('nan')):.2f} s")
@@ -562,11 +623,23 @@ def _optimize_summary(res) -> list[str]:
 
 def _cmd_optimize(args: argparse.Namespace) -> int:
     from .design import DesignProblem, optimize
+    from .design.optimize import MAX_STARTS
     from .design.terms import FloquetMargin
+    from .study import load_study_file
 
-    problem = DesignProblem.from_toml(args.problem)
-    if args.grid < 2:
-        raise ParameterError("--grid", args.grid, "an integer >= 2")
+    if args.json is not None:
+        outdir.check_output_file(args.json, "--json")
+    if args.report is not None:
+        outdir.check_output_dir(args.report, force=args.force, name="--report")
+    _, problem = load_study_file(args.problem)      # every table checked, [report] too
+    if problem is None:
+        raise ParameterError("PROBLEM.toml", args.problem, "a design-problem file ([variables], "
+                             "[objective], ...); this is a study file: run `cranksynth report` on it")
+    assert isinstance(problem, DesignProblem)
+    grid = check_int("--grid", args.grid, 2)
+    if args.method == "multistart" and grid ** len(problem.names) > MAX_STARTS:
+        raise ParameterError("--grid", grid, f"an integer >= 2 with grid ** {len(problem.names)} <= "
+                             f"{MAX_STARTS} (each start is a whole SCP run)")
     if args.certify:
         if not any(isinstance(c, FloquetMargin) for c in problem.constraints):
             raise ParameterError("--certify", True, "a problem with a floquet_margin constraint "
@@ -580,7 +653,7 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
                    certify=args.certify)
     if args.json:
         _io.write_json(args.json, res.as_dict())
-    report = res.report(args.report) if args.report else None
+    report = res.report(args.report, force=args.force) if args.report is not None else None
     if not args.quiet and args.json != "-":
         print("\n".join(_optimize_summary(res)))
         if report is not None:
@@ -610,7 +683,12 @@ def _register_optimize(p: argparse.ArgumentParser) -> None:
                    help="attach (and require) a Lyapunov stability certificate for the "
                         "floquet_margin bands")
     p.add_argument("--json", metavar="PATH", default=None, help="write the result as JSON ('-' = stdout)")
-    p.add_argument("--report", metavar="DIR", default=None, help="write a report into DIR")
+    p.add_argument("--report", metavar="DIR", default=None,
+                   help="write a report into DIR (new, empty, or a previous cranksynth output; "
+                        "checked before the optimization)")
+    p.add_argument("--force", action="store_true",
+                   help="let --report replace a directory holding files cranksynth did not write "
+                        "(never the working, home or root directory or their parents)")
     p.add_argument("--quiet", action="store_true", help="no progress or summary output")
 
 
@@ -624,18 +702,26 @@ COMMANDS["optimize"] = ("optimize S, xi and damping for a problem file (objectiv
 
 
 def _cmd_tongue(args: argparse.Namespace) -> int:
+    from .errors import check_finite, check_omega
     from .study import _Units, instability_data, tongue_bounds, tongue_data
     from .tongues import instability_width, special_point_curve
 
+    check_outputs(args)
     design, scales = design_from_args(args)
     par = args.param
     if par not in DEFAULT_DESIGN:
         raise ParameterError("--param", par, f"one of {', '.join(DEFAULT_DESIGN)}")
-    if args.range is not None and not args.range[0] < args.range[1]:
-        raise ParameterError("--range", args.range, "LO HI with LO < HI")
-    near = args.near
+    if args.range is not None:
+        lo, hi = (check_finite("--range", v) for v in args.range)
+        if not 0.0 <= lo < hi or (par == "xi" and hi >= 1.0):
+            raise ParameterError("--range", args.range,
+                                 "LO HI with 0 <= LO < HI" + (" < 1" if par == "xi" else ""))
+    near = check_omega(args.near, "--near")
+    given = args.omega is not None or args.rpm is not None
     bounds, om = tongue_bounds(design, par, near, args.range,
-                               None if args.omega is None else omega_from_args(args, scales, single=False))
+                               omega_from_args(args, scales, single=False) if given else None)
+    if not om[0] < near < om[1]:
+        raise ParameterError("--near", near, f"inside the Omega range ({om[0]:g}, {om[1]:g})")
     iv = instability_width(design, near=near)
     start = iv.pd1 or iv.pd2
     if start is None:
@@ -687,21 +773,26 @@ COMMANDS["tongue"] = ("instability tongue: the PD curve in (Omega, parameter) an
 def _cmd_report(args: argparse.Namespace) -> int:
     import time
 
-    from .report import _check_out, write_report
+    from .report import write_report
     from .study import load_study_file, run_study
 
     t0 = time.perf_counter()
-    _check_out(args.out)            # a bad --out fails before the study runs
+    # a refused --out, like a malformed file, fails before the study runs
+    outdir.check_output_dir(args.out, force=args.force)
     spec, problem = (None, None) if args.file is None else load_study_file(args.file)
     res = run_study(spec, quick=args.quick, progress=not args.quiet, problem=problem,
                     source=args.file or "default study")
-    path = write_report(res, args.out)
+    path = write_report(res, args.out, force=args.force)
     if not args.quiet:
         n = len([f for f in path.parent.iterdir() if f.suffix == ".png"])
         print(f"report written: {path} ({n} figures, data.json) in {time.perf_counter() - t0:.1f} s")
-    for msg in res.failures:
-        print(f"cranksynth: numerical failure: {msg}", file=sys.stderr)
-    return 1 if res.failures else 0
+    if res.failures:
+        what = res.failures[0] if len(res.failures) == 1 else (
+            f"{len(res.failures)} sections failed: " + "; ".join(res.failures))
+        print(f"cranksynth: numerical failure: {what} (the report shows what was computed)",
+              file=sys.stderr)
+        return 1
+    return 0
 
 
 def _register_report(p: argparse.ArgumentParser) -> None:
@@ -710,7 +801,11 @@ def _register_report(p: argparse.ArgumentParser) -> None:
                         "docs/getting-started.md) or a design-problem file (as for `optimize`); "
                         "default: the embedded default study")
     p.add_argument("--out", default="report", metavar="DIR",
-                   help="report directory, replaced atomically [report]")
+                   help="report directory [report]: new, empty, or a previous cranksynth report "
+                        "(replaced atomically); anything else is refused before the study runs")
+    p.add_argument("--force", action="store_true",
+                   help="replace --out even if it holds files cranksynth did not write (never the "
+                        "working, home or root directory or their parents)")
     p.add_argument("--quick", action="store_true", help="reduced grids (a fast check of the pipeline)")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
 
@@ -748,7 +843,6 @@ def available_studies() -> dict:
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     import subprocess
     import time
-    from pathlib import Path
 
     studies = available_studies()
     if not studies:
@@ -763,7 +857,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     for n in names:
         if n not in studies:
             raise ParameterError("name", n, "one of " + ", ".join(["all", *studies]))
-    base = Path(args.out) if args.out else studies_dir() / "out"
+    base = outdir.check_parent_dir(args.out, "--out") if args.out is not None else studies_dir() / "out"
     failed = []
     for n in names:
         out = base / n
@@ -807,24 +901,45 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if not args.command:
-        parser.print_help()
-        return 2
-    _, _, run = COMMANDS[args.command]
+    """Run ``cranksynth argv``; returns the exit status (see the module docstring)."""
     try:
+        parser = build_parser()
+        try:
+            args = parser.parse_args(argv)
+        except SystemExit as exc:           # --help (0) or a bad flag (2, one line printed)
+            return exc.code if isinstance(exc.code, int) else 2
+        if not args.command:
+            parser.print_help()
+            return 2
+        _, _, run = COMMANDS[args.command]
         return int(run(args) or 0)
     except ParameterError as exc:
-        print(f"cranksynth: error: {exc}", file=sys.stderr)
+        print(f"cranksynth: error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except ConvergenceError as exc:
-        print(f"cranksynth: numerical failure: {exc}", file=sys.stderr)
+        print(f"cranksynth: numerical failure: {_one_line(exc)}", file=sys.stderr)
         return 1
+    except Interrupted as exc:
+        print(f"cranksynth: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except KeyboardInterrupt:
+        print("cranksynth: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
     except OSError as exc:
-        print(f"cranksynth: error: {exc}", file=sys.stderr)
+        print(f"cranksynth: error: {_one_line(exc)}", file=sys.stderr)
         return 2
+    except Exception as exc:  # noqa: BLE001 - a bug: one line, the traceback on request
+        if os.environ.get("CRANKSYNTH_TRACEBACK"):
+            raise
+        print(f"cranksynth: internal error (a bug, please report it): {type(exc).__name__}: "
+              f"{_one_line(exc)} (CRANKSYNTH_TRACEBACK=1 shows where)", file=sys.stderr)
+        return EXIT_BUG
 
+
+def _one_line(exc: BaseException) -> str:
+    """An exception's message on one line (a message with a newline would break the
+    one-line contract of stderr)."""
+    return " ".join(str(exc).split())
 
 
 if __name__ == "__main__":

@@ -97,74 +97,303 @@ STUDY_KEYS = ("name", "description", "rod", "design", "variant", "response", "op
 
 _ROD_KEYS = ("L", "r", "E", "I", "A", "rho", "m_slider", "mu_c", "mu_b", "mu_s")
 
+#: Keys of each table of a study file.
+TABLE_KEYS: dict[str, tuple[str, ...]] = {
+    "rod": _ROD_KEYS,
+    "design": (*DESIGN_FIELDS, "variant"),
+    "response": ("omega", "pd_branches", "pd_max_steps"),
+    "operating": ("rpm", "omega"),
+    "instability": ("near",),
+    "tongue": ("parameter", "bounds", "omega", "ds_max"),
+    "superharmonic": ("S", "orders"),
+    "harmonics": ("kmax", "omega"),
+    "optimization": ("name", "variables", "objective", "constraints", "method"),
+}
 
-def merge(base: dict, over: dict) -> dict:
-    """Deep merge: tables merge key by key, other values replace."""
+#: Tables a study file replaces as a whole instead of merging key by key into the
+#: default: a rod or design is one object, an operating speed is rpm *or* omega, and an
+#: optimization problem is the user's own (a merged-in default variable or constraint
+#: would be a silent surprise).
+WHOLE_TABLES = ("rod", "design", "operating", "optimization")
+
+#: Keys of the ``[report]`` table of a design-problem file (study settings for its report).
+REPORT_KEYS = ("name", "description", "response", "operating", "instability", "tongue",
+               "superharmonic", "harmonics")
+
+#: Caps on the study's grids (points); a larger grid is a ParameterError, not hours of work.
+MAX_SUPERHARMONIC_POINTS = 1000
+MAX_HARMONIC_POINTS = 2000
+MAX_HARMONIC_ORDER = 10
+MAX_KMAX = 20
+MAX_PD_STEPS = 100_000
+
+
+def merge(base: dict, over: dict, whole: tuple = WHOLE_TABLES) -> dict:
+    """Deep merge: tables merge key by key (those in ``whole`` are replaced), other values replace."""
     out = copy.deepcopy(base)
     for k, v in over.items():
-        if isinstance(v, dict) and isinstance(out.get(k), dict) and k not in ("rod", "design"):
-            out[k] = merge(out[k], v)
+        if isinstance(v, dict) and isinstance(out.get(k), dict) and k not in whole:
+            out[k] = merge(out[k], v, ())
         else:
             out[k] = copy.deepcopy(v)
     return out
 
 
+def _check_tables(spec: dict, where: str = "", allowed: tuple = STUDY_KEYS) -> None:
+    """Check the tables a user wrote (before merging): keys, types, ranges; names are dotted
+    (``operating.rmp``, ``report.response.omega``)."""
+    from ._util import tables as t
+
+    def at(key: str) -> str:
+        return t.dotted(where, key)
+
+    t.check_keys(spec, allowed, where, "a table of a study file" if not where else "")
+    if "rod" in spec and "design" in spec:
+        raise ParameterError(at("design"), spec["design"], "either a [rod] table (SI units) or a [design] "
+                             "table (dimensionless), not both", "the file has both")
+    for key in ("name", "description"):
+        if key in spec:
+            t.string(spec[key], at(key))
+    if "variant" in spec:
+        t.string(spec["variant"], at("variant"), ("printed", "consistent"))
+    for key in spec:
+        if key in TABLE_KEYS and not (key == "optimization" and spec[key] in (None, False)):
+            if key == "optimization" and spec[key] is True:
+                raise ParameterError(at(key), True, "a table (the design problem) or false (no optimization)")
+            t.check_keys(t.table(spec[key], at(key)), TABLE_KEYS[key], at(key))
+    if "rod" in spec:
+        rod = spec["rod"]
+        t.require(rod, _ROD_KEYS[:7], at("rod"), f"a [{at('rod')}] table with every one of "
+                  f"{', '.join(_ROD_KEYS[:7])} (SI units)")
+        for k, v in rod.items():
+            t.number(v, at(f"rod.{k}"))
+    if "design" in spec:
+        d = spec["design"]
+        t.require(d, ("S", "xi", "mu2"), at("design"))
+        for k, v in d.items():
+            if k == "variant":
+                t.string(v, at("design.variant"), ("printed", "consistent"))
+            else:
+                t.number(v, at(f"design.{k}"))
+        if "variant" in d and "variant" in spec and d["variant"] != spec["variant"]:
+            raise ParameterError(at("design.variant"), d["variant"], f"the top-level variant "
+                                 f"{spec['variant']!r} (or only one of them)")
+    r = spec.get("response") or {}
+    if "omega" in r:
+        t.speed_range(r["omega"], at("response.omega"))
+    if "pd_branches" in r:
+        t.boolean(r["pd_branches"], at("response.pd_branches"))
+    if "pd_max_steps" in r:
+        t.integer(r["pd_max_steps"], at("response.pd_max_steps"), 1, MAX_PD_STEPS)
+    if "operating" in spec:
+        op = spec["operating"]
+        if "rpm" in op and "omega" in op:
+            raise ParameterError(at("operating"), op, "rpm or omega, not both")
+        if "rpm" in op:
+            t.number(op["rpm"], at("operating.rpm"), lo=0.0, lo_open=True)
+        if "omega" in op:
+            t.number(op["omega"], at("operating.omega"), lo=0.0, lo_open=True)
+    if "near" in (spec.get("instability") or {}):
+        t.number(spec["instability"]["near"], at("instability.near"), lo=0.0, lo_open=True)
+    tg = spec.get("tongue") or {}
+    if "parameter" in tg:
+        t.string(tg["parameter"], at("tongue.parameter"), DESIGN_FIELDS)
+    if tg.get("bounds") is not None:
+        lo, hi = (t.number(v, at("tongue.bounds"), lo=0.0)
+                  for v in t.array(tg["bounds"], at("tongue.bounds"), 2, "[lo, hi] with 0 <= lo < hi"))
+        if not lo < hi or (tg.get("parameter", "xi") == "xi" and hi >= 1.0):
+            raise ParameterError(at("tongue.bounds"), tg["bounds"], "[lo, hi] with 0 <= lo < hi"
+                                 + (" < 1 (xi)" if tg.get("parameter", "xi") == "xi" else ""))
+    if tg.get("omega") is not None:
+        t.speed_range(tg["omega"], at("tongue.omega"))
+    if "ds_max" in tg:
+        t.number(tg["ds_max"], at("tongue.ds_max"), lo=0.0, hi=0.1, lo_open=True)
+    sh = spec.get("superharmonic") or {}
+    if "S" in sh:
+        t.value_grid(sh["S"], at("superharmonic.S"), 0.0, False, 2, MAX_SUPERHARMONIC_POINTS)
+    if "orders" in sh:
+        orders = t.array(sh["orders"], at("superharmonic.orders"),
+                         what=f"a non-empty array of distinct integers 2..{MAX_HARMONIC_ORDER}")
+        vals = [t.integer(o, at("superharmonic.orders"), 2, MAX_HARMONIC_ORDER) for o in orders]
+        if not vals or len(set(vals)) != len(vals):
+            raise ParameterError(at("superharmonic.orders"), sh["orders"],
+                                 f"a non-empty array of distinct integers 2..{MAX_HARMONIC_ORDER}")
+    h = spec.get("harmonics") or {}
+    if "kmax" in h:
+        t.integer(h["kmax"], at("harmonics.kmax"), 1, MAX_KMAX)
+    if "omega" in h:
+        t.value_grid(h["omega"], at("harmonics.omega"), 0.0, True, 2, MAX_HARMONIC_POINTS)
+    o = spec.get("optimization")
+    if isinstance(o, dict):
+        t.require(o, ("variables", "objective"), at("optimization"), f"an [{at('optimization')}] table "
+                  "with variables and objective (it replaces the default problem as a whole)")
+        if "method" in o:
+            from .design import METHODS
+
+            t.string(o["method"], at("optimization.method"), METHODS)
+
+
 def study_spec(spec: dict | None = None, quick: bool = False) -> dict:
-    """The full study specification: ``spec`` merged over :data:`DEFAULT_STUDY`.
+    """The full study specification: ``spec`` checked and merged over :data:`DEFAULT_STUDY`.
 
     Parameters
     ----------
     spec : dict, optional
-        Tables to change.  ``rod`` (SI) or ``design`` (dimensionless: S, xi,
-        mu2, mu3, mu4) replaces the default rod as a whole; an
-        ``optimization`` of ``None`` (or ``false``) skips the optimization.
+        Tables to change (keys :data:`STUDY_KEYS`, each table's keys
+        :data:`TABLE_KEYS`).  ``rod`` (SI) or ``design`` (dimensionless: S, xi,
+        mu2, mu3, mu4), at most one of them, replaces the default rod as a
+        whole; so do ``operating`` (``rpm`` or ``omega``) and ``optimization``
+        (the whole problem: variables, objective, constraints, method; ``None``
+        or ``false`` skips the optimization).  Other tables change only the
+        keys given.  A study of a dimensionless ``design`` without an
+        ``operating`` table takes the middle of the response range as its
+        operating speed (an rpm needs an SI rod).
     quick : bool
         Apply :data:`QUICK_OVERRIDES` (coarser grids) for tests.
 
     Raises
     ------
     ParameterError
-        Unknown tables or rod keys.
+        Naming the field as dotted key (``operating.rmp``, with a
+        did-you-mean for unknown keys): an unknown table or key, a value of
+        the wrong type (a string for a number, a float or bool for an
+        integer) or out of range, both ``rod`` and ``design``, missing rod or
+        design fields (all named at once), ``operating.rpm`` without an SI
+        rod, a harmonics range outside the response range.
     """
-    spec = dict(spec or {})
-    unknown = sorted(set(spec) - set(STUDY_KEYS))
-    if unknown:
-        raise ParameterError(unknown[0], spec[unknown[0]], f"a study table among {', '.join(STUDY_KEYS)}")
+    from ._util import tables as t
+
+    spec = t.table({} if spec is None else spec, "study", "a table of study settings")
+    _check_tables(spec)
     base = copy.deepcopy(DEFAULT_STUDY)
     if "design" in spec:
         base.pop("rod")
+        if "operating" not in spec:
+            base["operating"] = {}      # the default rpm needs the default (SI) rod
     if "rod" in spec:
         base.pop("design", None)
-        rod = spec["rod"]
-        if not isinstance(rod, dict):
-            raise ParameterError("rod", rod, "a table of SI quantities")
-        bad = sorted(set(rod) - set(_ROD_KEYS))
-        if bad:
-            raise ParameterError(bad[0], rod[bad[0]], f"a rod key among {', '.join(_ROD_KEYS)}")
     out = merge(base, spec)
     if quick:
-        out = merge(out, QUICK_OVERRIDES)
+        out = merge(out, QUICK_OVERRIDES, ())
     if out.get("optimization") is False:
         out["optimization"] = None
+    if "rpm" in out["operating"] and out.get("rod") is None:
+        raise ParameterError("operating.rpm", out["operating"]["rpm"], "only with an SI [rod] table "
+                             "(rpm needs omega_1t); give operating.omega for a dimensionless [design]")
+    lo, hi = out["response"]["omega"]
+    w_lo, w_hi, _ = out["harmonics"]["omega"]
+    if not max(w_lo, lo) < min(w_hi, hi):
+        raise ParameterError("harmonics.omega", out["harmonics"]["omega"],
+                             f"a range overlapping response.omega = [{lo:g}, {hi:g}]")
     return out
 
 
+def _prefixed(exc: ParameterError, prefix: str, names) -> ParameterError:
+    """``exc`` with its name dotted under ``prefix`` when it is one of ``names``."""
+    if exc.name in names:
+        return ParameterError(f"{prefix}.{exc.name}", exc.value, exc.allowed, exc.why)
+    return exc
+
+
 def design_of(spec: dict) -> tuple[Design, Scales | None]:
-    """Design (and Scales if the rod is given in SI units) of a study spec."""
+    """Design (and Scales if the rod is given in SI units) of a study spec.
+
+    Raises
+    ------
+    ParameterError
+        A rod or design field out of its domain, named ``rod.L``, ``design.xi``...
+    """
     variant = spec.get("variant", "printed")
     if spec.get("rod") is not None:
         rod = spec["rod"]
-        missing = [k for k in _ROD_KEYS[:7] if k not in rod]
-        if missing:
-            raise ParameterError(missing[0], None, "required in the rod table (SI units)")
-        return Design.from_physical(**{k: float(v) for k, v in rod.items()}, variant=variant)
+        try:
+            return Design.from_physical(**rod, variant=variant)
+        except ParameterError as exc:
+            raise _prefixed(exc, "rod", _ROD_KEYS) from None
+        except TypeError:
+            _check_tables({"rod": rod})   # names the key
+            raise
     d = spec.get("design")
     if not isinstance(d, dict):
         raise ParameterError("design", d, "a table with S, xi, mu2 (or a rod table in SI units)")
-    bad = sorted(set(d) - set(DESIGN_FIELDS) - {"variant"})
-    if bad:
-        raise ParameterError(bad[0], d[bad[0]], f"a design field among {', '.join(DESIGN_FIELDS)}")
-    return Design(**{"variant": variant, **d}), None
+    _check_tables({"design": d})
+    try:
+        return Design(**{"variant": variant, **d}), None
+    except ParameterError as exc:
+        raise _prefixed(exc, "design", (*DESIGN_FIELDS, "variant")) from None
+
+
+def study_problem(spec: dict, design: Design):
+    """The DesignProblem of a study's ``optimization`` table (None if it has none).
+
+    Built before any computation so that a malformed problem costs nothing;
+    errors are named under ``optimization.`` (``optimization.variables``).
+    """
+    o_cfg = spec.get("optimization")
+    if not o_cfg:
+        return None
+    from .design import DesignProblem
+
+    o_cfg = dict(o_cfg)
+    o_cfg.pop("method", None)
+    try:
+        return DesignProblem.from_dict({"base": design.as_dict(), **o_cfg})
+    except ParameterError as exc:
+        name = exc.name if exc.name.startswith("optimization") else f"optimization.{exc.name}"
+        raise ParameterError(name, exc.value, exc.allowed, exc.why) from None
+
+
+def load_rod_file(path: str, variant: str | None = None, name: str = "--physical"
+                  ) -> tuple[Design, Scales]:
+    """The Design and Scales of a rod file (``--physical``): a TOML file with the SI
+    rod fields at the top level (and optionally ``variant``), or a study file
+    with a ``[rod]`` table (the whole study file is checked).
+
+    Parameters
+    ----------
+    path : str
+    variant : str, optional
+        The model variant asked for elsewhere (``--variant``); it must agree
+        with the file's ``variant`` if the file has one.
+    name : str
+        How the file was given, for messages.
+
+    Raises
+    ------
+    ParameterError
+        Unreadable or malformed file (named ``name``), an unknown key (with a
+        did-you-mean), missing rod fields (all named at once), a value that
+        is not a number or out of its domain, a ``[design]`` table (a
+        dimensionless design is given by the design flags instead).
+    """
+    from ._util import tables as t
+    from ._util.toml import load_toml
+
+    data = load_toml(path, name)
+    if "rod" in data or "design" in data:
+        if "design" in data and "rod" not in data:
+            raise ParameterError("design", data["design"], f"a [rod] table in SI units for {name} "
+                                 "(a dimensionless design is given by --S --xi --mu2 ...)")
+        t.table(data["rod"], "rod", "a table of SI quantities (L, r, E, I, A, rho, m_slider, ...)")
+        study_spec(data)            # the file is a study file: check all of it
+        rod, where, file_variant = data["rod"], "rod", data.get("variant")
+    else:
+        t.check_keys(data, (*_ROD_KEYS, "variant"), "", f"a key of a rod file ({name})")
+        rod = {k: v for k, v in data.items() if k != "variant"}
+        where, file_variant = "", data.get("variant")
+        t.require(rod, _ROD_KEYS[:7], name, f"a rod file with every one of {', '.join(_ROD_KEYS[:7])} "
+                  "(SI units)")
+        for k, v in rod.items():
+            t.number(v, k)
+        if file_variant is not None:
+            t.string(file_variant, "variant", ("printed", "consistent"))
+    if variant is not None and file_variant is not None and variant != file_variant:
+        raise ParameterError("--variant", variant,
+                             f"the variant of {path} ({file_variant!r}), or no --variant")
+    try:
+        return Design.from_physical(**rod, variant=variant or file_variant or "printed")
+    except ParameterError as exc:
+        raise (_prefixed(exc, where, _ROD_KEYS) if where else exc) from None
 
 
 @dataclass
@@ -392,6 +621,13 @@ def run_study(spec: dict | None = None, quick: bool = False, progress: bool = Tr
     started = time.strftime("%Y-%m-%d %H:%M:%S %z")
     spec = study_spec(spec, quick=quick)
     design, scales = design_of(spec)
+    # the problem is built (and checked) before any computation
+    prob_of_spec = study_problem(spec, design) if problem is None else None
+    if problem is not None:
+        from .design import DesignProblem
+
+        if not isinstance(problem, DesignProblem):
+            raise ParameterError("problem", problem, "a DesignProblem or None")
     units = _Units(scales)
     data: dict = {"schema": "cranksynth.report/1", "kind": "study", "title": spec["name"],
                   "description": spec.get("description", ""), "notes": []}
@@ -482,10 +718,14 @@ def run_study(spec: dict | None = None, quick: bool = False, progress: bool = Tr
             from .collocation import periodic_orbit
 
             op = spec.get("operating") or {}
-            if "rpm" in op and scales is not None:
+            if "rpm" in op:                       # study_spec: only with an SI rod
                 w = scales.omega_from_rpm(float(op["rpm"]))
+            elif "omega" in op:
+                w = float(op["omega"])
             else:
-                w = float(op.get("omega", 0.5 * (lo + hi)))
+                w = 0.5 * (lo + hi)
+                data["notes"].append(f"No operating speed was given: the operating-speed section uses "
+                                     f"the middle of the response range, Omega = {w:.6g}.")
             orb = periodic_orbit(design, w)
             objects["operating_orbit"] = orb
             amps = orb.harmonics(int(spec["harmonics"]["kmax"]))[0]
@@ -627,13 +867,10 @@ def run_study(spec: dict | None = None, quick: bool = False, progress: bool = Tr
 
         # -- 6. optimization ----------------------------------------------------------
         def optimization() -> None:
-            from .design import DesignProblem, optimize
+            from .design import optimize
 
-            o_cfg = dict(spec.get("optimization") or {})
-            method = o_cfg.pop("method", "scp")
-            prob = problem
-            if prob is None:
-                prob = DesignProblem.from_dict({"base": design.as_dict(), **o_cfg})
+            method = (spec.get("optimization") or {}).get("method", "scp")
+            prob = problem if problem is not None else prob_of_spec
             res = optimize(prob, method=method, certify=True)
             objects["optimization"] = res
             data["optimization"] = optimization_data(res, units)
@@ -648,7 +885,11 @@ def run_study(spec: dict | None = None, quick: bool = False, progress: bool = Tr
             if after is not None:
                 data["optimization"]["response_after"] = _branch_data(after, units)
             if not res.success:
-                data["notes"].append(f"The optimization did not succeed: {res.message}")
+                # an infeasible or unconverged optimization is a failure of the study (exit 1),
+                # as it is for `cranksynth optimize`; the report still shows what was reached
+                msg = f"design optimization did not succeed: {res.message}"
+                failures.append(msg)
+                data["notes"].append(msg)
 
         if "optimization" in dict(steps):
             section("optimization", optimization)
@@ -929,7 +1170,13 @@ def optimization_data(res, units: _Units | None = None) -> dict:
         if "objective" in h:
             start_obj = _f(h["objective"])
             break
-    cons = [{"label": k, "value": _f(v), "satisfied": bool(v >= -1e-12)} for k, v in res.constraints.items()]
+    from .design.optimize import sample_name
+
+    index = dict(res.info.get("constraint_index", {}) or {})
+    # "label" is the internal sample label (stable, for programs); "constraint" names the
+    # sample as the problem file wrote it (for people)
+    cons = [{"label": k, "constraint": sample_name(prob, index, k), "value": _f(v),
+             "satisfied": bool(v >= -1e-12)} for k, v in res.constraints.items()]
     binding = sorted(cons, key=lambda c: abs(c["value"]) if c["value"] is not None else math.inf)
     return {
         "name": prob.name, "method": res.method, "success": bool(res.success), "message": res.message,
@@ -969,41 +1216,38 @@ def _plain(obj):
 
 
 def load_study_file(path: str) -> tuple[dict | None, object]:
-    """Read a study or problem TOML file.
+    """Read a study or problem TOML file, checking every table strictly.
 
     Returns
     -------
     (spec, problem)
         A study file (tables among :data:`STUDY_KEYS`) gives ``(spec, None)``;
-        a design-problem file (``objective`` and ``variables``, see
-        :meth:`cranksynth.DesignProblem.from_toml`) gives the study of its
-        base design (its ``[physical]`` rod if any, so the report is in SI
-        units) and the problem; an optional ``[report]`` table holds study
-        settings for it (e.g. ``response = {omega = [0.3, 2.5]}``).
+        a design-problem file (``objective``, ``variables``, ``base`` or
+        ``physical``, see :meth:`cranksynth.DesignProblem.from_toml`) gives the
+        study of its base design (its ``[physical]`` rod if any, so the report
+        is in SI units) and the problem; an optional ``[report]`` table
+        (keys :data:`REPORT_KEYS`) holds study settings for it (e.g.
+        ``response = {omega = [0.3, 2.5]}``).
 
     Raises
     ------
     ParameterError
-        Missing or malformed file.
+        Missing or malformed file (named ``file``), or a malformed table
+        (named by its dotted key: ``operating.rmp``, ``report.response.omega``,
+        ``physical.bogus``...).
     """
-    import tomllib
+    from ._util.toml import load_toml
 
-    try:
-        with open(path, "rb") as fh:
-            raw = tomllib.load(fh)
-    except FileNotFoundError:
-        raise ParameterError("file", path, "an existing TOML file") from None
-    except IsADirectoryError:
-        raise ParameterError("file", path, "a TOML file, not a directory") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError("file", path, f"valid TOML ({exc})") from None
-    if "objective" in raw or "variables" in raw:
+    raw = load_toml(path)
+    if any(k in raw for k in ("objective", "variables", "base", "physical", "constraints")):
         from .design import DesignProblem
 
         prob = DesignProblem.from_dict(raw)
-        spec = dict(raw.get("report", {}) or {})
+        report = raw.get("report", {})
+        _check_tables(report, "report", REPORT_KEYS)
+        spec = dict(report)
         if "physical" in raw:
-            spec["rod"] = dict(raw["physical"])
+            spec["rod"] = {k: v for k, v in raw["physical"].items() if k != "variant"}
             spec["variant"] = prob.base.variant
             d, _ = design_of(study_spec(spec))
             if any(abs(getattr(d, k) - getattr(prob.base, k)) > 1e-12 * max(1.0, abs(getattr(d, k)))
@@ -1016,5 +1260,20 @@ def load_study_file(path: str) -> tuple[dict | None, object]:
             spec["design"] = {k: getattr(prob.base, k) for k in DESIGN_FIELDS}
             spec["variant"] = prob.base.variant
         spec.setdefault("name", f"Design problem: {prob.name}")
+        _report_spec_errors(spec)
         return spec, prob
+    full = study_spec(raw)          # every table checked now, before any computation
+    study_problem(full, design_of(full)[0])
     return raw, None
+
+
+def _report_spec_errors(spec: dict) -> None:
+    """Check a problem file's study (its [report] settings with its design), naming
+    fields under ``report.``."""
+    try:
+        study_spec(spec)
+    except ParameterError as exc:
+        tables = ("operating", "response", "harmonics", "tongue", "superharmonic", "instability")
+        if exc.name.split(".", 1)[0] in tables:
+            raise ParameterError(f"report.{exc.name}", exc.value, exc.allowed, exc.why) from None
+        raise

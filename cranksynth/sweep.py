@@ -70,17 +70,93 @@ from typing import Any
 import numpy as np
 
 from . import _io
-from .errors import ConvergenceError, ParameterError, check_finite, check_omega, check_positive
+from .errors import ConvergenceError, ParameterError, check_finite, check_int, check_omega, check_positive
 from .params import DESIGN_FIELDS, Design
 
 __all__ = [
-    "SweepFailure", "SweepOptions", "SweepResult", "TASKS", "Task", "TaskSpec", "available_tasks",
-    "grid_designs", "read_sweep", "register_task", "steady_amplitude", "sweep",
-    "tolerance_designs",
+    "MAX_ITEMS", "SweepFailure", "SweepOptions", "SweepResult", "TASKS", "Task", "TaskSpec",
+    "available_tasks", "check_sweep_size", "grid_designs", "max_workers", "read_sweep",
+    "register_task", "steady_amplitude", "sweep", "tolerance_designs",
 ]
 
 #: Format version of the JSON-lines sweep log (first line of every ``out`` file).
 LOG_FORMAT = 1
+
+#: The largest sweep (number of designs) accepted unless ``max_items`` says otherwise
+#: (:class:`SweepOptions`, :func:`grid_designs`, :func:`tolerance_designs`, ``--max-items``).
+#: It is checked before anything is allocated: a grid of 10^8 points would hold
+#: about 150 GB of designs and results before its first item is computed.
+MAX_ITEMS = 100_000
+
+#: Memory per item in this process (the Design, its result record and log line) [bytes],
+#: for the cost shown when a sweep is refused.
+_ITEM_BYTES = 1500
+
+#: Seconds per item assumed in that cost (a fast task; steady_amplitude takes 0.05-2 s).
+_ITEM_SECONDS = 0.1
+
+
+def max_workers() -> int:
+    """The most local worker processes a sweep may start: 4 per CPU (at least 8).
+
+    More only oversubscribes the CPUs (each worker also holds its own copy of
+    the compiled model, about 100 MB).
+    """
+    return max(8, 4 * (os.cpu_count() or 1))
+
+
+def _human_bytes(n: float) -> str:
+    for unit in ("B", "kB", "MB", "GB", "TB"):
+        if n < 1000 or unit == "TB":
+            return f"{n:.3g} {unit}"
+        n /= 1000
+    return f"{n:.3g} TB"  # pragma: no cover
+
+
+def _human_seconds(t: float) -> str:
+    for unit, sec in (("years", 365 * 86400), ("days", 86400), ("hours", 3600), ("minutes", 60)):
+        if t >= sec:
+            return f"{t / sec:.3g} {unit}"
+    return f"{t:.3g} s"
+
+
+def check_sweep_size(n: int, max_items: int = MAX_ITEMS, name: str = "designs", value: object = None,
+                     workers: int | None = None, change: str = "fewer designs") -> int:
+    """Refuse a sweep of more than ``max_items`` items, saying what it would cost.
+
+    Parameters
+    ----------
+    n : int
+        Number of items asked for.
+    max_items : int
+        The cap (:data:`MAX_ITEMS` by default).
+    name, value : str, object
+        The field the user gave (``"--grid"``, ``"n"``...) and its value, for the message.
+    workers : int, optional
+        Worker processes, for the time estimate (default ``min(2, cpus)``).
+    change : str
+        What to change, in the user's terms (``"fewer points per --grid axis"``).
+
+    Returns
+    -------
+    int
+        ``n``.
+
+    Raises
+    ------
+    ParameterError
+        If ``n > max_items``.
+    """
+    max_items = check_int("max_items", max_items, 1)
+    if n <= max_items:
+        return n
+    w = workers or min(2, os.cpu_count() or 1)
+    raise ParameterError(
+        name, n if value is None else value, f"at most {max_items:,} sweep items",
+        f"this is {n:,} items: about {_human_bytes(n * _ITEM_BYTES)} of memory and, at "
+        f"{_ITEM_SECONDS:g} s per item on {w} worker{'s' if w > 1 else ''}, "
+        f"{_human_seconds(n * _ITEM_SECONDS / w)}; ask for {change}, split the sweep into several "
+        "--out logs, or raise the cap (max_items=, --max-items) if you mean it")
 
 _REQUIRED = object()
 
@@ -463,7 +539,7 @@ def _validate_steady(p: dict) -> dict:
     if p["rtol"] > 1e-2:
         raise ParameterError("rtol", p["rtol"], "(0, 1e-2]")
     for name, lo in (("max_periods", 2), ("max_multiple", 1), ("samples_per_period", 16)):
-        p[name] = _check_int(name, p[name], lo)
+        p[name] = check_int(name, p[name], lo)
     p["v_max"] = check_positive("v_max", p["v_max"])
     return p
 
@@ -531,7 +607,7 @@ def _validate_orbit(p: dict) -> dict:
 
     p = dict(p)
     p["omega"] = check_omega(p["omega"])
-    p["k"] = _check_int("k", p["k"], 1)
+    p["k"] = check_int("k", p["k"], 1)
     opts = p["options"]
     if opts is not None:
         if not isinstance(opts, Mapping):
@@ -620,7 +696,8 @@ def _check_names(names: Mapping[str, Any], what: str) -> None:
                                  f"({', '.join(DESIGN_FIELDS)}) in {what}")
 
 
-def grid_designs(base: Design | Mapping, axes: Mapping[str, Sequence[float]]) -> list[Design]:
+def grid_designs(base: Design | Mapping, axes: Mapping[str, Sequence[float]],
+                 max_items: int = MAX_ITEMS) -> list[Design]:
     """The Cartesian grid of designs over some parameters, others from ``base``.
 
     Parameters
@@ -632,6 +709,9 @@ def grid_designs(base: Design | Mapping, axes: Mapping[str, Sequence[float]]) ->
         1-D sequence of values (non-empty, finite).  The last axis varies
         fastest (C order), so ``np.reshape(result.array(key), shape)`` with
         ``shape = [len(v) for v in axes.values()]`` gives the map.
+    max_items : int, default MAX_ITEMS
+        The most designs the grid may have (the product of the axis lengths,
+        checked before the grid is built).
 
     Returns
     -------
@@ -640,8 +720,9 @@ def grid_designs(base: Design | Mapping, axes: Mapping[str, Sequence[float]]) ->
     Raises
     ------
     ParameterError
-        Unknown parameter name, an empty or non-1-D axis, or a value outside
-        the parameter's domain (named by :class:`~cranksynth.Design`).
+        Unknown parameter name, an empty or non-1-D axis, a value outside
+        the parameter's domain (named by :class:`~cranksynth.Design`), or more
+        than ``max_items`` designs (:func:`check_sweep_size`).
 
     Examples
     --------
@@ -657,10 +738,16 @@ def grid_designs(base: Design | Mapping, axes: Mapping[str, Sequence[float]]) ->
     _check_names(axes, "axes")
     values = []
     for name, vals in axes.items():
-        arr = np.asarray(vals, dtype=float) if not isinstance(vals, str) else np.array([])
-        if arr.ndim != 1 or arr.size == 0:
+        if isinstance(vals, (str, bytes, Mapping)) or not isinstance(vals, (Sequence, np.ndarray)):
             raise ParameterError(name, vals, "a non-empty 1-D sequence of values")
-        values.append([check_finite(name, x) for x in arr])
+        if isinstance(vals, np.ndarray) and (vals.ndim != 1 or vals.dtype.kind not in "iuf"):
+            raise ParameterError(name, vals, "a non-empty 1-D sequence of numbers")
+        if len(vals) == 0:
+            raise ParameterError(name, vals, "a non-empty 1-D sequence of values")
+        values.append(vals)
+    check_sweep_size(math.prod(len(v) for v in values), max_items, "axes",
+                     {k: f"{len(v)} values" for k, v in axes.items()}, change="fewer values per axis")
+    values = [[check_finite(name, x) for x in vals] for name, vals in zip(axes, values, strict=True)]
     names = list(axes)
     return [base.replace(**dict(zip(names, combo, strict=True)))
             for combo in itertools.product(*values)]
@@ -668,7 +755,7 @@ def grid_designs(base: Design | Mapping, axes: Mapping[str, Sequence[float]]) ->
 
 def tolerance_designs(base: Design | Mapping, tolerances: Mapping[str, float], n: int,
                       seed: int | None = None, distribution: str = "uniform",
-                      truncate: float = 3.0) -> list[Design]:
+                      truncate: float = 3.0, max_items: int = MAX_ITEMS) -> list[Design]:
     """Random designs around ``base`` for a Monte Carlo over manufacturing tolerances.
 
     Parameters
@@ -681,13 +768,15 @@ def tolerance_designs(base: Design | Mapping, tolerances: Mapping[str, float], n
         base +- tolerance; ``"normal"``: standard deviation ``tolerance``,
         truncated at +- ``truncate`` standard deviations (resampled beyond).
     n : int
-        Number of designs, >= 1.
+        Number of designs, an integer 1..``max_items``.
     seed : int, optional
-        Seed of :func:`numpy.random.default_rng`; the same seed gives the same
-        designs.  None draws fresh entropy.
+        Seed of :func:`numpy.random.default_rng`, an integer >= 0; the same
+        seed gives the same designs.  None draws fresh entropy.
     distribution : {"uniform", "normal"}
     truncate : float, default 3
         Truncation of the normal distribution in standard deviations, > 0.
+    max_items : int, default MAX_ITEMS
+        The most designs allowed (checked before any is drawn).
 
     Returns
     -------
@@ -712,8 +801,11 @@ def tolerance_designs(base: Design | Mapping, tolerances: Mapping[str, float], n
     if not isinstance(tolerances, Mapping) or not tolerances:
         raise ParameterError("tolerances", tolerances, "a non-empty dict parameter -> tolerance")
     _check_names(tolerances, "tolerances")
-    n = _check_int("n", n, 1)
-    if distribution not in ("uniform", "normal"):
+    n = check_int("n", n, 1)
+    check_sweep_size(n, max_items, "n", change="a smaller n (--montecarlo N)")
+    if seed is not None:
+        seed = check_int("seed", seed, 0)
+    if not isinstance(distribution, str) or distribution not in ("uniform", "normal"):
         raise ParameterError("distribution", distribution, "'uniform' or 'normal'")
     truncate = check_positive("truncate", truncate)
     half = {}
@@ -869,13 +961,24 @@ class _Log:
         self.done: dict[int, dict] = {}
         header = {"cranksynth_sweep": LOG_FORMAT, "task": task.identity, "n": len(designs),
                   "created": _now()}
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fh = open(path, "a+b")  # noqa: SIM115 -- kept open for the whole sweep
+        if path.is_dir():
+            raise ParameterError("out", str(path), "a sweep-log file (.jsonl), not a directory")
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fh = open(path, "a+b")  # noqa: SIM115 -- kept open for the whole sweep
+        except OSError as exc:
+            raise ParameterError("out", str(path), "a sweep-log file that can be created",
+                                 exc.strerror or str(exc)) from None
         try:
             _lock(fh, path)
             fh.seek(0)
             data = fh.read()
             good = self._parse(data, task, designs)
+            if good == 0 and data:
+                # no complete header line: not a sweep log (a user's file without a
+                # newline, say), and never truncated
+                raise ParameterError("out", str(path), "a cranksynth sweep log or a new file",
+                                     "it has content but no sweep-log header line")
             if good < len(data):
                 fh.truncate(good)  # drop a line cut short by an interrupted run
             fh.seek(0, os.SEEK_END)
@@ -1025,6 +1128,40 @@ def read_sweep(path: str | os.PathLike) -> SweepResult:
 # ------------------------------------------------------------------------ executors
 
 
+def _worker_init(parent_pid: int | None) -> None:
+    """Initializer of local worker processes: they die with the sweep that started them.
+
+    Ctrl-C (SIGINT reaches the whole process group) is left to the parent,
+    which stops the workers and keeps the log consistent; a worker that
+    handled it too would print a traceback of its own.  If the parent dies
+    without stopping them (kill -9, a crash), Linux's parent-death signal
+    (prctl PR_SET_PDEATHSIG) kills each worker at once; elsewhere, and
+    against a parent that died before this ran, a watchdog thread polls the
+    parent pid.
+    """
+    import signal
+    import threading
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        with contextlib.suppress(OSError, AttributeError):
+            PR_SET_PDEATHSIG = 1
+            ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    ppid = os.getppid()
+    if parent_pid is not None and ppid != parent_pid:
+        os._exit(1)                    # the parent is already gone (we were re-parented)
+
+    def watch() -> None:
+        while True:
+            time.sleep(1.0)
+            if os.getppid() != ppid:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="cranksynth-parent-watchdog", daemon=True).start()
+
+
 def _run_item(task: Task, index: int, design: Design, catch: tuple[type[BaseException], ...]) -> dict:
     """Evaluate one item (runs in the worker)."""
     t0 = time.perf_counter()
@@ -1058,7 +1195,11 @@ class _Backend:
         elif executor is None or executor == "local":
             n = workers if workers is not None else min(2, os.cpu_count() or 1)
             ctx = multiprocessing.get_context(mp_context or "spawn")
-            self.pool = self.owned = cf.ProcessPoolExecutor(max_workers=n, mp_context=ctx)
+            # a forkserver's workers are its children, not ours: only spawn/fork children
+            # can check that their parent is this process
+            parent = None if ctx.get_start_method() == "forkserver" else os.getpid()
+            self.pool = self.owned = cf.ProcessPoolExecutor(max_workers=n, mp_context=ctx,
+                                                            initializer=_worker_init, initargs=(parent,))
             self.workers = n
             self.kind = f"local processes ({ctx.get_start_method()})"
         elif isinstance(executor, cf.Executor):
@@ -1093,15 +1234,26 @@ class _Backend:
             with contextlib.suppress(Exception):
                 f.cancel()
 
-    def close(self, wait: bool = True) -> None:
+    def close(self, wait: bool = True, kill: bool = False) -> None:
+        """Close an executor we created.  ``kill``: stop our worker processes now
+        (after Ctrl-C: an item still running would otherwise hold up the exit)."""
         if self.owned is None:
             return
         if self.client is not None:
             with contextlib.suppress(Exception):
                 self.owned.close()
-        else:
-            # after an error or Ctrl-C, don't wait for items still running
-            self.owned.shutdown(wait=wait, cancel_futures=True)
+            return
+        if kill:
+            # ProcessPoolExecutor has no public way to stop running items (3.14's
+            # terminate_workers); its process table is the documented-by-use way
+            for proc in list(getattr(self.owned, "_processes", {}).values()):
+                with contextlib.suppress(Exception):
+                    proc.kill()
+            with contextlib.suppress(Exception):
+                self.owned.shutdown(wait=True, cancel_futures=True)
+            return
+        # after an error, don't wait for items still running
+        self.owned.shutdown(wait=wait, cancel_futures=True)
 
 
 def _is_dask_client(obj: Any) -> bool:
@@ -1143,19 +1295,29 @@ class SweepOptions:
         ``"fork"`` to run a task defined interactively (not importable).
     catch : tuple of exception types
         Exceptions recorded as per-item failures; others stop the sweep.
+    max_items : int, default MAX_ITEMS
+        The largest sweep accepted (see :data:`MAX_ITEMS`).
+
+    Local worker processes die with the sweep: after Ctrl-C the parent stops
+    them, and if the parent is killed (even by SIGKILL) they exit at once
+    (Linux: a parent-death signal; elsewhere within about a second).  At most
+    :func:`max_workers` of them.
     """
 
     workers: int | None = None
     max_pending: int | None = None
     mp_context: str | None = None
     catch: tuple = (ConvergenceError,)
+    max_items: int = MAX_ITEMS
 
     def __post_init__(self) -> None:
         if self.workers is not None:
-            object.__setattr__(self, "workers", _check_int("workers", self.workers, 1))
+            object.__setattr__(self, "workers", check_int("workers", self.workers, 1, max_workers()))
         if self.max_pending is not None:
-            object.__setattr__(self, "max_pending", _check_int("max_pending", self.max_pending, 1))
-        if self.mp_context is not None and self.mp_context not in ("spawn", "forkserver", "fork"):
+            object.__setattr__(self, "max_pending", check_int("max_pending", self.max_pending, 1, 10**6))
+        object.__setattr__(self, "max_items", check_int("max_items", self.max_items, 1))
+        if self.mp_context is not None and (not isinstance(self.mp_context, str)
+                                            or self.mp_context not in ("spawn", "forkserver", "fork")):
             raise ParameterError("mp_context", self.mp_context, "'spawn', 'forkserver' or 'fork'")
         catch = tuple(self.catch) if isinstance(self.catch, (tuple, list)) else (self.catch,)
         if not all(isinstance(c, type) and issubclass(c, BaseException) for c in catch):
@@ -1215,10 +1377,14 @@ def sweep(designs: Sequence[Design | Mapping], task: Any, executor: Any = None,
     >>> bool(res.ok.all()), len(res.values)
     (True, 2)
     """
+    if options is not None and not isinstance(options, SweepOptions):
+        raise ParameterError("options", options, "a SweepOptions or None")
     opts = options or SweepOptions()
     if workers is not None:
         opts = dataclasses.replace(opts, workers=workers)
-    designs = _designs(designs)
+    if not isinstance(progress, bool):
+        raise ParameterError("progress", progress, "True or False")
+    designs = _designs(designs, opts.max_items, opts.workers)
     task = _resolve_task(task)
     started, t0 = _now(), time.perf_counter()
     log = _Log(Path(out), task, designs) if out is not None else None
@@ -1227,7 +1393,7 @@ def sweep(designs: Sequence[Design | Mapping], task: Any, executor: Any = None,
     todo = [i for i in range(len(designs)) if i not in records]
     backend = None
     kind, nworkers = "serial", 1
-    clean = False
+    clean = interrupted = False
     try:
         with _progress(progress, len(designs), resumed, task.name) as bar:
             if todo and executor == "serial":
@@ -1235,13 +1401,18 @@ def sweep(designs: Sequence[Design | Mapping], task: Any, executor: Any = None,
                     rec = _run_item(task, i, designs[i], opts.catch)
                     _finish(rec, records, log, bar)
             elif todo:
+                bar.note("starting workers")
                 backend = _Backend(executor, opts.workers, opts.mp_context)
                 kind, nworkers = backend.kind, backend.workers
+                bar.note(f"on {nworkers} {'worker' if nworkers == 1 else 'workers'}")
                 _drive(backend, task, designs, todo, opts, records, log, bar)
         clean = True
+    except KeyboardInterrupt:
+        interrupted = True
+        raise
     finally:
         if backend is not None:
-            backend.close(wait=clean)
+            backend.close(wait=clean, kill=interrupted)
         if log is not None:
             log.close()
     return _result(designs, records, task, {
@@ -1307,9 +1478,11 @@ def _result(designs: Sequence[Design], records: dict, task: Task, prov: dict) ->
     return SweepResult(tuple(designs), tuple(values), tuple(failures), prov)
 
 
-def _designs(designs: Any) -> list[Design]:
+def _designs(designs: Any, max_items: int = MAX_ITEMS, workers: int | None = None) -> list[Design]:
     if isinstance(designs, (Design, Mapping, str)) or not isinstance(designs, Iterable):
         raise ParameterError("designs", designs, "a sequence of Design (or dicts of their fields)")
+    if hasattr(designs, "__len__"):
+        check_sweep_size(len(designs), max_items, "designs", f"{len(designs)} designs", workers)
     out = []
     for k, d in enumerate(designs):
         if isinstance(d, Design):
@@ -1324,21 +1497,55 @@ def _designs(designs: Any) -> list[Design]:
 
 
 class _Bar:
-    def __init__(self, progress: Any, task_id: Any, name: str) -> None:
+    """Progress of a sweep: a rich bar on a terminal, plain lines otherwise (a log file,
+    a CI job), from the start: before the first item is done the user sees what runs."""
+
+    def __init__(self, progress: Any, task_id: Any, name: str, total: int = 0, done: int = 0,
+                 plain: bool = False) -> None:
         self.progress, self.task_id, self.name, self.failed = progress, task_id, name, 0
+        self.total, self.done, self.plain = total, done, plain
+        self.first = done + 1
+        self.t0 = self.last = time.monotonic()
+        self.extra = ""
+
+    def _line(self, text: str) -> None:
+        sys.stderr.write(text + "\n")
+        sys.stderr.flush()
+
+    def note(self, text: str) -> None:
+        """Say what is happening (starting workers...) before items finish."""
+        self.extra = text
+        if self.progress is not None:
+            self.progress.update(self.task_id, description=f"sweep {self.name} ({text})")
+        elif self.plain:
+            self._line(f"sweep {self.name}: {self.done}/{self.total} items, {text}")
 
     def advance(self, failed: bool = False) -> None:
-        if self.progress is None:
-            return
         self.failed += bool(failed)
-        desc = f"sweep {self.name}" + (f" ({self.failed} failed)" if self.failed else "")
-        self.progress.update(self.task_id, advance=1, description=desc)
+        self.done += 1
+        if self.progress is not None:
+            desc = f"sweep {self.name}" + (f" ({self.failed} failed)" if self.failed else "")
+            self.progress.update(self.task_id, advance=1, description=desc)
+        elif self.plain:
+            now = time.monotonic()
+            # the first item, then every 5 s or 10 % (whichever comes first), and the last
+            step = max(1, self.total // 10)
+            if self.done in (self.first, self.total) or now - self.last >= 5.0 or self.done % step == 0:
+                self.last = now
+                self._line(f"sweep {self.name}: {self.done}/{self.total} items"
+                           + (f" ({self.failed} failed)" if self.failed else "")
+                           + f", {now - self.t0:.1f} s")
 
 
 @contextlib.contextmanager
 def _progress(enabled: bool, total: int, done: int, name: str):
     if not enabled:
-        yield _Bar(None, None, name)
+        yield _Bar(None, None, name, total, done)
+        return
+    if not sys.stderr.isatty():
+        bar = _Bar(None, None, name, total, done, plain=True)
+        bar._line(f"sweep {name}: {total} items" + (f", {done} resumed from the log" if done else ""))
+        yield bar
         return
     from rich.console import Console
     from rich.progress import (
@@ -1354,16 +1561,7 @@ def _progress(enabled: bool, total: int, done: int, name: str):
                     TimeElapsedColumn(), TimeRemainingColumn(), console=Console(stderr=True))
     with prog:
         tid = prog.add_task(f"sweep {name}", total=total, completed=done)
-        yield _Bar(prog, tid, name)
-
-
-def _check_int(name: str, value: Any, lo: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer, float, np.floating)) \
-            or not math.isfinite(float(value)) or float(value) != int(value):
-        raise ParameterError(name, value, f"an integer >= {lo}")
-    if int(value) < lo:
-        raise ParameterError(name, value, f"an integer >= {lo}")
-    return int(value)
+        yield _Bar(prog, tid, name, total, done)
 
 
 def _now() -> str:

@@ -283,10 +283,32 @@ def test_infeasible_problem_names_the_constraint(h2_reference):
     res = cs.optimize(prob)
     assert not res.success
     label = f"h2@0.5<={cap:g}"
-    assert "infeasible" in res.message and label in res.message
+    # the message names the constraint as written, not the internal sample label (kept in the data)
+    assert res.message.startswith(f"infeasible: [[constraints]] 1, superharmonic_limit (order = 2, "
+                                  f"omega = 0.5, max_amplitude = {cap:g}): the order-2 harmonic")
+    assert label not in res.message and "@" not in res.message
     assert res.constraints[label] < 0 and res.max_violation > 0
+    assert res.describe_constraint(label) in res.message
     # the least-violating point is the suppressing mass ratio
     assert abs(res.design.S - h2_reference["S"]) < 1e-3
+
+
+def test_constraint_violations_are_described_as_the_user_wrote_them():
+    fm = dz.floquet_margin((0.3, 0.8), rho_max=0.98)
+    assert fm.spec() == "floquet_margin (omega = [0.3, 0.8], rho_max = 0.98, samples = 9)"
+    text = fm.violation("jury3@0.8", -0.01)
+    assert "Omega = 0.8" in text and "rho_max = 0.98" in text and "jury" not in text
+    assert "period-doubling" in text and "fold" in fm.violation("jury2@0.5", -1.0)
+    al = dz.amplitude_limit(0.5, max_amplitude=0.01)
+    assert al.violation("amp@0.5", -0.002) == "max|v| at Omega = 0.5 is 0.012, above max_amplitude = 0.01"
+    ol = dz.objective_limit(dz.instability_width(2.0), 0.1)
+    assert ol.spec().startswith("objective_limit (bound = 0.1 on instability_width (near = 2")
+    prob = dz.DesignProblem(base=H2_BASE, variables={"S": (0.0, 1.0)}, objective=dz.damping_cost(),
+                            constraints=[al, fm])
+    from cranksynth.design.optimize import describe_sample
+
+    assert describe_sample(prob, {"jury1@0.3": 1}, "jury1@0.3", -1e-3).startswith(
+        "[[constraints]] 2, floquet_margin (omega = [0.3, 0.8], rho_max = 0.98, samples = 9): at Omega = 0.3")
 
 
 @pytest.mark.parametrize("bounds", [(0.3, 0.3), (0.6, 0.2)])
@@ -458,8 +480,10 @@ def test_cli_optimize_infeasible_exits_1_naming_the_constraint(tmp_path, capsys)
                                       'type = "superharmonic_limit"\norder = 2\nomega = 0.5\n'
                                       'max_amplitude = 1e-6'))
     rc, out, err = run(["optimize", path, "--quiet"], capsys)
-    assert rc == 1
-    assert "h2@0.5<=1e-06" in err and "infeasible" in err
+    assert rc == 1 and err.count("\n") == 1
+    want = ("infeasible: [[constraints]] 1, superharmonic_limit (order = 2, omega = 0.5, "
+            "max_amplitude = 1e-06)")
+    assert want in err and "h2@" not in err
 
 
 @pytest.mark.parametrize("case_name", ["unknown_field", "unknown_variable", "empty_bounds", "syntax"])

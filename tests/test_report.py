@@ -16,6 +16,7 @@ import json
 import re
 import shutil
 import subprocess
+import time
 from html.parser import HTMLParser
 from pathlib import Path
 
@@ -23,7 +24,8 @@ import pytest
 
 import cranksynth as cs
 from cranksynth import cli
-from cranksynth.report import _figures, _html, optimization_report, write_report
+from cranksynth._util.outdir import MARKER
+from cranksynth.report import _figures, _html, optimization_report, write_directory, write_report
 from cranksynth.study import DEFAULT_STUDY, run_study
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -146,9 +148,11 @@ def test_report_files(report_dir, data, study):
         png = (report_dir / f["file"]).read_bytes()
         assert png[:8] == PNG_MAGIC
     assert study.failures == [] and data["failures"] == []
-    # nothing but the report in the directory; no temporary directories left beside it
-    assert sorted(p.name for p in report_dir.iterdir()) == sorted(
-        ["index.html", "data.json"] + [f["file"] for f in data["figures"]])
+    # nothing but the report and its marker in the directory; no temporary directories beside it
+    files = ["index.html", "data.json"] + [f["file"] for f in data["figures"]]
+    assert sorted(p.name for p in report_dir.iterdir()) == sorted(files + [MARKER])
+    marker = json.loads((report_dir / MARKER).read_text())
+    assert marker["version"] == cs.__version__ and sorted(marker["files"]) == sorted(files)
     assert not [p for p in report_dir.parent.iterdir() if p.name.startswith(".")]
 
 
@@ -222,8 +226,7 @@ def test_default_study_numbers(data):
 
 def test_failing_study_leaves_existing_report_untouched(tmp_path, monkeypatch, capsys):
     out = tmp_path / "report"
-    out.mkdir()
-    (out / "keep.txt").write_text("old report")
+    write_directory(out, {"keep.txt": b"old report"})         # a previous cranksynth output
 
     def broken(*a, **k):
         raise cs.ConvergenceError("injected failure")
@@ -234,15 +237,14 @@ def test_failing_study_leaves_existing_report_untouched(tmp_path, monkeypatch, c
     assert rc == 1
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "injected failure" in err
-    assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
+    assert sorted(p.name for p in out.iterdir()) == [MARKER, "keep.txt"]
     assert (out / "keep.txt").read_text() == "old report"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]
 
 
 def test_failure_while_writing_leaves_existing_report_untouched(study, tmp_path, monkeypatch):
     out = tmp_path / "report"
-    out.mkdir()
-    (out / "keep.txt").write_text("old report")
+    write_directory(out, {"keep.txt": b"old report"})         # a previous cranksynth output
 
     def broken(data, objects):
         raise RuntimeError("figure failed")
@@ -250,7 +252,7 @@ def test_failure_while_writing_leaves_existing_report_untouched(study, tmp_path,
     monkeypatch.setitem(_figures.STUDY_FIGURES, "tongue", broken)
     with pytest.raises(RuntimeError, match="figure failed"):
         write_report(study, out)
-    assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
+    assert sorted(p.name for p in out.iterdir()) == [MARKER, "keep.txt"]
     monkeypatch.undo()
     # a write that fails after some files are already in the temporary directory
     import os
@@ -269,7 +271,7 @@ def test_failure_while_writing_leaves_existing_report_untouched(study, tmp_path,
         write_report(study, out)
     monkeypatch.undo()
     assert len(calls) == 3
-    assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
+    assert sorted(p.name for p in out.iterdir()) == [MARKER, "keep.txt"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]
     # and a successful write replaces the old directory as a whole
     write_report(study, out)
@@ -283,6 +285,130 @@ def test_out_is_a_file(study, tmp_path):
     f.write_text("x")
     with pytest.raises(cs.ParameterError):
         write_report(study, f)
+
+
+# ---------------------------------------------------------------------------
+# output directories: nothing the user wrote is lost, refusals come before the work
+# ---------------------------------------------------------------------------
+
+
+def _user_dir(tmp_path: Path) -> Path:
+    v = tmp_path / "v"
+    v.mkdir()
+    (v / "notes.txt").write_text("x\n")
+    return v
+
+
+def _no_computation(monkeypatch) -> None:
+    """Make any study or optimization fail loudly: the checks must come first."""
+    import cranksynth.design as dz
+    import cranksynth.study as st
+
+    def ran(*a, **k):
+        raise AssertionError("the computation ran before the output directory was checked")
+
+    monkeypatch.setattr(st, "run_study", ran)
+    monkeypatch.setattr(dz, "optimize", ran)
+
+
+def _one_line_exit_2(argv, capsys, within: float = 5.0) -> str:
+    t0 = time.perf_counter()
+    rc = cli.main([str(a) for a in argv])
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    assert err.count("\n") == 1 and err.startswith("cranksynth: error: ") and "Traceback" not in err
+    assert time.perf_counter() - t0 < within
+    return err
+
+
+@pytest.mark.parametrize("form", ["v", "v/", "./v", "v/../v", "absolute"])
+def test_report_refuses_a_directory_with_a_user_file(form, tmp_path, monkeypatch, capsys):
+    v = _user_dir(tmp_path)
+    monkeypatch.chdir(tmp_path)
+    _no_computation(monkeypatch)
+    err = _one_line_exit_2(["report", "--quick", "--out", str(v) if form == "absolute" else form], capsys)
+    assert "--out=" in err and "notes.txt" in err and "--force" in err
+    assert sorted(p.name for p in v.iterdir()) == ["notes.txt"] and (v / "notes.txt").read_text() == "x\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["v"]
+
+
+@pytest.mark.parametrize("out", [".", "", "..", "/", "~"])
+@pytest.mark.parametrize("force", [False, True])
+def test_report_never_replaces_the_working_home_or_root_directory(out, force, tmp_path, monkeypatch, capsys):
+    work = tmp_path / "user" / "work"
+    work.mkdir(parents=True)
+    (work / "notes.txt").write_text("x\n")
+    monkeypatch.chdir(work)
+    monkeypatch.setenv("HOME", str(tmp_path / "user"))
+    _no_computation(monkeypatch)
+    out = str(tmp_path / "user") if out == "~" else out
+    _one_line_exit_2(["report", "--quick", "--out", out] + (["--force"] if force else []), capsys)
+    assert sorted(p.name for p in work.iterdir()) == ["notes.txt"]
+
+
+def test_report_out_under_a_file_or_unwritable_fails_before_the_study(tmp_path, monkeypatch, capsys):
+    f = tmp_path / "passwd"
+    f.write_text("root:x:0:0\n")
+    _no_computation(monkeypatch)
+    assert "is a file, not a directory" in _one_line_exit_2(["report", "--quick", "--out", f / "x"], capsys)
+    assert "cannot create files" in _one_line_exit_2(["report", "--out", "/proc/cranksynth-x"], capsys)
+    assert f.read_text() == "root:x:0:0\n"
+
+
+def test_report_force_replaces_a_user_directory(study, tmp_path, monkeypatch, capsys):
+    import cranksynth.study as st
+
+    v = _user_dir(tmp_path)
+    monkeypatch.setattr(st, "run_study", lambda *a, **k: study)
+    assert cli.main(["report", "--out", str(v), "--force", "--quiet"]) == 0
+    names = {p.name for p in v.iterdir()}
+    assert "notes.txt" not in names and {"index.html", "data.json", MARKER} <= names
+    # and then it is a previous cranksynth output: replaced without --force
+    assert cli.main(["report", "--out", str(v), "--quiet"]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["v"]
+
+
+def test_optimize_report_dir_is_checked_before_optimizing(tmp_path, monkeypatch, capsys):
+    v = _user_dir(tmp_path)
+    f = tmp_path / "problem.toml"
+    f.write_text(PROBLEM)
+    _no_computation(monkeypatch)
+    err = _one_line_exit_2(["optimize", f, "--report", v, "--quiet"], capsys)
+    assert err.startswith("cranksynth: error: --report=") and "notes.txt" in err
+    assert sorted(p.name for p in v.iterdir()) == ["notes.txt"]
+
+
+def test_optimization_result_report_refuses_a_user_directory(study, tmp_path):
+    res = study.objects["optimization"]
+    v = _user_dir(tmp_path)
+    with pytest.raises(cs.ParameterError) as e:
+        res.report(v)
+    assert "notes.txt" in str(e.value)
+    with pytest.raises(cs.ParameterError):
+        optimization_report(res, v)
+    assert sorted(p.name for p in v.iterdir()) == ["notes.txt"]
+    res.report(v, force=True)
+    assert (v / "index.html").exists() and not (v / "notes.txt").exists()
+
+
+def test_report_exits_1_when_its_optimization_is_infeasible(study, tmp_path, monkeypatch, capsys):
+    import dataclasses
+
+    import cranksynth.design as dz
+
+    ok = study.objects["optimization"]
+    msg = ("infeasible: [[constraints]] 1, superharmonic_limit (order = 2, omega = 0.5, "
+           "max_amplitude = 1e-09): the order-2 harmonic amplitude is too large")
+    monkeypatch.setattr(dz, "optimize", lambda *a, **k: dataclasses.replace(ok, success=False, message=msg))
+    f = tmp_path / "study.toml"
+    f.write_text("[response]\nomega = [0.3, 2.6]\npd_branches = false\n")
+    out = tmp_path / "rep"
+    rc = cli.main(["report", str(f), "--out", str(out), "--quick", "--quiet"])
+    err = capsys.readouterr().err
+    assert rc == 1 and err.count("\n") == 1
+    assert "design optimization did not succeed" in err and "superharmonic_limit" in err
+    d = json.loads((out / "data.json").read_text())
+    assert d["failures"] and d["optimization"]["success"] is False
 
 
 def test_mms_section_with_a_stand_in_module(tmp_path, monkeypatch):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import json
 import math
@@ -388,7 +389,7 @@ def test_cli_scheduler(tmp_path, capsys):
     (["--omega", "0.5", "--tol", "S=0.1", "--grid", "S=0,1"], "--tol"),
     (["--omega", "0.5", "--grid", "S=0,1", "--task", "nope"], "task"),
     (["--omega", "0.5", "--grid", "S=0,1", "--param", "omga=2"], "omga"),
-    (["--omega", "0.5", "--grid", "S=0,1", "--workers", "0"], "workers"),
+    (["--omega", "0.5", "--grid", "S=0,1", "--workers", "0"], "--workers"),
     (["--omega", "0.5", "--grid", "S=0,1", "--scheduler", "nowhere"], "--scheduler"),
     (["--omega", "0.5", "--grid", "xi=0.5,1.0"], "xi"),
 ])
@@ -409,3 +410,159 @@ def test_cli_resume_with_other_task_exits_2(tmp_path, capsys):
 def test_cli_list_tasks(capsys):
     assert main(["sweep", "--list-tasks"]) == 0
     assert "steady_amplitude:" in capsys.readouterr().out
+
+
+# ------------------------------------------------------------- size cap, progress
+
+
+def test_sweep_size_is_capped_before_anything_is_allocated():
+    t0 = time.perf_counter()
+    with pytest.raises(cs.ParameterError) as e:
+        grid_designs(BASE, {"S": np.zeros(1000), "mu2": np.zeros(200)})
+    assert e.value.name == "axes" and "200,000 items" in str(e.value) and "max_items" in str(e.value)
+    with pytest.raises(cs.ParameterError) as e:
+        tolerance_designs(BASE, {"S": 0.01}, n=10**9, seed=1)
+    assert e.value.name == "n" and "TB" in str(e.value) and "--montecarlo" in str(e.value)
+    assert time.perf_counter() - t0 < 1.0
+    with pytest.raises(cs.ParameterError) as e:
+        sweep(grid_designs(BASE, {"S": [0, 1, 2]}), TASK, executor="serial", progress=False,
+              options=SweepOptions(max_items=2))
+    assert e.value.name == "designs"
+    assert len(grid_designs(BASE, {"S": [0, 1, 2]}, max_items=3)) == 3
+
+
+@pytest.mark.parametrize("grid", [["S=0:1:100000000"], ["S=0:1:400", "mu2=0.01:0.03:400"]])
+def test_cli_refuses_a_huge_sweep_at_once_saying_what_it_would_cost(grid, capsys):
+    t0 = time.perf_counter()
+    argv = ["sweep", "--omega", "0.5"] + [x for g in grid for x in ("--grid", g)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert time.perf_counter() - t0 < 5.0
+    assert err.count("\n") == 1 and err.startswith("cranksynth: error: --grid=")
+    assert "at most 100,000 sweep items" in err and "memory" in err and "N in NAME=LO:HI:N" in err
+    assert "--max-items" in err
+
+
+def test_seed_and_options_are_checked():
+    with pytest.raises(cs.ParameterError) as e:
+        tolerance_designs(BASE, {"S": 0.01}, n=3, seed=-1)
+    assert e.value.name == "seed"
+    for kw, name in (({"workers": 2.5}, "workers"), ({"workers": True}, "workers"),
+                     ({"max_pending": "4"}, "max_pending"), ({"max_items": 0}, "max_items"),
+                     ({"mp_context": ["spawn"]}, "mp_context")):
+        with pytest.raises(cs.ParameterError) as e:
+            SweepOptions(**kw)
+        assert e.value.name == name
+
+
+def test_progress_is_shown_from_the_first_item_without_a_terminal(capsys):
+    sweep(grid_designs(BASE, {"S": [0.0, 0.5, 1.0]}), fails_above, executor="serial", progress=True)
+    lines = capsys.readouterr().err.splitlines()
+    assert lines[0] == "sweep tests.test_sweep.fails_above: 3 items" or lines[0].endswith(": 3 items")
+    assert any("1/3 items" in x for x in lines) and any("3/3 items (1 failed)" in x for x in lines)
+    sweep(grid_designs(BASE, {"S": [0.0, 0.5]}), fails_above, progress=True, workers=1)
+    err = capsys.readouterr().err
+    assert "starting workers" in err.splitlines()[1] and "1/2 items" in err
+
+
+def test_a_user_file_is_never_taken_for_a_log_or_truncated(tmp_path):
+    for content in (b"my notes, no newline", b"notes\nmore notes\n", b"\x00\x01binary"):
+        f = tmp_path / "notes.txt"
+        f.write_bytes(content)
+        with pytest.raises(cs.ParameterError) as e:
+            sweep([BASE], fails_above, out=f, executor="serial", progress=False)
+        assert e.value.name == "out"
+        assert f.read_bytes() == content
+    with pytest.raises(cs.ParameterError, match="not a directory"):
+        sweep([BASE], fails_above, out=tmp_path, executor="serial", progress=False)
+
+
+# --------------------------------------------- workers die with the parent; Ctrl-C
+
+
+SLOW = cs.Design(S=0.5, xi=0.01, mu2=0.005)       # steady_amplitude at Omega = 0.5: about 0.4 s
+SLOW_ARGV = ["sweep", "--omega", "0.5", "--mu2", "0.005", "--grid", "S=0:1.5:40", "--workers", "2",
+             "--quiet"]
+
+
+def _session(sid: int) -> list[int]:
+    """Live (not zombie) processes of a session, from /proc."""
+    pids = []
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            stat = (d / "stat").read_text()
+        except OSError:
+            continue
+        fields = stat.rsplit(")", 1)[1].split()
+        if int(fields[3]) == sid and fields[0] != "Z":
+            pids.append(int(d.name))
+    return pids
+
+
+def _start_cli_sweep(out: Path):
+    env = {**os.environ, "PYTHONPATH": str(Path(TESTS).parent)}
+    return subprocess.Popen([sys.executable, "-m", "cranksynth.cli", *SLOW_ARGV, "--out", str(out)],
+                            start_new_session=True, env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE)
+
+
+def _wait_for_items(proc, out: Path, n: int) -> None:
+    deadline = time.monotonic() + 90
+    while time.monotonic() < deadline and proc.poll() is None:
+        if out.exists() and out.read_bytes().count(b'"index"') >= n:
+            return
+        time.sleep(0.05)
+    raise AssertionError(f"the sweep did not get to {n} items: rc={proc.poll()} {proc.stderr.read()!r}")
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_kill_9_of_a_cli_sweep_leaves_no_worker_or_resource_tracker(tmp_path):
+    out = tmp_path / "s.jsonl"
+    proc = _start_cli_sweep(out)
+    try:
+        _wait_for_items(proc, out, 1)
+        assert len(_session(proc.pid)) >= 3        # the sweep, 2 workers (and the resource tracker)
+        os.kill(proc.pid, signal.SIGKILL)          # the parent only, as the OOM killer would
+        proc.wait(timeout=30)
+        deadline = time.monotonic() + 15
+        while _session(proc.pid) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert _session(proc.pid) == [], "processes outlived the killed sweep"
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.stderr.close()
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_ctrl_c_exits_130_with_one_line_and_a_resumable_log(tmp_path):
+    from cranksynth.sweep import _Log
+
+    out = tmp_path / "s.jsonl"
+    proc = _start_cli_sweep(out)
+    try:
+        _wait_for_items(proc, out, 2)
+        t0 = time.monotonic()
+        os.killpg(proc.pid, signal.SIGINT)          # what a terminal's Ctrl-C does
+        rc = proc.wait(timeout=30)
+        err = proc.stderr.read().decode()
+        assert time.monotonic() - t0 < 10
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.stderr.close()
+    assert rc == 130, err
+    assert err.count("\n") == 1 and err.startswith("cranksynth: interrupted; ") and str(out) in err
+    assert "run the same command again to resume" in err and "Traceback" not in err
+    assert _session(proc.pid) == []
+    kept = read_sweep(out)
+    assert 2 <= len(kept.values) < 40 and f"keeps the {len(kept.values)} finished of 40" in err
+    # the log is accepted for resuming by the same sweep (and would compute only the rest)
+    designs = grid_designs(SLOW, {"S": np.linspace(0.0, 1.5, 40)})
+    log = _Log(out, Task("steady_amplitude", {"omega": 0.5}), designs)
+    try:
+        assert sorted(log.done) == kept.provenance["indices"]
+    finally:
+        log.close()

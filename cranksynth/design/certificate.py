@@ -54,7 +54,7 @@ import numpy as np
 from .. import sensitivity as _sens
 from ..collocation import PeriodicOrbit, periodic_orbit
 from ..continuation import Branch, ContinuationOptions, frequency_response
-from ..errors import ConvergenceError, ParameterError, check_finite, check_positive
+from ..errors import ConvergenceError, ParameterError, check_finite, check_int, check_positive
 from ..params import DESIGN_FIELDS, Design
 
 __all__ = [
@@ -115,12 +115,19 @@ class CertificateOptions:
         r = check_positive("rtol", self.rtol)
         if not r < 1e-3:
             raise ParameterError("rtol", self.rtol, "(0, 1e-3)")
-        if not isinstance(self.max_solves, (int, np.integer)) or self.max_solves < 1:
-            raise ParameterError("max_solves", self.max_solves, "an integer >= 1")
+        object.__setattr__(self, "rho_tol", t)
+        object.__setattr__(self, "p_cap", float(self.p_cap))
+        object.__setattr__(self, "rtol", r)
+        object.__setattr__(self, "max_solves", check_int("max_solves", self.max_solves, 1))
+        if not isinstance(self.solvers, (str, tuple, list)):
+            raise ParameterError("solvers", self.solvers, "a cvxpy solver name or a sequence of them")
         names = self.solvers
         if tuple(names) == DEFAULT_SOLVERS:                  # defaults: whichever are installed
             names = tuple(n for n in DEFAULT_SOLVERS if n in cp.installed_solvers()) or DEFAULT_SOLVERS
-        object.__setattr__(self, "solvers", _check_solvers(names))
+        try:
+            object.__setattr__(self, "solvers", _check_solvers(names))
+        except ParameterError as exc:
+            raise ParameterError("solvers", exc.value, exc.allowed, exc.why) from None
 
 
 def _check_solvers(solver) -> tuple[str, ...]:

@@ -9,13 +9,16 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import _io
-from ..errors import ConvergenceError, ParameterError
+from ..errors import ConvergenceError, ParameterError, check_int
 from ..params import Design
 from .problem import DesignProblem
 from .scp import SCPOptions, evaluate, scp
 
 METHODS = ("scp", "nlp", "multistart")
+
+#: Most start points of a multi-start (``grid ** number of variables`` plus a few):
+#: each start is a whole SCP run.
+MAX_STARTS = 1000
 
 
 @dataclass(frozen=True)
@@ -81,27 +84,87 @@ class OptimizationResult:
             "info": self.info,
         }
 
-    def report(self, directory: str | Path) -> Path:
-        """Write the optimization report: ``report.json`` (and ``index.html``
-        where the report module is available) into ``directory``."""
-        d = Path(directory)
-        try:
-            from ..report import optimization_report
-        except ImportError:
-            _io.write_json(d / "report.json", self.as_dict())
-            return d / "report.json"
-        return optimization_report(self, d)
+    def report(self, directory: str | Path, force: bool = False) -> Path:
+        """Write the optimization report (``index.html``, ``data.json``, figures) into ``directory``.
+
+        Parameters
+        ----------
+        directory : path
+            New, empty, or a previous cranksynth output: it is replaced
+            atomically as a whole (:func:`cranksynth.report.write_directory`).
+        force : bool, default False
+            Replace a directory that holds files cranksynth did not write
+            (never the root, home or working directory or their parents).
+
+        Returns
+        -------
+        Path
+            ``directory/index.html``.
+
+        Raises
+        ------
+        ParameterError
+            ``directory`` is refused; checked before anything is drawn.
+        """
+        from ..report import optimization_report
+
+        return optimization_report(self, Path(directory), force=force)
+
+    def describe_constraint(self, label: str) -> str:
+        """A constraint sample in the user's terms: which ``[[constraints]]`` entry it belongs to,
+        that entry as written, and what the sample's value means.
+
+        ``label`` is a key of :attr:`constraints` (an internal sample label such
+        as ``"jury1@0.8"``).
+        """
+        return describe_sample(self.problem, self.info.get("constraint_index", {}), label,
+                               self.constraints.get(label, float("nan")))
 
 
 def _finish(problem: DesignProblem, ev, cscales, feas_tol: float):
-    cons = {}
+    """(label -> value of every constraint sample, worst (normalized violation, label, value),
+    label -> index of its constraint in ``problem.constraints``)."""
+    cons, index = {}, {}
     worst = (0.0, None, None)
-    for c, s in zip(ev.constraints, cscales, strict=True):
+    for i, (c, s) in enumerate(zip(ev.constraints, cscales, strict=True)):
         for lab, v in zip(c.labels, c.values, strict=True):
             cons[lab] = float(v)
+            index[lab] = i
             if -v / s > worst[0]:
                 worst = (-v / s, lab, v)
-    return cons, worst
+    return cons, worst, index
+
+
+def describe_sample(problem: DesignProblem, index: dict, label: str, value: float) -> str:
+    """``[[constraints]] 2, superharmonic_limit (order = 2, ...): <what the value means>``.
+
+    The internal sample labels (``jury1@0.8``, ``h2@0.5<=1e-06``) stay in the
+    data; messages name the constraint as the user wrote it.
+    """
+    i = index.get(label)
+    if i is None or not 0 <= i < len(problem.constraints):
+        return f"constraint sample {label}"
+    term = problem.constraints[i]
+    return f"[[constraints]] {i + 1}, {term.spec()}: {term.violation(label, value)}"
+
+
+def sample_name(problem: DesignProblem, index: dict, label: str) -> str:
+    """A constraint sample in the user's terms, whether met or not:
+    ``[[constraints]] 2, floquet_margin (...) at Omega = 0.8``."""
+    i = index.get(label)
+    if i is None or not 0 <= i < len(problem.constraints):
+        return label
+    term = problem.constraints[i]
+    where = label.split("@", 1)[1].split("<", 1)[0] if "@" in label else ""
+    part = term.sample_part(label)
+    return (f"[[constraints]] {i + 1}, {term.spec()}" + (f" at Omega = {where}" if where else "")
+            + (f" ({part})" if part else ""))
+
+
+def _infeasible(problem: DesignProblem, index: dict, worst) -> str:
+    norm, label, value = worst
+    return (f"infeasible: {describe_sample(problem, index, label, value)} "
+            f"(normalized violation {norm:.2e})")
 
 
 def _progress_printer(enabled: bool):
@@ -137,7 +200,8 @@ def optimize(problem: DesignProblem, method: str = "scp", options: SCPOptions | 
     starts : sequence of array_like, optional
         Extra start points for multi-start.
     grid : int
-        Grid points per variable for multi-start (>= 2).
+        Grid points per variable for multi-start: an integer >= 2 with
+        ``grid ** len(problem.variables) <= MAX_STARTS`` (1000).
     progress : bool
         Print one line per iteration (stderr).
     certify : bool
@@ -161,8 +225,10 @@ def optimize(problem: DesignProblem, method: str = "scp", options: SCPOptions | 
     """
     if not isinstance(problem, DesignProblem):
         raise ParameterError("problem", problem, "a DesignProblem")
-    if method not in METHODS:
+    if not isinstance(method, str) or method not in METHODS:
         raise ParameterError("method", method, f"one of {METHODS}")
+    if options is not None and not isinstance(options, SCPOptions):
+        raise ParameterError("options", options, "an SCPOptions or None")
     opts = options or SCPOptions()
     t0 = time.perf_counter()
     show, _ = _progress_printer(progress)
@@ -172,13 +238,13 @@ def optimize(problem: DesignProblem, method: str = "scp", options: SCPOptions | 
         z, _, status, stats, tim = solve_nlp(problem)
         ev = evaluate(problem, z)       # independent re-check by the numerical model
         cscales = [max(float(np.abs(c.values).max()), 1e-9) for c in ev.constraints]
-        cons, worst = _finish(problem, ev, cscales, opts.feas_tol)
+        cons, worst, index = _finish(problem, ev, cscales, opts.feas_tol)
         feasible = worst[0] <= opts.feas_tol
-        msg = f"IPOPT: {status}" + ("" if feasible else f"; infeasible: constraint {worst[1]!r} "
-                                    f"could not be met (value {worst[2]:.3e})")
+        msg = f"IPOPT: {status}" + ("" if feasible else "; " + _infeasible(problem, index, worst))
         res = OptimizationResult(problem.design(z), z, ev.f, cons, float(worst[0]), feasible, msg,
                                  "nlp", int(stats.get("iter_count", 0)), [], problem,
-                                 timings={"total": time.perf_counter() - t0, **tim})
+                                 timings={"total": time.perf_counter() - t0, **tim},
+                                 info={"constraint_index": index})
         return _certify(res) if certify else res
     if method == "scp":
         res = _run_scp(problem, opts, show)
@@ -186,10 +252,13 @@ def optimize(problem: DesignProblem, method: str = "scp", options: SCPOptions | 
                                                                 "total": time.perf_counter() - t0}})
         return _certify(res) if certify else res
     # multi-start
-    if int(grid) < 2:
-        raise ParameterError("grid", grid, ">= 2")
+    grid = check_int("grid", grid, 2)
+    if grid ** len(problem.names) > MAX_STARTS:
+        raise ParameterError("grid", grid,
+                             f"an integer >= 2 with grid ** {len(problem.names)} <= {MAX_STARTS}",
+                             f"{grid} points per variable are {grid ** len(problem.names)} SCP runs")
     pts = [problem.start]
-    axes = [np.linspace(lo, hi, int(grid)) for lo, hi in problem.variables.values()]
+    axes = [np.linspace(lo, hi, grid) for lo, hi in problem.variables.values()]
     pts += [np.array(p) for p in itertools.product(*axes)]
     pts += [np.clip(np.asarray(s, float), problem.lower, problem.upper) for s in (starts or [])]
     pts += _mms_starts(problem)
@@ -218,16 +287,16 @@ def optimize(problem: DesignProblem, method: str = "scp", options: SCPOptions | 
 
 def _run_scp(problem: DesignProblem, opts: SCPOptions, show) -> OptimizationResult:
     ev, history, converged, message, cscales, timings = scp(problem, opts, progress=show)
-    cons, worst = _finish(problem, ev, cscales, opts.feas_tol)
+    cons, worst, index = _finish(problem, ev, cscales, opts.feas_tol)
     feasible = worst[0] <= opts.feas_tol
     if not feasible:
-        message = (f"infeasible: constraint {worst[1]!r} could not be met (value {worst[2]:.3e}, "
-                   f"normalized violation {worst[0]:.2e}); {message}")
+        message = f"{_infeasible(problem, index, worst)}; {message}"
     return OptimizationResult(problem.design(ev.z), ev.z, ev.f, cons, float(worst[0]),
                               bool(converged and feasible), message, "scp", len(history), history,
                               problem, timings=timings,
                               info={"objective_info": {k: v for k, v in ev.objective.info.items()
-                                                       if k != "groups"}})
+                                                       if k != "groups"},
+                                    "constraint_index": index})
 
 
 def _mms_starts(problem: DesignProblem) -> list:

@@ -2,14 +2,21 @@
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._util.tables import check_keys, require, suggestion, table
+from .._util.toml import load_toml
 from ..errors import ParameterError, check_finite
 from ..params import DESIGN_FIELDS, Design
 from .terms import CONSTRAINTS, OBJECTIVES, Term, Weighted, make_term
+
+#: Tables of a problem file (``report`` holds study settings for ``cranksynth report``).
+TOP_KEYS = ("name", "base", "physical", "variables", "objective", "constraints", "report")
+
+#: Fields of a problem file's [physical] table (SI units; the first seven are required).
+PHYSICAL_KEYS = ("L", "r", "E", "I", "A", "rho", "m_slider", "mu_c", "mu_b", "mu_s", "variant")
 
 
 @dataclass(frozen=True)
@@ -52,10 +59,13 @@ class DesignProblem:
             raise ParameterError("base", self.base, "a cranksynth.Design")
         if not isinstance(self.variables, dict) or not self.variables:
             raise ParameterError("variables", self.variables, "a non-empty {name: (lo, hi)} mapping")
+        if not isinstance(self.name, str):
+            raise ParameterError("name", self.name, "a string")
         clean = {}
         for name, bounds in self.variables.items():
             if name not in DESIGN_FIELDS:
-                raise ParameterError("variables", name, f"names among {DESIGN_FIELDS}")
+                raise ParameterError("variables", name, f"names among {DESIGN_FIELDS}",
+                                     suggestion(name, DESIGN_FIELDS))
             try:
                 lo, hi = (check_finite(name, b) for b in bounds)
             except (TypeError, ValueError):
@@ -118,43 +128,49 @@ class DesignProblem:
 
     @classmethod
     def from_dict(cls, data: dict) -> DesignProblem:
-        """Build from a dict with tables base, variables, objective, constraints."""
+        """Build from a dict with tables base (or physical), variables, objective, constraints.
+
+        Every table is read strictly: unknown keys are errors naming the key
+        (with a did-you-mean), numbers must be numbers and integers integers.
+
+        Raises
+        ------
+        ParameterError
+            Naming the field, e.g. ``physical.bogus``, ``variables.S``, ``rho_max``.
+        """
         if not isinstance(data, dict):
             raise ParameterError("problem", data, "a table")
-        unknown = sorted(set(data) - {"base", "variables", "objective", "constraints", "name",
-                                      "physical", "report"})
-        if unknown:
-            raise ParameterError(unknown[0], data[unknown[0]],
-                                 "tables base, variables, objective, constraints, name")
+        check_keys(data, TOP_KEYS, "", "a table of a problem file")
+        if "report" in data and not isinstance(data["report"], dict):
+            raise ParameterError("report", data["report"], "a table of study settings")
+        name = data.get("name", "design problem")
+        if not isinstance(name, str):
+            raise ParameterError("name", name, "a string")
         if "physical" in data:
-            rod = data["physical"]
-            if not isinstance(rod, dict):
-                raise ParameterError("physical", rod, "a table of SI rod fields (L, r, E, I, A, rho, "
-                                     "m_slider; mu_c, mu_b, mu_s, variant)")
-            keys = ("L", "r", "E", "I", "A", "rho", "m_slider", "mu_c", "mu_b", "mu_s", "variant")
-            for k in rod:
-                if k not in keys:
-                    raise ParameterError(f"physical.{k}", rod[k], f"a field among {', '.join(keys)}")
-            for k in keys[:7]:
-                if k not in rod:
-                    raise ParameterError(f"physical.{k}", None, "required (SI units)")
-            base, _ = Design.from_physical(**rod)
-            extra = data.get("base", {})
-            if not isinstance(extra, dict) or set(extra) - set(DESIGN_FIELDS):
-                raise ParameterError("base", extra, f"a table with fields among {DESIGN_FIELDS} "
-                                     "(overrides of the [physical] design)")
+            rod = table(data["physical"], "physical", "a table of SI rod fields (L, r, E, I, A, rho, "
+                                                      "m_slider; mu_c, mu_b, mu_s, variant)")
+            check_keys(rod, PHYSICAL_KEYS, "physical")
+            require(rod, PHYSICAL_KEYS[:7], "physical", "a [physical] table with every one of "
+                    + ", ".join(PHYSICAL_KEYS[:7]) + " (SI units)")
+            try:
+                base, _ = Design.from_physical(**rod)
+            except ParameterError as exc:
+                raise ParameterError(f"physical.{exc.name}", exc.value, exc.allowed, exc.why) from None
+            extra = table(data.get("base", {}), "base", f"a table with fields among {DESIGN_FIELDS} "
+                                                        "(overrides of the [physical] design)")
+            check_keys(extra, DESIGN_FIELDS, "base", "an override of the [physical] design")
             base = base.replace(**extra)
         else:
-            b = data.get("base")
-            if not isinstance(b, dict):
-                raise ParameterError("base", b, "a table with S, xi, mu2 (and mu3, mu4, variant)")
-            try:
-                base = Design(**b)
-            except TypeError as exc:
-                raise ParameterError("base", b, f"fields of Design ({exc})") from None
-        variables = data.get("variables")
-        if not isinstance(variables, dict):
-            raise ParameterError("variables", variables, "a table {name = [lo, hi]}")
+            if "base" not in data:
+                raise ParameterError("base", None, "a [base] table with S, xi, mu2 (and mu3, mu4, "
+                                     "variant), or a [physical] rod")
+            b = table(data["base"], "base", "a table with S, xi, mu2 (and mu3, mu4, variant)")
+            check_keys(b, (*DESIGN_FIELDS, "variant"), "base")
+            require(b, ("S", "xi", "mu2"), "base")
+            base = Design(**b)
+        if "variables" not in data:
+            raise ParameterError("variables", None, "a table {name = [lo, hi]}")
+        variables = table(data["variables"], "variables", "a table {name = [lo, hi]}")
         bounds = {}
         for k, v in variables.items():
             if not isinstance(v, (list, tuple)) or len(v) != 2:
@@ -162,23 +178,22 @@ class DesignProblem:
             bounds[k] = tuple(v)
         if "objective" not in data:
             raise ParameterError("objective", None, "an [objective] table with a type")
-        objective = make_term(data.get("objective"), OBJECTIVES)
+        objective = make_term(data["objective"], OBJECTIVES, "[objective]")
         cons = data.get("constraints", [])
         if not isinstance(cons, list):
             raise ParameterError("constraints", cons, "an array of tables [[constraints]]")
-        constraints = tuple(make_term(c, CONSTRAINTS) for c in cons)
-        return cls(base=base, variables=bounds,
-                   objective=objective, constraints=constraints,
-                   name=str(data.get("name", "design problem")))
+        constraints = tuple(make_term(c, CONSTRAINTS, f"[[constraints]] {i}")
+                            for i, c in enumerate(cons, start=1))
+        return cls(base=base, variables=bounds, objective=objective, constraints=constraints, name=name)
 
     @classmethod
     def from_toml(cls, path: str) -> DesignProblem:
-        """Load a problem file (see docs/optimization.md for the format)."""
-        try:
-            with open(path, "rb") as fh:
-                data = tomllib.load(fh)
-        except FileNotFoundError:
-            raise ParameterError("file", path, "an existing TOML file") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise ParameterError("file", path, f"valid TOML ({exc})") from None
-        return cls.from_dict(data)
+        """Load a problem file (see docs/optimization.md for the format).
+
+        Raises
+        ------
+        ParameterError
+            The file is missing or not TOML (named ``file``), or a field is
+            malformed (see :meth:`from_dict`).
+        """
+        return cls.from_dict(load_toml(path))

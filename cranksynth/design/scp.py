@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import cvxpy as cp
 import numpy as np
 
-from ..errors import ConvergenceError, ParameterError, check_positive
+from ..errors import ConvergenceError, ParameterError, check_int, check_positive
 from .problem import DesignProblem
 from .terms import EvalCache, TermValue, evaluate_objective, scalar_objective
 
@@ -35,9 +35,10 @@ class SCPOptions:
     Parameters
     ----------
     max_iter : int
-        Iteration limit.
+        Iteration limit, an integer >= 1.
     radius0, radius_min, radius_max : float
-        Trust-region radius in units of each variable's range, in (0, 1].
+        Trust-region radius in units of each variable's range, in (0, 1],
+        radius_min <= radius0 <= radius_max.
     penalty : float
         Exact-penalty weight mu on normalized constraint violations.
     feas_tol : float
@@ -45,9 +46,9 @@ class SCPOptions:
     opt_tol : float
         Stop when the predicted merit decrease falls below this (relative).
     eta : float
-        Accept a step when actual / predicted decrease > eta.
+        Accept a step when actual / predicted decrease > eta, in (0, 1).
     solver : str or None
-        cvxpy solver (default: CLARABEL).
+        An installed cvxpy solver (default: CLARABEL).
     """
 
     max_iter: int = 40
@@ -62,9 +63,21 @@ class SCPOptions:
 
     def __post_init__(self) -> None:
         for name in ("radius0", "radius_min", "radius_max", "penalty", "feas_tol", "opt_tol", "eta"):
-            check_positive(name, getattr(self, name))
-        if int(self.max_iter) < 1:
-            raise ParameterError("max_iter", self.max_iter, ">= 1")
+            object.__setattr__(self, name, check_positive(name, getattr(self, name)))
+        object.__setattr__(self, "max_iter", check_int("max_iter", self.max_iter, 1))
+        for name in ("radius0", "radius_min", "radius_max"):
+            if getattr(self, name) > 1.0:
+                raise ParameterError(name, getattr(self, name),
+                                     "(0, 1] (a fraction of each variable's range)")
+        if not self.radius_min <= self.radius0 <= self.radius_max:
+            raise ParameterError("radius0", self.radius0,
+                                 f"[radius_min, radius_max] = [{self.radius_min:g}, {self.radius_max:g}]")
+        if not self.eta < 1.0:
+            raise ParameterError("eta", self.eta, "(0, 1)")
+        if self.solver is not None and (not isinstance(self.solver, str)
+                                        or self.solver.upper() not in cp.installed_solvers()):
+            raise ParameterError("solver", self.solver,
+                                 f"None or an installed cvxpy solver: {', '.join(cp.installed_solvers())}")
 
 
 @dataclass(frozen=True)

@@ -20,7 +20,15 @@ import numpy as np
 from .. import sensitivity as se
 from ..collocation import CollocationOptions, PeriodicOrbit, periodic_orbit
 from ..continuation import ContinuationOptions, frequency_response
-from ..errors import ConvergenceError, ParameterError, check_nonnegative, check_omega, check_positive
+from ..errors import (
+    ConvergenceError,
+    ParameterError,
+    check_finite,
+    check_int,
+    check_nonnegative,
+    check_omega,
+    check_positive,
+)
 from ..floquet import jury_margins
 from ..params import DESIGN_FIELDS, Design
 from ..tongues import instability_width as _instability_width
@@ -92,15 +100,51 @@ class EvalCache:
         return self._widths[key]
 
 
+#: Most speed samples a band term may ask for: each is a periodic orbit (and its
+#: gradient) per optimizer iteration, so more is a mistake, not a finer answer.
+MAX_SAMPLES = 1000
+
+
+def _omega_arg(omega, name: str = "omega"):
+    """A speed (float) or a band (lo, hi) with 0 < lo < hi, checked; lists become tuples."""
+    if isinstance(omega, (list, tuple, np.ndarray)) and np.ndim(omega) >= 1:
+        if len(omega) != 2:
+            raise ParameterError(name, omega, "a speed > 0 or a band [lo, hi] with 0 < lo < hi")
+        lo, hi = (check_omega(w, name) for w in omega)
+        if not lo < hi:
+            raise ParameterError(name, omega, "a speed or a band (lo, hi) with lo < hi")
+        return (lo, hi)
+    return check_omega(omega, name)
+
+
+def _samples_arg(samples) -> int:
+    return check_int("samples", samples, 2, MAX_SAMPLES)
+
+
 def _speeds(omega, samples: int) -> np.ndarray:
-    if np.ndim(omega) == 0:
-        return np.array([check_omega(omega)])
-    lo, hi = (check_omega(w) for w in omega)
-    if not lo < hi:
-        raise ParameterError("omega", omega, "a speed or a band (lo, hi) with lo < hi")
-    if int(samples) < 2:
-        raise ParameterError("samples", samples, ">= 2 for a band")
-    return np.linspace(lo, hi, int(samples))
+    omega = _omega_arg(omega)
+    if not isinstance(omega, tuple):
+        return np.array([omega])
+    return np.linspace(omega[0], omega[1], _samples_arg(samples))
+
+
+def _normalize(term, **checked) -> None:
+    """Store checked (normalized) field values on a frozen term."""
+    for k, v in checked.items():
+        object.__setattr__(term, k, v)
+
+
+def _fmt(v) -> str:
+    if isinstance(v, tuple):
+        return "[" + ", ".join(_fmt(x) for x in v) + "]"
+    if isinstance(v, float):
+        return f"{v:g}"
+    return str(v)
+
+
+def _omega_of(label: str) -> str:
+    """The speed in a sample label ``"h2@0.5<=1e-06"`` -> ``"0.5"``."""
+    return label.split("@", 1)[1].split("<", 1)[0] if "@" in label else "?"
 
 
 def _design_grad(g: np.ndarray) -> np.ndarray:
@@ -119,6 +163,22 @@ class Term:
         d = {k: v for k, v in self.__dict__.items() if not k.startswith("_")}
         d["type"] = self.name
         return d
+
+    def spec(self) -> str:
+        """The term as the user wrote it: ``superharmonic_limit (order = 2, omega = 0.5, ...)``."""
+        single = not isinstance(getattr(self, "omega", ()), tuple)     # samples mean nothing then
+        fields = ", ".join(f"{k} = {_fmt(v)}" for k, v in self.as_dict().items()
+                           if k != "type" and not isinstance(v, (Term, dict, list))
+                           and not (k == "samples" and single))
+        return f"{self.name} ({fields})" if fields else self.name
+
+    def sample_part(self, label: str) -> str:
+        """Which of several samples at one speed ``label`` is ("" if there is one)."""
+        return ""
+
+    def violation(self, label: str, value: float) -> str:
+        """What a negative constraint sample ``label`` = ``value`` means, in the user's terms."""
+        return f"its sample at Omega = {_omega_of(label)} is violated by {-value:.3g}"
 
 
 # ---------------------------------------------------------------------------
@@ -143,9 +203,8 @@ class SuperharmonicAmplitude(Term):
     name = "superharmonic_amplitude"
 
     def __post_init__(self) -> None:
-        if int(self.order) < 1:
-            raise ParameterError("order", self.order, "an integer >= 1")
-        _speeds(self.omega, self.samples)
+        _normalize(self, order=check_int("order", self.order, 1), omega=_omega_arg(self.omega),
+                   samples=_samples_arg(self.samples))
 
     def evaluate(self, cache: EvalCache) -> TermValue:
         ws = _speeds(self.omega, self.samples)
@@ -180,7 +239,10 @@ class PeakAmplitude(Term):
     name = "peak_amplitude"
 
     def __post_init__(self) -> None:
-        _speeds(self.omega, 2)
+        om = _omega_arg(self.omega)
+        if not isinstance(om, tuple):
+            raise ParameterError("omega", self.omega, "a band [lo, hi] with 0 < lo < hi")
+        _normalize(self, omega=om)
 
     def evaluate(self, cache: EvalCache) -> TermValue:
         lo, hi = self.omega
@@ -284,7 +346,13 @@ class InstabilityWidth(Term):
     name = "instability_width"
 
     def __post_init__(self) -> None:
-        check_omega(self.near, "near")
+        om = None if self.omega is None else _omega_arg(self.omega)
+        if om is not None and not isinstance(om, tuple):
+            raise ParameterError("omega", self.omega, "None or a search band [lo, hi] with 0 < lo < hi")
+        near = check_omega(self.near, "near")
+        if om is not None and not om[0] < near < om[1]:
+            raise ParameterError("near", self.near, f"inside the search band omega = {_fmt(om)}")
+        _normalize(self, near=near, omega=om)
 
     def evaluate(self, cache: EvalCache) -> TermValue:
         iv = cache.width(self.near, self.omega)
@@ -307,10 +375,14 @@ class DampingCost(Term):
     name = "damping_cost"
 
     def __post_init__(self) -> None:
+        if not isinstance(self.weights, dict) or not self.weights:
+            raise ParameterError("weights", self.weights, "a table {mu2 = w, ...} of damping weights >= 0")
+        clean = {}
         for k, w in self.weights.items():
             if k not in ("mu2", "mu3", "mu4"):
                 raise ParameterError("weights", k, "keys among mu2, mu3, mu4")
-            check_nonnegative(f"weights[{k}]", w)
+            clean[k] = check_nonnegative(f"weights.{k}", w)
+        _normalize(self, weights=clean)
 
     def evaluate(self, cache: EvalCache) -> TermValue:
         g = np.zeros(ND)
@@ -330,12 +402,17 @@ class Weighted(Term):
     name = "weighted"
 
     def __post_init__(self) -> None:
-        if not self.terms:
+        if not isinstance(self.terms, (tuple, list)) or not self.terms:
             raise ParameterError("terms", self.terms, "a non-empty list of (weight, objective)")
-        for w, t in self.terms:
-            check_nonnegative("weight", w)
+        clean = []
+        for item in self.terms:
+            if not isinstance(item, (tuple, list)) or len(item) != 2:
+                raise ParameterError("terms", item, "(weight, objective) pairs")
+            w, t = item
             if not isinstance(t, Term) or isinstance(t, Weighted):
                 raise ParameterError("terms", t, "objective terms (not nested weighted sums)")
+            clean.append((check_nonnegative("weight", w), t))
+        _normalize(self, terms=tuple(clean))
 
     def as_dict(self) -> dict:
         return {"type": self.name, "terms": [{"weight": w, **t.as_dict()} for w, t in self.terms]}
@@ -363,10 +440,26 @@ class FloquetMargin(Term):
     name = "floquet_margin"
 
     def __post_init__(self) -> None:
-        _speeds(self.omega, self.samples)
+        om = _omega_arg(self.omega)
+        if not isinstance(om, tuple):
+            raise ParameterError("omega", self.omega, "a band [lo, hi] with 0 < lo < hi")
         r = check_positive("rho_max", self.rho_max)
         if r > 1.0:
             raise ParameterError("rho_max", r, "(0, 1]")
+        _normalize(self, omega=om, rho_max=r, samples=_samples_arg(self.samples))
+
+    def sample_part(self, label: str) -> str:
+        return {"jury1": "multiplier product", "jury2": "+1 side", "jury3": "-1 side"}.get(
+            label.split("@", 1)[0], "")
+
+    def violation(self, label: str, value: float) -> str:
+        # the three Jury conditions of M / rho_max (floquet.jury_margins), in words
+        where = {"jury1": "a complex pair of Floquet multipliers (their product, det M)",
+                 "jury2": "a real Floquet multiplier near +1 (a fold side)",
+                 "jury3": "a real Floquet multiplier near -1 (a period-doubling side)"}
+        what = where.get(label.split("@", 1)[0], "a Floquet multiplier")
+        return (f"at Omega = {_omega_of(label)} {what} lies outside the disc |mu| <= rho_max = "
+                f"{self.rho_max:g}")
 
     def evaluate(self, cache: EvalCache) -> TermValue:
         lo, hi = self.omega
@@ -406,8 +499,12 @@ class AmplitudeLimit(Term):
     name = "amplitude_limit"
 
     def __post_init__(self) -> None:
-        _speeds(self.omega, self.samples)
-        check_positive("max_amplitude", self.max_amplitude)
+        _normalize(self, omega=_omega_arg(self.omega), samples=_samples_arg(self.samples),
+                   max_amplitude=check_positive("max_amplitude", self.max_amplitude))
+
+    def violation(self, label: str, value: float) -> str:
+        return (f"max|v| at Omega = {_omega_of(label)} is {self.max_amplitude - value:.4g}, above "
+                f"max_amplitude = {self.max_amplitude:g}")
 
     def evaluate(self, cache: EvalCache) -> TermValue:
         vals, grads, labels = [], [], []
@@ -435,10 +532,13 @@ class SuperharmonicLimit(Term):
     name = "superharmonic_limit"
 
     def __post_init__(self) -> None:
-        if int(self.order) < 1:
-            raise ParameterError("order", self.order, "an integer >= 1")
-        _speeds(self.omega, self.samples)
-        check_positive("max_amplitude", self.max_amplitude)
+        _normalize(self, order=check_int("order", self.order, 1), omega=_omega_arg(self.omega),
+                   samples=_samples_arg(self.samples),
+                   max_amplitude=check_positive("max_amplitude", self.max_amplitude))
+
+    def violation(self, label: str, value: float) -> str:
+        return (f"the order-{self.order} harmonic amplitude 2|c_{self.order}| at Omega = {_omega_of(label)} "
+                f"is {self.max_amplitude - value:.4g}, above max_amplitude = {self.max_amplitude:g}")
 
     def evaluate(self, cache: EvalCache) -> TermValue:
         tv = SuperharmonicAmplitude(self.order, self.omega, self.samples).evaluate(cache)
@@ -458,8 +558,14 @@ class ObjectiveLimit(Term):
     def __post_init__(self) -> None:
         if not isinstance(self.term, Term):
             raise ParameterError("term", self.term, "an objective term")
-        if not math.isfinite(float(self.bound)):
-            raise ParameterError("bound", self.bound, "a finite number")
+        _normalize(self, bound=check_finite("bound", self.bound))
+
+    def spec(self) -> str:
+        return f"objective_limit (bound = {self.bound:g} on {self.term.spec()})"
+
+    def violation(self, label: str, value: float) -> str:
+        return (f"{self.term.name} at Omega = {_omega_of(label)} is {self.bound - value:.4g}, above "
+                f"bound = {self.bound:g}")
 
     def evaluate(self, cache: EvalCache) -> TermValue:
         tv = evaluate_objective(self.term, cache)
@@ -503,41 +609,65 @@ def _tuplify(v):
     return tuple(v) if isinstance(v, list) else v
 
 
-def make_term(spec: dict, kinds: dict) -> Term:
-    """Build a term from a dict ``{"type": name, **fields}`` (problem files)."""
+def make_term(spec: dict, kinds: dict, where: str = "") -> Term:
+    """Build a term from a dict ``{"type": name, **fields}`` (problem files).
+
+    Parameters
+    ----------
+    spec : dict
+        The table: ``type`` and the term's fields.
+    kinds : dict
+        :data:`OBJECTIVES` or :data:`CONSTRAINTS`.
+    where : str, optional
+        Where the table is (``"[objective]"``, ``"[[constraints]] 2"``), for messages.
+
+    Raises
+    ------
+    ParameterError
+        No or an unknown type, an unknown field (with a did-you-mean), or a
+        field's value out of range or of the wrong type; named by the field.
+    """
+    from .._util.tables import suggestion
+
+    at = f" in {where}" if where else ""
     if not isinstance(spec, dict) or "type" not in spec:
-        raise ParameterError("type", spec, f"a table with a 'type' among {sorted(kinds)}")
+        raise ParameterError("type", spec, f"a table with a 'type' among {sorted(kinds)}", at.strip())
     spec = dict(spec)
     kind = spec.pop("type")
-    if kind not in kinds:
-        raise ParameterError("type", kind, f"one of {sorted(kinds)}")
+    if not isinstance(kind, str) or kind not in kinds:
+        raise ParameterError("type", kind, f"one of {sorted(kinds)}",
+                             "; ".join(x for x in (suggestion(kind, kinds), at.strip()) if x))
     cls = kinds[kind]
+    allowed = [f for f in cls.__dataclass_fields__ if not f.startswith("_")]
+    unknown = [k for k in spec if k not in allowed]
+    if unknown:
+        why = "; ".join(x for x in (suggestion(unknown[0], allowed), at.strip()) if x)
+        raise ParameterError(str(unknown[0]), spec[unknown[0]], f"a field of {kind}: {', '.join(allowed)}",
+                             why)
     if kind == "weighted":
         terms = spec.pop("terms", [])
-        if not isinstance(terms, list) or not all(isinstance(t, dict) for t in terms):
-            raise ParameterError("terms", terms, "an array of tables [[objective.terms]] "
+        if not isinstance(terms, list) or not terms or not all(isinstance(t, dict) for t in terms):
+            raise ParameterError("terms", terms, "a non-empty array of tables [[objective.terms]] "
                                  "with weight and type")
         parsed = []
-        for t in terms:
+        for i, t in enumerate(terms, start=1):
             t = dict(t)
-            w = t.pop("weight", 1.0)
-            parsed.append((float(w), make_term(t, OBJECTIVES)))
+            w = check_nonnegative("weight", t.pop("weight", 1.0))
+            parsed.append((w, make_term(t, OBJECTIVES, f"{where or 'weighted'} terms {i}")))
         spec["terms"] = tuple(parsed)
     if kind == "objective_limit":
         if not isinstance(spec.get("term"), dict):
             raise ParameterError("term", spec.get("term"), "a table (e.g. [constraints.term]) "
                                  "with the objective to bound")
-        spec["term"] = make_term(spec["term"], OBJECTIVES)
-    allowed = set(cls.__dataclass_fields__)
-    unknown = sorted(set(spec) - allowed)
-    if unknown:
-        raise ParameterError(unknown[0], spec[unknown[0]], f"a field of {kind}: {sorted(allowed)}")
+        spec["term"] = make_term(spec["term"], OBJECTIVES, f"{where or 'objective_limit'} term")
     try:
         return cls(**{k: _tuplify(v) for k, v in spec.items()})
-    except ParameterError:
+    except ParameterError as exc:
+        if at and not exc.why:
+            raise ParameterError(exc.name, exc.value, exc.allowed, at.strip()) from None
         raise
     except (TypeError, ValueError, AttributeError) as exc:
-        # name the offending field: build the term with each field alone
+        # a field's value that a term's own checks did not name: find the field
         for k, v in spec.items():
             if k in ("term", "terms"):
                 continue

@@ -7,11 +7,17 @@ A report is a directory::
     DIR/fig_*.png      the figures as separate files
     DIR/data.json      every number shown on the page, under the keys the
                        page's <span data-key="..."> elements name
+    DIR/.cranksynth-output.json   the marker: cranksynth's version and the
+                       names of the files it wrote
 
 written atomically: everything is built in a temporary directory beside DIR
 and then renamed into place, so DIR is either the complete old report or the
 complete new one (an existing DIR is replaced only after the new one is
 whole; on Linux the two are swapped in one ``renameat2(RENAME_EXCHANGE)``).
+An existing DIR is replaced only if it is empty or a previous cranksynth
+output (its marker lists every file in it); anything else is refused before
+any work, unless ``force=True`` (never the root, home or working directory or
+their parents).  See :mod:`cranksynth._util.outdir`.
 
 Public functions: :func:`study_report` (run a study and write its report),
 :func:`write_report` (write a computed :class:`~cranksynth.study.StudyResult`),
@@ -29,16 +35,12 @@ Examples
 
 from __future__ import annotations
 
-import ctypes
 import json
 import os
-import shutil
-import tempfile
 import time
-import uuid
 from pathlib import Path
 
-from ..errors import ParameterError
+from .._util import outdir
 from ..study import StudyResult, _plain, optimization_data, run_study
 from ._html import Renderer, esc, figure, page, table
 
@@ -47,71 +49,24 @@ __all__ = ["optimization_report", "render_optimization", "render_study", "study_
 
 
 # ---------------------------------------------------------------------------
-# atomic directory output
+# atomic directory output (cranksynth._util.outdir)
 # ---------------------------------------------------------------------------
 
-def _exchange(a: Path, b: Path) -> bool:
-    """Swap two paths atomically (Linux renameat2 RENAME_EXCHANGE); False if unsupported."""
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        fn = libc.renameat2
-    except (OSError, AttributeError):
-        return False
-    AT_FDCWD, RENAME_EXCHANGE = -100, 2
-    fn.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
-    rc = fn(AT_FDCWD, os.fsencode(a), AT_FDCWD, os.fsencode(b), RENAME_EXCHANGE)
-    return rc == 0
+def write_directory(out: str | os.PathLike, files: dict[str, bytes], force: bool = False) -> Path:
+    """Write ``files`` (name -> bytes) as the report directory ``out``, atomically.
 
-
-def _check_out(out: str | os.PathLike) -> Path:
-    out = Path(out).absolute()
-    if out.exists() and not out.is_dir():
-        raise ParameterError("--out", str(out), "a directory (a file of that name exists)")
-    return out
-
-
-def write_directory(out: str | os.PathLike, files: dict[str, bytes]) -> Path:
-    """Write ``files`` (name -> bytes) as the directory ``out``, atomically.
-
-    The files are written into a fresh temporary directory beside ``out``,
-    which then takes the place of ``out``.  If anything fails, ``out`` is
-    left as it was and the temporary directory is removed.
+    See :func:`cranksynth._util.outdir.write_directory`: the directory is
+    replaced as a whole, and only if it is new, empty or a previous
+    cranksynth output (``force=True`` replaces any other directory but the
+    root, home or working directory and their parents).
 
     Raises
     ------
     ParameterError
-        ``out`` exists and is not a directory.
+        ``out`` is refused (a file, a directory holding files cranksynth did
+        not write, not writable...).
     """
-    out = _check_out(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
-    try:
-        for name, content in files.items():
-            with open(tmp / name, "wb") as fh:
-                fh.write(content)
-                fh.flush()
-                os.fsync(fh.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o777 & ~umask)       # mkdtemp makes 0700; a plain mkdir would not
-        if out.exists():
-            if _exchange(tmp, out):
-                shutil.rmtree(tmp, ignore_errors=True)     # tmp now holds the old report
-                return out
-            old = out.parent / f".{out.name}.old-{uuid.uuid4().hex[:8]}"
-            os.rename(out, old)
-            try:
-                os.rename(tmp, out)
-            except BaseException:
-                os.rename(old, out)
-                raise
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.rename(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return out
+    return outdir.write_directory(out, files, force=force, kind="report")
 
 
 def _json_ready(data: dict) -> tuple[dict, bytes]:
@@ -438,12 +393,12 @@ def _optimization_body(r: Renderer, figs: dict, p: str = "optimization") -> str:
                f"{r.num(p + '.max_violation', '.2e')}; {r.num(p + '.n_satisfied', 'd')} of "
                f"{r.num(p + '.n_constraints', 'd')} constraint samples satisfied. Wall time "
                f"{r.num(p + '.timings.total', '.2f')} s.</p>")
-    rows = [[f"<code>{r.text(f'{p}.tightest.{i}.label')}</code>", r.num(f"{p}.tightest.{i}.value", ".4e")]
+    rows = [[r.text(f"{p}.tightest.{i}.constraint"), r.num(f"{p}.tightest.{i}.value", ".4e")]
             for i, _ in enumerate(r.get(f"{p}.tightest") or [])]
     if rows:
         out.append("<h3>Tightest constraints at the optimum</h3>" + table(["constraint", "g (>= 0 holds)"],
                                                                            rows, {1}))
-    rows = [[f"<code>{r.text(f'{p}.constraints.{i}.label')}</code>",
+    rows = [[r.text(f"{p}.constraints.{i}.constraint"),
              r.num(f"{p}.constraints.{i}.value", ".4e"), r.flag(f"{p}.constraints.{i}.satisfied")]
             for i, _ in enumerate(r.get(f"{p}.constraints") or [])]
     if rows:
@@ -597,17 +552,31 @@ def _make_figures(data: dict, objects: dict, table_: dict) -> dict[str, bytes]:
     return out
 
 
-def write_report(result: StudyResult, out: str | os.PathLike) -> Path:
+def write_report(result: StudyResult, out: str | os.PathLike, force: bool = False) -> Path:
     """Write the report of a computed study into the directory ``out``.
+
+    Parameters
+    ----------
+    result : StudyResult
+    out : path
+        The report directory: new, empty or a previous cranksynth output
+        (replaced atomically); see :func:`write_directory`.
+    force : bool, default False
+        Replace a directory holding files cranksynth did not write.
 
     Returns
     -------
     Path
         ``out/index.html``.
+
+    Raises
+    ------
+    ParameterError
+        ``out`` is refused (checked before the figures are drawn).
     """
     from ._figures import STUDY_FIGURES
 
-    _check_out(out)
+    outdir.check_output_dir(out, force=force)
     t0 = time.perf_counter()
     data = dict(result.data)
     figs = _make_figures(data, result.objects, STUDY_FIGURES)
@@ -619,27 +588,32 @@ def write_report(result: StudyResult, out: str | os.PathLike) -> Path:
     html_text = render_study(data, figs)
     files = {"index.html": html_text.encode("utf-8"), "data.json": blob}
     files.update({f"fig_{n}.png": png for n, png in figs.items()})
-    return write_directory(out, files) / "index.html"
+    return write_directory(out, files, force=force) / "index.html"
 
 
 def study_report(out: str | os.PathLike, spec: dict | None = None, quick: bool = False,
-                 progress: bool = True, problem=None, source: str = "default study") -> Path:
+                 progress: bool = True, problem=None, source: str = "default study",
+                 force: bool = False) -> Path:
     """Run a study (:func:`cranksynth.study.run_study`) and write its report.
 
     Parameters
     ----------
     out : path
-        The report directory (replaced atomically if it exists).
+        The report directory (replaced atomically if it exists; checked
+        before the study runs, see :func:`write_directory`).
     spec, quick, progress, problem, source
         As for :func:`~cranksynth.study.run_study`.
+    force : bool, default False
+        Replace a directory holding files cranksynth did not write.
 
     Returns
     -------
     Path
         ``out/index.html``.
     """
+    outdir.check_output_dir(out, force=force)
     res = run_study(spec, quick=quick, progress=progress, problem=problem, source=source)
-    return write_report(res, out)
+    return write_report(res, out, force=force)
 
 
 # ---------------------------------------------------------------------------
@@ -665,24 +639,37 @@ def render_optimization(data: dict, figs: dict[str, bytes]) -> str:
     return page(str(data.get("title", "optimization report")), r.text("title"), "".join(body), nav)
 
 
-def optimization_report(result, directory: str | os.PathLike) -> Path:
+def optimization_report(result, directory: str | os.PathLike, force: bool = False) -> Path:
     """Write the report of an :class:`~cranksynth.design.OptimizationResult`.
 
     Writes ``index.html``, ``data.json`` (the result's numbers, and its full
     ``as_dict()`` under ``result``) and the figures (history; certificate if
-    there is one) into ``directory``, atomically.
+    there is one) into ``directory``, atomically (see :func:`write_directory`
+    for which directories are replaced).
+
+    Parameters
+    ----------
+    result : OptimizationResult
+    directory : path
+    force : bool, default False
+        Replace a directory holding files cranksynth did not write.
 
     Returns
     -------
     Path
         ``directory/index.html``.
+
+    Raises
+    ------
+    ParameterError
+        ``directory`` is refused (checked before anything is drawn).
     """
     import platform
 
     from ..study import _versions
     from ._figures import fig_certificate, fig_optimization
 
-    _check_out(directory)
+    outdir.check_output_dir(directory, force=force)
     opt = optimization_data(result)
     data = {"schema": "cranksynth.report/1", "kind": "optimization",
             "title": f"Optimization report: {result.problem.name}", "notes": [],
@@ -700,4 +687,4 @@ def optimization_report(result, directory: str | os.PathLike) -> Path:
     data, blob = _json_ready(data)
     files = {"index.html": render_optimization(data, figs).encode("utf-8"), "data.json": blob}
     files.update({f"fig_{n}.png": png for n, png in figs.items()})
-    return write_directory(directory, files) / "index.html"
+    return outdir.write_directory(directory, files, force=force, kind="optimization report") / "index.html"
