@@ -19,3 +19,34 @@ def full() -> bool:
 
 
 from cranksynth.cases import TABLE_6_1, case  # noqa: E402,F401  (re-exported for tests)
+
+
+def pytest_terminal_summary(terminalreporter) -> None:
+    """Print the fuzz suite's counts (examples tried and behaved, per area) when it ran;
+    with CRANKSYNTH_FUZZ_COUNTS=PATH also write them there as JSON (tests/fuzz_counts.py)."""
+    import json
+    import sys
+
+    mod = sys.modules.get("test_fuzz") or sys.modules.get("tests.test_fuzz")
+    counts = dict(getattr(mod, "COUNTS", {}) or {})
+    if not counts:
+        return
+    tw = terminalreporter
+    tw.section("fuzz counts (examples tried / behaved)")
+    gaps = {k: v for k, v in counts.items() if k.endswith("(known gaps)")}
+    counts = {k: v for k, v in counts.items() if k not in gaps}
+    for area, (tried, behaved) in sorted(counts.items()):
+        tw.write_line(f"{area:<40} {tried:6d} {behaved:6d}")
+    total = [sum(v[0] for v in counts.values()), sum(v[1] for v in counts.values())]
+    tw.write_line(f"{'total':<40} {total[0]:6d} {total[1]:6d}")
+    for area, (tried, _) in sorted(gaps.items()):
+        tw.write_line(f"{area:<40} {tried:6d} cases, expected to fail (xfail strict)")
+    for area, outcomes in sorted(dict(getattr(mod, "OUTCOMES", {}) or {}).items()):
+        shown = ", ".join(f"{k}: {n}" for k, n in sorted(outcomes.items()))
+        tw.write_line(f"{area + ' outcomes':<40} {shown}")
+    path = os.environ.get("CRANKSYNTH_FUZZ_COUNTS")
+    if path:
+        with open(path, "w", encoding="utf-8") as fh:
+            json.dump({"areas": {k: {"tried": v[0], "behaved": v[1]} for k, v in counts.items()},
+                       "total": {"tried": total[0], "behaved": total[1]},
+                       "known_core_gaps": {k: v[0] for k, v in gaps.items()}}, fh, indent=1)
