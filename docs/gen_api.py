@@ -31,7 +31,8 @@ MODULES = [
     ("cranksynth.plotting", ["plot_branch", "plot_orbit", "plot_trajectory", "design_label",
                              "stability_segments"], "Figures in the dissertation's style."),
     ("cranksynth.study", ["DEFAULT_STUDY", "QUICK_OVERRIDES", "run_study", "study_spec", "design_of",
-                          "load_study_file", "StudyResult"], "The default study and its runner."),
+                          "study_problem", "load_study_file", "load_rod_file", "StudyResult"],
+     "The default study and its runner."),
     ("cranksynth.report", None, "HTML reports with figures and data.json."),
     ("cranksynth.cli", ["main", "COMMANDS"], "The `cranksynth` command line."),
 ]
