@@ -614,7 +614,11 @@ def _validate_orbit(p: dict) -> dict:
             raise ParameterError("options", opts, "a dict of CollocationOptions fields")
         try:
             cranksynth.CollocationOptions(**opts)
-        except TypeError as exc:
+        except (TypeError, ValueError, OverflowError) as exc:
+            # (ParameterError is a ValueError: it passes through with its own name; the others
+            # come from fields the core's options class does not check yet)
+            if isinstance(exc, ParameterError):
+                raise
             raise ParameterError("options", dict(opts), "fields of CollocationOptions", str(exc)) from None
         p["options"] = dict(opts)
     return p
@@ -656,9 +660,18 @@ def instability_width_task(design: Design, **options: Any) -> dict[str, float]:
 
 
 def _validate_width(p: dict) -> dict:
+    import inspect
+
     opts = p.get("options") or {}
     if not isinstance(opts, Mapping):
         raise ParameterError("options", opts, "a dict of keyword options for instability_width")
+    tongues = importlib.import_module(f"{__package__}.tongues")
+    params = [n for n in inspect.signature(tongues.instability_width).parameters if n != "design"]
+    for key in opts:
+        if key not in params:
+            # found here, not as a TypeError in a worker that would stop the sweep
+            raise ParameterError(f"options.{key}", opts[key], "a keyword of instability_width: "
+                                 + ", ".join(params))
     return dict(opts)
 
 

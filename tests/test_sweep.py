@@ -392,6 +392,9 @@ def test_cli_scheduler(tmp_path, capsys):
     (["--omega", "0.5", "--grid", "S=0,1", "--workers", "0"], "--workers"),
     (["--omega", "0.5", "--grid", "S=0,1", "--scheduler", "nowhere"], "--scheduler"),
     (["--omega", "0.5", "--grid", "xi=0.5,1.0"], "xi"),
+    (["--task", "orbit", "--omega", "1.0", "--grid", "S=0,1", "--param", 'options={"max_iter": "abc"}'],
+     "options"),
+    (["--task", "instability_width", "--grid", "S=0,1", "--param", 'options={"nera": 2}'], "options.nera"),
 ])
 def test_cli_bad_input_exits_2_naming_the_field(args, field, capsys):
     assert main(["sweep", *args, "--quiet"]) == 2
