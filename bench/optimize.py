@@ -45,7 +45,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import cranksynth as cs  # noqa: E402
-from cranksynth import _io  # noqa: E402
+from cranksynth import files  # noqa: E402
 from cranksynth.design import DesignProblem  # noqa: E402
 
 EXAMPLES = ROOT / "examples"
@@ -142,9 +142,9 @@ def main(argv=None) -> int:
             "repeats": args.repeats}
     rows = [bench_one(n, args.repeats) for n in RUNS if n.split("/")[0] in wanted]
     meta["loadavg_end"] = [round(x, 2) for x in os.getloadavg()]
-    _io.write_json(args.json, {"meta": meta, "runs": rows})
+    files.write_json(args.json, {"meta": meta, "runs": rows})
     md = markdown(rows, meta)
-    _io.write_text(args.md, md)
+    files.write_text(args.md, md)
     print("\n" + md)
     missed = [r["name"] for r in rows if r["meets_target"] is False or not r["success"]]
     return 1 if missed else 0

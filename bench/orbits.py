@@ -1,11 +1,13 @@
 """Periodic-orbit solve times: cranksynth collocation vs a scipy shooting reference.
 
-DESIGN.md section 5 asks for a periodic orbit from a nearby guess in <= 2 ms
-and a cold one (no guess) in <= 20 ms, with multipliers that agree with a
-tight-tolerance shooting solution to 1e-8.  This script measures both, in one
-run, beside the independent scipy implementation of tests/reference.py
-(DOP853 on the state and variational equations, rtol 1e-12, atol 1e-14),
-timed the same way.
+The targets (docs/validation.md): a periodic orbit from a nearby guess in
+<= 1 ms, a cold one (no guess) in <= 10 ms in the worst case over the 27
+Table 6.1 cases at 20 speeds each (fold regions included) with no failure,
+and multipliers that agree with a tight-tolerance shooting solution to 1e-8.
+This script measures them, in one run, beside the independent scipy
+implementation of tests/reference.py (DOP853 on the state and variational
+equations, rtol 1e-12, atol 1e-14), timed the same way; then the cold grid;
+then user models of 4 and 8 states (tests/test_models.py).
 
 What is timed (``time.perf_counter``, garbage collector off during a
 repeat, median over the repeats):
@@ -13,8 +15,12 @@ repeat, median over the repeats):
 * warm: ``cs.periodic_orbit(d, W, guess=orb)`` with ``orb`` the orbit at
   ``W (1 + 1e-3)``; the reference: ``shooting_orbit(d, W, x0_guess=x0)``
   with ``x0`` the shooting orbit at the same neighbour.
-* cold: ``cs.periodic_orbit(d, W)`` (linear-response start; simulation
-  fallback if needed) and ``shooting_orbit(d, W)`` (linear-response start).
+* cold: ``cs.periodic_orbit(d, W)`` (linear-response start; a ramp in Omega
+  from below and above where it fails; a simulation last) and
+  ``shooting_orbit(d, W)`` (linear-response start).
+* the cold grid: every Table 6.1 case at 12 speeds over 0.3..3 and 8 in the
+  fold region 0.90..1.0, the median of ``--repeats-grid`` cold solves each;
+  the worst and any failure are printed.
 * cold+amp: the cold solve plus the refined amplitude (``orb.amplitude``,
   computed lazily), because the reference always computes its amplitude
   (a dense max |v| search); compare the reference with this column too.
@@ -70,6 +76,8 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=200, help="repeats of a warm solve [200]")
     ap.add_argument("--repeats-cold", type=int, default=60, help="repeats of a cold solve [60]")
     ap.add_argument("--repeats-ref", type=int, default=7, help="repeats of each reference solve [7]")
+    ap.add_argument("--repeats-grid", type=int, default=3, help="repeats of each cold-grid solve [3]")
+    ap.add_argument("--no-grid", action="store_true", help="skip the cold grid and the user models")
     ap.add_argument("--fresh-cache", action="store_true",
                     help="use an empty native-code cache, so the first call includes compiling")
     ap.add_argument("--json", default=None, help="also write all numbers to this JSON file")
@@ -152,8 +160,8 @@ def _run(args) -> int:
         return statistics.median(r[key] for r in rows)
 
     print("-" * len(hdr))
-    print(f"median over {len(rows)} configurations: warm {med('warm_ms'):.2f} ms (target <= 2), "
-          f"cold {med('cold_ms'):.2f} ms (target <= 20), cold+amp {med('cold_amp_ms'):.2f} ms; "
+    print(f"median over {len(rows)} configurations: warm {med('warm_ms'):.2f} ms (target <= 1), "
+          f"cold {med('cold_ms'):.2f} ms, cold+amp {med('cold_amp_ms'):.2f} ms; "
           f"reference warm {med('ref_warm_ms'):.1f} ms, cold {med('ref_cold_ms'):.1f} ms")
     worst_w, worst_c = max(r["warm_ms"] for r in rows), max(r["cold_ms"] for r in rows)
     print(f"worst: warm {worst_w:.2f} ms, cold {worst_c:.2f} ms; speed-up over the reference (median):"
@@ -162,15 +170,69 @@ def _run(args) -> int:
     print(f"largest multiplier difference from the reference: {max(r['multiplier_diff'] for r in rows):.1e}"
           f" (target 1e-8); amplitude: {max(r['amplitude_diff'] for r in rows):.1e}")
     print("x = reference time / cranksynth time; |dmu| = multiplier distance, cold solves")
+    grid = {} if args.no_grid else _cold_grid(cs, args.repeats_grid)
+    users = {} if args.no_grid else _user_models(cs, args.repeats)
     if args.json:
-        from cranksynth import _io
+        from cranksynth import files
 
-        _io.write_json(args.json, {"import_s": t_import, "first_call_s": t_first,
+        files.write_json(args.json, {"import_s": t_import, "first_call_s": t_first,
                                    "second_call_s": t_second, "fresh_cache": args.fresh_cache,
-                                   "cached_libraries": cached, "rows": rows,
+                                   "cached_libraries": cached, "rows": rows, "cold_grid": grid,
+                                   "user_models": users,
                                    "repeats": {"warm": args.repeats, "cold": args.repeats_cold,
                                                "ref": args.repeats_ref}})
     return 0
+
+
+def _cold_grid(cs, repeats: int) -> dict:
+    """Cold solves over Table 6.1 x 20 speeds (fold regions included)."""
+    import numpy as np
+
+    speeds = np.concatenate([np.linspace(0.3, 3.0, 12), np.linspace(0.90, 1.0, 8)])
+    times, fails = [], []
+    for n in sorted(cs.TABLE_6_1):
+        d = cs.case(n)
+        for w in speeds:
+            try:
+                cs.periodic_orbit(d, float(w))          # this mesh's functions built
+                t, _ = timed(lambda d=d, w=w: cs.periodic_orbit(d, float(w)), repeats)
+                times.append((1e3 * t, n, float(w)))
+            except cs.ConvergenceError as exc:
+                fails.append((n, float(w), str(exc)[:120]))
+    times.sort(reverse=True)
+    worst = ", ".join(f"case {n} at {w:.4f}: {t:.2f} ms" for t, n, w in times[:5])
+    print(f"\ncold grid, {len(times) + len(fails)} solves (27 cases x 20 speeds, 8 of them in 0.90..1.0):"
+          f" median {statistics.median(t for t, _, _ in times):.2f} ms, worst {times[0][0]:.2f} ms "
+          f"(target <= 10), {len(fails)} failed (target 0)")
+    print(f"  slowest: {worst}")
+    for n, w, msg in fails:
+        print(f"  FAILED case {n} at Omega={w:.4f}: {msg}")
+    return {"median_ms": statistics.median(t for t, _, _ in times), "worst_ms": times[0][0],
+            "slowest": times[:10], "failures": fails}
+
+
+def _user_models(cs, repeats: int) -> dict:
+    """Warm/cold orbits and a frequency response of the 4- and 8-state user models of tests/test_models.py."""
+    from test_models import DUFFING_MATHIEU, ForcedODE, chain4_rhs
+
+    chain = ForcedODE("chain4", n=8, rhs=chain4_rhs,
+                      parameters={"zeta": 0.03, "beta": 0.3, "F": 0.05, "omega": 1.0})
+    out = {}
+    print()
+    for label, system, w, rng in (("n=4 Duffing-Mathieu", DUFFING_MATHIEU.at(), 1.8, (1.5, 2.6)),
+                                  ("n=8 chain", chain.at(), 0.7, (0.2, 2.2))):
+        orb = cs.periodic_orbit(system, w)
+        nb = cs.periodic_orbit(system, w * (1 + 1e-3))
+        t_w, _ = timed(lambda s=system, w=w, nb=nb: cs.periodic_orbit(s, w, guess=nb), repeats)
+        t_c, _ = timed(lambda s=system, w=w: cs.periodic_orbit(s, w), max(3, repeats // 10))
+        cs.frequency_response(system, omega=rng)
+        t_r, br = timed(lambda s=system, r=rng: cs.frequency_response(s, omega=r), 3)
+        out[label] = {"ntst": orb.ntst, "warm_ms": 1e3 * t_w, "cold_ms": 1e3 * t_c, "response_s": t_r,
+                      "points": len(br), "special_points": [(sp.kind, sp.omega) for sp in br.special_points]}
+        print(f"{label}: ntst {orb.ntst}, warm orbit {1e3 * t_w:.2f} ms, cold {1e3 * t_c:.2f} ms; frequency "
+              f"response {rng[0]:g}..{rng[1]:g}: {t_r:.3f} s, {len(br)} points, "
+              + (", ".join(f"{sp.label} {sp.omega:.7f}" for sp in br.special_points) or "no special points"))
+    return out
 
 
 if __name__ == "__main__":

@@ -737,18 +737,27 @@ def orbit_amplitude(mesh: Mesh, x: np.ndarray, K: np.ndarray, ncol: int,
     return amp, norm
 
 
+def _horner(c: list[float], x: float) -> float:
+    # the same operations as numpy.polyval, without its per-call overhead
+    y = 0.0
+    for ci in c:
+        y = y * x + ci
+    return y
+
+
 def polynomial_extreme(x0v: float, h: float, K0: np.ndarray, coef: np.ndarray, s0: float,
                        sign: float) -> tuple[float, float]:
     """Newton on y'(s) = 0 for one interval's polynomial; returns (s, y(s))."""
     dpoly = h * (K0 @ coef)
     vpoly = np.polyint(dpoly)
     ddpoly = np.polyder(dpoly)
-    sj = s0
+    dl, ddl = dpoly.tolist(), ddpoly.tolist()
+    sj = float(s0)
     for _ in range(30):
-        d2 = np.polyval(ddpoly, sj)
+        d2 = _horner(ddl, sj)
         if d2 == 0.0:
             break
-        step = np.polyval(dpoly, sj) / d2
+        step = _horner(dl, sj) / d2
         sj -= step
         if abs(step) < 1e-15:
             break
@@ -756,7 +765,8 @@ def polynomial_extreme(x0v: float, h: float, K0: np.ndarray, coef: np.ndarray, s
         grid = np.linspace(0.0, 1.0, 65)
         vals = sign * np.polyval(vpoly, grid)
         sj = grid[int(np.argmax(vals))]
-    return sj, x0v + np.polyval(vpoly, sj) - np.polyval(vpoly, 0.0)
+    vl = vpoly.tolist()
+    return sj, x0v + _horner(vl, sj) - _horner(vl, 0.0)
 
 
 def refined_amplitude(orb: PeriodicOrbit, nsub: int = 4) -> float:

@@ -70,34 +70,50 @@ class InfeasibleDesign(ConvergenceError):
     the design as infeasible; elsewhere it is a numerical failure (CLI exit 1)."""
 
 
-def check_finite(name: str, value: float) -> float:
-    """Return ``float(value)`` or raise :class:`ParameterError` if not finite.
+def _real(name: str, value: object, allowed: str) -> float:
+    """``float(value)`` for a real number; a ParameterError for anything else.
 
-    Booleans and strings are not numbers here (``True`` would be 1.0 and
-    ``"1.5"`` would parse): both are refused.
+    Booleans and strings are refused although Python converts them
+    (``float(True) == 1.0``, ``float("1.5") == 1.5``): ``S = true`` or
+    ``omega = "1.5"`` in a file is a mistake to report, not a value to guess.
     """
-    if isinstance(value, (bool, np.bool_, str, bytes)):
-        raise ParameterError(name, value, "a finite real number")
+    if isinstance(value, (bool, np.bool_, str, bytes, bytearray)):
+        raise ParameterError(name, value, allowed)
+    if isinstance(value, np.ndarray):
+        if value.ndim != 0 or value.dtype.kind not in "iuf":
+            raise ParameterError(name, value, allowed)
+        value = value.item()
+    if not isinstance(value, numbers.Real):
+        raise ParameterError(name, value, allowed)
     try:
         x = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(name, value, "a finite real number") from None
+    except (TypeError, ValueError, OverflowError):
+        raise ParameterError(name, value, allowed) from None
     if not math.isfinite(x):
-        raise ParameterError(name, value, "a finite real number")
+        raise ParameterError(name, value, allowed)
     return x
 
 
+def check_finite(name: str, value: float) -> float:
+    """Return ``float(value)`` for a finite real number, else raise :class:`ParameterError`.
+
+    Integers, floats and numpy scalars (or 0-d arrays) of those are accepted;
+    bool, str, None, complex numbers and sequences are not.
+    """
+    return _real(name, value, "a finite real number")
+
+
 def check_positive(name: str, value: float) -> float:
-    """Finite and strictly positive."""
-    x = check_finite(name, value)
+    """Finite and strictly positive (a real number, see :func:`check_finite`)."""
+    x = _real(name, value, "a finite real number > 0")
     if x <= 0.0:
         raise ParameterError(name, value, "> 0")
     return x
 
 
 def check_nonnegative(name: str, value: float) -> float:
-    """Finite and >= 0."""
-    x = check_finite(name, value)
+    """Finite and >= 0 (a real number, see :func:`check_finite`)."""
+    x = _real(name, value, "a finite real number >= 0")
     if x < 0.0:
         raise ParameterError(name, value, ">= 0")
     return x
@@ -109,23 +125,38 @@ def check_omega(value: float, name: str = "omega") -> float:
 
 
 def check_int(name: str, value: object, lo: int | None = None, hi: int | None = None) -> int:
-    """An integer in [lo, hi] (either end optional), or :class:`ParameterError`.
+    """Return ``int(value)`` for an integer in ``[lo, hi]``, else raise :class:`ParameterError`.
 
-    Integral floats (``4.0``) are accepted; ``2.5``, booleans, strings and
-    non-finite numbers are not.
+    Python and numpy integers are accepted, and floats with an integral value
+    (``4.0``: TOML and JSON readers may give those); bool, str, non-integral
+    or non-finite floats are not: ``order = 2.5`` is refused, never rounded.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name as the user spells it.
+    value : object
+    lo, hi : int, optional
+        Inclusive bounds.
     """
-    allowed = ("an integer" + (f" >= {lo}" if lo is not None and hi is None else "")
-               + (f" in {lo}..{hi}" if lo is not None and hi is not None else "")
-               + (f" <= {hi}" if hi is not None and lo is None else ""))
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
-        raise ParameterError(name, value, allowed)
-    if isinstance(value, numbers.Integral):
-        k = int(value)
+    if lo is not None and hi is not None:
+        allowed = f"an integer {lo}..{hi}"
+    elif lo is not None:
+        allowed = f"an integer >= {lo}"
+    elif hi is not None:
+        allowed = f"an integer <= {hi}"
     else:
-        x = float(value)
-        if not math.isfinite(x) or x != int(x):
-            raise ParameterError(name, value, allowed)
-        k = int(x)
-    if (lo is not None and k < lo) or (hi is not None and k > hi):
+        allowed = "an integer"
+    if isinstance(value, (bool, np.bool_, str, bytes, bytearray)):
         raise ParameterError(name, value, allowed)
-    return k
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value.item()
+    if isinstance(value, numbers.Integral):
+        n = int(value)
+    elif isinstance(value, numbers.Real) and math.isfinite(float(value)) and float(value).is_integer():
+        n = int(float(value))
+    else:
+        raise ParameterError(name, value, allowed)
+    if (lo is not None and n < lo) or (hi is not None and n > hi):
+        raise ParameterError(name, value, allowed)
+    return n

@@ -1,7 +1,7 @@
 """Matplotlib figures in the dissertation's style (Agg backend, no display).
 
 Every function returns the :class:`matplotlib.figure.Figure` it drew on and
-never calls ``plt.show``; save it with :func:`cranksynth._io.save_figure`
+never calls ``plt.show``; save it with :func:`cranksynth.files.save_figure`
 (atomic) or ``fig.savefig``.  Frequency responses follow chapter 6 of the
 dissertation (Figs. 6.1, 6.4-6.6, 6.12, 6.13): amplitude max |v| against
 Omega, stable parts solid, unstable parts dashed, bifurcation points marked
@@ -156,6 +156,26 @@ def special_label(sp, k: int = 1) -> str:
     return lab if k == 1 else f"{lab} ({k}T)"
 
 
+def _labels_and_colors(label, color, n: int) -> tuple[list, list]:
+    """One legend label and one colour per branch (see :func:`plot_branch`)."""
+    if label is None:
+        labels = [None] * n
+    elif isinstance(label, str):
+        labels = [label] + [""] * (n - 1)
+    else:
+        labels = list(label)
+    if len(labels) != n:
+        raise ValueError(f"label: {len(labels)} labels for {n} branches")
+    if color is None or isinstance(color, str) or np.ndim(color) == 1 and len(color) in (3, 4) \
+            and not isinstance(color[0], str):
+        colors = [color] * n
+    else:
+        colors = list(color)
+    if len(colors) != n:
+        raise ValueError(f"color: {len(colors)} colors for {n} branches")
+    return labels, colors
+
+
 def plot_branch(branch_or_list, ax=None, special: bool = True, label=None, color=None,
                 kinds: Sequence[str] = ("LP", "PD", "NS", "BP"), annotate: bool = True,
                 legend: bool | None = None, lw: float = 1.2):
@@ -219,21 +239,7 @@ def plot_branch(branch_or_list, ax=None, special: bool = True, label=None, color
         fig, ax = plt.subplots(figsize=(6.4, 4.4))
     else:
         fig = ax.figure
-    if label is None:
-        labels = [None] * len(branches)
-    elif isinstance(label, str):
-        labels = [label] + [""] * (len(branches) - 1)
-    else:
-        labels = list(label)
-    if len(labels) != len(branches):
-        raise ValueError(f"label: {len(labels)} labels for {len(branches)} branches")
-    if color is None or isinstance(color, str) or np.ndim(color) == 1 and len(color) in (3, 4) \
-            and not isinstance(color[0], str):
-        colors = [color] * len(branches)
-    else:
-        colors = list(color)
-    if len(colors) != len(branches):
-        raise ValueError(f"color: {len(colors)} colors for {len(branches)} branches")
+    labels, colors = _labels_and_colors(label, color, len(branches))
     cycle = plt.rcParams["axes.prop_cycle"].by_key().get("color", ["k"])
     any_label = False
     for br, lab, col in zip(branches, labels, colors, strict=True):

@@ -52,8 +52,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import cranksynth as cs  # noqa: E402
-from cranksynth import _io  # noqa: E402
 from cranksynth import design as dz  # noqa: E402
+from cranksynth import files  # noqa: E402
 
 ROD = {"L": 0.25, "r": 0.0125, "E": 210e9, "I": 0.020 * 0.004**3 / 12, "A": 0.020 * 0.004,
        "rho": 7850.0, "m_slider": 0.0785, "mu_c": 8.9e6}
@@ -181,7 +181,7 @@ def figure(before: dict, after: dict, path: Path, d0: cs.Design, d1: cs.Design) 
     axes[0].set_title(f"Band design {BAND_RPM[0]:.0f}-{BAND_RPM[1]:.0f} rpm (shaded): |lambda| <= {RHO_MAX}")
     axes[2].set_xlabel("crank speed [rpm]")
     fig.tight_layout()
-    _io.save_figure(fig, path, dpi=130)
+    files.save_figure(fig, path, dpi=130)
     plt.close(fig)
 
 
@@ -312,8 +312,8 @@ def main(argv=None) -> int:
     data["wall_time_s"] = time.perf_counter() - t_all
     data["loadavg"] = [round(x, 2) for x in os.getloadavg()]
     md = markdown(data)
-    _io.write_json(out / "data.json", data)
-    _io.write_text(out / "band_design.md", md)
+    files.write_json(out / "data.json", data)
+    files.write_text(out / "band_design.md", md)
     if not args.quiet:
         print(md)
     ok = res.success and data["check_after"]["feasible"] and (data["certificate"] is None

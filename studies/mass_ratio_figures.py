@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 import cranksynth as cs
-from cranksynth import _io
+from cranksynth import files
 from cranksynth.plotting import plot_branch, plt
 
 
@@ -46,7 +46,7 @@ def fig_6_14(data: dict, out: Path) -> None:
     ax.legend(fontsize=8)
     ax.set_title("Fig. 6.14 equivalent: Omega = 1.00, xi = 0.05", fontsize=9)
     fig.tight_layout()
-    _io.save_figure(fig, out / "fig_6_14.png", dpi=120)
+    files.save_figure(fig, out / "fig_6_14.png", dpi=120)
     plt.close(fig)
 
 
@@ -66,7 +66,7 @@ def fig_6_15(data: dict, out: Path) -> None:
             if b2.omega.min() < 1.6 else None}
     ax.set_title("Fig. 6.15 equivalent: period-2 responses near Omega = 2", fontsize=9)
     fig.tight_layout()
-    _io.save_figure(fig, out / "fig_6_15.png", dpi=120)
+    files.save_figure(fig, out / "fig_6_15.png", dpi=120)
     plt.close(fig)
 
 
@@ -91,7 +91,7 @@ def fig_6_16(data: dict, out: Path) -> None:
     ax.legend(fontsize=8)
     ax.set_title("Fig. 6.16 equivalent (mu2 = 0.02)", fontsize=9)
     fig.tight_layout()
-    _io.save_figure(fig, out / "fig_6_16.png", dpi=120)
+    files.save_figure(fig, out / "fig_6_16.png", dpi=120)
     plt.close(fig)
 
 
@@ -111,7 +111,7 @@ def superharmonic_figure(order: int, xi: float, S_values, window, name: str, dat
     ax.legend(fontsize=8)
     ax.set_title(f"{name.replace('_', ' ')} equivalent: xi = {xi:g}, mu2 = 0.02", fontsize=9)
     fig.tight_layout()
-    _io.save_figure(fig, out / f"{name}.png", dpi=120)
+    files.save_figure(fig, out / f"{name}.png", dpi=120)
     plt.close(fig)
 
 
@@ -142,8 +142,8 @@ def main(argv=None) -> int:
             f"{k} {v['peak_harmonic']:.2e}" for k, v in data["fig_4_12"].items()),
         "", f"Wall time {data['wall_time']:.1f} s.",
     ]
-    _io.write_text(out / "summary.md", "\n".join(lines) + "\n")
-    _io.write_json(out / "data.json", data)
+    files.write_text(out / "summary.md", "\n".join(lines) + "\n")
+    files.write_json(out / "data.json", data)
     print("\n".join(lines))
     return 0
 

@@ -44,7 +44,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import cranksynth as cs  # noqa: E402
-from cranksynth import _io, mms  # noqa: E402
+from cranksynth import files, mms  # noqa: E402
 from cranksynth.continuation import period_doubled_branch  # noqa: E402
 from cranksynth.mms import coefficients as co  # noqa: E402
 
@@ -302,7 +302,7 @@ def figure_case(n, br, variant, path):
                     fontsize=8)
     ax[1].legend(fontsize=6, loc="lower right")
     fig.tight_layout()
-    _io.atomic_write(path, lambda p: fig.savefig(p, dpi=130, format="png"))
+    files.atomic_write(path, lambda p: fig.savefig(p, dpi=130, format="png"))
     plt.close(fig)
 
 
@@ -371,7 +371,7 @@ def figure_pd(rows, path):
         a.set_title(f"{series}: first order (solid), estimate (x), second order (dotted)", fontsize=8)
     ax[0].legend(fontsize=6)
     fig.tight_layout()
-    _io.atomic_write(path, lambda p: fig.savefig(p, dpi=130, format="png"))
+    files.atomic_write(path, lambda p: fig.savefig(p, dpi=130, format="png"))
     plt.close(fig)
 
 
@@ -426,7 +426,7 @@ def figure_suppression(sup, path):
         a.set_ylabel(f"harmonic {order} at Omega = 1/{order}")
         a.legend(fontsize=6)
     fig.tight_layout()
-    _io.atomic_write(path, lambda p: fig.savefig(p, dpi=130, format="png"))
+    files.atomic_write(path, lambda p: fig.savefig(p, dpi=130, format="png"))
     plt.close(fig)
 
 
@@ -508,7 +508,7 @@ def figure_table_6_3(rows, path):
     ax.set_ylabel("worst relative LP/PD error of first-order MMS")
     ax.legend(fontsize=7)
     fig.tight_layout()
-    _io.atomic_write(path, lambda p: fig.savefig(p, dpi=130, format="png"))
+    files.atomic_write(path, lambda p: fig.savefig(p, dpi=130, format="png"))
     plt.close(fig)
 
 
@@ -702,8 +702,8 @@ def main(argv=None) -> int:
     data["numerics_branches"] = {
         str(n): (str(b) if isinstance(b, Exception) else [sp.as_dict() for sp in b.special_points])
         for n, b in branches.items()}
-    _io.atomic_write(out / "data.json", lambda p: Path(p).write_text(_io.dumps(data)))
-    _io.atomic_write(out / "mms_vs_numerics.md", lambda p: Path(p).write_text(report(data)))
+    files.atomic_write(out / "data.json", lambda p: Path(p).write_text(files.dumps(data)))
+    files.atomic_write(out / "mms_vs_numerics.md", lambda p: Path(p).write_text(report(data)))
     progress(f"done in {data['wall_time']:.0f} s -> {out}")
     return 0
 

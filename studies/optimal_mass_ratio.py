@@ -44,8 +44,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import cranksynth as cs  # noqa: E402
-from cranksynth import _io  # noqa: E402
 from cranksynth import design as dz  # noqa: E402
+from cranksynth import files  # noqa: E402
 
 REFERENCE = Path(os.environ.get("CRANKSYNTH_REFERENCE",
                                 "/work/shared/reference/000_592911da385faa98.txt"))
@@ -284,7 +284,7 @@ def figure(results: dict, path: Path) -> None:
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7.5, loc="lower right" if case["order"] == 2 else "upper left")
     fig.tight_layout()
-    _io.save_figure(fig, path, dpi=130)
+    files.save_figure(fig, path, dpi=130)
     plt.close(fig)
 
 
@@ -400,8 +400,8 @@ def main(argv=None) -> int:
     meta = {"wall_time_s": time.perf_counter() - t0, "loadavg": [round(x, 2) for x in os.getloadavg()],
             "reference": str(REFERENCE), "quick": args.quick}
     md = markdown(results, quotes, meta)
-    _io.write_text(out / "optimal_mass_ratio.md", md)
-    _io.write_json(out / "data.json", {"meta": meta, "results": results, "quotes": quotes,
+    files.write_text(out / "optimal_mass_ratio.md", md)
+    files.write_json(out / "data.json", {"meta": meta, "results": results, "quotes": quotes,
                                        "verdicts": {k: verdict(k, r) for k, r in results.items()}})
     if not args.no_figures:
         figure(results, out / "fig_harmonic_vs_S.png")

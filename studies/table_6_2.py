@@ -54,7 +54,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import cranksynth as cs  # noqa: E402
-from cranksynth import _io  # noqa: E402
+from cranksynth import files  # noqa: E402
 
 OMEGA = (0.3, 3.0)
 
@@ -379,7 +379,7 @@ def figures(out: Path, branches: dict[int, object], fig61: dict) -> list[str]:
         ax.set_title(f"Fig. {fig_id} equivalent: frequency response, cases "
                      f"{', '.join(map(str, cases))} (solid stable, dashed unstable)", fontsize=9)
         path = out / f"fig_{fig_id.replace('.', '_')}.png"
-        _io.save_figure(fig, path, dpi=130)
+        files.save_figure(fig, path, dpi=130)
         plt.close(fig)
         written.append(path.name)
     # Fig. 6.1: case 5, its period-2 branches, and simulations from rest
@@ -396,7 +396,7 @@ def figures(out: Path, branches: dict[int, object], fig61: dict) -> list[str]:
     ax.set_xlim(*OMEGA)
     ax.set_title("Fig. 6.1 equivalent, case 5: continuation and simulations (no MMS curve)", fontsize=9)
     path = out / "fig_6_1.png"
-    _io.save_figure(fig, path, dpi=130)
+    files.save_figure(fig, path, dpi=130)
     plt.close(fig)
     written.insert(0, path.name)
     return written
@@ -471,8 +471,8 @@ def main(argv=None) -> int:
         print(f"figures in {time.perf_counter() - t0:.2f} s", flush=True)
 
     md = markdown(rows, variants, summary, timings)
-    _io.write_text(out / "table_6_2.md", md)
-    _io.write_text(out / "table_6_2.csv", csv_text(rows, variants))
+    files.write_text(out / "table_6_2.md", md)
+    files.write_text(out / "table_6_2.csv", csv_text(rows, variants))
     data = {
         "omega_range": list(OMEGA), "variants": variants,
         "published_table_6_2": {str(k): v for k, v in TABLE_6_2.items()},
@@ -487,7 +487,7 @@ def main(argv=None) -> int:
                            "pd_branches": [{"from": pd.label, "from_omega": pd.omega, "branch": b.as_dict()}
                                            for pd, b in fig61["pd"]]}
     data["total_s"] = time.perf_counter() - t_all
-    _io.write_json(out / "data.json", data)
+    files.write_json(out / "data.json", data)
     print("\n".join(s.replace("**", "") for s in summary))
     figs = f", {', '.join(written)}" if written else ""
     print(f"wrote {out}/table_6_2.md, table_6_2.csv, data.json{figs} in {data['total_s']:.1f} s")

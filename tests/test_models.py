@@ -205,7 +205,8 @@ def chain4_rhs(t, x, p):
 
 
 def test_an_eight_state_model_runs_end_to_end():
-    m = ForcedODE("chain4", n=8, rhs=chain4_rhs, parameters={"zeta": 0.03, "beta": 0.3, "F": 0.05, "omega": 1})
+    m = ForcedODE("chain4", n=8, rhs=chain4_rhs,
+                  parameters={"zeta": 0.03, "beta": 0.3, "F": 0.05, "omega": 1.0})
     br = cs.frequency_response(m.at(), omega=(0.2, 2.2))
     assert br.complete and br.multipliers.shape[1] == 8
     orb = br.orbit(len(br) // 2)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import cranksynth as cs
-from cranksynth import _io
+from cranksynth import files
 from cranksynth.plotting import (
     STABLE_STYLE,
     UNSTABLE_STYLE,
@@ -121,7 +121,7 @@ def test_several_branches_on_one_axis(pd_branches, tmp_path):
     # adding a branch to an existing axis reuses it and continues the colour cycle
     fig2 = plot_branch(br, ax=ax, special=False, label="again")
     assert fig2 is fig and len({ln.get_color() for ln in branch_lines(ax)}) == 3
-    _io.save_figure(fig, tmp_path / "b.png")
+    files.save_figure(fig, tmp_path / "b.png")
     assert (tmp_path / "b.png").read_bytes()[:4] == b"\x89PNG"
 
 

@@ -153,6 +153,155 @@ def _classify(problem: Problem, key: str, cur: Point, new: Point) -> str:
     return key
 
 
+class _Stop(Exception):
+    """Ends a run: carries the reason and its sentence."""
+
+    def __init__(self, reason: StopReason, detail: str, exit_: tuple | None = None) -> None:
+        super().__init__(detail)
+        self.reason, self.detail, self.exit = reason, detail, exit_
+
+
+class _Follower:
+    """The state of one run of :func:`follow` and its steps."""
+
+    def __init__(self, problem: Problem, start: Point, bounds: dict, opts: ContinuationOptions,
+                 events: tuple[Event, ...], detect: tuple[str, ...], stop_on: tuple[str, ...],
+                 monitor, progress, accept) -> None:
+        self.problem, self.bounds, self.opts = problem, bounds, opts
+        self.events, self.detect, self.stop_on = events, detect, stop_on
+        self.monitor, self.progress, self.accept = monitor, progress, accept
+        self.pts: list[Point] = [start]
+        self.found: list[Found] = []
+        self.ds = opts.ds0
+        self.rejected = 0
+        self.cur = start
+        self.psi = problem.events(start)
+        self.rates: dict[str, float] = {}
+        self.approaching: dict[str, bool] = {}
+        self.capped = [ev.key for ev in events if ev.cap]
+        self.name0 = problem.names[0]
+
+    def where(self, pt: Point, fmt: str = ".8g") -> str:
+        return f"{self.name0}={pt.p[self.problem.free[0]]:{fmt}}"
+
+    def step_cap(self) -> float:
+        """The largest step: no test function that approaches zero may be stepped over."""
+        cap = self.opts.ds_max
+        for key, rate in self.rates.items():
+            val = self.psi[key]
+            # Only a small test function that is heading for zero limits the
+            # step: psi_LP >= (1 - sqrt(det M))^2 for a complex pair, so large
+            # values (which oscillate fast at low Omega) cannot hide a zero.
+            if rate > 0 and np.isfinite(val) and abs(val) < self.opts.psi_small and self.approaching[key]:
+                cap = min(cap, max(self.opts.psi_fraction * abs(val) / rate, self.opts.ds_floor))
+        return cap
+
+    def attempt(self, ds: float) -> Point | None:
+        """A corrected, accepted-angle point a step ds ahead, or None (retry smaller)."""
+        try:
+            new = self.problem.step(self.cur, ds)
+        except ConvergenceError:
+            self.ds, self.rejected = ds * 0.5, self.rejected + 1
+            if self.ds < self.opts.ds_min:
+                raise _Stop(StopReason.MIN_STEP, "the corrector failed at the minimum step near "
+                            + self.where(self.cur)) from None
+            return None
+        new.tangent = self.problem.tangent(new, self.cur.tangent)
+        angle = math.acos(min(1.0, abs(float(new.tangent @ self.cur.tangent))))
+        if angle > self.opts.max_angle and ds > 4 * self.opts.ds_min:
+            self.ds, self.rejected = ds * 0.5, self.rejected + 1
+            return None
+        return new
+
+    def detect_events(self, new: Point, psi_new: dict, ds: float) -> list[Found]:
+        """Located special points between cur and new; a terminal event stops the run."""
+        cur, problem = self.cur, self.problem
+        out: list[Found] = []
+        for ev in self.events:
+            if ev.fn is not None:
+                a, b = ev.value(problem, cur, cur), ev.value(problem, new, cur)
+            else:
+                a, b = self.psi[ev.key], psi_new[ev.key]
+            if not (np.isfinite(a) and np.isfinite(b)) or np.sign(a) == np.sign(b):
+                continue
+            kind = _classify(problem, ev.key, cur, new)
+            if kind not in self.detect and ev.terminal is None:
+                continue
+            try:
+                loc, prec = locate(problem, cur, new, ds, a, b, ev, self.opts)
+            except ConvergenceError as exc:
+                if not ev.robust:
+                    raise _Stop(StopReason.LOCATION_FAILED,
+                                f"could not locate a {kind} near {self.where(cur)}: {exc}") from None
+                # keep the better of the two bracketing points rather than nothing
+                loc = cur if abs(a) < abs(b) else new
+                prec = abs(problem.y(new)[ev.position] - problem.y(cur)[ev.position])
+            if ev.terminal is not None:
+                self.found.extend(out)
+                self.pts.append(loc)
+                raise _Stop(ev.terminal, f"{ev.key} at {self.where(loc, '.10g')}")
+            if self.accept is None or self.accept(kind, loc):
+                out.append(Found(kind, loc, float(prec), len(self.pts) - 1))
+        ref = cur.p[problem.free[0]]
+        out.sort(key=lambda f: abs(f.point.p[problem.free[0]] - ref))
+        return out
+
+    def advance(self, new: Point, psi_new: dict, ds: float) -> Point:
+        """Accept new: update the test-function rates, the step, the progress."""
+        for key in self.capped:
+            self.rates[key] = abs(psi_new[key] - self.psi[key]) / ds
+            self.approaching[key] = abs(psi_new[key]) < abs(self.psi[key])
+        self.pts.append(new)
+        if self.progress is not None:
+            self.progress(float(new.p[self.problem.free[0]]))
+        self.psi = psi_new
+        prev, self.cur = self.cur, new
+        # step adaptation from the corrector's effort
+        if new.iterations <= 2:
+            self.ds = min(ds * 1.6, self.opts.ds_max)
+        elif new.iterations >= 5:
+            self.ds = max(ds * 0.6, self.opts.ds_min)
+        else:
+            self.ds = ds
+        return prev
+
+    def check_bounds(self, prev: Point, new: Point) -> None:
+        """Past a bound: correct the last point onto it and stop."""
+        out = _outside(self.problem, new, self.bounds)
+        if out is None:
+            return
+        i, bound = out
+        try:
+            end = self.problem.at_value(prev, i, bound)
+            end.tangent = self.problem.tangent(end, prev.tangent)
+            self.pts[-1] = end
+            self.found = [f for f in self.found if _inside(self.problem, f.point, self.bounds)]
+        except ConvergenceError:
+            pass
+        name = self.problem.names[i]
+        raise _Stop(StopReason.LEFT_RANGE, f"left the range at {name}={bound:g}", (name, float(bound)))
+
+    def step(self) -> None:
+        ds = min(self.ds, self.step_cap())
+        new = self.attempt(ds)
+        if new is None:
+            return
+        psi_new = self.problem.events(new)
+        step_found = self.detect_events(new, psi_new, ds)
+        self.found.extend(step_found)
+        hit = [f for f in step_found if f.kind in self.stop_on]
+        if hit:
+            self.pts.append(new)
+            raise _Stop(StopReason.STOPPED_AT_POINT,
+                        f"stopped at the first {hit[0].kind} ({self.where(hit[0].point, '.10g')})")
+        prev = self.advance(new, psi_new, ds)
+        self.check_bounds(prev, new)
+        if self.monitor is not None:
+            msg = self.monitor(prev, new)
+            if msg:
+                raise _Stop(StopReason.REJOINED, msg)
+
+
 def follow(problem: Problem, start: Point, bounds: dict[int, tuple[float, float]], opts: ContinuationOptions,
            events: tuple[Event, ...], detect: tuple[str, ...], stop_on: tuple[str, ...] = (),
            monitor: Callable[[Point, Point], str] | None = None,
@@ -180,128 +329,14 @@ def follow(problem: Problem, start: Point, bounds: dict[int, tuple[float, float]
         (e.g. a neutral saddle is not a Neimark-Sacker point).
     """
     t0 = time.perf_counter()
-    pts = [start]
-    found: list[Found] = []
-    ds = opts.ds0
-    rejected = 0
+    run = _Follower(problem, start, bounds, opts, events, detect, stop_on, monitor, progress, accept)
     reason, detail, exit_ = StopReason.MAX_STEPS, f"stopped after max_steps={opts.max_steps} steps", None
-    cur = start
-    psi_prev = problem.events(cur)
-    rates: dict[str, float] = {}
-    approaching: dict[str, bool] = {}
-    capped = [ev.key for ev in events if ev.cap]
-    name0 = problem.names[0]
-    for _ in range(opts.max_steps):
-        # cap the step so that no test function is stepped over (close pairs)
-        cap = opts.ds_max
-        for key, rate in rates.items():
-            val = psi_prev[key]
-            # Only a small test function that is heading for zero limits the
-            # step: psi_LP >= (1 - sqrt(det M))^2 for a complex pair, so large
-            # values (which oscillate fast at low Omega) cannot hide a zero.
-            if rate > 0 and np.isfinite(val) and abs(val) < opts.psi_small and approaching[key]:
-                cap = min(cap, max(opts.psi_fraction * abs(val) / rate, opts.ds_floor))
-        ds_try = min(ds, cap)
-        try:
-            new = problem.step(cur, ds_try)
-        except ConvergenceError:
-            ds = ds_try * 0.5
-            rejected += 1
-            if ds < opts.ds_min:
-                reason = StopReason.MIN_STEP
-                detail = f"the corrector failed at the minimum step near {name0}={cur.p[problem.free[0]]:.8g}"
-                break
-            continue
-        new.tangent = problem.tangent(new, cur.tangent)
-        angle = math.acos(min(1.0, abs(float(new.tangent @ cur.tangent))))
-        if angle > opts.max_angle and ds_try > 4 * opts.ds_min:
-            ds = ds_try * 0.5
-            rejected += 1
-            continue
-        psi_new = problem.events(new)
-        # detection: sign changes between the accepted points
-        step_found: list[Found] = []
-        failed = None
-        ended = None
-        for ev in events:
-            if ev.fn is not None:
-                a, b = ev.value(problem, cur, cur), ev.value(problem, new, cur)
-            else:
-                a, b = psi_prev[ev.key], psi_new[ev.key]
-            if not (np.isfinite(a) and np.isfinite(b)) or np.sign(a) == np.sign(b):
-                continue
-            kind = _classify(problem, ev.key, cur, new)
-            if kind not in detect and ev.terminal is None:
-                continue
-            try:
-                loc, prec = locate(problem, cur, new, ds_try, a, b, ev, opts)
-            except ConvergenceError as exc:
-                if not ev.robust:
-                    failed = (kind, exc)
-                    break
-                # keep the better of the two bracketing points rather than nothing
-                loc = cur if abs(a) < abs(b) else new
-                prec = abs(problem.y(new)[ev.position] - problem.y(cur)[ev.position])
-            if ev.terminal is not None:
-                ended = (ev, loc)
-                break
-            if accept is not None and not accept(kind, loc):
-                continue
-            step_found.append(Found(kind, loc, float(prec), len(pts) - 1))
-        if failed is not None:
-            reason = StopReason.LOCATION_FAILED
-            detail = f"could not locate a {failed[0]} near {name0}={cur.p[problem.free[0]]:.8g}: {failed[1]}"
-            break
-        if ended is not None:
-            ev, loc = ended
-            found.extend(f for f in step_found)
-            pts.append(loc)
-            reason = ev.terminal
-            detail = f"{ev.key} at {name0}={loc.p[problem.free[0]]:.10g}"
-            break
-        ref = cur.p[problem.free[0]]
-        step_found.sort(key=lambda f: abs(f.point.p[problem.free[0]] - ref))
-        found.extend(step_found)
-        hit = [f for f in step_found if f.kind in stop_on]
-        if hit:
-            reason = StopReason.STOPPED_AT_POINT
-            detail = f"stopped at the first {hit[0].kind} ({name0}={hit[0].point.p[problem.free[0]]:.10g})"
-            pts.append(new)
-            break
-        for key in capped:
-            rates[key] = abs(psi_new[key] - psi_prev[key]) / ds_try
-            approaching[key] = abs(psi_new[key]) < abs(psi_prev[key])
-        pts.append(new)
-        if progress is not None:
-            progress(float(new.p[problem.free[0]]))
-        psi_prev = psi_new
-        prev, cur = cur, new
-        # step adaptation from the corrector's effort
-        if new.iterations <= 2:
-            ds = min(ds_try * 1.6, opts.ds_max)
-        elif new.iterations >= 5:
-            ds = max(ds_try * 0.6, opts.ds_min)
-        else:
-            ds = ds_try
-        out = _outside(problem, new, bounds)
-        if out is not None:
-            i, bound = out
-            try:
-                end = problem.at_value(prev, i, bound)
-                end.tangent = problem.tangent(end, prev.tangent)
-                pts[-1] = end
-                found = [f for f in found if _inside(problem, f.point, bounds)]
-            except ConvergenceError:
-                pass
-            reason, exit_ = StopReason.LEFT_RANGE, (problem.names[i], float(bound))
-            detail = f"left the range at {problem.names[i]}={bound:g}"
-            break
-        if monitor is not None:
-            msg = monitor(prev, new)
-            if msg:
-                reason, detail = StopReason.REJOINED, msg
-                break
-    return Run(pts, found, reason, detail, exit_, rejected, time.perf_counter() - t0)
+    try:
+        for _ in range(opts.max_steps):
+            run.step()
+    except _Stop as stop:
+        reason, detail, exit_ = stop.reason, stop.detail, stop.exit
+    return Run(run.pts, run.found, reason, detail, exit_, run.rejected, time.perf_counter() - t0)
 
 
 def _outside(problem: Problem, pt: Point, bounds: dict) -> tuple[int, float] | None:

@@ -79,7 +79,7 @@ class ContinuationOptions:
         object.__setattr__(self, "max_steps", check_int("max_steps", self.max_steps, 1, MAX_STEPS))
         for name, hi in (("newton_max_iter", 100), ("locate_max_iter", 200)):
             object.__setattr__(self, name, check_int(name, getattr(self, name), 1, hi))
-        if isinstance(self.detect, str) or not all(isinstance(k, str) for k in self.detect):
+        if not isinstance(self.detect, (tuple, list)) or not all(isinstance(k, str) for k in self.detect):
             raise ParameterError("detect", self.detect, f"a tuple of kinds among {DETECTABLE}")
         bad = set(self.detect) - set(DETECTABLE)
         if bad:

@@ -145,6 +145,70 @@ def _as_column(value: object, n: int, what: str) -> ca.SX:
     return value
 
 
+def _parameter_names(parameters: object) -> tuple[str, ...]:
+    """The parameter order: the user's, with omega moved last."""
+    if not isinstance(parameters, Mapping):
+        raise ParameterError("parameters", parameters, "a mapping {name: default value}")
+    if "omega" not in parameters:
+        raise ParameterError("parameters", sorted(parameters),
+                             "a mapping that includes 'omega' (the forcing angular frequency)")
+    for k in parameters:
+        if not isinstance(k, str) or not k.isidentifier():
+            raise ParameterError("parameters", k, "names that are Python identifiers")
+    return tuple(k for k in parameters if k != "omega") + ("omega",)
+
+
+def _bounds(bounds: Mapping | None, names: tuple[str, ...]) -> dict[str, tuple[float, float]]:
+    out = {}
+    for k, b in (bounds or {}).items():
+        if k not in names:
+            raise ParameterError("bounds", k, f"names among {', '.join(names)}")
+        try:
+            lo, hi = (float(v) for v in b)
+        except (TypeError, ValueError):
+            raise ParameterError(f"bounds[{k}]", b, "a pair (lo, hi)") from None
+        if math.isnan(lo) or math.isnan(hi) or not lo <= hi:
+            raise ParameterError(f"bounds[{k}]", b, "lo <= hi")
+        out[k] = (lo, hi)
+    return out
+
+
+def _output(output: object, n: int) -> np.ndarray:
+    if output is None:
+        out = np.zeros(n)
+        out[0] = 1.0
+        return out
+    try:
+        out = np.array(output, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise ParameterError("output", output, f"{n} finite weights, not all zero") from None
+    if out.shape != (n,) or not np.all(np.isfinite(out)) or not np.any(out):
+        raise ParameterError("output", output, f"{n} finite weights, not all zero")
+    return out
+
+
+def _build(rhs: Callable, n: int, names: tuple[str, ...]) -> tuple:
+    """The expression graph of a user's rhs, built once: a wrong rhs fails
+    here, naming the problem."""
+    t, x, p = ca.SX.sym("t"), ca.SX.sym("x", n), ca.SX.sym("p", len(names))
+    pd = {k: p[i] for i, k in enumerate(names)}
+    try:
+        out_expr = rhs(t, x, pd)
+    except ParameterError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - any failure of user code is a bad model
+        raise ParameterError("rhs", getattr(rhs, "__name__", "rhs"),
+                             f"a function rhs(t, x, p) of CasADi symbols (calling it raised "
+                             f"{type(exc).__name__}: {exc})") from None
+    col = _as_column(out_expr, n, "rhs")
+    known = [t, *ca.vertsplit(x), *ca.vertsplit(p)]
+    stray = [s for s in ca.symvar(col) if not any(ca.is_equal(s, q) for q in known)]
+    if stray:
+        raise ParameterError("rhs", str(stray[0]),
+                             "an expression in t, x and the parameters only (unknown symbol)")
+    return t, x, p, col
+
+
 @dataclass(frozen=True, eq=False, repr=False)
 class ForcedODE(Model):
     """A user-defined forced ODE ``x' = rhs(t, x, p)``.
@@ -200,61 +264,18 @@ class ForcedODE(Model):
             raise ParameterError("name", self.name, "a non-empty string")
         n = check_int("n", self.n, 1, MAX_STATES)
         object.__setattr__(self, "n", n)
-        if not isinstance(self.parameters, Mapping):
-            raise ParameterError("parameters", self.parameters, "a mapping {name: default value}")
-        if "omega" not in self.parameters:
-            raise ParameterError("parameters", sorted(self.parameters),
-                                 "a mapping that includes 'omega' (the forcing angular frequency)")
-        for k in self.parameters:
-            if not isinstance(k, str) or not k.isidentifier():
-                raise ParameterError("parameters", k, "names that are Python identifiers")
-        names = tuple(k for k in self.parameters if k != "omega") + ("omega",)
+        names = _parameter_names(self.parameters)
         object.__setattr__(self, "parameter_names", names)
-        bounds = {}
-        for k, b in (self.bounds or {}).items():
-            if k not in self.parameters:
-                raise ParameterError("bounds", k, f"names among {', '.join(names)}")
-            try:
-                lo, hi = (float(v) for v in b)
-            except (TypeError, ValueError):
-                raise ParameterError(f"bounds[{k}]", b, "a pair (lo, hi)") from None
-            if math.isnan(lo) or math.isnan(hi) or not lo <= hi:
-                raise ParameterError(f"bounds[{k}]", b, "lo <= hi")
-            bounds[k] = (lo, hi)
-        object.__setattr__(self, "bounds", bounds)
+        object.__setattr__(self, "bounds", _bounds(self.bounds, names))
         object.__setattr__(self, "defaults", {k: self.check_value(k, self.parameters[k]) for k in names})
         if not callable(self.rhs):
             raise ParameterError("rhs", self.rhs, "a function rhs(t, x, p) of CasADi SX symbols")
-        if self.output is None:
-            out = np.zeros(n)
-            out[0] = 1.0
-        else:
-            out = np.array(self.output, dtype=float).ravel()
-            if out.shape != (n,) or not np.all(np.isfinite(out)) or not np.any(out):
-                raise ParameterError("output", self.output, f"{n} finite weights, not all zero")
-        object.__setattr__(self, "output", out)
+        object.__setattr__(self, "output", _output(self.output, n))
         sn = tuple(self.state_names) if self.state_names is not None else tuple(f"x{i}" for i in range(n))
         if len(sn) != n or not all(isinstance(s, str) for s in sn):
             raise ParameterError("state_names", self.state_names, f"{n} strings")
         object.__setattr__(self, "state_names", sn)
-        # Build the graph once now: a wrong rhs fails here, naming the problem.
-        t, x, p = ca.SX.sym("t"), ca.SX.sym("x", n), ca.SX.sym("p", len(names))
-        pd = {k: p[i] for i, k in enumerate(names)}
-        try:
-            out_expr = self.rhs(t, x, pd)
-        except ParameterError:
-            raise
-        except Exception as exc:  # noqa: BLE001 - any failure of user code is a bad model
-            raise ParameterError("rhs", getattr(self.rhs, "__name__", "rhs"),
-                                 f"a function rhs(t, x, p) of CasADi symbols (calling it raised "
-                                 f"{type(exc).__name__}: {exc})") from None
-        col = _as_column(out_expr, n, "rhs")
-        stray = [s for s in ca.symvar(col) if not any(ca.is_equal(s, q) for q in
-                                                      [t, *ca.vertsplit(x), *ca.vertsplit(p)])]
-        if stray:
-            raise ParameterError("rhs", str(stray[0]),
-                                 "an expression in t, x and the parameters only (unknown symbol)")
-        object.__setattr__(self, "_expr", (t, x, p, col))
+        object.__setattr__(self, "_expr", _build(self.rhs, n, names))
 
     def expression(self, t: ca.SX, x: ca.SX, p: ca.SX) -> ca.SX:
         t0, x0, p0, col = self._expr
