@@ -149,13 +149,17 @@ class CollocationOptions:
         else:
             q = period * max(float(refine), 1.0) / self.h_max
             if not math.isfinite(q) or q > MAX_INTERVALS:
+                cost = (f"the mesh would need {q:.3g} intervals and about "
+                        f"{block_bytes(n, self.ncol, int(min(q, 1e12)), npar) / 1e9:.3g} GB")
+                if self.h_max < CollocationOptions.h_max:
+                    least = period * max(refine, 1.0) / MAX_INTERVALS
+                    raise ParameterError("h_max", self.h_max, f">= {least:.3g} for this period (a mesh of at "
+                                         f"most {MAX_INTERVALS} intervals)", cost)
                 raise ParameterError(
                     "omega", f"a forced period of {period:.4g}",
                     f"a period of at most {MAX_INTERVALS * self.h_max / max(refine, 1.0):.4g} "
                     f"(a mesh of at most {MAX_INTERVALS} intervals)",
-                    f"the mesh would need {q:.3g} intervals and about "
-                    f"{block_bytes(n, self.ncol, int(min(q, 1e12)), npar) / 1e9:.3g} GB; raise the speed "
-                    f"Omega (or lower the period multiple k) or raise h_max")
+                    f"{cost}; raise the speed Omega (or lower the period multiple k)")
             N = max(int(self.ntst_min), int(math.ceil(q)))
         nbytes = block_bytes(n, self.ncol, N, npar)
         if nbytes > MAX_BYTES:

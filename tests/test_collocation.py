@@ -173,3 +173,39 @@ def test_mesh_check_warns_on_coarse_mesh():
         warnings.simplefilter("error")
         orb = cs.periodic_orbit(d, 1 / 3, options=CollocationOptions(mesh_check=True))
     assert mesh_error_estimate(orb) < 1e-9
+
+
+@pytest.mark.parametrize("call,field", [
+    (lambda d: cs.periodic_orbit(d, 1e-6), "omega"),
+    (lambda d: cs.frequency_response(d, omega=(1e-4, 0.5)), "omega"),
+    (lambda d: cs.periodic_orbit(d, 1.0, k=10**9), "k"),
+    (lambda d: cs.periodic_orbit(d, 1.0, k=True), "k"),
+    (lambda d: cs.periodic_orbit(d, 1.0, options=5), "options"),
+    (lambda d: cs.periodic_orbit(d, 1.0, options=CollocationOptions(h_max=1e-7)), "h_max"),
+    (lambda d: cs.periodic_orbit(d, "1.5"), "omega"),
+    (lambda d: cs.simulate(d, 0.5, t_end=1e300), "t_end"),
+    (lambda d: cs.simulate(d, 0.5, t_end=1e9), "t_end"),
+])
+def test_work_is_bounded_before_allocation(call, field):
+    """A request beyond the caps is a ParameterError naming the field, at once
+    (the mesh of Omega = 1e-6 would be 1.6e7 intervals, about 19 GB)."""
+    import time
+
+    t0 = time.perf_counter()
+    with pytest.raises(cs.ParameterError) as exc:
+        call(cs.case(5))
+    assert exc.value.name == field
+    assert time.perf_counter() - t0 < 1.0
+
+
+def test_a_singular_start_is_a_convergence_error_not_a_linalg_error():
+    # xi = 0.9: the crank nearly stalls the rod; Newton meets a singular matrix
+    with pytest.raises(cs.ConvergenceError):
+        try:
+            cs.periodic_orbit(cs.Design(S=0.5, xi=0.9, mu2=0.02), 0.3)
+        except cs.ConvergenceError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - the point of the test
+            pytest.fail(f"{type(exc).__name__}: {exc}")
+        else:
+            raise cs.ConvergenceError("converged")   # an orbit exists: nothing to check here
