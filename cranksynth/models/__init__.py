@@ -1,0 +1,1 @@
+"""Model factories beyond the single-mode ODE (distributed rod of chapters 2-3, ...)."""

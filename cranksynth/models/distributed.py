@@ -1,0 +1,651 @@
+"""The distributed-parameter connecting rod of chapter 2 (eqs. 2.51-2.59), discretized.
+
+A viscoelastic Timoshenko-type rod (axial displacement ``u``, transverse
+displacement ``v``, bending angle ``theta``) in the frame that rotates with the
+rigid-body rod, pinned at the crank pin A (x = 0) and at the slider B (x = 1),
+with bearing friction moments at both pins and the slider mass and its viscous
+friction as the end condition at x = 1.  Everything is dimensionless as in
+section 2.4 (lengths over L, time t = omega_1t t_dim); docs/distributed.md
+derives the equations, settles the misprints and reports the validation.
+
+Formulation
+-----------
+The equations of motion are the Lagrange-d'Alembert equations of the rod with
+
+* strains of Chow's theory used by the dissertation, kept *exact* (no
+  truncation of the geometric nonlinearity): axial ``e0 = |r'| - 1``, shear
+  ``gamma = atan2(v_x, 1 + u_x) - theta``, curvature ``theta_x`` (2.5)-(2.8);
+* energies ``(1/2) int [EA e0^2 + k'GA gamma^2 + EI theta_x^2]``, Kelvin-Voigt
+  dissipation on ``e0`` and ``theta_x`` (2.16)-(2.17), optionally on ``gamma``;
+* kinetic energy of the rod (absolute velocity of each point, so centrifugal,
+  Coriolis, Euler and crank-pin accelerations (2.11)-(2.12) come out exactly),
+  of the sections' rotation ``J (phi' + theta')^2 / 2`` and of the slider;
+* bearing friction moments ``mu_b x (relative angular speed)`` at A and B and
+  the slider friction ``mu_s x (slider speed)``, as a Rayleigh function.
+
+Discretization (Ritz-Galerkin, polynomial in x)
+-----------------------------------------------
+With ``eta2 = eta^2`` and ``e(x)`` the end function (degree ``degree``,
+``e(0) = 0``, ``e(1) = 1``, L2-orthogonal to the interior functions)::
+
+    u(x, t)     = eta2 [ delta(t) cos(phi) e(x) + sum_k a_k(t) L_k(x) ]     k = 2..axial_degree
+    v(x, t)     = -eta2 delta(t) sin(phi) e(x) + sum_k b_k(t) L_k(x)        k = 2..degree
+    theta(x, t) = sum_k b_k L_k'(x) - alpha2 eta2 sum_m g_m(t) P_m(2x - 1)   m = 0..degree-1
+
+``L_k`` are integrated Legendre polynomials (vanish at both ends), ``P_m``
+Legendre polynomials.  ``eta2 delta`` is the slider's elastic displacement
+along the slider axis, so ``v(1) = -u(1) tan(phi)`` (2.57) holds identically
+and the slider equation (2.59) is the natural end condition of the variational
+form (the test functions obey the same constraint).  ``g`` is the shear force
+in units of E I / L^2: ``theta = v_x - alpha2 eta^2 g`` to first order, which
+keeps the Euler-Bernoulli limit (eta -> 0) regular.  Because ``e`` is
+orthogonal to the interior functions the mass matrix is constant and block
+diagonal in ``(delta, a, b, c)`` with ``c`` the Legendre coefficients of
+theta, so the explicit form costs one small constant matrix product per block.
+
+State layout (``n = 2 * n_dof``, ``n_dof = axial_degree + 2 * degree - 1``)::
+
+    x = [delta | a (axial_degree-1) | b (degree-1) | g (degree)              positions
+         | tau_a delta' | tau_a a' | b' | tau_g g']                          scaled velocities
+
+with the axial time scale ``tau_a = pi^2 eta`` and the shear-branch time scale
+``tau_g = pi^2 eta^2 sqrt(alpha2 alpha3)``: the velocities of the stiff fields
+are measured on their own time scales so that the Jacobian's blocks are of
+comparable size (the axial frequencies are ~ 1/(pi^2 eta), the second,
+shear-dominated Timoshenko spectrum ~ 1/(pi^2 eta^2 sqrt(alpha2 alpha3))).
+:func:`layout` returns the slices.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from functools import cache, cached_property
+
+import casadi as ca
+import numpy as np
+from numpy.polynomial import legendre as npleg
+
+from ..errors import ParameterError, check_finite
+from ..model import kinematics
+
+#: Parameter names, in the order of the parameter vector of :func:`rhs_function`.
+PARAMETERS = ("S", "xi", "mu2", "mu3", "mu4", "omega", "eta", "alpha2", "alpha3")
+#: Largest slenderness eta = sqrt(I/A)/L accepted (L/h ~ 1.4 for a rectangle: beyond any rod).
+ETA_MAX = 0.2
+#: Largest number of flexural modes a discretization is built for.
+MODES_MAX = 24
+PI = math.pi
+
+
+# ---------------------------------------------------------------------------
+# Discretization and basis
+# ---------------------------------------------------------------------------
+
+
+def minimum_degree(modes: int) -> int:
+    """Smallest transverse polynomial degree accepted for ``modes`` flexural modes.
+
+    Below it the highest requested mode sin(modes pi x) is not represented to
+    better than about 1e-3 in frequency (docs/distributed.md, convergence table).
+    """
+    return 2 * modes + 2
+
+
+def default_degree(modes: int) -> int:
+    """Transverse degree shipped for ``modes`` modes: the first ``modes``
+    pinned-pinned Timoshenko frequencies to better than 1e-8 relative
+    (tests/test_distributed.py; convergence table in docs/distributed.md)."""
+    return 2 * modes + 8
+
+
+@dataclass(frozen=True)
+class Discretization:
+    """Polynomial degrees and quadrature of the Ritz-Galerkin discretization.
+
+    Parameters
+    ----------
+    modes : int
+        Number of flexural modes the discretization is meant to resolve, 1..24.
+    degree : int
+        Polynomial degree of v (theta has degree - 1), >= minimum_degree(modes).
+    axial_degree : int
+        Polynomial degree of the interior axial functions, 2..degree.
+    quadrature : int
+        Gauss-Legendre points for the (nonlinear) integrals, >= degree + 2
+        (the mass and stiffness integrals are then exact).
+    """
+
+    modes: int
+    degree: int
+    axial_degree: int
+    quadrature: int
+
+    def __post_init__(self) -> None:
+        for name in ("modes", "degree", "axial_degree", "quadrature"):
+            val = getattr(self, name)
+            if isinstance(val, bool) or not isinstance(val, (int, np.integer)):
+                raise ParameterError(name, val, "an integer")
+        if not 1 <= self.modes <= MODES_MAX:
+            raise ParameterError("modes", self.modes, f"an integer in [1, {MODES_MAX}]")
+        lo = minimum_degree(self.modes)
+        if self.degree < lo:
+            raise ParameterError("degree", self.degree, f">= {lo} for modes={self.modes}",
+                                 "the discretization is too coarse for the requested modes")
+        if not 2 <= self.axial_degree <= self.degree:
+            raise ParameterError("axial_degree", self.axial_degree, f"an integer in [2, {self.degree}]")
+        if self.quadrature < self.degree + 2:
+            raise ParameterError("quadrature", self.quadrature, f">= degree + 2 = {self.degree + 2}")
+
+    @property
+    def n_dof(self) -> int:
+        """Generalized coordinates: 1 + (axial_degree - 1) + (degree - 1) + degree."""
+        return self.axial_degree + 2 * self.degree - 1
+
+    @property
+    def n_state(self) -> int:
+        return 2 * self.n_dof
+
+    @cached_property
+    def basis(self) -> _Basis:
+        return _Basis.build(self.degree, self.axial_degree, self.quadrature)
+
+
+def discretization(modes: int | Discretization, degree: int | None = None, axial_degree: int | None = None,
+                   quadrature: int | None = None) -> Discretization:
+    """The discretization for ``modes`` flexural modes (defaults: the shipped one).
+
+    Defaults: ``degree = default_degree(modes)``, ``axial_degree = degree``,
+    ``quadrature = ceil(1.5 degree) + 4``.  A :class:`Discretization` passes through.
+    """
+    if isinstance(modes, Discretization):
+        return modes
+    if isinstance(modes, bool) or not isinstance(modes, (int, np.integer)):
+        raise ParameterError("modes", modes, f"an integer in [1, {MODES_MAX}]")
+    if not 1 <= modes <= MODES_MAX:
+        raise ParameterError("modes", modes, f"an integer in [1, {MODES_MAX}]")
+    deg = default_degree(int(modes)) if degree is None else degree
+    ax = deg if axial_degree is None else axial_degree
+    nq = (math.ceil(1.5 * deg) + 4) if quadrature is None else quadrature
+    return Discretization(int(modes), deg, ax, nq)
+
+
+def _legendre_values(m_max: int, xi: np.ndarray, deriv: int = 0) -> np.ndarray:
+    """(m_max + 1, len(xi)) values of d^deriv/dxi^deriv P_m(xi), m = 0..m_max."""
+    out = np.empty((m_max + 1, xi.size))
+    for m in range(m_max + 1):
+        c = np.zeros(m + 1)
+        c[m] = 1.0
+        out[m] = npleg.legval(xi, npleg.legder(c, deriv) if deriv else c)
+    return out
+
+
+def _integrated(kmax: int, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """L_k(x) = int_0^x P_{k-1}(2s - 1) ds = (P_k - P_{k-2})(2x-1) / (2 (2k-1)), k = 2..kmax.
+
+    Returns values, first and second x-derivatives, each (kmax - 1, len(x)).
+    """
+    xi = 2.0 * x - 1.0
+    P = _legendre_values(kmax, xi)
+    dP = _legendre_values(kmax, xi, 1)
+    ks = np.arange(2, kmax + 1)
+    val = np.array([(P[k] - P[k - 2]) / (2.0 * (2 * k - 1)) for k in ks]).reshape(len(ks), x.size)
+    d1 = np.array([P[k - 1] for k in ks]).reshape(len(ks), x.size)
+    d2 = np.array([2.0 * dP[k - 1] for k in ks]).reshape(len(ks), x.size)
+    return val, d1, d2
+
+
+@dataclass(frozen=True)
+class _Basis:
+    """Basis functions at the quadrature nodes and the constant mass blocks."""
+
+    degree: int
+    axial_degree: int
+    x: np.ndarray            # nodes in (0, 1)
+    w: np.ndarray            # weights (sum 1)
+    end_coef: np.ndarray     # e_v = x - sum_k end_coef[k] L_k, k = 2..degree
+    end_coef_u: np.ndarray   # e_u likewise with k = 2..axial_degree
+    ev: np.ndarray
+    dev: np.ndarray
+    eu: np.ndarray
+    deu: np.ndarray
+    Lv: np.ndarray           # (degree-1, nq)
+    dLv: np.ndarray
+    d2Lv: np.ndarray
+    La: np.ndarray           # (axial_degree-1, nq)
+    dLa: np.ndarray
+    P: np.ndarray            # (degree, nq): P_m(2x-1), m < degree
+    dP: np.ndarray           # d/dx
+    Mv: np.ndarray           # int L_j L_k, (degree-1)^2
+    Ma: np.ndarray           # (axial_degree-1)^2
+    ev2: float               # int e_v^2
+    eu2: float               # int e_u^2
+
+    @staticmethod
+    def build(degree: int, axial_degree: int, nq: int) -> _Basis:
+        t, wt = npleg.leggauss(nq)
+        x, w = 0.5 * (t + 1.0), 0.5 * wt
+        Lv, dLv, d2Lv = _integrated(degree, x)
+        Mv = (Lv * w) @ Lv.T
+        # end functions: x minus its L2 projection on each field's interior functions (exact:
+        # nq >= degree + 2), so that the mass matrix has no end/interior coupling
+        na = axial_degree - 1
+        coef = np.linalg.solve(Mv, (Lv * w) @ x)
+        coef_u = np.linalg.solve(Mv[:na, :na], (Lv[:na] * w) @ x)
+        ev, dev = x - coef @ Lv, 1.0 - coef @ dLv
+        eu, deu = x - coef_u @ Lv[:na], 1.0 - coef_u @ dLv[:na]
+        P = _legendre_values(degree - 1, t)
+        dP = 2.0 * _legendre_values(degree - 1, t, 1)
+        return _Basis(degree, axial_degree, x, w, coef, coef_u, ev, dev, eu, deu, Lv, dLv, d2Lv, Lv[:na],
+                      dLv[:na], P, dP, Mv, Mv[:na, :na], float(w @ (ev * ev)), float(w @ (eu * eu)))
+
+    def at(self, xs: np.ndarray) -> dict[str, np.ndarray]:
+        """Basis values at arbitrary positions xs in [0, 1] (for the field helpers)."""
+        xs = np.atleast_1d(np.asarray(xs, float))
+        Lv, dLv, d2Lv = _integrated(self.degree, xs)
+        t = 2.0 * xs - 1.0
+        return {"x": xs, "Lv": Lv, "dLv": dLv, "d2Lv": d2Lv, "La": Lv[:self.axial_degree - 1],
+                "dLa": dLv[:self.axial_degree - 1],
+                "ev": xs - self.end_coef @ Lv, "dev": 1.0 - self.end_coef @ dLv,
+                "eu": xs - self.end_coef_u @ Lv[:self.axial_degree - 1],
+                "deu": 1.0 - self.end_coef_u @ dLv[:self.axial_degree - 1],
+                "P": _legendre_values(self.degree - 1, t), "dP": 2.0 * _legendre_values(self.degree - 1, t, 1)}
+
+
+def layout(modes: int | Discretization) -> dict[str, slice]:
+    """Slices of the state vector: ``delta, a, b, g`` (positions) and
+    ``delta_dot, a_dot, b_dot, g_dot`` (velocities, the stiff ones scaled by
+    tau_a = pi^2 eta and tau_g = pi^2 eta^2 sqrt(alpha2 alpha3)); also ``q``
+    (all positions), ``qdot`` (all velocities), ``axial`` and ``transverse``
+    index arrays (as slices of q; the velocities are offset by n_dof)."""
+    d = discretization(modes)
+    na, nb, ng = d.axial_degree - 1, d.degree - 1, d.degree
+    o = [0, 1, 1 + na, 1 + na + nb, 1 + na + nb + ng]
+    n = d.n_dof
+    s = {"delta": slice(o[0], o[1]), "a": slice(o[1], o[2]), "b": slice(o[2], o[3]), "g": slice(o[3], o[4])}
+    for k in list(s):
+        s[k + "_dot"] = slice(s[k].start + n, s[k].stop + n)
+    s["q"], s["qdot"] = slice(0, n), slice(n, 2 * n)
+    s["axial"], s["transverse"] = slice(0, o[2]), slice(o[2], o[4])
+    return s
+
+
+# ---------------------------------------------------------------------------
+# Parameters
+# ---------------------------------------------------------------------------
+
+
+def check_parameters(p_values: Mapping[str, float]) -> dict[str, float]:
+    """Validate numeric parameters; return them as floats.
+
+    Ranges: S >= 0; 0 <= xi < 1; mu2, mu3, mu4 >= 0; omega >= 0;
+    0 < eta <= 0.2; alpha2 > 0; alpha3 > 0.
+
+    Raises
+    ------
+    ParameterError
+        Naming the first offending parameter.
+    """
+    if not isinstance(p_values, Mapping):
+        raise ParameterError("p", p_values, f"a mapping with keys {PARAMETERS}")
+    missing = [k for k in PARAMETERS if k not in p_values]
+    if missing:
+        raise ParameterError(missing[0], None, "a value (required key of p)")
+    out = {k: check_finite(k, p_values[k]) for k in PARAMETERS}
+    for k in ("S", "mu2", "mu3", "mu4", "omega"):
+        if out[k] < 0:
+            raise ParameterError(k, p_values[k], ">= 0")
+    if not 0.0 <= out["xi"] < 1.0:
+        raise ParameterError("xi", p_values["xi"], "[0, 1)")
+    if not 0.0 < out["eta"] <= ETA_MAX:
+        raise ParameterError("eta", p_values["eta"], f"(0, {ETA_MAX}]",
+                             "eta = sqrt(I/A)/L is the slenderness of a rod")
+    for k in ("alpha2", "alpha3"):
+        if out[k] <= 0:
+            raise ParameterError(k, p_values[k], "> 0")
+    return out
+
+
+def parameter_vector(p_values: Mapping[str, float]) -> np.ndarray:
+    """Validated numeric parameter vector in the order of :data:`PARAMETERS`."""
+    v = check_parameters(p_values)
+    return np.array([v[k] for k in PARAMETERS])
+
+
+def _symbolic_parameters() -> tuple[ca.SX, dict[str, ca.SX]]:
+    pv = ca.SX.sym("p", len(PARAMETERS))
+    return pv, {k: pv[i] for i, k in enumerate(PARAMETERS)}
+
+
+# ---------------------------------------------------------------------------
+# The Lagrangian
+# ---------------------------------------------------------------------------
+
+
+def _atan_minus_identity(z: ca.SX) -> ca.SX:
+    """atan(z) - z without cancellation for small z (the shear strain is a small difference)."""
+    z2 = z * z
+    series = 0
+    for k in range(12, 0, -1):          # sum_{k>=1} (-1)^k z^(2k+1)/(2k+1), |z| < 0.2: < 1e-17 rel.
+        series = (-1) ** k / (2 * k + 1) + z2 * series
+    series = z * z2 * series
+    return ca.if_else(ca.fabs(z) < 0.2, series, ca.atan(z) - z)
+
+
+@dataclass(frozen=True)
+class _Fields:
+    u: ca.SX
+    ux: ca.SX
+    v: ca.SX
+    vx: ca.SX
+    theta: ca.SX
+    thetax: ca.SX
+    theta0: ca.SX
+    theta1: ca.SX
+    e0: ca.SX
+    gamma: ca.SX
+
+
+def _fields(B: dict | _Basis, q: ca.SX, t: ca.SX, p: Mapping[str, ca.SX], sl: dict[str, slice],
+            phi: ca.SX) -> _Fields:
+    """u, v, theta and the strains at the points of basis ``B`` (nodes or arbitrary xs)."""
+    get = (lambda k: getattr(B, k)) if isinstance(B, _Basis) else B.__getitem__
+    eta2 = p["eta"] ** 2
+    a2e = p["alpha2"] * eta2
+    cph, sph = ca.cos(phi), ca.sin(phi)
+    delta, a, b, g = q[sl["delta"]][0], q[sl["a"]], q[sl["b"]], q[sl["g"]]
+
+    def mv(M: np.ndarray, y: ca.SX) -> ca.SX:
+        return ca.mtimes(ca.DM(M.T), y)
+
+    u = eta2 * (delta * cph * ca.DM(get("eu")) + mv(get("La"), a))
+    ux = eta2 * (delta * cph * ca.DM(get("deu")) + mv(get("dLa"), a))
+    vx_end = -eta2 * delta * sph * ca.DM(get("dev"))
+    v = -eta2 * delta * sph * ca.DM(get("ev")) + mv(get("Lv"), b)
+    vxi = mv(get("dLv"), b)
+    vx = vx_end + vxi
+    Pg = mv(get("P"), g)
+    theta = vxi - a2e * Pg
+    thetax = mv(get("d2Lv"), b) - a2e * mv(get("dP"), g)
+    # boundary values: L_k'(0) = P_{k-1}(-1) = (-1)^(k-1), L_k'(1) = 1; P_m(-1) = (-1)^m, P_m(1) = 1
+    nb, ng = b.numel(), g.numel()
+    s0b = ca.DM([(-1.0) ** (k - 1) for k in range(2, nb + 2)])
+    s0g = ca.DM([(-1.0) ** m for m in range(ng)])
+    theta0 = ca.dot(s0b, b) - a2e * ca.dot(s0g, g)
+    theta1 = ca.sum1(b) - a2e * ca.sum1(g)
+    # axial strain e0 = |r'| - 1 and shear gamma = atan2(v_x, 1 + u_x) - theta, both cancellation-free
+    e0 = (2 * ux + ux**2 + vx**2) / (1 + ca.sqrt((1 + ux) ** 2 + vx**2))
+    z = vx / (1 + ux)
+    gamma = _atan_minus_identity(z) - vx * ux / (1 + ux) + vx_end + a2e * Pg
+    return _Fields(u, ux, v, vx, theta, thetax, theta0, theta1, e0, gamma)
+
+
+@dataclass(frozen=True)
+class _Mechanics:
+    T: ca.SX
+    V: ca.SX
+    R: ca.SX
+
+
+def _mechanics(disc: Discretization, q: ca.SX, qd: ca.SX, t: ca.SX, p: Mapping[str, ca.SX],
+               shear_damping: bool) -> _Mechanics:
+    """Kinetic energy T, strain energy V and Rayleigh function R, all divided by E A L eta^2."""
+    B = disc.basis
+    sl = layout(disc)
+    S, xi, mu2, mu3, mu4, Om = (p[k] for k in ("S", "xi", "mu2", "mu3", "mu4", "omega"))
+    eta2 = p["eta"] ** 2
+    phi, phid, _ = kinematics(t, xi, Om)
+
+    def dt(expr: ca.SX) -> ca.SX:
+        return ca.jtimes(expr, q, qd) + ca.jacobian(expr, t)
+
+    f = _fields(B, q, t, p, sl, phi)
+    w = ca.DM(B.w)
+    x = ca.DM(B.x)
+    pi4 = PI**4
+    # absolute velocity in frame components: crank pin + rotation + relative velocity
+    th = Om * t - phi
+    Vx = -xi * Om * ca.sin(th) + dt(f.u) - phid * f.v
+    Vy = xi * Om * ca.cos(th) + phid * (x + f.u) + dt(f.v)
+    # slider: X_B = Z + eta2 delta with Z = xi cos(Omega t) + cos(phi) (the rigid-body piston position)
+    Xd = -xi * Om * ca.sin(Om * t) - ca.sin(phi) * phid + eta2 * qd[sl["delta"]][0]
+    thd = dt(f.theta)
+    T = (0.5 * pi4 * ca.dot(w, Vx**2 + Vy**2) + 0.5 * p["alpha3"] * eta2 * pi4 * ca.dot(w, (phid + thd) ** 2)
+         + 0.5 * S * pi4 * Xd**2)
+    V = 0.5 * ca.dot(w, f.e0**2) / eta2 + 0.5 * ca.dot(w, f.gamma**2) / (p["alpha2"] * eta2) \
+        + 0.5 * ca.dot(w, f.thetax**2)
+    e0d = dt(f.e0)
+    R = (mu2 * ca.dot(w, e0d**2) / eta2 + mu2 * ca.dot(w, dt(f.thetax) ** 2)
+         + mu3 * ((Om - phid - dt(f.theta0)) ** 2 + (phid + dt(f.theta1)) ** 2)
+         + mu4 * pi4 * Xd**2)
+    if shear_damping:
+        R += mu2 * ca.dot(w, dt(f.gamma) ** 2) / (p["alpha2"] * eta2)
+    return _Mechanics(T, V, R)
+
+
+def _scales(p: Mapping[str, ca.SX]) -> tuple[ca.SX, ca.SX]:
+    """(tau_a, tau_g): the axial and shear-branch time scales of the scaled velocities."""
+    return PI**2 * p["eta"], PI**2 * p["eta"] ** 2 * ca.sqrt(p["alpha2"] * p["alpha3"])
+
+
+def _generalized_forces(disc: Discretization, t: ca.SX, q: ca.SX, qd: ca.SX, p: Mapping[str, ca.SX],
+                        shear_damping: bool) -> ca.SX:
+    """F in M(p) q'' = F(t, q, q', p) for the coordinates (delta, a, b, g)."""
+    m = _mechanics(disc, q, qd, t, p, shear_damping)
+    pq = ca.gradient(m.T, qd)
+    return (ca.gradient(m.T, q) - ca.gradient(m.V, q) - ca.gradient(m.R, qd)
+            - ca.jtimes(pq, q, qd) - ca.jacobian(pq, t))
+
+
+def _delta_mass(disc: Discretization, t: ca.SX, p: Mapping[str, ca.SX]) -> ca.SX:
+    """The slider coordinate's mass pi^4 eta^4 (cos^2 phi int e_u^2 + sin^2 phi int e_v^2 + S)."""
+    B = disc.basis
+    phi = kinematics(t, p["xi"], p["omega"])[0]
+    return PI**4 * p["eta"] ** 4 * (ca.cos(phi) ** 2 * B.eu2 + ca.sin(phi) ** 2 * B.ev2 + p["S"])
+
+
+def _accelerations(disc: Discretization, t: ca.SX, F: ca.SX, p: Mapping[str, ca.SX]) -> ca.SX:
+    """q'' from F using the block structure of the mass matrix.
+
+    In (delta, a, b, c) with c the Legendre coefficients of theta the mass
+    matrix is blockdiag(m_delta(t), pi^4 eta^4 Ma, pi^4 Mv,
+    alpha3 eta^2 pi^4 diag(1/(2m+1))); (b, g) -> (b, c) is c = Sh b - alpha2 eta^2 g
+    with Sh the shift P_{k-1} <- L_k'.  Forces transform covariantly.
+    """
+    B = disc.basis
+    sl = layout(disc)
+    eta2 = p["eta"] ** 2
+    a2e = p["alpha2"] * eta2
+    pi4 = PI**4
+    Fd, Fa, Fb, Fg = F[sl["delta"]], F[sl["a"]], F[sl["b"]], F[sl["g"]]
+    ng = disc.degree
+    Fc = -Fg / a2e
+    Fbc = Fb + Fg[1:] / a2e                         # Sh^T F_g: drop the m = 0 entry
+    dd = Fd / _delta_mass(disc, t, p)
+    aa = ca.mtimes(ca.DM(np.linalg.inv(B.Ma)), Fa) / (pi4 * eta2**2)
+    bb = ca.mtimes(ca.DM(np.linalg.inv(B.Mv)), Fbc) / pi4
+    cc = ca.DM(2.0 * np.arange(ng) + 1.0) * Fc / (p["alpha3"] * eta2 * pi4)
+    gg = (ca.vertcat(0, bb) - cc) / a2e
+    return ca.vertcat(dd, aa, bb, gg)
+
+
+def mass_matrix(disc: Discretization, t: ca.SX, p: Mapping[str, ca.SX]) -> ca.SX:
+    """The generalized mass matrix M(t, p) of the coordinates (delta, a, b, g) (n_dof square, SX);
+    only the slider entry depends on t."""
+    B = disc.basis
+    sl = layout(disc)
+    eta2 = p["eta"] ** 2
+    a2e = p["alpha2"] * eta2
+    pi4 = PI**4
+    n = disc.n_dof
+    ng = disc.degree
+    M = ca.SX.zeros(n, n)
+    i0 = sl["delta"].start
+    M[i0, i0] = _delta_mass(disc, t, p)
+    M[sl["a"], sl["a"]] = pi4 * eta2**2 * ca.DM(B.Ma)
+    Mc = p["alpha3"] * eta2 * pi4 * ca.DM(np.diag(1.0 / (2.0 * np.arange(ng) + 1.0)))
+    Sh = ca.DM(np.vstack([np.zeros((1, ng - 1)), np.eye(ng - 1)]))
+    M[sl["b"], sl["b"]] = pi4 * ca.DM(B.Mv) + ca.mtimes([Sh.T, Mc, Sh])
+    M[sl["b"], sl["g"]] = -a2e * ca.mtimes(Sh.T, Mc)
+    M[sl["g"], sl["b"]] = -a2e * ca.mtimes(Mc, Sh)
+    M[sl["g"], sl["g"]] = a2e**2 * Mc
+    return M
+
+
+@cache
+def _force_function(disc: Discretization, shear_damping: bool) -> ca.Function:
+    """F(t, q, q', p) as a Function: the Lagrangian is differentiated with respect to
+    independent symbols once per discretization, then called on the caller's expressions."""
+    qs, qds = ca.SX.sym("q", disc.n_dof), ca.SX.sym("qd", disc.n_dof)
+    ts = ca.SX.sym("t")
+    psym, pd = _symbolic_parameters()
+    return ca.Function("F", [ts, qs, qds, psym], [_generalized_forces(disc, ts, qs, qds, pd, shear_damping)])
+
+
+def equations(t: ca.SX, x: ca.SX, p: Mapping[str, ca.SX], modes: int | Discretization, *,
+              form: str = "explicit", degree: int | None = None, axial_degree: int | None = None,
+              quadrature: int | None = None, shear_damping: bool = False):
+    """Equations of motion of the discretized distributed rod.
+
+    Parameters
+    ----------
+    t : casadi.SX
+        Dimensionless time omega_1t t (a symbol: phi(t) is differentiated by AD).
+    x : casadi.SX
+        State column, length ``discretization(modes).n_state``; layout in the
+        module docstring and :func:`layout`.
+    p : dict of casadi.SX
+        Keys :data:`PARAMETERS`: S (>= 0), xi (0..1), mu2, mu3, mu4 (>= 0),
+        omega (forcing frequency ratio Omega, period 2 pi/Omega), eta in
+        (0, 0.2], alpha2 = E/(k'G) > 0, alpha3 = J/(rho I) > 0.
+    modes : int or Discretization
+        Flexural modes to resolve (the degrees default to the shipped ones).
+    form : {"explicit", "mass"}
+        ``"explicit"``: the first-order ``x'`` (cheap: the mass matrix is
+        inverted blockwise with constant matrices).  ``"mass"``: ``(M, F)``
+        with ``M x' = F``, M = blockdiag(I, R M_q D^-1) where M_q is
+        :func:`mass_matrix`, D the velocity scaling and R the row scaling
+        (1/eta^2 on the axial rows, 1/(alpha2 eta^2) on the shear rows) that
+        makes its entries O(1)-balanced.
+    shear_damping : bool
+        Also apply the Kelvin-Voigt retardation time to the shear strain (the
+        dissertation's (2.15) has none).  Off by default.
+
+    Returns
+    -------
+    casadi.SX or (casadi.SX, casadi.SX)
+    """
+    disc = discretization(modes, degree, axial_degree, quadrature)
+    n = disc.n_dof
+    if x.numel() != 2 * n:
+        raise ParameterError("x", f"SX of length {x.numel()}", f"length {2 * n} for {disc}")
+    missing = [k for k in PARAMETERS if k not in p]
+    if missing:
+        raise ParameterError(missing[0], None, "a symbol (required key of p)")
+    if form not in ("explicit", "mass"):
+        raise ParameterError("form", form, "'explicit' or 'mass'")
+    sl = layout(disc)
+    tau_a, tau_g = _scales(p)
+    scale = ca.vertcat(tau_a, tau_a * ca.DM.ones(disc.axial_degree - 1), ca.DM.ones(disc.degree - 1),
+                       tau_g * ca.DM.ones(disc.degree))
+    q = x[sl["q"]]
+    s = x[sl["qdot"]]
+    qd = s / scale
+    Ffun = _force_function(disc, shear_damping)
+    pvec = ca.vertcat(*[p[k] for k in PARAMETERS])
+    F = Ffun(t, q, qd, pvec)
+    if form == "explicit":
+        return ca.vertcat(qd, scale * _accelerations(disc, t, F, p))
+    eta2 = p["eta"] ** 2
+    rows = ca.vertcat(1 / eta2 * ca.DM.ones(disc.axial_degree), ca.DM.ones(disc.degree - 1),
+                      1 / (p["alpha2"] * eta2) * ca.DM.ones(disc.degree))
+    Mq = mass_matrix(disc, t, p)
+    Mv = ca.mtimes([ca.diag(rows), Mq, ca.diag(1 / scale)])
+    M = ca.diagcat(ca.SX.eye(n), Mv)
+    return M, ca.vertcat(qd, rows * F)
+
+
+# ---------------------------------------------------------------------------
+# Cached numeric functions
+# ---------------------------------------------------------------------------
+
+
+@cache
+def rhs_function(disc: Discretization, shear_damping: bool = False) -> ca.Function:
+    """Cached ``f(t, x, p) -> xdot`` with p the vector in :data:`PARAMETERS` order."""
+    t = ca.SX.sym("t")
+    x = ca.SX.sym("x", disc.n_state)
+    pv, pd = _symbolic_parameters()
+    return ca.Function("distributed_rhs", [t, x, pv], [equations(t, x, pd, disc, shear_damping=shear_damping)],
+                       ["t", "x", "p"], ["xdot"])
+
+
+@cache
+def rhs_jacobian_function(disc: Discretization, shear_damping: bool = False) -> ca.Function:
+    """Cached ``(t, x, p) -> (xdot, df/dx)``."""
+    t = ca.SX.sym("t")
+    x = ca.SX.sym("x", disc.n_state)
+    pv, pd = _symbolic_parameters()
+    f = equations(t, x, pd, disc, shear_damping=shear_damping)
+    return ca.Function("distributed_rhs_jac", [t, x, pv], [f, ca.jacobian(f, x)], ["t", "x", "p"],
+                       ["xdot", "A"])
+
+
+def natural_frequencies(p_values: Mapping[str, float], modes: int | Discretization, kind: str = "all", *,
+                        degree: int | None = None, axial_degree: int | None = None) -> np.ndarray:
+    """Natural frequencies of the rod at rest (xi = Omega = 0, no damping), in units of omega_1t.
+
+    The linearization at rest decouples into the transverse (Timoshenko,
+    pinned-pinned) and the axial (fixed bar with the end mass S) problems.
+
+    Parameters
+    ----------
+    p_values : mapping
+        Numeric parameters (:data:`PARAMETERS`); only S, eta, alpha2, alpha3
+        matter (xi, Omega and the damping are set to zero here).
+    modes : int or Discretization
+        Number of frequencies returned per kind (and the discretization).
+    kind : {"all", "transverse", "axial"}
+        ``"transverse"``: the ``modes`` lowest frequencies of the transverse
+        block (flexural ones, n^2 (1 - O(eta^2)); for very stubby rods the
+        shear branch can enter); ``"axial"``: the ``modes`` lowest axial ones
+        (beta_k / (pi^2 eta) with beta tan(beta) = 1/S); ``"all"``: both, merged.
+
+    Returns
+    -------
+    ndarray, sorted ascending.
+
+    Raises
+    ------
+    ParameterError
+        Bad parameters or kind; a discretization that does not hold ``modes``
+        frequencies of the requested kind.
+
+    Examples
+    --------
+    >>> from cranksynth.models.distributed import natural_frequencies
+    >>> p = dict(S=0.5, xi=0, mu2=0, mu3=0, mu4=0, omega=0, eta=1e-3, alpha2=3.1, alpha3=1.0)
+    >>> [round(float(w), 4) for w in natural_frequencies(p, 2, "transverse")]
+    [0.9999, 3.9979]
+    """
+    disc = discretization(modes, degree, axial_degree)
+    if kind not in ("all", "transverse", "axial"):
+        raise ParameterError("kind", kind, "'all', 'transverse' or 'axial'")
+    pv = dict(check_parameters(p_values))
+    pv.update(xi=0.0, omega=0.0, mu2=0.0, mu3=0.0, mu4=0.0)
+    A = np.array(rhs_jacobian_function(disc)(0.0, np.zeros(disc.n_state), parameter_vector(pv))[1])
+    sl = layout(disc)
+    n = disc.n_dof
+    out = []
+    for k in ("transverse", "axial"):
+        if kind not in (k, "all"):
+            continue
+        idx = np.r_[np.arange(n)[sl[k]], n + np.arange(n)[sl[k]]]
+        lam = np.linalg.eigvals(A[np.ix_(idx, idx)])
+        w = np.sort(np.abs(lam.imag[lam.imag > 0]))
+        if k == "axial" and w.size < disc.modes or k == "transverse" and w.size < disc.modes:
+            raise ParameterError("modes", disc.modes, f"<= {w.size} {k} frequencies for {disc}",
+                                 "the discretization is too coarse for the requested modes")
+        out.append(w[:disc.modes])
+    return np.sort(np.concatenate(out))
