@@ -505,7 +505,7 @@ def _force_function(disc: Discretization, shear_damping: bool) -> ca.Function:
 
 def equations(t: ca.SX, x: ca.SX, p: Mapping[str, ca.SX], modes: int | Discretization, *,
               form: str = "explicit", degree: int | None = None, axial_degree: int | None = None,
-              quadrature: int | None = None, shear_damping: bool = False):
+              quadrature: int | None = None, shear_damping: bool = True):
     """Equations of motion of the discretized distributed rod.
 
     Parameters
@@ -529,8 +529,11 @@ def equations(t: ca.SX, x: ca.SX, p: Mapping[str, ca.SX], modes: int | Discretiz
         (1/eta^2 on the axial rows, 1/(alpha2 eta^2) on the shear rows) that
         makes its entries O(1)-balanced.
     shear_damping : bool
-        Also apply the Kelvin-Voigt retardation time to the shear strain (the
-        dissertation's (2.15) has none).  Off by default.
+        Apply the Kelvin-Voigt retardation time mu_c/E to the shear strain too
+        (default).  ``False`` is the dissertation's (2.15), sigma_xy = G gamma:
+        then the uniform-shear mode (theta uniform, v = 0) at the cut-off
+        frequency 1/(pi^2 eta^2 sqrt(alpha2 alpha3)) is exactly undamped and every
+        forced periodic orbit has a multiplier on the unit circle.
 
     Returns
     -------
@@ -572,7 +575,7 @@ def equations(t: ca.SX, x: ca.SX, p: Mapping[str, ca.SX], modes: int | Discretiz
 
 
 @cache
-def rhs_function(disc: Discretization, shear_damping: bool = False) -> ca.Function:
+def rhs_function(disc: Discretization, shear_damping: bool = True) -> ca.Function:
     """Cached ``f(t, x, p) -> xdot`` with p the vector in :data:`PARAMETERS` order."""
     t = ca.SX.sym("t")
     x = ca.SX.sym("x", disc.n_state)
@@ -582,7 +585,7 @@ def rhs_function(disc: Discretization, shear_damping: bool = False) -> ca.Functi
 
 
 @cache
-def rhs_jacobian_function(disc: Discretization, shear_damping: bool = False) -> ca.Function:
+def rhs_jacobian_function(disc: Discretization, shear_damping: bool = True) -> ca.Function:
     """Cached ``(t, x, p) -> (xdot, df/dx)``."""
     t = ca.SX.sym("t")
     x = ca.SX.sym("x", disc.n_state)
@@ -649,3 +652,109 @@ def natural_frequencies(p_values: Mapping[str, float], modes: int | Discretizati
                                  "the discretization is too coarse for the requested modes")
         out.append(w[:disc.modes])
     return np.sort(np.concatenate(out))
+
+
+# ---------------------------------------------------------------------------
+# Output helpers (deflection, curvature, forces along the rod)
+# ---------------------------------------------------------------------------
+
+
+def deflection_weights(modes: int | Discretization, xs) -> tuple[np.ndarray, np.ndarray]:
+    """Weights of the transverse deflection at positions ``xs`` (in [0, 1]).
+
+    ``v(xs, t) = Wb @ x[b] - eta^2 sin(phi(t)) x[delta] we`` (the second term is
+    the slider's share, O(eta^2 xi u)).
+
+    Returns
+    -------
+    Wb : ndarray, shape (len(xs), degree - 1)
+    we : ndarray, shape (len(xs),)
+    """
+    d = discretization(modes)
+    xs = np.atleast_1d(np.asarray(xs, float))
+    if xs.ndim != 1 or np.any(~np.isfinite(xs)) or np.any(xs < 0) or np.any(xs > 1):
+        raise ParameterError("xs", xs, "positions in [0, 1]")
+    b = d.basis.at(xs)
+    return b["Lv"].T.copy(), b["ev"].copy()
+
+
+def midspan_weights(modes: int | Discretization) -> tuple[np.ndarray, float]:
+    """:func:`deflection_weights` at x = 1/2: ``v_mid = wb @ x[b] - eta^2 sin(phi) x[delta] we``."""
+    Wb, we = deflection_weights(modes, [0.5])
+    return Wb[0], float(we[0])
+
+
+def modal_weights(modes: int | Discretization, n: int = 1, points: int = 96) -> tuple[np.ndarray, float]:
+    """Weights of the modal amplitude ``q_n(t) = 2 int_0^1 v(x, t) sin(n pi x) dx``.
+
+    ``q_1`` is what the single-mode models (4.21) and (4.14)-Galerkin call v:
+    ``q_n = wb @ x[b] - eta^2 sin(phi) x[delta] we``.  Gauss rule with ``points``
+    nodes (exact to rounding for degree <= 60).
+    """
+    d = discretization(modes)
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ParameterError("n", n, "a positive integer")
+    t, wt = npleg.leggauss(points)
+    xs, w = 0.5 * (t + 1.0), 0.5 * wt
+    Wb, we = deflection_weights(d, xs)
+    s = 2.0 * w * np.sin(n * PI * xs)
+    return s @ Wb, float(s @ we)
+
+
+@cache
+def _field_function(disc: Discretization, xs: tuple[float, ...], shear_damping: bool) -> ca.Function:
+    t = ca.SX.sym("t")
+    x = ca.SX.sym("x", disc.n_state)
+    pv, p = _symbolic_parameters()
+    sl = layout(disc)
+    tau_a, tau_g = _scales(p)
+    scale = ca.vertcat(tau_a, tau_a * ca.DM.ones(disc.axial_degree - 1), ca.DM.ones(disc.degree - 1),
+                       tau_g * ca.DM.ones(disc.degree))
+    q, qd = x[sl["q"]], x[sl["qdot"]] / scale
+    phi = kinematics(t, p["xi"], p["omega"])[0]
+    f = _fields(disc.basis.at(np.array(xs)), q, t, p, sl, phi)
+    eta2 = p["eta"] ** 2
+    e0d = ca.jtimes(f.e0, q, qd) + ca.jacobian(f.e0, t)
+    axial = (f.e0 + 2 * p["mu2"] * e0d) / eta2
+    shear = f.gamma / (p["alpha2"] * eta2)
+    if shear_damping:
+        shear += 2 * p["mu2"] * (ca.jtimes(f.gamma, q, qd) + ca.jacobian(f.gamma, t)) / (p["alpha2"] * eta2)
+    return ca.Function("distributed_fields", [t, x, pv], [f.u, f.v, f.theta, f.thetax, axial, shear],
+                       ["t", "x", "p"], ["u", "v", "theta", "curvature", "axial_force", "shear_force"])
+
+
+def fields(xs, t: float, state, p_values: Mapping[str, float], modes: int | Discretization,
+           shear_damping: bool = True) -> dict[str, np.ndarray]:
+    """Displacements, curvature and section forces along the rod at time t.
+
+    Parameters
+    ----------
+    xs : array_like
+        Positions x/L in [0, 1].
+    t : float
+        Dimensionless time omega_1t t.
+    state : array_like
+        State vector (layout of the module docstring).
+    p_values : mapping
+        Numeric parameters (:data:`PARAMETERS`).
+
+    Returns
+    -------
+    dict of ndarray (each len(xs))
+        ``u``, ``v`` (over L), ``theta`` [rad], ``curvature`` theta_x (times
+        1/L: the bending moment is E I curvature / L, the bending stress at the
+        fibre distance c is E c curvature / L), ``axial_force`` N L^2/(E I)
+        (Kelvin-Voigt part included; N / A is the axial stress) and
+        ``shear_force`` Q L^2/(E I).
+    """
+    d = discretization(modes)
+    xs_arr = np.atleast_1d(np.asarray(xs, float))
+    if xs_arr.ndim != 1 or np.any(~np.isfinite(xs_arr)) or np.any(xs_arr < 0) or np.any(xs_arr > 1):
+        raise ParameterError("xs", xs, "positions in [0, 1]")
+    x = np.asarray(state, float).ravel()
+    if x.size != d.n_state:
+        raise ParameterError("state", f"array of length {x.size}", f"length {d.n_state}")
+    out = _field_function(d, tuple(float(v) for v in xs_arr), bool(shear_damping))(
+        float(t), x, parameter_vector(p_values))
+    names = ("u", "v", "theta", "curvature", "axial_force", "shear_force")
+    return {k: np.array(o).ravel() for k, o in zip(names, out, strict=True)}

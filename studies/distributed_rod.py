@@ -1,0 +1,95 @@
+"""Distributed rod (cranksynth.models.distributed) against the single-mode ODE and itself.
+
+Prints the numbers quoted in docs/distributed.md: the Euler-Bernoulli limit of
+the steady response (first harmonic of q_1 against the single-mode ODE (4.21)
+in three forms), discretization convergence, and the monodromy of the orbits.
+Run: PYTHONPATH=. python studies/distributed_rod.py [eb|conv|all]
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+import casadi as ca
+import numpy as np
+
+sys.path.insert(0, "tests")
+from distributed_periodic import Collocation, harmonic, scipy_residual  # noqa: E402
+
+from cranksynth.model import equation_terms, kinematics, symbols  # noqa: E402
+from cranksynth.models import distributed as D  # noqa: E402
+
+BASE = dict(S=0.5, xi=0.01, mu2=0.02, mu3=0.0, mu4=0.0, eta=0.01, alpha2=3.1, alpha3=1.0)
+
+
+def single_mode_function(form: str) -> ca.Function:
+    """(t, x, p6) -> (xdot, A) of (4.21): 'printed', 'consistent', or 'faithful' (consistent with the
+    v^3 coefficient pi^2/2 of the printed form: the Galerkin projection of docs/model.md section 5)."""
+    sym = symbols()
+    m, q = equation_terms(sym, "printed" if form == "printed" else "consistent")
+    if form == "faithful":
+        S, xi, Om = sym.p[0], sym.p[1], sym.p[5]
+        phi, _, phidd = kinematics(sym.t, xi, Om)
+        q = q - (math.pi**2 / 2) * phidd * ca.tan(phi) * sym.x[0] ** 3
+    f = ca.vertcat(sym.x[1], -q / m)
+    return ca.Function(form, [sym.t, sym.x, sym.p], [f, ca.jacobian(f, sym.x)])
+
+
+def ode_harmonic(form: str, p: dict, omega: float, n_steps: int = 400) -> complex:
+    fj = single_mode_function(form)
+    pv = np.array([p["S"], p["xi"], p["mu2"], p["mu3"], p["mu4"], omega])
+    orb = Collocation(fj, pv).orbit(omega, np.zeros(2), n_steps)
+    return harmonic(orb, lambda t, X: X[:, 0])
+
+
+def rod_orbit(p: dict, omega: float, disc, n_steps: int = 100, tableau: str = "radau"):
+    pv = D.parameter_vector(dict(p, omega=omega))
+    orb = Collocation(D.rhs_jacobian_function(disc), pv, tableau).orbit(omega, np.zeros(disc.n_state), n_steps)
+    sl = D.layout(disc)
+    wb, we = D.modal_weights(disc, 1)
+
+    def q1(t, X):
+        phi = -np.arcsin(p["xi"] * np.sin(omega * t))
+        return X[:, sl["b"]] @ wb - p["eta"] ** 2 * np.sin(phi) * X[:, sl["delta"]][:, 0] * we
+
+    return orb, harmonic(orb, q1, tableau=tableau), pv
+
+
+def eb_limit(omegas=(0.5, 1.5), etas=(0.02, 0.01, 0.005), modes: int = 1) -> None:
+    disc = D.discretization(modes)
+    for om in omegas:
+        ref = {f: ode_harmonic(f, BASE, om) for f in ("faithful", "consistent", "printed")}
+        print(f"Omega={om}: |c1| single-mode faithful {abs(ref['faithful']):.10e}")
+        for eta in etas:
+            t0 = time.time()
+            orb, c1, _ = rod_orbit(dict(BASE, eta=eta), om, disc)
+            rel = {f: abs(c1 - r) / abs(r) for f, r in ref.items()}
+            print(f"  eta={eta:<6} |c1|={abs(c1):.10e}  rel diff faithful {rel['faithful']:.3e} "
+                  f"consistent {rel['consistent']:.3e} printed {rel['printed']:.3e}  "
+                  f"|lambda|max {abs(orb.multipliers[0]):.4f}  ({time.time() - t0:.1f} s)")
+
+
+def convergence(omega: float = 0.5, eta: float = 0.01) -> None:
+    p = dict(BASE, eta=eta)
+    out = []
+    for deg in (10, 12, 20):
+        disc = D.Discretization(1, deg, deg, math.ceil(1.5 * deg) + 4)
+        orb, c1, pv = rod_orbit(p, omega, disc)
+        out.append(c1)
+        print(f"degree {deg}: c1 = {c1:.12e}")
+    print("rel change 10->20:", abs(out[0] - out[2]) / abs(out[2]), " 12->20:", abs(out[1] - out[2]) / abs(out[2]))
+    orb2, c1b, _ = rod_orbit(p, omega, D.Discretization(1, 10, 10, 19), n_steps=200)
+    print("steps 100->200 at degree 10:", abs(c1b - out[0]) / abs(out[0]))
+    r, _ = scipy_residual(D.rhs_function(D.Discretization(1, 10, 10, 19)), D.parameter_vector(dict(p, omega=omega)),
+                          omega, orb2.x0, jac=D.rhs_jacobian_function(D.Discretization(1, 10, 10, 19)))
+    print("scipy Radau one-period residual from the periodic state:", r, "state max", np.max(np.abs(orb2.x0)))
+
+
+if __name__ == "__main__":
+    what = sys.argv[1] if len(sys.argv) > 1 else "all"
+    if what in ("eb", "all"):
+        eb_limit()
+    if what in ("conv", "all"):
+        convergence()
