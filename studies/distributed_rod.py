@@ -30,7 +30,7 @@ def single_mode_function(form: str) -> ca.Function:
     sym = symbols()
     m, q = equation_terms(sym, "printed" if form == "printed" else "consistent")
     if form == "faithful":
-        S, xi, Om = sym.p[0], sym.p[1], sym.p[5]
+        xi, Om = sym.p[1], sym.p[5]
         phi, _, phidd = kinematics(sym.t, xi, Om)
         q = q - (math.pi**2 / 2) * phidd * ca.tan(phi) * sym.x[0] ** 3
     f = ca.vertcat(sym.x[1], -q / m)
@@ -46,7 +46,8 @@ def ode_harmonic(form: str, p: dict, omega: float, n_steps: int = 400) -> comple
 
 def rod_orbit(p: dict, omega: float, disc, n_steps: int = 100, tableau: str = "radau"):
     pv = D.parameter_vector(dict(p, omega=omega))
-    orb = Collocation(D.rhs_jacobian_function(disc), pv, tableau).orbit(omega, np.zeros(disc.n_state), n_steps)
+    col = Collocation(D.rhs_jacobian_function(disc), pv, tableau)
+    orb = col.orbit(omega, np.zeros(disc.n_state), n_steps)
     sl = D.layout(disc)
     wb, we = D.modal_weights(disc, 1)
 
@@ -79,12 +80,63 @@ def convergence(omega: float = 0.5, eta: float = 0.01) -> None:
         orb, c1, pv = rod_orbit(p, omega, disc)
         out.append(c1)
         print(f"degree {deg}: c1 = {c1:.12e}")
-    print("rel change 10->20:", abs(out[0] - out[2]) / abs(out[2]), " 12->20:", abs(out[1] - out[2]) / abs(out[2]))
+    print("rel change 10->20:", abs(out[0] - out[2]) / abs(out[2]),
+          " 12->20:", abs(out[1] - out[2]) / abs(out[2]))
     orb2, c1b, _ = rod_orbit(p, omega, D.Discretization(1, 10, 10, 19), n_steps=200)
     print("steps 100->200 at degree 10:", abs(c1b - out[0]) / abs(out[0]))
-    r, _ = scipy_residual(D.rhs_function(D.Discretization(1, 10, 10, 19)), D.parameter_vector(dict(p, omega=omega)),
-                          omega, orb2.x0, jac=D.rhs_jacobian_function(D.Discretization(1, 10, 10, 19)))
+    d10 = D.Discretization(1, 10, 10, 19)
+    r, _ = scipy_residual(D.rhs_function(d10), D.parameter_vector(dict(p, omega=omega)),
+                          omega, orb2.x0, jac=D.rhs_jacobian_function(d10))
     print("scipy Radau one-period residual from the periodic state:", r, "state max", np.max(np.abs(orb2.x0)))
+
+
+
+
+def _pd_function(fj, pv_of, n_state, omega0, n_steps=80):
+    """lambda(Omega) + 1 for the real multiplier nearest -1 of the periodic orbit, warm-started."""
+    state = {"x0": np.zeros(n_state)}
+
+    def psi(om):
+        orb = Collocation(fj, pv_of(om)).orbit(om, state["x0"], n_steps)
+        state["x0"] = orb.x0
+        lam = orb.multipliers[:2]           # the mode-1 pair (complex outside the tongue, real inside)
+        return float(np.real((lam[0] + 1) * (lam[1] + 1)))
+
+    return psi
+
+
+def _secant(psi, a, b, tol=1e-7, it=30):
+    fa, fb = psi(a), psi(b)
+    for _ in range(it):
+        c = b - fb * (b - a) / (fb - fa)
+        fc = psi(c)
+        if abs(c - b) < tol:
+            return c
+        a, fa, b, fb = b, fb, c, fc
+    return b
+
+
+def parametric_tongue(eta: float = 0.01, xi: float = 0.01) -> None:
+    from cranksynth.mms import distributed as md
+
+    p = dict(BASE, eta=eta, xi=xi)
+    disc = D.discretization(1)
+    fj = D.rhs_jacobian_function(disc)
+    ode = single_mode_function("faithful")
+    lo, hi = md.transition_curves(p, [xi])
+    print(f"MMS (3.58)+Delta_3: PD1 {lo[0]:.6f} PD2 {hi[0]:.6f} (center shift -2 Delta_3 = "
+          f"{-2 * md.delta3(eta, 3.1, 1.0):.6f})")
+    for name, f, n in (("single-mode faithful", ode, 2), ("distributed", fj, disc.n_state)):
+        if n == 2:
+            def pv_of(om):
+                return np.array([p["S"], p["xi"], p["mu2"], 0.0, 0.0, om])
+        else:
+            def pv_of(om):
+                return D.parameter_vector(dict(p, omega=om))
+        out = []
+        for a, b in ((1.82, 1.835), (2.215, 2.23)):
+            out.append(_secant(_pd_function(f, pv_of, n, a), a, b))
+        print(f"{name}: PD1 {out[0]:.7f} PD2 {out[1]:.7f}")
 
 
 if __name__ == "__main__":
@@ -93,3 +145,5 @@ if __name__ == "__main__":
         eb_limit()
     if what in ("conv", "all"):
         convergence()
+    if what in ("pd", "all"):
+        parametric_tongue()

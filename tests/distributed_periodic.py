@@ -70,7 +70,7 @@ class Collocation:
         """Solve the stage equations; return (x_next, K, transfer matrix)."""
         n, s = self.n, self.s
         ts = t + self.c * h
-        for it in range(max_iter):
+        for _ in range(max_iter):
             Z = x[None, :] + h * self.A @ K
             f, J = self._eval(ts, Z)
             G = np.eye(s * n)
@@ -116,9 +116,14 @@ def scipy_residual(f: ca.Function, p: np.ndarray, omega: float, x0: np.ndarray, 
                    atol: float = 1e-13, jac: ca.Function | None = None) -> tuple[float, object]:
     """Integrate one period with scipy's Radau from x0; return (max |x(T) - x0|, solution)."""
     T = 2 * math.pi / omega
-    fun = (lambda t, x: np.array(f(t, x, p)).ravel())
-    jf = None if jac is None else (lambda t, x: np.array(jac(t, x, p)[1]))
-    sol = solve_ivp(fun, (0.0, T), x0, method="Radau", rtol=rtol, atol=atol, jac=jf, dense_output=True)
+    def fun(t, x):
+        return np.array(f(t, x, p)).ravel()
+
+    def jf(t, x):
+        return np.array(jac(t, x, p)[1])
+
+    sol = solve_ivp(fun, (0.0, T), x0, method="Radau", rtol=rtol, atol=atol, jac=None if jac is None else jf,
+                    dense_output=True)
     if not sol.success:
         raise RuntimeError(sol.message)
     return float(np.max(np.abs(sol.y[:, -1] - x0))), sol

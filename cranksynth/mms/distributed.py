@@ -244,7 +244,8 @@ def parametric_resonance(p: Mapping[str, float], omega=(1.6, 2.4), n: int = 1, p
     r = _rod(p)
     n = _n(n)
     lo, hi = omega
-    w = np.linspace(check_positive("omega", lo), check_positive("omega", hi), check_int("points", points, 10, 10**5))
+    npts = check_int("points", points, 10, 10**5)
+    w = np.linspace(check_positive("omega", lo), check_positive("omega", hi), npts)
     mu = modal_damping(r["mu2"], r["mu3"], n, coefficients)
     c = nonlinear_damping(r["mu4"], n)
     D2 = delta2(r["S"], n)
@@ -274,10 +275,12 @@ def _duffing_curve(label: str, F: float, mu: float, c: float, D: float, center: 
                    scale: float, points: int, harmonic: float) -> AmplitudeCurve:
     lo, hi = omega
     lo, hi = check_positive("omega", lo), check_positive("omega", hi)
-    sol = solve_duffing(F, mu, c, D, scale * lo - center, scale * hi - center, check_int("points", points, 10, 10**5))
+    npts = check_int("points", points, 10, 10**5)
+    sol = solve_duffing(F, mu, c, D, scale * lo - center, scale * hi - center, npts)
     w = (sol.P + center) / scale
     keep = (w >= lo) & (w <= hi)
-    return AmplitudeCurve(label, readonly(w[keep]), readonly(sol.a[keep]), readonly(sol.stable[keep]), harmonic)
+    return AmplitudeCurve(label, readonly(w[keep]), readonly(sol.a[keep]), readonly(sol.stable[keep]),
+                          harmonic)
 
 
 def primary_resonance(p: Mapping[str, float], omega=(0.8, 1.2), n: int = 1, points: int = 400,
@@ -353,7 +356,8 @@ def f12(S: float, n: int = 1) -> float:
     n = _n(n)
     d1 = delta1(S, n)
     c = math.cos(n * pi)
-    return -1899 * n**4 / 256 - 87 * pi**2 * n**6 / 64 - 189 * n**4 * c / 8 + 405 * n**2 * d1 / 16 - 27 * d1**2 / 5
+    return (-1899 * n**4 / 256 - 87 * pi**2 * n**6 / 64 - 189 * n**4 * c / 8 + 405 * n**2 * d1 / 16
+            - 27 * d1**2 / 5)
 
 
 def f31(S: float, n: int = 1) -> float:
@@ -417,7 +421,8 @@ def subharmonic_third(p: Mapping[str, float], omega=None, n: int = 1, points: in
     n = _n(n)
     w0 = 3.0 * n**2
     lo, hi = (0.8 * w0, 1.2 * w0) if omega is None else omega
-    w = np.linspace(check_positive("omega", lo), check_positive("omega", hi), check_int("points", points, 10, 10**5))
+    npts = check_int("points", points, 10, 10**5)
+    w = np.linspace(check_positive("omega", lo), check_positive("omega", hi), npts)
     D2 = delta2(r["S"], n)
     D3 = delta3(r["eta"], r["alpha2"], r["alpha3"], n) if r["eta"] > 0 else 0.0
     mu = modal_damping(r["mu2"], r["mu3"], n, coefficients)
@@ -429,5 +434,6 @@ def subharmonic_third(p: Mapping[str, float], omega=None, n: int = 1, points: in
     root = np.sqrt(np.where(ok, disc, np.nan))
     a2 = np.sqrt((pp + root) / (2 * D2 * D2))
     a3 = np.sqrt(np.maximum((pp - root) / (2 * D2 * D2), 0.0))
-    return SubharmonicThird(readonly(w), readonly(np.where(ok, a2, np.nan)), readonly(np.where(ok, a3, np.nan)),
+    return SubharmonicThird(readonly(w), readonly(np.where(ok, a2, np.nan)),
+                            readonly(np.where(ok, a3, np.nan)),
                             readonly(ok))

@@ -250,7 +250,8 @@ class _Basis:
                 "ev": xs - self.end_coef @ Lv, "dev": 1.0 - self.end_coef @ dLv,
                 "eu": xs - self.end_coef_u @ Lv[:self.axial_degree - 1],
                 "deu": 1.0 - self.end_coef_u @ dLv[:self.axial_degree - 1],
-                "P": _legendre_values(self.degree - 1, t), "dP": 2.0 * _legendre_values(self.degree - 1, t, 1)}
+                "P": _legendre_values(self.degree - 1, t),
+                "dP": 2.0 * _legendre_values(self.degree - 1, t, 1)}
 
 
 def layout(modes: int | Discretization) -> dict[str, slice]:
@@ -580,7 +581,8 @@ def rhs_function(disc: Discretization, shear_damping: bool = True) -> ca.Functio
     t = ca.SX.sym("t")
     x = ca.SX.sym("x", disc.n_state)
     pv, pd = _symbolic_parameters()
-    return ca.Function("distributed_rhs", [t, x, pv], [equations(t, x, pd, disc, shear_damping=shear_damping)],
+    f = equations(t, x, pd, disc, shear_damping=shear_damping)
+    return ca.Function("distributed_rhs", [t, x, pv], [f],
                        ["t", "x", "p"], ["xdot"])
 
 
