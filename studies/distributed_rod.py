@@ -116,20 +116,21 @@ def _secant(psi, a, b, tol=1e-7, it=30):
     return b
 
 
-def parametric_tongue(eta: float = 0.01, xi: float = 0.01) -> None:
+def parametric_tongue(eta: float = 0.01, xi: float = 0.01, mu4: float = 0.0, ode: bool = True) -> None:
     from cranksynth.mms import distributed as md
 
-    p = dict(BASE, eta=eta, xi=xi)
+    p = dict(BASE, eta=eta, xi=xi, mu4=mu4)
     disc = D.discretization(1)
     fj = D.rhs_jacobian_function(disc)
-    ode = single_mode_function("faithful")
+    ode_f = single_mode_function("faithful")
     lo, hi = md.transition_curves(p, [xi])
     print(f"MMS (3.58)+Delta_3: PD1 {lo[0]:.6f} PD2 {hi[0]:.6f} (center shift -2 Delta_3 = "
           f"{-2 * md.delta3(eta, 3.1, 1.0):.6f})")
-    for name, f, n in (("single-mode faithful", ode, 2), ("distributed", fj, disc.n_state)):
+    runs = [("single-mode faithful", ode_f, 2)] if ode else []
+    for name, f, n in runs + [(f"distributed eta={eta} mu4={mu4}", fj, disc.n_state)]:
         if n == 2:
             def pv_of(om):
-                return np.array([p["S"], p["xi"], p["mu2"], 0.0, 0.0, om])
+                return np.array([p["S"], p["xi"], p["mu2"], 0.0, p["mu4"], om])
         else:
             def pv_of(om):
                 return D.parameter_vector(dict(p, omega=om))
@@ -139,6 +140,50 @@ def parametric_tongue(eta: float = 0.01, xi: float = 0.01) -> None:
         print(f"{name}: PD1 {out[0]:.7f} PD2 {out[1]:.7f}")
 
 
+def backbone(eta: float = 0.005, S: float = 0.5, amplitudes=(0.01, 0.02), mu2: float = 5e-4) -> None:
+    """Free vibration (xi = Omega = 0) from v = a sin(pi x): frequency against amplitude.
+
+    The fast axial and shear transients excited by the start decay within ~20 time
+    units (Kelvin-Voigt: rate mu2 omega^2); the frequency is then read from the
+    upward zero crossings of q_1 over the next cycles, the amplitude from the
+    extrema, and (omega - omega_0)/a^2 is compared with Delta_2 (3.69).
+    """
+    from scipy.integrate import solve_ivp
+    from scipy.optimize import brentq
+
+    from cranksynth.mms import distributed as md
+
+    disc = D.discretization(1)
+    p = dict(BASE, S=S, xi=0.0, mu2=mu2, eta=eta)
+    pv = D.parameter_vector(dict(p, omega=0.0))
+    f, fj = D.rhs_function(disc), D.rhs_jacobian_function(disc)
+    sl = D.layout(disc)
+    wb, _ = D.modal_weights(disc, 1)
+    xs = np.linspace(0, 1, 200)
+    Wb, _ = D.deflection_weights(disc, xs)
+    w0 = md.timoshenko_frequency(1, eta, p["alpha2"], p["alpha3"])
+    print(f"eta={eta} S={S}: omega_0 (Timoshenko) {w0:.7f}, Delta_2 (3.69) {md.delta2(S):.4f}, "
+          f"chapter-4 lumped -Delta_5 {-S * math.pi**4 / 8:.4f}")
+    for a in amplitudes:
+        x0 = np.zeros(disc.n_state)
+        x0[sl["b"]] = np.linalg.lstsq(Wb, a * np.sin(math.pi * xs), rcond=None)[0]
+        sol = solve_ivp(lambda t, x: np.array(f(t, x, pv)).ravel(), (0, 80), x0, method="Radau", rtol=1e-10,
+                        atol=1e-13, jac=lambda t, x: np.array(fj(t, x, pv)[1]), dense_output=True)
+
+        def q1(t, sol=sol):
+            return float(sol.sol(t)[sl["b"]] @ wb)
+
+        ts = np.linspace(20, 80, 3000)
+        qs = np.array([q1(t) for t in ts])
+        up = [brentq(q1, ts[i], ts[i + 1], xtol=1e-13) for i in range(len(ts) - 1) if qs[i] < 0 <= qs[i + 1]]
+        periods = np.diff(up)
+        amp = 0.5 * (qs.max() - qs.min())
+        amp_mean = np.mean(np.abs(qs[(ts > up[0]) & (ts < up[-1])]).max())
+        om = 2 * math.pi / np.mean(periods)
+        print(f"  a0={a}: omega {om:.7f}  amplitude ~{amp_mean:.5f} (max-min/2 {amp:.5f})  "
+              f"(omega - omega_0)/a^2 = {(om - w0) / amp_mean**2:.3f}")
+
+
 if __name__ == "__main__":
     what = sys.argv[1] if len(sys.argv) > 1 else "all"
     if what in ("eb", "all"):
@@ -146,4 +191,7 @@ if __name__ == "__main__":
     if what in ("conv", "all"):
         convergence()
     if what in ("pd", "all"):
-        parametric_tongue()
+        args = [float(a) for a in sys.argv[2:5]]
+        parametric_tongue(*args) if args else parametric_tongue()
+    if what == "backbone":
+        backbone(*[float(a) for a in sys.argv[2:4]])

@@ -268,3 +268,74 @@ def test_discretization_convergence_and_independent_integrator(full):
     r, _ = scipy_residual(D.rhs_function(coarse), pv, om, orb.x0, jac=D.rhs_jacobian_function(coarse))
     assert r < 1e-7 * (1 + np.max(np.abs(orb.x0)))
     assert np.max(np.abs(orb.multipliers)) < 1
+
+
+# ---------------------------------------------------------------------------
+# mms.distributed: internal consistency of the amplitude equations
+# ---------------------------------------------------------------------------
+
+ROD = dict(S=0.5, xi=0.01, mu2=0.02, mu3=0.0, mu4=0.0, eta=0.005, alpha2=3.1, alpha3=1.0)
+
+
+@pytest.mark.parametrize("S", [0.0, 0.5, 1.0])
+def test_half_superharmonic_forcing_equals_chapter_4s_for_mode_1(S):
+    """(3.122) with its parentheses restored is chapter 4's re-derived (4.102) forcing for n = 1."""
+    assert math.isclose(md.half_forcing(S, 0.0), abs(co.half_forcing(S)), rel_tol=1e-13)
+    assert math.isclose(md.half_forcing(S, 0.1), abs(co.half_forcing(S, mu4=0.1)), rel_tol=1e-13)
+
+
+def test_transition_curves_width_center_and_tip():
+    xi = np.array([0.001, 0.01, 0.02])
+    lo, hi = md.transition_curves(ROD, xi)
+    G = 2 * md.delta1(0.5)
+    center = 2 * (1 - md.delta3(0.005, 3.1, 1.0))
+    assert np.isnan(lo[0]) and np.isnan(hi[0])          # below the tip xi = mu2 / G = 0.002
+    assert np.allclose((lo[1:] + hi[1:]) / 2, center)
+    assert np.allclose((hi[1:] - lo[1:]) / 4, np.sqrt((xi[1:] * G) ** 2 - 0.02**2))
+    # mu4 widens the tongue in the re-derived form and narrows it in (3.59)'s
+    w_re = np.diff(md.transition_curves(dict(ROD, mu4=0.05), [0.01]), axis=0)[0, 0]
+    w_pr = np.diff(md.transition_curves(dict(ROD, mu4=0.05), [0.01], coefficients="printed"), axis=0)[0, 0]
+    assert w_re > hi[1] - lo[1] > w_pr
+
+
+def test_primary_resonance_peak_and_backbone():
+    p = dict(ROD, xi=0.002)
+    r = md.primary_resonance(p, omega=(0.95, 1.05), points=2000)
+    k = int(np.argmax(r.amplitude))
+    a_p = r.amplitude[k]
+    assert math.isclose(a_p, (p["xi"] / pi) / 0.02, rel_tol=1e-6)          # F / mu_e
+    pred = 1 - md.delta3(0.005, 3.1, 1.0) + md.delta2(0.5) * a_p**2
+    assert abs(r.omega[k] - pred) < 2e-4
+    assert np.all(r.stable[[0, -1]])
+
+
+def test_parametric_branches_start_at_the_transition_curves():
+    p = dict(ROD, mu4=0.05)
+    lo, hi = md.transition_curves(p, [p["xi"]])
+    branches = md.parametric_resonance(p, omega=(1.7, 2.3), points=20001)
+    a2 = branches[0]
+    # the stable branch a2 exists inside the tongue and its amplitude vanishes at its edges
+    inside = (a2.omega > lo[0] + 1e-3) & (a2.omega < hi[0] - 1e-3)
+    assert inside.sum() > 100 and np.all(a2.stable[inside])
+    edge = np.argmin(np.abs(a2.omega - hi[0]))
+    assert a2.amplitude[edge] < 0.1 * np.max(a2.amplitude)
+
+
+def test_subharmonic_needs_a_large_enough_xi():
+    """With (3.147)'s printed root sqrt(p^2 - 4q) the branches would exist at xi -> 0."""
+    lo = md.subharmonic_third(dict(ROD, xi=0.001))
+    assert not lo.exists.any()
+    hi = md.subharmonic_third(dict(ROD, xi=0.2, mu2=0.001))
+    assert hi.exists.any()
+    assert np.all(hi.a2[hi.exists] >= hi.a3[hi.exists])
+
+
+def test_mms_bad_input():
+    with pytest.raises(ParameterError):
+        md.delta1(0.5, n=0)
+    with pytest.raises(ParameterError):
+        md.modal_damping(0.02, 0.0, coefficients="lumped")
+    with pytest.raises(ParameterError):
+        md.transition_curves(ROD, [1.5])
+    with pytest.raises(ParameterError):
+        md.primary_resonance(dict(ROD, eta=0.5))

@@ -408,14 +408,16 @@ class SubharmonicThird:
 
 def subharmonic_third(p: Mapping[str, float], omega=None, n: int = 1, points: int = 400,
                       coefficients: str = "rederived") -> SubharmonicThird:
-    """Subharmonic resonance of order 3 (section 3.6), (3.147)-(3.149):
+    """Subharmonic resonance of order 3 (section 3.6), (3.146) solved for a^2:
 
-        a^2 = [p_ +- sqrt(p_^2 - 4 q)] / (2 Delta_2^2),
+        a^2 = [p_ +- sqrt(p_^2 - 4 Delta_2^2 q)] / (2 Delta_2^2),
         p_ = 2 Delta_2 (s + f12 xi^2/(2 n^2) + Delta_3) + (f31 xi / (4 n^2))^2,
         q  = mu_e^2 + (s + f12 xi^2/(2 n^2) + Delta_3)^2,     s = Omega/3 - omega_n
 
-    with the printed f12, f31 (A.33)-(A.34).  The section 1.4 heading calls it
-    "order two"; its equations are order three.
+    with the printed f12, f31 (A.33)-(A.34).  (3.147) prints sqrt(p^2 - 4 q):
+    the Delta_2^2 under the root is lost, and with it the nontrivial branches
+    would exist at any xi (even xi = 0) far from resonance.  The section 1.4
+    heading calls it "order two"; its equations are order three.
     """
     r = _rod(p)
     n = _n(n)
@@ -429,7 +431,7 @@ def subharmonic_third(p: Mapping[str, float], omega=None, n: int = 1, points: in
     P = w / 3 - n**2 + f12(r["S"], n) * r["xi"] ** 2 / (2 * n**2) + D3
     pp = 2 * D2 * P + (f31(r["S"], n) * r["xi"] / (4 * n**2)) ** 2
     q = mu * mu + P * P
-    disc = pp * pp - 4 * q
+    disc = pp * pp - 4 * D2 * D2 * q
     ok = (pp >= 0) & (disc >= 0)
     root = np.sqrt(np.where(ok, disc, np.nan))
     a2 = np.sqrt((pp + root) / (2 * D2 * D2))
