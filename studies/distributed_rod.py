@@ -184,6 +184,57 @@ def backbone(eta: float = 0.005, S: float = 0.5, amplitudes=(0.01, 0.02), mu2: f
               f"(omega - omega_0)/a^2 = {(om - w0) / amp_mean**2:.3f}")
 
 
+
+def superharmonic_half(eta: float = 0.005, xi: float = 0.01) -> None:
+    """2 Omega harmonic of q_1 near Omega = omega_1/2 against (3.122) (and the single-mode ODE)."""
+    from cranksynth.mms import distributed as md
+
+    p = dict(BASE, eta=eta, xi=xi)
+    disc = D.discretization(1)
+    w1 = md.timoshenko_frequency(1, eta, p["alpha2"], p["alpha3"])
+    mu = md.modal_damping(p["mu2"], 0.0)
+    F = xi**2 * md.half_forcing(p["S"], 0.0)
+    sl = D.layout(disc)
+    wb, we = D.modal_weights(disc, 1)
+    for om in (w1 / 2 - 0.01, w1 / 2, w1 / 2 + 0.01):
+        pv = D.parameter_vector(dict(p, omega=om))
+        orb = Collocation(D.rhs_jacobian_function(disc), pv).orbit(om, np.zeros(disc.n_state), 100)
+
+        def q1(t, X, om=om):
+            phi = -np.arcsin(xi * np.sin(om * t))
+            return X[:, sl["b"]] @ wb - eta**2 * np.sin(phi) * X[:, sl["delta"]][:, 0] * we
+
+        a_num = 2 * abs(harmonic(orb, q1, k=2))
+        ode = Collocation(single_mode_function("faithful"), np.array([p["S"], xi, p["mu2"], 0, 0, om]))
+        a_ode = 2 * abs(harmonic(ode.orbit(om, np.zeros(2), 400), lambda t, X: X[:, 0], k=2))
+        s = 2 * om - w1
+        a_mms = F / math.hypot(mu, s)
+        print(f"Omega={om:.6f}: 2-Omega amplitude of q_1: distributed {a_num:.6e}, single-mode {a_ode:.6e}, "
+              f"MMS (3.122) {a_mms:.6e} (with s = 2 Omega - omega_1T)")
+
+
+
+def axial_amplification(eta: float, omega: float, S: float = 0.5) -> float:
+    """Dynamic amplification of the parametric axial force by the rod's axial inertia.
+
+    The O(xi) axial force of the crank-pin acceleration solves (dimensionless)
+    U'' + k^2 U = -F0, U(0) = 0, U'(1) = S k^2 U(1) + S F0 with k = pi^2 eta Omega
+    (bar with the end mass S, uniform body force); quasi-statically N = F0 (1 + S - x)
+    (3.32).  Returns int N cos^2(pi x) dx / int N_qs cos^2(pi x) dx - 1, the relative
+    change of the mode-1 parametric coefficient.
+    """
+    from scipy.integrate import quad
+
+    k = eta * math.pi**2 * omega
+    A = (math.sin(k) / k + S * math.cos(k)) / (k * math.cos(k) - S * k * k * math.sin(k))
+
+    def w(x):
+        return math.cos(math.pi * x) ** 2
+
+    num = quad(lambda x: (A * k * math.cos(k * x) - math.sin(k * x) / k) * w(x), 0, 1)[0]
+    return num / quad(lambda x: (1 + S - x) * w(x), 0, 1)[0] - 1
+
+
 if __name__ == "__main__":
     what = sys.argv[1] if len(sys.argv) > 1 else "all"
     if what in ("eb", "all"):
@@ -193,5 +244,10 @@ if __name__ == "__main__":
     if what in ("pd", "all"):
         args = [float(a) for a in sys.argv[2:5]]
         parametric_tongue(*args) if args else parametric_tongue()
+    if what == "amp":
+        for eta in (0.005, 0.01, 0.02):
+            print(eta, [round(axial_amplification(eta, om), 5) for om in (1.82, 2.0, 2.23)])
+    if what == "half":
+        superharmonic_half()
     if what == "backbone":
         backbone(*[float(a) for a in sys.argv[2:4]])
