@@ -235,6 +235,59 @@ def axial_amplification(eta: float, omega: float, S: float = 0.5) -> float:
     return num / quad(lambda x: (1 + S - x) * w(x), 0, 1)[0] - 1
 
 
+
+def superharmonic_third(eta: float = 0.005, xi: float = 0.05, n_steps: int = 150) -> None:
+    """3 Omega harmonic of q_1 near Omega = omega_1/3: the distributed model, the single-mode ODE,
+    chapter 3's (3.132) with the printed f11, f21 and chapter 4's re-derived lumped coefficients."""
+    from scipy.optimize import least_squares
+
+    from cranksynth.mms import coefficients as co
+    from cranksynth.mms import distributed as md
+
+    p = dict(BASE, eta=eta, xi=xi)
+    disc = D.discretization(1)
+    w1 = md.timoshenko_frequency(1, eta, p["alpha2"], p["alpha3"])
+    mu = md.modal_damping(p["mu2"], 0.0)
+    sl = D.layout(disc)
+    wb, we = D.modal_weights(disc, 1)
+    oms = w1 / 3 + np.array([-0.004, -0.002, 0.0, 0.002, 0.004])
+    res = {"distributed": [], "single-mode": []}
+    x0 = np.zeros(disc.n_state)
+    for om in oms:
+        pv = D.parameter_vector(dict(p, omega=om))
+        orb = Collocation(D.rhs_jacobian_function(disc), pv).orbit(om, x0, n_steps)
+        x0 = orb.x0
+
+        def q1(t, X, om=om):
+            phi = -np.arcsin(xi * np.sin(om * t))
+            return X[:, sl["b"]] @ wb - eta**2 * np.sin(phi) * X[:, sl["delta"]][:, 0] * we
+
+        res["distributed"].append(harmonic(orb, q1, k=3))
+        ode = Collocation(single_mode_function("faithful"), np.array([p["S"], xi, p["mu2"], 0, 0, om]))
+        res["single-mode"].append(harmonic(ode.orbit(om, np.zeros(2), 600), lambda t, X: X[:, 0], k=3))
+    for name, c in res.items():
+        c = np.array(c)
+
+        # c_3 = F / (mu + i (3 Omega - W)) + B (complex B: the non-resonant 3 Omega response)
+        def r(z, c=c):
+            F = z[0] + 1j * z[1]
+            B = z[2] + 1j * z[3]
+            m = F / (mu + 1j * (3 * oms - z[4])) + B
+            return np.r_[(m - c).real, (m - c).imag] / np.max(np.abs(c))
+
+        z0 = [np.max(np.abs(c)) * mu, 0, 0, 0, 3 * oms[np.argmax(np.abs(c))]]
+        z = least_squares(r, z0, xtol=1e-14, ftol=1e-14).x
+        print(f"{name}: 2|c3| = {np.round(2 * np.abs(c), 9)}; fitted free-oscillation amplitude at the peak "
+              f"2|F|/mu = {2 * abs(z[0] + 1j * z[1]) / mu:.4e}, resonance 3 Omega_r = {z[4]:.6f}, "
+              f"|B| = {abs(z[2] + 1j * z[3]):.2e}")
+    a3 = abs(md.f21(p["S"])) * xi**3 / mu
+    lump = abs(co.third_forcing(p["S"])) * xi**3 / mu
+    shift3 = w1 - md.f11(p["S"]) * xi**2 / 2
+    shift4 = 1 - co.third_f7(p["S"]).real * xi**2 / 2
+    print(f"chapter 3 (3.132) printed f21: a = {a3:.4e} at 3 Omega = {shift3:.6f}; "
+          f"chapter 4 re-derived |F3|: a = {lump:.4e} at 3 Omega = {shift4:.6f}")
+
+
 if __name__ == "__main__":
     what = sys.argv[1] if len(sys.argv) > 1 else "all"
     if what in ("eb", "all"):
@@ -247,6 +300,8 @@ if __name__ == "__main__":
     if what == "amp":
         for eta in (0.005, 0.01, 0.02):
             print(eta, [round(axial_amplification(eta, om), 5) for om in (1.82, 2.0, 2.23)])
+    if what == "third":
+        superharmonic_third()
     if what == "half":
         superharmonic_half()
     if what == "backbone":

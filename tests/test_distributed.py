@@ -339,3 +339,53 @@ def test_mms_bad_input():
         md.transition_curves(ROD, [1.5])
     with pytest.raises(ParameterError):
         md.primary_resonance(dict(ROD, eta=0.5))
+
+
+@pytest.mark.slow
+def test_half_superharmonic_peak_of_the_model_matches_3_122():
+    """At Omega = omega_1T / 2 the 2 Omega harmonic of q_1 is the free oscillation of (3.122)."""
+    p = dict(BASE, eta=0.005)
+    disc = D.discretization(1)
+    w1 = md.timoshenko_frequency(1, 0.005, 3.1, 1.0)
+    om = w1 / 2
+    pv = D.parameter_vector(dict(p, omega=om))
+    col = Collocation(D.rhs_jacobian_function(disc), pv)
+    orb = col.orbit(om, np.zeros(disc.n_state), 100)
+    sl = D.layout(disc)
+    wb, we = D.modal_weights(disc, 1)
+
+    def q1(t, X):
+        phi = -np.arcsin(p["xi"] * np.sin(om * t))
+        return X[:, sl["b"]] @ wb - p["eta"] ** 2 * np.sin(phi) * X[:, sl["delta"]][:, 0] * we
+
+    a_num = 2 * abs(harmonic(orb, q1, k=2))
+    a_mms = p["xi"] ** 2 * md.half_forcing(p["S"], 0.0) / md.modal_damping(p["mu2"], 0.0)
+    # first-order MMS: the non-resonant 2 Omega response (O(xi^2) without the 1/mu2) is left out
+    assert abs(a_num / a_mms - 1) < 0.05
+
+
+def test_field_helpers_on_known_states():
+    """A uniform stretch u = eps x gives N L^2/(E I) = eps/eta^2; a pure mode-1 bend v = A sin(pi x)
+    (theta = v_x, no shear) gives curvature -A pi^2 sin(pi x) and q_1 = A."""
+    disc = D.discretization(2)
+    sl = D.layout(disc)
+    pvals = dict(REST, eta=0.01)
+    eps = 1e-6
+    x = np.zeros(disc.n_state)
+    x[sl["delta"]] = eps / pvals["eta"] ** 2
+    x[sl["a"]] = x[sl["delta"]][0] * disc.basis.end_coef_u
+    xs = np.linspace(0, 1, 7)
+    f = D.fields(xs, 0.0, x, pvals, disc)
+    assert np.allclose(f["u"], eps * xs, atol=1e-18)
+    assert np.allclose(f["axial_force"], eps / pvals["eta"] ** 2, rtol=1e-9)
+    assert np.max(np.abs(f["curvature"])) < 1e-15
+    y = np.zeros(disc.n_state)
+    grid = np.linspace(0, 1, 300)
+    Wb, _ = D.deflection_weights(disc, grid)
+    A = 1e-3
+    y[sl["b"]] = np.linalg.lstsq(Wb, A * np.sin(pi * grid), rcond=None)[0]
+    g = D.fields(xs, 0.0, y, pvals, disc)
+    assert np.allclose(g["curvature"], -A * pi**2 * np.sin(pi * xs), atol=1e-7 * A)   # degree-12 fit
+    wb, we = D.modal_weights(disc, 1)
+    assert abs(wb @ y[sl["b"]] - A) < 1e-12 * A
+    assert np.allclose(g["v"], A * np.sin(pi * xs), atol=1e-11 * A)

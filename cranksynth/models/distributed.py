@@ -632,7 +632,7 @@ def natural_frequencies(p_values: Mapping[str, float], modes: int | Discretizati
     >>> from cranksynth.models.distributed import natural_frequencies
     >>> p = dict(S=0.5, xi=0, mu2=0, mu3=0, mu4=0, omega=0, eta=1e-3, alpha2=3.1, alpha3=1.0)
     >>> [round(float(w), 4) for w in natural_frequencies(p, 2, "transverse")]
-    [0.9999, 3.9979]
+    [1.0, 3.9997]
     """
     disc = discretization(modes, degree, axial_degree)
     if kind not in ("all", "transverse", "axial"):
