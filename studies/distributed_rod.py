@@ -58,18 +58,24 @@ def rod_orbit(p: dict, omega: float, disc, n_steps: int = 100, tableau: str = "r
     return orb, harmonic(orb, q1, tableau=tableau), pv
 
 
-def eb_limit(omegas=(0.5, 1.5), etas=(0.02, 0.01, 0.005), modes: int = 1) -> None:
+def eb_limit(omegas=(0.5, 1.5), etas=(0.02, 0.01, 0.005), modes: int = 1, xi: float = 0.01) -> None:
     disc = D.discretization(modes)
+    base = dict(BASE, xi=xi)
     for om in omegas:
-        ref = {f: ode_harmonic(f, BASE, om) for f in ("faithful", "consistent", "printed")}
+        ref = {f: ode_harmonic(f, base, om) for f in ("faithful", "consistent", "printed")}
+        c = []
         print(f"Omega={om}: |c1| single-mode faithful {abs(ref['faithful']):.10e}")
         for eta in etas:
             t0 = time.time()
-            orb, c1, _ = rod_orbit(dict(BASE, eta=eta), om, disc)
+            orb, c1, _ = rod_orbit(dict(base, eta=eta), om, disc)
+            c.append(c1 - ref["faithful"])
             rel = {f: abs(c1 - r) / abs(r) for f, r in ref.items()}
             print(f"  eta={eta:<6} |c1|={abs(c1):.10e}  rel diff faithful {rel['faithful']:.3e} "
                   f"consistent {rel['consistent']:.3e} printed {rel['printed']:.3e}  "
                   f"|lambda|max {abs(orb.multipliers[0]):.4f}  ({time.time() - t0:.1f} s)")
+        if len(c) >= 2:
+            rem = (4 * c[-1] - c[-2]) / 3
+            print(f"  Richardson remainder (last two eta) / |c1|: {abs(rem) / abs(ref['faithful']):.3e}")
 
 
 def convergence(omega: float = 0.5, eta: float = 0.01) -> None:
@@ -292,6 +298,8 @@ if __name__ == "__main__":
     what = sys.argv[1] if len(sys.argv) > 1 else "all"
     if what in ("eb", "all"):
         eb_limit()
+    if what == "ebxi":
+        eb_limit(omegas=(1.5,), etas=(0.01, 0.005), xi=float(sys.argv[2]))
     if what in ("conv", "all"):
         convergence()
     if what in ("pd", "all"):

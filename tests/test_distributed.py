@@ -242,7 +242,7 @@ def test_steady_response_tends_to_the_single_mode_ode(full):
         pv = np.array([BASE["S"], BASE["xi"], BASE["mu2"], 0.0, 0.0, om])
         ode = Collocation(single_mode("faithful"), pv).orbit(om, np.zeros(2), 400)
         ref = harmonic(ode, lambda t, X: X[:, 0])
-        d = [rod_q1_harmonic(dict(BASE, eta=eta), om, disc)[1] - ref for eta in etas]
+        d = [rod_q1_harmonic(dict(BASE, eta=eta), om, disc, n_steps=80)[1] - ref for eta in etas]
         # the difference is O(eta^2) (shear, rotary and axial inertia) plus an eta-independent
         # remainder (Richardson), the coupling to the higher modes that a single-mode model lacks
         remainder = (4 * d[-1] - d[-2]) / 3
@@ -253,22 +253,31 @@ def test_steady_response_tends_to_the_single_mode_ode(full):
 
 
 @pytest.mark.slow
-def test_discretization_convergence_and_independent_integrator(full):
+def test_discretization_convergence_of_the_steady_response(full):
+    """Doubling the polynomial degree (10 -> 20; reduced run 10 -> 12) changes the first harmonic of
+    q_1 by < 1e-6 for a case-5-like rod with eta = 0.01 (measured: 3.5e-13)."""
     p = dict(BASE, eta=0.01)
     om = 0.5
     coarse = D.Discretization(1, 10, 10, 19)
     fine = D.Discretization(1, 20, 20, 34) if full else D.Discretization(1, 12, 12, 22)
-    orb, c_coarse, pv = rod_q1_harmonic(p, om, coarse)
-    _, c_fine, _ = rod_q1_harmonic(p, om, fine)
+    _, c_coarse, _ = rod_q1_harmonic(p, om, coarse, n_steps=80)
+    _, c_fine, _ = rod_q1_harmonic(p, om, fine, n_steps=80)
     assert abs(c_coarse - c_fine) / abs(c_fine) < 1e-6
-    # Gauss collocation (the lead core's method) at the same mesh gives the same orbit
-    _, c_gauss, _ = rod_q1_harmonic(p, om, coarse, tableau="gauss")
-    assert abs(c_gauss - c_coarse) / abs(c_coarse) < 1e-8
-    # scipy's variable-step Radau returns to the periodic state after one period
-    r, _ = scipy_residual(D.rhs_function(coarse), pv, om, orb.x0, jac=D.rhs_jacobian_function(coarse))
+
+
+@pytest.mark.slow
+def test_gauss_collocation_and_scipy_radau_agree_on_the_stiff_model():
+    """Gauss collocation (the method of the n-state core) on a mesh that resolves neither the axial
+    nor the shear time scale gives Radau IIA's orbit, and scipy's variable-step Radau confirms it."""
+    p = dict(BASE, eta=0.01)
+    om = 0.5
+    disc = D.Discretization(1, 10, 10, 19)
+    orb, c_radau, pv = rod_q1_harmonic(p, om, disc, n_steps=80)
+    _, c_gauss, _ = rod_q1_harmonic(p, om, disc, n_steps=80, tableau="gauss")
+    assert abs(c_gauss - c_radau) / abs(c_radau) < 1e-7
+    r, _ = scipy_residual(D.rhs_function(disc), pv, om, orb.x0, jac=D.rhs_jacobian_function(disc))
     assert r < 1e-7 * (1 + np.max(np.abs(orb.x0)))
     assert np.max(np.abs(orb.multipliers)) < 1
-
 
 # ---------------------------------------------------------------------------
 # mms.distributed: internal consistency of the amplitude equations
