@@ -244,7 +244,7 @@ def test_steady_response_tends_to_the_single_mode_ode(full):
         ref = harmonic(ode, lambda t, X: X[:, 0])
         d = [rod_q1_harmonic(dict(BASE, eta=eta), om, disc, n_steps=80)[1] - ref for eta in etas]
         # the difference is O(eta^2) (shear, rotary and axial inertia) plus an eta-independent
-        # remainder (Richardson), the coupling to the higher modes that a single-mode model lacks
+        # remainder (Richardson) of O(xi^2) relative that no single-mode form has (docs/distributed.md 5.1)
         remainder = (4 * d[-1] - d[-2]) / 3
         assert abs(remainder) / abs(ref) < (5e-4 if om < 1 else 3e-3)
         assert abs(d[-1] - remainder) < abs(d[-2] - remainder) / 3.5
