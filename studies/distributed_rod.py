@@ -294,6 +294,142 @@ def superharmonic_third(eta: float = 0.005, xi: float = 0.05, n_steps: int = 150
           f"chapter 4 re-derived |F3|: a = {lump:.4e} at 3 Omega = {shift4:.6f}")
 
 
+
+def one_mode_rod(disc) -> tuple[ca.Function, np.ndarray]:
+    """The distributed rod with v restricted to sin(pi x) (axial field, shear force and slider kept).
+
+    Reduced coordinates r = (delta, a, beta, g) with b = beta b1, b1 the coefficients of sin(pi x) in
+    the interior basis; M_r = T^T M T, F_r = T^T F (Lagrange-d'Alembert in the subspace).  Returns
+    (t, x_r, p) -> (xdot_r, A) with x_r = (r, scaled r') and T.
+    """
+    sl = D.layout(disc)
+    n = disc.n_dof
+    grid = np.linspace(0, 1, 400)
+    Wb, _ = D.deflection_weights(disc, grid)
+    b1 = np.linalg.lstsq(Wb, np.sin(math.pi * grid), rcond=None)[0]
+    idx_keep = [i for i in range(n) if not (sl["b"].start <= i < sl["b"].stop)]
+    m = len(idx_keep) + 1
+    T = np.zeros((n, m))
+    for j, i in enumerate(idx_keep[: sl["b"].start]):
+        T[i, j] = 1.0
+    jb = sl["b"].start
+    T[sl["b"], jb] = b1
+    for j, i in enumerate(idx_keep[sl["b"].start:]):
+        T[i, jb + 1 + j] = 1.0
+    t = ca.SX.sym("t")
+    xr = ca.SX.sym("x", 2 * m)
+    pv, pd = D._symbolic_parameters()
+    Td = ca.DM(T)
+    # velocities scaled as in the full model (axial tau_a, shear tau_g, beta unscaled)
+    tau_a, tau_g = D._scales(pd)
+    na, ng = disc.axial_degree - 1, disc.degree
+    scale = ca.vertcat(tau_a, tau_a * ca.DM.ones(na), 1, tau_g * ca.DM.ones(ng))
+    rd = xr[m:] / scale
+    q, qd = ca.mtimes(Td, xr[:m]), ca.mtimes(Td, rd)
+    F = D._force_function(disc, True)(t, q, qd, pv)
+    M = D.mass_matrix(disc, t, pd)
+    acc = ca.solve(ca.mtimes([Td.T, M, Td]), ca.mtimes(Td.T, F))
+    f = ca.vertcat(rd, scale * acc)
+    return ca.Function("one_mode_rod", [t, xr, pv], [f, ca.jacobian(f, xr)]), T
+
+
+def one_mode_limit(omega: float = 1.5, xi: float = 0.02, etas=(0.01, 0.005)) -> None:
+    """Is the O(xi^2) remainder of docs/distributed.md 5.1 higher-mode coupling?  Restrict v to
+    sin(pi x) and redo the eta -> 0 limit against the faithful single-mode ODE."""
+    disc = D.discretization(1)
+    fj, T = one_mode_rod(disc)
+    base = dict(BASE, xi=xi)
+    ref = ode_harmonic("faithful", base, omega)
+    sl = D.layout(disc)
+    jb = sl["b"].start
+    c = []
+    for eta in etas:
+        pv = D.parameter_vector(dict(base, eta=eta, omega=omega))
+        orb = Collocation(fj, pv).orbit(omega, np.zeros(2 * T.shape[1]), 100)
+        c1 = harmonic(orb, lambda t, X: X[:, jb])
+        c.append(c1 - ref)
+        print(f"one-mode rod eta={eta}: rel diff to the faithful ODE {abs(c1 - ref) / abs(ref):.3e}")
+    print(f"  Richardson remainder / |c1|: {abs((4 * c[-1] - c[-2]) / 3) / abs(ref):.3e}")
+
+
+
+def _forces_without_u_in_rod_inertia(disc) -> ca.Function:
+    """Generalized forces of the rod with u dropped from the rod's kinetic energy (the slider's kept):
+    chapter 4's "we neglect the contribution of the axial displacement on the inertia forces"."""
+    B = disc.basis
+    sl = D.layout(disc)
+    q, qd = ca.SX.sym("q", disc.n_dof), ca.SX.sym("qd", disc.n_dof)
+    t = ca.SX.sym("t")
+    pv, p = D._symbolic_parameters()
+    xi, Om = p["xi"], p["omega"]
+    eta2 = p["eta"] ** 2
+    phi, phid, _ = kinematics_exact(t, xi, Om)
+
+    def dt(e):
+        return ca.jtimes(e, q, qd) + ca.jacobian(e, t)
+
+    f = D._fields(B, q, t, p, sl, phi)
+    w, x = ca.DM(B.w), ca.DM(B.x)
+    pi4 = math.pi**4
+    th = Om * t - phi
+    Vx = -xi * Om * ca.sin(th) - phid * f.v
+    Vy = xi * Om * ca.cos(th) + phid * x + dt(f.v)
+    Xd = -xi * Om * ca.sin(Om * t) - ca.sin(phi) * phid + eta2 * qd[sl["delta"]][0]
+    rot = 0.5 * p["alpha3"] * eta2 * pi4 * ca.dot(w, (phid + dt(f.theta)) ** 2)
+    T = (0.5 * pi4 * ca.dot(w, Vx**2 + Vy**2) + rot
+         + 0.5 * p["S"] * pi4 * Xd**2 + 0.5 * pi4 * eta2**2 * 1e-6 * ca.dot(qd[sl["a"]], qd[sl["a"]]))
+    V = 0.5 * ca.dot(w, f.e0**2) / eta2 + 0.5 * ca.dot(w, f.gamma**2) / (p["alpha2"] * eta2) \
+        + 0.5 * ca.dot(w, f.thetax**2)
+    R = (p["mu2"] * ca.dot(w, dt(f.e0) ** 2) / eta2 + p["mu2"] * ca.dot(w, dt(f.thetax) ** 2)
+         + p["mu2"] * ca.dot(w, dt(f.gamma) ** 2) / (p["alpha2"] * eta2))
+    pq = ca.gradient(T, qd)
+    F = ca.gradient(T, q) - ca.gradient(V, q) - ca.gradient(R, qd) - ca.jtimes(pq, q, qd) - ca.jacobian(pq, t)
+    return ca.Function("F_noU", [t, q, qd, pv], [F, ca.hessian(T, qd)[0]])
+
+
+def kinematics_exact(t, xi, om):
+    from cranksynth.model import kinematics as k
+
+    return k(t, xi, om)
+
+
+def one_mode_without_u(omega: float = 1.5, xi: float = 0.02, eta: float = 0.005) -> None:
+    """The one-mode rod with chapter 4's neglect of u in the rod's inertia, against the faithful ODE.
+
+    The rod's axial inertia is replaced by a tiny one (1e-6 of it) so that the axial field stays an
+    ODE; mu3 = mu4 = 0.  If the O(xi^2) remainder is chapter 4's dropping of the foreshortening in
+    a_x, a_y, this variant reproduces the single-mode ODE."""
+    disc = D.discretization(1)
+    _, T = one_mode_rod(disc)
+    Ff = _forces_without_u_in_rod_inertia(disc)
+    m = T.shape[1]
+    t = ca.SX.sym("t")
+    xr = ca.SX.sym("x", 2 * m)
+    pv, pd = D._symbolic_parameters()
+    Td = ca.DM(T)
+    tau_a = 1e-3 * math.pi**2 * pd["eta"]          # the axial frequencies are 1e3 x higher now
+    tau_g = D._scales(pd)[1]
+    na, ng = disc.axial_degree - 1, disc.degree
+    scale = ca.vertcat(tau_a, tau_a * ca.DM.ones(na), 1, tau_g * ca.DM.ones(ng))
+    rd = xr[m:] / scale
+    F, M = Ff(t, ca.mtimes(Td, xr[:m]), ca.mtimes(Td, rd), pv)
+    acc = ca.solve(ca.mtimes([Td.T, M, Td]), ca.mtimes(Td.T, F))
+    f = ca.vertcat(rd, scale * acc)
+    fj = ca.Function("noU", [t, xr, pv], [f, ca.jacobian(f, xr)])
+    base = dict(BASE, xi=xi)
+    jb = D.layout(disc)["b"].start
+    ref = ode_harmonic("faithful", base, omega)
+    d = []
+    for e in (2 * eta, eta):
+        pvn = D.parameter_vector(dict(base, eta=e, omega=omega))
+        orb = Collocation(fj, pvn).orbit(omega, np.zeros(2 * m), 100)
+        c1 = harmonic(orb, lambda t, X: X[:, jb])
+        d.append(c1 - ref)
+        print(f"one-mode rod without u in the rod inertia, eta={e}: rel diff to the faithful ODE "
+              f"{abs(c1 - ref) / abs(ref):.3e}")
+    print(f"  Richardson remainder / |c1|: {abs((4 * d[1] - d[0]) / 3) / abs(ref):.3e}")
+
+
 if __name__ == "__main__":
     what = sys.argv[1] if len(sys.argv) > 1 else "all"
     if what in ("eb", "all"):
@@ -305,6 +441,10 @@ if __name__ == "__main__":
     if what in ("pd", "all"):
         args = [float(a) for a in sys.argv[2:5]]
         parametric_tongue(*args) if args else parametric_tongue()
+    if what == "onemode":
+        one_mode_limit()
+    if what == "nou":
+        one_mode_without_u(eta=float(sys.argv[2]) if len(sys.argv) > 2 else 0.005)
     if what == "amp":
         for eta in (0.005, 0.01, 0.02):
             print(eta, [round(axial_amplification(eta, om), 5) for om in (1.82, 2.0, 2.23)])
