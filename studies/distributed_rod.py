@@ -430,6 +430,54 @@ def one_mode_without_u(omega: float = 1.5, xi: float = 0.02, eta: float = 0.005)
     print(f"  Richardson remainder / |c1|: {abs((4 * d[1] - d[0]) / 3) / abs(ref):.3e}")
 
 
+
+def frequency_tables() -> None:
+    """The convergence tables of docs/distributed.md 3.1 (transverse vs Timoshenko, axial vs the bar)."""
+    from scipy.optimize import brentq
+
+    from cranksynth.mms import distributed as md
+
+    rest = dict(S=0.5, xi=0.0, mu2=0.0, mu3=0.0, mu4=0.0, omega=0.0, eta=0.02, alpha2=3.1, alpha3=1.0)
+    exact = np.array([md.timoshenko_frequency(n, 0.02, 3.1, 1.0) for n in range(1, 5)])
+    for deg in (10, 12, 14, 16, 18):
+        w = D.natural_frequencies(rest, D.Discretization(4, deg, deg, math.ceil(1.5 * deg) + 4), "transverse")
+        print("degree", deg, " ".join(f"{e:.1e}" for e in np.abs(w / exact - 1)))
+    for S in (0.5, 0.0, 2.0):
+        half = math.pi / 2
+        beta = half if S == 0 else brentq(lambda b, S=S: b * math.tan(b) - 1 / S, 1e-9, half - 1e-12)
+        for eta in (0.02, 0.002):
+            p = dict(rest, S=S, eta=eta)
+            err = [abs(D.natural_frequencies(p, D.Discretization(1, 10, ax, 19), "axial")[0]
+                       / (beta / (math.pi**2 * eta)) - 1) for ax in (2, 3, 4, 5, 6, 8)]
+            print(f"axial S={S} eta={eta}:", " ".join(f"{e:.1e}" for e in err))
+
+
+
+def spectra() -> None:
+    """docs/distributed.md section 6 table and the bearing-friction decay rates of 5.2."""
+    from cranksynth.mms import distributed as md
+
+    rest = dict(S=0.5, xi=0.0, mu2=0.0, mu3=0.0, mu4=0.0, omega=0.0, eta=0.02, alpha2=3.1, alpha3=1.0)
+    print("eta alpha2 | omega_1..3 | axial omega_1 | MMS omega_1")
+    for a2 in (3.1, 30.0):
+        for eta in (0.005, 0.01, 0.02, 0.05, 0.1):
+            p = dict(rest, eta=eta, alpha2=a2)
+            w = D.natural_frequencies(p, 3, "transverse")
+            wa = D.natural_frequencies(p, 1, "axial")[0]
+            mms = md.natural_frequency(1, eta, a2, 1.0)
+            print(eta, a2, np.round(w, 5), round(float(wa), 3), round(mms, 5))
+    disc = D.discretization(2)
+    for mu3 in (0.0, 0.01, 0.08):
+        p = dict(rest, eta=0.005, mu2=0.02, mu3=mu3)
+        A = np.array(D.rhs_jacobian_function(disc)(0.0, np.zeros(disc.n_state), D.parameter_vector(p))[1])
+        lam = np.linalg.eigvals(A)
+        lam = lam[lam.imag > 0.5]
+        m = [lam[np.argmin(np.abs(lam.imag - k * k))] for k in (1, 2)]
+        print(f"mu3={mu3}: decay of modes 1, 2: {[round(-z.real, 5) for z in m]}; re-derived "
+              f"{[round(md.modal_damping(0.02, mu3, k), 5) for k in (1, 2)]}; printed "
+              f"{[round(md.modal_damping(0.02, mu3, k, 'printed'), 5) for k in (1, 2)]}")
+
+
 if __name__ == "__main__":
     what = sys.argv[1] if len(sys.argv) > 1 else "all"
     if what in ("eb", "all"):
@@ -441,6 +489,9 @@ if __name__ == "__main__":
     if what in ("pd", "all"):
         args = [float(a) for a in sys.argv[2:5]]
         parametric_tongue(*args) if args else parametric_tongue()
+    if what == "freq":
+        frequency_tables()
+        spectra()
     if what == "onemode":
         one_mode_limit()
     if what == "nou":
