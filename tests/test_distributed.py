@@ -398,3 +398,10 @@ def test_field_helpers_on_known_states():
     wb, we = D.modal_weights(disc, 1)
     assert abs(wb @ y[sl["b"]] - A) < 1e-12 * A
     assert np.allclose(g["v"], A * np.sin(pi * xs), atol=1e-11 * A)
+
+
+def test_mms_frequency_warns_where_the_eta_expansion_fails():
+    from cranksynth.mms import MMSValidityWarning
+
+    with pytest.warns(MMSValidityWarning):
+        md.natural_frequency(1, 0.1, 30.0, 1.0)

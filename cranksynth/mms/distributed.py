@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError, check_nonnegative, check_positive
-from ._common import check_choice, check_int, readonly, solve_duffing
+from ._common import check_choice, check_int, readonly, solve_duffing, warn
 
 pi = math.pi
 COEFFICIENTS = ("rederived", "printed")
@@ -126,8 +126,18 @@ def timoshenko_frequency(n: int, eta: float, alpha2: float, alpha3: float) -> fl
 
 
 def natural_frequency(n: int, eta: float = 0.0, alpha2: float = 1.0, alpha3: float = 1.0) -> float:
-    """The MMS value omega_n - Delta_3 = n^2 - (n^2/2)(n pi)^2 eta^2 (alpha2 + alpha3)."""
-    return _n(n) ** 2 - (delta3(eta, alpha2, alpha3, n) if eta > 0 else 0.0)
+    """The MMS value omega_n - Delta_3 = n^2 - (n^2/2)(n pi)^2 eta^2 (alpha2 + alpha3).
+
+    Warns (MMSValidityWarning) when Delta_3 exceeds 10 % of n^2: the expansion
+    in eta^2 is then off the exact :func:`timoshenko_frequency` by more than
+    about 1 % (docs/distributed.md section 6) and can even turn negative.
+    """
+    n = _n(n)
+    shift = delta3(eta, alpha2, alpha3, n) if eta > 0 else 0.0
+    if shift > 0.1 * n**2:
+        warn(f"Delta_3 = {shift:.3g} is {shift / n**2:.0%} of omega_n = {n**2}: the eta^2 expansion of "
+             "chapter 3 does not hold; use timoshenko_frequency")
+    return n**2 - shift
 
 
 def modal_damping(mu2: float, mu3: float, n: int = 1, coefficients: str = "rederived") -> float:
