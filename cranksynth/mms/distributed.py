@@ -40,6 +40,13 @@ import numpy as np
 from ..errors import ParameterError, check_nonnegative, check_positive
 from ._common import check_choice, check_int, readonly, solve_duffing, warn
 
+__all__ = [
+    "COEFFICIENTS", "AmplitudeCurve", "SubharmonicThird", "delta1", "delta2", "delta3", "f11", "f12", "f21",
+    "f31", "half_forcing", "modal_damping", "natural_frequency", "nonlinear_damping", "parametric_resonance",
+    "parametric_strength", "primary_resonance", "resonance_conditions", "subharmonic_third",
+    "superharmonic_half", "superharmonic_third", "timoshenko_frequency", "transition_curves",
+]
+
 pi = math.pi
 COEFFICIENTS = ("rederived", "printed")
 

@@ -70,6 +70,13 @@ from numpy.polynomial import legendre as npleg
 from ..errors import ParameterError, check_finite
 from ..model import kinematics
 
+__all__ = [
+    "ETA_MAX", "MODES_MAX", "PARAMETERS", "Discretization", "check_parameters", "default_degree",
+    "deflection_weights", "discretization", "equations", "fields", "layout", "mass_matrix", "midspan_weights",
+    "minimum_degree", "modal_weights", "natural_frequencies", "parameter_vector", "rhs_function",
+    "rhs_jacobian_function",
+]
+
 #: Parameter names, in the order of the parameter vector of :func:`rhs_function`.
 PARAMETERS = ("S", "xi", "mu2", "mu3", "mu4", "omega", "eta", "alpha2", "alpha3")
 #: Largest slenderness eta = sqrt(I/A)/L accepted (L/h ~ 1.4 for a rectangle: beyond any rod).
