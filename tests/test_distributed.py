@@ -14,6 +14,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from cranksynth.errors import ParameterError
@@ -268,7 +269,7 @@ def test_discretization_convergence_of_the_steady_response(full):
 @pytest.mark.slow
 def test_gauss_collocation_and_scipy_radau_agree_on_the_stiff_model():
     """Gauss collocation (the method of the n-state core) on a mesh that resolves neither the axial
-    nor the shear time scale gives Radau IIA's orbit, and scipy's variable-step Radau confirms it."""
+    nor the shear time scale gives Radau IIA's orbit; scipy's variable-step Radau and BDF confirm it."""
     p = dict(BASE, eta=0.01)
     om = 0.5
     disc = D.Discretization(1, 10, 10, 19)
@@ -278,6 +279,12 @@ def test_gauss_collocation_and_scipy_radau_agree_on_the_stiff_model():
     r, _ = scipy_residual(D.rhs_function(disc), pv, om, orb.x0, jac=D.rhs_jacobian_function(disc))
     assert r < 1e-7 * (1 + np.max(np.abs(orb.x0)))
     assert np.max(np.abs(orb.multipliers)) < 1
+    # BDF too, without tiny steps: a few hundred over the period at rtol 1e-8 (measured 191 at 1e-6)
+    f, fj = D.rhs_function(disc), D.rhs_jacobian_function(disc)
+    sol = solve_ivp(lambda t, x: np.array(f(t, x, pv)).ravel(), (0, 2 * pi / om), orb.x0, method="BDF",
+                    rtol=1e-8, atol=1e-11, jac=lambda t, x: np.array(fj(t, x, pv)[1]))
+    assert sol.success and sol.t.size < 1500
+    assert np.max(np.abs(sol.y[:, -1] - orb.x0)) < 1e-6 * (1 + np.max(np.abs(orb.x0)))
 
 # ---------------------------------------------------------------------------
 # mms.distributed: internal consistency of the amplitude equations
