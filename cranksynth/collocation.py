@@ -284,6 +284,30 @@ def _mapped(model: Model, ncol: int, ntst: int, condensed: bool) -> ca.Function:
     return fun.map(f"intervals_{ntst}", "serial", ntst, [4, 5], [])
 
 
+#: Stage blocks (n ncol) above this are assembled in numpy from the model's
+#: right-hand side and its derivatives at the stage points, compiled per stage
+#: (``stage_function``), instead of from one interval function: the interval
+#: function repeats the right-hand side ncol times and densifies its
+#: (n m) x (n m) Jacobian, a graph that grows as n^2 m^2 and takes minutes to
+#: compile for a large model, while the stage function grows as n^2.
+STAGEWISE_MIN = 48
+
+
+@cache
+def stage_function(model: Model) -> ca.Function:
+    """(t, x, p) -> [f | df/dx | df/dp | df/dt] (n x (2 + n + np)), compiled."""
+    t, x, p = ca.SX.sym("t"), ca.SX.sym("x", model.n), ca.SX.sym("p", model.np)
+    f = model.expression(t, x, p)
+    block = ca.densify(ca.horzcat(f, ca.jacobian(f, x), ca.jacobian(f, p), ca.jacobian(f, t)))
+    fun = ca.Function(f"stage_{_cname(model)}", [t, x, p], [block.T], ["t", "x", "p"], ["block"])
+    return compiled(fun)
+
+
+@cache
+def _stages_mapped(model: Model, count: int) -> ca.Function:
+    return stage_function(model).map(f"stages_{count}", "serial", count, [2], [])
+
+
 class _Evaluator:
     """Zero-copy evaluation of the mapped interval function into numpy buffers."""
 
@@ -375,12 +399,15 @@ class System:
         self.mesh = mesh
         self.k = int(k)
         self.c, self.A, self.b = gauss_tableau(ncol)
-        self.condensed = self.n * ncol <= CONDENSE_MAX
-        self.F = _mapped(model, ncol, mesh.ntst, self.condensed)
-        self._eval = _Evaluator(self.F, mesh.ntst, ncol, self.n, self.npar, self.condensed)
-        self._eval.tau[...] = mesh.tau
-        self._eval.h[...] = mesh.h
-        self._eval.k[...] = self.k
+        nm = self.n * ncol
+        self.condensed = nm <= CONDENSE_MAX
+        self.stagewise = nm > STAGEWISE_MIN
+        if not self.stagewise:
+            self.F = _mapped(model, ncol, mesh.ntst, self.condensed)
+            self._eval = _Evaluator(self.F, mesh.ntst, ncol, self.n, self.npar, self.condensed)
+            self._eval.tau[...] = mesh.tau
+            self._eval.h[...] = mesh.h
+            self._eval.k[...] = self.k
         # Bmat maps an interval's stacked stages to sum_i b_i K_i.
         self.Bmat = np.kron(self.b[None, :], np.eye(self.n))
 
@@ -390,6 +417,42 @@ class System:
 
     def period(self, omega: float) -> float:
         return 2.0 * math.pi * self.k / omega
+
+    def stage_blocks(self, x: np.ndarray, K: np.ndarray, tau: np.ndarray, h: np.ndarray,
+                     p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """R (J, nm), dR/dK (J, nm, nm), dR/dx (J, nm, n), dR/dp (J, nm, np) of J
+        intervals with left ends tau and widths h, from the model's right-hand
+        side and its derivatives at the stage points (the stagewise path).
+
+        With ``P = 2 pi k / omega``, ``t_i = P (tau + c_i h)`` and the stage
+        states ``X_i = x + h sum_l a_il K_l``: ``R_i = K_i - P f(t_i, X_i, p)``,
+        so ``dR_i/dK_l = delta_il I - P h a_il f_x``, ``dR_i/dx = -P f_x``,
+        ``dR_i/dp = -P f_p`` and, because P and t_i depend on omega,
+        ``dR_i/domega = (P/omega) f + (P^2/omega)(tau + c_i h) f_t - P f_omega``.
+        """
+        n, m, npar = self.n, self.ncol, self.npar
+        J = len(h)
+        Ks = K.reshape(J, m, n)
+        omega = float(p[-1])
+        P = self.period(omega)
+        X = x[:, None, :] + h[:, None, None] * np.einsum("il,jln->jin", self.A, Ks)
+        s = tau[:, None] + self.c[None, :] * h[:, None]                     # (J, m)
+        F = _stages_mapped(self.model, J * m)
+        out = np.asarray(F((P * s).reshape(1, -1), X.reshape(-1, n).T, p))   # (W, J m n): point-major
+        blk = out.reshape(-1, J * m, n).transpose(1, 2, 0).reshape(J, m, n, -1)  # (J, m, n, 2 + n + np)
+        f, fx = blk[..., 0], blk[..., 1:1 + n]
+        fp, ft = blk[..., 1 + n:1 + n + npar], blk[..., 1 + n + npar]
+        R = (Ks - P * f).reshape(J, m * n)
+        RK = np.zeros((J, m, n, m, n))
+        eye = np.eye(n)
+        for i in range(m):
+            for l in range(m):
+                RK[:, i, :, l, :] = -P * self.A[i, l] * h[:, None, None] * fx[:, i]
+            RK[:, i, :, i, :] += eye
+        Rx = (-P * fx).reshape(J, m * n, n)
+        Rp = -P * fp
+        Rp[..., -1] += (P / omega) * f + (P * P / omega) * s[:, :, None] * ft
+        return R, RK.reshape(J, m * n, m * n), Rx, Rp.reshape(J, m * n, npar)
 
     def linearize(self, x: np.ndarray, K: np.ndarray, p: np.ndarray) -> Linearization:
         """Evaluate residuals and the condensed linearization.
@@ -402,6 +465,10 @@ class System:
             A singular stage Jacobian (callers turn it into a ConvergenceError).
         """
         n, nm, npar = self.n, self.n * self.ncol, self.npar
+        if self.stagewise:
+            R, RK, Rx, Rp = self.stage_blocks(x, K, self.mesh.tau, self.mesh.h, np.asarray(p, float))
+            sol = np.linalg.solve(RK, np.concatenate([R[:, :, None], Rx, Rp], axis=2))
+            return self._condensed(x, K, R, RK, sol)
         blk = self._eval(x, K, p)
         R = blk[:, :, 0].copy()
         if self.condensed:
@@ -417,10 +484,14 @@ class System:
             c = C - m[:, :, 1]
             Phi, G = m[:, :, 2:2 + n].copy(), m[:, :, 2 + n:].copy()
             return Linearization(R, C, a, B, E, Phi, c, G, RK)
-        RK = blk[:, :, 1:1 + nm]
+        RK = blk[:, :, 1:1 + nm].copy()
         # Solve for [a | B | E] = RK^-1 [R | Rx | Rp] in one batched call.
         rhs = np.concatenate([blk[:, :, :1], blk[:, :, 1 + nm:]], axis=2)
-        sol = np.linalg.solve(RK, rhs)
+        return self._condensed(x, K, R, RK, np.linalg.solve(RK, rhs))
+
+    def _condensed(self, x, K, R, RK, sol) -> Linearization:
+        """The Linearization from the stage elimination ``sol = RK^-1 [R | Rx | Rp]``."""
+        n = self.n
         a, B, E = sol[:, :, 0], sol[:, :, 1:1 + n], sol[:, :, 1 + n:]
         h = self.mesh.h
         C = x + h[:, None] * (K @ self.Bmat.T)
@@ -430,7 +501,7 @@ class System:
         Phi = np.eye(n)[None] - hB @ B
         c = C - h[:, None] * (a @ self.Bmat.T)
         G = -(hB @ E)
-        return Linearization(R, C, a, B, E, Phi, c, G, RK.copy())
+        return Linearization(R, C, a, B, E, Phi, c, G, RK)
 
     def newton_step(self, lin: Linearization):
         """Solve the condensed Newton system for (dx, dK) at fixed parameters.
@@ -456,7 +527,7 @@ class System:
         Returns the sub-mesh left ends (tau), widths, states (nsub+1, n) and
         stages (nsub, nm).
         """
-        fun = interval_function(self.model, self.ncol)
+        fun = None if self.stagewise else interval_function(self.model, self.ncol)
         hs = self.mesh.h[j] / nsub
         taus = self.mesh.tau[j] + hs * np.arange(nsub)
         n, nm = self.n, self.n * self.ncol
@@ -466,11 +537,15 @@ class System:
         for i in range(nsub):
             K = np.asarray(Kguess(taus[i], hs)).ravel()
             for _ in range(20):
-                blk = np.asarray(fun(xs[i], K, taus[i], hs, p, self.k)).T
-                R = blk[:, 0]
+                if fun is None:
+                    Rb, RKb, _, _ = self.stage_blocks(xs[i][None], K[None], taus[i:i + 1], np.array([hs]), p)
+                    R, RK = Rb[0], RKb[0]
+                else:
+                    blk = np.asarray(fun(xs[i], K, taus[i], hs, p, self.k)).T
+                    R, RK = blk[:, 0], blk[:, 1:1 + nm]
                 if np.abs(R).max() < tol * max(1.0, np.abs(K).max()):
                     break
-                K = K - np.linalg.solve(blk[:, 1:1 + nm], R)
+                K = K - np.linalg.solve(RK, R)
             else:
                 raise ConvergenceError("sub-step refinement did not converge", 20,
                                        [float(np.abs(R).max())])
