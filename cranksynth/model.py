@@ -9,7 +9,7 @@ Kinematics are exact (eq. 4.11): ``sin(phi) = -xi sin(Omega t)``; CasADi
 differentiates ``phi = -asin(xi sin(Omega t))`` for ``phi'`` and ``phi''``
 instead of using the truncated series (4.22).
 
-Two variants:
+Three variants:
 
 ``"printed"``
     eq. (4.21) exactly as printed (the one behind the dissertation's Table 6.2).
@@ -25,6 +25,12 @@ Two variants:
     slider friction v^2 v'       mu4 pi^4 v^2 v'              (mu4 pi^4 / 2) v^2 v'
     bearing friction             2 mu3 pi^2 (Omega-2phi') T v (2 mu3/pi^2)(Omega-phi') T v
     ===========================  ===========================  ==========================
+
+``"galerkin"``
+    the single-mode Galerkin projection of the beam equation with the axial
+    force (4.9) (:func:`cranksynth.models.galerkin.modal_equations` with one
+    mode): the printed form with ``2 pi phi' v v'`` (no T) and the bearing
+    term ``-(2 mu3/pi^2)(Omega - 2 phi') T v`` (docs/model.md section 7).
 """
 
 from __future__ import annotations
@@ -34,6 +40,7 @@ from functools import cache
 
 import casadi as ca
 
+from .models.galerkin import modal_equations
 from .params import VARIANTS
 
 PI = ca.pi
@@ -79,6 +86,10 @@ def equation_terms(sym: Symbols, variant: str) -> tuple[ca.SX, ca.SX]:
     """
     if variant not in VARIANTS:
         raise ValueError(f"variant must be one of {VARIANTS}, got {variant!r}")
+    if variant == "galerkin":
+        # the N = 1 modal equation M v'' = F of the projected PDE (docs/model.md section 7)
+        M, F = modal_equations(sym.t, sym.x[0], sym.x[1], {k: sym.p[i] for i, k in enumerate(PARAMETERS)}, 1)
+        return M[0, 0], -F[0]
     S, xi, mu2, mu3, mu4, Om = (sym.p[i] for i in range(NP))
     v, vd = sym.x[0], sym.x[1]
     t = sym.t
@@ -123,7 +134,7 @@ def rhs_function(variant: str = "printed") -> ca.Function:
 
     Parameters
     ----------
-    variant : {"printed", "consistent"}
+    variant : {"printed", "consistent", "galerkin"}
 
     Examples
     --------

@@ -12,7 +12,7 @@ from dataclasses import asdict, dataclass, field, replace
 
 from .errors import ParameterError, check_finite, check_nonnegative, check_positive
 
-VARIANTS = ("printed", "consistent")
+VARIANTS = ("printed", "consistent", "galerkin")
 
 #: Names of the design parameters, in the order the model's parameter vector uses.
 DESIGN_FIELDS = ("S", "xi", "mu2", "mu3", "mu4")
@@ -35,10 +35,12 @@ class Design:
         Bearing friction mu_b pi^4 / (2 rho A L^3 omega_1t), >= 0.
     mu4 : float, default 0
         Slider friction mu_s / (2 rho A L omega_1t), >= 0.
-    variant : {"printed", "consistent"}
+    variant : {"printed", "consistent", "galerkin"}
         ``"printed"`` is eq. (4.21) as printed in the dissertation (its Table
         6.2 numbers use it); ``"consistent"`` is the term-by-term
-        nondimensionalization of eq. (4.20), see docs/model.md.
+        nondimensionalization of eq. (4.20); ``"galerkin"`` is the single-mode
+        Galerkin projection of the beam equation with the axial force (4.9)
+        (:mod:`cranksynth.models.galerkin` with one mode), see docs/model.md.
 
     Examples
     --------

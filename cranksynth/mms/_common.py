@@ -50,9 +50,16 @@ def warn(msg: str) -> None:
     warnings.warn(msg, MMSValidityWarning, stacklevel=3)
 
 
+#: Variants the multiple-scales coefficients are derived for ("galerkin" would get wrong ones).
+MMS_VARIANTS = ("printed", "consistent")
+
+
 def check_design(design: object) -> Design:
     if not isinstance(design, Design):
         raise ParameterError("design", design, "a cranksynth.Design")
+    if design.variant not in MMS_VARIANTS:
+        raise ParameterError("variant", design.variant, " or ".join(map(repr, MMS_VARIANTS)),
+                             "the multiple-scales coefficients are derived for these variants only")
     if design.xi > XI_QUALITATIVE:
         warn(f"xi={design.xi:g} > {XI_QUALITATIVE}: chapter 6 found the multiple-scales results "
              "only qualitative there (Table 6.3); compare with the numerics")

@@ -24,7 +24,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError, check_nonnegative
-from ..params import VARIANTS, Design
+from ..params import Design
+from ._common import MMS_VARIANTS as VARIANTS
 
 pi = math.pi
 

@@ -8,9 +8,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError, check_nonnegative, check_positive
-from ..params import VARIANTS, Design
+from ..params import Design
 from ..special import SpecialPoint
 from . import coefficients as co
+from ._common import MMS_VARIANTS as VARIANTS
 from ._common import (
     NEIGHBOURHOOD,
     Curve,
