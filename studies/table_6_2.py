@@ -4,10 +4,11 @@ For all 27 cases of Table 6.1 the period-1 frequency response, Omega 0.3 to
 3.0, is continued with :func:`cranksynth.frequency_response`, and its folds
 (LP) and period doublings (PD) are set beside the dissertation's Table 6.2
 ("Comparison of Bifurcation Data": an "Analytical" (method of multiple
-scales) and an "AUTO" column), transcribed below as data.  By default both
-model variants are computed: "printed" (eq. 4.21 as printed, the package
-default) and "consistent" (the term-by-term nondimensionalization of eq.
-4.20, see DESIGN.md section 2).
+scales) and an "AUTO" column), transcribed below as data.  By default the three
+single-mode variants are computed: "printed" (eq. 4.21 as printed, the
+package default), "consistent" (the term-by-term nondimensionalization of
+eq. 4.20) and "galerkin" (the one-mode Galerkin projection of the beam
+equation with the axial force 4.9), see docs/model.md.
 
 Outputs (in ``--out``, default ``studies/out/table_6_2``; each file written
 whole or not at all):
@@ -25,7 +26,7 @@ whole or not at all):
 
 Usage::
 
-    python studies/table_6_2.py [--out DIR] [--variants printed,consistent] [--no-figures]
+    python studies/table_6_2.py [--out DIR] [--variants printed,consistent,galerkin] [--no-figures]
 
 How points are paired.  The table's labels are not used consistently (for
 cases 6, 21 and 27 the AUTO column's LP1 is the lower-Omega fold, for the
@@ -171,9 +172,17 @@ def compare_case(n: int, points: dict[str, list], published: dict | None) -> lis
             krows.append({"case": n, "kind": kind, "label": sp.label,
                           variants[0]: sp.omega, f"{variants[0]}_label": sp.label,
                           f"{variants[0]}_amplitude": sp.amplitude})
+        def ref(r):
+            for var in variants:
+                if r.get(var) is not None:
+                    return r[var]
+            return math.nan
+
         for var in variants[1:]:
             pts = [sp for sp in points[var] if sp.kind == kind]
-            got = assign([r[variants[0]] for r in krows], [sp.omega for sp in pts])
+            # pair with the rows so far (a row made for an unpaired point of an
+            # earlier variant has no first-variant value: pair with what it has)
+            got = assign([ref(r) for r in krows], [sp.omega for sp in pts])
             for i, sp in enumerate(pts):
                 if i in got:
                     r = krows[got[i]]
@@ -181,12 +190,6 @@ def compare_case(n: int, points: dict[str, list], published: dict | None) -> lis
                     r = {"case": n, "kind": kind, "label": sp.label}
                     krows.append(r)
                 r[var], r[f"{var}_label"], r[f"{var}_amplitude"] = sp.omega, sp.label, sp.amplitude
-
-        def ref(r):
-            for var in variants:
-                if r.get(var) is not None:
-                    return r[var]
-            return math.nan
 
         for col in ("auto", "analytical"):
             pub = (published or {}).get(col, {})
@@ -419,8 +422,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(ROOT / "studies" / "out" / "table_6_2"),
                     help="output directory [studies/out/table_6_2]")
-    ap.add_argument("--variants", default="printed,consistent",
-                    help="model variants, the first is the main one [printed,consistent]")
+    ap.add_argument("--variants", default="printed,consistent,galerkin",
+                    help="model variants, the first is the main one [printed,consistent,galerkin]")
     ap.add_argument("--no-figures", action="store_true", help="tables and data.json only")
     args = ap.parse_args(argv)
     variants = [v.strip() for v in args.variants.split(",") if v.strip()]

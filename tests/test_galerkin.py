@@ -408,7 +408,7 @@ def test_linear_limit_matches_modal_closed_form():
     base = cs.Design(S=0.5, xi=0.01, mu2=0.02, mu3=0.08, mu4=0.4)
     # the constants grow like pi^2 Omega^2 times the resonant gains (measured: signal
     # 53 at Omega = 1/2, where the first mode's 2nd harmonic is resonant, x 1/(2 mu2);
-    # 190 at Omega = 4, where the second mode is): xi is chosen to keep xi C << 1
+    # 184 at Omega = 4, where the second mode is): xi is chosen to keep xi C << 1
     for om, xi0 in ((0.5, 1e-3), (1.5, 1e-3), (4.0, 1e-4)):
         sig, fund = [], []
         for xi in (xi0, xi0 / 10):
