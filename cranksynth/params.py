@@ -12,12 +12,14 @@ from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
-from .errors import ParameterError, check_finite, check_nonnegative, check_positive
-from .model import VARIANTS
-from .models.rod import RodModel, rod
+from .errors import ParameterError, check_finite, check_int, check_nonnegative, check_positive
+from .models.rod import MAX_MODES, VARIANTS, RodModel, rod
 
 #: Names of the design parameters, in the order the model's parameter vector uses.
 DESIGN_FIELDS = ("S", "xi", "mu2", "mu3", "mu4")
+
+#: The keys a dimensionless design table may set (the fields of :class:`Design`).
+DESIGN_KEYS = (*DESIGN_FIELDS, "variant", "modes")
 
 
 @dataclass(frozen=True)
@@ -37,10 +39,16 @@ class Design:
         Bearing friction mu_b pi^4 / (2 rho A L^3 omega_1t), >= 0.
     mu4 : float, default 0
         Slider friction mu_s / (2 rho A L omega_1t), >= 0.
-    variant : {"printed", "consistent"}
+    variant : {"printed", "consistent", "galerkin"}, optional
         ``"printed"`` is eq. (4.21) as printed in the dissertation (its Table
         6.2 numbers use it); ``"consistent"`` is the term-by-term
-        nondimensionalization of eq. (4.20), see docs/model.md.
+        nondimensionalization of eq. (4.20); ``"galerkin"`` is the Galerkin
+        projection of the beam equation (4.14) with the axial force (4.9)
+        (:mod:`cranksynth.models.galerkin`), see docs/model.md.  Default:
+        "printed" for one mode, "galerkin" for more.
+    modes : int, default 1
+        Flexural modes sin(n pi x), n = 1..modes, 1..12; more than one needs
+        the "galerkin" form.
 
     Examples
     --------
@@ -48,6 +56,8 @@ class Design:
     >>> d = cs.Design(S=0.5, xi=0.01, mu2=0.02)
     >>> d.xi
     0.01
+    >>> cs.Design(S=0.5, xi=0.01, mu2=0.02, modes=4).variant
+    'galerkin'
     """
 
     S: float
@@ -55,7 +65,8 @@ class Design:
     mu2: float
     mu3: float = 0.0
     mu4: float = 0.0
-    variant: str = "printed"
+    variant: str | None = None
+    modes: int = 1
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "S", check_nonnegative("S", self.S))
@@ -67,13 +78,19 @@ class Design:
         object.__setattr__(self, "xi", xi)
         for name in ("mu2", "mu3", "mu4"):
             object.__setattr__(self, name, check_nonnegative(name, getattr(self, name)))
+        object.__setattr__(self, "modes", check_int("modes", self.modes, 1, MAX_MODES))
+        if self.variant is None:
+            object.__setattr__(self, "variant", "printed" if self.modes == 1 else "galerkin")
         if self.variant not in VARIANTS:
             raise ParameterError("variant", self.variant, " or ".join(map(repr, VARIANTS)))
+        if self.modes > 1 and self.variant != "galerkin":
+            raise ParameterError("variant", self.variant, "'galerkin' with modes > 1",
+                                 "the printed and consistent forms are single-mode equations")
 
     @property
     def model(self) -> RodModel:
-        """The rod model this design configures (shared per variant)."""
-        return rod(self.variant)
+        """The rod model this design configures (shared per variant and modes)."""
+        return rod(self.variant, self.modes)
 
     def replace(self, **changes: float | str) -> Design:
         """A copy with some fields changed (validated again)."""
@@ -96,6 +113,8 @@ class Design:
     def label(self) -> str:
         """Short text for titles and legends: "S=0.5, xi=0.01, mu2=0.02"."""
         text = f"S={self.S:g}, xi={self.xi:g}, mu2={self.mu2:g}"
+        if self.modes > 1:
+            text += f", {self.modes} modes"
         if self.mu3:
             text += f", mu3={self.mu3:g}"
         if self.mu4:
@@ -108,7 +127,7 @@ class Design:
     def from_physical(cls, L: float, r: float, E: float, I: float, A: float,
                       rho: float, m_slider: float, mu_c: float = 0.0,
                       mu_b: float = 0.0, mu_s: float = 0.0,
-                      variant: str = "printed") -> tuple[Design, Scales]:
+                      variant: str | None = None, modes: int = 1) -> tuple[Design, Scales]:
         """Build a design from SI quantities (section 2.4 of the dissertation).
 
         Parameters
@@ -134,6 +153,9 @@ class Design:
             rotational speed).
         mu_s : float, default 0
             Slider viscous friction coefficient [N s/m], >= 0.
+        variant, modes
+            The form of the rod equation and the number of flexural modes (as
+            for :class:`Design`).
 
         Returns
         -------
@@ -191,7 +213,7 @@ class Design:
                             ("mu_s", "rho", "A", "L", "E", "I"), zero_ok=mu_s == 0.0),
         }
         xi = _derived("xi = r / L", lambda: r / L, si, ("r", "L"))
-        design = cls(xi=xi, variant=variant, **dimensionless)
+        design = cls(xi=xi, variant=variant, modes=modes, **dimensionless)
         return design, Scales(omega_1t=omega_1t, length=L)
 
 

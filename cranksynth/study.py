@@ -45,7 +45,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import ConvergenceError, ParameterError
-from .params import DESIGN_FIELDS, Design, Scales
+from .models.rod import VARIANTS
+from .params import DESIGN_FIELDS, DESIGN_KEYS, Design, Scales
 
 #: The default study.  A 0.5 m steel connecting rod of 20 mm x 4 mm section
 #: bending about its weak axis, a 5 mm crank radius and a 157 g slider: in
@@ -100,7 +101,7 @@ _ROD_KEYS = ("L", "r", "E", "I", "A", "rho", "m_slider", "mu_c", "mu_b", "mu_s")
 #: Keys of each table of a study file.
 TABLE_KEYS: dict[str, tuple[str, ...]] = {
     "rod": _ROD_KEYS,
-    "design": (*DESIGN_FIELDS, "variant"),
+    "design": DESIGN_KEYS,
     "response": ("omega", "pd_branches", "pd_max_steps"),
     "operating": ("rpm", "omega"),
     "instability": ("near",),
@@ -155,7 +156,7 @@ def _check_tables(spec: dict, where: str = "", allowed: tuple = STUDY_KEYS) -> N
         if key in spec:
             t.string(spec[key], at(key))
     if "variant" in spec:
-        t.string(spec["variant"], at("variant"), ("printed", "consistent"))
+        t.string(spec["variant"], at("variant"), VARIANTS)
     for key in spec:
         if key in TABLE_KEYS and not (key == "optimization" and spec[key] in (None, False)):
             if key == "optimization" and spec[key] is True:
@@ -320,7 +321,7 @@ def design_of(spec: dict) -> tuple[Design, Scales | None]:
     try:
         return Design(**{"variant": variant, **d}), None
     except ParameterError as exc:
-        raise _prefixed(exc, "design", (*DESIGN_FIELDS, "variant")) from None
+        raise _prefixed(exc, "design", DESIGN_KEYS) from None
 
 
 def study_problem(spec: dict, design: Design):

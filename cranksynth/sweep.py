@@ -69,7 +69,7 @@ import numpy as np
 
 from . import files
 from .errors import ConvergenceError, ParameterError, check_finite, check_int, check_omega, check_positive
-from .params import DESIGN_FIELDS, Design
+from .params import DESIGN_FIELDS, DESIGN_KEYS, Design
 
 __all__ = [
     "MAX_ITEMS", "SweepFailure", "SweepOptions", "SweepResult", "TASKS", "Task", "TaskSpec",
@@ -685,7 +685,7 @@ def _base_design(base: Design | Mapping) -> Design:
 
 
 def _design_from_mapping(d: Mapping, what: str) -> Design:
-    allowed = (*DESIGN_FIELDS, "variant")
+    allowed = DESIGN_KEYS
     for key in d:
         if key not in allowed:
             raise ParameterError(str(key), d[key], f"a Design field ({', '.join(allowed)}) in {what}")

@@ -10,7 +10,7 @@ from .._util.tables import check_keys, require, suggestion, table
 from .._util.toml import load_toml
 from ..errors import ParameterError, check_finite
 from ..models.base import check_system
-from ..params import DESIGN_FIELDS, Design
+from ..params import DESIGN_FIELDS, DESIGN_KEYS, Design
 from .terms import CONSTRAINTS, OBJECTIVES, Term, Weighted, make_term
 
 #: Tables of a problem file (``report`` holds study settings for ``cranksynth report``).
@@ -170,7 +170,7 @@ class DesignProblem:
                 raise ParameterError("base", None, "a [base] table with S, xi, mu2 (and mu3, mu4, "
                                      "variant), or a [physical] rod")
             b = table(data["base"], "base", "a table with S, xi, mu2 (and mu3, mu4, variant)")
-            check_keys(b, (*DESIGN_FIELDS, "variant"), "base")
+            check_keys(b, DESIGN_KEYS, "base")
             require(b, ("S", "xi", "mu2"), "base")
             base = Design(**b)
         if "variables" not in data:

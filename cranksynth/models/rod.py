@@ -1,10 +1,17 @@
 """The flexible connecting rod as a :class:`~cranksynth.models.base.Model`.
 
-The single-mode rod (eq. 4.21 in its variants, :mod:`cranksynth.model`) has
-the state ``x = (v, v')`` with v the mid-span deflection over the rod length,
-and the parameters ``(S, xi, mu2, mu3, mu4, omega)``.  :func:`rod` returns one
-shared model object per form, so every Design of that form uses the same
-compiled functions.
+Two families share the parameters ``(S, xi, mu2, mu3, mu4, omega)``:
+
+* the single-mode equation (4.21) in its printed and consistent forms
+  (:mod:`cranksynth.model`), state ``x = (v, v')`` with v the mid-span
+  deflection over the rod length;
+* the Galerkin projection of the transverse equation (4.14) with the axial
+  force (4.9) onto ``sin(n pi x)``, n = 1..N (:mod:`cranksynth.models.galerkin`),
+  state ``x = (q_1..q_N, q_1'..q_N')`` with ``v(x, t) = sum_n q_n sin(n pi x)``;
+  with one mode it is the third single-mode form, ``variant="galerkin"``.
+
+:func:`rod` returns one shared model object per (variant, modes), so every
+Design of that form uses the same compiled functions.
 """
 
 from __future__ import annotations
@@ -15,9 +22,18 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
-from ..errors import ParameterError, check_finite
-from ..model import PARAMETERS, VARIANTS, Symbols, linear_response, rhs_expression
+from ..errors import ParameterError, check_finite, check_int
+from ..model import PARAMETERS, Symbols, linear_response, rhs_expression
+from ..model import VARIANTS as PRINTED_FORMS
+from . import galerkin
 from .base import Model
+
+#: The forms of the rod equation: (4.21) as printed, (4.20) made dimensionless,
+#: and the Galerkin projection of the PDE (any number of modes).
+VARIANTS = (*PRINTED_FORMS, "galerkin")
+
+#: Most flexural modes of the Galerkin rod.
+MAX_MODES = galerkin.MAX_MODES
 
 #: Domain of each rod parameter: (lower, upper, lower open, upper open).
 DOMAINS = {"S": (0.0, math.inf, False, True), "xi": (0.0, 1.0, True, True),
@@ -26,23 +42,43 @@ DOMAINS = {"S": (0.0, math.inf, False, True), "xi": (0.0, 1.0, True, True),
 
 
 class RodModel(Model):
-    """The single-mode rod ODE (4.21) in one of its variants.
+    """The rod in one form: (4.21) printed or consistent, or the N-mode Galerkin.
 
     Use :func:`rod` (cached) rather than the constructor.
+
+    Attributes
+    ----------
+    variant : str
+    modes : int
+        Flexural modes (1 for the printed and consistent forms).
+    output : (n,) ndarray
+        The mid-span deflection ``v(1/2, t) = sum_n sin(n pi / 2) q_n``.
+    output_rate : (n,) ndarray
+        Its rate (the velocity states).
     """
 
-    def __init__(self, variant: str) -> None:
+    def __init__(self, variant: str, modes: int = 1) -> None:
         if variant not in VARIANTS:
             raise ParameterError("variant", variant, " or ".join(map(repr, VARIANTS)))
+        modes = check_int("modes", modes, 1, MAX_MODES)
+        if modes > 1 and variant != "galerkin":
+            raise ParameterError("variant", variant, "'galerkin' with modes > 1",
+                                 "the printed and consistent forms are single-mode equations")
         self.variant = variant
-        self.name = f"rod-{variant}"
-        self.n = 2
+        self.modes = modes
+        self.name = f"rod-{variant}" if modes == 1 else f"rod-galerkin-{modes}"
+        self.n = 2 * modes
         self.parameter_names = PARAMETERS
         self.defaults = {"S": 0.5, "xi": 0.01, "mu2": 0.02, "mu3": 0.0, "mu4": 0.0, "omega": 1.0}
-        self.state_names = ("v", "vdot")
-        self.output = np.array([1.0, 0.0])
+        self.state_names = (tuple(f"q{i}" for i in range(1, modes + 1))
+                            + tuple(f"q{i}dot" for i in range(1, modes + 1))) if modes > 1 else ("v", "vdot")
+        w = galerkin.midspan_weights(modes)
+        self.output = np.concatenate([w, np.zeros(modes)])
+        self.output_rate = np.concatenate([np.zeros(modes), w])
 
     def expression(self, t: ca.SX, x: ca.SX, p: ca.SX) -> ca.SX:
+        if self.variant == "galerkin":
+            return galerkin.rhs(t, x, {k: p[i] for i, k in enumerate(PARAMETERS)}, self.modes)
         return rhs_expression(Symbols(t=t, x=x, p=p), self.variant)
 
     def check_value(self, name: str, value: object) -> float:
@@ -54,18 +90,41 @@ class RodModel(Model):
         return x
 
     def guess(self, values: np.ndarray, omega: float, t: np.ndarray):
-        # the linear response (4.24)-(4.26): X sin(Omega t - varphi)
-        X, ph = linear_response(float(values[1]), float(values[2]), omega)
-        arg = omega * np.asarray(t, float) - ph
-        x = np.stack([X * np.sin(arg), X * omega * np.cos(arg)], axis=-1)
-        xd = np.stack([X * omega * np.cos(arg), -X * omega**2 * np.sin(arg)], axis=-1)
-        return x, xd
+        t = np.asarray(t, float)
+        xi, mu2 = float(values[1]), float(values[2])
+        if self.variant != "galerkin":
+            # the linear response (4.24)-(4.26): X sin(Omega t - varphi)
+            X, ph = linear_response(xi, mu2, omega)
+            arg = omega * t - ph
+            x = np.stack([X * np.sin(arg), X * omega * np.cos(arg)], axis=-1)
+            xd = np.stack([X * omega * np.cos(arg), -X * omega**2 * np.sin(arg)], axis=-1)
+            return x, xd
+        # each mode's linear response: q_n'' + 2 mu2 n^4 q_n' + n^4 q_n = (2/(n pi)) xi Omega^2 sin(Omega t)
+        n = np.arange(1, self.modes + 1)
+        Q = (2.0 / (n * math.pi)) * xi * omega**2 / (n**4 - omega**2 + 2j * mu2 * n**4 * omega)
+        e = np.exp(1j * omega * t)[:, None] * Q[None, :]
+        q, qd, qdd = e.imag, (1j * omega * e).imag, (-(omega**2) * e).imag
+        return np.concatenate([q, qd], axis=1), np.concatenate([qd, qdd], axis=1)
+
+    def mode_weights(self, mode: int) -> np.ndarray:
+        """Weights of the modal coordinate q_mode (1..modes) in the state."""
+        j = check_int("mode", mode, 1, self.modes)
+        w = np.zeros(self.n)
+        w[j - 1] = 1.0
+        return w
+
+    def deflection_weights(self, x: float | np.ndarray, derivative: int = 0) -> np.ndarray:
+        """Weights W (len(x), n) with ``v(x_i, t) = (W @ state)_i`` (``derivative`` 1:
+        the slope v_x, 2: the curvature v_xx; dimensionless, x in [0, 1])."""
+        S = galerkin.shape_matrix(x, self.modes, derivative)
+        return np.concatenate([S, np.zeros_like(S)], axis=1)
 
     def __reduce__(self):
-        return (rod, (self.variant,))
+        return (rod, (self.variant, self.modes))
 
 
 @cache
-def rod(variant: str = "printed") -> RodModel:
-    """The shared single-mode rod model of a variant ("printed", "consistent")."""
-    return RodModel(variant)
+def rod(variant: str = "printed", modes: int = 1) -> RodModel:
+    """The shared rod model of a variant ("printed", "consistent", "galerkin")
+    and a number of modes (1..12; more than one with "galerkin" only)."""
+    return RodModel(variant, modes)
