@@ -1,4 +1,13 @@
-"""Gauss-Legendre collocation tableaux and Lagrange-basis helpers."""
+"""Collocation tableaux (Gauss-Legendre, Radau IIA) and Lagrange-basis helpers.
+
+The collocation layer uses Gauss-Legendre points (order 2m at the mesh
+points, A-stable, the choice of AUTO and COCO) unless a model asks for Radau
+IIA points (order 2m - 1, L-stable): the stability function of the m-stage
+Gauss method tends to (-1)^m as h lambda -> -inf, so a strongly damped mode
+that the mesh does not resolve gets a multiplier near +-1 instead of near 0,
+while Radau IIA maps it to 0 (docs/numerics.md).  Every helper takes the
+scheme; the default is Gauss.
+"""
 
 from __future__ import annotations
 
@@ -24,13 +33,51 @@ def gauss_tableau(m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return c, A, b
 
 
+#: The collocation schemes.
+SCHEMES = ("gauss", "radau")
+
+
+@cache
+def radau_tableau(m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The m-stage Radau IIA Runge-Kutta method (order 2m - 1, stage order m, L-stable).
+
+    Nodes are the zeros of P_m(x) - P_{m-1}(x) on [-1, 1] mapped to [0, 1]; the
+    last is 1, so the weights b are the last row of A.
+
+    Returns
+    -------
+    c : (m,) nodes in (0, 1], c[-1] = 1
+    A : (m, m) with A[i, l] = int_0^{c_i} L_l(s) ds
+    b : (m,) weights int_0^1 L_l(s) ds
+    """
+    leg = np.polynomial.legendre
+    coef = np.zeros(m + 1)
+    coef[m] = 1.0
+    coef[m - 1] -= 1.0
+    x = np.sort(np.real(leg.legroots(coef)))
+    x[-1] = 1.0
+    c = (x + 1.0) / 2.0
+    A = integrated_lagrange(c, c)
+    b = integrated_lagrange(c, np.array([1.0]))[0]
+    return c, A, b
+
+
+def tableau(m: int, scheme: str = "gauss") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(c, A, b) of the m-stage collocation method of a scheme ("gauss" or "radau")."""
+    if scheme == "gauss":
+        return gauss_tableau(m)
+    if scheme == "radau":
+        return radau_tableau(m)
+    raise ValueError(f"unknown collocation scheme {scheme!r}")
+
+
 def lagrange_coefficients(c: np.ndarray) -> np.ndarray:
     """Monomial coefficients (highest degree first) of the Lagrange basis on c."""
     m = len(c)
     coef = np.empty((m, m))
     for l in range(m):
         others = np.delete(c, l)
-        poly = np.poly(others)
+        poly = np.atleast_1d(np.poly(others))      # one node: the constant 1 (np.poly gives a 0-d array)
         coef[l] = poly / np.polyval(poly, c[l])
     return coef
 
@@ -61,23 +108,23 @@ def lagrange_derivatives(c: np.ndarray, s: np.ndarray) -> np.ndarray:
 
 
 @cache
-def integrated_basis(ncol: int, s: tuple[float, ...]) -> np.ndarray:
-    """Cached W[q, l] = int_0^{s_q} L_l for the Gauss nodes of ncol stages."""
-    c, _, _ = gauss_tableau(ncol)
+def integrated_basis(ncol: int, s: tuple[float, ...], scheme: str = "gauss") -> np.ndarray:
+    """Cached W[q, l] = int_0^{s_q} L_l for the collocation nodes of ncol stages."""
+    c, _, _ = tableau(ncol, scheme)
     return integrated_lagrange(c, np.array(s))
 
 
 @cache
-def basis_coefficients(ncol: int) -> np.ndarray:
-    """Monomial coefficients of the Lagrange basis on the Gauss nodes of ncol."""
-    c, _, _ = gauss_tableau(ncol)
+def basis_coefficients(ncol: int, scheme: str = "gauss") -> np.ndarray:
+    """Monomial coefficients of the Lagrange basis on the collocation nodes of ncol."""
+    c, _, _ = tableau(ncol, scheme)
     return lagrange_coefficients(c)
 
 
 @cache
-def gauss_rule(ncol: int, nq: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def gauss_rule(ncol: int, nq: int, scheme: str = "gauss") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """An nq-point Gauss rule on [0, 1] (nodes, weights) and the integrated
-    basis W of the ncol-stage polynomial at its nodes."""
+    basis W of the ncol-stage collocation polynomial at its nodes."""
     xg, wg = np.polynomial.legendre.leggauss(nq)
     s = (xg + 1) / 2
-    return s, wg / 2, integrated_basis(ncol, tuple(s))
+    return s, wg / 2, integrated_basis(ncol, tuple(s), scheme)

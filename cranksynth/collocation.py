@@ -38,10 +38,10 @@ from ._compile import compiled
 from ._gauss import (
     basis_coefficients,
     gauss_rule,
-    gauss_tableau,
     integrated_basis,
     integrated_lagrange,
     lagrange_values,
+    tableau,
 )
 from .errors import ConvergenceError, ParameterError, check_int, check_omega, check_positive
 from .models.base import Model, check_system
@@ -201,6 +201,19 @@ def _cname(model: Model) -> str:
     return re.sub(r"\W", "_", model.name)
 
 
+def collocation_scheme(model: Model) -> str:
+    """The collocation points of a model: "gauss" (default) or "radau" (stiff models)."""
+    scheme = getattr(model, "collocation_scheme", "gauss")
+    if scheme not in ("gauss", "radau"):
+        raise ParameterError("collocation_scheme", scheme, "'gauss' or 'radau'")
+    return scheme
+
+
+def model_tableau(model: Model, ncol: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(c, A, b) of the model's ncol-stage collocation method."""
+    return tableau(ncol, collocation_scheme(model))
+
+
 def stage_residual(model: Model, ncol: int):
     """Symbols and the SX stage residual of one collocation interval.
 
@@ -210,7 +223,7 @@ def stage_residual(model: Model, ncol: int):
     Jacobians here, second derivatives in :mod:`.sensitivity`, the NLP's
     constraints in :mod:`.design.nlp`) is built from this one expression.
     """
-    c, A, _ = gauss_tableau(ncol)
+    c, A, _ = model_tableau(model, ncol)
     n, npar = model.n, model.np
     ts, xs, ps = ca.SX.sym("t"), ca.SX.sym("x", n), ca.SX.sym("p", npar)
     f = ca.Function("f", [ts, xs, ps], [model.expression(ts, xs, ps)])
@@ -264,7 +277,7 @@ def condensed_interval_function(model: Model, ncol: int) -> ca.Function:
     """
     xj, K, tau, h, p, k, R = stage_residual(model, ncol)
     n = model.n
-    _, _, bw = gauss_tableau(ncol)
+    _, _, bw = model_tableau(model, ncol)
     Bm = ca.DM(np.kron(bw[None, :], np.eye(n)))
     RK = ca.jacobian(R, K)
     sol = ca.solve(RK, ca.horzcat(R, ca.jacobian(R, xj), ca.jacobian(R, p)))
@@ -293,9 +306,35 @@ def _mapped(model: Model, ncol: int, ntst: int, condensed: bool) -> ca.Function:
 STAGEWISE_MIN = 48
 
 
+def structured(model: Model) -> bool:
+    """Whether a model provides its own stage evaluation (``stage_block_function``):
+    its orbits always take the stagewise path (its expression graph is not
+    meant to be differentiated as a whole)."""
+    return callable(getattr(model, "stage_block_function", None))
+
+
+def parameter_columns(model: Model, columns) -> tuple[int, ...] | None:
+    """The parameter columns a stage evaluation computes: None for all.
+
+    Only a structured model evaluates a subset (its parameter derivatives cost
+    as much as its state Jacobian); a model built from its expression always
+    computes all (they are cheap there).
+    """
+    if columns is None or not structured(model):
+        return None
+    cols = tuple(sorted({int(c) % model.np for c in columns}))
+    return None if len(cols) == model.np else cols
+
+
 @cache
-def stage_function(model: Model) -> ca.Function:
-    """(t, x, p) -> [f | df/dx | df/dp | df/dt] (n x (2 + n + np)), compiled."""
+def stage_function(model: Model, columns: tuple[int, ...] | None = None) -> ca.Function:
+    """(t, x, p) -> [f | df/dx | df/dp[:, columns] | df/dt] (n x (2 + n + nc)), compiled.
+
+    ``columns`` (from :func:`parameter_columns`): the parameters whose
+    derivatives are computed, None for all.
+    """
+    if structured(model):
+        return compiled(model.stage_block_function(columns))
     t, x, p = ca.SX.sym("t"), ca.SX.sym("x", model.n), ca.SX.sym("p", model.np)
     f = model.expression(t, x, p)
     block = ca.densify(ca.horzcat(f, ca.jacobian(f, x), ca.jacobian(f, p), ca.jacobian(f, t)))
@@ -304,8 +343,105 @@ def stage_function(model: Model) -> ca.Function:
 
 
 @cache
-def _stages_mapped(model: Model, count: int) -> ca.Function:
-    return stage_function(model).map(f"stages_{count}", "serial", count, [2], [])
+def _stages_mapped(model: Model, count: int, columns: tuple[int, ...] | None = None) -> ca.Function:
+    return stage_function(model, columns).map(f"stages_{count}", "serial", count, [2], [])
+
+
+class _StageEvaluator:
+    """Zero-copy evaluation of the mapped stage function: inputs and the output
+    live in numpy buffers (converting a CasADi DM of ~10^5 entries costs more
+    than evaluating it)."""
+
+    def __init__(self, model: Model, count: int, columns: tuple[int, ...] | None) -> None:
+        n = model.n
+        width = 2 + n + (model.np if columns is None else len(columns))
+        self.buf, self.trigger = _stages_mapped(model, count, columns).buffer()
+        self.t = np.zeros(count)
+        self.x = np.zeros((count, n))          # column-major (n, count)
+        self.p = np.zeros(model.np)
+        self.out = np.zeros((count, n, width))  # column-major (width, n count): [point, row, column]
+        for i, a in enumerate((self.t, self.x, self.p)):
+            self.buf.set_arg(i, memoryview(a))
+        self.buf.set_res(0, memoryview(self.out))
+
+    def __call__(self, t: np.ndarray, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """Blocks (count, n, width) at the points (a fresh array)."""
+        self.t[...] = t
+        self.x[...] = x
+        self.p[...] = p
+        self.trigger()
+        return self.out.copy()
+
+
+class SecondOrderStages:
+    """Stage elimination of a model with ``x = (q, s)``, ``q' = v(p) * s``.
+
+    With ``f_x = [[0, V], [F_q, F_s]]`` at stage i (V = diag v) the stage
+    Jacobian is ``RK = [[I, -X], [-Y, Z]]`` in (position, velocity) stages,
+    ``X_il = P h a_il V``, ``Y_il = P h a_il F_q,i``, ``Z_il = delta_il I - P h
+    a_il F_s,i``.  The position stages follow from the velocity stages
+    (``dK_q = r_q + X dK_s``), which solve the Schur complement
+    ``S = Z - Y X``, ``S_ik = delta_ik I - P h a_ik F_s,i - P^2 h^2 (A^2)_ik F_q,i V``:
+    a (d m) x (d m) system instead of (2 d m) x (2 d m), an eighth of the
+    factorization.
+
+    Parameters
+    ----------
+    fx : (J, m, n, n) ndarray
+        The right-hand side's state Jacobian at the stage points.
+    A : (m, m) ndarray
+        The collocation matrix.
+    Ph : (J,) ndarray
+        Period times interval width.
+    d : int
+        Position states (n = 2 d).
+    """
+
+    def __init__(self, fx: np.ndarray, A: np.ndarray, Ph: np.ndarray, d: int) -> None:
+        J, m = fx.shape[:2]
+        top = fx[:, :, :d]
+        self.v = fx[0, 0, np.arange(d), d + np.arange(d)].copy()
+        if np.any(top[..., :d] != 0) or np.any(top[..., d:] != self.v * np.eye(d)):
+            raise ValueError("the model declares position_states but its position rows are not q' = v s")
+        self.A, self.Ph, self.d, self.m, self.J = A, Ph, d, m, J
+        self.Fq = fx[:, :, d:, :d]
+        Fs = fx[:, :, d:, d:]
+        A2 = A @ A
+        c1 = Ph[:, None, None]
+        FqV = self.Fq * self.v[None, None, None, :]
+        S = np.zeros((J, m, d, m, d))
+        eye = np.eye(d)
+        for i in range(m):
+            for k in range(m):
+                S[:, i, :, k, :] = -c1 * A[i, k] * Fs[:, i] - c1 * c1 * A2[i, k] * FqV[:, i]
+            S[:, i, :, i, :] += eye
+        self.S = S.reshape(J, m * d, m * d)
+
+    def solve(self, r: np.ndarray) -> np.ndarray:
+        """RK^-1 r for r of shape (J, n m, C) (stage-major rows)."""
+        J, m, d = self.J, self.m, self.d
+        C = r.shape[2]
+        r4 = r.reshape(J, m, 2 * d, C)
+        rq, rs = r4[:, :, :d], r4[:, :, d:]
+        c1 = self.Ph[:, None, None, None]
+        rho = rs + c1 * np.einsum("jiab,jibc->jiac", self.Fq, np.einsum("il,jlac->jiac", self.A, rq))
+        zs = np.linalg.solve(self.S, rho.reshape(J, m * d, C)).reshape(J, m, d, C)
+        zq = rq + c1 * self.v[None, None, :, None] * np.einsum("il,jlac->jiac", self.A, zs)
+        return np.concatenate([zq, zs], axis=2).reshape(J, 2 * m * d, C)
+
+    def solve_transposed(self, g: np.ndarray) -> np.ndarray:
+        """RK^-T g for g of shape (J, n m, C): ``S^T w = g_s + X^T g_q``,
+        ``y_q = g_q + Y^T w``, ``y_s = w``."""
+        J, m, d = self.J, self.m, self.d
+        C = g.shape[2]
+        g4 = g.reshape(J, m, 2 * d, C)
+        gq, gs = g4[:, :, :d], g4[:, :, d:]
+        c1 = self.Ph[:, None, None, None]
+        xg = c1 * self.v[None, None, :, None] * np.einsum("il,jiac->jlac", self.A, gq)
+        ST = np.transpose(self.S, (0, 2, 1))
+        w = np.linalg.solve(ST, (gs + xg).reshape(J, m * d, C)).reshape(J, m, d, C)
+        yq = gq + c1 * np.einsum("il,jiba,jibc->jlac", self.A, self.Fq, w)
+        return np.concatenate([yq, w], axis=2).reshape(J, 2 * m * d, C)
 
 
 class _Evaluator:
@@ -355,6 +491,21 @@ class Mesh:
         return len(self.h)
 
 
+#: A residual within this many times its estimated rounding level counts as
+#: converged (:meth:`Linearization.at_rounding_level`).  The estimate
+#: eps (|K| + P |f| + P |f_x| |X|) bounds the measured floor of the
+#: distributed rod's rows to within a factor 0.5..1.3 (docs/distributed.md).
+NOISE_FACTOR = 8.0
+
+#: Within this many times its rounding level a residual has stagnated: Newton
+#: is then converged when its next step is below the tolerance relative to the
+#: size of each state (:meth:`Linearization.converged_step`, AUTO's EPSU test).
+#: The rounding estimate misses cancellation inside f: the distributed rod's
+#: shear rows compute (v'' - theta'') / (alpha2 eta^2) and floor at up to 14
+#: times it (measured at Omega = 0.852).
+STAGNATION_FACTOR = 1000.0
+
+
 @dataclass(frozen=True)
 class Linearization:
     """The condensed linearization of the collocation system at a point.
@@ -368,7 +519,11 @@ class Linearization:
     R : (N, nm) stage residuals;  C : (N, n) continuity residuals
     a : (N, nm); B : (N, nm, n); E : (N, nm, np)
     Phi : (N, n, n); c : (N, n); G : (N, n, np)
-    RK : (N, nm, nm) stage Jacobians dR/dK
+    RK : (N, nm, nm) stage Jacobians dR/dK, or None where the stage
+    elimination is structured (``stages``; :meth:`stage_solve_transposed`
+    solves with RK^T either way)
+    stages : SecondOrderStages or None
+    noise : the rounding levels of R and C (stagewise path), or None
     """
 
     R: np.ndarray
@@ -379,10 +534,55 @@ class Linearization:
     Phi: np.ndarray
     c: np.ndarray
     G: np.ndarray
-    RK: np.ndarray
+    RK: np.ndarray | None
+
+    stages: SecondOrderStages | None = field(default=None, repr=False)
+    noise: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False)
 
     def residual_norm(self, period: float) -> float:
         return float(max(np.abs(self.R).max() / period, np.abs(self.C).max()))
+
+    def at_rounding_level(self, period: float, tol: float) -> bool:
+        """Every residual within ``tol`` (as :meth:`residual_norm`) or, where
+        its own terms are so large that rounding alone exceeds that, within
+        :data:`NOISE_FACTOR` times its rounding level (``noise``, estimated on
+        the stagewise path: False where it is not).
+
+        A stiff model's residual cannot fall below the rounding of the terms
+        it is made of: for the distributed rod the axial rows carry the
+        foreshortening v_x^2 / (2 eta^2), about 50 for the default rod, times
+        stiffness entries of order 1/(pi^2 eta), so their residual floors at
+        about 1e-9 against the 1e-11 the other rows reach.  Newton has then
+        converged as far as floating point allows; further iterations only
+        permute the rounding.
+        """
+        return self._within(period, tol, NOISE_FACTOR)
+
+    def _within(self, period: float, tol: float, factor: float) -> bool:
+        if self.noise is None:
+            return False
+        nR, nC = self.noise
+        return bool(np.all(np.abs(self.R) <= np.maximum(tol * period, factor * nR))
+                    and np.all(np.abs(self.C) <= np.maximum(tol, factor * nC)))
+
+    def converged_step(self, period: float, tol: float, x: np.ndarray, dx: np.ndarray, K: np.ndarray,
+                       dK: np.ndarray) -> bool:
+        """Newton has converged as far as rounding allows: the residual has
+        stagnated near its rounding level (:data:`STAGNATION_FACTOR`) and the
+        next correction of every state and stage is below ``tol`` relative to
+        that component's size over the orbit (1 + max |x_i|), as AUTO's EPSU.
+        False off the stagewise path (no rounding estimate)."""
+        if not self._within(period, tol, STAGNATION_FACTOR):
+            return False
+        sx = 1.0 + np.abs(x).max(axis=0)
+        sK = 1.0 + np.abs(K).max(axis=0)
+        return bool(np.all(np.abs(dx) <= tol * sx) and np.all(np.abs(dK) <= tol * sK))
+
+    def stage_solve_transposed(self, g: np.ndarray) -> np.ndarray:
+        """RK^-T g per interval, g of shape (N, n m, C)."""
+        if self.stages is not None:
+            return self.stages.solve_transposed(g)
+        return np.linalg.solve(np.transpose(self.RK, (0, 2, 1)), g)
 
 
 class System:
@@ -398,10 +598,13 @@ class System:
         self.ncol = ncol
         self.mesh = mesh
         self.k = int(k)
-        self.c, self.A, self.b = gauss_tableau(ncol)
+        self.scheme = collocation_scheme(model)
+        self.c, self.A, self.b = tableau(ncol, self.scheme)
         nm = self.n * ncol
         self.condensed = nm <= CONDENSE_MAX
-        self.stagewise = nm > STAGEWISE_MIN
+        self.stagewise = nm > STAGEWISE_MIN or structured(model)
+        d = int(getattr(model, "position_states", 0) or 0)
+        self.position_states = d if d > 0 and 2 * d == self.n and self.stagewise else 0
         if not self.stagewise:
             self.F = _mapped(model, ncol, mesh.ntst, self.condensed)
             self._eval = _Evaluator(self.F, mesh.ntst, ncol, self.n, self.npar, self.condensed)
@@ -410,6 +613,7 @@ class System:
             self._eval.k[...] = self.k
         # Bmat maps an interval's stacked stages to sum_i b_i K_i.
         self.Bmat = np.kron(self.b[None, :], np.eye(self.n))
+        self._stage_evaluators: dict = {}
 
     @property
     def ntst(self) -> int:
@@ -423,6 +627,29 @@ class System:
         """R (J, nm), dR/dK (J, nm, nm), dR/dx (J, nm, n), dR/dp (J, nm, np) of J
         intervals with left ends tau and widths h, from the model's right-hand
         side and its derivatives at the stage points (the stagewise path).
+        See :meth:`stage_evaluation` for the formulas.
+        """
+        R, Rx, Rp, fx, P, _ = self.stage_evaluation(x, K, tau, h, p)
+        return R, self.stage_jacobian(fx, h, P), Rx, Rp
+
+    def stage_jacobian(self, fx: np.ndarray, h: np.ndarray, P: float) -> np.ndarray:
+        """dR/dK (J, nm, nm) from the stage Jacobians fx (J, m, n, n)."""
+        n, m = self.n, self.ncol
+        J = len(h)
+        RK = np.zeros((J, m, n, m, n))
+        eye = np.eye(n)
+        for i in range(m):
+            for l in range(m):
+                RK[:, i, :, l, :] = -P * self.A[i, l] * h[:, None, None] * fx[:, i]
+            RK[:, i, :, i, :] += eye
+        return RK.reshape(J, m * n, m * n)
+
+    def stage_evaluation(self, x: np.ndarray, K: np.ndarray, tau: np.ndarray, h: np.ndarray,
+                         p: np.ndarray, columns: tuple[int, ...] | None = None):
+        """R (J, nm), dR/dx (J, nm, n), dR/dp (J, nm, nc), the stage Jacobians
+        f_x (J, m, n, n), the period P and the stage states X (J, m, n), for J
+        intervals (the stagewise path); ``columns`` selects the parameters of
+        dR/dp (None: all).
 
         With ``P = 2 pi k / omega``, ``t_i = P (tau + c_i h)`` and the stage
         states ``X_i = x + h sum_l a_il K_l``: ``R_i = K_i - P f(t_i, X_i, p)``,
@@ -431,33 +658,62 @@ class System:
         ``dR_i/domega = (P/omega) f + (P^2/omega)(tau + c_i h) f_t - P f_omega``.
         """
         n, m, npar = self.n, self.ncol, self.npar
+        cols = list(range(npar)) if columns is None else list(columns)
+        nc = len(cols)
         J = len(h)
         Ks = K.reshape(J, m, n)
         omega = float(p[-1])
         P = self.period(omega)
         X = x[:, None, :] + h[:, None, None] * np.einsum("il,jln->jin", self.A, Ks)
         s = tau[:, None] + self.c[None, :] * h[:, None]                     # (J, m)
-        F = _stages_mapped(self.model, J * m)
-        out = np.asarray(F((P * s).reshape(1, -1), X.reshape(-1, n).T, p))   # (W, J m n): point-major
-        blk = out.reshape(-1, J * m, n).transpose(1, 2, 0).reshape(J, m, n, -1)  # (J, m, n, 2 + n + np)
+        key = (J * m, columns)
+        ev = self._stage_evaluators.get(key)
+        if ev is None:
+            ev = self._stage_evaluators[key] = _StageEvaluator(self.model, J * m, columns)
+        blk = ev((P * s).ravel(), X.reshape(-1, n), p).reshape(J, m, n, -1)  # (J, m, n, 2 + n + nc)
         f, fx = blk[..., 0], blk[..., 1:1 + n]
-        fp, ft = blk[..., 1 + n:1 + n + npar], blk[..., 1 + n + npar]
+        fp, ft = blk[..., 1 + n:1 + n + nc], blk[..., 1 + n + nc]
         R = (Ks - P * f).reshape(J, m * n)
-        RK = np.zeros((J, m, n, m, n))
-        eye = np.eye(n)
-        for i in range(m):
-            for l in range(m):
-                RK[:, i, :, l, :] = -P * self.A[i, l] * h[:, None, None] * fx[:, i]
-            RK[:, i, :, i, :] += eye
         Rx = (-P * fx).reshape(J, m * n, n)
         Rp = -P * fp
-        Rp[..., -1] += (P / omega) * f + (P * P / omega) * s[:, :, None] * ft
-        return R, RK.reshape(J, m * n, m * n), Rx, Rp.reshape(J, m * n, npar)
+        if npar - 1 in cols:
+            Rp[..., cols.index(npar - 1)] += (P / omega) * f + (P * P / omega) * s[:, :, None] * ft
+        return R, Rx, Rp.reshape(J, m * n, nc), fx, P, X
 
-    def linearize(self, x: np.ndarray, K: np.ndarray, p: np.ndarray) -> Linearization:
+    def rounding_levels(self, x: np.ndarray, K: np.ndarray, R: np.ndarray, fx: np.ndarray,
+                        X: np.ndarray, P: float, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Estimated rounding errors of the stage residuals (N, nm) and the
+        continuity residuals (N, n).
+
+        A stage residual is computed from terms of size |K_i| + P |f_i| +
+        P |f_x| |X_i|^ (f is a sum of terms of size |f_x| |X|), with
+        |X_i|^ = |x_j| + h sum_l |a_il| |K_l| the size of what the stage state is
+        summed from; a continuity residual from |x_j| + h |b| |K| + |x_j+1|.
+        Each state's equation gets the largest of its values over the orbit
+        (its rounding propagates through the periodic coupling; a pointwise
+        bound underestimated the measured floor by up to 30 where a term
+        crosses zero).  Times eps.
+        """
+        n, m = self.n, self.ncol
+        J = len(h)
+        Ka = np.abs(K)
+        Xa = np.abs(x)[:, None, :] + h[:, None, None] * np.einsum("il,jln->jin", np.abs(self.A),
+                                                                   Ka.reshape(J, m, n))
+        terms = (Ka + np.abs(K - R)).reshape(J, m, n) + P * np.einsum("jiab,jib->jia", np.abs(fx), Xa)
+        eps = np.finfo(float).eps
+        hb = h[:, None] * (Ka @ np.abs(self.Bmat.T))
+        nC = np.abs(x) + hb + np.abs(np.roll(x, -1, axis=0))
+        nR = np.broadcast_to(terms.max(axis=(0, 1)), (J, m, n)).reshape(J, m * n)
+        return eps * nR, eps * np.broadcast_to(nC.max(axis=0), (J, n))
+
+    def linearize(self, x: np.ndarray, K: np.ndarray, p: np.ndarray, columns=None) -> Linearization:
         """Evaluate residuals and the condensed linearization.
 
         x : (N, n) mesh states x_0..x_N-1;  K : (N, nm) stages;  p : (np,)
+        columns : parameter indices whose derivatives (E, G) are needed, or
+        None for all.  A structured model (:func:`parameter_columns`) then
+        computes only those; the other columns of E and G are nan, so a
+        consumer that reads them cannot go unnoticed.
 
         Raises
         ------
@@ -466,9 +722,28 @@ class System:
         """
         n, nm, npar = self.n, self.n * self.ncol, self.npar
         if self.stagewise:
-            R, RK, Rx, Rp = self.stage_blocks(x, K, self.mesh.tau, self.mesh.h, np.asarray(p, float))
-            sol = np.linalg.solve(RK, np.concatenate([R[:, :, None], Rx, Rp], axis=2))
-            return self._condensed(x, K, R, RK, sol)
+            cols = parameter_columns(self.model, columns)
+            h = self.mesh.h
+            R, Rx, Rp, fx, P, X = self.stage_evaluation(x, K, self.mesh.tau, h, np.asarray(p, float), cols)
+            rhs = np.concatenate([R[:, :, None], Rx, Rp], axis=2)
+            stages = None
+            if self.position_states:
+                # the reduced elimination needs no full stage Jacobian (it would take
+                # N (n m)^2 doubles, 8 MB per point of a branch for the default rod)
+                RK = None
+                stages = SecondOrderStages(fx, self.A, P * h, self.position_states)
+                sol = stages.solve(rhs)
+            else:
+                RK = self.stage_jacobian(fx, h, P)
+                sol = np.linalg.solve(RK, rhs)
+            if not np.all(np.isfinite(sol)):
+                raise np.linalg.LinAlgError("singular stage Jacobian")
+            if cols is not None:
+                full = np.full((len(h), nm, 1 + n + npar), np.nan)
+                full[:, :, :1 + n] = sol[:, :, :1 + n]
+                full[:, :, [1 + n + c for c in cols]] = sol[:, :, 1 + n:]
+                sol = full
+            return self._condensed(x, K, R, RK, sol, stages, self.rounding_levels(x, K, R, fx, X, P, h))
         blk = self._eval(x, K, p)
         R = blk[:, :, 0].copy()
         if self.condensed:
@@ -489,7 +764,8 @@ class System:
         rhs = np.concatenate([blk[:, :, :1], blk[:, :, 1 + nm:]], axis=2)
         return self._condensed(x, K, R, RK, np.linalg.solve(RK, rhs))
 
-    def _condensed(self, x, K, R, RK, sol) -> Linearization:
+    def _condensed(self, x, K, R, RK, sol, stages: SecondOrderStages | None = None,
+                   noise: tuple | None = None) -> Linearization:
         """The Linearization from the stage elimination ``sol = RK^-1 [R | Rx | Rp]``."""
         n = self.n
         a, B, E = sol[:, :, 0], sol[:, :, 1:1 + n], sol[:, :, 1 + n:]
@@ -501,7 +777,7 @@ class System:
         Phi = np.eye(n)[None] - hB @ B
         c = C - h[:, None] * (a @ self.Bmat.T)
         G = -(hB @ E)
-        return Linearization(R, C, a, B, E, Phi, c, G, RK)
+        return Linearization(R, C, a, B, E, Phi, c, G, RK, stages, noise)
 
     def newton_step(self, lin: Linearization):
         """Solve the condensed Newton system for (dx, dK) at fixed parameters.
@@ -537,13 +813,18 @@ class System:
         for i in range(nsub):
             K = np.asarray(Kguess(taus[i], hs)).ravel()
             for _ in range(20):
+                floor = 0.0
                 if fun is None:
-                    Rb, RKb, _, _ = self.stage_blocks(xs[i][None], K[None], taus[i:i + 1], np.array([hs]), p)
-                    R, RK = Rb[0], RKb[0]
+                    hh, xi, Ki = np.array([hs]), xs[i][None], K[None]
+                    cols = parameter_columns(self.model, (self.npar - 1,))
+                    Rb, _, _, fx, P, X = self.stage_evaluation(xi, Ki, taus[i:i + 1], hh, p, cols)
+                    R, RK = Rb[0], self.stage_jacobian(fx, hh, P)[0]
+                    # a stiff model's stages converge to their rounding level (NOISE_FACTOR)
+                    floor = NOISE_FACTOR * float(self.rounding_levels(xi, Ki, Rb, fx, X, P, hh)[0].max())
                 else:
                     blk = np.asarray(fun(xs[i], K, taus[i], hs, p, self.k)).T
                     R, RK = blk[:, 0], blk[:, 1:1 + nm]
-                if np.abs(R).max() < tol * max(1.0, np.abs(K).max()):
+                if np.abs(R).max() < max(tol * max(1.0, np.abs(K).max()), floor):
                     break
                 K = K - np.linalg.solve(RK, R)
             else:
@@ -654,10 +935,10 @@ class PeriodicOrbit:
     def _dense(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         ns = self.options.samples_per_interval
         s = np.arange(ns) / ns
-        W = integrated_basis(self.ncol, tuple(s))                        # (ns, m)
+        W = integrated_basis(self.ncol, tuple(s), self.scheme)           # (ns, m)
         X = self.mesh_x[:-1, None, :] + self.mesh_h[:, None, None] * np.einsum(
             "qm,jmn->jqn", W, self.stages)
-        L = lagrange_values(gauss_tableau(self.ncol)[0], s)               # (ns, m)
+        L = lagrange_values(self.nodes, s)                                # (ns, m)
         dX = np.einsum("qm,jmn->jqn", L, self.stages) / self.period      # dx/dt on the polynomial
         tau = (self.mesh_tau[:, None] + s[None, :] * self.mesh_h[:, None]).ravel()
         X = np.vstack([X.reshape(-1, self.n), self.mesh_x[-1]])
@@ -705,6 +986,16 @@ class PeriodicOrbit:
         return self.stages.shape[1]
 
     @property
+    def scheme(self) -> str:
+        """The collocation points ("gauss" or "radau", the model's)."""
+        return collocation_scheme(self.model)
+
+    @property
+    def nodes(self) -> np.ndarray:
+        """The collocation nodes c (ncol,) in [0, 1] of each interval."""
+        return tableau(self.ncol, self.scheme)[0]
+
+    @property
     def x0(self) -> np.ndarray:
         """State at t = 0."""
         return self.mesh_x[0].copy()
@@ -714,8 +1005,7 @@ class PeriodicOrbit:
         return float(np.abs(self.multipliers).max())
 
     def _eval_intervals(self, j: np.ndarray, s: np.ndarray) -> np.ndarray:
-        c, _, _ = gauss_tableau(self.ncol)
-        W = integrated_lagrange(c, s)                       # (q, m), arbitrary s
+        W = integrated_lagrange(self.nodes, s)              # (q, m), arbitrary s
         Kj = self.stages[j]                                 # (q, m, n)
         return self.mesh_x[j] + self.mesh_h[j][:, None] * np.einsum("qm,qmn->qn", W, Kj)
 
@@ -739,7 +1029,7 @@ class PeriodicOrbit:
         """dx/dt on the collocation polynomial at times t, shape (len(t), n)."""
         t = np.asarray(t, float).ravel()
         j, s = self.locate(t)
-        L = lagrange_values(gauss_tableau(self.ncol)[0], s)
+        L = lagrange_values(self.nodes, s)
         return np.einsum("qm,qmn->qn", L, self.stages[j]) / self.period
 
     def harmonics(self, kmax: int, component: int | None = None,
@@ -758,7 +1048,7 @@ class PeriodicOrbit:
         kmax = check_int("kmax", kmax, 0)
         w = output_weights(self.model, component, mode)
         nq = self.ncol + 8 + int(math.ceil(2 * kmax / self.ntst))
-        s, wq, W = gauss_rule(self.ncol, nq)
+        s, wq, W = gauss_rule(self.ncol, nq, self.scheme)
         v = (self.mesh_x[:-1, None, :] @ w + self.mesh_h[:, None]
              * np.einsum("qm,jm->jq", W, self.stages @ w)).ravel()
         tau = (self.mesh_tau[:, None] + s[None, :] * self.mesh_h[:, None]).ravel()
@@ -792,8 +1082,9 @@ class PeriodicOrbit:
 
 
 def orbit_amplitude(mesh: Mesh, x: np.ndarray, K: np.ndarray, ncol: int,
-                    w: np.ndarray) -> tuple[float, float]:
-    """max |y| and the RMS norm of y = w @ x, on the collocation polynomial.
+                    w: np.ndarray, scheme: str = "gauss") -> tuple[float, float]:
+    """max |y| and the RMS norm of y = w @ x, on the collocation polynomial
+    (of the collocation ``scheme``).
 
     The extreme is bracketed by dense samples, then refined by Newton on
     y'(s) = 0 within the interval (y is a polynomial of degree ncol there).
@@ -802,15 +1093,15 @@ def orbit_amplitude(mesh: Mesh, x: np.ndarray, K: np.ndarray, ncol: int,
     K0 = K.reshape(N, ncol, -1) @ w
     x0 = x @ w
     ns = 4 * ncol
-    W = integrated_basis(ncol, tuple(np.arange(ns + 1) / ns))
+    W = integrated_basis(ncol, tuple(np.arange(ns + 1) / ns), scheme)
     V = x0[:, None] + mesh.h[:, None] * (K0 @ W.T)                     # (N, ns+1)
     amp = float(np.abs(V).max())
-    coef = basis_coefficients(ncol)                                   # L_l, highest first
+    coef = basis_coefficients(ncol, scheme)                           # L_l, highest first
     for sign, idx in ((1.0, int(np.argmax(V))), (-1.0, int(np.argmin(V)))):
         j, q = divmod(idx, ns + 1)
         _, val = polynomial_extreme(x0[j], mesh.h[j], K0[j], coef, q / ns, sign)
         amp = max(amp, abs(val))
-    s, wq, Wg = gauss_rule(ncol, ncol + 2)   # y^2 has degree 2 ncol: exact
+    s, wq, Wg = gauss_rule(ncol, ncol + 2, scheme)   # y^2 has degree 2 ncol: exact
     Vg = x0[:, None] + mesh.h[:, None] * (K0 @ Wg.T)
     norm = math.sqrt(float(np.sum(mesh.h[:, None] * wq[None, :] * Vg**2)))
     return amp, norm
@@ -853,10 +1144,10 @@ def refined_amplitude(orb: PeriodicOrbit, nsub: int = 4) -> float:
     system = collocation_system(orb.model, orb.ncol, orb.ntst, orb.k)
     w = orb.model.output
     p = np.asarray(orb.design.vector(orb.omega), float)
-    c, _, _ = gauss_tableau(orb.ncol)
-    coef = basis_coefficients(orb.ncol)
+    c = orb.nodes
+    coef = basis_coefficients(orb.ncol, orb.scheme)
     N, ns = orb.ntst, 4 * orb.ncol
-    W = integrated_basis(orb.ncol, tuple(np.arange(ns + 1) / ns))
+    W = integrated_basis(orb.ncol, tuple(np.arange(ns + 1) / ns), orb.scheme)
     K0 = orb.stages @ w
     V = (orb.mesh_x[:-1] @ w)[:, None] + orb.mesh_h[:, None] * (K0 @ W.T)
 
@@ -1110,25 +1401,29 @@ def solve_collocation(system: System, p: np.ndarray, x: np.ndarray, K: np.ndarra
     """
     P = system.period(p[-1])
     history: list[float] = []
+    # the Newton step needs no parameter derivatives; the omega column serves the ramp's tangent
+    cols = (len(p) - 1,)
     try:
-        lin = system.linearize(x, K, p)
+        lin = system.linearize(x, K, p, cols)
         r = lin.residual_norm(P)
         history.append(r)
         if not math.isfinite(r):
             raise ConvergenceError("collocation Newton: the start is not finite", 0, history)
         it = 0
-        while r > tol:
+        while r > tol and not lin.at_rounding_level(P, tol):
             if it >= max_iter:
                 raise ConvergenceError("collocation Newton did not converge", it, history)
             dx, dK, _ = system.newton_step(lin)
+            if lin.converged_step(P, tol, x, dx, K, dK):
+                break
             lam = 1.0
             while True:
                 xt, Kt = x + lam * dx, K + lam * dK
-                lin_t = system.linearize(xt, Kt, p)
+                lin_t = system.linearize(xt, Kt, p, cols)
                 rt = lin_t.residual_norm(P)
                 # Accept full steps near convergence (quadratic phase) and any step
                 # that reduces the residual; otherwise backtrack.
-                if np.isfinite(rt) and (rt < r or rt < 10 * tol):
+                if np.isfinite(rt) and (rt < r or rt < 10 * tol or lin_t.at_rounding_level(P, tol)):
                     break
                 lam *= 0.5
                 if lam < min_damping:
@@ -1137,7 +1432,7 @@ def solve_collocation(system: System, p: np.ndarray, x: np.ndarray, K: np.ndarra
             x, K, lin, r = xt, Kt, lin_t, rt
             it += 1
             history.append(r)
-            if stall is not None and it >= stall and r > tol and all(
+            if stall is not None and it >= stall and r > tol and not lin.at_rounding_level(P, tol) and all(
                     history[-i] > 0.5 * history[-i - 1] for i in range(1, stall + 1)):
                 raise ConvergenceError("collocation Newton: no progress", it, history)
     except np.linalg.LinAlgError as exc:
@@ -1151,7 +1446,7 @@ def build_orbit(system: System, cfg, omega: float, x: np.ndarray, K: np.ndarray,
     """The PeriodicOrbit of a converged collocation solution."""
     M = floquet.monodromy(lin.Phi)
     mults = floquet.multipliers(M)
-    amp, norm = orbit_amplitude(system.mesh, x, K, system.ncol, system.model.output)
+    amp, norm = orbit_amplitude(system.mesh, x, K, system.ncol, system.model.output, system.scheme)
     return PeriodicOrbit(
         design=cfg, omega=float(omega), k=system.k, period=system.period(omega),
         mesh_tau=system.mesh.tau, mesh_h=system.mesh.h,

@@ -2,7 +2,10 @@
 
 A :class:`Design` is *what is asked*: the mass ratio, the length ratio and the
 damping of one mechanism, plus the model variant.  The operating speed Omega is
-not part of the design; it is passed to the solvers.
+not part of the design; it is passed to the solvers.  Giving the slenderness
+``eta`` (with the shear flexibility ``alpha2`` and the rotary inertia
+``alpha3``) selects the chapter-2 distributed rod
+(:func:`cranksynth.models.distributed_rod`).
 """
 
 from __future__ import annotations
@@ -13,13 +16,20 @@ from dataclasses import asdict, dataclass, field, replace
 import numpy as np
 
 from .errors import ParameterError, check_finite, check_int, check_nonnegative, check_positive
+from .models import continuum
 from .models.rod import MAX_MODES, VARIANTS, RodModel, rod
 
 #: Names of the design parameters, in the order the model's parameter vector uses.
 DESIGN_FIELDS = ("S", "xi", "mu2", "mu3", "mu4")
 
+#: The distributed rod's further parameters (its vector: DESIGN_FIELDS, these, omega).
+DISTRIBUTED_FIELDS = ("eta", "alpha2", "alpha3")
+
 #: The keys a dimensionless design table may set (the fields of :class:`Design`).
-DESIGN_KEYS = (*DESIGN_FIELDS, "variant", "modes")
+DESIGN_KEYS = (*DESIGN_FIELDS, "variant", "modes", *DISTRIBUTED_FIELDS)
+
+#: The variant name of the distributed rod (set when eta is given).
+DISTRIBUTED = "distributed"
 
 
 @dataclass(frozen=True)
@@ -39,16 +49,27 @@ class Design:
         Bearing friction mu_b pi^4 / (2 rho A L^3 omega_1t), >= 0.
     mu4 : float, default 0
         Slider friction mu_s / (2 rho A L omega_1t), >= 0.
-    variant : {"printed", "consistent", "galerkin"}, optional
+    variant : {"printed", "consistent", "galerkin", "distributed"}, optional
         ``"printed"`` is eq. (4.21) as printed in the dissertation (its Table
         6.2 numbers use it); ``"consistent"`` is the term-by-term
         nondimensionalization of eq. (4.20); ``"galerkin"`` is the Galerkin
         projection of the beam equation (4.14) with the axial force (4.9)
         (:mod:`cranksynth.models.galerkin`), see docs/model.md.  Default:
-        "printed" for one mode, "galerkin" for more.
+        "printed" for one mode, "galerkin" for more, "distributed" (the only
+        one allowed) when ``eta`` is given.
     modes : int, default 1
         Flexural modes sin(n pi x), n = 1..modes, 1..12; more than one needs
-        the "galerkin" form.
+        the "galerkin" form.  For the distributed rod: the modes its
+        discretization resolves, 1..8 (docs/distributed.md section 8).
+    eta : float, optional
+        Slenderness sqrt(I/A)/L in (0, 0.2]: selects the chapter-2 distributed
+        rod (axial field, shear flexibility, rotary inertia; 0.00231 for a
+        0.5 m rod 4 mm thick).
+    alpha2 : float, optional
+        Shear flexibility E/(k' G) > 0, required with ``eta`` (3.06 for a
+        steel rectangle, nu = 0.3).
+    alpha3 : float, default 1
+        Rotary inertia J/(rho I) > 0 (1 for a uniform rod); only with ``eta``.
 
     Examples
     --------
@@ -58,6 +79,8 @@ class Design:
     0.01
     >>> cs.Design(S=0.5, xi=0.01, mu2=0.02, modes=4).variant
     'galerkin'
+    >>> cs.Design(S=0.5, xi=0.01, mu2=0.02, eta=0.00231, alpha2=3.06).model.n
+    34
     """
 
     S: float
@@ -67,6 +90,9 @@ class Design:
     mu4: float = 0.0
     variant: str | None = None
     modes: int = 1
+    eta: float | None = None
+    alpha2: float | None = None
+    alpha3: float = 1.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "S", check_nonnegative("S", self.S))
@@ -78,6 +104,13 @@ class Design:
         object.__setattr__(self, "xi", xi)
         for name in ("mu2", "mu3", "mu4"):
             object.__setattr__(self, name, check_nonnegative(name, getattr(self, name)))
+        if self.eta is not None or self.variant == DISTRIBUTED:
+            self._check_distributed()
+            return
+        if self.alpha2 is not None or self.alpha3 != 1.0:
+            name = "alpha2" if self.alpha2 is not None else "alpha3"
+            raise ParameterError(name, getattr(self, name), "None (the default) unless eta is given",
+                                 "the shear flexibility and rotary inertia belong to the distributed rod")
         object.__setattr__(self, "modes", check_int("modes", self.modes, 1, MAX_MODES))
         if self.variant is None:
             object.__setattr__(self, "variant", "printed" if self.modes == 1 else "galerkin")
@@ -87,9 +120,36 @@ class Design:
             raise ParameterError("variant", self.variant, "'galerkin' with modes > 1",
                                  "the printed and consistent forms are single-mode equations")
 
+    def _check_distributed(self) -> None:
+        if self.variant not in (None, DISTRIBUTED):
+            raise ParameterError("variant", self.variant, f"None or {DISTRIBUTED!r} with eta",
+                                 "eta selects the distributed rod")
+        object.__setattr__(self, "variant", DISTRIBUTED)
+        if self.eta is None:
+            raise ParameterError("eta", None, f"(0, {continuum.DOMAINS['eta'][1]:g}] with variant "
+                                 f"{DISTRIBUTED!r}", "the distributed rod needs its slenderness sqrt(I/A)/L")
+        if self.alpha2 is None:
+            raise ParameterError("alpha2", None, "> 0 (required with eta)",
+                                 "the shear flexibility E/(k' G); 3.06 for a steel rectangle")
+        for name in DISTRIBUTED_FIELDS:
+            object.__setattr__(self, name, continuum.check_parameter(name, getattr(self, name)))
+        object.__setattr__(self, "modes", check_int("modes", self.modes, 1, continuum.MAX_MODES))
+
     @property
-    def model(self) -> RodModel:
+    def distributed(self) -> bool:
+        """Whether the design is the chapter-2 distributed rod (eta given)."""
+        return self.eta is not None
+
+    @property
+    def fields(self) -> tuple[str, ...]:
+        """The design parameters of the model, in its parameter order (omega excluded)."""
+        return DESIGN_FIELDS + DISTRIBUTED_FIELDS if self.distributed else DESIGN_FIELDS
+
+    @property
+    def model(self) -> RodModel | continuum.DistributedRodModel:
         """The rod model this design configures (shared per variant and modes)."""
+        if self.distributed:
+            return continuum.distributed_rod(self.modes)
         return rod(self.variant, self.modes)
 
     def replace(self, **changes: float | str) -> Design:
@@ -97,18 +157,25 @@ class Design:
         return replace(self, **changes)
 
     def value(self, name: str) -> float:
-        """The value of a design parameter (S, xi, mu2, mu3, mu4)."""
-        if name not in DESIGN_FIELDS:
-            raise ParameterError("parameter", name, f"one of {', '.join(DESIGN_FIELDS)}")
+        """The value of a design parameter (S, xi, mu2, mu3, mu4; eta, alpha2, alpha3 too
+        for the distributed rod)."""
+        if name not in self.fields:
+            raise ParameterError("parameter", name, f"one of {', '.join(self.fields)}")
         return getattr(self, name)
 
     def as_dict(self) -> dict:
-        """Plain dict of the fields (JSON-friendly)."""
-        return asdict(self)
+        """Plain dict of the fields (JSON-friendly); eta, alpha2, alpha3 only for
+        the distributed rod."""
+        d = asdict(self)
+        if not self.distributed:
+            for k in DISTRIBUTED_FIELDS:
+                d.pop(k)
+        return d
 
     def vector(self, omega: float) -> np.ndarray:
-        """The model's parameter vector [S, xi, mu2, mu3, mu4, Omega]."""
-        return np.array([self.S, self.xi, self.mu2, self.mu3, self.mu4, float(omega)])
+        """The model's parameter vector [S, xi, mu2, mu3, mu4, Omega] (the
+        distributed rod: [S, xi, mu2, mu3, mu4, eta, alpha2, alpha3, Omega])."""
+        return np.array([getattr(self, k) for k in self.fields] + [float(omega)])
 
     def label(self) -> str:
         """Short text for titles and legends: "S=0.5, xi=0.01, mu2=0.02"."""
@@ -119,6 +186,10 @@ class Design:
             text += f", mu3={self.mu3:g}"
         if self.mu4:
             text += f", mu4={self.mu4:g}"
+        if self.distributed:
+            text += f", eta={self.eta:g}, alpha2={self.alpha2:g}"
+            if self.alpha3 != 1.0:
+                text += f", alpha3={self.alpha3:g}"
         if self.variant != "printed":
             text += f" ({self.variant})"
         return text
@@ -127,7 +198,10 @@ class Design:
     def from_physical(cls, L: float, r: float, E: float, I: float, A: float,
                       rho: float, m_slider: float, mu_c: float = 0.0,
                       mu_b: float = 0.0, mu_s: float = 0.0,
-                      variant: str | None = None, modes: int = 1) -> tuple[Design, Scales]:
+                      variant: str | None = None, modes: int = 1, *, model: str | None = None,
+                      G: float | None = None, nu: float | None = None,
+                      shear_coefficient: float | None = None,
+                      J: float | None = None) -> tuple[Design, Scales]:
         """Build a design from SI quantities (section 2.4 of the dissertation).
 
         Parameters
@@ -156,6 +230,20 @@ class Design:
         variant, modes
             The form of the rod equation and the number of flexural modes (as
             for :class:`Design`).
+        model : {None, "distributed"}
+            ``"distributed"`` builds the chapter-2 distributed rod: eta =
+            sqrt(I/A)/L, alpha2 = E/(k' G), alpha3 = J/(rho I) (docs/distributed.md
+            section 1).  The next four only matter then.
+        G : float, optional
+            Shear modulus [Pa], > 0; default E / (2 (1 + nu)).
+        nu : float, optional
+            Poisson's ratio in (-1, 0.5]; default E/(2 G) - 1 if G is given, else 0.3 (steel).
+        shear_coefficient : float, optional
+            Timoshenko's k' in (0, 1]; default the rectangle's 10 (1 + nu)/(12 + 11 nu)
+            (0.850 for nu = 0.3; a circle is 6 (1 + nu)/(7 + 6 nu) = 0.886).
+        J : float, optional
+            Rotary inertia of the section per unit length [kg m], > 0; default
+            rho I (a uniform rod: alpha3 = 1).
 
         Returns
         -------
@@ -180,6 +268,14 @@ class Design:
         943.1
         >>> round(sc.omega_from_rpm(4500.0), 4)  # crank speed -> Omega
         0.4997
+
+        The same rod as the distributed model (steel, nu = 0.3, a rectangle):
+
+        >>> d, _ = cs.Design.from_physical(L=0.25, r=0.0125, E=210e9,
+        ...     I=0.020 * 0.004**3 / 12, A=0.020 * 0.004, rho=7850.0,
+        ...     m_slider=0.0785, mu_c=8.9e6, model="distributed")
+        >>> round(d.eta, 6), round(d.alpha2, 4), d.alpha3
+        (0.004619, 3.06, 1.0)
         """
         L = check_positive("L", L)
         r = check_positive("r", r)
@@ -213,8 +309,45 @@ class Design:
                             ("mu_s", "rho", "A", "L", "E", "I"), zero_ok=mu_s == 0.0),
         }
         xi = _derived("xi = r / L", lambda: r / L, si, ("r", "L"))
+        if model is not None:
+            if model != DISTRIBUTED:
+                raise ParameterError("model", model, f"None or {DISTRIBUTED!r}")
+            dimensionless.update(_section(E, I, A, rho, L, G, nu, shear_coefficient, J, si))
+            variant = DISTRIBUTED if variant is None else variant
+        else:
+            for name, val in (("G", G), ("nu", nu), ("shear_coefficient", shear_coefficient), ("J", J)):
+                if val is not None:
+                    raise ParameterError(name, val, f"None unless model={DISTRIBUTED!r}",
+                                         "it only enters the distributed rod")
         design = cls(xi=xi, variant=variant, modes=modes, **dimensionless)
         return design, Scales(omega_1t=omega_1t, length=L)
+
+
+def _section(E: float, I: float, A: float, rho: float, L: float, G, nu, shear_coefficient, J,  # noqa: E741
+             si: dict) -> dict:
+    """eta, alpha2, alpha3 of the distributed rod from SI section data (see from_physical)."""
+    if G is not None:
+        G = check_positive("G", G)
+    if nu is None:
+        nu = E / (2.0 * G) - 1.0 if G is not None else 0.3
+        if not -1.0 < nu <= 0.5:
+            raise ParameterError("G", G, "a shear modulus with E/(2 G) - 1 in (-1, 0.5]",
+                                 f"it gives nu = {nu:.3g}")
+    else:
+        nu = check_finite("nu", nu)
+        if not -1.0 < nu <= 0.5:
+            raise ParameterError("nu", nu, "(-1, 0.5]")
+    if G is None:
+        G = E / (2.0 * (1.0 + nu))
+    k = 10.0 * (1.0 + nu) / (12.0 + 11.0 * nu) if shear_coefficient is None else \
+        check_positive("shear_coefficient", shear_coefficient)
+    if k > 1.0:
+        raise ParameterError("shear_coefficient", shear_coefficient, "(0, 1]")
+    J = rho * I if J is None else check_positive("J", J)
+    si = {**si, "G": G, "J": J}
+    return {"eta": _derived("eta = sqrt(I/A)/L", lambda: math.sqrt(I / A) / L, si, ("I", "A", "L")),
+            "alpha2": _derived("alpha2 = E/(k' G)", lambda: E / (k * G), si, ("E", "G")),
+            "alpha3": _derived("alpha3 = J/(rho I)", lambda: J / (rho * I), si, ("J", "rho", "I"))}
 
 
 def _derived(what: str, compute, si: dict, inputs: tuple, zero_ok: bool = False) -> float:

@@ -12,7 +12,10 @@ collocation system (NUMERICS.md, "Sensitivities"):
   and ``dPhi_j = -h_j Bmat RK_j^-1 (dRx_j - dRK_j B_j)``.  The contraction
   with the second derivatives of the stage residual is one reverse-mode
   CasADi evaluation per interval (``_second_function``), exact, no finite
-  differences;
+  differences; for large models (the stagewise collocation path) one per
+  stage point of the right-hand side's Jacobian contracted with a weight
+  matrix (``stage_second_function``), chained through the stage states, the
+  period and the stage times in numpy;
 * the location of a special point: ``E = [G; psi] = 0`` in (X, Omega), so
   ``dOmega*/dp`` comes from a 3 x 3 condensed solve.
 """
@@ -34,6 +37,7 @@ from .collocation import (
     collocation_system,
     polynomial_extreme,
     stage_residual,
+    structured,
 )
 from .models.base import Model
 
@@ -57,6 +61,70 @@ def _second_function(model: Model, ncol: int) -> ca.Function:
 @cache
 def _second_mapped(model: Model, ncol: int, ntst: int) -> ca.Function:
     return _second_function(model, ncol).map(f"second_{ntst}", "serial", ntst, [4, 5], [])
+
+
+@cache
+def stage_second_function(model: Model) -> ca.Function:
+    """(t, x, p, W) -> [psi, dpsi/dx (n), dpsi/dp (np), dpsi/dt] with psi = W : df/dx(t, x, p).
+
+    The weighted Jacobian's gradient: one reverse sweep over the Jacobian's
+    graph per stage point.  A structured model's Jacobian is its assembled
+    MX graph (``stage_block_function``), whose reverse derivative CasADi
+    builds from the per-node functions' own; others' from the SX expression.
+    """
+    n, npar = model.n, model.np
+    if structured(model):
+        blockf = model.stage_block_function(None)
+        t, x, p, W = ca.MX.sym("t"), ca.MX.sym("x", n), ca.MX.sym("p", npar), ca.MX.sym("W", n, n)
+        fx = blockf(t, x, p)[1:1 + n, :].T
+    else:
+        t, x, p, W = ca.SX.sym("t"), ca.SX.sym("x", n), ca.SX.sym("p", npar), ca.SX.sym("W", n, n)
+        fx = ca.jacobian(model.expression(t, x, p), x)
+    psi = ca.sum1(ca.sum2(W * fx))
+    out = ca.densify(ca.vertcat(psi, ca.gradient(psi, x), ca.gradient(psi, p), ca.gradient(psi, t)))
+    name = "".join(ch if ch.isalnum() else "_" for ch in model.name)
+    return compiled(ca.Function(f"stage_second_{name}", [t, x, p, W], [out]))
+
+
+@cache
+def _stage_second_mapped(model: Model, count: int) -> ca.Function:
+    return stage_second_function(model).map(f"stage_second_{count}", "serial", count, [2], [])
+
+
+def _stagewise_second(system: System, x: np.ndarray, K: np.ndarray, p: np.ndarray, Lam: np.ndarray,
+                      Gam: np.ndarray) -> np.ndarray:
+    """grad_z [Lam : Rx - Gam : RK] per interval, z = (x_j, K_j, p), from the stage points.
+
+    With R_i = K_i - P f(t_i, X_i, p), Rx_i = -P f_x,i and RK_il = delta_il I -
+    P h a_il f_x,i the contraction is sum_i W_i : f_x(t_i, X_i, p) (a constant
+    dropped), W_i = P (-Lam_i + h sum_l a_il Gam_il).  Its gradient: d/dx_j =
+    sum_i g_i, d/dK_l = h sum_i a_il g_i (g_i the gradient in the stage state
+    X_i = x_j + h sum_l a_il K_l), d/dp_k = sum_i dpsi_i/dp_k, and for omega,
+    on which the period P = 2 pi k/omega and the stage times t_i = P (tau + c_i
+    h) depend, d/domega = sum_i [dpsi_i/domega - psi_i/omega - (t_i/omega) dpsi_i/dt].
+    Returns (N, n + nm + np) like the interval function.
+    """
+    n, m, npar = system.n, system.ncol, system.npar
+    N = system.ntst
+    h, tau = system.mesh.h, system.mesh.tau
+    omega = float(p[-1])
+    P = system.period(omega)
+    A = system.A
+    Lam4 = Lam.reshape(N, m, n, n)
+    Gam5 = Gam.reshape(N, m, n, m, n)
+    W = P * (-Lam4 + h[:, None, None, None] * np.einsum("il,jialb->jiab", A, Gam5))     # (N, m, n, n)
+    X = x[:, None, :] + h[:, None, None] * np.einsum("il,jln->jin", A, K.reshape(N, m, n))
+    ts = P * (tau[:, None] + system.c[None, :] * h[:, None])                           # (N, m)
+    F = _stage_second_mapped(system.model, N * m)
+    # W enters column-major: per point its transpose in C order
+    Wc = np.ascontiguousarray(np.transpose(W, (0, 1, 3, 2))).reshape(N * m * n, n).T
+    out = np.asarray(F(ts.reshape(1, -1), X.reshape(-1, n).T, p, Wc)).T.reshape(N, m, 2 + n + npar)
+    psi, gx, gp, gt = out[..., 0], out[..., 1:1 + n], out[..., 1 + n:1 + n + npar], out[..., -1]
+    dx = gx.sum(axis=1)
+    dK = (h[:, None, None] * np.einsum("il,jin->jln", A, gx)).reshape(N, m * n)
+    dp = gp.sum(axis=1)
+    dp[:, -1] -= (psi.sum(axis=1) + (ts * gt).sum(axis=1)) / omega
+    return np.concatenate([dx, dK, dp], axis=1)
 
 
 @dataclass(frozen=True)
@@ -99,15 +167,18 @@ def monodromy_partials(system: System, lin: Linearization, x: np.ndarray, K: np.
     Ls = suffix_products(lin.Phi)
     W = np.transpose(Ls, (0, 2, 1)) @ dgdM[None] @ np.transpose(Ps, (0, 2, 1))
     hBW = system.mesh.h[:, None, None] * (system.Bmat.T[None] @ W)     # (N, nm, n)
-    Lam = np.linalg.solve(np.transpose(lin.RK, (0, 2, 1)), hBW)       # RK^-T (h B^T W)
+    Lam = lin.stage_solve_transposed(hBW)                             # RK^-T (h B^T W)
     Gam = Lam @ np.transpose(lin.B, (0, 2, 1))                        # (N, nm, nm)
-    F = _second_mapped(system.model, system.ncol, N)
-    # mapped inputs are the per-interval matrices side by side
-    Lam_in = np.concatenate(list(Lam), axis=1)
-    Gam_in = np.concatenate(list(Gam), axis=1)
-    g = np.asarray(F(x.T, K.T, system.mesh.tau[None, :], system.mesh.h[None, :], p, system.k,
-                     Lam_in, Gam_in))                               # (n + nm + np, N)
-    g = -g.T
+    if system.stagewise:
+        g = -_stagewise_second(system, x, K, np.asarray(p, float), Lam, Gam)
+    else:
+        F = _second_mapped(system.model, system.ncol, N)
+        # mapped inputs are the per-interval matrices side by side
+        Lam_in = np.concatenate(list(Lam), axis=1)
+        Gam_in = np.concatenate(list(Gam), axis=1)
+        g = np.asarray(F(x.T, K.T, system.mesh.tau[None, :], system.mesh.h[None, :], p, system.k,
+                         Lam_in, Gam_in))                               # (n + nm + np, N)
+        g = -g.T
     return MonodromyPartials(gx=g[:, :n], gK=g[:, n:n + m2], gp=g[:, n + m2:].sum(axis=0))
 
 
@@ -249,14 +320,15 @@ def special_point_gradient(point) -> np.ndarray:
     return g
 
 
-def harmonic_weights(mesh_tau: np.ndarray, mesh_h: np.ndarray, ncol: int, n: int):
+def harmonic_weights(mesh_tau: np.ndarray, mesh_h: np.ndarray, ncol: int, n: int, scheme: str = "gauss"):
     """Weights with c_n = sum_j alpha_j y(tau_j) + sum_jl beta_jl K_jl[y].
 
     The same Gauss quadrature as :meth:`PeriodicOrbit.harmonics` written as a
-    linear functional of the mesh states and stages of a scalar signal y.
+    linear functional of the mesh states and stages of a scalar signal y (on
+    the collocation polynomial of ``scheme``, the model's).
     """
     nq = ncol + 8 + int(np.ceil(2 * n / len(mesh_h)))
-    s, w, W = gauss_rule(ncol, nq)
+    s, w, W = gauss_rule(ncol, nq, scheme)
     tau = mesh_tau[:, None] + s[None, :] * mesh_h[:, None]
     e = np.exp(-2j * np.pi * n * tau) * (w[None, :] * mesh_h[:, None])     # (N, q)
     return e.sum(axis=1), mesh_h[:, None] * (e @ W)
@@ -276,7 +348,7 @@ def harmonic_gradient(orbit, n: int, weights: np.ndarray | None = None) -> tuple
     w = orbit.model.output if weights is None else np.asarray(weights, float)
     dx, dK = state_sensitivities(lin)
     N, m = orbit.ntst, orbit.ncol
-    alpha, beta = harmonic_weights(orbit.mesh_tau, orbit.mesh_h, m, n)
+    alpha, beta = harmonic_weights(orbit.mesh_tau, orbit.mesh_h, m, n, orbit.scheme)
     K0 = K.reshape(N, m, -1) @ w
     c = np.sum(alpha * (x @ w)) + np.sum(beta * K0)
     dK0 = np.einsum("jmnp,n->jmp", dK.reshape(N, m, system.n, -1), w)
@@ -301,9 +373,9 @@ def amplitude_gradient(orbit) -> tuple[float, np.ndarray]:
     K0 = K.reshape(N, m, -1) @ w
     y = x @ w
     ns = 4 * m
-    Wd = integrated_basis(m, tuple(np.arange(ns + 1) / ns))
+    Wd = integrated_basis(m, tuple(np.arange(ns + 1) / ns), orbit.scheme)
     V = y[:, None] + orbit.mesh_h[:, None] * (K0 @ Wd.T)
-    coef = basis_coefficients(m)
+    coef = basis_coefficients(m, orbit.scheme)
     best = None
     for sign, idx in ((1.0, int(np.argmax(V))), (-1.0, int(np.argmin(V)))):
         j, q = divmod(idx, ns + 1)
@@ -311,7 +383,7 @@ def amplitude_gradient(orbit) -> tuple[float, np.ndarray]:
         if best is None or abs(val) > abs(best[2]):
             best = (j, sj, val)
     j, sj, val = best
-    Ws = integrated_basis(m, (float(sj),))[0]                         # (m,)
+    Ws = integrated_basis(m, (float(sj),), orbit.scheme)[0]           # (m,)
     dK0 = np.einsum("mnp,n->mp", dK.reshape(N, m, system.n, -1)[j], w)
     dv = dx[j].T @ w + orbit.mesh_h[j] * (Ws @ dK0)
     return float(abs(val)), float(np.sign(val)) * dv

@@ -104,7 +104,8 @@ def _assemble(problem: Problem, config, runs: list[tuple[list, Run, bool]], para
             object.__setattr__(sp, "label", f"{kd}{j + 1}")
     system = problem.system
     w = problem.model.output
-    amp_norm = np.array([orbit_amplitude(system.mesh, pt.x, pt.K, system.ncol, w) for pt in pts])
+    amp_norm = np.array([orbit_amplitude(system.mesh, pt.x, pt.K, system.ncol, w, system.scheme)
+                         for pt in pts])
     mults = np.array([floquet.multipliers(pt.M) for pt in pts])
     ip = problem.model.index(parameter)
     return Branch(
@@ -349,12 +350,12 @@ def period_doubled_branch(point: SpecialPoint, omega: tuple[float, float] | None
     w /= np.linalg.norm(w)
     q = Ps[:-1] @ w
     qK = -np.einsum("jab,jb->ja", lin.B, q)
-    ncomp = np.concatenate([w, [0.0]])
+    ncomp = np.concatenate([w * problem.w, [0.0]])      # the offset's direction in y
     last_err = None
     pt = None
     for sgn in (1.0, -1.0):
         for d in (delta, 3 * delta, 0.3 * delta, 10 * delta):
-            y_pred = np.concatenate([x2[0] + sgn * d * w, [p[-1]]])
+            y_pred = problem.y_of(x2[0] + sgn * d * w, p[-1:])
             try:
                 cand = problem.correct(x2 + sgn * d * q, K2 + sgn * d * qK, p, ncomp, y_pred, max_iter=20)
             except ConvergenceError as exc:

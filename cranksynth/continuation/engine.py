@@ -256,10 +256,17 @@ class _Follower:
             self.progress(float(new.p[self.problem.free[0]]))
         self.psi = psi_new
         prev, self.cur = self.cur, new
-        # step adaptation from the corrector's effort
-        if new.iterations <= 2:
+        if len(self.pts) >= 3:
+            # only the last two points are stepped from (check_bounds corrects
+            # from prev): the earlier ones keep what the branch records, not
+            # their linearization (megabytes per point for a large model)
+            self.pts[-3] = _light(self.pts[-3])
+        # step adaptation from the corrector's effort; a stiff model's first
+        # iteration only relaxes its quasi-static fields onto the predicted point
+        effort = new.iterations - self.problem.relaxation_iterations
+        if effort <= 2:
             self.ds = min(ds * 1.6, self.opts.ds_max)
-        elif new.iterations >= 5:
+        elif effort >= 5:
             self.ds = max(ds * 0.6, self.opts.ds_min)
         else:
             self.ds = ds
@@ -337,6 +344,14 @@ def follow(problem: Problem, start: Point, bounds: dict[int, tuple[float, float]
     except _Stop as stop:
         reason, detail, exit_ = stop.reason, stop.detail, stop.exit
     return Run(run.pts, run.found, reason, detail, exit_, run.rejected, time.perf_counter() - t0)
+
+
+def _light(pt: Point) -> Point:
+    """The point without its linearization and prefix products (its monodromy kept)."""
+    if pt.lin is None:
+        return pt
+    return Point(pt.x, pt.K, pt.p, None, pt.Ps[-1:], pt.S[-1:], pt.J, tangent=pt.tangent,
+                 iterations=pt.iterations)
 
 
 def _outside(problem: Problem, pt: Point, bounds: dict) -> tuple[int, float] | None:

@@ -8,8 +8,9 @@ for a period-doubling curve).  With one free parameter and no extra it is a
 branch of periodic orbits; with two free parameters and one extra it is a
 curve of folds or period doublings in (Omega, q).
 
-Unknowns are followed in the coordinates ``y = (x_0, p_free)``: the state at
-``t = 0`` and the free parameters.  The forced orbit is determined locally by
+Unknowns are followed in the coordinates ``y = (w * x_0, p_free)``: the state at
+``t = 0``, weighted by the model's ``arclength_weights`` (1 unless the model
+says otherwise, as AUTO's THU), and the free parameters.  The forced orbit is determined locally by
 them, and the condensed collocation system (:mod:`cranksynth.collocation`)
 reduces every linear solve to ``(n + n_free) x (n + n_free)``: with the mesh
 recursion ``dx_j+1 = Phi_j dx_j + c_j + G_j dp`` the periodicity condition
@@ -39,7 +40,7 @@ class Point:
     x: np.ndarray          # (N, n) mesh states
     K: np.ndarray          # (N, nm) stages
     p: np.ndarray          # (np,) parameters
-    lin: Linearization
+    lin: Linearization | None   # None once the engine has stepped past the point
     Ps: np.ndarray         # (N+1, n, n) prefix transfer products
     S: np.ndarray          # (N+1, n, nf) sensitivity of the mesh states to the free parameters
     J: np.ndarray          # (n + ne, n + nf) the Jacobian whose null vector is the tangent
@@ -83,11 +84,29 @@ class Problem:
         self.newton_tol = newton_tol
         self.newton_max_iter = newton_max_iter
         self.names = tuple(self.model.parameter_names[i] for i in self.free)
+        # The arclength weights of the states: a model whose states have very
+        # different physical sizes (the distributed rod stores u / eta^2, ~50
+        # where v ~ 0.01) would otherwise measure the arclength, the tangent
+        # angles and the step control in its largest states only.
+        wfun = getattr(self.model, "arclength_weights", None)
+        self.w = np.ones(self.n) if wfun is None else np.asarray(wfun(config.vector(1.0)), float)
+        self._unit = wfun is None
+        # Newton iterations the corrector spends relaxing a stiff model's
+        # quasi-static fields from any predictor (the step control discounts them)
+        self.relaxation_iterations = int(getattr(self.model, "relaxation_iterations", 0) or 0)
 
     # -- coordinates ---------------------------------------------------------------
 
+    def y_of(self, x0: np.ndarray, p_free: np.ndarray) -> np.ndarray:
+        """The continuation coordinates of a state at t = 0 and the free parameters."""
+        return np.concatenate([x0 if self._unit else x0 * self.w, p_free])
+
     def y(self, pt: Point) -> np.ndarray:
-        return np.concatenate([pt.x[0], pt.p[list(self.free)]])
+        return self.y_of(pt.x[0], pt.p[list(self.free)])
+
+    def _x0(self, dz: np.ndarray) -> np.ndarray:
+        """A change of the state part of y as a change of x_0."""
+        return dz if self._unit else dz / self.w
 
     def _check_domain(self, p: np.ndarray, it: int, hist: list) -> None:
         for i in self.free:
@@ -104,7 +123,7 @@ class Problem:
         """Linearization, condensed maps, the tangent Jacobian J, the extra
         residuals and their affine constants."""
         n, nf, free = self.n, self.nf, list(self.free)
-        lin = self.system.linearize(x, K, p)
+        lin = self.system.linearize(x, K, p, self.free)
         Ps, Q = floquet.affine_prefix(lin.Phi, np.concatenate([lin.c[:, :, None], lin.G[:, :, free]], axis=2))
         q, S = Q[:, :, 0], Q[:, :, 1:]
         M = Ps[-1]
@@ -121,6 +140,8 @@ class Problem:
             consts.append(float(np.einsum("jn,jn->", wx, q[:-1]) - np.einsum("jm,jm->", part.gK, lin.a)))
             sgn = -1.0 if kind == "LP" else 1.0
             psis.append(float(np.linalg.det(M + sgn * np.eye(n))))
+        if not self._unit:
+            J[:, :n] /= self.w[None, :]          # columns in the weighted coordinates of y
         return lin, Ps, q, S, J, np.array(psis), np.array(consts)
 
     def correct(self, x: np.ndarray, K: np.ndarray, p: np.ndarray, nvec: np.ndarray, y_pred: np.ndarray,
@@ -145,14 +166,17 @@ class Problem:
                 lin, Ps, q, S, J, psis, consts = self._evaluate(x, K, p)
             except np.linalg.LinAlgError as exc:
                 raise ConvergenceError(f"singular stage Jacobian ({exc})", it, hist) from None
-            y = np.concatenate([x[0], p[free]])
+            y = self.y_of(x[0], p[free])
             ra = float(nvec @ (y - y_pred))
-            r = max(lin.residual_norm(self.system.period(p[-1])), abs(ra),
-                    float(np.abs(psis).max()) if psis.size else 0.0)
+            period = self.system.period(p[-1])
+            extra = max(abs(ra), float(np.abs(psis).max()) if psis.size else 0.0)
+            r = max(lin.residual_norm(period), extra)
             hist.append(r)
             if not math.isfinite(r) or (it > 0 and r > 1e4 * max(hist[0], 1e-12)):
                 raise ConvergenceError("the corrector diverged", it, hist)
-            if r < self.newton_tol:
+            # a stiff model's collocation residual floors at its rounding level (collocation.NOISE_FACTOR)
+            if r < self.newton_tol or (extra < self.newton_tol
+                                       and lin.at_rounding_level(period, self.newton_tol)):
                 return Point(x, K, p, lin, Ps, S, J, iterations=it)
             if it == max_iter:
                 break
@@ -163,8 +187,11 @@ class Problem:
             except np.linalg.LinAlgError as exc:
                 raise ConvergenceError(f"singular bordered system ({exc})", it, hist) from None
             dp = d[n:]
-            dx = Ps[:-1] @ d[:n] + q[:-1] + S[:-1] @ dp
+            dx = Ps[:-1] @ self._x0(d[:n]) + q[:-1] + S[:-1] @ dp
             dK = -(lin.a + np.einsum("jab,jb->ja", lin.B, dx) + lin.E[:, :, free] @ dp)
+            if (extra < self.newton_tol and np.all(np.abs(dp) <= self.newton_tol * (1.0 + np.abs(p[free])))
+                    and lin.converged_step(period, self.newton_tol, x, dx, K, dK)):
+                return Point(x, K, p, lin, Ps, S, J, iterations=it)
             x += dx
             K += dK
             p[free] += dp
@@ -181,7 +208,7 @@ class Problem:
         """Predicted (x, K, p) a step ds along the tangent."""
         t = pt.tangent
         n, free = self.n, list(self.free)
-        dx = pt.Ps[:-1] @ t[:n] + pt.S[:-1] @ t[n:]
+        dx = pt.Ps[:-1] @ self._x0(t[:n]) + pt.S[:-1] @ t[n:]
         dK = -(np.einsum("jab,jb->ja", pt.lin.B, dx) + pt.lin.E[:, :, free] @ t[n:])
         p = pt.p.copy()
         p[free] += ds * t[n:]

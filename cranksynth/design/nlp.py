@@ -16,8 +16,13 @@ import casadi as ca
 import numpy as np
 
 from .. import sensitivity as se
-from .._gauss import gauss_tableau
-from ..collocation import CollocationOptions, periodic_orbit, stage_residual
+from ..collocation import (
+    CollocationOptions,
+    collocation_scheme,
+    model_tableau,
+    periodic_orbit,
+    stage_residual,
+)
 from ..errors import ConvergenceError, ParameterError
 from ..models.base import Model
 from .problem import DesignProblem
@@ -98,14 +103,15 @@ def solve_nlp(problem: DesignProblem, collocation: CollocationOptions | None = N
         p = ca.vertcat(*pd, om)
         F = _residual(model, m).map(N, "serial")
         R = F(X, Kv, orb0.mesh_tau[None, :], orb0.mesh_h[None, :], ca.repmat(p, 1, N), 1)
-        _, _, b = gauss_tableau(m)
+        _, _, b = model_tableau(model, m)
         Bm = np.kron(b[None, :], np.eye(nx))
         Xn = ca.horzcat(X[:, 1:], X[:, :1])
         C = X + (Bm @ Kv) * ca.repmat(ca.DM(orb0.mesh_h[None, :]), nx, 1) - Xn
         g_list += [ca.vec(R), ca.vec(C)]
         for n in {t.order for _, t in harm if float(t.omega) == om} | \
                 {c.order for c in lims if float(c.omega) == om}:
-            alpha, beta = se.harmonic_weights(orb0.mesh_tau, orb0.mesh_h, m, int(n))
+            alpha, beta = se.harmonic_weights(orb0.mesh_tau, orb0.mesh_h, m, int(n),
+                                              collocation_scheme(model))
             v0 = ca.mtimes(ca.DM(w_out[None, :]), X)             # (1, N): the primary output
             # (m, N): the output's component of the stages
             K0 = ca.vertcat(*[ca.mtimes(ca.DM(w_out[None, :]), Kv[i * nx:(i + 1) * nx, :]) for i in range(m)])

@@ -3,12 +3,16 @@
 * :class:`ForcedODE` -- a user's model from a Python function of CasADi
   symbols; ``model.at(**values)`` configures it (:class:`Configured`);
 * :func:`rod` -- the flexible connecting rod; a :class:`cranksynth.Design`
-  is its configured, validated form (``design.model``).
+  is its configured, validated form (``design.model``);
+* :func:`distributed_rod` -- the chapter-2 distributed rod (axial, shear and
+  rotary inertia; ``Design(..., eta=...)``).
 
 See docs/architecture.md for the contract and a worked example.
 """
 
 from .base import MAX_STATES, Configured, ForcedODE, Model, check_system
+from .continuum import DistributedRodModel, distributed_rod
 from .rod import RodModel, rod
 
-__all__ = ["MAX_STATES", "Configured", "ForcedODE", "Model", "RodModel", "check_system", "rod"]
+__all__ = ["MAX_STATES", "Configured", "DistributedRodModel", "ForcedODE", "Model", "RodModel",
+           "check_system", "distributed_rod", "rod"]

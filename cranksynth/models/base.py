@@ -60,6 +60,23 @@ class Model:
         Weights of the primary output ``y = output @ x``: what amplitudes,
         ``orbit.v`` and ``orbit.harmonic(k)`` refer to (the rod's mid-span
         deflection; state 0 of a :class:`ForcedODE` unless given).
+    collocation_scheme : {"gauss", "radau"}
+        The collocation points the model is discretized with in time.  Gauss
+        (order 2m, the default) unless the model has strongly damped modes the
+        mesh cannot resolve: Gauss maps them to multipliers near +-1, Radau IIA
+        (order 2m - 1, L-stable) to 0 (:mod:`cranksynth._gauss`).
+    position_states : int
+        d > 0 declares the second-order structure ``x = (q, s)`` with
+        ``q' = v(p) * s`` (v a positive vector that depends on the parameters
+        only, n = 2 d): the stage elimination is then reduced to the d m
+        velocity stages (:mod:`cranksynth.collocation`).  0: no structure.
+
+    A model may also provide ``stage_block_function(columns)``: an
+    (uncompiled) CasADi Function ``(t, x, p) -> [f | df/dx | df/dp[:, columns]
+    | df/dt]^T`` (columns: indices of the parameters, None for all) that
+    evaluates the right-hand side and its derivatives more cheaply than
+    differentiating :meth:`expression` (the distributed rod's assembled
+    Jacobians).  The numerical layers then use it for every stage evaluation.
     """
 
     name: str
@@ -68,6 +85,8 @@ class Model:
     defaults: Mapping[str, float]
     state_names: tuple[str, ...]
     output: np.ndarray
+    collocation_scheme: str = "gauss"
+    position_states: int = 0
 
     # identity comparison and hashing: caches hold one compiled function per model object
     __hash__ = object.__hash__

@@ -71,10 +71,11 @@ from ..errors import ParameterError, check_finite
 from ..model import kinematics
 
 __all__ = [
-    "ETA_MAX", "MODES_MAX", "PARAMETERS", "Discretization", "check_parameters", "default_degree",
-    "deflection_weights", "discretization", "equations", "fields", "layout", "mass_matrix", "midspan_weights",
-    "minimum_degree", "modal_weights", "natural_frequencies", "parameter_vector", "rhs_function",
-    "rhs_jacobian_function",
+    "ETA_MAX", "MODES_MAX", "NODE_COORDINATES", "PARAMETERS", "Discretization", "Structure",
+    "boundary_function", "check_parameters", "default_degree", "deflection_weights", "discretization",
+    "equations", "fields", "layout", "mass_matrix", "midspan_weights", "minimum_degree", "modal_weights",
+    "natural_frequencies", "node_function", "outer_function", "parameter_vector", "rhs_function",
+    "rhs_jacobian_function", "stage_block_function", "structure", "velocity_function",
 ]
 
 #: Parameter names, in the order of the parameter vector of :func:`rhs_function`.
@@ -331,14 +332,20 @@ def _symbolic_parameters() -> tuple[ca.SX, dict[str, ca.SX]]:
 # ---------------------------------------------------------------------------
 
 
-def _atan_minus_identity(z: ca.SX) -> ca.SX:
-    """atan(z) - z without cancellation for small z (the shear strain is a small difference)."""
+def _atan_minus_identity(z: ca.SX, below: float = 0.2, terms: int = 12) -> ca.SX:
+    """atan(z) - z without cancellation for small z (the shear strain is a small difference).
+
+    The series sum_{k>=1} (-1)^k z^(2k+1)/(2k+1) with ``terms`` terms is used for
+    |z| < ``below`` (12 terms below 0.2, and 6 below 0.05, are exact to < 1e-16
+    relative), the direct difference beyond (its rounding, eps |z|, is then below
+    eps z^3 / (3 below^2)).
+    """
     z2 = z * z
     series = 0
-    for k in range(12, 0, -1):          # sum_{k>=1} (-1)^k z^(2k+1)/(2k+1), |z| < 0.2: < 1e-17 rel.
+    for k in range(terms, 0, -1):
         series = (-1) ** k / (2 * k + 1) + z2 * series
     series = z * z2 * series
-    return ca.if_else(ca.fabs(z) < 0.2, series, ca.atan(z) - z)
+    return ca.if_else(ca.fabs(z) < below, series, ca.atan(z) - z)
 
 
 @dataclass(frozen=True)
@@ -602,6 +609,319 @@ def rhs_jacobian_function(disc: Discretization, shear_damping: bool = True) -> c
     f = equations(t, x, pd, disc, shear_damping=shear_damping)
     return ca.Function("distributed_rhs_jac", [t, x, pv], [f, ca.jacobian(f, x)], ["t", "x", "p"],
                        ["xdot", "A"])
+
+
+# ---------------------------------------------------------------------------
+# Structured evaluation: per-node functions and constant matrices
+# ---------------------------------------------------------------------------
+#
+# The Lagrangian is a sum over the quadrature nodes of a density that depends
+# on the state only through eight local coordinates per node,
+# Y_k = (delta, La a, La' a, Lv b, Lv' b, Lv'' b, P g, P' g) at x_k, and on
+# five boundary coordinates (delta, theta(0) and theta(1) split into their b
+# and g parts).  Both maps are constant (Y = B q), so the Euler-Lagrange forces
+# are covariant: F = sum_k B_k^T E(Y_k, Y_k', t, p) + B_G^T E_G(...), with E the
+# local forces of the density in its own coordinates.  The flat SX graph of
+# :func:`rhs_function` differentiates the whole Lagrangian at once and its
+# Jacobian has O(n^2 nq) nodes (minutes of C compilation for one mode); here
+# the local functions have a few hundred nodes and the Jacobians are
+# assembled with the constant matrices.
+
+#: Local coordinates per quadrature node (see above).
+NODE_COORDINATES = ("delta", "ua", "uax", "vb", "vbx", "vbxx", "pg", "pgx")
+
+
+def _symbolic_in(order: tuple[str, ...]) -> tuple[ca.SX, dict[str, ca.SX]]:
+    pv = ca.SX.sym("p", len(order))
+    return pv, {k: pv[i] for i, k in enumerate(order)}
+
+
+def _local_forces(Y: ca.SX, Yd: ca.SX, c: ca.SX, t: ca.SX, p: Mapping[str, ca.SX],
+                  shear_damping: bool) -> ca.SX:
+    """E = dL/dY - dR/dY' - (d^2 L/dY' dY) Y' - d^2 L/dY' dt of one node's density
+    (weight included); the same strains and energies as :func:`_mechanics`."""
+    xi, mu2, Om = p["xi"], p["mu2"], p["omega"]
+    eta2 = p["eta"] ** 2
+    a2e = p["alpha2"] * eta2
+    x, w, eu, deu, ev, dev = (c[i] for i in range(6))
+    phi, phid, _ = kinematics(t, xi, Om)
+    delta, ua, uax, vb, vbx, vbxx, pg, pgx = (Y[i] for i in range(len(NODE_COORDINATES)))
+    cph, sph = ca.cos(phi), ca.sin(phi)
+    u = eta2 * (delta * cph * eu + ua)
+    ux = eta2 * (delta * cph * deu + uax)
+    vx_end = -eta2 * delta * sph * dev
+    v = -eta2 * delta * sph * ev + vb
+    vx = vx_end + vbx
+    theta = vbx - a2e * pg
+    thetax = vbxx - a2e * pgx
+    e0 = (2 * ux + ux**2 + vx**2) / (1 + ca.sqrt((1 + ux) ** 2 + vx**2))
+    z = vx / (1 + ux)
+    # the short series (exact to rounding below 0.05) halves the node function's graph
+    gamma = _atan_minus_identity(z, 0.05, 6) - vx * ux / (1 + ux) + vx_end + a2e * pg
+
+    def dt(e: ca.SX) -> ca.SX:
+        return ca.jtimes(e, Y, Yd) + ca.jacobian(e, t)
+
+    pi4 = PI**4
+    th = Om * t - phi
+    Vx = -xi * Om * ca.sin(th) + dt(u) - phid * v
+    Vy = xi * Om * ca.cos(th) + phid * (x + u) + dt(v)
+    T = w * (0.5 * pi4 * (Vx**2 + Vy**2) + 0.5 * p["alpha3"] * eta2 * pi4 * (phid + dt(theta)) ** 2)
+    V = w * (0.5 * e0**2 / eta2 + 0.5 * gamma**2 / (p["alpha2"] * eta2) + 0.5 * thetax**2)
+    R = w * mu2 * (dt(e0) ** 2 / eta2 + dt(thetax) ** 2)
+    if shear_damping:
+        R += w * mu2 * dt(gamma) ** 2 / (p["alpha2"] * eta2)
+    pq = ca.gradient(T, Yd)
+    return (ca.gradient(T, Y) - ca.gradient(V, Y) - ca.gradient(R, Yd) - ca.jtimes(pq, Y, Yd)
+            - ca.jacobian(pq, t))
+
+
+def _node_forces(Y: ca.SX, Yd: ca.SX, c: ca.SX, t: ca.SX, p: Mapping[str, ca.SX],
+                 shear_damping: bool) -> ca.SX:
+    """The same local forces as :func:`_local_forces`, written out.
+
+    Inertia: for a point of the rod the Euler-Lagrange force of the kinetic
+    energy is minus its absolute acceleration (frame components A_x, A_y, the
+    parts not proportional to Y'' excluded: those are the mass matrix) times
+    the point's virtual displacement, and the rotary inertia's is
+    -J phi'' dtheta/dY (theta has no explicit time dependence).  Strain energy
+    and dissipation: the section forces N = (e0 + 2 mu2 e0')/eta^2,
+    Q = (gamma + 2 mu2 gamma')/(alpha2 eta^2) and M = theta_x + 2 mu2 theta_x'
+    times the strains' gradients, with the derivatives of e0 and of
+    atan(v_x/(1 + u_x)) - v_x in closed, cancellation-free form.  One level of
+    automatic differentiation less than the Lagrangian form: the node
+    function with its Jacobians has a third of the operations (1600 against
+    5100), and the two agree to rounding (tests/test_continuum.py).
+    """
+    xi, mu2, Om = p["xi"], p["mu2"], p["omega"]
+    eta2 = p["eta"] ** 2
+    a2e = p["alpha2"] * eta2
+    x, w, eu, deu, ev, dev = (c[i] for i in range(6))
+    phi, phid, phidd = kinematics(t, xi, Om)
+    delta, ua, uax, vb, vbx, vbxx, pg, pgx = (Y[i] for i in range(8))
+    dd, dua, duax, dvb, dvbx, dvbxx, dpg, dpgx = (Yd[i] for i in range(8))
+    cph, sph = ca.cos(phi), ca.sin(phi)
+    pi4 = PI**4
+    # the point: position, velocity, and the acceleration without its Y'' part
+    u = eta2 * (delta * cph * eu + ua)
+    v = -eta2 * delta * sph * ev + vb
+    ud = eta2 * (eu * (dd * cph - delta * sph * phid) + dua)
+    vd = -eta2 * ev * (dd * sph + delta * cph * phid) + dvb
+    uddx = -eta2 * eu * (2 * dd * sph * phid + delta * (cph * phid**2 + sph * phidd))
+    vddx = -eta2 * ev * (2 * dd * cph * phid + delta * (cph * phidd - sph * phid**2))
+    th = Om * t - phi
+    Ax = -xi * Om**2 * ca.cos(th) - phidd * v - 2 * phid * vd - phid**2 * (x + u) + uddx
+    Ay = -xi * Om**2 * ca.sin(th) + phidd * (x + u) + 2 * phid * ud - phid**2 * v + vddx
+
+    def vec(*a):
+        return ca.vertcat(*a)
+
+    du = vec(eta2 * cph * eu, eta2, 0, 0, 0, 0, 0, 0)
+    dv = vec(-eta2 * sph * ev, 0, 0, 1, 0, 0, 0, 0)
+    dth = vec(0, 0, 0, 0, 1, 0, -a2e, 0)
+    ET = -w * pi4 * (du * Ax + dv * Ay) - w * p["alpha3"] * eta2 * pi4 * phidd * dth
+    # strains, their rates and the section forces
+    ux = eta2 * (delta * cph * deu + uax)
+    vx_end = -eta2 * delta * sph * dev
+    vx = vx_end + vbx
+    thetax = vbxx - a2e * pgx
+    r2 = (1 + ux) ** 2 + vx**2
+    r = ca.sqrt(r2)
+    e0 = (2 * ux + ux**2 + vx**2) / (1 + r)
+    e0_ux, e0_vx = (1 + ux) / r, vx / r
+    z = vx / (1 + ux)
+    h = _atan_minus_identity(z, 0.05, 6) - vx * ux / (1 + ux)
+    h_ux, h_vx = -vx / r2, -(ux * (1 + ux) + vx**2) / r2
+    gamma = h + vx_end + a2e * pg
+    uxd = eta2 * (deu * (dd * cph - delta * sph * phid) + duax)
+    vxd_end = -eta2 * dev * (dd * sph + delta * cph * phid)
+    vxd = vxd_end + dvbx
+    e0d = e0_ux * uxd + e0_vx * vxd
+    N = (e0 + 2 * mu2 * e0d) / eta2
+    Q = gamma
+    if shear_damping:
+        Q = Q + 2 * mu2 * (h_ux * uxd + h_vx * vxd + vxd_end + a2e * dpg)
+    Q = Q / (p["alpha2"] * eta2)
+    Mb = thetax + 2 * mu2 * (dvbxx - a2e * dpgx)
+    dux = vec(eta2 * cph * deu, 0, eta2, 0, 0, 0, 0, 0)
+    dvx = vec(-eta2 * sph * dev, 0, 0, 0, 1, 0, 0, 0)
+    dvxe = vec(-eta2 * sph * dev, 0, 0, 0, 0, 0, 0, 0)
+    dpg_ = vec(0, 0, 0, 0, 0, 0, 1, 0)
+    dthx = vec(0, 0, 0, 0, 0, 1, 0, -a2e)
+    EV = -w * (N * (e0_ux * dux + e0_vx * dvx) + Q * (h_ux * dux + h_vx * dvx + dvxe + a2e * dpg_)
+               + Mb * dthx)
+    return ET + EV
+
+
+def _boundary_forces(Y: ca.SX, Yd: ca.SX, t: ca.SX, p: Mapping[str, ca.SX]) -> ca.SX:
+    """The slider's inertia and friction and the bearing friction, in the boundary
+    coordinates (delta, theta_b(0), theta_g(0), theta_b(1), theta_g(1)) with
+    theta(x) = theta_b(x) - alpha2 eta^2 theta_g(x)."""
+    S, xi, mu3, mu4, Om = (p[k] for k in ("S", "xi", "mu3", "mu4", "omega"))
+    eta2 = p["eta"] ** 2
+    a2e = p["alpha2"] * eta2
+    phi, phid, _ = kinematics(t, xi, Om)
+    pi4 = PI**4
+    Xd = -xi * Om * ca.sin(Om * t) - ca.sin(phi) * phid + eta2 * Yd[0]
+    th0d = Yd[1] - a2e * Yd[2]
+    th1d = Yd[3] - a2e * Yd[4]
+    T = 0.5 * S * pi4 * Xd**2
+    R = mu3 * ((Om - phid - th0d) ** 2 + (phid + th1d) ** 2) + mu4 * pi4 * Xd**2
+    pq = ca.gradient(T, Yd)
+    return ca.gradient(T, Y) - ca.gradient(R, Yd) - ca.jtimes(pq, Y, Yd) - ca.jacobian(pq, t)
+
+
+@dataclass(frozen=True)
+class Structure:
+    """Constant matrices of the structured evaluation (see the section comment).
+
+    Attributes
+    ----------
+    B : (8 nq, n_dof) ndarray
+        Node-major map of the coordinates q to the local coordinates of every node.
+    BG : (5, n_dof) ndarray
+        Map of q to the boundary coordinates.
+    consts : (6, nq) ndarray
+        Per node: position, weight, e_u, e_u', e_v, e_v'.
+    """
+
+    B: np.ndarray
+    BG: np.ndarray
+    consts: np.ndarray
+
+
+@cache
+def structure(disc: Discretization) -> Structure:
+    """The constant matrices of :func:`stage_block_function` for a discretization."""
+    B = disc.basis
+    sl = layout(disc)
+    nq, n, nl = len(B.x), disc.n_dof, len(NODE_COORDINATES)
+    Bm = np.zeros((nl * nq, n))
+    for k in range(nq):
+        r = nl * k
+        Bm[r + 0, sl["delta"].start] = 1.0
+        Bm[r + 1, sl["a"]], Bm[r + 2, sl["a"]] = B.La[:, k], B.dLa[:, k]
+        Bm[r + 3, sl["b"]], Bm[r + 4, sl["b"]], Bm[r + 5, sl["b"]] = B.Lv[:, k], B.dLv[:, k], B.d2Lv[:, k]
+        Bm[r + 6, sl["g"]], Bm[r + 7, sl["g"]] = B.P[:, k], B.dP[:, k]
+    nb, ng = disc.degree - 1, disc.degree
+    BG = np.zeros((5, n))
+    BG[0, sl["delta"].start] = 1.0
+    BG[1, sl["b"]] = [(-1.0) ** (k - 1) for k in range(2, nb + 2)]     # L_k'(0) = (-1)^(k-1)
+    BG[2, sl["g"]] = [(-1.0) ** m for m in range(ng)]                   # P_m(-1)
+    BG[3, sl["b"]] = 1.0
+    BG[4, sl["g"]] = 1.0
+    return Structure(Bm, BG, np.vstack([B.x, B.w, B.eu, B.deu, B.ev, B.dev]))
+
+
+def _selected(pv: ca.SX, columns: tuple[int, ...] | None) -> ca.SX:
+    """The parameter symbols whose derivatives are wanted (all for None)."""
+    return pv if columns is None else ca.vertcat(*[pv[i] for i in columns])
+
+
+def _with_jacobians(name: str, E: ca.SX, Y: ca.SX, Yd: ca.SX, extra: list, t: ca.SX, pv: ca.SX,
+                    columns: tuple[int, ...] | None) -> ca.Function:
+    out = [E, ca.jacobian(E, Y), ca.jacobian(E, Yd), ca.jacobian(E, _selected(pv, columns)),
+           ca.jacobian(E, t)]
+    return ca.Function(name, [Y, Yd, *extra, t, pv], [ca.densify(o) for o in out])
+
+
+@cache
+def node_function(order: tuple[str, ...] = PARAMETERS, shear_damping: bool = True,
+                  columns: tuple[int, ...] | None = None) -> ca.Function:
+    """(Y, Y', c, t, p) -> (E, dE/dY, dE/dY', dE/dp[:, columns], dE/dt) of one quadrature node."""
+    nl = len(NODE_COORDINATES)
+    Y, Yd, c, t = ca.SX.sym("Y", nl), ca.SX.sym("Yd", nl), ca.SX.sym("c", 6), ca.SX.sym("t")
+    pv, p = _symbolic_in(order)
+    return _with_jacobians("node", _node_forces(Y, Yd, c, t, p, shear_damping), Y, Yd, [c], t, pv, columns)
+
+
+@cache
+def boundary_function(order: tuple[str, ...] = PARAMETERS,
+                      columns: tuple[int, ...] | None = None) -> ca.Function:
+    """(Y_G, Y_G', t, p) -> (E_G, dE_G/dY, dE_G/dY', dE_G/dp[:, columns], dE_G/dt) of the boundary terms."""
+    Y, Yd, t = ca.SX.sym("Y", 5), ca.SX.sym("Yd", 5), ca.SX.sym("t")
+    pv, p = _symbolic_in(order)
+    return _with_jacobians("boundary", _boundary_forces(Y, Yd, t, p), Y, Yd, [], t, pv, columns)
+
+
+@cache
+def outer_function(disc: Discretization, order: tuple[str, ...] = PARAMETERS,
+                   columns: tuple[int, ...] | None = None) -> ca.Function:
+    """(F, t, p) -> (a, da/dF, da/dp[:, columns], da/dt): the scaled accelerations
+    a = scale * M^-1 F (linear in F: the block inverse of :func:`_accelerations`)."""
+    F, t = ca.SX.sym("F", disc.n_dof), ca.SX.sym("t")
+    pv, p = _symbolic_in(order)
+    a = _scale_vector(disc, p) * _accelerations(disc, t, F, p)
+    out = [a, ca.jacobian(a, F), ca.jacobian(a, _selected(pv, columns)), ca.jacobian(a, t)]
+    return ca.Function("outer", [F, t, pv], [ca.densify(o) for o in out])
+
+
+@cache
+def velocity_function(disc: Discretization, order: tuple[str, ...] = PARAMETERS,
+                      columns: tuple[int, ...] | None = None) -> ca.Function:
+    """p -> (v, dv/dp[:, columns]): the position rows of the state equation are
+    q' = v * s (v = 1/scale, the inverse velocity scaling: 1/tau_a, 1, 1/tau_g)."""
+    pv, p = _symbolic_in(order)
+    v = 1 / _scale_vector(disc, p)
+    return ca.Function("velocity", [pv], [v, ca.densify(ca.jacobian(v, _selected(pv, columns)))])
+
+
+def _scale_vector(disc: Discretization, p: Mapping) -> ca.SX:
+    """The velocity scaling (tau_a on the axial, tau_g on the shear coordinates, 1 on b)."""
+    tau_a, tau_g = _scales(p)
+    return ca.vertcat(tau_a, tau_a * ca.DM.ones(disc.axial_degree - 1), ca.DM.ones(disc.degree - 1),
+                      tau_g * ca.DM.ones(disc.degree))
+
+
+def stage_block_function(disc: Discretization, order: tuple[str, ...] = PARAMETERS,
+                         shear_damping: bool = True, columns: tuple[int, ...] | None = None,
+                         name: str = "distributed_stage") -> ca.Function:
+    """(t, x, p) -> [f | df/dx | df/dp[:, columns] | df/dt]^T ((2 + n + nc) x n), an MX graph.
+
+    The same right-hand side as :func:`rhs_function` (to rounding; test), its
+    Jacobians assembled from the per-node functions with the constant
+    matrices of :func:`structure`: about 150 MX nodes whatever the degree,
+    which compile in seconds (the flat SX Jacobian of one mode takes minutes).
+    ``order`` is the order of the parameter vector, ``columns`` the
+    parameters whose derivatives are computed (None: all).
+    """
+    st = structure(disc)
+    nl, nq, d = len(NODE_COORDINATES), st.consts.shape[1], disc.n_dof
+    npar = len(order) if columns is None else len(columns)
+    node = node_function(order, shear_damping, columns).map(nq, "serial")
+    bnd = boundary_function(order, columns)
+    outer = outer_function(disc, order, columns)
+    t, x, pv = ca.MX.sym("t"), ca.MX.sym("x", 2 * d), ca.MX.sym("p", len(order))
+    q, s = x[:d], x[d:]
+    inv, dinv = velocity_function(disc, order, columns)(pv)
+    qd = inv * s
+    sdinv = ca.mtimes(ca.diag(s), dinv)                           # d q'/dp
+    B = ca.sparsify(ca.DM(st.B))
+    BG = ca.sparsify(ca.DM(st.BG))
+    Y = ca.reshape(ca.mtimes(B, q), nl, nq)
+    Yd = ca.reshape(ca.mtimes(B, qd), nl, nq)
+    E, EY, EYd, Ep, Et = node(Y, Yd, ca.DM(st.consts), ca.repmat(t, 1, nq), ca.repmat(pv, 1, nq))
+    YG, YGd = ca.mtimes(BG, q), ca.mtimes(BG, qd)
+    G, GY, GYd, Gp, Gt = bnd(YG, YGd, t, pv)
+
+    def assemble(H: ca.MX, HG: ca.MX) -> ca.MX:
+        # sum_k B_k^T H_k B_k + B_G^T H_G B_G with H_k the k-th nl x nl block of H
+        blocks = ca.diagcat(*ca.horzsplit(H, nl))
+        return ca.mtimes([B.T, blocks, B]) + ca.mtimes([BG.T, HG, BG])
+
+    F = ca.mtimes(B.T, ca.vec(E)) + ca.mtimes(BG.T, G)
+    Fq = assemble(EY, GY)
+    Fqd = assemble(EYd, GYd)
+    Fp = ca.mtimes(B.T, ca.vertcat(*ca.horzsplit(Ep, npar))) + ca.mtimes(BG.T, Gp) + ca.mtimes(Fqd, sdinv)
+    Ft = ca.mtimes(B.T, ca.vec(Et)) + ca.mtimes(BG.T, Gt)
+    a, aF, ap, at = outer(F, t, pv)
+    f = ca.vertcat(qd, a)
+    fx = ca.vertcat(ca.horzcat(ca.MX.zeros(d, d), ca.diag(inv)),
+                    ca.horzcat(ca.mtimes(aF, Fq), ca.mtimes([aF, Fqd, ca.diag(inv)])))
+    fp = ca.vertcat(sdinv, ca.mtimes(aF, Fp) + ap)
+    ft = ca.vertcat(ca.MX.zeros(d), ca.mtimes(aF, Ft) + at)
+    block = ca.densify(ca.horzcat(f, fx, fp, ft))
+    return ca.Function(name, [t, x, pv], [block.T], ["t", "x", "p"], ["block"])
 
 
 def natural_frequencies(p_values: Mapping[str, float], modes: int | Discretization, kind: str = "all", *,

@@ -1,0 +1,427 @@
+"""The distributed rod of chapter 2 as a toolkit model.
+
+:mod:`cranksynth.models.distributed` discretizes the chapter-2 rod (axial
+displacement u, deflection v and bending angle theta of a viscoelastic
+Timoshenko rod, the slider as the end condition) and validates it; this
+module makes one discretization a :class:`~cranksynth.models.base.Model`, so
+that every method of the toolkit runs on it: :func:`distributed_rod` returns
+the shared model of a number of modes, and ``Design(..., eta=...)`` configures
+it (``design.model``).
+
+What the model adds to the discretization (docs/distributed.md, section 8):
+
+* the parameter vector ``(S, xi, mu2, mu3, mu4, eta, alpha2, alpha3, omega)``
+  with omega last, and each parameter's domain;
+* the structured stage evaluation (``stage_block_function``: per-node
+  functions and constant matrices, compiled in seconds) instead of the flat
+  expression graph, whose Jacobian takes minutes to compile;
+* Radau IIA collocation: the rod's Kelvin-Voigt damping makes every mode above
+  1/(2 mu2) (the axial and shear fields, the high flexural modes) overdamped,
+  with decay rates up to 2 mu2 omega^2 ~ 5e6 for the default rod; Gauss points
+  would give those modes multipliers near +1 (measured 0.9988 at degree 4,
+  Omega = 1.5), Radau IIA gives ~0;
+* the second-order structure ``q' = v(p) s`` of the state, which halves the
+  stage elimination;
+* a discretization chosen for the toolkit (:func:`shipped_discretization`):
+  the first ``modes`` transverse (Timoshenko) and axial (bar with the end
+  mass) frequencies within 1e-6 of their closed forms;
+* outputs (mid-span deflection, modal amplitudes, deflection and curvature
+  weights), a cold-start guess and the natural frequencies.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import cache
+
+import casadi as ca
+import numpy as np
+from numpy.polynomial import legendre as npleg
+
+from ..errors import ParameterError, check_finite, check_int
+from . import distributed as D
+from .base import Model
+
+#: Parameter order of the toolkit model (omega last, as every model has it).
+PARAMETERS = ("S", "xi", "mu2", "mu3", "mu4", "eta", "alpha2", "alpha3", "omega")
+
+#: Domain of each parameter: (lower, upper, lower open, upper open).
+DOMAINS = {"S": (0.0, math.inf, False, True), "xi": (0.0, 1.0, True, True),
+           "mu2": (0.0, math.inf, False, True), "mu3": (0.0, math.inf, False, True),
+           "mu4": (0.0, math.inf, False, True), "eta": (0.0, D.ETA_MAX, True, False),
+           "alpha2": (0.0, math.inf, True, True), "alpha3": (0.0, math.inf, True, True),
+           "omega": (0.0, math.inf, True, True)}
+
+#: The default rod: 0.5 m of steel, a 20 x 4 mm section bending about its weak
+#: axis (eta = 0.004 / sqrt(12) / 0.5), a 5 mm crank and a 157 g slider
+#: (S = 0.5), steel's shear flexibility E/(k' G) = 2.6 / 0.8497 (nu = 0.3,
+#: rectangle), alpha3 = 1 (uniform rod), mu2 = 0.02.
+DEFAULTS = {"S": 0.5, "xi": 0.01, "mu2": 0.02, "mu3": 0.0, "mu4": 0.0, "eta": 0.004 / math.sqrt(12.0) / 0.5,
+            "alpha2": 2.6 * (12.0 + 3.3) / 13.0, "alpha3": 1.0, "omega": 1.0}
+
+#: Most flexural modes of the toolkit model (the stage blocks grow as modes^2).
+MAX_MODES = 8
+
+# the order in which models.distributed's functions take the parameters
+_INTERNAL = tuple(PARAMETERS.index(k) for k in D.PARAMETERS)
+
+
+def check_parameter(name: str, value: object) -> float:
+    """A parameter value of the distributed rod as a float, or ParameterError
+    naming it with its domain (:data:`DOMAINS`)."""
+    if name not in DOMAINS:
+        raise ParameterError("parameter", name, f"one of {', '.join(PARAMETERS)}")
+    x = check_finite(name, value)
+    lo, hi, lo_open, hi_open = DOMAINS[name]
+    if (x < lo or (lo_open and x == lo)) or (x > hi or (hi_open and x == hi)):
+        rng = ("(" if lo_open else "[") + f"{lo:g}, {hi:g}" + (")" if hi_open else "]")
+        why = {"eta": "eta = sqrt(I/A)/L is the slenderness of a rod",
+               "alpha2": "alpha2 = E/(k' G), the shear flexibility",
+               "alpha3": "alpha3 = J/(rho I), the rotary inertia (1 for a uniform rod)"}.get(name, "")
+        raise ParameterError(name, value, rng, why)
+    return x
+
+
+def shipped_degree(modes: int) -> tuple[int, int]:
+    """(degree, axial_degree) of the toolkit's discretization for ``modes`` modes.
+
+    The transverse degree is 6 for one mode and 2 modes + 6 beyond, the
+    axial degree 2 modes + 4: the smallest that put the first ``modes``
+    transverse frequencies within 1.4e-7 and the axial ones within 4e-8 of
+    the closed forms for S in {0, 0.5, 2} and eta in {0.00231, 0.02}
+    (docs/distributed.md section 8.2; tests/test_continuum.py).  The degree
+    2 modes + 4 (enough for one mode) leaves the even modes at ~1.7e-5.
+    """
+    modes = check_int("modes", modes, 1, MAX_MODES)
+    return (6 if modes == 1 else 2 * modes + 6), 2 * modes + 4
+
+
+def shipped_discretization(modes: int) -> D.Discretization:
+    """The :class:`~cranksynth.models.distributed.Discretization` of :func:`shipped_degree`."""
+    deg, ax = shipped_degree(modes)
+    return D.discretization(int(modes), deg, ax)
+
+
+class DistributedRodModel(Model):
+    """The discretized chapter-2 rod as a model (use :func:`distributed_rod`).
+
+    State ``x = (q, s)``: the coordinates ``q = (delta, a, b, g)`` of
+    :mod:`cranksynth.models.distributed` (n_dof of them) and their scaled
+    velocities; ``n = 2 n_dof`` (34 for one mode).
+
+    Attributes
+    ----------
+    disc : Discretization
+    modes : int
+    output : (n,) ndarray
+        The mid-span deflection v(1/2, t) over L from the interior functions
+        (see :meth:`deflection_weights` for what is left out).
+    output_rate : (n,) ndarray
+        Its rate.
+    """
+
+    collocation_scheme = "radau"
+    #: From a tangent predictor the first Newton iteration of a continuation
+    #: step only relaxes the stiff axial and shear fields (predictor residual
+    #: ~1 to 10, after it ~1e-3, then quadratic): the step control does not
+    #: count it.
+    relaxation_iterations = 1
+
+    def __init__(self, disc: D.Discretization, shear_damping: bool = True) -> None:
+        self.disc = disc
+        self.modes = disc.modes
+        self.shear_damping = bool(shear_damping)
+        shipped = shipped_discretization(disc.modes)
+        tag = "" if disc == shipped else f"-p{disc.degree}a{disc.axial_degree}q{disc.quadrature}"
+        self.name = f"rod-distributed-{disc.modes}{tag}" + ("" if shear_damping else "-nosheardamping")
+        self.n = disc.n_state
+        self.position_states = disc.n_dof
+        self.parameter_names = PARAMETERS
+        self.defaults = dict(DEFAULTS)
+        sl = D.layout(disc)
+        self._layout = sl
+        names = (["delta"] + [f"a{k}" for k in range(2, disc.axial_degree + 1)]
+                 + [f"b{k}" for k in range(2, disc.degree + 1)] + [f"g{m}" for m in range(disc.degree)])
+        self.state_names = tuple(names) + tuple(f"{k}_dot" for k in names)
+        self.output = self.deflection_weights(0.5)[0]
+        self.output_rate = np.roll(self.output, disc.n_dof)
+
+    # -- the contract ------------------------------------------------------------
+
+    def internal(self, p):
+        """The parameter vector reordered for :mod:`cranksynth.models.distributed` (omega 6th)."""
+        return p[list(_INTERNAL)] if isinstance(p, np.ndarray) else ca.vertcat(*[p[i] for i in _INTERNAL])
+
+    def expression(self, t: ca.SX, x: ca.SX, p: ca.SX) -> ca.SX:
+        pd = {k: p[i] for i, k in enumerate(PARAMETERS)}
+        return D.equations(t, x, pd, self.disc, shear_damping=self.shear_damping)
+
+    def stage_block_function(self, columns: tuple[int, ...] | None = None) -> ca.Function:
+        """The structured stage evaluation
+        (:func:`~cranksynth.models.distributed.stage_block_function`)."""
+        tag = "" if columns is None else "_p" + "_".join(map(str, columns))
+        name = "stage_" + "".join(ch if ch.isalnum() else "_" for ch in self.name) + tag
+        return D.stage_block_function(self.disc, PARAMETERS, self.shear_damping, columns, name)
+
+    def check_value(self, name: str, value: object) -> float:
+        return check_parameter(name, value)
+
+    def arclength_weights(self, values) -> np.ndarray:
+        """Weights of the states in the continuation's arclength (AUTO's THU).
+
+        They turn the coordinates into physical displacements over L: u =
+        eta^2 (delta, a) coefficients, v = b coefficients, the shear angle
+        alpha2 eta^2 g, and the velocities likewise (the stored axial and shear
+        velocities are scaled by tau_a and tau_g).  Unweighted, the axial
+        coordinates (the foreshortening v_x^2 / (2 eta^2), about 50) would be
+        the arclength and the branch would crawl where v grows fastest.
+        """
+        v = np.asarray(values, float)
+        eta2 = v[PARAMETERS.index("eta")] ** 2
+        a2e = v[PARAMETERS.index("alpha2")] * eta2
+        sl = self._layout
+        w = np.ones(self.disc.n_dof)
+        w[sl["axial"]] = eta2
+        w[sl["g"]] = a2e
+        return np.concatenate([w, w * _velocity(self, v)])
+
+    # -- outputs -----------------------------------------------------------------
+
+    def deflection_weights(self, x: float | np.ndarray, derivative: int = 0,
+                           values: np.ndarray | None = None) -> np.ndarray:
+        """Weights W (len(x), n) of the transverse deflection along the rod.
+
+        ``(W @ state)_i`` is, for ``derivative`` 0, 1, 2: the deflection
+        v(x_i)/L, the slope v_x, and the curvature.  The curvature is the
+        Timoshenko one, theta_x = v_xx - alpha2 eta^2 g_x (the bending moment is
+        E I theta_x / L, the bending stress E c theta_x / L at the fibre
+        distance c) when ``values`` (the parameter vector, for eta and alpha2)
+        is given, else v_xx (they differ by the shear term, about
+        alpha2 (n pi eta)^2 relative: 1.6e-4 for mode 1 of the default rod).
+
+        Left out: the slider's share -eta^2 sin(phi(t)) delta e_v(x) of v,
+        which tilts the frame (v(1) = -u(1) tan phi); it is O(eta^2 xi) times
+        the axial displacement (about 1e-7 of the deflection for the default
+        rod; ``models.distributed.fields`` includes it).
+        """
+        d = check_int("derivative", derivative, 0, 2)
+        xs = np.atleast_1d(np.asarray(x, float))
+        if xs.ndim != 1 or np.any(~np.isfinite(xs)) or np.any(xs < 0) or np.any(xs > 1):
+            raise ParameterError("x", x, "positions in [0, 1]")
+        b = self.disc.basis.at(xs)
+        sl = self._layout
+        W = np.zeros((xs.size, self.n))
+        W[:, sl["b"]] = (b["Lv"], b["dLv"], b["d2Lv"])[d].T
+        if d == 2 and values is not None:
+            v = np.asarray(values, float)
+            W[:, sl["g"]] = -v[PARAMETERS.index("alpha2")] * v[PARAMETERS.index("eta")] ** 2 * b["dP"].T
+        return W
+
+    def mode_weights(self, mode: int) -> np.ndarray:
+        """Weights of the modal amplitude q_mode = 2 int_0^1 v(x) sin(mode pi x) dx
+        (what the single- and N-mode models call q_mode; mode 1..degree)."""
+        j = check_int("mode", mode, 1, self.disc.degree)
+        t, wt = npleg.leggauss(max(96, 4 * self.disc.degree))
+        xs, w = 0.5 * (t + 1.0), 0.5 * wt
+        return (2.0 * w * np.sin(j * math.pi * xs)) @ self.deflection_weights(xs)
+
+    # -- cold starts ---------------------------------------------------------------
+
+    def guess(self, values: np.ndarray, omega: float, t: np.ndarray):
+        """The linear response about the undeformed rod, by harmonic balance.
+
+        The right-hand side at x = 0 (the rigid-body inertia loads) is
+        expanded in harmonics k Omega, k <= 4, and each is passed through the
+        crank-angle-averaged linearization A0: ``x_k = (i k Omega - A0)^-1 f_k``.
+        Exact for the linear part up to the O(xi) modulation of A(t); Newton
+        converges from it wherever the response is not near a resonance.
+        """
+        t = np.asarray(t, float)
+        A0, fk = self._averaged(np.asarray(values, float), float(omega), kmax=4)
+        x = np.zeros((t.size, self.n))
+        xd = np.zeros((t.size, self.n))
+        for k, f in enumerate(fk):
+            if k == 0:
+                X = np.linalg.solve(-A0, f.real)
+                x += X[None, :]
+                continue
+            X = np.linalg.solve(1j * k * omega * np.eye(self.n) - A0, f)
+            e = np.exp(1j * k * omega * t)[:, None]
+            x += 2.0 * (e * X[None, :]).real
+            xd += 2.0 * (1j * k * omega * e * X[None, :]).real
+        return x, xd
+
+    def _averaged(self, values: np.ndarray, omega: float, kmax: int, x0: np.ndarray | None = None,
+                  samples: int = 32):
+        """The linearization A(t) at x0 (0) averaged over a crank period, and the
+        complex harmonics f_k (k = 0..kmax) of f(t, x0) (f(t) = sum f_k e^{ik Omega t} + cc)."""
+        fun = _numeric_stage(self)
+        p = np.concatenate([values[:-1], [omega]]) if values.size == self.np else np.append(values, omega)
+        T = 2 * math.pi / omega
+        ts = T * np.arange(samples) / samples
+        x0 = np.zeros(self.n) if x0 is None else x0
+        blk = np.asarray(fun.map(samples)(ts[None, :], np.repeat(x0[:, None], samples, 1), p))
+        blk = blk.reshape(-1, samples, self.n)                  # (W, samples, n)
+        f = blk[0]                                                # (samples, n)
+        A = blk[1:1 + self.n].transpose(1, 2, 0)                  # (samples, n, n): A[s, i, j] = df_i/dx_j
+        F = np.fft.fft(f, axis=0) / samples
+        return A.mean(axis=0), [F[k] for k in range(kmax + 1)]
+
+    # -- natural frequencies ---------------------------------------------------------
+
+    def natural_frequencies(self, values, omega: float = 0.0, kind: str = "all") -> np.ndarray:
+        """Natural frequencies of the rod in units of omega_1t, sorted ascending.
+
+        The eigenvalues +-i w of the linearization about the undeformed rod
+        averaged over a crank revolution (at rest for ``omega`` = 0), with the
+        dissipation (mu2, mu3, mu4) set to zero; each eigenvector is classified
+        as transverse or axial by the share of its kinetic energy in the
+        transverse (b, g) and axial (delta, a) coordinates.  At rest the two
+        decouple exactly (pinned-pinned Timoshenko frequencies, and the bar
+        with the end mass S: beta tan beta = 1/S, w = beta/(pi^2 eta)); at
+        speed the Coriolis coupling mixes them at O(xi Omega).
+
+        Parameters
+        ----------
+        values : array_like or mapping
+            The parameter vector (as ``system.vector(omega)``, omega ignored) or
+            a mapping of the design parameters.
+        omega : float
+            Crank speed ratio Omega >= 0 of the averaging (0: at rest).
+        kind : {"all", "transverse", "axial"}
+            ``"transverse"``: the first ``modes`` transverse frequencies;
+            ``"axial"``: the first ``modes`` axial ones; ``"all"``: both, merged.
+
+        Returns
+        -------
+        ndarray
+
+        Raises
+        ------
+        ParameterError
+            Bad values or kind; a discretization that does not resolve
+            ``modes`` frequencies of a kind.
+        """
+        if kind not in ("all", "transverse", "axial"):
+            raise ParameterError("kind", kind, "'all', 'transverse' or 'axial'")
+        om = check_finite("omega", omega)
+        if om < 0:
+            raise ParameterError("omega", omega, ">= 0")
+        v = self._vector(values)
+        for i in (PARAMETERS.index(k) for k in ("mu2", "mu3", "mu4")):
+            v[i] = 0.0
+        if om == 0.0:
+            v[PARAMETERS.index("xi")] = 0.0
+            blk = np.asarray(_numeric_stage(self)(0.0, np.zeros(self.n), np.append(v[:-1], 0.0)))
+            A = blk[1:1 + self.n].T
+        else:
+            A, _ = self._averaged(v, om, 0)
+        lam, vec = np.linalg.eig(A)
+        keep = lam.imag > 1e-9 * np.abs(lam)
+        lam, vec = lam[keep], vec[:, keep]
+        d = self.disc.n_dof
+        sl = self._layout
+        M = _mass(self, v)
+        speed = vec[d:] * _velocity(self, v)[:, None]            # q' of each mode
+        ax = np.arange(d)[sl["axial"]]
+        tr = np.arange(d)[sl["transverse"]]
+        e_ax = np.real(np.einsum("im,ij,jm->m", speed[ax].conj(), M[np.ix_(ax, ax)], speed[ax]))
+        e_tr = np.real(np.einsum("im,ij,jm->m", speed[tr].conj(), M[np.ix_(tr, tr)], speed[tr]))
+        w = lam.imag
+        out = []
+        for k, share in (("transverse", e_tr > e_ax), ("axial", e_ax >= e_tr)):
+            if kind not in (k, "all"):
+                continue
+            wk = np.sort(w[share])
+            if wk.size < self.modes:
+                raise ParameterError("modes", self.modes, f"<= {wk.size} {k} frequencies for {self.disc}",
+                                     "the discretization is too coarse for the requested modes")
+            out.append(wk[:self.modes])
+        return np.sort(np.concatenate(out))
+
+    def _vector(self, values) -> np.ndarray:
+        if isinstance(values, dict):
+            v = np.array([self.check_value(k, values.get(k, self.defaults[k])) for k in PARAMETERS])
+        else:
+            v = np.array(values, float).ravel()
+            if v.size == self.np - 1:
+                v = np.append(v, 1.0)
+            if v.size != self.np:
+                raise ParameterError("values", f"{v.size} numbers", f"{self.np - 1} design parameters")
+            for k, val in zip(PARAMETERS[:-1], v[:-1], strict=True):
+                self.check_value(k, val)
+        return v.astype(float)
+
+    def __reduce__(self):
+        return (_rebuild, (self.disc.modes, self.disc.degree, self.disc.axial_degree, self.disc.quadrature,
+                           self.shear_damping))
+
+
+def _rebuild(modes, degree, axial_degree, quadrature, shear_damping):
+    return distributed_rod(modes, degree=degree, axial_degree=axial_degree, quadrature=quadrature,
+                           shear_damping=shear_damping)
+
+
+@cache
+def _numeric_stage(model: DistributedRodModel) -> ca.Function:
+    """The uncompiled stage block (for the few evaluations of guesses and frequencies)."""
+    return model.stage_block_function(None)
+
+
+def _mass(model: DistributedRodModel, v: np.ndarray) -> np.ndarray:
+    t = ca.SX.sym("t")
+    pv = ca.SX.sym("p", len(PARAMETERS))
+    pd = {k: pv[i] for i, k in enumerate(PARAMETERS)}
+    return np.array(ca.Function("M", [t, pv], [D.mass_matrix(model.disc, t, pd)])(0.0, v))
+
+
+def _velocity(model: DistributedRodModel, v: np.ndarray) -> np.ndarray:
+    return np.array(D.velocity_function(model.disc, PARAMETERS)(v)[0]).ravel()
+
+
+@cache
+def _cached(modes: int, degree: int, axial_degree: int, quadrature: int,
+            shear_damping: bool) -> DistributedRodModel:
+    return DistributedRodModel(D.discretization(modes, degree, axial_degree, quadrature), shear_damping)
+
+
+def distributed_rod(modes: int = 1, *, degree: int | None = None, axial_degree: int | None = None,
+                    quadrature: int | None = None, shear_damping: bool = True) -> DistributedRodModel:
+    """The shared distributed-rod model for ``modes`` flexural modes.
+
+    Parameters
+    ----------
+    modes : int
+        Flexural modes to resolve, 1..8.
+    degree, axial_degree, quadrature : int, optional
+        The discretization (defaults: :func:`shipped_degree`; quadrature
+        ceil(1.5 degree) + 4 Gauss points).  Bounds as in
+        :class:`~cranksynth.models.distributed.Discretization`: a degree below
+        2 modes + 2 is too coarse for the modes (ParameterError naming it).
+    shear_damping : bool
+        Kelvin-Voigt damping of the shear strain too (default; docs/distributed.md
+        departure 4).  Without it the uniform-shear mode is undamped.
+
+    Returns
+    -------
+    DistributedRodModel
+        One object per discretization: every design of it shares the compiled functions.
+
+    Examples
+    --------
+    >>> import cranksynth as cs
+    >>> m = cs.models.distributed_rod(1)
+    >>> m.n, m.parameter_names[-1]
+    (34, 'omega')
+    """
+    modes = check_int("modes", modes, 1, MAX_MODES)
+    deg0, ax0 = shipped_degree(modes)
+    deg = deg0 if degree is None else degree
+    ax = (ax0 if degree is None else min(ax0, deg)) if axial_degree is None else axial_degree
+    disc = D.discretization(modes, deg, ax, quadrature)
+    return _cached(disc.modes, disc.degree, disc.axial_degree, disc.quadrature, bool(shear_damping))
+
+
+__all__ = ["DEFAULTS", "DOMAINS", "MAX_MODES", "PARAMETERS", "DistributedRodModel", "check_parameter",
+           "distributed_rod",
+           "shipped_degree", "shipped_discretization"]
