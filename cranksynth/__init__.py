@@ -26,6 +26,7 @@ from .continuation import (
 )
 from .design import DesignProblem, OptimizationResult, optimize
 from .errors import ConvergenceError, ParameterError
+from .modal import Campbell, ModalConvergence, campbell, modal_convergence, natural_frequencies
 from .params import Design, Scales, omega_from_rpm
 from .simulate import SimulationOptions, Trajectory, simulate
 from .special import SpecialPoint
@@ -42,6 +43,7 @@ from .sweep import (
 )
 
 __all__ = [
+    "Campbell", "ModalConvergence", "campbell", "modal_convergence", "natural_frequencies",
     "DesignProblem", "OptimizationResult", "design", "mms", "optimize",
     "Curve", "InstabilityInterval", "IntervalStatus", "Segment", "StopReason", "TongueOptions",
     "instability_width", "models", "period_doubled_branches", "sensitivity", "special_point_curve", "tongue",

@@ -742,6 +742,53 @@ class PeriodicOrbit:
         L = lagrange_values(gauss_tableau(self.ncol)[0], s)
         return np.einsum("qm,qmn->qn", L, self.stages[j]) / self.period
 
+    def deflection(self, x: float | np.ndarray, t: float | np.ndarray | None = None,
+                   derivative: int = 0) -> np.ndarray:
+        """The rod's shape: v(x, t) over the span (``derivative`` 1: the slope
+        v_x, 2: the curvature v_xx), dimensionless (over L, x in [0, 1]).
+
+        Parameters
+        ----------
+        x : float or array
+            Positions along the rod, in [0, 1].
+        t : float or array, optional
+            Times (default: the dense samples :attr:`t`).
+
+        Returns
+        -------
+        ndarray, shape (len(t), len(x))
+
+        Raises
+        ------
+        ParameterError
+            The model has no spatial shape (a user's ForcedODE).
+        """
+        fn = getattr(self.model, "deflection_weights", None)
+        if fn is None:
+            raise ParameterError("x", x, f"not available: model {self.model.name!r} has no spatial shape")
+        W = fn(np.atleast_1d(np.asarray(x, float)), derivative)               # (len(x), n)
+        X = self._dense[1] if t is None else self.state(np.atleast_1d(np.asarray(t, float)))
+        return X @ W.T
+
+    @cached_property
+    def span_amplitude(self) -> float:
+        """max |v(x, t)| over the span and the period (for a rod with a shape):
+        the largest deflection anywhere, not only at mid-span (where the
+        even modes have a node).  On a grid of 257 positions and the dense
+        times, refined by a parabola through the grid maximum in x; its
+        error is far below that of the polynomial between the dense times
+        (compare :attr:`amplitude` at mid-span)."""
+        xs = np.linspace(0.0, 1.0, 257)
+        V = np.abs(self.deflection(xs))
+        it, ix = np.unravel_index(int(np.argmax(V)), V.shape)
+        best = float(V[it, ix])
+        if 0 < ix < len(xs) - 1:
+            a, b, c = V[it, ix - 1], V[it, ix], V[it, ix + 1]
+            den = a - 2 * b + c
+            if den < 0:
+                best = max(best, float(b - 0.125 * (a - c) ** 2 / den))
+        return best
+
     def harmonics(self, kmax: int, component: int | None = None,
                   mode: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Amplitudes 2|c_n| and phases arg(c_n) of a signal for n = 0..kmax.

@@ -21,7 +21,7 @@ LAYERS = [
     (1, ("models", "model", "params", "cases")),
     (2, ("floquet", "simulate", "collocation")),
     (3, ("sensitivity", "continuation")),
-    (4, ("mms", "certificates")),
+    (4, ("mms", "certificates", "modal")),
     (5, ("design", "sweep")),
     (6, ("study",)),
     (7, ("plotting", "report")),

@@ -1,0 +1,309 @@
+"""Natural frequencies, the Campbell diagram and modal convergence.
+
+* :func:`natural_frequencies` -- the frequencies of the linearization about
+  the undeformed rod (the state x = 0): at rest (``omega = 0``) the
+  eigenvalues of ``df/dx``; at a crank speed, of ``df/dx`` averaged over one
+  crank revolution (frozen crank-angle averaging: the parametric terms with
+  zero mean drop out, the centrifugal ones, ``phi'^2`` and the mean of the
+  slider's inertia, stay).  Each damped pair ``-zeta w +- i w sqrt(1 - zeta^2)``
+  gives its undamped natural frequency ``w = |lambda|``.
+* :func:`campbell` -- those frequencies against the crank speed beside the
+  crank-order lines ``k Omega``, with every crossing located: the speeds where
+  an order of the excitation meets a natural frequency.
+* :func:`modal_convergence` -- the special points and the instability width of
+  the Galerkin rod for N = 1, 2, ... modes side by side (does an answer of the
+  single-mode model survive more modes?).
+
+Frequencies are dimensionless, in units of omega_1t (the rod's first
+flexural frequency); ``Scales.rpm_from_omega`` turns them into crank speeds.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import cache
+
+import casadi as ca
+import numpy as np
+from scipy.optimize import brentq
+
+from .continuation import Branch, InstabilityInterval, frequency_response, instability_width
+from .continuation.api import check_range
+from .errors import ConvergenceError, ParameterError, check_int, check_nonnegative
+from .models.base import Model, check_system
+
+#: Crank-angle samples of the averaged Jacobian (a Gauss rule is exact for the
+#: trigonometric polynomials of the kinematics to far below rounding).
+AVERAGE_POINTS = 64
+
+KINDS = ("all", "transverse", "axial")
+
+
+@cache
+def _jacobian_function(model: Model) -> ca.Function:
+    t, x, p = ca.SX.sym("t"), ca.SX.sym("x", model.n), ca.SX.sym("p", model.np)
+    return ca.Function("state_jacobian", [t, x, p], [ca.jacobian(model.expression(t, x, p), x)])
+
+
+def averaged_jacobian(design, omega: float = 0.0) -> np.ndarray:
+    """df/dx at the undeformed state, averaged over a crank revolution (at rest: at t = 0)."""
+    check_system(design, "design")
+    omega = check_nonnegative("omega", omega)
+    model = design.model
+    J = _jacobian_function(model)
+    p = np.asarray(design.vector(max(omega, 0.0)), float)
+    x0 = np.zeros(model.n)
+    if omega == 0.0:
+        return np.asarray(J(0.0, x0, p))
+    s, w = np.polynomial.legendre.leggauss(AVERAGE_POINTS)
+    ts = (s + 1.0) * math.pi / omega
+    F = J.map(AVERAGE_POINTS)
+    # the mapped output puts the points' n x n Jacobians side by side: [i, q * n + j]
+    Js = np.asarray(F(ts[None, :], np.zeros((model.n, AVERAGE_POINTS)), p)).reshape(model.n, AVERAGE_POINTS,
+                                                                                   model.n)
+    return np.einsum("q,iqj->ij", w / 2.0, Js)
+
+
+def natural_frequencies(design, omega: float = 0.0, kind: str = "all") -> np.ndarray:
+    """Natural frequencies of the linearization about the undeformed rod.
+
+    Parameters
+    ----------
+    design : Design or Configured
+        The rod (any number of modes) or any configured model.
+    omega : float, default 0
+        Crank speed (frequency ratio), >= 0: 0 is the rod at rest; above, the
+        linearization is averaged over one revolution (module docstring).
+    kind : {"all", "transverse", "axial"}
+        Which frequencies; models with an axial field (the distributed rod)
+        tell them apart, for the others "transverse" is "all" and "axial" is
+        refused.
+
+    Returns
+    -------
+    ndarray
+        Sorted undamped natural frequencies ``|lambda|`` of the oscillatory
+        eigenvalue pairs (dimensionless, in omega_1t); the Euler-Bernoulli
+        rod at rest gives 1, 4, 9, 16, ...
+
+    Examples
+    --------
+    >>> import cranksynth as cs
+    >>> fr = cs.natural_frequencies(cs.Design(S=0.5, xi=0.01, mu2=0.02, modes=3))
+    >>> [round(float(f), 9) for f in fr]
+    [1.0, 4.0, 9.0]
+    """
+    check_system(design, "design")
+    if kind not in KINDS:
+        raise ParameterError("kind", kind, " or ".join(map(repr, KINDS)))
+    own = getattr(design.model, "natural_frequencies", None)
+    if own is not None:
+        return np.sort(np.asarray(own(design, omega, kind), float))
+    if kind == "axial":
+        raise ParameterError("kind", kind, "'all' or 'transverse' (this model has no axial field)")
+    lam = np.linalg.eigvals(averaged_jacobian(design, omega))
+    osc = lam[lam.imag > 1e-12 * np.maximum(1.0, np.abs(lam))]
+    return np.sort(np.abs(osc))
+
+
+@dataclass(frozen=True)
+class Crossing:
+    """A speed where the crank order k excites mode j: ``k Omega = omega_j(Omega)``."""
+
+    order: int
+    mode: int
+    omega: float
+    frequency: float
+
+
+@dataclass(frozen=True)
+class Campbell:
+    """Natural frequencies against crank speed, with the crank-order crossings.
+
+    Attributes
+    ----------
+    omega : (m,) ndarray
+        Crank speeds (frequency ratio).
+    frequencies : (m, r) ndarray
+        Natural frequencies at each speed (sorted).
+    orders : tuple of int
+        The crank orders drawn as lines ``k Omega``.
+    crossings : list of Crossing
+        Every crossing of an order line with a frequency curve inside the range.
+    design : Design or Configured
+    kind : str
+    """
+
+    omega: np.ndarray
+    frequencies: np.ndarray
+    orders: tuple
+    crossings: list = field(default_factory=list)
+    design: object = None
+    kind: str = "all"
+
+    def as_dict(self) -> dict:
+        return {"omega": self.omega, "frequencies": self.frequencies, "orders": list(self.orders),
+                "kind": self.kind,
+                "crossings": [{"order": c.order, "mode": c.mode, "omega": c.omega, "frequency": c.frequency}
+                              for c in self.crossings]}
+
+
+def campbell(design, omega: tuple[float, float] = (0.05, 5.0), samples: int = 60,
+             orders: tuple[int, ...] = (1, 2, 3, 4), kind: str = "all") -> Campbell:
+    """The Campbell diagram over a speed range.
+
+    Parameters
+    ----------
+    design : Design or Configured
+    omega : (float, float)
+        Speed range, 0 < lo < hi.
+    samples : int
+        Speeds at which the frequencies are computed, 2..2000 (crossings are
+        then located between them by Brent's method).
+    orders : tuple of int
+        Crank orders k >= 1 of the lines ``k Omega``.
+    kind : {"all", "transverse", "axial"}
+
+    Returns
+    -------
+    Campbell
+    """
+    lo, hi = check_range("omega", omega, lower=0.0)
+    if lo <= 0.0:
+        raise ParameterError("omega", omega, "0 < lo < hi")
+    samples = check_int("samples", samples, 2, 2000)
+    if isinstance(orders, (str, bytes)) or not hasattr(orders, "__iter__"):
+        raise ParameterError("orders", orders, "a tuple of integers >= 1")
+    ords = tuple(check_int("orders", k, 1, 100) for k in orders)
+    ws = np.linspace(lo, hi, samples)
+    rows = [natural_frequencies(design, float(w), kind) for w in ws]
+    r = min(len(f) for f in rows)
+    F = np.array([f[:r] for f in rows])
+    crossings = []
+    for k in ords:
+        for j in range(r):
+            g = k * ws - F[:, j]
+            for i in np.flatnonzero(np.sign(g[:-1]) * np.sign(g[1:]) < 0):
+                def gap(w: float, j=j, k=k) -> float:
+                    return k * w - natural_frequencies(design, w, kind)[j]
+                try:
+                    w0 = brentq(gap, ws[i], ws[i + 1], xtol=1e-12)
+                except ValueError:
+                    continue
+                crossings.append(Crossing(k, j + 1, float(w0), float(k * w0)))
+    crossings.sort(key=lambda c: c.omega)
+    return Campbell(ws, F, ords, crossings, design, kind)
+
+
+# ---------------------------------------------------------------------------
+# modal convergence
+# ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ModalConvergence:
+    """Special points and the instability width of the Galerkin rod for several N.
+
+    Attributes
+    ----------
+    modes : tuple of int
+    branches : dict
+        N -> the frequency response (Branch) over ``omega``.
+    widths : dict
+        N -> InstabilityInterval near ``near`` (None where not computed).
+    rows : list of dict
+        One row per special point of the largest N (kind, label) with its
+        Omega for each N (None where that N has no such point) and the change
+        from N - 1 to N.
+    omega : (float, float)
+    """
+
+    modes: tuple
+    branches: dict
+    widths: dict
+    rows: list
+    omega: tuple
+
+    def as_dict(self) -> dict:
+        return {"modes": list(self.modes), "omega": list(self.omega), "rows": self.rows,
+                "widths": {str(n): (None if iv is None else iv.as_dict()) for n, iv in self.widths.items()},
+                "complete": {str(n): bool(b.complete) for n, b in self.branches.items()}}
+
+
+def _match(points: list, sp, used: set) -> int | None:
+    """Index of the nearest unused point of the same kind (within 10 % in Omega)."""
+    best, best_d = None, math.inf
+    for i, q in enumerate(points):
+        if i in used or q.kind != sp.kind:
+            continue
+        d = abs(q.omega - sp.omega)
+        if d < best_d and d <= 0.1 * max(sp.omega, 1e-12):
+            best, best_d = i, d
+    return best
+
+
+def modal_convergence(design, omega: tuple[float, float] = (0.3, 5.0),
+                      modes: tuple[int, ...] = (1, 2, 3, 4), near: float | None = 2.0) -> ModalConvergence:
+    """Every LP/PD/NS and the instability width for N = 1, 2, ... Galerkin modes.
+
+    Parameters
+    ----------
+    design : Design
+        The rod; its modes and variant are replaced by the Galerkin form with
+        each N (N = 1 is the single-mode "galerkin" variant).
+    omega : (float, float)
+        Speed range (the second mode sits near Omega = 4: the default reaches 5).
+    modes : tuple of int
+        Increasing numbers of modes, each 1..12.
+    near : float or None
+        A speed inside the principal parametric interval (None: no widths).
+
+    Returns
+    -------
+    ModalConvergence
+        ``rows`` pairs each special point of the largest N with the nearest
+        point of the same kind for every other N.
+
+    Raises
+    ------
+    ConvergenceError
+        A frequency response failed for some N.
+    """
+    from .params import Design
+
+    if not isinstance(design, Design):
+        raise ParameterError("design", type(design).__name__, "a cranksynth.Design (the rod)")
+    if isinstance(modes, (str, bytes)) or not hasattr(modes, "__iter__"):
+        raise ParameterError("modes", modes, "a tuple of integers 1..12")
+    ns = tuple(check_int("modes", n, 1, 12) for n in modes)
+    if not ns or list(ns) != sorted(set(ns)):
+        raise ParameterError("modes", modes, "distinct integers 1..12 in increasing order")
+    lo, hi = check_range("omega", omega, lower=0.0)
+    branches: dict[int, Branch] = {}
+    widths: dict[int, InstabilityInterval | None] = {}
+    for n in ns:
+        d = design.replace(variant="galerkin", modes=n)
+        branches[n] = frequency_response(d, omega=(lo, hi))
+        if not branches[n].complete:
+            lo_c, hi_c = branches[n].covered
+            raise ConvergenceError(f"the frequency response with N = {n} modes covers Omega {lo_c:.6g}.."
+                                   f"{hi_c:.6g}, not {lo:g}..{hi:g}: {branches[n].stop_detail}")
+        widths[n] = instability_width(d, near=near) if near is not None else None
+    top = branches[ns[-1]]
+    pts = {n: branches[n].special_points for n in ns}
+    used: dict[int, set] = {n: set() for n in ns}
+    rows = []
+    for sp in top.special_points:
+        row = {"kind": sp.kind, "label": sp.label, "omega": {}}
+        prev = None
+        for n in ns:
+            i = _match(pts[n], sp, used[n])
+            w = None if i is None else float(pts[n][i].omega)
+            if i is not None:
+                used[n].add(i)
+            row["omega"][str(n)] = w
+            row.setdefault("change", {})[str(n)] = None if (w is None or prev is None) else w - prev
+            prev = w
+        rows.append(row)
+    return ModalConvergence(ns, branches, widths, rows, (lo, hi))
