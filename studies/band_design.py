@@ -130,7 +130,7 @@ def dense_check(design: cs.Design, speeds: dict, L: float) -> dict:
                       "omega_at_max": float(br.omega[int(rho.argmax())]), "rho_max": RHO_MAX,
                       "special_points": [(sp.kind, sp.omega) for sp in br.special_points
                                          if lo < sp.omega < hi],
-                      "branch_points": len(br), "stop_reason": br.stop_reason}
+                      "branch_points": len(br), "stop_reason": br.stop_detail}
     out["feasible"] = bool(out["h2"]["ratio_to_cap"] <= 1 + 1e-6 and out["h3"]["ratio_to_cap"] <= 1 + 1e-6
                            and rho.max() <= RHO_MAX and not out["floquet"]["special_points"])
     return out

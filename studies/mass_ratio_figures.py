@@ -61,7 +61,7 @@ def fig_6_15(data: dict, out: Path) -> None:
         plot_branch([br, b2], ax=ax, color=color, label=f"case {c} (S={d.S:g})")
         data["fig_6_15"][f"case{c}"] = {
             "pd": [sp.omega for sp in pds], "width": pds[1].omega - pds[0].omega,
-            "period2_stop": b2.stop_reason,
+            "period2_stop": b2.stop_detail,
             "period2_amplitude_at_1.6": float(np.interp(1.6, b2.omega[::-1], b2.amplitude[::-1]))
             if b2.omega.min() < 1.6 else None}
     ax.set_title("Fig. 6.15 equivalent: period-2 responses near Omega = 2", fontsize=9)

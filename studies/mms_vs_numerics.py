@@ -470,11 +470,11 @@ def table_6_3(variant, quick):
             if S > 0 and det >= 1 and dissertation is None:
                 dissertation = xi
             br = response(d)
-            ok_num = not isinstance(br, Exception) and br.stop_reason.startswith("reached")
+            ok_num = not isinstance(br, Exception) and br.complete
             ok, why, worst = usefulness(d, br)
             rows.append({"S": S, "mu2": mu2, "xi": xi, "mms_useful": ok, "why": why, "worst": worst,
                          "numerics_complete": ok_num,
-                         "numerics_stop": str(br) if isinstance(br, Exception) else br.stop_reason,
+                         "numerics_stop": str(br) if isinstance(br, Exception) else br.stop_detail,
                          "detuning": det})
             if ok_num:
                 numerics_up_to = xi

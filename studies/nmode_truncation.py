@@ -46,7 +46,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import cranksynth as cs  # noqa: E402
-from cranksynth import _io  # noqa: E402
+from cranksynth import files  # noqa: E402
 from cranksynth.models import galerkin as gal  # noqa: E402
 
 PI = math.pi
@@ -351,8 +351,8 @@ def main(argv=None) -> int:
             print(f"NS case {n_case} N={N}: {data['ns'][-1]['ns']}", flush=True)
     data["seconds"] = time.perf_counter() - t0
     out = Path(args.out)
-    _io.write_text(out / "summary.md", summary(data))
-    _io.write_json(out / "data.json", data)
+    files.write_text(out / "summary.md", summary(data))
+    files.write_json(out / "data.json", data)
     print(f"wrote {out}/summary.md, data.json in {data['seconds']:.0f} s")
     return 0
 
