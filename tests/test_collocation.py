@@ -199,13 +199,9 @@ def test_work_is_bounded_before_allocation(call, field):
 
 
 def test_a_singular_start_is_a_convergence_error_not_a_linalg_error():
-    # xi = 0.9: the crank nearly stalls the rod; Newton meets a singular matrix
-    with pytest.raises(cs.ConvergenceError):
-        try:
-            cs.periodic_orbit(cs.Design(S=0.5, xi=0.9, mu2=0.02), 0.3)
-        except cs.ConvergenceError:
-            raise
-        except Exception as exc:  # noqa: BLE001 - the point of the test
-            pytest.fail(f"{type(exc).__name__}: {exc}")
-        else:
-            raise cs.ConvergenceError("converged")   # an orbit exists: nothing to check here
+    # xi = 0.9 at Omega = 0.3: the crank nearly stalls the rod, Newton meets a singular
+    # matrix from the linear start and the simulation blows up; once a numpy
+    # LinAlgError escaped, now every start's failure is reported in one ConvergenceError
+    with pytest.raises(cs.ConvergenceError) as exc:
+        cs.periodic_orbit(cs.Design(S=0.5, xi=0.9, mu2=0.02), 0.3)
+    assert "from the model start" in str(exc.value) and "from the simulation start" in str(exc.value)
