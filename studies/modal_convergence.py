@@ -88,19 +88,26 @@ def suppressing_mass_ratio(modes: tuple) -> dict:
 
 
 def _max_change(data: dict, kind: str, modes: tuple) -> tuple[float, float]:
-    """Largest |Omega_N - Omega_1| and |Omega_last - Omega_prev| over the points of a kind."""
+    """Largest |Omega_last - Omega_1| and |Omega_last - Omega_prev| over the points of a
+    kind that the single-mode model has too (the others are new: :func:`_new_points`)."""
     d1, dl = 0.0, 0.0
     first, prev, last = str(modes[0]), str(modes[-2]), str(modes[-1])
     for case in data.values():
         for r in case["rows"]:
-            if r["kind"] != kind:
-                continue
             w = r["omega"]
-            if w.get(first) is not None and w.get(last) is not None:
-                d1 = max(d1, abs(w[last] - w[first]))
-            if w.get(prev) is not None and w.get(last) is not None:
+            if r["kind"] != kind or w.get(first) is None or w.get(last) is None:
+                continue
+            d1 = max(d1, abs(w[last] - w[first]))
+            if w.get(prev) is not None:
                 dl = max(dl, abs(w[last] - w[prev]))
     return d1, dl
+
+
+def _new_points(data: dict, modes: tuple) -> list[str]:
+    """Points of the largest N that the single-mode model does not have."""
+    first, last = str(modes[0]), str(modes[-1])
+    return [f"case {case} {r['label']} at {r['omega'][last]:.4f}" for case, c in data.items()
+            for r in c["rows"] if r["omega"].get(first) is None and r["omega"].get(last) is not None]
 
 
 def summary(data: dict) -> str:
@@ -127,8 +134,7 @@ def summary(data: dict) -> str:
     lp1, lpl = _max_change(data["special_points"], "LP", modes)
     pd1, pdl = _max_change(data["special_points"], "PD", modes)
     sm = data["suppressing_S"]
-    ns_cases = [case for case, c in data["special_points"].items()
-                if any(r["kind"] == "NS" for r in c["rows"])]
+    new = _new_points(data["special_points"], modes)
     lines += ["", "## The suppressing mass ratio (Omega = 1/2, xi 0.01, mu2 0.02)", "",
               "| N | S* | 2 abs(c_2) at S* |", "|---|---|---|"]
     for n in modes:
@@ -144,11 +150,10 @@ def summary(data: dict) -> str:
               f"- **The suppression of the Omega = 1/2 superharmonic** survives, but its mass ratio moves: "
               f"S* = {sm[first]['S']:.4f} with N = {first}, {sm[last]['S']:.4f} with N = {last} (spread "
               f"{s_spread:.1e}; MMS single mode {MMS_S_HALF}, the dissertation's 'about 0.11').",
-              "- **New with more modes**: " + (f"a Neimark-Sacker (torus) region near Omega = omega_1 + "
-                                               f"omega_2 = 5 in cases {', '.join(ns_cases)}, which one mode "
-                                               "cannot have; " if ns_cases else "nothing in this range; ")
-              + "the second mode's own resonance near Omega = 4 (where mid-span, a node of sin 2 pi x, "
-                "underestimates the deflection: use the span maximum).", ""]
+              "- **New with more modes** (the single-mode model has none of them): "
+              + ("; ".join(new) if new else "nothing in this range") + ". Near Omega = 4 the second mode "
+              "resonates (mid-span, a node of sin 2 pi x, then underestimates the deflection: use the span "
+              "maximum); near omega_1 + omega_2 = 5 a complex pair can leave the unit circle (NS).", ""]
     return "\n".join(lines)
 
 
