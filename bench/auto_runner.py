@@ -1,6 +1,6 @@
 """The AUTO peer: XPPAUT's AUTO (PyPI ``xpplab``) on the rod model, eq. (4.21).
 
-How the figures are taken (DESIGN.md section 5, "Numbers to reach"):
+How the figures are taken (bench/README.md, "How the AUTO figures are taken"):
 
 * the forcing is made autonomous with the oscillator
   ``x' = x + Omega y - x (x^2 + y^2)``, ``y' = -Omega x + y - y (x^2 + y^2)``,
@@ -42,7 +42,7 @@ import numpy as np
 __all__ = ["SETTINGS", "NMAX", "SPECIAL_KINDS", "AutoSpecialPoint", "AutoResult",
            "ode_text", "run_auto", "xpplab_version"]
 
-#: The two AUTO settings of DESIGN.md section 5 (PARMAX comes from omega_range).
+#: The two AUTO settings, "default" and "fine" (PARMAX comes from omega_range).
 SETTINGS: dict[str, dict[str, float]] = {
     "default": {"ntst": 40, "ncol": 4, "ds": 0.01, "dsmin": 1e-6, "dsmax": 0.02},
     "fine": {"ntst": 60, "ncol": 4, "ds": 0.001, "dsmin": 1e-6, "dsmax": 0.002},
@@ -87,7 +87,7 @@ def ode_text(design, omega0: float = 0.3) -> str:
     Parameters
     ----------
     design : cranksynth.Design (or any object with S, xi, mu2, mu3, mu4, variant)
-        ``variant`` "printed" (default) or "consistent" (DESIGN.md section 2).
+        ``variant`` "printed" (default) or "consistent" (docs/model.md section 4).
     omega0 : float
         Initial value of the parameter ``om`` (Omega).
     """

@@ -380,6 +380,63 @@ def _fmt_t(x) -> str:
     return "" if x is None or not np.isfinite(x) else f"{x:.3f}"
 
 
+def _times_table(case_table, tools_run) -> str:
+    hdr = ["case", "xi", "S", "mu2", "mu3", "mu4"]
+    if "auto_default" in tools_run:
+        hdr += ["AUTO default", "pts"]
+    if "auto_fine" in tools_run:
+        hdr += ["AUTO fine", "pts"]
+    if "cranksynth" in tools_run:
+        hdr += ["cranksynth", "cs/AUTO default"]
+    hdr += ["ref", "special points (AUTO default)"]
+    out = ["| " + " | ".join(hdr) + " |\n|" + "---|" * len(hdr) + "\n"]
+    for c in case_table:
+        row = [str(c["case"])] + [f"{c[k]:g}" for k in ("xi", "S", "mu2", "mu3", "mu4")]
+        if "auto_default" in tools_run:
+            row += [_fmt_t(c.get("t_auto_default")), str(c.get("n_auto_default", ""))]
+        if "auto_fine" in tools_run:
+            row += [_fmt_t(c.get("t_auto_fine")), str(c.get("n_auto_fine", ""))]
+        if "cranksynth" in tools_run:
+            row += [_fmt_t(c.get("t_cranksynth")) or c.get("cs_error", "")[:40],
+                    f"{c['ratio']:.3f}" if np.isfinite(c.get("ratio", np.nan)) else ""]
+        row += [_fmt_t(c.get("t_ref")), c.get("auto_default_points", "")]
+        out.append("| " + " | ".join(row) + " |\n")
+    return "".join(out)
+
+
+def _point_note(r, meta, tools_run) -> str:
+    note = []
+    if r.get("unconfirmed"):
+        note.append(("no reference: " if meta["reference"] else "only: ") + r["unconfirmed"])
+    missed = [t for t in tools_run if np.isfinite(r["ref"]) and t not in r]
+    if missed:
+        note.append("missed by " + ", ".join(missed))
+    off = [t for t in tools_run if abs(r.get("d_" + t, 0.0)) > FAR_TOL]
+    if off:
+        note.append(f"off by > {FAR_TOL:g}: " + ", ".join(off))
+    return "; ".join(note)
+
+
+def _points_table(point_rows, meta, tools_run) -> str:
+    both = "cranksynth" in tools_run and "auto_default" in tools_run
+    hdr = ["case", "kind", "ref"]
+    for t in TOOLS:
+        if t in tools_run:
+            hdr += [t.replace("_", " "), "d"]
+    hdr += (["cs - AUTO default"] if both else []) + ["note"]
+    out = ["| " + " | ".join(hdr) + " |\n|" + "---|" * len(hdr) + "\n"]
+    for r in point_rows:
+        row = [str(r["case"]), r["kind"], _fmt_w(r["ref"])]
+        for t in TOOLS:
+            if t in tools_run:
+                row += [_fmt_w(r.get(t)), _fmt_d(r.get("d_" + t))]
+        if both:
+            row += [_fmt_d(r.get("cs_minus_auto"))]
+        row.append(_point_note(r, meta, tools_run))
+        out.append("| " + " | ".join(row) + " |\n")
+    return "".join(out)
+
+
 def markdown(meta, case_table, point_rows, summary, tools_run) -> str:
     f = io.StringIO()
     p = f.write
@@ -396,53 +453,9 @@ def markdown(meta, case_table, point_rows, summary, tools_run) -> str:
     for k, v in summary.items():
         p(f"- {k}: {v}\n")
     p("\n## Times per case [s]\n\n")
-    hdr = ["case", "xi", "S", "mu2", "mu3", "mu4"]
-    if "auto_default" in tools_run:
-        hdr += ["AUTO default", "pts"]
-    if "auto_fine" in tools_run:
-        hdr += ["AUTO fine", "pts"]
-    if "cranksynth" in tools_run:
-        hdr += ["cranksynth", "cs/AUTO default"]
-    hdr += ["ref", "special points (AUTO default)"]
-    p("| " + " | ".join(hdr) + " |\n|" + "---|" * len(hdr) + "\n")
-    for c in case_table:
-        row = [str(c["case"])] + [f"{c[k]:g}" for k in ("xi", "S", "mu2", "mu3", "mu4")]
-        if "auto_default" in tools_run:
-            row += [_fmt_t(c.get("t_auto_default")), str(c.get("n_auto_default", ""))]
-        if "auto_fine" in tools_run:
-            row += [_fmt_t(c.get("t_auto_fine")), str(c.get("n_auto_fine", ""))]
-        if "cranksynth" in tools_run:
-            row += [_fmt_t(c.get("t_cranksynth")) or c.get("cs_error", "")[:40],
-                    f"{c['ratio']:.3f}" if np.isfinite(c.get("ratio", np.nan)) else ""]
-        row += [_fmt_t(c.get("t_ref")), c.get("auto_default_points", "")]
-        p("| " + " | ".join(row) + " |\n")
+    p(_times_table(case_table, tools_run))
     p("\n## Special points (Omega)\n\n")
-    hdr = ["case", "kind", "ref"]
-    for t in TOOLS:
-        if t in tools_run:
-            hdr += [t.replace("_", " "), "d"]
-    if "cranksynth" in tools_run and "auto_default" in tools_run:
-        hdr += ["cs - AUTO default"]
-    hdr += ["note"]
-    p("| " + " | ".join(hdr) + " |\n|" + "---|" * len(hdr) + "\n")
-    for r in point_rows:
-        row = [str(r["case"]), r["kind"], _fmt_w(r["ref"])]
-        for t in TOOLS:
-            if t in tools_run:
-                row += [_fmt_w(r.get(t)), _fmt_d(r.get("d_" + t))]
-        if "cranksynth" in tools_run and "auto_default" in tools_run:
-            row += [_fmt_d(r.get("cs_minus_auto"))]
-        note = []
-        if r.get("unconfirmed"):
-            note.append(("no reference: " if meta["reference"] else "only: ") + r["unconfirmed"])
-        missed = [t for t in tools_run if np.isfinite(r["ref"]) and t not in r]
-        if missed:
-            note.append("missed by " + ", ".join(missed))
-        off = [t for t in tools_run if abs(r.get("d_" + t, 0.0)) > FAR_TOL]
-        if off:
-            note.append(f"off by > {FAR_TOL:g}: " + ", ".join(off))
-        row.append("; ".join(note))
-        p("| " + " | ".join(row) + " |\n")
+    p(_points_table(point_rows, meta, tools_run))
     return f.getvalue()
 
 

@@ -1,6 +1,6 @@
 """cranksynth: design toolkit for the flexible connecting rod of a slider-crank.
 
-Public names are re-exported here; see docs/ and DESIGN.md section 4.
+Public names are re-exported here; see docs/ (docs/api.md lists them).
 """
 
 from . import design, floquet, mms, models, sensitivity

@@ -202,24 +202,12 @@ def _end_progress(cb) -> None:
 
 
 def _cmd_orbit(args: argparse.Namespace) -> int:
-    from .collocation import periodic_orbit
+    from .study.commands import orbit_result
 
     check_outputs(args)
     design, scales = design_from_args(args)
     omega = omega_from_args(args, scales, single=True)
-    if args.k < 1:
-        raise ParameterError("--k", args.k, "an integer >= 1")
-    orb = periodic_orbit(design, omega, k=args.k)
-    repeated = False
-    if orb.k > 1:
-        # a period-k solve may converge to the period-1 orbit: x(t + P/k) = x(t)
-        ts = np.linspace(0.0, orb.period, 257)
-        shift = np.abs(orb(ts + orb.period / orb.k) - orb(ts)).max()
-        repeated = bool(shift < 1e-7 * max(1e-12, float(np.abs(orb.mesh_x).max())))
-    data = {"command": "orbit", **orb.as_dict(), "t": orb.t, "v": orb.v, "vdot": orb.vdot,
-            "period_one_repeated": bool(repeated)}
-    if scales is not None:
-        data["rpm"] = scales.rpm_from_omega(omega)
+    orb, data = orbit_result(design, scales, omega, args.k)
     if args.json:
         files.write_json(args.json, data)
     if args.plot:
@@ -234,7 +222,7 @@ def _cmd_orbit(args: argparse.Namespace) -> int:
         print("  harmonics 2|c_n|: " + ", ".join(f"n={n}: {a:.4e}" for n, a in enumerate(amps) if n))
         print(f"  Newton: {orb.iterations} iterations, residual {orb.residuals[-1]:.1e}; "
               f"mesh ntst={orb.ntst}, ncol={orb.ncol}")
-        if repeated:
+        if data["period_one_repeated"]:
             print(f"  note: this is the period-1 orbit traversed {orb.k} times; period-doubled "
                   "orbits are found by `cranksynth response --pd-branches`")
     return 0
@@ -265,7 +253,7 @@ def _special_table(br, indent: str = "  ") -> list[str]:
 
 
 def _cmd_response(args: argparse.Namespace) -> int:
-    from .continuation import ContinuationOptions, frequency_response, period_doubled_branches
+    from .study.commands import response_result
 
     check_outputs(args)
     design, scales = design_from_args(args)
@@ -273,21 +261,10 @@ def _cmd_response(args: argparse.Namespace) -> int:
     check_int("--pd-max-steps", args.pd_max_steps, 1)
     cb = _progress(args, "period-1 branch")
     try:
-        br = frequency_response(design, omega=(lo, hi), progress=cb)
+        br, pd_list, data = response_result(design, scales, lo, hi, args.pd_branches, args.pd_max_steps,
+                                            progress=cb)
     finally:
         _end_progress(cb)
-    pd_list = []
-    if args.pd_branches:
-        cb = _progress(args, "period-2 branches")
-        try:
-            pd_list = period_doubled_branches(br, (lo, hi), ContinuationOptions(max_steps=args.pd_max_steps))
-        finally:
-            _end_progress(cb)
-    complete = br.complete
-    data = {"command": "response", "design": design.as_dict(), "omega_range": [lo, hi],
-            "complete": complete, "branch": br.as_dict(),
-            "pd_branches": [{"from": pd.label, "from_omega": pd.omega, "branch": b.as_dict()}
-                            for pd, b in pd_list]}
     if args.json:
         files.write_json(args.json, data)
     if args.plot:
@@ -304,7 +281,7 @@ def _cmd_response(args: argparse.Namespace) -> int:
             print(f"period-2 branch from {pd.label} (Omega={pd.omega:.9f}): {len(b)} points, "
                   f"Omega {b.omega.min():.6g}..{b.omega.max():.6g}, {b.stop_detail}")
             print("\n".join(_special_table(b, indent="    ")))
-    if not complete:
+    if not br.complete:
         lo_c, hi_c = br.covered
         print(f"cranksynth: numerical failure: the response covers Omega {lo_c:.6g}..{hi_c:.6g}, not "
               f"{lo:g}..{hi:g}: {br.stop_detail}",
@@ -359,27 +336,10 @@ def _grid_axis(spec: str, value: str) -> tuple[int, Callable[[], list[float]]]:
         raise bad from None
 
 
-def _cmd_sweep(args: argparse.Namespace) -> int:
-    import importlib
+def _sweep_task(sw, args: argparse.Namespace, scales):
+    """The sweep's Task from --task, --param and --omega/--rpm."""
     import json
 
-    # cranksynth.sweep (the attribute) is the function; the module is needed here
-    sw = importlib.import_module("cranksynth.sweep")
-
-    if args.list_tasks:
-        for name, doc in sw.available_tasks().items():
-            print(f"{name}: {doc}")
-        return 0
-    if args.json is not None:
-        outdir.check_output_file(args.json, "--json")
-    if args.out is not None:
-        outdir.check_output_file(args.out, "--out", stdout_ok=False)
-    max_items = sw.MAX_ITEMS if args.max_items is None else check_int("--max-items", args.max_items, 1)
-    if args.workers is not None:
-        check_int("--workers", args.workers, 1, sw.max_workers())
-    if args.seed is not None:
-        check_int("--seed", args.seed, 0)
-    base, scales = design_from_args(args)
     params: dict = {}
     for key, raw in _parse_assignments("--param", args.param):
         try:
@@ -389,7 +349,37 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     if args.omega is not None or args.rpm is not None:
         n = len(args.omega if args.omega is not None else args.rpm)
         params["omega"] = omega_from_args(args, scales, single=n == 1)
-    task = sw.Task(args.task, params)
+    return sw.Task(args.task, params)
+
+
+def _montecarlo_designs(sw, args: argparse.Namespace, base, tols, max_items: int) -> list:
+    tol = {}
+    for name, val in tols:
+        try:
+            tol[name] = float(val)
+        except ValueError:
+            raise ParameterError("--tol", f"{name}={val}", "NAME=TOL with a number") from None
+    sw.check_sweep_size(args.montecarlo, max_items, "--montecarlo", args.montecarlo, args.workers,
+                        "a smaller --montecarlo N")
+    return sw.tolerance_designs(base, tol, n=args.montecarlo, seed=args.seed,
+                                distribution=args.distribution, max_items=max_items)
+
+
+def _grid_designs(sw, args: argparse.Namespace, base, axes, max_items: int) -> list:
+    names = [g[0] for g in axes]
+    dup = next((x for x in names if names.count(x) > 1), None)
+    if dup:
+        raise ParameterError("--grid", dup, "each parameter once")
+    total = 1
+    for _, n, _ in axes:
+        total *= n
+    sw.check_sweep_size(total, max_items, "--grid", " ".join(args.grid), args.workers,
+                        "fewer points (N in NAME=LO:HI:N)")
+    return sw.grid_designs(base, {name: make() for name, _, make in axes}, max_items=max_items)
+
+
+def _sweep_designs(sw, args: argparse.Namespace, base, max_items: int) -> list:
+    """The designs of --grid axes or of --montecarlo N --tol ... (sizes checked first)."""
     axes = [(name, *_grid_axis(f"{name}={val}", val))
             for name, val in _parse_assignments("--grid", args.grid)]
     tols = _parse_assignments("--tol", args.tol)
@@ -398,49 +388,68 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             raise ParameterError("--montecarlo", args.montecarlo, "not combined with --grid")
         if not tols:
             raise ParameterError("--tol", None, "at least one NAME=TOL with --montecarlo")
-        tol = {}
-        for name, val in tols:
-            try:
-                tol[name] = float(val)
-            except ValueError:
-                raise ParameterError("--tol", f"{name}={val}", "NAME=TOL with a number") from None
-        sw.check_sweep_size(args.montecarlo, max_items, "--montecarlo", args.montecarlo, args.workers,
-                            "a smaller --montecarlo N")
-        designs = sw.tolerance_designs(base, tol, n=args.montecarlo, seed=args.seed,
-                                       distribution=args.distribution, max_items=max_items)
-    elif tols:
+        return _montecarlo_designs(sw, args, base, tols, max_items)
+    if tols:
         raise ParameterError("--tol", tols[0][0], "only with --montecarlo N")
-    elif axes:
-        names = [g[0] for g in axes]
-        dup = next((x for x in names if names.count(x) > 1), None)
-        if dup:
-            raise ParameterError("--grid", dup, "each parameter once")
-        total = 1
-        for _, n, _ in axes:
-            total *= n
-        sw.check_sweep_size(total, max_items, "--grid", " ".join(args.grid), args.workers,
-                            "fewer points (N in NAME=LO:HI:N)")
-        designs = sw.grid_designs(base, {name: make() for name, _, make in axes}, max_items=max_items)
-    else:
-        raise ParameterError("--grid", None, "at least one --grid NAME=LO:HI:N, or --montecarlo N --tol ...")
+    if axes:
+        return _grid_designs(sw, args, base, axes, max_items)
+    raise ParameterError("--grid", None, "at least one --grid NAME=LO:HI:N, or --montecarlo N --tol ...")
+
+
+def _check_sweep_flags(sw, args: argparse.Namespace) -> int:
+    """Output paths and counts checked before anything runs; returns the item cap."""
+    if args.json is not None:
+        outdir.check_output_file(args.json, "--json")
+    if args.out is not None:
+        outdir.check_output_file(args.out, "--out", stdout_ok=False)
+    max_items = sw.MAX_ITEMS if args.max_items is None else check_int("--max-items", args.max_items, 1)
+    if args.workers is not None:
+        check_int("--workers", args.workers, 1, sw.max_workers())
+    if args.seed is not None:
+        check_int("--seed", args.seed, 0)
+    return max_items
+
+
+def _executor(args: argparse.Namespace) -> str:
     if args.serial and args.scheduler:
         raise ParameterError("--serial", True, "not combined with --scheduler")
     if args.scheduler is not None and ":" not in args.scheduler:
         raise ParameterError("--scheduler", args.scheduler, "a dask scheduler address like tcp://host:8786")
-    executor = "serial" if args.serial else (args.scheduler or "local")
+    return "serial" if args.serial else (args.scheduler or "local")
+
+
+def _interrupted_sweep(sw, args: argparse.Namespace, n: int) -> Interrupted:
+    if args.out is None:
+        return Interrupted("interrupted; nothing was kept (give --out PATH.jsonl to keep finished "
+                           "items and resume)")
+    try:
+        kept = len(sw.read_sweep(args.out).values)
+    except ParameterError:
+        kept = 0
+    return Interrupted(f"interrupted; {args.out} keeps the {kept} finished of {n} items: "
+                       "run the same command again to resume")
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    import importlib
+
+    # cranksynth.sweep (the attribute) is the function; the module is needed here
+    sw = importlib.import_module("cranksynth.sweep")
+
+    if args.list_tasks:
+        for name, doc in sw.available_tasks().items():
+            print(f"{name}: {doc}")
+        return 0
+    max_items = _check_sweep_flags(sw, args)
+    base, scales = design_from_args(args)
+    task = _sweep_task(sw, args, scales)
+    designs = _sweep_designs(sw, args, base, max_items)
+    executor = _executor(args)
     try:
         res = sw.sweep(designs, task, executor=executor, out=args.out, progress=not args.quiet,
                        options=sw.SweepOptions(workers=args.workers, max_items=max_items))
     except KeyboardInterrupt:
-        if args.out is None:
-            raise Interrupted("interrupted; nothing was kept (give --out PATH.jsonl to keep finished "
-                              "items and resume)") from None
-        try:
-            kept = len(sw.read_sweep(args.out).values)
-        except ParameterError:
-            kept = 0
-        raise Interrupted(f"interrupted; {args.out} keeps the {kept} finished of {len(designs)} items: "
-                          "run the same command again to resume") from None
+        raise _interrupted_sweep(sw, args, len(designs)) from None
     if args.json:
         files.write_json(args.json, res.as_dict())
     pv = res.provenance
@@ -618,48 +627,26 @@ COMMANDS["optimize"] = ("optimize S, xi and damping for a problem file (objectiv
 
 
 def _cmd_tongue(args: argparse.Namespace) -> int:
-    from .continuation import instability_width, special_point_curve
-    from .errors import check_finite, check_omega
-    from .study import _Units, instability_data, tongue_bounds, tongue_data
+    from .study.commands import check_tongue_args, tongue_result
 
     check_outputs(args)
     design, scales = design_from_args(args)
     par = args.param
-    if par not in DEFAULT_DESIGN:
-        raise ParameterError("--param", par, f"one of {', '.join(DEFAULT_DESIGN)}")
-    if args.range is not None:
-        lo, hi = (check_finite("--range", v) for v in args.range)
-        if not 0.0 <= lo < hi or (par == "xi" and hi >= 1.0):
-            raise ParameterError("--range", args.range,
-                                 "LO HI with 0 <= LO < HI" + (" < 1" if par == "xi" else ""))
-    near = check_omega(args.near, "--near")
     given = args.omega is not None or args.rpm is not None
-    bounds, om = tongue_bounds(design, par, near, args.range,
-                               omega_from_args(args, scales, single=False) if given else None)
-    if not om[0] < near < om[1]:
-        raise ParameterError("--near", near, f"inside the Omega range ({om[0]:g}, {om[1]:g})")
-    iv = instability_width(design, near=near)
-    start = iv.pd1 or iv.pd2
-    if start is None:
-        raise ConvergenceError(f"no period doubling near Omega={near:g} at this design (the response "
-                               f"there is stable against period doubling): no tongue to continue")
-    cv = special_point_curve(start, par, bounds, omega=om)
-    units = _Units(scales)
-    data = {"command": "tongue", "design": design.as_dict(), "instability": instability_data(iv, units),
-            "tongue": tongue_data(cv, design, bounds, om, units)}
+    om = omega_from_args(args, scales, single=False) if given else None
+    check_tongue_args(design, par, args.range, args.near, om)      # bad input costs nothing
+    iv, cv, data = tongue_result(design, scales, par, args.range, args.near, om)
+    t = data["tongue"]
     if args.json:
         files.write_json(args.json, data)
     if args.plot:
-        from .report._figures import fig_tongue
+        from .plotting import plot_tongue
 
-        sc = None if scales is None else {"rpm_at_omega_1": scales.rpm_from_omega(1.0)}
-        fig = fig_tongue({**data, "design": {"scales": sc}}, {})
-        files.save_figure(fig, args.plot, dpi=120)
+        files.save_figure(plot_tongue(data, scales), args.plot, dpi=120)
     if not args.quiet and args.json != "-":
-        t = data["tongue"]
-        print(f"PD curve in (Omega, {par}) from {start.label} (Omega={start.omega:.8g}): "
-              f"{t['n_points']} points, {par} in [{bounds[0]:g}, {bounds[1]:g}], "
-              f"Omega in [{om[0]:g}, {om[1]:g}]; {cv.stop_detail}")
+        (b_lo, b_hi), (o_lo, o_hi) = t["bounds"], t["omega_bounds"]
+        print(f"PD curve in (Omega, {par}) from {data['start']}: {t['n_points']} points, {par} in "
+              f"[{b_lo:g}, {b_hi:g}], Omega in [{o_lo:g}, {o_hi:g}]; {cv.stop_detail}")
         print(f"  at {par}={getattr(design, par):g}: PD1 "
               + (f"{iv.pd1.omega:.8f}" if iv.pd1 else "-") + ", PD2 "
               + (f"{iv.pd2.omega:.8f}" if iv.pd2 else "-") + f", width {iv.width:.8f}")

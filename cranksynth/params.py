@@ -19,6 +19,15 @@ from .models.rod import RodModel, rod
 #: Names of the design parameters, in the order the model's parameter vector uses.
 DESIGN_FIELDS = ("S", "xi", "mu2", "mu3", "mu4")
 
+#: The SI fields of a rod, as :meth:`Design.from_physical` takes them: the first
+#: seven are required, the others optional (the damping coefficients default to 0,
+#: ``c`` to sqrt(3 I / A), ``allowable`` to none).  Rod files, the ``[rod]`` table of
+#: study and problem files and ``--physical`` use exactly these keys.
+PHYSICAL_FIELDS = ("L", "r", "E", "I", "A", "rho", "m_slider", "mu_c", "mu_b", "mu_s", "c", "allowable")
+
+#: The required ones.
+PHYSICAL_REQUIRED = PHYSICAL_FIELDS[:7]
+
 
 @dataclass(frozen=True)
 class Design:
@@ -108,7 +117,8 @@ class Design:
     def from_physical(cls, L: float, r: float, E: float, I: float, A: float,
                       rho: float, m_slider: float, mu_c: float = 0.0,
                       mu_b: float = 0.0, mu_s: float = 0.0,
-                      variant: str = "printed") -> tuple[Design, Scales]:
+                      variant: str = "printed", c: float | None = None,
+                      allowable: float | None = None) -> tuple[Design, Scales]:
         """Build a design from SI quantities (section 2.4 of the dissertation).
 
         Parameters
@@ -134,12 +144,24 @@ class Design:
             rotational speed).
         mu_s : float, default 0
             Slider viscous friction coefficient [N s/m], >= 0.
+        variant : {"printed", "consistent"}
+            The form of the rod equation (see :class:`Design`).
+        c : float, optional
+            Distance of the outer fibre from the neutral axis [m], > 0: the
+            bending stress is E c times the curvature.  Default sqrt(3 I / A),
+            which is h/2 for a rectangle of depth h in the bending plane
+            (I = b h^3 / 12, A = b h); give it for any other section.
+        allowable : float, optional
+            Allowable (or endurance) stress of the material [Pa], > 0; with it
+            :func:`cranksynth.peak_stress` gives a safety factor.
 
         Returns
         -------
         design : Design
         scales : Scales
-            omega_1t [rad/s], the length scale L [m] and the time scale.
+            omega_1t [rad/s], the length scale L [m], the time scale, and the
+            SI section and material (E, I, A, rho, c, allowable) that stresses
+            and SI results need.
 
         Examples
         --------
@@ -169,6 +191,7 @@ class Design:
         mu_c = check_nonnegative("mu_c", mu_c)
         mu_b = check_nonnegative("mu_b", mu_b)
         mu_s = check_nonnegative("mu_s", mu_s)
+        allowable = None if allowable is None else check_positive("allowable", allowable)
         if r >= L:
             raise ParameterError("r", r, f"(0, L) = (0, {L})",
                                  "a crank radius >= rod length cannot complete a turn")
@@ -191,8 +214,10 @@ class Design:
                             ("mu_s", "rho", "A", "L", "E", "I"), zero_ok=mu_s == 0.0),
         }
         xi = _derived("xi = r / L", lambda: r / L, si, ("r", "L"))
+        c = _derived("c = sqrt(3 I / A)", lambda: math.sqrt(3.0 * I / A), si, ("I", "A")) if c is None \
+            else check_positive("c", c)
         design = cls(xi=xi, variant=variant, **dimensionless)
-        return design, Scales(omega_1t=omega_1t, length=L)
+        return design, Scales(omega_1t=omega_1t, length=L, E=E, I=I, A=A, rho=rho, c=c, allowable=allowable)
 
 
 def _derived(what: str, compute, si: dict, inputs: tuple, zero_ok: bool = False) -> float:
@@ -221,20 +246,49 @@ def _derived(what: str, compute, si: dict, inputs: tuple, zero_ok: bool = False)
 class Scales:
     """Scales that turn dimensionless results back into SI units.
 
+    :meth:`Design.from_physical` fills every field; ``Scales(omega_1t, length)``
+    alone converts speeds and deflections but not stresses or masses (the
+    section fields are then None).
+
     Attributes
     ----------
     omega_1t : float
         First flexural natural frequency of the pinned-pinned rod [rad/s].
     length : float
         Length scale L [m]: the dimensionless deflection v is v_mid / L.
+    time : float
+        Time scale 1 / omega_1t [s].
+    E, I, A, rho : float or None
+        Young's modulus [Pa], second moment of area [m^4], section area
+        [m^2] and density [kg/m^3] of the rod.
+    c : float or None
+        Outer-fibre distance from the neutral axis [m].
+    allowable : float or None
+        Allowable (or endurance) stress [Pa], if one was given.
     """
 
     omega_1t: float
     length: float
     time: float = field(init=False)
+    E: float | None = None
+    I: float | None = None  # noqa: E741 -- I is the conventional symbol
+    A: float | None = None
+    rho: float | None = None
+    c: float | None = None
+    allowable: float | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "time", 1.0 / self.omega_1t)
+
+    @property
+    def has_section(self) -> bool:
+        """Whether the section and material are known (stresses and masses can be given)."""
+        return None not in (self.E, self.I, self.A, self.rho, self.c)
+
+    def _need_section(self, what: str) -> None:
+        if not self.has_section:
+            raise ParameterError("scales", self, f"Scales with E, I, A, rho and c (from "
+                                 f"Design.from_physical) for {what}")
 
     def omega_from_rpm(self, rpm: float) -> float:
         """Frequency ratio Omega for a crank speed in revolutions per minute."""
@@ -247,6 +301,46 @@ class Scales:
     def deflection_m(self, v: float) -> float:
         """Mid-span deflection in metres for a dimensionless deflection v."""
         return v * self.length
+
+    @property
+    def rod_mass(self) -> float:
+        """rho A L [kg]."""
+        self._need_section("the rod mass")
+        return self.rho * self.A * self.length
+
+    @property
+    def euler_load(self) -> float:
+        """Euler buckling load of the pinned-pinned rod, pi^2 E I / L^2 [N]."""
+        self._need_section("the Euler load")
+        return math.pi**2 * self.E * self.I / self.length**2
+
+    @property
+    def force(self) -> float:
+        """The unit of the dimensionless axial force, rho A L^2 omega_1t^2 [N]
+        (= pi^2 times the Euler load)."""
+        self._need_section("forces")
+        return self.rho * self.A * self.length**2 * self.omega_1t**2
+
+    def physical(self, design: Design) -> dict:
+        """The SI rod of a design with this rod's length, section and material.
+
+        The inverse of :meth:`Design.from_physical`: ``m_slider = S rho A L``,
+        ``r = xi L``, ``mu_c = 2 E mu2 / omega_1t``, ``mu_b = 2 mu3 rho A L^3
+        omega_1t / pi^4``, ``mu_s = 2 mu4 rho A L omega_1t``; L, E, I, A, rho, c
+        and allowable are this rod's.  Used to give an optimized design in SI.
+
+        Returns
+        -------
+        dict
+            Keys :data:`PHYSICAL_FIELDS` (allowable None if none was given).
+        """
+        self._need_section("an SI rod")
+        L, w = self.length, self.omega_1t
+        m = self.rho * self.A * L
+        return {"L": L, "r": design.xi * L, "E": self.E, "I": self.I, "A": self.A, "rho": self.rho,
+                "m_slider": design.S * m, "mu_c": 2.0 * self.E * design.mu2 / w,
+                "mu_b": 2.0 * design.mu3 * m * L**2 * w / math.pi**4,
+                "mu_s": 2.0 * design.mu4 * m * w, "c": self.c, "allowable": self.allowable}
 
 
 def omega_from_rpm(rpm: float, omega_1t: float) -> float:

@@ -280,3 +280,172 @@ def plot_branch(branch_or_list, ax=None, special: bool = True, label=None, color
         ax.legend(fontsize=7, frameon=False)
     fig.tight_layout()
     return fig
+
+
+def _perimeter(p: tuple[float, float], box: tuple[float, float, float, float]) -> float:
+    """Position of a point on the box's perimeter, counter-clockwise from (x0, y0):
+    [0, 1) bottom, [1, 2) right, [2, 3) top, [3, 4) left (each edge normalized)."""
+    x0, x1, y0, y1 = box
+    x, y = p
+    fx, fy = (x - x0) / (x1 - x0), (y - y0) / (y1 - y0)
+    d = {"bottom": abs(fy), "right": abs(1 - fx), "top": abs(1 - fy), "left": abs(fx)}
+    edge = min(d, key=d.get)
+    fx, fy = min(max(fx, 0.0), 1.0), min(max(fy, 0.0), 1.0)
+    return {"bottom": fx, "right": 1 + fy, "top": 2 + (1 - fx), "left": 3 + (1 - fy)}[edge]
+
+
+def _perimeter_point(s: float, box: tuple[float, float, float, float]) -> tuple[float, float]:
+    x0, x1, y0, y1 = box
+    s = s % 4.0
+    e, f = int(s), s - int(s)
+    if e == 0:
+        return x0 + f * (x1 - x0), y0
+    if e == 1:
+        return x1, y0 + f * (y1 - y0)
+    if e == 2:
+        return x1 - f * (x1 - x0), y1
+    return x0, y1 - f * (y1 - y0)
+
+
+def _walk(s_from: float, s_to: float, direction: int, box) -> list[tuple[float, float]]:
+    """Points along the perimeter from s_from to s_to (ccw: direction +1), corners included."""
+    pts = []
+    if direction > 0:
+        end = s_to if s_to >= s_from else s_to + 4.0
+        corners = [c for c in range(int(np.floor(s_from)) + 1, int(np.ceil(end))) if s_from < c < end]
+    else:
+        end = s_to if s_to <= s_from else s_to - 4.0
+        corners = [c for c in range(int(np.ceil(s_from)) - 1, int(np.floor(end)), -1) if end < c < s_from]
+    for c in corners:
+        pts.append(_perimeter_point(float(c), box))
+    pts.append(_perimeter_point(end, box))
+    return pts
+
+
+def tongue_polygon(omega, values, box: tuple[float, float, float, float],
+                   inside: tuple[float, float] | None = None) -> np.ndarray:
+    """The region a PD (or LP) curve encloses inside the plotting box, as a closed polygon.
+
+    A tongue continued until it leaves the box is an open curve: the region
+    it bounds is closed along the box's edges, not by a straight chord
+    between its ends (a chord cuts through the unstable region when the
+    curve leaves through the Omega bounds).  Of the two ways round the box,
+    the one whose polygon contains ``inside`` (a point known to lie in the
+    region, e.g. the middle of the instability interval at the design) is
+    taken; without it, the smaller one.
+
+    Parameters
+    ----------
+    omega, values : array_like
+        The curve's points in order (Omega, parameter).
+    box : (omega_lo, omega_hi, value_lo, value_hi)
+    inside : (float, float), optional
+
+    Returns
+    -------
+    (m, 2) ndarray
+        The polygon's vertices (the first not repeated at the end).
+    """
+    from matplotlib.path import Path
+
+    pts = np.column_stack([np.asarray(omega, float), np.asarray(values, float)])
+    pts = pts[np.all(np.isfinite(pts), axis=1)]
+    if len(pts) < 3:
+        return pts
+    x0, x1, y0, y1 = box
+    span = max(x1 - x0, y1 - y0)
+    closed = np.hypot(*((pts[0] - pts[-1]) / [x1 - x0, y1 - y0])) < 1e-6 * span
+    if closed:
+        return pts
+    s_a = _perimeter(tuple(pts[0]), box)
+    s_b = _perimeter(tuple(pts[-1]), box)
+    options = []
+    for direction in (+1, -1):
+        poly = np.vstack([pts, np.array(_walk(s_b, s_a, direction, box))])
+        options.append(poly)
+    if inside is not None:
+        for poly in options:
+            if Path(poly).contains_point(inside):
+                return poly
+
+    def area(p):
+        x, y = p[:, 0], p[:, 1]
+        return 0.5 * abs(np.dot(x, np.roll(y, 1)) - np.dot(y, np.roll(x, 1)))
+
+    return min(options, key=area)
+
+
+def plot_tongue(data: dict, scales=None, ax=None):
+    """An instability tongue: the PD (or LP) curve in (Omega, parameter), its inside shaded.
+
+    Parameters
+    ----------
+    data : dict
+        ``{"tongue": ..., "instability": ...}`` as
+        :func:`cranksynth.study.tongue_data` and
+        :func:`cranksynth.study.instability_data` give them (what
+        ``cranksynth tongue --json`` writes).
+    scales : Scales, optional
+        Adds a crank-speed axis in rpm on top.
+    ax : matplotlib Axes, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure or None
+        None when the data hold no curve.
+
+    Notes
+    -----
+    The shading is :func:`tongue_polygon`: the curve closed along the plot's
+    bounds on the side that holds the middle of the design's instability
+    interval (the parametrically unstable side).
+    """
+    t = data.get("tongue") or {}
+    if not t.get("available") or not t.get("omega"):
+        return None
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(7.6, 4.4))
+    else:
+        fig = ax.figure
+    w = np.array(t["omega"], float)
+    q = np.array(t["values"], float)
+    box = (*t["omega_bounds"], *t["bounds"])
+    iv = data.get("instability") or {}
+    par = t["parameter"]
+    inside = None
+    if iv.get("pd1") and iv.get("pd2"):
+        inside = (0.5 * (iv["pd1"]["omega"] + iv["pd2"]["omega"]), t["design_value"])
+    elif iv.get("near") is not None and iv.get("status") in ("complete", "bound"):
+        inside = (iv["near"], t["design_value"])
+    poly = tongue_polygon(w, q, box, inside)
+    ax.fill(poly[:, 0], poly[:, 1], color="tab:red", alpha=0.12, lw=0, gid="tongue-inside",
+            label="parametrically unstable")
+    ax.plot(w, q, color="tab:red", lw=1.4, label=f"{t.get('kind', 'PD')} curve (boundary of the tongue)")
+    ax.axhline(t["design_value"], color="k", lw=0.8, ls="--",
+               label=f"this design: {par} = {t['design_value']:.4g}")
+    for key in ("pd1", "pd2"):
+        if iv.get(key):
+            ax.plot([iv[key]["omega"]], [t["design_value"]], "s", mfc="white", mec="tab:purple", ms=6)
+            ax.annotate(iv[key]["label"], (iv[key]["omega"], t["design_value"]), xytext=(4, 4),
+                        textcoords="offset points", fontsize=7)
+    if t.get("tip"):
+        ax.plot([t["tip"]["omega"]], [t["tip"]["value"]], "v", color="tab:red", ms=7,
+                label=f"tip: {par} = {t['tip']['value']:.4g} at Omega = {t['tip']['omega']:.4g}")
+    ax.set_xlabel("frequency ratio Omega")
+    ax.set_ylabel(f"{par}" + (" = r / L" if par == "xi" else ""))
+    ax.set_xlim(box[0], box[1])
+    ax.set_ylim(box[2], box[3])
+    ax.legend(fontsize=7, frameon=False, loc="upper right")
+    if scales is not None:
+        rpm_axis(ax, scales.rpm_from_omega(1.0))
+    ax.grid(alpha=0.25, lw=0.5)
+    fig.tight_layout()
+    return fig
+
+
+def rpm_axis(ax, rpm_at_omega_1: float) -> None:
+    """A secondary top axis in crank speed [rpm] (rpm = Omega x ``rpm_at_omega_1``)."""
+    k = float(rpm_at_omega_1)
+    sec = ax.secondary_xaxis("top", functions=(lambda w: w * k, lambda r: r / k))
+    sec.set_xlabel("crank speed [rpm]", fontsize=8)
+    sec.tick_params(labelsize=7)

@@ -1,7 +1,7 @@
 """Exact derivatives of periodic orbits, multipliers and special points.
 
 Everything follows from the implicit function theorem on the condensed
-collocation system (NUMERICS.md, "Sensitivities"):
+collocation system (docs/numerics.md section 5):
 
 * orbit sensitivities: with the mesh recursion
   ``dx_j+1 = Phi_j dx_j + G_j dp`` and periodicity, ``dx_0/dp = (I - M)^-1 s_N``

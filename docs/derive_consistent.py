@@ -123,7 +123,7 @@ def nondimensional_terms(fix_dimensions: bool = True) -> list[tuple[str, sp.Expr
 
 
 def printed_421() -> list[tuple[str, sp.Expr]]:
-    """Eq. (4.21) as printed (DESIGN.md section 2), as (label, term) pairs."""
+    """Eq. (4.21) as printed (docs/model.md section 3), as (label, term) pairs."""
     return [
         ("inertia", (1 + pi * T * v + S / 2 * pi**4 * v**2) * vdd),
         ("Kelvin-Voigt damping", 2 * mu2 * vd),

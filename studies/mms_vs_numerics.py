@@ -124,6 +124,50 @@ def _shooting(variant):
     return ca.Function("P", [x0, d5, W, k], [xf, ca.jacobian(xf, x0), ca.jacobian(xf, W)])
 
 
+def _newton_start(G, x, w0):
+    """Newton on the period-3 shooting residual at fixed w0 (None if it does not converge)."""
+    try:
+        for _ in range(40):
+            r, DG, M = G(np.array([*x, w0]))
+            if np.linalg.norm(r) < 1e-11:
+                return x, M
+            x = x - np.linalg.solve(DG[:, :2], r)
+    except (RuntimeError, np.linalg.LinAlgError):
+        return None
+    return None
+
+
+def _subharmonic_start(G, design, mms_result, w0):
+    """A stable period-3 orbit at w0 near the MMS upper state: (x, amplitude, MMS amplitude)."""
+    lam = (2 / pi) * design.xi * w0**2 / (1 - w0**2)
+    for c in mms_result.curves:
+        j = np.flatnonzero(c.stable & (np.abs(c.omega - w0) < 3e-3))
+        if not j.size:
+            continue
+        a = float(c.amplitude[j[0]])
+        for beta in np.linspace(0, 2 * pi, 16, endpoint=False):
+            got = _newton_start(G, np.array([a * math.cos(beta), a * w0 / 3 * math.sin(beta) + lam * w0]), w0)
+            if got is None:
+                continue
+            x, M = got
+            amp = math.hypot(x[0], (x[1] - lam * w0) * 3 / w0)
+            if abs(amp - a) < 0.3 * a and np.abs(np.linalg.eigvals(M)).max() < 1:
+                return x, amp, a
+    return None
+
+
+def _corrector(G, yp, t):
+    """Pseudo-arclength corrector from the predicted point yp: (z, DG, M) or None."""
+    z = yp.copy()
+    for _it in range(12):
+        r, DG, M = G(z)
+        F = np.concatenate([r, [t @ (z - yp)]])
+        if np.linalg.norm(F) < 1e-11:
+            return z, DG, M
+        z = z - np.linalg.solve(np.vstack([DG, t]), F)
+    return None
+
+
 def subharmonic_fold(design, mms_result, w0):
     """Numerical fold of the period-3 branch: Newton from the MMS upper state at w0,
     then pseudo-arclength towards higher Omega until det(M - I) changes sign."""
@@ -133,30 +177,7 @@ def subharmonic_fold(design, mms_result, w0):
         xf, J, dW = (np.asarray(a) for a in P(y[:2], design.vector(y[2])[:5], y[2], 3))
         return xf.ravel() - y[:2], np.hstack([J - np.eye(2), dW.reshape(2, 1)]), J
 
-    lam = (2 / pi) * design.xi * w0**2 / (1 - w0**2)
-    start = None
-    for c in mms_result.curves:
-        j = np.flatnonzero(c.stable & (np.abs(c.omega - w0) < 3e-3))
-        if j.size:
-            a = float(c.amplitude[j[0]])
-            for beta in np.linspace(0, 2 * pi, 16, endpoint=False):
-                x = np.array([a * math.cos(beta), a * w0 / 3 * math.sin(beta) + lam * w0])
-                try:
-                    for _ in range(40):
-                        r, DG, M = G(np.array([*x, w0]))
-                        if np.linalg.norm(r) < 1e-11:
-                            break
-                        x = x - np.linalg.solve(DG[:, :2], r)
-                    else:
-                        continue
-                except (RuntimeError, np.linalg.LinAlgError):
-                    continue
-                amp = math.hypot(x[0], (x[1] - lam * w0) * 3 / w0)
-                if abs(amp - a) < 0.3 * a and np.abs(np.linalg.eigvals(M)).max() < 1:
-                    start = (x, amp, a)
-                    break
-        if start:
-            break
+    start = _subharmonic_start(G, design, mms_result, w0)
     if start is None:
         return None
     y = np.array([*start[0], w0])
@@ -166,20 +187,13 @@ def subharmonic_fold(design, mms_result, w0):
     psi_old, h = np.linalg.det(M - np.eye(2)), 0.004
     for _ in range(400):
         for _a in range(10):
-            yp = y + h * t
-            z, ok = yp.copy(), False
-            for _it in range(12):
-                r, DG, M = G(z)
-                F = np.concatenate([r, [t @ (z - yp)]])
-                if np.linalg.norm(F) < 1e-11:
-                    ok = True
-                    break
-                z = z - np.linalg.solve(np.vstack([DG, t]), F)
-            if ok:
+            got = _corrector(G, y + h * t, t)
+            if got is not None:
                 break
             h /= 2
         else:
             return None
+        z, DG, M = got
         tn = np.linalg.svd(DG)[2][-1]
         tn = tn if tn @ t > 0 else -tn
         psi = np.linalg.det(M - np.eye(2))

@@ -47,8 +47,10 @@ import cranksynth as cs  # noqa: E402
 from cranksynth import design as dz  # noqa: E402
 from cranksynth import files  # noqa: E402
 
-REFERENCE = Path(os.environ.get("CRANKSYNTH_REFERENCE",
-                                "/work/shared/reference/000_592911da385faa98.txt"))
+#: The dissertation's OCR'd text, to check the quotes against (not part of the repository:
+#: give its path in CRANKSYNTH_REFERENCE; without it the quotes are shown unchecked).
+REFERENCE = Path(os.environ.get("CRANKSYNTH_REFERENCE", "")) if os.environ.get("CRANKSYNTH_REFERENCE") \
+    else None
 GOLD = (math.sqrt(5.0) - 1.0) / 2.0
 
 #: The two problems of issue 6.
@@ -242,7 +244,7 @@ def sensitivity_table(case: dict, quick: bool) -> list[dict]:
 
 
 def checked_quotes() -> list[dict]:
-    text = REFERENCE.read_text(encoding="utf-8") if REFERENCE.exists() else None
+    text = REFERENCE.read_text(encoding="utf-8") if REFERENCE is not None and REFERENCE.exists() else None
     out = []
     for which, where, q in QUOTES:
         line = None
@@ -358,8 +360,8 @@ def markdown(results: dict, quotes: list, meta: dict) -> str:
                        f"{row['amplitude']:.4e} |")
         out.append("")
     out += ["## What the dissertation says", "",
-            f"Quoted verbatim from the OCR'd text ({REFERENCE.name}); each quote is searched for in "
-            "the file by the script.", ""]
+            "Quoted verbatim from the OCR'd text of the dissertation; each quote is searched for in "
+            "that text (CRANKSYNTH_REFERENCE) by the script.", ""]
     for q in quotes:
         found = {True: f"line {q['reference_line']}", False: "NOT FOUND", None: "reference not available"}[
             q["found_in_reference"]]
@@ -398,7 +400,7 @@ def main(argv=None) -> int:
                   f"{r['grid']['minima'][0]['S']:.8f}; printed MMS {r['mms_printed']}", flush=True)
     quotes = checked_quotes()
     meta = {"wall_time_s": time.perf_counter() - t0, "loadavg": [round(x, 2) for x in os.getloadavg()],
-            "reference": str(REFERENCE), "quick": args.quick}
+            "reference": None if REFERENCE is None else str(REFERENCE), "quick": args.quick}
     md = markdown(results, quotes, meta)
     files.write_text(out / "optimal_mass_ratio.md", md)
     files.write_json(out / "data.json", {"meta": meta, "results": results, "quotes": quotes,

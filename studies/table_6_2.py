@@ -7,7 +7,7 @@ For all 27 cases of Table 6.1 the period-1 frequency response, Omega 0.3 to
 scales) and an "AUTO" column), transcribed below as data.  By default both
 model variants are computed: "printed" (eq. 4.21 as printed, the package
 default) and "consistent" (the term-by-term nondimensionalization of eq.
-4.20, see DESIGN.md section 2).
+4.20, see docs/model.md section 4).
 
 Outputs (in ``--out``, default ``studies/out/table_6_2``; each file written
 whole or not at all):
@@ -59,8 +59,8 @@ from cranksynth import files  # noqa: E402
 OMEGA = (0.3, 3.0)
 
 # ---------------------------------------------------------------------------
-# Table 6.2 of the dissertation, as printed (reference/000_592911da385faa98.txt,
-# lines ~2474-2512).  Per case: "analytical" and "auto" dicts keyed LP1 LP2 PD1
+# Table 6.2 of the dissertation ("Comparison of Bifurcation Data", chapter 6), as
+# printed.  Per case: "analytical" and "auto" dicts keyed LP1 LP2 PD1
 # PD2.  A float is a printed number; None is a printed "-" (or, case 18's AUTO
 # PD cells, a blank); a string is an inequality as printed.  A key that is
 # absent is a row the table does not print (the S = 0 cases have no LP row).
@@ -154,6 +154,54 @@ def assign(targets: list[float], values: list[float]) -> dict[int, int]:
     return best
 
 
+def _computed_rows(n: int, kind: str, points: dict[str, list], variants: list) -> list[dict]:
+    """One row per computed point of the first variant, the later variants' points paired in."""
+    krows: list[dict] = []
+    for sp in (sp for sp in points[variants[0]] if sp.kind == kind):
+        krows.append({"case": n, "kind": kind, "label": sp.label,
+                      variants[0]: sp.omega, f"{variants[0]}_label": sp.label,
+                      f"{variants[0]}_amplitude": sp.amplitude})
+    for var in variants[1:]:
+        pts = [sp for sp in points[var] if sp.kind == kind]
+        got = assign([r[variants[0]] for r in krows], [sp.omega for sp in pts])
+        for i, sp in enumerate(pts):
+            if i in got:
+                r = krows[got[i]]
+            else:
+                r = {"case": n, "kind": kind, "label": sp.label}
+                krows.append(r)
+            r[var], r[f"{var}_label"], r[f"{var}_amplitude"] = sp.omega, sp.label, sp.amplitude
+    return krows
+
+
+def _row_for(krows: list[dict], n: int, kind: str, lab: str, col: str, ref=None) -> dict:
+    """The row a published entry without a computed partner goes to (made if none)."""
+    r = next((r for r in krows if r["label"] == lab and f"{col}_label" not in r
+              and (ref is None or not math.isfinite(ref(r)))), None)
+    if r is None:
+        r = {"case": n, "kind": kind, "label": lab}
+        krows.append(r)
+    return r
+
+
+def _attach_published(n: int, kind: str, krows: list[dict], pub: dict, col: str, ref) -> None:
+    labels = [lab for lab in (f"{kind}1", f"{kind}2") if lab in pub]
+    num = [lab for lab in labels if isinstance(pub[lab], float)]
+    # pair numbers with computed points only (rows made for a published
+    # "-" or inequality have none)
+    computed = [r for r in krows if math.isfinite(ref(r))]
+    got = assign([ref(r) for r in computed], [pub[lab] for lab in num])
+    for i, lab in enumerate(num):
+        r = computed[got[i]] if i in got else _row_for(krows, n, kind, lab, col, ref)
+        r[col], r[f"{col}_label"] = pub[lab], lab
+    # "-", blanks and inequalities: beside the computed point of the same
+    # label if it has no number yet, else on a row of their own
+    for lab in labels:
+        if lab not in num:
+            r = _row_for(krows, n, kind, lab, col)
+            r[col], r[f"{col}_label"] = pub[lab], lab
+
+
 def compare_case(n: int, points: dict[str, list], published: dict | None) -> list[dict]:
     """Rows of the comparison for one case and both kinds.
 
@@ -164,58 +212,17 @@ def compare_case(n: int, points: dict[str, list], published: dict | None) -> lis
     """
     variants = list(points)
     rows: list[dict] = []
+
+    def ref(r):
+        for var in variants:
+            if r.get(var) is not None:
+                return r[var]
+        return math.nan
+
     for kind in KINDS:
-        krows: list[dict] = []
-        base = [sp for sp in points[variants[0]] if sp.kind == kind]
-        for sp in base:
-            krows.append({"case": n, "kind": kind, "label": sp.label,
-                          variants[0]: sp.omega, f"{variants[0]}_label": sp.label,
-                          f"{variants[0]}_amplitude": sp.amplitude})
-        for var in variants[1:]:
-            pts = [sp for sp in points[var] if sp.kind == kind]
-            got = assign([r[variants[0]] for r in krows], [sp.omega for sp in pts])
-            for i, sp in enumerate(pts):
-                if i in got:
-                    r = krows[got[i]]
-                else:
-                    r = {"case": n, "kind": kind, "label": sp.label}
-                    krows.append(r)
-                r[var], r[f"{var}_label"], r[f"{var}_amplitude"] = sp.omega, sp.label, sp.amplitude
-
-        def ref(r):
-            for var in variants:
-                if r.get(var) is not None:
-                    return r[var]
-            return math.nan
-
+        krows = _computed_rows(n, kind, points, variants)
         for col in ("auto", "analytical"):
-            pub = (published or {}).get(col, {})
-            labels = [lab for lab in (f"{kind}1", f"{kind}2") if lab in pub]
-            num = [lab for lab in labels if isinstance(pub[lab], float)]
-            # pair numbers with computed points only (rows made for a published
-            # "-" or inequality have none)
-            computed = [r for r in krows if math.isfinite(ref(r))]
-            got = assign([ref(r) for r in computed], [pub[lab] for lab in num])
-            for i, lab in enumerate(num):
-                if i in got:
-                    r = computed[got[i]]
-                else:
-                    r = next((r for r in krows if r["label"] == lab and f"{col}_label" not in r
-                              and not math.isfinite(ref(r))), None)
-                    if r is None:
-                        r = {"case": n, "kind": kind, "label": lab}
-                        krows.append(r)
-                r[col], r[f"{col}_label"] = pub[lab], lab
-            # "-", blanks and inequalities: beside the computed point of the same
-            # label if it has no number yet, else on a row of their own
-            for lab in labels:
-                if lab in num:
-                    continue
-                r = next((r for r in krows if r["label"] == lab and f"{col}_label" not in r), None)
-                if r is None:
-                    r = {"case": n, "kind": kind, "label": lab}
-                    krows.append(r)
-                r[col], r[f"{col}_label"] = pub[lab], lab
+            _attach_published(n, kind, krows, (published or {}).get(col, {}), col, ref)
         for r in krows:
             for var in variants:
                 for col in ("auto", "analytical"):
@@ -392,9 +399,19 @@ def figures(out: Path, branches: dict[int, object], fig61: dict) -> list[str]:
     sims = fig61["sims"]
     ax.plot([s["omega"] for s in sims], [s["amplitude"] for s in sims], "k.", ms=7,
             label="simulation from rest (CVODES; max|v|, last 2 periods)")
+    # the multiple-scales prediction of the primary resonance, as in the dissertation's figure
+    # (its amplitude is that of the first harmonic; near Omega = 1 that is max |v| to O(xi))
+    first = True
+    for c in cs.mms.frequency_response(br.design, omega=OMEGA):
+        if c.harmonic == 1.0 and c.omega.min() > 0.7 and c.omega.max() < 1.3:
+            ax.plot(c.omega, c.amplitude, ":", color="0.35", lw=1.0,
+                    label="multiple scales, primary resonance (4.92)" if first else "_nolegend_")
+            first = False
     ax.legend(fontsize=7, frameon=False)
     ax.set_xlim(*OMEGA)
-    ax.set_title("Fig. 6.1 equivalent, case 5: continuation and simulations (no MMS curve)", fontsize=9)
+    ax.set_title("Fig. 6.1 equivalent, case 5:\ncontinuation, simulations from rest, multiple scales",
+                 fontsize=9)
+    fig.tight_layout()
     path = out / "fig_6_1.png"
     files.save_figure(fig, path, dpi=130)
     plt.close(fig)

@@ -3,7 +3,7 @@
 Everything here is plain ``math``/``numpy``/``scipy``: no CasADi and nothing
 from ``cranksynth`` except that a design is read by duck typing (any object
 with ``S, xi, mu2, mu3, mu4, variant`` attributes, e.g. ``cranksynth.Design``).
-It is a second, separately written transcription of DESIGN.md section 2, so
+It is a second, separately written transcription of eq. (4.21) (docs/model.md section 3), so
 that it checks ``cranksynth.model`` rather than repeating it.
 
 Contents
@@ -54,7 +54,7 @@ The first LP is where the lower (non-resonant) branch folds, the second where
 the resonant branch folds (the response bends to lower Omega).  The Omega
 values are reproduced to 2e-12 with rtol 1e-11 instead of 1e-12, with a
 smaller arclength step, and (PD) by plain Brent in Omega on the period-1
-branch.  They agree with DESIGN.md section 2 (LP 0.9385508, 0.906931; PD
+branch.  They agree with the reference values of docs/validation.md section 2 (LP 0.9385508, 0.906931; PD
 1.8297367, 2.2266866) to better than 3e-7 (0.906931 is given to 6 digits:
 the difference there is 3.1e-7, within its rounding; the other three agree to
 5e-8).  Available as :data:`REFERENCE_CASE5`.
@@ -145,7 +145,7 @@ def kinematics(t: float, xi: float, omega: float) -> tuple[float, float, float]:
 
 
 # --------------------------------------------------------------------------
-# The equation, literal transcription of DESIGN.md section 2
+# The equation, literal transcription of eq. (4.21) as printed (docs/model.md section 3)
 # --------------------------------------------------------------------------
 
 def equation_terms(t: float, v, vd, design, omega: float) -> tuple[object, dict[str, object]]:

@@ -20,7 +20,7 @@ def _kinds(br):
 
 
 def test_case5_points_match_design_numbers(case5):
-    # DESIGN.md section 2 / issue 4: LP 0.9385508, 0.906931; PD 1.8297367, 2.2266866.
+    # docs/validation.md section 2 / issue 4: LP 0.9385508, 0.906931; PD 1.8297367, 2.2266866.
     got = _kinds(case5)
     assert [k for k, _ in got] == ["LP", "LP", "PD", "PD"]
     expected = [0.9385508, 0.906931, 1.8297367, 2.2266866]

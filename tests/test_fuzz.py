@@ -377,15 +377,8 @@ def _num(valid):
                                       "1,2", "2.5"]))
 
 
-def _argv(draw, paths) -> list[str]:
-    cmd = draw(st.sampled_from(["orbit", "orbit", "simulate", "response", "sweep", "sweep", "tongue",
-                                "report", "optimize"]))
+def _argv_design(draw, cmd: str, paths, argv: list) -> None:
     root = paths["root"]
-    out_paths = st.sampled_from([str(root / "o.json"), "-", str(paths["user"]), str(paths["afile"] / "x"),
-                                 "", str(root / "sub" / "o.json"), "/proc/nope/o.json", str(root)])
-    plot_paths = st.sampled_from([str(root / "f.png"), str(root / "f.xyz"), "-", str(root / "f.svg"),
-                                  str(paths["afile"] / "f.png"), str(root)])
-    argv = [cmd]
     design = {"--S": _num(st.floats(0.0, 2.0)), "--xi": _num(st.floats(0.001, 0.1)),
               "--mu2": _num(st.floats(0.01, 0.05)), "--mu3": _num(st.floats(0.0, 0.01)),
               "--mu4": _num(st.floats(0.0, 0.01)), "--case": _num(st.integers(-2, 30)),
@@ -396,6 +389,9 @@ def _argv(draw, paths) -> list[str]:
         for flag, strat in design.items():
             if draw(st.integers(0, 5)) == 0:
                 argv += [flag, draw(strat)]
+
+
+def _argv_speeds_and_outputs(draw, cmd: str, paths, argv: list, out_paths, plot_paths):
     speed = _num(st.floats(0.3, 2.5))
     if cmd in ("orbit", "simulate"):
         if draw(st.booleans()) or draw(st.booleans()):
@@ -424,59 +420,84 @@ def _argv(draw, paths) -> list[str]:
             argv += ["--json", draw(out_paths)]
         if draw(st.integers(0, 3)) == 0:
             argv += ["--plot", draw(plot_paths)]
-    if cmd == "sweep":
-        argv += ["--serial", "--omega", draw(speed)]
-        kind = draw(st.sampled_from(["grid", "grid", "montecarlo", "none"]))
-        if kind == "grid":
-            argv += ["--grid", draw(st.one_of(
-                st.sampled_from(["S=0:1:2", "mu2=0.02,0.03", "S=0:1:100000000", "Q=0:1:2", "S=0:1",
-                                 "S=0:1:nan", "S=a,b", "xi=0.5,1.0", "S", "=1", "S=0:inf:2"]),
-                st.tuples(st.sampled_from(["S", "xi", "mu2", "omega"]), _num(st.floats(0, 1)),
-                          _num(st.floats(0, 1)), _num(st.integers(0, 3))).map(
-                    lambda t: f"{t[0]}={t[1]}:{t[2]}:{t[3]}")))]
-        elif kind == "montecarlo":
-            argv += ["--montecarlo", draw(_num(st.integers(-1, 3))), "--tol",
-                     draw(st.sampled_from(["S=0.01", "mu2=0.05", "S=abc", "Q=0.1", "S=-1"]))]
-            if draw(st.booleans()):
-                argv += ["--seed", draw(_num(st.integers(-3, 5)))]
-        if draw(st.integers(0, 3)) == 0:
-            argv += ["--param", draw(st.sampled_from(["rtol=1e-5", "omga=1", "rtol=abc", "max_periods=2.5",
-                                                      "rtol", "v_max=-1", "max_periods=30"]))]
-        if draw(st.integers(0, 4)) == 0:
-            argv += ["--workers", draw(_num(st.integers(-1, 100000)))]
-        if draw(st.integers(0, 4)) == 0:
-            argv += ["--max-items", draw(_num(st.integers(-1, 3)))]
-        if draw(st.integers(0, 3)) == 0:
-            argv += ["--out", draw(st.sampled_from([str(paths["afile"]), str(paths["user"]), "",
-                                                    str(paths["afile"] / "x.jsonl")]))]
-        if draw(st.integers(0, 3)) == 0:
-            argv += ["--json", draw(out_paths)]
-    if cmd == "report":
-        # a valid report costs seconds: every example has a refused --out or a bad file
-        bad_out = st.sampled_from([str(paths["user"]), "", ".", "/", str(paths["afile"]),
-                                   str(paths["afile"] / "x"), "/proc/nope"])
-        good_out = st.just(str(root / "rep"))
-        files = st.sampled_from([None, str(paths["bad_study"]), str(paths["binary"]), str(root),
-                                 str(root / "missing.toml")])
-        f = draw(files)
-        force = draw(st.booleans())
-        if f is not None:
-            argv.append(f)
-        if force:          # --force makes the user's directory writable: not "bad" any more
-            bad_out = bad_out.filter(lambda p: p != str(paths["user"]))
-        argv += ["--out", draw(bad_out if f is None else st.one_of(bad_out, good_out))]
-        if force:
-            argv.append("--force")
-    if cmd == "optimize":
-        f = draw(st.sampled_from([str(paths["good_problem"]), str(paths["bad_study"]), str(paths["binary"]),
-                                  str(root / "missing.toml")]))
-        argv.append(f)
-        if f == str(paths["good_problem"]):
-            argv += ["--report", draw(st.sampled_from([str(paths["user"]), str(paths["afile"] / "x"), "",
-                                                       ".", "/"]))]
+    return speed
+
+
+def _argv_sweep(draw, paths, argv: list, speed, out_paths) -> None:
+    argv += ["--serial", "--omega", draw(speed)]
+    kind = draw(st.sampled_from(["grid", "grid", "montecarlo", "none"]))
+    if kind == "grid":
+        argv += ["--grid", draw(st.one_of(
+            st.sampled_from(["S=0:1:2", "mu2=0.02,0.03", "S=0:1:100000000", "Q=0:1:2", "S=0:1",
+                             "S=0:1:nan", "S=a,b", "xi=0.5,1.0", "S", "=1", "S=0:inf:2"]),
+            st.tuples(st.sampled_from(["S", "xi", "mu2", "omega"]), _num(st.floats(0, 1)),
+                      _num(st.floats(0, 1)), _num(st.integers(0, 3))).map(
+                lambda t: f"{t[0]}={t[1]}:{t[2]}:{t[3]}")))]
+    elif kind == "montecarlo":
+        argv += ["--montecarlo", draw(_num(st.integers(-1, 3))), "--tol",
+                 draw(st.sampled_from(["S=0.01", "mu2=0.05", "S=abc", "Q=0.1", "S=-1"]))]
         if draw(st.booleans()):
-            argv += ["--grid", draw(_num(st.integers(-1, 5000))), "--method",
-                     draw(st.sampled_from(["multistart", "scp", "nope"]))]
+            argv += ["--seed", draw(_num(st.integers(-3, 5)))]
+    if draw(st.integers(0, 3)) == 0:
+        argv += ["--param", draw(st.sampled_from(["rtol=1e-5", "omga=1", "rtol=abc", "max_periods=2.5",
+                                                  "rtol", "v_max=-1", "max_periods=30"]))]
+    if draw(st.integers(0, 4)) == 0:
+        argv += ["--workers", draw(_num(st.integers(-1, 100000)))]
+    if draw(st.integers(0, 4)) == 0:
+        argv += ["--max-items", draw(_num(st.integers(-1, 3)))]
+    if draw(st.integers(0, 3)) == 0:
+        argv += ["--out", draw(st.sampled_from([str(paths["afile"]), str(paths["user"]), "",
+                                                str(paths["afile"] / "x.jsonl")]))]
+    if draw(st.integers(0, 3)) == 0:
+        argv += ["--json", draw(out_paths)]
+
+def _argv_report(draw, paths, argv: list) -> None:
+    root = paths["root"]
+    # a valid report costs seconds: every example has a refused --out or a bad file
+    bad_out = st.sampled_from([str(paths["user"]), "", ".", "/", str(paths["afile"]),
+                               str(paths["afile"] / "x"), "/proc/nope"])
+    good_out = st.just(str(root / "rep"))
+    files = st.sampled_from([None, str(paths["bad_study"]), str(paths["binary"]), str(root),
+                             str(root / "missing.toml")])
+    f = draw(files)
+    force = draw(st.booleans())
+    if f is not None:
+        argv.append(f)
+    if force:          # --force makes the user's directory writable: not "bad" any more
+        bad_out = bad_out.filter(lambda p: p != str(paths["user"]))
+    argv += ["--out", draw(bad_out if f is None else st.one_of(bad_out, good_out))]
+    if force:
+        argv.append("--force")
+
+def _argv_optimize(draw, paths, argv: list) -> None:
+    root = paths["root"]
+    f = draw(st.sampled_from([str(paths["good_problem"]), str(paths["bad_study"]), str(paths["binary"]),
+                              str(root / "missing.toml")]))
+    argv.append(f)
+    if f == str(paths["good_problem"]):
+        argv += ["--report", draw(st.sampled_from([str(paths["user"]), str(paths["afile"] / "x"), "",
+                                                   ".", "/"]))]
+    if draw(st.booleans()):
+        argv += ["--grid", draw(_num(st.integers(-1, 5000))), "--method",
+                 draw(st.sampled_from(["multistart", "scp", "nope"]))]
+
+def _argv(draw, paths) -> list[str]:
+    cmd = draw(st.sampled_from(["orbit", "orbit", "simulate", "response", "sweep", "sweep", "tongue",
+                                "report", "optimize"]))
+    root = paths["root"]
+    out_paths = st.sampled_from([str(root / "o.json"), "-", str(paths["user"]), str(paths["afile"] / "x"),
+                                 "", str(root / "sub" / "o.json"), "/proc/nope/o.json", str(root)])
+    plot_paths = st.sampled_from([str(root / "f.png"), str(root / "f.xyz"), "-", str(root / "f.svg"),
+                                  str(paths["afile"] / "f.png"), str(root)])
+    argv = [cmd]
+    _argv_design(draw, cmd, paths, argv)
+    speed = _argv_speeds_and_outputs(draw, cmd, paths, argv, out_paths, plot_paths)
+    if cmd == "sweep":
+        _argv_sweep(draw, paths, argv, speed, out_paths)
+    if cmd == "report":
+        _argv_report(draw, paths, argv)
+    if cmd == "optimize":
+        _argv_optimize(draw, paths, argv)
     if draw(st.integers(0, 2)) == 0:
         argv.append("--quiet")
     if draw(st.integers(0, 30)) == 0:

@@ -166,7 +166,7 @@ def test_derivation_finds_exactly_the_documented_differences(derivation):
     rows = derivation.compare(derivation.consistent_421(), derivation.printed_421_expr(),
                               derivation.GROUP_DIMLESS)
     differing = {mono for mono, _, _, same in rows if not same}
-    # DESIGN.md section 2 lists four differences: bearing, v v', v^3, mu4 v^2 v'
+    # docs/model.md section 4 lists four differences: bearing, v v', v^3, mu4 v^2 v'
     assert differing == {"v mu3", "v vd", "v^3", "v^2 vd mu4"}
     notes = [(label, note) for label, _, note in derivation.nondimensional_terms() if note]
     # the only term of (4.20) that is not dimensionally consistent as printed

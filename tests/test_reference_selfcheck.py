@@ -188,7 +188,7 @@ def test_case5_special_points(full):
         assert abs(sp_.amplitude - amp) < 1e-9
         target = 1.0 if kind == "LP" else -1.0
         assert np.min(np.abs(sp_.multipliers - target)) < 1e-9
-        # DESIGN.md's numbers are rounded to 7 decimals (6 for 0.906931)
+        # the reference values (docs/validation.md section 2) are rounded to 7 decimals (6 for 0.906931)
         assert abs(sp_.omega - design_numbers[omega]) < (5e-7 if omega < 0.91 else 1e-7)
 
 

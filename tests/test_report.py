@@ -201,7 +201,7 @@ def test_table_cells_have_no_numbers_of_their_own(page):
 
 def test_default_study_numbers(data):
     # the default rod is Table 6.1 case 5 up to mu2 = 0.019985 (instead of 0.02): its folds and
-    # period doublings lie within 1e-4 of the case-5 reference values (DESIGN.md section 2)
+    # period doublings lie within 1e-4 of the case-5 reference values (docs/validation.md section 2)
     d = data["design"]["dimensionless"]
     assert d["S"] == pytest.approx(0.5, rel=1e-12) and d["xi"] == pytest.approx(0.01, rel=1e-12)
     assert d["mu2"] == pytest.approx(0.02, abs=2e-5)

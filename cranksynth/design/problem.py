@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -10,14 +11,20 @@ from .._util.tables import check_keys, require, suggestion, table
 from .._util.toml import load_toml
 from ..errors import ParameterError, check_finite
 from ..models.base import check_system
-from ..params import DESIGN_FIELDS, Design
+from ..params import DESIGN_FIELDS, PHYSICAL_FIELDS, PHYSICAL_REQUIRED, Design
 from .terms import CONSTRAINTS, OBJECTIVES, Term, Weighted, make_term
 
-#: Tables of a problem file (``report`` holds study settings for ``cranksynth report``).
-TOP_KEYS = ("name", "base", "physical", "variables", "objective", "constraints", "report")
+#: Tables of a problem file (``report`` holds study settings for ``cranksynth report``;
+#: ``physical`` is the former name of ``rod``, still read, with a deprecation note).
+TOP_KEYS = ("name", "base", "rod", "physical", "variables", "objective", "constraints", "report")
 
-#: Fields of a problem file's [physical] table (SI units; the first seven are required).
-PHYSICAL_KEYS = ("L", "r", "E", "I", "A", "rho", "m_slider", "mu_c", "mu_b", "mu_s", "variant")
+#: Fields of a problem file's [rod] table (SI units; the first seven are required).
+PHYSICAL_KEYS = (*PHYSICAL_FIELDS, "variant")
+
+
+class RodTableDeprecation(FutureWarning):
+    """A problem file names its SI rod table ``[physical]``: the name is now ``[rod]``
+    (as in study files); the old name is still read."""
 
 
 @dataclass(frozen=True)
@@ -133,15 +140,18 @@ class DesignProblem:
 
     @classmethod
     def from_dict(cls, data: dict) -> DesignProblem:
-        """Build from a dict with tables base (or physical), variables, objective, constraints.
+        """Build from a dict with tables base (or rod), variables, objective, constraints.
 
         Every table is read strictly: unknown keys are errors naming the key
         (with a did-you-mean), numbers must be numbers and integers integers.
+        The SI rod table is ``[rod]`` (as in study files); ``[physical]``, its
+        former name, is still read and gives a :class:`RodTableDeprecation`
+        warning.
 
         Raises
         ------
         ParameterError
-            Naming the field, e.g. ``physical.bogus``, ``variables.S``, ``rho_max``.
+            Naming the field, e.g. ``rod.bogus``, ``variables.S``, ``rho_max``.
         """
         if not isinstance(data, dict):
             raise ParameterError("problem", data, "a table")
@@ -151,45 +161,9 @@ class DesignProblem:
         name = data.get("name", "design problem")
         if not isinstance(name, str):
             raise ParameterError("name", name, "a string")
-        if "physical" in data:
-            rod = table(data["physical"], "physical", "a table of SI rod fields (L, r, E, I, A, rho, "
-                                                      "m_slider; mu_c, mu_b, mu_s, variant)")
-            check_keys(rod, PHYSICAL_KEYS, "physical")
-            require(rod, PHYSICAL_KEYS[:7], "physical", "a [physical] table with every one of "
-                    + ", ".join(PHYSICAL_KEYS[:7]) + " (SI units)")
-            try:
-                base, _ = Design.from_physical(**rod)
-            except ParameterError as exc:
-                raise ParameterError(f"physical.{exc.name}", exc.value, exc.allowed, exc.why) from None
-            extra = table(data.get("base", {}), "base", f"a table with fields among {DESIGN_FIELDS} "
-                                                        "(overrides of the [physical] design)")
-            check_keys(extra, DESIGN_FIELDS, "base", "an override of the [physical] design")
-            base = base.replace(**extra)
-        else:
-            if "base" not in data:
-                raise ParameterError("base", None, "a [base] table with S, xi, mu2 (and mu3, mu4, "
-                                     "variant), or a [physical] rod")
-            b = table(data["base"], "base", "a table with S, xi, mu2 (and mu3, mu4, variant)")
-            check_keys(b, (*DESIGN_FIELDS, "variant"), "base")
-            require(b, ("S", "xi", "mu2"), "base")
-            base = Design(**b)
-        if "variables" not in data:
-            raise ParameterError("variables", None, "a table {name = [lo, hi]}")
-        variables = table(data["variables"], "variables", "a table {name = [lo, hi]}")
-        bounds = {}
-        for k, v in variables.items():
-            if not isinstance(v, (list, tuple)) or len(v) != 2:
-                raise ParameterError(f"variables.{k}", v, "[lo, hi]")
-            bounds[k] = tuple(v)
-        if "objective" not in data:
-            raise ParameterError("objective", None, "an [objective] table with a type")
-        objective = make_term(data["objective"], OBJECTIVES, "[objective]")
-        cons = data.get("constraints", [])
-        if not isinstance(cons, list):
-            raise ParameterError("constraints", cons, "an array of tables [[constraints]]")
-        constraints = tuple(make_term(c, CONSTRAINTS, f"[[constraints]] {i}")
-                            for i, c in enumerate(cons, start=1))
-        return cls(base=base, variables=bounds, objective=objective, constraints=constraints, name=name)
+        objective, constraints = _terms_of(data)
+        return cls(base=_base_of(data), variables=_variables_of(data), objective=objective,
+                   constraints=constraints, name=name)
 
     @classmethod
     def from_toml(cls, path: str) -> DesignProblem:
@@ -202,3 +176,57 @@ class DesignProblem:
             malformed (see :meth:`from_dict`).
         """
         return cls.from_dict(load_toml(path))
+
+
+def _base_of(data: dict) -> Design:
+    """The base design of a problem file: its [rod] (SI, with [base] overrides) or [base]."""
+    if "rod" in data and "physical" in data:
+        raise ParameterError("physical", data["physical"], "one SI rod table: [rod] ([physical] is "
+                             "its former name)", "the file has both")
+    where = "rod" if "rod" in data else "physical" if "physical" in data else None
+    if where is None:
+        if "base" not in data:
+            raise ParameterError("base", None, "a [base] table with S, xi, mu2 (and mu3, mu4, "
+                                 "variant), or a [rod] table in SI units")
+        b = table(data["base"], "base", "a table with S, xi, mu2 (and mu3, mu4, variant)")
+        check_keys(b, (*DESIGN_FIELDS, "variant"), "base")
+        require(b, ("S", "xi", "mu2"), "base")
+        return Design(**b)
+    if where == "physical":
+        warnings.warn("the problem file's [physical] table is now called [rod] (as in study files); "
+                      "[physical] is still read", RodTableDeprecation, stacklevel=3)
+    rod = table(data[where], where, "a table of SI rod fields (" + ", ".join(PHYSICAL_KEYS) + ")")
+    check_keys(rod, PHYSICAL_KEYS, where)
+    require(rod, PHYSICAL_REQUIRED, where, f"a [{where}] table with every one of "
+            + ", ".join(PHYSICAL_REQUIRED) + " (SI units)")
+    try:
+        base, _ = Design.from_physical(**rod)
+    except ParameterError as exc:
+        raise ParameterError(f"{where}.{exc.name}", exc.value, exc.allowed, exc.why) from None
+    extra = table(data.get("base", {}), "base", f"a table with fields among {DESIGN_FIELDS} "
+                                                f"(overrides of the [{where}] design)")
+    check_keys(extra, DESIGN_FIELDS, "base", f"an override of the [{where}] design")
+    return base.replace(**extra)
+
+
+def _variables_of(data: dict) -> dict:
+    if "variables" not in data:
+        raise ParameterError("variables", None, "a table {name = [lo, hi]}")
+    variables = table(data["variables"], "variables", "a table {name = [lo, hi]}")
+    bounds = {}
+    for k, v in variables.items():
+        if not isinstance(v, (list, tuple)) or len(v) != 2:
+            raise ParameterError(f"variables.{k}", v, "[lo, hi]")
+        bounds[k] = tuple(v)
+    return bounds
+
+
+def _terms_of(data: dict) -> tuple[Term, tuple]:
+    if "objective" not in data:
+        raise ParameterError("objective", None, "an [objective] table with a type")
+    objective = make_term(data["objective"], OBJECTIVES, "[objective]")
+    cons = data.get("constraints", [])
+    if not isinstance(cons, list):
+        raise ParameterError("constraints", cons, "an array of tables [[constraints]]")
+    return objective, tuple(make_term(c, CONSTRAINTS, f"[[constraints]] {i}")
+                            for i, c in enumerate(cons, start=1))

@@ -668,21 +668,30 @@ def make_term(spec: dict, kinds: dict, where: str = "") -> Term:
         raise ParameterError(str(unknown[0]), spec[unknown[0]], f"a field of {kind}: {', '.join(allowed)}",
                              why)
     if kind == "weighted":
-        terms = spec.pop("terms", [])
-        if not isinstance(terms, list) or not terms or not all(isinstance(t, dict) for t in terms):
-            raise ParameterError("terms", terms, "a non-empty array of tables [[objective.terms]] "
-                                 "with weight and type")
-        parsed = []
-        for i, t in enumerate(terms, start=1):
-            t = dict(t)
-            w = check_nonnegative("weight", t.pop("weight", 1.0))
-            parsed.append((w, make_term(t, OBJECTIVES, f"{where or 'weighted'} terms {i}")))
-        spec["terms"] = tuple(parsed)
+        spec["terms"] = _weighted_parts(spec.pop("terms", []), where)
     if kind == "objective_limit":
         if not isinstance(spec.get("term"), dict):
             raise ParameterError("term", spec.get("term"), "a table (e.g. [constraints.term]) "
                                  "with the objective to bound")
         spec["term"] = make_term(spec["term"], OBJECTIVES, f"{where or 'objective_limit'} term")
+    return _construct(cls, kind, spec, at)
+
+
+def _weighted_parts(terms: object, where: str) -> tuple:
+    """The (weight, term) parts of a weighted objective's [[objective.terms]]."""
+    if not isinstance(terms, list) or not terms or not all(isinstance(t, dict) for t in terms):
+        raise ParameterError("terms", terms, "a non-empty array of tables [[objective.terms]] "
+                             "with weight and type")
+    parsed = []
+    for i, t in enumerate(terms, start=1):
+        t = dict(t)
+        w = check_nonnegative("weight", t.pop("weight", 1.0))
+        parsed.append((w, make_term(t, OBJECTIVES, f"{where or 'weighted'} terms {i}")))
+    return tuple(parsed)
+
+
+def _construct(cls, kind: str, spec: dict, at: str) -> Term:
+    """``cls(**spec)``, its failures named by the field at fault."""
     try:
         return cls(**{k: _tuplify(v) for k, v in spec.items()})
     except ParameterError as exc:

@@ -41,7 +41,7 @@ import time
 from pathlib import Path
 
 from .._util import outdir
-from ..study import StudyResult, _plain, optimization_data, run_study
+from ..study import StudyResult, optimization_data, plain, run_study
 from ._html import Renderer, esc, figure, page, table
 
 __all__ = ["optimization_report", "render_optimization", "render_study", "study_report",
@@ -72,7 +72,7 @@ def write_directory(out: str | os.PathLike, files: dict[str, bytes], force: bool
 def _json_ready(data: dict) -> tuple[dict, bytes]:
     """(data as read back from its JSON, the JSON bytes): the page is rendered
     from exactly the values a reader of data.json gets."""
-    text = json.dumps(_plain(data), indent=1, allow_nan=False)
+    text = json.dumps(plain(data), indent=1, allow_nan=False)
     return json.loads(text), text.encode("utf-8")
 
 
@@ -661,9 +661,7 @@ def optimization_report(result, directory: str | os.PathLike, force: bool = Fals
     ParameterError
         ``directory`` is refused (checked before anything is drawn).
     """
-    import platform
-
-    from ..study import _versions
+    from .._util.provenance import provenance
     from ._figures import fig_certificate, fig_optimization
 
     outdir.check_output_dir(directory, force=force)
@@ -671,12 +669,9 @@ def optimization_report(result, directory: str | os.PathLike, force: bool = Fals
     data = {"schema": "cranksynth.report/1", "kind": "optimization",
             "title": f"Optimization report: {result.problem.name}", "notes": [],
             "base": {k: getattr(result.problem.base, k) for k in ("S", "xi", "mu2", "mu3", "mu4")},
-            "optimization": opt, "result": _plain(result.as_dict()),
-            "provenance": {"versions": _versions(), "platform": platform.platform(),
-                           "cpu_count": os.cpu_count() or 1, "started": time.strftime("%Y-%m-%d %H:%M:%S %z"),
-                           "command": "OptimizationResult.report", "source": "optimization result",
-                           "quick": False, "git_commit": None,
-                           "timings": {k: v for k, v in dict(result.timings).items()}}}
+            "optimization": opt, "result": plain(result.as_dict()),
+            "provenance": provenance(source="optimization result", command="OptimizationResult.report",
+                                     quick=False, timings=dict(result.timings))}
     if not result.success:
         data["notes"].append(f"The optimization did not succeed: {result.message}")
     figs = _make_figures(data, {}, {"optimization": fig_optimization, "certificate": fig_certificate})

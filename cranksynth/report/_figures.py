@@ -16,7 +16,7 @@ import math
 import numpy as np
 
 from .. import plotting  # noqa: F401  (selects the Agg backend before pyplot is imported)
-from ..plotting import design_label, plot_branch, plot_orbit
+from ..plotting import design_label, plot_branch, plot_orbit, plot_tongue, rpm_axis
 
 plt = getattr(plotting, "plt", None) or importlib.import_module("matplotlib.pyplot")
 
@@ -37,10 +37,7 @@ def _rpm_axis(ax, data: dict) -> None:
     sc = (data.get("design") or {}).get("scales")
     if not sc:
         return
-    k = sc["rpm_at_omega_1"]
-    sec = ax.secondary_xaxis("top", functions=(lambda w: w * k, lambda r: r / k))
-    sec.set_xlabel("crank speed [rpm]", fontsize=8)
-    sec.tick_params(labelsize=7)
+    rpm_axis(ax, sc["rpm_at_omega_1"])
 
 
 def _vline_labels(ax, xs, labels, color="0.6") -> None:
@@ -111,31 +108,8 @@ def fig_tongue(data: dict, objects: dict):
     t = data.get("tongue")
     if not t or not t.get("available"):
         return None
-    fig, ax = plt.subplots(figsize=(7.6, 4.4))
-    w = np.array(t["omega"], float)
-    q = np.array(t["values"], float)
-    ax.fill(np.r_[w, w[:1]], np.r_[q, q[:1]], color="tab:red", alpha=0.12, lw=0)
-    ax.plot(w, q, color="tab:red", lw=1.4, label="PD curve (boundary of the instability tongue)")
-    par = t["parameter"]
-    ax.axhline(t["design_value"], color="k", lw=0.8, ls="--",
-               label=f"this design: {par} = {t['design_value']:.4g}")
-    iv = data.get("instability") or {}
-    for key in ("pd1", "pd2"):
-        if iv.get(key):
-            ax.plot([iv[key]["omega"]], [t["design_value"]], "s", mfc="white", mec="tab:purple", ms=6)
-            ax.annotate(iv[key]["label"], (iv[key]["omega"], t["design_value"]), xytext=(4, 4),
-                        textcoords="offset points", fontsize=7)
-    if t.get("tip"):
-        ax.plot([t["tip"]["omega"]], [t["tip"]["value"]], "v", color="tab:red", ms=7,
-                label=f"tip: {par} = {t['tip']['value']:.4g} at Omega = {t['tip']['omega']:.4g}")
-    ax.set_xlabel("frequency ratio Omega")
-    ax.set_ylabel(f"{par}" + (" = r / L" if par == "xi" else ""))
-    ax.set_xlim(*t["omega_bounds"])
-    ax.set_ylim(t["bounds"][0], t["bounds"][1])
-    ax.legend(fontsize=7, frameon=False, loc="upper right")
-    _rpm_axis(ax, data)
-    ax.grid(alpha=0.25, lw=0.5)
-    fig.tight_layout()
+    fig = plot_tongue(data)
+    _rpm_axis(fig.axes[0], data)
     return fig
 
 

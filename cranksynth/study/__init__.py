@@ -1,0 +1,56 @@
+"""Studies: the specification of a rod's analysis, its runner, its numbers.
+
+A *study* is a plain dict (so it can live in a TOML file) describing one rod
+and what to compute about it; :func:`run_study` computes it and returns a
+:class:`StudyResult` whose ``data`` holds every number the report shows
+(:mod:`cranksynth.report` renders it and writes it as ``data.json``).
+
+* :mod:`.spec` -- the default study, merging, strict validation, study /
+  problem / rod files;
+* :mod:`.runner` -- :func:`run_study`, one function per section;
+* :mod:`.serialize` -- JSON-ready numbers of results, with SI columns.
+
+Examples
+--------
+>>> from cranksynth.study import DEFAULT_STUDY, run_study
+>>> res = run_study(quick=True, progress=False)           # doctest: +SKIP
+>>> res.data["response"]["special_points"][0]["kind"]     # doctest: +SKIP
+'LP'
+"""
+
+from .runner import SECTIONS, StudyResult, StudyRun, run_study
+from .serialize import (
+    Units,
+    branch_data,
+    certificate_data,
+    instability_data,
+    optimization_data,
+    orbit_data,
+    plain,
+    point_data,
+    tongue_data,
+)
+from .spec import (
+    DEFAULT_STUDY,
+    QUICK_OVERRIDES,
+    REPORT_KEYS,
+    STUDY_KEYS,
+    TABLE_KEYS,
+    WHOLE_TABLES,
+    check_tables,
+    describe_rod,
+    design_of,
+    load_rod_file,
+    load_study_file,
+    merge,
+    problem_band,
+    study_problem,
+    study_spec,
+    tongue_bounds,
+)
+
+__all__ = ["DEFAULT_STUDY", "QUICK_OVERRIDES", "REPORT_KEYS", "SECTIONS", "STUDY_KEYS", "TABLE_KEYS",
+           "WHOLE_TABLES", "StudyResult", "StudyRun", "Units", "branch_data", "certificate_data",
+           "check_tables", "describe_rod", "design_of", "instability_data", "load_rod_file",
+           "load_study_file", "merge", "optimization_data", "orbit_data", "plain", "point_data",
+           "problem_band", "run_study", "study_problem", "study_spec", "tongue_bounds", "tongue_data"]

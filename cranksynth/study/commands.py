@@ -1,0 +1,118 @@
+"""The computations behind the single commands of the CLI, with their JSON-ready data.
+
+Each function checks its arguments, calls the numerical API and returns the
+result objects with a dict of their numbers (SI columns where the rod is
+known); :mod:`cranksynth.cli` only parses flags, calls one of these and
+prints.  The same functions serve scripts that want a command's output as
+data.
+"""
+
+from __future__ import annotations
+
+from ..errors import ConvergenceError, ParameterError, check_finite, check_int, check_omega
+from ..params import DESIGN_FIELDS
+from . import serialize as ser
+from .spec import tongue_bounds
+
+
+def orbit_result(design, scales, omega: float, k: int = 1) -> tuple[object, dict]:
+    """The periodic orbit at one speed and its numbers (``command: "orbit"``).
+
+    Returns
+    -------
+    (PeriodicOrbit, dict)
+        The dict holds ``orbit.as_dict()``, the dense samples t, v, vdot,
+        ``period_one_repeated`` (a period-k solve that converged to the
+        period-1 orbit) and, for an SI rod, ``rpm`` and ``amplitude_mm``.
+    """
+    from ..collocation import periodic_orbit
+
+    check_int("--k", k, 1)
+    orb = periodic_orbit(design, omega, k=k)
+    units = ser.Units(scales)
+    data = {"command": "orbit", **orb.as_dict(), "t": orb.t, "v": orb.v, "vdot": orb.vdot,
+            "period_one_repeated": ser.period_one_repeated(orb)}
+    if scales is not None:
+        data["rpm"] = units.rpm(omega)
+        data["amplitude_mm"] = units.mm(orb.amplitude)
+    return orb, data
+
+
+def response_result(design, scales, lo: float, hi: float, pd_branches: bool = False,
+                    pd_max_steps: int = 2000, progress=None, pd_progress=None) -> tuple[object, list, dict]:
+    """The frequency response over [lo, hi] (and the period-2 branches) with its numbers.
+
+    Returns
+    -------
+    (Branch, list of (SpecialPoint, Branch), dict)
+    """
+    from ..continuation import ContinuationOptions, frequency_response, period_doubled_branches
+
+    check_int("--pd-max-steps", pd_max_steps, 1)
+    br = frequency_response(design, omega=(lo, hi), progress=progress)
+    pd_list = []
+    if pd_branches:
+        pd_list = period_doubled_branches(br, (lo, hi), ContinuationOptions(max_steps=pd_max_steps))
+    data = {"command": "response", "design": design.as_dict(), "omega_range": [lo, hi],
+            "complete": br.complete, "branch": br.as_dict(),
+            "pd_branches": [{"from": pd.label, "from_omega": pd.omega, "branch": b.as_dict()}
+                            for pd, b in pd_list]}
+    if scales is not None:
+        units = ser.Units(scales)
+        data["rpm_range"] = [units.rpm(lo), units.rpm(hi)]
+        data["special_points_si"] = [ser.point_data(sp, units) for sp in br.special_points]
+    return br, pd_list, data
+
+
+def check_tongue_args(design, parameter: str, value_range, near: float, omega) -> tuple:
+    """Validate a tongue request before any work: ((lo, hi) of the parameter, (lo, hi) in
+    Omega, near).
+
+    Raises
+    ------
+    ParameterError
+        ``--param`` not a design parameter, ``--range`` not 0 <= LO < HI (< 1 for xi),
+        ``--near`` not a speed inside the Omega range.
+    """
+    if parameter not in DESIGN_FIELDS:
+        raise ParameterError("--param", parameter, f"one of {', '.join(DESIGN_FIELDS)}")
+    if value_range is not None:
+        lo, hi = (check_finite("--range", v) for v in value_range)
+        if not 0.0 <= lo < hi or (parameter == "xi" and hi >= 1.0):
+            raise ParameterError("--range", value_range,
+                                 "LO HI with 0 <= LO < HI" + (" < 1" if parameter == "xi" else ""))
+    near = check_omega(near, "--near")
+    bounds, om = tongue_bounds(design, parameter, near, value_range, omega)
+    if not om[0] < near < om[1]:
+        raise ParameterError("--near", near, f"inside the Omega range ({om[0]:g}, {om[1]:g})")
+    return bounds, om, near
+
+
+def tongue_result(design, scales, parameter: str = "xi", value_range=None, near: float = 2.0,
+                  omega=None) -> tuple[object, object, dict]:
+    """The instability interval near ``near`` and the PD curve (tongue) in (Omega, parameter).
+
+    Returns
+    -------
+    (InstabilityInterval, Branch, dict)
+
+    Raises
+    ------
+    ParameterError
+        See :func:`check_tongue_args`.
+    ConvergenceError
+        No period doubling near ``near`` (nothing to continue).
+    """
+    from ..continuation import instability_width, special_point_curve
+
+    bounds, om, near = check_tongue_args(design, parameter, value_range, near, omega)
+    iv = instability_width(design, near=near)
+    start = iv.pd1 or iv.pd2
+    if start is None:
+        raise ConvergenceError(f"no period doubling near Omega={near:g} at this design (the response "
+                               f"there is stable against period doubling): no tongue to continue")
+    cv = special_point_curve(start, parameter, bounds, omega=om)
+    units = ser.Units(scales)
+    data = {"command": "tongue", "design": design.as_dict(), "instability": ser.instability_data(iv, units),
+            "tongue": ser.tongue_data(cv, design, bounds, om, units), "start": start.label}
+    return iv, cv, data

@@ -1,0 +1,580 @@
+"""The study runner: one function per section, each filling ``data`` and ``objects``.
+
+:func:`run_study` computes, for the study's rod,
+
+1. the frequency response over the speed range, with stability and the
+   special points (folds LP, period doublings PD), and the period-2
+   branches that leave the PDs;
+2. the periodic response at the operating speed (Floquet multipliers,
+   harmonics, deflection in mm);
+3. the principal parametric instability interval (PD1, PD2, width) and the
+   instability tongue: the PD curve in (Omega, xi);
+4. the superharmonic picture: the 2nd harmonic at Omega = 1/2 and the 3rd at
+   Omega = 1/3 against the mass ratio S, and the harmonic content along the
+   branch;
+5. the multiple-scales (MMS) predictions beside the numerics;
+6. one design optimization with its stability certificate.
+
+Each section is a function ``section(run)`` of a :class:`StudyRun` (the
+spec, the design, the units and the ``data`` / ``objects`` being filled),
+listed in :data:`SECTIONS` in order; a section that fails numerically is
+recorded in ``data`` and ``failures`` and the others go on (only the
+frequency response is required).  Warnings raised inside a section (mesh,
+MMS validity) are captured into ``data[section]["warnings"]`` instead of
+being printed.
+
+Examples
+--------
+>>> from cranksynth.study import run_study
+>>> res = run_study(quick=True, progress=False)           # doctest: +SKIP
+>>> res.data["response"]["special_points"][0]["kind"]     # doctest: +SKIP
+'LP'
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+import time
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._util.provenance import provenance
+from ..errors import ConvergenceError, ParameterError
+from ..params import DESIGN_FIELDS, Design, Scales
+from . import serialize as ser
+from .spec import (
+    describe_design,
+    describe_rod,
+    design_of,
+    rod_title,
+    study_problem,
+    study_spec,
+    tongue_bounds,
+)
+
+
+@dataclass
+class StudyResult:
+    """What :func:`run_study` computed.
+
+    Attributes
+    ----------
+    data : dict
+        JSON-ready: every number the report shows, under stable keys.
+    objects : dict
+        Branches, orbits, curves, the optimization result (for the figures).
+    failures : list of str
+        Sections that failed numerically (also recorded in ``data``).
+    """
+
+    data: dict
+    objects: dict = field(default_factory=dict)
+    failures: list = field(default_factory=list)
+
+
+class _Steps:
+    """A rich progress bar over the study's steps (or nothing)."""
+
+    def __init__(self, steps: list[tuple[str, float]], enabled: bool) -> None:
+        self.weights = dict(steps)
+        self.progress = None
+        self.task = None
+        self.done = 0.0
+        self.current = None
+        if enabled:
+            from rich.console import Console
+            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+            self.progress = Progress(TextColumn("{task.description:<44}"), BarColumn(),
+                                     TextColumn("{task.percentage:>3.0f}%"), TimeElapsedColumn(),
+                                     console=Console(stderr=True), transient=False)
+            self.task = self.progress.add_task("study", total=sum(self.weights.values()))
+
+    def __enter__(self):
+        if self.progress is not None:
+            self.progress.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.progress is not None:
+            self.progress.update(self.task, description="done")
+            self.progress.stop()
+
+    def start(self, name: str, text: str) -> None:
+        self.current = name
+        if self.progress is not None:
+            self.progress.update(self.task, description=text, completed=self.done)
+
+    def fraction(self, f: float) -> None:
+        """Progress within the current step, f in [0, 1]."""
+        if self.progress is not None and self.current is not None:
+            f = min(max(f, 0.0), 1.0)
+            self.progress.update(self.task, completed=self.done + f * self.weights[self.current])
+
+    def finish(self) -> None:
+        self.done += self.weights.get(self.current, 0.0)
+        if self.progress is not None:
+            self.progress.update(self.task, completed=self.done)
+
+
+@dataclass
+class StudyRun:
+    """The state a section works on.
+
+    Attributes
+    ----------
+    spec : dict
+        The full, checked specification.
+    design : Design
+        The design analysed.
+    scales : Scales or None
+    units : serialize.Units
+    lo, hi : float
+        The response range in Omega.
+    near : float
+        The parametric resonance searched (instability, tongue).
+    problem : DesignProblem or None
+        The design problem to optimize.
+    data, objects : dict
+        What the sections fill (see :class:`StudyResult`).
+    bar : progress bar
+        ``fraction(f)`` reports progress within the current section.
+    """
+
+    spec: dict
+    design: Design
+    scales: Scales | None
+    units: ser.Units
+    lo: float
+    hi: float
+    near: float
+    problem: object
+    data: dict
+    objects: dict
+    bar: _Steps | None = None
+    failures: list = field(default_factory=list)
+
+    def note(self, text: str) -> None:
+        self.data["notes"].append(text)
+
+
+# ---------------------------------------------------------------------------
+# sections
+# ---------------------------------------------------------------------------
+
+def section_design(run: StudyRun) -> None:
+    """The design in both unit systems."""
+    design, scales, units = run.design, run.scales, run.units
+    dd = {"dimensionless": {k: ser.finite(getattr(design, k)) for k in DESIGN_FIELDS},
+          "variant": design.variant, "si": None, "scales": None}
+    if scales is not None:
+        rod = {k: ser.finite(v) for k, v in run.spec["rod"].items()}
+        for k in ("mu_c", "mu_b", "mu_s"):
+            rod.setdefault(k, 0.0)
+        rod["rhoAL"] = ser.finite(rod["rho"] * rod["A"] * rod["L"])
+        dd["si"] = rod
+        dd["scales"] = {"omega_1t": ser.finite(scales.omega_1t),
+                        "f_1t_hz": ser.finite(scales.omega_1t / (2 * math.pi)),
+                        "rpm_at_omega_1": units.rpm(1.0), "length": ser.finite(scales.length),
+                        "time": ser.finite(scales.time)}
+    run.data["design"] = dd
+    # the page speaks about this rod, from its own numbers
+    generated = describe_rod(run.spec["rod"]) if scales is not None else describe_design(design)
+    if run.data["description"]:
+        run.data["user_description"] = run.data["description"]
+    run.data["description"] = generated
+    if not run.data["title"]:
+        run.data["title"] = rod_title(run.spec["rod"]) if scales is not None else (
+            f"Design S = {design.S:.4g}, xi = {design.xi:.4g}, mu2 = {design.mu2:.4g}")
+
+
+def section_response(run: StudyRun) -> None:
+    """The frequency response over the range (required: a failure stops the study)."""
+    from ..continuation import frequency_response
+
+    lo, hi, units = run.lo, run.hi, run.units
+
+    def cb(w: float) -> None:
+        run.bar.fraction((w - lo) / (hi - lo))
+
+    br = frequency_response(run.design, omega=(lo, hi), progress=cb)
+    run.objects["branch"] = br
+    d = ser.branch_data(br, units)
+    d.update({"omega_range": [lo, hi], "rpm_range": [units.rpm(lo), units.rpm(hi)],
+              "complete": bool(br.complete)})
+    i = int(np.argmax(br.amplitude))
+    d["peak"] = {"omega": ser.finite(br.omega[i]), "rpm": units.rpm(br.omega[i]),
+                 "amplitude": ser.finite(br.amplitude[i]), "amplitude_mm": units.mm(br.amplitude[i])}
+    unstable = [(a, b) for a, b, st in ser.stability_runs(br.stable) if not st]
+    spans = [sorted((float(br.omega[a]), float(br.omega[b - 1]))) for a, b in unstable]
+    d["unstable_intervals"] = [{"omega_from": ser.finite(w0), "omega_to": ser.finite(w1),
+                                "rpm_from": units.rpm(w0), "rpm_to": units.rpm(w1)} for w0, w1 in spans]
+    run.data["response"] = d
+    if not d["complete"]:
+        raise ConvergenceError(f"the frequency response stopped at Omega={float(br.omega[-1]):.6g} "
+                               f"before {hi:g}: {br.stop_detail}")
+
+
+def section_pd_branches(run: StudyRun) -> None:
+    """The period-2 branches born at the period doublings."""
+    from ..continuation import ContinuationOptions, period_doubled_branches
+
+    br = run.objects["branch"]
+    pdl = period_doubled_branches(br, (run.lo, run.hi), ContinuationOptions(
+        max_steps=int(run.spec["response"].get("pd_max_steps", 2000))))
+    run.objects["pd_branches"] = pdl
+    run.data["pd_branches"] = {"branches": [
+        {"from": pd.label, "from_omega": ser.finite(pd.omega), "from_rpm": run.units.rpm(pd.omega),
+         **ser.branch_data(b, run.units)} for pd, b in pdl]}
+
+
+def operating_omega(run: StudyRun) -> float:
+    """The operating speed in Omega (the middle of the range if none was given)."""
+    op = run.spec.get("operating") or {}
+    if "rpm" in op:                       # study_spec: only with an SI rod
+        return run.scales.omega_from_rpm(float(op["rpm"]))
+    if "omega" in op:
+        return float(op["omega"])
+    return 0.5 * (run.lo + run.hi)
+
+
+def section_operating(run: StudyRun) -> None:
+    """The periodic response at the operating speed."""
+    from ..collocation import periodic_orbit
+
+    w = operating_omega(run)
+    if not (run.spec.get("operating") or {}):
+        run.note(f"No operating speed was given: the operating-speed section uses the middle of the "
+                 f"response range, Omega = {w:.6g}.")
+    orb = periodic_orbit(run.design, w)
+    run.objects["operating_orbit"] = orb
+    run.data["operating"] = ser.orbit_data(orb, run.units, int(run.spec["harmonics"]["kmax"]))
+
+
+def section_instability(run: StudyRun) -> None:
+    """The principal parametric instability interval around ``near``."""
+    from ..continuation import instability_width
+
+    iv = instability_width(run.design, near=run.near)
+    run.objects["instability"] = iv
+    run.data["instability"] = ser.instability_data(iv, run.units)
+
+
+def section_tongue(run: StudyRun) -> None:
+    """The PD curve in (Omega, parameter) through the interval's first PD."""
+    from ..continuation import TongueOptions, special_point_curve
+
+    iv = run.objects.get("instability")
+    t_cfg = run.spec["tongue"]
+    par = t_cfg.get("parameter", "xi")
+    if iv is None or (iv.pd1 or iv.pd2) is None:
+        run.data["tongue"] = {"parameter": par, "available": False,
+                              "note": "the response at the parametric resonance is stable: "
+                                      "no period doubling to continue"}
+        return
+    bounds, om = tongue_bounds(run.design, par, run.near, t_cfg.get("bounds"), t_cfg.get("omega"))
+    ds = float(t_cfg.get("ds_max", 0.01))
+    cv = special_point_curve(iv.pd1 or iv.pd2, par, bounds, omega=om,
+                             options=TongueOptions(ds_max=ds, ds0=min(0.005, ds)))
+    run.objects["tongue"] = cv
+    run.data["tongue"] = ser.tongue_data(cv, run.design, bounds, om, run.units)
+
+
+def section_superharmonic(run: StudyRun) -> None:
+    """The k-th harmonic at Omega = 1/k against the mass ratio S."""
+    from ..collocation import periodic_orbit
+
+    s_lo, s_hi, n = run.spec["superharmonic"]["S"]
+    grid = np.linspace(float(s_lo), float(s_hi), int(n))
+    orders = [int(o) for o in run.spec["superharmonic"]["orders"]]
+    curves, done, total = [], 0, len(orders) * (len(grid) + 1)
+    for order in orders:
+        w = 1.0 / order
+        amps, prev = [], None
+        for s in grid:
+            prev = periodic_orbit(run.design.replace(S=float(s)), w, guess=prev)
+            amps.append(prev.harmonic(order))
+            done += 1
+            run.bar.fraction(done / total)
+        at = periodic_orbit(run.design, w).harmonic(order)
+        done += 1
+        i = int(np.argmin(amps))
+        curves.append({"order": order, "omega": ser.finite(w), "rpm": run.units.rpm(w),
+                       "amplitude": ser.floats(amps), "at_design": ser.finite(at),
+                       "at_design_mm": run.units.mm(at), "grid_min_S": ser.finite(grid[i]),
+                       "grid_min_amplitude": ser.finite(amps[i])})
+    run.data["superharmonic"] = {"S": ser.floats(grid), "design_S": ser.finite(run.design.S),
+                                 "curves": curves}
+
+
+def section_harmonics(run: StudyRun) -> None:
+    """The harmonic content along a warm-started run-up, and the superharmonic peaks."""
+    from ..collocation import periodic_orbit
+
+    h_cfg = run.spec["harmonics"]
+    kmax = int(h_cfg["kmax"])
+    w_lo, w_hi, n = h_cfg["omega"]
+    w_lo, w_hi = max(float(w_lo), run.lo), min(float(w_hi), run.hi)
+    grid = np.linspace(w_lo, w_hi, int(n))
+    rows, prev = [], None
+    for j, w in enumerate(grid):
+        # warm-started run-up: follows the branch as the machine speeds up
+        prev = periodic_orbit(run.design, float(w), guess=prev)
+        rows.append(prev.harmonics(kmax)[0][1:])
+        run.bar.fraction((j + 1) / len(grid))
+    H = np.array(rows)
+    peaks = []
+    for order in range(2, kmax + 1):
+        m = (grid >= 0.85 / order) & (grid <= 1.15 / order)
+        if m.sum() < 3:
+            continue
+        idx = np.flatnonzero(m)
+        j = int(idx[np.argmax(H[idx, order - 1])])
+        peaks.append({"order": order, "omega": ser.finite(grid[j]), "rpm": run.units.rpm(grid[j]),
+                      "amplitude": ser.finite(H[j, order - 1]), "amplitude_mm": run.units.mm(H[j, order - 1]),
+                      "interior": bool(idx[0] < j < idx[-1])})
+    run.data["harmonics"] = {"kmax": kmax, "omega": ser.floats(grid), "n_points": len(grid),
+                             "omega_range": [ser.finite(w_lo), ser.finite(w_hi)],
+                             "amplitude": [ser.floats(H[:, k]) for k in range(kmax)],
+                             "superharmonic_peaks": peaks}
+
+
+#: Names under which :mod:`cranksynth.mms` may offer frequency-response curves,
+#: called as ``fn(design, omega=(lo, hi))``.
+MMS_CURVE_FUNCTIONS = ("frequency_response", "response_curve", "frequency_response_curves", "response_curves")
+
+
+def mms_curves(mod, design: Design, lo: float, hi: float) -> list[dict]:
+    """MMS amplitude curves, whatever container the module returns: an object
+    or dict with ``omega`` and ``amplitude``, or a list/dict of those."""
+    out: list[dict] = []
+
+    def take(obj, label: str) -> None:
+        get = (lambda k: obj.get(k)) if isinstance(obj, dict) else (lambda k: getattr(obj, k, None))
+        w, a = get("omega"), get("amplitude")
+        if w is not None and a is not None and np.size(w) == np.size(a) and np.size(w) > 1:
+            out.append({"label": str(get("label") or get("name") or label), "omega": np.asarray(w, float),
+                        "amplitude": np.asarray(a, float)})
+
+    for name in MMS_CURVE_FUNCTIONS:
+        fn = getattr(mod, name, None)
+        if not callable(fn):
+            continue
+        try:
+            res = fn(design, omega=(lo, hi))
+        except Exception:  # noqa: BLE001 - an analytical overlay must not stop the report
+            continue
+        if isinstance(res, dict) and "omega" not in res:
+            items = [(f"MMS {k}", v) for k, v in res.items()]
+        elif isinstance(res, (list, tuple)):
+            items = [(f"MMS curve {i + 1}", v) for i, v in enumerate(res)]
+        else:
+            items = [("MMS", res)]
+        for label, item in items:
+            take(item, label)
+        if out:
+            break
+    return out
+
+
+def _mms_module():
+    """(module, None) or (None, reason)."""
+    try:
+        return importlib.import_module("cranksynth.mms"), None
+    except ImportError as exc:
+        return None, f"cranksynth.mms is not available ({exc})"
+
+
+def section_mms(run: StudyRun) -> None:
+    """The multiple-scales predictions beside the numerics."""
+    mod, why = _mms_module()
+    d = {"available": mod is not None, "note": why or "", "special_points": [],
+         "comparison": [], "curves": [], "suppressing_S": []}
+    run.data["mms"] = d
+    if mod is None:
+        run.note("The multiple-scales comparison is not in this report: " + why + ".")
+        return
+    fn = getattr(mod, "predicted_special_points", None)
+    if fn is None:
+        d["available"] = False
+        d["note"] = "cranksynth.mms has no predicted_special_points(design)"
+        run.note(f"The multiple-scales comparison is not in this report: {d['note']}.")
+        return
+    pts = list(fn(run.design))
+    d["special_points"] = [ser.point_data(sp, run.units) if hasattr(sp, "kind") else dict(sp)
+                           for sp in pts]
+    d["comparison"] = ser.compare_points(run.data["response"]["special_points"], d["special_points"],
+                                         run.units)
+    curves = mms_curves(mod, run.design, run.lo, run.hi)
+    run.objects["mms_curves"] = curves
+    d["curves"] = [{"label": c["label"], "omega": ser.floats(c["omega"]),
+                    "amplitude": ser.floats(c["amplitude"])} for c in curves]
+    sup = getattr(mod, "suppressing_mass_ratio", None)
+    if sup is not None:
+        for order in (2, 3):
+            try:
+                vals = np.atleast_1d(sup(order))
+            except Exception as exc:  # noqa: BLE001 - an analytical hint must not stop the report
+                d["note"] += f" suppressing_mass_ratio({order}) failed: {exc}."
+                continue
+            d["suppressing_S"].append({"order": order, "S": ser.floats(vals)})
+
+
+def section_optimization(run: StudyRun) -> None:
+    """One design optimization with its stability certificate, and the response after it."""
+    from ..continuation import frequency_response
+    from ..design import optimize
+
+    method = (run.spec.get("optimization") or {}).get("method", "scp")
+    res = optimize(run.problem, method=method, certify=True)
+    run.objects["optimization"] = res
+    run.data["optimization"] = ser.optimization_data(res, run.units)
+    after = None
+    try:
+        after = frequency_response(res.design, omega=(run.lo, run.hi))
+    except ConvergenceError as exc:
+        run.data["optimization"]["response_after_error"] = str(exc)
+    run.objects["response_after"] = after
+    if after is not None:
+        run.data["optimization"]["response_after"] = ser.branch_data(after, run.units)
+    if not res.success:
+        # an infeasible or unconverged optimization is a failure of the study (exit 1),
+        # as it is for `cranksynth optimize`; the report still shows what was reached
+        msg = f"design optimization did not succeed: {res.message}"
+        run.failures.append(msg)
+        run.note(msg)
+
+
+#: The sections in order: (name, progress text, progress weight, function, required).
+SECTIONS: list[tuple[str, str, float, Callable[[StudyRun], None], bool]] = [
+    ("design", "design", 0.0, section_design, True),
+    ("response", "frequency response", 3.0, section_response, True),
+    ("pd_branches", "period-2 branches", 6.0, section_pd_branches, False),
+    ("operating", "operating speed", 0.5, section_operating, False),
+    ("instability", "instability interval", 0.5, section_instability, False),
+    ("tongue", "instability tongue (Omega, xi)", 2.0, section_tongue, False),
+    ("superharmonic", "superharmonics vs S", 1.0, section_superharmonic, False),
+    ("harmonics", "harmonics along the branch", 1.0, section_harmonics, False),
+    ("mms", "multiple scales vs numerics", 1.0, section_mms, False),
+    ("optimization", "design optimization + certificate", 8.0, section_optimization, False),
+]
+
+
+def _wanted(name: str, run: StudyRun) -> bool:
+    if name == "optimization":
+        return run.problem is not None
+    if name == "pd_branches":
+        return bool(run.spec["response"].get("pd_branches", True))
+    return True
+
+
+def _run_section(run: StudyRun, name: str, text: str, fn, required: bool, timings: dict) -> None:
+    run.bar.start(name, text)
+    t0 = time.perf_counter()
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            try:
+                fn(run)
+            finally:
+                _record_warnings(run, name, caught)
+    except (ConvergenceError, np.linalg.LinAlgError) as exc:
+        if required:
+            raise
+        msg = f"{text} failed: {exc}"
+        run.failures.append(msg)
+        if not isinstance(run.data.get(name), dict):
+            run.data[name] = {}
+        run.data[name]["error"] = str(exc)
+        run.note(msg)
+    finally:
+        timings[name] = time.perf_counter() - t0
+        run.bar.finish()
+
+
+def _record_warnings(run: StudyRun, name: str, caught: list) -> None:
+    """Warnings of a section, once each, into ``data[name]["warnings"]``."""
+    seen, out = set(), []
+    for w in caught:
+        key = (w.category.__name__, str(w.message))
+        if key not in seen:
+            seen.add(key)
+            out.append({"category": key[0], "message": key[1]})
+    if out:
+        if not isinstance(run.data.get(name), dict):
+            run.data[name] = {}
+        run.data[name].setdefault("warnings", []).extend(out)
+
+
+def run_study(spec: dict | None = None, quick: bool = False, progress: bool = True,
+              problem=None, source: str = "default study") -> StudyResult:
+    """Compute a study.
+
+    Parameters
+    ----------
+    spec : dict, optional
+        Changes to :data:`~cranksynth.study.DEFAULT_STUDY` (see
+        :func:`~cranksynth.study.study_spec`).
+    quick : bool
+        Reduced grids (:data:`~cranksynth.study.QUICK_OVERRIDES`), for tests;
+        the structure and the list of figures are the same.
+    progress : bool
+        Show a progress bar (rich, on stderr).
+    problem : DesignProblem, optional
+        Optimize this problem instead of ``spec["optimization"]`` (used for
+        ``cranksynth report problem.toml``).
+    source : str
+        Where the study came from (for the provenance section).
+
+    Returns
+    -------
+    StudyResult
+
+    Raises
+    ------
+    ParameterError
+        The study is malformed.
+    ConvergenceError
+        The frequency response itself failed (the other sections record
+        their failures in ``data`` and ``failures`` instead of raising, so a
+        report can still be written).
+    """
+    t_start = time.perf_counter()
+    started = time.strftime("%Y-%m-%d %H:%M:%S %z")
+    spec = study_spec(spec, quick=quick)
+    design, scales = design_of(spec)
+    # the problem is built (and checked) before any computation
+    if problem is None:
+        problem = study_problem(spec, design)
+    else:
+        from ..design import DesignProblem
+
+        if not isinstance(problem, DesignProblem):
+            raise ParameterError("problem", problem, "a DesignProblem or None")
+    lo, hi = (float(w) for w in spec["response"]["omega"])
+    data: dict = {"schema": "cranksynth.report/1", "kind": "study", "title": spec.get("name", ""),
+                  "description": spec.get("description", ""), "notes": list(spec.get("notes", []))}
+    run = StudyRun(spec=spec, design=design, scales=scales, units=ser.Units(scales), lo=lo, hi=hi,
+                   near=float(spec["instability"]["near"]), problem=problem, data=data,
+                   objects={"design": design, "scales": scales})
+    todo = [s for s in SECTIONS if _wanted(s[0], run)]
+    timings: dict = {}
+    with _Steps([(n, w) for n, _, w, _, _ in todo], progress) as bar:
+        run.bar = bar
+        for name, text, _, fn, required in todo:
+            _run_section(run, name, text, fn, required, timings)
+    if "optimization" not in data:
+        data["optimization"] = None
+    timings["total"] = time.perf_counter() - t_start
+    from ..collocation import CollocationOptions
+    from ..continuation import ContinuationOptions
+
+    data["provenance"] = provenance(
+        source=source, options={"collocation": CollocationOptions(), "continuation": ContinuationOptions()},
+        started=started, quick=bool(quick), timings={k: ser.finite(v) for k, v in timings.items()}, spec=spec)
+    data["failures"] = list(run.failures)
+    return StudyResult(data=data, objects=run.objects, failures=run.failures)

@@ -1,0 +1,608 @@
+"""The study specification: the default study, merging, strict validation, files.
+
+A *study* is a plain dict (so it can live in a TOML file): the rod (in SI
+units, ``[rod]``, or a dimensionless ``[design]``), the speed range, the
+operating speed and the design problem to optimize.  This module holds the
+default (:data:`DEFAULT_STUDY`), checks what a user wrote
+(:func:`study_spec`), and reads study, problem and rod files
+(:func:`load_study_file`, :func:`load_rod_file`).  Nothing here computes.
+"""
+
+from __future__ import annotations
+
+import copy
+import warnings
+
+from .._util import tables as t
+from .._util.toml import load_toml
+from ..errors import ParameterError
+from ..params import DESIGN_FIELDS, PHYSICAL_FIELDS, PHYSICAL_REQUIRED, Design, Scales
+
+#: The default study.  A 0.5 m steel connecting rod of 20 mm x 4 mm section
+#: bending about its weak axis, a 5 mm crank radius and a 157 g slider: in
+#: the dimensionless form of section 2.4 this is S = 0.5, xi = 0.01 and
+#: mu2 = 0.02 (Table 6.1, case 5, up to the rounding of mu_c), whose folds
+#: and period doublings are known to 1e-7 (docs/validation.md).  Its first
+#: flexural frequency is 235.8 rad/s, so Omega = 0.3 .. 3 spans about
+#: 675 .. 6750 rpm.  The page's title and description are written from the
+#: rod's numbers (:func:`describe_rod`), for this rod as for a user's.
+DEFAULT_STUDY: dict = {
+    "rod": {
+        "L": 0.5, "r": 0.005, "E": 210e9, "I": 0.020 * 0.004**3 / 12, "A": 0.020 * 0.004,
+        "rho": 7850.0, "m_slider": 0.157, "mu_c": 3.56e7, "mu_b": 0.0, "mu_s": 0.0,
+    },
+    "variant": "printed",
+    "response": {"omega": [0.3, 3.0], "pd_branches": True, "pd_max_steps": 2000},
+    "operating": {"rpm": 3000.0},
+    "instability": {"near": 2.0},
+    "tongue": {"parameter": "xi", "bounds": None, "omega": None},
+    "superharmonic": {"S": [0.0, 1.5, 61], "orders": [2, 3]},
+    "harmonics": {"kmax": 4, "omega": [0.3, 0.85, 221]},
+    "verdict": {"superharmonic_threshold": 0.5, "validity": 0.02},
+    "optimization": {
+        "name": "narrowest parametric instability interval",
+        "variables": {"S": [0.0, 1.5], "mu2": [0.01, 0.03]},
+        "objective": {"type": "instability_width", "near": 2.0},
+        "constraints": [
+            {"type": "superharmonic_limit", "order": 2, "omega": 0.5, "max_amplitude": 3e-5},
+            {"type": "floquet_margin", "omega": [0.3, 0.8], "rho_max": 0.98},
+        ],
+        "method": "scp",
+    },
+}
+
+#: What the reduced ("quick") study changes: coarser grids, same structure.
+QUICK_OVERRIDES: dict = {
+    "superharmonic": {"S": [0.0, 1.5, 7]},
+    "harmonics": {"omega": [0.3, 0.85, 45]},
+    "response": {"pd_max_steps": 600},
+}
+
+#: Keys a study file may have at the top level.
+STUDY_KEYS = ("name", "description", "notes", "rod", "design", "variant", "response", "operating",
+              "instability", "tongue", "superharmonic", "harmonics", "verdict", "optimization")
+
+#: Keys of each table of a study file.
+TABLE_KEYS: dict[str, tuple[str, ...]] = {
+    "rod": PHYSICAL_FIELDS,
+    "design": (*DESIGN_FIELDS, "variant"),
+    "response": ("omega", "pd_branches", "pd_max_steps"),
+    "operating": ("rpm", "omega"),
+    "instability": ("near",),
+    "tongue": ("parameter", "bounds", "omega", "ds_max"),
+    "superharmonic": ("S", "orders"),
+    "harmonics": ("kmax", "omega"),
+    "verdict": ("superharmonic_threshold", "validity"),
+    "optimization": ("name", "variables", "objective", "constraints", "method"),
+}
+
+#: Tables a study file replaces as a whole instead of merging key by key into the
+#: default: a rod or design is one object, an operating speed is rpm *or* omega, and an
+#: optimization problem is the user's own (a merged-in default variable or constraint
+#: would be a silent surprise).
+WHOLE_TABLES = ("rod", "design", "operating", "optimization")
+
+#: Keys of the ``[report]`` table of a design-problem file (study settings for its report).
+REPORT_KEYS = ("name", "description", "response", "operating", "instability", "tongue",
+               "superharmonic", "harmonics", "verdict")
+
+#: Caps on the study's grids (points); a larger grid is a ParameterError, not hours of work.
+MAX_SUPERHARMONIC_POINTS = 1000
+MAX_HARMONIC_POINTS = 2000
+MAX_HARMONIC_ORDER = 10
+MAX_KMAX = 20
+MAX_PD_STEPS = 100_000
+
+
+def merge(base: dict, over: dict, whole: tuple = WHOLE_TABLES) -> dict:
+    """Deep merge: tables merge key by key (those in ``whole`` are replaced), other values replace."""
+    out = copy.deepcopy(base)
+    for k, v in over.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict) and k not in whole:
+            out[k] = merge(out[k], v, ())
+        else:
+            out[k] = copy.deepcopy(v)
+    return out
+
+
+# ---------------------------------------------------------------------------
+# strict checks, one per table
+# ---------------------------------------------------------------------------
+
+def check_rod(rod: object, where: str = "rod") -> dict:
+    """An SI rod table: known keys (with a did-you-mean), every required key (all missing
+    ones named at once), numbers only.  Names are dotted under ``where``."""
+    rod = t.table(rod, where or "rod", "a table of SI quantities (" + ", ".join(PHYSICAL_FIELDS) + ")")
+    t.check_keys(rod, PHYSICAL_FIELDS, where, f"a key of a rod ({', '.join(PHYSICAL_FIELDS)})"
+                 if not where else "")
+    t.require(rod, PHYSICAL_REQUIRED, where, f"a {f'[{where}] table' if where else 'rod'} with every one of "
+              f"{', '.join(PHYSICAL_REQUIRED)} (SI units)")
+    for k, v in rod.items():
+        t.number(v, t.dotted(where, k))
+    return rod
+
+
+def _check_design(d: object, at, spec: dict) -> None:
+    d = t.table(d, at("design"))
+    t.check_keys(d, TABLE_KEYS["design"], at("design"))
+    t.require(d, ("S", "xi", "mu2"), at("design"))
+    for k, v in d.items():
+        if k == "variant":
+            t.string(v, at("design.variant"), ("printed", "consistent"))
+        else:
+            t.number(v, at(f"design.{k}"))
+    if "variant" in d and "variant" in spec and d["variant"] != spec["variant"]:
+        raise ParameterError(at("design.variant"), d["variant"], f"the top-level variant "
+                             f"{spec['variant']!r} (or only one of them)")
+
+
+def _check_response(r: dict, at) -> None:
+    if "omega" in r:
+        t.speed_range(r["omega"], at("response.omega"))
+    if "pd_branches" in r:
+        t.boolean(r["pd_branches"], at("response.pd_branches"))
+    if "pd_max_steps" in r:
+        t.integer(r["pd_max_steps"], at("response.pd_max_steps"), 1, MAX_PD_STEPS)
+
+
+def _check_operating(op: dict, at) -> None:
+    if "rpm" in op and "omega" in op:
+        raise ParameterError(at("operating"), op, "rpm or omega, not both")
+    for k in ("rpm", "omega"):
+        if k in op:
+            t.number(op[k], at(f"operating.{k}"), lo=0.0, lo_open=True)
+
+
+def _check_instability(iv: dict, at) -> None:
+    if "near" in iv:
+        t.number(iv["near"], at("instability.near"), lo=0.0, lo_open=True)
+
+
+def _check_tongue(tg: dict, at) -> None:
+    if "parameter" in tg:
+        t.string(tg["parameter"], at("tongue.parameter"), DESIGN_FIELDS)
+    is_xi = tg.get("parameter", "xi") == "xi"
+    if tg.get("bounds") is not None:
+        what = "[lo, hi] with 0 <= lo < hi" + (" < 1 (xi)" if is_xi else "")
+        lo, hi = (t.number(v, at("tongue.bounds"), lo=0.0)
+                  for v in t.array(tg["bounds"], at("tongue.bounds"), 2, "[lo, hi] with 0 <= lo < hi"))
+        if not lo < hi or (is_xi and hi >= 1.0):
+            raise ParameterError(at("tongue.bounds"), tg["bounds"], what)
+    if tg.get("omega") is not None:
+        t.speed_range(tg["omega"], at("tongue.omega"))
+    if "ds_max" in tg:
+        t.number(tg["ds_max"], at("tongue.ds_max"), lo=0.0, hi=0.1, lo_open=True)
+
+
+def _check_superharmonic(sh: dict, at) -> None:
+    if "S" in sh:
+        t.value_grid(sh["S"], at("superharmonic.S"), 0.0, False, 2, MAX_SUPERHARMONIC_POINTS)
+    if "orders" in sh:
+        what = f"a non-empty array of distinct integers 2..{MAX_HARMONIC_ORDER}"
+        orders = t.array(sh["orders"], at("superharmonic.orders"), what=what)
+        vals = [t.integer(o, at("superharmonic.orders"), 2, MAX_HARMONIC_ORDER) for o in orders]
+        if not vals or len(set(vals)) != len(vals):
+            raise ParameterError(at("superharmonic.orders"), sh["orders"], what)
+
+
+def _check_harmonics(h: dict, at) -> None:
+    if "kmax" in h:
+        t.integer(h["kmax"], at("harmonics.kmax"), 1, MAX_KMAX)
+    if "omega" in h:
+        t.value_grid(h["omega"], at("harmonics.omega"), 0.0, True, 2, MAX_HARMONIC_POINTS)
+
+
+def _check_verdict(v: dict, at) -> None:
+    if "superharmonic_threshold" in v:
+        t.number(v["superharmonic_threshold"], at("verdict.superharmonic_threshold"), lo=0.0, lo_open=True)
+    if "validity" in v:
+        t.number(v["validity"], at("verdict.validity"), lo=0.0, hi=0.5, lo_open=True)
+
+
+def _check_optimization(o: object, at) -> None:
+    if not isinstance(o, dict):
+        return
+    t.require(o, ("variables", "objective"), at("optimization"), f"an [{at('optimization')}] table "
+              "with variables and objective (it replaces the default problem as a whole)")
+    if "method" in o:
+        from ..design import METHODS
+
+        t.string(o["method"], at("optimization.method"), METHODS)
+
+
+def _check_texts(spec: dict, at) -> None:
+    for key in ("name", "description"):
+        if key in spec:
+            t.string(spec[key], at(key))
+    if "notes" in spec:
+        for note in t.array(spec["notes"], at("notes"), what="an array of strings"):
+            t.string(note, at("notes"))
+    if "variant" in spec:
+        t.string(spec["variant"], at("variant"), ("printed", "consistent"))
+
+
+_TABLE_CHECKS = {"response": _check_response, "operating": _check_operating,
+                 "instability": _check_instability, "tongue": _check_tongue,
+                 "superharmonic": _check_superharmonic, "harmonics": _check_harmonics,
+                 "verdict": _check_verdict}
+
+
+def check_tables(spec: dict, where: str = "", allowed: tuple = STUDY_KEYS) -> None:
+    """Check the tables a user wrote (before merging): keys, types, ranges; names are dotted
+    (``operating.rmp``, ``report.response.omega``).
+
+    Raises
+    ------
+    ParameterError
+        The first problem found, named by its dotted key.
+    """
+    def at(key: str) -> str:
+        return t.dotted(where, key)
+
+    t.check_keys(spec, allowed, where, "a table of a study file" if not where else "")
+    if "rod" in spec and "design" in spec:
+        raise ParameterError(at("design"), spec["design"], "either a [rod] table (SI units) or a [design] "
+                             "table (dimensionless), not both", "the file has both")
+    _check_texts(spec, at)
+    for key in spec:
+        if key not in TABLE_KEYS or (key == "optimization" and spec[key] in (None, False)):
+            continue
+        if key == "optimization" and spec[key] is True:
+            raise ParameterError(at(key), True, "a table (the design problem) or false (no optimization)")
+        t.check_keys(t.table(spec[key], at(key)), TABLE_KEYS[key], at(key))
+    if "rod" in spec:
+        check_rod(spec["rod"], at("rod"))
+    if "design" in spec:
+        _check_design(spec["design"], at, spec)
+    for key, check in _TABLE_CHECKS.items():
+        if key in spec:
+            check(spec[key] or {}, at)
+    if "optimization" in spec:
+        _check_optimization(spec["optimization"], at)
+
+
+def study_spec(spec: dict | None = None, quick: bool = False) -> dict:
+    """The full study specification: ``spec`` checked and merged over :data:`DEFAULT_STUDY`.
+
+    Parameters
+    ----------
+    spec : dict, optional
+        Tables to change (keys :data:`STUDY_KEYS`, each table's keys
+        :data:`TABLE_KEYS`).  ``rod`` (SI) or ``design`` (dimensionless: S, xi,
+        mu2, mu3, mu4), at most one of them, replaces the default rod as a
+        whole; so do ``operating`` (``rpm`` or ``omega``) and ``optimization``
+        (the whole problem: variables, objective, constraints, method; ``None``
+        or ``false`` skips the optimization).  Other tables change only the
+        keys given.  A study of a dimensionless ``design`` without an
+        ``operating`` table takes the middle of the response range as its
+        operating speed (an rpm needs an SI rod).
+    quick : bool
+        Apply :data:`QUICK_OVERRIDES` (coarser grids) for tests.
+
+    Raises
+    ------
+    ParameterError
+        Naming the field as dotted key (``operating.rmp``, with a
+        did-you-mean for unknown keys): an unknown table or key, a value of
+        the wrong type (a string for a number, a float or bool for an
+        integer) or out of range, both ``rod`` and ``design``, missing rod or
+        design fields (all named at once), ``operating.rpm`` without an SI
+        rod, a harmonics range outside the response range.
+    """
+    spec = t.table({} if spec is None else spec, "study", "a table of study settings")
+    check_tables(spec)
+    base = copy.deepcopy(DEFAULT_STUDY)
+    if "design" in spec:
+        base.pop("rod")
+        if "operating" not in spec:
+            base["operating"] = {}      # the default rpm needs the default (SI) rod
+    if "rod" in spec:
+        base.pop("design", None)
+    out = merge(base, spec)
+    if quick:
+        out = merge(out, QUICK_OVERRIDES, ())
+    if out.get("optimization") is False:
+        out["optimization"] = None
+    if "rpm" in out["operating"] and out.get("rod") is None:
+        raise ParameterError("operating.rpm", out["operating"]["rpm"], "only with an SI [rod] table "
+                             "(rpm needs omega_1t); give operating.omega for a dimensionless [design]")
+    lo, hi = out["response"]["omega"]
+    w_lo, w_hi, _ = out["harmonics"]["omega"]
+    if not max(w_lo, lo) < min(w_hi, hi):
+        raise ParameterError("harmonics.omega", out["harmonics"]["omega"],
+                             f"a range overlapping response.omega = [{lo:g}, {hi:g}]")
+    return out
+
+
+def _prefixed(exc: ParameterError, prefix: str, names) -> ParameterError:
+    """``exc`` with its name dotted under ``prefix`` when it is one of ``names``."""
+    if exc.name in names:
+        return ParameterError(f"{prefix}.{exc.name}", exc.value, exc.allowed, exc.why)
+    return exc
+
+
+def design_of(spec: dict) -> tuple[Design, Scales | None]:
+    """Design (and Scales if the rod is given in SI units) of a study spec.
+
+    Raises
+    ------
+    ParameterError
+        A rod or design field out of its domain, named ``rod.L``, ``design.xi``...
+    """
+    variant = spec.get("variant", "printed")
+    if spec.get("rod") is not None:
+        rod = check_rod(spec["rod"], "rod")
+        try:
+            return Design.from_physical(**rod, variant=variant)
+        except ParameterError as exc:
+            raise _prefixed(exc, "rod", PHYSICAL_FIELDS) from None
+    d = spec.get("design")
+    if not isinstance(d, dict):
+        raise ParameterError("design", d, "a table with S, xi, mu2 (or a rod table in SI units)")
+    check_tables({"design": d})
+    try:
+        return Design(**{"variant": variant, **d}), None
+    except ParameterError as exc:
+        raise _prefixed(exc, "design", (*DESIGN_FIELDS, "variant")) from None
+
+
+def study_problem(spec: dict, design: Design):
+    """The DesignProblem of a study's ``optimization`` table (None if it has none).
+
+    Built before any computation so that a malformed problem costs nothing;
+    errors are named under ``optimization.`` (``optimization.variables``).
+    """
+    o_cfg = spec.get("optimization")
+    if not o_cfg:
+        return None
+    from ..design import DesignProblem
+
+    o_cfg = dict(o_cfg)
+    o_cfg.pop("method", None)
+    try:
+        return DesignProblem.from_dict({"base": design.as_dict(), **o_cfg})
+    except ParameterError as exc:
+        name = exc.name if exc.name.startswith("optimization") else f"optimization.{exc.name}"
+        raise ParameterError(name, exc.value, exc.allowed, exc.why) from None
+
+
+def tongue_bounds(design: Design, parameter: str, near: float, bounds=None, omega=None):
+    """Default bounds of a tongue: parameter in [0, 3 x its value] (xi < 0.99),
+    Omega in [0.6, 1.5] x near."""
+    v = getattr(design, parameter)
+    if not bounds:
+        bounds = [0.0, min(0.99, 3.0 * v)] if parameter == "xi" else [0.0, max(3.0 * v, 1.0)]
+    if not omega:
+        omega = [0.6 * near, 1.5 * near]
+    return (float(bounds[0]), float(bounds[1])), (float(omega[0]), float(omega[1]))
+
+
+# ---------------------------------------------------------------------------
+# the rod in words, from its own numbers
+# ---------------------------------------------------------------------------
+
+def _length(m: float) -> str:
+    return f"{m:.4g} m" if m >= 0.1 else f"{1e3 * m:.4g} mm"
+
+
+def _mass(kg: float) -> str:
+    return f"{kg:.4g} kg" if kg >= 1.0 else f"{1e3 * kg:.4g} g"
+
+
+def section_shape(I: float, A: float, c: float | None = None) -> tuple[float, float] | None:  # noqa: E741
+    """(width b, depth h) [m] of the rectangle with this I and A (h = sqrt(12 I / A),
+    b = A / h), or None when an outer-fibre distance c other than h/2 says the
+    section is not a rectangle."""
+    h = (12.0 * I / A) ** 0.5
+    if c is not None and abs(c - h / 2) > 1e-9 * h:
+        return None
+    return A / h, h
+
+
+def rod_title(rod: dict) -> str:
+    """A short title from the rod's numbers: "0.25 m rod, 12.5 mm crank, 78.5 g slider"."""
+    return f"{_length(rod['L'])} rod, {_length(rod['r'])} crank, {_mass(rod['m_slider'])} slider"
+
+
+def describe_rod(rod: dict) -> str:
+    """One paragraph describing an SI rod from its own numbers (never a default's text).
+
+    Parameters
+    ----------
+    rod : dict
+        SI fields (:data:`~cranksynth.params.PHYSICAL_FIELDS`; the damping
+        coefficients may be absent).
+    """
+    shape = section_shape(rod["I"], rod["A"], rod.get("c"))
+    sec = f"section A = {1e6 * rod['A']:.4g} mm^2, I = {1e12 * rod['I']:.4g} mm^4"
+    if shape is not None:
+        b, h = shape
+        sec += f" (a rectangle {1e3 * b:.3g} mm wide and {1e3 * h:.3g} mm deep in the plane of bending)"
+    else:
+        sec += f", outer fibre at c = {1e3 * rod['c']:.4g} mm"
+    mass = rod["rho"] * rod["A"] * rod["L"]
+    parts = [f"A connecting rod {_length(rod['L'])} between the pins, E = {rod['E'] / 1e9:.4g} GPa, "
+             f"rho = {rod['rho']:.5g} kg/m^3, {sec}; rod mass {_mass(mass)}; "
+             f"crank radius {_length(rod['r'])}; "
+             f"slider {_mass(rod['m_slider'])}"]
+    damp = [(k, u, w) for k, u, w in (("mu_c", "Pa s", "internal (Kelvin-Voigt) damping coefficient"),
+                                      ("mu_b", "N m s", "bearing friction coefficient"),
+                                      ("mu_s", "N s/m", "slider friction coefficient")) if rod.get(k)]
+    parts += [f"{w} {k} = {rod[k]:.4g} {u}" for k, u, w in damp]
+    if not damp:
+        parts.append("no damping")
+    if rod.get("allowable"):
+        parts.append(f"allowable stress {rod['allowable'] / 1e6:.4g} MPa")
+    return "; ".join(parts) + "."
+
+
+def describe_design(design: Design) -> str:
+    """One sentence for a dimensionless design (no SI rod)."""
+    return (f"A dimensionless design S = {design.S:.4g}, xi = {design.xi:.4g}, mu2 = {design.mu2:.4g}, "
+            f"mu3 = {design.mu3:.4g}, mu4 = {design.mu4:.4g} ({design.variant} model); no SI rod was given, "
+            "so speeds are frequency ratios Omega and deflections fractions of the rod length.")
+
+
+# ---------------------------------------------------------------------------
+# files
+# ---------------------------------------------------------------------------
+
+def load_study_file(path: str) -> tuple[dict | None, object]:
+    """Read a study or problem TOML file, checking every table strictly.
+
+    Returns
+    -------
+    (spec, problem)
+        A study file (tables among :data:`STUDY_KEYS`) gives ``(spec, None)``;
+        a design-problem file (``objective``, ``variables``, ``base`` or
+        ``rod``, see :meth:`cranksynth.DesignProblem.from_toml`) gives the
+        study of its base design (its ``[rod]`` if any, so the report is in
+        SI units) and the problem; an optional ``[report]`` table (keys
+        :data:`REPORT_KEYS`) holds study settings for it (e.g.
+        ``response = {omega = [0.3, 2.5]}``).  Without a ``response.omega``
+        there, the report covers the problem's own speed band (the union of
+        its terms' speeds).
+
+    Raises
+    ------
+    ParameterError
+        Missing or malformed file (named ``file``), or a malformed table
+        (named by its dotted key: ``operating.rmp``, ``report.response.omega``,
+        ``rod.bogus``...).
+    """
+    raw = load_toml(path)
+    if any(k in raw for k in ("objective", "variables", "base", "physical", "constraints")):
+        return _problem_study(raw)
+    full = study_spec(raw)          # every table checked now, before any computation
+    study_problem(full, design_of(full)[0])
+    return raw, None
+
+
+def _problem_study(raw: dict) -> tuple[dict, object]:
+    """(study spec, DesignProblem) of a problem file."""
+    from ..design import DesignProblem
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        prob = DesignProblem.from_dict(raw)
+    notes = [str(w.message) for w in caught]
+    report = raw.get("report", {})
+    check_tables(report, "report", REPORT_KEYS)
+    spec = dict(report)
+    rod = raw.get("rod", raw.get("physical"))
+    if rod is not None:
+        spec["rod"] = {k: v for k, v in rod.items() if k != "variant"}
+        spec["variant"] = prob.base.variant
+        d, _ = design_of(study_spec(spec))
+        if any(abs(getattr(d, k) - getattr(prob.base, k)) > 1e-12 * max(1.0, abs(getattr(d, k)))
+               for k in DESIGN_FIELDS):
+            # [base] overrides parts of the SI rod: the rod's SI fields follow the base design
+            # (same length, section and material; slider mass, crank radius, damping from it)
+            _, sc = design_of(study_spec(spec))
+            si = sc.physical(prob.base)
+            spec["rod"] = {k: v for k, v in si.items() if v is not None and k in PHYSICAL_FIELDS}
+    else:
+        spec["design"] = {k: getattr(prob.base, k) for k in DESIGN_FIELDS}
+        spec["variant"] = prob.base.variant
+    if "response" not in report or "omega" not in (report.get("response") or {}):
+        band = problem_band(prob)
+        if band is not None:
+            spec.setdefault("response", {})["omega"] = list(band)
+            spec["response"].setdefault("pd_branches", False)
+    if "operating" not in report and spec.get("response", {}).get("omega"):
+        lo, hi = spec["response"]["omega"]
+        spec["operating"] = {"omega": 0.5 * (lo + hi)}
+    spec.setdefault("name", f"Design problem: {prob.name}")
+    spec["notes"] = notes
+    _report_spec_errors(spec)
+    return spec, prob
+
+
+def problem_band(problem) -> tuple[float, float] | None:
+    """The speed band of a design problem: from the lowest to the highest Omega any of its
+    terms samples (None if no term has a speed)."""
+    ws: list[float] = []
+    for term in (problem.objective, *problem.constraints):
+        ws += [float(w) for w in term_speeds(term)]
+    if not ws:
+        return None
+    lo, hi = min(ws), max(ws)
+    if hi <= lo:
+        lo, hi = 0.9 * lo, 1.1 * hi
+    return lo, hi
+
+
+def term_speeds(term) -> list[float]:
+    """The Omega values a term names (its ``omega``: a speed or a band; weighted terms:
+    each part's)."""
+    parts = getattr(term, "terms", None)
+    if parts:
+        return [w for _, p in parts for w in term_speeds(p)]
+    w = getattr(term, "omega", None)
+    if w is None:
+        return []
+    if isinstance(w, (int, float)):
+        return [float(w)]
+    return [float(x) for x in w]
+
+
+def _report_spec_errors(spec: dict) -> None:
+    """Check a problem file's study (its [report] settings with its design), naming
+    fields under ``report.``."""
+    try:
+        study_spec(spec)
+    except ParameterError as exc:
+        tables = ("operating", "response", "harmonics", "tongue", "superharmonic", "instability")
+        if exc.name.split(".", 1)[0] in tables:
+            raise ParameterError(f"report.{exc.name}", exc.value, exc.allowed, exc.why) from None
+        raise
+
+
+def load_rod_file(path: str, variant: str | None = None, name: str = "--physical"
+                  ) -> tuple[Design, Scales]:
+    """The Design and Scales of a rod file (``--physical``): a TOML file with the SI
+    rod fields at the top level (and optionally ``variant``), or a study file
+    with a ``[rod]`` table (the whole study file is checked).
+
+    Parameters
+    ----------
+    path : str
+    variant : str, optional
+        The model variant asked for elsewhere (``--variant``); it must agree
+        with the file's ``variant`` if the file has one.
+    name : str
+        How the file was given, for messages.
+
+    Raises
+    ------
+    ParameterError
+        Unreadable or malformed file (named ``name``), an unknown key (with a
+        did-you-mean), missing rod fields (all named at once), a value that
+        is not a number or out of its domain, a ``[design]`` table (a
+        dimensionless design is given by the design flags instead).
+    """
+    data = load_toml(path, name)
+    if "rod" in data or "design" in data:
+        if "design" in data and "rod" not in data:
+            raise ParameterError("design", data["design"], f"a [rod] table in SI units for {name} "
+                                 "(a dimensionless design is given by --S --xi --mu2 ...)")
+        t.table(data["rod"], "rod", "a table of SI quantities (" + ", ".join(PHYSICAL_FIELDS) + ")")
+        study_spec(data)            # the file is a study file: check all of it
+        rod, where, file_variant = data["rod"], "rod", data.get("variant")
+    else:
+        t.check_keys(data, (*PHYSICAL_FIELDS, "variant"), "", f"a key of a rod file ({name})")
+        rod = {k: v for k, v in data.items() if k != "variant"}
+        where, file_variant = "", data.get("variant")
+        t.require(rod, PHYSICAL_REQUIRED, name,
+                  f"a rod file with every one of {', '.join(PHYSICAL_REQUIRED)} (SI units)")
+        for k, v in rod.items():
+            t.number(v, k)
+        if file_variant is not None:
+            t.string(file_variant, "variant", ("printed", "consistent"))
+    if variant is not None and file_variant is not None and variant != file_variant:
+        raise ParameterError("--variant", variant,
+                             f"the variant of {path} ({file_variant!r}), or no --variant")
+    try:
+        return Design.from_physical(**rod, variant=variant or file_variant or "printed")
+    except ParameterError as exc:
+        raise (_prefixed(exc, where, PHYSICAL_FIELDS) if where else exc) from None
