@@ -29,6 +29,7 @@ from .errors import ConvergenceError, ParameterError
 from .params import Design, Scales, omega_from_rpm
 from .simulate import SimulationOptions, Trajectory, simulate
 from .special import SpecialPoint
+from .stress import StressResult, peak_stress
 from .sweep import (
     SweepFailure,
     SweepOptions,
@@ -50,5 +51,6 @@ __all__ = [
     "Branch", "ContinuationOptions", "continuation", "frequency_response", "period_doubled_branch",
     "CollocationOptions", "MeshWarning", "PeriodicOrbit", "floquet", "periodic_orbit",
     "ConvergenceError", "Design", "ParameterError", "Scales", "SimulationOptions",
-    "SpecialPoint", "TABLE_6_1", "Trajectory", "case", "omega_from_rpm", "simulate",
+    "SpecialPoint", "StressResult", "TABLE_6_1", "Trajectory", "case", "omega_from_rpm", "peak_stress",
+    "simulate",
 ]

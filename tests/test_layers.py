@@ -20,7 +20,7 @@ LAYERS = [
     (0, ("errors", "special", "files", "_version", "_gauss", "_compile", "_util")),
     (1, ("models", "model", "params", "cases")),
     (2, ("floquet", "simulate", "collocation")),
-    (3, ("sensitivity", "continuation")),
+    (3, ("sensitivity", "continuation", "stress")),
     (4, ("mms", "certificates")),
     (5, ("design", "sweep")),
     (6, ("study",)),
