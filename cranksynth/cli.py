@@ -1,4 +1,4 @@
-"""The ``cranksynth`` command line.
+"""cranksynth: the flexible connecting rod of a slider-crank, from the command line.
 
 Exit status: 0 success, 1 numerical failure (:class:`ConvergenceError`, an
 infeasible optimization), 2 bad input (:class:`ParameterError`, malformed
@@ -34,11 +34,37 @@ class Interrupted(Exception):
 
 
 EPILOG = """examples:
-  cranksynth simulate --S 0.5 --xi 0.01 --mu2 0.02 --omega 0.5 --t-end 400 --json -
-  cranksynth simulate --physical rod.toml --omega 0.5 --plot v.png
-  cranksynth orbit --case 5 --omega 1.5 --plot orbit.png
-  cranksynth response --case 5 --omega 0.3 3.0 --pd-branches --json resp.json --plot resp.png
+  cranksynth report --out report                 # the default study of a real rod, as a web page
+  cranksynth report my_rod.toml --out my_report   # your rod (a study file with a [rod] table)
+  cranksynth orbit --physical rod.toml --rpm 3000
+  cranksynth response --case 5 --omega 0.3 3.0 --pd-branches --plot resp.png
+  cranksynth optimize examples/band_design.toml --report out/band
+  cranksynth <command> --help                     # each command's flags and examples
 """
+
+#: Examples shown by each command's --help.
+EXAMPLES = {
+    "simulate": ["cranksynth simulate --S 0.5 --xi 0.01 --mu2 0.02 --omega 0.5 --t-end 400 --json -",
+                 "cranksynth simulate --physical rod.toml --rpm 1200 --plot v.png"],
+    "orbit": ["cranksynth orbit --case 5 --omega 1.5 --plot orbit.png",
+              "cranksynth orbit --physical rod.toml --rpm 3000          # rpm, mm and MPa printed too",
+              "cranksynth orbit --case 5 --omega 0.95 --k 2 --json orbit.json"],
+    "response": ["cranksynth response --case 5 --omega 0.3 3.0 --pd-branches --json r.json --plot r.png",
+                 "cranksynth response --physical rod.toml --rpm 700 6700 --csv resp.csv",
+                 "cranksynth response --S 0.2 --xi 0.05 --mu2 0.02 --omega 0.8 1.2"],
+    "tongue": ["cranksynth tongue --case 5 --range 0 0.03 --plot tongue.png",
+               "cranksynth tongue --physical rod.toml --param S --range 0 1.5 --json tongue.json"],
+    "optimize": ["cranksynth optimize examples/superharmonic_third.toml        # global search (1 variable)",
+                 "cranksynth optimize examples/band_design.toml --report out/band",
+                 "cranksynth optimize problem.toml --method scp --no-certify --json -"],
+    "report": ["cranksynth report --out report",
+               "cranksynth report my_rod.toml --out my_report",
+               "cranksynth report examples/band_design.toml --out band_report   # a design problem"],
+    "reproduce": ["cranksynth reproduce --list", "cranksynth reproduce table_6_2 --out /tmp/studies",
+                  "cranksynth reproduce all"],
+    "sweep": ["cranksynth sweep --case 5 --omega 0.5 --grid S=0:1:21 --json sweep.json",
+              "cranksynth sweep --omega 0.5 --montecarlo 200 --tol S=0.05 --tol mu2=0.002 --out mc.jsonl"],
+}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -58,7 +84,8 @@ def add_design_flags(p: argparse.ArgumentParser) -> None:
                    help="eq. (4.21) as printed (default) or consistent with (4.20)")
     g.add_argument("--physical", metavar="ROD.toml", default=None,
                    help="SI description of the rod (keys L r E I A rho m_slider "
-                        "[mu_c mu_b mu_s]); speeds may then be given with --rpm")
+                        "[mu_c mu_b mu_s c allowable]); speeds may then be given with --rpm, and "
+                        "results come in rpm, mm and MPa too")
     g.add_argument("--case", type=int, default=None, metavar="N",
                    help="start from case N (1..27) of the dissertation's Table 6.1; "
                         "--S/--xi/--mu2/--mu3/--mu4 given as well override it")
@@ -124,16 +151,22 @@ def check_outputs(args: argparse.Namespace) -> None:
     or an unknown figure format costs nothing."""
     if getattr(args, "json", None) is not None:
         outdir.check_output_file(args.json, "--json")
+    if getattr(args, "csv", None) is not None:
+        outdir.check_output_file(args.csv, "--csv")
+        if args.csv == "-" and getattr(args, "json", None) == "-":
+            raise ParameterError("--csv", "-", "a file when --json goes to stdout (one of them only)")
     if getattr(args, "plot", None) is not None:
         outdir.check_output_file(args.plot, "--plot", stdout_ok=False)
         files.check_figure_format(args.plot, "--plot")
 
 
-def add_omega_flags(p: argparse.ArgumentParser, nargs: str = "+") -> None:
-    p.add_argument("--omega", type=float, nargs=nargs, default=None,
-                   help="frequency ratio Omega (one value, or LO HI for a range)")
-    p.add_argument("--rpm", type=float, nargs=nargs, default=None,
-                   help="crank speed in rev/min instead of --omega (needs --physical)")
+def add_omega_flags(p: argparse.ArgumentParser, nargs: str | int = "+") -> None:
+    what = {1: ("W", "one value"), 2: (("LO", "HI"), "LO HI, a range")}.get(nargs,
+                                                                          ("W", "one value, or LO HI"))
+    p.add_argument("--omega", type=float, nargs=nargs, default=None, metavar=what[0],
+                   help=f"frequency ratio Omega = crank speed / first flexural frequency ({what[1]})")
+    p.add_argument("--rpm", type=float, nargs=nargs, default=None, metavar=what[0],
+                   help=f"crank speed in rev/min instead of --omega ({what[1]}; needs --physical)")
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
@@ -222,10 +255,36 @@ def _cmd_orbit(args: argparse.Namespace) -> int:
         print("  harmonics 2|c_n|: " + ", ".join(f"n={n}: {a:.4e}" for n, a in enumerate(amps) if n))
         print(f"  Newton: {orb.iterations} iterations, residual {orb.residuals[-1]:.1e}; "
               f"mesh ntst={orb.ntst}, ncol={orb.ncol}")
+        print("\n".join(_orbit_si_lines(data)))
         if data["period_one_repeated"]:
             print(f"  note: this is the period-1 orbit traversed {orb.k} times; period-doubled "
                   "orbits are found by `cranksynth response --pd-branches`")
     return 0
+
+
+def _validity_line(ratio: float, bound: float, what: str = "max|v|/L") -> str:
+    return (f"  note: {what} = {ratio:.3g} exceeds the model's validity bound {bound:g} (a few % of L): "
+            "the rod resonates badly; the amplitude and stress are not predictions")
+
+
+def _orbit_si_lines(data: dict) -> list[str]:
+    """The orbit in SI (rpm, mm, MPa, N) and its validity."""
+    out = []
+    if data.get("rpm") is not None:
+        harm = ", ".join(f"n={n}: {a:.4g} mm" for n, a in enumerate(data["harmonics_mm"]) if 1 <= n <= 3)
+        out.append(f"  at {data['rpm']:.1f} rpm: max|v_mid| = {data['amplitude_mm']:.4g} mm; "
+                   f"harmonics {harm}")
+    st = data.get("stress")
+    if st:
+        sf = "" if st["safety_factor"] is None else f", safety factor {st['safety_factor']:.3g}"
+        out.append(f"  stress: bending {st['bending_mpa']:.4g} MPa at x/L = {st['bending_x']:.3g}, axial "
+                   f"{st['axial_tension_mpa']:.3g} MPa tension / {st['axial_compression_mpa']:.3g} MPa "
+                   f"compression, combined {st['combined_mpa']:.4g} MPa{sf}")
+        out.append(f"  buckling: largest compressive force {st['compression_force']:.4g} N = "
+                   f"{st['euler_ratio']:.3g} of the Euler load {st['euler_load']:.4g} N")
+    if data.get("beyond_validity"):
+        out.append(_validity_line(data["amplitude"], data["validity"]))
+    return out
 
 
 def _register_orbit(p: argparse.ArgumentParser) -> None:
@@ -240,12 +299,16 @@ COMMANDS["orbit"] = ("periodic steady state at one speed, with Floquet multiplie
                      _register_orbit, _cmd_orbit)
 
 
-def _special_table(br, indent: str = "  ") -> list[str]:
+def _special_table(br, indent: str = "  ", scales=None) -> list[str]:
     k = br.k
-    rows = [f"{indent}{'point':<10} {'Omega':>13} {'max|v|':>13} {'precision':>9}  multipliers"]
+    si = scales is not None
+    rows = [f"{indent}{'point':<10} {'Omega':>13}" + (f" {'rpm':>9}" if si else "") + f" {'max|v|':>13}"
+            + (f" {'mm':>9}" if si else "") + f" {'precision':>9}  multipliers"]
     for sp in br.special_points:
         lab = sp.label if k == 1 else f"{sp.label}({k}T)"
-        rows.append(f"{indent}{lab:<10} {sp.omega:13.9f} {sp.amplitude:13.6e} {sp.precision:9.1e}  "
+        rpm = f" {scales.rpm_from_omega(sp.omega):9.1f}" if si else ""
+        mm = f" {1e3 * scales.deflection_m(sp.amplitude):9.4g}" if si else ""
+        rows.append(f"{indent}{lab:<10} {sp.omega:13.9f}{rpm} {sp.amplitude:13.6e}{mm} {sp.precision:9.1e}  "
                     + ", ".join(_fmt_mult(m) for m in sp.multipliers))
     if not br.special_points:
         rows.append(f"{indent}(no special points)")
@@ -267,20 +330,31 @@ def _cmd_response(args: argparse.Namespace) -> int:
         _end_progress(cb)
     if args.json:
         files.write_json(args.json, data)
+    if args.csv:
+        from .study.commands import CSV_COLUMNS, branch_table
+
+        named = [("period-1", br)] + [(f"period-2 from {pd.label}", b) for pd, b in pd_list]
+        files.write_csv(args.csv, CSV_COLUMNS, branch_table(named, scales))
     if args.plot:
         from .plotting import design_label, plot_branch
 
         labels = [design_label(design)] + [f"period-2 from {pd.label}" for pd, _ in pd_list]
         fig = plot_branch([br] + [b for _, b in pd_list], label=labels)
         files.save_figure(fig, args.plot, dpi=120)
-    if not args.quiet and args.json != "-":
-        print(f"frequency response, Omega {lo:g}..{hi:g}: {len(br)} points in {br.wall_time:.2f} s, "
-              f"{br.stop_detail}")
-        print("\n".join(_special_table(br)))
+    if not args.quiet and args.json != "-" and args.csv != "-":
+        rng = f"Omega {lo:g}..{hi:g}" + (f" ({data['rpm_range'][0]:.0f}..{data['rpm_range'][1]:.0f} rpm)"
+                                         if scales is not None else "")
+        print(f"frequency response, {rng}: {len(br)} points in {br.wall_time:.2f} s, {br.stop_detail}")
+        print("\n".join(_special_table(br, scales=scales)))
+        print("\n".join(_band_lines(data)))
         for pd, b in pd_list:
             print(f"period-2 branch from {pd.label} (Omega={pd.omega:.9f}): {len(b)} points, "
                   f"Omega {b.omega.min():.6g}..{b.omega.max():.6g}, {b.stop_detail}")
-            print("\n".join(_special_table(b, indent="    ")))
+            print("\n".join(_special_table(b, indent="    ", scales=scales)))
+        for w in data["beyond_validity"]:
+            mm = "" if w["max_amplitude_mm"] is None else f" ({w['max_amplitude_mm']:.4g} mm)"
+            print(_validity_line(w["max_amplitude"], data["validity"], f"{w['branch']} max|v|/L")
+                  .replace(" exceeds", f"{mm} exceeds"))
     if not br.complete:
         lo_c, hi_c = br.covered
         print(f"cranksynth: numerical failure: the response covers Omega {lo_c:.6g}..{hi_c:.6g}, not "
@@ -290,6 +364,19 @@ def _cmd_response(args: argparse.Namespace) -> int:
     return 0
 
 
+def _band_lines(data: dict) -> list[str]:
+    """The unstable bands between located points ("PD2 > 27018 rpm" where an end lies beyond)."""
+    out = []
+    for b in data["unstable_intervals"]:
+        ends = []
+        for e in (b["from"], b["to"]):
+            rel = "" if e["located"] else e["relation"] + " "
+            rpm = "" if e["rpm"] is None else f" = {rel}{e['rpm']:.1f} rpm"
+            ends.append(f"{e['label']} Omega {rel}{e['omega']:.7f}{rpm}")
+        out.append("  unstable: " + " to ".join(ends))
+    return out
+
+
 def _register_response(p: argparse.ArgumentParser) -> None:
     add_design_flags(p)
     add_omega_flags(p, nargs=2)
@@ -297,6 +384,9 @@ def _register_response(p: argparse.ArgumentParser) -> None:
                    help="also follow the period-2 branches from each period doubling (PD)")
     p.add_argument("--pd-max-steps", type=int, default=2000,
                    help="continuation step limit per period-2 branch [2000]")
+    p.add_argument("--csv", metavar="PATH", default=None,
+                   help="write every branch point and special point as CSV ('-' = stdout): branch, run, "
+                        "point, type (LP/PD/NS/BP), label, Omega, rpm, amplitude, mm, stable, multipliers")
     add_output_flags(p)
 
 
@@ -542,25 +632,42 @@ def _optimize_summary(res) -> list[str]:
     return rows
 
 
-def _cmd_optimize(args: argparse.Namespace) -> int:
-    from .design import DesignProblem, optimize
+def _optimum_si_lines(res, scales) -> list[str]:
+    """The optimum as hardware (slider mass, crank radius, damping coefficients), the distinct
+    local minima of a global search, and what is implausible."""
+    from .study.verdict import hardware_flags
+
+    out = []
+    si = scales.physical(res.design) if scales is not None and scales.has_section else None
+    if si is not None:
+        start = scales.physical(res.problem.base)
+        out.append(f"  as hardware: slider {1e3 * si['m_slider']:.4g} g "
+                   f"(start {1e3 * start['m_slider']:.4g} g), "
+                   f"crank radius {1e3 * si['r']:.4g} mm (start {1e3 * start['r']:.4g} mm), "
+                   f"Kelvin-Voigt damping mu_c = {si['mu_c']:.4g} Pa s (start {start['mu_c']:.4g})"
+                   + (f", bearing mu_b = {si['mu_b']:.4g} N m s" if si["mu_b"] else "")
+                   + (f", slider friction mu_s = {si['mu_s']:.4g} N s/m" if si["mu_s"] else ""))
+    for m in res.info.get("local_minima", [])[1:]:
+        where = ", ".join(f"{k} = {v:.6g}" for k, v in m["variables"].items())
+        out.append(f"  another local minimum: {where}, objective {m['objective']:.6e} "
+                   f"({m['starts']} of the starts)")
+    for f in hardware_flags(si, res.design):
+        out.append(f"  {'WARNING' if f['level'] == 'warning' else 'note'}: {f['item']}: {f['text']}")
+    return out
+
+
+def _check_optimize_flags(args: argparse.Namespace, problem) -> int | None:
+    """--grid, --certify, --no-certify checked before the optimization; returns the grid."""
     from .design.optimize import MAX_STARTS
     from .design.terms import FloquetMargin
-    from .study import load_study_file
 
-    if args.json is not None:
-        outdir.check_output_file(args.json, "--json")
-    if args.report is not None:
-        outdir.check_output_dir(args.report, force=args.force, name="--report")
-    _, problem = load_study_file(args.problem)      # every table checked, [report] too
-    if problem is None:
-        raise ParameterError("PROBLEM.toml", args.problem, "a design-problem file ([variables], "
-                             "[objective], ...); this is a study file: run `cranksynth report` on it")
-    assert isinstance(problem, DesignProblem)
-    grid = check_int("--grid", args.grid, 2)
-    if args.method == "multistart" and grid ** len(problem.names) > MAX_STARTS:
-        raise ParameterError("--grid", grid, f"an integer >= 2 with grid ** {len(problem.names)} <= "
+    grid = None if args.grid is None else check_int("--grid", args.grid, 2)
+    n = len(problem.names)
+    if grid is not None and args.method in ("multistart", "auto") and grid ** n > MAX_STARTS:
+        raise ParameterError("--grid", grid, f"an integer >= 2 with grid ** {n} <= "
                              f"{MAX_STARTS} (each start is a whole SCP run)")
+    if args.certify and args.no_certify:
+        raise ParameterError("--certify", True, "not combined with --no-certify")
     if args.certify:
         if not any(isinstance(c, FloquetMargin) for c in problem.constraints):
             raise ParameterError("--certify", True, "a problem with a floquet_margin constraint "
@@ -570,8 +677,30 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
         except ImportError:
             raise ParameterError("--certify", True, "the certificate module "
                                  "(cranksynth.design.certificate), not installed") from None
-    res = optimize(problem, method=args.method, grid=args.grid, progress=not args.quiet,
-                   certify=args.certify)
+    return grid
+
+
+def _cmd_optimize(args: argparse.Namespace) -> int:
+    from .design import DesignProblem, optimize
+    from .study import load_study_file
+
+    if args.json is not None:
+        outdir.check_output_file(args.json, "--json")
+    if args.report is not None:
+        outdir.check_output_dir(args.report, force=args.force, name="--report")
+    spec, problem = load_study_file(args.problem)      # every table checked, [report] too
+    if problem is None:
+        raise ParameterError("PROBLEM.toml", args.problem, "a design-problem file ([variables], "
+                             "[objective], ...); this is a study file: run `cranksynth report` on it")
+    assert isinstance(problem, DesignProblem)
+    scales = None
+    if spec.get("rod") is not None:
+        from .study import design_of, study_spec
+
+        _, scales = design_of(study_spec({k: v for k, v in spec.items() if k in ("rod", "variant")}))
+    grid = _check_optimize_flags(args, problem)
+    res = optimize(problem, method=args.method, grid=grid, progress=not args.quiet,
+                   certify=False if args.no_certify else (True if args.certify else None))
     if args.json:
         files.write_json(args.json, res.as_dict())
     report = None
@@ -581,6 +710,7 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
         report = optimization_report(res, args.report, force=args.force)
     if not args.quiet and args.json != "-":
         print("\n".join(_optimize_summary(res)))
+        print("\n".join(_optimum_si_lines(res, scales)))
         if report is not None:
             print(f"  report: {report}")
     if not res.success:
@@ -598,15 +728,19 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
 
 def _register_optimize(p: argparse.ArgumentParser) -> None:
     p.add_argument("problem", metavar="PROBLEM.toml",
-                   help="problem file: [base] or [physical], [variables], [objective], "
+                   help="problem file: [base] or [rod], [variables], [objective], "
                         "[[constraints]] (docs/optimization.md)")
-    p.add_argument("--method", choices=("scp", "nlp", "multistart"), default="scp",
-                   help="sequential convex programming, IPOPT simultaneous NLP, or SCP from a "
-                        "grid of starts [scp]")
-    p.add_argument("--grid", type=int, default=3, help="multistart: grid points per variable [3]")
+    p.add_argument("--method", choices=("auto", "scp", "nlp", "multistart"), default="auto",
+                   help="auto: a global multi-start for up to 3 variables (every local minimum found is "
+                        "listed), one SCP run beyond; scp: sequential convex programming from the base "
+                        "design; nlp: IPOPT simultaneous NLP; multistart: SCP from a grid of starts [auto]")
+    p.add_argument("--grid", type=int, default=None,
+                   help="multistart: grid points per variable [5 for one variable, 3 for two; three "
+                        "variables: the half-fraction corners]")
     p.add_argument("--certify", action="store_true",
-                   help="attach (and require) a Lyapunov stability certificate for the "
-                        "floquet_margin bands")
+                   help="require a verified Lyapunov stability certificate for the floquet_margin bands "
+                        "(exit 1 without one); a problem with such a band is certified anyway")
+    p.add_argument("--no-certify", action="store_true", help="skip the stability certificate")
     p.add_argument("--json", metavar="PATH", default=None, help="write the result as JSON ('-' = stdout)")
     p.add_argument("--report", metavar="DIR", default=None,
                    help="write a report into DIR (new, empty, or a previous cranksynth output; "
@@ -653,8 +787,23 @@ def _cmd_tongue(args: argparse.Namespace) -> int:
         for w, q in cv.turning_points:
             print(f"  turning point of the curve: {par} = {q:.8g} at Omega = {w:.8g}")
         if t["tip"] is not None and t["tip"]["located"]:
-            print(f"  tongue tip (located): {par} = {t['tip']['value']:.10g} at Omega = "
-                  f"{t['tip']['omega']:.10g}")
+            tip = t["tip"]
+            si = "" if tip.get("rpm") is None else f" ({tip['rpm']:.1f} rpm)"
+            if tip.get("crank_radius_mm") is not None:
+                si += f", a crank radius of {tip['crank_radius_mm']:.4g} mm"
+            print(f"  tongue tip (located): {par} = {tip['value']:.10g} at Omega = {tip['omega']:.10g}{si}")
+        ivd = data["instability"]
+        if scales is not None:
+            e1 = f"{ivd['pd1']['rpm']:.1f}" if ivd["pd1"] else "-"
+            e2 = f"{ivd['pd2']['rpm']:.1f}" if ivd["pd2"] else "-"
+            for bnd in ivd["bounds"]:          # a bound stands in for an end beyond the range
+                if bnd["end"] == "PD1":
+                    e1 = f"< {bnd['rpm']:.1f}"
+                else:
+                    e2 = f"> {bnd['rpm']:.1f}"
+            width = "" if ivd["width_rpm"] is None else (
+                f", width {'>= ' if ivd['status'] == 'bound' else ''}{ivd['width_rpm']:.1f} rpm")
+            print(f"  in rpm: PD1 {e1}, PD2 {e2}{width}")
     return 0
 
 
@@ -751,7 +900,9 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     if not studies:
         raise ParameterError("studies", str(studies_dir()),
                              "a directory with study scripts (a source checkout)")
-    if args.name is None:
+    if args.name is None or args.list:
+        if args.list and args.name is not None:
+            raise ParameterError("--list", True, "without a study name")
         print(f"studies in {studies_dir()} (run one with `cranksynth reproduce NAME`, all with `all`):")
         for name, (_, doc) in studies.items():
             print(f"  {name:<24} {doc}")
@@ -783,6 +934,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 def _register_reproduce(p: argparse.ArgumentParser) -> None:
     p.add_argument("name", nargs="?", default=None,
                    help="a script of studies/ (without .py), or `all`; none: list them")
+    p.add_argument("--list", action="store_true", help="list the studies and exit")
     p.add_argument("--out", default=None, metavar="DIR",
                    help="parent of the output directories, one per study [studies/out]")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
@@ -793,11 +945,16 @@ COMMANDS["reproduce"] = ("run the scripts in studies/ that reproduce the dissert
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from ._version import __version__
+
     parser = _Parser(prog="cranksynth", description=__doc__.splitlines()[0] if __doc__ else "",
                      epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=f"cranksynth {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name, (helptext, register, _) in COMMANDS.items():
-        sp = sub.add_parser(name, help=helptext, description=helptext, epilog=EPILOG,
+        ex = EXAMPLES.get(name, [])
+        epilog = ("examples:\n" + "".join(f"  {e}\n" for e in ex)) if ex else None
+        sp = sub.add_parser(name, help=helptext, description=helptext, epilog=epilog,
                             formatter_class=argparse.RawDescriptionHelpFormatter)
         register(sp)
     return parser
@@ -815,7 +972,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             parser.print_help()
             return 2
         _, _, run = COMMANDS[args.command]
-        return int(run(args) or 0)
+        import warnings
+
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            rc = int(run(args) or 0)
+        _print_notes(caught, args)
+        return rc
     except ParameterError as exc:
         print(f"cranksynth: error: {_one_line(exc)}", file=sys.stderr)
         return 2
@@ -837,6 +1000,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"cranksynth: internal error (a bug, please report it): {type(exc).__name__}: "
               f"{_one_line(exc)} (CRANKSYNTH_TRACEBACK=1 shows where)", file=sys.stderr)
         return EXIT_BUG
+
+
+def _print_notes(caught: list, args: argparse.Namespace) -> None:
+    """Warnings of a finished command (mesh, multiple-scales validity, a deprecated table name),
+    each once, as one line on stderr; never on top of an error's line (they are dropped then)."""
+    if getattr(args, "quiet", False):
+        return
+    seen = set()
+    for w in caught:
+        text = f"cranksynth: note: {w.category.__name__}: {_one_line(w.message)}"
+        if text not in seen:
+            seen.add(text)
+            print(text, file=sys.stderr)
 
 
 def _one_line(exc: BaseException) -> str:

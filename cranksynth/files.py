@@ -108,3 +108,16 @@ def save_figure(fig: Any, path: str | os.PathLike, **kw: Any) -> None:
     """Save a matplotlib figure atomically, format from the path's suffix."""
     fmt = figure_format(path)
     atomic_write(path, lambda tmp: fig.savefig(tmp, format=fmt, **kw))
+
+
+def write_csv(path: str | os.PathLike, header: list[str], rows: list[list[Any]]) -> None:
+    """Write a CSV table atomically (``"-"`` for stdout); None is written as an empty cell."""
+    import csv
+    import io
+
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(header)
+    for row in rows:
+        w.writerow(["" if v is None else v for v in row])
+    write_text(path, buf.getvalue())

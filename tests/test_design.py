@@ -403,6 +403,46 @@ def test_multistart_finds_the_global_minimum_a_single_start_misses(h3_reference)
     assert any(abs(r["start"][0] - 2.0) < 1e-12 for r in multi.starts)
 
 
+def test_the_default_method_is_global_for_few_variables(h3_reference):
+    """Issue 14: from S = 2 the default (method "auto") finds the lower of the two local minima
+    of the 3rd harmonic at Omega = 1/3 (a single SCP run ends in the upper one), reports both,
+    and takes under 2 s (the compiled kernel warmed first, as in any session)."""
+    import time
+
+    prob = h3_problem(start_S=2.0)
+    cs.periodic_orbit(prob.base, 1.0 / 3.0)
+    t0 = time.perf_counter()
+    res = cs.optimize(prob)
+    dt = time.perf_counter() - t0
+    assert res.method == "multistart" and res.success
+    assert round(res.design.S, 4) == 0.1438 and abs(res.design.S - h3_reference["S"]) < 1e-3
+    assert dt < 2.0, dt
+    minima = res.info["local_minima"]
+    assert len(minima) == 2 and minima[0]["objective"] == res.objective
+    upper = cs.optimize(prob, method="scp")
+    assert abs(minima[1]["variables"]["S"] - upper.design.S) < 1e-3 * 2.5
+    assert minima[1]["objective"] > minima[0]["objective"]
+    # every start is accounted for, in one basin or the other
+    assert sum(m["starts"] for m in minima) == len(res.starts)
+    # beyond three variables the default is one local run
+    four = dz.DesignProblem(base=cs.Design(S=0.5, xi=0.01, mu2=0.02, mu3=0.01, mu4=0.01),
+                            variables={"S": (0.0, 1.0), "mu2": (0.01, 0.03), "mu3": (0.0, 0.02),
+                                       "mu4": (0.0, 0.02)},
+                            objective=dz.damping_cost(mu2=1.0, mu3=1.0, mu4=1.0))
+    assert cs.optimize(four).method == "scp"
+
+
+@pytest.mark.skipif(not HAS_CERTIFICATE, reason="cranksynth.design.certificate not available")
+def test_a_floquet_margin_problem_is_certified_by_default():
+    band = dz.floquet_margin((0.3, 0.6), rho_max=0.98, samples=4)
+    res = cs.optimize(h2_problem(constraints=[band]))
+    assert res.success and res.certificate is not None
+    assert res.certificate.certified and res.certificate.certificate.verified
+    assert tuple(res.certificate.omega) == (0.3, 0.6)
+    assert cs.optimize(h2_problem(constraints=[band]), certify=False).certificate is None
+    assert cs.optimize(h2_problem(), method="scp").certificate is None      # no band: nothing to certify
+
+
 # ---------------------------------------------------------------------------
 # Pareto fronts
 # ---------------------------------------------------------------------------

@@ -15,11 +15,40 @@ from .certificate import band_certificate
 from .problem import DesignProblem
 from .scp import SCPOptions, evaluate, scp
 
-METHODS = ("scp", "nlp", "multistart")
+METHODS = ("auto", "scp", "nlp", "multistart")
 
 #: Most start points of a multi-start (``grid ** number of variables`` plus a few):
 #: each start is a whole SCP run.
 MAX_STARTS = 1000
+
+#: ``method="auto"`` searches globally (multi-start) up to this many variables, and runs
+#: one local SCP beyond.
+GLOBAL_MAX_VARIABLES = 3
+
+#: Grid points per variable of the automatic global search, by number of variables: with
+#: the start, the box centre and the multiple-scales suggestions, 1 variable gets about 8
+#: SCP runs and 2 about 11.  Three variables get the four corners of the half fraction of
+#: the 2^3 design (every pair of variables sees all four combinations of its bounds), the
+#: centre and the start: 6 runs, each an SCP of many model evaluations.
+AUTO_GRID = {1: 5, 2: 3}
+
+#: Two local minima are the same when their variables agree to this fraction of each
+#: variable's range (the SCP stops at a step of about 1e-6 of it).
+SAME_MINIMUM = 1e-3
+
+#: A multi-start run that comes within this fraction of each variable's range of a local
+#: minimum already found, at an objective no lower and feasible as it, is stopped and counted
+#: as ending there (the rule of multi-level single linkage: a descent that reaches a known
+#: minimum's neighbourhood ends in it).  It saves the runs from starts in the same basin.
+MERGE_RADIUS = 1e-2
+
+
+class _Merged(Exception):
+    """A multi-start run reached a known local minimum's neighbourhood."""
+
+    def __init__(self, index: int) -> None:
+        super().__init__(index)
+        self.index = index
 
 
 @dataclass(frozen=True)
@@ -156,108 +185,189 @@ def _progress_printer(enabled: bool):
     return show, console
 
 
-def optimize(problem: DesignProblem, method: str = "scp", options: SCPOptions | None = None,
-             starts=None, grid: int = 3, progress: bool = False, certify: bool = False
+def optimize(problem: DesignProblem, method: str | None = "auto", options: SCPOptions | None = None,
+             starts=None, grid: int | None = None, progress: bool = False, certify: bool | None = None
              ) -> OptimizationResult:
     """Optimize a design problem.
 
     Parameters
     ----------
     problem : DesignProblem
-    method : {"scp", "nlp", "multistart"}
+    method : {"auto", "scp", "nlp", "multistart"} or None
+        ``"auto"`` (default; None means the same): a global search for small
+        problems, ``"multistart"`` when the problem has at most
+        :data:`GLOBAL_MAX_VARIABLES` (3) variables, one ``"scp"`` run beyond.
         ``"scp"``: sequential convex programming with cvxpy subproblems and
-        exact gradients.  ``"nlp"``: one simultaneous collocation NLP solved
-        by IPOPT (single-speed harmonic objectives and limits only).
-        ``"multistart"``: SCP from a coarse grid of ``grid`` points per
-        variable, from the analytical (MMS) suggestions where they apply,
-        and from ``starts``; the best feasible end point wins.
+        exact gradients, from the base design.  ``"nlp"``: one simultaneous
+        collocation NLP solved by IPOPT (single-speed harmonic objectives and
+        limits only).  ``"multistart"``: SCP from a grid of ``grid`` points
+        per variable, from the start, the box centre, the analytical (MMS)
+        suggestions where they apply, and from ``starts``; the best feasible
+        end point wins, and every distinct local minimum found is reported
+        (``info["local_minima"]``, best first; ``info["infeasible_ends"]``
+        lists runs that stopped short of feasibility).  A run that reaches
+        the neighbourhood of a minimum already found (:data:`MERGE_RADIUS`)
+        is stopped and counted there.
     options : SCPOptions, optional
     starts : sequence of array_like, optional
         Extra start points for multi-start.
-    grid : int
+    grid : int, optional
         Grid points per variable for multi-start: an integer >= 2 with
-        ``grid ** len(problem.variables) <= MAX_STARTS`` (1000).
+        ``grid ** len(problem.variables) <= MAX_STARTS`` (1000); default
+        :data:`AUTO_GRID` for one or two variables, the half-fraction corners
+        for three, 3 beyond.
     progress : bool
         Print one line per iteration (stderr).
-    certify : bool
-        Attach a stability certificate for the problem's floquet_margin bands.
+    certify : bool, optional
+        Attach a stability certificate for the problem's floquet_margin bands;
+        default (None): whenever the problem has such a band.
 
     Returns
     -------
     OptimizationResult
         ``success`` is False, with a message naming the unmet constraint,
-        when no feasible point was found.
+        when no feasible point was found.  ``method`` is the method that ran
+        (``"multistart"`` or ``"scp"`` for ``"auto"``).
 
     Examples
     --------
     >>> import cranksynth as cs
     >>> from cranksynth import design as dz
-    >>> prob = dz.DesignProblem(base=cs.Design(S=0.5, xi=0.01, mu2=0.02),
-    ...     variables={"S": (0.0, 1.0)}, objective=dz.superharmonic_amplitude(2, 0.5))
-    >>> res = cs.optimize(prob)
-    >>> res.success, round(res.design.S, 3)
-    (True, 0.108)
+    >>> prob = dz.DesignProblem(base=cs.Design(S=2.0, xi=0.05, mu2=0.02),
+    ...     variables={"S": (0.0, 2.5)}, objective=dz.superharmonic_amplitude(3, 1 / 3))
+    >>> res = cs.optimize(prob)                  # global: two local minima, the lower one wins
+    >>> res.method, round(res.design.S, 4), len(res.info["local_minima"])
+    ('multistart', 0.1438, 2)
     """
+    from .terms import FloquetMargin
+
     if not isinstance(problem, DesignProblem):
         raise ParameterError("problem", problem, "a DesignProblem")
+    if method is None:
+        method = "auto"
     if not isinstance(method, str) or method not in METHODS:
         raise ParameterError("method", method, f"one of {METHODS}")
     if options is not None and not isinstance(options, SCPOptions):
         raise ParameterError("options", options, "an SCPOptions or None")
+    if certify is None:
+        certify = any(isinstance(c, FloquetMargin) for c in problem.constraints)
+    if method == "auto":
+        method = "multistart" if len(problem.names) <= GLOBAL_MAX_VARIABLES else "scp"
     opts = options or SCPOptions()
     t0 = time.perf_counter()
     show, _ = _progress_printer(progress)
     if method == "nlp":
-        from .nlp import solve_nlp
-
-        z, _, status, stats, tim = solve_nlp(problem)
-        ev = evaluate(problem, z)       # independent re-check by the numerical model
-        cscales = [max(float(np.abs(c.values).max()), 1e-9) for c in ev.constraints]
-        cons, worst, index = _finish(problem, ev, cscales, opts.feas_tol)
-        feasible = worst[0] <= opts.feas_tol
-        msg = f"IPOPT: {status}" + ("" if feasible else "; " + _infeasible(problem, index, worst))
-        res = OptimizationResult(problem.design(z), z, ev.f, cons, float(worst[0]), feasible, msg,
-                                 "nlp", int(stats.get("iter_count", 0)), [], problem,
-                                 timings={"total": time.perf_counter() - t0, **tim},
-                                 info={"constraint_index": index})
-        return _certify(res) if certify else res
-    if method == "scp":
+        res = _optimize_nlp(problem, opts, t0)
+    elif method == "scp":
         res = _run_scp(problem, opts, show)
         res = OptimizationResult(**{**res.__dict__, "timings": {**res.timings,
                                                                 "total": time.perf_counter() - t0}})
-        return _certify(res) if certify else res
-    # multi-start
-    grid = check_int("grid", grid, 2)
-    if grid ** len(problem.names) > MAX_STARTS:
-        raise ParameterError("grid", grid,
-                             f"an integer >= 2 with grid ** {len(problem.names)} <= {MAX_STARTS}",
-                             f"{grid} points per variable are {grid ** len(problem.names)} SCP runs")
+    else:
+        res = _multistart(problem, opts, show, starts, grid, t0)
+    return _certify(res) if certify else res
+
+
+def _optimize_nlp(problem: DesignProblem, opts: SCPOptions, t0: float) -> OptimizationResult:
+    from .nlp import solve_nlp
+
+    z, _, status, stats, tim = solve_nlp(problem)
+    ev = evaluate(problem, z)       # independent re-check by the numerical model
+    cscales = [max(float(np.abs(c.values).max()), 1e-9) for c in ev.constraints]
+    cons, worst, index = _finish(problem, ev, cscales, opts.feas_tol)
+    feasible = worst[0] <= opts.feas_tol
+    msg = f"IPOPT: {status}" + ("" if feasible else "; " + _infeasible(problem, index, worst))
+    return OptimizationResult(problem.design(z), z, ev.f, cons, float(worst[0]), feasible, msg,
+                              "nlp", int(stats.get("iter_count", 0)), [], problem,
+                              timings={"total": time.perf_counter() - t0, **tim},
+                              info={"constraint_index": index})
+
+
+def _start_points(problem: DesignProblem, starts, grid: int | None) -> list[np.ndarray]:
+    """The multi-start points: the start, the grid, the box centre, the user's, the MMS ones
+    (duplicates removed)."""
+    nv = len(problem.names)
     pts = [problem.start]
-    axes = [np.linspace(lo, hi, grid) for lo, hi in problem.variables.values()]
-    pts += [np.array(p) for p in itertools.product(*axes)]
+    if grid is None and nv == 3:
+        lo, hi = problem.lower, problem.upper
+        pts += [np.where(np.array(sg) > 0, hi, lo) for sg in itertools.product((-1, 1), repeat=3)
+                if np.prod(sg) > 0]
+    else:
+        grid = AUTO_GRID.get(nv, 3) if grid is None else check_int("grid", grid, 2)
+        if grid ** nv > MAX_STARTS:
+            raise ParameterError("grid", grid, f"an integer >= 2 with grid ** {nv} <= {MAX_STARTS}",
+                                 f"{grid} points per variable are {grid ** nv} SCP runs")
+        axes = [np.linspace(lo, hi, grid) for lo, hi in problem.variables.values()]
+        pts += [np.array(p) for p in itertools.product(*axes)]
+    pts.append(0.5 * (problem.lower + problem.upper))
     pts += [np.clip(np.asarray(s, float), problem.lower, problem.upper) for s in (starts or [])]
     pts += _mms_starts(problem)
-    uniq = []
+    uniq: list[np.ndarray] = []
     for p in pts:
         if not any(np.allclose(p, q) for q in uniq):
             uniq.append(p)
+    return uniq
+
+
+def distinct_ends(problem: DesignProblem, results: list) -> list[dict]:
+    """The distinct end points of a multi-start, best first (feasible ones first): each with
+    its variables, objective, feasibility and how many starts ended there."""
+    span = problem.upper - problem.lower
+    groups: list[list] = []
+    for r in sorted(results, key=lambda r: (not r.success, r.objective)):
+        for g in groups:
+            if g[0].success == r.success and np.max(np.abs(r.z - g[0].z) / span) <= SAME_MINIMUM:
+                g.append(r)
+                break
+        else:
+            groups.append([r])
+    return [{"variables": dict(zip(problem.names, map(float, g[0].z), strict=True)),
+             "objective": float(g[0].objective), "feasible": bool(g[0].success),
+             "max_violation": float(g[0].max_violation), "starts": len(g)} for g in groups]
+
+
+def _multistart(problem: DesignProblem, opts: SCPOptions, show, starts, grid, t0: float
+                ) -> OptimizationResult:
+    span = problem.upper - problem.lower
     results, records = [], []
-    for p in uniq:
+    found: list = []            # converged, feasible-or-not end points, one per basin
+
+    def watch(it, ev):
+        if show is not None:
+            show(it, ev)
+        viol = float(ev.violations([1.0] * len(ev.constraints)).max()) if ev.constraints else 0.0
+        for k, r in enumerate(found):
+            near = np.max(np.abs(ev.z - r.z) / span) <= MERGE_RADIUS
+            if near and ev.f >= r.objective - 1e-12 * abs(r.objective) and (r.success or viol > 0.0):
+                raise _Merged(k)
+
+    for p in _start_points(problem, starts, grid):
         try:
-            r = _run_scp(problem.with_start(p), opts, show)
+            r = _run_scp(problem.with_start(p), opts, watch)
+        except _Merged as m:
+            records.append({"start": p.tolist(), "end": found[m.index].z.tolist(),
+                            "objective": found[m.index].objective, "success": found[m.index].success,
+                            "max_violation": found[m.index].max_violation, "merged": True})
+            results.append(found[m.index])
+            continue
         except ConvergenceError as exc:
             records.append({"start": p.tolist(), "error": str(exc)})
             continue
         results.append(r)
+        if not any(np.max(np.abs(r.z - q.z) / span) <= SAME_MINIMUM for q in found):
+            found.append(r)
         records.append({"start": p.tolist(), "end": r.z.tolist(), "objective": r.objective,
-                        "success": r.success, "max_violation": r.max_violation})
+                        "success": r.success, "max_violation": r.max_violation, "merged": False})
     if not results:
         raise ConvergenceError("multi-start: every start failed")
     feas = [r for r in results if r.success]
     best = min(feas or results, key=lambda r: (r.objective if feas else r.max_violation))
-    res = OptimizationResult(**{**best.__dict__, "method": "multistart", "starts": records,
-                                "timings": {"total": time.perf_counter() - t0}})
-    return _certify(res) if certify else res
+    ends = distinct_ends(problem, results)
+    # a local minimum is a converged feasible end point; the others are where runs from
+    # infeasible corners stopped short of feasibility
+    info = {**best.info, "local_minima": [e for e in ends if e["feasible"]],
+            "infeasible_ends": [e for e in ends if not e["feasible"]]}
+    return OptimizationResult(**{**best.__dict__, "method": "multistart", "starts": records, "info": info,
+                                 "timings": {"total": time.perf_counter() - t0}})
 
 
 def _run_scp(problem: DesignProblem, opts: SCPOptions, show) -> OptimizationResult:

@@ -201,7 +201,7 @@ def pareto(problem: DesignProblem, objectives: tuple, n: int = 7, method: str = 
                             None if start is None else tuple(float(v) for v in start))
         if show:
             show(f"pareto: {label}")
-        return optimize(sub, method=method, options=options, progress=progress)
+        return optimize(sub, method=method, options=options, progress=progress, certify=False)
 
     ra = solve(a, None, label="anchor: minimize a")
     rb = solve(b, None, label="anchor: minimize b")

@@ -58,35 +58,73 @@ def fig_response(data: dict, objects: dict):
     plot_branch([br] + [b for _, b in pdl], ax=ax, label=labels)
     ax.set_xlim(*data["response"]["omega_range"])
     ax.set_yscale("symlog", linthresh=1e-3)
-    ax.set_ylim(0.0, None)
+    top = max(float(np.max(b.amplitude)) for b in [br] + [b for _, b in pdl])
+    ax.set_ylim(0.0, 1.6 * top)          # room above the highest branch for its labels
     ax.set_ylabel("amplitude max |v| = max |v_mid| / L")
+    _validity_line(ax, data)
     _rpm_axis(ax, data)
     ax.grid(alpha=0.25, lw=0.5)
     fig.tight_layout()
     return fig
 
 
+def _validity_line(ax, data: dict) -> None:
+    """The model's validity bound of the deflection, with the region above it shaded."""
+    bound = (data.get("design") or {}).get("validity")
+    if not bound:
+        return
+    top = ax.get_ylim()[1]
+    ax.axhline(bound, color="0.35", lw=0.8, ls=":", zorder=1)
+    if top > bound:
+        ax.axhspan(bound, top, color="0.5", alpha=0.08, lw=0, zorder=0)
+        ax.set_ylim(top=top)
+    ax.annotate(f"beyond the model (max |v| / L > {bound:g})", (0.01, bound),
+                xycoords=("axes fraction", "data"), xytext=(0, 3), textcoords="offset points", fontsize=7,
+                color="0.35")
+
+
+def _staggered_labels(ax, points: list[tuple[float, float, str, str]], span: float) -> None:
+    """Labels of special points, shifted up one step for each neighbour closer than 4 % of the
+    axis span (LP1 and LP2 of a narrow fold region would otherwise overlap)."""
+    placed: list[float] = []
+    for x, y, label, color in sorted(points):
+        level = sum(1 for p in placed if abs(p - x) < 0.04 * span)
+        placed.append(x)
+        ax.annotate(label, (x, y), xytext=(3, 5 + 9 * level), textcoords="offset points", fontsize=7,
+                    color=color, arrowprops={"arrowstyle": "-", "lw": 0.4, "color": "0.6"} if level else None)
+
+
 def fig_stability(data: dict, objects: dict):
-    """Largest Floquet multiplier modulus along the branches."""
+    """Largest Floquet multiplier modulus along the branches; unstable bands between the located
+    special points shaded; the period-2 curves clipped at the top of the axis."""
     r = data.get("response")
     if not r:
         return None
-    fig, ax = plt.subplots(figsize=(7.6, 3.4))
+    fig, ax = plt.subplots(figsize=(7.6, 3.6))
     w = np.array(r["omega"], float)
     rho = np.array(r["spectral_radius"], float)
     ax.plot(w, rho, color="tab:blue", lw=1.2, label="period-1 response")
+    top = max(1.3, 1.05 * float(np.nanmax(rho))) if rho.size else 1.3
+    top = min(top, 3.0)
     for b in (data.get("pd_branches") or {}).get("branches", []):
-        ax.plot(np.array(b["omega"], float), np.array(b["spectral_radius"], float), lw=1.0, ls="-.",
-                label=f"period-2 from {b['from']}")
+        rb = np.array(b["spectral_radius"], float)
+        over = bool(rb.size and np.nanmax(rb) > top)
+        ax.plot(np.array(b["omega"], float), np.minimum(rb, top), lw=1.0, ls="-.",
+                label=f"period-2 from {b['from']}" + (f" (clipped at {top:.2g})" if over else ""))
     ax.axhline(1.0, color="k", lw=0.7)
-    st = np.array(r["stable"], bool)
-    ax.fill_between(w, 0, 1, where=~st, color="tab:red", alpha=0.12, step="mid",
-                    transform=ax.get_xaxis_transform(), label="period-1 unstable")
+    first = True
+    for band in r.get("unstable_intervals", []):
+        ax.axvspan(band["from"]["omega"], band["to"]["omega"], color="tab:red", alpha=0.12, lw=0,
+                   label="period-1 unstable" if first else "_nolegend_")
+        first = False
+    pts = []
     for sp in r["special_points"]:
         ax.plot([sp["omega"]], [1.0], "o", mfc="white", mec=KIND_COLOR.get(sp["kind"], "k"), ms=5)
-        ax.annotate(sp["label"], (sp["omega"], 1.0), xytext=(3, 5), textcoords="offset points", fontsize=7)
-    ax.set_xlim(*r["omega_range"])
-    ax.set_ylim(0.0, max(1.3, float(np.nanmax(rho)) * 1.05 if rho.size else 1.3))
+        pts.append((sp["omega"], 1.0, sp["label"], "k"))
+    lo, hi = r["omega_range"]
+    _staggered_labels(ax, pts, hi - lo)
+    ax.set_xlim(lo, hi)
+    ax.set_ylim(0.0, top)
     ax.set_xlabel("frequency ratio Omega")
     ax.set_ylabel("max |Floquet multiplier|")
     ax.legend(fontsize=7, frameon=False, loc="lower right")
@@ -173,26 +211,55 @@ def fig_harmonics(data: dict, objects: dict):
     return fig
 
 
+#: Colour of an MMS curve by the harmonic its amplitude belongs to.
+HARMONIC_COLOR = {1.0: "tab:orange", 2.0: "tab:green", 3.0: "tab:red", 0.5: "tab:purple",
+                  1.0 / 3.0: "tab:olive"}
+
+
+def _harmonic_name(h) -> str:
+    if h is None:
+        return "MMS"
+    h = float(h)
+    for k in (2, 3):
+        if abs(h - 1.0 / k) < 1e-9:
+            return f"harmonic Omega/{k}"
+    return "harmonic Omega" if abs(h - 1.0) < 1e-9 else f"harmonic {h:g} Omega"
+
+
 def fig_mms(data: dict, objects: dict):
-    """Special points (and curves, if offered) of the MMS beside the numerics."""
+    """Special points and curves of the MMS beside the numerics: one colour and one legend
+    entry per harmonic, the MMS's unstable parts dashed."""
     m = data.get("mms")
     br = objects.get("branch")
     if not m or not m.get("available") or br is None:
         return None
     fig, ax = plt.subplots(figsize=(7.6, 4.4))
-    plot_branch(br, ax=ax, label="numerics (collocation + continuation)", color="tab:blue")
+    plot_branch(br, ax=ax, label="numerics: max |v| (collocation + continuation)", color="tab:blue", lw=2.2)
+    seen = set()
     for c in m.get("curves", []):
-        ax.plot(c["omega"], c["amplitude"], color="tab:orange", lw=1.0, alpha=0.9, label=c["label"])
+        h = c.get("harmonic")
+        color = HARMONIC_COLOR.get(min(HARMONIC_COLOR, key=lambda k: abs(k - h)) if h is not None else 1.0)
+        name = f"MMS, {_harmonic_name(h)}"
+        w, a = np.array(c["omega"], float), np.array(c["amplitude"], float)
+        st = np.array(c.get("stable") or [True] * len(w), bool)
+        for stable in (True, False):
+            y = np.where(st == stable, a, np.nan)
+            if np.all(np.isnan(y)):
+                continue
+            # thin and above the numerics' thick line, so both stay visible where they agree
+            ax.plot(w, y, color=color, lw=0.9, ls="-" if stable else "--", zorder=3,
+                    label=name if name not in seen else "_nolegend_")
+            seen.add(name)
     first = True
     for p in m["special_points"]:
         if p.get("omega") is None:
             continue
         y = p.get("amplitude")
         if y is None or not math.isfinite(y):
-            ax.axvline(p["omega"], color="tab:orange", lw=0.8, ls=":",
+            ax.axvline(p["omega"], color="0.4", lw=0.8, ls=":",
                        label="MMS special point" if first else "_nolegend_")
         else:
-            ax.plot([p["omega"]], [y], "x", color="tab:orange", ms=7, mew=1.5,
+            ax.plot([p["omega"]], [y], "x", color="k", ms=7, mew=1.5,
                     label="MMS special point" if first else "_nolegend_")
         first = False
     ax.set_xlim(*data["response"]["omega_range"])
@@ -260,6 +327,9 @@ def fig_certificate(data: dict, objects: dict):
         ax.axhline(c["rho_max"], color="tab:red", lw=0.9, ls="--",
                    label=f"required rho_max = {c['rho_max']:g}")
     ax.axhline(1.0, color="k", lw=0.6)
+    if c.get("operating_omega") is not None:
+        ax.axvline(c["operating_omega"], color="k", lw=0.9, ls="-.",
+                   label="operating speed" + ("" if c.get("operating_inside") else " (outside the band)"))
     ax.set_ylim(0.0, 1.1)
     ax.set_xlabel("frequency ratio Omega")
     ax.set_ylabel("spectral radius")
@@ -270,8 +340,25 @@ def fig_certificate(data: dict, objects: dict):
     return fig
 
 
+def fig_comparison(data: dict, objects: dict):
+    """The start design's response beside the optimum's over the problem's band."""
+    start, opt = objects.get("response_start"), objects.get("branch")
+    if start is None or opt is None:
+        return None
+    fig, ax = plt.subplots(figsize=(7.6, 4.0))
+    plot_branch(start, ax=ax, label="start: " + design_label(start.design), color="0.45", lw=1.0)
+    plot_branch(opt, ax=ax, label="optimum: " + design_label(opt.design), color="tab:green", lw=2.0)
+    ax.set_xlim(*data["comparison"]["omega_range"])
+    ax.set_ylabel("amplitude max |v|")
+    _rpm_axis(ax, data)
+    ax.grid(alpha=0.25, lw=0.5)
+    fig.tight_layout()
+    return fig
+
+
 #: name -> function, in report order.
 STUDY_FIGURES = {
+    "comparison": fig_comparison,
     "response": fig_response,
     "stability": fig_stability,
     "operating": fig_operating,

@@ -29,7 +29,13 @@ figure{margin:1em 0 1.6em} figure img{max-width:100%;height:auto;border:1px soli
 figcaption{font-size:.88em;color:#3d4650;margin-top:.3em} figcaption b{color:#1d2329}
 .note{background:#fff7e0;border-left:4px solid #e0a800;padding:6px 10px;margin:.6em 0;font-size:.9em}
 .fail{background:#fdecec;border-left:4px solid #c62828;padding:6px 10px;margin:.6em 0;font-size:.9em}
-.ok{color:#1b7f3b;font-weight:600} .bad{color:#c62828;font-weight:600}
+.ok{color:#1b7f3b;font-weight:600} .bad{color:#c62828;font-weight:600} .warn{color:#a05a00;font-weight:600}
+p.verdict{font-size:1.05em;background:#f3f8fd;border:1px solid #d6e6f5;padding:10px 14px;border-radius:4px}
+p.verdict span.ok,p.verdict span.bad,p.verdict span.warn{padding:1px 8px;border-radius:3px;color:#fff;
+ text-transform:uppercase}
+p.verdict span.ok{background:#1b7f3b} p.verdict span.bad{background:#c62828}
+p.verdict span.warn{background:#b26a00}
+ul.bad li,ul.warn li{font-weight:500} p.small{font-size:.85em;color:#4b5560}
 .summary{background:#f3f8fd;border:1px solid #d6e6f5;padding:8px 14px;border-radius:4px}
 .summary li{margin:.15em 0}
 nav{font-size:.88em;margin:.6em 0 1em} nav a{margin-right:12px;color:#1565c0;text-decoration:none}

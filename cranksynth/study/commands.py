@@ -9,9 +9,13 @@ data.
 
 from __future__ import annotations
 
+import numpy as np
+
 from ..errors import ConvergenceError, ParameterError, check_finite, check_int, check_omega
 from ..params import DESIGN_FIELDS
+from ..stress import VALIDITY
 from . import serialize as ser
+from . import verdict as vd
 from .spec import tongue_bounds
 
 
@@ -35,6 +39,13 @@ def orbit_result(design, scales, omega: float, k: int = 1) -> tuple[object, dict
     if scales is not None:
         data["rpm"] = units.rpm(omega)
         data["amplitude_mm"] = units.mm(orb.amplitude)
+        data["harmonics_mm"] = [units.mm(a) for a in orb.harmonics(6)[0]]
+        if scales.has_section:
+            from ..stress import peak_stress
+
+            data["stress"] = ser.stress_data(peak_stress(orb, scales))
+    data["validity"] = VALIDITY
+    data["beyond_validity"] = bool(orb.amplitude > VALIDITY)
     return orb, data
 
 
@@ -57,11 +68,54 @@ def response_result(design, scales, lo: float, hi: float, pd_branches: bool = Fa
             "complete": br.complete, "branch": br.as_dict(),
             "pd_branches": [{"from": pd.label, "from_omega": pd.omega, "branch": b.as_dict()}
                             for pd, b in pd_list]}
+    units = ser.Units(scales)
     if scales is not None:
-        units = ser.Units(scales)
         data["rpm_range"] = [units.rpm(lo), units.rpm(hi)]
         data["special_points_si"] = [ser.point_data(sp, units) for sp in br.special_points]
+    data["unstable_intervals"] = vd.unstable_bands(br, units)
+    data["fold_regions"] = vd.fold_regions(br, units)
+    data["validity"] = VALIDITY
+    data["beyond_validity"] = [{"branch": name, "max_amplitude": float(np.max(b.amplitude)),
+                                "max_amplitude_mm": units.mm(float(np.max(b.amplitude)))}
+                               for name, b in [("period-1", br)] + [(f"period-2 from {pd.label}", b2)
+                                                                    for pd, b2 in pd_list]
+                               if len(b) and float(np.max(b.amplitude)) > VALIDITY]
     return br, pd_list, data
+
+
+#: Columns of :func:`branch_table` (one row per branch point and per special point, in order
+#: along each branch: the table an AUTO user reads in fort.7).
+CSV_COLUMNS = ["branch", "k", "run", "point", "type", "label", "omega", "rpm", "amplitude", "amplitude_mm",
+               "stable", "spectral_radius", "multipliers"]
+
+
+def branch_table(branches: list[tuple[str, object]], scales=None) -> list[list]:
+    """Rows of :data:`CSV_COLUMNS` for named branches: each point of each branch, with its
+    located special points inserted after the point they follow (type LP/PD/NS/BP, a label)."""
+    units = ser.Units(scales)
+    rows = []
+    for name, br in branches:
+        run_of = np.zeros(len(br), int)
+        for j, seg in enumerate(br.segments):
+            run_of[seg.start:seg.stop] = j
+        after: dict[int, list] = {}
+        for sp in br.special_points:
+            after.setdefault(int(sp.index), []).append(sp)
+
+        def mult_text(m) -> str:
+            return " ".join(f"{complex(z).real:.10g}{complex(z).imag:+.10g}j" for z in np.asarray(m))
+
+        for i in range(len(br)):
+            rho = float(np.abs(br.multipliers[i]).max())
+            rows.append([name, br.k, int(run_of[i]), i, "", "", float(br.omega[i]), units.rpm(br.omega[i]),
+                         float(br.amplitude[i]), units.mm(br.amplitude[i]), bool(br.stable[i]), rho,
+                         mult_text(br.multipliers[i])])
+            for sp in after.get(i, []):
+                m = np.asarray(sp.multipliers)
+                rows.append([name, br.k, int(run_of[i]), i, sp.kind, sp.label, float(sp.omega),
+                             units.rpm(sp.omega), float(sp.amplitude), units.mm(sp.amplitude), "",
+                             float(np.abs(m).max()) if m.size else None, mult_text(m)])
+    return rows
 
 
 def check_tongue_args(design, parameter: str, value_range, near: float, omega) -> tuple:

@@ -45,7 +45,9 @@ import numpy as np
 from .._util.provenance import provenance
 from ..errors import ConvergenceError, ParameterError
 from ..params import DESIGN_FIELDS, Design, Scales
+from ..stress import VALIDITY
 from . import serialize as ser
+from . import verdict as vd
 from .spec import (
     describe_design,
     describe_rod,
@@ -157,34 +159,69 @@ class StudyRun:
     objects: dict
     bar: _Steps | None = None
     failures: list = field(default_factory=list)
+    start: Design | None = None
+    subject: str = "design"
 
     def note(self, text: str) -> None:
         self.data["notes"].append(text)
+
+    @property
+    def validity(self) -> float:
+        return float((self.spec.get("verdict") or {}).get("validity", VALIDITY))
 
 
 # ---------------------------------------------------------------------------
 # sections
 # ---------------------------------------------------------------------------
 
+def _si_rod(run: StudyRun, design: Design) -> dict | None:
+    """The SI rod of a design: the study's own rod, or (for an optimized design) the same
+    length, section and material with the slider mass, crank radius and damping of the design."""
+    if run.scales is None:
+        return None
+    if design is run.start or run.subject == "design":
+        rod = dict(run.spec["rod"])
+        rod.setdefault("c", run.scales.c)
+        rod.setdefault("allowable", run.scales.allowable)
+    else:
+        rod = run.scales.physical(design)
+    for k in ("mu_c", "mu_b", "mu_s"):
+        rod.setdefault(k, 0.0)
+    return rod
+
+
+def si_data(rod: dict | None) -> dict | None:
+    """An SI rod as shown: every field, the rod mass, and the slider mass in g, crank radius in mm."""
+    if rod is None:
+        return None
+    out = {k: ser.finite(v) for k, v in rod.items()}
+    out["rhoAL"] = ser.finite(rod["rho"] * rod["A"] * rod["L"])
+    out["m_slider_g"] = ser.finite(1e3 * rod["m_slider"])
+    out["r_mm"] = ser.finite(1e3 * rod["r"])
+    out["c_mm"] = ser.finite(1e3 * rod["c"]) if rod.get("c") else None
+    out["allowable_mpa"] = ser.finite(rod["allowable"] / 1e6) if rod.get("allowable") else None
+    return out
+
+
 def section_design(run: StudyRun) -> None:
-    """The design in both unit systems."""
+    """The design analysed, in both unit systems, with its plausibility as hardware."""
     design, scales, units = run.design, run.scales, run.units
+    rod = _si_rod(run, design)
     dd = {"dimensionless": {k: ser.finite(getattr(design, k)) for k in DESIGN_FIELDS},
-          "variant": design.variant, "si": None, "scales": None}
+          "variant": design.variant, "si": si_data(rod), "scales": None, "subject": run.subject,
+          "hardware": vd.hardware_flags(rod, design), "validity": run.validity}
     if scales is not None:
-        rod = {k: ser.finite(v) for k, v in run.spec["rod"].items()}
-        for k in ("mu_c", "mu_b", "mu_s"):
-            rod.setdefault(k, 0.0)
-        rod["rhoAL"] = ser.finite(rod["rho"] * rod["A"] * rod["L"])
-        dd["si"] = rod
         dd["scales"] = {"omega_1t": ser.finite(scales.omega_1t),
                         "f_1t_hz": ser.finite(scales.omega_1t / (2 * math.pi)),
                         "rpm_at_omega_1": units.rpm(1.0), "length": ser.finite(scales.length),
-                        "time": ser.finite(scales.time)}
+                        "time": ser.finite(scales.time), "euler_load": ser.finite(scales.euler_load),
+                        "validity_mm": ser.finite(1e3 * run.validity * scales.length)}
     run.data["design"] = dd
     # the page speaks about this rod, from its own numbers
-    generated = describe_rod(run.spec["rod"]) if scales is not None else describe_design(design)
-    if run.data["description"]:
+    generated = describe_rod(rod) if rod is not None else describe_design(design)
+    if run.subject == "optimum":
+        generated = "The optimized design of the problem below. " + generated
+    if run.data["description"] and "user_description" not in run.data:
         run.data["user_description"] = run.data["description"]
     run.data["description"] = generated
     if not run.data["title"]:
@@ -209,14 +246,28 @@ def section_response(run: StudyRun) -> None:
     i = int(np.argmax(br.amplitude))
     d["peak"] = {"omega": ser.finite(br.omega[i]), "rpm": units.rpm(br.omega[i]),
                  "amplitude": ser.finite(br.amplitude[i]), "amplitude_mm": units.mm(br.amplitude[i])}
-    unstable = [(a, b) for a, b, st in ser.stability_runs(br.stable) if not st]
-    spans = [sorted((float(br.omega[a]), float(br.omega[b - 1]))) for a, b in unstable]
-    d["unstable_intervals"] = [{"omega_from": ser.finite(w0), "omega_to": ser.finite(w1),
-                                "rpm_from": units.rpm(w0), "rpm_to": units.rpm(w1)} for w0, w1 in spans]
+    # the unstable bands end at the located special points, not at continuation points
+    d["unstable_intervals"] = vd.unstable_bands(br, units)
+    d["fold_regions"] = vd.fold_regions(br, units)
+    _flag_amplitudes(run, d)
     run.data["response"] = d
     if not d["complete"]:
         raise ConvergenceError(f"the frequency response stopped at Omega={float(br.omega[-1]):.6g} "
                                f"before {hi:g}: {br.stop_detail}")
+
+
+def _flag_amplitudes(run: StudyRun, d: dict) -> None:
+    """Mark special points beyond the validity bound; bending stress at each (SI rod)."""
+    br_points = {sp.label: sp for sp in run.objects["branch"].special_points}
+    for p in d["special_points"]:
+        p["beyond_validity"] = bool(p["amplitude"] is not None and p["amplitude"] > run.validity)
+        sp = br_points.get(p["label"])
+        if run.scales is not None and run.scales.has_section and sp is not None and sp.orbit is not None:
+            from ..stress import peak_stress
+
+            p["bending_mpa"] = ser.finite(peak_stress(sp.orbit, run.scales).bending / 1e6)
+    d["peak"]["beyond_validity"] = bool(d["peak"]["amplitude"] > run.validity)
+    d["n_beyond_validity"] = int(np.sum(np.asarray(run.objects["branch"].amplitude) > run.validity))
 
 
 def section_pd_branches(run: StudyRun) -> None:
@@ -227,9 +278,14 @@ def section_pd_branches(run: StudyRun) -> None:
     pdl = period_doubled_branches(br, (run.lo, run.hi), ContinuationOptions(
         max_steps=int(run.spec["response"].get("pd_max_steps", 2000))))
     run.objects["pd_branches"] = pdl
-    run.data["pd_branches"] = {"branches": [
-        {"from": pd.label, "from_omega": ser.finite(pd.omega), "from_rpm": run.units.rpm(pd.omega),
-         **ser.branch_data(b, run.units)} for pd, b in pdl]}
+    rows = []
+    for pd, b in pdl:
+        amax = float(np.max(b.amplitude)) if len(b) else math.nan
+        rows.append({"from": pd.label, "from_omega": ser.finite(pd.omega),
+                     "from_rpm": run.units.rpm(pd.omega),
+                     **ser.branch_data(b, run.units), "max_amplitude": ser.finite(amax),
+                     "max_amplitude_mm": run.units.mm(amax), "beyond_validity": bool(amax > run.validity)})
+    run.data["pd_branches"] = {"branches": rows}
 
 
 def operating_omega(run: StudyRun) -> float:
@@ -253,6 +309,13 @@ def section_operating(run: StudyRun) -> None:
     orb = periodic_orbit(run.design, w)
     run.objects["operating_orbit"] = orb
     run.data["operating"] = ser.orbit_data(orb, run.units, int(run.spec["harmonics"]["kmax"]))
+    run.data["operating"]["beyond_validity"] = bool(orb.amplitude > run.validity)
+    if run.scales is not None and run.scales.has_section:
+        from ..stress import peak_stress
+
+        st = peak_stress(orb, run.scales, validity=run.validity)
+        run.objects["operating_stress"] = st
+        run.data["operating"]["stress"] = ser.stress_data(st)
 
 
 def section_instability(run: StudyRun) -> None:
@@ -357,8 +420,11 @@ def mms_curves(mod, design: Design, lo: float, hi: float) -> list[dict]:
         get = (lambda k: obj.get(k)) if isinstance(obj, dict) else (lambda k: getattr(obj, k, None))
         w, a = get("omega"), get("amplitude")
         if w is not None and a is not None and np.size(w) == np.size(a) and np.size(w) > 1:
+            st = get("stable")
+            h = get("harmonic")
             out.append({"label": str(get("label") or get("name") or label), "omega": np.asarray(w, float),
-                        "amplitude": np.asarray(a, float)})
+                        "amplitude": np.asarray(a, float), "harmonic": None if h is None else float(h),
+                        "stable": None if st is None or np.size(st) != np.size(w) else np.asarray(st, bool)})
 
     for name in MMS_CURVE_FUNCTIONS:
         fn = getattr(mod, name, None)
@@ -412,7 +478,9 @@ def section_mms(run: StudyRun) -> None:
     curves = mms_curves(mod, run.design, run.lo, run.hi)
     run.objects["mms_curves"] = curves
     d["curves"] = [{"label": c["label"], "omega": ser.floats(c["omega"]),
-                    "amplitude": ser.floats(c["amplitude"])} for c in curves]
+                    "amplitude": ser.floats(c["amplitude"]), "harmonic": c.get("harmonic"),
+                    "stable": None if c.get("stable") is None else [bool(x) for x in c["stable"]]}
+                   for c in curves]
     sup = getattr(mod, "suppressing_mass_ratio", None)
     if sup is not None:
         for order in (2, 3):
@@ -424,15 +492,35 @@ def section_mms(run: StudyRun) -> None:
             d["suppressing_S"].append({"order": order, "S": ser.floats(vals)})
 
 
+def _optimize(run: StudyRun):
+    from ..design import optimize
+
+    # a design-problem report's method is the optimizer's default; a study's is its table's
+    method = None if run.subject == "optimum" else (run.spec.get("optimization") or {}).get("method")
+    res = optimize(run.problem, method=method, certify=True)
+    run.objects["optimization"] = res
+    d = ser.optimization_data(res, run.units, operating_omega(run))
+    if run.scales is not None and run.scales.has_section:
+        si = run.scales.physical(res.design)
+        d["si"] = si_data({**si, "mu_b": si["mu_b"], "mu_s": si["mu_s"]})
+        d["start_si"] = si_data(_si_rod(run, run.start))
+    d["hardware"] = vd.hardware_flags(run.scales.physical(res.design) if run.scales is not None
+                                      and run.scales.has_section else None, res.design)
+    run.data["optimization"] = d
+    if not res.success:
+        # an infeasible or unconverged optimization is a failure of the study (exit 1),
+        # as it is for `cranksynth optimize`; the report still shows what was reached
+        msg = f"design optimization did not succeed: {res.message}"
+        run.failures.append(msg)
+        run.note(msg)
+    return res
+
+
 def section_optimization(run: StudyRun) -> None:
     """One design optimization with its stability certificate, and the response after it."""
     from ..continuation import frequency_response
-    from ..design import optimize
 
-    method = (run.spec.get("optimization") or {}).get("method", "scp")
-    res = optimize(run.problem, method=method, certify=True)
-    run.objects["optimization"] = res
-    run.data["optimization"] = ser.optimization_data(res, run.units)
+    res = _optimize(run)
     after = None
     try:
         after = frequency_response(res.design, omega=(run.lo, run.hi))
@@ -441,15 +529,66 @@ def section_optimization(run: StudyRun) -> None:
     run.objects["response_after"] = after
     if after is not None:
         run.data["optimization"]["response_after"] = ser.branch_data(after, run.units)
-    if not res.success:
-        # an infeasible or unconverged optimization is a failure of the study (exit 1),
-        # as it is for `cranksynth optimize`; the report still shows what was reached
-        msg = f"design optimization did not succeed: {res.message}"
-        run.failures.append(msg)
-        run.note(msg)
 
 
-#: The sections in order: (name, progress text, progress weight, function, required).
+def section_optimum(run: StudyRun) -> None:
+    """A design problem's report: optimize first; the rest of the study analyses the optimum."""
+    res = _optimize(run)
+    run.design = res.design
+    run.objects["design"] = res.design
+
+
+def section_comparison(run: StudyRun) -> None:
+    """The start design beside the optimum over the same speed band: response, special
+    points, the response and stresses at the operating speed."""
+    from ..collocation import periodic_orbit
+    from ..continuation import frequency_response
+
+    w = operating_omega(run)
+    sides = {}
+    for name, design in (("start", run.start), ("optimum", run.design)):
+        br = (run.objects.get("branch") if name == "optimum"
+              else frequency_response(design, omega=(run.lo, run.hi)))
+        if name == "start":
+            run.objects["response_start"] = br
+        orb = run.objects.get("operating_orbit") if name == "optimum" else periodic_orbit(design, w)
+        side = {"design": {k: ser.finite(getattr(design, k)) for k in DESIGN_FIELDS},
+                "si": si_data(_si_rod(run, design)), "peak_amplitude": ser.finite(np.max(br.amplitude)),
+                "peak_amplitude_mm": run.units.mm(np.max(br.amplitude)),
+                "max_spectral_radius": ser.finite(np.abs(br.multipliers).max()),
+                "complete": bool(br.complete),
+                "special_points": [ser.point_data(sp, run.units) for sp in br.special_points],
+                "unstable_intervals": vd.unstable_bands(br, run.units),
+                "operating": ser.orbit_data(orb, run.units, 3)}
+        if run.scales is not None and run.scales.has_section:
+            from ..stress import peak_stress
+
+            side["operating"]["stress"] = ser.stress_data(peak_stress(orb, run.scales, validity=run.validity))
+        sides[name] = side
+    run.data["comparison"] = {"omega_range": [run.lo, run.hi], "rpm_range": [run.units.rpm(run.lo),
+                              run.units.rpm(run.hi)], **sides}
+
+
+def section_verdict(run: StudyRun) -> None:
+    """Speeds to avoid, the operating speed's margins to them, and the verdict."""
+    data = run.data
+    threshold = float((run.spec.get("verdict") or {}).get("superharmonic_threshold",
+                                                             vd.SUPERHARMONIC_THRESHOLD))
+    resp = data.get("response") or {}
+    peaks = vd.superharmonic_rows(data.get("harmonics"), threshold)
+    rows = vd.speeds_to_avoid(resp.get("unstable_intervals", []), resp.get("fold_regions", []), peaks,
+                              data.get("instability"), run.units)
+    data["speeds_to_avoid"] = {"rows": rows, "superharmonic_peaks": peaks, "threshold": threshold}
+    data["fold_regions"] = resp.get("fold_regions", [])
+    op = data.get("operating") or {}
+    data["margins"] = vd.margins(op["omega"], rows, run.units) if "omega" in op else []
+    data["verdict"] = vd.verdict(data, threshold)
+
+
+#: The sections of a study in order: (name, progress text, progress weight, function,
+#: required).  A design problem's report (:func:`run_study` with ``problem``) runs
+#: ``optimum`` first and ``comparison`` after the others instead of ``optimization``
+#: (:func:`sections_for`).
 SECTIONS: list[tuple[str, str, float, Callable[[StudyRun], None], bool]] = [
     ("design", "design", 0.0, section_design, True),
     ("response", "frequency response", 3.0, section_response, True),
@@ -461,7 +600,11 @@ SECTIONS: list[tuple[str, str, float, Callable[[StudyRun], None], bool]] = [
     ("harmonics", "harmonics along the branch", 1.0, section_harmonics, False),
     ("mms", "multiple scales vs numerics", 1.0, section_mms, False),
     ("optimization", "design optimization + certificate", 8.0, section_optimization, False),
+    ("verdict", "verdict and speeds to avoid", 0.1, section_verdict, False),
 ]
+
+OPTIMUM = ("optimization", "design optimization + certificate", 8.0, section_optimum, True)
+COMPARISON = ("comparison", "start and optimum side by side", 3.0, section_comparison, False)
 
 
 def _wanted(name: str, run: StudyRun) -> bool:
@@ -470,6 +613,17 @@ def _wanted(name: str, run: StudyRun) -> bool:
     if name == "pd_branches":
         return bool(run.spec["response"].get("pd_branches", True))
     return True
+
+
+def sections_for(run: StudyRun) -> list:
+    """The sections this study runs, in order."""
+    todo = [s for s in SECTIONS if _wanted(s[0], run)]
+    if run.subject != "optimum":
+        return todo
+    todo = [s for s in todo if s[0] != "optimization"]
+    todo.insert(0, OPTIMUM)
+    todo.insert(len(todo) - 1, COMPARISON)
+    return todo
 
 
 def _run_section(run: StudyRun, name: str, text: str, fn, required: bool, timings: dict) -> None:
@@ -511,7 +665,7 @@ def _record_warnings(run: StudyRun, name: str, caught: list) -> None:
 
 
 def run_study(spec: dict | None = None, quick: bool = False, progress: bool = True,
-              problem=None, source: str = "default study") -> StudyResult:
+              problem=None, source: str = "default study", analyse: str | None = None) -> StudyResult:
     """Compute a study.
 
     Parameters
@@ -529,6 +683,10 @@ def run_study(spec: dict | None = None, quick: bool = False, progress: bool = Tr
         ``cranksynth report problem.toml``).
     source : str
         Where the study came from (for the provenance section).
+    analyse : {"design", "optimum"}, optional
+        What the sections analyse: the study's design (the default for a
+        study), or the optimum of the design problem, with the start beside
+        it (the default when ``problem`` is given: a design-problem report).
 
     Returns
     -------
@@ -548,6 +706,10 @@ def run_study(spec: dict | None = None, quick: bool = False, progress: bool = Tr
     spec = study_spec(spec, quick=quick)
     design, scales = design_of(spec)
     # the problem is built (and checked) before any computation
+    if analyse is None:
+        analyse = "optimum" if problem is not None else "design"
+    if analyse not in ("design", "optimum"):
+        raise ParameterError("analyse", analyse, "'design' or 'optimum'")
     if problem is None:
         problem = study_problem(spec, design)
     else:
@@ -560,8 +722,10 @@ def run_study(spec: dict | None = None, quick: bool = False, progress: bool = Tr
                   "description": spec.get("description", ""), "notes": list(spec.get("notes", []))}
     run = StudyRun(spec=spec, design=design, scales=scales, units=ser.Units(scales), lo=lo, hi=hi,
                    near=float(spec["instability"]["near"]), problem=problem, data=data,
-                   objects={"design": design, "scales": scales})
-    todo = [s for s in SECTIONS if _wanted(s[0], run)]
+                   objects={"design": design, "scales": scales}, start=design,
+                   subject=analyse if problem is not None else "design")
+    data["subject"] = run.subject
+    todo = sections_for(run)
     timings: dict = {}
     with _Steps([(n, w) for n, _, w, _, _ in todo], progress) as bar:
         run.bar = bar

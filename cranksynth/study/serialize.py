@@ -316,3 +316,17 @@ def compare_points(numeric: list, predicted: list, units: Units) -> list:
                          "omega_mms": finite(p.get("omega")), "rpm_mms": units.rpm(p.get("omega")),
                          "difference": None, "relative_difference": None, "mms_label": p.get("label", "")})
     return rows
+
+
+def stress_data(st) -> dict:
+    """A :class:`~cranksynth.StressResult` in MPa and N (and the raw SI values)."""
+    mpa = {k: (None if getattr(st, k) is None else finite(getattr(st, k) / 1e6))
+           for k in ("bending", "axial_tension", "axial_compression", "combined", "allowable")}
+    return {"bending_mpa": mpa["bending"], "axial_tension_mpa": mpa["axial_tension"],
+            "axial_compression_mpa": mpa["axial_compression"], "combined_mpa": mpa["combined"],
+            "allowable_mpa": mpa["allowable"], "safety_factor": finite(st.safety_factor),
+            "bending_x": finite(st.bending_x), "combined_x": finite(st.combined_x),
+            "compression_force": finite(st.compression_force), "euler_load": finite(st.euler_load),
+            "euler_ratio": finite(st.euler_ratio), "mode_force_min": finite(st.mode_force_min),
+            "deflection_ratio": finite(st.deflection_ratio), "validity": finite(st.validity),
+            "valid": bool(st.valid), "rpm": finite(st.rpm), "omega": finite(st.omega)}

@@ -38,7 +38,7 @@ DEFAULT_STUDY: dict = {
     "tongue": {"parameter": "xi", "bounds": None, "omega": None},
     "superharmonic": {"S": [0.0, 1.5, 61], "orders": [2, 3]},
     "harmonics": {"kmax": 4, "omega": [0.3, 0.85, 221]},
-    "verdict": {"superharmonic_threshold": 0.5, "validity": 0.02},
+    "verdict": {"superharmonic_threshold": 0.1, "validity": 0.02},
     "optimization": {
         "name": "narrowest parametric instability interval",
         "variables": {"S": [0.0, 1.5], "mu2": [0.01, 0.03]},
@@ -509,6 +509,8 @@ def _problem_study(raw: dict) -> tuple[dict, object]:
         if band is not None:
             spec.setdefault("response", {})["omega"] = list(band)
             spec["response"].setdefault("pd_branches", False)
+            if "omega" not in (report.get("harmonics") or {}):
+                spec.setdefault("harmonics", {})["omega"] = [band[0], band[1], 221]
     if "operating" not in report and spec.get("response", {}).get("omega"):
         lo, hi = spec["response"]["omega"]
         spec["operating"] = {"omega": 0.5 * (lo + hi)}

@@ -1,0 +1,1055 @@
+"""The sections of a report page: one renderer per section, listed in :data:`SECTIONS`.
+
+A renderer is ``fn(r, figs) -> str``: ``r`` a :class:`~cranksynth.report._html.Renderer`
+over the data dict (what data.json holds), ``figs`` the figures by name.  It
+returns the section's HTML or ``""`` when the data have nothing for it; every
+number it shows is a ``data-key`` span (``r.num``, ``r.text``, ``r.flag``), so
+nothing on the page is computed here.  :func:`register_section` adds a
+section (the N-mode rod's natural frequencies, a tolerance study...) without
+touching the others.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from ._html import Renderer, esc, figure, table
+
+# ---------------------------------------------------------------------------
+# small pieces
+# ---------------------------------------------------------------------------
+
+
+def mults(r: Renderer, key: str) -> str:
+    out = []
+    for i, _ in enumerate(r.get(key) or []):
+        re_ = r.num(f"{key}.{i}.0", "+.6f")
+        im = r.get(f"{key}.{i}.1")
+        out.append(re_ if not im else f"{re_} {r.num(f'{key}.{i}.1', '+.6f')}j")
+    return ", ".join(out)
+
+
+def si_on(r: Renderer) -> bool:
+    """Whether the study has an SI rod (speeds in rpm, deflections in mm)."""
+    return r.has("design.scales")
+
+
+def stress_on(r: Renderer) -> bool:
+    return r.has("design.scales.euler_load")
+
+
+def beyond(r: Renderer, key: str) -> str:
+    """A mark for an amplitude beyond the model's validity bound."""
+    if r.get(key):
+        return ' <span class="bad" title="beyond the validity bound of the model">(beyond the model)</span>'
+    return ""
+
+
+def speed(r: Renderer, omega_key: str, rpm_key: str | None = None, rel: str = "", fmt: str = ".5g") -> str:
+    """ "Omega = x (y rpm)", with a relation ("<", ">") for a bound."""
+    rel = {"<": "&lt; ", ">": "&gt; "}.get(rel, "")
+    if si_on(r) and rpm_key and r.has(rpm_key):
+        return f"{rel}{r.num(rpm_key, '.0f')}&nbsp;rpm (Omega {rel}{r.num(omega_key, fmt)})"
+    return f"Omega {rel}{r.num(omega_key, fmt)}"
+
+
+def sp_rows(r: Renderer, key: str, si: bool, stress: bool | None = None) -> list[list[str]]:
+    rows = []
+    stress = si and stress_on(r) if stress is None else stress
+    for i, _ in enumerate(r.get(key) or []):
+        k = f"{key}.{i}"
+        row = [r.text(f"{k}.label"), r.text(f"{k}.kind"), r.num(f"{k}.omega", ".7f")]
+        if si:
+            row.append(r.num(f"{k}.rpm", ".1f"))
+        row += [r.num(f"{k}.amplitude", ".5g") + beyond(r, f"{k}.beyond_validity")]
+        if si:
+            row.append(r.num(f"{k}.amplitude_mm", ".4g"))
+        if stress:
+            row.append(r.num(f"{k}.bending_mpa", ".4g") if r.has(f"{k}.bending_mpa") else "&ndash;")
+        row += [mults(r, f"{k}.multipliers"), r.num(f"{k}.precision", ".1e")]
+        rows.append(row)
+    return rows
+
+
+def sp_head(si: bool, stress: bool = False) -> tuple[list[str], set[int]]:
+    head = (
+        ["point", "kind", "Omega"]
+        + (["rpm"] if si else [])
+        + ["max |v|"]
+        + (["max |v_mid| [mm]"] if si else [])
+        + (["bending [MPa]"] if si and stress else [])
+        + ["Floquet multipliers", "location bound"]
+    )
+    return head, set(range(2, len(head) - 2)) | {len(head) - 1}
+
+
+def fig(r: Renderer, figs: dict, name: str, caption: str, alt: str) -> str:
+    if name not in figs:
+        return ""
+    return figure(name, figs[name], caption, alt)
+
+
+def failed(r: Renderer, section: str) -> str:
+    if r.has(f"{section}.error"):
+        return f'<div class="fail">This section failed numerically: {r.text(section + ".error")}</div>'
+    return ""
+
+
+def warnings_of(r: Renderer, section: str) -> str:
+    """The warnings raised while a section was computed, shown beside it."""
+    ws = r.get(f"{section}.warnings") or []
+    if not ws:
+        return ""
+    items = "".join(
+        f"<li><code>{r.text(f'{section}.warnings.{i}.category')}</code>: "
+        f"{r.text(f'{section}.warnings.{i}.message')}</li>"
+        for i, _ in enumerate(ws)
+    )
+    return f'<div class="note">Warnings while computing this section:<ul>{items}</ul></div>'
+
+
+def hardware(r: Renderer, key: str) -> str:
+    """Values outside plausible hardware, as notes."""
+    flags = r.get(key) or []
+    out = []
+    for i, _ in enumerate(flags):
+        k = f"{key}.{i}"
+        cls = "fail" if r.get(f"{k}.level") == "warning" else "note"
+        out.append(f'<div class="{cls}"><b>{r.text(k + ".item")}</b>: {r.text(k + ".text")}</div>')
+    return "".join(out)
+
+
+# ---------------------------------------------------------------------------
+# the verdict
+# ---------------------------------------------------------------------------
+
+
+def _margin_row(r: Renderer, k: str, title: str) -> list[str]:
+    if not r.has(k):
+        return [esc(title), "none in the computed range", "", "", ""]
+    side = r.get(f"{k}.side")
+    where = {"inside": "the operating speed is inside", "above": "above", "below": "below"}[side]
+    edge = speed(r, f"{k}.edge_omega", f"{k}.edge_rpm")
+    margin = r.num(f"{k}.margin_rpm", "+.0f", "rpm") if si_on(r) else r.num(f"{k}.margin_omega", "+.4f")
+    bound = " (a bound: the region runs past the computed range)" if r.get(f"{k}.bound") else ""
+    return [
+        esc(title),
+        f"{r.text(k + '.label')}, {where}",
+        edge,
+        margin,
+        r.num(f"{k}.margin_percent", "+.1f", "%") + bound,
+    ]
+
+
+def _avoid_rows(r: Renderer) -> list[list[str]]:
+    rows = []
+    for i, _ in enumerate(r.get("speeds_to_avoid.rows") or []):
+        k = f"speeds_to_avoid.rows.{i}"
+        lo = speed(r, f"{k}.omega_from", f"{k}.rpm_from", r.get(f"{k}.relation_from"))
+        hi = speed(r, f"{k}.omega_to", f"{k}.rpm_to", r.get(f"{k}.relation_to"))
+        single = r.get(f"{k}.omega_from") == r.get(f"{k}.omega_to")
+        rows.append([lo if single else f"{lo} to {hi}", r.text(f"{k}.label"), r.text(f"{k}.what")])
+    return rows
+
+
+def _advice(r: Renderer) -> str:
+    items = []
+    stress = "" if not si_on(r) else " mm"
+    for i, _ in enumerate(r.get("verdict.runup_advice") or []):
+        k = f"verdict.runup_advice.{i}"
+        for j, _ in enumerate(r.get(f"{k}.jumps") or []):
+            jk = f"{k}.jumps.{j}"
+            amp = (
+                r.num(f"{jk}.amplitude_mm", ".3g") if si_on(r) else r.num(f"{jk}.amplitude", ".3g")
+            ) + stress
+            to = r.num(f"{jk}.to_amplitude_mm", ".3g") if si_on(r) else r.num(f"{jk}.to_amplitude", ".3g")
+            items.append(
+                f"<li>on {r.text(jk + '.sweep')} the response reaches the fold "
+                f"{r.text(jk + '.at')} at {speed(r, jk + '.omega', jk + '.rpm')} with {amp} and "
+                f"jumps to the other stable response, {to}{stress}</li>"
+            )
+    if not items:
+        return ""
+    return (
+        "<p><b>Run-up and coast-down.</b> A fold region lies below the operating speed: between its folds "
+        "two stable responses coexist and the one the rod takes depends on the history. Pass through it "
+        "quickly (the amplitudes on the page are steady states; a fast sweep does not reach them) and "
+        "expect a jump:</p><ul>" + "".join(items) + "</ul>"
+    )
+
+
+def section_verdict(r: Renderer, figs: dict) -> str:
+    if not r.get("verdict.available"):
+        return failed(r, "verdict") or "<p>No verdict: the operating-speed section failed.</p>"
+    status = r.get("verdict.status")
+    cls = {"ok": "ok", "caution": "warn", "not ok": "bad"}[status]
+    si = si_on(r)
+    head = (
+        f'<p class="verdict"><span class="{cls}" data-key="verdict.status" data-fmt="str">'
+        f"{esc(status)}</span> at the operating speed {speed(r, 'verdict.omega', 'verdict.rpm')}: "
+        f"the periodic response is {r.flag('verdict.stable', 'stable', 'UNSTABLE')}, "
+        + (
+            f"{r.num('verdict.amplitude_mm', '.3g')}&nbsp;mm at mid-span"
+            if si
+            else f"max |v| = {r.num('verdict.amplitude', '.4g')}"
+        )
+    )
+    if r.has("verdict.stress"):
+        head += (
+            f", a bending stress of {r.num('verdict.stress.bending_mpa', '.4g')}&nbsp;MPa "
+            f"({r.num('verdict.stress.combined_mpa', '.4g')}&nbsp;MPa with the axial stress)"
+        )
+        if r.has("verdict.stress.safety_factor"):
+            head += (
+                f", safety factor {r.num('verdict.stress.safety_factor', '.3g')} against "
+                f"{r.num('verdict.stress.allowable_mpa', '.4g')}&nbsp;MPa"
+            )
+    head += ".</p>"
+    out = [head]
+    for key in ("reasons", "cautions"):
+        items = r.get(f"verdict.{key}") or []
+        if items:
+            out.append(
+                f'<ul class="{"bad" if key == "reasons" else "warn"}">'
+                + "".join(f"<li>{r.text(f'verdict.{key}.{i}')}</li>" for i, _ in enumerate(items))
+                + "</ul>"
+            )
+    if r.has("verdict.stress") and not r.get("verdict.stress.valid"):
+        out.append(
+            '<div class="fail">The amplitude at the operating speed exceeds the validity bound of the '
+            f"model, max |v| / L = {r.num('verdict.stress.validity', 'g')}: the numbers describe a "
+            "rod that resonates badly, not a prediction.</div>"
+        )
+    rows = [
+        _margin_row(r, "verdict.nearest.fold_region", "nearest fold region (jump)"),
+        _margin_row(r, "verdict.nearest.instability", "nearest instability interval"),
+        _margin_row(r, "verdict.nearest.superharmonic", "nearest superharmonic peak"),
+    ]
+    out.append(
+        "<h3>Margins of the operating speed</h3>"
+        + table(["to the", "which", "its nearest end", "margin", "of the operating speed"], rows, {3, 4})
+    )
+    rows = _avoid_rows(r)
+    thr = r.num("speeds_to_avoid.threshold", "g")
+    out.append(
+        "<h3>Speeds to avoid</h3>"
+        + (table(["speed", "from", "what happens"], rows) if rows else "<p>None in the computed range.</p>")
+        + f'<p class="small">From the located folds and period doublings of the response, the '
+        f"principal parametric instability interval, and the superharmonic peaks of the run-up sweep "
+        f"whose harmonic is at least {thr} of the first harmonic at that speed.</p>"
+    )
+    out.append(_advice(r))
+    out.append(hardware(r, "design.hardware"))
+    if r.has("verdict.stress.euler_ratio"):
+        out.append(
+            f"<p>Buckling: the largest compressive axial force at the operating speed is "
+            f"{r.num('verdict.stress.compression_force', '.4g')}&nbsp;N, "
+            f"{r.num('verdict.stress.euler_ratio', '.3g')} of the Euler load "
+            f"{r.num('verdict.stress.euler_load', '.4g')}&nbsp;N (docs/strength.md).</p>"
+        )
+    return "".join(out)
+
+
+# ---------------------------------------------------------------------------
+# design, response, operating speed, instability
+# ---------------------------------------------------------------------------
+
+
+def section_design(r: Renderer, figs: dict | None = None) -> str:
+    si = si_on(r)
+    dim = [
+        ("S", "mass ratio m_slider / (rho A L)", ".6g"),
+        ("xi", "length ratio r / L", ".6g"),
+        ("mu2", "internal damping mu_c omega_1t / (2E)", ".6g"),
+        ("mu3", "bearing friction", ".6g"),
+        ("mu4", "slider friction", ".6g"),
+    ]
+    rows = [[f"<code>{n}</code>", esc(t), r.num(f"design.dimensionless.{n}", f)] for n, t, f in dim]
+    rows.append(["variant", "form of the rod equation (see docs/model.md)", r.text("design.variant")])
+    right = table(["symbol", "dimensionless parameter", "value"], rows, {2})
+    if not si:
+        return (
+            f"<p>The design is given in dimensionless form (no SI rod: speeds are shown as Omega "
+            f"only).</p>{right}" + hardware(r, "design.hardware")
+        )
+    q = [
+        ("L", "rod length between pins", "m", ".4g"),
+        ("r", "crank radius", "m", ".4g"),
+        ("E", "Young's modulus", "Pa", ".4g"),
+        ("I", "second moment of area", "m^4", ".5g"),
+        ("A", "cross-section area", "m^2", ".4g"),
+        ("rho", "density", "kg/m^3", ".5g"),
+        ("m_slider", "slider mass", "kg", ".4g"),
+        ("mu_c", "Kelvin-Voigt damping", "Pa s", ".4g"),
+        ("mu_b", "bearing friction", "N m s", ".4g"),
+        ("mu_s", "slider friction", "N s/m", ".4g"),
+        ("rhoAL", "rod mass rho A L", "kg", ".5g"),
+        ("c", "outer-fibre distance", "m", ".4g"),
+    ]
+    rows = [[f"<code>{k}</code>", esc(t), r.num(f"design.si.{k}", f), esc(u)] for k, t, u, f in q]
+    rows += [
+        [
+            "<code>allowable</code>",
+            "allowable stress",
+            r.num("design.si.allowable_mpa", ".4g") if r.has("design.si.allowable_mpa") else "not given",
+            "MPa",
+        ],
+        [
+            "<code>omega_1t</code>",
+            "first flexural frequency",
+            r.num("design.scales.omega_1t", ".6g"),
+            "rad/s",
+        ],
+        ["<code>f_1t</code>", "the same in Hz", r.num("design.scales.f_1t_hz", ".5g"), "Hz"],
+        [
+            "",
+            "crank speed at the first flexural frequency",
+            r.num("design.scales.rpm_at_omega_1", ".6g"),
+            "rpm",
+        ],
+        ["<code>P_E</code>", "Euler load pi^2 E I / L^2", r.num("design.scales.euler_load", ".4g"), "N"],
+        ["", "validity bound of the deflection", r.num("design.scales.validity_mm", ".3g"), "mm"],
+    ]
+    left = table(["symbol", "SI quantity", "value", "unit"], rows, {2})
+    return (
+        f'<div class="grid2"><div><h3>The rod in SI units</h3>{left}</div>'
+        f"<div><h3>Dimensionless design (section 2.4)</h3>{right}</div></div>"
+        # the plausibility flags are in the verdict at the top when there is one
+        + ("" if r.get("verdict.available") else hardware(r, "design.hardware"))
+    )
+
+
+def _bands(r: Renderer) -> str:
+    ui = r.get("response.unstable_intervals") or []
+    if not ui:
+        return ""
+    items = []
+    for i, _ in enumerate(ui):
+        k = f"response.unstable_intervals.{i}"
+        lo = speed(r, f"{k}.from.omega", f"{k}.from.rpm", r.get(f"{k}.from.relation"), ".7f")
+        hi = speed(r, f"{k}.to.omega", f"{k}.to.rpm", r.get(f"{k}.to.relation"), ".7f")
+        items.append(f"<li>{r.text(k + '.from.label')} to {r.text(k + '.to.label')}: {lo} to {hi}</li>")
+    return (
+        "<p>The period-1 response is unstable between these located special points (an end beyond the "
+        "computed range is shown as a bound):</p><ul>" + "".join(items) + "</ul>"
+    )
+
+
+def _pd_table(r: Renderer) -> str:
+    pb = r.get("pd_branches.branches") or []
+    if not pb:
+        return ""
+    si = si_on(r)
+    rows, wild = [], []
+    for i, _ in enumerate(pb):
+        k = f"pd_branches.branches.{i}"
+        sps = (
+            ", ".join(
+                f"{r.text(f'{k}.special_points.{j}.label')} at Omega "
+                f"{r.num(f'{k}.special_points.{j}.omega', '.6f')}"
+                for j, _ in enumerate(r.get(f"{k}.special_points") or [])
+            )
+            or "&ndash;"
+        )
+        amp = r.num(f"{k}.max_amplitude_mm", ".4g") + "&nbsp;mm" if si else r.num(f"{k}.max_amplitude", ".4g")
+        rows.append(
+            [
+                r.text(f"{k}.from"),
+                r.num(f"{k}.from_omega", ".7f"),
+                r.num(f"{k}.n_points", "d"),
+                f"{r.num(f'{k}.omega_min', '.5f')} to {r.num(f'{k}.omega_max', '.5f')}",
+                amp + beyond(r, f"{k}.beyond_validity"),
+                sps,
+                r.text(f"{k}.stop_reason"),
+            ]
+        )
+        if r.get(f"{k}.beyond_validity"):
+            wild.append(r.text(f"{k}.from"))
+    out = "<h3>Period-2 branches</h3>" + table(
+        ["from", "Omega at the PD", "points", "Omega range", "largest amplitude", "special points", "end"],
+        rows,
+        {1, 2},
+    )
+    if wild:
+        out += (
+            '<div class="note">The period-2 branch from ' + ", ".join(wild) + " reaches amplitudes beyond "
+            f"the model's validity bound (max |v| / L = {r.num('design.validity', 'g')}): that part is "
+            "drawn for completeness, not as a prediction; the rod there would resonate far beyond its "
+            "elastic range.</div>"
+        )
+    return out
+
+
+def section_response(r: Renderer, figs: dict) -> str:
+    if not r.has("response"):
+        return failed(r, "response")
+    si = si_on(r)
+    rng = f"Omega = {r.num('response.omega_range.0', 'g')} to {r.num('response.omega_range.1', 'g')}"
+    if si:
+        rng += f" ({r.num('response.rpm_range.0', '.0f')} to {r.num('response.rpm_range.1', '.0f')} rpm)"
+    out = [
+        warnings_of(r, "response"),
+        f"<p>The periodic response was continued by pseudo-arclength over {rng}: "
+        f"{r.num('response.n_points', 'd')} points, stopped because: {r.text('response.stop_reason')}. "
+        f"Its largest amplitude is max |v| = {r.num('response.peak.amplitude', '.5g')}"
+        + (f" ({r.num('response.peak.amplitude_mm', '.4g')} mm at mid-span)" if si else "")
+        + f" at Omega = {r.num('response.peak.omega', '.5g')}"
+        + (f" ({r.num('response.peak.rpm', '.0f')} rpm)" if si else "")
+        + beyond(r, "response.peak.beyond_validity")
+        + ".</p>",
+    ]
+    head, right = sp_head(si, stress_on(r))
+    rows = sp_rows(r, "response.special_points", si)
+    out.append("<h3>Special points of the period-1 response</h3>")
+    out.append(table(head, rows, right) if rows else "<p>No special points in the range.</p>")
+    out.append(_bands(r))
+    out.append(failed(r, "pd_branches"))
+    out.append(_pd_table(r))
+    cap = (
+        "<b>Frequency response.</b> Amplitude max |v| of the periodic response against the frequency "
+        "ratio Omega (crank speed on the top axis): solid stable, dashed unstable; circles are folds "
+        "(LP), squares period doublings (PD). The period-2 branches born at the PDs are drawn too. The "
+        "amplitude axis is linear near zero and logarithmic above; above the dotted line (max |v| / L = "
+        f"{r.num('design.validity', 'g')}) the amplitudes are beyond the model's validity."
+    )
+    out.append(fig(r, figs, "response", cap, "frequency response"))
+    cap = (
+        "<b>Stability along the branches.</b> The largest modulus of the Floquet multipliers; above 1 "
+        "(shaded between the located special points) the period-1 response is unstable. Folds cross 1 "
+        "with a multiplier +1, period doublings with -1."
+    )
+    out.append(fig(r, figs, "stability", cap, "spectral radius along the branch"))
+    return "".join(out)
+
+
+def section_operating(r: Renderer, figs: dict) -> str:
+    if not r.has("operating"):
+        return failed(r, "operating")
+    si = si_on(r)
+    rows = [
+        ["crank speed", r.num("operating.rpm", ".6g", "rpm") if si else "&ndash;"],
+        ["frequency ratio Omega", r.num("operating.omega", ".6g")],
+        ["amplitude max |v|", r.num("operating.amplitude", ".6g") + beyond(r, "operating.beyond_validity")],
+    ]
+    if si:
+        rows.append(["mid-span deflection amplitude", r.num("operating.amplitude_mm", ".4g", "mm")])
+    rows += [
+        ["stable", r.flag("operating.stable")],
+        ["largest |multiplier|", r.num("operating.spectral_radius", ".6f")],
+        ["Floquet multipliers", mults(r, "operating.multipliers")],
+    ]
+    if r.has("operating.stress"):
+        k = "operating.stress"
+        rows += [
+            ["bending stress (outer fibre, peak)", r.num(f"{k}.bending_mpa", ".4g", "MPa")],
+            [
+                "axial stress, tension / compression",
+                f"{r.num(f'{k}.axial_tension_mpa', '.3g')} / "
+                f"{r.num(f'{k}.axial_compression_mpa', '.3g')} MPa",
+            ],
+            ["combined stress", r.num(f"{k}.combined_mpa", ".4g", "MPa")],
+            [
+                "safety factor",
+                r.num(f"{k}.safety_factor", ".3g")
+                if r.has(f"{k}.safety_factor")
+                else "no allowable stress given",
+            ],
+            [
+                "largest compressive force / Euler load",
+                f"{r.num(f'{k}.compression_force', '.4g')} N / {r.num(f'{k}.euler_load', '.4g')} N",
+            ],
+        ]
+    hrows = []
+    for i, _ in enumerate(r.get("operating.harmonics") or []):
+        k = f"operating.harmonics.{i}"
+        hrows.append(
+            [r.num(f"{k}.order", "d"), r.num(f"{k}.amplitude", ".4e")]
+            + ([r.num(f"{k}.amplitude_mm", ".4g")] if si else [])
+        )
+    out = [
+        warnings_of(r, "operating"),
+        '<div class="grid2"><div>',
+        table(["quantity", "value"], rows, {1}),
+        "</div><div>",
+        table(["harmonic k", "2|c_k|"] + (["[mm]"] if si else []), hrows, {0, 1, 2}),
+        "</div></div>",
+    ]
+    cap = (
+        f"<b>Periodic response at the operating speed</b> Omega = {r.num('operating.omega', '.5g')}"
+        + (f" ({r.num('operating.rpm', '.0f')} rpm)" if si else "")
+        + ": v(t) over one crank revolution (left) and the Floquet multipliers with the unit circle "
+        "(right)."
+    )
+    out.append(fig(r, figs, "operating", cap, "orbit at the operating speed"))
+    return "".join(out)
+
+
+def _interval_rows(r: Renderer) -> list[list[str]]:
+    si = si_on(r)
+    rows = []
+    for key in ("pd1", "pd2"):
+        if r.get(f"instability.{key}") is None:
+            b = next(
+                (i for i, x in enumerate(r.get("instability.bounds") or []) if x.get("end") == key.upper()),
+                None,
+            )
+            if b is None:
+                rows.append([key.upper(), "&ndash;", "&ndash;", ""])
+                continue
+            k = f"instability.bounds.{b}"
+            rel = {"<": "&lt; ", ">": "&gt; "}[r.get(k + ".relation")]
+            rows.append(
+                [
+                    f"{key.upper()} (beyond the search range)",
+                    rel + r.num(k + ".omega", ".7f"),
+                    (rel + r.num(k + ".rpm", ".1f")) if si else "&ndash;",
+                    "",
+                ]
+            )
+            continue
+        rows.append(
+            [
+                r.text(f"instability.{key}.label"),
+                r.num(f"instability.{key}.omega", ".7f"),
+                r.num(f"instability.{key}.rpm", ".1f") if si else "&ndash;",
+                r.num(f"instability.{key}.amplitude", ".5g"),
+            ]
+        )
+    lower = r.get("instability.status") == "bound"
+    rows.append(
+        [
+            "width" + (" (a lower bound)" if lower else ""),
+            ("&ge; " if lower else "") + r.num("instability.width", ".6f"),
+            (("&ge; " if lower else "") + r.num("instability.width_rpm", ".1f")) if si else "&ndash;",
+            "",
+        ]
+    )
+    return rows
+
+
+def section_instability(r: Renderer, figs: dict) -> str:
+    if not r.has("instability"):
+        return failed(r, "instability")
+    out = [warnings_of(r, "instability")]
+    status = r.get("instability.status")
+    if status == "no_interval":
+        out.append(
+            f"<p>The response at Omega = {r.num('instability.near', 'g')} is stable against period "
+            "doubling: there is no principal parametric instability interval at this design "
+            f"(width {r.num('instability.width', 'g')}).</p>"
+        )
+    elif status == "other_instability":
+        out.append(
+            f"<p>The response at Omega = {r.num('instability.near', 'g')} is unstable for another "
+            "reason than period doubling (a multiplier beyond +1): there is no parametric interval to "
+            "measure.</p>"
+        )
+    else:
+        span = f"{r.num('instability.omega_range.0', '.4g')} to {r.num('instability.omega_range.1', '.4g')}"
+        out.append(
+            f"<p>Principal parametric resonance near Omega = {r.num('instability.near', 'g')}, searched "
+            f"over Omega {span}: the period-1 response loses stability at PD1 and regains it at PD2 "
+            f"(both ends located: {r.flag('instability.complete', good=None)}).</p>"
+        )
+        out.append(table(["", "Omega", "rpm", "max |v|"], _interval_rows(r), {1, 2, 3}))
+    out.append(failed(r, "tongue"))
+    if r.get("tongue.available"):
+        par = esc(r.get("tongue.parameter"))
+        tip = ""
+        if r.has("tongue.tip"):
+            tip = (
+                f" The tongue's tip, the least {par} at which this damped rod can be parametrically "
+                f"unstable, is at {par} = {r.num('tongue.tip.value', '.5g')}, Omega = "
+                f"{r.num('tongue.tip.omega', '.5g')}"
+            )
+            if r.has("tongue.tip.crank_radius_mm"):
+                tip += f" (a crank radius of {r.num('tongue.tip.crank_radius_mm', '.3g')} mm)"
+            tip += (
+                f"; this design's {par} = {r.num('tongue.design_value', '.5g')} is "
+                f"{r.num('tongue.margin_factor', '.3g')} times that."
+            )
+        out.append(
+            f"<p>The PD curve was continued in (Omega, {par}) with "
+            f"{r.num('tongue.n_points', 'd')} points ({r.text('tongue.stop_reason')}).{tip}</p>"
+        )
+        cap = (
+            f"<b>Instability tongue.</b> The period-doubling curve in the (Omega, {par}) plane: inside "
+            "(shaded, closed along the plot's bounds where the curve leaves them) the period-1 response is "
+            "parametrically unstable. The dashed line is this design; its intersections are PD1 and PD2 of "
+            "the table above; the triangle marks the tip."
+        )
+        out.append(fig(r, figs, "tongue", cap, "instability tongue"))
+    elif r.has("tongue.note"):
+        out.append(f"<p>{r.text('tongue.note')}</p>")
+    return "".join(out)
+
+
+def section_superharmonic(r: Renderer, figs: dict) -> str:
+    out = [failed(r, "superharmonic")]
+    si = r.has("design.scales")
+    if r.has("superharmonic.curves"):
+        rows = []
+        for i, _ in enumerate(r.get("superharmonic.curves")):
+            k = f"superharmonic.curves.{i}"
+            rows.append(
+                [r.num(f"{k}.order", "d"), r.num(f"{k}.omega", ".6g")]
+                + ([r.num(f"{k}.rpm", ".1f")] if si else [])
+                + [r.num(f"{k}.at_design", ".4e")]
+                + ([r.num(f"{k}.at_design_mm", ".4g")] if si else [])
+                + [r.num(f"{k}.grid_min_S", ".4g"), r.num(f"{k}.grid_min_amplitude", ".4e")]
+            )
+        head = (
+            ["harmonic k", "Omega"]
+            + (["rpm"] if si else [])
+            + ["2|c_k| at this design"]
+            + (["[mm]"] if si else [])
+            + ["S of the smallest on the grid", "smallest 2|c_k|"]
+        )
+        out.append(
+            f"<p>The superharmonic resonances: the k-th harmonic of the response at Omega = 1/k, "
+            f"against the mass ratio S over a grid of {r.num('superharmonic.S.0', 'g')} to "
+            f"{r.num('superharmonic.S.' + str(len(r.get('superharmonic.S')) - 1), 'g')}.</p>"
+        )
+        out.append(table(head, rows, set(range(len(head)))))
+        parts = [
+            f"order {r.num(f'superharmonic.curves.{i}.order', 'd')} at Omega = "
+            f"{r.num(f'superharmonic.curves.{i}.omega', '.4g')}"
+            for i, _ in enumerate(r.get("superharmonic.curves"))
+        ]
+        cap = (
+            "<b>Superharmonic amplitudes against the mass ratio.</b> One panel per harmonic ("
+            + "; ".join(parts)
+            + "), amplitude 2|c_k| on a log scale, from periodic orbits along the S "
+            f"grid. The dashed line is this design (S = {r.num('superharmonic.design_S', '.4g')})"
+            "; where available, the multiple-scales S that suppresses the superharmonic and the optimized "
+            "S are marked."
+        )
+        out.append(fig(r, figs, "superharmonic", cap, "superharmonic amplitudes against S"))
+    out.append(failed(r, "harmonics"))
+    if r.has("harmonics.amplitude"):
+        peaks = r.get("harmonics.superharmonic_peaks") or []
+        rows = []
+        for i, _ in enumerate(peaks):
+            k = f"harmonics.superharmonic_peaks.{i}"
+            rows.append(
+                [r.num(f"{k}.order", "d"), r.num(f"{k}.omega", ".5g")]
+                + ([r.num(f"{k}.rpm", ".1f")] if si else [])
+                + [r.num(f"{k}.amplitude", ".4e")]
+                + ([r.num(f"{k}.amplitude_mm", ".4g")] if si else [])
+            )
+        if rows:
+            out.append("<h3>Superharmonic peaks along the run-up</h3>")
+            out.append(
+                table(
+                    ["harmonic k", "Omega of the peak"]
+                    + (["rpm"] if si else [])
+                    + ["2|c_k|"]
+                    + (["[mm]"] if si else []),
+                    rows,
+                    set(range(5)),
+                )
+            )
+        cap = (
+            "<b>Harmonic content of the response</b> from Omega = "
+            f"{r.num('harmonics.omega_range.0', '.3g')} to {r.num('harmonics.omega_range.1', '.3g')} "
+            f"({r.num('harmonics.n_points', 'd')} periodic orbits, each started from the previous one as "
+            "in a run-up): amplitudes 2|c_k| of the first "
+            f"{r.num('harmonics.kmax', 'd')} harmonics of the crank frequency. The k-th harmonic peaks "
+            "near Omega = 1/k (dotted lines): the superharmonic resonances."
+        )
+        out.append(fig(r, figs, "harmonics", cap, "harmonic content"))
+    return "".join(out)
+
+
+def section_mms(r: Renderer, figs: dict) -> str:
+    out = [failed(r, "mms")]
+    if not r.get("mms.available"):
+        out.append(
+            '<div class="note">The multiple-scales (MMS) comparison is not available in this run: '
+            f"{r.text('mms.note')}. The numerical results above do not depend on it.</div>"
+        )
+        return "".join(out)
+    si = si_on(r)
+    rows = []
+    for i, _ in enumerate(r.get("mms.comparison") or []):
+        k = f"mms.comparison.{i}"
+        rows.append(
+            [
+                r.text(f"{k}.kind"),
+                r.text(f"{k}.label"),
+                r.num(f"{k}.omega_numerics", ".6f"),
+                r.text(f"{k}.mms_label"),
+                r.num(f"{k}.omega_mms", ".6f"),
+                r.num(f"{k}.difference", "+.2e"),
+                r.num(f"{k}.relative_difference", "+.2%"),
+            ]
+            + ([r.num(f"{k}.rpm_numerics", ".1f"), r.num(f"{k}.rpm_mms", ".1f")] if si else [])
+        )
+    head = ["kind", "numerics", "Omega (numerics)", "MMS", "Omega (MMS)", "MMS - numerics", "relative"] + (
+        ["rpm (numerics)", "rpm (MMS)"] if si else []
+    )
+    out.append(
+        "<p>Each special point of the numerical response is paired with the nearest MMS prediction of "
+        "the same kind (chapter 4 of the dissertation). The numerics are the reference; the MMS is "
+        "a small-amplitude, weakly-nonlinear, small-xi approximation, and its errors here are errors "
+        "of that approximation (docs/mms.md).</p>"
+    )
+    out.append(warnings_of(r, "mms"))
+    out.append(table(head, rows, {2, 4, 5, 6, 7, 8}) if rows else "<p>No MMS special points.</p>")
+    if r.get("mms.note"):
+        out.append(f'<div class="note">{r.text("mms.note")}</div>')
+    cap = (
+        "<b>Multiple scales against numerics.</b> The numerical frequency response (max |v|, blue) with the "
+        "MMS special points (crosses, or dotted lines where the MMS gives no amplitude) and the MMS "
+        "curves, one colour per harmonic (each is the amplitude of that harmonic of the response, not max "
+        "|v|; dashed where the MMS predicts it unstable)."
+    )
+    out.append(fig(r, figs, "mms", cap, "MMS against numerics"))
+    return "".join(out)
+
+
+# ---------------------------------------------------------------------------
+# optimization and comparison
+# ---------------------------------------------------------------------------
+
+
+def _local_minima(r: Renderer, p: str) -> str:
+    mins = r.get(f"{p}.local_minima") or []
+    if not mins:
+        return ""
+    names = list((mins[0].get("variables") or {}).keys())
+    rows = []
+    for i, _ in enumerate(mins):
+        k = f"{p}.local_minima.{i}"
+        rows.append(
+            [r.num(f"{k}.variables.{n}", ".6g") for n in names]
+            + [r.num(f"{k}.objective", ".6g"), r.num(f"{k}.starts", "d")]
+        )
+    return (
+        "<h3>Local minima found</h3><p>The search ran a local SCP from each start (a grid of the box, "
+        "its centre, the base design and the multiple-scales suggestions); these are the distinct "
+        "feasible end points, best first.</p>"
+        + table(
+            [f"<code>{esc(n)}</code>" for n in names] + ["objective", "starts ending here"],
+            rows,
+            set(range(len(names) + 2)),
+        )
+    )
+
+
+def _si_optimum(r: Renderer, p: str) -> str:
+    if not r.has(f"{p}.si"):
+        return ""
+    q = [
+        ("m_slider_g", "slider mass", "g", ".4g"),
+        ("r_mm", "crank radius", "mm", ".4g"),
+        ("mu_c", "Kelvin-Voigt damping coefficient", "Pa s", ".4g"),
+        ("mu_b", "bearing friction", "N m s", ".4g"),
+        ("mu_s", "slider friction", "N s/m", ".4g"),
+    ]
+    rows = [
+        [
+            esc(t),
+            r.num(f"{p}.start_si.{k}", f) if r.has(f"{p}.start_si") else "&ndash;",
+            r.num(f"{p}.si.{k}", f),
+            esc(u),
+        ]
+        for k, t, u, f in q
+    ]
+    return (
+        "<h3>The optimum as hardware</h3>"
+        + table(["quantity", "start", "optimum", "unit"], rows, {1, 2})
+        + hardware(r, f"{p}.hardware")
+    )
+
+
+def _certificate(r: Renderer, figs: dict, c: str) -> str:
+    out = ["<h3>Stability certificate</h3>"]
+    if not r.has(c):
+        out.append(
+            '<div class="note">No stability certificate: the problem has no floquet_margin band.</div>'
+        )
+        return "".join(out)
+    band = ""
+    if r.has(c + ".omega"):
+        band = f" over the band Omega = {r.num(c + '.omega.0', 'g')} to {r.num(c + '.omega.1', 'g')}"
+        if r.has(c + ".rpm"):
+            band += f" ({r.num(c + '.rpm.0', '.0f')} to {r.num(c + '.rpm.1', '.0f')} rpm)"
+    out.append(
+        f"<p>Certificate ({r.text(c + '.type')}){band}: "
+        f"{r.flag(c + '.certified', 'CERTIFIED', 'NOT CERTIFIED')}; "
+        f"{r.num(c + '.n_samples', 'd')} sampled monodromy matrices, largest certified bound "
+        f"rho = {r.num(c + '.max_rho', '.6f')} against the required rho_max = "
+        f"{r.num(c + '.rho_max', 'g')}.</p>"
+    )
+    if r.get(c + ".operating_inside") is not None:
+        inside = r.get(c + ".operating_inside")
+        out.append(
+            f'<p class="{"ok" if inside else "bad"}">The operating speed '
+            f"{speed(r, c + '.operating_omega', c + '.operating_rpm')} is "
+            + (
+                "inside the certified band."
+                if inside
+                else "OUTSIDE the certified band: the certificate says nothing about it."
+            )
+            + "</p>"
+        )
+    out.append(f'<div class="claim">{r.text(c + ".claim")}</div>')
+    reasons = r.get(c + ".reasons") or []
+    if reasons:
+        out.append(
+            "<ul>"
+            + "".join(f"<li>{r.text(f'{c}.reasons.{i}')}</li>" for i, _ in enumerate(reasons))
+            + "</ul>"
+        )
+    cap = (
+        "<b>Stability certificate.</b> The largest Floquet multiplier modulus along the continued branch "
+        "over the certified band (line) and the bound rho_i certified at each sample by a Lyapunov "
+        "matrix P_i (triangles), against the required rho_max (dashed); the operating speed is the "
+        "vertical line."
+    )
+    out.append(fig(r, figs, "certificate", cap, "stability certificate"))
+    return "".join(out)
+
+
+def optimization_body(r: Renderer, figs: dict, p: str = "optimization") -> str:
+    out = [failed(r, p), warnings_of(r, p)]
+    if not r.has(f"{p}.variables"):
+        return "".join(out)
+    ok = r.get(f"{p}.success")
+    out.append(
+        f"<p>Problem <b>{r.text(p + '.name')}</b>: minimize {r.text(p + '.objective_type')} by "
+        f"{r.text(p + '.method')} over the variables below, subject to "
+        f"{r.num(p + '.n_constraints', 'd')} constraint samples (g &ge; 0). Result: "
+        f"{r.flag(p + '.success', 'success', 'no success')} after {r.num(p + '.iterations', 'd')} "
+        f"iterations; {r.text(p + '.message')}.</p>"
+    )
+    if not ok:
+        out.append(
+            '<div class="fail">The optimizer did not find a converged feasible design; the design '
+            "shown is the best it reached.</div>"
+        )
+    rows = []
+    for i, _ in enumerate(r.get(f"{p}.variables")):
+        k = f"{p}.variables.{i}"
+        rows.append(
+            [
+                f"<code>{r.text(k + '.name')}</code>",
+                r.num(k + ".lower", ".4g"),
+                r.num(k + ".upper", ".4g"),
+                r.num(k + ".start", ".6g"),
+                r.num(k + ".optimum", ".6g"),
+                r.flag(k + ".at_bound", "at a bound", "interior", good=None),
+            ]
+        )
+    out.append(table(["variable", "lower", "upper", "start", "optimum", ""], rows, {1, 2, 3, 4}))
+    out.append(
+        f"<p>Objective: {r.num(p + '.objective_start', '.6g')} at the start, "
+        f"{r.num(p + '.objective', '.6g')} at the optimum; largest normalized constraint violation "
+        f"{r.num(p + '.max_violation', '.2e')}; {r.num(p + '.n_satisfied', 'd')} of "
+        f"{r.num(p + '.n_constraints', 'd')} constraint samples satisfied. Wall time "
+        f"{r.num(p + '.timings.total', '.2f')} s.</p>"
+    )
+    out.append(_si_optimum(r, p))
+    out.append(_local_minima(r, p))
+    rows = [
+        [r.text(f"{p}.tightest.{i}.constraint"), r.num(f"{p}.tightest.{i}.value", ".4e")]
+        for i, _ in enumerate(r.get(f"{p}.tightest") or [])
+    ]
+    if rows:
+        out.append(
+            "<h3>Tightest constraints at the optimum</h3>"
+            + table(["constraint", "g (>= 0 holds)"], rows, {1})
+        )
+    rows = [
+        [
+            r.text(f"{p}.constraints.{i}.constraint"),
+            r.num(f"{p}.constraints.{i}.value", ".4e"),
+            r.flag(f"{p}.constraints.{i}.satisfied"),
+        ]
+        for i, _ in enumerate(r.get(f"{p}.constraints") or [])
+    ]
+    if rows:
+        out.append(
+            "<details><summary>All constraint samples</summary>"
+            + table(["constraint", "g", "satisfied"], rows, {1})
+            + "</details>"
+        )
+    if r.has(f"{p}.response_after"):
+        rows = sp_rows(r, f"{p}.response_after.special_points", si_on(r), stress=False)
+        head, right = sp_head(si_on(r), False)
+        out.append(
+            "<h3>Special points of the optimized design</h3>"
+            + (table(head, rows, right) if rows else "<p>None in the range.</p>")
+        )
+    both = "optimization" in figs and r.has(f"{p}.response_after")
+    cap = (
+        "<b>Optimization.</b> The objective per iteration (with the largest constraint violation, red, "
+        "where non-zero)"
+        + (
+            ", and the frequency response near the parametric resonance before (grey) and after (green)."
+            if both
+            else "."
+        )
+    )
+    out.append(fig(r, figs, "optimization", cap, "optimization history"))
+    out.append(_certificate(r, figs, f"{p}.certificate"))
+    return "".join(out)
+
+
+def section_optimization(r: Renderer, figs: dict) -> str:
+    if not isinstance(r.get("optimization"), dict):
+        return "<p>No optimization in this study.</p>"
+    return optimization_body(r, figs)
+
+
+def section_comparison(r: Renderer, figs: dict) -> str:
+    if not r.has("comparison.optimum"):
+        return failed(r, "comparison")
+    si = si_on(r)
+    c = "comparison"
+
+    def both(key: str, fmt: str, unit: str = "") -> list[str]:
+        return [
+            r.num(f"{c}.start.{key}", fmt, unit) if r.has(f"{c}.start.{key}") else "&ndash;",
+            r.num(f"{c}.optimum.{key}", fmt, unit) if r.has(f"{c}.optimum.{key}") else "&ndash;",
+        ]
+
+    rows = [
+        ["S", *both("design.S", ".5g")],
+        ["xi", *both("design.xi", ".5g")],
+        ["mu2", *both("design.mu2", ".5g")],
+    ]
+    if si:
+        rows += [
+            ["slider mass", *both("si.m_slider_g", ".4g", "g")],
+            ["crank radius", *both("si.r_mm", ".4g", "mm")],
+            ["Kelvin-Voigt damping mu_c", *both("si.mu_c", ".4g", "Pa s")],
+        ]
+    rows += [
+        [
+            "largest amplitude in the band",
+            *both("peak_amplitude_mm" if si else "peak_amplitude", ".4g", "mm" if si else ""),
+        ],
+        ["largest |multiplier| in the band", *both("max_spectral_radius", ".5f")],
+        [
+            "response at the operating speed",
+            *both("operating.amplitude_mm" if si else "operating.amplitude", ".4g", "mm" if si else ""),
+        ],
+        [
+            "stable at the operating speed",
+            r.flag(f"{c}.start.operating.stable"),
+            r.flag(f"{c}.optimum.operating.stable"),
+        ],
+    ]
+    if r.has(f"{c}.optimum.operating.stress"):
+        rows.append(
+            ["bending stress at the operating speed", *both("operating.stress.bending_mpa", ".4g", "MPa")]
+        )
+    pts = []
+    for side in ("start", "optimum"):
+        sps = r.get(f"{c}.{side}.special_points") or []
+        pts.append(
+            ", ".join(
+                f"{r.text(f'{c}.{side}.special_points.{i}.label')} "
+                f"{speed(r, f'{c}.{side}.special_points.{i}.omega', f'{c}.{side}.special_points.{i}.rpm')}"
+                for i, _ in enumerate(sps)
+            )
+            or "none"
+        )
+    rows.append(["special points in the band", *pts])
+    band = f"Omega {r.num(c + '.omega_range.0', '.4g')} to {r.num(c + '.omega_range.1', '.4g')}"
+    if si:
+        band += f" ({r.num(c + '.rpm_range.0', '.0f')} to {r.num(c + '.rpm_range.1', '.0f')} rpm)"
+    return (
+        f"<p>The start design of the problem and the optimum, side by side, over the problem's speed band "
+        f"{band}. Everything else on this page is about the optimum.</p>"
+        + table(["", "start", "optimum"], rows, {1, 2})
+        + fig(
+            r,
+            figs,
+            "comparison",
+            "<b>Start and optimum.</b> The frequency responses of the start design "
+            "(grey) and of the optimum (green) over the problem's band.",
+            "start and optimum",
+        )
+    )
+
+
+def section_provenance(r: Renderer, prefix: str = "provenance") -> str:
+    p = prefix
+    v = r.get(f"{p}.versions") or {}
+    rows = [[esc(k), r.text(f"{p}.versions.{k}")] for k in v]
+    rows += [
+        ["git commit", r.text(f"{p}.git_commit")],
+        ["platform", r.text(f"{p}.platform")],
+        ["CPUs", r.num(f"{p}.cpu_count", "d")],
+        ["started", r.text(f"{p}.started")],
+        ["command", f'<span class="mono">{r.text(f"{p}.command")}</span>'],
+        ["source", r.text(f"{p}.source")],
+        ["reduced (quick) run", r.flag(f"{p}.quick", good=None)],
+    ]
+    out = [table(["item", "value"], rows)]
+    t = r.get(f"{p}.timings") or {}
+    if t:
+        rows = [[esc(k), r.num(f"{p}.timings.{k}", ".3f")] for k in t]
+        out.append("<h3>Timings [s]</h3>" + table(["step", "wall time"], rows, {1}))
+    for name in ("collocation", "continuation"):
+        o = r.get(f"{p}.options.{name}") or {}
+        if o:
+            rows = [[f"<code>{esc(k)}</code>", value(r, f"{p}.options.{name}.{k}")] for k in o]
+            out.append(
+                f"<details><summary>{esc(name)} options (defaults used)</summary>"
+                + table(["option", "value"], rows)
+                + "</details>"
+            )
+    return "".join(out)
+
+
+def value(r: Renderer, key: str) -> str:
+    v = r.get(key)
+    if isinstance(v, bool):
+        return r.flag(key, "true", "false", good=None)
+    if isinstance(v, (int, float)):
+        return r.num(key, "d" if isinstance(v, int) else ".6g")
+    if isinstance(v, list):
+        return ", ".join(value(r, f"{key}.{i}") for i in range(len(v)))
+    return r.text(key)
+
+
+#: The sections of a study page in order: (anchor, title, renderer).  A section whose
+#: renderer returns "" is left out.  :func:`register_section` adds one.
+SECTIONS: list[tuple[str, str, Callable[[Renderer, dict], str]]] = [
+    ("verdict", "Verdict", section_verdict),
+    ("design", "Design", section_design),
+    ("comparison", "Start and optimum", section_comparison),
+    ("response", "Frequency response", section_response),
+    ("operating", "Operating speed", section_operating),
+    ("instability", "Parametric instability", section_instability),
+    ("superharmonics", "Superharmonics", section_superharmonic),
+    ("mms", "MMS vs numerics", section_mms),
+    ("optimization", "Optimization", section_optimization),
+    ("provenance", "Provenance", lambda r, figs: section_provenance(r)),
+]
+
+
+def register_section(
+    anchor: str, title: str, renderer: Callable[[Renderer, dict], str], after: str | None = None
+) -> None:
+    """Add a section to the study page (after the section ``after``, or before Provenance).
+
+    Parameters
+    ----------
+    anchor : str
+        The section's id (and its key in data.json, by convention).
+    title : str
+    renderer : callable
+        ``renderer(r, figs) -> str`` (see the module docstring).
+    after : str, optional
+    """
+    names = [a for a, _, _ in SECTIONS]
+    if anchor in names:
+        SECTIONS[names.index(anchor)] = (anchor, title, renderer)
+        return
+    i = names.index(after) + 1 if after in names else names.index("provenance")
+    SECTIONS.insert(i, (anchor, title, renderer))

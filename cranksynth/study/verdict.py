@@ -1,0 +1,306 @@
+"""What a designer acts on: bands from located points, speeds to avoid, margins, a verdict.
+
+Pure functions of computed results and the study's numbers (nothing here
+solves anything): the unstable bands of a branch with ends at its located
+special points (:func:`unstable_bands`), the fold regions with the jumps
+they cause on run-up and coast-down (:func:`fold_regions`), the speeds to
+avoid (:func:`speeds_to_avoid`), the margins of the operating speed to each
+of them (:func:`margins`), the hardware plausibility of an SI rod
+(:func:`hardware_flags`) and the verdict (:func:`verdict`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import serialize as ser
+
+#: Default threshold of a superharmonic peak among the speeds to avoid: its harmonic is at
+#: least this fraction of the first harmonic at the same speed (it distorts the response by
+#: that much).
+SUPERHARMONIC_THRESHOLD = 0.1
+
+#: Below this loss factor (2 mu2) a metal rod needs no added damping treatment; structural
+#: metals have loss factors of about 1e-4 to 1e-2.
+METAL_LOSS_FACTOR = 0.01
+
+#: No solid material has a loss factor above about 1 (elastomers come close): beyond it the
+#: damping is not a material's.
+MAX_LOSS_FACTOR = 1.0
+
+
+def _runs(br) -> list[tuple[int, int]]:
+    """Index ranges of a branch's continuous runs (a joined segment continues the one before)."""
+    out: list[list[int]] = []
+    for s in br.segments:
+        if s.stop <= s.start:
+            continue
+        if s.joined and out:
+            out[-1][1] = s.stop
+        else:
+            out.append([s.start, s.stop])
+    return [(a, b) for a, b in out] or [(0, len(br))]
+
+
+def _end(br, sp, at_index: int, units: ser.Units, bound: str) -> dict:
+    """One end of a band: a located special point, or the range bound the band runs past."""
+    if sp is not None:
+        return {"label": sp.label or sp.kind, "kind": sp.kind, "omega": ser.finite(sp.omega),
+                "rpm": units.rpm(sp.omega), "located": True, "relation": "="}
+    w = float(br.omega[at_index])
+    return {"label": "range " + ("start" if bound == "<" else "end"), "kind": "", "omega": ser.finite(w),
+            "rpm": units.rpm(w), "located": False, "relation": bound}
+
+
+def unstable_bands(br, units: ser.Units) -> list[dict]:
+    """The speed bands over which a branch is unstable, each end the located special point
+    where stability changes (or, where the band runs past the computed range, that bound,
+    marked ``located: False`` with relation "<" or ">").
+
+    Returns
+    -------
+    list of dict
+        ``from``, ``to`` (ends as above, from the lower to the higher speed),
+        ``kinds`` (e.g. "LP-LP", "PD-PD") and ``complete`` (both ends located).
+    """
+    by_index = {sp.index: sp for sp in br.special_points if sp.kind in ("LP", "PD", "NS", "BP")}
+    out = []
+    for p0, p1 in _runs(br):
+        for a, b, st in ser.stability_runs(br.stable[p0:p1]):
+            if st:
+                continue
+            a, b = a + p0, b + p0
+            start = by_index.get(a - 1) if a > p0 else None
+            stop = by_index.get(b - 1) if b < p1 else None
+            e0 = _end(br, start, a, units, "<" if br.omega[a] <= br.omega[b - 1] else ">")
+            e1 = _end(br, stop, b - 1, units, ">" if br.omega[a] <= br.omega[b - 1] else "<")
+            lo, hi = sorted((e0, e1), key=lambda e: e["omega"])
+            if not lo["located"]:
+                lo["relation"] = "<"
+            if not hi["located"]:
+                hi["relation"] = ">"
+            out.append({"from": lo, "to": hi, "kinds": f"{lo['kind'] or '?'}-{hi['kind'] or '?'}",
+                        "complete": bool(lo["located"] and hi["located"]),
+                        "rpm_width": units.rpm_width(hi["omega"] - lo["omega"]),
+                        "omega_width": ser.finite(hi["omega"] - lo["omega"])})
+    return out
+
+
+def _other_stable_amplitude(br, omega: float, skip: set[int]) -> float | None:
+    """Amplitude of a stable part of the branch at ``omega`` away from the points ``skip``
+    (linear interpolation between consecutive stable points that bracket omega)."""
+    best = None
+    w, a, s = np.asarray(br.omega), np.asarray(br.amplitude), np.asarray(br.stable)
+    for p0, p1 in _runs(br):
+        for i in range(p0, p1 - 1):
+            if i in skip or i + 1 in skip or not (s[i] and s[i + 1]):
+                continue
+            lo, hi = sorted((w[i], w[i + 1]))
+            if lo <= omega <= hi and hi > lo:
+                f = (omega - w[i]) / (w[i + 1] - w[i])
+                val = float(a[i] + f * (a[i + 1] - a[i]))
+                best = val if best is None or abs(val) > abs(best) else best
+    return best
+
+
+def fold_regions(br, units: ser.Units) -> list[dict]:
+    """Speed bands between pairs of folds (LP) of the period-1 response, where two stable
+    responses coexist and the rod jumps between them.
+
+    Each region gives its ends, and for each fold the direction of the speed sweep that
+    reaches it on a stable branch ("run-up": the stable branch approaches the fold with
+    rising speed; "coast-down": with falling speed), the amplitude there and the amplitude
+    of the stable response the rod jumps to.
+    """
+    lps = sorted(br.points("LP"), key=lambda p: p.omega)
+    out = []
+    for a, b in zip(lps[0::2], lps[1::2], strict=False):
+        jumps = []
+        for sp in (a, b):
+            i = sp.index
+            near = [j for j in (i, i + 1) if 0 <= j < len(br) and br.stable[j]]
+            if not near:
+                continue
+            j = near[0]
+            sweep = "run-up" if br.omega[j] < sp.omega else "coast-down"
+            skip = set(range(max(0, i - 2), min(len(br), i + 3)))
+            to = _other_stable_amplitude(br, sp.omega, skip)
+            jumps.append({"at": sp.label, "omega": ser.finite(sp.omega), "rpm": units.rpm(sp.omega),
+                          "sweep": sweep, "amplitude": ser.finite(sp.amplitude),
+                          "amplitude_mm": units.mm(sp.amplitude), "to_amplitude": ser.finite(to),
+                          "to_amplitude_mm": units.mm(to)})
+        out.append({"from": {"label": a.label, "omega": ser.finite(a.omega), "rpm": units.rpm(a.omega)},
+                    "to": {"label": b.label, "omega": ser.finite(b.omega), "rpm": units.rpm(b.omega)},
+                    "jumps": jumps})
+    return out
+
+
+def superharmonic_rows(harmonics: dict | None, threshold: float) -> list[dict]:
+    """Superharmonic peaks of the run-up sweep, each with its ratio to the first harmonic at
+    the same speed and whether it is above ``threshold`` (a speed to avoid)."""
+    if not harmonics or "superharmonic_peaks" not in harmonics:
+        return []
+    w = np.asarray(harmonics["omega"], float)
+    first = np.asarray(harmonics["amplitude"][0], float)
+    rows = []
+    for p in harmonics["superharmonic_peaks"]:
+        if not p.get("interior"):
+            continue                    # the window's edge: no peak inside the sweep
+        j = int(np.argmin(np.abs(w - p["omega"])))
+        ratio = p["amplitude"] / first[j] if first[j] > 0 else math.inf
+        rows.append({**p, "first_harmonic": ser.finite(first[j]), "ratio": ser.finite(ratio),
+                     "above_threshold": bool(ratio >= threshold)})
+    return rows
+
+
+def speeds_to_avoid(bands: list[dict], folds: list[dict], peaks: list[dict], instability: dict | None,
+                    units: ser.Units) -> list[dict]:
+    """Rows of the "speeds to avoid" table, sorted by speed: fold regions (jumps),
+    parametric instability intervals (PD to PD, or a bound), other unstable bands,
+    superharmonic peaks above the threshold."""
+    rows = []
+    for f in folds:
+        rows.append({"what": "fold region: two stable responses, jumps between them", "kind": "LP",
+                     "omega_from": f["from"]["omega"], "omega_to": f["to"]["omega"],
+                     "rpm_from": f["from"]["rpm"], "rpm_to": f["to"]["rpm"], "relation_from": "=",
+                     "relation_to": "=", "label": f"{f['from']['label']} to {f['to']['label']}"})
+    for b in bands:
+        if b["kinds"] == "LP-LP":
+            continue                     # the middle branch of a fold region: listed above
+        what = ("parametric instability: the period-1 response gives way to a period-2 one"
+                if "PD" in b["kinds"] else "the period-1 response is unstable")
+        rows.append({"what": what, "kind": b["kinds"], "omega_from": b["from"]["omega"],
+                     "omega_to": b["to"]["omega"], "rpm_from": b["from"]["rpm"], "rpm_to": b["to"]["rpm"],
+                     "relation_from": b["from"]["relation"], "relation_to": b["to"]["relation"],
+                     "label": f"{b['from']['label']} to {b['to']['label']}"})
+    have_pd = any("PD" in b["kinds"] for b in bands)
+    if instability and not have_pd and (instability.get("pd1") or instability.get("pd2")):
+        # the principal interval lies outside the response range: still a speed to avoid
+        lo = instability.get("pd1") or {}
+        hi = instability.get("pd2") or {}
+        lo_w = lo.get("omega", instability["omega_range"][0])
+        hi_w = hi.get("omega", instability["omega_range"][1])
+        rows.append({"what": "parametric instability (principal, near Omega = 2)", "kind": "PD-PD",
+                     "omega_from": lo_w, "omega_to": hi_w, "rpm_from": units.rpm(lo_w),
+                     "rpm_to": units.rpm(hi_w),
+                     "relation_from": "=" if lo else "<", "relation_to": "=" if hi else ">",
+                     "label": f"{lo.get('label', 'PD1')} to {hi.get('label', 'PD2')}"})
+    for p in peaks:
+        if not p["above_threshold"]:
+            continue
+        rows.append({"what": f"superharmonic resonance of order {p['order']} (harmonic {p['order']} "
+                             "of the crank speed at the first flexural frequency)", "kind": f"H{p['order']}",
+                     "omega_from": p["omega"], "omega_to": p["omega"], "rpm_from": p["rpm"],
+                     "rpm_to": p["rpm"],
+                     "relation_from": "=", "relation_to": "=", "label": f"peak of 2|c_{p['order']}|"})
+    return sorted(rows, key=lambda r: r["omega_from"] if r["omega_from"] is not None else math.inf)
+
+
+def margins(omega: float, rows: list[dict], units: ser.Units) -> list[dict]:
+    """The distance of the operating speed to each row of the speeds to avoid: 0 inside, else
+    to the nearer end, in Omega, rpm and per cent of the operating speed (signed: negative
+    when the band lies below)."""
+    out = []
+    for r in rows:
+        lo, hi = r["omega_from"], r["omega_to"]
+        if lo is None or hi is None:
+            continue
+        if lo <= omega <= hi and not (r["relation_from"] == "<" and r["relation_to"] == ">"):
+            side, edge = "inside", omega
+        elif omega < lo:
+            side, edge = "above", lo
+        else:
+            side, edge = "below", hi
+        d = edge - omega
+        out.append({"label": r["label"], "what": r["what"], "kind": r["kind"], "side": side,
+                    "edge_omega": ser.finite(edge), "edge_rpm": units.rpm(edge),
+                    "margin_omega": ser.finite(d), "margin_rpm": units.rpm_width(d) if units.si else None,
+                    "margin_percent": ser.finite(100.0 * d / omega),
+                    "bound": bool((side == "above" and r["relation_from"] != "=")
+                                  or (side == "below" and r["relation_to"] != "="))})
+    return out
+
+
+def _nearest(ms: list[dict], kinds: tuple[str, ...]) -> dict | None:
+    cands = [m for m in ms if any(m["kind"].startswith(k) for k in kinds)]
+    return min(cands, key=lambda m: abs(m["margin_omega"])) if cands else None
+
+
+def hardware_flags(si: dict | None, design) -> list[dict]:
+    """Values outside plausible hardware, each ``{"item", "level", "text"}`` (level
+    "warning" or "note").
+
+    * a slider lighter than a pin of the rod's own material through its eye (diameter
+      the section depth h = 2c, length the section width A/h): the slider carries at
+      least its pin;
+    * a loss factor 2 mu2 = mu_c omega_1t / E beyond any solid material (> 1), or, for a
+      metal (E > 50 GPa), beyond structural metals (> 0.01: an added damping treatment).
+    """
+    flags = []
+    eta = 2.0 * design.mu2
+    if si is not None and si.get("c") and si.get("A"):
+        h = 2.0 * si["c"]
+        b = si["A"] / h
+        pin = si["rho"] * math.pi / 4 * h**2 * b
+        if si["m_slider"] < pin:
+            text = (f"a slider of {1e3 * si['m_slider']:.3g} g is lighter than a pin of the rod's material "
+                    f"through its eye ({1e3 * pin:.3g} g: {1e3 * h:.3g} mm diameter, {1e3 * b:.3g} mm long); "
+                    "no real slider is that light")
+            flags.append({"item": "slider mass", "level": "warning", "value": si["m_slider"], "limit": pin,
+                          "text": text})
+    if eta > MAX_LOSS_FACTOR:
+        flags.append({"item": "damping", "level": "warning", "value": eta, "limit": MAX_LOSS_FACTOR,
+                      "text": f"mu2 = {design.mu2:.3g} is a loss factor 2 mu2 = {eta:.3g}: beyond any solid "
+                              "material (elastomers reach about 1)"})
+    elif si is not None and si.get("E", 0) > 50e9 and eta > METAL_LOSS_FACTOR:
+        text = (f"mu2 = {design.mu2:.3g} (mu_c = {si.get('mu_c', 0):.3g} Pa s) is a loss factor of {eta:.3g} "
+                "at the first flexural frequency; structural metals have 1e-4 to 1e-2, so this much damping "
+                "needs an added treatment (a constrained layer, a damped insert)")
+        flags.append({"item": "damping", "level": "note", "value": eta, "limit": METAL_LOSS_FACTOR,
+                      "text": text})
+    return flags
+
+
+def verdict(data: dict, threshold: float = SUPERHARMONIC_THRESHOLD) -> dict:
+    """The verdict at the operating speed from the study's data (``operating``, ``response``,
+    ``instability``, ``harmonics`` sections already filled).
+
+    Returns
+    -------
+    dict
+        ``status`` ("ok", "caution", "not ok"), ``reasons`` (why not ok / caution),
+        the operating point's numbers, ``nearest`` margins to a fold region, an
+        instability interval and a superharmonic peak, and ``advice``.
+    """
+    op = data.get("operating") or {}
+    if "omega" not in op:
+        return {"available": False}
+    ms = data.get("margins") or []
+    stress = op.get("stress") or {}
+    reasons, caution = [], []
+    if not op.get("stable"):
+        reasons.append("the periodic response at the operating speed is unstable")
+    inside = [m for m in ms if m["side"] == "inside"]
+    for m in inside:
+        reasons.append(f"the operating speed lies inside a {m['what'].split(':')[0]} ({m['label']})")
+    if stress and stress.get("valid") is False:
+        reasons.append("the amplitude at the operating speed is beyond the model's validity bound")
+    if stress.get("safety_factor") is not None and stress["safety_factor"] < 1.0:
+        reasons.append("the combined stress exceeds the allowable stress")
+    for m in ms:
+        if m["side"] != "inside" and m["margin_percent"] is not None and abs(m["margin_percent"]) < 10.0:
+            caution.append(f"within 10 % of a speed to avoid ({m['label']})")
+    status = "not ok" if reasons else ("caution" if caution else "ok")
+    near = {"fold_region": _nearest(ms, ("LP",)), "instability": _nearest(ms, ("PD",)),
+            "superharmonic": _nearest(ms, ("H",))}
+    advice = []
+    for f in data.get("fold_regions") or []:
+        below = f["to"]["omega"] is not None and f["to"]["omega"] < op["omega"]
+        if below:
+            advice.append({"region": f"{f['from']['label']} to {f['to']['label']}", "jumps": f["jumps"]})
+    return {"available": True, "status": status, "reasons": reasons, "cautions": caution,
+            "omega": op["omega"], "rpm": op.get("rpm"), "stable": op.get("stable"),
+            "amplitude": op.get("amplitude"), "amplitude_mm": op.get("amplitude_mm"),
+            "stress": stress or None, "nearest": near, "runup_advice": advice, "threshold": threshold}
