@@ -693,6 +693,9 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
         raise ParameterError("PROBLEM.toml", args.problem, "a design-problem file ([variables], "
                              "[objective], ...); this is a study file: run `cranksynth report` on it")
     assert isinstance(problem, DesignProblem)
+    if not args.quiet:
+        for note in spec.get("notes", []):
+            print(f"cranksynth: note: {_one_line(note)}", file=sys.stderr)
     scales = None
     if spec.get("rod") is not None:
         from .study import design_of, study_spec

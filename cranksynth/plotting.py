@@ -375,7 +375,7 @@ def tongue_polygon(omega, values, box: tuple[float, float, float, float],
     return min(options, key=area)
 
 
-def plot_tongue(data: dict, scales=None, ax=None):
+def plot_tongue(data: dict, rpm=None, ax=None):
     """An instability tongue: the PD (or LP) curve in (Omega, parameter), its inside shaded.
 
     Parameters
@@ -385,8 +385,9 @@ def plot_tongue(data: dict, scales=None, ax=None):
         :func:`cranksynth.study.tongue_data` and
         :func:`cranksynth.study.instability_data` give them (what
         ``cranksynth tongue --json`` writes).
-    scales : Scales, optional
-        Adds a crank-speed axis in rpm on top.
+    rpm : Scales or float, optional
+        Adds a crank-speed axis in rpm on top: the rod's Scales, or the crank
+        speed [rpm] at Omega = 1.
     ax : matplotlib Axes, optional
 
     Returns
@@ -436,8 +437,8 @@ def plot_tongue(data: dict, scales=None, ax=None):
     ax.set_xlim(box[0], box[1])
     ax.set_ylim(box[2], box[3])
     ax.legend(fontsize=7, frameon=False, loc="upper right")
-    if scales is not None:
-        rpm_axis(ax, scales.rpm_from_omega(1.0))
+    if rpm is not None:
+        rpm_axis(ax, rpm.rpm_from_omega(1.0) if hasattr(rpm, "rpm_from_omega") else float(rpm))
     ax.grid(alpha=0.25, lw=0.5)
     fig.tight_layout()
     return fig

@@ -245,3 +245,126 @@ def test_case_and_physical_conflict(tmp_path, capsys):
 def test_bad_k_exits_2(capsys):
     rc, out, err = run(["orbit", "--omega", 1.0, "--k", 0], capsys)
     assert rc == 2 and "--k" in err
+
+
+# ---------------------------------------------------------------------------
+# issue 14: SI results, validity notes, --version, examples, --csv
+# ---------------------------------------------------------------------------
+
+ROD_TOML = ("L = 0.5\nr = 0.005\nE = 210e9\nI = 1.0666666666666667e-10\nA = 8.0e-5\nrho = 7850.0\n"
+            "m_slider = 0.157\nmu_c = 3.56e7\nallowable = 250e6\n")
+
+
+@pytest.fixture
+def rod_file(tmp_path):
+    f = tmp_path / "rod.toml"
+    f.write_text(ROD_TOML)
+    return f
+
+
+def test_version(capsys):
+    rc, out, err = run(["--version"], capsys)
+    assert rc == 0 and out.strip() == f"cranksynth {cs.__version__}"
+
+
+def test_each_command_has_its_own_examples(capsys):
+    helps = {}
+    for cmd in cli.COMMANDS:
+        rc, out, _ = run([cmd, "--help"], capsys)
+        assert rc == 0
+        helps[cmd] = out.split("examples:", 1)[1] if "examples:" in out else ""
+        assert f"cranksynth {cmd}" in helps[cmd], cmd
+    assert len(set(helps.values())) == len(helps)
+    rc, out, _ = run(["orbit", "--help"], capsys)
+    assert "LO HI" not in out and "one value" in out
+    rc, out, _ = run(["--help"], capsys)
+    assert "``" not in out                      # no reStructuredText on the terminal
+
+
+def test_orbit_in_si_units_with_stresses(rod_file, capsys):
+    rc, out, err = run(["orbit", "--physical", rod_file, "--rpm", 3000, "--json", "-"], capsys)
+    assert rc == 0, err
+    data = json.loads(out)
+    d, sc = cs.Design.from_physical(L=0.5, r=0.005, E=210e9, I=1.0666666666666667e-10, A=8.0e-5, rho=7850.0,
+                                    m_slider=0.157, mu_c=3.56e7, allowable=250e6)
+    orb = cs.periodic_orbit(d, sc.omega_from_rpm(3000.0))
+    st = cs.peak_stress(orb, sc)
+    assert data["rpm"] == pytest.approx(3000.0, rel=1e-12)
+    assert data["amplitude_mm"] == pytest.approx(1e3 * 0.5 * orb.amplitude, rel=1e-12)
+    assert data["stress"]["bending_mpa"] == pytest.approx(st.bending / 1e6, rel=1e-12)
+    assert data["stress"]["safety_factor"] == pytest.approx(250e6 / st.combined, rel=1e-12)
+    rc, out, err = run(["orbit", "--physical", rod_file, "--rpm", 3000], capsys)
+    assert f"max|v_mid| = {1e3 * 0.5 * orb.amplitude:.4g} mm" in out
+    assert f"bending {st.bending / 1e6:.4g} MPa" in out and f"safety factor {250e6 / st.combined:.3g}" in out
+    assert "Euler load" in out and "validity" not in out
+
+
+def test_amplitudes_beyond_the_validity_bound_are_flagged(rod_file, capsys):
+    rc, out, err = run(["orbit", "--physical", rod_file, "--omega", 0.93], capsys)
+    assert rc == 0
+    assert "exceeds the model's validity bound 0.02" in out
+    rc, out, err = run(["response", "--physical", rod_file, "--omega", 0.8, 1.1], capsys)
+    assert rc == 0 and "period-1 max|v|/L" in out and "exceeds the model's validity bound" in out
+    # the unstable band between the folds, from the located points, in rpm
+    assert "unstable: LP2 Omega 0.9068447" in out and "to LP1 Omega 0.9385442" in out
+
+
+def test_response_csv_has_every_point_and_every_special_point(tmp_path, capsys):
+    path = tmp_path / "r.csv"
+    rc, out, err = run(["response", "--case", 5, "--omega", 0.8, 1.1, "--csv", path, "--quiet"], capsys)
+    assert rc == 0, err
+    import csv
+
+    rows = list(csv.DictReader(path.open()))
+    br = cs.frequency_response(cs.case(5), omega=(0.8, 1.1))
+    plain = [r for r in rows if not r["type"]]
+    special = [r for r in rows if r["type"]]
+    assert len(plain) == len(br) and len(special) == len(br.special_points)
+    assert [float(r["omega"]) for r in plain] == br.omega.tolist()
+    for r, sp in zip(special, br.special_points, strict=True):
+        assert (r["type"], r["label"], float(r["omega"])) == (sp.kind, sp.label, sp.omega)
+        # each special point follows the branch point before it
+        assert rows[rows.index(r) - 1]["point"] == str(sp.index) or rows[rows.index(r) - 1]["type"]
+    assert rows[0]["rpm"] == "" and rows[0]["stable"] in ("True", "False")
+
+
+def test_reproduce_list(capsys):
+    rc, out, err = run(["reproduce", "--list"], capsys)
+    assert rc == 0 and "table_6_2" in out
+
+
+PROBLEM_TINY_SLIDER = """
+name = "a slider too light"
+[rod]
+L = 0.25
+r = 0.0125
+E = 210e9
+I = 1.0666666666666667e-10
+A = 8.0e-5
+rho = 7850.0
+m_slider = 0.0785
+mu_c = 8.9e6
+[variables]
+S = [0.0, 0.01]
+[objective]
+type = "superharmonic_amplitude"
+order = 2
+omega = 0.5
+"""
+
+
+def test_optimize_gives_the_optimum_as_hardware_and_flags_a_slider_lighter_than_its_pin(tmp_path, capsys):
+    f = tmp_path / "p.toml"
+    f.write_text(PROBLEM_TINY_SLIDER)
+    rc, out, err = run(["optimize", f], capsys)
+    assert rc == 0, err
+    res = cs.optimize(cs.DesignProblem.from_toml(str(f)))
+    m_slider = res.design.S * 7850.0 * 8.0e-5 * 0.25
+    assert f"slider {1e3 * m_slider:.4g} g" in out and "crank radius 12.5 mm" in out
+    pin = 7850.0 * math.pi / 4 * 0.004**2 * 0.02          # a steel pin of 4 mm diameter, 20 mm long
+    assert m_slider < pin and "WARNING: slider mass" in out and f"{1e3 * pin:.3g} g" in out
+    # the former table name still reads, with a note
+    f.write_text(PROBLEM_TINY_SLIDER.replace("[rod]", "[physical]"))
+    rc, out, err = run(["optimize", f, "--method", "scp"], capsys)
+    notes = [line for line in err.splitlines() if line.startswith("cranksynth: note:")]
+    assert rc == 0 and len(notes) == 1 and "[physical] table is now called [rod]" in notes[0]

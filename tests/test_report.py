@@ -600,3 +600,196 @@ def test_headless_chromium_detects_a_broken_image(tmp_path):
     r = _browser(f, tmp_path / "profile", "--dump-dom")
     assert r.returncode == 0
     assert 'data-images-loaded="missing"' in re.search(r"<body[^>]*>", r.stdout).group(0)
+
+
+# ---------------------------------------------------------------------------
+# issue 14: a rod that is not the default, the verdict, bands, bounds, problem reports
+# ---------------------------------------------------------------------------
+
+#: The rod of examples/band_design.toml: 0.25 m, 20 mm x 4 mm, 12.5 mm crank, 78.5 g slider.
+OTHER_ROD = {"L": 0.25, "r": 0.0125, "E": 210e9, "I": 0.020 * 0.004**3 / 12, "A": 0.020 * 0.004,
+             "rho": 7850.0, "m_slider": 0.0785, "mu_c": 8.9e6}
+
+
+def _page_text(path: Path) -> str:
+    """The page's visible text (tags stripped, entities decoded, whitespace joined)."""
+    import html as _h
+
+    text = re.sub(r"<(script|style)[^>]*>.*?</\1>", " ", path.read_text(encoding="utf-8"), flags=re.S)
+    return " ".join(_h.unescape(re.sub(r"<[^>]+>", " ", text)).split())
+
+
+@pytest.fixture(scope="module")
+def other(tmp_path_factory):
+    res = run_study({"rod": OTHER_ROD, "optimization": False, "response": {"pd_branches": False}},
+                    quick=True, progress=False)
+    out = tmp_path_factory.mktemp("other") / "report"
+    write_report(res, out)
+    data = json.loads((out / "data.json").read_text(encoding="utf-8"))
+    return res, data, out
+
+
+def test_the_page_describes_the_users_rod_from_its_numbers(other):
+    res, data, out = other
+    text = _page_text(out / "index.html")
+    for want in ("0.25 m rod, 12.5 mm crank, 78.5 g slider", "0.25 m between the pins",
+                 "crank radius 12.5 mm", "slider 78.5 g", "mu_c = 8.9e+06 Pa s"):
+        assert want in text, want
+    # nothing of the default rod (0.5 m, 5 mm crank, 157 g slider, 3.56e7 Pa s); this rod's own
+    # mass is 157 g, so the slider is what must not be
+    for unwanted in (r"(?<![\d.])0\.5 m\b", r"slider 157 g", r"157 g slider", r"(?<![\d.])5 mm crank",
+                     r"3\.56e\+?07"):
+        assert not re.search(unwanted, text), unwanted
+    assert data["design"]["si"]["L"] == 0.25 and data["design"]["si"]["m_slider_g"] == pytest.approx(78.5)
+    for sp in parse(out / "index.html").spans:
+        assert sp["text"] == expected_text(lookup(data, sp["key"]), sp["fmt"]), sp
+
+
+def test_unstable_bands_end_at_the_located_special_points(other, data):
+    for d in (other[1], data):                           # this rod and the default one
+        located = {(p["label"], p["omega"]) for p in d["response"]["special_points"]}
+        ends = [e for b in d["response"]["unstable_intervals"] for e in (b["from"], b["to"])]
+        assert ends
+        for e in ends:
+            if e["located"]:
+                assert (e["label"], e["omega"]) in located, e        # the located value itself, exactly
+        # every located end of a speed to avoid is a located point of the response or of the
+        # instability interval, to the last digit (not a continuation point near it)
+        exact = {p["omega"] for p in d["response"]["special_points"]}
+        exact |= {d["instability"][k]["omega"] for k in ("pd1", "pd2") if d["instability"].get(k)}
+        for row in d["speeds_to_avoid"]["rows"]:
+            for end in ("from", "to"):
+                if row[f"relation_{end}"] == "=" and not row["kind"].startswith("H"):
+                    assert row[f"omega_{end}"] in exact, row
+    pts = {p["label"]: p for p in data["response"]["special_points"]}
+    band = next(b for b in data["response"]["unstable_intervals"] if b["kinds"] == "PD-PD")
+    assert band["from"]["rpm"] == pts["PD1"]["rpm"] and band["to"]["rpm"] == pts["PD2"]["rpm"]
+
+
+def test_an_incomplete_interval_is_shown_as_a_bound(other):
+    res, data, out = other
+    iv = data["instability"]
+    assert iv["status"] == "bound" and iv["pd2"] is None and iv["complete"] is False
+    b = iv["bounds"][0]
+    sc = res.objects["scales"]
+    assert b["end"] == "PD2" and b["relation"] == ">" and b["omega"] == iv["omega_range"][1]
+    assert b["rpm"] == pytest.approx(sc.rpm_from_omega(b["omega"]), rel=1e-12)
+    text = _page_text(out / "index.html")
+    assert f"PD2 (beyond the search range) > {b['omega']:.7f} > {b['rpm']:.1f}" in text
+    assert "width (a lower bound) ≥" in text
+    # on the response range too: the band from PD1 runs past Omega = 3 (27018 rpm)
+    band = next(x for x in data["response"]["unstable_intervals"] if x["from"]["label"] == "PD1")
+    assert not band["complete"] and band["to"]["relation"] == ">"
+    assert band["to"]["rpm"] == pytest.approx(sc.rpm_from_omega(3.0), rel=1e-12)
+    assert f"> {band['to']['rpm']:.0f} rpm" in text
+
+
+def test_verdict_margins_are_the_distances_to_the_speeds_to_avoid(data):
+    v = data["verdict"]
+    op = data["operating"]
+    assert v["available"] and v["status"] in ("ok", "caution", "not ok")
+    assert v["rpm"] == op["rpm"] and v["amplitude_mm"] == op["amplitude_mm"]
+    assert v["stress"]["bending_mpa"] == op["stress"]["bending_mpa"]
+    pts = {p["label"]: p for p in data["response"]["special_points"]}
+    fold = v["nearest"]["fold_region"]
+    # 3000 rpm lies above the fold region LP2-LP1: its nearer end is LP1
+    assert fold["side"] == "below" and fold["edge_rpm"] == pts["LP1"]["rpm"]
+    assert fold["margin_rpm"] == pytest.approx(pts["LP1"]["rpm"] - op["rpm"], rel=1e-12)
+    assert fold["margin_percent"] == pytest.approx(100 * (pts["LP1"]["omega"] - op["omega"]) / op["omega"],
+                                                   rel=1e-12)
+    inst = v["nearest"]["instability"]
+    assert inst["side"] == "above" and inst["edge_rpm"] == pts["PD1"]["rpm"]
+    # a fold region below the operating speed: run-up and coast-down jumps at its two folds
+    jumps = {j["at"]: j for a in v["runup_advice"] for j in a["jumps"]}
+    assert jumps["LP1"]["sweep"] == "run-up" and jumps["LP2"]["sweep"] == "coast-down"
+    assert jumps["LP2"]["amplitude"] == pts["LP2"]["amplitude"]
+
+
+def test_tongue_shading_follows_the_curve_and_the_bounds(other):
+    """The tongue of the 0.25 m rod leaves through both Omega bounds; its shading must hold the
+    parametrically unstable points (a real multiplier below -1) and none of the stable ones,
+    checked by fresh periodic orbits (Omega 2, xi 0.06 is one the straight chord drew stable)."""
+    from matplotlib.path import Path as MPath
+
+    from cranksynth.plotting import tongue_polygon
+
+    res, data, _ = other
+    t, iv = data["tongue"], data["instability"]
+    assert t["stop_reason"].count("left the range at omega") == 2
+    inside = (iv["pd1"]["omega"] + 0.3, t["design_value"])
+    poly = MPath(tongue_polygon(t["omega"], t["values"], (*t["omega_bounds"], *t["bounds"]), inside))
+    d = res.objects["design"]
+    for w, xi in [(2.0, 0.06), (2.8, 0.12), (1.3, 0.12), (2.0, 0.001), (1.3, 0.02), (2.9, 0.01), (1.6, 0.06)]:
+        mu = cs.periodic_orbit(d.replace(xi=xi), w).multipliers
+        unstable = any(abs(m.imag) < 1e-9 and m.real < -1.0 for m in mu)
+        assert poly.contains_point((w, xi)) == unstable, (w, xi, mu)
+
+
+ROD_PROBLEM = """
+name = "2nd harmonic of the 0.25 m rod"
+[rod]
+L = 0.25
+r = 0.0125
+E = 210e9
+I = 1.0666666666666667e-10
+A = 8.0e-5
+rho = 7850.0
+m_slider = 0.0785
+mu_c = 8.9e6
+[variables]
+S = [0.0, 1.0]
+[objective]
+type = "superharmonic_amplitude"
+order = 2
+omega = 0.5
+[[constraints]]
+type = "floquet_margin"
+omega = [0.4, 0.6]
+rho_max = 0.98
+samples = 4
+"""
+
+
+def test_a_problem_report_analyses_the_optimum_over_its_band(tmp_path, capsys):
+    f = tmp_path / "problem.toml"
+    f.write_text(ROD_PROBLEM)
+    out = tmp_path / "rep"
+    rc = cli.main(["report", str(f), "--out", str(out), "--quick", "--quiet"])
+    assert rc == 0, capsys.readouterr().err
+    d = json.loads((out / "data.json").read_text())
+    assert d["subject"] == "optimum" and d["response"]["omega_range"] == [0.4, 0.6]
+    opt = d["optimization"]
+    assert opt["method"] == "multistart" and opt["success"]
+    assert d["design"]["dimensionless"]["S"] == pytest.approx(opt["design"]["S"], rel=1e-12)
+    # the page's rod is the optimum's hardware: its slider mass is S rho A L
+    m = OTHER_ROD["rho"] * OTHER_ROD["A"] * OTHER_ROD["L"]
+    assert d["design"]["si"]["m_slider"] == pytest.approx(opt["design"]["S"] * m, rel=1e-12)
+    assert d["comparison"]["start"]["si"]["m_slider"] == pytest.approx(0.0785, rel=1e-12)
+    assert d["comparison"]["optimum"]["design"]["S"] == opt["design"]["S"]
+    cert = opt["certificate"]
+    assert cert["certified"] and cert["omega"] == [0.4, 0.6] and cert["operating_inside"] is True
+    assert cert["rpm"][0] == pytest.approx(d["comparison"]["rpm_range"][0], rel=1e-12)
+    page = parse(out / "index.html")
+    for sp in page.spans:
+        assert sp["text"] == expected_text(lookup(d, sp["key"]), sp["fmt"]), sp
+    assert "The operating speed" in _page_text(out / "index.html")
+
+
+@needs_chromium
+def test_headless_chromium_screenshot_shows_the_verdict_first(other, tmp_path):
+    """A screenshot of the top of the page: the verdict's status badge (green OK, amber
+    CAUTION or red NOT OK) is drawn there, above the design tables."""
+    import matplotlib.image
+    import numpy as np
+
+    _, data, out = other
+    shot = tmp_path / "top.png"
+    r = _browser(out / "index.html", tmp_path / "profile", f"--screenshot={shot}", "--window-size=1280,900")
+    assert r.returncode == 0, r.stderr[-2000:]
+    img = matplotlib.image.imread(shot)[:, :, :3]
+    badge = {"ok": (0x1b, 0x7f, 0x3b), "caution": (0xb2, 0x6a, 0x00), "not ok": (0xc6, 0x28, 0x28)}
+    want = np.array(badge[data["verdict"]["status"]]) / 255.0
+    hits = np.all(np.abs(img - want) < 0.03, axis=2)
+    rows = np.flatnonzero(hits.any(axis=1))
+    assert hits.sum() > 150, "no verdict badge in the first 900 px"
+    assert rows.min() < 450                                  # near the top, under the title

@@ -61,7 +61,9 @@ def fig_response(data: dict, objects: dict):
     top = max(float(np.max(b.amplitude)) for b in [br] + [b for _, b in pdl])
     ax.set_ylim(0.0, 1.6 * top)          # room above the highest branch for its labels
     ax.set_ylabel("amplitude max |v| = max |v_mid| / L")
-    _validity_line(ax, data)
+    bound = (data.get("design") or {}).get("validity")
+    if bound and top > bound:
+        _validity_line(ax, data)
     _rpm_axis(ax, data)
     ax.grid(alpha=0.25, lw=0.5)
     fig.tight_layout()
@@ -146,9 +148,8 @@ def fig_tongue(data: dict, objects: dict):
     t = data.get("tongue")
     if not t or not t.get("available"):
         return None
-    fig = plot_tongue(data)
-    _rpm_axis(fig.axes[0], data)
-    return fig
+    sc = (data.get("design") or {}).get("scales")
+    return plot_tongue(data, sc["rpm_at_omega_1"] if sc else None)
 
 
 def fig_superharmonic(data: dict, objects: dict):
@@ -234,7 +235,8 @@ def fig_mms(data: dict, objects: dict):
     if not m or not m.get("available") or br is None:
         return None
     fig, ax = plt.subplots(figsize=(7.6, 4.4))
-    plot_branch(br, ax=ax, label="numerics: max |v| (collocation + continuation)", color="tab:blue", lw=2.2)
+    # a wide translucent band, so the MMS curves drawn thin on top leave it visible where they agree
+    plot_branch(br, ax=ax, label="numerics: max |v| (collocation + continuation)", color="#1f77b466", lw=4.0)
     seen = set()
     for c in m.get("curves", []):
         h = c.get("harmonic")

@@ -409,8 +409,10 @@ def section_response(r: Renderer, figs: dict) -> str:
         "<b>Frequency response.</b> Amplitude max |v| of the periodic response against the frequency "
         "ratio Omega (crank speed on the top axis): solid stable, dashed unstable; circles are folds "
         "(LP), squares period doublings (PD). The period-2 branches born at the PDs are drawn too. The "
-        "amplitude axis is linear near zero and logarithmic above; above the dotted line (max |v| / L = "
-        f"{r.num('design.validity', 'g')}) the amplitudes are beyond the model's validity."
+        "amplitude axis is linear near zero and logarithmic above"
+        + (f"; above the dotted line (max |v| / L = {r.num('design.validity', 'g')}) the amplitudes are "
+           "beyond the model's validity." if r.get("response.n_beyond_validity") or any(
+               b.get("beyond_validity") for b in (r.get("pd_branches.branches") or [])) else ".")
     )
     out.append(fig(r, figs, "response", cap, "frequency response"))
     cap = (

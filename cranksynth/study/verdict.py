@@ -263,6 +263,29 @@ def hardware_flags(si: dict | None, design) -> list[dict]:
     return flags
 
 
+class _DataUnits(ser.Units):
+    """Units from a study's data (its rpm at Omega = 1), for conversions after the run."""
+
+    def __init__(self, rpm_at_1: float | None) -> None:
+        super().__init__(None)
+        self.k = rpm_at_1
+
+    @property
+    def si(self) -> bool:
+        return self.k is not None
+
+    def rpm(self, omega):
+        return None if self.k is None or omega is None else ser.finite(float(omega) * self.k)
+
+    def rpm_width(self, d_omega):
+        return self.rpm(d_omega)
+
+
+def _units_of(data: dict) -> ser.Units:
+    sc = (data.get("design") or {}).get("scales")
+    return _DataUnits(sc["rpm_at_omega_1"] if sc else None)
+
+
 def verdict(data: dict, threshold: float = SUPERHARMONIC_THRESHOLD) -> dict:
     """The verdict at the operating speed from the study's data (``operating``, ``response``,
     ``instability``, ``harmonics`` sections already filled).
@@ -293,8 +316,17 @@ def verdict(data: dict, threshold: float = SUPERHARMONIC_THRESHOLD) -> dict:
         if m["side"] != "inside" and m["margin_percent"] is not None and abs(m["margin_percent"]) < 10.0:
             caution.append(f"within 10 % of a speed to avoid ({m['label']})")
     status = "not ok" if reasons else ("caution" if caution else "ok")
-    near = {"fold_region": _nearest(ms, ("LP",)), "instability": _nearest(ms, ("PD",)),
-            "superharmonic": _nearest(ms, ("H",))}
+    peaks = data.get("speeds_to_avoid", {}).get("superharmonic_peaks", [])
+    peak_rows = [{"what": f"superharmonic peak of order {p['order']}", "kind": f"H{p['order']}",
+                  "omega_from": p["omega"], "omega_to": p["omega"], "relation_from": "=", "relation_to": "=",
+                  "label": f"peak of 2|c_{p['order']}|"} for p in peaks]
+    sup = _nearest(margins(op["omega"], peak_rows, _units_of(data)), ("H",))
+    if sup is not None:
+        p = next(p for p in peaks if f"peak of 2|c_{p['order']}|" == sup["label"])
+        sup.update({"above_threshold": p["above_threshold"], "ratio": p["ratio"]})
+        if not p["above_threshold"]:
+            sup["label"] += " (below the threshold)"
+    near = {"fold_region": _nearest(ms, ("LP",)), "instability": _nearest(ms, ("PD",)), "superharmonic": sup}
     advice = []
     for f in data.get("fold_regions") or []:
         below = f["to"]["omega"] is not None and f["to"]["omega"] < op["omega"]
