@@ -56,8 +56,10 @@ RUNS = {
     "h2/nlp": ("superharmonic_half.toml", None, "nlp", 5.0),
     "h3/scp": ("superharmonic_third.toml", 0.5, "scp", 5.0),
     "h3/multistart": ("superharmonic_third.toml", 2.0, "multistart", None),
+    "h3/auto": ("superharmonic_third.toml", 2.0, "auto", 2.0),
     "width/scp": ("width_vs_superharmonic.toml", None, "scp", 60.0),
     "band/scp": ("band_design.toml", None, "scp", 60.0),
+    "band/auto": ("band_design.toml", None, "auto", 60.0),
 }
 
 
@@ -80,12 +82,12 @@ def bench_one(name: str, repeats: int) -> dict:
     prob = problem_for(fname, start_S)
     print(f"\n== {name}: {prob.name} ({method}, variables {', '.join(prob.names)})", flush=True)
     t0 = time.perf_counter()
-    first = cs.optimize(prob, method=method, progress=True)
+    first = cs.optimize(prob, method=method, progress=True, certify=False)
     t_first = time.perf_counter() - t0
     times, res = [], first
     for _ in range(repeats):
         t0 = time.perf_counter()
-        res = cs.optimize(prob, method=method)
+        res = cs.optimize(prob, method=method, certify=False)
         times.append(time.perf_counter() - t0)
     med = statistics.median(times) if times else t_first
     row = {
@@ -93,7 +95,7 @@ def bench_one(name: str, repeats: int) -> dict:
         "variables": dict(zip(prob.names, map(float, res.z), strict=True)),
         "objective": res.objective, "success": res.success, "message": res.message,
         "iterations": res.iterations,
-        "evaluations": None if method in ("nlp", "multistart") else evaluations(res),
+        "evaluations": None if res.method in ("nlp", "multistart") else evaluations(res),
         "starts": len(res.starts) if res.starts else None,
         "first_call_s": t_first, "times_s": times, "median_s": med, "target_s": target,
         "meets_target": None if target is None else med < target,

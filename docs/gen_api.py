@@ -28,12 +28,18 @@ MODULES = [
     ("cranksynth.design", None, "Design optimization: problems, objective and constraint terms, optimizers."),
     ("cranksynth.design.certificate", None, "Quadratic Lyapunov (stability) certificates."),
     ("cranksynth.mms", None, "Multiple-scales (chapter 4) predictions."),
-    ("cranksynth.plotting", ["plot_branch", "plot_orbit", "plot_trajectory", "design_label",
-                             "stability_segments"], "Figures in the dissertation's style."),
-    ("cranksynth.study", ["DEFAULT_STUDY", "QUICK_OVERRIDES", "run_study", "study_spec", "design_of",
-                          "study_problem", "load_study_file", "load_rod_file", "StudyResult"],
-     "The default study and its runner."),
+    ("cranksynth.stress", None, "Stresses of a periodic response, the Euler load, the validity bound."),
+    ("cranksynth.plotting", ["plot_branch", "plot_orbit", "plot_trajectory", "plot_tongue", "tongue_polygon",
+                             "design_label", "stability_segments", "branch_pieces"],
+     "Figures in the dissertation's style."),
+    ("cranksynth.study", None, "Studies: the specification, the runner, the numbers."),
+    ("cranksynth.study.verdict", ["unstable_bands", "fold_regions", "speeds_to_avoid", "margins",
+                                  "hardware_flags", "verdict"],
+     "Bands from located points, speeds to avoid, margins, hardware plausibility, the verdict."),
+    ("cranksynth.study.commands", ["orbit_result", "response_result", "tongue_result", "branch_table"],
+     "The computations behind the CLI's single commands."),
     ("cranksynth.report", None, "HTML reports with figures and data.json."),
+    ("cranksynth.report.sections", ["SECTIONS", "register_section"], "The sections of a report page."),
     ("cranksynth.cli", ["main", "COMMANDS"], "The `cranksynth` command line."),
 ]
 
@@ -115,9 +121,9 @@ def main(argv=None) -> int:
         same = out.exists() and out.read_text(encoding="utf-8") == text
         print(f"{out}: {'up to date' if same else 'OUT OF DATE (run python docs/gen_api.py)'}")
         return 0 if same else 1
-    from cranksynth import _io
+    from cranksynth import files
 
-    _io.write_text(out, text)
+    files.write_text(out, text)
     print(f"wrote {out} ({len(text.splitlines())} lines)")
     return 0
 

@@ -86,14 +86,17 @@ def _validity_line(ax, data: dict) -> None:
 
 
 def _staggered_labels(ax, points: list[tuple[float, float, str, str]], span: float) -> None:
-    """Labels of special points, shifted up one step for each neighbour closer than 4 % of the
-    axis span (LP1 and LP2 of a narrow fold region would otherwise overlap)."""
-    placed: list[float] = []
-    for x, y, label, color in sorted(points):
-        level = sum(1 for p in placed if abs(p - x) < 0.04 * span)
-        placed.append(x)
-        ax.annotate(label, (x, y), xytext=(3, 5 + 9 * level), textcoords="offset points", fontsize=7,
-                    color=color, arrowprops={"arrowstyle": "-", "lw": 0.4, "color": "0.6"} if level else None)
+    """Labels of special points; of two or more closer than 4 % of the axis span (LP1 and LP2
+    of a narrow fold region) the first goes left of its marker, the others right and higher."""
+    pts = sorted(points)
+    for i, (x, y, label, color) in enumerate(pts):
+        k = 0
+        while i - k - 1 >= 0 and abs(pts[i - k - 1][0] - x) < 0.04 * span:
+            k += 1
+        near_next = i + 1 < len(pts) and abs(pts[i + 1][0] - x) < 0.04 * span
+        left = k == 0 and near_next
+        ax.annotate(label, (x, y), xytext=(-4 if left else 4, 5 + 8 * k), textcoords="offset points",
+                    fontsize=7, color=color, ha="right" if left else "left")
 
 
 def fig_stability(data: dict, objects: dict):
@@ -111,7 +114,7 @@ def fig_stability(data: dict, objects: dict):
     for b in (data.get("pd_branches") or {}).get("branches", []):
         rb = np.array(b["spectral_radius"], float)
         over = bool(rb.size and np.nanmax(rb) > top)
-        ax.plot(np.array(b["omega"], float), np.minimum(rb, top), lw=1.0, ls="-.",
+        ax.plot(np.array(b["omega"], float), np.minimum(rb, top), lw=1.0, ls="-.", color="tab:orange",
                 label=f"period-2 from {b['from']}" + (f" (clipped at {top:.2g})" if over else ""))
     ax.axhline(1.0, color="k", lw=0.7)
     first = True
@@ -266,7 +269,7 @@ def fig_mms(data: dict, objects: dict):
         first = False
     ax.set_xlim(*data["response"]["omega_range"])
     ax.set_yscale("symlog", linthresh=1e-3)
-    ax.set_ylim(0.0, None)
+    ax.set_ylim(0.0, 1.6 * float(np.max(br.amplitude)))    # room for the labels above the peak
     ax.legend(fontsize=7, frameon=False)
     _rpm_axis(ax, data)
     ax.grid(alpha=0.25, lw=0.5)
