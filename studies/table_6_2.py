@@ -444,7 +444,7 @@ def main(argv=None) -> int:
     out = Path(args.out)
     t_all = time.perf_counter()
 
-    from cranksynth.cli import period_doubled_branches
+    from cranksynth import period_doubled_branches
 
     branches: dict[str, dict[int, object]] = {v: {} for v in variants}
     failures: dict[str, list] = {v: [] for v in variants}
@@ -469,7 +469,7 @@ def main(argv=None) -> int:
     for n in sorted(cs.TABLE_6_1):
         pts = {v: (branches[v][n].special_points if n in branches[v] else []) for v in variants}
         rows.extend(compare_case(n, pts, TABLE_6_2.get(n)))
-    incomplete = {v: [n for n, b in branches[v].items() if not b.stop_reason.startswith("reached")]
+    incomplete = {v: [n for n, b in branches[v].items() if not b.complete]
                   for v in variants}
     summary = summarize(rows, variants, failures)
     for v in variants:
