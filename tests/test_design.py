@@ -356,8 +356,8 @@ BAD_TOML = {
     "unknown_variable": (GOOD_TOML.replace("S = [0.0, 1.0]", "Q = [0.0, 1.0]"), "variables"),
     "empty_bounds": (GOOD_TOML.replace("S = [0.0, 1.0]", "S = [1.0, 0.0]"), "S"),
     "unknown_table": (GOOD_TOML + "\n[solver]\nx = 1\n", "solver"),
-    "bad_physical_key": ("[physical]\nL = 0.25\nbogus = 1\n[variables]"
-                         + GOOD_TOML.split("[variables]", 1)[1], "physical.bogus"),
+    "bad_rod_key": ("[rod]\nL = 0.25\nbogus = 1\n[variables]"
+                    + GOOD_TOML.split("[variables]", 1)[1], "rod.bogus"),
     "syntax": ("[base\nS = 0.5", "file"),
 }
 

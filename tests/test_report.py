@@ -793,3 +793,23 @@ def test_headless_chromium_screenshot_shows_the_verdict_first(other, tmp_path):
     rows = np.flatnonzero(hits.any(axis=1))
     assert hits.sum() > 150, "no verdict badge in the first 900 px"
     assert rows.min() < 450                                  # near the top, under the title
+
+
+def test_verdict_is_not_ok_inside_the_instability_interval(tmp_path):
+    """4500 rpm lies between PD1 (4119.7 rpm) and PD2 (5013.4 rpm) of the default rod: the
+    periodic response there is unstable and the verdict says so, naming the interval."""
+    res = run_study({"operating": {"rpm": 4500.0}, "optimization": False, "response": {"pd_branches": False}},
+                    quick=True, progress=False)
+    v = res.data["verdict"]
+    assert v["status"] == "not ok" and v["stable"] is False
+    assert any("unstable" in r for r in v["reasons"]) and any("PD1 to PD2" in r for r in v["reasons"])
+    inst = v["nearest"]["instability"]
+    assert inst["side"] == "inside" and inst["margin_rpm"] == 0.0
+    out = tmp_path / "rep"
+    write_report(res, out)
+    d = json.loads((out / "data.json").read_text())
+    page = parse(out / "index.html")
+    loose = re.compile(r"(?<![\w^.])[-+]?\d+(\.\d+)?([eE][-+]?\d+)?(?![\w])")
+    assert not [c for c in page.cells if loose.search(c)]
+    for sp in page.spans:
+        assert sp["text"] == expected_text(lookup(d, sp["key"]), sp["fmt"]), sp
