@@ -154,7 +154,7 @@ def _avoid_rows(r: Renderer) -> list[list[str]]:
 
 def _advice(r: Renderer) -> str:
     items = []
-    stress = "" if not si_on(r) else " mm"
+    stress = "" if not si_on(r) else " mm"       # the unit of the amplitudes
     for i, _ in enumerate(r.get("verdict.runup_advice") or []):
         k = f"verdict.runup_advice.{i}"
         for j, _ in enumerate(r.get(f"{k}.jumps") or []):
@@ -166,7 +166,8 @@ def _advice(r: Renderer) -> str:
             items.append(
                 f"<li>on {r.text(jk + '.sweep')} the response reaches the fold "
                 f"{r.text(jk + '.at')} at {speed(r, jk + '.omega', jk + '.rpm')} with {amp} and "
-                f"jumps to the other stable response, {to}{stress}</li>"
+                f"jumps to the other stable response, {to}{stress}"
+                + beyond(r, jk + ".beyond_validity") + "</li>"
             )
     if not items:
         return ""

@@ -328,10 +328,13 @@ def verdict(data: dict, threshold: float = SUPERHARMONIC_THRESHOLD) -> dict:
             sup["label"] += " (below the threshold)"
     near = {"fold_region": _nearest(ms, ("LP",)), "instability": _nearest(ms, ("PD",)), "superharmonic": sup}
     advice = []
+    bound = (data.get("design") or {}).get("validity")
     for f in data.get("fold_regions") or []:
         below = f["to"]["omega"] is not None and f["to"]["omega"] < op["omega"]
         if below:
-            advice.append({"region": f"{f['from']['label']} to {f['to']['label']}", "jumps": f["jumps"]})
+            jumps = [{**j, "beyond_validity": bool(bound is not None and max(
+                j["amplitude"] or 0.0, j["to_amplitude"] or 0.0) > bound)} for j in f["jumps"]]
+            advice.append({"region": f"{f['from']['label']} to {f['to']['label']}", "jumps": jumps})
     return {"available": True, "status": status, "reasons": reasons, "cautions": caution,
             "omega": op["omega"], "rpm": op.get("rpm"), "stable": op.get("stable"),
             "amplitude": op.get("amplitude"), "amplitude_mm": op.get("amplitude_mm"),
