@@ -1,6 +1,6 @@
 """cranksynth: design toolkit for the flexible connecting rod of a slider-crank.
 
-Public names are re-exported here; see docs/ and DESIGN.md section 4.
+Public names are re-exported here; see docs/ (docs/api.md lists them).
 """
 
 from . import design, floquet, mms, models, sensitivity
@@ -30,6 +30,7 @@ from .modal import Campbell, ModalConvergence, campbell, modal_convergence, natu
 from .params import Design, Scales, omega_from_rpm
 from .simulate import SimulationOptions, Trajectory, simulate
 from .special import SpecialPoint
+from .stress import StressResult, peak_stress
 from .sweep import (
     SweepFailure,
     SweepOptions,
@@ -52,5 +53,6 @@ __all__ = [
     "Branch", "ContinuationOptions", "continuation", "frequency_response", "period_doubled_branch",
     "CollocationOptions", "MeshWarning", "PeriodicOrbit", "floquet", "periodic_orbit",
     "ConvergenceError", "Design", "ParameterError", "Scales", "SimulationOptions",
-    "SpecialPoint", "TABLE_6_1", "Trajectory", "case", "omega_from_rpm", "simulate",
+    "SpecialPoint", "StressResult", "TABLE_6_1", "Trajectory", "case", "omega_from_rpm", "peak_stress",
+    "simulate",
 ]

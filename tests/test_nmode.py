@@ -114,3 +114,19 @@ def test_bad_modes_input_names_the_field():
     with pytest.raises(cs.ParameterError) as exc:
         cs.natural_frequencies(cs.case(5), kind="axial")
     assert exc.value.name == "kind"
+
+
+def test_bending_stress_of_several_modes_is_the_curvature_of_the_shape():
+    # the N-mode rod's curvature (from the model's shape weights) against a finite
+    # difference of its deflection, and peak_stress's bending against E c max|v_xx| / L
+    d, sc = cs.Design.from_physical(L=0.5, r=0.005, E=210e9, I=0.02 * 0.004**3 / 12, A=0.02 * 0.004,
+                                    rho=7850.0, m_slider=0.157, mu_c=3.56e7, modes=3)
+    orb = cs.periodic_orbit(d, 2.6)
+    h = 1e-4
+    xs = np.linspace(0.05, 0.95, 19)
+    fd = (orb.deflection(xs + h) - 2 * orb.deflection(xs) + orb.deflection(xs - h)) / h**2
+    assert np.abs(fd - orb.deflection(xs, derivative=2)).max() < 1e-6 * np.abs(fd).max()
+    st = cs.peak_stress(orb, sc)
+    grid = np.abs(orb.deflection(np.linspace(0, 1, 401), orb.t[::2], derivative=2)).max()
+    assert st.bending == pytest.approx(sc.E * sc.c * grid / sc.length, rel=2e-3)
+    assert st.bending >= sc.E * sc.c * grid / sc.length * (1 - 1e-9)     # the located max is no lower

@@ -220,8 +220,14 @@ def _params(p: object) -> dict:
 # The modal equations
 # --------------------------------------------------------------------------
 
-def _terms(t, q, qd, p: dict, modes: int):
-    """(a, b, R0): M = I + a b^T and the residual R0 = R(q'' = 0), R = M q'' - F."""
+def _axial_parts(t, q, qd, p: dict, modes: int):
+    """The pieces of the axial force P(x, t) of eq. (4.9) for the N-mode shape.
+
+    Returns a dict: ``P_u0`` (the part uniform along the rod without q''),
+    ``b`` (P_u = P_u0 + b . q''), and the profile ``P_d(x) = int_1^x a_x dz`` as
+    ``c1 (x - 1) + c2 (x^2 - 1)/2 + sum_k rk_k (cos(k pi) - cos(k pi x))/(k pi)``
+    (``c1``, ``c2``, ``rk``), with the kinematics (``k``) and the coefficients (``co``).
+    """
     N = _check_modes(modes)
     q, qd = _column("q", q, N), _column("qd", qd, N)
     pr = _params(p)
@@ -231,7 +237,7 @@ def _terms(t, q, qd, p: dict, modes: int):
     T, phid, phidd = k["tan_phi"], k["phid"], k["phidd"]
     pi = PI
     n = co.n.astype(float)
-    n2, n4 = ca.DM(n**2), ca.DM(n**4)
+    n2 = ca.DM(n**2)
     s, c, e = ca.DM(co.s), ca.DM(co.c), ca.DM(co.e)
 
     # --- the part of the axial force P that is uniform along the rod (slider end force),
@@ -248,13 +254,51 @@ def _terms(t, q, qd, p: dict, modes: int):
     # q'' enters P only here: P_u = P_u0 + b . q''  (rod transverse inertia in the moment
     # balance, T c_n; slider inertia on the foreshortening, S pi^2 n^2 q_n / 2)
     b = T * c + (S * pi**2 / 2) * n2 * q
-    # a uniform P acts on mode m as (m pi)^2 q_m P
-    a = pi**2 * n2 * q
-
-    # --- the x-dependent part P_d(x) = int_1^x a_x dz (rod axial inertia), projected
+    # --- the x-dependent part P_d(x) = int_1^x a_x dz (rod axial inertia)
     c1 = -xi * om**2 * k["cos_d"]                # uniform axial acceleration of the rod
     c2 = -phid**2                                 # centripetal -phi'^2 x
     rk = -2 * phid * qd - phidd * q               # Coriolis -2 phi' v_t and -phi'' v, mode by mode
+    return {"P_u0": P_u0, "b": b, "c1": c1, "c2": c2, "rk": rk, "k": k, "co": co, "q": q, "qd": qd}
+
+
+def axial_force(t, q, qd, qdd, p: dict, modes: int, x) -> ca.SX:
+    """The axial force P(x, t) / (rho A L^2 omega_1t^2) of the N-mode rod, tension
+    positive, at the positions x (fractions of the length): eq. (4.9) with
+    v = sum_n q_n sin(n pi x), the same pieces the modal equations project
+    (the slider's inertia and friction, the bearing moments, the tan(phi) share
+    of the transverse inertia, the rod's axial inertia from x to the slider).
+
+    Returns
+    -------
+    casadi.SX, (len(x), 1)
+    """
+    N = _check_modes(modes)
+    parts = _axial_parts(t, q, qd, p, N)
+    qdd = _column("qdd", qdd, N)
+    P_u = parts["P_u0"] + ca.dot(parts["b"], qdd)
+    xs = np.atleast_1d(np.asarray(x, float))
+    n = np.arange(1, N + 1)
+    prof = (np.cos(n * PI)[None, :] - np.cos(np.outer(xs, n) * PI)) / (n * PI)[None, :]   # (len(x), N)
+    P_d = parts["c1"] * ca.DM(xs - 1.0) + parts["c2"] * ca.DM((xs**2 - 1.0) / 2.0) + ca.mtimes(ca.DM(prof),
+                                                                                               parts["rk"])
+    return P_u + P_d
+
+
+def _terms(t, q, qd, p: dict, modes: int):
+    """(a, b, R0): M = I + a b^T and the residual R0 = R(q'' = 0), R = M q'' - F."""
+    N = _check_modes(modes)
+    parts = _axial_parts(t, q, qd, p, N)
+    q, qd, k, co = parts["q"], parts["qd"], parts["k"], parts["co"]
+    pr = _params(p)
+    xi, mu2, om = pr["xi"], pr["mu2"], pr["omega"]
+    phid, phidd = k["phid"], k["phidd"]
+    n = co.n.astype(float)
+    n2, n4 = ca.DM(n**2), ca.DM(n**4)
+    s, c = ca.DM(co.s), ca.DM(co.c)
+    P_u0, b, c1, c2, rk = parts["P_u0"], parts["b"], parts["c1"], parts["c2"], parts["rk"]
+    # a uniform P acts on mode m as (m pi)^2 q_m P
+    a = PI**2 * n2 * q
+    # the x-dependent part P_d(x), projected
     proj_d = ca.mtimes(c1 * ca.DM(co.K1) + c2 * ca.DM(co.K2), q)
     for ki in range(N):
         Gk = ca.sparsify(ca.DM(co.G[:, :, ki]))

@@ -32,6 +32,8 @@ from .base import Model
 #: and the Galerkin projection of the PDE (any number of modes).
 VARIANTS = (*PRINTED_FORMS, "galerkin")
 
+PI = math.pi
+
 #: Most flexural modes of the Galerkin rod.
 MAX_MODES = galerkin.MAX_MODES
 
@@ -106,6 +108,28 @@ class RodModel(Model):
         q, qd, qdd = e.imag, (1j * omega * e).imag, (-(omega**2) * e).imag
         return np.concatenate([q, qd], axis=1), np.concatenate([qd, qdd], axis=1)
 
+    def shape_weights(self, x: float | np.ndarray, derivative: int = 0) -> np.ndarray:
+        """Weights W (len(x), n) with ``v(x_i, t) = (W @ state)_i`` (``derivative`` 1:
+        the slope v_x, 2: the curvature v_xx; dimensionless, over L, x in [0, 1]):
+        ``v(x, t) = sum_n q_n sin(n pi x)`` (the single-mode forms: v sin(pi x))."""
+        S = galerkin.shape_matrix(x, self.modes, check_int("derivative", derivative, 0, 2))
+        return np.concatenate([S, np.zeros_like(S)], axis=1)
+
+    def axial_force(self, t, states, rates, p, x) -> np.ndarray:
+        """The axial force P(x, t) / (rho A L^2 omega_1t^2), tension positive, eq. (4.9)
+        with the model's shape: (len(t), len(x)) from the states, their rates and
+        the parameter vector (docs/strength.md)."""
+        t = np.atleast_1d(np.asarray(t, float)).ravel()
+        states, rates = np.asarray(states, float), np.asarray(rates, float)
+        if self.variant != "galerkin":
+            return single_mode_axial_force(t, states, rates, p, x, self.variant)
+        N = self.modes
+        xs = np.atleast_1d(np.asarray(x, float)).ravel()
+        F = _axial_function(N, tuple(xs)).map(len(t), "serial")
+        pm = np.repeat(np.asarray(p, float)[:, None], len(t), axis=1)
+        out = F(t[None, :], states[:, :N].T, states[:, N:].T, rates[:, N:].T, pm)
+        return np.asarray(out).T
+
     def mode_weights(self, mode: int) -> np.ndarray:
         """Weights of the modal coordinate q_mode (1..modes) in the state."""
         j = check_int("mode", mode, 1, self.modes)
@@ -113,14 +137,87 @@ class RodModel(Model):
         w[j - 1] = 1.0
         return w
 
-    def deflection_weights(self, x: float | np.ndarray, derivative: int = 0) -> np.ndarray:
-        """Weights W (len(x), n) with ``v(x_i, t) = (W @ state)_i`` (``derivative`` 1:
-        the slope v_x, 2: the curvature v_xx; dimensionless, x in [0, 1])."""
-        S = galerkin.shape_matrix(x, self.modes, derivative)
-        return np.concatenate([S, np.zeros_like(S)], axis=1)
-
     def __reduce__(self):
         return (rod, (self.variant, self.modes))
+
+
+@cache
+def _axial_function(modes: int, xs: tuple[float, ...]) -> ca.Function:
+    """(t, q, q', q'', p) -> P at the positions xs (one time; map it over times)."""
+    t, q, qd, qdd = ca.SX.sym("t"), ca.SX.sym("q", modes), ca.SX.sym("qd", modes), ca.SX.sym("qdd", modes)
+    p = ca.SX.sym("p", len(PARAMETERS))
+    P = galerkin.axial_force(t, q, qd, qdd, {k: p[i] for i, k in enumerate(PARAMETERS)}, modes, np.array(xs))
+    return ca.Function("axial_force", [t, q, qd, qdd, p], [P])
+
+
+def kinematics_numeric(t: np.ndarray, xi: float, om: float):
+    """phi, phi', phi'' of eq. (4.11), closed forms (docs/model.md section 2)."""
+    th = om * t
+    w = xi * np.sin(th)
+    r = np.sqrt(1.0 - w**2)
+    phi = -np.arcsin(w)
+    phid = -xi * om * np.cos(th) / r
+    phidd = xi * (1.0 - xi**2) * om**2 * np.sin(th) / r**3
+    return th, phi, phid, phidd
+
+
+def single_mode_axial_force(t, states, rates, p, x, variant: str = "printed") -> np.ndarray:
+    """Axial force of the single-mode rod, P(x, t) / (rho A L^2 omega_1t^2), tension positive.
+
+    Eq. (4.9) of the dissertation with the deflection v(t) sin(pi x) (u
+    neglected in the accelerations, as for eq. 4.6), written out in
+    docs/strength.md: the rod's axial inertia between x and the slider, the
+    slider's inertia and friction on its rigid-body motion and on the
+    foreshortening, the bearing moments, and the tan(phi) share of the
+    transverse inertia.  Its Galerkin projection reproduces the axial-force
+    terms of the model's equation (tests/test_stress.py checks it term by
+    term).
+
+    Parameters
+    ----------
+    t : (m,) array_like
+        Dimensionless times.
+    states, rates : (m, 2) array_like
+        (v, v') and their time derivatives (v', v'').
+    p : array_like
+        (S, xi, mu2, mu3, mu4, Omega).
+    x : (k,) array_like
+        Positions in [0, 1].
+    variant : {"printed", "consistent"}
+        Which equation's bearing term to follow (the only axial term in which
+        the two differ by more than a misprint, docs/strength.md).
+
+    Returns
+    -------
+    (m, k) ndarray
+    """
+    t = np.asarray(t, float).ravel()
+    x = np.atleast_1d(np.asarray(x, float)).ravel()
+    S, xi, _, mu3, mu4, om = (float(v) for v in np.asarray(p, float)[:6])
+    states, rates = np.asarray(states, float), np.asarray(rates, float)
+    v, vd, vdd = states[:, 0], states[:, 1], rates[:, 1]
+    th, phi, phid, phidd = kinematics_numeric(t, xi, om)
+    T = np.tan(phi)
+    c_tp, s_tp = np.cos(th - phi), np.sin(th - phi)
+    col = (slice(None), None)
+    X = x[None, :]
+    # the rod's axial inertia from x to the slider, rho A int_L^x a_x dz
+    rod = (-xi * om**2 * c_tp[col] * (X - 1.0)
+           + ((2.0 * phid * vd + phidd * v) / PI)[col] * (np.cos(PI * X) + 1.0)
+           - (phid**2)[col] * (X**2 - 1.0) / 2.0)
+    # the slider: m4 (delta'' - Z''/cos phi) and mu_s (delta' - Z'/cos phi)
+    slider = (S * (PI**2 / 2.0) * (vd**2 + v * vdd) + mu4 * PI**2 * v * vd
+              - S * xi * om * np.cos(th) * (phid - om) / np.cos(phi) + S * T * phidd
+              + 2.0 * mu4 * T * (phid - om))
+    # the bearing moments (M_A + M_B) tan(phi) / L, as the variant's equation has them
+    bearing = 2.0 * mu3 * (om - 2.0 * phid) * T if variant == "printed" else \
+        (2.0 * mu3 / PI**4) * (om - phid) * T
+    # rho A (tan phi / L) int_0^L (a_y x - a_x v) dx
+    share = T * (-xi * om**2 * s_tp / 2.0 + phidd / 3.0 + vdd / PI + (2.0 / PI) * xi * om**2 * c_tp * v
+                 + phid * v * vd + phidd * v**2 / 2.0)
+    return rod + (slider + bearing + share)[col]
+
+
 
 
 @cache

@@ -1,0 +1,289 @@
+"""Stresses in the rod of a periodic response: bending, axial, combined; buckling margin.
+
+:func:`peak_stress` turns a periodic orbit of the rod and the rod's SI
+:class:`~cranksynth.Scales` into the engineer's numbers: the largest bending
+stress over the period and the span (from the curvature of the deflected
+shape), the largest axial tension and compression (from the rod's axial
+force), their combination at the outer fibre, a safety factor against an
+allowable stress, and the largest compressive force against the Euler load.
+docs/strength.md derives every formula.
+
+What a model provides
+---------------------
+The stresses come from the model, not from a formula for one model:
+
+* ``shape_weights(x, derivative)``: an ``(len(x), n)`` array W with
+  ``W @ state`` the deflection v(x)/L (``derivative=0``), its slope
+  (``1``) or its curvature times L (``2``) at the points ``x`` (fractions of
+  the length, 0 at the crank pin, 1 at the slider pin);
+* ``axial_force(t, states, rates, p, x)``: the axial force P(x, t) over
+  ``rho A L^2 omega_1t^2`` (tension positive), an ``(len(t), len(x))``
+  array, from the states, their time derivatives and the parameter vector.
+
+The rod models (:func:`cranksynth.models.rod`) provide both: the single-mode
+rod's deflection is ``v(t) sin(pi x)``, so its curvature is ``-pi^2 v sin(pi x)``,
+and its axial force is eq. (4.9) of the dissertation with that shape; the
+N-mode rod's are the sums over its modes.  A model with ``shape_weights`` but
+no ``axial_force`` gets bending stresses only.
+
+Examples
+--------
+>>> import cranksynth as cs
+>>> d, sc = cs.Design.from_physical(L=0.5, r=0.005, E=210e9, I=0.02 * 0.004**3 / 12,
+...     A=0.02 * 0.004, rho=7850.0, m_slider=0.157, mu_c=3.56e7)
+>>> st = cs.peak_stress(cs.periodic_orbit(d, sc.omega_from_rpm(3000.0)), sc)
+>>> round(st.bending / 1e6)          # MPa, at mid-span
+120
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import cache
+
+import numpy as np
+
+from .collocation import PeriodicOrbit, span_extreme
+from .errors import ParameterError
+from .params import Scales
+from .simulate import rhs_function
+
+__all__ = ["StressResult", "VALIDITY", "axial_force", "curvature", "deflection", "euler_load",
+           "peak_stress", "shape_weights"]
+
+#: The validity bound of the deflection, max |v(x, t)| / L: beyond a few per cent of
+#: the rod length the single-mode, small-slope model (slopes pi v up to 0.06 rad,
+#: the foreshortening kept to its first term) is outside what it was derived for.
+VALIDITY = 0.02
+
+PI = math.pi
+
+
+# ---------------------------------------------------------------------------
+# the model's fields
+# ---------------------------------------------------------------------------
+
+def _positions(x) -> np.ndarray:
+    x = np.atleast_1d(np.asarray(x, float)).ravel()
+    if not np.all(np.isfinite(x)) or np.any(x < 0.0) or np.any(x > 1.0):
+        raise ParameterError("x", x, "positions in [0, 1] (fractions of the rod length)")
+    return x
+
+
+def _derivative(k) -> int:
+    if k not in (0, 1, 2) or isinstance(k, bool):
+        raise ParameterError("derivative", k, "0 (deflection), 1 (slope) or 2 (curvature)")
+    return int(k)
+
+
+def shape_weights(model, x, derivative: int = 0) -> np.ndarray:
+    """The model's shape weights (see the module docstring), or a ParameterError.
+
+    Returns
+    -------
+    (len(x), model.n) ndarray
+    """
+    fn = getattr(model, "shape_weights", None)
+    if not callable(fn):
+        raise ParameterError("model", getattr(model, "name", model),
+                             "a model with shape_weights(x, derivative) (the rod models): this one "
+                             "has no deflected shape")
+    return np.asarray(fn(_positions(x), _derivative(derivative)), float)
+
+
+def _axial(model):
+    """The model's axial-force function, or None."""
+    fn = getattr(model, "axial_force", None)
+    return fn if callable(fn) else None
+
+
+def deflection(orbit: PeriodicOrbit, x, t) -> np.ndarray:
+    """v(x, t) / L on the orbit: ``(len(t), len(x))``."""
+    W = shape_weights(orbit.model, x, 0)
+    return orbit.state(np.atleast_1d(np.asarray(t, float))) @ W.T
+
+
+def curvature(orbit: PeriodicOrbit, x, t) -> np.ndarray:
+    """Curvature times L, d^2(v/L)/d(x/L)^2, on the orbit: ``(len(t), len(x))``."""
+    W = shape_weights(orbit.model, x, 2)
+    return orbit.state(np.atleast_1d(np.asarray(t, float))) @ W.T
+
+
+@cache
+def _rhs(model):
+    return rhs_function(model)
+
+
+def axial_force(orbit: PeriodicOrbit, x, t) -> np.ndarray | None:
+    """P(x, t) / (rho A L^2 omega_1t^2) on the orbit, ``(len(t), len(x))``; None if the model
+    gives no axial force.  The rates are the model's right-hand side at the orbit's states."""
+    fn = _axial(orbit.model)
+    if fn is None:
+        return None
+    t = np.atleast_1d(np.asarray(t, float))
+    X = orbit.state(t)
+    p = np.asarray(orbit.design.vector(orbit.omega), float)
+    rates = np.asarray(_rhs(orbit.model)(t[None, :], X.T, p[:, None])).T
+    return np.asarray(fn(t, X, rates, p, _positions(x)), float)
+
+
+def euler_load(scales: Scales) -> float:
+    """Euler buckling load pi^2 E I / L^2 of the pinned-pinned rod [N]."""
+    return scales.euler_load
+
+
+# ---------------------------------------------------------------------------
+# extremes
+# ---------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class StressResult:
+    """Peak stresses of a periodic response (SI units).
+
+    Attributes
+    ----------
+    omega : float
+        The orbit's frequency ratio.
+    rpm : float
+        Its crank speed.
+    bending : float
+        Largest bending stress E c |curvature| over the period and the span [Pa].
+    bending_x, bending_t : float
+        Where (fraction of L from the crank pin) and when (dimensionless time).
+    axial_tension : float or None
+        Largest axial tensile stress P / A [Pa] (>= 0; None without an axial force).
+    axial_compression : float or None
+        Largest axial compressive stress [Pa], as a positive number.
+    combined : float
+        Largest |P / A| + E c |curvature| at one point and time: the outer fibre
+        on the side where bending adds to the axial stress [Pa].
+    combined_x, combined_t : float
+    allowable : float or None
+        The allowable stress given to :meth:`Design.from_physical` [Pa].
+    safety_factor : float or None
+        allowable / combined.
+    compression_force : float or None
+        Largest compressive axial force [N] (0 if the rod is never in compression).
+    euler_load : float
+        pi^2 E I / L^2 [N].
+    euler_ratio : float or None
+        compression_force / euler_load.
+    mode_force_min : float or None
+        Least mode-weighted axial force 2 int_0^1 P cos^2(pi x) dx [N]: what the
+        first mode's stiffness sees (it would vanish at -euler_load).
+    deflection_ratio : float
+        Largest |v(x, t)| / L over period and span.
+    validity : float
+        The bound on it (:data:`VALIDITY`); ``valid`` says whether it holds.
+    valid : bool
+    """
+
+    omega: float
+    rpm: float
+    bending: float
+    bending_x: float
+    bending_t: float
+    axial_tension: float | None
+    axial_compression: float | None
+    combined: float
+    combined_x: float
+    combined_t: float
+    allowable: float | None
+    safety_factor: float | None
+    compression_force: float | None
+    euler_load: float
+    euler_ratio: float | None
+    mode_force_min: float | None
+    deflection_ratio: float
+    validity: float = VALIDITY
+    valid: bool = field(init=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "valid", bool(self.deflection_ratio <= self.validity))
+
+    def as_dict(self) -> dict:
+        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+
+
+def peak_stress(orbit: PeriodicOrbit, scales: Scales, nx: int = 41, validity: float = VALIDITY
+                ) -> StressResult:
+    """Peak bending, axial and combined stresses of a periodic response, with margins.
+
+    Parameters
+    ----------
+    orbit : PeriodicOrbit
+        A periodic response of a rod model (:func:`cranksynth.periodic_orbit`).
+    scales : Scales
+        From :meth:`Design.from_physical` (it carries E, I, A, rho, c and the
+        allowable stress).
+    nx : int
+        Points of the span scan before refinement, 5..1001.
+    validity : float
+        The deflection bound max |v| / L flagged as beyond the model, in (0, 0.5].
+
+    Returns
+    -------
+    StressResult
+
+    Raises
+    ------
+    ParameterError
+        Scales without a section (``Scales(omega_1t, length)`` alone), a model
+        without a deflected shape, ``nx`` or ``validity`` out of range.
+
+    Notes
+    -----
+    The bending stress is E c kappa with kappa the curvature of the model's
+    deflected shape, maximized over the period (to the accuracy of
+    ``orbit.amplitude``) and the span (scan, then a bounded search); for the
+    single-mode rod it is E c (pi / L)^2 v_mid at mid-span.  The axial and
+    combined stresses are maximized on the orbit's dense time samples and a
+    grid of ``4 nx + 1`` positions (relative accuracy about 1e-4).
+    """
+    if not isinstance(orbit, PeriodicOrbit):
+        raise ParameterError("orbit", type(orbit).__name__, "a PeriodicOrbit")
+    if not isinstance(scales, Scales) or not scales.has_section:
+        raise ParameterError("scales", scales, "Scales with the section and material (from "
+                             "Design.from_physical)")
+    if isinstance(nx, bool) or not isinstance(nx, (int, np.integer)) or not 5 <= nx <= 1001:
+        raise ParameterError("nx", nx, "an integer 5..1001")
+    if not (isinstance(validity, (int, float)) and 0.0 < validity <= 0.5):
+        raise ParameterError("validity", validity, "a number in (0, 0.5]")
+    L, E, c = scales.length, scales.E, scales.c
+    kb, xb, tb = span_extreme(orbit, 2, nx)
+    bending = E * c * kb / L
+    dv, _, _ = span_extreme(orbit, 0, nx)
+    ts = orbit.t
+    xs = np.linspace(0.0, 1.0, 4 * nx + 1)
+    sig_b = E * c * np.abs(curvature(orbit, xs, ts)) / L
+    P = axial_force(orbit, xs, ts)
+    out = {"axial_tension": None, "axial_compression": None, "compression_force": None,
+           "euler_ratio": None, "mode_force_min": None}
+    if P is None:
+        comb = sig_b
+    else:
+        F = P * scales.force                             # N
+        sig_a = F / scales.A
+        comb = np.abs(sig_a) + sig_b
+        comp = float(max(0.0, -F.min()))
+        # 2 int_0^1 F cos^2(pi x) dx by the trapezoidal rule on the fine grid
+        wts = np.cos(PI * xs) ** 2
+        mode = 2.0 * np.trapezoid(F * wts[None, :], xs, axis=1)
+        out.update({"axial_tension": float(max(0.0, sig_a.max())),
+                    "axial_compression": float(max(0.0, -sig_a.min())),
+                    "compression_force": comp, "euler_ratio": comp / scales.euler_load,
+                    "mode_force_min": float(mode.min())})
+    it, ix = np.unravel_index(int(np.argmax(comb)), comb.shape)
+    combined, cx, ct = float(comb[it, ix]), float(xs[ix]), float(ts[it])
+    # at the refined bending peak the combination is at least the bending stress plus the axial one there
+    at_peak = bending + (0.0 if P is None else
+                         abs(float(axial_force(orbit, [xb], [tb])[0, 0])) * scales.force / scales.A)
+    if at_peak > combined:
+        combined, cx, ct = at_peak, xb, tb
+    allowable = scales.allowable
+    return StressResult(
+        omega=float(orbit.omega), rpm=scales.rpm_from_omega(orbit.omega), bending=float(bending),
+        bending_x=xb, bending_t=tb, combined=combined, combined_x=cx, combined_t=ct,
+        allowable=allowable, safety_factor=None if allowable is None else allowable / combined,
+        euler_load=scales.euler_load, deflection_ratio=float(dv), validity=float(validity), **out)
