@@ -11,6 +11,7 @@ exits 70; ``CRANKSYNTH_TRACEBACK=1`` shows the traceback.)
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 from collections.abc import Callable, Sequence
@@ -359,6 +360,30 @@ def _grid_axis(spec: str, value: str) -> tuple[int, Callable[[], list[float]]]:
         raise bad from None
 
 
+@contextlib.contextmanager
+def _sweep_interrupt(out: str | None, n: int, what: str = "items"):
+    """Ctrl-C during a sweep: one line saying what the log keeps; an unreachable
+    scheduler named as the flag that gave it."""
+    from .sweep import read_sweep
+
+    try:
+        yield
+    except ParameterError as exc:
+        if exc.name == "scheduler":
+            raise ParameterError("--scheduler", exc.value, exc.allowed, exc.why) from None
+        raise
+    except KeyboardInterrupt:
+        if out is None:
+            raise Interrupted("interrupted; nothing was kept (give --out PATH.jsonl to keep finished "
+                              f"{what} and resume)") from None
+        try:
+            kept = len(read_sweep(out).values)
+        except ParameterError:
+            kept = 0
+        raise Interrupted(f"interrupted; {out} keeps the {kept} finished of {n} {what}: "
+                          "run the same command again to resume") from None
+
+
 def _cmd_sweep(args: argparse.Namespace) -> int:
     import importlib
     import json
@@ -428,19 +453,10 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     if args.scheduler is not None and ":" not in args.scheduler:
         raise ParameterError("--scheduler", args.scheduler, "a dask scheduler address like tcp://host:8786")
     executor = "serial" if args.serial else (args.scheduler or "local")
-    try:
-        res = sw.sweep(designs, task, executor=executor, out=args.out, progress=not args.quiet,
-                       options=sw.SweepOptions(workers=args.workers, max_items=max_items))
-    except KeyboardInterrupt:
-        if args.out is None:
-            raise Interrupted("interrupted; nothing was kept (give --out PATH.jsonl to keep finished "
-                              "items and resume)") from None
-        try:
-            kept = len(sw.read_sweep(args.out).values)
-        except ParameterError:
-            kept = 0
-        raise Interrupted(f"interrupted; {args.out} keeps the {kept} finished of {len(designs)} items: "
-                          "run the same command again to resume") from None
+    opts = sw.SweepOptions(workers=args.workers, max_items=max_items,
+                           chunk=None if args.chunk is None else check_int("--chunk", args.chunk, 1, 10**4))
+    with _sweep_interrupt(args.out, len(designs)):
+        res = sw.sweep(designs, task, executor=executor, out=args.out, progress=not args.quiet, options=opts)
     if args.json:
         files.write_json(args.json, res.as_dict())
     pv = res.provenance
@@ -489,12 +505,15 @@ def _register_sweep(p: argparse.ArgumentParser) -> None:
                    help="local worker processes [min(2, cpus)], at most 4 per CPU; they die with "
                         "this process")
     g.add_argument("--serial", action="store_true", help="run in this process, no workers")
+    g.add_argument("--chunk", type=int, default=None, metavar="N",
+                   help="designs per task call [N/64, between 1 and 32]; a resumed sweep keeps its log's")
     p.add_argument("--json", metavar="PATH", default=None, help="write all results as JSON ('-' = stdout)")
     p.add_argument("--quiet", action="store_true", help="no progress or summary output")
 
 
 COMMANDS["sweep"] = ("evaluate a task over many designs (grid or Monte Carlo), locally or on Dask",
                      _register_sweep, _cmd_sweep)
+
 
 
 # ---------------------------------------------------------------------------

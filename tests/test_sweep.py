@@ -15,6 +15,7 @@ import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -541,7 +542,7 @@ def test_kill_9_of_a_cli_sweep_leaves_no_worker_or_resource_tracker(tmp_path):
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_ctrl_c_exits_130_with_one_line_and_a_resumable_log(tmp_path):
-    from cranksynth.sweep import _Log
+    from cranksynth.sweep import SweepLog
 
     out = tmp_path / "s.jsonl"
     proc = _start_cli_sweep(out)
@@ -564,8 +565,141 @@ def test_ctrl_c_exits_130_with_one_line_and_a_resumable_log(tmp_path):
     assert 2 <= len(kept.values) < 40 and f"keeps the {len(kept.values)} finished of 40" in err
     # the log is accepted for resuming by the same sweep (and would compute only the rest)
     designs = grid_designs(SLOW, {"S": np.linspace(0.0, 1.5, 40)})
-    log = _Log(out, Task("steady_amplitude", {"omega": 0.5}), designs)
+    task = Task("steady_amplitude", {"omega": 0.5})
+    log = SweepLog(out, task.identity, task.name, [d.as_dict() for d in designs], 1)
     try:
         assert sorted(log.done) == kept.provenance["indices"]
     finally:
         log.close()
+
+
+# ------------------------------------------------ chunks, any model, bit-identical
+
+
+def test_default_chunk_depends_on_the_number_of_designs_only():
+    from cranksynth.sweep import default_chunk
+    from cranksynth.sweep.engine import plan_chunks
+
+    assert [default_chunk(n) for n in (1, 63, 64, 2000, 10**4, 10**5)] == [1, 1, 1, 31, 32, 32]
+    # a chained task recomputes a partly recorded chunk from its start, recording the rest
+    assert plan_chunks(10, 4, {0, 1, 4, 5, 6, 7}, chained=True) == [([0, 1, 2, 3], [2, 3]),
+                                                                   ([8, 9], [8, 9])]
+    assert plan_chunks(10, 4, {0, 1, 4, 5, 6, 7}, chained=False) == [([2, 3], [2, 3]), ([8, 9], [8, 9])]
+
+
+def test_orbit_task_values_fast_amplitude_refined_on_request():
+    from cranksynth.sweep import orbit_task
+
+    orb = cs.periodic_orbit(BASE, 1.5)
+    fast = orbit_task(BASE, omega=1.5)
+    assert fast["amplitude"] == orb.amplitude_fast
+    assert orbit_task(BASE, omega=1.5, refine=True)["amplitude"] == orb.amplitude
+    assert abs(orb.amplitude_fast / orb.amplitude - 1) < 1e-7          # the polynomial max is close
+    for k in (1, 2, 3):
+        assert fast[f"harmonic{k}"] == pytest.approx(orb.harmonic(k), rel=1e-12, abs=1e-18)
+    with pytest.raises(cs.ParameterError) as e:
+        Task("orbit", {"omega": 1.5, "refine": "yes"})
+    assert e.value.name == "refine"
+
+
+def test_grid_lines_are_followed_with_warm_starts_and_every_executor_agrees(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    ds = grid_designs(BASE, {"mu2": [0.02, 0.03], "S": np.linspace(0.0, 1.0, 9)})
+    task = ("orbit", {"omega": 1.5})
+    opts = SweepOptions(chunk=4, workers=2)
+    serial = sweep(ds, task, executor="serial", progress=False, options=opts, out=tmp_path / "s.jsonl")
+    local = sweep(ds, task, progress=False, options=opts)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:
+        dask = sweep(ds, task, executor=cluster.scheduler_address, progress=False, options=opts)
+    assert serial.values == local.values == dask.values                 # to the last bit
+    assert serial.provenance["chunk"] == 4 and local.provenance["chunk"] == 4
+    # warm starts change nothing beyond Newton's tolerance: the same orbits as cold solves
+    cold = [cs.periodic_orbit(d, 1.5).amplitude_fast for d in ds]
+    np.testing.assert_allclose(serial.array("amplitude"), cold, rtol=1e-9)
+    header = json.loads((tmp_path / "s.jsonl").read_text().split("\n")[0])
+    assert header["chunk"] == 4
+    with pytest.raises(cs.ParameterError) as e:          # a resumed log keeps its chunks
+        sweep(ds, task, executor="serial", progress=False, out=tmp_path / "s.jsonl",
+              options=SweepOptions(chunk=3))
+    assert e.value.name == "chunk"
+
+
+def test_a_chained_chunk_cut_short_is_recomputed_from_its_start_and_recorded_once(tmp_path):
+    ds = grid_designs(BASE, {"S": np.linspace(0.0, 1.0, 8)})
+    task = ("orbit", {"omega": 1.5})
+    out = tmp_path / "s.jsonl"
+    full = sweep(ds, task, executor="serial", progress=False, out=out, options=SweepOptions(chunk=4))
+    lines = out.read_text().split("\n")
+    kept = [x for x in lines[1:-1] if json.loads(x)["index"] not in (2, 3)]   # the 1st chunk's end lost
+    out.write_text("\n".join([lines[0], *kept]) + "\n")
+    res = sweep(ds, task, executor="serial", progress=False, out=out)
+    assert res.values == full.values                                  # bit-identical to the full run
+    assert res.provenance["resumed"] == 6 and res.provenance["computed"] == 2
+    idx = [json.loads(x)["index"] for x in out.read_text().split("\n")[1:-1]]
+    assert sorted(idx) == list(range(8))                              # nothing recorded twice
+
+
+def test_a_user_model_sweeps_on_workers_and_dask(tmp_path):
+    from oscillator import OSCILLATOR, oscillator_amplitude
+
+    distributed = pytest.importorskip("distributed")
+    base = OSCILLATOR.at()
+    ds = grid_designs(base, {"zeta": [0.03, 0.05, 0.08], "F": [0.1, 0.2]})
+    task = ("orbit", {"omega": 0.9})
+    serial = sweep(ds, task, executor="serial", progress=False, out=tmp_path / "o.jsonl")
+    local = sweep(ds, task, progress=False, workers=2)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:
+        dask = sweep(ds, task, executor=cluster.scheduler_address, progress=False)
+    assert serial.values == local.values == dask.values
+    exact = [oscillator_amplitude(d.zeta, d.F, 0.9) for d in ds]
+    np.testing.assert_allclose(serial.array("amplitude"), exact, rtol=1e-8)
+    np.testing.assert_array_equal(serial.array("zeta"), [d.zeta for d in ds])
+    back = read_sweep(tmp_path / "o.jsonl", model=OSCILLATOR)
+    assert back.designs == serial.designs and back.values == serial.values
+    assert read_sweep(tmp_path / "o.jsonl").designs[0] == {"model": "oscillator", "zeta": 0.03, "F": 0.1}
+    with pytest.raises(cs.ParameterError) as e:
+        tolerance_designs(base, {"zeta": 0.06}, n=3, seed=0)          # reaches zeta < 0, outside its bounds
+    assert e.value.name == "tolerance of zeta"
+
+
+def _closure_model():
+    k = 1.3      # a closure: stdlib pickle cannot send this rhs, cloudpickle sends it by value
+
+    def rhs(t, x, p):
+        return [x[1], -2 * p["zeta"] * x[1] - k * x[0] + p["F"] * ca.cos(p["omega"] * t)]
+
+    return cs.models.ForcedODE("closure", n=2, rhs=rhs, parameters={"zeta": 0.05, "F": 0.1, "omega": 1.0})
+
+
+def test_a_model_whose_rhs_is_a_closure_travels_by_value_to_spawned_workers():
+    pytest.importorskip("cloudpickle")
+    model = _closure_model()
+    ds = grid_designs(model.at(), {"zeta": [0.04, 0.06]})
+    a = sweep(ds, ("orbit", {"omega": 1.0}), executor="serial", progress=False)
+    b = sweep(ds, ("orbit", {"omega": 1.0}), progress=False,
+              options=SweepOptions(workers=1, mp_context="spawn"))
+    assert a.values == b.values
+    assert b.provenance["start_method"] == "spawn"
+    expect = [0.1 / math.hypot(1.3 - 1.0, 2 * z) for z in (0.04, 0.06)]
+    np.testing.assert_allclose(a.array("amplitude"), expect, rtol=1e-8)
+
+
+def test_an_unreachable_scheduler_is_refused_within_seconds(capsys):
+    import socket
+
+    with socket.socket() as s:       # a port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    pytest.importorskip("distributed")
+    t0 = time.perf_counter()
+    with pytest.raises(cs.ParameterError) as e:
+        sweep([BASE], TASK, executor=f"tcp://127.0.0.1:{port}", progress=False)
+    assert e.value.name == "scheduler" and time.perf_counter() - t0 < 15
+    t0 = time.perf_counter()
+    assert main(["sweep", "--omega", "0.5", "--grid", "S=0,1", "--scheduler", f"tcp://127.0.0.1:{port}",
+                 "--quiet"]) == 2
+    assert time.perf_counter() - t0 < 15
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("cranksynth: error: --scheduler=")

@@ -1,0 +1,218 @@
+"""Where a sweep's chunks run: local worker processes, an executor, or Dask.
+
+Local workers are started once per sweep, before the progress bar: on Linux
+they are forked from the sweeping process when it runs a single thread (they
+start in milliseconds with the model's compiled functions already loaded),
+otherwise spawned (a fresh interpreter that imports cranksynth, about 2 s).
+They die with the sweep: Ctrl-C stops them at once, and if the sweep is
+killed (even by SIGKILL) the kernel kills them (Linux ``PR_SET_PDEATHSIG``),
+with a watchdog thread as the second line of defence.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import contextlib
+import multiprocessing
+import os
+import queue
+import sys
+import threading
+import time
+import uuid
+from collections.abc import Callable, Iterable
+from typing import Any
+
+from ..errors import ParameterError
+
+__all__ = ["Backend", "START_METHODS", "dask_client", "default_start_method", "is_dask_client",
+           "worker_init", "worker_ready"]
+
+#: Start methods of local worker processes a sweep accepts.
+START_METHODS = ("fork", "spawn", "forkserver")
+
+#: Seconds a sweep waits for a Dask scheduler before it says the address is unreachable.
+SCHEDULER_TIMEOUT = 5.0
+
+
+def default_start_method() -> str:
+    """``"fork"`` on Linux when this process runs one (Python) thread, else ``"spawn"``.
+
+    Forking a process with other threads can deadlock the child (a lock held
+    by a thread that does not exist there); with one thread it is safe, and
+    the workers start at once with the model's compiled functions already
+    loaded, instead of importing cranksynth anew (about 2 s each).
+    """
+    if sys.platform.startswith("linux") and threading.active_count() == 1:
+        return "fork"
+    return "spawn"
+
+
+def worker_init(parent_pid: int | None, close_fd: int | None = None) -> None:
+    """Initializer of local worker processes: they die with the sweep that started them.
+
+    Ctrl-C (SIGINT reaches the whole process group) is left to the parent,
+    which stops the workers and keeps the log consistent; a worker that
+    handled it too would print a traceback of its own.  If the parent dies
+    without stopping them (kill -9, a crash), Linux's parent-death signal
+    (prctl PR_SET_PDEATHSIG) kills each worker at once; elsewhere, and
+    against a parent that died before this ran, a watchdog thread polls the
+    parent pid.  A forked worker closes its copy of the sweep log
+    (``close_fd``): only the sweep writes it.
+    """
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if close_fd is not None:
+        with contextlib.suppress(OSError):
+            os.close(close_fd)
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        with contextlib.suppress(OSError, AttributeError):
+            PR_SET_PDEATHSIG = 1
+            ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    ppid = os.getppid()
+    if parent_pid is not None and ppid != parent_pid:
+        os._exit(1)                    # the parent is already gone (we were re-parented)
+
+    def watch() -> None:
+        while True:
+            time.sleep(1.0)
+            if os.getppid() != ppid:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="cranksynth-parent-watchdog", daemon=True).start()
+
+
+def worker_ready() -> int:
+    """A no-op run once per worker at the start (it makes the pool start its processes)."""
+    return os.getpid()
+
+
+def is_dask_client(obj: Any) -> bool:
+    mod = sys.modules.get("distributed")
+    return mod is not None and isinstance(obj, mod.Client)
+
+
+def dask_client(address: str, timeout: float = SCHEDULER_TIMEOUT) -> Any:
+    """A Dask client of the scheduler at ``address``.
+
+    Raises
+    ------
+    ParameterError
+        Named ``scheduler``: dask is not installed, or no scheduler answers at
+        ``address`` within ``timeout`` seconds.
+    """
+    try:
+        import distributed
+    except ImportError:
+        raise ParameterError("scheduler", address, "a scheduler address with dask installed",
+                             "pip install 'cranksynth[dask]'") from None
+    try:
+        return distributed.Client(address, timeout=f"{timeout:g}s")
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise ParameterError("scheduler", address, "the address of a running dask scheduler",
+                             f"none answered within {timeout:g} s: {exc or type(exc).__name__}") from None
+
+
+class Backend:
+    """Submit chunks and hand back finished futures, for concurrent.futures or Dask alike.
+
+    Parameters
+    ----------
+    executor : None, "local", a concurrent.futures.Executor, a distributed.Client or an address
+    workers : int or None
+        Local processes (default ``min(2, cpus)``).
+    mp_context : str or None
+        Their start method (None: :func:`default_start_method`).
+    close_fd : int, optional
+        A descriptor forked workers close (the sweep log).
+    """
+
+    def __init__(self, executor: Any, workers: int | None, mp_context: str | None,
+                 close_fd: int | None = None) -> None:
+        self.owned = None          # an executor/client we created and must close
+        self.client = None
+        self.pool = None
+        self.kind = ""
+        self.start_method = None
+        self.done: queue.Queue = queue.Queue()
+        if isinstance(executor, str) and executor not in ("local", "serial"):
+            if ":" not in executor:
+                raise ParameterError("executor", executor, "'local', 'serial', a dask "
+                                     "distributed.Client or a scheduler address like tcp://host:8786")
+            self.client = self.owned = dask_client(executor)
+            self.kind = f"dask:{executor}"
+        elif is_dask_client(executor):
+            self.client = executor
+            self.kind = f"dask:{getattr(executor.scheduler, 'address', '?')}"
+        elif executor is None or executor == "local":
+            n = workers if workers is not None else min(2, os.cpu_count() or 1)
+            method = mp_context or default_start_method()
+            ctx = multiprocessing.get_context(method)
+            # a forkserver's workers are its children, not ours: only spawn/fork children
+            # can check that their parent is this process
+            parent = None if method == "forkserver" else os.getpid()
+            self.pool = self.owned = cf.ProcessPoolExecutor(
+                max_workers=n, mp_context=ctx, initializer=worker_init,
+                initargs=(parent, close_fd if method == "fork" else None))
+            self.workers = n
+            self.start_method = method
+            self.kind = f"local processes ({method})"
+            # start them now (a forked pool starts all at its first submit), before any
+            # thread of the sweep (the progress bar's) exists
+            for _ in range(n):
+                self.pool.submit(worker_ready)
+        elif isinstance(executor, cf.Executor):
+            self.pool = executor
+            self.kind = type(executor).__name__
+        else:
+            raise ParameterError("executor", executor, "None, 'local', 'serial', a "
+                                 "concurrent.futures.Executor, a dask distributed.Client "
+                                 "or a scheduler address")
+        if self.client is not None:
+            self.workers = sum(self.client.nthreads().values()) or 1
+        elif not hasattr(self, "workers"):
+            self.workers = getattr(executor, "_max_workers", None) or 1
+        self.token = uuid.uuid4().hex[:12]
+
+    def submit(self, fn: Callable, arg: Any, key: str) -> Any:
+        """Run ``fn(arg)``; ``key`` names the task on Dask."""
+        if self.client is not None:
+            fut = self.client.submit(fn, arg, key=f"cranksynth-sweep-{self.token}-{key}", pure=False)
+        else:
+            fut = self.pool.submit(fn, arg)
+        fut.add_done_callback(self.done.put)
+        return fut
+
+    def next_done(self) -> Any:
+        while True:  # short timeouts keep Ctrl-C responsive
+            with contextlib.suppress(queue.Empty):
+                return self.done.get(timeout=0.2)
+
+    def cancel(self, futures: Iterable[Any]) -> None:
+        for f in futures:
+            with contextlib.suppress(Exception):
+                f.cancel()
+
+    def close(self, wait: bool = True, kill: bool = False) -> None:
+        """Close an executor we created.  ``kill``: stop our worker processes now
+        (after Ctrl-C: an item still running would otherwise hold up the exit)."""
+        if self.owned is None:
+            return
+        if self.client is not None:
+            with contextlib.suppress(Exception):
+                self.owned.close()
+            return
+        if kill:
+            # ProcessPoolExecutor has no public way to stop running items (3.14's
+            # terminate_workers); its process table is the documented-by-use way
+            for proc in list(getattr(self.owned, "_processes", {}).values()):
+                with contextlib.suppress(Exception):
+                    proc.kill()
+            with contextlib.suppress(Exception):
+                self.owned.shutdown(wait=True, cancel_futures=True)
+            return
+        # after an error, don't wait for items still running
+        self.owned.shutdown(wait=wait, cancel_futures=True)

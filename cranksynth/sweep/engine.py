@@ -1,0 +1,456 @@
+"""The sweep engine: chunks, workers, the streamed log, resume.
+
+:func:`sweep` cuts the designs into *chunks* of consecutive indices (their
+size depends on the number of designs only, and is recorded in the log), and
+runs one task call per chunk: in this process (``"serial"``), on local worker
+processes started once for the sweep, on an executor you pass, or on Dask
+(one Dask task per chunk).  A chunk travels to a worker as one pickled
+payload; a user's model (a :class:`~cranksynth.models.ForcedODE`) travels
+once per worker process and is kept there, so its compiled functions are
+built once per worker, not once per chunk.  Finished chunks are written to
+the log in the order they complete, each in one buffered write.
+
+Every executor runs the same function on the same chunks, so all of them
+give bit-identical numbers.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import pickle
+import socket
+import time
+import uuid
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..errors import ConvergenceError, ParameterError, check_int
+from ..models.base import Configured
+from .backends import START_METHODS, Backend
+from .designs import MAX_ITEMS, as_system, check_sweep_size, max_workers, system_record
+from .log import SweepLog, now
+from .progress import progress as _progress
+from .result import SweepFailure, SweepResult, versions
+from .tasks import Task, resolve_task
+
+__all__ = ["MAX_CHUNK", "SweepOptions", "default_chunk", "plan_chunks", "run_chunk", "run_packed",
+           "sweep"]
+
+#: The largest default chunk (designs per task call).
+MAX_CHUNK = 32
+
+
+def default_chunk(n: int) -> int:
+    """Designs per task call for a sweep of ``n``: ``n // 64`` between 1 and :data:`MAX_CHUNK`.
+
+    It depends on ``n`` only (not on the executor or the worker count), so
+    every executor cuts the sweep the same way: chunks of a chained task
+    (warm starts) then give the same numbers everywhere.  At least 64
+    chunks keep two to a few dozen workers busy to the end; 32 designs of a
+    1 ms task make the per-call cost (pickling, a pipe or a Dask round trip,
+    about 0.5 ms) a few per cent.
+    """
+    return max(1, min(MAX_CHUNK, n // 64))
+
+
+@dataclass(frozen=True)
+class SweepOptions:
+    """How :func:`sweep` runs (options, separate from the designs and task).
+
+    Parameters
+    ----------
+    workers : int, optional
+        Local worker processes (``executor`` None or ``"local"``), 1 ..
+        :func:`max_workers`; default ``min(2, cpu count)``.  Ignored by Dask
+        (the cluster decides).
+    max_pending : int, optional
+        Chunks submitted ahead of the finished ones (>= 1); default two per
+        worker (per Dask thread).  Bounds memory and what Ctrl-C discards.
+    mp_context : {"fork", "spawn", "forkserver"}, optional
+        Start method of local worker processes; default ``"fork"`` on Linux
+        when the sweeping process runs one thread (the workers start in
+        milliseconds), else ``"spawn"`` (safe with threads, the same on every
+        OS, but each worker imports cranksynth anew: about 2 s).  A spawned
+        worker needs a task (and model right-hand side) it can import or
+        unpickle.
+    catch : tuple of exception types
+        Exceptions recorded as per-item failures; others stop the sweep.
+    max_items : int, default MAX_ITEMS
+        The largest sweep accepted (see :data:`MAX_ITEMS`).
+    chunk : int, optional
+        Designs per task call, 1 .. 10^4; default :func:`default_chunk`.  A
+        resumed sweep uses the chunk size its log records.
+
+    Local worker processes die with the sweep: after Ctrl-C the parent stops
+    them, and if the parent is killed (even by SIGKILL) they exit at once
+    (Linux: a parent-death signal; elsewhere within about a second).
+    """
+
+    workers: int | None = None
+    max_pending: int | None = None
+    mp_context: str | None = None
+    catch: tuple = (ConvergenceError,)
+    max_items: int = MAX_ITEMS
+    chunk: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.workers is not None:
+            object.__setattr__(self, "workers", check_int("workers", self.workers, 1, max_workers()))
+        if self.max_pending is not None:
+            object.__setattr__(self, "max_pending", check_int("max_pending", self.max_pending, 1, 10**6))
+        object.__setattr__(self, "max_items", check_int("max_items", self.max_items, 1))
+        if self.chunk is not None:
+            object.__setattr__(self, "chunk", check_int("chunk", self.chunk, 1, 10**4))
+        if self.mp_context is not None and (not isinstance(self.mp_context, str)
+                                            or self.mp_context not in START_METHODS):
+            raise ParameterError("mp_context", self.mp_context, "'fork', 'spawn' or 'forkserver'")
+        catch = tuple(self.catch) if isinstance(self.catch, (tuple, list)) else (self.catch,)
+        if not all(isinstance(c, type) and issubclass(c, BaseException) for c in catch):
+            raise ParameterError("catch", self.catch, "a tuple of exception classes")
+        object.__setattr__(self, "catch", catch)
+
+
+# ------------------------------------------------------------------------- chunks
+
+
+def plan_chunks(n: int, chunk: int, done: Iterable[int], chained: bool) -> list[tuple[list[int], list[int]]]:
+    """The task calls of a sweep: (indices computed, indices recorded) per chunk.
+
+    Chunk c holds the indices ``[c chunk, (c + 1) chunk)``; a chunk whose
+    items are all in ``done`` is skipped.  For a chained task (warm starts) a
+    partly recorded chunk is computed from its start up to its last missing
+    item, so the warm-start chain and the numbers are those of an
+    uninterrupted run; only the missing items are recorded.
+    """
+    done = set(done)
+    out = []
+    for start in range(0, n, chunk):
+        idx = range(start, min(start + chunk, n))
+        missing = [i for i in idx if i not in done]
+        if not missing:
+            continue
+        out.append((list(range(start, missing[-1] + 1)) if chained else missing, missing))
+    return out
+
+
+def _worker_label() -> str:
+    return f"{socket.gethostname()}:{os.getpid()}"
+
+
+def run_chunk(task: Task, indices: Sequence[int], designs: Sequence[Any],
+              catch: tuple[type[BaseException], ...], keep: Sequence[int] | None = None) -> list[dict]:
+    """Evaluate one chunk (in whichever process runs it); the records of ``keep``.
+
+    Returns one record per kept index: ``{"index", "values" or "error",
+    "elapsed_s", "worker"}`` (the sweep adds the design).
+    """
+    outs = task.run(designs, catch)
+    keep = set(indices if keep is None else keep)
+    worker = _worker_label()
+    recs = []
+    for i, out in zip(indices, outs, strict=True):
+        if i in keep:
+            recs.append({"index": i, **out, "worker": worker})
+    return recs
+
+
+# ------------------------------------------------------------------- transport
+
+try:  # a user's model right-hand side defined in a script or a notebook travels by value
+    import cloudpickle as _pickler
+except ImportError:  # pragma: no cover - dask brings cloudpickle
+    _pickler = pickle
+
+#: Models of user systems unpickled in this (worker) process, by the sweep's token.
+_MODELS: dict[str, Any] = {}
+
+
+class Transport:
+    """Pickles chunks for worker processes and Dask, each user model once per worker.
+
+    A rod model pickles by reference (``rod(variant)``, cached).  A
+    :class:`~cranksynth.models.ForcedODE` pickles as its definition, and
+    unpickling builds a new model object, whose compiled functions the
+    numerical layers would build again (they are cached per model object):
+    here its systems travel as (token, values) and the model itself as bytes
+    a worker unpickles only the first time it sees the token.
+    """
+
+    def __init__(self) -> None:
+        self.token = uuid.uuid4().hex[:12]
+        self.models: dict[int, tuple[str, bytes] | None] = {}
+
+    def close(self) -> None:
+        """Forget this sweep's models (registered here for forked workers, which inherit them)."""
+        for m in self.models.values():
+            if m is not None:
+                _MODELS.pop(m[0], None)
+
+    def _model(self, model: Any) -> tuple[str, bytes] | None:
+        key = id(model)
+        if key not in self.models:
+            try:
+                by_reference = pickle.loads(pickle.dumps(model)) is model
+            except Exception:  # noqa: BLE001 - not picklable by reference: by value below
+                by_reference = False
+            if by_reference:
+                self.models[key] = None
+            else:
+                blob = _dumps(model, "designs", f"model {getattr(model, 'name', model)!r}")
+                token = f"{self.token}-{len(self.models)}"
+                self.models[key] = (token, blob)
+                # a worker forked after this inherits the model object itself, with
+                # whatever this process has compiled for it
+                _MODELS[token] = model
+        return self.models[key]
+
+    def pack(self, task: Task, indices: Sequence[int], designs: Sequence[Any], catch: tuple,
+             keep: Sequence[int]) -> bytes:
+        items, models = [], {}
+        for d in designs:
+            m = self._model(d.model) if isinstance(d, Configured) else None
+            if m is None:
+                items.append(d)
+            else:
+                models[m[0]] = m[1]
+                items.append((m[0], d.values))
+        return _dumps((task, list(indices), items, models, catch, list(keep)), "task", task.name)
+
+
+def _dumps(obj: Any, name: str, what: str) -> bytes:
+    try:
+        return _pickler.dumps(obj)
+    except Exception as exc:  # noqa: BLE001 - any pickling failure means the same to the user
+        raise ParameterError(name, what, "something worker processes can receive (a module-level task "
+                             "function, a model whose rhs pickles; or run with executor='serial')",
+                             f"pickling failed: {type(exc).__name__}: {exc}") from None
+
+
+def run_packed(blob: bytes) -> list[dict]:
+    """The worker side of :class:`Transport`: unpack a chunk and run it."""
+    task, indices, items, models, catch, keep = pickle.loads(blob)
+    designs = []
+    for it in items:
+        if isinstance(it, tuple):
+            token, values = it
+            model = _MODELS.get(token)
+            if model is None:
+                model = _MODELS[token] = pickle.loads(models[token])
+            designs.append(Configured(model, values))
+        else:
+            designs.append(it)
+    return run_chunk(task, indices, designs, catch, keep)
+
+
+# --------------------------------------------------------------------------- sweep
+
+
+def _designs(designs: Any, max_items: int = MAX_ITEMS, workers: int | None = None) -> list:
+    if isinstance(designs, (Mapping, str)) or hasattr(designs, "vector") or not isinstance(designs, Iterable):
+        raise ParameterError("designs", designs, "a sequence of configured systems (Design, "
+                             "model.at(...)) or dicts of Design fields")
+    if hasattr(designs, "__len__"):
+        check_sweep_size(len(designs), max_items, "designs", f"{len(designs)} designs", workers)
+    out = [as_system(d, f"designs[{k}]") for k, d in enumerate(designs)]
+    if not out:
+        raise ParameterError("designs", [], "a non-empty sequence")
+    return out
+
+
+def sweep(designs: Sequence[Any], task: Any, executor: Any = None, out: str | os.PathLike | None = None,
+          progress: bool = True, workers: int | None = None,
+          options: SweepOptions | None = None) -> SweepResult:
+    """Evaluate a task on many designs, in parallel, streaming results to ``out``.
+
+    Parameters
+    ----------
+    designs : sequence of configured systems or dicts
+        The items: rod :class:`~cranksynth.Design` s, ``model.at(...)`` of any
+        model, or dicts of Design fields.  See :func:`grid_designs` and
+        :func:`tolerance_designs`.
+    task : str, (str, dict), Task or callable
+        A registered task name (:data:`TASKS`), with parameters as
+        ``("orbit", {"omega": 1.5})`` or ``Task(name, params)``, or a
+        picklable callable ``task(design) -> dict of float`` (a module-level
+        function, an instance of a module-level class, a ``functools.partial``
+        of either; with cloudpickle, which dask brings, also a function
+        defined in a script).
+    executor : None, "local", "serial", concurrent.futures.Executor, distributed.Client or str
+        Where to run: local processes (default), this process, an executor
+        you manage, a Dask client you manage, or a Dask scheduler address
+        (a client is opened and closed here).
+    out : path, optional
+        JSON-lines log (``.jsonl``).  Finished items are appended as they
+        complete; if the file exists, its items are reused, not recomputed (it
+        must come from the same task and designs).
+    progress : bool, default True
+        Show progress on stderr (a rich bar on a terminal, plain lines otherwise).
+    workers : int, optional
+        Shorthand for ``options=SweepOptions(workers=...)``.
+    options : SweepOptions, optional
+
+    Returns
+    -------
+    SweepResult
+        In the order of ``designs``, whether computed now or read from ``out``.
+
+    Raises
+    ------
+    ParameterError
+        Bad designs, task, executor or options; ``out`` belonging to another
+        sweep (task, or a design at some index, differs) or not a sweep log;
+        a task or model that cannot be sent to worker processes; an
+        unreachable scheduler.
+    Exception
+        Whatever a task raises other than ``options.catch`` (finished items
+        stay in ``out``).
+
+    Examples
+    --------
+    >>> import cranksynth as cs
+    >>> from cranksynth.sweep import sweep
+    >>> ds = [cs.Design(S=s, xi=0.01, mu2=0.02) for s in (0.0, 0.5)]
+    >>> res = sweep(ds, ("orbit", {"omega": 1.5}), executor="serial", progress=False)
+    >>> bool(res.ok.all()), len(res.values)
+    (True, 2)
+    """
+    if options is not None and not isinstance(options, SweepOptions):
+        raise ParameterError("options", options, "a SweepOptions or None")
+    opts = options or SweepOptions()
+    if workers is not None:
+        opts = dataclasses.replace(opts, workers=workers)
+    if not isinstance(progress, bool):
+        raise ParameterError("progress", progress, "True or False")
+    designs = _designs(designs, opts.max_items, opts.workers)
+    task = resolve_task(task)
+    forms = [system_record(d) for d in designs]
+    started, t0 = now(), time.perf_counter()
+    chunk = opts.chunk or default_chunk(len(designs))
+    log = SweepLog(Path(out), task.identity, task.name, forms, chunk) if out is not None else None
+    try:
+        if log is not None:
+            if opts.chunk is not None and log.chunk != opts.chunk and log.done:
+                raise ParameterError("chunk", opts.chunk, f"the chunk size of {out}: {log.chunk}",
+                                     "a resumed sweep computes its chunks as the log's first run did")
+            chunk = log.chunk
+        records: dict[int, dict] = dict(log.done) if log else {}
+        resumed = len(records)
+        plan = plan_chunks(len(designs), chunk, records, task.chained)
+        state = _Run(task, designs, forms, opts, records, log)
+        kind, nworkers, method = state.execute(executor, plan, progress, resumed)
+    finally:
+        if log is not None:
+            log.close()
+    return _result(designs, records, task, {
+        "executor": kind if plan else "none (all items resumed)", "workers": nworkers,
+        "start_method": method, "chunk": chunk, "out": None if out is None else str(out),
+        "n": len(designs), "resumed": resumed, "computed": len(designs) - resumed, "started": started,
+        "finished": now(), "wall_time_s": time.perf_counter() - t0})
+
+
+class _Run:
+    """One execution of a sweep's plan: the records, the log, the progress."""
+
+    def __init__(self, task: Task, designs: list, forms: list[dict], opts: SweepOptions,
+                 records: dict, log: SweepLog | None) -> None:
+        self.task, self.designs, self.forms, self.opts = task, designs, forms, opts
+        self.records, self.log = records, log
+        self.backend: Backend | None = None
+
+    def finish(self, recs: list[dict], bar: Any) -> None:
+        full = []
+        for r in recs:
+            i = r["index"]
+            rec = {"index": i, "design": self.forms[i], **{k: v for k, v in r.items() if k != "index"}}
+            self.records[i] = rec
+            full.append(rec)
+        if self.log is not None:
+            self.log.append(full)
+        bar.advance(len(full), failed=sum("error" in r for r in full))
+
+    def execute(self, executor: Any, plan: list, progress: bool, resumed: int) -> tuple[str, int, str | None]:
+        task, opts = self.task, self.opts
+        serial = executor == "serial"
+        transport = Transport()
+        payloads = None
+        if plan and not serial:
+            # a task or model that cannot travel is bad input, found before any worker starts
+            first = plan[0]
+            payloads = {0: transport.pack(task, first[0], [self.designs[i] for i in first[0]],
+                                          opts.catch, first[1])}
+
+        def start(bar: Any) -> None:
+            if plan and not serial:
+                bar.note("starting workers")
+                fd = self.log.fd if self.log is not None else None
+                self.backend = Backend(executor, opts.workers, opts.mp_context, close_fd=fd)
+                n = self.backend.workers
+                bar.note(f"on {n} {'worker' if n == 1 else 'workers'}")
+
+        clean = interrupted = False
+        try:
+            with _progress(progress, len(self.designs), resumed, task.name, before=start) as bar:
+                if serial:
+                    for idx, keep in plan:
+                        self.finish(run_chunk(task, idx, [self.designs[i] for i in idx], opts.catch, keep),
+                                    bar)
+                elif plan:
+                    self._drive(plan, transport, payloads, bar)
+            clean = True
+        except KeyboardInterrupt:
+            interrupted = True
+            raise
+        finally:
+            if self.backend is not None:
+                self.backend.close(wait=clean, kill=interrupted)
+            transport.close()
+        if serial or not plan:
+            return "serial", 1, None
+        b = self.backend
+        return b.kind, b.workers, b.start_method
+
+    def _drive(self, plan: list, transport: Transport, payloads: dict, bar: Any) -> None:
+        backend = self.backend
+        limit = self.opts.max_pending or 2 * max(1, backend.workers)
+        todo = iter(enumerate(plan))
+        pending: set = set()
+
+        def refill() -> None:
+            while len(pending) < limit:
+                nxt = next(todo, None)
+                if nxt is None:
+                    return
+                c, (idx, keep) = nxt
+                blob = payloads.pop(c, None) or transport.pack(
+                    self.task, idx, [self.designs[i] for i in idx], self.opts.catch, keep)
+                pending.add(backend.submit(run_packed, blob, str(idx[0])))
+
+        try:
+            refill()
+            while pending:
+                fut = backend.next_done()
+                if fut not in pending:
+                    continue
+                pending.discard(fut)
+                self.finish(fut.result(), bar)  # re-raises a task's unrecorded exception
+                refill()
+        except BaseException:
+            backend.cancel(pending)
+            raise
+
+
+def _result(designs: Sequence[Any], records: dict, task: Task, prov: dict) -> SweepResult:
+    values, failures = [], []
+    for i, d in enumerate(designs):
+        rec = records[i]
+        if "error" in rec:
+            values.append(None)
+            failures.append(SweepFailure(i, d, rec["error"]["type"], rec["error"]["message"]))
+        else:
+            values.append({k: float(v) for k, v in rec["values"].items()})
+    prov = {"task": task.identity, **prov, "failed": len(failures), "versions": versions(),
+            "host": socket.gethostname()}
+    return SweepResult(tuple(designs), tuple(values), tuple(failures), prov)
