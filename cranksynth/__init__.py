@@ -34,11 +34,13 @@ from .sweep import (
     SweepOptions,
     SweepResult,
     Task,
+    ToleranceStudy,
     grid_designs,
     read_sweep,
     register_task,
     sweep,
     tolerance_designs,
+    tolerance_study,
 )
 
 __all__ = [
@@ -46,7 +48,7 @@ __all__ = [
     "Curve", "InstabilityInterval", "IntervalStatus", "Segment", "StopReason", "TongueOptions",
     "instability_width", "models", "period_doubled_branches", "sensitivity", "special_point_curve", "tongue",
     "SweepFailure", "SweepOptions", "SweepResult", "Task", "grid_designs", "read_sweep",
-    "register_task", "sweep", "tolerance_designs",
+    "register_task", "sweep", "tolerance_designs", "ToleranceStudy", "tolerance_study",
     "Branch", "ContinuationOptions", "continuation", "frequency_response", "period_doubled_branch",
     "CollocationOptions", "MeshWarning", "PeriodicOrbit", "floquet", "periodic_orbit",
     "ConvergenceError", "Design", "ParameterError", "Scales", "SimulationOptions",

@@ -515,6 +515,137 @@ COMMANDS["sweep"] = ("evaluate a task over many designs (grid or Monte Carlo), l
                      _register_sweep, _cmd_sweep)
 
 
+# ---------------------------------------------------------------------------
+# tolerance
+# ---------------------------------------------------------------------------
+
+def _tolerance_rod(args: argparse.Namespace):
+    """(rod for tolerance_study, the default operating rpm or None): the SI rod of
+    --physical, the dimensionless design of the design flags, or the default study's rod."""
+    flags = [getattr(args, k) for k in (*DEFAULT_DESIGN, "case")]
+    if args.physical is None and all(v is None for v in flags):
+        from .study import DEFAULT_STUDY
+
+        rod = dict(DEFAULT_STUDY["rod"])
+        if args.variant or DEFAULT_STUDY.get("variant"):
+            rod["variant"] = args.variant or DEFAULT_STUDY["variant"]
+        return rod, DEFAULT_STUDY["operating"].get("rpm")
+    design, _ = design_from_args(args)          # checks --physical (or the flags) in full
+    if args.physical is None:
+        return design, None
+    from ._util.toml import load_toml
+
+    data = load_toml(args.physical, "--physical")
+    rod = dict(data["rod"]) if "rod" in data else {k: v for k, v in data.items() if k != "variant"}
+    rod["variant"] = design.variant
+    return rod, None
+
+
+def _cmd_tolerance(args: argparse.Namespace) -> int:
+    from .sweep import MAX_ITEMS, max_workers, tolerance_study
+
+    if args.json is not None:
+        outdir.check_output_file(args.json, "--json")
+    if args.out is not None:
+        outdir.check_output_file(args.out, "--out", stdout_ok=False)
+    if args.report is not None:
+        outdir.check_output_dir(args.report, force=args.force, name="--report")
+    max_items = MAX_ITEMS if args.max_items is None else check_int("--max-items", args.max_items, 1)
+    n = check_int("--n", args.n, 1)
+    if args.workers is not None:
+        check_int("--workers", args.workers, 1, max_workers())
+    if args.serial and args.scheduler:
+        raise ParameterError("--serial", True, "not combined with --scheduler")
+    if args.scheduler is not None and ":" not in args.scheduler:
+        raise ParameterError("--scheduler", args.scheduler, "a dask scheduler address like tcp://host:8786")
+    if args.rpm is not None and args.omega is not None:
+        raise ParameterError("--rpm", args.rpm, "not combined with --omega (give the speed once)")
+    tols = _parse_assignments("--tol", args.tol)
+    if not tols:
+        raise ParameterError("--tol", None, "at least one NAME=TOL (S, xi, mu2 ... or, for a physical rod, "
+                             "m_slider, r, mu_c, e.g. --tol m_slider=2g --tol mu_c=10%)")
+    rod, default_rpm = _tolerance_rod(args)
+    rpm = args.rpm if args.rpm is not None or args.omega is not None else default_rpm
+    quantities = None if args.quantities is None else [q.strip() for q in args.quantities.split(",")]
+    try:
+        orders = [int(k) for k in args.orders.split(",")]
+    except ValueError:
+        raise ParameterError("--orders", args.orders, "orders like 2,3") from None
+    executor = "serial" if args.serial else (args.scheduler or "local")
+    try:
+        with _sweep_interrupt(args.out, n, "samples"):
+            st = tolerance_study(rod, dict(tols), n=n, distribution=args.distribution, seed=args.seed,
+                                 rpm=rpm, omega=args.omega, near=args.near, orders=orders,
+                                 quantities=quantities, limits=args.limit or (), executor=executor,
+                                 out=args.out, progress=not args.quiet, workers=args.workers,
+                                 max_items=max_items)
+    except ParameterError as exc:
+        flag = {"n": "--n", "rpm": "--rpm", "omega": "--omega", "limits": "--limit", "seed": "--seed",
+                "quantities": "--quantities", "orders": "--orders", "near": "--near"}.get(exc.name)
+        if flag is None:
+            raise
+        raise ParameterError(flag, exc.value, exc.allowed, exc.why) from None
+    if args.json:
+        files.write_json(args.json, st.as_dict())
+    page = None
+    if args.report is not None:
+        from .report.tolerance import tolerance_report
+
+        page = tolerance_report(st, args.report, force=args.force)
+    if not args.quiet and args.json != "-":
+        print("\n".join(st.summary_lines()))
+        if page is not None:
+            print(f"  report: {page}")
+    if st.failures == st.n:
+        first = st.samples.failures[0]
+        print(f"cranksynth: numerical failure: all {st.n} samples failed; sample {first.index}: "
+              f"{first.error}: {_one_line(first.message)}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _register_tolerance(p: argparse.ArgumentParser) -> None:
+    add_design_flags(p)
+    g = p.add_argument_group("tolerances and samples (no rod flags: the default study's rod at 3000 rpm)")
+    g.add_argument("--tol", action="append", metavar="NAME=TOL",
+                   help="a tolerance (repeatable): S, xi, mu2, mu3, mu4 (dimensionless) or, for a physical "
+                        "rod, m_slider [kg], r [m], mu_c [Pa s], mu_b, mu_s; a unit (2g, 0.02mm) or N%% of "
+                        "the nominal may be given")
+    g.add_argument("--distribution", choices=("uniform", "normal"), default="uniform",
+                   help="uniform in +-TOL, or normal with std TOL truncated at 3 std [uniform]")
+    g.add_argument("--n", type=int, default=1000, help="number of samples [1000]")
+    g.add_argument("--seed", type=int, default=0, help="seed of the draws, an integer >= 0 [0]")
+    g.add_argument("--max-items", type=int, default=None, metavar="N",
+                   help="the most samples accepted [100000]")
+    g = p.add_argument_group("quantities")
+    g.add_argument("--rpm", type=float, default=None, help="operating crank speed [rpm] (a physical rod)")
+    g.add_argument("--omega", type=float, default=None, help="operating speed as a frequency ratio Omega")
+    g.add_argument("--near", type=float, default=2.0,
+                   help="a speed inside the parametric instability interval [2.0]")
+    g.add_argument("--orders", default="2,3", help="superharmonic orders whose peaks are followed [2,3]")
+    g.add_argument("--quantities", default=None, metavar="GROUPS",
+                   help="comma-separated groups: response, instability, superharmonic [all]")
+    g.add_argument("--limit", action="append", metavar="Q<=V",
+                   help="a limit (repeatable), e.g. stress_MPa<=130 or pd1_rpm>=3500: its violation "
+                        "probability is reported with a 95%% Wilson interval")
+    g = p.add_argument_group("execution and output")
+    g.add_argument("--out", metavar="PATH.jsonl", default=None,
+                   help="stream finished samples here; rerunning the same command resumes from it")
+    g.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                   help="run the samples on a Dask cluster, e.g. tcp://10.0.0.5:8786")
+    g.add_argument("--workers", type=int, default=None, help="local worker processes [min(2, cpus)]")
+    g.add_argument("--serial", action="store_true", help="run in this process, no workers")
+    g.add_argument("--report", metavar="DIR", default=None,
+                   help="write the report page (histograms, limits, influences) into DIR")
+    g.add_argument("--force", action="store_true",
+                   help="let --report replace a directory holding files cranksynth did not write")
+    g.add_argument("--json", metavar="PATH", default=None, help="write the study as JSON ('-' = stdout)")
+    g.add_argument("--quiet", action="store_true", help="no progress or summary output")
+
+
+COMMANDS["tolerance"] = ("manufacturing-tolerance study of a rod: distributions, violation probabilities, "
+                         "most influential tolerance", _register_tolerance, _cmd_tolerance)
+
 
 # ---------------------------------------------------------------------------
 # optimize

@@ -8,12 +8,18 @@ processes started once (or to Dask, one task per chunk); every finished item
 is appended to a JSON-lines log, so an interrupted sweep keeps what it
 finished and running it again computes only the rest (:mod:`.log`).
 
+:func:`tolerance_study` is the designer's Monte Carlo of a rod: SI or
+dimensionless tolerances in, the distributions of what is signed off
+(instability interval in rpm, response and stress at the operating speed,
+superharmonic peaks), violation probabilities with confidence intervals
+and the most influential tolerance out.
 
 Modules: :mod:`.engine` (chunks, workers, the sweep), :mod:`.backends`
 (local processes, executors, Dask), :mod:`.log` (the log, resume),
 :mod:`.progress`, :mod:`.result`, :mod:`.designs` (grids, draws, the size
 cap), :mod:`.tasks` (registry, ``orbit``, ``instability_width``),
-:mod:`.steady` (``steady_amplitude``).
+:mod:`.steady` (``steady_amplitude``), :mod:`.quantities` (what a tolerance
+study computes per sample), :mod:`.stats`, :mod:`.tolerance`.
 
 Examples
 --------
@@ -27,6 +33,7 @@ Examples
 [0.00219, 0.0027]
 """
 
+from . import quantities  # noqa: F401  (registers the tolerance_quantities task)
 from .designs import MAX_ITEMS, check_sweep_size, grid_designs, max_workers, tolerance_designs
 from .engine import SweepOptions, default_chunk, sweep
 from .log import LOG_FORMAT, SweepLog, read_sweep
@@ -42,10 +49,12 @@ from .tasks import (
     orbit_task,
     register_task,
 )
+from .tolerance import Limit, Tolerance, ToleranceStudy, tolerance_study
 
 __all__ = [
-    "LOG_FORMAT", "MAX_ITEMS", "REQUIRED", "SweepFailure", "SweepLog", "SweepOptions", "SweepResult",
+    "LOG_FORMAT", "Limit", "MAX_ITEMS", "REQUIRED", "SweepFailure", "SweepLog", "SweepOptions", "SweepResult",
     "TASKS", "Task", "TaskSpec", "available_tasks", "check_sweep_size", "default_chunk", "grid_designs",
     "instability_width_task", "max_workers", "orbit_task", "read_sweep", "register_task",
-    "steady_amplitude", "sweep", "tolerance_designs",
+    "Tolerance", "ToleranceStudy", "steady_amplitude", "sweep", "tolerance_designs",
+    "tolerance_study",
 ]

@@ -1,0 +1,252 @@
+"""The report page of a tolerance study: histograms, violation probabilities, influences.
+
+:func:`tolerance_report` writes a directory (``index.html``, ``data.json``,
+``fig_*.png``), whole or not at all (:func:`cranksynth._util.outdir.write_directory`).
+Every number on the page is read from ``data.json`` (the study's
+:meth:`~cranksynth.sweep.ToleranceStudy.as_dict`, NaN written as null), in SI
+units for a physical rod.  :func:`tolerance_section` is the page's body, for
+embedding the study in another report.
+"""
+
+from __future__ import annotations
+
+import importlib
+import io
+import json
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import plotting  # noqa: F401  (selects the Agg backend before pyplot is imported)
+from .._util import outdir
+from ._html import Renderer, esc, figure, page, table
+
+plt = getattr(plotting, "plt", None) or importlib.import_module("matplotlib.pyplot")
+
+__all__ = ["render_tolerance", "tolerance_figures", "tolerance_report", "tolerance_section"]
+
+DPI = 110
+
+GROUP_TITLES = {"instability": "Parametric instability interval",
+                "response": "Response at the operating speed", "superharmonic": "Superharmonic peaks"}
+
+
+def _plain(obj: Any) -> Any:
+    """JSON-ready: NaN and infinities as None, numpy scalars as Python numbers."""
+    if isinstance(obj, dict):
+        return {str(k): _plain(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_plain(v) for v in obj]
+    if isinstance(obj, (np.floating, float)):
+        x = float(obj)
+        return x if math.isfinite(x) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    return obj
+
+
+def _png(fig) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=DPI)
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def tolerance_figures(study) -> dict[str, bytes]:
+    """PNG figures of a study: one histogram panel per quantity, grouped, and the
+    influences (each tolerance's share of each quantity's first-order variance)."""
+    figs = {}
+    cat = study.catalog
+    limits = study.limits
+    for group in study.groups:
+        qs = [q for q in cat if q.group == group]
+        if not qs:
+            continue
+        ncol = min(3, len(qs))
+        nrow = math.ceil(len(qs) / ncol)
+        fig, axes = plt.subplots(nrow, ncol, figsize=(3.6 * ncol, 2.8 * nrow), squeeze=False)
+        for ax, q in zip(axes.ravel(), qs, strict=False):
+            x = study.values(q.name)
+            x = x[np.isfinite(x)]
+            if x.size:
+                ax.hist(x, bins=min(60, max(10, int(math.sqrt(x.size)))), color="tab:blue", alpha=0.75)
+            nom = study.nominal_value(q.name)
+            if math.isfinite(nom):
+                ax.axvline(nom, color="k", lw=1.0, ls="--", label="nominal")
+            for lim in limits:
+                if lim.quantity == q.name:
+                    ax.axvline(lim.value, color="tab:red", lw=1.4, label=f"limit {lim.op} {lim.value:g}")
+            ax.set_xlabel(f"{q.name} [{q.unit}]" if q.unit else q.name, fontsize=8)
+            ax.set_ylabel("samples", fontsize=8)
+            ax.tick_params(labelsize=7)
+            ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 5), useOffset=False)
+            ax.legend(fontsize=6, loc="upper right")
+        for ax in axes.ravel()[len(qs):]:
+            ax.set_visible(False)
+        fig.suptitle(GROUP_TITLES.get(group, group), fontsize=10)
+        fig.tight_layout()
+        figs[f"hist_{group}"] = _png(fig)
+    rows = [(q.name, study.influence(q.name)) for q in cat]
+    rows = [(n, r) for n, r in rows if r]
+    if rows:
+        names = [t.name for t in study.tolerances]
+        fig, ax = plt.subplots(figsize=(7.2, 0.45 * len(rows) + 1.2))
+        left = np.zeros(len(rows))
+        colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+        for j, tname in enumerate(names):
+            share = np.array([next(r["share"] for r in infl if r["tolerance"] == tname) for _, infl in rows])
+            ax.barh(range(len(rows)), share, left=left, color=colors[j % len(colors)], label=tname)
+            left += share
+        ax.set_yticks(range(len(rows)), [n for n, _ in rows], fontsize=8)
+        ax.invert_yaxis()
+        ax.set_xlim(0, 1)
+        ax.set_xlabel("share of the first-order variance (exact sensitivities x tolerance std)", fontsize=8)
+        ax.legend(fontsize=7, ncol=len(names), loc="lower center", bbox_to_anchor=(0.5, 1.0))
+        fig.tight_layout()
+        figs["influence"] = _png(fig)
+    return figs
+
+
+def _tolerance_rows(r: Renderer) -> list[list[str]]:
+    rows = []
+    for i, t in enumerate(r.get("tolerances") or []):
+        k = f"tolerances.{i}"
+        unit = esc(t.get("shown_unit") or "")
+        rows.append([f"<code>{esc(t['name'])}</code>", f"<code>{esc(t['parameter'])}</code>",
+                     r.num(f"{k}.nominal_shown", ".6g", unit), r.num(f"{k}.tolerance_shown", ".4g", unit),
+                     r.num(f"{k}.relative", ".3%"), r.num(f"{k}.std", ".4g", esc(t.get("unit") or ""))])
+    return rows
+
+
+def tolerance_section(data: dict, figs: dict[str, bytes]) -> str:
+    """The HTML of a tolerance study (``data`` as read back from its data.json)."""
+    r = Renderer(data)
+    si = r.has("physical")
+    dist = "uniform in nominal +- tolerance" if data["distribution"] == "uniform" else \
+        f"normal, standard deviation = tolerance, truncated at +- {r.num('truncate', 'g')} std"
+    out = [f'<section id="summary"><h2>Samples</h2><p>{r.num("n", "d")} designs drawn ({esc(dist)}, seed '
+           f'{r.num("seed", "d")}); {r.num("failed", "d")} could not be computed. Nominal design: '
+           + ", ".join(f"{esc(k)} = {r.num('design.' + k, '.6g')}" for k, v in data["design"].items()
+                       if isinstance(v, (int, float)) and not isinstance(v, bool)) + ".</p>"]
+    if r.has("operating"):
+        out.append("<p>Operating speed: " + (f"{r.num('operating.rpm', '.6g', 'rpm')} (" if si else "")
+                   + f"Omega = {r.num('operating.omega', '.6g')}" + (")" if si else "") + ".</p>")
+    if si:
+        out.append(f"<p>Rod: L = {r.num('physical.si.L', '.4g', 'm')}, first flexural frequency "
+                   f"{r.num('physical.omega_1t', '.6g', 'rad/s')} (Omega = 1 is "
+                   f"{r.num('physical.rpm_per_omega', '.6g', 'rpm')}); stress = E c (pi/L)^2 v_mid with c = "
+                   f"{r.num('physical.c', '.4g', 'm')} (single-mode bending stress at mid-span).</p>")
+    out.append(table(["tolerance", "varies", "nominal", "tolerance", "relative", "std"],
+                     _tolerance_rows(r), {2, 3, 4, 5}) + "</section>")
+    if data.get("limits"):
+        rows = []
+        for i, _ in enumerate(data["limits"]):
+            k = f"limits.{i}"
+            rows.append([f"<code>{r.text(k + '.limit.text')}</code>", r.num(k + ".p", ".4g"),
+                         f"{r.num(k + '.lo', '.4g')} to {r.num(k + '.hi', '.4g')}",
+                         f"{r.num(k + '.violations', 'd')} of {r.num(k + '.n', 'd')}",
+                         r.num(k + ".failed", "d"), r.num(k + ".p_if_failed_violate", ".4g")])
+        out.append('<section id="limits"><h2>Limits</h2>'
+                   + table(["limit", "P(violation)", "95 % interval (Wilson score)", "violations",
+                            "failed samples", "P if every failed sample violated"], rows, {1, 2, 3, 4, 5})
+                   + "<p>A quantity that does not exist for a sample (no instability interval, so no "
+                     "<code>pd1</code>) satisfies its limit.</p></section>")
+    rows = []
+    for i, q in enumerate(data["quantities"]):
+        k = f"quantities.{i}"
+        most = r.text(k + ".most_influential") if q.get("most_influential") else "&ndash;"
+        rows.append([f"<code>{esc(q['name'])}</code>", esc(q["unit"]), r.num(k + ".nominal", ".6g"),
+                     r.num(k + ".stats.mean", ".6g"), r.num(k + ".stats.std", ".3g"),
+                     r.num(k + ".stats.p1", ".6g"), r.num(k + ".stats.p50", ".6g"),
+                     r.num(k + ".stats.p99", ".6g"), r.num(k + ".linear_std", ".3g"), most])
+    out.append('<section id="quantities"><h2>Quantities</h2>'
+               + table(["quantity", "unit", "nominal", "mean", "std", "1 %", "median", "99 %",
+                        "first-order std", "most influential"], rows, set(range(2, 9)))
+               + "<p>First-order std: the root sum of squares of |dq/dx| std_x over the tolerances, from "
+                 "the exact sensitivities at the nominal design; close to the sample std where the "
+                 "quantity is nearly linear over the tolerances.</p>")
+    for group in data["groups"]:
+        name = f"hist_{group}"
+        if name in figs:
+            cap = (f"<b>{esc(GROUP_TITLES.get(group, group))}.</b> Histograms of the samples; dashed: the "
+                   "nominal design; red: limits.")
+            out.append(figure(name, figs[name], cap, f"histograms {group}"))
+    out.append("</section>")
+    blocks = []
+    for i, q in enumerate(data["quantities"]):
+        if not q.get("influence"):
+            continue
+        k = f"quantities.{i}"
+        rows = []
+        for j, row in enumerate(q["influence"]):
+            kk = f"{k}.influence.{j}"
+            rows.append([f"<code>{esc(row['tolerance'])}</code>", r.num(kk + ".sensitivity", ".5g"),
+                         r.num(f"{k}.regression.slopes.{row['tolerance']}", ".5g"),
+                         r.num(kk + ".effect", ".4g", esc(q["unit"])), r.num(kk + ".share", ".1%")])
+        blocks.append(f"<h3><code>{esc(q['name'])}</code> ({esc(q['label'])})</h3>"
+                      + table(["tolerance", "dq/dx exact", "dq/dx fitted to the samples", "|dq/dx| std_x",
+                               "share"], rows, {1, 2, 3, 4})
+                      + f"<p>Linear fit R<sup>2</sup> = {r.num(k + '.regression.r2', '.5f')}.</p>")
+    if blocks:
+        out.append('<section id="influence"><h2>Most influential tolerances</h2><p>Exact sensitivities '
+                   "(implicit function theorem on the collocation system; envelope theorem at a peak) "
+                   "times each tolerance's standard deviation, against the slopes of a least-squares fit "
+                   "of the samples.</p>"
+                   + (figure("influence", figs["influence"], "<b>Influence.</b> Each tolerance's share of "
+                             "each quantity's first-order variance.", "influence") if "influence" in figs
+                      else "") + "".join(blocks) + "</section>")
+    if data.get("failures"):
+        rows = [[r.num(f"failures.{i}.index", "d"), r.text(f"failures.{i}.error"),
+                 r.text(f"failures.{i}.message")] for i, _ in enumerate(data["failures"])]
+        out.append('<section id="failures"><h2>Failed samples</h2>'
+                   + table(["sample", "error", "message"], rows) + "</section>")
+    p = "provenance"
+    rows = [[esc(k), r.text(f"{p}.{k}") if isinstance(v, str) else r.num(f"{p}.{k}", "d" if isinstance(v, int)
+                                                                          else ".3f")]
+            for k, v in (data.get("provenance") or {}).items()
+            if isinstance(v, (str, int, float)) and not isinstance(v, bool)]
+    rows += [[esc(f"{k} [s]"), r.num(f"timings.{k}", ".2f")] for k in (data.get("timings") or {})]
+    versions = (data.get("provenance") or {}).get("versions") or {}
+    rows += [[esc(k), r.text(f"{p}.versions.{k}")] for k in versions]
+    out.append('<section id="provenance"><h2>Provenance</h2>' + table(["item", "value"], rows) + "</section>")
+    return "".join(out)
+
+
+def render_tolerance(data: dict, figs: dict[str, bytes]) -> str:
+    """index.html of a tolerance study."""
+    nav = [("summary", "Samples"), ("limits", "Limits"), ("quantities", "Quantities"),
+           ("influence", "Influence"), ("provenance", "Provenance")]
+    title = f"Tolerance study: {data['n']} samples"
+    return page(title, esc(title), tolerance_section(data, figs), nav)
+
+
+def tolerance_report(study, out: str | os.PathLike, force: bool = False) -> Path:
+    """Write the report page of a :class:`~cranksynth.sweep.ToleranceStudy` into ``out``.
+
+    Parameters
+    ----------
+    study : ToleranceStudy
+    out : path
+        The directory: new, empty or a previous cranksynth output (replaced
+        atomically); anything else is refused unless ``force``
+        (:func:`cranksynth._util.outdir.write_directory`).
+    force : bool, default False
+
+    Returns
+    -------
+    Path
+        ``out/index.html``.
+    """
+    outdir.check_output_dir(out, force=force)
+    data = json.loads(json.dumps(_plain(study.as_dict()), allow_nan=False))
+    figs = tolerance_figures(study)
+    data["figures"] = [{"name": n, "file": f"fig_{n}.png"} for n in figs]
+    files = {"index.html": render_tolerance(data, figs).encode("utf-8"),
+             "data.json": (json.dumps(data, indent=1) + "\n").encode("utf-8")}
+    files.update({f"fig_{n}.png": png for n, png in figs.items()})
+    return outdir.write_directory(out, files, force=force, kind="tolerance report") / "index.html"

@@ -1,0 +1,858 @@
+"""Manufacturing-tolerance studies: what a rod's tolerances do to what a designer signs off.
+
+:func:`tolerance_study` takes a rod (SI quantities, or any configured
+system), its tolerances (dimensionless S, xi, mu2, mu3, mu4 or, for a
+physical rod, the slider mass ``m_slider``, crank radius ``r`` and damping
+coefficients ``mu_c``, ``mu_b``, ``mu_s`` in SI units; uniform or normal)
+and a number of samples, and returns a :class:`ToleranceStudy`:
+
+* the distribution of each quantity over the samples
+  (:mod:`cranksynth.sweep.quantities`): the principal parametric
+  instability interval (in rpm), the response and the bending stress at the
+  operating speed (mm, MPa), the superharmonic peaks (mm, rpm), the Floquet
+  spectral radius;
+* for each limit (``"stress_MPa <= 150"``) the probability of violating it,
+  with its 95 % Wilson score interval;
+* the influence of each tolerance on each quantity, from the exact
+  sensitivities at the nominal design (:mod:`cranksynth.sensitivity`):
+  ``|dq/dp| sigma_p``, the first-order standard deviation each tolerance
+  contributes, and the most influential tolerance;
+* a check of that linear picture against the samples (a least-squares fit).
+
+The samples run as a sweep (:func:`~cranksynth.sweep`): locally, on a Dask
+scheduler, resumable from a JSON-lines log.
+
+The bending stress is the single-mode one, ``E c (pi / L)^2 v_mid``
+(``c``: the outer fibre's distance from the neutral axis, by default
+``sqrt(3 I / A)``, the half-thickness of a rectangular section), computed
+here until ``cranksynth.peak_stress`` replaces it.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..collocation import periodic_orbit
+from ..continuation import IntervalStatus, instability_width
+from ..errors import ConvergenceError, ParameterError, check_finite, check_int, check_omega, check_positive
+from ..params import Design
+from ..sensitivity import (
+    amplitude_gradient,
+    harmonic_gradient,
+    special_point_gradient,
+    spectral_radius_gradient,
+)
+from .designs import MAX_ITEMS, as_system, check_sweep_size, design_parameters, draw, tolerance_std
+from .engine import SweepOptions, sweep
+from .quantities import band_peak, peak_band
+from .result import SweepResult
+from .stats import describe, linear_fit, wilson_interval
+from .tasks import Task
+
+__all__ = ["GROUP_NAMES", "Limit", "Physical", "SI_TOLERANCES", "Tolerance", "ToleranceStudy",
+           "parse_limit", "parse_tolerance", "physical_rod", "tolerance_study"]
+
+#: The quantity groups a study may compute (see :mod:`cranksynth.sweep.quantities`).
+GROUP_NAMES = ("response", "instability", "superharmonic")
+
+#: SI tolerances of a physical rod: name -> (design parameter, SI unit, shown unit, factor to it).
+SI_TOLERANCES = {
+    "m_slider": ("S", "kg", "g", 1e3),
+    "r": ("xi", "m", "mm", 1e3),
+    "mu_c": ("mu2", "Pa s", "Pa s", 1.0),
+    "mu_b": ("mu3", "N m s", "N m s", 1.0),
+    "mu_s": ("mu4", "N s/m", "N s/m", 1.0),
+}
+
+#: Unit suffixes a tolerance may carry (``"2g"``, ``"0.02mm"``), by SI unit.
+_SUFFIXES = {"kg": {"kg": 1.0, "g": 1e-3, "mg": 1e-6}, "m": {"m": 1.0, "mm": 1e-3, "um": 1e-6}}
+
+#: Keys of a physical rod: those of :meth:`cranksynth.Design.from_physical`, and ``c``.
+ROD_KEYS = ("L", "r", "E", "I", "A", "rho", "m_slider", "mu_c", "mu_b", "mu_s", "c", "variant")
+
+
+# --------------------------------------------------------------------------- the rod
+
+
+@dataclass(frozen=True)
+class Physical:
+    """The SI description of a rod, and the conversions of its results.
+
+    Attributes
+    ----------
+    si : dict
+        L [m], r [m], E [Pa], I [m^4], A [m^2], rho [kg/m^3], m_slider [kg],
+        mu_c [Pa s], mu_b [N m s], mu_s [N s/m].
+    c : float
+        Distance of the outer fibre from the neutral axis [m].
+    omega_1t : float
+        First flexural natural frequency [rad/s].
+    """
+
+    si: dict
+    c: float
+    omega_1t: float
+
+    @property
+    def rpm_per_omega(self) -> float:
+        """Crank speed [rpm] of Omega = 1."""
+        return self.omega_1t * 60.0 / (2.0 * math.pi)
+
+    @property
+    def mm_per_v(self) -> float:
+        """Mid-span deflection [mm] of v = 1 (v = v_mid / L)."""
+        return self.si["L"] * 1e3
+
+    @property
+    def mpa_per_v(self) -> float:
+        """Single-mode bending stress [MPa] at mid-span of v = 1: E c (pi/L)^2 L."""
+        L = self.si["L"]
+        return self.si["E"] * self.c * math.pi**2 / L / 1e6
+
+    def scale(self, name: str) -> float:
+        """d(design parameter) / d(SI quantity) of an SI tolerance name (all are linear)."""
+        s = self.si
+        rhoAL = s["rho"] * s["A"] * s["L"]
+        return {"m_slider": 1.0 / rhoAL, "r": 1.0 / s["L"], "mu_c": self.omega_1t / (2.0 * s["E"]),
+                "mu_b": math.pi**4 / (2.0 * rhoAL * s["L"] ** 2 * self.omega_1t),
+                "mu_s": 1.0 / (2.0 * rhoAL * self.omega_1t)}[name]
+
+    def as_dict(self) -> dict:
+        return {"si": dict(self.si), "c": self.c, "omega_1t": self.omega_1t,
+                "rpm_per_omega": self.rpm_per_omega, "mm_per_v": self.mm_per_v,
+                "mpa_per_v": self.mpa_per_v}
+
+
+def physical_rod(rod: Mapping, variant: str | None = None) -> tuple[Design, Physical]:
+    """The Design and :class:`Physical` of an SI rod.
+
+    Parameters
+    ----------
+    rod : mapping
+        The keys of :meth:`cranksynth.Design.from_physical` (L, r, E, I, A,
+        rho, m_slider; mu_c, mu_b, mu_s default 0), optionally ``c`` [m]
+        (default ``sqrt(3 I / A)``, the half-thickness of a rectangular
+        section) and ``variant``.
+
+    Raises
+    ------
+    ParameterError
+        An unknown or missing key, or a value out of its domain (named).
+    """
+    for key in rod:
+        if key not in ROD_KEYS:
+            raise ParameterError(str(key), rod[key], f"a key of a physical rod: {', '.join(ROD_KEYS)}")
+    si = {k: v for k, v in rod.items() if k not in ("c", "variant")}
+    for key in ROD_KEYS[:7]:
+        if key not in si:
+            raise ParameterError(key, None, "a value (required for a physical rod, SI units)")
+    design, scales = Design.from_physical(**si, variant=variant or rod.get("variant") or "printed")
+    full = {k: float(si.get(k, 0.0)) for k in ROD_KEYS[:10]}
+    c = rod.get("c")
+    c = math.sqrt(3.0 * full["I"] / full["A"]) if c is None else check_positive("c", c)
+    return design, Physical(full, c, scales.omega_1t)
+
+
+# ------------------------------------------------------------------------ tolerances
+
+
+@dataclass(frozen=True)
+class Tolerance:
+    """One tolerance of a study.
+
+    Attributes
+    ----------
+    name : str
+        As given: a design parameter (``"S"``) or an SI name (``"m_slider"``).
+    parameter : str
+        The design parameter it varies.
+    nominal : float
+        The nominal value, in ``unit``.
+    tolerance : float
+        Half-width (uniform) or standard deviation before truncation (normal), in ``unit``.
+    unit : str
+        SI unit of an SI tolerance; "" for a dimensionless one.
+    scale : float
+        d(parameter) / d(name): converts ``tolerance`` to the parameter's units.
+    std : float
+        Standard deviation of the drawn values, in ``unit``.
+    """
+
+    name: str
+    parameter: str
+    nominal: float
+    tolerance: float
+    unit: str
+    scale: float
+    std: float
+
+    @property
+    def shown(self) -> tuple[str, float]:
+        """The unit a designer reads (g, mm for SI masses and lengths) and its factor."""
+        if self.name in SI_TOLERANCES:
+            _, _, unit, f = SI_TOLERANCES[self.name]
+            return unit, f
+        return "", 1.0
+
+    def as_dict(self) -> dict:
+        unit, f = self.shown
+        return {"name": self.name, "parameter": self.parameter, "nominal": self.nominal,
+                "tolerance": self.tolerance, "unit": self.unit, "scale": self.scale, "std": self.std,
+                "shown_unit": unit, "nominal_shown": self.nominal * f, "tolerance_shown": self.tolerance * f,
+                "relative": self.tolerance / self.nominal if self.nominal else math.nan}
+
+
+def parse_tolerance(name: str, value: Any, nominal: float, unit: str = "") -> float:
+    """A tolerance value: a number (in ``unit``, or dimensionless), or a string with a
+    unit suffix (``"2g"``, ``"0.02mm"``) or a percentage of the nominal (``"10%"``).
+
+    Raises
+    ------
+    ParameterError
+        Named ``tolerance of NAME``: not a number, an unknown suffix, not finite.
+    """
+    key = f"tolerance of {name}"
+    if isinstance(value, str):
+        text = value.strip().replace(" ", "")
+        m = re.fullmatch(r"([-+0-9.eE]+)([a-zA-Z%]*)", text)
+        allowed = "a number" + (f" in {unit}" if unit else "") + ", N% of the nominal" + (
+            "" if unit not in _SUFFIXES else f", or with a unit ({', '.join(_SUFFIXES[unit])})")
+        if m is None:
+            raise ParameterError(key, value, allowed)
+        try:
+            x = float(m.group(1))
+        except ValueError:
+            raise ParameterError(key, value, allowed) from None
+        suffix = m.group(2)
+        if suffix == "%":
+            x = x / 100.0 * abs(nominal)
+        elif suffix:
+            factors = _SUFFIXES.get(unit, {})
+            if suffix not in factors:
+                raise ParameterError(key, value, allowed)
+            x *= factors[suffix]
+        return check_finite(key, x)
+    return check_finite(key, value)
+
+
+def _si_domain(name: str, physical: Physical) -> tuple[float, float, bool]:
+    """(lo, hi, lo open) of an SI quantity's domain."""
+    if name == "r":
+        return 0.0, physical.si["L"], True
+    return 0.0, math.inf, False
+
+
+def _tolerances(system: Any, physical: Physical | None, tolerances: Mapping, distribution: str,
+                truncate: float) -> tuple[Tolerance, ...]:
+    if not isinstance(tolerances, Mapping) or not tolerances:
+        raise ParameterError("tolerances", tolerances, "a non-empty dict name -> tolerance")
+    params = design_parameters(system)
+    out: list[Tolerance] = []
+    seen: dict[str, str] = {}
+    for name, raw in tolerances.items():
+        if physical is not None and name in SI_TOLERANCES:
+            par, unit = SI_TOLERANCES[name][:2]
+            nominal = physical.si[name]
+            scale = physical.scale(name)
+        elif name in params:
+            par, unit, nominal, scale = name, "", system.value(name), 1.0
+        else:
+            known = [*params, *(SI_TOLERANCES if physical is not None else ())]
+            raise ParameterError(str(name), raw, "a tolerance of one of " + ", ".join(known)
+                                 + ("" if physical is not None else " (SI names need a physical rod)"))
+        if par in seen:
+            raise ParameterError(str(name), raw, f"one tolerance per parameter ({seen[par]} and {name} "
+                                 f"both vary {par})")
+        seen[par] = name
+        tol = parse_tolerance(name, raw, nominal, unit)
+        key = f"tolerance of {name}"
+        if tol < 0:
+            raise ParameterError(key, raw, ">= 0")
+        width = tol if distribution == "uniform" else truncate * tol
+        lo, hi = nominal - width, nominal + width
+        if unit:
+            d_lo, d_hi, open_lo = _si_domain(name, physical)
+            if lo < d_lo or (open_lo and lo <= d_lo) or hi >= d_hi:
+                dom = f"({d_lo:g}, {d_hi:g})" if open_lo else f"[{d_lo:g}, {d_hi:g})"
+                raise ParameterError(key, raw, f"a range [{lo:g}, {hi:g}] {unit} inside {name}'s "
+                                     f"domain {dom} {unit}", f"nominal {name}={nominal:g} {unit}")
+        for end in (lo, hi):
+            try:
+                system.model.check_value(par, system.value(par) + (end - nominal) * scale)
+            except ParameterError as exc:
+                raise ParameterError(key, raw, f"a range [{lo:g}, {hi:g}] inside {par}'s domain "
+                                     f"{exc.allowed}", f"nominal {name}={nominal:g}") from None
+        out.append(Tolerance(str(name), par, float(nominal), tol, unit, float(scale),
+                             tolerance_std(tol, distribution, truncate)))
+    return tuple(out)
+
+
+# ---------------------------------------------------------------------------- limits
+
+
+_LIMIT = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(<=|>=|<|>)\s*([-+0-9.eE]+)\s*$")
+
+
+@dataclass(frozen=True)
+class Limit:
+    """A limit a quantity must respect: ``quantity op value`` (``"stress_MPa <= 150"``).
+
+    A sample violates it when its value does not satisfy it.  A quantity that
+    does not exist for a successful sample (nan: no instability interval, so
+    no ``pd1``) satisfies it; samples whose computation failed are counted
+    apart (:meth:`ToleranceStudy.probability`).
+    """
+
+    quantity: str
+    op: str
+    value: float
+
+    @property
+    def text(self) -> str:
+        return f"{self.quantity} {self.op} {self.value:g}"
+
+    def violated(self, x: np.ndarray) -> np.ndarray:
+        """Boolean mask of the values violating the limit (nan: not violated)."""
+        x = np.asarray(x, float)
+        with np.errstate(invalid="ignore"):
+            ok = {"<=": x <= self.value, ">=": x >= self.value, "<": x < self.value,
+                  ">": x > self.value}[self.op]
+        return ~ok & np.isfinite(x)
+
+    def as_dict(self) -> dict:
+        return {"quantity": self.quantity, "op": self.op, "value": self.value, "text": self.text}
+
+
+def parse_limit(spec: Any, name: str = "limits") -> Limit:
+    """A :class:`Limit` from ``"stress_MPa<=150"``, ``(quantity, op, value)`` or a Limit.
+
+    Raises
+    ------
+    ParameterError
+        Named ``name``: not of that form, or a value that is not finite.
+    """
+    if isinstance(spec, Limit):
+        return spec
+    if isinstance(spec, str):
+        m = _LIMIT.match(spec)
+        if m is None:
+            raise ParameterError(name, spec, "QUANTITY<=VALUE or QUANTITY>=VALUE (also < and >), "
+                                 "e.g. stress_MPa<=150")
+        q, op, v = m.groups()
+    elif isinstance(spec, Sequence) and len(spec) == 3:
+        q, op, v = spec
+        if op not in ("<=", ">=", "<", ">") or not isinstance(q, str):
+            raise ParameterError(name, spec, "(quantity, '<=' or '>=' or '<' or '>', value)")
+    else:
+        raise ParameterError(name, spec, "QUANTITY<=VALUE, or (quantity, op, value)")
+    try:
+        v = float(v)
+    except (TypeError, ValueError):
+        raise ParameterError(name, spec, "a finite limit value") from None
+    return Limit(q, op, check_finite(name, v))
+
+
+# ------------------------------------------------------------------------ quantities
+
+
+@dataclass(frozen=True)
+class _Quantity:
+    """A quantity as shown: its name, the dimensionless value it scales, unit, label."""
+
+    name: str
+    key: str
+    factor: float
+    unit: str
+    label: str
+    group: str
+
+
+def _catalog(physical: Physical | None, groups: Sequence[str], orders: Sequence[int]) -> list[_Quantity]:
+    out = []
+    si = physical is not None
+    rpm = physical.rpm_per_omega if si else 1.0
+    mm = physical.mm_per_v if si else 1.0
+    if "instability" in groups:
+        for key, label in (("pd1", "lower end of the parametric instability interval"),
+                           ("pd2", "upper end of the parametric instability interval"),
+                           ("width", "width of the parametric instability interval")):
+            out.append(_Quantity(f"{key}_rpm" if si else key, key, rpm, "rpm" if si else "Omega", label,
+                                 "instability"))
+    if "response" in groups:
+        out.append(_Quantity("deflection_mm" if si else "amplitude", "amplitude", mm, "mm" if si else "",
+                             "peak mid-span deflection at the operating speed" if si
+                             else "peak response amplitude at the operating speed", "response"))
+        if si:
+            out.append(_Quantity("stress_MPa", "amplitude", physical.mpa_per_v, "MPa",
+                                 "peak single-mode bending stress at the operating speed", "response"))
+        out.append(_Quantity("spectral_radius", "spectral_radius", 1.0, "",
+                             "largest Floquet multiplier modulus at the operating speed (< 1: stable)",
+                             "response"))
+    if "superharmonic" in groups:
+        for k in orders:
+            out.append(_Quantity(f"h{k}_peak_mm" if si else f"h{k}_peak", f"h{k}_peak", mm,
+                                 "mm" if si else "",
+                                 f"peak amplitude of the order-{k} superharmonic resonance", "superharmonic"))
+            out.append(_Quantity(f"h{k}_rpm" if si else f"h{k}_omega", f"h{k}_omega", rpm,
+                                 "rpm" if si else "Omega", f"speed of the order-{k} superharmonic peak",
+                                 "superharmonic"))
+    return out
+
+
+# ------------------------------------------------------------------------- the study
+
+
+@dataclass(frozen=True)
+class ToleranceStudy:
+    """The outcome of :func:`tolerance_study`.
+
+    Attributes
+    ----------
+    design : configured system
+        The nominal design.
+    physical : Physical or None
+        The SI rod (None for a dimensionless design): every quantity then has
+        an SI name (``pd1_rpm``, ``deflection_mm``, ``stress_MPa``, ...).
+    tolerances : tuple of Tolerance
+    distribution : {"uniform", "normal"}
+    truncate : float
+    seed : int
+    operating : dict or None
+        ``omega`` (and ``rpm`` for a physical rod) of the operating speed.
+    near : float or None
+        The speed inside the parametric instability interval.
+    orders : tuple of int
+        Superharmonic orders.
+    groups : tuple of str
+        The quantity groups computed.
+    nominal : dict
+        The nominal design's dimensionless quantities.
+    gradients : dict
+        Dimensionless quantity -> {design parameter: exact derivative} at the
+        nominal design (the superharmonic peak speeds have none).
+    limits : tuple of Limit
+    samples : SweepResult
+        The sweep of the sampled designs (with its provenance).
+    timings : dict
+        Seconds of the nominal analysis and of the samples.
+    """
+
+    design: Any
+    physical: Physical | None
+    tolerances: tuple
+    distribution: str
+    truncate: float
+    seed: int
+    operating: dict | None
+    near: float | None
+    orders: tuple
+    groups: tuple
+    nominal: dict
+    gradients: dict
+    limits: tuple
+    samples: SweepResult
+    timings: dict = field(default_factory=dict)
+
+    # -- what there is
+
+    @property
+    def catalog(self) -> list[_Quantity]:
+        return _catalog(self.physical, self.groups, self.orders)
+
+    @property
+    def quantities(self) -> list[str]:
+        """The quantity names (SI names for a physical rod)."""
+        return [q.name for q in self.catalog]
+
+    def _quantity(self, name: str) -> _Quantity:
+        for q in self.catalog:
+            if q.name == name or (self.physical is None and q.key == name):
+                return q
+        # a physical rod's dimensionless quantities are there too
+        for q in _catalog(None, self.groups, self.orders):
+            if q.name == name:
+                return q
+        raise ParameterError("quantity", name, "one of " + ", ".join(self.quantities))
+
+    @property
+    def n(self) -> int:
+        return len(self.samples.designs)
+
+    @property
+    def failures(self) -> int:
+        return len(self.samples.failures)
+
+    # -- numbers
+
+    def values(self, name: str) -> np.ndarray:
+        """A quantity over the samples, in its unit (nan where a sample failed)."""
+        q = self._quantity(name)
+        if q.key not in self.samples.keys:
+            return np.full(self.n, math.nan)
+        return self.samples.array(q.key) * q.factor
+
+    def nominal_value(self, name: str) -> float:
+        q = self._quantity(name)
+        return float(self.nominal.get(q.key, math.nan)) * q.factor
+
+    def sampled(self, tolerance: str) -> np.ndarray:
+        """The drawn values of a tolerance's quantity, in its unit (kg, m, ... or dimensionless)."""
+        t = self._tolerance(tolerance)
+        p = self.samples.array(t.parameter)
+        return t.nominal + (p - self.design.value(t.parameter)) / t.scale
+
+    def _tolerance(self, name: str) -> Tolerance:
+        for t in self.tolerances:
+            if name in (t.name, t.parameter):
+                return t
+        raise ParameterError("tolerance", name, "one of " + ", ".join(t.name for t in self.tolerances))
+
+    def describe(self, name: str) -> dict:
+        """Summary statistics of a quantity (see :func:`~cranksynth.sweep.stats.describe`)."""
+        return describe(self.values(name))
+
+    def probability(self, limit: Any, confidence: float = 0.95) -> dict:
+        """The probability of violating a limit, with its Wilson score interval.
+
+        Returns
+        -------
+        dict
+            ``p`` (violations / computed samples), ``lo``, ``hi`` (the
+            interval at ``confidence``), ``violations``, ``n`` (computed
+            samples), ``failed`` and ``p_if_failed_violate`` (the estimate
+            if every failed sample violated: an upper bound when there are
+            failures), ``undefined`` (samples where the quantity does not
+            exist, counted as satisfying the limit).
+        """
+        lim = parse_limit(limit)
+        x = self.values(lim.quantity)
+        ok = self.samples.ok
+        n = int(ok.sum())
+        k = int(lim.violated(x[ok]).sum())
+        if n == 0:
+            raise ConvergenceError(f"every sample of the tolerance study failed; no probability of "
+                                   f"{lim.text}")
+        lo, hi = wilson_interval(k, n, confidence)
+        failed = self.n - n
+        return {"limit": lim.as_dict(), "p": k / n, "lo": lo, "hi": hi, "confidence": confidence,
+                "violations": k, "n": n, "failed": failed, "p_if_failed_violate": (k + failed) / self.n,
+                "undefined": int((~np.isfinite(x[ok])).sum()), "interval": "Wilson score"}
+
+    def gradient(self, name: str) -> dict[str, float] | None:
+        """d(quantity)/d(tolerance quantity) at the nominal design, in their units (exact)."""
+        q = self._quantity(name)
+        g = self.gradients.get(q.key)
+        if g is None:
+            return None
+        return {t.name: g[t.parameter] * q.factor * t.scale for t in self.tolerances}
+
+    def influence(self, name: str) -> list[dict] | None:
+        """Each tolerance's first-order contribution to a quantity's spread, largest first.
+
+        ``effect = |dq/dx| std_x`` (the standard deviation the tolerance alone
+        would give a linear quantity) and ``share = effect^2 / sum effect^2``;
+        ``linear_std`` is the root sum of squares.  None for a quantity
+        without a gradient (the peak speeds).
+        """
+        g = self.gradient(name)
+        if g is None:
+            return None
+        rows = [{"tolerance": t.name, "sensitivity": g[t.name], "std": t.std,
+                 "effect": abs(g[t.name]) * t.std} for t in self.tolerances]
+        total = sum(r["effect"] ** 2 for r in rows)
+        for r in rows:
+            r["share"] = r["effect"] ** 2 / total if total > 0 else 0.0
+        return sorted(rows, key=lambda r: -r["effect"])
+
+    def linear_std(self, name: str) -> float:
+        rows = self.influence(name)
+        return math.nan if rows is None else math.sqrt(sum(r["effect"] ** 2 for r in rows))
+
+    def regression(self, name: str) -> dict:
+        """A least-squares fit of the samples, q ~ c + sum_i b_i (x_i - nominal_i): the
+        slopes b (per tolerance, in the tolerance's unit) and R^2 -- a check of the
+        exact sensitivities and of how linear the quantity is over the tolerances."""
+        X = np.column_stack([self.sampled(t.name) - t.nominal for t in self.tolerances])
+        y = self.values(name)
+        if np.isfinite(y).sum() < len(self.tolerances) + 2:
+            nan = math.nan
+            return {"slopes": {t.name: nan for t in self.tolerances}, "intercept": nan, "r2": nan}
+        b, c, r2 = linear_fit(X, y)
+        return {"slopes": {t.name: float(v) for t, v in zip(self.tolerances, b, strict=True)},
+                "intercept": c, "r2": r2}
+
+    # -- forms
+
+    def as_dict(self) -> dict:
+        """Everything a report shows, JSON-friendly (``data.json`` of the report page)."""
+        qs = []
+        for q in self.catalog:
+            infl = self.influence(q.name)
+            reg = self.regression(q.name) if infl is not None else None
+            qs.append({"name": q.name, "key": q.key, "unit": q.unit, "label": q.label, "group": q.group,
+                       "nominal": self.nominal_value(q.name), "stats": self.describe(q.name),
+                       "influence": infl, "linear_std": self.linear_std(q.name),
+                       "most_influential": infl[0]["tolerance"] if infl else None,
+                       "regression": reg})
+        prov = dict(self.samples.provenance)
+        return {
+            "kind": "tolerance_study", "design": self.design.as_dict(),
+            "physical": None if self.physical is None else self.physical.as_dict(),
+            "tolerances": [t.as_dict() for t in self.tolerances], "distribution": self.distribution,
+            "truncate": self.truncate, "seed": self.seed, "n": self.n, "failed": self.failures,
+            "failures": [f.as_dict() for f in self.samples.failures[:20]],
+            "operating": self.operating, "near": self.near, "orders": list(self.orders),
+            "groups": list(self.groups), "quantities": qs,
+            "limits": [self.probability(lim) for lim in self.limits] if self.samples.ok.any() else [],
+            "timings": dict(self.timings),
+            "provenance": {k: prov.get(k) for k in ("executor", "workers", "start_method", "chunk", "out",
+                                                    "resumed", "computed", "started", "finished",
+                                                    "wall_time_s", "versions", "host", "task")},
+        }
+
+    def summary_lines(self) -> list[str]:
+        """The study as text: tolerances, quantities (SI for a physical rod), limits."""
+        si = self.physical is not None
+        pv = self.samples.provenance
+        what = self.design.label()
+        if si:
+            s_ = self.physical.si
+            what = (f"the rod L = {s_['L'] * 1e3:g} mm, r = {s_['r'] * 1e3:g} mm, m_slider = "
+                    f"{s_['m_slider'] * 1e3:g} g ({what})")
+        lines = [f"tolerance study of {what}: {self.n} samples ({self.distribution}), "
+                 f"{self.failures} failed, in {self.timings.get('total_s', math.nan):.1f} s "
+                 f"({pv.get('resumed', 0)} resumed; {pv.get('executor')}, {pv.get('workers')} workers)"]
+        if self.operating is not None:
+            op = self.operating
+            lines.append("  operating speed: " + (f"{op['rpm']:g} rpm (Omega = {op['omega']:.6g})" if si
+                                                  else f"Omega = {op['omega']:.6g}"))
+        for t in self.tolerances:
+            unit, f = t.shown
+            sym = "+-" if self.distribution == "uniform" else "sigma"
+            lines.append(f"  tolerance {t.name}: {t.nominal * f:.6g} {unit} {sym} "
+                         f"{t.tolerance * f:.4g} {unit}"
+                         + (f" ({t.parameter} {sym} {t.tolerance * t.scale:.4g})" if t.unit else ""))
+        lines.append(f"  {'quantity':<18} {'unit':<6} {'nominal':>11} {'mean':>11} {'std':>10} "
+                     f"{'1 %':>11} {'99 %':>11}  most influential (share)")
+        for q in self.catalog:
+            s = self.describe(q.name)
+            infl = self.influence(q.name)
+            most = f"{infl[0]['tolerance']} ({infl[0]['share']:.0%})" if infl else "-"
+            lines.append(f"  {q.name:<18} {q.unit:<6} {self.nominal_value(q.name):>11.6g} {s['mean']:>11.6g} "
+                         f"{s['std']:>10.3g} {s['p1']:>11.6g} {s['p99']:>11.6g}  {most}")
+        for lim in self.limits:
+            if not self.samples.ok.any():
+                break
+            p = self.probability(lim)
+            lines.append(f"  limit {lim.text}: P(violation) = {p['p']:.4g} (95 % Wilson interval "
+                         f"{p['lo']:.4g} to {p['hi']:.4g}), {p['violations']} of {p['n']}"
+                         + (f"; {p['failed']} failed samples (all violating: {p['p_if_failed_violate']:.4g})"
+                            if p["failed"] else ""))
+        return lines
+
+
+# ---------------------------------------------------------------------- the function
+
+
+def _groups(quantities: Any) -> tuple[str, ...]:
+    if quantities is None:
+        return GROUP_NAMES
+    items = [quantities] if isinstance(quantities, str) else list(quantities)
+    if not items:
+        raise ParameterError("quantities", quantities, "one or more of " + ", ".join(GROUP_NAMES))
+    for g in items:
+        if g not in GROUP_NAMES:
+            raise ParameterError("quantities", g, "one or more of " + ", ".join(GROUP_NAMES))
+    return tuple(g for g in GROUP_NAMES if g in items)
+
+
+def _orders(orders: Any) -> dict[int, tuple[float, float]]:
+    if isinstance(orders, Mapping):
+        out = {}
+        for k, band in orders.items():
+            k = check_int("orders", k, 2, 16)
+            try:
+                lo, hi = (check_omega(x, "orders") for x in band)
+            except (TypeError, ValueError):
+                raise ParameterError("orders", band, "a band (lo, hi) of speeds") from None
+            if not lo < hi:
+                raise ParameterError("orders", band, "a band lo < hi")
+            out[k] = (lo, hi)
+        return out
+    if isinstance(orders, (str, bytes)) or not isinstance(orders, Sequence):
+        raise ParameterError("orders", orders, "superharmonic orders (2, 3, ...) or {order: (lo, hi)}")
+    return {check_int("orders", k, 2, 16): peak_band(check_int("orders", k, 2, 16)) for k in orders}
+
+
+def _nominal(system: Any, groups: tuple, omega: float | None, near: float | None,
+             bands: dict[int, tuple[float, float]]) -> tuple[dict, dict, dict]:
+    """The nominal design's quantities, exact gradients and the samples' task parameters."""
+    names = design_parameters(system)
+
+    def grad(g: np.ndarray) -> dict[str, float]:
+        return {p: float(v) for p, v in zip(names, np.asarray(g)[:len(names)], strict=True)}
+
+    values: dict[str, float] = {}
+    grads: dict[str, dict] = {}
+    params: dict[str, Any] = {"omega": None, "near": None, "omega_range": None, "pd_start": None,
+                              "peaks": []}
+    if "response" in groups:
+        orb = periodic_orbit(system, omega)
+        a, g = amplitude_gradient(orb)
+        rho, gr = spectral_radius_gradient(orb)
+        values.update(amplitude=a, spectral_radius=rho, stable=float(orb.stable))
+        grads.update(amplitude=grad(g), spectral_radius=grad(gr))
+        params["omega"] = omega
+    if "instability" in groups:
+        rng = (near / 2.5, 1.6 * near)
+        iv = instability_width(system, near=near, omega=rng)
+        values.update(pd1=iv.pd1.omega if iv.pd1 is not None else math.nan,
+                      pd2=iv.pd2.omega if iv.pd2 is not None else math.nan, width=float(iv.width))
+        params.update(near=near, omega_range=list(rng))
+        if iv.status is IntervalStatus.COMPLETE:
+            g1, g2 = special_point_gradient(iv.pd1), special_point_gradient(iv.pd2)
+            grads.update(pd1=grad(g1), pd2=grad(g2), width=grad(g2 - g1))
+            params["pd_start"] = [iv.pd1.omega, iv.pd2.omega]
+    if "superharmonic" in groups:
+        for k, band in bands.items():
+            best = band_peak(system, k, band)
+            a, g = harmonic_gradient(best, k)
+            values[f"h{k}_peak"], values[f"h{k}_omega"] = a, best.omega
+            grads[f"h{k}_peak"] = grad(g)            # envelope theorem: d peak / dp at fixed Omega
+            interior = band[0] < best.omega < band[1]
+            params["peaks"].append([k, band[0], band[1], best.omega if interior else math.nan])
+    return values, grads, params
+
+
+def tolerance_study(rod: Any, tolerances: Mapping[str, Any], n: int = 1000, *,
+                    distribution: str = "uniform", truncate: float = 3.0, seed: int = 0,
+                    rpm: float | None = None, omega: float | None = None, near: float = 2.0,
+                    orders: Any = (2, 3), quantities: Any = None, limits: Sequence[Any] = (),
+                    executor: Any = None, out: Any = None, progress: bool = True,
+                    workers: int | None = None, options: SweepOptions | None = None,
+                    max_items: int = MAX_ITEMS) -> ToleranceStudy:
+    """A Monte Carlo over a rod's manufacturing tolerances.
+
+    Parameters
+    ----------
+    rod : mapping, Design or configured system
+        A physical rod: the SI keys of :meth:`cranksynth.Design.from_physical`
+        (and optionally ``c`` [m], ``variant``; see :func:`physical_rod`); or a
+        dimensionless design / any configured system (no SI names then).
+    tolerances : dict
+        Name -> tolerance.  Names: the design parameters (the rod: S, xi, mu2,
+        mu3, mu4, dimensionless) or, for a physical rod, ``m_slider`` [kg],
+        ``r`` [m], ``mu_c`` [Pa s], ``mu_b`` [N m s], ``mu_s`` [N s/m] (one per
+        parameter).  A value is a number in those units, or a string with a
+        unit (``"2g"``, ``"0.02mm"``) or a percentage of the nominal
+        (``"10%"``); >= 0, and the range it spans must stay in the domain.
+    n : int, default 1000
+        Samples, 1 .. ``max_items``.
+    distribution : {"uniform", "normal"}
+        Uniform in nominal +- tolerance, or normal with standard deviation
+        tolerance truncated at +- ``truncate`` standard deviations.
+    truncate : float, default 3
+    seed : int, default 0
+        Seed of the draws (the same seed gives the same samples, which is what
+        lets ``out`` resume), >= 0.
+    rpm, omega : float, optional
+        The operating speed: crank speed [rpm] (a physical rod) or frequency
+        ratio Omega; required for the ``response`` quantities.
+    near : float, default 2.0
+        A speed inside the principal parametric instability interval.
+    orders : sequence of int, or dict order -> (lo, hi), default (2, 3)
+        Superharmonic resonances to follow: the order-k peak is looked for in
+        (0.85/k, 1.15/k) unless a band is given.
+    quantities : sequence of str, optional
+        Groups to compute: ``"response"``, ``"instability"``,
+        ``"superharmonic"`` (default all; the response needs a speed).
+    limits : sequence
+        Limits (``"stress_MPa<=150"``, ``"pd1_rpm>=3300"``, or (quantity, op,
+        value)) whose violation probabilities to report; quantity names as
+        in :attr:`ToleranceStudy.quantities`.
+    executor, out, progress, workers, options
+        As for :func:`~cranksynth.sweep` (``executor="tcp://host:8786"`` runs
+        the samples on a Dask scheduler; ``out`` is the resumable log).
+    max_items : int, default MAX_ITEMS
+        The most samples accepted.
+
+    Returns
+    -------
+    ToleranceStudy
+
+    Raises
+    ------
+    ParameterError
+        Bad rod, tolerance (negative, its range beyond the domain, an
+        unknown name), n (< 1 or beyond ``max_items``), seed, limit,
+        quantity group, speed, executor (an unreachable scheduler: within
+        seconds) or log.
+    ConvergenceError
+        The nominal design's quantities cannot be computed.
+
+    Examples
+    --------
+    >>> import cranksynth as cs
+    >>> rod = dict(L=0.5, r=0.005, E=210e9, I=0.020 * 0.004**3 / 12, A=0.020 * 0.004,
+    ...            rho=7850.0, m_slider=0.157, mu_c=3.56e7)
+    >>> st = cs.tolerance_study(rod, {"m_slider": "2g", "mu_c": "10%"}, n=20, rpm=3000,
+    ...                         quantities=["response"], limits=["stress_MPa<=125"],
+    ...                         executor="serial", progress=False)
+    >>> round(st.nominal_value("stress_MPa"), 1), st.influence("stress_MPa")[0]["tolerance"]
+    (120.4, 'mu_c')
+    """
+    t0 = time.perf_counter()
+    if not isinstance(distribution, str) or distribution not in ("uniform", "normal"):
+        raise ParameterError("distribution", distribution, "'uniform' or 'normal'")
+    truncate = check_positive("truncate", truncate)
+    seed = check_int("seed", seed, 0)
+    n = check_int("n", n, 1)
+    check_sweep_size(n, max_items, "n", change="fewer samples (n, --n)")
+    if isinstance(rod, Mapping) and "model" not in rod:
+        design, physical = physical_rod(rod)
+    else:
+        design, physical = as_system(rod, "rod"), None
+    groups = _groups(quantities)
+    bands = _orders(orders) if "superharmonic" in groups else {}
+    tols = _tolerances(design, physical, tolerances, distribution, truncate)
+    lims = tuple(parse_limit(x) for x in (limits or ()))
+    if rpm is not None and omega is not None:
+        raise ParameterError("rpm", rpm, "not together with omega (give the speed once)")
+    if rpm is not None:
+        if physical is None:
+            raise ParameterError("rpm", rpm, "only for a physical rod (omega_1t is needed); give omega")
+        omega = check_positive("rpm", rpm) / physical.rpm_per_omega
+    operating = None
+    if omega is not None:
+        omega = check_omega(omega)
+        operating = {"omega": omega, **({"rpm": omega * physical.rpm_per_omega} if physical else {})}
+    elif "response" in groups:
+        raise ParameterError("rpm" if physical is not None else "omega", None,
+                             "the operating speed (needed for the response quantities)")
+    near_v = check_omega(near, "near") if "instability" in groups else None
+    known = _catalog(physical, groups, tuple(bands))
+    if physical is not None:               # the dimensionless names are there too
+        known += _catalog(None, groups, tuple(bands))
+    for lim in lims:
+        if lim.quantity not in {q.name for q in known}:
+            raise ParameterError("limits", lim.text, "a limit on one of "
+                                 + ", ".join(q.name for q in _catalog(physical, groups, tuple(bands))))
+
+    values, grads, params = _nominal(design, groups, omega, near_v, bands)
+    t1 = time.perf_counter()
+    draws = draw(design, {t.parameter: t.tolerance * t.scale for t in tols}, n, seed, distribution, truncate)
+    designs = [design.replace(**{k: float(v[i]) for k, v in draws.items()}) for i in range(n)]
+    opts = options or SweepOptions(max_items=max_items)
+    res = sweep(designs, Task("tolerance_quantities", params), executor=executor, out=out,
+                progress=progress, workers=workers, options=opts)
+    t2 = time.perf_counter()
+    return ToleranceStudy(design, physical, tols, distribution, truncate, seed, operating, near_v,
+                          tuple(bands), groups, values, grads, lims, res,
+                          {"nominal_s": t1 - t0, "samples_s": t2 - t1, "total_s": t2 - t0})

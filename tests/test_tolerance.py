@@ -1,0 +1,332 @@
+"""Tolerance studies: the fast per-sample methods against the robust ones, probabilities
+against a closed form and against a 10x larger run, exact influences against a
+regression of the samples, resume after kill -9, bad input named."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from oscillator import OSCILLATOR, oscillator_amplitude
+
+import cranksynth as cs
+from cranksynth.cli import main
+from cranksynth.study import DEFAULT_STUDY
+from cranksynth.sweep import quantities as Q
+from cranksynth.sweep import read_sweep, tolerance_study
+from cranksynth.sweep.stats import wilson_interval
+from cranksynth.sweep.tolerance import physical_rod
+
+ROD = dict(DEFAULT_STUDY["rod"])
+TOLS = {"m_slider": "2g", "r": "0.02mm", "mu_c": "10%"}
+ROOT = str(Path(__file__).resolve().parents[1])
+
+
+@pytest.fixture(scope="module")
+def rod_nominal():
+    design, phys = physical_rod(ROD)
+    iv = cs.instability_width(design, near=2.0)
+    peaks = {k: Q.band_peak(design, k, Q.peak_band(k)) for k in (2, 3)}
+    return design, phys, iv, peaks
+
+
+# --------------------------------------------------------------- per-sample numerics
+
+
+def test_fast_interval_ends_and_peaks_agree_with_continuation_and_band_scans(rod_nominal):
+    design, _, iv, peaks = rod_nominal
+    start = [iv.pd1.omega, iv.pd2.omega]
+    spec = [[k, *Q.peak_band(k), peaks[k].omega] for k in (2, 3)]
+    rng = np.random.default_rng(5)
+    for _ in range(3):
+        d = design.replace(S=design.S * (1 + 0.02 * rng.uniform(-1, 1)),
+                           xi=design.xi * (1 + 0.01 * rng.uniform(-1, 1)),
+                           mu2=design.mu2 * (1 + 0.1 * rng.uniform(-1, 1)))
+        q = Q.quantities(d, near=2.0, pd_start=start, peaks=spec)
+        assert q["pd_fallback"] == 0.0 and q["interval_status"] == 0.0
+        ref = cs.instability_width(d, near=2.0)          # continuation, located to 1e-10
+        assert abs(q["pd1"] - ref.pd1.omega) < 1e-9 and abs(q["pd2"] - ref.pd2.omega) < 1e-9
+        for k in (2, 3):
+            scan = Q.band_peak(d, k, Q.peak_band(k))     # a 61-point scan, then refined
+            assert abs(q[f"h{k}_omega"] - scan.omega) < 1e-8
+            assert q[f"h{k}_peak"] == pytest.approx(scan.harmonic(k), rel=1e-7)
+            # a maximum: lower on both sides
+            for dw in (-2e-4, 2e-4):
+                opts = cs.CollocationOptions(ntst=scan.ntst)
+                side = cs.periodic_orbit(d, q[f"h{k}_omega"] + dw, options=opts)
+                assert side.harmonic(k) < q[f"h{k}_peak"]
+
+
+def test_a_design_without_instability_interval_falls_back_to_the_continuation():
+    d = cs.Design(S=0.5, xi=0.01, mu2=0.2)                # heavily damped: no parametric interval
+    q = Q.quantities(d, near=2.0, pd_start=[1.83, 2.23])
+    assert q["interval_status"] == 2.0 and q["width"] == 0.0 and math.isnan(q["pd1"])
+    assert q["pd_fallback"] == 1.0
+
+
+# ------------------------------------------------------ probabilities and influences
+
+
+def test_wilson_interval_values():
+    assert [round(x, 4) for x in wilson_interval(10, 100)] == [0.0552, 0.1744]   # the textbook case
+    lo, hi = wilson_interval(0, 1000)
+    assert lo == 0.0 and hi == pytest.approx(1.96**2 / (1000 + 1.96**2), rel=1e-3)
+    assert wilson_interval(1000, 1000)[1] == 1.0
+    with pytest.raises(cs.ParameterError):
+        wilson_interval(3, 2)
+
+
+def test_violation_probability_of_a_linear_oscillator_matches_the_closed_form():
+    # x'' + 2 zeta x' + x = F cos t: amplitude F / (2 zeta) at omega = 1, so amplitude <= A
+    # fails exactly when zeta < F / (2 A); zeta uniform in 0.05 +- 0.01
+    zeta0, tol, F, A = 0.05, 0.01, 0.1, 1.1
+    zstar = F / (2 * A)
+    p_exact = (zstar - (zeta0 - tol)) / (2 * tol)
+    st = tolerance_study(OSCILLATOR.at(zeta=zeta0, F=F), {"zeta": tol}, n=2000, omega=1.0, seed=3,
+                         quantities=["response"], limits=[f"amplitude<={A}"], executor="serial",
+                         progress=False)
+    p = st.probability(f"amplitude<={A}")
+    assert p["n"] == 2000 and p["failed"] == 0
+    assert p["lo"] <= p_exact <= p["hi"]
+    assert abs(p["p"] - p_exact) < 3 * math.sqrt(p_exact * (1 - p_exact) / 2000)
+    zeta = st.sampled("zeta")
+    assert p["violations"] == int((zeta < zstar).sum())          # sample by sample
+    np.testing.assert_allclose(st.values("amplitude"), [oscillator_amplitude(z, F, 1.0) for z in zeta],
+                               rtol=1e-8)
+    # the exact sensitivity is dA/dzeta = -F / (2 zeta^2), and the influence its product with std
+    g = st.gradient("amplitude")["zeta"]
+    assert g == pytest.approx(-F / (2 * zeta0**2), rel=1e-7)
+    infl = st.influence("amplitude")[0]
+    assert infl["std"] == pytest.approx(tol / math.sqrt(3))
+    assert infl["effect"] == pytest.approx(abs(g) * infl["std"])
+
+
+def test_exact_influences_agree_with_a_regression_of_the_samples():
+    st = tolerance_study(ROD, {"m_slider": "1g", "r": "0.01mm", "mu_c": "5%"}, n=150, rpm=3000,
+                         quantities=["response", "instability"], seed=2, progress=False, workers=2)
+    assert st.failures == 0
+    for q in ("pd1_rpm", "pd2_rpm", "width_rpm", "stress_MPa", "spectral_radius"):
+        exact, fit = st.gradient(q), st.regression(q)
+        assert fit["r2"] > 0.999, q
+        for row in st.influence(q):
+            if row["share"] > 0.05:          # the tolerances that matter are resolved by the fit
+                t = row["tolerance"]
+                assert fit["slopes"][t] == pytest.approx(exact[t], rel=0.03), (q, t)
+        # the first-order std predicts the sample's
+        assert st.linear_std(q) == pytest.approx(st.describe(q)["std"], rel=0.15), q
+    assert st.influence("stress_MPa")[0]["tolerance"] == "r"     # the crank radius drives the response
+    assert st.influence("spectral_radius")[0]["tolerance"] == "mu_c"
+
+
+def test_si_and_dimensionless_tolerances_give_the_same_samples():
+    design, phys = physical_rod(ROD)
+    kw = dict(n=12, rpm=None, omega=1.3324347441073265, quantities=["response"], executor="serial",
+              progress=False, seed=9)
+    a = tolerance_study(ROD, {"m_slider": 0.002}, **kw)
+    b = tolerance_study(design, {"S": 0.002 / (ROD["rho"] * ROD["A"] * ROD["L"])}, **kw)
+    np.testing.assert_allclose(a.samples.array("S"), b.samples.array("S"), rtol=1e-14)
+    np.testing.assert_allclose(a.values("amplitude"), b.values("amplitude"), rtol=1e-10)
+    np.testing.assert_allclose(a.values("stress_MPa"), a.values("amplitude") * phys.mpa_per_v)
+    assert phys.mpa_per_v == pytest.approx(210e9 * 0.002 * math.pi**2 / 0.5 / 1e6)   # E c pi^2 / L
+
+
+@pytest.mark.slow
+def test_violation_probability_against_a_ten_times_larger_run(full):
+    """The study's estimate against a direct count on 10x the samples (independent draws):
+    the larger run's frequency lies inside the smaller run's 95 % Wilson interval, and the
+    two agree within their combined standard error.  Reduced: 400 and 4000 samples of the
+    response; CRANKSYNTH_FULL=1: the whole 10^4-sample study and 10^5 of the response."""
+    n = 10_000 if full else 400
+    tol = {"m_slider": "5g", "r": "0.05mm", "mu_c": "10%"}
+    limit = "stress_MPa<=121"
+    small = tolerance_study(ROD, tol, n=n, rpm=3000, seed=11, limits=[limit], progress=False, workers=2,
+                            quantities=None if full else ["response"])
+    big = tolerance_study(ROD, tol, n=10 * n, rpm=3000, seed=12, limits=[limit], progress=False, workers=2,
+                          quantities=["response"], max_items=10 * n)
+    p1, p2 = small.probability(limit), big.probability(limit)
+    assert p1["failed"] == 0 and p2["failed"] == 0
+    assert p1["lo"] <= p2["p"] <= p1["hi"], (p1, p2)
+    se = math.sqrt(p1["p"] * (1 - p1["p"]) / p1["n"] + p2["p"] * (1 - p2["p"]) / p2["n"])
+    assert abs(p1["p"] - p2["p"]) <= 3 * se
+    assert 0.02 < p2["p"] < 0.5                       # a limit that is neither always nor never met
+
+
+# ---------------------------------------------------------------------- executors
+
+
+def test_dask_gives_the_local_numbers(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    kw = dict(n=6, rpm=3000, quantities=["response", "instability"], progress=False)
+    local = tolerance_study(ROD, TOLS, executor="serial", **kw)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:
+        dask = tolerance_study(ROD, TOLS, executor=cluster.scheduler_address, **kw)
+    assert local.samples.values == dask.samples.values
+
+
+def _session(sid: int) -> list[int]:
+    out = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            with contextlib.suppress(OSError):
+                fields = (d / "stat").read_text().rsplit(")", 1)[1].split()
+                if int(fields[3]) == sid and fields[0] != "Z":
+                    out.append(int(d.name))
+    return out
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_a_killed_study_resumes_repeating_nothing(tmp_path):
+    log = tmp_path / "t.jsonl"
+    cli = ["tolerance", "--tol", "m_slider=2g", "--tol", "mu_c=10%", "--n", "400", "--quantities",
+           "response,instability", "--out", str(log), "--quiet"]
+    argv = [sys.executable, "-m", "cranksynth.cli", *cli, "--workers", "2"]
+    proc = subprocess.Popen(argv, start_new_session=True, env={**os.environ, "PYTHONPATH": ROOT},
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and proc.poll() is None:
+            if log.exists() and log.read_bytes().count(b'"index"') >= 10:
+                break
+            time.sleep(0.05)
+        assert proc.poll() is None, proc.stderr.read()
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=30)
+        deadline = time.monotonic() + 15
+        while _session(proc.pid) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert _session(proc.pid) == []                        # the workers died with it
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.stderr.close()
+    before = read_sweep(log)
+    done = set(before.provenance["indices"])
+    assert 10 <= len(done) < 400
+    js = tmp_path / "t.json"
+    assert main([*cli, "--serial", "--json", str(js)]) == 0
+    data = json.loads(js.read_text())
+    assert data["provenance"]["resumed"] == len(done) and data["provenance"]["computed"] == 400 - len(done)
+    idx = [json.loads(x)["index"] for x in log.read_text().split("\n")[1:-1]]
+    assert sorted(idx) == list(range(400))                     # each sample recorded once
+    fresh = tolerance_study(ROD, {"m_slider": "2g", "mu_c": "10%"}, n=400, rpm=3000, executor="serial",
+                            quantities=["response", "instability"], progress=False)
+    assert read_sweep(log).values == fresh.samples.values      # the same numbers as an unbroken run
+
+
+# --------------------------------------------------------------- report, CLI, input
+
+
+def test_report_page_reads_every_number_from_data_json(tmp_path):
+    from cranksynth.report.tolerance import tolerance_report
+
+    st = tolerance_study(ROD, TOLS, n=8, rpm=3000, limits=["stress_MPa<=120.5", "pd1_rpm>=4118"],
+                         executor="serial", progress=False)
+    page = tolerance_report(st, tmp_path / "rep")
+    html = page.read_text()
+    data = json.loads((tmp_path / "rep" / "data.json").read_text())
+    assert {f["name"] for f in data["figures"]} == {"hist_instability", "hist_response", "hist_superharmonic",
+                                                    "influence"}
+    for f in data["figures"]:
+        assert (tmp_path / "rep" / f["file"]).read_bytes()[:4] == b"\x89PNG"
+    import re
+
+    from cranksynth.report._html import lookup
+    spans = re.findall(r'data-key="([^"]+)" data-fmt="([^"]+)">([^<]*)<', html)
+    assert len(spans) > 100
+    for key, fmt, text in spans:
+        v = lookup(data, key)
+        if fmt == "none":
+            assert v is None
+        elif fmt == "str":
+            assert text == str(v).replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+        elif not fmt.startswith("bool"):
+            assert text == format(v, fmt), key
+    assert "Wilson" in html and "stress_MPa" in html
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "notes.txt").write_text("keep")
+    with pytest.raises(cs.ParameterError):
+        tolerance_report(st, tmp_path / "mine")
+    assert (tmp_path / "mine" / "notes.txt").read_text() == "keep"
+
+
+def test_cli_tolerance_on_the_default_rod(tmp_path, capsys):
+    js = tmp_path / "t.json"
+    assert main(["tolerance", "--tol", "m_slider=2g", "--tol", "r=0.02mm", "--n", "10", "--quantities",
+                 "response", "--limit", "stress_MPa<=120.5", "--serial", "--json", str(js)]) == 0
+    out = capsys.readouterr().out
+    assert "3000 rpm" in out and "stress_MPa" in out and "MPa" in out and "157 g +- 2 g" in out
+    assert "Wilson" in out
+    data = json.loads(js.read_text())
+    stress = next(q for q in data["quantities"] if q["name"] == "stress_MPa")
+    assert stress["nominal"] == pytest.approx(120.366, abs=0.01) and stress["most_influential"] == "r"
+
+
+@pytest.mark.parametrize("tols, kw, name", [
+    ({"m_slider": "-2g"}, {}, "tolerance of m_slider"),
+    ({"m_slider": "200g"}, {}, "tolerance of m_slider"),          # beyond the mass itself
+    ({"r": "6mm"}, {}, "tolerance of r"),                          # the crank radius would reach 0
+    ({"mu_c": "40%"}, {"distribution": "normal"}, "tolerance of mu_c"),   # 3 sigma below 0
+    ({"S": 0.6}, {}, "tolerance of S"),
+    ({"m_slider": "2 kilo"}, {}, "tolerance of m_slider"),
+    ({"Q": 0.1}, {}, "Q"),
+    ({"m_slider": "1g", "S": 0.001}, {}, "S"),                     # two tolerances of one parameter
+    ({}, {}, "tolerances"),
+    (TOLS, {"n": 0}, "n"),
+    (TOLS, {"n": 200_001, "max_items": 200_000}, "n"),
+    (TOLS, {"seed": -1}, "seed"),
+    (TOLS, {"limits": ["stress<=3"]}, "limits"),
+    (TOLS, {"limits": ["stress_MPa=3"]}, "limits"),
+    (TOLS, {"rpm": None}, "rpm"),
+    (TOLS, {"quantities": ["noise"]}, "quantities"),
+])
+def test_bad_input_is_named_before_any_work(tols, kw, name):
+    args = {"n": 10, "rpm": 3000, **kw}
+    t0 = time.perf_counter()
+    with pytest.raises(cs.ParameterError) as e:
+        tolerance_study(ROD, tols, executor="serial", progress=False, **args)
+    assert e.value.name == name
+    assert time.perf_counter() - t0 < 2.0
+    with pytest.raises(cs.ParameterError) as e:
+        tolerance_study(cs.Design(S=0.5, xi=0.01, mu2=0.02), {"m_slider": 0.001}, n=3, omega=1.3,
+                        executor="serial", progress=False)
+    assert e.value.name == "m_slider"                              # SI names need a physical rod
+
+
+@pytest.mark.parametrize("args, flag", [
+    (["--tol", "m_slider=-1g"], "tolerance of m_slider"),
+    (["--tol", "m_slider=2g", "--n", "0"], "--n"),
+    (["--tol", "m_slider=2g", "--n", "100001"], "--n"),
+    (["--tol", "m_slider=2g", "--limit", "stress"], "--limit"),
+    (["--tol", "m_slider=2g", "--scheduler", "nowhere"], "--scheduler"),
+    (["--n", "10"], "--tol"),
+    (["--tol", "m_slider=2g", "--rpm", "3000", "--omega", "1.3"], "--rpm"),
+])
+def test_cli_bad_input_exits_2_with_one_line(args, flag, capsys):
+    assert main(["tolerance", *args, "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(f"cranksynth: error: {flag}=")
+
+
+def test_cli_unreachable_scheduler_exits_2_within_seconds(capsys):
+    import socket
+
+    pytest.importorskip("distributed")
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    t0 = time.perf_counter()
+    assert main(["tolerance", "--tol", "m_slider=2g", "--n", "10", "--quantities", "response",
+                 "--scheduler", f"tcp://127.0.0.1:{port}", "--quiet"]) == 2
+    assert time.perf_counter() - t0 < 15
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("cranksynth: error: --scheduler=")
