@@ -185,12 +185,14 @@ def tolerance_section(data: dict, figs: dict[str, bytes]) -> str:
         rows = []
         for j, row in enumerate(q["influence"]):
             kk = f"{k}.influence.{j}"
-            rows.append([f"<code>{esc(row['tolerance'])}</code>", r.num(kk + ".sensitivity", ".5g"),
-                         r.num(f"{k}.regression.slopes.{row['tolerance']}", ".5g"),
+            per = esc(row["unit"])
+            rows.append([f"<code>{esc(row['tolerance'])}</code>", r.num(kk + ".sensitivity", ".5g", per),
+                         r.num(f"{k}.regression.slopes.{row['tolerance']}", ".5g", per),
+                         r.num(kk + ".std", ".4g", esc(row["std_unit"])),
                          r.num(kk + ".effect", ".4g", esc(q["unit"])), r.num(kk + ".share", ".1%")])
         blocks.append(f"<h3><code>{esc(q['name'])}</code> ({esc(q['label'])})</h3>"
-                      + table(["tolerance", "dq/dx exact", "dq/dx fitted to the samples", "|dq/dx| std_x",
-                               "share"], rows, {1, 2, 3, 4})
+                      + table(["tolerance x", "dq/dx exact", "dq/dx fitted to the samples", "std_x",
+                               "|dq/dx| std_x", "share"], rows, {1, 2, 3, 4, 5})
                       + f"<p>Linear fit R<sup>2</sup> = {r.num(k + '.regression.r2', '.5f')}.</p>")
     if blocks:
         out.append('<section id="influence"><h2>Most influential tolerances</h2><p>Exact sensitivities '

@@ -22,8 +22,8 @@ from ..errors import ParameterError, check_finite, check_int, check_positive
 from ..models.base import check_system
 from ..params import DESIGN_FIELDS, Design
 
-__all__ = ["MAX_ITEMS", "as_system", "check_sweep_size", "design_parameters", "grid_designs",
-           "max_workers", "system_record", "tolerance_designs", "tolerance_std"]
+__all__ = ["MAX_ITEMS", "as_system", "check_sweep_size", "check_tolerances", "design_parameters", "draw",
+           "grid_designs", "max_workers", "system_record", "tolerance_designs", "tolerance_std"]
 
 #: The largest sweep (number of designs) accepted unless ``max_items`` says otherwise
 #: (:class:`~cranksynth.sweep.SweepOptions`, :func:`grid_designs`, :func:`tolerance_designs`,

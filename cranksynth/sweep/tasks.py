@@ -17,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import inspect
+import json
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -231,8 +232,6 @@ class Task:
         arguments.  Resuming a log checks this, so a changed configuration is
         not mistaken for the one that wrote the log.
         """
-        import json
-
         params = dict(self.params)
         if self.spec is None:
             params.update(_callable_config(self.func))

@@ -459,6 +459,13 @@ class ToleranceStudy:
     limits: tuple
     samples: SweepResult
     timings: dict = field(default_factory=dict)
+    _arrays: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    def _array(self, key: str) -> np.ndarray:
+        # a 10^5-sample study asks for each column many times (summaries, fits, limits)
+        if key not in self._arrays:
+            self._arrays[key] = self.samples.array(key)
+        return self._arrays[key]
 
     # -- what there is
 
@@ -494,9 +501,11 @@ class ToleranceStudy:
     def values(self, name: str) -> np.ndarray:
         """A quantity over the samples, in its unit (nan where a sample failed)."""
         q = self._quantity(name)
-        if q.key not in self.samples.keys:
+        if "keys " not in self._arrays:
+            self._arrays["keys "] = set(self.samples.keys)
+        if q.key not in self._arrays["keys "]:
             return np.full(self.n, math.nan)
-        return self.samples.array(q.key) * q.factor
+        return self._array(q.key) * q.factor
 
     def nominal_value(self, name: str) -> float:
         q = self._quantity(name)
@@ -505,7 +514,7 @@ class ToleranceStudy:
     def sampled(self, tolerance: str) -> np.ndarray:
         """The drawn values of a tolerance's quantity, in its unit (kg, m, ... or dimensionless)."""
         t = self._tolerance(tolerance)
-        p = self.samples.array(t.parameter)
+        p = self._array(t.parameter)
         return t.nominal + (p - self.design.value(t.parameter)) / t.scale
 
     def _tolerance(self, name: str) -> Tolerance:
@@ -556,6 +565,8 @@ class ToleranceStudy:
     def influence(self, name: str) -> list[dict] | None:
         """Each tolerance's first-order contribution to a quantity's spread, largest first.
 
+        Each row: ``sensitivity`` dq/dx (exact, in ``unit``: the quantity's unit
+        per the tolerance's SI unit), ``std`` std_x (in ``std_unit``),
         ``effect = |dq/dx| std_x`` (the standard deviation the tolerance alone
         would give a linear quantity) and ``share = effect^2 / sum effect^2``;
         ``linear_std`` is the root sum of squares.  None for a quantity
@@ -564,8 +575,10 @@ class ToleranceStudy:
         g = self.gradient(name)
         if g is None:
             return None
-        rows = [{"tolerance": t.name, "sensitivity": g[t.name], "std": t.std,
-                 "effect": abs(g[t.name]) * t.std} for t in self.tolerances]
+        unit = self._quantity(name).unit
+        rows = [{"tolerance": t.name, "sensitivity": g[t.name], "unit": f"{unit or '1'}/{t.unit or '1'}",
+                 "std": t.std, "std_unit": t.unit, "effect": abs(g[t.name]) * t.std, "effect_unit": unit}
+                for t in self.tolerances]
         total = sum(r["effect"] ** 2 for r in rows)
         for r in rows:
             r["share"] = r["effect"] ** 2 / total if total > 0 else 0.0
