@@ -589,14 +589,16 @@ def test_default_chunk_depends_on_the_number_of_designs_only():
 
 def test_orbit_task_values_fast_amplitude_refined_on_request():
     from cranksynth.sweep import orbit_task
+    from cranksynth.sweep.designs import system_record
 
     orb = cs.periodic_orbit(BASE, 1.5)
     fast = orbit_task(BASE, omega=1.5)
     assert fast["amplitude"] == orb.amplitude_fast
     assert orbit_task(BASE, omega=1.5, refine=True)["amplitude"] == orb.amplitude
     assert abs(orb.amplitude_fast / orb.amplitude - 1) < 1e-7          # the polynomial max is close
-    for k in (1, 2, 3):
-        assert fast[f"harmonic{k}"] == pytest.approx(orb.harmonic(k), rel=1e-12, abs=1e-18)
+    for k in (1, 2, 3):       # the same quadrature, summed in another order
+        assert fast[f"harmonic{k}"] == pytest.approx(orb.harmonic(k), rel=1e-12, abs=1e-14 * orb.amplitude)
+    assert system_record(BASE) == BASE.as_dict()
     with pytest.raises(cs.ParameterError) as e:
         Task("orbit", {"omega": 1.5, "refine": "yes"})
     assert e.value.name == "refine"

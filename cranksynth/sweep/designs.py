@@ -146,6 +146,10 @@ def design_parameters(system: Any) -> tuple[str, ...]:
 
 def system_record(system: Any) -> dict:
     """The JSON form of a configured system in a sweep log (``system.as_dict()``)."""
+    if type(system) is Design:
+        # the same dict as Design.as_dict (a flat dataclass), without dataclasses.asdict's
+        # deep copy: 10^5 designs are formed before a sweep starts
+        return dict(vars(system))
     return system.as_dict()
 
 
