@@ -71,7 +71,8 @@ class TaskSpec:
     batch : callable or None
         ``batch(designs, catch, **params) -> list of outcomes``, one per
         design in order, each ``{"values": {name: float}}`` or ``{"error":
-        {"type": ..., "message": ...}}`` with ``"elapsed_s"``: evaluates a
+        {"type": ..., "message": ...}}`` with ``"elapsed_s"`` (wall) and
+        optionally ``"cpu_s"`` (this process's CPU time): evaluates a
         chunk in one call (exceptions of the types ``catch`` become error
         outcomes, any other propagates).  None: ``func`` item by item.
     chained : bool
@@ -259,12 +260,13 @@ class Task:
             return outs
         outs = []
         for d in designs:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             try:
                 out: dict[str, Any] = {"values": self(d)}
             except catch as exc:
                 out = {"error": error_record(exc)}
             out["elapsed_s"] = round(time.perf_counter() - t0, 6)
+            out["cpu_s"] = round(time.process_time() - c0, 6)
             outs.append(out)
         return outs
 
@@ -416,11 +418,13 @@ def orbit_batch(designs: Sequence[Any], catch: tuple, omega: float, k: int = 1,
     the designs alone, so every executor gives the same numbers for the same
     chunks.
     """
-    opts = CollocationOptions(**options) if options else None
+    # one validated options object for the chunk (periodic_orbit would build the default anew
+    # for every design)
+    opts = CollocationOptions(**(options or {}))
     outs: list[dict] = []
     prev = prev_design = None
     for d in designs:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         guess = prev if on_grid_line(prev_design, d) else None
         try:
             orb = periodic_orbit(d, omega=omega, guess=guess, options=opts, k=k)
@@ -430,6 +434,7 @@ def orbit_batch(designs: Sequence[Any], catch: tuple, omega: float, k: int = 1,
             out = {"error": error_record(exc)}
             prev = prev_design = None
         out["elapsed_s"] = round(time.perf_counter() - t0, 6)
+        out["cpu_s"] = round(time.process_time() - c0, 6)
         outs.append(out)
     return outs
 
