@@ -111,9 +111,12 @@ def dask_client(address: str, timeout: float = SCHEDULER_TIMEOUT) -> Any:
                              "pip install 'cranksynth[dask]'") from None
     try:
         return distributed.Client(address, timeout=f"{timeout:g}s")
-    except (OSError, TimeoutError, ValueError) as exc:
+    except (OSError, TimeoutError) as exc:
         raise ParameterError("scheduler", address, "the address of a running dask scheduler",
                              f"none answered within {timeout:g} s: {exc or type(exc).__name__}") from None
+    except Exception as exc:  # noqa: BLE001 - something answered, but not as a dask scheduler
+        raise ParameterError("scheduler", address, "the address of a running dask scheduler",
+                             f"connecting failed: {type(exc).__name__}: {exc}") from None
 
 
 class Backend:

@@ -4,7 +4,8 @@ The first line is a header: the format version, the task's identity (name
 and every parameter), the number of items, the chunk size and the creation
 time.  Each further line is one finished item::
 
-    {"index":3,"design":{"S":0.3,...},"values":{"amplitude":0.00231,...},"elapsed_s":0.0007,"worker":"host:pid"}
+    {"index":3,"design":{"S":0.3,...},"values":{"amplitude":0.00231,...},"elapsed_s":0.0007,
+     "cpu_s":0.0007,"worker":"host:pid"}
     {"index":9,"design":{...},"error":{"type":"ConvergenceError","message":"..."},...}
 
 A chunk's lines are written in one ``write`` and flushed at once, so a
