@@ -10,6 +10,7 @@ is validated by the model's own domain (``model.check_value``).
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 import os
@@ -20,7 +21,7 @@ import numpy as np
 
 from ..errors import ParameterError, check_finite, check_int, check_positive
 from ..models.base import check_system
-from ..params import DESIGN_FIELDS, Design
+from ..params import Design
 
 __all__ = ["MAX_ITEMS", "as_system", "check_sweep_size", "check_tolerances", "design_parameters", "draw",
            "grid_designs", "max_workers", "system_record", "tolerance_designs", "tolerance_std"]
@@ -108,7 +109,8 @@ def check_sweep_size(n: int, max_items: int = MAX_ITEMS, name: str = "designs", 
 
 
 def _design_from_mapping(d: Mapping, what: str) -> Design:
-    allowed = (*DESIGN_FIELDS, "variant")
+    # every field of a Design (the parameters, variant and whatever else it grows)
+    allowed = tuple(f.name for f in dataclasses.fields(Design))
     for key in d:
         if key not in allowed:
             raise ParameterError(str(key), d[key], f"a Design field ({', '.join(allowed)}) in {what}")
