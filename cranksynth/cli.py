@@ -21,6 +21,7 @@ import numpy as np
 from . import files
 from ._util import outdir
 from .errors import ConvergenceError, ParameterError, check_int
+from .models.rod import MAX_MODES, VARIANTS
 from .params import Design
 
 #: Exit status after Ctrl-C (128 + SIGINT, the shell's convention).
@@ -63,6 +64,11 @@ EXAMPLES = {
                "cranksynth report examples/band_design.toml --out band_report   # a design problem"],
     "reproduce": ["cranksynth reproduce --list", "cranksynth reproduce table_6_2 --out /tmp/studies",
                   "cranksynth reproduce all"],
+    "modal": ["cranksynth modal --physical rod.toml --rpm 500 8000 --plot campbell.png",
+              "cranksynth modal --case 5 --omega 0.3 5 --convergence 4 --json modal.json"],
+    "tolerance": ["cranksynth tolerance --physical rod.toml --rpm 3000 --tol m_slider=2g --tol r=0.02mm "
+                  "--n 1000 --limit stress_MPa<=130 --report tol",
+                  "cranksynth tolerance --tol S=5% --tol mu2=0.002 --n 200 --serial --json tol.json"],
     "sweep": ["cranksynth sweep --case 5 --omega 0.5 --grid S=0:1:21 --json sweep.json",
               "cranksynth sweep --omega 0.5 --montecarlo 200 --tol S=0.05 --tol mu2=0.002 --out mc.jsonl"],
 }
@@ -81,8 +87,12 @@ def add_design_flags(p: argparse.ArgumentParser) -> None:
     g.add_argument("--mu2", type=float, default=None, help="internal damping, >= 0 [0.02]")
     g.add_argument("--mu3", type=float, default=None, help="bearing friction, >= 0 [0]")
     g.add_argument("--mu4", type=float, default=None, help="slider friction, >= 0 [0]")
-    g.add_argument("--variant", choices=("printed", "consistent"), default=None,
-                   help="eq. (4.21) as printed (default) or consistent with (4.20)")
+    g.add_argument("--variant", choices=VARIANTS, default=None,
+                   help="the rod equation: (4.21) as printed (default for one mode), consistent with "
+                        "(4.20), or the Galerkin projection of (4.14) (default for --modes > 1)")
+    g.add_argument("--modes", type=int, default=None, metavar="N",
+                   help=f"flexural modes sin(n pi x), n = 1..N, 1..{MAX_MODES} [1]; more than one "
+                        "means the Galerkin rod")
     g.add_argument("--physical", metavar="ROD.toml", default=None,
                    help="SI description of the rod (keys L r E I A rho m_slider "
                         "[mu_c mu_b mu_s c allowable]); speeds may then be given with --rpm, and "
@@ -98,7 +108,8 @@ DEFAULT_DESIGN = {"S": 0.5, "xi": 0.01, "mu2": 0.02, "mu3": 0.0, "mu4": 0.0}
 def design_from_args(args: argparse.Namespace):
     """Build (Design, Scales or None) from the shared flags."""
     flags = {k: getattr(args, k) for k in DEFAULT_DESIGN}
-    variant = args.variant or "printed"
+    variant = args.variant
+    modes = None if args.modes is None else check_int("--modes", args.modes, 1, MAX_MODES)
     case_n = getattr(args, "case", None)
     if args.physical is not None:
         if any(v is not None for v in flags.values()):
@@ -108,7 +119,7 @@ def design_from_args(args: argparse.Namespace):
             raise ParameterError("--case", case_n, "not combined with --physical")
         from .study import load_rod_file
 
-        return load_rod_file(args.physical, variant=args.variant, name="--physical")
+        return load_rod_file(args.physical, variant=variant, name="--physical", modes=modes)
     base = DEFAULT_DESIGN
     if case_n is not None:
         from .cases import TABLE_6_1
@@ -117,7 +128,9 @@ def design_from_args(args: argparse.Namespace):
             raise ParameterError("--case", case_n, f"an integer 1..{max(TABLE_6_1)} (Table 6.1)")
         base = dict(zip(("xi", "S", "mu2", "mu3", "mu4"), TABLE_6_1[case_n], strict=True))
     vals = {k: (base[k] if v is None else v) for k, v in flags.items()}
-    return Design(**vals, variant=variant), None
+    if modes is not None and modes > 1 and variant not in (None, "galerkin"):
+        raise ParameterError("--variant", variant, "galerkin (or no --variant) with --modes > 1")
+    return Design(**vals, variant=variant, modes=modes or 1), None
 
 
 def omega_from_args(args: argparse.Namespace, scales, single: bool) -> float | tuple[float, float]:
@@ -176,7 +189,16 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     check_outputs(args)
     design, scales = design_from_args(args)
     omega = omega_from_args(args, scales, single=True)
-    tr = simulate(design, omega, t_end=args.t_end, v0=args.v0, vdot0=args.vdot0)
+    n = design.model.n
+    if args.x0 is not None:
+        if args.v0 or args.vdot0:
+            raise ParameterError("--x0", args.x0, "not combined with --v0/--vdot0")
+        if len(args.x0) != n:
+            raise ParameterError("--x0", args.x0, f"{n} values (the model's states "
+                                 f"{', '.join(design.model.state_names)})")
+    elif n != 2 and (args.v0 or args.vdot0):
+        raise ParameterError("--v0", args.v0, f"0 with --modes > 1 (give the {n} states with --x0)")
+    tr = simulate(design, omega, t_end=args.t_end, v0=args.v0, vdot0=args.vdot0, x0=args.x0)
     if args.json:
         files.write_json(args.json, {"design": design.as_dict(), "omega": omega,
                                    "t": tr.t, "v": tr.v, "vdot": tr.vdot})
@@ -199,6 +221,8 @@ def _register_simulate(p: argparse.ArgumentParser) -> None:
     p.add_argument("--t-end", type=float, default=400.0, help="final dimensionless time [400]")
     p.add_argument("--v0", type=float, default=0.0, help="initial deflection [0]")
     p.add_argument("--vdot0", type=float, default=0.0, help="initial velocity [0]")
+    p.add_argument("--x0", type=float, nargs="+", default=None, metavar="X",
+                   help="the whole initial state (modal amplitudes then their rates, for --modes > 1)")
     add_output_flags(p)
 
 
@@ -630,6 +654,9 @@ def _tolerance_rod(args: argparse.Namespace):
         return design, None
     from ._util.toml import load_toml
 
+    if design.modes > 1:
+        raise ParameterError("--modes", design.modes, "1 for the tolerance study of a physical rod (its "
+                             "stresses are those of the single-mode rod; docs/sweeps.md)")
     data = load_toml(args.physical, "--physical")
     rod = dict(data["rod"]) if "rod" in data else {k: v for k, v in data.items() if k != "variant"}
     rod["variant"] = design.variant
@@ -907,6 +934,95 @@ def _register_optimize(p: argparse.ArgumentParser) -> None:
 
 COMMANDS["optimize"] = ("optimize S, xi and damping for a problem file (objective, constraints)",
                         _register_optimize, _cmd_optimize)
+
+
+# ---------------------------------------------------------------------------
+# modal: natural frequencies, Campbell diagram, modal convergence
+# ---------------------------------------------------------------------------
+
+
+def _cmd_modal(args: argparse.Namespace) -> int:
+    from .study.commands import modal_result
+
+    check_outputs(args)
+    design, scales = design_from_args(args)
+    given = args.omega is not None or args.rpm is not None
+    lo, hi = omega_from_args(args, scales, single=False) if given else (0.05, 5.0)
+    conv = None
+    if args.convergence is not None:
+        top = check_int("--convergence", args.convergence, 2, MAX_MODES)
+        conv = tuple(range(1, top + 1))
+    check_int("--samples", args.samples, 2, 2000)
+    for k in args.orders:
+        check_int("--orders", k, 1, 100)
+    cb, mc, data = modal_result(design, scales, (lo, hi), orders=tuple(args.orders), samples=args.samples,
+                                modes_shown=args.show_modes, convergence=conv, near=args.near)
+    if args.json:
+        files.write_json(args.json, data)
+    if args.plot:
+        from .plotting import plot_campbell
+
+        files.save_figure(plot_campbell(cb, rpm=scales, modelled=design.modes), args.plot, dpi=120)
+    if not args.quiet and args.json != "-":
+        print("\n".join(_modal_lines(data, scales is not None)))
+    return 0
+
+
+def _modal_lines(data: dict, si: bool) -> list[str]:
+    n = data["model_modes"]
+    hz = data.get("at_rest_hz")
+    freqs = ", ".join(f"{w:.6g}" + (f" ({hz[i]:.4g} Hz)" if hz else "")
+                      for i, w in enumerate(data["at_rest"]))
+    lo, hi = data["omega_range"]
+    rng = f"Omega {lo:g}..{hi:g}" + (f" ({data['rpm_range'][0]:.0f}..{data['rpm_range'][1]:.0f} rpm)"
+                                     if si else "")
+    out = [f"natural frequencies at rest (in omega_1t): {freqs}; the model has {n} mode"
+           + ("s" if n > 1 else ""),
+           f"crank-order crossings k Omega = omega_j over {rng}:"]
+    for c in data["crossings"]:
+        rpm = f" = {c['rpm']:.1f} rpm" if c.get("rpm") is not None else ""
+        miss = "" if c["modelled"] else f"   (mode {c['mode']} is not in the model: --modes {c['mode']})"
+        out.append(f"  order {c['order']} x mode {c['mode']}: Omega {c['omega']:.6f}{rpm}{miss}")
+    if not data["crossings"]:
+        out.append("  (none in the range)")
+    conv = data.get("convergence")
+    if conv:
+        ns = conv["modes"]
+        out.append("modal convergence (Galerkin rod, N = " + ", ".join(map(str, ns)) + " modes): Omega of "
+                   "each special point")
+        out.append("  " + f"{'point':<8}" + "".join(f"{'N=' + str(m):>14}" for m in ns))
+        for row in conv["rows"]:
+            cells = "".join(f"{row['omega'][str(m)]:14.8f}" if row["omega"][str(m)] is not None
+                            else f"{'-':>14}" for m in ns)
+            out.append(f"  {row['label']:<8}{cells}")
+        widths = conv.get("widths") or {}
+        if any(widths.values()):
+            out.append("  width  " + "".join(f"{w['width']:14.8f}" if w else f"{'-':>14}"
+                                             for w in (widths.get(str(m)) for m in ns)))
+        for p in conv["new_points"]:
+            out.append(f"  {p['label']} at Omega {p['omega']:.6f} appears only with more modes")
+    return out
+
+
+def _register_modal(p: argparse.ArgumentParser) -> None:
+    add_design_flags(p)
+    add_omega_flags(p, nargs=2)
+    p.add_argument("--orders", type=int, nargs="+", default=[1, 2, 3, 4], metavar="K",
+                   help="crank orders k of the lines k Omega [1 2 3 4]")
+    p.add_argument("--samples", type=int, default=60, help="speeds of the Campbell diagram, 2..2000 [60]")
+    p.add_argument("--show-modes", type=int, default=None, metavar="N",
+                   help="modes drawn, at least the model's [one more than the model's], so crossings "
+                        "with a mode the model leaves out are named")
+    p.add_argument("--convergence", type=int, default=None, metavar="N",
+                   help=f"also compare the special points and the instability width for N = 1..N "
+                        f"Galerkin modes (2..{MAX_MODES}; one frequency response per N)")
+    p.add_argument("--near", type=float, default=2.0,
+                   help="a speed inside the principal parametric interval, for the widths [2.0]")
+    add_output_flags(p)
+
+
+COMMANDS["modal"] = ("natural frequencies, the Campbell diagram (crank orders x modes), modal convergence",
+                     _register_modal, _cmd_modal)
 
 
 # ---------------------------------------------------------------------------

@@ -444,6 +444,57 @@ def plot_tongue(data: dict, rpm=None, ax=None):
     return fig
 
 
+def plot_campbell(cb, rpm=None, ax=None, modelled: int | None = None):
+    """The Campbell diagram: natural frequencies and crank-order lines against speed.
+
+    Parameters
+    ----------
+    cb : Campbell
+        From :func:`cranksynth.campbell` (or its ``as_dict()``).
+    rpm : Scales or float, optional
+        Adds a top axis in rpm (a Scales, or the rpm at Omega = 1).
+    ax : matplotlib Axes, optional
+    modelled : int, optional
+        Modes the analysed model includes; frequencies of the modes beyond
+        are drawn dashed and their crossings as open circles.
+
+    Returns
+    -------
+    matplotlib Figure
+    """
+    d = cb if isinstance(cb, dict) else cb.as_dict()
+    w = np.asarray(d["omega"], float)
+    F = np.asarray(d["frequencies"], float).reshape(len(w), -1)
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    else:
+        fig = ax.figure
+    top = max(float(F.max()) * 1.08, float(max(d["orders"]) * w[0]))
+    for j in range(F.shape[1]):
+        extra = modelled is not None and j + 1 > modelled
+        ax.plot(w, F[:, j], color=f"C{j % 10}", lw=1.6, ls="--" if extra else "-",
+                label=f"mode {j + 1}" + (" (not in the model)" if extra else ""))
+    for k in d["orders"]:
+        ax.plot(w, k * w, color="0.55", lw=0.8)
+        xe = min(w[-1], top / k)
+        ax.annotate(f"{k}x", (xe, k * xe), fontsize=7, color="0.35", xytext=(-4, -4),
+                    textcoords="offset points", ha="right", va="top")
+    for c in d["crossings"]:
+        extra = modelled is not None and c["mode"] > modelled
+        ax.plot([c["omega"]], [c["frequency"]], "o", ms=5, color="C3",
+                mfc="white" if extra else "C3")
+    ax.set_xlim(w[0], w[-1])
+    ax.set_ylim(0.0, top)
+    ax.set_xlabel("Omega (crank speed / first flexural frequency)")
+    ax.set_ylabel("natural frequency / omega_1t")
+    ax.legend(fontsize=7, loc="lower right", framealpha=0.9)
+    if rpm is not None:
+        rpm_axis(ax, rpm.rpm_from_omega(1.0) if hasattr(rpm, "rpm_from_omega") else float(rpm))
+    ax.grid(alpha=0.25, lw=0.5)
+    fig.tight_layout()
+    return fig
+
+
 def rpm_axis(ax, rpm_at_omega_1: float) -> None:
     """A secondary top axis in crank speed [rpm] (rpm = Omega x ``rpm_at_omega_1``)."""
     k = float(rpm_at_omega_1)

@@ -9,16 +9,12 @@ drawn from the numbers in ``data`` (which are written to data.json).
 
 from __future__ import annotations
 
-import importlib
 import io
 import math
 
 import numpy as np
 
-from .. import plotting  # noqa: F401  (selects the Agg backend before pyplot is imported)
-from ..plotting import design_label, plot_branch, plot_orbit, plot_tongue, rpm_axis
-
-plt = getattr(plotting, "plt", None) or importlib.import_module("matplotlib.pyplot")
+from ..plotting import design_label, plot_branch, plot_campbell, plot_orbit, plot_tongue, plt, rpm_axis
 
 DPI = 110
 KIND_COLOR = {"LP": "tab:red", "PD": "tab:purple", "NS": "tab:green", "BP": "tab:gray"}
@@ -362,6 +358,21 @@ def fig_comparison(data: dict, objects: dict):
 
 
 #: name -> function, in report order.
+def fig_campbell(data: dict, objects: dict):
+    m = data.get("modal") or {}
+    if "campbell" not in m:
+        return None
+    sc = (data.get("design") or {}).get("scales")
+    fig = plot_campbell(m["campbell"], rpm=sc["rpm_at_omega_1"] if sc else None, modelled=m["model_modes"])
+    op = m.get("operating_omega")
+    if op is not None:
+        ax = fig.axes[0]
+        ax.axvline(op, color="k", lw=0.8, ls=":")
+        ax.annotate("operating", (op, ax.get_ylim()[1]), fontsize=7, xytext=(3, -10),
+                    textcoords="offset points")
+    return fig
+
+
 STUDY_FIGURES = {
     "comparison": fig_comparison,
     "response": fig_response,
@@ -370,6 +381,7 @@ STUDY_FIGURES = {
     "tongue": fig_tongue,
     "superharmonic": fig_superharmonic,
     "harmonics": fig_harmonics,
+    "campbell": fig_campbell,
     "mms": fig_mms,
     "optimization": fig_optimization,
     "certificate": fig_certificate,

@@ -28,6 +28,7 @@ th{background:#f0f3f6;font-weight:600} td.r,th.r{text-align:right;font-variant-n
 figure{margin:1em 0 1.6em} figure img{max-width:100%;height:auto;border:1px solid #e3e7ec}
 figcaption{font-size:.88em;color:#3d4650;margin-top:.3em} figcaption b{color:#1d2329}
 .note{background:#fff7e0;border-left:4px solid #e0a800;padding:6px 10px;margin:.6em 0;font-size:.9em}
+.info{background:#eef6ee;border-left:4px solid #3a8a3a;padding:6px 10px;margin:.6em 0;font-size:.9em}
 .fail{background:#fdecec;border-left:4px solid #c62828;padding:6px 10px;margin:.6em 0;font-size:.9em}
 .ok{color:#1b7f3b;font-weight:600} .bad{color:#c62828;font-weight:600} .warn{color:#a05a00;font-weight:600}
 p.verdict{font-size:1.05em;background:#f3f8fd;border:1px solid #d6e6f5;padding:10px 14px;border-radius:4px}

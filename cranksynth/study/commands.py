@@ -170,3 +170,82 @@ def tongue_result(design, scales, parameter: str = "xi", value_range=None, near:
     data = {"command": "tongue", "design": design.as_dict(), "instability": ser.instability_data(iv, units),
             "tongue": ser.tongue_data(cv, design, bounds, om, units), "start": start.label}
     return iv, cv, data
+
+
+#: Crank orders drawn on a Campbell diagram by default (the dissertation's
+#: superharmonics are orders 2 and 3; order 1 is the primary resonance).
+CAMPBELL_ORDERS = (1, 2, 3, 4)
+
+
+def modal_result(design, scales, omega_range: tuple[float, float], orders=CAMPBELL_ORDERS,
+                 samples: int = 60, modes_shown: int | None = None, convergence=None,
+                 near: float | None = 2.0) -> tuple[object, object, dict]:
+    """Natural frequencies, the Campbell diagram and (optionally) modal convergence.
+
+    Parameters
+    ----------
+    design : Design
+    scales : Scales or None
+    omega_range : (float, float)
+        Crank speeds (frequency ratio), 0 < lo < hi.
+    orders : tuple of int
+        Crank orders k of the lines k Omega.
+    samples : int
+        Speeds of the Campbell diagram (2..2000).
+    modes_shown : int, optional
+        Modes whose frequencies are drawn: at least the design's; default
+        one more than the design's (up to 12), so that a crossing with a mode
+        the design's model leaves out is seen and named.
+    convergence : tuple of int, optional
+        Numbers of Galerkin modes for :func:`~cranksynth.modal.modal_convergence`
+        (None: not computed).
+    near : float or None
+        A speed inside the principal parametric interval (convergence widths).
+
+    Returns
+    -------
+    (Campbell, ModalConvergence or None, dict)
+        The dict has the frequencies at rest (and in Hz for an SI rod), every
+        crossing with its rpm and whether the design's model includes the
+        mode (``modelled``), and the convergence rows.
+    """
+    from ..modal import campbell, modal_convergence, natural_frequencies
+    from ..models.rod import MAX_MODES
+
+    lo, hi = (check_omega(w, "omega") for w in omega_range)
+    if not lo < hi:
+        raise ParameterError("omega", list(omega_range), "LO HI with 0 < LO < HI")
+    n_model = int(design.modes)
+    shown = min(n_model + 1, MAX_MODES) if modes_shown is None else check_int(
+        "modes_shown", modes_shown, n_model, MAX_MODES)
+    seen = design if shown == n_model else design.replace(variant="galerkin", modes=shown)
+    cb = campbell(seen, omega=(lo, hi), samples=samples, orders=tuple(orders))
+    conv = None
+    if convergence is not None:
+        conv = modal_convergence(design, omega=(lo, hi), modes=tuple(convergence), near=near)
+    units = ser.Units(scales)
+    rest = natural_frequencies(seen, 0.0)
+    data = {"command": "modal", "design": design.as_dict(), "omega_range": [lo, hi],
+            "model_modes": n_model, "modes_shown": shown, "campbell": cb.as_dict(),
+            "at_rest": [ser.finite(f) for f in rest],
+            "crossings": [{"order": c.order, "mode": c.mode, "omega": ser.finite(c.omega),
+                           "rpm": units.rpm(c.omega), "frequency": ser.finite(c.frequency),
+                           "modelled": c.mode <= n_model} for c in cb.crossings]}
+    if scales is not None:
+        hz = scales.omega_1t / (2.0 * np.pi)
+        data["at_rest_hz"] = [ser.finite(f * hz) for f in rest]
+        data["rpm_range"] = [units.rpm(lo), units.rpm(hi)]
+        data["rpm_at_omega_1"] = units.rpm(1.0)
+    if conv is not None:
+        data["convergence"] = {**conv.as_dict(),
+                               "rows": [{**row, "rpm": {n: units.rpm(w) for n, w in row["omega"].items()}}
+                                        for row in conv.rows],
+                               "new_points": _new_points(conv)}
+    return cb, conv, data
+
+
+def _new_points(conv) -> list[dict]:
+    """Special points of the largest N that the smallest N does not have."""
+    first = str(conv.modes[0])
+    return [{"kind": row["kind"], "label": row["label"], "omega": row["omega"][str(conv.modes[-1])]}
+            for row in conv.rows if row["omega"][first] is None]

@@ -406,6 +406,54 @@ def section_harmonics(run: StudyRun) -> None:
                              "superharmonic_peaks": peaks}
 
 
+def section_modal(run: StudyRun) -> None:
+    """Natural frequencies, the Campbell diagram over the range and the modal convergence
+    (the study's modes against one more), with the crossings of modes the model leaves out."""
+    from ..models.rod import MAX_MODES
+    from .commands import modal_result
+
+    m_cfg = run.spec["modal"]
+    n = int(run.design.modes)
+    conv = (n, n + 1) if m_cfg.get("convergence", True) and n < MAX_MODES else None
+    cb, mc, data = modal_result(run.design, run.scales, (run.lo, run.hi), orders=tuple(m_cfg["orders"]),
+                                samples=int(m_cfg.get("samples", 60)), convergence=conv, near=run.near)
+    run.objects["campbell"] = cb
+    data.pop("command")
+    data.pop("design")
+    data["variant"] = run.design.variant
+    w = operating_omega(run)
+    data["operating_omega"] = ser.finite(w)
+    data["near_operating"] = [
+        {**c, "margin_percent": ser.finite(100.0 * (w - c["omega"]) / c["omega"])}
+        for c in data["crossings"] if not c["modelled"] and abs(w - c["omega"]) <= 0.1 * c["omega"]]
+    if n < MAX_MODES:
+        data["operating_check"] = _operating_check(run, w, n + 1)
+    run.data["modal"] = data
+
+
+#: Relative change of the operating response with one more mode beyond which the
+#: verdict cautions that the study's model is not converged there.
+MODAL_CHANGE_CAUTION = 0.05
+
+
+def _operating_check(run: StudyRun, w: float, modes: int) -> dict:
+    """The response at the operating speed with ``modes`` Galerkin modes beside the study's."""
+    from ..collocation import periodic_orbit
+
+    base = run.objects.get("operating_orbit") or periodic_orbit(run.design, w)
+    more = periodic_orbit(run.design.replace(variant="galerkin", modes=modes), w)
+    a0, a1 = base.span_amplitude, more.span_amplitude
+    change = (a1 - a0) / a0 if a0 > 0 else None
+    return {"modes": modes, "omega": ser.finite(w), "amplitude": ser.finite(a0),
+            "amplitude_more": ser.finite(a1), "amplitude_mm": run.units.mm(a0),
+            "amplitude_more_mm": run.units.mm(a1), "relative_change": ser.finite(change),
+            "stable": bool(base.stable), "stable_more": bool(more.stable),
+            "spectral_radius_more": ser.finite(float(np.abs(more.multipliers).max())),
+            "converged": bool(change is not None and abs(change) <= MODAL_CHANGE_CAUTION
+                              and base.stable == more.stable),
+            "threshold": MODAL_CHANGE_CAUTION}
+
+
 #: Names under which :mod:`cranksynth.mms` may offer frequency-response curves,
 #: called as ``fn(design, omega=(lo, hi))``.
 MMS_CURVE_FUNCTIONS = ("frequency_response", "response_curve", "frequency_response_curves", "response_curves")
@@ -598,6 +646,7 @@ SECTIONS: list[tuple[str, str, float, Callable[[StudyRun], None], bool]] = [
     ("tongue", "instability tongue (Omega, xi)", 2.0, section_tongue, False),
     ("superharmonic", "superharmonics vs S", 1.0, section_superharmonic, False),
     ("harmonics", "harmonics along the branch", 1.0, section_harmonics, False),
+    ("modal", "natural frequencies and modal convergence", 1.5, section_modal, False),
     ("mms", "multiple scales vs numerics", 1.0, section_mms, False),
     ("optimization", "design optimization + certificate", 8.0, section_optimization, False),
     ("verdict", "verdict and speeds to avoid", 0.1, section_verdict, False),

@@ -39,6 +39,7 @@ DEFAULT_STUDY: dict = {
     "superharmonic": {"S": [0.0, 1.5, 61], "orders": [2, 3]},
     "harmonics": {"kmax": 4, "omega": [0.3, 0.85, 221]},
     "verdict": {"superharmonic_threshold": 0.1, "validity": 0.02},
+    "modal": {"orders": [1, 2, 3, 4], "convergence": True},
     "optimization": {
         "name": "narrowest parametric instability interval",
         "variables": {"S": [0.0, 1.5], "mu2": [0.01, 0.03]},
@@ -60,7 +61,7 @@ QUICK_OVERRIDES: dict = {
 
 #: Keys a study file may have at the top level.
 STUDY_KEYS = ("name", "description", "notes", "rod", "design", "variant", "modes", "response", "operating",
-              "instability", "tongue", "superharmonic", "harmonics", "verdict", "optimization")
+              "instability", "tongue", "superharmonic", "harmonics", "verdict", "modal", "optimization")
 
 #: Keys of each table of a study file.
 TABLE_KEYS: dict[str, tuple[str, ...]] = {
@@ -73,6 +74,7 @@ TABLE_KEYS: dict[str, tuple[str, ...]] = {
     "superharmonic": ("S", "orders"),
     "harmonics": ("kmax", "omega"),
     "verdict": ("superharmonic_threshold", "validity"),
+    "modal": ("orders", "convergence", "samples"),
     "optimization": ("name", "variables", "objective", "constraints", "method"),
 }
 
@@ -84,7 +86,7 @@ WHOLE_TABLES = ("rod", "design", "operating", "optimization")
 
 #: Keys of the ``[report]`` table of a design-problem file (study settings for its report).
 REPORT_KEYS = ("name", "description", "response", "operating", "instability", "tongue",
-               "superharmonic", "harmonics", "verdict")
+               "superharmonic", "harmonics", "verdict", "modal")
 
 #: Caps on the study's grids (points); a larger grid is a ParameterError, not hours of work.
 MAX_SUPERHARMONIC_POINTS = 1000
@@ -202,6 +204,19 @@ def _check_verdict(v: dict, at) -> None:
         t.number(v["validity"], at("verdict.validity"), lo=0.0, hi=0.5, lo_open=True)
 
 
+def _check_modal(m: dict, at) -> None:
+    if "orders" in m:
+        what = "a non-empty array of distinct integers 1..20"
+        orders = t.array(m["orders"], at("modal.orders"), what=what)
+        vals = [t.integer(o, at("modal.orders"), 1, 20) for o in orders]
+        if not vals or len(set(vals)) != len(vals):
+            raise ParameterError(at("modal.orders"), m["orders"], what)
+    if "convergence" in m:
+        t.boolean(m["convergence"], at("modal.convergence"))
+    if "samples" in m:
+        t.integer(m["samples"], at("modal.samples"), 2, 500)
+
+
 def _check_optimization(o: object, at) -> None:
     if not isinstance(o, dict):
         return
@@ -229,7 +244,7 @@ def _check_texts(spec: dict, at) -> None:
 _TABLE_CHECKS = {"response": _check_response, "operating": _check_operating,
                  "instability": _check_instability, "tongue": _check_tongue,
                  "superharmonic": _check_superharmonic, "harmonics": _check_harmonics,
-                 "verdict": _check_verdict}
+                 "verdict": _check_verdict, "modal": _check_modal}
 
 
 def check_tables(spec: dict, where: str = "", allowed: tuple = STUDY_KEYS) -> None:

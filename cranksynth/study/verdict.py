@@ -315,6 +315,13 @@ def verdict(data: dict, threshold: float = SUPERHARMONIC_THRESHOLD) -> dict:
     for m in ms:
         if m["side"] != "inside" and m["margin_percent"] is not None and abs(m["margin_percent"]) < 10.0:
             caution.append(f"within 10 % of a speed to avoid ({m['label']})")
+    chk = (data.get("modal") or {}).get("operating_check")
+    if chk and not chk["converged"]:
+        what = (f"changes by {100 * chk['relative_change']:+.1f} %" if chk["stable"] == chk["stable_more"]
+                else f"is {'stable' if chk['stable_more'] else 'unstable'}")
+        caution.append(f"with {chk['modes']} modes the response at the operating speed {what}: the "
+                       f"{chk['modes'] - 1}-mode answer is not converged there (analyse with modes = "
+                       f"{chk['modes']})")
     status = "not ok" if reasons else ("caution" if caution else "ok")
     peaks = data.get("speeds_to_avoid", {}).get("superharmonic_peaks", [])
     peak_rows = [{"what": f"superharmonic peak of order {p['order']}", "kind": f"H{p['order']}",
