@@ -20,6 +20,7 @@ import time
 from html.parser import HTMLParser
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import cranksynth as cs
@@ -30,9 +31,9 @@ from cranksynth.study import DEFAULT_STUDY, run_study
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
-#: The figures the main job must produce (the MMS figure only where the MMS module exists).
+#: The figures the main job must produce.
 REQUIRED_FIGURES = {"response", "stability", "operating", "tongue", "superharmonic", "harmonics",
-                    "optimization", "certificate"}
+                    "campbell", "mms", "optimization", "certificate"}
 
 
 class _Page(HTMLParser):
@@ -142,8 +143,6 @@ def test_report_files(report_dir, data, study):
     assert (report_dir / "index.html").stat().st_size > 10_000
     names = {f["name"] for f in data["figures"]}
     assert REQUIRED_FIGURES <= names, REQUIRED_FIGURES - names
-    if data["mms"]["available"]:
-        assert "mms" in names
     for f in data["figures"]:
         png = (report_dir / f["file"]).read_bytes()
         assert png[:8] == PNG_MAGIC
@@ -409,42 +408,31 @@ def test_report_exits_1_when_its_optimization_is_infeasible(study, tmp_path, mon
     assert d["failures"] and d["optimization"]["success"] is False
 
 
-def test_mms_section_with_a_stand_in_module(tmp_path, monkeypatch):
-    # cranksynth.mms is written separately; this stand-in has the interface the study uses
-    # (predicted_special_points, a frequency_response curve, suppressing_mass_ratio)
-    import sys
-    import types
+def test_mms_section_is_the_mms_module_beside_the_numerics(study, data):
+    """The section's rows are cranksynth.mms's predictions for this design, paired with the
+    located points of the response; the suppressing S is the design's (variant, frictions)."""
+    from cranksynth import mms
 
-    import numpy as np
+    m = data["mms"]
+    design = study.objects["design"]
+    pts = mms.predicted_special_points(design)
+    assert m["available"] and [p["omega"] for p in m["special_points"]] == [p.omega for p in pts]
+    located = {sp["label"]: sp["omega"] for sp in data["response"]["special_points"]}
+    for row in m["comparison"]:
+        assert row["difference"] == pytest.approx(row["omega_mms"] - located[row["label"]], abs=1e-12)
+    ref = mms.suppressing_mass_ratio(2, mu3=design.mu3, mu4=design.mu4, variant=design.variant)
+    assert m["suppressing_S"][0]["S"] == pytest.approx(list(np.atleast_1d(ref)), rel=1e-12)
+    assert m["curves"] and all(len(c["omega"]) == len(c["amplitude"]) > 1 for c in m["curves"])
 
-    fake = types.ModuleType("cranksynth.mms")
-    fake.predicted_special_points = lambda d: [
-        cs.SpecialPoint("LP", 0.93, label="LP1", source="mms"),
-        cs.SpecialPoint("PD", 1.90, amplitude=0.009, label="PD1", source="mms"),
-        cs.SpecialPoint("PD", 2.10, label="PD2", source="mms")]
 
-    def frequency_response(design, omega):
-        w = np.linspace(omega[0], omega[1], 60)
-        return {"omega": w, "amplitude": 0.00637 * w**2 / np.abs(1 - w**2 + 0.04j * w)}
-
-    fake.frequency_response = frequency_response
-    fake.suppressing_mass_ratio = lambda k: 0.1079 if k == 2 else [0.1446, 1.7747]
-    monkeypatch.setitem(sys.modules, "cranksynth.mms", fake)
-    res = run_study({"optimization": None, "response": {"pd_branches": False}}, quick=True, progress=False)
+def test_mms_section_says_when_the_model_has_no_mms():
+    spec = {"design": {"S": 0.5, "xi": 0.01, "mu2": 0.02, "modes": 2}, "optimization": None,
+            "response": {"omega": [1.6, 2.4], "pd_branches": False}, "superharmonic": {"S": [0.4, 0.6, 2]},
+            "harmonics": {"omega": [1.6, 1.7, 3]}, "modal": {"convergence": False}}
+    res = run_study(spec, progress=False)
     m = res.data["mms"]
-    assert m["available"] and len(m["special_points"]) == 3 and len(m["curves"]) == 1
-    rows = {r["label"]: r for r in m["comparison"]}
-    assert rows["PD1"]["omega_mms"] == 1.90
-    assert rows["PD1"]["difference"] == pytest.approx(1.90 - rows["PD1"]["omega_numerics"])
-    assert [s["S"] for s in m["suppressing_S"]] == [[0.1079], [0.1446, 1.7747]]
-    out = tmp_path / "rep"
-    write_report(res, out)
-    d = json.loads((out / "data.json").read_text())
-    assert "mms" in {f["name"] for f in d["figures"]} and d["optimization"] is None
-    page = parse(out / "index.html")
-    for sp in page.spans:
-        assert sp["text"] == expected_text(lookup(d, sp["key"]), sp["fmt"]), sp
-    assert "mms.comparison.0.omega_mms" in {sp["key"] for sp in page.spans}
+    assert not m["available"] and "galerkin form with 2 modes" in m["note"]
+    assert res.failures == []
 
 
 def test_optimization_report(study, tmp_path):
@@ -780,7 +768,6 @@ def test_headless_chromium_screenshot_shows_the_verdict_first(other, tmp_path):
     """A screenshot of the top of the page: the verdict's status badge (green OK, amber
     CAUTION or red NOT OK) is drawn there, above the design tables."""
     import matplotlib.image
-    import numpy as np
 
     _, data, out = other
     shot = tmp_path / "top.png"

@@ -44,7 +44,7 @@ import numpy as np
 from ..errors import ParameterError, check_positive
 from ..params import Design
 from ..special import SpecialPoint
-from ._common import FAR, NEIGHBOURHOOD, Curve, MMSValidityWarning, check_design, check_int
+from ._common import FAR, MMS_VARIANTS, NEIGHBOURHOOD, Curve, MMSValidityWarning, check_design, check_int
 from .coefficients import NonlinearityCoefficients, nonlinearity_coefficients
 from .linear import LinearResponse, linear_response
 from .parametric import ParametricResonance, parametric_resonance, transition_curves
@@ -53,7 +53,8 @@ from .subharmonic import SubharmonicResonance, subharmonic_resonance
 from .superharmonic import SuperharmonicResonance, superharmonic_resonance, suppressing_mass_ratio
 
 __all__ = [
-    "Curve", "FAR", "LinearResponse", "MMSValidityWarning", "NEIGHBOURHOOD", "NonlinearityCoefficients",
+    "Curve", "FAR", "LinearResponse", "MMSValidityWarning", "MMS_VARIANTS", "NEIGHBOURHOOD",
+    "NonlinearityCoefficients",
     "ParametricResonance", "PrimaryResonance", "SubharmonicResonance", "SuperharmonicResonance",
     "frequency_response", "linear_response", "nonlinearity_coefficients", "parametric_resonance",
     "predicted_special_points", "primary_resonance", "subharmonic_resonance", "superharmonic_resonance",

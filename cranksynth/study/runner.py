@@ -33,7 +33,6 @@ Examples
 
 from __future__ import annotations
 
-import importlib
 import math
 import time
 import warnings
@@ -454,90 +453,34 @@ def _operating_check(run: StudyRun, w: float, modes: int) -> dict:
             "threshold": MODAL_CHANGE_CAUTION}
 
 
-#: Names under which :mod:`cranksynth.mms` may offer frequency-response curves,
-#: called as ``fn(design, omega=(lo, hi))``.
-MMS_CURVE_FUNCTIONS = ("frequency_response", "response_curve", "frequency_response_curves", "response_curves")
-
-
-def mms_curves(mod, design: Design, lo: float, hi: float) -> list[dict]:
-    """MMS amplitude curves, whatever container the module returns: an object
-    or dict with ``omega`` and ``amplitude``, or a list/dict of those."""
-    out: list[dict] = []
-
-    def take(obj, label: str) -> None:
-        get = (lambda k: obj.get(k)) if isinstance(obj, dict) else (lambda k: getattr(obj, k, None))
-        w, a = get("omega"), get("amplitude")
-        if w is not None and a is not None and np.size(w) == np.size(a) and np.size(w) > 1:
-            st = get("stable")
-            h = get("harmonic")
-            out.append({"label": str(get("label") or get("name") or label), "omega": np.asarray(w, float),
-                        "amplitude": np.asarray(a, float), "harmonic": None if h is None else float(h),
-                        "stable": None if st is None or np.size(st) != np.size(w) else np.asarray(st, bool)})
-
-    for name in MMS_CURVE_FUNCTIONS:
-        fn = getattr(mod, name, None)
-        if not callable(fn):
-            continue
-        try:
-            res = fn(design, omega=(lo, hi))
-        except Exception:  # noqa: BLE001 - an analytical overlay must not stop the report
-            continue
-        if isinstance(res, dict) and "omega" not in res:
-            items = [(f"MMS {k}", v) for k, v in res.items()]
-        elif isinstance(res, (list, tuple)):
-            items = [(f"MMS curve {i + 1}", v) for i, v in enumerate(res)]
-        else:
-            items = [("MMS", res)]
-        for label, item in items:
-            take(item, label)
-        if out:
-            break
-    return out
-
-
-def _mms_module():
-    """(module, None) or (None, reason)."""
-    try:
-        return importlib.import_module("cranksynth.mms"), None
-    except ImportError as exc:
-        return None, f"cranksynth.mms is not available ({exc})"
-
-
 def section_mms(run: StudyRun) -> None:
-    """The multiple-scales predictions beside the numerics."""
-    mod, why = _mms_module()
-    d = {"available": mod is not None, "note": why or "", "special_points": [],
-         "comparison": [], "curves": [], "suppressing_S": []}
+    """The multiple-scales predictions of chapter 4 beside the numerics (the single-mode
+    equation only: another model gets a note saying so)."""
+    from .. import mms
+
+    design = run.design
+    d = {"available": False, "note": "", "special_points": [], "comparison": [], "curves": [],
+         "suppressing_S": []}
     run.data["mms"] = d
-    if mod is None:
-        run.note("The multiple-scales comparison is not in this report: " + why + ".")
-        return
-    fn = getattr(mod, "predicted_special_points", None)
-    if fn is None:
-        d["available"] = False
-        d["note"] = "cranksynth.mms has no predicted_special_points(design)"
+    if design.variant not in mms.MMS_VARIANTS:
+        d["note"] = (f"the multiple-scales analysis of chapter 4 is that of the single-mode equation (4.21) "
+                     f"({' or '.join(mms.MMS_VARIANTS)}); this study's rod is the {design.variant} form "
+                     f"with {design.modes} mode{'s' if design.modes > 1 else ''}")
         run.note(f"The multiple-scales comparison is not in this report: {d['note']}.")
         return
-    pts = list(fn(run.design))
-    d["special_points"] = [ser.point_data(sp, run.units) if hasattr(sp, "kind") else dict(sp)
-                           for sp in pts]
+    d["available"] = True
+    d["special_points"] = [ser.point_data(sp, run.units) for sp in mms.predicted_special_points(design)]
     d["comparison"] = ser.compare_points(run.data["response"]["special_points"], d["special_points"],
                                          run.units)
-    curves = mms_curves(mod, run.design, run.lo, run.hi)
+    curves = [{"label": c.label, "omega": c.omega, "amplitude": c.amplitude, "harmonic": float(c.harmonic),
+               "stable": c.stable} for c in mms.frequency_response(design, omega=(run.lo, run.hi))]
     run.objects["mms_curves"] = curves
     d["curves"] = [{"label": c["label"], "omega": ser.floats(c["omega"]),
-                    "amplitude": ser.floats(c["amplitude"]), "harmonic": c.get("harmonic"),
-                    "stable": None if c.get("stable") is None else [bool(x) for x in c["stable"]]}
-                   for c in curves]
-    sup = getattr(mod, "suppressing_mass_ratio", None)
-    if sup is not None:
-        for order in (2, 3):
-            try:
-                vals = np.atleast_1d(sup(order))
-            except Exception as exc:  # noqa: BLE001 - an analytical hint must not stop the report
-                d["note"] += f" suppressing_mass_ratio({order}) failed: {exc}."
-                continue
-            d["suppressing_S"].append({"order": order, "S": ser.floats(vals)})
+                    "amplitude": ser.floats(c["amplitude"]), "harmonic": c["harmonic"],
+                    "stable": [bool(x) for x in c["stable"]]} for c in curves]
+    for order in (2, 3):
+        vals = mms.suppressing_mass_ratio(order, mu3=design.mu3, mu4=design.mu4, variant=design.variant)
+        d["suppressing_S"].append({"order": order, "S": ser.floats(np.atleast_1d(vals))})
 
 
 def _optimize(run: StudyRun):
