@@ -850,11 +850,6 @@ def _check_optimize_flags(args: argparse.Namespace, problem) -> int | None:
         if not any(isinstance(c, FloquetMargin) for c in problem.constraints):
             raise ParameterError("--certify", True, "a problem with a floquet_margin constraint "
                                  "(the speed band to certify)")
-        try:
-            from .design import certificate  # noqa: F401
-        except ImportError:
-            raise ParameterError("--certify", True, "the certificate module "
-                                 "(cranksynth.design.certificate), not installed") from None
     return grid
 
 

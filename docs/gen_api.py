@@ -26,7 +26,7 @@ sys.path.insert(0, str(ROOT))
 MODULES = [
     ("cranksynth", None, "The package: designs, orbits, branches, tongues, sweeps, optimization."),
     ("cranksynth.design", None, "Design optimization: problems, objective and constraint terms, optimizers."),
-    ("cranksynth.design.certificate", None, "Quadratic Lyapunov (stability) certificates."),
+    ("cranksynth.certificates", None, "Quadratic Lyapunov (stability) certificates."),
     ("cranksynth.mms", None, "Multiple-scales (chapter 4) predictions."),
     ("cranksynth.stress", None, "Stresses of a periodic response, the Euler load, the validity bound."),
     ("cranksynth.plotting", ["plot_branch", "plot_orbit", "plot_trajectory", "plot_tongue", "tongue_polygon",

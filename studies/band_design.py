@@ -24,7 +24,7 @@ script checks):
 It is solved by SCP with exact gradients (progress shown), then re-checked
 independently: dense warm-started sweeps of ``periodic_orbit`` (401 speeds in
 each harmonic band) and a fresh ``frequency_response`` over the whole band.
-The stability certificate (``cranksynth.design.certificate``, where present)
+The stability certificate (``cranksynth.certificates``)
 is attached, and a robust one over manufacturing tolerances of S and mu2.
 
 Outputs (``--out``, default ``studies/out/band_design``; each file written
@@ -39,7 +39,6 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import math
 import os
 import sys
@@ -64,7 +63,6 @@ RHO_MAX = 0.95
 VARIABLES = {"S": (0.0, 0.5), "xi": (0.045, 0.055), "mu2": (0.002, 0.04)}
 TOLERANCES = {"S": 0.02, "mu2": 0.05}        # relative: slider mass +-2 %, damping +-5 %
 DENSE = 401
-HAS_CERTIFICATE = importlib.util.find_spec("cranksynth.design.certificate") is not None
 
 
 def build(rod: dict = ROD):
@@ -243,7 +241,7 @@ def markdown(data: dict) -> str:
                 f"{data['lmi_check']['max_eig_lmi']:.3e} < 0 at {data['lmi_check']['samples']} speeds: "
                 f"{'ok' if data['lmi_check']['ok'] else 'FAILED'}.", ""]
     else:
-        out += ["No certificate: cranksynth.design.certificate is not available.", ""]
+        out += ["No certificate was attached to the optimum (the optimizer's result has none).", ""]
     if data.get("robust"):
         rc = data["robust"]
         out += [f"Robust certificate over S +-{TOLERANCES['S']:.0%}, mu2 +-{TOLERANCES['mu2']:.0%}: "
@@ -267,7 +265,7 @@ def main(argv=None) -> int:
         print(f"rod: {d0}; omega_1t = {sc.omega_1t:.2f} rad/s; band {BAND_RPM} rpm = Omega {speeds['band']}",
               flush=True)
     t0 = time.perf_counter()
-    res = cs.optimize(prob, method="scp", progress=not args.quiet, certify=HAS_CERTIFICATE)
+    res = cs.optimize(prob, method="scp", progress=not args.quiet, certify=True)
     wall = time.perf_counter() - t0
     d1 = res.design
     # active: within 1e-6 of its bound (harmonic caps relative to the cap, Jury margins absolute)
@@ -293,8 +291,8 @@ def main(argv=None) -> int:
     data["certificate"] = cert_summary(cert)
     if cert is not None and hasattr(cert, "sample_omega"):
         data["lmi_check"] = independent_lmi_check(cert, d1)
-    if HAS_CERTIFICATE and not args.no_robust:
-        from cranksynth.design.certificate import robust_certificate
+    if not args.no_robust:
+        from cranksynth.certificates import robust_certificate
 
         if not args.quiet:
             print("robust certificate ...", flush=True)

@@ -10,7 +10,6 @@ an independent computation in the test (grids and golden-section searches on
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
 
@@ -23,7 +22,6 @@ from cranksynth import design as dz
 from cranksynth.design.terms import CONSTRAINTS, EvalCache, evaluate_objective
 from cranksynth.params import DESIGN_FIELDS
 
-HAS_CERTIFICATE = importlib.util.find_spec("cranksynth.design.certificate") is not None
 GOLD = (math.sqrt(5.0) - 1.0) / 2.0
 
 
@@ -215,7 +213,7 @@ def model_evaluations(res) -> int:
 
 @pytest.fixture(scope="module")
 def constrained_result():
-    return cs.optimize(constrained_problem(), certify=HAS_CERTIFICATE)
+    return cs.optimize(constrained_problem(), certify=True)
 
 
 def test_constrained_result_satisfies_every_constraint_when_rechecked(constrained_result):
@@ -255,7 +253,6 @@ def test_constrained_result_beats_a_grid_of_the_same_budget(constrained_result):
     assert nfeas > 0 and res.objective < best
 
 
-@pytest.mark.skipif(not HAS_CERTIFICATE, reason="cranksynth.design.certificate not available")
 def test_constrained_result_carries_a_certificate_checked_in_numpy(constrained_result):
     cert = constrained_result.certificate
     assert cert is not None and cert.certified, getattr(cert, "reasons", None)
@@ -432,7 +429,6 @@ def test_the_default_method_is_global_for_few_variables(h3_reference):
     assert cs.optimize(four).method == "scp"
 
 
-@pytest.mark.skipif(not HAS_CERTIFICATE, reason="cranksynth.design.certificate not available")
 def test_a_floquet_margin_problem_is_certified_by_default():
     band = dz.floquet_margin((0.3, 0.6), rho_max=0.98, samples=4)
     res = cs.optimize(h2_problem(constraints=[band]))

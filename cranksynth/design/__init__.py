@@ -9,7 +9,7 @@
 ...                  dz.floquet_margin((0.3, 0.8), rho_max=0.98)])
 """
 
-from .certificate import (
+from ..certificates import (
     BandCertificate,
     Certificate,
     CertificateOptions,

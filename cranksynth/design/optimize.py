@@ -9,9 +9,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import mms
+from ..certificates import band_certificate
 from ..errors import ConvergenceError, ParameterError, check_int
 from ..params import Design
-from .certificate import band_certificate
 from .problem import DesignProblem
 from .scp import SCPOptions, evaluate, scp
 

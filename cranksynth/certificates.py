@@ -51,11 +51,11 @@ from functools import lru_cache
 import cvxpy as cp
 import numpy as np
 
-from .. import sensitivity as _sens
-from ..collocation import PeriodicOrbit, periodic_orbit
-from ..continuation import Branch, ContinuationOptions, frequency_response
-from ..errors import ConvergenceError, ParameterError, check_finite, check_int, check_positive
-from ..models.base import check_system
+from . import sensitivity as _sens
+from .collocation import PeriodicOrbit, periodic_orbit
+from .continuation import Branch, ContinuationOptions, frequency_response
+from .errors import ConvergenceError, ParameterError, check_finite, check_int, check_positive
+from .models.base import check_system
 
 __all__ = [
     "BandCertificate", "Certificate", "CertificateOptions", "Refutation", "RobustCertificate",
@@ -275,7 +275,7 @@ def verify_certificate(P, rho, monodromies=None, rtol: float = 1e-9) -> Verifica
     Examples
     --------
     >>> import numpy as np
-    >>> from cranksynth.design.certificate import verify_certificate
+    >>> from cranksynth.certificates import verify_certificate
     >>> M = [np.array([[0.5, 0.1], [0.0, 0.4]])]
     >>> bool(verify_certificate(np.eye(2), 0.6, M).verified)
     True
@@ -846,7 +846,7 @@ def lyapunov_certificate(monodromies, rho: float | None = None, solver=None, *,
     Examples
     --------
     >>> import numpy as np
-    >>> from cranksynth.design.certificate import lyapunov_certificate
+    >>> from cranksynth.certificates import lyapunov_certificate
     >>> M = np.array([[0.6, 0.5], [-0.3, 0.4]])    # eigenvalues 0.5 +- 0.3742i, ||M||_2 = 0.78
     >>> c = lyapunov_certificate([M])
     >>> c.verified, round(float(c.rho[0]), 5), round(float(c.spectral_radius[0]), 5)
@@ -1123,7 +1123,7 @@ def band_certificate(design, omega=(0.3, 0.8), samples=9, rho_max: float = 0.98,
     Examples
     --------
     >>> import cranksynth as cs
-    >>> from cranksynth.design.certificate import band_certificate
+    >>> from cranksynth.certificates import band_certificate
     >>> bc = band_certificate(cs.case(5), omega=(1.7, 2.0))
     >>> bc.certified, bc.reasons[0][:28]
     (False, 'PD1 (PD) at Omega = 1.829736')
