@@ -43,15 +43,12 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from table_6_2 import TABLE_6_2  # noqa: E402  (the printed Table 6.2, transcribed there)
+
 import cranksynth as cs  # noqa: E402
 from cranksynth import files, mms  # noqa: E402
 from cranksynth.continuation import period_doubled_branch  # noqa: E402
 from cranksynth.mms import coefficients as co  # noqa: E402
-
-try:  # the printed Table 6.2, transcribed by studies/table_6_2.py
-    from table_6_2 import TABLE_6_2  # noqa: E402
-except ImportError:  # pragma: no cover
-    TABLE_6_2 = {}
 
 pi = math.pi
 OMEGA = (0.3, 3.0)

@@ -117,18 +117,11 @@ def printed_mms_roots(order: int) -> list[float]:
 
 
 def module_mms(order: int):
-    """``cranksynth.mms.suppressing_mass_ratio(order)``, or why it is missing."""
-    try:
-        from cranksynth import mms
-    except ImportError:
-        return None, "cranksynth.mms does not exist in this checkout"
-    fn = getattr(mms, "suppressing_mass_ratio", None)
-    if fn is None:
-        return None, "cranksynth.mms has no suppressing_mass_ratio"
-    try:
-        return [float(s) for s in np.atleast_1d(fn(order))], "cranksynth.mms.suppressing_mass_ratio"
-    except Exception as exc:  # noqa: BLE001 - report, do not stop the study
-        return None, f"cranksynth.mms.suppressing_mass_ratio({order}) failed: {exc}"
+    """``cranksynth.mms.suppressing_mass_ratio(order)`` and where it came from."""
+    from cranksynth import mms
+
+    return [float(s) for s in np.atleast_1d(mms.suppressing_mass_ratio(order))], \
+        "cranksynth.mms.suppressing_mass_ratio"
 
 
 # ---------------------------------------------------------------------------

@@ -765,7 +765,7 @@ def section_mms(r: Renderer, figs: dict) -> str:
     out = [failed(r, "mms")]
     if not r.get("mms.available"):
         out.append(
-            '<div class="note">The multiple-scales (MMS) comparison is not available in this run: '
+            '<div class="note">No multiple-scales (MMS) comparison for this rod: '
             f"{r.text('mms.note')}. The numerical results above do not depend on it.</div>"
         )
         return "".join(out)
