@@ -1,6 +1,6 @@
 """cranksynth: design toolkit for the flexible connecting rod of a slider-crank.
 
-Public names are re-exported here; see docs/ and DESIGN.md section 4.
+Public names are re-exported here; see docs/ (docs/api.md lists them).
 """
 
 from . import design, floquet, mms, models, sensitivity
@@ -26,29 +26,35 @@ from .continuation import (
 )
 from .design import DesignProblem, OptimizationResult, optimize
 from .errors import ConvergenceError, ParameterError
+from .modal import Campbell, ModalConvergence, campbell, modal_convergence, natural_frequencies
 from .params import Design, Scales, omega_from_rpm
 from .simulate import SimulationOptions, Trajectory, simulate
 from .special import SpecialPoint
+from .stress import StressResult, peak_stress
 from .sweep import (
     SweepFailure,
     SweepOptions,
     SweepResult,
     Task,
+    ToleranceStudy,
     grid_designs,
     read_sweep,
     register_task,
     sweep,
     tolerance_designs,
+    tolerance_study,
 )
 
 __all__ = [
+    "Campbell", "ModalConvergence", "campbell", "modal_convergence", "natural_frequencies",
     "DesignProblem", "OptimizationResult", "design", "mms", "optimize",
     "Curve", "InstabilityInterval", "IntervalStatus", "Segment", "StopReason", "TongueOptions",
     "instability_width", "models", "period_doubled_branches", "sensitivity", "special_point_curve", "tongue",
     "SweepFailure", "SweepOptions", "SweepResult", "Task", "grid_designs", "read_sweep",
-    "register_task", "sweep", "tolerance_designs",
+    "register_task", "sweep", "tolerance_designs", "ToleranceStudy", "tolerance_study",
     "Branch", "ContinuationOptions", "continuation", "frequency_response", "period_doubled_branch",
     "CollocationOptions", "MeshWarning", "PeriodicOrbit", "floquet", "periodic_orbit",
     "ConvergenceError", "Design", "ParameterError", "Scales", "SimulationOptions",
-    "SpecialPoint", "TABLE_6_1", "Trajectory", "case", "omega_from_rpm", "simulate",
+    "SpecialPoint", "StressResult", "TABLE_6_1", "Trajectory", "case", "omega_from_rpm", "peak_stress",
+    "simulate",
 ]

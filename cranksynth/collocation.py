@@ -1032,6 +1032,38 @@ class PeriodicOrbit:
         L = lagrange_values(self.nodes, s)
         return np.einsum("qm,qmn->qn", L, self.stages[j]) / self.period
 
+    def deflection(self, x: float | np.ndarray, t: float | np.ndarray | None = None,
+                   derivative: int = 0) -> np.ndarray:
+        """The rod's shape: v(x, t) over the span (``derivative`` 1: the slope
+        v_x, 2: the curvature v_xx), dimensionless (over L, x in [0, 1]).
+
+        Parameters
+        ----------
+        x : float or array
+            Positions along the rod, in [0, 1].
+        t : float or array, optional
+            Times (default: the dense samples :attr:`t`).
+
+        Returns
+        -------
+        ndarray, shape (len(t), len(x))
+
+        Raises
+        ------
+        ParameterError
+            The model has no spatial shape (a user's ForcedODE).
+        """
+        W = _shape_weights(self.model)(np.atleast_1d(np.asarray(x, float)), derivative)   # (len(x), n)
+        X = self._dense[1] if t is None else self.state(np.atleast_1d(np.asarray(t, float)))
+        return X @ W.T
+
+    @cached_property
+    def span_amplitude(self) -> float:
+        """max |v(x, t)| over the span and the period (a rod with a shape): the
+        largest deflection anywhere, not only at mid-span (where the even modes
+        have a node); as accurate as :attr:`amplitude` (:func:`span_extreme`)."""
+        return span_extreme(self, 0)[0]
+
     def harmonics(self, kmax: int, component: int | None = None,
                   mode: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Amplitudes 2|c_n| and phases arg(c_n) of a signal for n = 0..kmax.
@@ -1139,39 +1171,95 @@ def polynomial_extreme(x0v: float, h: float, K0: np.ndarray, coef: np.ndarray, s
     return sj, x0v + _horner(vl, sj) - _horner(vl, 0.0)
 
 
-def refined_amplitude(orb: PeriodicOrbit, nsub: int = 4) -> float:
-    """max |y| accurate to the mesh values' superconvergent order."""
-    system = collocation_system(orb.model, orb.ncol, orb.ntst, orb.k)
-    w = orb.model.output
-    p = np.asarray(orb.design.vector(orb.omega), float)
-    c = orb.nodes
-    coef = basis_coefficients(orb.ncol, orb.scheme)
-    N, ns = orb.ntst, 4 * orb.ncol
-    W = integrated_basis(orb.ncol, tuple(np.arange(ns + 1) / ns), orb.scheme)
-    K0 = orb.stages @ w
-    V = (orb.mesh_x[:-1] @ w)[:, None] + orb.mesh_h[:, None] * (K0 @ W.T)
+def refined_extreme(orbit: PeriodicOrbit, w: np.ndarray, nsub: int = 4) -> tuple[float, float]:
+    """max over the period of |w @ x(t)| and where, as accurate as ``orbit.amplitude``.
+
+    The same procedure as the orbit's amplitude (the extreme bracketed on the
+    collocation polynomial, then the interval re-integrated with ``nsub``
+    Gauss sub-steps from its superconvergent mesh state and the extreme of the
+    sub-step polynomial located by Newton), for any output weights ``w``.
+
+    Returns
+    -------
+    (value, t) : the maximum of |w @ x| and its time.
+    """
+    w = np.asarray(w, float).ravel()
+    system = collocation_system(orbit.model, orbit.ncol, orbit.ntst, orbit.k)
+    p = np.asarray(orbit.design.vector(orbit.omega), float)
+    c = orbit.nodes
+    coef = basis_coefficients(orbit.ncol, orbit.scheme)
+    N, ns = orbit.ntst, 4 * orbit.ncol
+    W = integrated_basis(orbit.ncol, tuple(np.arange(ns + 1) / ns), orbit.scheme)
+    K0 = orbit.stages @ w
+    V = (orbit.mesh_x[:-1] @ w)[:, None] + orbit.mesh_h[:, None] * (K0 @ W.T)
 
     def kguess(tau, hs):
-        # stages of the sub-step from the coarse polynomial's derivative
-        ts = (tau + c * hs) * orb.period
-        j, s = orb.locate(ts)
+        ts = (tau + c * hs) * orbit.period
+        j, s = orbit.locate(ts)
         L = lagrange_values(c, s)
-        return np.einsum("qm,qmn->qn", L, orb.stages[j]).ravel()
+        return np.einsum("qm,qmn->qn", L, orbit.stages[j]).ravel()
 
-    best = 0.0
+    best, t_best = 0.0, 0.0
     for sign in (1.0, -1.0):
         idx = int(np.argmax(sign * V))
         j0, q = divmod(idx, ns + 1)
-        # the extreme may sit just across an interval boundary: try neighbours
+        # the extreme may sit just across an interval boundary: try the neighbours
         cands = {j0} | ({(j0 - 1) % N} if q <= 1 else set()) | ({(j0 + 1) % N} if q >= ns - 1 else set())
         for j in cands:
-            taus, hs, xs, Ks = system.refine_interval(j, orb.mesh_x[j], kguess, p, nsub)
-            Ks0 = Ks.reshape(nsub, orb.ncol, -1) @ w
+            taus, hs, xs, Ks = system.refine_interval(j, orbit.mesh_x[j], kguess, p, nsub)
+            Ks0 = Ks.reshape(nsub, orbit.ncol, -1) @ w
             Vs = (xs[:-1] @ w)[:, None] + hs[:, None] * (Ks0 @ W.T)
             i, qq = divmod(int(np.argmax(sign * Vs)), ns + 1)
-            _, val = polynomial_extreme(xs[i] @ w, hs[i], Ks0[i], coef, qq / ns, sign)
-            best = max(best, abs(val), float(np.abs(Vs).max()))
-    return float(best)
+            s_at, val = polynomial_extreme(xs[i] @ w, hs[i], Ks0[i], coef, qq / ns, sign)
+            for v_, tau in ((abs(val), taus[i] + s_at * hs[i]),
+                            (float(np.abs(Vs).max()), None)):
+                if v_ > best:
+                    best = v_
+                    if tau is None:
+                        ii, q2 = divmod(int(np.argmax(np.abs(Vs))), ns + 1)
+                        tau = taus[ii] + q2 / ns * hs[ii]
+                    t_best = float(tau * orbit.period)
+    return float(best), t_best
+
+
+def refined_amplitude(orb: PeriodicOrbit, nsub: int = 4) -> float:
+    """max |y| of the primary output, accurate to the mesh values' superconvergent order."""
+    return refined_extreme(orb, orb.model.output, nsub)[0]
+
+
+def _shape_weights(model: Model):
+    fn = getattr(model, "shape_weights", None)
+    if fn is None:
+        raise ParameterError("model", model.name, "a model with a spatial shape "
+                             "(shape_weights(x, derivative)): this one has none")
+    return fn
+
+
+def span_extreme(orbit: PeriodicOrbit, derivative: int = 0, nx: int = 41) -> tuple[float, float, float]:
+    """max over x in [0, 1] and t of |shape_weights(x, derivative) @ x(t)|: (value, x, t),
+    for a model with a spatial shape (``model.shape_weights``).
+
+    The span is scanned on ``nx`` points with the dense samples, then the best
+    position is refined by a bounded scalar search of the refined extreme.
+    """
+    from scipy.optimize import minimize_scalar
+
+    model = orbit.model
+    shape = _shape_weights(model)
+    xs = np.linspace(0.0, 1.0, nx)
+    ts = orbit.t
+    F = np.abs(orbit.state(ts) @ shape(xs, derivative).T)
+    i = int(np.argmax(F.max(axis=0)))
+
+    def value(xv: float) -> float:
+        return refined_extreme(orbit, shape([xv], derivative)[0])[0]
+
+    lo, hi = xs[max(i - 1, 0)], xs[min(i + 1, nx - 1)]
+    res = minimize_scalar(lambda xv: -value(xv), bounds=(lo, hi), method="bounded",
+                          options={"xatol": 1e-9})
+    cands = [(value(xs[i]), xs[i]), (-res.fun, float(res.x))]
+    best, xb = max(cands)
+    return best, float(xb), refined_extreme(orbit, shape([xb], derivative)[0])[1]
 
 
 # ---------------------------------------------------------------------------

@@ -9,16 +9,12 @@ drawn from the numbers in ``data`` (which are written to data.json).
 
 from __future__ import annotations
 
-import importlib
 import io
 import math
 
 import numpy as np
 
-from .. import plotting  # noqa: F401  (selects the Agg backend before pyplot is imported)
-from ..plotting import design_label, plot_branch, plot_orbit
-
-plt = getattr(plotting, "plt", None) or importlib.import_module("matplotlib.pyplot")
+from ..plotting import design_label, plot_branch, plot_campbell, plot_orbit, plot_tongue, plt, rpm_axis
 
 DPI = 110
 KIND_COLOR = {"LP": "tab:red", "PD": "tab:purple", "NS": "tab:green", "BP": "tab:gray"}
@@ -37,10 +33,7 @@ def _rpm_axis(ax, data: dict) -> None:
     sc = (data.get("design") or {}).get("scales")
     if not sc:
         return
-    k = sc["rpm_at_omega_1"]
-    sec = ax.secondary_xaxis("top", functions=(lambda w: w * k, lambda r: r / k))
-    sec.set_xlabel("crank speed [rpm]", fontsize=8)
-    sec.tick_params(labelsize=7)
+    rpm_axis(ax, sc["rpm_at_omega_1"])
 
 
 def _vline_labels(ax, xs, labels, color="0.6") -> None:
@@ -61,35 +54,78 @@ def fig_response(data: dict, objects: dict):
     plot_branch([br] + [b for _, b in pdl], ax=ax, label=labels)
     ax.set_xlim(*data["response"]["omega_range"])
     ax.set_yscale("symlog", linthresh=1e-3)
-    ax.set_ylim(0.0, None)
+    top = max(float(np.max(b.amplitude)) for b in [br] + [b for _, b in pdl])
+    ax.set_ylim(0.0, 1.6 * top)          # room above the highest branch for its labels
     ax.set_ylabel("amplitude max |v| = max |v_mid| / L")
+    bound = (data.get("design") or {}).get("validity")
+    if bound and top > bound:
+        _validity_line(ax, data)
     _rpm_axis(ax, data)
     ax.grid(alpha=0.25, lw=0.5)
     fig.tight_layout()
     return fig
 
 
+def _validity_line(ax, data: dict) -> None:
+    """The model's validity bound of the deflection, with the region above it shaded."""
+    bound = (data.get("design") or {}).get("validity")
+    if not bound:
+        return
+    top = ax.get_ylim()[1]
+    ax.axhline(bound, color="0.35", lw=0.8, ls=":", zorder=1)
+    if top > bound:
+        ax.axhspan(bound, top, color="0.5", alpha=0.08, lw=0, zorder=0)
+        ax.set_ylim(top=top)
+    ax.annotate(f"beyond the model (max |v| / L > {bound:g})", (0.01, bound),
+                xycoords=("axes fraction", "data"), xytext=(0, 3), textcoords="offset points", fontsize=7,
+                color="0.35")
+
+
+def _staggered_labels(ax, points: list[tuple[float, float, str, str]], span: float) -> None:
+    """Labels of special points; of two or more closer than 4 % of the axis span (LP1 and LP2
+    of a narrow fold region) the first goes left of its marker, the others right and higher."""
+    pts = sorted(points)
+    for i, (x, y, label, color) in enumerate(pts):
+        k = 0
+        while i - k - 1 >= 0 and abs(pts[i - k - 1][0] - x) < 0.04 * span:
+            k += 1
+        near_next = i + 1 < len(pts) and abs(pts[i + 1][0] - x) < 0.04 * span
+        left = k == 0 and near_next
+        ax.annotate(label, (x, y), xytext=(-4 if left else 4, 5 + 8 * k), textcoords="offset points",
+                    fontsize=7, color=color, ha="right" if left else "left")
+
+
 def fig_stability(data: dict, objects: dict):
-    """Largest Floquet multiplier modulus along the branches."""
+    """Largest Floquet multiplier modulus along the branches; unstable bands between the located
+    special points shaded; the period-2 curves clipped at the top of the axis."""
     r = data.get("response")
     if not r:
         return None
-    fig, ax = plt.subplots(figsize=(7.6, 3.4))
+    fig, ax = plt.subplots(figsize=(7.6, 3.6))
     w = np.array(r["omega"], float)
     rho = np.array(r["spectral_radius"], float)
     ax.plot(w, rho, color="tab:blue", lw=1.2, label="period-1 response")
+    top = max(1.3, 1.05 * float(np.nanmax(rho))) if rho.size else 1.3
+    top = min(top, 3.0)
     for b in (data.get("pd_branches") or {}).get("branches", []):
-        ax.plot(np.array(b["omega"], float), np.array(b["spectral_radius"], float), lw=1.0, ls="-.",
-                label=f"period-2 from {b['from']}")
+        rb = np.array(b["spectral_radius"], float)
+        over = bool(rb.size and np.nanmax(rb) > top)
+        ax.plot(np.array(b["omega"], float), np.minimum(rb, top), lw=1.0, ls="-.", color="tab:orange",
+                label=f"period-2 from {b['from']}" + (f" (clipped at {top:.2g})" if over else ""))
     ax.axhline(1.0, color="k", lw=0.7)
-    st = np.array(r["stable"], bool)
-    ax.fill_between(w, 0, 1, where=~st, color="tab:red", alpha=0.12, step="mid",
-                    transform=ax.get_xaxis_transform(), label="period-1 unstable")
+    first = True
+    for band in r.get("unstable_intervals", []):
+        ax.axvspan(band["from"]["omega"], band["to"]["omega"], color="tab:red", alpha=0.12, lw=0,
+                   label="period-1 unstable" if first else "_nolegend_")
+        first = False
+    pts = []
     for sp in r["special_points"]:
         ax.plot([sp["omega"]], [1.0], "o", mfc="white", mec=KIND_COLOR.get(sp["kind"], "k"), ms=5)
-        ax.annotate(sp["label"], (sp["omega"], 1.0), xytext=(3, 5), textcoords="offset points", fontsize=7)
-    ax.set_xlim(*r["omega_range"])
-    ax.set_ylim(0.0, max(1.3, float(np.nanmax(rho)) * 1.05 if rho.size else 1.3))
+        pts.append((sp["omega"], 1.0, sp["label"], "k"))
+    lo, hi = r["omega_range"]
+    _staggered_labels(ax, pts, hi - lo)
+    ax.set_xlim(lo, hi)
+    ax.set_ylim(0.0, top)
     ax.set_xlabel("frequency ratio Omega")
     ax.set_ylabel("max |Floquet multiplier|")
     ax.legend(fontsize=7, frameon=False, loc="lower right")
@@ -111,32 +147,8 @@ def fig_tongue(data: dict, objects: dict):
     t = data.get("tongue")
     if not t or not t.get("available"):
         return None
-    fig, ax = plt.subplots(figsize=(7.6, 4.4))
-    w = np.array(t["omega"], float)
-    q = np.array(t["values"], float)
-    ax.fill(np.r_[w, w[:1]], np.r_[q, q[:1]], color="tab:red", alpha=0.12, lw=0)
-    ax.plot(w, q, color="tab:red", lw=1.4, label="PD curve (boundary of the instability tongue)")
-    par = t["parameter"]
-    ax.axhline(t["design_value"], color="k", lw=0.8, ls="--",
-               label=f"this design: {par} = {t['design_value']:.4g}")
-    iv = data.get("instability") or {}
-    for key in ("pd1", "pd2"):
-        if iv.get(key):
-            ax.plot([iv[key]["omega"]], [t["design_value"]], "s", mfc="white", mec="tab:purple", ms=6)
-            ax.annotate(iv[key]["label"], (iv[key]["omega"], t["design_value"]), xytext=(4, 4),
-                        textcoords="offset points", fontsize=7)
-    if t.get("tip"):
-        ax.plot([t["tip"]["omega"]], [t["tip"]["value"]], "v", color="tab:red", ms=7,
-                label=f"tip: {par} = {t['tip']['value']:.4g} at Omega = {t['tip']['omega']:.4g}")
-    ax.set_xlabel("frequency ratio Omega")
-    ax.set_ylabel(f"{par}" + (" = r / L" if par == "xi" else ""))
-    ax.set_xlim(*t["omega_bounds"])
-    ax.set_ylim(t["bounds"][0], t["bounds"][1])
-    ax.legend(fontsize=7, frameon=False, loc="upper right")
-    _rpm_axis(ax, data)
-    ax.grid(alpha=0.25, lw=0.5)
-    fig.tight_layout()
-    return fig
+    sc = (data.get("design") or {}).get("scales")
+    return plot_tongue(data, sc["rpm_at_omega_1"] if sc else None)
 
 
 def fig_superharmonic(data: dict, objects: dict):
@@ -199,31 +211,61 @@ def fig_harmonics(data: dict, objects: dict):
     return fig
 
 
+#: Colour of an MMS curve by the harmonic its amplitude belongs to.
+HARMONIC_COLOR = {1.0: "tab:orange", 2.0: "tab:green", 3.0: "tab:red", 0.5: "tab:purple",
+                  1.0 / 3.0: "tab:olive"}
+
+
+def _harmonic_name(h) -> str:
+    if h is None:
+        return "MMS"
+    h = float(h)
+    for k in (2, 3):
+        if abs(h - 1.0 / k) < 1e-9:
+            return f"harmonic Omega/{k}"
+    return "harmonic Omega" if abs(h - 1.0) < 1e-9 else f"harmonic {h:g} Omega"
+
+
 def fig_mms(data: dict, objects: dict):
-    """Special points (and curves, if offered) of the MMS beside the numerics."""
+    """Special points and curves of the MMS beside the numerics: one colour and one legend
+    entry per harmonic, the MMS's unstable parts dashed."""
     m = data.get("mms")
     br = objects.get("branch")
     if not m or not m.get("available") or br is None:
         return None
     fig, ax = plt.subplots(figsize=(7.6, 4.4))
-    plot_branch(br, ax=ax, label="numerics (collocation + continuation)", color="tab:blue")
+    # a wide translucent band, so the MMS curves drawn thin on top leave it visible where they agree
+    plot_branch(br, ax=ax, label="numerics: max |v| (collocation + continuation)", color="#1f77b466", lw=4.0)
+    seen = set()
     for c in m.get("curves", []):
-        ax.plot(c["omega"], c["amplitude"], color="tab:orange", lw=1.0, alpha=0.9, label=c["label"])
+        h = c.get("harmonic")
+        color = HARMONIC_COLOR.get(min(HARMONIC_COLOR, key=lambda k: abs(k - h)) if h is not None else 1.0)
+        name = f"MMS, {_harmonic_name(h)}"
+        w, a = np.array(c["omega"], float), np.array(c["amplitude"], float)
+        st = np.array(c.get("stable") or [True] * len(w), bool)
+        for stable in (True, False):
+            y = np.where(st == stable, a, np.nan)
+            if np.all(np.isnan(y)):
+                continue
+            # thin and above the numerics' thick line, so both stay visible where they agree
+            ax.plot(w, y, color=color, lw=0.9, ls="-" if stable else "--", zorder=3,
+                    label=name if name not in seen else "_nolegend_")
+            seen.add(name)
     first = True
     for p in m["special_points"]:
         if p.get("omega") is None:
             continue
         y = p.get("amplitude")
         if y is None or not math.isfinite(y):
-            ax.axvline(p["omega"], color="tab:orange", lw=0.8, ls=":",
+            ax.axvline(p["omega"], color="0.4", lw=0.8, ls=":",
                        label="MMS special point" if first else "_nolegend_")
         else:
-            ax.plot([p["omega"]], [y], "x", color="tab:orange", ms=7, mew=1.5,
+            ax.plot([p["omega"]], [y], "x", color="k", ms=7, mew=1.5,
                     label="MMS special point" if first else "_nolegend_")
         first = False
     ax.set_xlim(*data["response"]["omega_range"])
     ax.set_yscale("symlog", linthresh=1e-3)
-    ax.set_ylim(0.0, None)
+    ax.set_ylim(0.0, 1.6 * float(np.max(br.amplitude)))    # room for the labels above the peak
     ax.legend(fontsize=7, frameon=False)
     _rpm_axis(ax, data)
     ax.grid(alpha=0.25, lw=0.5)
@@ -286,6 +328,9 @@ def fig_certificate(data: dict, objects: dict):
         ax.axhline(c["rho_max"], color="tab:red", lw=0.9, ls="--",
                    label=f"required rho_max = {c['rho_max']:g}")
     ax.axhline(1.0, color="k", lw=0.6)
+    if c.get("operating_omega") is not None:
+        ax.axvline(c["operating_omega"], color="k", lw=0.9, ls="-.",
+                   label="operating speed" + ("" if c.get("operating_inside") else " (outside the band)"))
     ax.set_ylim(0.0, 1.1)
     ax.set_xlabel("frequency ratio Omega")
     ax.set_ylabel("spectral radius")
@@ -296,14 +341,47 @@ def fig_certificate(data: dict, objects: dict):
     return fig
 
 
+def fig_comparison(data: dict, objects: dict):
+    """The start design's response beside the optimum's over the problem's band."""
+    start, opt = objects.get("response_start"), objects.get("branch")
+    if start is None or opt is None:
+        return None
+    fig, ax = plt.subplots(figsize=(7.6, 4.0))
+    plot_branch(start, ax=ax, label="start: " + design_label(start.design), color="0.45", lw=1.0)
+    plot_branch(opt, ax=ax, label="optimum: " + design_label(opt.design), color="tab:green", lw=2.0)
+    ax.set_xlim(*data["comparison"]["omega_range"])
+    ax.set_ylabel("amplitude max |v|")
+    _rpm_axis(ax, data)
+    ax.grid(alpha=0.25, lw=0.5)
+    fig.tight_layout()
+    return fig
+
+
 #: name -> function, in report order.
+def fig_campbell(data: dict, objects: dict):
+    m = data.get("modal") or {}
+    if "campbell" not in m:
+        return None
+    sc = (data.get("design") or {}).get("scales")
+    fig = plot_campbell(m["campbell"], rpm=sc["rpm_at_omega_1"] if sc else None, modelled=m["model_modes"])
+    op = m.get("operating_omega")
+    if op is not None:
+        ax = fig.axes[0]
+        ax.axvline(op, color="k", lw=0.8, ls=":")
+        ax.annotate("operating", (op, ax.get_ylim()[1]), fontsize=7, xytext=(3, -10),
+                    textcoords="offset points")
+    return fig
+
+
 STUDY_FIGURES = {
+    "comparison": fig_comparison,
     "response": fig_response,
     "stability": fig_stability,
     "operating": fig_operating,
     "tongue": fig_tongue,
     "superharmonic": fig_superharmonic,
     "harmonics": fig_harmonics,
+    "campbell": fig_campbell,
     "mms": fig_mms,
     "optimization": fig_optimization,
     "certificate": fig_certificate,

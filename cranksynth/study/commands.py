@@ -1,0 +1,251 @@
+"""The computations behind the single commands of the CLI, with their JSON-ready data.
+
+Each function checks its arguments, calls the numerical API and returns the
+result objects with a dict of their numbers (SI columns where the rod is
+known); :mod:`cranksynth.cli` only parses flags, calls one of these and
+prints.  The same functions serve scripts that want a command's output as
+data.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import ConvergenceError, ParameterError, check_finite, check_int, check_omega
+from ..params import DESIGN_FIELDS
+from ..stress import VALIDITY
+from . import serialize as ser
+from . import verdict as vd
+from .spec import tongue_bounds
+
+
+def orbit_result(design, scales, omega: float, k: int = 1) -> tuple[object, dict]:
+    """The periodic orbit at one speed and its numbers (``command: "orbit"``).
+
+    Returns
+    -------
+    (PeriodicOrbit, dict)
+        The dict holds ``orbit.as_dict()``, the dense samples t, v, vdot,
+        ``period_one_repeated`` (a period-k solve that converged to the
+        period-1 orbit) and, for an SI rod, ``rpm`` and ``amplitude_mm``.
+    """
+    from ..collocation import periodic_orbit
+
+    check_int("--k", k, 1)
+    orb = periodic_orbit(design, omega, k=k)
+    units = ser.Units(scales)
+    data = {"command": "orbit", **orb.as_dict(), "t": orb.t, "v": orb.v, "vdot": orb.vdot,
+            "period_one_repeated": ser.period_one_repeated(orb)}
+    if scales is not None:
+        data["rpm"] = units.rpm(omega)
+        data["amplitude_mm"] = units.mm(orb.amplitude)
+        data["harmonics_mm"] = [units.mm(a) for a in orb.harmonics(6)[0]]
+        if scales.has_section:
+            from ..stress import peak_stress
+
+            data["stress"] = ser.stress_data(peak_stress(orb, scales))
+    data["validity"] = VALIDITY
+    data["beyond_validity"] = bool(orb.amplitude > VALIDITY)
+    return orb, data
+
+
+def response_result(design, scales, lo: float, hi: float, pd_branches: bool = False,
+                    pd_max_steps: int = 2000, progress=None, pd_progress=None) -> tuple[object, list, dict]:
+    """The frequency response over [lo, hi] (and the period-2 branches) with its numbers.
+
+    Returns
+    -------
+    (Branch, list of (SpecialPoint, Branch), dict)
+    """
+    from ..continuation import ContinuationOptions, frequency_response, period_doubled_branches
+
+    check_int("--pd-max-steps", pd_max_steps, 1)
+    br = frequency_response(design, omega=(lo, hi), progress=progress)
+    pd_list = []
+    if pd_branches:
+        pd_list = period_doubled_branches(br, (lo, hi), ContinuationOptions(max_steps=pd_max_steps))
+    data = {"command": "response", "design": design.as_dict(), "omega_range": [lo, hi],
+            "complete": br.complete, "branch": br.as_dict(),
+            "pd_branches": [{"from": pd.label, "from_omega": pd.omega, "branch": b.as_dict()}
+                            for pd, b in pd_list]}
+    units = ser.Units(scales)
+    if scales is not None:
+        data["rpm_range"] = [units.rpm(lo), units.rpm(hi)]
+        data["special_points_si"] = [ser.point_data(sp, units) for sp in br.special_points]
+    data["unstable_intervals"] = vd.unstable_bands(br, units)
+    data["fold_regions"] = vd.fold_regions(br, units)
+    data["validity"] = VALIDITY
+    data["beyond_validity"] = [{"branch": name, "max_amplitude": float(np.max(b.amplitude)),
+                                "max_amplitude_mm": units.mm(float(np.max(b.amplitude)))}
+                               for name, b in [("period-1", br)] + [(f"period-2 from {pd.label}", b2)
+                                                                    for pd, b2 in pd_list]
+                               if len(b) and float(np.max(b.amplitude)) > VALIDITY]
+    return br, pd_list, data
+
+
+#: Columns of :func:`branch_table` (one row per branch point and per special point, in order
+#: along each branch: the table an AUTO user reads in fort.7).
+CSV_COLUMNS = ["branch", "k", "run", "point", "type", "label", "omega", "rpm", "amplitude", "amplitude_mm",
+               "stable", "spectral_radius", "multipliers"]
+
+
+def branch_table(branches: list[tuple[str, object]], scales=None) -> list[list]:
+    """Rows of :data:`CSV_COLUMNS` for named branches: each point of each branch, with its
+    located special points inserted after the point they follow (type LP/PD/NS/BP, a label)."""
+    units = ser.Units(scales)
+    rows = []
+    for name, br in branches:
+        run_of = np.zeros(len(br), int)
+        for j, seg in enumerate(br.segments):
+            run_of[seg.start:seg.stop] = j
+        after: dict[int, list] = {}
+        for sp in br.special_points:
+            after.setdefault(int(sp.index), []).append(sp)
+
+        def mult_text(m) -> str:
+            return " ".join(f"{complex(z).real:.10g}{complex(z).imag:+.10g}j" for z in np.asarray(m))
+
+        for i in range(len(br)):
+            rho = float(np.abs(br.multipliers[i]).max())
+            rows.append([name, br.k, int(run_of[i]), i, "", "", float(br.omega[i]), units.rpm(br.omega[i]),
+                         float(br.amplitude[i]), units.mm(br.amplitude[i]), bool(br.stable[i]), rho,
+                         mult_text(br.multipliers[i])])
+            for sp in after.get(i, []):
+                m = np.asarray(sp.multipliers)
+                rows.append([name, br.k, int(run_of[i]), i, sp.kind, sp.label, float(sp.omega),
+                             units.rpm(sp.omega), float(sp.amplitude), units.mm(sp.amplitude), "",
+                             float(np.abs(m).max()) if m.size else None, mult_text(m)])
+    return rows
+
+
+def check_tongue_args(design, parameter: str, value_range, near: float, omega) -> tuple:
+    """Validate a tongue request before any work: ((lo, hi) of the parameter, (lo, hi) in
+    Omega, near).
+
+    Raises
+    ------
+    ParameterError
+        ``--param`` not a design parameter, ``--range`` not 0 <= LO < HI (< 1 for xi),
+        ``--near`` not a speed inside the Omega range.
+    """
+    if parameter not in DESIGN_FIELDS:
+        raise ParameterError("--param", parameter, f"one of {', '.join(DESIGN_FIELDS)}")
+    if value_range is not None:
+        lo, hi = (check_finite("--range", v) for v in value_range)
+        if not 0.0 <= lo < hi or (parameter == "xi" and hi >= 1.0):
+            raise ParameterError("--range", value_range,
+                                 "LO HI with 0 <= LO < HI" + (" < 1" if parameter == "xi" else ""))
+    near = check_omega(near, "--near")
+    bounds, om = tongue_bounds(design, parameter, near, value_range, omega)
+    if not om[0] < near < om[1]:
+        raise ParameterError("--near", near, f"inside the Omega range ({om[0]:g}, {om[1]:g})")
+    return bounds, om, near
+
+
+def tongue_result(design, scales, parameter: str = "xi", value_range=None, near: float = 2.0,
+                  omega=None) -> tuple[object, object, dict]:
+    """The instability interval near ``near`` and the PD curve (tongue) in (Omega, parameter).
+
+    Returns
+    -------
+    (InstabilityInterval, Branch, dict)
+
+    Raises
+    ------
+    ParameterError
+        See :func:`check_tongue_args`.
+    ConvergenceError
+        No period doubling near ``near`` (nothing to continue).
+    """
+    from ..continuation import instability_width, special_point_curve
+
+    bounds, om, near = check_tongue_args(design, parameter, value_range, near, omega)
+    iv = instability_width(design, near=near)
+    start = iv.pd1 or iv.pd2
+    if start is None:
+        raise ConvergenceError(f"no period doubling near Omega={near:g} at this design (the response "
+                               f"there is stable against period doubling): no tongue to continue")
+    cv = special_point_curve(start, parameter, bounds, omega=om)
+    units = ser.Units(scales)
+    data = {"command": "tongue", "design": design.as_dict(), "instability": ser.instability_data(iv, units),
+            "tongue": ser.tongue_data(cv, design, bounds, om, units), "start": start.label}
+    return iv, cv, data
+
+
+#: Crank orders drawn on a Campbell diagram by default (the dissertation's
+#: superharmonics are orders 2 and 3; order 1 is the primary resonance).
+CAMPBELL_ORDERS = (1, 2, 3, 4)
+
+
+def modal_result(design, scales, omega_range: tuple[float, float], orders=CAMPBELL_ORDERS,
+                 samples: int = 60, modes_shown: int | None = None, convergence=None,
+                 near: float | None = 2.0) -> tuple[object, object, dict]:
+    """Natural frequencies, the Campbell diagram and (optionally) modal convergence.
+
+    Parameters
+    ----------
+    design : Design
+    scales : Scales or None
+    omega_range : (float, float)
+        Crank speeds (frequency ratio), 0 < lo < hi.
+    orders : tuple of int
+        Crank orders k of the lines k Omega.
+    samples : int
+        Speeds of the Campbell diagram (2..2000).
+    modes_shown : int, optional
+        Modes whose frequencies are drawn: at least the design's; default
+        one more than the design's (up to 12), so that a crossing with a mode
+        the design's model leaves out is seen and named.
+    convergence : tuple of int, optional
+        Numbers of Galerkin modes for :func:`~cranksynth.modal.modal_convergence`
+        (None: not computed).
+    near : float or None
+        A speed inside the principal parametric interval (convergence widths).
+
+    Returns
+    -------
+    (Campbell, ModalConvergence or None, dict)
+        The dict has the frequencies at rest (and in Hz for an SI rod), every
+        crossing with its rpm and whether the design's model includes the
+        mode (``modelled``), and the convergence rows.
+    """
+    from ..modal import campbell, modal_convergence, natural_frequencies
+    from ..models.rod import MAX_MODES
+
+    lo, hi = (check_omega(w, "omega") for w in omega_range)
+    if not lo < hi:
+        raise ParameterError("omega", list(omega_range), "LO HI with 0 < LO < HI")
+    n_model = int(design.modes)
+    shown = min(n_model + 1, MAX_MODES) if modes_shown is None else check_int(
+        "modes_shown", modes_shown, n_model, MAX_MODES)
+    seen = design if shown == n_model else design.replace(variant="galerkin", modes=shown)
+    cb = campbell(seen, omega=(lo, hi), samples=samples, orders=tuple(orders))
+    conv = None
+    if convergence is not None:
+        conv = modal_convergence(design, omega=(lo, hi), modes=tuple(convergence), near=near)
+    units = ser.Units(scales)
+    rest = natural_frequencies(seen, 0.0)
+    data = {"command": "modal", "design": design.as_dict(), "omega_range": [lo, hi],
+            "model_modes": n_model, "modes_shown": shown, "campbell": cb.as_dict(),
+            "at_rest": [ser.finite(f) for f in rest],
+            "crossings": [{"order": c.order, "mode": c.mode, "omega": ser.finite(c.omega),
+                           "rpm": units.rpm(c.omega), "frequency": ser.finite(c.frequency),
+                           "modelled": c.mode <= n_model} for c in cb.crossings]}
+    if scales is not None:
+        hz = scales.omega_1t / (2.0 * np.pi)
+        data["at_rest_hz"] = [ser.finite(f * hz) for f in rest]
+        data["rpm_range"] = [units.rpm(lo), units.rpm(hi)]
+        data["rpm_at_omega_1"] = units.rpm(1.0)
+    if conv is not None:
+        data["convergence"] = {**conv.as_dict(),
+                               "rows": [{**row, "rpm": {n: units.rpm(w) for n, w in row["omega"].items()}}
+                                        for row in conv.rows],
+                               "new_points": _new_points(conv)}
+    return cb, conv, data
+
+
+def _new_points(conv) -> list[dict]:
+    """Special points of the largest N that the smallest N does not have."""
+    first = str(conv.modes[0])
+    return [{"kind": row["kind"], "label": row["label"], "omega": row["omega"][str(conv.modes[-1])]}
+            for row in conv.rows if row["omega"][first] is None]
