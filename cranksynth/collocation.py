@@ -743,7 +743,10 @@ class System:
                 full[:, :, :1 + n] = sol[:, :, :1 + n]
                 full[:, :, [1 + n + c for c in cols]] = sol[:, :, 1 + n:]
                 sol = full
-            return self._condensed(x, K, R, RK, sol, stages, self.rounding_levels(x, K, R, fx, X, P, h))
+            # only a structured (stiff) model converges to a rounding floor above the
+            # tolerance; the other stagewise models keep the plain residual test
+            noise = self.rounding_levels(x, K, R, fx, X, P, h) if structured(self.model) else None
+            return self._condensed(x, K, R, RK, sol, stages, noise)
         blk = self._eval(x, K, p)
         R = blk[:, :, 0].copy()
         if self.condensed:
@@ -820,7 +823,8 @@ class System:
                     Rb, _, _, fx, P, X = self.stage_evaluation(xi, Ki, taus[i:i + 1], hh, p, cols)
                     R, RK = Rb[0], self.stage_jacobian(fx, hh, P)[0]
                     # a stiff model's stages converge to their rounding level (NOISE_FACTOR)
-                    floor = NOISE_FACTOR * float(self.rounding_levels(xi, Ki, Rb, fx, X, P, hh)[0].max())
+                    if structured(self.model):
+                        floor = NOISE_FACTOR * float(self.rounding_levels(xi, Ki, Rb, fx, X, P, hh)[0].max())
                 else:
                     blk = np.asarray(fun(xs[i], K, taus[i], hs, p, self.k)).T
                     R, RK = blk[:, 0], blk[:, 1:1 + nm]

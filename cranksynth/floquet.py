@@ -44,8 +44,9 @@ def cumulative_products(Phi: np.ndarray) -> np.ndarray:
     return out
 
 
-#: Largest state dimension whose prefix products use the Hillis-Steele scan.
-SCAN_MAX = 12
+#: Largest state dimension whose prefix products use the Hillis-Steele scan:
+#: the rod models up to their 12 modes (n = 24) keep it (and its rounding).
+SCAN_MAX = 24
 
 
 def affine_prefix(Phi: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -63,7 +64,7 @@ def affine_prefix(Phi: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarra
     cc = c[:, :, None] if vec else c
     r = cc.shape[2]
     if n > SCAN_MAX:
-        # the scan does log2 N times the products of the loop: beyond a dozen
+        # the scan does log2 N times the products of the loop: beyond two dozen
         # states the products cost more than the interpreter (measured: n = 30,
         # N = 53: 0.38 ms against 0.59 ms; n = 58: 0.61 against 3.6)
         P = np.empty((N + 1, n, n))

@@ -125,7 +125,7 @@ class DistributedRodModel(Model):
     #: step only relaxes the stiff axial and shear fields (predictor residual
     #: ~1 to 10, after it ~1e-3, then quadratic): the step control does not
     #: count it.
-    relaxation_iterations = 1
+    relaxation_iterations = 2
 
     def __init__(self, disc: D.Discretization, shear_damping: bool = True) -> None:
         self.disc = disc
@@ -283,9 +283,10 @@ class DistributedRodModel(Model):
 
         Parameters
         ----------
-        values : array_like or mapping
-            The parameter vector (as ``system.vector(omega)``, omega ignored) or
-            a mapping of the design parameters.
+        values : Design, Configured, array_like or mapping
+            The configured rod (``Design(..., eta=...)``), its parameter vector
+            (as ``system.vector(omega)``, omega ignored) or a mapping of the
+            design parameters.
         omega : float
             Crank speed ratio Omega >= 0 of the averaging (0: at rest).
         kind : {"all", "transverse", "axial"}
@@ -340,6 +341,11 @@ class DistributedRodModel(Model):
         return np.sort(np.concatenate(out))
 
     def _vector(self, values) -> np.ndarray:
+        if callable(getattr(values, "vector", None)):
+            # a configured system of this model (cranksynth.natural_frequencies passes the design)
+            if values.model is not self:
+                raise ParameterError("design", values.label(), f"a configuration of {self.name}")
+            return np.asarray(values.vector(1.0), float)
         if isinstance(values, dict):
             v = np.array([self.check_value(k, values.get(k, self.defaults[k])) for k in PARAMETERS])
         else:
