@@ -1,7 +1,7 @@
 """Cost of the distributed rod in the toolkit against its discretization size.
 
-For each transverse polynomial degree P (axial degree min(P, 6), the shipped
-one-mode rod is P = 6) of the one-mode distributed rod
+For each transverse polynomial degree P (axial degree P too; the shipped
+one-mode rod is P = 10) of the one-mode distributed rod
 (``cranksynth.models.distributed_rod(1, degree=P)``), Table 6.1 case 5 with
 eta = 0.01, alpha2 = 3.1, alpha3 = 1 (``--eta`` for another):
 
@@ -54,7 +54,7 @@ def main() -> None:
     print(head)
     print("-" * (len(head) + 30))
     for deg in (int(s) for s in args.degrees.split(",")):
-        model = cs.models.distributed_rod(1, degree=deg, axial_degree=min(deg, 6))
+        model = cs.models.distributed_rod(1, degree=deg, axial_degree=deg)
         system = model.at(S=0.5, xi=0.01, mu2=0.02, eta=args.eta, alpha2=3.1, alpha3=1.0)
         t0 = time.perf_counter()
         co.stage_function(model, None)
@@ -79,9 +79,9 @@ def main() -> None:
             t_fr = time.perf_counter() - t0
             sps = ", ".join(f"{sp.label} {sp.omega:.6f}" for sp in br.special_points)
             fr = f"{t_fr:8.2f}s {len(br.omega):6d} {sps}"
+        tc, tw = statistics.median(cold) * 1e3, statistics.median(warm) * 1e3
         print(f"{model.disc.degree:3d} {model.disc.axial_degree:3d} {model.n:4d} | {t_compile:7.2f}s | "
-              f"{orb.ntst:4d} {statistics.median(cold) * 1e3:7.1f}ms {statistics.median(warm) * 1e3:7.1f}ms | {fr}",
-              flush=True)
+              f"{orb.ntst:4d} {tc:7.1f}ms {tw:7.1f}ms | {fr}", flush=True)
 
 
 if __name__ == "__main__":

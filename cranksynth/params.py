@@ -89,7 +89,7 @@ class Design:
     >>> cs.Design(S=0.5, xi=0.01, mu2=0.02, modes=4).variant
     'galerkin'
     >>> cs.Design(S=0.5, xi=0.01, mu2=0.02, eta=0.00231, alpha2=3.06).model.n
-    34
+    58
     """
 
     S: float

@@ -2,8 +2,8 @@
 
 Independent references: the closed-form pinned-pinned Timoshenko frequencies
 and the fixed bar with an end mass (beta tan beta = 1/S); the test-only Radau
-IIA shooting collocation of tests/distributed_periodic.py on a finer spatial
-discretization; the galerkin single-mode design's special points, which the
+IIA shooting collocation of tests/distributed_periodic.py on the flat
+right-hand side of the same discretization; the galerkin single-mode design's special points, which the
 rod's must approach as O(eta^2) (docs/distributed.md section 5).
 """
 
@@ -85,16 +85,22 @@ def toolkit_harmonic(orb, q1, nq: int = 12) -> complex:
     return complex(np.sum(wt * y * np.exp(-1j * orb.omega * t)))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("omega", [0.5, 1.5])
-def test_periodic_orbit_agrees_with_the_test_only_collocation(omega):
+def test_periodic_orbit_agrees_with_the_test_only_collocation(omega, full):
+    """The toolkit's orbit (structured stage blocks, Radau IIA with 4 stages on its own mesh, condensed
+    Newton) against the test-only shooting collocation (the flat SX right-hand side and its Jacobian,
+    3-stage Radau IIA on 120 uniform steps) of the same spatial discretization; the discretization's
+    own convergence is measured in tests/test_distributed.py and docs/distributed.md section 8."""
+    if omega < 1 and not full:
+        pytest.skip("one speed unless CRANKSYNTH_FULL=1 (about 35 s each)")
     d = rod(0.01)
     orb = cs.periodic_orbit(d, omega)
     p = dict(d.as_dict(), omega=omega)
     p.pop("variant")
     p.pop("modes")
-    # the reference: a finer spatial discretization (degree 10 against the toolkit's 6), Radau IIA
-    # shooting with 3 stages on 120 uniform steps (the toolkit: 4 stages, its own mesh)
     disc = D.discretization(1)
+    assert d.model.disc == disc
     pv = D.parameter_vector(p)
     ref = Collocation(D.rhs_jacobian_function(disc), pv, "radau").orbit(omega, np.zeros(disc.n_state), 120)
     c_ref = harmonic(ref, q1_observable(p, omega, disc))
@@ -134,10 +140,10 @@ def test_continuation_in_a_design_parameter_reaches_the_direct_orbit():
 
 
 def _pds(design) -> list[float]:
-    br = cs.frequency_response(design, omega=(1.7, 2.35))
-    pds = sorted(sp.omega for sp in br.special_points if sp.label.startswith("PD"))
-    assert br.complete and len(pds) == 2, [(sp.label, sp.omega) for sp in br.special_points]
-    return pds
+    # continued both ways from the middle of the tongue, stopping at the located PDs
+    iv = cs.instability_width(design, near=2.03)
+    assert iv.pd1 is not None and iv.pd2 is not None, iv.status
+    return [iv.pd1.omega, iv.pd2.omega]
 
 
 def _lps(design) -> list[float]:
@@ -195,3 +201,19 @@ def test_bad_kind_and_omega_are_refused():
         cs.natural_frequencies(d, kind="shear")
     with pytest.raises(ParameterError, match="omega"):
         cs.natural_frequencies(d, omega=-1.0)
+
+
+def test_structured_stage_block_equals_the_flat_right_hand_side():
+    """The toolkit evaluates the rod by its structured stage blocks; they equal the flat SX right-hand
+    side of models.distributed and its Jacobian (degree 6 keeps the flat Jacobian cheap)."""
+    disc = D.Discretization(1, 6, 6, 13)
+    model = cs.models.distributed_rod(1, degree=6, axial_degree=6)
+    rng = np.random.default_rng(3)
+    x = 1e-3 * rng.standard_normal(model.n)
+    p = dict(S=0.5, xi=0.01, mu2=0.02, mu3=0.01, mu4=0.02, eta=0.01, alpha2=3.1, alpha3=1.2, omega=1.3)
+    pk = np.array([p[k] for k in model.parameter_names])
+    blk = np.asarray(model.stage_block_function(None)(0.7, x, pk)).T        # (n, 2 + n + np)
+    f, J = D.rhs_jacobian_function(disc)(0.7, x, D.parameter_vector(p))
+    f, J = np.asarray(f).ravel(), np.asarray(J)
+    assert np.max(np.abs(blk[:, 0] - f)) < 1e-12 * (1 + np.max(np.abs(f)))
+    assert np.max(np.abs(blk[:, 1:1 + model.n] - J)) < 1e-10 * (1 + np.max(np.abs(J)))

@@ -85,15 +85,18 @@ def check_parameter(name: str, value: object) -> float:
 def shipped_degree(modes: int) -> tuple[int, int]:
     """(degree, axial_degree) of the toolkit's discretization for ``modes`` modes.
 
-    The transverse degree is 6 for one mode and 2 modes + 6 beyond, the
-    axial degree 2 modes + 4: the smallest that put the first ``modes``
-    transverse frequencies within 1.4e-7 and the axial ones within 4e-8 of
-    the closed forms for S in {0, 0.5, 2} and eta in {0.00231, 0.02}
-    (docs/distributed.md section 8.2; tests/test_continuum.py).  The degree
-    2 modes + 4 (enough for one mode) leaves the even modes at ~1.7e-5.
+    Both are :func:`~cranksynth.models.distributed.default_degree`, 2 modes + 8
+    (10 for one mode, n = 58 states): the forced response needs it, not only
+    the frequencies.  For case 5 with eta = 0.01 the first harmonic of q_1
+    against degree 12 is off by 3.5e-13 (Omega = 0.5) and 1.1e-9 (Omega = 1.5)
+    at degree 10, 1.0e-11 and 1.1e-8 at 9, 6.3e-10 and 5.5e-7 at 8, and
+    1.9e-6 and 1.2e-4 at degree 6 although degree 6 puts the first frequencies
+    within 1e-7 of their closed forms: the axial field's forced (foreshortening)
+    response needs the axial degree (docs/distributed.md section 8).
     """
     modes = check_int("modes", modes, 1, MAX_MODES)
-    return (6 if modes == 1 else 2 * modes + 6), 2 * modes + 4
+    deg = D.default_degree(modes)
+    return deg, deg
 
 
 def shipped_discretization(modes: int) -> D.Discretization:
@@ -107,7 +110,7 @@ class DistributedRodModel(Model):
 
     State ``x = (q, s)``: the coordinates ``q = (delta, a, b, g)`` of
     :mod:`cranksynth.models.distributed` (n_dof of them) and their scaled
-    velocities; ``n = 2 n_dof`` (34 for one mode).
+    velocities; ``n = 2 n_dof`` (58 for one mode).
 
     Attributes
     ----------
@@ -418,7 +421,7 @@ def distributed_rod(modes: int = 1, *, degree: int | None = None, axial_degree: 
     >>> import cranksynth as cs
     >>> m = cs.models.distributed_rod(1)
     >>> m.n, m.parameter_names[-1]
-    (34, 'omega')
+    (58, 'omega')
     """
     modes = check_int("modes", modes, 1, MAX_MODES)
     deg0, ax0 = shipped_degree(modes)

@@ -691,7 +691,7 @@ def _node_forces(Y: ca.SX, Yd: ca.SX, c: ca.SX, t: ca.SX, p: Mapping[str, ca.SX]
     atan(v_x/(1 + u_x)) - v_x in closed, cancellation-free form.  One level of
     automatic differentiation less than the Lagrangian form: the node
     function with its Jacobians has a third of the operations (1600 against
-    5100), and the two agree to rounding (tests/test_continuum.py).
+    5100), and the two agree to rounding (tests/test_distributed_toolkit.py).
     """
     xi, mu2, Om = p["xi"], p["mu2"], p["omega"]
     eta2 = p["eta"] ** 2
