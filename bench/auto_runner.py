@@ -39,8 +39,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["SETTINGS", "NMAX", "SPECIAL_KINDS", "AutoSpecialPoint", "AutoResult",
-           "ode_text", "run_auto", "xpplab_version"]
+__all__ = ["SETTINGS", "NMAX", "SPECIAL_KINDS", "ODE_SOURCES", "AutoSpecialPoint", "AutoResult",
+           "ode_text", "model_ode", "run_auto", "xpplab_version"]
 
 #: The two AUTO settings of DESIGN.md section 5 (PARMAX comes from omega_range).
 SETTINGS: dict[str, dict[str, float]] = {
@@ -133,8 +133,9 @@ def ode_text(design, omega0: float = 0.3) -> str:
 class AutoSpecialPoint:
     """One labelled bifurcation point as AUTO reports it.
 
-    ``u0`` is AUTO's solution at the start of its period, ``(v, w, x, y)``; the
-    forcing phase there is ``atan2(x, y) = Omega t mod 2 pi``.
+    ``u0`` is AUTO's solution at the start of its period, ``(v, w, x, y)`` (N modes:
+    ``(q_1..q_N, q_1'..q_N', x, y)``); the forcing phase there is
+    ``atan2(x, y) = Omega t mod 2 pi``.
     """
 
     kind: str
@@ -145,7 +146,7 @@ class AutoSpecialPoint:
     stable: bool
     period: float
     multipliers: np.ndarray = field(repr=False)
-    u0: tuple[float, float, float, float] = field(repr=False)
+    u0: tuple[float, ...] = field(repr=False)
 
 
 @dataclass(frozen=True)
@@ -163,7 +164,8 @@ class AutoResult:
     special : list of AutoSpecialPoint
         The same with amplitude, stability, multipliers and the state.
     omega, amplitude, stable, period : ndarray
-        The branch: Omega, max |v| over the period, AUTO's stability flag, period.
+        The branch: Omega, max |v| over the period (N modes: max |q_1|, the mid-span
+        deflection for N <= 2), AUTO's stability flag, period.
     labels : list of (label, type, omega)
         Every labelled point, EP and regular saves included (raw AUTO output).
     stop : str
@@ -193,6 +195,9 @@ class AutoResult:
     settle_time: float = float("nan")
     xpplab_version: str = ""
     log_tail: str = field(default="", repr=False)
+    variables: tuple[str, ...] = ()
+    ode_source: str = "hand"
+    ode_lines: int = 0
 
     def as_dict(self) -> dict:
         """JSON-friendly summary (no branch arrays)."""
@@ -209,13 +214,37 @@ class AutoResult:
             "labels": [list(x) for x in self.labels], "stop": self.stop,
             "n_points": self.n_points, "repeats_agree": self.repeats_agree,
             "start_residual": self.start_residual, "start_amplitude": self.start_amplitude,
-            "xpplab_version": self.xpplab_version,
+            "xpplab_version": self.xpplab_version, "variables": list(self.variables),
+            "ode_source": self.ode_source, "ode_lines": self.ode_lines,
         }
 
 
 def _design_dict(design) -> dict:
     return {k: float(getattr(design, k)) for k in ("xi", "S", "mu2", "mu3", "mu4")} | {
-        "variant": getattr(design, "variant", "printed")}
+        "variant": getattr(design, "variant", "printed"), "modes": int(getattr(design, "modes", 1))}
+
+
+#: Where the .ode file comes from: "hand" (:func:`ode_text`, eq. 4.21 printed or
+#: consistent), "generated" (bench/xpp_ode.py, from the model's CasADi expression),
+#: "auto" (hand when it applies, generated otherwise: the N-mode rod).
+ODE_SOURCES = ("auto", "hand", "generated")
+
+
+def model_ode(design, omega0: float, source: str = "auto") -> tuple[str, str]:
+    """(.ode text, source used) for ``design``, see :data:`ODE_SOURCES`."""
+    if source not in ODE_SOURCES:
+        raise ValueError(f"source must be one of {ODE_SOURCES}, got {source!r}")
+    hand_ok = getattr(design, "modes", 1) == 1 and getattr(design, "variant", "printed") in (
+        "printed", "consistent")
+    if source == "hand" or (source == "auto" and hand_ok):
+        if not hand_ok:
+            raise ValueError("the hand-written file is eq. (4.21), printed or consistent, one mode")
+        return ode_text(design, omega0), "hand"
+    try:
+        from bench.xpp_ode import design_ode
+    except ImportError:  # run as a script from bench/
+        from xpp_ode import design_ode
+    return design_ode(design, omega0).text, "generated"
 
 
 def _settle_periods(design, omega0: float) -> int:
@@ -230,7 +259,7 @@ def _settle_periods(design, omega0: float) -> int:
 
 
 def run_auto(design, omega_range: tuple[float, float] = (0.3, 3.0), settings="default", *,
-             repeats: int = 1, nmax: int = NMAX, **overrides) -> AutoResult:
+             repeats: int = 1, nmax: int = NMAX, ode: str = "auto", **overrides) -> AutoResult:
     """Continue the periodic response of ``design`` in Omega with XPPAUT's AUTO.
 
     Parameters
@@ -247,6 +276,11 @@ def run_auto(design, omega_range: tuple[float, float] = (0.3, 3.0), settings="de
         reported and every repeat must label the same points.
     nmax : int
         AUTO's step limit.
+    ode : {"auto", "hand", "generated"}
+        The .ode file: the hand-written eq. (4.21) (:func:`ode_text`), the one
+        generated from the model's CasADi expression (bench/xpp_ode.py), or
+        "auto": hand-written for the single-mode printed/consistent rod,
+        generated otherwise (the N-mode Galerkin rod).
     **overrides
         Further AUTO settings on top of ``settings`` (e.g. ``epss=1e-7``).
 
@@ -278,12 +312,16 @@ def run_auto(design, omega_range: tuple[float, float] = (0.3, 3.0), settings="de
 
     with tempfile.TemporaryDirectory(prefix="cranksynth-auto-") as tmp:
         path = Path(tmp) / "rod.ode"
-        path.write_text(ode_text(design, lo))
+        text, source = model_ode(design, lo, ode)
+        path.write_text(text)
         m = xs.load(path)
+        variables = tuple(m.variables)
+        rod_vars = variables[:-2]                  # the oscillator (x, y) is last
+        out_var = rod_vars[0]                      # v, or q_1 (the mid-span for N <= 2)
         try:
             # Steady state at Omega = lo from rest, on the forcing's limit cycle.
             n_settle = _settle_periods(design, lo)
-            m.set(om=lo, v=0.0, w=0.0, x=0.0, y=1.0)
+            m.set(om=lo, **{k: 0.0 for k in rod_vars}, x=0.0, y=1.0)
             sol = m.run(total=n_settle * period, dt=period / 50)
             start = {k: float(sol[k][-1]) for k in m.variables}
             times, diagrams = [], []
@@ -318,10 +356,10 @@ def run_auto(design, omega_range: tuple[float, float] = (0.3, 3.0), settings="de
     agree = all(sig(x) == sig(d) for x in diagrams)
     pts = d.points
     omega = np.array([p.value for p in pts])
-    amp = np.array([max(abs(p.umax["V"]), abs(p.umin["V"])) for p in pts])
+    amp = np.array([max(abs(p.umax[out_var]), abs(p.umin[out_var])) for p in pts])
     stable = np.array([bool(p.stable) for p in pts])
     per = np.array([p.period for p in pts])
-    state0 = np.array([[p.u0[k] for k in ("V", "W", "X", "Y")] for p in pts])
+    state0 = np.array([[p.u0[k] for k in variables] for p in pts])
     special = []
     for i, p in enumerate(pts):
         if p.label and p.type in SPECIAL_KINDS:
@@ -329,7 +367,7 @@ def run_auto(design, omega_range: tuple[float, float] = (0.3, 3.0), settings="de
                 kind=p.type, omega=float(p.value), amplitude=float(amp[i]), label=int(p.label),
                 index=i, stable=bool(p.stable), period=float(p.period),
                 multipliers=np.asarray(p.multipliers, complex),
-                u0=tuple(float(p.u0[k]) for k in ("V", "W", "X", "Y"))))
+                u0=tuple(float(p.u0[k]) for k in variables)))
     labels = [(int(p.label), p.type, float(p.value)) for p in pts if p.label]
     last = pts[-1]
     if last.value >= hi:
@@ -338,7 +376,7 @@ def run_auto(design, omega_range: tuple[float, float] = (0.3, 3.0), settings="de
         stop = "NMAX"
     else:
         stop = f"{last.type or 'stopped'} at Omega={last.value:.6g}"
-    v, w = orbit["V"], orbit["W"]
+    resid = max(abs(orbit[k][-1] - orbit[k][0]) for k in rod_vars)
     return AutoResult(
         design=_design_dict(design), settings_name=name,
         settings={k: float(x) for k, x in used.items()}, omega_range=(lo, hi),
@@ -347,6 +385,7 @@ def run_auto(design, omega_range: tuple[float, float] = (0.3, 3.0), settings="de
         special_points=[(p.kind, p.omega) for p in special], special=special,
         omega=omega, amplitude=amp, stable=stable, period=per, state0=state0,
         labels=labels, stop=stop, n_points=len(pts), repeats_agree=agree,
-        start_residual=float(max(abs(v[-1] - v[0]), abs(w[-1] - w[0]))),
-        start_amplitude=float(np.abs(v).max()), settle_time=n_settle * period,
-        xpplab_version=xpplab_version(), log_tail="\n".join(log.strip().splitlines()[-12:]))
+        start_residual=float(resid),
+        start_amplitude=float(np.abs(orbit[out_var]).max()), settle_time=n_settle * period,
+        xpplab_version=xpplab_version(), log_tail="\n".join(log.strip().splitlines()[-12:]),
+        variables=variables, ode_source=source, ode_lines=text.count("\n"))

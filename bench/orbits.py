@@ -7,7 +7,9 @@ and multipliers that agree with a tight-tolerance shooting solution to 1e-8.
 This script measures them, in one run, beside the independent scipy
 implementation of tests/reference.py (DOP853 on the state and variational
 equations, rtol 1e-12, atol 1e-14), timed the same way; then the cold grid;
-then user models of 4 and 8 states (tests/test_models.py).
+then user models of 4 and 8 states (tests/test_models.py); then the orbit cost
+against the number of modes N = 1..12 of the Galerkin rod (bench/nmode.py,
+which also times the N = 4 against the N = 1 frequency response).
 
 What is timed (``time.perf_counter``, garbage collector off during a
 repeat, median over the repeats):
@@ -78,6 +80,9 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats-ref", type=int, default=7, help="repeats of each reference solve [7]")
     ap.add_argument("--repeats-grid", type=int, default=3, help="repeats of each cold-grid solve [3]")
     ap.add_argument("--no-grid", action="store_true", help="skip the cold grid and the user models")
+    ap.add_argument("--no-modes", action="store_true", help="skip the orbit cost against N modes")
+    ap.add_argument("--modes-case", type=int, default=5, help="Table 6.1 case of the N-modes table [5]")
+    ap.add_argument("--modes-omegas", default="0.5,1.5", help="speeds of the N-modes table [0.5,1.5]")
     ap.add_argument("--fresh-cache", action="store_true",
                     help="use an empty native-code cache, so the first call includes compiling")
     ap.add_argument("--json", default=None, help="also write all numbers to this JSON file")
@@ -172,13 +177,14 @@ def _run(args) -> int:
     print("x = reference time / cranksynth time; |dmu| = multiplier distance, cold solves")
     grid = {} if args.no_grid else _cold_grid(cs, args.repeats_grid)
     users = {} if args.no_grid else _user_models(cs, args.repeats)
+    modes = [] if args.no_modes else _modes_table(args.modes_case, args.modes_omegas)
     if args.json:
         from cranksynth import files
 
         files.write_json(args.json, {"import_s": t_import, "first_call_s": t_first,
                                    "second_call_s": t_second, "fresh_cache": args.fresh_cache,
                                    "cached_libraries": cached, "rows": rows, "cold_grid": grid,
-                                   "user_models": users,
+                                   "user_models": users, "modes": modes,
                                    "repeats": {"warm": args.repeats, "cold": args.repeats_cold,
                                                "ref": args.repeats_ref}})
     return 0
@@ -233,6 +239,14 @@ def _user_models(cs, repeats: int) -> dict:
               f"response {rng[0]:g}..{rng[1]:g}: {t_r:.3f} s, {len(br)} points, "
               + (", ".join(f"{sp.label} {sp.omega:.7f}" for sp in br.special_points) or "no special points"))
     return out
+
+
+def _modes_table(case: int, omegas: str) -> list[dict]:
+    """Warm/cold orbit cost of the Galerkin rod with N = 1..12 modes (bench/nmode.py)."""
+    from bench.nmode import orbit_table
+
+    print()
+    return orbit_table(case, [float(w) for w in omegas.split(",")], list(range(1, 13)), 30, 10)
 
 
 if __name__ == "__main__":
