@@ -45,12 +45,12 @@ import numpy as np
 
 try:
     from bench.auto_runner import SETTINGS, run_auto, xpplab_version
-    from bench.auto_vs_cranksynth import _json, _parse_cases, _write, match
+    from bench.auto_vs_cranksynth import match, parse_cases, to_json, write_whole
     from bench.nmode_shooting import Shooting
 except ImportError:  # run as a script from anywhere
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     from auto_runner import SETTINGS, run_auto, xpplab_version
-    from auto_vs_cranksynth import _json, _parse_cases, _write, match
+    from auto_vs_cranksynth import match, parse_cases, to_json, write_whole
     from nmode_shooting import Shooting
 
 import cranksynth as cs
@@ -177,7 +177,7 @@ def _f(x, fmt="{:.7f}") -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--cases", type=_parse_cases, default=list(DEFAULT_CASES),
+    ap.add_argument("--cases", type=parse_cases, default=list(DEFAULT_CASES),
                     help="Table 6.1 cases, e.g. 2,5,8 or 1-27 [2,5,8,26]")
     ap.add_argument("--all", action="store_true", help="all 27 cases")
     ap.add_argument("--modes", type=int, default=2, help="modes N of the Galerkin rod [2]")
@@ -277,8 +277,8 @@ def main(argv=None) -> int:
     print(text)
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        _write(args.json, json.dumps({"meta": meta, "cases": out_cases, "check_n1": n1},
-                                     indent=1, default=_json))
+        write_whole(args.json, json.dumps({"meta": meta, "cases": out_cases, "check_n1": n1},
+                                     indent=1, default=to_json))
     return 0
 
 

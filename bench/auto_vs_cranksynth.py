@@ -459,7 +459,7 @@ def markdown(meta, case_table, point_rows, summary, tools_run) -> str:
     return f.getvalue()
 
 
-def _write(path: Path, text: str) -> None:
+def write_whole(path: Path, text: str) -> None:
     """Whole file or nothing: temp file, then rename."""
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(text)
@@ -476,7 +476,8 @@ def _csv_text(rows: list[dict], cols: list[str]) -> str:
     return f.getvalue()
 
 
-def _parse_cases(s: str) -> list[int]:
+def parse_cases(s: str) -> list[int]:
+    """Table 6.1 case numbers from "2,5,8" or "1-26" (an argparse type)."""
     out: list[int] = []
     for part in s.split(","):
         if "-" in part:
@@ -492,7 +493,7 @@ def _parse_cases(s: str) -> list[int]:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--cases", type=_parse_cases, default=list(cs.TABLE_6_1),
+    ap.add_argument("--cases", type=parse_cases, default=list(cs.TABLE_6_1),
                     help="e.g. 1-27 (default), 2,5,8")
     ap.add_argument("--settings", nargs="+", choices=list(SETTINGS), default=list(SETTINGS),
                     help="AUTO settings to run (default: both)")
@@ -588,21 +589,22 @@ def main(argv=None) -> int:
             "load": f"{load_start[0]:.2f} at start, {os.getloadavg()[0]:.2f} at end (1-min load average)"}
     md = markdown(meta, case_table, point_rows, summary, tools_run)
     args.out.mkdir(parents=True, exist_ok=True)
-    _write(args.out / "auto_vs_cranksynth.md", md)
+    write_whole(args.out / "auto_vs_cranksynth.md", md)
     pcols = ["case", "kind", "ref", "ref_amplitude"] + [x for t in TOOLS for x in (t, "d_" + t)] + [
         "cs_minus_auto", "unconfirmed"]
-    _write(args.out / "auto_vs_cranksynth_points.csv", _csv_text(point_rows, pcols))
+    write_whole(args.out / "auto_vs_cranksynth_points.csv", _csv_text(point_rows, pcols))
     ccols = ["case", "xi", "S", "mu2", "mu3", "mu4", "t_auto_default", "n_auto_default",
              "stop_auto_default", "t_auto_fine", "n_auto_fine", "stop_auto_fine", "t_cranksynth",
              "ratio", "t_ref", "auto_default_points", "auto_fine_points", "cs_points", "cs_error"]
-    _write(args.out / "auto_vs_cranksynth_cases.csv", _csv_text(case_table, ccols))
-    _write(args.out / "auto_vs_cranksynth.json",
-           json.dumps({"meta": meta, "summary": summary, "cases": dump}, indent=1, default=_json))
+    write_whole(args.out / "auto_vs_cranksynth_cases.csv", _csv_text(case_table, ccols))
+    write_whole(args.out / "auto_vs_cranksynth.json",
+           json.dumps({"meta": meta, "summary": summary, "cases": dump}, indent=1, default=to_json))
     print(md)
     return 0
 
 
-def _json(x):
+def to_json(x):
+    """``json.dumps`` default: numpy arrays and scalars as plain Python values."""
     if isinstance(x, np.ndarray):
         return x.tolist()
     if isinstance(x, (np.floating, np.integer, np.bool_)):

@@ -118,30 +118,27 @@ class _Graph:
             folded = _fold(name, vals)
             if folded is not None:
                 return self.const(folded)
+        same = self._identity(name, args, vals)
+        return self.add((name, *args)) if same is None else same
+
+    def _identity(self, name: str, args: tuple[int, ...], vals: list[float | None]) -> int | None:
+        """The node ``name(args)`` reduces to by x + 0, x * 1, x * 0, x / 1, --x; None if none."""
         if name == "+":
-            if vals[0] == 0.0:
-                return args[1]
+            return args[1] if vals[0] == 0.0 else args[0] if vals[1] == 0.0 else None
+        if name == "-":
             if vals[1] == 0.0:
                 return args[0]
-        elif name == "-":
-            if vals[1] == 0.0:
-                return args[0]
-            if vals[0] == 0.0:
-                return self.op("neg", args[1])
-        elif name == "*":
-            if vals[0] == 1.0:
-                return args[1]
-            if vals[1] == 1.0:
-                return args[0]
+            return self.op("neg", args[1]) if vals[0] == 0.0 else None
+        if name == "*":
             if vals[0] == 0.0 or vals[1] == 0.0:
                 return self.const(0.0)
-        elif name == "/" and vals[1] == 1.0:
+            return args[1] if vals[0] == 1.0 else args[0] if vals[1] == 1.0 else None
+        if name == "/" and vals[1] == 1.0:
             return args[0]
-        elif name == "neg":
+        if name == "neg":
             inner = self.nodes[args[0]]
-            if inner[0] == "neg":
-                return inner[1]
-        return self.add((name, *args))
+            return inner[1] if inner[0] == "neg" else None
+        return None
 
 
 def _fold(name: str, v: list[float]) -> float | None:
@@ -273,7 +270,7 @@ class _Translator:
         raise UnsupportedOperation(f"{where}: {name!r} on a t-dependent value")
 
     def run(self) -> tuple[_Graph, dict[int, int]]:
-        f, g = self.f, self.g
+        f = self.f
         work: dict[int, object] = {}
         outputs: dict[int, int] = {}
         rows = f.sparsity_out(0).row()
@@ -281,57 +278,63 @@ class _Translator:
             op = self.ops.get(f.instruction_id(k), str(f.instruction_id(k)))
             ins, outs = f.instruction_input(k), f.instruction_output(k)
             where = f"instruction {k} ({op})"
-            if op == "OP_CONST":
-                work[outs[0]] = g.const(f.instruction_constant(k))
-            elif op == "OP_INPUT":
-                work[outs[0]] = self.input(ins[0], ins[1], where)
-            elif op == "OP_OUTPUT":
+            if op == "OP_OUTPUT":
                 if outs[0] != 0:
                     continue                      # only the first output is the right-hand side
                 v = work[ins[0]]
                 if isinstance(v, _Phase):
                     raise UnsupportedOperation(f"{where}: t appears in the right-hand side itself")
                 outputs[int(rows[outs[1]])] = v
-            elif op == "OP_ASSIGN":
-                work[outs[0]] = work[ins[0]]
-            elif op in ("OP_SQ", "OP_TWICE", "OP_INV"):
-                a = work[ins[0]]
-                if isinstance(a, _Phase):
-                    if op == "OP_TWICE":
-                        work[outs[0]] = self._scale(a, g.const(2.0), where)
-                        continue
-                    raise UnsupportedOperation(f"{where} on a t-dependent value")
-                if op == "OP_SQ":
-                    work[outs[0]] = g.op("^", a, g.const(2.0))
-                elif op == "OP_TWICE":
-                    work[outs[0]] = self.binary("*", g.const(2.0), a, where)
-                else:
-                    work[outs[0]] = g.op("/", g.const(1.0), a)
-            elif op in _UNARY:
-                a = work[ins[0]]
-                name = _UNARY[op]
-                if isinstance(a, _Phase):
-                    if name == "neg":
-                        work[outs[0]] = self._scale(a, g.const(-1.0), where)
-                    elif name in ("sin", "cos"):
-                        work[outs[0]] = self.trig(name, a, where)
-                    else:
-                        raise UnsupportedOperation(f"{where}: {name} of a t-dependent value")
-                else:
-                    out = g.op(name, a)
-                    if name == "neg" and a in g.omega_multiple:
-                        g.omega_multiple[out] = -g.omega_multiple[a]
-                    work[outs[0]] = out
-            elif op in _BINARY:
-                work[outs[0]] = self.binary(_BINARY[op], work[ins[0]], work[ins[1]], where)
-            elif op == "OP_IF_ELSE_ZERO":
-                c, a = work[ins[0]], work[ins[1]]
-                if isinstance(c, _Phase) or isinstance(a, _Phase):
-                    raise UnsupportedOperation(f"{where} on a t-dependent value")
-                work[outs[0]] = g.op("ifz", c, a)
             else:
-                raise UnsupportedOperation(f"{where}: no XPPAUT translation")
-        return g, outputs
+                work[outs[0]] = self.instruction(k, op, [work[i] for i in ins] if op not in (
+                    "OP_CONST", "OP_INPUT") else list(ins), where)
+        return self.g, outputs
+
+    def instruction(self, k: int, op: str, a: list, where: str):
+        """The node (or :class:`_Phase`) instruction ``k`` computes from its operands ``a``."""
+        g = self.g
+        if op == "OP_CONST":
+            return g.const(self.f.instruction_constant(k))
+        if op == "OP_INPUT":
+            return self.input(a[0], a[1], where)
+        if op == "OP_ASSIGN":
+            return a[0]
+        if op in ("OP_SQ", "OP_TWICE", "OP_INV"):
+            return self.special_unary(op, a[0], where)
+        if op in _UNARY:
+            return self.unary(_UNARY[op], a[0], where)
+        if op in _BINARY:
+            return self.binary(_BINARY[op], a[0], a[1], where)
+        if op == "OP_IF_ELSE_ZERO":
+            if isinstance(a[0], _Phase) or isinstance(a[1], _Phase):
+                raise UnsupportedOperation(f"{where} on a t-dependent value")
+            return g.op("ifz", a[0], a[1])
+        raise UnsupportedOperation(f"{where}: no XPPAUT translation")
+
+    def special_unary(self, op: str, a, where: str):
+        g = self.g
+        if isinstance(a, _Phase):
+            if op == "OP_TWICE":
+                return self._scale(a, g.const(2.0), where)
+            raise UnsupportedOperation(f"{where} on a t-dependent value")
+        if op == "OP_SQ":
+            return g.op("^", a, g.const(2.0))
+        if op == "OP_TWICE":
+            return self.binary("*", g.const(2.0), a, where)
+        return g.op("/", g.const(1.0), a)
+
+    def unary(self, name: str, a, where: str):
+        g = self.g
+        if isinstance(a, _Phase):
+            if name == "neg":
+                return self._scale(a, g.const(-1.0), where)
+            if name in ("sin", "cos"):
+                return self.trig(name, a, where)
+            raise UnsupportedOperation(f"{where}: {name} of a t-dependent value")
+        out = g.op(name, a)
+        if name == "neg" and a in g.omega_multiple:
+            g.omega_multiple[out] = -g.omega_multiple[a]
+        return out
 
     def input(self, i: int, nz: int, where: str):
         g = self.g
@@ -369,9 +372,8 @@ def _num(v: float) -> str:
     return f"({s})" if v < 0 else s
 
 
-def _emit(g: _Graph, outputs: dict[int, int], prefix: str) -> tuple[list[tuple[str, str]], dict[int, str]]:
-    """Fixed quantities (name, text) in evaluation order and the text of each output node."""
-    # uses counted over the nodes the outputs reach (folding leaves dead nodes behind)
+def _uses(g: _Graph, outputs: dict[int, int]) -> list[int]:
+    """How often each node is used by the nodes the outputs reach (folding leaves dead nodes)."""
     uses = [0] * len(g.nodes)
     live = [False] * len(g.nodes)
     for v in outputs.values():
@@ -383,13 +385,39 @@ def _emit(g: _Graph, outputs: dict[int, int], prefix: str) -> tuple[list[tuple[s
             for a in node[1:]:
                 live[a] = True
                 uses[a] += 1
-    text: dict[int, tuple[str, int]] = {}
-    fixed: list[tuple[str, str]] = []
+    return uses
+
+
+def _node_text(kind: str, a: tuple[int, ...], text: dict[int, tuple[str, int]]) -> tuple[str, int]:
+    """(XPP text, precedence) of the operation ``kind`` on the nodes ``a``."""
 
     def operand(i: int, need: int, strict: bool = False) -> str:
         s, p = text[i]
         return s if (p > need or (p == need and not strict)) else f"({s})"
 
+    if kind in ("+", "-"):
+        # right operands parenthesized unless atoms: CasADi's evaluation order is kept
+        return f"{operand(a[0], _ADD)} {kind} {operand(a[1], _ADD, strict=True)}", _ADD
+    if kind in ("*", "/"):
+        return f"{operand(a[0], _MUL)}{kind}{operand(a[1], _MUL, strict=True)}", _MUL
+    if kind == "^":
+        return f"{operand(a[0], _POW, strict=True)}^{operand(a[1], _POW, strict=True)}", _POW
+    if kind == "neg":
+        return f"(-{operand(a[0], _ATOM)})", _ATOM
+    if kind in ("<", "<=", "==", "!=", "&", "|"):
+        return f"({operand(a[0], _ATOM)}{kind}{operand(a[1], _ATOM)})", _ATOM
+    if kind == "ifz":
+        return f"if({text[a[0]][0]}!=0)then({text[a[1]][0]})else(0)", _ATOM
+    if kind == "not":
+        return f"({operand(a[0], _ATOM)}==0)", _ATOM
+    return f"{kind}({', '.join(text[j][0] for j in a)})", _ATOM
+
+
+def _emit(g: _Graph, outputs: dict[int, int], prefix: str) -> tuple[list[tuple[str, str]], dict[int, str]]:
+    """Fixed quantities (name, text) in evaluation order and the text of each output node."""
+    uses = _uses(g, outputs)
+    text: dict[int, tuple[str, int]] = {}
+    fixed: list[tuple[str, str]] = []
     count = 0
     for i, node in enumerate(g.nodes):
         kind = node[0]
@@ -401,24 +429,7 @@ def _emit(g: _Graph, outputs: dict[int, int], prefix: str) -> tuple[list[tuple[s
             continue
         if uses[i] == 0:
             continue                                   # folded away
-        a = node[1:]
-        if kind in ("+", "-"):
-            # right operands parenthesized unless atoms: CasADi's evaluation order is kept
-            s, p = f"{operand(a[0], _ADD)} {kind} {operand(a[1], _ADD, strict=True)}", _ADD
-        elif kind in ("*", "/"):
-            s, p = f"{operand(a[0], _MUL)}{kind}{operand(a[1], _MUL, strict=True)}", _MUL
-        elif kind == "^":
-            s, p = f"{operand(a[0], _POW, strict=True)}^{operand(a[1], _POW, strict=True)}", _POW
-        elif kind == "neg":
-            s, p = f"(-{operand(a[0], _ATOM)})", _ATOM
-        elif kind in ("<", "<=", "==", "!=", "&", "|"):
-            s, p = f"({operand(a[0], _ATOM)}{kind}{operand(a[1], _ATOM)})", _ATOM
-        elif kind == "ifz":
-            s, p = f"if({text[a[0]][0]}!=0)then({text[a[1]][0]})else(0)", _ATOM
-        elif kind == "not":
-            s, p = f"({operand(a[0], _ATOM)}==0)", _ATOM
-        else:
-            s, p = f"{kind}({', '.join(text[j][0] for j in a)})", _ATOM
+        s, p = _node_text(kind, node[1:], text)
         if uses[i] > 1 or len(s) > _MAX_INLINE:
             count += 1
             name = f"{prefix}{count}"
