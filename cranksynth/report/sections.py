@@ -728,14 +728,15 @@ def section_modal(r: Renderer, figs: dict) -> str:
     freqs = ", ".join(r.num(f"modal.at_rest.{i}", ".5g") + (
         f" ({r.num(f'modal.at_rest_hz.{i}', '.4g')}&nbsp;Hz)" if si else "") for i in range(n_rest))
     out.append(f"<p>The natural frequencies of the rod at rest, in units of its first flexural frequency: "
-               f"{freqs}. The model of this study has {r.num('modal.model_modes', 'd')} mode(s); the "
+               f"{freqs}. The model of this study has {r.num('modal.model_modes', 'd')} flexural "
+               f"mode{'' if r.get('modal.model_modes') == 1 else 's'}; the "
                f"Campbell diagram draws {r.num('modal.modes_shown', 'd')}, so that a crank order meeting a "
                "mode the model leaves out is seen. Each crossing is a speed where the k-th harmonic of the "
                "crank motion excites a mode (frozen-crank-angle averaging of the linearized rod; "
                "docs/numerics.md).</p>")
     for i, _ in enumerate(r.get("modal.near_operating") or []):
         k = f"modal.near_operating.{i}"
-        out.append(f"<p>The operating speed is {r.num(f'{k}.margin_percent', '+.2f')} % from the crank-order "
+        out.append(f"<p>The operating speed is {r.num(f'{k}.margin_percent', '+.2f')} % off the crank-order "
                    f"{r.num(f'{k}.order', 'd')} excitation of mode {r.num(f'{k}.mode', 'd')} "
                    f"at {speed(r, f'{k}.omega', f'{k}.rpm', fmt='.5f')}, a mode this model leaves out.</p>")
     if r.has("modal.operating_check"):
