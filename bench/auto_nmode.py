@@ -4,7 +4,7 @@ For each Table 6.1 case (N = 2 modes by default) and each Omega range (0.3 .. 3
 and 0.3 .. 5):
 
 * AUTO on the .ode file generated from the model's CasADi expression
-  (bench/xpp_ode.py), settings "default" and "fine" of DESIGN.md section 5
+  (bench/xpp_ode.py), settings "default" and "fine" of bench/README.md
   (bench/auto_runner.py; PARMAX is the range's end), only the continuation
   call timed, median of the repeats;
 * cranksynth, ``cs.frequency_response(cs.Design(..., modes=N), omega=range)``,
@@ -62,7 +62,7 @@ AGREE_TOL = 1e-5
 MATCH_TOL = 5e-3
 #: Refined points of the same kind closer than this are one point.
 SAME_TOL = 1e-7
-#: A diagnostic AUTO setting (not DESIGN.md's): "default" with the special-point
+#: A diagnostic AUTO setting (not one of bench/README.md's two): "default" with the special-point
 #: location tolerance EPSS tightened from 1e-4 to 1e-7 and its iteration limit ITMX
 #: raised from 8 to 20 (with 8 it drops some folds it cannot locate that tightly).
 EXTRA_SETTINGS = {"tight": {**SETTINGS["default"], "epss": 1e-7, "itmx": 20}}

@@ -1,7 +1,7 @@
 """The cost of N modes: orbit solves against N = 1..12, and the N = 4 vs N = 1 frequency response.
 
-DESIGN.md section 5: "an N = 4 response at most 8x the N = 1 response on the
-same range; orbit cost against N printed for N = 1..12". In one run:
+The targets: an N = 4 response at most 8x the N = 1 response on the same range;
+the orbit cost against N printed for N = 1..12 (bench/README.md). In one run:
 
 1. the orbit table: for a Table 6.1 case (default 5) as the Galerkin rod with
    N = 1..12 modes (``cs.Design(..., modes=N)``; N = 1 with variant "galerkin",

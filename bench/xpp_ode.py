@@ -35,7 +35,7 @@ cranksynth solves and nothing else:
    file is the same function to rounding;
 5. the oscillator ``x' = x + Omega y - x (x^2 + y^2)``,
    ``y' = -Omega x + y - y (x^2 + y^2)`` is appended exactly as in
-   bench/auto_runner.py (DESIGN.md section 5).
+   bench/auto_runner.py (bench/README.md).
 
 Example
 -------
