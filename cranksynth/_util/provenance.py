@@ -20,6 +20,7 @@ import subprocess
 import sys
 import time
 from dataclasses import asdict, is_dataclass
+from functools import cache
 from pathlib import Path
 
 #: Distributions whose versions a provenance record lists.
@@ -28,15 +29,22 @@ DISTRIBUTIONS = ("cranksynth", "numpy", "scipy", "casadi", "cvxpy", "clarabel", 
 
 def versions() -> dict[str, str]:
     """Python's version and each of :data:`DISTRIBUTIONS`' ("not installed" if absent)."""
+    return dict(_versions())
+
+
+@cache
+def _versions() -> tuple[tuple[str, str], ...]:
+    # read once per process: the metadata lookups cost about 10 ms, as much as a
+    # small sweep, and the modules a process has imported do not change under it
     from importlib import metadata
 
-    out = {"python": platform.python_version()}
+    out = [("python", platform.python_version())]
     for dist in DISTRIBUTIONS:
         try:
-            out[dist] = metadata.version(dist)
+            out.append((dist, metadata.version(dist)))
         except metadata.PackageNotFoundError:
-            out[dist] = "not installed"
-    return out
+            out.append((dist, "not installed"))
+    return tuple(out)
 
 
 def git_commit(root: str | os.PathLike | None = None) -> str | None:
