@@ -25,8 +25,10 @@ DESIGN_FIELDS = ("S", "xi", "mu2", "mu3", "mu4")
 #: The distributed rod's further parameters (its vector: DESIGN_FIELDS, these, omega).
 DISTRIBUTED_FIELDS = ("eta", "alpha2", "alpha3")
 
-#: The keys a dimensionless design table may set (the fields of :class:`Design`).
-DESIGN_KEYS = (*DESIGN_FIELDS, "variant", "modes", *DISTRIBUTED_FIELDS)
+#: The keys a dimensionless design table of a study or problem file may set.  The
+#: distributed rod's fields are not among them: a study of it (a frequency response
+#: takes minutes, docs/distributed.md section 8) runs from the Python API only.
+DESIGN_KEYS = (*DESIGN_FIELDS, "variant", "modes")
 
 #: The variant name of the distributed rod (set when eta is given).
 DISTRIBUTED = "distributed"
