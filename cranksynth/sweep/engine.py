@@ -27,6 +27,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import cloudpickle  # a task or model rhs defined in a script or notebook travels by value
+
 from .._util.provenance import versions
 from ..errors import ConvergenceError, ParameterError, check_int
 from ..models.base import Configured
@@ -160,10 +162,6 @@ def run_chunk(task: Task, indices: Sequence[int], designs: Sequence[Any],
 
 # ------------------------------------------------------------------- transport
 
-try:  # a user's model right-hand side defined in a script or a notebook travels by value
-    import cloudpickle as _pickler
-except ImportError:  # pragma: no cover - dask brings cloudpickle
-    _pickler = pickle
 
 #: Models of user systems unpickled in this (worker) process, by the sweep's token.
 _MODELS: dict[str, Any] = {}
@@ -183,6 +181,7 @@ class Transport:
     def __init__(self) -> None:
         self.token = uuid.uuid4().hex[:12]
         self.models: dict[int, tuple[str, bytes] | None] = {}
+        self.tasks: dict[int, tuple[Task, bytes]] = {}
 
     def close(self) -> None:
         """Forget this sweep's models (registered here for forked workers, which inherit them)."""
@@ -218,12 +217,36 @@ class Transport:
             else:
                 models[m[0]] = m[1]
                 items.append((m[0], d.values))
-        return _dumps((task, list(indices), items, models, catch, list(keep)), "task", task.name)
+        # the task (perhaps a user's function: cloudpickle) is pickled once per sweep and
+        # unpickled once per worker; the chunk itself takes the standard pickler, which
+        # is several times faster for the designs and leaves the cores to the workers
+        held = self.tasks.get(id(task))
+        if held is None or held[0] is not task:
+            held = self.tasks[id(task)] = (task, _dumps(task, "task", task.name))
+        payload = (held[1], list(indices), items, models, catch, list(keep))
+        try:
+            return pickle.dumps(payload, protocol=pickle.HIGHEST_PROTOCOL)
+        except (pickle.PicklingError, TypeError, AttributeError):
+            # a design only cloudpickle can carry (defined in a script): the same payload by value
+            return _dumps(payload, "designs", "the designs of a chunk")
+
+
+#: Tasks unpickled in this (worker) process, by their pickled bytes (the last few sweeps').
+_TASKS: dict[bytes, Task] = {}
+
+
+def _task(blob: bytes) -> Task:
+    task = _TASKS.get(blob)
+    if task is None:
+        if len(_TASKS) >= 8:
+            _TASKS.clear()
+        task = _TASKS[blob] = pickle.loads(blob)
+    return task
 
 
 def _dumps(obj: Any, name: str, what: str) -> bytes:
     try:
-        return _pickler.dumps(obj)
+        return cloudpickle.dumps(obj)
     except Exception as exc:  # noqa: BLE001 - any pickling failure means the same to the user
         raise ParameterError(name, what, "something worker processes can receive (a module-level task "
                              "function, a model whose rhs pickles; or run with executor='serial')",
@@ -232,7 +255,8 @@ def _dumps(obj: Any, name: str, what: str) -> bytes:
 
 def run_packed(blob: bytes) -> list[dict]:
     """The worker side of :class:`Transport`: unpack a chunk and run it."""
-    task, indices, items, models, catch, keep = pickle.loads(blob)
+    task_blob, indices, items, models, catch, keep = pickle.loads(blob)
+    task = _task(task_blob)
     designs = []
     for it in items:
         if isinstance(it, tuple):

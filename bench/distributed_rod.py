@@ -16,8 +16,10 @@ eta = 0.01, alpha2 = 3.1, alpha3 = 1 (``--eta`` for another):
 Medians over ``--repeats`` (orbits) with ``time.perf_counter``; the frequency
 response is timed once.  Run from the repository root::
 
-    python bench/distributed.py                 # degrees 4, 6, 10 (about 2 minutes)
-    python bench/distributed.py --degrees 6 --eta 0.00231
+    python bench/distributed_rod.py --degrees 6,8        # about 2 minutes
+    python bench/distributed_rod.py                      # degrees 4, 6, 10 (degree 10: minutes)
+    python bench/distributed_rod.py --no-response        # compile and orbit times only
+    python bench/distributed_rod.py --degrees 6 --eta 0.00231
 """
 
 from __future__ import annotations
@@ -35,11 +37,11 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--degrees", default="4,6,10")
-    ap.add_argument("--eta", type=float, default=0.01)
-    ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--keep-cache", action="store_true")
-    ap.add_argument("--no-response", action="store_true")
+    ap.add_argument("--degrees", default="4,6,10", help="polynomial degrees P = Pu [4,6,10]")
+    ap.add_argument("--eta", type=float, default=0.01, help="slenderness [0.01]")
+    ap.add_argument("--repeats", type=int, default=5, help="orbit repeats [5]")
+    ap.add_argument("--keep-cache", action="store_true", help="use the user's compile cache")
+    ap.add_argument("--no-response", action="store_true", help="skip the frequency responses")
     args = ap.parse_args()
     if not args.keep_cache:
         os.environ["CRANKSYNTH_CACHE"] = tempfile.mkdtemp(prefix="cranksynth-bench-")
