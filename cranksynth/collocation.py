@@ -1547,6 +1547,12 @@ def build_orbit(system: System, cfg, omega: float, x: np.ndarray, K: np.ndarray,
         amplitude_fast=amp, norm=norm, iterations=it, residuals=tuple(history), options=options)
 
 
+#: The smallest Newton step fraction from the model's own start: a start that needs
+#: shorter steps is far off (near a fold the linear response overshoots) and the ramp
+#: reaches the orbit for less than the line search would spend there.
+MODEL_START_DAMPING = 0.05
+
+
 def periodic_orbit(design, omega: float, guess: PeriodicOrbit | None = None,
                    options: CollocationOptions | None = None, k: int = 1) -> PeriodicOrbit:
     """The periodic steady state of a forced model at frequency ``omega``.
@@ -1599,8 +1605,8 @@ def periodic_orbit(design, omega: float, guess: PeriodicOrbit | None = None,
     P = 2 * math.pi * k / omega
     system = collocation_system(design.model, opts.ncol, intervals_for(design, opts, P), k)
     p = np.asarray(design.vector(omega), float)
-    def solve(make, max_iter: int, stall: int | None = None):
-        return lambda: solve_collocation(system, p, *make(), opts.tol, max_iter, stall=stall)
+    def solve(make, max_iter: int, stall: int | None = None, min_damping: float = 1e-4):
+        return lambda: solve_collocation(system, p, *make(), opts.tol, max_iter, min_damping, stall)
 
     starts = []
     if guess is not None:
@@ -1609,7 +1615,7 @@ def periodic_orbit(design, omega: float, guess: PeriodicOrbit | None = None,
     # resonance the linear response overshoots): the ramp is cheaper than
     # more iterations from it.
     starts.append(("model", solve(lambda: _model_guess(system, design, omega) or _zero_guess(system),
-                                  min(opts.max_iter, 12), stall=4)))
+                                  min(opts.max_iter, 12), stall=4, min_damping=MODEL_START_DAMPING)))
     starts.append(("ramp", lambda: _ramp(system, design, omega, opts)))
     starts.append(("simulation", solve(lambda: _simulation_guess(system, design, omega), opts.max_iter)))
     failures = []
