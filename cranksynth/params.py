@@ -11,7 +11,7 @@ not part of the design; it is passed to the solvers.  Giving the slenderness
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 
 import numpy as np
 
@@ -187,6 +187,12 @@ class Design:
         """The model's parameter vector [S, xi, mu2, mu3, mu4, Omega] (the
         distributed rod: [S, xi, mu2, mu3, mu4, eta, alpha2, alpha3, Omega])."""
         return np.array([getattr(self, k) for k in self.fields] + [float(omega)])
+
+    def __repr__(self) -> str:
+        # the distributed rod's fields only for the distributed rod
+        names = [f.name for f in fields(self)
+                 if self.distributed or f.name not in DISTRIBUTED_FIELDS]
+        return f"Design({', '.join(f'{k}={getattr(self, k)!r}' for k in names)})"
 
     def label(self) -> str:
         """Short text for titles and legends: "S=0.5, xi=0.01, mu2=0.02"."""
