@@ -77,6 +77,13 @@ class Model:
     evaluates the right-hand side and its derivatives more cheaply than
     differentiating :meth:`expression` (the distributed rod's assembled
     Jacobians).  The numerical layers then use it for every stage evaluation.
+    Two more optional members serve the continuation of stiff models
+    (:mod:`cranksynth.continuation.problems`): ``arclength_weights(values)``,
+    the (n,) weights of the states in the arclength (AUTO's THU; 1 without
+    it: states of very different sizes would otherwise measure the step in the
+    largest only), and ``relaxation_iterations``, the corrector iterations any
+    predicted point needs to relax quasi-static fields, which the step control
+    does not count (0 without it).
     """
 
     name: str
