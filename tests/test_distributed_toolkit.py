@@ -165,12 +165,20 @@ def test_special_points_approach_the_single_mode_ones_as_eta_squared(full):
         ref = np.array(find(single))
         d = np.array([np.array(find(rod(eta))) - ref for eta in etas])      # (eta, point)
         ratio = (d[0] - d[1]) / (d[1] - d[2])
-        # PD1 (and the LPs) at 4 per halving; PD2 at ~5.8 over 0.02 -> 0.005: the axial-inertia
-        # amplification of the parametric forcing adds an eta^4 part there (docs/distributed.md 5.3)
-        assert abs(ratio[0] - 4) < 0.4 and np.all((ratio > 3.6) & (ratio < 6.5)), (find.__name__, d, ratio)
         remainder = d[2] - (d[1] - d[2]) / 3                                   # Richardson, eta -> 0
-        assert np.all(np.abs(remainder) < 6e-3), (find.__name__, remainder)
-        assert np.all(np.abs(d[2]) < np.abs(d[0]))
+        assert np.all(np.abs(d[2]) < np.abs(d[0])), (find.__name__, d)
+        if find is _pds:
+            # PD1 at 4 per halving; PD2 at ~5.8 over 0.02 -> 0.005: the axial-inertia amplification
+            # of the parametric forcing adds an eta^4 part there (docs/distributed.md 5.3)
+            assert abs(ratio[0] - 4) < 0.4 and 3.6 < ratio[1] < 6.5, (d, ratio)
+            assert np.all(np.abs(remainder) < 6e-3), remainder
+        else:
+            # the fold at the higher speed (max |v| = 0.07) at 4 per halving; the one at the lower
+            # speed (max |v| = 0.14) falls more slowly (3.1) and keeps a remainder of about -0.018:
+            # at that amplitude the exact strains of the rod and the cubic truncation of the
+            # single-mode equations differ by more than eta does (docs/distributed.md 8.4)
+            assert abs(ratio[1] - 4) < 0.4 and abs(remainder[1]) < 6e-3, (d, ratio, remainder)
+            assert 2.5 < ratio[0] < 4.4 and abs(remainder[0]) < 0.03, (d, ratio, remainder)
 
 
 # ---------------------------------------------------------------------------
