@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 import pytest
+from rods import DEFAULT_ROD_TOML, SMALL_ROD_TOML
 
 import cranksynth as cs
 from cranksynth import cli
@@ -251,8 +252,7 @@ def test_bad_k_exits_2(capsys):
 # issue 14: SI results, validity notes, --version, examples, --csv
 # ---------------------------------------------------------------------------
 
-ROD_TOML = ("L = 0.5\nr = 0.005\nE = 210e9\nI = 1.0666666666666667e-10\nA = 8.0e-5\nrho = 7850.0\n"
-            "m_slider = 0.157\nmu_c = 3.56e7\nallowable = 250e6\n")
+ROD_TOML = DEFAULT_ROD_TOML + "allowable = 250e6\n"
 
 
 @pytest.fixture
@@ -333,18 +333,10 @@ def test_reproduce_list(capsys):
     assert rc == 0 and "table_6_2" in out
 
 
-PROBLEM_TINY_SLIDER = """
+PROBLEM_TINY_SLIDER = f"""
 name = "a slider too light"
 [rod]
-L = 0.25
-r = 0.0125
-E = 210e9
-I = 1.0666666666666667e-10
-A = 8.0e-5
-rho = 7850.0
-m_slider = 0.0785
-mu_c = 8.9e6
-[variables]
+{SMALL_ROD_TOML}[variables]
 S = [0.0, 0.01]
 [objective]
 type = "superharmonic_amplitude"

@@ -15,14 +15,14 @@ import time
 
 import numpy as np
 import pytest
+from rods import DEFAULT_ROD_TOML
 
 import cranksynth as cs
 from cranksynth import cli
 from cranksynth.errors import check_finite, check_int, check_nonnegative, check_positive
 from cranksynth.study import load_study_file, study_spec
 
-ROD = ("L = 0.5\nr = 0.005\nE = 210e9\nI = 1.0666666666666667e-10\nA = 8.0e-5\nrho = 7850.0\n"
-       "m_slider = 0.157\nmu_c = 3.56e7\n")
+ROD = DEFAULT_ROD_TOML
 
 PROBLEM = """name = "p"
 [base]

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rods import SMALL_ROD, SMALL_ROD_TOML
 
 import cranksynth as cs
 from cranksynth import cli
@@ -595,8 +596,7 @@ def test_headless_chromium_detects_a_broken_image(tmp_path):
 # ---------------------------------------------------------------------------
 
 #: The rod of examples/band_design.toml: 0.25 m, 20 mm x 4 mm, 12.5 mm crank, 78.5 g slider.
-OTHER_ROD = {"L": 0.25, "r": 0.0125, "E": 210e9, "I": 0.020 * 0.004**3 / 12, "A": 0.020 * 0.004,
-             "rho": 7850.0, "m_slider": 0.0785, "mu_c": 8.9e6}
+OTHER_ROD = SMALL_ROD
 
 
 def _page_text(path: Path) -> str:
@@ -713,18 +713,10 @@ def test_tongue_shading_follows_the_curve_and_the_bounds(other):
         assert poly.contains_point((w, xi)) == unstable, (w, xi, mu)
 
 
-ROD_PROBLEM = """
+ROD_PROBLEM = f"""
 name = "2nd harmonic of the 0.25 m rod"
 [rod]
-L = 0.25
-r = 0.0125
-E = 210e9
-I = 1.0666666666666667e-10
-A = 8.0e-5
-rho = 7850.0
-m_slider = 0.0785
-mu_c = 8.9e6
-[variables]
+{SMALL_ROD_TOML}[variables]
 S = [0.0, 1.0]
 [objective]
 type = "superharmonic_amplitude"
