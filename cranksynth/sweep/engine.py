@@ -181,7 +181,7 @@ class Transport:
     def __init__(self) -> None:
         self.token = uuid.uuid4().hex[:12]
         self.models: dict[int, tuple[str, bytes] | None] = {}
-        self.tasks: dict[int, tuple[Task, bytes]] = {}
+        self.task: tuple[Task, bytes] | None = None   # a sweep's one task and its pickle
 
     def close(self) -> None:
         """Forget this sweep's models (registered here for forked workers, which inherit them)."""
@@ -220,10 +220,9 @@ class Transport:
         # the task (perhaps a user's function: cloudpickle) is pickled once per sweep and
         # unpickled once per worker; the chunk itself takes the standard pickler, which
         # is several times faster for the designs and leaves the cores to the workers
-        held = self.tasks.get(id(task))
-        if held is None or held[0] is not task:
-            held = self.tasks[id(task)] = (task, _dumps(task, "task", task.name))
-        payload = (held[1], list(indices), items, models, catch, list(keep))
+        if self.task is None or self.task[0] is not task:
+            self.task = (task, _dumps(task, "task", task.name))
+        payload = (self.task[1], list(indices), items, models, catch, list(keep))
         try:
             return pickle.dumps(payload, protocol=pickle.HIGHEST_PROTOCOL)
         except (pickle.PicklingError, TypeError, AttributeError):
