@@ -25,10 +25,8 @@ response is timed once.  Run from the repository root::
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -43,8 +41,14 @@ def main() -> None:
     ap.add_argument("--keep-cache", action="store_true", help="use the user's compile cache")
     ap.add_argument("--no-response", action="store_true", help="skip the frequency responses")
     args = ap.parse_args()
-    if not args.keep_cache:
-        os.environ["CRANKSYNTH_CACHE"] = tempfile.mkdtemp(prefix="cranksynth-bench-")
+    sys.path.insert(0, str(ROOT / "bench"))
+    from orbits import fresh_cache
+
+    with fresh_cache(not args.keep_cache):
+        _run(args)
+
+
+def _run(args) -> None:
     sys.path.insert(0, str(ROOT))
     import cranksynth as cs
     from cranksynth import collocation as co

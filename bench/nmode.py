@@ -36,12 +36,17 @@ import os
 import platform
 import statistics
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 import cranksynth as cs
 from cranksynth._compile import cache_dir
+
+try:
+    from bench.orbits import fresh_cache
+except ImportError:  # run as a script from anywhere
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from orbits import fresh_cache
 
 
 def timed(fn, repeats: int) -> tuple[float, list[float], object]:
@@ -160,11 +165,8 @@ def main(argv=None) -> int:
                     help="use an empty native-code cache, so 'setup' and 'first' include compiling")
     ap.add_argument("--json", type=Path, default=None, help="also write all numbers to this JSON file")
     args = ap.parse_args(argv)
-    if args.fresh_cache:
-        with tempfile.TemporaryDirectory(prefix="cranksynth-bench-") as tmp:
-            os.environ["CRANKSYNTH_CACHE"] = tmp
-            return _run(args)
-    return _run(args)
+    with fresh_cache(args.fresh_cache):
+        return _run(args)
 
 
 def _ints(s: str) -> list[int]:

@@ -44,6 +44,7 @@ Run from the repository root::
 from __future__ import annotations
 
 import argparse
+import contextlib
 import gc
 import os
 import statistics
@@ -88,14 +89,20 @@ def main(argv=None) -> int:
     ap.add_argument("--json", default=None, help="also write all numbers to this JSON file")
     args = ap.parse_args(argv)
 
-    if args.fresh_cache:
-        tmp = tempfile.TemporaryDirectory(prefix="cranksynth-bench-")
-        os.environ["CRANKSYNTH_CACHE"] = tmp.name
-        try:
-            return _run(args)
-        finally:
-            tmp.cleanup()
-    return _run(args)
+    with fresh_cache(args.fresh_cache):
+        return _run(args)
+
+
+@contextlib.contextmanager
+def fresh_cache(enabled: bool = True):
+    """With ``enabled``, an empty native-code cache (CRANKSYNTH_CACHE) for the block,
+    removed afterwards, so that first calls include compiling; else nothing."""
+    if not enabled:
+        yield
+        return
+    with tempfile.TemporaryDirectory(prefix="cranksynth-bench-") as tmp:
+        os.environ["CRANKSYNTH_CACHE"] = tmp
+        yield
 
 
 def _run(args) -> int:
