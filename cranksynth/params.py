@@ -11,7 +11,7 @@ not part of the design; it is passed to the solvers.  Giving the slenderness
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
@@ -177,10 +177,12 @@ class Design:
     def as_dict(self) -> dict:
         """Plain dict of the fields (JSON-friendly); eta, alpha2, alpha3 only for
         the distributed rod."""
-        d = asdict(self)
+        # the fields are numbers, strings and None: a shallow copy is asdict's deep one
+        # (sweeps form 10^5 of these before they start)
+        d = dict(vars(self))
         if not self.distributed:
             for k in DISTRIBUTED_FIELDS:
-                d.pop(k)
+                del d[k]
         return d
 
     def vector(self, omega: float) -> np.ndarray:

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..errors import ParameterError, check_finite, check_int, check_positive
 from ..models.base import check_system
-from ..params import DISTRIBUTED_FIELDS, Design
+from ..params import Design
 
 __all__ = ["MAX_ITEMS", "as_system", "check_sweep_size", "check_tolerances", "design_parameters", "draw",
            "grid_designs", "max_workers", "system_record", "tolerance_designs", "tolerance_std"]
@@ -148,14 +148,6 @@ def design_parameters(system: Any) -> tuple[str, ...]:
 
 def system_record(system: Any) -> dict:
     """The JSON form of a configured system in a sweep log (``system.as_dict()``)."""
-    if type(system) is Design:
-        # the same dict as Design.as_dict (a flat dataclass), without dataclasses.asdict's
-        # deep copy: 10^5 designs are formed before a sweep starts
-        out = dict(vars(system))
-        if not system.distributed:
-            for key in DISTRIBUTED_FIELDS:
-                del out[key]
-        return out
     return system.as_dict()
 
 
