@@ -12,12 +12,15 @@ What is measured (``time.perf_counter``):
 * ``orbit``: the solver alone, a cold ``cs.periodic_orbit(case, 1.5)`` for each
   of the 27 Table 6.1 cases (median of 5 solves each, after one untimed), and
   the median over the cases -- the per-design cost a sweep is compared with;
-* ``serial`` and ``local``: ``sweep(grid, ("orbit", {"omega": 1.5}), out=log)`` with
-  ``executor="serial"`` and with ``workers=2``, alternated ``--repeats`` times
-  (so both see the same load), the wall time of the call (worker start and the
-  log included) over 2000; the speed-up is serial over local within each
-  repeat, and every run's values are compared with the first serial run's bit
-  for bit.  Beside it, from the items' CPU times in the logs (``cpu_s``), the
+* ``serial``, ``local`` and ``kept``: ``sweep(grid, ("orbit", {"omega": 1.5}),
+  out=log)`` with ``executor="serial"``, with ``workers=2`` after
+  ``close_workers()`` (the workers started by the sweep, as in one CLI run),
+  and once more with ``workers=2`` (the workers kept from the sweep before, as
+  in a script or notebook that sweeps again), in turn ``--repeats`` times (so
+  all see the same load); the wall time of the call (worker start and the log
+  included) over 2000; the speed-ups are serial over local and over kept
+  within each repeat, and every run's values are compared with the first
+  serial run's bit for bit.  Beside it, from the items' CPU times in the logs (``cpu_s``), the
   speed-up two free cores would give: the serial items' CPU over the busiest
   worker's; and the share of a core the serial run got (its CPU over its wall
   time) -- below 100 % the machine was busy;
@@ -99,43 +102,55 @@ def _cpu(log: Path) -> tuple[float, dict[str, float]]:
 
 
 def bench_grid(repeats: int, tmp: Path) -> tuple[dict, object]:
+    from cranksynth.sweep import close_workers
+
     base = cs.Design(S=0.5, xi=0.01, mu2=0.02)
     designs = grid_designs(base, {"S": np.linspace(0.0, 1.0, N)})
     ref = None
     rows = []
     for r in range(repeats):
-        logs = tmp / f"serial{r}.jsonl", tmp / f"local{r}.jsonl"
+        logs = tmp / f"serial{r}.jsonl", tmp / f"cold{r}.jsonl", tmp / f"kept{r}.jsonl"
         c0, t0 = time.process_time(), time.perf_counter()
         a = sweep(designs, TASK, executor="serial", progress=False, out=logs[0])
         ts, cs_ = time.perf_counter() - t0, time.process_time() - c0
         la = load()
+        close_workers()                 # the cold run starts its workers (as one CLI sweep does)
         t0 = time.perf_counter()
         b = sweep(designs, TASK, workers=2, progress=False, out=logs[1])
         tl = time.perf_counter() - t0
+        t0 = time.perf_counter()        # the next sweep of the process: workers kept
+        k = sweep(designs, TASK, workers=2, progress=False, out=logs[2])
+        tk = time.perf_counter() - t0
         lb = load()
+        assert not b.provenance["workers_kept"] and k.provenance["workers_kept"]
         ref = ref or a
-        same = a.values == ref.values and b.values == ref.values
+        same = a.values == ref.values and b.values == ref.values and k.values == ref.values
         cpu_serial, _ = _cpu(logs[0])
         cpu_local, per = _cpu(logs[1])
         # what the engine would give with a free core per worker: the serial items' CPU
         # over the busiest worker's (ignoring the start of the workers, measured in wall)
         ideal = cpu_serial / max(per.values())
-        rows.append({"serial_s": ts, "local_s": tl, "speedup": ts / tl, "identical": same,
+        rows.append({"serial_s": ts, "local_s": tl, "kept_s": tk, "speedup": ts / tl,
+                     "speedup_kept": ts / tk, "identical": same,
                      "serial_ms_per_design": 1e3 * ts / N, "local_ms_per_design": 1e3 * tl / N,
+                     "kept_ms_per_design": 1e3 * tk / N,
                      "serial_core_share": cs_ / ts, "items_cpu_serial_s": cpu_serial,
                      "items_cpu_local_s": cpu_local, "cpu_speedup": ideal,
                      "start_method": b.provenance["start_method"], "load_serial": la, "load_local": lb})
         print(f"repeat {r + 1}: serial {1e3 * ts / N:.3f} ms/design ({ts:.2f} s, {cs_ / ts:.0%} of a core) "
-              f"[{la}]; 2 workers {1e3 * tl / N:.3f} ms/design ({tl:.2f} s, {b.provenance['start_method']}) "
-              f"[{lb}]; speed-up {ts / tl:.2f} (from CPU times {ideal:.2f}); bit-identical {same}",
-              flush=True)
+              f"[{la}]; 2 workers {1e3 * tl / N:.3f} ms/design ({tl:.2f} s, {b.provenance['start_method']}), "
+              f"kept {1e3 * tk / N:.3f} ({tk:.2f} s) [{lb}]; speed-up {ts / tl:.2f}, kept {ts / tk:.2f} "
+              f"(from CPU times {ideal:.2f}); bit-identical {same}", flush=True)
         for f in logs:
             f.unlink()
-    keys = ("serial_ms_per_design", "local_ms_per_design", "speedup", "cpu_speedup", "serial_core_share")
+    close_workers()
+    keys = ("serial_ms_per_design", "local_ms_per_design", "kept_ms_per_design", "speedup", "speedup_kept",
+            "cpu_speedup", "serial_core_share")
     med = {k: statistics.median(x[k] for x in rows) for k in keys}
     print(f"median of {repeats}: serial {med['serial_ms_per_design']:.3f} ms/design (target <= 2.5), "
           f"2 workers {med['local_ms_per_design']:.3f} ms/design, speed-up {med['speedup']:.2f} "
-          f"(target >= 1.7; from the items' CPU times {med['cpu_speedup']:.2f})", flush=True)
+          f"(target >= 1.7), with the workers kept from the sweep before {med['speedup_kept']:.2f} "
+          f"(from the items' CPU times {med['cpu_speedup']:.2f})", flush=True)
     return {"repeats": rows, "median": med, "all_identical": all(x["identical"] for x in rows)}, ref
 
 

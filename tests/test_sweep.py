@@ -573,6 +573,107 @@ def test_ctrl_c_exits_130_with_one_line_and_a_resumable_log(tmp_path):
         log.close()
 
 
+# ------------------------------------------------- workers kept between sweeps
+
+
+def _dead(pids, timeout: float = 15.0) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if all(_state(p) == "Z" for p in pids):
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def _state(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return "Z"
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_workers_are_kept_for_the_next_sweep_and_give_the_same_numbers():
+    from cranksynth.sweep import close_workers
+    from cranksynth.sweep.backends import kept_workers
+
+    designs = grid_designs(BASE, {"S": np.linspace(0.0, 1.0, 24)})
+    ref = sweep(designs, TASK, executor="serial", progress=False)
+    close_workers()
+    first = sweep(designs, TASK, workers=2, progress=False)
+    pids = kept_workers()
+    assert not first.provenance["workers_kept"] and len(pids) == 2
+    second = sweep(designs, TASK, workers=2, progress=False)
+    assert second.provenance["workers_kept"] and kept_workers() == pids
+    assert first.values == second.values == ref.values
+    # another worker count, or keep_workers=False, stops them first
+    fresh = sweep(designs, TASK, progress=False, options=SweepOptions(workers=2, keep_workers=False))
+    assert not fresh.provenance["workers_kept"] and fresh.values == ref.values
+    assert kept_workers() == [] and _dead(pids)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_kept_workers_are_not_reused_dead_or_after_an_error_or_a_new_task():
+    from cranksynth.sweep import close_workers, register_task
+    from cranksynth.sweep.backends import kept_workers
+    from cranksynth.sweep.tasks import TASKS
+
+    designs = grid_designs(BASE, {"S": np.linspace(0.0, 1.0, 8)})
+    ref = sweep(designs, TASK, executor="serial", progress=False)
+    sweep(designs, TASK, workers=2, progress=False)
+    pids = kept_workers()
+    os.kill(pids[0], signal.SIGKILL)             # a kept worker dies (the OOM killer)
+    assert _dead(pids[:1])
+    res = sweep(designs, TASK, workers=2, progress=False)
+    assert not res.provenance["workers_kept"] and res.values == ref.values
+    assert set(kept_workers()).isdisjoint(pids)
+    # a task registered since the fork would be missing in the kept workers
+    pids = kept_workers()
+    register_task("test_scaled_kept", scaled, defaults={"k": 2.0})
+    try:
+        res = sweep(designs, "test_scaled_kept", workers=2, progress=False)
+        assert not res.provenance["workers_kept"] and _dead(pids)
+        assert list(res.array("kS")) == [2.0 * d.S for d in designs]
+    finally:
+        TASKS.pop("test_scaled_kept")
+    # a sweep stopped by a task's bug keeps no worker
+    with pytest.raises(ValueError, match="a bug in the task"):
+        sweep(designs, buggy, workers=2, progress=False)
+    assert kept_workers() == []
+    close_workers()
+
+
+KEEP_SCRIPT = """
+import sys, time
+import cranksynth as cs
+from cranksynth.sweep import sweep
+from cranksynth.sweep.backends import kept_workers
+sweep([cs.Design(S=s, xi=0.01, mu2=0.02) for s in (0.1, 0.2, 0.3)], ("steady_amplitude", {"omega": 0.5}),
+      workers=2, progress=False)
+print(*kept_workers(), flush=True)
+time.sleep(120)
+"""
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_kill_9_of_a_process_holding_kept_workers_leaves_none():
+    env = {**os.environ, "PYTHONPATH": str(Path(TESTS).parent)}
+    proc = subprocess.Popen([sys.executable, "-c", KEEP_SCRIPT], start_new_session=True, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        pids = [int(p) for p in proc.stdout.readline().split()]
+        assert len(pids) == 2, proc.stderr.read()
+        assert all(p in _session(proc.pid) for p in pids)      # idle, waiting for the next sweep
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=30)
+        assert _dead(pids), "kept workers outlived the killed process"
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.stdout.close()
+        proc.stderr.close()
+
+
 # ------------------------------------------------ chunks, any model, bit-identical
 
 

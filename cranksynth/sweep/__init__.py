@@ -34,6 +34,7 @@ Examples
 """
 
 from . import quantities  # noqa: F401  (registers the tolerance_quantities task)
+from .backends import close_workers
 from .designs import MAX_ITEMS, check_sweep_size, grid_designs, max_workers, tolerance_designs
 from .engine import SweepOptions, default_chunk, sweep
 from .log import LOG_FORMAT, SweepLog, read_sweep
@@ -53,7 +54,8 @@ from .tolerance import Limit, Tolerance, ToleranceStudy, tolerance_study
 
 __all__ = [
     "LOG_FORMAT", "Limit", "MAX_ITEMS", "REQUIRED", "SweepFailure", "SweepLog", "SweepOptions", "SweepResult",
-    "TASKS", "Task", "TaskSpec", "available_tasks", "check_sweep_size", "default_chunk", "grid_designs",
+    "TASKS", "Task", "TaskSpec", "available_tasks", "check_sweep_size", "close_workers", "default_chunk",
+    "grid_designs",
     "instability_width_task", "max_workers", "orbit_task", "read_sweep", "register_task",
     "Tolerance", "ToleranceStudy", "steady_amplitude", "sweep", "tolerance_designs",
     "tolerance_study",

@@ -1,12 +1,16 @@
 """Where a sweep's chunks run: local worker processes, an executor, or Dask.
 
-Local workers are started once per sweep, before the progress bar: on Linux
-they are forked from the sweeping process when it runs a single thread (they
-start in milliseconds with the model's compiled functions already loaded),
-otherwise spawned (a fresh interpreter that imports cranksynth, about 2 s).
-They die with the sweep: Ctrl-C stops them at once, and if the sweep is
-killed (even by SIGKILL) the kernel kills them (Linux ``PR_SET_PDEATHSIG``),
-with a watchdog thread as the second line of defence.
+Local workers are started by the first sweep that needs them, before its
+progress bar: on Linux they are forked from the sweeping process when it runs
+a single thread (they start in milliseconds with the model's compiled
+functions already loaded), otherwise spawned (a fresh interpreter that
+imports cranksynth, about 2 s).  A sweep that ends cleanly leaves them
+running for the next sweep of the same process (like joblib's reusable
+executor), which then starts at once; :func:`close_workers` stops them, and
+so does the interpreter's exit.  They die with the process that started them:
+Ctrl-C stops them at once (they are not kept after it, nor after any error),
+and if that process is killed (even by SIGKILL) the kernel kills them (Linux
+``PR_SET_PDEATHSIG``), with a watchdog thread as the second line of defence.
 """
 
 from __future__ import annotations
@@ -25,8 +29,8 @@ from typing import Any
 
 from ..errors import ParameterError
 
-__all__ = ["Backend", "START_METHODS", "dask_client", "default_start_method", "is_dask_client",
-           "worker_init", "worker_ready"]
+__all__ = ["Backend", "START_METHODS", "close_workers", "dask_client", "default_start_method",
+           "is_dask_client", "kept_workers", "worker_init", "worker_ready"]
 
 #: Start methods of local worker processes a sweep accepts.
 START_METHODS = ("fork", "spawn", "forkserver")
@@ -46,6 +50,68 @@ def default_start_method() -> str:
     if sys.platform.startswith("linux") and threading.active_count() == 1:
         return "fork"
     return "spawn"
+
+
+class _Kept:
+    """The local pool a clean sweep left running, with the process that made it."""
+
+    pool: cf.ProcessPoolExecutor | None = None
+    key: tuple | None = None               # (workers, start method, state at the fork)
+    pid: int | None = None                 # a forked child must not use its parent's pool
+
+
+def _healthy(pool: cf.ProcessPoolExecutor, n: int) -> bool:
+    # concurrent.futures has no public health check; its flags and process table are
+    # what its own submit() consults
+    if getattr(pool, "_broken", False) or getattr(pool, "_shutdown_thread", False):
+        return False
+    procs = getattr(pool, "_processes", None) or {}
+    return len(procs) == n and all(p.is_alive() for p in procs.values())
+
+
+def _take_kept(n: int, method: str | None, state: Any) -> tuple[cf.ProcessPoolExecutor, str] | None:
+    """The kept pool if it has ``n`` live workers, start ``method`` (when given) and the
+    caller's ``state``; it is then the caller's until :meth:`Backend.close` keeps it
+    again.  Any other kept pool is stopped (and its threads joined, so that the thread
+    count tells again whether forking is safe): a process holds at most one idle pool."""
+    pool, key = _Kept.pool, _Kept.key
+    _Kept.pool = _Kept.key = None
+    if pool is None:
+        return None
+    if (_Kept.pid == os.getpid() and key[0] == n and (method is None or key[1] == method)
+            and key[2] == state and _healthy(pool, n)):
+        return pool, key[1]
+    if _Kept.pid == os.getpid():
+        _stop(pool)
+    return None
+
+
+def _stop(pool: cf.ProcessPoolExecutor) -> None:
+    for proc in list(getattr(pool, "_processes", {}).values()):
+        with contextlib.suppress(Exception):
+            proc.kill()
+    with contextlib.suppress(Exception):
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def kept_workers() -> list[int]:
+    """Process ids of the local workers kept for the next sweep of this process ([] if none)."""
+    if _Kept.pool is None or _Kept.pid != os.getpid():
+        return []
+    return sorted(p.pid for p in getattr(_Kept.pool, "_processes", {}).values())
+
+
+def close_workers() -> None:
+    """Stop the local worker processes kept for the next sweep (if any).
+
+    A sweep that ended cleanly leaves its local workers idle for the next one
+    (they hold a copy of this process's memory, and no CPU); the interpreter's
+    exit stops them too.
+    """
+    pool = _Kept.pool
+    _Kept.pool = _Kept.key = None
+    if pool is not None and _Kept.pid == os.getpid():
+        _stop(pool)
 
 
 def worker_init(parent_pid: int | None, close_fd: int | None = None) -> None:
@@ -131,15 +197,23 @@ class Backend:
         Their start method (None: :func:`default_start_method`).
     close_fd : int, optional
         A descriptor forked workers close (the sweep log).
+    keep : bool
+        Local workers: take those an earlier sweep kept (if they match), and
+        keep them after a clean sweep; False starts new ones and stops them.
+    state : hashable
+        What the workers must have been forked with to be reused (the task
+        registry's :func:`~cranksynth.sweep.tasks.registry_state`).
     """
 
     def __init__(self, executor: Any, workers: int | None, mp_context: str | None,
-                 close_fd: int | None = None) -> None:
+                 close_fd: int | None = None, keep: bool = True, state: Any = None) -> None:
         self.owned = None          # an executor/client we created and must close
         self.client = None
         self.pool = None
         self.kind = ""
         self.start_method = None
+        self.reused = False        # local workers kept from an earlier sweep of this process
+        self.keep, self.state = False, None
         self.done: queue.Queue = queue.Queue()
         if isinstance(executor, str) and executor not in ("local", "serial"):
             if ":" not in executor:
@@ -152,21 +226,24 @@ class Backend:
             self.kind = f"dask:{getattr(executor.scheduler, 'address', '?')}"
         elif executor is None or executor == "local":
             n = workers if workers is not None else min(2, os.cpu_count() or 1)
-            method = mp_context or default_start_method()
-            ctx = multiprocessing.get_context(method)
-            # a forkserver's workers are its children, not ours: only spawn/fork children
-            # can check that their parent is this process
-            parent = None if method == "forkserver" else os.getpid()
-            self.pool = self.owned = cf.ProcessPoolExecutor(
-                max_workers=n, mp_context=ctx, initializer=worker_init,
-                initargs=(parent, close_fd if method == "fork" else None))
+            self.keep, self.state = keep, state
+            if keep:
+                kept = _take_kept(n, mp_context, state)
+            else:
+                close_workers()        # its threads would make forking unsafe
+                kept = None
+            if kept is not None:
+                self.pool, method = kept
+                self.reused = True
+            else:
+                # the kept pool's own threads are not the caller's: with no pool kept,
+                # the thread count says whether forking is safe
+                method = mp_context or default_start_method()
+                self.pool = self._start(n, method, close_fd)
+            self.owned = self.pool
             self.workers = n
             self.start_method = method
             self.kind = f"local processes ({method})"
-            # start them now (a forked pool starts all at its first submit), before any
-            # thread of the sweep (the progress bar's) exists
-            for _ in range(n):
-                self.pool.submit(worker_ready)
         elif isinstance(executor, cf.Executor):
             self.pool = executor
             self.kind = type(executor).__name__
@@ -179,6 +256,20 @@ class Backend:
         elif not hasattr(self, "workers"):
             self.workers = getattr(executor, "_max_workers", None) or 1
         self.token = uuid.uuid4().hex[:12]
+
+    @staticmethod
+    def _start(n: int, method: str, close_fd: int | None) -> cf.ProcessPoolExecutor:
+        ctx = multiprocessing.get_context(method)
+        # a forkserver's workers are its children, not ours: only spawn/fork children
+        # can check that their parent is this process
+        parent = None if method == "forkserver" else os.getpid()
+        pool = cf.ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=worker_init,
+                                      initargs=(parent, close_fd if method == "fork" else None))
+        # start them now (a forked pool starts all at its first submit), before any
+        # thread of the sweep (the progress bar's) exists
+        for _ in range(n):
+            pool.submit(worker_ready)
+        return pool
 
     def submit(self, fn: Callable, arg: Any, key: str) -> Any:
         """Run ``fn(arg)``; ``key`` names the task on Dask."""
@@ -200,22 +291,26 @@ class Backend:
                 f.cancel()
 
     def close(self, wait: bool = True, kill: bool = False) -> None:
-        """Close an executor we created.  ``kill``: stop our worker processes now
-        (after Ctrl-C: an item still running would otherwise hold up the exit)."""
+        """Close an executor we created.  After a clean sweep (``wait`` and not
+        ``kill``) local workers are kept for the next sweep of this process;
+        after an error they are shut down without waiting for items still
+        running, and ``kill`` (after Ctrl-C) stops them at once: an item still
+        running would otherwise hold up the exit."""
         if self.owned is None:
             return
+        owned, self.owned = self.owned, None
         if self.client is not None:
             with contextlib.suppress(Exception):
-                self.owned.close()
+                owned.close()
             return
         if kill:
             # ProcessPoolExecutor has no public way to stop running items (3.14's
             # terminate_workers); its process table is the documented-by-use way
-            for proc in list(getattr(self.owned, "_processes", {}).values()):
-                with contextlib.suppress(Exception):
-                    proc.kill()
-            with contextlib.suppress(Exception):
-                self.owned.shutdown(wait=True, cancel_futures=True)
+            _stop(owned)
             return
-        # after an error, don't wait for items still running
-        self.owned.shutdown(wait=wait, cancel_futures=True)
+        if wait and self.keep and _healthy(owned, self.workers):
+            close_workers()            # (none is kept while a sweep holds its pool)
+            _Kept.pool, _Kept.pid = owned, os.getpid()
+            _Kept.key = (self.workers, self.start_method, self.state)
+            return
+        owned.shutdown(wait=wait, cancel_futures=True)

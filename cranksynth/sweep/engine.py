@@ -37,7 +37,7 @@ from .designs import MAX_ITEMS, as_system, check_sweep_size, max_workers, system
 from .log import SweepLog, now
 from .progress import progress as _progress
 from .result import SweepFailure, SweepResult
-from .tasks import Task, resolve_task
+from .tasks import Task, registry_state, resolve_task
 
 __all__ = ["MAX_CHUNK", "SweepOptions", "default_chunk", "plan_chunks", "run_chunk", "run_packed",
            "sweep"]
@@ -86,10 +86,21 @@ class SweepOptions:
     chunk : int, optional
         Designs per task call, 1 .. 10^4; default :func:`default_chunk`.  A
         resumed sweep uses the chunk size its log records.
+    keep_workers : bool, default True
+        Keep the local worker processes after a clean sweep for the next
+        sweep of this process, which then starts at once (no fork, no
+        copy-on-write faults; for spawned workers no 2 s start).  They are
+        reused while the worker count, the start method and the task
+        registry are those they were started with; they are copies of this
+        process as it was then, so a task that reads module state changed
+        since needs ``keep_workers=False`` (or
+        :func:`~cranksynth.sweep.close_workers` after the change).
+        False: workers of their own for this sweep, stopped at its end.
 
-    Local worker processes die with the sweep: after Ctrl-C the parent stops
-    them, and if the parent is killed (even by SIGKILL) they exit at once
-    (Linux: a parent-death signal; elsewhere within about a second).
+    Local worker processes die with the process that started them: after
+    Ctrl-C (or any error) the sweep stops them, and if the process is killed
+    (even by SIGKILL) they exit at once (Linux: a parent-death signal;
+    elsewhere within about a second).
     """
 
     workers: int | None = None
@@ -98,6 +109,7 @@ class SweepOptions:
     catch: tuple = (ConvergenceError,)
     max_items: int = MAX_ITEMS
     chunk: int | None = None
+    keep_workers: bool = True
 
     def __post_init__(self) -> None:
         if self.workers is not None:
@@ -107,6 +119,8 @@ class SweepOptions:
         object.__setattr__(self, "max_items", check_int("max_items", self.max_items, 1))
         if self.chunk is not None:
             object.__setattr__(self, "chunk", check_int("chunk", self.chunk, 1, 10**4))
+        if not isinstance(self.keep_workers, bool):
+            raise ParameterError("keep_workers", self.keep_workers, "True or False")
         if self.mp_context is not None and (not isinstance(self.mp_context, str)
                                             or self.mp_context not in START_METHODS):
             raise ParameterError("mp_context", self.mp_context, "'fork', 'spawn' or 'forkserver'")
@@ -262,6 +276,8 @@ def run_packed(blob: bytes) -> list[dict]:
             token, values = it
             model = _MODELS.get(token)
             if model is None:
+                if len(_MODELS) >= 16:     # a kept worker serves many sweeps: the last few's models
+                    _MODELS.clear()
                 model = _MODELS[token] = pickle.loads(models[token])
             designs.append(Configured(model, values))
         else:
@@ -370,7 +386,8 @@ def sweep(designs: Sequence[Any], task: Any, executor: Any = None, out: str | os
             log.close()
     return _result(designs, records, task, {
         "executor": kind if plan else "none (all items resumed)", "workers": nworkers,
-        "start_method": method, "chunk": chunk, "out": None if out is None else str(out),
+        "start_method": method, "workers_kept": state.backend is not None and state.backend.reused,
+        "chunk": chunk, "out": None if out is None else str(out),
         "n": len(designs), "resumed": resumed, "computed": len(designs) - resumed, "started": started,
         "finished": now(), "wall_time_s": time.perf_counter() - t0})
 
@@ -410,9 +427,11 @@ class _Run:
             if plan and not serial:
                 bar.note("starting workers")
                 fd = self.log.fd if self.log is not None else None
-                self.backend = Backend(executor, opts.workers, opts.mp_context, close_fd=fd)
+                self.backend = Backend(executor, opts.workers, opts.mp_context, close_fd=fd,
+                                       keep=opts.keep_workers, state=registry_state())
                 n = self.backend.workers
-                bar.note(f"on {n} {'worker' if n == 1 else 'workers'}")
+                bar.note(f"on {n} {'worker' if n == 1 else 'workers'}"
+                         + (" (kept from the last sweep)" if self.backend.reused else ""))
 
         clean = interrupted = False
         try:

@@ -36,7 +36,7 @@ from .steady import steady_amplitude, validate_steady
 
 __all__ = ["REQUIRED", "TASKS", "Task", "TaskSpec", "available_tasks", "instability_width_task",
            "on_grid_line", "orbit_batch", "orbit_harmonics", "orbit_task", "orbit_values", "register_task",
-           "resolve_task", "task_label"]
+           "registry_state", "resolve_task", "task_label"]
 
 
 class _Required:
@@ -143,6 +143,16 @@ def register_task(name: str, func: Callable[..., Mapping[str, float]], *,
                     bool(batch is not None if chained is None else chained))
     TASKS[name] = spec
     return spec
+
+
+def registry_state() -> tuple:
+    """What of the registry a forked worker holds: (name, registration id) pairs.
+
+    Local workers kept from an earlier sweep are forks of this process as it
+    was then; they serve a new sweep only while this is unchanged (a task
+    registered or replaced since would be missing or stale there).
+    """
+    return tuple((name, id(spec)) for name, spec in TASKS.items())
 
 
 def available_tasks() -> dict[str, str]:
