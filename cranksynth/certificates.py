@@ -47,8 +47,8 @@ import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
-import cvxpy as cp
 import numpy as np
 
 from . import sensitivity as _sens
@@ -56,6 +56,11 @@ from .collocation import PeriodicOrbit, periodic_orbit
 from .continuation import Branch, ContinuationOptions, frequency_response
 from .errors import ConvergenceError, ParameterError, check_finite, check_int, check_positive
 from .models.base import check_system
+
+if TYPE_CHECKING:
+    import cvxpy as cp
+# cvxpy is imported by the functions that solve or check solvers: it is about 0.9 s of
+# the 1.1 s `import cranksynth` would take, and orbits, sweeps and most commands never use it
 
 __all__ = [
     "BandCertificate", "Certificate", "CertificateOptions", "Refutation", "RobustCertificate",
@@ -122,6 +127,8 @@ class CertificateOptions:
             raise ParameterError("solvers", self.solvers, "a cvxpy solver name or a sequence of them")
         names = self.solvers
         if tuple(names) == DEFAULT_SOLVERS:                  # defaults: whichever are installed
+            import cvxpy as cp
+
             names = tuple(n for n in DEFAULT_SOLVERS if n in cp.installed_solvers()) or DEFAULT_SOLVERS
         try:
             object.__setattr__(self, "solvers", _check_solvers(names))
@@ -130,6 +137,8 @@ class CertificateOptions:
 
 
 def _check_solvers(solver) -> tuple[str, ...]:
+    import cvxpy as cp
+
     names = (solver,) if isinstance(solver, str) else tuple(solver)
     if not names:
         raise ParameterError("solver", solver, "a cvxpy solver name or a non-empty sequence of them")
@@ -450,6 +459,8 @@ def lyapunov_refutation(monodromies, rho: float, solver=None,
         No solver returned status "optimal" (the dual problem is always
         feasible and bounded, so any other status is a solver failure).
     """
+    import cvxpy as cp
+
     M = _as_stack(monodromies)
     rho = _check_rho(rho)
     opts = options or CertificateOptions()
@@ -518,6 +529,8 @@ def _primal(n: int, d: int, cap: float):
     ``set_matrices(M)`` loads the (n, d, d) data and ``variables`` evaluate
     to P via ``_p_value``.
     """
+    import cvxpy as cp
+
     basis = _basis(d)
     eps = cp.Variable()
     r2 = cp.Parameter(nonneg=True)
@@ -562,6 +575,8 @@ def _p_value(var) -> np.ndarray:
 
 def _solve(prob: cp.Problem, solvers: Sequence[str], what: str, variables) -> tuple[str, str]:
     """Solve with each solver in turn; return (solver, status) of the first "optimal"."""
+    import cvxpy as cp
+
     tried = []
     for s in solvers:
         try:

@@ -20,7 +20,6 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
-import cvxpy as cp
 import numpy as np
 
 from ..errors import ConvergenceError, ParameterError, check_int, check_positive
@@ -74,8 +73,11 @@ class SCPOptions:
                                  f"[radius_min, radius_max] = [{self.radius_min:g}, {self.radius_max:g}]")
         if not self.eta < 1.0:
             raise ParameterError("eta", self.eta, "(0, 1)")
-        if self.solver is not None and (not isinstance(self.solver, str)
-                                        or self.solver.upper() not in cp.installed_solvers()):
+        if self.solver is None:
+            return
+        import cvxpy as cp  # here, not at import: see cranksynth.certificates
+
+        if not isinstance(self.solver, str) or self.solver.upper() not in cp.installed_solvers():
             raise ParameterError("solver", self.solver,
                                  f"None or an installed cvxpy solver: {', '.join(cp.installed_solvers())}")
 
@@ -116,6 +118,8 @@ def scp(problem: DesignProblem, options: SCPOptions | None = None, progress=None
     -------
     (Evaluation, history, converged, message, timings)
     """
+    import cvxpy as cp
+
     opts = options or SCPOptions()
     cols = problem.columns
     lo, hi = problem.lower, problem.upper
