@@ -1326,27 +1326,58 @@ def guess_from_orbit(system: System, orbit: PeriodicOrbit, omega: float):
     return guess_from_function(system, omega, fun, dfun)
 
 
+#: Forcing periods the simulation start integrates between its divergence checks.
+SIMULATION_BLOCK = 10
+
+#: Growth of the largest |output| over its first block that means the simulation
+#: start diverges (a response building up from rest grows at most linearly).
+SIMULATION_GROWTH = 1e3
+
+
 def _simulation_guess(system: System, cfg, omega: float, periods: int = 60):
     """The last period of a long simulation from the model's guess (or rest).
 
     Used where the other starts fail (near resonance at larger xi): the
     simulation settles on the stable response that a physical rod would show.
+    It is checked every :data:`SIMULATION_BLOCK` periods and given up once
+    the output passes the model's ``output_bound`` or grows
+    :data:`SIMULATION_GROWTH` times beyond its first block: a diverging
+    solution otherwise takes CVODES ever smaller steps (seconds) before it
+    fails anyway.
     """
-    from .simulate import SimulationOptions, simulate, state_at_nodes
+    from .simulate import grid_integrator, state_at_nodes
 
-    g = system.model.guess(np.asarray(cfg.vector(omega), float), omega, np.zeros(1))
-    x0 = np.zeros(system.n) if g is None else np.asarray(g[0][0], float)
+    model = system.model
+    p = np.asarray(cfg.vector(omega), float)
+    g = model.guess(p, omega, np.zeros(1))
+    x = np.zeros(system.n) if g is None else np.asarray(g[0][0], float)
     Pf = 2 * math.pi / omega
     mu = getattr(cfg, "mu2", None)
     # Enough forcing periods for transients to decay by ~exp(-12) at rate mu2:
     # Newton then converges from there in a few iterations.
     rate = max(float(mu), 1e-3) if mu is not None else 0.02
     n_per = min(4000, max(periods, int(math.ceil(12.0 / rate / Pf))))
-    tr = simulate(cfg, omega, t_end=n_per * Pf, x0=x0,
-                  options=SimulationOptions(rtol=1e-9, atol=1e-12, samples_per_period=4))
+    F = grid_integrator(model, 1e-9, 1e-12, 100000, tuple(np.arange(4 * SIMULATION_BLOCK + 1) * (Pf / 4)))
+    bound = float(getattr(model, "output_bound", math.inf))
+    done, first = 0, 0.0
+    while done < n_per:
+        try:
+            xs = np.asarray(F(x0=np.concatenate([x, [done * Pf]]), p=p)["xf"])[:system.n]
+        except RuntimeError as exc:
+            why = str(exc).strip().splitlines()[-1]
+            raise ConvergenceError(f"CVODES failed between {done} and "
+                                   f"{done + SIMULATION_BLOCK} periods: {why}") from None
+        done += SIMULATION_BLOCK
+        x = xs[:, -1]
+        peak = float(np.max(np.abs(model.output @ xs)))
+        first = first or peak
+        if not np.all(np.isfinite(xs)) or peak > bound or (first > 0 and peak > SIMULATION_GROWTH * first):
+            raise ConvergenceError(f"diverges: max |output| {peak:.3g} in periods "
+                                   f"{done - SIMULATION_BLOCK}..{done} (first {SIMULATION_BLOCK}: "
+                                   f"{first:.3g}, the model's bound {bound:g})")
     t, ts = _nodes(system, omega)
     nodes = np.concatenate([t, ts.ravel()])
-    states, rates = state_at_nodes(cfg, omega, tr.x[-1], n_per * Pf, nodes)
+    states, rates = state_at_nodes(cfg, omega, x, done * Pf, nodes)
     N = system.ntst
     return states[:N], system.period(omega) * rates[N:].reshape(N, -1)
 
@@ -1630,7 +1661,8 @@ def periodic_orbit(design, omega: float, guess: PeriodicOrbit | None = None,
             _check_mesh(orb, omega, opts)
         return orb
     last = failures[-1][1]
-    msg = "; ".join(f"from the {n} start: {e}" for n, e in failures)
+    # the last failure's count and history end the message (they are this error's)
+    msg = "; ".join(f"from the {n} start: {e if e is not last else e.message}" for n, e in failures)
     raise ConvergenceError(f"no periodic orbit found at Omega={omega}: {msg}", last.iterations,
                            last.residuals)
 

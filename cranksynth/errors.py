@@ -51,10 +51,14 @@ class ConvergenceError(RuntimeError):
         Iterations performed before giving up.
     residuals : tuple of float
         Residual norm after each iteration (the history, for diagnosis).
+    message : str
+        The message without the iteration count and history that ``str()``
+        appends.
     """
 
     def __init__(self, message: str, iterations: int = 0,
                  residuals: Sequence[float] = ()) -> None:
+        self.message = message
         self.iterations = int(iterations)
         self.residuals = tuple(float(r) for r in residuals)
         hist = ", ".join(f"{r:.2e}" for r in self.residuals[-8:])

@@ -3,6 +3,7 @@
 import math
 import warnings
 
+import casadi as ca
 import numpy as np
 import pytest
 import reference as ref
@@ -205,3 +206,39 @@ def test_a_singular_start_is_a_convergence_error_not_a_linalg_error():
     with pytest.raises(cs.ConvergenceError) as exc:
         cs.periodic_orbit(cs.Design(S=0.5, xi=0.9, mu2=0.02), 0.3)
     assert "from the model start" in str(exc.value) and "from the simulation start" in str(exc.value)
+
+
+def test_a_diverging_simulation_start_is_given_up_at_the_rods_bound():
+    # The 2-mode rod of case 11 at Omega = 3 folds beyond its validity: no start converges,
+    # and the simulation from rest leaves the rod's bound (a deflection of one rod length)
+    # within 20 periods.  Integrated on, CVODES took seconds to fail (up to 100000 steps
+    # per quarter period as the motion exploded); the block check stops it there.
+    import time
+
+    d = cs.Design(**{**cs.case(11).as_dict(), "modes": 2, "variant": "galerkin"})
+    t0 = time.perf_counter()
+    with pytest.raises(cs.ConvergenceError) as exc:
+        cs.periodic_orbit(d, 3.0)
+    assert "from the simulation start: diverges" in str(exc.value)
+    assert "in periods 10..20" in str(exc.value) and "the model's bound 1)" in str(exc.value)
+    assert time.perf_counter() - t0 < 3.0
+    # the history is given once, at the end, for the last start
+    assert str(exc.value).count("residual history") == 2        # the model and the ramp start's
+
+
+def _unstable_rhs(t, x, p):
+    # x'' - 2 zeta x' + x = cos(omega t): a bounded forced part plus exp(zeta t) growth
+    return ca.vertcat(x[1], ca.cos(p["omega"] * t) + 2 * p["zeta"] * x[1] - x[0])
+
+
+def test_a_simulation_start_growing_a_thousandfold_is_given_up_without_a_bound():
+    from cranksynth import collocation as co
+    from cranksynth.models import ForcedODE
+
+    m = ForcedODE("unstable", n=2, rhs=_unstable_rhs, parameters={"zeta": 0.02, "omega": 0.5})
+    assert m.output_bound == math.inf
+    system = co.collocation_system(m, 4, 20, 1)
+    # the first 10 periods (t up to 126) end exp(0.02 * 126) = 12 times above the start; a
+    # thousand times their peak is passed at t = 126 + ln(1e3) / 0.02 = 471, period 37.5
+    with pytest.raises(cs.ConvergenceError, match=r"diverges: max \|output\| .* in periods 30\.\.40"):
+        co._simulation_guess(system, m.at(), 0.5)

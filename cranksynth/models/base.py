@@ -65,6 +65,11 @@ class Model:
         (order 2m, the default) unless the model has strongly damped modes the
         mesh cannot resolve: Gauss maps them to multipliers near +-1, Radau IIA
         (order 2m - 1, L-stable) to 0 (:mod:`cranksynth._gauss`).
+    output_bound : float
+        The largest ``|output|`` a response of the model can mean (the rods:
+        1, a deflection of one rod length); a simulation start that passes it
+        has diverged and is given up at once.  inf (the default) leaves the
+        growth test alone (:func:`cranksynth.collocation.periodic_orbit`).
     position_states : int
         d > 0 declares the second-order structure ``x = (q, s)`` with
         ``q' = v(p) * s`` (v a positive vector that depends on the parameters
@@ -93,6 +98,7 @@ class Model:
     state_names: tuple[str, ...]
     output: np.ndarray
     collocation_scheme: str = "gauss"
+    output_bound: float = math.inf
     position_states: int = 0
 
     # identity comparison and hashing: caches hold one compiled function per model object

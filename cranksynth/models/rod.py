@@ -57,7 +57,11 @@ class RodModel(Model):
         The mid-span deflection ``v(1/2, t) = sum_n sin(n pi / 2) q_n``.
     output_rate : (n,) ndarray
         Its rate (the velocity states).
+    output_bound : float
+        1: a mid-span deflection of one rod length means a diverged simulation.
     """
+
+    output_bound = 1.0
 
     def __init__(self, variant: str, modes: int = 1) -> None:
         if variant not in VARIANTS:
