@@ -711,11 +711,19 @@ def test_grid_lines_are_followed_with_warm_starts_and_every_executor_agrees(tmp_
     task = ("orbit", {"omega": 1.5})
     opts = SweepOptions(chunk=4, workers=2)
     serial = sweep(ds, task, executor="serial", progress=False, options=opts, out=tmp_path / "s.jsonl")
-    local = sweep(ds, task, progress=False, options=opts)
+    local = sweep(ds, task, progress=False, options=opts, out=tmp_path / "l.jsonl")
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
                                   dashboard_address=None) as cluster:
         dask = sweep(ds, task, executor=cluster.scheduler_address, progress=False, options=opts)
     assert serial.values == local.values == dask.values                 # to the last bit
+    # the workers write the log's lines: the same records as the serial sweep's, but for
+    # the timings and the worker's name
+    def items(name):
+        recs = [json.loads(line) for line in (tmp_path / name).read_text().splitlines()[1:]]
+        return sorted(({k: v for k, v in r.items() if k not in ("elapsed_s", "cpu_s", "worker")}
+                       for r in recs), key=lambda r: r["index"])
+    assert items("l.jsonl") == items("s.jsonl") and len(items("s.jsonl")) == len(ds)
+    assert [r["design"] for r in items("l.jsonl")] == [d.as_dict() for d in ds]
     assert serial.provenance["chunk"] == 4 and local.provenance["chunk"] == 4
     # warm starts change nothing beyond Newton's tolerance: the same orbits as cold solves
     cold = [cs.periodic_orbit(d, 1.5).amplitude_fast for d in ds]

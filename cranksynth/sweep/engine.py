@@ -34,7 +34,7 @@ from ..errors import ConvergenceError, ParameterError, check_int
 from ..models.base import Configured
 from .backends import START_METHODS, Backend
 from .designs import MAX_ITEMS, as_system, check_sweep_size, max_workers, system_record
-from .log import SweepLog, now
+from .log import SweepLog, encode_records, now
 from .progress import progress as _progress
 from .result import SweepFailure, SweepResult
 from .tasks import Task, registry_state, resolve_task
@@ -266,8 +266,12 @@ def _dumps(obj: Any, name: str, what: str) -> bytes:
                              f"pickling failed: {type(exc).__name__}: {exc}") from None
 
 
-def run_packed(blob: bytes) -> list[dict]:
-    """The worker side of :class:`Transport`: unpack a chunk and run it."""
+def run_packed(blob: bytes) -> tuple[list[dict], bytes]:
+    """The worker side of :class:`Transport`: unpack a chunk and run it.
+
+    Returns its records and their log lines: JSON-encoding the floats is the
+    largest share of the sweeping process's own work, done here in parallel.
+    """
     task_blob, indices, items, models, catch, keep = pickle.loads(blob)
     task = _task(task_blob)
     designs = []
@@ -282,7 +286,14 @@ def run_packed(blob: bytes) -> list[dict]:
             designs.append(Configured(model, values))
         else:
             designs.append(it)
-    return run_chunk(task, indices, designs, catch, keep)
+    recs = run_chunk(task, indices, designs, catch, keep)
+    at = dict(zip(indices, designs, strict=True))
+    return recs, encode_records([_logged(r, system_record(at[r["index"]])) for r in recs])
+
+
+def _logged(rec: dict, form: dict) -> dict:
+    """A finished item as the log and the sweep's records hold it."""
+    return {"index": rec["index"], "design": form, **{k: v for k, v in rec.items() if k != "index"}}
 
 
 # --------------------------------------------------------------------------- sweep
@@ -401,15 +412,14 @@ class _Run:
         self.records, self.log = records, log
         self.backend: Backend | None = None
 
-    def finish(self, recs: list[dict], bar: Any) -> None:
+    def finish(self, recs: list[dict], bar: Any, encoded: bytes | None = None) -> None:
         full = []
         for r in recs:
-            i = r["index"]
-            rec = {"index": i, "design": self.forms[i], **{k: v for k, v in r.items() if k != "index"}}
-            self.records[i] = rec
+            rec = _logged(r, self.forms[r["index"]])
+            self.records[rec["index"]] = rec
             full.append(rec)
         if self.log is not None:
-            self.log.append(full)
+            self.log.append(full, encoded)
         bar.advance(len(full), failed=sum("error" in r for r in full))
 
     def execute(self, executor: Any, plan: list, progress: bool, resumed: int) -> tuple[str, int, str | None]:
@@ -478,7 +488,8 @@ class _Run:
                 if fut not in pending:
                     continue
                 pending.discard(fut)
-                self.finish(fut.result(), bar)  # re-raises a task's unrecorded exception
+                recs, encoded = fut.result()     # re-raises a task's unrecorded exception
+                self.finish(recs, bar, encoded)
                 refill()
         except BaseException:
             backend.cancel(pending)

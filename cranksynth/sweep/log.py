@@ -29,7 +29,7 @@ from ..errors import ParameterError
 from ..params import Design
 from .result import SweepFailure, SweepResult
 
-__all__ = ["LOG_FORMAT", "SweepLog", "compact", "now", "read_sweep"]
+__all__ = ["LOG_FORMAT", "SweepLog", "compact", "encode_records", "now", "read_sweep"]
 
 #: Format version of the JSON-lines sweep log (first line of every ``out`` file).
 LOG_FORMAT = 1
@@ -52,6 +52,11 @@ def compact(obj: Any, lenient: bool = False) -> str:
             raise
 
     return json.dumps(obj, default=default, separators=(",", ":"), allow_nan=True)
+
+
+def encode_records(recs: Sequence[dict]) -> bytes:
+    """The log's lines of item records (``{"index", "design", "values" or "error", ...}``)."""
+    return "".join(compact(r) + "\n" for r in recs).encode()
 
 
 def _task_diff(stored: Any, now_: dict) -> str:
@@ -194,11 +199,12 @@ class SweepLog:
                                  f"{mine} now; use another file for other designs")
         self.done.setdefault(i, rec)
 
-    def append(self, recs: Sequence[dict]) -> None:
+    def append(self, recs: Sequence[dict], encoded: bytes | None = None) -> None:
         """Append finished items: one write of whole lines, flushed (a kill leaves at
-        most one partial last line, which the next run discards)."""
+        most one partial last line, which the next run discards).  ``encoded``: the
+        same records as :func:`encode_records` gives them (a worker encoded them)."""
         if recs:
-            self.fh.write("".join(compact(r) + "\n" for r in recs).encode())
+            self.fh.write(encode_records(recs) if encoded is None else encoded)
             self.fh.flush()
 
     def close(self) -> None:
