@@ -27,9 +27,21 @@ at degree 8, the PD window 5-9 s at both.  At degree 8 the first harmonic is off
 5.5e-7 at Omega = 1.5 (docs/distributed.md section 8.2); the run itself compares the
 PDs at eta = 0.01 with the shipped degree (``degree_check`` in the outputs).
 
+The default study's rod (0.5 m steel, 20 x 4 mm: S = 0.5, xi = 0.01, mu2 = 0.01999, the
+slenderness eta = 0.00231 and alpha2 = 3.12 of ``Design.from_physical(...,
+model="distributed", nu=0.3, shear_coefficient=5/6)``) is case 5 with its own eta: its
+row is in the table beside the eta series.
+
+``--table``: all of Table 6.1 instead, over the whole band 0.3..3: for each case the
+special points (LP, PD, NS) of the distributed rod at eta = 0.01, alpha2 = 3.1 (with the
+case's mu3 and mu4) against those of the galerkin single mode and of the two-mode Galerkin
+rod, paired by kind and nearest speed; written as ``distributed_table61.{md,json}``.
+``--cases 1,5`` restricts it.
+
 Usage::
 
     python studies/distributed_vs_single_mode.py [--out DIR] [--degree P] [--quick]
+    python studies/distributed_vs_single_mode.py --table [--cases LIST] [--degree P]
 
 Writes ``distributed_vs_single_mode.md``, ``distributed_vs_single_mode.json`` and
 ``distributed_vs_single_mode.png`` into ``--out`` (default
@@ -119,6 +131,22 @@ def distributed(eta: float, alpha2: float, mu3: float, degree: int):
     return model.at(**BASE, mu3=mu3, mu4=0.0, eta=eta, alpha2=alpha2, alpha3=1.0)
 
 
+DEFAULT_ROD = {"eta": 0.0023094010767585028, "alpha2": 3.12, "mu2": 0.019985022041937126}
+
+
+def default_rod(degree: int):
+    """The default study's rod as the distributed model (its own eta, alpha2 and mu2)."""
+    from cranksynth.study import DEFAULT_STUDY
+
+    d, _ = cs.Design.from_physical(**DEFAULT_STUDY["rod"], model="distributed", nu=0.3,
+                                   shear_coefficient=5 / 6)
+    if degree == SHIPPED:
+        return d
+    model = cs.models.distributed_rod(1, degree=degree, axial_degree=degree)
+    return model.at(S=d.S, xi=d.xi, mu2=d.mu2, mu3=d.mu3, mu4=d.mu4, eta=d.eta, alpha2=d.alpha2,
+                    alpha3=d.alpha3)
+
+
 def full_range_check() -> dict:
     """The galerkin single mode over 0.3..3: all its points, to compare with the windows."""
     t0 = time.perf_counter()
@@ -155,6 +183,9 @@ def run(etas: tuple, degree: int, extras: bool) -> dict:
         rows.append(special_points(f"distributed, eta = {eta:g}, alpha2 = {STEEL:g}",
                                    distributed(eta, STEEL, 0.0, degree), "eta",
                                    eta=eta, alpha2=STEEL, mu3=0.0))
+    rows.append(special_points(f"default rod, eta = {DEFAULT_ROD['eta']:.5f}, alpha2 = "
+                               f"{DEFAULT_ROD['alpha2']:g}", default_rod(degree), "default",
+                               **DEFAULT_ROD))
     if extras:
         rows.append(special_points(f"distributed, eta = 0.01, alpha2 = {SOFT:g}",
                                    distributed(0.01, SOFT, 0.0, degree), "alpha2", eta=0.01, alpha2=SOFT,
@@ -170,6 +201,123 @@ def run(etas: tuple, degree: int, extras: bool) -> dict:
                                            dataclasses.replace(case5, variant=variant, mu3=mu3), "mu3-single",
                                            variant=variant, modes=1, mu3=mu3))
     return {"rows": rows}
+
+
+# ------------------------------------------------------------------------------------------- Table 6.1
+
+TABLE_ETA = 0.01
+#: Largest speed distance of two special points of one kind taken for the same point.
+PAIR_TOL = 0.1
+
+
+def _points(system) -> dict:
+    t0 = time.perf_counter()
+    try:
+        br = cs.frequency_response(system, omega=(0.3, 3.0))
+    except cs.ConvergenceError as exc:
+        return {"error": str(exc)[:300], "seconds": time.perf_counter() - t0}
+    return {"points": [(sp.kind, float(sp.omega)) for sp in br.special_points],
+            "complete": bool(br.complete), "n_points": int(len(br.values)),
+            "seconds": time.perf_counter() - t0}
+
+
+def pair(a: list, b: list) -> tuple[list, list, list]:
+    """Points of a and b of the same kind, nearest first (within PAIR_TOL): (pairs as
+    (kind, omega_a, omega_b)), a's unpaired, b's unpaired."""
+    cand = sorted((abs(wa - wb), i, j) for i, (ka, wa) in enumerate(a) for j, (kb, wb) in enumerate(b)
+                  if ka == kb and abs(wa - wb) <= PAIR_TOL)
+    used_a, used_b, pairs = set(), set(), []
+    for _, i, j in cand:
+        if i not in used_a and j not in used_b:
+            used_a.add(i)
+            used_b.add(j)
+            pairs.append((a[i][0], a[i][1], b[j][1]))
+    pairs.sort(key=lambda p: p[1])
+    return (pairs, [a[i] for i in range(len(a)) if i not in used_a],
+            [b[j] for j in range(len(b)) if j not in used_b])
+
+
+def run_table(cases: list[int], degree: int) -> dict:
+    rows = []
+    for k in cases:
+        base = cs.case(k)
+        gal = _points(dataclasses.replace(base, variant="galerkin"))
+        two = _points(dataclasses.replace(base, variant="galerkin", modes=2))
+        if degree == SHIPPED:
+            rod = cs.Design(**{**base.as_dict(), "variant": None}, eta=TABLE_ETA, alpha2=STEEL)
+        else:
+            rod = cs.models.distributed_rod(1, degree=degree, axial_degree=degree).at(
+                S=base.S, xi=base.xi, mu2=base.mu2, mu3=base.mu3, mu4=base.mu4, eta=TABLE_ETA,
+                alpha2=STEEL, alpha3=1.0)
+        dist = _points(rod)
+        row = {"case": k, "design": {n: getattr(base, n) for n in ("S", "xi", "mu2", "mu3", "mu4")},
+               "galerkin": gal, "two_modes": two, "distributed": dist}
+        for name, other in (("distributed", dist), ("two_modes", two)):
+            if "points" in gal and "points" in other:
+                pairs, only_gal, only_other = pair(gal["points"], other["points"])
+                row[f"{name}_vs_galerkin"] = {"pairs": pairs, "only_galerkin": only_gal,
+                                              f"only_{name}": only_other}
+        rows.append(row)
+        print(f"case {k:2d}: " + _table_cells(row) + f"  ({dist['seconds']:.1f} s distributed)", flush=True)
+    return {"rows": rows}
+
+
+def _largest(cmp: dict | None) -> tuple[float | None, str]:
+    if not cmp or not cmp["pairs"]:
+        return None, "-"
+    kind, wa, wb = max(cmp["pairs"], key=lambda p: abs(p[2] - p[1]))
+    return wb - wa, f"{kind} {wa:.4f}"
+
+
+def _table_cells(row: dict) -> str:
+    out = []
+    for name in ("galerkin", "distributed"):
+        r = row[name]
+        flag = "" if r.get("complete") else " (incomplete)"
+        out.append("error" if "error" in r else f"{len(r['points'])} pts{flag}")
+    for name in ("distributed", "two_modes"):
+        d, where = _largest(row.get(f"{name}_vs_galerkin"))
+        out.append("-" if d is None else f"{d:+.2e} at {where}")
+    for name in ("distributed", "two_modes"):
+        cmp = row.get(f"{name}_vs_galerkin")
+        extra = [] if cmp is None else [f"{k} {w:.4f}" for k, w in cmp["only_galerkin"]] + \
+            [f"+{k} {w:.4f}" for k, w in cmp[f"only_{name}"]]
+        out.append(", ".join(extra) or "none")
+    return " | ".join(out)
+
+
+def table_summary(data: dict) -> str:
+    lines = [f"# Table 6.1: the distributed rod (eta = {TABLE_ETA:g}, alpha2 = {STEEL:g}, degree "
+             f"{data['degree']}) against the galerkin single mode and the two-mode Galerkin rod", "",
+             "Special points of `cs.frequency_response` over Omega 0.3..3 of each model, paired by kind and "
+             f"nearest speed (within {PAIR_TOL:g}); d = model minus galerkin single mode at the pair of "
+             "largest |d|; unpaired points: a galerkin point the model lacks, +a point only the model "
+             "has.", "",
+             "| case | xi | S | mu2 | mu3 | mu4 | galerkin N = 1 | distributed | distributed: largest d | "
+             "N = 2: largest d | unpaired, distributed | unpaired, N = 2 |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in data["rows"]:
+        d = r["design"]
+        cells = " | ".join(f"{d[n]:g}" for n in ("xi", "S", "mu2", "mu3", "mu4"))
+        lines.append(f"| {r['case']} | {cells} | " + _table_cells(r) + " |")
+    def largest(name: str) -> list[float]:
+        ds = (_largest(r.get(f"{name}_vs_galerkin"))[0] for r in data["rows"])
+        return [abs(x) for x in ds if x is not None]
+
+    ds, ts = largest("distributed"), largest("two_modes")
+    lines += ["", "## Conclusions", ""]
+    if ds:
+        lines.append(f"- Over {len(ds)} cases the distributed rod's special points lie within "
+                     f"{max(ds):.2e} of the galerkin single mode's (median of the per-case largest "
+                     f"{float(np.median(ds)):.2e}); the two-mode rod's within "
+                     f"{max(ts) if ts else float('nan'):.2e}.")
+    unp = [r["case"] for r in data["rows"]
+           if (r.get("distributed_vs_galerkin") or {}).get("only_galerkin")
+           or (r.get("distributed_vs_galerkin") or {}).get("only_distributed")]
+    lines.append("- Cases where a point exists in one model only: "
+                 + (", ".join(map(str, unp)) or "none") + ".")
+    lines += ["", f"Total {data['seconds']:.0f} s wall clock (shared 2-core machine).", ""]
+    return "\n".join(lines)
 
 
 # ---------------------------------------------------------------------------------------------- analysis
@@ -425,10 +573,20 @@ def main(argv=None) -> int:
     ap.add_argument("--degree", type=int, default=8,
                     help=f"degree P = Pu of the distributed rod (0: the shipped {SHIPPED}) [8]")
     ap.add_argument("--quick", action="store_true", help="eta 0.02, 0.01 only; no alpha2 / mu3 runs")
+    ap.add_argument("--table", action="store_true", help="all of Table 6.1 over 0.3..3 instead of case 5")
+    ap.add_argument("--cases", default=None, help="Table 6.1 cases of --table, e.g. 1,5,26 [all]")
     args = ap.parse_args(argv)
     degree = SHIPPED if args.degree == 0 else args.degree
     out = Path(args.out)
     t0 = time.perf_counter()
+    if args.table:
+        cases = sorted(cs.TABLE_6_1) if args.cases is None else [int(c) for c in args.cases.split(",")]
+        data = {"degree": degree, "eta": TABLE_ETA, "alpha2": STEEL, **run_table(cases, degree)}
+        data["seconds"] = time.perf_counter() - t0
+        files.write_json(out / "distributed_table61.json", data)
+        files.write_text(out / "distributed_table61.md", table_summary(data))
+        print(f"written {out} in {data['seconds']:.0f} s")
+        return 0
     chk = full_range_check()
     print(f"galerkin over 0.3..3: {chk['points']} complete {chk['complete']}", flush=True)
     data = {"case": 5, "base": BASE, "degree": degree, "shipped_degree": SHIPPED, "quick": args.quick,
