@@ -21,8 +21,8 @@ import numpy as np
 from . import files
 from ._util import outdir
 from .errors import ConvergenceError, ParameterError, check_int
-from .models.rod import MAX_MODES, VARIANTS
-from .params import Design
+from .models.rod import MAX_MODES
+from .params import ALL_VARIANTS, DISTRIBUTED, Design
 
 #: Exit status after Ctrl-C (128 + SIGINT, the shell's convention).
 EXIT_INTERRUPTED = 130
@@ -87,15 +87,25 @@ def add_design_flags(p: argparse.ArgumentParser) -> None:
     g.add_argument("--mu2", type=float, default=None, help="internal damping, >= 0 [0.02]")
     g.add_argument("--mu3", type=float, default=None, help="bearing friction, >= 0 [0]")
     g.add_argument("--mu4", type=float, default=None, help="slider friction, >= 0 [0]")
-    g.add_argument("--variant", choices=VARIANTS, default=None,
+    g.add_argument("--variant", choices=ALL_VARIANTS, default=None,
                    help="the rod equation: (4.21) as printed (default for one mode), consistent with "
-                        "(4.20), or the Galerkin projection of (4.14) (default for --modes > 1)")
+                        "(4.20), the Galerkin projection of (4.14) (default for --modes > 1), or the "
+                        "chapter-2 distributed rod (default with --eta; with --physical: the rod file's "
+                        "section, model = \"distributed\")")
     g.add_argument("--modes", type=int, default=None, metavar="N",
                    help=f"flexural modes sin(n pi x), n = 1..N, 1..{MAX_MODES} [1]; more than one "
-                        "means the Galerkin rod")
+                        "means the Galerkin rod (the distributed rod: the modes it resolves, 1..8)")
+    g.add_argument("--eta", type=float, default=None,
+                   help="slenderness sqrt(I/A)/L in (0, 0.2]: the chapter-2 distributed rod (shear, "
+                        "rotary and axial inertia; docs/distributed.md); needs --alpha2")
+    g.add_argument("--alpha2", type=float, default=None,
+                   help="shear flexibility E/(k' G) > 0 of the distributed rod (3.06 for a steel rectangle)")
+    g.add_argument("--alpha3", type=float, default=None,
+                   help="rotary inertia J/(rho I) > 0 of the distributed rod [1, a uniform rod]")
     g.add_argument("--physical", metavar="ROD.toml", default=None,
                    help="SI description of the rod (keys L r E I A rho m_slider "
-                        "[mu_c mu_b mu_s c allowable]); speeds may then be given with --rpm, and "
+                        "[mu_c mu_b mu_s c allowable]; the distributed rod: model = \"distributed\" "
+                        "[G nu shear_coefficient J]); speeds may then be given with --rpm, and "
                         "results come in rpm, mm and MPa too")
     g.add_argument("--case", type=int, default=None, metavar="N",
                    help="start from case N (1..27) of the dissertation's Table 6.1; "
@@ -105,21 +115,45 @@ def add_design_flags(p: argparse.ArgumentParser) -> None:
 DEFAULT_DESIGN = {"S": 0.5, "xi": 0.01, "mu2": 0.02, "mu3": 0.0, "mu4": 0.0}
 
 
-def design_from_args(args: argparse.Namespace):
-    """Build (Design, Scales or None) from the shared flags."""
+#: The distributed rod's flags (the fields of Design they set).
+DISTRIBUTED_FLAGS = ("eta", "alpha2", "alpha3")
+
+
+def design_from_args(args: argparse.Namespace, distributed: str | None = ""):
+    """Build (Design, Scales or None) from the shared flags.
+
+    ``distributed``: "" if the command runs the distributed rod, else why it does not
+    (a ParameterError naming --eta, --variant or the rod file's model then refuses it).
+    """
     flags = {k: getattr(args, k) for k in DEFAULT_DESIGN}
+    dist = {k: getattr(args, k, None) for k in DISTRIBUTED_FLAGS}
     variant = args.variant
     modes = None if args.modes is None else check_int("--modes", args.modes, 1, MAX_MODES)
     case_n = getattr(args, "case", None)
+    if distributed:
+        for k, v in dist.items():
+            if v is not None:
+                raise ParameterError(f"--{k}", v, f"no --{k} here: {distributed}")
+        if variant == DISTRIBUTED:
+            raise ParameterError("--variant", variant, f"not {DISTRIBUTED!r} here: {distributed}")
     if args.physical is not None:
         if any(v is not None for v in flags.values()):
             raise ParameterError("--physical", args.physical,
                                  "not combined with --S/--xi/--mu2/--mu3/--mu4")
+        given = next((k for k, v in dist.items() if v is not None), None)
+        if given is not None:
+            raise ParameterError(f"--{given}", dist[given], "not combined with --physical (the rod file "
+                                 "gives the section: model = \"distributed\" and G or nu, "
+                                 "shear_coefficient, J)")
         if case_n is not None:
             raise ParameterError("--case", case_n, "not combined with --physical")
         from .study import load_rod_file
 
-        return load_rod_file(args.physical, variant=variant, name="--physical", modes=modes)
+        design, scales = load_rod_file(args.physical, variant=variant, name="--physical", modes=modes)
+        if distributed and design.distributed:
+            raise ParameterError("model", DISTRIBUTED, f"a rod file without model = \"distributed\" "
+                                 f"here: {distributed}")
+        return design, scales
     base = DEFAULT_DESIGN
     if case_n is not None:
         from .cases import TABLE_6_1
@@ -128,9 +162,31 @@ def design_from_args(args: argparse.Namespace):
             raise ParameterError("--case", case_n, f"an integer 1..{max(TABLE_6_1)} (Table 6.1)")
         base = dict(zip(("xi", "S", "mu2", "mu3", "mu4"), TABLE_6_1[case_n], strict=True))
     vals = {k: (base[k] if v is None else v) for k, v in flags.items()}
+    if dist["eta"] is not None or variant == DISTRIBUTED:
+        return _distributed_design(vals, dist, variant, modes), None
+    given = next((k for k, v in dist.items() if v is not None), None)
+    if given is not None:
+        raise ParameterError(f"--{given}", dist[given], "only with --eta (the distributed rod)")
     if modes is not None and modes > 1 and variant not in (None, "galerkin"):
         raise ParameterError("--variant", variant, "galerkin (or no --variant) with --modes > 1")
     return Design(**vals, variant=variant, modes=modes or 1), None
+
+
+def _distributed_design(vals: dict, dist: dict, variant: str | None, modes: int | None) -> Design:
+    """The distributed rod of the flags; its fields' errors named as the flags."""
+    if dist["eta"] is None:
+        raise ParameterError("--eta", None, "a slenderness sqrt(I/A)/L in (0, 0.2] with --variant "
+                             f"{DISTRIBUTED}")
+    if dist["alpha2"] is None:
+        raise ParameterError("--alpha2", None, "a shear flexibility E/(k' G) > 0 with --eta (3.06 for "
+                             "a steel rectangle)")
+    kw = {k: v for k, v in dist.items() if v is not None}
+    try:
+        return Design(**vals, **kw, variant=variant, modes=modes or 1)
+    except ParameterError as exc:
+        if exc.name in (*DISTRIBUTED_FLAGS, "modes", "variant"):
+            raise ParameterError(f"--{exc.name}", exc.value, exc.allowed, exc.why) from None
+        raise
 
 
 def omega_from_args(args: argparse.Namespace, scales, single: bool) -> float | tuple[float, float]:
@@ -276,7 +332,7 @@ def _cmd_orbit(args: argparse.Namespace) -> int:
         amps = orb.harmonics(3)[0]
         print(f"periodic orbit at Omega={omega:.8g} (k={orb.k}, period {orb.period:.8g}): "
               f"max|v| = {orb.amplitude:.8e}, {'stable' if orb.stable else 'UNSTABLE'}")
-        print("  multipliers: " + ", ".join(_fmt_mult(m) for m in orb.multipliers))
+        print("  multipliers: " + _mult_list(orb.multipliers))
         print("  harmonics 2|c_n|: " + ", ".join(f"n={n}: {a:.4e}" for n, a in enumerate(amps) if n))
         print(f"  Newton: {orb.iterations} iterations, residual {orb.residuals[-1]:.1e}; "
               f"mesh ntst={orb.ntst}, ncol={orb.ncol}")
@@ -285,6 +341,22 @@ def _cmd_orbit(args: argparse.Namespace) -> int:
             print(f"  note: this is the period-1 orbit traversed {orb.k} times; period-doubled "
                   "orbits are found by `cranksynth response --pd-branches`")
     return 0
+
+
+#: Multipliers printed by `orbit` at most (a distributed rod has dozens, most of them ~0).
+SHOWN_MULTIPLIERS = 8
+
+
+def _mult_list(mults) -> str:
+    """The multipliers, largest first when there are more than SHOWN_MULTIPLIERS (with the count
+    and the largest modulus of the rest)."""
+    mults = np.asarray(mults)
+    if len(mults) <= SHOWN_MULTIPLIERS:
+        return ", ".join(_fmt_mult(m) for m in mults)
+    order = np.argsort(-np.abs(mults), kind="stable")
+    head, rest = mults[order[:SHOWN_MULTIPLIERS]], mults[order[SHOWN_MULTIPLIERS:]]
+    return (", ".join(_fmt_mult(m) for m in head)
+            + f", and {len(rest)} more of modulus <= {np.abs(rest).max():.2e}")
 
 
 def _validity_line(ratio: float, bound: float, what: str = "max|v|/L") -> str:
@@ -300,6 +372,8 @@ def _orbit_si_lines(data: dict) -> list[str]:
         out.append(f"  at {data['rpm']:.1f} rpm: max|v_mid| = {data['amplitude_mm']:.4g} mm; "
                    f"harmonics {harm}")
     st = data.get("stress")
+    if data.get("stress_note"):
+        out.append(f"  stress: {data['stress_note']}")
     if st:
         sf = "" if st["safety_factor"] is None else f", safety factor {st['safety_factor']:.3g}"
         out.append(f"  stress: bending {st['bending_mpa']:.4g} MPa at x/L = {st['bending_x']:.3g}, axial "
@@ -641,15 +715,17 @@ COMMANDS["sweep"] = ("evaluate a task over many designs (grid or Monte Carlo), l
 def _tolerance_rod(args: argparse.Namespace):
     """(rod for tolerance_study, the default operating rpm or None): the SI rod of
     --physical, the dimensionless design of the design flags, or the default study's rod."""
-    flags = [getattr(args, k) for k in (*DEFAULT_DESIGN, "case")]
-    if args.physical is None and all(v is None for v in flags):
+    flags = [getattr(args, k) for k in (*DEFAULT_DESIGN, *DISTRIBUTED_FLAGS, "case", "variant")]
+    if args.physical is None and all(v is None for v in flags[:-1]):
         from .study import DEFAULT_STUDY
 
         rod = dict(DEFAULT_STUDY["rod"])
         if args.variant or DEFAULT_STUDY.get("variant"):
             rod["variant"] = args.variant or DEFAULT_STUDY["variant"]
         return rod, DEFAULT_STUDY["operating"].get("rpm")
-    design, _ = design_from_args(args)          # checks --physical (or the flags) in full
+    # checks --physical (or the flags) in full
+    design, _ = design_from_args(args, distributed="the tolerance study takes the stresses and "
+                                 "instability intervals of the single-mode rod (docs/sweeps.md)")
     if args.physical is None:
         return design, None
     from ._util.toml import load_toml
@@ -944,6 +1020,9 @@ def _cmd_modal(args: argparse.Namespace) -> int:
     given = args.omega is not None or args.rpm is not None
     lo, hi = omega_from_args(args, scales, single=False) if given else (0.05, 5.0)
     conv = None
+    if args.convergence is not None and design.distributed:
+        raise ParameterError("--convergence", args.convergence, "no --convergence for the distributed rod "
+                             "(it compares N = 1..N Galerkin rods; the distributed rod's modes are --modes)")
     if args.convergence is not None:
         top = check_int("--convergence", args.convergence, 2, MAX_MODES)
         conv = tuple(range(1, top + 1))
@@ -971,7 +1050,14 @@ def _modal_lines(data: dict, si: bool) -> list[str]:
     lo, hi = data["omega_range"]
     rng = f"Omega {lo:g}..{hi:g}" + (f" ({data['rpm_range'][0]:.0f}..{data['rpm_range'][1]:.0f} rpm)"
                                      if si else "")
-    out = [f"natural frequencies at rest (in omega_1t): {freqs}; the model has {n} mode"
+    what = "natural frequencies at rest (in omega_1t)"
+    if data.get("at_rest_axial") is not None:
+        hz_a = data.get("at_rest_axial_hz")
+        axial = ", ".join(f"{w:.6g}" + (f" ({hz_a[i]:.4g} Hz)" if hz_a else "")
+                          for i, w in enumerate(data["at_rest_axial"]))
+        what = "transverse natural frequencies at rest (in omega_1t)"
+        freqs += f"; axial: {axial}"
+    out = [f"{what}: {freqs}; the model has {n} mode"
            + ("s" if n > 1 else ""),
            f"crank-order crossings k Omega = omega_j over {rng}:"]
     for c in data["crossings"]:
@@ -1029,7 +1115,8 @@ def _cmd_tongue(args: argparse.Namespace) -> int:
     from .study.commands import check_tongue_args, tongue_result
 
     check_outputs(args)
-    design, scales = design_from_args(args)
+    design, scales = design_from_args(args, distributed="the tongue (a PD curve) is not run on the "
+                                      "distributed rod yet (docs/distributed.md section 8.4)")
     par = args.param
     given = args.omega is not None or args.rpm is not None
     om = omega_from_args(args, scales, single=False) if given else None

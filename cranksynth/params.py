@@ -25,22 +25,32 @@ DESIGN_FIELDS = ("S", "xi", "mu2", "mu3", "mu4")
 #: The distributed rod's further parameters (its vector: DESIGN_FIELDS, these, omega).
 DISTRIBUTED_FIELDS = ("eta", "alpha2", "alpha3")
 
-#: The keys a dimensionless design table of a study or problem file may set.  The
-#: distributed rod's fields are not among them: a study of it (a frequency response
-#: takes minutes, docs/distributed.md section 8) runs from the Python API only.
-DESIGN_KEYS = (*DESIGN_FIELDS, "variant", "modes")
+#: The keys a dimensionless design table of a study or problem file may set (eta,
+#: alpha2 and alpha3 select the distributed rod, as for :class:`Design`).
+DESIGN_KEYS = (*DESIGN_FIELDS, "variant", "modes", *DISTRIBUTED_FIELDS)
 
 #: The variant name of the distributed rod (set when eta is given).
 DISTRIBUTED = "distributed"
 
+#: Every variant a design may name (the rod family's and the distributed rod's).
+ALL_VARIANTS = (*VARIANTS, DISTRIBUTED)
+
 #: The SI fields of a rod, as :meth:`Design.from_physical` takes them: the first
 #: seven are required, the others optional (the damping coefficients default to 0,
 #: ``c`` to sqrt(3 I / A), ``allowable`` to none).  Rod files, the ``[rod]`` table of
-#: study and problem files and ``--physical`` use exactly these keys.
+#: study and problem files and ``--physical`` use these keys and, for the distributed
+#: rod, :data:`PHYSICAL_DISTRIBUTED` (together :data:`ROD_KEYS`).
 PHYSICAL_FIELDS = ("L", "r", "E", "I", "A", "rho", "m_slider", "mu_c", "mu_b", "mu_s", "c", "allowable")
 
 #: The required ones.
 PHYSICAL_REQUIRED = PHYSICAL_FIELDS[:7]
+
+#: The SI fields of the distributed rod's section, as :meth:`Design.from_physical` takes
+#: them (``model = "distributed"`` selects it; the others are optional).
+PHYSICAL_DISTRIBUTED = ("model", "G", "nu", "shear_coefficient", "J")
+
+#: The keys of an SI rod table (rod files, ``[rod]`` of study and problem files).
+ROD_KEYS = (*PHYSICAL_FIELDS, *PHYSICAL_DISTRIBUTED)
 
 
 @dataclass(frozen=True)
@@ -356,9 +366,21 @@ class Design:
         return design, Scales(omega_1t=omega_1t, length=L, E=E, I=I, A=A, rho=rho, c=c, allowable=allowable)
 
 
-def _section(E: float, I: float, A: float, rho: float, L: float, G, nu, shear_coefficient, J,  # noqa: E741
-             si: dict) -> dict:
-    """eta, alpha2, alpha3 of the distributed rod from SI section data (see from_physical)."""
+def distributed_section(E: float, I: float, rho: float, G: float | None = None,  # noqa: E741
+                         nu: float | None = None, shear_coefficient: float | None = None,
+                         J: float | None = None) -> dict:
+    """The resolved SI section of the distributed rod: G [Pa], nu, k' and J [kg m].
+
+    The defaults of :meth:`Design.from_physical`: nu = E/(2 G) - 1 if G is given, else
+    0.3 (steel); G = E/(2 (1 + nu)); k' the rectangle's 10 (1 + nu)/(12 + 11 nu);
+    J = rho I (a uniform rod).
+
+    Raises
+    ------
+    ParameterError
+        G, nu, shear_coefficient or J out of range (G > 0, nu in (-1, 0.5],
+        k' in (0, 1], J > 0), named.
+    """
     if G is not None:
         G = check_positive("G", G)
     if nu is None:
@@ -377,6 +399,14 @@ def _section(E: float, I: float, A: float, rho: float, L: float, G, nu, shear_co
     if k > 1.0:
         raise ParameterError("shear_coefficient", shear_coefficient, "(0, 1]")
     J = rho * I if J is None else check_positive("J", J)
+    return {"G": G, "nu": nu, "shear_coefficient": k, "J": J}
+
+
+def _section(E: float, I: float, A: float, rho: float, L: float, G, nu, shear_coefficient, J,  # noqa: E741
+             si: dict) -> dict:
+    """eta, alpha2, alpha3 of the distributed rod from SI section data (see from_physical)."""
+    sec = distributed_section(E, I, rho, G, nu, shear_coefficient, J)
+    G, k, J = sec["G"], sec["shear_coefficient"], sec["J"]
     si = {**si, "G": G, "J": J}
     return {"eta": _derived("eta = sqrt(I/A)/L", lambda: math.sqrt(I / A) / L, si, ("I", "A", "L")),
             "alpha2": _derived("alpha2 = E/(k' G)", lambda: E / (k * G), si, ("E", "G")),

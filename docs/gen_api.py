@@ -38,6 +38,8 @@ MODULES = [
      "Bands from located points, speeds to avoid, margins, hardware plausibility, the verdict."),
     ("cranksynth.study.commands", ["orbit_result", "response_result", "tongue_result", "branch_table"],
      "The computations behind the CLI's single commands."),
+    ("cranksynth.study.slender", ["distributed_check", "slenderness_check", "axial_frequency"],
+     "When the single-mode model is enough: the distributed rod against the simple one."),
     ("cranksynth.report", None, "HTML reports with figures and data.json."),
     ("cranksynth.report.sections", ["SECTIONS", "register_section"], "The sections of a report page."),
     ("cranksynth.cli", ["main", "COMMANDS"], "The `cranksynth` command line."),

@@ -383,6 +383,10 @@ def _argv_design(draw, cmd: str, paths, argv: list) -> None:
               "--mu2": _num(st.floats(0.01, 0.05)), "--mu3": _num(st.floats(0.0, 0.01)),
               "--mu4": _num(st.floats(0.0, 0.01)), "--case": _num(st.integers(-2, 30)),
               "--variant": st.sampled_from(["printed", "consistent", "exact", ""]),
+              # the distributed rod's flags: refused values only (a valid distributed orbit or
+              # response costs seconds to minutes)
+              "--eta": st.sampled_from(["0", "-0.01", "0.5", "nan", "abc", ""]),
+              "--alpha2": st.sampled_from(["3.0", "-1", "0", "inf"]),
               "--physical": st.sampled_from([str(paths["rod"]), str(paths["binary"]), str(paths["bad_study"]),
                                              str(root / "missing.toml"), str(root)])}
     if cmd in ("orbit", "simulate", "response", "sweep", "tongue"):
@@ -602,7 +606,9 @@ STUDY_VALID = {
                                   "rho": st.just(7850.0), "m_slider": st.floats(0, 0.5)},
                                  optional={"mu_c": st.floats(0, 1e8)}),
     "design": st.fixed_dictionaries({"S": st.floats(0, 2), "xi": st.floats(0.001, 0.1),
-                                     "mu2": st.floats(0.0, 0.05)}),
+                                     "mu2": st.floats(0.0, 0.05)},
+                                    optional={"eta": st.floats(0.001, 0.2), "alpha2": st.floats(0.5, 40.0),
+                                              "alpha3": st.floats(0.5, 2.0)}),
     "response": st.fixed_dictionaries({}, optional={"omega": st.just([0.3, 2.5]),
                                                     "pd_branches": st.booleans(),
                                                     "pd_max_steps": st.integers(1, 3000)}),
@@ -750,7 +756,8 @@ def test_fuzz_problem_files(scratch):
 ROD_VALID = {"L": st.floats(0.1, 1.0), "r": st.floats(0.001, 0.05), "E": st.just(210e9),
              "I": st.just(1.0666666666666667e-10), "A": st.just(8e-5), "rho": st.just(7850.0),
              "m_slider": st.floats(0, 0.5), "mu_c": st.floats(0, 1e8), "mu_b": st.floats(0, 0.01),
-             "mu_s": st.floats(0, 1.0), "variant": st.sampled_from(["printed", "consistent"])}
+             "mu_s": st.floats(0, 1.0), "variant": st.sampled_from(["printed", "consistent"]),
+             "model": st.just("distributed")}
 
 
 def test_fuzz_rod_files(scratch):

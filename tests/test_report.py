@@ -224,6 +224,21 @@ def test_default_study_numbers(data):
     assert opt["certificate"] is not None and opt["certificate"]["certified"]
 
 
+def test_default_study_states_the_rods_slenderness(data, report_dir):
+    # the closed forms of docs/distributed.md section 4 against the distributed model's own
+    # eigenvalues for the same SI rod (steel, nu = 0.3, a rectangle)
+    dd, _ = cs.Design.from_physical(**DEFAULT_STUDY["rod"], model="distributed")
+    dist = data["distributed"]
+    assert dist["kind"] == "single-mode" and dist["eta"] == pytest.approx(dd.eta, rel=1e-14)
+    fr = {f["kind"]: f for f in dist["frequencies"]}
+    w1 = cs.natural_frequencies(dd, kind="transverse")[0]
+    assert fr["transverse"]["omega"] == pytest.approx(w1, rel=1e-6)
+    assert fr["axial"]["omega"] == pytest.approx(cs.natural_frequencies(dd, kind="axial")[0], rel=1e-6)
+    # a slender steel rod: the first frequency moves by 1e-4, the single-mode model is enough
+    assert abs(fr["transverse"]["relative_change"]) < 1e-3 and dist["enough"]
+    assert "This study uses the single-mode equations" in (report_dir / "index.html").read_text()
+
+
 def test_failing_study_leaves_existing_report_untouched(tmp_path, monkeypatch, capsys):
     out = tmp_path / "report"
     write_directory(out, {"keep.txt": b"old report"})         # a previous cranksynth output

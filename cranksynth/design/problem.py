@@ -11,15 +11,16 @@ from .._util.tables import check_keys, require, suggestion, table
 from .._util.toml import load_toml
 from ..errors import ParameterError, check_finite
 from ..models.base import check_system
-from ..params import DESIGN_FIELDS, DESIGN_KEYS, PHYSICAL_FIELDS, PHYSICAL_REQUIRED, Design
+from ..params import DESIGN_FIELDS, DESIGN_KEYS, PHYSICAL_REQUIRED, ROD_KEYS, Design
 from .terms import CONSTRAINTS, OBJECTIVES, Term, Weighted, make_term
 
 #: Tables of a problem file (``report`` holds study settings for ``cranksynth report``;
 #: ``physical`` is the former name of ``rod``, still read, with a deprecation note).
 TOP_KEYS = ("name", "base", "rod", "physical", "variables", "objective", "constraints", "report")
 
-#: Fields of a problem file's [rod] table (SI units; the first seven are required).
-PHYSICAL_KEYS = (*PHYSICAL_FIELDS, "variant", "modes")
+#: Fields of a problem file's [rod] table (SI units; the first seven are required; the
+#: distributed rod's section keys with ``model = "distributed"``).
+PHYSICAL_KEYS = (*ROD_KEYS, "variant", "modes")
 
 
 class RodTableDeprecation(FutureWarning):

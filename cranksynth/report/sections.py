@@ -265,8 +265,13 @@ def section_design(r: Renderer, figs: dict | None = None) -> str:
         ("mu3", "bearing friction", ".6g"),
         ("mu4", "slider friction", ".6g"),
     ]
+    dim += [(n, t, ".6g") for n, t in (("eta", "slenderness sqrt(I/A) / L"),
+                                         ("alpha2", "shear flexibility E / (k' G)"),
+                                         ("alpha3", "rotary inertia J / (rho I)"))
+            if r.has(f"design.dimensionless.{n}")]
     rows = [[f"<code>{n}</code>", esc(t), r.num(f"design.dimensionless.{n}", f)] for n, t, f in dim]
-    rows.append(["variant", "form of the rod equation (see docs/model.md)", r.text("design.variant")])
+    rows.append(["variant", "form of the rod equation (see docs/model.md, docs/distributed.md)",
+                 r.text("design.variant")])
     right = table(["symbol", "dimensionless parameter", "value"], rows, {2})
     if not si:
         return (
@@ -287,6 +292,9 @@ def section_design(r: Renderer, figs: dict | None = None) -> str:
         ("rhoAL", "rod mass rho A L", "kg", ".5g"),
         ("c", "outer-fibre distance", "m", ".4g"),
     ]
+    q += [x for x in (("G", "shear modulus", "Pa", ".4g"), ("nu", "Poisson's ratio", "", ".3g"),
+                      ("shear_coefficient", "shear coefficient k'", "", ".4g"),
+                      ("J", "rotary inertia per length", "kg m", ".4g")) if r.has(f"design.si.{x[0]}")]
     rows = [[f"<code>{k}</code>", esc(t), r.num(f"design.si.{k}", f), esc(u)] for k, t, u, f in q]
     rows += [
         [
@@ -727,6 +735,11 @@ def section_modal(r: Renderer, figs: dict) -> str:
     n_rest = len(r.get("modal.at_rest") or [])
     freqs = ", ".join(r.num(f"modal.at_rest.{i}", ".5g") + (
         f" ({r.num(f'modal.at_rest_hz.{i}', '.4g')}&nbsp;Hz)" if si else "") for i in range(n_rest))
+    n_ax = len(r.get("modal.at_rest_axial") or [])
+    if n_ax:
+        axial = ", ".join(r.num(f"modal.at_rest_axial.{i}", ".5g") + (
+            f" ({r.num(f'modal.at_rest_axial_hz.{i}', '.4g')}&nbsp;Hz)" if si else "") for i in range(n_ax))
+        freqs = f"transverse {freqs}; axial {axial}"
     out.append(f"<p>The natural frequencies of the rod at rest, in units of its first flexural frequency: "
                f"{freqs}. The model of this study has {r.num('modal.model_modes', 'd')} flexural "
                f"mode{'' if r.get('modal.model_modes') == 1 else 's'}; the "
@@ -759,6 +772,108 @@ def section_modal(r: Renderer, figs: dict) -> str:
     out.append(fig(r, figs, "campbell", cap, "Campbell diagram"))
     out.append(_modal_convergence(r, si))
     out.append(warnings_of(r, "modal"))
+    return "".join(out)
+
+
+def _distributed_frequencies(r: Renderer, si: bool) -> str:
+    rows = []
+    for i, _ in enumerate(r.get("distributed.frequencies") or []):
+        k = f"distributed.frequencies.{i}"
+        tr = r.get(f"{k}.kind") == "transverse"
+        rows.append([r.text(f"{k}.kind"), r.num(f"{k}.mode", "d"), r.num(f"{k}.omega", ".7g")]
+                    + ([r.num(f"{k}.hz", ".5g")] if si else [])
+                    + [r.num(f"{k}.euler_bernoulli", "g") if tr else "&ndash;",
+                       r.num(f"{k}.relative_change", "+.3%") if tr else "&ndash;"])
+    head = ["kind", "mode", "omega / omega_1t"] + (["Hz"] if si else []) + ["Euler-Bernoulli", "change"]
+    return table(head, rows, set(range(1, len(head))))
+
+
+def _distributed_operating(r: Renderer, si: bool) -> str:
+    rows = []
+    for i, _ in enumerate(r.get("distributed.operating.models") or []):
+        k = f"distributed.operating.models.{i}"
+        name = r.get(f"{k}.model")
+        label = ("distributed rod" if name == "distributed"
+                 else f"Galerkin rod, N = {r.get(f'{k}.modes')}")
+        rows.append([esc(label), r.num(f"{k}.amplitude", ".6g")]
+                    + ([r.num(f"{k}.amplitude_mm", ".4g")] if si else [])
+                    + [r.num(f"{k}.harmonic_1", ".6g"), r.flag(f"{k}.stable", good=None),
+                       r.num(f"{k}.spectral_radius", ".6f"),
+                       r.num(f"{k}.relative_change", "+.3%") if r.has(f"{k}.relative_change") else "&ndash;"])
+    head = (["model", "max |v|"] + (["mm"] if si else [])
+            + ["2|c_1|", "stable", "largest |multiplier|", "change"])
+    return table(head, rows, set(range(1, len(head))))
+
+
+def _distributed_points(r: Renderer, si: bool) -> str:
+    models = r.get("distributed.compared_models") or []
+    rows = []
+    for i, _ in enumerate(r.get("distributed.special_points") or []):
+        k = f"distributed.special_points.{i}"
+        row = [r.text(f"{k}.label"), r.num(f"{k}.omega.distributed", ".7f")]
+        if si:
+            row.append(r.num(f"{k}.rpm", ".1f"))
+        for m in models:
+            row += [r.num(f"{k}.omega.{m['key']}", ".7f"), r.num(f"{k}.relative_change.{m['key']}", "+.3%")]
+        rows.append(row)
+    if not rows:
+        return ("<p>The response of the distributed rod over the study's speed band has no special "
+                "points to compare.</p>")
+    head = ["point", "Omega, distributed"] + (["rpm"] if si else [])
+    for m in models:
+        head += [f"Omega, N = {m['modes']}", "change"]
+    return table(head, rows, set(range(1, len(head))))
+
+
+def section_distributed(r: Renderer, figs: dict) -> str:
+    """The distributed rod against the single-mode model (or a single-mode rod's slenderness)."""
+    out = [failed(r, "distributed")]
+    if not r.get("distributed.available"):
+        return "".join(out)
+    si = si_on(r)
+    thr = tuple(f"distributed.thresholds.{k}" for k in ("amplitude", "speed", "damping"))
+    crit = (f"The criterion: the simple model is enough when the response at the operating speed changes by "
+            f"at most {r.num(thr[0], '.0%')} (with the same stability), the first flexural frequency and "
+            f"every located special point by at most {r.num(thr[1], '.0%')} in Omega, and the bearing "
+            f"friction adds at most {r.num(thr[2], '.0%')} to the first mode's damping.")
+    if r.get("distributed.kind") == "distributed":
+        out.append(
+            f"<p>This study's rod is the chapter-2 distributed rod (docs/distributed.md): eta = "
+            f"{r.num('distributed.eta', '.4g')}, alpha2 = {r.num('distributed.alpha2', '.4g')}, alpha3 = "
+            f"{r.num('distributed.alpha3', '.4g')}, {r.num('distributed.modes', 'd')} resolved mode(s). "
+            "Below, its natural frequencies against the Euler-Bernoulli rod's, its response at the "
+            "operating speed against the single-mode and an N-mode Galerkin rod with the same S, xi and "
+            "damping, and the special points its response located over the study's band "
+            f"(Omega {r.num('distributed.band.0', '.4g')} to {r.num('distributed.band.1', '.4g')}) against "
+            f"theirs. {crit}</p>")
+        out.append("<h3>Natural frequencies at rest</h3>" + _distributed_frequencies(r, si))
+        out.append("<h3>At the operating speed "
+                   + speed(r, "distributed.operating.omega", "distributed.operating.rpm") + "</h3>"
+                   + _distributed_operating(r, si))
+        out.append("<h3>Special points</h3>" + _distributed_points(r, si))
+    else:
+        out.append(
+            f"<p>This study uses the single-mode equations. The rod's slenderness is eta = sqrt(I/A)/L = "
+            f"{r.num('distributed.eta', '.4g')} and its shear flexibility alpha2 = E/(k' G) = "
+            f"{r.num('distributed.alpha2', '.4g')} (assuming nu = {r.num('distributed.assumed.nu', 'g')} "
+            f"and a rectangle, k' = {r.num('distributed.assumed.shear_coefficient', '.3g')}; give "
+            "<code>model = &quot;distributed&quot;</code> with G or nu and shear_coefficient in the rod "
+            "table for the distributed rod). The closed forms of docs/distributed.md section 4 "
+            "(pinned-pinned Timoshenko rod, bar with the end mass) give:</p>"
+            f"{_distributed_frequencies(r, si)}<p>{crit}</p>")
+    b = "distributed.bearing"
+    out.append(f"<p>First-mode damping: {r.num(f'{b}.decay_distributed', '.4g')} in the distributed rod "
+               f"(mu2 + 4 mu3/pi^2), {r.num(f'{b}.decay_single_mode', '.4g')} in the single-mode equations "
+               "(where the bearing friction mu3 enters only through O(xi) terms).</p>")
+    reasons = r.get("distributed.reasons") or []
+    if reasons:
+        items = "".join(f"<li>{r.text(f'distributed.reasons.{i}')}</li>" for i, _ in enumerate(reasons))
+        out.append(f'<div class="note"><b>The simple model is not enough for this rod:</b><ul>{items}</ul>'
+                   "</div>")
+    else:
+        out.append('<div class="info"><b>The simple model is enough for this rod</b> by the criterion '
+                   "above.</div>")
+    out.append(warnings_of(r, "distributed"))
     return "".join(out)
 
 
@@ -1129,6 +1244,7 @@ SECTIONS: list[tuple[str, str, Callable[[Renderer, dict], str]]] = [
     ("instability", "Parametric instability", section_instability),
     ("superharmonics", "Superharmonics", section_superharmonic),
     ("modal", "Modes and Campbell diagram", section_modal),
+    ("distributed", "Distributed rod vs the single-mode model", section_distributed),
     ("mms", "MMS vs numerics", section_mms),
     ("optimization", "Optimization", section_optimization),
     ("provenance", "Provenance", lambda r, figs: section_provenance(r)),

@@ -40,10 +40,13 @@ def orbit_result(design, scales, omega: float, k: int = 1) -> tuple[object, dict
         data["rpm"] = units.rpm(omega)
         data["amplitude_mm"] = units.mm(orb.amplitude)
         data["harmonics_mm"] = [units.mm(a) for a in orb.harmonics(6)[0]]
-        if scales.has_section:
+        if scales.has_section and callable(getattr(design.model, "shape_weights", None)):
             from ..stress import peak_stress
 
             data["stress"] = ser.stress_data(peak_stress(orb, scales))
+        elif scales.has_section:
+            data["stress_note"] = (f"not computed: cranksynth.peak_stress needs the model's shape weights, "
+                                   f"which the {design.variant} rod does not give yet")
     data["validity"] = VALIDITY
     data["beyond_validity"] = bool(orb.amplitude > VALIDITY)
     return orb, data
@@ -210,30 +213,45 @@ def modal_result(design, scales, omega_range: tuple[float, float], orders=CAMPBE
         mode (``modelled``), and the convergence rows.
     """
     from ..modal import campbell, modal_convergence, natural_frequencies
+    from ..models import continuum
     from ..models.rod import MAX_MODES
 
     lo, hi = (check_omega(w, "omega") for w in omega_range)
     if not lo < hi:
         raise ParameterError("omega", list(omega_range), "LO HI with 0 < LO < HI")
     n_model = int(design.modes)
-    shown = min(n_model + 1, MAX_MODES) if modes_shown is None else check_int(
-        "modes_shown", modes_shown, n_model, MAX_MODES)
-    seen = design if shown == n_model else design.replace(variant="galerkin", modes=shown)
-    cb = campbell(seen, omega=(lo, hi), samples=samples, orders=tuple(orders))
+    dist = bool(getattr(design, "distributed", False))
+    if dist and convergence is not None:
+        raise ParameterError("convergence", list(convergence), "None for the distributed rod (it compares "
+                             "Galerkin rods; the distributed rod's modes are its own --modes)")
+    # the distributed rod shows its own modes by default (one more is another discretization)
+    top = continuum.MAX_MODES if dist else MAX_MODES
+    shown = (n_model if dist else min(n_model + 1, MAX_MODES)) if modes_shown is None else check_int(
+        "modes_shown", modes_shown, n_model, top)
+    seen = design if shown == n_model else (design.replace(modes=shown) if dist
+                                            else design.replace(variant="galerkin", modes=shown))
+    # the distributed rod's Campbell lines are its transverse (flexural) modes; the axial
+    # frequencies are listed beside them
+    kind = "transverse" if dist else "all"
+    cb = campbell(seen, omega=(lo, hi), samples=samples, orders=tuple(orders), kind=kind)
     conv = None
     if convergence is not None:
         conv = modal_convergence(design, omega=(lo, hi), modes=tuple(convergence), near=near)
     units = ser.Units(scales)
-    rest = natural_frequencies(seen, 0.0)
+    rest = natural_frequencies(seen, 0.0, kind)
     data = {"command": "modal", "design": design.as_dict(), "omega_range": [lo, hi],
             "model_modes": n_model, "modes_shown": shown, "campbell": cb.as_dict(),
             "at_rest": [ser.finite(f) for f in rest],
             "crossings": [{"order": c.order, "mode": c.mode, "omega": ser.finite(c.omega),
                            "rpm": units.rpm(c.omega), "frequency": ser.finite(c.frequency),
                            "modelled": c.mode <= n_model} for c in cb.crossings]}
+    if dist:
+        data["at_rest_axial"] = [ser.finite(f) for f in natural_frequencies(seen, 0.0, "axial")]
     if scales is not None:
         hz = scales.omega_1t / (2.0 * np.pi)
         data["at_rest_hz"] = [ser.finite(f * hz) for f in rest]
+        if dist:
+            data["at_rest_axial_hz"] = [ser.finite(f * hz) for f in data["at_rest_axial"]]
         data["rpm_range"] = [units.rpm(lo), units.rpm(hi)]
         data["rpm_at_omega_1"] = units.rpm(1.0)
     if conv is not None:

@@ -43,9 +43,10 @@ import numpy as np
 
 from .._util.provenance import provenance
 from ..errors import ConvergenceError, ParameterError
-from ..params import DESIGN_FIELDS, Design, Scales
+from ..params import DESIGN_FIELDS, DISTRIBUTED, Design, Scales, distributed_section
 from ..stress import VALIDITY
 from . import serialize as ser
+from . import slender
 from . import verdict as vd
 from .spec import (
     describe_design,
@@ -193,7 +194,12 @@ def si_data(rod: dict | None) -> dict | None:
     """An SI rod as shown: every field, the rod mass, and the slider mass in g, crank radius in mm."""
     if rod is None:
         return None
-    out = {k: ser.finite(v) for k, v in rod.items()}
+    out = {k: (v if k == "model" else ser.finite(v)) for k, v in rod.items()}
+    if rod.get("model") == DISTRIBUTED:
+        # the section as the distributed rod uses it (the defaults of from_physical filled in)
+        out.update({k: ser.finite(v) for k, v in distributed_section(
+            rod["E"], rod["I"], rod["rho"], rod.get("G"), rod.get("nu"), rod.get("shear_coefficient"),
+            rod.get("J")).items()})
     out["rhoAL"] = ser.finite(rod["rho"] * rod["A"] * rod["L"])
     out["m_slider_g"] = ser.finite(1e3 * rod["m_slider"])
     out["r_mm"] = ser.finite(1e3 * rod["r"])
@@ -206,7 +212,7 @@ def section_design(run: StudyRun) -> None:
     """The design analysed, in both unit systems, with its plausibility as hardware."""
     design, scales, units = run.design, run.scales, run.units
     rod = _si_rod(run, design)
-    dd = {"dimensionless": {k: ser.finite(getattr(design, k)) for k in DESIGN_FIELDS},
+    dd = {"dimensionless": {k: ser.finite(getattr(design, k)) for k in design.fields},
           "variant": design.variant, "si": si_data(rod), "scales": None, "subject": run.subject,
           "hardware": vd.hardware_flags(rod, design), "validity": run.validity}
     if scales is not None:
@@ -261,12 +267,19 @@ def _flag_amplitudes(run: StudyRun, d: dict) -> None:
     for p in d["special_points"]:
         p["beyond_validity"] = bool(p["amplitude"] is not None and p["amplitude"] > run.validity)
         sp = br_points.get(p["label"])
-        if run.scales is not None and run.scales.has_section and sp is not None and sp.orbit is not None:
+        if stress_available(run) and sp is not None and sp.orbit is not None:
             from ..stress import peak_stress
 
             p["bending_mpa"] = ser.finite(peak_stress(sp.orbit, run.scales).bending / 1e6)
     d["peak"]["beyond_validity"] = bool(d["peak"]["amplitude"] > run.validity)
     d["n_beyond_validity"] = int(np.sum(np.asarray(run.objects["branch"].amplitude) > run.validity))
+
+
+def stress_available(run: StudyRun) -> bool:
+    """Whether stresses can be given: an SI rod with its section, and a model with a
+    spatial shape (:func:`cranksynth.peak_stress` needs ``model.shape_weights``)."""
+    return bool(run.scales is not None and run.scales.has_section
+                and callable(getattr(run.design.model, "shape_weights", None)))
 
 
 def section_pd_branches(run: StudyRun) -> None:
@@ -309,7 +322,10 @@ def section_operating(run: StudyRun) -> None:
     run.objects["operating_orbit"] = orb
     run.data["operating"] = ser.orbit_data(orb, run.units, int(run.spec["harmonics"]["kmax"]))
     run.data["operating"]["beyond_validity"] = bool(orb.amplitude > run.validity)
-    if run.scales is not None and run.scales.has_section:
+    if run.scales is not None and run.scales.has_section and not stress_available(run):
+        run.note("No stresses: cranksynth.peak_stress needs the model's shape weights, which the "
+                 f"{run.design.variant} rod does not give yet (docs/distributed.md section 8.4).")
+    if stress_available(run):
         from ..stress import peak_stress
 
         st = peak_stress(orb, run.scales, validity=run.validity)
@@ -373,6 +389,10 @@ def section_superharmonic(run: StudyRun) -> None:
                                  "curves": curves}
 
 
+#: Speeds of the harmonic run-up of a distributed rod at most (its orbits cost ~0.2 s each).
+DISTRIBUTED_HARMONIC_POINTS = 21
+
+
 def section_harmonics(run: StudyRun) -> None:
     """The harmonic content along a warm-started run-up, and the superharmonic peaks."""
     from ..collocation import periodic_orbit
@@ -381,6 +401,11 @@ def section_harmonics(run: StudyRun) -> None:
     kmax = int(h_cfg["kmax"])
     w_lo, w_hi, n = h_cfg["omega"]
     w_lo, w_hi = max(float(w_lo), run.lo), min(float(w_hi), run.hi)
+    if run.design.distributed and int(n) > DISTRIBUTED_HARMONIC_POINTS:
+        # an orbit of the distributed rod costs ~0.2 s: the run-up stays bounded
+        run.note(f"The harmonic run-up of the distributed rod uses {DISTRIBUTED_HARMONIC_POINTS} speeds, "
+                 f"not {int(n)} (an orbit of it costs about 0.2 s).")
+        n = DISTRIBUTED_HARMONIC_POINTS
     grid = np.linspace(w_lo, w_hi, int(n))
     rows, prev = [], None
     for j, w in enumerate(grid):
@@ -413,7 +438,9 @@ def section_modal(run: StudyRun) -> None:
 
     m_cfg = run.spec["modal"]
     n = int(run.design.modes)
-    conv = (n, n + 1) if m_cfg.get("convergence", True) and n < MAX_MODES else None
+    dist = run.design.distributed
+    # the distributed rod's check against the Galerkin rods is its own section
+    conv = (n, n + 1) if m_cfg.get("convergence", True) and n < MAX_MODES and not dist else None
     cb, mc, data = modal_result(run.design, run.scales, (run.lo, run.hi), orders=tuple(m_cfg["orders"]),
                                 samples=int(m_cfg.get("samples", 60)), convergence=conv, near=run.near)
     run.objects["campbell"] = cb
@@ -425,9 +452,23 @@ def section_modal(run: StudyRun) -> None:
     data["near_operating"] = [
         {**c, "margin_percent": ser.finite(100.0 * (w - c["omega"]) / c["omega"])}
         for c in data["crossings"] if not c["modelled"] and abs(w - c["omega"]) <= 0.1 * c["omega"]]
-    if n < MAX_MODES:
+    if n < MAX_MODES and not dist:
         data["operating_check"] = _operating_check(run, w, n + 1)
     run.data["modal"] = data
+
+
+def section_distributed(run: StudyRun) -> None:
+    """Whether the simple model is enough: a distributed rod against the single-mode and N-mode
+    Galerkin rods (frequencies, the operating speed, the located special points); a single-mode
+    SI rod's slenderness, first Timoshenko and axial frequencies (closed forms)."""
+    if run.design.distributed:
+        run.data["distributed"] = slender.distributed_check(
+            run.design, run.scales, run.units, operating_omega(run), (run.lo, run.hi),
+            run.objects.get("branch"), run.objects.get("operating_orbit"))
+    elif run.scales is not None and run.scales.has_section and run.subject == "design":
+        run.data["distributed"] = slender.slenderness_check(run.design, run.scales, _si_rod(run, run.design))
+    else:
+        run.data["distributed"] = {"available": False}
 
 
 #: Relative change of the operating response with one more mode beyond which the
@@ -590,6 +631,7 @@ SECTIONS: list[tuple[str, str, float, Callable[[StudyRun], None], bool]] = [
     ("superharmonic", "superharmonics vs S", 1.0, section_superharmonic, False),
     ("harmonics", "harmonics along the branch", 1.0, section_harmonics, False),
     ("modal", "natural frequencies and modal convergence", 1.5, section_modal, False),
+    ("distributed", "distributed rod vs the simple model", 0.5, section_distributed, False),
     ("mms", "multiple scales vs numerics", 1.0, section_mms, False),
     ("optimization", "design optimization + certificate", 8.0, section_optimization, False),
     ("verdict", "verdict and speeds to avoid", 0.1, section_verdict, False),
@@ -599,7 +641,19 @@ OPTIMUM = ("optimization", "design optimization + certificate", 8.0, section_opt
 COMPARISON = ("comparison", "start and optimum side by side", 3.0, section_comparison, False)
 
 
+#: Sections a study of the distributed rod leaves out, and why (each a continuation or a
+#: sweep of orbits that costs minutes on it, docs/distributed.md section 8.3).
+DISTRIBUTED_SKIPS = {
+    "pd_branches": "the period-2 branches",
+    "instability": "the instability interval (cs.instability_width)",
+    "tongue": "the instability tongue",
+    "superharmonic": "the superharmonics against S",
+}
+
+
 def _wanted(name: str, run: StudyRun) -> bool:
+    if run.design.distributed and name in DISTRIBUTED_SKIPS:
+        return False
     if name == "optimization":
         return run.problem is not None
     if name == "pd_branches":
@@ -718,6 +772,11 @@ def run_study(spec: dict | None = None, quick: bool = False, progress: bool = Tr
                    subject=analyse if problem is not None else "design")
     data["subject"] = run.subject
     todo = sections_for(run)
+    if design.distributed:
+        run.note("A study of the distributed rod leaves out " + ", ".join(DISTRIBUTED_SKIPS.values())
+                 + ": each costs minutes on it (docs/distributed.md section 8.3); the API computes them. "
+                 "The section 'Distributed rod vs the single-mode model' says whether the simple model is "
+                 "enough here.")
     timings: dict = {}
     with _Steps([(n, w) for n, _, w, _, _ in todo], progress) as bar:
         run.bar = bar

@@ -16,8 +16,19 @@ import warnings
 from .._util import tables as t
 from .._util.toml import load_toml
 from ..errors import ParameterError
-from ..models.rod import MAX_MODES, VARIANTS
-from ..params import DESIGN_FIELDS, DESIGN_KEYS, PHYSICAL_FIELDS, PHYSICAL_REQUIRED, Design, Scales
+from ..models.rod import MAX_MODES
+from ..params import (
+    ALL_VARIANTS,
+    DESIGN_FIELDS,
+    DESIGN_KEYS,
+    DISTRIBUTED,
+    PHYSICAL_DISTRIBUTED,
+    PHYSICAL_FIELDS,
+    PHYSICAL_REQUIRED,
+    ROD_KEYS,
+    Design,
+    Scales,
+)
 
 #: The default study.  A 0.5 m steel connecting rod of 20 mm x 4 mm section
 #: bending about its weak axis, a 5 mm crank radius and a 157 g slider: in
@@ -65,7 +76,7 @@ STUDY_KEYS = ("name", "description", "notes", "rod", "design", "variant", "modes
 
 #: Keys of each table of a study file.
 TABLE_KEYS: dict[str, tuple[str, ...]] = {
-    "rod": PHYSICAL_FIELDS,
+    "rod": ROD_KEYS,
     "design": DESIGN_KEYS,
     "response": ("omega", "pd_branches", "pd_max_steps"),
     "operating": ("rpm", "omega"),
@@ -115,12 +126,34 @@ def check_rod(rod: object, where: str = "rod") -> dict:
     """An SI rod table: known keys (with a did-you-mean), every required key (all missing
     ones named at once), numbers only.  Names are dotted under ``where``."""
     rod = t.table(rod, where or "rod", "a table of SI quantities (" + ", ".join(PHYSICAL_FIELDS) + ")")
-    t.check_keys(rod, PHYSICAL_FIELDS, where, f"a key of a rod ({', '.join(PHYSICAL_FIELDS)})"
+    t.check_keys(rod, ROD_KEYS, where, f"a key of a rod ({', '.join(ROD_KEYS)})"
                  if not where else "")
     t.require(rod, PHYSICAL_REQUIRED, where, f"a {f'[{where}] table' if where else 'rod'} with every one of "
               f"{', '.join(PHYSICAL_REQUIRED)} (SI units)")
     for k, v in rod.items():
-        t.number(v, t.dotted(where, k))
+        if k == "model":
+            t.string(v, t.dotted(where, k), (DISTRIBUTED,))
+        else:
+            t.number(v, t.dotted(where, k))
+    return rod
+
+
+def rod_model(rod: dict, variant: str | None) -> dict:
+    """The rod with ``model = "distributed"`` when the variant asks for the distributed rod
+    (a rod file may say either); the section keys of :data:`PHYSICAL_DISTRIBUTED` need it.
+
+    Raises
+    ------
+    ParameterError
+        A section key (G, nu, shear_coefficient, J) without the distributed model, named.
+    """
+    if variant == DISTRIBUTED and "model" not in rod:
+        rod = {**rod, "model": DISTRIBUTED}
+    if "model" not in rod:
+        extra = [k for k in PHYSICAL_DISTRIBUTED if k in rod]
+        if extra:
+            raise ParameterError(extra[0], rod[extra[0]], f'a key only with model = "{DISTRIBUTED}"',
+                                 "it describes the distributed rod's section")
     return rod
 
 
@@ -130,7 +163,7 @@ def _check_design(d: object, at, spec: dict) -> None:
     t.require(d, ("S", "xi", "mu2"), at("design"))
     for k, v in d.items():
         if k == "variant":
-            t.string(v, at("design.variant"), VARIANTS)
+            t.string(v, at("design.variant"), ALL_VARIANTS)
         elif k == "modes":
             t.integer(v, at("design.modes"), 1, MAX_MODES)
         else:
@@ -236,7 +269,7 @@ def _check_texts(spec: dict, at) -> None:
         for note in t.array(spec["notes"], at("notes"), what="an array of strings"):
             t.string(note, at("notes"))
     if "variant" in spec:
-        t.string(spec["variant"], at("variant"), VARIANTS)
+        t.string(spec["variant"], at("variant"), ALL_VARIANTS)
     if "modes" in spec:
         t.integer(spec["modes"], at("modes"), 1, MAX_MODES)
 
@@ -323,6 +356,14 @@ def study_spec(spec: dict | None = None, quick: bool = False) -> dict:
         out = merge(out, QUICK_OVERRIDES, ())
     if out.get("optimization") is False:
         out["optimization"] = None
+    if is_distributed(out) and out.get("optimization"):
+        if spec.get("optimization"):
+            raise ParameterError("optimization", "a table", "false (or no [optimization] table) for the "
+                                 "distributed rod", "cs.optimize does not run on it yet "
+                                 "(docs/distributed.md section 8.4)")
+        out["optimization"] = None
+        out["notes"] = [*out.get("notes", []), "No design optimization: cs.optimize does not run on the "
+                        "distributed rod yet (docs/distributed.md section 8.4)."]
     if "rpm" in out["operating"] and out.get("rod") is None:
         raise ParameterError("operating.rpm", out["operating"]["rpm"], "only with an SI [rod] table "
                              "(rpm needs omega_1t); give operating.omega for a dimensionless [design]")
@@ -332,6 +373,14 @@ def study_spec(spec: dict | None = None, quick: bool = False) -> dict:
         raise ParameterError("harmonics.omega", out["harmonics"]["omega"],
                              f"a range overlapping response.omega = [{lo:g}, {hi:g}]")
     return out
+
+
+def is_distributed(spec: dict) -> bool:
+    """Whether a study spec describes the distributed rod (eta in its ``design``, ``model`` in
+    its ``rod``, or the variant "distributed")."""
+    d, rod = spec.get("design") or {}, spec.get("rod") or {}
+    return (spec.get("variant") == DISTRIBUTED or (isinstance(d, dict) and (
+        "eta" in d or d.get("variant") == DISTRIBUTED)) or (isinstance(rod, dict) and "model" in rod))
 
 
 def _prefixed(exc: ParameterError, prefix: str, names) -> ParameterError:
@@ -353,9 +402,9 @@ def design_of(spec: dict) -> tuple[Design, Scales | None]:
     if spec.get("rod") is not None:
         rod = check_rod(spec["rod"], "rod")
         try:
-            return Design.from_physical(**rod, variant=variant, modes=modes)
+            return Design.from_physical(**rod_model(rod, variant), variant=variant, modes=modes)
         except ParameterError as exc:
-            raise _prefixed(exc, "rod", PHYSICAL_FIELDS) from None
+            raise _prefixed(exc, "rod", ROD_KEYS) from None
     d = spec.get("design")
     if not isinstance(d, dict):
         raise ParameterError("design", d, "a table with S, xi, mu2 (or a rod table in SI units)")
@@ -520,9 +569,11 @@ def _problem_study(raw: dict) -> tuple[dict, object]:
             # (same length, section and material; slider mass, crank radius, damping from it)
             _, sc = design_of(study_spec(spec))
             si = sc.physical(prob.base)
-            spec["rod"] = {k: v for k, v in si.items() if v is not None and k in PHYSICAL_FIELDS}
+            # the distributed rod's section (model, G, nu, k', J) is the rod's own
+            spec["rod"] = {**{k: v for k, v in si.items() if v is not None and k in PHYSICAL_FIELDS},
+                           **{k: v for k, v in rod.items() if k in PHYSICAL_DISTRIBUTED}}
     else:
-        spec["design"] = {k: getattr(prob.base, k) for k in DESIGN_FIELDS}
+        spec["design"] = {k: getattr(prob.base, k) for k in prob.base.fields}
         spec["variant"], spec["modes"] = prob.base.variant, prob.base.modes
     if "response" not in report or "omega" not in (report.get("response") or {}):
         band = problem_band(prob)
@@ -613,15 +664,18 @@ def load_rod_file(path: str, variant: str | None = None, name: str = "--physical
         rod, where, file_variant = data["rod"], "rod", data.get("variant")
         file_modes = data.get("modes")
     else:
-        t.check_keys(data, (*PHYSICAL_FIELDS, "variant", "modes"), "", f"a key of a rod file ({name})")
+        t.check_keys(data, (*ROD_KEYS, "variant", "modes"), "", f"a key of a rod file ({name})")
         rod = {k: v for k, v in data.items() if k not in ("variant", "modes")}
         where, file_variant, file_modes = "", data.get("variant"), data.get("modes")
         t.require(rod, PHYSICAL_REQUIRED, name,
                   f"a rod file with every one of {', '.join(PHYSICAL_REQUIRED)} (SI units)")
         for k, v in rod.items():
-            t.number(v, k)
+            if k == "model":
+                t.string(v, k, (DISTRIBUTED,))
+            else:
+                t.number(v, k)
         if file_variant is not None:
-            t.string(file_variant, "variant", VARIANTS)
+            t.string(file_variant, "variant", ALL_VARIANTS)
         if file_modes is not None:
             t.integer(file_modes, "modes", 1, MAX_MODES)
     if variant is not None and file_variant is not None and variant != file_variant:
@@ -630,7 +684,8 @@ def load_rod_file(path: str, variant: str | None = None, name: str = "--physical
     if modes is not None and file_modes is not None and modes != file_modes:
         raise ParameterError("--modes", modes, f"the modes of {path} ({file_modes}), or no --modes")
     try:
+        rod = rod_model(rod, variant or file_variant)
         return Design.from_physical(**rod, variant=variant or file_variant,
                                     modes=modes or file_modes or 1)
     except ParameterError as exc:
-        raise (_prefixed(exc, where, PHYSICAL_FIELDS) if where else exc) from None
+        raise (_prefixed(exc, where, ROD_KEYS) if where else exc) from None

@@ -322,6 +322,13 @@ def verdict(data: dict, threshold: float = SUPERHARMONIC_THRESHOLD) -> dict:
         caution.append(f"with {chk['modes']} modes the response at the operating speed {what}: the "
                        f"{chk['modes'] - 1}-mode answer is not converged there (analyse with modes = "
                        f"{chk['modes']})")
+    dist = data.get("distributed") or {}
+    if dist.get("available") and not dist.get("enough"):
+        simple = ("the single-mode model" if dist["kind"] == "distributed"
+                  else "this study's model")
+        advice_ = ("" if dist["kind"] == "distributed" else
+                   ' (analyse with model = "distributed" in the rod table)')
+        caution.append(f"{simple} is not enough for this rod{advice_}: " + "; ".join(dist["reasons"]))
     status = "not ok" if reasons else ("caution" if caution else "ok")
     peaks = data.get("speeds_to_avoid", {}).get("superharmonic_peaks", [])
     peak_rows = [{"what": f"superharmonic peak of order {p['order']}", "kind": f"H{p['order']}",
