@@ -50,7 +50,8 @@ EXAMPLES = {
                  "cranksynth simulate --physical rod.toml --rpm 1200 --plot v.png"],
     "orbit": ["cranksynth orbit --case 5 --omega 1.5 --plot orbit.png",
               "cranksynth orbit --physical rod.toml --rpm 3000          # rpm, mm and MPa printed too",
-              "cranksynth orbit --case 5 --omega 0.95 --k 2 --json orbit.json"],
+              "cranksynth orbit --case 5 --omega 0.95 --k 2 --json orbit.json",
+              "cranksynth orbit --case 5 --eta 0.02 --alpha2 3.1 --omega 1.5   # the distributed rod"],
     "response": ["cranksynth response --case 5 --omega 0.3 3.0 --pd-branches --json r.json --plot r.png",
                  "cranksynth response --physical rod.toml --rpm 700 6700 --csv resp.csv",
                  "cranksynth response --S 0.2 --xi 0.05 --mu2 0.02 --omega 0.8 1.2"],
@@ -65,7 +66,8 @@ EXAMPLES = {
     "reproduce": ["cranksynth reproduce --list", "cranksynth reproduce table_6_2 --out /tmp/studies",
                   "cranksynth reproduce all"],
     "modal": ["cranksynth modal --physical rod.toml --rpm 500 8000 --plot campbell.png",
-              "cranksynth modal --case 5 --omega 0.3 5 --convergence 4 --json modal.json"],
+              "cranksynth modal --case 5 --omega 0.3 5 --convergence 4 --json modal.json",
+              "cranksynth modal --physical rod.toml --variant distributed   # transverse and axial, in Hz"],
     "tolerance": ["cranksynth tolerance --physical rod.toml --rpm 3000 --tol m_slider=2g --tol r=0.02mm "
                   "--n 1000 --limit stress_MPa<=130 --report tol",
                   "cranksynth tolerance --tol S=5% --tol mu2=0.002 --n 200 --serial --json tol.json"],
@@ -253,7 +255,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             raise ParameterError("--x0", args.x0, f"{n} values (the model's states "
                                  f"{', '.join(design.model.state_names)})")
     elif n != 2 and (args.v0 or args.vdot0):
-        raise ParameterError("--v0", args.v0, f"0 with --modes > 1 (give the {n} states with --x0)")
+        raise ParameterError("--v0", args.v0, f"0 with --modes > 1 or --eta (give the {n} states with --x0)")
     tr = simulate(design, omega, t_end=args.t_end, v0=args.v0, vdot0=args.vdot0, x0=args.x0)
     if args.json:
         files.write_json(args.json, {"design": design.as_dict(), "omega": omega,

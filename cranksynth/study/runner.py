@@ -43,7 +43,7 @@ import numpy as np
 
 from .._util.provenance import provenance
 from ..errors import ConvergenceError, ParameterError
-from ..params import DESIGN_FIELDS, DISTRIBUTED, Design, Scales, distributed_section
+from ..params import DISTRIBUTED, Design, Scales, distributed_section
 from ..stress import VALIDITY
 from . import serialize as ser
 from . import slender
@@ -408,9 +408,13 @@ def section_harmonics(run: StudyRun) -> None:
         n = DISTRIBUTED_HARMONIC_POINTS
     grid = np.linspace(w_lo, w_hi, int(n))
     rows, prev = [], None
+    # the distributed rod starts each speed cold: an orbit at the previous speed as the
+    # guess took 11-16 Newton iterations against 6 from its own cold start (default rod,
+    # Omega 1.30 -> 1.33 -> 1.36)
+    warm = not run.design.distributed
     for j, w in enumerate(grid):
         # warm-started run-up: follows the branch as the machine speeds up
-        prev = periodic_orbit(run.design, float(w), guess=prev)
+        prev = periodic_orbit(run.design, float(w), guess=prev if warm else None)
         rows.append(prev.harmonics(kmax)[0][1:])
         run.bar.fraction((j + 1) / len(grid))
     H = np.array(rows)
@@ -584,7 +588,7 @@ def section_comparison(run: StudyRun) -> None:
         if name == "start":
             run.objects["response_start"] = br
         orb = run.objects.get("operating_orbit") if name == "optimum" else periodic_orbit(design, w)
-        side = {"design": {k: ser.finite(getattr(design, k)) for k in DESIGN_FIELDS},
+        side = {"design": {k: ser.finite(getattr(design, k)) for k in design.fields},
                 "si": si_data(_si_rod(run, design)), "peak_amplitude": ser.finite(np.max(br.amplitude)),
                 "peak_amplitude_mm": run.units.mm(np.max(br.amplitude)),
                 "max_spectral_radius": ser.finite(np.abs(br.multipliers).max()),

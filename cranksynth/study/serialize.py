@@ -260,7 +260,7 @@ def optimization_data(res, units: Units | None = None, operating_omega: float | 
         "variables": variables, "max_violation": finite(res.max_violation), "constraints": cons,
         "n_constraints": len(cons), "n_satisfied": sum(c["satisfied"] for c in cons),
         "tightest": binding[:3],
-        "design": {k: finite(getattr(res.design, k)) for k in DESIGN_FIELDS},
+        "design": {k: finite(getattr(res.design, k)) for k in getattr(res.design, "fields", DESIGN_FIELDS)},
         "local_minima": [plain(m) for m in res.info.get("local_minima", [])],
         "history": hist, "timings": {k: finite(v) for k, v in dict(res.timings).items()},
         "certificate": certificate_data(res.certificate, units, operating_omega),

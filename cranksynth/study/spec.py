@@ -502,14 +502,22 @@ def describe_rod(rod: dict) -> str:
         parts.append("no damping")
     if rod.get("allowable"):
         parts.append(f"allowable stress {rod['allowable'] / 1e6:.4g} MPa")
+    if rod.get("model") == DISTRIBUTED:
+        given = [f"{k} = {rod[k]:.4g}{u}" for k, u in (("G", " Pa"), ("nu", ""), ("shear_coefficient", ""),
+                                                       ("J", " kg m")) if rod.get(k) is not None]
+        parts.append("analysed as the distributed rod of chapter 2 (shear, rotary and axial inertia"
+                     + (f"; {', '.join(given)}" if given else "; steel's nu = 0.3 and a rectangle's k'")
+                     + ")")
     return "; ".join(parts) + "."
 
 
 def describe_design(design: Design) -> str:
     """One sentence for a dimensionless design (no SI rod)."""
+    extra = (f", eta = {design.eta:.4g}, alpha2 = {design.alpha2:.4g}, alpha3 = {design.alpha3:.4g}"
+             if design.distributed else "")
     return (f"A dimensionless design S = {design.S:.4g}, xi = {design.xi:.4g}, mu2 = {design.mu2:.4g}, "
-            f"mu3 = {design.mu3:.4g}, mu4 = {design.mu4:.4g} ({design.variant} model); no SI rod was given, "
-            "so speeds are frequency ratios Omega and deflections fractions of the rod length.")
+            f"mu3 = {design.mu3:.4g}, mu4 = {design.mu4:.4g}{extra} ({design.variant} model); no SI rod was "
+            "given, so speeds are frequency ratios Omega and deflections fractions of the rod length.")
 
 
 # ---------------------------------------------------------------------------
