@@ -316,3 +316,17 @@ def test_a_stubby_distributed_rod_moves_the_folds_beyond_the_criterion():
         assert p["relative_change"]["single"] > 0.01
     assert not dist["enough"] and res.data["verdict"]["status"] in ("caution", "not ok")
     assert np.isfinite([p["omega"]["nmode"] for p in rows]).all()
+
+
+def test_fold_pairs_pair_in_branch_order_not_by_distance():
+    """A fold pair moved by more than its own width (eta = 0.02: LP1 0.923 against 0.938, LP2
+    0.886 against 0.912, docs/distributed.md 6.1) pairs LP1 with LP1 although the other rod's
+    LP2 lies nearer; with unequal counts each point takes the nearest of its kind."""
+    from types import SimpleNamespace as P
+
+    ours = [P(kind="LP", omega=0.923), P(kind="LP", omega=0.886), P(kind="PD", omega=1.80)]
+    theirs = [P(kind="LP", omega=0.938), P(kind="LP", omega=0.912), P(kind="PD", omega=1.83),
+              P(kind="PD", omega=2.23)]
+    got = slender.pair_points(ours, theirs)
+    assert [q.omega for q in got] == [0.938, 0.912, 1.83]
+    assert slender.pair_points([P(kind="NS", omega=1.0)], theirs) == [None]

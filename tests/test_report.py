@@ -236,7 +236,7 @@ def test_default_study_states_the_rods_slenderness(data, report_dir):
     assert fr["axial"]["omega"] == pytest.approx(cs.natural_frequencies(dd, kind="axial")[0], rel=1e-6)
     # a slender steel rod: the first frequency moves by 1e-4, the single-mode model is enough
     assert abs(fr["transverse"]["relative_change"]) < 1e-3 and dist["enough"]
-    assert "This study uses the single-mode equations" in (report_dir / "index.html").read_text()
+    assert "flexural mode(s), not the distributed rod" in (report_dir / "index.html").read_text()
 
 
 def test_failing_study_leaves_existing_report_untouched(tmp_path, monkeypatch, capsys):

@@ -853,7 +853,9 @@ def section_distributed(r: Renderer, figs: dict) -> str:
         out.append("<h3>Special points</h3>" + _distributed_points(r, si))
     else:
         out.append(
-            f"<p>This study uses the single-mode equations. The rod's slenderness is eta = sqrt(I/A)/L = "
+            f"<p>This study uses the {r.text('distributed.variant')} rod equations with "
+            f"{r.num('distributed.modes', 'd')} flexural mode(s), not the distributed rod. "
+            "The rod's slenderness is eta = sqrt(I/A)/L = "
             f"{r.num('distributed.eta', '.4g')} and its shear flexibility alpha2 = E/(k' G) = "
             f"{r.num('distributed.alpha2', '.4g')} (assuming nu = {r.num('distributed.assumed.nu', 'g')} "
             f"and a rectangle, k' = {r.num('distributed.assumed.shear_coefficient', '.3g')}; give "

@@ -389,8 +389,34 @@ def section_superharmonic(run: StudyRun) -> None:
                                  "curves": curves}
 
 
-#: Speeds of the harmonic run-up of a distributed rod at most (its orbits cost ~0.2 s each).
+#: Points of the response branch the harmonics of a distributed rod are taken at, at most.
 DISTRIBUTED_HARMONIC_POINTS = 21
+
+
+def _branch_harmonics(run: StudyRun, w_lo: float, w_hi: float, n: int, kmax: int):
+    """(Omega, harmonics) at up to ``n`` (and DISTRIBUTED_HARMONIC_POINTS) points of the study's
+    response branch inside [w_lo, w_hi], in branch order.
+
+    A distributed rod's orbits cost seconds each, and started cold or from the orbit at
+    the previous speed in a fold region they took 5 to 16 Newton iterations of about 2 s
+    (the stubby rod of tests/test_distributed_cli_files.py: 83 s for 3 speeds); the
+    branch's points are solved already, one linearization each rebuilds their orbits, and
+    they follow the branch through the folds.
+    """
+    br = run.objects["branch"]
+    idx = np.flatnonzero((br.omega >= w_lo) & (br.omega <= w_hi))
+    if not len(idx):            # a range between two points of the branch: the nearest one
+        idx = np.array([int(np.argmin(np.abs(br.omega - 0.5 * (w_lo + w_hi))))])
+    m = min(n, DISTRIBUTED_HARMONIC_POINTS)
+    if len(idx) > m:
+        idx = idx[np.unique(np.linspace(0, len(idx) - 1, m).round().astype(int))]
+    run.note(f"The harmonics of the distributed rod are those of {len(idx)} points of its response branch "
+             f"in Omega {w_lo:.4g}..{w_hi:.4g} (at most {DISTRIBUTED_HARMONIC_POINTS}; no separate run-up).")
+    rows = []
+    for j, i in enumerate(idx):
+        rows.append(br.orbit(int(i)).harmonics(kmax)[0][1:])
+        run.bar.fraction((j + 1) / len(idx))
+    return np.asarray(br.omega[idx], float), np.array(rows)
 
 
 def section_harmonics(run: StudyRun) -> None:
@@ -401,23 +427,17 @@ def section_harmonics(run: StudyRun) -> None:
     kmax = int(h_cfg["kmax"])
     w_lo, w_hi, n = h_cfg["omega"]
     w_lo, w_hi = max(float(w_lo), run.lo), min(float(w_hi), run.hi)
-    if run.design.distributed and int(n) > DISTRIBUTED_HARMONIC_POINTS:
-        # an orbit of the distributed rod costs ~0.2 s: the run-up stays bounded
-        run.note(f"The harmonic run-up of the distributed rod uses {DISTRIBUTED_HARMONIC_POINTS} speeds, "
-                 f"not {int(n)} (an orbit of it costs about 0.2 s).")
-        n = DISTRIBUTED_HARMONIC_POINTS
-    grid = np.linspace(w_lo, w_hi, int(n))
-    rows, prev = [], None
-    # the distributed rod starts each speed cold: an orbit at the previous speed as the
-    # guess took 11-16 Newton iterations against 6 from its own cold start (default rod,
-    # Omega 1.30 -> 1.33 -> 1.36)
-    warm = not run.design.distributed
-    for j, w in enumerate(grid):
-        # warm-started run-up: follows the branch as the machine speeds up
-        prev = periodic_orbit(run.design, float(w), guess=prev if warm else None)
-        rows.append(prev.harmonics(kmax)[0][1:])
-        run.bar.fraction((j + 1) / len(grid))
-    H = np.array(rows)
+    if run.design.distributed:
+        grid, H = _branch_harmonics(run, w_lo, w_hi, int(n), kmax)
+    else:
+        grid = np.linspace(w_lo, w_hi, int(n))
+        rows, prev = [], None
+        for j, w in enumerate(grid):
+            # warm-started run-up: follows the branch as the machine speeds up
+            prev = periodic_orbit(run.design, float(w), guess=prev)
+            rows.append(prev.harmonics(kmax)[0][1:])
+            run.bar.fraction((j + 1) / len(grid))
+        H = np.array(rows)
     peaks = []
     for order in range(2, kmax + 1):
         m = (grid >= 0.85 / order) & (grid <= 1.15 / order)

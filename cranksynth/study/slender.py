@@ -115,20 +115,39 @@ def slenderness_check(design: Design, scales: Scales, rod: dict) -> dict:
                + _reasons_bearing(bearing, THRESHOLDS["damping"]))
     assumed = {"nu": 0.3, "shear_coefficient": ser.finite(sec["shear_coefficient"]),
                "G": ser.finite(sec["G"])}
-    return {"available": True, "kind": "single-mode", "eta": ser.finite(eta), "alpha2": ser.finite(alpha2),
+    return {"available": True, "kind": "single-mode", "variant": design.variant, "modes": int(design.modes),
+            "eta": ser.finite(eta), "alpha2": ser.finite(alpha2),
             "alpha3": alpha3, "assumed": assumed,
             "frequencies": [freq, axial], "bearing": bearing, "thresholds": dict(THRESHOLDS),
             "enough": not reasons, "reasons": reasons}
 
 
-def _nearest(points: list, sp, used: set) -> int | None:
-    """Index of the nearest unused point of the same kind within 10 % in Omega."""
-    best, best_d = None, math.inf
-    for i, q in enumerate(points):
-        d = abs(q.omega - sp.omega)
-        if i not in used and q.kind == sp.kind and d < best_d and d <= 0.1 * sp.omega:
-            best, best_d = i, d
-    return best
+def pair_points(ours: list, theirs: list) -> list:
+    """For each special point of ``ours`` the matching point of ``theirs`` (or None).
+
+    Points of one kind pair in their order along the branches when both branches have the
+    same number of that kind (a fold pair moves as a pair: its upper fold may move past
+    the other rod's lower one, so the nearest point is not the same fold); otherwise each
+    takes the nearest unused point of its kind within 10 % in Omega.
+    """
+    out: list = [None] * len(ours)
+    for kind in {sp.kind for sp in ours}:
+        mine = [i for i, sp in enumerate(ours) if sp.kind == kind]
+        other = [q for q in theirs if q.kind == kind]
+        if len(mine) == len(other):
+            for i, q in zip(mine, other, strict=True):
+                out[i] = q
+            continue
+        used: set = set()
+        for i in mine:
+            sp = ours[i]
+            cands = [(abs(q.omega - sp.omega), j) for j, q in enumerate(other)
+                     if j not in used and abs(q.omega - sp.omega) <= 0.1 * sp.omega]
+            if cands:
+                j = min(cands)[1]
+                used.add(j)
+                out[i] = other[j]
+    return out
 
 
 def _orbit_row(name: str, modes: int, orb, units: ser.Units) -> dict:
@@ -198,16 +217,14 @@ def distributed_check(design: Design, scales: Scales | None, units: ser.Units, o
         r["relative_change"] = ser.finite((r["amplitude"] - a0) / a0) if a0 else None
     points = []
     if branch is not None:
-        simple = {name: frequency_response(d, omega=band).special_points for name, d in others}
-        used: dict = {name: set() for name in simple}
-        for sp in branch.special_points:
+        ours = list(branch.special_points)
+        simple = {name: pair_points(ours, frequency_response(d, omega=band).special_points)
+                  for name, d in others}
+        for k, sp in enumerate(ours):
             row = {"label": sp.label, "kind": sp.kind, "omega": {"distributed": ser.finite(sp.omega)},
                    "rpm": units.rpm(sp.omega), "relative_change": {}}
-            for name, pts in simple.items():
-                i = _nearest(pts, sp, used[name])
-                if i is not None:
-                    used[name].add(i)
-                w = None if i is None else float(pts[i].omega)
+            for name, pairs in simple.items():
+                w = None if pairs[k] is None else float(pairs[k].omega)
                 row["omega"][name] = ser.finite(w)
                 row["relative_change"][name] = None if w is None else ser.finite((w - sp.omega) / sp.omega)
             points.append(row)
