@@ -717,8 +717,8 @@ COMMANDS["sweep"] = ("evaluate a task over many designs (grid or Monte Carlo), l
 def _tolerance_rod(args: argparse.Namespace):
     """(rod for tolerance_study, the default operating rpm or None): the SI rod of
     --physical, the dimensionless design of the design flags, or the default study's rod."""
-    flags = [getattr(args, k) for k in (*DEFAULT_DESIGN, *DISTRIBUTED_FLAGS, "case", "variant")]
-    if args.physical is None and all(v is None for v in flags[:-1]):
+    flags = [getattr(args, k) for k in (*DEFAULT_DESIGN, *DISTRIBUTED_FLAGS, "case")]
+    if args.physical is None and all(v is None for v in flags) and args.variant != DISTRIBUTED:
         from .study import DEFAULT_STUDY
 
         rod = dict(DEFAULT_STUDY["rod"])

@@ -98,6 +98,7 @@ def rod_files(tmp_path):
     (["tongue", "--case", 5, "--eta", 0.01, "--alpha2", 3], "--eta"),
     (["tongue", "--variant", "distributed"], "--variant"),
     (["tolerance", "--eta", 0.01, "--alpha2", 3, "--tol", "S=0.01", "--n", 2, "--serial"], "--eta"),
+    (["tolerance", "--variant", "distributed", "--tol", "S=0.01", "--n", 2, "--serial"], "--variant"),
     (["modal", "--eta", 0.01, "--alpha2", 3, "--convergence", 2], "--convergence"),
     (["orbit", "--physical", "PLAIN", "--eta", 0.01, "--omega", 1], "--eta"),
     (["tongue", "--physical", "DIST"], "model"),
