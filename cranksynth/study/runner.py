@@ -43,9 +43,10 @@ import numpy as np
 
 from .._util.provenance import provenance
 from ..errors import ConvergenceError, ParameterError
-from ..params import DESIGN_FIELDS, Design, Scales
+from ..params import DISTRIBUTED, Design, Scales, distributed_section
 from ..stress import VALIDITY
 from . import serialize as ser
+from . import slender
 from . import verdict as vd
 from .spec import (
     describe_design,
@@ -193,7 +194,12 @@ def si_data(rod: dict | None) -> dict | None:
     """An SI rod as shown: every field, the rod mass, and the slider mass in g, crank radius in mm."""
     if rod is None:
         return None
-    out = {k: ser.finite(v) for k, v in rod.items()}
+    out = {k: (v if k == "model" else ser.finite(v)) for k, v in rod.items()}
+    if rod.get("model") == DISTRIBUTED:
+        # the section as the distributed rod uses it (the defaults of from_physical filled in)
+        out.update({k: ser.finite(v) for k, v in distributed_section(
+            rod["E"], rod["I"], rod["rho"], rod.get("G"), rod.get("nu"), rod.get("shear_coefficient"),
+            rod.get("J")).items()})
     out["rhoAL"] = ser.finite(rod["rho"] * rod["A"] * rod["L"])
     out["m_slider_g"] = ser.finite(1e3 * rod["m_slider"])
     out["r_mm"] = ser.finite(1e3 * rod["r"])
@@ -206,7 +212,7 @@ def section_design(run: StudyRun) -> None:
     """The design analysed, in both unit systems, with its plausibility as hardware."""
     design, scales, units = run.design, run.scales, run.units
     rod = _si_rod(run, design)
-    dd = {"dimensionless": {k: ser.finite(getattr(design, k)) for k in DESIGN_FIELDS},
+    dd = {"dimensionless": {k: ser.finite(getattr(design, k)) for k in design.fields},
           "variant": design.variant, "si": si_data(rod), "scales": None, "subject": run.subject,
           "hardware": vd.hardware_flags(rod, design), "validity": run.validity}
     if scales is not None:
@@ -261,12 +267,19 @@ def _flag_amplitudes(run: StudyRun, d: dict) -> None:
     for p in d["special_points"]:
         p["beyond_validity"] = bool(p["amplitude"] is not None and p["amplitude"] > run.validity)
         sp = br_points.get(p["label"])
-        if run.scales is not None and run.scales.has_section and sp is not None and sp.orbit is not None:
+        if stress_available(run) and sp is not None and sp.orbit is not None:
             from ..stress import peak_stress
 
             p["bending_mpa"] = ser.finite(peak_stress(sp.orbit, run.scales).bending / 1e6)
     d["peak"]["beyond_validity"] = bool(d["peak"]["amplitude"] > run.validity)
     d["n_beyond_validity"] = int(np.sum(np.asarray(run.objects["branch"].amplitude) > run.validity))
+
+
+def stress_available(run: StudyRun) -> bool:
+    """Whether stresses can be given: an SI rod with its section, and a model with a
+    spatial shape (:func:`cranksynth.peak_stress` needs ``model.shape_weights``)."""
+    return bool(run.scales is not None and run.scales.has_section
+                and callable(getattr(run.design.model, "shape_weights", None)))
 
 
 def section_pd_branches(run: StudyRun) -> None:
@@ -309,7 +322,10 @@ def section_operating(run: StudyRun) -> None:
     run.objects["operating_orbit"] = orb
     run.data["operating"] = ser.orbit_data(orb, run.units, int(run.spec["harmonics"]["kmax"]))
     run.data["operating"]["beyond_validity"] = bool(orb.amplitude > run.validity)
-    if run.scales is not None and run.scales.has_section:
+    if run.scales is not None and run.scales.has_section and not stress_available(run):
+        run.note("No stresses: cranksynth.peak_stress needs the model's shape weights, which the "
+                 f"{run.design.variant} rod does not give yet (docs/distributed.md section 8.4).")
+    if stress_available(run):
         from ..stress import peak_stress
 
         st = peak_stress(orb, run.scales, validity=run.validity)
@@ -373,6 +389,36 @@ def section_superharmonic(run: StudyRun) -> None:
                                  "curves": curves}
 
 
+#: Points of the response branch the harmonics of a distributed rod are taken at, at most.
+DISTRIBUTED_HARMONIC_POINTS = 21
+
+
+def _branch_harmonics(run: StudyRun, w_lo: float, w_hi: float, n: int, kmax: int):
+    """(Omega, harmonics) at up to ``n`` (and DISTRIBUTED_HARMONIC_POINTS) points of the study's
+    response branch inside [w_lo, w_hi], in branch order.
+
+    A distributed rod's orbits cost seconds each, and started cold or from the orbit at
+    the previous speed in a fold region they took 5 to 16 Newton iterations of about 2 s
+    (the stubby rod of tests/test_distributed_cli_files.py: 83 s for 3 speeds); the
+    branch's points are solved already, one linearization each rebuilds their orbits, and
+    they follow the branch through the folds.
+    """
+    br = run.objects["branch"]
+    idx = np.flatnonzero((br.omega >= w_lo) & (br.omega <= w_hi))
+    if not len(idx):            # a range between two points of the branch: the nearest one
+        idx = np.array([int(np.argmin(np.abs(br.omega - 0.5 * (w_lo + w_hi))))])
+    m = min(n, DISTRIBUTED_HARMONIC_POINTS)
+    if len(idx) > m:
+        idx = idx[np.unique(np.linspace(0, len(idx) - 1, m).round().astype(int))]
+    run.note(f"The harmonics of the distributed rod are those of {len(idx)} points of its response branch "
+             f"in Omega {w_lo:.4g}..{w_hi:.4g} (at most {DISTRIBUTED_HARMONIC_POINTS}; no separate run-up).")
+    rows = []
+    for j, i in enumerate(idx):
+        rows.append(br.orbit(int(i)).harmonics(kmax)[0][1:])
+        run.bar.fraction((j + 1) / len(idx))
+    return np.asarray(br.omega[idx], float), np.array(rows)
+
+
 def section_harmonics(run: StudyRun) -> None:
     """The harmonic content along a warm-started run-up, and the superharmonic peaks."""
     from ..collocation import periodic_orbit
@@ -381,14 +427,17 @@ def section_harmonics(run: StudyRun) -> None:
     kmax = int(h_cfg["kmax"])
     w_lo, w_hi, n = h_cfg["omega"]
     w_lo, w_hi = max(float(w_lo), run.lo), min(float(w_hi), run.hi)
-    grid = np.linspace(w_lo, w_hi, int(n))
-    rows, prev = [], None
-    for j, w in enumerate(grid):
-        # warm-started run-up: follows the branch as the machine speeds up
-        prev = periodic_orbit(run.design, float(w), guess=prev)
-        rows.append(prev.harmonics(kmax)[0][1:])
-        run.bar.fraction((j + 1) / len(grid))
-    H = np.array(rows)
+    if run.design.distributed:
+        grid, H = _branch_harmonics(run, w_lo, w_hi, int(n), kmax)
+    else:
+        grid = np.linspace(w_lo, w_hi, int(n))
+        rows, prev = [], None
+        for j, w in enumerate(grid):
+            # warm-started run-up: follows the branch as the machine speeds up
+            prev = periodic_orbit(run.design, float(w), guess=prev)
+            rows.append(prev.harmonics(kmax)[0][1:])
+            run.bar.fraction((j + 1) / len(grid))
+        H = np.array(rows)
     peaks = []
     for order in range(2, kmax + 1):
         m = (grid >= 0.85 / order) & (grid <= 1.15 / order)
@@ -413,7 +462,9 @@ def section_modal(run: StudyRun) -> None:
 
     m_cfg = run.spec["modal"]
     n = int(run.design.modes)
-    conv = (n, n + 1) if m_cfg.get("convergence", True) and n < MAX_MODES else None
+    dist = run.design.distributed
+    # the distributed rod's check against the Galerkin rods is its own section
+    conv = (n, n + 1) if m_cfg.get("convergence", True) and n < MAX_MODES and not dist else None
     cb, mc, data = modal_result(run.design, run.scales, (run.lo, run.hi), orders=tuple(m_cfg["orders"]),
                                 samples=int(m_cfg.get("samples", 60)), convergence=conv, near=run.near)
     run.objects["campbell"] = cb
@@ -425,9 +476,23 @@ def section_modal(run: StudyRun) -> None:
     data["near_operating"] = [
         {**c, "margin_percent": ser.finite(100.0 * (w - c["omega"]) / c["omega"])}
         for c in data["crossings"] if not c["modelled"] and abs(w - c["omega"]) <= 0.1 * c["omega"]]
-    if n < MAX_MODES:
+    if n < MAX_MODES and not dist:
         data["operating_check"] = _operating_check(run, w, n + 1)
     run.data["modal"] = data
+
+
+def section_distributed(run: StudyRun) -> None:
+    """Whether the simple model is enough: a distributed rod against the single-mode and N-mode
+    Galerkin rods (frequencies, the operating speed, the located special points); a single-mode
+    SI rod's slenderness, first Timoshenko and axial frequencies (closed forms)."""
+    if run.design.distributed:
+        run.data["distributed"] = slender.distributed_check(
+            run.design, run.scales, run.units, operating_omega(run), (run.lo, run.hi),
+            run.objects.get("branch"), run.objects.get("operating_orbit"))
+    elif run.scales is not None and run.scales.has_section and run.subject == "design":
+        run.data["distributed"] = slender.slenderness_check(run.design, run.scales, _si_rod(run, run.design))
+    else:
+        run.data["distributed"] = {"available": False}
 
 
 #: Relative change of the operating response with one more mode beyond which the
@@ -543,7 +608,7 @@ def section_comparison(run: StudyRun) -> None:
         if name == "start":
             run.objects["response_start"] = br
         orb = run.objects.get("operating_orbit") if name == "optimum" else periodic_orbit(design, w)
-        side = {"design": {k: ser.finite(getattr(design, k)) for k in DESIGN_FIELDS},
+        side = {"design": {k: ser.finite(getattr(design, k)) for k in design.fields},
                 "si": si_data(_si_rod(run, design)), "peak_amplitude": ser.finite(np.max(br.amplitude)),
                 "peak_amplitude_mm": run.units.mm(np.max(br.amplitude)),
                 "max_spectral_radius": ser.finite(np.abs(br.multipliers).max()),
@@ -590,6 +655,7 @@ SECTIONS: list[tuple[str, str, float, Callable[[StudyRun], None], bool]] = [
     ("superharmonic", "superharmonics vs S", 1.0, section_superharmonic, False),
     ("harmonics", "harmonics along the branch", 1.0, section_harmonics, False),
     ("modal", "natural frequencies and modal convergence", 1.5, section_modal, False),
+    ("distributed", "distributed rod vs the simple model", 0.5, section_distributed, False),
     ("mms", "multiple scales vs numerics", 1.0, section_mms, False),
     ("optimization", "design optimization + certificate", 8.0, section_optimization, False),
     ("verdict", "verdict and speeds to avoid", 0.1, section_verdict, False),
@@ -599,7 +665,19 @@ OPTIMUM = ("optimization", "design optimization + certificate", 8.0, section_opt
 COMPARISON = ("comparison", "start and optimum side by side", 3.0, section_comparison, False)
 
 
+#: Sections a study of the distributed rod leaves out, and why (each a continuation or a
+#: sweep of orbits that costs minutes on it, docs/distributed.md section 8.3).
+DISTRIBUTED_SKIPS = {
+    "pd_branches": "the period-2 branches",
+    "instability": "the instability interval (cs.instability_width)",
+    "tongue": "the instability tongue",
+    "superharmonic": "the superharmonics against S",
+}
+
+
 def _wanted(name: str, run: StudyRun) -> bool:
+    if run.design.distributed and name in DISTRIBUTED_SKIPS:
+        return False
     if name == "optimization":
         return run.problem is not None
     if name == "pd_branches":
@@ -718,6 +796,11 @@ def run_study(spec: dict | None = None, quick: bool = False, progress: bool = Tr
                    subject=analyse if problem is not None else "design")
     data["subject"] = run.subject
     todo = sections_for(run)
+    if design.distributed:
+        run.note("A study of the distributed rod leaves out " + ", ".join(DISTRIBUTED_SKIPS.values())
+                 + ": each costs minutes on it (docs/distributed.md section 8.3); the API computes them. "
+                 "The section 'Distributed rod vs the single-mode model' says whether the simple model is "
+                 "enough here.")
     timings: dict = {}
     with _Steps([(n, w) for n, _, w, _, _ in todo], progress) as bar:
         run.bar = bar
