@@ -1024,7 +1024,8 @@ def _cmd_modal(args: argparse.Namespace) -> int:
     conv = None
     if args.convergence is not None and design.distributed:
         raise ParameterError("--convergence", args.convergence, "no --convergence for the distributed rod "
-                             "(it compares N = 1..N Galerkin rods; the distributed rod's modes are --modes)")
+                             "(a frequency response per N takes minutes on it: cs.modal_convergence(design, "
+                             "omega=..., modes=...) over a narrow band)")
     if args.convergence is not None:
         top = check_int("--convergence", args.convergence, 2, MAX_MODES)
         conv = tuple(range(1, top + 1))

@@ -231,27 +231,45 @@ class ModalConvergence:
                 "complete": {str(n): bool(b.complete) for n, b in self.branches.items()}}
 
 
-def _match(points: list, sp, used: set) -> int | None:
-    """Index of the nearest unused point of the same kind (within 10 % in Omega)."""
-    best, best_d = None, math.inf
-    for i, q in enumerate(points):
-        if i in used or q.kind != sp.kind:
+def pair_points(ours: list, theirs: list) -> list:
+    """For each special point of ``ours`` the matching point of ``theirs`` (or None).
+
+    Points of one kind pair in their order along the branches when both branches have the
+    same number of that kind (a fold pair moves as a pair: its upper fold may move past
+    the other rod's lower one, so the nearest point is not the same fold); otherwise each
+    takes the nearest unused point of its kind within 10 % in Omega.
+    """
+    out: list = [None] * len(ours)
+    for kind in {sp.kind for sp in ours}:
+        mine = [i for i, sp in enumerate(ours) if sp.kind == kind]
+        other = [q for q in theirs if q.kind == kind]
+        if len(mine) == len(other):
+            for i, q in zip(mine, other, strict=True):
+                out[i] = q
             continue
-        d = abs(q.omega - sp.omega)
-        if d < best_d and d <= 0.1 * max(sp.omega, 1e-12):
-            best, best_d = i, d
-    return best
+        used: set = set()
+        for i in mine:
+            sp = ours[i]
+            cands = [(abs(q.omega - sp.omega), j) for j, q in enumerate(other)
+                     if j not in used and abs(q.omega - sp.omega) <= 0.1 * sp.omega]
+            if cands:
+                j = min(cands)[1]
+                used.add(j)
+                out[i] = other[j]
+    return out
 
 
 def modal_convergence(design, omega: tuple[float, float] = (0.3, 5.0),
                       modes: tuple[int, ...] = (1, 2, 3, 4), near: float | None = 2.0) -> ModalConvergence:
-    """Every LP/PD/NS and the instability width for N = 1, 2, ... Galerkin modes.
+    """Every LP/PD/NS and the instability width for N = 1, 2, ... flexural modes.
 
     Parameters
     ----------
     design : Design
         The rod; its modes and variant are replaced by the Galerkin form with
-        each N (N = 1 is the single-mode "galerkin" variant).
+        each N (N = 1 is the single-mode "galerkin" variant).  A distributed
+        design keeps its model, discretized for each N (1..8; minutes per N
+        over a wide band, docs/distributed.md section 8.3).
     omega : (float, float)
         Speed range (the second mode sits near Omega = 4: the default reaches 5).
     modes : tuple of int
@@ -262,8 +280,8 @@ def modal_convergence(design, omega: tuple[float, float] = (0.3, 5.0),
     Returns
     -------
     ModalConvergence
-        ``rows`` pairs each special point of the largest N with the nearest
-        point of the same kind for every other N.
+        ``rows`` pairs each special point of the largest N with the same
+        point for every other N (:func:`pair_points`).
 
     Raises
     ------
@@ -283,25 +301,23 @@ def modal_convergence(design, omega: tuple[float, float] = (0.3, 5.0),
     branches: dict[int, Branch] = {}
     widths: dict[int, InstabilityInterval | None] = {}
     for n in ns:
-        d = design.replace(variant="galerkin", modes=n)
+        # the distributed rod resolves n modes with its own discretization
+        d = design.replace(modes=n) if design.distributed else design.replace(variant="galerkin", modes=n)
         branches[n] = frequency_response(d, omega=(lo, hi))
         if not branches[n].complete:
             lo_c, hi_c = branches[n].covered
             raise ConvergenceError(f"the frequency response with N = {n} modes covers Omega {lo_c:.6g}.."
                                    f"{hi_c:.6g}, not {lo:g}..{hi:g}: {branches[n].stop_detail}")
         widths[n] = instability_width(d, near=near) if near is not None else None
-    top = branches[ns[-1]]
-    pts = {n: branches[n].special_points for n in ns}
-    used: dict[int, set] = {n: set() for n in ns}
+    top = branches[ns[-1]].special_points
+    paired = {n: pair_points(top, branches[n].special_points) for n in ns}
     rows = []
-    for sp in top.special_points:
+    for k, sp in enumerate(top):
         row = {"kind": sp.kind, "label": sp.label, "omega": {}}
         prev = None
         for n in ns:
-            i = _match(pts[n], sp, used[n])
-            w = None if i is None else float(pts[n][i].omega)
-            if i is not None:
-                used[n].add(i)
+            q = paired[n][k]
+            w = None if q is None else float(q.omega)
             row["omega"][str(n)] = w
             row.setdefault("change", {})[str(n)] = None if (w is None or prev is None) else w - prev
             prev = w

@@ -35,7 +35,7 @@ row is in the table beside the eta series.
 ``--table``: all of Table 6.1 instead, over the whole band 0.3..3: for each case the
 special points (LP, PD, NS) of the distributed rod at eta = 0.01, alpha2 = 3.1 (with the
 case's mu3 and mu4) against those of the galerkin single mode and of the two-mode Galerkin
-rod, paired by kind and nearest speed; written as ``distributed_table61.{md,json}``.
+rod, paired by ``cs.modal.pair_points``; written as ``distributed_table61.{md,json}``.
 ``--cases 1,5`` restricts it.
 
 Usage::
@@ -58,6 +58,7 @@ import math
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -206,8 +207,6 @@ def run(etas: tuple, degree: int, extras: bool) -> dict:
 # ------------------------------------------------------------------------------------------- Table 6.1
 
 TABLE_ETA = 0.01
-#: Largest speed distance of two special points of one kind taken for the same point.
-PAIR_TOL = 0.1
 
 
 def _points(system) -> dict:
@@ -222,19 +221,16 @@ def _points(system) -> dict:
 
 
 def pair(a: list, b: list) -> tuple[list, list, list]:
-    """Points of a and b of the same kind, nearest first (within PAIR_TOL): (pairs as
-    (kind, omega_a, omega_b)), a's unpaired, b's unpaired."""
-    cand = sorted((abs(wa - wb), i, j) for i, (ka, wa) in enumerate(a) for j, (kb, wb) in enumerate(b)
-                  if ka == kb and abs(wa - wb) <= PAIR_TOL)
-    used_a, used_b, pairs = set(), set(), []
-    for _, i, j in cand:
-        if i not in used_a and j not in used_b:
-            used_a.add(i)
-            used_b.add(j)
-            pairs.append((a[i][0], a[i][1], b[j][1]))
-    pairs.sort(key=lambda p: p[1])
-    return (pairs, [a[i] for i in range(len(a)) if i not in used_a],
-            [b[j] for j in range(len(b)) if j not in used_b])
+    """Points (kind, omega) of a paired with b's by ``cs.modal.pair_points`` (in branch order
+    when a kind has as many points in both, else nearest): (pairs as (kind, omega_a,
+    omega_b)), a's unpaired, b's unpaired."""
+    pa = [SimpleNamespace(kind=k, omega=w) for k, w in a]
+    pb = [SimpleNamespace(kind=k, omega=w) for k, w in b]
+    got = cs.modal.pair_points(pa, pb)
+    hit = {id(q) for q in got if q is not None}
+    return ([(p.kind, p.omega, q.omega) for p, q in zip(pa, got, strict=True) if q is not None],
+            [(p.kind, p.omega) for p, q in zip(pa, got, strict=True) if q is None],
+            [(q.kind, q.omega) for q in pb if id(q) not in hit])
 
 
 def run_table(cases: list[int], degree: int) -> dict:
@@ -289,8 +285,9 @@ def _table_cells(row: dict) -> str:
 def table_summary(data: dict) -> str:
     lines = [f"# Table 6.1: the distributed rod (eta = {TABLE_ETA:g}, alpha2 = {STEEL:g}, degree "
              f"{data['degree']}) against the galerkin single mode and the two-mode Galerkin rod", "",
-             "Special points of `cs.frequency_response` over Omega 0.3..3 of each model, paired by kind and "
-             f"nearest speed (within {PAIR_TOL:g}); d = model minus galerkin single mode at the pair of "
+             "Special points of `cs.frequency_response` over Omega 0.3..3 of each model, paired by "
+             "`cs.modal.pair_points` (in branch order where a kind has as many points in both, else the "
+             "nearest within 10 %); d = model minus galerkin single mode at the pair of "
              "largest |d|; unpaired points: a galerkin point the model lacks, +a point only the model "
              "has.", "",
              "| case | xi | S | mu2 | mu3 | mu4 | galerkin N = 1 | distributed | distributed: largest d | "

@@ -19,7 +19,7 @@ from rods import DEFAULT_ROD_TOML
 from scipy.optimize import brentq
 
 import cranksynth as cs
-from cranksynth import cli
+from cranksynth import cli, modal
 from cranksynth.report import write_report
 from cranksynth.study import design_of, load_rod_file, load_study_file, run_study, slender, study_spec
 from cranksynth.study.verdict import verdict
@@ -328,6 +328,19 @@ def test_fold_pairs_pair_in_branch_order_not_by_distance():
     ours = [P(kind="LP", omega=0.923), P(kind="LP", omega=0.886), P(kind="PD", omega=1.80)]
     theirs = [P(kind="LP", omega=0.938), P(kind="LP", omega=0.912), P(kind="PD", omega=1.83),
               P(kind="PD", omega=2.23)]
-    got = slender.pair_points(ours, theirs)
+    got = modal.pair_points(ours, theirs)
     assert [q.omega for q in got] == [0.938, 0.912, 1.83]
-    assert slender.pair_points([P(kind="NS", omega=1.0)], theirs) == [None]
+    assert modal.pair_points([P(kind="NS", omega=1.0)], theirs) == [None]
+
+
+@pytest.mark.skipif(not __import__("conftest").FULL, reason="about a minute: CRANKSYNTH_FULL=1")
+def test_modal_convergence_of_the_distributed_rod_keeps_its_model():
+    """N = 1 -> 2 for the distributed rod refines its own discretization (degree 10 -> 12):
+    its PD1 moves by less than 1e-7 (its degree-10 field already holds what mode 2 adds),
+    while the Galerkin rod's PD1 moves by 8.8e-4 from N = 1 to 2 over the same window."""
+    d = cs.Design(S=0.5, xi=0.01, mu2=0.02, eta=0.01, alpha2=3.1)
+    mc = cs.modal_convergence(d, omega=(1.78, 1.86), modes=(1, 2), near=None)
+    gal = cs.modal_convergence(cs.case(5), omega=(1.78, 1.86), modes=(1, 2), near=None)
+    assert [r["label"] for r in mc.rows] == ["PD1"] == [r["label"] for r in gal.rows]
+    assert mc.branches[2].design.distributed and mc.branches[2].design.modes == 2
+    assert abs(mc.rows[0]["change"]["2"]) < 1e-7 < 1e-4 < abs(gal.rows[0]["change"]["2"])

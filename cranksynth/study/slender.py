@@ -30,6 +30,7 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
+from ..modal import pair_points
 from ..params import DESIGN_FIELDS, Design, Scales, distributed_section
 from . import serialize as ser
 
@@ -120,34 +121,6 @@ def slenderness_check(design: Design, scales: Scales, rod: dict) -> dict:
             "alpha3": alpha3, "assumed": assumed,
             "frequencies": [freq, axial], "bearing": bearing, "thresholds": dict(THRESHOLDS),
             "enough": not reasons, "reasons": reasons}
-
-
-def pair_points(ours: list, theirs: list) -> list:
-    """For each special point of ``ours`` the matching point of ``theirs`` (or None).
-
-    Points of one kind pair in their order along the branches when both branches have the
-    same number of that kind (a fold pair moves as a pair: its upper fold may move past
-    the other rod's lower one, so the nearest point is not the same fold); otherwise each
-    takes the nearest unused point of its kind within 10 % in Omega.
-    """
-    out: list = [None] * len(ours)
-    for kind in {sp.kind for sp in ours}:
-        mine = [i for i, sp in enumerate(ours) if sp.kind == kind]
-        other = [q for q in theirs if q.kind == kind]
-        if len(mine) == len(other):
-            for i, q in zip(mine, other, strict=True):
-                out[i] = q
-            continue
-        used: set = set()
-        for i in mine:
-            sp = ours[i]
-            cands = [(abs(q.omega - sp.omega), j) for j, q in enumerate(other)
-                     if j not in used and abs(q.omega - sp.omega) <= 0.1 * sp.omega]
-            if cands:
-                j = min(cands)[1]
-                used.add(j)
-                out[i] = other[j]
-    return out
 
 
 def _orbit_row(name: str, modes: int, orb, units: ser.Units) -> dict:
