@@ -20,10 +20,19 @@ The stresses come from the model, not from a formula for one model:
   ``rho A L^2 omega_1t^2`` (tension positive), an ``(len(t), len(x))``
   array, from the states, their time derivatives and the parameter vector.
 
+Optionally ``curvature_weights(x, values)`` (values: the parameter vector): the
+weights of the bending curvature when it is not v_xx, and ``axial_force_rates =
+False`` when ``axial_force`` does not use the rates (they are then None).
+
 The rod models (:func:`cranksynth.models.rod`) provide both: the single-mode
 rod's deflection is ``v(t) sin(pi x)``, so its curvature is ``-pi^2 v sin(pi x)``,
 and its axial force is eq. (4.9) of the dissertation with that shape; the
-N-mode rod's are the sums over its modes.  A model with ``shape_weights`` but
+N-mode rod's are the sums over its modes.  The distributed (Timoshenko) rod
+(:func:`cranksynth.models.distributed_rod`) gives its own strain measures: the
+bending curvature is theta_x, the derivative of the sections' rotation (M = E I
+theta_x, eq. 2.17; not v_xx), and the axial force is N = E A (e0 + 2 mu2 e0_t)
+with the exact strain of the median line e0 = sqrt((1 + u_x)^2 + v_x^2) - 1
+(eq. 2.16; docs/distributed.md 2.1, 8.4).  A model with ``shape_weights`` but
 no ``axial_force`` gets bending stresses only.
 
 Examples
@@ -44,13 +53,13 @@ from functools import cache
 
 import numpy as np
 
-from .collocation import PeriodicOrbit, span_extreme
+from .collocation import PeriodicOrbit, refined_extreme, span_extreme
 from .errors import ParameterError
 from .params import Scales
 from .simulate import rhs_function
 
-__all__ = ["StressResult", "VALIDITY", "axial_force", "curvature", "deflection", "euler_load",
-           "peak_stress", "shape_weights"]
+__all__ = ["StressResult", "VALIDITY", "axial_force", "curvature", "curvature_weights", "deflection",
+           "euler_load", "peak_stress", "shape_weights"]
 
 #: The validity bound of the deflection, max |v(x, t)| / L: beyond a few per cent of
 #: the rod length the single-mode, small-slope model (slopes pi v up to 0.06 rad,
@@ -104,10 +113,68 @@ def deflection(orbit: PeriodicOrbit, x, t) -> np.ndarray:
     return orbit.state(np.atleast_1d(np.asarray(t, float))) @ W.T
 
 
+def curvature_weights(orbit: PeriodicOrbit, x) -> np.ndarray:
+    """Weights ``(len(x), n)`` of the bending curvature times L on the orbit's model: the
+    model's ``curvature_weights(x, values)`` where it has one (the Timoshenko rod's theta_x,
+    which depends on the parameters), else its ``shape_weights(x, 2)`` (v_xx)."""
+    fn = getattr(orbit.model, "curvature_weights", None)
+    if callable(fn):
+        return np.asarray(fn(_positions(x), np.asarray(orbit.design.vector(orbit.omega), float)), float)
+    return shape_weights(orbit.model, x, 2)
+
+
 def curvature(orbit: PeriodicOrbit, x, t) -> np.ndarray:
-    """Curvature times L, d^2(v/L)/d(x/L)^2, on the orbit: ``(len(t), len(x))``."""
-    W = shape_weights(orbit.model, x, 2)
+    """Bending curvature times L on the orbit, ``(len(t), len(x))``: d^2(v/L)/d(x/L)^2 for
+    the Euler-Bernoulli rods, theta_x for the Timoshenko (distributed) rod
+    (:func:`curvature_weights`)."""
+    W = curvature_weights(orbit, x)
     return orbit.state(np.atleast_1d(np.asarray(t, float))) @ W.T
+
+
+def _span_extreme(orbit: PeriodicOrbit, weights, nx: int) -> tuple[float, float, float]:
+    """max over x in [0, 1] and t of |weights(x) @ x(t)|: (value, x, t), for a model with a
+    parameter-dependent curvature (the distributed rod).
+
+    As :func:`~cranksynth.collocation.span_extreme` (a scan of ``nx`` positions on the
+    dense samples, a bounded search in x, the extreme over the period refined as
+    ``orbit.amplitude`` is), except that the search in x runs on the collocation
+    polynomial near the peak time and only the final position is refined: each refinement
+    re-integrates an interval of the large model (about 0.2 s for the 58-state rod), and
+    the peak is flat in x, so the polynomial's error moves the position, not the value,
+    to first order.
+    """
+    from scipy.optimize import minimize_scalar
+
+    xs = np.linspace(0.0, 1.0, nx)
+    ts = orbit.t
+    F = np.abs(orbit.state(ts) @ weights(xs).T)
+    it, ix = np.unravel_index(int(np.argmax(F)), F.shape)
+    dt = float(np.max(np.diff(ts)))
+    tl = ts[it] + np.linspace(-2.0 * dt, 2.0 * dt, 81)
+    Xl = orbit.state(tl)
+
+    def local(xv: float) -> float:
+        return float(np.max(np.abs(Xl @ weights([xv])[0])))
+
+    lo, hi = xs[max(ix - 1, 0)], xs[min(ix + 1, nx - 1)]
+    res = minimize_scalar(lambda xv: -local(xv), bounds=(lo, hi), method="bounded", options={"xatol": 1e-9})
+    xb = float(res.x) if -res.fun > local(xs[ix]) else float(xs[ix])
+    value, tb = refined_extreme(orbit, weights([xb])[0])
+    return float(value), xb, float(tb)
+
+
+def _bending_extreme(orbit: PeriodicOrbit, nx: int) -> tuple[float, float, float]:
+    """max over x and t of |curvature|: (value, x, t)."""
+    if not callable(getattr(orbit.model, "curvature_weights", None)):
+        return span_extreme(orbit, 2, nx)
+    return _span_extreme(orbit, lambda x: curvature_weights(orbit, x), nx)
+
+
+def _deflection_extreme(orbit: PeriodicOrbit, nx: int) -> float:
+    """max over x and t of |v| / L."""
+    if not callable(getattr(orbit.model, "curvature_weights", None)):
+        return span_extreme(orbit, 0, nx)[0]
+    return _span_extreme(orbit, lambda x: shape_weights(orbit.model, x, 0), nx)[0]
 
 
 @cache
@@ -124,7 +191,10 @@ def axial_force(orbit: PeriodicOrbit, x, t) -> np.ndarray | None:
     t = np.atleast_1d(np.asarray(t, float))
     X = orbit.state(t)
     p = np.asarray(orbit.design.vector(orbit.omega), float)
-    rates = np.asarray(_rhs(orbit.model)(t[None, :], X.T, p[:, None])).T
+    # a model that takes its strain rates from the velocity states says so (axial_force_rates =
+    # False) and is spared the flat right-hand side (minutes to build for the distributed rod)
+    rates = (np.asarray(_rhs(orbit.model)(t[None, :], X.T, p[:, None])).T
+             if getattr(orbit.model, "axial_force_rates", True) else None)
     return np.asarray(fn(t, X, rates, p, _positions(x)), float)
 
 
@@ -237,7 +307,10 @@ def peak_stress(orbit: PeriodicOrbit, scales: Scales, nx: int = 41, validity: fl
     The bending stress is E c kappa with kappa the curvature of the model's
     deflected shape, maximized over the period (to the accuracy of
     ``orbit.amplitude``) and the span (scan, then a bounded search); for the
-    single-mode rod it is E c (pi / L)^2 v_mid at mid-span.  The axial and
+    single-mode rod it is E c (pi / L)^2 v_mid at mid-span, for the distributed
+    rod E c |theta_x| / L (the span search then runs on the collocation
+    polynomial near the peak time and only the final position is refined).
+    The axial and
     combined stresses are maximized on the orbit's dense time samples and a
     grid of ``4 nx + 1`` positions (relative accuracy about 1e-4).
     """
@@ -251,9 +324,9 @@ def peak_stress(orbit: PeriodicOrbit, scales: Scales, nx: int = 41, validity: fl
     if not (isinstance(validity, (int, float)) and 0.0 < validity <= 0.5):
         raise ParameterError("validity", validity, "a number in (0, 0.5]")
     L, E, c = scales.length, scales.E, scales.c
-    kb, xb, tb = span_extreme(orbit, 2, nx)
+    kb, xb, tb = _bending_extreme(orbit, nx)
     bending = E * c * kb / L
-    dv, _, _ = span_extreme(orbit, 0, nx)
+    dv = _deflection_extreme(orbit, nx)
     ts = orbit.t
     xs = np.linspace(0.0, 1.0, 4 * nx + 1)
     sig_b = E * c * np.abs(curvature(orbit, xs, ts)) / L

@@ -220,6 +220,47 @@ class DistributedRodModel(Model):
             W[:, sl["g"]] = -v[PARAMETERS.index("alpha2")] * v[PARAMETERS.index("eta")] ** 2 * b["dP"].T
         return W
 
+    def shape_weights(self, x: float | np.ndarray, derivative: int = 0) -> np.ndarray:
+        """The shape contract of :mod:`cranksynth.stress` and ``orbit.deflection``: the weights of
+        v(x)/L, its slope v_x and v_xx (``derivative`` 0, 1, 2) at positions x in [0, 1]
+        (:meth:`deflection_weights` without parameter values).  The bending curvature of
+        the Timoshenko rod is :meth:`curvature_weights`."""
+        return self.deflection_weights(x, derivative)
+
+    def curvature_weights(self, x: float | np.ndarray, values) -> np.ndarray:
+        """Weights W (len(x), n) of the bending curvature theta_x (times L) at positions x.
+
+        The bending moment is E I theta_x / L and the bending stress E c theta_x / L
+        (M = -E I theta_x, eq. 2.17: the curvature of the rotation field, not v_xx; they
+        differ by the shear term alpha2 eta^2 g_x).  ``values`` is the parameter vector
+        (``design.vector(omega)``: eta and alpha2 enter).
+        """
+        return self.deflection_weights(x, 2, np.asarray(values, float))
+
+    #: :meth:`axial_force` needs no rates (the strain rate comes from the velocity states).
+    axial_force_rates = False
+
+    def axial_force(self, t, states, rates, p, x) -> np.ndarray:
+        """The axial force N(x, t) / (rho A L^2 omega_1t^2), tension positive: (len(t), len(x)).
+
+        The model's own constitutive law N = E A (e0 + 2 mu2 e0_t) (eq. 2.16, Kelvin-Voigt
+        part included) with its exact strain of the median line e0 = sqrt((1 + u_x)^2 +
+        v_x^2) - 1 (docs/distributed.md 2.1; the slider's elastic displacement in u and v
+        included), the force along the deformed median line.  In these units it is
+        (e0 + 2 mu2 e0_t) / (pi^4 eta^2) (E A = rho A L^2 omega_1t^2 / (pi^4 eta^2)).
+        ``rates`` is not used (the strain rate is the derivative along the velocity
+        states); ``p`` is the parameter vector of :data:`PARAMETERS`.
+        """
+        t = np.atleast_1d(np.asarray(t, float)).ravel()
+        X = np.atleast_2d(np.asarray(states, float))
+        if X.shape != (t.size, self.n):
+            raise ParameterError("states", f"array of shape {X.shape}", f"({t.size}, {self.n})")
+        xs = tuple(float(v) for v in np.atleast_1d(np.asarray(x, float)).ravel())
+        fun = D.field_function(self.disc, xs, self.shear_damping).map(t.size, "serial")
+        pin = self.internal(np.asarray(p, float))
+        out = fun(t[None, :], X.T, np.repeat(pin[:, None], t.size, axis=1))
+        return np.asarray(out[4]).T / math.pi**4
+
     def mode_weights(self, mode: int) -> np.ndarray:
         """Weights of the modal amplitude q_mode = 2 int_0^1 v(x) sin(mode pi x) dx
         (what the single- and N-mode models call q_mode; mode 1..degree)."""

@@ -73,7 +73,8 @@ from ..model import kinematics
 __all__ = [
     "ETA_MAX", "MODES_MAX", "NODE_COORDINATES", "PARAMETERS", "Discretization", "Structure",
     "boundary_function", "check_parameters", "default_degree", "deflection_weights", "discretization",
-    "equations", "fields", "layout", "mass_matrix", "midspan_weights", "minimum_degree", "modal_weights",
+    "equations", "field_function", "fields", "layout", "mass_matrix", "midspan_weights", "minimum_degree",
+    "modal_weights",
     "natural_frequencies", "node_function", "outer_function", "parameter_vector", "rhs_function",
     "rhs_jacobian_function", "stage_block_function", "structure", "velocity_function",
 ]
@@ -1031,7 +1032,9 @@ def modal_weights(modes: int | Discretization, n: int = 1, points: int = 96) -> 
 
 
 @cache
-def _field_function(disc: Discretization, xs: tuple[float, ...], shear_damping: bool) -> ca.Function:
+def field_function(disc: Discretization, xs: tuple[float, ...], shear_damping: bool = True) -> ca.Function:
+    """(t, x, p) -> (u, v, theta, curvature, axial_force, shear_force) at the positions ``xs``
+    (one time; parameters in the order of :data:`PARAMETERS`): the SX Function behind :func:`fields`."""
     t = ca.SX.sym("t")
     x = ca.SX.sym("x", disc.n_state)
     pv, p = _symbolic_parameters()
@@ -1083,7 +1086,7 @@ def fields(xs, t: float, state, p_values: Mapping[str, float], modes: int | Disc
     x = np.asarray(state, float).ravel()
     if x.size != d.n_state:
         raise ParameterError("state", f"array of length {x.size}", f"length {d.n_state}")
-    out = _field_function(d, tuple(float(v) for v in xs_arr), bool(shear_damping))(
+    out = field_function(d, tuple(float(v) for v in xs_arr), bool(shear_damping))(
         float(t), x, parameter_vector(p_values))
     names = ("u", "v", "theta", "curvature", "axial_force", "shear_force")
     return {k: np.array(o).ravel() for k, o in zip(names, out, strict=True)}

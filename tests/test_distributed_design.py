@@ -1,0 +1,127 @@
+"""Stresses, optimization, tongues and sweeps of the chapter-2 distributed rod.
+
+Independent references: the axial force of a rigid rod from d'Alembert's principle (written
+out below from the crank kinematics alone), the N-mode Galerkin rod's bending stress in the
+Euler-Bernoulli limit eta -> 0, scans of an objective over the optimized variable, finite
+differences of tight orbits, the galerkin single-mode design's period doublings (which the
+rod's approach as O(eta^2), docs/distributed.md 5.3, 8.4), and direct calls for the sweeps.
+The rod is discretized at degree 8 here (``distributed_rod(1, degree=8)``: first harmonic of
+q_1 within 5.5e-7 of the shipped degree at Omega = 1.5, docs/distributed.md 8.2) so that each
+test takes seconds.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import cranksynth as cs
+from cranksynth import stress
+from cranksynth.models import distributed as D
+from cranksynth.params import Scales
+
+CASE5 = dict(S=0.5, xi=0.01, mu2=0.02, mu3=0.0, mu4=0.0)
+#: A rod's SI scales (the stresses are compared between models at the same scales).
+SCALES = Scales(omega_1t=100.0, length=0.5, E=210e9, I=1.0e-10, A=8e-5, rho=7850.0, c=0.002)
+
+
+def rod(eta: float = 0.01, degree: int = 8, **kw):
+    values = dict(CASE5, eta=eta, alpha2=3.1, alpha3=1.0)
+    values.update(kw)
+    return cs.models.distributed_rod(1, degree=degree).at(**values)
+
+
+# ---------------------------------------------------------------------------
+# peak stress
+# ---------------------------------------------------------------------------
+
+
+def rigid_axial_force(t, x, S: float, xi: float, mu4: float, om: float) -> np.ndarray:
+    """N(x, t) / (rho A L^2 omega_1t^2) of a rigid rod (tension positive), by d'Alembert.
+
+    The crank pin A = xi (cos theta, sin theta), theta = Omega t, the rod along
+    e = (cos phi, sin phi) with sin phi = -xi sin theta, the slider at Z = xi cos theta +
+    cos phi on the x axis, its inertia S Z'' and friction 2 mu4 Z' (units rho A L^2
+    omega_1t^2), a guide force R normal to the axis, pins without moments.  The moment
+    of the rod about A fixes the normal part of the end force, F_B . n = int_0^1 s a . n ds;
+    the axial force is F_B . e - int_x^1 a . e ds, with a(s) = a_A + s (phi'' n - phi'^2 e).
+    """
+    th = om * np.asarray(t, float)
+    phi = np.arcsin(-xi * np.sin(th))
+    c, s = np.cos(phi), np.sin(phi)
+    phid = -xi * om * np.cos(th) / c
+    phidd = (xi * om**2 * np.sin(th) + s * phid**2) / c
+    aA = -xi * om**2 * np.stack([np.cos(th), np.sin(th)])
+    aAe = aA[0] * c + aA[1] * s
+    aAn = -aA[0] * s + aA[1] * c
+    Zd = -xi * om * np.sin(th) - s * phid
+    Zdd = -xi * om**2 * np.cos(th) - c * phid**2 - s * phidd
+    slider = S * Zdd + 2.0 * mu4 * Zd
+    R = (aAn / 2.0 + phidd / 3.0 - slider * s) / c
+    FBe = -slider * c + R * s
+    X = np.asarray(x, float)[None, :]
+    return FBe[:, None] - (aAe[:, None] * (1.0 - X) - phid[:, None] ** 2 * (1.0 - X**2) / 2.0)
+
+
+@pytest.mark.parametrize("omega,tol", [(0.2, 1e-3), (0.5, 4e-3)])
+def test_axial_force_is_the_rigid_rods_dalembert_force(omega, tol):
+    """At low speed the rod's axial force E A (e0 + 2 mu2 e0_t) is the rigid rod's inertia force:
+    the slider's and the rod's, with the slider friction.  What is left is the elastic part,
+    O(max|v|) relative (the (2 phi' v' + phi'' v) terms of docs/strength.md 3: max|v| = 2.6e-4 at
+    Omega = 0.2, 2.1e-3 at 0.5), and the axial dynamics, (Omega/10.9)^2 <= 2e-3."""
+    d = rod(0.01, mu4=0.05)
+    orb = cs.periodic_orbit(d, omega)
+    xs = np.linspace(0.0, 1.0, 11)
+    P = stress.axial_force(orb, xs, orb.t)
+    R = rigid_axial_force(orb.t, xs, 0.5, 0.01, 0.05, omega)
+    err = np.abs(P - R).max() / np.abs(R).max()
+    assert err < tol, err
+    st = cs.peak_stress(orb, SCALES)
+    F = R * SCALES.force
+    assert abs(st.axial_compression / (-F.min() / SCALES.A) - 1) < 2 * tol
+    assert abs(st.axial_tension / (F.max() / SCALES.A) - 1) < 2 * tol
+
+
+def test_bending_stress_approaches_the_euler_bernoulli_rods_as_eta_falls():
+    """The bending stress E c max|theta_x| / L of the Timoshenko rod against the 12-mode Galerkin
+    rod's E c max|v_xx| / L (the Euler-Bernoulli limit; its own truncation: 2.8e-4 between 10 and
+    12 modes): the difference shrinks with eta (measured 1.1e-3, 4.9e-4, 1.7e-4 at eta = 0.01,
+    0.005, 0.0025)."""
+    omega = 0.5
+    ref = cs.peak_stress(cs.periodic_orbit(cs.Design(**CASE5, modes=12, variant="galerkin"), omega),
+                         SCALES).bending
+    diffs = []
+    for eta in (0.01, 0.005, 0.0025):
+        st = cs.peak_stress(cs.periodic_orbit(rod(eta), omega), SCALES)
+        diffs.append(abs(st.bending / ref - 1))
+        assert 0.44 < st.bending_x < 0.46          # the peak lies off mid-span (higher modes)
+    assert diffs[0] > diffs[1] > diffs[2], diffs
+    assert diffs[2] < 5e-4, diffs
+
+
+def test_bending_moment_at_the_pins_is_the_bearing_friction_moment():
+    """The bending moment E I theta_x at the crank pin is the bearing's friction moment
+    mu_b (omega - phi_t - theta_t(0)) (docs/distributed.md 2.2, departure 5): theta_x(0) =
+    -2 mu3 (Omega - phi' - theta'(0)), about 2e-2 here.  The rod meets it to 2.5e-6 (the
+    Ritz form meets natural conditions weakly); v_xx, the Euler-Bernoulli curvature, misses
+    it by 9e-5 (the shear part alpha2 eta^2 g_x of the curvature is the transverse load)."""
+    om, mu3, eta = 0.5, 0.02, 0.01
+    d = rod(eta, mu3=mu3)
+    orb = cs.periodic_orbit(d, om)
+    t = orb.t
+    p = dict(zip(d.model.parameter_names, d.vector(om), strict=True))
+    h = 1e-5
+
+    def theta0(tt):
+        return np.array([D.fields([0.0], ti, orb.state(np.array([ti]))[0], p, d.model.disc)["theta"][0]
+                         for ti in tt])
+
+    theta_t = (theta0(t + h) - theta0(t - h)) / (2 * h)
+    phid = -0.01 * om * np.cos(om * t) / np.sqrt(1 - (0.01 * np.sin(om * t)) ** 2)
+    moment = -2 * mu3 * (om - phid - theta_t)
+    kappa = stress.curvature(orb, [0.0], t)[:, 0]
+    assert np.abs(moment).min() > 1.9e-2
+    assert np.abs(kappa - moment).max() < 1e-5
+    assert np.abs(orb.deflection([0.0], derivative=2)[:, 0] - moment).max() > 5e-5
+    st = cs.peak_stress(orb, SCALES)
+    assert st.bending >= SCALES.E * SCALES.c * np.abs(kappa).max() / SCALES.length * (1 - 1e-12)
