@@ -16,7 +16,9 @@ import numpy as np
 import pytest
 
 import cranksynth as cs
+from cranksynth import design as dz
 from cranksynth import stress
+from cranksynth.errors import ParameterError
 from cranksynth.models import distributed as D
 from cranksynth.params import Scales
 
@@ -125,3 +127,93 @@ def test_bending_moment_at_the_pins_is_the_bearing_friction_moment():
     assert np.abs(orb.deflection([0.0], derivative=2)[:, 0] - moment).max() > 5e-5
     st = cs.peak_stress(orb, SCALES)
     assert st.bending >= SCALES.E * SCALES.c * np.abs(kappa).max() / SCALES.length * (1 - 1e-12)
+
+
+# ---------------------------------------------------------------------------
+# optimization over the section (eta)
+# ---------------------------------------------------------------------------
+
+#: Degree 6 for the optimizer tests: the optimizer and its independent check use the same
+#: discretization, so its accuracy (1.2e-4 in the forced axial field) does not enter.
+OPT_DEGREE = 6
+
+
+@pytest.mark.parametrize("name", ["eta", "S", "xi", "mu2"])
+def test_gradients_over_the_section_are_the_finite_differences(name):
+    """The exact gradients the optimizers use (implicit function theorem on the collocation
+    system, the distributed rod's structured stage blocks) against central differences of
+    orbits on the same mesh (h = 1e-4 of the value; the difference's own error ~1e-8)."""
+    d = rod(0.015, degree=OPT_DEGREE)
+    i = d.model.parameter_names.index(name)
+    om = 1.2
+    orb = cs.periodic_orbit(d, om)
+    h1, gh = cs.sensitivity.harmonic_gradient(orb, 1)
+    a, ga = cs.sensitivity.amplitude_gradient(orb)
+    v = d.value(name)
+    step = 1e-4 * v
+    up = cs.periodic_orbit(d.replace(**{name: v + step}), om)
+    dn = cs.periodic_orbit(d.replace(**{name: v - step}), om)
+    assert up.ntst == dn.ntst == orb.ntst
+    fd_h = (up.harmonic(1) - dn.harmonic(1)) / (2 * step)
+    fd_a = (up.amplitude - dn.amplitude) / (2 * step)
+    assert abs(gh[i] - fd_h) <= 1e-6 * abs(fd_h) + 1e-10, (gh[i], fd_h)
+    assert abs(ga[i] - fd_a) <= 1e-5 * abs(fd_a) + 1e-9, (ga[i], fd_a)
+
+
+def _section_problem(eta0: float, limit: float):
+    """Minimize the first harmonic above resonance (Omega = 1.2: it falls as eta lowers omega_1)
+    with the amplitude below resonance (Omega = 0.8: it grows) held under a limit."""
+    return dz.DesignProblem(base=rod(eta0, degree=OPT_DEGREE), variables={"eta": (0.005, 0.03)},
+                            objective=dz.superharmonic_amplitude(1, 1.2),
+                            constraints=(dz.amplitude_limit(0.8, limit),))
+
+
+def test_optimizing_the_section_stops_where_the_amplitude_limit_binds(full):
+    """The optimum of the one-variable problem is where the constraint becomes active: a scan
+    shows the objective falling over the whole range and the constraint amplitude rising, and
+    brentq on the constraint (orbits only, no gradients) gives eta* = 0.0187275; the SCP lands
+    within 1e-6 of it.  From the infeasible side (eta = 0.02) it takes 3 iterations; from the
+    feasible side (eta = 0.015, full run) 27, each linearized step overshooting the convex
+    constraint and being rejected once before the radius fits."""
+    from scipy.optimize import brentq
+
+    limit = 0.0117
+    base = rod(0.015, degree=OPT_DEGREE)
+    scan = np.linspace(0.005, 0.03, 4)
+    obj = [cs.periodic_orbit(base.replace(eta=e), 1.2).harmonic(1) for e in scan]
+    con = [cs.periodic_orbit(base.replace(eta=e), 0.8).amplitude for e in scan]
+    assert np.all(np.diff(obj) < 0) and np.all(np.diff(con) > 0)
+    assert con[0] < limit < con[-1]
+    root = brentq(lambda e: cs.periodic_orbit(base.replace(eta=e), 0.8).amplitude - limit,
+                  0.015, 0.02, xtol=1e-10)
+    best = cs.periodic_orbit(base.replace(eta=root), 1.2).harmonic(1)
+    for eta0 in ((0.02, 0.015) if full else (0.02,)):
+        res = cs.optimize(_section_problem(eta0, limit), method="scp")
+        assert res.success, res.message
+        # the SCP stops on its predicted merit decrease (opt_tol): measured 2.5e-6 in eta, 1.5e-7
+        # in the objective, on the feasible side
+        assert abs(res.z[0] / root - 1) < 1e-5, (res.z, root)
+        assert 0.0 <= res.objective / best - 1 < 1e-6, (res.objective, best)
+        assert abs(res.objective / cs.periodic_orbit(res.design, 1.2).harmonic(1) - 1) < 1e-12
+        assert res.design.value("eta") == res.z[0]
+
+
+def test_the_simultaneous_nlp_refuses_the_distributed_rod():
+    prob = _section_problem(0.02, 0.0117)
+    with pytest.raises(ParameterError, match="method"):
+        cs.optimize(prob, method="nlp")
+
+
+def test_a_design_problem_takes_the_distributed_design_and_its_domain():
+    d = cs.Design(**CASE5, eta=0.01, alpha2=3.1)
+    prob = dz.DesignProblem(base=d, variables={"eta": (0.005, 0.02), "S": (0.1, 1.0)},
+                            objective=dz.superharmonic_amplitude(1, 1.2))
+    assert prob.design([0.012, 0.4]).eta == 0.012 and prob.design([0.012, 0.4]).S == 0.4
+    assert prob.design([0.012, 0.4]).model is d.model
+    with pytest.raises(ParameterError, match="eta"):
+        dz.DesignProblem(base=d, variables={"eta": (0.0, 0.02)}, objective=dz.superharmonic_amplitude(1, 1.2))
+    with pytest.raises(ParameterError, match="eta"):
+        dz.DesignProblem(base=d, variables={"eta": (0.01, 0.3)}, objective=dz.superharmonic_amplitude(1, 1.2))
+    with pytest.raises(ParameterError, match="variables"):
+        dz.DesignProblem(base=cs.Design(**CASE5), variables={"eta": (0.005, 0.02)},
+                         objective=dz.superharmonic_amplitude(1, 1.2))

@@ -66,10 +66,18 @@ def solve_nlp(problem: DesignProblem, collocation: CollocationOptions | None = N
     Raises
     ------
     ParameterError
-        If the problem has terms this method does not support.
+        If the problem has terms this method does not support, or its model is
+        evaluated by its own stage blocks (the distributed rod: the NLP needs the
+        model's flat expression graph and its second derivatives, which take
+        minutes to build for it; SCP and multi-start use the stage blocks).
     ConvergenceError
         If IPOPT does not report success.
     """
+    model = problem.base.model
+    if callable(getattr(model, "stage_block_function", None)):
+        raise ParameterError("method", "nlp", "'scp' or 'multistart' for the model "
+                             f"{model.name!r}", "the simultaneous NLP differentiates the flat "
+                             "expression graph, which this model replaces by its own stage blocks")
     harm, damp = _objective_parts(problem.objective)
     lims = []
     for c in problem.constraints:

@@ -200,7 +200,8 @@ def optimize(problem: DesignProblem, method: str | None = "auto", options: SCPOp
         ``"scp"``: sequential convex programming with cvxpy subproblems and
         exact gradients, from the base design.  ``"nlp"``: one simultaneous
         collocation NLP solved by IPOPT (single-speed harmonic objectives and
-        limits only).  ``"multistart"``: SCP from a grid of ``grid`` points
+        limits only; not for the distributed rod, whose flat expression graph it
+        would need: ParameterError).  ``"multistart"``: SCP from a grid of ``grid`` points
         per variable, from the start, the box centre, the analytical (MMS)
         suggestions where they apply, and from ``starts``; the best feasible
         end point wins, and every distinct local minimum found is reported
