@@ -217,3 +217,51 @@ def test_a_design_problem_takes_the_distributed_design_and_its_domain():
     with pytest.raises(ParameterError, match="variables"):
         dz.DesignProblem(base=cs.Design(**CASE5), variables={"eta": (0.005, 0.02)},
                          objective=dz.superharmonic_amplitude(1, 1.2))
+
+
+# ---------------------------------------------------------------------------
+# sweeps and tolerance studies
+# ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("executor", ["serial", None])
+def test_a_sweep_of_distributed_designs_is_the_direct_calls_bit_for_bit(executor):
+    """A grid over eta and S through the sweep engine (in-process and on worker processes, which
+    receive the model by pickling: distributed_rod's __reduce__) against orbit_task called here."""
+    from cranksynth.sweep import grid_designs, orbit_task, sweep
+
+    base = rod(0.01, degree=OPT_DEGREE)
+    designs = grid_designs(base, {"eta": [0.01, 0.02], "S": [0.3]})
+    assert [d.value("eta") for d in designs] == [0.01, 0.02]
+    res = sweep(designs, ("orbit", {"omega": 1.5}), executor=executor, progress=False, workers=2)
+    assert not res.failures
+    direct = [orbit_task(d, 1.5) for d in designs]
+    for key in ("amplitude", "harmonic1", "harmonic2", "max_multiplier", "stable"):
+        assert res.array(key).tolist() == [r[key] for r in direct], key
+
+
+def test_a_tolerance_study_of_a_distributed_design_is_the_direct_calls_bit_for_bit():
+    """The Monte Carlo over S and eta (dimensionless): each sample's amplitude is the periodic orbit's
+    at its drawn design, and the nominal gradient over eta is the one the optimizer uses."""
+    base = rod(0.01, degree=OPT_DEGREE)
+    st = cs.tolerance_study(base, {"S": 0.05, "eta": "10%"}, n=3, omega=1.5, quantities=["response"],
+                            executor="serial", progress=False)
+    S, eta = st.sampled("S"), st.sampled("eta")
+    assert np.all(np.abs(eta / 0.01 - 1) <= 0.1) and np.ptp(eta) > 0
+    amps = st.values("amplitude")
+    for i in range(3):
+        orb = cs.periodic_orbit(base.replace(S=float(S[i]), eta=float(eta[i])), 1.5)
+        assert amps[i] == orb.amplitude_fast
+    a, g = cs.sensitivity.amplitude_gradient(cs.periodic_orbit(base, 1.5))
+    assert st.nominal_value("amplitude") == a
+    assert st.gradients["amplitude"]["eta"] == g[base.model.parameter_names.index("eta")]
+
+
+@pytest.mark.parametrize("extra", [{"model": "distributed", "G": 80e9}, {"variant": "distributed"},
+                                   {"nu": 0.3}])
+def test_a_physical_tolerance_study_refuses_the_distributed_rod(extra):
+    rod_si = dict(L=0.5, r=0.005, E=210e9, I=0.020 * 0.004**3 / 12, A=0.020 * 0.004, rho=7850.0,
+                  m_slider=0.157, mu_c=3.56e7, **extra)
+    with pytest.raises(ParameterError, match="distributed"):
+        cs.tolerance_study(rod_si, {"m_slider": "2g"}, n=2, rpm=3000, quantities=["response"],
+                           executor="serial", progress=False)

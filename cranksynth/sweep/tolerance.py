@@ -77,6 +77,11 @@ _SUFFIXES = {"kg": {"kg": 1.0, "g": 1e-3, "mg": 1e-6}, "m": {"m": 1.0, "mm": 1e-
 #: Keys of a physical rod: those of :meth:`cranksynth.Design.from_physical`, and ``c``.
 ROD_KEYS = ("L", "r", "E", "I", "A", "rho", "m_slider", "mu_c", "mu_b", "mu_s", "c", "variant")
 
+#: Keys of ``Design.from_physical`` that select the distributed rod (and ``variant =
+#: "distributed"``): refused by :func:`physical_rod`, whose SI quantities are the
+#: single-mode rod's.
+DISTRIBUTED_KEYS = ("model", "G", "nu", "shear_coefficient", "J", "variant")
+
 
 # --------------------------------------------------------------------------- the rod
 
@@ -139,13 +144,21 @@ def physical_rod(rod: Mapping, variant: str | None = None) -> tuple[Design, Phys
         The keys of :meth:`cranksynth.Design.from_physical` (L, r, E, I, A,
         rho, m_slider; mu_c, mu_b, mu_s default 0), optionally ``c`` [m]
         (default ``sqrt(3 I / A)``, the half-thickness of a rectangular
-        section) and ``variant``.
+        section) and ``variant``.  The keys that select the distributed rod
+        (:data:`DISTRIBUTED_KEYS`) are refused.
 
     Raises
     ------
     ParameterError
         An unknown or missing key, or a value out of its domain (named).
     """
+    for key in DISTRIBUTED_KEYS:
+        if key in rod and (key != "variant" or rod[key] == "distributed"):
+            raise ParameterError(key, rod[key], "a physical single-mode or N-mode rod (the keys "
+                                 + ", ".join(ROD_KEYS) + ")",
+                                 "an SI tolerance study of the distributed rod is not available: its "
+                                 "stress_MPa is the single-mode E c (pi/L)^2 v_mid; pass the distributed "
+                                 "design itself (Design(..., eta=...)) for a dimensionless study")
     for key in rod:
         if key not in ROD_KEYS:
             raise ParameterError(str(key), rod[key], f"a key of a physical rod: {', '.join(ROD_KEYS)}")
@@ -758,7 +771,11 @@ def tolerance_study(rod: Any, tolerances: Mapping[str, Any], n: int = 1000, *,
     rod : mapping, Design or configured system
         A physical rod: the SI keys of :meth:`cranksynth.Design.from_physical`
         (and optionally ``c`` [m], ``variant``; see :func:`physical_rod`); or a
-        dimensionless design / any configured system (no SI names then).
+        dimensionless design / any configured system (no SI names then).  The
+        distributed rod runs as a dimensionless design (``Design(..., eta=...)``
+        or ``distributed_rod(...).at(...)``, tolerances on eta, alpha2, alpha3
+        too); a physical rod that selects it (``model="distributed"``, G, nu,
+        ...) is refused: the SI stress quantity is the single-mode formula.
     tolerances : dict
         Name -> tolerance.  Names: the design parameters (the rod: S, xi, mu2,
         mu3, mu4, dimensionless) or, for a physical rod, ``m_slider`` [kg],
@@ -828,7 +845,7 @@ def tolerance_study(rod: Any, tolerances: Mapping[str, Any], n: int = 1000, *,
     seed = check_int("seed", seed, 0)
     n = check_int("n", n, 1)
     check_sweep_size(n, max_items, "n", change="fewer samples (n, --n)")
-    if isinstance(rod, Mapping) and "model" not in rod:
+    if isinstance(rod, Mapping) and ("model" not in rod or "L" in rod):
         design, physical = physical_rod(rod)
     else:
         design, physical = as_system(rod, "rod"), None
