@@ -265,3 +265,63 @@ def test_a_physical_tolerance_study_refuses_the_distributed_rod(extra):
     with pytest.raises(ParameterError, match="distributed"):
         cs.tolerance_study(rod_si, {"m_slider": "2g"}, n=2, rpm=3000, quantities=["response"],
                            executor="serial", progress=False)
+
+
+# ---------------------------------------------------------------------------
+# period doubling: the period-2 branch and the tongue
+# ---------------------------------------------------------------------------
+
+
+def test_the_period_two_branch_starts_at_the_located_period_doubling():
+    """At PD2 the period-1 orbit has a multiplier -1; seen as a 2T orbit its monodromy is M^2, so the
+    period-2 branch's first point has the multipliers lambda_i^2 (the -1 becomes +1, the pitchfork of
+    the doubled problem); the branch then leans to lower speed with a growing amplitude (the softening
+    principal parametric resonance, as the single-mode rod's, Figs. 4.2, 6.15)."""
+    d = rod(0.01, degree=OPT_DEGREE)
+    iv = cs.instability_width(d, near=2.03)
+    assert iv.complete
+    pd2 = iv.pd2
+    lam = pd2.orbit.multipliers
+    assert np.min(np.abs(lam + 1.0)) < 1e-7, lam[np.argsort(np.abs(lam + 1.0))[:2]]
+    b2 = cs.period_doubled_branch(pd2, omega=(2.15, 2.4))       # a short stretch: it leaves at 2.15
+    assert b2.k == 2 and b2.omega[0] == pd2.omega and len(b2.omega) > 6
+    mu0 = np.asarray(b2.multipliers[0])
+    sq = lam**2
+    # the same spectrum: every squared multiplier of the PD orbit among the doubled orbit's
+    for s in sq[np.abs(sq) > 1e-6]:
+        assert np.min(np.abs(mu0 - s)) < 1e-7 * max(1.0, abs(s)), s
+    assert np.min(np.abs(mu0 - 1.0)) < 1e-7
+    assert b2.omega[5] < pd2.omega and b2.amplitude[5] > b2.amplitude[0]
+    assert b2.stable[2:6].all()
+    # a genuine period-2 orbit: the odd part x(t) - x(t + T) is not zero off the start
+    n = b2.states.shape[1] // 2
+    assert np.abs(b2.states[5, :n] - b2.states[5, n:]).max() > 1e-3
+
+
+@pytest.mark.slow
+def test_the_tongue_tip_approaches_the_single_mode_ones_as_eta_squared(full):
+    """The tip of the principal parametric tongue in (Omega, xi), the least crank radius that
+    destabilizes, of the rod at eta = 0.02, 0.01, 0.005 against the galerkin single-mode design's:
+    the differences fall by about 4 per halving of eta (O(eta^2), docs/distributed.md 8.4).
+    Measured (degree 8): Omega_tip 1.984873, 1.996642, 1.999629 against 2.000783 (the differences
+    fall by 3.94), xi_tip 1.7707e-3, 1.9622e-3, 2.0106e-3 against 2.0261e-3 (by 3.96); the
+    Richardson remainders at eta -> 0 are -1.6e-4 and 6e-7.  Each curve is about 150 s on the
+    shared machine (its corrector contracts the monodromy's second derivatives over 46 states),
+    hence full runs only."""
+    if not full:
+        pytest.skip("three PD curves of the distributed rod (about 8 minutes); CRANKSYNTH_FULL=1")
+
+    def tip(design):
+        iv = cs.instability_width(design, near=2.0)
+        cv = cs.special_point_curve(iv.pd1, "xi", (0.0, 0.005), omega=(1.8, 2.25))
+        assert cv.complete and len(cv.turning_points) == 1, cv.turning_points
+        return np.array(cv.turning_points[0])
+
+    base = dict(CASE5, xi=0.0035)
+    ref = tip(cs.Design(**base, variant="galerkin"))
+    d = np.array([tip(rod(eta, **base)) - ref for eta in (0.02, 0.01, 0.005)])     # (eta, (Omega, xi))
+    ratio = (d[0] - d[1]) / (d[1] - d[2])
+    assert np.all(np.abs(d[2]) < np.abs(d[1])) and np.all(np.abs(d[1]) < np.abs(d[0])), d
+    assert np.all(np.abs(ratio - 4) < 0.4), (d, ratio)
+    remainder = d[2] - (d[1] - d[2]) / 3
+    assert abs(remainder[0]) < 5e-4 and abs(remainder[1]) < 5e-6, remainder
