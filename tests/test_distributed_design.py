@@ -325,3 +325,18 @@ def test_the_tongue_tip_approaches_the_single_mode_ones_as_eta_squared(full):
     assert np.all(np.abs(ratio - 4) < 0.4), (d, ratio)
     remainder = d[2] - (d[1] - d[2]) / 3
     assert abs(remainder[0]) < 5e-4 and abs(remainder[1]) < 5e-6, remainder
+
+
+def test_a_floquet_margin_problem_of_the_distributed_rod_is_not_certified_by_default():
+    """The Lyapunov SDP of one 34-state monodromy takes 31 s (58 states: minutes), so the default
+    certificate is for the small models; the single-mode rod's problem keeps it."""
+    from cranksynth.design.optimize import default_certify
+
+    cons = (dz.floquet_margin((0.5, 0.6), samples=2),)
+    big = dz.DesignProblem(base=rod(0.01, degree=OPT_DEGREE), variables={"eta": (0.005, 0.02)},
+                           objective=dz.superharmonic_amplitude(1, 1.2), constraints=cons)
+    small = dz.DesignProblem(base=cs.Design(**CASE5), variables={"S": (0.1, 1.0)},
+                             objective=dz.superharmonic_amplitude(1, 1.2), constraints=cons)
+    assert not default_certify(big) and default_certify(small)
+    assert not default_certify(dz.DesignProblem(base=cs.Design(**CASE5), variables={"S": (0.1, 1.0)},
+                                                objective=dz.superharmonic_amplitude(1, 1.2)))

@@ -221,7 +221,10 @@ def optimize(problem: DesignProblem, method: str | None = "auto", options: SCPOp
         Print one line per iteration (stderr).
     certify : bool, optional
         Attach a stability certificate for the problem's floquet_margin bands;
-        default (None): whenever the problem has such a band.
+        default (None): whenever the problem has such a band and its model is
+        not evaluated by its own stage blocks (:func:`default_certify`: the
+        distributed rod's Lyapunov SDPs take minutes per sample; True asks for
+        them anyway).
 
     Returns
     -------
@@ -240,8 +243,6 @@ def optimize(problem: DesignProblem, method: str | None = "auto", options: SCPOp
     >>> res.method, round(res.design.S, 4), len(res.info["local_minima"])
     ('multistart', 0.1438, 2)
     """
-    from .terms import FloquetMargin
-
     if not isinstance(problem, DesignProblem):
         raise ParameterError("problem", problem, "a DesignProblem")
     if method is None:
@@ -251,7 +252,7 @@ def optimize(problem: DesignProblem, method: str | None = "auto", options: SCPOp
     if options is not None and not isinstance(options, SCPOptions):
         raise ParameterError("options", options, "an SCPOptions or None")
     if certify is None:
-        certify = any(isinstance(c, FloquetMargin) for c in problem.constraints)
+        certify = default_certify(problem)
     if method == "auto":
         method = "multistart" if len(problem.names) <= GLOBAL_MAX_VARIABLES else "scp"
     opts = options or SCPOptions()
@@ -266,6 +267,18 @@ def optimize(problem: DesignProblem, method: str | None = "auto", options: SCPOp
     else:
         res = _multistart(problem, opts, show, starts, grid, t0)
     return _certify(res) if certify else res
+
+
+def default_certify(problem: DesignProblem) -> bool:
+    """Whether :func:`optimize` certifies by default: the problem has a floquet_margin band
+    and its model has no structured stage evaluation.  A model that has one is large (the
+    distributed rod: 34 to 94 states), and the Lyapunov SDP of one monodromy grows like
+    n^6: 31 s for the 34-state rod at degree 6, minutes at the shipped 58 states."""
+    from .terms import FloquetMargin
+
+    if not any(isinstance(c, FloquetMargin) for c in problem.constraints):
+        return False
+    return not callable(getattr(problem.base.model, "stage_block_function", None))
 
 
 def _optimize_nlp(problem: DesignProblem, opts: SCPOptions, t0: float) -> OptimizationResult:
