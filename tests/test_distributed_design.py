@@ -185,7 +185,7 @@ def test_optimizing_the_section_stops_where_the_amplitude_limit_binds(full):
     assert np.all(np.diff(obj) < 0) and np.all(np.diff(con) > 0)
     assert con[0] < limit < con[-1]
     root = brentq(lambda e: cs.periodic_orbit(base.replace(eta=e), 0.8).amplitude - limit,
-                  0.015, 0.02, xtol=1e-10)
+                  0.015, 0.02, xtol=1e-9)
     best = cs.periodic_orbit(base.replace(eta=root), 1.2).harmonic(1)
     for eta0 in ((0.02, 0.015) if full else (0.02,)):
         res = cs.optimize(_section_problem(eta0, limit), method="scp")
