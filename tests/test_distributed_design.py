@@ -198,6 +198,32 @@ def test_optimizing_the_section_stops_where_the_amplitude_limit_binds(full):
         assert res.design.value("eta") == res.z[0]
 
 
+@pytest.mark.slow
+def test_optimizing_section_and_mass_ratio_together(full):
+    """Two variables, eta and S: a heavier slider lowers the response above resonance 11 times more
+    per unit of the constraint it uses (at eta = 0.015: dh/dS / dA/dS = -11.3 against -1.71 for
+    eta), so S goes to its bound and eta to where the amplitude limit binds at that S (brentq on
+    orbits).  Measured: S = 0.99978 (the SCP's stopping precision, 2.7e-4 of the range), eta
+    1.2e-5 below the root (feasible); 24 iterations, 10-28 s, hence full runs only."""
+    if not full:
+        pytest.skip("a two-variable SCP on the distributed rod (about 30 s); CRANKSYNTH_FULL=1")
+    from scipy.optimize import brentq
+
+    limit = 0.0117
+    prob = dz.DesignProblem(base=rod(0.015, degree=OPT_DEGREE),
+                            variables={"eta": (0.005, 0.03), "S": (0.2, 1.0)},
+                            objective=dz.superharmonic_amplitude(1, 1.2),
+                            constraints=(dz.amplitude_limit(0.8, limit),))
+    res = cs.optimize(prob, method="scp")
+    assert res.success, res.message
+    eta, S = res.z
+    assert 1.0 - S < 1e-3, res.z
+    at_S = rod(0.015, degree=OPT_DEGREE, S=float(S))
+    root = brentq(lambda e: cs.periodic_orbit(at_S.replace(eta=e), 0.8).amplitude - limit, 0.015, 0.02,
+                  xtol=1e-9)
+    assert abs(eta / root - 1) < 5e-5, (eta, root)
+
+
 def test_the_simultaneous_nlp_refuses_the_distributed_rod():
     prob = _section_problem(0.02, 0.0117)
     with pytest.raises(ParameterError, match="method"):
