@@ -224,6 +224,19 @@ def test_optimizing_section_and_mass_ratio_together(full):
     assert abs(eta / root - 1) < 5e-5, (eta, root)
 
 
+def test_continuation_in_eta_reaches_the_direct_orbit():
+    """The section as a continuation parameter (its arclength weights depend on eta themselves):
+    from eta = 0.01 to 0.03 at Omega = 1.5 the branch ends on the orbit solved there directly
+    (measured 2.7e-9 apart: the corrector's tolerance)."""
+    d = rod(0.01, degree=OPT_DEGREE)
+    br = cs.continuation(d, "eta", (0.01, 0.03), omega=1.5)
+    assert br.complete
+    end = int(np.argmin(np.abs(br.values - 0.03)))
+    assert br.values[end] == pytest.approx(0.03, abs=1e-12)
+    direct = cs.periodic_orbit(d.replace(eta=0.03), 1.5)
+    assert abs(br.amplitude[end] / direct.amplitude - 1) < 1e-7
+
+
 def test_the_simultaneous_nlp_refuses_the_distributed_rod():
     prob = _section_problem(0.02, 0.0117)
     with pytest.raises(ParameterError, match="method"):
