@@ -1118,8 +1118,9 @@ def _cmd_tongue(args: argparse.Namespace) -> int:
     from .study.commands import check_tongue_args, tongue_result
 
     check_outputs(args)
-    design, scales = design_from_args(args, distributed="the tongue (a PD curve) is not run on the "
-                                      "distributed rod yet (docs/distributed.md section 8.4)")
+    design, scales = design_from_args(args, distributed="a PD curve of the distributed rod costs about "
+                                      "10 s a point: cs.tongue(design, ...) from Python "
+                                      "(docs/distributed.md section 8.4)")
     par = args.param
     given = args.omega is not None or args.rpm is not None
     om = omega_from_args(args, scales, single=False) if given else None
