@@ -592,22 +592,25 @@ def _state(pid: int) -> str:
         return "Z"
 
 
+ORBIT = ("orbit", {"omega": 1.5})       # half a millisecond a design
+
+
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_workers_are_kept_for_the_next_sweep_and_give_the_same_numbers():
     from cranksynth.sweep import close_workers
     from cranksynth.sweep.backends import kept_workers
 
     designs = grid_designs(BASE, {"S": np.linspace(0.0, 1.0, 24)})
-    ref = sweep(designs, TASK, executor="serial", progress=False)
+    ref = sweep(designs, ORBIT, executor="serial", progress=False)
     close_workers()
-    first = sweep(designs, TASK, workers=2, progress=False)
+    first = sweep(designs, ORBIT, workers=2, progress=False)
     pids = kept_workers()
     assert not first.provenance["workers_kept"] and len(pids) == 2
-    second = sweep(designs, TASK, workers=2, progress=False)
+    second = sweep(designs, ORBIT, workers=2, progress=False)
     assert second.provenance["workers_kept"] and kept_workers() == pids
     assert first.values == second.values == ref.values
     # another worker count, or keep_workers=False, stops them first
-    fresh = sweep(designs, TASK, progress=False, options=SweepOptions(workers=2, keep_workers=False))
+    fresh = sweep(designs, ORBIT, progress=False, options=SweepOptions(workers=2, keep_workers=False))
     assert not fresh.provenance["workers_kept"] and fresh.values == ref.values
     assert kept_workers() == [] and _dead(pids)
 
@@ -619,12 +622,12 @@ def test_kept_workers_are_not_reused_dead_or_after_an_error_or_a_new_task():
     from cranksynth.sweep.tasks import TASKS
 
     designs = grid_designs(BASE, {"S": np.linspace(0.0, 1.0, 8)})
-    ref = sweep(designs, TASK, executor="serial", progress=False)
-    sweep(designs, TASK, workers=2, progress=False)
+    ref = sweep(designs, ORBIT, executor="serial", progress=False)
+    sweep(designs, ORBIT, workers=2, progress=False)
     pids = kept_workers()
     os.kill(pids[0], signal.SIGKILL)             # a kept worker dies (the OOM killer)
     assert _dead(pids[:1])
-    res = sweep(designs, TASK, workers=2, progress=False)
+    res = sweep(designs, ORBIT, workers=2, progress=False)
     assert not res.provenance["workers_kept"] and res.values == ref.values
     assert set(kept_workers()).isdisjoint(pids)
     # a task registered since the fork would be missing in the kept workers
