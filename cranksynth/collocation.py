@@ -32,6 +32,8 @@ from functools import cache, cached_property, lru_cache
 
 import casadi as ca
 import numpy as np
+import scipy.linalg
+import scipy.linalg.lapack
 
 from . import floquet
 from ._compile import compiled
@@ -43,6 +45,7 @@ from ._gauss import (
     lagrange_values,
     tableau,
 )
+from ._util.blas import single_threaded
 from .errors import ConvergenceError, ParameterError, check_int, check_omega, check_positive
 from .models.base import Model, check_system
 
@@ -373,6 +376,39 @@ class _StageEvaluator:
         return self.out.copy()
 
 
+def has_values(model: Model) -> bool:
+    """Whether a structured model also provides its right-hand side alone
+    (``stage_value_function``): residual-only evaluations for a Newton-chord
+    corrector (:meth:`System.residuals`)."""
+    return structured(model) and callable(getattr(model, "stage_value_function", None))
+
+
+@cache
+def _values_mapped(model: Model, count: int) -> ca.Function:
+    return compiled(model.stage_value_function()).map(f"values_{count}", "serial", count, [2], [])
+
+
+class _ValueEvaluator:
+    """Zero-copy evaluation of the mapped right-hand side (as :class:`_StageEvaluator`)."""
+
+    def __init__(self, model: Model, count: int) -> None:
+        self.buf, self.trigger = _values_mapped(model, count).buffer()
+        self.t = np.zeros(count)
+        self.x = np.zeros((count, model.n))
+        self.p = np.zeros(model.np)
+        self.out = np.zeros((count, model.n))
+        for i, a in enumerate((self.t, self.x, self.p)):
+            self.buf.set_arg(i, memoryview(a))
+        self.buf.set_res(0, memoryview(self.out))
+
+    def __call__(self, t: np.ndarray, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+        self.t[...] = t
+        self.x[...] = x
+        self.p[...] = p
+        self.trigger()
+        return self.out.copy()
+
+
 class SecondOrderStages:
     """Stage elimination of a model with ``x = (q, s)``, ``q' = v(p) * s``.
 
@@ -416,6 +452,7 @@ class SecondOrderStages:
                 S[:, i, :, k, :] = -c1 * A[i, k] * Fs[:, i] - c1 * c1 * A2[i, k] * FqV[:, i]
             S[:, i, :, i, :] += eye
         self.S = S.reshape(J, m * d, m * d)
+        self._lu: list | None = None
 
     def solve(self, r: np.ndarray) -> np.ndarray:
         """RK^-1 r for r of shape (J, n m, C) (stage-major rows)."""
@@ -424,10 +461,33 @@ class SecondOrderStages:
         r4 = r.reshape(J, m, 2 * d, C)
         rq, rs = r4[:, :, :d], r4[:, :, d:]
         c1 = self.Ph[:, None, None, None]
-        rho = rs + c1 * np.einsum("jiab,jibc->jiac", self.Fq, np.einsum("il,jlac->jiac", self.A, rq))
+        # batched matmul, not einsum: it is BLAS and most of the elimination's work
+        rho = rs + c1 * (self.Fq @ np.einsum("il,jlac->jiac", self.A, rq))
         zs = np.linalg.solve(self.S, rho.reshape(J, m * d, C)).reshape(J, m, d, C)
         zq = rq + c1 * self.v[None, None, :, None] * np.einsum("il,jlac->jiac", self.A, zs)
         return np.concatenate([zq, zs], axis=2).reshape(J, 2 * m * d, C)
+
+    def solve_vector(self, r: np.ndarray) -> np.ndarray:
+        """RK^-1 r for one right-hand side per interval, r of shape (J, n m).
+
+        The Schur complements' LU factors are computed on the first call and
+        kept: a Newton-chord corrector solves with the same stage Jacobian
+        many times.
+        """
+        J, m, d = self.J, self.m, self.d
+        if self._lu is None:
+            # LAPACK directly: scipy's wrappers cost more than these small solves
+            self._lu = [scipy.linalg.lapack.dgetrf(Sj)[:2] for Sj in self.S]
+        r3 = r.reshape(J, m, 2 * d)
+        rq, rs = r3[:, :, :d], r3[:, :, d:]
+        c1 = self.Ph[:, None, None]
+        rho = rs + c1 * np.einsum("jiab,jib->jia", self.Fq, np.einsum("il,jla->jia", self.A, rq))
+        rho = rho.reshape(J, m * d)
+        getrs = scipy.linalg.lapack.dgetrs
+        zs = np.stack([getrs(lu, piv, rj)[0] for (lu, piv), rj in zip(self._lu, rho, strict=True)])
+        zs = zs.reshape(J, m, d)
+        zq = rq + c1 * self.v[None, None, :] * np.einsum("il,jla->jia", self.A, zs)
+        return np.concatenate([zq, zs], axis=2).reshape(J, 2 * m * d)
 
     def solve_transposed(self, g: np.ndarray) -> np.ndarray:
         """RK^-T g for g of shape (J, n m, C): ``S^T w = g_s + X^T g_q``,
@@ -506,6 +566,18 @@ NOISE_FACTOR = 8.0
 STAGNATION_FACTOR = 1000.0
 
 
+def residuals_within(R: np.ndarray, C: np.ndarray, noise: tuple[np.ndarray, np.ndarray] | None,
+                     period: float, tol: float, factor: float) -> bool:
+    """Every stage residual within tol P and every continuity residual within
+    tol, or within ``factor`` times its rounding level ``noise`` (False
+    without one): the test of :meth:`Linearization.at_rounding_level`."""
+    if noise is None:
+        return False
+    nR, nC = noise
+    return bool(np.all(np.abs(R) <= np.maximum(tol * period, factor * nR))
+                and np.all(np.abs(C) <= np.maximum(tol, factor * nC)))
+
+
 @dataclass(frozen=True)
 class Linearization:
     """The condensed linearization of the collocation system at a point.
@@ -559,11 +631,7 @@ class Linearization:
         return self._within(period, tol, NOISE_FACTOR)
 
     def _within(self, period: float, tol: float, factor: float) -> bool:
-        if self.noise is None:
-            return False
-        nR, nC = self.noise
-        return bool(np.all(np.abs(self.R) <= np.maximum(tol * period, factor * nR))
-                    and np.all(np.abs(self.C) <= np.maximum(tol, factor * nC)))
+        return residuals_within(self.R, self.C, self.noise, period, tol, factor)
 
     def converged_step(self, period: float, tol: float, x: np.ndarray, dx: np.ndarray, K: np.ndarray,
                        dK: np.ndarray) -> bool:
@@ -614,6 +682,7 @@ class System:
         # Bmat maps an interval's stacked stages to sum_i b_i K_i.
         self.Bmat = np.kron(self.b[None, :], np.eye(self.n))
         self._stage_evaluators: dict = {}
+        self._value_evaluator: _ValueEvaluator | None = None
 
     @property
     def ntst(self) -> int:
@@ -679,6 +748,28 @@ class System:
         if npar - 1 in cols:
             Rp[..., cols.index(npar - 1)] += (P / omega) * f + (P * P / omega) * s[:, :, None] * ft
         return R, Rx, Rp.reshape(J, m * n, nc), fx, P, X
+
+    def residuals(self, x: np.ndarray, K: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The stage residuals R (N, nm) and continuity residuals C (N, n) alone,
+        from the model's right-hand side without its derivatives (a model with
+        :func:`has_values`; the chord iterations of the continuation corrector).
+        The same R and C as :meth:`linearize` (to rounding)."""
+        n, m = self.n, self.ncol
+        h, tau = self.mesh.h, self.mesh.tau
+        J = len(h)
+        Ks = K.reshape(J, m, n)
+        P = self.period(float(p[-1]))
+        X = x[:, None, :] + h[:, None, None] * np.einsum("il,jln->jin", self.A, Ks)
+        s = tau[:, None] + self.c[None, :] * h[:, None]
+        ev = self._value_evaluator
+        if ev is None:
+            ev = self._value_evaluator = _ValueEvaluator(self.model, J * m)
+        f = ev((P * s).ravel(), X.reshape(-1, n), p).reshape(J, m, n)
+        R = (Ks - P * f).reshape(J, m * n)
+        C = x + h[:, None] * (K @ self.Bmat.T)
+        C[:-1] -= x[1:]
+        C[-1] -= x[0]
+        return R, C
 
     def rounding_levels(self, x: np.ndarray, K: np.ndarray, R: np.ndarray, fx: np.ndarray,
                         X: np.ndarray, P: float, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -1553,6 +1644,7 @@ def build_orbit(system: System, cfg, omega: float, x: np.ndarray, K: np.ndarray,
 MODEL_START_DAMPING = 0.05
 
 
+@single_threaded
 def periodic_orbit(design, omega: float, guess: PeriodicOrbit | None = None,
                    options: CollocationOptions | None = None, k: int = 1) -> PeriodicOrbit:
     """The periodic steady state of a forced model at frequency ``omega``.

@@ -166,6 +166,12 @@ class DistributedRodModel(Model):
         name = "stage_" + "".join(ch if ch.isalnum() else "_" for ch in self.name) + tag
         return D.stage_block_function(self.disc, PARAMETERS, self.shear_damping, columns, name)
 
+    def stage_value_function(self) -> ca.Function:
+        """The right-hand side alone, structured as the stage block
+        (:func:`~cranksynth.models.distributed.stage_value_function`)."""
+        name = "value_" + "".join(ch if ch.isalnum() else "_" for ch in self.name)
+        return D.stage_value_function(self.disc, PARAMETERS, self.shear_damping, name)
+
     def check_value(self, name: str, value: object) -> float:
         return check_parameter(name, value)
 

@@ -924,6 +924,56 @@ def stage_block_function(disc: Discretization, order: tuple[str, ...] = PARAMETE
     return ca.Function(name, [t, x, pv], [block.T], ["t", "x", "p"], ["block"])
 
 
+def stage_value_function(disc: Discretization, order: tuple[str, ...] = PARAMETERS,
+                         shear_damping: bool = True, name: str = "distributed_value") -> ca.Function:
+    """(t, x, p) -> f (n x 1): the right-hand side alone, an MX graph.
+
+    The first column of :func:`stage_block_function`, from the same per-node
+    local forces and constant matrices without their Jacobians: a Newton-chord
+    corrector evaluates residuals with it at a fraction of the block's cost
+    (the assembly of the two n_dof x n_dof force Jacobians is most of the
+    block).
+    """
+    st = structure(disc)
+    nl, nq, d = len(NODE_COORDINATES), st.consts.shape[1], disc.n_dof
+    node = _value_function("node_value", order, shear_damping).map(nq, "serial")
+    bnd = _value_function("boundary_value", order, shear_damping)
+    t, x, pv = ca.MX.sym("t"), ca.MX.sym("x", 2 * d), ca.MX.sym("p", len(order))
+    q, s = x[:d], x[d:]
+    inv = velocity_function(disc, order, None)(pv)[0]
+    qd = inv * s
+    B = ca.sparsify(ca.DM(st.B))
+    BG = ca.sparsify(ca.DM(st.BG))
+    Y = ca.reshape(ca.mtimes(B, q), nl, nq)
+    Yd = ca.reshape(ca.mtimes(B, qd), nl, nq)
+    E = node(Y, Yd, ca.DM(st.consts), ca.repmat(t, 1, nq), ca.repmat(pv, 1, nq))
+    G = bnd(ca.mtimes(BG, q), ca.mtimes(BG, qd), t, pv)
+    F = ca.mtimes(B.T, ca.vec(E)) + ca.mtimes(BG.T, G)
+    a = _outer_value_function(disc, order)(F, t, pv)
+    return ca.Function(name, [t, x, pv], [ca.vertcat(qd, a)], ["t", "x", "p"], ["f"])
+
+
+@cache
+def _outer_value_function(disc: Discretization, order: tuple[str, ...]) -> ca.Function:
+    """(F, t, p) -> a: the scaled accelerations of :func:`outer_function` alone."""
+    F, t = ca.SX.sym("F", disc.n_dof), ca.SX.sym("t")
+    pv, p = _symbolic_in(order)
+    return ca.Function("outer_value", [F, t, pv], [_scale_vector(disc, p) * _accelerations(disc, t, F, p)])
+
+
+@cache
+def _value_function(kind: str, order: tuple[str, ...], shear_damping: bool) -> ca.Function:
+    """The local forces of one node ("node_value") or of the boundary terms, without Jacobians."""
+    pv, p = _symbolic_in(order)
+    t = ca.SX.sym("t")
+    if kind == "node_value":
+        nl = len(NODE_COORDINATES)
+        Y, Yd, c = ca.SX.sym("Y", nl), ca.SX.sym("Yd", nl), ca.SX.sym("c", 6)
+        return ca.Function(kind, [Y, Yd, c, t, pv], [_node_forces(Y, Yd, c, t, p, shear_damping)])
+    Y, Yd = ca.SX.sym("Y", 5), ca.SX.sym("Yd", 5)
+    return ca.Function(kind, [Y, Yd, t, pv], [_boundary_forces(Y, Yd, t, p)])
+
+
 def natural_frequencies(p_values: Mapping[str, float], modes: int | Discretization, kind: str = "all", *,
                         degree: int | None = None, axial_degree: int | None = None) -> np.ndarray:
     """Natural frequencies of the rod at rest (xi = Omega = 0, no damping), in units of omega_1t.
