@@ -15,10 +15,13 @@ from dataclasses import replace
 import numpy as np
 
 from .. import floquet
+from .._util.blas import single_threaded
 from ..collocation import (
     PeriodicOrbit,
     build_orbit,
     collocation_system,
+    guess_from_orbit,
+    has_values,
     intervals_for,
     mesh_refinement,
     orbit_amplitude,
@@ -67,12 +70,21 @@ def _config_at(config, problem: Problem, p: np.ndarray):
     return config.replace(**changes) if changes else config
 
 
+def _system_of(problem: Problem, pt: Point):
+    """The collocation system of a point (its own mesh on an adapted branch)."""
+    system = problem.system
+    if pt.x.shape[0] == system.ntst:
+        return system
+    return collocation_system(problem.model, system.ncol, pt.x.shape[0], system.k)
+
+
 def _special(problem: Problem, config, f: Found, opts: ContinuationOptions, parameter: str) -> SpecialPoint:
     pt = f.point
     cfg = _config_at(config, problem, pt.p)
-    orb = build_orbit(problem.system, cfg, float(pt.p[-1]), pt.x, pt.K, pt.lin,
-                      [pt.lin.residual_norm(problem.system.period(pt.p[-1]))], pt.iterations,
-                      opts.collocation)
+    system = _system_of(problem, pt)
+    orb = build_orbit(system, cfg, float(pt.p[-1]), pt.x, pt.K, pt.lin,
+                      [pt.lin.residual_norm(system.period(pt.p[-1]))], pt.iterations,
+                      replace(opts.collocation, ntst=system.ntst))
     ip = problem.model.index(parameter)
     return SpecialPoint(kind=f.kind, omega=float(pt.p[-1]), amplitude=orb.amplitude,
                         multipliers=orb.multipliers, parameter=parameter, value=float(pt.p[ip]),
@@ -102,10 +114,16 @@ def _assemble(problem: Problem, config, runs: list[tuple[list, Run, bool]], para
     for kd in ("LP", "PD", "NS", "BP", "TP"):
         for j, sp in enumerate([s for s in unique if s.kind == kd]):
             object.__setattr__(sp, "label", f"{kd}{j + 1}")
-    system = problem.system
     w = problem.model.output
-    amp_norm = np.array([orbit_amplitude(system.mesh, pt.x, pt.K, system.ncol, w, system.scheme)
-                         for pt in pts])
+    systems = [_system_of(problem, pt) for pt in pts]
+    amp_norm = np.array([orbit_amplitude(sy.mesh, pt.x, pt.K, sy.ncol, w, sy.scheme)
+                         for sy, pt in zip(systems, pts, strict=True)])
+    if len({pt.x.shape for pt in pts}) == 1:
+        states, stages = np.array([pt.x for pt in pts]), np.array([pt.K for pt in pts])
+    else:
+        # an adapted mesh: each point keeps its own (Branch.orbit(i) rebuilds it there)
+        states, stages = np.empty(len(pts), dtype=object), np.empty(len(pts), dtype=object)
+        states[:], stages[:] = [pt.x for pt in pts], [pt.K for pt in pts]
     mults = np.array([floquet.multipliers(pt.M) for pt in pts])
     ip = problem.model.index(parameter)
     return Branch(
@@ -114,7 +132,7 @@ def _assemble(problem: Problem, config, runs: list[tuple[list, Run, bool]], para
         stable=np.all(np.abs(mults) < 1.0, axis=1), multipliers=mults,
         x0=np.array([pt.x[0] for pt in pts]), special_points=unique, segments=tuple(segments),
         bounds=bounds, steps=len(pts) - len(runs), rejected=rejected, wall_time=wall, options=opts,
-        states=np.array([pt.x for pt in pts]), stages=np.array([pt.K for pt in pts]), kind=kind)
+        states=states, stages=stages, kind=kind)
 
 
 def _both_ways(bwd: Run, fwd: Run) -> list:
@@ -145,11 +163,78 @@ def _orbit_problem(config, parameter: str, ntst: int, k: int, opts: Continuation
     return Problem(system, config, (model.index(parameter),), (), opts.newton_tol, opts.newton_max_iter)
 
 
-def _follow_orbits(problem: Problem, start: Point, bounds, opts, progress=None, stop_on=(), monitor=None):
+def _follow_orbits(problem: Problem, start: Point, bounds, opts, progress=None, stop_on=(), monitor=None,
+                   remesh=None):
     return follow(problem, start, bounds, opts, _orbit_events(), opts.detect, stop_on=stop_on,
-                  monitor=monitor, progress=progress, accept=_accept_ns)
+                  monitor=monitor, progress=progress, accept=_accept_ns, remesh=remesh)
 
 
+#: An adapted mesh is coarsened once it has this many times the intervals the
+#: current period needs, and refined to this many times what it needs (so a
+#: branch that slowly lowers Omega is not remeshed at every step).
+REMESH_FACTOR = 1.25
+
+
+def _adapts(design, opts: ContinuationOptions) -> bool:
+    """Whether a frequency response adapts its mesh to the period along the
+    branch: ``opts.adapt_mesh``, by default for models whose continuation
+    corrector uses residual-only evaluations (the distributed rod), never
+    for an explicit ``collocation.ntst``."""
+    if opts.collocation.ntst is not None:
+        return False
+    if opts.adapt_mesh is not None:
+        return bool(opts.adapt_mesh)
+    return has_values(design.model)
+
+
+class _Remesher:
+    """The mesh of a frequency response follows the period: at each accepted
+    point the intervals the period asks for (``intervals_for``, h_max over the
+    period) are compared with the current mesh; past :data:`REMESH_FACTOR`
+    the orbit is interpolated onto the new mesh and corrected there at the
+    same Omega, and the tangent recomputed (as AUTO re-meshes every IAD steps,
+    here by the period, which is what sets the forced orbit's resolution)."""
+
+    def __init__(self, design, opts: ContinuationOptions, k: int) -> None:
+        self.design, self.opts, self.k = design, opts, k
+        self.auto = replace(opts.collocation, ntst=None)
+        self.problems: dict[int, Problem] = {}
+
+    def need(self, omega: float) -> int:
+        return intervals_for(self.design, self.auto, 2 * math.pi * self.k / omega)
+
+    def problem(self, ntst: int) -> Problem:
+        if ntst not in self.problems:
+            self.problems[ntst] = _orbit_problem(self.design, "omega", ntst, self.k, self.opts)
+        return self.problems[ntst]
+
+    def __call__(self, problem: Problem, pt: Point) -> tuple[Problem, Point] | None:
+        cur, need = problem.system.ntst, self.need(float(pt.p[-1]))
+        if need > cur:
+            new = int(math.ceil(REMESH_FACTOR * need))
+        elif cur > REMESH_FACTOR * need or (cur > need == self.auto.ntst_min):
+            new = need       # coarser, or down to the smallest mesh
+        else:
+            return None
+        target = self.problem(new)
+        omega = float(pt.p[-1])
+        orb = build_orbit(problem.system, self.design, omega, pt.x, pt.K, pt.lin, [0.0], 0,
+                          self.opts.collocation)
+        x, K = guess_from_orbit(target.system, orb, omega)
+        n = target.n
+        e = np.zeros(n + 1)
+        e[n] = 1.0
+        y0 = np.zeros(n + 1)
+        y0[n] = omega
+        try:
+            out = target.correct(x, K, pt.p.copy(), e, y0, max_iter=20)
+        except ConvergenceError:
+            return None      # keep the current mesh (finer than needed, or refined at the next point)
+        out.tangent = target.tangent(out, pt.tangent)
+        return target, out
+
+
+@single_threaded
 def frequency_response(design, omega: tuple[float, float] = (0.3, 3.0),
                        options: ContinuationOptions | None = None, k: int = 1,
                        start: PeriodicOrbit | None = None, progress=None) -> Branch:
@@ -195,6 +280,8 @@ def frequency_response(design, omega: tuple[float, float] = (0.3, 3.0),
     check_omega(lo, "omega")
     k = check_int("k", k, 1, 64)
     opts = _options(options)
+    adapt = _adapts(design, opts)
+    remesh = _Remesher(design, opts, k) if adapt else None
     ntst = intervals_for(design, opts.collocation, 2 * math.pi * k / lo)
     col = replace(opts.collocation, ntst=ntst)
     opts = replace(opts, collocation=col)
@@ -206,15 +293,21 @@ def frequency_response(design, omega: tuple[float, float] = (0.3, 3.0),
     elif start.ntst != ntst or start.k != k:
         start = periodic_orbit(design, start.omega, guess=start, options=col, k=k)
     bounds = {0: (lo, hi)}
-    run = _follow_orbits(problem, _orbit_point(problem, start, +1.0), bounds, opts, progress)
+    run = _follow_orbits(problem, _orbit_point(problem, start, +1.0), bounds, opts, progress, remesh=remesh)
     runs = [(run.points, run, False)]
     if run.reason is StopReason.LEFT_RANGE and run.exit is not None and run.exit[1] == lo:
         # Turned at a fold and came back out through the start: the part of
         # the range beyond the fold belongs to a branch this run never
         # reaches; continue it from the other end.
         try:
-            top = periodic_orbit(design, hi, options=col, k=k)
-            back = _follow_orbits(problem, _orbit_point(problem, top, -1.0), bounds, opts, progress)
+            top_problem = problem
+            top_col = col
+            if adapt:
+                top_problem = remesh.problem(remesh.need(hi))
+                top_col = replace(col, ntst=top_problem.system.ntst)
+            top = periodic_orbit(design, hi, options=top_col, k=k)
+            back = _follow_orbits(top_problem, _orbit_point(top_problem, top, -1.0), bounds, opts, progress,
+                                  remesh=remesh)
             back.detail = "continued from the other end: " + back.detail
             runs.append((back.points, back, False))
         except ConvergenceError as exc:
@@ -222,6 +315,7 @@ def frequency_response(design, omega: tuple[float, float] = (0.3, 3.0),
     return _assemble(problem, design, runs, "omega", "orbit", {"omega": (lo, hi)}, opts, k)
 
 
+@single_threaded
 def continuation(design, parameter: str, range: tuple[float, float], omega: float,
                  start: PeriodicOrbit | None = None, direction: float = 1.0,
                  options: ContinuationOptions | None = None, k: int = 1, progress=None) -> Branch:
@@ -290,6 +384,7 @@ def _odd(x: np.ndarray) -> np.ndarray:
     return (x[:n] - x[n:]).ravel()
 
 
+@single_threaded
 def period_doubled_branch(point: SpecialPoint, omega: tuple[float, float] | None = None,
                           options: ContinuationOptions | None = None, delta: float = 1e-3,
                           progress=None) -> Branch:
@@ -449,6 +544,7 @@ def period_doubled_branches(branch: Branch, omega: tuple[float, float] | None = 
 # ---------------------------------------------------------------------------
 
 
+@single_threaded
 def special_point_curve(point: SpecialPoint, parameter: str, bounds: tuple[float, float],
                         omega: tuple[float, float] | None = None,
                         options: TongueOptions | None = None, both: bool = True) -> Branch:
@@ -549,6 +645,7 @@ def _domain_edge(model, name: str, value: float, direction: int) -> float:
     raise ParameterError(name, value, "a bound inside the parameter's domain")
 
 
+@single_threaded
 def instability_width(design, near: float = 2.0, omega: tuple[float, float] | None = None,
                       options: ContinuationOptions | None = None) -> InstabilityInterval:
     """Width PD2 - PD1 of the principal parametric instability interval.

@@ -166,8 +166,9 @@ class _Follower:
 
     def __init__(self, problem: Problem, start: Point, bounds: dict, opts: ContinuationOptions,
                  events: tuple[Event, ...], detect: tuple[str, ...], stop_on: tuple[str, ...],
-                 monitor, progress, accept) -> None:
+                 monitor, progress, accept, remesh=None) -> None:
         self.problem, self.bounds, self.opts = problem, bounds, opts
+        self.remesh = remesh
         self.events, self.detect, self.stop_on = events, detect, stop_on
         self.monitor, self.progress, self.accept = monitor, progress, accept
         self.pts: list[Point] = [start]
@@ -199,7 +200,7 @@ class _Follower:
     def attempt(self, ds: float) -> Point | None:
         """A corrected, accepted-angle point a step ds ahead, or None (retry smaller)."""
         try:
-            new = self.problem.step(self.cur, ds)
+            new = self.problem.step(self.cur, ds, prev=self.pts[-2] if len(self.pts) > 1 else None)
         except ConvergenceError:
             self.ds, self.rejected = ds * 0.5, self.rejected + 1
             if self.ds < self.opts.ds_min:
@@ -307,13 +308,23 @@ class _Follower:
             msg = self.monitor(prev, new)
             if msg:
                 raise _Stop(StopReason.REJOINED, msg)
+        if self.remesh is not None:
+            out = self.remesh(self.problem, new)
+            if out is not None:
+                # the same orbit on the mesh its period asks for: the branch
+                # records it and steps on from it (the previous point stays on
+                # its own mesh; only cur and the points after it are stepped from)
+                self.problem, self.cur = out
+                self.pts[-1] = self.cur
+                self.psi = self.problem.events(self.cur)
 
 
 def follow(problem: Problem, start: Point, bounds: dict[int, tuple[float, float]], opts: ContinuationOptions,
            events: tuple[Event, ...], detect: tuple[str, ...], stop_on: tuple[str, ...] = (),
            monitor: Callable[[Point, Point], str] | None = None,
            progress: Callable[[float], None] | None = None,
-           accept: Callable[[str, Point], bool] | None = None) -> Run:
+           accept: Callable[[str, Point], bool] | None = None,
+           remesh: Callable[[Problem, Point], tuple[Problem, Point] | None] | None = None) -> Run:
     """Continue ``problem`` from ``start`` (tangent set) until a stop.
 
     Parameters
@@ -334,9 +345,15 @@ def follow(problem: Problem, start: Point, bounds: dict[int, tuple[float, float]
     accept : callable, optional
         ``accept(kind, located_point) -> bool`` filters located points
         (e.g. a neutral saddle is not a Neimark-Sacker point).
+    remesh : callable, optional
+        ``remesh(problem, point) -> (problem, point) or None`` after each
+        accepted step: the same point corrected on another mesh and the
+        problem on that mesh, with which the run continues (a mesh adapted
+        to the period along a frequency response); None keeps the mesh.
+        The points of the run then lie on different meshes.
     """
     t0 = time.perf_counter()
-    run = _Follower(problem, start, bounds, opts, events, detect, stop_on, monitor, progress, accept)
+    run = _Follower(problem, start, bounds, opts, events, detect, stop_on, monitor, progress, accept, remesh)
     reason, detail, exit_ = StopReason.MAX_STEPS, f"stopped after max_steps={opts.max_steps} steps", None
     try:
         for _ in range(opts.max_steps):

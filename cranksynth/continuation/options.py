@@ -47,8 +47,16 @@ class ContinuationOptions:
     detect : tuple of str
         Kinds to detect, from "LP", "PD", "NS", "BP".
     collocation : CollocationOptions
-        Mesh and Newton options; the mesh (fixed along a branch) is chosen
-        for the longest period on the branch.
+        Mesh and Newton options; the mesh is chosen for the longest period on
+        the branch (fixed along it) unless the mesh adapts.
+    adapt_mesh : bool or None
+        Frequency responses only: let the mesh follow the period along the
+        branch (the intervals ``collocation.intervals`` asks for at the
+        current Omega; the orbit is interpolated and corrected on the new
+        mesh), instead of the one mesh of the lowest Omega.  None (default):
+        for models with a residual-only evaluation (the distributed rod),
+        whose orbits cost in proportion to the mesh; an explicit
+        ``collocation.ntst`` always fixes the mesh.
     """
 
     ds0: float = 0.01
@@ -65,6 +73,7 @@ class ContinuationOptions:
     locate_max_iter: int = 40
     detect: tuple = DETECTABLE
     collocation: CollocationOptions = field(default_factory=CollocationOptions)
+    adapt_mesh: bool | None = None
 
     def __post_init__(self) -> None:
         for name in ("ds0", "ds_min", "ds_max", "newton_tol", "max_angle", "psi_fraction", "psi_small",
@@ -87,6 +96,8 @@ class ContinuationOptions:
         object.__setattr__(self, "detect", tuple(self.detect))
         if not isinstance(self.collocation, CollocationOptions):
             raise ParameterError("collocation", type(self.collocation).__name__, "a CollocationOptions")
+        if self.adapt_mesh is not None and not isinstance(self.adapt_mesh, bool):
+            raise ParameterError("adapt_mesh", self.adapt_mesh, "True, False or None")
 
 
 @dataclass(frozen=True)

@@ -26,11 +26,32 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg
 
 from .. import floquet
 from .. import sensitivity as sens
-from ..collocation import Linearization, System
+from ..collocation import (
+    NOISE_FACTOR,
+    STAGNATION_FACTOR,
+    Linearization,
+    System,
+    has_values,
+    residuals_within,
+)
 from ..errors import ConvergenceError, ParameterError
+
+#: Most Newton-chord iterations of one correction before full Newton takes over.
+CHORD_MAX_ITER = 12
+
+#: Chord iterations the step control counts as one Newton iteration.
+CHORD_PER_NEWTON = 2
+
+#: After which full Newton step chord iterations follow (None: after every one).
+CHORD_AFTER = None
+
+#: A chord iteration must shrink the residual at least by this factor (after
+#: the first two, which relax the stiff fields); slower, full Newton takes over.
+CHORD_RATE = 0.5
 
 
 @dataclass
@@ -94,6 +115,13 @@ class Problem:
         # Newton iterations the corrector spends relaxing a stiff model's
         # quasi-static fields from any predictor (the step control discounts them)
         self.relaxation_iterations = int(getattr(self.model, "relaxation_iterations", 0) or 0)
+        # Newton-chord corrector (the previous point's factorized linearization,
+        # residual-only evaluations): for a model whose full linearization costs
+        # many residuals (the distributed rod); not on curves of special points,
+        # whose extra equations need the monodromy at every iterate.
+        self.chord = bool(has_values(self.model) and system.position_states and not self.extras)
+        # ... and the same models predict along a parabola (see predict)
+        self.curved = self.chord
 
     # -- coordinates ---------------------------------------------------------------
 
@@ -144,9 +172,75 @@ class Problem:
             J[:, :n] /= self.w[None, :]          # columns in the weighted coordinates of y
         return lin, Ps, q, S, J, np.array(psis), np.array(consts)
 
+    def _chord(self, x: np.ndarray, K: np.ndarray, p: np.ndarray, nvec: np.ndarray, y_pred: np.ndarray,
+               base: Point, hist: list) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+        """Newton-chord iterations from (x, K, p) with ``base``'s linearization
+        (the predicted point's): residual-only evaluations, the stage solves
+        with its factorized Schur complements, its mesh recursion and its
+        tangent Jacobian.
+
+        They stop once the residual is at the tolerance or stagnates at its
+        rounding level with a step below the tolerance, when it contracts by
+        less than :data:`CHORD_RATE` per iteration, or after
+        :data:`CHORD_MAX_ITER`; full Newton then verifies or finishes.
+        Returns the iterate of the smallest residual and the iterations spent.
+        """
+        n, free, system = self.n, list(self.free), self.system
+        lin0 = base.lin
+        h, N = system.mesh.h, system.ntst
+        lu = scipy.linalg.lu_factor(np.vstack([base.J[:n], nvec[None, :]]), check_finite=False)
+        Ef = lin0.E[:, :, free]
+        q = np.zeros((N + 1, n))
+        best = (math.inf, x, K, p)
+        x, K, p = x.copy(), K.copy(), p.copy()
+        prev = math.inf
+        spent = 0
+        while spent < CHORD_MAX_ITER:
+            spent += 1
+            R, C = system.residuals(x, K, p)
+            ra = float(nvec @ (self.y_of(x[0], p[free]) - y_pred))
+            period = system.period(p[-1])
+            r = max(float(np.abs(R).max()) / period, float(np.abs(C).max()), abs(ra))
+            if not math.isfinite(r):
+                break
+            hist.append(r)
+            if r < best[0]:
+                best = (r, x.copy(), K.copy(), p.copy())
+            if r < self.newton_tol or (abs(ra) < self.newton_tol and residuals_within(
+                    R, C, lin0.noise, period, self.newton_tol, NOISE_FACTOR)):
+                break
+            if r > CHORD_RATE * prev:
+                break
+            prev = r
+            a = lin0.stages.solve_vector(R)
+            c = C - h[:, None] * (a @ system.Bmat.T)
+            for j in range(N):
+                q[j + 1] = lin0.Phi[j] @ q[j] + c[j]
+            d = scipy.linalg.lu_solve(lu, np.concatenate([-q[-1], [-ra]]), check_finite=False)
+            dp = d[n:]
+            dx = base.Ps[:-1] @ self._x0(d[:n]) + q[:-1] + base.S[:-1] @ dp
+            dK = -(a + np.einsum("jab,jb->ja", lin0.B, dx) + Ef @ dp)
+            if (abs(ra) < self.newton_tol and np.all(np.abs(dp) <= self.newton_tol * (1.0 + np.abs(p[free])))
+                    and residuals_within(R, C, lin0.noise, period, self.newton_tol, STAGNATION_FACTOR)
+                    and np.all(np.abs(dx) <= self.newton_tol * (1.0 + np.abs(x).max(axis=0)))
+                    and np.all(np.abs(dK) <= self.newton_tol * (1.0 + np.abs(K).max(axis=0)))):
+                break    # stagnated at the rounding level (Linearization.converged_step)
+            x += dx
+            K += dK
+            p[free] += dp
+            if not all(np.isfinite(p[free])):
+                break
+        return best[1], best[2], best[3], spent
+
     def correct(self, x: np.ndarray, K: np.ndarray, p: np.ndarray, nvec: np.ndarray, y_pred: np.ndarray,
-                max_iter: int | None = None) -> Point:
+                max_iter: int | None = None, base: Point | None = None) -> Point:
         """Newton on [G = 0; extras = 0; nvec . (y - y_pred) = 0].
+
+        With ``base`` (the point stepped from: a continuation step) and a
+        problem with ``chord`` set, the first Newton step is followed by
+        Newton-chord iterations with its linearization (:meth:`_chord`); full
+        Newton then verifies the point (one linearization, which the point
+        needs anyway for its monodromy and tangent) or finishes the correction.
 
         Raises
         ------
@@ -158,10 +252,11 @@ class Problem:
         x, K, p = x.copy(), K.copy(), p.copy()
         hist: list[float] = []
         max_iter = self.newton_max_iter if max_iter is None else max_iter
+        chord = 0
+        use_chord = self.chord and base is not None
         for it in range(max_iter + 1):
             if not np.all(np.isfinite(p)):
                 raise ConvergenceError("the corrector produced non-finite parameters", it, hist)
-            self._check_domain(p, it, hist)
             try:
                 lin, Ps, q, S, J, psis, consts = self._evaluate(x, K, p)
             except np.linalg.LinAlgError as exc:
@@ -177,7 +272,7 @@ class Problem:
             # a stiff model's collocation residual floors at its rounding level (collocation.NOISE_FACTOR)
             if r < self.newton_tol or (extra < self.newton_tol
                                        and lin.at_rounding_level(period, self.newton_tol)):
-                return Point(x, K, p, lin, Ps, S, J, iterations=it)
+                return Point(x, K, p, lin, Ps, S, J, iterations=it + self._chord_effort(chord))
             if it == max_iter:
                 break
             A = np.vstack([J, nvec[None, :]])
@@ -191,11 +286,23 @@ class Problem:
             dK = -(lin.a + np.einsum("jab,jb->ja", lin.B, dx) + lin.E[:, :, free] @ dp)
             if (extra < self.newton_tol and np.all(np.abs(dp) <= self.newton_tol * (1.0 + np.abs(p[free])))
                     and lin.converged_step(period, self.newton_tol, x, dx, K, dK)):
-                return Point(x, K, p, lin, Ps, S, J, iterations=it)
+                return Point(x, K, p, lin, Ps, S, J, iterations=it + self._chord_effort(chord))
             x += dx
             K += dK
             p[free] += dp
+            if use_chord and (CHORD_AFTER is None or it == CHORD_AFTER) and lin.stages is not None:
+                # the first Newton step relaxes the stiff fields; chord steps with
+                # its linearization (a residual costs ~1/50 of one) finish the
+                # correction, and the next full evaluation verifies it
+                x, K, p, chord = self._chord(x, K, p, nvec, y_pred, Point(x, K, p, lin, Ps, S, J), hist)
         raise ConvergenceError("the corrector did not converge", max_iter, hist)
+
+    @staticmethod
+    def _chord_effort(chord: int) -> int:
+        """Chord iterations as the Newton iterations the step control counts
+        (three per Newton iteration: the corrector's effort at a given step
+        size then matches full Newton's, measured on the distributed rod)."""
+        return chord // CHORD_PER_NEWTON
 
     def tangent(self, pt: Point, ref: np.ndarray | None) -> np.ndarray:
         """Unit null vector of J, oriented along ``ref``."""
@@ -204,20 +311,35 @@ class Problem:
             t = -t
         return t
 
-    def predict(self, pt: Point, ds: float):
-        """Predicted (x, K, p) a step ds along the tangent."""
+    def predict(self, pt: Point, ds: float, prev: Point | None = None):
+        """Predicted (x, K, p) a step ds along the tangent.
+
+        With ``prev`` (the point before pt on the same mesh) and a problem
+        that asks for it (``self.curved``), the curvature term of the parabola
+        through prev with pt's value and tangent is added: the distributed
+        rod's stiff axial field follows the square of the deflection, so the
+        tangent alone leaves it a residual of order (1/eta^2) ds^2.
+        """
         t = pt.tangent
         n, free = self.n, list(self.free)
         dx = pt.Ps[:-1] @ self._x0(t[:n]) + pt.S[:-1] @ t[n:]
         dK = -(np.einsum("jab,jb->ja", pt.lin.B, dx) + pt.lin.E[:, :, free] @ t[n:])
         p = pt.p.copy()
         p[free] += ds * t[n:]
-        return pt.x + ds * dx, pt.K + ds * dK, p
+        x, K = pt.x + ds * dx, pt.K + ds * dK
+        if self.curved and prev is not None and prev.x.shape == pt.x.shape and prev.tangent is not None:
+            h = float(prev.tangent @ (self.y(pt) - self.y(prev)))
+            if h > 0.0:
+                w = (ds / h) ** 2
+                x += w * (prev.x - pt.x + h * dx)
+                K += w * (prev.K - pt.K + h * dK)
+                p[free] += w * (prev.p[free] - pt.p[free] + h * t[n:])
+        return x, K, p
 
-    def step(self, pt: Point, ds: float, max_iter: int | None = None) -> Point:
-        """The corrected point at arclength ds along pt's tangent."""
-        x, K, p = self.predict(pt, ds)
-        return self.correct(x, K, p, pt.tangent, self.y(pt) + ds * pt.tangent, max_iter=max_iter)
+    def step(self, pt: Point, ds: float, max_iter: int | None = None, prev: Point | None = None) -> Point:
+        """The corrected point at arclength ds along pt's tangent (``prev``: see :meth:`predict`)."""
+        x, K, p = self.predict(pt, ds, prev)
+        return self.correct(x, K, p, pt.tangent, self.y(pt) + ds * pt.tangent, max_iter=max_iter, base=pt)
 
     def at_value(self, pt: Point, i: int, value: float) -> Point:
         """The point near pt where free parameter i equals value (natural constraint)."""

@@ -108,6 +108,11 @@ class Branch:
     wall_time : float
         Seconds.
     options : ContinuationOptions
+    states, stages : ndarray
+        The mesh states (npoints, ntst, n) and stages (npoints, ntst, n ncol)
+        of every point; on a branch whose mesh adapted to the period
+        (``ContinuationOptions.adapt_mesh``) an object array of one
+        (ntst_i, n) / (ntst_i, n ncol) array per point, ntst_i its own mesh.
     """
 
     design: object
@@ -201,9 +206,9 @@ class Branch:
         """Rebuild the PeriodicOrbit of point i (multipliers recomputed)."""
         i = int(i) % len(self)
         d = self.design_at(i)
-        n = self.states.shape[2]
-        ncol = self.stages.shape[2] // n
-        system = collocation_system(d.model, ncol, self.states.shape[1], self.k)
+        ntst, n = self.states[i].shape
+        ncol = self.stages[i].shape[1] // n
+        system = collocation_system(d.model, ncol, ntst, self.k)
         p = np.asarray(d.vector(self.omega[i]), float)
         lin = system.linearize(self.states[i], self.stages[i], p)
         return build_orbit(system, d, float(self.omega[i]), self.states[i], self.stages[i], lin,

@@ -1,0 +1,106 @@
+"""The distributed rod's frequency response: the mesh adapted to the period along the branch,
+the Newton-chord corrector and its residual-only evaluation (docs/distributed.md 8.2).
+
+Independent references: the stage blocks and the full linearization the chord's shortcuts
+replace (the same quantities computed the long way), and orbits and special points on one
+fixed mesh finer than any the adapted branch uses (the mesh of the lowest speed, as the
+response was computed before the mesh adapted).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import cranksynth as cs
+from cranksynth import collocation as co
+from cranksynth._compile import compiled
+from cranksynth.continuation.options import ContinuationOptions
+
+#: The default rod (tests/rods.py, Design.from_physical(..., model="distributed")), rounded.
+ROD = dict(S=0.5, xi=0.01, mu2=0.02, eta=0.00231, alpha2=3.06, alpha3=1.0)
+
+
+def rod(degree: int):
+    return cs.models.distributed_rod(1, degree=degree, axial_degree=degree).at(**ROD)
+
+
+def test_value_function_is_the_stage_blocks_first_column():
+    model = cs.models.distributed_rod(1)
+    rng = np.random.default_rng(5)
+    p = np.asarray(model.at(**ROD).vector(1.3), float)
+    fv, fb = compiled(model.stage_value_function()), co.stage_function(model, None)
+    for _ in range(3):
+        x, t = 1e-2 * rng.standard_normal(model.n), float(rng.uniform(0, 5))
+        f, blk = np.asarray(fv(t, x, p)).ravel(), np.asarray(fb(t, x, p))
+        assert np.max(np.abs(f - blk[0])) <= 1e-13 * np.max(np.abs(blk[0]))
+
+
+def test_residuals_and_the_cached_stage_solve_equal_the_linearizations():
+    system = cs.models.distributed_rod(1).at(**ROD)            # the shipped degree (compiled once)
+    S = co.collocation_system(system.model, 4, 24, 1)
+    # the linear response (the model's guess), perturbed: any state will do
+    x, K = co._model_guess(S, system, 1.2)
+    rng = np.random.default_rng(2)
+    x = x + 1e-4 * rng.standard_normal(x.shape)
+    K = K * (1 + 1e-4 * rng.standard_normal(K.shape))
+    p = np.asarray(system.vector(1.2), float)
+    lin = S.linearize(x, K, p, (system.model.np - 1,))
+    R, C = S.residuals(x, K, p)
+    assert np.max(np.abs(R - lin.R)) <= 1e-13 * np.max(np.abs(lin.R)) + 1e-12
+    assert np.max(np.abs(C - lin.C)) <= 1e-15
+    # the chord's LU-cached solve against the batched solve of the full linearization
+    a = lin.stages.solve_vector(lin.R)
+    assert np.max(np.abs(a - lin.a)) <= 1e-10 * np.max(np.abs(lin.a))
+
+
+def test_adapted_response_orbits_are_the_fine_fixed_mesh_orbits():
+    """Over 0.3..0.7 the period shrinks by 2.3: the mesh goes from 53 intervals to 24 and
+    every point (corrected by the chord, some after a remesh) is the orbit that a fixed mesh of
+    64 intervals gives at its speed, to the discretization's accuracy."""
+    system = rod(4)
+    br = cs.frequency_response(system, omega=(0.3, 0.7))
+    assert br.complete
+    meshes = [s.shape[0] for s in br.states]
+    assert meshes[0] == 53 and meshes[-1] == 24 and len(set(meshes)) >= 3, meshes
+    fine = co.CollocationOptions(ntst=64)
+    for i in (len(br) // 3, len(br) - 2):
+        orb = br.orbit(i)
+        assert orb.ntst == meshes[i]
+        assert orb.residuals[0] < 1e-8                     # converged where the branch stored it
+        ref = cs.periodic_orbit(system, float(br.omega[i]), options=fine)
+        assert abs(orb.harmonic(1, mode=1) - ref.harmonic(1, mode=1)) < 1e-9 * abs(ref.harmonic(1, mode=1))
+        # the resolved (flexural) multipliers; the overdamped ones are ~0 on any mesh
+        lead, lead_ref = (sorted(m[np.abs(m) > 1e-2], key=lambda z: (abs(z), z.imag))
+                          for m in (orb.multipliers, ref.multipliers))
+        assert len(lead) == len(lead_ref) == 2 and np.allclose(lead, lead_ref, atol=1e-8), (lead, lead_ref)
+
+
+@pytest.mark.slow
+def test_adapted_response_special_points_are_the_fixed_mesh_ones(full):
+    """The folds of the default rod (degree 5 keeps it cheap) located on the adapted branch
+    against one fixed mesh of 64 intervals over the whole range (the old way, with a finer mesh
+    than the 53 the lowest speed sets): within 1e-7, the accuracy of the 24-interval mesh there
+    (docs/distributed.md 8.2 measures 8.5e-8 at the lower fold, degree 10)."""
+    if not full:
+        pytest.skip("two responses of about 10 s each unless CRANKSYNTH_FULL=1")
+    system = rod(5)
+    adapted = cs.frequency_response(system, omega=(0.3, 1.0))
+    fixed = cs.frequency_response(system, omega=(0.3, 1.0),
+                                  options=ContinuationOptions(collocation=co.CollocationOptions(ntst=64)))
+    a = [(sp.kind, sp.omega) for sp in adapted.special_points]
+    b = [(sp.kind, sp.omega) for sp in fixed.special_points]
+    assert [k for k, _ in a] == [k for k, _ in b] == ["LP", "LP"], (a, b)
+    assert all(sp.orbit.ntst == 24 for sp in adapted.special_points)
+    assert max(abs(x - y) for (_, x), (_, y) in zip(a, b, strict=True)) < 1e-7, (a, b)
+
+
+def test_adapt_mesh_option_is_checked_and_an_explicit_mesh_stays_fixed():
+    with pytest.raises(cs.ParameterError, match="adapt_mesh"):
+        ContinuationOptions(adapt_mesh="yes")
+    br = cs.frequency_response(rod(4), omega=(0.5, 0.6),
+                               options=ContinuationOptions(collocation=co.CollocationOptions(ntst=30)))
+    assert {s.shape[0] for s in br.states} == {30}
+    # the single-mode model keeps its one mesh (its numbers are golden)
+    br1 = cs.frequency_response(cs.case(5), omega=(0.3, 0.7))
+    assert br1.states.ndim == 3 and br1.states.shape[1] == 53
