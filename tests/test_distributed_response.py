@@ -83,7 +83,7 @@ def test_adapted_response_special_points_are_the_fixed_mesh_ones(full):
     than the 53 the lowest speed sets): within 1e-7, the accuracy of the 24-interval mesh there
     (docs/distributed.md 8.2 measures 8.5e-8 at the lower fold, degree 10)."""
     if not full:
-        pytest.skip("two responses of about 10 s each unless CRANKSYNTH_FULL=1")
+        pytest.skip("two responses, about 12 s in all, unless CRANKSYNTH_FULL=1")
     system = rod(5)
     adapted = cs.frequency_response(system, omega=(0.3, 1.0))
     fixed = cs.frequency_response(system, omega=(0.3, 1.0),
