@@ -464,11 +464,8 @@ def period_doubled_branch(point: SpecialPoint, omega: tuple[float, float] | None
     if pt is None:
         raise ConvergenceError(f"could not switch onto the period-doubled branch at Omega="
                                f"{orb.omega:.8g}: {last_err}")
-    e = np.zeros(n + 1)
-    e[n] = 1.0
-    y0 = np.zeros(n + 1)
-    y0[n] = p[-1]
-    pd_pt = problem.correct(x2, K2, p, e, y0, max_iter=5)
+    # the PD orbit repeated solves the doubled problem as well as it solves its own
+    pd_pt = problem.point(x2, K2, p)
     pt.tangent = problem.tangent(pt, None)
     # orient away from the PD, in the direction of the offset
     if float(pt.tangent @ (problem.y(pt) - problem.y(pd_pt))) < 0:

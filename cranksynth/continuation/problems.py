@@ -232,6 +232,13 @@ class Problem:
                 break
         return best[1], best[2], best[3], spent
 
+    def point(self, x: np.ndarray, K: np.ndarray, p: np.ndarray) -> Point:
+        """The point at (x, K, p) as given, not corrected: for a solution known
+        exactly, such as a period-k orbit repeated as a 2k one (Newton there
+        only stirs the rounding along the pitchfork's null direction)."""
+        lin, Ps, _, S, J, _, _ = self._evaluate(x, K, p)
+        return Point(x.copy(), K.copy(), p.copy(), lin, Ps, S, J)
+
     def correct(self, x: np.ndarray, K: np.ndarray, p: np.ndarray, nvec: np.ndarray, y_pred: np.ndarray,
                 max_iter: int | None = None, base: Point | None = None) -> Point:
         """Newton on [G = 0; extras = 0; nvec . (y - y_pred) = 0].
