@@ -350,30 +350,38 @@ def _stages_mapped(model: Model, count: int, columns: tuple[int, ...] | None = N
     return stage_function(model, columns).map(f"stages_{count}", "serial", count, [2], [])
 
 
-class _StageEvaluator:
-    """Zero-copy evaluation of the mapped stage function: inputs and the output
-    live in numpy buffers (converting a CasADi DM of ~10^5 entries costs more
-    than evaluating it)."""
+class _Buffered:
+    """Zero-copy evaluation of a mapped CasADi function of (t, x, p): inputs and
+    the output live in numpy buffers (converting a CasADi DM of ~10^5 entries
+    costs more than evaluating it)."""
 
-    def __init__(self, model: Model, count: int, columns: tuple[int, ...] | None) -> None:
-        n = model.n
-        width = 2 + n + (model.np if columns is None else len(columns))
-        self.buf, self.trigger = _stages_mapped(model, count, columns).buffer()
+    def __init__(self, fun: ca.Function, count: int, n: int, n_par: int, out: tuple[int, ...]) -> None:
+        self.buf, self.trigger = fun.buffer()
         self.t = np.zeros(count)
         self.x = np.zeros((count, n))          # column-major (n, count)
-        self.p = np.zeros(model.np)
-        self.out = np.zeros((count, n, width))  # column-major (width, n count): [point, row, column]
+        self.p = np.zeros(n_par)
+        self.out = np.zeros(out)
         for i, a in enumerate((self.t, self.x, self.p)):
             self.buf.set_arg(i, memoryview(a))
         self.buf.set_res(0, memoryview(self.out))
 
     def __call__(self, t: np.ndarray, x: np.ndarray, p: np.ndarray) -> np.ndarray:
-        """Blocks (count, n, width) at the points (a fresh array)."""
+        """The output at the points (a fresh array)."""
         self.t[...] = t
         self.x[...] = x
         self.p[...] = p
         self.trigger()
         return self.out.copy()
+
+
+class _StageEvaluator(_Buffered):
+    """The mapped stage function: blocks (count, n, width), column-major
+    (width, n count): [point, row, column]."""
+
+    def __init__(self, model: Model, count: int, columns: tuple[int, ...] | None) -> None:
+        width = 2 + model.n + (model.np if columns is None else len(columns))
+        super().__init__(_stages_mapped(model, count, columns), count, model.n, model.np,
+                         (count, model.n, width))
 
 
 def has_values(model: Model) -> bool:
@@ -388,25 +396,11 @@ def _values_mapped(model: Model, count: int) -> ca.Function:
     return compiled(model.stage_value_function()).map(f"values_{count}", "serial", count, [2], [])
 
 
-class _ValueEvaluator:
-    """Zero-copy evaluation of the mapped right-hand side (as :class:`_StageEvaluator`)."""
+class _ValueEvaluator(_Buffered):
+    """The mapped right-hand side alone: (count, n)."""
 
     def __init__(self, model: Model, count: int) -> None:
-        self.buf, self.trigger = _values_mapped(model, count).buffer()
-        self.t = np.zeros(count)
-        self.x = np.zeros((count, model.n))
-        self.p = np.zeros(model.np)
-        self.out = np.zeros((count, model.n))
-        for i, a in enumerate((self.t, self.x, self.p)):
-            self.buf.set_arg(i, memoryview(a))
-        self.buf.set_res(0, memoryview(self.out))
-
-    def __call__(self, t: np.ndarray, x: np.ndarray, p: np.ndarray) -> np.ndarray:
-        self.t[...] = t
-        self.x[...] = x
-        self.p[...] = p
-        self.trigger()
-        return self.out.copy()
+        super().__init__(_values_mapped(model, count), count, model.n, model.np, (count, model.n))
 
 
 class SecondOrderStages:

@@ -278,6 +278,8 @@ def _table_cells(row: dict) -> str:
         cmp = row.get(f"{name}_vs_galerkin")
         extra = [] if cmp is None else [f"{k} {w:.4f}" for k, w in cmp["only_galerkin"]] + \
             [f"+{k} {w:.4f}" for k, w in cmp[f"only_{name}"]]
+        if len(extra) > 6:      # a branch wandering beyond the model's validity: count them
+            extra = extra[:4] + [f"and {len(extra) - 4} more"]
         out.append(", ".join(extra) or "none")
     return " | ".join(out)
 

@@ -12,22 +12,13 @@ import math
 
 import numpy as np
 import pytest
+from cli_run import run
 from rods import DEFAULT_ROD_TOML, SMALL_ROD_TOML
 
 import cranksynth as cs
 from cranksynth import cli
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
-
-
-def run(argv, capsys):
-    """(exit code, stdout, stderr) of ``cranksynth argv``; argparse exits become codes."""
-    try:
-        rc = cli.main([str(a) for a in argv])
-    except SystemExit as exc:
-        rc = exc.code
-    out, err = capsys.readouterr()
-    return rc, out, err
 
 
 def pairs(z):

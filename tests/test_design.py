@@ -15,9 +15,9 @@ import math
 
 import numpy as np
 import pytest
+from cli_run import run
 
 import cranksynth as cs
-from cranksynth import cli
 from cranksynth import design as dz
 from cranksynth.design.terms import CONSTRAINTS, EvalCache, evaluate_objective
 from cranksynth.params import DESIGN_FIELDS
@@ -484,15 +484,6 @@ def test_pareto_input_errors():
 # ---------------------------------------------------------------------------
 # cranksynth optimize
 # ---------------------------------------------------------------------------
-
-
-def run(argv, capsys):
-    try:
-        rc = cli.main([str(a) for a in argv])
-    except SystemExit as exc:
-        rc = exc.code
-    out, err = capsys.readouterr()
-    return rc, out, err
 
 
 def test_cli_optimize_writes_the_api_result(tmp_path, capsys):

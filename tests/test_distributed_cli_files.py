@@ -15,26 +15,18 @@ import tomllib
 
 import numpy as np
 import pytest
+from cli_run import run
 from rods import DEFAULT_ROD_TOML
 from scipy.optimize import brentq
 
 import cranksynth as cs
-from cranksynth import cli, modal
+from cranksynth import modal
 from cranksynth.report import write_report
 from cranksynth.study import design_of, load_rod_file, load_study_file, run_study, slender, study_spec
 from cranksynth.study.verdict import verdict
 
 CASE5 = {"S": 0.5, "xi": 0.01, "mu2": 0.02}
 DEFAULT_ROD = tomllib.loads(DEFAULT_ROD_TOML)
-
-
-def run(argv, capsys):
-    try:
-        rc = cli.main([str(a) for a in argv])
-    except SystemExit as exc:
-        rc = exc.code
-    out, err = capsys.readouterr()
-    return rc, out, err
 
 
 def timoshenko(n: int, eta: float, alpha2: float, alpha3: float = 1.0) -> float:
