@@ -374,8 +374,6 @@ def _orbit_si_lines(data: dict) -> list[str]:
         out.append(f"  at {data['rpm']:.1f} rpm: max|v_mid| = {data['amplitude_mm']:.4g} mm; "
                    f"harmonics {harm}")
     st = data.get("stress")
-    if data.get("stress_note"):
-        out.append(f"  stress: {data['stress_note']}")
     if st:
         sf = "" if st["safety_factor"] is None else f", safety factor {st['safety_factor']:.3g}"
         out.append(f"  stress: bending {st['bending_mpa']:.4g} MPa at x/L = {st['bending_x']:.3g}, axial "

@@ -40,13 +40,10 @@ def orbit_result(design, scales, omega: float, k: int = 1) -> tuple[object, dict
         data["rpm"] = units.rpm(omega)
         data["amplitude_mm"] = units.mm(orb.amplitude)
         data["harmonics_mm"] = [units.mm(a) for a in orb.harmonics(6)[0]]
-        if scales.has_section and callable(getattr(design.model, "shape_weights", None)):
+        if scales.has_section:
             from ..stress import peak_stress
 
             data["stress"] = ser.stress_data(peak_stress(orb, scales))
-        elif scales.has_section:
-            data["stress_note"] = (f"not computed: cranksynth.peak_stress needs the model's shape weights, "
-                                   f"which the {design.variant} rod does not give yet")
     data["validity"] = VALIDITY
     data["beyond_validity"] = bool(orb.amplitude > VALIDITY)
     return orb, data

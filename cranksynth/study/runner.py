@@ -322,9 +322,6 @@ def section_operating(run: StudyRun) -> None:
     run.objects["operating_orbit"] = orb
     run.data["operating"] = ser.orbit_data(orb, run.units, int(run.spec["harmonics"]["kmax"]))
     run.data["operating"]["beyond_validity"] = bool(orb.amplitude > run.validity)
-    if run.scales is not None and run.scales.has_section and not stress_available(run):
-        run.note("No stresses: cranksynth.peak_stress needs the model's shape weights, which the "
-                 f"{run.design.variant} rod does not give yet (docs/distributed.md section 8.4).")
     if stress_available(run):
         from ..stress import peak_stress
 
