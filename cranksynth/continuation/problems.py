@@ -46,9 +46,6 @@ CHORD_MAX_ITER = 12
 #: Chord iterations the step control counts as one Newton iteration.
 CHORD_PER_NEWTON = 2
 
-#: After which full Newton step chord iterations follow (None: after every one).
-CHORD_AFTER = None
-
 #: A chord iteration must shrink the residual at least by this factor (after
 #: the first two, which relax the stiff fields); slower, full Newton takes over.
 CHORD_RATE = 0.5
@@ -264,6 +261,7 @@ class Problem:
         for it in range(max_iter + 1):
             if not np.all(np.isfinite(p)):
                 raise ConvergenceError("the corrector produced non-finite parameters", it, hist)
+            self._check_domain(p, it, hist)
             try:
                 lin, Ps, q, S, J, psis, consts = self._evaluate(x, K, p)
             except np.linalg.LinAlgError as exc:
@@ -297,7 +295,7 @@ class Problem:
             x += dx
             K += dK
             p[free] += dp
-            if use_chord and (CHORD_AFTER is None or it == CHORD_AFTER) and lin.stages is not None:
+            if use_chord and lin.stages is not None:
                 # the first Newton step relaxes the stiff fields; chord steps with
                 # its linearization (a residual costs ~1/50 of one) finish the
                 # correction, and the next full evaluation verifies it
@@ -307,7 +305,7 @@ class Problem:
     @staticmethod
     def _chord_effort(chord: int) -> int:
         """Chord iterations as the Newton iterations the step control counts
-        (three per Newton iteration: the corrector's effort at a given step
+        (:data:`CHORD_PER_NEWTON` per Newton iteration: the corrector's effort at a given step
         size then matches full Newton's, measured on the distributed rod)."""
         return chord // CHORD_PER_NEWTON
 
