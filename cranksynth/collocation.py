@@ -1430,7 +1430,7 @@ def _simulation_guess(system: System, cfg, omega: float, periods: int = 60):
     solution otherwise takes CVODES ever smaller steps (seconds) before it
     fails anyway.
     """
-    from .simulate import grid_integrator, state_at_nodes
+    from .simulate import first_line, grid_integrator, state_at_nodes
 
     model = system.model
     p = np.asarray(cfg.vector(omega), float)
@@ -1449,9 +1449,8 @@ def _simulation_guess(system: System, cfg, omega: float, periods: int = 60):
         try:
             xs = np.asarray(F(x0=np.concatenate([x, [done * Pf]]), p=p)["xf"])[:system.n]
         except RuntimeError as exc:
-            why = str(exc).strip().splitlines()[-1]
             raise ConvergenceError(f"CVODES failed between {done} and "
-                                   f"{done + SIMULATION_BLOCK} periods: {why}") from None
+                                   f"{done + SIMULATION_BLOCK} periods: {first_line(exc)}") from None
         done += SIMULATION_BLOCK
         x = xs[:, -1]
         peak = float(np.max(np.abs(model.output @ xs)))

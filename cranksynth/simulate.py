@@ -165,7 +165,7 @@ def simulate(design, omega: float, t_end: float, v0: float = 0.0,
     try:
         res = F(x0=np.concatenate([xs, [t_start]]), p=p)
     except RuntimeError as exc:
-        raise ConvergenceError(f"CVODES failed integrating to t={t_end}: {_first_line(exc)}") from None
+        raise ConvergenceError(f"CVODES failed integrating to t={t_end}: {first_line(exc)}") from None
     xf = np.asarray(res["xf"])
     out[1:] = xf[:model.n, :].T
     if not np.all(np.isfinite(out)):
@@ -174,7 +174,8 @@ def simulate(design, omega: float, t_end: float, v0: float = 0.0,
     return Trajectory(tgrid, v, vdot, design, omega, opts, out)
 
 
-def _first_line(exc: BaseException) -> str:
+def first_line(exc: BaseException) -> str:
+    """The line of a CasADi/CVODES error that says what failed (its last one)."""
     text = str(exc).strip().splitlines()
     return text[-1] if text else type(exc).__name__
 
@@ -209,7 +210,7 @@ def state_at_nodes(design, omega: float, x_start: np.ndarray, t_start: float,
     try:
         res = F(x0=np.concatenate([x_start, [t_start]]), p=np.asarray(design.vector(omega), float))
     except RuntimeError as exc:
-        raise ConvergenceError(f"CVODES failed on the start period: {_first_line(exc)}") from None
+        raise ConvergenceError(f"CVODES failed on the start period: {first_line(exc)}") from None
     xs = np.vstack([x_start, np.asarray(res["xf"])[:model.n].T])
     states = xs[np.searchsorted(np.asarray(rel), nodes)]
     f = rhs_function(model)

@@ -42,7 +42,7 @@ import numpy as np
 from ..collocation import periodic_orbit
 from ..continuation import IntervalStatus, instability_width
 from ..errors import ConvergenceError, ParameterError, check_finite, check_int, check_omega, check_positive
-from ..params import Design
+from ..params import PHYSICAL_DISTRIBUTED, Design
 from ..sensitivity import (
     amplitude_gradient,
     harmonic_gradient,
@@ -80,7 +80,7 @@ ROD_KEYS = ("L", "r", "E", "I", "A", "rho", "m_slider", "mu_c", "mu_b", "mu_s", 
 #: Keys of ``Design.from_physical`` that select the distributed rod (and ``variant =
 #: "distributed"``): refused by :func:`physical_rod`, whose SI quantities are the
 #: single-mode rod's.
-DISTRIBUTED_KEYS = ("model", "G", "nu", "shear_coefficient", "J", "variant")
+DISTRIBUTED_KEYS = (*PHYSICAL_DISTRIBUTED, "variant")
 
 
 # --------------------------------------------------------------------------- the rod
