@@ -22,6 +22,7 @@ from ..collocation import (
     model_tableau,
     periodic_orbit,
     stage_residual,
+    structured,
 )
 from ..errors import ConvergenceError, ParameterError
 from ..models.base import Model
@@ -74,7 +75,7 @@ def solve_nlp(problem: DesignProblem, collocation: CollocationOptions | None = N
         If IPOPT does not report success.
     """
     model = problem.base.model
-    if callable(getattr(model, "stage_block_function", None)):
+    if structured(model):
         raise ParameterError("method", "nlp", "'scp' or 'multistart' for the model "
                              f"{model.name!r}", "the simultaneous NLP differentiates the flat "
                              "expression graph, which this model replaces by its own stage blocks")

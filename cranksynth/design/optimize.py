@@ -10,6 +10,7 @@ import numpy as np
 
 from .. import mms
 from ..certificates import band_certificate
+from ..collocation import structured
 from ..errors import ConvergenceError, ParameterError, check_int
 from ..params import Design
 from .problem import DesignProblem
@@ -278,7 +279,7 @@ def default_certify(problem: DesignProblem) -> bool:
 
     if not any(isinstance(c, FloquetMargin) for c in problem.constraints):
         return False
-    return not callable(getattr(problem.base.model, "stage_block_function", None))
+    return not structured(problem.base.model)
 
 
 def _optimize_nlp(problem: DesignProblem, opts: SCPOptions, t0: float) -> OptimizationResult:
