@@ -36,6 +36,26 @@ def test_value_function_is_the_stage_blocks_first_column():
         assert np.max(np.abs(f - blk[0])) <= 1e-13 * np.max(np.abs(blk[0]))
 
 
+def test_blas_assembled_stage_blocks_are_the_compiled_graphs():
+    """The collocation's evaluator (the force Jacobians assembled by field-pair BLAS products
+    over all stage points, models/stageblocks.py) against the compiled MX graph that
+    assembles them per point with sparse products: every column to rounding."""
+    model = cs.models.distributed_rod(1)
+    rng = np.random.default_rng(7)
+    p = np.asarray(model.at(**ROD).vector(1.3), float)
+    count = 6
+    t = rng.uniform(0, 5, count)
+    x = 1e-2 * rng.standard_normal((count, model.n))
+    for cols in (None, (model.np - 1,)):
+        fb = co.stage_function(model, cols)
+        ref = np.stack([np.asarray(fb(t[i], x[i], p)).T for i in range(count)])   # (count, n, width)
+        got = model.stage_block_evaluator(count, cols)(t, x, p)
+        assert got.shape == ref.shape
+        scale = np.maximum(np.abs(ref).max(axis=(0, 1)), 1e-300)                # per column
+        assert np.max(np.abs(got - ref).max(axis=(0, 1)) / scale) <= 1e-13
+    assert co.stage_evaluator(model, count, None).__class__.__name__ == "StageBlocks"
+
+
 def test_residuals_and_the_cached_stage_solve_equal_the_linearizations():
     system = cs.models.distributed_rod(1).at(**ROD)            # the shipped degree (compiled once)
     S = co.collocation_system(system.model, 4, 24, 1)
@@ -67,7 +87,14 @@ def test_adapted_response_orbits_are_the_fine_fixed_mesh_orbits():
     for i in (len(br) // 3, len(br) - 2):
         orb = br.orbit(i)
         assert orb.ntst == meshes[i]
-        assert orb.residuals[0] < 1e-8                     # converged where the branch stored it
+        # converged where the branch stored it: a Newton step from it moves no state by
+        # more than 1e-10 of its size (the residual itself is no measure here: the
+        # stiff axial rows make a residual of 3e-8 out of a state error of 5e-12)
+        S = co.collocation_system(system.model, 4, orb.ntst, 1)
+        p = np.asarray(system.vector(float(br.omega[i])), float)
+        dx, dK, _ = S.newton_step(S.linearize(br.states[i], br.stages[i], p))
+        assert np.abs(dx).max() < 1e-10 * np.abs(br.states[i]).max()
+        assert np.abs(dK).max() < 1e-10 * np.abs(br.stages[i]).max()
         ref = cs.periodic_orbit(system, float(br.omega[i]), options=fine)
         assert abs(orb.harmonic(1, mode=1) - ref.harmonic(1, mode=1)) < 1e-9 * abs(ref.harmonic(1, mode=1))
         # the resolved (flexural) multipliers; the overdamped ones are ~0 on any mesh

@@ -8,11 +8,15 @@ location by an Illinois (modified regula falsi) iteration in arclength, each
 iterate a corrected point (:func:`locate`).
 
 Step control (docs/numerics.md): the step grows after an easy correction
-and shrinks after a hard one; a step is rejected and halved when the
-corrector fails or the tangent turns more than ``max_angle``; and while a
-test function marked ``cap`` approaches zero, a step may change it by at most
-``psi_fraction`` of its value, so two close zeros (the two folds of Table
-6.1 case 2 are 1.7e-4 apart in Omega) are not stepped over.
+and shrinks after a hard one, and never beyond the step at which the last
+tangent turn would reach :data:`ANGLE_TARGET` of ``max_angle`` (the turn grows
+with the step, as in COCO's atlas); a step is rejected and retried smaller
+when the corrector fails or the tangent turns more than ``max_angle``; and
+while a test function marked ``cap`` approaches zero, a step may change it by
+at most ``psi_fraction`` of its value, so two close zeros (the two folds of
+Table 6.1 case 2 are 1.7e-4 apart in Omega) are not stepped over.  Such a cap
+shortens the step it binds only: the controller's step is kept for the steps
+after the zero.
 
 The run stops when a free parameter leaves its bounds (the last point is
 corrected onto the bound), at ``max_steps``, when the corrector fails at the
@@ -33,6 +37,11 @@ from ..errors import ConvergenceError
 from .options import ContinuationOptions
 from .problems import Point, Problem
 from .result import StopReason
+
+#: The step after an accepted one is at most the step at which the tangent
+#: would turn by this fraction of ``max_angle`` (the turn taken proportional
+#: to the step): growing into a rejection costs a whole correction.
+ANGLE_TARGET = 0.8
 
 
 @dataclass(frozen=True)
@@ -181,6 +190,7 @@ class _Follower:
         self.approaching: dict[str, bool] = {}
         self.capped = [ev.key for ev in events if ev.cap]
         self.name0 = problem.names[0]
+        self.angle = 0.0           # the tangent turn of the last attempted step [rad]
 
     def where(self, pt: Point, fmt: str = ".8g") -> str:
         return f"{self.name0}={pt.p[self.problem.free[0]]:{fmt}}"
@@ -208,9 +218,12 @@ class _Follower:
                             + self.where(self.cur)) from None
             return None
         new.tangent = self.problem.tangent(new, self.cur.tangent)
-        angle = math.acos(min(1.0, abs(float(new.tangent @ self.cur.tangent))))
+        self.angle = angle = math.acos(min(1.0, abs(float(new.tangent @ self.cur.tangent))))
         if angle > self.opts.max_angle and ds > 4 * self.opts.ds_min:
-            self.ds, self.rejected = ds * 0.5, self.rejected + 1
+            # the turn grows with the step: retry at the step that would turn
+            # by ANGLE_TARGET of the limit (at most half, at least a quarter)
+            self.ds = ds * min(0.5, max(0.25, ANGLE_TARGET * self.opts.max_angle / angle))
+            self.rejected += 1
             return None
         return new
 
@@ -247,8 +260,10 @@ class _Follower:
         out.sort(key=lambda f: abs(f.point.p[problem.free[0]] - ref))
         return out
 
-    def advance(self, new: Point, psi_new: dict, ds: float) -> Point:
-        """Accept new: update the test-function rates, the step, the progress."""
+    def advance(self, new: Point, psi_new: dict, ds: float, capped: bool = False) -> Point:
+        """Accept new (reached by a step ds, ``capped`` when a test function's
+        cap set it below the controller's step): update the test-function rates,
+        the step, the progress."""
         for key in self.capped:
             self.rates[key] = abs(psi_new[key] - self.psi[key]) / ds
             self.approaching[key] = abs(psi_new[key]) < abs(self.psi[key])
@@ -265,12 +280,21 @@ class _Follower:
         # step adaptation from the corrector's effort; a stiff model's first
         # iteration only relaxes its quasi-static fields onto the predicted point
         effort = new.iterations - self.problem.relaxation_iterations
-        if effort <= 2:
-            self.ds = min(ds * 1.6, self.opts.ds_max)
-        elif effort >= 5:
+        if effort >= 5:
             self.ds = max(ds * 0.6, self.opts.ds_min)
+        elif capped:
+            # an easy correction at a step shortened by a test function's cap
+            # says nothing of the controller's own step: keep it for the steps
+            # after the zero (regrowing from the cap's floor, 2e-6, took some
+            # twenty steps per special point)
+            pass
+        elif effort <= 2:
+            self.ds = min(ds * 1.6, self.opts.ds_max)
         else:
             self.ds = ds
+        if self.angle > 0.0:
+            by_angle = ds * ANGLE_TARGET * self.opts.max_angle / self.angle
+            self.ds = max(min(self.ds, by_angle), self.opts.ds_min)
         return prev
 
     def check_bounds(self, prev: Point, new: Point) -> None:
@@ -290,7 +314,8 @@ class _Follower:
         raise _Stop(StopReason.LEFT_RANGE, f"left the range at {name}={bound:g}", (name, float(bound)))
 
     def step(self) -> None:
-        ds = min(self.ds, self.step_cap())
+        cap = self.step_cap()
+        ds = min(self.ds, cap)
         new = self.attempt(ds)
         if new is None:
             return
@@ -302,7 +327,7 @@ class _Follower:
             self.pts.append(new)
             raise _Stop(StopReason.STOPPED_AT_POINT,
                         f"stopped at the first {hit[0].kind} ({self.where(hit[0].point, '.10g')})")
-        prev = self.advance(new, psi_new, ds)
+        prev = self.advance(new, psi_new, ds, capped=cap < self.ds)
         self.check_bounds(prev, new)
         if self.monitor is not None:
             msg = self.monitor(prev, new)
