@@ -7,8 +7,9 @@ one-mode rod is P = 10) of the one-mode distributed rod
 model="distributed")``, 0.5 m steel, eta = 0.00231) or Table 6.1 case 5 with
 eta = 0.01, alpha2 = 3.1, alpha3 = 1 (``--rod case5``, ``--eta`` for another):
 
-* compile: building and natively compiling the structured stage functions,
-  in a fresh cache directory (``--keep-cache`` uses the user's cache);
+* compile: building and natively compiling the structured stage functions
+  (the stage blocks' parts and the right-hand side alone), in a fresh cache
+  directory (``--keep-cache`` uses the user's cache);
 * cold: ``cs.periodic_orbit(system, 0.5)`` (linear-response start), after a
   first untimed solve on the same mesh;
 * warm: the orbit at 0.5005 from the one at 0.5;
@@ -92,8 +93,8 @@ def _run(args) -> None:
         model = cs.models.distributed_rod(1, degree=deg, axial_degree=deg)
         system = model.at(**values)
         t0 = time.perf_counter()
-        co.stage_function(model, None)
-        co.stage_function(model, (model.np - 1,))
+        co.stage_evaluator(model, 4 * 24, None)
+        co.stage_evaluator(model, 4 * 24, (model.np - 1,))
         co._values_mapped(model, 4 * 24)
         t_compile = time.perf_counter() - t0
         orb = cs.periodic_orbit(system, 0.5)

@@ -384,6 +384,17 @@ class _StageEvaluator(_Buffered):
                          (count, model.n, width))
 
 
+def stage_evaluator(model: Model, count: int, columns: tuple[int, ...] | None = None):
+    """The evaluator of the stage blocks at ``count`` points: ``ev(t, x, p)`` ->
+    (count, n, 2 + n + nc).  The model's own ``stage_block_evaluator`` where it
+    has one (the distributed rod assembles its force Jacobians by BLAS over all
+    points), else the compiled :func:`stage_function` mapped over the points."""
+    make = getattr(model, "stage_block_evaluator", None)
+    if callable(make):
+        return make(count, columns)
+    return _StageEvaluator(model, count, columns)
+
+
 def has_values(model: Model) -> bool:
     """Whether a structured model also provides its right-hand side alone
     (``stage_value_function``): residual-only evaluations for a Newton-chord
@@ -448,6 +459,34 @@ class SecondOrderStages:
         self.S = S.reshape(J, m * d, m * d)
         self._lu: list | None = None
 
+    def factors(self) -> list:
+        """The LU factors of the Schur complements, one (lu, piv) per interval,
+        computed on the first call and kept: the linearization's batched solve
+        and a Newton-chord corrector's many single solves share them.
+
+        Raises
+        ------
+        numpy.linalg.LinAlgError
+            A singular Schur complement.
+        """
+        if self._lu is None:
+            # LAPACK directly: scipy's wrappers cost more than these small solves
+            getrf = scipy.linalg.lapack.dgetrf
+            lus = []
+            for Sj in self.S:
+                lu, piv, info = getrf(Sj)
+                if info != 0:
+                    raise np.linalg.LinAlgError("singular stage Jacobian")
+                lus.append((lu, piv))
+            self._lu = lus
+        return self._lu
+
+    def _schur_solve(self, rho: np.ndarray, trans: int = 0) -> np.ndarray:
+        """S_j^-1 rho_j (trans=1: S_j^-T) for every interval, rho (J, d m[, C])."""
+        getrs = scipy.linalg.lapack.dgetrs
+        return np.stack([getrs(lu, piv, rj, trans=trans)[0]
+                         for (lu, piv), rj in zip(self.factors(), rho, strict=True)])
+
     def solve(self, r: np.ndarray) -> np.ndarray:
         """RK^-1 r for r of shape (J, n m, C) (stage-major rows)."""
         J, m, d = self.J, self.m, self.d
@@ -455,31 +494,23 @@ class SecondOrderStages:
         r4 = r.reshape(J, m, 2 * d, C)
         rq, rs = r4[:, :, :d], r4[:, :, d:]
         c1 = self.Ph[:, None, None, None]
-        # batched matmul, not einsum: it is BLAS and most of the elimination's work
-        rho = rs + c1 * (self.Fq @ np.einsum("il,jlac->jiac", self.A, rq))
-        zs = np.linalg.solve(self.S, rho.reshape(J, m * d, C)).reshape(J, m, d, C)
-        zq = rq + c1 * self.v[None, None, :, None] * np.einsum("il,jlac->jiac", self.A, zs)
+        # batched matmuls, not einsum: BLAS, and most of the elimination's work
+        # besides the factorization (A acts on the stage index of (J, m, d C))
+        Arq = (self.A @ rq.reshape(J, m, d * C)).reshape(J, m, d, C)
+        rho = rs + c1 * (self.Fq @ Arq)
+        zs = self._schur_solve(rho.reshape(J, m * d, C)).reshape(J, m, d, C)
+        zq = rq + c1 * self.v[None, None, :, None] * (self.A @ zs.reshape(J, m, d * C)).reshape(J, m, d, C)
         return np.concatenate([zq, zs], axis=2).reshape(J, 2 * m * d, C)
 
     def solve_vector(self, r: np.ndarray) -> np.ndarray:
-        """RK^-1 r for one right-hand side per interval, r of shape (J, n m).
-
-        The Schur complements' LU factors are computed on the first call and
-        kept: a Newton-chord corrector solves with the same stage Jacobian
-        many times.
-        """
+        """RK^-1 r for one right-hand side per interval, r of shape (J, n m),
+        with the kept LU factors (:meth:`factors`)."""
         J, m, d = self.J, self.m, self.d
-        if self._lu is None:
-            # LAPACK directly: scipy's wrappers cost more than these small solves
-            self._lu = [scipy.linalg.lapack.dgetrf(Sj)[:2] for Sj in self.S]
         r3 = r.reshape(J, m, 2 * d)
         rq, rs = r3[:, :, :d], r3[:, :, d:]
         c1 = self.Ph[:, None, None]
         rho = rs + c1 * np.einsum("jiab,jib->jia", self.Fq, np.einsum("il,jla->jia", self.A, rq))
-        rho = rho.reshape(J, m * d)
-        getrs = scipy.linalg.lapack.dgetrs
-        zs = np.stack([getrs(lu, piv, rj)[0] for (lu, piv), rj in zip(self._lu, rho, strict=True)])
-        zs = zs.reshape(J, m, d)
+        zs = self._schur_solve(rho.reshape(J, m * d)).reshape(J, m, d)
         zq = rq + c1 * self.v[None, None, :] * np.einsum("il,jla->jia", self.A, zs)
         return np.concatenate([zq, zs], axis=2).reshape(J, 2 * m * d)
 
@@ -492,8 +523,7 @@ class SecondOrderStages:
         gq, gs = g4[:, :, :d], g4[:, :, d:]
         c1 = self.Ph[:, None, None, None]
         xg = c1 * self.v[None, None, :, None] * np.einsum("il,jiac->jlac", self.A, gq)
-        ST = np.transpose(self.S, (0, 2, 1))
-        w = np.linalg.solve(ST, (gs + xg).reshape(J, m * d, C)).reshape(J, m, d, C)
+        w = self._schur_solve((gs + xg).reshape(J, m * d, C), trans=1).reshape(J, m, d, C)
         yq = gq + c1 * np.einsum("il,jiba,jibc->jlac", self.A, self.Fq, w)
         return np.concatenate([yq, w], axis=2).reshape(J, 2 * m * d, C)
 
@@ -732,7 +762,7 @@ class System:
         key = (J * m, columns)
         ev = self._stage_evaluators.get(key)
         if ev is None:
-            ev = self._stage_evaluators[key] = _StageEvaluator(self.model, J * m, columns)
+            ev = self._stage_evaluators[key] = stage_evaluator(self.model, J * m, columns)
         blk = ev((P * s).ravel(), X.reshape(-1, n), p).reshape(J, m, n, -1)  # (J, m, n, 2 + n + nc)
         f, fx = blk[..., 0], blk[..., 1:1 + n]
         fp, ft = blk[..., 1 + n:1 + n + nc], blk[..., 1 + n + nc]
@@ -861,10 +891,13 @@ class System:
         C = x + h[:, None] * (K @ self.Bmat.T)
         C[:-1] -= x[1:]
         C[-1] -= x[0]
-        hB = h[:, None, None] * self.Bmat[None]
-        Phi = np.eye(n)[None] - hB @ B
+        # h sum_i b_i B_i: the weighted sum of the stage blocks (Bmat's kron
+        # structure, not a product with its zeros)
+        m = self.ncol
+        J = len(h)
+        Phi = np.eye(n)[None] - h[:, None, None] * np.einsum("i,jiab->jab", self.b, B.reshape(J, m, n, n))
         c = C - h[:, None] * (a @ self.Bmat.T)
-        G = -(hB @ E)
+        G = -h[:, None, None] * np.einsum("i,jiap->jap", self.b, E.reshape(J, m, n, -1))
         return Linearization(R, C, a, B, E, Phi, c, G, RK, stages, noise)
 
     def newton_step(self, lin: Linearization):

@@ -81,7 +81,11 @@ class Model:
     | df/dt]^T`` (columns: indices of the parameters, None for all) that
     evaluates the right-hand side and its derivatives more cheaply than
     differentiating :meth:`expression` (the distributed rod's assembled
-    Jacobians).  The numerical layers then use it for every stage evaluation.
+    Jacobians).  The numerical layers then use it for every stage evaluation,
+    through ``stage_block_evaluator(count, columns)`` where the model also has
+    that: an object whose call ``(t (count,), x (count, n), p)`` returns the
+    (count, n, 2 + n + nc) blocks of ``count`` points at once (the distributed
+    rod assembles them by BLAS, :mod:`cranksynth.models.stageblocks`).
     Two more optional members serve the continuation of stiff models
     (:mod:`cranksynth.continuation.problems`): ``arclength_weights(values)``,
     the (n,) weights of the states in the arclength (AUTO's THU; 1 without

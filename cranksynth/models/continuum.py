@@ -41,6 +41,7 @@ from numpy.polynomial import legendre as npleg
 from ..errors import ParameterError, check_finite, check_int
 from . import distributed as D
 from .base import Model
+from .stageblocks import StageBlocks
 
 #: Parameter order of the toolkit model (omega last, as every model has it).
 PARAMETERS = ("S", "xi", "mu2", "mu3", "mu4", "eta", "alpha2", "alpha3", "omega")
@@ -166,6 +167,13 @@ class DistributedRodModel(Model):
         tag = "" if columns is None else "_p" + "_".join(map(str, columns))
         name = "stage_" + "".join(ch if ch.isalnum() else "_" for ch in self.name) + tag
         return D.stage_block_function(self.disc, PARAMETERS, self.shear_damping, columns, name)
+
+    def stage_block_evaluator(self, count: int, columns: tuple[int, ...] | None = None) -> StageBlocks:
+        """The blocks of :meth:`stage_block_function` at ``count`` stage points at once,
+        their force Jacobians assembled by BLAS (:class:`~cranksynth.models.stageblocks.StageBlocks`)."""
+        tag = "" if columns is None else "_p" + "_".join(map(str, columns))
+        name = "parts_" + "".join(ch if ch.isalnum() else "_" for ch in self.name) + tag
+        return StageBlocks(self.disc, PARAMETERS, self.shear_damping, columns, count, name)
 
     def stage_value_function(self) -> ca.Function:
         """The right-hand side alone, structured as the stage block

@@ -76,7 +76,8 @@ __all__ = [
     "equations", "field_function", "fields", "layout", "mass_matrix", "midspan_weights", "minimum_degree",
     "modal_weights",
     "natural_frequencies", "node_function", "outer_function", "parameter_vector", "rhs_function",
-    "rhs_jacobian_function", "stage_block_function", "structure", "velocity_function",
+    "rhs_jacobian_function", "stage_block_function", "stage_parts_function", "stage_parts_layout",
+    "structure", "velocity_function",
 ]
 
 #: Parameter names, in the order of the parameter vector of :func:`rhs_function`.
@@ -874,24 +875,17 @@ def _scale_vector(disc: Discretization, p: Mapping) -> ca.SX:
                       tau_g * ca.DM.ones(disc.degree))
 
 
-def stage_block_function(disc: Discretization, order: tuple[str, ...] = PARAMETERS,
-                         shear_damping: bool = True, columns: tuple[int, ...] | None = None,
-                         name: str = "distributed_stage") -> ca.Function:
-    """(t, x, p) -> [f | df/dx | df/dp[:, columns] | df/dt]^T ((2 + n + nc) x n), an MX graph.
-
-    The same right-hand side as :func:`rhs_function` (to rounding; test), its
-    Jacobians assembled from the per-node functions with the constant
-    matrices of :func:`structure`: about 150 MX nodes whatever the degree,
-    which compile in seconds (the flat SX Jacobian of one mode takes minutes).
-    ``order`` is the order of the parameter vector, ``columns`` the
-    parameters whose derivatives are computed (None: all).
-    """
+def _stage_graph(disc: Discretization, order: tuple[str, ...], shear_damping: bool,
+                 columns: tuple[int, ...] | None) -> dict:
+    """The MX pieces of one stage point's evaluation shared by :func:`stage_block_function`
+    and :func:`stage_parts_function`: the symbols (t, x, p), the per-node local forces'
+    Jacobians, the boundary terms', the outer map and its derivatives, the velocity
+    scaling, and the forces' parameter and time columns."""
     st = structure(disc)
     nl, nq, d = len(NODE_COORDINATES), st.consts.shape[1], disc.n_dof
     npar = len(order) if columns is None else len(columns)
     node = node_function(order, shear_damping, columns).map(nq, "serial")
     bnd = boundary_function(order, columns)
-    outer = outer_function(disc, order, columns)
     t, x, pv = ca.MX.sym("t"), ca.MX.sym("x", 2 * d), ca.MX.sym("p", len(order))
     q, s = x[:d], x[d:]
     inv, dinv = velocity_function(disc, order, columns)(pv)
@@ -904,25 +898,87 @@ def stage_block_function(disc: Discretization, order: tuple[str, ...] = PARAMETE
     E, EY, EYd, Ep, Et = node(Y, Yd, ca.DM(st.consts), ca.repmat(t, 1, nq), ca.repmat(pv, 1, nq))
     YG, YGd = ca.mtimes(BG, q), ca.mtimes(BG, qd)
     G, GY, GYd, Gp, Gt = bnd(YG, YGd, t, pv)
+    F = ca.mtimes(B.T, ca.vec(E)) + ca.mtimes(BG.T, G)
+    # the parameter columns of the forces but for F_q' dq'/dp (it needs the assembled F_q')
+    Fp0 = ca.mtimes(B.T, ca.vertcat(*ca.horzsplit(Ep, npar))) + ca.mtimes(BG.T, Gp)
+    Ft = ca.mtimes(B.T, ca.vec(Et)) + ca.mtimes(BG.T, Gt)
+    a, aF, ap, at = outer_function(disc, order, columns)(F, t, pv)
+    return {"t": t, "x": x, "p": pv, "B": B, "BG": BG, "nl": nl, "d": d, "inv": inv, "qd": qd,
+            "sdinv": sdinv, "EY": EY, "EYd": EYd, "GY": GY, "GYd": GYd, "a": a, "aF": aF, "ap": ap,
+            "Fp0": Fp0, "ft": ca.vertcat(ca.MX.zeros(d), ca.mtimes(aF, Ft) + at)}
+
+
+def stage_block_function(disc: Discretization, order: tuple[str, ...] = PARAMETERS,
+                         shear_damping: bool = True, columns: tuple[int, ...] | None = None,
+                         name: str = "distributed_stage") -> ca.Function:
+    """(t, x, p) -> [f | df/dx | df/dp[:, columns] | df/dt]^T ((2 + n + nc) x n), an MX graph.
+
+    The same right-hand side as :func:`rhs_function` (to rounding; test), its
+    Jacobians assembled from the per-node functions with the constant
+    matrices of :func:`structure`: about 150 MX nodes whatever the degree,
+    which compile in seconds (the flat SX Jacobian of one mode takes minutes).
+    ``order`` is the order of the parameter vector, ``columns`` the
+    parameters whose derivatives are computed (None: all).  The toolkit's
+    collocation evaluates the same block faster with
+    :class:`~cranksynth.models.stageblocks.StageBlocks` (the assembly by BLAS);
+    this graph serves the second derivatives (:mod:`cranksynth.sensitivity`).
+    """
+    g = _stage_graph(disc, order, shear_damping, columns)
+    B, BG, nl, d, inv = g["B"], g["BG"], g["nl"], g["d"], g["inv"]
 
     def assemble(H: ca.MX, HG: ca.MX) -> ca.MX:
         # sum_k B_k^T H_k B_k + B_G^T H_G B_G with H_k the k-th nl x nl block of H
         blocks = ca.diagcat(*ca.horzsplit(H, nl))
         return ca.mtimes([B.T, blocks, B]) + ca.mtimes([BG.T, HG, BG])
 
-    F = ca.mtimes(B.T, ca.vec(E)) + ca.mtimes(BG.T, G)
-    Fq = assemble(EY, GY)
-    Fqd = assemble(EYd, GYd)
-    Fp = ca.mtimes(B.T, ca.vertcat(*ca.horzsplit(Ep, npar))) + ca.mtimes(BG.T, Gp) + ca.mtimes(Fqd, sdinv)
-    Ft = ca.mtimes(B.T, ca.vec(Et)) + ca.mtimes(BG.T, Gt)
-    a, aF, ap, at = outer(F, t, pv)
-    f = ca.vertcat(qd, a)
+    Fq = assemble(g["EY"], g["GY"])
+    Fqd = assemble(g["EYd"], g["GYd"])
+    aF = g["aF"]
+    f = ca.vertcat(g["qd"], g["a"])
     fx = ca.vertcat(ca.horzcat(ca.MX.zeros(d, d), ca.diag(inv)),
                     ca.horzcat(ca.mtimes(aF, Fq), ca.mtimes([aF, Fqd, ca.diag(inv)])))
-    fp = ca.vertcat(sdinv, ca.mtimes(aF, Fp) + ap)
-    ft = ca.vertcat(ca.MX.zeros(d), ca.mtimes(aF, Ft) + at)
-    block = ca.densify(ca.horzcat(f, fx, fp, ft))
-    return ca.Function(name, [t, x, pv], [block.T], ["t", "x", "p"], ["block"])
+    Fp = g["Fp0"] + ca.mtimes(Fqd, g["sdinv"])
+    fp = ca.vertcat(g["sdinv"], ca.mtimes(aF, Fp) + g["ap"])
+    block = ca.densify(ca.horzcat(f, fx, fp, g["ft"]))
+    return ca.Function(name, [g["t"], g["x"], g["p"]], [block.T], ["t", "x", "p"], ["block"])
+
+
+def stage_parts_function(disc: Discretization, order: tuple[str, ...] = PARAMETERS,
+                         shear_damping: bool = True, columns: tuple[int, ...] | None = None,
+                         name: str = "distributed_parts") -> ca.Function:
+    """(t, x, p) -> one column: the stage block of :func:`stage_block_function`
+    before the assembly of its two force Jacobians, an MX graph.
+
+    The column holds, each column-major: f (n), df/dt (n), the outer map
+    da/dF (n_dof x n_dof) and its parameter columns da/dp (n_dof x nc), the
+    forces' parameter columns without the term F_q' dq'/dp (n_dof x nc),
+    dq'/dp (n_dof x nc), the per-node Jacobians dE/dY and dE/dY' (nl x nl nq
+    each), the boundary terms' (5 x 5 each) and the velocity scaling v
+    (n_dof); :func:`stage_parts_layout` gives the offsets.  The assembly
+    ``sum_k B_k^T H_k B_k`` is most of the block's work and runs far faster
+    as BLAS products over many stage points at once
+    (:class:`~cranksynth.models.stageblocks.StageBlocks`) than as the
+    per-point sparse products of the compiled graph.
+    """
+    g = _stage_graph(disc, order, shear_damping, columns)
+    parts = [ca.vertcat(g["qd"], g["a"]), g["ft"], g["aF"], g["ap"], g["Fp0"], g["sdinv"], g["EY"], g["EYd"],
+             g["GY"], g["GYd"], g["inv"]]
+    col = ca.vertcat(*[ca.vec(ca.densify(v)) for v in parts])
+    return ca.Function(name, [g["t"], g["x"], g["p"]], [col], ["t", "x", "p"], ["parts"])
+
+
+def stage_parts_layout(disc: Discretization, n_columns: int) -> dict[str, tuple[int, int]]:
+    """(start, stop) of each part in the column of :func:`stage_parts_function`
+    with ``n_columns`` parameter columns."""
+    nl, nq, d = len(NODE_COORDINATES), len(disc.basis.x), disc.n_dof
+    nc = n_columns
+    sizes = (("f", 2 * d), ("ft", 2 * d), ("aF", d * d), ("ap", d * nc), ("Fp0", d * nc), ("sdinv", d * nc),
+             ("EY", nl * nl * nq), ("EYd", nl * nl * nq), ("GY", 25), ("GYd", 25), ("v", d))
+    out, at = {}, 0
+    for key, size in sizes:
+        out[key] = (at, at + size)
+        at += size
+    return out
 
 
 def stage_value_function(disc: Discretization, order: tuple[str, ...] = PARAMETERS,
