@@ -446,17 +446,18 @@ class SecondOrderStages:
             raise ValueError("the model declares position_states but its position rows are not q' = v s")
         self.A, self.Ph, self.d, self.m, self.J = A, Ph, d, m, J
         self.Fq = fx[:, :, d:, :d]
-        Fs = fx[:, :, d:, d:]
-        A2 = A @ A
-        c1 = Ph[:, None, None]
-        FqV = self.Fq * self.v[None, None, None, :]
-        S = np.zeros((J, m, d, m, d))
-        eye = np.eye(d)
-        for i in range(m):
-            for k in range(m):
-                S[:, i, :, k, :] = -c1 * A[i, k] * Fs[:, i] - c1 * c1 * A2[i, k] * FqV[:, i]
-            S[:, i, :, i, :] += eye
-        self.S = S.reshape(J, m * d, m * d)
+        # S_ik = delta_ik I - c A_ik F_s,i - c^2 (A^2)_ik F_q,i V (c = P h): for each
+        # stage i the m blocks are combinations of the same two matrices, one
+        # batched product (m x 2) @ (2 x d^2) instead of m^2 passes over them
+        M2 = np.empty((J, m, 2, d, d))
+        M2[:, :, 0] = fx[:, :, d:, d:]
+        np.multiply(self.Fq, self.v[None, None, None, :], out=M2[:, :, 1])
+        c = Ph[:, None, None]
+        W = np.stack(np.broadcast_arrays(-c * A[None], -c * c * (A @ A)[None]), axis=-1)   # (J, m, m, 2)
+        S = (W @ M2.reshape(J, m, 2, d * d)).reshape(J, m, m, d, d).transpose(0, 1, 3, 2, 4)
+        S = S.reshape(J, m * d, m * d)           # a copy in (stage, row, stage, column) order
+        S[:, np.arange(m * d), np.arange(m * d)] += 1.0
+        self.S = S
         self._lu: list | None = None
 
     def factors(self) -> list:
@@ -912,6 +913,7 @@ class System:
         dK = -(lin.a + np.einsum("jab,jb->ja", lin.B, dx))
         return dx, dK, M
 
+    @single_threaded
     def refine_interval(self, j: int, xj: np.ndarray, Kguess, p: np.ndarray, nsub: int,
                         tol: float = 1e-13):
         """Re-integrate interval j with nsub Gauss sub-steps from x_j.
@@ -939,16 +941,24 @@ class System:
                     hh, xi, Ki = np.array([hs]), xs[i][None], K[None]
                     cols = parameter_columns(self.model, (self.npar - 1,))
                     Rb, _, _, fx, P, X = self.stage_evaluation(xi, Ki, taus[i:i + 1], hh, p, cols)
-                    R, RK = Rb[0], self.stage_jacobian(fx, hh, P)[0]
+                    R = Rb[0]
                     # a stiff model's stages converge to their rounding level (NOISE_FACTOR)
                     if structured(self.model):
                         floor = NOISE_FACTOR * float(self.rounding_levels(xi, Ki, Rb, fx, X, P, hh)[0].max())
                 else:
                     blk = np.asarray(fun(xs[i], K, taus[i], hs, p, self.k)).T
-                    R, RK = blk[:, 0], blk[:, 1:1 + nm]
+                    R = blk[:, 0]
                 if np.abs(R).max() < max(tol * max(1.0, np.abs(K).max()), floor):
                     break
-                K = K - np.linalg.solve(RK, R)
+                if fun is not None:
+                    K = K - np.linalg.solve(blk[:, 1:1 + nm], R)
+                elif self.position_states:
+                    # the reduced elimination (the Schur complement of the velocity
+                    # stages: a quarter of the unknowns of the stage Jacobian)
+                    st = SecondOrderStages(fx, self.A, P * hh, self.position_states)
+                    K = K - st.solve_vector(R[None])[0]
+                else:
+                    K = K - np.linalg.solve(self.stage_jacobian(fx, hh, P)[0], R)
             else:
                 raise ConvergenceError("sub-step refinement did not converge", 20,
                                        [float(np.abs(R).max())])

@@ -949,20 +949,23 @@ def stage_parts_function(disc: Discretization, order: tuple[str, ...] = PARAMETE
     """(t, x, p) -> one column: the stage block of :func:`stage_block_function`
     before the assembly of its two force Jacobians, an MX graph.
 
-    The column holds, each column-major: f (n), df/dt (n), the outer map
-    da/dF (n_dof x n_dof) and its parameter columns da/dp (n_dof x nc), the
-    forces' parameter columns without the term F_q' dq'/dp (n_dof x nc),
-    dq'/dp (n_dof x nc), the per-node Jacobians dE/dY and dE/dY' (nl x nl nq
-    each), the boundary terms' (5 x 5 each) and the velocity scaling v
-    (n_dof); :func:`stage_parts_layout` gives the offsets.  The assembly
+    The column holds f (n), df/dt (n), the outer map da/dF (n_dof x n_dof)
+    and its parameter columns da/dp (n_dof x nc), the forces' parameter
+    columns without the term F_q' dq'/dp (n_dof x nc), dq'/dp (n_dof x nc),
+    the per-node Jacobians dE/dY and dE/dY' (nl x nl nq each), the boundary
+    terms' (5 x 5 each) and the velocity scaling v (n_dof): the matrices
+    row-major but for the per-node Jacobians (column-major, node after node);
+    :func:`stage_parts_layout` gives the offsets.  The assembly
     ``sum_k B_k^T H_k B_k`` is most of the block's work and runs far faster
     as BLAS products over many stage points at once
     (:class:`~cranksynth.models.stageblocks.StageBlocks`) than as the
     per-point sparse products of the compiled graph.
     """
     g = _stage_graph(disc, order, shear_damping, columns)
-    parts = [ca.vertcat(g["qd"], g["a"]), g["ft"], g["aF"], g["ap"], g["Fp0"], g["sdinv"], g["EY"], g["EYd"],
-             g["GY"], g["GYd"], g["inv"]]
+    # the matrices transposed: column-major out of CasADi, they are row-major (C order)
+    # in each point's slice of the numpy buffer
+    parts = [ca.vertcat(g["qd"], g["a"]), g["ft"], g["aF"].T, g["ap"].T, g["Fp0"].T, g["sdinv"].T, g["EY"],
+             g["EYd"], g["GY"].T, g["GYd"].T, g["inv"]]
     col = ca.vertcat(*[ca.vec(ca.densify(v)) for v in parts])
     return ca.Function(name, [g["t"], g["x"], g["p"]], [col], ["t", "x", "p"], ["parts"])
 

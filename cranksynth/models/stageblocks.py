@@ -171,20 +171,20 @@ class StageBlocks:
         v = self._part("v")[0]
         idx = np.arange(d)
         out[:, idx, 1 + d + idx] = v
-        # column-major parts: node k's (r, c) entry of dE/dY at [k, c, r]
+        # the node Jacobians column-major (node k's (r, c) entry of dE/dY at [k, c, r]),
+        # the other matrices row-major
         BG = self.BG
         Fq = np.zeros((count, d, d))
         Fqd = np.zeros((count, d, d))
         for key, F, gkey in (("EY", Fq, "GY"), ("EYd", Fqd, "GYd")):
             self.assemble(self._part(key).reshape(count, nq, nl, nl), F)
-            HG = self._part(gkey).reshape(count, 5, 5).transpose(0, 2, 1)
-            F += BG.T @ (HG @ BG)
-        aF = self._part("aF").reshape(count, d, d).transpose(0, 2, 1)
-        out[:, d:, 1:1 + d] = aF @ Fq
-        out[:, d:, 1 + d:1 + n] = (aF @ Fqd) * v[None, None, :]
+            F += BG.T @ (self._part(gkey).reshape(count, 5, 5) @ BG)
+        aF = self._part("aF").reshape(count, d, d)
+        np.matmul(aF, Fq, out=out[:, d:, 1:1 + d])
+        np.matmul(aF, Fqd * v[None, None, :], out=out[:, d:, 1 + d:1 + n])
         # the parameter columns: f_p = [dq'/dp; a_F (F_p0 + F_q' dq'/dp) + a_p]
-        sdinv = self._part("sdinv").reshape(count, nc, d).transpose(0, 2, 1)
-        Fp = self._part("Fp0").reshape(count, nc, d).transpose(0, 2, 1) + Fqd @ sdinv
+        sdinv = self._part("sdinv").reshape(count, d, nc)
+        Fp = self._part("Fp0").reshape(count, d, nc) + Fqd @ sdinv
         out[:, :d, 1 + n:1 + n + nc] = sdinv
-        out[:, d:, 1 + n:1 + n + nc] = aF @ Fp + self._part("ap").reshape(count, nc, d).transpose(0, 2, 1)
+        out[:, d:, 1 + n:1 + n + nc] = aF @ Fp + self._part("ap").reshape(count, d, nc)
         return out
