@@ -724,17 +724,19 @@ def _tolerance_rod(args: argparse.Namespace):
             rod["variant"] = args.variant or DEFAULT_STUDY["variant"]
         return rod, DEFAULT_STUDY["operating"].get("rpm")
     # checks --physical (or the flags) in full
-    design, _ = design_from_args(args, distributed="the tolerance study takes the stresses and "
-                                 "instability intervals of the single-mode rod (docs/sweeps.md)")
+    design, _ = design_from_args(args)
     if args.physical is None:
         return design, None
     from ._util.toml import load_toml
 
     if design.modes > 1:
-        raise ParameterError("--modes", design.modes, "1 for the tolerance study of a physical rod (its "
-                             "stresses are those of the single-mode rod; docs/sweeps.md)")
+        raise ParameterError("--modes", design.modes, "1 for the tolerance study of a physical rod ("
+                             + ("its rod table has no modes; docs/sweeps.md)" if design.distributed else
+                                "its stresses are those of the single-mode rod; docs/sweeps.md)"))
     data = load_toml(args.physical, "--physical")
-    rod = dict(data["rod"]) if "rod" in data else {k: v for k, v in data.items() if k != "variant"}
+    # a rod file's modes (1, checked above) is not a key of the SI rod
+    rod = dict(data["rod"]) if "rod" in data else {k: v for k, v in data.items()
+                                                    if k not in ("variant", "modes")}
     rod["variant"] = design.variant
     return rod, None
 
@@ -812,8 +814,8 @@ def _register_tolerance(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("tolerances and samples (no rod flags: the default study's rod at 3000 rpm)")
     g.add_argument("--tol", action="append", metavar="NAME=TOL",
                    help="a tolerance (repeatable): S, xi, mu2, mu3, mu4 (dimensionless) or, for a physical "
-                        "rod, m_slider [kg], r [m], mu_c [Pa s], mu_b, mu_s; a unit (2g, 0.02mm) or N%% of "
-                        "the nominal may be given")
+                        "rod, m_slider [kg], r [m], mu_c [Pa s], mu_b, mu_s (and G [Pa], J [kg m] for a "
+                        "distributed rod file); a unit (2g, 0.02mm, 2GPa) or N%% of the nominal may be given")
     g.add_argument("--distribution", choices=("uniform", "normal"), default="uniform",
                    help="uniform in +-TOL, or normal with std TOL truncated at 3 std [uniform]")
     g.add_argument("--n", type=int, default=1000, help="number of samples [1000]")

@@ -296,14 +296,7 @@ def test_a_tolerance_study_of_a_distributed_design_is_the_direct_calls_bit_for_b
     assert st.gradients["amplitude"]["eta"] == g[base.model.parameter_names.index("eta")]
 
 
-@pytest.mark.parametrize("extra", [{"model": "distributed", "G": 80e9}, {"variant": "distributed"},
-                                   {"nu": 0.3}])
-def test_a_physical_tolerance_study_refuses_the_distributed_rod(extra):
-    rod_si = dict(L=0.5, r=0.005, E=210e9, I=0.020 * 0.004**3 / 12, A=0.020 * 0.004, rho=7850.0,
-                  m_slider=0.157, mu_c=3.56e7, **extra)
-    with pytest.raises(ParameterError, match="distributed"):
-        cs.tolerance_study(rod_si, {"m_slider": "2g"}, n=2, rpm=3000, quantities=["response"],
-                           executor="serial", progress=False)
+# the physical (SI) tolerance study of the distributed rod: tests/test_distributed_tolerance.py
 
 
 # ---------------------------------------------------------------------------

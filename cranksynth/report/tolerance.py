@@ -137,10 +137,14 @@ def tolerance_section(data: dict, figs: dict[str, bytes]) -> str:
         out.append("<p>Operating speed: " + (f"{r.num('operating.rpm', '.6g', 'rpm')} (" if si else "")
                    + f"Omega = {r.num('operating.omega', '.6g')}" + (")" if si else "") + ".</p>")
     if si:
+        stress = ("stresses of the distributed rod's own strains (cranksynth.peak_stress): bending E c "
+                  "|theta_x| / L, its peak over span and period, and the combined axial + bending "
+                  "stress at the outer fibre" if data["physical"].get("distributed") else
+                  "stress = E c (pi/L)^2 v_mid (single-mode bending stress at mid-span)")
         out.append(f"<p>Rod: L = {r.num('physical.si.L', '.4g', 'm')}, first flexural frequency "
                    f"{r.num('physical.omega_1t', '.6g', 'rad/s')} (Omega = 1 is "
-                   f"{r.num('physical.rpm_per_omega', '.6g', 'rpm')}); stress = E c (pi/L)^2 v_mid with c = "
-                   f"{r.num('physical.c', '.4g', 'm')} (single-mode bending stress at mid-span).</p>")
+                   f"{r.num('physical.rpm_per_omega', '.6g', 'rpm')}); {esc(stress)}, with c = "
+                   f"{r.num('physical.c', '.4g', 'm')}.</p>")
     out.append(table(["tolerance", "varies", "nominal", "tolerance", "relative", "std"],
                      _tolerance_rows(r), {2, 3, 4, 5}) + "</section>")
     if data.get("limits"):

@@ -24,7 +24,8 @@ from ..models.base import check_system
 from ..params import Design
 
 __all__ = ["MAX_ITEMS", "as_system", "check_sweep_size", "check_tolerances", "design_parameters", "draw",
-           "grid_designs", "max_workers", "system_record", "tolerance_designs", "tolerance_std"]
+           "grid_designs", "max_workers", "system_record", "tolerance_designs", "tolerance_std",
+           "variates"]
 
 #: The largest sweep (number of designs) accepted unless ``max_items`` says otherwise
 #: (:class:`~cranksynth.sweep.SweepOptions`, :func:`grid_designs`, :func:`tolerance_designs`,
@@ -333,17 +334,16 @@ def tolerance_designs(base: Any, tolerances: Mapping[str, float], n: int, seed: 
     return [base.replace(**{k: float(v[i]) for k, v in draws.items()}) for i in range(n)]
 
 
-def draw(base: Any, tolerances: Mapping[str, float], n: int, seed: int | None,
-         distribution: str, truncate: float) -> dict[str, np.ndarray]:
-    """The random values of :func:`tolerance_designs` (parameter -> (n,) array), unchecked.
-
-    The parameters are drawn in the model's order, whatever the order of
-    ``tolerances``, so the same seed gives the same designs.
-    """
+def variates(base: Any, names: Any, n: int, seed: int | None, distribution: str,
+             truncate: float) -> dict[str, np.ndarray]:
+    """Standardized random variates z (parameter -> (n,) array) of :func:`draw`: uniform in
+    [-1, 1] or standard normal truncated at +- ``truncate``, one array per parameter in
+    ``names``, drawn in the model's order (whatever the order of ``names``) so that the
+    same seed gives the same values."""
     rng = np.random.default_rng(seed)
     out = {}
     for name in design_parameters(base):
-        if name not in tolerances:
+        if name not in names:
             continue
         if distribution == "uniform":
             z = rng.uniform(-1.0, 1.0, size=n)
@@ -353,5 +353,13 @@ def draw(base: Any, tolerances: Mapping[str, float], n: int, seed: int | None,
             while bad.any():
                 z[bad] = rng.standard_normal(size=int(bad.sum()))
                 bad = np.abs(z) > truncate
-        out[name] = base.value(name) + tolerances[name] * z
+        out[name] = z
     return out
+
+
+def draw(base: Any, tolerances: Mapping[str, float], n: int, seed: int | None,
+         distribution: str, truncate: float) -> dict[str, np.ndarray]:
+    """The random values of :func:`tolerance_designs` (parameter -> (n,) array), unchecked:
+    nominal + tolerance z with z from :func:`variates`."""
+    z = variates(base, tolerances, n, seed, distribution, truncate)
+    return {name: base.value(name) + tolerances[name] * v for name, v in z.items()}

@@ -5,7 +5,10 @@ dimensionless terms (:mod:`cranksynth.sweep.tolerance` converts to SI):
 
 * the response at the operating speed: ``amplitude`` (max |y| of the primary
   output, the rod's max |v_mid| / L), ``spectral_radius`` (largest Floquet
-  multiplier modulus) and ``stable`` (1/0);
+  multiplier modulus) and ``stable`` (1/0); given the rod's SI section
+  (``stress``), also the rod's own peak stresses of that orbit from
+  :func:`cranksynth.peak_stress`: ``peak_bending`` and ``peak_combined`` [Pa]
+  (the physical distributed rod's stress quantities);
 * the principal parametric instability interval near ``near``: its ends
   ``pd1`` and ``pd2``, ``width`` and ``interval_status``
   (:data:`~cranksynth.sweep.tasks.STATUS_CODES`);
@@ -35,19 +38,32 @@ from typing import Any
 
 import numpy as np
 
+from .._gauss import integrated_basis
 from ..collocation import CollocationOptions, PeriodicOrbit, intervals_for, periodic_orbit
 from ..continuation import IntervalStatus, instability_width
-from ..errors import ConvergenceError, ParameterError, check_omega
-from ..sensitivity import harmonic_gradient, monodromy_function_gradient
+from ..errors import ConvergenceError, ParameterError, check_omega, check_positive
+from ..params import Scales
+from ..sensitivity import (
+    harmonic_gradient,
+    monodromy_function_gradient,
+    orbit_linearization,
+    state_sensitivities,
+)
+from ..stress import peak_stress
 from .tasks import STATUS_CODES, register_task
 
-__all__ = ["GROUPS", "band_peak", "interval_ends", "interval_mesh", "peak_band", "quantities",
-           "refine_peak", "validate_quantities"]
+__all__ = ["GROUPS", "STRESS_SCALES", "band_peak", "bending_gradient", "interval_ends", "interval_mesh",
+           "peak_band", "quantities", "refine_peak", "response_stress", "stress_scales",
+           "validate_quantities"]
 
 #: The quantity groups: what each computes.
 GROUPS = {"response": ("amplitude", "spectral_radius", "stable"),
           "instability": ("pd1", "pd2", "width", "interval_status", "pd_fallback"),
           "superharmonic": ()}   # h{k}_peak, h{k}_omega for each order k
+
+#: The :class:`~cranksynth.Scales` fields the ``stress`` parameter gives (SI: rad/s, m, Pa,
+#: m^4, m^2, kg/m^3, m): what :func:`cranksynth.peak_stress` needs of the rod.
+STRESS_SCALES = ("omega_1t", "length", "E", "I", "A", "rho", "c")
 
 #: Convergence of the Newton and secant iterations in Omega (the continuation
 #: locates special points to 1e-10).
@@ -201,9 +217,54 @@ def band_peak(system: Any, order: int, band: tuple[float, float],
     return orbits[i]
 
 
+def stress_scales(stress: dict) -> Scales:
+    """The :class:`~cranksynth.Scales` of a ``stress`` parameter (a dict of :data:`STRESS_SCALES`)."""
+    return Scales(**{k: float(stress[k]) for k in STRESS_SCALES})
+
+
+def response_stress(orbit: PeriodicOrbit, stress: dict) -> dict[str, float]:
+    """``peak_bending`` and ``peak_combined`` [Pa] of an orbit, and where and when the bending
+    peak is (``peak_bending_x``, fraction of L; ``peak_bending_t``, dimensionless time):
+    :func:`cranksynth.peak_stress` with the rod's SI section ``stress``."""
+    st = peak_stress(orbit, stress_scales(stress))
+    return {"peak_bending": st.bending, "peak_combined": st.combined, "peak_bending_x": st.bending_x,
+            "peak_bending_t": st.bending_t}
+
+
+def bending_gradient(orbit: PeriodicOrbit, stress: dict, x: float, t: float) -> np.ndarray:
+    """d(peak bending stress)/dp [Pa per unit of each parameter, Omega last] of the distributed
+    rod at its peak (x, t) (``peak_bending_x``, ``peak_bending_t`` of :func:`response_stress`).
+
+    The envelope theorem at the maximizer of |W(x; p) @ state(t)| over x and t, as
+    :func:`cranksynth.sensitivity.amplitude_gradient` does over t: the state's exact
+    sensitivity on the collocation polynomial at t (implicit function theorem), and the
+    weights' own derivative: the Timoshenko curvature theta_x = v_xx - alpha2 eta^2 g_x
+    (``curvature_weights``) depends on eta and alpha2 through its shear part only, whose
+    derivatives are 2 / eta and 1 / alpha2 times that part.
+    """
+    sc = stress_scales(stress)
+    model = orbit.model
+    p = np.asarray(orbit.design.vector(orbit.omega), float)
+    W = np.asarray(model.curvature_weights(np.array([x]), p), float)[0]
+    shear = W - np.asarray(model.shape_weights(np.array([x]), 2), float)[0]
+    names = list(model.parameter_names)
+    ie, ia = names.index("eta"), names.index("alpha2")
+    dW = np.zeros((p.size, W.size))
+    dW[ie], dW[ia] = 2.0 * shear / p[ie], shear / p[ia]
+    system, lin, *_ = orbit_linearization(orbit)
+    dx, dK = state_sensitivities(lin)
+    j, s = orbit.locate(np.array([float(t)]))
+    j, s = int(j[0]), float(s[0])
+    Ws = integrated_basis(orbit.ncol, (s,), orbit.scheme)[0]                     # (ncol,)
+    dKj = dK.reshape(orbit.ntst, orbit.ncol, system.n, -1)[j]                   # (ncol, n, np)
+    dX = dx[j] + orbit.mesh_h[j] * np.einsum("m,mnp->np", Ws, dKj)              # (n, np)
+    X = orbit.state(np.array([float(t)]))[0]
+    return sc.E * sc.c / sc.length * float(np.sign(W @ X)) * (W @ dX + dW @ X)
+
+
 def quantities(system: Any, omega: float | None = None, near: float | None = None,
                omega_range: Sequence[float] | None = None, pd_start: Sequence[float] | None = None,
-               peaks: Sequence[Sequence[float]] = ()) -> dict[str, float]:
+               peaks: Sequence[Sequence[float]] = (), stress: dict | None = None) -> dict[str, float]:
     """The quantities of one design (the ``"tolerance_quantities"`` task).
 
     Parameters
@@ -238,6 +299,8 @@ def quantities(system: Any, omega: float | None = None, near: float | None = Non
         orb = periodic_orbit(system, omega)
         out.update(amplitude=orb.amplitude_fast, spectral_radius=orb.spectral_radius,
                    stable=float(orb.stable))
+        if stress is not None:
+            out.update(response_stress(orb, stress))
     if near is not None:
         rng = tuple(omega_range) if omega_range is not None else (near / 2.5, 1.6 * near)
         out.update(interval_ends(system, near, rng, tuple(pd_start) if pd_start is not None else None))
@@ -282,11 +345,19 @@ def validate_quantities(p: dict) -> dict:
             raise ParameterError("peaks", item, "a band lo < hi")
         peaks.append([order, lo, hi, float(w0)])
     p["peaks"] = peaks
+    stress = p.get("stress")
+    if stress is not None:
+        if not isinstance(stress, dict) or set(stress) != set(STRESS_SCALES):
+            raise ParameterError("stress", stress, "a dict of the rod's " + ", ".join(STRESS_SCALES)
+                                 + " (SI)")
+        p["stress"] = {k: check_positive(f"stress.{k}", stress[k]) for k in STRESS_SCALES}
     return p
 
 
 register_task("tolerance_quantities", quantities,
-              defaults={"omega": None, "near": None, "omega_range": None, "pd_start": None, "peaks": ()},
+              defaults={"omega": None, "near": None, "omega_range": None, "pd_start": None, "peaks": (),
+                        "stress": None},
               validate=validate_quantities,
               doc="what a tolerance study computes per design: the response at omega, the "
-                  "instability interval near `near`, superharmonic peaks")
+                  "instability interval near `near`, superharmonic peaks; the response's peak "
+                  "stresses given the rod's SI section `stress`")

@@ -3,7 +3,9 @@
 :func:`tolerance_study` takes a rod (SI quantities, or any configured
 system), its tolerances (dimensionless S, xi, mu2, mu3, mu4 or, for a
 physical rod, the slider mass ``m_slider``, crank radius ``r`` and damping
-coefficients ``mu_c``, ``mu_b``, ``mu_s`` in SI units; uniform or normal)
+coefficients ``mu_c``, ``mu_b``, ``mu_s`` in SI units, and for the
+distributed rod its shear modulus ``G`` and rotary inertia ``J``; uniform or
+normal)
 and a number of samples, and returns a :class:`ToleranceStudy`:
 
 * the distribution of each quantity over the samples
@@ -22,10 +24,17 @@ and a number of samples, and returns a :class:`ToleranceStudy`:
 The samples run as a sweep (:func:`~cranksynth.sweep`): locally, on a Dask
 scheduler, resumable from a JSON-lines log.
 
-The bending stress is the single-mode one, ``E c (pi / L)^2 v_mid``
-(``c``: the outer fibre's distance from the neutral axis, by default
-``sqrt(3 I / A)``, the half-thickness of a rectangular section), computed
-here until ``cranksynth.peak_stress`` replaces it.
+The bending stress of the single-mode and N-mode physical rod is the
+single-mode one, ``E c (pi / L)^2 v_mid`` (``c``: the outer fibre's distance
+from the neutral axis, by default ``sqrt(3 I / A)``, the half-thickness of a
+rectangular section).  The physical distributed rod (``model =
+"distributed"``) gives its own: each sample's design is
+:meth:`cranksynth.Design.from_physical` of the sampled SI values (so eta,
+alpha2, alpha3 follow the sampled section), and its stresses are
+:func:`cranksynth.peak_stress` of the orbit at the operating speed: the
+peak bending stress E c max|theta_x| / L over span and period
+(``stress_MPa``) and the peak combined axial + bending stress
+(``combined_MPa``).
 """
 
 from __future__ import annotations
@@ -42,21 +51,22 @@ import numpy as np
 from ..collocation import periodic_orbit
 from ..continuation import IntervalStatus, instability_width
 from ..errors import ConvergenceError, ParameterError, check_finite, check_int, check_omega, check_positive
-from ..params import PHYSICAL_DISTRIBUTED, Design
+from ..params import DISTRIBUTED, PHYSICAL_DISTRIBUTED, Design, distributed_section
 from ..sensitivity import (
     amplitude_gradient,
     harmonic_gradient,
     special_point_gradient,
     spectral_radius_gradient,
 )
-from .designs import MAX_ITEMS, as_system, check_sweep_size, design_parameters, draw, tolerance_std
+from .designs import MAX_ITEMS, as_system, check_sweep_size, design_parameters, draw, tolerance_std, variates
 from .engine import SweepOptions, sweep
-from .quantities import band_peak, peak_band
+from .quantities import STRESS_SCALES, band_peak, bending_gradient, peak_band, response_stress
 from .result import SweepResult
 from .stats import describe, linear_fit, wilson_interval
 from .tasks import Task
 
-__all__ = ["GROUP_NAMES", "Limit", "Physical", "SI_TOLERANCES", "Tolerance", "ToleranceStudy",
+__all__ = ["GROUP_NAMES", "Limit", "Physical", "SECTION_TOLERANCES", "SI_TOLERANCES", "Tolerance",
+           "ToleranceStudy",
            "parse_limit", "parse_tolerance", "physical_rod", "tolerance_study"]
 
 #: The quantity groups a study may compute (see :mod:`cranksynth.sweep.quantities`).
@@ -71,16 +81,22 @@ SI_TOLERANCES = {
     "mu_s": ("mu4", "N s/m", "N s/m", 1.0),
 }
 
-#: Unit suffixes a tolerance may carry (``"2g"``, ``"0.02mm"``), by SI unit.
-_SUFFIXES = {"kg": {"kg": 1.0, "g": 1e-3, "mg": 1e-6}, "m": {"m": 1.0, "mm": 1e-3, "um": 1e-6}}
+#: SI tolerances of the physical distributed rod's section, as :data:`SI_TOLERANCES`: the
+#: shear modulus (alpha2 = E / (k' G)) and the rotary inertia per unit length (alpha3 =
+#: J / (rho I)).  alpha2 is not linear in G: each sample's design is Design.from_physical's.
+SECTION_TOLERANCES = {
+    "G": ("alpha2", "Pa", "GPa", 1e-9),
+    "J": ("alpha3", "kg m", "kg m", 1.0),
+}
 
-#: Keys of a physical rod: those of :meth:`cranksynth.Design.from_physical`, and ``c``.
-ROD_KEYS = ("L", "r", "E", "I", "A", "rho", "m_slider", "mu_c", "mu_b", "mu_s", "c", "variant")
+#: Unit suffixes a tolerance may carry (``"2g"``, ``"0.02mm"``, ``"2GPa"``), by SI unit.
+_SUFFIXES = {"kg": {"kg": 1.0, "g": 1e-3, "mg": 1e-6}, "m": {"m": 1.0, "mm": 1e-3, "um": 1e-6},
+             "Pa": {"Pa": 1.0, "kPa": 1e3, "MPa": 1e6, "GPa": 1e9}}
 
-#: Keys of ``Design.from_physical`` that select the distributed rod (and ``variant =
-#: "distributed"``): refused by :func:`physical_rod`, whose SI quantities are the
-#: single-mode rod's.
-DISTRIBUTED_KEYS = (*PHYSICAL_DISTRIBUTED, "variant")
+#: Keys of a physical rod: those of :meth:`cranksynth.Design.from_physical`, ``c`` and
+#: ``variant``, then the keys that select the distributed rod and give its section.
+ROD_KEYS = ("L", "r", "E", "I", "A", "rho", "m_slider", "mu_c", "mu_b", "mu_s", "c", "variant",
+            *PHYSICAL_DISTRIBUTED)
 
 
 # --------------------------------------------------------------------------- the rod
@@ -99,11 +115,48 @@ class Physical:
         Distance of the outer fibre from the neutral axis [m].
     omega_1t : float
         First flexural natural frequency [rad/s].
+    section : dict or None
+        The distributed rod's resolved section (G [Pa], nu, shear_coefficient,
+        J [kg m]; :func:`cranksynth.params.distributed_section`); None for the
+        single-mode and N-mode rods.
     """
 
     si: dict
     c: float
     omega_1t: float
+    section: dict | None = None
+
+    @property
+    def distributed(self) -> bool:
+        """Whether the rod is the chapter-2 distributed rod (its stresses are its own)."""
+        return self.section is not None
+
+    @property
+    def tolerance_names(self) -> dict:
+        """The SI tolerances of this rod: :data:`SI_TOLERANCES`, and
+        :data:`SECTION_TOLERANCES` for the distributed rod."""
+        return {**SI_TOLERANCES, **(SECTION_TOLERANCES if self.distributed else {})}
+
+    def si_value(self, name: str) -> float:
+        """The nominal value of an SI tolerance's quantity."""
+        return float(self.section[name] if name in SECTION_TOLERANCES else self.si[name])
+
+    def parameter(self, name: str, value: float) -> float:
+        """The design parameter of an SI quantity at ``value`` (exact: alpha2 = E / (k' G),
+        alpha3 = J / (rho I); the others are linear, see :meth:`scale`)."""
+        if name == "G":
+            return self.si["E"] / (self.section["shear_coefficient"] * value)
+        if name == "J":
+            return value / (self.si["rho"] * self.si["I"])
+        raise ParameterError("name", name, "G or J (the others are linear: use scale)")
+
+    def stress_scales(self) -> dict:
+        """The rod's SI section as the ``stress`` parameter of the per-sample task
+        (:data:`~cranksynth.sweep.quantities.STRESS_SCALES`)."""
+        s = self.si
+        vals = {"omega_1t": self.omega_1t, "length": s["L"], "E": s["E"], "I": s["I"], "A": s["A"],
+                "rho": s["rho"], "c": self.c}
+        return {k: float(vals[k]) for k in STRESS_SCALES}
 
     @property
     def rpm_per_omega(self) -> float:
@@ -122,8 +175,13 @@ class Physical:
         return self.si["E"] * self.c * math.pi**2 / L / 1e6
 
     def scale(self, name: str) -> float:
-        """d(design parameter) / d(SI quantity) of an SI tolerance name (all are linear)."""
+        """d(design parameter) / d(SI quantity) of an SI tolerance name at the nominal (all but
+        G are linear)."""
         s = self.si
+        if name == "G":
+            return -self.parameter("G", self.section["G"]) / self.section["G"]
+        if name == "J":
+            return 1.0 / (s["rho"] * s["I"])
         rhoAL = s["rho"] * s["A"] * s["L"]
         return {"m_slider": 1.0 / rhoAL, "r": 1.0 / s["L"], "mu_c": self.omega_1t / (2.0 * s["E"]),
                 "mu_b": math.pi**4 / (2.0 * rhoAL * s["L"] ** 2 * self.omega_1t),
@@ -132,7 +190,8 @@ class Physical:
     def as_dict(self) -> dict:
         return {"si": dict(self.si), "c": self.c, "omega_1t": self.omega_1t,
                 "rpm_per_omega": self.rpm_per_omega, "mm_per_v": self.mm_per_v,
-                "mpa_per_v": self.mpa_per_v}
+                "mpa_per_v": self.mpa_per_v, "distributed": self.distributed,
+                "section": None if self.section is None else dict(self.section)}
 
 
 def physical_rod(rod: Mapping, variant: str | None = None) -> tuple[Design, Physical]:
@@ -144,33 +203,50 @@ def physical_rod(rod: Mapping, variant: str | None = None) -> tuple[Design, Phys
         The keys of :meth:`cranksynth.Design.from_physical` (L, r, E, I, A,
         rho, m_slider; mu_c, mu_b, mu_s default 0), optionally ``c`` [m]
         (default ``sqrt(3 I / A)``, the half-thickness of a rectangular
-        section) and ``variant``.  The keys that select the distributed rod
-        (:data:`DISTRIBUTED_KEYS`) are refused.
+        section) and ``variant``.  ``model = "distributed"`` (or ``variant =
+        "distributed"``) selects the distributed rod, with its section keys
+        ``G``, ``nu``, ``shear_coefficient``, ``J`` (from_physical's defaults
+        for those not given).
 
     Raises
     ------
     ParameterError
         An unknown or missing key, or a value out of its domain (named).
     """
-    for key in DISTRIBUTED_KEYS:
-        if key in rod and (key != "variant" or rod[key] == "distributed"):
-            raise ParameterError(key, rod[key], "a physical single-mode or N-mode rod (the keys "
-                                 + ", ".join(ROD_KEYS) + ")",
-                                 "an SI tolerance study of the distributed rod is not available: its "
-                                 "stress_MPa is the single-mode E c (pi/L)^2 v_mid; pass the distributed "
-                                 "design itself (Design(..., eta=...)) for a dimensionless study")
     for key in rod:
         if key not in ROD_KEYS:
             raise ParameterError(str(key), rod[key], f"a key of a physical rod: {', '.join(ROD_KEYS)}")
-    si = {k: v for k, v in rod.items() if k not in ("c", "variant")}
+    si = {k: v for k, v in rod.items() if k not in ("c", "variant", *PHYSICAL_DISTRIBUTED)}
     for key in ROD_KEYS[:7]:
         if key not in si:
             raise ParameterError(key, None, "a value (required for a physical rod, SI units)")
-    design, scales = Design.from_physical(**si, variant=variant or rod.get("variant") or "printed")
+    variant = variant or rod.get("variant")
+    extra = {k: rod[k] for k in PHYSICAL_DISTRIBUTED if k in rod}
+    if variant == DISTRIBUTED and "model" not in extra:
+        # as a rod file's variant = "distributed": the distributed rod with the default section
+        extra["model"] = DISTRIBUTED
+    if extra.get("model") == DISTRIBUTED and variant is None:
+        variant = DISTRIBUTED
+    design, scales = Design.from_physical(**si, variant=variant or "printed", **extra)
     full = {k: float(si.get(k, 0.0)) for k in ROD_KEYS[:10]}
     c = rod.get("c")
     c = math.sqrt(3.0 * full["I"] / full["A"]) if c is None else check_positive("c", c)
-    return design, Physical(full, c, scales.omega_1t)
+    section = None
+    if design.distributed:
+        section = distributed_section(full["E"], full["I"], full["rho"],
+                                      **{k: v for k, v in extra.items() if k != "model"})
+    return design, Physical(full, c, scales.omega_1t, section)
+
+
+def _sample_design(physical: Physical, design: Design, values: Mapping[str, float]) -> Design:
+    """The distributed rod's design at the drawn values (name -> value) of its tolerances:
+    Design.from_physical of the rod at the SI ones (eta, alpha2, alpha3 from the section),
+    then the dimensionless ones (a tolerance on S or eta itself) set on it."""
+    si = {**physical.si, **{k: v for k, v in values.items() if k in physical.si}}
+    sec = {**physical.section, **{k: v for k, v in values.items() if k in SECTION_TOLERANCES}}
+    d, _ = Design.from_physical(**si, variant=design.variant, modes=design.modes, model=DISTRIBUTED, **sec)
+    plain = {k: v for k, v in values.items() if k not in physical.si and k not in SECTION_TOLERANCES}
+    return d.replace(**plain) if plain else d
 
 
 # ------------------------------------------------------------------------ tolerances
@@ -209,8 +285,9 @@ class Tolerance:
     @property
     def shown(self) -> tuple[str, float]:
         """The unit a designer reads (g, mm for SI masses and lengths) and its factor."""
-        if self.name in SI_TOLERANCES:
-            _, _, unit, f = SI_TOLERANCES[self.name]
+        table = {**SI_TOLERANCES, **SECTION_TOLERANCES}
+        if self.unit and self.name in table:
+            _, _, unit, f = table[self.name]
             return unit, f
         return "", 1.0
 
@@ -259,6 +336,8 @@ def _si_domain(name: str, physical: Physical) -> tuple[float, float, bool]:
     """(lo, hi, lo open) of an SI quantity's domain."""
     if name == "r":
         return 0.0, physical.si["L"], True
+    if name in SECTION_TOLERANCES:
+        return 0.0, math.inf, True
     return 0.0, math.inf, False
 
 
@@ -270,14 +349,15 @@ def _tolerances(system: Any, physical: Physical | None, tolerances: Mapping, dis
     out: list[Tolerance] = []
     seen: dict[str, str] = {}
     for name, raw in tolerances.items():
-        if physical is not None and name in SI_TOLERANCES:
-            par, unit = SI_TOLERANCES[name][:2]
-            nominal = physical.si[name]
+        si_names = physical.tolerance_names if physical is not None else {}
+        if name in si_names:
+            par, unit = si_names[name][:2]
+            nominal = physical.si_value(name)
             scale = physical.scale(name)
         elif name in params:
             par, unit, nominal, scale = name, "", system.value(name), 1.0
         else:
-            known = [*params, *(SI_TOLERANCES if physical is not None else ())]
+            known = [*params, *si_names]
             raise ParameterError(str(name), raw, "a tolerance of one of " + ", ".join(known)
                                  + ("" if physical is not None else " (SI names need a physical rod)"))
         if par in seen:
@@ -298,7 +378,8 @@ def _tolerances(system: Any, physical: Physical | None, tolerances: Mapping, dis
                                      f"domain {dom} {unit}", f"nominal {name}={nominal:g} {unit}")
         for end in (lo, hi):
             try:
-                system.model.check_value(par, system.value(par) + (end - nominal) * scale)
+                system.model.check_value(par, physical.parameter(name, end) if name in SECTION_TOLERANCES
+                                         and unit else system.value(par) + (end - nominal) * scale)
             except ParameterError as exc:
                 raise ParameterError(key, raw, f"a range [{lo:g}, {hi:g}] inside {par}'s domain "
                                      f"{exc.allowed}", f"nominal {name}={nominal:g}") from None
@@ -402,7 +483,14 @@ def _catalog(physical: Physical | None, groups: Sequence[str], orders: Sequence[
         out.append(_Quantity("deflection_mm" if si else "amplitude", "amplitude", mm, "mm" if si else "",
                              "peak mid-span deflection at the operating speed" if si
                              else "peak response amplitude at the operating speed", "response"))
-        if si:
+        if si and physical.distributed:
+            out.append(_Quantity("stress_MPa", "peak_bending", 1e-6, "MPa",
+                                 "peak bending stress E c |theta_x| / L over span and period at the "
+                                 "operating speed (cranksynth.peak_stress)", "response"))
+            out.append(_Quantity("combined_MPa", "peak_combined", 1e-6, "MPa",
+                                 "peak combined axial + bending stress at the outer fibre at the "
+                                 "operating speed (cranksynth.peak_stress)", "response"))
+        elif si:
             out.append(_Quantity("stress_MPa", "amplitude", physical.mpa_per_v, "MPa",
                                  "peak single-mode bending stress at the operating speed", "response"))
         out.append(_Quantity("spectral_radius", "spectral_radius", 1.0, "",
@@ -455,6 +543,9 @@ class ToleranceStudy:
         The sweep of the sampled designs (with its provenance).
     timings : dict
         Seconds of the nominal analysis and of the samples.
+    si_draws : dict
+        The physical distributed rod's drawn SI values (tolerance name -> (n,)
+        array), from which each sample's design was made; empty otherwise.
     """
 
     design: Any
@@ -472,6 +563,7 @@ class ToleranceStudy:
     limits: tuple
     samples: SweepResult
     timings: dict = field(default_factory=dict)
+    si_draws: dict = field(default_factory=dict)
     _arrays: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def _array(self, key: str) -> np.ndarray:
@@ -527,6 +619,8 @@ class ToleranceStudy:
     def sampled(self, tolerance: str) -> np.ndarray:
         """The drawn values of a tolerance's quantity, in its unit (kg, m, ... or dimensionless)."""
         t = self._tolerance(tolerance)
+        if t.name in self.si_draws:
+            return np.array(self.si_draws[t.name], float)
         p = self._array(t.parameter)
         return t.nominal + (p - self.design.value(t.parameter)) / t.scale
 
@@ -664,7 +758,7 @@ class ToleranceStudy:
             sym = "+-" if self.distribution == "uniform" else "sigma"
             lines.append(f"  tolerance {t.name}: {t.nominal * f:.6g} {unit} {sym} "
                          f"{t.tolerance * f:.4g} {unit}"
-                         + (f" ({t.parameter} {sym} {t.tolerance * t.scale:.4g})" if t.unit else ""))
+                         + (f" ({t.parameter} {sym} {abs(t.tolerance * t.scale):.4g})" if t.unit else ""))
         lines.append(f"  {'quantity':<18} {'unit':<6} {'nominal':>11} {'mean':>11} {'std':>10} "
                      f"{'1 %':>11} {'99 %':>11}  most influential (share)")
         for q in self.catalog:
@@ -718,8 +812,10 @@ def _orders(orders: Any) -> dict[int, tuple[float, float]]:
 
 
 def _nominal(system: Any, groups: tuple, omega: float | None, near: float | None,
-             bands: dict[int, tuple[float, float]]) -> tuple[dict, dict, dict]:
-    """The nominal design's quantities, exact gradients and the samples' task parameters."""
+             bands: dict[int, tuple[float, float]], stress: dict | None = None) -> tuple[dict, dict, dict]:
+    """The nominal design's quantities, exact gradients and the samples' task parameters
+    (``stress``: the rod's SI section, for the distributed rod's own peak stresses; the
+    combined one has no gradient here)."""
     names = design_parameters(system)
 
     def grad(g: np.ndarray) -> dict[str, float]:
@@ -736,6 +832,11 @@ def _nominal(system: Any, groups: tuple, omega: float | None, near: float | None
         values.update(amplitude=a, spectral_radius=rho, stable=float(orb.stable))
         grads.update(amplitude=grad(g), spectral_radius=grad(gr))
         params["omega"] = omega
+        if stress is not None:
+            values.update(response_stress(orb, stress))
+            grads["peak_bending"] = grad(bending_gradient(orb, stress, values["peak_bending_x"],
+                                                          values["peak_bending_t"]))
+            params["stress"] = stress
     if "instability" in groups:
         rng = (near / 2.5, 1.6 * near)
         iv = instability_width(system, near=near, omega=rng)
@@ -772,16 +873,21 @@ def tolerance_study(rod: Any, tolerances: Mapping[str, Any], n: int = 1000, *,
         A physical rod: the SI keys of :meth:`cranksynth.Design.from_physical`
         (and optionally ``c`` [m], ``variant``; see :func:`physical_rod`); or a
         dimensionless design / any configured system (no SI names then).  The
-        distributed rod runs as a dimensionless design (``Design(..., eta=...)``
-        or ``distributed_rod(...).at(...)``, tolerances on eta, alpha2, alpha3
-        too); a physical rod that selects it (``model="distributed"``, G, nu,
-        ...) is refused: the SI stress quantity is the single-mode formula.
+        distributed rod runs as a physical rod (``model="distributed"`` and its
+        section keys G, nu, shear_coefficient, J): each sample's design is then
+        ``Design.from_physical`` of its drawn SI values and ``stress_MPa`` /
+        ``combined_MPa`` are :func:`cranksynth.peak_stress`'s bending and
+        combined stresses of its orbit (about 2 s a sample for the 58-state
+        rod's response group, docs/sweeps.md); or as a dimensionless design
+        (``Design(..., eta=...)``, ``distributed_rod(...).at(...)``;
+        tolerances on eta, alpha2, alpha3 too).
     tolerances : dict
         Name -> tolerance.  Names: the design parameters (the rod: S, xi, mu2,
         mu3, mu4, dimensionless) or, for a physical rod, ``m_slider`` [kg],
-        ``r`` [m], ``mu_c`` [Pa s], ``mu_b`` [N m s], ``mu_s`` [N s/m] (one per
+        ``r`` [m], ``mu_c`` [Pa s], ``mu_b`` [N m s], ``mu_s`` [N s/m] and, for
+        the physical distributed rod, ``G`` [Pa] and ``J`` [kg m] (one per
         parameter).  A value is a number in those units, or a string with a
-        unit (``"2g"``, ``"0.02mm"``) or a percentage of the nominal
+        unit (``"2g"``, ``"0.02mm"``, ``"2GPa"``) or a percentage of the nominal
         (``"10%"``); >= 0, and the range it spans must stay in the domain.
     n : int, default 1000
         Samples, 1 .. ``max_items``.
@@ -875,14 +981,26 @@ def tolerance_study(rod: Any, tolerances: Mapping[str, Any], n: int = 1000, *,
             raise ParameterError("limits", lim.text, "a limit on one of "
                                  + ", ".join(q.name for q in _catalog(physical, groups, tuple(bands))))
 
-    values, grads, params = _nominal(design, groups, omega, near_v, bands)
+    own = physical is not None and physical.distributed
+    values, grads, params = _nominal(design, groups, omega, near_v, bands,
+                                     physical.stress_scales() if own else None)
     t1 = time.perf_counter()
-    draws = draw(design, {t.parameter: t.tolerance * t.scale for t in tols}, n, seed, distribution, truncate)
-    designs = [design.replace(**{k: float(v[i]) for k, v in draws.items()}) for i in range(n)]
+    si_draws: dict[str, np.ndarray] = {}
+    if own:
+        # each sample is the rod at its drawn SI values (alpha2 is not linear in G), the same
+        # variates as the parameter draws below would use
+        z = variates(design, {t.parameter for t in tols}, n, seed, distribution, truncate)
+        si_draws = {t.name: t.nominal + t.tolerance * z[t.parameter] for t in tols}
+        designs = [_sample_design(physical, design, {k: float(v[i]) for k, v in si_draws.items()})
+                   for i in range(n)]
+    else:
+        draws = draw(design, {t.parameter: t.tolerance * t.scale for t in tols}, n, seed, distribution,
+                     truncate)
+        designs = [design.replace(**{k: float(v[i]) for k, v in draws.items()}) for i in range(n)]
     opts = options or SweepOptions(max_items=max_items)
     res = sweep(designs, Task("tolerance_quantities", params), executor=executor, out=out,
                 progress=progress, workers=workers, options=opts)
     t2 = time.perf_counter()
     return ToleranceStudy(design, physical, tols, distribution, truncate, seed, operating, near_v,
                           tuple(bands), groups, values, grads, lims, res,
-                          {"nominal_s": t1 - t0, "samples_s": t2 - t1, "total_s": t2 - t0})
+                          {"nominal_s": t1 - t0, "samples_s": t2 - t1, "total_s": t2 - t0}, si_draws)
