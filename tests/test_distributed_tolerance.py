@@ -244,3 +244,18 @@ def test_the_report_page_of_the_distributed_study_reads_its_numbers_from_data_js
     assert data["quantities"][i]["nominal"] == study.nominal_value("stress_MPa")
     assert "the distributed rod&#x27;s own strains" in html or "the distributed rod's own strains" in html
     assert "(pi/L)^2 v_mid" not in html
+
+
+def test_the_instability_samples_of_the_distributed_rod_run_the_continuation():
+    """Above NEWTON_MAX_STATES states the samples' interval ends are instability_width's (the
+    exact-derivative Newton costs 11 s an iteration on the 58-state rod): each sample's ends are
+    the direct call's, bit for bit.  The degree-6 rod (34 states) keeps it to seconds."""
+    model = cs.models.distributed_rod(1, degree=6)
+    assert model.n > Q.NEWTON_MAX_STATES
+    base = model.at(S=0.5, xi=0.01, mu2=0.02, eta=0.01, alpha2=3.1)
+    st = cs.tolerance_study(base, {"S": 0.01}, n=1, quantities=["instability"], executor="serial",
+                            progress=False)
+    d = st.samples.designs[0]
+    iv = cs.instability_width(d, near=2.0, omega=(2.0 / 2.5, 3.2))
+    assert st.values("pd1")[0] == iv.pd1.omega and st.values("pd2")[0] == iv.pd2.omega
+    assert st.samples.array("pd_fallback")[0] == 0.0 and "pd1" in st.gradients

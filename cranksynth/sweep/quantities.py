@@ -22,7 +22,9 @@ the instability interval are found by Newton on ``det(M + I) = 0`` along
 the orbit family, with the exact derivative along it
 (:func:`cranksynth.sensitivity.monodromy_function_gradient`), from the
 nominal design's period doublings and on the mesh
-:func:`cranksynth.instability_width` uses; a peak by a secant iteration on
+:func:`cranksynth.instability_width` uses (a tolerance study gives the
+starts for models of up to :data:`NEWTON_MAX_STATES` states; larger ones run
+the continuation directly); a peak by a secant iteration on
 ``dA/dOmega = 0`` with the exact slope (:func:`~cranksynth.sensitivity.harmonic_gradient`).
 Where either does not converge, the robust method runs instead: the
 continuation of :func:`cranksynth.instability_width`, or a scan of the band.
@@ -52,8 +54,8 @@ from ..sensitivity import (
 from ..stress import peak_stress
 from .tasks import STATUS_CODES, register_task
 
-__all__ = ["GROUPS", "STRESS_SCALES", "band_peak", "bending_gradient", "interval_ends", "interval_mesh",
-           "peak_band", "quantities", "refine_peak", "response_stress", "stress_scales",
+__all__ = ["GROUPS", "NEWTON_MAX_STATES", "STRESS_SCALES", "band_peak", "bending_gradient", "interval_ends",
+           "interval_mesh", "peak_band", "quantities", "refine_peak", "response_stress", "stress_scales",
            "validate_quantities"]
 
 #: The quantity groups: what each computes.
@@ -71,6 +73,13 @@ OMEGA_TOL = 1e-11
 
 #: Iteration limit of those iterations before the robust method takes over.
 MAX_ITER = 12
+
+#: The largest model (states) whose samples' interval ends are found by Newton with the exact
+#: derivative; larger models (the distributed rod, 46 states and more) go to the continuation
+#: directly: the derivative contracts the monodromy's second derivatives (11 s an iteration for
+#: the 58-state rod), and there the continuation costs 5.5 s a sample against 172 s for
+#: Newton, which also did not reach OMEGA_TOL in MAX_ITER and fell back (measured under load).
+NEWTON_MAX_STATES = 24
 
 #: Points of a band scan for a superharmonic peak (the resonance is about
 #: 2 mu2 / k wide; the default band 0.3/k).

@@ -60,7 +60,14 @@ from ..sensitivity import (
 )
 from .designs import MAX_ITEMS, as_system, check_sweep_size, design_parameters, draw, tolerance_std, variates
 from .engine import SweepOptions, sweep
-from .quantities import STRESS_SCALES, band_peak, bending_gradient, peak_band, response_stress
+from .quantities import (
+    NEWTON_MAX_STATES,
+    STRESS_SCALES,
+    band_peak,
+    bending_gradient,
+    peak_band,
+    response_stress,
+)
 from .result import SweepResult
 from .stats import describe, linear_fit, wilson_interval
 from .tasks import Task
@@ -190,7 +197,8 @@ class Physical:
     def as_dict(self) -> dict:
         return {"si": dict(self.si), "c": self.c, "omega_1t": self.omega_1t,
                 "rpm_per_omega": self.rpm_per_omega, "mm_per_v": self.mm_per_v,
-                "mpa_per_v": self.mpa_per_v, "distributed": self.distributed,
+                # the single-mode stress factor is not the distributed rod's (its stresses are its own)
+                "mpa_per_v": None if self.distributed else self.mpa_per_v, "distributed": self.distributed,
                 "section": None if self.section is None else dict(self.section)}
 
 
@@ -846,7 +854,8 @@ def _nominal(system: Any, groups: tuple, omega: float | None, near: float | None
         if iv.status is IntervalStatus.COMPLETE:
             g1, g2 = special_point_gradient(iv.pd1), special_point_gradient(iv.pd2)
             grads.update(pd1=grad(g1), pd2=grad(g2), width=grad(g2 - g1))
-            params["pd_start"] = [iv.pd1.omega, iv.pd2.omega]
+            if system.model.n <= NEWTON_MAX_STATES:       # else the samples run the continuation
+                params["pd_start"] = [iv.pd1.omega, iv.pd2.omega]
     if "superharmonic" in groups:
         for k, band in bands.items():
             best = band_peak(system, k, band)
