@@ -130,6 +130,18 @@ def test_a_sample_design_is_from_physical_at_its_si_values_then_its_dimensionles
                             "J": 7850.0 * PLAIN["I"]}
 
 
+def test_on_worker_processes_the_samples_are_the_serial_ones(study, full):
+    """The same study on two local worker processes (the model and the stress section travel to
+    them): the samples' numbers bit for bit.  CRANKSYNTH_FULL=1 only (the nominal again)."""
+    if not full:
+        pytest.skip("CRANKSYNTH_FULL=1: the nominal's exact gradients again")
+    st = cs.tolerance_study(ROD, TOLS, n=2, rpm=3000, quantities=["response"], limits=[LIMIT],
+                            workers=2, progress=False)
+    assert st.samples.provenance["workers"] == 2
+    for key in ("peak_bending", "peak_combined", "amplitude", "spectral_radius"):
+        assert st.samples.array(key).tolist() == study.samples.array(key).tolist(), key
+
+
 def test_the_bending_gradient_is_the_envelope_derivative_at_the_peak():
     """bending_gradient against central differences of E c |W(x*; p) @ x(t*; p)| / L at the
     nominal peak (x*, t*): the envelope theorem's derivative (measured 7e-10 relative for S,

@@ -96,6 +96,9 @@ SECTION_TOLERANCES = {
     "J": ("alpha3", "kg m", "kg m", 1.0),
 }
 
+#: The SI tolerances whose parameter is not linear in them (alpha2 = E / (k' G)).
+_NONLINEAR = ("G",)
+
 #: Unit suffixes a tolerance may carry (``"2g"``, ``"0.02mm"``, ``"2GPa"``), by SI unit.
 _SUFFIXES = {"kg": {"kg": 1.0, "g": 1e-3, "mg": 1e-6}, "m": {"m": 1.0, "mm": 1e-3, "um": 1e-6},
              "Pa": {"Pa": 1.0, "kPa": 1e3, "MPa": 1e6, "GPa": 1e9}}
@@ -766,7 +769,8 @@ class ToleranceStudy:
             sym = "+-" if self.distribution == "uniform" else "sigma"
             lines.append(f"  tolerance {t.name}: {t.nominal * f:.6g} {unit} {sym} "
                          f"{t.tolerance * f:.4g} {unit}"
-                         + (f" ({t.parameter} {sym} {abs(t.tolerance * t.scale):.4g})" if t.unit else ""))
+                         + (f" ({t.parameter} {sym} {abs(t.tolerance * t.scale):.4g}"
+                            + (" to first order" if t.name in _NONLINEAR else "") + ")" if t.unit else ""))
         lines.append(f"  {'quantity':<18} {'unit':<6} {'nominal':>11} {'mean':>11} {'std':>10} "
                      f"{'1 %':>11} {'99 %':>11}  most influential (share)")
         for q in self.catalog:
