@@ -23,6 +23,9 @@ docs/distributed.md, which lists each disagreement with its evidence):
 :func:`superharmonic_half`             Omega ~ omega_n/2, (3.122)
 :func:`superharmonic_third`            Omega ~ omega_n/3, (3.132) with f11, f21 of (A.30)-(A.31)
 :func:`subharmonic_third`              Omega ~ 3 omega_n, (3.146)-(3.149) with f12, f31 (A.33)-(A.34)
+:func:`shift_coefficient`              the xi^2 coefficient of the free frequency (f11 at
+                                       Omega ~ 1/3, f12 at Omega ~ 3) measured on a model
+                                       from its Floquet multipliers
 =====================================  ===============================================
 
 ``coefficients="rederived"`` (default) uses the corrected forms,
@@ -37,14 +40,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..collocation import periodic_orbit
 from ..errors import ParameterError, check_nonnegative, check_positive
 from ._common import check_choice, check_int, readonly, solve_duffing, warn
 
 __all__ = [
-    "COEFFICIENTS", "AmplitudeCurve", "SubharmonicThird", "delta1", "delta2", "delta3", "f11", "f12", "f21",
-    "f31", "half_forcing", "modal_damping", "natural_frequency", "nonlinear_damping", "parametric_resonance",
-    "parametric_strength", "primary_resonance", "resonance_conditions", "subharmonic_third",
-    "superharmonic_half", "superharmonic_third", "timoshenko_frequency", "transition_curves",
+    "COEFFICIENTS", "AmplitudeCurve", "ShiftCoefficient", "SubharmonicThird", "delta1", "delta2",
+    "delta3", "f11", "f12", "f21", "f31", "half_forcing", "modal_damping", "natural_frequency",
+    "nonlinear_damping", "parametric_resonance", "parametric_strength", "primary_resonance",
+    "resonance_conditions", "shift_coefficient", "subharmonic_third", "superharmonic_half",
+    "superharmonic_third", "timoshenko_frequency", "transition_curves",
 ]
 
 pi = math.pi
@@ -352,7 +357,13 @@ def superharmonic_half(p: Mapping[str, float], omega=None, n: int = 1, points: i
 
 
 def f11(S: float, n: int = 1) -> float:
-    """f_1_1 of (A.30), as printed (not re-derived; see docs/distributed.md)."""
+    """f_1_1 of (A.30), as printed: wrong in sign and size (docs/distributed.md, erratum E1).
+
+    The printed value is (A.26)'s f_1 at Omega = omega_n/3.  The rod's own
+    coefficient, measured by :func:`shift_coefficient`, is +0.044 at S = 0.5
+    (printed -0.261); pass the measured value as ``f11=`` to
+    :func:`superharmonic_third`.
+    """
     n = _n(n)
     d1 = delta1(S, n)
     c = math.cos(n * pi)
@@ -369,7 +380,13 @@ def f21(S: float, n: int = 1) -> float:
 
 
 def f12(S: float, n: int = 1) -> float:
-    """f_1_2 of (A.33), as printed."""
+    """f_1_2 of (A.33), as printed: far too small (docs/distributed.md, erratum E2).
+
+    The printed value is (A.26)'s f_1 at Omega = 3 omega_n.  The rod's own
+    coefficient, measured by :func:`shift_coefficient`, is about -670 at
+    S = 0.5 (printed -3.80; chapter 4's lumped re-derivation gives -689);
+    pass the measured value as ``f12=`` to :func:`subharmonic_third`.
+    """
     n = _n(n)
     d1 = delta1(S, n)
     c = math.cos(n * pi)
@@ -387,14 +404,16 @@ def f31(S: float, n: int = 1) -> float:
 
 
 def superharmonic_third(p: Mapping[str, float], omega=None, n: int = 1, points: int = 400,
-                        coefficients: str = "rederived") -> AmplitudeCurve:
+                        coefficients: str = "rederived", f11: float | None = None) -> AmplitudeCurve:
     """Superharmonic resonance Omega ~ omega_n/3, (3.132):
 
         a^2 [(mu_e + c a^2 + (mu4/64)(n pi)^2 n^2 xi^2)^2 + (s + f11 xi^2/(2 n^2) + Delta_3 - Delta_2 a^2)^2]
             = (f21 xi^3 / n^2)^2,     s = 3 Omega - omega_n
 
     ((3.128) prints mu4 twice in the xi^2 damping term; (3.130)-(3.133) have it once).
-    f11, f21 are the printed (A.30)-(A.31): not re-derived (docs/distributed.md).
+    f21 is the printed (A.31) (within 2 % of the rod's, docs/distributed.md 5.2);
+    ``f11`` defaults to the printed (A.30), which is wrong (:func:`f11`): give the
+    coefficient measured on the model, ``shift_coefficient(design, omega_n/3).value``.
     """
     r = _rod(p)
     n = _n(n)
@@ -404,7 +423,10 @@ def superharmonic_third(p: Mapping[str, float], omega=None, n: int = 1, points: 
     D3 = delta3(r["eta"], r["alpha2"], r["alpha3"], n) if r["eta"] > 0 else 0.0
     mu = modal_damping(r["mu2"], r["mu3"], n, coefficients) + r["mu4"] / 64 * (n * pi) ** 2 * n**2 * xi**2
     F = abs(f21(r["S"], n)) * xi**3 / n**2
-    shift = f11(r["S"], n) * xi**2 / (2 * n**2) + D3
+    c11 = _f11(r["S"], n) if f11 is None else float(f11)
+    if not math.isfinite(c11):
+        raise ParameterError("f11", f11, "a finite number (or None for the printed (A.30))")
+    shift = c11 * xi**2 / (2 * n**2) + D3
     return _duffing_curve("superharmonic 1/3 (3.132)", max(F, 1e-300), mu, nonlinear_damping(r["mu4"], n),
                           -delta2(r["S"], n), n**2 - shift, omega, 3.0, points, 3.0)
 
@@ -424,14 +446,16 @@ class SubharmonicThird:
 
 
 def subharmonic_third(p: Mapping[str, float], omega=None, n: int = 1, points: int = 400,
-                      coefficients: str = "rederived") -> SubharmonicThird:
+                      coefficients: str = "rederived", f12: float | None = None) -> SubharmonicThird:
     """Subharmonic resonance of order 3 (section 3.6), (3.146) solved for a^2:
 
         a^2 = [p_ +- sqrt(p_^2 - 4 Delta_2^2 q)] / (2 Delta_2^2),
         p_ = 2 Delta_2 (s + f12 xi^2/(2 n^2) + Delta_3) + (f31 xi / (4 n^2))^2,
         q  = mu_e^2 + (s + f12 xi^2/(2 n^2) + Delta_3)^2,     s = Omega/3 - omega_n
 
-    with the printed f12, f31 (A.33)-(A.34).  (3.147) prints sqrt(p^2 - 4 q):
+    with the printed f31 (A.34) and ``f12`` (default the printed (A.33), which is
+    far too small, :func:`f12`: give ``shift_coefficient(design, 3 omega_n).value``).
+    (3.147) prints sqrt(p^2 - 4 q):
     the Delta_2^2 under the root is lost, and with it the nontrivial branches
     would exist at any xi (even xi = 0) far from resonance.  The section 1.4
     heading calls it "order two"; its equations are order three.
@@ -445,7 +469,10 @@ def subharmonic_third(p: Mapping[str, float], omega=None, n: int = 1, points: in
     D2 = delta2(r["S"], n)
     D3 = delta3(r["eta"], r["alpha2"], r["alpha3"], n) if r["eta"] > 0 else 0.0
     mu = modal_damping(r["mu2"], r["mu3"], n, coefficients)
-    P = w / 3 - n**2 + f12(r["S"], n) * r["xi"] ** 2 / (2 * n**2) + D3
+    c12 = _f12(r["S"], n) if f12 is None else float(f12)
+    if not math.isfinite(c12):
+        raise ParameterError("f12", f12, "a finite number (or None for the printed (A.33))")
+    P = w / 3 - n**2 + c12 * r["xi"] ** 2 / (2 * n**2) + D3
     pp = 2 * D2 * P + (f31(r["S"], n) * r["xi"] / (4 * n**2)) ** 2
     q = mu * mu + P * P
     disc = pp * pp - 4 * D2 * D2 * q
@@ -456,3 +483,115 @@ def subharmonic_third(p: Mapping[str, float], omega=None, n: int = 1, points: in
     return SubharmonicThird(readonly(w), readonly(np.where(ok, a2, np.nan)),
                             readonly(np.where(ok, a3, np.nan)),
                             readonly(ok))
+
+
+# the printed coefficients under names the f11=/f12= arguments do not shadow
+_f11, _f12 = f11, f12
+
+
+# ---------------------------------------------------------------------------
+# The xi^2 frequency shift measured on a model
+# ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ShiftCoefficient:
+    """The coefficient f of the free-frequency shift -f xi^2 / 2 of mode 1 at one Omega.
+
+    ``estimates[i] = -2 (omega(xi_i) - omega_0) / xi_i^2`` at the length
+    ratios ``xi``; ``value`` their extrapolation to xi -> 0 (the next term of
+    the expansion is O(xi^4) in the shift, O(xi^2) in the estimate);
+    ``frequency`` omega_0, the damped free frequency about the orbit at
+    ``xi[0] / 100``; ``frequencies`` omega(xi_i).
+    """
+
+    omega: float
+    xi: tuple[float, ...]
+    estimates: np.ndarray
+    value: float
+    frequency: float
+    frequencies: np.ndarray
+
+
+def _free_frequency(design, omega: float, near: float, undamped: bool) -> float:
+    """The free frequency of the least-damped Floquet pair of the orbit at omega.
+
+    A multiplier exp((-mu + i w) T) fixes w only modulo Omega and up to sign:
+    the candidate j Omega +- arg(lambda) / T nearest ``near`` (reduced to the
+    damped sqrt(near^2 - mu^2) if ``undamped``) is taken; a second candidate
+    nearly as near (within twice the distance) is refused.
+    """
+    orb = periodic_orbit(design, omega)
+    lam = orb.multipliers[int(np.argmax(np.abs(orb.multipliers)))]
+    T = 2 * pi / omega
+    if undamped:
+        mu = -math.log(abs(lam)) / T
+        near = math.sqrt(max(near * near - mu * mu, 0.0))
+    th = abs(math.atan2(lam.imag, lam.real)) / T
+    base = round(near / omega) * omega
+    cand = sorted((base + j * omega + s * th for j in (-1, 0, 1) for s in (1.0, -1.0)),
+                  key=lambda w: abs(w - near))
+    if abs(cand[1] - near) < 2 * abs(cand[0] - near) and abs(cand[1] - cand[0]) > 1e-12:
+        raise ParameterError("omega", omega, "a speed where the free frequency is not within a few of its "
+                             f"shifts of a multiple of Omega/2 (candidates {cand[0]:.6f}, {cand[1]:.6f})")
+    return cand[0]
+
+
+def shift_coefficient(design, omega: float, xi=(0.01, 0.02),
+                      frequency: float | None = None) -> ShiftCoefficient:
+    """Measure the xi^2 coefficient of mode 1's free frequency at Omega on a model.
+
+    The MMS secular conditions carry a term f xi^2 A that shifts the free
+    frequency of mode 1 by -f xi^2 / 2 (f11 at Omega ~ 1/3, (3.129); f12 at
+    Omega ~ 3, (3.143); chapter 4's Re f7 for the single-mode ODE).  Near the
+    trivial response this frequency is the argument of the least-damped
+    Floquet pair of the periodic orbit, so f follows from orbits at two
+    length ratios (exact collocation multipliers, no fitting of amplitudes):
+    ``-2 (omega(xi) - omega_0) / xi^2``, extrapolated as c0 + c2 xi^2.
+
+    Parameters
+    ----------
+    design : Design or Configured
+        Any rod design (single-mode, N-mode or distributed); its xi is replaced.
+    omega : float
+        Forcing frequency (units of omega_1t), > 0, away from the primary and
+        parametric resonances (there the orbit is not near the trivial one).
+    xi : pair of float
+        Two distinct length ratios in (0, 0.2]; the shift must stay small
+        against the distance of the free frequency from a multiple of Omega/2.
+    frequency : float, optional
+        Undamped first flexural frequency (units of omega_1t) to pick the
+        branch of the multiplier's argument; default the model's lowest
+        transverse natural frequency (the distributed rod) or 1.
+
+    Returns
+    -------
+    ShiftCoefficient
+
+    Raises
+    ------
+    ParameterError
+        Bad xi or omega, or a speed where the free frequency is ambiguous.
+    ConvergenceError
+        An orbit failed.
+    """
+    omega = check_positive("omega", omega)
+    try:
+        xs = tuple(float(x) for x in xi)
+    except (TypeError, ValueError):
+        raise ParameterError("xi", xi, "two length ratios in (0, 0.2]") from None
+    if len(xs) != 2 or not all(0 < x <= 0.2 for x in xs) or xs[0] == xs[1]:
+        raise ParameterError("xi", xi, "two distinct length ratios in (0, 0.2]")
+    if frequency is None:
+        model = getattr(design, "model", None)
+        nf = getattr(model, "natural_frequencies", None)
+        frequency = float(nf(design, kind="transverse")[0]) if callable(nf) else 1.0
+    frequency = check_positive("frequency", frequency)
+    # the damped free frequency about the (nearly trivial) orbit at xi[0]/100
+    w0 = _free_frequency(design.replace(xi=xs[0] / 100), omega, frequency, True)
+    # then continuity: the candidate nearest omega_0 (the shifts are small against Omega/2)
+    ws = np.array([_free_frequency(design.replace(xi=x), omega, w0, False) for x in xs])
+    est = -2.0 * (ws - w0) / np.square(xs)
+    a, b = xs[0] ** 2, xs[1] ** 2
+    value = float((b * est[0] - a * est[1]) / (b - a))
+    return ShiftCoefficient(float(omega), xs, readonly(est), value, float(w0), readonly(ws))
