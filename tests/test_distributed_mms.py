@@ -51,6 +51,29 @@ def test_the_shift_measurement_reproduces_chapter_4s_rederived_coefficients(vari
     assert third.frequency == pytest.approx(math.sqrt(1 - 0.02**2), abs=1e-6)
 
 
+@pytest.mark.parametrize("beta,gamma", [(14.38, 0.0), (0.0, 4.935), (14.38, 4.935)])
+def test_the_shift_measurement_matches_averaging_on_a_cubic_oscillator(beta, gamma):
+    """Closed form: for (1 + beta q^2) q'' + beta q q'^2 + 2 mu q' + q + gamma q^3 = (2/pi) xi
+    Omega^2 sin(Omega t), averaging the linearization about the forced response Lambda sin(Omega t)
+    gives the free frequency 1 + (3 gamma/4 - beta (1 + Omega^2)/4) Lambda^2, i.e.
+    f = -2 (3 gamma/4 - beta (1 + Omega^2)/4) Lambda^2 / xi^2 (the values: the rod's cubic terms
+    that (4.14) lacks, docs/distributed.md E1).  Measured within 1 % (the O(mu^2, xi^2) rest)."""
+    import casadi as ca
+
+    def rhs(t, x, p):
+        q, v = x[0], x[1]
+        force = (2 / math.pi) * p["xi"] * p["omega"] ** 2 * ca.sin(p["omega"] * t)
+        return [v, (force - beta * q * v**2 - 2 * p["mu"] * v - q - gamma * q**3) / (1 + beta * q**2)]
+
+    model = cs.models.ForcedODE(f"cubic_{beta}_{gamma}", n=2, rhs=rhs,
+                                parameters={"xi": 0.01, "mu": 0.02, "omega": 1.0})
+    W = 1 / 3
+    lam = (2 / math.pi) * W**2 / (1 - W**2)
+    expected = -2 * (3 * gamma / 4 - beta * (1 + W**2) / 4) * lam**2
+    r = md.shift_coefficient(model.at(), W, xi=(0.02, 0.04), frequency=1.0)
+    assert r.value == pytest.approx(expected, rel=0.015, abs=1e-4)
+
+
 def test_printed_f11_has_the_wrong_sign_on_the_rod():
     """Erratum E1: (A.30) gives f11 = -0.261 at S = 0.5 (the free frequency would rise by
     0.13 xi^2 near Omega = 1/3); the rod's orbits give +0.0446 (it falls by 0.022 xi^2).  The
