@@ -743,7 +743,19 @@ class System:
         """R (J, nm), dR/dx (J, nm, n), dR/dp (J, nm, nc), the stage Jacobians
         f_x (J, m, n, n), the period P and the stage states X (J, m, n), for J
         intervals (the stagewise path); ``columns`` selects the parameters of
-        dR/dp (None: all).
+        dR/dp (None: all).  R, dR/dx and dR/dp are views of :meth:`stage_rhs`'s
+        one array.
+        """
+        rhs, fx, P, X = self.stage_rhs(x, K, tau, h, p, columns)
+        n = self.n
+        return rhs[:, :, 0], rhs[:, :, 1:1 + n], rhs[:, :, 1 + n:], fx, P, X
+
+    def stage_rhs(self, x: np.ndarray, K: np.ndarray, tau: np.ndarray, h: np.ndarray,
+                  p: np.ndarray, columns: tuple[int, ...] | None = None):
+        """[R | dR/dx | dR/dp] (J, nm, 1 + n + nc) in one array (the right-hand
+        sides of the stage elimination), the stage Jacobians f_x (J, m, n, n), the
+        period P and the stage states X (J, m, n), for J intervals (the stagewise
+        path); ``columns`` selects the parameters of dR/dp (None: all).
 
         With ``P = 2 pi k / omega``, ``t_i = P (tau + c_i h)`` and the stage
         states ``X_i = x + h sum_l a_il K_l``: ``R_i = K_i - P f(t_i, X_i, p)``,
@@ -766,13 +778,14 @@ class System:
             ev = self._stage_evaluators[key] = stage_evaluator(self.model, J * m, columns)
         blk = ev((P * s).ravel(), X.reshape(-1, n), p).reshape(J, m, n, -1)  # (J, m, n, 2 + n + nc)
         f, fx = blk[..., 0], blk[..., 1:1 + n]
-        fp, ft = blk[..., 1 + n:1 + n + nc], blk[..., 1 + n + nc]
-        R = (Ks - P * f).reshape(J, m * n)
-        Rx = (-P * fx).reshape(J, m * n, n)
-        Rp = -P * fp
+        ft = blk[..., 1 + n + nc]
+        # [R | Rx | Rp] in one array (the linearization's right-hand sides, R, Rx and Rp
+        # its views): -P [f | f_x | f_p], then R = K - P f and omega's column completed
+        rhs = -P * blk[..., :1 + n + nc]
+        rhs[..., 0] += Ks
         if npar - 1 in cols:
-            Rp[..., cols.index(npar - 1)] += (P / omega) * f + (P * P / omega) * s[:, :, None] * ft
-        return R, Rx, Rp.reshape(J, m * n, nc), fx, P, X
+            rhs[..., 1 + n + cols.index(npar - 1)] += (P / omega) * f + (P * P / omega) * s[:, :, None] * ft
+        return rhs.reshape(J, m * n, 1 + n + nc), fx, P, X
 
     def residuals(self, x: np.ndarray, K: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The stage residuals R (N, nm) and continuity residuals C (N, n) alone,
@@ -840,8 +853,8 @@ class System:
         if self.stagewise:
             cols = parameter_columns(self.model, columns)
             h = self.mesh.h
-            R, Rx, Rp, fx, P, X = self.stage_evaluation(x, K, self.mesh.tau, h, np.asarray(p, float), cols)
-            rhs = np.concatenate([R[:, :, None], Rx, Rp], axis=2)
+            rhs, fx, P, X = self.stage_rhs(x, K, self.mesh.tau, h, np.asarray(p, float), cols)
+            R = rhs[:, :, 0].copy()        # kept by the Linearization; rhs is not
             stages = None
             if self.position_states:
                 # the reduced elimination needs no full stage Jacobian (it would take
