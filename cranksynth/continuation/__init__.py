@@ -16,6 +16,8 @@ engine (:mod:`.engine`) and return a :class:`Branch` (:mod:`.result`).
 from .api import (
     check_range,
     continuation,
+    default_tongue_bounds,
+    domain_bounds,
     frequency_response,
     instability_width,
     period_doubled_branch,
@@ -27,6 +29,7 @@ from .options import ContinuationOptions, TongueOptions
 from .result import Branch, Curve, InstabilityInterval, IntervalStatus, Segment, StopReason
 
 __all__ = ["Branch", "ContinuationOptions", "Curve", "InstabilityInterval", "IntervalStatus", "Segment",
-           "StopReason", "TongueOptions", "check_range", "continuation", "frequency_response",
+           "StopReason", "TongueOptions", "check_range", "continuation", "default_tongue_bounds",
+           "domain_bounds", "frequency_response",
            "instability_width", "period_doubled_branch", "period_doubled_branches", "special_point_curve",
            "tongue"]

@@ -544,7 +544,8 @@ def period_doubled_branches(branch: Branch, omega: tuple[float, float] | None = 
 @single_threaded
 def special_point_curve(point: SpecialPoint, parameter: str, bounds: tuple[float, float],
                         omega: tuple[float, float] | None = None,
-                        options: TongueOptions | None = None, both: bool = True) -> Branch:
+                        options: TongueOptions | None = None, both: bool = True,
+                        progress=None) -> Branch:
     """Continue an LP or PD of a frequency response in (Omega, parameter).
 
     A fold (LP) or period doubling (PD) is a regular solution of the
@@ -569,6 +570,8 @@ def special_point_curve(point: SpecialPoint, parameter: str, bounds: tuple[float
     options : TongueOptions, optional
     both : bool
         Continue in both directions from the point (the whole curve).
+    progress : callable, optional
+        Called with Omega after each accepted step (of either direction).
 
     Returns
     -------
@@ -614,11 +617,11 @@ def special_point_curve(point: SpecialPoint, parameter: str, bounds: tuple[float
     start.tangent = problem.tangent(start, e)
     box = {0: (om_lo, om_hi), 1: (lo, hi)}
     events = (Event("TP", bracket_tol=1e-11, position=n + 1, robust=True),)
-    fwd = follow(problem, start, box, opts, events, ("TP",))
+    fwd = follow(problem, start, box, opts, events, ("TP",), progress=progress)
     runs = [(fwd.points, fwd, False)]
     if both:
         back = Point(start.x, start.K, start.p, start.lin, start.Ps, start.S, start.J, tangent=-start.tangent)
-        bwd = follow(problem, back, box, opts, events, ("TP",))
+        bwd = follow(problem, back, box, opts, events, ("TP",), progress=progress)
         runs = _both_ways(bwd, fwd)
     return _assemble(problem, cfg, runs, parameter, point.kind,
                      {"omega": (om_lo, om_hi), parameter: (lo, hi)}, opts, orb.k)
@@ -709,17 +712,98 @@ def instability_width(design, near: float = 2.0, omega: tuple[float, float] | No
     return InstabilityInterval(pd1, pd2, float(w_hi - w_lo), status, near, (lo, hi), mults)
 
 
+def domain_bounds(design, parameter: str, bounds: tuple[float, float]) -> tuple[float, float]:
+    """``bounds`` of a design parameter clipped to the closed hull of its domain.
+
+    The domain is the model's (``model.domain``: e.g. xi in (0, 1), eta in
+    (0, 0.2], S >= 0).  An open end of the domain stays as the bound (xi's 0,
+    eta's 0): :func:`special_point_curve` approaches it to 1e-12 relative, as
+    it does for bounds given by the caller.
+
+    Parameters
+    ----------
+    design : Design or Configured
+    parameter : str
+        A design parameter of the model.
+    bounds : (float, float)
+        lo < hi, finite.
+
+    Returns
+    -------
+    (float, float)
+        The clipped (lo, hi), lo < hi.
+
+    Raises
+    ------
+    ParameterError
+        An unknown parameter, or bounds that do not meet the domain (the
+        clipped range would be empty).
+    """
+    check_system(design, "design")
+    model = design.model
+    if parameter not in model.design_parameters:
+        raise ParameterError("parameter", parameter, f"one of {', '.join(model.design_parameters)}")
+    lo, hi = check_range("bounds", bounds, lower=None)
+    d_lo, d_hi, lo_open, hi_open = model.domain(parameter)
+    c_lo, c_hi = max(lo, d_lo), min(hi, d_hi)
+    if not c_lo < c_hi:
+        rng = ("(" if lo_open else "[") + f"{d_lo:g}, {d_hi:g}" + (")" if hi_open else "]")
+        raise ParameterError("bounds", list(bounds), f"a range that meets {parameter}'s domain {rng}")
+    return float(c_lo), float(c_hi)
+
+
+def default_tongue_bounds(design, parameter: str) -> tuple[float, float]:
+    """The default bounds of :func:`tongue`: (0, min(0.99, 5 xi)) for xi,
+    (0, max(2 value, 1)) otherwise, clipped to the parameter's domain
+    (:func:`domain_bounds`: eta's (0, 0.2] gives (0, 0.2)).
+    The single-mode rod's parameters (domains (0, 1) and [0, inf)) keep
+    the unclipped rule."""
+    check_system(design, "design")
+    if parameter not in design.model.design_parameters:
+        raise ParameterError("parameter", parameter, f"one of {', '.join(design.model.design_parameters)}")
+    v = check_finite(parameter, design.value(parameter))
+    raw = (0.0, min(0.99, 5 * v)) if parameter == "xi" else (0.0, max(2 * v, 1.0))
+    return domain_bounds(design, parameter, raw)
+
+
 def tongue(design, parameter: str = "xi", bounds: tuple[float, float] | None = None,
-           near: float = 2.0, options: TongueOptions | None = None) -> Branch:
+           near: float = 2.0, options: TongueOptions | None = None,
+           omega: tuple[float, float] | None = None, progress=None) -> Branch:
     """The boundary of the main nose of instability in (Omega, parameter).
 
     Starts from the PD1 of :func:`instability_width` at the design and
     continues the PD curve in both directions over ``bounds`` (default
-    (0, 5 xi) for xi, (0, max(2 value, 1)) otherwise) and Omega in
-    (0.3 near, 1.8 near).
+    :func:`default_tongue_bounds`: (0, 5 xi) for xi, (0, max(2 value, 1))
+    otherwise, inside the parameter's domain) and ``omega``.
+
+    Parameters
+    ----------
+    design : Design or Configured
+    parameter : str
+        A design parameter of the model.
+    bounds : (float, float), optional
+        Bounds of the parameter (given bounds are not clipped: one outside
+        the domain is refused by :func:`special_point_curve`).
+    near : float
+        A speed inside the instability interval, > 0 (2: the principal
+        parametric resonance).
+    options : TongueOptions, optional
+        ``max_steps`` bounds each direction of the curve (and so its cost:
+        seconds a point for the distributed rod, docs/distributed.md 8.4).
+    omega : (float, float), optional
+        Bounds of Omega; default (0.3 near, 1.8 near).
+    progress : callable, optional
+        Called with Omega after each accepted step of the curve.
+
+    Returns
+    -------
+    Branch
+        ``kind`` "PD"; ``complete`` says whether every run ended at the bounds.
 
     Raises
     ------
+    ParameterError
+        An unknown parameter, bad bounds or speeds.
     ConvergenceError
         No period doubling near ``near`` (the response there is stable
         against period doubling): there is no tongue through this design.
@@ -729,15 +813,17 @@ def tongue(design, parameter: str = "xi", bounds: tuple[float, float] | None = N
     if parameter not in model.design_parameters:
         raise ParameterError("parameter", parameter, f"one of {', '.join(model.design_parameters)}")
     if bounds is None:
-        v = design.value(parameter)
-        bounds = (0.0, min(0.99, 5 * v)) if parameter == "xi" else (0.0, max(2 * v, 1.0))
+        bounds = default_tongue_bounds(design, parameter)
+    near = check_omega(near, "near")
+    om = check_range("omega", omega if omega is not None else (0.3 * near, 1.8 * near))
     iv = instability_width(design, near)
     start = iv.pd1 or iv.pd2
     if start is None:
         raise ConvergenceError(f"no period doubling near Omega={near:g} at this design "
                                f"({iv.status.value}): no tongue to continue")
-    return special_point_curve(start, parameter, bounds, omega=(0.3 * near, 1.8 * near), options=options)
+    return special_point_curve(start, parameter, bounds, omega=om, options=options, progress=progress)
 
 
-__all__ = ["check_range", "continuation", "frequency_response", "instability_width",
-           "period_doubled_branch", "period_doubled_branches", "special_point_curve", "tongue"]
+__all__ = ["check_range", "continuation", "default_tongue_bounds", "domain_bounds", "frequency_response",
+           "instability_width", "period_doubled_branch", "period_doubled_branches", "special_point_curve",
+           "tongue"]

@@ -44,7 +44,8 @@ class Model:
     Subclasses set ``name``, ``n``, ``parameter_names`` (``"omega"`` last),
     ``defaults``, ``state_names`` and ``output`` and implement
     :meth:`expression`; they may override :meth:`check_value` (the domain
-    of each parameter) and :meth:`guess` (a cold-start guess).
+    of each parameter, with :meth:`domain` its ends) and :meth:`guess` (a
+    cold-start guess).
 
     Attributes
     ----------
@@ -135,6 +136,14 @@ class Model:
         if name == "omega" and x <= 0.0:
             raise ParameterError(name, value, "> 0")
         return x
+
+    def domain(self, name: str) -> tuple[float, float, bool, bool]:
+        """The values :meth:`check_value` admits for one parameter:
+        ``(lo, hi, lo_open, hi_open)`` (an open end is excluded; +-inf for no
+        bound).  A model that narrows :meth:`check_value` overrides this too,
+        so that defaults (e.g. a tongue's bounds) can be placed inside it."""
+        self.index(name)
+        return (0.0, math.inf, True, True) if name == "omega" else (-math.inf, math.inf, False, False)
 
     def guess(self, values: np.ndarray, omega: float,
               t: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
@@ -319,6 +328,12 @@ class ForcedODE(Model):
         if not lo <= x <= hi:
             raise ParameterError(name, value, f"[{lo:g}, {hi:g}] (model {self.name!r})")
         return x
+
+    def domain(self, name: str) -> tuple[float, float, bool, bool]:
+        lo, hi, lo_open, hi_open = super().domain(name)
+        b_lo, b_hi = (self.bounds or {}).get(name, (-math.inf, math.inf))
+        # the closed user bounds narrow the base domain (omega > 0)
+        return (max(lo, b_lo), min(hi, b_hi), lo_open and lo >= b_lo, hi_open and hi <= b_hi)
 
     def __reduce__(self):
         # A model travels to worker processes as its definition; the rhs must

@@ -176,6 +176,10 @@ class DistributedRodModel(Model):
     def check_value(self, name: str, value: object) -> float:
         return check_parameter(name, value)
 
+    def domain(self, name: str) -> tuple[float, float, bool, bool]:
+        self.index(name)
+        return DOMAINS[name]
+
     def arclength_weights(self, values) -> np.ndarray:
         """Weights of the states in the continuation's arclength (AUTO's THU).
 

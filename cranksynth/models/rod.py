@@ -95,6 +95,10 @@ class RodModel(Model):
             raise ParameterError(name, value, rng)
         return x
 
+    def domain(self, name: str) -> tuple[float, float, bool, bool]:
+        self.index(name)
+        return DOMAINS[name]
+
     def guess(self, values: np.ndarray, omega: float, t: np.ndarray):
         t = np.asarray(t, float)
         xi, mu2 = float(values[1]), float(values[2])
