@@ -21,6 +21,7 @@ import numpy as np
 from . import files
 from ._util import outdir
 from .errors import ConvergenceError, ParameterError, check_int
+from .models.continuum import MAX_MODES as DISTRIBUTED_MAX_MODES
 from .models.rod import MAX_MODES
 from .params import ALL_VARIANTS, DISTRIBUTED, Design
 
@@ -56,7 +57,8 @@ EXAMPLES = {
                  "cranksynth response --physical rod.toml --rpm 700 6700 --csv resp.csv",
                  "cranksynth response --S 0.2 --xi 0.05 --mu2 0.02 --omega 0.8 1.2"],
     "tongue": ["cranksynth tongue --case 5 --range 0 0.03 --plot tongue.png",
-               "cranksynth tongue --physical rod.toml --param S --range 0 1.5 --json tongue.json"],
+               "cranksynth tongue --physical rod.toml --param S --range 0 1.5 --json tongue.json",
+               "cranksynth tongue --case 5 --eta 0.005 --alpha2 3.1 --range 0.0099 0.0101   # distributed"],
     "optimize": ["cranksynth optimize examples/superharmonic_third.toml        # global search (1 variable)",
                  "cranksynth optimize examples/band_design.toml --report out/band",
                  "cranksynth optimize problem.toml --method scp --no-certify --json -"],
@@ -67,7 +69,8 @@ EXAMPLES = {
                   "cranksynth reproduce all"],
     "modal": ["cranksynth modal --physical rod.toml --rpm 500 8000 --plot campbell.png",
               "cranksynth modal --case 5 --omega 0.3 5 --convergence 4 --json modal.json",
-              "cranksynth modal --physical rod.toml --variant distributed   # transverse and axial, in Hz"],
+              "cranksynth modal --physical rod.toml --variant distributed   # transverse and axial, in Hz",
+              "cranksynth modal --case 5 --eta 0.01 --alpha2 3.1 --omega 1.78 1.86 --convergence 2"],
     "tolerance": ["cranksynth tolerance --physical rod.toml --rpm 3000 --tol m_slider=2g --tol r=0.02mm "
                   "--n 1000 --limit stress_MPa<=130 --report tol",
                   "cranksynth tolerance --tol S=5% --tol mu2=0.002 --n 200 --serial --json tol.json"],
@@ -1020,12 +1023,10 @@ def _cmd_modal(args: argparse.Namespace) -> int:
     given = args.omega is not None or args.rpm is not None
     lo, hi = omega_from_args(args, scales, single=False) if given else (0.05, 5.0)
     conv = None
-    if args.convergence is not None and design.distributed:
-        raise ParameterError("--convergence", args.convergence, "no --convergence for the distributed rod "
-                             "(a frequency response per N takes minutes on it: cs.modal_convergence(design, "
-                             "omega=..., modes=...) over a narrow band)")
     if args.convergence is not None:
-        top = check_int("--convergence", args.convergence, 2, MAX_MODES)
+        # the distributed rod is discretized for each N: it resolves at most continuum.MAX_MODES
+        top = check_int("--convergence", args.convergence, 2,
+                        DISTRIBUTED_MAX_MODES if design.distributed else MAX_MODES)
         conv = tuple(range(1, top + 1))
     check_int("--samples", args.samples, 2, 2000)
     for k in args.orders:
@@ -1069,20 +1070,47 @@ def _modal_lines(data: dict, si: bool) -> list[str]:
         out.append("  (none in the range)")
     conv = data.get("convergence")
     if conv:
-        ns = conv["modes"]
-        out.append("modal convergence (Galerkin rod, N = " + ", ".join(map(str, ns)) + " modes): Omega of "
-                   "each special point")
-        out.append("  " + f"{'point':<8}" + "".join(f"{'N=' + str(m):>14}" for m in ns))
-        for row in conv["rows"]:
-            cells = "".join(f"{row['omega'][str(m)]:14.8f}" if row["omega"][str(m)] is not None
-                            else f"{'-':>14}" for m in ns)
-            out.append(f"  {row['label']:<8}{cells}")
-        widths = conv.get("widths") or {}
-        if any(widths.values()):
-            out.append("  width  " + "".join(f"{w['width']:14.8f}" if w else f"{'-':>14}"
-                                             for w in (widths.get(str(m)) for m in ns)))
-        for p in conv["new_points"]:
-            out.append(f"  {p['label']} at Omega {p['omega']:.6f} appears only with more modes")
+        out += _convergence_lines(conv, si)
+    return out
+
+
+def _convergence_lines(conv: dict, si: bool) -> list[str]:
+    """The special points (and widths) per N, as the API's ModalConvergence has them; the rpm
+    beside each Omega for an SI rod."""
+    ns = conv["modes"]
+    lo, hi = conv["omega"]
+    what = ("distributed rod, its own model discretized for N = " if conv.get("model") == "distributed"
+            else "Galerkin rod, N = ")
+    out = [f"modal convergence ({what}" + ", ".join(map(str, ns)) + f" modes; Omega {lo:g}..{hi:g}): "
+           + ("Omega (rpm)" if si else "Omega") + " of each special point"]
+    cw = 24 if si else 14
+
+    def cell(w, rpm) -> str:
+        if w is None:
+            return f"{'-':>{cw}}"
+        return f"{w:14.8f}" + (f" ({rpm:7.1f})" if si and rpm is not None else "")
+
+    out.append("  " + f"{'point':<8}" + "".join(f"{'N=' + str(m):>{cw}}" for m in ns))
+    for row in conv["rows"]:
+        rpm = row.get("rpm") or {}
+        out.append(f"  {row['label']:<8}" + "".join(cell(row["omega"][str(m)], rpm.get(str(m))) for m in ns))
+    widths = conv.get("widths") or {}
+    if any(widths.values()):
+        w_rpm = conv.get("width_rpm") or {}
+        cells = []
+        for m in ns:
+            w = widths.get(str(m))
+            if not w:
+                cells.append(f"{'-':>{cw}}")
+                continue
+            # an end beyond the search range: the width is a lower bound
+            mark = ">=" if w.get("status") == "bound" else ""
+            r = w_rpm.get(str(m)) if si else None
+            txt = f"{mark}{w['width']:.8f}" + ("" if r is None else f" ({r:.1f})")
+            cells.append(f"{txt:>{cw}}")
+        out.append("  width  " + "".join(cells))
+    for p in conv["new_points"]:
+        out.append(f"  {p['label']} at Omega {p['omega']:.6f} appears only with more modes")
     return out
 
 
@@ -1097,7 +1125,9 @@ def _register_modal(p: argparse.ArgumentParser) -> None:
                         "with a mode the model leaves out are named")
     p.add_argument("--convergence", type=int, default=None, metavar="N",
                    help=f"also compare the special points and the instability width for N = 1..N "
-                        f"Galerkin modes (2..{MAX_MODES}; one frequency response per N)")
+                        f"Galerkin modes (2..{MAX_MODES}; one frequency response per N); the distributed "
+                        f"rod: its own model discretized for N = 1..N modes (2..{DISTRIBUTED_MAX_MODES}; "
+                        "seconds per response point: give a narrow --omega band)")
     p.add_argument("--near", type=float, default=2.0,
                    help="a speed inside the principal parametric interval, for the widths [2.0]")
     add_output_flags(p)
@@ -1112,19 +1142,56 @@ COMMANDS["modal"] = ("natural frequencies, the Campbell diagram (crank orders x 
 # ---------------------------------------------------------------------------
 
 
+#: Default step limit of each direction of a tongue's PD curve: the engine's (TongueOptions)
+#: for the rod ODEs; for the distributed rod, whose curve costs seconds a step (docs/distributed.md
+#: 8.4), a limit that keeps the default run to minutes.
+TONGUE_MAX_STEPS = 2000
+TONGUE_MAX_STEPS_DISTRIBUTED = 25
+
+
+class _CurveProgress:
+    """Progress of a PD curve on a terminal's stderr: steps taken of the limit, Omega, seconds."""
+
+    def __init__(self, args: argparse.Namespace, what: str, limit: int) -> None:
+        import time
+
+        self.on = not args.quiet and sys.stderr.isatty()
+        self.what, self.limit, self.steps, self.t0, self.clock = what, limit, 0, time.perf_counter(), time
+        if self.on:
+            sys.stderr.write(f"\r{what}: locating the period doublings ...")
+            sys.stderr.flush()
+
+    def __call__(self, omega: float) -> None:
+        self.steps += 1
+        if self.on:
+            sec = self.clock.perf_counter() - self.t0
+            sys.stderr.write(f"\r{self.what}: step {self.steps} (at most {self.limit} each way), "
+                             f"Omega = {omega:.5f}, {sec:.0f} s   ")
+            sys.stderr.flush()
+
+    def end(self) -> None:
+        if self.on:
+            sys.stderr.write("\r" + " " * 78 + "\r")
+            sys.stderr.flush()
+
+
 def _cmd_tongue(args: argparse.Namespace) -> int:
     from .study.commands import check_tongue_args, tongue_result
 
     check_outputs(args)
-    design, scales = design_from_args(args, distributed="a PD curve of the distributed rod costs about "
-                                      "10 s a point: cs.tongue(design, ...) from Python "
-                                      "(docs/distributed.md section 8.4)")
+    design, scales = design_from_args(args)
     par = args.param
     given = args.omega is not None or args.rpm is not None
     om = omega_from_args(args, scales, single=False) if given else None
-    check_tongue_args(design, par, args.range, args.near, om)      # bad input costs nothing
-    iv, cv, data = tongue_result(design, scales, par, args.range, args.near, om)
-    t = data["tongue"]
+    steps = args.max_steps
+    if steps is None:
+        steps = TONGUE_MAX_STEPS_DISTRIBUTED if design.distributed else TONGUE_MAX_STEPS
+    check_tongue_args(design, par, args.range, args.near, om, steps)      # bad input costs nothing
+    cb = _CurveProgress(args, f"PD curve in (Omega, {par})", steps)
+    try:
+        iv, cv, data = tongue_result(design, scales, par, args.range, args.near, om, steps, progress=cb)
+    finally:
+        cb.end()
     if args.json:
         files.write_json(args.json, data)
     if args.plot:
@@ -1132,42 +1199,63 @@ def _cmd_tongue(args: argparse.Namespace) -> int:
 
         files.save_figure(plot_tongue(data, scales), args.plot, dpi=120)
     if not args.quiet and args.json != "-":
-        (b_lo, b_hi), (o_lo, o_hi) = t["bounds"], t["omega_bounds"]
-        print(f"PD curve in (Omega, {par}) from {data['start']}: {t['n_points']} points, {par} in "
-              f"[{b_lo:g}, {b_hi:g}], Omega in [{o_lo:g}, {o_hi:g}]; {cv.stop_detail}")
-        print(f"  at {par}={getattr(design, par):g}: PD1 "
-              + (f"{iv.pd1.omega:.8f}" if iv.pd1 else "-") + ", PD2 "
-              + (f"{iv.pd2.omega:.8f}" if iv.pd2 else "-") + f", width {iv.width:.8f}")
-        for w, q in cv.turning_points:
-            print(f"  turning point of the curve: {par} = {q:.8g} at Omega = {w:.8g}")
-        if t["tip"] is not None and t["tip"]["located"]:
-            tip = t["tip"]
-            si = "" if tip.get("rpm") is None else f" ({tip['rpm']:.1f} rpm)"
-            if tip.get("crank_radius_mm") is not None:
-                si += f", a crank radius of {tip['crank_radius_mm']:.4g} mm"
-            print(f"  tongue tip (located): {par} = {tip['value']:.10g} at Omega = {tip['omega']:.10g}{si}")
-        ivd = data["instability"]
-        if scales is not None:
-            e1 = f"{ivd['pd1']['rpm']:.1f}" if ivd["pd1"] else "-"
-            e2 = f"{ivd['pd2']['rpm']:.1f}" if ivd["pd2"] else "-"
-            for bnd in ivd["bounds"]:          # a bound stands in for an end beyond the range
-                if bnd["end"] == "PD1":
-                    e1 = f"< {bnd['rpm']:.1f}"
-                else:
-                    e2 = f"> {bnd['rpm']:.1f}"
-            width = "" if ivd["width_rpm"] is None else (
-                f", width {'>= ' if ivd['status'] == 'bound' else ''}{ivd['width_rpm']:.1f} rpm")
-            print(f"  in rpm: PD1 {e1}, PD2 {e2}{width}")
+        print("\n".join(_tongue_lines(data, par, getattr(design, par), iv, cv, scales is not None)))
     return 0
+
+
+def _tongue_lines(data: dict, par: str, value: float, iv, cv, si: bool) -> list[str]:
+    """The tongue's summary: what the curve covers of its bounds (complete only when every run
+    ended at the bounds, checked from the runs), the interval at the design, the turning points."""
+    t = data["tongue"]
+    (b_lo, b_hi), (o_lo, o_hi) = t["bounds"], t["omega_bounds"]
+    cov = t["covered"]
+    (c_lo, c_hi), (w_lo, w_hi) = cov["values"], cov["omega"]
+    rpm = f" ({cov['rpm'][0]:.1f}..{cov['rpm'][1]:.1f} rpm)" if si and cov["rpm"] else ""
+    state = ("complete: each direction ended at the bounds" if t["complete"] else
+             f"INCOMPLETE (at most {t['max_steps']} steps each way: --max-steps)")
+    out = [f"PD curve in (Omega, {par}) from {data['start']}: {t['n_points']} points in "
+           f"{t['wall_time']:.1f} s covering {par} {c_lo:.6g}..{c_hi:.6g}, Omega {w_lo:.6g}..{w_hi:.6g}{rpm} "
+           f"of the bounds {par} [{b_lo:g}, {b_hi:g}], Omega [{o_lo:g}, {o_hi:g}]; {state}",
+           f"  the runs: {cv.stop_detail}",
+           f"  at {par}={value:g}: PD1 " + (f"{iv.pd1.omega:.8f}" if iv.pd1 else "-") + ", PD2 "
+           + (f"{iv.pd2.omega:.8f}" if iv.pd2 else "-") + f", width {iv.width:.8f}"]
+    for w, q in cv.turning_points:
+        out.append(f"  turning point of the curve: {par} = {q:.8g} at Omega = {w:.8g}")
+    if t["tip"] is not None and t["tip"]["located"]:
+        tip = t["tip"]
+        tip_si = "" if tip.get("rpm") is None else f" ({tip['rpm']:.1f} rpm)"
+        if tip.get("crank_radius_mm") is not None:
+            tip_si += f", a crank radius of {tip['crank_radius_mm']:.4g} mm"
+        out.append(f"  tongue tip (located): {par} = {tip['value']:.10g} at Omega = "
+                   f"{tip['omega']:.10g}{tip_si}")
+    ivd = data["instability"]
+    if si:
+        e1 = f"{ivd['pd1']['rpm']:.1f}" if ivd["pd1"] else "-"
+        e2 = f"{ivd['pd2']['rpm']:.1f}" if ivd["pd2"] else "-"
+        for bnd in ivd["bounds"]:          # a bound stands in for an end beyond the range
+            if bnd["end"] == "PD1":
+                e1 = f"< {bnd['rpm']:.1f}"
+            else:
+                e2 = f"> {bnd['rpm']:.1f}"
+        width = "" if ivd["width_rpm"] is None else (
+            f", width {'>= ' if ivd['status'] == 'bound' else ''}{ivd['width_rpm']:.1f} rpm")
+        out.append(f"  in rpm: PD1 {e1}, PD2 {e2}{width}")
+    return out
 
 
 def _register_tongue(p: argparse.ArgumentParser) -> None:
     add_design_flags(p)
-    p.add_argument("--param", default="xi", help="the second parameter of the tongue [xi]")
+    p.add_argument("--param", default="xi",
+                   help="the second parameter of the tongue, a parameter of the design's model [xi]")
     p.add_argument("--range", type=float, nargs=2, metavar=("LO", "HI"), default=None,
-                   help="bounds of --param [0 .. 3 x its value]")
+                   help="bounds of --param, 0 <= LO < HI inside its domain [0 .. 3 x its value: xi at most "
+                        "0.99, the others at least 1; clipped to the domain, e.g. eta's (0, 0.2]]")
     p.add_argument("--near", type=float, default=2.0,
                    help="a speed inside the instability interval [2.0, the principal parametric resonance]")
+    p.add_argument("--max-steps", type=int, default=None, metavar="N",
+                   help=f"steps of each direction of the PD curve, 1..200000 [{TONGUE_MAX_STEPS}; the "
+                        f"distributed rod: {TONGUE_MAX_STEPS_DISTRIBUTED}, its curve costs seconds a step]; "
+                        "a curve stopped by it is reported incomplete")
     add_omega_flags(p, nargs=2)
     add_output_flags(p)
 

@@ -399,7 +399,8 @@ def plot_tongue(data: dict, rpm=None, ax=None):
     -----
     The shading is :func:`tongue_polygon`: the curve closed along the plot's
     bounds on the side that holds the middle of the design's instability
-    interval (the parametrically unstable side).
+    interval (the parametrically unstable side); a curve that is not
+    ``complete`` (a run stopped before the bounds) is drawn unshaded.
     """
     t = data.get("tongue") or {}
     if not t.get("available") or not t.get("omega"):
@@ -418,9 +419,14 @@ def plot_tongue(data: dict, rpm=None, ax=None):
         inside = (0.5 * (iv["pd1"]["omega"] + iv["pd2"]["omega"]), t["design_value"])
     elif iv.get("near") is not None and iv.get("status") in ("complete", "bound"):
         inside = (iv["near"], t["design_value"])
-    poly = tongue_polygon(w, q, box, inside)
-    ax.fill(poly[:, 0], poly[:, 1], color="tab:red", alpha=0.12, lw=0, gid="tongue-inside",
-            label="parametrically unstable")
+    if t.get("complete", True):
+        poly = tongue_polygon(w, q, box, inside)
+        ax.fill(poly[:, 0], poly[:, 1], color="tab:red", alpha=0.12, lw=0, gid="tongue-inside",
+                label="parametrically unstable")
+    else:
+        # a run stopped before the bounds: closing the curve along the box would claim
+        # instability where nothing was computed
+        ax.plot([], [], " ", label="curve stopped before the bounds: inside not shaded")
     ax.plot(w, q, color="tab:red", lw=1.4, label=f"{t.get('kind', 'PD')} curve (boundary of the tongue)")
     ax.axhline(t["design_value"], color="k", lw=0.8, ls="--",
                label=f"this design: {par} = {t['design_value']:.4g}")

@@ -87,13 +87,9 @@ def rod_files(tmp_path):
     (["orbit", "--variant", "distributed", "--omega", 1], "--eta"),
     (["orbit", "--eta", 0.01, "--alpha2", 3, "--variant", "galerkin", "--omega", 1], "--variant"),
     (["orbit", "--eta", 0.01, "--alpha2", 3, "--modes", 9, "--omega", 1], "--modes"),
-    (["tongue", "--case", 5, "--eta", 0.01, "--alpha2", 3], "--eta"),
-    (["tongue", "--variant", "distributed"], "--variant"),
     (["tolerance", "--eta", 0.01, "--alpha2", 3, "--tol", "S=0.01", "--n", 2, "--serial"], "--eta"),
     (["tolerance", "--variant", "distributed", "--tol", "S=0.01", "--n", 2, "--serial"], "--variant"),
-    (["modal", "--eta", 0.01, "--alpha2", 3, "--convergence", 2], "--convergence"),
     (["orbit", "--physical", "PLAIN", "--eta", 0.01, "--omega", 1], "--eta"),
-    (["tongue", "--physical", "DIST"], "model"),
     (["tolerance", "--physical", "DIST", "--tol", "m_slider=1g", "--n", 2, "--serial"], "model"),
 ])
 def test_commands_refuse_the_distributed_rod_naming_the_field(argv, field, rod_files, capsys):

@@ -12,7 +12,6 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ConvergenceError, ParameterError, check_finite, check_int, check_omega
-from ..params import DESIGN_FIELDS
 from ..stress import VALIDITY
 from . import serialize as ser
 from . import verdict as vd
@@ -118,37 +117,77 @@ def branch_table(branches: list[tuple[str, object]], scales=None) -> list[list]:
     return rows
 
 
-def check_tongue_args(design, parameter: str, value_range, near: float, omega) -> tuple:
+def _domain_text(lo: float, hi: float, lo_open: bool, hi_open: bool) -> str:
+    return ("(" if lo_open else "[") + f"{lo:g}, {hi:g}" + (")" if hi_open else "]")
+
+
+def check_tongue_args(design, parameter: str, value_range, near: float, omega,
+                      max_steps: int | None = None) -> tuple:
     """Validate a tongue request before any work: ((lo, hi) of the parameter, (lo, hi) in
     Omega, near).
+
+    Without ``value_range`` the parameter's bounds are
+    :func:`~cranksynth.study.spec.tongue_bounds`' (0 .. 3 x its value; xi at most
+    0.99, the others at least 1) clipped to the parameter's domain
+    (:func:`~cranksynth.continuation.domain_bounds`: eta's (0, 0.2]).
 
     Raises
     ------
     ParameterError
-        ``--param`` not a design parameter, ``--range`` not 0 <= LO < HI (< 1 for xi),
-        ``--near`` not a speed inside the Omega range.
+        ``--param`` not a parameter of the design's model, ``--range`` not 0 <= LO < HI
+        inside the parameter's domain (HI < 1 for xi, <= 0.2 for eta), ``--near`` not a
+        speed inside the Omega range, ``--max-steps`` not 1..200000.
     """
-    if parameter not in DESIGN_FIELDS:
-        raise ParameterError("--param", parameter, f"one of {', '.join(DESIGN_FIELDS)}")
+    from ..continuation import domain_bounds
+    from ..continuation.options import MAX_STEPS
+
+    params = design.model.design_parameters
+    if parameter not in params:
+        raise ParameterError("--param", parameter, f"one of {', '.join(params)}")
+    if max_steps is not None:
+        check_int("--max-steps", max_steps, 1, MAX_STEPS)
+    d_lo, d_hi, lo_open, hi_open = design.model.domain(parameter)
     if value_range is not None:
         lo, hi = (check_finite("--range", v) for v in value_range)
-        if not 0.0 <= lo < hi or (parameter == "xi" and hi >= 1.0):
-            raise ParameterError("--range", value_range,
-                                 "LO HI with 0 <= LO < HI" + (" < 1" if parameter == "xi" else ""))
+        bottom = max(0.0, d_lo)          # an open end is approached by the curve itself
+        top_ok = hi < d_hi or (hi == d_hi and not hi_open)
+        if not (bottom <= lo < hi and top_ok):
+            top = "" if d_hi == np.inf else f" {'<' if hi_open else '<='} {d_hi:g}"
+            raise ParameterError("--range", value_range, f"LO HI with {bottom:g} <= LO < HI{top} "
+                                 f"({parameter} in {_domain_text(d_lo, d_hi, lo_open, hi_open)})")
     near = check_omega(near, "--near")
     bounds, om = tongue_bounds(design, parameter, near, value_range, omega)
+    if value_range is None:
+        bounds = domain_bounds(design, parameter, bounds)
     if not om[0] < near < om[1]:
         raise ParameterError("--near", near, f"inside the Omega range ({om[0]:g}, {om[1]:g})")
     return bounds, om, near
 
 
 def tongue_result(design, scales, parameter: str = "xi", value_range=None, near: float = 2.0,
-                  omega=None) -> tuple[object, object, dict]:
+                  omega=None, max_steps: int | None = None, progress=None) -> tuple[object, object, dict]:
     """The instability interval near ``near`` and the PD curve (tongue) in (Omega, parameter).
+
+    The same computation as :func:`cranksynth.tongue` with these bounds, speeds and
+    ``TongueOptions(max_steps=max_steps)``: :func:`~cranksynth.instability_width`, then
+    :func:`~cranksynth.special_point_curve` from its first period doubling.
+
+    Parameters
+    ----------
+    max_steps : int, optional
+        Steps of each direction of the curve, 1..200000 (default
+        ``TongueOptions.max_steps``, 2000): the curve's cost (seconds a point for the
+        distributed rod).
+    progress : callable, optional
+        Called with Omega after each accepted step of the curve.
 
     Returns
     -------
     (InstabilityInterval, Branch, dict)
+        ``dict["tongue"]`` has ``covered`` (the ranges of Omega and of the parameter
+        the curve's points span, and in rpm for an SI rod), ``max_steps`` and
+        ``complete`` (every run ended at the bounds: checked from the runs, false
+        when one stopped at the step limit or failed).
 
     Raises
     ------
@@ -157,18 +196,24 @@ def tongue_result(design, scales, parameter: str = "xi", value_range=None, near:
     ConvergenceError
         No period doubling near ``near`` (nothing to continue).
     """
-    from ..continuation import instability_width, special_point_curve
+    from ..continuation import TongueOptions, instability_width, special_point_curve
 
-    bounds, om, near = check_tongue_args(design, parameter, value_range, near, omega)
+    bounds, om, near = check_tongue_args(design, parameter, value_range, near, omega, max_steps)
+    options = TongueOptions() if max_steps is None else TongueOptions(max_steps=max_steps)
     iv = instability_width(design, near=near)
     start = iv.pd1 or iv.pd2
     if start is None:
         raise ConvergenceError(f"no period doubling near Omega={near:g} at this design (the response "
                                f"there is stable against period doubling): no tongue to continue")
-    cv = special_point_curve(start, parameter, bounds, omega=om)
+    cv = special_point_curve(start, parameter, bounds, omega=om, options=options, progress=progress)
     units = ser.Units(scales)
+    t = ser.tongue_data(cv, design, bounds, om, units)
+    w_lo, w_hi = float(np.min(cv.omega)), float(np.max(cv.omega))
+    t["covered"] = {"omega": [w_lo, w_hi], "values": list(cv.covered),
+                    "rpm": None if scales is None else [units.rpm(w_lo), units.rpm(w_hi)]}
+    t["max_steps"] = options.max_steps
     data = {"command": "tongue", "design": design.as_dict(), "instability": ser.instability_data(iv, units),
-            "tongue": ser.tongue_data(cv, design, bounds, om, units), "start": start.label}
+            "tongue": t, "start": start.label}
     return iv, cv, data
 
 
@@ -197,8 +242,10 @@ def modal_result(design, scales, omega_range: tuple[float, float], orders=CAMPBE
         one more than the design's (up to 12), so that a crossing with a mode
         the design's model leaves out is seen and named.
     convergence : tuple of int, optional
-        Numbers of Galerkin modes for :func:`~cranksynth.modal.modal_convergence`
-        (None: not computed).
+        Numbers of modes for :func:`~cranksynth.modal.modal_convergence` (None: not
+        computed): the Galerkin rod with N modes, 1..12, or for the distributed rod
+        its own model discretized for N modes, 1..8 (a frequency response per N:
+        seconds a point, so a narrow band).
     near : float or None
         A speed inside the principal parametric interval (convergence widths).
 
@@ -219,8 +266,9 @@ def modal_result(design, scales, omega_range: tuple[float, float], orders=CAMPBE
     n_model = int(design.modes)
     dist = bool(getattr(design, "distributed", False))
     if dist and convergence is not None:
-        raise ParameterError("convergence", list(convergence), "None for the distributed rod (it compares "
-                             "Galerkin rods; the distributed rod's modes are its own --modes)")
+        # modal_convergence takes 1..12; the distributed rod resolves at most continuum.MAX_MODES
+        for m in convergence:
+            check_int("convergence", m, 1, continuum.MAX_MODES)
     # the distributed rod shows its own modes by default (one more is another discretization)
     top = continuum.MAX_MODES if dist else MAX_MODES
     shown = (n_model if dist else min(n_model + 1, MAX_MODES)) if modes_shown is None else check_int(
@@ -252,10 +300,13 @@ def modal_result(design, scales, omega_range: tuple[float, float], orders=CAMPBE
         data["rpm_range"] = [units.rpm(lo), units.rpm(hi)]
         data["rpm_at_omega_1"] = units.rpm(1.0)
     if conv is not None:
-        data["convergence"] = {**conv.as_dict(),
+        # a width with an end beyond the search range is a lower bound (its status says "bound")
+        width_rpm = {str(m): (None if iv is None else units.rpm_width(iv.width))
+                     for m, iv in conv.widths.items()}
+        data["convergence"] = {**conv.as_dict(), "model": "distributed" if dist else "galerkin",
                                "rows": [{**row, "rpm": {n: units.rpm(w) for n, w in row["omega"].items()}}
                                         for row in conv.rows],
-                               "new_points": _new_points(conv)}
+                               "new_points": _new_points(conv), "width_rpm": width_rpm}
     return cb, conv, data
 
 
