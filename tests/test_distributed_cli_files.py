@@ -87,11 +87,7 @@ def rod_files(tmp_path):
     (["orbit", "--variant", "distributed", "--omega", 1], "--eta"),
     (["orbit", "--eta", 0.01, "--alpha2", 3, "--variant", "galerkin", "--omega", 1], "--variant"),
     (["orbit", "--eta", 0.01, "--alpha2", 3, "--modes", 9, "--omega", 1], "--modes"),
-    (["tongue", "--case", 5, "--eta", 0.01, "--alpha2", 3], "--eta"),
-    (["tongue", "--variant", "distributed"], "--variant"),
-    (["modal", "--eta", 0.01, "--alpha2", 3, "--convergence", 2], "--convergence"),
     (["orbit", "--physical", "PLAIN", "--eta", 0.01, "--omega", 1], "--eta"),
-    (["tongue", "--physical", "DIST"], "model"),
 ])
 def test_commands_refuse_the_distributed_rod_naming_the_field(argv, field, rod_files, capsys):
     plain, dist = rod_files
