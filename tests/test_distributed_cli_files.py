@@ -23,6 +23,7 @@ import cranksynth as cs
 from cranksynth import modal
 from cranksynth.report import write_report
 from cranksynth.study import design_of, load_rod_file, load_study_file, run_study, slender, study_spec
+from cranksynth.study.spec import study_problem
 from cranksynth.study.verdict import verdict
 
 CASE5 = {"S": 0.5, "xi": 0.01, "mu2": 0.02}
@@ -206,23 +207,34 @@ def test_a_bad_distributed_design_table_is_named(design, field, tmp_path):
     assert e.value.name == field, e.value
 
 
-def test_a_distributed_study_refuses_an_optimization_table(tmp_path):
+def test_a_distributed_study_takes_an_optimization_table_for_scp(tmp_path):
     f = tmp_path / "study.toml"
-    f.write_text(_toml_table("design", {**CASE5, "eta": 0.01, "alpha2": 3.0})
-                 + '[optimization]\nvariables = {S = [0.0, 1.0]}\n'
-                 'objective = {type = "instability_width"}\n')
+    table = ('[optimization]\nvariables = {S = [0.0, 1.0], eta = [0.005, 0.02]}\n'
+             'objective = {type = "instability_width"}\n')
+    f.write_text(_toml_table("design", {**CASE5, "eta": 0.01, "alpha2": 3.0}) + table)
+    spec, _ = load_study_file(str(f))
+    full = study_spec(spec)
+    prob = study_problem(full, design_of(full)[0])
+    assert prob.base == cs.Design(**CASE5, eta=0.01, alpha2=3.0)
+    assert prob.variables == {"S": (0.0, 1.0), "eta": (0.005, 0.02)}
+    # the NLP method does not take the rod's stage blocks: refused before any computation
+    f.write_text(f.read_text().replace("[optimization]\n", '[optimization]\nmethod = "nlp"\n'))
     with pytest.raises(cs.ParameterError) as e:
         load_study_file(str(f))
-    assert e.value.name == "optimization"
+    assert e.value.name == "optimization.method"
 
 
 # ---------------------------------------------------------------------------
 # the report
 # ---------------------------------------------------------------------------
 
+#: A band without special points; the bounded sections on narrow settings (each compared
+#: with its API call in tests/test_distributed_report.py), no optimization.
 SMALL_BAND = {"design": {**CASE5, "eta": 0.005, "alpha2": 3.1}, "response": {"omega": [0.44, 0.46]},
               "operating": {"omega": 0.45}, "harmonics": {"omega": [0.44, 0.46, 3]},
-              "modal": {"samples": 4, "orders": [1, 2]}}
+              "modal": {"samples": 4, "orders": [1, 2]}, "optimization": False,
+              "tongue": {"bounds": [0.0095, 0.0105], "ds_max": 0.02},
+              "superharmonic": {"S": [0.4, 0.6, 2], "orders": [2]}}
 
 
 @pytest.fixture(scope="module")
@@ -251,10 +263,13 @@ def test_a_distributed_report_on_a_small_band(small_band, tmp_path):
     assert abs(fr["transverse"]["relative_change"]) < slender.THRESHOLDS["speed"]
     assert dist["enough"] and dist["reasons"] == []
     assert not any("not enough" in c for c in data["verdict"]["cautions"])
-    for key in ("pd_branches", "instability", "tongue", "superharmonic"):
-        assert key not in data
+    # the band has no period doubling: no period-2 branch; the interval and tongue at Omega = 2
+    assert data["pd_branches"]["branches"] == [] and data["pd_branches"]["bounded"]["omega"] is None
+    assert data["instability"]["status"] == "complete" and data["tongue"]["complete"]
+    assert data["superharmonic"]["S"] == [0.4, 0.6]
     assert data["optimization"] is None
     page = write_report(res, tmp_path / "rep").read_text()
+    assert "For the distributed rod the tongue is continued over xi" in page
     assert 'id="distributed"' in page and "The simple model is enough for this rod" in page
     assert "eta" in page and "alpha2" in page
 

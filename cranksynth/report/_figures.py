@@ -164,8 +164,9 @@ def fig_superharmonic(data: dict, objects: dict):
     opt = data.get("optimization") if isinstance(data.get("optimization"), dict) else None
     for ax, c in zip(axes[0], curves, strict=True):
         k = c["order"]
+        # a coarse grid (the distributed rod's few values of S) shows its points, not a curve
         ax.semilogy(S, np.maximum(np.array(c["amplitude"], float), 1e-16), color="tab:blue", lw=1.3,
-                    label="numerics (collocation)")
+                    marker="o" if len(S) <= 12 else None, ms=3, label="numerics (collocation)")
         ax.axvline(s["design_S"], color="k", ls="--", lw=0.8)
         ax.plot([s["design_S"]], [c["at_design"]], "o", color="k", ms=5,
                 label=f"this design, S = {s['design_S']:.3g}")

@@ -374,7 +374,7 @@ def _pd_table(r: Renderer) -> str:
         )
         if r.get(f"{k}.beyond_validity"):
             wild.append(r.text(f"{k}.from"))
-    out = "<h3>Period-2 branches</h3>" + table(
+    out = "<h3>Period-2 branches</h3>" + _pd_bounded(r) + table(
         ["from", "Omega at the PD", "points", "Omega range", "largest amplitude", "special points", "end"],
         rows,
         {1, 2},
@@ -387,6 +387,33 @@ def _pd_table(r: Renderer) -> str:
             "elastic range.</div>"
         )
     return out
+
+
+def _pd_bounded(r: Renderer) -> str:
+    """What a distributed rod's bounded period-2 branches cover (the window, the step limit,
+    each branch cut by it)."""
+    b = "pd_branches.bounded"
+    if not r.has(b + ".omega"):
+        return ""
+    rng = f"Omega {r.num(b + '.omega.0', '.6g')} to {r.num(b + '.omega.1', '.6g')}"
+    if si_on(r):
+        rng += f" ({r.num(b + '.rpm.0', '.0f')} to {r.num(b + '.rpm.1', '.0f')} rpm)"
+    cut = []
+    for i, row in enumerate(r.get("pd_branches.branches") or []):
+        if row.get("stop") == "max_steps":
+            k = f"pd_branches.branches.{i}"
+            cut.append(f"{r.text(k + '.from')} (Omega {r.num(k + '.omega_min', '.6g')} to "
+                       f"{r.num(k + '.omega_max', '.6g')})")
+    end = (
+        "the step limit stopped the branch from " + ", ".join(cut) + ": it covers only that range."
+        if cut
+        else "each branch ended at that window or rejoined the period-1 response."
+    )
+    return (
+        f"<p>For the distributed rod the period-2 branches are followed over {rng} only: the located "
+        f"period doublings widened by {r.num(b + '.window', 'g')} of their spread on each side, inside the "
+        f"response range, at most {r.num(b + '.max_steps', 'd')} continuation steps each; {end}</p>"
+    )
 
 
 def section_response(r: Renderer, figs: dict) -> str:
@@ -583,6 +610,7 @@ def section_instability(r: Renderer, figs: dict) -> str:
             f"<p>The PD curve was continued in (Omega, {par}) with "
             f"{r.num('tongue.n_points', 'd')} points ({r.text('tongue.stop_reason')}).{tip}</p>"
         )
+        out.append(_tongue_bounded(r, par))
         cap = (
             f"<b>Instability tongue.</b> The period-doubling curve in the (Omega, {par}) plane: inside "
             "(shaded, closed along the plot's bounds where the curve leaves them) the period-1 response is "
@@ -593,6 +621,34 @@ def section_instability(r: Renderer, figs: dict) -> str:
     elif r.has("tongue.note"):
         out.append(f"<p>{r.text('tongue.note')}</p>")
     return "".join(out)
+
+
+def _tongue_bounded(r: Renderer, par: str) -> str:
+    """What a distributed rod's bounded tongue covers (its bounds, the step limit, complete or not)."""
+    b = "tongue.bounded"
+    if not r.has(b):
+        return ""
+    given = []
+    if not r.get(b + ".given_bounds"):
+        given.append(f"{par} from 0 to {r.num(b + '.factor', 'g')} times the design's")
+    if not r.get(b + ".given_omega"):
+        given.append(f"Omega over the located PD1 and PD2 widened by {r.num(b + '.window', 'g')} of the "
+                     "interval's width on each side")
+    why = f" ({'; '.join(given)})" if given else " (the study's tongue.bounds and tongue.omega)"
+    cov = (
+        f"{par} {r.num(b + '.covered.0', '.5g')} to {r.num(b + '.covered.1', '.5g')}, Omega "
+        f"{r.num(b + '.omega_covered.0', '.6g')} to {r.num(b + '.omega_covered.1', '.6g')}"
+    )
+    if r.get("tongue.complete"):
+        end = f"both ends of the curve left those bounds; it covers {cov}."
+    else:
+        end = f"the curve stopped inside them ({r.text('tongue.stop_reason')}); it covers only {cov}."
+    return (
+        f"<p>For the distributed rod the tongue is continued over {par} "
+        f"{r.num('tongue.bounds.0', '.5g')} to {r.num('tongue.bounds.1', '.5g')} and Omega "
+        f"{r.num('tongue.omega_bounds.0', '.6g')} to {r.num('tongue.omega_bounds.1', '.6g')}{why}, at most "
+        f"{r.num(b + '.max_steps', 'd')} steps each way from the PD: {end}</p>"
+    )
 
 
 def section_superharmonic(r: Renderer, figs: dict) -> str:
@@ -616,10 +672,20 @@ def section_superharmonic(r: Renderer, figs: dict) -> str:
             + (["[mm]"] if si else [])
             + ["S of the smallest on the grid", "smallest 2|c_k|"]
         )
+        n_s = len(r.get("superharmonic.S"))
+        bounded = ""
+        if r.has("superharmonic.bounded") and r.get("superharmonic.n_asked") != n_s:
+            bounded = (
+                " For the distributed rod at most "
+                f"{r.num('superharmonic.bounded.max_points', 'd')} values of S are computed (the study "
+                f"asked for {r.num('superharmonic.n_asked', 'd')}); the smallest amplitude below is the "
+                "smallest at those values."
+            )
         out.append(
             f"<p>The superharmonic resonances: the k-th harmonic of the response at Omega = 1/k, "
-            f"against the mass ratio S over a grid of {r.num('superharmonic.S.0', 'g')} to "
-            f"{r.num('superharmonic.S.' + str(len(r.get('superharmonic.S')) - 1), 'g')}.</p>"
+            f"against the mass ratio S over a grid of {r.num('superharmonic.n_points', 'd')} values from "
+            f"{r.num('superharmonic.S.0', 'g')} to "
+            f"{r.num('superharmonic.S.' + str(n_s - 1), 'g')}.{bounded}</p>"
         )
         out.append(table(head, rows, set(range(len(head)))))
         parts = [
@@ -1042,6 +1108,14 @@ def optimization_body(r: Renderer, figs: dict, p: str = "optimization") -> str:
         f"{r.flag(p + '.success', 'success', 'no success')} after {r.num(p + '.iterations', 'd')} "
         f"iterations; {r.text(p + '.message')}.</p>"
     )
+    b = f"{p}.bounded"
+    if r.has(b):
+        out.append(
+            f"<p>For the distributed rod the optimization is one SCP run from the study's design, at most "
+            f"{r.num(b + '.max_iter', 'd')} iterations"
+            + (": it stopped at that limit." if r.get(b + ".at_limit") else ".")
+            + "</p>"
+        )
     if not ok:
         out.append(
             '<div class="fail">The optimizer did not find a converged feasible design; the design '
@@ -1111,7 +1185,16 @@ def optimization_body(r: Renderer, figs: dict, p: str = "optimization") -> str:
         )
     )
     out.append(fig(r, figs, "optimization", cap, "optimization history"))
-    out.append(_certificate(r, figs, f"{p}.certificate"))
+    if r.get(b + ".uncertified_band"):
+        out.append(
+            '<h3>Stability certificate</h3><div class="note">No stability certificate: the Lyapunov SDP '
+            "of the floquet_margin band is not computed for the distributed rod (it grows like n^6 in the "
+            f"rod's {r.num(b + '.states', 'd')} states; <code>cs.optimize(problem, certify=True)</code> "
+            "computes it). The band is checked at its sampled speeds only (the constraint samples "
+            "above).</div>"
+        )
+    else:
+        out.append(_certificate(r, figs, f"{p}.certificate"))
     return "".join(out)
 
 

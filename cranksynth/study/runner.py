@@ -283,12 +283,21 @@ def stress_available(run: StudyRun) -> bool:
 
 
 def section_pd_branches(run: StudyRun) -> None:
-    """The period-2 branches born at the period doublings."""
+    """The period-2 branches born at the period doublings (a distributed rod's over the window
+    around its located PDs, :func:`distributed_pd_window`, with a bounded step count)."""
     from ..continuation import ContinuationOptions, period_doubled_branches
 
     br = run.objects["branch"]
-    pdl = period_doubled_branches(br, (run.lo, run.hi), ContinuationOptions(
-        max_steps=int(run.spec["response"].get("pd_max_steps", 2000))))
+    steps = int(run.spec["response"].get("pd_max_steps", 2000))
+    rng = (run.lo, run.hi)
+    bound = None
+    if run.design.distributed:
+        steps = min(steps, DISTRIBUTED_PD_STEPS)
+        rng = distributed_pd_window(br, run.lo, run.hi)
+        bound = {"omega": ser.floats(rng) if rng else None, "max_steps": steps,
+                 "window": DISTRIBUTED_PD_WINDOW,
+                 "rpm": [run.units.rpm(w) for w in rng] if rng else None}
+    pdl = period_doubled_branches(br, rng, ContinuationOptions(max_steps=steps)) if rng else []
     run.objects["pd_branches"] = pdl
     rows = []
     for pd, b in pdl:
@@ -297,7 +306,30 @@ def section_pd_branches(run: StudyRun) -> None:
                      "from_rpm": run.units.rpm(pd.omega),
                      **ser.branch_data(b, run.units), "max_amplitude": ser.finite(amax),
                      "max_amplitude_mm": run.units.mm(amax), "beyond_validity": bool(amax > run.validity)})
-    run.data["pd_branches"] = {"branches": rows}
+    run.data["pd_branches"] = {"branches": rows, "bounded": bound}
+
+
+#: The distributed rod's period-2 branches are followed over its located PDs widened by this
+#: fraction of their spread (PD2 - PD1) on each side (of its Omega for a single PD).  At the
+#: window's lower end the branch from PD2 of the default rod as distributed reaches max |v| =
+#: 0.15, 7.5 times the 2 % validity bound (docs/distributed.md 8.4).
+DISTRIBUTED_PD_WINDOW = 0.1
+
+#: Step limit of each period-2 branch of a distributed rod (the branches of case 5 need 8 and
+#: 25 steps over the window).
+DISTRIBUTED_PD_STEPS = 100
+
+
+def distributed_pd_window(branch, lo: float, hi: float) -> tuple[float, float] | None:
+    """The Omega window over which a distributed rod's period-2 branches are followed: the
+    located PDs of ``branch`` widened by :data:`DISTRIBUTED_PD_WINDOW` of their spread on
+    each side, clipped to the response range [lo, hi] (None without a PD)."""
+    pds = [float(sp.omega) for sp in branch.points("PD")]
+    if not pds:
+        return None
+    a, b = min(pds), max(pds)
+    pad = DISTRIBUTED_PD_WINDOW * (b - a if b > a else a)
+    return max(lo, a - pad), min(hi, b + pad)
 
 
 def operating_omega(run: StudyRun) -> float:
@@ -340,7 +372,8 @@ def section_instability(run: StudyRun) -> None:
 
 
 def section_tongue(run: StudyRun) -> None:
-    """The PD curve in (Omega, parameter) through the interval's first PD."""
+    """The PD curve in (Omega, parameter) through the interval's first PD (a distributed rod's
+    over :func:`distributed_tongue_bounds` with a bounded step count)."""
     from ..continuation import TongueOptions, special_point_curve
 
     iv = run.objects.get("instability")
@@ -351,12 +384,53 @@ def section_tongue(run: StudyRun) -> None:
                               "note": "the response at the parametric resonance is stable: "
                                       "no period doubling to continue"}
         return
-    bounds, om = tongue_bounds(run.design, par, run.near, t_cfg.get("bounds"), t_cfg.get("omega"))
     ds = float(t_cfg.get("ds_max", 0.01))
+    steps = TongueOptions.max_steps
+    if run.design.distributed:
+        bounds, om = distributed_tongue_bounds(run.design, par, iv, t_cfg.get("bounds"), t_cfg.get("omega"))
+        steps = DISTRIBUTED_TONGUE_STEPS
+    else:
+        bounds, om = tongue_bounds(run.design, par, run.near, t_cfg.get("bounds"), t_cfg.get("omega"))
     cv = special_point_curve(iv.pd1 or iv.pd2, par, bounds, omega=om,
-                             options=TongueOptions(ds_max=ds, ds0=min(0.005, ds)))
+                             options=TongueOptions(ds_max=ds, ds0=min(0.005, ds), max_steps=steps))
     run.objects["tongue"] = cv
     run.data["tongue"] = ser.tongue_data(cv, run.design, bounds, om, run.units)
+    if run.design.distributed:
+        # what the bounded curve covered, from its own points (tongue_data has its completeness)
+        run.data["tongue"]["bounded"] = {
+            "max_steps": steps, "factor": DISTRIBUTED_TONGUE_FACTOR, "window": DISTRIBUTED_PD_WINDOW,
+            "covered": ser.floats(cv.covered),
+            "omega_covered": ser.floats((np.min(cv.omega), np.max(cv.omega))),
+            "given_bounds": bool(t_cfg.get("bounds")), "given_omega": bool(t_cfg.get("omega"))}
+
+
+#: A distributed rod's tongue is continued from 0 to this multiple of the design's value of the
+#: parameter (by default): the part of the curve through the tip and the design's two PDs.
+DISTRIBUTED_TONGUE_FACTOR = 1.25
+
+#: Step limit of a distributed rod's tongue in each direction from its PD.
+DISTRIBUTED_TONGUE_STEPS = 80
+
+
+def distributed_tongue_bounds(design: Design, parameter: str, iv, bounds=None, omega=None):
+    """Bounds of a distributed rod's tongue: the parameter from 0 to
+    :data:`DISTRIBUTED_TONGUE_FACTOR` times its value (inside its domain), Omega over the
+    located PDs of ``iv`` widened by :data:`DISTRIBUTED_PD_WINDOW` of the interval's
+    width on each side; given ``bounds`` / ``omega`` are kept."""
+    if not bounds:
+        v = float(getattr(design, parameter))
+        top = DISTRIBUTED_TONGUE_FACTOR * v if v > 0 else 1.0
+        bounds = [0.0, min(0.99, top) if parameter == "xi" else top]
+    if not omega:
+        ends = [float(p.omega) for p in (iv.pd1, iv.pd2) if p is not None]
+        a, b = min(ends), max(ends)
+        if iv.pd1 is None:
+            a = float(iv.omega_range[0])
+        if iv.pd2 is None:
+            b = float(iv.omega_range[1])
+        pad = DISTRIBUTED_PD_WINDOW * (b - a)
+        omega = [a - pad, b + pad]
+    return (float(bounds[0]), float(bounds[1])), (float(omega[0]), float(omega[1]))
 
 
 def section_superharmonic(run: StudyRun) -> None:
@@ -364,6 +438,9 @@ def section_superharmonic(run: StudyRun) -> None:
     from ..collocation import periodic_orbit
 
     s_lo, s_hi, n = run.spec["superharmonic"]["S"]
+    asked = int(n)
+    if run.design.distributed:
+        n = min(asked, DISTRIBUTED_SUPERHARMONIC_POINTS)
     grid = np.linspace(float(s_lo), float(s_hi), int(n))
     orders = [int(o) for o in run.spec["superharmonic"]["orders"]]
     curves, done, total = [], 0, len(orders) * (len(grid) + 1)
@@ -383,7 +460,14 @@ def section_superharmonic(run: StudyRun) -> None:
                        "at_design_mm": run.units.mm(at), "grid_min_S": ser.finite(grid[i]),
                        "grid_min_amplitude": ser.finite(amps[i])})
     run.data["superharmonic"] = {"S": ser.floats(grid), "design_S": ser.finite(run.design.S),
-                                 "curves": curves}
+                                 "curves": curves, "n_points": len(grid), "n_asked": asked}
+    if run.design.distributed:
+        run.data["superharmonic"]["bounded"] = {"max_points": DISTRIBUTED_SUPERHARMONIC_POINTS}
+
+
+#: Values of S a distributed rod's superharmonics are computed at, at most (one orbit per value
+#: and order, each started from the previous S's).
+DISTRIBUTED_SUPERHARMONIC_POINTS = 7
 
 
 #: Points of the response branch the harmonics of a distributed rod are taken at, at most.
@@ -545,14 +629,31 @@ def section_mms(run: StudyRun) -> None:
         d["suppressing_S"].append({"order": order, "S": ser.floats(np.atleast_1d(vals))})
 
 
+#: SCP iteration limit of a distributed rod's optimization (SCP from the study's design: one
+#: iteration evaluates the objective and every constraint sample with their exact gradients).
+DISTRIBUTED_SCP_ITERATIONS = 12
+
+
 def _optimize(run: StudyRun):
-    from ..design import optimize
+    from ..design import SCPOptions, optimize
 
     # a design-problem report's method is the optimizer's default; a study's is its table's
     method = None if run.subject == "optimum" else (run.spec.get("optimization") or {}).get("method")
-    res = optimize(run.problem, method=method, certify=True)
+    if run.problem.base.distributed:
+        # SCP from the study's design, bounded; no Lyapunov certificate by default (the
+        # optimizer's default_certify: its SDP grows like n^6 in the rod's states)
+        res = optimize(run.problem, method="scp", options=SCPOptions(max_iter=DISTRIBUTED_SCP_ITERATIONS))
+    else:
+        res = optimize(run.problem, method=method, certify=True)
     run.objects["optimization"] = res
     d = ser.optimization_data(res, run.units, operating_omega(run))
+    if run.problem.base.distributed:
+        from ..design.terms import FloquetMargin
+
+        banded = any(isinstance(c, FloquetMargin) for c in run.problem.constraints)
+        d["bounded"] = {"max_iter": DISTRIBUTED_SCP_ITERATIONS, "states": int(run.problem.base.model.n),
+                        "at_limit": bool(res.iterations >= DISTRIBUTED_SCP_ITERATIONS),
+                        "uncertified_band": bool(banded and res.certificate is None)}
     if run.scales is not None and run.scales.has_section:
         si = run.scales.physical(res.design)
         d["si"] = si_data({**si, "mu_b": si["mu_b"], "mu_s": si["mu_s"]})
@@ -662,19 +763,7 @@ OPTIMUM = ("optimization", "design optimization + certificate", 8.0, section_opt
 COMPARISON = ("comparison", "start and optimum side by side", 3.0, section_comparison, False)
 
 
-#: Sections a study of the distributed rod leaves out, and why (each a continuation or a
-#: sweep of orbits that costs minutes on it, docs/distributed.md section 8.3).
-DISTRIBUTED_SKIPS = {
-    "pd_branches": "the period-2 branches",
-    "instability": "the instability interval (cs.instability_width)",
-    "tongue": "the instability tongue",
-    "superharmonic": "the superharmonics against S",
-}
-
-
 def _wanted(name: str, run: StudyRun) -> bool:
-    if run.design.distributed and name in DISTRIBUTED_SKIPS:
-        return False
     if name == "optimization":
         return run.problem is not None
     if name == "pd_branches":
@@ -794,10 +883,8 @@ def run_study(spec: dict | None = None, quick: bool = False, progress: bool = Tr
     data["subject"] = run.subject
     todo = sections_for(run)
     if design.distributed:
-        run.note("A study of the distributed rod leaves out " + ", ".join(DISTRIBUTED_SKIPS.values())
-                 + ": each costs minutes on it (docs/distributed.md section 8.3); the API computes them. "
-                 "The section 'Distributed rod vs the single-mode model' says whether the simple model is "
-                 "enough here.")
+        run.note("This study's rod is the distributed rod of chapter 2; the section 'Distributed rod vs the "
+                 "single-mode model' says whether the simple model is enough here.")
     timings: dict = {}
     with _Steps([(n, w) for n, _, w, _, _ in todo], progress) as bar:
         run.bar = bar

@@ -70,6 +70,10 @@ QUICK_OVERRIDES: dict = {
     "response": {"pd_max_steps": 600},
 }
 
+#: Optimization methods of a study of the distributed rod: either runs one bounded SCP from the
+#: study's design (study.runner.DISTRIBUTED_SCP_ITERATIONS).
+DISTRIBUTED_METHODS = ("auto", "scp")
+
 #: Keys a study file may have at the top level.
 STUDY_KEYS = ("name", "description", "notes", "rod", "design", "variant", "modes", "response", "operating",
               "instability", "tongue", "superharmonic", "harmonics", "verdict", "modal", "optimization")
@@ -356,14 +360,23 @@ def study_spec(spec: dict | None = None, quick: bool = False) -> dict:
         out = merge(out, QUICK_OVERRIDES, ())
     if out.get("optimization") is False:
         out["optimization"] = None
-    if is_distributed(out) and out.get("optimization"):
-        if spec.get("optimization"):
-            raise ParameterError("optimization", "a table", "false (or no [optimization] table) for the "
-                                 "distributed rod", "cs.optimize does not run on it yet "
-                                 "(docs/distributed.md section 8.4)")
+    if is_distributed(out) and out.get("optimization") and not spec.get("optimization"):
+        # the default problem is the single-mode rod's: on the distributed rod one SCP iteration
+        # of it (the instability width and 18 orbit samples with their gradients) costs 60-80 s
+        # of CPU (the default rod as distributed, docs/distributed.md 8.4)
         out["optimization"] = None
-        out["notes"] = [*out.get("notes", []), "No design optimization: cs.optimize does not run on the "
-                        "distributed rod yet (docs/distributed.md section 8.4)."]
+        out["notes"] = [*out.get("notes", []), "No design optimization: a study of the distributed rod "
+                        "optimizes only the problem of its own [optimization] table (one SCP run from its "
+                        "design with an iteration limit); the default problem costs over a minute per SCP "
+                        "iteration on this model (docs/distributed.md section 8.4)."]
+    if is_distributed(out) and out.get("optimization"):
+        method = out["optimization"].get("method", "auto")
+        if method not in DISTRIBUTED_METHODS:
+            # the NLP method refuses stage-block models; a multi-start is one SCP run per start
+            raise ParameterError("optimization.method", method, f"one of {DISTRIBUTED_METHODS} for the "
+                                 "distributed rod (one SCP run from the study's design)",
+                                 "nlp does not take the rod's stage blocks and a multi-start runs SCP "
+                                 "from every start")
     if "rpm" in out["operating"] and out.get("rod") is None:
         raise ParameterError("operating.rpm", out["operating"]["rpm"], "only with an SI [rod] table "
                              "(rpm needs omega_1t); give operating.omega for a dimensionless [design]")
