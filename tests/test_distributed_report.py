@@ -200,6 +200,24 @@ def test_a_distributed_study_refuses_a_method_other_than_scp(method):
     assert study_problem(spec, design_of(spec)[0]).variables == {"eta": (0.005, 0.03)}
 
 
+def test_only_a_problem_of_its_own_is_optimized(tmp_path):
+    """Without an [optimization] table a distributed study has none (the page says why); a
+    design-problem file's report optimizes its problem, with no such note."""
+    from cranksynth.study import load_study_file
+
+    full = study_spec({"design": DESIGN})
+    assert full["optimization"] is None
+    assert sum("No design optimization" in n for n in full["notes"]) == 1
+    p = tmp_path / "problem.toml"
+    p.write_text("[base]\nS = 0.5\nxi = 0.01\nmu2 = 0.02\neta = 0.01\nalpha2 = 3.1\n"
+                 "[variables]\neta = [0.005, 0.02]\n"
+                 '[objective]\ntype = "superharmonic_amplitude"\norder = 1\nomega = 1.2\n')
+    spec, prob = load_study_file(str(p))
+    full = study_spec(spec)
+    assert prob.base.distributed and full["optimization"] is None
+    assert not any("No design optimization" in n for n in full["notes"])
+
+
 @pytest.mark.skipif(not __import__("conftest").FULL, reason="minutes: CRANKSYNTH_FULL=1")
 def test_the_default_rod_as_distributed_gives_every_section(tmp_path):
     """The default study with its rod as the distributed rod: every section runs, bounded, and
@@ -209,12 +227,16 @@ def test_the_default_rod_as_distributed_gives_every_section(tmp_path):
 
     res = run_study({"rod": {**DEFAULT_STUDY["rod"], "model": "distributed"}}, progress=False)
     d = res.data
-    for key in ("pd_branches", "instability", "tongue", "superharmonic", "optimization"):
+    assert not res.failures, res.failures
+    for key in ("pd_branches", "instability", "tongue", "superharmonic"):
         assert isinstance(d.get(key), dict) and "error" not in d[key], (key, d.get(key))
     dd, _ = cs.Design.from_physical(**DEFAULT_STUDY["rod"], model="distributed")
     assert d["instability"]["width"] == pytest.approx(cs.instability_width(dd, near=2.0).width, rel=1e-9)
+    assert [b["from"] for b in d["pd_branches"]["branches"]] == ["PD1", "PD2"]
     assert d["superharmonic"]["n_points"] == runner.DISTRIBUTED_SUPERHARMONIC_POINTS
-    assert d["optimization"]["method"] == "scp" and d["optimization"]["bounded"]["uncertified_band"]
+    assert d["tongue"]["complete"] and d["tongue"]["tip"] is not None
+    # no [optimization] table of its own: no optimization, and the page says why
+    assert d["optimization"] is None and any("No design optimization" in n for n in d["notes"])
     page = write_report(res, tmp_path / "rep").read_text()
     assert "For the distributed rod the tongue is continued over xi" in page
-    assert "No stability certificate: the Lyapunov SDP" in page
+    assert "For the distributed rod the period-2 branches are followed over" in page

@@ -315,8 +315,8 @@ def section_pd_branches(run: StudyRun) -> None:
 #: 0.15, 7.5 times the 2 % validity bound (docs/distributed.md 8.4).
 DISTRIBUTED_PD_WINDOW = 0.1
 
-#: Step limit of each period-2 branch of a distributed rod (the branches of case 5 need 8 and
-#: 25 steps over the window).
+#: Step limit of each period-2 branch of a distributed rod (those of the default rod as
+#: distributed have 8 and 25 points over the window, 8.7 s of CPU for both).
 DISTRIBUTED_PD_STEPS = 100
 
 
@@ -408,7 +408,8 @@ def section_tongue(run: StudyRun) -> None:
 #: parameter (by default): the part of the curve through the tip and the design's two PDs.
 DISTRIBUTED_TONGUE_FACTOR = 1.25
 
-#: Step limit of a distributed rod's tongue in each direction from its PD.
+#: Step limit of a distributed rod's tongue in each direction from its PD (the default rod as
+#: distributed: 56 points in all, complete, 102 s of CPU; docs/distributed.md 8.4).
 DISTRIBUTED_TONGUE_STEPS = 80
 
 

@@ -361,9 +361,9 @@ def study_spec(spec: dict | None = None, quick: bool = False) -> dict:
     if out.get("optimization") is False:
         out["optimization"] = None
     if is_distributed(out) and out.get("optimization") and not spec.get("optimization"):
-        # the default problem is the single-mode rod's: on the distributed rod one SCP iteration
-        # of it (the instability width and 18 orbit samples with their gradients) costs 60-80 s
-        # of CPU (the default rod as distributed, docs/distributed.md 8.4)
+        # the default problem is the single-mode rod's: on the distributed rod one evaluation of
+        # it (the instability width and 18 orbit samples with their gradients, what each SCP
+        # iteration needs) takes 63 s of CPU (the default rod as distributed, docs/distributed.md 8.4)
         out["optimization"] = None
         out["notes"] = [*out.get("notes", []), "No design optimization: a study of the distributed rod "
                         "optimizes only the problem of its own [optimization] table (one SCP run from its "
@@ -608,6 +608,9 @@ def _problem_study(raw: dict) -> tuple[dict, object]:
         spec["operating"] = {"omega": 0.5 * (lo + hi)}
     spec.setdefault("name", f"Design problem: {prob.name}")
     spec["notes"] = notes
+    if prob.base.distributed:
+        # the problem is the report's optimization: no default problem to set aside (and note)
+        spec["optimization"] = False
     _report_spec_errors(spec)
     return spec, prob
 
