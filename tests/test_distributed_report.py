@@ -27,9 +27,13 @@ DESIGN = {**CASE5, "eta": 0.005, "alpha2": 3.1}
 
 
 def study_run(extra: dict) -> runner.StudyRun:
-    """A StudyRun of a distributed [design] study, as run_study builds it, without running it."""
-    spec = study_spec({"design": DESIGN, "optimization": False, "response": {"omega": [0.44, 0.46]},
-                       "operating": {"omega": 0.45}, "harmonics": {"omega": [0.44, 0.46, 3]}, **extra})
+    """A StudyRun of a distributed [design] study (or of ``extra``'s [rod]), as run_study builds
+    it, without running it."""
+    base = {"optimization": False, "response": {"omega": [0.44, 0.46]}, "operating": {"omega": 0.45},
+            "harmonics": {"omega": [0.44, 0.46, 3]}}
+    if "rod" not in extra:
+        base["design"] = DESIGN
+    spec = study_spec({**base, **extra})
     design, scales = design_of(spec)
     lo, hi = spec["response"]["omega"]
     run = runner.StudyRun(spec=spec, design=design, scales=scales, units=serialize.Units(scales), lo=lo,
@@ -73,25 +77,41 @@ def _tongue_points_are_period_doublings(cv, design, points) -> None:
         assert np.min(np.abs(m + 1.0)) < 1e-6, (j, cv.values[j], cv.omega[j])
 
 
-def test_a_tongue_cut_by_the_step_limit_says_what_it_covers(interval, monkeypatch):
+def test_a_tongue_cut_by_the_step_limit_says_what_it_covers_in_si(monkeypatch):
+    """The default study's rod as the distributed rod (eta = 0.00231): two steps each way cut
+    the tongue; the page gives the covered range in Omega and rpm, xi and crank radius."""
+    from cranksynth.study import DEFAULT_STUDY
+
     monkeypatch.setattr(runner, "DISTRIBUTED_TONGUE_STEPS", 2)
-    runner.section_tongue(interval)
-    d, iv = interval.design, interval.objects["instability"]
-    tg, cv = interval.data["tongue"], interval.objects["tongue"]
+    rod = {**DEFAULT_STUDY["rod"], "model": "distributed"}
+    run = study_run({"rod": rod})
+    runner.section_instability(run)
+    runner.section_tongue(run)
+    d, iv = run.design, run.objects["instability"]
+    tg, cv = run.data["tongue"], run.objects["tongue"]
     # default bounds: xi from 0 to 1.25 times the design's, Omega over the located PDs widened
     # by a tenth of the interval on each side
     w = iv.pd2.omega - iv.pd1.omega
-    assert tg["bounds"] == pytest.approx([0.0, 0.0125], rel=1e-14)
+    assert tg["bounds"] == pytest.approx([0.0, 1.25 * rod["r"] / rod["L"]], rel=1e-14)
     assert tg["omega_bounds"] == pytest.approx([iv.pd1.omega - 0.1 * w, iv.pd2.omega + 0.1 * w], rel=1e-14)
     assert not tg["complete"] and tg["bounded"]["max_steps"] == 2
     assert tg["n_points"] == len(cv.values) <= 2 * 2 + 1
-    assert tg["bounded"]["covered"] == [float(np.min(cv.values)), float(np.max(cv.values))]
-    assert tg["bounded"]["omega_covered"] == [float(np.min(cv.omega)), float(np.max(cv.omega))]
+    b = tg["bounded"]
+    assert b["covered"] == [float(np.min(cv.values)), float(np.max(cv.values))]
+    assert b["omega_covered"] == [float(np.min(cv.omega)), float(np.max(cv.omega))]
+    # SI: xi = r / L (crank radius), Omega = crank speed / omega_1t (the pinned-pinned
+    # Euler-Bernoulli frequency of the rod)
+    omega_1t = np.pi**2 * np.sqrt(rod["E"] * rod["I"] / (rod["rho"] * rod["A"] * rod["L"] ** 4))
+    assert b["covered_mm"] == pytest.approx([1e3 * v * rod["L"] for v in b["covered"]], rel=1e-12)
+    assert b["omega_covered_rpm"] == pytest.approx(
+        [w_ * omega_1t * 60 / (2 * np.pi) for w_ in b["omega_covered"]], rel=1e-9)
     # the ends of the curve are period doublings of the design at their xi
     _tongue_points_are_period_doublings(cv, d, (0, len(cv.values) - 1))
-    page = text(sections.section_instability(Renderer(interval.data), {}))
-    lo, hi = tg["bounded"]["covered"]
+    page = text(sections.section_instability(Renderer(run.data), {}))
+    lo, hi = b["covered"]
     assert "the curve stopped inside them" in page and f"it covers only xi {lo:.5g} to {hi:.5g}" in page
+    assert f"(crank radius {b['covered_mm'][0]:.4g} to {b['covered_mm'][1]:.4g} mm)" in page
+    assert f"({b['omega_covered_rpm'][0]:.0f} to {b['omega_covered_rpm'][1]:.0f} rpm)" in page
     assert "from 0 to 1.25 times the design's" in page
 
 

@@ -635,9 +635,20 @@ def _tongue_bounded(r: Renderer, par: str) -> str:
         given.append(f"Omega over the located PD1 and PD2 widened by {r.num(b + '.window', 'g')} of the "
                      "interval's width on each side")
     why = f" ({'; '.join(given)})" if given else " (the study's tongue.bounds and tongue.omega)"
+    def mm(key: str) -> str:
+        if not r.has(key):
+            return ""
+        return f" (crank radius {r.num(key + '.0', '.4g')} to {r.num(key + '.1', '.4g')} mm)"
+
+    def rpm(key: str) -> str:
+        if not r.has(key):
+            return ""
+        return f" ({r.num(key + '.0', '.0f')} to {r.num(key + '.1', '.0f')} rpm)"
+
     cov = (
-        f"{par} {r.num(b + '.covered.0', '.5g')} to {r.num(b + '.covered.1', '.5g')}, Omega "
-        f"{r.num(b + '.omega_covered.0', '.6g')} to {r.num(b + '.omega_covered.1', '.6g')}"
+        f"{par} {r.num(b + '.covered.0', '.5g')} to {r.num(b + '.covered.1', '.5g')}{mm(b + '.covered_mm')}, "
+        f"Omega {r.num(b + '.omega_covered.0', '.6g')} to {r.num(b + '.omega_covered.1', '.6g')}"
+        f"{rpm(b + '.omega_covered_rpm')}"
     )
     if r.get("tongue.complete"):
         end = f"both ends of the curve left those bounds; it covers {cov}."
@@ -645,9 +656,10 @@ def _tongue_bounded(r: Renderer, par: str) -> str:
         end = f"the curve stopped inside them ({r.text('tongue.stop_reason')}); it covers only {cov}."
     return (
         f"<p>For the distributed rod the tongue is continued over {par} "
-        f"{r.num('tongue.bounds.0', '.5g')} to {r.num('tongue.bounds.1', '.5g')} and Omega "
-        f"{r.num('tongue.omega_bounds.0', '.6g')} to {r.num('tongue.omega_bounds.1', '.6g')}{why}, at most "
-        f"{r.num(b + '.max_steps', 'd')} steps each way from the PD: {end}</p>"
+        f"{r.num('tongue.bounds.0', '.5g')} to {r.num('tongue.bounds.1', '.5g')}{mm(b + '.bounds_mm')} "
+        f"and Omega {r.num('tongue.omega_bounds.0', '.6g')} to {r.num('tongue.omega_bounds.1', '.6g')}"
+        f"{rpm(b + '.omega_bounds_rpm')}{why}, at most {r.num(b + '.max_steps', 'd')} steps each way "
+        f"from the PD: {end}</p>"
     )
 
 

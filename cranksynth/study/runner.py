@@ -402,6 +402,14 @@ def section_tongue(run: StudyRun) -> None:
             "covered": ser.floats(cv.covered),
             "omega_covered": ser.floats((np.min(cv.omega), np.max(cv.omega))),
             "given_bounds": bool(t_cfg.get("bounds")), "given_omega": bool(t_cfg.get("omega"))}
+        b = run.data["tongue"]["bounded"]
+        if run.scales is not None:
+            # the same ranges in the rod's units: crank speed, and xi as the crank radius
+            b["omega_bounds_rpm"] = [run.units.rpm(w) for w in om]
+            b["omega_covered_rpm"] = [run.units.rpm(w) for w in b["omega_covered"]]
+            if par == "xi":
+                b["covered_mm"] = [ser.finite(1e3 * v * run.scales.length) for v in b["covered"]]
+                b["bounds_mm"] = [ser.finite(1e3 * v * run.scales.length) for v in bounds]
 
 
 #: A distributed rod's tongue is continued from 0 to this multiple of the design's value of the
