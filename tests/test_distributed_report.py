@@ -132,7 +132,9 @@ def test_a_tongue_within_given_bounds_is_complete_and_the_apis(interval):
     page = text(sections.section_instability(Renderer(interval.data), {}))
     assert "both ends of the curve left those bounds" in page
     assert f"xi {tg['bounded']['covered'][0]:.5g} to {tg['bounded']['covered'][1]:.5g}" in page
-    assert "(the study's tongue.bounds" not in page and "widened by 0.1 of the interval" in page
+    # the study gave the xi bounds, not the Omega window: only the window is a default
+    assert "The distributed rod's default bounds: Omega over the located PD1 and PD2 widened by 0.1" in page
+    assert "xi from 0 to 1.25" not in page
 
 
 def test_period_two_branches_over_the_window_around_the_pds(monkeypatch):

@@ -634,7 +634,8 @@ def _tongue_bounded(r: Renderer, par: str) -> str:
     if not r.get(b + ".given_omega"):
         given.append(f"Omega over the located PD1 and PD2 widened by {r.num(b + '.window', 'g')} of the "
                      "interval's width on each side")
-    why = f" ({'; '.join(given)})" if given else " (the study's tongue.bounds and tongue.omega)"
+    why = (f" The distributed rod's default bounds: {'; '.join(given)}." if given
+           else " The bounds are the study's tongue.bounds and tongue.omega.")
     def mm(key: str) -> str:
         if not r.has(key):
             return ""
@@ -658,8 +659,8 @@ def _tongue_bounded(r: Renderer, par: str) -> str:
         f"<p>For the distributed rod the tongue is continued over {par} "
         f"{r.num('tongue.bounds.0', '.5g')} to {r.num('tongue.bounds.1', '.5g')}{mm(b + '.bounds_mm')} "
         f"and Omega {r.num('tongue.omega_bounds.0', '.6g')} to {r.num('tongue.omega_bounds.1', '.6g')}"
-        f"{rpm(b + '.omega_bounds_rpm')}{why}, at most {r.num(b + '.max_steps', 'd')} steps each way "
-        f"from the PD: {end}</p>"
+        f"{rpm(b + '.omega_bounds_rpm')}, at most {r.num(b + '.max_steps', 'd')} steps each way "
+        f"from the PD: {end}{why}</p>"
     )
 
 
