@@ -15,6 +15,13 @@
 5. the multiple-scales (MMS) predictions beside the numerics;
 6. one design optimization with its stability certificate.
 
+For the distributed rod the costly sections run bounded (the ``DISTRIBUTED_*``
+limits below: the period-2 branches over the window of the located PDs, the
+tongue around PD1 and PD2 below 1.25 times the design's parameter, at most 7
+values of S, one SCP run of at most 12 iterations), and each records under
+``data[section]["bounded"]`` the limits it ran with; what it covered is in its
+own data (the branches' and the curve's ranges and stop reasons).
+
 Each section is a function ``section(run)`` of a :class:`StudyRun` (the
 spec, the design, the units and the ``data`` / ``objects`` being filled),
 listed in :data:`SECTIONS` in order; a section that fails numerically is
