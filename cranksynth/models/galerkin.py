@@ -50,6 +50,34 @@ PARAMETERS = ("S", "xi", "mu2", "mu3", "mu4", "omega")
 MAX_MODES = 12
 
 
+#: Terms of the exact rod that eq. (4.14) with the sine modes (4.19) leaves out, each
+#: of the order the single-mode ODE keeps (docs/distributed.md 5.1, erratum E3), for
+#: ``corrections=``: ``"guide"`` the slider-guide condition (4.16) v(1) = -u(1) tan(phi),
+#: which sin(n pi x) violates; ``"axial_inertia"`` the axial displacement u in the
+#: transverse acceleration (2 phi' u_t + phi'' u); ``"cubic"`` the rod's own axial
+#: inertia and the exact curvature (cubic terms).
+CORRECTIONS = ("guide", "axial_inertia", "cubic")
+
+
+
+def _nodes(N: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre nodes and weights on [0, 1] for the corrections' x integrals: the
+    integrands are trigonometric polynomials of wavenumber <= 4 N pi times x^2 at most,
+    which 8 N + 16 nodes integrate to rounding (24 and 64 nodes agree to 1e-15 at N = 1)."""
+    x, w = np.polynomial.legendre.leggauss(8 * N + 16)
+    return (x + 1.0) / 2.0, w / 2.0
+
+
+def _check_corrections(corrections: object) -> tuple[str, ...]:
+    try:
+        items = tuple(corrections)
+    except TypeError:
+        items = None
+    if items is None or isinstance(corrections, str) or any(c not in CORRECTIONS for c in items):
+        raise ParameterError("corrections", corrections, f"a subset of {CORRECTIONS}")
+    return items
+
+
 def _check_modes(modes: object) -> int:
     # bool is an int subclass; True would silently mean one mode
     if isinstance(modes, bool) or not isinstance(modes, (int, np.integer)) or not 1 <= modes <= MAX_MODES:
@@ -315,7 +343,76 @@ def _terms(t, q, qd, p: dict, modes: int):
     return a, b, R0
 
 
-def modal_equations(t: ca.SX, q: ca.SX, qd: ca.SX, p: dict, modes: int) -> tuple[ca.SX, ca.SX]:
+def _foreshortening_profile(N: int, x: np.ndarray) -> np.ndarray:
+    """U[i, n, k] with u(x_i) = -(1/2) q^T U[i] q the inextensible axial displacement
+    -(1/2) int_0^x v_z^2 dz of v = sum q_n sin(n pi x): n k pi^2 int_0^x cos(n pi z) cos(k pi z) dz."""
+    n = np.arange(1, N + 1, dtype=float)
+    d = n[:, None] - n[None, :]
+    sm = n[:, None] + n[None, :]
+    xs = np.asarray(x, float)[:, None, None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        diff = np.where(d == 0, xs, np.sin(d * PI * xs) / np.where(d == 0, 1.0, d * PI))
+    return 0.5 * (n[:, None] * n[None, :] * PI**2) * (diff + np.sin(sm * PI * xs) / (sm * PI))
+
+
+def _corrections(t, q, qd, p: dict, modes: int, corrections: tuple[str, ...]):
+    """(dM, dR0): what each correction adds to M and to R0 = R(q'' = 0) of equation m.
+
+    ``guide``: v = sum q_n sin(n pi x) + w(t) x with w = v(1) = delta tan(phi)
+    (eq. 4.16, u(1) = -delta): the end term's inertia w'' x projected,
+    2 c_m w''; its q'' part makes M symmetric (it is the transpose of the T c_n
+    part of b).  The end term's other contributions (to a_x, to -(P v_x)_x, to the
+    moment balance about A) are O(xi^2 q^3) or smaller and left out.
+    ``axial_inertia``: 2 int (2 phi' u_t + phi'' u) sin(m pi x) dx with the
+    inextensible u = -(1/2) int_0^x v_z^2 (the transverse side of the gyroscopic
+    pair whose axial side, -2 phi' v_t - phi'' v in a_x, eq. (4.9) keeps).
+    ``cubic``: the Euler-Lagrange terms of int u_t^2 dx (the rod's axial inertia
+    on the foreshortening) and of -(1/pi^4) int v_xx^2 v_x^2 dx (the exact
+    curvature theta_x = v_xx / sqrt(1 - v_x^2) of the inextensible rod).
+    """
+    N = modes
+    k = _kinematics(t, p["xi"], p["omega"])
+    co = coefficients(N)
+    n = co.n.astype(float)
+    n2, c = ca.DM(n**2), ca.DM(co.c)
+    dM = ca.SX.zeros(N, N)
+    dR = ca.SX.zeros(N, 1)
+    if "guide" in corrections:
+        T, phid, phidd, r = k["tan_phi"], k["phid"], k["phidd"], k["cos_phi"]
+        Td = phid / r**2                              # d tan(phi)/dt = phi'/cos^2(phi)
+        Tdd = (phidd + 2 * T * phid**2) / r**2
+        delta = (PI**2 / 4) * ca.dot(n2, q * q)
+        delta_d = (PI**2 / 2) * ca.dot(n2, q * qd)
+        delta_dd0 = (PI**2 / 2) * ca.dot(n2, qd * qd)  # delta'' without its q q'' part
+        dR += 2 * c * (Tdd * delta + 2 * Td * delta_d + T * delta_dd0)
+        dM += ca.mtimes(2 * c, (T * (PI**2 / 2) * n2 * q).T)
+    if "axial_inertia" in corrections or "cubic" in corrections:
+        xq, wq = _nodes(N)
+        U = _foreshortening_profile(N, xq)
+        sin_w = np.sin(np.outer(xq, n) * PI) * wq[:, None]          # (nodes, N)
+    if "axial_inertia" in corrections:
+        phid, phidd = k["phid"], k["phidd"]
+        for i in range(len(xq)):
+            Ui = ca.DM(U[i])
+            u = -0.5 * ca.dot(q, ca.mtimes(Ui, q))
+            ut = -ca.dot(q, ca.mtimes(Ui, qd))
+            dR += 2 * ca.DM(sin_w[i]) * (2 * phid * ut + phidd * u)
+    if "cubic" in corrections:
+        L = 0
+        for i, x in enumerate(xq):
+            ut = -ca.dot(q, ca.mtimes(ca.DM(U[i]), qd))
+            vx = ca.dot(ca.DM(n * PI * np.cos(n * PI * x)), q)
+            vxx = ca.dot(ca.DM(-((n * PI) ** 2) * np.sin(n * PI * x)), q)
+            L = L + wq[i] * (ut**2 - vxx**2 * vx**2 / PI**4)
+        # Euler-Lagrange d/dt dL/dq' - dL/dq (L carries no explicit t)
+        g = ca.gradient(L, qd)
+        dM += ca.jacobian(g, qd)
+        dR += ca.mtimes(ca.jacobian(g, q), qd) - ca.gradient(L, q)
+    return dM, dR
+
+
+def modal_equations(t: ca.SX, q: ca.SX, qd: ca.SX, p: dict, modes: int,
+                    corrections=()) -> tuple[ca.SX, ca.SX]:
     """Mass matrix and right side of the N-mode rod equations, ``M(t, q) q'' = F(t, q, q')``.
 
     Galerkin projection of the transverse beam equation (sign of eq. 4.7) with
@@ -389,6 +486,11 @@ def modal_equations(t: ca.SX, q: ca.SX, qd: ca.SX, p: dict, modes: int) -> tuple
         symbols).
     modes : int
         Number of modes N, 1..12.
+    corrections : iterable of str, optional
+        Terms of the exact rod to add (a subset of :data:`CORRECTIONS`; default
+        none, eq. (4.14) as chapter 4 projects it).  All three make the N-mode
+        equations the eta -> 0 limit of the distributed rod to O(xi^2) relative
+        (docs/distributed.md 5.1, E3).
 
     Returns
     -------
@@ -401,7 +503,7 @@ def modal_equations(t: ca.SX, q: ca.SX, qd: ca.SX, p: dict, modes: int) -> tuple
     ------
     ParameterError
         If ``modes`` is not an integer in 1..12, ``q`` or ``qd`` is not a column
-        of N entries, or ``p`` lacks a parameter.
+        of N entries, ``p`` lacks a parameter, or ``corrections`` names an unknown term.
 
     Examples
     --------
@@ -412,12 +514,17 @@ def modal_equations(t: ca.SX, q: ca.SX, qd: ca.SX, p: dict, modes: int) -> tuple
     >>> M.shape, F.shape
     ((3, 3), (3, 1))
     """
+    corrections = _check_corrections(corrections)
     a, b, R0 = _terms(t, q, qd, p, modes)
     M = ca.SX.eye(a.numel()) + ca.mtimes(a, b.T)
+    if corrections:
+        dM, dR = _corrections(t, _column("q", q, a.numel()), _column("qd", qd, a.numel()), _params(p),
+                              a.numel(), corrections)
+        M, R0 = M + dM, R0 + dR
     return M, -R0
 
 
-def rhs(t: ca.SX, x: ca.SX, p: dict, modes: int) -> ca.SX:
+def rhs(t: ca.SX, x: ca.SX, p: dict, modes: int, corrections=()) -> ca.SX:
     """First-order form ``x' = f(t, x, p)`` of the N-mode equations, ``x = (q, q')``.
 
     ``q'' = M^-1 F`` by the Sherman-Morrison formula: M = I + a b^T, so
@@ -437,6 +544,11 @@ def rhs(t: ca.SX, x: ca.SX, p: dict, modes: int) -> ca.SX:
         Parameters, see :func:`modal_equations`.
     modes : int
         N, 1..12.
+    corrections : iterable of str, optional
+        Terms of the exact rod to add (a subset of :data:`CORRECTIONS`; default
+        none, eq. (4.14) as chapter 4 projects it).  All three make the N-mode
+        equations the eta -> 0 limit of the distributed rod to O(xi^2) relative
+        (docs/distributed.md 5.1, E3).
 
     Returns
     -------
@@ -451,8 +563,14 @@ def rhs(t: ca.SX, x: ca.SX, p: dict, modes: int) -> ca.SX:
     (4, 1)
     """
     N = _check_modes(modes)
+    corrections = _check_corrections(corrections)
     x = _column("x", x, 2 * N)
     q, qd = x[:N], x[N:]
+    if corrections:
+        # M is no longer a rank-one update; it stays within O(q) of I, so the
+        # pivots CasADi's symbolic LU freezes are those of the identity
+        M, F = modal_equations(t, q, qd, p, N, corrections)
+        return ca.vertcat(qd, ca.solve(M, F))
     a, b, R0 = _terms(t, q, qd, p, N)
     F = -R0
     qdd = F - a * (ca.dot(b, F) / (1 + ca.dot(b, a)))
