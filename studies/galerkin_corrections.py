@@ -5,11 +5,12 @@ The N-mode Galerkin rod of (4.14) (cranksynth.models.galerkin) with each of its
 
   shift   the xi^2 frequency-shift coefficient f at Omega = 1/3
           (cranksynth.mms.distributed.shift_coefficient, xi = 0.01, 0.02), S = 0.5, mu2 = 0.02
+  shift3  the same at Omega = 3 (xi = 0.005, 0.01), (4.14) and all three corrections
   c1      the first harmonic c_1 of q_1 at Omega = 1.5, xi = 0.02 (case 5 otherwise), relative to
           the faithful single-mode ODE, and the distributed rod's eta -> 0 value (Richardson on
           eta = 0.01, 0.005), as in the 5.1 table
 
-Run: PYTHONPATH=. python studies/galerkin_corrections.py shift|c1 [N,N,...]
+Run: PYTHONPATH=. python studies/galerkin_corrections.py shift|shift3|c1 [N,N,...]
 """
 
 from __future__ import annotations
@@ -54,12 +55,13 @@ def q1_of(xi: float, omega: float, N: int, guide: bool):
     return q1
 
 
-def shift(modes) -> None:
+def shift(modes, omega: float = 1 / 3, xi=(0.01, 0.02), sets=SETS) -> None:
+    print(f"Omega = {omega:.6f}, xi = {xi}")
     for N in modes:
-        for cs_ in SETS:
+        for cs_ in sets:
             t0 = time.perf_counter()
-            r = md.shift_coefficient(CorrectedRod(N, cs_).at(S=0.5, xi=0.01, mu2=0.02), 1 / 3, (0.01, 0.02))
-            print(f"N={N} {'+'.join(cs_) or '(4.14)'}: f = {r.value:.5f} (xi 0.01, 0.02: "
+            r = md.shift_coefficient(CorrectedRod(N, cs_).at(S=0.5, xi=0.01, mu2=0.02), omega, xi)
+            print(f"N={N} {'+'.join(cs_) or '(4.14)'}: f = {r.value:.5f} (estimates "
                   f"{r.estimates[0]:.5f} {r.estimates[1]:.5f}; {time.perf_counter() - t0:.1f} s)", flush=True)
 
 
@@ -90,4 +92,7 @@ def c1(modes, omega: float = 1.5, xi: float = 0.02) -> None:
 if __name__ == "__main__":
     what = sys.argv[1] if len(sys.argv) > 1 else "shift"
     Ns = [int(v) for v in sys.argv[2].split(",")] if len(sys.argv) > 2 else [1, 2, 4]
-    {"shift": shift, "c1": c1}[what](Ns)
+    if what == "shift3":
+        shift(Ns if len(sys.argv) > 2 else [4], 3.0, (0.005, 0.01), (SETS[0], SETS[-1]))
+    else:
+        {"shift": shift, "c1": c1}[what](Ns)

@@ -118,10 +118,10 @@ def test_corrected_rhs_solves_the_mass_matrix_and_bad_names_raise():
 @pytest.mark.slow
 def test_corrected_galerkin_is_the_eta_limit_of_the_rod(full):
     """Omega = 1.5, xi = 0.02, case 5: the distributed rod's c_1 (Richardson on eta = 0.01,
-    0.005) differs from (4.14) projected on 1-2 modes by 5.7e-3 relative (docs/distributed.md
-    5.1); with the three corrections on two modes by about 1e-4 (the Richardson error and
-    the modes beyond 2).  Full: two modes and the rod; reduced: one mode against its own
-    uncorrected form, the 5.5e-3 the corrections must move it by."""
+    0.005) differs from (4.14) projected on one mode (the faithful form) by 5.7e-3 relative
+    (docs/distributed.md 5.1); with the three corrections by 1.8e-4 (the modes beyond the
+    first, 1.4e-4, and the Richardson error, ~1e-4).  Reduced: the corrections move the
+    one-mode c_1 by the documented 5.5e-3; full: against the rod."""
     import sys
     sys.path.insert(0, "studies")
     from distributed_periodic import Collocation, harmonic
@@ -129,7 +129,7 @@ def test_corrected_galerkin_is_the_eta_limit_of_the_rod(full):
 
     om, xi = 1.5, 0.02
     pv = np.array([0.5, xi, 0.02, 0.0, 0.0, om])
-    N = 2 if full else 1
+    N = 1
 
     def c1(corr):
         t, x, p = ca.SX.sym("t"), ca.SX.sym("x", 2 * N), ca.SX.sym("p", 6)
@@ -139,7 +139,7 @@ def test_corrected_galerkin_is_the_eta_limit_of_the_rod(full):
         return harmonic(orb, q1_of(xi, om, N, "guide" in corr))
 
     plain, corrected = c1(()), c1(gal.CORRECTIONS)
-    # one mode: documented 5.51e-3 (docs/distributed.md 5.1); the part of the 5.7e-3 that is not coupling
+    # documented 5.51e-3 (docs/distributed.md 5.1)
     assert 4.5e-3 < abs(corrected - plain) / abs(plain) < 6.5e-3
     if not full:
         return

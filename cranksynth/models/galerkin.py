@@ -472,6 +472,12 @@ def modal_equations(t: ca.SX, q: ca.SX, qd: ca.SX, p: dict, modes: int,
     length are dropped, O(xi^2) relative to the kept foreshortening terms),
     pinned-pinned modes (the bearing moments are kept in P but not in the
     moment boundary conditions, as in the dissertation), no piston force.
+    Three of these drop terms of the order the equations keep (docs/distributed.md
+    5.1, E3): the modes have v(1) = 0, so the pin B leaves the slider guide by
+    delta sin(phi) (eq. 4.16 is violated); u is left out of a_y but its partner
+    terms in a_x are kept; the rod's axial inertia and exact curvature (cubic)
+    are absent.  ``corrections`` adds them; without it (the default) the
+    equations are (4.14)'s.
 
     Parameters
     ----------
