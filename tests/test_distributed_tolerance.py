@@ -7,8 +7,8 @@ central differences (of the collocation polynomial at the peak, and with CRANKSY
 ``peak_stress`` itself), and the command line against the API.
 
 The study runs on the shipped 58-state rod (a physical rod's design is ``Design.from_physical``'s,
-whose model is the shipped discretization): about 2 s a sample and 10 s for the nominal's exact
-gradients, so the module's one API study has two samples and the response group only; the
+whose model is the shipped discretization): about 0.4 s a sample and 1.5 s for the nominal's exact
+gradients on a quiet machine, so the module's one API study has two samples and the response group only; the
 command line's run resumes its log (computing the nominal again, not the samples) and is a
 CRANKSYNTH_FULL=1 test.
 """

@@ -890,7 +890,7 @@ def tolerance_study(rod: Any, tolerances: Mapping[str, Any], n: int = 1000, *,
         section keys G, nu, shear_coefficient, J): each sample's design is then
         ``Design.from_physical`` of its drawn SI values and ``stress_MPa`` /
         ``combined_MPa`` are :func:`cranksynth.peak_stress`'s bending and
-        combined stresses of its orbit (about 2 s a sample for the 58-state
+        combined stresses of its orbit (about 0.4 s a sample for the 58-state
         rod's response group, docs/sweeps.md); or as a dimensionless design
         (``Design(..., eta=...)``, ``distributed_rod(...).at(...)``;
         tolerances on eta, alpha2, alpha3 too).
