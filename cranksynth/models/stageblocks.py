@@ -134,8 +134,8 @@ class StageBlocks:
         self.d = d = disc.n_dof
         self.n = n = 2 * d
         self.nc = nc = len(order) if columns is None else len(columns)
-        self.nl = nl = len(D.NODE_COORDINATES)
-        self.nq = nq = len(disc.basis.x)
+        self.nl = len(D.NODE_COORDINATES)
+        self.nq = len(disc.basis.x)
         self.count = count
         self.layout = D.stage_parts_layout(disc, nc)
         size = self.layout["v"][1]
@@ -153,7 +153,6 @@ class StageBlocks:
             self._buf.set_arg(i, memoryview(a))
         self._buf.set_res(0, memoryview(self.parts))
         self._width = 2 + n + nc
-        self._nq, self._nl = nq, nl
 
     def _part(self, key: str) -> np.ndarray:
         a, b = self.layout[key]
