@@ -506,14 +506,7 @@ class SecondOrderStages:
     def solve_vector(self, r: np.ndarray) -> np.ndarray:
         """RK^-1 r for one right-hand side per interval, r of shape (J, n m),
         with the kept LU factors (:meth:`factors`)."""
-        J, m, d = self.J, self.m, self.d
-        r3 = r.reshape(J, m, 2 * d)
-        rq, rs = r3[:, :, :d], r3[:, :, d:]
-        c1 = self.Ph[:, None, None]
-        rho = rs + c1 * np.einsum("jiab,jib->jia", self.Fq, np.einsum("il,jla->jia", self.A, rq))
-        zs = self._schur_solve(rho.reshape(J, m * d)).reshape(J, m, d)
-        zq = rq + c1 * self.v[None, None, :] * np.einsum("il,jla->jia", self.A, zs)
-        return np.concatenate([zq, zs], axis=2).reshape(J, 2 * m * d)
+        return self.solve(r[:, :, None])[:, :, 0]
 
     def solve_transposed(self, g: np.ndarray) -> np.ndarray:
         """RK^-T g for g of shape (J, n m, C): ``S^T w = g_s + X^T g_q``,
@@ -603,6 +596,21 @@ def residuals_within(R: np.ndarray, C: np.ndarray, noise: tuple[np.ndarray, np.n
                 and np.all(np.abs(C) <= np.maximum(tol, factor * nC)))
 
 
+def step_converged(R: np.ndarray, C: np.ndarray, noise: tuple[np.ndarray, np.ndarray] | None,
+                   period: float, tol: float, x: np.ndarray, dx: np.ndarray, K: np.ndarray,
+                   dK: np.ndarray) -> bool:
+    """Newton has converged as far as rounding allows: the residuals R, C have
+    stagnated near their rounding level (:data:`STAGNATION_FACTOR`) and the
+    next correction of every state and stage is below ``tol`` relative to
+    that component's size over the orbit (1 + max |x_i|), as AUTO's EPSU.
+    False without a rounding estimate (``noise`` None)."""
+    if not residuals_within(R, C, noise, period, tol, STAGNATION_FACTOR):
+        return False
+    sx = 1.0 + np.abs(x).max(axis=0)
+    sK = 1.0 + np.abs(K).max(axis=0)
+    return bool(np.all(np.abs(dx) <= tol * sx) and np.all(np.abs(dK) <= tol * sK))
+
+
 @dataclass(frozen=True)
 class Linearization:
     """The condensed linearization of the collocation system at a point.
@@ -653,23 +661,13 @@ class Linearization:
         converged as far as floating point allows; further iterations only
         permute the rounding.
         """
-        return self._within(period, tol, NOISE_FACTOR)
-
-    def _within(self, period: float, tol: float, factor: float) -> bool:
-        return residuals_within(self.R, self.C, self.noise, period, tol, factor)
+        return residuals_within(self.R, self.C, self.noise, period, tol, NOISE_FACTOR)
 
     def converged_step(self, period: float, tol: float, x: np.ndarray, dx: np.ndarray, K: np.ndarray,
                        dK: np.ndarray) -> bool:
-        """Newton has converged as far as rounding allows: the residual has
-        stagnated near its rounding level (:data:`STAGNATION_FACTOR`) and the
-        next correction of every state and stage is below ``tol`` relative to
-        that component's size over the orbit (1 + max |x_i|), as AUTO's EPSU.
-        False off the stagewise path (no rounding estimate)."""
-        if not self._within(period, tol, STAGNATION_FACTOR):
-            return False
-        sx = 1.0 + np.abs(x).max(axis=0)
-        sK = 1.0 + np.abs(K).max(axis=0)
-        return bool(np.all(np.abs(dx) <= tol * sx) and np.all(np.abs(dK) <= tol * sK))
+        """:func:`step_converged` at this linearization's residuals (False off
+        the stagewise path: no rounding estimate)."""
+        return step_converged(self.R, self.C, self.noise, period, tol, x, dx, K, dK)
 
     def stage_solve_transposed(self, g: np.ndarray) -> np.ndarray:
         """RK^-T g per interval, g of shape (N, n m, C)."""
@@ -738,6 +736,21 @@ class System:
             RK[:, i, :, i, :] += eye
         return RK.reshape(J, m * n, m * n)
 
+    def _stage_points(self, x: np.ndarray, K: np.ndarray, tau: np.ndarray, h: np.ndarray):
+        """The stages (J, m, n), the stage states X_i = x + h sum_l a_il K_l (J, m, n) and
+        the stage times in periods, tau + c_i h (J, m), of J intervals."""
+        J = len(h)
+        Ks = K.reshape(J, self.ncol, self.n)
+        X = x[:, None, :] + h[:, None, None] * np.einsum("il,jln->jin", self.A, Ks)
+        return Ks, X, tau[:, None] + self.c[None, :] * h[:, None]
+
+    def _continuity(self, x: np.ndarray, K: np.ndarray) -> np.ndarray:
+        """The continuity residuals x_j + h_j sum_i b_i K_ji - x_j+1 (N, n), periodic."""
+        C = x + self.mesh.h[:, None] * (K @ self.Bmat.T)
+        C[:-1] -= x[1:]
+        C[-1] -= x[0]
+        return C
+
     def stage_evaluation(self, x: np.ndarray, K: np.ndarray, tau: np.ndarray, h: np.ndarray,
                          p: np.ndarray, columns: tuple[int, ...] | None = None):
         """R (J, nm), dR/dx (J, nm, n), dR/dp (J, nm, nc), the stage Jacobians
@@ -767,11 +780,9 @@ class System:
         cols = list(range(npar)) if columns is None else list(columns)
         nc = len(cols)
         J = len(h)
-        Ks = K.reshape(J, m, n)
         omega = float(p[-1])
         P = self.period(omega)
-        X = x[:, None, :] + h[:, None, None] * np.einsum("il,jln->jin", self.A, Ks)
-        s = tau[:, None] + self.c[None, :] * h[:, None]                     # (J, m)
+        Ks, X, s = self._stage_points(x, K, tau, h)
         key = (J * m, columns)
         ev = self._stage_evaluators.get(key)
         if ev is None:
@@ -793,21 +804,14 @@ class System:
         :func:`has_values`; the chord iterations of the continuation corrector).
         The same R and C as :meth:`linearize` (to rounding)."""
         n, m = self.n, self.ncol
-        h, tau = self.mesh.h, self.mesh.tau
-        J = len(h)
-        Ks = K.reshape(J, m, n)
+        J = self.ntst
         P = self.period(float(p[-1]))
-        X = x[:, None, :] + h[:, None, None] * np.einsum("il,jln->jin", self.A, Ks)
-        s = tau[:, None] + self.c[None, :] * h[:, None]
+        Ks, X, s = self._stage_points(x, K, self.mesh.tau, self.mesh.h)
         ev = self._value_evaluator
         if ev is None:
             ev = self._value_evaluator = _ValueEvaluator(self.model, J * m)
         f = ev((P * s).ravel(), X.reshape(-1, n), p).reshape(J, m, n)
-        R = (Ks - P * f).reshape(J, m * n)
-        C = x + h[:, None] * (K @ self.Bmat.T)
-        C[:-1] -= x[1:]
-        C[-1] -= x[0]
-        return R, C
+        return (Ks - P * f).reshape(J, m * n), self._continuity(x, K)
 
     def rounding_levels(self, x: np.ndarray, K: np.ndarray, R: np.ndarray, fx: np.ndarray,
                         X: np.ndarray, P: float, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -902,9 +906,7 @@ class System:
         n = self.n
         a, B, E = sol[:, :, 0], sol[:, :, 1:1 + n], sol[:, :, 1 + n:]
         h = self.mesh.h
-        C = x + h[:, None] * (K @ self.Bmat.T)
-        C[:-1] -= x[1:]
-        C[-1] -= x[0]
+        C = self._continuity(x, K)
         # h sum_i b_i B_i: the weighted sum of the stage blocks (Bmat's kron
         # structure, not a product with its zeros)
         m = self.ncol

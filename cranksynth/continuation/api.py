@@ -221,16 +221,11 @@ class _Remesher:
         orb = build_orbit(problem.system, self.design, omega, pt.x, pt.K, pt.lin, [0.0], 0,
                           self.opts.collocation)
         x, K = guess_from_orbit(target.system, orb, omega)
-        n = target.n
-        e = np.zeros(n + 1)
-        e[n] = 1.0
-        y0 = np.zeros(n + 1)
-        y0[n] = omega
         try:
-            out = target.correct(x, K, pt.p.copy(), e, y0, max_iter=20)
+            # corrected at the same Omega, its tangent oriented along the old one
+            out = target.start(x, K, pt.p.copy(), pt.tangent)
         except ConvergenceError:
             return None      # keep the current mesh (finer than needed, or refined at the next point)
-        out.tangent = target.tangent(out, pt.tangent)
         return target, out
 
 

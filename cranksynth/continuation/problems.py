@@ -32,11 +32,11 @@ from .. import floquet
 from .. import sensitivity as sens
 from ..collocation import (
     NOISE_FACTOR,
-    STAGNATION_FACTOR,
     Linearization,
     System,
     has_values,
     residuals_within,
+    step_converged,
 )
 from ..errors import ConvergenceError, ParameterError
 
@@ -218,10 +218,8 @@ class Problem:
             dx = base.Ps[:-1] @ self._x0(d[:n]) + q[:-1] + base.S[:-1] @ dp
             dK = -(a + np.einsum("jab,jb->ja", lin0.B, dx) + Ef @ dp)
             if (abs(ra) < self.newton_tol and np.all(np.abs(dp) <= self.newton_tol * (1.0 + np.abs(p[free])))
-                    and residuals_within(R, C, lin0.noise, period, self.newton_tol, STAGNATION_FACTOR)
-                    and np.all(np.abs(dx) <= self.newton_tol * (1.0 + np.abs(x).max(axis=0)))
-                    and np.all(np.abs(dK) <= self.newton_tol * (1.0 + np.abs(K).max(axis=0)))):
-                break    # stagnated at the rounding level (Linearization.converged_step)
+                    and step_converged(R, C, lin0.noise, period, self.newton_tol, x, dx, K, dK)):
+                break    # stagnated at the rounding level
             x += dx
             K += dK
             p[free] += dp
@@ -297,7 +295,7 @@ class Problem:
             p[free] += dp
             if use_chord and lin.stages is not None:
                 # the first Newton step relaxes the stiff fields; chord steps with
-                # its linearization (a residual costs ~1/50 of one) finish the
+                # its linearization (a residual costs ~1/25 of one) finish the
                 # correction, and the next full evaluation verifies it
                 x, K, p, chord = self._chord(x, K, p, nvec, y_pred, Point(x, K, p, lin, Ps, S, J), hist)
         raise ConvergenceError("the corrector did not converge", max_iter, hist)
