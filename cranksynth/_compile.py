@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 import shutil
 import subprocess
 import tempfile
@@ -37,6 +38,12 @@ def cache_dir() -> Path:
 def _compiler() -> str | None:
     cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
     return cc
+
+
+def c_name(text: str) -> str:
+    """``text`` as part of a C identifier (the names of the compiled functions): every
+    character that is not a word character becomes an underscore."""
+    return re.sub(r"\W", "_", text)
 
 
 def compiled(f: ca.Function) -> ca.Function:

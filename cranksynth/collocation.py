@@ -25,7 +25,6 @@ design sensitivities.
 from __future__ import annotations
 
 import math
-import re
 import warnings
 from dataclasses import dataclass, field
 from functools import cache, cached_property, lru_cache
@@ -36,7 +35,7 @@ import scipy.linalg
 import scipy.linalg.lapack
 
 from . import floquet
-from ._compile import compiled
+from ._compile import c_name, compiled
 from ._gauss import (
     basis_coefficients,
     gauss_rule,
@@ -201,7 +200,7 @@ def intervals_for(system, options: CollocationOptions, period: float) -> int:
 
 def _cname(model: Model) -> str:
     """A C identifier for the model's compiled functions."""
-    return re.sub(r"\W", "_", model.name)
+    return c_name(model.name)
 
 
 def collocation_scheme(model: Model) -> str:

@@ -29,7 +29,7 @@ import casadi as ca
 import numpy as np
 
 from . import floquet
-from ._compile import compiled
+from ._compile import c_name, compiled
 from ._gauss import basis_coefficients, gauss_rule, integrated_basis
 from .collocation import (
     Linearization,
@@ -52,7 +52,7 @@ def _second_function(model: Model, ncol: int) -> ca.Function:
     Gam = ca.SX.sym("Gam", m2, m2)
     phi = ca.sum1(ca.sum2(Lam * ca.jacobian(R, xj))) - ca.sum1(ca.sum2(Gam * ca.jacobian(R, K)))
     z = ca.vertcat(xj, K, p)
-    name = "".join(ch if ch.isalnum() else "_" for ch in model.name)
+    name = c_name(model.name)
     fun = ca.Function(f"second_{name}_{ncol}", [xj, K, tau, h, p, k, Lam, Gam],
                       [ca.densify(ca.gradient(phi, z))])
     return compiled(fun)
@@ -82,7 +82,7 @@ def stage_second_function(model: Model) -> ca.Function:
         fx = ca.jacobian(model.expression(t, x, p), x)
     psi = ca.sum1(ca.sum2(W * fx))
     out = ca.densify(ca.vertcat(psi, ca.gradient(psi, x), ca.gradient(psi, p), ca.gradient(psi, t)))
-    name = "".join(ch if ch.isalnum() else "_" for ch in model.name)
+    name = c_name(model.name)
     return compiled(ca.Function(f"stage_second_{name}", [t, x, p, W], [out]))
 
 

@@ -142,16 +142,21 @@ def test_on_worker_processes_the_samples_are_the_serial_ones(study, full):
         assert st.samples.array(key).tolist() == study.samples.array(key).tolist(), key
 
 
+def _peak_case():
+    """The SI section, parameters, degree-8 rod, speed and orbit of the bending-gradient tests."""
+    sc = dict(omega_1t=100.0, length=0.5, E=210e9, I=1.0e-10, A=8e-5, rho=7850.0, c=0.002)
+    base = dict(S=0.5, xi=0.01, mu2=0.02, mu3=0.0, mu4=0.0, eta=0.01, alpha2=3.1, alpha3=1.0)
+    model = cs.models.distributed_rod(1, degree=8)
+    om = 1.33
+    return sc, base, model, om, cs.periodic_orbit(model.at(**base), om)
+
+
 def test_the_bending_gradient_is_the_envelope_derivative_at_the_peak():
     """bending_gradient against central differences of E c |W(x*; p) @ x(t*; p)| / L at the
     nominal peak (x*, t*): the envelope theorem's derivative (measured 7e-10 relative for S,
     5e-6 for mu2, the rest between) on the 46-state degree-8 rod, including the curvature
     weights' own dependence on eta and alpha2."""
-    sc = dict(omega_1t=100.0, length=0.5, E=210e9, I=1.0e-10, A=8e-5, rho=7850.0, c=0.002)
-    base = dict(S=0.5, xi=0.01, mu2=0.02, mu3=0.0, mu4=0.0, eta=0.01, alpha2=3.1, alpha3=1.0)
-    model = cs.models.distributed_rod(1, degree=8)
-    om = 1.33
-    orb = cs.periodic_orbit(model.at(**base), om)
+    sc, base, model, om, orb = _peak_case()
     r = Q.response_stress(orb, sc)
     x, t = r["peak_bending_x"], r["peak_bending_t"]
     g = Q.bending_gradient(orb, sc, x, t)
@@ -174,11 +179,7 @@ def test_the_bending_gradient_against_central_differences_of_peak_stress(full):
     CRANKSYNTH_FULL=1 only: eight peak_stress calls, about 15 s."""
     if not full:
         pytest.skip("CRANKSYNTH_FULL=1: eight peak_stress calls")
-    sc = dict(omega_1t=100.0, length=0.5, E=210e9, I=1.0e-10, A=8e-5, rho=7850.0, c=0.002)
-    base = dict(S=0.5, xi=0.01, mu2=0.02, mu3=0.0, mu4=0.0, eta=0.01, alpha2=3.1, alpha3=1.0)
-    model = cs.models.distributed_rod(1, degree=8)
-    om = 1.33
-    orb = cs.periodic_orbit(model.at(**base), om)
+    sc, base, model, om, orb = _peak_case()
     r = Q.response_stress(orb, sc)
     g = Q.bending_gradient(orb, sc, r["peak_bending_x"], r["peak_bending_t"])
     names = list(model.parameter_names)

@@ -28,7 +28,7 @@ from ..collocation import (
     periodic_orbit,
 )
 from ..errors import ConvergenceError, ParameterError, check_finite, check_int, check_omega
-from ..models.base import check_system
+from ..models.base import check_system, domain_text
 from ..special import SpecialPoint
 from .engine import Event, Found, Run, follow
 from .options import ContinuationOptions, TongueOptions
@@ -739,11 +739,11 @@ def domain_bounds(design, parameter: str, bounds: tuple[float, float]) -> tuple[
     if parameter not in model.design_parameters:
         raise ParameterError("parameter", parameter, f"one of {', '.join(model.design_parameters)}")
     lo, hi = check_range("bounds", bounds, lower=None)
-    d_lo, d_hi, lo_open, hi_open = model.domain(parameter)
-    c_lo, c_hi = max(lo, d_lo), min(hi, d_hi)
+    dom = model.domain(parameter)
+    c_lo, c_hi = max(lo, dom[0]), min(hi, dom[1])
     if not c_lo < c_hi:
-        rng = ("(" if lo_open else "[") + f"{d_lo:g}, {d_hi:g}" + (")" if hi_open else "]")
-        raise ParameterError("bounds", list(bounds), f"a range that meets {parameter}'s domain {rng}")
+        raise ParameterError("bounds", list(bounds),
+                             f"a range that meets {parameter}'s domain {domain_text(dom)}")
     return float(c_lo), float(c_hi)
 
 

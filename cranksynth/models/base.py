@@ -170,6 +170,24 @@ class Model:
         return f"<{type(self).__name__} {self.name!r}: n={self.n}, parameters {self.parameter_names}>"
 
 
+def domain_text(domain: tuple[float, float, bool, bool]) -> str:
+    """A domain ``(lo, hi, lo_open, hi_open)`` (as :meth:`Model.domain` gives it) written as
+    an interval, e.g. "(0, 0.2]"."""
+    lo, hi, lo_open, hi_open = domain
+    return ("(" if lo_open else "[") + f"{lo:g}, {hi:g}" + (")" if hi_open else "]")
+
+
+def check_in_domain(name: str, value: object, domain: tuple[float, float, bool, bool],
+                    why: str = "") -> float:
+    """``value`` as a float inside ``domain`` (see :func:`domain_text`), or a ParameterError
+    naming the parameter with its domain (and ``why``, if given)."""
+    x = check_finite(name, value)
+    lo, hi, lo_open, hi_open = domain
+    if (x < lo or (lo_open and x == lo)) or (x > hi or (hi_open and x == hi)):
+        raise ParameterError(name, value, domain_text(domain), why)
+    return x
+
+
 def _as_column(value: object, n: int, what: str) -> ca.SX:
     """The user's rhs result as an n x 1 SX, or a ParameterError naming it."""
     if isinstance(value, (list, tuple)):

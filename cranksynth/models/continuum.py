@@ -38,9 +38,10 @@ import casadi as ca
 import numpy as np
 from numpy.polynomial import legendre as npleg
 
+from .._compile import c_name
 from ..errors import ParameterError, check_finite, check_int
 from . import distributed as D
-from .base import Model
+from .base import Model, check_in_domain
 from .stageblocks import StageBlocks
 
 #: Parameter order of the toolkit model (omega last, as every model has it).
@@ -72,15 +73,10 @@ def check_parameter(name: str, value: object) -> float:
     naming it with its domain (:data:`DOMAINS`)."""
     if name not in DOMAINS:
         raise ParameterError("parameter", name, f"one of {', '.join(PARAMETERS)}")
-    x = check_finite(name, value)
-    lo, hi, lo_open, hi_open = DOMAINS[name]
-    if (x < lo or (lo_open and x == lo)) or (x > hi or (hi_open and x == hi)):
-        rng = ("(" if lo_open else "[") + f"{lo:g}, {hi:g}" + (")" if hi_open else "]")
-        why = {"eta": "eta = sqrt(I/A)/L is the slenderness of a rod",
-               "alpha2": "alpha2 = E/(k' G), the shear flexibility",
-               "alpha3": "alpha3 = J/(rho I), the rotary inertia (1 for a uniform rod)"}.get(name, "")
-        raise ParameterError(name, value, rng, why)
-    return x
+    why = {"eta": "eta = sqrt(I/A)/L is the slenderness of a rod",
+           "alpha2": "alpha2 = E/(k' G), the shear flexibility",
+           "alpha3": "alpha3 = J/(rho I), the rotary inertia (1 for a uniform rod)"}.get(name, "")
+    return check_in_domain(name, value, DOMAINS[name], why)
 
 
 def shipped_degree(modes: int) -> tuple[int, int]:
@@ -165,20 +161,20 @@ class DistributedRodModel(Model):
         """The structured stage evaluation
         (:func:`~cranksynth.models.distributed.stage_block_function`)."""
         tag = "" if columns is None else "_p" + "_".join(map(str, columns))
-        name = "stage_" + "".join(ch if ch.isalnum() else "_" for ch in self.name) + tag
+        name = "stage_" + c_name(self.name) + tag
         return D.stage_block_function(self.disc, PARAMETERS, self.shear_damping, columns, name)
 
     def stage_block_evaluator(self, count: int, columns: tuple[int, ...] | None = None) -> StageBlocks:
         """The blocks of :meth:`stage_block_function` at ``count`` stage points at once,
         their force Jacobians assembled by BLAS (:class:`~cranksynth.models.stageblocks.StageBlocks`)."""
         tag = "" if columns is None else "_p" + "_".join(map(str, columns))
-        name = "parts_" + "".join(ch if ch.isalnum() else "_" for ch in self.name) + tag
+        name = "parts_" + c_name(self.name) + tag
         return StageBlocks(self.disc, PARAMETERS, self.shear_damping, columns, count, name)
 
     def stage_value_function(self) -> ca.Function:
         """The right-hand side alone, structured as the stage block
         (:func:`~cranksynth.models.distributed.stage_value_function`)."""
-        name = "value_" + "".join(ch if ch.isalnum() else "_" for ch in self.name)
+        name = "value_" + c_name(self.name)
         return D.stage_value_function(self.disc, PARAMETERS, self.shear_damping, name)
 
     def check_value(self, name: str, value: object) -> float:

@@ -59,7 +59,6 @@ MAX_MODES = 12
 CORRECTIONS = ("guide", "axial_inertia", "cubic")
 
 
-
 def _nodes(N: int) -> tuple[np.ndarray, np.ndarray]:
     """Gauss-Legendre nodes and weights on [0, 1] for the corrections' x integrals: the
     integrands are trigonometric polynomials of wavenumber <= 4 N pi times x^2 at most,
@@ -386,28 +385,27 @@ def _corrections(t, q, qd, p: dict, modes: int, corrections: tuple[str, ...]):
         delta_dd0 = (PI**2 / 2) * ca.dot(n2, qd * qd)  # delta'' without its q q'' part
         dR += 2 * c * (Tdd * delta + 2 * Td * delta_d + T * delta_dd0)
         dM += ca.mtimes(2 * c, (T * (PI**2 / 2) * n2 * q).T)
-    if "axial_inertia" in corrections or "cubic" in corrections:
+    inertia, cubic = "axial_inertia" in corrections, "cubic" in corrections
+    if inertia or cubic:
         xq, wq = _nodes(N)
         U = _foreshortening_profile(N, xq)
         sin_w = np.sin(np.outer(xq, n) * PI) * wq[:, None]          # (nodes, N)
-    if "axial_inertia" in corrections:
-        phid, phidd = k["phid"], k["phidd"]
-        for i in range(len(xq)):
-            Ui = ca.DM(U[i])
-            u = -0.5 * ca.dot(q, ca.mtimes(Ui, q))
-            ut = -ca.dot(q, ca.mtimes(Ui, qd))
-            dR += 2 * ca.DM(sin_w[i]) * (2 * phid * ut + phidd * u)
-    if "cubic" in corrections:
         L = 0
         for i, x in enumerate(xq):
-            ut = -ca.dot(q, ca.mtimes(ca.DM(U[i]), qd))
-            vx = ca.dot(ca.DM(n * PI * np.cos(n * PI * x)), q)
-            vxx = ca.dot(ca.DM(-((n * PI) ** 2) * np.sin(n * PI * x)), q)
-            L = L + wq[i] * (ut**2 - vxx**2 * vx**2 / PI**4)
-        # Euler-Lagrange d/dt dL/dq' - dL/dq (L carries no explicit t)
-        g = ca.gradient(L, qd)
-        dM += ca.jacobian(g, qd)
-        dR += ca.mtimes(ca.jacobian(g, q), qd) - ca.gradient(L, q)
+            Ui = ca.DM(U[i])
+            ut = -ca.dot(q, ca.mtimes(Ui, qd))      # one expression for both corrections
+            if inertia:
+                u = -0.5 * ca.dot(q, ca.mtimes(Ui, q))
+                dR += 2 * ca.DM(sin_w[i]) * (2 * k["phid"] * ut + k["phidd"] * u)
+            if cubic:
+                vx = ca.dot(ca.DM(n * PI * np.cos(n * PI * x)), q)
+                vxx = ca.dot(ca.DM(-((n * PI) ** 2) * np.sin(n * PI * x)), q)
+                L = L + wq[i] * (ut**2 - vxx**2 * vx**2 / PI**4)
+        if cubic:
+            # Euler-Lagrange d/dt dL/dq' - dL/dq (L carries no explicit t)
+            g = ca.gradient(L, qd)
+            dM += ca.jacobian(g, qd)
+            dR += ca.mtimes(ca.jacobian(g, q), qd) - ca.gradient(L, q)
     return dM, dR
 
 

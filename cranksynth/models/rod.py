@@ -22,11 +22,11 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
-from ..errors import ParameterError, check_finite, check_int
+from ..errors import ParameterError, check_int
 from ..model import PARAMETERS, Symbols, linear_response, rhs_expression
 from ..model import VARIANTS as PRINTED_FORMS
 from . import galerkin
-from .base import Model
+from .base import Model, check_in_domain
 
 #: The forms of the rod equation: (4.21) as printed, (4.20) made dimensionless,
 #: and the Galerkin projection of the PDE (any number of modes).
@@ -88,12 +88,7 @@ class RodModel(Model):
         return rhs_expression(Symbols(t=t, x=x, p=p), self.variant)
 
     def check_value(self, name: str, value: object) -> float:
-        x = check_finite(name, value)
-        lo, hi, lo_open, hi_open = DOMAINS[name]
-        if (x < lo or (lo_open and x == lo)) or (x > hi or (hi_open and x == hi)):
-            rng = ("(" if lo_open else "[") + f"{lo:g}, {hi:g}" + (")" if hi_open else "]")
-            raise ParameterError(name, value, rng)
-        return x
+        return check_in_domain(name, value, DOMAINS[name])
 
     def domain(self, name: str) -> tuple[float, float, bool, bool]:
         self.index(name)

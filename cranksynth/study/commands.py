@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ConvergenceError, ParameterError, check_finite, check_int, check_omega
+from ..models.base import domain_text
 from ..stress import VALIDITY
 from . import serialize as ser
 from . import verdict as vd
@@ -117,10 +118,6 @@ def branch_table(branches: list[tuple[str, object]], scales=None) -> list[list]:
     return rows
 
 
-def _domain_text(lo: float, hi: float, lo_open: bool, hi_open: bool) -> str:
-    return ("(" if lo_open else "[") + f"{lo:g}, {hi:g}" + (")" if hi_open else "]")
-
-
 def check_tongue_args(design, parameter: str, value_range, near: float, omega,
                       max_steps: int | None = None) -> tuple:
     """Validate a tongue request before any work: ((lo, hi) of the parameter, (lo, hi) in
@@ -154,7 +151,7 @@ def check_tongue_args(design, parameter: str, value_range, near: float, omega,
         if not (bottom <= lo < hi and top_ok):
             top = "" if d_hi == np.inf else f" {'<' if hi_open else '<='} {d_hi:g}"
             raise ParameterError("--range", value_range, f"LO HI with {bottom:g} <= LO < HI{top} "
-                                 f"({parameter} in {_domain_text(d_lo, d_hi, lo_open, hi_open)})")
+                                 f"({parameter} in {domain_text((d_lo, d_hi, lo_open, hi_open))})")
     near = check_omega(near, "--near")
     bounds, om = tongue_bounds(design, parameter, near, value_range, omega)
     if value_range is None:

@@ -334,9 +334,15 @@ def distributed_pd_window(branch, lo: float, hi: float) -> tuple[float, float] |
     pds = [float(sp.omega) for sp in branch.points("PD")]
     if not pds:
         return None
-    a, b = min(pds), max(pds)
+    a, b = _widened(min(pds), max(pds))
+    return max(lo, a), min(hi, b)
+
+
+def _widened(a: float, b: float) -> tuple[float, float]:
+    """[a, b] widened by :data:`DISTRIBUTED_PD_WINDOW` of its width on each side (of a for
+    a single speed, a == b)."""
     pad = DISTRIBUTED_PD_WINDOW * (b - a if b > a else a)
-    return max(lo, a - pad), min(hi, b + pad)
+    return a - pad, b + pad
 
 
 def operating_omega(run: StudyRun) -> float:
@@ -433,19 +439,16 @@ def distributed_tongue_bounds(design: Design, parameter: str, iv, bounds=None, o
     :data:`DISTRIBUTED_TONGUE_FACTOR` times its value (inside its domain), Omega over the
     located PDs of ``iv`` widened by :data:`DISTRIBUTED_PD_WINDOW` of the interval's
     width on each side; given ``bounds`` / ``omega`` are kept."""
+    from ..continuation import domain_bounds
+
     if not bounds:
         v = float(getattr(design, parameter))
         top = DISTRIBUTED_TONGUE_FACTOR * v if v > 0 else 1.0
-        bounds = [0.0, min(0.99, top) if parameter == "xi" else top]
+        bounds = domain_bounds(design, parameter, (0.0, min(0.99, top) if parameter == "xi" else top))
     if not omega:
-        ends = [float(p.omega) for p in (iv.pd1, iv.pd2) if p is not None]
-        a, b = min(ends), max(ends)
-        if iv.pd1 is None:
-            a = float(iv.omega_range[0])
-        if iv.pd2 is None:
-            b = float(iv.omega_range[1])
-        pad = DISTRIBUTED_PD_WINDOW * (b - a)
-        omega = [a - pad, b + pad]
+        a = float(iv.pd1.omega) if iv.pd1 is not None else float(iv.omega_range[0])
+        b = float(iv.pd2.omega) if iv.pd2 is not None else float(iv.omega_range[1])
+        omega = _widened(a, b)
     return (float(bounds[0]), float(bounds[1])), (float(omega[0]), float(omega[1]))
 
 

@@ -367,8 +367,8 @@ def study_spec(spec: dict | None = None, quick: bool = False) -> dict:
         out["optimization"] = None
         out["notes"] = [*out.get("notes", []), "No design optimization: a study of the distributed rod "
                         "optimizes only the problem of its own [optimization] table (one SCP run from its "
-                        "design with an iteration limit); the default problem costs over a minute per SCP "
-                        "iteration on this model (docs/distributed.md section 8.4)."]
+                        "design with an iteration limit); the default problem costs about half a minute "
+                        "per SCP iteration on this model (docs/distributed.md section 8.4)."]
     if is_distributed(out) and out.get("optimization"):
         method = out["optimization"].get("method", "auto")
         if method not in DISTRIBUTED_METHODS:
