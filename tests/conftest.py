@@ -1,8 +1,12 @@
-"""Shared test configuration.
+"""Shared test configuration: the two tiers.
 
-Slow validation is marked ``@pytest.mark.slow``.  It always runs, but in a
-reduced form unless ``CRANKSYNTH_FULL=1`` is set: tests read ``full`` (the
-fixture below) to choose between a few representative cases and the whole set.
+``python -m pytest -q`` (the README's command) runs the fast tier: every test not
+marked ``@pytest.mark.slow``; the slow ones are deselected and counted in the summary.
+``python -m pytest -q -m slow`` runs the slow validation tier alone (CI runs it after
+the fast tier); any other ``-m`` expression is honoured as given.  The slow tests run
+in a reduced form unless ``CRANKSYNTH_FULL=1`` is set, which also selects both tiers:
+tests read ``full`` (the fixture below) to choose between a few representative cases
+and the whole set.
 """
 
 import os
@@ -10,6 +14,16 @@ import os
 import pytest
 
 FULL = os.environ.get("CRANKSYNTH_FULL", "") == "1"
+
+
+def pytest_collection_modifyitems(config, items) -> None:
+    """Deselect the slow tier unless a marker expression or the full run asks for it."""
+    if FULL or config.getoption("markexpr", ""):
+        return
+    slow = [item for item in items if item.get_closest_marker("slow") is not None]
+    if slow:
+        config.hook.pytest_deselected(items=slow)
+        items[:] = [item for item in items if item.get_closest_marker("slow") is None]
 
 
 @pytest.fixture(scope="session")

@@ -208,6 +208,7 @@ def test_a_singular_start_is_a_convergence_error_not_a_linalg_error():
     assert "from the model start" in str(exc.value) and "from the simulation start" in str(exc.value)
 
 
+@pytest.mark.slow
 def test_a_diverging_simulation_start_is_given_up_at_the_rods_bound():
     # The 2-mode rod of case 11 at Omega = 3 folds beyond its validity: no start converges,
     # and the simulation from rest leaves the rod's bound (a deflection of one rod length)

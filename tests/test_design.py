@@ -92,9 +92,10 @@ def h3_problem(start_S: float = 0.5):
 # ---------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("which", ["h2", "h3"])
-def test_single_variable_optimum_matches_grid_search(which, h2_reference, h3_reference):
-    ref = h2_reference if which == "h2" else h3_reference
+@pytest.mark.parametrize("which", ["h2", pytest.param("h3", marks=pytest.mark.slow)])
+def test_single_variable_optimum_matches_grid_search(which, request):
+    # only the reference this case needs: the h3 grid is the slow tier's
+    ref = request.getfixturevalue(f"{which}_reference")
     prob = h2_problem() if which == "h2" else h3_problem()
     scp = cs.optimize(prob, method="scp")
     nlp = cs.optimize(prob, method="nlp")
@@ -486,6 +487,7 @@ def test_pareto_input_errors():
 # ---------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_cli_optimize_writes_the_api_result(tmp_path, capsys):
     path = tmp_path / "p.toml"
     path.write_text(GOOD_TOML)

@@ -235,6 +235,7 @@ def small_band():
     return run_study(SMALL_BAND, progress=False)
 
 
+@pytest.mark.slow
 def test_a_distributed_report_on_a_small_band(small_band, tmp_path):
     res = small_band
     assert not res.failures, res.failures
@@ -267,6 +268,7 @@ def test_a_distributed_report_on_a_small_band(small_band, tmp_path):
     assert "eta" in page and "alpha2" in page
 
 
+@pytest.mark.slow
 def test_the_verdict_cautions_when_the_simple_model_is_not_enough(small_band):
     data = copy.deepcopy(small_band.data)
     data["distributed"].update(enough=False, reasons=["the first flexural frequency is 2 % below"])

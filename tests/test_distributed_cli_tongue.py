@@ -94,6 +94,7 @@ def test_default_tongue_bounds_keep_the_single_mode_rule_and_clip_eta():
     assert e.value.name == "parameter"
 
 
+@pytest.mark.slow
 def test_default_eta_tongue_runs_inside_the_domain():
     """cs.tongue(design, "eta") with the default bounds (it was refused: max(2 eta, 1) = 1 lies
     outside (0, 0.2]) runs; one step each way (degree 6, seconds) stays inside the domain, is

@@ -84,6 +84,7 @@ def test_axial_force_is_the_rigid_rods_dalembert_force(omega, tol):
     assert abs(st.axial_tension / (F.max() / SCALES.A) - 1) < 2 * tol
 
 
+@pytest.mark.slow
 def test_bending_stress_approaches_the_euler_bernoulli_rods_as_eta_falls():
     """The bending stress E c max|theta_x| / L of the Timoshenko rod against the 12-mode Galerkin
     rod's E c max|v_xx| / L (the Euler-Bernoulli limit; its own truncation: 2.8e-4 between 10 and

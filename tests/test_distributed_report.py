@@ -77,6 +77,7 @@ def _tongue_points_are_period_doublings(cv, design, points) -> None:
         assert np.min(np.abs(m + 1.0)) < 1e-6, (j, cv.values[j], cv.omega[j])
 
 
+@pytest.mark.slow
 def test_a_tongue_cut_by_the_step_limit_says_what_it_covers_in_si(monkeypatch):
     """The default study's rod as the distributed rod (eta = 0.00231): two steps each way cut
     the tongue; the page gives the covered range in Omega and rpm, xi and crank radius."""
@@ -182,6 +183,7 @@ def test_superharmonics_on_a_reduced_s_grid():
     assert f"a grid of {n} values from 0.3 to 0.7" in page and "(the study asked for 9)" in page
 
 
+@pytest.mark.slow
 def test_the_optimization_is_a_bounded_scp_landing_where_the_limit_binds():
     """The section problem of tests/test_distributed_design.py at the shipped degree: minimize
     the first harmonic at Omega = 1.2 over eta (it falls as eta grows, that file's scan) with

@@ -247,6 +247,7 @@ def derivation():
     return mod
 
 
+@pytest.mark.slow
 def test_free_body_fixes_the_bearing_sign_convention(derivation):
     # The slider-end axial force from the slider's equation of motion and the rod's
     # moment balance about A (bearing couples from the relative rotations) equals
@@ -398,6 +399,7 @@ def test_galerkin_variant_in_the_two_state_model():
 # limits with closed forms
 # --------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_linear_limit_matches_modal_closed_form():
     # xi -> 0: q_n'' + 2 mu2 n^4 q_n' + n^4 q_n = (2/(n pi)) xi Omega^2 sin(Omega t) for every n
     # (docs/derive_galerkin.py step 4).  The neglected terms are O(xi q) (parametric,

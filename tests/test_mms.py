@@ -284,6 +284,7 @@ def test_suppressing_mass_ratio_with_slider_friction():
 # ---------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_subharmonic_fold_and_stability():
     d = cs.Design(S=0.5, xi=0.01, mu2=0.001)
     r = mms.subharmonic_resonance(d)

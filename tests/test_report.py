@@ -370,6 +370,7 @@ def test_report_out_under_a_file_or_unwritable_fails_before_the_study(tmp_path, 
     assert f.read_text() == "root:x:0:0\n"
 
 
+@pytest.mark.slow
 def test_report_force_replaces_a_user_directory(study, tmp_path, monkeypatch, capsys):
     import cranksynth.study as st
 
@@ -404,6 +405,7 @@ def test_optimization_result_report_refuses_a_user_directory(study, tmp_path):
     assert (v / "index.html").exists() and not (v / "notes.txt").exists()
 
 
+@pytest.mark.slow
 def test_report_exits_1_when_its_optimization_is_infeasible(study, tmp_path, monkeypatch, capsys):
     import dataclasses
 
@@ -441,6 +443,7 @@ def test_mms_section_is_the_mms_module_beside_the_numerics(study, data):
     assert m["curves"] and all(len(c["omega"]) == len(c["amplitude"]) > 1 for c in m["curves"])
 
 
+@pytest.mark.slow
 def test_mms_section_says_when_the_model_has_no_mms():
     spec = {"design": {"S": 0.5, "xi": 0.01, "mu2": 0.02, "modes": 2}, "optimization": None,
             "response": {"omega": [1.6, 2.4], "pd_branches": False}, "superharmonic": {"S": [0.4, 0.6, 2]},
@@ -489,6 +492,7 @@ response = {omega = [0.3, 2.6]}
 """
 
 
+@pytest.mark.slow
 def test_report_of_a_problem_file(tmp_path, capsys):
     f = tmp_path / "problem.toml"
     f.write_text(PROBLEM)
@@ -745,6 +749,7 @@ samples = 4
 """
 
 
+@pytest.mark.slow
 def test_a_problem_report_analyses_the_optimum_over_its_band(tmp_path, capsys):
     f = tmp_path / "problem.toml"
     f.write_text(ROD_PROBLEM)

@@ -595,6 +595,7 @@ def _state(pid: int) -> str:
 ORBIT = ("orbit", {"omega": 1.5})       # half a millisecond a design
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_workers_are_kept_for_the_next_sweep_and_give_the_same_numbers():
     from cranksynth.sweep import close_workers
@@ -615,6 +616,7 @@ def test_workers_are_kept_for_the_next_sweep_and_give_the_same_numbers():
     assert kept_workers() == [] and _dead(pids)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_kept_workers_are_not_reused_dead_or_after_an_error_or_a_new_task():
     from cranksynth.sweep import close_workers, register_task
@@ -800,6 +802,7 @@ def test_a_model_whose_rhs_is_a_closure_travels_by_value_to_spawned_workers():
     np.testing.assert_allclose(a.array("amplitude"), expect, rtol=1e-8)
 
 
+@pytest.mark.slow
 def test_an_unreachable_scheduler_is_refused_within_seconds(capsys):
     import socket
 

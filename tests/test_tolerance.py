@@ -110,6 +110,7 @@ def test_violation_probability_of_a_linear_oscillator_matches_the_closed_form():
     assert infl["effect"] == pytest.approx(abs(g) * infl["std"])
 
 
+@pytest.mark.slow
 def test_exact_influences_agree_with_a_regression_of_the_samples():
     st = tolerance_study(ROD, {"m_slider": "1g", "r": "0.01mm", "mu_c": "5%"}, n=150, rpm=3000,
                          quantities=["response", "instability"], seed=2, progress=False, workers=2)
@@ -184,6 +185,7 @@ def _session(sid: int) -> list[int]:
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_a_killed_study_resumes_repeating_nothing(tmp_path):
     log = tmp_path / "t.jsonl"
@@ -317,6 +319,7 @@ def test_cli_bad_input_exits_2_with_one_line(args, flag, capsys):
     assert err.count("\n") == 1 and err.startswith(f"cranksynth: error: {flag}=")
 
 
+@pytest.mark.slow
 def test_cli_unreachable_scheduler_exits_2_within_seconds(capsys):
     import socket
 
