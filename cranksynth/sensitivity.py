@@ -30,7 +30,7 @@ import numpy as np
 
 from . import floquet
 from ._compile import c_name, compiled
-from ._gauss import basis_coefficients, gauss_rule, integrated_basis
+from ._gauss import basis_coefficients, integrated_basis
 from .collocation import (
     Linearization,
     System,
@@ -39,6 +39,7 @@ from .collocation import (
     stage_residual,
     structured,
 )
+from .collocation import harmonic_weights as harmonic_quadrature
 from .models.base import Model
 
 
@@ -320,18 +321,13 @@ def special_point_gradient(point) -> np.ndarray:
     return g
 
 
-def harmonic_weights(mesh_tau: np.ndarray, mesh_h: np.ndarray, ncol: int, n: int, scheme: str = "gauss"):
-    """Weights with c_n = sum_j alpha_j y(tau_j) + sum_jl beta_jl K_jl[y].
-
-    The same Gauss quadrature as :meth:`PeriodicOrbit.harmonics` written as a
-    linear functional of the mesh states and stages of a scalar signal y (on
-    the collocation polynomial of ``scheme``, the model's).
-    """
-    nq = ncol + 8 + int(np.ceil(2 * n / len(mesh_h)))
-    s, w, W = gauss_rule(ncol, nq, scheme)
-    tau = mesh_tau[:, None] + s[None, :] * mesh_h[:, None]
-    e = np.exp(-2j * np.pi * n * tau) * (w[None, :] * mesh_h[:, None])     # (N, q)
-    return e.sum(axis=1), mesh_h[:, None] * (e @ W)
+def harmonic_weights(mesh_tau: np.ndarray, mesh_h: np.ndarray, ncol: int, n: int,
+                     scheme: str = "gauss") -> tuple[np.ndarray, np.ndarray]:
+    """Weights with c_n = sum_j alpha_j y(tau_j) + sum_jl beta_jl K_jl[y]: row n of
+    :func:`cranksynth.collocation.harmonic_weights` (the quadrature of
+    :meth:`PeriodicOrbit.harmonics`, on the collocation polynomial of ``scheme``)."""
+    A, B = harmonic_quadrature(mesh_tau, mesh_h, ncol, n, scheme)
+    return A[n], B[n]
 
 
 def harmonic_gradient(orbit, n: int, weights: np.ndarray | None = None) -> tuple[float, np.ndarray]:

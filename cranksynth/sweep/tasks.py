@@ -26,7 +26,6 @@ from typing import Any
 
 import numpy as np
 
-from .._gauss import gauss_rule
 from ..collocation import CollocationOptions, periodic_orbit
 from ..continuation import IntervalStatus, instability_width
 from ..errors import ParameterError, check_int, check_omega
@@ -35,7 +34,7 @@ from .log import compact
 from .steady import steady_amplitude, validate_steady
 
 __all__ = ["REQUIRED", "TASKS", "Task", "TaskSpec", "available_tasks", "instability_width_task",
-           "on_grid_line", "orbit_batch", "orbit_harmonics", "orbit_task", "orbit_values", "register_task",
+           "on_grid_line", "orbit_batch", "orbit_task", "orbit_values", "register_task",
            "registry_state", "resolve_task", "task_label"]
 
 
@@ -332,43 +331,17 @@ register_task(
 # ----------------------------------------------------------------------------- orbit
 
 
-@functools.lru_cache(maxsize=64)
-def _harmonic_weights(ncol: int, kmax: int, tau: bytes, h: bytes) -> tuple[np.ndarray, np.ndarray]:
-    # The quadrature of PeriodicOrbit.harmonics(kmax) written as weights on the mesh values
-    # and stages of the output, c_n = A[n] . y + sum B[n] * K0: built once per mesh, so a
-    # chunk's orbits (one mesh) cost two small products each instead of the exponentials.
-    tau_, h_ = np.frombuffer(tau), np.frombuffer(h)
-    nq = ncol + 8 + int(math.ceil(2 * kmax / len(h_)))
-    s, wq, W = gauss_rule(ncol, nq)
-    t = tau_[:, None] + s[None, :] * h_[:, None]                                     # (N, q)
-    E = np.exp(-2j * np.pi * np.arange(kmax + 1)[:, None, None] * t[None]) * (wq[None, None, :]
-                                                                             * h_[None, :, None])
-    return E.sum(axis=2), h_[None, :, None] * (E @ W)                                # (k, N), (k, N, m)
-
-
-def orbit_harmonics(orb, kmax: int = 3) -> np.ndarray:
-    """Amplitudes 2|c_n|, n = 0..kmax, of the primary output: the quadrature of
-    ``orb.harmonics(kmax)`` (equal to rounding), with its weights cached per mesh."""
-    A, B = _harmonic_weights(orb.ncol, kmax, orb.mesh_tau.tobytes(), orb.mesh_h.tobytes())
-    w = orb.model.output
-    y = orb.mesh_x[:-1] @ w
-    K0 = orb.stages @ w                                                              # (N, m)
-    c = A @ y + np.einsum("knm,nm->k", B, K0)
-    amp = 2 * np.abs(c)
-    amp[0] = abs(c[0].real)
-    return amp
-
-
 def orbit_values(orb, refine: bool = False) -> dict[str, float]:
     """The ``orbit`` task's values of a periodic orbit.
 
     ``amplitude`` is max |y| on the collocation polynomial
     (``orb.amplitude_fast``; relative error about 1e-8 on the default mesh)
     or, with ``refine``, the refined ``orb.amplitude`` (several ms more);
-    the harmonics come from one quadrature (:func:`orbit_harmonics`).
+    the harmonics are the orbit's own (``orb.harmonics(3)``, in the model's
+    collocation scheme).
     """
     amp = orb.amplitude if refine else orb.amplitude_fast
-    h = orbit_harmonics(orb, 3)
+    h = orb.harmonics(3)[0]
     mults = np.abs(np.asarray(orb.multipliers))
     return {"amplitude": float(amp), "harmonic1": float(h[1]), "harmonic2": float(h[2]),
             "harmonic3": float(h[3]), "max_multiplier": float(mults.max()) if mults.size else math.nan,
