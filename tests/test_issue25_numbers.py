@@ -1,10 +1,14 @@
 """Issue 25's "wrong numbers" items, each reproduced against an independent computation."""
 
 import math
+import tomllib
+import warnings
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
 import pytest
+from reference import shooting_orbit, trace
 from scipy.integrate import solve_ivp
 from scipy.optimize import fsolve
 
@@ -57,3 +61,93 @@ def test_sweep_orbit_harmonics_use_the_models_collocation_scheme():
     assert [one["harmonic1"], one["harmonic3"]] == pytest.approx(ref[[1, 3]], rel=1e-5)
     res = sweep([d], ("orbit", {"omega": om}), executor="serial", progress=False)
     assert res.values[0]["harmonic3"] == pytest.approx(ref[3], rel=1e-5)
+
+
+# ------------------------------- 2. a tolerance study of a rod far below resonance
+
+COMPRESSOR_ROD = Path(__file__).resolve().parents[1] / "examples" / "compressor_rod.toml"
+
+
+@pytest.fixture(scope="module")
+def compressor_study():
+    rod = tomllib.loads(COMPRESSOR_ROD.read_text())["rod"]
+    return cs.tolerance_study(rod, {"m_slider": "2g", "r": "0.02mm"}, n=8, rpm=3600, executor="serial",
+                              progress=False)
+
+
+def _shooting_harmonic(design, omega: float, order: int, samples: int = 256) -> float:
+    orb = shooting_orbit(design, omega, x0_guess=cs.periodic_orbit(design, omega).x0)
+    t = np.arange(samples) * (2 * math.pi / omega) / samples
+    v = trace(design, omega, orb.x0, t)[0]
+    return float(2 * abs(np.fft.rfft(v)[order]) / samples)
+
+
+def test_tolerance_quantities_not_found_in_their_window_are_not_numbers(compressor_study):
+    st = compressor_study
+    d = st.design
+    assert st.operating["omega"] == pytest.approx(0.0624, abs=1e-3) and d.xi == pytest.approx(0.125)
+    # tight shooting from the collocation orbits: period-doubling unstable at near = 2 and at the
+    # upper end 3.2 of the searched range (the lower end 0.8 has no bounded orbit at all), so
+    # there is an interval, its upper end is beyond the range and 2.4 is no width
+    assert cs.instability_width(d, near=2.0, omega=(0.8, 3.2)).status is cs.IntervalStatus.BOUND
+    for om in (2.0, 3.2):
+        mults = shooting_orbit(d, om, x0_guess=cs.periodic_orbit(d, om).x0).multipliers
+        assert min(m.real for m in mults) < -100.0
+    lines = "\n".join(st.summary_lines())
+    for name in ("pd1_rpm", "pd2_rpm", "width_rpm"):
+        assert not np.isfinite(st.values(name)).any() and math.isnan(st.nominal_value(name))
+        assert st.not_found_text(name).startswith("not found in 46177.1..184708 rpm")
+        assert st.influence(name) is None
+    assert f"{2.4 * st.physical.rpm_per_omega:.6g}" not in lines and "nan" not in lines
+    # the order-2 harmonic is largest at the band's lower end (0.425): no peak inside the band
+    h_end, h_in = (_shooting_harmonic(d, om, 2) for om in (0.425, 0.43))
+    assert h_end > h_in
+    assert st.nominal["h2_peak"] == pytest.approx(h_end, rel=1e-5)
+    assert not np.isfinite(st.values("h2_peak_mm")).any()
+    assert "h2_peak_mm" in lines and "not found in 24531.6..33189.8 rpm" in lines
+
+
+def test_tolerance_deflections_beyond_the_validity_bound_are_flagged(compressor_study, tmp_path):
+    st = compressor_study
+    L_mm = st.physical.mm_per_v
+    assert st.validity_bound("h2_peak_mm") == pytest.approx(0.02 * L_mm)
+    # the band's order-2 harmonic (shooting, above) is 6.7 mm: 2.8 times the 2.4 mm bound
+    assert st.nominal["h2_peak"] * L_mm > 2 * st.validity_bound("h2_peak_mm")
+    assert st.beyond_validity("h2_peak_mm") == st.n
+    assert st.beyond_validity("deflection_mm") == 0
+    lines = st.summary_lines()
+    assert any(x.startswith("  note: h2_peak_mm is beyond the model's validity bound 2.4 mm") for x in lines)
+    from cranksynth.report.tolerance import tolerance_report
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")            # no raw matplotlib warning reaches the user
+        page = tolerance_report(st, tmp_path / "tol").read_text()
+    assert "beyond the model's validity" in page and "not found in 46177.1..184708 rpm" in page
+
+
+def _spring_rhs(t, x, p):
+    return [x[1], -2 * p["zeta"] * x[1] - p["k"] * x[0] + p["F"] * ca.cos(p["omega"] * t)]
+
+
+SPRING = ForcedODE("spring", n=2, rhs=_spring_rhs, bounds={"k": (0.1, math.inf)},
+                   parameters={"zeta": 0.05, "k": 1.0, "F": 0.1, "omega": 1.0})
+
+
+@pytest.mark.parametrize("k0, meaningful", [(1.0, False), (1.3, True)])
+def test_influence_is_reported_only_where_the_linear_fit_holds(k0, meaningful):
+    # x'' + 2 zeta x' + k x = F cos(t): max |x| = F / sqrt((k - 1)^2 + (2 zeta)^2) peaks at k = 1,
+    # so over k = 1 +- 0.05 the amplitude is even in k - 1 and no slope describes it
+    st = cs.tolerance_study(SPRING.at(k=k0), {"k": 0.05}, n=60, omega=1.0, quantities=["response"],
+                            executor="serial", progress=False, seed=2)
+    k = st.sampled("k")
+    exact = 0.1 / np.hypot(k - 1.0, 0.1)
+    assert st.values("amplitude") == pytest.approx(exact, rel=1e-6)
+    A = np.column_stack([np.ones_like(k), k - k0])
+    res = exact - A @ np.linalg.lstsq(A, exact, rcond=None)[0]
+    r2 = 1 - res.var() / exact.var()
+    chk = st.linear_check("amplitude")
+    assert chk["r2"] == pytest.approx(r2, abs=1e-4)
+    assert chk["meaningful"] is meaningful and bool(r2 >= 0.9) is meaningful
+    assert (st.most_influential("amplitude") == "k") is meaningful
+    row = next(x for x in st.summary_lines() if x.startswith("  amplitude "))
+    assert row.endswith("- (see note)") is not meaningful

@@ -85,14 +85,18 @@ def tolerance_figures(study) -> dict[str, bytes]:
             ax.set_ylabel("samples", fontsize=8)
             ax.tick_params(labelsize=7)
             ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 5), useOffset=False)
-            ax.legend(fontsize=6, loc="upper right")
+            if not x.size:
+                ax.text(0.5, 0.5, "not found in the\nsearched window", transform=ax.transAxes,
+                        ha="center", va="center", fontsize=8)
+            if ax.get_legend_handles_labels()[0]:       # a panel without a nominal or a limit has none
+                ax.legend(fontsize=6, loc="upper right")
         for ax in axes.ravel()[len(qs):]:
             ax.set_visible(False)
         fig.suptitle(GROUP_TITLES.get(group, group), fontsize=10)
         fig.tight_layout()
         figs[f"hist_{group}"] = _png(fig)
-    rows = [(q.name, study.influence(q.name)) for q in cat]
-    rows = [(n, r) for n, r in rows if r]
+    # only where the linear picture holds (ToleranceStudy.linear_check)
+    rows = [(q.name, study.influence(q.name)) for q in cat if study.most_influential(q.name)]
     if rows:
         names = [t.name for t in study.tolerances]
         fig, ax = plt.subplots(figsize=(7.2, 0.45 * len(rows) + 1.2))
@@ -121,6 +125,39 @@ def _tolerance_rows(r: Renderer) -> list[list[str]]:
                      r.num(f"{k}.nominal_shown", ".6g", unit), r.num(f"{k}.tolerance_shown", ".4g", unit),
                      r.num(f"{k}.relative", ".3%"), r.num(f"{k}.std", ".4g", esc(t.get("unit") or ""))])
     return rows
+
+
+def _quantity_rows(r: Renderer, data: dict) -> tuple[list[list[str]], list[str]]:
+    """The quantities table's rows and its notes: quantities not found in their window,
+    deflections beyond the model's validity, influences the samples do not bear out."""
+    rows, notes = [], []
+    for i, q in enumerate(data["quantities"]):
+        k = f"quantities.{i}"
+        chk = q.get("linear_check")
+        if q.get("most_influential"):
+            most = (f"{r.text(k + '.most_influential')} ({r.num(k + '.influence.0.share', '.0%')}, "
+                    f"R<sup>2</sup> {r.num(k + '.linear_check.r2', '.3f')})")
+        elif chk and not chk["meaningful"]:
+            most = "not reported: " + r.text(k + ".linear_check.reason")
+        else:
+            most = "&ndash;"
+        if q.get("not_found") and not (q["stats"] or {}).get("n"):
+            rows.append([f"<code>{esc(q['name'])}</code>", esc(q["unit"]), r.text(k + ".not_found"),
+                         *[""] * 7])
+        else:
+            rows.append([f"<code>{esc(q['name'])}</code>", esc(q["unit"]), r.num(k + ".nominal", ".6g"),
+                         r.num(k + ".stats.mean", ".6g"), r.num(k + ".stats.std", ".3g"),
+                         r.num(k + ".stats.p1", ".6g"), r.num(k + ".stats.p50", ".6g"),
+                         r.num(k + ".stats.p99", ".6g"), r.num(k + ".linear_std", ".3g"), most])
+            if q.get("not_found"):
+                notes.append(f"<code>{esc(q['name'])}</code>: {r.text(k + '.not_found')} (left out of its "
+                             "statistics).")
+        if q.get("beyond_validity"):
+            notes.append(f'<span class="bad"><code>{esc(q["name"])}</code> is beyond the model\'s validity '
+                         f"bound {r.num(k + '.validity_bound', '.3g', esc(q['unit']))} in "
+                         f"{r.num(k + '.beyond_validity', 'd')} samples</span>: the model does not describe "
+                         "that deflection.")
+    return rows, notes
 
 
 def tolerance_section(data: dict, figs: dict[str, bytes]) -> str:
@@ -160,20 +197,16 @@ def tolerance_section(data: dict, figs: dict[str, bytes]) -> str:
                             "failed samples", "P if every failed sample violated"], rows, {1, 2, 3, 4, 5})
                    + "<p>A quantity that does not exist for a sample (no instability interval, so no "
                      "<code>pd1</code>) satisfies its limit.</p></section>")
-    rows = []
-    for i, q in enumerate(data["quantities"]):
-        k = f"quantities.{i}"
-        most = r.text(k + ".most_influential") if q.get("most_influential") else "&ndash;"
-        rows.append([f"<code>{esc(q['name'])}</code>", esc(q["unit"]), r.num(k + ".nominal", ".6g"),
-                     r.num(k + ".stats.mean", ".6g"), r.num(k + ".stats.std", ".3g"),
-                     r.num(k + ".stats.p1", ".6g"), r.num(k + ".stats.p50", ".6g"),
-                     r.num(k + ".stats.p99", ".6g"), r.num(k + ".linear_std", ".3g"), most])
+    rows, notes = _quantity_rows(r, data)
     out.append('<section id="quantities"><h2>Quantities</h2>'
                + table(["quantity", "unit", "nominal", "mean", "std", "1 %", "median", "99 %",
                         "first-order std", "most influential"], rows, set(range(2, 9)))
+               + "".join(f"<p>{n}</p>" for n in notes)
                + "<p>First-order std: the root sum of squares of |dq/dx| std_x over the tolerances, from "
                  "the exact sensitivities at the nominal design; close to the sample std where the "
-                 "quantity is nearly linear over the tolerances.</p>")
+                 "quantity is nearly linear over the tolerances. The most influential tolerance is "
+                 f"given where the samples' linear fit has R<sup>2</sup> >= {r.num('r2_min', 'g')} and "
+                 "its slopes agree in sign with the exact ones.</p>")
     for group in data["groups"]:
         name = f"hist_{group}"
         if name in figs:

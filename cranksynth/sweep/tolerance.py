@@ -58,6 +58,7 @@ from ..sensitivity import (
     special_point_gradient,
     spectral_radius_gradient,
 )
+from ..stress import VALIDITY
 from .designs import MAX_ITEMS, as_system, check_sweep_size, design_parameters, draw, tolerance_std, variates
 from .engine import SweepOptions, sweep
 from .quantities import (
@@ -70,7 +71,7 @@ from .quantities import (
 )
 from .result import SweepResult
 from .stats import describe, linear_fit, wilson_interval
-from .tasks import Task
+from .tasks import STATUS_CODES, Task
 
 __all__ = ["GROUP_NAMES", "Limit", "Physical", "SECTION_TOLERANCES", "SI_TOLERANCES", "Tolerance",
            "ToleranceStudy",
@@ -102,6 +103,20 @@ _NONLINEAR = ("G",)
 #: Unit suffixes a tolerance may carry (``"2g"``, ``"0.02mm"``, ``"2GPa"``), by SI unit.
 _SUFFIXES = {"kg": {"kg": 1.0, "g": 1e-3, "mg": 1e-6}, "m": {"m": 1.0, "mm": 1e-3, "um": 1e-6},
              "Pa": {"Pa": 1.0, "kPa": 1e3, "MPa": 1e6, "GPa": 1e9}}
+
+#: The least R^2 of the samples' linear fit at which the first-order influences describe a
+#: quantity's spread: below it the quantity is not linear over the tolerances and the shares
+#: of the exact sensitivities say nothing about what the samples do.
+R2_MIN = 0.9
+
+#: A tolerance whose first-order share is at least this must have its exact and fitted
+#: slopes of one sign for the influences to be reported (a disagreement means the samples
+#: do not follow the local derivative).
+SHARE_CHECKED = 0.05
+
+#: The interval statuses whose width is a value: both ends located (COMPLETE), or no
+#: interval at ``near`` (NO_INTERVAL, width 0); BOUND's width is the search window's.
+_WIDTH_FOUND = (STATUS_CODES[IntervalStatus.COMPLETE], STATUS_CODES[IntervalStatus.NO_INTERVAL])
 
 #: Keys of a physical rod: those of :meth:`cranksynth.Design.from_physical`, ``c`` and
 #: ``variant``, then the keys that select the distributed rod and give its section.
@@ -557,6 +572,12 @@ class ToleranceStudy:
     si_draws : dict
         The physical distributed rod's drawn SI values (tolerance name -> (n,)
         array), from which each sample's design was made; empty otherwise.
+    windows : dict
+        The searched window (lo, hi) in Omega of each searched quantity's key
+        (``pd1``, ``pd2``, ``width``: the instability interval's search range;
+        ``h{k}_peak``, ``h{k}_omega``: the order-k band).  A sample whose
+        value was not found inside it (an end beyond the range, a peak at an
+        end of the band) has none (:meth:`found`).
     """
 
     design: Any
@@ -575,6 +596,7 @@ class ToleranceStudy:
     samples: SweepResult
     timings: dict = field(default_factory=dict)
     si_draws: dict = field(default_factory=dict)
+    windows: dict = field(default_factory=dict)
     _arrays: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def _array(self, key: str) -> np.ndarray:
@@ -614,18 +636,138 @@ class ToleranceStudy:
 
     # -- numbers
 
-    def values(self, name: str) -> np.ndarray:
-        """A quantity over the samples, in its unit (nan where a sample failed)."""
-        q = self._quantity(name)
+    def _has(self, key: str) -> bool:
         if "keys " not in self._arrays:
             self._arrays["keys "] = set(self.samples.keys)
-        if q.key not in self._arrays["keys "]:
+        return key in self._arrays["keys "]
+
+    def _found(self, key: str, value: Any, status: Any, speed: Any) -> Any:
+        """Whether a dimensionless value (array or float) was found in its window: ``status``
+        the interval's status code (for the width), ``speed`` the peak's speed (for a peak)."""
+        if key == "width":
+            found = np.isin(status, _WIDTH_FOUND)
+        elif key in self.windows and key not in ("pd1", "pd2"):
+            # a peak at an end of the band is the band's largest value, not a resonance peak
+            lo, hi = self.windows[key]
+            with np.errstate(invalid="ignore"):
+                found = (np.asarray(speed) > lo) & (np.asarray(speed) < hi)
+        else:
+            found = True
+        return found & np.isfinite(value)
+
+    def _speed_key(self, key: str) -> str:
+        return key[:-len("_peak")] + "_omega" if key.endswith("_peak") else key
+
+    def found(self, name: str) -> np.ndarray:
+        """Boolean mask of the samples that have the quantity: computed, and (for a searched
+        quantity) found inside its window (:attr:`windows`)."""
+        q = self._quantity(name)
+        sk = self._speed_key(q.key)
+        if not self._has(q.key) or (q.key in self.windows and not self._has(sk)):
+            return np.zeros(self.n, bool)
+        status = self._array("interval_status") if q.key == "width" else None
+        speed = self._array(sk) if q.key in self.windows else None
+        return np.asarray(self._found(q.key, self._array(q.key), status, speed), bool)
+
+    def values(self, name: str) -> np.ndarray:
+        """A quantity over the samples, in its unit (nan where a sample failed or where the
+        quantity was not found in its window, :meth:`found`)."""
+        q = self._quantity(name)
+        if not self._has(q.key):
             return np.full(self.n, math.nan)
-        return self._array(q.key) * q.factor
+        return np.where(self.found(name), self._array(q.key) * q.factor, math.nan)
+
+    def nominal_found(self, name: str) -> bool:
+        """Whether the nominal design has the quantity inside its window."""
+        q = self._quantity(name)
+        nom = self.nominal
+        return bool(self._found(q.key, float(nom.get(q.key, math.nan)), nom.get("interval_status", math.nan),
+                                float(nom.get(self._speed_key(q.key), math.nan))))
 
     def nominal_value(self, name: str) -> float:
+        """The nominal design's value in the quantity's unit (nan where it was not found)."""
         q = self._quantity(name)
+        if not self.nominal_found(name):
+            return math.nan
         return float(self.nominal.get(q.key, math.nan)) * q.factor
+
+    def window(self, name: str) -> tuple[float, float] | None:
+        """The searched window of a quantity in the unit of its speed (rpm for a physical
+        rod, else Omega); None for a quantity that is not searched for."""
+        q = self._quantity(name)
+        if q.key not in self.windows:
+            return None
+        f = self.physical.rpm_per_omega if self.physical is not None and q.unit != "" else 1.0
+        lo, hi = self.windows[q.key]
+        return lo * f, hi * f
+
+    def not_found_text(self, name: str) -> str | None:
+        """``"not found in 46177..184709 rpm (40 of 40 samples)"`` when some samples (or the
+        nominal design) have no value of a searched quantity inside its window, else None."""
+        w = self.window(name)
+        if w is None:
+            return None
+        ok = self.samples.ok
+        missing = int((ok & ~self.found(name)).sum())
+        if not missing and self.nominal_found(name):
+            return None
+        unit = "rpm" if self.physical is not None else "Omega"
+        what = "the parametric instability interval's search range" if name.startswith(("pd", "width")) \
+            else "the peak's band"
+        return (f"not found in {w[0]:.6g}..{w[1]:.6g} {unit} ({what}): {missing} of {int(ok.sum())} "
+                f"samples" + ("" if self.nominal_found(name) else " and the nominal design"))
+
+    def validity_bound(self, name: str) -> float | None:
+        """The model's validity bound of a deflection quantity in its unit (``VALIDITY`` of
+        L: :data:`cranksynth.stress.VALIDITY`); None for the others."""
+        q = self._quantity(name)
+        if q.key != "amplitude" and not q.key.endswith("_peak"):
+            return None
+        return VALIDITY * q.factor
+
+    def beyond_validity(self, name: str) -> int:
+        """Computed samples whose value exceeds the model's validity bound (0 for the other
+        quantities); a peak's value at an end of its band counts too (the harmonic reaches it
+        in the band even where the band holds no resonance peak)."""
+        b = self.validity_bound(name)
+        q = self._quantity(name)
+        if b is None or not self._has(q.key):
+            return 0
+        with np.errstate(invalid="ignore"):
+            return int((self._array(q.key) * q.factor > b).sum())
+
+    def linear_check(self, name: str) -> dict | None:
+        """Whether the first-order influences describe the samples: the fit's ``r2`` is at
+        least :data:`R2_MIN` and, for each tolerance of share >= :data:`SHARE_CHECKED`, the
+        exact and fitted slopes have one sign.  None without a gradient.
+
+        Returns
+        -------
+        dict
+            ``meaningful`` (bool), ``r2``, ``disagree`` (tolerances whose slopes disagree
+            in sign) and ``reason`` (a phrase; "" when meaningful).
+        """
+        rows = self.influence(name)
+        if rows is None:
+            return None
+        reg = self.regression(name)
+        r2 = reg["r2"]
+        disagree = [r["tolerance"] for r in rows if r["share"] >= SHARE_CHECKED
+                    and not np.sign(r["sensitivity"]) == np.sign(reg["slopes"][r["tolerance"]])]
+        reasons = []
+        if not r2 >= R2_MIN:
+            reasons.append(f"linear fit R^2 = {r2:.3g} < {R2_MIN:g}: not linear over the tolerances")
+        if disagree:
+            reasons.append("exact and fitted slopes of " + ", ".join(disagree) + " disagree in sign")
+        return {"meaningful": not reasons, "r2": r2, "disagree": disagree, "reason": "; ".join(reasons)}
+
+    def most_influential(self, name: str) -> str | None:
+        """The tolerance of the largest first-order share where :meth:`linear_check` says the
+        influences are meaningful; None otherwise (or without a gradient)."""
+        chk = self.linear_check(name)
+        if chk is None or not chk["meaningful"]:
+            return None
+        return self.influence(name)[0]["tolerance"]
 
     def sampled(self, tolerance: str) -> np.ndarray:
         """The drawn values of a tolerance's quantity, in its unit (kg, m, ... or dimensionless)."""
@@ -673,10 +815,11 @@ class ToleranceStudy:
                 "undefined": int((~np.isfinite(x[ok])).sum()), "interval": "Wilson score"}
 
     def gradient(self, name: str) -> dict[str, float] | None:
-        """d(quantity)/d(tolerance quantity) at the nominal design, in their units (exact)."""
+        """d(quantity)/d(tolerance quantity) at the nominal design, in their units (exact);
+        None where the nominal design has no value of it (:meth:`nominal_found`)."""
         q = self._quantity(name)
         g = self.gradients.get(q.key)
-        if g is None:
+        if g is None or not self.nominal_found(name):
             return None
         return {t.name: g[t.parameter] * q.factor * t.scale for t in self.tolerances}
 
@@ -730,8 +873,14 @@ class ToleranceStudy:
             qs.append({"name": q.name, "key": q.key, "unit": q.unit, "label": q.label, "group": q.group,
                        "nominal": self.nominal_value(q.name), "stats": self.describe(q.name),
                        "influence": infl, "linear_std": self.linear_std(q.name),
-                       "most_influential": infl[0]["tolerance"] if infl else None,
-                       "regression": reg})
+                       "most_influential": self.most_influential(q.name),
+                       "linear_check": self.linear_check(q.name), "regression": reg,
+                       "window": self.window(q.name), "not_found": self.not_found_text(q.name),
+                       "validity_bound": self.validity_bound(q.name),
+                       "beyond_validity": self.beyond_validity(q.name),
+                       "nominal_beyond_validity": bool(self.validity_bound(q.name) is not None
+                                                       and self.nominal_value(q.name)
+                                                       > self.validity_bound(q.name))})
         prov = dict(self.samples.provenance)
         return {
             "kind": "tolerance_study", "design": self.design.as_dict(),
@@ -740,13 +889,25 @@ class ToleranceStudy:
             "truncate": self.truncate, "seed": self.seed, "n": self.n, "failed": self.failures,
             "failures": [f.as_dict() for f in self.samples.failures[:20]],
             "operating": self.operating, "near": self.near, "orders": list(self.orders),
-            "groups": list(self.groups), "quantities": qs,
+            "groups": list(self.groups), "quantities": qs, "r2_min": R2_MIN, "validity": VALIDITY,
             "limits": [self.probability(lim) for lim in self.limits] if self.samples.ok.any() else [],
             "timings": dict(self.timings),
             "provenance": {k: prov.get(k) for k in ("executor", "workers", "start_method", "chunk", "out",
                                                     "resumed", "computed", "started", "finished",
                                                     "wall_time_s", "versions", "host", "task")},
         }
+
+    def _validity_notes(self, q: _Quantity) -> list[str]:
+        over = self.beyond_validity(q.name)
+        if not over:
+            return []
+        b = self.validity_bound(q.name)
+        raw = float(self.nominal.get(q.key, math.nan)) * q.factor
+        where = "" if self.nominal_found(q.name) or q.key == "amplitude" else \
+            ", the band's largest value, at its end"
+        return [f"  note: {q.name} is beyond the model's validity bound {b:.3g} {q.unit} ({VALIDITY:g} of L) "
+                f"in {over} of {int(self.samples.ok.sum())} samples (nominal {raw:.3g} {q.unit}{where}): "
+                f"the model does not describe that deflection"]
 
     def summary_lines(self) -> list[str]:
         """The study as text: tolerances, quantities (SI for a physical rod), limits."""
@@ -773,12 +934,29 @@ class ToleranceStudy:
                             + (" to first order" if t.name in _NONLINEAR else "") + ")" if t.unit else ""))
         lines.append(f"  {'quantity':<18} {'unit':<6} {'nominal':>11} {'mean':>11} {'std':>10} "
                      f"{'1 %':>11} {'99 %':>11}  most influential (share)")
+        notes = []
         for q in self.catalog:
             s = self.describe(q.name)
             infl = self.influence(q.name)
-            most = f"{infl[0]['tolerance']} ({infl[0]['share']:.0%})" if infl else "-"
+            chk = self.linear_check(q.name)
+            if chk is None:
+                most = "-"
+            elif chk["meaningful"]:
+                most = f"{infl[0]['tolerance']} ({infl[0]['share']:.0%}, R^2 {chk['r2']:.3f})"
+            else:
+                most = "- (see note)"
+                notes.append(f"  note: {q.name}: no influence reported: {chk['reason']}")
+            missing = self.not_found_text(q.name)
+            if s["n"] == 0 and missing is not None:
+                lines.append(f"  {q.name:<18} {q.unit:<6} {missing}")
+                notes += self._validity_notes(q)
+                continue
             lines.append(f"  {q.name:<18} {q.unit:<6} {self.nominal_value(q.name):>11.6g} {s['mean']:>11.6g} "
                          f"{s['std']:>10.3g} {s['p1']:>11.6g} {s['p99']:>11.6g}  {most}")
+            if missing is not None:
+                notes.append(f"  note: {q.name}: {missing} (left out of its statistics)")
+            notes += self._validity_notes(q)
+        lines += notes
         for lim in self.limits:
             if not self.samples.ok.any():
                 break
@@ -786,7 +964,9 @@ class ToleranceStudy:
             lines.append(f"  limit {lim.text}: P(violation) = {p['p']:.4g} (95 % Wilson interval "
                          f"{p['lo']:.4g} to {p['hi']:.4g}), {p['violations']} of {p['n']}"
                          + (f"; {p['failed']} failed samples (all violating: {p['p_if_failed_violate']:.4g})"
-                            if p["failed"] else ""))
+                            if p["failed"] else "")
+                         + (f"; {p['undefined']} samples without the quantity (counted as satisfying)"
+                            if p["undefined"] else ""))
         return lines
 
 
@@ -853,7 +1033,8 @@ def _nominal(system: Any, groups: tuple, omega: float | None, near: float | None
         rng = (near / 2.5, 1.6 * near)
         iv = instability_width(system, near=near, omega=rng)
         values.update(pd1=iv.pd1.omega if iv.pd1 is not None else math.nan,
-                      pd2=iv.pd2.omega if iv.pd2 is not None else math.nan, width=float(iv.width))
+                      pd2=iv.pd2.omega if iv.pd2 is not None else math.nan, width=float(iv.width),
+                      interval_status=STATUS_CODES[iv.status])
         params.update(near=near, omega_range=list(rng))
         if iv.status is IntervalStatus.COMPLETE:
             g1, g2 = special_point_gradient(iv.pd1), special_point_gradient(iv.pd2)
@@ -1014,6 +1195,12 @@ def tolerance_study(rod: Any, tolerances: Mapping[str, Any], n: int = 1000, *,
     res = sweep(designs, Task("tolerance_quantities", params), executor=executor, out=out,
                 progress=progress, workers=workers, options=opts)
     t2 = time.perf_counter()
+    windows = {}
+    if params["omega_range"] is not None:
+        windows.update(dict.fromkeys(("pd1", "pd2", "width"), tuple(params["omega_range"])))
+    for k, band in bands.items():
+        windows[f"h{k}_peak"] = windows[f"h{k}_omega"] = tuple(band)
     return ToleranceStudy(design, physical, tols, distribution, truncate, seed, operating, near_v,
                           tuple(bands), groups, values, grads, lims, res,
-                          {"nominal_s": t1 - t0, "samples_s": t2 - t1, "total_s": t2 - t0}, si_draws)
+                          {"nominal_s": t1 - t0, "samples_s": t2 - t1, "total_s": t2 - t0}, si_draws,
+                          windows)
