@@ -151,3 +151,45 @@ def test_influence_is_reported_only_where_the_linear_fit_holds(k0, meaningful):
     assert (st.most_influential("amplitude") == "k") is meaningful
     row = next(x for x in st.summary_lines() if x.startswith("  amplitude "))
     assert row.endswith("- (see note)") is not meaningful
+
+
+# ------------------------------- 3. the MMS comparison pairs like with like, where MMS holds
+
+def _compressor_design():
+    from cranksynth.sweep.tolerance import physical_rod
+
+    return physical_rod(tomllib.loads(COMPRESSOR_ROD.read_text())["rod"])[0]
+
+
+def test_mms_comparison_pairs_only_points_inside_the_formulas_validity():
+    from cranksynth.study import serialize as ser
+
+    d = _compressor_design()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", cs.mms.MMSValidityWarning)   # xi = 0.125: MMS says so itself
+        windows = cs.mms.predicted_windows(d)
+    pd_mms = [(sp, w) for sp, w in windows if sp.kind == "PD"]
+    # (4.46) puts a PD at Omega 12.75 for xi = 0.125: far outside 2 +- 25 %
+    assert any(sp.omega > 10 and w == (1.5, 2.5) for sp, w in pd_mms)
+    # the numerical response has a period doubling near 0.4 (tight shooting: a multiplier crosses
+    # -1 between 0.39 and 0.41), far from the parametric resonance the MMS PDs describe
+    mins = [min(m.real for m in shooting_orbit(d, om, x0_guess=cs.periodic_orbit(d, om).x0).multipliers)
+            for om in (0.39, 0.41)]
+    assert mins[0] > -1.0 > mins[1]
+    br = cs.frequency_response(d, omega=(0.3, 3.0))
+    units = ser.Units(None)
+    numeric = [ser.point_data(sp, units) for sp in br.special_points]
+    assert any(p["kind"] == "PD" and 0.39 < p["omega"] < 0.41 for p in numeric)
+    predicted = [{**ser.point_data(sp, units), "window": list(w)} for sp, w in windows]
+    predicted.append({"kind": "LP", "label": "LPx", "omega": -0.00813, "window": [0.75, 1.25]})
+    rows = ser.compare_points(numeric, predicted, units)
+    for row in rows:
+        assert row["omega_mms"] is None or row["omega_mms"] > 0          # no speed <= 0 is listed
+        if row["omega_numerics"] is not None and row["omega_mms"] is not None:
+            lo, hi = row["window"]
+            assert lo <= row["omega_numerics"] <= hi and lo <= row["omega_mms"] <= hi
+    far = [r for r in rows if r["omega_mms"] is not None and r["omega_mms"] > 10]
+    assert far and all(r["valid"] is False and r["omega_numerics"] is None for r in far)
+    pd04 = next(r for r in rows if r["kind"] == "PD" and r["omega_numerics"] is not None
+                and 0.39 < r["omega_numerics"] < 0.41)
+    assert pd04["omega_mms"] is None

@@ -16,6 +16,7 @@ depends on the bookkeeping epsilon.
 :func:`subharmonic_resonance`          Omega ~ 3: (4.124)-(4.133)
 :func:`nonlinearity_coefficients`      Delta_5 (4.58) beside Delta_2' (5.5)
 :func:`predicted_special_points`       LP and PD as :class:`~cranksynth.SpecialPoint`
+:func:`predicted_windows`              each of them with its formula's neighbourhood
 :func:`suppressing_mass_ratio`         S minimizing the 1/2 or 1/3 superharmonic
 :func:`frequency_response`             all curves over an Omega range (overlays)
 =====================================  =========================================
@@ -57,8 +58,8 @@ __all__ = [
     "NonlinearityCoefficients",
     "ParametricResonance", "PrimaryResonance", "SubharmonicResonance", "SuperharmonicResonance",
     "frequency_response", "linear_response", "nonlinearity_coefficients", "parametric_resonance",
-    "predicted_special_points", "primary_resonance", "subharmonic_resonance", "superharmonic_resonance",
-    "suppressing_mass_ratio", "transition_curves",
+    "predicted_special_points", "predicted_windows", "primary_resonance", "subharmonic_resonance",
+    "superharmonic_resonance", "suppressing_mass_ratio", "transition_curves",
 ]
 
 
@@ -91,9 +92,40 @@ def predicted_special_points(design: Design, order: int = 1) -> list[SpecialPoin
     >>> [round(p.omega, 4) for p in pts if p.kind == "PD"]
     [1.834, 2.2206]
     """
+    return [sp for sp, _ in _predicted(design, order)]
+
+
+def predicted_windows(design: Design, order: int = 1) -> list[tuple[SpecialPoint, tuple[float, float]]]:
+    """Each point of :func:`predicted_special_points` with the neighbourhood of its
+    resonance, where the formula that gave it applies.
+
+    The window is ``center * (1 -+ NEIGHBOURHOOD)`` (Omega; the centre 1 for the
+    primary resonance's folds, 1/3 for the superharmonic's, 2 for the parametric
+    PDs): the expansions are about the centre, and beyond the window the
+    ordering behind the formula fails.  A point outside its own window is a
+    number of the formula, not a prediction of the rod; it compares with no
+    numerical point, and a numerical point outside the window is not that
+    resonance's.
+
+    Returns
+    -------
+    list of (SpecialPoint, (lo, hi))
+        In the order of :func:`predicted_special_points`.
+
+    Examples
+    --------
+    >>> import cranksynth as cs
+    >>> [(p.label, w) for p, w in cs.mms.predicted_windows(cs.case(5)) if p.kind == "PD"]
+    [('PD1', (1.5, 2.5)), ('PD2', (1.5, 2.5))]
+    """
+    return [(sp, (c * (1 - NEIGHBOURHOOD), c * (1 + NEIGHBOURHOOD))) for sp, c in _predicted(design, order)]
+
+
+def _predicted(design: Design, order: int) -> list[tuple[SpecialPoint, float]]:
+    """The predicted points with the centre of their resonance (Omega)."""
     d = check_design(design)
     order = check_int("order", order, 1, 2)
-    pts: list[SpecialPoint] = []
+    pts: list[tuple[SpecialPoint, float]] = []
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", MMSValidityWarning)
         prim = primary_resonance(d, n=200)
@@ -105,18 +137,18 @@ def predicted_special_points(design: Design, order: int = 1) -> list[SpecialPoin
         # the missing cubic term only concerns the period-doubled branch, not the PD points
         if issubclass(w.category, MMSValidityWarning) and "no cubic term" not in msg and msg not in seen:
             seen.add(msg)
-            warnings.warn(msg, MMSValidityWarning, stacklevel=2)
-    pts.extend(prim.special_points)
-    pts.extend(third.special_points)
+            warnings.warn(msg, MMSValidityWarning, stacklevel=3)
+    pts.extend((sp, 1.0) for sp in prim.special_points)
+    pts.extend((sp, 1.0 / 3.0) for sp in third.special_points)
     pds = list(par.special_points) if order == 1 else [
         SpecialPoint("PD", float(w), amplitude=sp.amplitude, source="mms", label=f"PD{k + 1}")
         for k, (w, sp) in enumerate(zip(par.pd_omega_second_order, par.special_points, strict=True))]
     for sp in pds:
         if sp.omega > 0:
-            pts.append(sp)
+            pts.append((sp, 2.0))
         else:
             warnings.warn(f"parametric resonance: predicted {sp.label} at Omega = {sp.omega:.3g} <= 0 is "
-                          "dropped (xi far too large for the analysis)", MMSValidityWarning, stacklevel=2)
+                          "dropped (xi far too large for the analysis)", MMSValidityWarning, stacklevel=3)
     return pts
 
 

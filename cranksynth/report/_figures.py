@@ -254,7 +254,9 @@ def fig_mms(data: dict, objects: dict):
             seen.add(name)
     first = True
     for p in m["special_points"]:
-        if p.get("omega") is None:
+        w = p.get("window")
+        # a point outside its formula's validity window is no prediction of the rod
+        if p.get("omega") is None or (w is not None and not w[0] <= p["omega"] <= w[1]):
             continue
         y = p.get("amplitude")
         if y is None or not math.isfinite(y):

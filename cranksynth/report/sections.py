@@ -967,9 +967,14 @@ def section_mms(r: Renderer, figs: dict) -> str:
         )
         return "".join(out)
     si = si_on(r)
-    rows = []
-    for i, _ in enumerate(r.get("mms.comparison") or []):
+    rows, outside = [], []
+    for i, c in enumerate(r.get("mms.comparison") or []):
         k = f"mms.comparison.{i}"
+        if c.get("valid") is False:
+            outside.append(f"{r.text(k + '.mms_label')} at Omega = {r.num(k + '.omega_mms', '.4g')} "
+                           f"(its formula holds for Omega {r.num(k + '.window.0', '.4g')} to "
+                           f"{r.num(k + '.window.1', '.4g')})")
+            continue
         rows.append(
             [
                 r.text(f"{k}.kind"),
@@ -987,12 +992,17 @@ def section_mms(r: Renderer, figs: dict) -> str:
     )
     out.append(
         "<p>Each special point of the numerical response is paired with the nearest MMS prediction of "
-        "the same kind (chapter 4 of the dissertation). The numerics are the reference; the MMS is "
+        "the same kind (chapter 4 of the dissertation) inside the neighbourhood of the prediction's "
+        "resonance (Omega within 25 % of 1 for the primary folds, of 2 for the parametric PDs, of 1/3 "
+        "for the superharmonic's folds), where its formula holds. The numerics are the reference; the MMS is "
         "a small-amplitude, weakly-nonlinear, small-xi approximation, and its errors here are errors "
         "of that approximation (docs/mms.md).</p>"
     )
     out.append(warnings_of(r, "mms"))
     out.append(table(head, rows, {2, 4, 5, 6, 7, 8}) if rows else "<p>No MMS special points.</p>")
+    if outside:
+        out.append('<div class="note">MMS special points outside their formula\'s validity, compared with '
+                   "nothing: " + "; ".join(outside) + ".</div>")
     if r.get("mms.note"):
         out.append(f'<div class="note">{r.text("mms.note")}</div>')
     cap = (

@@ -634,7 +634,8 @@ def section_mms(run: StudyRun) -> None:
         run.note(f"The multiple-scales comparison is not in this report: {d['note']}.")
         return
     d["available"] = True
-    d["special_points"] = [ser.point_data(sp, run.units) for sp in mms.predicted_special_points(design)]
+    d["special_points"] = [{**ser.point_data(sp, run.units), "window": list(w)}
+                           for sp, w in mms.predicted_windows(design)]
     d["comparison"] = ser.compare_points(run.data["response"]["special_points"], d["special_points"],
                                          run.units)
     curves = [{"label": c.label, "omega": c.omega, "amplitude": c.amplitude, "harmonic": float(c.harmonic),

@@ -293,14 +293,25 @@ def period_one_repeated(orb, rtol: float = 1e-7) -> bool:
 
 
 def compare_points(numeric: list, predicted: list, units: Units) -> list:
-    """Pair each numerical LP/PD with the nearest unused predicted (MMS) point of its kind."""
+    """Pair each numerical LP/PD with the nearest unused predicted (MMS) point of its kind
+    inside that point's validity window (``window``: (lo, hi) in Omega, the neighbourhood
+    of its resonance, :func:`cranksynth.mms.predicted_windows`; a point without one pairs
+    anywhere).  A predicted point outside its own window is listed unpaired with ``valid``
+    False; one at Omega <= 0 is not listed (it is no speed)."""
+
+    def inside(p: dict, omega: float) -> bool:
+        w = p.get("window")
+        return w is None or w[0] <= omega <= w[1]
+
+    predicted = [p for p in predicted if p.get("omega") is not None and p["omega"] > 0]
+    valid = [inside(p, p["omega"]) for p in predicted]
     rows, used = [], set()
     for sp in numeric:
         cands = [(abs(p["omega"] - sp["omega"]), j) for j, p in enumerate(predicted)
-                 if p.get("kind") == sp["kind"] and j not in used and p.get("omega") is not None]
+                 if p.get("kind") == sp["kind"] and j not in used and valid[j] and inside(p, sp["omega"])]
         row = {"kind": sp["kind"], "label": sp["label"], "omega_numerics": sp["omega"],
                "rpm_numerics": sp["rpm"], "omega_mms": None, "rpm_mms": None, "difference": None,
-               "relative_difference": None, "mms_label": ""}
+               "relative_difference": None, "mms_label": "", "valid": True, "window": None}
         if cands:
             _, j = min(cands)
             used.add(j)
@@ -308,13 +319,14 @@ def compare_points(numeric: list, predicted: list, units: Units) -> list:
             row.update({"omega_mms": finite(p["omega"]), "rpm_mms": units.rpm(p["omega"]),
                         "difference": finite(p["omega"] - sp["omega"]),
                         "relative_difference": finite((p["omega"] - sp["omega"]) / sp["omega"]),
-                        "mms_label": p.get("label", "")})
+                        "mms_label": p.get("label", ""), "window": p.get("window")})
         rows.append(row)
     for j, p in enumerate(predicted):
         if j not in used:
             rows.append({"kind": p.get("kind", ""), "label": "", "omega_numerics": None, "rpm_numerics": None,
                          "omega_mms": finite(p.get("omega")), "rpm_mms": units.rpm(p.get("omega")),
-                         "difference": None, "relative_difference": None, "mms_label": p.get("label", "")})
+                         "difference": None, "relative_difference": None, "mms_label": p.get("label", ""),
+                         "valid": valid[j], "window": p.get("window")})
     return rows
 
 
