@@ -193,3 +193,41 @@ def test_mms_comparison_pairs_only_points_inside_the_formulas_validity():
     pd04 = next(r for r in rows if r["kind"] == "PD" and r["omega_numerics"] is not None
                 and 0.39 < r["omega_numerics"] < 0.41)
     assert pd04["omega_mms"] is None
+
+
+# ------------------------- 4. bands from located points and a checked stability at each end
+
+def test_bands_and_fold_regions_use_located_points_and_checked_range_ends():
+    from cranksynth.study import serialize as ser
+    from cranksynth.study import verdict as vd
+    from cranksynth.study.commands import end_checks
+
+    d = _compressor_design()
+    br = cs.frequency_response(d, omega=(0.3, 3.0))
+    units = ser.Units(None)
+    checks = end_checks(d, (0.3, 3.0), units)
+    # the orbit found from rest at 0.3 is the small stable one (tight shooting from it agrees),
+    # while the branch also reaches 0.3 on a large orbit (the first segment's exit)
+    sh = shooting_orbit(d, 0.3, x0_guess=cs.periodic_orbit(d, 0.3).x0)
+    assert max(abs(m) for m in sh.multipliers) < 1.0
+    assert checks[0]["stable"] and checks[0]["amplitude"] == pytest.approx(sh.amplitude, rel=1e-6)
+    at_start = [a for w, a in zip(br.omega, br.amplitude, strict=True) if w == 0.3]
+    assert max(at_start) > 20 * checks[0]["amplitude"]
+    bands = vd.unstable_bands(br, units, checks)
+    starts = [b for b in bands if not b["from"]["located"] and b["from"]["omega"] == 0.3]
+    assert starts, "a band reaches the range start"
+    for b in starts:                   # stops there, beside the stable orbit: no "< 0.3"
+        assert b["from"]["relation"] == "=" and b["from"]["checked"]["stable"] is True
+    # at 3.0 the orbit from rest is period-doubling unstable: that band runs past the range
+    assert not checks[1]["stable"]
+    assert any(b["to"]["relation"] == ">" for b in bands if not b["to"]["located"])
+    # every fold of the branch bounds a fold region; a fold without its partner in the range
+    # bounds one that runs to the range end (a bound), so the margins list a fold region
+    folds = vd.fold_regions(br, units, checks)
+    ends = {e["label"] for f in folds for e in (f["from"], f["to"]) if e["located"]}
+    assert ends == {sp.label for sp in br.special_points if sp.kind == "LP"}
+    lone = [f for f in folds if not f["complete"]]
+    assert lone and all(f["from"]["relation"] == "<" or f["to"]["relation"] == ">" for f in lone)
+    rows = vd.speeds_to_avoid(bands, folds, [], None, units)
+    ms = vd.margins(0.0624, rows, units)
+    assert vd._nearest(ms, ("LP",)) is not None

@@ -337,11 +337,23 @@ def _bands(r: Renderer) -> str:
         k = f"response.unstable_intervals.{i}"
         lo = speed(r, f"{k}.from.omega", f"{k}.from.rpm", r.get(f"{k}.from.relation"), ".7f")
         hi = speed(r, f"{k}.to.omega", f"{k}.to.rpm", r.get(f"{k}.to.relation"), ".7f")
-        items.append(f"<li>{r.text(k + '.from.label')} to {r.text(k + '.to.label')}: {lo} to {hi}</li>")
+        beside = [_checked_end(r, f"{k}.{e}") for e in ("from", "to") if r.get(f"{k}.{e}.checked.stable")]
+        items.append(f"<li>{r.text(k + '.from.label')} to {r.text(k + '.to.label')}: {lo} to {hi}"
+                     + "".join(beside) + "</li>")
     return (
-        "<p>The period-1 response is unstable between these located special points (an end beyond the "
-        "computed range is shown as a bound):</p><ul>" + "".join(items) + "</ul>"
+        "<p>The period-1 response is unstable between these located special points. An end at the "
+        "computed range's bound is checked by the orbit found from rest there (as <code>cranksynth "
+        "orbit</code> finds it): where that orbit is unstable too the band runs past the range and the "
+        "end is shown as a bound; where it is stable the band is an unstable branch beside it and stops "
+        "there.</p><ul>" + "".join(items) + "</ul>"
     )
+
+
+def _checked_end(r: Renderer, k: str) -> str:
+    """The orbit found from rest at a band's end on the range bound, where it is stable."""
+    amp = r.num(f"{k}.checked.amplitude", ".5g")
+    mm = f" ({r.num(f'{k}.checked.amplitude_mm', '.4g')} mm)" if r.get(f"{k}.checked.amplitude_mm") else ""
+    return f"; at the {r.text(k + '.label')} the orbit found from rest is stable, max |v| = {amp}{mm}"
 
 
 def _pd_table(r: Renderer) -> str:
@@ -434,6 +446,15 @@ def section_response(r: Renderer, figs: dict) -> str:
         + beyond(r, "response.peak.beyond_validity")
         + ".</p>",
     ]
+    if r.get("response.peak.other_orbit"):
+        c = "response.peak.end_check"
+        found = (f"another one: max |v| = {r.num(c + '.amplitude', '.5g')}"
+                 + (f" ({r.num(c + '.amplitude_mm', '.4g')} mm)" if si and r.get(c + ".amplitude_mm") else "")
+                 + (", stable" if r.get(c + ".stable") else ", unstable")) if r.get(c + ".found") else \
+            "none (no periodic orbit converges there from the default starts)"
+        out.append(f'<div class="note">That largest amplitude is at an end of the range, on an orbit the '
+                   f"branch reached by continuation; the orbit found from rest at that speed is {found}. "
+                   "Both coexist there; which one the rod is on depends on how it got there.</div>")
     head, right = sp_head(si, stress_on(r))
     rows = sp_rows(r, "response.special_points", si)
     out.append("<h3>Special points of the period-1 response</h3>")

@@ -72,8 +72,10 @@ def response_result(design, scales, lo: float, hi: float, pd_branches: bool = Fa
     if scales is not None:
         data["rpm_range"] = [units.rpm(lo), units.rpm(hi)]
         data["special_points_si"] = [ser.point_data(sp, units) for sp in br.special_points]
-    data["unstable_intervals"] = vd.unstable_bands(br, units)
-    data["fold_regions"] = vd.fold_regions(br, units)
+    checks = end_checks(design, (lo, hi), units)
+    data["end_checks"] = checks
+    data["unstable_intervals"] = vd.unstable_bands(br, units, checks)
+    data["fold_regions"] = vd.fold_regions(br, units, checks)
     data["validity"] = VALIDITY
     data["beyond_validity"] = [{"branch": name, "max_amplitude": float(np.max(b.amplitude)),
                                 "max_amplitude_mm": units.mm(float(np.max(b.amplitude)))}
@@ -81,6 +83,24 @@ def response_result(design, scales, lo: float, hi: float, pd_branches: bool = Fa
                                                                     for pd, b2 in pd_list]
                                if len(b) and float(np.max(b.amplitude)) > VALIDITY]
     return br, pd_list, data
+
+
+def end_checks(design, omegas, units: ser.Units) -> list[dict]:
+    """The orbit found from rest (``periodic_orbit`` with its default starts, as
+    ``cranksynth orbit`` finds it) at each speed of ``omegas`` (the ends of a response's
+    range), as :func:`~cranksynth.study.verdict.end_check` records: a branch can reach an
+    end of its range on another orbit (inside a fold region), and the bands and the peak
+    there are checked against these."""
+    from ..collocation import periodic_orbit
+
+    out = []
+    for w in omegas:
+        try:
+            orb = periodic_orbit(design, float(w))
+        except ConvergenceError:
+            orb = None
+        out.append(vd.end_check(float(w), orb, units))
+    return out
 
 
 #: Columns of :func:`branch_table` (one row per branch point and per special point, in order

@@ -258,9 +258,22 @@ def section_response(run: StudyRun) -> None:
     i = int(np.argmax(br.amplitude))
     d["peak"] = {"omega": ser.finite(br.omega[i]), "rpm": units.rpm(br.omega[i]),
                  "amplitude": ser.finite(br.amplitude[i]), "amplitude_mm": units.mm(br.amplitude[i])}
-    # the unstable bands end at the located special points, not at continuation points
-    d["unstable_intervals"] = vd.unstable_bands(br, units)
-    d["fold_regions"] = vd.fold_regions(br, units)
+    # the orbit found from rest at each end of the range (as `cranksynth orbit` finds it): a
+    # branch can reach an end on another orbit (inside a fold region), and a band or the
+    # peak there describes that orbit, not the response the rod starts on
+    from .commands import end_checks
+
+    checks = end_checks(run.design, (lo, hi), units)
+    d["end_checks"] = checks
+    peak_check = vd.check_at(checks, d["peak"]["omega"])
+    if peak_check is not None:
+        d["peak"]["end_check"] = peak_check
+        d["peak"]["other_orbit"] = bool(peak_check["amplitude"] is None or not math.isclose(
+            peak_check["amplitude"], d["peak"]["amplitude"], rel_tol=1e-6))
+    # the unstable bands end at the located special points (and a checked range end), not at
+    # continuation points
+    d["unstable_intervals"] = vd.unstable_bands(br, units, checks)
+    d["fold_regions"] = vd.fold_regions(br, units, checks)
     _flag_amplitudes(run, d)
     run.data["response"] = d
     if not d["complete"]:

@@ -54,10 +54,45 @@ def _end(br, sp, at_index: int, units: ser.Units, bound: str) -> dict:
             "rpm": units.rpm(w), "located": False, "relation": bound}
 
 
-def unstable_bands(br, units: ser.Units) -> list[dict]:
+def check_at(checks: list[dict] | None, omega: float | None) -> dict | None:
+    """The checked orbit at a range end (``checks``: the orbits found from rest at the ends
+    of the range, :func:`end_check`), or None where none was computed there."""
+    for c in checks or ():
+        if omega is not None and math.isclose(c["omega"], omega, rel_tol=1e-9, abs_tol=1e-12):
+            return c
+    return None
+
+
+def _bound_end(e: dict, checks: list[dict] | None, rel: str) -> None:
+    """A band's end at the range bound: where the response found from rest there is stable
+    the band stops at the bound (it is an unstable branch beside that response); otherwise
+    it runs past it (``rel``)."""
+    c = check_at(checks, e["omega"])
+    e["checked"] = c
+    e["relation"] = "=" if c is not None and c.get("stable") else rel
+
+
+def end_check(omega: float, orbit, units: ser.Units) -> dict:
+    """The record of the orbit found from rest (``periodic_orbit`` with no guess) at a range
+    end, or of its failure (``orbit`` None): what the bands' and the peak's ends are checked
+    against."""
+    if orbit is None:
+        return {"omega": ser.finite(omega), "found": False, "stable": None, "amplitude": None,
+                "amplitude_mm": None, "rpm": units.rpm(omega)}
+    return {"omega": ser.finite(omega), "found": True, "stable": bool(orbit.stable),
+            "amplitude": ser.finite(orbit.amplitude), "amplitude_mm": units.mm(orbit.amplitude),
+            "rpm": units.rpm(omega)}
+
+
+def unstable_bands(br, units: ser.Units, checks: list[dict] | None = None) -> list[dict]:
     """The speed bands over which a branch is unstable, each end the located special point
-    where stability changes (or, where the band runs past the computed range, that bound,
-    marked ``located: False`` with relation "<" or ">").
+    where stability changes (or, where the band reaches the end of the computed range, that
+    bound, marked ``located: False``).
+
+    A bound end is checked against ``checks`` (:func:`end_check`, the orbits found from rest
+    at the range's ends): where that orbit is stable the band is an unstable branch beside
+    a stable response and stops at the bound (relation "=", ``checked`` the orbit); where it
+    is unstable, or was not checked, the band runs past the range (relation "<" or ">").
 
     Returns
     -------
@@ -78,9 +113,9 @@ def unstable_bands(br, units: ser.Units) -> list[dict]:
             e1 = _end(br, stop, b - 1, units, ">" if br.omega[a] <= br.omega[b - 1] else "<")
             lo, hi = sorted((e0, e1), key=lambda e: e["omega"])
             if not lo["located"]:
-                lo["relation"] = "<"
+                _bound_end(lo, checks, "<")
             if not hi["located"]:
-                hi["relation"] = ">"
+                _bound_end(hi, checks, ">")
             out.append({"from": lo, "to": hi, "kinds": f"{lo['kind'] or '?'}-{hi['kind'] or '?'}",
                         "complete": bool(lo["located"] and hi["located"]),
                         "rpm_width": units.rpm_width(hi["omega"] - lo["omega"]),
@@ -105,36 +140,87 @@ def _other_stable_amplitude(br, omega: float, skip: set[int]) -> float | None:
     return best
 
 
-def fold_regions(br, units: ser.Units) -> list[dict]:
+def _fold_pairs(br) -> list[tuple]:
+    """The folds of each continuous run paired along the branch, as (fold, fold) or, for a
+    fold whose partner lies beyond the computed range, (fold, None, index of the run's end
+    on its unstable side).
+
+    At a fold the branch turns back: on one side it continues stable, on the other it is
+    the unstable middle branch of the fold region, which ends at the partner fold.  So a
+    fold with the unstable side after it (in branch order) opens a region the next fold
+    closes; one with the unstable side before it and no open region, or an open region at
+    the end of the run, has its partner beyond the range end the run reaches there.
+    """
+    out: list[tuple] = []
+    for p0, p1 in _runs(br):
+        lps = sorted((sp for sp in br.points("LP") if p0 <= sp.index < p1), key=lambda sp: sp.index)
+        opened = None
+        for sp in lps:
+            unstable_after = not br.stable[min(sp.index + 1, p1 - 1)]
+            if opened is not None:
+                out.append((opened, sp, None))
+                opened = None
+            elif unstable_after:
+                opened = sp
+            else:
+                out.append((sp, None, p0))
+        if opened is not None:
+            out.append((opened, None, p1 - 1))
+    return out
+
+
+def fold_regions(br, units: ser.Units, checks: list[dict] | None = None) -> list[dict]:
     """Speed bands between pairs of folds (LP) of the period-1 response, where two stable
     responses coexist and the rod jumps between them.
+
+    Folds pair along the branch (consecutive folds of one run).  A fold whose partner lies
+    beyond the computed range (an odd one in its run) bounds a region that runs to the range
+    end the branch leaves by after it: that end is ``located: False`` with relation "<" or
+    ">", and ``checked`` the orbit found from rest there (``checks``, :func:`end_check`).
 
     Each region gives its ends, and for each fold the direction of the speed sweep that
     reaches it on a stable branch ("run-up": the stable branch approaches the fold with
     rising speed; "coast-down": with falling speed), the amplitude there and the amplitude
     of the stable response the rod jumps to.
     """
-    lps = sorted(br.points("LP"), key=lambda p: p.omega)
     out = []
-    for a, b in zip(lps[0::2], lps[1::2], strict=False):
-        jumps = []
-        for sp in (a, b):
-            i = sp.index
-            near = [j for j in (i, i + 1) if 0 <= j < len(br) and br.stable[j]]
-            if not near:
-                continue
-            j = near[0]
-            sweep = "run-up" if br.omega[j] < sp.omega else "coast-down"
-            skip = set(range(max(0, i - 2), min(len(br), i + 3)))
-            to = _other_stable_amplitude(br, sp.omega, skip)
-            jumps.append({"at": sp.label, "omega": ser.finite(sp.omega), "rpm": units.rpm(sp.omega),
-                          "sweep": sweep, "amplitude": ser.finite(sp.amplitude),
-                          "amplitude_mm": units.mm(sp.amplitude), "to_amplitude": ser.finite(to),
-                          "to_amplitude_mm": units.mm(to)})
-        out.append({"from": {"label": a.label, "omega": ser.finite(a.omega), "rpm": units.rpm(a.omega)},
-                    "to": {"label": b.label, "omega": ser.finite(b.omega), "rpm": units.rpm(b.omega)},
-                    "jumps": jumps})
-    return out
+    for a, b, end in _fold_pairs(br):
+        if b is None:
+            w = float(br.omega[end])
+            rel = "<" if w < a.omega else ">"
+            bound = {"label": "range " + ("start" if rel == "<" else "end"), "omega": ser.finite(w),
+                     "rpm": units.rpm(w), "located": False, "relation": rel,
+                     "checked": check_at(checks, w)}
+            ends = sorted(({"label": a.label, "omega": ser.finite(a.omega), "rpm": units.rpm(a.omega),
+                            "located": True, "relation": "="}, bound), key=lambda e: e["omega"])
+            out.append({"from": ends[0], "to": ends[1], "jumps": _jumps(br, (a,), units), "complete": False})
+            continue
+        a, b = sorted((a, b), key=lambda p: p.omega)
+        out.append({"from": {"label": a.label, "omega": ser.finite(a.omega), "rpm": units.rpm(a.omega),
+                             "located": True, "relation": "="},
+                    "to": {"label": b.label, "omega": ser.finite(b.omega), "rpm": units.rpm(b.omega),
+                           "located": True, "relation": "="},
+                    "jumps": _jumps(br, (a, b), units), "complete": True})
+    return sorted(out, key=lambda f: f["from"]["omega"])
+
+
+def _jumps(br, folds: tuple, units: ser.Units) -> list[dict]:
+    """The jumps at folds: the sweep reaching each on a stable branch and where it lands."""
+    jumps = []
+    for sp in folds:
+        i = sp.index
+        near = [j for j in (i, i + 1) if 0 <= j < len(br) and br.stable[j]]
+        if not near:
+            continue
+        j = near[0]
+        sweep = "run-up" if br.omega[j] < sp.omega else "coast-down"
+        skip = set(range(max(0, i - 2), min(len(br), i + 3)))
+        to = _other_stable_amplitude(br, sp.omega, skip)
+        jumps.append({"at": sp.label, "omega": ser.finite(sp.omega), "rpm": units.rpm(sp.omega),
+                      "sweep": sweep, "amplitude": ser.finite(sp.amplitude),
+                      "amplitude_mm": units.mm(sp.amplitude), "to_amplitude": ser.finite(to),
+                      "to_amplitude_mm": units.mm(to)})
+    return jumps
 
 
 def superharmonic_rows(harmonics: dict | None, threshold: float) -> list[dict]:
@@ -164,8 +250,10 @@ def speeds_to_avoid(bands: list[dict], folds: list[dict], peaks: list[dict], ins
     for f in folds:
         rows.append({"what": "fold region: two stable responses, jumps between them", "kind": "LP",
                      "omega_from": f["from"]["omega"], "omega_to": f["to"]["omega"],
-                     "rpm_from": f["from"]["rpm"], "rpm_to": f["to"]["rpm"], "relation_from": "=",
-                     "relation_to": "=", "label": f"{f['from']['label']} to {f['to']['label']}"})
+                     "rpm_from": f["from"]["rpm"], "rpm_to": f["to"]["rpm"],
+                     "relation_from": f["from"].get("relation", "="),
+                     "relation_to": f["to"].get("relation", "="),
+                     "label": f"{f['from']['label']} to {f['to']['label']}"})
     for b in bands:
         if b["kinds"] == "LP-LP":
             continue                     # the middle branch of a fold region: listed above
