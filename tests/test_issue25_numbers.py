@@ -1,6 +1,8 @@
 """Issue 25's "wrong numbers" items, each reproduced against an independent computation."""
 
+import json
 import math
+import re
 import tomllib
 import warnings
 from pathlib import Path
@@ -231,3 +233,32 @@ def test_bands_and_fold_regions_use_located_points_and_checked_range_ends():
     rows = vd.speeds_to_avoid(bands, folds, [], None, units)
     ms = vd.margins(0.0624, rows, units)
     assert vd._nearest(ms, ("LP",)) is not None
+
+
+# ------------- 5. an interval with neither end in the search range is not "stable", no value
+
+def test_instability_with_neither_end_found_is_reported_as_not_found():
+    from cranksynth.report._html import Renderer
+    from cranksynth.report.sections import _modal_width, section_instability
+    from cranksynth.study import serialize as ser
+    from cranksynth.study.commands import no_tongue_reason
+
+    d = _compressor_design()
+    iv = cs.instability_width(d, near=2.0)
+    assert iv.status is cs.IntervalStatus.BOUND and iv.pd1 is None and iv.pd2 is None
+    # tight shooting: the response at near = 2 is period-doubling unstable, not stable
+    mults = shooting_orbit(d, 2.0, x0_guess=cs.periodic_orbit(d, 2.0).x0).multipliers
+    assert min(m.real for m in mults) < -1.0
+    note = no_tongue_reason(iv)
+    assert "stable:" not in note and "period-doubling unstable" in note
+    data = {"instability": ser.instability_data(iv), "tongue": {"available": False, "note": note},
+            "modal": {"convergence": {"widths": {"1": iv.as_dict()}}}}
+    data = json.loads(json.dumps(data, default=float))
+    r = Renderer(data)
+    html = section_instability(r, {})
+    text = re.sub(r"<[^>]+>", "", html)
+    assert "not found in Omega 0.8 to 3.2" in text
+    assert "&lt; 0.8" not in text and "&ge;" not in text and "2.4" not in text
+    assert "is stable" not in text and "response there is period-doubling unstable" in text
+    cell = re.sub(r"<[^>]+>", "", _modal_width(r, "modal.convergence.widths.1"))
+    assert cell == "not found in Omega 0.8 to 3.2" and "2.4" not in cell

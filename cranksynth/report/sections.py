@@ -546,6 +546,12 @@ def section_operating(r: Renderer, figs: dict) -> str:
 def _interval_rows(r: Renderer) -> list[list[str]]:
     si = si_on(r)
     rows = []
+    if _neither_end(r):
+        span = (f"Omega {r.num('instability.omega_range.0', '.4g')} to "
+                f"{r.num('instability.omega_range.1', '.4g')}")
+        for key in ("PD1", "PD2", "width"):
+            rows.append([key, f"not found in {span}", "&ndash;", ""])
+        return rows
     for key in ("pd1", "pd2"):
         if r.get(f"instability.{key}") is None:
             b = next(
@@ -586,6 +592,12 @@ def _interval_rows(r: Renderer) -> list[list[str]]:
     return rows
 
 
+def _neither_end(r: Renderer) -> bool:
+    """A BOUND interval with neither period doubling located: its width is the search range's."""
+    return (r.get("instability.status") == "bound" and r.get("instability.pd1") is None
+            and r.get("instability.pd2") is None)
+
+
 def section_instability(r: Renderer, figs: dict) -> str:
     if not r.has("instability"):
         return failed(r, "instability")
@@ -603,6 +615,16 @@ def section_instability(r: Renderer, figs: dict) -> str:
             "reason than period doubling (a multiplier beyond +1): there is no parametric interval to "
             "measure.</p>"
         )
+    elif _neither_end(r):
+        span = f"{r.num('instability.omega_range.0', '.4g')} to {r.num('instability.omega_range.1', '.4g')}"
+        out.append(
+            f"<p>Principal parametric resonance near Omega = {r.num('instability.near', 'g')}: the period-1 "
+            "response there is period-doubling unstable, and neither period doubling bounding that "
+            f"instability was found in the searched range Omega {span}, so the interval's ends and width "
+            "are not known (the instability covers at least the part of the range the branch "
+            "followed).</p>"
+        )
+        out.append(table(["", "Omega", "rpm", "max |v|"], _interval_rows(r), {1, 2, 3}))
     else:
         span = f"{r.num('instability.omega_range.0', '.4g')} to {r.num('instability.omega_range.1', '.4g')}"
         out.append(
@@ -808,8 +830,7 @@ def _modal_convergence(r: Renderer, si: bool) -> str:
         rows.append(row)
     wrow = ["instability width"]
     for n in ns:
-        wrow.append(r.num(f"modal.convergence.widths.{n}.width", ".6f")
-                    if r.has(f"modal.convergence.widths.{n}") else "&ndash;")
+        wrow.append(_modal_width(r, f"modal.convergence.widths.{n}"))
         if si:
             wrow.append("")
     wrow.append("")
@@ -825,6 +846,22 @@ def _modal_convergence(r: Renderer, si: bool) -> str:
         out.append(f'<div class="note">Only with {ns[-1]} modes: {items}. The {ns[0]}-mode model does '
                    "not see these points.</div>")
     return "".join(out)
+
+
+def _modal_width(r: Renderer, k: str) -> str:
+    """A width of the modal table by its status: exact, a lower bound (one end beyond the
+    search range), or not found (neither end in it)."""
+    if not r.has(k):
+        return "&ndash;"
+    status = r.get(k + ".status")
+    if status == "bound" and r.get(k + ".pd1") is None and r.get(k + ".pd2") is None:
+        return (f"not found in Omega {r.num(k + '.omega_range.0', '.4g')} to "
+                f"{r.num(k + '.omega_range.1', '.4g')}")
+    if status == "bound":
+        return "&ge; " + r.num(k + ".width", ".6f")
+    if status == "other_instability":
+        return "&ndash; (another instability)"
+    return r.num(k + ".width", ".6f")
 
 
 def section_modal(r: Renderer, figs: dict) -> str:

@@ -85,6 +85,24 @@ def response_result(design, scales, lo: float, hi: float, pd_branches: bool = Fa
     return br, pd_list, data
 
 
+def no_tongue_reason(iv) -> str:
+    """Why there is no PD point to continue, from the interval's status (the response at
+    ``near`` is stable only where the status says so)."""
+    from ..continuation import IntervalStatus
+
+    if iv is None:
+        return "the instability interval was not computed: no period doubling to continue"
+    if iv.status is IntervalStatus.NO_INTERVAL:
+        return "the response at the parametric resonance is stable: no period doubling to continue"
+    if iv.status is IntervalStatus.BOUND:
+        lo, hi = iv.omega_range
+        return (f"the response at Omega = {iv.near:g} is period-doubling unstable, and neither period "
+                f"doubling bounding that instability was found in the searched range Omega {lo:.4g} to "
+                f"{hi:.4g}: no located period doubling to continue")
+    return (f"the response at Omega = {iv.near:g} is unstable for another reason than period doubling: "
+            "no period doubling to continue")
+
+
 def end_checks(design, omegas, units: ser.Units) -> list[dict]:
     """The orbit found from rest (``periodic_orbit`` with its default starts, as
     ``cranksynth orbit`` finds it) at each speed of ``omegas`` (the ends of a response's
@@ -220,8 +238,7 @@ def tongue_result(design, scales, parameter: str = "xi", value_range=None, near:
     iv = instability_width(design, near=near)
     start = iv.pd1 or iv.pd2
     if start is None:
-        raise ConvergenceError(f"no period doubling near Omega={near:g} at this design (the response "
-                               f"there is stable against period doubling): no tongue to continue")
+        raise ConvergenceError(f"no tongue to continue near Omega={near:g}: {no_tongue_reason(iv)}")
     cv = special_point_curve(start, parameter, bounds, omega=om, options=options, progress=progress)
     units = ser.Units(scales)
     t = ser.tongue_data(cv, design, bounds, om, units)

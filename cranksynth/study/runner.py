@@ -406,9 +406,9 @@ def section_tongue(run: StudyRun) -> None:
     t_cfg = run.spec["tongue"]
     par = t_cfg.get("parameter", "xi")
     if iv is None or (iv.pd1 or iv.pd2) is None:
-        run.data["tongue"] = {"parameter": par, "available": False,
-                              "note": "the response at the parametric resonance is stable: "
-                                      "no period doubling to continue"}
+        from .commands import no_tongue_reason
+
+        run.data["tongue"] = {"parameter": par, "available": False, "note": no_tongue_reason(iv)}
         return
     ds = float(t_cfg.get("ds_max", 0.01))
     steps = TongueOptions.max_steps
