@@ -286,7 +286,7 @@ def test_a_single_mode_study_states_the_slenderness():
                                                       rel=1e-6)
     assert fr["axial"]["omega"] == pytest.approx(cs.natural_frequencies(dd, kind="axial")[0], rel=1e-6)
     assert fr["transverse"]["hz"] == pytest.approx(fr["transverse"]["omega"] * sc.omega_1t / (2 * math.pi))
-    assert chk["enough"]
+    assert chk["enough"] is None and chk["reasons"] == []       # closed forms pass, points unchecked
     # a stubby rod (L = 40 mm of the same section: eta = 0.029) and strong bearing friction
     stubby = {**DEFAULT_ROD, "L": 0.04, "r": 0.0004, "mu_c": 2.3e5, "mu_b": 1e-3}
     d, sc = cs.Design.from_physical(**stubby)

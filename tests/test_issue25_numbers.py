@@ -262,3 +262,47 @@ def test_instability_with_neither_end_found_is_reported_as_not_found():
     assert "is stable" not in text and "response there is period-doubling unstable" in text
     cell = re.sub(r"<[^>]+>", "", _modal_width(r, "modal.convergence.widths.1"))
     assert cell == "not found in Omega 0.8 to 3.2" and "2.4" not in cell
+
+
+# ------------- 6. the slender-rod section claims no more than it checked
+
+def test_single_mode_slenderness_check_does_not_claim_enough():
+    from cranksynth.report._html import Renderer
+    from cranksynth.report.sections import section_distributed
+    from cranksynth.study import slender
+    from cranksynth.study.spec import DEFAULT_STUDY
+    from cranksynth.study.verdict import verdict
+
+    rod = dict(DEFAULT_STUDY["rod"])
+    d, sc = cs.Design.from_physical(**rod)
+    chk = slender.slenderness_check(d, sc, rod)
+    # the closed forms pass (frequency -0.011 %, no bearing friction) ...
+    assert chk["reasons"] == [] and abs(chk["frequencies"][0]["relative_change"]) < 1e-3
+    # ... but they do not check the special points, which the criterion names
+    assert chk["enough"] is None and "special points" in chk["unchecked"]
+    data = json.loads(json.dumps({"distributed": chk}))
+    text = re.sub(r"<[^>]+>", "", section_distributed(Renderer(data), {}))
+    assert "enough for this rod" not in text and "Not decided" in text and "special points" in text
+    v = verdict({"operating": {"omega": 1.33, "stable": True}, "distributed": chk})
+    assert not any("not enough" in c for c in v["cautions"])
+
+
+@pytest.mark.slow
+def test_default_rods_distributed_folds_move_beyond_the_criterion():
+    # why the closed forms cannot say "enough" for the default rod: its distributed rod puts
+    # LP2 1.5 % below the printed equation's (the criterion allows 1 %) while the first
+    # frequency moves by 0.011 %
+    from cranksynth.study import slender
+    from cranksynth.study.spec import DEFAULT_STUDY
+
+    rod = dict(DEFAULT_STUDY["rod"])
+    d, _ = cs.Design.from_physical(**rod)
+    dd, _ = cs.Design.from_physical(**rod, model="distributed")
+    lp = {}
+    for name, design in (("printed", d), ("distributed", dd)):
+        br = cs.frequency_response(design, omega=(0.85, 0.97))
+        lp[name] = {sp.label: sp.omega for sp in br.points("LP")}
+    change = lp["distributed"]["LP2"] / lp["printed"]["LP2"] - 1.0
+    assert change == pytest.approx(-0.0152, abs=5e-4)
+    assert abs(change) > slender.THRESHOLDS["speed"]
+    assert abs(cs.natural_frequencies(dd, kind="transverse")[0] - 1.0) < 2e-4

@@ -234,8 +234,10 @@ def test_default_study_states_the_rods_slenderness(data, report_dir):
     w1 = cs.natural_frequencies(dd, kind="transverse")[0]
     assert fr["transverse"]["omega"] == pytest.approx(w1, rel=1e-6)
     assert fr["axial"]["omega"] == pytest.approx(cs.natural_frequencies(dd, kind="axial")[0], rel=1e-6)
-    # a slender steel rod: the first frequency moves by 1e-4, the single-mode model is enough
-    assert abs(fr["transverse"]["relative_change"]) < 1e-3 and dist["enough"]
+    # a slender steel rod: the first frequency moves by 1e-4, but the closed forms do not
+    # check the special points, so the section does not call the single-mode model enough
+    assert abs(fr["transverse"]["relative_change"]) < 1e-3 and dist["enough"] is None
+    assert dist["unchecked"] == ["response", "special points"]
     assert "flexural mode(s), not the distributed rod" in (report_dir / "index.html").read_text()
 
 

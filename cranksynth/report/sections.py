@@ -1009,9 +1009,18 @@ def section_distributed(r: Renderer, figs: dict) -> str:
         items = "".join(f"<li>{r.text(f'distributed.reasons.{i}')}</li>" for i, _ in enumerate(reasons))
         out.append(f'<div class="note"><b>The simple model is not enough for this rod:</b><ul>{items}</ul>'
                    "</div>")
-    else:
+    elif r.get("distributed.enough") is True:
         out.append('<div class="info"><b>The simple model is enough for this rod</b> by the criterion '
                    "above.</div>")
+    else:
+        checked = ", ".join(esc(c) for c in r.get("distributed.checked") or [])
+        unchecked = ", ".join(esc(c) for c in r.get("distributed.unchecked") or [])
+        advice = (' (<code>model = &quot;distributed&quot;</code> in the rod table computes them)'
+                  if r.get("distributed.kind") == "single-mode" else "")
+        out.append(f'<div class="note">Not decided: the parts of the criterion checked here ({checked}) '
+                   f"pass, but this study does not compare the {unchecked} with the distributed rod's"
+                   f"{advice}, and those move by more than the frequency does (docs/distributed.md): the "
+                   "simple model is not shown to be enough.</div>")
     out.append(warnings_of(r, "distributed"))
     return "".join(out)
 

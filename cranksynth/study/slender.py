@@ -19,8 +19,15 @@ puts numbers on that for a study:
   nothing.
 
 Both return a JSON-ready dict with ``enough`` (whether the simple model is
-enough by the stated criterion, :data:`THRESHOLDS`) and ``reasons`` (what
-changes the answer, from the rod's own numbers).
+enough by the stated criterion, :data:`THRESHOLDS`: True or False where every
+part of it was checked, None where the parts checked pass and others were not
+checked), ``reasons`` (what changes the answer, from the rod's own numbers),
+``checked`` and ``unchecked`` (the parts of the criterion, :data:`CRITERIA`).
+The closed forms check the frequency and the bearing damping only: the folds
+and period doublings move by more than the frequency does (the default rod's
+first frequency moves by -0.011 % while its distributed rod puts LP2 1.5 %
+below the printed equation's), so a single-mode study's check never says the
+simple model is enough.
 """
 
 from __future__ import annotations
@@ -40,6 +47,10 @@ from . import serialize as ser
 #: in Omega), and the bearing friction adds at most ``damping`` to the first mode's
 #: damping (relative to the internal damping mu2).
 THRESHOLDS = {"amplitude": 0.05, "speed": 0.01, "damping": 0.05}
+
+#: The parts of the criterion: the response at the operating speed, the first flexural
+#: frequency, the located special points and the bearing friction's damping.
+CRITERIA = ("response", "frequency", "special points", "damping")
 
 
 def axial_frequency(S: float, eta: float) -> float:
@@ -116,11 +127,14 @@ def slenderness_check(design: Design, scales: Scales, rod: dict) -> dict:
                + _reasons_bearing(bearing, THRESHOLDS["damping"]))
     assumed = {"nu": 0.3, "shear_coefficient": ser.finite(sec["shear_coefficient"]),
                "G": ser.finite(sec["G"])}
+    checked = ["frequency", "damping"]
     return {"available": True, "kind": "single-mode", "variant": design.variant, "modes": int(design.modes),
             "eta": ser.finite(eta), "alpha2": ser.finite(alpha2),
             "alpha3": alpha3, "assumed": assumed,
             "frequencies": [freq, axial], "bearing": bearing, "thresholds": dict(THRESHOLDS),
-            "enough": not reasons, "reasons": reasons}
+            # the closed forms cannot say "enough": the response and the special points are unchecked
+            "enough": False if reasons else None, "reasons": reasons, "checked": checked,
+            "unchecked": [c for c in CRITERIA if c not in checked]}
 
 
 def _orbit_row(name: str, modes: int, orb, units: ser.Units) -> dict:
@@ -221,10 +235,13 @@ def distributed_check(design: Design, scales: Scales | None, units: ser.Units, o
             reasons.append(f"the single-mode rod puts {p['label']} {100 * ch:+.3g} % off the distributed "
                            f"rod's Omega {p['omega']['distributed']:.6g} (beyond {100 * thr['speed']:g} %)")
     reasons += _reasons_bearing(bearing, thr["damping"])
+    unchecked = [] if branch is not None else ["special points"]
     return {"available": True, "kind": "distributed", "eta": ser.finite(design.eta),
             "alpha2": ser.finite(design.alpha2), "alpha3": ser.finite(design.alpha3),
             "modes": int(design.modes), "frequencies": freqs,
             "operating": {"omega": ser.finite(omega), "rpm": units.rpm(omega), "models": rows},
             "special_points": points, "band": [ser.finite(band[0]), ser.finite(band[1])],
             "compared_models": [{"key": name, "modes": d.modes} for name, d in others], "bearing": bearing,
-            "thresholds": dict(thr), "enough": not reasons, "reasons": reasons}
+            "thresholds": dict(thr), "enough": False if reasons else (True if not unchecked else None),
+            "reasons": reasons, "checked": [c for c in CRITERIA if c not in unchecked],
+            "unchecked": unchecked}

@@ -411,7 +411,8 @@ def verdict(data: dict, threshold: float = SUPERHARMONIC_THRESHOLD) -> dict:
                        f"{chk['modes'] - 1}-mode answer is not converged there (analyse with modes = "
                        f"{chk['modes']})")
     dist = data.get("distributed") or {}
-    if dist.get("available") and not dist.get("enough"):
+    # enough None: the parts checked pass, others were not checked (no caution, no claim)
+    if dist.get("available") and dist.get("enough") is False:
         simple = ("the single-mode model" if dist["kind"] == "distributed"
                   else "this study's model")
         advice_ = ("" if dist["kind"] == "distributed" else
