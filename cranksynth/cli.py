@@ -906,10 +906,16 @@ def _optimum_si_lines(res, scales) -> list[str]:
                    f"Kelvin-Voigt damping mu_c = {si['mu_c']:.4g} Pa s (start {start['mu_c']:.4g})"
                    + (f", bearing mu_b = {si['mu_b']:.4g} N m s" if si["mu_b"] else "")
                    + (f", slider friction mu_s = {si['mu_s']:.4g} N s/m" if si["mu_s"] else ""))
-    for m in res.info.get("local_minima", [])[1:]:
-        where = ", ".join(f"{k} = {v:.6g}" for k, v in m["variables"].items())
-        out.append(f"  another local minimum: {where}, objective {m['objective']:.6e} "
-                   f"({m['starts']} of the starts)")
+    for j, m in enumerate(res.info.get("local_minima", [])):
+        if j:
+            where = ", ".join(f"{k} = {v:.6g}" for k, v in m["variables"].items())
+            out.append(f"  another local minimum: {where}, objective {m['objective']:.6e} "
+                       f"({m['starts']} of the starts)")
+        if m.get("inactive"):
+            spread = ", ".join(f"{k} = {lo:.6g} to {hi:.6g}" for k, (lo, hi) in m["spread"].items())
+            out.append(f"  {'the optimum' if j == 0 else 'that minimum'} is flat: the objective does not "
+                       f"depend on {', '.join(m['inactive'])} there; its {m['starts']} end points span "
+                       f"{spread} at one objective value (the variables given are one of them)")
     for f in hardware_flags(si, res.design):
         out.append(f"  {'WARNING' if f['level'] == 'warning' else 'note'}: {f['item']}: {f['text']}")
     return out

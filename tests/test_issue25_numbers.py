@@ -306,3 +306,35 @@ def test_default_rods_distributed_folds_move_beyond_the_criterion():
     assert change == pytest.approx(-0.0152, abs=5e-4)
     assert abs(change) > slender.THRESHOLDS["speed"]
     assert abs(cs.natural_frequencies(dd, kind="transverse")[0] - 1.0) < 2e-4
+
+
+# ------------- 8. a flat minimum is one minimum, with the variables it is flat in
+
+def test_multistart_reports_a_flat_minimum_once_with_its_inactive_variable():
+    from cranksynth import design as dz
+
+    prob = dz.DesignProblem(base=cs.Design(S=0.5, xi=0.01, mu2=0.02),
+                            variables={"S": (0.0, 1.0), "mu2": (0.01, 0.03)},
+                            objective=dz.damping_cost(mu2=1.0),
+                            constraints=[dz.superharmonic_limit(2, 0.5, 3e-4)])
+    res = cs.optimize(prob)
+    assert res.method == "multistart" and res.success
+    # the objective is mu2 itself (closed form): its minimum is the bound 0.01 for every
+    # feasible S, so the runs end along S at one objective value: one minimum, flat in S
+    minima = res.info["local_minima"]
+    assert len(minima) == 1 and minima[0]["objective"] == pytest.approx(0.01, rel=1e-6)
+    assert minima[0]["inactive"] == ["S"] and res.info["inactive_variables"] == ["S"]
+    lo, hi = minima[0]["spread"]["S"]
+    assert hi - lo > 0.1
+    assert minima[0]["starts"] == sum(1 for r in res.starts if "end" in r)
+    # the far end of the spread is a feasible design too: its 2nd harmonic at Omega 0.5 by
+    # tight shooting is within the limit
+    d = cs.Design(S=hi, xi=0.01, mu2=0.01)
+    sh = shooting_orbit(d, 0.5, x0_guess=cs.periodic_orbit(d, 0.5).x0)
+    t = np.arange(256) * (2 * math.pi / 0.5) / 256
+    h2 = 2 * abs(np.fft.rfft(trace(d, 0.5, sh.x0, t)[0])[2]) / 256
+    assert h2 <= 3e-4 * (1 + 1e-5)
+    from cranksynth.cli import _optimum_si_lines
+
+    lines = "\n".join(_optimum_si_lines(res, None))
+    assert "another local minimum" not in lines and "does not depend on S" in lines

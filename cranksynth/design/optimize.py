@@ -37,6 +37,18 @@ AUTO_GRID = {1: 5, 2: 3}
 #: variable's range (the SCP stops at a step of about 1e-6 of it).
 SAME_MINIMUM = 1e-3
 
+#: Two end points whose objectives agree to this (relative) and whose variables differ only
+#: along variables the objective does not depend on at either (:data:`INACTIVE_TOL`) are one
+#: minimum: a set of equally good designs, not several local minima (the SCP stops each run
+#: at an objective within about 1e-7 of the flat minimum's).
+SAME_OBJECTIVE = 1e-5
+
+#: A variable is one the objective does not depend on at an end point when every component
+#: of the objective changes by at most this fraction of |objective| over the variable's
+#: range to first order (|df/dz| (hi - lo) <= INACTIVE_TOL |f|): zero, not merely small as at
+#: a stationary point.
+INACTIVE_TOL = 1e-9
+
 #: A multi-start run that comes within this fraction of each variable's range of a local
 #: minimum already found, at an objective no lower and feasible as it, is stopped and counted
 #: as ending there (the rule of multi-level single linkage: a descent that reaches a known
@@ -323,21 +335,60 @@ def _start_points(problem: DesignProblem, starts, grid: int | None) -> list[np.n
     return uniq
 
 
+def _flat(r, i: int, span: np.ndarray) -> bool:
+    """Whether the objective does not depend on variable i at the end point of run r
+    (:data:`INACTIVE_TOL`; the run's last objective gradient, ``info["objective_gradient"]``)."""
+    g = r.info.get("objective_gradient")
+    if g is None:
+        return False
+    g = np.asarray(g, float).reshape(-1, len(span))
+    return bool(np.max(np.abs(g[:, i])) * span[i] <= INACTIVE_TOL * max(abs(r.objective), 1e-12))
+
+
+def _one_minimum(a, b, span: np.ndarray) -> bool:
+    """Whether the end points a, b are one (flat) minimum: equally feasible, objectives equal
+    to :data:`SAME_OBJECTIVE`, and wherever their variables differ (beyond SAME_MINIMUM) the
+    objective depends on that variable at neither."""
+    if a.success != b.success:
+        return False
+    apart = np.abs(a.z - b.z) / span > SAME_MINIMUM
+    if not apart.any():
+        return True
+    if abs(a.objective - b.objective) > SAME_OBJECTIVE * max(abs(a.objective), abs(b.objective), 1e-12):
+        return False
+    return all(_flat(a, i, span) and _flat(b, i, span) for i in np.flatnonzero(apart))
+
+
 def distinct_ends(problem: DesignProblem, results: list) -> list[dict]:
     """The distinct end points of a multi-start, best first (feasible ones first): each with
-    its variables, objective, feasibility and how many starts ended there."""
+    its variables, objective, feasibility and how many starts ended there.
+
+    End points that agree in every variable to :data:`SAME_MINIMUM` of its range are one;
+    so are end points of one objective value (:data:`SAME_OBJECTIVE`) that differ only in
+    variables the objective does not depend on (:data:`INACTIVE_TOL`): a flat minimum,
+    reported once with ``inactive`` (those variables) and ``spread`` (each one's least and
+    largest value over its end points).  ``variables`` is the best end point's.
+    """
     span = problem.upper - problem.lower
     groups: list[list] = []
     for r in sorted(results, key=lambda r: (not r.success, r.objective)):
         for g in groups:
-            if g[0].success == r.success and np.max(np.abs(r.z - g[0].z) / span) <= SAME_MINIMUM:
+            if _one_minimum(g[0], r, span):
                 g.append(r)
                 break
         else:
             groups.append([r])
-    return [{"variables": dict(zip(problem.names, map(float, g[0].z), strict=True)),
-             "objective": float(g[0].objective), "feasible": bool(g[0].success),
-             "max_violation": float(g[0].max_violation), "starts": len(g)} for g in groups]
+    out = []
+    for g in groups:
+        Z = np.array([r.z for r in g])
+        moved = [i for i in range(len(span)) if np.ptp(Z[:, i]) / span[i] > SAME_MINIMUM]
+        out.append({"variables": dict(zip(problem.names, map(float, g[0].z), strict=True)),
+                    "objective": float(g[0].objective), "feasible": bool(g[0].success),
+                    "max_violation": float(g[0].max_violation), "starts": len(g),
+                    "inactive": [problem.names[i] for i in moved],
+                    "spread": {problem.names[i]: [float(Z[:, i].min()), float(Z[:, i].max())]
+                               for i in moved}})
+    return out
 
 
 def _multistart(problem: DesignProblem, opts: SCPOptions, show, starts, grid, t0: float
@@ -379,8 +430,10 @@ def _multistart(problem: DesignProblem, opts: SCPOptions, show, starts, grid, t0
     ends = distinct_ends(problem, results)
     # a local minimum is a converged feasible end point; the others are where runs from
     # infeasible corners stopped short of feasibility
-    info = {**best.info, "local_minima": [e for e in ends if e["feasible"]],
-            "infeasible_ends": [e for e in ends if not e["feasible"]]}
+    minima = [e for e in ends if e["feasible"]]
+    info = {**best.info, "local_minima": minima, "infeasible_ends": [e for e in ends if not e["feasible"]],
+            # the variables the best minimum is flat in (its set of equally good designs)
+            "inactive_variables": list(minima[0]["inactive"]) if minima else []}
     return OptimizationResult(**{**best.__dict__, "method": "multistart", "starts": records, "info": info,
                                  "timings": {"total": time.perf_counter() - t0}})
 
@@ -396,7 +449,10 @@ def _run_scp(problem: DesignProblem, opts: SCPOptions, show) -> OptimizationResu
                               problem, timings=timings,
                               info={"objective_info": {k: v for k, v in ev.objective.info.items()
                                                        if k != "groups"},
-                                    "constraint_index": index})
+                                    "constraint_index": index,
+                                    # d(objective components)/d(variables) at the end point: which
+                                    # variables the objective does not depend on there
+                                    "objective_gradient": ev.objective.grads[:, problem.columns].tolist()})
 
 
 def _mms_starts(problem: DesignProblem) -> list:

@@ -1093,18 +1093,23 @@ def _local_minima(r: Renderer, p: str) -> str:
         return ""
     names = list((mins[0].get("variables") or {}).keys())
     rows = []
-    for i, _ in enumerate(mins):
+    for i, m in enumerate(mins):
         k = f"{p}.local_minima.{i}"
+        flat = "; ".join(f"<code>{esc(n)}</code> {r.num(f'{k}.spread.{n}.0', '.4g')} to "
+                         f"{r.num(f'{k}.spread.{n}.1', '.4g')}" for n in m.get("inactive") or [])
         rows.append(
             [r.num(f"{k}.variables.{n}", ".6g") for n in names]
-            + [r.num(f"{k}.objective", ".6g"), r.num(f"{k}.starts", "d")]
+            + [r.num(f"{k}.objective", ".6g"), r.num(f"{k}.starts", "d"), flat or "&ndash;"]
         )
     return (
         "<h3>Local minima found</h3><p>The search ran a local SCP from each start (a grid of the box, "
         "its centre, the base design and the multiple-scales suggestions); these are the distinct "
-        "feasible end points, best first.</p>"
+        "feasible end points, best first. End points of one objective value that differ only in "
+        "variables the objective does not depend on are one flat minimum: the last column names those "
+        "variables and the range their end points span (the variables given are one of them).</p>"
         + table(
-            [f"<code>{esc(n)}</code>" for n in names] + ["objective", "starts ending here"],
+            [f"<code>{esc(n)}</code>" for n in names]
+            + ["objective", "starts ending here", "flat in (the objective does not depend on)"],
             rows,
             set(range(len(names) + 2)),
         )
