@@ -173,10 +173,11 @@ def fold_regions(br, units: ser.Units, checks: list[dict] | None = None) -> list
     """Speed bands between pairs of folds (LP) of the period-1 response, where two stable
     responses coexist and the rod jumps between them.
 
-    Folds pair along the branch (consecutive folds of one run).  A fold whose partner lies
-    beyond the computed range (an odd one in its run) bounds a region that runs to the range
-    end the branch leaves by after it: that end is ``located: False`` with relation "<" or
-    ">", and ``checked`` the orbit found from rest there (``checks``, :func:`end_check`).
+    Folds pair along the branch (:func:`_fold_pairs`: a fold followed by the unstable middle
+    branch opens a region the next fold of its run closes).  A fold whose partner lies
+    beyond the computed range bounds a region that runs to the run's end on its unstable
+    side: that end is ``located: False`` with relation "<" or ">", and ``checked`` the orbit
+    found from rest there (``checks``, :func:`end_check`).
 
     Each region gives its ends, and for each fold the direction of the speed sweep that
     reaches it on a stable branch ("run-up": the stable branch approaches the fold with

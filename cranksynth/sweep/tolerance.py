@@ -702,7 +702,8 @@ class ToleranceStudy:
         return lo * f, hi * f
 
     def not_found_text(self, name: str) -> str | None:
-        """``"not found in 46177..184709 rpm (40 of 40 samples)"`` when some samples (or the
+        """``"not found in 46177.1..184708 rpm (the parametric instability interval's search
+        range): 40 of 40 samples and the nominal design"`` when some computed samples (or the
         nominal design) have no value of a searched quantity inside its window, else None."""
         w = self.window(name)
         if w is None:
