@@ -338,3 +338,26 @@ def test_multistart_reports_a_flat_minimum_once_with_its_inactive_variable():
 
     lines = "\n".join(_optimum_si_lines(res, None))
     assert "another local minimum" not in lines and "does not depend on S" in lines
+
+
+@pytest.mark.slow
+def test_compressor_study_checks_its_range_ends_and_pairs_mms_points_in_their_windows():
+    """The study of examples/compressor_rod.toml end to end (items 3, 4, 5): its largest
+    amplitude sits at the range start on a coexisting orbit, which the page says beside the
+    orbit found from rest; no band runs below the range start; no MMS pair crosses windows."""
+    from cranksynth.study import run_study
+
+    spec = tomllib.loads(COMPRESSOR_ROD.read_text())
+    res = run_study({**spec, "optimization": None}, quick=True, progress=False)
+    resp = res.data["response"]
+    start = resp["end_checks"][0]
+    sh = shooting_orbit(res.objects["design"], 0.3, x0_guess=cs.periodic_orbit(res.objects["design"], 0.3).x0)
+    assert start["stable"] and start["amplitude"] == pytest.approx(sh.amplitude, rel=1e-6)
+    peak = resp["peak"]
+    assert peak["omega"] == 0.3 and peak["other_orbit"] and peak["amplitude"] > 20 * start["amplitude"]
+    assert not any(b["from"]["relation"] == "<" for b in resp["unstable_intervals"])
+    for row in res.data["mms"]["comparison"]:
+        assert row["omega_mms"] is None or row["omega_mms"] > 0
+        if row["omega_numerics"] is not None and row["omega_mms"] is not None:
+            assert row["window"][0] <= row["omega_numerics"] <= row["window"][1]
+    assert "stable:" not in res.data["tongue"]["note"]
