@@ -337,11 +337,23 @@ def _bands(r: Renderer) -> str:
         k = f"response.unstable_intervals.{i}"
         lo = speed(r, f"{k}.from.omega", f"{k}.from.rpm", r.get(f"{k}.from.relation"), ".7f")
         hi = speed(r, f"{k}.to.omega", f"{k}.to.rpm", r.get(f"{k}.to.relation"), ".7f")
-        items.append(f"<li>{r.text(k + '.from.label')} to {r.text(k + '.to.label')}: {lo} to {hi}</li>")
+        beside = [_checked_end(r, f"{k}.{e}") for e in ("from", "to") if r.get(f"{k}.{e}.checked.stable")]
+        items.append(f"<li>{r.text(k + '.from.label')} to {r.text(k + '.to.label')}: {lo} to {hi}"
+                     + "".join(beside) + "</li>")
     return (
-        "<p>The period-1 response is unstable between these located special points (an end beyond the "
-        "computed range is shown as a bound):</p><ul>" + "".join(items) + "</ul>"
+        "<p>The period-1 response is unstable between these located special points. An end at the "
+        "computed range's bound is checked by the orbit found from rest there (as <code>cranksynth "
+        "orbit</code> finds it): where that orbit is unstable too the band runs past the range and the "
+        "end is shown as a bound; where it is stable the band is an unstable branch beside it and stops "
+        "there.</p><ul>" + "".join(items) + "</ul>"
     )
+
+
+def _checked_end(r: Renderer, k: str) -> str:
+    """The orbit found from rest at a band's end on the range bound, where it is stable."""
+    amp = r.num(f"{k}.checked.amplitude", ".5g")
+    mm = f" ({r.num(f'{k}.checked.amplitude_mm', '.4g')} mm)" if r.get(f"{k}.checked.amplitude_mm") else ""
+    return f"; at the {r.text(k + '.label')} the orbit found from rest is stable, max |v| = {amp}{mm}"
 
 
 def _pd_table(r: Renderer) -> str:
@@ -434,6 +446,15 @@ def section_response(r: Renderer, figs: dict) -> str:
         + beyond(r, "response.peak.beyond_validity")
         + ".</p>",
     ]
+    if r.get("response.peak.other_orbit"):
+        c = "response.peak.end_check"
+        found = (f"another one: max |v| = {r.num(c + '.amplitude', '.5g')}"
+                 + (f" ({r.num(c + '.amplitude_mm', '.4g')} mm)" if si and r.get(c + ".amplitude_mm") else "")
+                 + (", stable" if r.get(c + ".stable") else ", unstable")) if r.get(c + ".found") else \
+            "none (no periodic orbit converges there from the default starts)"
+        out.append(f'<div class="note">That largest amplitude is at an end of the range, on an orbit the '
+                   f"branch reached by continuation; the orbit found from rest at that speed is {found}. "
+                   "Both coexist there; which one the rod is on depends on how it got there.</div>")
     head, right = sp_head(si, stress_on(r))
     rows = sp_rows(r, "response.special_points", si)
     out.append("<h3>Special points of the period-1 response</h3>")
@@ -525,6 +546,12 @@ def section_operating(r: Renderer, figs: dict) -> str:
 def _interval_rows(r: Renderer) -> list[list[str]]:
     si = si_on(r)
     rows = []
+    if _neither_end(r):
+        span = (f"Omega {r.num('instability.omega_range.0', '.4g')} to "
+                f"{r.num('instability.omega_range.1', '.4g')}")
+        for key in ("PD1", "PD2", "width"):
+            rows.append([key, f"not found in {span}", "&ndash;", ""])
+        return rows
     for key in ("pd1", "pd2"):
         if r.get(f"instability.{key}") is None:
             b = next(
@@ -565,6 +592,12 @@ def _interval_rows(r: Renderer) -> list[list[str]]:
     return rows
 
 
+def _neither_end(r: Renderer) -> bool:
+    """A BOUND interval with neither period doubling located: its width is the search range's."""
+    return (r.get("instability.status") == "bound" and r.get("instability.pd1") is None
+            and r.get("instability.pd2") is None)
+
+
 def section_instability(r: Renderer, figs: dict) -> str:
     if not r.has("instability"):
         return failed(r, "instability")
@@ -582,6 +615,16 @@ def section_instability(r: Renderer, figs: dict) -> str:
             "reason than period doubling (a multiplier beyond +1): there is no parametric interval to "
             "measure.</p>"
         )
+    elif _neither_end(r):
+        span = f"{r.num('instability.omega_range.0', '.4g')} to {r.num('instability.omega_range.1', '.4g')}"
+        out.append(
+            f"<p>Principal parametric resonance near Omega = {r.num('instability.near', 'g')}: the period-1 "
+            "response there is period-doubling unstable, and neither period doubling bounding that "
+            f"instability was found in the searched range Omega {span}, so the interval's ends and width "
+            "are not known (the instability covers at least the part of the range the branch "
+            "followed).</p>"
+        )
+        out.append(table(["", "Omega", "rpm", "max |v|"], _interval_rows(r), {1, 2, 3}))
     else:
         span = f"{r.num('instability.omega_range.0', '.4g')} to {r.num('instability.omega_range.1', '.4g')}"
         out.append(
@@ -787,8 +830,7 @@ def _modal_convergence(r: Renderer, si: bool) -> str:
         rows.append(row)
     wrow = ["instability width"]
     for n in ns:
-        wrow.append(r.num(f"modal.convergence.widths.{n}.width", ".6f")
-                    if r.has(f"modal.convergence.widths.{n}") else "&ndash;")
+        wrow.append(_modal_width(r, f"modal.convergence.widths.{n}"))
         if si:
             wrow.append("")
     wrow.append("")
@@ -804,6 +846,22 @@ def _modal_convergence(r: Renderer, si: bool) -> str:
         out.append(f'<div class="note">Only with {ns[-1]} modes: {items}. The {ns[0]}-mode model does '
                    "not see these points.</div>")
     return "".join(out)
+
+
+def _modal_width(r: Renderer, k: str) -> str:
+    """A width of the modal table by its status: exact, a lower bound (one end beyond the
+    search range), or not found (neither end in it)."""
+    if not r.has(k):
+        return "&ndash;"
+    status = r.get(k + ".status")
+    if status == "bound" and r.get(k + ".pd1") is None and r.get(k + ".pd2") is None:
+        return (f"not found in Omega {r.num(k + '.omega_range.0', '.4g')} to "
+                f"{r.num(k + '.omega_range.1', '.4g')}")
+    if status == "bound":
+        return "&ge; " + r.num(k + ".width", ".6f")
+    if status == "other_instability":
+        return "&ndash; (another instability)"
+    return r.num(k + ".width", ".6f")
 
 
 def section_modal(r: Renderer, figs: dict) -> str:
@@ -951,9 +1009,18 @@ def section_distributed(r: Renderer, figs: dict) -> str:
         items = "".join(f"<li>{r.text(f'distributed.reasons.{i}')}</li>" for i, _ in enumerate(reasons))
         out.append(f'<div class="note"><b>The simple model is not enough for this rod:</b><ul>{items}</ul>'
                    "</div>")
-    else:
+    elif r.get("distributed.enough") is True:
         out.append('<div class="info"><b>The simple model is enough for this rod</b> by the criterion '
                    "above.</div>")
+    else:
+        checked = ", ".join(esc(c) for c in r.get("distributed.checked") or [])
+        unchecked = ", ".join(esc(c) for c in r.get("distributed.unchecked") or [])
+        advice = (' (<code>model = &quot;distributed&quot;</code> in the rod table computes them)'
+                  if r.get("distributed.kind") == "single-mode" else "")
+        out.append(f'<div class="note">Not decided: the parts of the criterion checked here ({checked}) '
+                   f"pass, but this study does not compare the {unchecked} with the distributed rod's"
+                   f"{advice}, and those move by more than the frequency does (docs/distributed.md): the "
+                   "simple model is not shown to be enough.</div>")
     out.append(warnings_of(r, "distributed"))
     return "".join(out)
 
@@ -967,9 +1034,14 @@ def section_mms(r: Renderer, figs: dict) -> str:
         )
         return "".join(out)
     si = si_on(r)
-    rows = []
-    for i, _ in enumerate(r.get("mms.comparison") or []):
+    rows, outside = [], []
+    for i, c in enumerate(r.get("mms.comparison") or []):
         k = f"mms.comparison.{i}"
+        if c.get("valid") is False:
+            outside.append(f"{r.text(k + '.mms_label')} at Omega = {r.num(k + '.omega_mms', '.4g')} "
+                           f"(its formula holds for Omega {r.num(k + '.window.0', '.4g')} to "
+                           f"{r.num(k + '.window.1', '.4g')})")
+            continue
         rows.append(
             [
                 r.text(f"{k}.kind"),
@@ -987,12 +1059,17 @@ def section_mms(r: Renderer, figs: dict) -> str:
     )
     out.append(
         "<p>Each special point of the numerical response is paired with the nearest MMS prediction of "
-        "the same kind (chapter 4 of the dissertation). The numerics are the reference; the MMS is "
+        "the same kind (chapter 4 of the dissertation) inside the neighbourhood of the prediction's "
+        "resonance (Omega within 25 % of 1 for the primary folds, of 2 for the parametric PDs, of 1/3 "
+        "for the superharmonic's folds), where its formula holds. The numerics are the reference; the MMS is "
         "a small-amplitude, weakly-nonlinear, small-xi approximation, and its errors here are errors "
         "of that approximation (docs/mms.md).</p>"
     )
     out.append(warnings_of(r, "mms"))
     out.append(table(head, rows, {2, 4, 5, 6, 7, 8}) if rows else "<p>No MMS special points.</p>")
+    if outside:
+        out.append('<div class="note">MMS special points outside their formula\'s validity, compared with '
+                   "nothing: " + "; ".join(outside) + ".</div>")
     if r.get("mms.note"):
         out.append(f'<div class="note">{r.text("mms.note")}</div>')
     cap = (
@@ -1016,18 +1093,23 @@ def _local_minima(r: Renderer, p: str) -> str:
         return ""
     names = list((mins[0].get("variables") or {}).keys())
     rows = []
-    for i, _ in enumerate(mins):
+    for i, m in enumerate(mins):
         k = f"{p}.local_minima.{i}"
+        flat = "; ".join(f"<code>{esc(n)}</code> {r.num(f'{k}.spread.{n}.0', '.4g')} to "
+                         f"{r.num(f'{k}.spread.{n}.1', '.4g')}" for n in m.get("inactive") or [])
         rows.append(
             [r.num(f"{k}.variables.{n}", ".6g") for n in names]
-            + [r.num(f"{k}.objective", ".6g"), r.num(f"{k}.starts", "d")]
+            + [r.num(f"{k}.objective", ".6g"), r.num(f"{k}.starts", "d"), flat or "&ndash;"]
         )
     return (
         "<h3>Local minima found</h3><p>The search ran a local SCP from each start (a grid of the box, "
         "its centre, the base design and the multiple-scales suggestions); these are the distinct "
-        "feasible end points, best first.</p>"
+        "feasible end points, best first. End points of one objective value that differ only in "
+        "variables the objective does not depend on are one flat minimum: the last column names those "
+        "variables and the range their end points span (the variables given are one of them).</p>"
         + table(
-            [f"<code>{esc(n)}</code>" for n in names] + ["objective", "starts ending here"],
+            [f"<code>{esc(n)}</code>" for n in names]
+            + ["objective", "starts ending here", "flat in (the objective does not depend on)"],
             rows,
             set(range(len(names) + 2)),
         )

@@ -258,9 +258,22 @@ def section_response(run: StudyRun) -> None:
     i = int(np.argmax(br.amplitude))
     d["peak"] = {"omega": ser.finite(br.omega[i]), "rpm": units.rpm(br.omega[i]),
                  "amplitude": ser.finite(br.amplitude[i]), "amplitude_mm": units.mm(br.amplitude[i])}
-    # the unstable bands end at the located special points, not at continuation points
-    d["unstable_intervals"] = vd.unstable_bands(br, units)
-    d["fold_regions"] = vd.fold_regions(br, units)
+    # the orbit found from rest at each end of the range (as `cranksynth orbit` finds it): a
+    # branch can reach an end on another orbit (inside a fold region), and a band or the
+    # peak there describes that orbit, not the response the rod starts on
+    from .commands import end_checks
+
+    checks = end_checks(run.design, (lo, hi), units)
+    d["end_checks"] = checks
+    peak_check = vd.check_at(checks, d["peak"]["omega"])
+    if peak_check is not None:
+        d["peak"]["end_check"] = peak_check
+        d["peak"]["other_orbit"] = bool(peak_check["amplitude"] is None or not math.isclose(
+            peak_check["amplitude"], d["peak"]["amplitude"], rel_tol=1e-6))
+    # the unstable bands end at the located special points (and a checked range end), not at
+    # continuation points
+    d["unstable_intervals"] = vd.unstable_bands(br, units, checks)
+    d["fold_regions"] = vd.fold_regions(br, units, checks)
     _flag_amplitudes(run, d)
     run.data["response"] = d
     if not d["complete"]:
@@ -393,9 +406,9 @@ def section_tongue(run: StudyRun) -> None:
     t_cfg = run.spec["tongue"]
     par = t_cfg.get("parameter", "xi")
     if iv is None or (iv.pd1 or iv.pd2) is None:
-        run.data["tongue"] = {"parameter": par, "available": False,
-                              "note": "the response at the parametric resonance is stable: "
-                                      "no period doubling to continue"}
+        from .commands import no_tongue_reason
+
+        run.data["tongue"] = {"parameter": par, "available": False, "note": no_tongue_reason(iv)}
         return
     ds = float(t_cfg.get("ds_max", 0.01))
     steps = TongueOptions.max_steps
@@ -634,7 +647,8 @@ def section_mms(run: StudyRun) -> None:
         run.note(f"The multiple-scales comparison is not in this report: {d['note']}.")
         return
     d["available"] = True
-    d["special_points"] = [ser.point_data(sp, run.units) for sp in mms.predicted_special_points(design)]
+    d["special_points"] = [{**ser.point_data(sp, run.units), "window": list(w)}
+                           for sp, w in mms.predicted_windows(design)]
     d["comparison"] = ser.compare_points(run.data["response"]["special_points"], d["special_points"],
                                          run.units)
     curves = [{"label": c.label, "omega": c.omega, "amplitude": c.amplitude, "harmonic": float(c.harmonic),
