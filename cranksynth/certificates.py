@@ -52,6 +52,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from . import sensitivity as _sens
+from ._util.fields import strict_fields
 from .collocation import PeriodicOrbit, periodic_orbit
 from .continuation import Branch, ContinuationOptions, frequency_response
 from .errors import ConvergenceError, ParameterError, check_finite, check_int, check_positive
@@ -78,6 +79,7 @@ DEFAULT_SOLVERS = ("CLARABEL", "SCS")
 # ---------------------------------------------------------------------------
 
 
+@strict_fields
 @dataclass(frozen=True)
 class CertificateOptions:
     """How certificates are searched for and checked (defaults rarely need changing).

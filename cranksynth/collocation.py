@@ -45,6 +45,7 @@ from ._gauss import (
     tableau,
 )
 from ._util.blas import single_threaded
+from ._util.fields import strict_fields
 from .errors import ConvergenceError, ParameterError, check_int, check_omega, check_positive
 from .models.base import Model, check_system
 
@@ -73,6 +74,7 @@ def block_bytes(n: int, ncol: int, ntst: int, npar: int) -> int:
     return 8 * ntst * per
 
 
+@strict_fields
 @dataclass(frozen=True)
 class CollocationOptions:
     """How periodic orbits are discretized and solved.

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
+from ._util.fields import strict_fields
 from .errors import ParameterError, check_finite, check_int, check_nonnegative, check_positive
 from .models import continuum
 from .models.rod import MAX_MODES, VARIANTS, RodModel, rod
@@ -53,6 +54,7 @@ PHYSICAL_DISTRIBUTED = ("model", "G", "nu", "shear_coefficient", "J")
 ROD_KEYS = (*PHYSICAL_FIELDS, *PHYSICAL_DISTRIBUTED)
 
 
+@strict_fields
 @dataclass(frozen=True)
 class Design:
     """Dimensionless parameters of a slider-crank mechanism with an elastic rod.
@@ -435,6 +437,7 @@ def _derived(what: str, compute, si: dict, inputs: tuple, zero_ok: bool = False)
                          "numbers (check the units)", f"{what} comes out as {x!r}")
 
 
+@strict_fields
 @dataclass(frozen=True)
 class Scales:
     """Scales that turn dimensionless results back into SI units.

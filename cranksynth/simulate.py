@@ -8,6 +8,7 @@ from functools import cache, lru_cache
 import casadi as ca
 import numpy as np
 
+from ._util.fields import strict_fields
 from .errors import ConvergenceError, ParameterError, check_finite, check_int, check_omega, check_positive
 from .models.base import Model, check_system
 
@@ -18,6 +19,7 @@ MAX_PERIODS = 100_000
 MAX_SAMPLES = 4_000_000
 
 
+@strict_fields
 @dataclass(frozen=True)
 class SimulationOptions:
     """How :func:`simulate` integrates.

@@ -1,7 +1,8 @@
 """Layer-0 utilities shared by the whole package: strict reading of input
 tables (:mod:`.tables`), the one TOML loader (:mod:`.toml`), output
-directories that never lose what cranksynth did not write (:mod:`.outdir`) and
-one OpenBLAS thread around the small batched linear algebra (:mod:`.blas`).
+directories that never lose what cranksynth did not write (:mod:`.outdir`), the
+keyword check of the public dataclasses (:mod:`.fields`) and one OpenBLAS thread
+around the small batched linear algebra (:mod:`.blas`).
 
 Nothing here imports a numerical module.
 """

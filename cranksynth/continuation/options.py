@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from .._util.fields import strict_fields
 from ..collocation import CollocationOptions
 from ..errors import ParameterError, check_int, check_positive
 
@@ -14,6 +15,7 @@ DETECTABLE = ("LP", "PD", "NS", "BP")
 MAX_STEPS = 200_000
 
 
+@strict_fields
 @dataclass(frozen=True)
 class ContinuationOptions:
     """How a branch is followed (pseudo-arclength in (x_0, parameters)).
@@ -100,6 +102,7 @@ class ContinuationOptions:
             raise ParameterError("adapt_mesh", self.adapt_mesh, "True, False or None")
 
 
+@strict_fields
 @dataclass(frozen=True)
 class TongueOptions(ContinuationOptions):
     """How LP/PD curves are followed in two parameters (defaults for tongues).

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._util.fields import strict_fields
 from .._util.tables import check_keys, require, suggestion, table
 from .._util.toml import load_toml
 from ..errors import ParameterError, check_finite
@@ -28,6 +29,7 @@ class RodTableDeprecation(FutureWarning):
     (as in study files); the old name is still read."""
 
 
+@strict_fields
 @dataclass(frozen=True)
 class DesignProblem:
     """A design optimization problem.

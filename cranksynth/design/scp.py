@@ -22,11 +22,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._util.fields import strict_fields
 from ..errors import ConvergenceError, ParameterError, check_int, check_positive
 from .problem import DesignProblem
 from .terms import EvalCache, TermValue, evaluate_objective, scalar_objective
 
 
+@strict_fields
 @dataclass(frozen=True)
 class SCPOptions:
     """Options of the SCP method.

@@ -29,6 +29,7 @@ from typing import Any
 
 import cloudpickle  # a task or model rhs defined in a script or notebook travels by value
 
+from .._util.fields import strict_fields
 from .._util.provenance import versions
 from ..errors import ConvergenceError, ParameterError, check_int
 from ..models.base import Configured
@@ -59,6 +60,7 @@ def default_chunk(n: int) -> int:
     return max(1, min(MAX_CHUNK, n // 64))
 
 
+@strict_fields
 @dataclass(frozen=True)
 class SweepOptions:
     """How :func:`sweep` runs (options, separate from the designs and task).
