@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from .errors import check_int
 from .params import Design
 
 #: case -> (xi, S, mu2, mu3, mu4), as printed in Table 6.1.
@@ -37,11 +38,21 @@ TABLE_6_1: dict[int, tuple[float, float, float, float, float]] = {
 
 
 def case(n: int, variant: str = "printed") -> Design:
-    """The Design of Table 6.1 case ``n`` (1..27)."""
-    try:
-        xi, S, mu2, mu3, mu4 = TABLE_6_1[int(n)]
-    except (KeyError, ValueError, TypeError):
-        from .errors import ParameterError
+    """The Design of Table 6.1 case ``n``.
 
-        raise ParameterError("case", n, "an integer 1..27 (Table 6.1)") from None
+    Parameters
+    ----------
+    n : int
+        The case, an integer 1..27 (an integral float such as 5.0 too; not
+        2.5, not the string "5", not a bool: those are mistakes, not cases).
+    variant : str, default "printed"
+        The form of the rod equation (as for :class:`~cranksynth.Design`).
+
+    Raises
+    ------
+    ParameterError
+        ``n`` is not an integer 1..27.
+    """
+    n = check_int("case", n, 1, max(TABLE_6_1))
+    xi, S, mu2, mu3, mu4 = TABLE_6_1[n]
     return Design(S=S, xi=xi, mu2=mu2, mu3=mu3, mu4=mu4, variant=variant)

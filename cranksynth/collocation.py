@@ -1770,7 +1770,8 @@ def periodic_orbit(design, omega: float, guess: PeriodicOrbit | None = None,
     (True, 0.011463)
     """
     check_system(design, "design")
-    omega = check_omega(omega)
+    # the model's own domain bounds the speed (the rod's: rod.OMEGA_MAX)
+    omega = design.model.check_value("omega", check_omega(omega))
     k = check_int("k", k, 1, MAX_K)
     opts = options or CollocationOptions()
     if not isinstance(opts, CollocationOptions):

@@ -18,7 +18,8 @@ import numpy as np
 from ._util.fields import strict_fields
 from .errors import ParameterError, check_finite, check_int, check_nonnegative, check_positive
 from .models import continuum
-from .models.rod import MAX_MODES, VARIANTS, RodModel, rod
+from .models.base import check_in_domain
+from .models.rod import DOMAIN_WHY, DOMAINS, MAX_MODES, MU2_MAX, VARIANTS, XI_MAX, RodModel, rod
 
 #: Names of the design parameters, in the order the model's parameter vector uses.
 DESIGN_FIELDS = ("S", "xi", "mu2", "mu3", "mu4")
@@ -64,10 +65,15 @@ class Design:
     S : float
         Mass ratio m_slider / (rho A L), >= 0.
     xi : float
-        Length ratio r / L, in (0, 1).  At xi >= 1 the crank cannot complete a
-        turn (sin(phi) = -xi sin(Omega t) has no solution).
+        Length ratio r / L, in (0, 0.95].  At xi >= 1 the crank cannot complete
+        a turn (sin(phi) = -xi sin(Omega t) has no solution); beyond 0.95 the rod
+        angle's acceleration xi Omega^2 / (1 - xi^2)^(3/2) defeats the
+        integrator and the mesh (:data:`~cranksynth.models.rod.XI_MAX`).
     mu2 : float
-        Internal (Kelvin-Voigt) damping mu_c omega_1t / (2 E), >= 0.
+        Internal (Kelvin-Voigt) damping mu_c omega_1t / (2 E), in [0, 1]: the
+        first mode's damping ratio, critically damped at 1; beyond it the
+        collocation's orbits no longer close to their tolerance
+        (:data:`~cranksynth.models.rod.MU2_MAX`).
     mu3 : float, default 0
         Bearing friction mu_b pi^4 / (2 rho A L^3 omega_1t), >= 0.
     mu4 : float, default 0
@@ -122,10 +128,13 @@ class Design:
         xi = check_finite("xi", self.xi)
         if not 0.0 < xi < 1.0:
             raise ParameterError(
-                "xi", self.xi, "(0, 1)",
+                "xi", self.xi, f"(0, {XI_MAX:g}]",
                 "at xi >= 1 the crank cannot complete a turn; xi = r/L must be positive")
-        object.__setattr__(self, "xi", xi)
-        for name in ("mu2", "mu3", "mu4"):
+        # rod.XI_MAX and MU2_MAX say what breaks beyond the bounds
+        object.__setattr__(self, "xi", check_in_domain("xi", xi, DOMAINS["xi"], DOMAIN_WHY["xi"]))
+        object.__setattr__(self, "mu2", check_in_domain(
+            "mu2", check_nonnegative("mu2", self.mu2), DOMAINS["mu2"], DOMAIN_WHY["mu2"]))
+        for name in ("mu3", "mu4"):
             object.__setattr__(self, name, check_nonnegative(name, getattr(self, name)))
         if self.eta is not None or self.variant == DISTRIBUTED:
             self._check_distributed()
@@ -352,6 +361,14 @@ class Design:
                             ("mu_s", "rho", "A", "L", "E", "I"), zero_ok=mu_s == 0.0),
         }
         xi = _derived("xi = r / L", lambda: r / L, si, ("r", "L"))
+        # the dimensionless bounds named by the SI input that sets them
+        if xi > XI_MAX:
+            raise ParameterError("r", r, f"(0, {XI_MAX:g} L] = (0, {XI_MAX * L:.6g}]",
+                                 f"xi = r/L = {xi:.6g}: {DOMAIN_WHY['xi']}")
+        if dimensionless["mu2"] > MU2_MAX:
+            raise ParameterError("mu_c", mu_c, f"[0, {2.0 * E * MU2_MAX / omega_1t:.6g}] Pa s for this rod",
+                                 f"mu2 = mu_c omega_1t/(2 E) = {dimensionless['mu2']:.6g}: "
+                                 f"{DOMAIN_WHY['mu2']}")
         if model is not None:
             if model != DISTRIBUTED:
                 raise ParameterError("model", model, f"None or {DISTRIBUTED!r}")
@@ -385,11 +402,13 @@ def distributed_section(E: float, I: float, rho: float, G: float | None = None, 
     """
     if G is not None:
         G = check_positive("G", G)
+        # G's range holds whether or not nu is given too (nu then only sets k')
+        nu_G = E / (2.0 * G) - 1.0
+        if not -1.0 < nu_G <= 0.5:
+            raise ParameterError("G", G, "a shear modulus with E/(2 G) - 1 in (-1, 0.5]",
+                                 f"it gives nu = {nu_G:.3g}")
     if nu is None:
         nu = E / (2.0 * G) - 1.0 if G is not None else 0.3
-        if not -1.0 < nu <= 0.5:
-            raise ParameterError("G", G, "a shear modulus with E/(2 G) - 1 in (-1, 0.5]",
-                                 f"it gives nu = {nu:.3g}")
     else:
         nu = check_finite("nu", nu)
         if not -1.0 < nu <= 0.5:

@@ -115,7 +115,9 @@ def simulate(design, omega: float, t_end: float, v0: float = 0.0,
         For invalid omega, times or initial state, or a request beyond the
         caps (the message says its cost).
     ConvergenceError
-        When CVODES fails (e.g. the deflection blows up).
+        When CVODES fails, or the primary output passes the model's
+        ``output_bound`` (the rod: a deflection of one rod length): the
+        response has diverged.
 
     Examples
     --------
@@ -126,7 +128,8 @@ def simulate(design, omega: float, t_end: float, v0: float = 0.0,
     """
     check_system(design, "design")
     model = design.model
-    omega = check_omega(omega)
+    # the model's own domain bounds the speed (the rod's: rod.OMEGA_MAX)
+    omega = model.check_value("omega", check_omega(omega))
     t_start = check_finite("t_start", t_start)
     t_end = check_finite("t_end", t_end)
     if t_end <= t_start:
@@ -173,6 +176,15 @@ def simulate(design, omega: float, t_end: float, v0: float = 0.0,
     if not np.all(np.isfinite(out)):
         raise ConvergenceError("integration produced non-finite values")
     v, vdot = output_and_rate(design, omega, tgrid, out)
+    # a response beyond the model's bound (the rod: one rod length) has diverged:
+    # CVODES can follow it to 1e66 without failing, and that is no trajectory
+    bound = float(model.output_bound)
+    over = np.flatnonzero(np.abs(v) > bound)
+    if over.size:
+        i = int(over[0])
+        raise ConvergenceError(f"the response diverged: |output| = {abs(v[i]):.3g} passes the model's bound "
+                               f"{bound:g} at t = {tgrid[i]:.6g} (max |output| {np.abs(v).max():.3g} by "
+                               f"t = {t_end:g}); the model means nothing there")
     return Trajectory(tgrid, v, vdot, design, omega, opts, out)
 
 

@@ -140,13 +140,13 @@ def test_fuzz_design(kw):
         try:
             d = cs.Design(**kw)
         except cs.ParameterError as exc:
-            assert_named(exc, kw)
-            return
-        except TypeError as exc:           # a missing required argument: Python's own contract
-            assert "required positional argument" in str(exc) and not {"S", "xi", "mu2"} <= set(kw)
+            # a missing required field is named too (the one not in kw)
+            assert_named(exc, set(kw) | ({"S", "xi", "mu2"} - set(kw)))
+            if exc.name not in kw:
+                assert "is missing" in str(exc)
             return
         assert all(finite(getattr(d, k)) for k in ("S", "xi", "mu2", "mu3", "mu4"))
-        assert d.S >= 0 and 0 < d.xi < 1 and min(d.mu2, d.mu3, d.mu4) >= 0
+        assert d.S >= 0 and 0 < d.xi <= 0.95 and min(d.mu3, d.mu4) >= 0 and 0 <= d.mu2 <= 1
         assert d.variant in ("printed", "consistent")
 
 
@@ -174,7 +174,7 @@ def test_fuzz_from_physical(kw):
             assert_named(exc, kw)
             return
         assert all(finite(getattr(d, k)) for k in ("S", "xi", "mu2", "mu3", "mu4"))
-        assert finite(sc.omega_1t) and sc.omega_1t > 0 and 0 < d.xi < 1
+        assert finite(sc.omega_1t) and sc.omega_1t > 0 and 0 < d.xi <= 0.95
 
 
 # ---------------------------------------------------------------------------

@@ -1,8 +1,14 @@
 """Issue 25's API items: each test reproduces one report (it failed before the fix)."""
 
 import dataclasses
+import math
+import tomllib
 
+import numpy as np
 import pytest
+import reference as ref
+from cli_run import run
+from rods import DEFAULT_ROD_TOML
 
 import cranksynth as cs
 from cranksynth.certificates import CertificateOptions
@@ -64,3 +70,192 @@ def test_a_design_problem_names_its_fields_too():
     with pytest.raises(cs.ParameterError, match="a field of DesignProblem") as exc:
         cs.DesignProblem(bse=cs.Design(S=0.5, xi=0.01, mu2=0.02))
     assert exc.value.name == "bse"
+
+
+# ---------------------------------------------------------------------------
+# items 7 and 14: the rod's domain ends where its numerics stop being right
+# ---------------------------------------------------------------------------
+
+def _closure(orb, design, omega):
+    """Each state's change over one period integrated from the orbit's start
+    (scipy Radau, rtol 1e-12), over that state's amplitude on the orbit."""
+    from scipy.integrate import solve_ivp
+
+    sol = solve_ivp(lambda t, x: ref.rhs(t, x, design, omega), (0.0, orb.period), orb.x0,
+                    method="Radau", rtol=1e-12, atol=1e-20,
+                    jac=lambda t, x: ref.rhs_jacobian(t, x, design, omega))
+    scale = np.abs(orb.x).max(axis=0) if orb.x.shape[-1] == 2 else np.abs(orb.x).max(axis=1)
+    return np.abs(sol.y[:, -1] - orb.x0) / scale
+
+
+def test_overdamped_rod_is_refused_where_its_orbit_would_not_close():
+    # the issue's call: at mu2 = 1e6 the orbit's v' closed to only 7e-4
+    with pytest.raises(cs.ParameterError, match=r"allowed \[0, 1\]") as exc:
+        cs.Design(S=0.5, xi=0.01, mu2=1e6)
+    assert exc.value.name == "mu2"
+    with pytest.raises(cs.ParameterError) as exc:
+        cs.case(5).replace(mu2=1e300)
+    assert exc.value.name == "mu2"
+    # from SI the input that sets it is named: mu2 = mu_c omega_1t / (2 E)
+    rod = dict(L=0.25, r=0.0125, E=210e9, I=0.02 * 0.004**3 / 12, A=0.02 * 0.004, rho=7850.0,
+               m_slider=0.0785)
+    d, sc = cs.Design.from_physical(**rod, mu_c=0.999 * 2 * 210e9 / 943.1)   # mu2 just below 1
+    assert d.mu2 == pytest.approx(1.0, abs=1e-3)
+    with pytest.raises(cs.ParameterError, match=r"mu2 = mu_c omega_1t/\(2 E\) = 2") as exc:
+        cs.Design.from_physical(**rod, mu_c=2 * 2 * 210e9 / sc.omega_1t)
+    assert exc.value.name == "mu_c"
+
+
+@pytest.mark.parametrize("omega", [0.5, 1.5])
+def test_orbit_at_the_damping_bound_closes_to_its_tolerance(omega):
+    d = cs.Design(S=0.5, xi=0.01, mu2=1.0)
+    orb = cs.periodic_orbit(d, omega)
+    # measured 3e-12 .. 9e-12; at mu2 = 2 it was 1e-10, at 100 1.5e-7
+    assert _closure(orb, d, omega).max() < 5e-11
+
+
+def test_speed_beyond_the_rod_s_domain_is_a_parameter_error():
+    for call in (lambda: cs.periodic_orbit(cs.case(5), 1e300),
+                 lambda: cs.simulate(cs.case(5), 1e300, t_end=1.0),
+                 lambda: cs.periodic_orbit(cs.case(5), 1001.0)):
+        with pytest.raises(cs.ParameterError, match=r"allowed \(0, 1000\]") as exc:
+            call()
+        assert exc.value.name == "omega"
+    # at the bound the orbit is the linear response (4.24): X = (2/pi) xi Omega^2 / |1 - Omega^2|
+    orb = cs.periodic_orbit(cs.case(5), 1000.0)
+    assert orb.amplitude == pytest.approx(2.0 / math.pi * 0.01 * 1e6 / (1e6 - 1.0), rel=1e-3)
+
+
+def test_crank_nearly_as_long_as_the_rod_is_refused():
+    with pytest.raises(cs.ParameterError, match=r"allowed \(0, 0.95\]") as exc:
+        cs.Design(S=0.5, xi=0.999999, mu2=0.02)
+    assert exc.value.name == "xi"
+    with pytest.raises(cs.ParameterError, match="cannot complete a turn"):
+        cs.Design(S=0.5, xi=1.0, mu2=0.02)
+
+
+def test_crank_at_the_xi_bound_is_still_solved_right():
+    # xi = 0.95 at Omega = 0.3: the largest multiplier (2.9e5) of the default mesh
+    # against a 4x finer one (measured 7e-15 relative)
+    d = cs.Design(S=0.5, xi=0.95, mu2=0.02)
+    orb = cs.periodic_orbit(d, 0.3)
+    fine = cs.periodic_orbit(d, 0.3, options=cs.CollocationOptions(ntst=4 * orb.ntst))
+    big = np.sort(np.abs(orb.multipliers))[-1]
+    assert abs(big - np.sort(np.abs(fine.multipliers))[-1]) < 1e-9 * big
+
+
+# ---------------------------------------------------------------------------
+# item 8a: a blow-up is an error, not a trajectory
+# ---------------------------------------------------------------------------
+
+def test_diverging_simulation_is_a_convergence_error():
+    d = cs.Design(S=0.5, xi=0.5, mu2=0.02)
+    with pytest.raises(cs.ConvergenceError, match="diverged") as exc:
+        cs.simulate(d, 1.5, t_end=837.0)
+    t_cross = float(str(exc.value).split("at t = ")[1].split()[0])
+    # the reference integration crosses |v| = 1 at the same time (to the 1/64-period sampling)
+    from scipy.integrate import solve_ivp
+
+    def hit(t, x):
+        return abs(x[0]) - 1.0
+
+    hit.terminal = True
+    sol = solve_ivp(lambda t, x: ref.rhs(t, x, d, 1.5), (0.0, 20.0), [0.0, 0.0], method="DOP853",
+                    rtol=1e-10, atol=1e-12, events=hit)
+    assert sol.status == 1
+    assert 0.0 <= t_cross - sol.t_events[0][0] <= 2 * math.pi / 1.5 / 64 + 1e-9
+    # below the bound the same trajectory is returned and agrees with the reference
+    tr = cs.simulate(d, 1.5, t_end=2.0)
+    assert tr.v[-1] == pytest.approx(ref.trace(d, 1.5, [0.0, 0.0], [2.0])[0, -1], rel=1e-7)
+
+
+def test_simulate_command_exits_1_on_a_blow_up(capsys):
+    rc, out, err = run(["simulate", "--S", "0.5", "--xi", "0.5", "--mu2", "0.02", "--omega", "1.5",
+                        "--t-end", "837"], capsys)
+    assert rc == 1 and "diverged" in err and len(err.strip().splitlines()) == 1
+    assert "1.23e+66" not in out
+
+
+# ---------------------------------------------------------------------------
+# items 8b and 16: files and small inputs
+# ---------------------------------------------------------------------------
+
+PROBLEM = {"variables": {"S": [0.0, 1.0]},
+           "objective": {"type": "superharmonic_amplitude", "order": 2, "omega": 0.5}}
+
+
+def test_problem_file_with_both_base_and_rod_is_refused():
+    rod = tomllib.loads(DEFAULT_ROD_TOML)
+    # the issue's file: a [base] xi = 0.03 (a 15 mm crank on this 0.5 m rod) against the rod's 5 mm
+    data = {**PROBLEM, "rod": rod, "base": {"xi": 0.03}}
+    with pytest.raises(cs.ParameterError, match=r"no \[base\] table with \[rod\]") as exc:
+        cs.DesignProblem.from_dict(data)
+    assert exc.value.name == "base"
+    # the rod alone gives the design of its own SI values: xi = r/L
+    prob = cs.DesignProblem.from_dict({**PROBLEM, "rod": rod})
+    assert prob.base.xi == pytest.approx(rod["r"] / rod["L"], rel=1e-15)
+
+
+def test_nu_does_not_bypass_the_range_of_G():
+    rod = dict(L=0.5, r=0.005, E=210e9, I=1.0667e-10, A=8e-5, rho=7850.0, m_slider=0.157,
+               model="distributed")
+    # G = 1 Pa: E/(2 G) - 1 = 1e11, far outside (-1, 0.5], whether nu is given or not
+    for extra in (dict(G=1.0), dict(G=1.0, nu=0.3)):
+        with pytest.raises(cs.ParameterError, match=r"E/\(2 G\) - 1 in \(-1, 0.5\]") as exc:
+            cs.Design.from_physical(**rod, **extra)
+        assert exc.value.name == "G"
+    # steel's G = E / (2 (1 + nu)) with nu given too is fine: alpha2 = E / (k' G)
+    d, _ = cs.Design.from_physical(**rod, G=210e9 / 2.6, nu=0.3)
+    k = 10 * 1.3 / (12 + 11 * 0.3)
+    assert d.alpha2 == pytest.approx(2.6 / k, rel=1e-12)
+
+
+@pytest.mark.parametrize("kind, limit", [("superharmonic_limit", "max_amplitude"),
+                                         ("amplitude_limit", "max_amplitude"),
+                                         ("floquet_margin", "rho_max")])
+def test_constraint_in_a_file_must_state_its_limit(kind, limit):
+    from cranksynth.design.terms import CONSTRAINTS, make_term
+
+    spec = {"type": kind, "omega": 0.5 if kind != "floquet_margin" else [0.3, 0.8]}
+    with pytest.raises(cs.ParameterError, match="states its limit") as exc:
+        make_term(spec, CONSTRAINTS, "[[constraints]] 1")
+    assert exc.value.name == limit
+    term = make_term({**spec, limit: 2e-4 if limit == "max_amplitude" else 0.9}, CONSTRAINTS)
+    assert getattr(term, limit) == (2e-4 if limit == "max_amplitude" else 0.9)
+
+
+@pytest.mark.parametrize("bad", [2.5, "5", True, 0, 28, None])
+def test_case_refuses_what_is_not_a_case_number(bad):
+    with pytest.raises(cs.ParameterError) as exc:
+        cs.case(bad)
+    assert exc.value.name == "case"
+
+
+def test_case_accepts_integers_and_integral_floats():
+    assert cs.case(5.0) == cs.case(np.int64(5)) == cs.Design(S=0.5, xi=0.01, mu2=0.02)
+
+
+def test_start_values_are_checked_against_the_variables():
+    from cranksynth import design as dz
+
+    kw = dict(base=cs.case(5), variables={"S": (0.0, 1.0), "mu2": (0.01, 0.03)},
+              objective=dz.superharmonic_amplitude(2, 0.5))
+    with pytest.raises(cs.ParameterError, match=r"\[0.01, 0.03\]") as exc:
+        cs.DesignProblem(**kw, start_values=(0.5, 0.1))          # mu2 outside its bounds
+    assert exc.value.name == "start_values.mu2"
+    for wrong in ((0.5,), (0.5, 0.02, 1.0), "ab"):               # wrong length: was a raw zip error
+        with pytest.raises(cs.ParameterError, match="2 values") as exc:
+            cs.DesignProblem(**kw, start_values=wrong)
+        assert exc.value.name == "start_values"
+    prob = cs.DesignProblem(**kw, start_values=(0.25, 0.02))
+    assert prob.start.tolist() == [0.25, 0.02]
+
+
+def test_tolerance_reads_the_rod_file_that_orbit_reads(tmp_path, capsys):
+    f = tmp_path / "rod.toml"
+    f.write_text(DEFAULT_ROD_TOML + "allowable = 250e6\n")
+    rc, out, err = run(["orbit", "--physical", f, "--rpm", "3000", "--quiet"], capsys)
+    assert rc == 0, err
+    rc, out, err = run(["tolerance", "--physical", f, "--n", "2", "--omega", "0.5", "--tol", "m_slider=2g",
+                        "--serial", "--quantities", "response", "--quiet"], capsys)
+    assert rc == 0, err

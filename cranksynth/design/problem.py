@@ -50,6 +50,10 @@ class DesignProblem:
         Constraints ``g >= 0`` (floquet_margin, amplitude_limit, ...).
     name : str
         For reports.
+    start_values : sequence of float, optional
+        The optimizers' start: one value per variable (in the order of
+        ``variables``), each inside its bounds.  Default: the base design's
+        values, clipped into the bounds.
 
     Examples
     --------
@@ -100,6 +104,25 @@ class DesignProblem:
             if not isinstance(c, Term) or isinstance(c, Weighted):
                 raise ParameterError("constraints", c, f"constraint terms ({sorted(CONSTRAINTS)})")
         object.__setattr__(self, "constraints", cons)
+        if self.start_values is not None:
+            object.__setattr__(self, "start_values", self._checked_start(self.start_values))
+
+    def _checked_start(self, values: object) -> tuple:
+        """``values`` as one float per variable, each inside its bounds, or a ParameterError
+        (a start outside the box would be clipped into it without a word)."""
+        names = list(self.variables)
+        box = ", ".join(f"{n} in [{lo:g}, {hi:g}]" for n, (lo, hi) in self.variables.items())
+        allowed = f"{len(names)} values ({box})"
+        if isinstance(values, (str, bytes)) or not hasattr(values, "__len__") or len(values) != len(names):
+            raise ParameterError("start_values", values, allowed)
+        out = []
+        for n, v in zip(names, values, strict=True):
+            x = check_finite(f"start_values.{n}", v)
+            lo, hi = self.variables[n]
+            if not lo <= x <= hi:
+                raise ParameterError(f"start_values.{n}", v, f"[{lo:g}, {hi:g}] (the bounds of {n})")
+            out.append(x)
+        return tuple(out)
 
     @property
     def names(self) -> tuple:
@@ -121,11 +144,11 @@ class DesignProblem:
 
     @property
     def start(self) -> np.ndarray:
-        """The start point: the base design's values, clipped into the bounds."""
+        """The start point: ``start_values`` (checked inside the bounds), else the base
+        design's values clipped into the bounds."""
         if self.start_values is not None:
-            z = np.array(self.start_values, float)
-        else:
-            z = np.array([self.base.value(n) for n in self.names], float)
+            return np.array(self.start_values, float)
+        z = np.array([self.base.value(n) for n in self.names], float)
         return np.clip(z, self.lower, self.upper)
 
     def design(self, z):
@@ -183,7 +206,7 @@ class DesignProblem:
 
 
 def _base_of(data: dict) -> Design:
-    """The base design of a problem file: its [rod] (SI, with [base] overrides) or [base]."""
+    """The base design of a problem file: its [rod] (SI) or its [base], not both."""
     if "rod" in data and "physical" in data:
         raise ParameterError("physical", data["physical"], "one SI rod table: [rod] ([physical] is "
                              "its former name)", "the file has both")
@@ -203,14 +226,17 @@ def _base_of(data: dict) -> Design:
     check_keys(rod, PHYSICAL_KEYS, where)
     require(rod, PHYSICAL_REQUIRED, where, f"a [{where}] table with every one of "
             + ", ".join(PHYSICAL_REQUIRED) + " (SI units)")
+    if "base" in data:
+        # every dimensionless field is the rod's (xi = r/L, S = m_slider/(rho A L), ...): an
+        # override would run one design and print the hardware of another
+        raise ParameterError("base", data["base"], f"no [base] table with [{where}]: the SI rod gives "
+                             f"{', '.join(DESIGN_FIELDS)}; change its SI values instead",
+                             f"a [base] value would contradict the [{where}] hardware")
     try:
         base, _ = Design.from_physical(**rod)
     except ParameterError as exc:
         raise ParameterError(f"{where}.{exc.name}", exc.value, exc.allowed, exc.why) from None
-    extra = table(data.get("base", {}), "base", f"a table with fields among {DESIGN_FIELDS} "
-                                                f"(overrides of the [{where}] design)")
-    check_keys(extra, DESIGN_FIELDS, "base", f"an override of the [{where}] design")
-    return base.replace(**extra)
+    return base
 
 
 def _variables_of(data: dict) -> dict:

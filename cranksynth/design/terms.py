@@ -627,6 +627,10 @@ OBJECTIVES = {"superharmonic_amplitude": SuperharmonicAmplitude, "peak_amplitude
 CONSTRAINTS = {"floquet_margin": FloquetMargin, "amplitude_limit": AmplitudeLimit,
                "superharmonic_limit": SuperharmonicLimit, "objective_limit": ObjectiveLimit}
 
+#: The limit field of each constraint: a table of a file must give it (:func:`make_term`).
+LIMITS = {"floquet_margin": "rho_max", "amplitude_limit": "max_amplitude",
+          "superharmonic_limit": "max_amplitude", "objective_limit": "bound"}
+
 
 def _tuplify(v):
     return tuple(v) if isinstance(v, list) else v
@@ -647,8 +651,9 @@ def make_term(spec: dict, kinds: dict, where: str = "") -> Term:
     Raises
     ------
     ParameterError
-        No or an unknown type, an unknown field (with a did-you-mean), or a
-        field's value out of range or of the wrong type; named by the field.
+        No or an unknown type, an unknown field (with a did-you-mean), a
+        constraint without its limit (:data:`LIMITS`), or a field's value
+        out of range or of the wrong type; named by the field.
     """
     from .._util.tables import suggestion
 
@@ -667,6 +672,11 @@ def make_term(spec: dict, kinds: dict, where: str = "") -> Term:
         why = "; ".join(x for x in (suggestion(unknown[0], allowed), at.strip()) if x)
         raise ParameterError(str(unknown[0]), spec[unknown[0]], f"a field of {kind}: {', '.join(allowed)}",
                              why)
+    limit = LIMITS.get(kind) if kinds is CONSTRAINTS else None
+    if limit is not None and limit not in spec:
+        # a constraint's limit is the designer's requirement: a default would be one nobody set
+        raise ParameterError(limit, None, f"a value: a {kind} constraint states its limit",
+                             at.strip())
     if kind == "weighted":
         spec["terms"] = _weighted_parts(spec.pop("terms", []), where)
     if kind == "objective_limit":

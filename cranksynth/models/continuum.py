@@ -42,17 +42,21 @@ from .._compile import c_name
 from ..errors import ParameterError, check_finite, check_int
 from . import distributed as D
 from .base import Model, check_in_domain
+from .rod import DOMAIN_WHY, MU2_MAX, OMEGA_MAX, XI_MAX
 from .stageblocks import StageBlocks
 
 #: Parameter order of the toolkit model (omega last, as every model has it).
 PARAMETERS = ("S", "xi", "mu2", "mu3", "mu4", "eta", "alpha2", "alpha3", "omega")
 
 #: Domain of each parameter: (lower, upper, lower open, upper open).
-DOMAINS = {"S": (0.0, math.inf, False, True), "xi": (0.0, 1.0, True, True),
-           "mu2": (0.0, math.inf, False, True), "mu3": (0.0, math.inf, False, True),
+#: The bounds on xi and mu2 are the reduced rods' (:data:`.rod.XI_MAX`, :data:`.rod.MU2_MAX`
+#: say why); Omega's too: the discretization resolves at most 8 flexural modes (frequency
+#: ratios up to about 64), so 1000 is far above anything it answers.
+DOMAINS = {"S": (0.0, math.inf, False, True), "xi": (0.0, XI_MAX, True, False),
+           "mu2": (0.0, MU2_MAX, False, False), "mu3": (0.0, math.inf, False, True),
            "mu4": (0.0, math.inf, False, True), "eta": (0.0, D.ETA_MAX, True, False),
            "alpha2": (0.0, math.inf, True, True), "alpha3": (0.0, math.inf, True, True),
-           "omega": (0.0, math.inf, True, True)}
+           "omega": (0.0, OMEGA_MAX, True, False)}
 
 #: The default rod: 0.5 m of steel, a 20 x 4 mm section bending about its weak
 #: axis (eta = 0.004 / sqrt(12) / 0.5), a 5 mm crank and a 157 g slider
@@ -73,7 +77,8 @@ def check_parameter(name: str, value: object) -> float:
     naming it with its domain (:data:`DOMAINS`)."""
     if name not in DOMAINS:
         raise ParameterError("parameter", name, f"one of {', '.join(PARAMETERS)}")
-    why = {"eta": "eta = sqrt(I/A)/L is the slenderness of a rod",
+    why = {**DOMAIN_WHY, "omega": "the discretization resolves at most 8 flexural modes",
+           "eta": "eta = sqrt(I/A)/L is the slenderness of a rod",
            "alpha2": "alpha2 = E/(k' G), the shear flexibility",
            "alpha3": "alpha3 = J/(rho I), the rotary inertia (1 for a uniform rod)"}.get(name, "")
     return check_in_domain(name, value, DOMAINS[name], why)

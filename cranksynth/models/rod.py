@@ -37,10 +37,43 @@ PI = math.pi
 #: Most flexural modes of the Galerkin rod.
 MAX_MODES = galerkin.MAX_MODES
 
+#: Largest length ratio r/L.  The rod angle's acceleration peaks at
+#: xi Omega^2 / (1 - xi^2)^(3/2) (12 Omega^2 at xi = 0.9, 30 at 0.95, 351 at 0.99,
+#: 3.5e8 at 0.999999) and every coefficient of the rod carries it: at 0.95 the
+#: default mesh reproduces the multipliers of a 4x finer one to 1e-14 relative,
+#: at 0.99 CVODES stops (too much work) and Newton finds no orbit, and nearer 1
+#: a coarse orbit's multipliers are not reproduced by a finer mesh.  Real
+#: mechanisms keep r/L below about 0.5 (the transmission angle).
+XI_MAX = 0.95
+
+#: Largest internal damping.  mu2 is the first mode's damping ratio: at 1 it is
+#: critically damped (the rod no longer vibrates: nothing to design against).
+#: Beyond it the fast decay rate ~2 mu2 is stiff for the Gauss collocation (not
+#: L-stable): one orbit's closure over a period (tight Radau shooting from its
+#: start) grows from 1e-11 at mu2 = 1 to 1e-10 at 2, 5e-9 at 10, 1.5e-7 at 100
+#: and 7e-4 (of v') at 1e6, past the Newton tolerance.
+MU2_MAX = 1.0
+
+#: Largest frequency ratio.  The reduced rods take the axial field as quasi-static,
+#: which holds below the first axial resonance Omega = 1/(pi eta) = 1.1 L/h (h the
+#: depth of a rectangle): 1000 is that of a rod with L/h = 900, more slender than any
+#: connecting rod (the default rod has 138).  Far beyond, the terms in Omega^2 and
+#: Omega^4 leave the floating-point range (Omega = 1e300 overflowed).
+OMEGA_MAX = 1000.0
+
 #: Domain of each rod parameter: (lower, upper, lower open, upper open).
-DOMAINS = {"S": (0.0, math.inf, False, True), "xi": (0.0, 1.0, True, True),
-           "mu2": (0.0, math.inf, False, True), "mu3": (0.0, math.inf, False, True),
-           "mu4": (0.0, math.inf, False, True), "omega": (0.0, math.inf, True, True)}
+DOMAINS = {"S": (0.0, math.inf, False, True), "xi": (0.0, XI_MAX, True, False),
+           "mu2": (0.0, MU2_MAX, False, False), "mu3": (0.0, math.inf, False, True),
+           "mu4": (0.0, math.inf, False, True), "omega": (0.0, OMEGA_MAX, True, False)}
+
+#: Why a bounded parameter ends where it does (the messages of its ParameterError).
+DOMAIN_WHY = {
+    "xi": "beyond it the rod angle's acceleration, up to xi Omega^2/(1 - xi^2)^1.5, defeats the "
+          "integrator and the mesh",
+    "mu2": "mu2 is the first mode's damping ratio: at 1 it is critically damped",
+    "omega": "the reduced rod's axial field is quasi-static only below the first axial resonance, "
+             "1.1 L/h: 1000 is that of a rod 900 depths long",
+}
 
 
 class RodModel(Model):
@@ -88,7 +121,7 @@ class RodModel(Model):
         return rhs_expression(Symbols(t=t, x=x, p=p), self.variant)
 
     def check_value(self, name: str, value: object) -> float:
-        return check_in_domain(name, value, DOMAINS[name])
+        return check_in_domain(name, value, DOMAINS[name], DOMAIN_WHY.get(name, ""))
 
     def domain(self, name: str) -> tuple[float, float, bool, bool]:
         self.index(name)

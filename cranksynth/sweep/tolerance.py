@@ -48,10 +48,12 @@ from typing import Any
 
 import numpy as np
 
+from .._util.tables import check_keys
 from ..collocation import periodic_orbit
 from ..continuation import IntervalStatus, instability_width
 from ..errors import ConvergenceError, ParameterError, check_finite, check_int, check_omega, check_positive
 from ..params import DISTRIBUTED, PHYSICAL_DISTRIBUTED, Design, distributed_section
+from ..params import ROD_KEYS as FILE_ROD_KEYS
 from ..sensitivity import (
     amplitude_gradient,
     harmonic_gradient,
@@ -103,10 +105,10 @@ _NONLINEAR = ("G",)
 _SUFFIXES = {"kg": {"kg": 1.0, "g": 1e-3, "mg": 1e-6}, "m": {"m": 1.0, "mm": 1e-3, "um": 1e-6},
              "Pa": {"Pa": 1.0, "kPa": 1e3, "MPa": 1e6, "GPa": 1e9}}
 
-#: Keys of a physical rod: those of :meth:`cranksynth.Design.from_physical`, ``c`` and
-#: ``variant``, then the keys that select the distributed rod and give its section.
-ROD_KEYS = ("L", "r", "E", "I", "A", "rho", "m_slider", "mu_c", "mu_b", "mu_s", "c", "variant",
-            *PHYSICAL_DISTRIBUTED)
+#: Keys of a physical rod: a rod file's (:data:`cranksynth.params.ROD_KEYS`: those of
+#: :meth:`cranksynth.Design.from_physical` with ``c`` and ``allowable``, then the keys that
+#: select the distributed rod and give its section) and ``variant``.
+ROD_KEYS = (*FILE_ROD_KEYS, "variant")
 
 
 # --------------------------------------------------------------------------- the rod
@@ -214,19 +216,18 @@ def physical_rod(rod: Mapping, variant: str | None = None) -> tuple[Design, Phys
         The keys of :meth:`cranksynth.Design.from_physical` (L, r, E, I, A,
         rho, m_slider; mu_c, mu_b, mu_s default 0), optionally ``c`` [m]
         (default ``sqrt(3 I / A)``, the half-thickness of a rectangular
-        section) and ``variant``.  ``model = "distributed"`` (or ``variant =
-        "distributed"``) selects the distributed rod, with its section keys
-        ``G``, ``nu``, ``shear_coefficient``, ``J`` (from_physical's defaults
-        for those not given).
+        section), ``allowable`` [Pa] and ``variant``: a rod file's keys.
+        ``model = "distributed"`` (or ``variant = "distributed"``) selects
+        the distributed rod, with its section keys ``G``, ``nu``,
+        ``shear_coefficient``, ``J`` (from_physical's defaults for those not
+        given).
 
     Raises
     ------
     ParameterError
         An unknown or missing key, or a value out of its domain (named).
     """
-    for key in rod:
-        if key not in ROD_KEYS:
-            raise ParameterError(str(key), rod[key], f"a key of a physical rod: {', '.join(ROD_KEYS)}")
+    check_keys(rod, ROD_KEYS, "", "a key of a physical rod")
     si = {k: v for k, v in rod.items() if k not in ("c", "variant", *PHYSICAL_DISTRIBUTED)}
     for key in ROD_KEYS[:7]:
         if key not in si:
