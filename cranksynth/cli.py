@@ -730,16 +730,14 @@ def _tolerance_rod(args: argparse.Namespace):
     design, _ = design_from_args(args)
     if args.physical is None:
         return design, None
-    from ._util.toml import load_toml
+    from .study import read_rod_file
 
     if design.modes > 1:
         raise ParameterError("--modes", design.modes, "1 for the tolerance study of a physical rod ("
                              + ("its rod table has no modes; docs/sweeps.md)" if design.distributed else
                                 "its stresses are those of the single-mode rod; docs/sweeps.md)"))
-    data = load_toml(args.physical, "--physical")
-    # a rod file's modes (1, checked above) is not a key of the SI rod
-    rod = dict(data["rod"]) if "rod" in data else {k: v for k, v in data.items()
-                                                    if k not in ("variant", "modes")}
+    # the reader of every command's --physical (its modes, 1 here, is not a key of the SI rod)
+    rod, *_ = read_rod_file(args.physical, "--physical")
     rod["variant"] = design.variant
     return rod, None
 

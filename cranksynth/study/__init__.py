@@ -44,6 +44,7 @@ from .spec import (
     load_study_file,
     merge,
     problem_band,
+    read_rod_file,
     study_problem,
     study_spec,
     tongue_bounds,
@@ -51,6 +52,6 @@ from .spec import (
 
 __all__ = ["DEFAULT_STUDY", "QUICK_OVERRIDES", "REPORT_KEYS", "SECTIONS", "STUDY_KEYS", "TABLE_KEYS",
            "WHOLE_TABLES", "StudyResult", "StudyRun", "Units", "branch_data", "certificate_data",
-           "check_tables", "describe_rod", "design_of", "instability_data", "load_rod_file",
+           "check_tables", "describe_rod", "design_of", "instability_data", "load_rod_file", "read_rod_file",
            "load_study_file", "merge", "optimization_data", "orbit_data", "plain", "point_data",
            "problem_band", "run_study", "study_problem", "study_spec", "tongue_bounds", "tongue_data"]

@@ -655,6 +655,57 @@ def _report_spec_errors(spec: dict) -> None:
         raise
 
 
+def read_rod_file(path: str, name: str = "--physical") -> tuple[dict, str, str | None, int | None]:
+    """The SI rod table of a rod file, checked: the one reader of every command's ``--physical``.
+
+    Parameters
+    ----------
+    path : str
+        A TOML file with the SI rod fields at the top level (and optionally
+        ``variant``, ``modes``), or a study file with a ``[rod]`` table (the
+        whole study file is checked).
+    name : str
+        How the file was given, for messages.
+
+    Returns
+    -------
+    rod : dict
+        The SI fields (:data:`~cranksynth.params.ROD_KEYS`), as in the file.
+    where : str
+        ``"rod"`` for a study file's table, ``""`` for a rod file.
+    variant, modes
+        The file's ``variant`` and ``modes`` (None where it has none).
+
+    Raises
+    ------
+    ParameterError
+        As :func:`load_rod_file`.
+    """
+    data = load_toml(path, name)
+    if "rod" in data or "design" in data:
+        if "design" in data and "rod" not in data:
+            raise ParameterError("design", data["design"], f"a [rod] table in SI units for {name} "
+                                 "(a dimensionless design is given by --S --xi --mu2 ...)")
+        t.table(data["rod"], "rod", "a table of SI quantities (" + ", ".join(PHYSICAL_FIELDS) + ")")
+        study_spec(data)            # the file is a study file: check all of it
+        return dict(data["rod"]), "rod", data.get("variant"), data.get("modes")
+    t.check_keys(data, (*ROD_KEYS, "variant", "modes"), "", f"a key of a rod file ({name})")
+    rod = {k: v for k, v in data.items() if k not in ("variant", "modes")}
+    file_variant, file_modes = data.get("variant"), data.get("modes")
+    t.require(rod, PHYSICAL_REQUIRED, name,
+              f"a rod file with every one of {', '.join(PHYSICAL_REQUIRED)} (SI units)")
+    for k, v in rod.items():
+        if k == "model":
+            t.string(v, k, (DISTRIBUTED,))
+        else:
+            t.number(v, k)
+    if file_variant is not None:
+        t.string(file_variant, "variant", ALL_VARIANTS)
+    if file_modes is not None:
+        t.integer(file_modes, "modes", 1, MAX_MODES)
+    return rod, "", file_variant, file_modes
+
+
 def load_rod_file(path: str, variant: str | None = None, name: str = "--physical", modes: int | None = None
                   ) -> tuple[Design, Scales]:
     """The Design and Scales of a rod file (``--physical``): a TOML file with the SI
@@ -678,30 +729,7 @@ def load_rod_file(path: str, variant: str | None = None, name: str = "--physical
         is not a number or out of its domain, a ``[design]`` table (a
         dimensionless design is given by the design flags instead).
     """
-    data = load_toml(path, name)
-    if "rod" in data or "design" in data:
-        if "design" in data and "rod" not in data:
-            raise ParameterError("design", data["design"], f"a [rod] table in SI units for {name} "
-                                 "(a dimensionless design is given by --S --xi --mu2 ...)")
-        t.table(data["rod"], "rod", "a table of SI quantities (" + ", ".join(PHYSICAL_FIELDS) + ")")
-        study_spec(data)            # the file is a study file: check all of it
-        rod, where, file_variant = data["rod"], "rod", data.get("variant")
-        file_modes = data.get("modes")
-    else:
-        t.check_keys(data, (*ROD_KEYS, "variant", "modes"), "", f"a key of a rod file ({name})")
-        rod = {k: v for k, v in data.items() if k not in ("variant", "modes")}
-        where, file_variant, file_modes = "", data.get("variant"), data.get("modes")
-        t.require(rod, PHYSICAL_REQUIRED, name,
-                  f"a rod file with every one of {', '.join(PHYSICAL_REQUIRED)} (SI units)")
-        for k, v in rod.items():
-            if k == "model":
-                t.string(v, k, (DISTRIBUTED,))
-            else:
-                t.number(v, k)
-        if file_variant is not None:
-            t.string(file_variant, "variant", ALL_VARIANTS)
-        if file_modes is not None:
-            t.integer(file_modes, "modes", 1, MAX_MODES)
+    rod, where, file_variant, file_modes = read_rod_file(path, name)
     if variant is not None and file_variant is not None and variant != file_variant:
         raise ParameterError("--variant", variant,
                              f"the variant of {path} ({file_variant!r}), or no --variant")
