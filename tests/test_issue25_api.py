@@ -259,3 +259,70 @@ def test_tolerance_reads_the_rod_file_that_orbit_reads(tmp_path, capsys):
     rc, out, err = run(["tolerance", "--physical", f, "--n", "2", "--omega", "0.5", "--tol", "m_slider=2g",
                         "--serial", "--quantities", "response", "--quiet"], capsys)
     assert rc == 0, err
+
+
+# ---------------------------------------------------------------------------
+# items 13a and 14: options that cost without end, starts outside the range
+# ---------------------------------------------------------------------------
+
+def test_steady_task_caps_max_periods_with_the_cost_named(capsys):
+    from cranksynth.cli import main
+
+    rc = main(["sweep", "--omega", "0.5", "--grid", "mu2=0,0.01", "--param", "max_periods=1000000000",
+               "--quiet"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and len(err.splitlines()) == 1
+    assert err.startswith("cranksynth: error: max_periods=1000000000") and "2..100000" in err
+    assert "min per item" in err
+
+
+def test_steady_task_period_cost_is_what_the_cap_says():
+    # the cap's message names 10 ms per period of the single-mode rod: 200 periods of
+    # an undamped rod (which never settles) must take about 2 s (a factor 10 either way:
+    # the machine is shared)
+    import time
+
+    from cranksynth.sweep import steady_amplitude
+    from cranksynth.sweep.steady import PERIOD_COST
+
+    t = time.perf_counter()
+    with pytest.raises(cs.ConvergenceError, match="within 200 periods"):
+        steady_amplitude(cs.case(5).replace(mu2=0.0), 0.5, max_periods=200)
+    per = (time.perf_counter() - t) / 200
+    assert PERIOD_COST / 10 < per < 10 * PERIOD_COST
+
+
+def test_continuation_step_cap_is_bounded():
+    with pytest.raises(cs.ParameterError, match=r"allowed \(0, 1\]") as exc:
+        cs.ContinuationOptions(ds_max=1e9)
+    assert exc.value.name == "ds_max"
+    with pytest.raises(cs.ParameterError) as exc:
+        cs.TongueOptions(ds_max=2.0)
+    assert exc.value.name == "ds_max"
+
+
+def test_continuation_at_the_step_bound_matches_a_small_step_branch():
+    # ds_max = 1 (the bound) against the default 0.1: the same special points, both
+    # against the shooting reference values of case 5 (tests/reference.py)
+    br = cs.frequency_response(cs.case(5), omega=(0.3, 3.0), options=cs.ContinuationOptions(ds_max=1.0))
+    got = sorted(p.omega for p in br.special_points)
+    want = sorted(row[1] for row in ref.REFERENCE_CASE5)
+    assert br.complete and np.allclose(got, want, atol=1e-7)
+
+
+def test_start_orbit_outside_the_requested_range_is_refused():
+    d = cs.case(5)
+    orb = cs.periodic_orbit(d, 0.5)
+    with pytest.raises(cs.ParameterError, match=r"requested range \[0.6, 1\]") as exc:
+        cs.frequency_response(d, omega=(0.6, 1.0), start=orb)
+    assert exc.value.name == "start"
+    with pytest.raises(cs.ParameterError, match="the continuation's Omega = 0.6") as exc:
+        cs.continuation(d, "S", (0.0, 1.0), omega=0.6, start=orb)
+    assert exc.value.name == "start"
+    far = cs.periodic_orbit(d.replace(S=2.0), 0.5)
+    with pytest.raises(cs.ParameterError, match=r"S in the requested range \[0, 1\]") as exc:
+        cs.continuation(d, "S", (0.0, 1.0), omega=0.5, start=far)
+    assert exc.value.name == "start"
+    with pytest.raises(cs.ParameterError) as exc:
+        cs.frequency_response(d, omega=(0.3, 1e300))
+    assert exc.value.name == "omega"

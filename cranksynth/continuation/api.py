@@ -253,7 +253,8 @@ def frequency_response(design, omega: tuple[float, float] = (0.3, 3.0),
     k : int
         Period multiple 1..64 (1: the ordinary response).
     start : PeriodicOrbit, optional
-        Start orbit (its omega is the start; the range is still [lo, hi]).
+        Start orbit (its omega is the start; the range is still [lo, hi]), at
+        an Omega inside [lo, hi] (ParameterError otherwise).
     progress : callable, optional
         Called with the current Omega after each accepted step.
 
@@ -273,6 +274,7 @@ def frequency_response(design, omega: tuple[float, float] = (0.3, 3.0),
     check_system(design, "design")
     lo, hi = check_range("omega", omega, lower=0.0)
     check_omega(lo, "omega")
+    design.model.check_value("omega", hi)           # the model's speed bound (the rod's: 1000)
     k = check_int("k", k, 1, 64)
     opts = _options(options)
     adapt = _adapts(design, opts)
@@ -285,6 +287,10 @@ def frequency_response(design, omega: tuple[float, float] = (0.3, 3.0),
         start = periodic_orbit(design, lo, options=col, k=k)
     elif not isinstance(start, PeriodicOrbit):
         raise ParameterError("start", type(start).__name__, "a PeriodicOrbit")
+    elif not lo <= start.omega <= hi:
+        # a start outside the range would be continued back into it (or never reach it)
+        raise ParameterError("start", f"an orbit at Omega={start.omega:g}",
+                             f"an orbit with Omega in the requested range [{lo:g}, {hi:g}]")
     elif start.ntst != ntst or start.k != k:
         start = periodic_orbit(design, start.omega, guess=start, options=col, k=k)
     bounds = {0: (lo, hi)}
@@ -331,6 +337,9 @@ def continuation(design, parameter: str, range: tuple[float, float], omega: floa
         Bounds of the parameter (inside its valid domain).
     omega : float
         The fixed forcing frequency.
+    start : PeriodicOrbit, optional
+        The orbit to start from: at ``omega``, with its design's value of
+        ``parameter`` inside ``range`` (ParameterError otherwise).
     direction : float
         +1 to start towards ``hi``, -1 towards ``lo``.
 
@@ -360,6 +369,16 @@ def continuation(design, parameter: str, range: tuple[float, float], omega: floa
     col = replace(opts.collocation, ntst=ntst)
     opts = replace(opts, collocation=col)
     problem = _orbit_problem(design, parameter, ntst, k, opts)
+    if start is not None:
+        if not isinstance(start, PeriodicOrbit):
+            raise ParameterError("start", type(start).__name__, "a PeriodicOrbit")
+        if not math.isclose(start.omega, omega, rel_tol=1e-12):
+            raise ParameterError("start", f"an orbit at Omega={start.omega:g}",
+                                 f"an orbit at the continuation's Omega = {omega:g}")
+        at = start.design.value(parameter) if hasattr(start.design, "value") else None
+        if at is not None and not lo <= at <= hi:
+            raise ParameterError("start", f"an orbit at {parameter}={at:g}",
+                                 f"an orbit with {parameter} in the requested range [{lo:g}, {hi:g}]")
     if start is None or start.ntst != ntst:
         start = periodic_orbit(design, omega, guess=start, options=col, k=k)
     bounds = {0: (lo, hi)}

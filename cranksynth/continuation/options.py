@@ -14,6 +14,12 @@ DETECTABLE = ("LP", "PD", "NS", "BP")
 #: Most steps one branch may take.
 MAX_STEPS = 200_000
 
+#: Largest arclength step.  The tangent-angle and corrector tests keep the accepted
+#: steps shorter: over Omega 0.3..3 the largest Omega step of Table 6.1 cases 5, 12
+#: and 20 is 0.65, and ds_max = 1 and 1e9 give the same branches step for step.  A
+#: larger cap is never used; the bound refuses a typo rather than limit a branch.
+DS_MAX = 1.0
+
 
 @strict_fields
 @dataclass(frozen=True)
@@ -24,7 +30,8 @@ class ContinuationOptions:
     ----------
     ds0, ds_min, ds_max : float
         Initial, smallest and largest arclength step, > 0 with
-        ds_min <= ds0 <= ds_max.
+        ds_min <= ds0 <= ds_max <= 1 (:data:`DS_MAX`: the accepted steps stay
+        shorter than 1 anyway).
     max_steps : int
         Step limit, 1 .. 200000 (the branch then stops with
         ``StopReason.MAX_STEPS``).
@@ -81,6 +88,10 @@ class ContinuationOptions:
         for name in ("ds0", "ds_min", "ds_max", "newton_tol", "max_angle", "psi_fraction", "psi_small",
                      "ds_floor", "locate_tol"):
             check_positive(name, getattr(self, name))
+        if self.ds_max > DS_MAX:
+            raise ParameterError("ds_max", self.ds_max, f"(0, {DS_MAX:g}]",
+                                 "the angle and corrector tests keep every accepted step shorter "
+                                 "(a longer cap is never used)")
         if not self.ds_min <= self.ds0 <= self.ds_max:
             raise ParameterError("ds0", self.ds0, f"[ds_min, ds_max] = [{self.ds_min}, {self.ds_max}]")
         for name, hi in (("newton_tol", 1e-3), ("locate_tol", 1e-3), ("max_angle", 1.5707963267948966),

@@ -15,9 +15,13 @@ import numpy as np
 
 from ..errors import ConvergenceError, ParameterError, check_finite, check_int, check_omega, check_positive
 from ..models.base import check_system
-from ..simulate import SimulationOptions, simulate
+from ..simulate import MAX_PERIODS, SimulationOptions, simulate
 
 __all__ = ["steady_amplitude", "validate_steady"]
+
+#: Wall time of one period of the single-mode rod [s] (10 ms measured: 400 periods of
+#: an undamped rod at Omega = 0.5 in 3.9 s), for the cost the cap on max_periods names.
+PERIOD_COST = 0.01
 
 
 def steady_amplitude(design, omega: float, v0: float = 0.0, vdot0: float = 0.0,
@@ -48,7 +52,9 @@ def steady_amplitude(design, omega: float, v0: float = 0.0, vdot0: float = 0.0,
         the estimated distance to the periodic orbit (successive differences
         extrapolated by their contraction ratio), over the state's size.
     max_periods : int, default 2000
-        Give up (ConvergenceError) after this many periods, >= 2.
+        Give up (ConvergenceError) after this many periods, 2..100000 (each
+        period is one integration, about 10 ms for the single-mode rod: the
+        cap is 17 minutes per item; an undamped rod never settles).
     max_multiple : int, default 3
         Largest period multiple p looked for (p = 2 past a period doubling,
         3 for the 1/3 subharmonic), >= 1.
@@ -188,7 +194,15 @@ def validate_steady(p: dict) -> dict:
     p["rtol"] = check_positive("rtol", p["rtol"])
     if p["rtol"] > 1e-2:
         raise ParameterError("rtol", p["rtol"], "(0, 1e-2]")
-    for name, lo in (("max_periods", 2), ("max_multiple", 1), ("samples_per_period", 16)):
+    try:
+        p["max_periods"] = check_int("max_periods", p["max_periods"], 2, MAX_PERIODS)
+    except ParameterError as exc:
+        # an undamped rod never settles: the cap is what a run may cost, not a guess at convergence
+        raise ParameterError("max_periods", p["max_periods"], exc.allowed,
+                             f"each period is one integration, about {PERIOD_COST * 1e3:.0f} ms for the "
+                             f"single-mode rod (more for more states): {MAX_PERIODS} periods take about "
+                             f"{MAX_PERIODS * PERIOD_COST / 60:.0f} min per item") from None
+    for name, lo in (("max_multiple", 1), ("samples_per_period", 16)):
         p[name] = check_int(name, p[name], lo)
     p["v_max"] = check_positive("v_max", p["v_max"])
     return p
