@@ -326,3 +326,28 @@ def test_start_orbit_outside_the_requested_range_is_refused():
     with pytest.raises(cs.ParameterError) as exc:
         cs.frequency_response(d, omega=(0.3, 1e300))
     assert exc.value.name == "omega"
+
+
+# ---------------------------------------------------------------------------
+# item 8a: the orbit command says when its mesh is too coarse for its multipliers
+# ---------------------------------------------------------------------------
+
+def test_orbit_command_notes_a_mesh_too_coarse_for_its_multipliers(monkeypatch, capsys):
+    import cranksynth.collocation as col
+
+    argv = ["orbit", "--S", "0.5", "--xi", "0.05", "--mu2", "0.02", "--omega", "1.5"]
+    rc, out, err = run(argv, capsys)
+    assert rc == 0 and "MeshWarning" not in err
+    # the default mesh's multipliers are the tight shooting solution's (to 1e-8)
+    sh = ref.shooting_orbit(cs.Design(S=0.5, xi=0.05, mu2=0.02), 1.5)
+    orb = cs.periodic_orbit(cs.Design(S=0.5, xi=0.05, mu2=0.02), 1.5)
+    assert np.max(np.abs(np.sort_complex(orb.multipliers) - np.sort_complex(sh.multipliers))) < 1e-8
+    # on 4 intervals the same orbit's multipliers are off: the command must say so
+    real = col.intervals_for
+    monkeypatch.setattr(col, "intervals_for", lambda system, options, period:
+                        4 if options.ntst is None else real(system, options, period))
+    coarse = cs.periodic_orbit(cs.Design(S=0.5, xi=0.05, mu2=0.02), 1.5)
+    assert np.max(np.abs(np.sort_complex(coarse.multipliers) - np.sort_complex(sh.multipliers))) > 1e-6
+    rc, out, err = run(argv, capsys)
+    assert rc == 0 and "cranksynth: note: MeshWarning: the mesh of ntst=4 may be too coarse" in err
+    assert len(err.strip().splitlines()) == 1

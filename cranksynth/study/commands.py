@@ -9,6 +9,8 @@ data.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from ..errors import ConvergenceError, ParameterError, check_finite, check_int, check_omega
@@ -17,6 +19,11 @@ from ..stress import VALIDITY
 from . import serialize as ser
 from . import verdict as vd
 from .spec import tongue_bounds
+
+#: The relative multiplier error beyond which the orbit command warns about its mesh.
+#: The default mesh reaches 1e-11 relative or better on the rod's domain (xi = 0.5,
+#: Omega = 1.5: a multiplier of 1268 agrees with a 4x finer mesh to 6e-12).
+ORBIT_MESH_RTOL = 1e-6
 
 
 def orbit_result(design, scales, omega: float, k: int = 1) -> tuple[object, dict]:
@@ -27,15 +34,32 @@ def orbit_result(design, scales, omega: float, k: int = 1) -> tuple[object, dict
     (PeriodicOrbit, dict)
         The dict holds ``orbit.as_dict()``, the dense samples t, v, vdot,
         ``period_one_repeated`` (a period-k solve that converged to the
-        period-1 orbit) and, for an SI rod, ``rpm`` and ``amplitude_mm``.
+        period-1 orbit), ``mesh_error`` (the Richardson estimate of the
+        multipliers' error, :func:`~cranksynth.collocation.mesh_error_estimate`)
+        and, for an SI rod, ``rpm`` and ``amplitude_mm``.
+
+    Warns
+    -----
+    MeshWarning
+        The multipliers' estimated error exceeds :data:`ORBIT_MESH_RTOL` of
+        the largest one (or of 1).
     """
-    from ..collocation import periodic_orbit
+    from ..collocation import MeshWarning, mesh_error_estimate, periodic_orbit
 
     check_int("--k", k, 1)
     orb = periodic_orbit(design, omega, k=k)
+    # one orbit is printed as the answer: its multipliers are checked against a mesh of
+    # half the intervals (a re-solve from the orbit, a few Newton steps) and a mesh too
+    # coarse for them is said, not printed as if converged
+    err = mesh_error_estimate(orb)
+    scale = max(1.0, orb.spectral_radius)
+    if not err <= ORBIT_MESH_RTOL * scale:
+        warnings.warn(f"the mesh of ntst={orb.ntst} may be too coarse at Omega={omega:g}: the multipliers "
+                      f"(largest {scale:.4g}) are uncertain by about {err:.1e}, more than "
+                      f"{ORBIT_MESH_RTOL:.0e} relative", MeshWarning, stacklevel=2)
     units = ser.Units(scales)
     data = {"command": "orbit", **orb.as_dict(), "t": orb.t, "v": orb.v, "vdot": orb.vdot,
-            "period_one_repeated": ser.period_one_repeated(orb)}
+            "period_one_repeated": ser.period_one_repeated(orb), "mesh_error": err}
     if scales is not None:
         data["rpm"] = units.rpm(omega)
         data["amplitude_mm"] = units.mm(orb.amplitude)
