@@ -1757,8 +1757,10 @@ def periodic_orbit(design, omega: float, guess: PeriodicOrbit | None = None,
     Raises
     ------
     ParameterError
-        Invalid omega, design or options, or a mesh beyond the caps of
-        :class:`CollocationOptions` (the message says what it would cost).
+        Invalid omega, design or options, a mesh beyond the caps of
+        :class:`CollocationOptions` (the message says what it would cost), or
+        a model whose right-hand side is not periodic in t with the orbit's
+        period (:func:`check_periodic_forcing`).
     ConvergenceError
         Newton failed from every start; carries the residual history.
 
@@ -1802,6 +1804,8 @@ def periodic_orbit(design, omega: float, guess: PeriodicOrbit | None = None,
             failures.append((name, exc))
             continue
         orb = build_orbit(system, design, omega, x, K, lin, hist, it, opts)
+        if not design.model.periodic_forcing:
+            check_periodic_forcing(orb)
         if opts.mesh_check:
             _check_mesh(orb, omega, opts)
         return orb
@@ -1810,6 +1814,41 @@ def periodic_orbit(design, omega: float, guess: PeriodicOrbit | None = None,
     msg = "; ".join(f"from the {n} start: {e if e is not last else e.message}" for n, e in failures)
     raise ConvergenceError(f"no periodic orbit found at Omega={omega}: {msg}", last.iterations,
                            last.residuals)
+
+
+#: Relative change of a model's right-hand side over the orbit's period beyond which it is
+#: not periodic (rounding of sin(Omega (t + 2 pi/Omega)) is about 1e-15 relative).
+PERIODICITY_RTOL = 1e-8
+
+
+def check_periodic_forcing(orbit: PeriodicOrbit) -> None:
+    """Refuse an orbit of a system that is not periodic with the orbit's period.
+
+    The collocation closes x(0) = x(P) for any right-hand side; if f(t + P, x) differs
+    from f(t, x) (P = k 2 pi/omega) the solution is no periodic orbit (integrated over
+    two periods it does not repeat).  f is compared at the orbit's mesh states.
+
+    Raises
+    ------
+    ParameterError
+        Naming ``rhs``: the largest change of f over one forced period against the
+        largest |f| on the orbit.
+    """
+    from .simulate import rhs_function
+
+    model, omega = orbit.model, orbit.omega
+    f = rhs_function(model)
+    t = np.asarray(orbit.mesh_tau, float) * orbit.period
+    x = np.asarray(orbit.mesh_x[:-1], float).T
+    p = np.asarray(orbit.design.vector(omega), float)[:, None]
+    f0 = np.asarray(f(t[None, :], x, p))
+    f1 = np.asarray(f(t[None, :] + orbit.period, x, p))
+    diff, size = float(np.max(np.abs(f1 - f0))), float(np.max(np.abs(f0)))
+    if not diff <= PERIODICITY_RTOL * max(size, 1e-300):
+        raise ParameterError("rhs", model.name, f"a right-hand side periodic in t with the period "
+                             f"k 2 pi/omega = {orbit.period:.6g} (forcing terms in omega t)",
+                             f"at Omega={omega:g} f(t + P, x) - f(t, x) is up to {diff:.3g} on the orbit "
+                             f"(|f| up to {size:.3g}): no periodic orbit exists")
 
 
 def mesh_error_estimate(orbit: PeriodicOrbit) -> float:

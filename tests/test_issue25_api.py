@@ -351,3 +351,41 @@ def test_orbit_command_notes_a_mesh_too_coarse_for_its_multipliers(monkeypatch, 
     rc, out, err = run(argv, capsys)
     assert rc == 0 and "cranksynth: note: MeshWarning: the mesh of ntst=4 may be too coarse" in err
     assert len(err.strip().splitlines()) == 1
+
+
+# ---------------------------------------------------------------------------
+# item 8a: an "orbit" of a system that is not periodic
+# ---------------------------------------------------------------------------
+
+def _duffing(forcing):
+    import casadi as ca
+
+    def f(t, x, p):
+        return [x[1], -2 * p["zeta"] * x[1] - x[0] - p["beta"] * x[0] ** 3 + p["F"] * ca.cos(forcing(t, p))]
+
+    return cs.models.ForcedODE(f"duffing_{forcing.__name__}", n=2, rhs=f,
+                               parameters={"zeta": 0.05, "beta": 0.1, "F": 0.1, "omega": 1.0})
+
+
+def test_orbit_of_a_system_that_is_not_periodic_is_refused():
+    from scipy.integrate import solve_ivp
+
+    def fixed(t, p):             # forcing at 1.3 rad/s whatever omega is: not 2 pi/omega-periodic
+        return 1.3 * t
+
+    def tracking(t, p):          # the periodic one, cos(omega t)
+        return p["omega"] * t
+
+    with pytest.raises(cs.ParameterError, match="no periodic orbit exists") as exc:
+        cs.periodic_orbit(_duffing(fixed).at(), 0.5)
+    assert exc.value.name == "rhs"
+    # the periodic model's orbit is one: integrated over two periods it comes back (scipy)
+    orb = cs.periodic_orbit(_duffing(tracking).at(), 0.5)
+
+    def f(t, x):
+        return [x[1], -0.1 * x[1] - x[0] - 0.1 * x[0] ** 3 + 0.1 * math.cos(0.5 * t)]
+
+    sol = solve_ivp(f, (0.0, 2 * orb.period), orb.x0, method="DOP853", rtol=1e-12, atol=1e-14)
+    assert np.max(np.abs(sol.y[:, -1] - orb.x0)) < 1e-9 * np.max(np.abs(orb.x))
+    # and the fixed-frequency model, solved at its own period (omega = 1.3), is periodic too
+    assert cs.periodic_orbit(_duffing(fixed).at(), 1.3).period == pytest.approx(2 * math.pi / 1.3)

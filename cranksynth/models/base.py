@@ -69,8 +69,16 @@ class Model:
     output_bound : float
         The largest ``|output|`` a response of the model can mean (the rods:
         1, a deflection of one rod length); a simulation start that passes it
-        has diverged and is given up at once.  inf (the default) leaves the
-        growth test alone (:func:`cranksynth.collocation.periodic_orbit`).
+        has diverged and is given up at once, and a simulation that passes it
+        is a ConvergenceError (:func:`cranksynth.simulate`).  inf (the default)
+        leaves the growth tests alone (:func:`cranksynth.collocation.periodic_orbit`).
+    periodic_forcing : bool
+        True when the right-hand side is 2 pi/omega-periodic in t by
+        construction (the rods: their coefficients are functions of Omega t).
+        False (the default, a user's :class:`ForcedODE`): every periodic orbit
+        is checked for periodicity with its period, since the collocation
+        closes x(0) = x(P) for any right-hand side and an orbit of a system
+        that is not periodic would not repeat.
     position_states : int
         d > 0 declares the second-order structure ``x = (q, s)`` with
         ``q' = v(p) * s`` (v a positive vector that depends on the parameters
@@ -104,6 +112,7 @@ class Model:
     output: np.ndarray
     collocation_scheme: str = "gauss"
     output_bound: float = math.inf
+    periodic_forcing: bool = False
     position_states: int = 0
 
     # identity comparison and hashing: caches hold one compiled function per model object

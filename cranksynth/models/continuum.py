@@ -127,6 +127,7 @@ class DistributedRodModel(Model):
 
     collocation_scheme = "radau"
     output_bound = 1.0             # a mid-span deflection of one rod length: diverged
+    periodic_forcing = True        # the crank enters through Omega t only
     #: From a tangent predictor the first Newton iteration of a continuation
     #: step only relaxes the stiff axial and shear fields (predictor residual
     #: ~1 to 10, after it ~1e-3, then quadratic): the step control does not

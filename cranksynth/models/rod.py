@@ -95,6 +95,7 @@ class RodModel(Model):
     """
 
     output_bound = 1.0
+    periodic_forcing = True        # the coefficients are functions of Omega t (model.py)
 
     def __init__(self, variant: str, modes: int = 1) -> None:
         if variant not in VARIANTS:
