@@ -88,8 +88,9 @@ def add_design_flags(p: argparse.ArgumentParser) -> None:
     """The design flags every subcommand shares."""
     g = p.add_argument_group("design (dimensionless, or --physical)")
     g.add_argument("--S", type=float, default=None, help="mass ratio m_slider/(rho A L), >= 0 [0.5]")
-    g.add_argument("--xi", type=float, default=None, help="length ratio r/L in (0, 1) [0.01]")
-    g.add_argument("--mu2", type=float, default=None, help="internal damping, >= 0 [0.02]")
+    g.add_argument("--xi", type=float, default=None, help="length ratio r/L in (0, 0.95] [0.01]")
+    g.add_argument("--mu2", type=float, default=None,
+                   help="internal damping (the first mode's damping ratio) in [0, 1] [0.02]")
     g.add_argument("--mu3", type=float, default=None, help="bearing friction, >= 0 [0]")
     g.add_argument("--mu4", type=float, default=None, help="slider friction, >= 0 [0]")
     g.add_argument("--variant", choices=ALL_VARIANTS, default=None,
@@ -183,8 +184,8 @@ def _distributed_design(vals: dict, dist: dict, variant: str | None, modes: int 
         raise ParameterError("--eta", None, "a slenderness sqrt(I/A)/L in (0, 0.2] with --variant "
                              f"{DISTRIBUTED}")
     if dist["alpha2"] is None:
-        raise ParameterError("--alpha2", None, "a shear flexibility E/(k' G) > 0 with --eta (3.06 for "
-                             "a steel rectangle)")
+        raise ParameterError("--alpha2", None, "a shear flexibility E/(k' G) in (0, 100] with --eta "
+                             "(3.06 for a steel rectangle)")
     kw = {k: v for k, v in dist.items() if v is not None}
     try:
         return Design(**vals, **kw, variant=variant, modes=modes or 1)

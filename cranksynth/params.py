@@ -95,10 +95,12 @@ class Design:
         rod (axial field, shear flexibility, rotary inertia; 0.00231 for a
         0.5 m rod 4 mm thick).
     alpha2 : float, optional
-        Shear flexibility E/(k' G) > 0, required with ``eta`` (3.06 for a
-        steel rectangle, nu = 0.3).
+        Shear flexibility E/(k' G) in (0, 100], required with ``eta`` (3.06
+        for a steel rectangle, nu = 0.3; beyond 100 the rod is shear-soft and
+        its orbits are not found: :data:`~cranksynth.models.continuum.ALPHA2_MAX`).
     alpha3 : float, default 1
-        Rotary inertia J/(rho I) > 0 (1 for a uniform rod); only with ``eta``.
+        Rotary inertia J/(rho I) in (0, 100] (1 for a uniform rod); only with
+        ``eta`` (:data:`~cranksynth.models.continuum.ALPHA3_MAX`).
 
     Examples
     --------
@@ -161,7 +163,7 @@ class Design:
             raise ParameterError("eta", None, f"(0, {continuum.DOMAINS['eta'][1]:g}] with variant "
                                  f"{DISTRIBUTED!r}", "the distributed rod needs its slenderness sqrt(I/A)/L")
         if self.alpha2 is None:
-            raise ParameterError("alpha2", None, "> 0 (required with eta)",
+            raise ParameterError("alpha2", None, "(0, 100] (required with eta)",
                                  "the shear flexibility E/(k' G); 3.06 for a steel rectangle")
         for name in DISTRIBUTED_FIELDS:
             object.__setattr__(self, name, continuum.check_parameter(name, getattr(self, name)))
@@ -429,6 +431,15 @@ def _section(E: float, I: float, A: float, rho: float, L: float, G, nu, shear_co
     sec = distributed_section(E, I, rho, G, nu, shear_coefficient, J)
     G, k, J = sec["G"], sec["shear_coefficient"], sec["J"]
     si = {**si, "G": G, "J": J}
+    # the dimensionless bounds named by the SI input that sets them
+    if E / (k * G) > continuum.ALPHA2_MAX:
+        raise ParameterError("G", G, f"a shear modulus with alpha2 = E/(k' G) <= {continuum.ALPHA2_MAX:g} "
+                             f"(G >= {E / (k * continuum.ALPHA2_MAX):.4g} Pa)",
+                             f"it gives alpha2 = {E / (k * G):.4g}: the rod is shear-soft")
+    if J / (rho * I) > continuum.ALPHA3_MAX:
+        raise ParameterError("J", J, f"a rotary inertia with alpha3 = J/(rho I) <= {continuum.ALPHA3_MAX:g} "
+                             f"(J <= {continuum.ALPHA3_MAX * rho * I:.4g} kg m)",
+                             f"it gives alpha3 = {J / (rho * I):.4g}")
     return {"eta": _derived("eta = sqrt(I/A)/L", lambda: math.sqrt(I / A) / L, si, ("I", "A", "L")),
             "alpha2": _derived("alpha2 = E/(k' G)", lambda: E / (k * G), si, ("E", "G")),
             "alpha3": _derived("alpha3 = J/(rho I)", lambda: J / (rho * I), si, ("J", "rho", "I"))}

@@ -68,15 +68,15 @@ def test_model_domain_is_what_check_value_admits(model):
 
 
 def test_default_tongue_bounds_keep_the_single_mode_rule_and_clip_eta():
-    """The rule (0, min(0.99, 5 xi)) for xi and (0, max(2 value, 1)) otherwise, unchanged for
-    the single-mode rod (every such default lies in its domain's closed hull); eta's
-    (0, max(2 eta, 1)) is clipped to (0, 0.2]'s hull; the distributed rod's other
-    parameters have unbounded domains and keep the rule."""
+    """The rule (0, min(0.99, 5 xi)) for xi and (0, max(2 value, 1)) otherwise, clipped to the
+    single-mode rod's domain (xi <= 0.95, mu2 <= 1); eta's (0, max(2 eta, 1)) is clipped to
+    (0, 0.2]'s hull; the distributed rod's alpha2 and alpha3 (domains up to 100) keep the rule."""
+    top = {"xi": 0.95, "mu2": 1.0}
     for design in (cs.case(5), cs.case(12), cs.Design(S=2.0, xi=0.3, mu2=0.7, mu3=0.01, mu4=0.02)):
         for par in ("S", "xi", "mu2", "mu3", "mu4"):
             v = getattr(design, par)
             rule = (0.0, min(0.99, 5 * v)) if par == "xi" else (0.0, max(2 * v, 1.0))
-            assert default_tongue_bounds(design, par) == rule
+            assert default_tongue_bounds(design, par) == (0.0, min(rule[1], top.get(par, rule[1])))
     d = cs.Design(**CASE5, eta=0.01, alpha2=3.1, alpha3=0.8)
     assert default_tongue_bounds(d, "eta") == (0.0, 0.2)
     assert default_tongue_bounds(d, "alpha2") == (0.0, 6.2)

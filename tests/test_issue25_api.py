@@ -389,3 +389,33 @@ def test_orbit_of_a_system_that_is_not_periodic_is_refused():
     assert np.max(np.abs(sol.y[:, -1] - orb.x0)) < 1e-9 * np.max(np.abs(orb.x))
     # and the fixed-frequency model, solved at its own period (omega = 1.3), is periodic too
     assert cs.periodic_orbit(_duffing(fixed).at(), 1.3).period == pytest.approx(2 * math.pi / 1.3)
+
+
+# ---------------------------------------------------------------------------
+# item 13: the distributed rod's shear flexibility and rotary inertia are bounded
+# ---------------------------------------------------------------------------
+
+@pytest.mark.parametrize("kw, name", [(dict(alpha2=1e9), "alpha2"), (dict(alpha2=3.06, alpha3=1e9), "alpha3"),
+                                      (dict(alpha2=100.1), "alpha2")])
+def test_shear_soft_or_rotary_heavy_rod_is_refused_at_once(kw, name):
+    import time
+
+    t = time.perf_counter()
+    with pytest.raises(cs.ParameterError, match=r"allowed \(0, 100\]") as exc:
+        cs.periodic_orbit(cs.Design(S=0.5, xi=0.01, mu2=0.02, eta=0.02, **kw), 1.5)
+    assert exc.value.name == name
+    assert time.perf_counter() - t < 1.0           # it ran past 90 s
+
+
+def test_si_section_beyond_the_bounds_names_G_or_J():
+    rod = dict(L=0.5, r=0.005, E=210e9, I=1.0667e-10, A=8e-5, rho=7850.0, m_slider=0.157,
+               model="distributed")
+    # an isotropic G has E/G <= 3 (E/(2 G) - 1 <= 0.5): alpha2 = E/(k' G) passes 100 through a small k'
+    with pytest.raises(cs.ParameterError, match="alpha2 = E/\\(k' G\\) <= 100") as exc:
+        cs.Design.from_physical(**rod, G=210e9 / 3.0, shear_coefficient=0.02)
+    assert exc.value.name == "G"
+    d, _ = cs.Design.from_physical(**rod, G=210e9 / 3.0, shear_coefficient=0.031)
+    assert d.alpha2 == pytest.approx(3.0 / 0.031, rel=1e-12) and d.alpha2 <= 100
+    with pytest.raises(cs.ParameterError, match="alpha3 = J/\\(rho I\\) <= 100") as exc:
+        cs.Design.from_physical(**rod, J=101 * 7850.0 * 1.0667e-10)
+    assert exc.value.name == "J"

@@ -769,9 +769,8 @@ def domain_bounds(design, parameter: str, bounds: tuple[float, float]) -> tuple[
 def default_tongue_bounds(design, parameter: str) -> tuple[float, float]:
     """The default bounds of :func:`tongue`: (0, min(0.99, 5 xi)) for xi,
     (0, max(2 value, 1)) otherwise, clipped to the parameter's domain
-    (:func:`domain_bounds`: eta's (0, 0.2] gives (0, 0.2)).
-    The single-mode rod's parameters (domains (0, 1) and [0, inf)) keep
-    the unclipped rule."""
+    (:func:`domain_bounds`: eta's (0, 0.2] gives (0, 0.2), xi's (0, 0.95]
+    caps 5 xi at 0.95, mu2's [0, 1] caps 2 mu2 at 1)."""
     check_system(design, "design")
     if parameter not in design.model.design_parameters:
         raise ParameterError("parameter", parameter, f"one of {', '.join(design.model.design_parameters)}")

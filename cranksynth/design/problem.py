@@ -43,7 +43,8 @@ class DesignProblem:
         ``{name: (lo, hi)}`` for names among the model's design parameters
         (the rod: S, xi, mu2, mu3, mu4; the distributed rod also eta, alpha2,
         alpha3); each range must lie in the parameter's domain (the rod: xi in
-        (0, 1), the others >= 0; eta in (0, 0.2], alpha2, alpha3 > 0).
+        (0, 0.95], mu2 in [0, 1], the others >= 0; eta in (0, 0.2], alpha2,
+        alpha3 in (0, 100]).
     objective : Term
         An objective from :mod:`cranksynth.design` (minimized).
     constraints : sequence of Term

@@ -49,13 +49,26 @@ from .stageblocks import StageBlocks
 PARAMETERS = ("S", "xi", "mu2", "mu3", "mu4", "eta", "alpha2", "alpha3", "omega")
 
 #: Domain of each parameter: (lower, upper, lower open, upper open).
+#: Largest shear flexibility E/(k' G).  An isotropic rod has 2 (1 + nu)/k': 3.06 for a steel
+#: rectangle, about 10 for a thin-walled section (k' ~ 0.3); fibre composites along the
+#: fibres reach E/G ~ 30-60.  Beyond, the rod is shear-soft (its buckling load and first
+#: frequency fall by 1 + pi^2 eta^2 alpha2) and its orbits are not found: at eta = 0.02,
+#: Omega = 1.5 the orbit takes 0.07 s at alpha2 = 100, fails after 39 s at 300 and runs
+#: past 60 s at 1000 (1e9 ran past 90 s).
+ALPHA2_MAX = 100.0
+
+#: Largest rotary inertia J/(rho I): 1 for a homogeneous section, a few for a layered one.
+#: At eta = 0.02, Omega = 1.5 the orbit takes 0.4 s at alpha3 = 1000; at 1e4 Newton stalls
+#: at a residual of 2e-10 (rounding) and the fallback starts spend 37 s (1e9 ran past 90 s).
+ALPHA3_MAX = 100.0
+
 #: The bounds on xi and mu2 are the reduced rods' (:data:`.rod.XI_MAX`, :data:`.rod.MU2_MAX`
 #: say why); Omega's too: the discretization resolves at most 8 flexural modes (frequency
 #: ratios up to about 64), so 1000 is far above anything it answers.
 DOMAINS = {"S": (0.0, math.inf, False, True), "xi": (0.0, XI_MAX, True, False),
            "mu2": (0.0, MU2_MAX, False, False), "mu3": (0.0, math.inf, False, True),
            "mu4": (0.0, math.inf, False, True), "eta": (0.0, D.ETA_MAX, True, False),
-           "alpha2": (0.0, math.inf, True, True), "alpha3": (0.0, math.inf, True, True),
+           "alpha2": (0.0, ALPHA2_MAX, True, False), "alpha3": (0.0, ALPHA3_MAX, True, False),
            "omega": (0.0, OMEGA_MAX, True, False)}
 
 #: The default rod: 0.5 m of steel, a 20 x 4 mm section bending about its weak
@@ -79,8 +92,10 @@ def check_parameter(name: str, value: object) -> float:
         raise ParameterError("parameter", name, f"one of {', '.join(PARAMETERS)}")
     why = {**DOMAIN_WHY, "omega": "the discretization resolves at most 8 flexural modes",
            "eta": "eta = sqrt(I/A)/L is the slenderness of a rod",
-           "alpha2": "alpha2 = E/(k' G), the shear flexibility",
-           "alpha3": "alpha3 = J/(rho I), the rotary inertia (1 for a uniform rod)"}.get(name, "")
+           "alpha2": "alpha2 = E/(k' G), the shear flexibility (3.06 for steel; beyond 100 the rod is "
+                     "shear-soft and its orbits are not found)",
+           "alpha3": "alpha3 = J/(rho I), the rotary inertia (1 for a uniform rod; beyond 100 no section)"
+           }.get(name, "")
     return check_in_domain(name, value, DOMAINS[name], why)
 
 
@@ -493,6 +508,6 @@ def distributed_rod(modes: int = 1, *, degree: int | None = None, axial_degree: 
     return _cached(disc.modes, disc.degree, disc.axial_degree, disc.quadrature, bool(shear_damping))
 
 
-__all__ = ["DEFAULTS", "DOMAINS", "MAX_MODES", "PARAMETERS", "DistributedRodModel", "check_parameter",
-           "distributed_rod",
+__all__ = ["ALPHA2_MAX", "ALPHA3_MAX", "DEFAULTS", "DOMAINS", "MAX_MODES", "PARAMETERS",
+           "DistributedRodModel", "check_parameter", "distributed_rod",
            "shipped_degree", "shipped_discretization"]
