@@ -145,8 +145,10 @@ class DesignProblem:
 
     @property
     def start(self) -> np.ndarray:
-        """The start point: ``start_values`` (checked inside the bounds), else the base
-        design's values clipped into the bounds."""
+        """The start point: ``start_values`` if given, else the base design's values clipped.
+
+        ``start_values`` lie inside the bounds (checked when the problem is made).
+        """
         if self.start_values is not None:
             return np.array(self.start_values, float)
         z = np.array([self.base.value(n) for n in self.names], float)
