@@ -431,18 +431,19 @@ def _section(E: float, I: float, A: float, rho: float, L: float, G, nu, shear_co
     sec = distributed_section(E, I, rho, G, nu, shear_coefficient, J)
     G, k, J = sec["G"], sec["shear_coefficient"], sec["J"]
     si = {**si, "G": G, "J": J}
+    out = {"eta": _derived("eta = sqrt(I/A)/L", lambda: math.sqrt(I / A) / L, si, ("I", "A", "L")),
+           "alpha2": _derived("alpha2 = E/(k' G)", lambda: E / (k * G), si, ("E", "G")),
+           "alpha3": _derived("alpha3 = J/(rho I)", lambda: J / (rho * I), si, ("J", "rho", "I"))}
     # the dimensionless bounds named by the SI input that sets them
-    if E / (k * G) > continuum.ALPHA2_MAX:
+    if out["alpha2"] > continuum.ALPHA2_MAX:
         raise ParameterError("G", G, f"a shear modulus with alpha2 = E/(k' G) <= {continuum.ALPHA2_MAX:g} "
                              f"(G >= {E / (k * continuum.ALPHA2_MAX):.4g} Pa)",
-                             f"it gives alpha2 = {E / (k * G):.4g}: the rod is shear-soft")
-    if J / (rho * I) > continuum.ALPHA3_MAX:
+                             f"it gives alpha2 = {out['alpha2']:.4g}: the rod is shear-soft")
+    if out["alpha3"] > continuum.ALPHA3_MAX:
         raise ParameterError("J", J, f"a rotary inertia with alpha3 = J/(rho I) <= {continuum.ALPHA3_MAX:g} "
                              f"(J <= {continuum.ALPHA3_MAX * rho * I:.4g} kg m)",
-                             f"it gives alpha3 = {J / (rho * I):.4g}")
-    return {"eta": _derived("eta = sqrt(I/A)/L", lambda: math.sqrt(I / A) / L, si, ("I", "A", "L")),
-            "alpha2": _derived("alpha2 = E/(k' G)", lambda: E / (k * G), si, ("E", "G")),
-            "alpha3": _derived("alpha3 = J/(rho I)", lambda: J / (rho * I), si, ("J", "rho", "I"))}
+                             f"it gives alpha3 = {out['alpha3']:.4g}")
+    return out
 
 
 def _derived(what: str, compute, si: dict, inputs: tuple, zero_ok: bool = False) -> float:
