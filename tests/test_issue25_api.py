@@ -4,6 +4,7 @@ import dataclasses
 import math
 import tomllib
 
+import casadi as ca
 import numpy as np
 import pytest
 import reference as ref
@@ -11,6 +12,7 @@ from cli_run import run
 from rods import DEFAULT_ROD_TOML
 
 import cranksynth as cs
+from cranksynth import design as dz
 from cranksynth.certificates import CertificateOptions
 from cranksynth.design.scp import SCPOptions
 
@@ -18,7 +20,8 @@ from cranksynth.design.scp import SCPOptions
 # item 15: a wrong, missing or surplus field of a design or options dataclass
 # ---------------------------------------------------------------------------
 
-#: every public design and options dataclass, with a valid construction
+#: every public design and options dataclass (and the models, terms and tasks a user
+#: builds by keyword), with a valid construction
 PUBLIC = [
     (cs.Design, dict(S=0.5, xi=0.01, mu2=0.02)),
     (cs.Scales, dict(omega_1t=100.0, length=0.5)),
@@ -29,6 +32,13 @@ PUBLIC = [
     (cs.SweepOptions, {}),
     (SCPOptions, {}),
     (CertificateOptions, {}),
+    (cs.Task, dict(name="steady_amplitude", params={"omega": 0.5})),
+    (cs.models.ForcedODE, dict(name="osc", n=1, parameters={"omega": 1.0},
+                               rhs=lambda t, x, p: [-x[0] + ca.cos(p["omega"] * t)])),
+    (dz.SuperharmonicLimit, {}), (dz.AmplitudeLimit, {}), (dz.FloquetMargin, {}),
+    (dz.SuperharmonicAmplitude, {}), (dz.PeakAmplitude, {}), (dz.InstabilityWidth, {}),
+    (dz.DampingCost, {}), (dz.Weighted, dict(terms=((1.0, dz.PeakAmplitude()),))),
+    (dz.ObjectiveLimit, dict(term=dz.PeakAmplitude(), bound=0.1)),
 ]
 
 

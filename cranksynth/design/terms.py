@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import sensitivity as se
+from .._util.fields import strict_fields
 from ..collocation import CollocationOptions, PeriodicOrbit, periodic_orbit
 from ..continuation import ContinuationOptions, IntervalStatus, frequency_response
 from ..continuation import instability_width as _instability_width
@@ -191,6 +192,7 @@ class Term:
 # ---------------------------------------------------------------------------
 
 
+@strict_fields
 @dataclass(frozen=True, eq=False)
 class SuperharmonicAmplitude(Term):
     """Amplitude 2|c_order| of the order-th harmonic of the periodic response.
@@ -232,6 +234,7 @@ class SuperharmonicAmplitude(Term):
         return TermValue(np.array(vals), np.array(grads), tuple(labels), info)
 
 
+@strict_fields
 @dataclass(frozen=True, eq=False)
 class PeakAmplitude(Term):
     """Largest max|v| of the response over a band (e.g. the bent primary
@@ -336,6 +339,7 @@ def _band_peak(cache: EvalCache, omega: tuple, fn, order: int, samples: int):
     return best
 
 
+@strict_fields
 @dataclass(frozen=True, eq=False)
 class InstabilityWidth(Term):
     """Width PD2 - PD1 of the principal parametric instability interval.
@@ -377,6 +381,7 @@ class InstabilityWidth(Term):
                           "pd2": None if iv.pd2 is None else iv.pd2.omega})
 
 
+@strict_fields
 @dataclass(frozen=True, eq=False)
 class DampingCost(Term):
     """Linear cost of treatments: sum_k weight_k * p_k (the rod: damping mu2, mu3, mu4)."""
@@ -407,6 +412,7 @@ class DampingCost(Term):
         return TermValue(np.array([v]), g[None, :], ("damping_cost",))
 
 
+@strict_fields
 @dataclass(frozen=True, eq=False)
 class Weighted(Term):
     """Weighted sum of objectives: sum_k w_k * max_j term_k,j."""
@@ -436,6 +442,7 @@ class Weighted(Term):
 # ---------------------------------------------------------------------------
 
 
+@strict_fields
 @dataclass(frozen=True, eq=False)
 class FloquetMargin(Term):
     """Spectral radius of the monodromy <= rho_max at every speed of a band.
@@ -511,6 +518,7 @@ class FloquetMargin(Term):
         return TermValue(np.array(vals), np.array(grads), tuple(labels), info)
 
 
+@strict_fields
 @dataclass(frozen=True, eq=False)
 class AmplitudeLimit(Term):
     """max|v| <= max_amplitude at one speed, or over a band: at its samples
@@ -544,6 +552,7 @@ class AmplitudeLimit(Term):
         return TermValue(np.array(vals), np.array(grads), tuple(labels))
 
 
+@strict_fields
 @dataclass(frozen=True, eq=False)
 class SuperharmonicLimit(Term):
     """Harmonic amplitude 2|c_order| <= max_amplitude (one speed or a band)."""
@@ -569,6 +578,7 @@ class SuperharmonicLimit(Term):
                          tuple(f"{lab}<={self.max_amplitude:g}" for lab in tv.labels), tv.info)
 
 
+@strict_fields
 @dataclass(frozen=True, eq=False)
 class ObjectiveLimit(Term):
     """Any objective term kept below a bound: ``bound - term >= 0`` (the

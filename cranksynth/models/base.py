@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from .._util.fields import strict_fields
 from ..errors import ParameterError, check_finite, check_int
 
 #: Largest state dimension a model may have: the condensed Newton step costs
@@ -281,6 +282,7 @@ def _build(rhs: Callable, n: int, names: tuple[str, ...]) -> tuple:
     return t, x, p, col
 
 
+@strict_fields
 @dataclass(frozen=True, eq=False, repr=False)
 class ForcedODE(Model):
     """A user-defined forced ODE ``x' = rhs(t, x, p)``.

@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from .._gauss import gauss_rule
+from .._util.fields import strict_fields
 from ..collocation import CollocationOptions, periodic_orbit
 from ..continuation import IntervalStatus, instability_width
 from ..errors import ParameterError, check_int, check_omega
@@ -172,6 +173,7 @@ def _floats(name: str, out: Any) -> dict[str, float]:
     return vals
 
 
+@strict_fields
 @dataclass(frozen=True)
 class Task:
     """A task with its parameters, ready to be evaluated on designs.
