@@ -88,8 +88,9 @@ def add_design_flags(p: argparse.ArgumentParser) -> None:
     """The design flags every subcommand shares."""
     g = p.add_argument_group("design (dimensionless, or --physical)")
     g.add_argument("--S", type=float, default=None, help="mass ratio m_slider/(rho A L), >= 0 [0.5]")
-    g.add_argument("--xi", type=float, default=None, help="length ratio r/L in (0, 1) [0.01]")
-    g.add_argument("--mu2", type=float, default=None, help="internal damping, >= 0 [0.02]")
+    g.add_argument("--xi", type=float, default=None, help="length ratio r/L in (0, 0.95] [0.01]")
+    g.add_argument("--mu2", type=float, default=None,
+                   help="internal damping (the first mode's damping ratio) in [0, 1] [0.02]")
     g.add_argument("--mu3", type=float, default=None, help="bearing friction, >= 0 [0]")
     g.add_argument("--mu4", type=float, default=None, help="slider friction, >= 0 [0]")
     g.add_argument("--variant", choices=ALL_VARIANTS, default=None,
@@ -183,8 +184,8 @@ def _distributed_design(vals: dict, dist: dict, variant: str | None, modes: int 
         raise ParameterError("--eta", None, "a slenderness sqrt(I/A)/L in (0, 0.2] with --variant "
                              f"{DISTRIBUTED}")
     if dist["alpha2"] is None:
-        raise ParameterError("--alpha2", None, "a shear flexibility E/(k' G) > 0 with --eta (3.06 for "
-                             "a steel rectangle)")
+        raise ParameterError("--alpha2", None, "a shear flexibility E/(k' G) in (0, 100] with --eta "
+                             "(3.06 for a steel rectangle)")
     kw = {k: v for k, v in dist.items() if v is not None}
     try:
         return Design(**vals, **kw, variant=variant, modes=modes or 1)
@@ -730,16 +731,14 @@ def _tolerance_rod(args: argparse.Namespace):
     design, _ = design_from_args(args)
     if args.physical is None:
         return design, None
-    from ._util.toml import load_toml
+    from .study import read_rod_file
 
     if design.modes > 1:
         raise ParameterError("--modes", design.modes, "1 for the tolerance study of a physical rod ("
                              + ("its rod table has no modes; docs/sweeps.md)" if design.distributed else
                                 "its stresses are those of the single-mode rod; docs/sweeps.md)"))
-    data = load_toml(args.physical, "--physical")
-    # a rod file's modes (1, checked above) is not a key of the SI rod
-    rod = dict(data["rod"]) if "rod" in data else {k: v for k, v in data.items()
-                                                    if k not in ("variant", "modes")}
+    # the reader of every command's --physical (its modes, 1 here, is not a key of the SI rod)
+    rod, *_ = read_rod_file(args.physical, "--physical")
     rod["variant"] = design.variant
     return rod, None
 

@@ -15,9 +15,11 @@ from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
+from ._util.fields import strict_fields
 from .errors import ParameterError, check_finite, check_int, check_nonnegative, check_positive
 from .models import continuum
-from .models.rod import MAX_MODES, VARIANTS, RodModel, rod
+from .models.base import check_in_domain
+from .models.rod import DOMAIN_WHY, DOMAINS, MAX_MODES, MU2_MAX, VARIANTS, XI_MAX, RodModel, rod
 
 #: Names of the design parameters, in the order the model's parameter vector uses.
 DESIGN_FIELDS = ("S", "xi", "mu2", "mu3", "mu4")
@@ -53,6 +55,7 @@ PHYSICAL_DISTRIBUTED = ("model", "G", "nu", "shear_coefficient", "J")
 ROD_KEYS = (*PHYSICAL_FIELDS, *PHYSICAL_DISTRIBUTED)
 
 
+@strict_fields
 @dataclass(frozen=True)
 class Design:
     """Dimensionless parameters of a slider-crank mechanism with an elastic rod.
@@ -62,10 +65,15 @@ class Design:
     S : float
         Mass ratio m_slider / (rho A L), >= 0.
     xi : float
-        Length ratio r / L, in (0, 1).  At xi >= 1 the crank cannot complete a
-        turn (sin(phi) = -xi sin(Omega t) has no solution).
+        Length ratio r / L, in (0, 0.95].  At xi >= 1 the crank cannot complete
+        a turn (sin(phi) = -xi sin(Omega t) has no solution); beyond 0.95 the rod
+        angle's acceleration xi Omega^2 / (1 - xi^2)^(3/2) defeats the
+        integrator and the mesh (:data:`~cranksynth.models.rod.XI_MAX`).
     mu2 : float
-        Internal (Kelvin-Voigt) damping mu_c omega_1t / (2 E), >= 0.
+        Internal (Kelvin-Voigt) damping mu_c omega_1t / (2 E), in [0, 1]: the
+        first mode's damping ratio, critically damped at 1; beyond it the
+        collocation's orbits no longer close to their tolerance
+        (:data:`~cranksynth.models.rod.MU2_MAX`).
     mu3 : float, default 0
         Bearing friction mu_b pi^4 / (2 rho A L^3 omega_1t), >= 0.
     mu4 : float, default 0
@@ -87,10 +95,12 @@ class Design:
         rod (axial field, shear flexibility, rotary inertia; 0.00231 for a
         0.5 m rod 4 mm thick).
     alpha2 : float, optional
-        Shear flexibility E/(k' G) > 0, required with ``eta`` (3.06 for a
-        steel rectangle, nu = 0.3).
+        Shear flexibility E/(k' G) in (0, 100], required with ``eta`` (3.06
+        for a steel rectangle, nu = 0.3; beyond 100 the rod is shear-soft and
+        its orbits are not found: :data:`~cranksynth.models.continuum.ALPHA2_MAX`).
     alpha3 : float, default 1
-        Rotary inertia J/(rho I) > 0 (1 for a uniform rod); only with ``eta``.
+        Rotary inertia J/(rho I) in (0, 100] (1 for a uniform rod); only with
+        ``eta`` (:data:`~cranksynth.models.continuum.ALPHA3_MAX`).
 
     Examples
     --------
@@ -120,10 +130,13 @@ class Design:
         xi = check_finite("xi", self.xi)
         if not 0.0 < xi < 1.0:
             raise ParameterError(
-                "xi", self.xi, "(0, 1)",
+                "xi", self.xi, f"(0, {XI_MAX:g}]",
                 "at xi >= 1 the crank cannot complete a turn; xi = r/L must be positive")
-        object.__setattr__(self, "xi", xi)
-        for name in ("mu2", "mu3", "mu4"):
+        # rod.XI_MAX and MU2_MAX say what breaks beyond the bounds
+        object.__setattr__(self, "xi", check_in_domain("xi", xi, DOMAINS["xi"], DOMAIN_WHY["xi"]))
+        object.__setattr__(self, "mu2", check_in_domain(
+            "mu2", check_nonnegative("mu2", self.mu2), DOMAINS["mu2"], DOMAIN_WHY["mu2"]))
+        for name in ("mu3", "mu4"):
             object.__setattr__(self, name, check_nonnegative(name, getattr(self, name)))
         if self.eta is not None or self.variant == DISTRIBUTED:
             self._check_distributed()
@@ -150,7 +163,7 @@ class Design:
             raise ParameterError("eta", None, f"(0, {continuum.DOMAINS['eta'][1]:g}] with variant "
                                  f"{DISTRIBUTED!r}", "the distributed rod needs its slenderness sqrt(I/A)/L")
         if self.alpha2 is None:
-            raise ParameterError("alpha2", None, "> 0 (required with eta)",
+            raise ParameterError("alpha2", None, "(0, 100] (required with eta)",
                                  "the shear flexibility E/(k' G); 3.06 for a steel rectangle")
         for name in DISTRIBUTED_FIELDS:
             object.__setattr__(self, name, continuum.check_parameter(name, getattr(self, name)))
@@ -350,6 +363,14 @@ class Design:
                             ("mu_s", "rho", "A", "L", "E", "I"), zero_ok=mu_s == 0.0),
         }
         xi = _derived("xi = r / L", lambda: r / L, si, ("r", "L"))
+        # the dimensionless bounds named by the SI input that sets them
+        if xi > XI_MAX:
+            raise ParameterError("r", r, f"(0, {XI_MAX:g} L] = (0, {XI_MAX * L:.6g}]",
+                                 f"xi = r/L = {xi:.6g}: {DOMAIN_WHY['xi']}")
+        if dimensionless["mu2"] > MU2_MAX:
+            raise ParameterError("mu_c", mu_c, f"[0, {2.0 * E * MU2_MAX / omega_1t:.6g}] Pa s for this rod",
+                                 f"mu2 = mu_c omega_1t/(2 E) = {dimensionless['mu2']:.6g}: "
+                                 f"{DOMAIN_WHY['mu2']}")
         if model is not None:
             if model != DISTRIBUTED:
                 raise ParameterError("model", model, f"None or {DISTRIBUTED!r}")
@@ -383,11 +404,13 @@ def distributed_section(E: float, I: float, rho: float, G: float | None = None, 
     """
     if G is not None:
         G = check_positive("G", G)
+        # G's range holds whether or not nu is given too (nu then only sets k')
+        nu_G = E / (2.0 * G) - 1.0
+        if not -1.0 < nu_G <= 0.5:
+            raise ParameterError("G", G, "a shear modulus with E/(2 G) - 1 in (-1, 0.5]",
+                                 f"it gives nu = {nu_G:.3g}")
     if nu is None:
         nu = E / (2.0 * G) - 1.0 if G is not None else 0.3
-        if not -1.0 < nu <= 0.5:
-            raise ParameterError("G", G, "a shear modulus with E/(2 G) - 1 in (-1, 0.5]",
-                                 f"it gives nu = {nu:.3g}")
     else:
         nu = check_finite("nu", nu)
         if not -1.0 < nu <= 0.5:
@@ -408,9 +431,19 @@ def _section(E: float, I: float, A: float, rho: float, L: float, G, nu, shear_co
     sec = distributed_section(E, I, rho, G, nu, shear_coefficient, J)
     G, k, J = sec["G"], sec["shear_coefficient"], sec["J"]
     si = {**si, "G": G, "J": J}
-    return {"eta": _derived("eta = sqrt(I/A)/L", lambda: math.sqrt(I / A) / L, si, ("I", "A", "L")),
-            "alpha2": _derived("alpha2 = E/(k' G)", lambda: E / (k * G), si, ("E", "G")),
-            "alpha3": _derived("alpha3 = J/(rho I)", lambda: J / (rho * I), si, ("J", "rho", "I"))}
+    out = {"eta": _derived("eta = sqrt(I/A)/L", lambda: math.sqrt(I / A) / L, si, ("I", "A", "L")),
+           "alpha2": _derived("alpha2 = E/(k' G)", lambda: E / (k * G), si, ("E", "G")),
+           "alpha3": _derived("alpha3 = J/(rho I)", lambda: J / (rho * I), si, ("J", "rho", "I"))}
+    # the dimensionless bounds named by the SI input that sets them
+    if out["alpha2"] > continuum.ALPHA2_MAX:
+        raise ParameterError("G", G, f"a shear modulus with alpha2 = E/(k' G) <= {continuum.ALPHA2_MAX:g} "
+                             f"(G >= {E / (k * continuum.ALPHA2_MAX):.4g} Pa)",
+                             f"it gives alpha2 = {out['alpha2']:.4g}: the rod is shear-soft")
+    if out["alpha3"] > continuum.ALPHA3_MAX:
+        raise ParameterError("J", J, f"a rotary inertia with alpha3 = J/(rho I) <= {continuum.ALPHA3_MAX:g} "
+                             f"(J <= {continuum.ALPHA3_MAX * rho * I:.4g} kg m)",
+                             f"it gives alpha3 = {out['alpha3']:.4g}")
+    return out
 
 
 def _derived(what: str, compute, si: dict, inputs: tuple, zero_ok: bool = False) -> float:
@@ -435,6 +468,7 @@ def _derived(what: str, compute, si: dict, inputs: tuple, zero_ok: bool = False)
                          "numbers (check the units)", f"{what} comes out as {x!r}")
 
 
+@strict_fields
 @dataclass(frozen=True)
 class Scales:
     """Scales that turn dimensionless results back into SI units.

@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from .._util.fields import strict_fields
 from ..errors import ParameterError, check_finite, check_int
 
 #: Largest state dimension a model may have: the condensed Newton step costs
@@ -69,8 +70,16 @@ class Model:
     output_bound : float
         The largest ``|output|`` a response of the model can mean (the rods:
         1, a deflection of one rod length); a simulation start that passes it
-        has diverged and is given up at once.  inf (the default) leaves the
-        growth test alone (:func:`cranksynth.collocation.periodic_orbit`).
+        has diverged and is given up at once, and a simulation that passes it
+        is a ConvergenceError (:func:`cranksynth.simulate`).  inf (the default)
+        leaves the growth tests alone (:func:`cranksynth.collocation.periodic_orbit`).
+    periodic_forcing : bool
+        True when the right-hand side is 2 pi/omega-periodic in t by
+        construction (the rods: their coefficients are functions of Omega t).
+        False (the default, a user's :class:`ForcedODE`): every periodic orbit
+        is checked for periodicity with its period, since the collocation
+        closes x(0) = x(P) for any right-hand side and an orbit of a system
+        that is not periodic would not repeat.
     position_states : int
         d > 0 declares the second-order structure ``x = (q, s)`` with
         ``q' = v(p) * s`` (v a positive vector that depends on the parameters
@@ -104,6 +113,7 @@ class Model:
     output: np.ndarray
     collocation_scheme: str = "gauss"
     output_bound: float = math.inf
+    periodic_forcing: bool = False
     position_states: int = 0
 
     # identity comparison and hashing: caches hold one compiled function per model object
@@ -272,6 +282,7 @@ def _build(rhs: Callable, n: int, names: tuple[str, ...]) -> tuple:
     return t, x, p, col
 
 
+@strict_fields
 @dataclass(frozen=True, eq=False, repr=False)
 class ForcedODE(Model):
     """A user-defined forced ODE ``x' = rhs(t, x, p)``.
