@@ -71,6 +71,26 @@ def tableau(m: int, scheme: str = "gauss") -> tuple[np.ndarray, np.ndarray, np.n
     raise ValueError(f"unknown collocation scheme {scheme!r}")
 
 
+@cache
+def stability_roots(m: int, scheme: str = "gauss") -> tuple[np.ndarray, np.ndarray]:
+    """Zeros and poles of the stability function of the m-stage method.
+
+    ``R(z) = 1 + z b^T (I - z A)^-1 1 = det(I - z (A - 1 b^T)) / det(I - z A)``
+    (the matrix determinant lemma), so ``R(z) = prod(1 - z alpha) / prod(1 - z beta)``
+    with alpha the eigenvalues of ``A - 1 b^T`` and beta those of A: the
+    (m, m) Pade approximant of exp(z) for Gauss, the (m - 1, m) one for Radau IIA.
+    """
+    _, A, b = tableau(m, scheme)
+    return np.linalg.eigvals(A - np.outer(np.ones(m), b)), np.linalg.eigvals(A)
+
+
+def stability_function(z: np.ndarray, m: int, scheme: str = "gauss") -> np.ndarray:
+    """R(z) of the m-stage method: one step of ``y' = lambda y`` multiplies y by R(h lambda)."""
+    alpha, beta = stability_roots(m, scheme)
+    z = np.asarray(z, complex)[..., None]
+    return np.prod(1.0 - z * alpha, axis=-1) / np.prod(1.0 - z * beta, axis=-1)
+
+
 def lagrange_coefficients(c: np.ndarray) -> np.ndarray:
     """Monomial coefficients (highest degree first) of the Lagrange basis on c."""
     m = len(c)

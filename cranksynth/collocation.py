@@ -42,11 +42,12 @@ from ._gauss import (
     integrated_basis,
     integrated_lagrange,
     lagrange_values,
+    stability_function,
     tableau,
 )
 from ._util.blas import single_threaded
 from .errors import ConvergenceError, ParameterError, check_int, check_omega, check_positive
-from .models.base import Model, check_system
+from .models.base import Model, check_system, linear_rates
 
 #: Most mesh intervals one orbit may use.  An orbit at Omega = 0.3 needs 53
 #: (the free period 2 pi holds 1/Omega forced periods' worth of oscillation);
@@ -84,7 +85,9 @@ class CollocationOptions:
     ntst : int or None
         Number of mesh intervals, 2 .. MAX_INTERVALS.  None chooses it from
         the period: ``max(ntst_min, ceil(P / h))`` with ``h = h_max`` divided
-        by the model's refinement factor (the rod refines beyond xi = 0.05).
+        by the model's refinement factor (the rod refines beyond xi = 0.05),
+        then refined until the multipliers of every mode of the model's
+        linearization are resolved to ``mesh_tol`` (:func:`intervals_for`).
     h_max : float
         Largest interval length in dimensionless time when ntst is None
         (the free period is 2 pi), in (0, 10].
@@ -100,7 +103,10 @@ class CollocationOptions:
         (:class:`MeshWarning`) if the Richardson estimate of the multiplier
         error exceeds ``mesh_tol``.
     mesh_tol : float
-        Accuracy asked of the multipliers by the mesh check, > 0.
+        Accuracy asked of the multipliers, > 0: by the automatic mesh (the
+        estimated error of every multiplier from |mu| = MULTIPLIER_FLOOR up,
+        absolute, relative above |mu| = 1; the smaller ones to RATE_TOL in
+        their decay rate: :func:`intervals_for`) and by the mesh check.
     samples_per_interval : int
         Dense output samples per interval for ``orbit.t``/``orbit.v``, 1..64.
     """
@@ -133,13 +139,17 @@ class CollocationOptions:
         object.__setattr__(self, "samples_per_interval",
                            check_int("samples_per_interval", self.samples_per_interval, 1, 64))
 
-    def intervals(self, period: float, refine: float = 1.0, n: int = 2, npar: int = 6) -> int:
+    def intervals(self, period: float, refine: float = 1.0, n: int = 2, npar: int = 6,
+                  rates: np.ndarray | None = None, scheme: str = "gauss") -> int:
         """The number of mesh intervals for an orbit of this period.
 
         ``refine`` divides the interval length (the rod's orbits sharpen as
-        the length ratio grows: :func:`mesh_refinement`).  The count is
-        checked against :data:`MAX_INTERVALS` and the memory it would take
-        against :data:`MAX_BYTES` before anything is allocated.
+        the length ratio grows: :func:`mesh_refinement`).  ``rates`` (the
+        eigenvalues of the model's linearization, :func:`intervals_for`)
+        refine the mesh further until :func:`multiplier_errors` of the
+        ``scheme`` are within their tolerances (:func:`multiplier_tolerance`).  The count is checked against
+        :data:`MAX_INTERVALS` and the memory it would take against
+        :data:`MAX_BYTES` before anything is allocated.
 
         Raises
         ------
@@ -163,12 +173,109 @@ class CollocationOptions:
                     f"(a mesh of at most {MAX_INTERVALS} intervals)",
                     f"{cost}; raise the speed Omega (or lower the period multiple k)")
             N = max(int(self.ntst_min), int(math.ceil(q)))
+            if rates is not None:
+                N = self._resolving(N, np.asarray(rates, complex), period, scheme)
         nbytes = block_bytes(n, self.ncol, N, npar)
         if nbytes > MAX_BYTES:
             raise ParameterError("ntst", N, f"a mesh whose blocks fit in {MAX_BYTES / 1e9:.3g} GB",
                                  f"{N} intervals of {n} states x {self.ncol} stages need about "
                                  f"{nbytes / 1e9:.3g} GB; use fewer intervals, stages or states")
         return N
+
+    def _resolving(self, N: int, rates: np.ndarray, period: float, scheme: str) -> int:
+        """The least mesh from N on whose multiplier errors are within their tolerances
+        (:func:`multiplier_tolerance` of ``MESH_SAFETY * mesh_tol``)."""
+        if rates.size == 0:
+            return N
+        order = 2 * self.ncol - (scheme == "radau")
+
+        def excess(N: int) -> float:
+            err, size = multiplier_errors(rates, period, N, self.ncol, scheme)
+            return float(np.max(err / multiplier_tolerance(size, MESH_SAFETY * self.mesh_tol)))
+
+        ratio = excess(N)
+        while ratio > 1.0:
+            if N >= MAX_INTERVALS:
+                raise ParameterError(
+                    "mesh_tol", self.mesh_tol,
+                    f">= {ratio * self.mesh_tol:.2g} for this period (what {MAX_INTERVALS} intervals reach)",
+                    f"the fastest modes of the model (rates up to {np.abs(rates).max():.4g}) need a finer "
+                    f"mesh over the period {period:.4g}; raise the speed Omega, lower k, or set ntst")
+            # the error falls as N^-order: aim just past the tolerance, grow by 10 % to 4x
+            grow = min(4.0, max(1.1, 1.02 * ratio ** (1.0 / order)))
+            N = min(MAX_INTERVALS, int(math.ceil(N * grow)))
+            ratio = excess(N)
+        return N
+
+
+#: Multipliers at least this large are resolved to ``mesh_tol`` by the automatic
+#: mesh; smaller ones (modes that decay by more than a factor 20 over the
+#: period) to :data:`RATE_TOL` in their decay rate.
+MULTIPLIER_FLOOR = 0.05
+
+#: Relative accuracy of the decay rate ``ln|mu| / P`` asked of the multipliers
+#: below :data:`MULTIPLIER_FLOOR` (a multiplier error ``RATE_TOL |mu ln|mu||``).
+RATE_TOL = 1e-6
+
+#: The automatic mesh aims at this fraction of its tolerances: the estimate is
+#: that of the frozen-coefficient linearization about x = 0, and an orbit's own
+#: linearization differs from it by the orbit's amplitude.
+MESH_SAFETY = 0.5
+
+
+def multiplier_errors(rates: np.ndarray, period: float, ntst: int, ncol: int,
+                      scheme: str = "gauss") -> tuple[np.ndarray, np.ndarray]:
+    """Multiplier errors of a linear constant-coefficient system on a uniform mesh.
+
+    Collocation of ``x' = J x`` on ``ntst`` intervals of length ``h = P / ntst``
+    is ``ntst`` steps of its Runge-Kutta method, so each eigenvalue lambda of
+    J gives the discrete multiplier ``R(h lambda)^ntst`` (R the method's
+    stability function, :func:`cranksynth._gauss.stability_function`) in
+    place of ``exp(lambda P)``.  For a periodic linearization whose
+    coefficients vary little over the period (the rod), J is its average
+    and these are the multipliers' discretization errors to leading order.
+
+    Parameters
+    ----------
+    rates : (r,) complex ndarray
+        Eigenvalues of J [1/time].
+    period : float
+        Period P > 0.
+    ntst : int
+        Mesh intervals, >= 1.
+    ncol : int
+        Collocation points per interval.
+    scheme : {"gauss", "radau"}
+
+    Returns
+    -------
+    error : (r,) ndarray
+        ``|R^ntst - exp(lambda P)| / max(1, |exp(lambda P)|)``: absolute for
+        multipliers inside the unit circle, relative outside (inf where R has
+        a pole).
+    size : (r,) ndarray
+        ``|exp(lambda P)|``, the exact multipliers' moduli (inf beyond overflow).
+    """
+    lam = np.asarray(rates, complex).ravel()
+    R = stability_function(lam * (period / ntst), ncol, scheme)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        # both multipliers through their logarithms and scaled by the larger,
+        # so neither overflows (a 2 pi i ambiguity of the logarithm cancels)
+        a, b = ntst * np.log(R), lam * period
+        c = np.maximum(a.real, b.real)
+        err = np.exp(c - np.maximum(b.real, 0.0)) * np.abs(np.exp(a - c) - np.exp(b - c))
+        size = np.exp(b.real)
+    return np.where(np.isfinite(err), err, np.inf), size
+
+
+def multiplier_tolerance(size: np.ndarray, tol: float) -> np.ndarray:
+    """The error allowed each multiplier of modulus ``size`` for a tolerance ``tol``:
+    ``tol`` from :data:`MULTIPLIER_FLOOR` up, below it the larger of ``tol`` and
+    ``RATE_TOL |mu ln|mu||`` (the decay rate to ``RATE_TOL`` relative)."""
+    size = np.asarray(size, float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rate = np.nan_to_num(RATE_TOL * size * np.abs(np.log(size)))
+    return np.where(size >= MULTIPLIER_FLOOR, tol, np.maximum(tol, rate))
 
 
 def mesh_refinement(system) -> float:
@@ -187,10 +294,34 @@ def mesh_refinement(system) -> float:
     return max(1.0, float(xi) / 0.05)
 
 
-def intervals_for(system, options: CollocationOptions, period: float) -> int:
-    """The mesh size of an orbit of ``period`` of a configured system."""
+def intervals_for(system, options: CollocationOptions, period: float, omega: float | None = None) -> int:
+    """The mesh size of an orbit of ``period`` of a configured system.
+
+    With ``options.ntst`` None: h_max over the period (:func:`mesh_refinement`
+    for the rod's length ratio), refined until every mode of the model's
+    linearization about x = 0 (:func:`cranksynth.models.base.linear_rates`,
+    averaged over the forcing period at ``omega``) has its multiplier within
+    its tolerance (:func:`multiplier_tolerance` of ``options.mesh_tol``,
+    estimated by :func:`multiplier_errors`), unless the model says
+    ``mesh_resolves_modes = False`` (the distributed rod).  The fastest mode
+    retained sets the mesh where its multiplier matters: a mode damped to
+    |mu| = 1e-15 over the period needs no resolution, a lightly damped one
+    does.
+
+    Parameters
+    ----------
+    system : Design or Configured
+    options : CollocationOptions
+    period : float
+        The orbit's period ``2 pi k / omega``.
+    omega : float, optional
+        The forcing frequency; None: ``2 pi / period`` (k = 1).
+    """
     m = system.model
-    return options.intervals(period, mesh_refinement(system), m.n, m.np)
+    rates = None
+    if options.ntst is None and m.mesh_resolves_modes:
+        rates = linear_rates(system, 2 * math.pi / period if omega is None else float(omega))
+    return options.intervals(period, mesh_refinement(system), m.n, m.np, rates, collocation_scheme(m))
 
 
 # ---------------------------------------------------------------------------
@@ -1776,7 +1907,7 @@ def periodic_orbit(design, omega: float, guess: PeriodicOrbit | None = None,
     if guess is not None and not isinstance(guess, PeriodicOrbit):
         raise ParameterError("guess", type(guess).__name__, "a PeriodicOrbit (or None)")
     P = 2 * math.pi * k / omega
-    system = collocation_system(design.model, opts.ncol, intervals_for(design, opts, P), k)
+    system = collocation_system(design.model, opts.ncol, intervals_for(design, opts, P, omega), k)
     p = np.asarray(design.vector(omega), float)
     def solve(make, max_iter: int, stall: int | None = None, min_damping: float = 1e-4):
         return lambda: solve_collocation(system, p, *make(), opts.tol, max_iter, min_damping, stall)

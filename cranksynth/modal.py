@@ -20,49 +20,17 @@ flexural frequency); ``Scales.rpm_from_omega`` turns them into crank speeds.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
-from functools import cache
 
-import casadi as ca
 import numpy as np
 from scipy.optimize import brentq
 
 from .continuation import Branch, InstabilityInterval, frequency_response, instability_width
 from .continuation.api import check_range
-from .errors import ConvergenceError, ParameterError, check_int, check_nonnegative
-from .models.base import Model, check_system
-
-#: Crank-angle samples of the averaged Jacobian (a Gauss rule is exact for the
-#: trigonometric polynomials of the kinematics to far below rounding).
-AVERAGE_POINTS = 64
+from .errors import ConvergenceError, ParameterError, check_int
+from .models.base import averaged_jacobian, check_system
 
 KINDS = ("all", "transverse", "axial")
-
-
-@cache
-def _jacobian_function(model: Model) -> ca.Function:
-    t, x, p = ca.SX.sym("t"), ca.SX.sym("x", model.n), ca.SX.sym("p", model.np)
-    return ca.Function("state_jacobian", [t, x, p], [ca.jacobian(model.expression(t, x, p), x)])
-
-
-def averaged_jacobian(design, omega: float = 0.0) -> np.ndarray:
-    """df/dx at the undeformed state, averaged over a crank revolution (at rest: at t = 0)."""
-    check_system(design, "design")
-    omega = check_nonnegative("omega", omega)
-    model = design.model
-    J = _jacobian_function(model)
-    p = np.asarray(design.vector(max(omega, 0.0)), float)
-    x0 = np.zeros(model.n)
-    if omega == 0.0:
-        return np.asarray(J(0.0, x0, p))
-    s, w = np.polynomial.legendre.leggauss(AVERAGE_POINTS)
-    ts = (s + 1.0) * math.pi / omega
-    F = J.map(AVERAGE_POINTS)
-    # the mapped output puts the points' n x n Jacobians side by side: [i, q * n + j]
-    Js = np.asarray(F(ts[None, :], np.zeros((model.n, AVERAGE_POINTS)), p)).reshape(model.n, AVERAGE_POINTS,
-                                                                                   model.n)
-    return np.einsum("q,iqj->ij", w / 2.0, Js)
 
 
 def natural_frequencies(design, omega: float = 0.0, kind: str = "all") -> np.ndarray:

@@ -23,7 +23,6 @@ from ..collocation import (
     guess_from_orbit,
     has_values,
     intervals_for,
-    mesh_refinement,
     orbit_amplitude,
     periodic_orbit,
 )
@@ -201,7 +200,7 @@ class _Remesher:
         self.problems: dict[int, Problem] = {}
 
     def need(self, omega: float) -> int:
-        return intervals_for(self.design, self.auto, 2 * math.pi * self.k / omega)
+        return intervals_for(self.design, self.auto, 2 * math.pi * self.k / omega, omega)
 
     def problem(self, ntst: int) -> Problem:
         if ntst not in self.problems:
@@ -277,7 +276,7 @@ def frequency_response(design, omega: tuple[float, float] = (0.3, 3.0),
     opts = _options(options)
     adapt = _adapts(design, opts)
     remesh = _Remesher(design, opts, k) if adapt else None
-    ntst = intervals_for(design, opts.collocation, 2 * math.pi * k / lo)
+    ntst = intervals_for(design, opts.collocation, 2 * math.pi * k / lo, lo)
     col = replace(opts.collocation, ntst=ntst)
     opts = replace(opts, collocation=col)
     problem = _orbit_problem(design, "omega", ntst, k, opts)
@@ -354,9 +353,9 @@ def continuation(design, parameter: str, range: tuple[float, float], omega: floa
     k = check_int("k", k, 1, 64)
     direction = float(np.sign(check_finite("direction", direction)) or 1.0)
     opts = _options(options)
-    refine = max(mesh_refinement(design.replace(**{parameter: lo})),
-                 mesh_refinement(design.replace(**{parameter: hi})))
-    ntst = opts.collocation.intervals(2 * math.pi * k / omega, refine, model.n, model.np)
+    # the mesh both ends of the range ask for (the length ratio's refinement, the modes' rates)
+    P = 2 * math.pi * k / omega
+    ntst = max(intervals_for(design.replace(**{parameter: v}), opts.collocation, P, omega) for v in (lo, hi))
     col = replace(opts.collocation, ntst=ntst)
     opts = replace(opts, collocation=col)
     problem = _orbit_problem(design, parameter, ntst, k, opts)
@@ -588,10 +587,9 @@ def special_point_curve(point: SpecialPoint, parameter: str, bounds: tuple[float
     lo = max(lo, _domain_edge(model, parameter, lo, +1))
     hi = min(hi, _domain_edge(model, parameter, hi, -1))
     omega_min = getattr(opts, "omega_min", None) or om_lo
-    refine = max(mesh_refinement(cfg.replace(**{parameter: lo})),
-                 mesh_refinement(cfg.replace(**{parameter: hi})))
     col = opts.collocation
-    ntst = col.intervals(2 * math.pi * orb.k / omega_min, refine, model.n, model.np)
+    ntst = max(intervals_for(cfg.replace(**{parameter: v}), col, 2 * math.pi * orb.k / omega_min, omega_min)
+               for v in (lo, hi))
     col = replace(col, ntst=ntst)
     opts = replace(opts, collocation=col)
     system = collocation_system(model, col.ncol, ntst, orb.k)
@@ -675,7 +673,7 @@ def instability_width(design, near: float = 2.0, omega: tuple[float, float] | No
     if not lo < near < hi:
         raise ParameterError("near", near, f"inside the search range ({lo:g}, {hi:g})")
     opts = _options(options)
-    ntst = intervals_for(design, opts.collocation, 2 * math.pi / lo)
+    ntst = intervals_for(design, opts.collocation, 2 * math.pi / lo, lo)
     col = replace(opts.collocation, ntst=ntst)
     opts = replace(opts, collocation=col, detect=("PD",))
     orb = periodic_orbit(design, near, options=col)

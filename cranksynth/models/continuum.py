@@ -121,6 +121,10 @@ class DistributedRodModel(Model):
     """
 
     collocation_scheme = "radau"
+    #: The automatic mesh follows the period (h_max), not the rates of the
+    #: linearization: resolving those to 1e-9 would take 2-5x the intervals
+    #: (docs/limitations.md), and the 118-state Jacobian costs seconds to build.
+    mesh_resolves_modes = False
     output_bound = 1.0             # a mid-span deflection of one rod length: diverged
     #: From a tangent predictor the first Newton iteration of a continuation
     #: step only relaxes the stiff axial and shear fields (predictor residual

@@ -95,7 +95,7 @@ def interval_mesh(system: Any, near: float, omega_range: tuple[float, float]) ->
     """The collocation options :func:`cranksynth.instability_width` uses on this range
     (a fixed mesh, fine enough for the lowest speed): the ends agree with it."""
     base = CollocationOptions()
-    return replace(base, ntst=intervals_for(system, base, 2 * math.pi / omega_range[0]))
+    return replace(base, ntst=intervals_for(system, base, 2 * math.pi / omega_range[0], omega_range[0]))
 
 
 def _flip(m: complex) -> bool:
@@ -210,7 +210,8 @@ def band_peak(system: Any, order: int, band: tuple[float, float],
         An orbit of the scan does not converge.
     """
     lo, hi = band
-    opts = replace(CollocationOptions(), ntst=intervals_for(system, CollocationOptions(), 2 * math.pi / lo))
+    base = CollocationOptions()
+    opts = replace(base, ntst=intervals_for(system, base, 2 * math.pi / lo, lo))
     ws = np.linspace(lo, hi, points)
     orbits, prev = [], None
     for w in ws:
@@ -318,7 +319,7 @@ def quantities(system: Any, omega: float | None = None, near: float | None = Non
         best = None
         if math.isfinite(w0):
             opts = replace(CollocationOptions(), ntst=intervals_for(system, CollocationOptions(),
-                                                                    2 * math.pi / lo))
+                                                                    2 * math.pi / lo, lo))
             best = refine_peak(system, order, float(w0), (lo, hi), opts)
         if best is None:
             best = band_peak(system, order, (lo, hi))
