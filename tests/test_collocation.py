@@ -166,6 +166,58 @@ def test_bad_options(kw, name):
     assert exc.value.name == name
 
 
+@pytest.mark.parametrize("scheme", ["gauss", "radau"])
+def test_stability_function_is_the_pade_approximant(scheme):
+    """R(z) of the two-stage methods in closed form: Gauss (1 + z/2 + z^2/12) /
+    (1 - z/2 + z^2/12), Radau IIA (1 + z/3) / (1 - 2z/3 + z^2/6); and for four
+    stages the tableau's own 1 + z b^T (I - z A)^-1 1."""
+    from cranksynth._gauss import stability_function, tableau
+
+    z = np.array([0.3 + 2j, -5 + 1j, -100.0, 4j])
+    closed = ((1 + z / 2 + z**2 / 12) / (1 - z / 2 + z**2 / 12) if scheme == "gauss"
+              else (1 + z / 3) / (1 - 2 * z / 3 + z**2 / 6))
+    assert np.allclose(stability_function(z, 2, scheme), closed, rtol=1e-13, atol=0)
+    _, A, b = tableau(4, scheme)
+    direct = [1 + zz * b @ np.linalg.solve(np.eye(4) - zz * A, np.ones(4)) for zz in z]
+    assert np.allclose(stability_function(z, 4, scheme), direct, rtol=1e-12, atol=0)
+
+
+def test_multiplier_error_estimate_is_exact_for_a_constant_linear_system():
+    """x' = J x + forcing on a mesh of N intervals has the discrete multipliers
+    R(h lambda)^N: the estimate the automatic mesh uses reproduces the distance
+    of the computed multipliers from exp(lambda T) on every mesh."""
+    from cranksynth.collocation import multiplier_errors
+
+    lam = np.array([-0.05 + 3.0j, -0.05 - 3.0j, -0.4 + 7.0j, -0.4 - 7.0j])
+
+    def rhs(t, x, p):
+        return [-0.05 * x[0] + 3 * x[1] + p["f"] * ca.cos(p["omega"] * t), -3 * x[0] - 0.05 * x[1],
+                -0.4 * x[2] + 7 * x[3], -7 * x[2] - 0.4 * x[3] + p["f"] * ca.sin(p["omega"] * t)]
+
+    m = cs.models.ForcedODE("rotations", n=4, rhs=rhs, parameters={"f": 1.0, "omega": 0.5})
+    T = 2 * math.pi / 0.5
+    for ntst in (30, 60, 120):
+        orb = cs.periodic_orbit(m.at(), 0.5, options=CollocationOptions(ntst=ntst))
+        err, size = multiplier_errors(lam, T, ntst, 4)
+        assert np.allclose(size, np.exp(lam.real * T))
+        assert multiplier_distance(orb.multipliers, np.exp(lam * T)) == pytest.approx(err.max(), rel=1e-4)
+    # the automatic mesh: the pair of |mu| = 0.53 within mesh_tol (1e-9), the pair
+    # of |mu| = 0.0066 (below MULTIPLIER_FLOOR) with its decay rate within RATE_TOL
+    orb = cs.periodic_orbit(m.at(), 0.5)
+    assert orb.ntst > CollocationOptions().intervals(T)
+    big, small = orb.multipliers[:2], orb.multipliers[2:]
+    assert multiplier_distance(big, np.exp(lam[:2] * T)) < 1e-9
+    rate = np.log(np.abs(small)) / T
+    assert np.abs(rate / -0.4 - 1.0).max() < 1e-6
+
+
+def test_an_unreachable_mesh_tolerance_names_mesh_tol():
+    with pytest.raises(cs.ParameterError) as exc:
+        cs.periodic_orbit(cs.Design(S=0.5, xi=0.01, mu2=0.02, modes=2), 0.3,
+                          options=CollocationOptions(mesh_tol=1e-40))
+    assert exc.value.name == "mesh_tol"
+
+
 def test_mesh_check_warns_on_coarse_mesh():
     d = cs.case(8)
     with pytest.warns(cs.MeshWarning):

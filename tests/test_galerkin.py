@@ -500,3 +500,24 @@ def test_galerkin_matches_method_of_lines_pde(full):
         p_amp, p_h2 = ((4 * b - a) / 3 for a, b in zip(vals[40], vals[80], strict=True))
         assert abs(g_amp - p_amp) <= 2e-4 * p_amp, (om, g_amp, p_amp)
         assert abs(g_h2 - p_h2) <= 2e-4 * p_h2, (om, g_h2, p_h2)
+
+
+def test_multipliers_of_every_mode_match_shooting_at_low_speed():
+    """A lightly damped three-mode rod at Omega 0.3: the default mesh resolves each
+    multiplier against the monodromy of a DOP853 shooting (rtol 1e-11): from
+    |mu| = 0.05 up within 1e-9, below (mode 3, |mu| = 0.034) its decay rate
+    within 1e-5 relative.  h_max's 53 intervals were 4.4e-3 off."""
+    from scipy.optimize import linear_sum_assignment
+
+    N, om = 3, 0.3
+    d = cs.Design(S=0.5, xi=0.01, mu2=0.002, modes=N)
+    x0, M = _orbit(N, d, om, monodromy=True)
+    orb = cs.periodic_orbit(d, om)
+    assert np.abs(orb.x0 - x0).max() < 1e-11
+    ev = np.linalg.eigvals(M)
+    r, c = linear_sum_assignment(np.abs(orb.multipliers[:, None] - ev[None, :]))
+    got, want = orb.multipliers[r], ev[c]
+    big = np.abs(want) >= 0.05
+    assert big.sum() == 4 and np.abs(got - want)[big].max() < 1e-9
+    rate = np.log(np.abs(got[~big])) / np.log(np.abs(want[~big]))
+    assert np.abs(rate - 1.0).max() < 1e-5

@@ -15,6 +15,7 @@ from scipy.linalg import expm
 from scipy.optimize import brentq
 
 import cranksynth as cs
+from cranksynth.collocation import multiplier_errors
 from cranksynth.models import ForcedODE
 
 # ---------------------------------------------------------------------------
@@ -63,6 +64,21 @@ def test_linear_chain_orbit_is_the_complex_amplitude_solution(omega):
     assert orb.harmonic(1, component=0) == pytest.approx(abs(Q[0]), rel=1e-9)
     assert orb.harmonic(1) == pytest.approx(abs(Q[0]), rel=1e-9)       # output: state 0
     assert orb.harmonic(2, component=2) < 1e-12
+
+
+@pytest.mark.parametrize("omega", [0.3, 0.4])
+def test_linear_chain_multipliers_are_resolved_at_default_options(omega):
+    """The automatic mesh resolves the chain's fastest mode (1.82 rad per unit time),
+    not only the forcing period: at Omega 0.4 h_max's 40 intervals left the
+    multipliers 2.9e-8 off the exact monodromy expm(A T)."""
+    orb = cs.periodic_orbit(CHAIN.at(), omega)
+    A = np.block([[np.zeros((3, 3)), np.eye(3)],
+                  [-np.linalg.solve(MASS, KS), -np.linalg.solve(MASS, CS)]])
+    ev = np.linalg.eigvals(expm(A * orb.period))
+    assert cs.floquet.multiplier_distance(orb.multipliers, ev) < 1e-9
+    # the estimate the mesh is chosen by is exact for a constant-coefficient system
+    err, _ = multiplier_errors(np.linalg.eigvals(A), orb.period, orb.ntst, orb.ncol)
+    assert cs.floquet.multiplier_distance(orb.multipliers, ev) == pytest.approx(err.max(), rel=1e-3)
 
 
 def test_linear_chain_frequency_response_is_complete_and_smooth():

@@ -54,6 +54,20 @@ def test_modes_at_rest_are_pinned_pinned_and_decay_as_mu2_n4():
     assert np.allclose(re, want, rtol=1e-5)
 
 
+def test_every_modes_decay_rate_is_resolved_at_low_speed_by_default():
+    """At Omega 0.3 (period 21) and light damping the multipliers of modes 2 and 3
+    matter (|mu| 0.51 and 0.034): the automatic mesh resolves them, not only the
+    forcing.  On h_max's 53 intervals mode 3 decayed at -0.16109 for -0.162 and
+    mode 2's multiplier was 4e-6 off."""
+    mu2 = 0.002
+    d = cs.Design(S=0.5, xi=1e-5, mu2=mu2, modes=3)
+    orb = cs.periodic_orbit(d, 0.3)
+    re = np.sort(np.log(np.abs(orb.multipliers)) / orb.period)
+    # the linear modes at xi -> 0: q_n'' + 2 mu2 n^4 q_n' + n^4 q_n = 0, decay rate -mu2 n^4
+    want = np.sort(np.repeat(-mu2 * np.arange(1, 4) ** 4, 2))
+    assert np.allclose(re, want, rtol=1e-5, atol=0)
+
+
 def test_one_mode_galerkin_rod_is_the_galerkin_variant():
     d = cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="galerkin")
     a = cs.frequency_response(d, omega=(0.8, 2.4))
