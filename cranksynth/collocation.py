@@ -24,6 +24,7 @@ design sensitivities.
 
 from __future__ import annotations
 
+import cmath
 import math
 import warnings
 from dataclasses import dataclass, field
@@ -42,12 +43,19 @@ from ._gauss import (
     integrated_basis,
     integrated_lagrange,
     lagrange_values,
-    stability_function,
+    stability_roots,
     tableau,
 )
 from ._util.blas import single_threaded
-from .errors import ConvergenceError, ParameterError, check_int, check_omega, check_positive
-from .models.base import Model, check_system, linear_rates
+from .errors import (
+    ConvergenceError,
+    ParameterError,
+    check_int,
+    check_nonnegative,
+    check_omega,
+    check_positive,
+)
+from .models.base import Model, check_system
 
 #: Most mesh intervals one orbit may use.  An orbit at Omega = 0.3 needs 53
 #: (the free period 2 pi holds 1/Omega forced periods' worth of oscillation);
@@ -223,6 +231,11 @@ RATE_TOL = 1e-6
 MESH_SAFETY = 0.5
 
 
+@cache
+def _roots(ncol: int, scheme: str) -> tuple[tuple[complex, ...], tuple[complex, ...]]:
+    return tuple(tuple(complex(v) for v in r) for r in stability_roots(ncol, scheme))
+
+
 def multiplier_errors(rates: np.ndarray, period: float, ntst: int, ncol: int,
                       scheme: str = "gauss") -> tuple[np.ndarray, np.ndarray]:
     """Multiplier errors of a linear constant-coefficient system on a uniform mesh.
@@ -230,7 +243,7 @@ def multiplier_errors(rates: np.ndarray, period: float, ntst: int, ncol: int,
     Collocation of ``x' = J x`` on ``ntst`` intervals of length ``h = P / ntst``
     is ``ntst`` steps of its Runge-Kutta method, so each eigenvalue lambda of
     J gives the discrete multiplier ``R(h lambda)^ntst`` (R the method's
-    stability function, :func:`cranksynth._gauss.stability_function`) in
+    stability function, from :func:`cranksynth._gauss.stability_roots`) in
     place of ``exp(lambda P)``.  For a periodic linearization whose
     coefficients vary little over the period (the rod), J is its average
     and these are the multipliers' discretization errors to leading order.
@@ -256,26 +269,40 @@ def multiplier_errors(rates: np.ndarray, period: float, ntst: int, ncol: int,
     size : (r,) ndarray
         ``|exp(lambda P)|``, the exact multipliers' moduli (inf beyond overflow).
     """
-    lam = np.asarray(rates, complex).ravel()
-    R = stability_function(lam * (period / ntst), ncol, scheme)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        # both multipliers through their logarithms and scaled by the larger,
-        # so neither overflows (a 2 pi i ambiguity of the logarithm cancels)
-        a, b = ntst * np.log(R), lam * period
-        c = np.maximum(a.real, b.real)
-        err = np.exp(c - np.maximum(b.real, 0.0)) * np.abs(np.exp(a - c) - np.exp(b - c))
-        size = np.exp(b.real)
-    return np.where(np.isfinite(err), err, np.inf), size
+    # a scalar loop: the rate sets are small, and numpy's per-call overhead on
+    # them would cost more than the mesh choice is worth on a warm orbit
+    alpha, beta = _roots(ncol, scheme)
+    h = period / ntst
+    err, size = [], []
+    for lam in np.asarray(rates, complex).ravel().tolist():
+        z, b = lam * h, lam * period
+        num = den = 1.0 + 0.0j
+        for r in alpha:
+            num *= 1.0 - z * r
+        for r in beta:
+            den *= 1.0 - z * r
+        size.append(math.exp(b.real) if b.real < 700.0 else math.inf)
+        if den == 0.0:
+            err.append(math.inf)
+        elif num == 0.0:
+            err.append(min(size[-1], 1.0))
+        else:
+            # both multipliers through their logarithms, scaled by the larger, so
+            # neither overflows (a 2 pi i ambiguity of the logarithm cancels)
+            a = ntst * cmath.log(num / den)
+            c = max(a.real, b.real)
+            e = math.exp(c - max(b.real, 0.0)) * abs(cmath.exp(a - c) - cmath.exp(b - c))
+            err.append(e if math.isfinite(e) else math.inf)
+    return np.array(err), np.array(size)
 
 
 def multiplier_tolerance(size: np.ndarray, tol: float) -> np.ndarray:
     """The error allowed each multiplier of modulus ``size`` for a tolerance ``tol``:
     ``tol`` from :data:`MULTIPLIER_FLOOR` up, below it the larger of ``tol`` and
     ``RATE_TOL |mu ln|mu||`` (the decay rate to ``RATE_TOL`` relative)."""
-    size = np.asarray(size, float)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rate = np.nan_to_num(RATE_TOL * size * np.abs(np.log(size)))
-    return np.where(size >= MULTIPLIER_FLOOR, tol, np.maximum(tol, rate))
+    out = [tol if not 0.0 < v < MULTIPLIER_FLOOR else max(tol, RATE_TOL * v * abs(math.log(v)))
+           for v in np.asarray(size, float).ravel().tolist()]
+    return np.array(out)
 
 
 def mesh_refinement(system) -> float:
@@ -299,7 +326,7 @@ def intervals_for(system, options: CollocationOptions, period: float, omega: flo
 
     With ``options.ntst`` None: h_max over the period (:func:`mesh_refinement`
     for the rod's length ratio), refined until every mode of the model's
-    linearization about x = 0 (:func:`cranksynth.models.base.linear_rates`,
+    linearization about x = 0 (:func:`linear_rates`,
     averaged over the forcing period at ``omega``) has its multiplier within
     its tolerance (:func:`multiplier_tolerance` of ``options.mesh_tol``,
     estimated by :func:`multiplier_errors`), unless the model says
@@ -523,6 +550,91 @@ def stage_evaluator(model: Model, count: int, columns: tuple[int, ...] | None = 
     if callable(make):
         return make(count, columns)
     return _StageEvaluator(model, count, columns)
+
+
+#: Forcing-phase samples of :func:`averaged_jacobian` (a Gauss rule is exact for
+#: the trigonometric polynomials of the rod's kinematics to far below rounding).
+AVERAGE_POINTS = 64
+
+#: Samples of the averaged Jacobian whose eigenvalues size the automatic mesh
+#: (:func:`linear_rates`): the mesh needs the rates to a few digits only.
+RATE_POINTS = 16
+
+
+@cache
+def _phase_rule(points: int) -> tuple[np.ndarray, np.ndarray]:
+    s, w = np.polynomial.legendre.leggauss(points)
+    return (s + 1.0) / 2.0, w / 2.0
+
+
+@cache
+def _jacobian_evaluator(model: Model, points: int):
+    return stage_evaluator(model, points)
+
+
+def _averaged(model: Model, p: np.ndarray, points: int) -> np.ndarray:
+    omega = float(p[-1])
+    if omega == 0.0:
+        s, w = np.zeros(1), np.ones(1)
+    else:
+        s, w = _phase_rule(points)
+    blocks = _jacobian_evaluator(model, s.size)(s * (2 * math.pi / max(omega, 1e-300)), 0.0, p)
+    return np.einsum("q,qij->ij", w, blocks[:, :, 1:1 + model.n])
+
+
+def averaged_jacobian(system, omega: float = 0.0, points: int = AVERAGE_POINTS) -> np.ndarray:
+    """df/dx at the state x = 0, averaged over one forcing period.
+
+    Parameters
+    ----------
+    system : Design or Configured
+    omega : float, default 0
+        Forcing frequency, >= 0; at 0 the Jacobian at t = 0 (the rod at rest).
+    points : int
+        Gauss-Legendre points of the average over ``[0, 2 pi / omega]``, 1..1024.
+
+    Returns
+    -------
+    (n, n) ndarray
+        The frozen-coefficient (time-averaged) linearization [1/time]: the
+        parametric terms of zero mean drop out.
+    """
+    check_system(system, "system")
+    omega = check_nonnegative("omega", omega)
+    points = check_int("points", points, 1, 1024)
+    return _averaged(system.model, np.asarray(system.vector(omega), float), points)
+
+
+@lru_cache(maxsize=1024)
+def _rates(model: Model, p: tuple) -> np.ndarray:
+    return np.linalg.eigvals(_averaged(model, np.asarray(p, float), RATE_POINTS))
+
+
+def linear_rates(system, omega: float) -> np.ndarray:
+    """The eigenvalues of the linearization about x = 0, averaged over a forcing period.
+
+    Each lightly damped mode of the model contributes a pair
+    ``-zeta w +- i w sqrt(1 - zeta^2)``: the rates the collocation mesh must
+    resolve for the Floquet multipliers of every mode (:func:`intervals_for`).
+    Taken at omega rounded to 3 significant digits and cached per model and
+    parameter vector.
+
+    Parameters
+    ----------
+    system : Design or Configured
+    omega : float
+        Forcing frequency, > 0.
+
+    Returns
+    -------
+    (n,) complex ndarray
+        Eigenvalues [1/time], in no particular order.
+    """
+    # omega to 3 significant digits: the mesh needs the rates to a few digits,
+    # and nearby speeds (a warm start's) then share one evaluation
+    w = float(f"{float(omega):.3g}")
+    p = tuple(float(v) for v in system.vector(w))
+    return _rates(system.model, p).copy()
 
 
 def has_values(model: Model) -> bool:

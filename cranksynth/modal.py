@@ -25,10 +25,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import brentq
 
+from .collocation import averaged_jacobian
 from .continuation import Branch, InstabilityInterval, frequency_response, instability_width
 from .continuation.api import check_range
 from .errors import ConvergenceError, ParameterError, check_int
-from .models.base import averaged_jacobian, check_system
+from .models.base import check_system
 
 KINDS = ("all", "transverse", "axial")
 

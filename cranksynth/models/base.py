@@ -27,12 +27,11 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from functools import cache, lru_cache
 
 import casadi as ca
 import numpy as np
 
-from ..errors import ParameterError, check_finite, check_int, check_nonnegative
+from ..errors import ParameterError, check_finite, check_int
 
 #: Largest state dimension a model may have: the condensed Newton step costs
 #: O(N_int (n m)^3), and n = 200 already means 800 x 800 stage blocks.
@@ -447,90 +446,3 @@ def check_system(system: object, name: str = "system") -> object:
                              "a configured system: a cranksynth.Design or model.at(...)")
     return system
 
-
-# ---------------------------------------------------------------------------
-# The linearization about the reference state x = 0
-# ---------------------------------------------------------------------------
-
-#: Forcing-phase samples of the averaged Jacobian (a Gauss rule is exact for the
-#: trigonometric polynomials of the rod's kinematics to far below rounding).
-AVERAGE_POINTS = 64
-
-#: Samples of the averaged Jacobian whose eigenvalues size the automatic mesh
-#: (:func:`linear_rates`): the mesh needs the rates to a few digits only.
-RATE_POINTS = 16
-
-
-@cache
-def _state_jacobian(model: Model) -> ca.Function:
-    t, x, p = ca.SX.sym("t"), ca.SX.sym("x", model.n), ca.SX.sym("p", model.np)
-    return ca.Function("state_jacobian", [t, x, p], [ca.jacobian(model.expression(t, x, p), x)])
-
-
-@cache
-def _state_jacobian_map(model: Model, count: int) -> ca.Function:
-    return _state_jacobian(model).map(count)
-
-
-def averaged_jacobian(system, omega: float = 0.0, points: int = AVERAGE_POINTS) -> np.ndarray:
-    """df/dx at the state x = 0, averaged over one forcing period.
-
-    Parameters
-    ----------
-    system : Design or Configured
-    omega : float, default 0
-        Forcing frequency, >= 0; at 0 the Jacobian at t = 0 (the rod at rest).
-    points : int
-        Gauss-Legendre points of the average over ``[0, 2 pi / omega]``, 1..1024.
-
-    Returns
-    -------
-    (n, n) ndarray
-        The frozen-coefficient (time-averaged) linearization [1/time]: the
-        parametric terms of zero mean drop out.
-    """
-    check_system(system, "system")
-    omega = check_nonnegative("omega", omega)
-    points = check_int("points", points, 1, 1024)
-    return _averaged(system.model, np.asarray(system.vector(omega), float), points)
-
-
-def _averaged(model: Model, p: np.ndarray, points: int) -> np.ndarray:
-    omega = float(p[-1])
-    if omega == 0.0:
-        return np.asarray(_state_jacobian(model)(0.0, np.zeros(model.n), p))
-    s, w = np.polynomial.legendre.leggauss(points)
-    ts = (s + 1.0) * math.pi / omega
-    # the mapped output puts the points' n x n Jacobians side by side: [i, q * n + j]
-    Js = np.asarray(_state_jacobian_map(model, points)(ts[None, :], np.zeros((model.n, points)), p))
-    return np.einsum("q,iqj->ij", w / 2.0, Js.reshape(model.n, points, model.n))
-
-
-@lru_cache(maxsize=512)
-def _rates(model: Model, p: tuple) -> np.ndarray:
-    return np.linalg.eigvals(_averaged(model, np.asarray(p, float), RATE_POINTS))
-
-
-def linear_rates(system, omega: float) -> np.ndarray:
-    """The eigenvalues of the linearization about x = 0, averaged over a forcing period.
-
-    Each lightly damped mode of the model contributes a pair
-    ``-zeta w +- i w sqrt(1 - zeta^2)``: the rates the collocation mesh must
-    resolve for the Floquet multipliers of every mode
-    (:func:`cranksynth.collocation.intervals_for`).  Cached per model and
-    parameter vector.
-
-    Parameters
-    ----------
-    system : Design or Configured
-    omega : float
-        Forcing frequency, > 0.
-
-    Returns
-    -------
-    (n,) complex ndarray
-        Eigenvalues [1/time], in no particular order.
-    """
-    check_system(system, "system")
-    p = tuple(float(v) for v in system.vector(float(omega)))
-    return _rates(system.model, p).copy()
