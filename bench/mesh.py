@@ -3,7 +3,7 @@
 The automatic collocation mesh (cranksynth.collocation.intervals_for) starts
 from h_max = 0.4 over the period and refines it until the estimated error of
 every Floquet multiplier of the model's linearization is within mesh_tol (1e-9)
-from |mu| = 0.05 up, and the decay rate within 1e-6 below.  For the Galerkin
+from |mu| = 0.05 up, and the decay rate within 1e-5 below.  For the Galerkin
 rod with N modes (``cs.Design(S=0.5, xi=0.01, mu2=..., modes=N)``) at low
 speed this prints, per (mu2, Omega, N):
 
@@ -12,12 +12,12 @@ speed this prints, per (mu2, Omega, N):
 * the cold orbit time on each (``cs.periodic_orbit(d, W)`` with ``ntst``
   fixed to that mesh; median of ``--repeats`` after one untimed solve, which
   builds the mesh's mapped functions);
-* the multiplier error on each against the orbit on 4x the automatic mesh
-  (order 8: its own error is 4^8 = 65536 times smaller), split as the
-  tolerance is: the largest error of the multipliers with
-  |mu| >= 0.05 and the largest relative error of the decay rate ln|mu| / T
-  of the smaller ones (those below 1e-12, lost to rounding in the monodromy
-  product, are left out).
+* the multiplier errors on each against the orbit on 4x the automatic mesh
+  (order 8: its own error is 4^8 = 65536 times smaller): ``err``, the largest
+  error of the multipliers with |mu| >= 0.05, and ``exc``, the largest error
+  over its tolerance (``multiplier_tolerance``: mesh_tol from |mu| = 0.05 up,
+  below it the larger of mesh_tol and 1e-5 |mu ln|mu||, the decay rate to
+  1e-5): at most 1 where every multiplier is resolved.
 
 Run from the repository root::
 
@@ -41,7 +41,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 import cranksynth as cs
-from cranksynth.collocation import MULTIPLIER_FLOOR, intervals_for, mesh_refinement
+from cranksynth.collocation import MULTIPLIER_FLOOR, intervals_for, mesh_refinement, multiplier_tolerance
 
 
 def _median_time(fn, repeats: int) -> float:
@@ -56,16 +56,15 @@ def _median_time(fn, repeats: int) -> float:
     return statistics.median(times)
 
 
-def _errors(got: np.ndarray, ref: np.ndarray) -> tuple[float, float]:
-    """(largest |error| with |mu| >= floor, largest relative decay-rate error below it)."""
+def _errors(got: np.ndarray, ref: np.ndarray, tol: float) -> tuple[float, float]:
+    """(largest |error| with |mu| >= floor, largest error over its tolerance
+    ``multiplier_tolerance(|mu|, tol)``: <= 1 where every multiplier is resolved)."""
     r, c = linear_sum_assignment(np.abs(got[:, None] - ref[None, :]))
     g, w = got[r], ref[c]
+    e = np.abs(g - w)
     big = np.abs(w) >= MULTIPLIER_FLOOR
-    small = ~big & (np.abs(w) > 1e-12)
-    e_big = float(np.abs(g - w)[big].max()) if big.any() else 0.0
-    e_rate = (float(np.abs(np.log(np.abs(g[small])) / np.log(np.abs(w[small])) - 1.0).max())
-              if small.any() else 0.0)
-    return e_big, e_rate
+    return (float(e[big].max()) if big.any() else 0.0,
+            float(np.max(e / multiplier_tolerance(np.abs(w), tol))))
 
 
 def _parse_modes(text: str) -> list[int]:
@@ -85,7 +84,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     rows = []
     print(f"{'mu2':>6} {'Omega':>5} {'N':>2} | {'h_max':>5} {'auto':>5} | {'t h_max':>8} {'t auto':>8} | "
-          f"{'err h_max':>9} {'err auto':>9} | {'rate h_max':>10} {'rate auto':>10}")
+          f"{'err h_max':>9} {'err auto':>9} | {'exc h_max':>9} {'exc auto':>9}")
     for mu2 in (float(v) for v in args.mu2.split(",")):
         for om in (float(v) for v in args.omegas.split(",")):
             for N in _parse_modes(args.modes):
@@ -102,12 +101,13 @@ def main(argv=None) -> int:
                     row[f"time_{tag}_s"] = _median_time(partial(cs.periodic_orbit, d, om, options=opts),
                                                         args.repeats)
                     orb = cs.periodic_orbit(d, om, options=opts)
-                    row[f"error_{tag}"], row[f"rate_error_{tag}"] = _errors(orb.multipliers, ref.multipliers)
+                    row[f"error_{tag}"], row[f"excess_{tag}"] = _errors(orb.multipliers, ref.multipliers,
+                                                                       base.mesh_tol)
                 rows.append(row)
                 print(f"{mu2:6.3g} {om:5.2g} {N:2d} | {n_old:5d} {n_new:5d} | "
                       f"{row['time_h_max_s'] * 1e3:6.1f}ms {row['time_auto_s'] * 1e3:6.1f}ms | "
                       f"{row['error_h_max']:9.1e} {row['error_auto']:9.1e} | "
-                      f"{row['rate_error_h_max']:10.1e} {row['rate_error_auto']:10.1e}", flush=True)
+                      f"{row['excess_h_max']:9.1e} {row['excess_auto']:9.1e}", flush=True)
     if args.json:
         with open(args.json, "w") as fh:
             json.dump({"rows": rows, "mesh_tol": cs.CollocationOptions().mesh_tol}, fh, indent=1)

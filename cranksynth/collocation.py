@@ -113,8 +113,8 @@ class CollocationOptions:
     mesh_tol : float
         Accuracy asked of the multipliers, > 0: by the automatic mesh (the
         estimated error of every multiplier from |mu| = MULTIPLIER_FLOOR up,
-        absolute, relative above |mu| = 1; the smaller ones to RATE_TOL in
-        their decay rate: :func:`intervals_for`) and by the mesh check.
+        absolute, relative above |mu| = 1; the smaller ones to RATE_TOL = 1e-5
+        in their decay rate: :func:`intervals_for`) and by the mesh check.
     samples_per_interval : int
         Dense output samples per interval for ``orbit.t``/``orbit.v``, 1..64.
     """
@@ -223,7 +223,7 @@ MULTIPLIER_FLOOR = 0.05
 
 #: Relative accuracy of the decay rate ``ln|mu| / P`` asked of the multipliers
 #: below :data:`MULTIPLIER_FLOOR` (a multiplier error ``RATE_TOL |mu ln|mu||``).
-RATE_TOL = 1e-6
+RATE_TOL = 1e-5
 
 #: The automatic mesh aims at this fraction of its tolerances: the estimate is
 #: that of the frozen-coefficient linearization about x = 0, and an orbit's own

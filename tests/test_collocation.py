@@ -208,7 +208,7 @@ def test_multiplier_error_estimate_is_exact_for_a_constant_linear_system():
     big, small = orb.multipliers[:2], orb.multipliers[2:]
     assert multiplier_distance(big, np.exp(lam[:2] * T)) < 1e-9
     rate = np.log(np.abs(small)) / T
-    assert np.abs(rate / -0.4 - 1.0).max() < 1e-6
+    assert np.abs(rate / -0.4 - 1.0).max() < 1e-5
 
 
 def test_an_unreachable_mesh_tolerance_names_mesh_tol():

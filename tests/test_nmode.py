@@ -45,8 +45,8 @@ def test_modes_at_rest_are_pinned_pinned_and_decay_as_mu2_n4():
     # so the smallest multiplier exp(-mu2 4^4 T): at Omega = 1.5 it is 5e-10, which the
     # product of the transfer matrices resolves to about 1e-16 / 5e-10 relative (at
     # Omega = 0.05 it would be exp(-643): lost to rounding, see docs/numerics.md).  The
-    # automatic mesh resolves the forcing and mode 1, not mode 4's free period 2 pi / 16
-    # (quasi-static at these speeds, its multiplier tiny): 96 intervals resolve it too.
+    # automatic mesh (36 intervals) holds that multiplier to mesh_tol in absolute terms
+    # only (its exponent 4e-6 off): 96 intervals resolve its decay rate to 1e-8.
     orb = cs.periodic_orbit(d, 1.5, options=cs.CollocationOptions(ntst=96))
     assert orb.multipliers.shape == (8,)
     re = np.sort(np.log(np.abs(orb.multipliers)) / orb.period)
