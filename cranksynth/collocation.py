@@ -607,7 +607,14 @@ def averaged_jacobian(system, omega: float = 0.0, points: int = AVERAGE_POINTS) 
 
 @lru_cache(maxsize=1024)
 def _rates(model: Model, p: tuple) -> np.ndarray:
-    return np.linalg.eigvals(_averaged(model, np.asarray(p, float), RATE_POINTS))
+    J = _averaged(model, np.asarray(p, float), RATE_POINTS)
+    if model.n == 2:
+        # the single-mode rod's 2 x 2 in closed form: in a sweep every design
+        # asks once, and numpy's eigvals costs more than the rest of the mesh choice
+        (a, b), (c, d) = J.tolist()
+        m, r = 0.5 * (a + d), cmath.sqrt(0.25 * (a - d) ** 2 + b * c)
+        return np.array([m + r, m - r])
+    return np.linalg.eigvals(J)
 
 
 def linear_rates(system, omega: float) -> np.ndarray:
