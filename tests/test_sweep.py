@@ -684,7 +684,7 @@ def test_default_chunk_depends_on_the_number_of_designs_only():
     from cranksynth.sweep import default_chunk
     from cranksynth.sweep.engine import plan_chunks
 
-    assert [default_chunk(n) for n in (1, 63, 64, 2000, 10**4, 10**5)] == [1, 1, 1, 31, 32, 32]
+    assert [default_chunk(n) for n in (1, 63, 64, 2000, 8191, 10**4, 10**5)] == [1, 1, 1, 31, 127, 128, 128]
     # a chained task recomputes a partly recorded chunk from its start, recording the rest
     assert plan_chunks(10, 4, {0, 1, 4, 5, 6, 7}, chained=True) == [([0, 1, 2, 3], [2, 3]),
                                                                    ([8, 9], [8, 9])]
@@ -817,3 +817,28 @@ def test_an_unreachable_scheduler_is_refused_within_seconds(capsys):
     assert time.perf_counter() - t0 < 15
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("cranksynth: error: --scheduler=")
+
+
+def test_workers_send_log_lines_only_for_a_sweep_that_keeps_a_log(tmp_path):
+    """Without ``out`` a worker returns its chunk's records alone (encoding them as
+    log lines would be work and pipe traffic nobody reads); with a log, the lines it
+    encodes are the records with their designs, and the log holds them."""
+    from cranksynth.sweep.engine import Transport, run_packed
+    from cranksynth.sweep.tasks import resolve_task
+
+    task = resolve_task(ORBIT)
+    designs = grid_designs(BASE, {"S": [0.2, 0.4, 0.6]})
+    tr = Transport()
+    bare, none = run_packed(tr.pack(task, [0, 1, 2], designs, (), [0, 1, 2], encode=False))
+    recs, lines = run_packed(tr.pack(task, [0, 1, 2], designs, (), [0, 1, 2], encode=True))
+    assert none is None
+    assert [r["values"] for r in bare] == [r["values"] for r in recs]
+    logged = [json.loads(line) for line in lines.decode().splitlines()]
+    assert [r["index"] for r in logged] == [0, 1, 2]
+    assert [r["design"]["S"] for r in logged] == [0.2, 0.4, 0.6]
+    assert [r["values"] for r in logged] == [r["values"] for r in recs]
+    # end to end: two workers, with and without a log, the same numbers
+    out = tmp_path / "s.jsonl"
+    a = sweep(designs, ORBIT, workers=2, progress=False, out=out)
+    b = sweep(designs, ORBIT, workers=2, progress=False)
+    assert a.values == b.values == read_sweep(out).values

@@ -42,8 +42,12 @@ from .tasks import Task, registry_state, resolve_task
 __all__ = ["MAX_CHUNK", "SweepOptions", "default_chunk", "plan_chunks", "run_chunk", "run_packed",
            "sweep"]
 
-#: The largest default chunk (designs per task call).
-MAX_CHUNK = 32
+#: The largest default chunk (designs per task call).  Each chunk costs the
+#: sweeping process two pickled messages and its executor threads' wake-ups, and a
+#: chained task (``orbit``) a cold start: on a 20,000-design orbit grid chunks of
+#: 128 instead of 32 took the sweeping process 0.25 s of CPU instead of 0.47 s and
+#: the two workers 8 % less (cores both busy, load 12).
+MAX_CHUNK = 128
 
 
 def default_chunk(n: int) -> int:
@@ -52,9 +56,9 @@ def default_chunk(n: int) -> int:
     It depends on ``n`` only (not on the executor or the worker count), so
     every executor cuts the sweep the same way: chunks of a chained task
     (warm starts) then give the same numbers everywhere.  At least 64
-    chunks keep two to a few dozen workers busy to the end; 32 designs of a
-    1 ms task make the per-call cost (pickling, a pipe or a Dask round trip,
-    about 0.5 ms) a few per cent.
+    chunks keep two to a few dozen workers busy to the end; 128 designs of a
+    0.4 ms task make the per-call cost (pickling, a pipe or a Dask round trip,
+    about 0.5 ms, and the cold start of a chained task) about 1 %.
     """
     return max(1, min(MAX_CHUNK, n // 64))
 
@@ -222,7 +226,9 @@ class Transport:
         return self.models[key]
 
     def pack(self, task: Task, indices: Sequence[int], designs: Sequence[Any], catch: tuple,
-             keep: Sequence[int]) -> bytes:
+             keep: Sequence[int], encode: bool = True) -> bytes:
+        """One chunk as bytes for :func:`run_packed`; ``encode``: the worker also
+        returns the records' log lines (the sweep keeps a log)."""
         items, models = [], {}
         for d in designs:
             m = self._model(d.model) if isinstance(d, Configured) else None
@@ -236,7 +242,7 @@ class Transport:
         # is several times faster for the designs and leaves the cores to the workers
         if self.task is None or self.task[0] is not task:
             self.task = (task, _dumps(task, "task", task.name))
-        payload = (self.task[1], list(indices), items, models, catch, list(keep))
+        payload = (self.task[1], list(indices), items, models, catch, list(keep), bool(encode))
         try:
             return pickle.dumps(payload, protocol=pickle.HIGHEST_PROTOCOL)
         except (pickle.PicklingError, TypeError, AttributeError):
@@ -266,13 +272,15 @@ def _dumps(obj: Any, name: str, what: str) -> bytes:
                              f"pickling failed: {type(exc).__name__}: {exc}") from None
 
 
-def run_packed(blob: bytes) -> tuple[list[dict], bytes]:
+def run_packed(blob: bytes) -> tuple[list[dict], bytes | None]:
     """The worker side of :class:`Transport`: unpack a chunk and run it.
 
-    Returns its records and their log lines: JSON-encoding the floats is the
-    largest share of the sweeping process's own work, done here in parallel.
+    Returns its records and, for a sweep that keeps a log, their log lines:
+    JSON-encoding the floats is the largest share of the sweeping process's own
+    work, done here in parallel.  Without a log there is nothing to encode (nor
+    to send back twice).
     """
-    task_blob, indices, items, models, catch, keep = pickle.loads(blob)
+    task_blob, indices, items, models, catch, keep, encode = pickle.loads(blob)
     task = _task(task_blob)
     designs = []
     for it in items:
@@ -287,6 +295,8 @@ def run_packed(blob: bytes) -> tuple[list[dict], bytes]:
         else:
             designs.append(it)
     recs = run_chunk(task, indices, designs, catch, keep)
+    if not encode:
+        return recs, None
     at = dict(zip(indices, designs, strict=True))
     return recs, encode_records([_logged(r, system_record(at[r["index"]])) for r in recs])
 
@@ -431,7 +441,7 @@ class _Run:
             # a task or model that cannot travel is bad input, found before any worker starts
             first = plan[0]
             payloads = {0: transport.pack(task, first[0], [self.designs[i] for i in first[0]],
-                                          opts.catch, first[1])}
+                                          opts.catch, first[1], self.log is not None)}
 
         def start(bar: Any) -> None:
             if plan and not serial:
@@ -478,7 +488,8 @@ class _Run:
                     return
                 c, (idx, keep) = nxt
                 blob = payloads.pop(c, None) or transport.pack(
-                    self.task, idx, [self.designs[i] for i in idx], self.opts.catch, keep)
+                    self.task, idx, [self.designs[i] for i in idx], self.opts.catch, keep,
+                    self.log is not None)
                 pending.add(backend.submit(run_packed, blob, str(idx[0])))
 
         try:
