@@ -24,6 +24,7 @@ design sensitivities.
 
 from __future__ import annotations
 
+import cmath
 import math
 import warnings
 from dataclasses import dataclass, field
@@ -42,11 +43,19 @@ from ._gauss import (
     integrated_basis,
     integrated_lagrange,
     lagrange_values,
+    stability_roots,
     tableau,
 )
 from ._util.blas import single_threaded
 from ._util.fields import strict_fields
-from .errors import ConvergenceError, ParameterError, check_int, check_omega, check_positive
+from .errors import (
+    ConvergenceError,
+    ParameterError,
+    check_int,
+    check_nonnegative,
+    check_omega,
+    check_positive,
+)
 from .models.base import Model, check_system
 
 #: Most mesh intervals one orbit may use.  An orbit at Omega = 0.3 needs 53
@@ -86,7 +95,9 @@ class CollocationOptions:
     ntst : int or None
         Number of mesh intervals, 2 .. MAX_INTERVALS.  None chooses it from
         the period: ``max(ntst_min, ceil(P / h))`` with ``h = h_max`` divided
-        by the model's refinement factor (the rod refines beyond xi = 0.05).
+        by the model's refinement factor (the rod refines beyond xi = 0.05),
+        then refined until the multipliers of every mode of the model's
+        linearization are resolved to ``mesh_tol`` (:func:`intervals_for`).
     h_max : float
         Largest interval length in dimensionless time when ntst is None
         (the free period is 2 pi), in (0, 10].
@@ -102,7 +113,10 @@ class CollocationOptions:
         (:class:`MeshWarning`) if the Richardson estimate of the multiplier
         error exceeds ``mesh_tol``.
     mesh_tol : float
-        Accuracy asked of the multipliers by the mesh check, > 0.
+        Accuracy asked of the multipliers, > 0: by the automatic mesh (the
+        estimated error of every multiplier from |mu| = MULTIPLIER_FLOOR up,
+        absolute, relative above |mu| = 1; the smaller ones to RATE_TOL = 1e-5
+        in their decay rate: :func:`intervals_for`) and by the mesh check.
     samples_per_interval : int
         Dense output samples per interval for ``orbit.t``/``orbit.v``, 1..64.
     """
@@ -135,13 +149,17 @@ class CollocationOptions:
         object.__setattr__(self, "samples_per_interval",
                            check_int("samples_per_interval", self.samples_per_interval, 1, 64))
 
-    def intervals(self, period: float, refine: float = 1.0, n: int = 2, npar: int = 6) -> int:
+    def intervals(self, period: float, refine: float = 1.0, n: int = 2, npar: int = 6,
+                  rates: np.ndarray | None = None, scheme: str = "gauss") -> int:
         """The number of mesh intervals for an orbit of this period.
 
         ``refine`` divides the interval length (the rod's orbits sharpen as
-        the length ratio grows: :func:`mesh_refinement`).  The count is
-        checked against :data:`MAX_INTERVALS` and the memory it would take
-        against :data:`MAX_BYTES` before anything is allocated.
+        the length ratio grows: :func:`mesh_refinement`).  ``rates`` (the
+        eigenvalues of the model's linearization, :func:`intervals_for`)
+        refine the mesh further until :func:`multiplier_errors` of the
+        ``scheme`` are within their tolerances (:func:`multiplier_tolerance`).  The count is checked against
+        :data:`MAX_INTERVALS` and the memory it would take against
+        :data:`MAX_BYTES` before anything is allocated.
 
         Raises
         ------
@@ -165,12 +183,128 @@ class CollocationOptions:
                     f"(a mesh of at most {MAX_INTERVALS} intervals)",
                     f"{cost}; raise the speed Omega (or lower the period multiple k)")
             N = max(int(self.ntst_min), int(math.ceil(q)))
+            if rates is not None:
+                N = self._resolving(N, np.asarray(rates, complex), period, scheme)
         nbytes = block_bytes(n, self.ncol, N, npar)
         if nbytes > MAX_BYTES:
             raise ParameterError("ntst", N, f"a mesh whose blocks fit in {MAX_BYTES / 1e9:.3g} GB",
                                  f"{N} intervals of {n} states x {self.ncol} stages need about "
                                  f"{nbytes / 1e9:.3g} GB; use fewer intervals, stages or states")
         return N
+
+    def _resolving(self, N: int, rates: np.ndarray, period: float, scheme: str) -> int:
+        """The least mesh from N on whose multiplier errors are within their tolerances
+        (:func:`multiplier_tolerance` of ``MESH_SAFETY * mesh_tol``)."""
+        if rates.size == 0:
+            return N
+        order = 2 * self.ncol - (scheme == "radau")
+
+        def excess(N: int) -> float:
+            err, size = multiplier_errors(rates, period, N, self.ncol, scheme)
+            return float(np.max(err / multiplier_tolerance(size, MESH_SAFETY * self.mesh_tol)))
+
+        ratio = excess(N)
+        while ratio > 1.0:
+            if N >= MAX_INTERVALS:
+                raise ParameterError(
+                    "mesh_tol", self.mesh_tol,
+                    f">= {ratio * self.mesh_tol:.2g} for this period (what {MAX_INTERVALS} intervals reach)",
+                    f"the fastest modes of the model (rates up to {np.abs(rates).max():.4g}) need a finer "
+                    f"mesh over the period {period:.4g}; raise the speed Omega, lower k, or set ntst")
+            # the error falls as N^-order: aim just past the tolerance, grow by 10 % to 4x
+            grow = min(4.0, max(1.1, 1.02 * ratio ** (1.0 / order)))
+            N = min(MAX_INTERVALS, int(math.ceil(N * grow)))
+            ratio = excess(N)
+        return N
+
+
+#: Multipliers at least this large are resolved to ``mesh_tol`` by the automatic
+#: mesh; smaller ones (modes that decay by more than a factor 20 over the
+#: period) to :data:`RATE_TOL` in their decay rate.
+MULTIPLIER_FLOOR = 0.05
+
+#: Relative accuracy of the decay rate ``ln|mu| / P`` asked of the multipliers
+#: below :data:`MULTIPLIER_FLOOR` (a multiplier error ``RATE_TOL |mu ln|mu||``).
+RATE_TOL = 1e-5
+
+#: The automatic mesh aims at this fraction of its tolerances: the estimate is
+#: that of the frozen-coefficient linearization about x = 0, and an orbit's own
+#: linearization differs from it by the orbit's amplitude.
+MESH_SAFETY = 0.5
+
+
+@cache
+def _roots(ncol: int, scheme: str) -> tuple[tuple[complex, ...], tuple[complex, ...]]:
+    return tuple(tuple(complex(v) for v in r) for r in stability_roots(ncol, scheme))
+
+
+def multiplier_errors(rates: np.ndarray, period: float, ntst: int, ncol: int,
+                      scheme: str = "gauss") -> tuple[np.ndarray, np.ndarray]:
+    """Multiplier errors of a linear constant-coefficient system on a uniform mesh.
+
+    Collocation of ``x' = J x`` on ``ntst`` intervals of length ``h = P / ntst``
+    is ``ntst`` steps of its Runge-Kutta method, so each eigenvalue lambda of
+    J gives the discrete multiplier ``R(h lambda)^ntst`` (R the method's
+    stability function, from :func:`cranksynth._gauss.stability_roots`) in
+    place of ``exp(lambda P)``.  For a periodic linearization whose
+    coefficients vary little over the period (the rod), J is its average
+    and these are the multipliers' discretization errors to leading order.
+
+    Parameters
+    ----------
+    rates : (r,) complex ndarray
+        Eigenvalues of J [1/time].
+    period : float
+        Period P > 0.
+    ntst : int
+        Mesh intervals, >= 1.
+    ncol : int
+        Collocation points per interval.
+    scheme : {"gauss", "radau"}
+
+    Returns
+    -------
+    error : (r,) ndarray
+        ``|R^ntst - exp(lambda P)| / max(1, |exp(lambda P)|)``: absolute for
+        multipliers inside the unit circle, relative outside (inf where R has
+        a pole).
+    size : (r,) ndarray
+        ``|exp(lambda P)|``, the exact multipliers' moduli (inf beyond overflow).
+    """
+    # a scalar loop: the rate sets are small, and numpy's per-call overhead on
+    # them would cost more than the mesh choice is worth on a warm orbit
+    alpha, beta = _roots(ncol, scheme)
+    h = period / ntst
+    err, size = [], []
+    for lam in np.asarray(rates, complex).ravel().tolist():
+        z, b = lam * h, lam * period
+        num = den = 1.0 + 0.0j
+        for r in alpha:
+            num *= 1.0 - z * r
+        for r in beta:
+            den *= 1.0 - z * r
+        size.append(math.exp(b.real) if b.real < 700.0 else math.inf)
+        if den == 0.0:
+            err.append(math.inf)
+        elif num == 0.0:
+            err.append(min(size[-1], 1.0))
+        else:
+            # both multipliers through their logarithms, scaled by the larger, so
+            # neither overflows (a 2 pi i ambiguity of the logarithm cancels)
+            a = ntst * cmath.log(num / den)
+            c = max(a.real, b.real)
+            e = math.exp(c - max(b.real, 0.0)) * abs(cmath.exp(a - c) - cmath.exp(b - c))
+            err.append(e if math.isfinite(e) else math.inf)
+    return np.array(err), np.array(size)
+
+
+def multiplier_tolerance(size: np.ndarray, tol: float) -> np.ndarray:
+    """The error allowed each multiplier of modulus ``size`` for a tolerance ``tol``:
+    ``tol`` from :data:`MULTIPLIER_FLOOR` up, below it the larger of ``tol`` and
+    ``RATE_TOL |mu ln|mu||`` (the decay rate to ``RATE_TOL`` relative)."""
+    out = [tol if not 0.0 < v < MULTIPLIER_FLOOR else max(tol, RATE_TOL * v * abs(math.log(v)))
+           for v in np.asarray(size, float).ravel().tolist()]
+    return np.array(out)
 
 
 def mesh_refinement(system) -> float:
@@ -189,10 +323,34 @@ def mesh_refinement(system) -> float:
     return max(1.0, float(xi) / 0.05)
 
 
-def intervals_for(system, options: CollocationOptions, period: float) -> int:
-    """The mesh size of an orbit of ``period`` of a configured system."""
+def intervals_for(system, options: CollocationOptions, period: float, omega: float | None = None) -> int:
+    """The mesh size of an orbit of ``period`` of a configured system.
+
+    With ``options.ntst`` None: h_max over the period (:func:`mesh_refinement`
+    for the rod's length ratio), refined until every mode of the model's
+    linearization about x = 0 (:func:`linear_rates`,
+    averaged over the forcing period at ``omega``) has its multiplier within
+    its tolerance (:func:`multiplier_tolerance` of ``options.mesh_tol``,
+    estimated by :func:`multiplier_errors`), unless the model says
+    ``mesh_resolves_modes = False`` (the distributed rod).  The fastest mode
+    retained sets the mesh where its multiplier matters: a mode damped to
+    |mu| = 1e-15 over the period needs no resolution, a lightly damped one
+    does.
+
+    Parameters
+    ----------
+    system : Design or Configured
+    options : CollocationOptions
+    period : float
+        The orbit's period ``2 pi k / omega``.
+    omega : float, optional
+        The forcing frequency; None: ``2 pi / period`` (k = 1).
+    """
     m = system.model
-    return options.intervals(period, mesh_refinement(system), m.n, m.np)
+    rates = None
+    if options.ntst is None and m.mesh_resolves_modes:
+        rates = linear_rates(system, 2 * math.pi / period if omega is None else float(omega))
+    return options.intervals(period, mesh_refinement(system), m.n, m.np, rates, collocation_scheme(m))
 
 
 # ---------------------------------------------------------------------------
@@ -394,6 +552,98 @@ def stage_evaluator(model: Model, count: int, columns: tuple[int, ...] | None = 
     if callable(make):
         return make(count, columns)
     return _StageEvaluator(model, count, columns)
+
+
+#: Forcing-phase samples of :func:`averaged_jacobian` (a Gauss rule is exact for
+#: the trigonometric polynomials of the rod's kinematics to far below rounding).
+AVERAGE_POINTS = 64
+
+#: Samples of the averaged Jacobian whose eigenvalues size the automatic mesh
+#: (:func:`linear_rates`): the mesh needs the rates to a few digits only.
+RATE_POINTS = 16
+
+
+@cache
+def _phase_rule(points: int) -> tuple[np.ndarray, np.ndarray]:
+    s, w = np.polynomial.legendre.leggauss(points)
+    return (s + 1.0) / 2.0, w / 2.0
+
+
+@cache
+def _jacobian_evaluator(model: Model, points: int):
+    return stage_evaluator(model, points)
+
+
+def _averaged(model: Model, p: np.ndarray, points: int) -> np.ndarray:
+    omega = float(p[-1])
+    if omega == 0.0:
+        s, w = np.zeros(1), np.ones(1)
+    else:
+        s, w = _phase_rule(points)
+    blocks = _jacobian_evaluator(model, s.size)(s * (2 * math.pi / max(omega, 1e-300)), 0.0, p)
+    return np.einsum("q,qij->ij", w, blocks[:, :, 1:1 + model.n])
+
+
+def averaged_jacobian(system, omega: float = 0.0, points: int = AVERAGE_POINTS) -> np.ndarray:
+    """df/dx at the state x = 0, averaged over one forcing period.
+
+    Parameters
+    ----------
+    system : Design or Configured
+    omega : float, default 0
+        Forcing frequency, >= 0; at 0 the Jacobian at t = 0 (the rod at rest).
+    points : int
+        Gauss-Legendre points of the average over ``[0, 2 pi / omega]``, 1..1024.
+
+    Returns
+    -------
+    (n, n) ndarray
+        The frozen-coefficient (time-averaged) linearization [1/time]: the
+        parametric terms of zero mean drop out.
+    """
+    check_system(system, "system")
+    omega = check_nonnegative("omega", omega)
+    points = check_int("points", points, 1, 1024)
+    return _averaged(system.model, np.asarray(system.vector(omega), float), points)
+
+
+@lru_cache(maxsize=1024)
+def _rates(model: Model, p: tuple) -> np.ndarray:
+    J = _averaged(model, np.asarray(p, float), RATE_POINTS)
+    if model.n == 2:
+        # the single-mode rod's 2 x 2 in closed form: in a sweep every design
+        # asks once, and numpy's eigvals costs more than the rest of the mesh choice
+        (a, b), (c, d) = J.tolist()
+        m, r = 0.5 * (a + d), cmath.sqrt(0.25 * (a - d) ** 2 + b * c)
+        return np.array([m + r, m - r])
+    return np.linalg.eigvals(J)
+
+
+def linear_rates(system, omega: float) -> np.ndarray:
+    """The eigenvalues of the linearization about x = 0, averaged over a forcing period.
+
+    Each lightly damped mode of the model contributes a pair
+    ``-zeta w +- i w sqrt(1 - zeta^2)``: the rates the collocation mesh must
+    resolve for the Floquet multipliers of every mode (:func:`intervals_for`).
+    Taken at omega rounded to 3 significant digits and cached per model and
+    parameter vector.
+
+    Parameters
+    ----------
+    system : Design or Configured
+    omega : float
+        Forcing frequency, > 0.
+
+    Returns
+    -------
+    (n,) complex ndarray
+        Eigenvalues [1/time], in no particular order.
+    """
+    # omega to 3 significant digits: the mesh needs the rates to a few digits,
+    # and nearby speeds (a warm start's) then share one evaluation
+    w = float(f"{float(omega):.3g}")
+    p = tuple(float(v) for v in system.vector(w))
+    return _rates(system.model, p).copy()
 
 
 def has_values(model: Model) -> bool:
@@ -1825,7 +2075,7 @@ def periodic_orbit(design, omega: float, guess: PeriodicOrbit | None = None,
     if guess is not None and not isinstance(guess, PeriodicOrbit):
         raise ParameterError("guess", type(guess).__name__, "a PeriodicOrbit (or None)")
     P = 2 * math.pi * k / omega
-    system = collocation_system(design.model, opts.ncol, intervals_for(design, opts, P), k)
+    system = collocation_system(design.model, opts.ncol, intervals_for(design, opts, P, omega), k)
     p = np.asarray(design.vector(omega), float)
     def solve(make, max_iter: int, stall: int | None = None, min_damping: float = 1e-4):
         return lambda: solve_collocation(system, p, *make(), opts.tol, max_iter, min_damping, stall)

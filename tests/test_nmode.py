@@ -45,13 +45,27 @@ def test_modes_at_rest_are_pinned_pinned_and_decay_as_mu2_n4():
     # so the smallest multiplier exp(-mu2 4^4 T): at Omega = 1.5 it is 5e-10, which the
     # product of the transfer matrices resolves to about 1e-16 / 5e-10 relative (at
     # Omega = 0.05 it would be exp(-643): lost to rounding, see docs/numerics.md).  The
-    # automatic mesh resolves the forcing and mode 1, not mode 4's free period 2 pi / 16
-    # (quasi-static at these speeds, its multiplier tiny): 96 intervals resolve it too.
+    # automatic mesh (36 intervals) holds that multiplier to mesh_tol in absolute terms
+    # only (its exponent 4e-6 off): 96 intervals resolve its decay rate to 1e-8.
     orb = cs.periodic_orbit(d, 1.5, options=cs.CollocationOptions(ntst=96))
     assert orb.multipliers.shape == (8,)
     re = np.sort(np.log(np.abs(orb.multipliers)) / orb.period)
     want = np.sort(np.repeat(-0.02 * np.arange(1, 5) ** 4, 2))
     assert np.allclose(re, want, rtol=1e-5)
+
+
+def test_every_modes_decay_rate_is_resolved_at_low_speed_by_default():
+    """At Omega 0.3 (period 21) and light damping the multipliers of modes 2 and 3
+    matter (|mu| 0.51 and 0.034): the automatic mesh resolves them, not only the
+    forcing.  On h_max's 53 intervals mode 3 decayed at -0.16109 for -0.162 and
+    mode 2's multiplier was 4e-6 off."""
+    mu2 = 0.002
+    d = cs.Design(S=0.5, xi=1e-5, mu2=mu2, modes=3)
+    orb = cs.periodic_orbit(d, 0.3)
+    re = np.sort(np.log(np.abs(orb.multipliers)) / orb.period)
+    # the linear modes at xi -> 0: q_n'' + 2 mu2 n^4 q_n' + n^4 q_n = 0, decay rate -mu2 n^4
+    want = np.sort(np.repeat(-mu2 * np.arange(1, 4) ** 4, 2))
+    assert np.allclose(re, want, rtol=1e-5, atol=0)
 
 
 def test_one_mode_galerkin_rod_is_the_galerkin_variant():

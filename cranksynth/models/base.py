@@ -80,6 +80,12 @@ class Model:
         is checked for periodicity with its period, since the collocation
         closes x(0) = x(P) for any right-hand side and an orbit of a system
         that is not periodic would not repeat.
+    mesh_resolves_modes : bool
+        Whether the automatic collocation mesh is refined until the
+        multipliers of every mode of the linearization about x = 0 are
+        resolved (:func:`cranksynth.collocation.intervals_for`; True by
+        default).  The distributed rod says False: its axial and shear modes
+        would set the mesh (docs/limitations.md).
     position_states : int
         d > 0 declares the second-order structure ``x = (q, s)`` with
         ``q' = v(p) * s`` (v a positive vector that depends on the parameters
@@ -115,6 +121,7 @@ class Model:
     output_bound: float = math.inf
     periodic_forcing: bool = False
     position_states: int = 0
+    mesh_resolves_modes: bool = True
 
     # identity comparison and hashing: caches hold one compiled function per model object
     __hash__ = object.__hash__
@@ -449,3 +456,4 @@ def check_system(system: object, name: str = "system") -> object:
         raise ParameterError(name, type(system).__name__,
                              "a configured system: a cranksynth.Design or model.at(...)")
     return system
+
