@@ -354,8 +354,8 @@ def test_orbit_command_notes_a_mesh_too_coarse_for_its_multipliers(monkeypatch, 
     assert np.max(np.abs(np.sort_complex(orb.multipliers) - np.sort_complex(sh.multipliers))) < 1e-8
     # on 4 intervals the same orbit's multipliers are off: the command must say so
     real = col.intervals_for
-    monkeypatch.setattr(col, "intervals_for", lambda system, options, period:
-                        4 if options.ntst is None else real(system, options, period))
+    monkeypatch.setattr(col, "intervals_for", lambda system, options, period, omega=None:
+                        4 if options.ntst is None else real(system, options, period, omega))
     coarse = cs.periodic_orbit(cs.Design(S=0.5, xi=0.05, mu2=0.02), 1.5)
     assert np.max(np.abs(np.sort_complex(coarse.multipliers) - np.sort_complex(sh.multipliers))) > 1e-6
     rc, out, err = run(argv, capsys)
