@@ -1282,12 +1282,20 @@ def _cmd_report(args: argparse.Namespace) -> int:
     if not args.quiet:
         n = len([f for f in path.parent.iterdir() if f.suffix == ".png"])
         print(f"report written: {path} ({n} figures, data.json) in {time.perf_counter() - t0:.1f} s")
-    if res.failures:
-        what = res.failures[0] if len(res.failures) == 1 else (
-            f"{len(res.failures)} sections failed: " + "; ".join(res.failures))
+    if args.verbose:
+        for msg in res.failures:            # the full messages, iteration histories included
+            print(f"cranksynth: detail: {_one_line(msg)}", file=sys.stderr)
+    if res.incomplete:
+        # the verdict at the operating speed, or an optimization the study asked for, is missing
+        what = "; ".join(res.incomplete)
         print(f"cranksynth: numerical failure: {what} (the report shows what was computed)",
               file=sys.stderr)
         return 1
+    if not args.quiet:
+        for name, d in res.data.items():
+            if isinstance(d, dict) and d.get("reason"):
+                print(f"cranksynth: note: section {name} not computed: {_one_line(d['reason'])}",
+                      file=sys.stderr)
     return 0
 
 
@@ -1304,6 +1312,9 @@ def _register_report(p: argparse.ArgumentParser) -> None:
                         "working, home or root directory or their parents)")
     p.add_argument("--quick", action="store_true", help="reduced grids (a fast check of the pipeline)")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    p.add_argument("--verbose", action="store_true",
+                   help="print the full message of each section that could not be computed (with its "
+                        "iteration history; the page gives one line)")
 
 
 COMMANDS["report"] = ("run a study (default: the embedded one) and write an HTML report with figures "

@@ -90,8 +90,13 @@ def fig(r: Renderer, figs: dict, name: str, caption: str, alt: str) -> str:
 
 
 def failed(r: Renderer, section: str) -> str:
-    if r.has(f"{section}.error"):
-        return f'<div class="fail">This section failed numerically: {r.text(section + ".error")}</div>'
+    """Why a section has no numbers, in one line: left out by the range rule (``not_studied``),
+    or not computed (``reason``; the full message with its iteration history stays in
+    data.json under ``error``)."""
+    if r.has(f"{section}.not_studied"):
+        return f'<div class="note">Not studied: {r.text(section + ".not_studied")}.</div>'
+    if r.has(f"{section}.reason"):
+        return f'<div class="fail">This section could not be computed: {r.text(section + ".reason")}.</div>'
     return ""
 
 
@@ -124,9 +129,9 @@ def hardware(r: Renderer, key: str) -> str:
 # ---------------------------------------------------------------------------
 
 
-def _margin_row(r: Renderer, k: str, title: str) -> list[str]:
+def _margin_row(r: Renderer, k: str, title: str, far: tuple[str, ...] = ()) -> list[str]:
     if not r.has(k):
-        return [esc(title), "none in the computed range", "", "", ""]
+        return [esc(title), "none in the studied range" + _far_resonances(r, far), "", "", ""]
     side = r.get(f"{k}.side")
     where = {"inside": "the operating speed is inside", "above": "above", "below": "below"}[side]
     edge = speed(r, f"{k}.edge_omega", f"{k}.edge_rpm")
@@ -139,6 +144,46 @@ def _margin_row(r: Renderer, k: str, title: str) -> list[str]:
         margin,
         r.num(f"{k}.margin_percent", "+.1f", "%") + bound,
     ]
+
+
+def _far_resonances(r: Renderer, keys: tuple[str, ...]) -> str:
+    """ "; the primary resonance, 55000 rpm, is far above the operating speed (16 times)" for
+    those of the resonances ``keys`` that the studied range does not cover."""
+    parts = []
+    for i, res in enumerate(r.get("range.resonances") or []):
+        if res["key"] in keys and not res["studied"] and res["side"] == "above":
+            k = f"range.resonances.{i}"
+            at = speed(r, k + ".omega", k + ".rpm", fmt=".4g")
+            parts.append(f"the {r.text(k + '.name')} at {at} is far above the operating speed "
+                         f"({r.num(k + '.ratio', '.3g')} times)")
+    return ("; " + "; ".join(parts)) if parts else ""
+
+
+def _range_text(r: Renderer) -> str:
+    """The studied range in rpm and why it is that range."""
+    if not r.has("range"):
+        return ""
+    rng = " to ".join(speed(r, f"range.omega.{i}", f"range.rpm.{i}", fmt=".4g") for i in (0, 1))
+    if r.get("range.centred"):
+        why = (f"the operating speed's neighbourhood ({r.num('range.neighbourhood.0', 'g')} to "
+               f"{r.num('range.neighbourhood.1', 'g')} times it) and every resonance below it or at most "
+               f"{r.num('range.factor', 'g')} times above it, with a margin on each side (the rod's first "
+               f"natural frequency at rest is Omega = {r.num('range.first_frequency', '.6g')})")
+    else:
+        why = "as the study file gives it (response.omega)"
+    studied, far = [], []
+    for i, res in enumerate(r.get("range.resonances") or []):
+        k = f"range.resonances.{i}"
+        item = (f"the {r.text(k + '.name')} at {speed(r, k + '.omega', k + '.rpm', fmt='.4g')} "
+                f"({r.num(k + '.ratio', '.3g')} times the operating speed)")
+        (studied if res["studied"] else far).append(item)
+    out = f"<p><b>Speeds studied:</b> {rng}, {why}."
+    if studied:
+        out += " In it: " + "; ".join(studied) + "."
+    if far:
+        out += (" Not studied, far " + ("above" if r.get("range.centred") else "outside") + ": "
+                + "; ".join(far) + ".")
+    return out + "</p>"
 
 
 def _avoid_rows(r: Renderer) -> list[list[str]]:
@@ -206,7 +251,7 @@ def section_verdict(r: Renderer, figs: dict) -> str:
                 f"{r.num('verdict.stress.allowable_mpa', '.4g')}&nbsp;MPa"
             )
     head += ".</p>"
-    out = [head]
+    out = [head, _range_text(r)]
     for key in ("reasons", "cautions"):
         items = r.get(f"verdict.{key}") or []
         if items:
@@ -222,9 +267,10 @@ def section_verdict(r: Renderer, figs: dict) -> str:
             "rod that resonates badly, not a prediction.</div>"
         )
     rows = [
-        _margin_row(r, "verdict.nearest.fold_region", "nearest fold region (jump)"),
-        _margin_row(r, "verdict.nearest.instability", "nearest instability interval"),
-        _margin_row(r, "verdict.nearest.superharmonic", "nearest superharmonic peak"),
+        _margin_row(r, "verdict.nearest.fold_region", "nearest fold region (jump)", ("primary",)),
+        _margin_row(r, "verdict.nearest.instability", "nearest instability interval", ("parametric",)),
+        _margin_row(r, "verdict.nearest.superharmonic", "nearest superharmonic peak",
+                    ("superharmonic_3", "superharmonic_2")),
     ]
     out.append(
         "<h3>Margins of the operating speed</h3>"
@@ -234,7 +280,7 @@ def section_verdict(r: Renderer, figs: dict) -> str:
     thr = r.num("speeds_to_avoid.threshold", "g")
     out.append(
         "<h3>Speeds to avoid</h3>"
-        + (table(["speed", "from", "what happens"], rows) if rows else "<p>None in the computed range.</p>")
+        + (table(["speed", "from", "what happens"], rows) if rows else "<p>None in the studied range.</p>")
         + f'<p class="small">From the located folds and period doublings of the response, the '
         f"principal parametric instability interval, and the superharmonic peaks of the run-up sweep "
         f"whose harmonic is at least {thr} of the first harmonic at that speed.</p>"
@@ -566,7 +612,7 @@ def _interval_rows(r: Renderer) -> list[list[str]]:
 
 
 def section_instability(r: Renderer, figs: dict) -> str:
-    if not r.has("instability"):
+    if not r.has("instability") or r.has("instability.not_studied"):
         return failed(r, "instability")
     out = [warnings_of(r, "instability")]
     status = r.get("instability.status")

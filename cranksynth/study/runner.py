@@ -41,6 +41,7 @@ Examples
 from __future__ import annotations
 
 import math
+import re
 import time
 import warnings
 from collections.abc import Callable
@@ -55,10 +56,14 @@ from ..stress import VALIDITY
 from . import serialize as ser
 from . import slender
 from . import verdict as vd
+from .ranges import RESONANCES, StudyRange, study_range
 from .spec import (
+    DEFAULT_STUDY,
+    QUICK_OVERRIDES,
     describe_design,
     describe_rod,
     design_of,
+    merge,
     rod_title,
     study_problem,
     study_spec,
@@ -77,12 +82,18 @@ class StudyResult:
     objects : dict
         Branches, orbits, curves, the optimization result (for the figures).
     failures : list of str
-        Sections that failed numerically (also recorded in ``data``).
+        Sections that failed numerically (also recorded in ``data``), each with its full
+        message.
+    incomplete : list of str
+        What the study was asked for and could not give, one line each: the verdict at the
+        operating speed (its section failed), an optimization that failed or did not succeed
+        (``cranksynth report`` exits 1 on these, 0 when only other sections failed).
     """
 
     data: dict
     objects: dict = field(default_factory=dict)
     failures: list = field(default_factory=list)
+    incomplete: list = field(default_factory=list)
 
 
 class _Steps:
@@ -148,6 +159,9 @@ class StudyRun:
         The parametric resonance searched (instability, tongue).
     problem : DesignProblem or None
         The design problem to optimize.
+    centre : StudyRange or None
+        The range rule's result when the study is centred on its operating speed
+        (:func:`centred_spec`); None when the study gives its range.
     data, objects : dict
         What the sections fill (see :class:`StudyResult`).
     bar : progress bar
@@ -166,8 +180,10 @@ class StudyRun:
     objects: dict
     bar: _Steps | None = None
     failures: list = field(default_factory=list)
+    incomplete: list = field(default_factory=list)
     start: Design | None = None
     subject: str = "design"
+    centre: StudyRange | None = None
 
     def note(self, text: str) -> None:
         self.data["notes"].append(text)
@@ -175,6 +191,120 @@ class StudyRun:
     @property
     def validity(self) -> float:
         return float((self.spec.get("verdict") or {}).get("validity", VALIDITY))
+
+
+# ---------------------------------------------------------------------------
+# the studied range
+# ---------------------------------------------------------------------------
+
+def centred_spec(spec: dict, design: Design, scales: Scales | None, quick: bool) -> StudyRange:
+    """Fill in the ranges a study centred on its operating speed leaves None
+    (``spec.CENTRED_KEYS``) from the operating speed and the rod's first natural frequency
+    at rest (:func:`cranksynth.study.ranges.study_range`), in place.
+
+    Returns
+    -------
+    StudyRange
+
+    Raises
+    ------
+    ParameterError
+        A ``harmonics.omega`` the file gives that misses the derived response range.
+    """
+    from ..modal import natural_frequencies
+
+    rng = study_range(given_operating(spec, scales),
+                      float(natural_frequencies(design, omega=0.0, kind="transverse")[0]))
+    lo, hi = rng.omega
+    spec["response"]["omega"] = [lo, hi]
+    grids = merge(DEFAULT_STUDY, QUICK_OVERRIDES, ()) if quick else DEFAULT_STUDY
+    h = spec["harmonics"]
+    if h["omega"] is None:
+        h["omega"] = [lo, hi, grids["harmonics"]["omega"][2]]
+    elif not max(h["omega"][0], lo) < min(h["omega"][1], hi):
+        raise ParameterError("harmonics.omega", h["omega"], f"a range overlapping the studied range "
+                             f"Omega {lo:.4g}..{hi:.4g} (from the operating speed: give response.omega "
+                             "to study another)")
+    sh = spec["superharmonic"]
+    if sh["S"] is None:
+        # the default grid, widened to twice the design's S so that the design lies inside it
+        s_hi = max(float(grids["superharmonic"]["S"][1]), 2.0 * design.S)
+        sh["S"] = [0.0, s_hi, grids["superharmonic"]["S"][2]]
+    if sh["orders"] is None:
+        sh["orders"] = rng.orders
+    return rng
+
+
+def range_data(run: StudyRun) -> dict:
+    """The studied range, why it is that range, and each resonance of ``ranges.RESONANCES``
+    with its speed and whether the range covers it (in rpm for an SI rod)."""
+    from . import ranges
+
+    w, u, c = operating_omega(run), run.units, run.centre
+    if c is not None:
+        rows = c.resonances
+    else:
+        # a range the study gives: the resonances at the single-mode rod's multiples of Omega = 1
+        rows = [ranges.Resonance(k, name, m, m / w, bool(run.lo <= m <= run.hi))
+                for k, name, m, _ in RESONANCES]
+    return {"centred": c is not None, "omega": [ser.finite(run.lo), ser.finite(run.hi)],
+            "rpm": [u.rpm(run.lo), u.rpm(run.hi)], "operating_omega": ser.finite(w),
+            "operating_rpm": u.rpm(w), "neighbourhood": list(ranges.NEIGHBOURHOOD),
+            "factor": ranges.RESONANCE_FACTOR,
+            "first_frequency": ser.finite(c.first_frequency) if c is not None else None,
+            "resonances": [{"key": r.key, "name": r.name, "omega": ser.finite(r.omega), "rpm": u.rpm(r.omega),
+                            "ratio": ser.finite(r.ratio), "studied": r.studied,
+                            "side": "above" if r.ratio > 1.0 else "below"} for r in rows]}
+
+
+def far_above(run: StudyRun, keys: tuple[str, ...]) -> str:
+    """ "the principal parametric resonance at 115400 rpm (Omega 2) is far above the operating
+    speed (32 times)" for the resonances ``keys`` a centred study's range does not cover ("" if it
+    covers one, and for a study that gives its range)."""
+    rows = [r for r in run.data["range"]["resonances"] if r["key"] in keys]
+    if run.centre is None or not rows or any(r["studied"] for r in rows):
+        return ""
+    parts = [f"the {r['name']} at " + (f"{r['rpm']:.0f} rpm (Omega {r['omega']:.4g})" if r["rpm"] is not None
+                                       else f"Omega {r['omega']:.4g}") for r in rows]
+    times = ", ".join(f"{r['ratio']:.3g}" for r in rows)
+    return (f"{' and '.join(parts)} {'is' if len(rows) == 1 else 'are'} far above the operating speed "
+            f"({times} times; the study covers resonances up to {run.data['range']['factor']:g} times it)")
+
+
+#: Sections a study centred on its operating speed leaves out when the resonances they are about
+#: lie far above it (a study file that gives response.omega studies its own range instead).
+FAR_SECTIONS = {"instability": ("parametric",), "tongue": ("parametric",),
+                "superharmonic": ("superharmonic_2", "superharmonic_3")}
+
+
+def not_studied(run: StudyRun, name: str) -> str:
+    """Why a centred study leaves section ``name`` out ("" when it computes it)."""
+    if run.centre is None or name not in FAR_SECTIONS:
+        return ""
+    if name == "superharmonic" and run.spec["superharmonic"]["orders"]:
+        return ""                       # orders the file gives, or those the range covers
+    return far_above(run, FAR_SECTIONS[name])
+
+
+#: A speed in a failure's message ("Omega=0.7375").
+_OMEGA = re.compile(r"Omega ?= ?([0-9]+(?:\.[0-9]*)?(?:e[-+]?[0-9]+)?)")
+
+
+def failure_reason(exc: BaseException, run: StudyRun) -> str:
+    """One line for a section that could not be computed: the failure's first clause (the
+    iteration histories of the full message go to data.json and ``--verbose``), its speeds in
+    rpm, and the speed from which the response exceeds the model's validity bound."""
+    text = exc.message if isinstance(exc, ConvergenceError) else str(exc)
+    text = " ".join(text.split(": ", 1)[0].split())
+    speeds = [float(m.group(1)) for m in _OMEGA.finditer(text)]
+    if run.units.si:
+        text = _OMEGA.sub(lambda m: f"{m.group(0)} ({run.units.rpm(float(m.group(1))):.0f} rpm)", text)
+    onset = (run.data.get("response") or {}).get("validity_from")
+    if onset and (not speeds or max(speeds) >= onset["omega"]):
+        at = f"{onset['rpm']:.0f} rpm" if onset.get("rpm") is not None else f"Omega {onset['omega']:.4g}"
+        text += (f" (the response is beyond the model's validity, max |v|/L > {run.validity:g}, from {at} "
+                 "up)")
+    return text
 
 
 # ---------------------------------------------------------------------------
@@ -280,6 +410,21 @@ def _flag_amplitudes(run: StudyRun, d: dict) -> None:
             p["bending_mpa"] = ser.finite(peak_stress(sp.orbit, run.scales).bending / 1e6)
     d["peak"]["beyond_validity"] = bool(d["peak"]["amplitude"] > run.validity)
     d["n_beyond_validity"] = int(np.sum(np.asarray(run.objects["branch"].amplitude) > run.validity))
+    w = validity_onset(run.objects["branch"], run.validity)
+    d["validity_from"] = None if w is None else {"omega": ser.finite(w), "rpm": run.units.rpm(w)}
+
+
+def validity_onset(branch, bound: float) -> float | None:
+    """The lowest speed at which the branch's amplitude exceeds ``bound`` (linear between the
+    two points that straddle it; the point's own speed where the branch starts beyond it),
+    None where it never does."""
+    w, a = np.asarray(branch.omega, float), np.asarray(branch.amplitude, float)
+    out = [float(w[i]) for i in np.flatnonzero(a > bound)
+           if i == 0 or a[i - 1] > bound]       # the branch starts (or a joined run restarts) beyond it
+    for i in np.flatnonzero((a[:-1] <= bound) & (a[1:] > bound) | (a[:-1] > bound) & (a[1:] <= bound)):
+        f = (bound - a[i]) / (a[i + 1] - a[i])
+        out.append(float(w[i] + f * (w[i + 1] - w[i])))
+    return min(out) if out else None
 
 
 def stress_available(run: StudyRun) -> bool:
@@ -347,12 +492,18 @@ def _widened(a: float, b: float) -> tuple[float, float]:
 
 def operating_omega(run: StudyRun) -> float:
     """The operating speed in Omega (the middle of the range if none was given)."""
-    op = run.spec.get("operating") or {}
+    w = given_operating(run.spec, run.scales)
+    return 0.5 * (run.lo + run.hi) if w is None else w
+
+
+def given_operating(spec: dict, scales: Scales | None) -> float | None:
+    """The operating speed a study gives, in Omega (None if it gives none)."""
+    op = spec.get("operating") or {}
     if "rpm" in op:                       # study_spec: only with an SI rod
-        return run.scales.omega_from_rpm(float(op["rpm"]))
+        return scales.omega_from_rpm(float(op["rpm"]))
     if "omega" in op:
         return float(op["omega"])
-    return 0.5 * (run.lo + run.hi)
+    return None
 
 
 def section_operating(run: StudyRun) -> None:
@@ -565,8 +716,10 @@ def section_modal(run: StudyRun) -> None:
     dist = run.design.distributed
     # the distributed rod's check against the Galerkin rods is its own section
     conv = (n, n + 1) if m_cfg.get("convergence", True) and n < MAX_MODES and not dist else None
+    # a centred study far below the parametric resonance compares no instability widths
+    near = None if far_above(run, FAR_SECTIONS["instability"]) else run.near
     cb, mc, data = modal_result(run.design, run.scales, (run.lo, run.hi), orders=tuple(m_cfg["orders"]),
-                                samples=int(m_cfg.get("samples", 60)), convergence=conv, near=run.near)
+                                samples=int(m_cfg.get("samples", 60)), convergence=conv, near=near)
     run.objects["campbell"] = cb
     data.pop("command")
     data.pop("design")
@@ -685,6 +838,7 @@ def _optimize(run: StudyRun):
         # as it is for `cranksynth optimize`; the report still shows what was reached
         msg = f"design optimization did not succeed: {res.message}"
         run.failures.append(msg)
+        run.incomplete.append(" ".join(msg.split()))
         run.note(msg)
     return res
 
@@ -801,9 +955,22 @@ def sections_for(run: StudyRun) -> list:
     return todo
 
 
+#: Sections without which a study is incomplete (StudyResult.incomplete): the verdict at the
+#: operating speed needs the first two; an optimization runs only when the study asks for one.
+INCOMPLETE_WITHOUT = ("operating", "verdict", "optimization")
+
+
 def _run_section(run: StudyRun, name: str, text: str, fn, required: bool, timings: dict) -> None:
     run.bar.start(name, text)
     t0 = time.perf_counter()
+    far = not_studied(run, name)
+    if far:
+        run.data[name] = ({"parameter": run.spec["tongue"].get("parameter", "xi"), "available": False,
+                           "note": f"No instability tongue: {far}."} if name == "tongue"
+                          else {"not_studied": far})
+        timings[name] = 0.0
+        run.bar.finish()
+        return
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
@@ -819,7 +986,10 @@ def _run_section(run: StudyRun, name: str, text: str, fn, required: bool, timing
         if not isinstance(run.data.get(name), dict):
             run.data[name] = {}
         run.data[name]["error"] = str(exc)
-        run.note(msg)
+        run.data[name]["reason"] = reason = failure_reason(exc, run)
+        run.note(f"Not computed: {text}: {reason}.")
+        if name in INCOMPLETE_WITHOUT:
+            run.incomplete.append(f"{text}: {reason}")
     finally:
         timings[name] = time.perf_counter() - t0
         run.bar.finish()
@@ -892,13 +1062,17 @@ def run_study(spec: dict | None = None, quick: bool = False, progress: bool = Tr
 
         if not isinstance(problem, DesignProblem):
             raise ParameterError("problem", problem, "a DesignProblem or None")
+    centre = None
+    if spec["response"]["omega"] is None:
+        centre = centred_spec(spec, design, scales, quick)
     lo, hi = (float(w) for w in spec["response"]["omega"])
     data: dict = {"schema": "cranksynth.report/1", "kind": "study", "title": spec.get("name", ""),
                   "description": spec.get("description", ""), "notes": list(spec.get("notes", []))}
     run = StudyRun(spec=spec, design=design, scales=scales, units=ser.Units(scales), lo=lo, hi=hi,
                    near=float(spec["instability"]["near"]), problem=problem, data=data,
                    objects={"design": design, "scales": scales}, start=design,
-                   subject=analyse if problem is not None else "design")
+                   subject=analyse if problem is not None else "design", centre=centre)
+    data["range"] = range_data(run)
     data["subject"] = run.subject
     todo = sections_for(run)
     if design.distributed:
@@ -919,4 +1093,4 @@ def run_study(spec: dict | None = None, quick: bool = False, progress: bool = Tr
         source=source, options={"collocation": CollocationOptions(), "continuation": ContinuationOptions()},
         started=started, quick=bool(quick), timings={k: ser.finite(v) for k, v in timings.items()}, spec=spec)
     data["failures"] = list(run.failures)
-    return StudyResult(data=data, objects=run.objects, failures=run.failures)
+    return StudyResult(data=data, objects=run.objects, failures=run.failures, incomplete=run.incomplete)

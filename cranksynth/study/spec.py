@@ -332,7 +332,12 @@ def study_spec(spec: dict | None = None, quick: bool = False) -> dict:
         or ``false`` skips the optimization).  Other tables change only the
         keys given.  A study of a dimensionless ``design`` without an
         ``operating`` table takes the middle of the response range as its
-        operating speed (an rpm needs an SI rod).
+        operating speed (an rpm needs an SI rod).  A study with its own rod or
+        design runs no optimization unless it has an ``optimization`` table;
+        with an ``operating`` speed and no ``response.omega`` it is centred on
+        that speed (:func:`centred`): ``response.omega``, ``harmonics.omega``,
+        ``superharmonic.S`` and ``superharmonic.orders`` it does not give are
+        None here and derived by the runner (:mod:`cranksynth.study.ranges`).
     quick : bool
         Apply :data:`QUICK_OVERRIDES` (coarser grids) for tests.
 
@@ -360,6 +365,7 @@ def study_spec(spec: dict | None = None, quick: bool = False) -> dict:
         out = merge(out, QUICK_OVERRIDES, ())
     if out.get("optimization") is False:
         out["optimization"] = None
+    _own_rod(out, spec)
     if is_distributed(out) and out.get("optimization") and not spec.get("optimization"):
         # the default problem is the single-mode rod's: on the distributed rod one evaluation of
         # it (the instability width and 18 orbit samples with their gradients, what each SCP
@@ -380,12 +386,43 @@ def study_spec(spec: dict | None = None, quick: bool = False) -> dict:
     if "rpm" in out["operating"] and out.get("rod") is None:
         raise ParameterError("operating.rpm", out["operating"]["rpm"], "only with an SI [rod] table "
                              "(rpm needs omega_1t); give operating.omega for a dimensionless [design]")
+    if out["response"]["omega"] is None or out["harmonics"]["omega"] is None:
+        return out                      # checked by the runner once the range is derived
     lo, hi = out["response"]["omega"]
     w_lo, w_hi, _ = out["harmonics"]["omega"]
     if not max(w_lo, lo) < min(w_hi, hi):
         raise ParameterError("harmonics.omega", out["harmonics"]["omega"],
                              f"a range overlapping response.omega = [{lo:g}, {hi:g}]")
     return out
+
+
+#: The ranges a study centred on its operating speed derives when its file does not give them
+#: (None in the full specification until the runner fills them in, study.ranges).
+CENTRED_KEYS = (("response", "omega"), ("harmonics", "omega"), ("superharmonic", "S"),
+                ("superharmonic", "orders"))
+
+
+def centred(spec: dict) -> bool:
+    """Whether a user's study is centred on its operating speed: it has its own rod (``rod`` or
+    ``design``) and ``operating`` speed and no ``response.omega`` (study.ranges)."""
+    return bool(("rod" in spec or "design" in spec) and spec.get("operating")
+                and "omega" not in (spec.get("response") or {}))
+
+
+def _own_rod(out: dict, spec: dict) -> None:
+    """What the default study's settings do not carry over to a study of its own rod: the
+    ranges (a centred study derives them, None until then) and the default problem."""
+    if centred(spec):
+        # the default rod's ranges would study speeds this rod never reaches: the runner derives
+        # each range the file does not give from its operating speed (study.ranges)
+        for table, key in CENTRED_KEYS:
+            if key not in (spec.get(table) or {}):
+                out[table][key] = None
+    if ("rod" in spec or "design" in spec) and "optimization" not in spec and not is_distributed(out):
+        # the default problem is the default rod's (its S and mu2 ranges, its band Omega 0.3..0.8)
+        out["optimization"] = None
+        out["notes"] = [*out.get("notes", []), "No design optimization: this study has no [optimization] "
+                        "table (a design problem for its own rod)."]
 
 
 def is_distributed(spec: dict) -> bool:
@@ -608,9 +645,8 @@ def _problem_study(raw: dict) -> tuple[dict, object]:
         spec["operating"] = {"omega": 0.5 * (lo + hi)}
     spec.setdefault("name", f"Design problem: {prob.name}")
     spec["notes"] = notes
-    if prob.base.distributed:
-        # the problem is the report's optimization: no default problem to set aside (and note)
-        spec["optimization"] = False
+    # the problem is the report's optimization: no default problem to set aside (and note)
+    spec["optimization"] = False
     _report_spec_errors(spec)
     return spec, prob
 
