@@ -183,6 +183,11 @@ def _range_text(r: Renderer) -> str:
     if far:
         out += (" Not studied, far " + ("above" if r.get("range.centred") else "outside") + ": "
                 + "; ".join(far) + ".")
+    if r.has("response.validity_from"):
+        out += (f" The response exceeds the model's validity bound (max |v| / L = "
+                f"{r.num('design.validity', 'g')}) from "
+                f"{speed(r, 'response.validity_from.omega', 'response.validity_from.rpm', fmt='.4g')} up: "
+                "the numbers beyond it describe a rod that resonates badly, not a prediction.")
     return out + "</p>"
 
 
@@ -507,9 +512,11 @@ def section_response(r: Renderer, figs: dict) -> str:
 
 
 def section_operating(r: Renderer, figs: dict) -> str:
-    if not r.has("operating"):
+    if not r.has("operating.omega"):
         return failed(r, "operating")
     si = si_on(r)
+    beyond_text = (f'<div class="fail">{r.text("operating.validity_reason")}.</div>'
+                   if r.has("operating.validity_reason") else "")
     rows = [
         ["crank speed", r.num("operating.rpm", ".6g", "rpm") if si else "&ndash;"],
         ["frequency ratio Omega", r.num("operating.omega", ".6g")],
@@ -551,6 +558,7 @@ def section_operating(r: Renderer, figs: dict) -> str:
             + ([r.num(f"{k}.amplitude_mm", ".4g")] if si else [])
         )
     out = [
+        beyond_text,
         warnings_of(r, "operating"),
         '<div class="grid2"><div>',
         table(["quantity", "value"], rows, {1}),

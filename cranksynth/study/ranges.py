@@ -18,6 +18,11 @@ over :func:`study_range`:
 * a resonance further above is named, not studied: "far above the operating
   speed (x times)".
 
+The harmonic content (the run-up sweep whose superharmonic peaks the verdict
+lists) covers the same range up to :data:`HARMONICS_TOP` (:func:`harmonics_range`):
+the superharmonic peaks lie below it, and a run-up through the primary resonance
+jumps at its folds.
+
 Nothing here solves anything; the first natural frequency is the caller's
 (``cranksynth.natural_frequencies`` of the rod at rest).
 """
@@ -43,6 +48,17 @@ RESONANCES: tuple[tuple[str, str, float, float], ...] = (
     ("primary", "primary resonance", 1.0, 0.15),
     ("parametric", "principal parametric resonance", 2.0, 0.25),
 )
+
+
+#: The harmonic content of a study runs up to this speed (Omega), below the primary resonance
+#: (the default study's 0.85): beyond, a run-up jumps at the primary's folds.
+HARMONICS_TOP = 0.85
+
+
+def harmonics_range(lo: float, hi: float) -> tuple[float, float]:
+    """The run-up sweep's range inside a study's [lo, hi]: up to :data:`HARMONICS_TOP`, or all
+    of it when the study lies above that."""
+    return (lo, min(hi, HARMONICS_TOP)) if lo < HARMONICS_TOP else (lo, hi)
 
 
 @dataclass(frozen=True)

@@ -56,7 +56,7 @@ from ..stress import VALIDITY
 from . import serialize as ser
 from . import slender
 from . import verdict as vd
-from .ranges import RESONANCES, StudyRange, study_range
+from .ranges import RESONANCES, StudyRange, harmonics_range, study_range
 from .spec import (
     DEFAULT_STUDY,
     QUICK_OVERRIDES,
@@ -220,7 +220,7 @@ def centred_spec(spec: dict, design: Design, scales: Scales | None, quick: bool)
     grids = merge(DEFAULT_STUDY, QUICK_OVERRIDES, ()) if quick else DEFAULT_STUDY
     h = spec["harmonics"]
     if h["omega"] is None:
-        h["omega"] = [lo, hi, grids["harmonics"]["omega"][2]]
+        h["omega"] = [*harmonics_range(lo, hi), grids["harmonics"]["omega"][2]]
     elif not max(h["omega"][0], lo) < min(h["omega"][1], hi):
         raise ParameterError("harmonics.omega", h["omega"], f"a range overlapping the studied range "
                              f"Omega {lo:.4g}..{hi:.4g} (from the operating speed: give response.omega "
@@ -261,8 +261,10 @@ def far_above(run: StudyRun, keys: tuple[str, ...]) -> str:
     """ "the principal parametric resonance at 115400 rpm (Omega 2) is far above the operating
     speed (32 times)" for the resonances ``keys`` a centred study's range does not cover ("" if it
     covers one, and for a study that gives its range)."""
+    if run.centre is None:
+        return ""
     rows = [r for r in run.data["range"]["resonances"] if r["key"] in keys]
-    if run.centre is None or not rows or any(r["studied"] for r in rows):
+    if not rows or any(r["studied"] for r in rows):
         return ""
     parts = [f"the {r['name']} at " + (f"{r['rpm']:.0f} rpm (Omega {r['omega']:.4g})" if r["rpm"] is not None
                                        else f"Omega {r['omega']:.4g}") for r in rows]
@@ -301,10 +303,18 @@ def failure_reason(exc: BaseException, run: StudyRun) -> str:
         text = _OMEGA.sub(lambda m: f"{m.group(0)} ({run.units.rpm(float(m.group(1))):.0f} rpm)", text)
     onset = (run.data.get("response") or {}).get("validity_from")
     if onset and (not speeds or max(speeds) >= onset["omega"]):
-        at = f"{onset['rpm']:.0f} rpm" if onset.get("rpm") is not None else f"Omega {onset['omega']:.4g}"
-        text += (f" (the response is beyond the model's validity, max |v|/L > {run.validity:g}, from {at} "
-                 "up)")
+        text += (f" (the response is beyond the model's validity, max |v|/L > {run.validity:g}, from "
+                 f"{validity_onset_text(run)} up)")
     return text
+
+
+def validity_onset_text(run: StudyRun) -> str:
+    """ "14539 rpm" (or "Omega 0.2906"): where the response first exceeds the validity bound
+    ("" where it never does or no response was computed)."""
+    onset = (run.data.get("response") or {}).get("validity_from")
+    if not onset:
+        return ""
+    return f"{onset['rpm']:.0f} rpm" if onset.get("rpm") is not None else f"Omega {onset['omega']:.4g}"
 
 
 # ---------------------------------------------------------------------------
@@ -518,6 +528,13 @@ def section_operating(run: StudyRun) -> None:
     run.objects["operating_orbit"] = orb
     run.data["operating"] = ser.orbit_data(orb, run.units, int(run.spec["harmonics"]["kmax"]))
     run.data["operating"]["beyond_validity"] = bool(orb.amplitude > run.validity)
+    if orb.amplitude > run.validity:
+        at = f"{run.units.rpm(w):.0f} rpm (Omega {w:.4g})" if run.units.si else f"Omega {w:.4g}"
+        onset = validity_onset_text(run)
+        run.data["operating"]["validity_reason"] = (
+            f"The response at the operating speed {at} is beyond the model's validity: max |v|/L = "
+            f"{orb.amplitude:.3g} > {run.validity:g}" + (f"; the response exceeds it from {onset} up" if onset
+                                                       else ""))
     if stress_available(run):
         from ..stress import peak_stress
 

@@ -29,6 +29,7 @@ from ..params import (
     Design,
     Scales,
 )
+from .ranges import harmonics_range
 
 #: The default study.  A 0.5 m steel connecting rod of 20 mm x 4 mm section
 #: bending about its weak axis, a 5 mm crank radius and a 157 g slider: in
@@ -418,6 +419,11 @@ def _own_rod(out: dict, spec: dict) -> None:
         for table, key in CENTRED_KEYS:
             if key not in (spec.get(table) or {}):
                 out[table][key] = None
+    elif ("rod" in spec or "design" in spec) and "omega" in (spec.get("response") or {}) \
+            and "omega" not in (spec.get("harmonics") or {}):
+        # the run-up sweep follows the file's range, not the default rod's 0.3..0.85
+        h = out["harmonics"]
+        h["omega"] = [*harmonics_range(*out["response"]["omega"]), h["omega"][2]]
     if ("rod" in spec or "design" in spec) and "optimization" not in spec and not is_distributed(out):
         # the default problem is the default rod's (its S and mu2 ranges, its band Omega 0.3..0.8)
         out["optimization"] = None
