@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import math
 import re
+from html import unescape
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -32,10 +33,9 @@ ENGINE = EXAMPLES / "engine_rod.toml"
 
 def _steady_state(design, omega: float, samples: int = 64):
     """(t, states (samples, 2)) over the last forcing period of a DOP853 run from rest long
-    enough (t >= 1500) for the free vibration to decay below 1e-12 (its rate is mu2 >= 0.02)."""
-    assert design.mu2 >= 0.02
+    enough (t >= 32 / mu2) for the free vibration, decaying like exp(-mu2 t), to fall by e^-32."""
     period = 2.0 * math.pi / omega
-    n = math.ceil(1500.0 / period)
+    n = math.ceil(32.0 / design.mu2 / period)
     t = np.linspace((n - 1) * period, n * period, samples)
     return t, reference.trace(design, omega, [0.0, 0.0], t, rtol=1e-11, atol=1e-13).T
 
@@ -43,7 +43,7 @@ def _steady_state(design, omega: float, samples: int = 64):
 def _page_text(path: Path) -> str:
     html = path.read_text()
     html = re.sub(r"<img[^>]*>|<style.*?</style>|<script.*?</script>", " ", html, flags=re.S)
-    return " ".join(re.sub(r"<[^>]+>", " ", html).split())
+    return " ".join(unescape(re.sub(r"<[^>]+>", " ", html)).replace("\xa0", " ").split())
 
 
 def _check_operating(data: dict, design, omega: float) -> None:
@@ -183,6 +183,7 @@ def test_compressor_rod_report_is_about_its_operating_speed(tmp_path, capsys):
     assert rng["centred"] and rng["omega"][0] < w < rng["omega"][1]
     assert rng["rpm"] == pytest.approx([900.0, 14400.0], rel=1e-12)       # 0.25x and 4x of 3600 rpm
     assert d["response"]["omega_range"] == rng["omega"] and d["response"]["complete"]
+    assert d["response"]["n_points"] >= runner.CENTRED_RESPONSE_STEPS       # a curve, not a polygon
     _check_operating(d, design, w)
     # no optimization was asked for, none ran; the resonances far above are named, not studied
     assert d["optimization"] is None and "optimization" not in d["provenance"]["timings"]

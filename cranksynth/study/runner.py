@@ -257,6 +257,25 @@ def range_data(run: StudyRun) -> dict:
                             "side": "above" if r.ratio > 1.0 else "below"} for r in rows]}
 
 
+#: A centred study's response takes at least this many steps over its range: the default
+#: step limit (0.1 in arclength) crosses the quasi-static response of a rod far below its
+#: resonances, 0.016..0.25 for the compressor rod, in 7 points, a polygon on the page.
+CENTRED_RESPONSE_STEPS = 40
+
+
+def response_options(run: StudyRun):
+    """The frequency response's continuation options: the defaults, with the step limit of a
+    centred study set so that the branch has about :data:`CENTRED_RESPONSE_STEPS` points or
+    more over the range."""
+    from ..continuation import ContinuationOptions
+
+    if run.centre is None:
+        return None
+    base = ContinuationOptions()
+    ds_max = min(base.ds_max, (run.hi - run.lo) / CENTRED_RESPONSE_STEPS)
+    return ContinuationOptions(ds_max=ds_max, ds0=min(base.ds0, ds_max))
+
+
 def far_above(run: StudyRun, keys: tuple[str, ...]) -> str:
     """ "the principal parametric resonance at 115400 rpm (Omega 2) is far above the operating
     speed (32 times)" for the resonances ``keys`` a centred study's range does not cover ("" if it
@@ -390,7 +409,7 @@ def section_response(run: StudyRun) -> None:
     def cb(w: float) -> None:
         run.bar.fraction((w - lo) / (hi - lo))
 
-    br = frequency_response(run.design, omega=(lo, hi), progress=cb)
+    br = frequency_response(run.design, omega=(lo, hi), options=response_options(run), progress=cb)
     run.objects["branch"] = br
     d = ser.branch_data(br, units)
     d.update({"omega_range": [lo, hi], "rpm_range": [units.rpm(lo), units.rpm(hi)],
