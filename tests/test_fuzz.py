@@ -44,6 +44,7 @@ import cranksynth as cs
 from cranksynth import cli
 from cranksynth.design import CertificateOptions, SCPOptions
 from cranksynth.study import TABLE_KEYS, load_rod_file, load_study_file, study_spec
+from cranksynth.study.spec import centred
 
 #: area -> [tried, behaved]; printed by conftest.py's pytest_terminal_summary.
 COUNTS: dict[str, list[int]] = defaultdict(lambda: [0, 0])
@@ -693,7 +694,9 @@ def scratch(tmp_path_factory) -> Path:
 def _study_check(spec_prob):
     spec, prob = spec_prob
     full = study_spec(spec)
-    assert isinstance(full["response"]["omega"], (list, tuple))
+    # a study centred on its operating speed has its range derived by the runner (study.ranges)
+    assert isinstance(full["response"]["omega"], (list, tuple)) or (
+        centred(spec) and full["response"]["omega"] is None)
 
 
 def test_fuzz_study_files(scratch):
