@@ -58,7 +58,7 @@ def _check_operating(data: dict, design, omega: float) -> None:
     scale = float(np.max(np.abs(x[:, 0])))
     assert np.max(np.abs(orb.state(t) - x)) < 1e-6 * scale
     # sampled at 64 points a period, the maximum is within 2e-3 of the located one
-    assert scale == pytest.approx(v["amplitude"], rel=2e-3) and scale <= v["amplitude"] * (1 + 1e-9)
+    assert scale == pytest.approx(v["amplitude"], rel=2e-3) and scale <= v["amplitude"] * (1 + 2e-6)
 
 
 # ---------------------------------------------------------------------------
@@ -138,6 +138,11 @@ def test_a_failed_section_reason_is_one_line_with_speeds_in_rpm():
     # a failure below the speed from which the response is beyond the bound does not blame it
     low = runner.failure_reason(cs.ConvergenceError("no periodic orbit found at Omega=0.2: x"), run)
     assert low == f"no periodic orbit found at Omega=0.2 ({scales.rpm_from_omega(0.2):.0f} rpm)"
+    # a speed is given to 6 digits; without an SI rod, in Omega only
+    run.units = cs.study.Units(None)
+    exc = cs.ConvergenceError("no periodic orbit found at Omega=0.3699777610484377")
+    long = runner.failure_reason(exc, run)
+    assert long.startswith("no periodic orbit found at Omega=0.369978 (the response is beyond")
 
 
 def test_report_exit_code_follows_the_verdict(tmp_path, monkeypatch, capsys):

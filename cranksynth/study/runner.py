@@ -318,8 +318,12 @@ def failure_reason(exc: BaseException, run: StudyRun) -> str:
     text = exc.message if isinstance(exc, ConvergenceError) else str(exc)
     text = " ".join(text.split(": ", 1)[0].split())
     speeds = [float(m.group(1)) for m in _OMEGA.finditer(text)]
-    if run.units.si:
-        text = _OMEGA.sub(lambda m: f"{m.group(0)} ({run.units.rpm(float(m.group(1))):.0f} rpm)", text)
+
+    def at(m: re.Match) -> str:
+        w = float(m.group(1))
+        return f"Omega={w:.6g}" + (f" ({run.units.rpm(w):.0f} rpm)" if run.units.si else "")
+
+    text = _OMEGA.sub(at, text)
     onset = (run.data.get("response") or {}).get("validity_from")
     if onset and (not speeds or max(speeds) >= onset["omega"]):
         text += (f" (the response is beyond the model's validity, max |v|/L > {run.validity:g}, from "
