@@ -33,6 +33,8 @@ MODULES = [
                              "design_label", "stability_segments", "branch_pieces"],
      "Figures in the dissertation's style."),
     ("cranksynth.study", None, "Studies: the specification, the runner, the numbers."),
+    ("cranksynth.study.ranges", ["study_range", "StudyRange", "Resonance", "harmonics_range"],
+     "The speed range of a study centred on its operating speed, and the resonances it covers."),
     ("cranksynth.study.verdict", ["unstable_bands", "fold_regions", "speeds_to_avoid", "margins",
                                   "hardware_flags", "verdict"],
      "Bands from located points, speeds to avoid, margins, hardware plausibility, the verdict."),
