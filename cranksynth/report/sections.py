@@ -170,7 +170,7 @@ def _range_text(r: Renderer) -> str:
                f"{r.num('range.factor', 'g')} times above it, with a margin on each side (the rod's first "
                f"natural frequency at rest is Omega = {r.num('range.first_frequency', '.6g')})")
     else:
-        why = "as the study file gives it (response.omega)"
+        why = "the range the study gives (response.omega)"
     studied, far = [], []
     for i, res in enumerate(r.get("range.resonances") or []):
         k = f"range.resonances.{i}"
