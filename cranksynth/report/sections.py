@@ -90,8 +90,13 @@ def fig(r: Renderer, figs: dict, name: str, caption: str, alt: str) -> str:
 
 
 def failed(r: Renderer, section: str) -> str:
-    if r.has(f"{section}.error"):
-        return f'<div class="fail">This section failed numerically: {r.text(section + ".error")}</div>'
+    """Why a section has no numbers, in one line: left out by the range rule (``not_studied``),
+    or not computed (``reason``; the full message with its iteration history stays in
+    data.json under ``error``)."""
+    if r.has(f"{section}.not_studied"):
+        return f'<div class="note">Not studied: {r.text(section + ".not_studied")}.</div>'
+    if r.has(f"{section}.reason"):
+        return f'<div class="fail">This section could not be computed: {r.text(section + ".reason")}.</div>'
     return ""
 
 
@@ -124,9 +129,9 @@ def hardware(r: Renderer, key: str) -> str:
 # ---------------------------------------------------------------------------
 
 
-def _margin_row(r: Renderer, k: str, title: str) -> list[str]:
+def _margin_row(r: Renderer, k: str, title: str, far: tuple[str, ...] = ()) -> list[str]:
     if not r.has(k):
-        return [esc(title), "none in the computed range", "", "", ""]
+        return [esc(title), "none in the studied range" + _far_resonances(r, far), "", "", ""]
     side = r.get(f"{k}.side")
     where = {"inside": "the operating speed is inside", "above": "above", "below": "below"}[side]
     edge = speed(r, f"{k}.edge_omega", f"{k}.edge_rpm")
@@ -139,6 +144,51 @@ def _margin_row(r: Renderer, k: str, title: str) -> list[str]:
         margin,
         r.num(f"{k}.margin_percent", "+.1f", "%") + bound,
     ]
+
+
+def _far_resonances(r: Renderer, keys: tuple[str, ...]) -> str:
+    """ "; the primary resonance, 55000 rpm, is far above the operating speed (16 times)" for
+    those of the resonances ``keys`` that the studied range does not cover."""
+    parts = []
+    for i, res in enumerate(r.get("range.resonances") or []):
+        if res["key"] in keys and not res["studied"] and res["side"] == "above":
+            k = f"range.resonances.{i}"
+            at = speed(r, k + ".omega", k + ".rpm", fmt=".4g")
+            parts.append(f"the {r.text(k + '.name')} at {at} is far above the operating speed "
+                         f"({r.num(k + '.ratio', '.3g')} times)")
+    return ("; " + "; ".join(parts)) if parts else ""
+
+
+def _range_text(r: Renderer) -> str:
+    """The studied range in rpm and why it is that range."""
+    if not r.has("range"):
+        return ""
+    rng = " to ".join(speed(r, f"range.omega.{i}", f"range.rpm.{i}", fmt=".4g") for i in (0, 1))
+    if r.get("range.centred"):
+        why = (f"the operating speed's neighbourhood ({r.num('range.neighbourhood.0', 'g')} to "
+               f"{r.num('range.neighbourhood.1', 'g')} times it) and every resonance below it or at most "
+               f"{r.num('range.factor', 'g')} times above it, with a margin on each side (the rod's first "
+               f"natural frequency at rest is Omega = {r.num('range.first_frequency', '.6g')})")
+    else:
+        why = "the range the study gives (response.omega)"
+    studied, far = [], []
+    for i, res in enumerate(r.get("range.resonances") or []):
+        k = f"range.resonances.{i}"
+        item = (f"the {r.text(k + '.name')} at {speed(r, k + '.omega', k + '.rpm', fmt='.4g')} "
+                f"({r.num(k + '.ratio', '.3g')} times the operating speed)")
+        (studied if res["studied"] else far).append(item)
+    out = f"<p><b>Speeds studied:</b> {rng}, {why}."
+    if studied:
+        out += " In it: " + "; ".join(studied) + "."
+    if far:
+        out += (" Not studied, far " + ("above" if r.get("range.centred") else "outside") + ": "
+                + "; ".join(far) + ".")
+    if r.has("response.validity_from"):
+        out += (f" The response exceeds the model's validity bound (max |v| / L = "
+                f"{r.num('design.validity', 'g')}) from "
+                f"{speed(r, 'response.validity_from.omega', 'response.validity_from.rpm', fmt='.4g')} up: "
+                "the numbers beyond it describe a rod that resonates badly, not a prediction.")
+    return out + "</p>"
 
 
 def _avoid_rows(r: Renderer) -> list[list[str]]:
@@ -206,7 +256,7 @@ def section_verdict(r: Renderer, figs: dict) -> str:
                 f"{r.num('verdict.stress.allowable_mpa', '.4g')}&nbsp;MPa"
             )
     head += ".</p>"
-    out = [head]
+    out = [head, _range_text(r)]
     for key in ("reasons", "cautions"):
         items = r.get(f"verdict.{key}") or []
         if items:
@@ -222,9 +272,10 @@ def section_verdict(r: Renderer, figs: dict) -> str:
             "rod that resonates badly, not a prediction.</div>"
         )
     rows = [
-        _margin_row(r, "verdict.nearest.fold_region", "nearest fold region (jump)"),
-        _margin_row(r, "verdict.nearest.instability", "nearest instability interval"),
-        _margin_row(r, "verdict.nearest.superharmonic", "nearest superharmonic peak"),
+        _margin_row(r, "verdict.nearest.fold_region", "nearest fold region (jump)", ("primary",)),
+        _margin_row(r, "verdict.nearest.instability", "nearest instability interval", ("parametric",)),
+        _margin_row(r, "verdict.nearest.superharmonic", "nearest superharmonic peak",
+                    ("superharmonic_3", "superharmonic_2")),
     ]
     out.append(
         "<h3>Margins of the operating speed</h3>"
@@ -234,7 +285,7 @@ def section_verdict(r: Renderer, figs: dict) -> str:
     thr = r.num("speeds_to_avoid.threshold", "g")
     out.append(
         "<h3>Speeds to avoid</h3>"
-        + (table(["speed", "from", "what happens"], rows) if rows else "<p>None in the computed range.</p>")
+        + (table(["speed", "from", "what happens"], rows) if rows else "<p>None in the studied range.</p>")
         + f'<p class="small">From the located folds and period doublings of the response, the '
         f"principal parametric instability interval, and the superharmonic peaks of the run-up sweep "
         f"whose harmonic is at least {thr} of the first harmonic at that speed.</p>"
@@ -482,9 +533,11 @@ def section_response(r: Renderer, figs: dict) -> str:
 
 
 def section_operating(r: Renderer, figs: dict) -> str:
-    if not r.has("operating"):
+    if not r.has("operating.omega"):
         return failed(r, "operating")
     si = si_on(r)
+    beyond_text = (f'<div class="fail">{r.text("operating.validity_reason")}.</div>'
+                   if r.has("operating.validity_reason") else "")
     rows = [
         ["crank speed", r.num("operating.rpm", ".6g", "rpm") if si else "&ndash;"],
         ["frequency ratio Omega", r.num("operating.omega", ".6g")],
@@ -526,6 +579,7 @@ def section_operating(r: Renderer, figs: dict) -> str:
             + ([r.num(f"{k}.amplitude_mm", ".4g")] if si else [])
         )
     out = [
+        beyond_text,
         warnings_of(r, "operating"),
         '<div class="grid2"><div>',
         table(["quantity", "value"], rows, {1}),
@@ -599,7 +653,7 @@ def _neither_end(r: Renderer) -> bool:
 
 
 def section_instability(r: Renderer, figs: dict) -> str:
-    if not r.has("instability"):
+    if not r.has("instability") or r.has("instability.not_studied"):
         return failed(r, "instability")
     out = [warnings_of(r, "instability")]
     status = r.get("instability.status")
