@@ -94,8 +94,9 @@ def add_design_flags(p: argparse.ArgumentParser) -> None:
     g.add_argument("--mu4", type=float, default=None, help="slider friction, >= 0 [0]")
     g.add_argument("--variant", choices=ALL_VARIANTS, default=None,
                    help="the rod equation: (4.21) as printed (default for one mode), consistent with "
-                        "(4.20), the Galerkin projection of (4.14) (default for --modes > 1), or the "
-                        "chapter-2 distributed rod (default with --eta; with --physical: the rod file's "
+                        "(4.20), the Galerkin projection of (4.14) (default for --modes > 1), the "
+                        "reduced exact rod (1..8 modes; docs/exact.md), or the chapter-2 distributed "
+                        "rod (default with --eta; with --physical: the rod file's "
                         "section, model = \"distributed\")")
     g.add_argument("--modes", type=int, default=None, metavar="N",
                    help=f"flexural modes sin(n pi x), n = 1..N, 1..{MAX_MODES} [1]; more than one "
@@ -172,8 +173,8 @@ def design_from_args(args: argparse.Namespace, distributed: str | None = ""):
     given = next((k for k, v in dist.items() if v is not None), None)
     if given is not None:
         raise ParameterError(f"--{given}", dist[given], "only with --eta (the distributed rod)")
-    if modes is not None and modes > 1 and variant not in (None, "galerkin"):
-        raise ParameterError("--variant", variant, "galerkin (or no --variant) with --modes > 1")
+    if modes is not None and modes > 1 and variant not in (None, "galerkin", "exact"):
+        raise ParameterError("--variant", variant, "galerkin, exact (or no --variant) with --modes > 1")
     return Design(**vals, variant=variant, modes=modes or 1), None
 
 

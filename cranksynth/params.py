@@ -17,7 +17,7 @@ import numpy as np
 
 from .errors import ParameterError, check_finite, check_int, check_nonnegative, check_positive
 from .models import continuum
-from .models.rod import MAX_MODES, VARIANTS, RodModel, rod
+from .models.rod import MODAL_VARIANTS, VARIANTS, RodModel, check_modes, rod
 
 #: Names of the design parameters, in the order the model's parameter vector uses.
 DESIGN_FIELDS = ("S", "xi", "mu2", "mu3", "mu4")
@@ -132,14 +132,12 @@ class Design:
             name = "alpha2" if self.alpha2 is not None else "alpha3"
             raise ParameterError(name, getattr(self, name), "None (the default) unless eta is given",
                                  "the shear flexibility and rotary inertia belong to the distributed rod")
-        object.__setattr__(self, "modes", check_int("modes", self.modes, 1, MAX_MODES))
         if self.variant is None:
-            object.__setattr__(self, "variant", "printed" if self.modes == 1 else "galerkin")
-        if self.variant not in VARIANTS:
-            raise ParameterError("variant", self.variant, " or ".join(map(repr, VARIANTS)))
-        if self.modes > 1 and self.variant != "galerkin":
-            raise ParameterError("variant", self.variant, "'galerkin' with modes > 1",
-                                 "the printed and consistent forms are single-mode equations")
+            modes = check_int("modes", self.modes, 1, max(MODAL_VARIANTS.values()))
+            object.__setattr__(self, "variant", "printed" if modes == 1 else "galerkin")
+        if self.variant not in ALL_VARIANTS:
+            raise ParameterError("variant", self.variant, " or ".join(map(repr, ALL_VARIANTS)))
+        object.__setattr__(self, "modes", check_modes(self.variant, self.modes))
 
     def _check_distributed(self) -> None:
         if self.variant not in (None, DISTRIBUTED):

@@ -382,7 +382,7 @@ def _argv_design(draw, cmd: str, paths, argv: list) -> None:
     design = {"--S": _num(st.floats(0.0, 2.0)), "--xi": _num(st.floats(0.001, 0.1)),
               "--mu2": _num(st.floats(0.01, 0.05)), "--mu3": _num(st.floats(0.0, 0.01)),
               "--mu4": _num(st.floats(0.0, 0.01)), "--case": _num(st.integers(-2, 30)),
-              "--variant": st.sampled_from(["printed", "consistent", "exact", ""]),
+              "--variant": st.sampled_from(["printed", "consistent", "exakt", ""]),
               # the distributed rod's flags: refused values only (a valid distributed orbit or
               # response costs seconds to minutes)
               "--eta": st.sampled_from(["0", "-0.01", "0.5", "nan", "abc", ""]),

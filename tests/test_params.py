@@ -34,7 +34,7 @@ def test_xi_message_says_why():
 
 def test_unknown_variant():
     with pytest.raises(cs.ParameterError) as exc:
-        cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exact")
+        cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exakt")
     assert exc.value.name == "variant"
 
 

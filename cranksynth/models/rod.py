@@ -25,12 +25,16 @@ import numpy as np
 from ..errors import ParameterError, check_int
 from ..model import PARAMETERS, Symbols, linear_response, rhs_expression
 from ..model import VARIANTS as PRINTED_FORMS
-from . import galerkin
+from . import exact, galerkin
 from .base import Model, check_in_domain
 
 #: The forms of the rod equation: (4.21) as printed, (4.20) made dimensionless,
-#: and the Galerkin projection of the PDE (any number of modes).
-VARIANTS = (*PRINTED_FORMS, "galerkin")
+#: the Galerkin projection of the PDE (any number of modes), and the reduced exact
+#: rod (:mod:`cranksynth.models.exact`, the distributed rod's eta -> 0 limit).
+VARIANTS = (*PRINTED_FORMS, "galerkin", "exact")
+
+#: The variants with more than one mode, and the most modes of each.
+MODAL_VARIANTS = {"galerkin": galerkin.MAX_MODES, "exact": exact.MAX_MODES}
 
 PI = math.pi
 
@@ -66,13 +70,10 @@ class RodModel(Model):
     def __init__(self, variant: str, modes: int = 1) -> None:
         if variant not in VARIANTS:
             raise ParameterError("variant", variant, " or ".join(map(repr, VARIANTS)))
-        modes = check_int("modes", modes, 1, MAX_MODES)
-        if modes > 1 and variant != "galerkin":
-            raise ParameterError("variant", variant, "'galerkin' with modes > 1",
-                                 "the printed and consistent forms are single-mode equations")
+        check_modes(variant, modes)
         self.variant = variant
         self.modes = modes
-        self.name = f"rod-{variant}" if modes == 1 else f"rod-galerkin-{modes}"
+        self.name = (f"rod-{variant}" if modes == 1 and variant != "exact" else f"rod-{variant}-{modes}")
         self.n = 2 * modes
         self.parameter_names = PARAMETERS
         self.defaults = {"S": 0.5, "xi": 0.01, "mu2": 0.02, "mu3": 0.0, "mu4": 0.0, "omega": 1.0}
@@ -83,6 +84,8 @@ class RodModel(Model):
         self.output_rate = np.concatenate([np.zeros(modes), w])
 
     def expression(self, t: ca.SX, x: ca.SX, p: ca.SX) -> ca.SX:
+        if self.variant == "exact":
+            return exact.rhs(t, x, p, self.modes)
         if self.variant == "galerkin":
             return galerkin.rhs(t, x, {k: p[i] for i, k in enumerate(PARAMETERS)}, self.modes)
         return rhs_expression(Symbols(t=t, x=x, p=p), self.variant)
@@ -97,7 +100,7 @@ class RodModel(Model):
     def guess(self, values: np.ndarray, omega: float, t: np.ndarray):
         t = np.asarray(t, float)
         xi, mu2 = float(values[1]), float(values[2])
-        if self.variant != "galerkin":
+        if self.variant not in MODAL_VARIANTS:
             # the linear response (4.24)-(4.26): X sin(Omega t - varphi)
             X, ph = linear_response(xi, mu2, omega)
             arg = omega * t - ph
@@ -124,6 +127,10 @@ class RodModel(Model):
         the parameter vector (docs/strength.md)."""
         t = np.atleast_1d(np.asarray(t, float)).ravel()
         states, rates = np.asarray(states, float), np.asarray(rates, float)
+        if self.variant == "exact":
+            raise ParameterError("variant", self.variant,
+                                 "'printed', 'consistent' or 'galerkin' for the axial force",
+                                 "the exact rod's axial force (a constraint multiplier) is not modelled")
         if self.variant != "galerkin":
             return single_mode_axial_force(t, states, rates, p, x, self.variant)
         N = self.modes
@@ -223,8 +230,22 @@ def single_mode_axial_force(t, states, rates, p, x, variant: str = "printed") ->
 
 
 
+def check_modes(variant: str, modes: object) -> int:
+    """``modes`` checked for ``variant`` (ParameterError naming the field and its range):
+    1..12 for "galerkin", 1..8 for "exact", 1 for the printed and consistent forms."""
+    if variant not in VARIANTS:
+        raise ParameterError("variant", variant, " or ".join(map(repr, VARIANTS)))
+    if variant in MODAL_VARIANTS:
+        return check_int("modes", modes, 1, MODAL_VARIANTS[variant])
+    modes = check_int("modes", modes, 1, MAX_MODES)
+    if modes > 1:
+        raise ParameterError("variant", variant, "'galerkin' or 'exact' with modes > 1",
+                             "the printed and consistent forms are single-mode equations")
+    return modes
+
+
 @cache
 def rod(variant: str = "printed", modes: int = 1) -> RodModel:
-    """The shared rod model of a variant ("printed", "consistent", "galerkin")
-    and a number of modes (1..12; more than one with "galerkin" only)."""
+    """The shared rod model of a variant ("printed", "consistent", "galerkin", "exact")
+    and a number of modes (1..12 with "galerkin", 1..8 with "exact", else 1)."""
     return RodModel(variant, modes)

@@ -1,0 +1,389 @@
+"""The exact rod, reduced: N bending modes of the inextensible elastica behind the slider crank.
+
+The eta -> 0 limit of the chapter-2 distributed rod (:mod:`cranksynth.models.distributed`):
+as the slenderness goes to zero the axial strain e0, the shear angle and the rotary
+inertia vanish (the axial field becomes quasi-static and the rod inextensible), and what
+is left is the planar elastica with the distributed rod's exact kinematics, pinned at the
+crank pin A and at the slider pin B, whose pin stays on the slider guide.  This module
+writes its Lagrangian in N bending coordinates and returns the Euler-Lagrange equations
+(docs/exact.md derives every term; docs/derive_exact.py checks the projections with sympy).
+
+Dimensionless as the rest of the toolkit (x in [0, 1] along the rod, v and u over L, t in
+units of 1/omega_1t, energies over rho A L^3 omega_1t^2).  In the frame that turns with the
+rigid rod (origin A, x axis through the rigid-body position of B)::
+
+    v(x, t) = sum_n q_n sin(n pi x) + w x,        w = v(1) = delta tan(phi)
+    u(x, t) = -int_0^x (1 - sqrt(1 - v_z^2)) dz   (inextensible),  delta = -u(1)
+
+w puts the pin B on the guide (v(1) = -u(1) tan phi) and delta is the foreshortening;
+the slider moves by D = -delta / cos(phi) along the guide.  With
+V = the absolute velocity of a material point in frame components (the distributed rod's)::
+
+    T = (1/2) int |V|^2 dx + (S/2) (Z' + D')^2
+    U = (1/(2 pi^4)) int theta_x^2 dx,   theta = asin(v_x)     (exact curvature)
+    R = (mu2/pi^4) int theta_xt^2 dx + (mu3/pi^4) [(Omega - phi' - theta_t(0))^2
+        + (phi' + theta_t(1))^2] + mu4 (Z' + D')^2
+
+and the equations are d/dt dT/dq' - d(T - U)/dq + dR/dq' = 0.  The Lagrangian is kept to
+the fourth order in the coordinates (the equations to the third): the square roots are
+expanded, the rigid-body kinematics are not (exact in xi).  Every x integral is a closed
+form: the fields are finite sums over the functions 1, x, sin(k pi x), k <= 4 N, whose
+products integrate in closed form (:func:`gram`), so the graph has no quadrature loop.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import cache
+
+import casadi as ca
+import numpy as np
+
+from ..errors import ParameterError, check_int
+
+PI = math.pi
+
+#: Names of the entries of the parameter vector (the rod's, omega last).
+PARAMETERS = ("S", "xi", "mu2", "mu3", "mu4", "omega")
+
+#: Most bending modes: mode n decays at mu2 n^4; the graph grows as N^3 (the mass matrix's
+#: solve) and N^2 (the products of the series) and compiles in seconds at N = 8.
+MAX_MODES = 8
+
+
+def check_modes(modes: object) -> int:
+    """``modes`` as an int in 1..:data:`MAX_MODES`, or ParameterError naming the field."""
+    return check_int("modes", modes, 1, MAX_MODES)
+
+
+# --------------------------------------------------------------------------
+# Series arithmetic (lists of SX coefficients; None stands for an exact zero)
+# --------------------------------------------------------------------------
+
+def _add(out: list, i: int, value) -> None:
+    out[i] = value if out[i] is None else out[i] + value
+
+
+def cos_product(a: list, b: list) -> list:
+    """Coefficients of (sum_i a_i cos(i pi x)) (sum_j b_j cos(j pi x)) as a cosine series
+    (cos(i) cos(j) = (cos(i + j) + cos(i - j))/2)."""
+    out = [None] * (len(a) + len(b) - 1)
+    for i, ai in enumerate(a):
+        if ai is None:
+            continue
+        for j, bj in enumerate(b):
+            if bj is None:
+                continue
+            h = 0.5 * ai * bj
+            _add(out, i + j, h)
+            _add(out, abs(i - j), h)
+    return out
+
+
+def sin_cos_product(a: list, b: list, kmax: int) -> list:
+    """Coefficients k = 0..kmax of (sum_i a_i sin(i pi x)) (sum_j b_j cos(j pi x)) as a sine
+    series (sin(i) cos(j) = (sin(i + j) + sin(i - j))/2); higher wavenumbers are dropped."""
+    out = [None] * (kmax + 1)
+    for i, ai in enumerate(a):
+        if ai is None:
+            continue
+        for j, bj in enumerate(b):
+            if bj is None:
+                continue
+            h = 0.5 * ai * bj
+            if i + j <= kmax:
+                _add(out, i + j, h)
+            d = i - j
+            if d != 0 and abs(d) <= kmax:
+                _add(out, abs(d), h if d > 0 else -h)
+    return out
+
+
+def sin_sin_product(a: list, b: list) -> list:
+    """Coefficients of (sum_i a_i sin(i pi x)) (sum_j b_j sin(j pi x)) as a cosine series
+    (sin(i) sin(j) = (cos(i - j) - cos(i + j))/2)."""
+    out = [None] * (len(a) + len(b) - 1)
+    for i, ai in enumerate(a):
+        if ai is None:
+            continue
+        for j, bj in enumerate(b):
+            if bj is None:
+                continue
+            h = 0.5 * ai * bj
+            _add(out, abs(i - j), h)
+            _add(out, i + j, -h)
+    return out
+
+
+def _zero(c):
+    return 0 if c is None else c
+
+
+# --------------------------------------------------------------------------
+# The basis of the fields: b_0 = 1, b_1 = x, b_{1+k} = sin(k pi x), k = 1..kmax
+# --------------------------------------------------------------------------
+
+def gram(kmax: int) -> np.ndarray:
+    """The Gram matrix G_ij = int_0^1 b_i b_j dx of the basis 1, x, sin(k pi x) (k = 1..kmax),
+    in closed form: int x^2 = 1/3, int sin(k pi x) = (1 - (-1)^k)/(k pi),
+    int x sin(k pi x) = -(-1)^k/(k pi), int sin(j pi x) sin(k pi x) = delta_jk / 2."""
+    K = kmax + 2
+    G = np.zeros((K, K))
+    G[0, 0], G[0, 1], G[1, 1] = 1.0, 0.5, 1.0 / 3.0
+    k = np.arange(1, kmax + 1)
+    alt = (-1.0) ** k
+    G[0, 2:] = (1.0 - alt) / (k * PI)
+    G[1, 2:] = -alt / (k * PI)
+    G[2:, 2:] = 0.5 * np.eye(kmax)
+    return G + np.triu(G, 1).T
+
+
+def _integral_from_zero(c: list, K: int) -> list:
+    """int_0^x sum_k c_k cos(k pi z) dz in the basis (length K): c_0 x + sum c_k sin(k pi x)/(k pi)."""
+    out = [None] * K
+    out[1] = c[0]
+    for k in range(1, len(c)):
+        if c[k] is not None:
+            out[1 + k] = c[k] / (k * PI)
+    return out
+
+
+def _vec(c: list) -> ca.SX:
+    return ca.vertcat(*[_zero(v) for v in c])
+
+
+# --------------------------------------------------------------------------
+# The Lagrangian
+# --------------------------------------------------------------------------
+
+#: The kinematic quantities the Lagrangian takes, in the order of the jet :func:`kinematics`
+#: returns: tan(phi), 1/cos(phi) and phi' each with their first two time derivatives
+#: (the momenta carry the first, their time derivatives the second), then the rigid-body
+#: acceleration field a_x = alpha + beta x, a_y = gamma + phi'' x (beta = -phi'^2), the
+#: slider's rigid-body velocity and acceleration Z', Z''.
+JET = ("T", "T1", "T2", "sec", "sec1", "sec2", "phid", "phid1", "phid2", "alpha", "gamma", "Zd", "Zdd")
+
+#: Positions of the chains (quantity, first derivative, second derivative) in :data:`JET`.
+_CHAINS = ((0, 1, 2), (3, 4, 5), (6, 7, 8))
+
+
+@cache
+def _kinematics_function() -> ca.Function:
+    """(t, xi, Omega) -> the jet :data:`JET`, exact (eq. 4.11: sin(phi) = -xi sin(Omega t)),
+    by CasADi's AD of the closed forms in a symbol of its own (so that the model's time may
+    be any expression)."""
+    ts, xi, om = ca.SX.sym("t"), ca.SX.sym("xi"), ca.SX.sym("om")
+    th = om * ts
+    sn, cn = ca.sin(th), ca.cos(th)
+    w = xi * sn
+    cphi = ca.sqrt(1 - w * w)
+    phid = ca.jacobian(-ca.asin(w), ts)
+
+    def d(e):
+        return ca.jacobian(e, ts)
+
+    T, sec = -w / cphi, 1 / cphi
+    Ax, Ay = -xi * om * (sn * cphi + cn * w), xi * om * (cn * cphi - sn * w)   # crank pin velocity
+    Zd = d(xi * cn + cphi)
+    out = [T, d(T), d(d(T)), sec, d(sec), d(d(sec)), phid, d(phid), d(d(phid)),
+           d(Ax) - phid * Ay, d(Ay) + phid * Ax, Zd, d(Zd)]
+    return ca.Function("exact_rod_kinematics", [ts, xi, om], [ca.vertcat(*out)])
+
+
+def kinematics(t, xi, om):
+    """The jet :data:`JET` at time t (SX or float) for the length ratio xi and speed om."""
+    return _kinematics_function()(t, xi, om)
+
+
+def _poly_cos(power: int, k: int) -> float:
+    """int_0^1 x^power cos(k pi x) dx, power 0..2, k >= 0 (closed form)."""
+    if k == 0:
+        return 1.0 / (power + 1)
+    a, sign = k * PI, (-1.0) ** k
+    return (0.0, (sign - 1.0) / a**2, 2.0 * sign / a**2)[power]
+
+
+def _poly_cos_vector(power: int, kmax: int) -> np.ndarray:
+    """int_0^1 x^power cos(k pi x) dx for k = 0..kmax."""
+    return np.array([_poly_cos(power, k) for k in range(kmax + 1)])
+
+
+def energies(jet: ca.SX, q: ca.SX, qd: ca.SX, p: dict, modes: int) -> dict:
+    """The Lagrangian L = T - U and the Rayleigh function R of the module docstring (SX).
+
+    T is the kinetic energy up to total time derivatives (which leave the equations
+    unchanged): its part linear in the elastic fields is written as the potential of the
+    rigid-body acceleration field, -int (a_x u + a_y v) dx - S Z'' D, so that the
+    fourth-order parts of u and D enter through two scalar integrals only.  Returns a dict
+    with ``L``, ``R`` and the fields' scalars ``delta`` (foreshortening), ``w`` (v(1)),
+    ``D`` (the slider's elastic displacement along the guide), ``theta0``, ``theta1`` (the
+    end rotations).  ``jet`` is a symbol of the entries :data:`JET`: time derivatives are
+    taken by AD along (the jet's own derivative, q') (:func:`rate`).
+    """
+    N = check_modes(modes)
+    S, xi, mu2, mu3, mu4, om = (p[k] for k in PARAMETERS)
+    k = {name: jet[i] for i, name in enumerate(JET)}
+    T_, phid, phidd = k["T"], k["phid"], k["phid1"]
+
+    def rate(e):
+        return _rate(e, jet, q, qd)
+
+    n = np.arange(1, N + 1)
+    npi = n * PI
+    s = (1.0 - (-1.0) ** n) / npi                   # int sin(n pi x)
+    c = -((-1.0) ** n) / npi                        # int x sin(n pi x)
+    # v_x of the sine part as a cosine series, its square (wavenumbers 0..2N)
+    a = [None] + [float(npi[i]) * q[i] for i in range(N)]
+    c2 = cos_product(a, a)
+    c2v = ca.vertcat(*[_zero(v) for v in c2])
+    d2 = 0.5 * c2[0]                                # (1/2) int v_x0^2
+    # foreshortening to O(q^4): delta = (1/2)(int v_x0^2 + w^2) + (1/8) int v_x0^4, w = T delta
+    c4 = cos_product(c2, c2)                        # v_x0^4, wavenumbers 0..4N
+    d4 = c4[0] / 8
+    delta = d2 + d4 + 0.5 * (T_ * d2) ** 2
+    w, w2 = T_ * delta, T_ * d2                     # v(1), and to O(q^3)
+    D = -delta * k["sec"]                           # the slider's elastic displacement
+    # the rigid-body acceleration field a_x = alpha + beta x, a_y = gamma + phi'' x
+    alpha, beta, gamma = k["alpha"], -phid**2, k["gamma"]
+    # int u and int x u with u = -int_0^x h, h = v_x^2/2 + v_x^4/8 (v_x = v_x0 + w):
+    # int f u dx = -int h(z) F(z) dz, F(z) = int_z^1 f; here F = alpha (1 - z) + beta (1 - z^2)/2
+    Pw = (alpha + beta / 2, -alpha, -beta / 2)      # F(z) as a quadratic in z
+    i2 = sum(Pw[pw] * ca.dot(c2v, ca.DM(_poly_cos_vector(pw, 2 * N))) for pw in range(3))  # int v_x0^2 F
+    c4v = _vec(c4)
+    i4 = sum(Pw[pw] * ca.dot(c4v, ca.DM(_poly_cos_vector(pw, 4 * N))) for pw in range(3))  # int v_x0^4 F
+    # int v_x0 F = sum n pi q_n int cos(n pi z) F(z)
+    i1 = sum(Pw[pw] * ca.dot(ca.DM([npi[i] * _poly_cos(pw, int(n[i])) for i in range(N)]), q)
+             for pw in range(3))
+    i0 = alpha / 2 + beta / 3                       # int F
+    int_hF = 0.5 * i2 + w * i1 + 0.5 * w * w * i0 + i4 / 8
+    L_lin = (int_hF - gamma * (ca.dot(ca.DM(s), q) + w / 2) - phidd * (ca.dot(ca.DM(c), q) + w / 3)
+             - S * k["Zdd"] * D)
+    # the quadratic part of (1/2) int |V|^2: u2 = -(1/2) int_0^x v_x0^2 over the basis
+    # x, sin(k pi x) (k = 1..2N), u3 = -w v0, v = v0 + w x; to O(q^4), and the sixth-order
+    # parts that are not O(xi) (the rod's and the slider's axial inertia on the exact
+    # foreshortening, u4 = -(1/8) int_0^x v_x0^4 and D with delta to O(q^4))
+    U = ca.vertcat(-0.5 * c2[0], *[-0.5 * _zero(c2[kk]) / (kk * PI) for kk in range(1, 2 * N + 1)])
+    Ut = rate(U)
+    U4t = rate(_vec([-0.125 * _zero(v) for v in _integral_from_zero(c4, 4 * N + 2)[1:]]))
+    G4 = gram(4 * N)[1:, 1:]                        # over x, sin(k pi x), k = 1..4N
+    G = ca.sparsify(ca.DM(G4[:2 * N + 1, :2 * N + 1]))
+    w2d = rate(w2)
+    cq, cqd = ca.dot(ca.DM(c), q), ca.dot(ca.DM(c), qd)
+    int_u2_v0t = U[0] * cqd + 0.5 * ca.dot(U[1:N + 1], qd)
+    int_u2t_v0 = Ut[0] * cq + 0.5 * ca.dot(Ut[1:N + 1], q)
+    xU = ca.DM(G4[0, :2 * N + 1])                   # int x b_j
+    int_xu2, int_xu2t = ca.dot(xU, U), ca.dot(xU, Ut)
+    qq = ca.dot(q, q)
+    Q = (0.25 * ca.dot(qd, qd) + w2d * cqd + w2d**2 / 6                      # (1/2) int v_t^2
+         + 0.5 * phid**2 * (0.5 * qq + 2 * w2 * cq + w2**2 / 3)              # (1/2) phi'^2 int v^2
+         + phid * (int_u2_v0t - int_u2t_v0 + 0.5 * w2d * qq + w2d * int_xu2 - w2 * int_xu2t)
+         + 0.5 * ca.dot(Ut, ca.mtimes(G, Ut)) + 0.5 * phid**2 * ca.dot(U, ca.mtimes(G, U))
+         + ca.dot(Ut, ca.mtimes(ca.sparsify(ca.DM(G4[:2 * N + 1, :])), U4t))  # int u2_t u4_t
+         + 0.5 * S * rate(D) ** 2)
+    # strain energy: theta_x^2 = v_xx^2 / (1 - v_x^2) = v_xx^2 (1 + v_x^2 + v_x^4) + O(q^8);
+    # g = v_xx v_x = (1/2)(v_x0^2)_x is a sine series
+    n4 = ca.DM(npi**4)
+    kk = np.arange(1, 2 * N + 1) * PI
+    g = [None] + [None if c2[1 + j] is None else -0.5 * float(kk[j]) * c2[1 + j] for j in range(2 * N)]
+    g2 = sin_sin_product(g, g)                      # v_xx^2 v_x^2, a cosine series
+    Uel = (0.5 / PI**4) * (0.5 * ca.dot(n4, q * q) + g2[0] + g2[0] * c2[0]
+                           + 0.5 * sum(_zero(g2[j]) * _zero(c2[j]) for j in range(1, 2 * N + 1)))
+    # damping: theta_x = v_xx (1 + v_x^2 / 2) + O(q^5) as a sine series (modes 1..N suffice
+    # to O(q^4) in R, the sines being orthogonal)
+    b = [None] + [-float(npi[i] ** 2) * q[i] for i in range(N)]
+    prod = sin_cos_product(b, c2, N)
+    th_x = ca.vertcat(*[b[j] + 0.5 * _zero(prod[j]) for j in range(1, N + 1)])
+    th_xt = rate(th_x)
+    alt = (-1.0) ** n
+    vx0 = ca.dot(ca.DM(npi), q) + w
+    vx1 = ca.dot(ca.DM(npi * alt), q) + w
+    theta0, theta1 = vx0 + vx0**3 / 6, vx1 + vx1**3 / 6            # asin(v_x) at the pins
+    XBd = k["Zd"] + rate(D)
+    R = ((mu2 / PI**4) * 0.5 * ca.dot(th_xt, th_xt)
+         + (mu3 / PI**4) * ((om - phid - rate(theta0)) ** 2 + (phid + rate(theta1)) ** 2) + mu4 * XBd**2)
+    return {"L": Q + L_lin - Uel, "R": R, "strain": Uel, "delta": delta, "w": w, "D": D,
+            "theta0": theta0, "theta1": theta1}
+
+
+def _rate(e: ca.SX, jet: ca.SX, q: ca.SX, qd: ca.SX) -> ca.SX:
+    """The time derivative of an expression of (jet, q) along (jet', q'): each chain of
+    :data:`JET` shifts by one derivative; the quantities without a chain must not occur
+    in what is differentiated (the rigid-body field enters the potential only)."""
+    shift = [0] * len(JET)
+    for chain in _CHAINS:
+        for lo, hi in zip(chain[:-1], chain[1:], strict=True):
+            shift[lo] = jet[hi]
+    free = [jet[c[-1]] for c in _CHAINS] + [jet[JET.index(k)] for k in ("alpha", "gamma", "Zd", "Zdd")]
+    if any(ca.depends_on(e, f) for f in free):
+        raise RuntimeError("an expression differentiated in time depends on the top of a jet chain")
+    return ca.jtimes(e, ca.vertcat(jet, q), ca.vertcat(*shift, qd))
+
+
+@cache
+def equations_function(modes: int) -> ca.Function:
+    """The Euler-Lagrange equations as ``(jet, q, q', p) -> (M, F)`` with ``M q'' = F``.
+
+    M = d^2 L / dq'^2 (symmetric, I/2 + O(q)); F = dL/dq - d/dt(dL/dq') + M q'' (its part
+    without q'') - dR/dq'.  ``jet`` holds the kinematics :data:`JET` (:func:`kinematics`).
+    Built once per N (cached in the process).
+    """
+    N = check_modes(modes)
+    jet, q, qd = ca.SX.sym("jet", len(JET)), ca.SX.sym("q", N), ca.SX.sym("qd", N)
+    pv = ca.SX.sym("p", len(PARAMETERS))
+    p = {k: pv[i] for i, k in enumerate(PARAMETERS)}
+    e = energies(jet, q, qd, p, N)
+    L = e["L"]
+    mom = ca.gradient(L, qd)
+    M = ca.jacobian(mom, qd)
+    F = ca.gradient(L, q) - _rate(mom, jet, q, qd) - ca.gradient(e["R"], qd)
+    return ca.Function(f"exact_rod_{N}", [jet, q, qd, pv], [M, F], ["jet", "q", "qd", "p"], ["M", "F"])
+
+
+def rhs(t: ca.SX, x: ca.SX, p: ca.SX, modes: int) -> ca.SX:
+    """First-order form ``x' = f(t, x, p)``, ``x = (q_1..q_N, q_1'..q_N')``.
+
+    Parameters
+    ----------
+    t : casadi.SX
+        Dimensionless time (any SX expression).
+    x : casadi.SX
+        State column of 2 N entries: the modal amplitudes q_n [units of L] and their rates.
+    p : casadi.SX
+        Parameter column in the order of :data:`PARAMETERS` (S >= 0, 0 < xi < 1, mu2, mu3,
+        mu4 >= 0, omega > 0; not range-checked here, they may be symbols).
+    modes : int
+        N, 1..8.
+
+    Returns
+    -------
+    casadi.SX, (2 N, 1)
+        q'' = M^-1 F by CasADi's symbolic LU: M stays within O(q) of I/2, so the pivots
+        frozen at the symbolic stage are the identity's.
+
+    Examples
+    --------
+    >>> import casadi as ca
+    >>> from cranksynth.models.exact import rhs
+    >>> rhs(ca.SX.sym("t"), ca.SX.sym("x", 4), ca.SX.sym("p", 6), 2).shape
+    (4, 1)
+    """
+    N = check_modes(modes)
+    if x.numel() != 2 * N:
+        raise ParameterError("x", f"SX of {x.numel()} entries", f"a column of {2 * N}")
+    q, qd = x[:N], x[N:]
+    M, F = equations_function(N)(kinematics(t, p[1], p[5]), q, qd, p)
+    return ca.vertcat(qd, ca.solve(M, F))
+
+
+def midspan_weights(modes: int) -> np.ndarray:
+    """Weights of the mid-span deflection from the chord A-B, sum_n sin(n pi / 2) q_n.
+
+    The material mid-point's distance from the line through the two pins is
+    v(1/2) - (1/2 + u(1/2)) v(1) / (1 + u(1)) + O(q^4 xi): the w x part of v cancels,
+    so the distance is the sine part's, to O(xi q^4) (docs/exact.md)."""
+    N = check_modes(modes)
+    return np.array([(0.0, 1.0, 0.0, -1.0)[n % 4] for n in range(1, N + 1)])
+
+
+__all__ = ["MAX_MODES", "PARAMETERS", "check_modes", "cos_product", "energies", "equations_function",
+           "gram", "midspan_weights", "rhs", "sin_cos_product"]

@@ -1,0 +1,185 @@
+"""The reduced exact rod (variant "exact", cranksynth.models.exact; docs/exact.md).
+
+Fast: the closed-form projections against quadrature, the series of the exact strains
+against the exact expressions, the equations at the undeformed rod against the rigid-body
+loads and the modal stiffness and damping, bad input.  Slow: periodic orbits against the
+distributed rod as eta -> 0 (Richardson in eta^2 from 0.0025 and 0.00125).
+"""
+
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+
+import cranksynth as cs
+from cranksynth.models import distributed as Dm
+from cranksynth.models import exact as E
+
+PI = math.pi
+
+
+# --------------------------------------------------------------------------
+# bad input
+# --------------------------------------------------------------------------
+
+@pytest.mark.parametrize("modes", [0, 9, 2.5, True])
+def test_exact_modes_outside_1_to_8_name_the_field(modes):
+    with pytest.raises(cs.ParameterError, match=r"modes.*1\.\.8"):
+        cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exact", modes=modes)
+
+
+def test_unknown_variant_names_the_choices():
+    with pytest.raises(cs.ParameterError, match=r"variant.*'printed'.*'galerkin'.*'exact'.*'distributed'"):
+        cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exakt")
+
+
+def test_exact_design_configures_its_model():
+    d = cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exact", modes=3)
+    assert d.model.n == 6 and d.model.variant == "exact" and d.model.name == "rod-exact-3"
+    assert cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exact").model.name == "rod-exact-1"
+
+
+# --------------------------------------------------------------------------
+# closed forms against quadrature
+# --------------------------------------------------------------------------
+
+def _quad(n=400):
+    x, w = np.polynomial.legendre.leggauss(n)
+    return (x + 1) / 2, w / 2
+
+
+def test_gram_matrix_is_the_basis_integrals():
+    x, w = _quad()
+    kmax = 12
+    B = np.vstack([np.ones_like(x), x] + [np.sin(k * PI * x) for k in range(1, kmax + 1)])
+    np.testing.assert_allclose(E.gram(kmax), (B * w) @ B.T, atol=1e-14)
+
+
+def test_series_products_are_the_pointwise_products():
+    rng = np.random.default_rng(1)
+    a, b = list(rng.normal(size=5)), list(rng.normal(size=4))
+    x = np.linspace(0, 1, 13)
+
+    def cos_series(c):
+        return sum(ck * np.cos(k * PI * x) for k, ck in enumerate(c) if ck is not None)
+
+    def sin_series(c):
+        return sum(ck * np.sin(k * PI * x) for k, ck in enumerate(c) if ck is not None)
+
+    np.testing.assert_allclose(cos_series(E.cos_product(a, b)), cos_series(a) * cos_series(b), atol=1e-13)
+    np.testing.assert_allclose(cos_series(E.sin_sin_product(a, b)), sin_series(a) * sin_series(b), atol=1e-13)
+    np.testing.assert_allclose(sin_series(E.sin_cos_product(a, b, 8)), sin_series(a) * cos_series(b),
+                               atol=1e-13)
+
+
+def _energy_function(N):
+    jet, q, qd = ca.SX.sym("jet", len(E.JET)), ca.SX.sym("q", N), ca.SX.sym("qd", N)
+    pv = ca.SX.sym("p", len(E.PARAMETERS))
+    e = E.energies(jet, q, qd, {k: pv[i] for i, k in enumerate(E.PARAMETERS)}, N)
+    return ca.Function("e", [jet, q, qd, pv], [e["delta"], e["w"], e["strain"]])
+
+
+@pytest.mark.parametrize("scale", [0.02, 0.04])
+def test_foreshortening_and_strain_energy_against_the_exact_integrals(scale):
+    """delta = int (1 - sqrt(1 - v_x^2)) with v(1) = w = delta tan(phi), and the strain energy
+    (1/(2 pi^4)) int v_xx^2 / (1 - v_x^2) of the inextensible rod (theta = asin v_x), by
+    quadrature and a fixed-point iteration on w: the model's series leave O(q^6) and O(q^8)
+    (relative O(v_x^4) and O(v_x^6)); the bounds fail if a series term is wrong (an error in
+    the v_x^4 term of delta would be relative O(v_x^2))."""
+    N = 3
+    rng = np.random.default_rng(7)
+    q = scale * rng.normal(size=N) / np.arange(1, N + 1)
+    f = _energy_function(N)
+    xi, om, t = 0.3, 1.3, 0.7
+    jet = np.array(E.kinematics(t, xi, om)).ravel()
+    T = jet[E.JET.index("T")]
+    delta, w, strain = (float(v) for v in f(jet, q, np.zeros(N), [0.5, xi, 0.02, 0, 0, om]))
+    x, wq = _quad()
+    n = np.arange(1, N + 1)
+    vx0 = np.cos(np.outer(x, n) * PI) @ (n * PI * q)
+    vxx = -np.sin(np.outer(x, n) * PI) @ ((n * PI) ** 2 * q)
+    ww = 0.0
+    for _ in range(50):
+        d_exact = wq @ (1 - np.sqrt(1 - (vx0 + ww) ** 2))
+        ww = T * d_exact
+    vmax = np.max(np.abs(vx0))
+    # the first terms left out: (1/16) int v_x^6 of delta (relative O(v_x^4)), v_xx^2 v_x^6 of theta_x^2
+    assert abs(delta - d_exact) < vmax**4 * d_exact
+    assert abs(w - ww) < vmax**4 * abs(ww)
+    u_exact = wq @ (vxx**2 / (1 - vx0**2)) / (2 * PI**4)
+    assert abs(strain - u_exact) < 2 * vmax**6 * u_exact
+
+
+def test_equations_at_the_undeformed_rod():
+    """At q = q' = 0: M = I/2 exactly, and F_n = -(a_y loads projected) = -(gamma s_n + phi'' c_n)
+    with the rigid-body transverse acceleration a_y = -xi Omega^2 sin(Omega t - phi) + phi'' x
+    (exact kinematics, closed forms in numpy); dF/dq = -n^4/2 and dF/dq' = -mu2 n^4 at xi -> 0."""
+    N = 4
+    f = E.equations_function(N)
+    n = np.arange(1, N + 1)
+    s = (1 - (-1.0) ** n) / (n * PI)
+    c = -((-1.0) ** n) / (n * PI)
+    for xi, om, t in ((0.3, 1.7, 0.4), (0.05, 0.6, 2.9)):
+        pv = [0.5, xi, 0.02, 0, 0, om]
+        M, F = (np.array(v) for v in f(E.kinematics(t, xi, om), np.zeros(N), np.zeros(N), pv))
+        np.testing.assert_allclose(M, np.eye(N) / 2, atol=1e-15)
+        th = om * t
+        phi = -np.arcsin(xi * np.sin(th))
+        r = np.cos(phi)
+        phidd = xi * (1 - xi**2) * om**2 * np.sin(th) / r**3
+        gamma = -xi * om**2 * np.sin(th - phi)
+        np.testing.assert_allclose(F.ravel(), -(gamma * s + phidd * c), rtol=1e-12, atol=1e-15)
+    q, qd = ca.SX.sym("q", N), ca.SX.sym("qd", N)
+    pv = [0.5, 0.0, 0.03, 0.0, 0.0, 1.2]
+    Fs = f(E.kinematics(0.3, 0.0, 1.2), q, qd, pv)[1]
+    Jq = np.array(ca.Function("j", [q, qd], [ca.jacobian(Fs, q)])(np.zeros(N), np.zeros(N)))
+    Jd = np.array(ca.Function("j", [q, qd], [ca.jacobian(Fs, qd)])(np.zeros(N), np.zeros(N)))
+    np.testing.assert_allclose(Jq, -np.diag(n**4.0) / 2, atol=1e-12)
+    np.testing.assert_allclose(Jd, -0.03 * np.diag(n**4.0), atol=1e-12)
+
+
+# --------------------------------------------------------------------------
+# against the distributed rod as eta -> 0 (slow)
+# --------------------------------------------------------------------------
+
+def chord_distance_orbit(design, omega, samples=512):
+    """max |v| and the amplitudes of harmonics 1..3 of the distributed rod's material mid-point
+    distance from the line through the two pins (its fields, not the frame's deflection)."""
+    o = cs.periodic_orbit(design, omega=omega)
+    ts = np.arange(samples) * (2 * PI / omega) / samples
+    pv = dict(S=design.S, xi=design.xi, mu2=design.mu2, mu3=design.mu3, mu4=design.mu4, omega=omega,
+              eta=design.eta, alpha2=design.alpha2, alpha3=design.alpha3)
+    fun = Dm.field_function(design.model.disc, (0.5, 1.0))
+    X = np.array([o.state(t) for t in ts])
+    out = fun.map(samples)(ts[None, :], X.T, np.repeat(Dm.parameter_vector(pv)[:, None], samples, 1))
+    u, v = np.array(out[0]), np.array(out[1])
+    d = (v[0] * (1 + u[1]) - (0.5 + u[0]) * v[1]) / np.hypot(1 + u[1], v[1])
+    F = np.fft.rfft(d) / samples
+    return np.array([np.max(np.abs(d))] + [2 * abs(F[k]) for k in (1, 2, 3)])
+
+
+#: Points of this test (none of the issue's): (S, xi, mu2, mu3, mu4, Omega).
+POINTS = [(1.0, 0.02, 0.03, 0.0, 0.0, 0.5),      # the superharmonic region below Omega = 1/2
+          (1.0, 0.02, 0.03, 0.0, 0.0, 1.05),     # above the primary resonance, max|v| 0.06
+          (0.2, 0.08, 0.02, 0.01, 0.02, 0.7)]    # bearing and slider friction, xi 0.08
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("point", POINTS)
+def test_exact_rod_is_the_distributed_rods_eta_to_zero_limit(point):
+    S, xi, mu2, mu3, mu4, om = point
+    ref = {}
+    for eta in (0.0025, 0.00125):
+        d = cs.Design(S=S, xi=xi, mu2=mu2, mu3=mu3, mu4=mu4, eta=eta, alpha2=3.1)
+        ref[eta] = chord_distance_orbit(d, om)
+    limit = ref[0.00125] + (ref[0.00125] - ref[0.0025]) / 3        # Richardson in eta^2
+    exact = cs.Design(S=S, xi=xi, mu2=mu2, mu3=mu3, mu4=mu4, variant="exact", modes=5)
+    o = cs.periodic_orbit(exact, omega=om)
+    mine = np.array([o.amplitude] + [o.harmonic(k) for k in (1, 2, 3)])
+    tol = 0.015 if limit[0] > 0.06 else 0.005
+    rel = np.abs(mine / limit - 1)
+    # harmonics below 1 % of max|v| are held to that tolerance of max|v|
+    small = limit < 0.01 * limit[0]
+    rel[small] = np.abs(mine - limit)[small] / limit[0]
+    assert np.all(rel < tol), (mine, limit, rel)
