@@ -24,11 +24,18 @@ V = the absolute velocity of a material point in frame components (the distribut
     R = (mu2/pi^4) int theta_xt^2 dx + (mu3/pi^4) [(Omega - phi' - theta_t(0))^2
         + (phi' + theta_t(1))^2] + mu4 (Z' + D')^2
 
-and the equations are d/dt dT/dq' - d(T - U)/dq + dR/dq' = 0.  The Lagrangian is kept to
-the fourth order in the coordinates (the equations to the third): the square roots are
-expanded, the rigid-body kinematics are not (exact in xi).  Every x integral is a closed
-form: the fields are finite sums over the functions 1, x, sin(k pi x), k <= 4 N, whose
-products integrate in closed form (:func:`gram`), so the graph has no quadrature loop.
+and the equations are d/dt dL/dq' - dL/dq + dR/dq' = 0 (L = T - U).  The Lagrangian is
+complete to the fourth order in the coordinates (the equations to the third), and to the
+sixth in the terms that are not O(xi) (the slider's and the rod's axial inertia on the exact
+foreshortening, the exact curvature): at max|v| = 0.1 those move max|v| by 1 %
+(docs/exact.md section 3).  The square roots are expanded; the rigid-body kinematics are not
+(exact in xi).  Every x integral is a closed form: the fields are finite sums over 1, x,
+sin(k pi x) and cos(k pi x), k <= 4 N, whose products integrate in closed form
+(:func:`gram`, :func:`poly_cos`), so the graph has no quadrature loop.
+
+The mid-span output is sum_n sin(n pi / 2) q_n: the material mid-point's distance from the
+line through the two pins is v(1/2) - (1/2 + u(1/2)) v(1) / (1 + u(1)) + O(w^2 q), in
+which the w x part of v cancels, so it is the sine part's to O(xi q^4).
 """
 
 from __future__ import annotations
@@ -195,7 +202,7 @@ def kinematics(t, xi, om):
     return _kinematics_function()(t, xi, om)
 
 
-def _poly_cos(power: int, k: int) -> float:
+def poly_cos(power: int, k: int) -> float:
     """int_0^1 x^power cos(k pi x) dx, power 0..2, k >= 0 (closed form)."""
     if k == 0:
         return 1.0 / (power + 1)
@@ -205,7 +212,7 @@ def _poly_cos(power: int, k: int) -> float:
 
 def _poly_cos_vector(power: int, kmax: int) -> np.ndarray:
     """int_0^1 x^power cos(k pi x) dx for k = 0..kmax."""
-    return np.array([_poly_cos(power, k) for k in range(kmax + 1)])
+    return np.array([poly_cos(power, k) for k in range(kmax + 1)])
 
 
 def energies(jet: ca.SX, q: ca.SX, qd: ca.SX, p: dict, modes: int) -> dict:
@@ -252,7 +259,7 @@ def energies(jet: ca.SX, q: ca.SX, qd: ca.SX, p: dict, modes: int) -> dict:
     c4v = _vec(c4)
     i4 = sum(Pw[pw] * ca.dot(c4v, ca.DM(_poly_cos_vector(pw, 4 * N))) for pw in range(3))  # int v_x0^4 F
     # int v_x0 F = sum n pi q_n int cos(n pi z) F(z)
-    i1 = sum(Pw[pw] * ca.dot(ca.DM([npi[i] * _poly_cos(pw, int(n[i])) for i in range(N)]), q)
+    i1 = sum(Pw[pw] * ca.dot(ca.DM([npi[i] * poly_cos(pw, int(n[i])) for i in range(N)]), q)
              for pw in range(3))
     i0 = alpha / 2 + beta / 3                       # int F
     int_hF = 0.5 * i2 + w * i1 + 0.5 * w * w * i0 + i4 / 8
@@ -375,15 +382,5 @@ def rhs(t: ca.SX, x: ca.SX, p: ca.SX, modes: int) -> ca.SX:
     return ca.vertcat(qd, ca.solve(M, F))
 
 
-def midspan_weights(modes: int) -> np.ndarray:
-    """Weights of the mid-span deflection from the chord A-B, sum_n sin(n pi / 2) q_n.
-
-    The material mid-point's distance from the line through the two pins is
-    v(1/2) - (1/2 + u(1/2)) v(1) / (1 + u(1)) + O(q^4 xi): the w x part of v cancels,
-    so the distance is the sine part's, to O(xi q^4) (docs/exact.md)."""
-    N = check_modes(modes)
-    return np.array([(0.0, 1.0, 0.0, -1.0)[n % 4] for n in range(1, N + 1)])
-
-
-__all__ = ["MAX_MODES", "PARAMETERS", "check_modes", "cos_product", "energies", "equations_function",
-           "gram", "midspan_weights", "rhs", "sin_cos_product"]
+__all__ = ["JET", "MAX_MODES", "PARAMETERS", "check_modes", "cos_product", "energies", "equations_function",
+           "gram", "kinematics", "poly_cos", "rhs", "sin_cos_product", "sin_sin_product"]
