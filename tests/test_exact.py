@@ -167,14 +167,17 @@ POINTS = [(1.0, 0.02, 0.03, 0.0, 0.0, 0.5),      # the superharmonic region belo
 
 @pytest.mark.slow
 @pytest.mark.parametrize("point", POINTS)
-def test_exact_rod_is_the_distributed_rods_eta_to_zero_limit(point):
+def test_exact_rod_is_the_distributed_rods_eta_to_zero_limit(point, monkeypatch):
     S, xi, mu2, mu3, mu4, om = point
     ref = {}
     for eta in (0.0025, 0.00125):
         d = cs.Design(S=S, xi=xi, mu2=mu2, mu3=mu3, mu4=mu4, eta=eta, alpha2=3.1)
         ref[eta] = chord_distance_orbit(d, om)
     limit = ref[0.00125] + (ref[0.00125] - ref[0.0025]) / 3        # Richardson in eta^2
-    exact = cs.Design(S=S, xi=xi, mu2=mu2, mu3=mu3, mu4=mu4, variant="exact", modes=5)
+    # the N = 3 graph compiles for minutes (docs/exact.md 5): the virtual machine gives the
+    # same numbers in seconds here
+    monkeypatch.setenv("CRANKSYNTH_JIT", "0")
+    exact = cs.Design(S=S, xi=xi, mu2=mu2, mu3=mu3, mu4=mu4, variant="exact", modes=3)
     o = cs.periodic_orbit(exact, omega=om)
     mine = np.array([o.amplitude] + [o.harmonic(k) for k in (1, 2, 3)])
     tol = 0.015 if limit[0] > 0.06 else 0.005

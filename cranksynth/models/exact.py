@@ -71,25 +71,10 @@ def _add(out: list, i: int, value) -> None:
     out[i] = value if out[i] is None else out[i] + value
 
 
-def cos_product(a: list, b: list) -> list:
-    """Coefficients of (sum_i a_i cos(i pi x)) (sum_j b_j cos(j pi x)) as a cosine series
-    (cos(i) cos(j) = (cos(i + j) + cos(i - j))/2)."""
-    out = [None] * (len(a) + len(b) - 1)
-    for i, ai in enumerate(a):
-        if ai is None:
-            continue
-        for j, bj in enumerate(b):
-            if bj is None:
-                continue
-            h = 0.5 * ai * bj
-            _add(out, i + j, h)
-            _add(out, abs(i - j), h)
-    return out
-
-
-def sin_cos_product(a: list, b: list, kmax: int) -> list:
-    """Coefficients k = 0..kmax of (sum_i a_i sin(i pi x)) (sum_j b_j cos(j pi x)) as a sine
-    series (sin(i) cos(j) = (sin(i + j) + sin(i - j))/2); higher wavenumbers are dropped."""
+def _product(a: list, b: list, kmax: int, plus: float, odd: bool) -> list:
+    """Coefficients k = 0..kmax of the product of two trigonometric series by the identity
+    f(i) g(j) = (plus f'(i + j) + s f'(i - j))/2, with s = sign(i - j) when the result's
+    functions are odd (sines), 1 when even; higher wavenumbers are dropped."""
     out = [None] * (kmax + 1)
     for i, ai in enumerate(a):
         if ai is None:
@@ -99,27 +84,29 @@ def sin_cos_product(a: list, b: list, kmax: int) -> list:
                 continue
             h = 0.5 * ai * bj
             if i + j <= kmax:
-                _add(out, i + j, h)
+                _add(out, i + j, plus * h)
             d = i - j
-            if d != 0 and abs(d) <= kmax:
-                _add(out, abs(d), h if d > 0 else -h)
+            if abs(d) <= kmax and not (odd and d == 0):
+                _add(out, abs(d), -h if odd and d < 0 else h)
     return out
+
+
+def cos_product(a: list, b: list) -> list:
+    """Coefficients of (sum_i a_i cos(i pi x)) (sum_j b_j cos(j pi x)) as a cosine series
+    (cos(i) cos(j) = (cos(i + j) + cos(i - j))/2)."""
+    return _product(a, b, len(a) + len(b) - 2, 1.0, False)
+
+
+def sin_cos_product(a: list, b: list, kmax: int) -> list:
+    """Coefficients k = 0..kmax of (sum_i a_i sin(i pi x)) (sum_j b_j cos(j pi x)) as a sine
+    series (sin(i) cos(j) = (sin(i + j) + sin(i - j))/2); higher wavenumbers are dropped."""
+    return _product(a, b, kmax, 1.0, True)
 
 
 def sin_sin_product(a: list, b: list) -> list:
     """Coefficients of (sum_i a_i sin(i pi x)) (sum_j b_j sin(j pi x)) as a cosine series
     (sin(i) sin(j) = (cos(i - j) - cos(i + j))/2)."""
-    out = [None] * (len(a) + len(b) - 1)
-    for i, ai in enumerate(a):
-        if ai is None:
-            continue
-        for j, bj in enumerate(b):
-            if bj is None:
-                continue
-            h = 0.5 * ai * bj
-            _add(out, abs(i - j), h)
-            _add(out, i + j, -h)
-    return out
+    return _product(a, b, len(a) + len(b) - 2, -1.0, False)
 
 
 def _zero(c):
