@@ -127,10 +127,6 @@ class RodModel(Model):
         the parameter vector (docs/strength.md)."""
         t = np.atleast_1d(np.asarray(t, float)).ravel()
         states, rates = np.asarray(states, float), np.asarray(rates, float)
-        if self.variant == "exact":
-            raise ParameterError("variant", self.variant,
-                                 "'printed', 'consistent' or 'galerkin' for the axial force",
-                                 "the exact rod's axial force (a constraint multiplier) is not modelled")
         if self.variant != "galerkin":
             return single_mode_axial_force(t, states, rates, p, x, self.variant)
         N = self.modes
@@ -244,8 +240,19 @@ def check_modes(variant: str, modes: object) -> int:
     return modes
 
 
+class ExactRodModel(RodModel):
+    """The reduced exact rod (:mod:`cranksynth.models.exact`) as a rod model.
+
+    Its axial force is the multiplier of the inextensibility constraint, which the
+    reduced equations eliminate: the model offers none (``axial_force = None``), so
+    :mod:`cranksynth.stress` gives its bending stresses only (docs/exact.md section 5).
+    """
+
+    axial_force = None
+
+
 @cache
 def rod(variant: str = "printed", modes: int = 1) -> RodModel:
     """The shared rod model of a variant ("printed", "consistent", "galerkin", "exact")
     and a number of modes (1..12 with "galerkin", 1..8 with "exact", else 1)."""
-    return RodModel(variant, modes)
+    return ExactRodModel(variant, modes) if variant == "exact" else RodModel(variant, modes)
