@@ -186,3 +186,25 @@ def test_exact_rod_is_the_distributed_rods_eta_to_zero_limit(point, monkeypatch)
     small = limit < 0.01 * limit[0]
     rel[small] = np.abs(mine - limit)[small] / limit[0]
     assert np.all(rel < tol), (mine, limit, rel)
+
+
+@pytest.mark.slow
+def test_period_doublings_of_case_5_are_the_distributed_rods_limit(monkeypatch):
+    """Table 6.1 case 5 (S = 0.5, xi = 0.01, mu2 = 0.02): the distributed rod's PDs approach
+    the exact rod's as eta^2 (the difference falls by about 4 per halving of eta), and its
+    extrapolated limit is within 1e-4 of them (the printed (4.21): 2e-3 and 4e-3 off)."""
+    rng = (1.6, 2.5)
+    pds = {}
+    for eta in (0.0025, 0.00125):
+        br = cs.frequency_response(cs.Design(S=0.5, xi=0.01, mu2=0.02, eta=eta, alpha2=3.1), omega=rng)
+        assert br.complete
+        pds[eta] = np.array([sp.omega for sp in br.special_points if sp.kind == "PD"])
+    monkeypatch.setenv("CRANKSYNTH_JIT", "0")       # docs/exact.md 5: the N = 3 graph compiles for minutes
+    br = cs.frequency_response(cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exact", modes=3), omega=rng)
+    assert br.complete
+    mine = np.array([sp.omega for sp in br.special_points if sp.kind == "PD"])
+    assert mine.size == 2 and pds[0.0025].size == 2 and pds[0.00125].size == 2
+    ratio = (pds[0.0025] - mine) / (pds[0.00125] - mine)
+    assert np.all((ratio > 3.4) & (ratio < 4.6)), ratio
+    limit = pds[0.00125] + (pds[0.00125] - pds[0.0025]) / 3
+    assert np.all(np.abs(limit - mine) < 1e-4), (limit, mine)
