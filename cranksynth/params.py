@@ -70,17 +70,19 @@ class Design:
         Bearing friction mu_b pi^4 / (2 rho A L^3 omega_1t), >= 0.
     mu4 : float, default 0
         Slider friction mu_s / (2 rho A L omega_1t), >= 0.
-    variant : {"printed", "consistent", "galerkin", "distributed"}, optional
+    variant : {"printed", "consistent", "galerkin", "exact", "distributed"}, optional
         ``"printed"`` is eq. (4.21) as printed in the dissertation (its Table
         6.2 numbers use it); ``"consistent"`` is the term-by-term
         nondimensionalization of eq. (4.20); ``"galerkin"`` is the Galerkin
         projection of the beam equation (4.14) with the axial force (4.9)
-        (:mod:`cranksynth.models.galerkin`), see docs/model.md.  Default:
+        (:mod:`cranksynth.models.galerkin`), see docs/model.md; ``"exact"`` is
+        the reduced exact rod, the distributed rod's eta -> 0 limit with exact
+        kinematics and strains (:mod:`cranksynth.models.exact`, docs/exact.md).  Default:
         "printed" for one mode, "galerkin" for more, "distributed" (the only
         one allowed) when ``eta`` is given.
     modes : int, default 1
-        Flexural modes sin(n pi x), n = 1..modes, 1..12; more than one needs
-        the "galerkin" form.  For the distributed rod: the modes its
+        Flexural modes sin(n pi x), n = 1..modes: 1..12 for the "galerkin" form,
+        1..8 for "exact", 1 for the printed and consistent forms.  For the distributed rod: the modes its
         discretization resolves, 1..8 (docs/distributed.md section 8).
     eta : float, optional
         Slenderness sqrt(I/A)/L in (0, 0.2]: selects the chapter-2 distributed
