@@ -19,7 +19,17 @@ from ._util.fields import strict_fields
 from .errors import ParameterError, check_finite, check_int, check_nonnegative, check_positive
 from .models import continuum
 from .models.base import check_in_domain
-from .models.rod import DOMAIN_WHY, DOMAINS, MAX_MODES, MU2_MAX, VARIANTS, XI_MAX, RodModel, rod
+from .models.rod import (
+    DOMAIN_WHY,
+    DOMAINS,
+    MODAL_VARIANTS,
+    MU2_MAX,
+    VARIANTS,
+    XI_MAX,
+    RodModel,
+    check_modes,
+    rod,
+)
 
 #: Names of the design parameters, in the order the model's parameter vector uses.
 DESIGN_FIELDS = ("S", "xi", "mu2", "mu3", "mu4")
@@ -78,17 +88,19 @@ class Design:
         Bearing friction mu_b pi^4 / (2 rho A L^3 omega_1t), >= 0.
     mu4 : float, default 0
         Slider friction mu_s / (2 rho A L omega_1t), >= 0.
-    variant : {"printed", "consistent", "galerkin", "distributed"}, optional
+    variant : {"printed", "consistent", "galerkin", "exact", "distributed"}, optional
         ``"printed"`` is eq. (4.21) as printed in the dissertation (its Table
         6.2 numbers use it); ``"consistent"`` is the term-by-term
         nondimensionalization of eq. (4.20); ``"galerkin"`` is the Galerkin
         projection of the beam equation (4.14) with the axial force (4.9)
-        (:mod:`cranksynth.models.galerkin`), see docs/model.md.  Default:
+        (:mod:`cranksynth.models.galerkin`), see docs/model.md; ``"exact"`` is
+        the reduced exact rod, the distributed rod's eta -> 0 limit with exact
+        kinematics and strains (:mod:`cranksynth.models.exact`, docs/exact.md).  Default:
         "printed" for one mode, "galerkin" for more, "distributed" (the only
         one allowed) when ``eta`` is given.
     modes : int, default 1
-        Flexural modes sin(n pi x), n = 1..modes, 1..12; more than one needs
-        the "galerkin" form.  For the distributed rod: the modes its
+        Flexural modes sin(n pi x), n = 1..modes: 1..12 for the "galerkin" form,
+        1..8 for "exact", 1 for the printed and consistent forms.  For the distributed rod: the modes its
         discretization resolves, 1..8 (docs/distributed.md section 8).
     eta : float, optional
         Slenderness sqrt(I/A)/L in (0, 0.2]: selects the chapter-2 distributed
@@ -145,14 +157,12 @@ class Design:
             name = "alpha2" if self.alpha2 is not None else "alpha3"
             raise ParameterError(name, getattr(self, name), "None (the default) unless eta is given",
                                  "the shear flexibility and rotary inertia belong to the distributed rod")
-        object.__setattr__(self, "modes", check_int("modes", self.modes, 1, MAX_MODES))
         if self.variant is None:
-            object.__setattr__(self, "variant", "printed" if self.modes == 1 else "galerkin")
-        if self.variant not in VARIANTS:
-            raise ParameterError("variant", self.variant, " or ".join(map(repr, VARIANTS)))
-        if self.modes > 1 and self.variant != "galerkin":
-            raise ParameterError("variant", self.variant, "'galerkin' with modes > 1",
-                                 "the printed and consistent forms are single-mode equations")
+            modes = check_int("modes", self.modes, 1, max(MODAL_VARIANTS.values()))
+            object.__setattr__(self, "variant", "printed" if modes == 1 else "galerkin")
+        if self.variant not in ALL_VARIANTS:
+            raise ParameterError("variant", self.variant, " or ".join(map(repr, ALL_VARIANTS)))
+        object.__setattr__(self, "modes", check_modes(self.variant, self.modes))
 
     def _check_distributed(self) -> None:
         if self.variant not in (None, DISTRIBUTED):
