@@ -17,6 +17,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
+#: The longest value a ParameterError's message shows whole [characters of its repr].
+MAX_SHOWN = 200
+
 
 class ParameterError(ValueError):
     """A parameter is outside its allowed range.
@@ -36,7 +39,11 @@ class ParameterError(ValueError):
         self.value = value
         self.allowed = allowed
         self.why = why
-        msg = f"{name}={value!r} is invalid: allowed {allowed}"
+        shown = repr(value)
+        if len(shown) > MAX_SHOWN:
+            # a 1 MB string from a file would fill the one-line message
+            shown = f"{shown[:MAX_SHOWN // 2]}... ({len(shown):,} characters)"
+        msg = f"{name}={shown} is invalid: allowed {allowed}"
         if why:
             msg += f" ({why})"
         super().__init__(msg)

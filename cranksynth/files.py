@@ -1,9 +1,10 @@
-"""Atomic file output: a file is written whole or not at all."""
+"""File output: a file is written whole or not at all (a device or FIFO: whole content, in place)."""
 
 from __future__ import annotations
 
 import json
 import os
+import stat
 import sys
 import tempfile
 from collections.abc import Callable
@@ -35,14 +36,75 @@ def dumps(data: Any) -> str:
     return json.dumps(data, default=to_jsonable, indent=1)
 
 
+def _same_stream(st: os.stat_result) -> Any:
+    """This process's stdout or stderr if ``st`` is the file it writes to, else None."""
+    for fd, stream in ((1, sys.stdout), (2, sys.stderr)):
+        try:
+            if os.path.samestat(st, os.fstat(fd)):
+                return stream
+        except OSError:
+            continue
+    return None
+
+
+def _stream(path: Path, st: os.stat_result, writer: Callable[[str], None]) -> None:
+    """Write into an existing non-regular file (a device, a FIFO, /dev/stdout) in place.
+
+    Such a file cannot be replaced by a rename without destroying it, and need
+    not be: the content is made whole in a private temporary file first, so a
+    failing writer sends nothing.  A target that is this process's own stdout
+    or stderr (``/dev/stdout``) is written through that stream, in order with
+    what else the process prints.
+    """
+    with tempfile.TemporaryDirectory(prefix="cranksynth-") as d:
+        tmp = os.path.join(d, "out" + path.suffix)
+        writer(tmp)
+        with open(tmp, "rb") as fh:
+            data = fh.read()
+    stream = _same_stream(st)
+    if stream is not None:
+        stream.flush()
+        buf = getattr(stream, "buffer", None)
+        if buf is not None:
+            buf.write(data)
+        else:                       # a text-only replacement (a test's capture)
+            stream.write(data.decode("utf-8", "replace"))
+        stream.flush()
+        return
+    with open(path, "wb") as fh:    # a FIFO: blocks until a reader opens it, as any writer does
+        fh.write(data)
+
+
 def atomic_write(path: str | os.PathLike, writer: Callable[[str], None]) -> Path:
     """Call ``writer(tmp_path)`` then rename the temporary file onto ``path``.
 
     The temporary file sits in the destination's directory so the rename is
     atomic on POSIX; on any failure it is removed and the old file (if any)
-    is left untouched.
+    is left untouched.  A symbolic link keeps being a link: the file it
+    points to is replaced (or created).  An existing file that is not a
+    regular file (a character device such as /dev/null, a FIFO, a socket, or
+    /dev/stdout) is never renamed over: the finished content is written into
+    it in place.
+
+    Raises
+    ------
+    ParameterError
+        ``path`` is a directory (or a link to one).
     """
+    from .errors import ParameterError
+
     path = Path(path)
+    try:
+        st = os.stat(path)
+    except OSError:
+        st = None
+    if st is not None and stat.S_ISDIR(st.st_mode):
+        raise ParameterError("path", os.fspath(path), "a file path, not a directory")
+    if st is not None and (not stat.S_ISREG(st.st_mode) or _same_stream(st) is not None):
+        _stream(path, st, writer)
+        return path
+    if path.is_symlink():
+        path = Path(os.path.realpath(path))
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
     os.close(fd)

@@ -39,6 +39,7 @@ import os
 import re
 import shutil
 import socket
+import stat
 import tempfile
 import time
 import uuid
@@ -265,9 +266,11 @@ def check_parent_dir(path: str | os.PathLike, name: str) -> Path:
 def check_output_file(path: str | os.PathLike, name: str, stdout_ok: bool = True) -> Path | None:
     """Check an output file path (``--json``, ``--plot``) before the computation.
 
-    Returns None for ``"-"`` (stdout, where allowed), else the absolute path.
-    The file itself is replaced atomically when written (``files.atomic_write``);
-    missing parent directories are created then.
+    Returns None for ``"-"`` (stdout, where allowed), else the absolute path
+    (a symbolic link's target).  The file itself is replaced atomically when
+    written (``files.atomic_write``); missing parent directories are created
+    then.  An existing device or FIFO (``/dev/null``, ``/dev/stdout``) is
+    accepted if it can be written: it is written in place.
 
     Raises
     ------
@@ -285,6 +288,17 @@ def check_output_file(path: str | os.PathLike, name: str, stdout_ok: bool = True
     p = Path(text).absolute()
     if p.is_dir():
         raise ParameterError(name, text, "a file path (a directory of that name exists)")
+    try:
+        st = os.stat(p)
+    except OSError:
+        st = None
+    if st is not None and not stat.S_ISREG(st.st_mode):
+        # a device, a FIFO, /dev/stdout: written in place (files.atomic_write), not replaced
+        if not os.access(p, os.W_OK):
+            raise ParameterError(name, text, "a file cranksynth can write", "permission denied")
+        return p
+    if p.is_symlink():
+        p = Path(os.path.realpath(p))       # the link's target is what gets replaced
     anc = _nearest_existing(p.parent)
     if not anc.is_dir():
         raise ParameterError(name, text, "a path whose parents are directories",

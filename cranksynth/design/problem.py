@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._util.tables import check_keys, require, suggestion, table
-from .._util.toml import load_toml
+from .._util.toml import load_toml, naming_file
 from ..errors import ParameterError, check_finite
 from ..models.base import check_system
 from ..params import DESIGN_FIELDS, DESIGN_KEYS, PHYSICAL_REQUIRED, ROD_KEYS, Design
@@ -177,7 +177,9 @@ class DesignProblem:
             The file is missing or not TOML (named ``file``), or a field is
             malformed (see :meth:`from_dict`).
         """
-        return cls.from_dict(load_toml(path))
+        data = load_toml(path)
+        with naming_file(path):
+            return cls.from_dict(data)
 
 
 def _base_of(data: dict) -> Design:

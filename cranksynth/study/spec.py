@@ -14,7 +14,7 @@ import copy
 import warnings
 
 from .._util import tables as t
-from .._util.toml import load_toml
+from .._util.toml import load_toml, naming_file
 from ..errors import ParameterError
 from ..models.rod import MAX_MODES
 from ..params import (
@@ -561,10 +561,11 @@ def load_study_file(path: str) -> tuple[dict | None, object]:
         ``rod.bogus``...).
     """
     raw = load_toml(path)
-    if any(k in raw for k in ("objective", "variables", "base", "physical", "constraints")):
-        return _problem_study(raw)
-    full = study_spec(raw)          # every table checked now, before any computation
-    study_problem(full, design_of(full)[0])
+    with naming_file(path):
+        if any(k in raw for k in ("objective", "variables", "base", "physical", "constraints")):
+            return _problem_study(raw)
+        full = study_spec(raw)          # every table checked now, before any computation
+        study_problem(full, design_of(full)[0])
     return raw, None
 
 
@@ -679,6 +680,13 @@ def load_rod_file(path: str, variant: str | None = None, name: str = "--physical
         dimensionless design is given by the design flags instead).
     """
     data = load_toml(path, name)
+    with naming_file(path):
+        return _rod_of_file(data, path, variant, name, modes)
+
+
+def _rod_of_file(data: dict, path: str, variant: str | None, name: str, modes: int | None
+                 ) -> tuple[Design, Scales]:
+    """The Design and Scales of a rod file's content (see :func:`load_rod_file`)."""
     if "rod" in data or "design" in data:
         if "design" in data and "rod" not in data:
             raise ParameterError("design", data["design"], f"a [rod] table in SI units for {name} "

@@ -124,6 +124,10 @@ class SweepLog:
                   "chunk": self.chunk, "created": now()}
         if path.is_dir():
             raise ParameterError("out", str(path), "a sweep-log file (.jsonl), not a directory")
+        if path.exists() and not path.is_file():
+            # a FIFO or a device cannot be read back to resume (a FIFO would block the sweep)
+            raise ParameterError("out", str(path), "a regular sweep-log file (.jsonl)",
+                                 "it is a device, FIFO or socket")
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
             fh = open(path, "a+b")  # noqa: SIM115 -- kept open for the whole sweep

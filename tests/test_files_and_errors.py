@@ -1,0 +1,284 @@
+"""What cranksynth promises about files and errors (docs/files-and-errors.md).
+
+Each test here is named beside its promise on that page.  Output files onto
+devices, FIFOs and links; input files that are not regular or too large;
+output directories that are mount points; a scheduler that never answers;
+Ctrl-C; warnings of worker processes; the one-line errors of TOML files.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import select
+import signal
+import stat
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from cli_run import run
+from rods import DEFAULT_ROD_TOML
+
+import cranksynth as cs
+from cranksynth import files
+from cranksynth.study import load_rod_file, load_study_file
+
+ROOT = Path(__file__).resolve().parents[1]
+ORBIT = ["orbit", "--case", "5", "--omega", "0.5", "--quiet"]
+
+
+@contextlib.contextmanager
+def bounded(seconds: float):
+    """Fail (not hang) if the block takes longer than ``seconds``."""
+    def alarm(signum, frame):
+        raise TimeoutError(f"took longer than {seconds} s")
+
+    old = signal.signal(signal.SIGALRM, alarm)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
+
+
+def assert_one_line(rc, err, code, *words):
+    assert rc == code, err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    for w in words:
+        assert w in err, err
+
+
+# ---------------------------------------------------------------------------
+# output files: devices, FIFOs, links are written in place, never replaced
+# ---------------------------------------------------------------------------
+
+class FifoReader(threading.Thread):
+    """Reads a FIFO until its writer closes it (or ``seconds`` pass); opened at once,
+    without blocking, so that a writer's open does not wait for a reader."""
+
+    def __init__(self, path: Path, seconds: float = 60.0) -> None:
+        super().__init__(daemon=True)
+        self.fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+        self.deadline = time.monotonic() + seconds
+        self.data = b""
+
+    def run(self) -> None:
+        seen = False
+        try:
+            while time.monotonic() < self.deadline:
+                r, _, _ = select.select([self.fd], [], [], 0.2)
+                if not r:
+                    continue
+                b = os.read(self.fd, 1 << 16)
+                if b:
+                    self.data += b
+                    seen = True
+                elif seen:          # the writer closed it
+                    return
+                else:               # no writer yet: EOF until one opens it
+                    time.sleep(0.05)
+        finally:
+            os.close(self.fd)
+
+
+def test_json_into_fifo_streams(tmp_path, capsys):
+    ref = tmp_path / "ref.json"
+    rc, _, err = run([*ORBIT, "--json", ref], capsys)
+    assert rc == 0, err
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    reader = FifoReader(fifo)
+    reader.start()
+    rc, _, err = run([*ORBIT, "--json", fifo], capsys)
+    reader.join(70)
+    assert rc == 0, err
+    assert stat.S_ISFIFO(os.lstat(fifo).st_mode), "the FIFO was replaced"
+    # the same document as the regular file's (the orbit recomputed: equal to 1e-12)
+    a, b = json.loads(reader.data), json.loads(ref.read_text())
+    assert a.keys() == b.keys()
+    np.testing.assert_allclose(a["multipliers"], b["multipliers"], rtol=1e-10, atol=1e-12)
+
+
+def test_plot_into_fifo_streams(tmp_path, capsys):
+    fifo = tmp_path / "fig.png"
+    os.mkfifo(fifo)
+    reader = FifoReader(fifo)
+    reader.start()
+    rc, _, err = run([*ORBIT, "--plot", fifo], capsys)
+    reader.join(70)
+    assert rc == 0, err
+    assert stat.S_ISFIFO(os.lstat(fifo).st_mode)
+    assert reader.data[:8] == b"\x89PNG\r\n\x1a\n" and len(reader.data) > 10_000
+
+
+def _null_device(tmp_path: Path) -> Path:
+    """A character device of this test's own (the null device's numbers, 1:3): the
+    system's /dev/null is never risked."""
+    dev = tmp_path / "null"
+    try:
+        os.mknod(dev, stat.S_IFCHR | 0o666, os.makedev(1, 3))
+    except (PermissionError, OSError) as exc:
+        pytest.skip(f"cannot create a device node here: {exc}")
+    return dev
+
+
+def test_csv_and_json_onto_a_character_device(tmp_path, capsys):
+    dev = _null_device(tmp_path)
+    rc, _, err = run([*ORBIT, "--json", dev], capsys)
+    assert rc == 0, err
+    rc, _, err = run(["response", "--case", "5", "--omega", "0.4", "0.45", "--quiet", "--csv", dev], capsys)
+    assert rc == 0, err
+    st = os.lstat(dev)
+    assert stat.S_ISCHR(st.st_mode) and st.st_rdev == os.makedev(1, 3), "the device was replaced"
+    assert [p.name for p in tmp_path.iterdir()] == ["null"], "a temporary file was left"
+
+
+def test_symlink_to_device_stays_a_link(tmp_path, capsys):
+    dev = _null_device(tmp_path)
+    link = tmp_path / "out.json"
+    link.symlink_to(dev)
+    rc, _, err = run([*ORBIT, "--json", link], capsys)
+    assert rc == 0, err
+    assert link.is_symlink() and os.readlink(link) == str(dev)
+    assert stat.S_ISCHR(os.lstat(dev).st_mode)
+
+
+def test_symlink_to_regular_file_replaces_its_target(tmp_path):
+    target = tmp_path / "real.json"
+    target.write_text("old\n")
+    link = tmp_path / "link.json"
+    link.symlink_to(target)
+    files.write_json(link, {"a": 1.5})
+    assert link.is_symlink() and os.readlink(link) == str(target)
+    assert json.loads(target.read_text()) == {"a": 1.5}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["link.json", "real.json"]
+
+
+def test_dev_stdout_goes_to_stdout(tmp_path):
+    """``--json /dev/stdout`` through a pipe: the JSON arrives on stdout, parsed whole."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    p = subprocess.run([sys.executable, "-c", "import sys; from cranksynth.cli import main; sys.exit(main())",
+                        *ORBIT, "--json", "/dev/stdout"], capture_output=True, text=True, env=env,
+                       timeout=120, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert json.loads(p.stdout)["command"] == "orbit"
+
+
+def test_write_into_a_directory_refused(tmp_path):
+    d = tmp_path / "d"
+    d.mkdir()
+    with pytest.raises(cs.ParameterError, match="not a directory"):
+        files.write_json(d, {"a": 1})
+    link = tmp_path / "l"
+    link.symlink_to(d)
+    with pytest.raises(cs.ParameterError, match="not a directory"):
+        files.write_text(link, "x")
+    assert list(d.iterdir()) == []
+
+
+def test_sweep_log_must_be_a_regular_file(tmp_path, capsys):
+    fifo = tmp_path / "log.jsonl"
+    os.mkfifo(fifo)
+    with bounded(60):
+        rc, _, err = run(["sweep", "--case", "5", "--omega", "0.5", "--grid", "S=0.4,0.5", "--serial",
+                          "--quiet", "--out", fifo], capsys)
+    assert_one_line(rc, err, 2, "regular sweep-log file")
+    assert stat.S_ISFIFO(os.lstat(fifo).st_mode)
+
+
+# ---------------------------------------------------------------------------
+# input files: regular files of at most 1 MB, checked before reading
+# ---------------------------------------------------------------------------
+
+LOADERS = (load_study_file, load_rod_file, cs.DesignProblem.from_toml)
+
+
+@pytest.mark.parametrize("loader", LOADERS, ids=lambda f: f.__qualname__)
+def test_input_fifo_refused_without_blocking(tmp_path, loader):
+    fifo = tmp_path / "in.toml"
+    os.mkfifo(fifo)          # no writer: an open() for reading would wait for ever
+    with bounded(10), pytest.raises(cs.ParameterError, match="FIFO"):
+        loader(str(fifo))
+
+
+@pytest.mark.parametrize("device", ["/dev/zero", "/dev/urandom"])
+def test_input_device_refused(device, capsys):
+    with bounded(10):
+        rc, _, err = run(["report", device, "--out", "/nonexistent-dir/r"], capsys)
+    assert_one_line(rc, err, 2, "character device", device)
+    with bounded(10):
+        rc, _, err = run(["orbit", "--physical", device, "--omega", "0.5"], capsys)
+    assert_one_line(rc, err, 2, "--physical", "character device")
+
+
+def test_input_sparse_50GB_refused_before_reading(tmp_path, capsys):
+    big = tmp_path / "big.toml"
+    with open(big, "wb") as fh:
+        fh.truncate(50 * 10**9)       # sparse: no disk used, 50 GB of zeros to read
+    t0 = time.perf_counter()
+    with bounded(10):
+        rc, _, err = run(["report", big, "--out", tmp_path / "r"], capsys)
+    assert_one_line(rc, err, 2, "at most 1,000,000 bytes", "50,000,000,000 bytes")
+    assert time.perf_counter() - t0 < 5.0
+
+
+def test_input_at_the_cap_is_read(tmp_path):
+    """The cap is the file's size: a valid rod file padded with a comment to exactly 1 MB loads."""
+    from cranksynth._util.toml import MAX_FILE_BYTES
+
+    f = tmp_path / "rod.toml"
+    body = DEFAULT_ROD_TOML.encode()
+    f.write_bytes(body + b"#" + b"x" * (MAX_FILE_BYTES - len(body) - 2) + b"\n")
+    assert f.stat().st_size == MAX_FILE_BYTES
+    d, _ = load_rod_file(str(f))
+    ref = tmp_path / "ref.toml"
+    ref.write_bytes(body)
+    assert d == load_rod_file(str(ref))[0]
+    f.write_bytes(f.read_bytes() + b"\n")
+    with pytest.raises(cs.ParameterError, match="at most 1,000,000 bytes"):
+        load_rod_file(str(f))
+
+
+def test_toml_with_byte_order_mark(tmp_path):
+    plain, bom = tmp_path / "a.toml", tmp_path / "b.toml"
+    plain.write_text(DEFAULT_ROD_TOML, encoding="utf-8")
+    bom.write_text(DEFAULT_ROD_TOML, encoding="utf-8-sig")
+    assert bom.read_bytes()[:3] == b"\xef\xbb\xbf"
+    assert load_rod_file(str(bom)) == load_rod_file(str(plain))
+
+
+@pytest.mark.parametrize("loader, text, key", [
+    (load_rod_file, DEFAULT_ROD_TOML.replace("L = 0.5", "L = -0.5"), "L"),
+    (load_study_file, "[operating]\nrmp = 3000.0\n", "operating.rmp"),
+    (cs.DesignProblem.from_toml, '[base]\nS = 0.5\nxi = 0.01\nmu2 = 0.02\n[variables]\nS = [1.0, 0.0]\n'
+     '[objective]\ntype = "superharmonic_amplitude"\norder = 2\nomega = 0.5\n', "S"),
+], ids=["rod", "study", "problem"])
+def test_content_errors_name_the_file(tmp_path, loader, text, key):
+    f = tmp_path / "in.toml"
+    f.write_text(text)
+    with pytest.raises(cs.ParameterError) as e:
+        loader(str(f))
+    assert e.value.name == key
+    assert str(f) in str(e.value)
+
+
+def test_content_error_names_the_file_on_the_command_line(tmp_path, capsys):
+    f = tmp_path / "rod.toml"
+    f.write_text(DEFAULT_ROD_TOML.replace("L = 0.5", "L = -0.5"))
+    rc, _, err = run(["orbit", "--physical", f, "--omega", "0.5"], capsys)
+    assert_one_line(rc, err, 2, str(f))
+
+
+def test_huge_value_not_echoed_whole(tmp_path, capsys):
+    f = tmp_path / "rod.toml"
+    f.write_text(DEFAULT_ROD_TOML.replace("L = 0.5", 'L = "' + "9" * 900_000 + '"'))
+    rc, _, err = run(["orbit", "--physical", f, "--omega", "0.5"], capsys)
+    assert_one_line(rc, err, 2, "--physical" if "--physical" in err else "L", "900,002 characters")
+    assert len(err) < 1000
