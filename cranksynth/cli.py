@@ -634,6 +634,23 @@ def _executor(args: argparse.Namespace) -> str:
     return "serial" if args.serial else (args.scheduler or "local")
 
 
+def _connect_timeout(args: argparse.Namespace) -> float:
+    """--connect-timeout checked (seconds in (0, 3600])."""
+    from .sweep.backends import SCHEDULER_TIMEOUT
+
+    if args.connect_timeout is None:
+        return SCHEDULER_TIMEOUT
+    t = args.connect_timeout
+    if not (np.isfinite(t) and 0.0 < t <= 3600.0):
+        raise ParameterError("--connect-timeout", t, "seconds in (0, 3600]")
+    return float(t)
+
+
+def _add_connect_timeout(g: argparse._ArgumentGroup) -> None:
+    g.add_argument("--connect-timeout", type=float, default=None, metavar="S",
+                   help="seconds the --scheduler address has to answer [10]")
+
+
 def _cmd_sweep(args: argparse.Namespace) -> int:
     import importlib
 
@@ -649,8 +666,10 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     task = _sweep_task(sw, args, scales)
     designs = _sweep_designs(sw, args, base, max_items)
     executor = _executor(args)
+    _connect_timeout(args)
     chunk = None if args.chunk is None else check_int("--chunk", args.chunk, 1, 10**4)
-    opts = sw.SweepOptions(workers=args.workers, max_items=max_items, chunk=chunk)
+    opts = sw.SweepOptions(workers=args.workers, max_items=max_items, chunk=chunk,
+                           connect_timeout=_connect_timeout(args))
     with _sweep_interrupt(args.out, len(designs)):
         res = sw.sweep(designs, task, executor=executor, out=args.out, progress=not args.quiet, options=opts)
     if args.json:
@@ -697,6 +716,7 @@ def _register_sweep(p: argparse.ArgumentParser) -> None:
                    help="stream finished items here; rerunning resumes from it")
     g.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="run on a Dask cluster, e.g. tcp://10.0.0.5:8786 (pip install 'cranksynth[dask]')")
+    _add_connect_timeout(g)
     g.add_argument("--workers", type=int, default=None,
                    help="local worker processes [min(2, cpus)], at most 4 per CPU; they die with "
                         "this process")
@@ -759,6 +779,7 @@ def _check_tolerance_flags(args: argparse.Namespace) -> tuple[int, int]:
     if args.workers is not None:
         check_int("--workers", args.workers, 1, max_workers())
     _executor(args)
+    _connect_timeout(args)
     if args.rpm is not None and args.omega is not None:
         raise ParameterError("--rpm", args.rpm, "not combined with --omega (give the speed once)")
     return max_items, n
@@ -780,13 +801,16 @@ def _cmd_tolerance(args: argparse.Namespace) -> int:
     except ValueError:
         raise ParameterError("--orders", args.orders, "orders like 2,3") from None
     executor = _executor(args)
+    from .sweep import SweepOptions
+
+    opts = SweepOptions(max_items=max_items, connect_timeout=_connect_timeout(args))
     try:
         with _sweep_interrupt(args.out, n, "samples"):
             st = tolerance_study(rod, dict(tols), n=n, distribution=args.distribution, seed=args.seed,
                                  rpm=rpm, omega=args.omega, near=args.near, orders=orders,
                                  quantities=quantities, limits=args.limit or (), executor=executor,
                                  out=args.out, progress=not args.quiet, workers=args.workers,
-                                 max_items=max_items)
+                                 max_items=max_items, options=opts)
     except ParameterError as exc:
         flag = {"n": "--n", "rpm": "--rpm", "omega": "--omega", "limits": "--limit", "seed": "--seed",
                 "quantities": "--quantities", "orders": "--orders", "near": "--near"}.get(exc.name)
@@ -841,6 +865,7 @@ def _register_tolerance(p: argparse.ArgumentParser) -> None:
                    help="stream finished samples here; rerunning the same command resumes from it")
     g.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="run the samples on a Dask cluster, e.g. tcp://10.0.0.5:8786")
+    _add_connect_timeout(g)
     g.add_argument("--workers", type=int, default=None, help="local worker processes [min(2, cpus)]")
     g.add_argument("--serial", action="store_true", help="run in this process, no workers")
     g.add_argument("--report", metavar="DIR", default=None,

@@ -13,6 +13,7 @@ import json
 import os
 import select
 import signal
+import socket
 import stat
 import subprocess
 import sys
@@ -282,3 +283,50 @@ def test_huge_value_not_echoed_whole(tmp_path, capsys):
     rc, _, err = run(["orbit", "--physical", f, "--omega", "0.5"], capsys)
     assert_one_line(rc, err, 2, "--physical" if "--physical" in err else "L", "900,002 characters")
     assert len(err) < 1000
+
+
+# ---------------------------------------------------------------------------
+# a scheduler address where something listens but never answers
+# ---------------------------------------------------------------------------
+
+@pytest.fixture
+def silent_port():
+    """A loopback port that accepts connections and never says a word."""
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    s.listen(8)
+    yield s.getsockname()[1]
+    s.close()
+
+
+def test_silent_scheduler_api(silent_port):
+    pytest.importorskip("distributed")
+    from cranksynth.sweep import SweepOptions, Task
+
+    assert SweepOptions().connect_timeout == 10.0
+    designs = [cs.Design(S=0.5, xi=0.01, mu2=0.02)]
+    t0 = time.perf_counter()
+    with bounded(30), pytest.raises(cs.ParameterError) as e:
+        cs.sweep(designs, Task("steady_amplitude", {"omega": 0.5}), executor=f"tcp://127.0.0.1:{silent_port}",
+                 progress=False, options=SweepOptions(connect_timeout=1.0))
+    assert e.value.name == "scheduler" and "did not answer" in str(e.value)
+    assert time.perf_counter() - t0 < 10.0
+
+
+@pytest.mark.parametrize("cmd", [["sweep", "--grid", "S=0.4,0.5"],
+                                 ["tolerance", "--tol", "S=0.01", "--n", "4"]])
+def test_silent_scheduler_cli(silent_port, cmd, capsys):
+    pytest.importorskip("distributed")
+    with bounded(60):
+        rc, _, err = run([*cmd, "--omega", "0.5", "--quiet", "--scheduler", f"tcp://127.0.0.1:{silent_port}",
+                          "--connect-timeout", "1"], capsys)
+    assert_one_line(rc, err, 2, "--scheduler", "did not answer", "within 1 s")
+
+
+@pytest.mark.parametrize("bad", ["0", "-1", "nan", "1e9"])
+def test_connect_timeout_range(bad, capsys):
+    rc, _, err = run(["sweep", "--grid", "S=0.4,0.5", "--omega", "0.5", "--scheduler", "tcp://127.0.0.1:9",
+                      "--connect-timeout", bad], capsys)
+    assert_one_line(rc, err, 2, "--connect-timeout", "(0, 3600]")
+    with pytest.raises(cs.ParameterError, match="connect_timeout"):
+        __import__("cranksynth.sweep", fromlist=["SweepOptions"]).SweepOptions(connect_timeout=float(bad))

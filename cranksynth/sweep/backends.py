@@ -35,8 +35,9 @@ __all__ = ["Backend", "START_METHODS", "close_workers", "dask_client", "default_
 #: Start methods of local worker processes a sweep accepts.
 START_METHODS = ("fork", "spawn", "forkserver")
 
-#: Seconds a sweep waits for a Dask scheduler before it says the address is unreachable.
-SCHEDULER_TIMEOUT = 5.0
+#: Seconds a sweep waits for a Dask scheduler to answer before it says the address is
+#: unreachable (``SweepOptions.connect_timeout``, ``--connect-timeout``).
+SCHEDULER_TIMEOUT = 10.0
 
 
 def default_start_method() -> str:
@@ -164,6 +165,11 @@ def is_dask_client(obj: Any) -> bool:
 def dask_client(address: str, timeout: float = SCHEDULER_TIMEOUT) -> Any:
     """A Dask client of the scheduler at ``address``.
 
+    The connection is made in a thread of its own and given up after
+    ``timeout`` seconds: distributed's own timeout covers the TCP connect, not
+    the handshake, so a port where something listens but never answers would
+    hold ``distributed.Client`` for ever.
+
     Raises
     ------
     ParameterError
@@ -175,14 +181,41 @@ def dask_client(address: str, timeout: float = SCHEDULER_TIMEOUT) -> Any:
     except ImportError:
         raise ParameterError("scheduler", address, "a scheduler address with dask installed",
                              "pip install 'cranksynth[dask]'") from None
-    try:
-        return distributed.Client(address, timeout=f"{timeout:g}s")
-    except (OSError, TimeoutError) as exc:
+    box: dict = {}
+    lock = threading.Lock()
+
+    def connect() -> None:
+        try:
+            client = distributed.Client(address, timeout=f"{timeout:g}s")
+        except BaseException as exc:  # noqa: BLE001 - handed to the caller below
+            box["error"] = exc
+            return
+        with lock:
+            if box.get("abandoned"):      # the caller gave up: nobody will close it
+                with contextlib.suppress(Exception):
+                    client.close()
+                return
+            box["client"] = client
+
+    t = threading.Thread(target=connect, name="cranksynth-dask-connect", daemon=True)
+    t.start()
+    t.join(timeout + 1.0)       # the client's own timeout first, when it covers the failure
+    with lock:
+        if "client" not in box and "error" not in box:
+            box["abandoned"] = True
+            raise ParameterError("scheduler", address, "the address of a running dask scheduler",
+                                 f"something listens there but did not answer as a dask scheduler "
+                                 f"within {timeout:g} s")
+    if "client" in box:
+        return box["client"]
+    exc = box["error"]
+    if isinstance(exc, (OSError, TimeoutError)):
         raise ParameterError("scheduler", address, "the address of a running dask scheduler",
                              f"none answered within {timeout:g} s: {exc or type(exc).__name__}") from None
-    except Exception as exc:  # noqa: BLE001 - something answered, but not as a dask scheduler
+    if isinstance(exc, Exception):  # something answered, but not as a dask scheduler
         raise ParameterError("scheduler", address, "the address of a running dask scheduler",
                              f"connecting failed: {type(exc).__name__}: {exc}") from None
+    raise exc
 
 
 class Backend:
@@ -203,10 +236,13 @@ class Backend:
     state : hashable
         What the workers must have been forked with to be reused (the task
         registry's :func:`~cranksynth.sweep.tasks.registry_state`).
+    connect_timeout : float
+        Seconds a scheduler address has to answer (see :func:`dask_client`).
     """
 
     def __init__(self, executor: Any, workers: int | None, mp_context: str | None,
-                 close_fd: int | None = None, keep: bool = True, state: Any = None) -> None:
+                 close_fd: int | None = None, keep: bool = True, state: Any = None,
+                 connect_timeout: float = SCHEDULER_TIMEOUT) -> None:
         self.owned = None          # an executor/client we created and must close
         self.client = None
         self.pool = None
@@ -219,7 +255,7 @@ class Backend:
             if ":" not in executor:
                 raise ParameterError("executor", executor, "'local', 'serial', a dask "
                                      "distributed.Client or a scheduler address like tcp://host:8786")
-            self.client = self.owned = dask_client(executor)
+            self.client = self.owned = dask_client(executor, connect_timeout)
             self.kind = f"dask:{executor}"
         elif is_dask_client(executor):
             self.client = executor

@@ -30,9 +30,9 @@ from typing import Any
 import cloudpickle  # a task or model rhs defined in a script or notebook travels by value
 
 from .._util.provenance import versions
-from ..errors import ConvergenceError, ParameterError, check_int
+from ..errors import ConvergenceError, ParameterError, check_int, check_positive
 from ..models.base import Configured
-from .backends import START_METHODS, Backend
+from .backends import SCHEDULER_TIMEOUT, START_METHODS, Backend
 from .designs import MAX_ITEMS, as_system, check_sweep_size, max_workers, system_record
 from .log import SweepLog, encode_records, now
 from .progress import progress as _progress
@@ -96,6 +96,11 @@ class SweepOptions:
         since needs ``keep_workers=False`` (or
         :func:`~cranksynth.sweep.close_workers` after the change).
         False: workers of their own for this sweep, stopped at its end.
+    connect_timeout : float, default 10
+        Seconds a Dask scheduler address (``executor="tcp://..."``) has to
+        answer, in (0, 3600]; past it the sweep stops with a ParameterError
+        named ``scheduler`` (also when something listens there but never
+        answers).
 
     Local worker processes die with the process that started them: after
     Ctrl-C (or any error) the sweep stops them, and if the process is killed
@@ -110,8 +115,13 @@ class SweepOptions:
     max_items: int = MAX_ITEMS
     chunk: int | None = None
     keep_workers: bool = True
+    connect_timeout: float = SCHEDULER_TIMEOUT
 
     def __post_init__(self) -> None:
+        t = check_positive("connect_timeout", self.connect_timeout)
+        if t > 3600.0:
+            raise ParameterError("connect_timeout", self.connect_timeout, "(0, 3600] seconds")
+        object.__setattr__(self, "connect_timeout", t)
         if self.workers is not None:
             object.__setattr__(self, "workers", check_int("workers", self.workers, 1, max_workers()))
         if self.max_pending is not None:
@@ -438,7 +448,8 @@ class _Run:
                 bar.note("starting workers")
                 fd = self.log.fd if self.log is not None else None
                 self.backend = Backend(executor, opts.workers, opts.mp_context, close_fd=fd,
-                                       keep=opts.keep_workers, state=registry_state())
+                                       keep=opts.keep_workers, state=registry_state(),
+                                       connect_timeout=opts.connect_timeout)
                 n = self.backend.workers
                 bar.note(f"on {n} {'worker' if n == 1 else 'workers'}"
                          + (" (kept from the last sweep)" if self.backend.reused else ""))
