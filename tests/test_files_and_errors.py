@@ -330,3 +330,71 @@ def test_connect_timeout_range(bad, capsys):
     assert_one_line(rc, err, 2, "--connect-timeout", "(0, 3600]")
     with pytest.raises(cs.ParameterError, match="connect_timeout"):
         __import__("cranksynth.sweep", fromlist=["SweepOptions"]).SweepOptions(connect_timeout=float(bad))
+
+
+# ---------------------------------------------------------------------------
+# output directories at a mount point
+# ---------------------------------------------------------------------------
+
+def _in_mount_namespace(tmp_path: Path, code: str, options: str = "") -> subprocess.CompletedProcess:
+    """Run ``code`` (Python) with a fresh tmpfs mounted at tmp_path/mnt, in a private mount
+    namespace (nothing is visible outside it); skipped where mounting is not allowed."""
+    import shutil
+
+    mnt = tmp_path / "mnt"
+    mnt.mkdir()
+    unshare = shutil.which("unshare")
+    if unshare is None:
+        pytest.skip("no unshare(1)")
+    probe = subprocess.run([unshare, "-m", "sh", "-c", f"mount -t tmpfs -o size=1m none {mnt}"],
+                           capture_output=True, timeout=30)
+    if probe.returncode != 0:
+        pytest.skip(f"cannot mount here: {probe.stderr.decode().strip()}")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
+           "MNT": str(mnt)}
+    opts = f"size=1m{',' + options if options else ''}"
+    script = f"mount -t tmpfs -o {opts} none {mnt} && exec {sys.executable} -c \"$0\""
+    return subprocess.run([unshare, "-m", "sh", "-c", script, code], capture_output=True, text=True,
+                          env=env, timeout=120, cwd=tmp_path)
+
+
+FILL = """
+import json, os, sys
+from cranksynth._util import outdir
+mnt = os.environ["MNT"]
+os.mkdir(os.path.join(mnt, "lost+found"))           # as an ext4 root has it
+ino = os.stat(mnt).st_ino
+outdir.write_directory(mnt, {"index.html": b"<p>1</p>", "data.json": b"{}"}, kind="report")
+first = sorted(os.listdir(mnt))
+outdir.write_directory(mnt, {"index.html": b"<p>2</p>"}, kind="report")
+second = sorted(os.listdir(mnt))
+open(os.path.join(mnt, "user.txt"), "w").write("mine")
+try:
+    outdir.check_output_dir(mnt, force=True)
+    refused = ""
+except outdir.ParameterError as exc:
+    refused = str(exc)
+print(json.dumps({"first": first, "second": second, "same_inode": os.stat(mnt).st_ino == ino,
+                  "html": open(os.path.join(mnt, "index.html")).read(), "refused": refused,
+                  "user": open(os.path.join(mnt, "user.txt")).read()}))
+"""
+
+
+def test_empty_mount_point_is_filled_in_place(tmp_path):
+    p = _in_mount_namespace(tmp_path, FILL)
+    assert p.returncode == 0, p.stderr
+    r = json.loads(p.stdout)
+    assert r["first"] == [".cranksynth-output.json", "data.json", "index.html", "lost+found"]
+    # the second output replaces the first in place: data.json (the first's) is gone
+    assert r["second"] == [".cranksynth-output.json", "index.html", "lost+found"]
+    assert r["html"] == "<p>2</p>" and r["same_inode"]
+    # a user's file there is refused even with --force, and kept
+    assert "user.txt" in r["refused"] and r["user"] == "mine"
+
+
+def test_read_only_mount_point_is_not_writable(tmp_path):
+    code = ("import sys\nfrom cranksynth import cli\nimport os\n"
+            "sys.exit(cli.main(['report', '--out', os.environ['MNT']]))")
+    p = _in_mount_namespace(tmp_path, code, "ro")
+    assert p.returncode == 2, p.stderr
+    assert p.stderr.count("\n") == 1 and "not writable" in p.stderr and "Read-only" in p.stderr, p.stderr

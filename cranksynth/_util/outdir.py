@@ -97,6 +97,19 @@ def _legacy_report(directory: Path, names: list[str]) -> bool:
     return isinstance(schema, str) and schema.startswith("cranksynth.report/")
 
 
+#: What a file system keeps at its root (ext2/3/4's fsck directory): not a user's file.
+_FS_OWN = ("lost+found",)
+
+
+def is_mount_point(directory: str | os.PathLike) -> bool:
+    """True if ``directory`` is the root of a mounted file system: it cannot be renamed,
+    so an output there is written into it in place (see :func:`write_directory`)."""
+    try:
+        return os.path.ismount(directory) and not Path(directory).is_symlink()
+    except OSError:
+        return False
+
+
 def foreign_entries(directory: str | os.PathLike) -> list[str]:
     """Entries of an existing directory that cranksynth did not write (sorted).
 
@@ -111,6 +124,8 @@ def foreign_entries(directory: str | os.PathLike) -> list[str]:
     """
     d = Path(directory)
     names = sorted(os.listdir(d))
+    if is_mount_point(d):
+        names = [n for n in names if n not in _FS_OWN]
     if not names:
         return []
     marker = read_marker(d)
@@ -160,7 +175,8 @@ def _probe_writable(directory: Path, name: str, shown: str) -> None:
         probe = tempfile.mkdtemp(prefix=".cranksynth-probe-", dir=directory)
     except OSError as exc:
         raise ParameterError(name, shown, "a directory cranksynth can write",
-                             f"cannot create files in {directory}: {exc.strerror or exc}") from None
+                             f"not writable: cannot create files in {directory}: {exc.strerror or exc}"
+                             ) from None
     os.rmdir(probe)
 
 
@@ -225,6 +241,16 @@ def check_output_dir(out: str | os.PathLike, force: bool = False, name: str = "-
             foreign = foreign_entries(p)
         except OSError as exc:
             raise ParameterError(name, text, "a readable directory", exc.strerror or str(exc)) from None
+        if is_mount_point(p):
+            # filled in place: what is there must be cranksynth's, even with --force (a mount
+            # point cannot be swapped, and deleting a file system's content is not a report's job)
+            if foreign:
+                raise ParameterError(
+                    name, text, "an empty mount point or a previous cranksynth output",
+                    f"it is a mount point holding what cranksynth did not write: {_describe(foreign)}; "
+                    "give a subdirectory")
+            _probe_writable(p, name, text)
+            return p
         if foreign and not force:
             raise ParameterError(
                 name, text, "a new or empty directory, or a previous cranksynth output",
@@ -457,6 +483,9 @@ def write_directory(out: str | os.PathLike, files: Mapping[str, bytes], force: b
         if (not isinstance(fname, str) or not fname or fname in (".", "..", MARKER)
                 or "/" in fname or os.sep in fname or "\0" in fname):
             raise ParameterError("files", fname, f"plain file names other than {MARKER}")
+    if out.is_dir() and is_mount_point(out):
+        _fill_in_place(out, files, kind)
+        return out
     out.parent.mkdir(parents=True, exist_ok=True)
     clean_stale(out)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
@@ -495,6 +524,65 @@ def write_directory(out: str | os.PathLike, files: Mapping[str, bytes], force: b
             shutil.rmtree(ours, ignore_errors=True)
         raise
     return out
+
+
+def _marker(files: Mapping[str, bytes], kind: str) -> bytes:
+    marker = {"cranksynth_output": MARKER_FORMAT, "version": __version__, "kind": kind,
+              "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "host": socket.gethostname(),
+              "pid": os.getpid(), "files": sorted(files)}
+    return (json.dumps(marker, indent=1) + "\n").encode("utf-8")
+
+
+def _fill_in_place(out: Path, files: Mapping[str, bytes], kind: str) -> None:
+    """Write ``files`` into the mount point ``out`` (empty, or a previous output).
+
+    A mount point cannot be swapped for a new directory, so each file is
+    written beside its place and renamed onto it; the marker, listing the old
+    files and the new, goes first, so whatever a kill leaves is recognised as
+    cranksynth's and replaced by the next run.  On a failure the new files are
+    removed again (an old output's files that were already replaced are not
+    restored); the old output's files that the new one lacks are deleted last.
+    """
+    old = read_marker(out)
+    previous = set(old["files"]) if old is not None else set()
+    _atomic_file(out, MARKER, _marker(set(files) | previous, kind))
+    written: list[str] = []
+    try:
+        for fname, content in files.items():
+            _atomic_file(out, fname, content)
+            written.append(fname)
+    except BaseException:
+        for fname in written:
+            if fname not in previous:
+                with contextlib.suppress(OSError):
+                    os.unlink(out / fname)
+        with contextlib.suppress(OSError):
+            if old is not None:
+                _atomic_file(out, MARKER, (json.dumps(old, indent=1) + "\n").encode("utf-8"))
+            else:
+                os.unlink(out / MARKER)
+        raise
+    for fname in sorted(previous - set(files)):
+        p = out / fname
+        if p.is_file() and not p.is_symlink():
+            with contextlib.suppress(OSError):
+                os.unlink(p)
+    _atomic_file(out, MARKER, _marker(files, kind))
+
+
+def _atomic_file(directory: Path, fname: str, content: bytes) -> None:
+    fd, tmp = tempfile.mkstemp(prefix=f".{fname}.", dir=directory)
+    os.close(fd)
+    try:
+        _write_file(Path(tmp), content)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, directory / fname)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
 
 
 def _write_file(path: Path, content: bytes) -> None:
