@@ -398,3 +398,56 @@ def test_read_only_mount_point_is_not_writable(tmp_path):
     p = _in_mount_namespace(tmp_path, code, "ro")
     assert p.returncode == 2, p.stderr
     assert p.stderr.count("\n") == 1 and "not writable" in p.stderr and "Read-only" in p.stderr, p.stderr
+
+
+# ---------------------------------------------------------------------------
+# warnings raised in worker processes
+# ---------------------------------------------------------------------------
+
+def warning_task(design, omega: float = 0.5) -> dict:
+    """A task that warns once per design (a mesh warning, as a coarse mesh gives) and
+    returns the design's S: the sweep's warnings are known exactly."""
+    import warnings
+
+    warnings.warn(f"mesh too coarse at S={design.S:.3f}", cs.MeshWarning, stacklevel=1)
+    return {"S": float(design.S)}
+
+
+def _warned(executor, tmp_path, name):
+    import warnings
+
+    from cranksynth.sweep import SweepOptions, read_sweep
+
+    designs = [cs.Design(S=s, xi=0.01, mu2=0.02) for s in np.linspace(0.1, 0.8, 8)]
+    log = tmp_path / f"{name}.jsonl"
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        res = cs.sweep(designs, warning_task, executor=executor, out=log, progress=False,
+                       options=SweepOptions(workers=2, chunk=1, keep_workers=False))
+    assert not res.failures
+    shown = sorted(str(w.message) for w in caught if w.category is cs.MeshWarning)
+    logged = sorted(w["message"] for line in log.read_text().splitlines()[1:]
+                    for w in json.loads(line).get("warnings", ()))
+    assert len(read_sweep(log).values) == 8
+    return shown, logged
+
+
+def test_worker_warnings_reach_the_sweep(tmp_path):
+    expected = sorted(f"mesh too coarse at S={s:.3f}" for s in np.linspace(0.1, 0.8, 8))
+    for executor in ("serial", "local"):
+        shown, logged = _warned(executor, tmp_path, executor)
+        assert shown == expected, executor
+        assert logged == expected, executor
+
+
+def test_worker_warnings_on_the_command_line(tmp_path, capsys):
+    from cranksynth.sweep import register_task
+
+    register_task("test_warning_task", warning_task, defaults={"omega": 0.5}, replace=True)
+    lines = {}
+    for flags in (["--serial"], ["--workers", "2"]):
+        rc, _, err = run(["sweep", "--task", "test_warning_task", "--grid", "S=0.1:0.8:8", "--omega", "0.5",
+                          "--chunk", "1", *flags], capsys)
+        assert rc == 0, err
+        lines[flags[0]] = sorted(ln for ln in err.splitlines() if "MeshWarning" in ln)
+    assert len(lines["--serial"]) == 8 and lines["--workers"] == lines["--serial"]

@@ -16,12 +16,15 @@ give bit-identical numbers.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import importlib
 import os
 import pickle
 import socket
 import time
 import uuid
+import warnings
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -174,14 +177,49 @@ def run_chunk(task: Task, indices: Sequence[int], designs: Sequence[Any],
     Returns one record per kept index: ``{"index", "values" or "error",
     "elapsed_s", "worker"}`` (the sweep adds the design).
     """
-    outs = task.run(designs, catch)
+    # a worker process's warnings would go to its own stderr (lost); recorded here, they
+    # travel with the records, are kept in the log and are warned again by the sweep
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        outs = task.run(designs, catch)
     keep = set(indices if keep is None else keep)
     worker = _worker_label()
     recs = []
     for i, out in zip(indices, outs, strict=True):
         if i in keep:
             recs.append({"index": i, **out, "worker": worker})
+    notes = warning_records(caught)
+    if notes and recs:
+        recs[0]["warnings"] = notes       # the chunk's, on its first record
     return recs
+
+
+def warning_records(caught: Sequence[warnings.WarningMessage]) -> list[dict]:
+    """Caught warnings as JSON records (category by its import path), each once."""
+    out, seen = [], set()
+    for w in caught:
+        cat = w.category
+        rec = {"category": f"{cat.__module__}.{cat.__qualname__}", "message": str(w.message),
+               "filename": str(w.filename), "lineno": int(w.lineno or 0)}
+        key = tuple(rec.values())
+        if key not in seen:
+            seen.add(key)
+            out.append(rec)
+    return out
+
+
+def rewarn(rec: Mapping[str, Any]) -> None:
+    """Warn again, in this process, a warning of :func:`warning_records` (the filters of
+    this process decide whether it shows)."""
+    path = str(rec.get("category", ""))
+    module, _, name = path.rpartition(".")
+    cat: Any = None
+    with contextlib.suppress(Exception):
+        cat = getattr(importlib.import_module(module), name)
+    message = str(rec.get("message", ""))
+    if not (isinstance(cat, type) and issubclass(cat, Warning)):
+        cat, message = RuntimeWarning, f"{path}: {message}"   # a class this process cannot import
+    warnings.warn_explicit(message, cat, str(rec.get("filename", "?")), int(rec.get("lineno", 0) or 0))
 
 
 # ------------------------------------------------------------------- transport
@@ -425,6 +463,8 @@ class _Run:
     def finish(self, recs: list[dict], bar: Any, encoded: bytes | None = None) -> None:
         full = []
         for r in recs:
+            for w in r.get("warnings", ()):
+                rewarn(w)
             rec = _logged(r, self.forms[r["index"]])
             self.records[rec["index"]] = rec
             full.append(rec)

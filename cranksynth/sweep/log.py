@@ -8,6 +8,10 @@ time.  Each further line is one finished item::
      "cpu_s":0.0007,"worker":"host:pid"}
     {"index":9,"design":{...},"error":{"type":"ConvergenceError","message":"..."},...}
 
+The warnings a chunk raised (in whichever process ran it) are on its first
+record, ``"warnings": [{"category", "message", "filename", "lineno"}]``, and
+the sweep warns them again in its own process.
+
 A chunk's lines are written in one ``write`` and flushed at once, so a
 killed sweep leaves at most a cut last line, which the next run discards
 (the items on it are computed again, nothing else is).  A JSON float round
