@@ -451,3 +451,30 @@ def test_worker_warnings_on_the_command_line(tmp_path, capsys):
         assert rc == 0, err
         lines[flags[0]] = sorted(ln for ln in err.splitlines() if "MeshWarning" in ln)
     assert len(lines["--serial"]) == 8 and lines["--workers"] == lines["--serial"]
+
+
+# ---------------------------------------------------------------------------
+# a user model's name: checked when the model is made, not deep in CasADi
+# ---------------------------------------------------------------------------
+
+def _duffing_rhs(t, x, p):
+    import casadi as ca
+
+    return [x[1], -0.1 * x[1] - x[0] - 0.1 * x[0] ** 3 + p["F"] * ca.cos(p["omega"] * t)]
+
+
+@pytest.mark.parametrize("name", ["duffing (soft)", "a__b", "_x", "x_", "é", "x\n", "a" * 65, "", 3])
+def test_forced_ode_name_refused(name):
+    with pytest.raises(cs.ParameterError) as e:
+        cs.models.ForcedODE(name, n=2, parameters={"F": 0.2, "omega": 1.0}, rhs=_duffing_rhs)
+    assert e.value.name == "name" and "underscores" in str(e.value)
+
+
+@pytest.mark.parametrize("name", ["duffing_soft", "D" * 64])
+def test_forced_ode_name_accepted_solves(name):
+    """Every accepted name compiles: the orbit equals that of the same equations under a plain name."""
+    ref = cs.models.ForcedODE("duffing", n=2, parameters={"F": 0.2, "omega": 1.0}, rhs=_duffing_rhs)
+    m = cs.models.ForcedODE(name, n=2, parameters={"F": 0.2, "omega": 1.0}, rhs=_duffing_rhs)
+    a = cs.periodic_orbit(m.at(F=0.2), omega=0.8)
+    b = cs.periodic_orbit(ref.at(F=0.2), omega=0.8)
+    assert a.amplitude == pytest.approx(b.amplitude, rel=1e-12)

@@ -25,6 +25,7 @@ way in: a Python function of CasADi symbols is all it takes.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
@@ -272,6 +273,10 @@ def _build(rhs: Callable, n: int, names: tuple[str, ...]) -> tuple:
     return t, x, p, col
 
 
+#: What a ForcedODE's name may be (see ForcedODE.__post_init__).
+_MODEL_NAME = re.compile(r"(?=.{1,64}\Z)[A-Za-z][A-Za-z0-9]*(_[A-Za-z0-9]+)*")
+
+
 @dataclass(frozen=True, eq=False, repr=False)
 class ForcedODE(Model):
     """A user-defined forced ODE ``x' = rhs(t, x, p)``.
@@ -279,7 +284,9 @@ class ForcedODE(Model):
     Parameters
     ----------
     name : str
-        Used in labels and compiled-function names.
+        Used in labels and compiled-function names: 1 to 64 ASCII letters,
+        digits and single underscores, starting with a letter
+        (``"duffing_soft"``, not ``"duffing (soft)"``).
     n : int
         State dimension, 1 .. 200.
     parameters : mapping
@@ -323,8 +330,11 @@ class ForcedODE(Model):
     _expr: tuple = field(init=False, repr=False, default=())
 
     def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name.strip():
-            raise ParameterError("name", self.name, "a non-empty string")
+        if not isinstance(self.name, str) or not _MODEL_NAME.fullmatch(self.name):
+            # the name is part of CasADi function names and of cache file names: CasADi takes
+            # ASCII letters, digits and single underscores only, a file name 255 bytes
+            raise ParameterError("name", self.name, "1 to 64 ASCII letters, digits and single underscores, "
+                                 "starting with a letter (e.g. 'duffing_soft')")
         n = check_int("n", self.n, 1, MAX_STATES)
         object.__setattr__(self, "n", n)
         names = _parameter_names(self.parameters)
