@@ -3,6 +3,8 @@
 Public names are re-exported here; see docs/ (docs/api.md lists them).
 """
 
+# first: in the command line's process, Ctrl-C while the package imports is one line
+from ._util import interrupt as _interrupt  # noqa: F401, I001
 from . import design, floquet, mms, models, sensitivity
 from ._version import __version__  # noqa: F401  (the package version, cs.__version__)
 from .cases import TABLE_6_1, case

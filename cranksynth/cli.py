@@ -19,7 +19,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from . import files
-from ._util import outdir
+from ._util import interrupt, outdir
 from .errors import ConvergenceError, ParameterError, check_int
 from .models.continuum import MAX_MODES as DISTRIBUTED_MAX_MODES
 from .models.rod import MAX_MODES
@@ -1431,6 +1431,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``cranksynth argv``; returns the exit status (see the module docstring)."""
+    interrupt.command_started()
+    try:
+        return _main(argv)
+    finally:
+        interrupt.command_ended()
+
+
+def _main(argv: Sequence[str] | None) -> int:
     try:
         parser = build_parser()
         try:

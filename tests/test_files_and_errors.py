@@ -478,3 +478,43 @@ def test_forced_ode_name_accepted_solves(name):
     a = cs.periodic_orbit(m.at(F=0.2), omega=0.8)
     b = cs.periodic_orbit(ref.at(F=0.2), omega=0.8)
     assert a.amplitude == pytest.approx(b.amplitude, rel=1e-12)
+
+
+# ---------------------------------------------------------------------------
+# Ctrl-C
+# ---------------------------------------------------------------------------
+
+def _mapped(pid: int, lib: str) -> bool:
+    try:
+        return lib in Path(f"/proc/{pid}/maps").read_text()
+    except OSError:
+        return False
+
+
+def _interrupt_when(lib: str | None, seconds: float, argv: list[str]) -> tuple[int, str]:
+    """Start ``cranksynth argv``; send SIGINT once ``lib`` is loaded (the package's imports are
+    under way: the guard is the package's first import) plus ``seconds``; (exit status, stderr)."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    p = subprocess.Popen([sys.executable, "-m", "cranksynth.cli", *argv], stdout=subprocess.DEVNULL,
+                         stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        deadline = time.monotonic() + 60
+        while (lib is not None and not _mapped(p.pid, lib) and p.poll() is None
+               and time.monotonic() < deadline):
+            time.sleep(0.002)
+        time.sleep(seconds)
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+    return p.returncode, err
+
+
+@pytest.mark.skipif(not Path("/proc/self/maps").exists(), reason="needs /proc")
+@pytest.mark.parametrize("lib, seconds", [("_multiarray_umath", 0.0), ("_multiarray_umath", 0.05),
+                                          ("libcasadi", 0.0), ("_multiarray_umath", 0.3)])
+def test_ctrl_c_while_importing(lib, seconds):
+    rc, err = _interrupt_when(lib, seconds, ["orbit", "--case", "5", "--omega", "0.5"])
+    assert rc == 130 and err == "cranksynth: interrupted\n", (rc, err)
