@@ -27,7 +27,7 @@ from .continuation import (
     tongue,
 )
 from .design import DesignProblem, OptimizationResult, optimize
-from .errors import ConvergenceError, ParameterError
+from .errors import ConvergenceError, ExecutionError, ParameterError
 from .modal import Campbell, ModalConvergence, campbell, modal_convergence, natural_frequencies
 from .params import Design, Scales, omega_from_rpm
 from .simulate import SimulationOptions, Trajectory, simulate
@@ -56,7 +56,7 @@ __all__ = [
     "register_task", "sweep", "tolerance_designs", "ToleranceStudy", "tolerance_study",
     "Branch", "ContinuationOptions", "continuation", "frequency_response", "period_doubled_branch",
     "CollocationOptions", "MeshWarning", "PeriodicOrbit", "floquet", "periodic_orbit",
-    "ConvergenceError", "Design", "ParameterError", "Scales", "SimulationOptions",
+    "ConvergenceError", "Design", "ExecutionError", "ParameterError", "Scales", "SimulationOptions",
     "SpecialPoint", "StressResult", "TABLE_6_1", "Trajectory", "case", "omega_from_rpm", "peak_stress",
     "simulate",
 ]

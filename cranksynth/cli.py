@@ -1,11 +1,12 @@
 """cranksynth: the flexible connecting rod of a slider-crank, from the command line.
 
 Exit status: 0 success, 1 numerical failure (:class:`ConvergenceError`, an
-infeasible optimization), 2 bad input (:class:`ParameterError`, malformed
-files, bad flags, refused output paths), 130 interrupted (Ctrl-C).  Every
-error prints one line, never a traceback; bad input is found before any
-computation starts.  (An unexpected exception, a bug, prints one line too and
-exits 70; ``CRANKSYNTH_TRACEBACK=1`` shows the traceback.)
+infeasible optimization, out of memory, a lost Dask scheduler), 2 bad input
+(:class:`ParameterError`, malformed files, bad flags, refused output paths),
+130 interrupted (Ctrl-C, at any moment: an interrupted command writes no
+output).  Every error prints one line, never a traceback; bad input is found
+before any computation starts.  (An unexpected exception, a bug, prints one
+line too and exits 70; ``CRANKSYNTH_TRACEBACK=1`` shows the traceback.)
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import numpy as np
 
 from . import files
 from ._util import interrupt, outdir
-from .errors import ConvergenceError, ParameterError, check_int
+from .errors import ConvergenceError, ExecutionError, ParameterError, check_int
 from .models.continuum import MAX_MODES as DISTRIBUTED_MAX_MODES
 from .models.rod import MAX_MODES
 from .params import ALL_VARIANTS, DISTRIBUTED, Design
@@ -530,26 +531,35 @@ def _grid_axis(spec: str, value: str) -> tuple[int, Callable[[], list[float]]]:
 
 @contextlib.contextmanager
 def _sweep_interrupt(out: str | None, n: int, what: str = "items"):
-    """Ctrl-C during a sweep: one line saying what the log keeps; an unreachable
-    scheduler named as the flag that gave it."""
-    from .sweep import read_sweep
-
+    """Ctrl-C or a lost scheduler during a sweep: one line saying what the log keeps; an
+    unreachable scheduler named as the flag that gave it."""
     try:
         yield
     except ParameterError as exc:
         if exc.name == "scheduler":
             raise ParameterError("--scheduler", exc.value, exc.allowed, exc.why) from None
         raise
+    except ExecutionError as exc:
+        if out is None:
+            raise
+        raise ExecutionError(f"{exc}; {out} keeps the {_kept(out)} finished of {n} {what}: run the same "
+                             "command again to resume") from None
     except KeyboardInterrupt:
         if out is None:
             raise Interrupted("interrupted; nothing was kept (give --out PATH.jsonl to keep finished "
                               f"{what} and resume)") from None
-        try:
-            kept = len(read_sweep(out).values)
-        except ParameterError:
-            kept = 0
-        raise Interrupted(f"interrupted; {out} keeps the {kept} finished of {n} {what}: "
+        raise Interrupted(f"interrupted; {out} keeps the {_kept(out)} finished of {n} {what}: "
                           "run the same command again to resume") from None
+
+
+def _kept(out: str) -> int:
+    """Items a sweep log holds (0 if it cannot be read)."""
+    from .sweep import read_sweep
+
+    try:
+        return len(read_sweep(out).values)
+    except ParameterError:
+        return 0
 
 
 def _sweep_task(sw, args: argparse.Namespace, scales):
@@ -631,7 +641,22 @@ def _executor(args: argparse.Namespace) -> str:
         raise ParameterError("--serial", True, "not combined with --scheduler")
     if args.scheduler is not None and ":" not in args.scheduler:
         raise ParameterError("--scheduler", args.scheduler, "a dask scheduler address like tcp://host:8786")
+    if args.scheduler is not None:
+        _quiet_dask()
     return "serial" if args.serial else (args.scheduler or "local")
+
+
+def _quiet_dask() -> None:
+    """distributed logs a lost scheduler as tracebacks on stderr; the command's one line says
+    it instead (distributed sets its loggers' levels when imported: it is imported first)."""
+    import logging
+
+    with contextlib.suppress(ImportError):
+        import distributed  # noqa: F401
+    for name in [n for n in logging.root.manager.loggerDict if n.split(".")[0] in ("distributed", "tornado")]:
+        logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+    for name in ("distributed", "tornado", "asyncio"):
+        logging.getLogger(name).setLevel(logging.CRITICAL + 1)
 
 
 def _connect_timeout(args: argparse.Namespace) -> float:
@@ -1454,6 +1479,10 @@ def _main(argv: Sequence[str] | None) -> int:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             rc = int(run(args) or 0)
+        if interrupt.received():
+            # a Ctrl-C that a library swallowed: files.atomic_write and the report's
+            # directory writer refused to write after it
+            raise KeyboardInterrupt
         _print_notes(caught, args)
         return rc
     except ParameterError as exc:
@@ -1461,6 +1490,9 @@ def _main(argv: Sequence[str] | None) -> int:
         return 2
     except ConvergenceError as exc:
         print(f"cranksynth: numerical failure: {_one_line(exc)}", file=sys.stderr)
+        return 1
+    except ExecutionError as exc:
+        print(f"cranksynth: execution failed: {_one_line(exc)}", file=sys.stderr)
         return 1
     except Interrupted as exc:
         print(f"cranksynth: {_one_line(exc)}", file=sys.stderr)
@@ -1471,6 +1503,11 @@ def _main(argv: Sequence[str] | None) -> int:
     except OSError as exc:
         print(f"cranksynth: error: {_one_line(exc)}", file=sys.stderr)
         return 2
+    except MemoryError:
+        # the machine's limit, not a bug: what was asked for does not fit
+        print("cranksynth: out of memory: the computation asked for more memory than this process may "
+              "use (a smaller sweep, --max-items, fewer modes or a coarser mesh need less)", file=sys.stderr)
+        return 1
     except Exception as exc:  # noqa: BLE001 - a bug: one line, the traceback on request
         if os.environ.get("CRANKSYNTH_TRACEBACK"):
             raise

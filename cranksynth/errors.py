@@ -7,6 +7,9 @@ Two kinds of failure are distinguished, because users react to them differently:
 * :class:`ConvergenceError` -- a numerical method did not converge (the CLI
   exits with status 1).  It carries the iteration history so that the failure
   can be diagnosed instead of guessed at.
+
+:class:`ExecutionError` is a third: what runs the computation failed (a lost
+Dask scheduler; the CLI exits with status 1 too).
 """
 
 from __future__ import annotations
@@ -73,6 +76,13 @@ class ConvergenceError(RuntimeError):
         if self.residuals:
             full += f" after {self.iterations} iterations; residual history [{hist}]"
         super().__init__(full)
+
+
+class ExecutionError(RuntimeError):
+    """What runs the computation failed, not the computation: the Dask scheduler of a
+    sweep was lost (killed, its network gone) while items were running.  Neither bad
+    input nor a numerical failure; the CLI exits with status 1 and says what the sweep
+    log keeps."""
 
 
 class InfeasibleDesign(ConvergenceError):

@@ -91,8 +91,10 @@ def atomic_write(path: str | os.PathLike, writer: Callable[[str], None]) -> Path
     ParameterError
         ``path`` is a directory (or a link to one).
     """
+    from ._util import interrupt
     from .errors import ParameterError
 
+    interrupt.check()           # the command was interrupted: nothing is written
     path = Path(path)
     try:
         st = os.stat(path)

@@ -518,3 +518,103 @@ def _interrupt_when(lib: str | None, seconds: float, argv: list[str]) -> tuple[i
 def test_ctrl_c_while_importing(lib, seconds):
     rc, err = _interrupt_when(lib, seconds, ["orbit", "--case", "5", "--omega", "0.5"])
     assert rc == 130 and err == "cranksynth: interrupted\n", (rc, err)
+
+
+# ---------------------------------------------------------------------------
+# the Dask scheduler killed during a sweep
+# ---------------------------------------------------------------------------
+
+@pytest.mark.slow
+def test_scheduler_killed_mid_sweep(tmp_path):
+    """A real scheduler and worker (subprocesses on loopback); the scheduler is killed while
+    the sweep runs: exit 1, one line saying what the log keeps, and the log resumes."""
+    pytest.importorskip("distributed")
+    dask = Path(sys.executable).with_name("dask")
+    if not dask.exists():
+        pytest.skip("no dask command")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    sf = tmp_path / "scheduler.json"
+    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+    procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                               "--scheduler-file", sf], **quiet)]
+    try:
+        deadline = time.monotonic() + 60
+        while not (sf.exists() and sf.stat().st_size) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        time.sleep(0.3)
+        addr = json.loads(sf.read_text())["address"]
+        procs.append(subprocess.Popen([dask, "worker", "--scheduler-file", sf, "--nthreads", "1",
+                                       "--nworkers", "1", "--no-dashboard"], **quiet))
+        log = tmp_path / "sweep.jsonl"
+        argv = [sys.executable, "-m", "cranksynth.cli", "sweep", "--omega", "0.5", "--grid", "S=0:1:3000",
+                "--chunk", "1", "--quiet", "--scheduler", addr, "--out", log]
+        sweep = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+        # kill the scheduler once items are being logged
+        deadline = time.monotonic() + 90
+        while (not log.exists() or log.read_text().count("\n") < 5) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        procs[0].kill()
+        _, err = sweep.communicate(timeout=120)
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+            p.wait()
+    assert sweep.returncode == 1, err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    assert err.startswith("cranksynth: execution failed: the Dask scheduler") and "was lost" in err, err
+    kept = int(err.split(" keeps the ")[1].split()[0])
+    from cranksynth.sweep import read_sweep
+
+    assert kept == len(read_sweep(log).values) >= 4
+
+
+# ---------------------------------------------------------------------------
+# out of memory
+# ---------------------------------------------------------------------------
+
+OOM = """
+import resource, sys
+import cranksynth
+from cranksynth import cli
+vm = int(open("/proc/self/status").read().split("VmSize:")[1].split()[0]) * 1024
+resource.setrlimit(resource.RLIMIT_AS, (vm + 400 * 2**20, resource.RLIM_INFINITY))
+sys.exit(cli.main(["sweep", "--case", "5", "--omega", "0.5", "--grid", "S=0:1:50000000",
+                   "--max-items", "100000000", "--serial", "--quiet"]))
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs /proc")
+def test_out_of_memory_is_one_line_not_a_bug(tmp_path):
+    """A sweep of 5e7 designs (the cap raised) in a process allowed 400 MB more than it has."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    p = subprocess.run([sys.executable, "-c", OOM], capture_output=True, text=True, env=env, timeout=120,
+                       cwd=tmp_path)
+    assert p.returncode == 1, p.stderr
+    assert p.stderr.count("\n") == 1 and p.stderr.startswith("cranksynth: out of memory:"), p.stderr
+
+
+@pytest.mark.parametrize("after", [0.0, 0.005, 0.02, 0.06])
+def test_ctrl_c_as_the_command_ends(tmp_path, after):
+    """SIGINT when the output file has appeared (the command is printing, returning, or the
+    interpreter is shutting down): exit 0 with the output, or 130 with the one line; never
+    a traceback, an 'exception ignored' or a silent death by the signal."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    out = tmp_path / "o.json"
+    p = subprocess.Popen([sys.executable, "-m", "cranksynth.cli", *ORBIT[:-1], "--json", out],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        deadline = time.monotonic() + 90
+        while not out.exists() and p.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.001)
+        time.sleep(after)
+        with contextlib.suppress(ProcessLookupError):
+            p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+    assert json.loads(out.read_text())["command"] == "orbit"
+    assert (p.returncode, err) in ((0, ""), (130, "cranksynth: interrupted\n")), (p.returncode, err)

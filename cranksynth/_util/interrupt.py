@@ -3,14 +3,18 @@
 The ``cranksynth`` command turns Ctrl-C into one line and exit status 130
 (``cli.main``).  Before ``main`` runs, Python is still importing the package
 (about a second), and after it returns the interpreter is shutting down;
-Python's own handling would print a traceback (or a line about an exception
-ignored) there.  In the command's process only (its console script, or
+Python's own handling would print a traceback there, and late in the
+shutdown (handlers reset to the system's default) the signal would kill the
+process silently.  In the command's process only (its console script, or
 ``python -m cranksynth.cli``; never in a user's program that imports
-cranksynth) those windows get :func:`_exit_interrupted` as the SIGINT handler.
+cranksynth) those windows get :func:`_exit_interrupted` as the SIGINT handler
+(one line, exit 130), and the last exit step ignores Ctrl-C (the exit status
+is then the command's own: its output is complete).
 """
 
 from __future__ import annotations
 
+import atexit
 import os
 import signal
 import sys
@@ -42,24 +46,64 @@ def _guard() -> None:
         signal.signal(signal.SIGINT, _exit_interrupted)
 
 
+def _ignore_at_exit() -> None:
+    # the last exit step cranksynth can reach: Python's finalization then resets every
+    # handler written in Python to SIG_DFL (the kernel's "terminate, silently": exit -2),
+    # but leaves SIG_IGN alone; the exit status is the command's (its output is complete)
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def guard_import() -> None:
     """While the package imports (called first by ``cranksynth/__init__``): Ctrl-C in the
     command's process is one line and exit 130."""
     if is_command_line() and signal.getsignal(signal.SIGINT) is signal.default_int_handler:
         _guard()
+        # registered before the package's imports register theirs: runs after them
+        atexit.register(_ignore_at_exit)
+
+
+class _State:
+    received = False        # a Ctrl-C reached the command (see command_started)
+
+
+def _raise_interrupt(signum: int, frame: object) -> None:
+    _State.received = True
+    raise KeyboardInterrupt
 
 
 def command_started() -> None:
-    """``main`` runs: from here Ctrl-C is a KeyboardInterrupt the command handles."""
-    if signal.getsignal(signal.SIGINT) is _exit_interrupted:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
+    """``main`` runs: from here Ctrl-C is a KeyboardInterrupt the command handles, and it
+    is remembered: a library that catches the KeyboardInterrupt (a C solver's callback
+    turning it into its own error, which a study then records as a failed step) cannot
+    make the command carry on as if nothing happened (see :func:`check`)."""
+    _State.received = False
+    if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGINT) in (
+            signal.default_int_handler, _exit_interrupted):
+        signal.signal(signal.SIGINT, _raise_interrupt)
+
+
+def received() -> bool:
+    """True if Ctrl-C reached the running command."""
+    return _State.received
+
+
+def check() -> None:
+    """Raise KeyboardInterrupt if Ctrl-C reached the running command: called before an
+    output is written, so that an interrupted command writes nothing."""
+    if _State.received:
+        raise KeyboardInterrupt
 
 
 def command_ended() -> None:
-    """``main`` is returning in the command's process: Ctrl-C from here to the exit is one
-    line and exit 130 (the command's output is complete by then)."""
+    """``main`` is returning.  In the command's process Ctrl-C from here to the exit is
+    one line and exit 130; in a program that called ``main`` the handler it had (Python's
+    default) is back."""
+    _State.received = False
     if is_command_line():
         _guard()
+    elif signal.getsignal(signal.SIGINT) is _raise_interrupt:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 # imported first by cranksynth/__init__: the guard is on before the long imports start

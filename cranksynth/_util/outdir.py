@@ -49,6 +49,7 @@ from pathlib import Path
 
 from .._version import __version__
 from ..errors import ParameterError
+from . import interrupt
 
 #: Name of the marker file written into every output directory.
 MARKER = ".cranksynth-output.json"
@@ -478,6 +479,7 @@ def write_directory(out: str | os.PathLike, files: Mapping[str, bytes], force: b
         ``out`` is refused (see :func:`check_output_dir`), or a file name is
         not a plain name.
     """
+    interrupt.check()           # the command was interrupted: nothing is written
     out = check_output_dir(out, force=force, name=name)
     for fname in files:
         if (not isinstance(fname, str) or not fname or fname in (".", "..", MARKER)
@@ -500,6 +502,7 @@ def write_directory(out: str | os.PathLike, files: Mapping[str, bytes], force: b
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o777 & ~umask)       # mkdtemp makes 0700; a plain mkdir would not
+        interrupt.check()
         if out.exists() or out.is_symlink():
             # again, just before the swap: the directory may have changed during the run
             check_output_dir(out, force=force, name=name)

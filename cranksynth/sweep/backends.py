@@ -27,7 +27,7 @@ import uuid
 from collections.abc import Callable, Iterable
 from typing import Any
 
-from ..errors import ParameterError
+from ..errors import ExecutionError, ParameterError
 
 __all__ = ["Backend", "START_METHODS", "close_workers", "dask_client", "default_start_method",
            "is_dask_client", "kept_workers", "worker_init", "worker_ready"]
@@ -308,13 +308,46 @@ class Backend:
         return pool
 
     def submit(self, fn: Callable, arg: Any, key: str) -> Any:
-        """Run ``fn(arg)``; ``key`` names the task on Dask."""
+        """Run ``fn(arg)``; ``key`` names the task on Dask.
+
+        Raises
+        ------
+        ExecutionError
+            The Dask scheduler is gone.
+        """
         if self.client is not None:
-            fut = self.client.submit(fn, arg, key=f"cranksynth-sweep-{self.token}-{key}", pure=False)
+            try:
+                fut = self.client.submit(fn, arg, key=f"cranksynth-sweep-{self.token}-{key}", pure=False)
+            except Exception as exc:  # noqa: BLE001 - submitting runs nothing of the task's
+                raise self._lost(exc) from None
         else:
             fut = self.pool.submit(fn, arg)
         fut.add_done_callback(self.done.put)
         return fut
+
+    def result(self, fut: Any) -> Any:
+        """The value of a finished future; a task's own exception is raised as it is.
+
+        Raises
+        ------
+        ExecutionError
+            On Dask, the future did not end in the task (its status is not
+            ``finished`` or ``error``: the scheduler or the connection to it
+            was lost, and the future was cancelled).
+        """
+        if self.client is None:
+            return fut.result()
+        status = getattr(fut, "status", "")
+        if status in ("finished", "error"):
+            return fut.result()
+        raise self._lost(f"a chunk's future ended {status or 'without a status'}")
+
+    def _lost(self, what: BaseException | str) -> ExecutionError:
+        if isinstance(what, BaseException):
+            what = f"{type(what).__name__}: {what}"
+        what = " ".join(str(what).split())[:200]
+        return ExecutionError(f"the Dask scheduler {self.kind.removeprefix('dask:')} was lost during "
+                              f"the sweep ({what})")
 
     def next_done(self) -> Any:
         while True:  # short timeouts keep Ctrl-C responsive

@@ -539,7 +539,7 @@ class _Run:
                 if fut not in pending:
                     continue
                 pending.discard(fut)
-                recs, encoded = fut.result()     # re-raises a task's unrecorded exception
+                recs, encoded = backend.result(fut)     # re-raises a task's unrecorded exception
                 self.finish(recs, bar, encoded)
                 refill()
         except BaseException:
