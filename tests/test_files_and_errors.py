@@ -151,6 +151,19 @@ def test_symlink_to_device_stays_a_link(tmp_path, capsys):
     assert stat.S_ISCHR(os.lstat(dev).st_mode)
 
 
+def test_failed_write_leaves_the_old_file(tmp_path):
+    f = tmp_path / "out.json"
+    f.write_text("old\n")
+
+    def half(tmp):
+        Path(tmp).write_text("{\"a\": ")
+        raise RuntimeError("the writer failed")
+
+    with pytest.raises(RuntimeError):
+        files.atomic_write(f, half)
+    assert f.read_text() == "old\n" and [p.name for p in tmp_path.iterdir()] == ["out.json"]
+
+
 def test_symlink_to_regular_file_replaces_its_target(tmp_path):
     target = tmp_path / "real.json"
     target.write_text("old\n")
@@ -618,3 +631,26 @@ def test_ctrl_c_as_the_command_ends(tmp_path, after):
             p.wait()
     assert json.loads(out.read_text())["command"] == "orbit"
     assert (p.returncode, err) in ((0, ""), (130, "cranksynth: interrupted\n")), (p.returncode, err)
+
+
+def test_ctrl_c_swallowed_by_a_library_writes_nothing(tmp_path, capsys, monkeypatch):
+    """A library that catches the KeyboardInterrupt (as a solver callback turning it into its
+    own error, handled as a failed step) does not make the command write its output and
+    exit 0: it exits 130 and the --json file is not written."""
+    from cranksynth.study import commands
+
+    real = commands.orbit_result
+
+    def swallowing(*a, **kw):
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(1.0)           # the handler runs here and raises
+        except KeyboardInterrupt:
+            pass                      # swallowed
+        return real(*a, **kw)
+
+    monkeypatch.setattr(commands, "orbit_result", swallowing)
+    out = tmp_path / "o.json"
+    rc, _, err = run([*ORBIT, "--json", out], capsys)
+    assert rc == 130 and err == "cranksynth: interrupted\n", (rc, err)
+    assert not out.exists() and list(tmp_path.iterdir()) == []

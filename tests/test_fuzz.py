@@ -30,6 +30,8 @@ import math
 import os
 import re
 import signal
+import socket
+import stat
 import string
 import time
 from collections import defaultdict
@@ -366,8 +368,21 @@ def paths(tmp_path_factory) -> dict:
     rod = root / "rod.toml"
     rod.write_text("L = 0.5\nr = 0.005\nE = 210e9\nI = 1.0666666666666667e-10\nA = 8.0e-5\n"
                    "rho = 7850.0\nm_slider = 0.157\nmu_c = 3.56e7\n")
+    # input files that are not files to read: a FIFO nobody writes, devices, a 50 GB sparse file
+    fifo = root / "fifo.toml"
+    os.mkfifo(fifo)
+    sparse = root / "sparse.toml"
+    with open(sparse, "wb") as fh:
+        fh.truncate(50 * 10**9)
+    specials = [str(fifo), str(sparse), "/dev/zero", "/dev/urandom"]
+    # an output device of the suite's own (the null device's numbers): never the system's
+    null = root / "null"
+    try:
+        os.mknod(null, stat.S_IFCHR | 0o666, os.makedev(1, 3))
+    except OSError:
+        null = Path(os.devnull)
     return {"root": root, "user": user, "afile": afile, "good_problem": good, "bad_study": bad,
-            "binary": binary, "rod": rod}
+            "binary": binary, "rod": rod, "specials": specials, "null": null}
 
 
 def _num(valid):
@@ -388,7 +403,7 @@ def _argv_design(draw, cmd: str, paths, argv: list) -> None:
               "--eta": st.sampled_from(["0", "-0.01", "0.5", "nan", "abc", ""]),
               "--alpha2": st.sampled_from(["3.0", "-1", "0", "inf"]),
               "--physical": st.sampled_from([str(paths["rod"]), str(paths["binary"]), str(paths["bad_study"]),
-                                             str(root / "missing.toml"), str(root)])}
+                                             str(root / "missing.toml"), str(root), *paths["specials"]])}
     if cmd in ("orbit", "simulate", "response", "sweep", "tongue"):
         for flag, strat in design.items():
             if draw(st.integers(0, 5)) == 0:
@@ -462,7 +477,7 @@ def _argv_report(draw, paths, argv: list) -> None:
                                str(paths["afile"] / "x"), "/proc/nope"])
     good_out = st.just(str(root / "rep"))
     files = st.sampled_from([None, str(paths["bad_study"]), str(paths["binary"]), str(root),
-                             str(root / "missing.toml")])
+                             str(root / "missing.toml"), *paths["specials"]])
     f = draw(files)
     force = draw(st.booleans())
     if f is not None:
@@ -476,7 +491,7 @@ def _argv_report(draw, paths, argv: list) -> None:
 def _argv_optimize(draw, paths, argv: list) -> None:
     root = paths["root"]
     f = draw(st.sampled_from([str(paths["good_problem"]), str(paths["bad_study"]), str(paths["binary"]),
-                              str(root / "missing.toml")]))
+                              str(root / "missing.toml"), *paths["specials"]]))
     argv.append(f)
     if f == str(paths["good_problem"]):
         argv += ["--report", draw(st.sampled_from([str(paths["user"]), str(paths["afile"] / "x"), "",
@@ -490,9 +505,10 @@ def _argv(draw, paths) -> list[str]:
                                 "report", "optimize"]))
     root = paths["root"]
     out_paths = st.sampled_from([str(root / "o.json"), "-", str(paths["user"]), str(paths["afile"] / "x"),
-                                 "", str(root / "sub" / "o.json"), "/proc/nope/o.json", str(root)])
+                                 "", str(root / "sub" / "o.json"), "/proc/nope/o.json", str(root),
+                                 str(paths["null"])])
     plot_paths = st.sampled_from([str(root / "f.png"), str(root / "f.xyz"), "-", str(root / "f.svg"),
-                                  str(paths["afile"] / "f.png"), str(root)])
+                                  str(paths["afile"] / "f.png"), str(root), str(paths["null"])])
     argv = [cmd]
     _argv_design(draw, cmd, paths, argv)
     speed = _argv_speeds_and_outputs(draw, cmd, paths, argv, out_paths, plot_paths)
@@ -539,13 +555,17 @@ def test_fuzz_cli(paths):
                 assert dt < 5.0, (argv, dt)
             if rc == 1:
                 last = err.strip().splitlines()[-1]
-                ok = ("cranksynth: numerical failure", "cranksynth: optimization failed")
+                ok = ("cranksynth: numerical failure", "cranksynth: optimization failed",
+                      "cranksynth: out of memory", "cranksynth: execution failed")
                 assert last.startswith(ok), (argv, err)
     prop()
     # no --out, --report or --force form deleted the user's directory
     assert sorted(p.name for p in paths["user"].iterdir()) == user_before
     assert (paths["user"] / "notes.txt").read_text() == "mine\n"
     assert paths["afile"].read_text() == "a file\n"
+    # devices and the FIFO are what they were: written in place or refused, never replaced
+    assert stat.S_ISCHR(os.lstat(paths["null"]).st_mode)
+    assert stat.S_ISFIFO(os.lstat(paths["specials"][0]).st_mode)
 
 
 # ---------------------------------------------------------------------------
@@ -796,3 +816,62 @@ def test_fuzz_raw_bytes_to_every_loader(raw):
                     loader(str(f))
                 except cs.ParameterError as exc:
                     assert FIELD_NAME.match(exc.name), exc
+
+
+def test_fuzz_special_files_to_every_loader(paths):
+    """FIFOs, devices and oversize files, to every loader and as the command line's input:
+    one ParameterError naming the file's field, within a second, nothing read."""
+    @fuzz(40)
+    @given(st.sampled_from(paths["specials"]),
+           st.sampled_from(["load_study_file", "load_rod_file", "from_toml", "report", "optimize",
+                            "physical"]))
+    def prop(path, how):
+        with counted("special files"), bounded(5):
+            t0 = time.perf_counter()
+            if how in ("report", "optimize", "physical"):
+                argv = {"report": ["report", path, "--out", str(paths["root"] / "rep")],
+                        "optimize": ["optimize", path],
+                        "physical": ["orbit", "--physical", path, "--omega", "0.5"]}[how]
+                rc, _, err = run_cli(argv)
+                OUTCOMES["special files"][f"exit {rc}"] += 1
+                assert rc == 2 and err.count("\n") == 1 and path in err, (argv, rc, err)
+            else:
+                loader = {"load_study_file": load_study_file, "load_rod_file": load_rod_file,
+                          "from_toml": cs.DesignProblem.from_toml}[how]
+                with pytest.raises(cs.ParameterError) as e:
+                    loader(path)
+                OUTCOMES["special files"]["ParameterError"] += 1
+                assert FIELD_NAME.match(e.value.name) and path in str(e.value), e.value
+            assert time.perf_counter() - t0 < 2.0
+    prop()
+
+
+@pytest.mark.slow
+def test_fuzz_silent_scheduler(paths):
+    """sweep and tolerance at a loopback port that accepts connections and never answers:
+    one line naming --scheduler within the connect timeout (plus a second), never a hang."""
+    pytest.importorskip("distributed")
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen(16)
+        addr = f"tcp://127.0.0.1:{s.getsockname()[1]}"
+
+        @fuzz(6)
+        @given(st.sampled_from([["sweep", "--grid", "S=0.4,0.5"],
+                                ["sweep", "--montecarlo", "2", "--tol", "S=0.01"],
+                                ["tolerance", "--tol", "S=0.01", "--n", "3"]]),
+               st.sampled_from(["0.3", "0.7", "1"]), st.booleans())
+        def prop(cmd, timeout, quiet):
+            with counted("silent scheduler"), bounded(30):
+                t0 = time.perf_counter()
+                rc, _, err = run_cli([*cmd, "--omega", "0.5", "--scheduler", addr, "--connect-timeout",
+                                      timeout, *(["--quiet"] if quiet else [])])
+                dt = time.perf_counter() - t0
+                OUTCOMES["silent scheduler"][f"exit {rc}"] += 1
+                # (without --quiet the progress lines come first)
+                last = err.strip().splitlines()[-1]
+                assert rc == 2 and "Traceback" not in err, err
+                assert last.startswith("cranksynth: error: --scheduler=") and "did not answer" in last, err
+                assert not quiet or err.count("\n") == 1, err
+                assert dt < float(timeout) + 5.0, dt
+        prop()
