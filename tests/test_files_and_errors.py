@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from cli_run import run
+from cli_run import bounded, run
 from rods import DEFAULT_ROD_TOML
 
 import cranksynth as cs
@@ -34,19 +34,10 @@ ROOT = Path(__file__).resolve().parents[1]
 ORBIT = ["orbit", "--case", "5", "--omega", "0.5", "--quiet"]
 
 
-@contextlib.contextmanager
-def bounded(seconds: float):
-    """Fail (not hang) if the block takes longer than ``seconds``."""
-    def alarm(signum, frame):
-        raise TimeoutError(f"took longer than {seconds} s")
-
-    old = signal.signal(signal.SIGALRM, alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
+def _env(**extra: str) -> dict:
+    """The environment of a subprocess that runs this tree's cranksynth."""
+    return {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
+            **extra}
 
 
 def assert_one_line(rc, err, code, *words):
@@ -89,34 +80,33 @@ class FifoReader(threading.Thread):
             os.close(self.fd)
 
 
+def _through_fifo(tmp_path: Path, name: str, flag: str, capsys) -> bytes:
+    """What a reader of the FIFO ``name`` gets from ``cranksynth orbit ... flag FIFO``; the
+    FIFO must still be one afterwards."""
+    fifo = tmp_path / name
+    os.mkfifo(fifo)
+    reader = FifoReader(fifo)
+    reader.start()
+    rc, _, err = run([*ORBIT, flag, fifo], capsys)
+    reader.join(70)
+    assert rc == 0, err
+    assert stat.S_ISFIFO(os.lstat(fifo).st_mode), "the FIFO was replaced"
+    return reader.data
+
+
 def test_json_into_fifo_streams(tmp_path, capsys):
     ref = tmp_path / "ref.json"
     rc, _, err = run([*ORBIT, "--json", ref], capsys)
     assert rc == 0, err
-    fifo = tmp_path / "fifo"
-    os.mkfifo(fifo)
-    reader = FifoReader(fifo)
-    reader.start()
-    rc, _, err = run([*ORBIT, "--json", fifo], capsys)
-    reader.join(70)
-    assert rc == 0, err
-    assert stat.S_ISFIFO(os.lstat(fifo).st_mode), "the FIFO was replaced"
     # the same document as the regular file's (the orbit recomputed: equal to 1e-12)
-    a, b = json.loads(reader.data), json.loads(ref.read_text())
+    a, b = json.loads(_through_fifo(tmp_path, "fifo", "--json", capsys)), json.loads(ref.read_text())
     assert a.keys() == b.keys()
     np.testing.assert_allclose(a["multipliers"], b["multipliers"], rtol=1e-10, atol=1e-12)
 
 
 def test_plot_into_fifo_streams(tmp_path, capsys):
-    fifo = tmp_path / "fig.png"
-    os.mkfifo(fifo)
-    reader = FifoReader(fifo)
-    reader.start()
-    rc, _, err = run([*ORBIT, "--plot", fifo], capsys)
-    reader.join(70)
-    assert rc == 0, err
-    assert stat.S_ISFIFO(os.lstat(fifo).st_mode)
-    assert reader.data[:8] == b"\x89PNG\r\n\x1a\n" and len(reader.data) > 10_000
+    data = _through_fifo(tmp_path, "fig.png", "--plot", capsys)
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
 
 
 def _null_device(tmp_path: Path) -> Path:
@@ -176,13 +166,17 @@ def test_symlink_to_regular_file_replaces_its_target(tmp_path):
 
 
 def test_dev_stdout_goes_to_stdout(tmp_path):
-    """``--json /dev/stdout`` through a pipe: the JSON arrives on stdout, parsed whole."""
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    """``--json`` onto a link to this process's stdout (what /dev/stdout is), through a pipe:
+    the JSON arrives on stdout, parsed whole, and the link stays.  The test's own link, not
+    /dev/stdout: a regression would replace only it."""
+    link = tmp_path / "stdout"
+    link.symlink_to("/proc/self/fd/1")
     p = subprocess.run([sys.executable, "-c", "import sys; from cranksynth.cli import main; sys.exit(main())",
-                        *ORBIT, "--json", "/dev/stdout"], capture_output=True, text=True, env=env,
+                        *ORBIT, "--json", link], capture_output=True, text=True, env=_env(),
                        timeout=120, cwd=tmp_path)
     assert p.returncode == 0, p.stderr
     assert json.loads(p.stdout)["command"] == "orbit"
+    assert link.is_symlink() and os.readlink(link) == "/proc/self/fd/1"
 
 
 def test_write_into_a_directory_refused(tmp_path):
@@ -363,8 +357,7 @@ def _in_mount_namespace(tmp_path: Path, code: str, options: str = "") -> subproc
                            capture_output=True, timeout=30)
     if probe.returncode != 0:
         pytest.skip(f"cannot mount here: {probe.stderr.decode().strip()}")
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
-           "MNT": str(mnt)}
+    env = _env(MNT=str(mnt))
     opts = f"size=1m{',' + options if options else ''}"
     script = f"mount -t tmpfs -o {opts} none {mnt} && exec {sys.executable} -c \"$0\""
     return subprocess.run([unshare, "-m", "sh", "-c", script, code], capture_output=True, text=True,
@@ -504,19 +497,18 @@ def _mapped(pid: int, lib: str) -> bool:
         return False
 
 
-def _interrupt_when(lib: str | None, seconds: float, argv: list[str]) -> tuple[int, str]:
-    """Start ``cranksynth argv``; send SIGINT once ``lib`` is loaded (the package's imports are
-    under way: the guard is the package's first import) plus ``seconds``; (exit status, stderr)."""
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+def _interrupt_when(ready, seconds: float, argv: list) -> tuple[int, str]:
+    """Start ``cranksynth argv``; send SIGINT once ``ready(pid)`` holds (or the process ended)
+    plus ``seconds``; (exit status, stderr)."""
     p = subprocess.Popen([sys.executable, "-m", "cranksynth.cli", *argv], stdout=subprocess.DEVNULL,
-                         stderr=subprocess.PIPE, text=True, env=env)
+                         stderr=subprocess.PIPE, text=True, env=_env())
     try:
-        deadline = time.monotonic() + 60
-        while (lib is not None and not _mapped(p.pid, lib) and p.poll() is None
-               and time.monotonic() < deadline):
-            time.sleep(0.002)
+        deadline = time.monotonic() + 90
+        while not ready(p.pid) and p.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.001)
         time.sleep(seconds)
-        p.send_signal(signal.SIGINT)
+        with contextlib.suppress(ProcessLookupError):
+            p.send_signal(signal.SIGINT)
         _, err = p.communicate(timeout=60)
     finally:
         if p.poll() is None:
@@ -529,7 +521,8 @@ def _interrupt_when(lib: str | None, seconds: float, argv: list[str]) -> tuple[i
 @pytest.mark.parametrize("lib, seconds", [("_multiarray_umath", 0.0), ("_multiarray_umath", 0.05),
                                           ("libcasadi", 0.0), ("_multiarray_umath", 0.3)])
 def test_ctrl_c_while_importing(lib, seconds):
-    rc, err = _interrupt_when(lib, seconds, ["orbit", "--case", "5", "--omega", "0.5"])
+    # the guard is the package's first import: once numpy or casadi loads, it is on
+    rc, err = _interrupt_when(lambda pid: _mapped(pid, lib), seconds, ORBIT[:-1])
     assert rc == 130 and err == "cranksynth: interrupted\n", (rc, err)
 
 
@@ -545,7 +538,7 @@ def test_scheduler_killed_mid_sweep(tmp_path):
     dask = Path(sys.executable).with_name("dask")
     if not dask.exists():
         pytest.skip("no dask command")
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    env = _env()
     sf = tmp_path / "scheduler.json"
     quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
     procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
@@ -601,7 +594,7 @@ sys.exit(cli.main(["sweep", "--case", "5", "--omega", "0.5", "--grid", "S=0:1:50
 @pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs /proc")
 def test_out_of_memory_is_one_line_not_a_bug(tmp_path):
     """A sweep of 5e7 designs (the cap raised) in a process allowed 400 MB more than it has."""
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    env = _env()
     p = subprocess.run([sys.executable, "-c", OOM], capture_output=True, text=True, env=env, timeout=120,
                        cwd=tmp_path)
     assert p.returncode == 1, p.stderr
@@ -613,24 +606,10 @@ def test_ctrl_c_as_the_command_ends(tmp_path, after):
     """SIGINT when the output file has appeared (the command is printing, returning, or the
     interpreter is shutting down): exit 0 with the output, or 130 with the one line; never
     a traceback, an 'exception ignored' or a silent death by the signal."""
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
     out = tmp_path / "o.json"
-    p = subprocess.Popen([sys.executable, "-m", "cranksynth.cli", *ORBIT[:-1], "--json", out],
-                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env)
-    try:
-        deadline = time.monotonic() + 90
-        while not out.exists() and p.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.001)
-        time.sleep(after)
-        with contextlib.suppress(ProcessLookupError):
-            p.send_signal(signal.SIGINT)
-        _, err = p.communicate(timeout=60)
-    finally:
-        if p.poll() is None:
-            p.kill()
-            p.wait()
+    rc, err = _interrupt_when(lambda pid: out.exists(), after, [*ORBIT[:-1], "--json", out])
     assert json.loads(out.read_text())["command"] == "orbit"
-    assert (p.returncode, err) in ((0, ""), (130, "cranksynth: interrupted\n")), (p.returncode, err)
+    assert (rc, err) in ((0, ""), (130, "cranksynth: interrupted\n")), (rc, err)
 
 
 def test_ctrl_c_swallowed_by_a_library_writes_nothing(tmp_path, capsys, monkeypatch):

@@ -29,7 +29,6 @@ import io
 import math
 import os
 import re
-import signal
 import socket
 import stat
 import string
@@ -39,6 +38,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_run import bounded
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
@@ -64,21 +64,6 @@ def fuzz(n: int):
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
                                            HealthCheck.function_scoped_fixture,
                                            HealthCheck.filter_too_much])
-
-
-@contextlib.contextmanager
-def bounded(seconds: float):
-    """Fail (not hang) if the block takes longer than ``seconds``."""
-    def alarm(signum, frame):
-        raise TimeoutError(f"example took longer than {seconds} s")
-
-    old = signal.signal(signal.SIGALRM, alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
 
 
 @contextlib.contextmanager
