@@ -20,7 +20,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-#: The longest value a ParameterError's message shows whole [characters of its repr].
+#: The longest name or value a ParameterError's message shows whole [characters of its repr]
+#: (its reason: four times as many).
 MAX_SHOWN = 200
 
 
@@ -42,14 +43,18 @@ class ParameterError(ValueError):
         self.value = value
         self.allowed = allowed
         self.why = why
-        shown = repr(value)
-        if len(shown) > MAX_SHOWN:
-            # a 1 MB string from a file would fill the one-line message
-            shown = f"{shown[:MAX_SHOWN // 2]}... ({len(shown):,} characters)"
-        msg = f"{name}={shown} is invalid: allowed {allowed}"
+        # a 1 MB string (or key) from a file would fill the one-line message
+        msg = f"{_cut(str(name))}={_cut(repr(value))} is invalid: allowed {allowed}"
         if why:
-            msg += f" ({why})"
+            msg += f" ({_cut(str(why), 4 * MAX_SHOWN)})"
         super().__init__(msg)
+
+
+def _cut(text: str, limit: int = MAX_SHOWN) -> str:
+    """``text``, or its start and its length if longer than ``limit`` characters."""
+    if len(text) <= limit:
+        return text
+    return f"{text[:limit // 2]}... ({len(text):,} characters)"
 
 
 class ConvergenceError(RuntimeError):

@@ -292,6 +292,14 @@ def test_huge_value_not_echoed_whole(tmp_path, capsys):
     assert len(err) < 1000
 
 
+def test_huge_key_not_echoed_whole(tmp_path, capsys):
+    f = tmp_path / "study.toml"
+    f.write_text("[operating]\n" + "r" * 500_000 + " = 1\n")
+    rc, _, err = run(["report", f, "--out", tmp_path / "r"], capsys)
+    assert_one_line(rc, err, 2, "operating.rrr", "500,010 characters", str(f))
+    assert len(err) < 1000
+
+
 # ---------------------------------------------------------------------------
 # a scheduler address where something listens but never answers
 # ---------------------------------------------------------------------------
