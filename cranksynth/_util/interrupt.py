@@ -15,6 +15,7 @@ is then the command's own: its output is complete).
 from __future__ import annotations
 
 import atexit
+import multiprocessing.process
 import os
 import signal
 import sys
@@ -25,7 +26,10 @@ EXIT_INTERRUPTED = 130
 
 
 def is_command_line() -> bool:
-    """True when this process runs the ``cranksynth`` command."""
+    """True when this process runs the ``cranksynth`` command (not a worker process it
+    started: a spawned worker is given its parent's ``sys.argv``)."""
+    if multiprocessing.process.parent_process() is not None:
+        return False
     argv0 = os.path.basename(sys.argv[0]) if sys.argv and sys.argv[0] else ""
     if argv0 in ("cranksynth", "cranksynth.exe"):
         return True
