@@ -1,7 +1,9 @@
 """Layer-0 utilities shared by the whole package: strict reading of input
-tables (:mod:`.tables`), the one TOML loader (:mod:`.toml`), output
-directories that never lose what cranksynth did not write (:mod:`.outdir`) and
-one OpenBLAS thread around the small batched linear algebra (:mod:`.blas`).
+tables (:mod:`.tables`), the one TOML loader and input-file reader
+(:mod:`.toml`), output directories that never lose what cranksynth did not
+write (:mod:`.outdir`), one OpenBLAS thread around the small batched linear
+algebra (:mod:`.blas`) and the command's Ctrl-C outside ``main``
+(:mod:`.interrupt`).
 
 Nothing here imports a numerical module.
 """

@@ -23,6 +23,11 @@ the home directory (or a parent of it) or ``/``.  The parent chain is checked
 up front too: a path under a file, or in a directory that cannot be written,
 is refused before the work starts.
 
+A mount point cannot be swapped: an empty one (its file system's
+``lost+found`` aside) or a previous output there is filled in place
+(:func:`_fill_in_place`), and anything else in it is refused even with
+``force``; its writability is probed in the mount point itself.
+
 Temporary directories left by a run that was killed (kill -9, power loss)
 are removed by the next write to the same ``DIR``, and only those: the name
 must be ``.DIR.tmp-*`` (or ``.DIR.old-*``), the directory must hold a marker
