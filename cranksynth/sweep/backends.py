@@ -338,8 +338,15 @@ class Backend:
         if self.client is None:
             return fut.result()
         status = getattr(fut, "status", "")
-        if status in ("finished", "error"):
-            return fut.result()
+        if status == "error":
+            return fut.result()           # raises the task's exception
+        if status == "finished":
+            try:
+                return fut.result()       # fetched from a worker: the connection may be gone
+            except (KeyboardInterrupt, SystemExit):
+                raise
+            except BaseException as exc:  # noqa: BLE001 - distributed's cancellation is asyncio's
+                raise self._lost(exc) from None
         raise self._lost(f"a chunk's future ended {status or 'without a status'}")
 
     def _lost(self, what: BaseException | str) -> ExecutionError:
