@@ -3,10 +3,11 @@
 Exit status: 0 success, 1 numerical failure (:class:`ConvergenceError`, an
 infeasible optimization, out of memory, a lost Dask scheduler), 2 bad input
 (:class:`ParameterError`, malformed files, bad flags, refused output paths),
-130 interrupted (Ctrl-C, at any moment: an interrupted command writes no
-output).  Every error prints one line, never a traceback; bad input is found
-before any computation starts.  (An unexpected exception, a bug, prints one
-line too and exits 70; ``CRANKSYNTH_TRACEBACK=1`` shows the traceback.)
+130 interrupted (Ctrl-C, at any moment: after it no output is written, even
+when a library swallowed the KeyboardInterrupt).  Every error prints one
+line, never a traceback; bad input is found before any computation starts.
+(An unexpected exception, a bug, prints one line too and exits 70;
+``CRANKSYNTH_TRACEBACK=1`` shows the traceback.)
 """
 
 from __future__ import annotations
@@ -691,7 +692,6 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     task = _sweep_task(sw, args, scales)
     designs = _sweep_designs(sw, args, base, max_items)
     executor = _executor(args)
-    _connect_timeout(args)
     chunk = None if args.chunk is None else check_int("--chunk", args.chunk, 1, 10**4)
     opts = sw.SweepOptions(workers=args.workers, max_items=max_items, chunk=chunk,
                            connect_timeout=_connect_timeout(args))
