@@ -329,7 +329,8 @@ def test_silent_scheduler_api(silent_port):
 
 
 @pytest.mark.parametrize("cmd", [["sweep", "--grid", "S=0.4,0.5"],
-                                 ["tolerance", "--tol", "S=0.01", "--n", "4"]])
+                                 pytest.param(["tolerance", "--tol", "S=0.01", "--n", "4"],
+                                              marks=pytest.mark.slow)])
 def test_silent_scheduler_cli(silent_port, cmd, capsys):
     pytest.importorskip("distributed")
     with bounded(60):
@@ -526,8 +527,9 @@ def _interrupt_when(ready, seconds: float, argv: list) -> tuple[int, str]:
 
 
 @pytest.mark.skipif(not Path("/proc/self/maps").exists(), reason="needs /proc")
-@pytest.mark.parametrize("lib, seconds", [("_multiarray_umath", 0.0), ("_multiarray_umath", 0.05),
-                                          ("libcasadi", 0.0), ("_multiarray_umath", 0.3)])
+@pytest.mark.parametrize("lib, seconds", [("_multiarray_umath", 0.0), ("libcasadi", 0.0),
+                                          pytest.param("_multiarray_umath", 0.05, marks=pytest.mark.slow),
+                                          pytest.param("_multiarray_umath", 0.3, marks=pytest.mark.slow)])
 def test_ctrl_c_while_importing(lib, seconds):
     # the guard is the package's first import: once numpy or casadi loads, it is on
     rc, err = _interrupt_when(lambda pid: _mapped(pid, lib), seconds, ORBIT[:-1])
@@ -609,7 +611,8 @@ def test_out_of_memory_is_one_line_not_a_bug(tmp_path):
     assert p.stderr.count("\n") == 1 and p.stderr.startswith("cranksynth: out of memory:"), p.stderr
 
 
-@pytest.mark.parametrize("after", [0.0, 0.005, 0.02, 0.06])
+@pytest.mark.parametrize("after", [0.0, 0.02, pytest.param(0.005, marks=pytest.mark.slow),
+                                   pytest.param(0.06, marks=pytest.mark.slow)])
 def test_ctrl_c_as_the_command_ends(tmp_path, after):
     """SIGINT when the output file has appeared (the command is printing, returning, or the
     interpreter is shutting down): exit 0 with the output, or 130 with the one line; never
