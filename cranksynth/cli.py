@@ -1457,10 +1457,12 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``cranksynth argv``; returns the exit status (see the module docstring)."""
     interrupt.command_started()
+    status = None
     try:
-        return _main(argv)
+        status = _main(argv)
+        return status
     finally:
-        interrupt.command_ended()
+        interrupt.command_ended(status)
 
 
 def _main(argv: Sequence[str] | None) -> int:

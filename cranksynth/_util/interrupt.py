@@ -8,8 +8,9 @@ shutdown (handlers reset to the system's default) the signal would kill the
 process silently.  In the command's process only (its console script, or
 ``python -m cranksynth.cli``; never in a user's program that imports
 cranksynth) those windows get :func:`_exit_interrupted` as the SIGINT handler
-(one line, exit 130), and the last exit step ignores Ctrl-C (the exit status
-is then the command's own: its output is complete).
+(one line, exit 130), and the process ends with the last atexit step, with
+the command's exit status, before Python's finalization (where Ctrl-C would
+kill it silently).
 """
 
 from __future__ import annotations
@@ -50,12 +51,24 @@ def _guard() -> None:
         signal.signal(signal.SIGINT, _exit_interrupted)
 
 
-def _ignore_at_exit() -> None:
-    # the last exit step cranksynth can reach: Python's finalization then resets every
-    # handler written in Python to SIG_DFL (the kernel's "terminate, silently": exit -2),
-    # but leaves SIG_IGN alone; the exit status is the command's (its output is complete)
-    if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
+def _exit_at_last() -> None:
+    # the last exit step cranksynth can reach.  Python's finalization after it (module
+    # teardown, seconds with CasADi loaded) resets every handler written in Python to
+    # SIG_DFL, where Ctrl-C kills the process silently (exit -2): the command's process
+    # ends here instead, with the command's status, its streams flushed (everything else
+    # it wrote is closed, and the atexit work of the libraries has run: registered later,
+    # it runs earlier)
+    status = _State.status
+    if status is None:              # main did not run or did not return: Python's exit
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+        return
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):   # a closed pipe, a closed stream
+            pass
+    os._exit(status)
 
 
 def guard_import() -> None:
@@ -64,11 +77,12 @@ def guard_import() -> None:
     if is_command_line() and signal.getsignal(signal.SIGINT) is signal.default_int_handler:
         _guard()
         # registered before the package's imports register theirs: runs after them
-        atexit.register(_ignore_at_exit)
+        atexit.register(_exit_at_last)
 
 
 class _State:
     received = False        # a Ctrl-C reached the command (see command_started)
+    status: int | None = None   # the command's exit status, once main returned
 
 
 def _raise_interrupt(signum: int, frame: object) -> None:
@@ -99,12 +113,14 @@ def check() -> None:
         raise KeyboardInterrupt
 
 
-def command_ended() -> None:
-    """``main`` is returning.  In the command's process Ctrl-C from here to the exit is
-    one line and exit 130; in a program that called ``main`` the handler it had (Python's
-    default) is back."""
+def command_ended(status: int | None) -> None:
+    """``main`` is returning ``status`` (None: it raised).  In the command's process Ctrl-C
+    from here to the exit is one line and exit 130, and the exit comes with the last atexit
+    step (:func:`_exit_at_last`); in a program that called ``main`` the handler it had
+    (Python's default) is back."""
     _State.received = False
     if is_command_line():
+        _State.status = status
         _guard()
     elif signal.getsignal(signal.SIGINT) is _raise_interrupt:
         signal.signal(signal.SIGINT, signal.default_int_handler)
