@@ -3,6 +3,8 @@
 Public names are re-exported here; see docs/ (docs/api.md lists them).
 """
 
+# first: in the command line's process, Ctrl-C while the package imports is one line
+from ._util import interrupt as _interrupt  # noqa: F401, I001
 from . import design, floquet, mms, models, sensitivity
 from ._version import __version__  # noqa: F401  (the package version, cs.__version__)
 from .cases import TABLE_6_1, case
@@ -25,7 +27,7 @@ from .continuation import (
     tongue,
 )
 from .design import DesignProblem, OptimizationResult, optimize
-from .errors import ConvergenceError, ParameterError
+from .errors import ConvergenceError, ExecutionError, ParameterError
 from .modal import Campbell, ModalConvergence, campbell, modal_convergence, natural_frequencies
 from .params import Design, Scales, omega_from_rpm
 from .simulate import SimulationOptions, Trajectory, simulate
@@ -54,7 +56,7 @@ __all__ = [
     "register_task", "sweep", "tolerance_designs", "ToleranceStudy", "tolerance_study",
     "Branch", "ContinuationOptions", "continuation", "frequency_response", "period_doubled_branch",
     "CollocationOptions", "MeshWarning", "PeriodicOrbit", "floquet", "periodic_orbit",
-    "ConvergenceError", "Design", "ParameterError", "Scales", "SimulationOptions",
+    "ConvergenceError", "Design", "ExecutionError", "ParameterError", "Scales", "SimulationOptions",
     "SpecialPoint", "StressResult", "TABLE_6_1", "Trajectory", "case", "omega_from_rpm", "peak_stress",
     "simulate",
 ]

@@ -1,11 +1,13 @@
 """cranksynth: the flexible connecting rod of a slider-crank, from the command line.
 
 Exit status: 0 success, 1 numerical failure (:class:`ConvergenceError`, an
-infeasible optimization), 2 bad input (:class:`ParameterError`, malformed
-files, bad flags, refused output paths), 130 interrupted (Ctrl-C).  Every
-error prints one line, never a traceback; bad input is found before any
-computation starts.  (An unexpected exception, a bug, prints one line too and
-exits 70; ``CRANKSYNTH_TRACEBACK=1`` shows the traceback.)
+infeasible optimization, out of memory, a lost Dask scheduler), 2 bad input
+(:class:`ParameterError`, malformed files, bad flags, refused output paths),
+130 interrupted (Ctrl-C, at any moment: after it no output is written, even
+when a library swallowed the KeyboardInterrupt).  Every error prints one
+line, never a traceback; bad input is found before any computation starts.
+(An unexpected exception, a bug, prints one line too and exits 70;
+``CRANKSYNTH_TRACEBACK=1`` shows the traceback.)
 """
 
 from __future__ import annotations
@@ -19,8 +21,8 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from . import files
-from ._util import outdir
-from .errors import ConvergenceError, ParameterError, check_int
+from ._util import interrupt, outdir
+from .errors import ConvergenceError, ExecutionError, ParameterError, check_int
 from .models.continuum import MAX_MODES as DISTRIBUTED_MAX_MODES
 from .models.rod import MAX_MODES
 from .params import ALL_VARIANTS, DISTRIBUTED, Design
@@ -532,26 +534,35 @@ def _grid_axis(spec: str, value: str) -> tuple[int, Callable[[], list[float]]]:
 
 @contextlib.contextmanager
 def _sweep_interrupt(out: str | None, n: int, what: str = "items"):
-    """Ctrl-C during a sweep: one line saying what the log keeps; an unreachable
-    scheduler named as the flag that gave it."""
-    from .sweep import read_sweep
-
+    """Ctrl-C or a lost scheduler during a sweep: one line saying what the log keeps; an
+    unreachable scheduler named as the flag that gave it."""
     try:
         yield
     except ParameterError as exc:
         if exc.name == "scheduler":
             raise ParameterError("--scheduler", exc.value, exc.allowed, exc.why) from None
         raise
+    except ExecutionError as exc:
+        if out is None:
+            raise
+        raise ExecutionError(f"{exc}; {out} keeps the {_kept(out)} finished of {n} {what}: run the same "
+                             "command again to resume") from None
     except KeyboardInterrupt:
         if out is None:
             raise Interrupted("interrupted; nothing was kept (give --out PATH.jsonl to keep finished "
                               f"{what} and resume)") from None
-        try:
-            kept = len(read_sweep(out).values)
-        except ParameterError:
-            kept = 0
-        raise Interrupted(f"interrupted; {out} keeps the {kept} finished of {n} {what}: "
+        raise Interrupted(f"interrupted; {out} keeps the {_kept(out)} finished of {n} {what}: "
                           "run the same command again to resume") from None
+
+
+def _kept(out: str) -> int:
+    """Items a sweep log holds (0 if it cannot be read)."""
+    from .sweep import read_sweep
+
+    try:
+        return len(read_sweep(out).values)
+    except ParameterError:
+        return 0
 
 
 def _sweep_task(sw, args: argparse.Namespace, scales):
@@ -633,7 +644,39 @@ def _executor(args: argparse.Namespace) -> str:
         raise ParameterError("--serial", True, "not combined with --scheduler")
     if args.scheduler is not None and ":" not in args.scheduler:
         raise ParameterError("--scheduler", args.scheduler, "a dask scheduler address like tcp://host:8786")
+    if args.scheduler is not None:
+        _quiet_dask()
     return "serial" if args.serial else (args.scheduler or "local")
+
+
+def _quiet_dask() -> None:
+    """distributed logs a lost scheduler as tracebacks on stderr; the command's one line says
+    it instead (distributed sets its loggers' levels when imported: it is imported first)."""
+    import logging
+
+    with contextlib.suppress(ImportError):
+        import distributed  # noqa: F401
+    for name in [n for n in logging.root.manager.loggerDict if n.split(".")[0] in ("distributed", "tornado")]:
+        logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+    for name in ("distributed", "tornado", "asyncio"):
+        logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+
+
+def _connect_timeout(args: argparse.Namespace) -> float:
+    """--connect-timeout checked (seconds in (0, 3600])."""
+    from .sweep.backends import SCHEDULER_TIMEOUT
+
+    if args.connect_timeout is None:
+        return SCHEDULER_TIMEOUT
+    t = args.connect_timeout
+    if not (np.isfinite(t) and 0.0 < t <= 3600.0):
+        raise ParameterError("--connect-timeout", t, "seconds in (0, 3600]")
+    return float(t)
+
+
+def _add_connect_timeout(g: argparse._ArgumentGroup) -> None:
+    g.add_argument("--connect-timeout", type=float, default=None, metavar="S",
+                   help="seconds the --scheduler address has to answer [10]")
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
@@ -652,7 +695,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     designs = _sweep_designs(sw, args, base, max_items)
     executor = _executor(args)
     chunk = None if args.chunk is None else check_int("--chunk", args.chunk, 1, 10**4)
-    opts = sw.SweepOptions(workers=args.workers, max_items=max_items, chunk=chunk)
+    opts = sw.SweepOptions(workers=args.workers, max_items=max_items, chunk=chunk,
+                           connect_timeout=_connect_timeout(args))
     with _sweep_interrupt(args.out, len(designs)):
         res = sw.sweep(designs, task, executor=executor, out=args.out, progress=not args.quiet, options=opts)
     if args.json:
@@ -699,6 +743,7 @@ def _register_sweep(p: argparse.ArgumentParser) -> None:
                    help="stream finished items here; rerunning resumes from it")
     g.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="run on a Dask cluster, e.g. tcp://10.0.0.5:8786 (pip install 'cranksynth[dask]')")
+    _add_connect_timeout(g)
     g.add_argument("--workers", type=int, default=None,
                    help="local worker processes [min(2, cpus)], at most 4 per CPU; they die with "
                         "this process")
@@ -759,6 +804,7 @@ def _check_tolerance_flags(args: argparse.Namespace) -> tuple[int, int]:
     if args.workers is not None:
         check_int("--workers", args.workers, 1, max_workers())
     _executor(args)
+    _connect_timeout(args)
     if args.rpm is not None and args.omega is not None:
         raise ParameterError("--rpm", args.rpm, "not combined with --omega (give the speed once)")
     return max_items, n
@@ -780,13 +826,16 @@ def _cmd_tolerance(args: argparse.Namespace) -> int:
     except ValueError:
         raise ParameterError("--orders", args.orders, "orders like 2,3") from None
     executor = _executor(args)
+    from .sweep import SweepOptions
+
+    opts = SweepOptions(max_items=max_items, connect_timeout=_connect_timeout(args))
     try:
         with _sweep_interrupt(args.out, n, "samples"):
             st = tolerance_study(rod, dict(tols), n=n, distribution=args.distribution, seed=args.seed,
                                  rpm=rpm, omega=args.omega, near=args.near, orders=orders,
                                  quantities=quantities, limits=args.limit or (), executor=executor,
                                  out=args.out, progress=not args.quiet, workers=args.workers,
-                                 max_items=max_items)
+                                 max_items=max_items, options=opts)
     except ParameterError as exc:
         flag = {"n": "--n", "rpm": "--rpm", "omega": "--omega", "limits": "--limit", "seed": "--seed",
                 "quantities": "--quantities", "orders": "--orders", "near": "--near"}.get(exc.name)
@@ -841,6 +890,7 @@ def _register_tolerance(p: argparse.ArgumentParser) -> None:
                    help="stream finished samples here; rerunning the same command resumes from it")
     g.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="run the samples on a Dask cluster, e.g. tcp://10.0.0.5:8786")
+    _add_connect_timeout(g)
     g.add_argument("--workers", type=int, default=None, help="local worker processes [min(2, cpus)]")
     g.add_argument("--serial", action="store_true", help="run in this process, no workers")
     g.add_argument("--report", metavar="DIR", default=None,
@@ -1423,6 +1473,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``cranksynth argv``; returns the exit status (see the module docstring)."""
+    interrupt.command_started()
+    status = None
+    try:
+        status = _main(argv)
+        return status
+    finally:
+        interrupt.command_ended(status)
+
+
+def _main(argv: Sequence[str] | None) -> int:
     try:
         parser = build_parser()
         try:
@@ -1438,6 +1498,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             rc = int(run(args) or 0)
+        if interrupt.received():
+            # a Ctrl-C that a library swallowed: files.atomic_write and the report's
+            # directory writer refused to write after it
+            raise KeyboardInterrupt
         _print_notes(caught, args)
         return rc
     except ParameterError as exc:
@@ -1445,6 +1509,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except ConvergenceError as exc:
         print(f"cranksynth: numerical failure: {_one_line(exc)}", file=sys.stderr)
+        return 1
+    except ExecutionError as exc:
+        print(f"cranksynth: execution failed: {_one_line(exc)}", file=sys.stderr)
         return 1
     except Interrupted as exc:
         print(f"cranksynth: {_one_line(exc)}", file=sys.stderr)
@@ -1455,6 +1522,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as exc:
         print(f"cranksynth: error: {_one_line(exc)}", file=sys.stderr)
         return 2
+    except MemoryError:
+        # the machine's limit, not a bug: what was asked for does not fit
+        print("cranksynth: out of memory: the computation asked for more memory than this process may "
+              "use (a smaller sweep, --max-items, fewer modes or a coarser mesh need less)", file=sys.stderr)
+        return 1
     except Exception as exc:  # noqa: BLE001 - a bug: one line, the traceback on request
         if os.environ.get("CRANKSYNTH_TRACEBACK"):
             raise

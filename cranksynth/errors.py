@@ -7,6 +7,9 @@ Two kinds of failure are distinguished, because users react to them differently:
 * :class:`ConvergenceError` -- a numerical method did not converge (the CLI
   exits with status 1).  It carries the iteration history so that the failure
   can be diagnosed instead of guessed at.
+
+:class:`ExecutionError` is a third: what runs the computation failed (a lost
+Dask scheduler; the CLI exits with status 1 too).
 """
 
 from __future__ import annotations
@@ -16,6 +19,10 @@ import numbers
 from collections.abc import Sequence
 
 import numpy as np
+
+#: The longest name or value a ParameterError's message shows whole [characters of its repr]
+#: (its reason: four times as many).
+MAX_SHOWN = 200
 
 
 class ParameterError(ValueError):
@@ -36,10 +43,18 @@ class ParameterError(ValueError):
         self.value = value
         self.allowed = allowed
         self.why = why
-        msg = f"{name}={value!r} is invalid: allowed {allowed}"
+        # a 1 MB string (or key) from a file would fill the one-line message
+        msg = f"{_cut(str(name))}={_cut(repr(value))} is invalid: allowed {allowed}"
         if why:
-            msg += f" ({why})"
+            msg += f" ({_cut(str(why), 4 * MAX_SHOWN)})"
         super().__init__(msg)
+
+
+def _cut(text: str, limit: int = MAX_SHOWN) -> str:
+    """``text``, or its start and its length if longer than ``limit`` characters."""
+    if len(text) <= limit:
+        return text
+    return f"{text[:limit // 2]}... ({len(text):,} characters)"
 
 
 class ConvergenceError(RuntimeError):
@@ -66,6 +81,13 @@ class ConvergenceError(RuntimeError):
         if self.residuals:
             full += f" after {self.iterations} iterations; residual history [{hist}]"
         super().__init__(full)
+
+
+class ExecutionError(RuntimeError):
+    """What runs the computation failed, not the computation: the Dask scheduler of a
+    sweep was lost (killed, its network gone) while items were running.  Neither bad
+    input nor a numerical failure; the CLI exits with status 1 and says what the sweep
+    log keeps."""
 
 
 class InfeasibleDesign(ConvergenceError):

@@ -1,8 +1,9 @@
 """Layer-0 utilities shared by the whole package: strict reading of input
-tables (:mod:`.tables`), the one TOML loader (:mod:`.toml`), output
-directories that never lose what cranksynth did not write (:mod:`.outdir`), the
-keyword check of the public dataclasses (:mod:`.fields`) and one OpenBLAS thread
-around the small batched linear algebra (:mod:`.blas`).
+tables (:mod:`.tables`), the one TOML loader and input-file reader
+(:mod:`.toml`), output directories that never lose what cranksynth did not
+write (:mod:`.outdir`), the keyword check of the public dataclasses
+(:mod:`.fields`), one OpenBLAS thread around the small batched linear algebra
+(:mod:`.blas`) and the command's Ctrl-C outside ``main`` (:mod:`.interrupt`).
 
 Nothing here imports a numerical module.
 """

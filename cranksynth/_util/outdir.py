@@ -23,6 +23,11 @@ the home directory (or a parent of it) or ``/``.  The parent chain is checked
 up front too: a path under a file, or in a directory that cannot be written,
 is refused before the work starts.
 
+A mount point cannot be swapped: an empty one (its file system's
+``lost+found`` aside) or a previous output there is filled in place
+(:func:`_fill_in_place`), and anything else in it is refused even with
+``force``; its writability is probed in the mount point itself.
+
 Temporary directories left by a run that was killed (kill -9, power loss)
 are removed by the next write to the same ``DIR``, and only those: the name
 must be ``.DIR.tmp-*`` (or ``.DIR.old-*``), the directory must hold a marker
@@ -39,6 +44,7 @@ import os
 import re
 import shutil
 import socket
+import stat
 import tempfile
 import time
 import uuid
@@ -48,6 +54,7 @@ from pathlib import Path
 
 from .._version import __version__
 from ..errors import ParameterError
+from . import interrupt
 
 #: Name of the marker file written into every output directory.
 MARKER = ".cranksynth-output.json"
@@ -96,6 +103,19 @@ def _legacy_report(directory: Path, names: list[str]) -> bool:
     return isinstance(schema, str) and schema.startswith("cranksynth.report/")
 
 
+#: What a file system keeps at its root (ext2/3/4's fsck directory): not a user's file.
+_FS_OWN = ("lost+found",)
+
+
+def is_mount_point(directory: str | os.PathLike) -> bool:
+    """True if ``directory`` is the root of a mounted file system: it cannot be renamed,
+    so an output there is written into it in place (see :func:`write_directory`)."""
+    try:
+        return os.path.ismount(directory) and not Path(directory).is_symlink()
+    except OSError:
+        return False
+
+
 def foreign_entries(directory: str | os.PathLike) -> list[str]:
     """Entries of an existing directory that cranksynth did not write (sorted).
 
@@ -110,6 +130,8 @@ def foreign_entries(directory: str | os.PathLike) -> list[str]:
     """
     d = Path(directory)
     names = sorted(os.listdir(d))
+    if is_mount_point(d):
+        names = [n for n in names if n not in _FS_OWN]
     if not names:
         return []
     marker = read_marker(d)
@@ -159,7 +181,8 @@ def _probe_writable(directory: Path, name: str, shown: str) -> None:
         probe = tempfile.mkdtemp(prefix=".cranksynth-probe-", dir=directory)
     except OSError as exc:
         raise ParameterError(name, shown, "a directory cranksynth can write",
-                             f"cannot create files in {directory}: {exc.strerror or exc}") from None
+                             f"not writable: cannot create files in {directory}: {exc.strerror or exc}"
+                             ) from None
     os.rmdir(probe)
 
 
@@ -224,6 +247,16 @@ def check_output_dir(out: str | os.PathLike, force: bool = False, name: str = "-
             foreign = foreign_entries(p)
         except OSError as exc:
             raise ParameterError(name, text, "a readable directory", exc.strerror or str(exc)) from None
+        if is_mount_point(p):
+            # filled in place: what is there must be cranksynth's, even with --force (a mount
+            # point cannot be swapped, and deleting a file system's content is not a report's job)
+            if foreign:
+                raise ParameterError(
+                    name, text, "an empty mount point or a previous cranksynth output",
+                    f"it is a mount point holding what cranksynth did not write: {_describe(foreign)}; "
+                    "give a subdirectory")
+            _probe_writable(p, name, text)
+            return p
         if foreign and not force:
             raise ParameterError(
                 name, text, "a new or empty directory, or a previous cranksynth output",
@@ -265,9 +298,11 @@ def check_parent_dir(path: str | os.PathLike, name: str) -> Path:
 def check_output_file(path: str | os.PathLike, name: str, stdout_ok: bool = True) -> Path | None:
     """Check an output file path (``--json``, ``--plot``) before the computation.
 
-    Returns None for ``"-"`` (stdout, where allowed), else the absolute path.
-    The file itself is replaced atomically when written (``files.atomic_write``);
-    missing parent directories are created then.
+    Returns None for ``"-"`` (stdout, where allowed), else the absolute path
+    (a symbolic link's target).  The file itself is replaced atomically when
+    written (``files.atomic_write``); missing parent directories are created
+    then.  An existing device or FIFO (``/dev/null``, ``/dev/stdout``) is
+    accepted if it can be written: it is written in place.
 
     Raises
     ------
@@ -285,6 +320,17 @@ def check_output_file(path: str | os.PathLike, name: str, stdout_ok: bool = True
     p = Path(text).absolute()
     if p.is_dir():
         raise ParameterError(name, text, "a file path (a directory of that name exists)")
+    try:
+        st = os.stat(p)
+    except OSError:
+        st = None
+    if st is not None and not stat.S_ISREG(st.st_mode):
+        # a device, a FIFO, /dev/stdout: written in place (files.atomic_write), not replaced
+        if not os.access(p, os.W_OK):
+            raise ParameterError(name, text, "a file cranksynth can write", "permission denied")
+        return p
+    if p.is_symlink():
+        p = Path(os.path.realpath(p))       # the link's target is what gets replaced
     anc = _nearest_existing(p.parent)
     if not anc.is_dir():
         raise ParameterError(name, text, "a path whose parents are directories",
@@ -438,11 +484,15 @@ def write_directory(out: str | os.PathLike, files: Mapping[str, bytes], force: b
         ``out`` is refused (see :func:`check_output_dir`), or a file name is
         not a plain name.
     """
+    interrupt.check()           # the command was interrupted: nothing is written
     out = check_output_dir(out, force=force, name=name)
     for fname in files:
         if (not isinstance(fname, str) or not fname or fname in (".", "..", MARKER)
                 or "/" in fname or os.sep in fname or "\0" in fname):
             raise ParameterError("files", fname, f"plain file names other than {MARKER}")
+    if out.is_dir() and is_mount_point(out):
+        _fill_in_place(out, files, kind)
+        return out
     out.parent.mkdir(parents=True, exist_ok=True)
     clean_stale(out)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
@@ -457,6 +507,7 @@ def write_directory(out: str | os.PathLike, files: Mapping[str, bytes], force: b
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o777 & ~umask)       # mkdtemp makes 0700; a plain mkdir would not
+        interrupt.check()
         if out.exists() or out.is_symlink():
             # again, just before the swap: the directory may have changed during the run
             check_output_dir(out, force=force, name=name)
@@ -481,6 +532,65 @@ def write_directory(out: str | os.PathLike, files: Mapping[str, bytes], force: b
             shutil.rmtree(ours, ignore_errors=True)
         raise
     return out
+
+
+def _marker(files: Mapping[str, bytes], kind: str) -> bytes:
+    marker = {"cranksynth_output": MARKER_FORMAT, "version": __version__, "kind": kind,
+              "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "host": socket.gethostname(),
+              "pid": os.getpid(), "files": sorted(files)}
+    return (json.dumps(marker, indent=1) + "\n").encode("utf-8")
+
+
+def _fill_in_place(out: Path, files: Mapping[str, bytes], kind: str) -> None:
+    """Write ``files`` into the mount point ``out`` (empty, or a previous output).
+
+    A mount point cannot be swapped for a new directory, so each file is
+    written beside its place and renamed onto it; the marker, listing the old
+    files and the new, goes first, so whatever a kill leaves is recognised as
+    cranksynth's and replaced by the next run.  On a failure the new files are
+    removed again (an old output's files that were already replaced are not
+    restored); the old output's files that the new one lacks are deleted last.
+    """
+    old = read_marker(out)
+    previous = set(old["files"]) if old is not None else set()
+    _atomic_file(out, MARKER, _marker(set(files) | previous, kind))
+    written: list[str] = []
+    try:
+        for fname, content in files.items():
+            _atomic_file(out, fname, content)
+            written.append(fname)
+    except BaseException:
+        for fname in written:
+            if fname not in previous:
+                with contextlib.suppress(OSError):
+                    os.unlink(out / fname)
+        with contextlib.suppress(OSError):
+            if old is not None:
+                _atomic_file(out, MARKER, (json.dumps(old, indent=1) + "\n").encode("utf-8"))
+            else:
+                os.unlink(out / MARKER)
+        raise
+    for fname in sorted(previous - set(files)):
+        p = out / fname
+        if p.is_file() and not p.is_symlink():
+            with contextlib.suppress(OSError):
+                os.unlink(p)
+    _atomic_file(out, MARKER, _marker(files, kind))
+
+
+def _atomic_file(directory: Path, fname: str, content: bytes) -> None:
+    fd, tmp = tempfile.mkstemp(prefix=f".{fname}.", dir=directory)
+    os.close(fd)
+    try:
+        _write_file(Path(tmp), content)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, directory / fname)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
 
 
 def _write_file(path: Path, content: bytes) -> None:

@@ -14,7 +14,7 @@ import copy
 import warnings
 
 from .._util import tables as t
-from .._util.toml import load_toml
+from .._util.toml import load_toml, naming_file
 from ..errors import ParameterError
 from ..models.rod import MAX_MODES
 from ..params import (
@@ -604,10 +604,11 @@ def load_study_file(path: str) -> tuple[dict | None, object]:
         ``rod.bogus``...).
     """
     raw = load_toml(path)
-    if any(k in raw for k in ("objective", "variables", "base", "physical", "constraints")):
-        return _problem_study(raw)
-    full = study_spec(raw)          # every table checked now, before any computation
-    study_problem(full, design_of(full)[0])
+    with naming_file(path):
+        if any(k in raw for k in ("objective", "variables", "base", "physical", "constraints")):
+            return _problem_study(raw)
+        full = study_spec(raw)          # every table checked now, before any computation
+        study_problem(full, design_of(full)[0])
     return raw, None
 
 
@@ -724,6 +725,12 @@ def read_rod_file(path: str, name: str = "--physical") -> tuple[dict, str, str |
         As :func:`load_rod_file`.
     """
     data = load_toml(path, name)
+    with naming_file(path):
+        return _rod_table(data, name)
+
+
+def _rod_table(data: dict, name: str) -> tuple[dict, str, str | None, int | None]:
+    """The checked SI rod table of a rod file's content (see :func:`read_rod_file`)."""
     if "rod" in data or "design" in data:
         if "design" in data and "rod" not in data:
             raise ParameterError("design", data["design"], f"a [rod] table in SI units for {name} "
@@ -772,6 +779,13 @@ def load_rod_file(path: str, variant: str | None = None, name: str = "--physical
         dimensionless design is given by the design flags instead).
     """
     rod, where, file_variant, file_modes = read_rod_file(path, name)
+    with naming_file(path):
+        return _design_of_rod(rod, where, file_variant, file_modes, path, variant, modes)
+
+
+def _design_of_rod(rod: dict, where: str, file_variant: str | None, file_modes: int | None, path: str,
+                   variant: str | None, modes: int | None) -> tuple[Design, Scales]:
+    """The Design and Scales of a rod file's checked SI table (see :func:`load_rod_file`)."""
     if variant is not None and file_variant is not None and variant != file_variant:
         raise ParameterError("--variant", variant,
                              f"the variant of {path} ({file_variant!r}), or no --variant")

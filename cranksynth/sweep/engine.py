@@ -16,12 +16,15 @@ give bit-identical numbers.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import importlib
 import os
 import pickle
 import socket
 import time
 import uuid
+import warnings
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,9 +34,9 @@ import cloudpickle  # a task or model rhs defined in a script or notebook travel
 
 from .._util.fields import strict_fields
 from .._util.provenance import versions
-from ..errors import ConvergenceError, ParameterError, check_int
+from ..errors import ConvergenceError, ParameterError, check_int, check_positive
 from ..models.base import Configured
-from .backends import START_METHODS, Backend
+from .backends import SCHEDULER_TIMEOUT, START_METHODS, Backend
 from .designs import MAX_ITEMS, as_system, check_sweep_size, max_workers, system_record
 from .log import SweepLog, encode_records, now
 from .progress import progress as _progress
@@ -102,6 +105,11 @@ class SweepOptions:
         since needs ``keep_workers=False`` (or
         :func:`~cranksynth.sweep.close_workers` after the change).
         False: workers of their own for this sweep, stopped at its end.
+    connect_timeout : float, default 10
+        Seconds a Dask scheduler address (``executor="tcp://..."``) has to
+        answer, in (0, 3600]; past it the sweep stops with a ParameterError
+        named ``scheduler`` (also when something listens there but never
+        answers).
 
     Local worker processes die with the process that started them: after
     Ctrl-C (or any error) the sweep stops them, and if the process is killed
@@ -116,8 +124,13 @@ class SweepOptions:
     max_items: int = MAX_ITEMS
     chunk: int | None = None
     keep_workers: bool = True
+    connect_timeout: float = SCHEDULER_TIMEOUT
 
     def __post_init__(self) -> None:
+        t = check_positive("connect_timeout", self.connect_timeout)
+        if t > 3600.0:
+            raise ParameterError("connect_timeout", self.connect_timeout, "(0, 3600] seconds")
+        object.__setattr__(self, "connect_timeout", t)
         if self.workers is not None:
             object.__setattr__(self, "workers", check_int("workers", self.workers, 1, max_workers()))
         if self.max_pending is not None:
@@ -170,14 +183,49 @@ def run_chunk(task: Task, indices: Sequence[int], designs: Sequence[Any],
     Returns one record per kept index: ``{"index", "values" or "error",
     "elapsed_s", "worker"}`` (the sweep adds the design).
     """
-    outs = task.run(designs, catch)
+    # a worker process's warnings would go to its own stderr (lost); recorded here, they
+    # travel with the records, are kept in the log and are warned again by the sweep
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        outs = task.run(designs, catch)
     keep = set(indices if keep is None else keep)
     worker = _worker_label()
     recs = []
     for i, out in zip(indices, outs, strict=True):
         if i in keep:
             recs.append({"index": i, **out, "worker": worker})
+    notes = warning_records(caught)
+    if notes and recs:
+        recs[0]["warnings"] = notes       # the chunk's, on its first record
     return recs
+
+
+def warning_records(caught: Sequence[warnings.WarningMessage]) -> list[dict]:
+    """Caught warnings as JSON records (category by its import path), each once."""
+    out, seen = [], set()
+    for w in caught:
+        cat = w.category
+        rec = {"category": f"{cat.__module__}.{cat.__qualname__}", "message": str(w.message),
+               "filename": str(w.filename), "lineno": int(w.lineno or 0)}
+        key = tuple(rec.values())
+        if key not in seen:
+            seen.add(key)
+            out.append(rec)
+    return out
+
+
+def rewarn(rec: Mapping[str, Any]) -> None:
+    """Warn again, in this process, a warning of :func:`warning_records` (the filters of
+    this process decide whether it shows)."""
+    path = str(rec.get("category", ""))
+    module, _, name = path.rpartition(".")
+    cat: Any = None
+    with contextlib.suppress(Exception):
+        cat = getattr(importlib.import_module(module), name)
+    message = str(rec.get("message", ""))
+    if not (isinstance(cat, type) and issubclass(cat, Warning)):
+        cat, message = RuntimeWarning, f"{path}: {message}"   # a class this process cannot import
+    warnings.warn_explicit(message, cat, str(rec.get("filename", "?")), int(rec.get("lineno", 0) or 0))
 
 
 # ------------------------------------------------------------------- transport
@@ -427,6 +475,8 @@ class _Run:
     def finish(self, recs: list[dict], bar: Any, encoded: bytes | None = None) -> None:
         full = []
         for r in recs:
+            for w in r.get("warnings", ()):
+                rewarn(w)
             rec = _logged(r, self.forms[r["index"]])
             self.records[rec["index"]] = rec
             full.append(rec)
@@ -450,7 +500,8 @@ class _Run:
                 bar.note("starting workers")
                 fd = self.log.fd if self.log is not None else None
                 self.backend = Backend(executor, opts.workers, opts.mp_context, close_fd=fd,
-                                       keep=opts.keep_workers, state=registry_state())
+                                       keep=opts.keep_workers, state=registry_state(),
+                                       connect_timeout=opts.connect_timeout)
                 n = self.backend.workers
                 bar.note(f"on {n} {'worker' if n == 1 else 'workers'}"
                          + (" (kept from the last sweep)" if self.backend.reused else ""))
@@ -501,7 +552,7 @@ class _Run:
                 if fut not in pending:
                     continue
                 pending.discard(fut)
-                recs, encoded = fut.result()     # re-raises a task's unrecorded exception
+                recs, encoded = backend.result(fut)     # re-raises a task's unrecorded exception
                 self.finish(recs, bar, encoded)
                 refill()
         except BaseException:

@@ -8,6 +8,10 @@ time.  Each further line is one finished item::
      "cpu_s":0.0007,"worker":"host:pid"}
     {"index":9,"design":{...},"error":{"type":"ConvergenceError","message":"..."},...}
 
+The warnings a chunk raised (in whichever process ran it) are on its first
+record, ``"warnings": [{"category", "message", "filename", "lineno"}]``, and
+the sweep warns them again in its own process.
+
 A chunk's lines are written in one ``write`` and flushed at once, so a
 killed sweep leaves at most a cut last line, which the next run discards
 (the items on it are computed again, nothing else is).  A JSON float round
@@ -124,6 +128,10 @@ class SweepLog:
                   "chunk": self.chunk, "created": now()}
         if path.is_dir():
             raise ParameterError("out", str(path), "a sweep-log file (.jsonl), not a directory")
+        if path.exists() and not path.is_file():
+            # a FIFO or a device cannot be read back to resume (a FIFO would block the sweep)
+            raise ParameterError("out", str(path), "a regular sweep-log file (.jsonl)",
+                                 "it is a device, FIFO or socket")
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
             fh = open(path, "a+b")  # noqa: SIM115 -- kept open for the whole sweep
