@@ -27,6 +27,7 @@ from .continuation import (
 from .design import DesignProblem, OptimizationResult, optimize
 from .errors import ConvergenceError, ParameterError
 from .modal import Campbell, ModalConvergence, campbell, modal_convergence, natural_frequencies
+from .models.slider import SliderForce
 from .params import Design, Scales, omega_from_rpm
 from .simulate import SimulationOptions, Trajectory, simulate
 from .special import SpecialPoint
@@ -54,7 +55,7 @@ __all__ = [
     "register_task", "sweep", "tolerance_designs", "ToleranceStudy", "tolerance_study",
     "Branch", "ContinuationOptions", "continuation", "frequency_response", "period_doubled_branch",
     "CollocationOptions", "MeshWarning", "PeriodicOrbit", "floquet", "periodic_orbit",
-    "ConvergenceError", "Design", "ParameterError", "Scales", "SimulationOptions",
+    "ConvergenceError", "Design", "ParameterError", "Scales", "SimulationOptions", "SliderForce",
     "SpecialPoint", "StressResult", "TABLE_6_1", "Trajectory", "case", "omega_from_rpm", "peak_stress",
     "simulate",
 ]

@@ -18,16 +18,20 @@ import numpy as np
 from .errors import ParameterError, check_finite, check_int, check_nonnegative, check_positive
 from .models import continuum
 from .models.rod import MAX_MODES, VARIANTS, RodModel, rod
+from .models.slider import SliderForce, check_offset
 
 #: Names of the design parameters, in the order the model's parameter vector uses.
 DESIGN_FIELDS = ("S", "xi", "mu2", "mu3", "mu4")
 
-#: The distributed rod's further parameters (its vector: DESIGN_FIELDS, these, omega).
+#: The distributed rod's further parameters (its vector: DESIGN_FIELDS, these, MACHINE_FIELDS, omega).
 DISTRIBUTED_FIELDS = ("eta", "alpha2", "alpha3")
+
+#: The mechanism's geometry beyond r/L: the piston-pin offset e/L (only the distributed rod has it).
+MACHINE_FIELDS = ("offset",)
 
 #: The keys a dimensionless design table of a study or problem file may set (eta,
 #: alpha2 and alpha3 select the distributed rod, as for :class:`Design`).
-DESIGN_KEYS = (*DESIGN_FIELDS, "variant", "modes", *DISTRIBUTED_FIELDS)
+DESIGN_KEYS = (*DESIGN_FIELDS, "variant", "modes", *DISTRIBUTED_FIELDS, *MACHINE_FIELDS)
 
 #: The variant name of the distributed rod (set when eta is given).
 DISTRIBUTED = "distributed"
@@ -45,9 +49,10 @@ PHYSICAL_FIELDS = ("L", "r", "E", "I", "A", "rho", "m_slider", "mu_c", "mu_b", "
 #: The required ones.
 PHYSICAL_REQUIRED = PHYSICAL_FIELDS[:7]
 
-#: The SI fields of the distributed rod's section, as :meth:`Design.from_physical` takes
-#: them (``model = "distributed"`` selects it; the others are optional).
-PHYSICAL_DISTRIBUTED = ("model", "G", "nu", "shear_coefficient", "J")
+#: The SI fields of the distributed rod's section and the pin offset [m], as
+#: :meth:`Design.from_physical` takes them (``model = "distributed"`` selects it; the
+#: others are optional).
+PHYSICAL_DISTRIBUTED = ("model", "G", "nu", "shear_coefficient", "J", "offset")
 
 #: The keys of an SI rod table (rod files, ``[rod]`` of study and problem files).
 ROD_KEYS = (*PHYSICAL_FIELDS, *PHYSICAL_DISTRIBUTED)
@@ -91,6 +96,19 @@ class Design:
         steel rectangle, nu = 0.3).
     alpha3 : float, default 1
         Rotary inertia J/(rho I) > 0 (1 for a uniform rod); only with ``eta``.
+    offset : float, default 0
+        Piston-pin offset e/L, |offset| < 1 - xi: the slider guide lies at
+        height e above the crank centre, on the side the crank pin passes at
+        theta = 90 deg, so that sin(phi) = offset - xi sin(Omega t)
+        (:mod:`cranksynth.models.slider`).  Only the distributed rod (``eta``)
+        has it; the dissertation's variants refuse a nonzero offset.
+    slider_force : SliderForce, optional
+        A gas or process force on the slider along the guide over one crank
+        revolution, positive towards the crank, in units of rho A L^2 omega_1t^2
+        (so the Euler load pi^2 E I / L^2 is 1/pi^2; ``from_physical`` converts
+        a table in N).  Its largest compression must stay below the rod's static
+        buckling load (the Euler load with the shear correction,
+        1 / (pi^2 (1 + pi^2 alpha2 eta^2))).  Only with ``eta``.
 
     Examples
     --------
@@ -114,6 +132,8 @@ class Design:
     eta: float | None = None
     alpha2: float | None = None
     alpha3: float = 1.0
+    offset: float = 0.0
+    slider_force: SliderForce | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "S", check_nonnegative("S", self.S))
@@ -125,9 +145,18 @@ class Design:
         object.__setattr__(self, "xi", xi)
         for name in ("mu2", "mu3", "mu4"):
             object.__setattr__(self, name, check_nonnegative(name, getattr(self, name)))
+        object.__setattr__(self, "offset", check_finite("offset", self.offset))
         if self.eta is not None or self.variant == DISTRIBUTED:
             self._check_distributed()
             return
+        if self.slider_force is not None:
+            raise ParameterError("slider_force", "a table", "None (the default) unless eta is given",
+                                 f"a slider force is built in the distributed rod "
+                                 f"(variant {DISTRIBUTED!r}, Design(..., eta=...)) only")
+        if self.offset != 0.0:
+            raise ParameterError("offset", self.offset, "0 (the default) unless eta is given",
+                                 f"a piston-pin offset is built in the distributed rod "
+                                 f"(variant {DISTRIBUTED!r}, Design(..., eta=...)) only")
         if self.alpha2 is not None or self.alpha3 != 1.0:
             name = "alpha2" if self.alpha2 is not None else "alpha3"
             raise ParameterError(name, getattr(self, name), "None (the default) unless eta is given",
@@ -154,7 +183,30 @@ class Design:
                                  "the shear flexibility E/(k' G); 3.06 for a steel rectangle")
         for name in DISTRIBUTED_FIELDS:
             object.__setattr__(self, name, continuum.check_parameter(name, getattr(self, name)))
+        object.__setattr__(self, "offset", check_offset(self.offset, self.xi))
+        self._check_slider_force()
         object.__setattr__(self, "modes", check_int("modes", self.modes, 1, continuum.MAX_MODES))
+
+    def _check_slider_force(self) -> None:
+        f = self.slider_force
+        if f is None:
+            return
+        if isinstance(f, dict):
+            f = SliderForce(**f)
+            object.__setattr__(self, "slider_force", f)
+        if not isinstance(f, SliderForce):
+            raise ParameterError("slider_force", type(f).__name__, "a SliderForce or None")
+        if f.revolutions != 1:
+            raise ParameterError("slider_force", f"a {360 * f.revolutions}-deg table",
+                                 "a table over one revolution (0..360 deg) in the distributed rod",
+                                 "a four-stroke force needs orbits of two revolutions, not built yet")
+        # static buckling under the gas load alone: Engesser's load of the shear-flexible rod
+        critical = 1.0 / (math.pi**2 * (1.0 + math.pi**2 * self.alpha2 * self.eta**2))
+        peak = f.largest()[0]
+        if peak >= critical:
+            raise ParameterError("slider_force", f"a largest force of {peak:.6g}",
+                                 f"< {critical:.6g}, the rod's static buckling load",
+                                 "the gas load alone buckles the rod (units rho A L^2 omega_1t^2)")
 
     @property
     def distributed(self) -> bool:
@@ -164,13 +216,13 @@ class Design:
     @property
     def fields(self) -> tuple[str, ...]:
         """The design parameters of the model, in its parameter order (omega excluded)."""
-        return DESIGN_FIELDS + DISTRIBUTED_FIELDS if self.distributed else DESIGN_FIELDS
+        return DESIGN_FIELDS + DISTRIBUTED_FIELDS + MACHINE_FIELDS if self.distributed else DESIGN_FIELDS
 
     @property
     def model(self) -> RodModel | continuum.DistributedRodModel:
-        """The rod model this design configures (shared per variant and modes)."""
+        """The rod model this design configures (shared per variant, modes and slider force)."""
         if self.distributed:
-            return continuum.distributed_rod(self.modes)
+            return continuum.distributed_rod(self.modes, slider_force=self.slider_force)
         return rod(self.variant, self.modes)
 
     def replace(self, **changes: float | str) -> Design:
@@ -178,32 +230,36 @@ class Design:
         return replace(self, **changes)
 
     def value(self, name: str) -> float:
-        """The value of a design parameter (S, xi, mu2, mu3, mu4; eta, alpha2, alpha3 too
-        for the distributed rod)."""
+        """The value of a design parameter (S, xi, mu2, mu3, mu4; eta, alpha2, alpha3 and
+        offset too for the distributed rod)."""
         if name not in self.fields:
             raise ParameterError("parameter", name, f"one of {', '.join(self.fields)}")
         return getattr(self, name)
 
     def as_dict(self) -> dict:
-        """Plain dict of the fields (JSON-friendly); eta, alpha2, alpha3 only for
-        the distributed rod."""
+        """Plain dict of the fields (JSON-friendly); eta, alpha2, alpha3 and offset only
+        for the distributed rod."""
         # the fields are numbers, strings and None: a shallow copy is asdict's deep one
         # (sweeps form 10^5 of these before they start)
         d = dict(vars(self))
         if not self.distributed:
-            for k in DISTRIBUTED_FIELDS:
+            for k in DISTRIBUTED_FIELDS + MACHINE_FIELDS:
                 del d[k]
+        f = d.pop("slider_force")
+        if f is not None:
+            d["slider_force"] = {"crank_angle_deg": list(f.crank_angle_deg), "force": list(f.force)}
         return d
 
     def vector(self, omega: float) -> np.ndarray:
         """The model's parameter vector [S, xi, mu2, mu3, mu4, Omega] (the
-        distributed rod: [S, xi, mu2, mu3, mu4, eta, alpha2, alpha3, Omega])."""
+        distributed rod: [S, xi, mu2, mu3, mu4, eta, alpha2, alpha3, offset, Omega])."""
         return np.array([getattr(self, k) for k in self.fields] + [float(omega)])
 
     def __repr__(self) -> str:
         # the distributed rod's fields only for the distributed rod
         names = [f.name for f in fields(self)
-                 if self.distributed or f.name not in DISTRIBUTED_FIELDS]
+                 if (self.distributed or f.name not in DISTRIBUTED_FIELDS + MACHINE_FIELDS)
+                 and (f.name != "slider_force" or self.slider_force is not None)]
         return f"Design({', '.join(f'{k}={getattr(self, k)!r}' for k in names)})"
 
     def label(self) -> str:
@@ -219,6 +275,10 @@ class Design:
             text += f", eta={self.eta:g}, alpha2={self.alpha2:g}"
             if self.alpha3 != 1.0:
                 text += f", alpha3={self.alpha3:g}"
+            if self.offset:
+                text += f", offset={self.offset:g}"
+            if self.slider_force is not None:
+                text += ", slider force"
         if self.variant != "printed":
             text += f" ({self.variant})"
         return text
@@ -231,7 +291,8 @@ class Design:
                       allowable: float | None = None, *, model: str | None = None,
                       G: float | None = None, nu: float | None = None,
                       shear_coefficient: float | None = None,
-                      J: float | None = None) -> tuple[Design, Scales]:
+                      J: float | None = None, offset: float = 0.0,
+                      slider_force: SliderForce | None = None) -> tuple[Design, Scales]:
         """Build a design from SI quantities (section 2.4 of the dissertation).
 
         Parameters
@@ -282,6 +343,15 @@ class Design:
         J : float, optional
             Rotary inertia of the section per unit length [kg m], > 0; default
             rho I (a uniform rod: alpha3 = 1).
+        offset : float, default 0
+            Piston-pin offset e [m]: the slider guide's distance from the crank
+            centre, positive on the side the crank pin passes at 90 deg
+            (:mod:`cranksynth.models.slider`); |e| < L - r.  The design's
+            ``offset`` is e/L; only the distributed rod has it.
+        slider_force : SliderForce, optional
+            The gas or process force on the slider in N (positive towards the
+            crank); the design's is it over rho A L^2 omega_1t^2.  Only the
+            distributed rod has it.
 
         Returns
         -------
@@ -355,11 +425,27 @@ class Design:
                 raise ParameterError("model", model, f"None or {DISTRIBUTED!r}")
             dimensionless.update(_section(E, I, A, rho, L, G, nu, shear_coefficient, J, si))
             variant = DISTRIBUTED if variant is None else variant
+            e = check_finite("offset", offset)
+            if not abs(e) < L - r:
+                raise ParameterError("offset", offset, f"(-{L - r:g}, {L - r:g}) m, i.e. |e| < L - r",
+                                     "with |e| + r >= L the crank cannot complete a turn")
+            dimensionless["offset"] = e / L
+            if slider_force is not None:
+                if not isinstance(slider_force, SliderForce):
+                    raise ParameterError("slider_force", type(slider_force).__name__, "a SliderForce or None")
+                # the rod's axial-force unit rho A L^2 omega_1t^2 = pi^4 E I / L^2
+                dimensionless["slider_force"] = slider_force.scaled(1.0 / (rhoAL * L * omega_1t**2))
         else:
             for name, val in (("G", G), ("nu", nu), ("shear_coefficient", shear_coefficient), ("J", J)):
                 if val is not None:
                     raise ParameterError(name, val, f"None unless model={DISTRIBUTED!r}",
                                          "it only enters the distributed rod")
+            if slider_force is not None:
+                raise ParameterError("slider_force", "a table", f"None unless model={DISTRIBUTED!r}",
+                                     "a slider force is built in the distributed rod only")
+            if check_finite("offset", offset) != 0.0:
+                raise ParameterError("offset", offset, f"0 (the default) unless model={DISTRIBUTED!r}",
+                                     "a piston-pin offset is built in the distributed rod only")
         c = _derived("c = sqrt(3 I / A)", lambda: math.sqrt(3.0 * I / A), si, ("I", "A")) if c is None \
             else check_positive("c", c)
         design = cls(xi=xi, variant=variant, modes=modes, **dimensionless)

@@ -220,7 +220,8 @@ def test_structured_stage_block_equals_the_flat_right_hand_side():
     model = cs.models.distributed_rod(1, degree=6, axial_degree=6)
     rng = np.random.default_rng(3)
     x = 1e-3 * rng.standard_normal(model.n)
-    p = dict(S=0.5, xi=0.01, mu2=0.02, mu3=0.01, mu4=0.02, eta=0.01, alpha2=3.1, alpha3=1.2, omega=1.3)
+    p = dict(S=0.5, xi=0.01, mu2=0.02, mu3=0.01, mu4=0.02, eta=0.01, alpha2=3.1, alpha3=1.2, omega=1.3,
+             offset=0.05)
     pk = np.array([p[k] for k in model.parameter_names])
     blk = np.asarray(model.stage_block_function(None)(0.7, x, pk)).T        # (n, 2 + n + np)
     f, J = D.rhs_jacobian_function(disc)(0.7, x, D.parameter_vector(p))

@@ -10,7 +10,7 @@ it (``design.model``).
 
 What the model adds to the discretization (docs/distributed.md, section 8):
 
-* the parameter vector ``(S, xi, mu2, mu3, mu4, eta, alpha2, alpha3, omega)``
+* the parameter vector ``(S, xi, mu2, mu3, mu4, eta, alpha2, alpha3, offset, omega)``
   with omega last, and each parameter's domain;
 * the structured stage evaluation (``stage_block_function``: per-node
   functions and constant matrices, compiled in seconds) instead of the flat
@@ -42,24 +42,26 @@ from .._compile import c_name
 from ..errors import ParameterError, check_finite, check_int
 from . import distributed as D
 from .base import Model, check_in_domain
+from .slider import SliderForce
 from .stageblocks import StageBlocks
 
 #: Parameter order of the toolkit model (omega last, as every model has it).
-PARAMETERS = ("S", "xi", "mu2", "mu3", "mu4", "eta", "alpha2", "alpha3", "omega")
+#: ``offset`` is the piston-pin offset e/L (cranksynth.models.slider for its sign).
+PARAMETERS = ("S", "xi", "mu2", "mu3", "mu4", "eta", "alpha2", "alpha3", "offset", "omega")
 
 #: Domain of each parameter: (lower, upper, lower open, upper open).
 DOMAINS = {"S": (0.0, math.inf, False, True), "xi": (0.0, 1.0, True, True),
            "mu2": (0.0, math.inf, False, True), "mu3": (0.0, math.inf, False, True),
            "mu4": (0.0, math.inf, False, True), "eta": (0.0, D.ETA_MAX, True, False),
            "alpha2": (0.0, math.inf, True, True), "alpha3": (0.0, math.inf, True, True),
-           "omega": (0.0, math.inf, True, True)}
+           "offset": (-1.0, 1.0, True, True), "omega": (0.0, math.inf, True, True)}
 
 #: The default rod: 0.5 m of steel, a 20 x 4 mm section bending about its weak
 #: axis (eta = 0.004 / sqrt(12) / 0.5), a 5 mm crank and a 157 g slider
 #: (S = 0.5), steel's shear flexibility E/(k' G) = 2.6 / 0.8497 (nu = 0.3,
 #: rectangle), alpha3 = 1 (uniform rod), mu2 = 0.02.
 DEFAULTS = {"S": 0.5, "xi": 0.01, "mu2": 0.02, "mu3": 0.0, "mu4": 0.0, "eta": 0.004 / math.sqrt(12.0) / 0.5,
-            "alpha2": 2.6 * (12.0 + 3.3) / 13.0, "alpha3": 1.0, "omega": 1.0}
+            "alpha2": 2.6 * (12.0 + 3.3) / 13.0, "alpha3": 1.0, "offset": 0.0, "omega": 1.0}
 
 #: Most flexural modes of the toolkit model (the stage blocks grow as modes^2).
 MAX_MODES = 8
@@ -75,7 +77,8 @@ def check_parameter(name: str, value: object) -> float:
         raise ParameterError("parameter", name, f"one of {', '.join(PARAMETERS)}")
     why = {"eta": "eta = sqrt(I/A)/L is the slenderness of a rod",
            "alpha2": "alpha2 = E/(k' G), the shear flexibility",
-           "alpha3": "alpha3 = J/(rho I), the rotary inertia (1 for a uniform rod)"}.get(name, "")
+           "alpha3": "alpha3 = J/(rho I), the rotary inertia (1 for a uniform rod)",
+           "offset": "the piston-pin offset e/L; the crank turns only if |e/L| + xi < 1"}.get(name, "")
     return check_in_domain(name, value, DOMAINS[name], why)
 
 
@@ -118,6 +121,10 @@ class DistributedRodModel(Model):
         (see :meth:`deflection_weights` for what is left out).
     output_rate : (n,) ndarray
         Its rate.
+    slider_force : SliderForce or None
+        The slider force F(Omega t) the rod carries, in units of rho A L^2 omega_1t^2
+        (:mod:`cranksynth.models.slider`), part of the model (its table is built
+        into the compiled functions); None: none.
     """
 
     collocation_scheme = "radau"
@@ -128,12 +135,22 @@ class DistributedRodModel(Model):
     #: count it.
     relaxation_iterations = 2
 
-    def __init__(self, disc: D.Discretization, shear_damping: bool = True) -> None:
+    def __init__(self, disc: D.Discretization, shear_damping: bool = True,
+                 slider_force: SliderForce | None = None) -> None:
         self.disc = disc
         self.modes = disc.modes
         self.shear_damping = bool(shear_damping)
+        if slider_force is not None and slider_force.revolutions != 1:
+            raise ParameterError("slider_force", f"a {360 * slider_force.revolutions}-deg table",
+                                 "a table over one revolution (0..360 deg)",
+                                 "a four-stroke force needs orbits of two revolutions, not built "
+                                 "in the distributed rod")
+        self.slider_force = slider_force
         shipped = shipped_discretization(disc.modes)
         tag = "" if disc == shipped else f"-p{disc.degree}a{disc.axial_degree}q{disc.quadrature}"
+        if slider_force is not None:
+            # the table is part of the compiled graph: its own name (the disk cache keys on the graph)
+            tag += f"-force{abs(hash(slider_force)) % 10**8:08d}"
         self.name = f"rod-distributed-{disc.modes}{tag}" + ("" if shear_damping else "-nosheardamping")
         self.n = disc.n_state
         self.position_states = disc.n_dof
@@ -155,27 +172,28 @@ class DistributedRodModel(Model):
 
     def expression(self, t: ca.SX, x: ca.SX, p: ca.SX) -> ca.SX:
         pd = {k: p[i] for i, k in enumerate(PARAMETERS)}
-        return D.equations(t, x, pd, self.disc, shear_damping=self.shear_damping)
+        return D.equations(t, x, pd, self.disc, shear_damping=self.shear_damping, force=self.slider_force)
 
     def stage_block_function(self, columns: tuple[int, ...] | None = None) -> ca.Function:
         """The structured stage evaluation
         (:func:`~cranksynth.models.distributed.stage_block_function`)."""
         tag = "" if columns is None else "_p" + "_".join(map(str, columns))
         name = "stage_" + c_name(self.name) + tag
-        return D.stage_block_function(self.disc, PARAMETERS, self.shear_damping, columns, name)
+        return D.stage_block_function(self.disc, PARAMETERS, self.shear_damping, columns, name,
+                                      self.slider_force)
 
     def stage_block_evaluator(self, count: int, columns: tuple[int, ...] | None = None) -> StageBlocks:
         """The blocks of :meth:`stage_block_function` at ``count`` stage points at once,
         their force Jacobians assembled by BLAS (:class:`~cranksynth.models.stageblocks.StageBlocks`)."""
         tag = "" if columns is None else "_p" + "_".join(map(str, columns))
         name = "parts_" + c_name(self.name) + tag
-        return StageBlocks(self.disc, PARAMETERS, self.shear_damping, columns, count, name)
+        return StageBlocks(self.disc, PARAMETERS, self.shear_damping, columns, count, name, self.slider_force)
 
     def stage_value_function(self) -> ca.Function:
         """The right-hand side alone, structured as the stage block
         (:func:`~cranksynth.models.distributed.stage_value_function`)."""
         name = "value_" + c_name(self.name)
-        return D.stage_value_function(self.disc, PARAMETERS, self.shear_damping, name)
+        return D.stage_value_function(self.disc, PARAMETERS, self.shear_damping, name, self.slider_force)
 
     def check_value(self, name: str, value: object) -> float:
         return check_parameter(name, value)
@@ -419,12 +437,12 @@ class DistributedRodModel(Model):
 
     def __reduce__(self):
         return (_rebuild, (self.disc.modes, self.disc.degree, self.disc.axial_degree, self.disc.quadrature,
-                           self.shear_damping))
+                           self.shear_damping, self.slider_force))
 
 
-def _rebuild(modes, degree, axial_degree, quadrature, shear_damping):
+def _rebuild(modes, degree, axial_degree, quadrature, shear_damping, slider_force=None):
     return distributed_rod(modes, degree=degree, axial_degree=axial_degree, quadrature=quadrature,
-                           shear_damping=shear_damping)
+                           shear_damping=shear_damping, slider_force=slider_force)
 
 
 @cache
@@ -446,12 +464,14 @@ def _velocity(model: DistributedRodModel, v: np.ndarray) -> np.ndarray:
 
 @cache
 def _cached(modes: int, degree: int, axial_degree: int, quadrature: int,
-            shear_damping: bool) -> DistributedRodModel:
-    return DistributedRodModel(D.discretization(modes, degree, axial_degree, quadrature), shear_damping)
+            shear_damping: bool, slider_force: SliderForce | None = None) -> DistributedRodModel:
+    return DistributedRodModel(D.discretization(modes, degree, axial_degree, quadrature), shear_damping,
+                               slider_force)
 
 
 def distributed_rod(modes: int = 1, *, degree: int | None = None, axial_degree: int | None = None,
-                    quadrature: int | None = None, shear_damping: bool = True) -> DistributedRodModel:
+                    quadrature: int | None = None, shear_damping: bool = True,
+                    slider_force: SliderForce | None = None) -> DistributedRodModel:
     """The shared distributed-rod model for ``modes`` flexural modes.
 
     Parameters
@@ -466,6 +486,10 @@ def distributed_rod(modes: int = 1, *, degree: int | None = None, axial_degree: 
     shear_damping : bool
         Kelvin-Voigt damping of the shear strain too (default; docs/distributed.md
         departure 4).  Without it the uniform-shear mode is undamped.
+    slider_force : SliderForce, optional
+        A gas or process force on the slider over one revolution, in units of
+        rho A L^2 omega_1t^2 (:mod:`cranksynth.models.slider`); each table is its
+        own model (the table is built into the compiled functions).
 
     Returns
     -------
@@ -484,7 +508,10 @@ def distributed_rod(modes: int = 1, *, degree: int | None = None, axial_degree: 
     deg = deg0 if degree is None else degree
     ax = (ax0 if degree is None else min(ax0, deg)) if axial_degree is None else axial_degree
     disc = D.discretization(modes, deg, ax, quadrature)
-    return _cached(disc.modes, disc.degree, disc.axial_degree, disc.quadrature, bool(shear_damping))
+    if slider_force is not None and not isinstance(slider_force, SliderForce):
+        raise ParameterError("slider_force", type(slider_force).__name__, "a SliderForce or None")
+    return _cached(disc.modes, disc.degree, disc.axial_degree, disc.quadrature, bool(shear_damping),
+                   slider_force)
 
 
 __all__ = ["DEFAULTS", "DOMAINS", "MAX_MODES", "PARAMETERS", "DistributedRodModel", "check_parameter",

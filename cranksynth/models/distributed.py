@@ -68,7 +68,7 @@ import numpy as np
 from numpy.polynomial import legendre as npleg
 
 from ..errors import ParameterError, check_finite
-from ..model import kinematics
+from .slider import SliderForce, check_offset, rod_angle
 
 __all__ = [
     "ETA_MAX", "MODES_MAX", "NODE_COORDINATES", "PARAMETERS", "Discretization", "Structure",
@@ -81,7 +81,9 @@ __all__ = [
 ]
 
 #: Parameter names, in the order of the parameter vector of :func:`rhs_function`.
-PARAMETERS = ("S", "xi", "mu2", "mu3", "mu4", "omega", "eta", "alpha2", "alpha3")
+#: ``offset`` is the piston-pin offset e/L (:mod:`cranksynth.models.slider`:
+#: sin(phi) = offset - xi sin(Omega t)).
+PARAMETERS = ("S", "xi", "mu2", "mu3", "mu4", "omega", "eta", "alpha2", "alpha3", "offset")
 #: Largest slenderness eta = sqrt(I/A)/L accepted (L/h ~ 1.4 for a rectangle: beyond any rod).
 ETA_MAX = 0.2
 #: Largest number of flexural modes a discretization is built for.
@@ -291,7 +293,8 @@ def check_parameters(p_values: Mapping[str, float]) -> dict[str, float]:
     """Validate numeric parameters; return them as floats.
 
     Ranges: S >= 0; 0 <= xi < 1; mu2, mu3, mu4 >= 0; omega >= 0;
-    0 < eta <= 0.2; alpha2 > 0; alpha3 > 0.
+    0 < eta <= 0.2; alpha2 > 0; alpha3 > 0; |offset| < 1 - xi (``offset`` may be
+    left out: 0, a centred guide).
 
     Raises
     ------
@@ -300,10 +303,11 @@ def check_parameters(p_values: Mapping[str, float]) -> dict[str, float]:
     """
     if not isinstance(p_values, Mapping):
         raise ParameterError("p", p_values, f"a mapping with keys {PARAMETERS}")
-    missing = [k for k in PARAMETERS if k not in p_values]
+    missing = [k for k in PARAMETERS if k not in p_values and k != "offset"]
     if missing:
         raise ParameterError(missing[0], None, "a value (required key of p)")
-    out = {k: check_finite(k, p_values[k]) for k in PARAMETERS}
+    # the pin offset is the one optional key: a centred guide unless given
+    out = {k: check_finite(k, p_values.get(k, 0.0)) for k in PARAMETERS}
     for k in ("S", "mu2", "mu3", "mu4", "omega"):
         if out[k] < 0:
             raise ParameterError(k, p_values[k], ">= 0")
@@ -315,6 +319,7 @@ def check_parameters(p_values: Mapping[str, float]) -> dict[str, float]:
     for k in ("alpha2", "alpha3"):
         if out[k] <= 0:
             raise ParameterError(k, p_values[k], "> 0")
+    check_offset(out["offset"], out["xi"])
     return out
 
 
@@ -412,7 +417,7 @@ def _mechanics(disc: Discretization, q: ca.SX, qd: ca.SX, t: ca.SX, p: Mapping[s
     sl = layout(disc)
     S, xi, mu2, mu3, mu4, Om = (p[k] for k in ("S", "xi", "mu2", "mu3", "mu4", "omega"))
     eta2 = p["eta"] ** 2
-    phi, phid, _ = kinematics(t, xi, Om)
+    phi, phid, _ = rod_angle(t, xi, Om, p["offset"])
 
     def dt(expr: ca.SX) -> ca.SX:
         return ca.jtimes(expr, q, qd) + ca.jacobian(expr, t)
@@ -458,7 +463,7 @@ def _generalized_forces(disc: Discretization, t: ca.SX, q: ca.SX, qd: ca.SX, p: 
 def _delta_mass(disc: Discretization, t: ca.SX, p: Mapping[str, ca.SX]) -> ca.SX:
     """The slider coordinate's mass pi^4 eta^4 (cos^2 phi int e_u^2 + sin^2 phi int e_v^2 + S)."""
     B = disc.basis
-    phi = kinematics(t, p["xi"], p["omega"])[0]
+    phi = rod_angle(t, p["xi"], p["omega"], p["offset"])[0]
     return PI**4 * p["eta"] ** 4 * (ca.cos(phi) ** 2 * B.eu2 + ca.sin(phi) ** 2 * B.ev2 + p["S"])
 
 
@@ -522,7 +527,7 @@ def _force_function(disc: Discretization, shear_damping: bool) -> ca.Function:
 
 def equations(t: ca.SX, x: ca.SX, p: Mapping[str, ca.SX], modes: int | Discretization, *,
               form: str = "explicit", degree: int | None = None, axial_degree: int | None = None,
-              quadrature: int | None = None, shear_damping: bool = True):
+              quadrature: int | None = None, shear_damping: bool = True, force: SliderForce | None = None):
     """Equations of motion of the discretized distributed rod.
 
     Parameters
@@ -551,6 +556,9 @@ def equations(t: ca.SX, x: ca.SX, p: Mapping[str, ca.SX], modes: int | Discretiz
         then the uniform-shear mode (theta uniform, v = 0) at the cut-off
         frequency 1/(pi^2 eta^2 sqrt(alpha2 alpha3)) is exactly undamped and every
         forced periodic orbit has a multiplier on the unit circle.
+    force : SliderForce, optional
+        The slider force F(Omega t) in units of rho A L^2 omega_1t^2, positive
+        towards the crank (:mod:`cranksynth.models.slider`).
 
     Returns
     -------
@@ -575,6 +583,8 @@ def equations(t: ca.SX, x: ca.SX, p: Mapping[str, ca.SX], modes: int | Discretiz
     Ffun = _force_function(disc, shear_damping)
     pvec = ca.vertcat(*[p[k] for k in PARAMETERS])
     F = Ffun(t, q, qd, pvec)
+    if force is not None:
+        F = F + ca.vertcat(_slider_load(t, p, force), ca.SX.zeros(n - 1))
     if form == "explicit":
         return ca.vertcat(qd, scale * _accelerations(disc, t, F, p))
     eta2 = p["eta"] ** 2
@@ -592,23 +602,25 @@ def equations(t: ca.SX, x: ca.SX, p: Mapping[str, ca.SX], modes: int | Discretiz
 
 
 @cache
-def rhs_function(disc: Discretization, shear_damping: bool = True) -> ca.Function:
+def rhs_function(disc: Discretization, shear_damping: bool = True,
+                 force: SliderForce | None = None) -> ca.Function:
     """Cached ``f(t, x, p) -> xdot`` with p the vector in :data:`PARAMETERS` order."""
     t = ca.SX.sym("t")
     x = ca.SX.sym("x", disc.n_state)
     pv, pd = _symbolic_parameters()
-    f = equations(t, x, pd, disc, shear_damping=shear_damping)
+    f = equations(t, x, pd, disc, shear_damping=shear_damping, force=force)
     return ca.Function("distributed_rhs", [t, x, pv], [f],
                        ["t", "x", "p"], ["xdot"])
 
 
 @cache
-def rhs_jacobian_function(disc: Discretization, shear_damping: bool = True) -> ca.Function:
+def rhs_jacobian_function(disc: Discretization, shear_damping: bool = True,
+                          force: SliderForce | None = None) -> ca.Function:
     """Cached ``(t, x, p) -> (xdot, df/dx)``."""
     t = ca.SX.sym("t")
     x = ca.SX.sym("x", disc.n_state)
     pv, pd = _symbolic_parameters()
-    f = equations(t, x, pd, disc, shear_damping=shear_damping)
+    f = equations(t, x, pd, disc, shear_damping=shear_damping, force=force)
     return ca.Function("distributed_rhs_jac", [t, x, pv], [f, ca.jacobian(f, x)], ["t", "x", "p"],
                        ["xdot", "A"])
 
@@ -646,7 +658,7 @@ def _local_forces(Y: ca.SX, Yd: ca.SX, c: ca.SX, t: ca.SX, p: Mapping[str, ca.SX
     eta2 = p["eta"] ** 2
     a2e = p["alpha2"] * eta2
     x, w, eu, deu, ev, dev = (c[i] for i in range(6))
-    phi, phid, _ = kinematics(t, xi, Om)
+    phi, phid, _ = rod_angle(t, xi, Om, p["offset"])
     delta, ua, uax, vb, vbx, vbxx, pg, pgx = (Y[i] for i in range(len(NODE_COORDINATES)))
     cph, sph = ca.cos(phi), ca.sin(phi)
     u = eta2 * (delta * cph * eu + ua)
@@ -699,7 +711,7 @@ def _node_forces(Y: ca.SX, Yd: ca.SX, c: ca.SX, t: ca.SX, p: Mapping[str, ca.SX]
     eta2 = p["eta"] ** 2
     a2e = p["alpha2"] * eta2
     x, w, eu, deu, ev, dev = (c[i] for i in range(6))
-    phi, phid, phidd = kinematics(t, xi, Om)
+    phi, phid, phidd = rod_angle(t, xi, Om, p["offset"])
     delta, ua, uax, vb, vbx, vbxx, pg, pgx = (Y[i] for i in range(8))
     dd, dua, duax, dvb, dvbx, dvbxx, dpg, dpgx = (Yd[i] for i in range(8))
     cph, sph = ca.cos(phi), ca.sin(phi)
@@ -755,14 +767,27 @@ def _node_forces(Y: ca.SX, Yd: ca.SX, c: ca.SX, t: ca.SX, p: Mapping[str, ca.SX]
     return ET + EV
 
 
-def _boundary_forces(Y: ca.SX, Yd: ca.SX, t: ca.SX, p: Mapping[str, ca.SX]) -> ca.SX:
-    """The slider's inertia and friction and the bearing friction, in the boundary
-    coordinates (delta, theta_b(0), theta_g(0), theta_b(1), theta_g(1)) with
+def _slider_load(t: ca.SX, p: Mapping[str, ca.SX], force: SliderForce | None) -> ca.SX:
+    """The slider force's generalized force on delta, -pi^4 eta^2 f(Omega t) (0 without one).
+
+    f is the force in units of rho A L^2 omega_1t^2, positive towards the crank
+    (-x): its virtual work -f delta X_B on X_B = Z + eta^2 delta, divided like the
+    Lagrangian by E A L eta^2 (rho A L^2 omega_1t^2 / (E A eta^2) = pi^4).
+    """
+    if force is None:
+        return ca.SX(0)
+    return -PI**4 * p["eta"] ** 2 * force.expression(p["omega"] * t)
+
+
+def _boundary_forces(Y: ca.SX, Yd: ca.SX, t: ca.SX, p: Mapping[str, ca.SX],
+                     force: SliderForce | None = None) -> ca.SX:
+    """The slider's inertia, friction and applied force and the bearing friction, in the
+    boundary coordinates (delta, theta_b(0), theta_g(0), theta_b(1), theta_g(1)) with
     theta(x) = theta_b(x) - alpha2 eta^2 theta_g(x)."""
     S, xi, mu3, mu4, Om = (p[k] for k in ("S", "xi", "mu3", "mu4", "omega"))
     eta2 = p["eta"] ** 2
     a2e = p["alpha2"] * eta2
-    phi, phid, _ = kinematics(t, xi, Om)
+    phi, phid, _ = rod_angle(t, xi, Om, p["offset"])
     pi4 = PI**4
     Xd = -xi * Om * ca.sin(Om * t) - ca.sin(phi) * phid + eta2 * Yd[0]
     th0d = Yd[1] - a2e * Yd[2]
@@ -770,7 +795,10 @@ def _boundary_forces(Y: ca.SX, Yd: ca.SX, t: ca.SX, p: Mapping[str, ca.SX]) -> c
     T = 0.5 * S * pi4 * Xd**2
     R = mu3 * ((Om - phid - th0d) ** 2 + (phid + th1d) ** 2) + mu4 * pi4 * Xd**2
     pq = ca.gradient(T, Yd)
-    return ca.gradient(T, Y) - ca.gradient(R, Yd) - ca.jtimes(pq, Y, Yd) - ca.jacobian(pq, t)
+    E = ca.gradient(T, Y) - ca.gradient(R, Yd) - ca.jtimes(pq, Y, Yd) - ca.jacobian(pq, t)
+    if force is None:
+        return E
+    return E + ca.vertcat(_slider_load(t, p, force), ca.SX.zeros(4))
 
 
 @dataclass(frozen=True)
@@ -839,11 +867,13 @@ def node_function(order: tuple[str, ...] = PARAMETERS, shear_damping: bool = Tru
 
 @cache
 def boundary_function(order: tuple[str, ...] = PARAMETERS,
-                      columns: tuple[int, ...] | None = None) -> ca.Function:
-    """(Y_G, Y_G', t, p) -> (E_G, dE_G/dY, dE_G/dY', dE_G/dp[:, columns], dE_G/dt) of the boundary terms."""
+                      columns: tuple[int, ...] | None = None,
+                      force: SliderForce | None = None) -> ca.Function:
+    """(Y_G, Y_G', t, p) -> (E_G, dE_G/dY, dE_G/dY', dE_G/dp[:, columns], dE_G/dt) of the boundary terms
+    (with the slider force ``force``, if given)."""
     Y, Yd, t = ca.SX.sym("Y", 5), ca.SX.sym("Yd", 5), ca.SX.sym("t")
     pv, p = _symbolic_in(order)
-    return _with_jacobians("boundary", _boundary_forces(Y, Yd, t, p), Y, Yd, [], t, pv, columns)
+    return _with_jacobians("boundary", _boundary_forces(Y, Yd, t, p, force), Y, Yd, [], t, pv, columns)
 
 
 @cache
@@ -876,7 +906,7 @@ def _scale_vector(disc: Discretization, p: Mapping) -> ca.SX:
 
 
 def _stage_graph(disc: Discretization, order: tuple[str, ...], shear_damping: bool,
-                 columns: tuple[int, ...] | None) -> dict:
+                 columns: tuple[int, ...] | None, force: SliderForce | None = None) -> dict:
     """The MX pieces of one stage point's evaluation shared by :func:`stage_block_function`
     and :func:`stage_parts_function`: the symbols (t, x, p), the per-node local forces'
     Jacobians, the boundary terms', the outer map and its derivatives, the velocity
@@ -885,7 +915,7 @@ def _stage_graph(disc: Discretization, order: tuple[str, ...], shear_damping: bo
     nl, nq, d = len(NODE_COORDINATES), st.consts.shape[1], disc.n_dof
     npar = len(order) if columns is None else len(columns)
     node = node_function(order, shear_damping, columns).map(nq, "serial")
-    bnd = boundary_function(order, columns)
+    bnd = boundary_function(order, columns, force)
     t, x, pv = ca.MX.sym("t"), ca.MX.sym("x", 2 * d), ca.MX.sym("p", len(order))
     q, s = x[:d], x[d:]
     inv, dinv = velocity_function(disc, order, columns)(pv)
@@ -910,7 +940,7 @@ def _stage_graph(disc: Discretization, order: tuple[str, ...], shear_damping: bo
 
 def stage_block_function(disc: Discretization, order: tuple[str, ...] = PARAMETERS,
                          shear_damping: bool = True, columns: tuple[int, ...] | None = None,
-                         name: str = "distributed_stage") -> ca.Function:
+                         name: str = "distributed_stage", force: SliderForce | None = None) -> ca.Function:
     """(t, x, p) -> [f | df/dx | df/dp[:, columns] | df/dt]^T ((2 + n + nc) x n), an MX graph.
 
     The same right-hand side as :func:`rhs_function` (to rounding; test), its
@@ -922,8 +952,10 @@ def stage_block_function(disc: Discretization, order: tuple[str, ...] = PARAMETE
     collocation evaluates the same block faster with
     :class:`~cranksynth.models.stageblocks.StageBlocks` (the assembly by BLAS);
     this graph serves the second derivatives (:mod:`cranksynth.sensitivity`).
+    ``force`` is the slider force (:class:`~cranksynth.models.slider.SliderForce`,
+    dimensionless), if any.
     """
-    g = _stage_graph(disc, order, shear_damping, columns)
+    g = _stage_graph(disc, order, shear_damping, columns, force)
     B, BG, nl, d, inv = g["B"], g["BG"], g["nl"], g["d"], g["inv"]
 
     def assemble(H: ca.MX, HG: ca.MX) -> ca.MX:
@@ -945,7 +977,7 @@ def stage_block_function(disc: Discretization, order: tuple[str, ...] = PARAMETE
 
 def stage_parts_function(disc: Discretization, order: tuple[str, ...] = PARAMETERS,
                          shear_damping: bool = True, columns: tuple[int, ...] | None = None,
-                         name: str = "distributed_parts") -> ca.Function:
+                         name: str = "distributed_parts", force: SliderForce | None = None) -> ca.Function:
     """(t, x, p) -> one column: the stage block of :func:`stage_block_function`
     before the assembly of its two force Jacobians, an MX graph.
 
@@ -961,7 +993,7 @@ def stage_parts_function(disc: Discretization, order: tuple[str, ...] = PARAMETE
     (:class:`~cranksynth.models.stageblocks.StageBlocks`) than as the
     per-point sparse products of the compiled graph.
     """
-    g = _stage_graph(disc, order, shear_damping, columns)
+    g = _stage_graph(disc, order, shear_damping, columns, force)
     # the matrices transposed: column-major out of CasADi, they are row-major (C order)
     # in each point's slice of the numpy buffer
     parts = [ca.vertcat(g["qd"], g["a"]), g["ft"], g["aF"].T, g["ap"].T, g["Fp0"].T, g["sdinv"].T, g["EY"],
@@ -985,7 +1017,8 @@ def stage_parts_layout(disc: Discretization, n_columns: int) -> dict[str, tuple[
 
 
 def stage_value_function(disc: Discretization, order: tuple[str, ...] = PARAMETERS,
-                         shear_damping: bool = True, name: str = "distributed_value") -> ca.Function:
+                         shear_damping: bool = True, name: str = "distributed_value",
+                         force: SliderForce | None = None) -> ca.Function:
     """(t, x, p) -> f (n x 1): the right-hand side alone, an MX graph.
 
     The first column of :func:`stage_block_function`, from the same per-node
@@ -997,7 +1030,7 @@ def stage_value_function(disc: Discretization, order: tuple[str, ...] = PARAMETE
     st = structure(disc)
     nl, nq, d = len(NODE_COORDINATES), st.consts.shape[1], disc.n_dof
     node = _value_function("node_value", order, shear_damping).map(nq, "serial")
-    bnd = _value_function("boundary_value", order, shear_damping)
+    bnd = _value_function("boundary_value", order, shear_damping, force)
     t, x, pv = ca.MX.sym("t"), ca.MX.sym("x", 2 * d), ca.MX.sym("p", len(order))
     q, s = x[:d], x[d:]
     inv = velocity_function(disc, order, None)(pv)[0]
@@ -1022,7 +1055,8 @@ def _outer_value_function(disc: Discretization, order: tuple[str, ...]) -> ca.Fu
 
 
 @cache
-def _value_function(kind: str, order: tuple[str, ...], shear_damping: bool) -> ca.Function:
+def _value_function(kind: str, order: tuple[str, ...], shear_damping: bool,
+                    force: SliderForce | None = None) -> ca.Function:
     """The local forces of one node ("node_value") or of the boundary terms, without Jacobians."""
     pv, p = _symbolic_in(order)
     t = ca.SX.sym("t")
@@ -1031,7 +1065,7 @@ def _value_function(kind: str, order: tuple[str, ...], shear_damping: bool) -> c
         Y, Yd, c = ca.SX.sym("Y", nl), ca.SX.sym("Yd", nl), ca.SX.sym("c", 6)
         return ca.Function(kind, [Y, Yd, c, t, pv], [_node_forces(Y, Yd, c, t, p, shear_damping)])
     Y, Yd = ca.SX.sym("Y", 5), ca.SX.sym("Yd", 5)
-    return ca.Function(kind, [Y, Yd, t, pv], [_boundary_forces(Y, Yd, t, p)])
+    return ca.Function(kind, [Y, Yd, t, pv], [_boundary_forces(Y, Yd, t, p, force)])
 
 
 def natural_frequencies(p_values: Mapping[str, float], modes: int | Discretization, kind: str = "all", *,
@@ -1152,7 +1186,7 @@ def field_function(disc: Discretization, xs: tuple[float, ...], shear_damping: b
     scale = ca.vertcat(tau_a, tau_a * ca.DM.ones(disc.axial_degree - 1), ca.DM.ones(disc.degree - 1),
                        tau_g * ca.DM.ones(disc.degree))
     q, qd = x[sl["q"]], x[sl["qdot"]] / scale
-    phi = kinematics(t, p["xi"], p["omega"])[0]
+    phi = rod_angle(t, p["xi"], p["omega"], p["offset"])[0]
     f = _fields(disc.basis.at(np.array(xs)), q, t, p, sl, phi)
     eta2 = p["eta"] ** 2
     e0d = ca.jtimes(f.e0, q, qd) + ca.jacobian(f.e0, t)

@@ -35,6 +35,7 @@ import numpy as np
 
 from .._compile import compiled
 from . import distributed as D
+from .slider import SliderForce
 
 
 class Assembly:
@@ -97,8 +98,8 @@ class Assembly:
 
 @cache
 def _parts(disc: D.Discretization, order: tuple[str, ...], shear_damping: bool,
-           columns: tuple[int, ...] | None, name: str) -> ca.Function:
-    return compiled(D.stage_parts_function(disc, order, shear_damping, columns, name))
+           columns: tuple[int, ...] | None, name: str, force: SliderForce | None = None) -> ca.Function:
+    return compiled(D.stage_parts_function(disc, order, shear_damping, columns, name, force))
 
 
 @cache
@@ -127,10 +128,13 @@ class StageBlocks:
         Stage points per call, >= 1.
     name : str
         Name of the compiled function (the disk cache's key includes its graph).
+    force : SliderForce, optional
+        The slider force the rod carries (dimensionless), if any.
     """
 
     def __init__(self, disc: D.Discretization, order: tuple[str, ...], shear_damping: bool,
-                 columns: tuple[int, ...] | None, count: int, name: str) -> None:
+                 columns: tuple[int, ...] | None, count: int, name: str,
+                 force: SliderForce | None = None) -> None:
         self.d = d = disc.n_dof
         self.n = n = 2 * d
         self.nc = nc = len(order) if columns is None else len(columns)
@@ -139,7 +143,7 @@ class StageBlocks:
         self.count = count
         self.layout = D.stage_parts_layout(disc, nc)
         size = self.layout["v"][1]
-        fun = _parts(disc, order, shear_damping, columns, name).map(f"{name}_{count}", "serial", count,
+        fun = _parts(disc, order, shear_damping, columns, name, force).map(f"{name}_{count}", "serial", count,
                                                                      [2], [])
         self.assemble = _assembly(disc)
         st = D.structure(disc)

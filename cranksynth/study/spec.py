@@ -157,7 +157,7 @@ def rod_model(rod: dict, variant: str | None) -> dict:
         extra = [k for k in PHYSICAL_DISTRIBUTED if k in rod]
         if extra:
             raise ParameterError(extra[0], rod[extra[0]], f'a key only with model = "{DISTRIBUTED}"',
-                                 "it describes the distributed rod's section")
+                                 "it belongs to the distributed rod (its section or the pin offset)")
     return rod
 
 

@@ -1,0 +1,243 @@
+"""The slider-crank's rigid-body kinematics with a piston-pin offset (shared by the rod models).
+
+Geometry and signs
+------------------
+The crank O-A (length r) turns about O at the crank angle ``theta = Omega t``
+(counter-clockwise, theta = 0 with the crank pin A on the slider's side of O);
+the slider guide is the line parallel to the x axis at height ``y = e`` (the
+piston-pin offset, dimensionless e/L): a positive offset puts the guide on the
+side the crank pin passes at theta = 90 deg.  The rod angle phi is measured from
+the guide direction to A-B, counter-clockwise, the convention of eq. (4.11)
+that every rod model uses (sin(phi) = -xi sin(Omega t) without offset), so with
+the offset::
+
+    sin(phi) = offset - xi sin(Omega t)                      (xi = r/L)
+
+i.e. issue 22's ``sin(phi') = xi sin(theta) - e/L`` for the angle phi' = -phi
+measured the other way.  The slider (piston-pin) position along the guide,
+from O, in units of L::
+
+    Z = xi cos(theta) + cos(phi)
+
+It moves between the outer dead centre (rod and crank in line, extended:
+|OB| = 1 + xi) at ``theta = asin(offset/(1 + xi))`` and the inner one (folded:
+|OB| = 1 - xi) at ``theta = pi + asin(offset/(1 - xi))``; the stroke is
+``sqrt((1 + xi)^2 - offset^2) - sqrt((1 - xi)^2 - offset^2)`` (> 2 xi for a
+nonzero offset) and the two half-strokes take unequal crank angles (the quick
+return of an offset slider-crank).  The crank completes a turn only if
+``|offset| + xi < 1`` (otherwise ``|sin(phi)|`` would reach 1).
+
+Slider force
+------------
+:class:`SliderForce` is a gas or process force F(theta) on the slider along the
+guide, positive when it pushes the piston towards the crank (a gauge pressure
+on the piston crown), given as a periodic table over one crank revolution
+(0..360 deg) or two (0..720 deg, a four-stroke cycle).  Between the table's
+points it is the periodic cubic spline through them (scipy's ``CubicSpline``
+with ``bc_type="periodic"``: C2, so the collocation's stage equations see a
+force with continuous second derivative; it passes through every point and,
+unlike a truncated Fourier series of a table with sharp corners, does not ring
+over the whole cycle).  :meth:`SliderForce.expression` writes the same spline
+as a CasADi expression of the crank angle (one cubic per table interval,
+selected by ``if_else``).
+
+The rod models take the force dimensionless, in units of rho A L^2 omega_1t^2
+(the unit of their axial force N): ``f = F / (rho A L^2 omega_1t^2) = F L^2 /
+(pi^4 E I)``, so that the Euler load pi^2 E I / L^2 is ``f = 1/pi^2``
+(docs/distributed.md, "Pin offset and slider force").
+
+Nothing here depends on a rod model: the CasADi expressions are what the rod
+models differentiate, the numpy closed forms what their tests check against.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+
+import casadi as ca
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from ..errors import ParameterError, check_finite
+
+__all__ = ["SliderForce", "check_offset", "dead_centres", "rod_angle", "slider_position", "stroke"]
+
+
+def check_offset(offset: object, xi: float) -> float:
+    """The pin offset e/L as a float, or ParameterError naming ``offset``.
+
+    The crank completes a turn only if ``|offset| + xi < 1``.
+    """
+    e = check_finite("offset", offset)
+    if not abs(e) + xi < 1.0:
+        raise ParameterError("offset", offset, f"(-{1.0 - xi:g}, {1.0 - xi:g}), i.e. |offset| < 1 - xi",
+                             "with |e/L| + r/L >= 1 the crank cannot complete a turn")
+    return e
+
+
+def rod_angle(t: ca.SX, xi: ca.SX, omega: ca.SX, offset: ca.SX | float = 0.0) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """The exact rod angle phi(t), ``sin(phi) = offset - xi sin(Omega t)``, and its two time derivatives.
+
+    Parameters
+    ----------
+    t : casadi.SX
+        Dimensionless time omega_1t t (a symbol: the derivatives are taken by AD).
+    xi, omega, offset : casadi.SX or float
+        r/L, the speed ratio Omega and the pin offset e/L (module docstring for its sign).
+
+    Returns
+    -------
+    phi, phi_dot, phi_ddot : casadi.SX
+        [rad] and its derivatives with respect to t.  With ``offset = 0`` the
+        expression is eq. (4.11)'s ``-asin(xi sin(Omega t))`` to the last bit
+        (``a - 0`` is ``a`` in floating point).
+    """
+    phi = -ca.asin(xi * ca.sin(omega * t) - offset)
+    phid = ca.jacobian(phi, t)
+    phidd = ca.jacobian(phid, t)
+    return phi, phid, phidd
+
+
+def slider_position(theta, xi: float, offset: float = 0.0) -> np.ndarray:
+    """Z(theta) = xi cos(theta) + cos(phi): the slider's distance from O along the guide [L].
+
+    ``theta`` is the crank angle [rad] (any shape).
+    """
+    th = np.asarray(theta, float)
+    s = offset - xi * np.sin(th)
+    return xi * np.cos(th) + np.sqrt(1.0 - s * s)
+
+
+def dead_centres(xi: float, offset: float = 0.0) -> tuple[float, float]:
+    """Crank angles [rad] of the outer (theta_o, Z largest) and inner (theta_i) dead centres.
+
+    ``theta_o = asin(offset/(1 + xi))`` in (-pi/2, pi/2), ``theta_i = pi + asin(offset/(1 - xi))``.
+    """
+    e = check_offset(offset, check_finite("xi", xi))
+    return math.asin(e / (1.0 + xi)), math.pi + math.asin(e / (1.0 - xi))
+
+
+def stroke(xi: float, offset: float = 0.0) -> float:
+    """The slider stroke sqrt((1 + xi)^2 - e^2) - sqrt((1 - xi)^2 - e^2) [L] (2 xi without offset)."""
+    e = check_offset(offset, check_finite("xi", xi))
+    return math.sqrt((1.0 + xi) ** 2 - e * e) - math.sqrt((1.0 - xi) ** 2 - e * e)
+
+
+#: Relative mismatch of a table's first and last force accepted as periodic (rounding of a
+#: table written to ~12 digits).
+PERIODIC_TOLERANCE = 1e-9
+
+
+@dataclass(frozen=True)
+class SliderForce:
+    """A periodic gas or process force on the slider, as a table over the crank angle.
+
+    Parameters
+    ----------
+    crank_angle_deg : sequence of float
+        Crank angles theta [deg] of the table, strictly increasing from 0 to 360
+        (one revolution) or to 720 (a four-stroke cycle, two revolutions); at
+        least 4 points.
+    force : sequence of float
+        The force at each angle, positive pushing the piston towards the crank;
+        finite, the last equal to the first (periodic, to 1e-9 of the largest
+        |force|).  Units: N for :meth:`cranksynth.Design.from_physical` and rod
+        files; rho A L^2 omega_1t^2 (the Euler load is 1/pi^2) for a
+        dimensionless :class:`cranksynth.Design`.
+
+    Raises
+    ------
+    ParameterError
+        Naming ``crank_angle_deg`` or ``force`` and what is wrong: unequal
+        lengths, fewer than 4 points, not increasing, not starting at 0 or not
+        ending at 360 or 720, NaN or infinite values, not periodic.
+
+    Examples
+    --------
+    >>> from cranksynth.models.slider import SliderForce
+    >>> f = SliderForce(crank_angle_deg=[0, 90, 180, 270, 360], force=[1.0, 2.0, 1.0, 0.0, 1.0])
+    >>> f.revolutions, float(f.value(math.pi / 2))
+    (1, 2.0)
+    """
+
+    crank_angle_deg: tuple[float, ...]
+    force: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        ang = _table("crank_angle_deg", self.crank_angle_deg)
+        F = _table("force", self.force)
+        if F.size != ang.size:
+            raise ParameterError("force", f"{F.size} values", f"one per crank angle ({ang.size})",
+                                 "the table's columns have unequal lengths")
+        if ang.size < 4:
+            raise ParameterError("crank_angle_deg", f"{ang.size} points", ">= 4 points",
+                                 "a periodic cubic spline needs at least three intervals")
+        if not np.all(np.diff(ang) > 0):
+            k = int(np.argmax(np.diff(ang) <= 0))
+            raise ParameterError("crank_angle_deg", f"[..., {ang[k]:g}, {ang[k + 1]:g}, ...]",
+                                 "strictly increasing angles")
+        if ang[0] != 0.0 or ang[-1] not in (360.0, 720.0):
+            raise ParameterError("crank_angle_deg", f"{ang[0]:g} .. {ang[-1]:g}",
+                                 "0 .. 360 (one revolution) or 0 .. 720 (a four-stroke cycle)")
+        if abs(F[-1] - F[0]) > PERIODIC_TOLERANCE * max(1.0, float(np.max(np.abs(F)))):
+            raise ParameterError("force", f"{F[0]:g} at 0 deg and {F[-1]:g} at {ang[-1]:g} deg",
+                                 "a periodic table (the last value equal to the first)")
+        F[-1] = F[0]
+        object.__setattr__(self, "crank_angle_deg", tuple(float(a) for a in ang))
+        object.__setattr__(self, "force", tuple(float(v) for v in F))
+
+    @property
+    def revolutions(self) -> int:
+        """1 (a 360 deg table) or 2 (720 deg: the force, and the orbit, repeat every two turns)."""
+        return 1 if self.crank_angle_deg[-1] == 360.0 else 2
+
+    @cached_property
+    def _spline(self) -> CubicSpline:
+        return CubicSpline(np.radians(self.crank_angle_deg), self.force, bc_type="periodic")
+
+    def value(self, theta, derivative: int = 0) -> np.ndarray:
+        """F (or its ``derivative``-th derivative in theta) at crank angles ``theta`` [rad], any real."""
+        period = 2.0 * math.pi * self.revolutions
+        return self._spline(np.mod(np.asarray(theta, float), period), derivative)
+
+    def expression(self, theta: ca.SX) -> ca.SX:
+        """The same spline as a CasADi expression of the crank angle ``theta`` [rad]."""
+        period = 2.0 * math.pi * self.revolutions
+        th = theta - period * ca.floor(theta / period)
+        knots = self._spline.x
+        c = self._spline.c
+        out = 0
+        for i in range(knots.size - 2, -1, -1):
+            h = th - knots[i]
+            piece = ((c[0, i] * h + c[1, i]) * h + c[2, i]) * h + c[3, i]
+            out = piece if i == knots.size - 2 else ca.if_else(th < knots[i + 1], piece, out)
+        return out
+
+    def largest(self) -> tuple[float, float]:
+        """(largest force of the spline, its crank angle [deg]): the largest value at the
+        table's points and at the zeros of the spline's derivative."""
+        sp = self._spline
+        cand = np.concatenate([sp.x, sp.derivative().roots(extrapolate=False)])
+        vals = sp(cand)
+        k = int(np.argmax(vals))
+        return float(vals[k]), math.degrees(float(cand[k]))
+
+    def scaled(self, factor: float) -> SliderForce:
+        """The same table with every force times ``factor`` (e.g. N -> rho A L^2 omega_1t^2)."""
+        return SliderForce(self.crank_angle_deg, tuple(factor * v for v in self.force))
+
+
+def _table(name: str, values: object) -> np.ndarray:
+    """A table column as a 1-d float array, or ParameterError naming it."""
+    try:
+        arr = np.array(values, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(name, values, "a list of numbers") from None
+    if arr.ndim != 1:
+        raise ParameterError(name, f"an array of shape {arr.shape}", "a list of numbers")
+    if not np.all(np.isfinite(arr)):
+        k = int(np.argmax(~np.isfinite(arr)))
+        raise ParameterError(name, f"{arr[k]} at entry {k}", "finite numbers")
+    return arr

@@ -1,0 +1,244 @@
+"""The piston-pin offset (cranksynth.models.slider) and its use in the distributed rod.
+
+Independent references: the slider-crank's closed-form geometry (dead centres where rod
+and crank are in line, the stroke between them), found here by root-finding on the
+CasADi kinematics the rod models differentiate; the golden orbit of the distributed rod
+written before the offset existed (tests/golden/make_offset_golden.py, base commit
+45a91cf), which an orbit at offset 0 must reproduce to the last bit.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+import cranksynth as cs
+from cranksynth import stress
+from cranksynth.errors import ParameterError
+from cranksynth.models import slider
+from cranksynth.models.slider import SliderForce
+
+GOLDEN = Path(__file__).parent / "golden" / "distributed_orbit_offset0.npz"
+#: The golden orbit's design and speed (tests/golden/make_offset_golden.py).
+GOLDEN_DESIGN = dict(S=0.5, xi=0.03, mu2=0.02, eta=0.01, alpha2=3.06)
+GOLDEN_OMEGA = 0.7
+
+
+def _slider_functions(xi: float, offset: float):
+    """Z(theta), Z'(theta) and the guide height of B from the CasADi kinematics (Omega = 1)."""
+    t = ca.SX.sym("t")
+    phi, phid, _ = slider.rod_angle(t, xi, 1.0, offset)
+    Z = xi * ca.cos(t) + ca.cos(phi)
+    yB = xi * ca.sin(t) + ca.sin(phi)          # the slider pin B = A + (cos phi, sin phi)
+    f = ca.Function("z", [t], [Z, ca.jacobian(Z, t), yB])
+    return (lambda th: float(f(th)[0]), lambda th: float(f(th)[1]), lambda th: float(f(th)[2]))
+
+
+@pytest.mark.parametrize("xi, offset", [(0.05, 0.0), (0.2, 0.1), (0.3, -0.25), (0.25, 0.6)])
+def test_offset_dead_centres_and_stroke_equal_the_closed_form(xi, offset):
+    Z, dZ, yB = _slider_functions(xi, offset)
+    # the slider pin stays on the guide y = offset at every crank angle
+    assert max(abs(yB(th) - offset) for th in np.linspace(0.0, 2 * math.pi, 37)) < 1e-15
+    grid = np.linspace(-math.pi / 2, 3 * math.pi / 2, 401)
+    vals = [dZ(th) for th in grid]
+    roots = [brentq(dZ, grid[k], grid[k + 1], xtol=1e-15) for k in range(grid.size - 1)
+             if vals[k] * vals[k + 1] < 0]
+    assert len(roots) == 2
+    outer, inner = sorted(roots, key=lambda th: -Z(th))
+    th_o, th_i = slider.dead_centres(xi, offset)
+    assert abs(outer - th_o) < 1e-10 and abs(inner - th_i) < 1e-10
+    # the dead centres are where rod and crank are in line: |OB| = 1 + xi, 1 - xi
+    assert abs(math.hypot(Z(outer), offset) - (1 + xi)) < 1e-14
+    assert abs(math.hypot(Z(inner), offset) - (1 - xi)) < 1e-14
+    assert abs((Z(outer) - Z(inner)) - slider.stroke(xi, offset)) < 1e-14
+    if offset:
+        # quick return: the working and return strokes take unequal crank angles
+        assert abs((th_i - th_o) - math.pi) > 1e-3
+
+
+def test_offset_zero_orbit_is_bit_identical_to_the_orbit_before_the_offset():
+    orb = cs.periodic_orbit(cs.Design(**GOLDEN_DESIGN), omega=GOLDEN_OMEGA)
+    assert np.array_equal(orb.x, np.load(GOLDEN)["x"])
+
+
+def test_offset_changes_the_orbit_and_enters_the_parameter_vector():
+    d = cs.Design(**GOLDEN_DESIGN, offset=0.1)
+    assert d.vector(0.7)[d.model.index("offset")] == 0.1
+    a0 = cs.periodic_orbit(cs.Design(**GOLDEN_DESIGN), omega=GOLDEN_OMEGA).amplitude
+    a1 = cs.periodic_orbit(d, omega=GOLDEN_OMEGA).amplitude
+    assert abs(a1 / a0 - 1) > 1e-3
+
+
+def test_offset_refused_outside_the_distributed_rod_and_out_of_range():
+    for kw in (dict(), dict(modes=3), dict(variant="consistent")):
+        with pytest.raises(ParameterError, match="offset.*distributed rod"):
+            cs.Design(S=0.5, xi=0.03, mu2=0.02, offset=0.1, **kw)
+    with pytest.raises(ParameterError, match=r"offset.*1 - xi"):
+        cs.Design(**GOLDEN_DESIGN, offset=0.97)
+    with pytest.raises(ParameterError, match="offset"):
+        cs.Design(**GOLDEN_DESIGN, offset=float("nan"))
+    with pytest.raises(ParameterError, match="offset"):
+        slider.stroke(0.5, 0.5)
+
+
+def test_from_physical_offset_in_metres():
+    si = dict(L=0.25, r=0.0125, E=210e9, I=0.020 * 0.004**3 / 12, A=0.020 * 0.004, rho=7850.0,
+              m_slider=0.0785)
+    d, _ = cs.Design.from_physical(**si, model="distributed", offset=0.02)
+    assert d.offset == pytest.approx(0.08, rel=1e-15)
+    with pytest.raises(ParameterError, match="offset.*distributed"):
+        cs.Design.from_physical(**si, offset=0.02)
+    with pytest.raises(ParameterError, match=r"offset.*L - r"):
+        cs.Design.from_physical(**si, model="distributed", offset=0.24)
+
+
+# ---------------------------------------------------------------------------
+# the slider force
+# ---------------------------------------------------------------------------
+
+ANGLES = tuple(np.arange(0.0, 361.0, 30.0))
+
+
+def _table(scale: float = 0.03) -> SliderForce:
+    """A smooth test cycle (a compression peak and a second harmonic), dimensionless."""
+    th = np.radians(ANGLES)
+    return SliderForce(ANGLES, tuple(scale * (1 + np.cos(th)) + 0.01 * np.sin(2 * th)))
+
+
+@pytest.mark.parametrize("angles, force, key, why", [
+    ((0, 120, 240, 360), (1.0, 2.0, 3.0), "force", "unequal lengths"),
+    ((0, 120, 120, 360), (1.0, 2.0, 3.0, 1.0), "crank_angle_deg", "increasing"),
+    ((0, 120, 240, 360), (1.0, 2.0, 3.0, 1.5), "force", "periodic"),
+    ((0, 120, 240, 360), (1.0, float("nan"), 3.0, 1.0), "force", "finite"),
+    ((0, 120, float("inf"), 360), (1.0, 2.0, 3.0, 1.0), "crank_angle_deg", "finite"),
+    ((0, 180, 360), (1.0, 2.0, 1.0), "crank_angle_deg", ">= 4 points"),
+    ((0, 120, 240, 350), (1.0, 2.0, 3.0, 1.0), "crank_angle_deg", "360"),
+    ((10, 120, 240, 360), (1.0, 2.0, 3.0, 1.0), "crank_angle_deg", "360"),
+])
+def test_slider_force_table_refuses_bad_tables(angles, force, key, why):
+    with pytest.raises(ParameterError, match=key) as err:
+        SliderForce(angles, force)
+    assert why in str(err.value) and "\n" not in str(err.value)
+
+
+def test_slider_force_spline_is_periodic_c2_and_its_casadi_form_equals_scipys():
+    f = _table()
+    assert np.array_equal(f.value(np.radians(ANGLES)), np.array(f.force))
+    # periodic to the second derivative (C2 across 0 = 360 deg)
+    for k in (0, 1, 2):
+        assert abs(f.value(1e-13, k) - f.value(2 * math.pi - 1e-13, k)) < 1e-9
+    t = ca.SX.sym("t")
+    fun = ca.Function("f", [t], [f.expression(t)])
+    th = np.random.default_rng(1).uniform(-7.0, 20.0, 200)
+    assert max(abs(float(fun(x)) - float(f.value(x))) for x in th) < 1e-15
+    four = SliderForce((0.0, 180.0, 360.0, 540.0, 720.0), (0.0, 1.0, 0.0, 0.0, 0.0))
+    assert four.revolutions == 2 and float(four.value(2 * math.pi + math.pi)) == 0.0
+
+
+def test_slider_force_refused_where_not_built_and_when_it_buckles_the_rod():
+    with pytest.raises(ParameterError, match="slider_force.*distributed rod"):
+        cs.Design(S=0.5, xi=0.03, mu2=0.02, slider_force=_table())
+    four = SliderForce((0.0, 180.0, 360.0, 540.0, 720.0), (0.0, 0.01, 0.0, 0.0, 0.0))
+    with pytest.raises(ParameterError, match="slider_force.*one revolution"):
+        cs.Design(**GOLDEN_DESIGN, slider_force=four)
+    # Engesser's load of the shear-flexible rod: 1 / (pi^2 (1 + pi^2 alpha2 eta^2)) = 0.101287...
+    critical = 1 / (math.pi**2 * (1 + math.pi**2 * 3.06 * 0.01**2))
+    ok = SliderForce((0.0, 120.0, 240.0, 360.0), (0.0, 0.999 * critical, 0.0, 0.0))
+    assert cs.Design(**GOLDEN_DESIGN, slider_force=ok).slider_force is ok
+    bad = SliderForce((0.0, 120.0, 240.0, 360.0), (0.0, 1.001 * critical, 0.0, 0.0))
+    with pytest.raises(ParameterError, match="slider_force.*buckl"):
+        cs.Design(**GOLDEN_DESIGN, slider_force=bad)
+
+
+@pytest.mark.slow
+def test_rigid_rod_limit_axial_force_is_slider_force_over_cos_phi():
+    """A stiff rod (eta = 0.002) at Omega = 1e-4: the inertia loads are O(xi Omega^2) ~ 1e-9 of
+    the gas force, so the rod is a two-force member: its compression at both pins and at
+    mid-span is F / cos(phi), with the offset's phi (the guide takes F tan(phi))."""
+    xi, e, om = 0.2, 0.1, 1e-4
+    f = _table()
+    d = cs.Design(S=0.5, xi=xi, mu2=0.02, eta=0.002, alpha2=3.06, offset=e, slider_force=f)
+    orb = cs.periodic_orbit(d, omega=om, options=cs.CollocationOptions(ntst=48))
+    ts = orb.period * (np.arange(24) + 0.37) / 24
+    N = stress.axial_force(orb, [0.0, 0.5, 1.0], ts)
+    th = om * ts
+    compression = f.value(th) / np.cos(np.arcsin(e - xi * np.sin(th)))
+    assert np.max(np.abs(-N - compression[:, None])) < 1e-6 * np.max(np.abs(compression))
+
+
+def _lowest_transverse_frequency(eta: float, force: float) -> float:
+    """The lowest natural frequency of the rod at rest (xi = Omega = 0, no damping) under a constant
+    slider force, about its statically compressed state (Newton on the model's own stage block)."""
+    sf = None if force == 0 else SliderForce((0.0, 120.0, 240.0, 360.0), (force,) * 4)
+    m = cs.models.distributed_rod(1, slider_force=sf)
+    fun = m.stage_block_function(None)
+    p = np.zeros(m.np)
+    for k, v in dict(S=0.5, eta=eta, alpha2=3.06, alpha3=1.0).items():
+        p[m.index(k)] = v
+    x = np.zeros(m.n)
+    for _ in range(8):
+        blk = np.asarray(fun(0.0, x, p))
+        x -= np.linalg.solve(blk[1:1 + m.n].T, blk[0])
+    blk = np.asarray(fun(0.0, x, p))
+    assert np.max(np.abs(blk[0])) < 1e-8
+    lam = np.linalg.eigvals(blk[1:1 + m.n].T)
+    return float(np.min(np.abs(lam.imag[lam.imag > 1e-9])))
+
+
+def test_beam_column_frequency_tends_to_sqrt_one_minus_F_over_the_euler_load():
+    """Pinned-pinned beam-column: omega_1(F) = omega_1(0) sqrt(1 - F/F_E), F_E = 1/pi^2 in these
+    units (Euler-Bernoulli).  The Timoshenko rod departs from it by O(pi^2 eta^2 (alpha2 + alpha3))
+    (shear and rotary inertia): the gap must shrink as eta^2 and be below 2e-5 at eta = 1e-3."""
+    ratio = 0.7
+    gaps = []
+    for eta in (0.002, 0.001):
+        w = _lowest_transverse_frequency(eta, ratio / math.pi**2) / _lowest_transverse_frequency(eta, 0.0)
+        gaps.append(w - math.sqrt(1 - ratio))
+    assert abs(gaps[1]) < 2e-5
+    assert 3.8 < gaps[0] / gaps[1] < 4.2
+
+
+def test_slider_force_enters_the_flat_and_the_structured_right_hand_sides_alike():
+    """The flat Lagrangian right-hand side (models.distributed.equations) and the structured
+    stage blocks both carry the force as -pi^4 eta^2 f(Omega t) on the slider coordinate."""
+    from cranksynth.models import distributed as D
+
+    f = _table()
+    disc = D.Discretization(1, 6, 6, 13)
+    model = cs.models.distributed_rod(1, degree=6, axial_degree=6, slider_force=f)
+    x = 1e-3 * np.random.default_rng(4).standard_normal(model.n)
+    p = dict(S=0.5, xi=0.1, mu2=0.02, mu3=0.01, mu4=0.02, eta=0.01, alpha2=3.1, alpha3=1.0, omega=1.3,
+             offset=0.05)
+    pk = np.array([p[k] for k in model.parameter_names])
+    blk = np.asarray(model.stage_block_function(None)(0.7, x, pk))
+    flat = np.asarray(D.rhs_function(disc, True, f)(0.7, x, D.parameter_vector(p))).ravel()
+    bare = np.asarray(D.rhs_function(disc, True)(0.7, x, D.parameter_vector(p))).ravel()
+    assert np.max(np.abs(blk[0] - flat)) < 1e-12 * (1 + np.max(np.abs(flat)))
+    # the difference is the force alone: M^-1 of -pi^4 eta^2 f on delta, only in the delta acceleration
+    dq = flat - bare
+    d = disc.n_dof
+    assert np.max(np.abs(np.delete(dq, d))) < 1e-12 * np.max(np.abs(flat))
+    mass = math.pi**4 * 0.01**4 * (np.cos(np.arcsin(0.05 - 0.1 * np.sin(1.3 * 0.7))) ** 2 * disc.basis.eu2
+                                   + (0.05 - 0.1 * np.sin(1.3 * 0.7)) ** 2 * disc.basis.ev2 + 0.5)
+    tau_a = math.pi**2 * 0.01
+    expected = tau_a * (-math.pi**4 * 0.01**2 * float(f.value(1.3 * 0.7))) / mass
+    assert dq[d] == pytest.approx(expected, rel=1e-10)
+
+
+def test_from_physical_slider_force_in_newtons_is_scaled_by_the_axial_force_unit():
+    L, E, I = 0.25, 210e9, 0.020 * 0.004**3 / 12  # noqa: E741
+    si = dict(L=L, r=0.0125, E=E, I=I, A=0.020 * 0.004, rho=7850.0, m_slider=0.0785)
+    euler = math.pi**2 * E * I / L**2                          # 373.1 N
+    sf = SliderForce((0.0, 120.0, 240.0, 360.0), (0.0, 0.5 * euler, 0.0, 0.0))
+    d, sc = cs.Design.from_physical(**si, model="distributed", slider_force=sf)
+    # rho A L^2 omega_1t^2 = pi^4 E I / L^2: the Euler load is 1/pi^2
+    assert d.slider_force.force[1] == pytest.approx(0.5 / math.pi**2, rel=1e-13)
+    with pytest.raises(ParameterError, match="slider_force"):
+        cs.Design.from_physical(**si, slider_force=sf)
+    with pytest.raises(ParameterError, match="slider_force.*buckl"):
+        cs.Design.from_physical(**si, model="distributed", slider_force=sf.scaled(2.0))
