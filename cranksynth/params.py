@@ -200,8 +200,7 @@ class Design:
             raise ParameterError("slider_force", f"a {360 * f.revolutions}-deg table",
                                  "a table over one revolution (0..360 deg) in the distributed rod",
                                  "a four-stroke force needs orbits of two revolutions, not built yet")
-        # static buckling under the gas load alone: Engesser's load of the shear-flexible rod
-        critical = 1.0 / (math.pi**2 * (1.0 + math.pi**2 * self.alpha2 * self.eta**2))
+        critical = _buckling_load(self.eta, self.alpha2)
         peak = f.largest()[0]
         if peak >= critical:
             raise ParameterError("slider_force", f"a largest force of {peak:.6g}",
@@ -434,7 +433,14 @@ class Design:
                 if not isinstance(slider_force, SliderForce):
                     raise ParameterError("slider_force", type(slider_force).__name__, "a SliderForce or None")
                 # the rod's axial-force unit rho A L^2 omega_1t^2 = pi^4 E I / L^2
-                dimensionless["slider_force"] = slider_force.scaled(1.0 / (rhoAL * L * omega_1t**2))
+                unit = rhoAL * L * omega_1t**2
+                peak = slider_force.largest()[0]
+                critical = unit * _buckling_load(dimensionless["eta"], dimensionless["alpha2"])
+                if peak >= critical:
+                    raise ParameterError("slider_force", f"a largest force of {peak:.6g} N",
+                                         f"< {critical:.6g} N, the rod's static buckling load",
+                                         "the gas load alone buckles the rod")
+                dimensionless["slider_force"] = slider_force.scaled(1.0 / unit)
         else:
             for name, val in (("G", G), ("nu", nu), ("shear_coefficient", shear_coefficient), ("J", J)):
                 if val is not None:
@@ -450,6 +456,13 @@ class Design:
             else check_positive("c", c)
         design = cls(xi=xi, variant=variant, modes=modes, **dimensionless)
         return design, Scales(omega_1t=omega_1t, length=L, E=E, I=I, A=A, rho=rho, c=c, allowable=allowable)
+
+
+def _buckling_load(eta: float, alpha2: float) -> float:
+    """The distributed rod's static buckling load under an end force, in units of
+    rho A L^2 omega_1t^2: Engesser's load of the shear-flexible pinned rod,
+    (1/pi^2) / (1 + pi^2 alpha2 eta^2) (the Euler load 1/pi^2 over 1 + F_E/(k' G A))."""
+    return 1.0 / (math.pi**2 * (1.0 + math.pi**2 * alpha2 * eta**2))
 
 
 def distributed_section(E: float, I: float, rho: float, G: float | None = None,  # noqa: E741

@@ -242,3 +242,72 @@ def test_from_physical_slider_force_in_newtons_is_scaled_by_the_axial_force_unit
         cs.Design.from_physical(**si, slider_force=sf)
     with pytest.raises(ParameterError, match="slider_force.*buckl"):
         cs.Design.from_physical(**si, model="distributed", slider_force=sf.scaled(2.0))
+
+
+# ---------------------------------------------------------------------------
+# rod files: offset and [slider_force]
+# ---------------------------------------------------------------------------
+
+ROD = """L = 0.25
+r = 0.0125
+E = 210e9
+I = 1.0666666666666667e-10
+A = 8e-5
+rho = 7850.0
+m_slider = 0.0785
+mu_c = 8.9e6
+{model}
+offset = {offset}
+"""
+
+
+def _rod_file(tmp_path, table: str = "", model: str = 'model = "distributed"', offset: float = 0.0):
+    path = tmp_path / "rod.toml"
+    path.write_text(ROD.format(model=model, offset=offset) + table)
+    return path
+
+
+def test_rod_file_slider_force_from_bore_and_pressure_is_the_api_design(tmp_path):
+    from cranksynth.study.spec import load_rod_file
+
+    ang = [0, 90, 180, 270, 360]
+    pressure = [3e5, 1e5, 0.0, 1e5, 3e5]
+    table = f"[slider_force]\nbore = 0.02\ncrank_angle_deg = {ang}\npressure = {pressure}\n"
+    path = _rod_file(tmp_path, table, offset=0.005)
+    d, sc = load_rod_file(str(path))
+    area = math.pi * 0.02**2 / 4
+    ref, _ = cs.Design.from_physical(L=0.25, r=0.0125, E=210e9, I=1.0666666666666667e-10, A=8e-5, rho=7850.0,
+                                     m_slider=0.0785, mu_c=8.9e6, model="distributed", offset=0.005,
+                                     slider_force=SliderForce(ang, [area * p for p in pressure]))
+    assert d == ref and d.offset == pytest.approx(0.02, rel=1e-14)
+    assert d.slider_force.force[0] == pytest.approx(area * 3e5 / sc.force, rel=1e-13)
+
+
+T5 = "[slider_force]\ncrank_angle_deg = [0, 90, 180, 270, 360]\n"
+
+
+@pytest.mark.parametrize("table, key", [
+    (T5 + "bore = 0.02\npressure = [1e5, 0, 0, 0, 2e5]\n", "slider_force.pressure"),
+    (T5 + "force = [1, 2, 3]\n", "slider_force.force"),
+    ("[slider_force]\nforce = [1, 2, 3, 4, 1]\ncrank_angle_deg = [0, 90, 270, 180, 360]\n",
+     "slider_force.crank_angle_deg"),
+    (T5 + "force = [1, nan, 3, 4, 1]\n", "slider_force.force"),
+    (T5 + "bore = 0.2\npressure = [3e5, 0, 0, 0, 3e5]\n", "slider_force"),
+    (T5 + "force = [1, 2, 3, 4, 1]\narea = 1e-3\n", "slider_force.area"),
+])
+def test_cli_bad_slider_force_tables_exit_2_with_one_line_naming_the_key(table, key, tmp_path, capsys):
+    from cli_run import run
+
+    rc, out, err = run(["orbit", "--physical", _rod_file(tmp_path, table), "--omega", 0.5], capsys)
+    assert rc == 2 and err.count("\n") == 1 and f"{key}=" in err and "Traceback" not in err
+
+
+def test_cli_offset_and_slider_force_without_the_distributed_rod_exit_2(tmp_path, capsys):
+    from cli_run import run
+
+    path = _rod_file(tmp_path, model="", offset=0.01)
+    rc, _, err = run(["orbit", "--physical", path, "--omega", 0.5], capsys)
+    assert rc == 2 and "offset" in err and "distributed" in err
+    path = _rod_file(tmp_path, T5 + "force = [1, 2, 3, 4, 1]\n", model="")
+    rc, _, err = run(["orbit", "--physical", path, "--omega", 0.5], capsys)
+    assert rc == 2 and "slider_force" in err and "distributed" in err

@@ -224,6 +224,50 @@ class SliderForce:
         k = int(np.argmax(vals))
         return float(vals[k]), math.degrees(float(cand[k]))
 
+    @classmethod
+    def from_table(cls, table: object, where: str = "slider_force") -> SliderForce:
+        """The force [N] of a rod file's ``[slider_force]`` table.
+
+        Keys: ``crank_angle_deg`` and either ``force`` [N] or ``pressure`` [Pa, gauge,
+        pushing the piston towards the crank] with ``bore`` [m] (area pi bore^2 / 4)
+        or ``area`` [m^2].  Errors name the key dotted under ``where``.
+        """
+        if not isinstance(table, dict):
+            raise ParameterError(where, table, "a table with crank_angle_deg and force (or pressure "
+                                 "with bore or area)")
+        keys = ("crank_angle_deg", "force", "pressure", "bore", "area")
+        for k in table:
+            if k not in keys:
+                raise ParameterError(f"{where}.{k}", table[k], f"a key of [{where}] ({', '.join(keys)})")
+        if "crank_angle_deg" not in table:
+            raise ParameterError(f"{where}.crank_angle_deg", None, "a list of crank angles [deg], 0 .. 360")
+        if ("force" in table) == ("pressure" in table):
+            raise ParameterError(f"{where}.force", table.get("force"),
+                                 "either force [N] or pressure [Pa] with bore or area (one of them)")
+        if "force" in table:
+            if "bore" in table or "area" in table:
+                k = "bore" if "bore" in table else "area"
+                raise ParameterError(f"{where}.{k}", table[k], "only with pressure (force is in N)")
+        else:
+            if ("bore" in table) == ("area" in table):
+                raise ParameterError(f"{where}.bore", table.get("bore"),
+                                     "either bore [m] or area [m^2] with pressure (one of them)")
+            k = "bore" if "bore" in table else "area"
+            size = check_finite(f"{where}.{k}", table[k])
+            if size <= 0:
+                raise ParameterError(f"{where}.{k}", table[k], "> 0")
+            area = math.pi * size**2 / 4 if k == "bore" else size
+        values = table["force"] if "force" in table else table["pressure"]
+        try:
+            # validated as given (the pressure in Pa), then scaled to N
+            out = cls(_table(f"{where}.crank_angle_deg", table["crank_angle_deg"]), values)
+        except ParameterError as exc:
+            if exc.name in ("crank_angle_deg", "force"):
+                name = "pressure" if exc.name == "force" and "pressure" in table else exc.name
+                raise ParameterError(f"{where}.{name}", exc.value, exc.allowed, exc.why) from None
+            raise
+        return out if "force" in table else out.scaled(area)
+
     def scaled(self, factor: float) -> SliderForce:
         """The same table with every force times ``factor`` (e.g. N -> rho A L^2 omega_1t^2)."""
         return SliderForce(self.crank_angle_deg, tuple(factor * v for v in self.force))

@@ -17,6 +17,7 @@ from .._util import tables as t
 from .._util.toml import load_toml
 from ..errors import ParameterError
 from ..models.rod import MAX_MODES
+from ..models.slider import SliderForce
 from ..params import (
     ALL_VARIANTS,
     DESIGN_FIELDS,
@@ -658,8 +659,9 @@ def _report_spec_errors(spec: dict) -> None:
 def load_rod_file(path: str, variant: str | None = None, name: str = "--physical", modes: int | None = None
                   ) -> tuple[Design, Scales]:
     """The Design and Scales of a rod file (``--physical``): a TOML file with the SI
-    rod fields at the top level (and optionally ``variant``), or a study file
-    with a ``[rod]`` table (the whole study file is checked).
+    rod fields at the top level (and optionally ``variant`` and, for the distributed
+    rod, a ``[slider_force]`` table: :meth:`~cranksynth.models.slider.SliderForce.from_table`),
+    or a study file with a ``[rod]`` table (the whole study file is checked).
 
     Parameters
     ----------
@@ -688,8 +690,9 @@ def load_rod_file(path: str, variant: str | None = None, name: str = "--physical
         rod, where, file_variant = data["rod"], "rod", data.get("variant")
         file_modes = data.get("modes")
     else:
-        t.check_keys(data, (*ROD_KEYS, "variant", "modes"), "", f"a key of a rod file ({name})")
-        rod = {k: v for k, v in data.items() if k not in ("variant", "modes")}
+        t.check_keys(data, (*ROD_KEYS, "variant", "modes", "slider_force"), "",
+                     f"a key of a rod file ({name})")
+        rod = {k: v for k, v in data.items() if k not in ("variant", "modes", "slider_force")}
         where, file_variant, file_modes = "", data.get("variant"), data.get("modes")
         t.require(rod, PHYSICAL_REQUIRED, name,
                   f"a rod file with every one of {', '.join(PHYSICAL_REQUIRED)} (SI units)")
@@ -707,8 +710,14 @@ def load_rod_file(path: str, variant: str | None = None, name: str = "--physical
                              f"the variant of {path} ({file_variant!r}), or no --variant")
     if modes is not None and file_modes is not None and modes != file_modes:
         raise ParameterError("--modes", modes, f"the modes of {path} ({file_modes}), or no --modes")
+    force = None if "slider_force" not in data or where else SliderForce.from_table(data["slider_force"])
+    if force is not None and "model" not in rod and (variant or file_variant) != DISTRIBUTED:
+        raise ParameterError("slider_force", "a table", f'a table only with model = "{DISTRIBUTED}"',
+                             "the slider force is built in the distributed rod")
     try:
         rod = rod_model(rod, variant or file_variant)
+        if force is not None:
+            rod["slider_force"] = force
         return Design.from_physical(**rod, variant=variant or file_variant,
                                     modes=modes or file_modes or 1)
     except ParameterError as exc:
