@@ -27,7 +27,7 @@ from .continuation import (
 from .design import DesignProblem, OptimizationResult, optimize
 from .errors import ConvergenceError, ParameterError
 from .modal import Campbell, ModalConvergence, campbell, modal_convergence, natural_frequencies
-from .models.slider import SliderForce
+from .models.slider import CompressorCycle, SliderForce, compressor_cycle
 from .params import Design, Scales, omega_from_rpm
 from .simulate import SimulationOptions, Trajectory, simulate
 from .special import SpecialPoint
@@ -56,6 +56,7 @@ __all__ = [
     "Branch", "ContinuationOptions", "continuation", "frequency_response", "period_doubled_branch",
     "CollocationOptions", "MeshWarning", "PeriodicOrbit", "floquet", "periodic_orbit",
     "ConvergenceError", "Design", "ParameterError", "Scales", "SimulationOptions", "SliderForce",
+    "CompressorCycle", "compressor_cycle",
     "SpecialPoint", "StressResult", "TABLE_6_1", "Trajectory", "case", "omega_from_rpm", "peak_stress",
     "simulate",
 ]

@@ -311,3 +311,70 @@ def test_cli_offset_and_slider_force_without_the_distributed_rod_exit_2(tmp_path
     path = _rod_file(tmp_path, T5 + "force = [1, 2, 3, 4, 1]\n", model="")
     rc, _, err = run(["orbit", "--physical", path, "--omega", 0.5], capsys)
     assert rc == 2 and "slider_force" in err and "distributed" in err
+
+
+# ---------------------------------------------------------------------------
+# the compressor cycle
+# ---------------------------------------------------------------------------
+
+def _crank_angle_at_displacement(s: float, xi: float) -> float:
+    """Centred slider-crank: the crank angle in (pi, 2 pi) (the compression stroke) at which the
+    piston is s (over L) from the outer dead centre, by the law of cosines L^2 = r^2 + Z^2 - 2 r Z cos."""
+    Z = 1 + xi - s
+    return 2 * math.pi - math.acos((Z * Z + xi * xi - 1) / (2 * xi * Z))
+
+
+def test_compressor_cycle_events_equal_the_closed_form():
+    ps, pd, c, n, xi = 1e5, 4e5, 0.05, 1.3, 0.25
+    cyc = slider.compressor_cycle(ps, pd, c, n, xi=xi, bore=0.05)
+    # compression ends at V/V_s = (1 + c)(ps/pd)^(1/n); re-expansion at c (pd/ps)^(1/n)
+    s_d = 2 * xi * ((1 + c) * (ps / pd) ** (1 / n) - c)
+    assert abs(math.radians(cyc.discharge_deg) - _crank_angle_at_displacement(s_d, xi)) < 1e-10
+    s_s = 2 * xi * (c * (pd / ps) ** (1 / n) - c)
+    assert abs(math.radians(cyc.suction_deg) - (2 * math.pi - _crank_angle_at_displacement(s_s, xi))) < 1e-10
+    assert (cyc.outer_deg, cyc.inner_deg) == (0.0, 180.0)
+    # the table holds every corner: the spline passes through (p - ambient) A there
+    area = math.pi * 0.05**2 / 4
+    for ang, p in ((cyc.suction_deg, ps), (cyc.discharge_deg, pd)):
+        force = float(cyc.slider_force.value(math.radians(ang)))
+        assert force == pytest.approx((p - 101325.0) * area, rel=1e-12)
+
+
+@pytest.mark.parametrize("offset", [0.0, 0.1])
+def test_compressor_cycle_indicated_work_equals_the_polytropic_closed_form(offset):
+    """-loop integral of p dV = n/(n - 1) p_s V_s (1 + c - c r^(1/n)) (r^((n-1)/n) - 1), r = p_d/p_s:
+    the work of the ideal cycle with clearance, whatever the kinematics (here by quadrature over
+    the crank angle with the exact dV/dtheta)."""
+    from scipy.integrate import quad
+
+    ps, pd, c, n, xi = 1e5, 5e5, 0.06, 1.25, 0.2
+    cyc = slider.compressor_cycle(ps, pd, c, n, xi=xi, offset=offset, area=1e-3)
+    st = slider.stroke(xi, offset)
+
+    def dv(th):
+        s = offset - xi * math.sin(th)
+        return -(-xi * math.sin(th) + s * xi * math.cos(th) / math.sqrt(1 - s * s)) / st
+
+    events = sorted(math.radians(a) for a in (cyc.outer_deg, cyc.suction_deg, cyc.inner_deg,
+                                              cyc.discharge_deg))
+    work = -quad(lambda th: float(cyc.pressure(th)) * dv(th), 0.0, 2 * math.pi, points=events,
+                 epsabs=0, epsrel=1e-13, limit=200)[0]
+    r = pd / ps
+    closed = n / (n - 1) * ps * (1 + c - c * r ** (1 / n)) * (r ** ((n - 1) / n) - 1)
+    assert work == pytest.approx(closed, rel=1e-10)
+
+
+@pytest.mark.parametrize("kw, key", [
+    (dict(discharge=0.9e5), "discharge"),
+    (dict(discharge=1e8), "discharge"),             # the clearance gas fills the cylinder: no delivery
+    (dict(clearance=0.0), "clearance"),
+    (dict(n=0.9), "n"),
+    (dict(bore=None), "bore"),
+    (dict(area=1e-3), "bore"),
+    (dict(offset=0.9), "offset"),
+])
+def test_compressor_cycle_refuses_bad_inputs(kw, key):
+    args = dict(suction=1e5, discharge=4e5, clearance=0.05, n=1.3, xi=0.25, bore=0.05)
+    args.update(kw)
+    with pytest.raises(ParameterError, match=f"^{key}="):
+        slider.compressor_cycle(**args)

@@ -59,10 +59,12 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 from scipy.interpolate import CubicSpline
+from scipy.optimize import brentq
 
 from ..errors import ParameterError, check_finite
 
-__all__ = ["SliderForce", "check_offset", "dead_centres", "rod_angle", "slider_position", "stroke"]
+__all__ = ["CompressorCycle", "SliderForce", "check_offset", "compressor_cycle", "dead_centres", "rod_angle",
+           "slider_position", "stroke"]
 
 
 def check_offset(offset: object, xi: float) -> float:
@@ -271,6 +273,168 @@ class SliderForce:
     def scaled(self, factor: float) -> SliderForce:
         """The same table with every force times ``factor`` (e.g. N -> rho A L^2 omega_1t^2)."""
         return SliderForce(self.crank_angle_deg, tuple(factor * v for v in self.force))
+
+
+@dataclass(frozen=True)
+class CompressorCycle:
+    """The ideal indicator diagram of a single-acting reciprocating compressor (:func:`compressor_cycle`).
+
+    Attributes
+    ----------
+    slider_force : SliderForce
+        The gas force on the piston [N], (p - ambient) times the piston area, at the
+        table's crank angles (a uniform grid with the four events added).
+    suction, discharge, clearance, n, ambient, area : float
+        The inputs: pressures [Pa, absolute], clearance volume over swept volume,
+        polytropic index, piston area [m^2].
+    xi, offset : float
+        The mechanism (r/L, e/L) whose kinematics give the volume.
+    outer_deg, suction_deg, inner_deg, discharge_deg : float
+        Crank angles [deg, in [0, 360)] of the events: the outer dead centre (least
+        volume; discharge ends, re-expansion begins), the end of re-expansion
+        (p = suction: the suction valve opens), the inner dead centre (suction ends,
+        compression begins) and the end of compression (p = discharge: the discharge
+        valve opens).
+    """
+
+    slider_force: SliderForce
+    suction: float
+    discharge: float
+    clearance: float
+    n: float
+    ambient: float
+    area: float
+    xi: float
+    offset: float
+    outer_deg: float
+    suction_deg: float
+    inner_deg: float
+    discharge_deg: float
+
+    def volume_ratio(self, theta) -> np.ndarray:
+        """Cylinder volume over the swept volume at crank angles ``theta`` [rad]:
+        clearance + (Z_outer - Z(theta)) / stroke."""
+        return _volume_ratio(theta, self.clearance, self.xi, self.offset)
+
+    def pressure(self, theta) -> np.ndarray:
+        """The cycle's absolute pressure [Pa] at crank angles ``theta`` [rad] (exact, not the spline)."""
+        events = (self.outer_deg, self.suction_deg, self.inner_deg, self.discharge_deg)
+        return _cycle_pressure(theta, self.suction, self.discharge, self.clearance, self.n, self.xi,
+                               self.offset, events)
+
+
+def _volume_ratio(theta, c: float, xi: float, e: float) -> np.ndarray:
+    z_outer = math.sqrt((1.0 + xi) ** 2 - e * e)
+    return c + (z_outer - slider_position(theta, xi, e)) / stroke(xi, e)
+
+
+def _cycle_pressure(theta, ps: float, pd: float, c: float, n: float, xi: float, e: float,
+                    events_deg: tuple[float, float, float, float]) -> np.ndarray:
+    """The indicator diagram's pressure: re-expansion, suction, compression, discharge by the
+    phase after the outer dead centre."""
+    th = np.asarray(theta, float)
+    o = math.radians(events_deg[0])
+    phase = np.mod(th - o, 2 * math.pi)
+    ends = [np.mod(math.radians(a) - o, 2 * math.pi) for a in events_deg[1:]]
+    v = _volume_ratio(th, c, xi, e)
+    return np.where(phase < ends[0], pd * (c / v) ** n,
+                    np.where(phase < ends[1], ps,
+                             np.where(phase < ends[2], ps * ((1.0 + c) / v) ** n, pd)))
+
+
+def compressor_cycle(suction: float, discharge: float, clearance: float, n: float, *, xi: float,
+                     offset: float = 0.0, bore: float | None = None, area: float | None = None,
+                     ambient: float = 101325.0, step_deg: float = 5.0) -> CompressorCycle:
+    """The gas force of the ideal compressor cycle: the standard indicator diagram.
+
+    The cylinder head is beyond the slider (the gas pushes the piston towards the
+    crank); the volume is V = V_s (clearance + (Z_outer - Z(theta)) / stroke) with the
+    mechanism's exact kinematics.  From the outer dead centre (least volume) the
+    clearance gas re-expands on the polytrope p V^n = discharge (clearance V_s)^n
+    until p = suction, the cylinder fills at the suction pressure to the inner dead
+    centre, the gas is compressed on p V^n = suction ((1 + clearance) V_s)^n until
+    p = discharge, and is delivered at the discharge pressure back to the outer dead
+    centre.  Valve dynamics, pressure losses and heat transfer are not modelled.
+
+    Parameters
+    ----------
+    suction, discharge : float
+        Absolute pressures [Pa], 0 < suction < discharge.
+    clearance : float
+        Clearance volume over swept volume, > 0.
+    n : float
+        Polytropic index, >= 1 (1: isothermal, 1.4: adiabatic air).
+    xi, offset : float
+        The mechanism: r/L in (0, 1) and the pin offset e/L (:func:`rod_angle`).
+    bore, area : float
+        The piston: its bore [m] (area pi bore^2/4) or its area [m^2], one of them.
+    ambient : float, default 101325
+        The pressure on the piston's back [Pa]: the force is (p - ambient) area.
+    step_deg : float, default 5
+        Spacing of the table's uniform grid [deg], in (0, 30]; the four events are
+        added to it, so the spline passes through every corner of the diagram.
+
+    Returns
+    -------
+    CompressorCycle
+
+    Raises
+    ------
+    ParameterError
+        An input out of its range, named; a pressure ratio at which the re-expanding
+        clearance gas fills the whole cylinder (discharge/suction >= ((1 + c)/c)^n:
+        no delivery).
+    """
+    ps = check_finite("suction", suction)
+    pd = check_finite("discharge", discharge)
+    if ps <= 0:
+        raise ParameterError("suction", suction, "> 0 (an absolute pressure in Pa)")
+    if pd <= ps:
+        raise ParameterError("discharge", discharge, f"> suction ({ps:g} Pa)")
+    c = check_finite("clearance", clearance)
+    if c <= 0:
+        raise ParameterError("clearance", clearance, "> 0 (clearance volume over swept volume)")
+    n_ = check_finite("n", n)
+    if n_ < 1:
+        raise ParameterError("n", n, ">= 1 (1 isothermal, 1.4 adiabatic air)")
+    x = check_finite("xi", xi)
+    if not 0 < x < 1:
+        raise ParameterError("xi", xi, "(0, 1)")
+    e = check_offset(offset, x)
+    if (bore is None) == (area is None):
+        raise ParameterError("bore", bore, "either bore [m] or area [m^2] (one of them)")
+    size = check_finite("bore" if area is None else "area", bore if area is None else area)
+    if size <= 0:
+        raise ParameterError("bore" if area is None else "area", size, "> 0")
+    a = math.pi * size**2 / 4 if area is None else size
+    amb = check_finite("ambient", ambient)
+    step = check_finite("step_deg", step_deg)
+    if not 0 < step <= 30:
+        raise ParameterError("step_deg", step_deg, "(0, 30]")
+    if pd / ps >= ((1 + c) / c) ** n_:
+        raise ParameterError("discharge", discharge, f"< {ps * ((1 + c) / c) ** n_:.6g} Pa",
+                             "at this pressure ratio the re-expanding clearance gas fills the cylinder: "
+                             "no delivery")
+    th_o, th_i = dead_centres(x, e)
+
+    def at_volume(v: float, lo: float, hi: float) -> float:
+        # the crank angle on the monotone stroke [lo, hi] where the volume ratio is v
+        return brentq(lambda th: float(_volume_ratio(th, c, x, e)) - v, lo, hi,
+                      xtol=1e-14, rtol=4 * np.finfo(float).eps)
+
+    th_s = at_volume(c * (pd / ps) ** (1 / n_), th_o, th_i)
+    th_d = at_volume((1 + c) * (ps / pd) ** (1 / n_), th_i, th_o + 2 * math.pi)
+    events = [math.degrees(t) % 360.0 for t in (th_o, th_s, th_i, th_d)]
+    grid = np.arange(0.0, 360.0 + step / 2, step)
+    grid[-1] = 360.0
+    ang = np.unique(np.concatenate([grid, events]))
+    # drop grid points closer than 1e-6 deg to an event (a near-zero interval would be ill-conditioned)
+    keep = [a for a in ang if a in events or min(abs(a - ev) for ev in events) > 1e-6]
+    ang = np.array(sorted(set(keep) | {0.0, 360.0}))
+    p = _cycle_pressure(np.radians(ang), ps, pd, c, n_, x, e, tuple(events))
+    p[-1] = p[0]
+    force = SliderForce(tuple(ang), tuple((p - amb) * a))
+    return CompressorCycle(force, ps, pd, c, n_, amb, a, x, e, *events)
 
 
 def _table(name: str, values: object) -> np.ndarray:
