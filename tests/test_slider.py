@@ -378,3 +378,13 @@ def test_compressor_cycle_refuses_bad_inputs(kw, key):
     args.update(kw)
     with pytest.raises(ParameterError, match=f"^{key}="):
         slider.compressor_cycle(**args)
+
+
+def test_design_with_offset_and_force_round_trips_through_json_and_pickle():
+    import json
+    import pickle
+
+    d = cs.Design(**GOLDEN_DESIGN, offset=0.05, slider_force=_table())
+    assert cs.Design(**json.loads(json.dumps(d.as_dict()))) == d
+    assert pickle.loads(pickle.dumps(d.model)) is d.model          # processes share the cached model
+    assert "offset" not in cs.Design(S=0.5, xi=0.03, mu2=0.02).as_dict()
