@@ -221,6 +221,12 @@ def distributed_check(design: Design, scales: Scales | None, units: ser.Units, o
             reasons.append(f"the single-mode rod puts {p['label']} {100 * ch:+.3g} % off the distributed "
                            f"rod's Omega {p['omega']['distributed']:.6g} (beyond {100 * thr['speed']:g} %)")
     reasons += _reasons_bearing(bearing, thr["damping"])
+    # the single-mode and Galerkin rods have neither: whatever the numbers, they do not model this machine
+    if design.offset:
+        reasons.append(f"the rod has a pin offset (e/L = {design.offset:g}), which only the distributed "
+                       "rod models")
+    if design.slider_force is not None:
+        reasons.append("the rod carries a slider force, which only the distributed rod models")
     return {"available": True, "kind": "distributed", "eta": ser.finite(design.eta),
             "alpha2": ser.finite(design.alpha2), "alpha3": ser.finite(design.alpha3),
             "modes": int(design.modes), "frequencies": freqs,
