@@ -379,11 +379,14 @@ def _orbit_si_lines(data: dict) -> list[str]:
     st = data.get("stress")
     if st:
         sf = "" if st["safety_factor"] is None else f", safety factor {st['safety_factor']:.3g}"
-        out.append(f"  stress: bending {st['bending_mpa']:.4g} MPa at x/L = {st['bending_x']:.3g}, axial "
+        out.append(f"  stress: bending {st['bending_mpa']:.4g} MPa at x/L = {st['bending_x']:.3g} "
+                   f"(crank {st['bending_crank_deg']:.4g} deg), axial "
                    f"{st['axial_tension_mpa']:.3g} MPa tension / {st['axial_compression_mpa']:.3g} MPa "
-                   f"compression, combined {st['combined_mpa']:.4g} MPa{sf}")
+                   f"compression, combined {st['combined_mpa']:.4g} MPa at x/L = {st['combined_x']:.3g} "
+                   f"(crank {st['combined_crank_deg']:.4g} deg){sf}")
         out.append(f"  buckling: largest compressive force {st['compression_force']:.4g} N = "
-                   f"{st['euler_ratio']:.3g} of the Euler load {st['euler_load']:.4g} N")
+                   f"{st['euler_ratio']:.3g} of the Euler load {st['euler_load']:.4g} N "
+                   f"(crank {st['compression_crank_deg']:.4g} deg)")
     if data.get("beyond_validity"):
         out.append(_validity_line(data["amplitude"], data["validity"]))
     return out

@@ -246,6 +246,10 @@ class StressResult:
         Largest |v(x, t)| / L over period and span.
     validity : float
         The bound on it (:data:`VALIDITY`); ``valid`` says whether it holds.
+    compression_t : float or None
+        When (dimensionless time) the compressive force is largest (None without an
+        axial force).  :meth:`crank_angle_deg` turns any of the times into the crank
+        angle Omega t [deg, 0..360) of the peak.
     valid : bool
     """
 
@@ -267,6 +271,7 @@ class StressResult:
     mode_force_min: float | None
     deflection_ratio: float
     validity: float = VALIDITY
+    compression_t: float | None = None
     valid: bool = field(init=False)
 
     def __post_init__(self) -> None:
@@ -274,6 +279,11 @@ class StressResult:
 
     def as_dict(self) -> dict:
         return {k: getattr(self, k) for k in self.__dataclass_fields__}
+
+    def crank_angle_deg(self, t: float | None) -> float | None:
+        """The crank angle Omega t [deg, in [0, 360)] at the dimensionless time ``t`` of a peak
+        (``bending_t``, ``combined_t``, ``compression_t``); None for None."""
+        return None if t is None else float(np.degrees(self.omega * t) % 360.0)
 
 
 def peak_stress(orbit: PeriodicOrbit, scales: Scales, nx: int = 41, validity: float = VALIDITY
@@ -332,7 +342,7 @@ def peak_stress(orbit: PeriodicOrbit, scales: Scales, nx: int = 41, validity: fl
     sig_b = E * c * np.abs(curvature(orbit, xs, ts)) / L
     P = axial_force(orbit, xs, ts)
     out = {"axial_tension": None, "axial_compression": None, "compression_force": None,
-           "euler_ratio": None, "mode_force_min": None}
+           "euler_ratio": None, "mode_force_min": None, "compression_t": None}
     if P is None:
         comb = sig_b
     else:
@@ -340,13 +350,14 @@ def peak_stress(orbit: PeriodicOrbit, scales: Scales, nx: int = 41, validity: fl
         sig_a = F / scales.A
         comb = np.abs(sig_a) + sig_b
         comp = float(max(0.0, -F.min()))
+        t_comp = float(ts[np.unravel_index(int(np.argmin(F)), F.shape)[0]])
         # 2 int_0^1 F cos^2(pi x) dx by the trapezoidal rule on the fine grid
         wts = np.cos(PI * xs) ** 2
         mode = 2.0 * np.trapezoid(F * wts[None, :], xs, axis=1)
         out.update({"axial_tension": float(max(0.0, sig_a.max())),
                     "axial_compression": float(max(0.0, -sig_a.min())),
                     "compression_force": comp, "euler_ratio": comp / scales.euler_load,
-                    "mode_force_min": float(mode.min())})
+                    "mode_force_min": float(mode.min()), "compression_t": t_comp})
     it, ix = np.unravel_index(int(np.argmax(comb)), comb.shape)
     combined, cx, ct = float(comb[it, ix]), float(xs[ix]), float(ts[it])
     # at the refined bending peak the combination is at least the bending stress plus the axial one there

@@ -399,3 +399,31 @@ def test_slenderness_check_never_calls_the_simple_rods_enough_for_an_offset_or_a
     for kw, word in ((dict(offset=0.01), "offset"), (dict(slider_force=_table(0.001)), "slider force")):
         out = distributed_check(cs.Design(**GOLDEN_DESIGN, **kw), None, ser.Units(None), 0.5, (0.3, 0.6))
         assert not out["enough"] and any(word in r for r in out["reasons"])
+
+
+@pytest.mark.slow
+def test_peak_compression_crank_angle_in_the_rigid_limit_is_where_F_over_cos_phi_peaks():
+    """peak_stress gives the crank angle of its peaks: for a slow stiff rod with a gas force the
+    largest compression is the two-force member's max of F / cos(phi) over the crank angle (found
+    here by a bounded scalar maximization of the closed form), to the orbit's sample spacing."""
+    from scipy.optimize import minimize_scalar
+
+    si = dict(L=0.25, r=0.05, E=210e9, I=0.020 * 0.004**3 / 12, A=0.020 * 0.004, rho=7850.0, m_slider=0.0785,
+              mu_c=8.9e6)
+    th = np.radians(ANGLES)
+    sf = SliderForce(ANGLES, tuple(100.0 * (1 + np.cos(th)) + 30.0 * np.sin(2 * th)))
+    d, sc = cs.Design.from_physical(**si, model="distributed", offset=0.02, slider_force=sf)
+    om = 1e-4
+    orb = cs.periodic_orbit(d, omega=om, options=cs.CollocationOptions(ntst=48))
+    st = cs.peak_stress(orb, sc)
+
+    def compression(t):
+        return float(sf.value(t)) / math.cos(math.asin(d.offset - d.xi * math.sin(t)))
+
+    k = int(np.argmax([compression(t) for t in np.linspace(0, 2 * math.pi, 721)]))
+    lo, hi = math.radians(k / 2 - 1), math.radians(k / 2 + 1)
+    best = minimize_scalar(lambda t: -compression(t), bounds=(lo, hi), method="bounded",
+                           options={"xatol": 1e-10})
+    spacing = math.degrees(om * float(np.max(np.diff(orb.t))))
+    assert abs(st.crank_angle_deg(st.compression_t) - math.degrees(best.x) % 360) <= spacing
+    assert st.compression_force == pytest.approx(-best.fun, rel=1e-4)

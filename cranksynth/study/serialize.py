@@ -329,4 +329,8 @@ def stress_data(st) -> dict:
             "compression_force": finite(st.compression_force), "euler_load": finite(st.euler_load),
             "euler_ratio": finite(st.euler_ratio), "mode_force_min": finite(st.mode_force_min),
             "deflection_ratio": finite(st.deflection_ratio), "validity": finite(st.validity),
-            "valid": bool(st.valid), "rpm": finite(st.rpm), "omega": finite(st.omega)}
+            "valid": bool(st.valid), "rpm": finite(st.rpm), "omega": finite(st.omega),
+            # the crank angle Omega t of each peak [deg]
+            "bending_crank_deg": finite(st.crank_angle_deg(st.bending_t)),
+            "combined_crank_deg": finite(st.crank_angle_deg(st.combined_t)),
+            "compression_crank_deg": finite(st.crank_angle_deg(st.compression_t))}
