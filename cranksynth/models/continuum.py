@@ -311,11 +311,20 @@ class DistributedRodModel(Model):
         expanded in harmonics k Omega, k <= 4, and each is passed through the
         crank-angle-averaged linearization A0: ``x_k = (i k Omega - A0)^-1 f_k``.
         Exact for the linear part up to the O(xi) modulation of A(t); Newton
-        converges from it wherever the response is not near a resonance.
+        converges from it wherever the response is not near a resonance.  With a
+        slider force the linearization is taken about the mean compressed state
+        instead (the averaged static response to the mean load), where the
+        compression's geometric stiffness is: about the undeformed rod the guess
+        would miss the beam-column factor 1/(1 - F/F_cr) of the transverse response.
         """
         t = np.asarray(t, float)
-        A0, fk = self._averaged(np.asarray(values, float), float(omega), kmax=4)
-        x = np.zeros((t.size, self.n))
+        v = np.asarray(values, float)
+        x0 = None
+        if self.slider_force is not None:
+            A0, fk = self._averaged(v, float(omega), kmax=0)
+            x0 = np.linalg.solve(-A0, fk[0].real)
+        A0, fk = self._averaged(v, float(omega), kmax=4, x0=x0)
+        x = np.zeros((t.size, self.n)) if x0 is None else np.repeat(x0[None, :], t.size, axis=0)
         xd = np.zeros((t.size, self.n))
         for k, f in enumerate(fk):
             if k == 0:
