@@ -29,6 +29,7 @@ from .continuation import (
 from .design import DesignProblem, OptimizationResult, optimize
 from .errors import ConvergenceError, ExecutionError, ParameterError
 from .modal import Campbell, ModalConvergence, campbell, modal_convergence, natural_frequencies
+from .models.slider import CompressorCycle, SliderForce, compressor_cycle
 from .params import Design, Scales, omega_from_rpm
 from .simulate import SimulationOptions, Trajectory, simulate
 from .special import SpecialPoint
@@ -57,6 +58,7 @@ __all__ = [
     "Branch", "ContinuationOptions", "continuation", "frequency_response", "period_doubled_branch",
     "CollocationOptions", "MeshWarning", "PeriodicOrbit", "floquet", "periodic_orbit",
     "ConvergenceError", "Design", "ExecutionError", "ParameterError", "Scales", "SimulationOptions",
+    "SliderForce", "CompressorCycle", "compressor_cycle",
     "SpecialPoint", "StressResult", "TABLE_6_1", "Trajectory", "case", "omega_from_rpm", "peak_stress",
     "simulate",
 ]

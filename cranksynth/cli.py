@@ -383,11 +383,14 @@ def _orbit_si_lines(data: dict) -> list[str]:
     st = data.get("stress")
     if st:
         sf = "" if st["safety_factor"] is None else f", safety factor {st['safety_factor']:.3g}"
-        out.append(f"  stress: bending {st['bending_mpa']:.4g} MPa at x/L = {st['bending_x']:.3g}, axial "
+        out.append(f"  stress: bending {st['bending_mpa']:.4g} MPa at x/L = {st['bending_x']:.3g} "
+                   f"(crank {st['bending_crank_deg']:.4g} deg), axial "
                    f"{st['axial_tension_mpa']:.3g} MPa tension / {st['axial_compression_mpa']:.3g} MPa "
-                   f"compression, combined {st['combined_mpa']:.4g} MPa{sf}")
+                   f"compression, combined {st['combined_mpa']:.4g} MPa at x/L = {st['combined_x']:.3g} "
+                   f"(crank {st['combined_crank_deg']:.4g} deg){sf}")
         out.append(f"  buckling: largest compressive force {st['compression_force']:.4g} N = "
-                   f"{st['euler_ratio']:.3g} of the Euler load {st['euler_load']:.4g} N")
+                   f"{st['euler_ratio']:.3g} of the Euler load {st['euler_load']:.4g} N "
+                   f"(crank {st['compression_crank_deg']:.4g} deg)")
     if data.get("beyond_validity"):
         out.append(_validity_line(data["amplitude"], data["validity"]))
     return out
@@ -785,6 +788,9 @@ def _tolerance_rod(args: argparse.Namespace):
                                 "its stresses are those of the single-mode rod; docs/sweeps.md)"))
     # the reader of every command's --physical (its modes, 1 here, is not a key of the SI rod)
     rod, *_ = read_rod_file(args.physical, "--physical")
+    if "slider_force" in rod:
+        raise ParameterError("slider_force", "a table", "no [slider_force] in a tolerance study's rod file",
+                             "its samples do not carry the slider force")
     rod["variant"] = design.variant
     return rod, None
 

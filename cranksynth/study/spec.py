@@ -17,6 +17,7 @@ from .._util import tables as t
 from .._util.toml import load_toml, naming_file
 from ..errors import ParameterError
 from ..models.rod import MAX_MODES
+from ..models.slider import SliderForce
 from ..params import (
     ALL_VARIANTS,
     DESIGN_FIELDS,
@@ -158,7 +159,7 @@ def rod_model(rod: dict, variant: str | None) -> dict:
         extra = [k for k in PHYSICAL_DISTRIBUTED if k in rod]
         if extra:
             raise ParameterError(extra[0], rod[extra[0]], f'a key only with model = "{DISTRIBUTED}"',
-                                 "it describes the distributed rod's section")
+                                 "it belongs to the distributed rod (its section or the pin offset)")
     return rod
 
 
@@ -713,7 +714,8 @@ def read_rod_file(path: str, name: str = "--physical") -> tuple[dict, str, str |
     Returns
     -------
     rod : dict
-        The SI fields (:data:`~cranksynth.params.ROD_KEYS`), as in the file.
+        The SI fields (:data:`~cranksynth.params.ROD_KEYS`), as in the file, and a rod
+        file's ``[slider_force]`` table as ``slider_force``, a checked SliderForce.
     where : str
         ``"rod"`` for a study file's table, ``""`` for a rod file.
     variant, modes
@@ -738,8 +740,9 @@ def _rod_table(data: dict, name: str) -> tuple[dict, str, str | None, int | None
         t.table(data["rod"], "rod", "a table of SI quantities (" + ", ".join(PHYSICAL_FIELDS) + ")")
         study_spec(data)            # the file is a study file: check all of it
         return dict(data["rod"]), "rod", data.get("variant"), data.get("modes")
-    t.check_keys(data, (*ROD_KEYS, "variant", "modes"), "", f"a key of a rod file ({name})")
-    rod = {k: v for k, v in data.items() if k not in ("variant", "modes")}
+    t.check_keys(data, (*ROD_KEYS, "variant", "modes", "slider_force"), "",
+                 f"a key of a rod file ({name})")
+    rod = {k: v for k, v in data.items() if k not in ("variant", "modes", "slider_force")}
     file_variant, file_modes = data.get("variant"), data.get("modes")
     t.require(rod, PHYSICAL_REQUIRED, name,
               f"a rod file with every one of {', '.join(PHYSICAL_REQUIRED)} (SI units)")
@@ -752,14 +755,18 @@ def _rod_table(data: dict, name: str) -> tuple[dict, str, str | None, int | None
         t.string(file_variant, "variant", ALL_VARIANTS)
     if file_modes is not None:
         t.integer(file_modes, "modes", 1, MAX_MODES)
+    if "slider_force" in data:
+        # checked here (one line naming the key); the Design gets it as a SliderForce
+        rod["slider_force"] = SliderForce.from_table(data["slider_force"])
     return rod, "", file_variant, file_modes
 
 
 def load_rod_file(path: str, variant: str | None = None, name: str = "--physical", modes: int | None = None
                   ) -> tuple[Design, Scales]:
     """The Design and Scales of a rod file (``--physical``): a TOML file with the SI
-    rod fields at the top level (and optionally ``variant``), or a study file
-    with a ``[rod]`` table (the whole study file is checked).
+    rod fields at the top level (and optionally ``variant`` and, for the distributed
+    rod, a ``[slider_force]`` table: :meth:`~cranksynth.models.slider.SliderForce.from_table`),
+    or a study file with a ``[rod]`` table (the whole study file is checked).
 
     Parameters
     ----------
@@ -791,8 +798,15 @@ def _design_of_rod(rod: dict, where: str, file_variant: str | None, file_modes: 
                              f"the variant of {path} ({file_variant!r}), or no --variant")
     if modes is not None and file_modes is not None and modes != file_modes:
         raise ParameterError("--modes", modes, f"the modes of {path} ({file_modes}), or no --modes")
+    rod = dict(rod)
+    force = rod.pop("slider_force", None)
+    if force is not None and "model" not in rod and (variant or file_variant) != DISTRIBUTED:
+        raise ParameterError("slider_force", "a table", f'a table only with model = "{DISTRIBUTED}"',
+                             "the slider force is built in the distributed rod")
     try:
         rod = rod_model(rod, variant or file_variant)
+        if force is not None:
+            rod["slider_force"] = force
         return Design.from_physical(**rod, variant=variant or file_variant,
                                     modes=modes or file_modes or 1)
     except ParameterError as exc:
