@@ -91,6 +91,14 @@ def _stage_second_mapped(model: Model, count: int) -> ca.Function:
     return stage_second_function(model).map(f"stage_second_{count}", "serial", count, [2], [])
 
 
+@cache
+def _stage_seconds(model: Model, count: int):
+    """The model's own evaluator of :func:`stage_second_function` at ``count`` points
+    (``stage_second_evaluator``: the distributed rod's, by node functions and BLAS), or None."""
+    make = getattr(model, "stage_second_evaluator", None)
+    return make(count) if callable(make) else None
+
+
 def _stagewise_second(system: System, x: np.ndarray, K: np.ndarray, p: np.ndarray, Lam: np.ndarray,
                       Gam: np.ndarray) -> np.ndarray:
     """grad_z [Lam : Rx - Gam : RK] per interval, z = (x_j, K_j, p), from the stage points.
@@ -115,10 +123,14 @@ def _stagewise_second(system: System, x: np.ndarray, K: np.ndarray, p: np.ndarra
     W = P * (-Lam4 + h[:, None, None, None] * np.einsum("il,jialb->jiab", A, Gam5))     # (N, m, n, n)
     X = x[:, None, :] + h[:, None, None] * np.einsum("il,jln->jin", A, K.reshape(N, m, n))
     ts = P * (tau[:, None] + system.c[None, :] * h[:, None])                           # (N, m)
-    F = _stage_second_mapped(system.model, N * m)
-    # W enters column-major: per point its transpose in C order
-    Wc = np.ascontiguousarray(np.transpose(W, (0, 1, 3, 2))).reshape(N * m * n, n).T
-    out = np.asarray(F(ts.reshape(1, -1), X.reshape(-1, n).T, p, Wc)).T.reshape(N, m, 2 + n + npar)
+    ev = _stage_seconds(system.model, N * m)
+    if ev is not None:
+        out = ev(ts.ravel(), X.reshape(-1, n), p, W.reshape(N * m, n, n)).reshape(N, m, 2 + n + npar)
+    else:
+        F = _stage_second_mapped(system.model, N * m)
+        # W enters column-major: per point its transpose in C order
+        Wc = np.ascontiguousarray(np.transpose(W, (0, 1, 3, 2))).reshape(N * m * n, n).T
+        out = np.asarray(F(ts.reshape(1, -1), X.reshape(-1, n).T, p, Wc)).T.reshape(N, m, 2 + n + npar)
     psi, gx, gp, gt = out[..., 0], out[..., 1:1 + n], out[..., 1 + n:1 + n + npar], out[..., -1]
     dx = gx.sum(axis=1)
     dK = (h[:, None, None] * np.einsum("il,jin->jln", A, gx)).reshape(N, m * n)

@@ -42,7 +42,7 @@ from .._compile import c_name
 from ..errors import ParameterError, check_finite, check_int
 from . import distributed as D
 from .base import Model, check_in_domain
-from .stageblocks import StageBlocks
+from .stageblocks import StageBlocks, StageSeconds
 
 #: Parameter order of the toolkit model (omega last, as every model has it).
 PARAMETERS = ("S", "xi", "mu2", "mu3", "mu4", "eta", "alpha2", "alpha3", "omega")
@@ -170,6 +170,14 @@ class DistributedRodModel(Model):
         tag = "" if columns is None else "_p" + "_".join(map(str, columns))
         name = "parts_" + c_name(self.name) + tag
         return StageBlocks(self.disc, PARAMETERS, self.shear_damping, columns, count, name)
+
+    def stage_second_evaluator(self, count: int) -> StageSeconds:
+        """The gradients of weighted stage Jacobians ``W : df/dx`` at ``count`` points
+        (:class:`~cranksynth.models.stageblocks.StageSeconds`: the second derivatives of
+        :mod:`cranksynth.sensitivity` from the node functions, assembled by BLAS)."""
+        # the stage blocks with the fewest parameter columns (a frequency response's: omega)
+        blocks = self.stage_block_evaluator(count, (self.np - 1,))
+        return StageSeconds(self.disc, PARAMETERS, self.shear_damping, blocks, "second_" + c_name(self.name))
 
     def stage_value_function(self) -> ca.Function:
         """The right-hand side alone, structured as the stage block

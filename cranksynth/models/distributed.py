@@ -72,10 +72,12 @@ from ..model import kinematics
 
 __all__ = [
     "ETA_MAX", "MODES_MAX", "NODE_COORDINATES", "PARAMETERS", "Discretization", "Structure",
-    "boundary_function", "check_parameters", "default_degree", "deflection_weights", "discretization",
+    "boundary_function", "boundary_second_function", "check_parameters", "default_degree",
+    "deflection_weights", "discretization",
     "equations", "field_function", "fields", "layout", "mass_matrix", "midspan_weights", "minimum_degree",
     "modal_weights",
-    "natural_frequencies", "node_function", "outer_function", "parameter_vector", "rhs_function",
+    "natural_frequencies", "node_function", "node_second_function",
+    "outer_function", "outer_second_function", "parameter_vector", "rhs_function",
     "rhs_jacobian_function", "stage_block_function", "stage_parts_function", "stage_parts_layout",
     "structure", "velocity_function",
 ]
@@ -866,6 +868,54 @@ def velocity_function(disc: Discretization, order: tuple[str, ...] = PARAMETERS,
     pv, p = _symbolic_in(order)
     v = 1 / _scale_vector(disc, p)
     return ca.Function("velocity", [pv], [v, ca.densify(ca.jacobian(v, _selected(pv, columns)))])
+
+
+def _weighted_gradient(name: str, E: ca.SX, Y: ca.SX, Yd: ca.SX, extra: list, t: ca.SX,
+                       pv: ca.SX) -> ca.Function:
+    m = Y.numel()
+    W, Wd = ca.SX.sym("W", m, m), ca.SX.sym("Wd", m, m)
+    phi = ca.sum1(ca.sum2(W * ca.jacobian(E, Y))) + ca.sum1(ca.sum2(Wd * ca.jacobian(E, Yd)))
+    grad = ca.densify(ca.gradient(phi, ca.vertcat(Y, Yd, t, pv)))
+    return ca.Function(name, [Y, Yd, *extra, t, pv, W, Wd], [grad])
+
+
+@cache
+def node_second_function(order: tuple[str, ...] = PARAMETERS, shear_damping: bool = True,
+                         name: str = "node_second") -> ca.Function:
+    """(Y, Y', c, t, p, W, W') -> the gradient over (Y, Y', t, p) of W : dE/dY + W' : dE/dY'
+    at one quadrature node (16 + 1 + len(order) entries; W, W' are 8 x 8 weights).
+
+    The second derivatives of the stage blocks come from these: the force
+    Jacobians are sums of the nodes' ``B_k^T dE/dY B_k`` with constant ``B_k``
+    (:class:`~cranksynth.models.stageblocks.StageSeconds`)."""
+    nl = len(NODE_COORDINATES)
+    Y, Yd, c, t = ca.SX.sym("Y", nl), ca.SX.sym("Yd", nl), ca.SX.sym("c", 6), ca.SX.sym("t")
+    pv, p = _symbolic_in(order)
+    return _weighted_gradient(name, _node_forces(Y, Yd, c, t, p, shear_damping), Y, Yd, [c], t, pv)
+
+
+@cache
+def boundary_second_function(order: tuple[str, ...] = PARAMETERS, name: str = "boundary_second") -> ca.Function:
+    """(Y_G, Y_G', t, p, W, W') -> the gradient over (Y_G, Y_G', t, p) of
+    W : dE_G/dY + W' : dE_G/dY' of the boundary terms (W, W' 5 x 5)."""
+    Y, Yd, t = ca.SX.sym("Y", 5), ca.SX.sym("Yd", 5), ca.SX.sym("t")
+    pv, p = _symbolic_in(order)
+    return _weighted_gradient(name, _boundary_forces(Y, Yd, t, p), Y, Yd, [], t, pv)
+
+
+@cache
+def outer_second_function(disc: Discretization, order: tuple[str, ...] = PARAMETERS,
+                          name: str = "outer_second") -> ca.Function:
+    """(t, p, Z) -> the gradient over (t, p) of Z : da/dF (1 + len(order) entries).
+
+    ``a`` is linear in F, so da/dF (:func:`outer_function`) depends on (t, p) alone."""
+    F, t = ca.SX.sym("F", disc.n_dof), ca.SX.sym("t")
+    pv, p = _symbolic_in(order)
+    aF = ca.jacobian(_scale_vector(disc, p) * _accelerations(disc, t, F, p), F)
+    Z = ca.SX.sym("Z", disc.n_dof, disc.n_dof)
+    # a Function of (t, p, Z) only: CasADi refuses it if da/dF still held F
+    return ca.Function(name, [t, pv, Z],
+                       [ca.densify(ca.gradient(ca.sum1(ca.sum2(Z * aF)), ca.vertcat(t, pv)))])
 
 
 def _scale_vector(disc: Discretization, p: Mapping) -> ca.SX:
