@@ -515,9 +515,12 @@ class SecondOrderStages:
         g4 = g.reshape(J, m, 2 * d, C)
         gq, gs = g4[:, :, :d], g4[:, :, d:]
         c1 = self.Ph[:, None, None, None]
-        xg = c1 * self.v[None, None, :, None] * np.einsum("il,jiac->jlac", self.A, gq)
+        At = self.A.T
+        # batched matmuls, as in solve (the three-operand einsum ran as a plain loop, 50 ms)
+        xg = c1 * self.v[None, None, :, None] * (At @ gq.reshape(J, m, d * C)).reshape(J, m, d, C)
         w = self._schur_solve((gs + xg).reshape(J, m * d, C), trans=1).reshape(J, m, d, C)
-        yq = gq + c1 * np.einsum("il,jiba,jibc->jlac", self.A, self.Fq, w)
+        FtW = np.swapaxes(self.Fq, 2, 3) @ w                                    # (J, m, d, C)
+        yq = gq + c1 * (At @ FtW.reshape(J, m, d * C)).reshape(J, m, d, C)
         return np.concatenate([yq, w], axis=2).reshape(J, 2 * m * d, C)
 
 

@@ -100,12 +100,14 @@ def _stage_seconds(model: Model, count: int):
 
 
 def _stagewise_second(system: System, x: np.ndarray, K: np.ndarray, p: np.ndarray, Lam: np.ndarray,
-                      Gam: np.ndarray) -> np.ndarray:
-    """grad_z [Lam : Rx - Gam : RK] per interval, z = (x_j, K_j, p), from the stage points.
+                      B: np.ndarray) -> np.ndarray:
+    """grad_z [Lam : Rx - Gam : RK] per interval, z = (x_j, K_j, p), from the stage points,
+    with Gam = Lam B^T (B: the linearization's dK/dx, (N, nm, n)).
 
     With R_i = K_i - P f(t_i, X_i, p), Rx_i = -P f_x,i and RK_il = delta_il I -
     P h a_il f_x,i the contraction is sum_i W_i : f_x(t_i, X_i, p) (a constant
-    dropped), W_i = P (-Lam_i + h sum_l a_il Gam_il).  Its gradient: d/dx_j =
+    dropped), W_i = P (-Lam_i + h sum_l a_il Gam_il) = P (-Lam_i + h Lam_i
+    (sum_l a_il B_l)^T) (Gam itself, (nm)^2 per interval, is not formed).  Its gradient: d/dx_j =
     sum_i g_i, d/dK_l = h sum_i a_il g_i (g_i the gradient in the stage state
     X_i = x_j + h sum_l a_il K_l), d/dp_k = sum_i dpsi_i/dp_k, and for omega,
     on which the period P = 2 pi k/omega and the stage times t_i = P (tau + c_i
@@ -119,8 +121,8 @@ def _stagewise_second(system: System, x: np.ndarray, K: np.ndarray, p: np.ndarra
     P = system.period(omega)
     A = system.A
     Lam4 = Lam.reshape(N, m, n, n)
-    Gam5 = Gam.reshape(N, m, n, m, n)
-    W = P * (-Lam4 + h[:, None, None, None] * np.einsum("il,jialb->jiab", A, Gam5))     # (N, m, n, n)
+    AB = (A @ B.reshape(N, m, n * n)).reshape(N, m, n, n)                              # sum_l a_il B_l
+    W = P * (-Lam4 + h[:, None, None, None] * (Lam4 @ np.swapaxes(AB, 2, 3)))          # (N, m, n, n)
     X = x[:, None, :] + h[:, None, None] * np.einsum("il,jln->jin", A, K.reshape(N, m, n))
     ts = P * (tau[:, None] + system.c[None, :] * h[:, None])                           # (N, m)
     ev = _stage_seconds(system.model, N * m)
@@ -180,10 +182,10 @@ def monodromy_partials(system: System, lin: Linearization, x: np.ndarray, K: np.
     W = np.transpose(Ls, (0, 2, 1)) @ dgdM[None] @ np.transpose(Ps, (0, 2, 1))
     hBW = system.mesh.h[:, None, None] * (system.Bmat.T[None] @ W)     # (N, nm, n)
     Lam = lin.stage_solve_transposed(hBW)                             # RK^-T (h B^T W)
-    Gam = Lam @ np.transpose(lin.B, (0, 2, 1))                        # (N, nm, nm)
     if system.stagewise:
-        g = -_stagewise_second(system, x, K, np.asarray(p, float), Lam, Gam)
+        g = -_stagewise_second(system, x, K, np.asarray(p, float), Lam, lin.B)
     else:
+        Gam = Lam @ np.transpose(lin.B, (0, 2, 1))                    # (N, nm, nm)
         F = _second_mapped(system.model, system.ncol, N)
         # mapped inputs are the per-interval matrices side by side
         Lam_in = np.concatenate(list(Lam), axis=1)

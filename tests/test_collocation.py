@@ -242,3 +242,27 @@ def test_a_simulation_start_growing_a_thousandfold_is_given_up_without_a_bound()
     # thousand times their peak is passed at t = 126 + ln(1e3) / 0.02 = 471, period 37.5
     with pytest.raises(cs.ConvergenceError, match=r"diverges: max \|output\| .* in periods 30\.\.40"):
         co._simulation_guess(system, m.at(), 0.5)
+
+
+def test_second_order_stage_solves_are_the_dense_stage_jacobians():
+    """The reduced stage elimination of q' = v s (SecondOrderStages: a (d m) Schur complement)
+    against the dense stage Jacobian RK = I - P h (A (x) f_x) of the same stages, solved by
+    LAPACK: RK^-1 r and RK^-T g (the sensitivities' adjoint solve) to rounding."""
+    from cranksynth.collocation import SecondOrderStages
+
+    rng = np.random.default_rng(4)
+    J, m, d = 3, 4, 5
+    n = 2 * d
+    v = rng.uniform(0.5, 2.0, d)
+    fx = np.zeros((J, m, n, n))
+    fx[:, :, :d, d:] = np.diag(v)
+    fx[:, :, d:, :] = rng.standard_normal((J, m, d, n))
+    A = rng.standard_normal((m, m))
+    Ph = rng.uniform(0.1, 0.3, J)
+    st = SecondOrderStages(fx, A, Ph, d)
+    r = rng.standard_normal((J, n * m, 3))
+    z, y = st.solve(r), st.solve_transposed(r)
+    for j in range(J):
+        RK = np.eye(n * m) - Ph[j] * np.block([[A[i, k] * fx[j, i] for k in range(m)] for i in range(m)])
+        for got, want in ((z[j], np.linalg.solve(RK, r[j])), (y[j], np.linalg.solve(RK.T, r[j]))):
+            assert np.max(np.abs(got - want)) <= 1e-12 * np.max(np.abs(want))

@@ -1,8 +1,10 @@
 """The distributed rod's frequency response: the mesh adapted to the period along the branch,
-the Newton-chord corrector and its residual-only evaluation (docs/distributed.md 8.2).
+the Newton-chord corrector and its residual-only evaluation, and the second derivatives of
+its stage blocks (docs/distributed.md 8.2).
 
-Independent references: the stage blocks and the full linearization the chord's shortcuts
-replace (the same quantities computed the long way), and orbits and special points on one
+Independent references: the stage blocks, their second derivatives and the full
+linearization the shortcuts replace (the same quantities computed the long way: the
+compiled graphs, their reverse derivative), and orbits and special points on one
 fixed mesh finer than any the adapted branch uses (the mesh of the lowest speed, as the
 response was computed before the mesh adapted).
 """
@@ -14,8 +16,9 @@ import pytest
 
 import cranksynth as cs
 from cranksynth import collocation as co
+from cranksynth import sensitivity as se
 from cranksynth._compile import compiled
-from cranksynth.continuation.options import ContinuationOptions
+from cranksynth.continuation.options import ContinuationOptions, TongueOptions
 
 #: The default rod (tests/rods.py, Design.from_physical(..., model="distributed")), rounded.
 ROD = dict(S=0.5, xi=0.01, mu2=0.02, eta=0.00231, alpha2=3.06, alpha3=1.0)
@@ -54,6 +57,51 @@ def test_blas_assembled_stage_blocks_are_the_compiled_graphs():
         scale = np.maximum(np.abs(ref).max(axis=(0, 1)), 1e-300)                # per column
         assert np.max(np.abs(got - ref).max(axis=(0, 1)) / scale) <= 1e-13
     assert co.stage_evaluator(model, count, None).__class__.__name__ == "StageBlocks"
+
+
+def test_node_function_second_derivatives_are_the_compiled_graphs_reverse_sweep():
+    """The sensitivities' gradients of W : df/dx (models/stageblocks.StageSeconds: node
+    functions mapped over all nodes, weights by the transposed Khatri-Rao products) against
+    the reverse derivative of the compiled MX graph (sensitivity.stage_second_function,
+    the reference kept for it): every column to rounding, at states with deflections of a
+    tenth of the rod (where the geometric nonlinearity counts) and random weights."""
+    model = cs.models.distributed_rod(1)
+    rng = np.random.default_rng(11)
+    F = se.stage_second_function(model)
+    count = 5
+    ev = model.stage_second_evaluator(count)
+    for omega, amp in ((1.3, 1e-2), (2.1, 1e-1)):
+        p = np.asarray(model.at(**ROD).vector(omega), float)
+        t = rng.uniform(0, 5, count)
+        x = amp * rng.standard_normal((count, model.n))
+        W = rng.standard_normal((count, model.n, model.n))
+        ref = np.stack([np.asarray(F(t[i], x[i], p, W[i])).ravel() for i in range(count)])
+        got = ev(t, x, p, W)
+        assert got.shape == ref.shape == (count, 2 + model.n + model.np)
+        scale = np.maximum(np.abs(ref).max(axis=0), 1e-300)                       # per column
+        assert np.max(np.abs(got - ref).max(axis=0) / scale) <= 1e-12
+    assert se._stage_seconds(model, 96).__class__.__name__ == "StageSeconds"
+
+
+@pytest.mark.slow
+def test_a_short_tongue_is_the_one_the_graphs_second_derivatives_give(monkeypatch):
+    """Two steps each way of the default rod's PD curve in (Omega, xi) with the node-function
+    second derivatives and with the compiled graph's reverse sweep (the reference path,
+    ``stage_second_function``): the same points to 1e-9.  (Longer runs need not take the
+    same steps: the corrector's iteration counts there, 5 to 7, change with rounding.)"""
+    system = rod(10)
+    opts = TongueOptions(max_steps=2)
+
+    def curve():
+        return cs.tongue(system, "xi", bounds=(0.0, 0.0125), omega=(1.7878, 2.2623), options=opts)
+
+    new = curve()
+    monkeypatch.setattr(se, "_stage_seconds", lambda model, count: None)
+    ref = curve()
+    assert new.values.shape == ref.values.shape and len(ref.values) >= 4
+    assert np.max(np.abs(new.values - ref.values)) <= 1e-9
+    assert np.max(np.abs(new.omega - ref.omega)) <= 1e-9
+    assert np.max(np.abs(new.x0 - ref.x0)) <= 1e-9 * np.max(np.abs(ref.x0))
 
 
 def test_residuals_and_the_cached_stage_solve_equal_the_linearizations():

@@ -895,7 +895,8 @@ def node_second_function(order: tuple[str, ...] = PARAMETERS, shear_damping: boo
 
 
 @cache
-def boundary_second_function(order: tuple[str, ...] = PARAMETERS, name: str = "boundary_second") -> ca.Function:
+def boundary_second_function(order: tuple[str, ...] = PARAMETERS,
+                             name: str = "boundary_second") -> ca.Function:
     """(Y_G, Y_G', t, p, W, W') -> the gradient over (Y_G, Y_G', t, p) of
     W : dE_G/dY + W' : dE_G/dY' of the boundary terms (W, W' 5 x 5)."""
     Y, Yd, t = ca.SX.sym("Y", 5), ca.SX.sym("Yd", 5), ca.SX.sym("t")

@@ -233,7 +233,8 @@ class _InPlace:
     entries to CasADi matrices and back costs more than the evaluation).  An input of
     CasADi shape (r, c) is a C-order array of c r entries: column after column."""
 
-    def __init__(self, fun: ca.Function, inputs: tuple[tuple[int, ...], ...], output: tuple[int, ...]) -> None:
+    def __init__(self, fun: ca.Function, inputs: tuple[tuple[int, ...], ...],
+                 output: tuple[int, ...]) -> None:
         self._buf, self._trigger = fun.buffer()
         self.args = [np.zeros(shape) for shape in inputs]
         self.out = np.zeros(output)
@@ -288,7 +289,8 @@ class StageSeconds:
                  blocks: StageBlocks, name: str) -> None:
         self.blocks = blocks
         self.count = count = blocks.count
-        self.d, self.n, self.np = d, n, npar = disc.n_dof, disc.n_state, len(order)
+        self.d, self.n, self.np = disc.n_dof, disc.n_state, len(order)
+        d, npar = self.d, self.np
         self.nl, self.nq = nl, nq = blocks.nl, blocks.nq
         st = D.structure(disc)
         self.B, self.BG = st.B, st.BG
