@@ -5,8 +5,8 @@ about 10 us per interval; the same graph compiled by a C compiler runs about
 ten times faster, and it is the inner loop of every Newton step.  The C code
 is generated once per graph and compiled into a shared library kept under
 ``$CRANKSYNTH_CACHE`` (default ``~/.cache/cranksynth``), keyed by a hash of the
-serialized graph and the CasADi version, so later processes load it in
-milliseconds.
+serialized graph, the CasADi version and the compiler flags, so later
+processes load it in milliseconds.
 
 Set ``CRANKSYNTH_JIT=0`` to use the virtual machine instead.  If no C
 compiler works, the virtual machine is used and a warning says so once (the
@@ -27,6 +27,19 @@ from pathlib import Path
 import casadi as ca
 
 _warned = False
+
+#: Generated C code above this size (bytes) is compiled at -O1, below it at -O2.
+#: For the large graphs (the distributed rod's stage parts, 206-268 kB, the
+#: two-mode Galerkin rod's condensed interval function, 508 kB) -O1 runs as fast
+#: as -O2 (4.1 against 4.3 ms for the parts at 96 points, 0.21 against 0.22 ms
+#: for the Galerkin function at 24 intervals) and compiles in half to two thirds
+#: of the time (0.50 against 0.94 s, 2.2 against 3.3 s of CPU); for smaller ones
+#: -O2 pays (the printed rod's condensed function, 116 kB: 103 against 112 us).
+O1_ABOVE = 150_000
+
+
+def _flags(csize: int) -> list[str]:
+    return ["-O1" if csize > O1_ABOVE else "-O2", "-fPIC", "-shared"]
 
 
 def cache_dir() -> Path:
@@ -58,7 +71,8 @@ def compiled(f: ca.Function) -> ca.Function:
                           "machine", RuntimeWarning, stacklevel=2)
             _warned = True
         return f
-    key = hashlib.sha256((ca.__version__ + f.serialize()).encode()).hexdigest()[:20]
+    flags = f"-O1 above {O1_ABOVE}, else -O2"          # the rule, part of the key
+    key = hashlib.sha256((ca.__version__ + flags + f.serialize()).encode()).hexdigest()[:20]
     name = f.name()
     d = cache_dir()
     lib = d / f"{name}_{key}.so"
@@ -71,7 +85,7 @@ def compiled(f: ca.Function) -> ca.Function:
                 cg.add(f)
                 cg.generate(tmp + os.sep)
                 out = Path(tmp) / f"{name}.so"
-                subprocess.run([cc, "-O2", "-fPIC", "-shared", str(cfile), "-o", str(out), "-lm"],
+                subprocess.run([cc, *_flags(cfile.stat().st_size), str(cfile), "-o", str(out), "-lm"],
                                check=True, capture_output=True, timeout=300)
                 os.replace(out, lib)   # atomic: concurrent processes never see half a file
         except (OSError, subprocess.SubprocessError) as exc:

@@ -210,7 +210,10 @@ class Branch:
         ncol = self.stages[i].shape[1] // n
         system = collocation_system(d.model, ncol, ntst, self.k)
         p = np.asarray(d.vector(self.omega[i]), float)
-        lin = system.linearize(self.states[i], self.stages[i], p)
+        # the multipliers need the state Jacobian only: with the omega column alone a
+        # structured model (the distributed rod) evaluates its stage blocks with the
+        # variant every frequency response has compiled, not one of all columns
+        lin = system.linearize(self.states[i], self.stages[i], p, (d.model.np - 1,))
         return build_orbit(system, d, float(self.omega[i]), self.states[i], self.stages[i], lin,
                            [lin.residual_norm(system.period(p[-1]))], 0, self.options.collocation)
 
