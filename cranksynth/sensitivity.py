@@ -14,8 +14,10 @@ collocation system (docs/numerics.md section 5):
   CasADi evaluation per interval (``_second_function``), exact, no finite
   differences; for large models (the stagewise collocation path) one per
   stage point of the right-hand side's Jacobian contracted with a weight
-  matrix (``stage_second_function``), chained through the stage states, the
-  period and the stage times in numpy;
+  matrix (``stage_second_function``, or the model's own
+  ``stage_second_evaluator``: the distributed rod's node functions and BLAS
+  products, :class:`~cranksynth.models.stageblocks.StageSeconds`), chained
+  through the stage states, the period and the stage times in numpy;
 * the location of a special point: ``E = [G; psi] = 0`` in (X, Omega), so
   ``dOmega*/dp`` comes from a 3 x 3 condensed solve.
 """
@@ -31,6 +33,7 @@ import numpy as np
 from . import floquet
 from ._compile import c_name, compiled
 from ._gauss import basis_coefficients, gauss_rule, integrated_basis
+from ._util.blas import single_threaded
 from .collocation import (
     Linearization,
     System,
@@ -71,6 +74,9 @@ def stage_second_function(model: Model) -> ca.Function:
     graph per stage point.  A structured model's Jacobian is its assembled
     MX graph (``stage_block_function``), whose reverse derivative CasADi
     builds from the per-node functions' own; others' from the SX expression.
+    A model with ``stage_second_evaluator`` (the distributed rod) computes the
+    same gradients faster (:func:`_stagewise_second` uses it); this graph stays
+    its reference (tests/test_distributed_response.py).
     """
     n, npar = model.n, model.np
     if structured(model):
@@ -275,6 +281,7 @@ def orbit_linearization(orbit):
     return system, system.linearize(x, K, p), x, K, p
 
 
+@single_threaded
 def monodromy_function_gradient(orbit, kind: str | np.ndarray) -> np.ndarray:
     """d g(M) / dp along the orbit family, g in {"trace", "det", "LP", "PD"},
     or any smooth g given by its derivative ``dg/dM`` (an n x n array).
@@ -288,6 +295,7 @@ def monodromy_function_gradient(orbit, kind: str | np.ndarray) -> np.ndarray:
     return total_derivative(lin, cond, part)
 
 
+@single_threaded
 def spectral_radius_gradient(orbit) -> tuple[float, np.ndarray]:
     """The spectral radius |lambda_1| of the monodromy and its gradient over p.
 
@@ -309,6 +317,7 @@ def spectral_radius_gradient(orbit) -> tuple[float, np.ndarray]:
     return float(abs(lam)), monodromy_function_gradient(orbit, G)
 
 
+@single_threaded
 def special_point_gradient(point) -> np.ndarray:
     """dOmega*/dp of a located LP or PD (over the model's parameters; omega entry 0).
 
@@ -348,6 +357,7 @@ def harmonic_weights(mesh_tau: np.ndarray, mesh_h: np.ndarray, ncol: int, n: int
     return e.sum(axis=1), mesh_h[:, None] * (e @ W)
 
 
+@single_threaded
 def harmonic_gradient(orbit, n: int, weights: np.ndarray | None = None) -> tuple[float, np.ndarray]:
     """Amplitude 2|c_n| of the n-th harmonic and its gradient over p.
 
@@ -372,6 +382,7 @@ def harmonic_gradient(orbit, n: int, weights: np.ndarray | None = None) -> tuple
     return float(amp), grad
 
 
+@single_threaded
 def amplitude_gradient(orbit) -> tuple[float, np.ndarray]:
     """max |y| of the primary output and its gradient over p (envelope theorem
     at the maximizer).

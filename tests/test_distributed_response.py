@@ -179,3 +179,29 @@ def test_adapt_mesh_option_is_checked_and_an_explicit_mesh_stays_fixed():
     # the single-mode model keeps its one mesh (its numbers are golden)
     br1 = cs.frequency_response(cs.case(5), omega=(0.3, 0.7))
     assert br1.states.ndim == 3 and br1.states.shape[1] == 53
+
+
+def test_a_branch_rebuilds_its_orbits_with_one_blas_thread(monkeypatch):
+    """Branch.orbit linearizes the point's many small blocks: with OpenBLAS's threads
+    competing for busy cores one linearization of the default rod took 0.3 to 0.7 s
+    instead of 20 ms (the distributed report's harmonics section).  It runs with one thread
+    and restores the caller's count."""
+    from cranksynth._util import blas
+
+    libs = blas._libraries()
+    if not libs or max(g() for g, _ in libs) < 2:
+        pytest.skip("no multithreaded OpenBLAS loaded")
+    br = cs.frequency_response(cs.Design(S=0.5, xi=0.01, mu2=0.02), omega=(0.5, 0.6))
+    seen = []
+    linearize = co.System.linearize
+
+    def recording(self, *a, **kw):
+        seen.append(max(g() for g, _ in libs))
+        return linearize(self, *a, **kw)
+
+    monkeypatch.setattr(co.System, "linearize", recording)
+    before = [g() for g, _ in libs]
+    orb = br.orbit(len(br) // 2)
+    assert seen == [1]
+    assert [g() for g, _ in libs] == before
+    assert abs(orb.omega - br.omega[len(br) // 2]) == 0.0

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._util.blas import single_threaded
 from ..collocation import PeriodicOrbit, build_orbit, collocation_system
 from .options import ContinuationOptions
 
@@ -202,6 +203,7 @@ class Branch:
             return self.design
         return self.design.replace(**{self.parameter: float(self.values[i])})
 
+    @single_threaded
     def orbit(self, i: int) -> PeriodicOrbit:
         """Rebuild the PeriodicOrbit of point i (multipliers recomputed)."""
         i = int(i) % len(self)

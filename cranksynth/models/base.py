@@ -86,7 +86,13 @@ class Model:
     through ``stage_block_evaluator(count, columns)`` where the model also has
     that: an object whose call ``(t (count,), x (count, n), p)`` returns the
     (count, n, 2 + n + nc) blocks of ``count`` points at once (the distributed
-    rod assembles them by BLAS, :mod:`cranksynth.models.stageblocks`).
+    rod assembles them by BLAS, :mod:`cranksynth.models.stageblocks`), and
+    through ``stage_second_evaluator(count)`` where the model has that too: an
+    object whose call ``(t (count,), x (count, n), p, W (count, n, n))`` returns
+    the (count, 2 + n + np) gradients ``[psi | dpsi/dx | dpsi/dp | dpsi/dt]`` of
+    ``psi = W : df/dx`` at each point (the second derivatives of
+    :mod:`cranksynth.sensitivity`; without it they come from the reverse
+    derivative of ``stage_block_function``'s graph).
     Two more optional members serve the continuation of stiff models
     (:mod:`cranksynth.continuation.problems`): ``arclength_weights(values)``,
     the (n,) weights of the states in the arclength (AUTO's THU; 1 without
