@@ -18,8 +18,10 @@ eta = 0.01, alpha2 = 3.1, alpha3 = 1 (``--rod case5``, ``--eta`` for another):
   and chord iterations, the meshes its points lie on and its special points;
   the median of ``--response-repeats`` runs.
 
-Medians over ``--repeats`` (orbits) with ``time.perf_counter``.  Run from the
-repository root::
+Medians over ``--repeats`` (orbits) with ``time.perf_counter``, and beside each wall
+time the CPU time (``time.process_time``, for the compile also the C compiler's
+processes: on a shared machine the steadier number), with the load average at the
+start.  Run from the repository root::
 
     python bench/distributed_rod.py                      # default rod, degrees 6, 8, 10
     python bench/distributed_rod.py --degrees 10 --response-repeats 3
@@ -30,6 +32,7 @@ repository root::
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import time
@@ -71,9 +74,11 @@ def _run(args) -> None:
         values = dict(S=0.5, xi=0.01, mu2=0.02, eta=args.eta, alpha2=3.1, alpha3=1.0)
         what = "case 5"
     print(f"{what}: " + ", ".join(f"{k} = {v:.6g}" for k, v in values.items())
-          + f"; one mode; cache {'kept' if args.keep_cache else 'fresh'}")
-    head = (f"{'P':>3} {'Pu':>3} {'n':>4} | {'compile':>8} | {'ntst':>4} {'cold':>9} {'warm':>9} | "
-            f"{'response':>9} {'points':>6} {'lins':>5} {'chord':>5} {'meshes':>10} special points")
+          + f"; one mode; cache {'kept' if args.keep_cache else 'fresh'}; load average "
+          + " ".join(f"{v:.1f}" for v in os.getloadavg()))
+    head = (f"{'P':>3} {'Pu':>3} {'n':>4} | {'compile (cpu)':>14} | {'ntst':>4} {'cold (cpu)':>18} "
+            f"{'warm (cpu)':>18} | {'response (cpu)':>15} {'points':>6} {'lins':>5} {'chord':>5} "
+            f"{'meshes':>10} special points")
     print(head)
     print("-" * (len(head) + 40))
     counts = {"lin": 0, "chord": 0}
@@ -92,41 +97,54 @@ def _run(args) -> None:
     for deg in (int(s) for s in args.degrees.split(",")):
         model = cs.models.distributed_rod(1, degree=deg, axial_degree=deg)
         system = model.at(**values)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), _cpu(True)
         co.stage_evaluator(model, 4 * 24, None)
         co.stage_evaluator(model, 4 * 24, (model.np - 1,))
         co._values_mapped(model, 4 * 24)
-        t_compile = time.perf_counter() - t0
+        t_compile, c_compile = time.perf_counter() - t0, _cpu(True) - c0
         orb = cs.periodic_orbit(system, 0.5)
-        cold = []
+        cold, cold_cpu = [], []
         for _ in range(args.repeats):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             orb = cs.periodic_orbit(system, 0.5)
             cold.append(time.perf_counter() - t0)
+            cold_cpu.append(time.process_time() - c0)
         cs.periodic_orbit(system, 0.5005, guess=orb)
-        warm = []
+        warm, warm_cpu = [], []
         for _ in range(args.repeats):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             cs.periodic_orbit(system, 0.5005, guess=orb)
             warm.append(time.perf_counter() - t0)
+            warm_cpu.append(time.process_time() - c0)
         fr = "" if args.no_response else None
         if fr is None:
-            times = []
+            times, cpus = [], []
             for _ in range(max(1, args.response_repeats)):
                 counts.update(lin=0, chord=0)
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 br = cs.frequency_response(system, omega=(0.3, 3.0))
                 times.append(time.perf_counter() - t0)
+                cpus.append(time.process_time() - c0)
             meshes = sorted({s.shape[0] for s in br.states})
             sps = ", ".join(f"{sp.label} {sp.omega:.7f}" for sp in br.special_points)
             rng = f"{meshes[0]}..{meshes[-1]}" if len(meshes) > 1 else f"{meshes[0]}"
-            fr = (f"{statistics.median(times):8.2f}s {len(br.omega):6d} {counts['lin']:5d} "
+            fr = (f"{statistics.median(times):6.2f}s ({statistics.median(cpus):5.2f}s) {len(br.omega):6d} "
+                  f"{counts['lin']:5d} "
                   f"{counts['chord']:5d} {rng:>10} {sps}" + ("" if br.complete else " (incomplete)"))
             if len(times) > 1:
                 fr += f"  [runs: {', '.join(f'{t:.1f}' for t in times)} s]"
         tc, tw = statistics.median(cold) * 1e3, statistics.median(warm) * 1e3
-        print(f"{model.disc.degree:3d} {model.disc.axial_degree:3d} {model.n:4d} | {t_compile:7.2f}s | "
-              f"{orb.ntst:4d} {tc:7.1f}ms {tw:7.1f}ms | {fr}", flush=True)
+        cc, cw = statistics.median(cold_cpu) * 1e3, statistics.median(warm_cpu) * 1e3
+        print(f"{model.disc.degree:3d} {model.disc.axial_degree:3d} {model.n:4d} | {t_compile:5.2f}s "
+              f"({c_compile:5.2f}s) | {orb.ntst:4d} {tc:7.1f}ms ({cc:6.1f}ms) {tw:7.1f}ms ({cw:6.1f}ms) "
+              f"| {fr}", flush=True)
+
+
+def _cpu(children: bool = False) -> float:
+    """CPU time of this process (and, with ``children``, of its finished child processes:
+    the C compiler's)."""
+    t = os.times()
+    return t.user + t.system + ((t.children_user + t.children_system) if children else 0.0)
 
 
 if __name__ == "__main__":

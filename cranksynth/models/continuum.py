@@ -177,7 +177,7 @@ class DistributedRodModel(Model):
         :mod:`cranksynth.sensitivity` from the node functions, assembled by BLAS)."""
         # the stage blocks with the fewest parameter columns (a frequency response's: omega)
         blocks = self.stage_block_evaluator(count, (self.np - 1,))
-        return StageSeconds(self.disc, PARAMETERS, self.shear_damping, blocks, "second_" + c_name(self.name))
+        return StageSeconds(blocks, "second_" + c_name(self.name))
 
     def stage_value_function(self) -> ca.Function:
         """The right-hand side alone, structured as the stage block

@@ -148,6 +148,7 @@ class StageBlocks:
 
     def __init__(self, disc: D.Discretization, order: tuple[str, ...], shear_damping: bool,
                  columns: tuple[int, ...] | None, count: int, name: str) -> None:
+        self.disc, self.order, self.shear_damping = disc, order, shear_damping
         self.d = d = disc.n_dof
         self.n = n = 2 * d
         self.nc = nc = len(order) if columns is None else len(columns)
@@ -270,23 +271,20 @@ class StageSeconds:
     over all nodes of all points, chained in numpy through ``Y_k = B_k q``,
     ``Y_k' = B_k V s``, a_F(t, p) (:func:`~.distributed.outer_second_function`)
     and v(p).  For the 96 stage points of 24 intervals at degree 10 that is
-    about 10 ms against 140 ms for the graph's reverse sweep.
+    6 ms of CPU against 125 ms for the graph's reverse sweep.
 
     Parameters
     ----------
-    disc : Discretization
-    order : tuple of str
-        The order of the parameter vector.
-    shear_damping : bool
     blocks : StageBlocks
-        The same rod's stage blocks at the ``count`` points (any parameter
-        columns: only the force Jacobians and the outer map are used).
+        The rod's stage blocks at the ``count`` points (its discretization,
+        parameter order and shear damping; any parameter columns: only the
+        force Jacobians and the outer map are used).
     name : str
         Prefix of the compiled functions' names (the disk cache's key includes their graphs).
     """
 
-    def __init__(self, disc: D.Discretization, order: tuple[str, ...], shear_damping: bool,
-                 blocks: StageBlocks, name: str) -> None:
+    def __init__(self, blocks: StageBlocks, name: str) -> None:
+        disc, order, shear_damping = blocks.disc, blocks.order, blocks.shear_damping
         self.blocks = blocks
         self.count = count = blocks.count
         self.d, self.n, self.np = disc.n_dof, disc.n_state, len(order)
