@@ -30,11 +30,11 @@ _warned = False
 
 #: Generated C code above this size (bytes) is compiled at -O1, below it at -O2.
 #: For the large graphs (the distributed rod's stage parts, 206-268 kB, the
-#: two-mode Galerkin rod's condensed interval function, 508 kB) -O1 runs as fast
-#: as -O2 (4.1 against 4.3 ms for the parts at 96 points, 0.21 against 0.22 ms
-#: for the Galerkin function at 24 intervals) and compiles in half to two thirds
-#: of the time (0.50 against 0.94 s, 2.2 against 3.3 s of CPU); for smaller ones
-#: -O2 pays (the printed rod's condensed function, 116 kB: 103 against 112 us).
+#: two-mode Galerkin rod's condensed interval function, 508 kB) -O1 runs within
+#: 2 % of -O2 (3.45 against 3.38 ms for the parts at 96 points, 0.21 against
+#: 0.22 ms for the Galerkin function at 24 intervals) and compiles in half to two
+#: thirds of the time (0.50 against 0.94 s, 2.2 against 3.3 s of CPU); for smaller
+#: ones -O2 pays (the printed rod's condensed function, 116 kB: 103 against 112 us).
 O1_ABOVE = 150_000
 
 

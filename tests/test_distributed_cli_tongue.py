@@ -5,7 +5,7 @@ References: the API on the same input (``cs.tongue``, ``cs.modal_convergence``: 
 must give its numbers bit for bit, it runs the same computation), the Floquet multiplier -1 of
 an orbit computed directly at a point of a PD curve (what a period doubling is), each model's
 ``check_value`` (the domain it enforces) and the default rules written out here.  A PD curve of
-the distributed rod costs seconds a point (docs/distributed.md 8.4), so the command runs against
+the distributed rod costs tenths of a second a point (docs/distributed.md 8.4), so the command runs against
 the API only with ``CRANKSYNTH_FULL=1``; the default run checks the argument paths and runs the
 default eta tongue of a degree-6 rod for one step each way.
 """

@@ -784,7 +784,7 @@ def tongue(design, parameter: str = "xi", bounds: tuple[float, float] | None = N
         parametric resonance).
     options : TongueOptions, optional
         ``max_steps`` bounds each direction of the curve (and so its cost:
-        seconds a point for the distributed rod, docs/distributed.md 8.4).
+        tenths of a second a point for the distributed rod, docs/distributed.md 8.4).
     omega : (float, float), optional
         Bounds of Omega; default (0.3 near, 1.8 near).
     progress : callable, optional

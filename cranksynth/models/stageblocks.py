@@ -24,6 +24,11 @@ about 8e6 multiply-adds in all for the shipped one-mode rod, against the
 compiled graph's sparse products.  The rest of the block (node functions,
 boundary terms, the outer map and the parameter and time columns) comes from
 one compiled CasADi function (:func:`~.distributed.stage_parts_function`).
+
+:class:`StageSeconds` gives the sensitivities' second derivatives the same way:
+the gradient of ``W : df/dx`` at every point from a node-level function mapped over
+all nodes, its weights ``B_k A B_k^T`` by the transposed field-pair products
+(:meth:`Assembly.transpose`).
 """
 
 from __future__ import annotations

@@ -173,8 +173,8 @@ def tongue_result(design, scales, parameter: str = "xi", value_range=None, near:
     ----------
     max_steps : int, optional
         Steps of each direction of the curve, 1..200000 (default
-        ``TongueOptions.max_steps``, 2000): the curve's cost (seconds a point for the
-        distributed rod).
+        ``TongueOptions.max_steps``, 2000): the curve's cost (tenths of a second a point
+        for the distributed rod).
     progress : callable, optional
         Called with Omega after each accepted step of the curve.
 
