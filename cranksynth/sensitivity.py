@@ -24,6 +24,7 @@ collocation system (docs/numerics.md section 5):
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
 
@@ -98,7 +99,7 @@ def _stage_second_mapped(model: Model, count: int) -> ca.Function:
 
 
 @cache
-def _stage_seconds(model: Model, count: int):
+def _stage_seconds(model: Model, count: int) -> Callable[..., np.ndarray] | None:
     """The model's own evaluator of :func:`stage_second_function` at ``count`` points
     (``stage_second_evaluator``: the distributed rod's, by node functions and BLAS), or None."""
     make = getattr(model, "stage_second_evaluator", None)

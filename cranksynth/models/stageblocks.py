@@ -227,6 +227,8 @@ class StageBlocks:
 @cache
 def _second(kind: str, disc: D.Discretization, order: tuple[str, ...], shear_damping: bool,
             name: str) -> ca.Function:
+    """The compiled node ("node"), boundary ("boundary") or outer-map ("outer") gradient
+    function of :class:`StageSeconds`."""
     if kind == "node":
         return compiled(D.node_second_function(order, shear_damping, f"{name}_node"))
     if kind == "boundary":
