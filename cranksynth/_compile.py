@@ -5,8 +5,8 @@ about 10 us per interval; the same graph compiled by a C compiler runs about
 ten times faster, and it is the inner loop of every Newton step.  The C code
 is generated once per graph and compiled into a shared library kept under
 ``$CRANKSYNTH_CACHE`` (default ``~/.cache/cranksynth``), keyed by a hash of the
-serialized graph, the CasADi version and the compiler flags, so later
-processes load it in milliseconds.
+serialized graph and the CasADi version, so later processes load it in
+milliseconds.
 
 Set ``CRANKSYNTH_JIT=0`` to use the virtual machine instead.  If no C
 compiler works, the virtual machine is used and a warning says so once (the
@@ -71,8 +71,9 @@ def compiled(f: ca.Function) -> ca.Function:
                           "machine", RuntimeWarning, stacklevel=2)
             _warned = True
         return f
-    flags = f"-O1 above {O1_ABOVE}, else -O2"          # the rule, part of the key
-    key = hashlib.sha256((ca.__version__ + flags + f.serialize()).encode()).hexdigest()[:20]
+    # the optimization level is not part of the key: -O1 and -O2 (no fast-math) give the
+    # same IEEE arithmetic, so a library built at either serves
+    key = hashlib.sha256((ca.__version__ + f.serialize()).encode()).hexdigest()[:20]
     name = f.name()
     d = cache_dir()
     lib = d / f"{name}_{key}.so"
