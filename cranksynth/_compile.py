@@ -71,8 +71,8 @@ def compiled(f: ca.Function) -> ca.Function:
                           "machine", RuntimeWarning, stacklevel=2)
             _warned = True
         return f
-    # the optimization level is not part of the key: -O1 and -O2 (no fast-math) give the
-    # same IEEE arithmetic, so a library built at either serves
+    # the optimization level is not part of the key: a library built at -O1 or -O2 (no
+    # fast-math at either) computes the same function, so either serves
     key = hashlib.sha256((ca.__version__ + f.serialize()).encode()).hexdigest()[:20]
     name = f.name()
     d = cache_dir()
