@@ -432,7 +432,9 @@ def period_doubled_branch(point: SpecialPoint, omega: tuple[float, float] | None
     x2 = np.vstack([x1, x1])
     K2 = 2.0 * np.vstack([K1, K1])
     p = np.asarray(cfg.vector(orb.omega), float)
-    lin = problem.system.linearize(x2, K2, p)
+    # the mesh maps only (Phi, B): the problem's own columns, whose stage evaluation the
+    # branch compiles anyway (a structured model's all-column variant would be one more)
+    lin = problem.system.linearize(x2, K2, p, problem.free)
     Ps, _ = floquet.affine_prefix(lin.Phi, np.zeros((2 * N, n)))
     ev, evec = np.linalg.eig(orb.monodromy)
     i = int(np.argmin(np.abs(ev + 1.0)))
