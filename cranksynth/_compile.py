@@ -28,6 +28,19 @@ import casadi as ca
 
 _warned = False
 
+#: Generated C code above this size (bytes) is compiled at -O1, below it at -O2.
+#: For the large graphs (the distributed rod's stage parts, 206-268 kB, the
+#: two-mode Galerkin rod's condensed interval function, 508 kB) -O1 runs within
+#: 2 % of -O2 (3.45 against 3.38 ms for the parts at 96 points, 0.21 against
+#: 0.22 ms for the Galerkin function at 24 intervals) and compiles in half to two
+#: thirds of the time (0.50 against 0.94 s, 2.2 against 3.3 s of CPU); for smaller
+#: ones -O2 pays (the printed rod's condensed function, 116 kB: 103 against 112 us).
+O1_ABOVE = 150_000
+
+
+def _flags(csize: int) -> list[str]:
+    return ["-O1" if csize > O1_ABOVE else "-O2", "-fPIC", "-shared"]
+
 
 def cache_dir() -> Path:
     base = os.environ.get("CRANKSYNTH_CACHE") or os.path.join(
@@ -58,6 +71,8 @@ def compiled(f: ca.Function) -> ca.Function:
                           "machine", RuntimeWarning, stacklevel=2)
             _warned = True
         return f
+    # the optimization level is not part of the key: a library built at -O1 or -O2 (no
+    # fast-math at either) computes the same function, so either serves
     key = hashlib.sha256((ca.__version__ + f.serialize()).encode()).hexdigest()[:20]
     name = f.name()
     d = cache_dir()
@@ -71,7 +86,7 @@ def compiled(f: ca.Function) -> ca.Function:
                 cg.add(f)
                 cg.generate(tmp + os.sep)
                 out = Path(tmp) / f"{name}.so"
-                subprocess.run([cc, "-O2", "-fPIC", "-shared", str(cfile), "-o", str(out), "-lm"],
+                subprocess.run([cc, *_flags(cfile.stat().st_size), str(cfile), "-o", str(out), "-lm"],
                                check=True, capture_output=True, timeout=300)
                 os.replace(out, lib)   # atomic: concurrent processes never see half a file
         except (OSError, subprocess.SubprocessError) as exc:

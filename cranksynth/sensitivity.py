@@ -14,14 +14,17 @@ collocation system (docs/numerics.md section 5):
   CasADi evaluation per interval (``_second_function``), exact, no finite
   differences; for large models (the stagewise collocation path) one per
   stage point of the right-hand side's Jacobian contracted with a weight
-  matrix (``stage_second_function``), chained through the stage states, the
-  period and the stage times in numpy;
+  matrix (``stage_second_function``, or the model's own
+  ``stage_second_evaluator``: the distributed rod's node functions and BLAS
+  products, :class:`~cranksynth.models.stageblocks.StageSeconds`), chained
+  through the stage states, the period and the stage times in numpy;
 * the location of a special point: ``E = [G; psi] = 0`` in (X, Omega), so
   ``dOmega*/dp`` comes from a 3 x 3 condensed solve.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
 
@@ -31,6 +34,7 @@ import numpy as np
 from . import floquet
 from ._compile import c_name, compiled
 from ._gauss import basis_coefficients, integrated_basis
+from ._util.blas import single_threaded
 from .collocation import (
     Linearization,
     System,
@@ -72,6 +76,9 @@ def stage_second_function(model: Model) -> ca.Function:
     graph per stage point.  A structured model's Jacobian is its assembled
     MX graph (``stage_block_function``), whose reverse derivative CasADi
     builds from the per-node functions' own; others' from the SX expression.
+    A model with ``stage_second_evaluator`` (the distributed rod) computes the
+    same gradients faster (:func:`_stagewise_second` uses it); this graph stays
+    its reference (tests/test_distributed_response.py).
     """
     n, npar = model.n, model.np
     if structured(model):
@@ -92,13 +99,23 @@ def _stage_second_mapped(model: Model, count: int) -> ca.Function:
     return stage_second_function(model).map(f"stage_second_{count}", "serial", count, [2], [])
 
 
+@cache
+def _stage_seconds(model: Model, count: int) -> Callable[..., np.ndarray] | None:
+    """The model's own evaluator of :func:`stage_second_function` at ``count`` points
+    (``stage_second_evaluator``: the distributed rod's, by node functions and BLAS), or None."""
+    make = getattr(model, "stage_second_evaluator", None)
+    return make(count) if callable(make) else None
+
+
 def _stagewise_second(system: System, x: np.ndarray, K: np.ndarray, p: np.ndarray, Lam: np.ndarray,
-                      Gam: np.ndarray) -> np.ndarray:
-    """grad_z [Lam : Rx - Gam : RK] per interval, z = (x_j, K_j, p), from the stage points.
+                      B: np.ndarray) -> np.ndarray:
+    """grad_z [Lam : Rx - Gam : RK] per interval, z = (x_j, K_j, p), from the stage points,
+    with Gam = Lam B^T (B: the linearization's dK/dx, (N, nm, n)).
 
     With R_i = K_i - P f(t_i, X_i, p), Rx_i = -P f_x,i and RK_il = delta_il I -
     P h a_il f_x,i the contraction is sum_i W_i : f_x(t_i, X_i, p) (a constant
-    dropped), W_i = P (-Lam_i + h sum_l a_il Gam_il).  Its gradient: d/dx_j =
+    dropped), W_i = P (-Lam_i + h sum_l a_il Gam_il) = P (-Lam_i + h Lam_i
+    (sum_l a_il B_l)^T) (Gam itself, (nm)^2 per interval, is not formed).  Its gradient: d/dx_j =
     sum_i g_i, d/dK_l = h sum_i a_il g_i (g_i the gradient in the stage state
     X_i = x_j + h sum_l a_il K_l), d/dp_k = sum_i dpsi_i/dp_k, and for omega,
     on which the period P = 2 pi k/omega and the stage times t_i = P (tau + c_i
@@ -112,14 +129,18 @@ def _stagewise_second(system: System, x: np.ndarray, K: np.ndarray, p: np.ndarra
     P = system.period(omega)
     A = system.A
     Lam4 = Lam.reshape(N, m, n, n)
-    Gam5 = Gam.reshape(N, m, n, m, n)
-    W = P * (-Lam4 + h[:, None, None, None] * np.einsum("il,jialb->jiab", A, Gam5))     # (N, m, n, n)
+    AB = (A @ B.reshape(N, m, n * n)).reshape(N, m, n, n)                              # sum_l a_il B_l
+    W = P * (-Lam4 + h[:, None, None, None] * (Lam4 @ np.swapaxes(AB, 2, 3)))          # (N, m, n, n)
     X = x[:, None, :] + h[:, None, None] * np.einsum("il,jln->jin", A, K.reshape(N, m, n))
     ts = P * (tau[:, None] + system.c[None, :] * h[:, None])                           # (N, m)
-    F = _stage_second_mapped(system.model, N * m)
-    # W enters column-major: per point its transpose in C order
-    Wc = np.ascontiguousarray(np.transpose(W, (0, 1, 3, 2))).reshape(N * m * n, n).T
-    out = np.asarray(F(ts.reshape(1, -1), X.reshape(-1, n).T, p, Wc)).T.reshape(N, m, 2 + n + npar)
+    ev = _stage_seconds(system.model, N * m)
+    if ev is not None:
+        out = ev(ts.ravel(), X.reshape(-1, n), p, W.reshape(N * m, n, n)).reshape(N, m, 2 + n + npar)
+    else:
+        F = _stage_second_mapped(system.model, N * m)
+        # W enters column-major: per point its transpose in C order
+        Wc = np.ascontiguousarray(np.transpose(W, (0, 1, 3, 2))).reshape(N * m * n, n).T
+        out = np.asarray(F(ts.reshape(1, -1), X.reshape(-1, n).T, p, Wc)).T.reshape(N, m, 2 + n + npar)
     psi, gx, gp, gt = out[..., 0], out[..., 1:1 + n], out[..., 1 + n:1 + n + npar], out[..., -1]
     dx = gx.sum(axis=1)
     dK = (h[:, None, None] * np.einsum("il,jin->jln", A, gx)).reshape(N, m * n)
@@ -169,10 +190,10 @@ def monodromy_partials(system: System, lin: Linearization, x: np.ndarray, K: np.
     W = np.transpose(Ls, (0, 2, 1)) @ dgdM[None] @ np.transpose(Ps, (0, 2, 1))
     hBW = system.mesh.h[:, None, None] * (system.Bmat.T[None] @ W)     # (N, nm, n)
     Lam = lin.stage_solve_transposed(hBW)                             # RK^-T (h B^T W)
-    Gam = Lam @ np.transpose(lin.B, (0, 2, 1))                        # (N, nm, nm)
     if system.stagewise:
-        g = -_stagewise_second(system, x, K, np.asarray(p, float), Lam, Gam)
+        g = -_stagewise_second(system, x, K, np.asarray(p, float), Lam, lin.B)
     else:
+        Gam = Lam @ np.transpose(lin.B, (0, 2, 1))                    # (N, nm, nm)
         F = _second_mapped(system.model, system.ncol, N)
         # mapped inputs are the per-interval matrices side by side
         Lam_in = np.concatenate(list(Lam), axis=1)
@@ -262,6 +283,7 @@ def orbit_linearization(orbit):
     return system, system.linearize(x, K, p), x, K, p
 
 
+@single_threaded
 def monodromy_function_gradient(orbit, kind: str | np.ndarray) -> np.ndarray:
     """d g(M) / dp along the orbit family, g in {"trace", "det", "LP", "PD"},
     or any smooth g given by its derivative ``dg/dM`` (an n x n array).
@@ -275,6 +297,7 @@ def monodromy_function_gradient(orbit, kind: str | np.ndarray) -> np.ndarray:
     return total_derivative(lin, cond, part)
 
 
+@single_threaded
 def spectral_radius_gradient(orbit) -> tuple[float, np.ndarray]:
     """The spectral radius |lambda_1| of the monodromy and its gradient over p.
 
@@ -296,6 +319,7 @@ def spectral_radius_gradient(orbit) -> tuple[float, np.ndarray]:
     return float(abs(lam)), monodromy_function_gradient(orbit, G)
 
 
+@single_threaded
 def special_point_gradient(point) -> np.ndarray:
     """dOmega*/dp of a located LP or PD (over the model's parameters; omega entry 0).
 
@@ -330,6 +354,7 @@ def harmonic_weights(mesh_tau: np.ndarray, mesh_h: np.ndarray, ncol: int, n: int
     return A[n], B[n]
 
 
+@single_threaded
 def harmonic_gradient(orbit, n: int, weights: np.ndarray | None = None) -> tuple[float, np.ndarray]:
     """Amplitude 2|c_n| of the n-th harmonic and its gradient over p.
 
@@ -354,6 +379,7 @@ def harmonic_gradient(orbit, n: int, weights: np.ndarray | None = None) -> tuple
     return float(amp), grad
 
 
+@single_threaded
 def amplitude_gradient(orbit) -> tuple[float, np.ndarray]:
     """max |y| of the primary output and its gradient over p (envelope theorem
     at the maximizer).

@@ -1,8 +1,10 @@
 """The distributed rod's frequency response: the mesh adapted to the period along the branch,
-the Newton-chord corrector and its residual-only evaluation (docs/distributed.md 8.2).
+the Newton-chord corrector and its residual-only evaluation, and the second derivatives of
+its stage blocks (docs/distributed.md 8.2).
 
-Independent references: the stage blocks and the full linearization the chord's shortcuts
-replace (the same quantities computed the long way), and orbits and special points on one
+Independent references: the stage blocks, their second derivatives and the full
+linearization the shortcuts replace (the same quantities computed the long way: the
+compiled graphs, their reverse derivative), and orbits and special points on one
 fixed mesh finer than any the adapted branch uses (the mesh of the lowest speed, as the
 response was computed before the mesh adapted).
 """
@@ -14,8 +16,9 @@ import pytest
 
 import cranksynth as cs
 from cranksynth import collocation as co
+from cranksynth import sensitivity as se
 from cranksynth._compile import compiled
-from cranksynth.continuation.options import ContinuationOptions
+from cranksynth.continuation.options import ContinuationOptions, TongueOptions
 
 #: The default rod (tests/rods.py, Design.from_physical(..., model="distributed")), rounded.
 ROD = dict(S=0.5, xi=0.01, mu2=0.02, eta=0.00231, alpha2=3.06, alpha3=1.0)
@@ -54,6 +57,52 @@ def test_blas_assembled_stage_blocks_are_the_compiled_graphs():
         scale = np.maximum(np.abs(ref).max(axis=(0, 1)), 1e-300)                # per column
         assert np.max(np.abs(got - ref).max(axis=(0, 1)) / scale) <= 1e-13
     assert co.stage_evaluator(model, count, None).__class__.__name__ == "StageBlocks"
+
+
+def test_node_function_second_derivatives_are_the_compiled_graphs_reverse_sweep():
+    """The sensitivities' gradients of W : df/dx (models/stageblocks.StageSeconds: node
+    functions mapped over all nodes, weights by the transposed Khatri-Rao products) against
+    the reverse derivative of the compiled MX graph (sensitivity.stage_second_function,
+    the reference kept for it): every column to rounding, at states with deflections of a
+    tenth of the rod (where the geometric nonlinearity counts) and random weights."""
+    model = cs.models.distributed_rod(1)
+    rng = np.random.default_rng(11)
+    F = se.stage_second_function(model)
+    count = 5
+    ev = model.stage_second_evaluator(count)
+    for omega, amp in ((1.3, 1e-2), (2.1, 1e-1)):
+        p = np.asarray(model.at(**ROD).vector(omega), float)
+        t = rng.uniform(0, 5, count)
+        x = amp * rng.standard_normal((count, model.n))
+        W = rng.standard_normal((count, model.n, model.n))
+        ref = np.stack([np.asarray(F(t[i], x[i], p, W[i])).ravel() for i in range(count)])
+        got = ev(t, x, p, W)
+        assert got.shape == ref.shape == (count, 2 + model.n + model.np)
+        scale = np.maximum(np.abs(ref).max(axis=0), 1e-300)                       # per column
+        assert np.max(np.abs(got - ref).max(axis=0) / scale) <= 1e-12
+    assert se._stage_seconds(model, 96).__class__.__name__ == "StageSeconds"
+
+
+@pytest.mark.slow
+def test_a_short_tongue_is_the_one_the_graphs_second_derivatives_give(monkeypatch):
+    """A step each way of the default rod's PD curve in (Omega, xi) with the node-function
+    second derivatives and with the compiled graph's reverse sweep (the reference path,
+    ``stage_second_function``): the same points to 1e-9.  (Later steps need not be the
+    same: their size follows the corrector's iteration count, 3 to 7 there, and the
+    rounding of either path can change it by one.)"""
+    system = rod(10)
+    opts = TongueOptions(max_steps=1)
+
+    def curve():
+        return cs.tongue(system, "xi", bounds=(0.0, 0.0125), omega=(1.7878, 2.2623), options=opts)
+
+    new = curve()
+    monkeypatch.setattr(se, "_stage_seconds", lambda model, count: None)
+    ref = curve()
+    assert new.values.shape == ref.values.shape == (3,)
+    assert np.max(np.abs(new.values - ref.values)) <= 1e-9
+    assert np.max(np.abs(new.omega - ref.omega)) <= 1e-9
+    assert np.max(np.abs(new.x0 - ref.x0)) <= 1e-9 * np.max(np.abs(ref.x0))
 
 
 def test_residuals_and_the_cached_stage_solve_equal_the_linearizations():
@@ -131,3 +180,29 @@ def test_adapt_mesh_option_is_checked_and_an_explicit_mesh_stays_fixed():
     # the single-mode model keeps its one mesh (its numbers are golden)
     br1 = cs.frequency_response(cs.case(5), omega=(0.3, 0.7))
     assert br1.states.ndim == 3 and br1.states.shape[1] == 53
+
+
+def test_a_branch_rebuilds_its_orbits_with_one_blas_thread(monkeypatch):
+    """Branch.orbit linearizes the point's many small blocks: with OpenBLAS's threads
+    competing for busy cores one linearization of the default rod took 0.3 to 0.7 s
+    instead of 20 ms (the distributed report's harmonics section).  It runs with one thread
+    and restores the caller's count."""
+    from cranksynth._util import blas
+
+    libs = blas._libraries()
+    if not libs or max(g() for g, _ in libs) < 2:
+        pytest.skip("no multithreaded OpenBLAS loaded")
+    br = cs.frequency_response(cs.Design(S=0.5, xi=0.01, mu2=0.02), omega=(0.5, 0.6))
+    seen = []
+    linearize = co.System.linearize
+
+    def recording(self, *a, **kw):
+        seen.append(max(g() for g, _ in libs))
+        return linearize(self, *a, **kw)
+
+    monkeypatch.setattr(co.System, "linearize", recording)
+    before = [g() for g, _ in libs]
+    orb = br.orbit(len(br) // 2)
+    assert seen == [1]
+    assert [g() for g, _ in libs] == before
+    assert abs(orb.omega - br.omega[len(br) // 2]) == 0.0

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._util.blas import single_threaded
 from ..collocation import PeriodicOrbit, build_orbit, collocation_system
 from .options import ContinuationOptions
 
@@ -202,6 +203,7 @@ class Branch:
             return self.design
         return self.design.replace(**{self.parameter: float(self.values[i])})
 
+    @single_threaded
     def orbit(self, i: int) -> PeriodicOrbit:
         """Rebuild the PeriodicOrbit of point i (multipliers recomputed)."""
         i = int(i) % len(self)
@@ -210,7 +212,10 @@ class Branch:
         ncol = self.stages[i].shape[1] // n
         system = collocation_system(d.model, ncol, ntst, self.k)
         p = np.asarray(d.vector(self.omega[i]), float)
-        lin = system.linearize(self.states[i], self.stages[i], p)
+        # the multipliers need the state Jacobian only: with the omega column alone a
+        # structured model (the distributed rod) evaluates its stage blocks with the
+        # variant every frequency response has compiled, not one of all columns
+        lin = system.linearize(self.states[i], self.stages[i], p, (d.model.np - 1,))
         return build_orbit(system, d, float(self.omega[i]), self.states[i], self.stages[i], lin,
                            [lin.residual_norm(system.period(p[-1]))], 0, self.options.collocation)
 

@@ -44,7 +44,7 @@ from . import distributed as D
 from .base import Model, check_in_domain
 from .rod import DOMAIN_WHY, MU2_MAX, OMEGA_MAX, XI_MAX
 from .slider import SliderForce
-from .stageblocks import StageBlocks
+from .stageblocks import StageBlocks, StageSeconds
 
 #: Parameter order of the toolkit model (omega last, as every model has it).
 #: ``offset`` is the piston-pin offset e/L (cranksynth.models.slider for its sign).
@@ -212,6 +212,14 @@ class DistributedRodModel(Model):
         tag = "" if columns is None else "_p" + "_".join(map(str, columns))
         name = "parts_" + c_name(self.name) + tag
         return StageBlocks(self.disc, PARAMETERS, self.shear_damping, columns, count, name, self.slider_force)
+
+    def stage_second_evaluator(self, count: int) -> StageSeconds:
+        """The gradients of weighted stage Jacobians ``W : df/dx`` at ``count`` points
+        (:class:`~cranksynth.models.stageblocks.StageSeconds`: the second derivatives of
+        :mod:`cranksynth.sensitivity` from the node functions, assembled by BLAS)."""
+        # the stage blocks with the fewest parameter columns (a frequency response's: omega)
+        blocks = self.stage_block_evaluator(count, (self.np - 1,))
+        return StageSeconds(blocks, "second_" + c_name(self.name))
 
     def stage_value_function(self) -> ca.Function:
         """The right-hand side alone, structured as the stage block
