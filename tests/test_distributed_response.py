@@ -59,19 +59,25 @@ def test_blas_assembled_stage_blocks_are_the_compiled_graphs():
     assert co.stage_evaluator(model, count, None).__class__.__name__ == "StageBlocks"
 
 
-def test_node_function_second_derivatives_are_the_compiled_graphs_reverse_sweep():
+@pytest.mark.parametrize("machine", ["plain", "offset and slider force"])
+def test_node_function_second_derivatives_are_the_compiled_graphs_reverse_sweep(machine):
     """The sensitivities' gradients of W : df/dx (models/stageblocks.StageSeconds: node
     functions mapped over all nodes, weights by the transposed Khatri-Rao products) against
     the reverse derivative of the compiled MX graph (sensitivity.stage_second_function,
     the reference kept for it): every column to rounding, at states with deflections of a
-    tenth of the rod (where the geometric nonlinearity counts) and random weights."""
-    model = cs.models.distributed_rod(1)
+    tenth of the rod (where the geometric nonlinearity counts) and random weights; also
+    with a pin offset and a slider force (docs/slider-force.md)."""
+    if machine == "plain":
+        model, rod_values = cs.models.distributed_rod(1), ROD
+    else:
+        force = cs.SliderForce(crank_angle_deg=[0, 90, 180, 270, 360], force=[0.01, 0.03, 0.0, 0.02, 0.01])
+        model, rod_values = cs.models.distributed_rod(1, slider_force=force), {**ROD, "offset": 0.05}
     rng = np.random.default_rng(11)
     F = se.stage_second_function(model)
     count = 5
     ev = model.stage_second_evaluator(count)
     for omega, amp in ((1.3, 1e-2), (2.1, 1e-1)):
-        p = np.asarray(model.at(**ROD).vector(omega), float)
+        p = np.asarray(model.at(**rod_values).vector(omega), float)
         t = rng.uniform(0, 5, count)
         x = amp * rng.standard_normal((count, model.n))
         W = rng.standard_normal((count, model.n, model.n))
