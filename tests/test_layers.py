@@ -18,7 +18,7 @@ PKG = Path(__file__).resolve().parents[1] / "cranksynth"
 #: Layer of each module (the first matching prefix wins); see docs/architecture.md.
 LAYERS = [
     (0, ("errors", "special", "files", "_version", "_gauss", "_compile", "_util")),
-    (1, ("models", "model", "params", "cases")),
+    (1, ("models", "model", "params", "cases", "ranges")),
     (2, ("floquet", "simulate", "collocation")),
     (3, ("sensitivity", "continuation", "stress")),
     (4, ("mms", "certificates", "modal")),

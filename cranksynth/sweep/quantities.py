@@ -45,6 +45,7 @@ from ..collocation import CollocationOptions, PeriodicOrbit, intervals_for, peri
 from ..continuation import IntervalStatus, instability_width
 from ..errors import ConvergenceError, ParameterError, check_omega, check_positive
 from ..params import Scales
+from ..ranges import superharmonic
 from ..sensitivity import (
     harmonic_gradient,
     monodromy_function_gradient,
@@ -87,8 +88,9 @@ SCAN_POINTS = 61
 
 
 def peak_band(order: int) -> tuple[float, float]:
-    """The default band of the order-k superharmonic peak: (0.85/k, 1.15/k)."""
-    return 0.85 / order, 1.15 / order
+    """The default band of the order-k superharmonic peak of a rod whose first natural
+    frequency is 1: (0.85/k, 1.15/k), the window of :func:`cranksynth.ranges.superharmonic`."""
+    return superharmonic(order, None).window
 
 
 def interval_mesh(system: Any, near: float, omega_range: tuple[float, float]) -> CollocationOptions:

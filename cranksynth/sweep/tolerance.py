@@ -52,8 +52,10 @@ from .._util.tables import check_keys
 from ..collocation import periodic_orbit
 from ..continuation import IntervalStatus, instability_width
 from ..errors import ConvergenceError, ParameterError, check_finite, check_int, check_omega, check_positive
+from ..modal import natural_frequencies
 from ..params import DISTRIBUTED, PHYSICAL_DISTRIBUTED, Design, distributed_section
 from ..params import ROD_KEYS as FILE_ROD_KEYS
+from ..ranges import RESONANCES, Resonance, resonance, superharmonic
 from ..sensitivity import (
     amplitude_gradient,
     harmonic_gradient,
@@ -68,14 +70,13 @@ from .quantities import (
     STRESS_SCALES,
     band_peak,
     bending_gradient,
-    peak_band,
     response_stress,
 )
 from .result import SweepResult
 from .stats import describe, linear_fit, wilson_interval
 from .tasks import STATUS_CODES, Task
 
-__all__ = ["GROUP_NAMES", "Limit", "Physical", "SECTION_TOLERANCES", "SI_TOLERANCES", "Tolerance",
+__all__ = ["GROUP_NAMES", "Limit", "Physical", "SECTION_TOLERANCES", "SI_TOLERANCES", "Search", "Tolerance",
            "ToleranceStudy",
            "parse_limit", "parse_tolerance", "physical_rod", "tolerance_study"]
 
@@ -579,6 +580,11 @@ class ToleranceStudy:
         ``h{k}_peak``, ``h{k}_omega``: the order-k band).  A sample whose
         value was not found inside it (an end beyond the range, a peak at an
         end of the band) has none (:meth:`found`).
+    searches : tuple of Search
+        Where the parametric interval and each superharmonic peak were searched
+        (:mod:`cranksynth.ranges`' windows from the operating speed and the rod's first
+        natural frequency), or why one was not: a resonance far above the operating
+        speed is not searched, and its quantities are not in the study.
     """
 
     design: Any
@@ -598,6 +604,7 @@ class ToleranceStudy:
     timings: dict = field(default_factory=dict)
     si_draws: dict = field(default_factory=dict)
     windows: dict = field(default_factory=dict)
+    searches: tuple = ()
     _arrays: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def _array(self, key: str) -> np.ndarray:
@@ -891,6 +898,7 @@ class ToleranceStudy:
             "truncate": self.truncate, "seed": self.seed, "n": self.n, "failed": self.failures,
             "failures": [f.as_dict() for f in self.samples.failures[:20]],
             "operating": self.operating, "near": self.near, "orders": list(self.orders),
+            "searches": [x.as_dict(self._rpm_per_omega) for x in self.searches],
             "groups": list(self.groups), "quantities": qs, "r2_min": R2_MIN, "validity": VALIDITY,
             "limits": [self.probability(lim) for lim in self.limits] if self.samples.ok.any() else [],
             "timings": dict(self.timings),
@@ -898,6 +906,10 @@ class ToleranceStudy:
                                                     "resumed", "computed", "started", "finished",
                                                     "wall_time_s", "versions", "host", "task")},
         }
+
+    @property
+    def _rpm_per_omega(self) -> float | None:
+        return None if self.physical is None else self.physical.rpm_per_omega
 
     def _validity_notes(self, q: _Quantity) -> list[str]:
         over = self.beyond_validity(q.name)
@@ -927,6 +939,7 @@ class ToleranceStudy:
             op = self.operating
             lines.append("  operating speed: " + (f"{op['rpm']:g} rpm (Omega = {op['omega']:.6g})" if si
                                                   else f"Omega = {op['omega']:.6g}"))
+        lines += ["  " + x.text(self._rpm_per_omega) for x in self.searches]
         for t in self.tolerances:
             unit, f = t.shown
             sym = "+-" if self.distribution == "uniform" else "sigma"
@@ -987,9 +1000,10 @@ def _groups(quantities: Any) -> tuple[str, ...]:
     return tuple(g for g in GROUP_NAMES if g in items)
 
 
-def _orders(orders: Any) -> dict[int, tuple[float, float]]:
+def _orders(orders: Any) -> dict[int, tuple[float, float] | None]:
+    """Order -> the band given (None: the rule's window, :func:`_searches`)."""
     if isinstance(orders, Mapping):
-        out = {}
+        out: dict[int, tuple[float, float] | None] = {}
         for k, band in orders.items():
             k = check_int("orders", k, 2, 16)
             try:
@@ -1002,14 +1016,102 @@ def _orders(orders: Any) -> dict[int, tuple[float, float]]:
         return out
     if isinstance(orders, (str, bytes)) or not isinstance(orders, Sequence):
         raise ParameterError("orders", orders, "superharmonic orders (2, 3, ...) or {order: (lo, hi)}")
-    return {check_int("orders", k, 2, 16): peak_band(check_int("orders", k, 2, 16)) for k in orders}
+    return {check_int("orders", k, 2, 16): None for k in orders}
+
+
+@dataclass(frozen=True)
+class Search:
+    """Where a tolerance study looks for one resonance, or why it does not.
+
+    The windows are those of :mod:`cranksynth.ranges` (the report's rule): each
+    resonance at its multiple of the rod's first natural frequency at rest, with its
+    margin (the parametric interval +-25 % around 2 f1, a superharmonic peak of order k
+    +-15 % around f1 / k); one further above the operating speed than
+    :data:`~cranksynth.ranges.RESONANCE_FACTOR` times it is not searched.
+
+    Attributes
+    ----------
+    resonance : Resonance
+        The resonance (its speed ``omega`` in Omega, its ratio to the operating speed,
+        nan without one; ``studied``: searched).
+    window : (float, float) or None
+        The searched speeds (Omega); None when it is not searched.
+    given : bool
+        Whether the caller gave the place (``near``, an order's band) rather than the rule.
+    """
+
+    resonance: Resonance
+    window: tuple[float, float] | None
+    given: bool = False
+
+    @property
+    def searched(self) -> bool:
+        return self.window is not None
+
+    def text(self, rpm_per_omega: float | None = None) -> str:
+        """One line: where it is searched (rpm for a physical rod), or why it is not."""
+        r = self.resonance
+        if self.window is None:
+            return r.far_text(rpm_per_omega) + ": not searched"
+        f, unit = (rpm_per_omega, "rpm") if rpm_per_omega else (1.0, "Omega")
+        lo, hi = self.window
+        where = ("the band given" if self.given and r.key != "parametric" else
+                 f"+-{r.margin:.0%} around {'near' if self.given else 'it'}")
+        return f"the {r.name} at {r.omega * f:.6g} {unit} is searched in {lo * f:.6g}..{hi * f:.6g} {unit} ({where})"
+
+    def as_dict(self, rpm_per_omega: float | None = None) -> dict:
+        r = self.resonance
+        rpm = (lambda w: w * rpm_per_omega) if rpm_per_omega else (lambda w: None)
+        return {"key": r.key, "name": r.name, "omega": r.omega, "rpm": rpm(r.omega),
+                "ratio": r.ratio, "margin": r.margin, "searched": self.searched, "given": self.given,
+                "window": None if self.window is None else list(self.window),
+                "window_rpm": None if self.window is None or not rpm_per_omega
+                else [rpm(w) for w in self.window], "text": self.text(rpm_per_omega)}
+
+
+def _first_frequency(system: Any) -> float:
+    """The first (transverse) natural frequency of the system at rest, Omega units."""
+    f = natural_frequencies(system, omega=0.0, kind="transverse")
+    if not len(f):
+        raise ParameterError("rod", system.label(), "a system with an oscillatory mode at rest (its first "
+                             "natural frequency places the searched windows); give near and the "
+                             "orders' bands")
+    return float(f[0])
+
+
+def _searches(system: Any, groups: tuple, operating: float | None, near: float | None,
+              orders: dict[int, tuple[float, float] | None]) -> list[Search]:
+    """Where the study looks for the parametric interval and each superharmonic peak:
+    :mod:`cranksynth.ranges`'s windows from the operating speed and the first natural
+    frequency (``near`` and a given band instead where the caller gives them)."""
+    out = []
+    f1 = None
+    if ("instability" in groups and near is None) or any(b is None for b in orders.values()):
+        f1 = _first_frequency(system)
+    if "instability" in groups:
+        key, name, multiple, margin = next(x for x in RESONANCES if x[0] == "parametric")
+        if near is not None:
+            # the caller places it: searched around near with the rule's margin
+            r = Resonance(key, name, near, near / operating if operating else math.nan, True, margin)
+        else:
+            r = resonance(key, name, multiple, margin, operating, f1)
+        out.append(Search(r, r.window if r.studied else None, near is not None))
+    for k, band in orders.items():
+        if band is not None:
+            r = superharmonic(k, operating, 0.5 * (band[0] + band[1]) * k)
+            out.append(Search(Resonance(r.key, r.name, r.omega, r.ratio, True, r.margin), band, True))
+        else:
+            r = superharmonic(k, operating, f1)
+            out.append(Search(r, r.window if r.studied else None))
+    return out
 
 
 def _nominal(system: Any, groups: tuple, omega: float | None, near: float | None,
-             bands: dict[int, tuple[float, float]], stress: dict | None = None) -> tuple[dict, dict, dict]:
+             bands: dict[int, tuple[float, float]], stress: dict | None = None,
+             window: tuple[float, float] | None = None) -> tuple[dict, dict, dict]:
     """The nominal design's quantities, exact gradients and the samples' task parameters
     (``stress``: the rod's SI section, for the distributed rod's own peak stresses; the
-    combined one has no gradient here)."""
+    combined one has no gradient here; ``window``: the instability interval's search range)."""
     names = design_parameters(system)
 
     def grad(g: np.ndarray) -> dict[str, float]:
@@ -1032,7 +1134,7 @@ def _nominal(system: Any, groups: tuple, omega: float | None, near: float | None
                                                           values["peak_bending_t"]))
             params["stress"] = stress
     if "instability" in groups:
-        rng = (near / 2.5, 1.6 * near)
+        rng = tuple(window)
         iv = instability_width(system, near=near, omega=rng)
         values.update(pd1=iv.pd1.omega if iv.pd1 is not None else math.nan,
                       pd2=iv.pd2.omega if iv.pd2 is not None else math.nan, width=float(iv.width),
@@ -1056,7 +1158,7 @@ def _nominal(system: Any, groups: tuple, omega: float | None, near: float | None
 
 def tolerance_study(rod: Any, tolerances: Mapping[str, Any], n: int = 1000, *,
                     distribution: str = "uniform", truncate: float = 3.0, seed: int = 0,
-                    rpm: float | None = None, omega: float | None = None, near: float = 2.0,
+                    rpm: float | None = None, omega: float | None = None, near: float | None = None,
                     orders: Any = (2, 3), quantities: Any = None, limits: Sequence[Any] = (),
                     executor: Any = None, out: Any = None, progress: bool = True,
                     workers: int | None = None, options: SweepOptions | None = None,
@@ -1097,11 +1199,17 @@ def tolerance_study(rod: Any, tolerances: Mapping[str, Any], n: int = 1000, *,
     rpm, omega : float, optional
         The operating speed: crank speed [rpm] (a physical rod) or frequency
         ratio Omega; required for the ``response`` quantities.
-    near : float, default 2.0
-        A speed inside the principal parametric instability interval.
+    near : float, optional
+        A speed inside the principal parametric instability interval (Omega); the
+        interval is searched within +-25 % of it.  By default the search follows
+        :mod:`cranksynth.ranges`: +-25 % around twice the rod's first natural
+        frequency at rest (:func:`cranksynth.natural_frequencies`), and not at all
+        when that is more than ``RESONANCE_FACTOR`` (4) times the operating speed
+        (:attr:`ToleranceStudy.searches` says so; no ``pd1``, ``pd2``, ``width``).
     orders : sequence of int, or dict order -> (lo, hi), default (2, 3)
-        Superharmonic resonances to follow: the order-k peak is looked for in
-        (0.85/k, 1.15/k) unless a band is given.
+        Superharmonic resonances to follow: the order-k peak is looked for within
+        +-15 % of f1 / k (f1: the first natural frequency; not at all when f1 / k is
+        more than 4 times the operating speed), or in the band given.
     quantities : sequence of str, optional
         Groups to compute: ``"response"``, ``"instability"``,
         ``"superharmonic"`` (default all; the response needs a speed).
@@ -1152,7 +1260,7 @@ def tolerance_study(rod: Any, tolerances: Mapping[str, Any], n: int = 1000, *,
     else:
         design, physical = as_system(rod, "rod"), None
     groups = _groups(quantities)
-    bands = _orders(orders) if "superharmonic" in groups else {}
+    asked = _orders(orders) if "superharmonic" in groups else {}
     tols = _tolerances(design, physical, tolerances, distribution, truncate)
     lims = tuple(parse_limit(x) for x in (limits or ()))
     if rpm is not None and omega is not None:
@@ -1168,18 +1276,33 @@ def tolerance_study(rod: Any, tolerances: Mapping[str, Any], n: int = 1000, *,
     elif "response" in groups:
         raise ParameterError("rpm" if physical is not None else "omega", None,
                              "the operating speed (needed for the response quantities)")
-    near_v = check_omega(near, "near") if "instability" in groups else None
+    near_v = check_omega(near, "near") if near is not None and "instability" in groups else None
+    searches = tuple(_searches(design, groups, omega, near_v, asked))
+    rpm_f = physical.rpm_per_omega if physical is not None else None
+    parametric = next((x for x in searches if x.resonance.key == "parametric" and x.searched), None)
+    near_v = None if parametric is None else parametric.resonance.omega
+    bands = {x.resonance.order: x.window for x in searches if x.resonance.order is not None and x.searched}
+    # a resonance far above the operating speed is not searched: its group has nothing to compute
+    wanted = groups
+    groups = tuple(g for g in groups if g == "response" or (g == "instability" and near_v is not None)
+                   or (g == "superharmonic" and bands))
+    if not groups:
+        raise ParameterError("quantities", ",".join(wanted), "a group with something to compute ("
+                             + "; ".join(x.text(rpm_f) for x in searches if not x.searched) + ")")
     known = _catalog(physical, groups, tuple(bands))
     if physical is not None:               # the dimensionless names are there too
         known += _catalog(None, groups, tuple(bands))
     for lim in lims:
         if lim.quantity not in {q.name for q in known}:
+            skipped = [x.text(rpm_f) for x in searches if not x.searched]
             raise ParameterError("limits", lim.text, "a limit on one of "
-                                 + ", ".join(q.name for q in _catalog(physical, groups, tuple(bands))))
+                                 + ", ".join(q.name for q in _catalog(physical, groups, tuple(bands)))
+                                 + (f" ({'; '.join(skipped)})" if skipped else ""))
 
     own = physical is not None and physical.distributed
     values, grads, params = _nominal(design, groups, omega, near_v, bands,
-                                     physical.stress_scales() if own else None)
+                                     physical.stress_scales() if own else None,
+                                     None if parametric is None else parametric.window)
     t1 = time.perf_counter()
     si_draws: dict[str, np.ndarray] = {}
     if own:
@@ -1205,4 +1328,4 @@ def tolerance_study(rod: Any, tolerances: Mapping[str, Any], n: int = 1000, *,
     return ToleranceStudy(design, physical, tols, distribution, truncate, seed, operating, near_v,
                           tuple(bands), groups, values, grads, lims, res,
                           {"nominal_s": t1 - t0, "samples_s": t2 - t1, "total_s": t2 - t0}, si_draws,
-                          windows)
+                          windows, searches)
