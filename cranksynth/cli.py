@@ -765,9 +765,10 @@ COMMANDS["sweep"] = ("evaluate a task over many designs (grid or Monte Carlo), l
 # tolerance
 # ---------------------------------------------------------------------------
 
-def _tolerance_rod(args: argparse.Namespace):
-    """(rod for tolerance_study, the default operating rpm or None): the SI rod of
-    --physical, the dimensionless design of the design flags, or the default study's rod."""
+def _tolerance_rod(args: argparse.Namespace) -> tuple[object, dict, bool]:
+    """(rod for tolerance_study, its operating speed {"rpm": x} or {"omega": x} or {}, whether
+    that speed is the file's own): the SI rod of --physical (and its file's [operating]), the
+    dimensionless design of the design flags, or the default study's rod (at its 3000 rpm)."""
     flags = [getattr(args, k) for k in (*DEFAULT_DESIGN, *DISTRIBUTED_FLAGS, "case")]
     if args.physical is None and all(v is None for v in flags) and args.variant != DISTRIBUTED:
         from .study import DEFAULT_STUDY
@@ -775,12 +776,12 @@ def _tolerance_rod(args: argparse.Namespace):
         rod = dict(DEFAULT_STUDY["rod"])
         if args.variant or DEFAULT_STUDY.get("variant"):
             rod["variant"] = args.variant or DEFAULT_STUDY["variant"]
-        return rod, DEFAULT_STUDY["operating"].get("rpm")
+        return rod, dict(DEFAULT_STUDY["operating"]), False
     # checks --physical (or the flags) in full
     design, _ = design_from_args(args)
     if args.physical is None:
-        return design, None
-    from .study import read_rod_file
+        return design, {}, False
+    from .study import read_rod_file, rod_file_operating
 
     if design.modes > 1:
         raise ParameterError("--modes", design.modes, "1 for the tolerance study of a physical rod ("
@@ -792,7 +793,21 @@ def _tolerance_rod(args: argparse.Namespace):
         raise ParameterError("slider_force", "a table", "no [slider_force] in a tolerance study's rod file",
                              "its samples do not carry the slider force")
     rod["variant"] = design.variant
-    return rod, None
+    return rod, rod_file_operating(args.physical), True
+
+
+def _tolerance_speed(args: argparse.Namespace, speed: dict, own: bool) -> tuple[float | None, float | None]:
+    """(rpm, omega) of the study: --rpm or --omega, else the rod's (its file's [operating]);
+    a flag that differs from the file's operating speed is refused."""
+    given = {k: v for k, v in (("rpm", args.rpm), ("omega", args.omega)) if v is not None}
+    if own and given and speed and given != speed:
+        (flag, value), = given.items()
+        (key, file_value), = speed.items()
+        unit = " rpm" if key == "rpm" else " (Omega)"
+        raise ParameterError(f"--{flag}", value, f"the operating speed of {args.physical} "
+                             f"({key} = {file_value:g}{unit}), or no --{flag}")
+    use = given or speed
+    return use.get("rpm"), use.get("omega")
 
 
 def _check_tolerance_flags(args: argparse.Namespace) -> tuple[int, int]:
@@ -824,8 +839,8 @@ def _cmd_tolerance(args: argparse.Namespace) -> int:
     if not tols:
         raise ParameterError("--tol", None, "at least one NAME=TOL (S, xi, mu2 ... or, for a physical rod, "
                              "m_slider, r, mu_c, e.g. --tol m_slider=2g --tol mu_c=10%)")
-    rod, default_rpm = _tolerance_rod(args)
-    rpm = args.rpm if args.rpm is not None or args.omega is not None else default_rpm
+    rod, speed, own = _tolerance_rod(args)
+    rpm, omega = _tolerance_speed(args, speed, own)
     quantities = None if args.quantities is None else [q.strip() for q in args.quantities.split(",")]
     try:
         orders = [int(k) for k in args.orders.split(",")]
@@ -838,7 +853,7 @@ def _cmd_tolerance(args: argparse.Namespace) -> int:
     try:
         with _sweep_interrupt(args.out, n, "samples"):
             st = tolerance_study(rod, dict(tols), n=n, distribution=args.distribution, seed=args.seed,
-                                 rpm=rpm, omega=args.omega, near=args.near, orders=orders,
+                                 rpm=rpm, omega=omega, near=args.near, orders=orders,
                                  quantities=quantities, limits=args.limit or (), executor=executor,
                                  out=args.out, progress=not args.quiet, workers=args.workers,
                                  max_items=max_items, options=opts)
@@ -881,11 +896,16 @@ def _register_tolerance(p: argparse.ArgumentParser) -> None:
     g.add_argument("--max-items", type=int, default=None, metavar="N",
                    help="the most samples accepted [100000]")
     g = p.add_argument_group("quantities")
-    g.add_argument("--rpm", type=float, default=None, help="operating crank speed [rpm] (a physical rod)")
+    g.add_argument("--rpm", type=float, default=None,
+                   help="operating crank speed [rpm] (a physical rod) [the rod file's [operating] rpm]")
     g.add_argument("--omega", type=float, default=None, help="operating speed as a frequency ratio Omega")
-    g.add_argument("--near", type=float, default=2.0,
-                   help="a speed inside the parametric instability interval [2.0]")
-    g.add_argument("--orders", default="2,3", help="superharmonic orders whose peaks are followed [2,3]")
+    g.add_argument("--near", type=float, default=None,
+                   help="a speed inside the parametric instability interval, searched within +-25%% of it "
+                        "[twice the rod's first natural frequency, and not searched when that is more "
+                        "than 4 times the operating speed]")
+    g.add_argument("--orders", default="2,3",
+                   help="superharmonic orders whose peaks are followed, each within +-15%% of f1/k and not "
+                        "when that is more than 4 times the operating speed [2,3]")
     g.add_argument("--quantities", default=None, metavar="GROUPS",
                    help="comma-separated groups: response, instability, superharmonic [all]")
     g.add_argument("--limit", action="append", metavar="Q<=V",

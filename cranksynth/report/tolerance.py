@@ -160,6 +160,24 @@ def _quantity_rows(r: Renderer, data: dict) -> tuple[list[list[str]], list[str]]
     return rows, notes
 
 
+def _search_items(r: Renderer, data: dict, si: bool) -> list[str]:
+    """One list item per searched (or not searched) resonance, in rpm for a physical rod."""
+    out = []
+    for i, x in enumerate(data.get("searches") or []):
+        k = f"searches.{i}"
+        at = r.num(k + ".rpm", ".6g", "rpm") if si else "Omega " + r.num(k + ".omega", ".6g")
+        if not x["searched"]:
+            out.append(f"<li>The {esc(x['name'])} at {at} is far above the operating speed "
+                       f"({r.num(k + '.ratio', '.3g')} times): not searched.</li>")
+            continue
+        w = (f"{r.num(k + '.window_rpm.0', '.6g')}..{r.num(k + '.window_rpm.1', '.6g', 'rpm')}" if si else
+             f"Omega {r.num(k + '.window.0', '.6g')}..{r.num(k + '.window.1', '.6g')}")
+        how = ("the band given" if x["given"] and x["key"] != "parametric" else
+               f"+-{r.num(k + '.margin', '.0%')} around " + ("the given near" if x["given"] else "it"))
+        out.append(f"<li>The {esc(x['name'])} at {at}: searched in {w} ({how}).</li>")
+    return out
+
+
 def tolerance_section(data: dict, figs: dict[str, bytes]) -> str:
     """The HTML of a tolerance study (``data`` as read back from its data.json)."""
     r = Renderer(data)
@@ -173,6 +191,12 @@ def tolerance_section(data: dict, figs: dict[str, bytes]) -> str:
     if r.has("operating"):
         out.append("<p>Operating speed: " + (f"{r.num('operating.rpm', '.6g', 'rpm')} (" if si else "")
                    + f"Omega = {r.num('operating.omega', '.6g')}" + (")" if si else "") + ".</p>")
+    searches = _search_items(r, data, si)
+    if searches:
+        out.append("<p>Where the resonances are searched (the windows of the report's speed rule, "
+                   "cranksynth.ranges: each resonance at its multiple of the rod's first natural frequency "
+                   "at rest, with its margin; one more than " + r.num("resonance_factor", "g")
+                   + " times the operating speed is not searched):</p><ul>" + "".join(searches) + "</ul>")
     if si:
         stress = ("stresses of the distributed rod's own strains (cranksynth.peak_stress): bending E c "
                   "|theta_x| / L, its peak over span and period, and the combined axial + bending "

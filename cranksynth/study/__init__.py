@@ -45,6 +45,7 @@ from .spec import (
     merge,
     problem_band,
     read_rod_file,
+    rod_file_operating,
     study_problem,
     study_spec,
     tongue_bounds,
@@ -54,4 +55,5 @@ __all__ = ["DEFAULT_STUDY", "QUICK_OVERRIDES", "REPORT_KEYS", "SECTIONS", "STUDY
            "WHOLE_TABLES", "StudyResult", "StudyRun", "Units", "branch_data", "certificate_data",
            "check_tables", "describe_rod", "design_of", "instability_data", "load_rod_file", "read_rod_file",
            "load_study_file", "merge", "optimization_data", "orbit_data", "plain", "point_data",
-           "problem_band", "run_study", "study_problem", "study_spec", "tongue_bounds", "tongue_data"]
+           "problem_band", "rod_file_operating", "run_study", "study_problem", "study_spec", "tongue_bounds",
+           "tongue_data"]

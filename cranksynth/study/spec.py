@@ -731,6 +731,14 @@ def read_rod_file(path: str, name: str = "--physical") -> tuple[dict, str, str |
         return _rod_table(data, name)
 
 
+def rod_file_operating(path: str, name: str = "--physical") -> dict:
+    """The operating speed a rod file gives: a study file's ``[operating]`` table (``rpm`` or
+    ``omega``, checked by :func:`read_rod_file`), ``{}`` for a file without one (a plain rod
+    file has none)."""
+    data = load_toml(path, name)
+    return dict(data.get("operating") or {}) if "rod" in data else {}
+
+
 def _rod_table(data: dict, name: str) -> tuple[dict, str, str | None, int | None]:
     """The checked SI rod table of a rod file's content (see :func:`read_rod_file`)."""
     if "rod" in data or "design" in data:

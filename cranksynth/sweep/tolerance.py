@@ -55,7 +55,7 @@ from ..errors import ConvergenceError, ParameterError, check_finite, check_int, 
 from ..modal import natural_frequencies
 from ..params import DISTRIBUTED, PHYSICAL_DISTRIBUTED, Design, distributed_section
 from ..params import ROD_KEYS as FILE_ROD_KEYS
-from ..ranges import RESONANCES, Resonance, resonance, superharmonic
+from ..ranges import RESONANCE_FACTOR, RESONANCES, Resonance, resonance, superharmonic
 from ..sensitivity import (
     amplitude_gradient,
     harmonic_gradient,
@@ -899,6 +899,7 @@ class ToleranceStudy:
             "failures": [f.as_dict() for f in self.samples.failures[:20]],
             "operating": self.operating, "near": self.near, "orders": list(self.orders),
             "searches": [x.as_dict(self._rpm_per_omega) for x in self.searches],
+            "resonance_factor": RESONANCE_FACTOR,
             "groups": list(self.groups), "quantities": qs, "r2_min": R2_MIN, "validity": VALIDITY,
             "limits": [self.probability(lim) for lim in self.limits] if self.samples.ok.any() else [],
             "timings": dict(self.timings),
@@ -1057,7 +1058,8 @@ class Search:
         lo, hi = self.window
         where = ("the band given" if self.given and r.key != "parametric" else
                  f"+-{r.margin:.0%} around {'near' if self.given else 'it'}")
-        return f"the {r.name} at {r.omega * f:.6g} {unit} is searched in {lo * f:.6g}..{hi * f:.6g} {unit} ({where})"
+        return (f"the {r.name} at {r.omega * f:.6g} {unit} is searched in {lo * f:.6g}..{hi * f:.6g} {unit} "
+                f"({where})")
 
     def as_dict(self, rpm_per_omega: float | None = None) -> dict:
         r = self.resonance
