@@ -151,7 +151,8 @@ def _far_resonances(r: Renderer, keys: tuple[str, ...]) -> str:
     those of the resonances ``keys`` that the studied range does not cover."""
     parts = []
     for i, res in enumerate(r.get("range.resonances") or []):
-        if res["key"] in keys and not res["studied"] and res["side"] == "above":
+        if res["key"] in keys and not res["studied"] and res["side"] == "above" \
+                and r.get("range.operating_given", True):
             k = f"range.resonances.{i}"
             at = speed(r, k + ".omega", k + ".rpm", fmt=".4g")
             parts.append(f"the {r.text(k + '.name')} at {at} is far above the operating speed "
@@ -169,13 +170,16 @@ def _range_text(r: Renderer) -> str:
                f"{r.num('range.neighbourhood.1', 'g')} times it) and every resonance below it or at most "
                f"{r.num('range.factor', 'g')} times above it, with a margin on each side (the rod's first "
                f"natural frequency at rest is Omega = {r.num('range.first_frequency', '.6g')})")
+    elif not r.get("range.operating_given", True):
+        why = "no operating speed was given (the notes say which range and why)"
     else:
         why = "the range the study gives (response.omega)"
     studied, far = [], []
     for i, res in enumerate(r.get("range.resonances") or []):
         k = f"range.resonances.{i}"
-        item = (f"the {r.text(k + '.name')} at {speed(r, k + '.omega', k + '.rpm', fmt='.4g')} "
-                f"({r.num(k + '.ratio', '.3g')} times the operating speed)")
+        item = f"the {r.text(k + '.name')} at {speed(r, k + '.omega', k + '.rpm', fmt='.4g')}"
+        if r.get("range.operating_given", True):
+            item += f" ({r.num(k + '.ratio', '.3g')} times the operating speed)"
         (studied if res["studied"] else far).append(item)
     out = f"<p><b>Speeds studied:</b> {rng}, {why}."
     if studied:
@@ -237,8 +241,12 @@ def section_verdict(r: Renderer, figs: dict) -> str:
     si = si_on(r)
     head = (
         f'<p class="verdict"><span class="{cls}" data-key="verdict.status" data-fmt="str">'
-        f"{esc(status)}</span> at the operating speed {speed(r, 'verdict.omega', 'verdict.rpm')}: "
-        f"the periodic response is {r.flag('verdict.stable', 'stable', 'UNSTABLE')}, "
+        f"{esc(status)}</span> at "
+        + (f"the operating speed {speed(r, 'verdict.omega', 'verdict.rpm')}: "
+           if r.get("verdict.operating_given", True) else
+           f"{speed(r, 'verdict.omega', 'verdict.rpm')}, the middle of the studied range (no operating "
+           "speed was given): ")
+        + f"the periodic response is {r.flag('verdict.stable', 'stable', 'UNSTABLE')}, "
         + (
             f"{r.num('verdict.amplitude_mm', '.3g')}&nbsp;mm at mid-span"
             if si
@@ -277,9 +285,10 @@ def section_verdict(r: Renderer, figs: dict) -> str:
         _margin_row(r, "verdict.nearest.superharmonic", "nearest superharmonic peak",
                     ("superharmonic_3", "superharmonic_2")),
     ]
+    of = "the operating speed" if r.get("verdict.operating_given", True) else "the studied range's middle"
     out.append(
-        "<h3>Margins of the operating speed</h3>"
-        + table(["to the", "which", "its nearest end", "margin", "of the operating speed"], rows, {3, 4})
+        f"<h3>Margins of {of}</h3>"
+        + table(["to the", "which", "its nearest end", "margin", f"of {of}"], rows, {3, 4})
     )
     rows = _avoid_rows(r)
     thr = r.num("speeds_to_avoid.threshold", "g")

@@ -247,7 +247,8 @@ def range_data(run: StudyRun) -> dict:
         # a range the study gives: the resonances at the single-mode rod's multiples of Omega = 1
         rows = [ranges.Resonance(k, name, m, m / w, bool(run.lo <= m <= run.hi))
                 for k, name, m, _ in RESONANCES]
-    return {"centred": c is not None, "omega": [ser.finite(run.lo), ser.finite(run.hi)],
+    return {"centred": c is not None, "operating_given": given_operating(run.spec, run.scales) is not None,
+            "omega": [ser.finite(run.lo), ser.finite(run.hi)],
             "rpm": [u.rpm(run.lo), u.rpm(run.hi)], "operating_omega": ser.finite(w),
             "operating_rpm": u.rpm(w), "neighbourhood": list(ranges.NEIGHBOURHOOD),
             "factor": ranges.RESONANCE_FACTOR,
@@ -552,17 +553,36 @@ def given_operating(spec: dict, scales: Scales | None) -> float | None:
     return None
 
 
+def no_operating_note(run: StudyRun, w: float) -> str:
+    """The one line of a study that gives no operating speed: which range it studies and why,
+    in rpm for an SI rod, and that the verdict is at the range's middle ``w`` (Omega)."""
+    u = run.units
+
+    def at(x: float) -> str:
+        return f"{u.rpm(x):.0f} rpm (Omega {x:.4g})" if u.si else f"Omega {x:.4g}"
+
+    lo, hi = run.lo, run.hi
+    default = [lo, hi] == list(DEFAULT_STUDY["response"]["omega"])
+    why = ("the range the study gives (response.omega)" if not default else
+           "the default range in units of the rod's first flexural frequency, from below its "
+           "superharmonic resonance of order 3 to above its principal parametric resonance")
+    return (f"No operating speed was given (no [operating] table): the study covers {at(lo)} to {at(hi)}, "
+            f"{why}; the operating-speed section and the verdict are at its middle, {at(w)}, not at an "
+            "operating speed (give [operating] rpm to centre the study on one).")
+
+
 def section_operating(run: StudyRun) -> None:
     """The periodic response at the operating speed."""
     from ..collocation import periodic_orbit
 
     w = operating_omega(run)
-    if not (run.spec.get("operating") or {}):
-        run.note(f"No operating speed was given: the operating-speed section uses the middle of the "
-                 f"response range, Omega = {w:.6g}.")
+    given = given_operating(run.spec, run.scales) is not None
+    if not given:
+        run.note(no_operating_note(run, w))
     orb = periodic_orbit(run.design, w)
     run.objects["operating_orbit"] = orb
     run.data["operating"] = ser.orbit_data(orb, run.units, int(run.spec["harmonics"]["kmax"]))
+    run.data["operating"]["given"] = given
     run.data["operating"]["beyond_validity"] = bool(orb.amplitude > run.validity)
     if orb.amplitude > run.validity:
         at = f"{run.units.rpm(w):.0f} rpm (Omega {w:.4g})" if run.units.si else f"Omega {w:.4g}"

@@ -332,9 +332,10 @@ def study_spec(spec: dict | None = None, quick: bool = False) -> dict:
         whole; so do ``operating`` (``rpm`` or ``omega``) and ``optimization``
         (the whole problem: variables, objective, constraints, method; ``None``
         or ``false`` skips the optimization).  Other tables change only the
-        keys given.  A study of a dimensionless ``design`` without an
-        ``operating`` table takes the middle of the response range as its
-        operating speed (an rpm needs an SI rod).  A study with its own rod or
+        keys given.  A study of its own ``rod`` or ``design`` without an
+        ``operating`` table has no operating speed (not the default rod's 3000
+        rpm): its operating-speed section and verdict are at the middle of the
+        response range, and the page says so.  A study with its own rod or
         design runs no optimization unless it has an ``optimization`` table;
         with an ``operating`` speed and no ``response.omega`` it is centred on
         that speed (:func:`centred`): ``response.omega``, ``harmonics.omega``,
@@ -362,6 +363,8 @@ def study_spec(spec: dict | None = None, quick: bool = False) -> dict:
             base["operating"] = {}      # the default rpm needs the default (SI) rod
     if "rod" in spec:
         base.pop("design", None)
+        if "operating" not in spec:
+            base["operating"] = {}      # the default rod's 3000 rpm is not this rod's operating speed
     out = merge(base, spec)
     if quick:
         out = merge(out, QUICK_OVERRIDES, ())

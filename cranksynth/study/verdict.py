@@ -392,13 +392,16 @@ def verdict(data: dict, threshold: float = SUPERHARMONIC_THRESHOLD) -> dict:
     ms = data.get("margins") or []
     stress = op.get("stress") or {}
     reasons, caution = [], []
+    given = bool(op.get("given", True))
+    # a study without an operating speed is judged at its range's middle: never called one
+    at = "the operating speed" if given else "the middle of the studied range"
     if not op.get("stable"):
-        reasons.append("the periodic response at the operating speed is unstable")
+        reasons.append(f"the periodic response at {at} is unstable")
     inside = [m for m in ms if m["side"] == "inside"]
     for m in inside:
-        reasons.append(f"the operating speed lies inside a {m['what'].split(':')[0]} ({m['label']})")
+        reasons.append(f"{at} lies inside a {m['what'].split(':')[0]} ({m['label']})")
     if stress and stress.get("valid") is False:
-        reasons.append("the amplitude at the operating speed is beyond the model's validity bound")
+        reasons.append(f"the amplitude at {at} is beyond the model's validity bound")
     if stress.get("safety_factor") is not None and stress["safety_factor"] < 1.0:
         reasons.append("the combined stress exceeds the allowable stress")
     for m in ms:
@@ -408,7 +411,7 @@ def verdict(data: dict, threshold: float = SUPERHARMONIC_THRESHOLD) -> dict:
     if chk and not chk["converged"]:
         what = (f"changes by {100 * chk['relative_change']:+.1f} %" if chk["stable"] == chk["stable_more"]
                 else f"is {'stable' if chk['stable_more'] else 'unstable'}")
-        caution.append(f"with {chk['modes']} modes the response at the operating speed {what}: the "
+        caution.append(f"with {chk['modes']} modes the response at {at} {what}: the "
                        f"{chk['modes'] - 1}-mode answer is not converged there (analyse with modes = "
                        f"{chk['modes']})")
     dist = data.get("distributed") or {}
@@ -440,6 +443,7 @@ def verdict(data: dict, threshold: float = SUPERHARMONIC_THRESHOLD) -> dict:
                 j["amplitude"] or 0.0, j["to_amplitude"] or 0.0) > bound)} for j in f["jumps"]]
             advice.append({"region": f"{f['from']['label']} to {f['to']['label']}", "jumps": jumps})
     return {"available": True, "status": status, "reasons": reasons, "cautions": caution,
+            "operating_given": given,
             "omega": op["omega"], "rpm": op.get("rpm"), "stable": op.get("stable"),
             "amplitude": op.get("amplitude"), "amplitude_mm": op.get("amplitude_mm"),
             "stress": stress or None, "nearest": near, "runup_advice": advice, "threshold": threshold}
