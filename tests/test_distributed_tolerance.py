@@ -269,6 +269,8 @@ def test_the_instability_samples_of_the_distributed_rod_run_the_continuation():
     st = cs.tolerance_study(base, {"S": 0.01}, n=1, quantities=["instability"], executor="serial",
                             progress=False)
     d = st.samples.designs[0]
-    iv = cs.instability_width(d, near=2.0, omega=(2.0 / 2.5, 3.2))
+    # searched within +-25 % of twice the rod's first natural frequency (cranksynth.ranges)
+    f1 = float(cs.natural_frequencies(base, kind="transverse")[0])
+    iv = cs.instability_width(d, near=2.0 * f1, omega=(1.5 * f1, 2.5 * f1))
     assert st.values("pd1")[0] == iv.pd1.omega and st.values("pd2")[0] == iv.pd2.omega
     assert st.samples.array("pd_fallback")[0] == 0.0 and "pd1" in st.gradients

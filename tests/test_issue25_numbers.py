@@ -73,7 +73,10 @@ COMPRESSOR_ROD = Path(__file__).resolve().parents[1] / "examples" / "compressor_
 @pytest.fixture(scope="module")
 def compressor_study():
     rod = tomllib.loads(COMPRESSOR_ROD.read_text())["rod"]
-    return cs.tolerance_study(rod, {"m_slider": "2g", "r": "0.02mm"}, n=8, rpm=3600, executor="serial",
+    # the windows given: at 3600 rpm the rule searches neither the parametric interval (32 times the
+    # operating speed) nor the superharmonic peaks (5.3 and 8 times), test_tolerance.py
+    return cs.tolerance_study(rod, {"m_slider": "2g", "r": "0.02mm"}, n=8, rpm=3600, near=2.0,
+                              orders={2: (0.425, 0.575), 3: (0.85 / 3, 1.15 / 3)}, executor="serial",
                               progress=False)
 
 
@@ -88,19 +91,19 @@ def test_tolerance_quantities_not_found_in_their_window_are_not_numbers(compress
     st = compressor_study
     d = st.design
     assert st.operating["omega"] == pytest.approx(0.0624, abs=1e-3) and d.xi == pytest.approx(0.125)
-    # tight shooting from the collocation orbits: period-doubling unstable at near = 2 and at the
-    # upper end 3.2 of the searched range (the lower end 0.8 has no bounded orbit at all), so
-    # there is an interval, its upper end is beyond the range and 2.4 is no width
-    assert cs.instability_width(d, near=2.0, omega=(0.8, 3.2)).status is cs.IntervalStatus.BOUND
-    for om in (2.0, 3.2):
+    # tight shooting from the collocation orbits: period-doubling unstable at near = 2 and at both
+    # ends of the searched range 1.5..2.5 (+-25 % of near), so there is an interval, its ends are
+    # beyond the range and 1 is no width
+    assert cs.instability_width(d, near=2.0, omega=(1.5, 2.5)).status is cs.IntervalStatus.BOUND
+    for om in (1.5, 2.0, 2.5):
         mults = shooting_orbit(d, om, x0_guess=cs.periodic_orbit(d, om).x0).multipliers
         assert min(m.real for m in mults) < -100.0
     lines = "\n".join(st.summary_lines())
     for name in ("pd1_rpm", "pd2_rpm", "width_rpm"):
         assert not np.isfinite(st.values(name)).any() and math.isnan(st.nominal_value(name))
-        assert st.not_found_text(name).startswith("not found in 46177.1..184708 rpm")
+        assert st.not_found_text(name).startswith("not found in 86582..144303 rpm")
         assert st.influence(name) is None
-    assert f"{2.4 * st.physical.rpm_per_omega:.6g}" not in lines and "nan" not in lines
+    assert f"{1.0 * st.physical.rpm_per_omega:.6g}" not in lines and not re.search(r"\bnan\b", lines)
     # the order-2 harmonic is largest at the band's lower end (0.425): no peak inside the band
     h_end, h_in = (_shooting_harmonic(d, om, 2) for om in (0.425, 0.43))
     assert h_end > h_in
@@ -124,7 +127,7 @@ def test_tolerance_deflections_beyond_the_validity_bound_are_flagged(compressor_
     with warnings.catch_warnings():
         warnings.simplefilter("error")            # no raw matplotlib warning reaches the user
         page = tolerance_report(st, tmp_path / "tol").read_text()
-    assert "beyond the model's validity" in page and "not found in 46177.1..184708 rpm" in page
+    assert "beyond the model's validity" in page and "not found in 86582..144303 rpm" in page
 
 
 def _spring_rhs(t, x, p):
