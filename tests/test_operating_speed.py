@@ -251,3 +251,41 @@ def test_an_operating_speed_beyond_the_models_validity_is_named(tmp_path):
     assert res.data["verdict"]["status"] == "not ok"
     page = _page_text(write_report(res, tmp_path / "rep"))
     assert reason in page
+
+
+def test_a_rod_file_without_an_operating_speed_says_so_in_rpm():
+    """A study of its own [rod] and no [operating] has no operating speed (not the default rod's
+    3000 rpm): one note names the range studied and why, in rpm (omega_1t 60 / (2 pi) per unit of
+    Omega, omega_1t = pi^2 sqrt(E I / (rho A L^4))); the section and the verdict at the range's
+    middle are cs.periodic_orbit's there, and the verdict never says "operating speed"."""
+    from cranksynth.study import design_of, serialize, verdict
+
+    spec, _ = load_study_file(str(COMPRESSOR))
+    spec = {k: v for k, v in spec.items() if k != "operating"}
+    full = study_spec(spec)
+    assert full["operating"] == {} and full["response"]["omega"] == DEFAULT_STUDY["response"]["omega"]
+    design, scales = design_of(full)
+    rod = spec["rod"]
+    w1 = math.pi**2 * math.sqrt(rod["E"] * rod["I"] / (rod["rho"] * rod["A"] * rod["L"] ** 4))
+    rpm1 = w1 * 60 / (2 * math.pi)
+    run = runner.StudyRun(spec=full, design=design, scales=scales, units=serialize.Units(scales), lo=0.3,
+                          hi=3.0, near=2.0, problem=None, data={"notes": []}, objects={}, start=design)
+    runner.section_operating(run)
+    notes = run.data["notes"]
+    assert len(notes) == 1 and "\n" not in notes[0]
+    assert notes[0].startswith(f"No operating speed was given (no [operating] table): the study covers "
+                               f"{0.3 * rpm1:.0f} rpm (Omega 0.3) to {3 * rpm1:.0f} rpm (Omega 3), the "
+                               "default range")
+    assert f"at its middle, {1.65 * rpm1:.0f} rpm (Omega 1.65), not at an operating speed" in notes[0]
+    op = run.data["operating"]
+    assert op["given"] is False and op["omega"] == 1.65
+    assert op["amplitude"] == pytest.approx(cs.periodic_orbit(design, 1.65).amplitude, rel=1e-12)
+    v = verdict.verdict(run.data)
+    assert v["available"] and v["operating_given"] is False and v["reasons"]
+    assert not any("operating speed" in x for x in v["reasons"] + v["cautions"])
+    assert runner.range_data(run)["operating_given"] is False
+    # with an operating speed the verdict is about it
+    run.spec = study_spec({**spec, "operating": {"rpm": 3600.0}, "response": {"omega": [0.3, 3.0]}})
+    run.data = {"notes": []}
+    runner.section_operating(run)
+    assert run.data["notes"] == [] and run.data["operating"]["given"] is True

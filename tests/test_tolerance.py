@@ -333,3 +333,124 @@ def test_cli_unreachable_scheduler_exits_2_within_seconds(capsys):
     assert time.perf_counter() - t0 < 15
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("cranksynth: error: --scheduler=")
+
+
+# ---------------------------------------------------------------------------
+# where the resonances are searched: the range rule of cranksynth.ranges
+# ---------------------------------------------------------------------------
+
+COMPRESSOR = Path(ROOT) / "examples" / "compressor_rod.toml"
+
+
+def _spring_rhs(t, x, p):
+    import casadi as ca
+
+    return [x[1], -2 * p["zeta"] * x[1] - p["k"] * x[0] + p["F"] * ca.cos(p["omega"] * t)]
+
+
+@pytest.mark.parametrize("w", [0.0624, 0.09, 0.13, 0.2, 0.3, 1.0])
+def test_search_windows_are_the_range_rule_around_the_systems_own_frequency(w):
+    """A spring x'' + 2 zeta x' + k x = F cos(Omega t) has f1 = sqrt(k) = 0.5: the parametric
+    interval is searched in 2 f1 (1 -+ 0.25), the order-k peak in f1 / k (1 -+ 0.15), each only
+    when it is at most 4 times the operating speed w (closed form, written out here)."""
+    from cranksynth.sweep.tolerance import _searches
+
+    spring = cs.models.ForcedODE("spring", n=2, rhs=_spring_rhs,
+                                 parameters={"zeta": 0.05, "k": 0.25, "F": 0.1, "omega": 1.0}).at()
+    f1 = math.sqrt(0.25)
+    got = {x.resonance.key: x for x in _searches(spring, ("instability", "superharmonic"), w, None,
+                                                 {2: None, 3: None, 4: None})}
+    expect = {"parametric": (2 * f1, 0.25)} | {f"superharmonic_{k}": (f1 / k, 0.15) for k in (2, 3, 4)}
+    for key, (at, margin) in expect.items():
+        x = got[key]
+        assert x.resonance.omega == pytest.approx(at, rel=1e-12)
+        assert x.resonance.ratio == pytest.approx(at / w, rel=1e-12)
+        if at <= 4.0 * w:
+            assert x.window == pytest.approx(((1 - margin) * at, (1 + margin) * at), rel=1e-12)
+            assert "is searched in" in x.text()
+        else:
+            assert x.window is None and x.text().endswith(f"({at / w:.3g} times): not searched")
+    # a given near or band is searched whatever the operating speed
+    given = _searches(spring, ("instability", "superharmonic"), 0.01, 1.2, {2: (0.2, 0.3)})
+    assert [x.window for x in given] == [pytest.approx((0.9, 1.5)), (0.2, 0.3)]
+
+
+def _compressor_rod() -> dict:
+    import tomllib
+
+    return tomllib.loads(COMPRESSOR.read_text())["rod"]
+
+
+def test_a_compressor_rod_study_runs_no_parametric_search_and_says_why(tmp_path):
+    """At 3600 rpm the compressor rod's 2 omega_1t (omega_1t = pi^2 sqrt(E I / (rho A L^4))) is 32
+    times the operating speed and f1/2, f1/3 are 8 and 5.3 times: nothing is searched, the
+    samples carry no interval or peak, and neither the JSON nor the page holds a search bound."""
+    from cranksynth.report.tolerance import tolerance_report
+
+    rod = _compressor_rod()
+    st = tolerance_study(rod, {"m_slider": "2g"}, n=3, rpm=3600, executor="serial", progress=False)
+    w1 = math.pi**2 * math.sqrt(rod["E"] * rod["I"] / (rod["rho"] * rod["A"] * rod["L"] ** 4))
+    w_op = 3600 * 2 * math.pi / 60
+    assert st.groups == ("response",) and st.near is None and st.orders == () and st.windows == {}
+    assert not {"pd1", "pd2", "width", "h2_peak", "h3_peak"} & set(st.samples.keys)
+    assert st.samples.designs[0] is not None and st.samples.ok.all()
+    data = st.as_dict()
+    rows = {x["key"]: x for x in data["searches"]}
+    for key, multiple in (("parametric", 2.0), ("superharmonic_2", 0.5), ("superharmonic_3", 1 / 3)):
+        x = rows[key]
+        assert not x["searched"] and x["window"] is None and x["window_rpm"] is None
+        assert x["ratio"] == pytest.approx(multiple * w1 / w_op, rel=1e-9)
+        assert x["rpm"] == pytest.approx(multiple * w1 * 60 / (2 * math.pi), rel=1e-9)
+    lines = "\n".join(st.summary_lines())
+    assert (f"the principal parametric resonance at {2 * w1 * 60 / (2 * math.pi):.0f} rpm (Omega 2) is far "
+            f"above the operating speed ({2 * w1 / w_op:.3g} times): not searched") in lines
+    # no number of the JSON is a window of a resonance that was not searched
+    rpm1 = w1 * 60 / (2 * math.pi)
+    bounds = [f * m * rpm1 for m, marg in ((2.0, 0.25), (0.5, 0.15), (1 / 3, 0.15))
+              for f in (1 - marg, 1 + marg)]
+
+    def numbers(obj):
+        if isinstance(obj, dict):
+            for v in obj.values():
+                yield from numbers(v)
+        elif isinstance(obj, (list, tuple)):
+            for v in obj:
+                yield from numbers(v)
+        elif isinstance(obj, float):
+            yield obj
+
+    for v in numbers(data):
+        for b in bounds:
+            assert v != pytest.approx(b, rel=1e-6) and v != pytest.approx(b / rpm1, rel=1e-6)
+    html = tolerance_report(st, tmp_path / "rep").read_text()
+    assert "far above the operating speed" in html and "not searched" in html
+    # asked for the instability only, there is nothing to compute: one line saying why
+    with pytest.raises(cs.ParameterError, match="quantities.*far above the operating speed"):
+        tolerance_study(rod, {"m_slider": "2g"}, n=3, rpm=3600, quantities=["instability"],
+                        executor="serial", progress=False)
+
+
+def _json_without_run(path: Path) -> dict:
+    data = json.loads(path.read_text())
+    for k in ("timings", "provenance"):
+        data.pop(k)
+    return data
+
+
+def test_cli_takes_the_operating_speed_from_the_rod_file(tmp_path, capsys):
+    """`--physical rod.toml` without --rpm is the file's [operating] rpm: the same study as
+    --rpm 3600, bit for bit; a different --rpm is refused in one line naming it."""
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    argv = ["tolerance", "--physical", str(COMPRESSOR), "--tol", "m_slider=2g", "--n", "3", "--serial",
+            "--quiet"]
+    assert main([*argv, "--json", str(a)]) == 0
+    assert main([*argv, "--rpm", "3600", "--json", str(b)]) == 0
+    da, db = _json_without_run(a), _json_without_run(b)
+    assert da["operating"]["rpm"] == 3600.0 and da == db
+    capsys.readouterr()
+    assert main([*argv, "--rpm", "3000"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("cranksynth: error: --rpm=3000") and "3600" in err
+    assert main([*argv, "--omega", "0.05"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("cranksynth: error: --omega=0.05")
