@@ -284,6 +284,14 @@ def test_a_rod_file_without_an_operating_speed_says_so_in_rpm():
     assert v["available"] and v["operating_given"] is False and v["reasons"]
     assert not any("operating speed" in x for x in v["reasons"] + v["cautions"])
     assert runner.range_data(run)["operating_given"] is False
+    # the verdict section of the page: "operating speed" only where it says none was given
+    from cranksynth.report import sections
+    from cranksynth.report._html import Renderer
+
+    data = {**run.data, "range": runner.range_data(run), "verdict": v, "speeds_to_avoid": {"threshold": 0.1}}
+    text = " ".join(unescape(re.sub(r"<[^>]+>", " ", sections.section_verdict(Renderer(data), {}))).split())
+    assert "Omega 1.65 , the middle of the studied range (no operating speed was given)" in text
+    assert "operating speed" not in text.replace("no operating speed was given", "")
     # with an operating speed the verdict is about it
     run.spec = study_spec({**spec, "operating": {"rpm": 3600.0}, "response": {"omega": [0.3, 3.0]}})
     run.data = {"notes": []}

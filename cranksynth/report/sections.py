@@ -129,11 +129,17 @@ def hardware(r: Renderer, key: str) -> str:
 # ---------------------------------------------------------------------------
 
 
+def _judged(r: Renderer) -> str:
+    """What the verdict is at: the operating speed, or the studied range's middle when the study
+    gives no operating speed (never called an operating speed then)."""
+    return "the operating speed" if r.get("verdict.operating_given", True) else "the studied range's middle"
+
+
 def _margin_row(r: Renderer, k: str, title: str, far: tuple[str, ...] = ()) -> list[str]:
     if not r.has(k):
         return [esc(title), "none in the studied range" + _far_resonances(r, far), "", "", ""]
     side = r.get(f"{k}.side")
-    where = {"inside": "the operating speed is inside", "above": "above", "below": "below"}[side]
+    where = {"inside": f"{_judged(r)} is inside", "above": "above", "below": "below"}[side]
     edge = speed(r, f"{k}.edge_omega", f"{k}.edge_rpm")
     margin = r.num(f"{k}.margin_rpm", "+.0f", "rpm") if si_on(r) else r.num(f"{k}.margin_omega", "+.4f")
     bound = " (a bound: the region runs past the computed range)" if r.get(f"{k}.bound") else ""
@@ -226,7 +232,7 @@ def _advice(r: Renderer) -> str:
     if not items:
         return ""
     return (
-        "<p><b>Run-up and coast-down.</b> A fold region lies below the operating speed: between its folds "
+        f"<p><b>Run-up and coast-down.</b> A fold region lies below {_judged(r)}: between its folds "
         "two stable responses coexist and the one the rod takes depends on the history. Pass through it "
         "quickly (the amplitudes on the page are steady states; a fast sweep does not reach them) and "
         "expect a jump:</p><ul>" + "".join(items) + "</ul>"
@@ -275,7 +281,7 @@ def section_verdict(r: Renderer, figs: dict) -> str:
             )
     if r.has("verdict.stress") and not r.get("verdict.stress.valid"):
         out.append(
-            '<div class="fail">The amplitude at the operating speed exceeds the validity bound of the '
+            f'<div class="fail">The amplitude at {_judged(r)} exceeds the validity bound of the '
             f"model, max |v| / L = {r.num('verdict.stress.validity', 'g')}: the numbers describe a "
             "rod that resonates badly, not a prediction.</div>"
         )
@@ -285,7 +291,7 @@ def section_verdict(r: Renderer, figs: dict) -> str:
         _margin_row(r, "verdict.nearest.superharmonic", "nearest superharmonic peak",
                     ("superharmonic_3", "superharmonic_2")),
     ]
-    of = "the operating speed" if r.get("verdict.operating_given", True) else "the studied range's middle"
+    of = _judged(r)
     out.append(
         f"<h3>Margins of {of}</h3>"
         + table(["to the", "which", "its nearest end", "margin", f"of {of}"], rows, {3, 4})
@@ -303,7 +309,7 @@ def section_verdict(r: Renderer, figs: dict) -> str:
     out.append(hardware(r, "design.hardware"))
     if r.has("verdict.stress.euler_ratio"):
         out.append(
-            f"<p>Buckling: the largest compressive axial force at the operating speed is "
+            f"<p>Buckling: the largest compressive axial force at {_judged(r)} is "
             f"{r.num('verdict.stress.compression_force', '.4g')}&nbsp;N, "
             f"{r.num('verdict.stress.euler_ratio', '.3g')} of the Euler load "
             f"{r.num('verdict.stress.euler_load', '.4g')}&nbsp;N (docs/strength.md).</p>"
