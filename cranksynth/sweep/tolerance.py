@@ -556,11 +556,12 @@ class ToleranceStudy:
     operating : dict or None
         ``omega`` (and ``rpm`` for a physical rod) of the operating speed.
     near : float or None
-        The speed inside the parametric instability interval.
+        The speed inside the parametric instability interval (twice the first natural
+        frequency unless given); None when the interval was not searched (:attr:`searches`).
     orders : tuple of int
-        Superharmonic orders.
+        Superharmonic orders searched.
     groups : tuple of str
-        The quantity groups computed.
+        The quantity groups computed (those asked for that have something to search).
     nominal : dict
         The nominal design's dimensionless quantities.
     gradients : dict
@@ -710,7 +711,7 @@ class ToleranceStudy:
         return lo * f, hi * f
 
     def not_found_text(self, name: str) -> str | None:
-        """``"not found in 46177.1..184708 rpm (the parametric instability interval's search
+        """``"not found in 86582..144303 rpm (the parametric instability interval's search
         range): 40 of 40 samples and the nominal design"`` when some computed samples (or the
         nominal design) have no value of a searched quantity inside its window, else None."""
         w = self.window(name)
