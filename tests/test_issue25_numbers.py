@@ -345,13 +345,15 @@ def test_multistart_reports_a_flat_minimum_once_with_its_inactive_variable():
 
 @pytest.mark.slow
 def test_compressor_study_checks_its_range_ends_and_pairs_mms_points_in_their_windows():
-    """The study of examples/compressor_rod.toml end to end (items 3, 4, 5): its largest
+    """The study of examples/compressor_rod.toml over the issue's range Omega 0.3..3 (items 3,
+    4, 5; the file itself is centred on its operating speed, below 0.3): its largest
     amplitude sits at the range start on a coexisting orbit, which the page says beside the
     orbit found from rest; no band runs below the range start; no MMS pair crosses windows."""
     from cranksynth.study import run_study
 
     spec = tomllib.loads(COMPRESSOR_ROD.read_text())
-    res = run_study({**spec, "optimization": None}, quick=True, progress=False)
+    res = run_study({**spec, "optimization": None, "response": {"omega": [0.3, 3.0]}}, quick=True,
+                    progress=False)
     resp = res.data["response"]
     start = resp["end_checks"][0]
     sh = shooting_orbit(res.objects["design"], 0.3, x0_guess=cs.periodic_orbit(res.objects["design"], 0.3).x0)
