@@ -139,6 +139,39 @@ def test_equations_at_the_undeformed_rod():
     np.testing.assert_allclose(Jd, -0.03 * np.diag(n**4.0), atol=1e-12)
 
 
+def _rhs_and_jacobian(equations, N):
+    """(t, x, p) -> (f, df/dx) of x' = (q', M^-1 F) from an equations function (jet, q, q', p)."""
+    t, x, p = ca.SX.sym("t"), ca.SX.sym("x", 2 * N), ca.SX.sym("p", len(E.PARAMETERS))
+    M, F = equations(E.kinematics(t, p[1], p[5]), x[:N], x[N:], p)
+    f = ca.vertcat(x[N:], ca.solve(M, F))
+    return ca.Function("f", [t, x, p], [f, ca.jacobian(f, x)])
+
+
+@pytest.mark.parametrize("N", [1, 2, 3])
+def test_term_by_term_equations_are_the_lagrangians(N):
+    """The equations assembled term by term from the fields' series (equations_function, what
+    the model runs) against CasADi's AD of the Lagrangian (d^2 L/dq'^2, dL/dq - d/dt dL/dq'
+    - dR/dq'; lagrangian_equations_function) at random states, times and parameters, with
+    the amplitudes of a primary resonance and beyond (|q| to 0.2): M, F, the right-hand side
+    and its state Jacobian to 1e-12 relative (the sixth-order terms are 1e-3 of F there, so
+    a wrong or missing term shows far above rounding)."""
+    rng = np.random.default_rng(24 + N)
+    new, old = E.equations_function(N), E.lagrangian_equations_function(N)
+    fn, fo = _rhs_and_jacobian(new, N), _rhs_and_jacobian(old, N)
+    for _ in range(6):
+        t = rng.uniform(0, 20)
+        p = [rng.uniform(0, 2), rng.uniform(0.001, 0.3), rng.uniform(0, 0.1), rng.uniform(0, 0.05),
+             rng.uniform(0, 0.05), rng.uniform(0.1, 5)]
+        x = rng.normal(0, 0.1, 2 * N) / np.tile(np.arange(1, N + 1), 2)
+        jet = E.kinematics(t, p[1], p[5])
+        for a, b in zip(new(jet, x[:N], x[N:], p), old(jet, x[:N], x[N:], p), strict=True):
+            a, b = np.array(a), np.array(b)
+            assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b))
+        for a, b in zip(fn(t, x, p), fo(t, x, p), strict=True):
+            a, b = np.array(a), np.array(b)
+            assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b))
+
+
 # --------------------------------------------------------------------------
 # against the distributed rod as eta -> 0 (slow)
 # --------------------------------------------------------------------------

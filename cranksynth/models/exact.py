@@ -202,26 +202,23 @@ def _poly_cos_vector(power: int, kmax: int) -> np.ndarray:
     return np.array([poly_cos(power, k) for k in range(kmax + 1)])
 
 
-def energies(jet: ca.SX, q: ca.SX, qd: ca.SX, p: dict, modes: int) -> dict:
-    """The Lagrangian L = T - U and the Rayleigh function R of the module docstring (SX).
+def _fields(jet: ca.SX, q: ca.SX, p: dict, modes: int) -> dict:
+    """The position-like quantities of the Lagrangian, functions of (jet, q) only.
 
-    T is the kinetic energy up to total time derivatives (which leave the equations
-    unchanged): its part linear in the elastic fields is written as the potential of the
-    rigid-body acceleration field, -int (a_x u + a_y v) dx - S Z'' D, so that the
-    fourth-order parts of u and D enter through two scalar integrals only.  Returns a dict
-    with ``L``, ``R`` and the fields' scalars ``delta`` (foreshortening), ``w`` (v(1)),
-    ``D`` (the slider's elastic displacement along the guide), ``theta0``, ``theta1`` (the
-    end rotations).  ``jet`` is a symbol of the entries :data:`JET`: time derivatives are
-    taken by AD along (the jet's own derivative, q') (:func:`rate`).
+    The Lagrangian of :func:`energies` is built from their rates (:func:`_rate`) and
+    the equations of :func:`equations_function` from their Jacobians in q and their
+    second rates: both read them from here, so that they are one Lagrangian.  Keys:
+    the series ``c2`` (v_x0^2) and ``c4`` (v_x0^4); ``delta``, ``w``, ``w2`` (w to
+    O(q^3)), ``D``; ``cq`` = int x v0; ``U`` (u2 over the basis x, sin(k pi x),
+    k = 1..2N), ``U4`` (u4 over x, sin(k pi x), k = 1..4N + 2), ``xU`` (int x b_j),
+    ``G`` and ``G4`` (Gram blocks); ``th_x`` (theta_x to O(q^3), modes 1..N),
+    ``theta0``, ``theta1``; the potential part ``V`` of L (the rigid-body field's
+    potential and the phi'^2 terms, minus the strain energy) and the strain energy.
     """
     N = check_modes(modes)
-    S, xi, mu2, mu3, mu4, om = (p[k] for k in PARAMETERS)
+    S = p["S"]
     k = {name: jet[i] for i, name in enumerate(JET)}
     T_, phid, phidd = k["T"], k["phid"], k["phid1"]
-
-    def rate(e):
-        return _rate(e, jet, q, qd)
-
     n = np.arange(1, N + 1)
     npi = n * PI
     s = (1.0 - (-1.0) ** n) / npi                   # int sin(n pi x)
@@ -250,30 +247,19 @@ def energies(jet: ca.SX, q: ca.SX, qd: ca.SX, p: dict, modes: int) -> dict:
              for pw in range(3))
     i0 = alpha / 2 + beta / 3                       # int F
     int_hF = 0.5 * i2 + w * i1 + 0.5 * w * w * i0 + i4 / 8
-    L_lin = (int_hF - gamma * (ca.dot(ca.DM(s), q) + w / 2) - phidd * (ca.dot(ca.DM(c), q) + w / 3)
+    cq = ca.dot(ca.DM(c), q)
+    L_lin = (int_hF - gamma * (ca.dot(ca.DM(s), q) + w / 2) - phidd * (cq + w / 3)
              - S * k["Zdd"] * D)
-    # the quadratic part of (1/2) int |V|^2: u2 = -(1/2) int_0^x v_x0^2 over the basis
-    # x, sin(k pi x) (k = 1..2N), u3 = -w v0, v = v0 + w x; to O(q^4), and the sixth-order
-    # parts that are not O(xi) (the rod's and the slider's axial inertia on the exact
-    # foreshortening, u4 = -(1/8) int_0^x v_x0^4 and D with delta to O(q^4))
+    # u2 = -(1/2) int_0^x v_x0^2 over the basis x, sin(k pi x) (k = 1..2N), u3 = -w v0,
+    # v = v0 + w x; u4 = -(1/8) int_0^x v_x0^4 (the rod's axial inertia on the exact
+    # foreshortening)
     U = ca.vertcat(-0.5 * c2[0], *[-0.5 * _zero(c2[kk]) / (kk * PI) for kk in range(1, 2 * N + 1)])
-    Ut = rate(U)
-    U4t = rate(_vec([-0.125 * _zero(v) for v in _integral_from_zero(c4, 4 * N + 2)[1:]]))
+    U4 = _vec([-0.125 * _zero(v) for v in _integral_from_zero(c4, 4 * N + 2)[1:]])
     G4 = gram(4 * N)[1:, 1:]                        # over x, sin(k pi x), k = 1..4N
     G = ca.sparsify(ca.DM(G4[:2 * N + 1, :2 * N + 1]))
-    w2d = rate(w2)
-    cq, cqd = ca.dot(ca.DM(c), q), ca.dot(ca.DM(c), qd)
-    int_u2_v0t = U[0] * cqd + 0.5 * ca.dot(U[1:N + 1], qd)
-    int_u2t_v0 = Ut[0] * cq + 0.5 * ca.dot(Ut[1:N + 1], q)
     xU = ca.DM(G4[0, :2 * N + 1])                   # int x b_j
-    int_xu2, int_xu2t = ca.dot(xU, U), ca.dot(xU, Ut)
     qq = ca.dot(q, q)
-    Q = (0.25 * ca.dot(qd, qd) + w2d * cqd + w2d**2 / 6                      # (1/2) int v_t^2
-         + 0.5 * phid**2 * (0.5 * qq + 2 * w2 * cq + w2**2 / 3)              # (1/2) phi'^2 int v^2
-         + phid * (int_u2_v0t - int_u2t_v0 + 0.5 * w2d * qq + w2d * int_xu2 - w2 * int_xu2t)
-         + 0.5 * ca.dot(Ut, ca.mtimes(G, Ut)) + 0.5 * phid**2 * ca.dot(U, ca.mtimes(G, U))
-         + ca.dot(Ut, ca.mtimes(ca.sparsify(ca.DM(G4[:2 * N + 1, :])), U4t))  # int u2_t u4_t
-         + 0.5 * S * rate(D) ** 2)
+    V_phi = 0.5 * phid**2 * (0.5 * qq + 2 * w2 * cq + w2**2 / 3 + ca.dot(U, ca.mtimes(G, U)))
     # strain energy: theta_x^2 = v_xx^2 / (1 - v_x^2) = v_xx^2 (1 + v_x^2 + v_x^4) + O(q^8);
     # g = v_xx v_x = (1/2)(v_x0^2)_x is a sine series
     n4 = ca.DM(npi**4)
@@ -287,16 +273,62 @@ def energies(jet: ca.SX, q: ca.SX, qd: ca.SX, p: dict, modes: int) -> dict:
     b = [None] + [-float(npi[i] ** 2) * q[i] for i in range(N)]
     prod = sin_cos_product(b, c2, N)
     th_x = ca.vertcat(*[b[j] + 0.5 * _zero(prod[j]) for j in range(1, N + 1)])
-    th_xt = rate(th_x)
     alt = (-1.0) ** n
     vx0 = ca.dot(ca.DM(npi), q) + w
     vx1 = ca.dot(ca.DM(npi * alt), q) + w
     theta0, theta1 = vx0 + vx0**3 / 6, vx1 + vx1**3 / 6            # asin(v_x) at the pins
-    XBd = k["Zd"] + rate(D)
-    R = ((mu2 / PI**4) * 0.5 * ca.dot(th_xt, th_xt)
-         + (mu3 / PI**4) * ((om - phid - rate(theta0)) ** 2 + (phid + rate(theta1)) ** 2) + mu4 * XBd**2)
-    return {"L": Q + L_lin - Uel, "R": R, "strain": Uel, "delta": delta, "w": w, "D": D,
-            "theta0": theta0, "theta1": theta1}
+    return {"c2": c2, "c4": c4, "delta": delta, "w": w, "w2": w2, "D": D, "cq": cq, "qq": qq,
+            "U": U, "U4": U4, "xU": xU, "G": G, "G4": ca.sparsify(ca.DM(G4[:2 * N + 1, :])),
+            "th_x": th_x, "theta0": theta0, "theta1": theta1, "V": V_phi + L_lin - Uel, "strain": Uel}
+
+
+def _rayleigh(f: dict, jet: ca.SX, q: ca.SX, qd: ca.SX, p: dict) -> ca.SX:
+    """The Rayleigh function R of the module docstring from the fields of :func:`_fields`."""
+    mu2, mu3, mu4, om = p["mu2"], p["mu3"], p["mu4"], p["omega"]
+    phid, Zd = jet[JET.index("phid")], jet[JET.index("Zd")]
+
+    def rate(e):
+        return _rate(e, jet, q, qd)
+
+    th_xt = rate(f["th_x"])
+    XBd = Zd + rate(f["D"])
+    return ((mu2 / PI**4) * 0.5 * ca.dot(th_xt, th_xt)
+            + (mu3 / PI**4) * ((om - phid - rate(f["theta0"])) ** 2 + (phid + rate(f["theta1"])) ** 2)
+            + mu4 * XBd**2)
+
+
+def energies(jet: ca.SX, q: ca.SX, qd: ca.SX, p: dict, modes: int) -> dict:
+    """The Lagrangian L = T - U and the Rayleigh function R of the module docstring (SX).
+
+    T is the kinetic energy up to total time derivatives (which leave the equations
+    unchanged): its part linear in the elastic fields is written as the potential of the
+    rigid-body acceleration field, -int (a_x u + a_y v) dx - S Z'' D, so that the
+    fourth-order parts of u and D enter through two scalar integrals only.  Returns a dict
+    with ``L``, ``R`` and the fields' scalars ``delta`` (foreshortening), ``w`` (v(1)),
+    ``D`` (the slider's elastic displacement along the guide), ``theta0``, ``theta1`` (the
+    end rotations).  ``jet`` is a symbol of the entries :data:`JET`: time derivatives are
+    taken by AD along (the jet's own derivative, q') (:func:`rate`).
+    """
+    N = check_modes(modes)
+    f = _fields(jet, q, p, N)
+    phid = jet[JET.index("phid")]
+
+    def rate(e):
+        return _rate(e, jet, q, qd)
+
+    U, G, w2, cq = f["U"], f["G"], f["w2"], f["cq"]
+    Ut, U4t, w2d = rate(U), rate(f["U4"]), rate(w2)
+    cqd = rate(cq)
+    int_u2_v0t = U[0] * cqd + 0.5 * ca.dot(U[1:N + 1], qd)
+    int_u2t_v0 = Ut[0] * cq + 0.5 * ca.dot(Ut[1:N + 1], q)
+    int_xu2, int_xu2t = ca.dot(f["xU"], U), ca.dot(f["xU"], Ut)
+    Q = (0.25 * ca.dot(qd, qd) + w2d * cqd + w2d**2 / 6                      # (1/2) int v_t^2
+         + phid * (int_u2_v0t - int_u2t_v0 + 0.5 * w2d * f["qq"] + w2d * int_xu2 - w2 * int_xu2t)
+         + 0.5 * ca.dot(Ut, ca.mtimes(G, Ut))
+         + ca.dot(Ut, ca.mtimes(f["G4"], U4t))                               # int u2_t u4_t
+         + 0.5 * p["S"] * rate(f["D"]) ** 2)
+    return {"L": Q + f["V"], "R": _rayleigh(f, jet, q, qd, p), "strain": f["strain"],
+            "delta": f["delta"], "w": f["w"], "D": f["D"], "theta0": f["theta0"], "theta1": f["theta1"]}
 
 
 def _rate(e: ca.SX, jet: ca.SX, q: ca.SX, qd: ca.SX) -> ca.SX:
@@ -313,9 +345,98 @@ def _rate(e: ca.SX, jet: ca.SX, q: ca.SX, qd: ca.SX) -> ca.SX:
     return ca.jtimes(e, ca.vertcat(jet, q), ca.vertcat(*shift, qd))
 
 
+class _Terms:
+    """The Euler-Lagrange terms of a Lagrangian written as products of rates of
+    position-like quantities r(jet, q) (:func:`_fields`), assembled into ``M q'' = F``.
+
+    With J = dr/dq and r'' = J q'' + r''_0 (r''_0: the second rate at q'' = 0, the jet
+    shifted twice), a term (1/2) r'^T W r' (W constant) contributes J^T W J to M and
+    -J^T W r''_0 to F; a term r1'^T W r2' its two cross products; a gyroscopic term
+    s(jet, q)^T r' contributes -(J^T s' - (ds/dq)^T r') to F (no mass: d/dt dr'/dq' =
+    dr'/dq); a potential V(jet, q) its gradient.  Each is a product of the fields' series,
+    so the graph is the size of the products, not of the Lagrangian's derivatives.
+    """
+
+    def __init__(self, jet: ca.SX, q: ca.SX, qd: ca.SX) -> None:
+        self.jet, self.q, self.qd = jet, q, qd
+        N = q.numel()
+        self.M = ca.SX.zeros(N, N)
+        self.F = ca.SX.zeros(N, 1)
+
+    def rate(self, e: ca.SX) -> ca.SX:
+        return _rate(e, self.jet, self.q, self.qd)
+
+    def parts(self, r: ca.SX) -> tuple[ca.SX, ca.SX]:
+        """(J, r''_0) of a column r(jet, q)."""
+        return ca.jacobian(r, self.q), self.rate(self.rate(r))
+
+    def square(self, r: ca.SX, W) -> None:
+        """(1/2) r'^T W r', W symmetric constant (a matrix, or a scalar for a scalar r)."""
+        J, a0 = self.parts(r)
+        WJ = ca.mtimes(W, J)
+        self.M += ca.mtimes(J.T, WJ)
+        self.F -= ca.mtimes(WJ.T, a0)
+
+    def cross(self, r1: ca.SX, r2: ca.SX, W) -> None:
+        """r1'^T W r2', W constant."""
+        J1, a1 = self.parts(r1)
+        J2, a2 = self.parts(r2)
+        WJ2 = ca.mtimes(W, J2)
+        JW1J2 = ca.mtimes(J1.T, WJ2)
+        self.M += JW1J2 + JW1J2.T
+        self.F -= ca.mtimes(J1.T, ca.mtimes(W, a2)) + ca.mtimes(WJ2.T, a1)
+
+    def gyroscopic(self, s: ca.SX, r: ca.SX) -> None:
+        """s^T r' with s(jet, q) a column of r's size."""
+        J = ca.jacobian(r, self.q)
+        self.F -= ca.mtimes(J.T, self.rate(s)) - ca.mtimes(ca.jacobian(s, self.q).T, self.rate(r))
+
+    def potential(self, V: ca.SX) -> None:
+        self.F += ca.gradient(V, self.q)
+
+
 @cache
 def equations_function(modes: int) -> ca.Function:
     """The Euler-Lagrange equations as ``(jet, q, q', p) -> (M, F)`` with ``M q'' = F``.
+
+    The equations of the Lagrangian :func:`energies` (M = d^2 L / dq'^2, symmetric,
+    I/2 + O(q); F = dL/dq - d/dt(dL/dq') + M q'' - dR/dq'), written term by term from the
+    fields' series (:class:`_Terms`) instead of by differentiating L: the same equations
+    to rounding (tests/test_exact.py against :func:`lagrangian_equations_function`).
+    ``jet`` holds the kinematics :data:`JET` (:func:`kinematics`).  Built once per N
+    (cached in the process).
+    """
+    N = check_modes(modes)
+    jet, q, qd = ca.SX.sym("jet", len(JET)), ca.SX.sym("q", N), ca.SX.sym("qd", N)
+    pv = ca.SX.sym("p", len(PARAMETERS))
+    p = {k: pv[i] for i, k in enumerate(PARAMETERS)}
+    f = _fields(jet, q, p, N)
+    phid = jet[JET.index("phid")]
+    U, w2, cq = f["U"], f["w2"], f["cq"]
+    e = _Terms(jet, q, qd)
+    # (1/2) int v_t^2 = (1/4) q'.q' + w2' cq' + w2'^2 / 6
+    e.M += 0.5 * ca.SX.eye(N)
+    e.cross(w2, cq, 1.0)
+    e.square(w2, 1.0 / 3.0)
+    # the gyroscopic terms phi' (int u2 v0_t - int u2_t v0 + w2' ((1/2) q.q + int x u2) - w2 int x u2_t)
+    e.gyroscopic(phid * U[0], cq)
+    e.gyroscopic(0.5 * phid * U[1:N + 1], q)
+    e.gyroscopic(-phid * ca.vertcat(cq, 0.5 * q, ca.SX.zeros(N, 1)) - phid * w2 * f["xU"], U)
+    e.gyroscopic(phid * (0.5 * f["qq"] + ca.dot(f["xU"], U)), w2)
+    # (1/2) int u2_t^2, int u2_t u4_t, the slider's (S/2) D'^2
+    e.square(U, f["G"])
+    e.cross(U, f["U4"], f["G4"])
+    e.square(f["D"], p["S"])
+    e.potential(f["V"])
+    e.F -= ca.gradient(_rayleigh(f, jet, q, qd, p), qd)
+    return ca.Function(f"exact_rod_{N}", [jet, q, qd, pv], [e.M, e.F], ["jet", "q", "qd", "p"], ["M", "F"])
+
+
+@cache
+def lagrangian_equations_function(modes: int) -> ca.Function:
+    """The Euler-Lagrange equations as ``(jet, q, q', p) -> (M, F)`` by CasADi's AD of the
+    Lagrangian :func:`energies`: the reference of :func:`equations_function` (the same
+    equations, tests/test_exact.py), too big a graph to compile for N > 1.
 
     M = d^2 L / dq'^2 (symmetric, I/2 + O(q)); F = dL/dq - d/dt(dL/dq') + M q'' (its part
     without q'') - dR/dq'.  ``jet`` holds the kinematics :data:`JET` (:func:`kinematics`).
@@ -330,7 +451,8 @@ def equations_function(modes: int) -> ca.Function:
     mom = ca.gradient(L, qd)
     M = ca.jacobian(mom, qd)
     F = ca.gradient(L, q) - _rate(mom, jet, q, qd) - ca.gradient(e["R"], qd)
-    return ca.Function(f"exact_rod_{N}", [jet, q, qd, pv], [M, F], ["jet", "q", "qd", "p"], ["M", "F"])
+    return ca.Function(f"exact_rod_lagrangian_{N}", [jet, q, qd, pv], [M, F],
+                       ["jet", "q", "qd", "p"], ["M", "F"])
 
 
 def rhs(t: ca.SX, x: ca.SX, p: ca.SX, modes: int) -> ca.SX:
@@ -370,4 +492,5 @@ def rhs(t: ca.SX, x: ca.SX, p: ca.SX, modes: int) -> ca.SX:
 
 
 __all__ = ["JET", "MAX_MODES", "PARAMETERS", "check_modes", "cos_product", "energies", "equations_function",
+           "lagrangian_equations_function",
            "gram", "kinematics", "poly_cos", "rhs", "sin_cos_product", "sin_sin_product"]
