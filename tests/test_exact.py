@@ -172,6 +172,22 @@ def test_term_by_term_equations_are_the_lagrangians(N):
             assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b))
 
 
+def test_stagewise_orbit_is_the_interval_functions(monkeypatch):
+    """The model's own stage evaluation (stage_block_function, second-order stages) against
+    the collocation's interval function built from the model's expression (the same
+    equations through the other discretization code path): orbit and multipliers at a
+    point of the primary resonance's upper branch, to Newton's tolerance."""
+    from cranksynth.models.rod import RodModel
+    monkeypatch.setenv("CRANKSYNTH_JIT", "0")       # the reference's interval function: VM
+    values = dict(S=0.5, xi=0.02, mu2=0.02, mu3=0.01, mu4=0.01)
+    staged = cs.Design(**values, variant="exact", modes=1)
+    plain = RodModel("exact", 1).at(**values)
+    assert staged.model.position_states == 1 and not hasattr(plain.model, "stage_block_function")
+    a, b = cs.periodic_orbit(staged, omega=1.2), cs.periodic_orbit(plain, omega=1.2)
+    np.testing.assert_allclose(a.x, b.x, rtol=0, atol=1e-10 * np.abs(b.x).max())
+    np.testing.assert_allclose(np.sort_complex(a.multipliers), np.sort_complex(b.multipliers), atol=1e-9)
+
+
 # --------------------------------------------------------------------------
 # against the distributed rod as eta -> 0 (slow)
 # --------------------------------------------------------------------------

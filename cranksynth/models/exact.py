@@ -491,6 +491,24 @@ def rhs(t: ca.SX, x: ca.SX, p: ca.SX, modes: int) -> ca.SX:
     return ca.vertcat(qd, ca.solve(M, F))
 
 
+def stage_block_function(modes: int, columns: tuple[int, ...] | None = None,
+                         name: str | None = None) -> ca.Function:
+    """(t, x, p) -> [f | df/dx | df/dp[:, columns] | df/dt]^T ((2 + n + nc) x n), an SX Function.
+
+    The stage evaluation of the model contract (:class:`~cranksynth.models.base.Model`):
+    the collocation compiles it once per N and evaluates it stage point by stage point,
+    instead of inlining the right-hand side and its Jacobian at every stage of an interval
+    function.  ``columns``: the parameters whose derivatives are computed (None: all).
+    """
+    N = check_modes(modes)
+    t, x, p = ca.SX.sym("t"), ca.SX.sym("x", 2 * N), ca.SX.sym("p", len(PARAMETERS))
+    f = rhs(t, x, p, N)
+    pc = p if columns is None else ca.vertcat(*[p[c] for c in columns])
+    block = ca.densify(ca.horzcat(f, ca.jacobian(f, x), ca.jacobian(f, pc), ca.jacobian(f, t)))
+    return ca.Function(name or f"stage_exact_rod_{N}", [t, x, p], [block.T], ["t", "x", "p"], ["block"])
+
+
 __all__ = ["JET", "MAX_MODES", "PARAMETERS", "check_modes", "cos_product", "energies", "equations_function",
            "lagrangian_equations_function",
-           "gram", "kinematics", "poly_cos", "rhs", "sin_cos_product", "sin_sin_product"]
+           "gram", "kinematics", "poly_cos", "rhs", "sin_cos_product", "sin_sin_product",
+           "stage_block_function"]

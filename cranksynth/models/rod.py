@@ -250,6 +250,17 @@ class ExactRodModel(RodModel):
 
     axial_force = None
 
+    def __init__(self, variant: str, modes: int = 1) -> None:
+        super().__init__(variant, modes)
+        self.position_states = modes        # x = (q, q'): the rows q' = 1 * q'
+
+    def stage_block_function(self, columns: tuple[int, ...] | None = None) -> ca.Function:
+        """The stage evaluation (:func:`~cranksynth.models.exact.stage_block_function`),
+        compiled once and evaluated per stage point: the collocation's interval function
+        would inline the equations and their Jacobian at every stage."""
+        tag = "" if columns is None else "_p" + "_".join(map(str, columns))
+        return exact.stage_block_function(self.modes, columns, f"stage_rod_exact_{self.modes}{tag}")
+
 
 @cache
 def rod(variant: str = "printed", modes: int = 1) -> RodModel:
