@@ -366,18 +366,20 @@ class _Terms:
     def rate(self, e: ca.SX) -> ca.SX:
         return _rate(e, self.jet, self.q, self.qd)
 
-    def parts(self, r: ca.SX) -> tuple[ca.SX, ca.SX]:
-        """(J, r''_0) of a column r(jet, q)."""
+    def parts(self, r) -> tuple[ca.SX, ca.SX]:
+        """(J, r''_0) of a column r(jet, q), or r itself when it is that pair already."""
+        if isinstance(r, tuple):
+            return r
         return ca.jacobian(r, self.q), self.rate(self.rate(r))
 
-    def square(self, r: ca.SX, W) -> None:
+    def square(self, r, W) -> None:
         """(1/2) r'^T W r', W symmetric constant (a matrix, or a scalar for a scalar r)."""
         J, a0 = self.parts(r)
         WJ = ca.mtimes(W, J)
         self.M += ca.mtimes(J.T, WJ)
         self.F -= ca.mtimes(WJ.T, a0)
 
-    def cross(self, r1: ca.SX, r2: ca.SX, W) -> None:
+    def cross(self, r1, r2, W) -> None:
         """r1'^T W r2', W constant."""
         J1, a1 = self.parts(r1)
         J2, a2 = self.parts(r2)
@@ -393,6 +395,37 @@ class _Terms:
 
     def potential(self, V: ca.SX) -> None:
         self.F += ca.gradient(V, self.q)
+
+
+def _u4_parts(q: ca.SX, qd: ca.SX, c2: list) -> tuple[ca.SX, ca.SX]:
+    """(J, r''_0) of U4 = -(1/8) int_0^x v_x0^4 (over x, sin(k pi x), k = 1..4N) by the
+    series' own product rule, not AD: with a = v_x0 (a_n = n pi q_n), c2 = a a, c4 = c2 c2,
+    dc4/dq_m = 4 m pi (c2 a) cos(m pi x) (one series h = v_x0^3, shifted by m: O(N) per
+    column instead of a pass through the product c2 c2), and at q'' = 0
+    c4'' = 2 (c2 c2'' + c2' c2'), c2' = 2 a a', c2'' = 2 a' a'."""
+    N = q.numel()
+    npi = [(n + 1) * PI for n in range(N)]
+    a = [None] + [npi[i] * q[i] for i in range(N)]
+    ad = [None] + [npi[i] * qd[i] for i in range(N)]
+    h = cos_product(c2, a)
+    K = 4 * N + 1                                   # x, sin(k pi x), k = 1..4N
+
+    def integral(c: list) -> ca.SX:
+        # -(1/8) int_0^x sum c_k cos(k pi z) dz over the basis: c_0 x + c_k sin(k pi x)/(k pi)
+        out = [None] * K
+        out[0] = c[0]
+        for k in range(1, min(len(c), K)):
+            if c[k] is not None:
+                out[k] = c[k] / (k * PI)
+        return -0.125 * _vec(out)
+
+    cols = [integral([None if v is None else 4 * npi[m] * v
+                      for v in cos_product(h, [None] * (m + 1) + [1.0])]) for m in range(N)]
+    c2d = [None if v is None else 2 * v for v in cos_product(a, ad)]
+    c2dd = [None if v is None else 2 * v for v in cos_product(ad, ad)]
+    c4dd = [None if x is None and y is None else 2 * (_zero(x) + _zero(y))
+            for x, y in zip(cos_product(c2, c2dd), cos_product(c2d, c2d), strict=True)]
+    return ca.horzcat(*cols), integral(c4dd)
 
 
 @cache
@@ -425,7 +458,7 @@ def equations_function(modes: int) -> ca.Function:
     e.gyroscopic(phid * (0.5 * f["qq"] + ca.dot(f["xU"], U)), w2)
     # (1/2) int u2_t^2, int u2_t u4_t, the slider's (S/2) D'^2
     e.square(U, f["G"])
-    e.cross(U, f["U4"], f["G4"])
+    e.cross(U, _u4_parts(q, qd, f["c2"]), f["G4"])
     e.square(f["D"], p["S"])
     e.potential(f["V"])
     e.F -= ca.gradient(_rayleigh(f, jet, q, qd, p), qd)
@@ -505,6 +538,8 @@ def stage_block_function(modes: int, columns: tuple[int, ...] | None = None,
     f = rhs(t, x, p, N)
     pc = p if columns is None else ca.vertcat(*[p[c] for c in columns])
     block = ca.densify(ca.horzcat(f, ca.jacobian(f, x), ca.jacobian(f, pc), ca.jacobian(f, t)))
+    # the Jacobians repeat subexpressions AD does not share (a quarter of the graph)
+    block = ca.cse(block)
     return ca.Function(name or f"stage_exact_rod_{N}", [t, x, p], [block.T], ["t", "x", "p"], ["block"])
 
 
