@@ -6,7 +6,8 @@ frequency response of it cost at most 3x those of variant "printed".  In one run
 1. the graph: instructions (``casadi.Function.n_instructions``) of the right-hand side
    and of its state Jacobian for N = 1..8 (``--modes``), of the equations the model runs
    (:func:`cranksynth.models.exact.equations_function`, assembled term by term) and, for
-   ``--reference-modes``, of the Lagrangian's AD (``lagrangian_equations_function``);
+   ``--reference-modes``, of the Lagrangian's AD (``lagrangian_equations_function``), and
+   of the stage block the collocation compiles (f and its x, p, t Jacobians, after cse);
 2. the compile: with an empty native-code cache, the first ``cs.periodic_orbit`` of each
    N in ``--compile-modes`` (which builds and compiles the collocation's functions), its
    wall time and the CPU time of this process and of the compiler (children);
@@ -113,16 +114,17 @@ def main(argv: list[str] | None = None) -> int:
     out: dict = {"load_average_start": os.getloadavg()}
     print(f"load average {os.getloadavg()[0]:.1f} {os.getloadavg()[1]:.1f} {os.getloadavg()[2]:.1f}")
 
-    print("\n1. instructions: rhs / state Jacobian (term by term; the Lagrangian's AD)")
+    print("\n1. instructions: rhs / state Jacobian, stage block (the Lagrangian's AD: rhs / Jacobian)")
     ref = {int(n) for n in a.reference_modes.split(",") if n}
     rows = []
     for N in (int(n) for n in a.modes.split(",") if n):
         new = instructions(E.equations_function(N), N)
         old = instructions(E.lagrangian_equations_function(N), N) if N in ref else None
-        rows.append({"N": N, "rhs": new[0], "jacobian": new[1],
+        block = E.stage_block_function(N).n_instructions()
+        rows.append({"N": N, "rhs": new[0], "jacobian": new[1], "stage_block": block,
                      "lagrangian_rhs": old and old[0], "lagrangian_jacobian": old and old[1]})
-        print(f"  N = {N}: {new[0]:7d} / {new[1]:7d}" + (f"   ({old[0]} / {old[1]})" if old else ""),
-              flush=True)
+        print(f"  N = {N}: {new[0]:7d} / {new[1]:7d}   stage block {block:7d}"
+              + (f"   ({old[0]} / {old[1]})" if old else ""), flush=True)
     out["instructions"] = rows
 
     print("\n2. first orbit with an empty cache (Omega 1.5): wall, CPU, compiler CPU [s]")

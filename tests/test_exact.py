@@ -177,12 +177,14 @@ def test_stagewise_orbit_is_the_interval_functions(monkeypatch):
     the collocation's interval function built from the model's expression (the same
     equations through the other discretization code path): orbit and multipliers at a
     point of the primary resonance's upper branch, to Newton's tolerance."""
-    from cranksynth.models.rod import RodModel
+    from cranksynth.models.rod import ExactRodModel
     monkeypatch.setenv("CRANKSYNTH_JIT", "0")       # the reference's interval function: VM
     values = dict(S=0.5, xi=0.02, mu2=0.02, mu3=0.01, mu4=0.01)
-    staged = cs.Design(**values, variant="exact", modes=1)
-    plain = RodModel("exact", 1).at(**values)
-    assert staged.model.position_states == 1 and not hasattr(plain.model, "stage_block_function")
+    staged = cs.Design(**values, variant="exact", modes=2)
+    plain = ExactRodModel("exact", 2).at(**values)
+    assert staged.model.position_states == 2 and hasattr(staged.model, "stage_block_function")
+    assert not hasattr(plain.model, "stage_block_function")
+    assert not hasattr(cs.Design(**values, variant="exact").model, "stage_block_function")
     a, b = cs.periodic_orbit(staged, omega=1.2), cs.periodic_orbit(plain, omega=1.2)
     np.testing.assert_allclose(a.x, b.x, rtol=0, atol=1e-10 * np.abs(b.x).max())
     np.testing.assert_allclose(np.sort_complex(a.multipliers), np.sort_complex(b.multipliers), atol=1e-9)
@@ -216,16 +218,13 @@ POINTS = [(1.0, 0.02, 0.03, 0.0, 0.0, 0.5),      # the superharmonic region belo
 
 @pytest.mark.slow
 @pytest.mark.parametrize("point", POINTS)
-def test_exact_rod_is_the_distributed_rods_eta_to_zero_limit(point, monkeypatch):
+def test_exact_rod_is_the_distributed_rods_eta_to_zero_limit(point):
     S, xi, mu2, mu3, mu4, om = point
     ref = {}
     for eta in (0.0025, 0.00125):
         d = cs.Design(S=S, xi=xi, mu2=mu2, mu3=mu3, mu4=mu4, eta=eta, alpha2=3.1)
         ref[eta] = chord_distance_orbit(d, om)
     limit = ref[0.00125] + (ref[0.00125] - ref[0.0025]) / 3        # Richardson in eta^2
-    # the N = 3 graph compiles for minutes (docs/exact.md 5): the virtual machine gives the
-    # same numbers in seconds here
-    monkeypatch.setenv("CRANKSYNTH_JIT", "0")
     exact = cs.Design(S=S, xi=xi, mu2=mu2, mu3=mu3, mu4=mu4, variant="exact", modes=3)
     o = cs.periodic_orbit(exact, omega=om)
     mine = np.array([o.amplitude] + [o.harmonic(k) for k in (1, 2, 3)])
@@ -238,7 +237,7 @@ def test_exact_rod_is_the_distributed_rods_eta_to_zero_limit(point, monkeypatch)
 
 
 @pytest.mark.slow
-def test_period_doublings_of_case_5_are_the_distributed_rods_limit(monkeypatch):
+def test_period_doublings_of_case_5_are_the_distributed_rods_limit():
     """Table 6.1 case 5 (S = 0.5, xi = 0.01, mu2 = 0.02): the distributed rod's PDs approach
     the exact rod's as eta^2 (the difference falls by about 4 per halving of eta), and its
     extrapolated limit is within 1e-4 of them (the printed (4.21): 2e-3 and 4e-3 off)."""
@@ -248,7 +247,6 @@ def test_period_doublings_of_case_5_are_the_distributed_rods_limit(monkeypatch):
         br = cs.frequency_response(cs.Design(S=0.5, xi=0.01, mu2=0.02, eta=eta, alpha2=3.1), omega=rng)
         assert br.complete
         pds[eta] = np.array([sp.omega for sp in br.special_points if sp.kind == "PD"])
-    monkeypatch.setenv("CRANKSYNTH_JIT", "0")       # docs/exact.md 5: the N = 3 graph compiles for minutes
     br = cs.frequency_response(cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exact", modes=3), omega=rng)
     assert br.complete
     mine = np.array([sp.omega for sp in br.special_points if sp.kind == "PD"])

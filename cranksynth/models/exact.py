@@ -53,8 +53,10 @@ PI = math.pi
 #: Names of the entries of the parameter vector (the rod's, omega last).
 PARAMETERS = ("S", "xi", "mu2", "mu3", "mu4", "omega")
 
-#: Most bending modes: mode n decays at mu2 n^4; the graph grows as N^3 (the mass matrix's
-#: solve) and N^2 (the products of the series) and compiles in seconds at N = 8.
+#: Most bending modes: mode n decays at mu2 n^4.  The stage block grows about as N^3
+#: (21,746 instructions at N = 3, 245,940 at N = 8, docs/exact.md section 5): it compiles
+#: in seconds to N = 3; at N = 8 the C compile outlasts the 300 s limit on a loaded
+#: machine and the virtual machine runs it.
 MAX_MODES = 8
 
 

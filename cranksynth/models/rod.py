@@ -246,6 +246,9 @@ class ExactRodModel(RodModel):
     Its axial force is the multiplier of the inextensibility constraint, which the
     reduced equations eliminate: the model offers none (``axial_force = None``), so
     :mod:`cranksynth.stress` gives its bending stresses only (docs/exact.md section 5).
+    With one mode the collocation's interval function carries its equations (it compiles
+    in seconds and runs twice as fast as the stage-by-stage evaluation at this size);
+    :class:`StagedExactRodModel` is the form of more modes.
     """
 
     axial_force = None
@@ -254,10 +257,21 @@ class ExactRodModel(RodModel):
         super().__init__(variant, modes)
         self.position_states = modes        # x = (q, q'): the rows q' = 1 * q'
 
+
+#: Modes from which the exact rod evaluates its equations stage by stage
+#: (:class:`StagedExactRodModel`): the interval function of two modes already takes
+#: tens of seconds to compile, of three minutes.
+STAGED_MIN_MODES = 2
+
+
+class StagedExactRodModel(ExactRodModel):
+    """The reduced exact rod of :data:`STAGED_MIN_MODES` or more modes: it provides its
+    stage evaluation (:func:`~cranksynth.models.exact.stage_block_function`), compiled
+    once and evaluated per stage point, where the collocation's interval function would
+    inline the equations and their Jacobian at every stage (docs/exact.md section 2)."""
+
     def stage_block_function(self, columns: tuple[int, ...] | None = None) -> ca.Function:
-        """The stage evaluation (:func:`~cranksynth.models.exact.stage_block_function`),
-        compiled once and evaluated per stage point: the collocation's interval function
-        would inline the equations and their Jacobian at every stage."""
+        """(t, x, p) -> [f | df/dx | df/dp[:, columns] | df/dt]^T, an SX Function."""
         tag = "" if columns is None else "_p" + "_".join(map(str, columns))
         return exact.stage_block_function(self.modes, columns, f"stage_rod_exact_{self.modes}{tag}")
 
@@ -266,4 +280,6 @@ class ExactRodModel(RodModel):
 def rod(variant: str = "printed", modes: int = 1) -> RodModel:
     """The shared rod model of a variant ("printed", "consistent", "galerkin", "exact")
     and a number of modes (1..12 with "galerkin", 1..8 with "exact", else 1)."""
-    return ExactRodModel(variant, modes) if variant == "exact" else RodModel(variant, modes)
+    if variant != "exact":
+        return RodModel(variant, modes)
+    return StagedExactRodModel(variant, modes) if modes >= STAGED_MIN_MODES else ExactRodModel(variant, modes)
