@@ -275,6 +275,12 @@ class StagedExactRodModel(ExactRodModel):
         tag = "" if columns is None else "_p" + "_".join(map(str, columns))
         return exact.stage_block_function(self.modes, columns, f"stage_rod_exact_{self.modes}{tag}")
 
+    def stage_value_function(self) -> ca.Function:
+        """(t, x, p) -> f (n x 1), the right-hand side alone: the continuation's
+        Newton-chord corrector evaluates it where the full stage block is not needed."""
+        t, x, p = ca.SX.sym("t"), ca.SX.sym("x", self.n), ca.SX.sym("p", self.np)
+        return ca.Function(f"value_rod_exact_{self.modes}", [t, x, p], [exact.rhs(t, x, p, self.modes)])
+
 
 @cache
 def rod(variant: str = "printed", modes: int = 1) -> RodModel:
