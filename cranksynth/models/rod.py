@@ -268,7 +268,8 @@ class StagedExactRodModel(ExactRodModel):
     """The reduced exact rod of :data:`STAGED_MIN_MODES` or more modes: it provides its
     stage evaluation (:func:`~cranksynth.models.exact.stage_block_function`), compiled
     once and evaluated per stage point, where the collocation's interval function would
-    inline the equations and their Jacobian at every stage (docs/exact.md section 2)."""
+    inline the equations and their Jacobian at every stage, and its right-hand side alone
+    (the continuation's Newton-chord corrector; docs/exact.md section 2)."""
 
     def stage_block_function(self, columns: tuple[int, ...] | None = None) -> ca.Function:
         """(t, x, p) -> [f | df/dx | df/dp[:, columns] | df/dt]^T, an SX Function."""
