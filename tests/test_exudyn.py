@@ -21,7 +21,7 @@ POINTS = [(1.0, 0.05, 0.05, 0.45, 16), (1.0, 0.05, 0.05, 0.7, 20)]
 
 @pytest.mark.slow
 @pytest.mark.parametrize("point", POINTS)
-def test_exact_rod_against_exudyn(point, monkeypatch):
+def test_exact_rod_against_exudyn(point):
     # imported here, so that without exudyn this test fails (ImportError) and the fast tier,
     # which only collects it, does not
     from exudyn_rod import steady_state
@@ -29,9 +29,6 @@ def test_exact_rod_against_exudyn(point, monkeypatch):
     S, xi, mu2, om, periods = point
     ref = steady_state(S, xi, mu2, om, elements=8, steps_per_period=200, periods=periods)
     assert abs(ref.change) < 2e-4          # the transient has decayed
-    # the N = 3 graph compiles for minutes (docs/exact.md 5): the virtual machine gives the
-    # same numbers in seconds here
-    monkeypatch.setenv("CRANKSYNTH_JIT", "0")
     o = cs.periodic_orbit(cs.Design(S=S, xi=xi, mu2=mu2, variant="exact", modes=3), omega=om)
     assert o.stable
     assert abs(o.amplitude / ref.amplitude - 1) < 5e-3, (o.amplitude, ref.amplitude)
