@@ -6,7 +6,7 @@ frequency response of it cost at most 3x those of variant "printed".  In one run
 1. the graph: instructions (``casadi.Function.n_instructions``) of the right-hand side
    and of its state Jacobian for N = 1..8 (``--modes``), of the equations the model runs
    (:func:`cranksynth.models.exact.equations_function`, assembled term by term) and, for
-   ``--reference-modes``, of the Lagrangian's AD (``lagrangian_equations_function``), and
+   ``--reference-modes``, of the Lagrangian's AD (``_lagrangian_equations_function``), and
    of the stage block the collocation compiles (f and its x, p, t Jacobians, after cse);
 2. the compile: with an empty native-code cache, the first ``cs.periodic_orbit`` of each
    N in ``--compile-modes`` (which builds and compiles the collocation's functions), its
@@ -119,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     for N in (int(n) for n in a.modes.split(",") if n):
         new = instructions(E.equations_function(N), N)
-        old = instructions(E.lagrangian_equations_function(N), N) if N in ref else None
+        old = instructions(E._lagrangian_equations_function(N), N) if N in ref else None
         block = E.stage_block_function(N).n_instructions()
         rows.append({"N": N, "rhs": new[0], "jacobian": new[1], "stage_block": block,
                      "lagrangian_rhs": old and old[0], "lagrangian_jacobian": old and old[1]})

@@ -151,12 +151,12 @@ def _rhs_and_jacobian(equations, N):
 def test_term_by_term_equations_are_the_lagrangians(N):
     """The equations assembled term by term from the fields' series (equations_function, what
     the model runs) against CasADi's AD of the Lagrangian (d^2 L/dq'^2, dL/dq - d/dt dL/dq'
-    - dR/dq'; lagrangian_equations_function) at random states, times and parameters, with
+    - dR/dq'; _lagrangian_equations_function) at random states, times and parameters, with
     the amplitudes of a primary resonance and beyond (|q| to 0.2): M, F, the right-hand side
     and its state Jacobian to 1e-12 relative (the sixth-order terms are 1e-3 of F there, so
     a wrong or missing term shows far above rounding)."""
     rng = np.random.default_rng(24 + N)
-    new, old = E.equations_function(N), E.lagrangian_equations_function(N)
+    new, old = E.equations_function(N), E._lagrangian_equations_function(N)
     fn, fo = _rhs_and_jacobian(new, N), _rhs_and_jacobian(old, N)
     for _ in range(6):
         t = rng.uniform(0, 20)

@@ -437,7 +437,7 @@ def equations_function(modes: int) -> ca.Function:
     The equations of the Lagrangian :func:`energies` (M = d^2 L / dq'^2, symmetric,
     I/2 + O(q); F = dL/dq - d/dt(dL/dq') + M q'' - dR/dq'), written term by term from the
     fields' series (:class:`_Terms`) instead of by differentiating L: the same equations
-    to rounding (tests/test_exact.py against :func:`lagrangian_equations_function`).
+    to rounding (tests/test_exact.py against :func:`_lagrangian_equations_function`).
     ``jet`` holds the kinematics :data:`JET` (:func:`kinematics`).  Built once per N
     (cached in the process).
     """
@@ -468,7 +468,7 @@ def equations_function(modes: int) -> ca.Function:
 
 
 @cache
-def lagrangian_equations_function(modes: int) -> ca.Function:
+def _lagrangian_equations_function(modes: int) -> ca.Function:
     """The Euler-Lagrange equations as ``(jet, q, q', p) -> (M, F)`` by CasADi's AD of the
     Lagrangian :func:`energies`: the reference of :func:`equations_function` (the same
     equations, tests/test_exact.py), too big a graph to compile for N > 1.
@@ -546,6 +546,5 @@ def stage_block_function(modes: int, columns: tuple[int, ...] | None = None,
 
 
 __all__ = ["JET", "MAX_MODES", "PARAMETERS", "check_modes", "cos_product", "energies", "equations_function",
-           "lagrangian_equations_function",
            "gram", "kinematics", "poly_cos", "rhs", "sin_cos_product", "sin_sin_product",
            "stage_block_function"]
