@@ -2,7 +2,9 @@
 
 Fast: the closed-form projections against quadrature, the series of the exact strains
 against the exact expressions, the equations at the undeformed rod against the rigid-body
-loads and the modal stiffness and damping, bad input.  Slow: periodic orbits against the
+loads and the modal stiffness and damping, the term-by-term equations against the AD of
+the Lagrangian, the stage-by-stage orbit against the interval function's, bad input.  Slow:
+the chord corrector's special points against full Newton's, periodic orbits against the
 distributed rod as eta -> 0 (Richardson in eta^2 from 0.0025 and 0.00125).
 """
 
