@@ -2,7 +2,9 @@
 
 Fast: the closed-form projections against quadrature, the series of the exact strains
 against the exact expressions, the equations at the undeformed rod against the rigid-body
-loads and the modal stiffness and damping, bad input.  Slow: periodic orbits against the
+loads and the modal stiffness and damping, the term-by-term equations against the AD of
+the Lagrangian, the stage-by-stage orbit against the interval function's, bad input.  Slow:
+the chord corrector's special points against full Newton's, periodic orbits against the
 distributed rod as eta -> 0 (Richardson in eta^2 from 0.0025 and 0.00125).
 """
 
@@ -139,6 +141,78 @@ def test_equations_at_the_undeformed_rod():
     np.testing.assert_allclose(Jd, -0.03 * np.diag(n**4.0), atol=1e-12)
 
 
+def _rhs_and_jacobian(equations, N):
+    """(t, x, p) -> (f, df/dx) of x' = (q', M^-1 F) from an equations function (jet, q, q', p)."""
+    t, x, p = ca.SX.sym("t"), ca.SX.sym("x", 2 * N), ca.SX.sym("p", len(E.PARAMETERS))
+    M, F = equations(E.kinematics(t, p[1], p[5]), x[:N], x[N:], p)
+    f = ca.vertcat(x[N:], ca.solve(M, F))
+    return ca.Function("f", [t, x, p], [f, ca.jacobian(f, x)])
+
+
+@pytest.mark.parametrize("N", [1, 2, 3])
+def test_term_by_term_equations_are_the_lagrangians(N):
+    """The equations assembled term by term from the fields' series (equations_function, what
+    the model runs) against CasADi's AD of the Lagrangian (d^2 L/dq'^2, dL/dq - d/dt dL/dq'
+    - dR/dq'; _lagrangian_equations_function) at random states, times and parameters, with
+    the amplitudes of a primary resonance and beyond (|q| to 0.2): M, F, the right-hand side
+    and its state Jacobian to 1e-12 relative (the sixth-order terms are 1e-3 of F there, so
+    a wrong or missing term shows far above rounding)."""
+    rng = np.random.default_rng(24 + N)
+    new, old = E.equations_function(N), E._lagrangian_equations_function(N)
+    fn, fo = _rhs_and_jacobian(new, N), _rhs_and_jacobian(old, N)
+    for _ in range(6):
+        t = rng.uniform(0, 20)
+        p = [rng.uniform(0, 2), rng.uniform(0.001, 0.3), rng.uniform(0, 0.1), rng.uniform(0, 0.05),
+             rng.uniform(0, 0.05), rng.uniform(0.1, 5)]
+        x = rng.normal(0, 0.1, 2 * N) / np.tile(np.arange(1, N + 1), 2)
+        jet = E.kinematics(t, p[1], p[5])
+        for a, b in zip(new(jet, x[:N], x[N:], p), old(jet, x[:N], x[N:], p), strict=True):
+            a, b = np.array(a), np.array(b)
+            assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b))
+        for a, b in zip(fn(t, x, p), fo(t, x, p), strict=True):
+            a, b = np.array(a), np.array(b)
+            assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b))
+
+
+def test_stagewise_orbit_is_the_interval_functions(monkeypatch):
+    """The model's own stage evaluation (stage_block_function, second-order stages) against
+    the collocation's interval function built from the model's expression (the same
+    equations through the other discretization code path): orbit and multipliers at a
+    point of the primary resonance's upper branch, to Newton's tolerance."""
+    from cranksynth.models.rod import ExactRodModel
+    monkeypatch.setenv("CRANKSYNTH_JIT", "0")       # the reference's interval function: VM
+    values = dict(S=0.5, xi=0.02, mu2=0.02, mu3=0.01, mu4=0.01)
+    staged = cs.Design(**values, variant="exact", modes=2)
+    plain = ExactRodModel("exact", 2).at(**values)
+    assert staged.model.position_states == 2 and hasattr(staged.model, "stage_block_function")
+    assert not hasattr(plain.model, "stage_block_function")
+    assert not hasattr(cs.Design(**values, variant="exact").model, "stage_block_function")
+    a, b = cs.periodic_orbit(staged, omega=1.2), cs.periodic_orbit(plain, omega=1.2)
+    np.testing.assert_allclose(a.x, b.x, rtol=0, atol=1e-10 * np.abs(b.x).max())
+    np.testing.assert_allclose(np.sort_complex(a.multipliers), np.sort_complex(b.multipliers), atol=1e-9)
+
+
+@pytest.mark.slow
+def test_chord_corrector_finds_the_special_points_of_full_newton():
+    """The model's right-hand side alone (stage_value_function) turns on the continuation's
+    Newton-chord corrector: the frequency response of 2 modes (Table 6.1 case 5) against the
+    same model without it (full Newton at every corrector step): the same LP and PD to 1e-8
+    (measured 3e-10)."""
+    from cranksynth.models.rod import ExactRodModel, StagedExactRodModel
+
+    class FullNewton(ExactRodModel):
+        stage_block_function = StagedExactRodModel.stage_block_function
+
+    values = dict(S=0.5, xi=0.01, mu2=0.02, mu3=0.0, mu4=0.0)
+    a = cs.frequency_response(cs.Design(**values, variant="exact", modes=2), omega=(0.3, 3.0))
+    b = cs.frequency_response(FullNewton("exact", 2).at(**values), omega=(0.3, 3.0))
+    assert a.complete and b.complete
+    kinds = [sp.kind for sp in a.special_points]
+    assert kinds == [sp.kind for sp in b.special_points] == ["LP", "LP", "PD", "PD"]
+    np.testing.assert_allclose([sp.omega for sp in a.special_points], [sp.omega for sp in b.special_points],
+                               rtol=0, atol=1e-8)
+
+
 # --------------------------------------------------------------------------
 # against the distributed rod as eta -> 0 (slow)
 # --------------------------------------------------------------------------
@@ -167,16 +241,13 @@ POINTS = [(1.0, 0.02, 0.03, 0.0, 0.0, 0.5),      # the superharmonic region belo
 
 @pytest.mark.slow
 @pytest.mark.parametrize("point", POINTS)
-def test_exact_rod_is_the_distributed_rods_eta_to_zero_limit(point, monkeypatch):
+def test_exact_rod_is_the_distributed_rods_eta_to_zero_limit(point):
     S, xi, mu2, mu3, mu4, om = point
     ref = {}
     for eta in (0.0025, 0.00125):
         d = cs.Design(S=S, xi=xi, mu2=mu2, mu3=mu3, mu4=mu4, eta=eta, alpha2=3.1)
         ref[eta] = chord_distance_orbit(d, om)
     limit = ref[0.00125] + (ref[0.00125] - ref[0.0025]) / 3        # Richardson in eta^2
-    # the N = 3 graph compiles for minutes (docs/exact.md 5): the virtual machine gives the
-    # same numbers in seconds here
-    monkeypatch.setenv("CRANKSYNTH_JIT", "0")
     exact = cs.Design(S=S, xi=xi, mu2=mu2, mu3=mu3, mu4=mu4, variant="exact", modes=3)
     o = cs.periodic_orbit(exact, omega=om)
     mine = np.array([o.amplitude] + [o.harmonic(k) for k in (1, 2, 3)])
@@ -189,7 +260,7 @@ def test_exact_rod_is_the_distributed_rods_eta_to_zero_limit(point, monkeypatch)
 
 
 @pytest.mark.slow
-def test_period_doublings_of_case_5_are_the_distributed_rods_limit(monkeypatch):
+def test_period_doublings_of_case_5_are_the_distributed_rods_limit():
     """Table 6.1 case 5 (S = 0.5, xi = 0.01, mu2 = 0.02): the distributed rod's PDs approach
     the exact rod's as eta^2 (the difference falls by about 4 per halving of eta), and its
     extrapolated limit is within 1e-4 of them (the printed (4.21): 2e-3 and 4e-3 off)."""
@@ -199,7 +270,6 @@ def test_period_doublings_of_case_5_are_the_distributed_rods_limit(monkeypatch):
         br = cs.frequency_response(cs.Design(S=0.5, xi=0.01, mu2=0.02, eta=eta, alpha2=3.1), omega=rng)
         assert br.complete
         pds[eta] = np.array([sp.omega for sp in br.special_points if sp.kind == "PD"])
-    monkeypatch.setenv("CRANKSYNTH_JIT", "0")       # docs/exact.md 5: the N = 3 graph compiles for minutes
     br = cs.frequency_response(cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exact", modes=3), omega=rng)
     assert br.complete
     mine = np.array([sp.omega for sp in br.special_points if sp.kind == "PD"])
