@@ -55,11 +55,11 @@ import numpy as np
 
 from .collocation import PeriodicOrbit, refined_extreme, span_extreme
 from .errors import ParameterError
-from .params import Scales
+from .params import Design, Scales
 from .simulate import rhs_function
 
 __all__ = ["StressResult", "VALIDITY", "axial_force", "curvature", "curvature_weights", "deflection",
-           "euler_load", "peak_stress", "shape_weights"]
+           "euler_load", "peak_stress", "shape_weights", "static_buckling_load"]
 
 #: The validity bound of the deflection, max |v(x, t)| / L: beyond a few per cent of
 #: the rod length the single-mode, small-slope model (slopes pi v up to 0.06 rad,
@@ -201,6 +201,27 @@ def axial_force(orbit: PeriodicOrbit, x, t) -> np.ndarray | None:
 def euler_load(scales: Scales) -> float:
     """Euler buckling load pi^2 E I / L^2 of the pinned-pinned rod [N]."""
     return scales.euler_load
+
+
+def static_buckling_load(design: Design, scales: Scales) -> float:
+    """The rod's static buckling load under an end force [N].
+
+    The Euler load pi^2 E I / L^2 for the single-mode and Galerkin rods (they have no
+    shear); for the distributed rod Engesser's load of the shear-flexible pinned rod,
+    P_E / (1 + P_E / (k' G A)) = P_E / (1 + pi^2 alpha2 eta^2), the load at which the
+    design refuses a slider force.
+
+    Parameters
+    ----------
+    design : Design
+        The rod (its eta and alpha2 for the distributed rod).
+    scales : Scales
+        From :meth:`Design.from_physical` (E, I, L).
+    """
+    p_e = scales.euler_load
+    if not design.distributed:
+        return p_e
+    return p_e / (1.0 + math.pi**2 * design.alpha2 * design.eta**2)
 
 
 # ---------------------------------------------------------------------------

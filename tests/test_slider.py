@@ -317,7 +317,8 @@ def test_tolerance_refuses_a_rod_file_slider_force_rather_than_dropping_it(tmp_p
     from cli_run import run
 
     path = _rod_file(tmp_path, T5 + "force = [1, 2, 3, 4, 1]\n")
-    rc, out, err = run(["tolerance", "--physical", path, "--rpm", 3000, "--tol", "m_slider=2g", "--n", 4], capsys)
+    rc, out, err = run(["tolerance", "--physical", path, "--rpm", 3000, "--tol", "m_slider=2g", "--n", 4],
+                       capsys)
     assert rc == 2 and err.count("\n") == 1 and "slider_force" in err and "Traceback" not in err
 
 

@@ -229,6 +229,27 @@ def _advice(r: Renderer) -> str:
     )
 
 
+def _gas_load_text(r: Renderer, k: str) -> str:
+    """The slider force's paragraph of a stress section ``k`` (empty without a slider force):
+    the peaks under gas plus inertia load, each with its crank angle, and the buckling ratio."""
+    if not r.has(f"{k}.buckling_ratio"):
+        return ""
+    return (
+        f"<p><b>Gas plus inertia load.</b> The slider force peaks at "
+        f"{r.num(f'{k}.gas_force_max', '.4g')}&nbsp;N at a crank angle of "
+        f"{r.num(f'{k}.gas_force_crank_deg', '.1f')}&nbsp;deg. At the operating speed the combined "
+        f"(bending + axial) stress peaks at {r.num(f'{k}.combined_mpa', '.4g')}&nbsp;MPa at "
+        f"{r.num(f'{k}.combined_crank_deg', '.1f')}&nbsp;deg, the bending stress at "
+        f"{r.num(f'{k}.bending_mpa', '.4g')}&nbsp;MPa at {r.num(f'{k}.bending_crank_deg', '.1f')}&nbsp;deg, "
+        f"and the compressive force at {r.num(f'{k}.compression_force', '.4g')}&nbsp;N at "
+        f"{r.num(f'{k}.compression_crank_deg', '.1f')}&nbsp;deg: "
+        f"{r.num(f'{k}.buckling_ratio', '.3g')} of the rod's static buckling load "
+        f"{r.num(f'{k}.buckling_load', '.4g')}&nbsp;N (Engesser's, the Euler load with the shear "
+        f"correction; docs/slider-force.md). Crank angles are Omega t from the outer dead centre's "
+        f"side (theta = 0 with the crank pin towards the slider).</p>"
+    )
+
+
 def section_verdict(r: Renderer, figs: dict) -> str:
     if not r.get("verdict.available"):
         return failed(r, "verdict") or "<p>No verdict: the operating-speed section failed.</p>"
@@ -256,7 +277,7 @@ def section_verdict(r: Renderer, figs: dict) -> str:
                 f"{r.num('verdict.stress.allowable_mpa', '.4g')}&nbsp;MPa"
             )
     head += ".</p>"
-    out = [head, _range_text(r)]
+    out = [head, _gas_load_text(r, "verdict.stress"), _range_text(r)]
     for key in ("reasons", "cautions"):
         items = r.get(f"verdict.{key}") or []
         if items:
@@ -292,7 +313,7 @@ def section_verdict(r: Renderer, figs: dict) -> str:
     )
     out.append(_advice(r))
     out.append(hardware(r, "design.hardware"))
-    if r.has("verdict.stress.euler_ratio"):
+    if r.has("verdict.stress.euler_ratio") and not r.has("verdict.stress.buckling_ratio"):
         out.append(
             f"<p>Buckling: the largest compressive axial force at the operating speed is "
             f"{r.num('verdict.stress.compression_force', '.4g')}&nbsp;N, "
@@ -571,6 +592,17 @@ def section_operating(r: Renderer, figs: dict) -> str:
                 f"{r.num(f'{k}.compression_force', '.4g')} N / {r.num(f'{k}.euler_load', '.4g')} N",
             ],
         ]
+        if r.has(f"{k}.buckling_ratio"):
+            # a slider force: the peaks' crank angles and the buckling ratio under gas plus inertia load
+            rows += [
+                ["largest slider force", f"{r.num(f'{k}.gas_force_max', '.4g', 'N')} at "
+                 f"{r.num(f'{k}.gas_force_crank_deg', '.1f', 'deg')}"],
+                ["crank angle of the bending / combined / compression peak",
+                 f"{r.num(f'{k}.bending_crank_deg', '.1f')} / {r.num(f'{k}.combined_crank_deg', '.1f')} / "
+                 f"{r.num(f'{k}.compression_crank_deg', '.1f')} deg"],
+                ["static buckling load (with shear)", r.num(f"{k}.buckling_load", ".4g", "N")],
+                ["buckling ratio (gas + inertia load)", r.num(f"{k}.buckling_ratio", ".3g")],
+            ]
     hrows = []
     for i, _ in enumerate(r.get("operating.harmonics") or []):
         k = f"operating.harmonics.{i}"

@@ -52,7 +52,7 @@ import numpy as np
 from .._util.provenance import provenance
 from ..errors import ConvergenceError, ParameterError
 from ..params import DISTRIBUTED, Design, Scales, distributed_section
-from ..stress import VALIDITY
+from ..stress import VALIDITY, StressResult, static_buckling_load
 from . import serialize as ser
 from . import slender
 from . import verdict as vd
@@ -350,7 +350,8 @@ def _si_rod(run: StudyRun, design: Design) -> dict | None:
     if run.scales is None:
         return None
     if design is run.start or run.subject == "design":
-        rod = dict(run.spec["rod"])
+        # the slider force is the design's (a SliderForce), not one of the rod's SI numbers
+        rod = {k: v for k, v in run.spec["rod"].items() if k != "slider_force"}
         rod.setdefault("c", run.scales.c)
         rod.setdefault("allowable", run.scales.allowable)
     else:
@@ -577,6 +578,30 @@ def section_operating(run: StudyRun) -> None:
         st = peak_stress(orb, run.scales, validity=run.validity)
         run.objects["operating_stress"] = st
         run.data["operating"]["stress"] = ser.stress_data(st)
+        if run.design.slider_force is not None:
+            run.data["operating"]["stress"].update(gas_load_data(run.design, run.scales, st))
+
+
+def gas_load_data(design: Design, scales: Scales, st: StressResult) -> dict:
+    """The slider force's numbers at the operating speed, in N: the largest gas force and its
+    crank angle, the rod's static buckling load under an end force and the buckling ratio of
+    the largest compression (gas plus inertia load, from the rod's own axial strain).
+
+    Parameters
+    ----------
+    design : Design
+        A distributed rod with a ``slider_force``.
+    scales : Scales
+        Its SI scales (from :meth:`Design.from_physical`).
+    st : StressResult
+        :func:`cranksynth.peak_stress` of its orbit at the operating speed.
+    """
+    peak, angle = design.slider_force.largest()
+    load = static_buckling_load(design, scales)
+    comp = st.compression_force
+    return {"gas_force_max": ser.finite(peak * scales.force),
+            "gas_force_crank_deg": ser.finite(angle % 360.0), "buckling_load": ser.finite(load),
+            "buckling_ratio": None if comp is None else ser.finite(comp / load)}
 
 
 def section_instability(run: StudyRun) -> None:

@@ -82,7 +82,7 @@ STUDY_KEYS = ("name", "description", "notes", "rod", "design", "variant", "modes
 
 #: Keys of each table of a study file.
 TABLE_KEYS: dict[str, tuple[str, ...]] = {
-    "rod": ROD_KEYS,
+    "rod": (*ROD_KEYS, "slider_force"),
     "design": DESIGN_KEYS,
     "response": ("omega", "pd_branches", "pd_max_steps"),
     "operating": ("rpm", "omega"),
@@ -130,18 +130,54 @@ def merge(base: dict, over: dict, whole: tuple = WHOLE_TABLES) -> dict:
 
 def check_rod(rod: object, where: str = "rod") -> dict:
     """An SI rod table: known keys (with a did-you-mean), every required key (all missing
-    ones named at once), numbers only.  Names are dotted under ``where``."""
+    ones named at once), numbers only; a ``slider_force`` sub-table checked by
+    :meth:`~cranksynth.models.slider.SliderForce.from_table` (:func:`rod_force`).  Names are
+    dotted under ``where``."""
     rod = t.table(rod, where or "rod", "a table of SI quantities (" + ", ".join(PHYSICAL_FIELDS) + ")")
-    t.check_keys(rod, ROD_KEYS, where, f"a key of a rod ({', '.join(ROD_KEYS)})"
+    t.check_keys(rod, (*ROD_KEYS, "slider_force"), where, f"a key of a rod ({', '.join(ROD_KEYS)})"
                  if not where else "")
     t.require(rod, PHYSICAL_REQUIRED, where, f"a {f'[{where}] table' if where else 'rod'} with every one of "
               f"{', '.join(PHYSICAL_REQUIRED)} (SI units)")
     for k, v in rod.items():
+        if k == "slider_force":
+            SliderForce.from_table(v, t.dotted(where, k))
+            continue
         if k == "model":
             t.string(v, t.dotted(where, k), (DISTRIBUTED,))
         else:
             t.number(v, t.dotted(where, k))
     return rod
+
+
+def rod_force(rod: dict, where: str = "rod", variant: str | None = None) -> SliderForce | None:
+    """The checked slider force [N] of an SI rod table's ``slider_force`` sub-table (None
+    without one).
+
+    Parameters
+    ----------
+    rod : dict
+        An SI rod table (a study file's ``[rod]``).
+    where : str
+        Where the table is, for messages (``rod`` names ``rod.slider_force.pressure``).
+    variant : str, optional
+        The study's variant: ``"distributed"`` selects the distributed rod as
+        ``model = "distributed"`` does.
+
+    Raises
+    ------
+    ParameterError
+        A malformed table (named by its dotted key), or a table for a rod that is not
+        the distributed one (the force is built only there).
+    """
+    if "slider_force" not in rod:
+        return None
+    name = t.dotted(where, "slider_force")
+    force = SliderForce.from_table(rod["slider_force"], name)
+    if rod.get("model") != DISTRIBUTED and variant != DISTRIBUTED:
+        raise ParameterError(name, "a table", f'a table only with model = "{DISTRIBUTED}" in the rod table',
+                             "the slider force is built in the distributed rod, not the "
+                             f"{variant or 'default'} single-mode rod")
+    return force
 
 
 def rod_model(rod: dict, variant: str | None) -> dict:
@@ -310,7 +346,7 @@ def check_tables(spec: dict, where: str = "", allowed: tuple = STUDY_KEYS) -> No
             raise ParameterError(at(key), True, "a table (the design problem) or false (no optimization)")
         t.check_keys(t.table(spec[key], at(key)), TABLE_KEYS[key], at(key))
     if "rod" in spec:
-        check_rod(spec["rod"], at("rod"))
+        rod_force(check_rod(spec["rod"], at("rod")), at("rod"), spec.get("variant"))
     if "design" in spec:
         _check_design(spec["design"], at, spec)
     for key, check in _TABLE_CHECKS.items():
@@ -458,10 +494,14 @@ def design_of(spec: dict) -> tuple[Design, Scales | None]:
     variant, modes = spec.get("variant"), spec.get("modes", 1)
     if spec.get("rod") is not None:
         rod = check_rod(spec["rod"], "rod")
+        force = rod_force(rod, "rod", variant)
+        si = rod_model({k: v for k, v in rod.items() if k != "slider_force"}, variant)
+        if force is not None:
+            si["slider_force"] = force
         try:
-            return Design.from_physical(**rod_model(rod, variant), variant=variant, modes=modes)
+            return Design.from_physical(**si, variant=variant, modes=modes)
         except ParameterError as exc:
-            raise _prefixed(exc, "rod", ROD_KEYS) from None
+            raise _prefixed(exc, "rod", (*ROD_KEYS, "slider_force")) from None
     d = spec.get("design")
     if not isinstance(d, dict):
         raise ParameterError("design", d, "a table with S, xi, mu2 (or a rod table in SI units)")
@@ -739,7 +779,11 @@ def _rod_table(data: dict, name: str) -> tuple[dict, str, str | None, int | None
                                  "(a dimensionless design is given by --S --xi --mu2 ...)")
         t.table(data["rod"], "rod", "a table of SI quantities (" + ", ".join(PHYSICAL_FIELDS) + ")")
         study_spec(data)            # the file is a study file: check all of it
-        return dict(data["rod"]), "rod", data.get("variant"), data.get("modes")
+        rod = dict(data["rod"])
+        force = rod_force(rod, "rod", data.get("variant"))
+        if force is not None:
+            rod["slider_force"] = force
+        return rod, "rod", data.get("variant"), data.get("modes")
     t.check_keys(data, (*ROD_KEYS, "variant", "modes", "slider_force"), "",
                  f"a key of a rod file ({name})")
     rod = {k: v for k, v in data.items() if k not in ("variant", "modes", "slider_force")}

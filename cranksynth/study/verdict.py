@@ -401,6 +401,9 @@ def verdict(data: dict, threshold: float = SUPERHARMONIC_THRESHOLD) -> dict:
         reasons.append("the amplitude at the operating speed is beyond the model's validity bound")
     if stress.get("safety_factor") is not None and stress["safety_factor"] < 1.0:
         reasons.append("the combined stress exceeds the allowable stress")
+    if stress.get("buckling_ratio") is not None and stress["buckling_ratio"] >= 1.0:
+        reasons.append("the largest compression (gas plus inertia load) reaches the rod's static "
+                       "buckling load")
     for m in ms:
         if m["side"] != "inside" and m["margin_percent"] is not None and abs(m["margin_percent"]) < 10.0:
             caution.append(f"within 10 % of a speed to avoid ({m['label']})")
