@@ -495,10 +495,10 @@ def design_of(spec: dict) -> tuple[Design, Scales | None]:
     if spec.get("rod") is not None:
         rod = check_rod(spec["rod"], "rod")
         force = rod_force(rod, "rod", variant)
-        si = rod_model({k: v for k, v in rod.items() if k != "slider_force"}, variant)
-        if force is not None:
-            si["slider_force"] = force
         try:
+            si = rod_model({k: v for k, v in rod.items() if k != "slider_force"}, variant)
+            if force is not None:
+                si["slider_force"] = force
             return Design.from_physical(**si, variant=variant, modes=modes)
         except ParameterError as exc:
             raise _prefixed(exc, "rod", (*ROD_KEYS, "slider_force")) from None
