@@ -96,6 +96,17 @@ def test_cli_report_bad_study_slider_force_exit_2_one_line(table, key, tmp_path,
     assert not (tmp_path / "rep").exists()
 
 
+def test_cli_report_refuses_an_optimization_of_a_rod_with_a_slider_force(tmp_path, capsys):
+    from cli_run import run
+
+    path = _study_file(tmp_path)
+    path.write_text(path.read_text() + '[optimization]\nvariables = {S = [0.2, 0.8]}\n'
+                    'objective = {type = "peak_amplitude", omega = [0.25, 0.28]}\n')
+    rc, _, err = run(["report", path, "--out", tmp_path / "rep"], capsys)
+    assert rc == 2 and err.count("\n") == 1 and "optimization=" in err and "slider_force" in err
+    assert not (tmp_path / "rep").exists()
+
+
 def test_cli_tolerance_refuses_a_study_files_slider_force(tmp_path, capsys):
     from cli_run import run
 
@@ -166,6 +177,7 @@ def test_report_buckling_ratio_and_crank_angles_are_peak_stress_s(operating_run)
     f_max, f_deg = run.design.slider_force.largest()
     assert st_data["gas_force_max"] == pytest.approx(f_max * run.scales.force, rel=1e-12)
     assert st_data["gas_force_crank_deg"] == pytest.approx(f_deg % 360, abs=1e-9)
+    assert f"at most {st_data['gas_force_max']:.4g} N" in run.data["description"]
     # gas plus inertia: near the outer dead centre, where the gas force peaks, the decelerating
     # piston and rod pull on the rod, at most (m_slider + rho A L) r omega^2 (1 + xi) (rigid bodies);
     # the compression never exceeds the gas force over cos(phi) there

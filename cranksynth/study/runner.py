@@ -395,6 +395,11 @@ def section_design(run: StudyRun) -> None:
     run.data["design"] = dd
     # the page speaks about this rod, from its own numbers
     generated = describe_rod(rod) if rod is not None else describe_design(design)
+    if design.slider_force is not None and scales is not None:
+        peak, angle = design.slider_force.largest()
+        generated += (f" A slider (gas or process) force acts on the piston: a table of "
+                      f"{len(design.slider_force.force)} points over the revolution, at most "
+                      f"{peak * scales.force:.4g} N at a crank angle of {angle % 360.0:.1f} deg.")
     if run.subject == "optimum":
         generated = "The optimized design of the problem below. " + generated
     if run.data["description"] and "user_description" not in run.data:

@@ -516,11 +516,17 @@ def study_problem(spec: dict, design: Design):
     """The DesignProblem of a study's ``optimization`` table (None if it has none).
 
     Built before any computation so that a malformed problem costs nothing;
-    errors are named under ``optimization.`` (``optimization.variables``).
+    errors are named under ``optimization.`` (``optimization.variables``).  A design
+    with a slider force is refused (``optimization``): the problem's base design would
+    not carry the force.
     """
     o_cfg = spec.get("optimization")
     if not o_cfg:
         return None
+    if design.slider_force is not None:
+        raise ParameterError("optimization", "a table", "no [optimization] table (or false) for a rod with "
+                             "a [rod.slider_force] table", "a design problem's base design does not carry "
+                             "the slider force")
     from ..design import DesignProblem
 
     o_cfg = dict(o_cfg)
