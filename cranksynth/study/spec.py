@@ -761,7 +761,8 @@ def read_rod_file(path: str, name: str = "--physical") -> tuple[dict, str, str |
     -------
     rod : dict
         The SI fields (:data:`~cranksynth.params.ROD_KEYS`), as in the file, and a rod
-        file's ``[slider_force]`` table as ``slider_force``, a checked SliderForce.
+        file's ``[slider_force]`` table (a study file's ``[rod.slider_force]``) as
+        ``slider_force``, a checked SliderForce [N].
     where : str
         ``"rod"`` for a study file's table, ``""`` for a rod file.
     variant, modes
