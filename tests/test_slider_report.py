@@ -107,6 +107,17 @@ def test_cli_report_refuses_an_optimization_of_a_rod_with_a_slider_force(tmp_pat
     assert not (tmp_path / "rep").exists()
 
 
+def test_cli_optimize_refuses_a_problem_files_slider_force(tmp_path, capsys):
+    from cli_run import run
+
+    path = tmp_path / "problem.toml"
+    path.write_text(f"[rod]\n{ROD_TOML}\nmodel = \"distributed\"\n[rod.slider_force]\n"
+                    f"crank_angle_deg = {ANGLES}\nforce = [1, 2, 3, 4, 1]\n[variables]\nS = [0.2, 0.8]\n"
+                    '[objective]\ntype = "peak_amplitude"\nomega = [0.25, 0.28]\n')
+    rc, _, err = run(["optimize", path], capsys)
+    assert rc == 2 and err.count("\n") == 1 and "rod.slider_force=" in err and "no slider force" in err
+
+
 def test_cli_tolerance_refuses_a_study_files_slider_force(tmp_path, capsys):
     from cli_run import run
 

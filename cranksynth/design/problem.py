@@ -228,6 +228,10 @@ def _base_of(data: dict) -> Design:
         warnings.warn("the problem file's [physical] table is now called [rod] (as in study files); "
                       "[physical] is still read", RodTableDeprecation, stacklevel=3)
     rod = table(data[where], where, "a table of SI rod fields (" + ", ".join(PHYSICAL_KEYS) + ")")
+    if "slider_force" in rod:
+        raise ParameterError(f"{where}.slider_force", "a table",
+                             f"no slider force in a design problem's [{where}]",
+                             "the problem's designs do not carry it (a study file's [rod] does)")
     check_keys(rod, PHYSICAL_KEYS, where)
     require(rod, PHYSICAL_REQUIRED, where, f"a [{where}] table with every one of "
             + ", ".join(PHYSICAL_REQUIRED) + " (SI units)")
