@@ -245,8 +245,8 @@ def _gas_load_text(r: Renderer, k: str) -> str:
         f"{r.num(f'{k}.compression_crank_deg', '.1f')}&nbsp;deg: "
         f"{r.num(f'{k}.buckling_ratio', '.3g')} of the rod's static buckling load "
         f"{r.num(f'{k}.buckling_load', '.4g')}&nbsp;N (Engesser's, the Euler load with the shear "
-        f"correction; docs/slider-force.md). Crank angles are Omega t from the outer dead centre's "
-        f"side (theta = 0 with the crank pin towards the slider).</p>"
+        f"correction; docs/slider-force.md). Crank angles are Omega t, 0&nbsp;deg with the crank pin "
+        f"on the slider's side of the crank axis.</p>"
     )
 
 
