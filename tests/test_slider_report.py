@@ -211,3 +211,13 @@ def test_report_buckling_ratio_and_crank_angles_are_peak_stress_s(operating_run)
         assert f"verdict.stress.{k}" in keys and f"operating.stress.{k}" in keys, k
     assert _spans_equal_data(html, data) > 20
 
+
+
+@pytest.mark.parametrize("ratio, refused", [(1.02, True), (0.98, False)])
+def test_verdict_is_not_ok_when_the_compression_reaches_the_buckling_load(ratio, refused):
+    from cranksynth.study import verdict as vd
+
+    stress = {"buckling_ratio": ratio, "valid": True, "safety_factor": None}
+    v = vd.verdict({"operating": {"omega": 0.3, "stable": True, "stress": stress}, "margins": []})
+    assert (v["status"] == "not ok") is refused
+    assert any("buckling load" in r for r in v["reasons"]) is refused
