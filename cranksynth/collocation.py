@@ -1637,6 +1637,77 @@ def _ramp(system: System, cfg, omega: float, opts: CollocationOptions, max_solve
     raise ConvergenceError(f"no ramp in Omega reached {omega:g} from below or above", solves, hist_all)
 
 
+#: Most corrections the homotopy start spends between the model's easy values
+#: and the configured ones.
+HOMOTOPY_SOLVES = 30
+
+#: The homotopy's first step, as a fraction of its (geometric) path; the step
+#: grows 1.5 times on success and halves on failure down to 1/64 of the path.
+HOMOTOPY_STEP = 1.0 / 3.0
+
+
+def _homotopy(system: System, cfg, omega: float, opts: CollocationOptions,
+              max_solves: int = HOMOTOPY_SOLVES):
+    """Natural continuation from the model's ``cold_homotopy`` values to the
+    configured ones at fixed omega.
+
+    The orbit at the easy values comes from the model's start (the ramp in
+    omega where that fails); each homotopy parameter then moves along
+    ``a (b / a)^s``, s from 0 to 1 (a geometric path: the distributed rod's
+    axial stiffness grows as 1/eta^2), every corrector starting from the last
+    converged orbit (the first iterations relax the stiff fields, which is
+    what a tangent predictor would not save).  The mesh is the configured
+    system's (a homotopy parameter must not change it).  Returns the
+    converged (x, K, lin, history, it).
+
+    Raises
+    ------
+    ConvergenceError
+        The model has no homotopy, its easy values equal the configured ones,
+        no orbit was found at the easy values, or the step fell below 1/64 of
+        the path or ``max_solves`` corrections were spent; says where it stopped.
+    """
+    model = system.model
+    target = np.asarray(cfg.vector(omega), float)
+    easy = {name: float(value) for name, value in model.cold_homotopy
+            if float(value) != target[model.index(name)]}
+    if not easy:
+        raise ConvergenceError("the model has no homotopy from other parameter values", 0, [])
+    start = cfg.replace(**easy)
+    x, K = _model_guess(system, start, omega) or _zero_guess(system)
+    try:
+        x, K, *_ = solve_collocation(system, np.asarray(start.vector(omega), float), x, K, opts.tol, 12,
+                                     min_damping=MODEL_START_DAMPING, stall=4)
+    except ConvergenceError:
+        x, K, *_ = _ramp(system, start, omega, opts)
+    index = [model.index(name) for name in easy]
+    ends = [(easy[name], target[i]) for name, i in zip(easy, index)]
+
+    def point(s: float) -> np.ndarray:
+        p = target.copy()
+        for i, (a, b) in zip(index, ends):
+            p[i] = a * (b / a) ** s if a > 0.0 and b > 0.0 else a + s * (b - a)
+        return p
+
+    s, step, solves = 0.0, HOMOTOPY_STEP, 0
+    history: list[float] = []
+    while solves < max_solves and step >= 1.0 / 64.0:
+        s_new = min(1.0, s + step)
+        solves += 1
+        try:
+            res = solve_collocation(system, point(s_new), x, K, opts.tol, 12, min_damping=0.01, stall=3)
+        except ConvergenceError as exc:
+            history.extend(exc.residuals)
+            step *= 0.5
+            continue
+        if s_new == 1.0:
+            return res
+        x, K, s, step = res[0], res[1], s_new, 1.5 * step
+    where = ", ".join(f"{name}={v:.6g}" for name, v in zip(easy, point(s)[index]))
+    raise ConvergenceError(f"the homotopy from {', '.join(f'{n}={v:g}' for n, v in easy.items())} "
+                           f"stopped at {where}", solves, history)
+
+
 # ---------------------------------------------------------------------------
 # Newton
 # ---------------------------------------------------------------------------
@@ -1789,6 +1860,8 @@ def periodic_orbit(design, omega: float, guess: PeriodicOrbit | None = None,
     # more iterations from it.
     starts.append(("model", solve(lambda: _model_guess(system, design, omega) or _zero_guess(system),
                                   min(opts.max_iter, 12), stall=4, min_damping=MODEL_START_DAMPING)))
+    if design.model.cold_homotopy:
+        starts.append(("homotopy", lambda: _homotopy(system, design, omega, opts)))
     starts.append(("ramp", lambda: _ramp(system, design, omega, opts)))
     starts.append(("simulation", solve(lambda: _simulation_guess(system, design, omega), opts.max_iter)))
     failures = []

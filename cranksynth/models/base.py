@@ -94,6 +94,15 @@ class Model:
     largest only), and ``relaxation_iterations``, the corrector iterations any
     predicted point needs to relax quasi-static fields, which the step control
     does not count (0 without it).
+
+    cold_homotopy : tuple of (name, value)
+        Parameter values from which the model's own start converges where at
+        the configured values it may not (the distributed rod: a thick rod,
+        eta = 0.02, whose axial field is soft enough for Newton from the
+        linear response).  A cold :func:`cranksynth.collocation.periodic_orbit`
+        that fails from the model's start solves there and continues each such
+        parameter, geometrically, to its configured value.  Empty (the
+        default): no such start.
     """
 
     name: str
@@ -105,6 +114,7 @@ class Model:
     collocation_scheme: str = "gauss"
     output_bound: float = math.inf
     position_states: int = 0
+    cold_homotopy: tuple[tuple[str, float], ...] = ()
 
     # identity comparison and hashing: caches hold one compiled function per model object
     __hash__ = object.__hash__

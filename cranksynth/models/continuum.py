@@ -127,6 +127,13 @@ class DistributedRodModel(Model):
     #: ~1 to 10, after it ~1e-3, then quadratic): the step control does not
     #: count it.
     relaxation_iterations = 2
+    #: At eta = 0.02 Newton converges from the linear response even at the
+    #: primary resonance (S = 1.5, xi = 0.02, mu2 = 0.01, Omega = 1: two
+    #: iterations); at eta = 0.0025 the stiff axial field makes it crawl from
+    #: there (residual 2e2 after 25 iterations at Omega = 0.5), while a
+    #: continuation in eta from 0.02 takes about five corrections of five
+    #: iterations each.
+    cold_homotopy = (("eta", 0.02),)
 
     def __init__(self, disc: D.Discretization, shear_damping: bool = True) -> None:
         self.disc = disc
