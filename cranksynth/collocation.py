@@ -1355,8 +1355,15 @@ def refined_extreme(orbit: PeriodicOrbit, w: np.ndarray, nsub: int = 4) -> tuple
             taus, hs, xs, Ks = system.refine_interval(j, orbit.mesh_x[j], kguess, p, nsub)
             Ks0 = Ks.reshape(nsub, orbit.ncol, -1) @ w
             Vs = (xs[:-1] @ w)[:, None] + hs[:, None] * (Ks0 @ W.T)
-            i, qq = divmod(int(np.argmax(sign * Vs)), ns + 1)
-            s_at, val = polynomial_extreme(xs[i] @ w, hs[i], Ks0[i], coef, qq / ns, sign)
+            i0, qq = divmod(int(np.argmax(sign * Vs)), ns + 1)
+            # a sample at a sub-step end is shared with the neighbouring sub-step,
+            # where the extreme may lie (the first of the tied samples is picked)
+            subs = {i0} | ({i0 - 1} if qq == 0 and i0 > 0 else set()) | (
+                {i0 + 1} if qq == ns and i0 < nsub - 1 else set())
+            found = [(i, *polynomial_extreme(xs[i] @ w, hs[i], Ks0[i], coef,
+                                             qq / ns if i == i0 else (1.0 if i < i0 else 0.0), sign))
+                     for i in subs]
+            i, s_at, val = max(found, key=lambda f: abs(f[2]))
             for v_, tau in ((abs(val), taus[i] + s_at * hs[i]),
                             (float(np.abs(Vs).max()), None)):
                 if v_ > best:
@@ -1681,11 +1688,11 @@ def _homotopy(system: System, cfg, omega: float, opts: CollocationOptions,
     except ConvergenceError:
         x, K, *_ = _ramp(system, start, omega, opts)
     index = [model.index(name) for name in easy]
-    ends = [(easy[name], target[i]) for name, i in zip(easy, index)]
+    ends = [(easy[name], target[i]) for name, i in zip(easy, index, strict=True)]
 
     def point(s: float) -> np.ndarray:
         p = target.copy()
-        for i, (a, b) in zip(index, ends):
+        for i, (a, b) in zip(index, ends, strict=True):
             p[i] = a * (b / a) ** s if a > 0.0 and b > 0.0 else a + s * (b - a)
         return p
 
@@ -1703,7 +1710,7 @@ def _homotopy(system: System, cfg, omega: float, opts: CollocationOptions,
         if s_new == 1.0:
             return res
         x, K, s, step = res[0], res[1], s_new, 1.5 * step
-    where = ", ".join(f"{name}={v:.6g}" for name, v in zip(easy, point(s)[index]))
+    where = ", ".join(f"{name}={v:.6g}" for name, v in zip(easy, point(s)[index], strict=True))
     raise ConvergenceError(f"the homotopy from {', '.join(f'{n}={v:g}' for n, v in easy.items())} "
                            f"stopped at {where}", solves, history)
 

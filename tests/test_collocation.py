@@ -242,3 +242,13 @@ def test_a_simulation_start_growing_a_thousandfold_is_given_up_without_a_bound()
     # thousand times their peak is passed at t = 126 + ln(1e3) / 0.02 = 471, period 37.5
     with pytest.raises(cs.ConvergenceError, match=r"diverges: max \|output\| .* in periods 30\.\.40"):
         co._simulation_guess(system, m.at(), 0.5)
+
+
+def test_amplitude_finds_a_peak_just_past_a_sub_step_end():
+    """Case 1 at Omega = 0.3 + 4 (2.7 / 19): the peak of v lies 1.8e-3 past the end of a refinement
+    sub-step, where the two sub-steps share the largest sample; max|v| must still be the shooting
+    reference's (DOP853, rtol 1e-12) to 1e-9, not the sub-step end's value (1.2e-6 low)."""
+    omega = 0.3 + 4 * 2.7 / 19
+    orb = cs.periodic_orbit(cs.case(1), omega)
+    so = ref.shooting_orbit(cs.case(1), omega)
+    assert abs(orb.amplitude - so.amplitude) < 1e-9 * so.amplitude
