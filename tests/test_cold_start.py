@@ -1,0 +1,150 @@
+"""Cold periodic orbits (no guess) against scipy simulations from rest.
+
+Issue 24's robustness requirement: wherever the rod settles from the straight
+start at rest to a stable period-1 state, a cold ``periodic_orbit`` returns
+that state.  The references are computed here: ``solve_ivp`` from the
+straight rod at rest, one forcing period at a time, until the period map has
+converged (tests/steady_state.py).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import reference as R  # tests/reference.py: eq. (4.21) written independently
+from steady_state import settle
+
+import cranksynth as cs
+from cranksynth.cases import TABLE_6_1, case
+from cranksynth.models import distributed as D
+from cranksynth.models.continuum import distributed_rod
+
+#: The issue's point: the distributed rod there failed from every cold start.
+ISSUE = {"S": 1.5, "xi": 0.02, "mu2": 0.01, "eta": 0.0025, "alpha2": 3.06}
+
+
+def _distributed_scipy(disc: D.Discretization, values: dict, omega: float):
+    """scipy callables of the distributed rod's right-hand side and Jacobian."""
+    full = {"mu3": 0.0, "mu4": 0.0, "alpha3": 1.0, **values, "omega": omega}
+    pv = np.array([full[k] for k in D.PARAMETERS], float)
+    f, fj = D.rhs_function(disc), D.rhs_jacobian_function(disc)
+    return (lambda t, x: np.array(f(t, x, pv)).ravel()), (lambda t, x: np.array(fj(t, x, pv)[1]))
+
+
+def _assert_periodic(model, x0: np.ndarray, xT: np.ndarray, amplitude: float, rel: float) -> None:
+    """The mid-span deflection and its rate return after one period to ``rel`` max|v|.  This is the
+    default mesh's (24 intervals) time discretization error: at eta = 0.01 the stiff axial and shear
+    coordinates return to about 1e-5 of their size (5e-9 on 96 intervals), the deflection and its
+    rate to 2.5e-8 of max|v| (4e-12 on 96); at eta = 0.0025 the rate to 5.8e-7."""
+    for w in (model.output, model.output_rate):
+        assert abs(w @ xT - w @ x0) < rel * amplitude
+
+
+@pytest.mark.slow
+def test_issue_point_distributed_rod_cold_orbit(full):
+    """The cold orbit at the issue's point is a stable fixed point of scipy's Radau period map
+    (:func:`_assert_periodic`), and its max|v| is within 0.5 % of the geometrically exact rod's
+    0.0685 (Exudyn, from a straight start; the distributed rod agrees with it to 0.4 %, DESIGN.md
+    2).  With CRANKSYNTH_FULL=1 the straight start is simulated to steady state too (about 250
+    periods of a stiff 58-state ODE: many minutes) and must give the same max|v| to 1e-6."""
+    d = cs.Design(**ISSUE)
+    orb = cs.periodic_orbit(d, 1.0)
+    assert orb.stable
+    assert abs(orb.amplitude - 0.0685) < 0.005 * 0.0685
+    fun, jac = _distributed_scipy(d.model.disc, ISSUE, 1.0)
+    from scipy.integrate import solve_ivp
+
+    x0 = orb.state(0.0)
+    sol = solve_ivp(fun, (0.0, 2 * math.pi), x0, method="Radau", jac=jac, rtol=1e-10, atol=1e-12)
+    assert sol.success
+    _assert_periodic(d.model, x0, sol.y[:, -1], orb.amplitude, 2e-6)
+    if full:
+        ref = settle(fun, jac, np.zeros(d.model.n), 1.0, d.model.output, rtol=1e-9, atol=1e-12,
+                     tol=1e-9)
+        assert ref is not None
+        assert abs(orb.amplitude - ref.amplitude) < 1e-6 * ref.amplitude
+
+
+@pytest.mark.slow
+def test_distributed_cold_orbit_at_small_eta_comes_from_the_thick_rod():
+    """eta = 0.01 (the issue's point, a rod four times thicker than the issue's) fails from the linear
+    response; the cold solve reaches it by the homotopy in eta from 0.02, and the orbit it returns
+    is a fixed point of scipy's Radau period map."""
+    from scipy.integrate import solve_ivp
+
+    values = {**ISSUE, "eta": 0.01}
+    d = cs.Design(**values)
+    orb = cs.periodic_orbit(d, 1.0)
+    assert orb.stable
+    fun, jac = _distributed_scipy(d.model.disc, values, 1.0)
+    x0 = orb.state(0.0)
+    sol = solve_ivp(fun, (0.0, 2 * math.pi), x0, method="Radau", jac=jac, rtol=1e-10, atol=1e-12)
+    assert sol.success
+    _assert_periodic(d.model, x0, sol.y[:, -1], orb.amplitude, 2e-7)
+
+
+def test_model_start_alone_fails_at_the_issue_point():
+    """Without the homotopy the cold start has no way to the orbit at eta = 0.01: the linear response
+    is far off at resonance and Newton from it fails (what the homotopy start is there for)."""
+    m = distributed_rod(1)
+    system = m.at(**{**ISSUE, "eta": 0.01})
+    from cranksynth import collocation as C
+
+    opts = C.CollocationOptions()
+    sys_ = C.collocation_system(m, opts.ncol, C.intervals_for(system, opts, 2 * math.pi), 1)
+    x, K = C._model_guess(sys_, system, 1.0)
+    with pytest.raises(cs.ConvergenceError):
+        C.solve_collocation(sys_, np.asarray(system.vector(1.0), float), x, K, opts.tol, 12,
+                            min_damping=C.MODEL_START_DAMPING, stall=4)
+
+
+# -- the single-mode rod: Table 6.1 x 20 speeds, and xi up to 0.35 ------------------------------
+
+OMEGAS = tuple(float(w) for w in np.linspace(0.3, 3.0, 20))
+#: (xi, S) of the large-xi grid (mu2 = 0.02) and its speeds (real rods run at Omega << 1)
+XI_GRID = tuple((xi, S) for xi in (0.1, 0.2, 0.35) for S in (0.0, 0.5, 1.0))
+XI_OMEGAS = (0.1, 0.3, 0.5, 0.7, 0.9)
+
+#: A reduced set: the primary resonance and its fold region (cases 5, 9, 12, slider friction 20),
+#: Omega 0.3, case 1's peak past a sub-step end, the top speed, and large xi at low speed.
+REDUCED = ((5, 0.3), (5, OMEGAS[4]), (5, OMEGAS[5]), (12, OMEGAS[5]), (9, OMEGAS[4]), (20, OMEGAS[5]),
+           (1, OMEGAS[4]), (27, OMEGAS[19]))
+REDUCED_XI = ((0.35, 0.5, 0.3), (0.2, 1.0, 0.5))
+
+
+def _points(full: bool):
+    if full:
+        pts = [(case(c), w) for c in TABLE_6_1 for w in OMEGAS]
+        pts += [(cs.Design(S=S, xi=xi, mu2=0.02), w) for xi, S in XI_GRID for w in XI_OMEGAS]
+    else:
+        pts = [(case(c), w) for c, w in REDUCED]
+        pts += [(cs.Design(S=S, xi=xi, mu2=0.02), w) for xi, S, w in REDUCED_XI]
+    return pts
+
+
+@pytest.mark.slow
+def test_cold_orbits_are_the_states_a_simulation_from_rest_settles_to(full):
+    """At every point where DOP853 (rtol 1e-11) from v = v' = 0 settles to a period-1 state, the cold
+    orbit is stable and has its max|v| to 1e-6 relative and its state at t = 0 to 1e-6 of max|x|.
+    (DOP853 rather than Radau: the single-mode ODE is not stiff, and Radau takes ten times longer.)"""
+    bad, settled = [], 0
+    for d, w in _points(full):
+        ref = settle(lambda t, x, d=d, w=w: R.rhs(t, x, d, w), None, np.zeros(2), w, np.array([1.0, 0.0]),
+                     method="DOP853")
+        if ref is None:
+            continue
+        settled += 1
+        try:
+            orb = cs.periodic_orbit(d, w)
+        except cs.ConvergenceError as exc:
+            bad.append((d.label() if hasattr(d, "label") else d, w, f"cold failure: {exc.message}"))
+            continue
+        dx = float(np.max(np.abs(orb.state(0.0) - ref.x)))
+        rel = abs(orb.amplitude - ref.amplitude) / ref.amplitude
+        if not orb.stable or rel > 1e-6 or dx > 1e-6 * np.max(np.abs(ref.x)):
+            bad.append((d, w, f"stable={orb.stable} max|v| {orb.amplitude:.9g} vs {ref.amplitude:.9g}, "
+                              f"|dx0| {dx:.2e}"))
+    assert settled >= (len(_points(full)) // 2)
+    assert not bad, bad
