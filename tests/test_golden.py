@@ -10,6 +10,11 @@ tongue tip's Omega: the golden value came from a Brent minimization with
 parameter is stationary there, so Omega is the poorly determined
 coordinate); the engine now locates the turning point to an arclength
 bracket of 1e-11.  Its xi agrees to 1e-9 relative, its Omega to 5e-8.
+Seven special points' amplitudes were replaced (printed 17 LP2, 24 PD1;
+consistent 5 LP1, 8 LP2, 21 LP2, 24 LP2, 26 LP1): the golden values had
+been refined on the sub-step before a peak that lies just past a sub-step
+end, 4e-10 to 5e-8 low; the values now in the file agree to 4e-12 with
+max|v| of one DOP853 period (rtol 1e-12) from the orbit's start.
 """
 
 import json
