@@ -58,18 +58,26 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def timed(fn, repeats: int) -> tuple[float, object]:
     """Median wall time [s] of ``fn()`` over ``repeats`` calls, and the last result."""
-    times = []
+    wall, _, out = timed_cpu(fn, repeats)
+    return wall, out
+
+
+def timed_cpu(fn, repeats: int) -> tuple[float, float, object]:
+    """Median wall and process CPU time [s] of ``fn()`` over ``repeats`` calls, and the last
+    result (on a loaded machine the CPU time is the one to compare with a target)."""
+    walls, cpus = [], []
     out = None
     gc_was = gc.isenabled()
     for _ in range(repeats):
         gc.disable()
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         out = fn()
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.process_time()
         if gc_was:
             gc.enable()
-        times.append(t1 - t0)
-    return statistics.median(times), out
+        walls.append(t1 - t0)
+        cpus.append(c1 - c0)
+    return statistics.median(walls), statistics.median(cpus), out
 
 
 def main(argv=None) -> int:
@@ -202,26 +210,32 @@ def _cold_grid(cs, repeats: int) -> dict:
     import numpy as np
 
     speeds = np.concatenate([np.linspace(0.3, 3.0, 12), np.linspace(0.90, 1.0, 8)])
-    times, fails = [], []
+    times, cpus, fails = [], [], []
     for n in sorted(cs.TABLE_6_1):
         d = cs.case(n)
         for w in speeds:
             try:
                 cs.periodic_orbit(d, float(w))          # this mesh's functions built
-                t, _ = timed(lambda d=d, w=w: cs.periodic_orbit(d, float(w)), repeats)
+                t, c, _ = timed_cpu(lambda d=d, w=w: cs.periodic_orbit(d, float(w)), repeats)
                 times.append((1e3 * t, n, float(w)))
+                cpus.append((1e3 * c, n, float(w)))
             except cs.ConvergenceError as exc:
                 fails.append((n, float(w), str(exc)[:120]))
     times.sort(reverse=True)
+    cpus.sort(reverse=True)
     worst = ", ".join(f"case {n} at {w:.4f}: {t:.2f} ms" for t, n, w in times[:5])
+    worst_cpu = ", ".join(f"case {n} at {w:.4f}: {t:.2f} ms" for t, n, w in cpus[:5])
     print(f"\ncold grid, {len(times) + len(fails)} solves (27 cases x 20 speeds, 8 of them in 0.90..1.0):"
           f" median {statistics.median(t for t, _, _ in times):.2f} ms, worst {times[0][0]:.2f} ms "
           f"(target <= 10), {len(fails)} failed (target 0)")
-    print(f"  slowest: {worst}")
+    print(f"  CPU time: median {statistics.median(t for t, _, _ in cpus):.2f} ms, worst {cpus[0][0]:.2f} ms")
+    print(f"  slowest (wall): {worst}")
+    print(f"  slowest (CPU): {worst_cpu}")
     for n, w, msg in fails:
         print(f"  FAILED case {n} at Omega={w:.4f}: {msg}")
     return {"median_ms": statistics.median(t for t, _, _ in times), "worst_ms": times[0][0],
-            "slowest": times[:10], "failures": fails}
+            "median_cpu_ms": statistics.median(t for t, _, _ in cpus), "worst_cpu_ms": cpus[0][0],
+            "slowest": times[:10], "slowest_cpu": cpus[:10], "failures": fails}
 
 
 def _user_models(cs, repeats: int) -> dict:
