@@ -67,6 +67,25 @@ def test_issue_point_distributed_rod_cold_orbit(full):
         assert abs(orb.amplitude - ref.amplitude) < 1e-6 * ref.amplitude
 
 
+def test_issue_point_on_a_coarse_discretization():
+    """The issue's failure on a discretization of degree 6 (34 states): from every start but the
+    homotopy in eta it fails as the shipped one does (measured: model start, ramp and simulation
+    in 30 s); the cold orbit is stable and a fixed point of scipy's Radau period map.  (rtol 1e-8:
+    the same returns as at 1e-10 to 4e-12 of max|v|, in a third of the time; the deflection's rate
+    returns to 1.7e-6 of max|v|, the default mesh's time discretization at this degree.)"""
+    from scipy.integrate import solve_ivp
+
+    m = distributed_rod(1, degree=6, axial_degree=6)
+    system = m.at(**ISSUE)
+    orb = cs.periodic_orbit(system, 1.0)
+    assert orb.stable
+    fun, jac = _distributed_scipy(m.disc, ISSUE, 1.0)
+    x0 = orb.state(0.0)
+    sol = solve_ivp(fun, (0.0, 2 * math.pi), x0, method="Radau", jac=jac, rtol=1e-8, atol=1e-10)
+    assert sol.success
+    _assert_periodic(m, x0, sol.y[:, -1], orb.amplitude, 5e-6)
+
+
 @pytest.mark.slow
 def test_distributed_cold_orbit_at_small_eta_comes_from_the_thick_rod():
     """eta = 0.01 (the issue's point, a rod four times thicker than the issue's) fails from the linear
