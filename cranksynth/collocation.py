@@ -1686,7 +1686,12 @@ def _homotopy(system: System, cfg, omega: float, opts: CollocationOptions,
         x, K, *_ = solve_collocation(system, np.asarray(start.vector(omega), float), x, K, opts.tol, 12,
                                      min_damping=MODEL_START_DAMPING, stall=4)
     except ConvergenceError:
-        x, K, *_ = _ramp(system, start, omega, opts)
+        try:
+            x, K, *_ = _ramp(system, start, omega, opts)
+        except ConvergenceError as exc:
+            raise ConvergenceError(f"the homotopy found no orbit at its start "
+                                   f"{', '.join(f'{n}={v:g}' for n, v in easy.items())}: {exc.message}",
+                                   exc.iterations, exc.residuals) from None
     index = [model.index(name) for name in easy]
     ends = [(easy[name], target[i]) for name, i in zip(easy, index, strict=True)]
 
@@ -1817,8 +1822,11 @@ def periodic_orbit(design, omega: float, guess: PeriodicOrbit | None = None,
     guess : PeriodicOrbit, optional
         A nearby orbit (e.g. at a neighbouring Omega) to start Newton from.
         Without one, Newton starts from the model's guess (the rod: the
-        linear response (4.24)) or rest; if that fails, from the last period
-        of a long simulation.
+        linear response (4.24)) or rest; if that fails, from the orbit at the
+        model's ``cold_homotopy`` values continued to the configured ones
+        (the distributed rod: eta from 0.02), then by a ramp in omega from
+        speeds below and above, and last from the last period of a long
+        simulation.
     options : CollocationOptions, optional
     k : int, default 1
         Period multiple 1..64: solve for an orbit of period ``k 2 pi / Omega``
