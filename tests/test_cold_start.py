@@ -158,7 +158,7 @@ def test_cold_orbits_are_the_states_a_simulation_from_rest_settles_to(full):
         try:
             orb = cs.periodic_orbit(d, w)
         except cs.ConvergenceError as exc:
-            bad.append((d.label() if hasattr(d, "label") else d, w, f"cold failure: {exc.message}"))
+            bad.append((d, w, f"cold failure: {exc.message}"))
             continue
         dx = float(np.max(np.abs(orb.state(0.0) - ref.x)))
         rel = abs(orb.amplitude - ref.amplitude) / ref.amplitude
