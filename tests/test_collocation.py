@@ -319,3 +319,13 @@ def test_second_order_stage_solves_are_the_dense_stage_jacobians():
         RK = np.eye(n * m) - Ph[j] * np.block([[A[i, k] * fx[j, i] for k in range(m)] for i in range(m)])
         for got, want in ((z[j], np.linalg.solve(RK, r[j])), (y[j], np.linalg.solve(RK.T, r[j]))):
             assert np.max(np.abs(got - want)) <= 1e-12 * np.max(np.abs(want))
+
+
+def test_amplitude_finds_a_peak_just_past_a_sub_step_end():
+    """Case 1 at Omega = 0.3 + 4 (2.7 / 19): the peak of v lies 1.8e-3 past the end of a refinement
+    sub-step, where the two sub-steps share the largest sample; max|v| must still be the shooting
+    reference's (DOP853, rtol 1e-12) to 1e-9, not the sub-step end's value (1.2e-6 low)."""
+    omega = 0.3 + 4 * 2.7 / 19
+    orb = cs.periodic_orbit(cs.case(1), omega)
+    so = ref.shooting_orbit(cs.case(1), omega)
+    assert abs(orb.amplitude - so.amplitude) < 1e-9 * so.amplitude

@@ -13,7 +13,7 @@ the offset::
 
     sin(phi) = offset - xi sin(Omega t)                      (xi = r/L)
 
-i.e. issue 22's ``sin(phi') = xi sin(theta) - e/L`` for the angle phi' = -phi
+i.e. the textbook ``sin(phi') = xi sin(theta) - e/L`` for the angle phi' = -phi
 measured the other way.  The slider (piston-pin) position along the guide,
 from O, in units of L::
 
