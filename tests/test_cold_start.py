@@ -27,7 +27,7 @@ ISSUE = {"S": 1.5, "xi": 0.02, "mu2": 0.01, "eta": 0.0025, "alpha2": 3.06}
 
 def _distributed_scipy(disc: D.Discretization, values: dict, omega: float):
     """scipy callables of the distributed rod's right-hand side and Jacobian."""
-    full = {"mu3": 0.0, "mu4": 0.0, "alpha3": 1.0, **values, "omega": omega}
+    full = {"mu3": 0.0, "mu4": 0.0, "alpha3": 1.0, "offset": 0.0, **values, "omega": omega}
     pv = np.array([full[k] for k in D.PARAMETERS], float)
     f, fj = D.rhs_function(disc), D.rhs_jacobian_function(disc)
     return (lambda t, x: np.array(f(t, x, pv)).ravel()), (lambda t, x: np.array(fj(t, x, pv)[1]))
