@@ -37,6 +37,7 @@ import scipy.linalg.lapack
 
 from . import floquet
 from ._compile import c_name, compiled
+from ._compile import start as start_compile
 from ._gauss import (
     basis_coefficients,
     gauss_rule,
@@ -405,6 +406,14 @@ def stage_residual(model: Model, ncol: int):
 
 
 @cache
+def _interval_graph(model: Model, ncol: int) -> ca.Function:
+    xj, K, tau, h, p, k, R = stage_residual(model, ncol)
+    block = ca.densify(ca.horzcat(R, ca.jacobian(R, K), ca.jacobian(R, xj), ca.jacobian(R, p)))
+    return ca.Function(f"interval_{_cname(model)}_{ncol}", [xj, K, tau, h, p, k], [block.T],
+                       ["x", "K", "tau", "h", "p", "k"], ["block"])
+
+
+@cache
 def interval_function(model: Model, ncol: int) -> ca.Function:
     """One interval: (x_j, K_j, tau_j, h_j, p, k) -> [R | dR/dK | dR/dx | dR/dp]^T.
 
@@ -412,11 +421,7 @@ def interval_function(model: Model, ncol: int) -> ca.Function:
     into a C-ordered numpy array of shape (N, n m, 1 + n m + n + np), come out
     as ``[j, row, column]`` of the per-interval block: no copies or transposes.
     """
-    xj, K, tau, h, p, k, R = stage_residual(model, ncol)
-    block = ca.densify(ca.horzcat(R, ca.jacobian(R, K), ca.jacobian(R, xj), ca.jacobian(R, p)))
-    fun = ca.Function(f"interval_{_cname(model)}_{ncol}", [xj, K, tau, h, p, k], [block.T],
-                      ["x", "K", "tau", "h", "p", "k"], ["block"])
-    return compiled(fun)
+    return compiled(_interval_graph(model, ncol))
 
 
 #: Largest stage block (n ncol) whose elimination is compiled with the
@@ -437,6 +442,11 @@ def condensed_interval_function(model: Model, ncol: int) -> ca.Function:
       ``e = x_j + h Bm K_j``, the transfer matrix ``Phi = I - h Bm B`` and
       ``G = -h Bm E`` (``Bm`` sums the stages with the weights b).
     """
+    return compiled(_condensed_graph(model, ncol))
+
+
+@cache
+def _condensed_graph(model: Model, ncol: int) -> ca.Function:
     xj, K, tau, h, p, k, R = stage_residual(model, ncol)
     n = model.n
     _, _, bw = model_tableau(model, ncol)
@@ -447,9 +457,8 @@ def condensed_interval_function(model: Model, ncol: int) -> ca.Function:
     block = ca.densify(ca.horzcat(R, sol, RK))
     mesh = ca.densify(ca.horzcat(xj + h * ca.mtimes(Bm, K), h * ca.mtimes(Bm, a),
                                  ca.DM.eye(n) - h * ca.mtimes(Bm, B), -h * ca.mtimes(Bm, E)))
-    fun = ca.Function(f"condensed_{_cname(model)}_{ncol}", [xj, K, tau, h, p, k], [block.T, mesh.T],
-                      ["x", "K", "tau", "h", "p", "k"], ["block", "mesh"])
-    return compiled(fun)
+    return ca.Function(f"condensed_{_cname(model)}_{ncol}", [xj, K, tau, h, p, k], [block.T, mesh.T],
+                       ["x", "K", "tau", "h", "p", "k"], ["block", "mesh"])
 
 
 @cache
@@ -497,11 +506,34 @@ def stage_function(model: Model, columns: tuple[int, ...] | None = None) -> ca.F
     """
     if structured(model):
         return compiled(model.stage_block_function(columns))
+    return compiled(_stage_graph(model))
+
+
+@cache
+def _stage_graph(model: Model) -> ca.Function:
     t, x, p = ca.SX.sym("t"), ca.SX.sym("x", model.n), ca.SX.sym("p", model.np)
     f = model.expression(t, x, p)
     block = ca.densify(ca.horzcat(f, ca.jacobian(f, x), ca.jacobian(f, p), ca.jacobian(f, t)))
-    fun = ca.Function(f"stage_{_cname(model)}", [t, x, p], [block.T], ["t", "x", "p"], ["block"])
-    return compiled(fun)
+    return ca.Function(f"stage_{_cname(model)}", [t, x, p], [block.T], ["t", "x", "p"], ["block"])
+
+
+def start_kernels(model: Model, ncol: int = 4) -> None:
+    """Start compiling, in the background, the kernels an orbit of ``model`` uses.
+
+    The interval function (condensed where the stage block is small enough)
+    and the stage function (natural frequencies, mesh rates); returns at once
+    (:func:`cranksynth._compile.start`).  A structured model compiles its own
+    kernels when it builds them (nothing is started here), as does a model
+    whose orbits take the stagewise path.
+    """
+    if structured(model):
+        return
+    nm = model.n * ncol
+    start_compile(_stage_graph(model))
+    if nm <= STAGEWISE_MIN:
+        if nm <= CONDENSE_MAX:
+            start_compile(_condensed_graph(model, ncol))
+        start_compile(_interval_graph(model, ncol))
 
 
 @cache

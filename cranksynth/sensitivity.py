@@ -33,9 +33,11 @@ import numpy as np
 
 from . import floquet
 from ._compile import c_name, compiled
+from ._compile import start as start_compile
 from ._gauss import basis_coefficients, integrated_basis
 from ._util.blas import single_threaded
 from .collocation import (
+    STAGEWISE_MIN,
     Linearization,
     System,
     collocation_system,
@@ -44,12 +46,18 @@ from .collocation import (
     structured,
 )
 from .collocation import harmonic_weights as harmonic_quadrature
+from .collocation import start_kernels as collocation_start
 from .models.base import Model
 
 
 @cache
 def _second_function(model: Model, ncol: int) -> ca.Function:
     """(x, K, tau, h, p, k, Lam, Gam) -> grad_z [Lam : Rx - Gam : RK], z = (x, K, p)."""
+    return compiled(_second_graph(model, ncol))
+
+
+@cache
+def _second_graph(model: Model, ncol: int) -> ca.Function:
     xj, K, tau, h, p, k, R = stage_residual(model, ncol)
     n = model.n
     m2 = n * ncol
@@ -58,9 +66,17 @@ def _second_function(model: Model, ncol: int) -> ca.Function:
     phi = ca.sum1(ca.sum2(Lam * ca.jacobian(R, xj))) - ca.sum1(ca.sum2(Gam * ca.jacobian(R, K)))
     z = ca.vertcat(xj, K, p)
     name = c_name(model.name)
-    fun = ca.Function(f"second_{name}_{ncol}", [xj, K, tau, h, p, k, Lam, Gam],
-                      [ca.densify(ca.gradient(phi, z))])
-    return compiled(fun)
+    return ca.Function(f"second_{name}_{ncol}", [xj, K, tau, h, p, k, Lam, Gam],
+                       [ca.densify(ca.gradient(phi, z))])
+
+
+def start_kernels(model: Model, ncol: int = 4) -> None:
+    """Start compiling, in the background, the kernels an orbit of ``model`` and its
+    parameter derivatives use (:func:`cranksynth.collocation.start_kernels` and the
+    interval second derivatives); returns at once."""
+    collocation_start(model, ncol)
+    if not structured(model) and model.n * ncol <= STAGEWISE_MIN:
+        start_compile(_second_graph(model, ncol))
 
 
 @cache

@@ -998,6 +998,28 @@ def _wanted(name: str, run: StudyRun) -> bool:
     return True
 
 
+def start_kernels(run: StudyRun, names) -> None:
+    """Start compiling the kernels the sections ``names`` will use, before the first runs.
+
+    On a first run (an empty kernel cache) the compilers then work in the
+    background, in parallel, while the first sections compute, instead of each
+    kernel waiting for the section that first needs it: the study's model, and
+    the Galerkin rods of the modal check (its own modes and one more).  Only
+    the start: every kernel is still built by the code that uses it.
+    """
+    from ..collocation import start_kernels as start_orbits
+    from ..models.rod import MAX_MODES
+    from ..sensitivity import start_kernels as start_derivatives
+
+    design = run.design
+    start_derivatives(design.model)
+    n = int(design.modes)
+    if "modal" in names and not design.distributed:
+        # the modal check takes orbits and frequencies of these, no parameter derivatives
+        for m in range(n, min(n + 1, MAX_MODES) + 1):
+            start_orbits(design.replace(variant="galerkin", modes=m).model)
+
+
 def sections_for(run: StudyRun) -> list:
     """The sections this study runs, in order."""
     todo = [s for s in SECTIONS if _wanted(s[0], run)]
@@ -1133,6 +1155,7 @@ def run_study(spec: dict | None = None, quick: bool = False, progress: bool = Tr
         run.note("This study's rod is the distributed rod of chapter 2; the section 'Distributed rod vs the "
                  "single-mode model' says whether the simple model is enough here.")
     timings: dict = {}
+    start_kernels(run, [n for n, _, _, _, _ in todo])
     with _Steps([(n, w) for n, _, w, _, _ in todo], progress) as bar:
         run.bar = bar
         for name, text, _, fn, required in todo:

@@ -1,0 +1,186 @@
+"""The kernel compiler (cranksynth/_compile.py): the compiled library and CasADi's virtual
+machine evaluate the same graph; two processes compiling one kernel into one cache both
+succeed and leave one library; a compile that times out is killed with its whole process
+group; a compile that fails warns once and the orbit is still right (against shooting).
+"""
+
+import json
+import os
+import shutil
+import stat
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+import reference as ref
+
+import cranksynth as cs
+from cranksynth import _compile
+from cranksynth.collocation import _condensed_graph
+from cranksynth.models.rod import rod
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _script(path: Path, text: str) -> str:
+    path.write_text("#!/bin/sh\n" + textwrap.dedent(text))
+    path.chmod(path.stat().st_mode | stat.S_IXUSR)
+    return str(path)
+
+
+def _small_function(name: str = "cj_small") -> ca.Function:
+    x, y = ca.SX.sym("x", 3), ca.SX.sym("y")
+    return ca.Function(name, [x, y], [ca.vertcat(ca.sin(x) * y, ca.sum1(ca.exp(-x * x)) / (1 + y * y))])
+
+
+def _subprocess_env(cache: Path, **extra: str) -> dict:
+    env = dict(os.environ, CRANKSYNTH_CACHE=str(cache), PYTHONPATH=str(ROOT))
+    env.pop("CRANKSYNTH_JIT", None)
+    env.update(extra)
+    return env
+
+
+@pytest.fixture
+def fresh(tmp_path, monkeypatch):
+    """An empty kernel cache and a process that has not warned yet."""
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("CRANKSYNTH_CACHE", str(cache))
+    monkeypatch.delenv("CRANKSYNTH_JIT", raising=False)
+    monkeypatch.delenv("CRANKSYNTH_COMPILE_TIMEOUT", raising=False)
+    monkeypatch.setattr(_compile, "_warned", False)
+    return cache
+
+
+def test_compiled_condensed_kernel_equals_the_virtual_machine(fresh):
+    # the single-mode rod's condensed interval function (residual, stage
+    # elimination, transfer matrices) at random arguments: the C code is the
+    # same graph, so the two agree to rounding
+    graph = _condensed_graph(rod("printed", 1), 4)
+    _compile.start(graph)
+    native = _compile.compiled(graph)
+    assert native.class_name() != graph.class_name()          # really the loaded library
+    assert list(fresh.glob("*.so")) == [_compile.library_path(graph)]
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        args = [rng.uniform(-0.1, 0.1, 2), rng.uniform(-0.1, 0.1, 8), rng.uniform(0, 1), 1 / 24,
+                np.array([0.5, 0.05, 0.02, 0.01, 0.01, rng.uniform(0.3, 3.0)]), 1.0]
+        for a, b in zip(native(*args), graph(*args), strict=True):
+            a, b = np.asarray(a), np.asarray(b)
+            assert np.max(np.abs(a - b)) <= 1e-14 * max(1.0, np.max(np.abs(b)))
+
+
+@pytest.mark.slow
+def test_two_processes_compiling_one_kernel_both_succeed_with_one_library(tmp_path):
+    cache = tmp_path / "cache"
+    marks = tmp_path / "marks"
+    marks.mkdir()
+    # the compiler of each process waits until both are compiling (up to 60 s): the
+    # two builds of the kernel overlap
+    cc = _script(tmp_path / "cc", f"""\
+        touch {marks}/$$
+        i=0
+        while [ "$(ls {marks} | wc -l)" -lt 2 ] && [ $i -lt 600 ]; do sleep 0.1; i=$((i+1)); done
+        exec {shutil.which("cc") or shutil.which("gcc")} "$@"
+        """)
+    prog = textwrap.dedent("""\
+        import json, warnings
+        import casadi as ca
+        from cranksynth import _compile
+        x, y = ca.SX.sym("x", 3), ca.SX.sym("y")
+        f = ca.Function("cj_race", [x, y], [ca.vertcat(ca.sin(x) * y, ca.sum1(ca.exp(-x * x)) / (1 + y * y))])
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            g = _compile.compiled(f)
+        print(json.dumps({"external": g.class_name() != f.class_name(),
+                          "value": [float(v) for v in g([0.1, -0.2, 0.3], 0.7).full().ravel()]}))
+        """)
+    env = _subprocess_env(cache, CC=cc)
+    procs = [subprocess.Popen([sys.executable, "-c", prog], env=env, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True) for _ in range(2)]
+    outs = [p.communicate(timeout=240) for p in procs]
+    for p, (_out, err) in zip(procs, outs, strict=True):
+        assert p.returncode == 0, err
+    assert len(list(marks.iterdir())) == 2                      # both compilers ran
+    results = [json.loads(out) for out, _ in outs]
+    f = _small_function("cj_race")
+    expect = f([0.1, -0.2, 0.3], 0.7).full().ravel()
+    for r in results:
+        assert r["external"]
+        assert np.max(np.abs(np.array(r["value"]) - expect)) <= 1e-15
+    assert [q.name for q in cache.iterdir()] == [f"{_compile.library_path(f).name}"]   # no build directories
+
+
+def _alive(pid: int) -> bool:
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except FileNotFoundError:
+        return False
+    return "State:\tZ" not in status        # a zombie has been killed (only not reaped yet)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_compile_timeout_kills_the_compiler_process_group(fresh, tmp_path, monkeypatch):
+    # a "compiler" that starts a child (as cc starts cc1) and hangs
+    cc = _script(tmp_path / "cc", f"""\
+        sleep 120 &
+        echo $! > {tmp_path}/child.pid
+        echo $$ > {tmp_path}/driver.pid
+        wait
+        """)
+    monkeypatch.setenv("CC", cc)
+    monkeypatch.setenv("CRANKSYNTH_COMPILE_TIMEOUT", "1.5")
+    f = _small_function("cj_timeout")
+    t0 = time.perf_counter()
+    with pytest.warns(RuntimeWarning, match="compiling cj_timeout failed.*timed out"):
+        g = _compile.compiled(f)
+    assert time.perf_counter() - t0 < 30
+    assert g is f                                              # the virtual machine
+    pids = [int((tmp_path / n).read_text()) for n in ("driver.pid", "child.pid")]
+    deadline = time.time() + 10
+    while any(_alive(p) for p in pids) and time.time() < deadline:
+        time.sleep(0.05)
+    assert not any(_alive(p) for p in pids)
+    assert not fresh.exists() or list(fresh.iterdir()) == []   # no library, no build directory
+
+
+def test_bad_compile_timeout_is_a_parameter_error(fresh, monkeypatch):
+    monkeypatch.setenv("CRANKSYNTH_COMPILE_TIMEOUT", "-3")
+    with pytest.raises(cs.ParameterError, match="CRANKSYNTH_COMPILE_TIMEOUT"):
+        _compile.compiled(_small_function("cj_bad_timeout"))
+
+
+@pytest.mark.slow
+def test_failed_compile_warns_once_and_the_orbit_is_right(tmp_path):
+    # a fresh process (its kernels not built yet) whose compiler always fails: every
+    # kernel of the orbit falls back to the virtual machine, with one warning
+    cc = _script(tmp_path / "cc", "echo 'cc: broken' >&2\nexit 1\n")
+    prog = textwrap.dedent("""\
+        import json, warnings
+        import cranksynth as cs
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            orb = cs.periodic_orbit(cs.case(5), 1.5)
+            orb2 = cs.periodic_orbit(cs.case(5), 2.6)
+        print(json.dumps({"warnings": [str(w.message) for w in caught if w.category is RuntimeWarning],
+                          "x0": [float(v) for v in orb.x0],
+                          "multipliers": [[m.real, m.imag] for m in orb.multipliers],
+                          "amplitude": orb.amplitude, "amplitude2": orb2.amplitude}))
+        """)
+    cache = tmp_path / "cache"
+    p = subprocess.run([sys.executable, "-c", prog], env=_subprocess_env(cache, CC=cc),
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    r = json.loads(p.stdout)
+    assert len(r["warnings"]) == 1 and "failed" in r["warnings"][0]
+    assert not cache.exists() or list(cache.iterdir()) == []
+    so = ref.shooting_orbit(cs.case(5), 1.5)
+    mult = np.array([complex(a, b) for a, b in r["multipliers"]])
+    assert np.sort_complex(mult) == pytest.approx(np.sort_complex(so.multipliers), abs=1e-8)
+    assert np.array(r["x0"]) == pytest.approx(so.x0, abs=1e-9)
+    assert r["amplitude"] == pytest.approx(so.amplitude, abs=1e-9)
+    assert r["amplitude2"] == pytest.approx(ref.shooting_orbit(cs.case(5), 2.6).amplitude, abs=1e-9)
