@@ -1004,15 +1004,17 @@ def start_kernels(run: StudyRun, names) -> None:
     On a first run (an empty kernel cache) the compilers then work in the
     background, in parallel, while the first sections compute, instead of each
     kernel waiting for the section that first needs it: the study's model, and
-    the Galerkin rods of the modal check (its own modes and one more).  Only
-    the start: every kernel is still built by the code that uses it.
+    the Galerkin rods of the modal check (its own modes and one more), and the
+    parameter derivatives of the study's model when it optimizes.  Only the
+    start: every kernel is still built (or waited for) by the code that uses it.
     """
     from ..collocation import start_kernels as start_orbits
     from ..models.rod import MAX_MODES
     from ..sensitivity import start_kernels as start_derivatives
 
     design = run.design
-    start_derivatives(design.model)
+    # parameter derivatives (the interval second derivatives) are the optimization's
+    (start_derivatives if "optimization" in names else start_orbits)(design.model)
     n = int(design.modes)
     if "modal" in names and not design.distributed:
         # the modal check takes orbits and frequencies of these, no parameter derivatives
