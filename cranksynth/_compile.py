@@ -136,17 +136,30 @@ class _Job:
             return True
 
     def run(self) -> None:
+        error = None
         try:
             out = self.cfile.with_suffix(".so")
             cmd = [self.cc, *_flags(self.cfile.stat().st_size), str(self.cfile), "-o", str(out), "-lm"]
             _run_compiler(cmd, self.timeout)
             os.replace(out, self.lib)   # atomic: concurrent processes never see half a file
         except (OSError, subprocess.SubprocessError) as exc:
-            self.future.set_exception(exc)
-        else:
-            self.future.set_result(self.lib)
-        finally:
+            error = exc
+        except BaseException as exc:
+            # an interrupt: a later compiled() of this graph builds it afresh rather than
+            # waiting for ever (or re-raising the interrupt)
             _discard(self.tmp)
+            with _lock:
+                if _jobs.get(self.lib) is self:
+                    del _jobs[self.lib]
+            self.future.set_exception(exc)
+            raise
+        finally:
+            # before the waiters wake: when compiled() returns, the build directory is gone
+            _discard(self.tmp)
+        if error is None:
+            self.future.set_result(self.lib)
+        else:
+            self.future.set_exception(error)
 
 
 _lock = threading.Lock()

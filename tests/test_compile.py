@@ -184,3 +184,23 @@ def test_failed_compile_warns_once_and_the_orbit_is_right(tmp_path):
     assert np.array(r["x0"]) == pytest.approx(so.x0, abs=1e-9)
     assert r["amplitude"] == pytest.approx(so.amplitude, abs=1e-9)
     assert r["amplitude2"] == pytest.approx(ref.shooting_orbit(cs.case(5), 2.6).amplitude, abs=1e-9)
+
+
+def test_started_build_is_the_one_compiled_waits_for(fresh, tmp_path, monkeypatch):
+    # a compiler that logs each call: start() then compiled() of one graph compile it once,
+    # and a kernel already in the cache is not compiled again
+    log = tmp_path / "calls"
+    cc = _script(tmp_path / "cc", f"""\
+        echo x >> {log}
+        exec {shutil.which("cc") or shutil.which("gcc")} "$@"
+        """)
+    monkeypatch.setenv("CC", cc)
+    f = _small_function("cj_started")
+    _compile.start(f)
+    _compile.start(f)
+    g = _compile.compiled(f)
+    assert log.read_text().count("x") == 1
+    assert g.class_name() != f.class_name()
+    _compile.start(_small_function("cj_started"))                # a new object, the same graph: cached
+    assert log.read_text().count("x") == 1
+    assert np.max(np.abs(g([0.4, 0.5, -0.6], 1.3).full() - f([0.4, 0.5, -0.6], 1.3).full())) <= 1e-15
