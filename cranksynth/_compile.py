@@ -247,6 +247,10 @@ def _job(f: ca.Function) -> _Job | Path | None:
     cc = _compiler()
     if cc is None:
         return None
+    # read (and checked) whether or not this kernel needs a build, so a bad setting is
+    # reported at the first kernel rather than at the first cache miss
+    timeout = compile_timeout()
+    compile_jobs()
     lib = library_path(f)
     with _lock:
         job = _jobs.get(lib)
@@ -254,7 +258,6 @@ def _job(f: ca.Function) -> _Job | Path | None:
         return job
     if lib.exists():
         return lib
-    timeout = compile_timeout()
     name = f.name()
     tmp = None
     try:
