@@ -204,3 +204,34 @@ def test_started_build_is_the_one_compiled_waits_for(fresh, tmp_path, monkeypatc
     _compile.start(_small_function("cj_started"))                # a new object, the same graph: cached
     assert log.read_text().count("x") == 1
     assert np.max(np.abs(g([0.4, 0.5, -0.6], 1.3).full() - f([0.4, 0.5, -0.6], 1.3).full())) <= 1e-15
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_exit_kills_background_compilers_and_removes_their_build_directories(tmp_path):
+    # a process that starts a build with a hanging "compiler" and exits at once
+    cc = _script(tmp_path / "cc", f"""\
+        echo $$ > {tmp_path}/driver.pid
+        sleep 120 &
+        echo $! > {tmp_path}/child.pid
+        wait
+        """)
+    prog = textwrap.dedent(f"""\
+        import os, time
+        import casadi as ca
+        from cranksynth import _compile
+        x = ca.SX.sym("x")
+        _compile.start(ca.Function("cj_exit", [x], [ca.sin(x)]))
+        while not os.path.exists({str(tmp_path / "child.pid")!r}):
+            time.sleep(0.05)
+        """)
+    cache = tmp_path / "cache"
+    p = subprocess.run([sys.executable, "-c", prog], env=_subprocess_env(cache, CC=cc),
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    pids = [int((tmp_path / n).read_text()) for n in ("driver.pid", "child.pid")]
+    deadline = time.time() + 10
+    while any(_alive(q) for q in pids) and time.time() < deadline:
+        time.sleep(0.05)
+    assert not any(_alive(q) for q in pids)
+    assert list(cache.iterdir()) == []
