@@ -254,6 +254,9 @@ def _job(f: ca.Function) -> _Job | Path | None:
     lib = library_path(f)
     with _lock:
         job = _jobs.get(lib)
+        if job is not None and job.future.done() and job.future.exception() is None and not lib.exists():
+            del _jobs[lib]          # built, then removed from the cache (by hand): build again
+            job = None
     if job is not None:
         return job
     if lib.exists():

@@ -204,6 +204,10 @@ def test_started_build_is_the_one_compiled_waits_for(fresh, tmp_path, monkeypatc
     _compile.start(_small_function("cj_started"))                # a new object, the same graph: cached
     assert log.read_text().count("x") == 1
     assert np.max(np.abs(g([0.4, 0.5, -0.6], 1.3).full() - f([0.4, 0.5, -0.6], 1.3).full())) <= 1e-15
+    _compile.library_path(f).unlink()                             # removed from the cache by hand
+    g2 = _compile.compiled(f)
+    assert log.read_text().count("x") == 2 and _compile.library_path(f).exists()
+    assert np.max(np.abs(g2([0.4, 0.5, -0.6], 1.3).full() - f([0.4, 0.5, -0.6], 1.3).full())) <= 1e-15
 
 
 @pytest.mark.slow
