@@ -13,9 +13,9 @@ when the numerics first ask for each: :func:`start` queues a kernel as soon as
 its graph is known (a study starts every kernel its sections will use before
 the first section runs), and worker threads (``$CRANKSYNTH_COMPILE_JOBS``,
 default 2) run the compilers, which are subprocesses, in parallel with each
-other and with the numerics.  :func:`compiled` returns the library when it is
-ready; a kernel still queued is compiled at once in the asking thread rather
-than behind the others.
+other and with the numerics: one takes the largest queued build first, the others
+the oldest.  :func:`compiled` returns the library when it is ready; a kernel still
+queued is compiled at once in the asking thread rather than behind the others.
 
 Concurrency and failure:
 
@@ -36,7 +36,6 @@ from __future__ import annotations
 import atexit
 import hashlib
 import os
-import queue
 import re
 import shutil
 import signal
@@ -124,6 +123,7 @@ class _Job:
     def __init__(self, cc: str, cfile: Path, lib: Path, timeout: float) -> None:
         self.cc, self.cfile, self.lib, self.timeout = cc, cfile, lib, timeout
         self.tmp = cfile.parent
+        self.size = cfile.stat().st_size
         self.future: Future = Future()
         self._claimed = False
 
@@ -133,13 +133,15 @@ class _Job:
             if self._claimed:
                 return False
             self._claimed = True
+            if self in _pending:
+                _pending.remove(self)
             return True
 
     def run(self) -> None:
         error = None
         try:
             out = self.cfile.with_suffix(".so")
-            cmd = [self.cc, *_flags(self.cfile.stat().st_size), str(self.cfile), "-o", str(out), "-lm"]
+            cmd = [self.cc, *_flags(self.size), str(self.cfile), "-o", str(out), "-lm"]
             _run_compiler(cmd, self.timeout)
             os.replace(out, self.lib)   # atomic: concurrent processes never see half a file
         except (OSError, subprocess.SubprocessError) as exc:
@@ -164,7 +166,12 @@ class _Job:
 
 _lock = threading.Lock()
 _jobs: dict[Path, _Job] = {}
-_queue: queue.SimpleQueue = queue.SimpleQueue()
+#: Queued builds, in the order they were started (the order the numerics will need
+#: them, as far as the starter knows).  Worker 1 takes the largest generated C first,
+#: the others the oldest: the longest build starts at once, while the rest follow in
+#: order of need (and the numerics build a kernel they need now in their own thread).
+_pending: list[_Job] = []
+_ready = threading.Condition(_lock)
 _workers: list[threading.Thread] = []
 _running: set[subprocess.Popen] = set()
 _tempdirs: set[Path] = set()
@@ -203,17 +210,22 @@ def _run_compiler(cmd: list[str], timeout: float) -> None:
         raise subprocess.CalledProcessError(proc.returncode, cmd, out, err)
 
 
-def _worker() -> None:
+def _worker(index: int) -> None:
     while True:
-        job = _queue.get()
-        if job.claim():
-            job.run()
+        with _ready:
+            while not _pending:
+                _ready.wait()
+            job = max(_pending, key=lambda j: j.size) if index == 1 else _pending[0]
+            _pending.remove(job)
+            job._claimed = True
+        job.run()
 
 
 def _ensure_workers() -> None:
     with _lock:
         while len(_workers) < compile_jobs():
-            t = threading.Thread(target=_worker, name=f"cranksynth-cc-{len(_workers)}", daemon=True)
+            t = threading.Thread(target=_worker, args=(len(_workers),), name=f"cranksynth-cc-{len(_workers)}",
+                                 daemon=True)
             t.start()
             _workers.append(t)
 
@@ -286,7 +298,10 @@ def _job(f: ca.Function) -> _Job | Path | None:
         return known
     if not job.future.done():
         _ensure_workers()
-        _queue.put(job)
+        with _ready:
+            if not job._claimed:
+                _pending.append(job)
+                _ready.notify_all()
     return job
 
 
