@@ -65,7 +65,7 @@ def test_the_shift_measurement_matches_averaging_on_a_cubic_oscillator(beta, gam
         force = (2 / math.pi) * p["xi"] * p["omega"] ** 2 * ca.sin(p["omega"] * t)
         return [v, (force - beta * q * v**2 - 2 * p["mu"] * v - q - gamma * q**3) / (1 + beta * q**2)]
 
-    model = cs.models.ForcedODE(f"cubic_{beta}_{gamma}", n=2, rhs=rhs,
+    model = cs.models.ForcedODE(f"cubic_{beta}_{gamma}".replace(".", "p"), n=2, rhs=rhs,
                                 parameters={"xi": 0.01, "mu": 0.02, "omega": 1.0})
     W = 1 / 3
     lam = (2 / math.pi) * W**2 / (1 - W**2)
