@@ -119,6 +119,13 @@ class CollocationOptions:
         in their decay rate: :func:`intervals_for`) and by the mesh check.
     samples_per_interval : int
         Dense output samples per interval for ``orbit.t``/``orbit.v``, 1..64.
+    resolve_modes : bool or None
+        Whether the automatic mesh (ntst None) is refined for the multipliers
+        of every mode: None follows the model (its ``mesh_resolves_modes``;
+        the distributed rod says False), True refines for every model, False
+        for none (the period's ``h_max`` only).  True is the distributed
+        rod's accurate mesh: 2-4x the intervals of its default one
+        (docs/limitations.md).
     """
 
     ncol: int = 4
@@ -130,6 +137,7 @@ class CollocationOptions:
     mesh_check: bool = False
     mesh_tol: float = 1e-9
     samples_per_interval: int = 8
+    resolve_modes: bool | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "ncol", check_int("ncol", self.ncol, 1, 7))
@@ -145,6 +153,8 @@ class CollocationOptions:
         object.__setattr__(self, "max_iter", check_int("max_iter", self.max_iter, 1, 200))
         if not isinstance(self.mesh_check, bool):
             raise ParameterError("mesh_check", self.mesh_check, "True or False")
+        if self.resolve_modes is not None and not isinstance(self.resolve_modes, bool):
+            raise ParameterError("resolve_modes", self.resolve_modes, "None, True or False")
         check_positive("mesh_tol", self.mesh_tol)
         object.__setattr__(self, "samples_per_interval",
                            check_int("samples_per_interval", self.samples_per_interval, 1, 64))
@@ -332,7 +342,8 @@ def intervals_for(system, options: CollocationOptions, period: float, omega: flo
     averaged over the forcing period at ``omega``) has its multiplier within
     its tolerance (:func:`multiplier_tolerance` of ``options.mesh_tol``,
     estimated by :func:`multiplier_errors`), unless the model says
-    ``mesh_resolves_modes = False`` (the distributed rod).  The fastest mode
+    ``mesh_resolves_modes = False`` (the distributed rod) and
+    ``options.resolve_modes`` does not override it.  The fastest mode
     retained sets the mesh where its multiplier matters: a mode damped to
     |mu| = 1e-15 over the period needs no resolution, a lightly damped one
     does.
@@ -348,7 +359,8 @@ def intervals_for(system, options: CollocationOptions, period: float, omega: flo
     """
     m = system.model
     rates = None
-    if options.ntst is None and m.mesh_resolves_modes:
+    resolve = m.mesh_resolves_modes if options.resolve_modes is None else options.resolve_modes
+    if options.ntst is None and resolve:
         rates = linear_rates(system, 2 * math.pi / period if omega is None else float(omega))
     return options.intervals(period, mesh_refinement(system), m.n, m.np, rates, collocation_scheme(m))
 
