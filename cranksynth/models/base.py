@@ -85,8 +85,9 @@ class Model:
         Whether the automatic collocation mesh is refined until the
         multipliers of every mode of the linearization about x = 0 are
         resolved (:func:`cranksynth.collocation.intervals_for`; True by
-        default).  The distributed rod says False: its axial and shear modes
-        would set the mesh (docs/limitations.md).
+        default; ``CollocationOptions.resolve_modes`` overrides it).  The
+        distributed rod says False: resolving its second flexural mode would
+        take 2-4x the intervals (docs/limitations.md).
     position_states : int
         d > 0 declares the second-order structure ``x = (q, s)`` with
         ``q' = v(p) * s`` (v a positive vector that depends on the parameters

@@ -148,8 +148,10 @@ class DistributedRodModel(Model):
 
     collocation_scheme = "radau"
     #: The automatic mesh follows the period (h_max), not the rates of the
-    #: linearization: resolving those to 1e-9 would take 2-5x the intervals
-    #: (docs/limitations.md), and the 118-state Jacobian costs seconds to build.
+    #: linearization: resolving the second flexural mode's multiplier to 1e-9
+    #: would take 2-4x the intervals (the axial and shear modes map to ~0 at
+    #: Radau points and ask nothing) and more than double a response's time
+    #: (docs/limitations.md); ``CollocationOptions(resolve_modes=True)`` asks for it.
     mesh_resolves_modes = False
     output_bound = 1.0             # a mid-span deflection of one rod length: diverged
     periodic_forcing = True        # the crank enters through Omega t only
