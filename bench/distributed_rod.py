@@ -27,6 +27,7 @@ start.  Run from the repository root::
     python bench/distributed_rod.py --degrees 10 --response-repeats 3
     python bench/distributed_rod.py --rod case5 --degrees 6,8
     python bench/distributed_rod.py --no-response        # compile and orbit times only
+    python bench/distributed_rod.py --degrees 10 --keep-cache --resolve-modes   # the accurate mesh
 """
 
 from __future__ import annotations
@@ -51,6 +52,9 @@ def main() -> None:
     ap.add_argument("--response-repeats", type=int, default=1, help="frequency-response repeats [1]")
     ap.add_argument("--keep-cache", action="store_true", help="use the user's compile cache")
     ap.add_argument("--no-response", action="store_true", help="skip the frequency responses")
+    ap.add_argument("--resolve-modes", action="store_true",
+                    help="responses on the mesh that resolves every mode's multipliers "
+                         "(CollocationOptions(resolve_modes=True))")
     args = ap.parse_args()
     sys.path.insert(0, str(ROOT / "bench"))
     from orbits import fresh_cache
@@ -94,6 +98,8 @@ def _run(args) -> None:
         return out
 
     problems.Problem._evaluate, problems.Problem._chord = counted_evaluate, counted_chord
+    response_options = (cs.ContinuationOptions(collocation=co.CollocationOptions(resolve_modes=True))
+                        if args.resolve_modes else None)
     for deg in (int(s) for s in args.degrees.split(",")):
         model = cs.models.distributed_rod(1, degree=deg, axial_degree=deg)
         system = model.at(**values)
@@ -122,7 +128,7 @@ def _run(args) -> None:
             for _ in range(max(1, args.response_repeats)):
                 counts.update(lin=0, chord=0)
                 t0, c0 = time.perf_counter(), time.process_time()
-                br = cs.frequency_response(system, omega=(0.3, 3.0))
+                br = cs.frequency_response(system, omega=(0.3, 3.0), options=response_options)
                 times.append(time.perf_counter() - t0)
                 cpus.append(time.process_time() - c0)
             meshes = sorted({s.shape[0] for s in br.states})
