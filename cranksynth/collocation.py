@@ -124,7 +124,7 @@ class CollocationOptions:
         of every mode: None follows the model (its ``mesh_resolves_modes``;
         the distributed rod says False), True refines for every model, False
         for none (the period's ``h_max`` only).  On the distributed rod True
-        takes 2-4x the intervals and 3.7x a response's CPU time; its
+        takes 2-4x the intervals and 3.9x a response's CPU time; its
         multipliers are then within 1e-9 of a 4x finer mesh at Omega 2,
         2.3e-9 at 0.3 (docs/limitations.md).
     """
