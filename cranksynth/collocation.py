@@ -126,7 +126,7 @@ class CollocationOptions:
         for none (the period's ``h_max`` only).  On the distributed rod True
         takes 2-4x the intervals and 3.9x a response's CPU time; its
         multipliers are then within 1e-9 of a 4x finer mesh at Omega 2,
-        2.3e-9 at 0.3 (docs/limitations.md).
+        1.9e-9 at 1 and 2.3e-9 at 0.3 (docs/limitations.md).
     """
 
     ncol: int = 4
