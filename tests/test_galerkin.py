@@ -294,7 +294,7 @@ def _residual_function(N: int):
     return ca.Function("R", [t, q, qd, qdd, pv], [ca.mtimes(M, qdd) - F])
 
 
-@pytest.mark.parametrize("N", [1, 2, 3])
+@pytest.mark.parametrize("N", [1, *(pytest.param(n, marks=pytest.mark.slow) for n in (2, 3))])
 def test_modal_equations_match_sympy_projection(derivation, N, full):
     if N == 3 and not full:
         pytest.skip("N = 3 sympy projection (~15 s) runs with CRANKSYNTH_FULL=1")
