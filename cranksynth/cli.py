@@ -810,8 +810,9 @@ def _tolerance_speed(args: argparse.Namespace, speed: dict, own: bool) -> tuple[
     return use.get("rpm"), use.get("omega")
 
 
-def _check_tolerance_flags(args: argparse.Namespace) -> tuple[int, int]:
-    """Output paths, counts and the executor flags checked first; returns (item cap, n)."""
+def _check_tolerance_flags(args: argparse.Namespace) -> tuple[int, int, float]:
+    """Output paths, counts and the executor flags checked first; returns (item cap, n,
+    the scheduler's connect time-out in s)."""
     from .sweep import MAX_ITEMS, max_workers
 
     if args.json is not None:
@@ -825,16 +826,16 @@ def _check_tolerance_flags(args: argparse.Namespace) -> tuple[int, int]:
     if args.workers is not None:
         check_int("--workers", args.workers, 1, max_workers())
     _executor(args)
-    _connect_timeout(args)
+    timeout = _connect_timeout(args)
     if args.rpm is not None and args.omega is not None:
         raise ParameterError("--rpm", args.rpm, "not combined with --omega (give the speed once)")
-    return max_items, n
+    return max_items, n, timeout
 
 
 def _cmd_tolerance(args: argparse.Namespace) -> int:
     from .sweep import tolerance_study
 
-    max_items, n = _check_tolerance_flags(args)
+    max_items, n, timeout = _check_tolerance_flags(args)
     tols = _parse_assignments("--tol", args.tol)
     if not tols:
         raise ParameterError("--tol", None, "at least one NAME=TOL (S, xi, mu2 ... or, for a physical rod, "
@@ -849,7 +850,7 @@ def _cmd_tolerance(args: argparse.Namespace) -> int:
     executor = _executor(args)
     from .sweep import SweepOptions
 
-    opts = SweepOptions(max_items=max_items, connect_timeout=_connect_timeout(args))
+    opts = SweepOptions(max_items=max_items, connect_timeout=timeout)
     try:
         with _sweep_interrupt(args.out, n, "samples"):
             st = tolerance_study(rod, dict(tols), n=n, distribution=args.distribution, seed=args.seed,
