@@ -18,6 +18,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import contextlib
 import multiprocessing
+import multiprocessing.connection
 import os
 import queue
 import sys
@@ -66,8 +67,16 @@ def _healthy(pool: cf.ProcessPoolExecutor, n: int) -> bool:
     # what its own submit() consults
     if getattr(pool, "_broken", False) or getattr(pool, "_shutdown_thread", False):
         return False
-    procs = getattr(pool, "_processes", None) or {}
-    return len(procs) == n and all(p.is_alive() for p in procs.values())
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    if len(procs) != n:
+        return False
+    # a dead worker's sentinel (a pipe only the worker held open) is readable at once;
+    # Process.is_alive() is not to be trusted here: the pool's own thread may be reaping
+    # that worker at the same moment, and then is_alive()'s waitpid fails and says "alive"
+    try:
+        return not multiprocessing.connection.wait([p.sentinel for p in procs], timeout=0)
+    except (OSError, ValueError):          # a sentinel already closed: the pool is going
+        return False
 
 
 def _take_kept(n: int, method: str | None, state: Any) -> tuple[cf.ProcessPoolExecutor, str] | None:

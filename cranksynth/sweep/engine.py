@@ -26,6 +26,7 @@ import time
 import uuid
 import warnings
 from collections.abc import Iterable, Mapping, Sequence
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -514,7 +515,21 @@ class _Run:
                         self.finish(run_chunk(task, idx, [self.designs[i] for i in idx], opts.catch, keep),
                                     bar)
                 elif plan:
-                    self._drive(plan, transport, payloads, bar)
+                    try:
+                        self._drive(plan, transport, payloads, bar)
+                    except BrokenProcessPool:
+                        if not self.backend.reused:
+                            raise
+                        # a kept worker died while idle (the OOM killer, a signal): the
+                        # kernel may still be tearing it down when the health check runs,
+                        # so the first use is the check that tells.  The workers were
+                        # never the caller's request: the chunks not yet recorded run
+                        # on new ones, and the provenance says none was kept.
+                        self.backend.close(kill=True)
+                        self.backend = None
+                        start(bar)
+                        rest = [c for c in plan if c[0][0] not in self.records]
+                        self._drive(rest, transport, {}, bar)
             clean = True
         except KeyboardInterrupt:
             interrupted = True
