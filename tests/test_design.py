@@ -404,14 +404,15 @@ def test_multistart_finds_the_global_minimum_a_single_start_misses(h3_reference)
 def test_the_default_method_is_global_for_few_variables(h3_reference):
     """Issue 14: from S = 2 the default (method "auto") finds the lower of the two local minima
     of the 3rd harmonic at Omega = 1/3 (a single SCP run ends in the upper one), reports both,
-    and takes under 2 s (the compiled kernel warmed first, as in any session)."""
+    and takes under 2 s of CPU (the compiled kernel warmed first, as in any session; CPU, not
+    wall time, so that a loaded machine does not fail it: it runs in this one thread)."""
     import time
 
     prob = h3_problem(start_S=2.0)
     cs.periodic_orbit(prob.base, 1.0 / 3.0)
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     res = cs.optimize(prob)
-    dt = time.perf_counter() - t0
+    dt = time.process_time() - t0
     assert res.method == "multistart" and res.success
     assert round(res.design.S, 4) == 0.1438 and abs(res.design.S - h3_reference["S"]) < 1e-3
     assert dt < 2.0, dt
