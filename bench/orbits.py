@@ -108,9 +108,17 @@ def fresh_cache(enabled: bool = True):
     if not enabled:
         yield
         return
+    before = os.environ.get("CRANKSYNTH_CACHE")
     with tempfile.TemporaryDirectory(prefix="cranksynth-bench-") as tmp:
         os.environ["CRANKSYNTH_CACHE"] = tmp
-        yield
+        try:
+            yield
+        finally:
+            # the variable must not name the directory just removed
+            if before is None:
+                os.environ.pop("CRANKSYNTH_CACHE", None)
+            else:
+                os.environ["CRANKSYNTH_CACHE"] = before
 
 
 def _run(args) -> int:
