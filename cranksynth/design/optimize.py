@@ -439,14 +439,15 @@ def _multistart(problem: DesignProblem, opts: SCPOptions, show, starts, grid, t0
 
 
 def _run_scp(problem: DesignProblem, opts: SCPOptions, show) -> OptimizationResult:
-    ev, history, converged, message, cscales, timings = scp(problem, opts, progress=show)
-    cons, worst, index = _finish(problem, ev, cscales, opts.feas_tol)
+    run = scp(problem, opts, progress=show)
+    ev, history, message = run.evaluation, run.history, run.stop.value
+    cons, worst, index = _finish(problem, ev, run.constraint_scales, opts.feas_tol)
     feasible = worst[0] <= opts.feas_tol
     if not feasible:
         message = f"{_infeasible(problem, index, worst)}; {message}"
     return OptimizationResult(problem.design(ev.z), ev.z, ev.f, cons, float(worst[0]),
-                              bool(converged and feasible), message, "scp", len(history), history,
-                              problem, timings=timings,
+                              bool(run.stop.converged and feasible), message, "scp", len(history), history,
+                              problem, timings=run.timings,
                               info={"objective_info": {k: v for k, v in ev.objective.info.items()
                                                        if k != "groups"},
                                     "constraint_index": index,

@@ -17,6 +17,7 @@ to the predicted decrease of the exact-penalty merit
 
 from __future__ import annotations
 
+import enum
 import time
 from dataclasses import dataclass
 
@@ -101,6 +102,44 @@ class Evaluation:
         return np.maximum(0.0, -g)
 
 
+class SCPStop(enum.Enum):
+    """Why an SCP run ended."""
+
+    NO_DECREASE = "converged: no predicted decrease within the trust region"
+    SMALL_RADIUS = "converged: trust region below radius_min"
+    ITERATIONS = "iteration limit reached"
+    EVALUATION_FAILED = "trust region collapsed: evaluation failed near the iterate"
+
+    @property
+    def converged(self) -> bool:
+        return self in (SCPStop.NO_DECREASE, SCPStop.SMALL_RADIUS)
+
+
+@dataclass(frozen=True)
+class SCPRun:
+    """The end of one SCP run.
+
+    Attributes
+    ----------
+    evaluation : Evaluation
+        The last accepted iterate, its objective and constraints.
+    history : list of dict
+        One entry per iteration.
+    stop : SCPStop
+        Why it ended (``stop.converged``; ``stop.value`` is the message).
+    constraint_scales : list of numpy.ndarray
+        The constraints' scales the merit function used.
+    timings : dict
+        Seconds: ``total``, ``evaluations``, ``subproblems``.
+    """
+
+    evaluation: Evaluation
+    history: list
+    stop: SCPStop
+    constraint_scales: list
+    timings: dict
+
+
 def evaluate(problem: DesignProblem, z: np.ndarray) -> Evaluation:
     """Evaluate objective and constraints (values and gradients) at z."""
     cache = EvalCache(problem.design(z))
@@ -113,12 +152,12 @@ def _merit(ev: Evaluation, fs: float, cs_: list, mu: float) -> float:
     return ev.f / fs + mu * float(ev.violations(cs_).sum())
 
 
-def scp(problem: DesignProblem, options: SCPOptions | None = None, progress=None):
+def scp(problem: DesignProblem, options: SCPOptions | None = None, progress=None) -> SCPRun:
     """Run SCP from ``problem.start``.
 
     Returns
     -------
-    (Evaluation, history, converged, message, timings)
+    SCPRun
     """
     import cvxpy as cp
 
@@ -137,8 +176,7 @@ def scp(problem: DesignProblem, options: SCPOptions | None = None, progress=None
     mu = opts.penalty
     r = opts.radius0
     history = []
-    converged = False
-    message = "iteration limit reached"
+    stop = SCPStop.ITERATIONS
     for it in range(int(opts.max_iter)):
         merit0 = _merit(ev, fs, cscales, mu)
         viol = ev.violations(cscales)
@@ -191,8 +229,7 @@ def scp(problem: DesignProblem, options: SCPOptions | None = None, progress=None
             float(np.maximum(0.0, -(c0 + G @ step)).sum()) for c0, G in Gs)
         predicted = merit0 - model
         if predicted <= opts.opt_tol * max(1.0, abs(merit0)):
-            converged = True
-            message = "converged: no predicted decrease within the trust region"
+            stop = SCPStop.NO_DECREASE
             break
         z_new = np.clip(z + Sc * step, lo, hi)
         te = time.perf_counter()
@@ -205,7 +242,7 @@ def scp(problem: DesignProblem, options: SCPOptions | None = None, progress=None
             r *= 0.25
             history[-1]["accepted"] = False
             if r < opts.radius_min:
-                message = "trust region collapsed: evaluation failed near the iterate"
+                stop = SCPStop.EVALUATION_FAILED
                 break
             continue
         actual = merit0 - _merit(ev_new, fs, cscales, mu)
@@ -220,8 +257,7 @@ def scp(problem: DesignProblem, options: SCPOptions | None = None, progress=None
         if ratio < 0.25:
             r = min(r, 0.5 * max(np.abs(step).max(), opts.radius_min))
         if r < opts.radius_min:
-            converged = True
-            message = "converged: trust region below radius_min"
+            stop = SCPStop.SMALL_RADIUS
             break
     timings = {"total": time.perf_counter() - t0, "evaluations": t_eval, "subproblems": t_sub}
-    return ev, history, converged, message, cscales, timings
+    return SCPRun(ev, history, stop, cscales, timings)
