@@ -360,6 +360,31 @@ def fig_comparison(data: dict, objects: dict):
     return fig
 
 
+def fig_dissertation(data: dict, objects: dict):
+    """The rod's response beside the dissertation's printed equation (4.21) over the studied
+    range, the operating speed marked."""
+    rod, printed = objects.get("branch"), objects.get("dissertation_branch")
+    d = data.get("dissertation") or {}
+    if rod is None or printed is None or not d.get("available"):
+        return None
+    fig, ax = plt.subplots(figsize=(7.6, 4.2))
+    n = d["rod"]["modes"]
+    plot_branch(rod, ax=ax, label=f"the rod: {d['rod']['name']} ({n} mode{'s' if n != 1 else ''})",
+                color="tab:blue", lw=1.6)
+    plot_branch(printed, ax=ax, label="eq. (4.21) as printed, same S, xi, damping", color="tab:orange",
+                lw=1.1)
+    ax.set_xlim(*d["response"]["omega_range"])
+    top = max(float(np.max(rod.amplitude)), float(np.max(printed.amplitude)))
+    ax.set_ylim(0.0, 1.25 * top)
+    ax.axvline(d["operating"]["omega"], color="0.3", lw=0.8, ls=":")
+    ax.set_ylabel("amplitude max |v| = max |v_mid| / L")
+    ax.legend(fontsize=7, frameon=False, loc="upper right")
+    _rpm_axis(ax, data)
+    ax.grid(alpha=0.25, lw=0.5)
+    fig.tight_layout()
+    return fig
+
+
 #: name -> function, in report order.
 def fig_campbell(data: dict, objects: dict):
     m = data.get("modal") or {}
@@ -385,6 +410,7 @@ STUDY_FIGURES = {
     "superharmonic": fig_superharmonic,
     "harmonics": fig_harmonics,
     "campbell": fig_campbell,
+    "dissertation": fig_dissertation,
     "mms": fig_mms,
     "optimization": fig_optimization,
     "certificate": fig_certificate,

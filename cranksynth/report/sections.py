@@ -1126,6 +1126,150 @@ def section_distributed(r: Renderer, figs: dict) -> str:
     return "".join(out)
 
 
+def _opt(r: Renderer, key: str, fmt: str, unit: str = "") -> str:
+    """A number, or a dash where data.json has none (a point without a partner, no stress)."""
+    return r.num(key, fmt, unit) if r.has(key) else "&ndash;"
+
+
+def _dissertation_operating(r: Renderer, si: bool) -> str:
+    k = "dissertation.operating"
+    rows = [["max |v| = max |v_mid| / L", _opt(r, f"{k}.rod.amplitude", ".5g"),
+             _opt(r, f"{k}.printed.amplitude", ".5g"),
+             _opt(r, f"{k}.difference.amplitude_percent", "+.2f", "%")]]
+    if si:
+        rows.append(["max |v_mid| [mm]", _opt(r, f"{k}.rod.amplitude_mm", ".4g"),
+                     _opt(r, f"{k}.printed.amplitude_mm", ".4g"),
+                     _opt(r, f"{k}.difference.amplitude_mm", "+.3g", "mm")])
+    if r.has(f"{k}.rod.stress") and r.has(f"{k}.printed.stress"):
+        for q, what in (("bending", "bending stress [MPa]"), ("combined", "bending + axial stress [MPa]")):
+            rows.append([what, _opt(r, f"{k}.rod.stress.{q}_mpa", ".4g"),
+                         _opt(r, f"{k}.printed.stress.{q}_mpa", ".4g"),
+                         _opt(r, f"{k}.difference.{q}_percent", "+.2f", "%")])
+    rows += [["periodic response", r.flag(f"{k}.rod.stable", "stable", "UNSTABLE"),
+              r.flag(f"{k}.printed.stable", "stable", "UNSTABLE"), ""],
+             ["largest |Floquet multiplier|", r.num(f"{k}.rod.spectral_radius", ".4f"),
+              r.num(f"{k}.printed.spectral_radius", ".4f"), ""]]
+    for side in ("rod", "printed"):
+        if r.get(f"{k}.{side}.beyond_validity"):
+            rows[0][1 if side == "rod" else 2] += beyond(r, f"{k}.{side}.beyond_validity")
+    return table(["", "the rod", "eq. (4.21) printed", "printed against the rod"], rows, {1, 2, 3})
+
+
+def _dissertation_points(r: Renderer, si: bool) -> str:
+    rows = []
+    unit = "rpm" if si else "Omega"
+    for i, _ in enumerate(r.get("dissertation.special_points") or []):
+        k = f"dissertation.special_points.{i}"
+        row = [r.text(f"{k}.rod.label"), r.num(f"{k}.rod.omega", ".6f")]
+        row += [r.num(f"{k}.rod.rpm", ".0f")] if si else []
+        if r.has(f"{k}.printed"):
+            row += [r.text(f"{k}.printed.label"), r.num(f"{k}.printed.omega", ".6f")]
+            row += [r.num(f"{k}.printed.rpm", ".0f")] if si else []
+            row += [r.num(f"{k}.difference.rpm", "+.0f") if si else r.num(f"{k}.difference.omega", "+.5f"),
+                    r.num(f"{k}.difference.percent", "+.2f", "%")]
+        else:
+            row += ["none of its kind near it", ""] + ([""] if si else []) + ["", ""]
+        rows.append(row)
+    for i, _ in enumerate(r.get("dissertation.printed_only") or []):
+        k = f"dissertation.printed_only.{i}"
+        rows.append(["none of its kind near it", ""] + ([""] if si else [])
+                    + [r.text(f"{k}.label"), r.num(f"{k}.omega", ".6f")]
+                    + ([r.num(f"{k}.rpm", ".0f")] if si else []) + ["", ""])
+    if not rows:
+        return "<p>Neither response has a special point in the studied range.</p>"
+    head = (["the rod", "Omega"] + (["rpm"] if si else []) + ["eq. (4.21) printed", "Omega"]
+            + (["rpm"] if si else []) + [f"printed &minus; rod [{unit}]", "in %"])
+    return table(head, rows, set(range(len(head))) - {0, 3 if si else 2})
+
+
+def _dissertation_interval(r: Renderer, si: bool) -> str:
+    k = "dissertation.instability"
+    if not r.has(k):
+        note = r.text("dissertation.instability_note") if r.has("dissertation.instability_note") else ""
+        return f"<p>Not compared: {note}.</p>" if note else ""
+    rows = []
+    for end, what in (("pd1", "lower end (PD1)"), ("pd2", "upper end (PD2)")):
+        cells = [esc(what)]
+        for side in ("rod", "printed"):
+            key = f"{k}.{side}.{end}"
+            if r.has(key):
+                cells.append(speed(r, f"{key}.omega", f"{key}.rpm", fmt=".6f"))
+            else:
+                b = next((j for j, x in enumerate(r.get(f"{k}.{side}.bounds") or [])
+                          if x["end"] == end.upper()), None)
+                bk = f"{k}.{side}.bounds.{b}"
+                cells.append("not found" if b is None else
+                             speed(r, f"{bk}.omega", f"{bk}.rpm", r.get(f"{bk}.relation"), fmt=".6f"))
+        d = f"{k}.difference.{end}"
+        cells.append((_opt(r, f"{d}.rpm", "+.0f", "rpm") if si else _opt(r, f"{d}.omega", "+.5f"))
+                     + " / " + _opt(r, f"{d}.percent", "+.2f", "%") if r.has(f"{d}.percent") else "&ndash;")
+        rows.append(cells)
+    w = f"{k}.difference.width"
+    rows.append(["width PD2 &minus; PD1",
+                 (r.num(f"{k}.rod.width_rpm", ".0f", "rpm") + " (" if si else "")
+                 + "Omega " + r.num(f"{k}.rod.width", ".6f") + (")" if si else ""),
+                 (r.num(f"{k}.printed.width_rpm", ".0f", "rpm") + " (" if si else "")
+                 + "Omega " + r.num(f"{k}.printed.width", ".6f") + (")" if si else ""),
+                 (_opt(r, f"{w}.rpm", "+.0f", "rpm") if si else _opt(r, f"{w}.omega", "+.5f"))
+                 + " / " + _opt(r, f"{w}.percent", "+.2f", "%") if r.has(f"{w}.percent") else "&ndash;"])
+    return table(["", "the rod", "eq. (4.21) printed", "printed &minus; rod"], rows, {1, 2, 3})
+
+
+def section_dissertation(r: Renderer, figs: dict) -> str:
+    """The dissertation's printed single-mode equation (4.21) against the rod the report analyses."""
+    k = "dissertation"
+    if not r.has(k):
+        return ""
+    if r.get(f"{k}.same"):
+        return f"<p>{r.text(k + '.note')}.</p>"
+    if not r.get(f"{k}.available"):
+        return failed(r, k)
+    si = si_on(r)
+    modes = r.get(f"{k}.rod.modes")
+    out = [
+        f"<p>This report analyses {r.text(k + '.rod.name')} ({r.num(k + '.rod.modes', 'd')} "
+        f"mode{'s' if modes != 1 else ''}); every other section is about it. Here the dissertation's "
+        f"single-mode equation (4.21) as printed (<code>variant=&quot;printed&quot;</code>, one mode, with "
+        f"this rod's S = {r.num(k + '.printed.design.S', '.5g')}, "
+        f"xi = {r.num(k + '.printed.design.xi', '.5g')}, "
+        f"mu2 = {r.num(k + '.printed.design.mu2', '.5g')}, mu3 = {r.num(k + '.printed.design.mu3', '.4g')}, "
+        f"mu4 = {r.num(k + '.printed.design.mu4', '.4g')}) is computed over the same speeds and set "
+        "beside it: what a design read off the dissertation's equation would get wrong for this rod. "
+        "The differences are the printed equation's value minus the rod's, in per cent of the "
+        "rod's (docs/exact.md says where the two forms part).</p>"]
+    left = r.get(f"{k}.left_out") or []
+    if left:
+        items = "; ".join(r.text(f"{k}.left_out.{i}") for i, _ in enumerate(left))
+        out.append(f'<div class="note">The printed equation has no {items}: its numbers below are '
+                   "without them, the rod's with them.</div>")
+    out.append(f"<h3>At {_judged(r)} {speed(r, k + '.operating.omega', k + '.operating.rpm')}</h3>"
+               + _dissertation_operating(r, si))
+    p = f"{k}.response.peak"
+    out.append("<p>The largest response over the studied range: the rod's "
+               + (r.num(f"{p}.rod.amplitude_mm", ".4g", "mm") if si else r.num(f"{p}.rod.amplitude", ".5g"))
+               + f" at {speed(r, p + '.rod.omega', p + '.rod.rpm', fmt='.4g')}, the printed equation's "
+               + (r.num(f"{p}.printed.amplitude_mm", ".4g", "mm") if si
+                  else r.num(f"{p}.printed.amplitude", ".5g"))
+               + f" at {speed(r, p + '.printed.omega', p + '.printed.rpm', fmt='.4g')} "
+               f"({_opt(r, p + '.amplitude_percent', '+.1f', '%')}).</p>")
+    rng = " to ".join(speed(r, f"{k}.response.omega_range.{i}", f"{k}.response.rpm_range.{i}", fmt=".4g")
+                      for i in (0, 1))
+    out.append(f"<h3>Special points from {rng}</h3><p>Each fold (LP), period doubling (PD) and "
+               "Neimark-Sacker point (NS) of the rod's response beside the same point of the printed "
+               "equation's (points of one kind paired in their order along the branches when both have "
+               "as many, else the nearest within 10 % in speed).</p>" + _dissertation_points(r, si))
+    iv = _dissertation_interval(r, si)
+    if iv:
+        out.append("<h3>Principal parametric instability interval</h3>" + iv)
+    cap = ("<b>The dissertation's equation against the rod.</b> The frequency response of the rod this "
+           "report analyses (blue) and of eq. (4.21) as printed with the same S, xi and damping "
+           "(orange), over the studied range; dashed where unstable; the dotted line is "
+           f"{_judged(r)}.")
+    out.append(fig(r, figs, "dissertation", cap, "the dissertation's equation against the rod"))
+    out.append(warnings_of(r, k))
+    return "".join(out)
+
+
 def section_mms(r: Renderer, figs: dict) -> str:
     out = [failed(r, "mms")]
     if not r.get("mms.available"):
@@ -1526,6 +1670,7 @@ SECTIONS: list[tuple[str, str, Callable[[Renderer, dict], str]]] = [
     ("superharmonics", "Superharmonics", section_superharmonic),
     ("modal", "Modes and Campbell diagram", section_modal),
     ("distributed", "Distributed rod vs the single-mode model", section_distributed),
+    ("dissertation", "The dissertation's equation against the rod", section_dissertation),
     ("mms", "MMS vs numerics", section_mms),
     ("optimization", "Optimization", section_optimization),
     ("provenance", "Provenance", lambda r, figs: section_provenance(r)),

@@ -53,8 +53,8 @@ from .._util.provenance import provenance
 from ..errors import ConvergenceError, ParameterError
 from ..params import DISTRIBUTED, Design, Scales, distributed_section
 from ..stress import VALIDITY, StressResult, static_buckling_load
+from . import dissertation, slender
 from . import serialize as ser
-from . import slender
 from . import verdict as vd
 from .ranges import RESONANCES, StudyRange, harmonics_range, study_range
 from .spec import (
@@ -851,6 +851,24 @@ def section_distributed(run: StudyRun) -> None:
         run.data["distributed"] = {"available": False}
 
 
+def section_dissertation(run: StudyRun) -> None:
+    """The dissertation's printed equation (4.21) against the study's rod: the response at the
+    operating speed, each special point, the instability interval's ends
+    (:func:`cranksynth.study.dissertation.dissertation_check`; the rod's response, orbit and
+    interval are the study's own)."""
+    iv = run.objects.get("instability")
+    d, bp = dissertation.dissertation_check(
+        run.design, run.scales, run.units, operating_omega(run), (run.lo, run.hi), run.objects["branch"],
+        orbit=run.objects.get("operating_orbit"), interval=iv, near=run.near, options=response_options(run),
+        validity=run.validity)
+    if d["available"] and iv is None:
+        # the instability section was left out (far above a centred study's range) or failed
+        why = (run.data.get("instability") or {}).get("not_studied") or "its section did not compute it"
+        d["instability_note"] = f"the rod's instability interval is not in this report ({why})"
+    run.objects["dissertation_branch"] = bp
+    run.data["dissertation"] = d
+
+
 #: Relative change of the operating response with one more mode beyond which the
 #: verdict cautions that the study's model is not converged there.
 MODAL_CHANGE_CAUTION = 0.05
@@ -1031,6 +1049,7 @@ SECTIONS: list[tuple[str, str, float, Callable[[StudyRun], None], bool]] = [
     ("harmonics", "harmonics along the branch", 1.0, section_harmonics, False),
     ("modal", "natural frequencies and modal convergence", 1.5, section_modal, False),
     ("distributed", "distributed rod vs the simple model", 0.5, section_distributed, False),
+    ("dissertation", "the dissertation's equation vs the rod", 0.5, section_dissertation, False),
     ("mms", "multiple scales vs numerics", 1.0, section_mms, False),
     ("optimization", "design optimization + certificate", 8.0, section_optimization, False),
     ("verdict", "verdict and speeds to avoid", 0.1, section_verdict, False),
@@ -1065,6 +1084,8 @@ def start_kernels(run: StudyRun, names) -> None:
     design = run.design
     # parameter derivatives (the interval second derivatives) are the optimization's
     (start_derivatives if "optimization" in names else start_orbits)(design.model)
+    if "dissertation" in names and design.variant != dissertation.PRINTED:
+        start_orbits(dissertation.printed_form(design).model)
     n = int(design.modes)
     if "modal" in names and not design.distributed:
         # the modal check takes orbits and frequencies of these, no parameter derivatives
