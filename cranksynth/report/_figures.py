@@ -371,8 +371,10 @@ def fig_dissertation(data: dict, objects: dict):
     n = d["rod"]["modes"]
     plot_branch(rod, ax=ax, label=f"the rod: {d['rod']['name']} ({n} mode{'s' if n != 1 else ''})",
                 color="tab:blue", lw=1.6)
+    # the printed form's points unlabelled: beside the rod's they would overprint them (the
+    # section's table pairs them)
     plot_branch(printed, ax=ax, label="eq. (4.21) as printed, same S, xi, damping", color="tab:orange",
-                lw=1.1)
+                lw=1.1, annotate=False)
     ax.set_xlim(*d["response"]["omega_range"])
     top = max(float(np.max(rod.amplitude)), float(np.max(printed.amplitude)))
     ax.set_ylim(0.0, 1.25 * top)

@@ -1152,7 +1152,7 @@ def _dissertation_operating(r: Renderer, si: bool) -> str:
     for side in ("rod", "printed"):
         if r.get(f"{k}.{side}.beyond_validity"):
             rows[0][1 if side == "rod" else 2] += beyond(r, f"{k}.{side}.beyond_validity")
-    return table(["", "the rod", "eq. (4.21) printed", "printed against the rod"], rows, {1, 2, 3})
+    return table(["", "the rod", "eq. (4.21) printed", "printed &minus; rod"], rows, {1, 2, 3})
 
 
 def _dissertation_points(r: Renderer, si: bool) -> str:
@@ -1227,16 +1227,15 @@ def section_dissertation(r: Renderer, figs: dict) -> str:
     si = si_on(r)
     modes = r.get(f"{k}.rod.modes")
     out = [
-        f"<p>This report analyses {r.text(k + '.rod.name')} ({r.num(k + '.rod.modes', 'd')} "
-        f"mode{'s' if modes != 1 else ''}); every other section is about it. Here the dissertation's "
-        f"single-mode equation (4.21) as printed (<code>variant=&quot;printed&quot;</code>, one mode, with "
-        f"this rod's S = {r.num(k + '.printed.design.S', '.5g')}, "
-        f"xi = {r.num(k + '.printed.design.xi', '.5g')}, "
-        f"mu2 = {r.num(k + '.printed.design.mu2', '.5g')}, mu3 = {r.num(k + '.printed.design.mu3', '.4g')}, "
-        f"mu4 = {r.num(k + '.printed.design.mu4', '.4g')}) is computed over the same speeds and set "
-        "beside it: what a design read off the dissertation's equation would get wrong for this rod. "
-        "The differences are the printed equation's value minus the rod's, in per cent of the "
-        "rod's (docs/exact.md says where the two forms part).</p>"]
+        f"<p>The dissertation's equation (4.21) as printed (<code>variant=&quot;printed&quot;</code>: one "
+        f"mode, this rod's S = {r.num(k + '.printed.design.S', '.5g')}, "
+        f"xi = {r.num(k + '.printed.design.xi', '.5g')}, mu2 = {r.num(k + '.printed.design.mu2', '.5g')}, "
+        f"mu3 = {r.num(k + '.printed.design.mu3', '.4g')}, mu4 = {r.num(k + '.printed.design.mu4', '.4g')}) "
+        f"over the same speeds, beside the rod this report analyses, {r.text(k + '.rod.name')} with "
+        f"{r.num(k + '.rod.modes', 'd')} mode{'s' if modes != 1 else ''} (every other section is about "
+        "the rod): what a design read off the dissertation's equation gets wrong for this rod. Differences "
+        "are the printed equation's value minus the rod's, in per cent of the rod's; docs/exact.md says "
+        "where the two forms part.</p>"]
     left = r.get(f"{k}.left_out") or []
     if left:
         items = "; ".join(r.text(f"{k}.left_out.{i}") for i, _ in enumerate(left))
@@ -1251,7 +1250,8 @@ def section_dissertation(r: Renderer, figs: dict) -> str:
                + (r.num(f"{p}.printed.amplitude_mm", ".4g", "mm") if si
                   else r.num(f"{p}.printed.amplitude", ".5g"))
                + f" at {speed(r, p + '.printed.omega', p + '.printed.rpm', fmt='.4g')} "
-               f"({_opt(r, p + '.amplitude_percent', '+.1f', '%')}).</p>")
+               f"({_opt(r, p + '.amplitude_percent', '+.1f', '%')})"
+               + beyond(r, f"{p}.rod.beyond_validity") + ".</p>")
     rng = " to ".join(speed(r, f"{k}.response.omega_range.{i}", f"{k}.response.rpm_range.{i}", fmt=".4g")
                       for i in (0, 1))
     out.append(f"<h3>Special points from {rng}</h3><p>Each fold (LP), period doubling (PD) and "

@@ -228,7 +228,8 @@ def dissertation_check(design: Design, scales: Scales | None, units: ser.Units, 
     def peak(br) -> dict:
         i = int(np.argmax(br.amplitude))
         return {"omega": ser.finite(br.omega[i]), "rpm": units.rpm(br.omega[i]),
-                "amplitude": ser.finite(br.amplitude[i]), "amplitude_mm": units.mm(br.amplitude[i])}
+                "amplitude": ser.finite(br.amplitude[i]), "amplitude_mm": units.mm(br.amplitude[i]),
+                "beyond_validity": bool(br.amplitude[i] > validity)}
 
     pk, pk_p = peak(branch), peak(bp)
     data = {"available": True, "same": False,
