@@ -87,7 +87,12 @@ def test_the_sections_numbers_are_both_models_own(which, request):
         if scales is not None:
             st = cs.peak_stress(orb, scales)
             assert got["stress"]["bending_mpa"] == pytest.approx(st.bending / 1e6, rel=1e-6)
-            assert got["stress"]["combined_mpa"] == pytest.approx(st.combined / 1e6, rel=1e-6)
+            # a combined stress only where the model has an axial force (the printed form's, eq. 4.9)
+            assert got["stress"]["axial"] == (st.axial_tension is not None)
+            if got["stress"]["axial"]:
+                assert got["stress"]["combined_mpa"] == pytest.approx(st.combined / 1e6, rel=1e-6)
+            else:
+                assert got["stress"]["combined_mpa"] is None
             assert got["amplitude_mm"] == pytest.approx(1e3 * orb.amplitude * data["design"]["si"]["L"],
                                                         rel=1e-12)
         else:

@@ -1141,10 +1141,14 @@ def _dissertation_operating(r: Renderer, si: bool) -> str:
                      _opt(r, f"{k}.printed.amplitude_mm", ".4g"),
                      _opt(r, f"{k}.difference.amplitude_mm", "+.3g", "mm")])
     if r.has(f"{k}.rod.stress") and r.has(f"{k}.printed.stress"):
-        for q, what in (("bending", "bending stress [MPa]"), ("combined", "bending + axial stress [MPa]")):
-            rows.append([what, _opt(r, f"{k}.rod.stress.{q}_mpa", ".4g"),
-                         _opt(r, f"{k}.printed.stress.{q}_mpa", ".4g"),
-                         _opt(r, f"{k}.difference.{q}_percent", "+.2f", "%")])
+        rows.append(["bending stress [MPa]", r.num(f"{k}.rod.stress.bending_mpa", ".4g"),
+                     r.num(f"{k}.printed.stress.bending_mpa", ".4g"),
+                     _opt(r, f"{k}.difference.bending_percent", "+.2f", "%")])
+        # a model without an axial force has no combined stress to set beside the other's
+        rows.append(["bending + axial stress [MPa]"]
+                    + [r.num(f"{k}.{side}.stress.combined_mpa", ".4g") if r.get(f"{k}.{side}.stress.axial")
+                       else "no axial force in this model" for side in ("rod", "printed")]
+                    + [_opt(r, f"{k}.difference.combined_percent", "+.2f", "%")])
     rows += [["periodic response", r.flag(f"{k}.rod.stable", "stable", "UNSTABLE"),
               r.flag(f"{k}.printed.stable", "stable", "UNSTABLE"), ""],
              ["largest |Floquet multiplier|", r.num(f"{k}.rod.spectral_radius", ".4f"),

@@ -73,14 +73,17 @@ def left_out(design: Design) -> list[str]:
 
 def _stress(orb, scales: Scales | None, validity: float) -> dict | None:
     """Peak bending and combined stress [MPa] of an orbit (None without a rod section or a
-    model without a deflected shape)."""
+    model without a deflected shape; the combined one None for a model without an axial
+    force, whose "combined" stress would be the bending stress alone)."""
     from ..stress import peak_stress
 
     if scales is None or not scales.has_section or not callable(getattr(orb.design.model, "shape_weights",
                                                                         None)):
         return None
     st = peak_stress(orb, scales, validity=validity)
-    return {"bending_mpa": ser.finite(st.bending / 1e6), "combined_mpa": ser.finite(st.combined / 1e6)}
+    axial = st.axial_tension is not None
+    return {"bending_mpa": ser.finite(st.bending / 1e6), "axial": axial,
+            "combined_mpa": ser.finite(st.combined / 1e6) if axial else None}
 
 
 def _orbit_side(orb, units: ser.Units, scales: Scales | None, validity: float) -> dict:
