@@ -208,6 +208,14 @@ class _Spans(HTMLParser):
                 self.cur[2] += data
 
 
+def _text(html_: str) -> str:
+    """Visible text of HTML (tags stripped, entities decoded, whitespace joined)."""
+    import html
+    import re
+
+    return " ".join(html.unescape(re.sub(r"<[^>]+>", "", html_)).split())
+
+
 def _lookup(data, key):
     for part in key.split("."):
         data = data[int(part)] if isinstance(data, list) else data[part]
@@ -292,5 +300,32 @@ def test_the_printed_form_drops_what_it_does_not_model(physical):
     # the page says so, above the numbers
     data = {**physical, "dissertation": {**physical["dissertation"], "left_out": gone}}
     html = sections.section_dissertation(Renderer(data), {})
-    assert html.index("The printed equation has no") < html.index("<h3>")
+    assert html.index("The printed equation leaves out") < html.index("<h3>")
     assert "piston-pin offset" in html
+
+
+def test_a_distributed_rod_with_an_offset_against_the_printed_form():
+    """The section on the distributed rod (pin offset e/L = 0.02): the numbers are both models' own,
+    and the page names what the printed form leaves out."""
+    from test_distributed_report import study_run
+
+    design = {"S": 0.5, "xi": 0.01, "mu2": 0.02, "eta": 0.005, "alpha2": 3.1, "offset": 0.02}
+    run = study_run({"design": design})
+    runner.section_response(run)
+    runner.section_operating(run)
+    runner.section_dissertation(run)
+    d = plain(run.data["dissertation"])
+    rod = cs.Design(**design)
+    w = d["operating"]["omega"]
+    assert d["rod"]["variant"] == "distributed"
+    assert d["operating"]["rod"]["amplitude"] == pytest.approx(cs.periodic_orbit(rod, w).amplitude, rel=1e-8)
+    printed = cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="printed")
+    assert d["operating"]["printed"]["amplitude"] == pytest.approx(cs.periodic_orbit(printed, w).amplitude,
+                                                                   rel=1e-8)
+    assert d["instability"] is None and "not in this report" in d["instability_note"]
+    assert any("offset (e/L = 0.02)" in g for g in d["left_out"])
+    assert any("distributed rod (eta = 0.005" in g for g in d["left_out"])
+    text = _text(sections.section_dissertation(Renderer({"dissertation": d, "verdict": {}}), {}))
+    assert "The printed equation leaves out what this rod has: the piston-pin offset (e/L = 0.02); " \
+           "the axial field" in text
+    assert "Not compared: the rod's instability interval is not in this report" in text

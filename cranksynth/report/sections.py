@@ -1243,19 +1243,20 @@ def section_dissertation(r: Renderer, figs: dict) -> str:
     left = r.get(f"{k}.left_out") or []
     if left:
         items = "; ".join(r.text(f"{k}.left_out.{i}") for i, _ in enumerate(left))
-        out.append(f'<div class="note">The printed equation has no {items}: its numbers below are '
-                   "without them, the rod's with them.</div>")
+        out.append(f'<div class="note">The printed equation leaves out what this rod has: {items}. Its '
+                   "numbers below are without them, the rod's with them.</div>")
     out.append(f"<h3>At {_judged(r)} {speed(r, k + '.operating.omega', k + '.operating.rpm')}</h3>"
                + _dissertation_operating(r, si))
     p = f"{k}.response.peak"
     out.append("<p>The largest response over the studied range: the rod's "
                + (r.num(f"{p}.rod.amplitude_mm", ".4g", "mm") if si else r.num(f"{p}.rod.amplitude", ".5g"))
+               + beyond(r, f"{p}.rod.beyond_validity")
                + f" at {speed(r, p + '.rod.omega', p + '.rod.rpm', fmt='.4g')}, the printed equation's "
                + (r.num(f"{p}.printed.amplitude_mm", ".4g", "mm") if si
                   else r.num(f"{p}.printed.amplitude", ".5g"))
+               + beyond(r, f"{p}.printed.beyond_validity")
                + f" at {speed(r, p + '.printed.omega', p + '.printed.rpm', fmt='.4g')} "
-               f"({_opt(r, p + '.amplitude_percent', '+.1f', '%')})"
-               + beyond(r, f"{p}.rod.beyond_validity") + ".</p>")
+               f"({_opt(r, p + '.amplitude_percent', '+.1f', '%')}).</p>")
     rng = " to ".join(speed(r, f"{k}.response.omega_range.{i}", f"{k}.response.rpm_range.{i}", fmt=".4g")
                       for i in (0, 1))
     out.append(f"<h3>Special points from {rng}</h3><p>Each fold (LP), period doubling (PD) and "
