@@ -128,7 +128,12 @@ def fig_stability(data: dict, objects: dict):
     ax.set_ylim(0.0, top)
     ax.set_xlabel("frequency ratio Omega")
     ax.set_ylabel("max |Floquet multiplier|")
-    ax.legend(fontsize=7, frameon=False, loc="lower right")
+    return _finish(fig, ax, data, "lower right")
+
+
+def _finish(fig, ax, data: dict, legend: str):
+    """A figure's common end: the legend at ``legend``, rpm on top (SI rod), a light grid."""
+    ax.legend(fontsize=7, frameon=False, loc=legend)
     _rpm_axis(ax, data)
     ax.grid(alpha=0.25, lw=0.5)
     fig.tight_layout()
@@ -380,11 +385,7 @@ def fig_dissertation(data: dict, objects: dict):
     ax.set_ylim(0.0, 1.25 * top)
     ax.axvline(d["operating"]["omega"], color="0.3", lw=0.8, ls=":")
     ax.set_ylabel("amplitude max |v| = max |v_mid| / L")
-    ax.legend(fontsize=7, frameon=False, loc="upper right")
-    _rpm_axis(ax, data)
-    ax.grid(alpha=0.25, lw=0.5)
-    fig.tight_layout()
-    return fig
+    return _finish(fig, ax, data, "upper right")
 
 
 #: name -> function, in report order.
