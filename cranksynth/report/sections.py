@@ -1135,7 +1135,7 @@ def _dissertation_operating(r: Renderer, si: bool) -> str:
     k = "dissertation.operating"
     rows = [["max |v| = max |v_mid| / L", _opt(r, f"{k}.rod.amplitude", ".5g"),
              _opt(r, f"{k}.printed.amplitude", ".5g"),
-             _opt(r, f"{k}.difference.amplitude_percent", "+.2f", "%")]]
+             _opt(r, f"{k}.difference.amplitude_percent", "+.3g", "%")]]
     if si:
         rows.append(["max |v_mid| [mm]", _opt(r, f"{k}.rod.amplitude_mm", ".4g"),
                      _opt(r, f"{k}.printed.amplitude_mm", ".4g"),
@@ -1143,12 +1143,12 @@ def _dissertation_operating(r: Renderer, si: bool) -> str:
     if r.has(f"{k}.rod.stress") and r.has(f"{k}.printed.stress"):
         rows.append(["bending stress [MPa]", r.num(f"{k}.rod.stress.bending_mpa", ".4g"),
                      r.num(f"{k}.printed.stress.bending_mpa", ".4g"),
-                     _opt(r, f"{k}.difference.bending_percent", "+.2f", "%")])
+                     _opt(r, f"{k}.difference.bending_percent", "+.3g", "%")])
         # a model without an axial force has no combined stress to set beside the other's
         rows.append(["bending + axial stress [MPa]"]
                     + [r.num(f"{k}.{side}.stress.combined_mpa", ".4g") if r.get(f"{k}.{side}.stress.axial")
                        else "no axial force in this model" for side in ("rod", "printed")]
-                    + [_opt(r, f"{k}.difference.combined_percent", "+.2f", "%")])
+                    + [_opt(r, f"{k}.difference.combined_percent", "+.3g", "%")])
     rows += [["periodic response", r.flag(f"{k}.rod.stable", "stable", "UNSTABLE"),
               r.flag(f"{k}.printed.stable", "stable", "UNSTABLE"), ""],
              ["largest |Floquet multiplier|", r.num(f"{k}.rod.spectral_radius", ".4f"),
@@ -1170,7 +1170,7 @@ def _dissertation_points(r: Renderer, si: bool) -> str:
             row += [r.text(f"{k}.printed.label"), r.num(f"{k}.printed.omega", ".6f")]
             row += [r.num(f"{k}.printed.rpm", ".0f")] if si else []
             row += [r.num(f"{k}.difference.rpm", "+.0f") if si else r.num(f"{k}.difference.omega", "+.5f"),
-                    r.num(f"{k}.difference.percent", "+.2f", "%")]
+                    r.num(f"{k}.difference.percent", "+.3g", "%")]
         else:
             row += ["none of its kind near it", ""] + ([""] if si else []) + ["", ""]
         rows.append(row)
@@ -1206,7 +1206,7 @@ def _dissertation_interval(r: Renderer, si: bool) -> str:
                              speed(r, f"{bk}.omega", f"{bk}.rpm", r.get(f"{bk}.relation"), fmt=".6f"))
         d = f"{k}.difference.{end}"
         cells.append((_opt(r, f"{d}.rpm", "+.0f", "rpm") if si else _opt(r, f"{d}.omega", "+.5f"))
-                     + " / " + _opt(r, f"{d}.percent", "+.2f", "%") if r.has(f"{d}.percent") else "&ndash;")
+                     + " / " + _opt(r, f"{d}.percent", "+.3g", "%") if r.has(f"{d}.percent") else "&ndash;")
         rows.append(cells)
     w = f"{k}.difference.width"
     rows.append(["width PD2 &minus; PD1",
@@ -1215,7 +1215,7 @@ def _dissertation_interval(r: Renderer, si: bool) -> str:
                  (r.num(f"{k}.printed.width_rpm", ".0f", "rpm") + " (" if si else "")
                  + "Omega " + r.num(f"{k}.printed.width", ".6f") + (")" if si else ""),
                  (_opt(r, f"{w}.rpm", "+.0f", "rpm") if si else _opt(r, f"{w}.omega", "+.5f"))
-                 + " / " + _opt(r, f"{w}.percent", "+.2f", "%") if r.has(f"{w}.percent") else "&ndash;"])
+                 + " / " + _opt(r, f"{w}.percent", "+.3g", "%") if r.has(f"{w}.percent") else "&ndash;"])
     return table(["", "the rod", "eq. (4.21) printed", "printed &minus; rod"], rows, {1, 2, 3})
 
 
@@ -1256,7 +1256,7 @@ def section_dissertation(r: Renderer, figs: dict) -> str:
                   else r.num(f"{p}.printed.amplitude", ".5g"))
                + beyond(r, f"{p}.printed.beyond_validity")
                + f" at {speed(r, p + '.printed.omega', p + '.printed.rpm', fmt='.4g')} "
-               f"({_opt(r, p + '.amplitude_percent', '+.1f', '%')}).</p>")
+               f"({_opt(r, p + '.amplitude_percent', '+.3g', '%')}).</p>")
     rng = " to ".join(speed(r, f"{k}.response.omega_range.{i}", f"{k}.response.rpm_range.{i}", fmt=".4g")
                       for i in (0, 1))
     out.append(f"<h3>Special points from {rng}</h3><p>Each fold (LP), period doubling (PD) and "
