@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import importlib
 import math
+import re
 from html.parser import HTMLParser
 
 import pytest
@@ -211,7 +212,6 @@ class _Spans(HTMLParser):
 def _text(html_: str) -> str:
     """Visible text of HTML (tags stripped, entities decoded, whitespace joined)."""
     import html
-    import re
 
     return " ".join(html.unescape(re.sub(r"<[^>]+>", "", html_)).split())
 
@@ -227,7 +227,13 @@ def test_the_page_shows_the_data(which, request):
     data = request.getfixturevalue(which)
     p = _Spans()
     # the section alone: the study ran only the sections it reads, not the ones the page has
-    p.feed('<section id="dissertation">' + sections.section_dissertation(Renderer(data), {}) + "</section>")
+    html_ = sections.section_dissertation(Renderer(data), {})
+    p.feed('<section id="dissertation">' + html_ + "</section>")
+    # no table cell has a number of its own (identifiers such as PD1 are not numbers)
+    bare = re.sub(r'<span class="n" data-key=[^>]*>[^<]*</span>', "", html_)
+    loose = re.compile(r"(?<![\w^.])[-+]?\d+(\.\d+)?([eE][-+]?\d+)?(?![\w])")
+    cells = [_text(c) for c in re.findall(r"<td[^>]*>(.*?)</td>", bare)]
+    assert cells and not [c for c in cells if loose.search(c)]
     keys = {k for k, _, _ in p.spans}
     assert keys, "the section is on the page"
     for key, fmt, text in p.spans:
