@@ -72,13 +72,12 @@ def left_out(design: Design) -> list[str]:
 
 
 def _stress(orb, scales: Scales | None, validity: float) -> dict | None:
-    """Peak bending and combined stress [MPa] of an orbit (None without a rod section or a
-    model without a deflected shape; the combined one None for a model without an axial
-    force, whose "combined" stress would be the bending stress alone)."""
+    """Peak bending and combined stress [MPa] of an orbit (None without scales; the combined
+    one None for a model without an axial force, whose "combined" stress would be the
+    bending stress alone)."""
     from ..stress import peak_stress
 
-    if scales is None or not scales.has_section or not callable(getattr(orb.design.model, "shape_weights",
-                                                                        None)):
+    if scales is None:
         return None
     st = peak_stress(orb, scales, validity=validity)
     axial = st.axial_tension is not None
@@ -87,6 +86,7 @@ def _stress(orb, scales: Scales | None, validity: float) -> dict | None:
 
 
 def _orbit_side(orb, units: ser.Units, scales: Scales | None, validity: float) -> dict:
+    """An orbit's row: max |v| (and mm), first harmonic, stability, stresses (with ``scales``)."""
     return {"amplitude": ser.finite(orb.amplitude), "amplitude_mm": units.mm(orb.amplitude),
             "harmonic_1": ser.finite(orb.harmonic(1)), "stable": bool(orb.stable),
             "spectral_radius": ser.finite(float(np.abs(orb.multipliers).max())),
@@ -149,7 +149,7 @@ def _interval(rod_iv, printed_iv, units: ser.Units) -> dict:
 
 def dissertation_check(design: Design, scales: Scales | None, units: ser.Units, omega: float,
                        band: tuple[float, float], branch, orbit=None, interval=None, near: float = 2.0,
-                       options=None, validity: float = 0.02) -> tuple[dict, object]:
+                       options=None, validity: float = 0.02, stresses: bool = False) -> tuple[dict, object]:
     """The dissertation's printed equation (4.21) against ``design``.
 
     Parameters
@@ -177,6 +177,9 @@ def dissertation_check(design: Design, scales: Scales | None, units: ser.Units, 
         The options of the study's response (the printed form's uses the same).
     validity : float
         The deflection bound max |v| / L beyond which amplitudes are flagged.
+    stresses : bool
+        Whether to give the stresses at the operating speed (the study's: an SI rod with its
+        section, a model with a deflected shape; the printed form has one).
 
     Returns
     -------
@@ -215,7 +218,8 @@ def dissertation_check(design: Design, scales: Scales | None, units: ser.Units, 
                                f"Omega={float(bp.omega[-1]):.6g} before {hi:g}: {bp.stop_detail}")
     orb = orbit if orbit is not None else periodic_orbit(design, omega)
     orb_p = periodic_orbit(printed, omega)
-    rod_op, pr_op = (_orbit_side(o, units, scales, validity) for o in (orb, orb_p))
+    with_stress = scales if stresses else None
+    rod_op, pr_op = (_orbit_side(o, units, with_stress, validity) for o in (orb, orb_p))
     diff = {"amplitude_percent": _percent(rod_op["amplitude"], pr_op["amplitude"]),
             "amplitude_mm": (ser.finite(pr_op["amplitude_mm"] - rod_op["amplitude_mm"])
                              if units.si else None)}

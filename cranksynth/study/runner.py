@@ -860,7 +860,7 @@ def section_dissertation(run: StudyRun) -> None:
     d, bp = dissertation.dissertation_check(
         run.design, run.scales, run.units, operating_omega(run), (run.lo, run.hi), run.objects["branch"],
         orbit=run.objects.get("operating_orbit"), interval=iv, near=run.near, options=response_options(run),
-        validity=run.validity)
+        validity=run.validity, stresses=stress_available(run))
     if d["available"] and iv is None:
         # the instability section was left out (far above a centred study's range) or failed
         why = (run.data.get("instability") or {}).get("not_studied") or "its section did not compute it"
