@@ -51,6 +51,13 @@ def printed_form(design: Design) -> Design:
     -------
     Design
         ``variant="printed"``, ``modes=1``.
+
+    Examples
+    --------
+    >>> import cranksynth as cs
+    >>> from cranksynth.study.dissertation import printed_form
+    >>> printed_form(cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exact", modes=3))
+    Design(S=0.5, xi=0.01, mu2=0.02, mu3=0.0, mu4=0.0, variant='printed', modes=1)
     """
     return Design(**{k: getattr(design, k) for k in DESIGN_FIELDS}, variant=PRINTED, modes=1)
 
@@ -201,6 +208,20 @@ def dissertation_check(design: Design, scales: Scales | None, units: ser.Units, 
     ConvergenceError
         The printed form's response stopped before the end of ``band``, or one of its orbits
         or its interval failed.
+
+    Examples
+    --------
+    >>> import cranksynth as cs
+    >>> from cranksynth.study import Units
+    >>> from cranksynth.study.dissertation import dissertation_check
+    >>> rod = cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exact")
+    >>> br = cs.frequency_response(rod, omega=(1.6, 2.6))
+    >>> data, _ = dissertation_check(rod, None, Units(None), 2.1, (1.6, 2.6), br,
+    ...                              interval=cs.instability_width(rod, near=2.0))
+    >>> [row["printed"]["label"] for row in data["special_points"]]
+    ['PD1', 'PD2']
+    >>> round(data["special_points"][0]["printed"]["omega"], 6)     # Table 6.1 case 5
+    1.829737
     """
     from ..collocation import periodic_orbit
     from ..continuation import frequency_response, instability_width
