@@ -42,6 +42,8 @@ MODULES = [
      "The computations behind the CLI's single commands."),
     ("cranksynth.study.slender", ["distributed_check", "slenderness_check", "axial_frequency"],
      "When the single-mode model is enough: the distributed rod against the simple one."),
+    ("cranksynth.study.dissertation", ["dissertation_check", "printed_form", "left_out"],
+     "The dissertation's printed equation (4.21) against the rod a study analyses."),
     ("cranksynth.report", None, "HTML reports with figures and data.json."),
     ("cranksynth.report.sections", ["SECTIONS", "register_section"], "The sections of a report page."),
     ("cranksynth.cli", ["main", "COMMANDS"], "The `cranksynth` command line."),
