@@ -17,6 +17,7 @@ import math
 import re
 from html.parser import HTMLParser
 
+import numpy as np
 import pytest
 
 import cranksynth as cs
@@ -33,19 +34,28 @@ KEEP = ("design", "response", "operating", "instability", "dissertation", "verdi
 CASE5_PRINTED = {"LP1": 0.9385508, "LP2": 0.906931, "PD1": 1.8297367, "PD2": 2.2266866}
 
 
-def _study(spec: dict) -> dict:
-    """The study's data as data.json holds it (strict JSON round trip)."""
+def _run(spec: dict):
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(runner, "SECTIONS", [s for s in runner.SECTIONS if s[0] in KEEP])
         res = run_study(spec, quick=True, progress=False)
     assert not res.failures, res.failures
-    return plain(res.data)
+    return res
+
+
+def _study(spec: dict) -> dict:
+    """The study's data as data.json holds it (strict JSON round trip)."""
+    return plain(_run(spec).data)
 
 
 @pytest.fixture(scope="module")
-def physical() -> dict:
+def physical_run():
     """The default study's SI rod as the reduced exact rod, operating at 3000 rpm."""
-    return _study({"variant": "exact", "optimization": False})
+    return _run({"variant": "exact", "optimization": False})
+
+
+@pytest.fixture(scope="module")
+def physical(physical_run) -> dict:
+    return plain(physical_run.data)
 
 
 @pytest.fixture(scope="module")
@@ -335,3 +345,26 @@ def test_a_distributed_rod_with_an_offset_against_the_printed_form():
     assert "The printed equation leaves out what this rod has: the piston-pin offset (e/L = 0.02); " \
            "the axial field" in text
     assert "Not compared: the rod's instability interval is not in this report" in text
+
+
+def test_the_figure_draws_both_responses(physical_run, physical):
+    from cranksynth.report._figures import STUDY_FIGURES, fig_dissertation, plt
+
+    assert STUDY_FIGURES["dissertation"] is fig_dissertation
+    fig = fig_dissertation(physical, physical_run.objects)
+    try:
+        ax = fig.axes[0]
+        colours = {line.get_color() for line in ax.get_lines() if line.get_gid() in ("stable", "unstable")}
+        assert colours == {"tab:blue", "tab:orange"}
+        printed = physical_run.objects["dissertation_branch"]
+        curve = [line for line in ax.get_lines()
+                 if line.get_color() == "tab:orange" and line.get_gid() in ("stable", "unstable")]
+        # every point of the printed branch (pieces of one stability share their end points)
+        drawn = np.unique(np.concatenate([line.get_xdata() for line in curve]))
+        assert np.array_equal(drawn, np.unique(np.asarray(printed.omega)))
+        dotted = [line.get_xdata()[0] for line in ax.get_lines() if line.get_linestyle() == ":"]
+        assert physical["dissertation"]["operating"]["omega"] in dotted
+        labels = [t.get_text() for t in ax.get_legend().get_texts()]
+        assert labels[0].startswith("the rod: the reduced exact rod") and "(4.21) as printed" in labels[1]
+    finally:
+        plt.close(fig)
