@@ -348,23 +348,23 @@ def test_a_distributed_rod_with_an_offset_against_the_printed_form():
 
 
 def test_the_figure_draws_both_responses(physical_run, physical):
-    from cranksynth.report._figures import STUDY_FIGURES, fig_dissertation, plt
+    from cranksynth.report._figures import PRINTED_COLOR, STUDY_FIGURES, fig_dissertation, plt
 
     assert STUDY_FIGURES["dissertation"] is fig_dissertation
     fig = fig_dissertation(physical, physical_run.objects)
     try:
         ax = fig.axes[0]
         colours = {line.get_color() for line in ax.get_lines() if line.get_gid() in ("stable", "unstable")}
-        assert colours == {"tab:blue", "tab:orange"}
+        assert colours == {"tab:blue", PRINTED_COLOR}
         printed = physical_run.objects["dissertation_branch"]
         curve = [line for line in ax.get_lines()
-                 if line.get_color() == "tab:orange" and line.get_gid() in ("stable", "unstable")]
+                 if line.get_color() == PRINTED_COLOR and line.get_gid() in ("stable", "unstable")]
         # every point of the printed branch (pieces of one stability share their end points)
         drawn = np.unique(np.concatenate([line.get_xdata() for line in curve]))
         assert np.array_equal(drawn, np.unique(np.asarray(printed.omega)))
         dotted = [line.get_xdata()[0] for line in ax.get_lines() if line.get_linestyle() == ":"]
         assert physical["dissertation"]["operating"]["omega"] in dotted
         labels = [t.get_text() for t in ax.get_legend().get_texts()]
-        assert labels[0].startswith("the rod: the reduced exact rod") and "(4.21) as printed" in labels[1]
+        assert "(4.21) as printed" in labels[0] and labels[1].startswith("the rod: the reduced exact rod")
     finally:
         plt.close(fig)

@@ -18,6 +18,8 @@ from ..plotting import design_label, plot_branch, plot_campbell, plot_orbit, plo
 
 DPI = 110
 KIND_COLOR = {"LP": "tab:red", "PD": "tab:purple", "NS": "tab:green", "BP": "tab:gray"}
+#: The dissertation's printed equation in the figure beside the rod (a light orange band).
+PRINTED_COLOR = "#f7b56e"
 
 
 def png_bytes(fig) -> bytes:
@@ -374,12 +376,13 @@ def fig_dissertation(data: dict, objects: dict):
         return None
     fig, ax = plt.subplots(figsize=(7.6, 4.2))
     n = d["rod"]["modes"]
+    # the printed form first, as a wide light band: where the two responses agree (far from
+    # the resonances) the rod's thin line runs inside it instead of hiding under it; its
+    # points unlabelled, beside the rod's they would overprint them (the table pairs them)
+    plot_branch(printed, ax=ax, label="eq. (4.21) as printed, same S, xi, damping", color=PRINTED_COLOR,
+                lw=3.2, annotate=False)
     plot_branch(rod, ax=ax, label=f"the rod: {d['rod']['name']} ({n} mode{'s' if n != 1 else ''})",
-                color="tab:blue", lw=1.6)
-    # the printed form's points unlabelled: beside the rod's they would overprint them (the
-    # section's table pairs them)
-    plot_branch(printed, ax=ax, label="eq. (4.21) as printed, same S, xi, damping", color="tab:orange",
-                lw=1.1, annotate=False)
+                color="tab:blue", lw=1.2)
     ax.set_xlim(*d["response"]["omega_range"])
     top = max(float(np.max(rod.amplitude)), float(np.max(printed.amplitude)))
     ax.set_ylim(0.0, 1.25 * top)

@@ -1267,9 +1267,9 @@ def section_dissertation(r: Renderer, figs: dict) -> str:
     if iv:
         out.append("<h3>Principal parametric instability interval</h3>" + iv)
     cap = ("<b>The dissertation's equation against the rod.</b> The frequency response of the rod this "
-           "report analyses (blue) and of eq. (4.21) as printed with the same S, xi and damping "
-           "(orange), over the studied range; dashed where unstable; the dotted line is "
-           f"{_judged(r)}.")
+           "report analyses (thin blue line) and of eq. (4.21) as printed with the same S, xi and damping "
+           "(wide orange band: where the two agree the blue line runs inside it), over the studied range; "
+           f"dashed where unstable; the dotted line is {_judged(r)}.")
     out.append(fig(r, figs, "dissertation", cap, "the dissertation's equation against the rod"))
     out.append(warnings_of(r, k))
     return "".join(out)
