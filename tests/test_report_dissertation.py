@@ -219,11 +219,11 @@ class _Spans(HTMLParser):
                 self.cur[2] += data
 
 
-def _text(html_: str) -> str:
-    """Visible text of HTML (tags stripped, entities decoded, whitespace joined)."""
+def _text(html_: str, tag: str = "") -> str:
+    """Visible text of HTML (each tag replaced by ``tag``, entities decoded, whitespace joined)."""
     import html
 
-    return " ".join(html.unescape(re.sub(r"<[^>]+>", "", html_)).split())
+    return " ".join(html.unescape(re.sub(r"<[^>]+>", tag, html_)).split())
 
 
 def _lookup(data, key):
@@ -368,3 +368,22 @@ def test_the_figure_draws_both_responses(physical_run, physical):
         assert "(4.21) as printed" in labels[0] and labels[1].startswith("the rod: the reduced exact rod")
     finally:
         plt.close(fig)
+
+
+def test_an_interval_beyond_its_search_range_reads_as_a_bound(dimensionless):
+    """Both intervals searched over (1.9, 2.1), inside the case-5 interval (1.83, 2.23): neither
+    end is found, the widths are lower bounds and no difference is claimed."""
+    from cranksynth.study import Units
+    from cranksynth.study.dissertation import _interval
+
+    rod = cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exact")
+    ivs = [cs.instability_width(d, near=2.0, omega=(1.9, 2.1)) for d in (rod, printed_form(rod))]
+    assert [iv.status.value for iv in ivs] == ["bound", "bound"]
+    iv = _interval(*ivs, Units(None))
+    assert iv["difference"]["width"] == {"omega": None, "percent": None, "rpm": None}
+    data = {**dimensionless, "dissertation": {**dimensionless["dissertation"], "instability": iv}}
+    text = _text(sections.section_dissertation(Renderer(data), {}), " ")      # table cells apart
+    part = text[text.index("Principal parametric instability interval"):]
+    assert "lower end (PD1) Omega < 1.900000 Omega < 1.900000 \u2013" in part
+    assert "upper end (PD2) Omega > 2.100000 Omega > 2.100000 \u2013" in part
+    assert "width PD2 \u2212 PD1 Omega \u2265 0.200000 Omega \u2265 0.200000 \u2013" in part

@@ -1209,11 +1209,15 @@ def _dissertation_interval(r: Renderer, si: bool) -> str:
                      + " / " + _opt(r, f"{d}.percent", "+.3g", "%") if r.has(f"{d}.percent") else "&ndash;")
         rows.append(cells)
     w = f"{k}.difference.width"
-    rows.append(["width PD2 &minus; PD1",
-                 (r.num(f"{k}.rod.width_rpm", ".0f", "rpm") + " (" if si else "")
-                 + "Omega " + r.num(f"{k}.rod.width", ".6f") + (")" if si else ""),
-                 (r.num(f"{k}.printed.width_rpm", ".0f", "rpm") + " (" if si else "")
-                 + "Omega " + r.num(f"{k}.printed.width", ".6f") + (")" if si else ""),
+    def width(side: str) -> str:
+        # an interval with an end beyond the search range has a lower bound for its width
+        rel = "&ge; " if r.get(f"{k}.{side}.status") == "bound" else ""
+        if not r.has(f"{k}.{side}.width"):
+            return f"none ({r.text(f'{k}.{side}.status')})"
+        omega = f"Omega {rel}{r.num(f'{k}.{side}.width', '.6f')}"
+        return f"{rel}{r.num(f'{k}.{side}.width_rpm', '.0f', 'rpm')} ({omega})" if si else omega
+
+    rows.append(["width PD2 &minus; PD1", width("rod"), width("printed"),
                  (_opt(r, f"{w}.rpm", "+.0f", "rpm") if si else _opt(r, f"{w}.omega", "+.5f"))
                  + " / " + _opt(r, f"{w}.percent", "+.3g", "%") if r.has(f"{w}.percent") else "&ndash;"])
     return table(["", "the rod", "eq. (4.21) printed", "printed &minus; rod"], rows, {1, 2, 3})
