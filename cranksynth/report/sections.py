@@ -1209,6 +1209,7 @@ def _dissertation_interval(r: Renderer, si: bool) -> str:
                      + " / " + _opt(r, f"{d}.percent", "+.3g", "%") if r.has(f"{d}.percent") else "&ndash;")
         rows.append(cells)
     w = f"{k}.difference.width"
+
     def width(side: str) -> str:
         # an interval with an end beyond the search range has a lower bound for its width
         rel = "&ge; " if r.get(f"{k}.{side}.status") == "bound" else ""
@@ -1229,7 +1230,7 @@ def section_dissertation(r: Renderer, figs: dict) -> str:
     if not r.has(k):
         return ""
     if r.get(f"{k}.same"):
-        return f"<p>{r.text(k + '.note')}.</p>"
+        return f"<p>No comparison: {r.text(k + '.note')}.</p>"
     if not r.get(f"{k}.available"):
         return failed(r, k)
     si = si_on(r)

@@ -229,8 +229,8 @@ def dissertation_check(design: Design, scales: Scales | None, units: ser.Units, 
     rod_name = MODEL_NAMES.get(design.variant, design.variant)
     if design.variant == PRINTED:
         return {"available": False, "same": True,
-                "note": "this report's rod is the dissertation's equation (4.21) as printed: there is "
-                        "nothing to compare"}, None
+                "note": "this report's rod is the dissertation's equation (4.21) as printed, so there "
+                        "is nothing to compare"}, None
     printed = printed_form(design)
     lo, hi = (float(w) for w in band)
     bp = frequency_response(printed, omega=(lo, hi), options=options)
