@@ -18,6 +18,8 @@ from ..plotting import design_label, plot_branch, plot_campbell, plot_orbit, plo
 
 DPI = 110
 KIND_COLOR = {"LP": "tab:red", "PD": "tab:purple", "NS": "tab:green", "BP": "tab:gray"}
+#: The dissertation's printed equation in the figure beside the rod (a light orange band).
+PRINTED_COLOR = "#f7b56e"
 
 
 def png_bytes(fig) -> bytes:
@@ -128,7 +130,12 @@ def fig_stability(data: dict, objects: dict):
     ax.set_ylim(0.0, top)
     ax.set_xlabel("frequency ratio Omega")
     ax.set_ylabel("max |Floquet multiplier|")
-    ax.legend(fontsize=7, frameon=False, loc="lower right")
+    return _finish(fig, ax, data, "lower right")
+
+
+def _finish(fig, ax, data: dict, legend: str):
+    """A figure's common end: the legend at ``legend``, rpm on top (SI rod), a light grid."""
+    ax.legend(fontsize=7, frameon=False, loc=legend)
     _rpm_axis(ax, data)
     ax.grid(alpha=0.25, lw=0.5)
     fig.tight_layout()
@@ -360,6 +367,30 @@ def fig_comparison(data: dict, objects: dict):
     return fig
 
 
+def fig_dissertation(data: dict, objects: dict):
+    """The rod's response beside the dissertation's printed equation (4.21) over the studied
+    range, the operating speed marked."""
+    rod, printed = objects.get("branch"), objects.get("dissertation_branch")
+    d = data.get("dissertation") or {}
+    if rod is None or printed is None or not d.get("available"):
+        return None
+    fig, ax = plt.subplots(figsize=(7.6, 4.2))
+    n = d["rod"]["modes"]
+    # the printed form first, as a wide light band: where the two responses agree (far from
+    # the resonances) the rod's thin line runs inside it instead of hiding under it; its
+    # points unlabelled, beside the rod's they would overprint them (the table pairs them)
+    plot_branch(printed, ax=ax, label="eq. (4.21) as printed, same S, xi, damping", color=PRINTED_COLOR,
+                lw=3.2, annotate=False)
+    plot_branch(rod, ax=ax, label=f"the rod: {d['rod']['name']} ({n} mode{'s' if n != 1 else ''})",
+                color="tab:blue", lw=1.2)
+    ax.set_xlim(*d["response"]["omega_range"])
+    top = max(float(np.max(rod.amplitude)), float(np.max(printed.amplitude)))
+    ax.set_ylim(0.0, 1.25 * top)
+    ax.axvline(d["operating"]["omega"], color="0.3", lw=0.8, ls=":")
+    ax.set_ylabel("amplitude max |v| = max |v_mid| / L")
+    return _finish(fig, ax, data, "upper right")
+
+
 #: name -> function, in report order.
 def fig_campbell(data: dict, objects: dict):
     m = data.get("modal") or {}
@@ -385,6 +416,7 @@ STUDY_FIGURES = {
     "superharmonic": fig_superharmonic,
     "harmonics": fig_harmonics,
     "campbell": fig_campbell,
+    "dissertation": fig_dissertation,
     "mms": fig_mms,
     "optimization": fig_optimization,
     "certificate": fig_certificate,
