@@ -28,6 +28,7 @@ from .models.rod import (
     XI_MAX,
     RodModel,
     check_modes,
+    exact_rod,
     rod,
 )
 from .models.slider import SliderForce, check_offset
@@ -38,7 +39,8 @@ DESIGN_FIELDS = ("S", "xi", "mu2", "mu3", "mu4")
 #: The distributed rod's further parameters (its vector: DESIGN_FIELDS, these, MACHINE_FIELDS, omega).
 DISTRIBUTED_FIELDS = ("eta", "alpha2", "alpha3")
 
-#: The mechanism's geometry beyond r/L: the piston-pin offset e/L (only the distributed rod has it).
+#: The mechanism's geometry beyond r/L: the piston-pin offset e/L (the distributed rod's parameter;
+#: the exact rod has it too, compiled into its model, not in its parameter vector).
 MACHINE_FIELDS = ("offset",)
 
 #: The keys a dimensionless design table of a study or problem file may set (eta,
@@ -47,6 +49,9 @@ DESIGN_KEYS = (*DESIGN_FIELDS, "variant", "modes", *DISTRIBUTED_FIELDS, *MACHINE
 
 #: The variant name of the distributed rod (set when eta is given).
 DISTRIBUTED = "distributed"
+
+#: The variant name of the reduced exact rod (which has the offset and the slider force too).
+EXACT = "exact"
 
 #: Every variant a design may name (the rod family's and the distributed rod's).
 ALL_VARIANTS = (*VARIANTS, DISTRIBUTED)
@@ -122,15 +127,17 @@ class Design:
         Piston-pin offset e/L, |offset| < 1 - xi: the slider guide lies at
         height e above the crank centre, on the side the crank pin passes at
         theta = 90 deg, so that sin(phi) = offset - xi sin(Omega t)
-        (:mod:`cranksynth.models.slider`).  Only the distributed rod (``eta``)
-        has it; the dissertation's variants refuse a nonzero offset.
+        (:mod:`cranksynth.models.slider`).  Only the exact rod (``variant="exact"``)
+        and the distributed rod (``eta``) have it; the dissertation's variants refuse a
+        nonzero offset.
     slider_force : SliderForce, optional
         A gas or process force on the slider along the guide over one crank
         revolution, positive towards the crank, in units of rho A L^2 omega_1t^2
         (so the Euler load pi^2 E I / L^2 is 1/pi^2; ``from_physical`` converts
         a table in N).  Its largest compression must stay below the rod's static
-        buckling load (the Euler load with the shear correction,
-        1 / (pi^2 (1 + pi^2 alpha2 eta^2))).  Only with ``eta``.
+        buckling load (the exact rod's Euler load 1/pi^2; the distributed rod's with
+        the shear correction, 1 / (pi^2 (1 + pi^2 alpha2 eta^2))).  Only with
+        ``variant="exact"`` or ``eta``.
 
     Examples
     --------
@@ -174,14 +181,6 @@ class Design:
         if self.eta is not None or self.variant == DISTRIBUTED:
             self._check_distributed()
             return
-        if self.slider_force is not None:
-            raise ParameterError("slider_force", "a table", "None (the default) unless eta is given",
-                                 f"a slider force is built in the distributed rod "
-                                 f"(variant {DISTRIBUTED!r}, Design(..., eta=...)) only")
-        if self.offset != 0.0:
-            raise ParameterError("offset", self.offset, "0 (the default) unless eta is given",
-                                 f"a piston-pin offset is built in the distributed rod "
-                                 f"(variant {DISTRIBUTED!r}, Design(..., eta=...)) only")
         if self.alpha2 is not None or self.alpha3 != 1.0:
             name = "alpha2" if self.alpha2 is not None else "alpha3"
             raise ParameterError(name, getattr(self, name), "None (the default) unless eta is given",
@@ -192,6 +191,20 @@ class Design:
         if self.variant not in ALL_VARIANTS:
             raise ParameterError("variant", self.variant, " or ".join(map(repr, ALL_VARIANTS)))
         object.__setattr__(self, "modes", check_modes(self.variant, self.modes))
+        # after the variant is resolved: the exact rod has the offset and the force
+        if self.variant == EXACT:
+            object.__setattr__(self, "offset", check_offset(self.offset, self.xi))
+            self._check_slider_force()
+        elif self.slider_force is not None:
+            raise ParameterError("slider_force", "a table", f"None (the default) unless variant={EXACT!r} "
+                                 "or eta is given",
+                                 f"a slider force is built in the exact rod (variant {EXACT!r}) and the "
+                                 f"distributed rod (variant {DISTRIBUTED!r}, Design(..., eta=...)) only")
+        elif self.offset != 0.0:
+            raise ParameterError("offset", self.offset, f"0 (the default) unless variant={EXACT!r} "
+                                 "or eta is given",
+                                 f"a piston-pin offset is built in the exact rod (variant {EXACT!r}) and the "
+                                 f"distributed rod (variant {DISTRIBUTED!r}, Design(..., eta=...)) only")
 
     def _check_distributed(self) -> None:
         if self.variant not in (None, DISTRIBUTED):
@@ -221,9 +234,10 @@ class Design:
             raise ParameterError("slider_force", type(f).__name__, "a SliderForce or None")
         if f.revolutions != 1:
             raise ParameterError("slider_force", f"a {360 * f.revolutions}-deg table",
-                                 "a table over one revolution (0..360 deg) in the distributed rod",
+                                 f"a table over one revolution (0..360 deg) in the {self.variant} rod",
                                  "a four-stroke force needs orbits of two revolutions, not built yet")
-        critical = _buckling_load(self.eta, self.alpha2)
+        # the inextensible rod buckles at the Euler load (1/pi^2 in these units)
+        critical = _buckling_load(self.eta, self.alpha2) if self.distributed else 1.0 / math.pi**2
         peak = f.largest()[0]
         if peak >= critical:
             raise ParameterError("slider_force", f"a largest force of {peak:.6g}",
@@ -245,6 +259,8 @@ class Design:
         """The rod model this design configures (shared per variant, modes and slider force)."""
         if self.distributed:
             return continuum.distributed_rod(self.modes, slider_force=self.slider_force)
+        if self.variant == EXACT:
+            return exact_rod(self.modes, self.offset, self.slider_force)
         return rod(self.variant, self.modes)
 
     def replace(self, **changes: float | str) -> Design:
@@ -266,7 +282,9 @@ class Design:
         d = dict(vars(self))
         if not self.distributed:
             for k in DISTRIBUTED_FIELDS + MACHINE_FIELDS:
-                del d[k]
+                # the exact rod's offset is kept when it has one
+                if k != "offset" or self.variant != EXACT or not self.offset:
+                    del d[k]
         f = d.pop("slider_force")
         if f is not None:
             d["slider_force"] = {"crank_angle_deg": list(f.crank_angle_deg), "force": list(f.force)}
@@ -280,7 +298,8 @@ class Design:
     def __repr__(self) -> str:
         # the distributed rod's fields only for the distributed rod
         names = [f.name for f in fields(self)
-                 if (self.distributed or f.name not in DISTRIBUTED_FIELDS + MACHINE_FIELDS)
+                 if (self.distributed or f.name not in DISTRIBUTED_FIELDS + MACHINE_FIELDS
+                     or (f.name == "offset" and self.variant == EXACT and self.offset))
                  and (f.name != "slider_force" or self.slider_force is not None)]
         return f"Design({', '.join(f'{k}={getattr(self, k)!r}' for k in names)})"
 
@@ -297,6 +316,7 @@ class Design:
             text += f", eta={self.eta:g}, alpha2={self.alpha2:g}"
             if self.alpha3 != 1.0:
                 text += f", alpha3={self.alpha3:g}"
+        if self.distributed or self.variant == EXACT:
             if self.offset:
                 text += f", offset={self.offset:g}"
             if self.slider_force is not None:
@@ -369,11 +389,12 @@ class Design:
             Piston-pin offset e [m]: the slider guide's distance from the crank
             centre, positive on the side the crank pin passes at 90 deg
             (:mod:`cranksynth.models.slider`); |e| < L - r.  The design's
-            ``offset`` is e/L; only the distributed rod has it.
+            ``offset`` is e/L; only the exact (``variant="exact"``) and the
+            distributed rod have it.
         slider_force : SliderForce, optional
             The gas or process force on the slider in N (positive towards the
             crank); the design's is it over rho A L^2 omega_1t^2.  Only the
-            distributed rod has it.
+            exact and the distributed rod have it.
 
         Returns
         -------
@@ -455,6 +476,12 @@ class Design:
                 raise ParameterError("model", model, f"None or {DISTRIBUTED!r}")
             dimensionless.update(_section(E, I, A, rho, L, G, nu, shear_coefficient, J, si))
             variant = DISTRIBUTED if variant is None else variant
+        else:
+            for name, val in (("G", G), ("nu", nu), ("shear_coefficient", shear_coefficient), ("J", J)):
+                if val is not None:
+                    raise ParameterError(name, val, f"None unless model={DISTRIBUTED!r}",
+                                         "it only enters the distributed rod")
+        if model is not None or variant == EXACT:
             e = check_finite("offset", offset)
             if not abs(e) < L - r:
                 raise ParameterError("offset", offset, f"(-{L - r:g}, {L - r:g}) m, i.e. |e| < L - r",
@@ -463,26 +490,26 @@ class Design:
             if slider_force is not None:
                 if not isinstance(slider_force, SliderForce):
                     raise ParameterError("slider_force", type(slider_force).__name__, "a SliderForce or None")
-                # the rod's axial-force unit rho A L^2 omega_1t^2 = pi^4 E I / L^2
+                # the rod's axial-force unit rho A L^2 omega_1t^2 = pi^4 E I / L^2; the exact
+                # (inextensible, shear-rigid) rod buckles at the Euler load
                 unit = rhoAL * L * omega_1t**2
                 peak = slider_force.largest()[0]
-                critical = unit * _buckling_load(dimensionless["eta"], dimensionless["alpha2"])
+                critical = unit * (1.0 / math.pi**2 if model is None else
+                                   _buckling_load(dimensionless["eta"], dimensionless["alpha2"]))
                 if peak >= critical:
                     raise ParameterError("slider_force", f"a largest force of {peak:.6g} N",
                                          f"< {critical:.6g} N, the rod's static buckling load",
                                          "the gas load alone buckles the rod")
                 dimensionless["slider_force"] = slider_force.scaled(1.0 / unit)
         else:
-            for name, val in (("G", G), ("nu", nu), ("shear_coefficient", shear_coefficient), ("J", J)):
-                if val is not None:
-                    raise ParameterError(name, val, f"None unless model={DISTRIBUTED!r}",
-                                         "it only enters the distributed rod")
             if slider_force is not None:
-                raise ParameterError("slider_force", "a table", f"None unless model={DISTRIBUTED!r}",
-                                     "a slider force is built in the distributed rod only")
+                raise ParameterError("slider_force", "a table", f"None unless model={DISTRIBUTED!r} or "
+                                     f"variant={EXACT!r}",
+                                     "a slider force is built in the exact and the distributed rod only")
             if check_finite("offset", offset) != 0.0:
-                raise ParameterError("offset", offset, f"0 (the default) unless model={DISTRIBUTED!r}",
-                                     "a piston-pin offset is built in the distributed rod only")
+                raise ParameterError("offset", offset, f"0 (the default) unless model={DISTRIBUTED!r} or "
+                                     f"variant={EXACT!r}",
+                                     "a piston-pin offset is built in the exact and the distributed rod only")
         c = _derived("c = sqrt(3 I / A)", lambda: math.sqrt(3.0 * I / A), si, ("I", "A")) if c is None \
             else check_positive("c", c)
         design = cls(xi=xi, variant=variant, modes=modes, **dimensionless)

@@ -47,6 +47,7 @@ import casadi as ca
 import numpy as np
 
 from ..errors import ParameterError, check_int
+from .slider import SliderForce
 
 PI = math.pi
 
@@ -156,39 +157,49 @@ def _vec(c: list) -> ca.SX:
 #: returns: tan(phi), 1/cos(phi) and phi' each with their first two time derivatives
 #: (the momenta carry the first, their time derivatives the second), then the rigid-body
 #: acceleration field a_x = alpha + beta x, a_y = gamma + phi'' x (beta = -phi'^2), the
-#: slider's rigid-body velocity and acceleration Z', Z''.
-JET = ("T", "T1", "T2", "sec", "sec1", "sec2", "phid", "phid1", "phid2", "alpha", "gamma", "Zd", "Zdd")
+#: slider's rigid-body velocity and acceleration Z', Z'', and the slider force P(Omega t)
+#: (units rho A L^2 omega_1t^2, positive towards the crank; 0 without one).
+JET = ("T", "T1", "T2", "sec", "sec1", "sec2", "phid", "phid1", "phid2", "alpha", "gamma", "Zd", "Zdd", "P")
+
+#: The entries of :data:`JET` that enter the Lagrangian undifferentiated (through the
+#: potential): no time derivative of theirs is in the jet.
+_FREE = ("alpha", "gamma", "Zd", "Zdd", "P")
 
 #: Positions of the chains (quantity, first derivative, second derivative) in :data:`JET`.
 _CHAINS = ((0, 1, 2), (3, 4, 5), (6, 7, 8))
 
 
 @cache
-def _kinematics_function() -> ca.Function:
-    """(t, xi, Omega) -> the jet :data:`JET`, exact (eq. 4.11: sin(phi) = -xi sin(Omega t)),
-    by CasADi's AD of the closed forms in a symbol of its own (so that the model's time may
-    be any expression)."""
-    ts, xi, om = ca.SX.sym("t"), ca.SX.sym("xi"), ca.SX.sym("om")
+def _kinematics_function(force: SliderForce | None = None) -> ca.Function:
+    """(t, xi, Omega, offset) -> the jet :data:`JET`, exact (sin(phi) = offset - xi sin(Omega t),
+    eq. 4.11 with the pin offset of :mod:`cranksynth.models.slider`), by CasADi's AD of the
+    closed forms in a symbol of its own (so that the model's time may be any expression).
+    The slider force's table is compiled into the function (one per table)."""
+    ts, xi, om, e = ca.SX.sym("t"), ca.SX.sym("xi"), ca.SX.sym("om"), ca.SX.sym("offset")
     th = om * ts
     sn, cn = ca.sin(th), ca.cos(th)
-    w = xi * sn
-    cphi = ca.sqrt(1 - w * w)
-    phid = ca.jacobian(-ca.asin(w), ts)
+    sphi = e - xi * sn
+    cphi = ca.sqrt(1 - sphi * sphi)
+    phid = ca.jacobian(-ca.asin(xi * sn - e), ts)
 
-    def d(e):
-        return ca.jacobian(e, ts)
+    def d(expr):
+        return ca.jacobian(expr, ts)
 
-    T, sec = -w / cphi, 1 / cphi
-    Ax, Ay = -xi * om * (sn * cphi + cn * w), xi * om * (cn * cphi - sn * w)   # crank pin velocity
+    T, sec = sphi / cphi, 1 / cphi
+    # the crank pin's velocity xi Omega (-sin theta, cos theta) in the frame turned by phi
+    Ax, Ay = -xi * om * (sn * cphi - cn * sphi), xi * om * (cn * cphi + sn * sphi)
     Zd = d(xi * cn + cphi)
+    P = ca.SX(0) if force is None else force.expression(th)
     out = [T, d(T), d(d(T)), sec, d(sec), d(d(sec)), phid, d(phid), d(d(phid)),
-           d(Ax) - phid * Ay, d(Ay) + phid * Ax, Zd, d(Zd)]
-    return ca.Function("exact_rod_kinematics", [ts, xi, om], [ca.vertcat(*out)])
+           d(Ax) - phid * Ay, d(Ay) + phid * Ax, Zd, d(Zd), P]
+    return ca.Function("exact_rod_kinematics", [ts, xi, om, e], [ca.vertcat(*out)])
 
 
-def kinematics(t, xi, om):
-    """The jet :data:`JET` at time t (SX or float) for the length ratio xi and speed om."""
-    return _kinematics_function()(t, xi, om)
+def kinematics(t, xi, om, offset=0.0, force: SliderForce | None = None):
+    """The jet :data:`JET` at time t (SX or float) for the length ratio xi, speed om, pin
+    offset e/L (|offset| < 1 - xi, :func:`~cranksynth.models.slider.check_offset`) and slider
+    force table (dimensionless, :class:`~cranksynth.models.slider.SliderForce`; None: no force)."""
+    return _kinematics_function(force)(t, xi, om, offset)
 
 
 def poly_cos(power: int, k: int) -> float:
@@ -250,8 +261,9 @@ def _fields(jet: ca.SX, q: ca.SX, p: dict, modes: int) -> dict:
     i0 = alpha / 2 + beta / 3                       # int F
     int_hF = 0.5 * i2 + w * i1 + 0.5 * w * w * i0 + i4 / 8
     cq = ca.dot(ca.DM(c), q)
+    # the slider's rigid-body inertia force S Z'' and the slider force P both do work on D
     L_lin = (int_hF - gamma * (ca.dot(ca.DM(s), q) + w / 2) - phidd * (cq + w / 3)
-             - S * k["Zdd"] * D)
+             - (S * k["Zdd"] + k["P"]) * D)
     # u2 = -(1/2) int_0^x v_x0^2 over the basis x, sin(k pi x) (k = 1..2N), u3 = -w v0,
     # v = v0 + w x; u4 = -(1/8) int_0^x v_x0^4 (the rod's axial inertia on the exact
     # foreshortening)
@@ -341,7 +353,7 @@ def _rate(e: ca.SX, jet: ca.SX, q: ca.SX, qd: ca.SX) -> ca.SX:
     for chain in _CHAINS:
         for lo, hi in zip(chain[:-1], chain[1:], strict=True):
             shift[lo] = jet[hi]
-    free = [jet[c[-1]] for c in _CHAINS] + [jet[JET.index(k)] for k in ("alpha", "gamma", "Zd", "Zdd")]
+    free = [jet[c[-1]] for c in _CHAINS] + [jet[JET.index(k)] for k in _FREE]
     if any(ca.depends_on(e, f) for f in free):
         raise RuntimeError("an expression differentiated in time depends on the top of a jet chain")
     return ca.jtimes(e, ca.vertcat(jet, q), ca.vertcat(*shift, qd))
@@ -490,7 +502,8 @@ def _lagrangian_equations_function(modes: int) -> ca.Function:
                        ["jet", "q", "qd", "p"], ["M", "F"])
 
 
-def rhs(t: ca.SX, x: ca.SX, p: ca.SX, modes: int) -> ca.SX:
+def rhs(t: ca.SX, x: ca.SX, p: ca.SX, modes: int, offset: float = 0.0,
+        force: SliderForce | None = None) -> ca.SX:
     """First-order form ``x' = f(t, x, p)``, ``x = (q_1..q_N, q_1'..q_N')``.
 
     Parameters
@@ -504,6 +517,11 @@ def rhs(t: ca.SX, x: ca.SX, p: ca.SX, modes: int) -> ca.SX:
         mu4 >= 0, omega > 0; not range-checked here, they may be symbols).
     modes : int
         N, 1..8.
+    offset : float, default 0
+        The pin offset e/L, |offset| < 1 - xi (:mod:`cranksynth.models.slider`; not checked here).
+    force : SliderForce, optional
+        The slider force in units of rho A L^2 omega_1t^2 (positive towards the crank): its
+        virtual work -P dD on the slider's elastic displacement D (:data:`JET`'s ``P``).
 
     Returns
     -------
@@ -522,22 +540,24 @@ def rhs(t: ca.SX, x: ca.SX, p: ca.SX, modes: int) -> ca.SX:
     if x.numel() != 2 * N:
         raise ParameterError("x", f"SX of {x.numel()} entries", f"a column of {2 * N}")
     q, qd = x[:N], x[N:]
-    M, F = equations_function(N)(kinematics(t, p[1], p[5]), q, qd, p)
+    M, F = equations_function(N)(kinematics(t, p[1], p[5], offset, force), q, qd, p)
     return ca.vertcat(qd, ca.solve(M, F))
 
 
 def stage_block_function(modes: int, columns: tuple[int, ...] | None = None,
-                         name: str | None = None) -> ca.Function:
+                         name: str | None = None, offset: float = 0.0,
+                         force: SliderForce | None = None) -> ca.Function:
     """(t, x, p) -> [f | df/dx | df/dp[:, columns] | df/dt]^T ((2 + n + nc) x n), an SX Function.
 
     The stage evaluation of the model contract (:class:`~cranksynth.models.base.Model`):
     the collocation compiles it once per N and evaluates it stage point by stage point,
     instead of inlining the right-hand side and its Jacobian at every stage of an interval
-    function.  ``columns``: the parameters whose derivatives are computed (None: all).
+    function.  ``columns``: the parameters whose derivatives are computed (None: all);
+    ``offset``, ``force``: the mechanism's pin offset and slider force (:func:`rhs`).
     """
     N = check_modes(modes)
     t, x, p = ca.SX.sym("t"), ca.SX.sym("x", 2 * N), ca.SX.sym("p", len(PARAMETERS))
-    f = rhs(t, x, p, N)
+    f = rhs(t, x, p, N, offset, force)
     pc = p if columns is None else ca.vertcat(*[p[c] for c in columns])
     block = ca.densify(ca.horzcat(f, ca.jacobian(f, x), ca.jacobian(f, pc), ca.jacobian(f, t)))
     # the Jacobians repeat subexpressions AD does not share (a quarter of the graph)
@@ -545,6 +565,124 @@ def stage_block_function(modes: int, columns: tuple[int, ...] | None = None,
     return ca.Function(name or f"stage_exact_rod_{N}", [t, x, p], [block.T], ["t", "x", "p"], ["block"])
 
 
-__all__ = ["JET", "MAX_MODES", "PARAMETERS", "check_modes", "cos_product", "energies", "equations_function",
+# --------------------------------------------------------------------------
+# The axial force: the multiplier of the inextensibility constraint
+# --------------------------------------------------------------------------
+
+@cache
+def axial_force_function(modes: int, xs: tuple[float, ...], offset: float = 0.0,
+                         force: SliderForce | None = None) -> ca.Function:
+    """(t, q, q', q'', p) -> the axial force N(x, t) at the positions ``xs`` (a column), in units of
+    rho A L^2 omega_1t^2, tension positive: the eta -> 0 limit of the distributed rod's
+    E A (e0 + 2 mu2 e0_t) (docs/exact.md section 6).
+
+    The inextensible rod's force along its tangent, from the balance of momentum of the rod
+    between x and the slider pin B (no rotary inertia, mass 1 per length)::
+
+        n(x) = n(1) - int_x^1 a dz,        N(x) = n(x) . (sqrt(1 - v_x^2), v_x)
+
+    with a the absolute acceleration of the material point in frame components,
+    a_x = alpha - phi'^2 (z + u) + u_tt - 2 phi' v_t - phi'' v,
+    a_y = gamma + phi'' (z + u) + v_tt + 2 phi' u_t - phi'^2 v, and the pin force n(1)
+    from the slider's equation along the guide g = (cos phi, -sin phi),
+    n(1) . g = -S (Z'' + D'') - P - 2 mu4 (Z' + D'), and the balance of moments about the
+    crank pin A, r_B x n(1) = int (z + u, v) x a dz - M_A - M_B, r_B = (1 - delta, w), with
+    the bearing moments M_A = (2 mu3 / pi^4) (Omega - phi' - theta_t(0)) and
+    M_B = -(2 mu3 / pi^4) (phi' + theta_t(1)).  The integrals are closed forms of the series
+    (u = u2 = -(1/2) int_0^x v_x0^2 over x, sin(k pi x)); the force is complete to the second
+    order in q (exact in xi), its remainder O(xi q^3, q^4).
+    """
+    N = check_modes(modes)
+    t, q, qd, qdd = ca.SX.sym("t"), ca.SX.sym("q", N), ca.SX.sym("qd", N), ca.SX.sym("qdd", N)
+    pv = ca.SX.sym("p", len(PARAMETERS))
+    p = {k: pv[i] for i, k in enumerate(PARAMETERS)}
+    jet = ca.SX.sym("jet", len(JET))
+    k = {name: jet[i] for i, name in enumerate(JET)}
+    f = _fields(jet, q, p, N)
+    shift = [0] * len(JET)
+    for chain in _CHAINS:
+        for lo, hi in zip(chain[:-1], chain[1:], strict=True):
+            shift[lo] = jet[hi]
+
+    def rate(e):
+        return _rate(e, jet, q, qd)
+
+    def rate2(e):
+        # the second rate: the first's derivative along (jet', q', q'')
+        return ca.jtimes(rate(e), ca.vertcat(jet, q, qd), ca.vertcat(*shift, qd, qdd))
+
+    phid, phidd, alpha, gamma = k["phid"], k["phid1"], k["alpha"], k["gamma"]
+    S, mu3, mu4, om = p["S"], p["mu3"], p["mu4"], p["omega"]
+    n = np.arange(1, N + 1)
+    npi = n * PI
+    alt = (-1.0) ** n
+    K = np.arange(1, 2 * N + 1)
+    U, w, delta, D = f["U"], f["w"], f["delta"], f["D"]
+    # integrals over the rod of the basis x, sin(k pi x) (of u2) and of sin(n pi x) (of v0)
+    int_b = ca.DM(np.concatenate([[0.5], (1.0 - (-1.0) ** K) / (K * PI)]))
+    int_v = ca.dot(ca.DM((1.0 - alt) / npi), q) + w / 2
+    int_zv = f["cq"] + w / 3
+    int_u, int_zu = ca.dot(int_b, U), ca.dot(f["xU"], U)
+    # the moment balance about A (the phi'^2 z v terms of z a_y and v a_x cancel)
+    MA = (2 * mu3 / PI**4) * (om - phid - rate(f["theta0"]))
+    MB = -(2 * mu3 / PI**4) * (phid + rate(f["theta1"]))
+    Mr = (gamma / 2 + phidd / 3 + 2 * phidd * int_zu + rate2(int_zv) + 2 * phid * rate(int_zu)
+          + gamma * int_u - alpha * int_v + phid * ca.dot(q, qd) + 0.5 * phidd * f["qq"] - MA - MB)
+    Pg = -S * (k["Zdd"] + rate2(D)) - k["P"] - 2 * mu4 * (k["Zd"] + rate(D))
+    c = 1 / k["sec"]
+    s = k["T"] * c
+    det = c * (1 - delta) - s * w
+    n1x = (Pg * (1 - delta) + s * Mr) / det
+    n1y = (c * Mr + w * Pg) / det
+    out = []
+    for x in xs:
+        Sx = ca.DM((np.cos(npi * x) - alt) / npi)                                   # int_x^1 sin(n pi z)
+        Bx = ca.DM(np.concatenate([[(1 - x * x) / 2], (np.cos(K * PI * x) - (-1.0) ** K) / (K * PI)]))
+        Iv = ca.dot(Sx, q) + w * (1 - x * x) / 2
+        Iu = ca.dot(Bx, U)
+        Iax = (alpha * (1 - x) - phid**2 * ((1 - x * x) / 2 + Iu) + rate2(Iu) - 2 * phid * rate(Iv)
+               - phidd * Iv)
+        Iay = (gamma * (1 - x) + phidd * ((1 - x * x) / 2 + Iu) + rate2(Iv) + 2 * phid * rate(Iu)
+               - phid**2 * Iv)
+        vx = ca.dot(ca.DM(npi * np.cos(npi * x)), q) + w
+        out.append(ca.sqrt(1 - vx * vx) * (n1x - Iax) + vx * (n1y - Iay))
+    Nx = ca.vertcat(*out)
+    Nf = ca.Function("n", [jet, q, qd, qdd, pv], [Nx])
+    body = Nf(kinematics(t, pv[1], pv[5], offset, force), q, qd, qdd, pv)
+    return ca.Function(f"exact_rod_axial_force_{N}", [t, q, qd, qdd, pv], [body],
+                       ["t", "q", "qd", "qdd", "p"], ["N"])
+
+
+def axial_force(t, states, rates, p, x, modes: int, offset: float = 0.0,
+                force: SliderForce | None = None) -> np.ndarray:
+    """The axial force N(x, t) / (rho A L^2 omega_1t^2), tension positive, on states of the
+    reduced exact rod (:func:`axial_force_function`): ``(len(t), len(x))``.
+
+    Parameters
+    ----------
+    t : (m,) array_like
+        Dimensionless times.
+    states, rates : (m, 2 N) array_like
+        (q, q') and their time derivatives (q', q'').
+    p : array_like
+        The parameter vector of :data:`PARAMETERS`.
+    x : (k,) array_like
+        Positions in [0, 1].
+    modes, offset, force
+        The model's N, pin offset e/L and slider force (dimensionless).
+    """
+    N = check_modes(modes)
+    t = np.atleast_1d(np.asarray(t, float)).ravel()
+    X, R = np.atleast_2d(np.asarray(states, float)), np.atleast_2d(np.asarray(rates, float))
+    if X.shape != (t.size, 2 * N) or R.shape != X.shape:
+        raise ParameterError("states", f"arrays of shapes {X.shape}, {R.shape}", f"({t.size}, {2 * N}) each")
+    xs = tuple(float(v) for v in np.atleast_1d(np.asarray(x, float)).ravel())
+    fun = axial_force_function(N, xs, float(offset), force).map(t.size, "serial")
+    pm = np.repeat(np.asarray(p, float)[:, None], t.size, axis=1)
+    return np.asarray(fun(t[None, :], X[:, :N].T, X[:, N:].T, R[:, N:].T, pm)).T
+
+
+__all__ = ["JET", "MAX_MODES", "PARAMETERS", "axial_force", "axial_force_function", "check_modes",
+           "cos_product", "energies", "equations_function",
            "gram", "kinematics", "poly_cos", "rhs", "sin_cos_product", "sin_sin_product",
            "stage_block_function"]

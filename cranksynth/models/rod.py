@@ -22,11 +22,13 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
+from .._compile import c_name
 from ..errors import ParameterError, check_int
 from ..model import PARAMETERS, Symbols, linear_response, rhs_expression
 from ..model import VARIANTS as PRINTED_FORMS
 from . import exact, galerkin
 from .base import Model, check_in_domain
+from .slider import SliderForce
 
 #: The forms of the rod equation: (4.21) as printed, (4.20) made dimensionless,
 #: the Galerkin projection of the PDE (any number of modes), and the reduced exact
@@ -278,18 +280,45 @@ class ExactRodModel(RodModel):
     """The reduced exact rod (:mod:`cranksynth.models.exact`) as a rod model.
 
     Its axial force is the multiplier of the inextensibility constraint, which the
-    reduced equations eliminate: the model offers none (``axial_force = None``), so
-    :mod:`cranksynth.stress` gives its bending stresses only (docs/exact.md section 5).
+    reduced equations eliminate: :meth:`axial_force` recovers it from the balance of
+    momentum (:func:`~cranksynth.models.exact.axial_force_function`, docs/exact.md
+    section 6), so :mod:`cranksynth.stress` gives bending and axial stresses.
     With one mode the collocation's interval function carries its equations (it compiles
     in seconds and runs twice as fast as the stage-by-stage evaluation at this size);
     :class:`StagedExactRodModel` is the form of more modes.
+
+    Attributes
+    ----------
+    offset : float
+        The pin offset e/L (:mod:`cranksynth.models.slider`), part of the model's graph
+        (not a parameter of the vector): 0 unless built by :func:`exact_rod`.
+    slider_force : SliderForce or None
+        The slider force in units of rho A L^2 omega_1t^2, compiled into the graph.
     """
 
-    axial_force = None
-
-    def __init__(self, variant: str, modes: int = 1) -> None:
+    def __init__(self, variant: str, modes: int = 1, offset: float = 0.0,
+                 slider_force: SliderForce | None = None) -> None:
         super().__init__(variant, modes)
         self.position_states = modes        # x = (q, q'): the rows q' = 1 * q'
+        self.offset = float(offset)
+        self.slider_force = slider_force
+        # the offset and the table are part of the compiled graph: names of their own
+        if self.offset != 0.0:
+            self.name += f"-offset{abs(hash(self.offset)) % 10**8:08d}"
+        if slider_force is not None:
+            self.name += f"-force{abs(hash(slider_force)) % 10**8:08d}"
+
+    def expression(self, t: ca.SX, x: ca.SX, p: ca.SX) -> ca.SX:
+        return exact.rhs(t, x, p, self.modes, self.offset, self.slider_force)
+
+    def axial_force(self, t, states, rates, p, x) -> np.ndarray:
+        """The axial force N(x, t) / (rho A L^2 omega_1t^2), tension positive: (len(t), len(x)),
+        from the states, their rates (q'' from the right-hand side) and the parameter vector
+        (:func:`cranksynth.models.exact.axial_force`; the slider force and the offset included)."""
+        return exact.axial_force(t, states, rates, p, x, self.modes, self.offset, self.slider_force)
+
+    def __reduce__(self):
+        return (exact_rod, (self.modes, self.offset, self.slider_force))
 
 
 #: Modes from which the exact rod evaluates its equations stage by stage
@@ -308,13 +337,14 @@ class StagedExactRodModel(ExactRodModel):
     def stage_block_function(self, columns: tuple[int, ...] | None = None) -> ca.Function:
         """(t, x, p) -> [f | df/dx | df/dp[:, columns] | df/dt]^T, an SX Function."""
         tag = "" if columns is None else "_p" + "_".join(map(str, columns))
-        return exact.stage_block_function(self.modes, columns, f"stage_rod_exact_{self.modes}{tag}")
+        return exact.stage_block_function(self.modes, columns, f"stage_{c_name(self.name)}{tag}",
+                                          self.offset, self.slider_force)
 
     def stage_value_function(self) -> ca.Function:
         """(t, x, p) -> f (n x 1), the right-hand side alone: the continuation's
         Newton-chord corrector evaluates it where the full stage block is not needed."""
         t, x, p = ca.SX.sym("t"), ca.SX.sym("x", self.n), ca.SX.sym("p", self.np)
-        return ca.Function(f"value_rod_exact_{self.modes}", [t, x, p], [exact.rhs(t, x, p, self.modes)])
+        return ca.Function(f"value_{c_name(self.name)}", [t, x, p], [self.expression(t, x, p)])
 
 
 @cache
@@ -323,4 +353,14 @@ def rod(variant: str = "printed", modes: int = 1) -> RodModel:
     and a number of modes (1..12 with "galerkin", 1..8 with "exact", else 1)."""
     if variant != "exact":
         return RodModel(variant, modes)
-    return StagedExactRodModel(variant, modes) if modes >= STAGED_MIN_MODES else ExactRodModel(variant, modes)
+    return exact_rod(modes)
+
+
+@cache
+def exact_rod(modes: int = 1, offset: float = 0.0, slider_force: SliderForce | None = None) -> ExactRodModel:
+    """The shared reduced exact rod of N modes (1..8) with a pin offset e/L and a slider force
+    (dimensionless, units rho A L^2 omega_1t^2), both compiled into its graph; not checked
+    here (:class:`cranksynth.Design` checks them: |offset| < 1 - xi, the force below the
+    Euler load 1/pi^2)."""
+    cls = StagedExactRodModel if check_modes("exact", modes) >= STAGED_MIN_MODES else ExactRodModel
+    return cls("exact", modes, float(offset), slider_force)
