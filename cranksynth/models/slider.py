@@ -222,6 +222,8 @@ class SliderForce:
         table's points and at the zeros of the spline's derivative."""
         sp = self._spline
         cand = np.concatenate([sp.x, sp.derivative().roots(extrapolate=False)])
+        # a constant piece's derivative vanishes identically: its "roots" are NaN
+        cand = cand[np.isfinite(cand)]
         vals = sp(cand)
         k = int(np.argmax(vals))
         return float(vals[k]), math.degrees(float(cand[k]))

@@ -23,6 +23,7 @@ from ..params import (
     DESIGN_FIELDS,
     DESIGN_KEYS,
     DISTRIBUTED,
+    EXACT,
     PHYSICAL_DISTRIBUTED,
     PHYSICAL_FIELDS,
     PHYSICAL_REQUIRED,
@@ -161,23 +162,30 @@ def rod_force(rod: dict, where: str = "rod", variant: str | None = None) -> Slid
         Where the table is, for messages (``rod`` names ``rod.slider_force.pressure``).
     variant : str, optional
         The study's variant: ``"distributed"`` selects the distributed rod as
-        ``model = "distributed"`` does.
+        ``model = "distributed"`` does; ``"exact"`` the reduced exact rod.
 
     Raises
     ------
     ParameterError
-        A malformed table (named by its dotted key), or a table for a rod that is not
-        the distributed one (the force is built only there).
+        A malformed table (named by its dotted key), or a table for a rod that is neither
+        the exact nor the distributed one (the force is built only there).
     """
     if "slider_force" not in rod:
         return None
     name = t.dotted(where, "slider_force")
     force = SliderForce.from_table(rod["slider_force"], name)
-    if rod.get("model") != DISTRIBUTED and variant != DISTRIBUTED:
-        raise ParameterError(name, "a table", f'a table only with model = "{DISTRIBUTED}" in the rod table',
-                             "the slider force is built in the distributed rod, not the "
+    if not has_machine(rod, variant):
+        raise ParameterError(name, "a table", f'a table only with variant = "{EXACT}" or model = '
+                             f'"{DISTRIBUTED}" in the rod table',
+                             "the slider force is built in the exact and the distributed rod, not the "
                              f"{variant or 'default'} single-mode rod")
     return force
+
+
+def has_machine(rod: dict, variant: str | None) -> bool:
+    """Whether an SI rod table with a study's variant is a rod that has the pin offset and
+    the slider force: the exact rod (``variant = "exact"``) or the distributed one."""
+    return rod.get("model") == DISTRIBUTED or variant in (DISTRIBUTED, EXACT)
 
 
 def rod_model(rod: dict, variant: str | None) -> dict:
@@ -187,12 +195,14 @@ def rod_model(rod: dict, variant: str | None) -> dict:
     Raises
     ------
     ParameterError
-        A section key (G, nu, shear_coefficient, J) without the distributed model, named.
+        A section key (G, nu, shear_coefficient, J) without the distributed model, or the
+        offset without the distributed or the exact rod, named.
     """
     if variant == DISTRIBUTED and "model" not in rod:
         rod = {**rod, "model": DISTRIBUTED}
     if "model" not in rod:
-        extra = [k for k in PHYSICAL_DISTRIBUTED if k in rod]
+        # the exact rod has the pin offset too (not the section keys)
+        extra = [k for k in PHYSICAL_DISTRIBUTED if k in rod and not (k == "offset" and variant == EXACT)]
         if extra:
             raise ParameterError(extra[0], rod[extra[0]], f'a key only with model = "{DISTRIBUTED}"',
                                  "it belongs to the distributed rod (its section or the pin offset)")
@@ -862,9 +872,10 @@ def _design_of_rod(rod: dict, where: str, file_variant: str | None, file_modes: 
         raise ParameterError("--modes", modes, f"the modes of {path} ({file_modes}), or no --modes")
     rod = dict(rod)
     force = rod.pop("slider_force", None)
-    if force is not None and "model" not in rod and (variant or file_variant) != DISTRIBUTED:
-        raise ParameterError("slider_force", "a table", f'a table only with model = "{DISTRIBUTED}"',
-                             "the slider force is built in the distributed rod")
+    if force is not None and not has_machine(rod, variant or file_variant):
+        raise ParameterError("slider_force", "a table", f'a table only with variant = "{EXACT}" or model = '
+                             f'"{DISTRIBUTED}"',
+                             "the slider force is built in the exact and the distributed rod")
     try:
         rod = rod_model(rod, variant or file_variant)
         if force is not None:
