@@ -228,6 +228,30 @@ def pair_points(ours: list, theirs: list) -> list:
     return out
 
 
+def modal_family(design, modes: int):
+    """The design's rod with ``modes`` flexural modes, for comparisons of mode counts.
+
+    A distributed design keeps its model, discretized for N modes; a reduced exact rod
+    with a pin offset or a slider force keeps its model too (the Galerkin rods have
+    neither: ``Design`` refuses them there), N = 1..8; every other design is the Galerkin
+    rod of N modes (N = 1 is the single-mode "galerkin" variant), 1..12.
+    """
+    if design.distributed or (design.variant == "exact"
+                              and (design.offset != 0.0 or design.slider_force is not None)):
+        return design.replace(modes=modes)
+    return design.replace(variant="galerkin", modes=modes)
+
+
+def modal_family_max_modes(design) -> int:
+    """The most modes :func:`modal_family` builds for the design (8 for the distributed
+    rod and a loaded exact rod, 12 for the Galerkin rods)."""
+    from .models import continuum, exact, galerkin
+
+    if design.distributed:
+        return continuum.MAX_MODES
+    return exact.MAX_MODES if modal_family(design, 1).variant == "exact" else galerkin.MAX_MODES
+
+
 def modal_convergence(design, omega: tuple[float, float] = (0.3, 5.0),
                       modes: tuple[int, ...] = (1, 2, 3, 4), near: float | None = 2.0) -> ModalConvergence:
     """Every LP/PD/NS and the instability width for N = 1, 2, ... flexural modes.
@@ -238,7 +262,8 @@ def modal_convergence(design, omega: tuple[float, float] = (0.3, 5.0),
         The rod; its modes and variant are replaced by the Galerkin form with
         each N (N = 1 is the single-mode "galerkin" variant).  A distributed
         design keeps its model, discretized for each N (1..8; minutes per N
-        over a wide band, docs/distributed.md section 8.3).
+        over a wide band, docs/distributed.md section 8.3), and so does an exact
+        rod with a pin offset or a slider force (1..8; :func:`modal_family`).
     omega : (float, float)
         Speed range (the second mode sits near Omega = 4: the default reaches 5).
     modes : tuple of int
@@ -271,7 +296,7 @@ def modal_convergence(design, omega: tuple[float, float] = (0.3, 5.0),
     widths: dict[int, InstabilityInterval | None] = {}
     for n in ns:
         # the distributed rod resolves n modes with its own discretization
-        d = design.replace(modes=n) if design.distributed else design.replace(variant="galerkin", modes=n)
+        d = modal_family(design, n)
         branches[n] = frequency_response(d, omega=(lo, hi))
         if not branches[n].complete:
             lo_c, hi_c = branches[n].covered

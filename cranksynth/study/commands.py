@@ -314,9 +314,8 @@ def modal_result(design, scales, omega_range: tuple[float, float], orders=CAMPBE
         crossing with its rpm and whether the design's model includes the
         mode (``modelled``), and the convergence rows.
     """
-    from ..modal import campbell, modal_convergence, natural_frequencies
+    from ..modal import campbell, modal_convergence, modal_family, modal_family_max_modes, natural_frequencies
     from ..models import continuum
-    from ..models.rod import MAX_MODES
 
     lo, hi = (check_omega(w, "omega") for w in omega_range)
     if not lo < hi:
@@ -328,11 +327,10 @@ def modal_result(design, scales, omega_range: tuple[float, float], orders=CAMPBE
         for m in convergence:
             check_int("convergence", m, 1, continuum.MAX_MODES)
     # the distributed rod shows its own modes by default (one more is another discretization)
-    top = continuum.MAX_MODES if dist else MAX_MODES
-    shown = (n_model if dist else min(n_model + 1, MAX_MODES)) if modes_shown is None else check_int(
+    top = modal_family_max_modes(design)
+    shown = (n_model if dist else min(n_model + 1, top)) if modes_shown is None else check_int(
         "modes_shown", modes_shown, n_model, top)
-    seen = design if shown == n_model else (design.replace(modes=shown) if dist
-                                            else design.replace(variant="galerkin", modes=shown))
+    seen = design if shown == n_model else modal_family(design, shown)
     # the distributed rod's Campbell lines are its transverse (flexural) modes; the axial
     # frequencies are listed beside them
     kind = "transverse" if dist else "all"
