@@ -341,5 +341,6 @@ def test_exact_rod_with_force_and_offset_is_the_distributed_rods_eta_to_zero_lim
     assert np.all(err < AXIAL_TOLERANCE), err
 
 
-#: The axial force's tolerance against the distributed rod's limit, of its largest |N|.
-AXIAL_TOLERANCE = 0.01
+#: The axial force's tolerance against the distributed rod's limit, of its largest |N|: measured
+#: 2.2e-4 at the pins, 3.8e-5 at mid-span (docs/exact.md section 6).
+AXIAL_TOLERANCE = 1e-3

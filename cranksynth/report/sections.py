@@ -913,12 +913,21 @@ def _modal_convergence(r: Renderer, si: bool) -> str:
     ns = [str(n) for n in r.get("modal.convergence.modes") or []]
     if not ns:
         return ""
-    out = [f"<h3>Modal convergence: {' and '.join(ns)} Galerkin modes</h3>",
-           "<p>Each special point of the frequency response with "
-           + " and ".join(f"N = {n}" for n in ns) + " modes of the Galerkin rod over the same range"
-           + ("" if r.get("modal.variant") == "galerkin" else
-              f" (N = 1 is the Galerkin single-mode equation, beside the {r.text('modal.variant')} form "
-              "the other sections use; docs/model.md)") + ".</p>"]
+    fam = r.get("modal.convergence.model") or "galerkin"
+    if fam == "galerkin":
+        out = [f"<h3>Modal convergence: {' and '.join(ns)} Galerkin modes</h3>",
+               "<p>Each special point of the frequency response with "
+               + " and ".join(f"N = {n}" for n in ns) + " modes of the Galerkin rod over the same range"
+               + ("" if r.get("modal.variant") == "galerkin" else
+                  f" (N = 1 is the Galerkin single-mode equation, beside the {r.text('modal.variant')} form "
+                  "the other sections use; docs/model.md)") + ".</p>"]
+    else:
+        # a loaded exact rod against itself with more modes (the Galerkin rods carry no load)
+        out = [f"<h3>Modal convergence: {' and '.join(ns)} modes</h3>",
+               "<p>Each special point of the frequency response with "
+               + " and ".join(f"N = {n}" for n in ns)
+               + f" modes of the study's {r.text('modal.convergence.model')} rod over the same range "
+               "(its pin offset and slider force included).</p>"]
     rows = []
     for i, _ in enumerate(r.get("modal.convergence.rows") or []):
         k = f"modal.convergence.rows.{i}"

@@ -359,7 +359,7 @@ def modal_result(design, scales, omega_range: tuple[float, float], orders=CAMPBE
         # a width with an end beyond the search range is a lower bound (its status says "bound")
         width_rpm = {str(m): (None if iv is None else units.rpm_width(iv.width))
                      for m, iv in conv.widths.items()}
-        data["convergence"] = {**conv.as_dict(), "model": "distributed" if dist else "galerkin",
+        data["convergence"] = {**conv.as_dict(), "model": modal_family(design, 1).variant,
                                "rows": [{**row, "rpm": {n: units.rpm(w) for n, w in row["omega"].items()}}
                                         for row in conv.rows],
                                "new_points": _new_points(conv), "width_rpm": width_rpm}
