@@ -344,3 +344,46 @@ def test_exact_rod_with_force_and_offset_is_the_distributed_rods_eta_to_zero_lim
 #: The axial force's tolerance against the distributed rod's limit, of its largest |N|: measured
 #: 2.2e-4 at the pins, 3.8e-5 at mid-span (docs/exact.md section 6).
 AXIAL_TOLERANCE = 1e-3
+
+
+@pytest.mark.slow
+def test_report_of_an_exact_compressor_rod_gives_buckling_ratio_and_crank_angles_of_peak_stress():
+    """examples/compressor_gas_rod.toml with the exact rod (variant = "exact" instead of the
+    distributed model) through the report's design, operating and verdict sections: the
+    buckling load is the Euler load, the buckling ratio and every peak's crank angle those of
+    peak_stress at the operating speed, and the largest compression lies between the gas force
+    less the rigid bodies' largest pull and the gas force over cos(phi) (a physical bound)."""
+    from pathlib import Path
+
+    from cranksynth.study import load_study_file, runner, serialize, study_spec
+    from cranksynth.study.spec import design_of, study_problem
+
+    raw, _ = load_study_file(str(Path(__file__).parent.parent / "examples" / "compressor_gas_rod.toml"))
+    rod_si = {k: v for k, v in raw["rod"].items() if k != "model"}
+    spec = study_spec({**raw, "rod": rod_si, "variant": "exact", "optimization": False,
+                       "response": {"omega": [0.25, 0.28]}, "harmonics": {"omega": [0.25, 0.28, 3]}})
+    design, scales = design_of(spec)
+    assert design.variant == "exact" and design.slider_force is not None
+    run = runner.StudyRun(spec=spec, design=design, scales=scales, units=serialize.Units(scales), lo=0.25,
+                          hi=0.28, near=float(spec["instability"]["near"]),
+                          problem=study_problem(spec, design),
+                          data={"notes": [], "title": "", "description": ""}, objects={"design": design},
+                          start=design)
+    run.bar = runner._Steps([], False)
+    for section in (runner.section_design, runner.section_operating, runner.section_verdict):
+        section(run)
+    st_data = run.data["operating"]["stress"]
+    assert run.data["verdict"]["stress"] == st_data
+    w = scales.omega_from_rpm(2400.0)
+    st = cs.peak_stress(cs.periodic_orbit(design, w), scales)
+    assert st_data["buckling_load"] == pytest.approx(scales.euler_load, rel=1e-12)
+    assert st_data["buckling_ratio"] == pytest.approx(st.compression_force / scales.euler_load, rel=1e-9)
+    for peak in ("bending", "combined", "compression"):
+        assert st_data[f"{peak}_crank_deg"] == pytest.approx(st.crank_angle_deg(getattr(st, f"{peak}_t")),
+                                                             abs=1e-9), peak
+    w_si = 2400.0 * 2 * math.pi / 60
+    masses = rod_si["m_slider"] + rod_si["rho"] * rod_si["A"] * rod_si["L"]
+    pull = masses * rod_si["r"] * w_si**2 * (1 + design.xi)
+    gas = st_data["gas_force_max"]
+    assert gas - pull < st.compression_force < gas / math.sqrt(1 - design.xi**2)
+    assert st_data["axial_compression_mpa"] > 0 and st_data["combined_mpa"] > st_data["bending_mpa"]
