@@ -353,25 +353,15 @@ def test_report_of_an_exact_compressor_rod_gives_buckling_ratio_and_crank_angles
     buckling load is the Euler load, the buckling ratio and every peak's crank angle those of
     peak_stress at the operating speed, and the largest compression lies between the gas force
     less the rigid bodies' largest pull and the gas force over cos(phi) (a physical bound)."""
-    from pathlib import Path
+    from test_slider_report import EXAMPLE, operating_sections
 
-    from cranksynth.study import load_study_file, runner, serialize, study_spec
-    from cranksynth.study.spec import design_of, study_problem
+    from cranksynth.study import load_study_file
 
-    raw, _ = load_study_file(str(Path(__file__).parent.parent / "examples" / "compressor_gas_rod.toml"))
+    raw, _ = load_study_file(str(EXAMPLE))
     rod_si = {k: v for k, v in raw["rod"].items() if k != "model"}
-    spec = study_spec({**raw, "rod": rod_si, "variant": "exact", "optimization": False,
-                       "response": {"omega": [0.25, 0.28]}, "harmonics": {"omega": [0.25, 0.28, 3]}})
-    design, scales = design_of(spec)
+    run = operating_sections({**raw, "rod": rod_si, "variant": "exact"})
+    design, scales = run.design, run.scales
     assert design.variant == "exact" and design.slider_force is not None
-    run = runner.StudyRun(spec=spec, design=design, scales=scales, units=serialize.Units(scales), lo=0.25,
-                          hi=0.28, near=float(spec["instability"]["near"]),
-                          problem=study_problem(spec, design),
-                          data={"notes": [], "title": "", "description": ""}, objects={"design": design},
-                          start=design)
-    run.bar = runner._Steps([], False)
-    for section in (runner.section_design, runner.section_operating, runner.section_verdict):
-        section(run)
     st_data = run.data["operating"]["stress"]
     assert run.data["verdict"]["stress"] == st_data
     w = scales.omega_from_rpm(2400.0)

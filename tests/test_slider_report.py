@@ -157,6 +157,12 @@ def operating_run():
     """The example's study run through its design, operating and verdict sections (no response:
     the verdict's margins are then empty, its stress numbers are the operating section's)."""
     raw, _ = load_study_file(str(EXAMPLE))
+    return operating_sections(raw)
+
+
+def operating_sections(raw: dict) -> runner.StudyRun:
+    """A study file's content run through its design, operating and verdict sections over the
+    band Omega 0.25..0.28 (the example's operating speed), without an optimization."""
     spec = study_spec({**raw, "optimization": False, "response": {"omega": [0.25, 0.28]},
                        "harmonics": {"omega": [0.25, 0.28, 3]}})
     design, scales = design_of(spec)
