@@ -377,3 +377,6 @@ def test_report_of_an_exact_compressor_rod_gives_buckling_ratio_and_crank_angles
     gas = st_data["gas_force_max"]
     assert gas - pull < st.compression_force < gas / math.sqrt(1 - design.xi**2)
     assert st_data["axial_compression_mpa"] > 0 and st_data["combined_mpa"] > st_data["bending_mpa"]
+    assert "offset" not in run.data["design"]["dimensionless"]           # the example has none
+    off = operating_sections({**raw, "rod": {**rod_si, "offset": 0.002}, "variant": "exact"})
+    assert off.data["design"]["dimensionless"]["offset"] == pytest.approx(0.008, rel=1e-12)

@@ -384,7 +384,9 @@ def section_design(run: StudyRun) -> None:
     """The design analysed, in both unit systems, with its plausibility as hardware."""
     design, scales, units = run.design, run.scales, run.units
     rod = _si_rod(run, design)
-    dd = {"dimensionless": {k: ser.finite(getattr(design, k)) for k in design.fields},
+    # the exact rod's offset is part of its model, not of its parameter vector (design.fields)
+    shown = design.fields + (("offset",) if design.variant == "exact" and design.offset else ())
+    dd = {"dimensionless": {k: ser.finite(getattr(design, k)) for k in shown},
           "variant": design.variant, "si": si_data(rod), "scales": None, "subject": run.subject,
           "hardware": vd.hardware_flags(rod, design), "validity": run.validity}
     if scales is not None:
