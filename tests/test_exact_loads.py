@@ -342,7 +342,7 @@ def test_exact_rod_with_force_and_offset_is_the_distributed_rods_eta_to_zero_lim
 
 
 #: The axial force's tolerance against the distributed rod's limit, of its largest |N|: measured
-#: 2.2e-4 at the pins, 3.8e-5 at mid-span (docs/exact.md section 6).
+#: 2.3e-4 at the pins, 2.9e-5 at mid-span (docs/exact.md section 6).
 AXIAL_TOLERANCE = 1e-3
 
 

@@ -588,9 +588,11 @@ def axial_force_function(modes: int, xs: tuple[float, ...], offset: float = 0.0,
     n(1) . g = -S (Z'' + D'') - P - 2 mu4 (Z' + D'), and the balance of moments about the
     crank pin A, r_B x n(1) = int (z + u, v) x a dz - M_A - M_B, r_B = (1 - delta, w), with
     the bearing moments M_A = (2 mu3 / pi^4) (Omega - phi' - theta_t(0)) and
-    M_B = -(2 mu3 / pi^4) (phi' + theta_t(1)).  The integrals are closed forms of the series
-    (u = u2 = -(1/2) int_0^x v_x0^2 over x, sin(k pi x)); the force is complete to the second
-    order in q (exact in xi), its remainder O(xi q^3, q^4).
+    M_B = -(2 mu3 / pi^4) (phi' + theta_t(1)).  The integrals are closed forms of the series:
+    u = u2 + u3 + u4 (the model's foreshortening field to O(q^4), u3 = -w v0 - w^2 x / 2) and
+    v = v0 + w x over x, sin(k pi x), k <= 4 N, every product integrated with the Gram matrix
+    (:func:`gram`), so the balance adds no truncation of its own to the model's fields (exact
+    in xi; the fields' remainder is O(q^6) in u).
     """
     N = check_modes(modes)
     t, q, qd, qdd = ca.SX.sym("t"), ca.SX.sym("q", N), ca.SX.sym("qd", N), ca.SX.sym("qdd", N)
@@ -613,37 +615,47 @@ def axial_force_function(modes: int, xs: tuple[float, ...], offset: float = 0.0,
 
     phid, phidd, alpha, gamma = k["phid"], k["phid1"], k["alpha"], k["gamma"]
     S, mu3, mu4, om = p["S"], p["mu3"], p["mu4"], p["omega"]
-    n = np.arange(1, N + 1)
-    npi = n * PI
-    alt = (-1.0) ** n
-    K = np.arange(1, 2 * N + 1)
-    U, w, delta, D = f["U"], f["w"], f["delta"], f["D"]
-    # integrals over the rod of the basis x, sin(k pi x) (of u2) and of sin(n pi x) (of v0)
-    int_b = ca.DM(np.concatenate([[0.5], (1.0 - (-1.0) ** K) / (K * PI)]))
-    int_v = ca.dot(ca.DM((1.0 - alt) / npi), q) + w / 2
-    int_zv = f["cq"] + w / 3
-    int_u, int_zu = ca.dot(int_b, U), ca.dot(f["xU"], U)
-    # the moment balance about A (the phi'^2 z v terms of z a_y and v a_x cancel)
+    w, delta, D = f["w"], f["delta"], f["D"]
+    # u and v over one basis x, sin(k pi x), k = 1..4N: u = u2 + u3 + u4 with u3 = -w v0 - w^2 x / 2
+    # (the cross and square terms of (v_x0 + w)^2 / 2), v = w x + v0
+    K = np.arange(1, 4 * N + 1)
+    nb = 4 * N + 1
+    u = f["U4"] + ca.vertcat(f["U"], ca.SX.zeros(nb - 2 * N - 1, 1))
+    u = u + ca.vertcat(-w * w / 2, -w * q, ca.SX.zeros(nb - N - 1, 1))
+    v = ca.vertcat(w, q, ca.SX.zeros(nb - N - 1, 1))
+    ut, utt, vt, vtt = rate(u), rate2(u), rate(v), rate2(v)
+    G = ca.sparsify(ca.DM(gram(4 * N)[1:, 1:]))                                # int b_i b_j
+    int_b = ca.DM(gram(4 * N)[0, 1:])                                          # int b_j
+    int_zb = ca.DM(gram(4 * N)[1, 1:])                                         # int x b_j
+
+    def inner(a, b):
+        return ca.dot(a, ca.mtimes(G, b))
+
+    # the balance of moments about A: int (z + u, v) x a dz, term by term (the phi'^2 (z + u) v
+    # terms of (z + u) a_y and v a_x cancel)
     MA = (2 * mu3 / PI**4) * (om - phid - rate(f["theta0"]))
     MB = -(2 * mu3 / PI**4) * (phid + rate(f["theta1"]))
-    Mr = (gamma / 2 + phidd / 3 + 2 * phidd * int_zu + rate2(int_zv) + 2 * phid * rate(int_zu)
-          + gamma * int_u - alpha * int_v + phid * ca.dot(q, qd) + 0.5 * phidd * f["qq"] - MA - MB)
+    Mr = (gamma * (0.5 + ca.dot(int_b, u))
+          + phidd * (1 / 3 + 2 * ca.dot(int_zb, u) + inner(u, u) + inner(v, v))
+          + ca.dot(int_zb, vtt) + inner(u, vtt) - inner(v, utt)
+          + 2 * phid * (ca.dot(int_zb, ut) + inner(u, ut) + inner(v, vt))
+          - alpha * ca.dot(int_b, v) - MA - MB)
     Pg = -S * (k["Zdd"] + rate2(D)) - k["P"] - 2 * mu4 * (k["Zd"] + rate(D))
     c = 1 / k["sec"]
     s = k["T"] * c
     det = c * (1 - delta) - s * w
     n1x = (Pg * (1 - delta) + s * Mr) / det
     n1y = (c * Mr + w * Pg) / det
+    n = np.arange(1, N + 1)
+    npi = n * PI
     out = []
     for x in xs:
-        Sx = ca.DM((np.cos(npi * x) - alt) / npi)                                   # int_x^1 sin(n pi z)
+        # int_x^1 b_j
         Bx = ca.DM(np.concatenate([[(1 - x * x) / 2], (np.cos(K * PI * x) - (-1.0) ** K) / (K * PI)]))
-        Iv = ca.dot(Sx, q) + w * (1 - x * x) / 2
-        Iu = ca.dot(Bx, U)
-        Iax = (alpha * (1 - x) - phid**2 * ((1 - x * x) / 2 + Iu) + rate2(Iu) - 2 * phid * rate(Iv)
-               - phidd * Iv)
-        Iay = (gamma * (1 - x) + phidd * ((1 - x * x) / 2 + Iu) + rate2(Iv) + 2 * phid * rate(Iu)
-               - phid**2 * Iv)
+        Iu, Iut, Iutt = ca.dot(Bx, u), ca.dot(Bx, ut), ca.dot(Bx, utt)
+        Iv, Ivt, Ivtt = ca.dot(Bx, v), ca.dot(Bx, vt), ca.dot(Bx, vtt)
+        Iax = alpha * (1 - x) - phid**2 * ((1 - x * x) / 2 + Iu) + Iutt - 2 * phid * Ivt - phidd * Iv
+        Iay = gamma * (1 - x) + phidd * ((1 - x * x) / 2 + Iu) + Ivtt + 2 * phid * Iut - phid**2 * Iv
         vx = ca.dot(ca.DM(npi * np.cos(npi * x)), q) + w
         out.append(ca.sqrt(1 - vx * vx) * (n1x - Iax) + vx * (n1y - Iay))
     Nx = ca.vertcat(*out)
