@@ -342,12 +342,17 @@ def _cmd_orbit(args: argparse.Namespace) -> int:
         print(f"periodic orbit at Omega={omega:.8g} (k={orb.k}, period {orb.period:.8g}): "
               f"max|v| = {orb.amplitude:.8e}, {'stable' if orb.stable else 'UNSTABLE'}")
         print("  multipliers: " + _mult_list(orb.multipliers))
-        print("  harmonics 2|c_n|: " + ", ".join(f"n={n}: {a:.4e}" for n, a in enumerate(amps) if n))
+        # harmonic n of Omega / k is the crank order n / k
+        order = "" if orb.k == 1 else f" (crank order n/{orb.k})"
+        print(f"  harmonics 2|c_n| of Omega/{orb.k}{order}: " if orb.k > 1 else "  harmonics 2|c_n|: ",
+              end="")
+        print(", ".join(f"n={n}: {a:.4e}" for n, a in enumerate(amps) if n))
         print(f"  Newton: {orb.iterations} iterations, residual {orb.residuals[-1]:.1e}; "
               f"mesh ntst={orb.ntst}, ncol={orb.ncol}")
         print("\n".join(_orbit_si_lines(data)))
         if data["period_one_repeated"]:
-            print(f"  note: this is the period-1 orbit traversed {orb.k} times; period-doubled "
+            print(f"  note: this is the period-{orb.model.forcing_revolutions} orbit traversed "
+                  f"{orb.k // orb.model.forcing_revolutions} times; period-doubled "
                   "orbits are found by `cranksynth response --pd-branches`")
     return 0
 
@@ -399,8 +404,9 @@ def _orbit_si_lines(data: dict) -> list[str]:
 def _register_orbit(p: argparse.ArgumentParser) -> None:
     add_design_flags(p)
     add_omega_flags(p, nargs=1)
-    p.add_argument("--k", type=int, default=1,
-                   help="period multiple: solve for period k 2 pi/Omega [1]")
+    p.add_argument("--k", type=int, default=None,
+                   help="period multiple: solve for period k 2 pi/Omega [1; 2 with a four-stroke, "
+                        "720 deg slider force]")
     add_output_flags(p)
 
 

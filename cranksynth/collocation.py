@@ -1844,7 +1844,9 @@ def _simulation_guess(system: System, cfg, omega: float, periods: int = 60):
     p = np.asarray(cfg.vector(omega), float)
     g = model.guess(p, omega, np.zeros(1))
     x = np.zeros(system.n) if g is None else np.asarray(g[0][0], float)
-    Pf = 2 * math.pi / omega
+    # the forcing's own period (two revolutions for a four-stroke slider force), so that
+    # the simulation ends at a time where the orbit's phase starts
+    Pf = 2 * math.pi * model.forcing_revolutions / omega
     mu = getattr(cfg, "mu2", None)
     # Enough forcing periods for transients to decay by ~exp(-12) at rate mu2:
     # Newton then converges from there in a few iterations.
@@ -2152,9 +2154,39 @@ def build_orbit(system: System, cfg, omega: float, x: np.ndarray, K: np.ndarray,
 MODEL_START_DAMPING = 0.05
 
 
+def orbit_multiple(model: Model, k: int | None) -> int:
+    """The period multiple of an orbit of ``model``: ``k`` checked, or the model's own.
+
+    The forced period of a model is ``model.forcing_revolutions`` crank revolutions
+    (2 for a rod with a four-stroke, 720 deg, slider force), and an orbit's period
+    ``k 2 pi / omega`` must hold a whole number of them.
+
+    Parameters
+    ----------
+    model : Model
+    k : int or None
+        Period multiple 1..64, a multiple of ``model.forcing_revolutions``; None: that
+        number itself (the ordinary response).
+
+    Raises
+    ------
+    ParameterError
+        Naming ``k``: out of 1..64, or not a multiple of the forcing's revolutions.
+    """
+    base = int(model.forcing_revolutions)
+    if k is None:
+        return base
+    k = check_int("k", k, 1, MAX_K)
+    if k % base:
+        raise ParameterError("k", k, f"a multiple of {base} up to {MAX_K}",
+                             f"the forcing (a four-stroke slider force) repeats every {base} crank "
+                             "revolutions: an orbit spans whole forcing periods")
+    return k
+
+
 @single_threaded
 def periodic_orbit(design, omega: float, guess: PeriodicOrbit | None = None,
-                   options: CollocationOptions | None = None, k: int = 1) -> PeriodicOrbit:
+                   options: CollocationOptions | None = None, k: int | None = None) -> PeriodicOrbit:
     """The periodic steady state of a forced model at frequency ``omega``.
 
     Parameters
@@ -2172,11 +2204,14 @@ def periodic_orbit(design, omega: float, guess: PeriodicOrbit | None = None,
         speeds below and above, and last from the last period of a long
         simulation.
     options : CollocationOptions, optional
-    k : int, default 1
+    k : int, optional
         Period multiple 1..64: solve for an orbit of period ``k 2 pi / Omega``
         (k = 2 for period-doubled responses).  A period-k solve from the
         linear guess converges to the period-1 orbit; start period-doubled
-        branches from :func:`cranksynth.period_doubled_branch`.
+        branches from :func:`cranksynth.period_doubled_branch`.  Default: the
+        model's ``forcing_revolutions`` (1; 2 for a rod with a four-stroke,
+        720 deg, slider force, whose response repeats every two revolutions),
+        and a given k must be a multiple of it (:func:`orbit_multiple`).
 
     Returns
     -------
@@ -2202,7 +2237,7 @@ def periodic_orbit(design, omega: float, guess: PeriodicOrbit | None = None,
     check_system(design, "design")
     # the model's own domain bounds the speed (the rod's: rod.OMEGA_MAX)
     omega = design.model.check_value("omega", check_omega(omega))
-    k = check_int("k", k, 1, MAX_K)
+    k = orbit_multiple(design.model, k)
     opts = options or CollocationOptions()
     if not isinstance(opts, CollocationOptions):
         raise ParameterError("options", type(opts).__name__, "a CollocationOptions")

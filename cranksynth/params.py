@@ -219,10 +219,6 @@ class Design:
             object.__setattr__(self, "slider_force", f)
         if not isinstance(f, SliderForce):
             raise ParameterError("slider_force", type(f).__name__, "a SliderForce or None")
-        if f.revolutions != 1:
-            raise ParameterError("slider_force", f"a {360 * f.revolutions}-deg table",
-                                 "a table over one revolution (0..360 deg) in the distributed rod",
-                                 "a four-stroke force needs orbits of two revolutions, not built yet")
         critical = _buckling_load(self.eta, self.alpha2)
         peak = f.largest()[0]
         if peak >= critical:

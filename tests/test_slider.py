@@ -143,9 +143,9 @@ def test_slider_force_spline_is_periodic_c2_and_its_casadi_form_equals_scipys():
 def test_slider_force_refused_where_not_built_and_when_it_buckles_the_rod():
     with pytest.raises(ParameterError, match="slider_force.*distributed rod"):
         cs.Design(S=0.5, xi=0.03, mu2=0.02, slider_force=_table())
+    # a four-stroke table is the rod's: its orbits span two revolutions (tests/test_slider_cycle.py)
     four = SliderForce((0.0, 180.0, 360.0, 540.0, 720.0), (0.0, 0.01, 0.0, 0.0, 0.0))
-    with pytest.raises(ParameterError, match="slider_force.*one revolution"):
-        cs.Design(**GOLDEN_DESIGN, slider_force=four)
+    assert cs.Design(**GOLDEN_DESIGN, slider_force=four).model.forcing_revolutions == 2
     # Engesser's load of the shear-flexible rod: 1 / (pi^2 (1 + pi^2 alpha2 eta^2)) = 0.101287...
     critical = 1 / (math.pi**2 * (1 + math.pi**2 * 3.06 * 0.01**2))
     ok = SliderForce((0.0, 120.0, 240.0, 360.0), (0.0, 0.999 * critical, 0.0, 0.0))

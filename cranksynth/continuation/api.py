@@ -23,6 +23,7 @@ from ..collocation import (
     guess_from_orbit,
     has_values,
     intervals_for,
+    orbit_multiple,
     orbit_amplitude,
     periodic_orbit,
 )
@@ -230,7 +231,7 @@ class _Remesher:
 
 @single_threaded
 def frequency_response(design, omega: tuple[float, float] = (0.3, 3.0),
-                       options: ContinuationOptions | None = None, k: int = 1,
+                       options: ContinuationOptions | None = None, k: int | None = None,
                        start: PeriodicOrbit | None = None, progress=None) -> Branch:
     """Continue the periodic response in Omega over ``omega = (lo, hi)``.
 
@@ -249,8 +250,10 @@ def frequency_response(design, omega: tuple[float, float] = (0.3, 3.0),
     omega : (float, float)
         Range 0 < lo < hi.
     options : ContinuationOptions, optional
-    k : int
-        Period multiple 1..64 (1: the ordinary response).
+    k : int, optional
+        Period multiple 1..64; default the model's ``forcing_revolutions`` (the
+        ordinary response: 1, or 2 for a rod with a four-stroke slider force),
+        a given k a multiple of it (:func:`cranksynth.collocation.orbit_multiple`).
     start : PeriodicOrbit, optional
         Start orbit (its omega is the start; the range is still [lo, hi]), at
         an Omega inside [lo, hi] (ParameterError otherwise).
@@ -274,7 +277,7 @@ def frequency_response(design, omega: tuple[float, float] = (0.3, 3.0),
     lo, hi = check_range("omega", omega, lower=0.0)
     check_omega(lo, "omega")
     design.model.check_value("omega", hi)           # the model's speed bound (the rod's: 1000)
-    k = check_int("k", k, 1, 64)
+    k = orbit_multiple(design.model, k)
     opts = _options(options)
     adapt = _adapts(design, opts)
     remesh = _Remesher(design, opts, k) if adapt else None
@@ -318,7 +321,7 @@ def frequency_response(design, omega: tuple[float, float] = (0.3, 3.0),
 @single_threaded
 def continuation(design, parameter: str, range: tuple[float, float], omega: float,
                  start: PeriodicOrbit | None = None, direction: float = 1.0,
-                 options: ContinuationOptions | None = None, k: int = 1, progress=None) -> Branch:
+                 options: ContinuationOptions | None = None, k: int | None = None, progress=None) -> Branch:
     """Continue the periodic response in one parameter at fixed Omega.
 
     The branch is followed from the start over the whole ``range``: first in
@@ -341,6 +344,8 @@ def continuation(design, parameter: str, range: tuple[float, float], omega: floa
         ``parameter`` inside ``range`` (ParameterError otherwise).
     direction : float
         +1 to start towards ``hi``, -1 towards ``lo``.
+    k : int, optional
+        Period multiple, as for :func:`frequency_response`.
 
     Returns
     -------
@@ -359,7 +364,7 @@ def continuation(design, parameter: str, range: tuple[float, float], omega: floa
     if not lo <= val <= hi:
         raise ParameterError(parameter, val, f"[{lo}, {hi}] (the continuation range)")
     omega = check_omega(omega)
-    k = check_int("k", k, 1, 64)
+    k = orbit_multiple(model, k)
     direction = float(np.sign(check_finite("direction", direction)) or 1.0)
     opts = _options(options)
     # the mesh both ends of the range ask for (the length ratio's refinement, the modes' rates)

@@ -111,7 +111,8 @@ def solve_nlp(problem: DesignProblem, collocation: CollocationOptions | None = N
         w0 += [orb0.mesh_x[:-1].T.ravel(order="F"), orb0.stages.reshape(N, -1).T.ravel(order="F")]
         p = ca.vertcat(*pd, om)
         F = _residual(model, m).map(N, "serial")
-        R = F(X, Kv, orb0.mesh_tau[None, :], orb0.mesh_h[None, :], ca.repmat(p, 1, N), 1)
+        # the orbit's period multiple (2 for a four-stroke slider force)
+        R = F(X, Kv, orb0.mesh_tau[None, :], orb0.mesh_h[None, :], ca.repmat(p, 1, N), orb0.k)
         _, _, b = model_tableau(model, m)
         Bm = np.kron(b[None, :], np.eye(nx))
         Xn = ca.horzcat(X[:, 1:], X[:, :1])
@@ -119,7 +120,8 @@ def solve_nlp(problem: DesignProblem, collocation: CollocationOptions | None = N
         g_list += [ca.vec(R), ca.vec(C)]
         for n in {t.order for _, t in harm if float(t.omega) == om} | \
                 {c.order for c in lims if float(c.omega) == om}:
-            alpha, beta = se.harmonic_weights(orb0.mesh_tau, orb0.mesh_h, m, int(n),
+            # crank order n is harmonic n k of the orbit's base frequency Omega / k
+            alpha, beta = se.harmonic_weights(orb0.mesh_tau, orb0.mesh_h, m, int(n) * orb0.k,
                                               collocation_scheme(model))
             v0 = ca.mtimes(ca.DM(w_out[None, :]), X)             # (1, N): the primary output
             # (m, N): the output's component of the stages

@@ -221,13 +221,15 @@ class SuperharmonicAmplitude(Term):
             # a resonance peak between the samples joins them, so the band
             # limit holds over the band, not only at the samples
             k = int(self.order)
-            peak = _band_peak(cache, self.omega, lambda o: se.harmonic_gradient(o, k), k, self.samples)
+            peak = _band_peak(cache, self.omega, lambda o: se.harmonic_gradient(o, k * o.k), k, self.samples)
             if peak is not None:
                 orbits.append(peak)
                 info["omega_peak"] = peak.omega
         vals, grads, labels = [], [], []
         for orb in orbits:
-            a, g = se.harmonic_gradient(orb, int(self.order))
+            # the crank order's index among the harmonics of the orbit's base frequency
+            # Omega / k (k = 2 for a four-stroke slider force)
+            a, g = se.harmonic_gradient(orb, int(self.order) * orb.k)
             vals.append(a)
             grads.append(_design_grad(g))
             labels.append(f"h{self.order}@{orb.omega:.6g}")

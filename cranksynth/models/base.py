@@ -81,6 +81,13 @@ class Model:
         is checked for periodicity with its period, since the collocation
         closes x(0) = x(P) for any right-hand side and an orbit of a system
         that is not periodic would not repeat.
+    forcing_revolutions : int
+        Crank revolutions over which the right-hand side repeats: its forced
+        period is ``forcing_revolutions 2 pi / omega``.  1 (the default) for
+        every model but a rod with a four-stroke slider force (a 720 deg
+        table: 2).  Periodic orbits have a period multiple ``k`` that is a
+        multiple of it (:func:`cranksynth.collocation.orbit_multiple`), so
+        the default orbit of such a rod spans two revolutions.
     mesh_resolves_modes : bool
         Whether the automatic collocation mesh is refined until the
         multipliers of every mode of the linearization about x = 0 are
@@ -137,6 +144,7 @@ class Model:
     collocation_scheme: str = "gauss"
     output_bound: float = math.inf
     periodic_forcing: bool = False
+    forcing_revolutions: int = 1
     position_states: int = 0
     mesh_resolves_modes: bool = True
     cold_homotopy: tuple[tuple[str, float], ...] = ()

@@ -173,12 +173,9 @@ class DistributedRodModel(Model):
         self.disc = disc
         self.modes = disc.modes
         self.shear_damping = bool(shear_damping)
-        if slider_force is not None and slider_force.revolutions != 1:
-            raise ParameterError("slider_force", f"a {360 * slider_force.revolutions}-deg table",
-                                 "a table over one revolution (0..360 deg)",
-                                 "a four-stroke force needs orbits of two revolutions, not built "
-                                 "in the distributed rod")
         self.slider_force = slider_force
+        # a four-stroke (720 deg) table repeats every two revolutions: so do the orbits
+        self.forcing_revolutions = 1 if slider_force is None else slider_force.revolutions
         shipped = shipped_discretization(disc.modes)
         tag = "" if disc == shipped else f"-p{disc.degree}a{disc.axial_degree}q{disc.quadrature}"
         if slider_force is not None:

@@ -217,6 +217,26 @@ class SliderForce:
             out = piece if i == knots.size - 2 else ca.if_else(th < knots[i + 1], piece, out)
         return out
 
+    def mean(self) -> float:
+        """The cycle mean of the spline, (1/Theta) int_0^Theta F dtheta over its period Theta
+        (360 or 720 deg): the exact integral of the cubics."""
+        sp = self._spline
+        return float(sp.integrate(sp.x[0], sp.x[-1]) / (sp.x[-1] - sp.x[0]))
+
+    def angle_of(self, value: float) -> float:
+        """A crank angle [rad] in the table's period where the spline equals ``value``
+        (the first root; ParameterError naming ``force`` when it never does)."""
+        sp = self._spline
+        roots = sp.solve(float(value), extrapolate=False)
+        if roots.size == 0:
+            # a table point where the spline meets the value exactly is a root too
+            at = np.flatnonzero(sp.c[-1] == float(value))
+            if at.size == 0:
+                lo, hi = float(np.min(self.force)), float(np.max(self.force))
+                raise ParameterError("force", value, f"a value the table takes ({lo:g} .. {hi:g})")
+            return float(sp.x[at[0]])
+        return float(roots[0])
+
     def largest(self) -> tuple[float, float]:
         """(largest force of the spline, its crank angle [deg]): the largest value at the
         table's points and at the zeros of the spline's derivative."""

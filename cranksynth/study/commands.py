@@ -26,7 +26,7 @@ from .spec import tongue_bounds
 ORBIT_MESH_RTOL = 1e-6
 
 
-def orbit_result(design, scales, omega: float, k: int = 1) -> tuple[object, dict]:
+def orbit_result(design, scales, omega: float, k: int | None = None) -> tuple[object, dict]:
     """The periodic orbit at one speed and its numbers (``command: "orbit"``).
 
     Returns
@@ -46,7 +46,8 @@ def orbit_result(design, scales, omega: float, k: int = 1) -> tuple[object, dict
     """
     from ..collocation import MeshWarning, mesh_error_estimate, periodic_orbit
 
-    check_int("--k", k, 1)
+    if k is not None:
+        check_int("--k", k, 1)
     orb = periodic_orbit(design, omega, k=k)
     # one orbit is printed as the answer: its multipliers are checked against a mesh of
     # half the intervals (a re-solve from the orbit, a few Newton steps) and a mesh too

@@ -278,17 +278,21 @@ def orbit_data(orb, units: Units | None = None, kmax: int = 6) -> dict:
             "amplitude_mm": units.mm(orb.amplitude), "stable": bool(orb.stable),
             "spectral_radius": finite(orb.spectral_radius), "multipliers": complex_pairs(orb.multipliers),
             "multiplier_moduli": floats(np.abs(orb.multipliers)),
-            "harmonics": [{"order": n, "amplitude": finite(a), "amplitude_mm": units.mm(a)}
-                          for n, a in enumerate(amps) if n >= 1]}
+            # harmonic n of the base frequency Omega / k is the crank order n / k (half orders
+            # on the two-revolution orbits of a four-stroke slider force and of period doubling)
+            "harmonics": [{"order": n, "crank_order": n / int(orb.k), "amplitude": finite(a),
+                           "amplitude_mm": units.mm(a)} for n, a in enumerate(amps) if n >= 1]}
 
 
 def period_one_repeated(orb, rtol: float = 1e-7) -> bool:
-    """Whether a period-k orbit (k > 1) is the period-1 orbit traversed k times:
-    x(t + P/k) = x(t) to ``rtol`` of the orbit's size, on 257 points of a period."""
-    if orb.k <= 1:
+    """Whether a period-k orbit is the model's ordinary orbit (the forcing's period, 1
+    revolution or 2 for a four-stroke slider force) traversed more than once:
+    x(t + P_f) = x(t) to ``rtol`` of the orbit's size, on 257 points of a period."""
+    base = int(orb.model.forcing_revolutions)
+    if orb.k <= base:
         return False
     ts = np.linspace(0.0, orb.period, 257)
-    shift = np.abs(orb(ts + orb.period / orb.k) - orb(ts)).max()
+    shift = np.abs(orb(ts + orb.period * base / orb.k) - orb(ts)).max()
     return bool(shift < rtol * max(1e-12, float(np.abs(orb.mesh_x).max())))
 
 

@@ -358,7 +358,7 @@ def on_grid_line(a: Any, b: Any) -> bool:
     return sum(a.value(p) != b.value(p) for p in design_parameters(a)) <= 1
 
 
-def orbit_task(design: Any, omega: float, k: int = 1, options: Mapping[str, Any] | None = None,
+def orbit_task(design: Any, omega: float, k: int | None = None, options: Mapping[str, Any] | None = None,
                refine: bool = False) -> dict[str, float]:
     """Periodic orbit at omega by collocation (the ``"orbit"`` task), one design.
 
@@ -367,8 +367,9 @@ def orbit_task(design: Any, omega: float, k: int = 1, options: Mapping[str, Any]
     design : Design or configured system
     omega : float
         Forcing frequency (the rod's frequency ratio Omega), > 0.
-    k : int, default 1
-        Period multiple (see :func:`cranksynth.periodic_orbit`).
+    k : int, optional
+        Period multiple (see :func:`cranksynth.periodic_orbit`); default the model's
+        (1; 2 for a four-stroke slider force).
     options : dict, optional
         Fields of :class:`cranksynth.CollocationOptions` (a dict, so that the
         sweep log can record it).
@@ -392,7 +393,7 @@ def orbit_task(design: Any, omega: float, k: int = 1, options: Mapping[str, Any]
     return orbit_values(periodic_orbit(design, omega=omega, options=opts, k=k), refine)
 
 
-def orbit_batch(designs: Sequence[Any], catch: tuple, omega: float, k: int = 1,
+def orbit_batch(designs: Sequence[Any], catch: tuple, omega: float, k: int | None = None,
                 options: Mapping[str, Any] | None = None, refine: bool = False) -> list[dict]:
     """The ``orbit`` task on a chunk: along a grid line each orbit starts from the last.
 
@@ -427,7 +428,7 @@ def orbit_batch(designs: Sequence[Any], catch: tuple, omega: float, k: int = 1,
 def _validate_orbit(p: dict) -> dict:
     p = dict(p)
     p["omega"] = check_omega(p["omega"])
-    p["k"] = check_int("k", p["k"], 1)
+    p["k"] = None if p["k"] is None else check_int("k", p["k"], 1)
     if not isinstance(p["refine"], bool):
         raise ParameterError("refine", p["refine"], "true or false")
     opts = p["options"]
@@ -444,7 +445,7 @@ def _validate_orbit(p: dict) -> dict:
     return p
 
 
-register_task("orbit", orbit_task, defaults={"omega": REQUIRED, "k": 1, "options": None, "refine": False},
+register_task("orbit", orbit_task, defaults={"omega": REQUIRED, "k": None, "options": None, "refine": False},
               validate=_validate_orbit, batch=orbit_batch,
               doc="periodic orbit at omega by collocation, warm-started along grid lines: amplitude, "
                   "harmonic1-3, max_multiplier, stable (refine=true: the refined amplitude)")

@@ -1,0 +1,109 @@
+"""Four-stroke (720 deg) slider forces, the gas preload in the natural frequencies, and design
+optimization with a slider force (the distributed rod).
+
+Independent references: a CVODES simulation from rest to the steady state over two
+revolutions; the one-revolution orbit of a table whose two halves are equal (a force that
+repeats every revolution gives a T-periodic response); the response to the two halves'
+average (exact for the part of the response linear in the state, the rest quadratic in the
+force); the pinned-pinned beam-column's closed form omega_n^2 = omega_n0^2 (1 - P/(n^2 P_E));
+the static equilibrium and the Jacobian of the model's flat right-hand side by scipy's root
+finder and central differences; a direct grid of the objective.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import cranksynth as cs
+from cranksynth.errors import ParameterError
+from cranksynth.models.slider import SliderForce
+
+#: A thick-ish rod whose transients decay in a few revolutions (mu2 = 0.05).
+ROD = dict(S=0.5, xi=0.03, mu2=0.05, eta=0.01, alpha2=3.06)
+OMEGA = 0.5
+#: A four-stroke-like gas force (units rho A L^2 omega_1t^2; the rod's buckling load is 0.1013):
+#: the firing peak just after the second dead centre (370 deg) and a small one at 90 deg.
+ANGLES = np.arange(0.0, 721.0, 15.0)
+
+
+def _gas(scale: float = 1.0) -> np.ndarray:
+    th = np.radians(ANGLES)
+    f = 0.03 * scale * (np.exp(-((th - math.radians(370.0)) / 0.6) ** 2)
+                        + 0.2 * np.exp(-((th - math.radians(90.0)) / 0.8) ** 2))
+    f[-1] = f[0]
+    return f
+
+
+def _halves_averaged(force: np.ndarray) -> SliderForce:
+    """The 360 deg table (F(theta) + F(theta + 360 deg)) / 2 of a 720 deg table on ANGLES."""
+    f720 = SliderForce(tuple(ANGLES), tuple(force))
+    ang = ANGLES[ANGLES <= 360.0]
+    th = np.radians(ang)
+    return SliderForce(tuple(ang), tuple(0.5 * (f720.value(th) + f720.value(th + 2 * math.pi))))
+
+
+def _v(orb, t) -> np.ndarray:
+    return orb.model.output @ orb.state(np.asarray(t, float)).T
+
+
+@pytest.mark.slow
+def test_four_stroke_orbit_spans_two_revolutions_and_is_the_simulated_steady_state():
+    d = cs.Design(**ROD, slider_force=SliderForce(tuple(ANGLES), tuple(_gas())))
+    assert d.model.forcing_revolutions == 2
+    orb = cs.periodic_orbit(d, omega=OMEGA)
+    P = orb.period
+    assert orb.k == 2 and P == pytest.approx(4 * math.pi / OMEGA, rel=1e-15)
+    # CVODES from the straight rod at rest, ten double revolutions (transients ~exp(-mu2 t) = 4e-6)
+    n = 10
+    tr = cs.simulate(d, omega=OMEGA, t_end=n * P, x0=np.zeros(d.model.n))
+    last = tr.t >= (n - 1) * P - 1e-9
+    gap = np.max(np.abs(tr.v[last] - _v(orb, tr.t[last] - (n - 1) * P)))
+    assert gap < 2e-5 * orb.amplitude                 # measured 4.8e-6
+    # not one-revolution periodic: the firing stroke and the other differ, half orders appear
+    ts = np.linspace(0.0, P / 2, 257)
+    assert np.max(np.abs(_v(orb, ts + P / 2) - _v(orb, ts))) > 0.05 * orb.amplitude
+    assert orb.harmonic(1) > 1e-3 * orb.harmonic(2)   # crank order 1/2 against order 1
+    # an orbit of one revolution does not exist: k must hold whole forcing periods
+    with pytest.raises(ParameterError, match="^k=1 is invalid: allowed a multiple of 2"):
+        cs.periodic_orbit(d, omega=OMEGA, k=1)
+
+
+@pytest.mark.slow
+def test_four_stroke_table_of_two_equal_halves_gives_the_one_revolution_orbit():
+    one = _halves_averaged(_gas())
+    ang = np.array(one.crank_angle_deg)
+    twice = SliderForce(tuple(np.concatenate([ang, ang[1:] + 360.0])),
+                        tuple(np.concatenate([one.force, one.force[1:]])))
+    o1 = cs.periodic_orbit(cs.Design(**ROD, slider_force=one), omega=OMEGA)
+    o2 = cs.periodic_orbit(cs.Design(**ROD, slider_force=twice), omega=OMEGA)
+    assert (o1.k, o2.k) == (1, 2)
+    ts = np.linspace(0.0, o2.period, 401)
+    assert np.max(np.abs(_v(o2, ts) - _v(o1, ts))) < 1e-5 * o1.amplitude
+    h1, h2 = o1.harmonics(3)[0], o2.harmonics(6)[0]
+    # harmonic 2n of Omega/2 is crank order n; the half orders (odd n) vanish
+    assert np.max(h2[1::2]) < 1e-6 * h2[2]
+    assert np.max(np.abs(h2[2::2] - h1[1:])) < 1e-5 * h1[1]
+    # the multipliers of the two-revolution map are those of one revolution squared
+    m1 = np.sort_complex(o1.multipliers[:2] ** 2)
+    assert np.max(np.abs(np.sort_complex(o2.multipliers[:2]) - m1)) < 1e-6
+
+
+@pytest.mark.slow
+def test_four_stroke_response_averaged_over_its_halves_is_the_averaged_table_response():
+    """Shifting the 2T orbit x(t) by one revolution gives the orbit of the shifted force (the
+    mechanism is T-periodic), so (x(t) + x(t + T))/2 solves the rod's equations with the
+    averaged force up to their nonlinearity in the state: the gap is quadratic in the force's
+    half-order part (measured 0.6 % of the amplitude, 1/4 of it at half the force)."""
+    gaps = []
+    for scale in (1.0, 0.5):
+        o2 = cs.periodic_orbit(cs.Design(**ROD, slider_force=SliderForce(tuple(ANGLES), tuple(_gas(scale)))),
+                               omega=OMEGA)
+        o1 = cs.periodic_orbit(cs.Design(**ROD, slider_force=_halves_averaged(_gas(scale))), omega=OMEGA)
+        ts = np.linspace(0.0, o1.period, 257)
+        mean = 0.5 * (_v(o2, ts) + _v(o2, ts + o1.period))
+        gaps.append(np.max(np.abs(mean - _v(o1, ts))) / o1.amplitude)
+    assert gaps[0] < 1e-2
+    assert 3.6 < gaps[0] / gaps[1] < 4.4
