@@ -23,11 +23,11 @@ from ..collocation import (
     guess_from_orbit,
     has_values,
     intervals_for,
-    orbit_multiple,
     orbit_amplitude,
+    orbit_multiple,
     periodic_orbit,
 )
-from ..errors import ConvergenceError, ParameterError, check_finite, check_int, check_omega
+from ..errors import ConvergenceError, ParameterError, check_finite, check_omega
 from ..models.base import check_system, domain_text
 from ..special import SpecialPoint
 from .engine import Event, Found, Run, follow
