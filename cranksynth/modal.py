@@ -1,7 +1,8 @@
 """Natural frequencies, the Campbell diagram and modal convergence.
 
 * :func:`natural_frequencies` -- the frequencies of the linearization about
-  the undeformed rod (the state x = 0): at rest (``omega = 0``) the
+  the undeformed rod (the state x = 0; a rod with a slider force: its static
+  state compressed by the force's mean, or its value at a crank angle): at rest (``omega = 0``) the
   eigenvalues of ``df/dx``; at a crank speed, of ``df/dx`` averaged over one
   crank revolution (frozen crank-angle averaging: the parametric terms with
   zero mean drop out, the centrifugal ones, ``phi'^2`` and the mean of the
@@ -34,8 +35,10 @@ from .models.base import check_system
 KINDS = ("all", "transverse", "axial")
 
 
-def natural_frequencies(design, omega: float = 0.0, kind: str = "all") -> np.ndarray:
-    """Natural frequencies of the linearization about the undeformed rod.
+def natural_frequencies(design, omega: float = 0.0, kind: str = "all",
+                        crank_angle_deg: float | None = None) -> np.ndarray:
+    """Natural frequencies of the linearization about the undeformed rod (or, with a
+    slider force, about the rod statically compressed by it).
 
     Parameters
     ----------
@@ -48,6 +51,12 @@ def natural_frequencies(design, omega: float = 0.0, kind: str = "all") -> np.nda
         Which frequencies; models with an axial field (the distributed rod)
         tell them apart, for the others "transverse" is "all" and "axial" is
         refused.
+    crank_angle_deg : float, optional
+        A rod with a slider force (the distributed rod) is linearized about
+        its static state at rest under a constant end force, so its bending
+        frequencies carry the compression's geometric stiffness: the force's
+        cycle mean (None, the default) or its value at this crank angle [deg].
+        Refused (ParameterError) for a rod without a slider force.
 
     Returns
     -------
@@ -66,9 +75,13 @@ def natural_frequencies(design, omega: float = 0.0, kind: str = "all") -> np.nda
     check_system(design, "design")
     if kind not in KINDS:
         raise ParameterError("kind", kind, " or ".join(map(repr, KINDS)))
+    if crank_angle_deg is not None and getattr(design.model, "slider_force", None) is None:
+        raise ParameterError("crank_angle_deg", crank_angle_deg, "None for a rod without a slider force",
+                             "the angle picks the slider force's preload")
     own = getattr(design.model, "natural_frequencies", None)
     if own is not None:
-        return np.sort(np.asarray(own(design, omega, kind), float))
+        extra = {} if crank_angle_deg is None else {"crank_angle_deg": crank_angle_deg}
+        return np.sort(np.asarray(own(design, omega, kind, **extra), float))
     if kind == "axial":
         raise ParameterError("kind", kind, "'all' or 'transverse' (this model has no axial field)")
     lam = np.linalg.eigvals(averaged_jacobian(design, omega))

@@ -6,8 +6,8 @@ revolutions; the one-revolution orbit of a table whose two halves are equal (a f
 repeats every revolution gives a T-periodic response); the response to the two halves'
 average (exact for the part of the response linear in the state, the rest quadratic in the
 force); the pinned-pinned beam-column's closed form omega_n^2 = omega_n0^2 (1 - P/(n^2 P_E));
-the static equilibrium and the Jacobian of the model's flat right-hand side by scipy's root
-finder and central differences; a direct grid of the objective.
+the static equilibrium and the Jacobian of the model's flat right-hand side by Newton on
+central differences; a direct grid of the objective.
 """
 
 from __future__ import annotations
@@ -107,3 +107,70 @@ def test_four_stroke_response_averaged_over_its_halves_is_the_averaged_table_res
         gaps.append(np.max(np.abs(mean - _v(o1, ts))) / o1.amplitude)
     assert gaps[0] < 1e-2
     assert 3.6 < gaps[0] / gaps[1] < 4.4
+
+
+# ---------------------------------------------------------------------------
+# natural frequencies with the gas preload
+# ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("eta, bound", [(0.002, 4e-5), (0.001, 1e-5)])
+def test_preloaded_frequencies_are_the_beam_columns(eta, bound):
+    """Pinned-pinned beam-column under an end force P = P_E / 2: omega_n^2 = omega_n0^2 (1 -
+    P / (n^2 P_E)), n = 1, 2, 3, against the rod's own unloaded frequencies.  The
+    Timoshenko rod departs by O(pi^2 n^2 eta^2 (alpha2 + alpha3)) (measured -3.1e-5 for n = 1
+    at eta = 0.002, -7.7e-6 at 0.001: the eta^2 law)."""
+    rod = dict(S=0.5, xi=0.03, mu2=0.02, eta=eta, alpha2=3.06, modes=3)
+    w0 = cs.natural_frequencies(cs.Design(**rod), kind="transverse")
+    half = SliderForce((0.0, 120.0, 240.0, 360.0), (0.5 / math.pi**2,) * 4)
+    w = cs.natural_frequencies(cs.Design(**rod, slider_force=half), kind="transverse")
+    n = np.arange(1, 4)
+    closed = w0 * np.sqrt(1 - 0.5 / n**2)
+    assert np.max(np.abs(w / closed - 1)) < bound
+
+
+def _flat_frequencies(rod: dict, force: float) -> np.ndarray:
+    """Frequencies of the flat (Lagrangian) right-hand side linearized about its static state
+    under the constant force, at rest: Newton with central differences for the Jacobian, on
+    the flat graph (independent of the stage blocks natural_frequencies uses)."""
+    from cranksynth.simulate import rhs_function
+
+    const = SliderForce((0.0, 120.0, 240.0, 360.0), (force,) * 4)
+    d = cs.Design(**{**rod, "xi": 1e-300, "mu2": 0.0}, slider_force=const)
+    f = rhs_function(d.model)
+    p = np.asarray(d.vector(1.0), float)
+    p[d.model.index("xi")] = 0.0
+
+    def fun(x):
+        return np.asarray(f(0.3, x, p)).ravel()
+
+    n = d.model.n
+
+    def jac(x, h=1e-6):
+        return np.column_stack([(fun(x + h * e) - fun(x - h * e)) / (2 * h) for e in np.eye(n)])
+
+    x = np.zeros(n)
+    r0 = np.max(np.abs(fun(x)))
+    for _ in range(6):                  # Newton on the difference Jacobian
+        x = x - np.linalg.solve(jac(x), fun(x))
+    assert np.max(np.abs(fun(x))) < 1e-8 * r0
+    lam = np.linalg.eigvals(jac(x))
+    return np.sort(lam.imag[lam.imag > 1e-6])
+
+
+def test_preloaded_frequencies_are_the_flat_models_linearization():
+    """The cycle mean of a compressor-like table, and its value at 60 deg, as the preload."""
+    th = np.radians(np.arange(0.0, 361.0, 30.0))
+    table = SliderForce(tuple(np.arange(0.0, 361.0, 30.0)), tuple(0.03 * (1 + np.cos(th)) + 0.01 * np.sin(2 * th)))
+    rod = dict(S=0.5, xi=0.03, mu2=0.02, eta=0.01, alpha2=3.06)
+    d = cs.Design(**rod, slider_force=table)
+    for angle, force in ((None, table.mean()), (60.0, float(table.value(math.radians(60.0))))):
+        ours = cs.natural_frequencies(d, crank_angle_deg=angle)              # (transverse, axial)
+        flat = _flat_frequencies(rod, force)
+        assert abs(ours[0] / flat[0] - 1) < 1e-7          # measured 2e-10, 3e-10
+        assert np.min(np.abs(flat / ours[1] - 1)) < 1e-7   # 2e-9, 1.6e-8
+        # the compression lowers the bending frequency (by about F / (2 F_E) at these loads)
+        assert ours[0] < cs.natural_frequencies(cs.Design(**rod))[0] * (1 - 0.4 * force * math.pi**2)
+    assert table.mean() == pytest.approx(0.03, rel=1e-12)     # the cosine and sine average to 0
+    with pytest.raises(ParameterError, match="^crank_angle_deg=.*without a slider force"):
+        cs.natural_frequencies(cs.Design(**rod), crank_angle_deg=60.0)

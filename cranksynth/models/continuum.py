@@ -39,7 +39,7 @@ import numpy as np
 from numpy.polynomial import legendre as npleg
 
 from .._compile import c_name
-from ..errors import ParameterError, check_finite, check_int
+from ..errors import ConvergenceError, ParameterError, check_finite, check_int
 from . import distributed as D
 from .base import Model, check_in_domain
 from .rod import DOMAIN_WHY, MU2_MAX, OMEGA_MAX, XI_MAX
@@ -393,12 +393,19 @@ class DistributedRodModel(Model):
 
     # -- natural frequencies ---------------------------------------------------------
 
-    def natural_frequencies(self, values, omega: float = 0.0, kind: str = "all") -> np.ndarray:
+    def natural_frequencies(self, values, omega: float = 0.0, kind: str = "all",
+                            crank_angle_deg: float | None = None) -> np.ndarray:
         """Natural frequencies of the rod in units of omega_1t, sorted ascending.
 
         The eigenvalues +-i w of the linearization about the undeformed rod
         averaged over a crank revolution (at rest for ``omega`` = 0), with the
-        dissipation (mu2, mu3, mu4) set to zero; each eigenvector is classified
+        dissipation (mu2, mu3, mu4) set to zero.  A rod with a slider force is
+        linearized about its static state at rest under a constant end force
+        instead (:meth:`preloaded_state`): the force's cycle mean, or its value
+        at ``crank_angle_deg``; the compression's geometric stiffness lowers
+        the bending frequencies, towards zero at the buckling load (the
+        pinned-pinned beam-column: w_n^2 = w_n0^2 (1 - P/(n^2 P_E))).  Each
+        eigenvector is classified
         as transverse or axial by the share of its kinetic energy in the
         transverse (b, g) and axial (delta, a) coordinates.  At rest the two
         decouple exactly (pinned-pinned Timoshenko frequencies, and the bar
@@ -416,6 +423,10 @@ class DistributedRodModel(Model):
         kind : {"all", "transverse", "axial"}
             ``"transverse"``: the first ``modes`` transverse frequencies;
             ``"axial"``: the first ``modes`` axial ones; ``"all"``: both, merged.
+        crank_angle_deg : float, optional
+            Only for a rod with a slider force: the preload is the force at
+            this crank angle [deg, any real, taken modulo the table's period]
+            instead of its cycle mean (None, the default).
 
         Returns
         -------
@@ -425,7 +436,11 @@ class DistributedRodModel(Model):
         ------
         ParameterError
             Bad values or kind; a discretization that does not resolve
-            ``modes`` frequencies of a kind.
+            ``modes`` frequencies of a kind; ``crank_angle_deg`` without a
+            slider force or not finite.
+        ConvergenceError
+            The static state under the preload was not found (see
+            :meth:`preloaded_state`).
         """
         if kind not in ("all", "transverse", "axial"):
             raise ParameterError("kind", kind, "'all', 'transverse' or 'axial'")
@@ -433,14 +448,23 @@ class DistributedRodModel(Model):
         if om < 0:
             raise ParameterError("omega", omega, ">= 0")
         v = self._vector(values)
+        if self.slider_force is None:
+            if crank_angle_deg is not None:
+                raise ParameterError("crank_angle_deg", crank_angle_deg, "None for a rod without a slider force",
+                                     "the angle picks the slider force's preload")
+            x0 = np.zeros(self.n)
+        else:
+            x0 = self.preloaded_state(v, crank_angle_deg)
         for i in (PARAMETERS.index(k) for k in ("mu2", "mu3", "mu4")):
             v[i] = 0.0
         if om == 0.0:
             v[PARAMETERS.index("xi")] = 0.0
-            blk = np.asarray(_numeric_stage(self)(0.0, np.zeros(self.n), np.append(v[:-1], 0.0)))
+            # at xi = 0 the only time dependence is the force, which does not depend on the
+            # state: the Jacobian at t = 0 is the rod's at rest
+            blk = np.asarray(_numeric_stage(self)(0.0, x0, np.append(v[:-1], 0.0)))
             A = blk[1:1 + self.n].T
         else:
-            A, _ = self._averaged(v, om, 0)
+            A, _ = self._averaged(v, om, 0, x0=x0)
         lam, vec = np.linalg.eig(A)
         keep = lam.imag > 1e-9 * np.abs(lam)
         lam, vec = lam[keep], vec[:, keep]
@@ -463,6 +487,63 @@ class DistributedRodModel(Model):
                                      "the discretization is too coarse for the requested modes")
             out.append(wk[:self.modes])
         return np.sort(np.concatenate(out))
+
+    def preloaded_state(self, values, crank_angle_deg: float | None = None) -> np.ndarray:
+        """The rod's static state at rest under a constant slider force (its preload).
+
+        The force is the slider force's cycle mean (:meth:`SliderForce.mean`) or, with
+        ``crank_angle_deg``, its value there.  At rest (xi = 0, no dissipation) the
+        mechanism does not move and the force is the only time dependence of the
+        equations, so the state under the constant force F0 is that under the table at
+        a crank angle theta* where the table's spline equals F0
+        (:meth:`SliderForce.angle_of`; theta* is the crank angle itself for
+        ``crank_angle_deg``), found by Newton on the stage block at t = theta*, Omega = 1.
+
+        Parameters
+        ----------
+        values : Design, Configured, array_like or mapping
+            As for :meth:`natural_frequencies`.
+        crank_angle_deg : float, optional
+            The crank angle [deg] of the preload; None: the cycle mean.
+
+        Returns
+        -------
+        (n,) ndarray
+            The compressed, straight rod (the transverse coordinates stay 0).
+
+        Raises
+        ------
+        ParameterError
+            A rod without a slider force; ``crank_angle_deg`` not finite.
+        ConvergenceError
+            Newton did not reach a residual of 1e-10 in 20 iterations.
+        """
+        f = self.slider_force
+        if f is None:
+            raise ParameterError("slider_force", None, "a SliderForce", "the preload is the slider force's")
+        v = self._vector(values)
+        for k in ("xi", "mu2", "mu3", "mu4"):
+            v[PARAMETERS.index(k)] = 0.0
+        v[-1] = 1.0
+        if crank_angle_deg is None:
+            theta = f.angle_of(f.mean())
+        else:
+            theta = math.radians(check_finite("crank_angle_deg", crank_angle_deg))
+        fun = _numeric_stage(self)
+        x = np.zeros(self.n)
+        history = []
+        for _ in range(20):
+            blk = np.asarray(fun(theta, x, v))
+            history.append(float(np.max(np.abs(blk[0]))))
+            dx = np.linalg.solve(blk[1:1 + self.n].T, blk[0])
+            x = x - dx
+            # the rates are small numbers (the force enters as pi^4 eta^2 F): converged when
+            # the Newton step is at the state's rounding level
+            if np.max(np.abs(dx)) <= 1e-12 * max(np.max(np.abs(x)), 1e-300):
+                return x
+        raise ConvergenceError(f"the static state under the slider force's preload was not found "
+                               f"(Newton step {np.max(np.abs(dx)):.3g} of a state {np.max(np.abs(x)):.3g} "
+                               f"after 20 iterations)", len(history), tuple(history))
 
     def _vector(self, values) -> np.ndarray:
         if callable(getattr(values, "vector", None)):

@@ -187,8 +187,11 @@ def distributed_check(design: Design, scales: Scales | None, units: ser.Units, o
 
     hz = None if scales is None else scales.omega_1t / (2.0 * math.pi)
     freqs = []
+    # the unloaded rod's: the table compares its slenderness corrections with Euler-Bernoulli's
+    # j^2 (a slider force's preload would lower them as well, docs/slider-force.md section 6)
+    bare = design if design.slider_force is None else design.replace(slider_force=None)
     for kind in ("transverse", "axial"):
-        for j, w in enumerate(natural_frequencies(design, kind=kind), start=1):
+        for j, w in enumerate(natural_frequencies(bare, kind=kind), start=1):
             row = {"mode": j, "kind": kind, "omega": ser.finite(w),
                    "hz": None if hz is None else ser.finite(w * hz)}
             if kind == "transverse":
