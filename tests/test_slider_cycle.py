@@ -161,7 +161,8 @@ def _flat_frequencies(rod: dict, force: float) -> np.ndarray:
 def test_preloaded_frequencies_are_the_flat_models_linearization():
     """The cycle mean of a compressor-like table, and its value at 60 deg, as the preload."""
     th = np.radians(np.arange(0.0, 361.0, 30.0))
-    table = SliderForce(tuple(np.arange(0.0, 361.0, 30.0)), tuple(0.03 * (1 + np.cos(th)) + 0.01 * np.sin(2 * th)))
+    table = SliderForce(tuple(np.arange(0.0, 361.0, 30.0)),
+                        tuple(0.03 * (1 + np.cos(th)) + 0.01 * np.sin(2 * th)))
     rod = dict(S=0.5, xi=0.03, mu2=0.02, eta=0.01, alpha2=3.06)
     d = cs.Design(**rod, slider_force=table)
     for angle, force in ((None, table.mean()), (60.0, float(table.value(math.radians(60.0))))):

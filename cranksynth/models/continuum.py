@@ -450,7 +450,8 @@ class DistributedRodModel(Model):
         v = self._vector(values)
         if self.slider_force is None:
             if crank_angle_deg is not None:
-                raise ParameterError("crank_angle_deg", crank_angle_deg, "None for a rod without a slider force",
+                raise ParameterError("crank_angle_deg", crank_angle_deg,
+                                     "None for a rod without a slider force",
                                      "the angle picks the slider force's preload")
             x0 = np.zeros(self.n)
         else:
