@@ -175,3 +175,65 @@ def test_preloaded_frequencies_are_the_flat_models_linearization():
     assert table.mean() == pytest.approx(0.03, rel=1e-12)     # the cosine and sine average to 0
     with pytest.raises(ParameterError, match="^crank_angle_deg=.*without a slider force"):
         cs.natural_frequencies(cs.Design(**rod), crank_angle_deg=60.0)
+
+
+# ---------------------------------------------------------------------------
+# design optimization with a slider force
+# ---------------------------------------------------------------------------
+
+
+def test_the_force_unit_involves_none_of_the_design_variables():
+    """The dimensionless table is F / (rho A L^2 omega_1t^2) = F L^2 / (pi^4 E I): a slider mass
+    (S), crank radius (xi), damping or cross-section area (eta = sqrt(I/A)/L at fixed I) changes
+    nothing in it, so an optimizer that holds the table fixed holds the force in N."""
+    si = dict(L=0.25, r=0.0125, E=210e9, I=0.020 * 0.004**3 / 12, A=0.020 * 0.004, rho=7850.0,
+              m_slider=0.0785, mu_c=8.9e6)
+    newton = SliderForce((0.0, 90.0, 180.0, 270.0, 360.0), (300.0, 50.0, 0.0, 20.0, 300.0))
+    ref, _ = cs.Design.from_physical(**si, model="distributed", slider_force=newton)
+    for change in (dict(m_slider=0.2), dict(r=0.02), dict(mu_c=2e7), dict(A=0.8 * si["A"], rho=5000.0)):
+        d, _ = cs.Design.from_physical(**{**si, **change}, model="distributed", slider_force=newton)
+        assert np.allclose(d.slider_force.force, ref.slider_force.force, rtol=1e-14, atol=0)
+        assert (d.S, d.xi, d.mu2, d.eta) != (ref.S, ref.xi, ref.mu2, ref.eta)
+
+
+@pytest.mark.slow
+def test_optimum_with_a_slider_force_is_the_grids():
+    """The order-2 harmonic at Omega = 0.5 against S, with the force of the frequency test: the
+    force's own second harmonic and the mechanism's cancel near S = 3.84 (2|c_2| 4.3e-5, against
+    2e-3 at the ends of [3, 5]).  A grid of 21 orbits and a golden section between its best
+    neighbours give the minimizer the optimizer must reach."""
+    from cranksynth import design as dz
+
+    th = np.radians(np.arange(0.0, 361.0, 30.0))
+    table = SliderForce(tuple(np.arange(0.0, 361.0, 30.0)),
+                        tuple(0.03 * (1 + np.cos(th)) + 0.01 * np.sin(2 * th)))
+    d = cs.Design(S=4.5, xi=0.03, mu2=0.02, eta=0.01, alpha2=3.06, slider_force=table)
+
+    def h2(s: float) -> float:
+        return cs.periodic_orbit(d.replace(S=float(s)), 0.5).harmonic(2)
+
+    grid = np.linspace(3.0, 5.0, 21)
+    vals = np.array([h2(s) for s in grid])
+    i = int(np.argmin(vals))
+    assert 0 < i < grid.size - 1                           # an interior minimum
+    a, b = grid[i - 1], grid[i + 1]
+    g = (math.sqrt(5) - 1) / 2
+    c, e = b - g * (b - a), a + g * (b - a)
+    fc, fe = h2(c), h2(e)
+    while b - a > 1e-5:
+        if fc < fe:
+            b, e, fe = e, c, fc
+            c = b - g * (b - a)
+            fc = h2(c)
+        else:
+            a, c, fc = c, e, fe
+            e = a + g * (b - a)
+            fe = h2(e)
+    s_star = 0.5 * (a + b)
+    prob = dz.DesignProblem(base=d, variables={"S": (3.0, 5.0)}, objective=dz.superharmonic_amplitude(2, 0.5))
+    res = cs.optimize(prob, method="scp")
+    assert res.success, res.message
+    assert res.design.slider_force is table                # the force held fixed
+    assert abs(res.design.S - s_star) < 1e-3
+    assert res.objective <= vals[i] * (1 + 1e-9)
+    assert res.objective == pytest.approx(h2(s_star), rel=1e-4)

@@ -96,26 +96,55 @@ def test_cli_report_bad_study_slider_force_exit_2_one_line(table, key, tmp_path,
     assert not (tmp_path / "rep").exists()
 
 
-def test_cli_report_refuses_an_optimization_of_a_rod_with_a_slider_force(tmp_path, capsys):
-    from cli_run import run
-
+def test_a_study_optimization_of_a_rod_with_a_slider_force_keeps_the_force(tmp_path):
+    """The problem's base is the study's design with its force, scaled from N as
+    Design.from_physical scales it; the variables change S and xi, not the force."""
     path = _study_file(tmp_path)
-    path.write_text(path.read_text() + '[optimization]\nvariables = {S = [0.2, 0.8]}\n'
+    path.write_text(path.read_text() + '[optimization]\nvariables = {S = [0.2, 0.8], xi = [0.03, 0.07]}\n'
                     'objective = {type = "peak_amplitude", omega = [0.25, 0.28]}\n')
-    rc, _, err = run(["report", path, "--out", tmp_path / "rep"], capsys)
-    assert rc == 2 and err.count("\n") == 1 and "optimization=" in err and "slider_force" in err
-    assert not (tmp_path / "rep").exists()
+    raw, _ = load_study_file(str(path))
+    spec = study_spec(raw)
+    design, _ = design_of(spec)
+    prob = study_problem(spec, design)
+    api, _ = _api_design()
+    assert prob.base == design and prob.base.slider_force == api.slider_force
+    assert prob.names == ("S", "xi")
+    moved = prob.design([0.3, 0.06])
+    assert (moved.S, moved.xi) == (0.3, 0.06) and moved.slider_force == api.slider_force
 
 
-def test_cli_optimize_refuses_a_problem_files_slider_force(tmp_path, capsys):
+def test_a_problem_files_rod_takes_a_slider_force_in_the_distributed_rod_only(tmp_path, capsys):
     from cli_run import run
 
+    from cranksynth.design import DesignProblem
+
+    body = (f"crank_angle_deg = {ANGLES}\nforce = [1, 2, 3, 4, 1]\n[variables]\nS = [0.2, 0.8]\n"
+            '[objective]\ntype = "peak_amplitude"\nomega = [0.25, 0.28]\n')
     path = tmp_path / "problem.toml"
-    path.write_text(f"[rod]\n{ROD_TOML}\nmodel = \"distributed\"\n[rod.slider_force]\n"
-                    f"crank_angle_deg = {ANGLES}\nforce = [1, 2, 3, 4, 1]\n[variables]\nS = [0.2, 0.8]\n"
-                    '[objective]\ntype = "peak_amplitude"\nomega = [0.25, 0.28]\n')
+    path.write_text(f"[rod]\n{ROD_TOML}\nmodel = \"distributed\"\n[rod.slider_force]\n{body}")
+    prob = DesignProblem.from_toml(str(path))
+    api, _ = cs.Design.from_physical(**ROD, model="distributed",
+                                     slider_force=SliderForce(ANGLES, [1, 2, 3, 4, 1]))
+    assert prob.base == api
+    path.write_text(f"[rod]\n{ROD_TOML}\n[rod.slider_force]\n{body}")
     rc, _, err = run(["optimize", path], capsys)
-    assert rc == 2 and err.count("\n") == 1 and "rod.slider_force=" in err and "no slider force" in err
+    assert rc == 2 and err.count("\n") == 1 and "rod.slider_force=" in err and "distributed rod" in err
+
+
+def test_a_problem_whose_eta_bound_buckles_the_rod_under_its_force_is_refused():
+    from cranksynth import design as dz
+
+    force = SliderForce((0.0, 120.0, 240.0, 360.0), (0.0, 0.09, 0.0, 0.0))
+    d = cs.Design(S=0.5, xi=0.03, mu2=0.02, eta=0.01, alpha2=3.06, slider_force=force)
+    # Engesser's load 1/(pi^2 (1 + pi^2 alpha2 eta^2)) reaches 0.09 at eta = 0.0613
+    eta_max = math.sqrt((1 / (math.pi**2 * 0.09) - 1) / (math.pi**2 * 3.06))
+    ok = dz.DesignProblem(base=d, variables={"eta": (0.005, 0.99 * eta_max)},
+                          objective=dz.superharmonic_amplitude(2, 0.5))
+    assert ok.names == ("eta",)
+    with pytest.raises(ParameterError, match="^eta=.*slider force") as err:
+        dz.DesignProblem(base=d, variables={"eta": (0.005, 1.01 * eta_max)},
+                         objective=dz.superharmonic_amplitude(2, 0.5))
+    assert "\n" not in str(err.value)
 
 
 def test_cli_tolerance_refuses_a_study_files_slider_force(tmp_path, capsys):

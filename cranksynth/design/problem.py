@@ -12,6 +12,7 @@ from .._util.tables import check_keys, require, suggestion, table
 from .._util.toml import load_toml, naming_file
 from ..errors import ParameterError, check_finite
 from ..models.base import check_system
+from ..models.slider import SliderForce
 from ..params import DESIGN_FIELDS, DESIGN_KEYS, PHYSICAL_REQUIRED, ROD_KEYS, Design
 from .terms import CONSTRAINTS, OBJECTIVES, Term, Weighted, make_term
 
@@ -98,6 +99,7 @@ class DesignProblem:
                                          f"bounds inside the domain of {name}: {exc.allowed}") from None
             clean[name] = (lo, hi)
         object.__setattr__(self, "variables", clean)
+        self._check_slider_force()
         if not isinstance(self.objective, Term):
             raise ParameterError("objective", self.objective, f"an objective term ({sorted(OBJECTIVES)})")
         cons = tuple(self.constraints)
@@ -107,6 +109,27 @@ class DesignProblem:
         object.__setattr__(self, "constraints", cons)
         if self.start_values is not None:
             object.__setattr__(self, "start_values", self._checked_start(self.start_values))
+
+    def _check_slider_force(self) -> None:
+        """A base with a slider force keeps it fixed over the box: refuse bounds of eta or
+        alpha2 at which the force alone would buckle the rod (the static buckling load
+        1/(pi^2 (1 + pi^2 alpha2 eta^2)) is least at their upper bounds), naming the variable."""
+        if getattr(self.base, "slider_force", None) is None:
+            return
+        upper = {n: hi for n, (_, hi) in self.variables.items() if n in ("eta", "alpha2")}
+        if not upper:
+            return
+        try:
+            self.base.replace(**upper)
+        except ParameterError as exc:
+            if exc.name != "slider_force":
+                raise
+            name = max(upper, key=lambda n: upper[n] / self.base.value(n))
+            corner = ", ".join(f"{n}={v:g}" for n, v in upper.items())
+            peak = self.base.slider_force.largest()[0]
+            raise ParameterError(name, self.variables[name], "upper bounds at which the rod's static "
+                                 f"buckling load stays above the slider force's largest value {peak:.6g}",
+                                 f"at {corner} the force alone buckles the rod") from None
 
     def _checked_start(self, values: object) -> tuple:
         """``values`` as one float per variable, each inside its bounds, or a ParameterError
@@ -227,11 +250,11 @@ def _base_of(data: dict) -> Design:
     if where == "physical":
         warnings.warn("the problem file's [physical] table is now called [rod] (as in study files); "
                       "[physical] is still read", RodTableDeprecation, stacklevel=3)
-    rod = table(data[where], where, "a table of SI rod fields (" + ", ".join(PHYSICAL_KEYS) + ")")
+    rod = dict(table(data[where], where, "a table of SI rod fields (" + ", ".join(PHYSICAL_KEYS) + ")"))
+    force = None
     if "slider_force" in rod:
-        raise ParameterError(f"{where}.slider_force", "a table",
-                             f"no slider force in a design problem's [{where}]",
-                             "the problem's designs do not carry it (a study file's [rod] does)")
+        # the distributed rod's gas or process force [N] (a [rod.slider_force] table)
+        force = SliderForce.from_table(rod.pop("slider_force"), f"{where}.slider_force")
     check_keys(rod, PHYSICAL_KEYS, where)
     require(rod, PHYSICAL_REQUIRED, where, f"a [{where}] table with every one of "
             + ", ".join(PHYSICAL_REQUIRED) + " (SI units)")
@@ -242,7 +265,7 @@ def _base_of(data: dict) -> Design:
                              f"{', '.join(DESIGN_FIELDS)}; change its SI values instead",
                              f"a [base] value would contradict the [{where}] hardware")
     try:
-        base, _ = Design.from_physical(**rod)
+        base, _ = Design.from_physical(**rod, **({} if force is None else {"slider_force": force}))
     except ParameterError as exc:
         raise ParameterError(f"{where}.{exc.name}", exc.value, exc.allowed, exc.why) from None
     return base

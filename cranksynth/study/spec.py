@@ -519,23 +519,24 @@ def study_problem(spec: dict, design: Design):
     """The DesignProblem of a study's ``optimization`` table (None if it has none).
 
     Built before any computation so that a malformed problem costs nothing;
-    errors are named under ``optimization.`` (``optimization.variables``).  A design
-    with a slider force is refused (``optimization``): the problem's base design would
-    not carry the force.
+    errors are named under ``optimization.`` (``optimization.variables``).  The
+    problem's base is the study's design itself, with its slider force (held fixed, in
+    N, as the variables change: docs/slider-force.md section 9).
     """
     o_cfg = spec.get("optimization")
     if not o_cfg:
         return None
-    if design.slider_force is not None:
-        raise ParameterError("optimization", "a table", "no [optimization] table (or false) for a rod with "
-                             "a [rod.slider_force] table", "a design problem's base design does not carry "
-                             "the slider force")
     from ..design import DesignProblem
 
     o_cfg = dict(o_cfg)
     o_cfg.pop("method", None)
+    base = {k: v for k, v in design.as_dict().items() if k != "slider_force"}
     try:
-        return DesignProblem.from_dict({"base": design.as_dict(), **o_cfg})
+        prob = DesignProblem.from_dict({"base": base, **o_cfg})
+        if design.slider_force is None:
+            return prob
+        # the force is a table, not a field of a problem's [base]: the design carries it
+        return DesignProblem(design, prob.variables, prob.objective, prob.constraints, prob.name)
     except ParameterError as exc:
         name = exc.name if exc.name.startswith("optimization") else f"optimization.{exc.name}"
         raise ParameterError(name, exc.value, exc.allowed, exc.why) from None
