@@ -66,6 +66,12 @@ def test_four_stroke_orbit_spans_two_revolutions_and_is_the_simulated_steady_sta
     ts = np.linspace(0.0, P / 2, 257)
     assert np.max(np.abs(_v(orb, ts + P / 2) - _v(orb, ts))) > 0.05 * orb.amplitude
     assert orb.harmonic(1) > 1e-3 * orb.harmonic(2)   # crank order 1/2 against order 1
+    # the frequency response is the branch of these orbits
+    br = cs.frequency_response(d, omega=(0.45, 0.6))
+    assert br.k == 2 and br.complete
+    i = int(np.argmin(np.abs(br.omega - OMEGA)))
+    ref = cs.periodic_orbit(d, omega=float(br.omega[i]))
+    assert br.orbit(i).amplitude == pytest.approx(ref.amplitude, rel=1e-6)   # measured 3e-8
     # an orbit of one revolution does not exist: k must hold whole forcing periods
     with pytest.raises(ParameterError, match="^k=1 is invalid: allowed a multiple of 2"):
         cs.periodic_orbit(d, omega=OMEGA, k=1)

@@ -722,10 +722,11 @@ def section_superharmonic(run: StudyRun) -> None:
         amps, prev = [], None
         for s in grid:
             prev = periodic_orbit(run.design.replace(S=float(s)), w, guess=prev)
-            amps.append(prev.harmonic(order))
+            amps.append(prev.harmonic(order * prev.k))
             done += 1
             run.bar.fraction(done / total)
-        at = periodic_orbit(run.design, w).harmonic(order)
+        top = periodic_orbit(run.design, w)
+        at = top.harmonic(order * top.k)
         done += 1
         i = int(np.argmin(amps))
         curves.append({"order": order, "omega": ser.finite(w), "rpm": run.units.rpm(w),
@@ -768,9 +769,16 @@ def _branch_harmonics(run: StudyRun, w_lo: float, w_hi: float, n: int, kmax: int
              f"in Omega {w_lo:.4g}..{w_hi:.4g} (at most {DISTRIBUTED_HARMONIC_POINTS}; no separate run-up).")
     rows = []
     for j, i in enumerate(idx):
-        rows.append(br.orbit(int(i)).harmonics(kmax)[0][1:])
+        rows.append(crank_orders(br.orbit(int(i)), kmax))
         run.bar.fraction((j + 1) / len(idx))
     return np.asarray(br.omega[idx], float), np.array(rows)
+
+
+def crank_orders(orb, kmax: int) -> np.ndarray:
+    """Amplitudes 2|c| of the crank orders 1..kmax of an orbit: its harmonics n k of the base
+    frequency Omega / k (k = 2 for a four-stroke slider force, whose half orders this table
+    leaves out; the orbit's own harmonics hold them)."""
+    return orb.harmonics(kmax * orb.k)[0][orb.k::orb.k]
 
 
 def section_harmonics(run: StudyRun) -> None:
@@ -789,7 +797,7 @@ def section_harmonics(run: StudyRun) -> None:
         for j, w in enumerate(grid):
             # warm-started run-up: follows the branch as the machine speeds up
             prev = periodic_orbit(run.design, float(w), guess=prev)
-            rows.append(prev.harmonics(kmax)[0][1:])
+            rows.append(crank_orders(prev, kmax))
             run.bar.fraction((j + 1) / len(grid))
         H = np.array(rows)
     peaks = []
