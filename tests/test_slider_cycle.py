@@ -95,6 +95,13 @@ def test_four_stroke_table_of_two_equal_halves_gives_the_one_revolution_orbit():
     # the multipliers of the two-revolution map are those of one revolution squared
     m1 = np.sort_complex(o1.multipliers[:2] ** 2)
     assert np.max(np.abs(np.sort_complex(o2.multipliers[:2]) - m1)) < 1e-6
+    # the design terms read crank orders: order 1 of the 2T orbit is the 360 deg orbit's order 1
+    from cranksynth import design as dz
+    from cranksynth.design.terms import EvalCache
+
+    term = dz.superharmonic_amplitude(1, OMEGA)
+    h = float(term.evaluate(EvalCache(cs.Design(**ROD, slider_force=twice))).values[0])
+    assert h == pytest.approx(o1.harmonic(1), rel=1e-5)
 
 
 @pytest.mark.slow
@@ -206,8 +213,10 @@ def test_the_force_unit_involves_none_of_the_design_variables():
 def test_optimum_with_a_slider_force_is_the_grids():
     """The order-2 harmonic at Omega = 0.5 against S, with the force of the frequency test: the
     force's own second harmonic and the mechanism's cancel near S = 3.84 (2|c_2| 4.3e-5, against
-    2e-3 at the ends of [3, 5]).  A grid of 21 orbits and a golden section between its best
+    2e-3 at the ends of [3, 5]).  A grid of 21 orbits and Brent's method between its best
     neighbours give the minimizer the optimizer must reach."""
+    from scipy.optimize import minimize_scalar
+
     from cranksynth import design as dz
 
     th = np.radians(np.arange(0.0, 361.0, 30.0))
@@ -222,20 +231,9 @@ def test_optimum_with_a_slider_force_is_the_grids():
     vals = np.array([h2(s) for s in grid])
     i = int(np.argmin(vals))
     assert 0 < i < grid.size - 1                           # an interior minimum
-    a, b = grid[i - 1], grid[i + 1]
-    g = (math.sqrt(5) - 1) / 2
-    c, e = b - g * (b - a), a + g * (b - a)
-    fc, fe = h2(c), h2(e)
-    while b - a > 1e-5:
-        if fc < fe:
-            b, e, fe = e, c, fc
-            c = b - g * (b - a)
-            fc = h2(c)
-        else:
-            a, c, fc = c, e, fe
-            e = a + g * (b - a)
-            fe = h2(e)
-    s_star = 0.5 * (a + b)
+    # Brent's bounded minimization between the best point's neighbours (no derivatives)
+    best = minimize_scalar(h2, bounds=(grid[i - 1], grid[i + 1]), method="bounded", options={"xatol": 1e-6})
+    s_star = float(best.x)
     prob = dz.DesignProblem(base=d, variables={"S": (3.0, 5.0)}, objective=dz.superharmonic_amplitude(2, 0.5))
     res = cs.optimize(prob, method="scp")
     assert res.success, res.message

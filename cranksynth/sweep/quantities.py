@@ -167,7 +167,8 @@ def interval_ends(system: Any, near: float, omega_range: tuple[float, float],
 
 
 def _slope(orb: PeriodicOrbit, order: int) -> tuple[float, float]:
-    a, g = harmonic_gradient(orb, order)
+    # crank order ``order`` is harmonic order k of Omega / k (k = 2: a four-stroke slider force)
+    a, g = harmonic_gradient(orb, order * orb.k)
     return float(a), float(g[-1])
 
 
@@ -213,18 +214,20 @@ def band_peak(system: Any, order: int, band: tuple[float, float],
     """
     lo, hi = band
     base = CollocationOptions()
-    opts = replace(base, ntst=intervals_for(system, base, 2 * math.pi / lo, lo))
+    # the mesh of the orbits' period: the forcing's (two revolutions for a four-stroke force)
+    k = system.model.forcing_revolutions
+    opts = replace(base, ntst=intervals_for(system, base, 2 * math.pi * k / lo, lo))
     ws = np.linspace(lo, hi, points)
     orbits, prev = [], None
     for w in ws:
         prev = periodic_orbit(system, float(w), guess=prev, options=opts)
         orbits.append(prev)
-    amps = [o.harmonic(order) for o in orbits]
+    amps = [o.harmonic(order * k) for o in orbits]
     i = int(np.argmax(amps))
     if 0 < i < points - 1:
         best = refine_peak(system, order, float(ws[i]), band, opts, guess=orbits[i],
                            h=float(ws[1] - ws[0]) / 4)
-        if best is not None and best.harmonic(order) >= amps[i]:
+        if best is not None and best.harmonic(order * k) >= amps[i]:
             return best
     return orbits[i]
 
@@ -320,12 +323,13 @@ def quantities(system: Any, omega: float | None = None, near: float | None = Non
         order = int(order)
         best = None
         if math.isfinite(w0):
+            k = system.model.forcing_revolutions
             opts = replace(CollocationOptions(), ntst=intervals_for(system, CollocationOptions(),
-                                                                    2 * math.pi / lo, lo))
+                                                                    2 * math.pi * k / lo, lo))
             best = refine_peak(system, order, float(w0), (lo, hi), opts)
         if best is None:
             best = band_peak(system, order, (lo, hi))
-        out[f"h{order}_peak"] = best.harmonic(order)
+        out[f"h{order}_peak"] = best.harmonic(order * best.k)
         out[f"h{order}_omega"] = best.omega
     return out
 
