@@ -270,7 +270,10 @@ class StressResult:
     compression_t : float or None
         When (dimensionless time) the compressive force is largest (None without an
         axial force).  :meth:`crank_angle_deg` turns any of the times into the crank
-        angle Omega t [deg, 0..360) of the peak.
+        angle Omega t [deg, 0..360) of the peak (0..720 for a four-stroke slider force).
+    cycle_revolutions : int
+        Revolutions of the forcing's cycle: 1, or 2 for a four-stroke (720 deg) slider
+        force, whose crank angles run over the two revolutions of the table.
     valid : bool
     """
 
@@ -293,6 +296,7 @@ class StressResult:
     deflection_ratio: float
     validity: float = VALIDITY
     compression_t: float | None = None
+    cycle_revolutions: int = 1
     valid: bool = field(init=False)
 
     def __post_init__(self) -> None:
@@ -302,9 +306,10 @@ class StressResult:
         return {k: getattr(self, k) for k in self.__dataclass_fields__}
 
     def crank_angle_deg(self, t: float | None) -> float | None:
-        """The crank angle Omega t [deg, in [0, 360)] at the dimensionless time ``t`` of a peak
-        (``bending_t``, ``combined_t``, ``compression_t``); None for None."""
-        return None if t is None else float(np.degrees(self.omega * t) % 360.0)
+        """The crank angle Omega t [deg, in [0, 360), or [0, 720) over a four-stroke cycle] at the
+        dimensionless time ``t`` of a peak (``bending_t``, ``combined_t``, ``compression_t``);
+        None for None."""
+        return None if t is None else float(np.degrees(self.omega * t) % (360.0 * self.cycle_revolutions))
 
 
 def peak_stress(orbit: PeriodicOrbit, scales: Scales, nx: int = 41, validity: float = VALIDITY
@@ -391,4 +396,5 @@ def peak_stress(orbit: PeriodicOrbit, scales: Scales, nx: int = 41, validity: fl
         omega=float(orbit.omega), rpm=scales.rpm_from_omega(orbit.omega), bending=float(bending),
         bending_x=xb, bending_t=tb, combined=combined, combined_x=cx, combined_t=ct,
         allowable=allowable, safety_factor=None if allowable is None else allowable / combined,
-        euler_load=scales.euler_load, deflection_ratio=float(dv), validity=float(validity), **out)
+        euler_load=scales.euler_load, deflection_ratio=float(dv), validity=float(validity),
+        cycle_revolutions=int(orbit.model.forcing_revolutions), **out)
