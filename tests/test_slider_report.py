@@ -250,3 +250,18 @@ def test_verdict_is_not_ok_when_the_compression_reaches_the_buckling_load(ratio,
     v = vd.verdict({"operating": {"omega": 0.3, "stable": True, "stress": stress}, "margins": []})
     assert (v["status"] == "not ok") is refused
     assert any("buckling load" in r for r in v["reasons"]) is refused
+
+
+def test_a_four_stroke_gas_force_peak_is_placed_within_its_720_deg_cycle():
+    from types import SimpleNamespace
+
+    ang = list(range(0, 721, 30))
+    force = [1000.0 * math.exp(-((a - 370.0) / 40.0) ** 2) for a in ang]
+    force[-1] = force[0]
+    d, sc = cs.Design.from_physical(**ROD, model="distributed", slider_force=SliderForce(ang, force))
+    peak, angle = d.slider_force.largest()
+    assert 360.0 < angle < 380.0
+    # the operating section's numbers (no compression: only the gas force's are read here)
+    data = runner.gas_load_data(d, sc, SimpleNamespace(compression_force=None))
+    assert data["gas_force_crank_deg"] == pytest.approx(angle, abs=1e-12)
+    assert data["gas_force_max"] == pytest.approx(peak * sc.force, rel=1e-14)

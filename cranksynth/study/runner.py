@@ -397,10 +397,13 @@ def section_design(run: StudyRun) -> None:
     # the page speaks about this rod, from its own numbers
     generated = describe_rod(rod) if rod is not None else describe_design(design)
     if design.slider_force is not None and scales is not None:
-        peak, angle = design.slider_force.largest()
+        f = design.slider_force
+        peak, angle = f.largest()
+        cycle = "the revolution" if f.revolutions == 1 else "the two revolutions of a four-stroke cycle"
         generated += (f" A slider (gas or process) force acts on the piston: a table of "
-                      f"{len(design.slider_force.force)} points over the revolution, at most "
-                      f"{peak * scales.force:.4g} N at a crank angle of {angle % 360.0:.1f} deg.")
+                      f"{len(f.force)} points over {cycle}, at most "
+                      f"{peak * scales.force:.4g} N at a crank angle of "
+                      f"{angle % (360.0 * f.revolutions):.1f} deg.")
     if run.subject == "optimum":
         generated = "The optimized design of the problem below. " + generated
     if run.data["description"] and "user_description" not in run.data:
@@ -625,7 +628,9 @@ def gas_load_data(design: Design, scales: Scales, st: StressResult) -> dict:
     load = static_buckling_load(design, scales)
     comp = st.compression_force
     return {"gas_force_max": ser.finite(peak * scales.force),
-            "gas_force_crank_deg": ser.finite(angle % 360.0), "buckling_load": ser.finite(load),
+            # within the table's cycle: 0..720 deg for a four-stroke force
+            "gas_force_crank_deg": ser.finite(angle % (360.0 * design.slider_force.revolutions)),
+            "buckling_load": ser.finite(load),
             "buckling_ratio": None if comp is None else ser.finite(comp / load)}
 
 
