@@ -568,6 +568,12 @@ def section_response(r: Renderer, figs: dict) -> str:
     return "".join(out)
 
 
+def _revolutions(k: int) -> str:
+    """The orbit's period in words: one crank revolution, or k of them (a four-stroke slider
+    force's orbit, a period-k response)."""
+    return "one crank revolution" if int(k) == 1 else f"{int(k)} crank revolutions (the orbit's period)"
+
+
 def section_operating(r: Renderer, figs: dict) -> str:
     if not r.has("operating.omega"):
         return failed(r, "operating")
@@ -622,7 +628,8 @@ def section_operating(r: Renderer, figs: dict) -> str:
     for i, _ in enumerate(r.get("operating.harmonics") or []):
         k = f"operating.harmonics.{i}"
         hrows.append(
-            [r.num(f"{k}.order", "d"), r.num(f"{k}.amplitude", ".4e")]
+            # the crank order n / k of harmonic n (half orders on a four-stroke force's 2T orbit)
+            [r.num(f"{k}.crank_order", "g"), r.num(f"{k}.amplitude", ".4e")]
             + ([r.num(f"{k}.amplitude_mm", ".4g")] if si else [])
         )
     out = [
@@ -631,14 +638,14 @@ def section_operating(r: Renderer, figs: dict) -> str:
         '<div class="grid2"><div>',
         table(["quantity", "value"], rows, {1}),
         "</div><div>",
-        table(["harmonic k", "2|c_k|"] + (["[mm]"] if si else []), hrows, {0, 1, 2}),
+        table(["crank order", "2|c|"] + (["[mm]"] if si else []), hrows, {0, 1, 2}),
         "</div></div>",
     ]
     cap = (
         f"<b>Periodic response at the operating speed</b> Omega = {r.num('operating.omega', '.5g')}"
         + (f" ({r.num('operating.rpm', '.0f')} rpm)" if si else "")
-        + ": v(t) over one crank revolution (left) and the Floquet multipliers with the unit circle "
-        "(right)."
+        + f": v(t) over {_revolutions(r.get('operating.k') or 1)} (left) and the Floquet multipliers "
+        "with the unit circle (right)."
     )
     out.append(fig(r, figs, "operating", cap, "orbit at the operating speed"))
     return "".join(out)
