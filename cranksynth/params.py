@@ -232,10 +232,10 @@ class Design:
             object.__setattr__(self, "slider_force", f)
         if not isinstance(f, SliderForce):
             raise ParameterError("slider_force", type(f).__name__, "a SliderForce or None")
-        if f.revolutions != 1:
+        if f.revolutions != 1 and not self.distributed:
             raise ParameterError("slider_force", f"a {360 * f.revolutions}-deg table",
                                  f"a table over one revolution (0..360 deg) in the {self.variant} rod",
-                                 "a four-stroke force needs orbits of two revolutions, not built yet")
+                                 "four-stroke (720 deg) forces are built in the distributed rod only")
         # the inextensible rod buckles at the Euler load (1/pi^2 in these units)
         critical = _buckling_load(self.eta, self.alpha2) if self.distributed else 1.0 / math.pi**2
         peak = f.largest()[0]

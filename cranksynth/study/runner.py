@@ -399,10 +399,13 @@ def section_design(run: StudyRun) -> None:
     # the page speaks about this rod, from its own numbers
     generated = describe_rod(rod) if rod is not None else describe_design(design)
     if design.slider_force is not None and scales is not None:
-        peak, angle = design.slider_force.largest()
+        f = design.slider_force
+        peak, angle = f.largest()
+        cycle = "the revolution" if f.revolutions == 1 else "the two revolutions of a four-stroke cycle"
         generated += (f" A slider (gas or process) force acts on the piston: a table of "
-                      f"{len(design.slider_force.force)} points over the revolution, at most "
-                      f"{peak * scales.force:.4g} N at a crank angle of {angle % 360.0:.1f} deg.")
+                      f"{len(f.force)} points over {cycle}, at most "
+                      f"{peak * scales.force:.4g} N at a crank angle of "
+                      f"{angle % (360.0 * f.revolutions):.1f} deg.")
     if run.subject == "optimum":
         generated = "The optimized design of the problem below. " + generated
     if run.data["description"] and "user_description" not in run.data:
@@ -627,7 +630,9 @@ def gas_load_data(design: Design, scales: Scales, st: StressResult) -> dict:
     load = static_buckling_load(design, scales)
     comp = st.compression_force
     return {"gas_force_max": ser.finite(peak * scales.force),
-            "gas_force_crank_deg": ser.finite(angle % 360.0), "buckling_load": ser.finite(load),
+            # within the table's cycle: 0..720 deg for a four-stroke force
+            "gas_force_crank_deg": ser.finite(angle % (360.0 * design.slider_force.revolutions)),
+            "buckling_load": ser.finite(load),
             "buckling_ratio": None if comp is None else ser.finite(comp / load)}
 
 
@@ -724,10 +729,11 @@ def section_superharmonic(run: StudyRun) -> None:
         amps, prev = [], None
         for s in grid:
             prev = periodic_orbit(run.design.replace(S=float(s)), w, guess=prev)
-            amps.append(prev.harmonic(order))
+            amps.append(prev.harmonic(order * prev.k))
             done += 1
             run.bar.fraction(done / total)
-        at = periodic_orbit(run.design, w).harmonic(order)
+        top = periodic_orbit(run.design, w)
+        at = top.harmonic(order * top.k)
         done += 1
         i = int(np.argmin(amps))
         curves.append({"order": order, "omega": ser.finite(w), "rpm": run.units.rpm(w),
@@ -770,9 +776,16 @@ def _branch_harmonics(run: StudyRun, w_lo: float, w_hi: float, n: int, kmax: int
              f"in Omega {w_lo:.4g}..{w_hi:.4g} (at most {DISTRIBUTED_HARMONIC_POINTS}; no separate run-up).")
     rows = []
     for j, i in enumerate(idx):
-        rows.append(br.orbit(int(i)).harmonics(kmax)[0][1:])
+        rows.append(crank_orders(br.orbit(int(i)), kmax))
         run.bar.fraction((j + 1) / len(idx))
     return np.asarray(br.omega[idx], float), np.array(rows)
+
+
+def crank_orders(orb, kmax: int) -> np.ndarray:
+    """Amplitudes 2|c| of the crank orders 1..kmax of an orbit: its harmonics n k of the base
+    frequency Omega / k (k = 2 for a four-stroke slider force, whose half orders this table
+    leaves out; the orbit's own harmonics hold them)."""
+    return orb.harmonics(kmax * orb.k)[0][orb.k::orb.k]
 
 
 def section_harmonics(run: StudyRun) -> None:
@@ -791,7 +804,7 @@ def section_harmonics(run: StudyRun) -> None:
         for j, w in enumerate(grid):
             # warm-started run-up: follows the branch as the machine speeds up
             prev = periodic_orbit(run.design, float(w), guess=prev)
-            rows.append(prev.harmonics(kmax)[0][1:])
+            rows.append(crank_orders(prev, kmax))
             run.bar.fraction((j + 1) / len(grid))
         H = np.array(rows)
     peaks = []
