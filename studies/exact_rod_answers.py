@@ -41,7 +41,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from optimal_mass_ratio import CASES as SUPERHARMONICS  # noqa: E402
-from optimal_mass_ratio import grid_reference  # noqa: E402
+from optimal_mass_ratio import golden, grid_reference  # noqa: E402
 from table_6_2 import TABLE_6_2  # noqa: E402  (the printed Table 6.2, transcribed there)
 
 import cranksynth as cs  # noqa: E402
@@ -78,15 +78,16 @@ def change(a: list[tuple[str, float]], b: list[tuple[str, float]]) -> float:
     return max((abs(x - y) for (_, x), (_, y) in zip(a, b, strict=True)), default=0.0)
 
 
-def converged(compute, tol: float, log) -> dict:
+def converged(compute, tol: float, log, n_max: int | None = None) -> dict:
     """Raise N from N_FIRST until ``compute(N)`` and ``compute(N + 1)`` differ by < tol.
 
     ``compute(N)`` returns a flat list of (label, value); the answer is N's values with
     the move to N + 1 (the stated convergence).  At N_MAX the answer is N_MAX - 1's with
     ``converged`` False: the table marks it, it is not passed off as converged.
     """
+    n_max = N_MAX if n_max is None else n_max
     prev = compute(N_FIRST)
-    for n in range(N_FIRST, N_MAX):
+    for n in range(N_FIRST, n_max):
         try:
             nxt = compute(n + 1)
         except cs.ConvergenceError as exc:
@@ -96,10 +97,10 @@ def converged(compute, tol: float, log) -> dict:
                     "failed": f"N = {n + 1}: {exc}"}
         move = change(prev, nxt)
         log(f"   N = {n} -> {n + 1}: largest move {move:.2e}")
-        if move < tol or n + 1 == N_MAX:
+        if move < tol or n + 1 == n_max:
             return {"modes": n, "values": prev, "next": nxt, "move": move, "converged": move < tol}
         prev = nxt
-    raise AssertionError("unreachable: N_MAX > N_FIRST")
+    raise AssertionError("unreachable: n_max > N_FIRST")
 
 
 # ---------------------------------------------------------------------------
@@ -107,14 +108,15 @@ def converged(compute, tol: float, log) -> dict:
 # ---------------------------------------------------------------------------
 
 
-def special_points(cases, tol: float, log, done=lambda rows: None) -> list[dict]:
+def special_points(cases, tol: float, log, done=lambda rows: None, n_max: int | None = None) -> list[dict]:
     """Each case's points; ``done(rows)`` after each case (the long run writes as it goes)."""
     rows = []
     for n in cases:
         d = cs.case(n)
         t0 = time.process_time()
         try:
-            res = converged(lambda N, d=d: points(cs.frequency_response(exact(d, N), omega=OMEGA)), tol, log)
+            res = converged(lambda N, d=d: points(cs.frequency_response(exact(d, N), omega=OMEGA)), tol, log,
+                            n_max)
         except cs.ConvergenceError as exc:
             log(f"case {n:2d}: N = {N_FIRST} failed: {str(exc).splitlines()[0][:120]}")
             res = {"modes": N_FIRST, "values": [], "next": None, "move": math.nan, "converged": False,
@@ -149,6 +151,25 @@ def optimum(base: cs.Design, case: dict, grid: int) -> dict:
             "amplitude_S0": float(g["amplitude"][0]), "amplitude_Smax": float(g["amplitude"][-1])}
 
 
+#: The distributed rod's slenderness ratios for the check of the exact rod's minima (alpha2 3.1).
+ETAS = (0.0025, 0.00125)
+
+
+def distributed_minimum(base: cs.Design, case: dict, S0: float, half: float = 0.01) -> dict:
+    """The distributed rod's minimum near the exact rod's S0 at both ETAS, extrapolated in eta^2."""
+    at = {}
+    for eta in ETAS:
+        d = cs.Design(S=S0, xi=base.xi, mu2=base.mu2, eta=eta, alpha2=3.1)
+
+        def h(s, d=d):
+            return cs.periodic_orbit(d.replace(S=s), case["omega"]).harmonic(case["order"])
+
+        S, amp, _ = golden(h, max(case["S"][0], S0 - half), min(case["S"][1], S0 + half), tol=1e-6)
+        at[eta] = (S, amp)
+    (s1, _), (s2, a2) = at[ETAS[0]], at[ETAS[1]]
+    return {"eta": list(ETAS), "S": [s1, s2], "limit": s2 + (s2 - s1) / 3.0, "amplitude": a2}
+
+
 def suppressing(tol: float, grid_points: int | None, log) -> dict:
     out = {}
     for key, case in SUPERHARMONICS.items():
@@ -168,6 +189,8 @@ def suppressing(tol: float, grid_points: int | None, log) -> dict:
                     "exact": compute.results[res["modes"]],
                     "printed": optimum(base, case, grid),
                     "mms": [float(s) for s in mms.suppressing_mass_ratio(case["order"])]}
+        out[key]["distributed"] = [distributed_minimum(base, case, m["S"]) for m in
+                                   sorted(out[key]["exact"]["minima"], key=lambda m: m["S"])]
         log(f"   exact N = {res['modes']}: minima at S = {[round(s, 6) for _, s in res['values']]}")
     return out
 
@@ -219,7 +242,7 @@ def _fmt(x) -> str:
         return "-"
     if isinstance(x, str):
         return x
-    return f"{x:.6f}"
+    return f"{x:g}"
 
 
 def _n(r: dict) -> str:
@@ -238,8 +261,9 @@ def markdown(sup: dict, wid: list, spec: list, meta: dict) -> str:
            f"one more mode moves every number of its row by < {meta['tol']:g}.", "",
            "## Suppressing mass ratios", "",
            "| resonance | exact rod: local minima S (N) | amplitude at the minima | multistart SCP | "
+           "distributed rod, eta 0.0025 / 0.00125 -> 0 | "
            "printed (4.21): minima S | MMS (`mms.suppressing_mass_ratio`) | dissertation's text |",
-           "|---|---|---|---|---|---|---|"]
+           "|---|---|---|---|---|---|---|---|"]
     for r in sup.values():
         c, e, p = r["case"], r["exact"], r["printed"]
         mins = sorted(e["minima"], key=lambda m: m["S"])
@@ -248,8 +272,10 @@ def markdown(sup: dict, wid: list, spec: list, meta: dict) -> str:
         a_exact = ", ".join(f"{m['amplitude']:.3e}" for m in mins)
         s_printed = ", ".join(f"{m['S']:.5f}" for m in pmins)
         s_mms = ", ".join(f"{s:.5f}" for s in r["mms"])
+        s_dist = "; ".join(f"{x['S'][0]:.5f} / {x['S'][1]:.5f} -> {x['limit']:.5f}" for x in r["distributed"])
         out.append(f"| {c['label']} (xi {c['xi']}, mu2 {c['mu2']}) | {s_exact} ({_n(r)}) | {a_exact} | "
-                   f"{e['multistart_S']:.5f} | {s_printed} | {s_mms} | about {c['dissertation_S']} |")
+                   f"{e['multistart_S']:.5f} | {s_dist} | {s_printed} | {s_mms} | "
+                   f"about {c['dissertation_S']} |")
     out += ["", "## Principal instability width (xi 0.01)", "",
             "| S | mu2 | exact: PD1, PD2 | exact width (N) | printed width | change | dissertation (AUTO) |",
             "|---|---|---|---|---|---|---|"]
@@ -282,10 +308,14 @@ def main(argv=None) -> int:
     ap.add_argument("--tol", type=float, default=1e-4, help="mode convergence: largest move with N + 1")
     ap.add_argument("--only", default="suppressing,width,points",
                     help="comma-separated parts: suppressing, width, points")
+    ap.add_argument("--max-modes", type=int, default=N_MAX,
+                    help=f"points part: the most modes tried ({N_FIRST + 1}..8, default {N_MAX})")
     ap.add_argument("--quiet", action="store_true")
     args = ap.parse_args(argv)
     if not args.tol > 0:
         raise SystemExit("--tol: must be > 0")
+    if not N_FIRST < args.max_modes <= 8:
+        raise SystemExit(f"--max-modes: must be {N_FIRST + 1}..8")
     log = (lambda s: None) if args.quiet else (lambda s: print(s, flush=True))
     cases = (tuple(int(c) for c in args.cases.split(",")) if args.cases
              else QUICK_CASES if args.quick else tuple(cs.cases.TABLE_6_1))
@@ -306,7 +336,7 @@ def main(argv=None) -> int:
     sup = suppressing(args.tol, 101 if args.quick else None, log) if "suppressing" in parts else {}
     wid = widths(WIDTH_S[::2] if args.quick else WIDTH_S, WIDTH_MU2[1:2] if args.quick else WIDTH_MU2,
                  args.tol, log) if "width" in parts else []
-    spec = (special_points(cases, args.tol, log, lambda rows: write(sup, wid, rows))
+    spec = (special_points(cases, args.tol, log, lambda rows: write(sup, wid, rows), args.max_modes)
             if "points" in parts else [])
     log(write(sup, wid, spec))
     return 0
