@@ -24,7 +24,7 @@ Usage::
 
     python studies/exact_rod_answers.py [--out DIR] [--quick] [--cases 1,5,12]
 
-``--quick`` runs five cases, a coarser S grid and fewer widths (about a minute).
+``--quick`` runs three cases with N = 3 against 4 only, a coarser S grid and fewer widths.
 """
 
 from __future__ import annotations
@@ -51,7 +51,7 @@ from cranksynth import files, mms  # noqa: E402
 OMEGA = (0.3, 3.0)
 #: Fewest and most modes tried: N = 3 is the first with mode 3 (docs/exact.md section 3).
 N_FIRST, N_MAX = 3, 6
-QUICK_CASES = (1, 5, 9, 12, 21)
+QUICK_CASES = (1, 5, 21)
 #: The width grid at xi = 0.01 (the dissertation's cases 4-6 and 13-15 are on it).
 WIDTH_S = (0.0, 0.25, 0.5, 0.75, 1.0)
 WIDTH_MU2 = (0.01, 0.02, 0.04)
@@ -303,7 +303,8 @@ def markdown(sup: dict, wid: list, spec: list, meta: dict) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(ROOT / "studies" / "out" / "exact_rod_answers"))
-    ap.add_argument("--quick", action="store_true", help="five cases, coarse S grid, fewer widths")
+    ap.add_argument("--quick", action="store_true",
+                    help="three cases, N = 3 against 4 only, coarse S grid, fewer widths")
     ap.add_argument("--cases", default=None, help="comma-separated Table 6.1 cases (default all 27)")
     ap.add_argument("--tol", type=float, default=1e-4, help="mode convergence: largest move with N + 1")
     ap.add_argument("--only", default="suppressing,width,points",
@@ -320,6 +321,9 @@ def main(argv=None) -> int:
     cases = (tuple(int(c) for c in args.cases.split(",")) if args.cases
              else QUICK_CASES if args.quick else tuple(cs.cases.TABLE_6_1))
     parts = set(args.only.split(","))
+    if parts - {"suppressing", "width", "points"}:
+        raise SystemExit(f"--only: parts are suppressing, width, points (got {args.only})")
+    n_max = min(args.max_modes, N_FIRST + 1) if args.quick else args.max_modes
     t0 = time.process_time()
     out = Path(args.out)
 
@@ -336,7 +340,7 @@ def main(argv=None) -> int:
     sup = suppressing(args.tol, 101 if args.quick else None, log) if "suppressing" in parts else {}
     wid = widths(WIDTH_S[::2] if args.quick else WIDTH_S, WIDTH_MU2[1:2] if args.quick else WIDTH_MU2,
                  args.tol, log) if "width" in parts else []
-    spec = (special_points(cases, args.tol, log, lambda rows: write(sup, wid, rows), args.max_modes)
+    spec = (special_points(cases, args.tol, log, lambda rows: write(sup, wid, rows), n_max)
             if "points" in parts else [])
     log(write(sup, wid, spec))
     return 0
