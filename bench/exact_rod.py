@@ -1,29 +1,35 @@
 """The cost of the reduced exact rod (variant "exact") against the printed (4.21), in one run.
 
 Issue 24's targets: the exact rod's graph compiles for N <= 8, and an orbit and a
-frequency response of it cost at most 3x those of variant "printed".  In one run:
+frequency response of it cost at most 3x those of variant "printed".  In one run, side by
+side for the printed form and the exact rod with N = 1, 2, 3, 5, 8 modes (Table 6.1 case 5,
+S = 0.5, xi = 0.01, mu2 = 0.02):
 
 1. the graph: instructions (``casadi.Function.n_instructions``) of the right-hand side
-   and of its state Jacobian for N = 1..8 (``--modes``), of the equations the model runs
+   and of its state Jacobian for N in ``--modes``, of the equations the model runs
    (:func:`cranksynth.models.exact.equations_function`, assembled term by term) and, for
    ``--reference-modes``, of the Lagrangian's AD (``_lagrangian_equations_function``), and
-   of the stage block the collocation compiles (f and its x, p, t Jacobians, after cse);
+   of the stage block the collocation compiles (f and its x, omega, t Jacobians, after
+   cse), with the size of its generated C and the optimization level that size gets
+   (``cranksynth._compile``);
 2. the compile: with an empty native-code cache, the first ``cs.periodic_orbit`` of each
    N in ``--compile-modes`` (which builds and compiles the collocation's functions), its
    wall time and the CPU time of this process and of the compiler (children);
-3. orbits: cold orbits (the model's linear-response guess) at ``--omegas`` for N = 1 and
-   the printed form, the median CPU time of ``--repeats`` solves, compiled functions warm;
+3. orbits: cold orbits (the model's linear-response guess) at ``--omegas`` for the printed
+   form and N in ``--orbit-modes``, the median CPU time of 5 x ``--repeats`` solves,
+   compiled functions warm, and the ratio to the printed form's;
 4. responses: ``cs.frequency_response(d, omega=(0.3, 3))`` for the printed form and the
-   exact rod with N in ``--response-modes``, interleaved repeats (both see the same load),
-   median CPU and wall times and the ratio to the printed form.
+   exact rod with N in ``--response-modes``, interleaved repeats (all see the same load),
+   median CPU and wall times, the ratio to the printed form (CPU), the curve's points
+   and special points.
 
 The machine's load average is printed with the results: on a shared machine CPU times
 are the figures to compare (wall times include waiting for a core).
 
 Run from the repository root::
 
-    python bench/exact_rod.py                               # a few minutes
-    python bench/exact_rod.py --compile-modes 1 --response-modes 1 --repeats 1
+    python bench/exact_rod.py                               # 10-20 minutes (N = 8's response)
+    python bench/exact_rod.py --compile-modes 1 --orbit-modes 1 --response-modes 1 --repeats 1
     python bench/exact_rod.py --json bench/out/exact_rod.json
 """
 
@@ -35,12 +41,14 @@ import os
 import resource
 import statistics
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 import casadi as ca
 
 import cranksynth as cs
+from cranksynth import _compile
 from cranksynth.models import exact as E
 
 try:
@@ -65,6 +73,23 @@ def instructions(equations, N: int) -> tuple[int, int]:
     f = ca.vertcat(x[N:], ca.solve(M, F))
     return (ca.Function("f", [t, x, p], [f]).n_instructions(),
             ca.Function("j", [t, x, p], [ca.jacobian(f, x)]).n_instructions())
+
+
+def c_size(f: ca.Function) -> int:
+    """Bytes of the C code generated for ``f`` (what ``cranksynth._compile`` compiles)."""
+    with tempfile.TemporaryDirectory(prefix="cranksynth-bench-") as tmp:
+        cg = ca.CodeGenerator(f"{f.name()}.c", {"with_header": False})
+        cg.add(f)
+        cg.generate(tmp + os.sep)
+        return os.path.getsize(os.path.join(tmp, f"{f.name()}.c"))
+
+
+def label(N: int | None) -> str:
+    return "printed" if N is None else f"N = {N}"
+
+
+def modes(text: str) -> list[int]:
+    return [int(n) for n in text.split(",") if n]
 
 
 def design(N: int | None) -> cs.Design:
@@ -105,70 +130,85 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--modes", default="1,2,3,4,5,6,7,8")
     ap.add_argument("--reference-modes", default="1,2,3")
-    ap.add_argument("--compile-modes", default="1,3")
+    ap.add_argument("--compile-modes", default="1,2,3,5,8")
     ap.add_argument("--omegas", default="0.5,1.2,1.5,2.5")
-    ap.add_argument("--response-modes", default="1,3")
+    ap.add_argument("--orbit-modes", default="1,2,3,5,8")
+    ap.add_argument("--response-modes", default="1,2,3,5,8")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--json", default=None)
     a = ap.parse_args(argv)
     out: dict = {"load_average_start": os.getloadavg()}
     print(f"load average {os.getloadavg()[0]:.1f} {os.getloadavg()[1]:.1f} {os.getloadavg()[2]:.1f}")
 
-    print("\n1. instructions: rhs / state Jacobian, stage block (the Lagrangian's AD: rhs / Jacobian)")
-    ref = {int(n) for n in a.reference_modes.split(",") if n}
+    print("\n1. instructions: rhs / state Jacobian, stage block (omega's column), its C [kB] and level"
+          " (the Lagrangian's AD: rhs / Jacobian)")
+    ref = set(modes(a.reference_modes))
     rows = []
-    for N in (int(n) for n in a.modes.split(",") if n):
+    for N in modes(a.modes):
         new = instructions(E.equations_function(N), N)
         old = instructions(E._lagrangian_equations_function(N), N) if N in ref else None
-        block = E.stage_block_function(N).n_instructions()
-        rows.append({"N": N, "rhs": new[0], "jacobian": new[1], "stage_block": block,
-                     "lagrangian_rhs": old and old[0], "lagrangian_jacobian": old and old[1]})
-        print(f"  N = {N}: {new[0]:7d} / {new[1]:7d}   stage block {block:7d}"
+        blockf = E.stage_block_function(N, (len(E.PARAMETERS) - 1,))
+        block, size = blockf.n_instructions(), c_size(blockf)
+        level = _compile._flags(size)[0]
+        rows.append({"N": N, "rhs": new[0], "jacobian": new[1], "stage_block": block, "c_bytes": size,
+                     "level": level, "lagrangian_rhs": old and old[0], "lagrangian_jacobian": old and old[1]})
+        print(f"  N = {N}: {new[0]:7d} / {new[1]:7d}   stage block {block:7d}, {size // 1000:5d} kB {level}"
               + (f"   ({old[0]} / {old[1]})" if old else ""), flush=True)
     out["instructions"] = rows
 
     print("\n2. first orbit with an empty cache (Omega 1.5): wall, CPU, compiler CPU [s]")
     out["compile"] = []
-    for N in [None] + [int(n) for n in a.compile_modes.split(",") if n]:
+    for N in [None] + modes(a.compile_modes):
         r = first_orbit(N, 1.5)
         out["compile"].append(r)
-        print(f"  {'printed' if N is None else f'N = {N}'}: {r['wall']:.1f}, {r['cpu']:.1f}, "
-              f"{r['compiler_cpu']:.1f}", flush=True)
+        print(f"  {label(N)}: {r['wall']:.1f}, {r['cpu']:.1f}, {r['compiler_cpu']:.1f}", flush=True)
 
-    print("\n3. cold orbits, median CPU [ms] (exact N = 1, printed)")
+    print("\n3. cold orbits, median CPU [ms] (ratio to printed)")
+    keys = [None] + modes(a.orbit_modes)
+    print("  Omega  " + "".join(f"{label(N):>16s}" for N in keys))
     out["orbits"] = []
     for om in (float(w) for w in a.omegas.split(",") if w):
-        row = {"omega": om}
-        for key, N in (("exact", 1), ("printed", None)):
+        row: dict = {"omega": om}
+        for N in keys:
             d = design(N)
             cs.periodic_orbit(d, omega=om)
-            row[key] = cpu_median(lambda d=d, om=om: cs.periodic_orbit(d, omega=om), 5 * a.repeats)[0] * 1e3
+            cpu = cpu_median(lambda d=d, om=om: cs.periodic_orbit(d, omega=om), 5 * a.repeats)[0]
+            row[label(N)] = cpu * 1e3
         out["orbits"].append(row)
-        print(f"  Omega {om}: {row['exact']:.2f}  {row['printed']:.2f}", flush=True)
+        base = row["printed"]
+        cells = (f"{row[label(N)]:8.2f} ({row[label(N)] / base:4.1f}x)" for N in keys)
+        print(f"  {om:5.2f}  " + "".join(cells), flush=True)
 
     print("\n4. frequency response over 0.3..3, median CPU / wall [s], ratio to printed (CPU)")
-    keys = [None] + [int(n) for n in a.response_modes.split(",") if n]
+    keys = [None] + modes(a.response_modes)
     for N in keys:                      # warm: compiled and loaded
         cs.frequency_response(design(N), omega=(0.3, 3.0))
     times: dict = {N: ([], []) for N in keys}
+    last: dict = {}
     for _ in range(max(1, a.repeats)):
         for N in keys:
-            c, w, br = cpu_median(lambda N=N: cs.frequency_response(design(N), omega=(0.3, 3.0)), 1)
-            if not br.complete:
-                raise SystemExit(f"the response of {N} modes is incomplete: {br.stop_reason}")
+            c, w, last[N] = cpu_median(lambda N=N: cs.frequency_response(design(N), omega=(0.3, 3.0)), 1)
             times[N][0].append(c)
             times[N][1].append(w)
     base = statistics.median(times[None][0])
     out["responses"] = []
     for N in keys:
-        c, w = statistics.median(times[N][0]), statistics.median(times[N][1])
-        out["responses"].append({"N": N, "cpu": c, "wall": w, "ratio": c / base})
-        print(f"  {'printed' if N is None else f'N = {N}'}: {c:.2f} / {w:.2f}  ({c / base:.2f}x)")
+        c, w, br = statistics.median(times[N][0]), statistics.median(times[N][1]), last[N]
+        points = [(sp.kind, sp.omega) for sp in br.special_points]
+        out["responses"].append({"N": N, "cpu": c, "wall": w, "ratio": c / base, "complete": br.complete,
+                                 "stop_reason": str(br.stop_reason), "points": len(br.omega),
+                                 "special_points": points})
+        print(f"  {label(N)}: {c:.2f} / {w:.2f}  ({c / base:.2f}x)  {len(br.omega)} points, "
+              f"{'complete' if br.complete else f'INCOMPLETE ({br.stop_reason})'}, "
+              + " ".join(f"{k} {om:.7f}" for k, om in points), flush=True)
     out["load_average_end"] = os.getloadavg()
     print(f"\nload average {os.getloadavg()[0]:.1f} {os.getloadavg()[1]:.1f} {os.getloadavg()[2]:.1f}")
     if a.json:
-        Path(a.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(a.json).write_text(json.dumps(out, indent=1))
+        path = Path(a.json)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(path.name + ".tmp")
+        tmp.write_text(json.dumps(out, indent=1))
+        os.replace(tmp, path)           # written whole or not at all
     return 0
 
 
