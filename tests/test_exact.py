@@ -174,6 +174,65 @@ def test_term_by_term_equations_are_the_lagrangians(N):
             assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b))
 
 
+@pytest.mark.parametrize("N", [1, 2, 3])
+def test_stage_block_is_the_forward_derivative_of_the_rhs(N):
+    """The stage block the collocation compiles (stage_block_function: f with its x, p and t
+    Jacobians, common subexpressions eliminated, transposed) against CasADi's plain forward
+    derivative of rhs, at random states, times and parameters: every column to 1e-12 of its
+    group's largest entry; the block of omega's column alone is those columns of the full one
+    (to rounding: its common subexpressions are eliminated in another order)."""
+    t, x, p = ca.SX.sym("t"), ca.SX.sym("x", 2 * N), ca.SX.sym("p", len(E.PARAMETERS))
+    f = E.rhs(t, x, p, N)
+    plain = ca.Function("plain", [t, x, p], [f, ca.jacobian(f, x), ca.jacobian(f, p), ca.jacobian(f, t)])
+    full, omega = E.stage_block_function(N), E.stage_block_function(N, (5,))
+    rng = np.random.default_rng(240 + N)
+    for _ in range(5):
+        tv = rng.uniform(0, 20)
+        pv = [rng.uniform(0, 2), rng.uniform(0.001, 0.3), rng.uniform(0, 0.1), rng.uniform(0, 0.05),
+              rng.uniform(0, 0.05), rng.uniform(0.1, 5)]
+        xv = rng.normal(0, 0.1, 2 * N) / np.tile(np.arange(1, N + 1), 2)
+        blk = np.array(full(tv, xv, pv)).T                       # (2N, 1 + 2N + 6 + 1)
+        for got, want in zip(np.split(blk, [1, 1 + 2 * N, 1 + 2 * N + 6], axis=1),
+                             (np.array(v) for v in plain(tv, xv, pv)), strict=True):
+            assert np.max(np.abs(got - want)) <= 1e-12 * np.max(np.abs(want))
+        sub = np.array(omega(tv, xv, pv)).T
+        cols = blk[:, [*range(1 + 2 * N), 1 + 2 * N + 5, 1 + 2 * N + 6]]
+        assert np.max(np.abs(sub - cols)) <= 1e-13 * np.max(np.abs(cols))
+
+
+@pytest.mark.slow
+def test_eight_mode_stage_block_compiles(tmp_path, monkeypatch):
+    """The largest model, N = 8 (5.7 MB of C): compiled natively (not left to the virtual
+    machine) at -O0, which its size selects, in under 60 s of compiler CPU (7 s measured;
+    -O1 outlasted the 300 s limit), and the library evaluates the graph the virtual machine
+    does, to 1e-12."""
+    import resource
+
+    from cranksynth import _compile
+    monkeypatch.setenv("CRANKSYNTH_CACHE", str(tmp_path / "cache"))
+    monkeypatch.delenv("CRANKSYNTH_JIT", raising=False)
+    monkeypatch.delenv("CRANKSYNTH_COMPILE_TIMEOUT", raising=False)
+    graph = E.stage_block_function(8, None, "stage_exact_rod_8_test")
+
+    def children():
+        r = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return r.ru_utime + r.ru_stime
+
+    c0 = children()
+    native = _compile.compiled(graph)
+    compiler_cpu = children() - c0
+    assert native.class_name() != graph.class_name()          # the loaded library
+    lib = _compile.library_path(graph)
+    assert lib.exists()
+    assert compiler_cpu < 60.0, compiler_cpu
+    rng = np.random.default_rng(8)
+    for _ in range(3):
+        xv = rng.normal(0, 0.05, 16) / np.tile(np.arange(1, 9), 2)
+        args = (rng.uniform(0, 20), xv, [0.5, 0.05, 0.02, 0.01, 0.01, rng.uniform(0.3, 5)])
+        a, b = np.array(native(*args)), np.array(graph(*args))
+        assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b))
+
+
 def test_stagewise_orbit_is_the_interval_functions(monkeypatch):
     """The model's own stage evaluation (stage_block_function, second-order stages) against
     the collocation's interval function built from the model's expression (the same
