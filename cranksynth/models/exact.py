@@ -284,19 +284,22 @@ def _fields(jet: ca.SX, q: ca.SX, p: dict, modes: int) -> dict:
             "th_x": th_x, "theta0": theta0, "theta1": theta1, "V": V_phi + L_lin - Uel, "strain": Uel}
 
 
-def _rayleigh(f: dict, jet: ca.SX, q: ca.SX, qd: ca.SX, p: dict) -> ca.SX:
-    """The Rayleigh function R of the module docstring from the fields of :func:`_fields`."""
+def _dissipations(f: dict, jet: ca.SX, p: dict) -> tuple[tuple, ...]:
+    """The terms (c, o, s) of the Rayleigh function R = sum (c/2) |o + s'|^2 of the module
+    docstring, s(jet, q) a field of :func:`_fields`, o a rate of the jet: the section's
+    curvature rate (Kelvin-Voigt), the pins' relative rotation rates (bearings), the
+    slider's velocity (Z' + D')."""
     mu2, mu3, mu4, om = p["mu2"], p["mu3"], p["mu4"], p["omega"]
     phid, Zd = jet[JET.index("phid")], jet[JET.index("Zd")]
+    return ((mu2 / PI**4, 0.0, f["th_x"]),
+            (2 * mu3 / PI**4, phid - om, f["theta0"]),        # (Omega - phi' - theta_t(0))^2
+            (2 * mu3 / PI**4, phid, f["theta1"]),
+            (2 * mu4, Zd, f["D"]))
 
-    def rate(e):
-        return _rate(e, jet, q, qd)
 
-    th_xt = rate(f["th_x"])
-    XBd = Zd + rate(f["D"])
-    return ((mu2 / PI**4) * 0.5 * ca.dot(th_xt, th_xt)
-            + (mu3 / PI**4) * ((om - phid - rate(f["theta0"])) ** 2 + (phid + rate(f["theta1"])) ** 2)
-            + mu4 * XBd**2)
+def _rayleigh(f: dict, jet: ca.SX, q: ca.SX, qd: ca.SX, p: dict) -> ca.SX:
+    """The Rayleigh function R of the module docstring from the fields of :func:`_fields`."""
+    return sum(0.5 * c * ca.sumsqr(o + _rate(s, jet, q, qd)) for c, o, s in _dissipations(f, jet, p))
 
 
 def energies(jet: ca.SX, q: ca.SX, qd: ca.SX, p: dict, modes: int) -> dict:
@@ -398,6 +401,13 @@ class _Terms:
     def potential(self, V: ca.SX) -> None:
         self.F += ca.gradient(V, self.q)
 
+    def dissipation(self, c, o, s: ca.SX) -> None:
+        """A Rayleigh term (c/2) |o + s'|^2, s(jet, q), o free of q and q': its force
+        -dR/dq' = -c J^T (o + s') (s' = J q' + the jet's part), written with J = ds/dq
+        rather than by AD of R (whose q' gradient, differentiated again for the stage
+        block's Jacobian, is the larger graph)."""
+        self.F -= c * ca.mtimes(ca.jacobian(s, self.q).T, o + self.rate(s))
+
 
 def _u4_parts(q: ca.SX, qd: ca.SX, c2: list) -> tuple[ca.SX, ca.SX]:
     """(J, r''_0) of U4 = -(1/8) int_0^x v_x0^4 (over x, sin(k pi x), k = 1..4N) by the
@@ -463,7 +473,8 @@ def equations_function(modes: int) -> ca.Function:
     e.cross(U, _u4_parts(q, qd, f["c2"]), f["G4"])
     e.square(f["D"], p["S"])
     e.potential(f["V"])
-    e.F -= ca.gradient(_rayleigh(f, jet, q, qd, p), qd)
+    for c, o, s in _dissipations(f, jet, p):
+        e.dissipation(c, o, s)
     return ca.Function(f"exact_rod_{N}", [jet, q, qd, pv], [e.M, e.F], ["jet", "q", "qd", "p"], ["M", "F"])
 
 
