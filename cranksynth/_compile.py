@@ -66,7 +66,7 @@ O1_ABOVE = 150_000
 #: stage blocks (docs/exact.md section 5) take 3.7 s of compiler CPU at -O1 for N = 3
 #: (0.4 MB), 28 s for N = 5 (1.5 MB) and did not finish within the 300 s limit for N = 8
 #: (5.4 MB) on the loaded machine, where -O0 compiles N = 8 in 7 s of CPU; -O0 code runs
-#: 2.5-4x slower than -O1's but 8x faster than the virtual machine the time-out leaves.
+#: 2.4-3.9x slower than -O1's but 8x faster than the virtual machine the time-out leaves.
 #: Above 2 MB (the exact rod from N = 6) a compile at -O1 would risk that time-out, which
 #: every later process would wait out again (nothing is cached).
 O0_ABOVE = 2_000_000
