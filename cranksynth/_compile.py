@@ -61,23 +61,12 @@ _warned = False
 #: ones -O2 pays (the printed rod's condensed function, 116 kB: 103 against 112 us).
 O1_ABOVE = 150_000
 
-#: Generated C code above this size (bytes) is compiled at -O0.  The compiler's register
-#: allocation grows faster than the size of one straight-line function: the exact rod's
-#: stage blocks (docs/exact.md section 5) take 3.7 s of compiler CPU at -O1 for N = 3
-#: (0.4 MB), 28 s for N = 5 (1.5 MB) and did not finish within the 300 s limit for N = 8
-#: (5.4 MB) on the loaded machine, where -O0 compiles N = 8 in 7 s of CPU; -O0 code runs
-#: 2.4-3.9x slower than -O1's but 8x faster than the virtual machine the time-out leaves.
-#: Above 2 MB (the exact rod from N = 6) a compile at -O1 would risk that time-out, which
-#: every later process would wait out again (nothing is cached).
-O0_ABOVE = 2_000_000
-
 #: Default seconds a compile may take before it is killed.
 TIMEOUT = 300.0
 
 
 def _flags(csize: int) -> list[str]:
-    level = "-O0" if csize > O0_ABOVE else "-O1" if csize > O1_ABOVE else "-O2"
-    return [level, "-fPIC", "-shared"]
+    return ["-O1" if csize > O1_ABOVE else "-O2", "-fPIC", "-shared"]
 
 
 def cache_dir() -> Path:
@@ -122,8 +111,8 @@ def c_name(text: str) -> str:
 
 def library_path(f: ca.Function) -> Path:
     """Where the compiled library of ``f`` is cached."""
-    # the optimization level is not part of the key: a library built at -O0, -O1 or -O2 (no
-    # fast-math at any) computes the same function, so any serves
+    # the optimization level is not part of the key: a library built at -O1 or -O2 (no
+    # fast-math at either) computes the same function, so either serves
     key = hashlib.sha256((ca.__version__ + f.serialize()).encode()).hexdigest()[:20]
     return cache_dir() / f"{f.name()}_{key}.so"
 

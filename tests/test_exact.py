@@ -202,10 +202,9 @@ def test_stage_block_is_the_forward_derivative_of_the_rhs(N):
 
 @pytest.mark.slow
 def test_eight_mode_stage_block_compiles(tmp_path, monkeypatch):
-    """The largest model, N = 8 (5.7 MB of C): compiled natively (not left to the virtual
-    machine) at -O0, which its size selects, in under 60 s of compiler CPU (7 s measured;
-    -O1 outlasted the 300 s limit), and the library evaluates the graph the virtual machine
-    does, to 1e-12."""
+    """The largest model, N = 8 (5 MB of C): compiled natively (not left to the virtual
+    machine, 20x slower) in under 60 s of compiler CPU (29 s measured at -O1), and the
+    library evaluates the graph the virtual machine does, to 1e-12."""
     import resource
 
     from cranksynth import _compile

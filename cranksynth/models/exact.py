@@ -55,8 +55,8 @@ PARAMETERS = ("S", "xi", "mu2", "mu3", "mu4", "omega")
 
 #: Most bending modes: mode n decays at mu2 n^4.  The stage block grows about as N^3
 #: (21,746 instructions at N = 3, 245,940 at N = 8, docs/exact.md section 5): it compiles
-#: at -O1 in seconds to N = 3 and half a minute of CPU at N = 5; from N = 6 its C (above
-#: 2 MB) is compiled at -O0 (cranksynth._compile), N = 8 in about 7 s of CPU.
+#: at -O1 in seconds to N = 3 and in about 30 s of compiler CPU from N = 5 to 8 (gcc's
+#: time levels off with the size of the one function).
 MAX_MODES = 8
 
 
