@@ -28,7 +28,16 @@ from .continuation import (
 )
 from .design import DesignProblem, OptimizationResult, optimize
 from .errors import ConvergenceError, ExecutionError, ParameterError
-from .modal import Campbell, ModalConvergence, campbell, modal_convergence, natural_frequencies
+from .modal import (
+    Campbell,
+    ModalConvergence,
+    ModeCount,
+    ModeCountStatus,
+    campbell,
+    modal_convergence,
+    mode_count,
+    natural_frequencies,
+)
 from .models.slider import CompressorCycle, SliderForce, compressor_cycle
 from .params import Design, Scales, omega_from_rpm
 from .simulate import SimulationOptions, Trajectory, simulate
@@ -49,7 +58,8 @@ from .sweep import (
 )
 
 __all__ = [
-    "Campbell", "ModalConvergence", "campbell", "modal_convergence", "natural_frequencies",
+    "Campbell", "ModalConvergence", "ModeCount", "ModeCountStatus", "campbell", "modal_convergence",
+    "mode_count", "natural_frequencies",
     "DesignProblem", "OptimizationResult", "design", "mms", "optimize",
     "Curve", "InstabilityInterval", "IntervalStatus", "Segment", "StopReason", "TongueOptions",
     "instability_width", "models", "period_doubled_branches", "sensitivity", "special_point_curve", "tongue",

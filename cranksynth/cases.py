@@ -47,6 +47,10 @@ def case(n: int, variant: str = "printed") -> Design:
         2.5, not the string "5", not a bool: those are mistakes, not cases).
     variant : str, default "printed"
         The form of the rod equation (as for :class:`~cranksynth.Design`).
+        The cases name the dissertation's computations, so they default to its
+        equation (4.21) as printed, not to the Design's default, the exact rod:
+        ``case(5, variant="exact")`` is case 5 on the exact rod (with the
+        Design's default mode count).
 
     Raises
     ------

@@ -13,6 +13,8 @@
 * :func:`modal_convergence` -- the special points and the instability width of
   the Galerkin rod for N = 1, 2, ... modes side by side (does an answer of the
   single-mode model survive more modes?).
+* :func:`mode_count` -- the exact rod's mode count over a speed range: the
+  smallest N that N + 1 and N + 2 modes leave unchanged to 1e-4.
 
 Frequencies are dimensionless, in units of omega_1t (the rod's first
 flexural frequency); ``Scales.rpm_from_omega`` turns them into crank speeds.
@@ -20,6 +22,8 @@ flexural frequency); ``Scales.rpm_from_omega`` turns them into crank speeds.
 
 from __future__ import annotations
 
+import enum
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -28,7 +32,7 @@ from scipy.optimize import brentq
 from .collocation import averaged_jacobian
 from .continuation import Branch, InstabilityInterval, frequency_response, instability_width
 from .continuation.api import check_range
-from .errors import ConvergenceError, ParameterError, check_int
+from .errors import ConvergenceError, ParameterError, check_finite, check_int
 from .models.base import check_system
 
 KINDS = ("all", "transverse", "axial")
@@ -292,3 +296,264 @@ def modal_convergence(design, omega: tuple[float, float] = (0.3, 5.0),
             prev = w
         rows.append(row)
     return ModalConvergence(ns, branches, widths, rows, (lo, hi))
+
+
+# ---------------------------------------------------------------------------
+# The mode count of the exact rod, chosen by convergence over a speed range
+# ---------------------------------------------------------------------------
+
+#: Absolute tolerance of :func:`mode_count`: on max|v|/L (the mid-span deflection over the rod
+#: length) and on each special point's Omega.  A twentieth of the exact rod's 0.2 % accuracy
+#: at the toolkit's validity bound max|v| = 0.02 (docs/exact.md section 4 and 5).
+MODE_TOLERANCE = 1e-4
+
+#: Most modes :func:`mode_count` computes by default.  N = 3 is confirmed by N = 4 and 5 (5
+#: modes: about 2.5x N = 3's frequency response, docs/exact.md section 5); beyond, each mode
+#: adds about half again to the cost and mode 6's stage block compiles for minutes.
+MODE_CAP = 5
+
+#: Within this distance in Omega of a fold (of either N) :func:`mode_count` does not compare
+#: max|v|: the response's slope is unbounded there, so a difference in max|v| measures the
+#: fold's shift, which is compared as the fold's Omega itself.
+FOLD_MARGIN = 0.005
+
+
+class ModeCountStatus(enum.Enum):
+    """Whether :func:`mode_count` found a converged N."""
+
+    CONVERGED = "converged"
+    CAP_REACHED = "not converged at the cap"
+
+
+@dataclass(frozen=True)
+class PointChange:
+    """One special point of N and how far it moves with N + 1 and N + 2 modes.
+
+    Attributes
+    ----------
+    kind, label : str
+        As :class:`~cranksynth.continuation.SpecialPoint` (LP, PD, NS, BP).
+    omega : float
+        Its Omega with N modes.
+    change : float
+        The largest |Omega(N + k) - Omega(N)|, k = 1, 2 (inf where N + k has no such point).
+    """
+
+    kind: str
+    label: str
+    omega: float
+    change: float
+
+
+@dataclass(frozen=True)
+class ModeCount:
+    """The mode count of the exact rod over a speed range (:func:`mode_count`).
+
+    Attributes
+    ----------
+    modes : int
+        The chosen N: the smallest whose response and special points N + 1 and N + 2 modes
+        leave unchanged to ``tolerance``; the cap when none is (``status``).
+    compared : tuple of int
+        The mode counts computed (1..the last one needed).
+    omega : (float, float)
+        The speed range checked (lo == hi: one speed, an orbit).
+    response_change : float
+        max over the range of |max|v|(N + k) - max|v|(N)|, k = 1, 2, for the last N tested
+        (the chosen one, or cap - 2 at the cap), in units of L.
+    points : tuple of PointChange
+        That N's special points and their changes.
+    status : ModeCountStatus
+        CONVERGED, or CAP_REACHED: N = cap - 2 was not confirmed by cap - 1 and cap modes, and
+        ``modes`` is the cap, the most modes computed, with no check of its own.
+    tolerance : float
+        The absolute tolerance on max|v|/L and on Omega.
+    design : Design
+        The design with ``modes`` modes.
+    """
+
+    modes: int
+    compared: tuple
+    omega: tuple
+    response_change: float
+    points: tuple
+    status: ModeCountStatus
+    tolerance: float
+    design: object
+
+    @property
+    def converged(self) -> bool:
+        """Whether the chosen N was confirmed by N + 1 and N + 2 modes."""
+        return self.status is ModeCountStatus.CONVERGED
+
+    @property
+    def point_change(self) -> float:
+        """The largest change of a special point's Omega (0 without special points)."""
+        return max((p.change for p in self.points), default=0.0)
+
+    def summary(self) -> str:
+        """One line: the model, N and the range it was checked over."""
+        lo, hi = self.omega
+        where = f"Omega {lo:.6g}" if lo == hi else f"Omega {lo:.6g}..{hi:.6g}"
+        tested = self.modes if self.converged else self.modes - 2
+        change = (f"max|v|/L changes by {self.response_change:.1e}"
+                  + (f", special points by {self.point_change:.1e} in Omega" if self.points else ""))
+        if self.converged:
+            return (f"the exact rod with N = {self.modes} modes (converged over {where}: {tested + 1} "
+                    f"and {tested + 2} modes leave it to {self.tolerance:g}; {change})")
+        return (f"the exact rod with N = {self.modes} modes, the cap (NOT converged over {where}: "
+                f"from {tested} to {tested + 1} and {tested + 2} modes {change}, tolerance "
+                f"{self.tolerance:g})")
+
+    def as_dict(self) -> dict:
+        return {"model": "exact", "modes": self.modes, "compared": list(self.compared),
+                "omega": list(self.omega), "response_change": self.response_change,
+                "points": [{"kind": p.kind, "label": p.label, "omega": p.omega, "change": p.change}
+                           for p in self.points],
+                "status": self.status.value, "tolerance": self.tolerance, "summary": self.summary()}
+
+
+def _nearest(branch: Branch, omega: float, amplitude: float, scale: float) -> int:
+    """The point of ``branch`` nearest (omega, amplitude), amplitude scaled by ``scale``."""
+    d = np.abs(branch.omega - omega) + np.abs(branch.amplitude - amplitude) / scale
+    return int(np.argmin(d))
+
+
+def _response_change(base: Branch, other: Branch, lo: float, hi: float) -> float:
+    """max |max|v|(other) - max|v|(base)| at base's points, other's orbits solved at the same
+    Omega from its nearest point (away from the folds: FOLD_MARGIN)."""
+    from .collocation import periodic_orbit
+
+    folds = [sp.omega for b in (base, other) for sp in b.special_points if sp.kind == "LP"]
+    scale = max(float(np.max(base.amplitude)), 1e-12) / max(hi - lo, 1e-12)
+    worst = 0.0
+    for i, w in enumerate(base.omega):
+        if any(abs(w - f) < FOLD_MARGIN for f in folds):
+            continue
+        guess = other.orbit(_nearest(other, w, base.amplitude[i], scale))
+        try:
+            theirs = periodic_orbit(other.design, float(w), guess=guess)
+        except ConvergenceError:
+            return math.inf
+        # both on the collocation polynomial (what branches store): within 2e-7 of the refined
+        # amplitude at the default mesh, and a fiftieth of the refinement's cost
+        worst = max(worst, abs(theirs.amplitude_fast - base.amplitude[i]))
+    return worst
+
+
+def _point_changes(base: Branch, others: list) -> tuple:
+    out = []
+    for sp in base.special_points:
+        change = 0.0
+        for other in others:
+            # the counts of each kind must agree: a point that appears or vanishes is a change
+            if len(other.points(sp.kind)) != len(base.points(sp.kind)):
+                change = math.inf
+                break
+            q = pair_points([sp], other.special_points)[0]
+            change = math.inf if q is None else max(change, abs(q.omega - sp.omega))
+        out.append(PointChange(sp.kind, sp.label, float(sp.omega), change))
+    for other in others:
+        # a point the base has none of
+        if {sp.kind for sp in other.special_points} - {sp.kind for sp in base.special_points}:
+            extra = next(sp for sp in other.special_points if not base.points(sp.kind))
+            out.append(PointChange(extra.kind, extra.label, float(extra.omega), math.inf))
+    return tuple(out)
+
+
+def mode_count(design, omega: float | tuple[float, float], tolerance: float = MODE_TOLERANCE,
+               cap: int = MODE_CAP) -> ModeCount:
+    """The exact rod's mode count N, chosen by modal convergence over a speed range.
+
+    N = 1, 2, ... is taken until N + 1 *and* N + 2 modes leave the response and every
+    special point unchanged to ``tolerance`` (absolute, in max|v|/L and in Omega).  Both,
+    because the even modes barely move the mid-span: N = 2 adds almost nothing to N = 1's
+    response while mode 3 adds 2.3 % at Omega 2.5 (docs/exact.md section 3), so a check of
+    N + 1 alone would pass falsely.  Over a range, the response is compared at the points of
+    N's frequency response (the other N's orbit solved at the same Omega from its own
+    branch's nearest point), except within :data:`FOLD_MARGIN` of a fold, and the special
+    points are paired by :func:`pair_points` (a point that appears or vanishes is an
+    infinite change).  At one speed the cold orbits are compared.
+
+    Parameters
+    ----------
+    design : Design
+        The exact rod (``variant="exact"``); its ``modes`` is replaced.
+    omega : float or (float, float)
+        The speed (an orbit) or the range (a frequency response), 0 < lo <= hi.
+    tolerance : float, default :data:`MODE_TOLERANCE` (1e-4)
+        In (0, 0.1].
+    cap : int, default :data:`MODE_CAP` (5)
+        Most modes computed, 3..8 (exact.MAX_MODES).
+
+    Returns
+    -------
+    ModeCount
+        ``status`` CONVERGED with the smallest confirmed N, or CAP_REACHED with N = cap.
+
+    Raises
+    ------
+    ParameterError
+        Not an exact-rod Design; omega, tolerance or cap out of range.
+    ConvergenceError
+        A frequency response of some N does not cover the range, or a cold orbit fails.
+
+    Examples
+    --------
+    >>> import cranksynth as cs
+    >>> mc = cs.mode_count(cs.Design(S=0.5, xi=0.01, mu2=0.02), omega=2.5)
+    >>> mc.modes, mc.status.value
+    (3, 'converged')
+    """
+    from .collocation import periodic_orbit
+    from .models.exact import MAX_MODES
+    from .params import Design
+
+    if not isinstance(design, Design) or design.variant != "exact":
+        raise ParameterError("design", getattr(design, "variant", type(design).__name__),
+                             "a cranksynth.Design of the exact rod (variant 'exact')")
+    if isinstance(omega, (str, bytes)) or np.ndim(omega) not in (0, 1) or np.size(omega) not in (1, 2):
+        raise ParameterError("omega", omega, "a speed or a pair (lo, hi) with 0 < lo <= hi")
+    lo, hi = (check_finite("omega", float(w)) for w in np.broadcast_to(np.ravel(omega), 2)) \
+        if np.size(omega) == 1 else (check_finite("omega", w) for w in omega)
+    if not 0.0 < lo <= hi:
+        raise ParameterError("omega", omega, "a speed or a pair (lo, hi) with 0 < lo <= hi")
+    tolerance = check_finite("tolerance", tolerance)
+    if not 0.0 < tolerance <= 0.1:
+        raise ParameterError("tolerance", tolerance, "(0, 0.1]")
+    cap = check_int("cap", cap, 3, MAX_MODES)
+    solved: dict = {}
+
+    def result(n: int):
+        if n not in solved:
+            d = design.replace(modes=n)
+            if lo == hi:
+                solved[n] = periodic_orbit(d, lo)
+            else:
+                br = frequency_response(d, omega=(lo, hi))
+                if not br.complete:
+                    c_lo, c_hi = br.covered
+                    raise ConvergenceError(f"the exact rod's frequency response with N = {n} modes covers "
+                                           f"Omega {c_lo:.6g}..{c_hi:.6g}, not {lo:g}..{hi:g}: "
+                                           f"{br.stop_detail}")
+                solved[n] = br
+        return solved[n]
+
+    for n in range(1, cap - 1):
+        base, others = result(n), [result(n + 1), result(n + 2)]
+        if lo == hi:
+            change, points = max(abs(o.amplitude - base.amplitude) for o in others), ()
+        else:
+            points = _point_changes(base, others)
+            change = math.nan       # not compared: a special point moved already
+            if all(p.change <= tolerance for p in points):
+                change = 0.0
+                for o in others:
+                    change = max(change, _response_change(base, o, lo, hi))
+                    if change > tolerance:
+                        break
+        if change <= tolerance and all(p.change <= tolerance for p in points):  # nan: False
+            return ModeCount(n, tuple(sorted(solved)), (lo, hi), change, points,
+                             ModeCountStatus.CONVERGED, tolerance, design.replace(modes=n))
+    return ModeCount(cap, tuple(sorted(solved)), (lo, hi), change, points, ModeCountStatus.CAP_REACHED,
+                     tolerance, design.replace(modes=cap))

@@ -48,6 +48,20 @@ DESIGN_KEYS = (*DESIGN_FIELDS, "variant", "modes", *DISTRIBUTED_FIELDS, *MACHINE
 #: The variant name of the distributed rod (set when eta is given).
 DISTRIBUTED = "distributed"
 
+#: The variant of a Design that names none: the reduced exact rod (docs/exact.md), the
+#: distributed rod's eta -> 0 limit, 0.2 % from a geometrically exact multibody code where
+#: the dissertation's equation (4.21) is up to 12-32 % off near the primary resonance.
+DEFAULT_VARIANT = "exact"
+
+#: Its mode count when ``modes`` is not given.  The rigid-body load drives mode n with the
+#: weight 2/(n pi) and the even modes do not move the mid-span, so the output converges in
+#: steps of two modes: N = 1 misses mode 3's +2.3 % at Omega 2.5, N = 3 is within 0.5 % of the
+#: exact rod to Omega ~ 2.5 (mode 5 adds 0.17 % there, 0.8 % at Omega 5) and its special points
+#: of Table 6.1 case 5 within 1e-5 of N = 4's (docs/exact.md section 3).  N = 5, for 0.5 % to
+#: Omega 5, costs about twice N = 3's response and its stage block compiles in 40 s of CPU:
+#: the CLI and the report choose N by :func:`cranksynth.modal.mode_count` over their range.
+DEFAULT_MODES = 3
+
 #: Every variant a design may name (the rod family's and the distributed rod's).
 ALL_VARIANTS = (*VARIANTS, DISTRIBUTED)
 
@@ -101,12 +115,17 @@ class Design:
         (:mod:`cranksynth.models.galerkin`), see docs/model.md; ``"exact"`` is
         the reduced exact rod, the distributed rod's eta -> 0 limit with exact
         kinematics and strains (:mod:`cranksynth.models.exact`, docs/exact.md).  Default:
-        "printed" for one mode, "galerkin" for more, "distributed" (the only
-        one allowed) when ``eta`` is given.
-    modes : int, default 1
-        Flexural modes sin(n pi x), n = 1..modes: 1..12 for the "galerkin" form,
-        1..8 for "exact", 1 for the printed and consistent forms.  For the distributed rod: the modes its
-        discretization resolves, 1..8 (docs/distributed.md section 8).
+        "exact" (:data:`DEFAULT_VARIANT`), with or without ``modes``;
+        "distributed" (the only one allowed) when ``eta`` is given.  The
+        dissertation's forms are named explicitly; :func:`cranksynth.case`
+        gives Table 6.1's cases in the printed form.
+    modes : int, optional
+        Flexural modes sin(n pi x), n = 1..modes: 1..8 for "exact" (default
+        :data:`DEFAULT_MODES` = 3; :func:`cranksynth.modal.mode_count` chooses
+        N by convergence over a speed range), 1..12 for the "galerkin" form
+        (default 1), 1 for the printed and consistent forms.  For the
+        distributed rod: the modes its discretization resolves, 1..8
+        (default 1; docs/distributed.md section 8).
     eta : float, optional
         Slenderness sqrt(I/A)/L in (0, 0.2]: selects the chapter-2 distributed
         rod (axial field, shear flexibility, rotary inertia; 0.00231 for a
@@ -138,8 +157,12 @@ class Design:
     >>> d = cs.Design(S=0.5, xi=0.01, mu2=0.02)
     >>> d.xi
     0.01
-    >>> cs.Design(S=0.5, xi=0.01, mu2=0.02, modes=4).variant
-    'galerkin'
+    >>> d.variant, d.modes
+    ('exact', 3)
+    >>> cs.Design(S=0.5, xi=0.01, mu2=0.02, modes=5).variant
+    'exact'
+    >>> cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="printed").modes
+    1
     >>> cs.Design(S=0.5, xi=0.01, mu2=0.02, eta=0.00231, alpha2=3.06).model.n
     58
     """
@@ -150,7 +173,7 @@ class Design:
     mu3: float = 0.0
     mu4: float = 0.0
     variant: str | None = None
-    modes: int = 1
+    modes: int | None = None
     eta: float | None = None
     alpha2: float | None = None
     alpha3: float = 1.0
@@ -187,10 +210,19 @@ class Design:
             raise ParameterError(name, getattr(self, name), "None (the default) unless eta is given",
                                  "the shear flexibility and rotary inertia belong to the distributed rod")
         if self.variant is None:
-            modes = check_int("modes", self.modes, 1, max(MODAL_VARIANTS.values()))
-            object.__setattr__(self, "variant", "printed" if modes == 1 else "galerkin")
+            if self.modes is not None:
+                top = MODAL_VARIANTS[DEFAULT_VARIANT]
+                try:
+                    check_int("modes", self.modes, 1, top)
+                except ParameterError as exc:
+                    why = (f"modes without a variant select the {DEFAULT_VARIANT} rod; "
+                           f"variant='galerkin' takes 1..{MODAL_VARIANTS['galerkin']}")
+                    raise ParameterError("modes", self.modes, exc.allowed, why) from None
+            object.__setattr__(self, "variant", DEFAULT_VARIANT)
         if self.variant not in ALL_VARIANTS:
             raise ParameterError("variant", self.variant, " or ".join(map(repr, ALL_VARIANTS)))
+        if self.modes is None:
+            object.__setattr__(self, "modes", DEFAULT_MODES if self.variant == DEFAULT_VARIANT else 1)
         object.__setattr__(self, "modes", check_modes(self.variant, self.modes))
 
     def _check_distributed(self) -> None:
@@ -208,7 +240,8 @@ class Design:
             object.__setattr__(self, name, continuum.check_parameter(name, getattr(self, name)))
         object.__setattr__(self, "offset", check_offset(self.offset, self.xi))
         self._check_slider_force()
-        object.__setattr__(self, "modes", check_int("modes", self.modes, 1, continuum.MAX_MODES))
+        object.__setattr__(self, "modes", 1 if self.modes is None else
+                           check_int("modes", self.modes, 1, continuum.MAX_MODES))
 
     def _check_slider_force(self) -> None:
         f = self.slider_force
