@@ -96,14 +96,15 @@ def add_design_flags(p: argparse.ArgumentParser) -> None:
     g.add_argument("--mu3", type=float, default=None, help="bearing friction, >= 0 [0]")
     g.add_argument("--mu4", type=float, default=None, help="slider friction, >= 0 [0]")
     g.add_argument("--variant", choices=ALL_VARIANTS, default=None,
-                   help="the rod equation: (4.21) as printed (default for one mode), consistent with "
-                        "(4.20), the Galerkin projection of (4.14) (default for --modes > 1), the "
-                        "reduced exact rod (1..8 modes; docs/exact.md), or the chapter-2 distributed "
-                        "rod (default with --eta; with --physical: the rod file's "
-                        "section, model = \"distributed\")")
+                   help="the rod equation: the reduced exact rod (the default; docs/exact.md), "
+                        "the dissertation's (4.21) as printed, consistent with (4.20), the Galerkin "
+                        "projection of (4.14), or the chapter-2 distributed rod (default with --eta; "
+                        "with --physical: the rod file's section, model = \"distributed\")")
     g.add_argument("--modes", type=int, default=None, metavar="N",
-                   help=f"flexural modes sin(n pi x), n = 1..N, 1..{MAX_MODES} [1]; more than one "
-                        "means the Galerkin rod (the distributed rod: the modes it resolves, 1..8)")
+                   help="flexural modes sin(n pi x), n = 1..N: 1..8 for the exact rod [chosen by "
+                        "convergence over the command's speeds: the smallest N that N + 1 and N + 2 "
+                        f"modes leave unchanged to 1e-4], 1..{MAX_MODES} for --variant galerkin [1], "
+                        "1 for printed and consistent (the distributed rod: the modes it resolves, 1..8)")
     g.add_argument("--eta", type=float, default=None,
                    help="slenderness sqrt(I/A)/L in (0, 0.2]: the chapter-2 distributed rod (shear, "
                         "rotary and axial inertia; docs/distributed.md); needs --alpha2")
@@ -178,7 +179,59 @@ def design_from_args(args: argparse.Namespace, distributed: str | None = ""):
         raise ParameterError(f"--{given}", dist[given], "only with --eta (the distributed rod)")
     if modes is not None and modes > 1 and variant not in (None, "galerkin", "exact"):
         raise ParameterError("--variant", variant, "galerkin, exact (or no --variant) with --modes > 1")
-    return Design(**vals, variant=variant, modes=modes or 1), None
+    return _flag_design(vals, variant, modes), None
+
+
+def _flag_design(vals: dict, variant: str | None, modes: int | None) -> Design:
+    """The rod of the dimensionless flags; --modes and --variant named as flags."""
+    try:
+        return Design(**vals, variant=variant, modes=modes)
+    except ParameterError as exc:
+        if exc.name in ("modes", "variant"):
+            raise ParameterError(f"--{exc.name}", exc.value, exc.allowed, exc.why) from None
+        raise
+
+
+def _modes_given(args: argparse.Namespace) -> bool:
+    """Whether the command line or the rod file fixes the mode count."""
+    if args.modes is not None:
+        return True
+    if getattr(args, "physical", None) is None:
+        return False
+    from .study import read_rod_file
+
+    return read_rod_file(args.physical, "--physical")[3] is not None
+
+
+def chosen_model(args: argparse.Namespace, design: Design, omega, what: str = "") -> tuple[Design, dict]:
+    """The design a command runs and the record of its model (``line``: what the output says).
+
+    The exact rod without a mode count (no --modes, none in the rod file) takes the N that
+    :func:`cranksynth.modal.mode_count` chooses over the command's speed or range ``omega``
+    (one more odd and even mode leave max|v|/L and every special point unchanged to 1e-4); a
+    design whose modes are given, and the other variants, run as given.  ``what`` says where
+    the range comes from when it is not the command's own speeds.
+    """
+    if design.variant != "exact" or _modes_given(args):
+        given = " (modes as given)" if design.variant == "exact" else ""
+        return design, {"model": design.variant, "modes": design.modes,
+                        "line": f"model: {design.model_name}{given}"}
+    from .modal import mode_count
+
+    mc = mode_count(design, omega)
+    record = mc.as_dict()
+    record["line"] = f"model: {mc.summary()}{what}"
+    return mc.design, record
+
+
+def model_line(design: Design, what: str) -> str:
+    """The model line of a command that runs many designs (sweep, tolerance, optimize): the exact
+    rod's mode count is the Design's (DEFAULT_MODES unless given), not chosen by convergence for
+    each of ``what``."""
+    line = f"model: {design.model_name}"
+    if design.variant == "exact":
+        line += f" (not chosen by convergence for each of the {what}: --modes sets it)"
+    return line
 
 
 def _distributed_design(vals: dict, dist: dict, variant: str | None, modes: int | None) -> Design:
@@ -191,7 +244,7 @@ def _distributed_design(vals: dict, dist: dict, variant: str | None, modes: int 
                              "(3.06 for a steel rectangle)")
     kw = {k: v for k, v in dist.items() if v is not None}
     try:
-        return Design(**vals, **kw, variant=variant, modes=modes or 1)
+        return Design(**vals, **kw, variant=variant, modes=modes)
     except ParameterError as exc:
         if exc.name in (*DISTRIBUTED_FLAGS, "modes", "variant"):
             raise ParameterError(f"--{exc.name}", exc.value, exc.allowed, exc.why) from None
@@ -254,6 +307,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     check_outputs(args)
     design, scales = design_from_args(args)
     omega = omega_from_args(args, scales, single=True)
+    design, model = chosen_model(args, design, omega)
     n = design.model.n
     if args.x0 is not None:
         if args.v0 or args.vdot0:
@@ -265,13 +319,14 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         raise ParameterError("--v0", args.v0, f"0 with --modes > 1 or --eta (give the {n} states with --x0)")
     tr = simulate(design, omega, t_end=args.t_end, v0=args.v0, vdot0=args.vdot0, x0=args.x0)
     if args.json:
-        files.write_json(args.json, {"design": design.as_dict(), "omega": omega,
+        files.write_json(args.json, {"design": design.as_dict(), "model": model, "omega": omega,
                                    "t": tr.t, "v": tr.v, "vdot": tr.vdot})
     if args.plot:
         from .plotting import plot_trajectory
 
         files.save_figure(plot_trajectory(tr), args.plot, dpi=120)
     if not args.quiet and args.json != "-":
+        print(model["line"])
         print(f"simulated t in [0, {args.t_end:g}] at Omega={omega:.6g}: "
               f"max|v| over the last period = {np.abs(tr.last_periods(1).v).max():.6e}")
     return 0
@@ -291,7 +346,7 @@ def _register_simulate(p: argparse.ArgumentParser) -> None:
     add_output_flags(p)
 
 
-COMMANDS["simulate"] = ("integrate eq. (4.21) in time", _register_simulate, _cmd_simulate)
+COMMANDS["simulate"] = ("integrate the rod's equations in time", _register_simulate, _cmd_simulate)
 
 
 # ---------------------------------------------------------------------------
@@ -330,7 +385,9 @@ def _cmd_orbit(args: argparse.Namespace) -> int:
     check_outputs(args)
     design, scales = design_from_args(args)
     omega = omega_from_args(args, scales, single=True)
+    design, model = chosen_model(args, design, omega)
     orb, data = orbit_result(design, scales, omega, args.k)
+    data["model"] = model
     if args.json:
         files.write_json(args.json, data)
     if args.plot:
@@ -339,6 +396,7 @@ def _cmd_orbit(args: argparse.Namespace) -> int:
         files.save_figure(plot_orbit(orb), args.plot, dpi=120)
     if not args.quiet and args.json != "-":
         amps = orb.harmonics(3)[0]
+        print(model["line"])
         print(f"periodic orbit at Omega={omega:.8g} (k={orb.k}, period {orb.period:.8g}): "
               f"max|v| = {orb.amplitude:.8e}, {'stable' if orb.stable else 'UNSTABLE'}")
         print("  multipliers: " + _mult_list(orb.multipliers))
@@ -431,12 +489,14 @@ def _cmd_response(args: argparse.Namespace) -> int:
     design, scales = design_from_args(args)
     lo, hi = omega_from_args(args, scales, single=False)
     check_int("--pd-max-steps", args.pd_max_steps, 1)
+    design, model = chosen_model(args, design, (lo, hi))
     cb = _progress(args, "period-1 branch")
     try:
         br, pd_list, data = response_result(design, scales, lo, hi, args.pd_branches, args.pd_max_steps,
                                             progress=cb)
     finally:
         _end_progress(cb)
+    data["model"] = model
     if args.json:
         files.write_json(args.json, data)
     if args.csv:
@@ -453,6 +513,7 @@ def _cmd_response(args: argparse.Namespace) -> int:
     if not args.quiet and args.json != "-" and args.csv != "-":
         rng = f"Omega {lo:g}..{hi:g}" + (f" ({data['rpm_range'][0]:.0f}..{data['rpm_range'][1]:.0f} rpm)"
                                          if scales is not None else "")
+        print(model["line"])
         print(f"frequency response, {rng}: {len(br)} points in {br.wall_time:.2f} s, {br.stop_detail}")
         print("\n".join(_special_table(br, scales=scales)))
         print("\n".join(_band_lines(data)))
@@ -707,6 +768,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     pv = res.provenance
     if not args.quiet and args.json != "-":
         where = f" -> {args.out}" if args.out else ""
+        print(model_line(base, "designs"))
         print(f"sweep {task.name}: {pv['n']} items ({pv['resumed']} resumed, {pv['computed']} computed, "
               f"{pv['failed']} failed) in {pv['wall_time_s']:.2f} s{where}")
         for f in res.failures[:5]:
@@ -872,6 +934,7 @@ def _cmd_tolerance(args: argparse.Namespace) -> int:
 
         page = tolerance_report(st, args.report, force=args.force)
     if not args.quiet and args.json != "-":
+        print(model_line(st.design, "samples"))
         print("\n".join(st.summary_lines()))
         if page is not None:
             print(f"  report: {page}")
@@ -1049,6 +1112,7 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
 
         report = optimization_report(res, args.report, force=args.force)
     if not args.quiet and args.json != "-":
+        print(model_line(problem.base, "candidate designs"))
         print("\n".join(_optimize_summary(res)))
         print("\n".join(_optimum_si_lines(res, scales)))
         if report is not None:
@@ -1125,6 +1189,8 @@ def _cmd_modal(args: argparse.Namespace) -> int:
 
         files.save_figure(plot_campbell(cb, rpm=scales, modelled=design.modes), args.plot, dpi=120)
     if not args.quiet and args.json != "-":
+        print(f"model: {design.model_name}" + (" (the modes the Campbell diagram shows; --modes sets them)"
+                                               if design.variant == "exact" else ""))
         print("\n".join(_modal_lines(data, scales is not None)))
     return 0
 
@@ -1272,11 +1338,16 @@ def _cmd_tongue(args: argparse.Namespace) -> int:
     if steps is None:
         steps = TONGUE_MAX_STEPS_DISTRIBUTED if design.distributed else TONGUE_MAX_STEPS
     check_tongue_args(design, par, args.range, args.near, om, steps)      # bad input costs nothing
+    # the mode count at the design, over the speeds of the instability (its interval lies
+    # within 25 % of `near` for the rod's damping and xi <= 0.35)
+    design, model = chosen_model(args, design, om or (0.75 * args.near, 1.25 * args.near),
+                                 "" if om else f", at the design's {par}")
     cb = _CurveProgress(args, f"PD curve in (Omega, {par})", steps)
     try:
         iv, cv, data = tongue_result(design, scales, par, args.range, args.near, om, steps, progress=cb)
     finally:
         cb.end()
+    data["model"] = model
     if args.json:
         files.write_json(args.json, data)
     if args.plot:
@@ -1284,6 +1355,7 @@ def _cmd_tongue(args: argparse.Namespace) -> int:
 
         files.save_figure(plot_tongue(data, scales), args.plot, dpi=120)
     if not args.quiet and args.json != "-":
+        print(model["line"])
         print("\n".join(_tongue_lines(data, par, getattr(design, par), iv, cv, scales is not None)))
     return 0
 

@@ -317,6 +317,16 @@ class Design:
                  and (f.name != "slider_force" or self.slider_force is not None)]
         return f"Design({', '.join(f'{k}={getattr(self, k)!r}' for k in names)})"
 
+    @property
+    def model_name(self) -> str:
+        """The model in words, as the pages and the command line state it."""
+        if self.distributed:
+            return f"the chapter-2 distributed rod (eta = {self.eta:g}, {self.modes} modes resolved)"
+        return {"exact": f"the exact rod with N = {self.modes} modes",
+                "printed": "the dissertation's equation (4.21) as printed (one mode)",
+                "consistent": "equation (4.20) made dimensionless term by term (one mode)",
+                "galerkin": f"the Galerkin projection of (4.14) with N = {self.modes} modes"}[self.variant]
+
     def label(self) -> str:
         """Short text for titles and legends: "S=0.5, xi=0.01, mu2=0.02"."""
         text = f"S={self.S:g}, xi={self.xi:g}, mu2={self.mu2:g}"
@@ -342,7 +352,7 @@ class Design:
     def from_physical(cls, L: float, r: float, E: float, I: float, A: float,
                       rho: float, m_slider: float, mu_c: float = 0.0,
                       mu_b: float = 0.0, mu_s: float = 0.0,
-                      variant: str | None = None, modes: int = 1, c: float | None = None,
+                      variant: str | None = None, modes: int | None = None, c: float | None = None,
                       allowable: float | None = None, *, model: str | None = None,
                       G: float | None = None, nu: float | None = None,
                       shear_coefficient: float | None = None,

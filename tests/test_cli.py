@@ -65,7 +65,7 @@ def test_orbit_json_to_stdout_is_pure_json(capsys):
                         "--json", "-"], capsys)
     assert rc == 0, err
     data = json.loads(out)
-    orb = cs.periodic_orbit(cs.Design(S=0.5, xi=0.01, mu2=0.02), omega=0.5)
+    orb = cs.periodic_orbit(cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="printed"), omega=0.5)
     assert data["amplitude"] == orb.amplitude
     assert data["multipliers"] == pairs(orb.multipliers)
 
@@ -75,7 +75,7 @@ def test_case_flag_is_overridden_by_explicit_flags(capsys):
     assert rc == 0, err
     d = json.loads(out)["design"]
     xi, S, _, mu3, mu4 = cs.TABLE_6_1[8]
-    assert d == cs.Design(S=S, xi=xi, mu2=0.04, mu3=mu3, mu4=mu4).as_dict()
+    assert d == cs.Design(S=S, xi=xi, mu2=0.04, mu3=mu3, mu4=mu4, variant="printed").as_dict()
 
 
 def test_orbit_k2_reports_the_repeated_period_one_orbit(capsys):
@@ -277,7 +277,7 @@ def test_orbit_in_si_units_with_stresses(rod_file, capsys):
     assert rc == 0, err
     data = json.loads(out)
     d, sc = cs.Design.from_physical(L=0.5, r=0.005, E=210e9, I=1.0666666666666667e-10, A=8.0e-5, rho=7850.0,
-                                    m_slider=0.157, mu_c=3.56e7, allowable=250e6)
+                                    m_slider=0.157, mu_c=3.56e7, allowable=250e6, variant="printed")
     orb = cs.periodic_orbit(d, sc.omega_from_rpm(3000.0))
     st = cs.peak_stress(orb, sc)
     assert data["rpm"] == pytest.approx(3000.0, rel=1e-12)

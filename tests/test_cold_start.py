@@ -136,10 +136,11 @@ REDUCED_XI = ((0.35, 0.5, 0.3), (0.2, 1.0, 0.5))
 def _points(full: bool):
     if full:
         pts = [(case(c), w) for c in TABLE_6_1 for w in OMEGAS]
-        pts += [(cs.Design(S=S, xi=xi, mu2=0.02), w) for xi, S in XI_GRID for w in XI_OMEGAS]
+        pts += [(cs.Design(S=S, xi=xi, mu2=0.02, variant="printed"), w)
+                for xi, S in XI_GRID for w in XI_OMEGAS]
     else:
         pts = [(case(c), w) for c, w in REDUCED]
-        pts += [(cs.Design(S=S, xi=xi, mu2=0.02), w) for xi, S, w in REDUCED_XI]
+        pts += [(cs.Design(S=S, xi=xi, mu2=0.02, variant="printed"), w) for xi, S, w in REDUCED_XI]
     return pts
 
 

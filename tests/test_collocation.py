@@ -87,7 +87,7 @@ def test_monodromy_against_variational_equations():
 def test_liouville_determinant():
     # det M = exp(int tr A dt); tr A = -dq/dv' / m, so with mu3 = mu4 = 0 and
     # S = 0 the trace is -2 mu2 / m(t, v); at small amplitude det M ~ exp(-2 mu2 T).
-    d = cs.Design(S=0.0, xi=1e-4, mu2=0.02)
+    d = cs.Design(S=0.0, xi=1e-4, mu2=0.02, variant="printed")
     orb = cs.periodic_orbit(d, 1.5)
     T = 2 * math.pi / 1.5
     assert np.linalg.det(orb.monodromy) == pytest.approx(math.exp(-2 * 0.02 * T), rel=1e-5)
@@ -213,7 +213,7 @@ def test_multiplier_error_estimate_is_exact_for_a_constant_linear_system():
 
 def test_an_unreachable_mesh_tolerance_names_mesh_tol():
     with pytest.raises(cs.ParameterError) as exc:
-        cs.periodic_orbit(cs.Design(S=0.5, xi=0.01, mu2=0.02, modes=2), 0.3,
+        cs.periodic_orbit(cs.Design(S=0.5, xi=0.01, mu2=0.02, modes=2, variant="galerkin"), 0.3,
                           options=CollocationOptions(mesh_tol=1e-40))
     assert exc.value.name == "mesh_tol"
 
@@ -256,7 +256,7 @@ def test_a_singular_start_is_a_convergence_error_not_a_linalg_error():
     # matrix from the linear start and the simulation blows up; once a numpy
     # LinAlgError escaped, now every start's failure is reported in one ConvergenceError
     with pytest.raises(cs.ConvergenceError) as exc:
-        cs.periodic_orbit(cs.Design(S=0.5, xi=0.9, mu2=0.02), 0.3)
+        cs.periodic_orbit(cs.Design(S=0.5, xi=0.9, mu2=0.02, variant="printed"), 0.3)
     assert "from the model start" in str(exc.value) and "from the simulation start" in str(exc.value)
 
 

@@ -63,8 +63,8 @@ def grid_then_golden(base: cs.Design, order: int, omega: float, lo: float, hi: f
             "step": float(S[1] - S[0]), "S_axis": S, "h_axis": np.array(amps)}
 
 
-H2_BASE = cs.Design(S=0.5, xi=0.01, mu2=0.02)
-H3_BASE = cs.Design(S=0.5, xi=0.05, mu2=0.02)
+H2_BASE = cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="printed")
+H3_BASE = cs.Design(S=0.5, xi=0.05, mu2=0.02, variant="printed")
 
 
 @pytest.fixture(scope="module")
@@ -117,7 +117,8 @@ def test_single_variable_optimum_matches_grid_search(which, request):
 # gradients of every term type against central differences
 # ---------------------------------------------------------------------------
 
-GENERIC = cs.Design(S=0.3, xi=0.02, mu2=0.02, mu3=0.005, mu4=0.01)   # every parameter off its bound
+# every parameter off its bound
+GENERIC = cs.Design(S=0.3, xi=0.02, mu2=0.02, mu3=0.005, mu4=0.01, variant="printed")
 
 TERMS = {
     "superharmonic_amplitude": dz.superharmonic_amplitude(2, 0.5),
@@ -187,7 +188,7 @@ RHO = 0.98
 
 def constrained_problem():
     return dz.DesignProblem(
-        base=cs.Design(S=0.5, xi=0.01, mu2=0.02),
+        base=cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="printed"),
         variables={"S": (0.0, 1.0), "mu2": (0.01, 0.03)},
         objective=dz.instability_width(2.0),
         constraints=[dz.superharmonic_limit(2, 0.5, max_amplitude=CAP),
@@ -424,7 +425,7 @@ def test_the_default_method_is_global_for_few_variables(h3_reference):
     # every start is accounted for, in one basin or the other
     assert sum(m["starts"] for m in minima) == len(res.starts)
     # beyond three variables the default is one local run
-    four = dz.DesignProblem(base=cs.Design(S=0.5, xi=0.01, mu2=0.02, mu3=0.01, mu4=0.01),
+    four = dz.DesignProblem(base=cs.Design(S=0.5, xi=0.01, mu2=0.02, mu3=0.01, mu4=0.01, variant="printed"),
                             variables={"S": (0.0, 1.0), "mu2": (0.01, 0.03), "mu3": (0.0, 0.02),
                                        "mu4": (0.0, 0.02)},
                             objective=dz.damping_cost(mu2=1.0, mu3=1.0, mu4=1.0))
@@ -448,7 +449,8 @@ def test_a_floquet_margin_problem_is_certified_by_default():
 
 @pytest.fixture(scope="module")
 def front():
-    prob = dz.DesignProblem(base=cs.Design(S=0.05, xi=0.01, mu2=0.02), variables={"S": (0.0, 0.3)},
+    prob = dz.DesignProblem(base=cs.Design(S=0.05, xi=0.01, mu2=0.02, variant="printed"),
+                            variables={"S": (0.0, 0.3)},
                             objective=dz.superharmonic_amplitude(2, 0.5))
     return dz.pareto(prob, (dz.superharmonic_amplitude(2, 0.5), dz.instability_width(2.0)), n=5)
 
@@ -465,7 +467,7 @@ def test_pareto_front_is_monotone_and_meets_each_bound(front, h2_reference):
         assert cs.periodic_orbit(p.design, 0.5).harmonic(2) == pytest.approx(p.a, rel=1e-9)
     # the anchors: min b (width grows with S here, so S = 0) and min a
     assert front.points[0].kind == "anchor_b" and front.points[-1].kind == "anchor_a"
-    assert front.b[0] <= min(cs.instability_width(cs.Design(S=s, xi=0.01, mu2=0.02)).width
+    assert front.b[0] <= min(cs.instability_width(cs.Design(S=s, xi=0.01, mu2=0.02, variant="printed")).width
                              for s in np.linspace(0.0, 0.3, 4)) * (1 + 1e-9)
     assert abs(front.points[-1].design.S - h2_reference["S"]) < 1e-3
 

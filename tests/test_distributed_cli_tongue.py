@@ -72,7 +72,8 @@ def test_default_tongue_bounds_keep_the_single_mode_rule_and_clip_eta():
     single-mode rod's domain (xi <= 0.95, mu2 <= 1); eta's (0, max(2 eta, 1)) is clipped to
     (0, 0.2]'s hull; the distributed rod's alpha2 and alpha3 (domains up to 100) keep the rule."""
     top = {"xi": 0.95, "mu2": 1.0}
-    for design in (cs.case(5), cs.case(12), cs.Design(S=2.0, xi=0.3, mu2=0.7, mu3=0.01, mu4=0.02)):
+    for design in (cs.case(5), cs.case(12),
+                   cs.Design(S=2.0, xi=0.3, mu2=0.7, mu3=0.01, mu4=0.02, variant="printed")):
         for par in ("S", "xi", "mu2", "mu3", "mu4"):
             v = getattr(design, par)
             rule = (0.0, min(0.99, 5 * v)) if par == "xi" else (0.0, max(2 * v, 1.0))

@@ -39,7 +39,7 @@ def test_resolve_modes_false_and_none_give_the_period_mesh():
         assert intervals_for(d, CollocationOptions(resolve_modes=True), P, om) > 1.5 * by_period
     # and False turns the refinement off for a model that asks for it (Table 6.1 case 5, N = 2
     # at mu2 = 0.002: 236 intervals resolved, the period's 53 otherwise)
-    g = cs.Design(S=0.5, xi=0.01, mu2=0.002, modes=2)
+    g = cs.Design(S=0.5, xi=0.01, mu2=0.002, modes=2, variant="galerkin")
     P = 2 * math.pi / 0.3
     assert intervals_for(g, CollocationOptions(resolve_modes=False), P, 0.3) == 53
     assert intervals_for(g, CollocationOptions(), P, 0.3) > 200

@@ -110,7 +110,7 @@ def test_printed_f12_is_far_too_small_on_the_rod():
 
 
 def test_shift_coefficient_refuses_bad_input():
-    d = cs.Design(S=0.5, xi=0.01, mu2=0.02)
+    d = cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="printed")
     for bad in ((0.01,), (0.01, 0.01), (0.0, 0.01), (0.01, 0.3), "ab"):
         with pytest.raises(ParameterError, match="xi"):
             md.shift_coefficient(d, 1 / 3, xi=bad)

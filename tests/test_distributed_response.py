@@ -198,7 +198,7 @@ def test_a_branch_rebuilds_its_orbits_with_one_blas_thread(monkeypatch):
     libs = blas._libraries()
     if not libs or max(g() for g, _ in libs) < 2:
         pytest.skip("no multithreaded OpenBLAS loaded")
-    br = cs.frequency_response(cs.Design(S=0.5, xi=0.01, mu2=0.02), omega=(0.5, 0.6))
+    br = cs.frequency_response(cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="printed"), omega=(0.5, 0.6))
     seen = []
     linearize = co.System.linearize
 

@@ -319,7 +319,7 @@ def test_silent_scheduler_api(silent_port):
     from cranksynth.sweep import SweepOptions, Task
 
     assert SweepOptions().connect_timeout == 10.0
-    designs = [cs.Design(S=0.5, xi=0.01, mu2=0.02)]
+    designs = [cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="printed")]
     t0 = time.perf_counter()
     with bounded(30), pytest.raises(cs.ParameterError) as e:
         cs.sweep(designs, Task("steady_amplitude", {"omega": 0.5}), executor=f"tcp://127.0.0.1:{silent_port}",
@@ -433,7 +433,7 @@ def _warned(executor, tmp_path, name):
 
     from cranksynth.sweep import SweepOptions, read_sweep
 
-    designs = [cs.Design(S=s, xi=0.01, mu2=0.02) for s in np.linspace(0.1, 0.8, 8)]
+    designs = [cs.Design(S=s, xi=0.01, mu2=0.02, variant="printed") for s in np.linspace(0.1, 0.8, 8)]
     log = tmp_path / f"{name}.jsonl"
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")

@@ -407,7 +407,7 @@ def test_linear_limit_matches_modal_closed_form():
     # signal agrees to O(xi) relative, its fundamental to O(xi^2).  Omega = 4 is the
     # second mode's resonance.
     N = 4
-    base = cs.Design(S=0.5, xi=0.01, mu2=0.02, mu3=0.08, mu4=0.4)
+    base = cs.Design(S=0.5, xi=0.01, mu2=0.02, mu3=0.08, mu4=0.4, variant="printed")
     # the constants grow like pi^2 Omega^2 times the resonant gains (measured: signal
     # 53 at Omega = 1/2, where the first mode's 2nd harmonic is resonant, x 1/(2 mu2);
     # 184 at Omega = 4, where the second mode is): xi is chosen to keep xi C << 1
@@ -448,7 +448,7 @@ def test_modes_at_rest_frequencies_and_decay():
     # Floquet exponents of the (tiny) periodic orbit at small xi and Omega: Re = -mu2 n^4.
     # mu2 small so that the fastest multiplier, exp(-mu2 256 T) = 2e-3, is computed to
     # ~1e-8 relative from a monodromy accurate to ~1e-11
-    d = cs.Design(S=0.5, xi=1e-4, mu2=0.002, mu3=0.08, mu4=0.4)
+    d = cs.Design(S=0.5, xi=1e-4, mu2=0.002, mu3=0.08, mu4=0.4, variant="printed")
     om = 0.5
     _, M = _orbit(N, d, om, monodromy=True)
     rho = np.linalg.eigvals(M)
@@ -512,7 +512,7 @@ def test_multipliers_of_every_mode_match_shooting_at_low_speed():
     from scipy.optimize import linear_sum_assignment
 
     N, om = 3, 0.3
-    d = cs.Design(S=0.5, xi=0.01, mu2=0.002, modes=N)
+    d = cs.Design(S=0.5, xi=0.01, mu2=0.002, modes=N, variant="galerkin")
     x0, M = _orbit(N, d, om, monodromy=True)
     orb = cs.periodic_orbit(d, om)
     assert np.abs(orb.x0 - x0).max() < 1e-11

@@ -103,10 +103,10 @@ def test_check_int_accepts_integers_and_integral_floats_and_bounds():
 
 def test_design_and_orbit_refuse_bools_and_strings():
     with pytest.raises(cs.ParameterError) as e:
-        cs.Design(S=True, xi=0.01, mu2=0.02)
+        cs.Design(S=True, xi=0.01, mu2=0.02, variant="printed")
     assert e.value.name == "S"
     with pytest.raises(cs.ParameterError) as e:
-        cs.periodic_orbit(cs.Design(S=0.5, xi=0.01, mu2=0.02), "1.5")
+        cs.periodic_orbit(cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="printed"), "1.5")
     assert e.value.name == "omega"
 
 

@@ -57,19 +57,19 @@ def test_unknown_field_is_a_parameter_error_listing_the_fields(cls, good):
 
 def test_the_issue_s_design_and_options_calls():
     with pytest.raises(cs.ParameterError, match=r"mu2 is missing: Design requires S, xi, mu2") as exc:
-        cs.Design(S=0.5, xi=0.01)
+        cs.Design(S=0.5, xi=0.01, variant="printed")
     assert exc.value.name == "mu2"
     with pytest.raises(cs.ParameterError, match="did you mean 'mu4'") as exc:
-        cs.Design(S=0.5, xi=0.01, mu2=0.02, mu5=0.1)
+        cs.Design(S=0.5, xi=0.01, mu2=0.02, mu5=0.1, variant="printed")
     assert exc.value.name == "mu5"
-    d = cs.Design(S=0.5, xi=0.01, mu2=0.02)
+    d = cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="printed")
     with pytest.raises(cs.ParameterError, match="a field of Design: S, xi, mu2") as exc:
         d.replace(foo=1)
     assert exc.value.name == "foo"
     with pytest.raises(cs.ParameterError, match="a field of CollocationOptions: ncol") as exc:
         cs.CollocationOptions(foo=1)
     with pytest.raises(cs.ParameterError, match="given both by position and by name"):
-        cs.Design(0.5, 0.01, 0.02, S=1.0)
+        cs.Design(0.5, 0.01, 0.02, S=1.0, variant="printed")
     # Scales.time is derived (init=False): naming it is an unknown field, not a silent drop
     with pytest.raises(cs.ParameterError) as exc:
         cs.Scales(omega_1t=1.0, length=1.0, time=2.0)
@@ -78,7 +78,7 @@ def test_the_issue_s_design_and_options_calls():
 
 def test_a_design_problem_names_its_fields_too():
     with pytest.raises(cs.ParameterError, match="a field of DesignProblem") as exc:
-        cs.DesignProblem(bse=cs.Design(S=0.5, xi=0.01, mu2=0.02))
+        cs.DesignProblem(bse=cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="printed"))
     assert exc.value.name == "bse"
 
 
@@ -101,7 +101,7 @@ def _closure(orb, design, omega):
 def test_overdamped_rod_is_refused_where_its_orbit_would_not_close():
     # the issue's call: at mu2 = 1e6 the orbit's v' closed to only 7e-4
     with pytest.raises(cs.ParameterError, match=r"allowed \[0, 1\]") as exc:
-        cs.Design(S=0.5, xi=0.01, mu2=1e6)
+        cs.Design(S=0.5, xi=0.01, mu2=1e6, variant="printed")
     assert exc.value.name == "mu2"
     with pytest.raises(cs.ParameterError) as exc:
         cs.case(5).replace(mu2=1e300)
@@ -118,7 +118,7 @@ def test_overdamped_rod_is_refused_where_its_orbit_would_not_close():
 
 @pytest.mark.parametrize("omega", [0.5, 1.5])
 def test_orbit_at_the_damping_bound_closes_to_its_tolerance(omega):
-    d = cs.Design(S=0.5, xi=0.01, mu2=1.0)
+    d = cs.Design(S=0.5, xi=0.01, mu2=1.0, variant="printed")
     orb = cs.periodic_orbit(d, omega)
     # measured 3e-12 .. 9e-12; at mu2 = 2 it was 1e-10, at 100 1.5e-7
     assert _closure(orb, d, omega).max() < 5e-11
@@ -138,16 +138,16 @@ def test_speed_beyond_the_rod_s_domain_is_a_parameter_error():
 
 def test_crank_nearly_as_long_as_the_rod_is_refused():
     with pytest.raises(cs.ParameterError, match=r"allowed \(0, 0.95\]") as exc:
-        cs.Design(S=0.5, xi=0.999999, mu2=0.02)
+        cs.Design(S=0.5, xi=0.999999, mu2=0.02, variant="printed")
     assert exc.value.name == "xi"
     with pytest.raises(cs.ParameterError, match="cannot complete a turn"):
-        cs.Design(S=0.5, xi=1.0, mu2=0.02)
+        cs.Design(S=0.5, xi=1.0, mu2=0.02, variant="printed")
 
 
 def test_crank_at_the_xi_bound_is_still_solved_right():
     # xi = 0.95 at Omega = 0.3: the largest multiplier (2.9e5) of the default mesh
     # against a 4x finer one (measured 7e-15 relative)
-    d = cs.Design(S=0.5, xi=0.95, mu2=0.02)
+    d = cs.Design(S=0.5, xi=0.95, mu2=0.02, variant="printed")
     orb = cs.periodic_orbit(d, 0.3)
     fine = cs.periodic_orbit(d, 0.3, options=cs.CollocationOptions(ntst=4 * orb.ntst))
     big = np.sort(np.abs(orb.multipliers))[-1]
@@ -159,7 +159,7 @@ def test_crank_at_the_xi_bound_is_still_solved_right():
 # ---------------------------------------------------------------------------
 
 def test_diverging_simulation_is_a_convergence_error():
-    d = cs.Design(S=0.5, xi=0.5, mu2=0.02)
+    d = cs.Design(S=0.5, xi=0.5, mu2=0.02, variant="printed")
     with pytest.raises(cs.ConvergenceError, match="diverged") as exc:
         cs.simulate(d, 1.5, t_end=837.0)
     t_cross = float(str(exc.value).split("at t = ")[1].split()[0])
@@ -242,7 +242,7 @@ def test_case_refuses_what_is_not_a_case_number(bad):
 
 
 def test_case_accepts_integers_and_integral_floats():
-    assert cs.case(5.0) == cs.case(np.int64(5)) == cs.Design(S=0.5, xi=0.01, mu2=0.02)
+    assert cs.case(5.0) == cs.case(np.int64(5)) == cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="printed")
 
 
 def test_start_values_are_checked_against_the_variables():
@@ -349,14 +349,14 @@ def test_orbit_command_notes_a_mesh_too_coarse_for_its_multipliers(monkeypatch, 
     rc, out, err = run(argv, capsys)
     assert rc == 0 and "MeshWarning" not in err
     # the default mesh's multipliers are the tight shooting solution's (to 1e-8)
-    sh = ref.shooting_orbit(cs.Design(S=0.5, xi=0.05, mu2=0.02), 1.5)
-    orb = cs.periodic_orbit(cs.Design(S=0.5, xi=0.05, mu2=0.02), 1.5)
+    sh = ref.shooting_orbit(cs.Design(S=0.5, xi=0.05, mu2=0.02, variant="printed"), 1.5)
+    orb = cs.periodic_orbit(cs.Design(S=0.5, xi=0.05, mu2=0.02, variant="printed"), 1.5)
     assert np.max(np.abs(np.sort_complex(orb.multipliers) - np.sort_complex(sh.multipliers))) < 1e-8
     # on 4 intervals the same orbit's multipliers are off: the command must say so
     real = col.intervals_for
     monkeypatch.setattr(col, "intervals_for", lambda system, options, period, omega=None:
                         4 if options.ntst is None else real(system, options, period, omega))
-    coarse = cs.periodic_orbit(cs.Design(S=0.5, xi=0.05, mu2=0.02), 1.5)
+    coarse = cs.periodic_orbit(cs.Design(S=0.5, xi=0.05, mu2=0.02, variant="printed"), 1.5)
     assert np.max(np.abs(np.sort_complex(coarse.multipliers) - np.sort_complex(sh.multipliers))) > 1e-6
     rc, out, err = run(argv, capsys)
     assert rc == 0 and "cranksynth: note: MeshWarning: the mesh of ntst=4 may be too coarse" in err

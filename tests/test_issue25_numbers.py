@@ -316,7 +316,7 @@ def test_default_rods_distributed_folds_move_beyond_the_criterion():
 def test_multistart_reports_a_flat_minimum_once_with_its_inactive_variable():
     from cranksynth import design as dz
 
-    prob = dz.DesignProblem(base=cs.Design(S=0.5, xi=0.01, mu2=0.02),
+    prob = dz.DesignProblem(base=cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="printed"),
                             variables={"S": (0.0, 1.0), "mu2": (0.01, 0.03)},
                             objective=dz.damping_cost(mu2=1.0),
                             constraints=[dz.superharmonic_limit(2, 0.5, 3e-4)])
@@ -332,7 +332,7 @@ def test_multistart_reports_a_flat_minimum_once_with_its_inactive_variable():
     assert minima[0]["starts"] == sum(1 for r in res.starts if "end" in r)
     # the far end of the spread is a feasible design too: its 2nd harmonic at Omega 0.5 by
     # tight shooting is within the limit
-    d = cs.Design(S=hi, xi=0.01, mu2=0.01)
+    d = cs.Design(S=hi, xi=0.01, mu2=0.01, variant="printed")
     sh = shooting_orbit(d, 0.5, x0_guess=cs.periodic_orbit(d, 0.5).x0)
     t = np.arange(256) * (2 * math.pi / 0.5) / 256
     h2 = 2 * abs(np.fft.rfft(trace(d, 0.5, sh.x0, t)[0])[2]) / 256

@@ -155,7 +155,7 @@ def test_pd_within_estimated_error_and_error_shrinks(scaling):
     xis = [0.0025, 0.005, 0.01] if scaling == "distinguished" else [0.005, 0.0075, 0.01]
     errors, ratios = [], []
     for xi in xis:
-        d = cs.Design(S=0.5, xi=xi, mu2=4 * xi if scaling == "distinguished" else 0.02)
+        d = cs.Design(S=0.5, xi=xi, mu2=4 * xi if scaling == "distinguished" else 0.02, variant="printed")
         r = mms.parametric_resonance(d)
         num = np.array([numerical_pd(d, w, 0.2 * e + 1e-4)
                         for w, e in zip(r.pd_omega_second_order, r.error_estimate, strict=True)])
@@ -200,7 +200,7 @@ def test_period_doubled_branch_amplitude():
     """(4.62): the stable nontrivial branch against the numerical period-2 branch (Omega/2 harmonic)."""
     from cranksynth.continuation import period_doubled_branch
 
-    d = cs.Design(S=0.5, xi=0.005, mu2=0.02)
+    d = cs.Design(S=0.5, xi=0.005, mu2=0.02, variant="printed")
     pd2 = cs.frequency_response(d, omega=(1.5, 2.6)).points("PD")[-1]
     b2 = period_doubled_branch(pd2, omega=(1.6, 2.6))
     r = mms.parametric_resonance(d)
@@ -234,14 +234,14 @@ def test_third_forcing_matches_numerical_third_harmonic(variant, S, mu3, mu4):
 
 @pytest.mark.parametrize("S", [0.0, 0.5, 1.0])
 def test_half_forcing_matches_numerical_second_harmonic(S):
-    d = cs.Design(S=S, xi=0.002, mu2=0.002)
+    d = cs.Design(S=S, xi=0.002, mu2=0.002, variant="printed")
     r = mms.superharmonic_resonance(d, 2)
     assert harmonic(d, 0.5, 2) == pytest.approx(r.peak_amplitude, rel=0.005)
 
 
 def test_third_frequency_shift_sign():
     """f7 shifts the 1/3 peak; the re-derived f7 has the sign of the numerics, (E.2) not."""
-    d = cs.Design(S=1.0, xi=0.05, mu2=0.0005)
+    d = cs.Design(S=1.0, xi=0.05, mu2=0.0005, variant="printed")
     r = mms.superharmonic_resonance(d, 3)
     ch = _Chain(d)
     w = np.linspace(1 / 3 - 3.0e-4, 1 / 3 - 0.5e-4, 101)
@@ -255,7 +255,7 @@ def test_suppressing_mass_ratio_order2_against_grid():
     S_mms = mms.suppressing_mass_ratio(2)
     assert len(S_mms) == 1 and S_mms[0] == pytest.approx(6 / pi**2 - 0.5)
     num = grid_minimum(np.arange(0.095, 0.1205, 0.0005),
-                       lambda s: harmonic(cs.Design(S=s, xi=0.01, mu2=0.02), 0.5, 2))
+                       lambda s: harmonic(cs.Design(S=s, xi=0.01, mu2=0.02, variant="printed"), 0.5, 2))
     assert num == pytest.approx(S_mms[0], abs=2e-4)       # measured: 1.7e-5
 
 
@@ -275,7 +275,8 @@ def test_suppressing_mass_ratio_with_slider_friction():
     S3 = mms.suppressing_mass_ratio(3, mu4=0.4)
     assert len(S3) == 1
     num = grid_minimum(np.linspace(S3[0] - 0.1, S3[0] + 0.1, 41),
-                       lambda s: harmonic(cs.Design(S=s, xi=0.002, mu2=0.002, mu4=0.4), 1 / 3, 3))
+                       lambda s: harmonic(cs.Design(S=s, xi=0.002, mu2=0.002, mu4=0.4, variant="printed"),
+                                          1 / 3, 3))
     assert num == pytest.approx(S3[0], abs=0.01)
 
 
@@ -286,7 +287,7 @@ def test_suppressing_mass_ratio_with_slider_friction():
 
 @pytest.mark.slow
 def test_subharmonic_fold_and_stability():
-    d = cs.Design(S=0.5, xi=0.01, mu2=0.001)
+    d = cs.Design(S=0.5, xi=0.01, mu2=0.001, variant="printed")
     r = mms.subharmonic_resonance(d)
     (fold,) = r.fold_omega
     printed = mms.subharmonic_resonance(d, coefficients="printed")
@@ -326,7 +327,7 @@ def test_subharmonic_fold_and_stability():
 
 
 def test_linear_response_against_numerics():
-    d = cs.Design(S=0.5, xi=0.001, mu2=0.02)
+    d = cs.Design(S=0.5, xi=0.001, mu2=0.02, variant="printed")
     w = np.array([0.3, 0.7, 1.5, 2.8])
     r = mms.linear_response(d, w)
     num = np.array([harmonic(d, x, 1) for x in w])
@@ -343,7 +344,7 @@ def test_primary_folds_against_continuation():
     errs = []
     for xi in (0.002, 0.001):
         mu2 = 0.01 * (xi / 0.002) ** (2 / 3)
-        d = cs.Design(S=1.0, xi=xi, mu2=mu2)
+        d = cs.Design(S=1.0, xi=xi, mu2=mu2, variant="printed")
         r = mms.primary_resonance(d)
         assert len(r.special_points) == 2
         br = cs.frequency_response(d, omega=(0.8, 1.1))
@@ -355,7 +356,7 @@ def test_primary_folds_against_continuation():
 
 
 def test_primary_peak_equations():
-    d = cs.Design(S=0.5, xi=0.01, mu2=0.02, mu4=0.1)
+    d = cs.Design(S=0.5, xi=0.01, mu2=0.02, mu4=0.1, variant="printed")
     r = mms.primary_resonance(d)
     c = co.nonlinear_damping(0.1, "printed")
     a = r.peak_amplitude
@@ -378,7 +379,7 @@ def test_primary_peak_equations():
 def test_results_independent_of_bookkeeping_epsilon(eps):
     """Re-scale the physical outputs into the dissertation's epsilon variables and
     check its scaled equations hold for any epsilon."""
-    d = cs.Design(S=0.7, xi=0.008, mu2=0.02, mu4=0.05)
+    d = cs.Design(S=0.7, xi=0.008, mu2=0.02, mu4=0.05, variant="printed")
     D5, D4 = co.delta5(0.7), co.delta4(0.7)
     # primary (4.92): xi = eps^3 xi3, mu2 = eps^2 mu22, Omega = 1 + eps^2 sigma2, v = eps a
     r = mms.primary_resonance(d)
@@ -420,7 +421,7 @@ def _slow_flow_eigs(f, B, h=1e-7):
 
 @pytest.mark.parametrize("mu4", [0.0, 0.05])
 def test_stability_flags_match_slow_flow(mu4):
-    d = cs.Design(S=0.5, xi=0.01, mu2=0.02, mu4=mu4)
+    d = cs.Design(S=0.5, xi=0.01, mu2=0.02, mu4=mu4, variant="printed")
     D5, c, F = co.delta5(0.5), co.nonlinear_damping(mu4, "printed"), d.xi / pi
     # primary: rotating frame, -2i B' + (2s - 2i mu2) B + (8 D5 - 8i c)|B|^2 B - i F = 0
     r = mms.primary_resonance(d)
@@ -486,7 +487,7 @@ def _near_fold(r, w):
 def test_printed_stability_statement_of_4_71_is_reversed():
     """(4.71)'s radicand is det J / 4 of (4.70); the text calls 'negative' stable, but
     det < 0 is a saddle; on the a2 branch (stable, conclusion (2)) it is positive."""
-    d = cs.Design(S=0.5, xi=0.01, mu2=0.02)
+    d = cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="printed")
     p = mms.parametric_resonance(d)
     D5 = co.delta5(0.5)
     for cv in p.curves[1:]:
@@ -583,7 +584,7 @@ def test_table_6_3_mms_limit_and_warning():
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", mms.MMSValidityWarning)
             xi = brentq(lambda x, S=S, mu2=mu2: mms.primary_resonance(
-                cs.Design(S=S, xi=x, mu2=mu2), n=10).detuning - 1, 1e-3, 0.09)
+                cs.Design(S=S, xi=x, mu2=mu2, variant="printed"), n=10).detuning - 1, 1e-3, 0.09)
         assert xi == pytest.approx(xi_lim, abs=1.5e-3)
     with pytest.warns(mms.MMSValidityWarning) as rec:
         r8 = mms.primary_resonance(cs.case(8))
@@ -637,7 +638,7 @@ def test_validation_and_neighbourhood():
     with pytest.raises(ParameterError, match="mu4"):
         mms.suppressing_mass_ratio(3, mu4=-1)
     with pytest.raises(ParameterError, match="mu2"):
-        mms.primary_resonance(cs.Design(S=0.5, xi=0.01, mu2=0.0))
+        mms.primary_resonance(cs.Design(S=0.5, xi=0.01, mu2=0.0, variant="printed"))
     with pytest.raises(ParameterError, match="xi"):
         mms.transition_curves(d, [0.01, 1.5])
     with pytest.raises(ParameterError, match="omega"):

@@ -33,7 +33,7 @@ def test_modal_crossings_are_the_pinned_beam_orders(tmp_path):
     for (w, _, _), (w0, _, _) in zip(got, expect, strict=True):
         assert w == pytest.approx(w0, rel=1e-3)
     # the crossings are where k Omega meets the frequency, to the root finder's tolerance
-    d = cs.Design(S=0.5, xi=0.01, mu2=0.02, mu3=0.0, mu4=0.0, modes=2)
+    d = cs.Design(S=0.5, xi=0.01, mu2=0.02, mu3=0.0, mu4=0.0, modes=2, variant="galerkin")
     for c in data["crossings"]:
         f = cs.natural_frequencies(d, c["omega"])[c["mode"] - 1]
         assert c["order"] * c["omega"] == pytest.approx(f, abs=1e-9)
@@ -87,8 +87,8 @@ def test_report_modal_section_flags_a_speed_the_second_mode_changes():
     res = run_study(spec, progress=False)
     m = res.data["modal"]
     chk = m["operating_check"]
-    single = cs.periodic_orbit(cs.Design(S=0.5, xi=0.01, mu2=0.02), 4.7)
-    two = cs.periodic_orbit(cs.Design(S=0.5, xi=0.01, mu2=0.02, modes=2), 4.7)
+    single = cs.periodic_orbit(cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="printed"), 4.7)
+    two = cs.periodic_orbit(cs.Design(S=0.5, xi=0.01, mu2=0.02, modes=2, variant="galerkin"), 4.7)
     assert single.stable and not two.stable
     assert chk["stable"] and not chk["stable_more"] and not chk["converged"]
     assert chk["amplitude_more"] == pytest.approx(two.span_amplitude, rel=1e-9)
@@ -112,7 +112,8 @@ def test_verdict_modal_caution_from_the_check_alone():
 def test_campbell_plot_draws_every_frequency_and_order():
     from cranksynth.plotting import plot_campbell
 
-    cb = cs.campbell(cs.Design(S=0.5, xi=0.01, mu2=0.02, modes=2), omega=(0.3, 3.0), samples=8, orders=(1, 2))
+    cb = cs.campbell(cs.Design(S=0.5, xi=0.01, mu2=0.02, modes=2, variant="galerkin"), omega=(0.3, 3.0),
+                     samples=8, orders=(1, 2))
     fig = plot_campbell(cb, rpm=2251.7, modelled=1)
     ax = fig.axes[0]
     styles = [ln.get_linestyle() for ln in ax.lines[:2]]

@@ -26,7 +26,7 @@ def test_linear_limit_is_the_modal_closed_form(om):
     # xi -> 0: each mode's forced response is its modal equation's; the error is O(xi) relative
     errs = []
     for xi in (1e-3, 1e-4):
-        d = cs.Design(S=0.5, xi=xi, mu2=0.02, modes=4)
+        d = cs.Design(S=0.5, xi=xi, mu2=0.02, modes=4, variant="galerkin")
         orb = cs.periodic_orbit(d, om)
         Q = _linear_Q(4, xi, 0.02, om)
         got = np.array([orb.harmonic(1, mode=j) for j in range(1, 5)])
@@ -37,7 +37,7 @@ def test_linear_limit_is_the_modal_closed_form(om):
 
 
 def test_modes_at_rest_are_pinned_pinned_and_decay_as_mu2_n4():
-    d = cs.Design(S=0.5, xi=1e-6, mu2=0.02, modes=4)
+    d = cs.Design(S=0.5, xi=1e-6, mu2=0.02, modes=4, variant="galerkin")
     fr = cs.natural_frequencies(d)
     assert np.allclose(fr, [1.0, 4.0, 9.0, 16.0], rtol=0, atol=1e-12)
     # Floquet exponents: real parts -mu2 n^4 (each mode a pair).  With xi -> 0 the
@@ -60,7 +60,7 @@ def test_every_modes_decay_rate_is_resolved_at_low_speed_by_default():
     forcing.  On h_max's 53 intervals mode 3 decayed at -0.16109 for -0.162 and
     mode 2's multiplier was 4e-6 off."""
     mu2 = 0.002
-    d = cs.Design(S=0.5, xi=1e-5, mu2=mu2, modes=3)
+    d = cs.Design(S=0.5, xi=1e-5, mu2=mu2, modes=3, variant="galerkin")
     orb = cs.periodic_orbit(d, 0.3)
     re = np.sort(np.log(np.abs(orb.multipliers)) / orb.period)
     # the linear modes at xi -> 0: q_n'' + 2 mu2 n^4 q_n' + n^4 q_n = 0, decay rate -mu2 n^4
@@ -78,7 +78,7 @@ def test_one_mode_galerkin_rod_is_the_galerkin_variant():
 
 
 def test_second_mode_brings_a_neimark_sacker_region_and_mid_span_misses_even_modes():
-    d = cs.Design(S=0.5, xi=0.01, mu2=0.02, modes=2)
+    d = cs.Design(S=0.5, xi=0.01, mu2=0.02, modes=2, variant="galerkin")
     br = cs.frequency_response(d, omega=(4.2, 5.5))
     ns = br.points("NS")
     assert len(ns) >= 1 and br.complete
@@ -92,7 +92,7 @@ def test_second_mode_brings_a_neimark_sacker_region_and_mid_span_misses_even_mod
 
 
 def test_campbell_crossings_are_where_the_orders_meet_the_modes():
-    d = cs.Design(S=0.5, xi=0.01, mu2=0.02, modes=3)
+    d = cs.Design(S=0.5, xi=0.01, mu2=0.02, modes=3, variant="galerkin")
     c = cs.campbell(d, omega=(0.1, 4.5), orders=(1, 2, 3))
     for x in c.crossings:
         assert x.order * x.omega == pytest.approx(cs.natural_frequencies(d, x.omega)[x.mode - 1], abs=1e-9)
@@ -120,7 +120,7 @@ def test_modal_convergence_of_case_5(full):
 def test_bad_modes_input_names_the_field():
     for bad in (0, 13, 2.5, True, "4"):
         with pytest.raises(cs.ParameterError) as exc:
-            cs.Design(S=0.5, xi=0.01, mu2=0.02, modes=bad)
+            cs.Design(S=0.5, xi=0.01, mu2=0.02, modes=bad, variant="galerkin")
         assert exc.value.name == "modes"
     with pytest.raises(cs.ParameterError) as exc:
         cs.Design(S=0.5, xi=0.01, mu2=0.02, modes=3, variant="printed")
@@ -134,7 +134,7 @@ def test_bending_stress_of_several_modes_is_the_curvature_of_the_shape():
     # the N-mode rod's curvature (from the model's shape weights) against a finite
     # difference of its deflection, and peak_stress's bending against E c max|v_xx| / L
     d, sc = cs.Design.from_physical(L=0.5, r=0.005, E=210e9, I=0.02 * 0.004**3 / 12, A=0.02 * 0.004,
-                                    rho=7850.0, m_slider=0.157, mu_c=3.56e7, modes=3)
+                                    rho=7850.0, m_slider=0.157, mu_c=3.56e7, modes=3, variant="galerkin")
     orb = cs.periodic_orbit(d, 2.6)
     h = 1e-4
     xs = np.linspace(0.05, 0.95, 19)

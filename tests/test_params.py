@@ -9,8 +9,43 @@ import cranksynth as cs
 
 def test_defaults_and_vector():
     d = cs.Design(S=0.5, xi=0.01, mu2=0.02)
-    assert (d.mu3, d.mu4, d.variant) == (0.0, 0.0, "printed")
+    # the default model is the reduced exact rod with the module's default mode count
+    assert (d.mu3, d.mu4, d.variant, d.modes) == (0.0, 0.0, "exact", cs.params.DEFAULT_MODES)
+    assert d.model is cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exact", modes=3).model
+    assert d.model.modes == 3 and d.model.n == 6
     assert d.vector(1.5).tolist() == [0.5, 0.01, 0.02, 0.0, 0.0, 1.5]
+
+
+@pytest.mark.parametrize("modes", [1, 2, 5, 8])
+def test_modes_without_a_variant_select_the_exact_rod(modes):
+    d = cs.Design(S=0.5, xi=0.01, mu2=0.02, modes=modes)
+    assert (d.variant, d.modes, d.model.variant, d.model.modes) == ("exact", modes, "exact", modes)
+
+
+def test_the_dissertations_forms_are_explicit():
+    for variant in ("printed", "consistent"):
+        d = cs.Design(S=0.5, xi=0.01, mu2=0.02, variant=variant)
+        assert (d.variant, d.modes) == (variant, 1)
+    assert cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="galerkin").modes == 1
+    assert cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="galerkin", modes=12).modes == 12
+    assert cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exact").modes == cs.params.DEFAULT_MODES
+    # Table 6.1's cases name the dissertation's computations: its printed equation
+    assert cs.case(5).variant == "printed" and cs.case(5, variant="exact").modes == 3
+
+
+@pytest.mark.parametrize("kw,allowed", [
+    ({"modes": 9}, "1..8"), ({"modes": 0}, "1..8"), ({"modes": 2.5}, "1..8"), ({"modes": "3"}, "1..8"),
+    ({"variant": "exact", "modes": 9}, "1..8"), ({"variant": "galerkin", "modes": 13}, "1..12"),
+    ({"variant": "printed", "modes": 3}, "'galerkin' or 'exact'"),
+])
+def test_bad_modes_name_the_field_and_its_choices(kw, allowed):
+    with pytest.raises(cs.ParameterError) as exc:
+        cs.Design(S=0.5, xi=0.01, mu2=0.02, **kw)
+    assert exc.value.name == ("variant" if kw.get("variant") == "printed" else "modes")
+    assert allowed in exc.value.allowed and "\n" not in str(exc.value)
+    if "variant" not in kw:
+        # modes alone selects the exact rod: the message says so and where 9..12 modes are
+        assert "exact rod" in str(exc.value) and "galerkin" in str(exc.value)
 
 
 @pytest.mark.parametrize("field,value", [
@@ -36,10 +71,12 @@ def test_unknown_variant():
     with pytest.raises(cs.ParameterError) as exc:
         cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exakt")
     assert exc.value.name == "variant"
+    for name in ("printed", "consistent", "galerkin", "exact", "distributed"):
+        assert repr(name) in exc.value.allowed
 
 
 def test_replace_revalidates():
-    d = cs.Design(S=0.5, xi=0.01, mu2=0.02)
+    d = cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="printed")
     assert d.replace(S=1.0).S == 1.0
     with pytest.raises(cs.ParameterError):
         d.replace(xi=2.0)
@@ -54,6 +91,7 @@ def test_from_physical_against_hand_computation():
     d, sc = cs.Design.from_physical(L=L, r=r, E=E, I=I, A=A, rho=rho, m_slider=m,
                                     mu_c=mu_c, mu_b=mu_b, mu_s=mu_s)
     w = math.pi**2 / L**2 * math.sqrt(E / rho) * h / math.sqrt(12.0)  # rectangular section
+    assert (d.variant, d.modes) == ("exact", cs.params.DEFAULT_MODES)   # the default rod
     assert sc.omega_1t == pytest.approx(w, rel=1e-13)
     assert d.xi == pytest.approx(0.05, rel=1e-14)
     assert d.S == pytest.approx(m / (rho * A * L), rel=1e-14)
@@ -79,7 +117,7 @@ def test_from_physical_invalid(field, value):
 
 @pytest.mark.parametrize("bad", [0.0, -1.0, float("nan"), float("inf")])
 def test_omega_validated_where_passed(bad):
-    d = cs.Design(S=0.5, xi=0.01, mu2=0.02)
+    d = cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="printed")
     with pytest.raises(cs.ParameterError) as exc:
         cs.simulate(d, omega=bad, t_end=10.0)
     assert exc.value.name == "omega"

@@ -170,7 +170,7 @@ def test_shooting_raises_instead_of_returning_garbage():
     # S = 0, xi = 0.5, undamped, Omega = 2: the inertia coefficient
     # 1 + pi tan(phi) v vanishes along the way (see test_simulate); no periodic
     # orbit is reachable from the linear guess nor by simulation
-    d = cs.Design(S=0.0, xi=0.5, mu2=0.0)
+    d = cs.Design(S=0.0, xi=0.5, mu2=0.0, variant="printed")
     with pytest.raises(ref.ShootingError):
         ref.shooting_orbit(d, 2.0)
 

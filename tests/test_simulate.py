@@ -94,7 +94,7 @@ def test_linear_limit_amplitude_and_phase(omega):
     # signal (measured ~4e-12 absolute), which would blur the xi^2 scaling
     errs = []
     for xi in (5e-4, 1e-3):
-        d = cs.Design(S=0.0, xi=xi, mu2=MU2)
+        d = cs.Design(S=0.0, xi=xi, mu2=MU2, variant="printed")
         t, v, _ = _steady(d, omega)
         c1 = _fundamental(t, v, omega)
         X, ph = ref.linear_response(xi, MU2, omega)
@@ -113,7 +113,7 @@ def test_second_order_correction(S, omega):
     # v = v1 + v2 + O(xi^3): v1 the linear response, v2 from (4.29) with the
     # damping kept: v2'' + 2 mu2 v2' + v2 = -k cos(Omega t) v1 + (2/pi) xi^2 Omega^2 sin(2 Omega t)
     xi = 1e-3
-    d = cs.Design(S=S, xi=xi, mu2=MU2)
+    d = cs.Design(S=S, xi=xi, mu2=MU2, variant="printed")
     t, v, _ = _steady(d, omega)
     th = omega * t
     X1 = (2 / np.pi) * xi * omega**2 * _H(omega)        # v1 = Im(X1 e^{i theta})
@@ -151,7 +151,7 @@ def test_variants_agree_to_order_xi_squared_without_friction(omega):
     # neglected in that response: relative error <= k max(1, |H(2 Omega)|).
     scaled = []
     for xi in (0.005, 0.01):
-        dp = cs.Design(S=0.5, xi=xi, mu2=MU2)
+        dp = cs.Design(S=0.5, xi=xi, mu2=MU2, variant="printed")
         dc = dp.replace(variant="consistent")
         orb, t, Xp = _orbit_samples(dp, omega)
         _, _, Xc = _orbit_samples(dc, omega, x0_guess=orb.x0)
@@ -202,7 +202,7 @@ def test_singular_inertia_raises_convergence_error():
     # S = 0, xi = 0.5, undamped at Omega = 2: the deflection grows until the
     # inertia coefficient m = 1 + pi tan(phi) v reaches zero at t ~ 1.045 (the
     # equation itself is singular there), confirmed by the reference below
-    d = cs.Design(S=0.0, xi=0.5, mu2=0.0)
+    d = cs.Design(S=0.0, xi=0.5, mu2=0.0, variant="printed")
     with pytest.raises(cs.ConvergenceError):
         cs.simulate(d, 2.0, 2.0)
     sol = solve_ivp(lambda t, x: ref.rhs(t, x, d, 2.0), (0.0, 2.0), [0.0, 0.0],

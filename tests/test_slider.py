@@ -142,7 +142,7 @@ def test_slider_force_spline_is_periodic_c2_and_its_casadi_form_equals_scipys():
 
 def test_slider_force_refused_where_not_built_and_when_it_buckles_the_rod():
     with pytest.raises(ParameterError, match="slider_force.*distributed rod"):
-        cs.Design(S=0.5, xi=0.03, mu2=0.02, slider_force=_table())
+        cs.Design(S=0.5, xi=0.03, mu2=0.02, slider_force=_table(), variant="printed")
     four = SliderForce((0.0, 180.0, 360.0, 540.0, 720.0), (0.0, 0.01, 0.0, 0.0, 0.0))
     with pytest.raises(ParameterError, match="slider_force.*one revolution"):
         cs.Design(**GOLDEN_DESIGN, slider_force=four)
@@ -396,7 +396,7 @@ def test_design_with_offset_and_force_round_trips_through_json_and_pickle():
     d = cs.Design(**GOLDEN_DESIGN, offset=0.05, slider_force=_table())
     assert cs.Design(**json.loads(json.dumps(d.as_dict()))) == d
     assert pickle.loads(pickle.dumps(d.model)) is d.model          # processes share the cached model
-    assert "offset" not in cs.Design(S=0.5, xi=0.03, mu2=0.02).as_dict()
+    assert "offset" not in cs.Design(S=0.5, xi=0.03, mu2=0.02, variant="printed").as_dict()
 
 
 def test_slenderness_check_never_calls_the_simple_rods_enough_for_an_offset_or_a_slider_force():

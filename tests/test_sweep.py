@@ -31,7 +31,7 @@ from cranksynth.sweep import (
     tolerance_designs,
 )
 
-BASE = cs.Design(S=0.5, xi=0.01, mu2=0.02)
+BASE = cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="printed")
 TASK = ("steady_amplitude", {"omega": 0.5})
 TESTS = str(Path(__file__).resolve().parent)
 
@@ -484,7 +484,7 @@ def test_a_user_file_is_never_taken_for_a_log_or_truncated(tmp_path):
 # --------------------------------------------- workers die with the parent; Ctrl-C
 
 
-SLOW = cs.Design(S=0.5, xi=0.01, mu2=0.005)       # steady_amplitude at Omega = 0.5: about 0.4 s
+SLOW = cs.Design(S=0.5, xi=0.01, mu2=0.005, variant="printed")   # steady_amplitude at Omega 0.5: about 0.4 s
 SLOW_ARGV = ["sweep", "--omega", "0.5", "--mu2", "0.005", "--grid", "S=0:1.5:40", "--workers", "2",
              "--quiet"]
 

@@ -67,7 +67,7 @@ def test_fast_interval_ends_and_peaks_agree_with_continuation_and_band_scans(rod
 
 
 def test_a_design_without_instability_interval_falls_back_to_the_continuation():
-    d = cs.Design(S=0.5, xi=0.01, mu2=0.2)                # heavily damped: no parametric interval
+    d = cs.Design(S=0.5, xi=0.01, mu2=0.2, variant="printed")    # heavily damped: no parametric interval
     q = Q.quantities(d, near=2.0, pd_start=[1.83, 2.23])
     assert q["interval_status"] == 2.0 and q["width"] == 0.0 and math.isnan(q["pd1"])
     assert q["pd_fallback"] == 1.0
@@ -299,7 +299,8 @@ def test_bad_input_is_named_before_any_work(tols, kw, name):
     assert e.value.name == name
     assert time.perf_counter() - t0 < 2.0
     with pytest.raises(cs.ParameterError) as e:
-        tolerance_study(cs.Design(S=0.5, xi=0.01, mu2=0.02), {"m_slider": 0.001}, n=3, omega=1.3,
+        tolerance_study(cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="printed"), {"m_slider": 0.001}, n=3,
+                        omega=1.3,
                         executor="serial", progress=False)
     assert e.value.name == "m_slider"                              # SI names need a physical rod
 

@@ -26,7 +26,7 @@ def test_width_matches_frequency_response_and_shooting(case5_width):
 
 def test_no_interval_gives_zero_width():
     # heavy damping, tiny xi: the parametric excitation is below threshold
-    d = cs.Design(S=0.5, xi=0.001, mu2=0.05)
+    d = cs.Design(S=0.5, xi=0.001, mu2=0.05, variant="printed")
     orb = cs.periodic_orbit(d, 2.0)
     assert orb.stable
     iv = cs.instability_width(d)
@@ -37,7 +37,7 @@ def test_no_interval_gives_zero_width():
 def test_other_instability_is_not_a_zero_width():
     # a heavy slider (S = 100) buckles the rod: at Omega = 2 a multiplier is
     # beyond +1, not below -1; there is no parametric interval to measure
-    d = cs.Design(S=100.0, xi=0.01, mu2=0.02)
+    d = cs.Design(S=100.0, xi=0.01, mu2=0.02, variant="printed")
     orb = cs.periodic_orbit(d, 2.0)
     assert orb.multipliers[0].real > 1.0 and abs(orb.multipliers[0].imag) < 1e-12
     iv = cs.instability_width(d)

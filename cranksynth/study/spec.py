@@ -494,7 +494,7 @@ def design_of(spec: dict) -> tuple[Design, Scales | None]:
     ParameterError
         A rod or design field out of its domain, named ``rod.L``, ``design.xi``...
     """
-    variant, modes = spec.get("variant"), spec.get("modes", 1)
+    variant, modes = spec.get("variant"), spec.get("modes")
     if spec.get("rod") is not None:
         rod = check_rod(spec["rod"], "rod")
         force = rod_force(rod, "rod", variant)
@@ -870,6 +870,6 @@ def _design_of_rod(rod: dict, where: str, file_variant: str | None, file_modes: 
         if force is not None:
             rod["slider_force"] = force
         return Design.from_physical(**rod, variant=variant or file_variant,
-                                    modes=modes or file_modes or 1)
+                                    modes=modes or file_modes)
     except ParameterError as exc:
         raise (_prefixed(exc, where, ROD_KEYS) if where else exc) from None
