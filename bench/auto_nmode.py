@@ -82,7 +82,7 @@ def _kind(k: str) -> str:
 
 def nmode_design(case: int, modes: int):
     xi, S, mu2, mu3, mu4 = cs.TABLE_6_1[case]
-    return cs.Design(S=S, xi=xi, mu2=mu2, mu3=mu3, mu4=mu4, modes=modes)
+    return cs.Design(S=S, xi=xi, mu2=mu2, mu3=mu3, mu4=mu4, modes=modes, variant="galerkin")
 
 
 class _Aborted(Exception):

@@ -88,7 +88,7 @@ def main(argv=None) -> int:
     for mu2 in (float(v) for v in args.mu2.split(",")):
         for om in (float(v) for v in args.omegas.split(",")):
             for N in _parse_modes(args.modes):
-                d = cs.Design(S=0.5, xi=0.01, mu2=mu2, modes=N) if N > 1 else \
+                d = cs.Design(S=0.5, xi=0.01, mu2=mu2, modes=N, variant="galerkin") if N > 1 else \
                     cs.Design(S=0.5, xi=0.01, mu2=mu2, variant="galerkin")
                 base = cs.CollocationOptions()
                 P = 2 * math.pi / om

@@ -104,7 +104,7 @@ def _cpu(log: Path) -> tuple[float, dict[str, float]]:
 def bench_grid(repeats: int, tmp: Path) -> tuple[dict, object]:
     from cranksynth.sweep import close_workers
 
-    base = cs.Design(S=0.5, xi=0.01, mu2=0.02)
+    base = cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="printed")
     designs = grid_designs(base, {"S": np.linspace(0.0, 1.0, N)})
     ref = None
     rows = []
@@ -178,7 +178,7 @@ def bench_dask(ref) -> dict:
     import distributed
 
     logging.getLogger("distributed").setLevel(logging.ERROR)
-    base = cs.Design(S=0.5, xi=0.01, mu2=0.02)
+    base = cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="printed")
     designs = grid_designs(base, {"S": np.linspace(0.0, 1.0, N)})
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster:

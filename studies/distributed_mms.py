@@ -42,7 +42,7 @@ def shift() -> None:
         ("rod eta=0.0025, degree 8", lambda: rod(0.0025)),
         ("galerkin N=1", lambda: cs.Design(S=S, xi=0.01, mu2=0.02, variant="galerkin")),
         ("galerkin N=4", lambda: cs.Design(S=S, xi=0.01, mu2=0.02, variant="galerkin", modes=4)),
-        ("single-mode printed", lambda: cs.Design(S=S, xi=0.01, mu2=0.02)),
+        ("single-mode printed", lambda: cs.Design(S=S, xi=0.01, mu2=0.02, variant="printed")),
         ("single-mode consistent", lambda: cs.Design(S=S, xi=0.01, mu2=0.02, variant="consistent")),
     ]
     for omega, xis, printed, lumped in (

@@ -78,7 +78,8 @@ def fig_6_16(data: dict, out: Path) -> None:
         amp, h2 = [], []
         prev = None
         for s in S:
-            prev = cs.periodic_orbit(cs.Design(S=float(s), xi=xi, mu2=0.02), 0.5, guess=prev)
+            prev = cs.periodic_orbit(cs.Design(S=float(s), xi=xi, mu2=0.02, variant="printed"), 0.5,
+                                     guess=prev)
             amp.append(prev.amplitude_fast)
             h2.append(prev.harmonic(2))
         i = int(np.argmin(h2))
@@ -99,7 +100,7 @@ def superharmonic_figure(order: int, xi: float, S_values, window, name: str, dat
     fig, ax = plt.subplots(figsize=(7, 3.6))
     data[name] = {}
     for s in S_values:
-        d = cs.Design(S=float(s), xi=xi, mu2=0.02)
+        d = cs.Design(S=float(s), xi=xi, mu2=0.02, variant="printed")
         br = cs.frequency_response(d, omega=window)
         h = np.array([br.orbit(i).harmonic(order) for i in range(len(br))])
         ax.plot(br.omega, h, label=f"S={s:g}")

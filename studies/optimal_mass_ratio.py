@@ -179,7 +179,7 @@ def grid_reference(base: cs.Design, order: int, omega: float, bounds, n: int) ->
 
 def problem(case: dict, xi=None, mu2=None, start=None, band=None) -> dz.DesignProblem:
     base = cs.Design(S=0.5 if start is None else start, xi=case["xi"] if xi is None else xi,
-                     mu2=case["mu2"] if mu2 is None else mu2)
+                     mu2=case["mu2"] if mu2 is None else mu2, variant="printed")
     omega = case["omega"] if band is None else band
     return dz.DesignProblem(base=base, variables={"S": case["S"]},
                             objective=dz.superharmonic_amplitude(case["order"], omega, samples=5),
@@ -376,7 +376,7 @@ def main(argv=None) -> int:
     for key, case in CASES.items():
         if not args.quiet:
             print(f"== {case['label']}", flush=True)
-        base = cs.Design(S=0.5, xi=case["xi"], mu2=case["mu2"])
+        base = cs.Design(S=0.5, xi=case["xi"], mu2=case["mu2"], variant="printed")
         n = case["grid"] // 4 if args.quick else case["grid"]
         r = {"case": {k: v for k, v in case.items()}, "grid": grid_reference(base, case["order"],
                                                                             case["omega"], case["S"], n)}
