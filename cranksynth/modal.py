@@ -462,7 +462,7 @@ def _point_changes(base: Branch, others: list) -> tuple:
 
 
 def mode_count(design, omega: float | tuple[float, float], tolerance: float = MODE_TOLERANCE,
-               cap: int = MODE_CAP) -> ModeCount:
+               cap: int = MODE_CAP, start: int = 1) -> ModeCount:
     """The exact rod's mode count N, chosen by modal convergence over a speed range.
 
     N = 1, 2, ... is taken until N + 1 *and* N + 2 modes leave the response and every
@@ -485,6 +485,9 @@ def mode_count(design, omega: float | tuple[float, float], tolerance: float = MO
         In (0, 0.1].
     cap : int, default :data:`MODE_CAP` (5)
         Most modes computed, 3..8 (exact.MAX_MODES).
+    start : int, default 1
+        The first N tried, 1..cap - 2: a check that only raises N from a count chosen
+        elsewhere (the report starts from the Design's default, DEFAULT_MODES).
 
     Returns
     -------
@@ -522,6 +525,7 @@ def mode_count(design, omega: float | tuple[float, float], tolerance: float = MO
     if not 0.0 < tolerance <= 0.1:
         raise ParameterError("tolerance", tolerance, "(0, 0.1]")
     cap = check_int("cap", cap, 3, MAX_MODES)
+    start = check_int("start", start, 1, cap - 2)
     solved: dict = {}
 
     def result(n: int):
@@ -539,7 +543,7 @@ def mode_count(design, omega: float | tuple[float, float], tolerance: float = MO
                 solved[n] = br
         return solved[n]
 
-    for n in range(1, cap - 1):
+    for n in range(start, cap - 1):
         base, others = result(n), [result(n + 1), result(n + 2)]
         if lo == hi:
             change, points = max(abs(o.amplitude - base.amplitude) for o in others), ()

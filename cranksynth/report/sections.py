@@ -357,8 +357,11 @@ def section_design(r: Renderer, figs: dict | None = None) -> str:
                                          ("alpha3", "rotary inertia J / (rho I)"))
             if r.has(f"design.dimensionless.{n}")]
     rows = [[f"<code>{n}</code>", esc(t), r.num(f"design.dimensionless.{n}", f)] for n, t, f in dim]
-    rows.append(["variant", "form of the rod equation (see docs/model.md, docs/distributed.md)",
+    rows.append(["variant", "form of the rod equation (docs/exact.md, docs/model.md, docs/distributed.md)",
                  r.text("design.variant")])
+    if r.has("model.summary"):
+        # the model and its mode count, with where N was checked (study.runner.study_model)
+        rows.append(["model", "the equations every section solves", r.text("model.summary")])
     right = table(["symbol", "dimensionless parameter", "value"], rows, {2})
     if not si:
         return (

@@ -51,7 +51,7 @@ import numpy as np
 
 from .._util.provenance import provenance
 from ..errors import ConvergenceError, ParameterError
-from ..params import DISTRIBUTED, Design, Scales, distributed_section
+from ..params import DEFAULT_MODES, DISTRIBUTED, Design, Scales, distributed_section
 from ..stress import VALIDITY, StressResult, static_buckling_load
 from . import serialize as ser
 from . import slender
@@ -1137,6 +1137,34 @@ def _record_warnings(run: StudyRun, name: str, caught: list) -> None:
         run.data[name].setdefault("warnings", []).extend(out)
 
 
+def study_model(spec: dict, design: Design, scales: Scales | None) -> tuple[Design, dict]:
+    """The design a study analyses and the record of its model (``summary``: what the page says).
+
+    The exact rod without a mode count in the study keeps the Design's default N
+    (:data:`~cranksynth.params.DEFAULT_MODES`, converged over Omega 0.3..3 at Table 6.1's case 5,
+    docs/exact.md section 3) unless N + 1 and N + 2 modes change the response at the operating
+    speed (the middle of the range if none is given): then :func:`cranksynth.modal.mode_count`
+    raises it (three orbits, a tenth of a second).  Choosing N over the whole response range
+    costs about 9 s of CPU (five frequency responses and their comparisons), as much as the
+    budget of the whole report, so the page states where N was checked and that
+    `cranksynth response` checks a range.
+    """
+    if design.variant != "exact" or spec.get("modes") is not None or "modes" in (spec.get("design") or {}):
+        return design, {"model": design.variant, "modes": design.modes, "summary": design.model_name}
+    from ..modal import mode_count
+
+    w = given_operating(spec, scales)
+    lo, hi = (float(v) for v in spec["response"]["omega"]) if spec["response"]["omega"] is not None \
+        else (None, None)
+    if w is None:
+        w = 0.5 * (lo + hi) if lo is not None else 1.0
+    mc = mode_count(design, w, start=DEFAULT_MODES)
+    record = mc.as_dict()
+    record["summary"] = (mc.summary() + ", at the operating speed only: `cranksynth response` checks N "
+                         "over a range")
+    return mc.design, record
+
+
 def run_study(spec: dict | None = None, quick: bool = False, progress: bool = True,
               problem=None, source: str = "default study", analyse: str | None = None) -> StudyResult:
     """Compute a study.
@@ -1178,6 +1206,7 @@ def run_study(spec: dict | None = None, quick: bool = False, progress: bool = Tr
     started = time.strftime("%Y-%m-%d %H:%M:%S %z")
     spec = study_spec(spec, quick=quick)
     design, scales = design_of(spec)
+    design, model = study_model(spec, design, scales)
     # the problem is built (and checked) before any computation
     if analyse is None:
         analyse = "optimum" if problem is not None else "design"
@@ -1195,7 +1224,8 @@ def run_study(spec: dict | None = None, quick: bool = False, progress: bool = Tr
         centre = centred_spec(spec, design, scales, quick)
     lo, hi = (float(w) for w in spec["response"]["omega"])
     data: dict = {"schema": "cranksynth.report/1", "kind": "study", "title": spec.get("name", ""),
-                  "description": spec.get("description", ""), "notes": list(spec.get("notes", []))}
+                  "description": spec.get("description", ""), "notes": list(spec.get("notes", [])),
+                  "model": model}
     run = StudyRun(spec=spec, design=design, scales=scales, units=ser.Units(scales), lo=lo, hi=hi,
                    near=float(spec["instability"]["near"]), problem=problem, data=data,
                    objects={"design": design, "scales": scales}, start=design,
