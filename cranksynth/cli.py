@@ -118,7 +118,8 @@ def add_design_flags(p: argparse.ArgumentParser) -> None:
                         "[G nu shear_coefficient J]); speeds may then be given with --rpm, and "
                         "results come in rpm, mm and MPa too")
     g.add_argument("--case", type=int, default=None, metavar="N",
-                   help="start from case N (1..27) of the dissertation's Table 6.1; "
+                   help="start from case N (1..27) of the dissertation's Table 6.1, on its equation "
+                        "(4.21) as printed unless --variant or --modes is given (as cranksynth.case); "
                         "--S/--xi/--mu2/--mu3/--mu4 given as well override it")
 
 
@@ -164,13 +165,7 @@ def design_from_args(args: argparse.Namespace, distributed: str | None = ""):
             raise ParameterError("model", DISTRIBUTED, f"a rod file without model = \"distributed\" "
                                  f"here: {distributed}")
         return design, scales
-    base = DEFAULT_DESIGN
-    if case_n is not None:
-        from .cases import TABLE_6_1
-
-        if case_n not in TABLE_6_1:
-            raise ParameterError("--case", case_n, f"an integer 1..{max(TABLE_6_1)} (Table 6.1)")
-        base = dict(zip(("xi", "S", "mu2", "mu3", "mu4"), TABLE_6_1[case_n], strict=True))
+    base, variant = _case_base(case_n, variant, modes)
     vals = {k: (base[k] if v is None else v) for k, v in flags.items()}
     if dist["eta"] is not None or variant == DISTRIBUTED:
         return _distributed_design(vals, dist, variant, modes), None
@@ -180,6 +175,20 @@ def design_from_args(args: argparse.Namespace, distributed: str | None = ""):
     if modes is not None and modes > 1 and variant not in (None, "galerkin", "exact"):
         raise ParameterError("--variant", variant, "galerkin, exact (or no --variant) with --modes > 1")
     return _flag_design(vals, variant, modes), None
+
+
+def _case_base(case_n: int | None, variant: str | None, modes: int | None) -> tuple[dict, str | None]:
+    """The design values of --case (the default design without it) and the variant: a case
+    names the dissertation's computation, so its equation as cranksynth.case has it (printed)
+    unless --variant or --modes is given."""
+    if case_n is None:
+        return DEFAULT_DESIGN, variant
+    from .cases import TABLE_6_1
+
+    if case_n not in TABLE_6_1:
+        raise ParameterError("--case", case_n, f"an integer 1..{max(TABLE_6_1)} (Table 6.1)")
+    base = dict(zip(("xi", "S", "mu2", "mu3", "mu4"), TABLE_6_1[case_n], strict=True))
+    return base, ("printed" if variant is None and modes is None else variant)
 
 
 def _flag_design(vals: dict, variant: str | None, modes: int | None) -> Design:

@@ -61,7 +61,8 @@ def test_orbit_json_matches_api(tmp_path, capsys):
 
 
 def test_orbit_json_to_stdout_is_pure_json(capsys):
-    rc, out, err = run(["orbit", "--S", 0.5, "--xi", 0.01, "--mu2", 0.02, "--omega", 0.5,
+    rc, out, err = run(["orbit", "--variant", "printed",
+                        "--S", 0.5, "--xi", 0.01, "--mu2", 0.02, "--omega", 0.5,
                         "--json", "-"], capsys)
     assert rc == 0, err
     data = json.loads(out)
@@ -106,7 +107,7 @@ def test_convergence_failure_exits_1(monkeypatch, capsys):
         raise cs.ConvergenceError("collocation Newton did not converge", 3, [1.0, 0.5, 0.4])
 
     monkeypatch.setattr(col, "periodic_orbit", fail)
-    rc, out, err = run(["orbit", "--omega", 1.0], capsys)
+    rc, out, err = run(["orbit", "--variant", "printed", "--omega", 1.0], capsys)
     assert rc == 1
     assert err.count("\n") == 1 and "numerical failure" in err and "Traceback" not in err
 
@@ -222,7 +223,7 @@ def test_missing_omega_exits_2(command, capsys):
 
 
 def test_response_needs_two_omegas(capsys):
-    rc, out, err = run(["response", "--omega", 1.0], capsys)
+    rc, out, err = run(["response", "--variant", "printed", "--omega", 1.0], capsys)
     assert rc == 2 and err.count("\n") == 1 and "--omega" in err
 
 
@@ -235,7 +236,7 @@ def test_case_and_physical_conflict(tmp_path, capsys):
 
 
 def test_bad_k_exits_2(capsys):
-    rc, out, err = run(["orbit", "--omega", 1.0, "--k", 0], capsys)
+    rc, out, err = run(["orbit", "--variant", "printed", "--omega", 1.0, "--k", 0], capsys)
     assert rc == 2 and "--k" in err
 
 

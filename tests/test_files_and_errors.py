@@ -341,7 +341,8 @@ def test_silent_scheduler_cli(silent_port, cmd, capsys):
 
 @pytest.mark.parametrize("bad", ["0", "-1", "nan", "1e9"])
 def test_connect_timeout_range(bad, capsys):
-    rc, _, err = run(["sweep", "--grid", "S=0.4,0.5", "--omega", "0.5", "--scheduler", "tcp://127.0.0.1:9",
+    rc, _, err = run(["sweep", "--variant", "printed",
+                      "--grid", "S=0.4,0.5", "--omega", "0.5", "--scheduler", "tcp://127.0.0.1:9",
                       "--connect-timeout", bad], capsys)
     assert_one_line(rc, err, 2, "--connect-timeout", "(0, 3600]")
     with pytest.raises(cs.ParameterError, match="connect_timeout"):

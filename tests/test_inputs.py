@@ -352,7 +352,7 @@ def test_ctrl_c_exits_130_with_one_line(monkeypatch, capsys):
         raise KeyboardInterrupt
 
     monkeypatch.setattr(col, "periodic_orbit", interrupted)
-    rc, out, err, _ = run(["orbit", "--omega", "1.0"], capsys)
+    rc, out, err, _ = run(["orbit", "--variant", "printed", "--omega", "1.0"], capsys)
     assert rc == 130 and err == "cranksynth: interrupted\n"
 
 
@@ -363,11 +363,11 @@ def test_an_internal_error_is_one_line_not_a_traceback(monkeypatch, capsys):
         raise TypeError("a bug")
 
     monkeypatch.setattr(col, "periodic_orbit", bug)
-    rc, out, err, _ = run(["orbit", "--omega", "1.0"], capsys)
+    rc, out, err, _ = run(["orbit", "--variant", "printed", "--omega", "1.0"], capsys)
     assert rc == cli.EXIT_BUG and err.count("\n") == 1 and "TypeError: a bug" in err
     monkeypatch.setenv("CRANKSYNTH_TRACEBACK", "1")
     with pytest.raises(TypeError):
-        cli.main(["orbit", "--omega", "1.0"])
+        cli.main(["orbit", "--variant", "printed", "--omega", "1.0"])
 
 
 def test_multiline_messages_are_joined_on_one_line(monkeypatch, capsys):
@@ -377,5 +377,5 @@ def test_multiline_messages_are_joined_on_one_line(monkeypatch, capsys):
         raise cs.ConvergenceError("line one\nline two")
 
     monkeypatch.setattr(col, "periodic_orbit", fail)
-    rc, out, err, _ = run(["orbit", "--omega", "1.0"], capsys)
+    rc, out, err, _ = run(["orbit", "--variant", "printed", "--omega", "1.0"], capsys)
     assert rc == 1 and err == "cranksynth: numerical failure: line one line two\n"

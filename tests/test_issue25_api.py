@@ -180,7 +180,8 @@ def test_diverging_simulation_is_a_convergence_error():
 
 
 def test_simulate_command_exits_1_on_a_blow_up(capsys):
-    rc, out, err = run(["simulate", "--S", "0.5", "--xi", "0.5", "--mu2", "0.02", "--omega", "1.5",
+    rc, out, err = run(["simulate", "--variant", "printed",
+                        "--S", "0.5", "--xi", "0.5", "--mu2", "0.02", "--omega", "1.5",
                         "--t-end", "837"], capsys)
     assert rc == 1 and "diverged" in err and len(err.strip().splitlines()) == 1
     assert "1.23e+66" not in out
@@ -278,7 +279,8 @@ def test_tolerance_reads_the_rod_file_that_orbit_reads(tmp_path, capsys):
 def test_steady_task_caps_max_periods_with_the_cost_named(capsys):
     from cranksynth.cli import main
 
-    rc = main(["sweep", "--omega", "0.5", "--grid", "mu2=0,0.01", "--param", "max_periods=1000000000",
+    rc = main(["sweep", "--variant", "printed",
+               "--omega", "0.5", "--grid", "mu2=0,0.01", "--param", "max_periods=1000000000",
                "--quiet"])
     err = capsys.readouterr().err.strip()
     assert rc == 2 and len(err.splitlines()) == 1
@@ -345,7 +347,7 @@ def test_start_orbit_outside_the_requested_range_is_refused():
 def test_orbit_command_notes_a_mesh_too_coarse_for_its_multipliers(monkeypatch, capsys):
     import cranksynth.collocation as col
 
-    argv = ["orbit", "--S", "0.5", "--xi", "0.05", "--mu2", "0.02", "--omega", "1.5"]
+    argv = ["orbit", "--variant", "printed", "--S", "0.5", "--xi", "0.05", "--mu2", "0.02", "--omega", "1.5"]
     rc, out, err = run(argv, capsys)
     assert rc == 0 and "MeshWarning" not in err
     # the default mesh's multipliers are the tight shooting solution's (to 1e-8)

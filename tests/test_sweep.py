@@ -343,7 +343,8 @@ def test_progress_bar_runs(capsys):
 
 def test_cli_sweep_grid_json_and_resume(tmp_path, capsys):
     out, js = tmp_path / "s.jsonl", tmp_path / "s.json"
-    argv = ["sweep", "--task", "steady_amplitude", "--omega", "0.5", "--grid", "S=0:1:3",
+    argv = ["sweep", "--variant", "printed",
+            "--task", "steady_amplitude", "--omega", "0.5", "--grid", "S=0:1:3",
             "--grid", "mu2=0.02,0.04", "--out", str(out), "--json", str(js), "--serial"]
     assert main(argv) == 0
     assert "6 items (0 resumed, 6 computed, 0 failed)" in capsys.readouterr().out
@@ -359,7 +360,8 @@ def test_cli_sweep_grid_json_and_resume(tmp_path, capsys):
 
 def test_cli_montecarlo(tmp_path, capsys):
     js = tmp_path / "mc.json"
-    assert main(["sweep", "--omega", "0.5", "--montecarlo", "3", "--tol", "S=0.05", "--tol",
+    assert main(["sweep", "--variant", "printed",
+                 "--omega", "0.5", "--montecarlo", "3", "--tol", "S=0.05", "--tol",
                  "mu2=0.002", "--seed", "4", "--json", str(js), "--quiet", "--workers", "1"]) == 0
     data = json.loads(js.read_text())
     assert [d["S"] for d in data["designs"]] == [
@@ -370,7 +372,7 @@ def test_cli_scheduler(tmp_path, capsys):
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
                                   dashboard_address=None) as cluster:
-        assert main(["sweep", "--omega", "0.5", "--grid", "S=0,1", "--scheduler",
+        assert main(["sweep", "--variant", "printed", "--omega", "0.5", "--grid", "S=0,1", "--scheduler",
                      cluster.scheduler_address, "--json", "-", "--quiet"]) == 0
     vals = json.loads(capsys.readouterr().out)["values"]
     assert vals == list(sweep(grid_designs(BASE, {"S": [0, 1]}), TASK, executor="serial",
@@ -405,8 +407,10 @@ def test_cli_bad_input_exits_2_naming_the_field(args, field, capsys):
 
 def test_cli_resume_with_other_task_exits_2(tmp_path, capsys):
     out = str(tmp_path / "s.jsonl")
-    assert main(["sweep", "--omega", "0.5", "--grid", "S=0,1", "--out", out, "--serial", "--quiet"]) == 0
-    assert main(["sweep", "--omega", "0.6", "--grid", "S=0,1", "--out", out, "--serial", "--quiet"]) == 2
+    assert main(["sweep", "--variant", "printed",
+                 "--omega", "0.5", "--grid", "S=0,1", "--out", out, "--serial", "--quiet"]) == 0
+    assert main(["sweep", "--variant", "printed",
+                 "--omega", "0.6", "--grid", "S=0,1", "--out", out, "--serial", "--quiet"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("cranksynth: error: out=") and "omega=0.5 there, 0.6 now" in err
 
@@ -815,7 +819,7 @@ def test_an_unreachable_scheduler_is_refused_within_seconds(capsys):
         sweep([BASE], TASK, executor=f"tcp://127.0.0.1:{port}", progress=False)
     assert e.value.name == "scheduler" and time.perf_counter() - t0 < 15
     t0 = time.perf_counter()
-    assert main(["sweep", "--omega", "0.5", "--grid", "S=0,1", "--scheduler", f"tcp://127.0.0.1:{port}",
+    assert main(["sweep", "--variant", "printed", "--omega", "0.5", "--grid", "S=0,1", "--scheduler", f"tcp://127.0.0.1:{port}",
                  "--quiet"]) == 2
     assert time.perf_counter() - t0 < 15
     err = capsys.readouterr().err

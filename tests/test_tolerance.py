@@ -263,7 +263,8 @@ def test_report_page_reads_every_number_from_data_json(tmp_path):
 
 def test_cli_tolerance_on_the_default_rod(tmp_path, capsys):
     js = tmp_path / "t.json"
-    assert main(["tolerance", "--tol", "m_slider=2g", "--tol", "r=0.02mm", "--n", "10", "--quantities",
+    assert main(["tolerance", "--variant", "printed",
+                 "--tol", "m_slider=2g", "--tol", "r=0.02mm", "--n", "10", "--quantities",
                  "response", "--limit", "stress_MPa<=120.5", "--serial", "--json", str(js)]) == 0
     out = capsys.readouterr().out
     assert "3000 rpm" in out and "stress_MPa" in out and "MPa" in out and "157 g +- 2 g" in out
@@ -329,7 +330,8 @@ def test_cli_unreachable_scheduler_exits_2_within_seconds(capsys):
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     t0 = time.perf_counter()
-    assert main(["tolerance", "--tol", "m_slider=2g", "--n", "10", "--quantities", "response",
+    assert main(["tolerance", "--variant", "printed",
+                 "--tol", "m_slider=2g", "--n", "10", "--quantities", "response",
                  "--scheduler", f"tcp://127.0.0.1:{port}", "--quiet"]) == 2
     assert time.perf_counter() - t0 < 15
     err = capsys.readouterr().err
