@@ -450,6 +450,13 @@ def _orbit_si_lines(data: dict) -> list[str]:
     st = data.get("stress")
     if st:
         sf = "" if st["safety_factor"] is None else f", safety factor {st['safety_factor']:.3g}"
+        if st["axial_tension_mpa"] is None:
+            # a model without an axial force (the reduced exact rod): its bending stresses only
+            out.append(f"  stress: bending {st['bending_mpa']:.4g} MPa at x/L = {st['bending_x']:.3g} "
+                       f"(crank {st['bending_crank_deg']:.4g} deg){sf}; no axial stress or buckling "
+                       "check: this model has no axial force (docs/exact.md section 5)")
+            return out + ([_validity_line(data["amplitude"], data["validity"])]
+                          if data.get("beyond_validity") else [])
         out.append(f"  stress: bending {st['bending_mpa']:.4g} MPa at x/L = {st['bending_x']:.3g} "
                    f"(crank {st['bending_crank_deg']:.4g} deg), axial "
                    f"{st['axial_tension_mpa']:.3g} MPa tension / {st['axial_compression_mpa']:.3g} MPa "

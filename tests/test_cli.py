@@ -274,7 +274,8 @@ def test_each_command_has_its_own_examples(capsys):
 
 
 def test_orbit_in_si_units_with_stresses(rod_file, capsys):
-    rc, out, err = run(["orbit", "--physical", rod_file, "--rpm", 3000, "--json", "-"], capsys)
+    rc, out, err = run(["orbit", "--variant", "printed",
+                        "--physical", rod_file, "--rpm", 3000, "--json", "-"], capsys)
     assert rc == 0, err
     data = json.loads(out)
     d, sc = cs.Design.from_physical(L=0.5, r=0.005, E=210e9, I=1.0666666666666667e-10, A=8.0e-5, rho=7850.0,
@@ -285,17 +286,18 @@ def test_orbit_in_si_units_with_stresses(rod_file, capsys):
     assert data["amplitude_mm"] == pytest.approx(1e3 * 0.5 * orb.amplitude, rel=1e-12)
     assert data["stress"]["bending_mpa"] == pytest.approx(st.bending / 1e6, rel=1e-12)
     assert data["stress"]["safety_factor"] == pytest.approx(250e6 / st.combined, rel=1e-12)
-    rc, out, err = run(["orbit", "--physical", rod_file, "--rpm", 3000], capsys)
+    rc, out, err = run(["orbit", "--variant", "printed", "--physical", rod_file, "--rpm", 3000], capsys)
     assert f"max|v_mid| = {1e3 * 0.5 * orb.amplitude:.4g} mm" in out
     assert f"bending {st.bending / 1e6:.4g} MPa" in out and f"safety factor {250e6 / st.combined:.3g}" in out
     assert "Euler load" in out and "validity" not in out
 
 
 def test_amplitudes_beyond_the_validity_bound_are_flagged(rod_file, capsys):
-    rc, out, err = run(["orbit", "--physical", rod_file, "--omega", 0.93], capsys)
+    rc, out, err = run(["orbit", "--variant", "printed", "--physical", rod_file, "--omega", 0.93], capsys)
     assert rc == 0
     assert "exceeds the model's validity bound 0.02" in out
-    rc, out, err = run(["response", "--physical", rod_file, "--omega", 0.8, 1.1], capsys)
+    rc, out, err = run(["response", "--variant", "printed",
+                        "--physical", rod_file, "--omega", 0.8, 1.1], capsys)
     assert rc == 0 and "period-1 max|v|/L" in out and "exceeds the model's validity bound" in out
     # the unstable band between the folds, from the located points, in rpm
     assert "unstable: LP2 Omega 0.9068447" in out and "to LP1 Omega 0.9385442" in out
