@@ -232,6 +232,15 @@ def pair_points(ours: list, theirs: list) -> list:
     return out
 
 
+def with_modes(design, n: int):
+    """The design with ``n`` modes in its own family: the exact rod and the distributed rod keep
+    their model, the dissertation's single-mode forms become the Galerkin rod of (4.14) (N = 1
+    is its single-mode form)."""
+    if design.distributed or design.variant == "exact":
+        return design.replace(modes=n)
+    return design.replace(variant="galerkin", modes=n)
+
+
 def modal_convergence(design, omega: tuple[float, float] = (0.3, 5.0),
                       modes: tuple[int, ...] = (1, 2, 3, 4), near: float | None = 2.0) -> ModalConvergence:
     """Every LP/PD/NS and the instability width for N = 1, 2, ... flexural modes.
@@ -239,7 +248,8 @@ def modal_convergence(design, omega: tuple[float, float] = (0.3, 5.0),
     Parameters
     ----------
     design : Design
-        The rod; its modes and variant are replaced by the Galerkin form with
+        The rod (:func:`with_modes`): the exact rod keeps its model with each N
+        (1..8); the dissertation's forms are replaced by the Galerkin form with
         each N (N = 1 is the single-mode "galerkin" variant).  A distributed
         design keeps its model, discretized for each N (1..8; minutes per N
         over a wide band, docs/distributed.md section 8.3).
@@ -275,7 +285,7 @@ def modal_convergence(design, omega: tuple[float, float] = (0.3, 5.0),
     widths: dict[int, InstabilityInterval | None] = {}
     for n in ns:
         # the distributed rod resolves n modes with its own discretization
-        d = design.replace(modes=n) if design.distributed else design.replace(variant="galerkin", modes=n)
+        d = with_modes(design, n)
         branches[n] = frequency_response(d, omega=(lo, hi))
         if not branches[n].complete:
             lo_c, hi_c = branches[n].covered

@@ -51,6 +51,7 @@ import numpy as np
 
 from .._util.provenance import provenance
 from ..errors import ConvergenceError, ParameterError
+from ..modal import with_modes
 from ..params import DEFAULT_MODES, DISTRIBUTED, Design, Scales, distributed_section
 from ..stress import VALIDITY, StressResult, static_buckling_load
 from . import serialize as ser
@@ -811,14 +812,15 @@ def section_harmonics(run: StudyRun) -> None:
 def section_modal(run: StudyRun) -> None:
     """Natural frequencies, the Campbell diagram over the range and the modal convergence
     (the study's modes against one more), with the crossings of modes the model leaves out."""
-    from ..models.rod import MAX_MODES
+    from ..models.rod import MAX_MODES, MODAL_VARIANTS
     from .commands import modal_result
 
     m_cfg = run.spec["modal"]
     n = int(run.design.modes)
     dist = run.design.distributed
     # the distributed rod's check against the Galerkin rods is its own section
-    conv = (n, n + 1) if m_cfg.get("convergence", True) and n < MAX_MODES and not dist else None
+    top = MODAL_VARIANTS["exact"] if run.design.variant == "exact" else MAX_MODES
+    conv = (n, n + 1) if m_cfg.get("convergence", True) and n < top and not dist else None
     # a centred study far below the parametric resonance compares no instability widths
     near = None if far_above(run, FAR_SECTIONS["instability"]) else run.near
     cb, mc, data = modal_result(run.design, run.scales, (run.lo, run.hi), orders=tuple(m_cfg["orders"]),
@@ -832,7 +834,7 @@ def section_modal(run: StudyRun) -> None:
     data["near_operating"] = [
         {**c, "margin_percent": ser.finite(100.0 * (w - c["omega"]) / c["omega"])}
         for c in data["crossings"] if not c["modelled"] and abs(w - c["omega"]) <= 0.1 * c["omega"]]
-    if n < MAX_MODES and not dist:
+    if n < top and not dist:
         data["operating_check"] = _operating_check(run, w, n + 1)
     run.data["modal"] = data
 
@@ -857,11 +859,12 @@ MODAL_CHANGE_CAUTION = 0.05
 
 
 def _operating_check(run: StudyRun, w: float, modes: int) -> dict:
-    """The response at the operating speed with ``modes`` Galerkin modes beside the study's."""
+    """The response at the operating speed with ``modes`` modes beside the study's (the exact
+    rod's own, the Galerkin rod's for the dissertation's forms: :func:`~cranksynth.modal.with_modes`)."""
     from ..collocation import periodic_orbit
 
     base = run.objects.get("operating_orbit") or periodic_orbit(run.design, w)
-    more = periodic_orbit(run.design.replace(variant="galerkin", modes=modes), w)
+    more = periodic_orbit(with_modes(run.design, modes), w)
     a0, a1 = base.span_amplitude, more.span_amplitude
     change = (a1 - a0) / a0 if a0 > 0 else None
     return {"modes": modes, "omega": ser.finite(w), "amplitude": ser.finite(a0),
@@ -1059,7 +1062,7 @@ def start_kernels(run: StudyRun, names) -> None:
     start: every kernel is still built (or waited for) by the code that uses it.
     """
     from ..collocation import start_kernels as start_orbits
-    from ..models.rod import MAX_MODES
+    from ..models.rod import MAX_MODES, MODAL_VARIANTS
     from ..sensitivity import start_kernels as start_derivatives
 
     design = run.design
@@ -1068,8 +1071,9 @@ def start_kernels(run: StudyRun, names) -> None:
     n = int(design.modes)
     if "modal" in names and not design.distributed:
         # the modal check takes orbits and frequencies of these, no parameter derivatives
-        for m in range(n, min(n + 1, MAX_MODES) + 1):
-            start_orbits(design.replace(variant="galerkin", modes=m).model)
+        top = MODAL_VARIANTS["exact"] if design.variant == "exact" else MAX_MODES
+        for m in range(n, min(n + 1, top) + 1):
+            start_orbits(with_modes(design, m).model)
 
 
 def sections_for(run: StudyRun) -> list:
