@@ -3,10 +3,10 @@
 tests/golden/special_points.json was written by tests/golden/make_golden.py
 from the two-state core before it became the layered, any-model core: every
 located special point of the 27 Table 6.1 cases in both variants, and the
-default report's numbers.  The same algorithms on the same meshes must give
-the same numbers to rounding (1e-9 asserted).  The one exception is the
-tongue tip's Omega: the golden value came from a Brent minimization with
-``xatol = 1e-9`` of the PD boundary, whose minimum is flat in Omega (the
+default study's report numbers (on the printed form, the single-mode core's).
+The same algorithms on the same meshes must give the same numbers to rounding
+(1e-9 asserted).  The one exception is the tongue tip's Omega: the golden value
+came from a Brent minimization with ``xatol = 1e-9`` of the PD boundary, whose minimum is flat in Omega (the
 parameter is stationary there, so Omega is the poorly determined
 coordinate); the engine now locates the turning point to an arclength
 bracket of 1e-11.  Its xi agrees to 1e-9 relative, its Omega to 5e-8.
@@ -46,7 +46,8 @@ def test_table_6_1_special_points_unchanged(variant):
 
 @pytest.fixture(scope="module")
 def report_data():
-    return run_study(quick=False, progress=False).data
+    # the golden numbers are the single-mode core's: the default study on the printed (4.21)
+    return run_study({"variant": "printed"}, quick=False, progress=False).data
 
 
 def test_default_report_numbers_unchanged(report_data):

@@ -33,7 +33,7 @@ def main() -> None:
                   file=sys.stderr)
     from cranksynth.study import run_study
 
-    res = run_study(quick=False, progress=False)
+    res = run_study({"variant": "printed"}, quick=False, progress=False)
     keep = {}
     d = res.data
     keep["response.special_points"] = [{"kind": p["kind"], "omega": p["omega"], "amplitude": p["amplitude"]}
