@@ -129,3 +129,25 @@ def test_cli_commands_choose_n_by_convergence_over_their_speeds(capsys, tmp_path
     rc, _, _ = run(["orbit", "--omega", 2.5, "--json", path], capsys)
     model = json.loads(path.read_text())["model"]
     assert (model["modes"], model["status"], model["compared"]) == (3, "converged", [1, 2, 3, 4, 5])
+
+
+@pytest.mark.slow
+def test_the_default_report_states_the_exact_rod_and_its_n(tmp_path):
+    from cranksynth.report import write_report
+    from cranksynth.study import run_study
+
+    res = run_study(quick=True, progress=False)
+    model = res.data["model"]
+    assert res.data["design"]["variant"] == "exact"
+    # N = 3 checked at the operating speed with 4 and 5 modes, as the page says
+    assert (model["modes"], model["status"], model["compared"]) == (3, "converged", [3, 4, 5])
+    w = res.data["range"]["operating_omega"]
+    assert model["omega"] == [w, w]
+    d = res.objects["design"]
+    assert (d.variant, d.modes) == ("exact", 3)
+    a = {n: cs.periodic_orbit(d.replace(modes=n), w).amplitude for n in (3, 4, 5)}
+    assert max(abs(a[4] - a[3]), abs(a[5] - a[3])) == pytest.approx(model["response_change"], rel=1e-9)
+    assert model["response_change"] <= 1e-4
+    page = write_report(res, tmp_path / "r").read_text()
+    assert "the exact rod with N = 3 modes (converged over Omega" in page
+    assert "at the operating speed only" in page
