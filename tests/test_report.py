@@ -116,7 +116,9 @@ def expected_text(value, fmt: str) -> str:
 
 @pytest.fixture(scope="module")
 def study():
-    return run_study(quick=True, progress=False)
+    # the page's machinery on the fast single-mode form (the default rod's page:
+    # tests/test_mode_count.py::test_the_default_report_states_the_exact_rod_and_its_n)
+    return run_study({"variant": "printed"}, quick=True, progress=False)
 
 
 @pytest.fixture(scope="module")
@@ -447,7 +449,8 @@ def test_mms_section_is_the_mms_module_beside_the_numerics(study, data):
 
 @pytest.mark.slow
 def test_mms_section_says_when_the_model_has_no_mms():
-    spec = {"design": {"S": 0.5, "xi": 0.01, "mu2": 0.02, "modes": 2}, "optimization": None,
+    spec = {"design": {"S": 0.5, "xi": 0.01, "mu2": 0.02, "modes": 2}, "variant": "galerkin",
+            "optimization": None,
             "response": {"omega": [1.6, 2.4], "pd_branches": False}, "superharmonic": {"S": [0.4, 0.6, 2]},
             "harmonics": {"omega": [1.6, 1.7, 3]}, "modal": {"convergence": False}}
     res = run_study(spec, progress=False)
