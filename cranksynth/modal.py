@@ -452,16 +452,17 @@ def _response_change(base: Branch, other: Branch, lo: float, hi: float) -> float
 
 
 def _point_changes(base: Branch, others: list) -> tuple:
+    """Each special point of ``base`` and its largest move to the branches ``others``."""
+    paired = [pair_points(base.special_points, other.special_points) for other in others]
     out = []
-    for sp in base.special_points:
+    for i, sp in enumerate(base.special_points):
         change = 0.0
-        for other in others:
+        for other, pairs in zip(others, paired, strict=True):
             # the counts of each kind must agree: a point that appears or vanishes is a change
-            if len(other.points(sp.kind)) != len(base.points(sp.kind)):
+            if len(other.points(sp.kind)) != len(base.points(sp.kind)) or pairs[i] is None:
                 change = math.inf
                 break
-            q = pair_points([sp], other.special_points)[0]
-            change = math.inf if q is None else max(change, abs(q.omega - sp.omega))
+            change = max(change, abs(pairs[i].omega - sp.omega))
         out.append(PointChange(sp.kind, sp.label, float(sp.omega), change))
     for other in others:
         # a point the base has none of
@@ -483,7 +484,9 @@ def mode_count(design, omega: float | tuple[float, float], tolerance: float = MO
     N's frequency response (the other N's orbit solved at the same Omega from its own
     branch's nearest point), except within :data:`FOLD_MARGIN` of a fold, and the special
     points are paired by :func:`pair_points` (a point that appears or vanishes is an
-    infinite change).  At one speed the cold orbits are compared.
+    infinite change).  At one speed the cold orbits are compared (where several responses
+    coexist, between two folds, each N's cold orbit may be another of them: the check then
+    errs towards more modes).
 
     Parameters
     ----------
