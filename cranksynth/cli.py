@@ -165,7 +165,7 @@ def design_from_args(args: argparse.Namespace, distributed: str | None = ""):
             raise ParameterError("model", DISTRIBUTED, f"a rod file without model = \"distributed\" "
                                  f"here: {distributed}")
         return design, scales
-    base, variant = _case_base(case_n, variant, modes)
+    base, variant = _case_base(case_n, variant, modes, dist["eta"] is not None)
     vals = {k: (base[k] if v is None else v) for k, v in flags.items()}
     if dist["eta"] is not None or variant == DISTRIBUTED:
         return _distributed_design(vals, dist, variant, modes), None
@@ -177,10 +177,11 @@ def design_from_args(args: argparse.Namespace, distributed: str | None = ""):
     return _flag_design(vals, variant, modes), None
 
 
-def _case_base(case_n: int | None, variant: str | None, modes: int | None) -> tuple[dict, str | None]:
+def _case_base(case_n: int | None, variant: str | None, modes: int | None,
+               eta: bool) -> tuple[dict, str | None]:
     """The design values of --case (the default design without it) and the variant: a case
     names the dissertation's computation, so its equation as cranksynth.case has it (printed)
-    unless --variant or --modes is given."""
+    unless --variant, --modes or --eta (the distributed rod of the case's parameters) is given."""
     if case_n is None:
         return DEFAULT_DESIGN, variant
     from .cases import TABLE_6_1
@@ -188,7 +189,7 @@ def _case_base(case_n: int | None, variant: str | None, modes: int | None) -> tu
     if case_n not in TABLE_6_1:
         raise ParameterError("--case", case_n, f"an integer 1..{max(TABLE_6_1)} (Table 6.1)")
     base = dict(zip(("xi", "S", "mu2", "mu3", "mu4"), TABLE_6_1[case_n], strict=True))
-    return base, ("printed" if variant is None and modes is None else variant)
+    return base, ("printed" if variant is None and modes is None and not eta else variant)
 
 
 def _flag_design(vals: dict, variant: str | None, modes: int | None) -> Design:

@@ -43,9 +43,11 @@ def dist_rod(tmp_path):
 # ---------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("model", [cs.Design(**CASE5).model, cs.Design(**CASE5, modes=3).model,
+@pytest.mark.parametrize("model", [cs.Design(**CASE5, variant="printed").model,
+                                   cs.Design(**CASE5, variant="galerkin", modes=3).model,
+                                   cs.Design(**CASE5).model,
                                    cs.Design(**CASE5, eta=0.01, alpha2=3.1).model, OSCILLATOR],
-                         ids=["printed", "galerkin3", "distributed", "forced_ode"])
+                         ids=["printed", "galerkin3", "exact3", "distributed", "forced_ode"])
 def test_model_domain_is_what_check_value_admits(model):
     """At each finite end of ``model.domain(name)`` check_value accepts the end iff it is
     closed, a value 1e-9 inside always, 1e-9 outside never."""

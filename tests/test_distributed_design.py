@@ -368,8 +368,9 @@ def test_a_floquet_margin_problem_of_the_distributed_rod_is_not_certified_by_def
     cons = (dz.floquet_margin((0.5, 0.6), samples=2),)
     big = dz.DesignProblem(base=rod(0.01, degree=OPT_DEGREE), variables={"eta": (0.005, 0.02)},
                            objective=dz.superharmonic_amplitude(1, 1.2), constraints=cons)
-    small = dz.DesignProblem(base=cs.Design(**CASE5), variables={"S": (0.1, 1.0)},
+    small = dz.DesignProblem(base=cs.Design(**CASE5, variant="printed"), variables={"S": (0.1, 1.0)},
                              objective=dz.superharmonic_amplitude(1, 1.2), constraints=cons)
     assert not default_certify(big) and default_certify(small)
-    assert not default_certify(dz.DesignProblem(base=cs.Design(**CASE5), variables={"S": (0.1, 1.0)},
+    assert not default_certify(dz.DesignProblem(base=cs.Design(**CASE5, variant="printed"),
+                                                variables={"S": (0.1, 1.0)},
                                                 objective=dz.superharmonic_amplitude(1, 1.2)))

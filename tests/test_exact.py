@@ -39,7 +39,9 @@ def test_unknown_variant_names_the_choices():
 def test_exact_design_configures_its_model():
     d = cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exact", modes=3)
     assert d.model.n == 6 and d.model.variant == "exact" and d.model.name == "rod-exact-3"
-    assert cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exact").model.name == "rod-exact-1"
+    assert cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exact", modes=1).model.name == "rod-exact-1"
+    # without modes: the Design's default mode count (cranksynth.params.DEFAULT_MODES)
+    assert cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exact").model.name == "rod-exact-3"
 
 
 # --------------------------------------------------------------------------
@@ -186,7 +188,7 @@ def test_stagewise_orbit_is_the_interval_functions(monkeypatch):
     plain = ExactRodModel("exact", 2).at(**values)
     assert staged.model.position_states == 2 and hasattr(staged.model, "stage_block_function")
     assert not hasattr(plain.model, "stage_block_function")
-    assert not hasattr(cs.Design(**values, variant="exact").model, "stage_block_function")
+    assert not hasattr(cs.Design(**values, variant="exact", modes=1).model, "stage_block_function")
     a, b = cs.periodic_orbit(staged, omega=1.2), cs.periodic_orbit(plain, omega=1.2)
     np.testing.assert_allclose(a.x, b.x, rtol=0, atol=1e-10 * np.abs(b.x).max())
     np.testing.assert_allclose(np.sort_complex(a.multipliers), np.sort_complex(b.multipliers), atol=1e-9)

@@ -116,7 +116,7 @@ def finite(x) -> bool:
 
 DESIGN = {"S": st.floats(0.0, 5.0), "xi": st.floats(1e-4, 0.5), "mu2": st.floats(0.0, 0.1),
           "mu3": st.floats(0.0, 0.1), "mu4": st.floats(0.0, 0.1),
-          "variant": st.sampled_from(["printed", "consistent"])}
+          "variant": st.sampled_from(["printed", "consistent", "exact"])}
 
 
 @fuzz(500)
@@ -135,7 +135,9 @@ def test_fuzz_design(kw):
             return
         assert all(finite(getattr(d, k)) for k in ("S", "xi", "mu2", "mu3", "mu4"))
         assert d.S >= 0 and 0 < d.xi <= 0.95 and min(d.mu3, d.mu4) >= 0 and 0 <= d.mu2 <= 1
-        assert d.variant in ("printed", "consistent")
+        # no variant given: the default, the exact rod with its default mode count
+        assert d.variant == kw.get("variant", "exact")
+        assert d.modes == (cs.params.DEFAULT_MODES if d.variant == "exact" else 1)
 
 
 def _magnitude(lo: float, hi: float):
