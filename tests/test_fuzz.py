@@ -136,7 +136,7 @@ def test_fuzz_design(kw):
         assert all(finite(getattr(d, k)) for k in ("S", "xi", "mu2", "mu3", "mu4"))
         assert d.S >= 0 and 0 < d.xi <= 0.95 and min(d.mu3, d.mu4) >= 0 and 0 <= d.mu2 <= 1
         # no variant given: the default, the exact rod with its default mode count
-        assert d.variant == kw.get("variant", "exact")
+        assert d.variant == (kw.get("variant") or "exact")
         assert d.modes == (cs.params.DEFAULT_MODES if d.variant == "exact" else 1)
 
 
