@@ -25,7 +25,7 @@ from ._util import interrupt, outdir
 from .errors import ConvergenceError, ExecutionError, ParameterError, check_int
 from .models.continuum import MAX_MODES as DISTRIBUTED_MAX_MODES
 from .models.rod import MAX_MODES
-from .params import ALL_VARIANTS, DISTRIBUTED, Design
+from .params import ALL_VARIANTS, DEFAULT_MODES, DISTRIBUTED, Design
 
 #: Exit status after Ctrl-C (128 + SIGINT, the shell's convention).
 EXIT_INTERRUPTED = 130
@@ -862,10 +862,14 @@ def _tolerance_rod(args: argparse.Namespace) -> tuple[object, dict, bool]:
         return design, {}, False
     from .study import read_rod_file, rod_file_operating
 
-    if design.modes > 1:
-        raise ParameterError("--modes", design.modes, "1 for the tolerance study of a physical rod ("
+    # the study rebuilds each sample from the SI rod and its variant, with the variant's default
+    # mode count: another --modes would be dropped, so it is refused
+    default_n = DEFAULT_MODES if design.variant == "exact" else 1
+    if design.modes != default_n:
+        raise ParameterError("--modes", design.modes, f"{default_n} (the default of the "
+                             f"{design.variant} rod) for the tolerance study of a physical rod ("
                              + ("its rod table has no modes; docs/sweeps.md)" if design.distributed else
-                                "its stresses are those of the single-mode rod; docs/sweeps.md)"))
+                                "its stresses are the single-mode formula's; docs/sweeps.md)"))
     # the reader of every command's --physical (its modes, 1 here, is not a key of the SI rod)
     rod, *_ = read_rod_file(args.physical, "--physical")
     if "slider_force" in rod:

@@ -70,7 +70,8 @@ def test_orbit_with_modes_has_2n_multipliers():
     rc, out, err = run(["orbit", "--case", "5", "--omega", "0.5", "--modes", "3", "--json", "-"])
     assert rc == 0, err
     data = json.loads(out)
-    ref = cs.periodic_orbit(cs.case(5).replace(modes=3, variant="galerkin"), 0.5)
+    # --modes without --variant: the exact rod with that many modes (the case's parameters)
+    ref = cs.periodic_orbit(cs.case(5).replace(modes=3, variant="exact"), 0.5)
     assert len(data["multipliers"]) == 6
     assert data["amplitude"] == pytest.approx(ref.amplitude, rel=1e-10)
 

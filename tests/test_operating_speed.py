@@ -261,7 +261,10 @@ def test_a_rod_file_without_an_operating_speed_says_so_in_rpm():
     from cranksynth.study import design_of, serialize, verdict
 
     spec, _ = load_study_file(str(COMPRESSOR))
-    spec = {k: v for k, v in spec.items() if k != "operating"}
+    # the printed form: at Omega 1.65 this rod's period-1 orbit is far out of the validity bound
+    # (max|v| 0.10) and strongly unstable (|mu| 537); the exact rod's cold solve of 2 and 3 modes
+    # does not find it there
+    spec = {**{k: v for k, v in spec.items() if k != "operating"}, "variant": "printed"}
     full = study_spec(spec)
     assert full["operating"] == {} and full["response"]["omega"] == DEFAULT_STUDY["response"]["omega"]
     design, scales = design_of(full)

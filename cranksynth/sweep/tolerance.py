@@ -255,7 +255,7 @@ def physical_rod(rod: Mapping, variant: str | None = None) -> tuple[Design, Phys
         extra["model"] = DISTRIBUTED
     if extra.get("model") == DISTRIBUTED and variant is None:
         variant = DISTRIBUTED
-    design, scales = Design.from_physical(**si, variant=variant or "printed", **extra)
+    design, scales = Design.from_physical(**si, variant=variant, **extra)
     full = {k: float(si.get(k, 0.0)) for k in ROD_KEYS[:10]}
     c = rod.get("c")
     c = math.sqrt(3.0 * full["I"] / full["A"]) if c is None else check_positive("c", c)
