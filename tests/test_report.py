@@ -633,8 +633,8 @@ def _page_text(path: Path) -> str:
 
 @pytest.fixture(scope="module")
 def other(tmp_path_factory):
-    res = run_study({"rod": OTHER_ROD, "optimization": False, "response": {"pd_branches": False}},
-                    quick=True, progress=False)
+    res = run_study({"rod": OTHER_ROD, "variant": "printed", "optimization": False,
+                     "response": {"pd_branches": False}}, quick=True, progress=False)
     out = tmp_path_factory.mktemp("other") / "report"
     write_report(res, out)
     data = json.loads((out / "data.json").read_text(encoding="utf-8"))

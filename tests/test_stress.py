@@ -30,7 +30,7 @@ ROD = dict(L=0.5, r=0.005, E=210e9, I=0.020 * 0.004**3 / 12, A=0.020 * 0.004, rh
 
 @pytest.fixture(scope="module")
 def default_rod():
-    d, sc = cs.Design.from_physical(**ROD)
+    d, sc = cs.Design.from_physical(**ROD, variant="printed")
     return d, sc, cs.periodic_orbit(d, sc.omega_from_rpm(3000.0))
 
 
@@ -49,7 +49,7 @@ def test_bending_stress_is_the_closed_form_for_one_mode(default_rod):
 
 
 def test_euler_load_and_safety_factor():
-    d, sc = cs.Design.from_physical(**ROD, allowable=250e6)
+    d, sc = cs.Design.from_physical(**ROD, allowable=250e6, variant="printed")
     assert sc.euler_load == pytest.approx(PI**2 * ROD["E"] * ROD["I"] / ROD["L"] ** 2, rel=1e-14)
     assert sc.force == pytest.approx(PI**2 * sc.euler_load, rel=1e-12)
     st = cs.peak_stress(cs.periodic_orbit(d, sc.omega_from_rpm(3000.0)), sc)
@@ -63,7 +63,7 @@ def test_euler_load_and_safety_factor():
 
 
 def test_validity_flag_beyond_a_few_percent_of_L():
-    d, sc = cs.Design.from_physical(**ROD)
+    d, sc = cs.Design.from_physical(**ROD, variant="printed")
     orb = cs.periodic_orbit(d, 0.92)                     # near the primary resonance: max |v| = 0.037
     st = cs.peak_stress(orb, sc)
     assert st.deflection_ratio == pytest.approx(orb.amplitude, rel=1e-9)
@@ -73,7 +73,7 @@ def test_validity_flag_beyond_a_few_percent_of_L():
 
 
 def test_refusals():
-    d, sc = cs.Design.from_physical(**ROD)
+    d, sc = cs.Design.from_physical(**ROD, variant="printed")
     orb = cs.periodic_orbit(d, 0.5)
     with pytest.raises(cs.ParameterError):
         cs.peak_stress(orb, cs.Scales(omega_1t=sc.omega_1t, length=sc.length))
@@ -125,7 +125,7 @@ def test_curvature_is_the_finite_difference_curvature_of_the_deflection():
         got = stress.curvature(orb, [x], t)
         assert np.abs(fd - got).max() <= 2e-4 * np.abs(got).max()
     # and the single-mode rod: its deflection is v(t) sin(pi x), the curvature -pi^2 of it
-    d, _ = cs.Design.from_physical(**ROD)
+    d, _ = cs.Design.from_physical(**ROD, variant="printed")
     rod = cs.periodic_orbit(d, 0.6)
     tt = rod.t[::7]
     want = np.interp(tt, rod.t, rod.v) * np.sin(0.3 * PI)
@@ -137,7 +137,7 @@ def test_curvature_is_the_finite_difference_curvature_of_the_deflection():
 
 def test_peak_bending_over_span_and_period_against_a_dense_grid():
     orb = cs.periodic_orbit(_two_modes().at(), 0.7)
-    _, sc = cs.Design.from_physical(**ROD)
+    _, sc = cs.Design.from_physical(**ROD, variant="printed")
     st = cs.peak_stress(orb, sc)
     xs = np.linspace(0.0, 1.0, 2001)
     ts = np.linspace(0.0, orb.period, 4001)
