@@ -489,8 +489,8 @@ def test_a_user_file_is_never_taken_for_a_log_or_truncated(tmp_path):
 
 
 SLOW = cs.Design(S=0.5, xi=0.01, mu2=0.005, variant="printed")   # steady_amplitude at Omega 0.5: about 0.4 s
-SLOW_ARGV = ["sweep", "--variant", "printed", "--omega", "0.5", "--mu2", "0.005", "--grid", "S=0:1.5:40", "--workers", "2",
-             "--quiet"]
+SLOW_ARGV = ["sweep", "--variant", "printed", "--omega", "0.5", "--mu2", "0.005", "--grid", "S=0:1.5:40",
+             "--workers", "2", "--quiet"]
 
 
 def _session(sid: int) -> list[int]:
