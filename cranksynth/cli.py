@@ -119,7 +119,8 @@ def add_design_flags(p: argparse.ArgumentParser) -> None:
                         "results come in rpm, mm and MPa too")
     g.add_argument("--case", type=int, default=None, metavar="N",
                    help="start from case N (1..27) of the dissertation's Table 6.1, on its equation "
-                        "(4.21) as printed unless --variant or --modes is given (as cranksynth.case); "
+                        "(4.21) as printed unless --variant, --modes or --eta is given (as "
+                        "cranksynth.case); "
                         "--S/--xi/--mu2/--mu3/--mu4 given as well override it")
 
 
