@@ -72,7 +72,8 @@ COMPRESSOR_ROD = Path(__file__).resolve().parents[1] / "examples" / "compressor_
 
 @pytest.fixture(scope="module")
 def compressor_study():
-    rod = tomllib.loads(COMPRESSOR_ROD.read_text())["rod"]
+    # the printed form: the shooting references below are the single-mode equation's
+    rod = {**tomllib.loads(COMPRESSOR_ROD.read_text())["rod"], "variant": "printed"}
     # the windows given: at 3600 rpm the rule searches neither the parametric interval (32 times the
     # operating speed) nor the superharmonic peaks (5.3 and 8 times), test_tolerance.py
     return cs.tolerance_study(rod, {"m_slider": "2g", "r": "0.02mm"}, n=8, rpm=3600, near=2.0,
@@ -163,7 +164,8 @@ def test_influence_is_reported_only_where_the_linear_fit_holds(k0, meaningful):
 def _compressor_design():
     from cranksynth.sweep.tolerance import physical_rod
 
-    return physical_rod(tomllib.loads(COMPRESSOR_ROD.read_text())["rod"])[0]
+    # the printed form: the MMS formulas and the shooting references are the single-mode equation's
+    return physical_rod(tomllib.loads(COMPRESSOR_ROD.read_text())["rod"], variant="printed")[0]
 
 
 def test_mms_comparison_pairs_only_points_inside_the_formulas_validity():
