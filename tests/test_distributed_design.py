@@ -371,6 +371,10 @@ def test_a_floquet_margin_problem_of_the_distributed_rod_is_not_certified_by_def
     small = dz.DesignProblem(base=cs.Design(**CASE5, variant="printed"), variables={"S": (0.1, 1.0)},
                              objective=dz.superharmonic_amplitude(1, 1.2), constraints=cons)
     assert not default_certify(big) and default_certify(small)
+    # the default exact rod (3 modes, 6 states) keeps it too
+    exact = dz.DesignProblem(base=cs.Design(**CASE5), variables={"S": (0.1, 1.0)},
+                             objective=dz.superharmonic_amplitude(1, 1.2), constraints=cons)
+    assert exact.base.model.n == 6 and default_certify(exact)
     assert not default_certify(dz.DesignProblem(base=cs.Design(**CASE5, variant="printed"),
                                                 variables={"S": (0.1, 1.0)},
                                                 objective=dz.superharmonic_amplitude(1, 1.2)))

@@ -10,7 +10,6 @@ import numpy as np
 
 from .. import mms
 from ..certificates import band_certificate
-from ..collocation import structured
 from ..errors import ConvergenceError, ParameterError, check_int
 from ..params import Design
 from .problem import DesignProblem
@@ -282,16 +281,22 @@ def optimize(problem: DesignProblem, method: str | None = "auto", options: SCPOp
     return _certify(res) if certify else res
 
 
+#: Most states of a model :func:`optimize` certifies by default.  The Lyapunov SDP of one
+#: monodromy grows like n^6: 31 s for the 34-state distributed rod at degree 6, minutes at its
+#: shipped 58 states; the Galerkin rod's 2 to 24 states (1..12 modes) and the exact rod's 2 to
+#: 16 (1..8 modes, the default 3: 6 states) take about a second at most by that rule.
+CERTIFY_MAX_STATES = 24
+
+
 def default_certify(problem: DesignProblem) -> bool:
     """Whether :func:`optimize` certifies by default: the problem has a floquet_margin band
-    and its model has no structured stage evaluation.  A model that has one is large (the
-    distributed rod: 34 to 94 states), and the Lyapunov SDP of one monodromy grows like
-    n^6: 31 s for the 34-state rod at degree 6, minutes at the shipped 58 states."""
+    and its model has at most :data:`CERTIFY_MAX_STATES` states (the single-mode forms, the
+    exact rod, the Galerkin rod; not the distributed rod, 34 to 94 states)."""
     from .terms import FloquetMargin
 
     if not any(isinstance(c, FloquetMargin) for c in problem.constraints):
         return False
-    return not structured(problem.base.model)
+    return problem.base.model.n <= CERTIFY_MAX_STATES
 
 
 def _optimize_nlp(problem: DesignProblem, opts: SCPOptions, t0: float) -> OptimizationResult:
