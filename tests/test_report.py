@@ -800,10 +800,10 @@ def test_headless_chromium_screenshot_shows_the_verdict_first(other, tmp_path):
 
 
 def test_verdict_is_not_ok_inside_the_instability_interval(tmp_path):
-    """4500 rpm lies between PD1 (4119.7 rpm) and PD2 (5013.4 rpm) of the default rod: the
+    """4500 rpm lies between PD1 (4119.7 rpm) and PD2 (5013.4 rpm) of the default rod (printed): the
     periodic response there is unstable and the verdict says so, naming the interval."""
-    res = run_study({"operating": {"rpm": 4500.0}, "optimization": False, "response": {"pd_branches": False}},
-                    quick=True, progress=False)
+    res = run_study({"operating": {"rpm": 4500.0}, "variant": "printed", "optimization": False,
+                     "response": {"pd_branches": False}}, quick=True, progress=False)
     v = res.data["verdict"]
     assert v["status"] == "not ok" and v["stable"] is False
     assert any("unstable" in r for r in v["reasons"]) and any("PD1 to PD2" in r for r in v["reasons"])
