@@ -61,11 +61,12 @@ def test_orbit_json_matches_api(tmp_path, capsys):
 
 
 def test_orbit_json_to_stdout_is_pure_json(capsys):
-    rc, out, err = run(["orbit", "--S", 0.5, "--xi", 0.01, "--mu2", 0.02, "--omega", 0.5,
+    rc, out, err = run(["orbit", "--variant", "printed",
+                        "--S", 0.5, "--xi", 0.01, "--mu2", 0.02, "--omega", 0.5,
                         "--json", "-"], capsys)
     assert rc == 0, err
     data = json.loads(out)
-    orb = cs.periodic_orbit(cs.Design(S=0.5, xi=0.01, mu2=0.02), omega=0.5)
+    orb = cs.periodic_orbit(cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="printed"), omega=0.5)
     assert data["amplitude"] == orb.amplitude
     assert data["multipliers"] == pairs(orb.multipliers)
 
@@ -75,7 +76,7 @@ def test_case_flag_is_overridden_by_explicit_flags(capsys):
     assert rc == 0, err
     d = json.loads(out)["design"]
     xi, S, _, mu3, mu4 = cs.TABLE_6_1[8]
-    assert d == cs.Design(S=S, xi=xi, mu2=0.04, mu3=mu3, mu4=mu4).as_dict()
+    assert d == cs.Design(S=S, xi=xi, mu2=0.04, mu3=mu3, mu4=mu4, variant="printed").as_dict()
 
 
 def test_orbit_k2_reports_the_repeated_period_one_orbit(capsys):
@@ -106,7 +107,7 @@ def test_convergence_failure_exits_1(monkeypatch, capsys):
         raise cs.ConvergenceError("collocation Newton did not converge", 3, [1.0, 0.5, 0.4])
 
     monkeypatch.setattr(col, "periodic_orbit", fail)
-    rc, out, err = run(["orbit", "--omega", 1.0], capsys)
+    rc, out, err = run(["orbit", "--variant", "printed", "--omega", 1.0], capsys)
     assert rc == 1
     assert err.count("\n") == 1 and "numerical failure" in err and "Traceback" not in err
 
@@ -222,7 +223,7 @@ def test_missing_omega_exits_2(command, capsys):
 
 
 def test_response_needs_two_omegas(capsys):
-    rc, out, err = run(["response", "--omega", 1.0], capsys)
+    rc, out, err = run(["response", "--variant", "printed", "--omega", 1.0], capsys)
     assert rc == 2 and err.count("\n") == 1 and "--omega" in err
 
 
@@ -235,7 +236,7 @@ def test_case_and_physical_conflict(tmp_path, capsys):
 
 
 def test_bad_k_exits_2(capsys):
-    rc, out, err = run(["orbit", "--omega", 1.0, "--k", 0], capsys)
+    rc, out, err = run(["orbit", "--variant", "printed", "--omega", 1.0, "--k", 0], capsys)
     assert rc == 2 and "--k" in err
 
 
@@ -273,28 +274,30 @@ def test_each_command_has_its_own_examples(capsys):
 
 
 def test_orbit_in_si_units_with_stresses(rod_file, capsys):
-    rc, out, err = run(["orbit", "--physical", rod_file, "--rpm", 3000, "--json", "-"], capsys)
+    rc, out, err = run(["orbit", "--variant", "printed",
+                        "--physical", rod_file, "--rpm", 3000, "--json", "-"], capsys)
     assert rc == 0, err
     data = json.loads(out)
     d, sc = cs.Design.from_physical(L=0.5, r=0.005, E=210e9, I=1.0666666666666667e-10, A=8.0e-5, rho=7850.0,
-                                    m_slider=0.157, mu_c=3.56e7, allowable=250e6)
+                                    m_slider=0.157, mu_c=3.56e7, allowable=250e6, variant="printed")
     orb = cs.periodic_orbit(d, sc.omega_from_rpm(3000.0))
     st = cs.peak_stress(orb, sc)
     assert data["rpm"] == pytest.approx(3000.0, rel=1e-12)
     assert data["amplitude_mm"] == pytest.approx(1e3 * 0.5 * orb.amplitude, rel=1e-12)
     assert data["stress"]["bending_mpa"] == pytest.approx(st.bending / 1e6, rel=1e-12)
     assert data["stress"]["safety_factor"] == pytest.approx(250e6 / st.combined, rel=1e-12)
-    rc, out, err = run(["orbit", "--physical", rod_file, "--rpm", 3000], capsys)
+    rc, out, err = run(["orbit", "--variant", "printed", "--physical", rod_file, "--rpm", 3000], capsys)
     assert f"max|v_mid| = {1e3 * 0.5 * orb.amplitude:.4g} mm" in out
     assert f"bending {st.bending / 1e6:.4g} MPa" in out and f"safety factor {250e6 / st.combined:.3g}" in out
     assert "Euler load" in out and "validity" not in out
 
 
 def test_amplitudes_beyond_the_validity_bound_are_flagged(rod_file, capsys):
-    rc, out, err = run(["orbit", "--physical", rod_file, "--omega", 0.93], capsys)
+    rc, out, err = run(["orbit", "--variant", "printed", "--physical", rod_file, "--omega", 0.93], capsys)
     assert rc == 0
     assert "exceeds the model's validity bound 0.02" in out
-    rc, out, err = run(["response", "--physical", rod_file, "--omega", 0.8, 1.1], capsys)
+    rc, out, err = run(["response", "--variant", "printed",
+                        "--physical", rod_file, "--omega", 0.8, 1.1], capsys)
     assert rc == 0 and "period-1 max|v|/L" in out and "exceeds the model's validity bound" in out
     # the unstable band between the folds, from the located points, in rpm
     assert "unstable: LP2 Omega 0.9068447" in out and "to LP1 Omega 0.9385442" in out

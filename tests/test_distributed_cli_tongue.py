@@ -43,9 +43,11 @@ def dist_rod(tmp_path):
 # ---------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("model", [cs.Design(**CASE5).model, cs.Design(**CASE5, modes=3).model,
+@pytest.mark.parametrize("model", [cs.Design(**CASE5, variant="printed").model,
+                                   cs.Design(**CASE5, variant="galerkin", modes=3).model,
+                                   cs.Design(**CASE5).model,
                                    cs.Design(**CASE5, eta=0.01, alpha2=3.1).model, OSCILLATOR],
-                         ids=["printed", "galerkin3", "distributed", "forced_ode"])
+                         ids=["printed", "galerkin3", "exact3", "distributed", "forced_ode"])
 def test_model_domain_is_what_check_value_admits(model):
     """At each finite end of ``model.domain(name)`` check_value accepts the end iff it is
     closed, a value 1e-9 inside always, 1e-9 outside never."""
@@ -72,7 +74,8 @@ def test_default_tongue_bounds_keep_the_single_mode_rule_and_clip_eta():
     single-mode rod's domain (xi <= 0.95, mu2 <= 1); eta's (0, max(2 eta, 1)) is clipped to
     (0, 0.2]'s hull; the distributed rod's alpha2 and alpha3 (domains up to 100) keep the rule."""
     top = {"xi": 0.95, "mu2": 1.0}
-    for design in (cs.case(5), cs.case(12), cs.Design(S=2.0, xi=0.3, mu2=0.7, mu3=0.01, mu4=0.02)):
+    for design in (cs.case(5), cs.case(12),
+                   cs.Design(S=2.0, xi=0.3, mu2=0.7, mu3=0.01, mu4=0.02, variant="printed")):
         for par in ("S", "xi", "mu2", "mu3", "mu4"):
             v = getattr(design, par)
             rule = (0.0, min(0.99, 5 * v)) if par == "xi" else (0.0, max(2 * v, 1.0))

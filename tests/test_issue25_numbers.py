@@ -72,7 +72,8 @@ COMPRESSOR_ROD = Path(__file__).resolve().parents[1] / "examples" / "compressor_
 
 @pytest.fixture(scope="module")
 def compressor_study():
-    rod = tomllib.loads(COMPRESSOR_ROD.read_text())["rod"]
+    # the printed form: the shooting references below are the single-mode equation's
+    rod = {**tomllib.loads(COMPRESSOR_ROD.read_text())["rod"], "variant": "printed"}
     # the windows given: at 3600 rpm the rule searches neither the parametric interval (32 times the
     # operating speed) nor the superharmonic peaks (5.3 and 8 times), test_tolerance.py
     return cs.tolerance_study(rod, {"m_slider": "2g", "r": "0.02mm"}, n=8, rpm=3600, near=2.0,
@@ -163,7 +164,8 @@ def test_influence_is_reported_only_where_the_linear_fit_holds(k0, meaningful):
 def _compressor_design():
     from cranksynth.sweep.tolerance import physical_rod
 
-    return physical_rod(tomllib.loads(COMPRESSOR_ROD.read_text())["rod"])[0]
+    # the printed form: the MMS formulas and the shooting references are the single-mode equation's
+    return physical_rod(tomllib.loads(COMPRESSOR_ROD.read_text())["rod"], variant="printed")[0]
 
 
 def test_mms_comparison_pairs_only_points_inside_the_formulas_validity():
@@ -316,7 +318,7 @@ def test_default_rods_distributed_folds_move_beyond_the_criterion():
 def test_multistart_reports_a_flat_minimum_once_with_its_inactive_variable():
     from cranksynth import design as dz
 
-    prob = dz.DesignProblem(base=cs.Design(S=0.5, xi=0.01, mu2=0.02),
+    prob = dz.DesignProblem(base=cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="printed"),
                             variables={"S": (0.0, 1.0), "mu2": (0.01, 0.03)},
                             objective=dz.damping_cost(mu2=1.0),
                             constraints=[dz.superharmonic_limit(2, 0.5, 3e-4)])
@@ -332,7 +334,7 @@ def test_multistart_reports_a_flat_minimum_once_with_its_inactive_variable():
     assert minima[0]["starts"] == sum(1 for r in res.starts if "end" in r)
     # the far end of the spread is a feasible design too: its 2nd harmonic at Omega 0.5 by
     # tight shooting is within the limit
-    d = cs.Design(S=hi, xi=0.01, mu2=0.01)
+    d = cs.Design(S=hi, xi=0.01, mu2=0.01, variant="printed")
     sh = shooting_orbit(d, 0.5, x0_guess=cs.periodic_orbit(d, 0.5).x0)
     t = np.arange(256) * (2 * math.pi / 0.5) / 256
     h2 = 2 * abs(np.fft.rfft(trace(d, 0.5, sh.x0, t)[0])[2]) / 256

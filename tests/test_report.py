@@ -116,7 +116,9 @@ def expected_text(value, fmt: str) -> str:
 
 @pytest.fixture(scope="module")
 def study():
-    return run_study(quick=True, progress=False)
+    # the page's machinery on the fast single-mode form (the default rod's page:
+    # tests/test_mode_count.py::test_the_default_report_states_the_exact_rod_and_its_n)
+    return run_study({"variant": "printed"}, quick=True, progress=False)
 
 
 @pytest.fixture(scope="module")
@@ -447,7 +449,8 @@ def test_mms_section_is_the_mms_module_beside_the_numerics(study, data):
 
 @pytest.mark.slow
 def test_mms_section_says_when_the_model_has_no_mms():
-    spec = {"design": {"S": 0.5, "xi": 0.01, "mu2": 0.02, "modes": 2}, "optimization": None,
+    spec = {"design": {"S": 0.5, "xi": 0.01, "mu2": 0.02, "modes": 2}, "variant": "galerkin",
+            "optimization": None,
             "response": {"omega": [1.6, 2.4], "pd_branches": False}, "superharmonic": {"S": [0.4, 0.6, 2]},
             "harmonics": {"omega": [1.6, 1.7, 3]}, "modal": {"convergence": False}}
     res = run_study(spec, progress=False)
@@ -630,8 +633,8 @@ def _page_text(path: Path) -> str:
 
 @pytest.fixture(scope="module")
 def other(tmp_path_factory):
-    res = run_study({"rod": OTHER_ROD, "optimization": False, "response": {"pd_branches": False}},
-                    quick=True, progress=False)
+    res = run_study({"rod": OTHER_ROD, "variant": "printed", "optimization": False,
+                     "response": {"pd_branches": False}}, quick=True, progress=False)
     out = tmp_path_factory.mktemp("other") / "report"
     write_report(res, out)
     data = json.loads((out / "data.json").read_text(encoding="utf-8"))
@@ -797,10 +800,10 @@ def test_headless_chromium_screenshot_shows_the_verdict_first(other, tmp_path):
 
 
 def test_verdict_is_not_ok_inside_the_instability_interval(tmp_path):
-    """4500 rpm lies between PD1 (4119.7 rpm) and PD2 (5013.4 rpm) of the default rod: the
+    """4500 rpm lies between PD1 (4119.7 rpm) and PD2 (5013.4 rpm) of the default rod (printed): the
     periodic response there is unstable and the verdict says so, naming the interval."""
-    res = run_study({"operating": {"rpm": 4500.0}, "optimization": False, "response": {"pd_branches": False}},
-                    quick=True, progress=False)
+    res = run_study({"operating": {"rpm": 4500.0}, "variant": "printed", "optimization": False,
+                     "response": {"pd_branches": False}}, quick=True, progress=False)
     v = res.data["verdict"]
     assert v["status"] == "not ok" and v["stable"] is False
     assert any("unstable" in r for r in v["reasons"]) and any("PD1 to PD2" in r for r in v["reasons"])

@@ -67,7 +67,7 @@ def test_fast_interval_ends_and_peaks_agree_with_continuation_and_band_scans(rod
 
 
 def test_a_design_without_instability_interval_falls_back_to_the_continuation():
-    d = cs.Design(S=0.5, xi=0.01, mu2=0.2)                # heavily damped: no parametric interval
+    d = cs.Design(S=0.5, xi=0.01, mu2=0.2, variant="printed")    # heavily damped: no parametric interval
     q = Q.quantities(d, near=2.0, pd_start=[1.83, 2.23])
     assert q["interval_status"] == 2.0 and q["width"] == 0.0 and math.isnan(q["pd1"])
     assert q["pd_fallback"] == 1.0
@@ -263,7 +263,8 @@ def test_report_page_reads_every_number_from_data_json(tmp_path):
 
 def test_cli_tolerance_on_the_default_rod(tmp_path, capsys):
     js = tmp_path / "t.json"
-    assert main(["tolerance", "--tol", "m_slider=2g", "--tol", "r=0.02mm", "--n", "10", "--quantities",
+    assert main(["tolerance", "--variant", "printed",
+                 "--tol", "m_slider=2g", "--tol", "r=0.02mm", "--n", "10", "--quantities",
                  "response", "--limit", "stress_MPa<=120.5", "--serial", "--json", str(js)]) == 0
     out = capsys.readouterr().out
     assert "3000 rpm" in out and "stress_MPa" in out and "MPa" in out and "157 g +- 2 g" in out
@@ -299,7 +300,8 @@ def test_bad_input_is_named_before_any_work(tols, kw, name):
     assert e.value.name == name
     assert time.perf_counter() - t0 < 2.0
     with pytest.raises(cs.ParameterError) as e:
-        tolerance_study(cs.Design(S=0.5, xi=0.01, mu2=0.02), {"m_slider": 0.001}, n=3, omega=1.3,
+        tolerance_study(cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="printed"), {"m_slider": 0.001}, n=3,
+                        omega=1.3,
                         executor="serial", progress=False)
     assert e.value.name == "m_slider"                              # SI names need a physical rod
 
@@ -328,7 +330,8 @@ def test_cli_unreachable_scheduler_exits_2_within_seconds(capsys):
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     t0 = time.perf_counter()
-    assert main(["tolerance", "--tol", "m_slider=2g", "--n", "10", "--quantities", "response",
+    assert main(["tolerance", "--variant", "printed",
+                 "--tol", "m_slider=2g", "--n", "10", "--quantities", "response",
                  "--scheduler", f"tcp://127.0.0.1:{port}", "--quiet"]) == 2
     assert time.perf_counter() - t0 < 15
     err = capsys.readouterr().err

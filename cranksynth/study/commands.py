@@ -315,7 +315,7 @@ def modal_result(design, scales, omega_range: tuple[float, float], orders=CAMPBE
         crossing with its rpm and whether the design's model includes the
         mode (``modelled``), and the convergence rows.
     """
-    from ..modal import campbell, modal_convergence, modal_family, modal_family_max_modes, natural_frequencies
+    from ..modal import campbell, max_modes, modal_convergence, natural_frequencies, with_modes
     from ..models import continuum
 
     lo, hi = (check_omega(w, "omega") for w in omega_range)
@@ -328,10 +328,10 @@ def modal_result(design, scales, omega_range: tuple[float, float], orders=CAMPBE
         for m in convergence:
             check_int("convergence", m, 1, continuum.MAX_MODES)
     # the distributed rod shows its own modes by default (one more is another discretization)
-    top = modal_family_max_modes(design)
+    top = max_modes(design)
     shown = (n_model if dist else min(n_model + 1, top)) if modes_shown is None else check_int(
         "modes_shown", modes_shown, n_model, top)
-    seen = design if shown == n_model else modal_family(design, shown)
+    seen = design if shown == n_model else with_modes(design, shown)
     # the distributed rod's Campbell lines are its transverse (flexural) modes; the axial
     # frequencies are listed beside them
     kind = "transverse" if dist else "all"
@@ -360,7 +360,7 @@ def modal_result(design, scales, omega_range: tuple[float, float], orders=CAMPBE
         # a width with an end beyond the search range is a lower bound (its status says "bound")
         width_rpm = {str(m): (None if iv is None else units.rpm_width(iv.width))
                      for m, iv in conv.widths.items()}
-        data["convergence"] = {**conv.as_dict(), "model": modal_family(design, 1).variant,
+        data["convergence"] = {**conv.as_dict(), "model": with_modes(design, 1).variant,
                                "rows": [{**row, "rpm": {n: units.rpm(w) for n, w in row["omega"].items()}}
                                         for row in conv.rows],
                                "new_points": _new_points(conv), "width_rpm": width_rpm}

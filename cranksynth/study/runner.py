@@ -51,7 +51,8 @@ import numpy as np
 
 from .._util.provenance import provenance
 from ..errors import ConvergenceError, ParameterError
-from ..params import DISTRIBUTED, Design, Scales, distributed_section
+from ..modal import max_modes, with_modes
+from ..params import DEFAULT_MODES, DISTRIBUTED, Design, Scales, distributed_section
 from ..stress import VALIDITY, StressResult, static_buckling_load
 from . import dissertation, slender
 from . import serialize as ser
@@ -826,14 +827,13 @@ def section_harmonics(run: StudyRun) -> None:
 def section_modal(run: StudyRun) -> None:
     """Natural frequencies, the Campbell diagram over the range and the modal convergence
     (the study's modes against one more), with the crossings of modes the model leaves out."""
-    from ..modal import modal_family_max_modes
     from ..models.rod import MAX_MODES
     from .commands import modal_result
 
     m_cfg = run.spec["modal"]
     n = int(run.design.modes)
     dist = run.design.distributed
-    top = min(MAX_MODES, modal_family_max_modes(run.design))
+    top = min(MAX_MODES, max_modes(run.design))
     # the distributed rod's check against the Galerkin rods is its own section
     conv = (n, n + 1) if m_cfg.get("convergence", True) and n < top and not dist else None
     # a centred study far below the parametric resonance compares no instability widths
@@ -892,13 +892,12 @@ MODAL_CHANGE_CAUTION = 0.05
 
 
 def _operating_check(run: StudyRun, w: float, modes: int) -> dict:
-    """The response at the operating speed with ``modes`` Galerkin modes beside the study's
-    (a loaded exact rod's own, :func:`~cranksynth.modal.modal_family`)."""
+    """The response at the operating speed with ``modes`` modes beside the study's (the exact
+    rod's own, the Galerkin rod's for the dissertation's forms: :func:`~cranksynth.modal.with_modes`)."""
     from ..collocation import periodic_orbit
-    from ..modal import modal_family
 
     base = run.objects.get("operating_orbit") or periodic_orbit(run.design, w)
-    more = periodic_orbit(modal_family(run.design, modes), w)
+    more = periodic_orbit(with_modes(run.design, modes), w)
     a0, a1 = base.span_amplitude, more.span_amplitude
     change = (a1 - a0) / a0 if a0 > 0 else None
     return {"modes": modes, "omega": ser.finite(w), "amplitude": ser.finite(a0),
@@ -1097,7 +1096,6 @@ def start_kernels(run: StudyRun, names) -> None:
     start: every kernel is still built (or waited for) by the code that uses it.
     """
     from ..collocation import start_kernels as start_orbits
-    from ..modal import modal_family, modal_family_max_modes
     from ..models.rod import MAX_MODES
     from ..sensitivity import start_kernels as start_derivatives
 
@@ -1109,8 +1107,8 @@ def start_kernels(run: StudyRun, names) -> None:
     n = int(design.modes)
     if "modal" in names and not design.distributed:
         # the modal check takes orbits and frequencies of these, no parameter derivatives
-        for m in range(n, min(n + 1, MAX_MODES, modal_family_max_modes(design)) + 1):
-            start_orbits(modal_family(design, m).model)
+        for m in range(n, min(n + 1, MAX_MODES, max_modes(design)) + 1):
+            start_orbits(with_modes(design, m).model)
 
 
 def sections_for(run: StudyRun) -> list:
@@ -1178,6 +1176,34 @@ def _record_warnings(run: StudyRun, name: str, caught: list) -> None:
         run.data[name].setdefault("warnings", []).extend(out)
 
 
+def study_model(spec: dict, design: Design, scales: Scales | None) -> tuple[Design, dict]:
+    """The design a study analyses and the record of its model (``summary``: what the page says).
+
+    The exact rod without a mode count in the study keeps the Design's default N
+    (:data:`~cranksynth.params.DEFAULT_MODES`, converged over Omega 0.3..3 at Table 6.1's case 5,
+    docs/exact.md section 3) unless N + 1 and N + 2 modes change the response at the operating
+    speed (the middle of the range if none is given): then :func:`cranksynth.modal.mode_count`
+    raises it (three orbits, a tenth of a second).  Choosing N over the whole response range
+    costs about 9 s of CPU (five frequency responses and their comparisons), as much as the
+    budget of the whole report, so the page states where N was checked and that
+    `cranksynth response` checks a range.
+    """
+    if design.variant != "exact" or spec.get("modes") is not None or "modes" in (spec.get("design") or {}):
+        return design, {"model": design.variant, "modes": design.modes, "summary": design.model_name}
+    from ..modal import mode_count
+
+    w = given_operating(spec, scales)
+    lo, hi = (float(v) for v in spec["response"]["omega"]) if spec["response"]["omega"] is not None \
+        else (None, None)
+    if w is None:
+        w = 0.5 * (lo + hi) if lo is not None else 1.0
+    mc = mode_count(design, w, start=DEFAULT_MODES)
+    record = mc.as_dict()
+    record["summary"] = (mc.summary() + ", at the operating speed only: `cranksynth response` checks N "
+                         "over a range")
+    return mc.design, record
+
+
 def run_study(spec: dict | None = None, quick: bool = False, progress: bool = True,
               problem=None, source: str = "default study", analyse: str | None = None) -> StudyResult:
     """Compute a study.
@@ -1219,6 +1245,7 @@ def run_study(spec: dict | None = None, quick: bool = False, progress: bool = Tr
     started = time.strftime("%Y-%m-%d %H:%M:%S %z")
     spec = study_spec(spec, quick=quick)
     design, scales = design_of(spec)
+    design, model = study_model(spec, design, scales)
     # the problem is built (and checked) before any computation
     if analyse is None:
         analyse = "optimum" if problem is not None else "design"
@@ -1236,7 +1263,8 @@ def run_study(spec: dict | None = None, quick: bool = False, progress: bool = Tr
         centre = centred_spec(spec, design, scales, quick)
     lo, hi = (float(w) for w in spec["response"]["omega"])
     data: dict = {"schema": "cranksynth.report/1", "kind": "study", "title": spec.get("name", ""),
-                  "description": spec.get("description", ""), "notes": list(spec.get("notes", []))}
+                  "description": spec.get("description", ""), "notes": list(spec.get("notes", [])),
+                  "model": model}
     run = StudyRun(spec=spec, design=design, scales=scales, units=ser.Units(scales), lo=lo, hi=hi,
                    near=float(spec["instability"]["near"]), problem=problem, data=data,
                    objects={"design": design, "scales": scales}, start=design,

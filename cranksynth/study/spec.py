@@ -20,6 +20,7 @@ from ..models.rod import MAX_MODES
 from ..models.slider import SliderForce
 from ..params import (
     ALL_VARIANTS,
+    DEFAULT_VARIANT,
     DESIGN_FIELDS,
     DESIGN_KEYS,
     DISTRIBUTED,
@@ -185,7 +186,8 @@ def rod_force(rod: dict, where: str = "rod", variant: str | None = None) -> Slid
 def has_machine(rod: dict, variant: str | None) -> bool:
     """Whether an SI rod table with a study's variant is a rod that has the pin offset and
     the slider force: the exact rod (``variant = "exact"``) or the distributed one."""
-    return rod.get("model") == DISTRIBUTED or variant in (DISTRIBUTED, EXACT)
+    # no variant named: the default's, the exact rod
+    return rod.get("model") == DISTRIBUTED or (variant or DEFAULT_VARIANT) in (DISTRIBUTED, EXACT)
 
 
 def rod_model(rod: dict, variant: str | None) -> dict:
@@ -202,7 +204,8 @@ def rod_model(rod: dict, variant: str | None) -> dict:
         rod = {**rod, "model": DISTRIBUTED}
     if "model" not in rod:
         # the exact rod has the pin offset too (not the section keys)
-        extra = [k for k in PHYSICAL_DISTRIBUTED if k in rod and not (k == "offset" and variant == EXACT)]
+        exact = (variant or DEFAULT_VARIANT) == EXACT
+        extra = [k for k in PHYSICAL_DISTRIBUTED if k in rod and not (k == "offset" and exact)]
         if extra:
             raise ParameterError(extra[0], rod[extra[0]], f'a key only with model = "{DISTRIBUTED}"',
                                  "it belongs to the distributed rod (its section or the pin offset)")
@@ -504,7 +507,7 @@ def design_of(spec: dict) -> tuple[Design, Scales | None]:
     ParameterError
         A rod or design field out of its domain, named ``rod.L``, ``design.xi``...
     """
-    variant, modes = spec.get("variant"), spec.get("modes", 1)
+    variant, modes = spec.get("variant"), spec.get("modes")
     if spec.get("rod") is not None:
         rod = check_rod(spec["rod"], "rod")
         force = rod_force(rod, "rod", variant)
@@ -882,6 +885,6 @@ def _design_of_rod(rod: dict, where: str, file_variant: str | None, file_modes: 
         if force is not None:
             rod["slider_force"] = force
         return Design.from_physical(**rod, variant=variant or file_variant,
-                                    modes=modes or file_modes or 1)
+                                    modes=modes or file_modes)
     except ParameterError as exc:
         raise (_prefixed(exc, where, ROD_KEYS) if where else exc) from None
