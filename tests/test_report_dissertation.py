@@ -70,9 +70,11 @@ def _designs(data: dict) -> tuple[cs.Design, cs.Design, cs.Scales | None]:
     if data["design"]["si"] is not None:
         si = data["design"]["si"]
         keys = ("L", "r", "E", "I", "A", "rho", "m_slider", "mu_c", "mu_b", "mu_s", "c")
-        rod, scales = cs.Design.from_physical(**{k: si[k] for k in keys}, variant="exact")
+        rod, scales = cs.Design.from_physical(**{k: si[k] for k in keys}, variant="exact",
+                                              modes=data["model"]["modes"])
     else:
-        rod, scales = cs.Design(**data["design"]["dimensionless"], variant="exact"), None
+        rod, scales = cs.Design(**data["design"]["dimensionless"], variant="exact",
+                                modes=data["model"]["modes"]), None
     return rod, rod.replace(variant="printed", modes=1), scales
 
 
@@ -188,7 +190,8 @@ def test_data_json_keys(physical):
     assert {"omega", "percent", "rpm"} == d["special_points"][0]["difference"].keys()
     assert {"pd1", "pd2", "width"} == d["instability"]["difference"].keys()
     assert d["response"]["printed"]["complete"]
-    assert d["left_out"] == []
+    n = physical["model"]["modes"]
+    assert n >= 3 and d["left_out"] == [f"the rod's modes 2 to {n}"]
 
 
 class _Spans(HTMLParser):
@@ -310,7 +313,8 @@ def test_the_printed_form_drops_what_it_does_not_model(physical):
     assert [getattr(p, k) for k in ("S", "xi", "mu2", "mu3", "mu4")] == [0.4, 0.02, 0.03, 0.001, 0.002]
     exact = cs.Design(S=0.4, xi=0.02, mu2=0.03, variant="exact")
     assert printed_form(exact) == exact.replace(variant="printed", modes=1)
-    assert left_out(exact) == []
+    assert left_out(exact) == [f"the rod's modes 2 to {exact.modes}"]
+    assert left_out(exact.replace(modes=1)) == []
     gone = left_out(d)
     assert any("offset (e/L = 0.05)" in g for g in gone) and any("slider" in g for g in gone)
     # the page says so, above the numbers

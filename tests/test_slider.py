@@ -75,9 +75,11 @@ def test_offset_changes_the_orbit_and_enters_the_parameter_vector():
 
 
 def test_offset_refused_outside_the_distributed_rod_and_out_of_range():
-    for kw in (dict(), dict(modes=3), dict(variant="consistent")):
-        with pytest.raises(ParameterError, match="offset.*distributed rod"):
+    # the dissertation's forms refuse it; the default (the exact rod) has it
+    for kw in (dict(variant="printed"), dict(variant="galerkin", modes=3), dict(variant="consistent")):
+        with pytest.raises(ParameterError, match="offset.*exact rod.*distributed rod"):
             cs.Design(S=0.5, xi=0.03, mu2=0.02, offset=0.1, **kw)
+    assert cs.Design(S=0.5, xi=0.03, mu2=0.02, offset=0.1).offset == 0.1
     with pytest.raises(ParameterError, match=r"offset.*1 - xi"):
         cs.Design(**GOLDEN_DESIGN, offset=0.97)
     with pytest.raises(ParameterError, match="offset"):
@@ -92,7 +94,8 @@ def test_from_physical_offset_in_metres():
     d, _ = cs.Design.from_physical(**si, model="distributed", offset=0.02)
     assert d.offset == pytest.approx(0.08, rel=1e-15)
     with pytest.raises(ParameterError, match="offset.*distributed"):
-        cs.Design.from_physical(**si, offset=0.02)
+        cs.Design.from_physical(**si, offset=0.02, variant="printed")
+    assert cs.Design.from_physical(**si, offset=0.02)[0].offset == pytest.approx(0.08, rel=1e-15)
     with pytest.raises(ParameterError, match=r"offset.*L - r"):
         cs.Design.from_physical(**si, model="distributed", offset=0.24)
 
@@ -239,7 +242,7 @@ def test_from_physical_slider_force_in_newtons_is_scaled_by_the_axial_force_unit
     # rho A L^2 omega_1t^2 = pi^4 E I / L^2: the Euler load is 1/pi^2
     assert d.slider_force.force[1] == pytest.approx(0.5 / math.pi**2, rel=1e-13)
     with pytest.raises(ParameterError, match="slider_force"):
-        cs.Design.from_physical(**si, slider_force=sf)
+        cs.Design.from_physical(**si, slider_force=sf, variant="printed")
     with pytest.raises(ParameterError, match="slider_force.*buckl"):
         cs.Design.from_physical(**si, model="distributed", slider_force=sf.scaled(2.0))
 
@@ -305,11 +308,12 @@ def test_cli_bad_slider_force_tables_exit_2_with_one_line_naming_the_key(table, 
 def test_cli_offset_and_slider_force_without_the_distributed_rod_exit_2(tmp_path, capsys):
     from cli_run import run
 
+    # the dissertation's forms have neither (the default, the exact rod, has both)
     path = _rod_file(tmp_path, model="", offset=0.01)
-    rc, _, err = run(["orbit", "--physical", path, "--omega", 0.5], capsys)
+    rc, _, err = run(["orbit", "--physical", path, "--omega", 0.5, "--variant", "printed"], capsys)
     assert rc == 2 and "offset" in err and "distributed" in err
     path = _rod_file(tmp_path, T5 + "force = [1, 2, 3, 4, 1]\n", model="")
-    rc, _, err = run(["orbit", "--physical", path, "--omega", 0.5], capsys)
+    rc, _, err = run(["orbit", "--physical", path, "--omega", 0.5, "--variant", "printed"], capsys)
     assert rc == 2 and "slider_force" in err and "distributed" in err
 
 

@@ -71,7 +71,7 @@ def test_study_file_slider_force_gives_the_api_design(tmp_path):
     assert design_of(study_spec(load_study_file(str(path))[0]))[0] == ref
 
 
-@pytest.mark.parametrize("model, top", [("", ""), ("", 'variant = "printed"\n'),
+@pytest.mark.parametrize("model, top", [("", 'variant = "consistent"\n'), ("", 'variant = "printed"\n'),
                                         ("", 'variant = "galerkin"\n')])
 def test_study_file_slider_force_refused_for_the_single_mode_rods(model, top, tmp_path):
     path = _study_file(tmp_path, model=model, top=top)
@@ -113,7 +113,7 @@ def test_a_study_optimization_of_a_rod_with_a_slider_force_keeps_the_force(tmp_p
     assert (moved.S, moved.xi) == (0.3, 0.06) and moved.slider_force == api.slider_force
 
 
-def test_a_problem_files_rod_takes_a_slider_force_in_the_distributed_rod_only(tmp_path, capsys):
+def test_a_problem_files_rod_takes_a_slider_force_in_the_exact_and_distributed_rod_only(tmp_path, capsys):
     from cli_run import run
 
     from cranksynth.design import DesignProblem
@@ -126,7 +126,12 @@ def test_a_problem_files_rod_takes_a_slider_force_in_the_distributed_rod_only(tm
     api, _ = cs.Design.from_physical(**ROD, model="distributed",
                                      slider_force=SliderForce(ANGLES, [1, 2, 3, 4, 1]))
     assert prob.base == api
+    # no model: the default, the exact rod, which has the force too
     path.write_text(f"[rod]\n{ROD_TOML}\n[rod.slider_force]\n{body}")
+    exact, _ = cs.Design.from_physical(**ROD, slider_force=SliderForce(ANGLES, [1, 2, 3, 4, 1]))
+    assert DesignProblem.from_toml(str(path)).base == exact and exact.variant == "exact"
+    # the dissertation's single-mode form has none
+    path.write_text(f"[rod]\n{ROD_TOML}\nvariant = \"printed\"\n[rod.slider_force]\n{body}")
     rc, _, err = run(["optimize", path], capsys)
     assert rc == 2 and err.count("\n") == 1 and "rod.slider_force=" in err and "distributed rod" in err
 

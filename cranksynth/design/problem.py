@@ -253,7 +253,7 @@ def _base_of(data: dict) -> Design:
     rod = dict(table(data[where], where, "a table of SI rod fields (" + ", ".join(PHYSICAL_KEYS) + ")"))
     force = None
     if "slider_force" in rod:
-        # the distributed rod's gas or process force [N] (a [rod.slider_force] table)
+        # the exact or the distributed rod's gas or process force [N] (a [rod.slider_force] table)
         force = SliderForce.from_table(rod.pop("slider_force"), f"{where}.slider_force")
     check_keys(rod, PHYSICAL_KEYS, where)
     require(rod, PHYSICAL_REQUIRED, where, f"a [{where}] table with every one of "
