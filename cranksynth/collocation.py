@@ -319,6 +319,10 @@ def multiplier_tolerance(size: np.ndarray, tol: float) -> np.ndarray:
     return np.array(out)
 
 
+#: The largest mesh refinement for the length ratio (that of xi = 0.1, Table 6.1's largest).
+MAX_REFINEMENT = 2.0
+
+
 def mesh_refinement(system) -> float:
     """The factor by which a system's orbits need a finer mesh (>= 1).
 
@@ -326,13 +330,19 @@ def mesh_refinement(system) -> float:
     nonlinear terms scale with xi), so beyond xi = 0.05 the interval length
     shrinks as 0.05 / xi: at xi = 0.1 the default 0.4 becomes 0.2, which
     brings the lower fold of Table 6.1 case 12 within 6e-8 of the
-    tight-tolerance shooting reference (at 0.3 it was 2e-6 off).  Other
-    models are not refined.
+    tight-tolerance shooting reference (at 0.3 it was 2e-6 off).  The factor
+    stops at :data:`MAX_REFINEMENT` (xi = 0.1): beyond it the orbits that
+    exist are the smooth low-speed ones (real rods, xi 0.2-0.35 at Omega << 1),
+    which the interval 0.2 resolves (the exact rod at xi = 0.35: max|v| to 1e-4 and the
+    multipliers to 1e-7 of shooting, tests/test_cold_start.py),
+    while 0.05 / xi over a long period would need a mesh past the memory cap
+    (the distributed rod at xi = 0.35, Omega = 0.05: 2200 intervals, 5.4 GB).
+    Other models are not refined.
     """
     xi = getattr(system, "xi", None) if "xi" in system.model.parameter_names else None
     if xi is None:
         return 1.0
-    return max(1.0, float(xi) / 0.05)
+    return min(MAX_REFINEMENT, max(1.0, float(xi) / 0.05))
 
 
 def intervals_for(system, options: CollocationOptions, period: float, omega: float | None = None) -> int:

@@ -167,3 +167,100 @@ def test_cold_orbits_are_the_states_a_simulation_from_rest_settles_to(full):
                               f"|dx0| {dx:.2e}"))
     assert settled >= (len(_points(full)) // 2)
     assert not bad, bad
+
+
+# -- the exact rod and the distributed rod against the exact rod simulated from rest ---------------
+#
+# The reference (tests/rest_reference.py) is the exact rod simulated from rest by CVODES and
+# polished by shooting, with its Floquet multipliers: a stable period-1 state, or none.  The
+# exact rod's cold orbit must be that state (max|v| to 1e-4); the distributed rod at eta 0.0025
+# is another model, within 0.5 % of the exact rod (1.5 % where max|v| > 0.06; docs/distributed.md).
+
+#: The distributed rod the cold solves are checked on (docs/distributed.md).
+THIN = {"eta": 0.0025, "alpha2": 3.06}
+
+
+def _distributed_tolerance(amplitude: float, xi: float) -> float:
+    """The distributed rod's distance from the exact rod: 0.5 %, 1.5 % above max|v| = 0.06 (xi <=
+    0.1, docs/exact.md section 4); beyond xi = 0.1 2 % (measured up to 1.1 % at xi = 0.35)."""
+    if xi > 0.1:
+        return 0.02
+    return 0.015 if amplitude > 0.06 else 0.005
+
+
+def _check_cold(values: dict, omega: float, modes: int, distributed: bool) -> list[str]:
+    """What is wrong with the cold solves at one point (empty: nothing)."""
+    from rest_reference import settle_from_rest
+
+    exact = cs.Design(**values, variant="exact", modes=modes)
+    ref = settle_from_rest(exact, omega)
+    runs = [("exact", exact, lambda a: 1e-4)]
+    if distributed:
+        runs.append(("distributed", cs.Design(**values, **THIN),
+                     lambda a: _distributed_tolerance(a, values["xi"])))
+    bad = []
+    for name, design, rtol in runs:
+        try:
+            orb = cs.periodic_orbit(design, omega)
+        except cs.ConvergenceError as exc:
+            if ref.state is not None:
+                bad.append(f"{name} {values} Omega {omega}: cold failure where the rod settles to "
+                           f"{ref.state.amplitude:.6g}: {exc.message}")
+            continue
+        if ref.state is None:
+            if orb.stable:
+                bad.append(f"{name} {values} Omega {omega}: a stable orbit where the rod from rest "
+                           f"has none ({ref.why})")
+            continue
+        rel = abs(orb.amplitude - ref.state.amplitude) / ref.state.amplitude
+        if not orb.stable or rel > rtol(ref.state.amplitude):
+            bad.append(f"{name} {values} Omega {omega}: stable={orb.stable}, max|v| {orb.amplitude:.8g} "
+                       f"against {ref.state.amplitude:.8g} ({rel:.1e})")
+        if name == "exact":
+            # the same model: the same multipliers as the shooting's monodromy
+            mu, ref_mu = np.asarray(orb.multipliers), np.asarray(ref.state.multipliers)
+            dmu = max(float(np.abs(mu - m).min()) for m in ref_mu)
+            if dmu > 1e-7:
+                bad.append(f"exact {values} Omega {omega}: multipliers {dmu:.1e} from the shooting's")
+    return bad
+
+
+def test_exact_rod_cold_solve_at_a_real_rods_length_ratio():
+    """xi = 0.35, Omega = 0.3 (a real rod's crank ratio and speed): the exact rod's cold orbit is the
+    state it settles to from rest, with the shooting's multipliers."""
+    assert not _check_cold({"S": 1.0, "xi": 0.35, "mu2": 0.05}, 0.3, 3, False)
+
+
+@pytest.mark.slow
+def test_distributed_cold_solve_at_a_real_rods_speed():
+    """xi = 0.35, Omega = 0.1: the distributed rod's cold orbit is the state the exact rod settles to
+    from rest (its mesh of 0.05 / xi over the long period once passed the memory cap: 1100
+    intervals of 58 states, a ParameterError; mesh_refinement stops at xi = 0.1)."""
+    assert not _check_cold({"S": 1.0, "xi": 0.35, "mu2": 0.02}, 0.1, 3, True)
+
+
+#: (values, Omega, modes, distributed) of the slow grid: the primary resonance and its fold region,
+#: the parametric region (no stable period-1 state), points where the cold solve fails and the rod
+#: from rest has no period-1 state, high speeds with 5 modes, large xi at low speed, slider friction.
+COLD_GRID = (
+    ({"S": 0.5, "xi": 0.01, "mu2": 0.02}, 0.92, 3, True),
+    ({"S": 0.5, "xi": 0.01, "mu2": 0.02}, 1.87, 3, False),
+    ({"S": 0.0, "xi": 0.05, "mu2": 0.02}, 1.092, 3, True),
+    ({"S": 0.0, "xi": 0.05, "mu2": 0.02}, 2.916, 3, False),
+    ({"S": 1.0, "xi": 0.05, "mu2": 0.02}, 2.655, 3, False),
+    ({"S": 0.5, "xi": 0.05, "mu2": 0.02}, 2.916, 3, False),
+    ({"S": 0.5, "xi": 0.01, "mu2": 0.02, "mu4": 0.4}, 1.092, 3, False),
+    ({"S": 1.0, "xi": 0.02, "mu2": 0.03}, 3.5, 5, False),
+    ({"S": 0.5, "xi": 0.01, "mu2": 0.02}, 5.0, 5, False),
+    ({"S": 0.5, "xi": 0.35, "mu2": 0.02}, 0.3, 3, True),
+    ({"S": 1.0, "xi": 0.2, "mu2": 0.02}, 0.7, 3, False),
+    ({"S": 0.0, "xi": 0.35, "mu2": 0.02}, 0.05, 3, True),
+)
+
+
+@pytest.mark.slow
+def test_cold_solves_of_the_exact_and_distributed_rods_are_the_states_from_rest():
+    """Each point of :data:`COLD_GRID`: where the exact rod settles from rest to a stable period-1
+    state, both cold solves return it; where it does not, neither claims a stable orbit."""
+    bad = [b for values, w, modes, dist in COLD_GRID for b in _check_cold(values, w, modes, dist)]
+    assert not bad, bad
