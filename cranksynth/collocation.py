@@ -319,10 +319,6 @@ def multiplier_tolerance(size: np.ndarray, tol: float) -> np.ndarray:
     return np.array(out)
 
 
-#: The largest mesh refinement for the length ratio (that of xi = 0.1, Table 6.1's largest).
-MAX_REFINEMENT = 2.0
-
-
 def mesh_refinement(system) -> float:
     """The factor by which a system's orbits need a finer mesh (>= 1).
 
@@ -330,19 +326,24 @@ def mesh_refinement(system) -> float:
     nonlinear terms scale with xi), so beyond xi = 0.05 the interval length
     shrinks as 0.05 / xi: at xi = 0.1 the default 0.4 becomes 0.2, which
     brings the lower fold of Table 6.1 case 12 within 6e-8 of the
-    tight-tolerance shooting reference (at 0.3 it was 2e-6 off).  The factor
-    stops at :data:`MAX_REFINEMENT` (xi = 0.1): beyond it the orbits that
-    exist are the smooth low-speed ones (real rods, xi 0.2-0.35 at Omega << 1),
-    which the interval 0.2 resolves (the exact rod at xi = 0.35: max|v| to 1e-4 and the
-    multipliers to 1e-7 of shooting, tests/test_cold_start.py),
-    while 0.05 / xi over a long period would need a mesh past the memory cap
-    (the distributed rod at xi = 0.35, Omega = 0.05: 2200 intervals, 5.4 GB).
-    Other models are not refined.
+    tight-tolerance shooting reference (at 0.3 it was 2e-6 off).  Other
+    models are not refined.  (:func:`intervals_for` keeps the refinement to
+    the intervals of Omega = :data:`REFINED_SPEED` below that speed.)
     """
     xi = getattr(system, "xi", None) if "xi" in system.model.parameter_names else None
     if xi is None:
         return 1.0
-    return min(MAX_REFINEMENT, max(1.0, float(xi) / 0.05))
+    return max(1.0, float(xi) / 0.05)
+
+
+#: The speed below which the length-ratio refinement adds no intervals beyond those it
+#: adds at this speed.  What it resolves (the kinematics' peaks at large xi, the response
+#: sharpening near resonance) is set by the forcing's phase, and a slower forcing widens it
+#: in time: the refined count of Omega = 0.3 (the frequency responses' lowest speed)
+#: resolves it in phase at every lower speed, and h_max over the period the rod's own
+#: vibration.  0.05 / xi over the whole long period would pass the memory cap (the
+#: distributed rod at xi = 0.35, Omega = 0.1: 1100 intervals of 58 states, 2.7 GB).
+REFINED_SPEED = 0.3
 
 
 def intervals_for(system, options: CollocationOptions, period: float, omega: float | None = None) -> int:
@@ -372,9 +373,15 @@ def intervals_for(system, options: CollocationOptions, period: float, omega: flo
     m = system.model
     rates = None
     resolve = m.mesh_resolves_modes if options.resolve_modes is None else options.resolve_modes
+    w = 2 * math.pi / period if omega is None else float(omega)
     if options.ntst is None and resolve:
-        rates = linear_rates(system, 2 * math.pi / period if omega is None else float(omega))
-    return options.intervals(period, mesh_refinement(system), m.n, m.np, rates, collocation_scheme(m))
+        rates = linear_rates(system, w)
+    refine = mesh_refinement(system)
+    # below REFINED_SPEED the refined intervals stay those of that speed: r P_ref / P of the period
+    slow = period * w / REFINED_SPEED
+    if period > slow:
+        refine = max(1.0, refine * slow / period)
+    return options.intervals(period, refine, m.n, m.np, rates, collocation_scheme(m))
 
 
 # ---------------------------------------------------------------------------

@@ -235,7 +235,8 @@ def test_exact_rod_cold_solve_at_a_real_rods_length_ratio():
 def test_distributed_cold_solve_at_a_real_rods_speed():
     """xi = 0.35, Omega = 0.1: the distributed rod's cold orbit is the state the exact rod settles to
     from rest (its mesh of 0.05 / xi over the long period once passed the memory cap: 1100
-    intervals of 58 states, a ParameterError; mesh_refinement stops at xi = 0.1)."""
+    intervals of 58 states, a ParameterError; below Omega 0.3 the refinement now adds the
+    intervals it adds at 0.3, collocation.REFINED_SPEED)."""
     assert not _check_cold({"S": 1.0, "xi": 0.35, "mu2": 0.02}, 0.1, 3, True)
 
 
