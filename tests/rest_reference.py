@@ -10,8 +10,8 @@ from the variational equations integrated alongside (CVODES, rtol 1e-12),
 so its Floquet multipliers decide the stability.  The simulated state
 counts as settled on that fixed point when the fixed point is stable and
 the simulation's end state lies within ``SETTLED`` of it (max-norm over
-max |x|); a simulation that has not yet come that close is continued (up to
-three times the settle time).  Anything else (a period-2 or chaotic
+max |x|); a simulation that has not yet come that close, or whose state still
+moves, is continued (up to :data:`ROUNDS` settle times).  Anything else (a period-2 or chaotic
 response, a shooting Newton that does not converge, an unstable fixed point)
 is "no stable period-1 state" (:attr:`Rest.state` is None).
 """
@@ -28,6 +28,11 @@ import numpy as np
 #: Distance of the simulation's end state from the shooting fixed point (relative to max |x|)
 #: within which the simulation counts as settled on it.
 SETTLED = 1e-3
+
+#: Settle times (8 / mu2 each) the simulation may take: from rest the rod can wander for
+#: hundreds of periods before it settles (xi 0.1, S 0.5, Omega 0.9: 400 periods), and a
+#: multiplier near 1 makes the last approach slow (|mu| 0.99 at N = 5, Omega 3.5).
+ROUNDS = 8
 
 #: Change of the state over the simulation's last period (relative to max |x|) above which it
 #: is not near a period-1 state.
@@ -142,7 +147,7 @@ def settle_from_rest(design, omega: float, settle_time: float | None = None) -> 
     blocks = max(1, math.ceil((settle_time or 8.0 / mu) / (BLOCK * T)))
     x = np.zeros(model.n)
     done = 0
-    for _ in range(3):
+    for _ in range(ROUNDS):
         adv = _advance(model, p, T, x, done * T, blocks)
         done += blocks * BLOCK
         if adv is None:
