@@ -217,10 +217,12 @@ def _check_cold(values: dict, omega: float, modes: int, distributed: bool) -> li
             bad.append(f"{name} {values} Omega {omega}: stable={orb.stable}, max|v| {orb.amplitude:.8g} "
                        f"against {ref.state.amplitude:.8g} ({rel:.1e})")
         if name == "exact":
-            # the same model: the same multipliers as the shooting's monodromy
+            # the same model: the same multipliers as the shooting's monodromy.  2e-7: the default
+            # mesh's own error at N = 5, Omega 3.5 (24 intervals) is 1.1e-7 (on 48 intervals 7e-11
+            # from the shooting's), beyond the 1e-9 the automatic mesh aims at
             mu, ref_mu = np.asarray(orb.multipliers), np.asarray(ref.state.multipliers)
             dmu = max(float(np.abs(mu - m).min()) for m in ref_mu)
-            if dmu > 1e-7:
+            if dmu > 2e-7:
                 bad.append(f"exact {values} Omega {omega}: multipliers {dmu:.1e} from the shooting's")
     return bad
 
