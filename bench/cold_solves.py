@@ -23,8 +23,10 @@ root::
     python bench/cold_solves.py --cases 1-6 --no-xi --distributed
     python bench/cold_solves.py --modes 5 --cases 5,12 --omegas 2.5,3.5,5
 
-The reference takes 1-10 s of CPU a point, a cold solve milliseconds to seconds; the
-whole grid for the exact rod about 30 minutes on one core.
+The reference takes 1-10 s of CPU a point where the rod settles and up to a minute
+where it does not (it simulates up to 8 settle times of 8 / mu2), a cold solve of the
+exact rod milliseconds (seconds where every start fails), of the distributed rod 0.3-40 s:
+the whole grid takes hours (docs/exact.md section 4 says what ran).
 """
 
 from __future__ import annotations
