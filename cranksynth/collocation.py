@@ -327,12 +327,23 @@ def mesh_refinement(system) -> float:
     shrinks as 0.05 / xi: at xi = 0.1 the default 0.4 becomes 0.2, which
     brings the lower fold of Table 6.1 case 12 within 6e-8 of the
     tight-tolerance shooting reference (at 0.3 it was 2e-6 off).  Other
-    models are not refined.
+    models are not refined.  (:func:`intervals_for` keeps the refinement to
+    the intervals of Omega = :data:`REFINED_SPEED` below that speed.)
     """
     xi = getattr(system, "xi", None) if "xi" in system.model.parameter_names else None
     if xi is None:
         return 1.0
     return max(1.0, float(xi) / 0.05)
+
+
+#: The speed below which the length-ratio refinement adds no intervals beyond those it
+#: adds at this speed.  What it resolves (the kinematics' peaks at large xi, the response
+#: sharpening near resonance) is set by the forcing's phase, and a slower forcing widens it
+#: in time: the refined count of Omega = 0.3 (the frequency responses' lowest speed)
+#: resolves it in phase at every lower speed, and h_max over the period the rod's own
+#: vibration.  0.05 / xi over the whole long period would pass the memory cap (the
+#: distributed rod at xi = 0.35, Omega = 0.1: 1100 intervals of 58 states, 2.7 GB).
+REFINED_SPEED = 0.3
 
 
 def intervals_for(system, options: CollocationOptions, period: float, omega: float | None = None) -> int:
@@ -362,9 +373,15 @@ def intervals_for(system, options: CollocationOptions, period: float, omega: flo
     m = system.model
     rates = None
     resolve = m.mesh_resolves_modes if options.resolve_modes is None else options.resolve_modes
+    w = 2 * math.pi / period if omega is None else float(omega)
     if options.ntst is None and resolve:
-        rates = linear_rates(system, 2 * math.pi / period if omega is None else float(omega))
-    return options.intervals(period, mesh_refinement(system), m.n, m.np, rates, collocation_scheme(m))
+        rates = linear_rates(system, w)
+    refine = mesh_refinement(system)
+    # below REFINED_SPEED the refined intervals stay those of that speed: r P_ref / P of the period
+    slow = period * w / REFINED_SPEED
+    if period > slow:
+        refine = max(1.0, refine * slow / period)
+    return options.intervals(period, refine, m.n, m.np, rates, collocation_scheme(m))
 
 
 # ---------------------------------------------------------------------------
