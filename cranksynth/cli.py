@@ -279,7 +279,13 @@ def omega_from_args(args: argparse.Namespace, scales, single: bool) -> float | t
         return float(vals[0])
     if len(vals) != 2:
         raise ParameterError("--omega", vals, "two values LO HI here")
-    return float(vals[0]), float(vals[1])
+    lo, hi = float(vals[0]), float(vals[1])
+    # checked here, before a command chooses its mode count over the range (orbits to compute)
+    if not 0.0 < lo < hi < float("inf"):
+        name = "--rpm" if getattr(args, "rpm", None) is not None else "--omega"
+        raise ParameterError(name, " ".join(f"{v:g}" for v in (args.rpm if name == "--rpm" else vals)),
+                             "two speeds LO HI with 0 < LO < HI")
+    return lo, hi
 
 
 def add_output_flags(p: argparse.ArgumentParser) -> None:

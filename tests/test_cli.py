@@ -208,10 +208,16 @@ def test_bad_design_exits_2_naming_the_parameter(command, flags, name, capsys):
     ["simulate", "--omega", 0],
     ["response", "--omega", 0, 3.0],
     ["response", "--omega", 2.0, 1.0],
+    ["response", "--omega", 0.4, 0.4],
+    ["tongue", "--near", 2.0, "--omega", 2.1, 1.9],
 ])
 def test_bad_omega_exits_2(argv, capsys):
+    import time
+
+    # refused before anything is computed (the exact rod's mode count would solve orbits first)
+    t0 = time.process_time()
     rc, out, err = run(argv, capsys)
-    assert rc == 2
+    assert rc == 2 and time.process_time() - t0 < 1.0
     assert err.count("\n") == 1 and "omega" in err and "Traceback" not in err
 
 

@@ -67,6 +67,7 @@ def test_issue_point_distributed_rod_cold_orbit(full):
         assert abs(orb.amplitude - ref.amplitude) < 1e-6 * ref.amplitude
 
 
+@pytest.mark.slow
 def test_issue_point_on_a_coarse_discretization():
     """The issue's failure on a discretization of degree 6 (34 states): from every start but the
     homotopy in eta it fails as the shipped one does (measured: model start, ramp and simulation

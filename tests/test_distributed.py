@@ -62,7 +62,7 @@ def test_transverse_frequencies_are_timoshenkos(eta, a2, a3):
     assert np.allclose([md.timoshenko_frequency(n, eta, a2, a3) for n in range(1, 5)], exact, rtol=1e-13)
 
 
-@pytest.mark.parametrize("S", [0.5, 0.0, 2.0])
+@pytest.mark.parametrize("S", [pytest.param(0.5, marks=pytest.mark.slow), 0.0, 2.0])
 def test_axial_frequency_is_the_bar_with_end_mass_and_converges_exponentially(S):
     beta = pi / 2 if S == 0 else brentq(lambda b: b * math.tan(b) - 1 / S, 1e-9, pi / 2 - 1e-12)
     eta = 0.01

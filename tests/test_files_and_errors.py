@@ -314,6 +314,7 @@ def silent_port():
     s.close()
 
 
+@pytest.mark.slow
 def test_silent_scheduler_api(silent_port):
     pytest.importorskip("distributed")
     from cranksynth.sweep import SweepOptions, Task

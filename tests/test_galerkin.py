@@ -266,6 +266,7 @@ def test_free_body_fixes_the_bearing_sign_convention(derivation):
         assert sp.simplify(f - 2 * dg.xi * dg.Omega**2 * sp.sin(dg.theta) / (n * sp.pi)) == 0
 
 
+@pytest.mark.slow
 def test_neglecting_u_makes_the_coriolis_forces_do_work(derivation):
     # A Coriolis force is gyroscopic: its power in the rotating frame is zero.
     # Chapter 4 (and so this model, as specified) drops the axial displacement u

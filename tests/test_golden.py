@@ -29,7 +29,7 @@ from cranksynth.study import run_study
 GOLDEN = json.loads((Path(__file__).parent / "golden" / "special_points.json").read_text())
 
 
-@pytest.mark.parametrize("variant", ["printed", "consistent"])
+@pytest.mark.parametrize("variant", ["printed", pytest.param("consistent", marks=pytest.mark.slow)])
 def test_table_6_1_special_points_unchanged(variant):
     for n in range(1, 28):
         want = GOLDEN["cases"][f"{variant}/{n}"]

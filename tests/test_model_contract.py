@@ -4,6 +4,7 @@ of docs/architecture.md, and every member in the table is looked up somewhere or
 :class:`cranksynth.models.base.Model`."""
 
 import ast
+import functools
 import re
 from pathlib import Path
 
@@ -19,6 +20,7 @@ def _is_model(node: ast.AST) -> bool:
     return text == "model" or text.endswith(".model")
 
 
+@functools.cache
 def looked_up() -> dict[str, set[str]]:
     found: dict[str, set[str]] = {}
     for path in PACKAGE.rglob("*.py"):

@@ -261,6 +261,7 @@ def test_failing_study_leaves_existing_report_untouched(tmp_path, monkeypatch, c
     assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]
 
 
+@pytest.mark.slow
 def test_failure_while_writing_leaves_existing_report_untouched(study, tmp_path, monkeypatch):
     out = tmp_path / "report"
     write_directory(out, {"keep.txt": b"old report"})         # a previous cranksynth output
@@ -780,6 +781,7 @@ def test_a_problem_report_analyses_the_optimum_over_its_band(tmp_path, capsys):
     assert "The operating speed" in _page_text(out / "index.html")
 
 
+@pytest.mark.slow
 @needs_chromium
 def test_headless_chromium_screenshot_shows_the_verdict_first(other, tmp_path):
     """A screenshot of the top of the page: the verdict's status badge (green OK, amber
@@ -799,6 +801,7 @@ def test_headless_chromium_screenshot_shows_the_verdict_first(other, tmp_path):
     assert rows.min() < 450                                  # near the top, under the title
 
 
+@pytest.mark.slow
 def test_verdict_is_not_ok_inside_the_instability_interval(tmp_path):
     """4500 rpm lies between PD1 (4119.7 rpm) and PD2 (5013.4 rpm) of the default rod (printed): the
     periodic response there is unstable and the verdict says so, naming the interval."""

@@ -664,6 +664,7 @@ time.sleep(120)
 """
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_kill_9_of_a_process_holding_kept_workers_leaves_none():
     env = {**os.environ, "PYTHONPATH": str(Path(TESTS).parent)}

@@ -42,6 +42,7 @@ def rod_nominal():
 # --------------------------------------------------------------- per-sample numerics
 
 
+@pytest.mark.slow
 def test_fast_interval_ends_and_peaks_agree_with_continuation_and_band_scans(rod_nominal):
     design, _, iv, peaks = rod_nominal
     start = [iv.pd1.omega, iv.pd2.omega]
@@ -228,6 +229,7 @@ def test_a_killed_study_resumes_repeating_nothing(tmp_path):
 # --------------------------------------------------------------- report, CLI, input
 
 
+@pytest.mark.slow
 def test_report_page_reads_every_number_from_data_json(tmp_path):
     from cranksynth.report.tolerance import tolerance_report
 
