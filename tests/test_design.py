@@ -92,7 +92,7 @@ def h3_problem(start_S: float = 0.5):
 # ---------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("which", ["h2", pytest.param("h3", marks=pytest.mark.slow)])
+@pytest.mark.parametrize("which", [pytest.param("h2", marks=pytest.mark.slow), pytest.param("h3", marks=pytest.mark.slow)])
 def test_single_variable_optimum_matches_grid_search(which, request):
     # only the reference this case needs: the h3 grid is the slow tier's
     ref = request.getfixturevalue(f"{which}_reference")
@@ -432,6 +432,7 @@ def test_the_default_method_is_global_for_few_variables(h3_reference):
     assert cs.optimize(four).method == "scp"
 
 
+@pytest.mark.slow
 def test_a_floquet_margin_problem_is_certified_by_default():
     band = dz.floquet_margin((0.3, 0.6), rho_max=0.98, samples=4)
     res = cs.optimize(h2_problem(constraints=[band]))

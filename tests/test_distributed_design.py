@@ -169,6 +169,7 @@ def _section_problem(eta0: float, limit: float):
                             constraints=(dz.amplitude_limit(0.8, limit),))
 
 
+@pytest.mark.slow
 def test_optimizing_the_section_stops_where_the_amplitude_limit_binds(full):
     """The optimum of the one-variable problem is where the constraint becomes active: a scan
     shows the objective falling over the whole range and the constraint amplitude rising, and

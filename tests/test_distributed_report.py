@@ -138,6 +138,7 @@ def test_a_tongue_within_given_bounds_is_complete_and_the_apis(interval):
     assert "xi from 0 to 1.25" not in page
 
 
+@pytest.mark.slow
 def test_period_two_branches_over_the_window_around_the_pds(monkeypatch):
     """A response band holding PD1 only (Omega 1.827 at eta = 0.005): the window is that PD
     widened by a tenth of its Omega, clipped to the band; three steps cut its branch."""
@@ -167,6 +168,7 @@ def test_period_two_branches_over_the_window_around_the_pds(monkeypatch):
         assert f"{r['from']} (Omega {r['omega_min']:.6g} to {r['omega_max']:.6g})" in page
 
 
+@pytest.mark.slow
 def test_superharmonics_on_a_reduced_s_grid():
     run = study_run({"superharmonic": {"S": [0.3, 0.7, 9], "orders": [2]}})
     runner.section_superharmonic(run)

@@ -81,6 +81,7 @@ def test_linear_chain_multipliers_are_resolved_at_default_options(omega):
     assert cs.floquet.multiplier_distance(orb.multipliers, ev) == pytest.approx(err.max(), rel=1e-3)
 
 
+@pytest.mark.slow
 def test_linear_chain_frequency_response_is_complete_and_smooth():
     br = cs.frequency_response(CHAIN.at(), omega=(0.3, 2.5))
     assert br.complete and not br.special_points and br.stable.all()
@@ -220,6 +221,7 @@ def chain4_rhs(t, x, p):
     return v + acc
 
 
+@pytest.mark.slow
 def test_an_eight_state_model_runs_end_to_end():
     m = ForcedODE("chain4", n=8, rhs=chain4_rhs,
                   parameters={"zeta": 0.03, "beta": 0.3, "F": 0.05, "omega": 1.0})

@@ -87,7 +87,7 @@ def _fundamental(t, v, omega):
     return np.mean(v * np.exp(-1j * omega * t))        # v ~ 2 Re(c1 e^{i Omega t})
 
 
-@pytest.mark.parametrize("omega", [0.5, 0.8, 1.5, 3.0])
+@pytest.mark.parametrize("omega", [0.5, 0.8, 1.5, pytest.param(3.0, marks=pytest.mark.slow)])
 def test_linear_limit_amplitude_and_phase(omega):
     # xi = 5e-4 and 1e-3 rather than 1e-4: at 1e-4 the O(xi^2) ~ 1e-7 relative
     # truncation is within a factor of a few of CVODES's error on a 1e-5-sized

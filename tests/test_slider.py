@@ -403,6 +403,7 @@ def test_design_with_offset_and_force_round_trips_through_json_and_pickle():
     assert "offset" not in cs.Design(S=0.5, xi=0.03, mu2=0.02, variant="printed").as_dict()
 
 
+@pytest.mark.slow
 def test_slenderness_check_never_calls_the_simple_rods_enough_for_an_offset_or_a_slider_force():
     """The single-mode and Galerkin rods have neither: the study's comparison must say so whatever
     the numbers (here a small offset and a small force, whose responses barely differ)."""

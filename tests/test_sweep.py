@@ -358,6 +358,7 @@ def test_cli_sweep_grid_json_and_resume(tmp_path, capsys):
     assert "6 items (6 resumed, 0 computed" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_cli_montecarlo(tmp_path, capsys):
     js = tmp_path / "mc.json"
     assert main(["sweep", "--variant", "printed",

@@ -165,6 +165,7 @@ def test_violation_probability_against_a_ten_times_larger_run(full):
 # ---------------------------------------------------------------------- executors
 
 
+@pytest.mark.slow
 def test_dask_gives_the_local_numbers(tmp_path):
     distributed = pytest.importorskip("distributed")
     kw = dict(n=6, rpm=3000, quantities=["response", "instability"], progress=False)
