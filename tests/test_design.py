@@ -92,7 +92,8 @@ def h3_problem(start_S: float = 0.5):
 # ---------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("which", [pytest.param("h2", marks=pytest.mark.slow), pytest.param("h3", marks=pytest.mark.slow)])
+@pytest.mark.slow
+@pytest.mark.parametrize("which", ["h2", "h3"])
 def test_single_variable_optimum_matches_grid_search(which, request):
     # only the reference this case needs: the h3 grid is the slow tier's
     ref = request.getfixturevalue(f"{which}_reference")
