@@ -1610,9 +1610,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     status = None
     try:
         status = _main(argv)
-        return status
+    except KeyboardInterrupt:
+        # a Ctrl-C after _main's own handlers, as it returns: the command is interrupted
+        # (its output, if any, is whole: files are written whole or not at all)
+        print("cranksynth: interrupted", file=sys.stderr)
+        status = EXIT_INTERRUPTED
     finally:
         interrupt.command_ended(status)
+    return status
 
 
 def _main(argv: Sequence[str] | None) -> int:

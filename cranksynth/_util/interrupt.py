@@ -83,6 +83,7 @@ def guard_import() -> None:
 class _State:
     received = False        # a Ctrl-C reached the command (see command_started)
     status: int | None = None   # the command's exit status, once main returned
+    command_line = False    # is_command_line(), found when main started
 
 
 def _raise_interrupt(signum: int, frame: object) -> None:
@@ -96,6 +97,7 @@ def command_started() -> None:
     turning it into its own error, which a study then records as a failed step) cannot
     make the command carry on as if nothing happened (see :func:`check`)."""
     _State.received = False
+    _State.command_line = is_command_line()
     if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGINT) in (
             signal.default_int_handler, _exit_interrupted):
         signal.signal(signal.SIGINT, _raise_interrupt)
@@ -118,12 +120,14 @@ def command_ended(status: int | None) -> None:
     from here to the exit is one line and exit 130, and the exit comes with the last atexit
     step (:func:`_exit_at_last`); in a program that called ``main`` the handler it had
     (Python's default) is back."""
-    _State.received = False
-    if is_command_line():
-        _State.status = status
+    if _State.command_line:
+        # the handler first: until it is swapped a Ctrl-C raises KeyboardInterrupt here,
+        # outside every handler of the command (main catches the one that comes earlier)
         _guard()
+        _State.status = status
     elif signal.getsignal(signal.SIGINT) is _raise_interrupt:
         signal.signal(signal.SIGINT, signal.default_int_handler)
+    _State.received = False
 
 
 # imported first by cranksynth/__init__: the guard is on before the long imports start
