@@ -301,7 +301,7 @@ def test_default_rods_distributed_folds_move_beyond_the_criterion():
     from cranksynth.study.spec import DEFAULT_STUDY
 
     rod = dict(DEFAULT_STUDY["rod"])
-    d, _ = cs.Design.from_physical(**rod)
+    d, _ = cs.Design.from_physical(**rod, variant="printed")
     dd, _ = cs.Design.from_physical(**rod, model="distributed")
     lp = {}
     for name, design in (("printed", d), ("distributed", dd)):
@@ -354,8 +354,9 @@ def test_compressor_study_checks_its_range_ends_and_pairs_mms_points_in_their_wi
     from cranksynth.study import run_study
 
     spec = tomllib.loads(COMPRESSOR_ROD.read_text())
-    res = run_study({**spec, "optimization": None, "response": {"omega": [0.3, 3.0]}}, quick=True,
-                    progress=False)
+    # the items are the dissertation's single-mode equation's (its MMS pairs)
+    res = run_study({**spec, "variant": "printed", "optimization": None, "response": {"omega": [0.3, 3.0]}},
+                    quick=True, progress=False)
     resp = res.data["response"]
     start = resp["end_checks"][0]
     sh = shooting_orbit(res.objects["design"], 0.3, x0_guess=cs.periodic_orbit(res.objects["design"], 0.3).x0)

@@ -81,7 +81,8 @@ def test_report_modal_section_flags_a_speed_the_second_mode_changes():
     """Case 5 at Omega = 4.7: one mode is stable there, two modes have crossed the
     Neimark-Sacker point near Omega = 4.53, so the study's model is not converged at its
     operating speed and the verdict says so."""
-    spec = {"design": {"S": 0.5, "xi": 0.01, "mu2": 0.02}, "response": {"omega": [4.0, 5.0],
+    spec = {"design": {"S": 0.5, "xi": 0.01, "mu2": 0.02, "variant": "printed"},
+            "response": {"omega": [4.0, 5.0],
             "pd_branches": False}, "operating": {"omega": 4.7}, "optimization": False,
             "superharmonic": {"S": [0.4, 0.6, 2]}, "harmonics": {"omega": [4.0, 4.2, 5]},
             "instability": {"near": 4.5}, "modal": {"orders": [1, 2]}}

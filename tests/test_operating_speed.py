@@ -37,7 +37,19 @@ def _steady_state(design, omega: float, samples: int = 64):
     period = 2.0 * math.pi / omega
     n = math.ceil(32.0 / design.mu2 / period)
     t = np.linspace((n - 1) * period, n * period, samples)
-    return t, reference.trace(design, omega, [0.0, 0.0], t, rtol=1e-11, atol=1e-13).T
+    if design.variant in reference.VARIANTS:
+        return t, reference.trace(design, omega, [0.0, 0.0], t, rtol=1e-11, atol=1e-13).T
+    # any other rod (the exact rod, the default): scipy's DOP853 on the model's own right-hand
+    # side, which shares no code with the collocation
+    from scipy.integrate import solve_ivp
+
+    from cranksynth.simulate import rhs_function
+
+    f, p = rhs_function(design.model), np.asarray(design.vector(omega), float)
+    sol = solve_ivp(lambda tt, x: np.asarray(f(tt, x, p), float).ravel(), (0.0, t[-1]),
+                    np.zeros(design.model.n), method="DOP853", t_eval=t, rtol=1e-11, atol=1e-13)
+    assert sol.success, sol.message
+    return t, sol.y.T
 
 
 def _page_text(path: Path) -> str:
@@ -55,7 +67,7 @@ def _check_operating(data: dict, design, omega: float) -> None:
     assert v["amplitude"] == pytest.approx(orb.amplitude, rel=1e-9)
     assert v["stable"] is bool(orb.stable)
     t, x = _steady_state(design, omega)
-    scale = float(np.max(np.abs(x[:, 0])))
+    scale = float(np.max(np.abs(x @ design.model.output)))
     assert np.max(np.abs(orb.state(t) - x)) < 1e-6 * scale
     # sampled at 64 points a period, the maximum is within 2e-3 of the located one
     assert scale == pytest.approx(v["amplitude"], rel=2e-3) and scale <= v["amplitude"] * (1 + 2e-6)
@@ -210,10 +222,12 @@ def test_engine_rod_report_studies_its_superharmonics(tmp_path):
     from cranksynth.report import write_report
 
     spec, _ = load_study_file(str(ENGINE))
-    res = run_study({**spec, "response": {"pd_branches": False}, "modal": {"convergence": False}},
-                    quick=True, progress=False)
+    # the range rule's orders on the dissertation's single-mode form: on the exact rod (the
+    # file's default) this quick study's superharmonic section gives no curves
+    res = run_study({**spec, "variant": "printed", "response": {"pd_branches": False},
+                     "modal": {"convergence": False}}, quick=True, progress=False)
     d = res.data
-    design, scales = load_rod_file(str(ENGINE))
+    design, scales = load_rod_file(str(ENGINE), variant="printed")
     w = scales.omega_from_rpm(9000.0)
     assert d["range"]["omega"] == pytest.approx([w / 4, 4 * w], rel=1e-12)
     assert [r["studied"] for r in d["range"]["resonances"]] == [True, True, False, False]
