@@ -24,6 +24,7 @@ from . import files
 from ._util import interrupt, outdir
 from .errors import ConvergenceError, ExecutionError, ParameterError, check_int
 from .models.continuum import MAX_MODES as DISTRIBUTED_MAX_MODES
+from .models.exact import MAX_MODES as EXACT_MAX_MODES
 from .models.rod import MAX_MODES
 from .params import ALL_VARIANTS, DEFAULT_MODES, DISTRIBUTED, Design
 
@@ -1207,9 +1208,10 @@ def _cmd_modal(args: argparse.Namespace) -> int:
     lo, hi = omega_from_args(args, scales, single=False) if given else (0.05, 5.0)
     conv = None
     if args.convergence is not None:
-        # the distributed rod is discretized for each N: it resolves at most continuum.MAX_MODES
-        top = check_int("--convergence", args.convergence, 2,
-                        DISTRIBUTED_MAX_MODES if design.distributed else MAX_MODES)
+        from .modal import max_modes
+
+        # the most modes the design's own family has (the exact and the distributed rod 8)
+        top = check_int("--convergence", args.convergence, 2, max_modes(design))
         conv = tuple(range(1, top + 1))
     check_int("--samples", args.samples, 2, 2000)
     for k in args.orders:
@@ -1310,9 +1312,11 @@ def _register_modal(p: argparse.ArgumentParser) -> None:
                         "with a mode the model leaves out are named")
     p.add_argument("--convergence", type=int, default=None, metavar="N",
                    help=f"also compare the special points and the instability width for N = 1..N "
-                        f"Galerkin modes (2..{MAX_MODES}; one frequency response per N); the distributed "
-                        f"rod: its own model discretized for N = 1..N modes (2..{DISTRIBUTED_MAX_MODES}; "
-                        "seconds per response point: give a narrow --omega band)")
+                        f"modes of the design's own rod (one frequency response per N): the exact rod "
+                        f"2..{EXACT_MAX_MODES}, the dissertation's forms as Galerkin modes "
+                        f"2..{MAX_MODES}, the distributed rod its own model discretized for N modes "
+                        f"(2..{DISTRIBUTED_MAX_MODES}; seconds per response point: give a narrow "
+                        "--omega band)")
     p.add_argument("--near", type=float, default=2.0,
                    help="a speed inside the principal parametric interval, for the widths [2.0]")
     add_output_flags(p)

@@ -135,6 +135,7 @@ def test_default_eta_tongue_runs_inside_the_domain():
      "2..8"),
     (["modal", "--eta", 0.01, "--alpha2", 3.1, "--convergence", 1], "--convergence", "2..8"),
     (["modal", "--case", 5, "--convergence", 13], "--convergence", "2..12"),
+    (["modal", "--convergence", 9], "--convergence", "2..8"),       # the exact rod, the default
     (["modal", "--physical", "DIST", "--convergence", 9], "--convergence", "2..8"),
 ])
 def test_bad_tongue_and_convergence_flags_are_one_line_errors(argv, field, allowed, dist_rod, capsys):

@@ -827,13 +827,12 @@ def section_harmonics(run: StudyRun) -> None:
 def section_modal(run: StudyRun) -> None:
     """Natural frequencies, the Campbell diagram over the range and the modal convergence
     (the study's modes against one more), with the crossings of modes the model leaves out."""
-    from ..models.rod import MAX_MODES
     from .commands import modal_result
 
     m_cfg = run.spec["modal"]
     n = int(run.design.modes)
     dist = run.design.distributed
-    top = min(MAX_MODES, max_modes(run.design))
+    top = max_modes(run.design)
     # the distributed rod's check against the Galerkin rods is its own section
     conv = (n, n + 1) if m_cfg.get("convergence", True) and n < top and not dist else None
     # a centred study far below the parametric resonance compares no instability widths
@@ -1096,7 +1095,6 @@ def start_kernels(run: StudyRun, names) -> None:
     start: every kernel is still built (or waited for) by the code that uses it.
     """
     from ..collocation import start_kernels as start_orbits
-    from ..models.rod import MAX_MODES
     from ..sensitivity import start_kernels as start_derivatives
 
     design = run.design
@@ -1107,7 +1105,7 @@ def start_kernels(run: StudyRun, names) -> None:
     n = int(design.modes)
     if "modal" in names and not design.distributed:
         # the modal check takes orbits and frequencies of these, no parameter derivatives
-        for m in range(n, min(n + 1, MAX_MODES, max_modes(design)) + 1):
+        for m in range(n, min(n + 1, max_modes(design)) + 1):
             start_orbits(with_modes(design, m).model)
 
 
