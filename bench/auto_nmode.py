@@ -54,7 +54,7 @@ except ImportError:  # run as a script from anywhere
     from nmode_shooting import Shooting
 
 import cranksynth as cs
-from cranksynth.continuation import ContinuationOptions
+from cranksynth.core.continuation import ContinuationOptions
 
 #: Special points of two tools agree when their Omega differ by at most this.
 AGREE_TOL = 1e-5

@@ -275,10 +275,10 @@ def find_frequency_response():
     if hasattr(cs, "frequency_response"):
         return cs.frequency_response, "cs.frequency_response"
     try:  # built but not yet re-exported by the package
-        from cranksynth.continuation import frequency_response
+        from cranksynth.core.continuation import frequency_response
     except Exception as err:
         return None, f"cranksynth has no frequency_response ({type(err).__name__})"
-    return frequency_response, "cranksynth.continuation.frequency_response (not yet in cs)"
+    return frequency_response, "cranksynth.core.continuation.frequency_response (not yet in cs)"
 
 
 def run_cranksynth(fr, design, repeats: int) -> CsResult:

@@ -46,7 +46,7 @@ sys.path.insert(0, str(ROOT))
 from rest_reference import settle_from_rest  # noqa: E402
 
 import cranksynth as cs  # noqa: E402
-from cranksynth.cases import TABLE_6_1  # noqa: E402
+from cranksynth.rod.cases import TABLE_6_1  # noqa: E402
 
 OMEGAS = tuple(float(w) for w in np.linspace(0.05, 5.0, 20))
 XI_GRID = tuple((xi, S) for xi in (0.1, 0.2, 0.35) for S in (0.0, 0.5, 1.0))

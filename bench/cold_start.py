@@ -9,7 +9,7 @@ fresh processes, alternately
 
 and prints per run the wall time, the CPU time of the process and all its children
 (the C compilers included) and the stall: the wall time the numerics spent inside
-``cranksynth._compile.compiled`` (waiting for a compiler, or loading a cached library),
+``cranksynth.core._compile.compiled`` (waiting for a compiler, or loading a cached library),
 then the medians and the ratios cold/warm,
 with the load average before and after (the machine may be shared: CPU times are
 the steadier numbers; the wall-time ratio is what a user waits).  Run from the
@@ -45,7 +45,7 @@ def _children_cpu() -> float:
 #: numerics waiting for a compiler, or loading a library) written to stderr at exit.
 CLI = """\
 import atexit, sys, time
-import cranksynth._compile as C
+import cranksynth.core._compile as C
 orig, stall = C.compiled, [0.0]
 def timed(f):
     t0 = time.perf_counter()

@@ -23,9 +23,9 @@ import time
 import casadi as ca
 import numpy as np
 
-from cranksynth._compile import _compiler
-from cranksynth.collocation import _condensed_graph, _interval_graph
-from cranksynth.models.rod import rod
+from cranksynth.core._compile import _compiler
+from cranksynth.core.collocation import _condensed_graph, _interval_graph
+from cranksynth.rod.reduced_model import rod
 
 INTERVALS = 24
 

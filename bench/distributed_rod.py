@@ -66,8 +66,8 @@ def main() -> None:
 def _run(args) -> None:
     sys.path.insert(0, str(ROOT))
     import cranksynth as cs
-    from cranksynth import collocation as co
-    from cranksynth.continuation import problems
+    from cranksynth.core import collocation as co
+    from cranksynth.core.continuation import problems
     from cranksynth.study.spec import DEFAULT_STUDY
 
     if args.rod == "default":

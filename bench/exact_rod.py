@@ -7,11 +7,11 @@ S = 0.5, xi = 0.01, mu2 = 0.02):
 
 1. the graph: instructions (``casadi.Function.n_instructions``) of the right-hand side
    and of its state Jacobian for N in ``--modes``, of the equations the model runs
-   (:func:`cranksynth.models.exact.equations_function`, assembled term by term) and, for
+   (:func:`cranksynth.rod.exact.equations_function`, assembled term by term) and, for
    ``--reference-modes``, of the Lagrangian's AD (``_lagrangian_equations_function``), and
    of the stage block the collocation compiles (f and its x, omega, t Jacobians, after
    cse), with the size of its generated C and the optimization level that size gets
-   (``cranksynth._compile``);
+   (``cranksynth.core._compile``);
 2. the compile: with an empty native-code cache, the first ``cs.periodic_orbit`` of each
    N in ``--compile-modes`` (which builds and compiles the collocation's functions), its
    wall time and the CPU time of this process and of the compiler (children);
@@ -48,8 +48,8 @@ from pathlib import Path
 import casadi as ca
 
 import cranksynth as cs
-from cranksynth import _compile
-from cranksynth.models import exact as E
+from cranksynth.core import _compile
+from cranksynth.rod import exact as E
 
 try:
     from bench.orbits import fresh_cache
@@ -76,7 +76,7 @@ def instructions(equations, N: int) -> tuple[int, int]:
 
 
 def c_size(f: ca.Function) -> int:
-    """Bytes of the C code generated for ``f`` (what ``cranksynth._compile`` compiles)."""
+    """Bytes of the C code generated for ``f`` (what ``cranksynth.core._compile`` compiles)."""
     with tempfile.TemporaryDirectory(prefix="cranksynth-bench-") as tmp:
         cg = ca.CodeGenerator(f"{f.name()}.c", {"with_header": False})
         cg.add(f)

@@ -1,6 +1,6 @@
 """What resolving every mode costs: the automatic mesh at low speed for N = 1..8 modes.
 
-The automatic collocation mesh (cranksynth.collocation.intervals_for) starts
+The automatic collocation mesh (cranksynth.core.collocation.intervals_for) starts
 from h_max = 0.4 over the period and refines it until the estimated error of
 every Floquet multiplier of the model's linearization is within mesh_tol (1e-9)
 from |mu| = 0.05 up, and the decay rate within 1e-5 below.  For the Galerkin
@@ -41,7 +41,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 import cranksynth as cs
-from cranksynth.collocation import MULTIPLIER_FLOOR, intervals_for, mesh_refinement, multiplier_tolerance
+from cranksynth.core.collocation import MULTIPLIER_FLOOR, intervals_for, mesh_refinement, multiplier_tolerance
 
 
 def _median_time(fn, repeats: int) -> float:

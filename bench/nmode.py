@@ -40,7 +40,7 @@ import time
 from pathlib import Path
 
 import cranksynth as cs
-from cranksynth._compile import cache_dir
+from cranksynth.core._compile import cache_dir
 
 try:
     from bench.orbits import fresh_cache

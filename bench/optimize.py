@@ -46,7 +46,7 @@ sys.path.insert(0, str(ROOT))
 
 import cranksynth as cs  # noqa: E402
 from cranksynth import files  # noqa: E402
-from cranksynth.design import DesignProblem  # noqa: E402
+from cranksynth.analysis.design import DesignProblem  # noqa: E402
 
 EXAMPLES = ROOT / "examples"
 

@@ -28,7 +28,7 @@ repeat, median over the repeats):
   (a dense max |v| search); compare the reference with this column too.
 
 The first call in a process loads (or, with an empty cache, compiles) the
-native code of the collocation interval function (cranksynth/_compile.py),
+native code of the collocation interval function (cranksynth/core/_compile.py),
 and the first solve on each mesh size builds its mapped function; both are
 timed once and reported separately, then every configuration is solved once
 untimed before its repeats.
@@ -127,8 +127,8 @@ def _run(args) -> int:
 
     t0 = time.perf_counter()
     import cranksynth as cs
-    from cranksynth import floquet
-    from cranksynth._compile import cache_dir
+    from cranksynth.core import floquet
+    from cranksynth.core._compile import cache_dir
     t_import = time.perf_counter() - t0
     from reference import shooting_orbit
 

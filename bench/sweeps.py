@@ -65,7 +65,7 @@ sys.path.insert(0, str(ROOT))
 import numpy as np  # noqa: E402
 
 import cranksynth as cs  # noqa: E402
-from cranksynth.sweep import grid_designs, sweep  # noqa: E402
+from cranksynth.analysis.sweep import grid_designs, sweep  # noqa: E402
 
 TASK = ("orbit", {"omega": 1.5})
 N = 2000
@@ -102,7 +102,7 @@ def _cpu(log: Path) -> tuple[float, dict[str, float]]:
 
 
 def bench_grid(repeats: int, tmp: Path) -> tuple[dict, object]:
-    from cranksynth.sweep import close_workers
+    from cranksynth.analysis.sweep import close_workers
 
     base = cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="printed")
     designs = grid_designs(base, {"S": np.linspace(0.0, 1.0, N)})

@@ -4,12 +4,15 @@ Public names are re-exported here; see docs/ (docs/api.md lists them).
 """
 
 # first: in the command line's process, Ctrl-C while the package imports is one line
-from ._util import interrupt as _interrupt  # noqa: F401, I001
-from . import design, floquet, mms, models, sensitivity
-from ._version import __version__  # noqa: F401  (the package version, cs.__version__)
-from .cases import TABLE_6_1, case
-from .collocation import CollocationOptions, MeshWarning, PeriodicOrbit, periodic_orbit
-from .continuation import (
+from cranksynth._util import interrupt as _interrupt  # noqa: F401, I001
+from cranksynth.analysis import design
+from cranksynth.core import floquet, sensitivity
+from cranksynth.rod import mms
+from cranksynth import models
+from cranksynth._version import __version__  # noqa: F401  (the package version, cs.__version__)
+from cranksynth.rod.cases import TABLE_6_1, case
+from cranksynth.core.collocation import CollocationOptions, MeshWarning, PeriodicOrbit, periodic_orbit
+from cranksynth.core.continuation import (
     Branch,
     ContinuationOptions,
     Curve,
@@ -26,9 +29,9 @@ from .continuation import (
     special_point_curve,
     tongue,
 )
-from .design import DesignProblem, OptimizationResult, optimize
-from .errors import ConvergenceError, ExecutionError, ParameterError
-from .modal import (
+from cranksynth.analysis.design import DesignProblem, OptimizationResult, optimize
+from cranksynth.errors import ConvergenceError, ExecutionError, ParameterError
+from cranksynth.rod.modal import (
     Campbell,
     ModalConvergence,
     ModeCount,
@@ -38,12 +41,12 @@ from .modal import (
     mode_count,
     natural_frequencies,
 )
-from .models.slider import CompressorCycle, SliderForce, compressor_cycle
-from .params import Design, Scales, omega_from_rpm
-from .simulate import SimulationOptions, Trajectory, simulate
-from .special import SpecialPoint
-from .stress import StressResult, peak_stress
-from .sweep import (
+from cranksynth.rod.slider import CompressorCycle, SliderForce, compressor_cycle
+from cranksynth.rod.params import Design, Scales, omega_from_rpm
+from cranksynth.core.simulate import SimulationOptions, Trajectory, simulate
+from cranksynth.core.special import SpecialPoint
+from cranksynth.rod.stress import StressResult, peak_stress
+from cranksynth.analysis.sweep import (
     SweepFailure,
     SweepOptions,
     SweepResult,

@@ -20,13 +20,13 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from . import files
-from ._util import interrupt, outdir
-from .errors import ConvergenceError, ExecutionError, ParameterError, check_int
-from .models.continuum import MAX_MODES as DISTRIBUTED_MAX_MODES
-from .models.exact import MAX_MODES as EXACT_MAX_MODES
-from .models.rod import MAX_MODES
-from .params import ALL_VARIANTS, DEFAULT_MODES, DISTRIBUTED, Design
+from cranksynth import files
+from cranksynth._util import interrupt, outdir
+from cranksynth.errors import ConvergenceError, ExecutionError, ParameterError, check_int
+from cranksynth.rod.distributed_model import MAX_MODES as DISTRIBUTED_MAX_MODES
+from cranksynth.rod.exact import MAX_MODES as EXACT_MAX_MODES
+from cranksynth.rod.params import ALL_VARIANTS, DEFAULT_MODES, DISTRIBUTED, Design
+from cranksynth.rod.reduced_model import MAX_MODES
 
 #: Exit status after Ctrl-C (128 + SIGINT, the shell's convention).
 EXIT_INTERRUPTED = 130
@@ -160,7 +160,7 @@ def design_from_args(args: argparse.Namespace, distributed: str | None = ""):
                                  "shear_coefficient, J)")
         if case_n is not None:
             raise ParameterError("--case", case_n, "not combined with --physical")
-        from .study import load_rod_file
+        from cranksynth.study import load_rod_file
 
         design, scales = load_rod_file(args.physical, variant=variant, name="--physical", modes=modes)
         if distributed and design.distributed:
@@ -186,7 +186,7 @@ def _case_base(case_n: int | None, variant: str | None, modes: int | None,
     unless --variant, --modes or --eta (the distributed rod of the case's parameters) is given."""
     if case_n is None:
         return DEFAULT_DESIGN, variant
-    from .cases import TABLE_6_1
+    from cranksynth.rod.cases import TABLE_6_1
 
     if case_n not in TABLE_6_1:
         raise ParameterError("--case", case_n, f"an integer 1..{max(TABLE_6_1)} (Table 6.1)")
@@ -210,7 +210,7 @@ def _modes_given(args: argparse.Namespace) -> bool:
         return True
     if getattr(args, "physical", None) is None:
         return False
-    from .study import read_rod_file
+    from cranksynth.study import read_rod_file
 
     return read_rod_file(args.physical, "--physical")[3] is not None
 
@@ -219,7 +219,7 @@ def chosen_model(args: argparse.Namespace, design: Design, omega, what: str = ""
     """The design a command runs and the record of its model (``line``: what the output says).
 
     The exact rod without a mode count (no --modes, none in the rod file) takes the N that
-    :func:`cranksynth.modal.mode_count` chooses over the command's speed or range ``omega``
+    :func:`cranksynth.rod.modal.mode_count` chooses over the command's speed or range ``omega``
     (one more odd and even mode leave max|v|/L and every special point unchanged to 1e-4); a
     design whose modes are given, and the other variants, run as given.  ``what`` says where
     the range comes from when it is not the command's own speeds.
@@ -228,7 +228,7 @@ def chosen_model(args: argparse.Namespace, design: Design, omega, what: str = ""
         given = " (modes as given)" if design.variant == "exact" else ""
         return design, {"model": design.variant, "modes": design.modes,
                         "line": f"model: {design.model_name}{given}"}
-    from .modal import mode_count
+    from cranksynth.rod.modal import mode_count
 
     mc = mode_count(design, omega)
     record = mc.as_dict()
@@ -320,7 +320,7 @@ def add_omega_flags(p: argparse.ArgumentParser, nargs: str | int = "+") -> None:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from .simulate import simulate
+    from cranksynth.core.simulate import simulate
 
     check_outputs(args)
     design, scales = design_from_args(args)
@@ -340,7 +340,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         files.write_json(args.json, {"design": design.as_dict(), "model": model, "omega": omega,
                                    "t": tr.t, "v": tr.v, "vdot": tr.vdot})
     if args.plot:
-        from .plotting import plot_trajectory
+        from cranksynth.plotting import plot_trajectory
 
         files.save_figure(plot_trajectory(tr), args.plot, dpi=120)
     if not args.quiet and args.json != "-":
@@ -398,7 +398,7 @@ def _end_progress(cb) -> None:
 
 
 def _cmd_orbit(args: argparse.Namespace) -> int:
-    from .study.commands import orbit_result
+    from cranksynth.study.commands import orbit_result
 
     check_outputs(args)
     design, scales = design_from_args(args)
@@ -409,7 +409,7 @@ def _cmd_orbit(args: argparse.Namespace) -> int:
     if args.json:
         files.write_json(args.json, data)
     if args.plot:
-        from .plotting import plot_orbit
+        from cranksynth.plotting import plot_orbit
 
         files.save_figure(plot_orbit(orb), args.plot, dpi=120)
     if not args.quiet and args.json != "-":
@@ -514,7 +514,7 @@ def _special_table(br, indent: str = "  ", scales=None) -> list[str]:
 
 
 def _cmd_response(args: argparse.Namespace) -> int:
-    from .study.commands import response_result
+    from cranksynth.study.commands import response_result
 
     check_outputs(args)
     design, scales = design_from_args(args)
@@ -531,12 +531,12 @@ def _cmd_response(args: argparse.Namespace) -> int:
     if args.json:
         files.write_json(args.json, data)
     if args.csv:
-        from .study.commands import CSV_COLUMNS, branch_table
+        from cranksynth.study.commands import CSV_COLUMNS, branch_table
 
         named = [("period-1", br)] + [(f"period-2 from {pd.label}", b) for pd, b in pd_list]
         files.write_csv(args.csv, CSV_COLUMNS, branch_table(named, scales))
     if args.plot:
-        from .plotting import design_label, plot_branch
+        from cranksynth.plotting import design_label, plot_branch
 
         labels = [design_label(design)] + [f"period-2 from {pd.label}" for pd, _ in pd_list]
         fig = plot_branch([br] + [b for _, b in pd_list], label=labels)
@@ -652,7 +652,7 @@ def _sweep_interrupt(out: str | None, n: int, what: str = "items"):
 
 def _kept(out: str) -> int:
     """Items a sweep log holds (0 if it cannot be read)."""
-    from .sweep import read_sweep
+    from cranksynth.analysis.sweep import read_sweep
 
     try:
         return len(read_sweep(out).values)
@@ -759,7 +759,7 @@ def _quiet_dask() -> None:
 
 def _connect_timeout(args: argparse.Namespace) -> float:
     """--connect-timeout checked (seconds in (0, 3600])."""
-    from .sweep.backends import SCHEDULER_TIMEOUT
+    from cranksynth.analysis.sweep.backends import SCHEDULER_TIMEOUT
 
     if args.connect_timeout is None:
         return SCHEDULER_TIMEOUT
@@ -777,8 +777,8 @@ def _add_connect_timeout(g: argparse._ArgumentGroup) -> None:
 def _cmd_sweep(args: argparse.Namespace) -> int:
     import importlib
 
-    # cranksynth.sweep (the attribute) is the function; the module is needed here
-    sw = importlib.import_module("cranksynth.sweep")
+    # cranksynth.analysis.sweep (the attribute) is the function; the module is needed here
+    sw = importlib.import_module("cranksynth.analysis.sweep")
 
     if args.list_tasks:
         for name, doc in sw.available_tasks().items():
@@ -864,7 +864,7 @@ def _tolerance_rod(args: argparse.Namespace) -> tuple[object, dict, bool]:
     dimensionless design of the design flags, or the default study's rod (at its 3000 rpm)."""
     flags = [getattr(args, k) for k in (*DEFAULT_DESIGN, *DISTRIBUTED_FLAGS, "case")]
     if args.physical is None and all(v is None for v in flags) and args.variant != DISTRIBUTED:
-        from .study import DEFAULT_STUDY
+        from cranksynth.study import DEFAULT_STUDY
 
         rod = dict(DEFAULT_STUDY["rod"])
         if args.variant or DEFAULT_STUDY.get("variant"):
@@ -874,7 +874,7 @@ def _tolerance_rod(args: argparse.Namespace) -> tuple[object, dict, bool]:
     design, _ = design_from_args(args)
     if args.physical is None:
         return design, {}, False
-    from .study import read_rod_file, rod_file_operating
+    from cranksynth.study import read_rod_file, rod_file_operating
 
     # the study rebuilds each sample from the SI rod and its variant, with the variant's default
     # mode count: another --modes would be dropped, so it is refused
@@ -910,7 +910,7 @@ def _tolerance_speed(args: argparse.Namespace, speed: dict, own: bool) -> tuple[
 def _check_tolerance_flags(args: argparse.Namespace) -> tuple[int, int, float]:
     """Output paths, counts and the executor flags checked first; returns (item cap, n,
     the scheduler's connect time-out in s)."""
-    from .sweep import MAX_ITEMS, max_workers
+    from cranksynth.analysis.sweep import MAX_ITEMS, max_workers
 
     if args.json is not None:
         outdir.check_output_file(args.json, "--json")
@@ -930,7 +930,7 @@ def _check_tolerance_flags(args: argparse.Namespace) -> tuple[int, int, float]:
 
 
 def _cmd_tolerance(args: argparse.Namespace) -> int:
-    from .sweep import tolerance_study
+    from cranksynth.analysis.sweep import tolerance_study
 
     max_items, n, timeout = _check_tolerance_flags(args)
     tols = _parse_assignments("--tol", args.tol)
@@ -945,7 +945,7 @@ def _cmd_tolerance(args: argparse.Namespace) -> int:
     except ValueError:
         raise ParameterError("--orders", args.orders, "orders like 2,3") from None
     executor = _executor(args)
-    from .sweep import SweepOptions
+    from cranksynth.analysis.sweep import SweepOptions
 
     opts = SweepOptions(max_items=max_items, connect_timeout=timeout)
     try:
@@ -965,7 +965,7 @@ def _cmd_tolerance(args: argparse.Namespace) -> int:
         files.write_json(args.json, st.as_dict())
     page = None
     if args.report is not None:
-        from .report.tolerance import tolerance_report
+        from cranksynth.report.tolerance import tolerance_report
 
         page = tolerance_report(st, args.report, force=args.force)
     if not args.quiet and args.json != "-":
@@ -1069,7 +1069,7 @@ def _optimize_summary(res) -> list[str]:
 def _optimum_si_lines(res, scales) -> list[str]:
     """The optimum as hardware (slider mass, crank radius, damping coefficients), the distinct
     local minima of a global search, and what is implausible."""
-    from .study.verdict import hardware_flags
+    from cranksynth.study.verdict import hardware_flags
 
     out = []
     si = scales.physical(res.design) if scales is not None and scales.has_section else None
@@ -1098,8 +1098,8 @@ def _optimum_si_lines(res, scales) -> list[str]:
 
 def _check_optimize_flags(args: argparse.Namespace, problem) -> int | None:
     """--grid, --certify, --no-certify checked before the optimization; returns the grid."""
-    from .design.optimize import MAX_STARTS
-    from .design.terms import FloquetMargin
+    from cranksynth.analysis.design.optimize import MAX_STARTS
+    from cranksynth.analysis.design.terms import FloquetMargin
 
     grid = None if args.grid is None else check_int("--grid", args.grid, 2)
     n = len(problem.names)
@@ -1116,8 +1116,8 @@ def _check_optimize_flags(args: argparse.Namespace, problem) -> int | None:
 
 
 def _cmd_optimize(args: argparse.Namespace) -> int:
-    from .design import DesignProblem, optimize
-    from .study import load_study_file
+    from cranksynth.analysis.design import DesignProblem, optimize
+    from cranksynth.study import load_study_file
 
     if args.json is not None:
         outdir.check_output_file(args.json, "--json")
@@ -1133,7 +1133,7 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
             print(f"cranksynth: note: {_one_line(note)}", file=sys.stderr)
     scales = None
     if spec.get("rod") is not None:
-        from .study import design_of, study_spec
+        from cranksynth.study import design_of, study_spec
 
         _, scales = design_of(study_spec({k: v for k, v in spec.items() if k in ("rod", "variant")}))
     grid = _check_optimize_flags(args, problem)
@@ -1143,7 +1143,7 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
         files.write_json(args.json, res.as_dict())
     report = None
     if args.report is not None:
-        from .report import optimization_report
+        from cranksynth.report import optimization_report
 
         report = optimization_report(res, args.report, force=args.force)
     if not args.quiet and args.json != "-":
@@ -1200,7 +1200,7 @@ COMMANDS["optimize"] = ("optimize S, xi and damping for a problem file (objectiv
 
 
 def _cmd_modal(args: argparse.Namespace) -> int:
-    from .study.commands import modal_result
+    from cranksynth.study.commands import modal_result
 
     check_outputs(args)
     design, scales = design_from_args(args)
@@ -1208,7 +1208,7 @@ def _cmd_modal(args: argparse.Namespace) -> int:
     lo, hi = omega_from_args(args, scales, single=False) if given else (0.05, 5.0)
     conv = None
     if args.convergence is not None:
-        from .modal import max_modes
+        from cranksynth.rod.modal import max_modes
 
         # the most modes the design's own family has (the exact and the distributed rod 8)
         top = check_int("--convergence", args.convergence, 2, max_modes(design))
@@ -1221,7 +1221,7 @@ def _cmd_modal(args: argparse.Namespace) -> int:
     if args.json:
         files.write_json(args.json, data)
     if args.plot:
-        from .plotting import plot_campbell
+        from cranksynth.plotting import plot_campbell
 
         files.save_figure(plot_campbell(cb, rpm=scales, modelled=design.modes), args.plot, dpi=120)
     if not args.quiet and args.json != "-":
@@ -1365,7 +1365,7 @@ class _CurveProgress:
 
 
 def _cmd_tongue(args: argparse.Namespace) -> int:
-    from .study.commands import check_tongue_args, tongue_result
+    from cranksynth.study.commands import check_tongue_args, tongue_result
 
     check_outputs(args)
     design, scales = design_from_args(args)
@@ -1389,7 +1389,7 @@ def _cmd_tongue(args: argparse.Namespace) -> int:
     if args.json:
         files.write_json(args.json, data)
     if args.plot:
-        from .plotting import plot_tongue
+        from cranksynth.plotting import plot_tongue
 
         files.save_figure(plot_tongue(data, scales), args.plot, dpi=120)
     if not args.quiet and args.json != "-":
@@ -1462,8 +1462,8 @@ COMMANDS["tongue"] = ("instability tongue: the PD curve in (Omega, parameter) an
 def _cmd_report(args: argparse.Namespace) -> int:
     import time
 
-    from .report import write_report
-    from .study import load_study_file, run_study
+    from cranksynth.report import write_report
+    from cranksynth.study import load_study_file, run_study
 
     t0 = time.perf_counter()
     # a refused --out, like a malformed file, fails before the study runs
@@ -1593,7 +1593,7 @@ COMMANDS["reproduce"] = ("run the scripts in studies/ that reproduce the dissert
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from ._version import __version__
+    from cranksynth._version import __version__
 
     parser = _Parser(prog="cranksynth", description=__doc__.splitlines()[0] if __doc__ else "",
                      epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)

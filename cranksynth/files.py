@@ -91,8 +91,8 @@ def atomic_write(path: str | os.PathLike, writer: Callable[[str], None]) -> Path
     ParameterError
         ``path`` is a directory (or a link to one).
     """
-    from ._util import interrupt
-    from .errors import ParameterError
+    from cranksynth._util import interrupt
+    from cranksynth.errors import ParameterError
 
     interrupt.check()           # the command was interrupted: nothing is written
     path = Path(path)
@@ -158,7 +158,7 @@ def check_figure_format(path: str | os.PathLike, name: str = "--plot") -> str:
     """
     from matplotlib.backend_bases import FigureCanvasBase
 
-    from .errors import ParameterError
+    from cranksynth.errors import ParameterError
 
     fmt = figure_format(path)
     formats = sorted(FigureCanvasBase.get_supported_filetypes())

@@ -27,7 +27,7 @@ MARKERS = {"LP": "o", "PD": "s", "NS": "^", "BP": "D"}
 
 
 def plot_trajectory(tr, ax=None):
-    """v(t) of a :class:`~cranksynth.simulate.Trajectory`; returns the figure."""
+    """v(t) of a :class:`~cranksynth.core.simulate.Trajectory`; returns the figure."""
     if ax is None:
         fig, ax = plt.subplots(figsize=(7, 3.2))
     else:

@@ -1,4 +1,4 @@
-"""Check the steps of the reduced exact rod (docs/exact.md, cranksynth.models.exact) with sympy.
+"""Check the steps of the reduced exact rod (docs/exact.md, cranksynth.rod.exact) with sympy.
 
 Run ``python3 docs/derive_exact.py``: each step prints what it checks and "ok" (an
 AssertionError otherwise).  Dimensionless throughout (x in [0, 1], v, u over L, t in
@@ -75,7 +75,7 @@ def projections() -> None:
     import sys
 
     sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
-    from cranksynth.models import exact as E
+    from cranksynth.rod import exact as E
 
     kmax = 6
     basis = [sp.Integer(1), x] + [sp.sin(k * sp.pi * x) for k in range(1, kmax + 1)]

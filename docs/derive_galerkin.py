@@ -27,7 +27,7 @@ rho A L^3 omega_1t^2; the scalings of docs/model.md section 1).  Four steps:
    sum_m q_m' R_m^Coriolis is not zero), which a gyroscopic force cannot.
 
 The functions are importable: tests/test_galerkin.py checks
-``cranksynth.models.galerkin`` against :func:`modal_residuals` at random
+``cranksynth.rod.galerkin`` against :func:`modal_residuals` at random
 points and the documented differences against :func:`compare_single_mode`.
 """
 

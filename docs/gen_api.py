@@ -25,10 +25,10 @@ sys.path.insert(0, str(ROOT))
 #: (module, names or None for __all__, what it is)
 MODULES = [
     ("cranksynth", None, "The package: designs, orbits, branches, tongues, sweeps, optimization."),
-    ("cranksynth.design", None, "Design optimization: problems, objective and constraint terms, optimizers."),
-    ("cranksynth.certificates", None, "Quadratic Lyapunov (stability) certificates."),
-    ("cranksynth.mms", None, "Multiple-scales (chapter 4) predictions."),
-    ("cranksynth.stress", None, "Stresses of a periodic response, the Euler load, the validity bound."),
+    ("cranksynth.analysis.design", None, "Design optimization: problems, objective and constraint terms, optimizers."),
+    ("cranksynth.analysis.certificates", None, "Quadratic Lyapunov (stability) certificates."),
+    ("cranksynth.rod.mms", None, "Multiple-scales (chapter 4) predictions."),
+    ("cranksynth.rod.stress", None, "Stresses of a periodic response, the Euler load, the validity bound."),
     ("cranksynth.plotting", ["plot_branch", "plot_orbit", "plot_trajectory", "plot_tongue", "tongue_polygon",
                              "design_label", "stability_segments", "branch_pieces"],
      "Figures in the dissertation's style."),

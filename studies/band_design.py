@@ -24,7 +24,7 @@ script checks):
 It is solved by SCP with exact gradients (progress shown), then re-checked
 independently: dense warm-started sweeps of ``periodic_orbit`` (401 speeds in
 each harmonic band) and a fresh ``frequency_response`` over the whole band.
-The stability certificate (``cranksynth.certificates``)
+The stability certificate (``cranksynth.analysis.certificates``)
 is attached, and a robust one over manufacturing tolerances of S and mu2.
 
 Outputs (``--out``, default ``studies/out/band_design``; each file written
@@ -51,8 +51,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import cranksynth as cs  # noqa: E402
-from cranksynth import design as dz  # noqa: E402
 from cranksynth import files  # noqa: E402
+from cranksynth.analysis import design as dz  # noqa: E402
 
 ROD = {"L": 0.25, "r": 0.0125, "E": 210e9, "I": 0.020 * 0.004**3 / 12, "A": 0.020 * 0.004,
        "rho": 7850.0, "m_slider": 0.0785, "mu_c": 8.9e6}
@@ -292,7 +292,7 @@ def main(argv=None) -> int:
     if cert is not None and hasattr(cert, "sample_omega"):
         data["lmi_check"] = independent_lmi_check(cert, d1)
     if not args.no_robust:
-        from cranksynth.certificates import robust_certificate
+        from cranksynth.analysis.certificates import robust_certificate
 
         if not args.quiet:
             print("robust certificate ...", flush=True)

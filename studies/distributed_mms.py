@@ -3,7 +3,7 @@
 Prints the numbers of docs/distributed.md section 5.4:
 
   shift    the xi^2 coefficient of the free frequency (f11 at Omega = 1/3, f12 at Omega = 3)
-           from Floquet multipliers (cranksynth.mms.distributed.shift_coefficient), for the
+           from Floquet multipliers (cranksynth.rod.mms.distributed.shift_coefficient), for the
            rod at two eta and degree 8/10, the galerkin single- and 4-mode rods and the two
            single-mode ODE forms, against the printed (A.30)/(A.33) and chapter 4's
            re-derived lumped coefficients;
@@ -23,8 +23,8 @@ import time
 import numpy as np
 
 import cranksynth as cs
-from cranksynth.mms import coefficients as co
-from cranksynth.mms import distributed as md
+from cranksynth.rod.mms import coefficients as co
+from cranksynth.rod.mms import distributed as md
 
 S = 0.5
 

@@ -1,4 +1,4 @@
-"""Distributed rod (cranksynth.models.distributed) against the single-mode ODE and itself.
+"""Distributed rod (cranksynth.rod.distributed) against the single-mode ODE and itself.
 
 Prints the numbers quoted in docs/distributed.md: the Euler-Bernoulli limit of
 the steady response (first harmonic of q_1 against the single-mode ODE (4.21)
@@ -18,8 +18,8 @@ import numpy as np
 sys.path.insert(0, "tests")
 from distributed_periodic import Collocation, harmonic, scipy_residual  # noqa: E402
 
-from cranksynth.model import equation_terms, kinematics, symbols  # noqa: E402
-from cranksynth.models import distributed as D  # noqa: E402
+from cranksynth.rod import distributed as D  # noqa: E402
+from cranksynth.rod.single_mode import equation_terms, kinematics, symbols  # noqa: E402
 
 BASE = dict(S=0.5, xi=0.01, mu2=0.02, mu3=0.0, mu4=0.0, eta=0.01, alpha2=3.1, alpha3=1.0)
 
@@ -123,7 +123,7 @@ def _secant(psi, a, b, tol=1e-7, it=30):
 
 
 def parametric_tongue(eta: float = 0.01, xi: float = 0.01, mu4: float = 0.0, ode: bool = True) -> None:
-    from cranksynth.mms import distributed as md
+    from cranksynth.rod.mms import distributed as md
 
     p = dict(BASE, eta=eta, xi=xi, mu4=mu4)
     disc = D.discretization(1)
@@ -157,7 +157,7 @@ def backbone(eta: float = 0.005, S: float = 0.5, amplitudes=(0.01, 0.02), mu2: f
     from scipy.integrate import solve_ivp
     from scipy.optimize import brentq
 
-    from cranksynth.mms import distributed as md
+    from cranksynth.rod.mms import distributed as md
 
     disc = D.discretization(1)
     p = dict(BASE, S=S, xi=0.0, mu2=mu2, eta=eta)
@@ -193,7 +193,7 @@ def backbone(eta: float = 0.005, S: float = 0.5, amplitudes=(0.01, 0.02), mu2: f
 
 def superharmonic_half(eta: float = 0.005, xi: float = 0.01) -> None:
     """2 Omega harmonic of q_1 near Omega = omega_1/2 against (3.122) (and the single-mode ODE)."""
-    from cranksynth.mms import distributed as md
+    from cranksynth.rod.mms import distributed as md
 
     p = dict(BASE, eta=eta, xi=xi)
     disc = D.discretization(1)
@@ -247,8 +247,8 @@ def superharmonic_third(eta: float = 0.005, xi: float = 0.05, n_steps: int = 150
     chapter 3's (3.132) with the printed f11, f21 and chapter 4's re-derived lumped coefficients."""
     from scipy.optimize import least_squares
 
-    from cranksynth.mms import coefficients as co
-    from cranksynth.mms import distributed as md
+    from cranksynth.rod.mms import coefficients as co
+    from cranksynth.rod.mms import distributed as md
 
     p = dict(BASE, eta=eta, xi=xi)
     disc = D.discretization(1)
@@ -388,7 +388,7 @@ def _forces_without_u_in_rod_inertia(disc) -> ca.Function:
 
 
 def kinematics_exact(t, xi, om):
-    from cranksynth.model import kinematics as k
+    from cranksynth.rod.single_mode import kinematics as k
 
     return k(t, xi, om)
 
@@ -435,7 +435,7 @@ def frequency_tables() -> None:
     """The convergence tables of docs/distributed.md 3.1 (transverse vs Timoshenko, axial vs the bar)."""
     from scipy.optimize import brentq
 
-    from cranksynth.mms import distributed as md
+    from cranksynth.rod.mms import distributed as md
 
     rest = dict(S=0.5, xi=0.0, mu2=0.0, mu3=0.0, mu4=0.0, omega=0.0, eta=0.02, alpha2=3.1, alpha3=1.0)
     exact = np.array([md.timoshenko_frequency(n, 0.02, 3.1, 1.0) for n in range(1, 5)])
@@ -455,7 +455,7 @@ def frequency_tables() -> None:
 
 def spectra() -> None:
     """docs/distributed.md section 6 table and the bearing-friction decay rates of 5.2."""
-    from cranksynth.mms import distributed as md
+    from cranksynth.rod.mms import distributed as md
 
     rest = dict(S=0.5, xi=0.0, mu2=0.0, mu3=0.0, mu4=0.0, omega=0.0, eta=0.02, alpha2=3.1, alpha3=1.0)
     print("eta alpha2 | omega_1..3 | axial omega_1 | MMS omega_1")

@@ -45,8 +45,9 @@ from optimal_mass_ratio import golden, grid_reference  # noqa: E402
 from table_6_2 import TABLE_6_2  # noqa: E402  (the printed Table 6.2, transcribed there)
 
 import cranksynth as cs  # noqa: E402
-from cranksynth import design as dz  # noqa: E402
-from cranksynth import files, mms  # noqa: E402
+from cranksynth import files  # noqa: E402
+from cranksynth.analysis import design as dz  # noqa: E402
+from cranksynth.rod import mms  # noqa: E402
 
 OMEGA = (0.3, 3.0)
 #: Fewest and most modes tried: N = 3 is the first with mode 3 (docs/exact.md section 3).

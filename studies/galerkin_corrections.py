@@ -1,10 +1,10 @@
 """Which terms of the exact rod does eq. (4.14) lack?  The O(xi^2) gap of docs/distributed.md 5.1/5.4.
 
-The N-mode Galerkin rod of (4.14) (cranksynth.models.galerkin) with each of its
+The N-mode Galerkin rod of (4.14) (cranksynth.rod.galerkin) with each of its
 ``corrections`` switched on, against the distributed rod as eta -> 0:
 
   shift   the xi^2 frequency-shift coefficient f at Omega = 1/3
-          (cranksynth.mms.distributed.shift_coefficient, xi = 0.01, 0.02), S = 0.5, mu2 = 0.02
+          (cranksynth.rod.mms.distributed.shift_coefficient, xi = 0.01, 0.02), S = 0.5, mu2 = 0.02
   shift3  the same at Omega = 3 (xi = 0.005, 0.01), (4.14) and all three corrections
   c1      the first harmonic c_1 of q_1 at Omega = 1.5, xi = 0.02 (case 5 otherwise), relative to
           the faithful single-mode ODE, and the distributed rod's eta -> 0 value (Richardson on
@@ -26,16 +26,16 @@ sys.path.insert(0, "tests")
 sys.path.insert(0, "studies")
 from distributed_periodic import Collocation, harmonic  # noqa: E402
 
-from cranksynth.mms import distributed as md  # noqa: E402
-from cranksynth.model import PARAMETERS  # noqa: E402
-from cranksynth.models import galerkin  # noqa: E402
-from cranksynth.models.rod import RodModel  # noqa: E402
+from cranksynth.rod import galerkin  # noqa: E402
+from cranksynth.rod.mms import distributed as md  # noqa: E402
+from cranksynth.rod.reduced_model import RodModel  # noqa: E402
+from cranksynth.rod.single_mode import PARAMETERS  # noqa: E402
 
 SETS = ((), ("guide",), ("guide", "axial_inertia"), ("guide", "axial_inertia", "cubic"))
 
 
 class CorrectedRod(RodModel):
-    """The galerkin rod with some of :data:`cranksynth.models.galerkin.CORRECTIONS`."""
+    """The galerkin rod with some of :data:`cranksynth.rod.galerkin.CORRECTIONS`."""
 
     def __init__(self, modes: int, corrections: tuple[str, ...]) -> None:
         super().__init__("galerkin", modes)

@@ -2,7 +2,7 @@
 
 The dissertation analyses one pinned-pinned mode (eq. 4.21) and justifies it by
 citation only.  This study repeats its main numbers with the Galerkin rod of
-N = 1..4 modes (cranksynth.models.galerkin; ``Design(..., modes=N)``), through
+N = 1..4 modes (cranksynth.rod.galerkin; ``Design(..., modes=N)``), through
 the toolkit itself:
 
 1. **special points**: every LP, PD and NS of the frequency response over
@@ -39,8 +39,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import cranksynth as cs  # noqa: E402
-from cranksynth import design as dz  # noqa: E402
 from cranksynth import files  # noqa: E402
+from cranksynth.analysis import design as dz  # noqa: E402
 
 DEFAULT_CASES = (2, 5, 8, 14, 23, 26)
 

@@ -1,6 +1,6 @@
 """What the N-mode Galerkin model says about the single-mode truncation of eq. (4.21).
 
-Uses :mod:`cranksynth.models.galerkin` directly (CasADi right-hand side,
+Uses :mod:`cranksynth.rod.galerkin` directly (CasADi right-hand side,
 scipy DOP853 shooting with the variational equations, Newton on
 x(T) - x(0)), not the package's 2-state core, so that it runs for any N.
 Four computations (docs/model.md section 7.6 quotes them):
@@ -47,7 +47,7 @@ sys.path.insert(0, str(ROOT))
 
 import cranksynth as cs  # noqa: E402
 from cranksynth import files  # noqa: E402
-from cranksynth.models import galerkin as gal  # noqa: E402
+from cranksynth.rod import galerkin as gal  # noqa: E402
 
 PI = math.pi
 X_GRID = np.linspace(0.0, 1.0, 201)

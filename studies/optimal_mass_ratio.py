@@ -12,7 +12,7 @@ numerical periodic response of eq. (4.21):
   in [0, 2.5] (xi 0.05, mu2 0.02), by SCP, by the simultaneous NLP (IPOPT)
   and by multistart, beside an independent fine grid of ``periodic_orbit``
   harmonics refined by golden section around every local minimum of the grid;
-* set the optima beside the MMS predictions (``cranksynth.mms`` when it
+* set the optima beside the MMS predictions (``cranksynth.rod.mms`` when it
   exists; in any case the printed formulas (4.42) and (E.5) evaluated here)
   and beside the dissertation's own words, quoted and checked against the
   reference text;
@@ -44,8 +44,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import cranksynth as cs  # noqa: E402
-from cranksynth import design as dz  # noqa: E402
 from cranksynth import files  # noqa: E402
+from cranksynth.analysis import design as dz  # noqa: E402
 
 #: The dissertation's OCR'd text, to check the quotes against (not part of the repository:
 #: give its path in CRANKSYNTH_REFERENCE; without it the quotes are shown unchecked).
@@ -117,11 +117,11 @@ def printed_mms_roots(order: int) -> list[float]:
 
 
 def module_mms(order: int):
-    """``cranksynth.mms.suppressing_mass_ratio(order)`` and where it came from."""
-    from cranksynth import mms
+    """``cranksynth.rod.mms.suppressing_mass_ratio(order)`` and where it came from."""
+    from cranksynth.rod import mms
 
     return [float(s) for s in np.atleast_1d(mms.suppressing_mass_ratio(order))], \
-        "cranksynth.mms.suppressing_mass_ratio"
+        "cranksynth.rod.mms.suppressing_mass_ratio"
 
 
 # ---------------------------------------------------------------------------
@@ -341,7 +341,7 @@ def markdown(results: dict, quotes: list, meta: dict) -> str:
             out.append(f"| printed MMS formula ({'4.42/4.107' if case['order'] == 2 else 'E.5/4.113'}) "
                        f"| {s:.6f} | - | forcing of the free oscillation vanishes |")
         mods, why = r["mms_module"]
-        out.append(f"| `cranksynth.mms` | {'-' if mods is None else ', '.join(f'{s:.6f}' for s in mods)} "
+        out.append(f"| `cranksynth.rod.mms` | {'-' if mods is None else ', '.join(f'{s:.6f}' for s in mods)} "
                    f"| - | {why} |")
         out.append(f"| dissertation's text | about {case['dissertation_S']} | "
                    f"{r['amplitude_at_dissertation_S']:.6e} | section 4.8.3 |")

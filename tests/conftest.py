@@ -32,7 +32,7 @@ def full() -> bool:
     return FULL
 
 
-from cranksynth.cases import TABLE_6_1, case  # noqa: E402,F401  (re-exported for tests)
+from cranksynth.rod.cases import TABLE_6_1, case  # noqa: E402,F401  (re-exported for tests)
 
 
 def pytest_terminal_summary(terminalreporter) -> None:

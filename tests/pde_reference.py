@@ -1,6 +1,6 @@
 """Method-of-lines reference for the rod PDE: finite differences in x, implicit integration in t.
 
-Written separately from :mod:`cranksynth.models.galerkin` (nothing imported
+Written separately from :mod:`cranksynth.rod.galerkin` (nothing imported
 from cranksynth; plain numpy/scipy) so that it checks the Galerkin projection
 rather than repeating it.  It discretizes the PDE itself, dimensionless as in
 docs/model.md (x in [0, 1], v = V/L, t = omega_1t t_dim)::

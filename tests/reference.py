@@ -4,7 +4,7 @@ Everything here is plain ``math``/``numpy``/``scipy``: no CasADi and nothing
 from ``cranksynth`` except that a design is read by duck typing (any object
 with ``S, xi, mu2, mu3, mu4, variant`` attributes, e.g. ``cranksynth.Design``).
 It is a second, separately written transcription of eq. (4.21) (docs/model.md section 3), so
-that it checks ``cranksynth.model`` rather than repeating it.
+that it checks ``cranksynth.rod.single_mode`` rather than repeating it.
 
 Contents
 --------

@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 import cranksynth as cs
-from cranksynth.certificates import (
+from cranksynth.analysis.certificates import (
     Certificate,
     CertificateOptions,
     band_certificate,
@@ -336,7 +336,7 @@ def test_robust_estimate_on_narrow_band(case5):
 
 
 def test_monodromy_derivatives_match_differences(case5):
-    from cranksynth.certificates import _dM_dp
+    from cranksynth.analysis.certificates import _dM_dp
 
     orb = cs.periodic_orbit(case5, 0.75)
     D = _dM_dp(orb)

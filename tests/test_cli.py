@@ -101,7 +101,7 @@ def test_orbit_plot_writes_png(tmp_path, capsys):
 
 
 def test_convergence_failure_exits_1(monkeypatch, capsys):
-    import cranksynth.collocation as col
+    import cranksynth.core.collocation as col
 
     def fail(*a, **k):
         raise cs.ConvergenceError("collocation Newton did not converge", 3, [1.0, 0.5, 0.4])

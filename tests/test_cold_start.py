@@ -17,9 +17,9 @@ import reference as R  # tests/reference.py: eq. (4.21) written independently
 from steady_state import settle
 
 import cranksynth as cs
-from cranksynth.cases import TABLE_6_1, case
-from cranksynth.models import distributed as D
-from cranksynth.models.continuum import distributed_rod
+from cranksynth.rod import distributed as D
+from cranksynth.rod.cases import TABLE_6_1, case
+from cranksynth.rod.distributed_model import distributed_rod
 
 #: The issue's point: the distributed rod there failed from every cold start.
 ISSUE = {"S": 1.5, "xi": 0.02, "mu2": 0.01, "eta": 0.0025, "alpha2": 3.06}
@@ -110,7 +110,7 @@ def test_model_start_alone_fails_at_the_issue_point():
     is far off at resonance and Newton from it fails (what the homotopy start is there for)."""
     m = distributed_rod(1)
     system = m.at(**{**ISSUE, "eta": 0.01})
-    from cranksynth import collocation as C
+    from cranksynth.core import collocation as C
 
     opts = C.CollocationOptions()
     sys_ = C.collocation_system(m, opts.ncol, C.intervals_for(system, opts, 2 * math.pi), 1)

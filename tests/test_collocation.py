@@ -9,8 +9,8 @@ import pytest
 import reference as ref
 
 import cranksynth as cs
-from cranksynth.collocation import CollocationOptions, mesh_error_estimate
-from cranksynth.floquet import multiplier_distance, variational_monodromy
+from cranksynth.core.collocation import CollocationOptions, mesh_error_estimate
+from cranksynth.core.floquet import multiplier_distance, variational_monodromy
 
 # Cases of Table 6.1 named by issue 3, at speeds across the whole range:
 # below/at/above the primary resonance, inside the main nose of instability
@@ -171,7 +171,7 @@ def test_stability_function_is_the_pade_approximant(scheme):
     """R(z) of the two-stage methods in closed form: Gauss (1 + z/2 + z^2/12) /
     (1 - z/2 + z^2/12), Radau IIA (1 + z/3) / (1 - 2z/3 + z^2/6); and for four
     stages the tableau's own 1 + z b^T (I - z A)^-1 1."""
-    from cranksynth._gauss import stability_function, tableau
+    from cranksynth.core._gauss import stability_function, tableau
 
     z = np.array([0.3 + 2j, -5 + 1j, -100.0, 4j])
     closed = ((1 + z / 2 + z**2 / 12) / (1 - z / 2 + z**2 / 12) if scheme == "gauss"
@@ -186,7 +186,7 @@ def test_multiplier_error_estimate_is_exact_for_a_constant_linear_system():
     """x' = J x + forcing on a mesh of N intervals has the discrete multipliers
     R(h lambda)^N: the estimate the automatic mesh uses reproduces the distance
     of the computed multipliers from exp(lambda T) on every mesh."""
-    from cranksynth.collocation import multiplier_errors
+    from cranksynth.core.collocation import multiplier_errors
 
     lam = np.array([-0.05 + 3.0j, -0.05 - 3.0j, -0.4 + 7.0j, -0.4 - 7.0j])
 
@@ -285,7 +285,7 @@ def _unstable_rhs(t, x, p):
 
 
 def test_a_simulation_start_growing_a_thousandfold_is_given_up_without_a_bound():
-    from cranksynth import collocation as co
+    from cranksynth.core import collocation as co
     from cranksynth.models import ForcedODE
 
     m = ForcedODE("unstable", n=2, rhs=_unstable_rhs, parameters={"zeta": 0.02, "omega": 0.5})
@@ -301,7 +301,7 @@ def test_second_order_stage_solves_are_the_dense_stage_jacobians():
     """The reduced stage elimination of q' = v s (SecondOrderStages: a (d m) Schur complement)
     against the dense stage Jacobian RK = I - P h (A (x) f_x) of the same stages, solved by
     LAPACK: RK^-1 r and RK^-T g (the sensitivities' adjoint solve) to rounding."""
-    from cranksynth.collocation import SecondOrderStages
+    from cranksynth.core.collocation import SecondOrderStages
 
     rng = np.random.default_rng(4)
     J, m, d = 3, 4, 5

@@ -1,4 +1,4 @@
-"""The kernel compiler (cranksynth/_compile.py): the compiled library and CasADi's virtual
+"""The kernel compiler (cranksynth/core/_compile.py): the compiled library and CasADi's virtual
 machine evaluate the same graph; two processes compiling one kernel into one cache both
 succeed and leave one library; a compile that times out is killed with its whole process
 group; a compile that fails warns once and the orbit is still right (against shooting).
@@ -20,9 +20,9 @@ import pytest
 import reference as ref
 
 import cranksynth as cs
-from cranksynth import _compile
-from cranksynth.collocation import _condensed_graph
-from cranksynth.models.rod import rod
+from cranksynth.core import _compile
+from cranksynth.core.collocation import _condensed_graph
+from cranksynth.rod.reduced_model import rod
 
 ROOT = Path(__file__).resolve().parents[1]
 

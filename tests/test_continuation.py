@@ -5,9 +5,9 @@ import pytest
 import reference as ref
 
 import cranksynth as cs
-from cranksynth.collocation import CollocationOptions
-from cranksynth.continuation import ContinuationOptions
-from cranksynth.floquet import event_functions
+from cranksynth.core.collocation import CollocationOptions
+from cranksynth.core.continuation import ContinuationOptions
+from cranksynth.core.floquet import event_functions
 
 
 @pytest.fixture(scope="module")

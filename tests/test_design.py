@@ -18,9 +18,9 @@ import pytest
 from cli_run import run
 
 import cranksynth as cs
-from cranksynth import design as dz
-from cranksynth.design.terms import CONSTRAINTS, EvalCache, evaluate_objective
-from cranksynth.params import DESIGN_FIELDS
+from cranksynth.analysis import design as dz
+from cranksynth.analysis.design.terms import CONSTRAINTS, EvalCache, evaluate_objective
+from cranksynth.rod.params import DESIGN_FIELDS
 
 GOLD = (math.sqrt(5.0) - 1.0) / 2.0
 
@@ -305,7 +305,7 @@ def test_constraint_violations_are_described_as_the_user_wrote_them():
     assert ol.spec().startswith("objective_limit (bound = 0.1 on instability_width (near = 2")
     prob = dz.DesignProblem(base=H2_BASE, variables={"S": (0.0, 1.0)}, objective=dz.damping_cost(),
                             constraints=[al, fm])
-    from cranksynth.design.optimize import describe_sample
+    from cranksynth.analysis.design.optimize import describe_sample
 
     assert describe_sample(prob, {"jury1@0.3": 1}, "jury1@0.3", -1e-3).startswith(
         "[[constraints]] 2, floquet_margin (omega = [0.3, 0.8], rho_max = 0.98, samples = 9): at Omega = 0.3")

@@ -1,8 +1,8 @@
-"""The distributed rod of chapter 2 (cranksynth.models.distributed) and chapter 3's MMS results.
+"""The distributed rod of chapter 2 (cranksynth.rod.distributed) and chapter 3's MMS results.
 
 Independent references: the closed-form pinned-pinned Timoshenko frequencies,
 the fixed bar with an end mass (beta tan beta = 1/S), the single-mode ODE of
-cranksynth.model, scipy's Radau, and the model's own finer discretizations.
+cranksynth.rod.single_mode, scipy's Radau, and the model's own finer discretizations.
 """
 
 from __future__ import annotations
@@ -18,9 +18,9 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from cranksynth.errors import ParameterError
-from cranksynth.mms import coefficients as co
-from cranksynth.mms import distributed as md
-from cranksynth.models import distributed as D
+from cranksynth.rod import distributed as D
+from cranksynth.rod.mms import coefficients as co
+from cranksynth.rod.mms import distributed as md
 
 sys.path.insert(0, str(Path(__file__).parent))
 from distributed_periodic import Collocation, harmonic, scipy_residual  # noqa: E402
@@ -209,7 +209,7 @@ BASE = dict(S=0.5, xi=0.01, mu2=0.02, mu3=0.0, mu4=0.0, eta=0.01, alpha2=3.1, al
 
 def single_mode(form: str) -> ca.Function:
     """(4.21) as (t, x, p6) -> (xdot, A); 'faithful' = consistent with the printed v^3 coefficient."""
-    from cranksynth.model import equation_terms, kinematics, symbols
+    from cranksynth.rod.single_mode import equation_terms, kinematics, symbols
 
     sym = symbols()
     m, q = equation_terms(sym, "consistent")
@@ -408,7 +408,7 @@ def test_field_helpers_on_known_states():
 
 
 def test_mms_frequency_warns_where_the_eta_expansion_fails():
-    from cranksynth.mms import MMSValidityWarning
+    from cranksynth.rod.mms import MMSValidityWarning
 
     with pytest.warns(MMSValidityWarning):
         md.natural_frequency(1, 0.1, 30.0, 1.0)

@@ -20,8 +20,8 @@ from rods import DEFAULT_ROD_TOML
 from scipy.optimize import brentq
 
 import cranksynth as cs
-from cranksynth import modal
 from cranksynth.report import write_report
+from cranksynth.rod import modal
 from cranksynth.study import design_of, load_rod_file, load_study_file, run_study, slender, study_spec
 from cranksynth.study.spec import study_problem
 from cranksynth.study.verdict import verdict

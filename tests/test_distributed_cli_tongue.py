@@ -22,7 +22,7 @@ from oscillator import OSCILLATOR
 from rods import DEFAULT_ROD_TOML
 
 import cranksynth as cs
-from cranksynth.continuation import StopReason, TongueOptions, default_tongue_bounds, domain_bounds
+from cranksynth.core.continuation import StopReason, TongueOptions, default_tongue_bounds, domain_bounds
 from cranksynth.errors import ParameterError
 from cranksynth.study import load_rod_file
 from cranksynth.study.commands import check_tongue_args

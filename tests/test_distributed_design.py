@@ -16,11 +16,11 @@ import numpy as np
 import pytest
 
 import cranksynth as cs
-from cranksynth import design as dz
-from cranksynth import stress
+from cranksynth.analysis import design as dz
 from cranksynth.errors import ParameterError
-from cranksynth.models import distributed as D
-from cranksynth.params import Scales
+from cranksynth.rod import distributed as D
+from cranksynth.rod import stress
+from cranksynth.rod.params import Scales
 
 CASE5 = dict(S=0.5, xi=0.01, mu2=0.02, mu3=0.0, mu4=0.0)
 #: A rod's SI scales (the stresses are compared between models at the same scales).
@@ -269,7 +269,7 @@ def test_a_design_problem_takes_the_distributed_design_and_its_domain():
 def test_a_sweep_of_distributed_designs_is_the_direct_calls_bit_for_bit(executor):
     """A grid over eta and S through the sweep engine (in-process and on worker processes, which
     receive the model by pickling: distributed_rod's __reduce__) against orbit_task called here."""
-    from cranksynth.sweep import grid_designs, orbit_task, sweep
+    from cranksynth.analysis.sweep import grid_designs, orbit_task, sweep
 
     base = rod(0.01, degree=OPT_DEGREE)
     designs = grid_designs(base, {"eta": [0.01, 0.02], "S": [0.3]})
@@ -364,7 +364,7 @@ def test_the_tongue_tip_approaches_the_single_mode_ones_as_eta_squared(full):
 def test_a_floquet_margin_problem_of_the_distributed_rod_is_not_certified_by_default():
     """The Lyapunov SDP of one 34-state monodromy takes 31 s (58 states: minutes), so the default
     certificate is for the small models; the single-mode rod's problem keeps it."""
-    from cranksynth.design.optimize import default_certify
+    from cranksynth.analysis.design.optimize import default_certify
 
     cons = (dz.floquet_margin((0.5, 0.6), samples=2),)
     big = dz.DesignProblem(base=rod(0.01, degree=OPT_DEGREE), variables={"eta": (0.005, 0.02)},

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 import cranksynth as cs
-from cranksynth.collocation import CollocationOptions, intervals_for
+from cranksynth.core.collocation import CollocationOptions, intervals_for
 
 
 def _rod(modes: int = 2) -> cs.Design:

@@ -1,8 +1,8 @@
-"""Chapter 3's nonlinear and xi^2 results (cranksynth.mms.distributed) against the distributed rod.
+"""Chapter 3's nonlinear and xi^2 results (cranksynth.rod.mms.distributed) against the distributed rod.
 
 Independent references: the Floquet multipliers and period-2 / period-1 branches of the
-rod's own periodic orbits (cranksynth.collocation / continuation), and chapter 4's symbolic
-re-derivation (cranksynth.mms.coefficients, itself checked against the single-mode ODE) for
+rod's own periodic orbits (cranksynth.core.collocation / continuation), and chapter 4's symbolic
+re-derivation (cranksynth.rod.mms.coefficients, itself checked against the single-mode ODE) for
 the measuring method.  The rod is discretized at degree 8 (``distributed_rod(1, degree=8)``):
 at Omega = 1/3 the xi^2 shift coefficient is 0.03940 at degree 8, 10 and 12 alike (5 digits),
 while degree 6 gives 0.021 (its forced axial field is too coarse, docs/distributed.md 8.2);
@@ -19,8 +19,8 @@ import pytest
 
 import cranksynth as cs
 from cranksynth.errors import ParameterError
-from cranksynth.mms import coefficients as co
-from cranksynth.mms import distributed as md
+from cranksynth.rod.mms import coefficients as co
+from cranksynth.rod.mms import distributed as md
 
 DEGREE = 8
 

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 import cranksynth as cs
-from cranksynth.continuation import ContinuationOptions, TongueOptions
+from cranksynth.core.continuation import ContinuationOptions, TongueOptions
 from cranksynth.report import sections
 from cranksynth.report._html import Renderer
 from cranksynth.study import runner, serialize, study_spec

@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 
 import cranksynth as cs
-from cranksynth import collocation as co
-from cranksynth import sensitivity as se
-from cranksynth._compile import compiled
-from cranksynth.continuation.options import ContinuationOptions, TongueOptions
+from cranksynth.core import collocation as co
+from cranksynth.core import sensitivity as se
+from cranksynth.core._compile import compiled
+from cranksynth.core.continuation.options import ContinuationOptions, TongueOptions
 
 #: The default rod (tests/rods.py, Design.from_physical(..., model="distributed")), rounded.
 ROD = dict(S=0.5, xi=0.01, mu2=0.02, eta=0.00231, alpha2=3.06, alpha3=1.0)

@@ -24,9 +24,9 @@ from cli_run import run
 from rods import DEFAULT_ROD_TOML
 
 import cranksynth as cs
+from cranksynth.analysis.sweep import quantities as Q
+from cranksynth.analysis.sweep.stats import wilson_interval
 from cranksynth.errors import ParameterError
-from cranksynth.sweep import quantities as Q
-from cranksynth.sweep.stats import wilson_interval
 
 SECTION = {"model": "distributed", "G": 79e9, "shear_coefficient": 0.88}
 ROD_TOML = DEFAULT_ROD_TOML + 'model = "distributed"\nG = 79e9\nshear_coefficient = 0.88\n'
@@ -118,7 +118,7 @@ def test_cli_tolerance_of_a_distributed_rod_file_prints_the_apis_numbers(study, 
 def test_a_sample_design_is_from_physical_at_its_si_values_then_its_dimensionless_ones():
     """A study may mix SI tolerances with dimensionless ones (eta itself): the sample is the rod
     at the SI values with the dimensionless values set on it."""
-    from cranksynth.sweep.tolerance import _sample_design, physical_rod
+    from cranksynth.analysis.sweep.tolerance import _sample_design, physical_rod
 
     design, phys = physical_rod(ROD)
     d = _sample_design(phys, design, {"m_slider": 0.158, "G": 75e9, "J": 9e-7, "eta": 0.003})
@@ -269,7 +269,7 @@ def test_the_instability_samples_of_the_distributed_rod_run_the_continuation():
     st = cs.tolerance_study(base, {"S": 0.01}, n=1, quantities=["instability"], executor="serial",
                             progress=False)
     d = st.samples.designs[0]
-    # searched within +-25 % of twice the rod's first natural frequency (cranksynth.ranges)
+    # searched within +-25 % of twice the rod's first natural frequency (cranksynth.rod.ranges)
     f1 = float(cs.natural_frequencies(base, kind="transverse")[0])
     iv = cs.instability_width(d, near=2.0 * f1, omega=(1.5 * f1, 2.5 * f1))
     assert st.values("pd1")[0] == iv.pd1.omega and st.values("pd2")[0] == iv.pd2.omega

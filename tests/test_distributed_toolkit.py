@@ -19,7 +19,7 @@ from scipy.optimize import brentq
 
 import cranksynth as cs
 from cranksynth.errors import ParameterError
-from cranksynth.models import distributed as D
+from cranksynth.rod import distributed as D
 
 sys.path.insert(0, str(Path(__file__).parent))
 from distributed_periodic import Collocation, harmonic  # noqa: E402

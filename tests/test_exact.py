@@ -1,4 +1,4 @@
-"""The reduced exact rod (variant "exact", cranksynth.models.exact; docs/exact.md).
+"""The reduced exact rod (variant "exact", cranksynth.rod.exact; docs/exact.md).
 
 Fast: the closed-form projections against quadrature, the series of the exact strains
 against the exact expressions, the equations at the undeformed rod against the rigid-body
@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 import cranksynth as cs
-from cranksynth.models import distributed as Dm
-from cranksynth.models import exact as E
+from cranksynth.rod import distributed as Dm
+from cranksynth.rod import exact as E
 
 PI = math.pi
 
@@ -40,7 +40,7 @@ def test_exact_design_configures_its_model():
     d = cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exact", modes=3)
     assert d.model.n == 6 and d.model.variant == "exact" and d.model.name == "rod-exact-3"
     assert cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exact", modes=1).model.name == "rod-exact-1"
-    # without modes: the Design's default mode count (cranksynth.params.DEFAULT_MODES)
+    # without modes: the Design's default mode count (cranksynth.rod.params.DEFAULT_MODES)
     assert cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exact").model.name == "rod-exact-3"
 
 
@@ -209,7 +209,7 @@ def test_eight_mode_stage_block_compiles(tmp_path, monkeypatch):
     library evaluates the graph the virtual machine does, to 1e-12."""
     import resource
 
-    from cranksynth import _compile
+    from cranksynth.core import _compile
     monkeypatch.setenv("CRANKSYNTH_CACHE", str(tmp_path / "cache"))
     monkeypatch.delenv("CRANKSYNTH_JIT", raising=False)
     monkeypatch.delenv("CRANKSYNTH_COMPILE_TIMEOUT", raising=False)
@@ -239,7 +239,7 @@ def test_stagewise_orbit_is_the_interval_functions(monkeypatch):
     the collocation's interval function built from the model's expression (the same
     equations through the other discretization code path): orbit and multipliers at a
     point of the primary resonance's upper branch, to Newton's tolerance."""
-    from cranksynth.models.rod import ExactRodModel
+    from cranksynth.rod.reduced_model import ExactRodModel
     monkeypatch.setenv("CRANKSYNTH_JIT", "0")       # the reference's interval function: VM
     values = dict(S=0.5, xi=0.02, mu2=0.02, mu3=0.01, mu4=0.01)
     staged = cs.Design(**values, variant="exact", modes=2)
@@ -258,7 +258,7 @@ def test_chord_corrector_finds_the_special_points_of_full_newton():
     Newton-chord corrector: the frequency response of 2 modes (Table 6.1 case 5) against the
     same model without it (full Newton at every corrector step): the same LP and PD to 1e-8
     (measured 3e-10)."""
-    from cranksynth.models.rod import ExactRodModel, StagedExactRodModel
+    from cranksynth.rod.reduced_model import ExactRodModel, StagedExactRodModel
 
     class FullNewton(ExactRodModel):
         stage_block_function = StagedExactRodModel.stage_block_function

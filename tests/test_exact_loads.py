@@ -19,9 +19,9 @@ import sympy as sp
 
 import cranksynth as cs
 from cranksynth.errors import ParameterError
-from cranksynth.models import exact as E
-from cranksynth.models.rod import exact_rod, rod
-from cranksynth.models.slider import SliderForce
+from cranksynth.rod import exact as E
+from cranksynth.rod.reduced_model import exact_rod, rod
+from cranksynth.rod.slider import SliderForce
 
 PI = math.pi
 ANGLES = tuple(np.arange(0.0, 361.0, 30.0))

@@ -317,7 +317,7 @@ def silent_port():
 @pytest.mark.slow
 def test_silent_scheduler_api(silent_port):
     pytest.importorskip("distributed")
-    from cranksynth.sweep import SweepOptions, Task
+    from cranksynth.analysis.sweep import SweepOptions, Task
 
     assert SweepOptions().connect_timeout == 10.0
     designs = [cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="printed")]
@@ -347,7 +347,7 @@ def test_connect_timeout_range(bad, capsys):
                       "--connect-timeout", bad], capsys)
     assert_one_line(rc, err, 2, "--connect-timeout", "(0, 3600]")
     with pytest.raises(cs.ParameterError, match="connect_timeout"):
-        __import__("cranksynth.sweep", fromlist=["SweepOptions"]).SweepOptions(connect_timeout=float(bad))
+        __import__("cranksynth.analysis.sweep", fromlist=["SweepOptions"]).SweepOptions(connect_timeout=float(bad))
 
 
 # ---------------------------------------------------------------------------
@@ -433,7 +433,7 @@ def warning_task(design, omega: float = 0.5) -> dict:
 def _warned(executor, tmp_path, name):
     import warnings
 
-    from cranksynth.sweep import SweepOptions, read_sweep
+    from cranksynth.analysis.sweep import SweepOptions, read_sweep
 
     designs = [cs.Design(S=s, xi=0.01, mu2=0.02, variant="printed") for s in np.linspace(0.1, 0.8, 8)]
     log = tmp_path / f"{name}.jsonl"
@@ -458,7 +458,7 @@ def test_worker_warnings_reach_the_sweep(tmp_path):
 
 
 def test_worker_warnings_on_the_command_line(tmp_path, capsys):
-    from cranksynth.sweep import register_task
+    from cranksynth.analysis.sweep import register_task
 
     register_task("test_warning_task", warning_task, defaults={"omega": 0.5}, replace=True)
     lines = {}
@@ -582,7 +582,7 @@ def test_scheduler_killed_mid_sweep(tmp_path):
     assert err.count("\n") == 1 and "Traceback" not in err, err
     assert err.startswith("cranksynth: execution failed: the Dask scheduler") and "was lost" in err, err
     kept = int(err.split(" keeps the ")[1].split()[0])
-    from cranksynth.sweep import read_sweep
+    from cranksynth.analysis.sweep import read_sweep
 
     assert kept == len(read_sweep(log).values) >= 4
 

@@ -44,7 +44,7 @@ from hypothesis import strategies as st
 
 import cranksynth as cs
 from cranksynth import cli
-from cranksynth.design import CertificateOptions, SCPOptions
+from cranksynth.analysis.design import CertificateOptions, SCPOptions
 from cranksynth.study import TABLE_KEYS, load_rod_file, load_study_file, study_spec
 from cranksynth.study.spec import centred
 

@@ -1,4 +1,4 @@
-"""cranksynth.models.galerkin (the N-mode rod) against independent computations.
+"""cranksynth.rod.galerkin (the N-mode rod) against independent computations.
 
 The independent references:
 
@@ -31,8 +31,8 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 
 import cranksynth as cs
-from cranksynth import model
-from cranksynth.models import galerkin as gal
+from cranksynth.rod import galerkin as gal
+from cranksynth.rod import single_mode as model
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 PI = math.pi

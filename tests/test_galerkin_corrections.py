@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from cranksynth.errors import ParameterError
-from cranksynth.models import galerkin as gal
+from cranksynth.rod import galerkin as gal
 
 PI = math.pi
 

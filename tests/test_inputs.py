@@ -62,10 +62,10 @@ def no_numerics(monkeypatch):
     def ran(*a, **k):
         raise AssertionError("a computation started before the input was checked")
 
-    for mod, name in (("cranksynth.collocation", "periodic_orbit"), ("cranksynth.continuation",
-                      "frequency_response"), ("cranksynth.simulate", "simulate"),
-                      ("cranksynth.study", "run_study"), ("cranksynth.design", "optimize"),
-                      ("cranksynth.continuation", "instability_width")):
+    for mod, name in (("cranksynth.core.collocation", "periodic_orbit"), ("cranksynth.core.continuation",
+                      "frequency_response"), ("cranksynth.core.simulate", "simulate"),
+                      ("cranksynth.study", "run_study"), ("cranksynth.analysis.design", "optimize"),
+                      ("cranksynth.core.continuation", "instability_width")):
         monkeypatch.setattr(importlib.import_module(mod), name, ran)
 
 
@@ -346,7 +346,7 @@ def test_unparsable_flags_are_one_line_exit_2(argv, capsys, no_numerics):
 
 
 def test_ctrl_c_exits_130_with_one_line(monkeypatch, capsys):
-    import cranksynth.collocation as col
+    import cranksynth.core.collocation as col
 
     def interrupted(*a, **k):
         raise KeyboardInterrupt
@@ -357,7 +357,7 @@ def test_ctrl_c_exits_130_with_one_line(monkeypatch, capsys):
 
 
 def test_an_internal_error_is_one_line_not_a_traceback(monkeypatch, capsys):
-    import cranksynth.collocation as col
+    import cranksynth.core.collocation as col
 
     def bug(*a, **k):
         raise TypeError("a bug")
@@ -371,7 +371,7 @@ def test_an_internal_error_is_one_line_not_a_traceback(monkeypatch, capsys):
 
 
 def test_multiline_messages_are_joined_on_one_line(monkeypatch, capsys):
-    import cranksynth.collocation as col
+    import cranksynth.core.collocation as col
 
     def fail(*a, **k):
         raise cs.ConvergenceError("line one\nline two")

@@ -12,9 +12,9 @@ from cli_run import run
 from rods import DEFAULT_ROD_TOML
 
 import cranksynth as cs
-from cranksynth import design as dz
-from cranksynth.certificates import CertificateOptions
-from cranksynth.design.scp import SCPOptions
+from cranksynth.analysis import design as dz
+from cranksynth.analysis.certificates import CertificateOptions
+from cranksynth.analysis.design.scp import SCPOptions
 
 # ---------------------------------------------------------------------------
 # item 15: a wrong, missing or surplus field of a design or options dataclass
@@ -225,7 +225,7 @@ def test_nu_does_not_bypass_the_range_of_G():
                                          ("amplitude_limit", "max_amplitude"),
                                          ("floquet_margin", "rho_max")])
 def test_constraint_in_a_file_must_state_its_limit(kind, limit):
-    from cranksynth.design.terms import CONSTRAINTS, make_term
+    from cranksynth.analysis.design.terms import CONSTRAINTS, make_term
 
     spec = {"type": kind, "omega": 0.5 if kind != "floquet_margin" else [0.3, 0.8]}
     with pytest.raises(cs.ParameterError, match="states its limit") as exc:
@@ -247,7 +247,7 @@ def test_case_accepts_integers_and_integral_floats():
 
 
 def test_start_values_are_checked_against_the_variables():
-    from cranksynth import design as dz
+    from cranksynth.analysis import design as dz
 
     kw = dict(base=cs.case(5), variables={"S": (0.0, 1.0), "mu2": (0.01, 0.03)},
               objective=dz.superharmonic_amplitude(2, 0.5))
@@ -294,8 +294,8 @@ def test_steady_task_period_cost_is_what_the_cap_says():
     # the machine is shared)
     import time
 
-    from cranksynth.sweep import steady_amplitude
-    from cranksynth.sweep.steady import PERIOD_COST
+    from cranksynth.analysis.sweep import steady_amplitude
+    from cranksynth.analysis.sweep.steady import PERIOD_COST
 
     t = time.perf_counter()
     with pytest.raises(cs.ConvergenceError, match="within 200 periods"):
@@ -345,7 +345,7 @@ def test_start_orbit_outside_the_requested_range_is_refused():
 # ---------------------------------------------------------------------------
 
 def test_orbit_command_notes_a_mesh_too_coarse_for_its_multipliers(monkeypatch, capsys):
-    import cranksynth.collocation as col
+    import cranksynth.core.collocation as col
 
     argv = ["orbit", "--variant", "printed", "--S", "0.5", "--xi", "0.05", "--mu2", "0.02", "--omega", "1.5"]
     rc, out, err = run(argv, capsys)

@@ -47,7 +47,7 @@ def _duffing_shooting_harmonics(zeta, beta, F, omega, x0, kmax=3, samples=256):
 
 
 def test_sweep_orbit_harmonics_use_the_models_collocation_scheme():
-    from cranksynth.sweep import orbit_task, sweep
+    from cranksynth.analysis.sweep import orbit_task, sweep
 
     model = _RadauDuffing("duffing_radau", n=2, rhs=_duffing_rhs,
                           parameters={"zeta": 0.05, "beta": 0.5, "F": 0.3, "omega": 1.0})
@@ -162,7 +162,7 @@ def test_influence_is_reported_only_where_the_linear_fit_holds(k0, meaningful):
 # ------------------------------- 3. the MMS comparison pairs like with like, where MMS holds
 
 def _compressor_design():
-    from cranksynth.sweep.tolerance import physical_rod
+    from cranksynth.analysis.sweep.tolerance import physical_rod
 
     # the printed form: the MMS formulas and the shooting references are the single-mode equation's
     return physical_rod(tomllib.loads(COMPRESSOR_ROD.read_text())["rod"], variant="printed")[0]
@@ -316,7 +316,7 @@ def test_default_rods_distributed_folds_move_beyond_the_criterion():
 # ------------- 8. a flat minimum is one minimum, with the variables it is flat in
 
 def test_multistart_reports_a_flat_minimum_once_with_its_inactive_variable():
-    from cranksynth import design as dz
+    from cranksynth.analysis import design as dz
 
     prob = dz.DesignProblem(base=cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="printed"),
                             variables={"S": (0.0, 1.0), "mu2": (0.01, 0.03)},

@@ -1,4 +1,4 @@
-"""cranksynth.mms against the numerical solution of eq. (4.21).
+"""cranksynth.rod.mms against the numerical solution of eq. (4.21).
 
 The numerical side: ``cranksynth.periodic_orbit`` (collocation; checked against
 shooting in tests/test_collocation.py) for harmonics and Floquet multipliers,
@@ -18,10 +18,10 @@ import pytest
 from scipy.optimize import brentq
 
 import cranksynth as cs
-from cranksynth import mms
 from cranksynth.errors import ParameterError
-from cranksynth.mms import coefficients as co
-from cranksynth.model import rhs_expression, symbols
+from cranksynth.rod import mms
+from cranksynth.rod.mms import coefficients as co
+from cranksynth.rod.single_mode import rhs_expression, symbols
 
 pi = math.pi
 
@@ -198,7 +198,7 @@ def test_bearing_friction_widens_tongue_as_mu_lin_predicts():
 
 def test_period_doubled_branch_amplitude():
     """(4.62): the stable nontrivial branch against the numerical period-2 branch (Omega/2 harmonic)."""
-    from cranksynth.continuation import period_doubled_branch
+    from cranksynth.core.continuation import period_doubled_branch
 
     d = cs.Design(S=0.5, xi=0.005, mu2=0.02, variant="printed")
     pd2 = cs.frequency_response(d, omega=(1.5, 2.6)).points("PD")[-1]
@@ -505,7 +505,7 @@ def test_printed_stability_statement_of_4_71_is_reversed():
 @pytest.mark.parametrize("variant", ["printed", "consistent"])
 def test_coefficients_equal_symbolic_rederivation(variant):
     pytest.importorskip("sympy")
-    from cranksynth.mms import derivation as dv
+    from cranksynth.rod.mms import derivation as dv
 
     s = dv.symbols()
     vals = {s["S"]: 0.37, s["mu3"]: 0.05, s["mu4"]: 0.11}
@@ -535,7 +535,7 @@ def test_coefficients_equal_symbolic_rederivation(variant):
 @pytest.mark.slow
 def test_pd_second_order_symbolic(full):
     pytest.importorskip("sympy")
-    from cranksynth.mms import derivation as dv
+    from cranksynth.rod.mms import derivation as dv
 
     for variant in (("printed", "consistent") if full else ("printed",)):
         c2, s2 = dv.pd_second_order(variant)
@@ -552,7 +552,7 @@ def test_pd_second_order_symbolic(full):
 
 def test_general_f7_disagrees_with_E1():
     pytest.importorskip("sympy")
-    from cranksynth.mms import derivation as dv
+    from cranksynth.rod.mms import derivation as dv
 
     f7, f8, E1, E4 = dv.general_third_coefficients("printed")
     s = dv.symbols()

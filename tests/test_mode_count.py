@@ -1,5 +1,5 @@
 """The exact rod as the default model of every answer, and its mode count chosen by
-convergence (cranksynth.modal.mode_count), against direct responses with more modes."""
+convergence (cranksynth.rod.modal.mode_count), against direct responses with more modes."""
 
 import json
 from pathlib import Path
@@ -8,7 +8,7 @@ import pytest
 from cli_run import run
 
 import cranksynth as cs
-from cranksynth.modal import ModeCountStatus
+from cranksynth.rod.modal import ModeCountStatus
 from cranksynth.study import design_of, load_rod_file, study_spec
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -1,6 +1,6 @@
-"""cranksynth.model (CasADi) against the independent reference and the sympy derivation.
+"""cranksynth.rod.single_mode (CasADi) against the independent reference and the sympy derivation.
 
-Three independent transcriptions of eq. (4.21) meet here: ``cranksynth.model``
+Three independent transcriptions of eq. (4.21) meet here: ``cranksynth.rod.single_mode``
 (CasADi, phi' and phi'' by AD), ``tests/reference.py`` (numpy, closed-form
 kinematics) and ``docs/derive_consistent.py`` (sympy, the consistent variant
 *derived* from the dimensional eq. (4.20)).
@@ -17,7 +17,7 @@ import reference as ref
 import sympy as sp
 
 import cranksynth as cs
-from cranksynth import model
+from cranksynth.rod import single_mode as model
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 

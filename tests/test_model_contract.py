@@ -1,14 +1,14 @@
 """The model contract is one documented list: every optional member that a module of the
 package looks up on a model (``getattr(model, "name", ...)`` or ``hasattr``) is in the table
 of docs/architecture.md, and every member in the table is looked up somewhere or declared on
-:class:`cranksynth.models.base.Model`."""
+:class:`cranksynth.core.model.Model`."""
 
 import ast
 import functools
 import re
 from pathlib import Path
 
-import cranksynth.models.base as base
+import cranksynth.core.model as base
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "cranksynth"

@@ -15,7 +15,7 @@ from scipy.linalg import expm
 from scipy.optimize import brentq
 
 import cranksynth as cs
-from cranksynth.collocation import multiplier_errors
+from cranksynth.core.collocation import multiplier_errors
 from cranksynth.models import ForcedODE
 
 # ---------------------------------------------------------------------------
@@ -193,7 +193,7 @@ def test_duffing_mathieu_period_doubled_branch_and_continuation_in_a_parameter()
 
 
 def test_duffing_mathieu_sensitivities_against_differences():
-    from cranksynth import sensitivity as se
+    from cranksynth.core import sensitivity as se
 
     sys0 = DUFFING_MATHIEU.at()
     orb = cs.periodic_orbit(sys0, 1.8)

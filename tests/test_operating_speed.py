@@ -43,7 +43,7 @@ def _steady_state(design, omega: float, samples: int = 64):
     # side, which shares no code with the collocation
     from scipy.integrate import solve_ivp
 
-    from cranksynth.simulate import rhs_function
+    from cranksynth.core.simulate import rhs_function
 
     f, p = rhs_function(design.model), np.asarray(design.vector(omega), float)
     sol = solve_ivp(lambda tt, x: np.asarray(f(tt, x, p), float).ravel(), (0.0, t[-1]),

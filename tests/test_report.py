@@ -250,8 +250,8 @@ def test_failing_study_leaves_existing_report_untouched(tmp_path, monkeypatch, c
     def broken(*a, **k):
         raise cs.ConvergenceError("injected failure")
 
-    # (cranksynth.continuation, the attribute, is the function of that name: take the module)
-    monkeypatch.setattr(importlib.import_module("cranksynth.continuation"), "frequency_response", broken)
+    # (cranksynth.core.continuation, the attribute, is the function of that name: take the module)
+    monkeypatch.setattr(importlib.import_module("cranksynth.core.continuation"), "frequency_response", broken)
     rc = cli.main(["report", "--out", str(out), "--quick", "--quiet"])
     assert rc == 1
     err = capsys.readouterr().err
@@ -321,7 +321,7 @@ def _user_dir(tmp_path: Path) -> Path:
 
 def _no_computation(monkeypatch) -> None:
     """Make any study or optimization fail loudly: the checks must come first."""
-    import cranksynth.design as dz
+    import cranksynth.analysis.design as dz
     import cranksynth.study as st
 
     def ran(*a, **k):
@@ -414,7 +414,7 @@ def test_optimization_result_report_refuses_a_user_directory(study, tmp_path):
 def test_report_exits_1_when_its_optimization_is_infeasible(study, tmp_path, monkeypatch, capsys):
     import dataclasses
 
-    import cranksynth.design as dz
+    import cranksynth.analysis.design as dz
 
     ok = study.objects["optimization"]
     msg = ("infeasible: [[constraints]] 1, superharmonic_limit (order = 2, omega = 0.5, "
@@ -432,9 +432,9 @@ def test_report_exits_1_when_its_optimization_is_infeasible(study, tmp_path, mon
 
 
 def test_mms_section_is_the_mms_module_beside_the_numerics(study, data):
-    """The section's rows are cranksynth.mms's predictions for this design, paired with the
+    """The section's rows are cranksynth.rod.mms's predictions for this design, paired with the
     located points of the response; the suppressing S is the design's (variant, frictions)."""
-    from cranksynth import mms
+    from cranksynth.rod import mms
 
     m = data["mms"]
     design = study.objects["design"]

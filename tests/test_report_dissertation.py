@@ -277,7 +277,7 @@ def test_a_rod_that_is_the_printed_form_has_nothing_to_compare():
 
 def test_a_failed_printed_response_is_one_line(monkeypatch):
     # the section imports it from the package when it runs
-    package = importlib.import_module("cranksynth.continuation")
+    package = importlib.import_module("cranksynth.core.continuation")
     real = package.frequency_response
 
     def failing(design, *a, **k):

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 import cranksynth as cs
-from cranksynth import sensitivity as se
-from cranksynth.collocation import CollocationOptions
+from cranksynth.core import sensitivity as se
+from cranksynth.core.collocation import CollocationOptions
 
 NAMES = ("S", "xi", "mu2", "mu3", "mu4", "omega")
 

@@ -1,4 +1,4 @@
-"""cranksynth.simulate against the reference shooting solution and closed forms.
+"""cranksynth.core.simulate against the reference shooting solution and closed forms.
 
 Also the variants' relation (where they must agree and where they must not)
 and the failure modes (ConvergenceError, ParameterError).

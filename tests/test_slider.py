@@ -1,4 +1,4 @@
-"""The piston-pin offset (cranksynth.models.slider) and its use in the distributed rod.
+"""The piston-pin offset (cranksynth.rod.slider) and its use in the distributed rod.
 
 Independent references: the slider-crank's closed-form geometry (dead centres where rod
 and crank are in line, the stroke between them), found here by root-finding on the
@@ -18,10 +18,9 @@ import pytest
 from scipy.optimize import brentq
 
 import cranksynth as cs
-from cranksynth import stress
 from cranksynth.errors import ParameterError
-from cranksynth.models import slider
-from cranksynth.models.slider import SliderForce
+from cranksynth.rod import slider, stress
+from cranksynth.rod.slider import SliderForce
 
 GOLDEN = Path(__file__).parent / "golden" / "distributed_orbit_offset0.npz"
 #: The golden orbit's design and speed (tests/golden/make_offset_golden.py).
@@ -209,7 +208,7 @@ def test_beam_column_frequency_tends_to_sqrt_one_minus_F_over_the_euler_load():
 def test_slider_force_enters_the_flat_and_the_structured_right_hand_sides_alike():
     """The flat Lagrangian right-hand side (models.distributed.equations) and the structured
     stage blocks both carry the force as -pi^4 eta^2 f(Omega t) on the slider coordinate."""
-    from cranksynth.models import distributed as D
+    from cranksynth.rod import distributed as D
 
     f = _table()
     disc = D.Discretization(1, 6, 6, 13)

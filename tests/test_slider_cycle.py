@@ -19,7 +19,7 @@ import pytest
 
 import cranksynth as cs
 from cranksynth.errors import ParameterError
-from cranksynth.models.slider import SliderForce
+from cranksynth.rod.slider import SliderForce
 
 #: A thick-ish rod whose transients decay in a few revolutions (mu2 = 0.05).
 ROD = dict(S=0.5, xi=0.03, mu2=0.05, eta=0.01, alpha2=3.06)
@@ -67,7 +67,7 @@ def test_four_stroke_orbit_spans_two_revolutions_and_is_the_simulated_steady_sta
     assert np.max(np.abs(_v(orb, ts + P / 2) - _v(orb, ts))) > 0.05 * orb.amplitude
     assert orb.harmonic(1) > 1e-3 * orb.harmonic(2)   # crank order 1/2 against order 1
     # the largest compression follows the firing peak at 370 deg: crank angles run over the cycle
-    from cranksynth.params import Scales
+    from cranksynth.rod.params import Scales
 
     scales = Scales(omega_1t=100.0, length=0.5, E=210e9, I=1.0e-10, A=8e-5, rho=7850.0, c=0.002)
     st = cs.peak_stress(orb, scales)
@@ -102,8 +102,8 @@ def test_four_stroke_table_of_two_equal_halves_gives_the_one_revolution_orbit():
     m1 = np.sort_complex(o1.multipliers[:2] ** 2)
     assert np.max(np.abs(np.sort_complex(o2.multipliers[:2]) - m1)) < 1e-6
     # the design terms read crank orders: order 1 of the 2T orbit is the 360 deg orbit's order 1
-    from cranksynth import design as dz
-    from cranksynth.design.terms import EvalCache
+    from cranksynth.analysis import design as dz
+    from cranksynth.analysis.design.terms import EvalCache
 
     term = dz.superharmonic_amplitude(1, OMEGA)
     h = float(term.evaluate(EvalCache(cs.Design(**ROD, slider_force=twice))).values[0])
@@ -152,7 +152,7 @@ def _flat_frequencies(rod: dict, force: float) -> np.ndarray:
     """Frequencies of the flat (Lagrangian) right-hand side linearized about its static state
     under the constant force, at rest: Newton with central differences for the Jacobian, on
     the flat graph (independent of the stage blocks natural_frequencies uses)."""
-    from cranksynth.simulate import rhs_function
+    from cranksynth.core.simulate import rhs_function
 
     const = SliderForce((0.0, 120.0, 240.0, 360.0), (force,) * 4)
     d = cs.Design(**{**rod, "xi": 1e-300, "mu2": 0.0}, slider_force=const)
@@ -223,7 +223,7 @@ def test_optimum_with_a_slider_force_is_the_grids():
     neighbours give the minimizer the optimizer must reach."""
     from scipy.optimize import minimize_scalar
 
-    from cranksynth import design as dz
+    from cranksynth.analysis import design as dz
 
     th = np.radians(np.arange(0.0, 361.0, 30.0))
     table = SliderForce(tuple(np.arange(0.0, 361.0, 30.0)),

@@ -21,9 +21,9 @@ import pytest
 
 import cranksynth as cs
 from cranksynth.errors import ParameterError
-from cranksynth.models.slider import SliderForce
 from cranksynth.report import sections
 from cranksynth.report._html import Renderer, lookup
+from cranksynth.rod.slider import SliderForce
 from cranksynth.study import load_study_file, runner, serialize, study_spec
 from cranksynth.study.spec import design_of, load_rod_file, study_problem
 
@@ -116,7 +116,7 @@ def test_a_study_optimization_of_a_rod_with_a_slider_force_keeps_the_force(tmp_p
 def test_a_problem_files_rod_takes_a_slider_force_in_the_exact_and_distributed_rod_only(tmp_path, capsys):
     from cli_run import run
 
-    from cranksynth.design import DesignProblem
+    from cranksynth.analysis.design import DesignProblem
 
     body = (f"crank_angle_deg = {ANGLES}\nforce = [1, 2, 3, 4, 1]\n[variables]\nS = [0.2, 0.8]\n"
             '[objective]\ntype = "peak_amplitude"\nomega = [0.25, 0.28]\n')
@@ -137,7 +137,7 @@ def test_a_problem_files_rod_takes_a_slider_force_in_the_exact_and_distributed_r
 
 
 def test_a_problem_whose_eta_bound_buckles_the_rod_under_its_force_is_refused():
-    from cranksynth import design as dz
+    from cranksynth.analysis import design as dz
 
     force = SliderForce((0.0, 120.0, 240.0, 360.0), (0.0, 0.09, 0.0, 0.0))
     d = cs.Design(S=0.5, xi=0.03, mu2=0.02, eta=0.01, alpha2=3.06, slider_force=force)

@@ -1,4 +1,4 @@
-"""Stresses of periodic responses (cranksynth.stress) against independent computations.
+"""Stresses of periodic responses (cranksynth.rod.stress) against independent computations.
 
 * bending: the closed form E c (pi/L)^2 v_mid of a single-mode orbit; a
   finite-difference curvature of the deflection for a two-mode model whose
@@ -19,9 +19,9 @@ import pytest
 from scipy.integrate import quad
 
 import cranksynth as cs
-from cranksynth import stress
-from cranksynth.models.base import ForcedODE
-from cranksynth.simulate import rhs_function
+from cranksynth.core.model import ForcedODE
+from cranksynth.core.simulate import rhs_function
+from cranksynth.rod import stress
 
 PI = math.pi
 ROD = dict(L=0.5, r=0.005, E=210e9, I=0.020 * 0.004**3 / 12, A=0.020 * 0.004, rho=7850.0,

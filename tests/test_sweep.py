@@ -20,8 +20,7 @@ import numpy as np
 import pytest
 
 import cranksynth as cs
-from cranksynth.cli import main
-from cranksynth.sweep import (
+from cranksynth.analysis.sweep import (
     SweepOptions,
     Task,
     grid_designs,
@@ -30,6 +29,7 @@ from cranksynth.sweep import (
     sweep,
     tolerance_designs,
 )
+from cranksynth.cli import main
 
 BASE = cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="printed")
 TASK = ("steady_amplitude", {"omega": 0.5})
@@ -221,7 +221,7 @@ def test_resume_after_sigkill_recomputes_nothing_finished(tmp_path):
         c.mkdir()
     code = (f"import sys; sys.path.insert(0, {TESTS!r})\n"
             "from test_sweep import CountingTask, resume_designs\n"
-            "from cranksynth.sweep import sweep\n"
+            "from cranksynth.analysis.sweep import sweep\n"
             f"sweep(resume_designs(), CountingTask({str(calls1)!r}, 0.15), out={str(out)!r},"
             " progress=False, workers=2)\n")
     proc = subprocess.Popen([sys.executable, "-c", code], start_new_session=True,
@@ -547,7 +547,7 @@ def test_kill_9_of_a_cli_sweep_leaves_no_worker_or_resource_tracker(tmp_path):
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_ctrl_c_exits_130_with_one_line_and_a_resumable_log(tmp_path):
-    from cranksynth.sweep import SweepLog
+    from cranksynth.analysis.sweep import SweepLog
 
     out = tmp_path / "s.jsonl"
     proc = _start_cli_sweep(out)
@@ -603,8 +603,8 @@ ORBIT = ("orbit", {"omega": 1.5})       # half a millisecond a design
 @pytest.mark.slow
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_workers_are_kept_for_the_next_sweep_and_give_the_same_numbers():
-    from cranksynth.sweep import close_workers
-    from cranksynth.sweep.backends import kept_workers
+    from cranksynth.analysis.sweep import close_workers
+    from cranksynth.analysis.sweep.backends import kept_workers
 
     designs = grid_designs(BASE, {"S": np.linspace(0.0, 1.0, 24)})
     ref = sweep(designs, ORBIT, executor="serial", progress=False)
@@ -624,9 +624,9 @@ def test_workers_are_kept_for_the_next_sweep_and_give_the_same_numbers():
 @pytest.mark.slow
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_kept_workers_are_not_reused_dead_or_after_an_error_or_a_new_task():
-    from cranksynth.sweep import close_workers, register_task
-    from cranksynth.sweep.backends import kept_workers
-    from cranksynth.sweep.tasks import TASKS
+    from cranksynth.analysis.sweep import close_workers, register_task
+    from cranksynth.analysis.sweep.backends import kept_workers
+    from cranksynth.analysis.sweep.tasks import TASKS
 
     designs = grid_designs(BASE, {"S": np.linspace(0.0, 1.0, 8)})
     ref = sweep(designs, ORBIT, executor="serial", progress=False)
@@ -656,8 +656,8 @@ def test_kept_workers_are_not_reused_dead_or_after_an_error_or_a_new_task():
 KEEP_SCRIPT = """
 import sys, time
 import cranksynth as cs
-from cranksynth.sweep import sweep
-from cranksynth.sweep.backends import kept_workers
+from cranksynth.analysis.sweep import sweep
+from cranksynth.analysis.sweep.backends import kept_workers
 sweep([cs.Design(S=s, xi=0.01, mu2=0.02) for s in (0.1, 0.2, 0.3)], ("steady_amplitude", {"omega": 0.5}),
       workers=2, progress=False)
 print(*kept_workers(), flush=True)
@@ -689,8 +689,8 @@ def test_kill_9_of_a_process_holding_kept_workers_leaves_none():
 
 
 def test_default_chunk_depends_on_the_number_of_designs_only():
-    from cranksynth.sweep import default_chunk
-    from cranksynth.sweep.engine import plan_chunks
+    from cranksynth.analysis.sweep import default_chunk
+    from cranksynth.analysis.sweep.engine import plan_chunks
 
     assert [default_chunk(n) for n in (1, 63, 64, 2000, 8191, 10**4, 10**5)] == [1, 1, 1, 31, 127, 128, 128]
     # a chained task recomputes a partly recorded chunk from its start, recording the rest
@@ -700,8 +700,8 @@ def test_default_chunk_depends_on_the_number_of_designs_only():
 
 
 def test_orbit_task_values_fast_amplitude_refined_on_request():
-    from cranksynth.sweep import orbit_task
-    from cranksynth.sweep.designs import system_record
+    from cranksynth.analysis.sweep import orbit_task
+    from cranksynth.analysis.sweep.designs import system_record
 
     orb = cs.periodic_orbit(BASE, 1.5)
     fast = orbit_task(BASE, omega=1.5)
@@ -832,8 +832,8 @@ def test_workers_send_log_lines_only_for_a_sweep_that_keeps_a_log(tmp_path):
     """Without ``out`` a worker returns its chunk's records alone (encoding them as
     log lines would be work and pipe traffic nobody reads); with a log, the lines it
     encodes are the records with their designs, and the log holds them."""
-    from cranksynth.sweep.engine import Transport, run_packed
-    from cranksynth.sweep.tasks import resolve_task
+    from cranksynth.analysis.sweep.engine import Transport, run_packed
+    from cranksynth.analysis.sweep.tasks import resolve_task
 
     task = resolve_task(ORBIT)
     designs = grid_designs(BASE, {"S": [0.2, 0.4, 0.6]})

@@ -19,12 +19,12 @@ import pytest
 from oscillator import OSCILLATOR, oscillator_amplitude
 
 import cranksynth as cs
+from cranksynth.analysis.sweep import quantities as Q
+from cranksynth.analysis.sweep import read_sweep, tolerance_study
+from cranksynth.analysis.sweep.stats import wilson_interval
+from cranksynth.analysis.sweep.tolerance import physical_rod
 from cranksynth.cli import main
 from cranksynth.study import DEFAULT_STUDY
-from cranksynth.sweep import quantities as Q
-from cranksynth.sweep import read_sweep, tolerance_study
-from cranksynth.sweep.stats import wilson_interval
-from cranksynth.sweep.tolerance import physical_rod
 
 ROD = dict(DEFAULT_STUDY["rod"])
 TOLS = {"m_slider": "2g", "r": "0.02mm", "mu_c": "10%"}
@@ -342,7 +342,7 @@ def test_cli_unreachable_scheduler_exits_2_within_seconds(capsys):
 
 
 # ---------------------------------------------------------------------------
-# where the resonances are searched: the range rule of cranksynth.ranges
+# where the resonances are searched: the range rule of cranksynth.rod.ranges
 # ---------------------------------------------------------------------------
 
 COMPRESSOR = Path(ROOT) / "examples" / "compressor_rod.toml"
@@ -359,7 +359,7 @@ def test_search_windows_are_the_range_rule_around_the_systems_own_frequency(w):
     """A spring x'' + 2 zeta x' + k x = F cos(Omega t) has f1 = sqrt(k) = 0.5: the parametric
     interval is searched in 2 f1 (1 -+ 0.25), the order-k peak in f1 / k (1 -+ 0.15), each only
     when it is at most 4 times the operating speed w (closed form, written out here)."""
-    from cranksynth.sweep.tolerance import _searches
+    from cranksynth.analysis.sweep.tolerance import _searches
 
     spring = cs.models.ForcedODE("spring", n=2, rhs=_spring_rhs,
                                  parameters={"zeta": 0.05, "k": 0.25, "F": 0.1, "omega": 1.0}).at()

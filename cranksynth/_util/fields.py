@@ -18,8 +18,8 @@ import inspect
 from dataclasses import is_dataclass
 from typing import TypeVar
 
-from ..errors import ParameterError
-from .tables import suggestion
+from cranksynth._util.tables import suggestion
+from cranksynth.errors import ParameterError
 
 T = TypeVar("T", bound=type)
 

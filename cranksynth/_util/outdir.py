@@ -52,9 +52,9 @@ import warnings
 from collections.abc import Mapping
 from pathlib import Path
 
-from .._version import __version__
-from ..errors import ParameterError
-from . import interrupt
+from cranksynth._util import interrupt
+from cranksynth._version import __version__
+from cranksynth.errors import ParameterError
 
 #: Name of the marker file written into every output directory.
 MARKER = ".cranksynth-output.json"

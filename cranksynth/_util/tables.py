@@ -13,7 +13,7 @@ import difflib
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
-from ..errors import ParameterError, check_finite, check_int
+from cranksynth.errors import ParameterError, check_finite, check_int
 
 
 def dotted(where: str, key: str) -> str:

@@ -9,7 +9,7 @@ import stat
 import tomllib
 from collections.abc import Iterator
 
-from ..errors import ParameterError
+from cranksynth.errors import ParameterError
 
 #: The largest input file read [bytes]: a study, rod or problem file is a few hundred
 #: bytes; a cap checked before reading keeps /dev/zero or a huge sparse file from

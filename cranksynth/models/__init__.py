@@ -10,9 +10,9 @@
 See docs/architecture.md for the contract and a worked example.
 """
 
-from .base import MAX_STATES, Configured, ForcedODE, Model, check_system
-from .continuum import DistributedRodModel, distributed_rod
-from .rod import RodModel, rod
+from cranksynth.core.model import MAX_STATES, Configured, ForcedODE, Model, check_system
+from cranksynth.rod.distributed_model import DistributedRodModel, distributed_rod
+from cranksynth.rod.reduced_model import RodModel, rod
 
 __all__ = ["MAX_STATES", "Configured", "DistributedRodModel", "ForcedODE", "Model", "RodModel",
            "check_system", "distributed_rod", "rod"]

@@ -22,7 +22,7 @@ their parents).  See :mod:`cranksynth._util.outdir`.
 Public functions: :func:`study_report` (run a study and write its report),
 :func:`write_report` (write a computed :class:`~cranksynth.study.StudyResult`),
 :func:`optimization_report` (the report of an
-:class:`~cranksynth.design.OptimizationResult`, used by its ``report``
+:class:`~cranksynth.analysis.design.OptimizationResult`, used by its ``report``
 method), :func:`render_study`, :func:`write_directory`.
 
 Examples
@@ -40,10 +40,10 @@ import os
 import time
 from pathlib import Path
 
-from .._util import outdir
-from ..study import StudyResult, optimization_data, plain, run_study
-from . import sections
-from ._html import Renderer, esc, page, table
+from cranksynth._util import outdir
+from cranksynth.report import sections
+from cranksynth.report._html import Renderer, esc, page, table
+from cranksynth.study import StudyResult, optimization_data, plain, run_study
 
 __all__ = ["optimization_report", "register_section", "render_optimization", "render_study", "sections",
            "study_report", "write_directory", "write_report"]
@@ -106,7 +106,7 @@ def render_study(data: dict, figs: dict[str, bytes]) -> str:
 
 
 def _make_figures(data: dict, objects: dict, table_: dict) -> dict[str, bytes]:
-    from ._figures import png_bytes
+    from cranksynth.report._figures import png_bytes
 
     out = {}
     for name, fn in table_.items():
@@ -138,7 +138,7 @@ def write_report(result: StudyResult, out: str | os.PathLike, force: bool = Fals
     ParameterError
         ``out`` is refused (checked before the figures are drawn).
     """
-    from ._figures import STUDY_FIGURES
+    from cranksynth.report._figures import STUDY_FIGURES
 
     outdir.check_output_dir(out, force=force)
     t0 = time.perf_counter()
@@ -205,7 +205,7 @@ def render_optimization(data: dict, figs: dict[str, bytes]) -> str:
 
 
 def optimization_report(result, directory: str | os.PathLike, force: bool = False) -> Path:
-    """Write the report of an :class:`~cranksynth.design.OptimizationResult`.
+    """Write the report of an :class:`~cranksynth.analysis.design.OptimizationResult`.
 
     Writes ``index.html``, ``data.json`` (the result's numbers, and its full
     ``as_dict()`` under ``result``) and the figures (history; certificate if
@@ -229,8 +229,8 @@ def optimization_report(result, directory: str | os.PathLike, force: bool = Fals
     ParameterError
         ``directory`` is refused (checked before anything is drawn).
     """
-    from .._util.provenance import provenance
-    from ._figures import fig_certificate, fig_optimization
+    from cranksynth._util.provenance import provenance
+    from cranksynth.report._figures import fig_certificate, fig_optimization
 
     outdir.check_output_dir(directory, force=force)
     opt = optimization_data(result)

@@ -14,7 +14,15 @@ import math
 
 import numpy as np
 
-from ..plotting import design_label, plot_branch, plot_campbell, plot_orbit, plot_tongue, plt, rpm_axis
+from cranksynth.plotting import (
+    design_label,
+    plot_branch,
+    plot_campbell,
+    plot_orbit,
+    plot_tongue,
+    plt,
+    rpm_axis,
+)
 
 DPI = 110
 KIND_COLOR = {"LP": "tab:red", "PD": "tab:purple", "NS": "tab:green", "BP": "tab:gray"}

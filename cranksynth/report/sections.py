@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from ._html import Renderer, esc, figure, table
+from cranksynth.report._html import Renderer, esc, figure, table
 
 # ---------------------------------------------------------------------------
 # small pieces

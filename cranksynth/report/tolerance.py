@@ -3,7 +3,7 @@
 :func:`tolerance_report` writes a directory (``index.html``, ``data.json``,
 ``fig_*.png``), whole or not at all (:func:`cranksynth._util.outdir.write_directory`).
 Every number on the page is read from ``data.json`` (the study's
-:meth:`~cranksynth.sweep.ToleranceStudy.as_dict`, NaN written as null), in SI
+:meth:`~cranksynth.analysis.sweep.ToleranceStudy.as_dict`, NaN written as null), in SI
 units for a physical rod.  :func:`tolerance_section` is the page's body, for
 embedding the study in another report.
 """
@@ -20,9 +20,9 @@ from typing import Any
 
 import numpy as np
 
-from .. import plotting  # noqa: F401  (selects the Agg backend before pyplot is imported)
-from .._util import outdir
-from ._html import Renderer, esc, figure, page, table
+from cranksynth import plotting  # noqa: F401  (selects the Agg backend before pyplot is imported)
+from cranksynth._util import outdir
+from cranksynth.report._html import Renderer, esc, figure, page, table
 
 plt = getattr(plotting, "plt", None) or importlib.import_module("matplotlib.pyplot")
 
@@ -194,7 +194,7 @@ def tolerance_section(data: dict, figs: dict[str, bytes]) -> str:
     searches = _search_items(r, data, si)
     if searches:
         out.append("<p>Where the resonances are searched (the windows of the report's speed rule, "
-                   "cranksynth.ranges: each resonance at its multiple of the rod's first natural frequency "
+                   "cranksynth.rod.ranges: each resonance at its multiple of the rod's first natural frequency "
                    "at rest, with its margin; one more than " + r.num("resonance_factor", "g")
                    + " times the operating speed is not searched):</p><ul>" + "".join(searches) + "</ul>")
     if si:
@@ -289,7 +289,7 @@ def render_tolerance(data: dict, figs: dict[str, bytes]) -> str:
 
 
 def tolerance_report(study, out: str | os.PathLike, force: bool = False) -> Path:
-    """Write the report page of a :class:`~cranksynth.sweep.ToleranceStudy` into ``out``.
+    """Write the report page of a :class:`~cranksynth.analysis.sweep.ToleranceStudy` into ``out``.
 
     Parameters
     ----------

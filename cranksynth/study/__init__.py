@@ -18,8 +18,8 @@ Examples
 'LP'
 """
 
-from .runner import SECTIONS, StudyResult, StudyRun, run_study
-from .serialize import (
+from cranksynth.study.runner import SECTIONS, StudyResult, StudyRun, run_study
+from cranksynth.study.serialize import (
     Units,
     branch_data,
     certificate_data,
@@ -30,7 +30,7 @@ from .serialize import (
     point_data,
     tongue_data,
 )
-from .spec import (
+from cranksynth.study.spec import (
     DEFAULT_STUDY,
     QUICK_OVERRIDES,
     REPORT_KEYS,

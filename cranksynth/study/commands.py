@@ -13,12 +13,12 @@ import warnings
 
 import numpy as np
 
-from ..errors import ConvergenceError, ParameterError, check_finite, check_int, check_omega
-from ..models.base import domain_text
-from ..stress import VALIDITY
-from . import serialize as ser
-from . import verdict as vd
-from .spec import tongue_bounds
+from cranksynth.core.model import domain_text
+from cranksynth.errors import ConvergenceError, ParameterError, check_finite, check_int, check_omega
+from cranksynth.rod.stress import VALIDITY
+from cranksynth.study import serialize as ser
+from cranksynth.study import verdict as vd
+from cranksynth.study.spec import tongue_bounds
 
 #: The relative multiplier error beyond which the orbit command warns about its mesh.
 #: The default mesh reaches 1e-11 relative or better on the rod's domain (xi = 0.5,
@@ -35,7 +35,7 @@ def orbit_result(design, scales, omega: float, k: int | None = None) -> tuple[ob
         The dict holds ``orbit.as_dict()``, the dense samples t, v, vdot,
         ``period_one_repeated`` (a period-k solve that converged to the
         period-1 orbit), ``mesh_error`` (the Richardson estimate of the
-        multipliers' error, :func:`~cranksynth.collocation.mesh_error_estimate`)
+        multipliers' error, :func:`~cranksynth.core.collocation.mesh_error_estimate`)
         and, for an SI rod, ``rpm`` and ``amplitude_mm``.
 
     Warns
@@ -44,7 +44,7 @@ def orbit_result(design, scales, omega: float, k: int | None = None) -> tuple[ob
         The multipliers' estimated error exceeds :data:`ORBIT_MESH_RTOL` of
         the largest one (or of 1).
     """
-    from ..collocation import MeshWarning, mesh_error_estimate, periodic_orbit
+    from cranksynth.core.collocation import MeshWarning, mesh_error_estimate, periodic_orbit
 
     if k is not None:
         check_int("--k", k, 1)
@@ -66,7 +66,7 @@ def orbit_result(design, scales, omega: float, k: int | None = None) -> tuple[ob
         data["amplitude_mm"] = units.mm(orb.amplitude)
         data["harmonics_mm"] = [units.mm(a) for a in orb.harmonics(6)[0]]
         if scales.has_section:
-            from ..stress import peak_stress
+            from cranksynth.rod.stress import peak_stress
 
             data["stress"] = ser.stress_data(peak_stress(orb, scales))
     data["validity"] = VALIDITY
@@ -82,7 +82,7 @@ def response_result(design, scales, lo: float, hi: float, pd_branches: bool = Fa
     -------
     (Branch, list of (SpecialPoint, Branch), dict)
     """
-    from ..continuation import ContinuationOptions, frequency_response, period_doubled_branches
+    from cranksynth.core.continuation import ContinuationOptions, frequency_response, period_doubled_branches
 
     check_int("--pd-max-steps", pd_max_steps, 1)
     br = frequency_response(design, omega=(lo, hi), progress=progress)
@@ -113,7 +113,7 @@ def response_result(design, scales, lo: float, hi: float, pd_branches: bool = Fa
 def no_tongue_reason(iv) -> str:
     """Why there is no PD point to continue, from the interval's status (the response at
     ``near`` is stable only where the status says so)."""
-    from ..continuation import IntervalStatus
+    from cranksynth.core.continuation import IntervalStatus
 
     if iv is None:
         return "the instability interval was not computed: no period doubling to continue"
@@ -134,7 +134,7 @@ def end_checks(design, omegas, units: ser.Units) -> list[dict]:
     range), as :func:`~cranksynth.study.verdict.end_check` records: a branch can reach an
     end of its range on another orbit (inside a fold region), and the bands and the peak
     there are checked against these."""
-    from ..collocation import periodic_orbit
+    from cranksynth.core.collocation import periodic_orbit
 
     out = []
     for w in omegas:
@@ -189,7 +189,7 @@ def check_tongue_args(design, parameter: str, value_range, near: float, omega,
     Without ``value_range`` the parameter's bounds are
     :func:`~cranksynth.study.spec.tongue_bounds`' (0 .. 3 x its value; xi at most
     0.99, the others at least 1) clipped to the parameter's domain
-    (:func:`~cranksynth.continuation.domain_bounds`: eta's (0, 0.2]).
+    (:func:`~cranksynth.core.continuation.domain_bounds`: eta's (0, 0.2]).
 
     Raises
     ------
@@ -198,8 +198,8 @@ def check_tongue_args(design, parameter: str, value_range, near: float, omega,
         inside the parameter's domain (HI < 1 for xi, <= 0.2 for eta), ``--near`` not a
         speed inside the Omega range, ``--max-steps`` not 1..200000.
     """
-    from ..continuation import domain_bounds
-    from ..continuation.options import MAX_STEPS
+    from cranksynth.core.continuation import domain_bounds
+    from cranksynth.core.continuation.options import MAX_STEPS
 
     params = design.model.design_parameters
     if parameter not in params:
@@ -256,7 +256,7 @@ def tongue_result(design, scales, parameter: str = "xi", value_range=None, near:
     ConvergenceError
         No period doubling near ``near`` (nothing to continue).
     """
-    from ..continuation import TongueOptions, instability_width, special_point_curve
+    from cranksynth.core.continuation import TongueOptions, instability_width, special_point_curve
 
     bounds, om, near = check_tongue_args(design, parameter, value_range, near, omega, max_steps)
     options = TongueOptions() if max_steps is None else TongueOptions(max_steps=max_steps)
@@ -301,7 +301,7 @@ def modal_result(design, scales, omega_range: tuple[float, float], orders=CAMPBE
         one more than the design's (up to 12), so that a crossing with a mode
         the design's model leaves out is seen and named.
     convergence : tuple of int, optional
-        Numbers of modes for :func:`~cranksynth.modal.modal_convergence` (None: not
+        Numbers of modes for :func:`~cranksynth.rod.modal.modal_convergence` (None: not
         computed): the Galerkin rod with N modes, 1..12, or for the distributed rod
         its own model discretized for N modes, 1..8 (a frequency response per N:
         seconds a point, so a narrow band).
@@ -315,8 +315,8 @@ def modal_result(design, scales, omega_range: tuple[float, float], orders=CAMPBE
         crossing with its rpm and whether the design's model includes the
         mode (``modelled``), and the convergence rows.
     """
-    from ..modal import campbell, max_modes, modal_convergence, natural_frequencies, with_modes
-    from ..models import continuum
+    from cranksynth.rod import distributed_model as continuum
+    from cranksynth.rod.modal import campbell, max_modes, modal_convergence, natural_frequencies, with_modes
 
     lo, hi = (check_omega(w, "omega") for w in omega_range)
     if not lo < hi:

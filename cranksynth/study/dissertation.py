@@ -6,7 +6,7 @@ about 2 % in speed (docs/exact.md).  :func:`dissertation_check` puts numbers on 
 a study's own rod: the printed form with the rod's S, xi, mu2, mu3 and mu4
 (:func:`printed_form`) against the rod the study analyses, at the operating speed (max |v|,
 and in mm and MPa for an SI rod), at each special point of the two responses over the
-study's range (paired by :func:`cranksynth.modal.pair_points`) and at the ends of the
+study's range (paired by :func:`cranksynth.rod.modal.pair_points`) and at the ends of the
 principal parametric instability interval, with the differences in per cent (and rpm).
 
 The work is bounded: the study's own response, orbit and interval of the rod are reused;
@@ -19,10 +19,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import ConvergenceError
-from ..modal import pair_points
-from ..params import DESIGN_FIELDS, Design, Scales
-from . import serialize as ser
+from cranksynth.errors import ConvergenceError
+from cranksynth.rod.modal import pair_points
+from cranksynth.rod.params import DESIGN_FIELDS, Design, Scales
+from cranksynth.study import serialize as ser
 
 #: The variant the section compares against: eq. (4.21) as printed.
 PRINTED = "printed"
@@ -82,7 +82,7 @@ def _stress(orb, scales: Scales | None, validity: float) -> dict | None:
     """Peak bending and combined stress [MPa] of an orbit (None without scales; the combined
     one None for a model without an axial force, whose "combined" stress would be the
     bending stress alone)."""
-    from ..stress import peak_stress
+    from cranksynth.rod.stress import peak_stress
 
     if scales is None:
         return None
@@ -223,8 +223,8 @@ def dissertation_check(design: Design, scales: Scales | None, units: ser.Units, 
     >>> round(data["special_points"][0]["printed"]["omega"], 6)     # Table 6.1 case 5
     1.829737
     """
-    from ..collocation import periodic_orbit
-    from ..continuation import frequency_response, instability_width
+    from cranksynth.core.collocation import periodic_orbit
+    from cranksynth.core.continuation import frequency_response, instability_width
 
     rod_name = MODEL_NAMES.get(design.variant, design.variant)
     if design.variant == PRINTED:

@@ -1,10 +1,10 @@
-"""The speed range of a study centred on its operating speed: :mod:`cranksynth.ranges`.
+"""The speed range of a study centred on its operating speed: :mod:`cranksynth.rod.ranges`.
 
 The rule lives in the lowest layers (the tolerance study below ``study`` uses it too);
 ``cranksynth.study.ranges`` names the same objects.
 """
 
-from ..ranges import (
+from cranksynth.rod.ranges import (
     HARMONICS_TOP,
     NEIGHBOURHOOD,
     RESONANCE_FACTOR,

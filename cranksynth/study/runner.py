@@ -49,16 +49,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._util.provenance import provenance
-from ..errors import ConvergenceError, ParameterError
-from ..modal import max_modes, with_modes
-from ..params import DEFAULT_MODES, DISTRIBUTED, Design, Scales, distributed_section
-from ..stress import VALIDITY, StressResult, static_buckling_load
-from . import dissertation, slender
-from . import serialize as ser
-from . import verdict as vd
-from .ranges import RESONANCES, StudyRange, harmonics_range, study_range
-from .spec import (
+from cranksynth._util.provenance import provenance
+from cranksynth.errors import ConvergenceError, ParameterError
+from cranksynth.rod.modal import max_modes, with_modes
+from cranksynth.rod.params import DEFAULT_MODES, DISTRIBUTED, Design, Scales, distributed_section
+from cranksynth.rod.stress import VALIDITY, StressResult, static_buckling_load
+from cranksynth.study import dissertation, slender
+from cranksynth.study import serialize as ser
+from cranksynth.study import verdict as vd
+from cranksynth.study.ranges import RESONANCES, StudyRange, harmonics_range, study_range
+from cranksynth.study.spec import (
     DEFAULT_STUDY,
     QUICK_OVERRIDES,
     describe_design,
@@ -212,7 +212,7 @@ def centred_spec(spec: dict, design: Design, scales: Scales | None, quick: bool)
     ParameterError
         A ``harmonics.omega`` the file gives that misses the derived response range.
     """
-    from ..modal import natural_frequencies
+    from cranksynth.rod.modal import natural_frequencies
 
     rng = study_range(given_operating(spec, scales),
                       float(natural_frequencies(design, omega=0.0, kind="transverse")[0]))
@@ -239,7 +239,7 @@ def centred_spec(spec: dict, design: Design, scales: Scales | None, quick: bool)
 def range_data(run: StudyRun) -> dict:
     """The studied range, why it is that range, and each resonance of ``ranges.RESONANCES``
     with its speed and whether the range covers it (in rpm for an SI rod)."""
-    from . import ranges
+    from cranksynth.study import ranges
 
     w, u, c = operating_omega(run), run.units, run.centre
     if c is not None:
@@ -269,7 +269,7 @@ def response_options(run: StudyRun):
     """The frequency response's continuation options: the defaults, with the step limit of a
     centred study set so that the branch has about :data:`CENTRED_RESPONSE_STEPS` points or
     more over the range."""
-    from ..continuation import ContinuationOptions
+    from cranksynth.core.continuation import ContinuationOptions
 
     if run.centre is None:
         return None
@@ -419,7 +419,7 @@ def section_design(run: StudyRun) -> None:
 
 def section_response(run: StudyRun) -> None:
     """The frequency response over the range (required: a failure stops the study)."""
-    from ..continuation import frequency_response
+    from cranksynth.core.continuation import frequency_response
 
     lo, hi, units = run.lo, run.hi, run.units
 
@@ -437,7 +437,7 @@ def section_response(run: StudyRun) -> None:
     # the orbit found from rest at each end of the range (as `cranksynth orbit` finds it): a
     # branch can reach an end on another orbit (inside a fold region), and a band or the
     # peak there describes that orbit, not the response the rod starts on
-    from .commands import end_checks
+    from cranksynth.study.commands import end_checks
 
     checks = end_checks(run.design, (lo, hi), units)
     d["end_checks"] = checks
@@ -464,7 +464,7 @@ def _flag_amplitudes(run: StudyRun, d: dict) -> None:
         p["beyond_validity"] = bool(p["amplitude"] is not None and p["amplitude"] > run.validity)
         sp = br_points.get(p["label"])
         if stress_available(run) and sp is not None and sp.orbit is not None:
-            from ..stress import peak_stress
+            from cranksynth.rod.stress import peak_stress
 
             p["bending_mpa"] = ser.finite(peak_stress(sp.orbit, run.scales).bending / 1e6)
     d["peak"]["beyond_validity"] = bool(d["peak"]["amplitude"] > run.validity)
@@ -496,7 +496,7 @@ def stress_available(run: StudyRun) -> bool:
 def section_pd_branches(run: StudyRun) -> None:
     """The period-2 branches born at the period doublings (a distributed rod's over the window
     around its located PDs, :func:`distributed_pd_window`, with a bounded step count)."""
-    from ..continuation import ContinuationOptions, period_doubled_branches
+    from cranksynth.core.continuation import ContinuationOptions, period_doubled_branches
 
     br = run.objects["branch"]
     steps = int(run.spec["response"].get("pd_max_steps", 2000))
@@ -585,7 +585,7 @@ def no_operating_note(run: StudyRun, w: float) -> str:
 
 def section_operating(run: StudyRun) -> None:
     """The periodic response at the operating speed."""
-    from ..collocation import periodic_orbit
+    from cranksynth.core.collocation import periodic_orbit
 
     w = operating_omega(run)
     given = given_operating(run.spec, run.scales) is not None
@@ -604,7 +604,7 @@ def section_operating(run: StudyRun) -> None:
             f"{orb.amplitude:.3g} > {run.validity:g}" + (f"; the response exceeds it from {onset} up" if onset
                                                        else ""))
     if stress_available(run):
-        from ..stress import peak_stress
+        from cranksynth.rod.stress import peak_stress
 
         st = peak_stress(orb, run.scales, validity=run.validity)
         run.objects["operating_stress"] = st
@@ -639,7 +639,7 @@ def gas_load_data(design: Design, scales: Scales, st: StressResult) -> dict:
 
 def section_instability(run: StudyRun) -> None:
     """The principal parametric instability interval around ``near``."""
-    from ..continuation import instability_width
+    from cranksynth.core.continuation import instability_width
 
     iv = instability_width(run.design, near=run.near)
     run.objects["instability"] = iv
@@ -649,13 +649,13 @@ def section_instability(run: StudyRun) -> None:
 def section_tongue(run: StudyRun) -> None:
     """The PD curve in (Omega, parameter) through the interval's first PD (a distributed rod's
     over :func:`distributed_tongue_bounds` with a bounded step count)."""
-    from ..continuation import TongueOptions, special_point_curve
+    from cranksynth.core.continuation import TongueOptions, special_point_curve
 
     iv = run.objects.get("instability")
     t_cfg = run.spec["tongue"]
     par = t_cfg.get("parameter", "xi")
     if iv is None or (iv.pd1 or iv.pd2) is None:
-        from .commands import no_tongue_reason
+        from cranksynth.study.commands import no_tongue_reason
 
         run.data["tongue"] = {"parameter": par, "available": False, "note": no_tongue_reason(iv)}
         return
@@ -701,7 +701,7 @@ def distributed_tongue_bounds(design: Design, parameter: str, iv, bounds=None, o
     :data:`DISTRIBUTED_TONGUE_FACTOR` times its value (inside its domain), Omega over the
     located PDs of ``iv`` widened by :data:`DISTRIBUTED_PD_WINDOW` of the interval's
     width on each side; given ``bounds`` / ``omega`` are kept."""
-    from ..continuation import domain_bounds
+    from cranksynth.core.continuation import domain_bounds
 
     if not bounds:
         v = float(getattr(design, parameter))
@@ -716,7 +716,7 @@ def distributed_tongue_bounds(design: Design, parameter: str, iv, bounds=None, o
 
 def section_superharmonic(run: StudyRun) -> None:
     """The k-th harmonic at Omega = 1/k against the mass ratio S."""
-    from ..collocation import periodic_orbit
+    from cranksynth.core.collocation import periodic_orbit
 
     s_lo, s_hi, n = run.spec["superharmonic"]["S"]
     asked = int(n)
@@ -791,7 +791,7 @@ def crank_orders(orb, kmax: int) -> np.ndarray:
 
 def section_harmonics(run: StudyRun) -> None:
     """The harmonic content along a warm-started run-up, and the superharmonic peaks."""
-    from ..collocation import periodic_orbit
+    from cranksynth.core.collocation import periodic_orbit
 
     h_cfg = run.spec["harmonics"]
     kmax = int(h_cfg["kmax"])
@@ -827,7 +827,7 @@ def section_harmonics(run: StudyRun) -> None:
 def section_modal(run: StudyRun) -> None:
     """Natural frequencies, the Campbell diagram over the range and the modal convergence
     (the study's modes against one more), with the crossings of modes the model leaves out."""
-    from .commands import modal_result
+    from cranksynth.study.commands import modal_result
 
     m_cfg = run.spec["modal"]
     n = int(run.design.modes)
@@ -892,8 +892,8 @@ MODAL_CHANGE_CAUTION = 0.05
 
 def _operating_check(run: StudyRun, w: float, modes: int) -> dict:
     """The response at the operating speed with ``modes`` modes beside the study's (the exact
-    rod's own, the Galerkin rod's for the dissertation's forms: :func:`~cranksynth.modal.with_modes`)."""
-    from ..collocation import periodic_orbit
+    rod's own, the Galerkin rod's for the dissertation's forms: :func:`~cranksynth.rod.modal.with_modes`)."""
+    from cranksynth.core.collocation import periodic_orbit
 
     base = run.objects.get("operating_orbit") or periodic_orbit(run.design, w)
     more = periodic_orbit(with_modes(run.design, modes), w)
@@ -912,7 +912,7 @@ def _operating_check(run: StudyRun, w: float, modes: int) -> dict:
 def section_mms(run: StudyRun) -> None:
     """The multiple-scales predictions of chapter 4 beside the numerics (the single-mode
     equation only: another model gets a note saying so)."""
-    from .. import mms
+    from cranksynth.rod import mms
 
     design = run.design
     d = {"available": False, "note": "", "special_points": [], "comparison": [], "curves": [],
@@ -946,7 +946,7 @@ DISTRIBUTED_SCP_ITERATIONS = 12
 
 
 def _optimize(run: StudyRun):
-    from ..design import SCPOptions, optimize
+    from cranksynth.analysis.design import SCPOptions, optimize
 
     # a design-problem report's method is the optimizer's default; a study's is its table's
     method = None if run.subject == "optimum" else (run.spec.get("optimization") or {}).get("method")
@@ -959,7 +959,7 @@ def _optimize(run: StudyRun):
     run.objects["optimization"] = res
     d = ser.optimization_data(res, run.units, operating_omega(run))
     if run.problem.base.distributed:
-        from ..design.terms import FloquetMargin
+        from cranksynth.analysis.design.terms import FloquetMargin
 
         banded = any(isinstance(c, FloquetMargin) for c in run.problem.constraints)
         d["bounded"] = {"max_iter": DISTRIBUTED_SCP_ITERATIONS, "states": int(run.problem.base.model.n),
@@ -984,7 +984,7 @@ def _optimize(run: StudyRun):
 
 def section_optimization(run: StudyRun) -> None:
     """One design optimization with its stability certificate, and the response after it."""
-    from ..continuation import frequency_response
+    from cranksynth.core.continuation import frequency_response
 
     res = _optimize(run)
     after = None
@@ -1007,8 +1007,8 @@ def section_optimum(run: StudyRun) -> None:
 def section_comparison(run: StudyRun) -> None:
     """The start design beside the optimum over the same speed band: response, special
     points, the response and stresses at the operating speed."""
-    from ..collocation import periodic_orbit
-    from ..continuation import frequency_response
+    from cranksynth.core.collocation import periodic_orbit
+    from cranksynth.core.continuation import frequency_response
 
     w = operating_omega(run)
     sides = {}
@@ -1027,7 +1027,7 @@ def section_comparison(run: StudyRun) -> None:
                 "unstable_intervals": vd.unstable_bands(br, run.units),
                 "operating": ser.orbit_data(orb, run.units, 3)}
         if run.scales is not None and run.scales.has_section:
-            from ..stress import peak_stress
+            from cranksynth.rod.stress import peak_stress
 
             side["operating"]["stress"] = ser.stress_data(peak_stress(orb, run.scales, validity=run.validity))
         sides[name] = side
@@ -1094,8 +1094,8 @@ def start_kernels(run: StudyRun, names) -> None:
     parameter derivatives of the study's model when it optimizes.  Only the
     start: every kernel is still built (or waited for) by the code that uses it.
     """
-    from ..collocation import start_kernels as start_orbits
-    from ..sensitivity import start_kernels as start_derivatives
+    from cranksynth.core.collocation import start_kernels as start_orbits
+    from cranksynth.core.sensitivity import start_kernels as start_derivatives
 
     design = run.design
     # parameter derivatives (the interval second derivatives) are the optimization's
@@ -1178,9 +1178,9 @@ def study_model(spec: dict, design: Design, scales: Scales | None) -> tuple[Desi
     """The design a study analyses and the record of its model (``summary``: what the page says).
 
     The exact rod without a mode count in the study keeps the Design's default N
-    (:data:`~cranksynth.params.DEFAULT_MODES`, converged over Omega 0.3..3 at Table 6.1's case 5,
+    (:data:`~cranksynth.rod.params.DEFAULT_MODES`, converged over Omega 0.3..3 at Table 6.1's case 5,
     docs/exact.md section 3) unless N + 1 and N + 2 modes change the response at the operating
-    speed (the middle of the range if none is given): then :func:`cranksynth.modal.mode_count`
+    speed (the middle of the range if none is given): then :func:`cranksynth.rod.modal.mode_count`
     raises it (three orbits, a tenth of a second).  Choosing N over the whole response range
     costs about 9 s of CPU (five frequency responses and their comparisons), as much as the
     budget of the whole report, so the page states where N was checked and that
@@ -1188,7 +1188,7 @@ def study_model(spec: dict, design: Design, scales: Scales | None) -> tuple[Desi
     """
     if design.variant != "exact" or spec.get("modes") is not None or "modes" in (spec.get("design") or {}):
         return design, {"model": design.variant, "modes": design.modes, "summary": design.model_name}
-    from ..modal import mode_count
+    from cranksynth.rod.modal import mode_count
 
     w = given_operating(spec, scales)
     lo, hi = (float(v) for v in spec["response"]["omega"]) if spec["response"]["omega"] is not None \
@@ -1252,7 +1252,7 @@ def run_study(spec: dict | None = None, quick: bool = False, progress: bool = Tr
     if problem is None:
         problem = study_problem(spec, design)
     else:
-        from ..design import DesignProblem
+        from cranksynth.analysis.design import DesignProblem
 
         if not isinstance(problem, DesignProblem):
             raise ParameterError("problem", problem, "a DesignProblem or None")
@@ -1282,8 +1282,8 @@ def run_study(spec: dict | None = None, quick: bool = False, progress: bool = Tr
     if "optimization" not in data:
         data["optimization"] = None
     timings["total"] = time.perf_counter() - t_start
-    from ..collocation import CollocationOptions
-    from ..continuation import ContinuationOptions
+    from cranksynth.core.collocation import CollocationOptions
+    from cranksynth.core.continuation import ContinuationOptions
 
     data["provenance"] = provenance(
         source=source, options={"collocation": CollocationOptions(), "continuation": ContinuationOptions()},

@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from ..params import DESIGN_FIELDS, Scales
+from cranksynth.rod.params import DESIGN_FIELDS, Scales
 
 
 def finite(x) -> float | None:
@@ -228,7 +228,7 @@ def optimization_data(res, units: Units | None = None, operating_omega: float | 
     """An OptimizationResult: variables (start, optimum, at a bound), every constraint
     sample in the user's terms, the history, each distinct local minimum of a global
     search, the certificate, and (with SI units) the optimum as hardware."""
-    from ..design.optimize import sample_name
+    from cranksynth.analysis.design.optimize import sample_name
 
     units = units or Units(None)
     prob = res.problem
@@ -299,7 +299,7 @@ def period_one_repeated(orb, rtol: float = 1e-7) -> bool:
 def compare_points(numeric: list, predicted: list, units: Units) -> list:
     """Pair each numerical LP/PD with the nearest unused predicted (MMS) point of its kind
     inside that point's validity window (``window``: (lo, hi) in Omega, the neighbourhood
-    of its resonance, :func:`cranksynth.mms.predicted_windows`; a point without one pairs
+    of its resonance, :func:`cranksynth.rod.mms.predicted_windows`; a point without one pairs
     anywhere).  A predicted point outside its own window is listed unpaired with ``valid``
     False; one at Omega <= 0 is not listed (it is no speed)."""
 

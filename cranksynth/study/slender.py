@@ -37,9 +37,9 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
-from ..modal import pair_points
-from ..params import DESIGN_FIELDS, Design, Scales, distributed_section
-from . import serialize as ser
+from cranksynth.rod.modal import pair_points
+from cranksynth.rod.params import DESIGN_FIELDS, Design, Scales, distributed_section
+from cranksynth.study import serialize as ser
 
 #: The criterion: the simple model is enough when the response at the operating speed
 #: changes by at most ``amplitude`` (relative, with the same stability), the first
@@ -66,7 +66,7 @@ def axial_frequency(S: float, eta: float) -> float:
 def _bearing(design: Design) -> dict:
     """The first mode's damping in the distributed rod, mu2 + 4 mu3/pi^2, against the single-mode
     equations' mu2 (where the bearing friction enters only through O(xi) terms)."""
-    from ..mms.distributed import modal_damping
+    from cranksynth.rod.mms.distributed import modal_damping
 
     extra = 4.0 * design.mu3 / math.pi**2
     share = extra / design.mu2 if design.mu2 > 0 else (math.inf if extra > 0 else 0.0)
@@ -110,7 +110,7 @@ def slenderness_check(design: Design, scales: Scales, rod: dict) -> dict:
     section (k' = 0.85) are assumed unless the rod gives G, nu or shear_coefficient
     (which it may only with the distributed model), and the text says so.
     """
-    from ..mms.distributed import timoshenko_frequency
+    from cranksynth.rod.mms.distributed import timoshenko_frequency
 
     sec = distributed_section(rod["E"], rod["I"], rod["rho"])
     eta = math.sqrt(rod["I"] / rod["A"]) / rod["L"]
@@ -181,9 +181,9 @@ def distributed_check(design: Design, scales: Scales | None, units: ser.Units, o
         ``special_points`` (Omega of each point per model, relative change), ``bearing``,
         ``enough``, ``reasons``.
     """
-    from ..collocation import periodic_orbit
-    from ..continuation import frequency_response
-    from ..modal import natural_frequencies
+    from cranksynth.core.collocation import periodic_orbit
+    from cranksynth.core.continuation import frequency_response
+    from cranksynth.rod.modal import natural_frequencies
 
     hz = None if scales is None else scales.omega_1t / (2.0 * math.pi)
     freqs = []

@@ -13,12 +13,10 @@ from __future__ import annotations
 import copy
 import warnings
 
-from .._util import tables as t
-from .._util.toml import load_toml, naming_file
-from ..errors import ParameterError
-from ..models.rod import MAX_MODES
-from ..models.slider import SliderForce
-from ..params import (
+from cranksynth._util import tables as t
+from cranksynth._util.toml import load_toml, naming_file
+from cranksynth.errors import ParameterError
+from cranksynth.rod.params import (
     ALL_VARIANTS,
     DEFAULT_VARIANT,
     DESIGN_FIELDS,
@@ -32,7 +30,9 @@ from ..params import (
     Design,
     Scales,
 )
-from .ranges import harmonics_range
+from cranksynth.rod.reduced_model import MAX_MODES
+from cranksynth.rod.slider import SliderForce
+from cranksynth.study.ranges import harmonics_range
 
 #: The default study.  A 0.5 m steel connecting rod of 20 mm x 4 mm section
 #: bending about its weak axis, a 5 mm crank radius and a 157 g slider: in
@@ -133,7 +133,7 @@ def merge(base: dict, over: dict, whole: tuple = WHOLE_TABLES) -> dict:
 def check_rod(rod: object, where: str = "rod") -> dict:
     """An SI rod table: known keys (with a did-you-mean), every required key (all missing
     ones named at once), numbers only; a ``slider_force`` sub-table checked by
-    :meth:`~cranksynth.models.slider.SliderForce.from_table` (:func:`rod_force`).  Names are
+    :meth:`~cranksynth.rod.slider.SliderForce.from_table` (:func:`rod_force`).  Names are
     dotted under ``where``."""
     rod = t.table(rod, where or "rod", "a table of SI quantities (" + ", ".join(PHYSICAL_FIELDS) + ")")
     t.check_keys(rod, (*ROD_KEYS, "slider_force"), where, f"a key of a rod ({', '.join(ROD_KEYS)})"
@@ -311,7 +311,7 @@ def _check_optimization(o: object, at) -> None:
     t.require(o, ("variables", "objective"), at("optimization"), f"an [{at('optimization')}] table "
               "with variables and objective (it replaces the default problem as a whole)")
     if "method" in o:
-        from ..design import METHODS
+        from cranksynth.analysis.design import METHODS
 
         t.string(o["method"], at("optimization.method"), METHODS)
 
@@ -539,7 +539,7 @@ def study_problem(spec: dict, design: Design):
     o_cfg = spec.get("optimization")
     if not o_cfg:
         return None
-    from ..design import DesignProblem
+    from cranksynth.analysis.design import DesignProblem
 
     o_cfg = dict(o_cfg)
     o_cfg.pop("method", None)
@@ -599,7 +599,7 @@ def describe_rod(rod: dict) -> str:
     Parameters
     ----------
     rod : dict
-        SI fields (:data:`~cranksynth.params.PHYSICAL_FIELDS`; the damping
+        SI fields (:data:`~cranksynth.rod.params.PHYSICAL_FIELDS`; the damping
         coefficients may be absent).
     """
     shape = section_shape(rod["I"], rod["A"], rod.get("c"))
@@ -678,7 +678,7 @@ def load_study_file(path: str) -> tuple[dict | None, object]:
 
 def _problem_study(raw: dict) -> tuple[dict, object]:
     """(study spec, DesignProblem) of a problem file."""
-    from ..design import DesignProblem
+    from cranksynth.analysis.design import DesignProblem
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -777,7 +777,7 @@ def read_rod_file(path: str, name: str = "--physical") -> tuple[dict, str, str |
     Returns
     -------
     rod : dict
-        The SI fields (:data:`~cranksynth.params.ROD_KEYS`), as in the file, and a rod
+        The SI fields (:data:`~cranksynth.rod.params.ROD_KEYS`), as in the file, and a rod
         file's ``[slider_force]`` table (a study file's ``[rod.slider_force]``) as
         ``slider_force``, a checked SliderForce [N].
     where : str
@@ -841,7 +841,7 @@ def load_rod_file(path: str, variant: str | None = None, name: str = "--physical
                   ) -> tuple[Design, Scales]:
     """The Design and Scales of a rod file (``--physical``): a TOML file with the SI
     rod fields at the top level (and optionally ``variant`` and, for the distributed
-    rod, a ``[slider_force]`` table: :meth:`~cranksynth.models.slider.SliderForce.from_table`),
+    rod, a ``[slider_force]`` table: :meth:`~cranksynth.rod.slider.SliderForce.from_table`),
     or a study file with a ``[rod]`` table (the whole study file is checked).
 
     Parameters

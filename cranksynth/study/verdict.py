@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from . import serialize as ser
+from cranksynth.study import serialize as ser
 
 #: Default threshold of a superharmonic peak among the speeds to avoid: its harmonic is at
 #: least this fraction of the first harmonic at the same speed (it distorts the response by

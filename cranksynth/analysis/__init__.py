@@ -1,0 +1,2 @@
+"""Analyses of rod designs: design optimization, sweeps and tolerance studies,
+stability certificates."""
