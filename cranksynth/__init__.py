@@ -5,12 +5,26 @@ Public names are re-exported here; see docs/ (docs/api.md lists them).
 
 # first: in the command line's process, Ctrl-C while the package imports is one line
 from cranksynth._util import interrupt as _interrupt  # noqa: F401, I001
-from cranksynth.analysis import design
-from cranksynth.core import floquet, sensitivity
-from cranksynth.rod import mms
+# second: the old module paths (cs.collocation, ...) as deprecated aliases (CHANGELOG.md)
+from cranksynth._util import aliases as _aliases
 from cranksynth import models
 from cranksynth._version import __version__  # noqa: F401  (the package version, cs.__version__)
-from cranksynth.rod.cases import TABLE_6_1, case
+from cranksynth.analysis import design
+from cranksynth.analysis.design import DesignProblem, OptimizationResult, optimize
+from cranksynth.analysis.sweep import (
+    SweepFailure,
+    SweepOptions,
+    SweepResult,
+    Task,
+    ToleranceStudy,
+    grid_designs,
+    read_sweep,
+    register_task,
+    sweep,
+    tolerance_designs,
+    tolerance_study,
+)
+from cranksynth.core import floquet, sensitivity
 from cranksynth.core.collocation import CollocationOptions, MeshWarning, PeriodicOrbit, periodic_orbit
 from cranksynth.core.continuation import (
     Branch,
@@ -29,8 +43,12 @@ from cranksynth.core.continuation import (
     special_point_curve,
     tongue,
 )
-from cranksynth.analysis.design import DesignProblem, OptimizationResult, optimize
+from cranksynth.core.simulate import SimulationOptions, Trajectory, simulate
+from cranksynth.core.special import SpecialPoint
 from cranksynth.errors import ConvergenceError, ExecutionError, ParameterError
+from cranksynth.rod import cases, modal, params, stress  # noqa: F401  (cs.stress.curvature, cs.modal.pair_points, ...)
+from cranksynth.rod import mms
+from cranksynth.rod.cases import TABLE_6_1, case
 from cranksynth.rod.modal import (
     Campbell,
     ModalConvergence,
@@ -41,24 +59,9 @@ from cranksynth.rod.modal import (
     mode_count,
     natural_frequencies,
 )
-from cranksynth.rod.slider import CompressorCycle, SliderForce, compressor_cycle
 from cranksynth.rod.params import Design, Scales, omega_from_rpm
-from cranksynth.core.simulate import SimulationOptions, Trajectory, simulate
-from cranksynth.core.special import SpecialPoint
+from cranksynth.rod.slider import CompressorCycle, SliderForce, compressor_cycle
 from cranksynth.rod.stress import StressResult, peak_stress
-from cranksynth.analysis.sweep import (
-    SweepFailure,
-    SweepOptions,
-    SweepResult,
-    Task,
-    ToleranceStudy,
-    grid_designs,
-    read_sweep,
-    register_task,
-    sweep,
-    tolerance_designs,
-    tolerance_study,
-)
 
 __all__ = [
     "Campbell", "ModalConvergence", "ModeCount", "ModeCountStatus", "campbell", "modal_convergence",
@@ -75,3 +78,13 @@ __all__ = [
     "SpecialPoint", "StressResult", "TABLE_6_1", "Trajectory", "case", "omega_from_rpm", "peak_stress",
     "simulate",
 ]
+
+# the import system binds an imported old path (the old module of cs.simulate) as an
+# attribute here: the package's own functions of those names stay
+_aliases.adopt(__name__)
+
+
+def __getattr__(name: str):
+    """``cs.collocation`` and the other modules that were the package's submodules
+    (deprecated: :mod:`cranksynth._util.aliases`)."""
+    return _aliases.attribute(__name__, name)

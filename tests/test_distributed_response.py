@@ -41,7 +41,7 @@ def test_value_function_is_the_stage_blocks_first_column():
 
 def test_blas_assembled_stage_blocks_are_the_compiled_graphs():
     """The collocation's evaluator (the force Jacobians assembled by field-pair BLAS products
-    over all stage points, models/stageblocks.py) against the compiled MX graph that
+    over all stage points, rod/distributed_blocks.py) against the compiled MX graph that
     assembles them per point with sparse products: every column to rounding."""
     model = cs.models.distributed_rod(1)
     rng = np.random.default_rng(7)
@@ -61,7 +61,7 @@ def test_blas_assembled_stage_blocks_are_the_compiled_graphs():
 
 @pytest.mark.parametrize("machine", ["plain", "offset and slider force"])
 def test_node_function_second_derivatives_are_the_compiled_graphs_reverse_sweep(machine):
-    """The sensitivities' gradients of W : df/dx (models/stageblocks.StageSeconds: node
+    """The sensitivities' gradients of W : df/dx (rod/distributed_blocks.StageSeconds: node
     functions mapped over all nodes, weights by the transposed Khatri-Rao products) against
     the reverse derivative of the compiled MX graph (sensitivity.stage_second_function,
     the reference kept for it): every column to rounding, at states with deflections of a

@@ -215,7 +215,7 @@ def test_bad_kind_and_omega_are_refused():
 
 def test_structured_stage_block_equals_the_flat_right_hand_side():
     """The toolkit evaluates the rod by its structured stage blocks; they equal the flat SX right-hand
-    side of models.distributed and its Jacobian (degree 6 keeps the flat Jacobian cheap)."""
+    side of rod.distributed and its Jacobian (degree 6 keeps the flat Jacobian cheap)."""
     disc = D.Discretization(1, 6, 6, 13)
     model = cs.models.distributed_rod(1, degree=6, axial_degree=6)
     rng = np.random.default_rng(3)

@@ -347,7 +347,8 @@ def test_connect_timeout_range(bad, capsys):
                       "--connect-timeout", bad], capsys)
     assert_one_line(rc, err, 2, "--connect-timeout", "(0, 3600]")
     with pytest.raises(cs.ParameterError, match="connect_timeout"):
-        __import__("cranksynth.analysis.sweep", fromlist=["SweepOptions"]).SweepOptions(connect_timeout=float(bad))
+        sweep = __import__("cranksynth.analysis.sweep", fromlist=["SweepOptions"])
+        sweep.SweepOptions(connect_timeout=float(bad))
 
 
 # ---------------------------------------------------------------------------

@@ -15,27 +15,52 @@ import pytest
 
 PKG = Path(__file__).resolve().parents[1] / "cranksynth"
 
-#: Layer of each module (the first matching prefix wins); see docs/architecture.md.
+#: Layer of each module: the longest entry that is the module or a package holding it;
+#: see docs/architecture.md.  core/ is generic numerics, rod/ the connecting rod's physics
+#: (above core), analysis/ the analyses of rod designs (above rod).
 LAYERS = [
-    (0, ("errors", "special", "files", "_version", "_gauss", "_compile", "_util")),
-    (1, ("models", "model", "params", "cases", "ranges")),
-    (2, ("floquet", "simulate", "collocation")),
-    (3, ("sensitivity", "continuation", "stress")),
-    (4, ("mms", "certificates", "modal")),
-    (5, ("design", "sweep")),
-    (6, ("study",)),
-    (7, ("plotting", "report")),
-    (8, ("cli", "__main__")),
+    (0, ("errors", "files", "_version", "_util", "core._gauss", "core._compile", "core.special")),
+    (1, ("core.model",)),
+    (2, ("core.floquet", "core.simulate", "core.collocation")),
+    (3, ("core.sensitivity", "core.continuation")),
+    (4, ("rod.slider", "rod.single_mode", "rod.galerkin", "rod.exact", "rod.distributed",
+         "rod.distributed_blocks", "rod.reduced_model", "rod.distributed_model", "rod.params",
+         "rod.cases", "rod.ranges", "models")),
+    (5, ("rod.stress", "rod.modal", "rod.mms")),
+    (6, ("analysis.certificates",)),
+    (7, ("analysis.design", "analysis.sweep")),
+    (8, ("study",)),
+    (9, ("plotting", "report")),
+    (10, ("cli", "__main__")),
 ]
+
+#: The layer packages: their __init__ only documents (imports nothing).
+LAYER_PACKAGES = ("core", "rod", "analysis")
+
+#: What each layer package must not import (also inside functions).
+ABOVE = {
+    "core": ("rod", "analysis", "study", "report", "plotting", "cli", "__main__", "models"),
+    "rod": ("analysis", "study", "report", "plotting", "cli", "__main__"),
+}
+
+
+def entry_of(mod: str) -> tuple[int, str]:
+    """(layer, entry of LAYERS) of a module."""
+    if mod in LAYER_PACKAGES:
+        return 0, mod
+    best = None
+    for level, names in LAYERS:
+        for name in names:
+            if (mod == name or mod.startswith(name + ".")) and (best is None or len(name) > len(best[1])):
+                best = (level, name)
+    if best is None:
+        raise AssertionError(f"module cranksynth.{mod} has no layer in tests/test_layers.py "
+                             "(and docs/architecture.md)")
+    return best
 
 
 def layer_of(mod: str) -> int:
-    top = mod.split(".")[0]
-    for level, names in LAYERS:
-        if top in names:
-            return level
-    raise AssertionError(f"module cranksynth.{mod} has no layer in tests/test_layers.py "
-                         "(and docs/architecture.md)")
+    return entry_of(mod)[0]
 
 
 def modules() -> dict[str, Path]:
@@ -102,8 +127,8 @@ def test_imports_go_down(mod):
         if target == "":
             pytest.fail(f"cranksynth.{mod}:{line} imports the top-level package (name {name!r})")
         assert target in MODULES, f"cranksynth.{mod}:{line} imports unknown cranksynth.{target}"
-        if target.split(".")[0] == mod.split(".")[0]:
-            continue        # within one package of a layer; cycles are checked below
+        if entry_of(target)[1] == entry_of(mod)[1]:
+            continue        # within one module or package of a layer; cycles are checked below
         assert layer_of(target) <= mine, (f"cranksynth.{mod}:{line} (layer {mine}) imports "
                                           f"cranksynth.{target} (layer {layer_of(target)}): an upward import")
 
@@ -137,3 +162,20 @@ def test_no_import_cycles():
     for m in sorted(graph):
         if state.get(m) is None:
             visit(m)
+
+
+def test_layer_packages_only_document():
+    for pkg in LAYER_PACKAGES:
+        assert pkg in MODULES, f"cranksynth/{pkg}/__init__.py is missing"
+        assert imports(pkg) == [], f"cranksynth/{pkg}/__init__.py imports modules of the package"
+
+
+@pytest.mark.parametrize("pkg", sorted(ABOVE))
+def test_layer_package_imports_nothing_above(pkg):
+    """core/ imports nothing of the rod or anything above it; rod/ nothing of analysis/ and above."""
+    mods = [m for m in MODULES if m == pkg or m.startswith(pkg + ".")]
+    assert len(mods) > 1, pkg
+    for mod in mods:
+        for target, _, line in imports(mod):
+            top = target.split(".")[0]
+            assert top not in ABOVE[pkg], f"cranksynth.{mod}:{line} imports cranksynth.{target}"

@@ -206,7 +206,7 @@ def test_beam_column_frequency_tends_to_sqrt_one_minus_F_over_the_euler_load():
 
 
 def test_slider_force_enters_the_flat_and_the_structured_right_hand_sides_alike():
-    """The flat Lagrangian right-hand side (models.distributed.equations) and the structured
+    """The flat Lagrangian right-hand side (rod.distributed.equations) and the structured
     stage blocks both carry the force as -pi^4 eta^2 f(Omega t) on the slider coordinate."""
     from cranksynth.rod import distributed as D
 

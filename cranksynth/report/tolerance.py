@@ -194,8 +194,8 @@ def tolerance_section(data: dict, figs: dict[str, bytes]) -> str:
     searches = _search_items(r, data, si)
     if searches:
         out.append("<p>Where the resonances are searched (the windows of the report's speed rule, "
-                   "cranksynth.rod.ranges: each resonance at its multiple of the rod's first natural frequency "
-                   "at rest, with its margin; one more than " + r.num("resonance_factor", "g")
+                   "cranksynth.rod.ranges: each resonance at its multiple of the rod's first natural "
+                   "frequency at rest, with its margin; one more than " + r.num("resonance_factor", "g")
                    + " times the operating speed is not searched):</p><ul>" + "".join(searches) + "</ul>")
     if si:
         stress = ("stresses of the distributed rod's own strains (cranksynth.peak_stress): bending E c "

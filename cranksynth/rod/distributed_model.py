@@ -83,7 +83,7 @@ DEFAULTS = {"S": 0.5, "xi": 0.01, "mu2": 0.02, "mu3": 0.0, "mu4": 0.0, "eta": 0.
 #: Most flexural modes of the toolkit model (the stage blocks grow as modes^2).
 MAX_MODES = 8
 
-# the order in which models.distributed's functions take the parameters
+# the order in which rod.distributed's functions take the parameters
 _INTERNAL = tuple(PARAMETERS.index(k) for k in D.PARAMETERS)
 
 
@@ -276,7 +276,7 @@ class DistributedRodModel(Model):
         Left out: the slider's share -eta^2 sin(phi(t)) delta e_v(x) of v,
         which tilts the frame (v(1) = -u(1) tan phi); it is O(eta^2 xi) times
         the axial displacement (about 1e-7 of the deflection for the default
-        rod; ``models.distributed.fields`` includes it).
+        rod; ``rod.distributed.fields`` includes it).
         """
         d = check_int("derivative", derivative, 0, 2)
         xs = np.atleast_1d(np.asarray(x, float))

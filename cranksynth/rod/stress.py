@@ -24,7 +24,7 @@ Optionally ``curvature_weights(x, values)`` (values: the parameter vector): the
 weights of the bending curvature when it is not v_xx, and ``axial_force_rates =
 False`` when ``axial_force`` does not use the rates (they are then None).
 
-The rod models (:func:`cranksynth.rod.reduced_model`) provide both: the single-mode
+The rod models (:func:`cranksynth.models.rod`) provide both: the single-mode
 rod's deflection is ``v(t) sin(pi x)``, so its curvature is ``-pi^2 v sin(pi x)``,
 and its axial force is eq. (4.9) of the dissertation with that shape; the
 N-mode rod's are the sums over its modes.  The distributed (Timoshenko) rod

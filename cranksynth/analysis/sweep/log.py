@@ -242,7 +242,7 @@ def read_sweep(path: str | os.PathLike, model: Any = None) -> SweepResult:
     Parameters
     ----------
     path : str or path
-        A ``.jsonl`` file written by :func:`~cranksynth.analysis.sweep` (``out=``).
+        A ``.jsonl`` file written by :func:`~cranksynth.sweep` (``out=``).
     model : Model, optional
         The model of a user's configured systems: their designs are then
         ``model.at(...)``; without it they stay dicts (rod designs are always

@@ -63,7 +63,7 @@ class SweepFailure:
 
 @dataclass(frozen=True)
 class SweepResult:
-    """Outcome of :func:`~cranksynth.analysis.sweep`.
+    """Outcome of :func:`~cranksynth.sweep`.
 
     Attributes
     ----------

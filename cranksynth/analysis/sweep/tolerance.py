@@ -21,7 +21,7 @@ and a number of samples, and returns a :class:`ToleranceStudy`:
   contributes, and the most influential tolerance;
 * a check of that linear picture against the samples (a least-squares fit).
 
-The samples run as a sweep (:func:`~cranksynth.analysis.sweep`): locally, on a Dask
+The samples run as a sweep (:func:`~cranksynth.sweep`): locally, on a Dask
 scheduler, resumable from a JSON-lines log.
 
 The bending stress of the single-mode and N-mode physical rod is the
@@ -1236,7 +1236,7 @@ def tolerance_study(rod: Any, tolerances: Mapping[str, Any], n: int = 1000, *,
         value)) whose violation probabilities to report; quantity names as
         in :attr:`ToleranceStudy.quantities`.
     executor, out, progress, workers, options
-        As for :func:`~cranksynth.analysis.sweep` (``executor="tcp://host:8786"`` runs
+        As for :func:`~cranksynth.sweep` (``executor="tcp://host:8786"`` runs
         the samples on a Dask scheduler; ``out`` is the resumable log).
     max_items : int, default MAX_ITEMS
         The most samples accepted.
