@@ -124,6 +124,36 @@ def test_orbit_at_the_damping_bound_closes_to_its_tolerance(omega):
     assert _closure(orb, d, omega).max() < 5e-11
 
 
+def _model_closure(orb, design, omega):
+    """As :func:`_closure` for any rod, on the model's own right-hand side (scipy Radau,
+    rtol 1e-12): each state's change over one period, over the largest state amplitude."""
+    from scipy.integrate import solve_ivp
+
+    model, p = design.model, ca.DM(np.asarray(design.vector(omega), float))
+    t, x = ca.SX.sym("t"), ca.SX.sym("x", model.n)
+    e = model.expression(t, x, p)
+    f, J = ca.Function("f", [t, x], [e]), ca.Function("J", [t, x], [ca.jacobian(e, x)])
+    sol = solve_ivp(lambda s, y: np.asarray(f(s, y)).ravel(), (0.0, orb.period), orb.x0, method="Radau",
+                    rtol=1e-12, atol=1e-20, jac=lambda s, y: np.asarray(J(s, y)))
+    return np.abs(sol.y[:, -1] - orb.x0) / np.abs(orb.x).max()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("omega", [0.5, 1.5])
+def test_default_rod_at_the_damping_bound_closes_to_its_tolerance(omega):
+    # the issue's call on the default rod (the exact rod, 3 modes): refused as on the printed form
+    with pytest.raises(cs.ParameterError, match=r"allowed \[0, 1\]") as exc:
+        cs.Design(S=0.5, xi=0.01, mu2=1e6)
+    assert exc.value.name == "mu2"
+    d = cs.Design(S=0.5, xi=0.01, mu2=1.0)
+    assert d.variant == "exact" and d.model.n == 6
+    orb = cs.periodic_orbit(d, omega)
+    # mode 3 is damped 9 times as strongly (Kelvin-Voigt: mu2 n^2): the stiffest decay of the
+    # default rod; measured 5e-11 (0.5) and 6e-10 (1.5), the default mesh's own error (a
+    # 4x finer mesh moves the start by as much)
+    assert _model_closure(orb, d, omega).max() < 5e-9
+
+
 def test_speed_beyond_the_rod_s_domain_is_a_parameter_error():
     for call in (lambda: cs.periodic_orbit(cs.case(5), 1e300),
                  lambda: cs.simulate(cs.case(5), 1e300, t_end=1.0),

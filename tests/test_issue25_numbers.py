@@ -240,6 +240,42 @@ def test_bands_and_fold_regions_use_located_points_and_checked_range_ends():
     assert vd._nearest(ms, ("LP",)) is not None
 
 
+@pytest.mark.slow
+def test_default_rod_response_starting_inside_its_fold_region():
+    """Item 4 on the default rod (the exact rod, 3 modes): a range starting at Omega 0.91,
+    between its folds (LP2 0.893 below the range, LP1 0.933 in it), where three orbits coexist."""
+    from rest_reference import settle_from_rest
+
+    from cranksynth.study import serialize as ser
+    from cranksynth.study import verdict as vd
+    from cranksynth.study.commands import end_checks
+
+    d = cs.Design(S=0.5, xi=0.01, mu2=0.02)
+    assert d.variant == "exact"
+    rng = (0.91, 1.5)
+    br = cs.frequency_response(d, omega=rng)
+    units = ser.Units(None)
+    checks = end_checks(d, rng, units)
+    # the state the rod settles to from rest at 0.91 (CVODES from q = q' = 0, shooting polish)
+    rest = settle_from_rest(d, 0.91)
+    assert rest.state is not None
+    assert checks[0]["stable"] and checks[0]["amplitude"] == pytest.approx(rest.state.amplitude, rel=1e-6)
+    at_start = [a for w, a in zip(br.omega, br.amplitude, strict=True) if w == 0.91]
+    assert len(at_start) == 3 and max(at_start) > 3 * checks[0]["amplitude"]
+    # the unstable middle branch reaches the start beside the stable orbit from rest: it stops
+    # there ("="), it does not run below the range
+    bands = vd.unstable_bands(br, units, checks)
+    starts = [b for b in bands if not b["from"]["located"]]
+    assert starts and all(b["from"]["relation"] == "=" and b["from"]["checked"]["stable"] for b in starts)
+    assert not any(b["to"]["relation"] == ">" for b in bands)        # stable at 1.5, from rest too
+    # the fold region LP1 bounds runs below the range start (its LP2 is below it): a bound
+    folds = vd.fold_regions(br, units, checks)
+    assert {e["label"] for f in folds for e in (f["from"], f["to"]) if e["located"]} == {"LP1"}
+    assert [(f["from"]["relation"], f["complete"]) for f in folds] == [("<", False)]
+    ms = vd.margins(1.2, vd.speeds_to_avoid(bands, folds, [], None, units), units)
+    assert vd._nearest(ms, ("LP",)) is not None
+
+
 # ------------- 5. an interval with neither end in the search range is not "stable", no value
 
 def test_instability_with_neither_end_found_is_reported_as_not_found():
