@@ -309,29 +309,50 @@ def test_tolerance_reads_the_rod_file_that_orbit_reads(tmp_path, capsys):
 def test_steady_task_caps_max_periods_with_the_cost_named(capsys):
     from cranksynth.cli import main
 
-    rc = main(["sweep", "--variant", "printed",
-               "--omega", "0.5", "--grid", "mu2=0,0.01", "--param", "max_periods=1000000000",
-               "--quiet"])
-    err = capsys.readouterr().err.strip()
-    assert rc == 2 and len(err.splitlines()) == 1
-    assert err.startswith("cranksynth: error: max_periods=1000000000") and "2..100000" in err
-    assert "min per item" in err
+    # on the default rod (the exact rod, 3 modes) as on the printed form: the cost named is both
+    for variant in (["--variant", "printed"], []):
+        rc = main(["sweep", *variant,
+                   "--omega", "0.5", "--grid", "mu2=0,0.01", "--param", "max_periods=1000000000",
+                   "--quiet"])
+        err = capsys.readouterr().err.strip()
+        assert rc == 2 and len(err.splitlines()) == 1
+        assert err.startswith("cranksynth: error: max_periods=1000000000") and "2..100000" in err
+        assert "about 17 and 100 min per item" in err and "60 ms for the default rod" in err
 
 
-def test_steady_task_period_cost_is_what_the_cap_says():
-    # the cap's message names 10 ms per period of the single-mode rod: 200 periods of
-    # an undamped rod (which never settles) must take about 2 s (a factor 10 either way:
-    # the machine is shared)
+def _period_cost(design, periods: int) -> float:
+    """CPU seconds a period of an undamped rod, which never settles, costs the steady task."""
     import time
 
     from cranksynth.sweep import steady_amplitude
+
+    with pytest.raises(cs.ConvergenceError):         # the kernels built outside the timing
+        steady_amplitude(design, 0.5, max_periods=2)
+    t = time.process_time()
+    with pytest.raises(cs.ConvergenceError, match=f"within {periods} periods"):
+        steady_amplitude(design, 0.5, max_periods=periods)
+    return (time.process_time() - t) / periods
+
+
+def test_steady_task_period_cost_is_what_the_cap_says():
+    # the cap's message names 10 ms per period of the single-mode rod (a wall time at
+    # load; 3.3 ms of CPU measured): 200 periods within a factor 10 either way
     from cranksynth.sweep.steady import PERIOD_COST
 
-    t = time.perf_counter()
-    with pytest.raises(cs.ConvergenceError, match="within 200 periods"):
-        steady_amplitude(cs.case(5).replace(mu2=0.0), 0.5, max_periods=200)
-    per = (time.perf_counter() - t) / 200
+    per = _period_cost(cs.case(5).replace(mu2=0.0), 200)
     assert PERIOD_COST / 10 < per < 10 * PERIOD_COST
+
+
+@pytest.mark.slow
+def test_steady_task_period_cost_of_the_default_rod_is_what_the_cap_says():
+    # the default rod's period (measured 63 ms of CPU; 19 times the printed form's) within a
+    # factor 3 of the 60 ms the message names
+    from cranksynth.sweep.steady import DEFAULT_ROD_PERIOD_COST
+
+    d = cs.Design(S=0.5, xi=0.01, mu2=0.0)
+    assert d.variant == "exact" and d.modes == 3
+    per = _period_cost(d, 40)
+    assert DEFAULT_ROD_PERIOD_COST / 3 < per < 3 * DEFAULT_ROD_PERIOD_COST
 
 
 def test_continuation_step_cap_is_bounded():

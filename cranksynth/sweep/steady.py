@@ -23,6 +23,10 @@ __all__ = ["steady_amplitude", "validate_steady"]
 #: an undamped rod at Omega = 0.5 in 3.9 s), for the cost the cap on max_periods names.
 PERIOD_COST = 0.01
 
+#: CPU time of one period of the default rod, the exact rod with 3 modes [s] (63 ms measured:
+#: 200 periods of the undamped rod at Omega = 0.5; 5 modes take 200 ms), for the same cost.
+DEFAULT_ROD_PERIOD_COST = 0.06
+
 
 def steady_amplitude(design, omega: float, v0: float = 0.0, vdot0: float = 0.0,
                      rtol: float = 1e-6, max_periods: int = 2000, max_multiple: int = 3,
@@ -53,8 +57,9 @@ def steady_amplitude(design, omega: float, v0: float = 0.0, vdot0: float = 0.0,
         extrapolated by their contraction ratio), over the state's size.
     max_periods : int, default 2000
         Give up (ConvergenceError) after this many periods, 2..100000 (each
-        period is one integration, about 10 ms for the single-mode rod: the
-        cap is 17 minutes per item; an undamped rod never settles).
+        period is one integration, about 10 ms for the single-mode rod and
+        60 ms for the default rod, the exact rod with 3 modes: the cap is 17
+        and 100 minutes per item; an undamped rod never settles).
     max_multiple : int, default 3
         Largest period multiple p looked for (p = 2 past a period doubling,
         3 for the 1/3 subharmonic), >= 1.
@@ -200,8 +205,10 @@ def validate_steady(p: dict) -> dict:
         # an undamped rod never settles: the cap is what a run may cost, not a guess at convergence
         raise ParameterError("max_periods", p["max_periods"], exc.allowed,
                              f"each period is one integration, about {PERIOD_COST * 1e3:.0f} ms for the "
-                             f"single-mode rod (more for more states): {MAX_PERIODS} periods take about "
-                             f"{MAX_PERIODS * PERIOD_COST / 60:.0f} min per item") from None
+                             f"single-mode rod and {DEFAULT_ROD_PERIOD_COST * 1e3:.0f} ms for the default "
+                             f"rod (the exact rod, 3 modes; more for more modes): {MAX_PERIODS} periods take "
+                             f"about {MAX_PERIODS * PERIOD_COST / 60:.0f} and "
+                             f"{MAX_PERIODS * DEFAULT_ROD_PERIOD_COST / 60:.0f} min per item") from None
     for name, lo in (("max_multiple", 1), ("samples_per_period", 16)):
         p[name] = check_int(name, p[name], lo)
     p["v_max"] = check_positive("v_max", p["v_max"])
