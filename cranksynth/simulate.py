@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from functools import cache, lru_cache
 
@@ -115,9 +116,11 @@ def simulate(design, omega: float, t_end: float, v0: float = 0.0,
         For invalid omega, times or initial state, or a request beyond the
         caps (the message says its cost).
     ConvergenceError
-        When CVODES fails, or the primary output passes the model's
-        ``output_bound`` (the rod: a deflection of one rod length): the
-        response has diverged.
+        When the primary output passes the model's ``output_bound`` (the
+        rod: a deflection of one rod length): the response has diverged,
+        also where CVODES gives up after that; or when CVODES fails before
+        it (the message says between which samples, and how large the
+        output had become).
 
     Examples
     --------
@@ -170,7 +173,7 @@ def simulate(design, omega: float, t_end: float, v0: float = 0.0,
     try:
         res = F(x0=np.concatenate([xs, [t_start]]), p=p)
     except RuntimeError as exc:
-        raise ConvergenceError(f"CVODES failed integrating to t={t_end}: {first_line(exc)}") from None
+        raise _failure(model, opts, tgrid, xs, p, exc) from None
     xf = np.asarray(res["xf"])
     out[1:] = xf[:model.n, :].T
     if not np.all(np.isfinite(out)):
@@ -188,10 +191,54 @@ def simulate(design, omega: float, t_end: float, v0: float = 0.0,
     return Trajectory(tgrid, v, vdot, design, omega, opts, out)
 
 
+def _failure(model: Model, opts: SimulationOptions, tgrid: np.ndarray, xs: np.ndarray, p: np.ndarray,
+             exc: BaseException) -> ConvergenceError:
+    """The error of a simulation CVODES gave up on: the grid integrated again one forcing
+    period at a time, to say where it failed and whether the response had already passed
+    the model's bound there (a diverging rod with several modes makes CVODES take too many
+    steps before the end of the run, where the bound is checked)."""
+    bound = float(model.output_bound)
+    t_end = float(tgrid[-1])
+    largest = 0.0
+    x, i0 = xs, 0
+    # the grid is uniform: each whole period shares one integrator, and each sample
+    # interval another (the period that fails is stepped through sample by sample)
+    for block in (opts.samples_per_period, 1):
+        whole = tuple(tgrid[:block + 1] - tgrid[0])
+        for i0 in range(i0, tgrid.size - 1, block):  # noqa: B020 (from where the periods failed)
+            seg = tgrid[i0:i0 + block + 1]
+            F = grid_integrator(model, opts.rtol, opts.atol, opts.max_steps,
+                                whole if seg.size == block + 1 else tuple(seg - seg[0]))
+            try:
+                res = F(x0=np.concatenate([x, [seg[0]]]), p=p)
+            except RuntimeError as err:
+                if block == 1:
+                    return ConvergenceError(
+                        f"CVODES failed integrating to t={t_end:g}: it stopped between t = {seg[0]:.6g} "
+                        f"and {seg[-1]:.6g} ({first_line(err)}); |output| reached {largest:.3g} by "
+                        f"then, within the model's bound {bound:g}")
+                break                      # this period again, one sample at a time
+            xb = np.asarray(res["xf"])[:model.n].T
+            v = xb @ model.output
+            over = np.flatnonzero(~np.isfinite(v) | (np.abs(v) > bound))
+            if over.size:
+                i = int(over[0])
+                return ConvergenceError(
+                    f"the response diverged: |output| = {abs(v[i]):.3g} passes the model's bound "
+                    f"{bound:g} at t = {seg[i + 1]:.6g} (CVODES gave up before t = {t_end:g}); the "
+                    f"model means nothing there")
+            largest = max(largest, float(np.abs(v).max()))
+            x = xb[-1]
+        else:
+            break                          # every period integrated: not reproduced in blocks
+    return ConvergenceError(f"CVODES failed integrating to t={t_end:g}: {first_line(exc)}")
+
+
 def first_line(exc: BaseException) -> str:
-    """The line of a CasADi/CVODES error that says what failed (its last one)."""
+    """The line of a CasADi/CVODES error that says what failed (its last one), without the
+    source file and line of the CasADi interface that raised it."""
     text = str(exc).strip().splitlines()
-    return text[-1] if text else type(exc).__name__
+    return re.sub(r"^\S*\.(?:cpp|hpp|c|h):\d+:\s*", "", text[-1]) if text else type(exc).__name__
 
 
 def output_and_rate(design, omega: float, t: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -209,6 +209,56 @@ def test_diverging_simulation_is_a_convergence_error():
     assert tr.v[-1] == pytest.approx(ref.trace(d, 1.5, [0.0, 0.0], [2.0])[0, -1], rel=1e-7)
 
 
+def _model_crossing(design, omega: float, t_end: float) -> float:
+    """When the model's output first reaches 1 from rest: scipy DOP853 (rtol 1e-10) on the
+    model's own right-hand side, with an event."""
+    from scipy.integrate import solve_ivp
+
+    model, p = design.model, ca.DM(np.asarray(design.vector(omega), float))
+    t, x = ca.SX.sym("t"), ca.SX.sym("x", model.n)
+    f = ca.Function("f", [t, x], [model.expression(t, x, p)])
+    out = np.asarray(model.output, float)
+
+    def hit(s, y):
+        return abs(out @ y) - 1.0
+
+    hit.terminal = True
+    sol = solve_ivp(lambda s, y: np.asarray(f(s, y)).ravel(), (0.0, t_end), np.zeros(model.n),
+                    method="DOP853", rtol=1e-10, atol=1e-12, events=hit)
+    assert sol.status == 1
+    return float(sol.t_events[0][0])
+
+
+@pytest.mark.slow
+def test_diverging_default_rod_is_a_convergence_error_not_a_cvodes_message():
+    # on the default rod (the exact rod, 3 modes) CVODES gives up (too much work) after the
+    # blow-up and before the end, where the bound was checked: its raw message came out.
+    # 1000 steps a sample make it give up by t = 100 (the default's 1e5 take a minute)
+    d = cs.Design(S=0.5, xi=0.5, mu2=0.02)
+    assert d.variant == "exact"
+    with pytest.raises(cs.ConvergenceError, match="diverged") as exc:
+        cs.simulate(d, 1.5, t_end=837.0, options=cs.SimulationOptions(max_steps=1000))
+    msg = str(exc.value)
+    assert "CVODES gave up before t = 837" in msg and ".cpp" not in msg
+    t_cross = float(msg.split("at t = ")[1].split()[0])
+    assert 0.0 <= t_cross - _model_crossing(d, 1.5, 40.0) <= 2 * math.pi / 1.5 / 64 + 1e-9
+
+
+def test_cvodes_failure_before_a_blow_up_says_where_and_how_far():
+    d = cs.Design(S=0.5, xi=0.5, mu2=0.02)
+    # 300 steps a sample: CVODES gives up at t = 12.9, before the deflection reaches one rod
+    # length (at 15.85, the reference crossing): the message says where, and how large it got
+    with pytest.raises(cs.ConvergenceError, match="stayed|within the model's bound 1") as exc:
+        cs.simulate(d, 1.5, t_end=837.0, options=cs.SimulationOptions(max_steps=300))
+    msg = str(exc.value)
+    assert "diverged" not in msg and ".cpp" not in msg and "CV_TOO_MUCH_WORK" in msg
+    stop = float(msg.split("stopped between t = ")[1].split()[2])
+    reached = float(msg.split("|output| reached ")[1].split()[0])
+    assert stop < _model_crossing(d, 1.5, 40.0) and reached < 1.0
+    with pytest.raises(cs.ConvergenceError, match=r"stopped between t = 0 and 0.0654"):
+        cs.simulate(d, 1.5, t_end=837.0, options=cs.SimulationOptions(max_steps=1))
+
+
 def test_simulate_command_exits_1_on_a_blow_up(capsys):
     rc, out, err = run(["simulate", "--variant", "printed",
                         "--S", "0.5", "--xi", "0.5", "--mu2", "0.02", "--omega", "1.5",
