@@ -381,6 +381,28 @@ def test_multistart_reports_a_flat_minimum_once_with_its_inactive_variable():
     assert "another local minimum" not in lines and "does not depend on S" in lines
 
 
+def test_multistart_on_the_default_rod_reports_its_flat_minimum_once():
+    # item 8 on the default rod (the exact rod, 3 modes): the objective is mu2 itself (closed
+    # form), so every feasible S ends at mu2 = 0.01: one minimum, S inactive (measured 1.9 s)
+    from cranksynth import design as dz
+    from cranksynth.cli import _optimum_si_lines
+
+    base = cs.Design(S=0.5, xi=0.01, mu2=0.02)
+    assert base.variant == "exact"
+    prob = dz.DesignProblem(base=base, variables={"S": (0.0, 1.0), "mu2": (0.01, 0.03)},
+                            objective=dz.damping_cost(mu2=1.0),
+                            constraints=[dz.superharmonic_limit(2, 0.5, 3e-4)])
+    res = cs.optimize(prob)
+    assert res.method == "multistart" and res.success
+    minima = res.info["local_minima"]
+    assert len(minima) == 1 and minima[0]["objective"] == pytest.approx(0.01, rel=1e-6)
+    assert minima[0]["inactive"] == ["S"] and res.info["inactive_variables"] == ["S"]
+    lo, hi = minima[0]["spread"]["S"]
+    assert hi - lo > 0.1
+    lines = "\n".join(_optimum_si_lines(res, None))
+    assert "another local minimum" not in lines and "does not depend on S" in lines
+
+
 @pytest.mark.slow
 def test_compressor_study_checks_its_range_ends_and_pairs_mms_points_in_their_windows():
     """The study of examples/compressor_rod.toml over the issue's range Omega 0.3..3 (items 3,
