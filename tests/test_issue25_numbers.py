@@ -351,11 +351,13 @@ def test_default_rods_distributed_folds_move_beyond_the_criterion():
 
 # ------------- 8. a flat minimum is one minimum, with the variables it is flat in
 
-def test_multistart_reports_a_flat_minimum_once_with_its_inactive_variable():
+@pytest.mark.parametrize("variant", ["printed", "exact"])   # exact: the default rod (3 modes)
+def test_multistart_reports_a_flat_minimum_once_with_its_inactive_variable(variant):
     from cranksynth import design as dz
 
-    prob = dz.DesignProblem(base=cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="printed"),
-                            variables={"S": (0.0, 1.0), "mu2": (0.01, 0.03)},
+    base = cs.Design(S=0.5, xi=0.01, mu2=0.02, variant=variant)
+    assert variant == "printed" or base == cs.Design(S=0.5, xi=0.01, mu2=0.02)
+    prob = dz.DesignProblem(base=base, variables={"S": (0.0, 1.0), "mu2": (0.01, 0.03)},
                             objective=dz.damping_cost(mu2=1.0),
                             constraints=[dz.superharmonic_limit(2, 0.5, 3e-4)])
     res = cs.optimize(prob)
@@ -368,37 +370,16 @@ def test_multistart_reports_a_flat_minimum_once_with_its_inactive_variable():
     lo, hi = minima[0]["spread"]["S"]
     assert hi - lo > 0.1
     assert minima[0]["starts"] == sum(1 for r in res.starts if "end" in r)
-    # the far end of the spread is a feasible design too: its 2nd harmonic at Omega 0.5 by
-    # tight shooting is within the limit
-    d = cs.Design(S=hi, xi=0.01, mu2=0.01, variant="printed")
-    sh = shooting_orbit(d, 0.5, x0_guess=cs.periodic_orbit(d, 0.5).x0)
-    t = np.arange(256) * (2 * math.pi / 0.5) / 256
-    h2 = 2 * abs(np.fft.rfft(trace(d, 0.5, sh.x0, t)[0])[2]) / 256
-    assert h2 <= 3e-4 * (1 + 1e-5)
+    if variant == "printed":
+        # the far end of the spread is a feasible design too: its 2nd harmonic at Omega 0.5
+        # by tight shooting (of the printed equation, tests/reference.py) is within the limit
+        d = cs.Design(S=hi, xi=0.01, mu2=0.01, variant="printed")
+        sh = shooting_orbit(d, 0.5, x0_guess=cs.periodic_orbit(d, 0.5).x0)
+        t = np.arange(256) * (2 * math.pi / 0.5) / 256
+        h2 = 2 * abs(np.fft.rfft(trace(d, 0.5, sh.x0, t)[0])[2]) / 256
+        assert h2 <= 3e-4 * (1 + 1e-5)
     from cranksynth.cli import _optimum_si_lines
 
-    lines = "\n".join(_optimum_si_lines(res, None))
-    assert "another local minimum" not in lines and "does not depend on S" in lines
-
-
-def test_multistart_on_the_default_rod_reports_its_flat_minimum_once():
-    # item 8 on the default rod (the exact rod, 3 modes): the objective is mu2 itself (closed
-    # form), so every feasible S ends at mu2 = 0.01: one minimum, S inactive (measured 1.9 s)
-    from cranksynth import design as dz
-    from cranksynth.cli import _optimum_si_lines
-
-    base = cs.Design(S=0.5, xi=0.01, mu2=0.02)
-    assert base.variant == "exact"
-    prob = dz.DesignProblem(base=base, variables={"S": (0.0, 1.0), "mu2": (0.01, 0.03)},
-                            objective=dz.damping_cost(mu2=1.0),
-                            constraints=[dz.superharmonic_limit(2, 0.5, 3e-4)])
-    res = cs.optimize(prob)
-    assert res.method == "multistart" and res.success
-    minima = res.info["local_minima"]
-    assert len(minima) == 1 and minima[0]["objective"] == pytest.approx(0.01, rel=1e-6)
-    assert minima[0]["inactive"] == ["S"] and res.info["inactive_variables"] == ["S"]
-    lo, hi = minima[0]["spread"]["S"]
-    assert hi - lo > 0.1
     lines = "\n".join(_optimum_si_lines(res, None))
     assert "another local minimum" not in lines and "does not depend on S" in lines
 
