@@ -155,9 +155,12 @@ def test_default_rod_at_the_damping_bound_closes_to_its_tolerance(omega):
 
 
 def test_speed_beyond_the_rod_s_domain_is_a_parameter_error():
+    default = cs.Design(S=0.5, xi=0.01, mu2=0.02)          # the exact rod: the same domain
     for call in (lambda: cs.periodic_orbit(cs.case(5), 1e300),
                  lambda: cs.simulate(cs.case(5), 1e300, t_end=1.0),
-                 lambda: cs.periodic_orbit(cs.case(5), 1001.0)):
+                 lambda: cs.periodic_orbit(cs.case(5), 1001.0),
+                 lambda: cs.periodic_orbit(default, 1e300), lambda: cs.simulate(default, 1001.0, t_end=1.0),
+                 lambda: cs.frequency_response(default, omega=(0.3, 1e300))):
         with pytest.raises(cs.ParameterError, match=r"allowed \(0, 1000\]") as exc:
             call()
         assert exc.value.name == "omega"
@@ -167,9 +170,10 @@ def test_speed_beyond_the_rod_s_domain_is_a_parameter_error():
 
 
 def test_crank_nearly_as_long_as_the_rod_is_refused():
-    with pytest.raises(cs.ParameterError, match=r"allowed \(0, 0.95\]") as exc:
-        cs.Design(S=0.5, xi=0.999999, mu2=0.02, variant="printed")
-    assert exc.value.name == "xi"
+    for variant in ("printed", "exact"):
+        with pytest.raises(cs.ParameterError, match=r"allowed \(0, 0.95\]") as exc:
+            cs.Design(S=0.5, xi=0.999999, mu2=0.02, variant=variant)
+        assert exc.value.name == "xi"
     with pytest.raises(cs.ParameterError, match="cannot complete a turn"):
         cs.Design(S=0.5, xi=1.0, mu2=0.02, variant="printed")
 
