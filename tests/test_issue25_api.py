@@ -124,10 +124,43 @@ def test_orbit_at_the_damping_bound_closes_to_its_tolerance(omega):
     assert _closure(orb, d, omega).max() < 5e-11
 
 
+def _model_closure(orb, design, omega):
+    """As :func:`_closure` for any rod, on the model's own right-hand side (scipy Radau,
+    rtol 1e-12): each state's change over one period, over the largest state amplitude."""
+    from scipy.integrate import solve_ivp
+
+    model, p = design.model, ca.DM(np.asarray(design.vector(omega), float))
+    t, x = ca.SX.sym("t"), ca.SX.sym("x", model.n)
+    e = model.expression(t, x, p)
+    f, J = ca.Function("f", [t, x], [e]), ca.Function("J", [t, x], [ca.jacobian(e, x)])
+    sol = solve_ivp(lambda s, y: np.asarray(f(s, y)).ravel(), (0.0, orb.period), orb.x0, method="Radau",
+                    rtol=1e-12, atol=1e-20, jac=lambda s, y: np.asarray(J(s, y)))
+    return np.abs(sol.y[:, -1] - orb.x0) / np.abs(orb.x).max()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("omega", [0.5, 1.5])
+def test_default_rod_at_the_damping_bound_closes_to_its_tolerance(omega):
+    # the issue's call on the default rod (the exact rod, 3 modes): refused as on the printed form
+    with pytest.raises(cs.ParameterError, match=r"allowed \[0, 1\]") as exc:
+        cs.Design(S=0.5, xi=0.01, mu2=1e6)
+    assert exc.value.name == "mu2"
+    d = cs.Design(S=0.5, xi=0.01, mu2=1.0)
+    assert d.variant == "exact" and d.model.n == 6
+    orb = cs.periodic_orbit(d, omega)
+    # mode 3 is damped 9 times as strongly (Kelvin-Voigt: mu2 n^2): the stiffest decay of the
+    # default rod; measured 5e-11 (0.5) and 6e-10 (1.5), the default mesh's own error (a
+    # 4x finer mesh moves the start by as much)
+    assert _model_closure(orb, d, omega).max() < 5e-9
+
+
 def test_speed_beyond_the_rod_s_domain_is_a_parameter_error():
+    default = cs.Design(S=0.5, xi=0.01, mu2=0.02)          # the exact rod: the same domain
     for call in (lambda: cs.periodic_orbit(cs.case(5), 1e300),
                  lambda: cs.simulate(cs.case(5), 1e300, t_end=1.0),
-                 lambda: cs.periodic_orbit(cs.case(5), 1001.0)):
+                 lambda: cs.periodic_orbit(cs.case(5), 1001.0),
+                 lambda: cs.periodic_orbit(default, 1e300), lambda: cs.simulate(default, 1001.0, t_end=1.0),
+                 lambda: cs.frequency_response(default, omega=(0.3, 1e300))):
         with pytest.raises(cs.ParameterError, match=r"allowed \(0, 1000\]") as exc:
             call()
         assert exc.value.name == "omega"
@@ -137,9 +170,10 @@ def test_speed_beyond_the_rod_s_domain_is_a_parameter_error():
 
 
 def test_crank_nearly_as_long_as_the_rod_is_refused():
-    with pytest.raises(cs.ParameterError, match=r"allowed \(0, 0.95\]") as exc:
-        cs.Design(S=0.5, xi=0.999999, mu2=0.02, variant="printed")
-    assert exc.value.name == "xi"
+    for variant in ("printed", "exact"):
+        with pytest.raises(cs.ParameterError, match=r"allowed \(0, 0.95\]") as exc:
+            cs.Design(S=0.5, xi=0.999999, mu2=0.02, variant=variant)
+        assert exc.value.name == "xi"
     with pytest.raises(cs.ParameterError, match="cannot complete a turn"):
         cs.Design(S=0.5, xi=1.0, mu2=0.02, variant="printed")
 
@@ -177,6 +211,56 @@ def test_diverging_simulation_is_a_convergence_error():
     # below the bound the same trajectory is returned and agrees with the reference
     tr = cs.simulate(d, 1.5, t_end=2.0)
     assert tr.v[-1] == pytest.approx(ref.trace(d, 1.5, [0.0, 0.0], [2.0])[0, -1], rel=1e-7)
+
+
+def _model_crossing(design, omega: float, t_end: float) -> float:
+    """When the model's output first reaches 1 from rest: scipy DOP853 (rtol 1e-10) on the
+    model's own right-hand side, with an event."""
+    from scipy.integrate import solve_ivp
+
+    model, p = design.model, ca.DM(np.asarray(design.vector(omega), float))
+    t, x = ca.SX.sym("t"), ca.SX.sym("x", model.n)
+    f = ca.Function("f", [t, x], [model.expression(t, x, p)])
+    out = np.asarray(model.output, float)
+
+    def hit(s, y):
+        return abs(out @ y) - 1.0
+
+    hit.terminal = True
+    sol = solve_ivp(lambda s, y: np.asarray(f(s, y)).ravel(), (0.0, t_end), np.zeros(model.n),
+                    method="DOP853", rtol=1e-10, atol=1e-12, events=hit)
+    assert sol.status == 1
+    return float(sol.t_events[0][0])
+
+
+@pytest.mark.slow
+def test_diverging_default_rod_is_a_convergence_error_not_a_cvodes_message():
+    # on the default rod (the exact rod, 3 modes) CVODES gives up (too much work) after the
+    # blow-up and before the end, where the bound was checked: its raw message came out.
+    # 1000 steps a sample make it give up by t = 100 (the default's 1e5 take a minute)
+    d = cs.Design(S=0.5, xi=0.5, mu2=0.02)
+    assert d.variant == "exact"
+    with pytest.raises(cs.ConvergenceError, match="diverged") as exc:
+        cs.simulate(d, 1.5, t_end=837.0, options=cs.SimulationOptions(max_steps=1000))
+    msg = str(exc.value)
+    assert "CVODES gave up before t = 837" in msg and ".cpp" not in msg
+    t_cross = float(msg.split("at t = ")[1].split()[0])
+    assert 0.0 <= t_cross - _model_crossing(d, 1.5, 40.0) <= 2 * math.pi / 1.5 / 64 + 1e-9
+
+
+def test_cvodes_failure_before_a_blow_up_says_where_and_how_far():
+    d = cs.Design(S=0.5, xi=0.5, mu2=0.02)
+    # 300 steps a sample: CVODES gives up at t = 12.9, before the deflection reaches one rod
+    # length (at 15.85, the reference crossing): the message says where, and how large it got
+    with pytest.raises(cs.ConvergenceError, match="stayed|within the model's bound 1") as exc:
+        cs.simulate(d, 1.5, t_end=837.0, options=cs.SimulationOptions(max_steps=300))
+    msg = str(exc.value)
+    assert "diverged" not in msg and ".cpp" not in msg and "CV_TOO_MUCH_WORK" in msg
+    stop = float(msg.split("stopped between t = ")[1].split()[2])
+    reached = float(msg.split("|output| reached ")[1].split()[0])
+    assert stop < _model_crossing(d, 1.5, 40.0) and reached < 1.0
+    with pytest.raises(cs.ConvergenceError, match=r"stopped between t = 0 and 0.0654"):
+        cs.simulate(d, 1.5, t_end=837.0, options=cs.SimulationOptions(max_steps=1))
 
 
 def test_simulate_command_exits_1_on_a_blow_up(capsys):
@@ -279,29 +363,50 @@ def test_tolerance_reads_the_rod_file_that_orbit_reads(tmp_path, capsys):
 def test_steady_task_caps_max_periods_with_the_cost_named(capsys):
     from cranksynth.cli import main
 
-    rc = main(["sweep", "--variant", "printed",
-               "--omega", "0.5", "--grid", "mu2=0,0.01", "--param", "max_periods=1000000000",
-               "--quiet"])
-    err = capsys.readouterr().err.strip()
-    assert rc == 2 and len(err.splitlines()) == 1
-    assert err.startswith("cranksynth: error: max_periods=1000000000") and "2..100000" in err
-    assert "min per item" in err
+    # on the default rod (the exact rod, 3 modes) as on the printed form: the cost named is both
+    for variant in (["--variant", "printed"], []):
+        rc = main(["sweep", *variant,
+                   "--omega", "0.5", "--grid", "mu2=0,0.01", "--param", "max_periods=1000000000",
+                   "--quiet"])
+        err = capsys.readouterr().err.strip()
+        assert rc == 2 and len(err.splitlines()) == 1
+        assert err.startswith("cranksynth: error: max_periods=1000000000") and "2..100000" in err
+        assert "about 17 and 100 min per item" in err and "60 ms for the default rod" in err
 
 
-def test_steady_task_period_cost_is_what_the_cap_says():
-    # the cap's message names 10 ms per period of the single-mode rod: 200 periods of
-    # an undamped rod (which never settles) must take about 2 s (a factor 10 either way:
-    # the machine is shared)
+def _period_cost(design, periods: int) -> float:
+    """CPU seconds a period of an undamped rod, which never settles, costs the steady task."""
     import time
 
     from cranksynth.analysis.sweep import steady_amplitude
+
+    with pytest.raises(cs.ConvergenceError):         # the kernels built outside the timing
+        steady_amplitude(design, 0.5, max_periods=2)
+    t = time.process_time()
+    with pytest.raises(cs.ConvergenceError, match=f"within {periods} periods"):
+        steady_amplitude(design, 0.5, max_periods=periods)
+    return (time.process_time() - t) / periods
+
+
+def test_steady_task_period_cost_is_what_the_cap_says():
+    # the cap's message names 10 ms per period of the single-mode rod (a wall time at
+    # load; 3.3 ms of CPU measured): 200 periods within a factor 10 either way
     from cranksynth.analysis.sweep.steady import PERIOD_COST
 
-    t = time.perf_counter()
-    with pytest.raises(cs.ConvergenceError, match="within 200 periods"):
-        steady_amplitude(cs.case(5).replace(mu2=0.0), 0.5, max_periods=200)
-    per = (time.perf_counter() - t) / 200
+    per = _period_cost(cs.case(5).replace(mu2=0.0), 200)
     assert PERIOD_COST / 10 < per < 10 * PERIOD_COST
+
+
+@pytest.mark.slow
+def test_steady_task_period_cost_of_the_default_rod_is_what_the_cap_says():
+    # the default rod's period (measured 63 ms of CPU; 19 times the printed form's) within a
+    # factor 3 of the 60 ms the message names
+    from cranksynth.analysis.sweep.steady import DEFAULT_ROD_PERIOD_COST
+
+    d = cs.Design(S=0.5, xi=0.01, mu2=0.0)
+    assert d.variant == "exact" and d.modes == 3
+    per = _period_cost(d, 40)
+    assert DEFAULT_ROD_PERIOD_COST / 3 < per < 3 * DEFAULT_ROD_PERIOD_COST
 
 
 def test_continuation_step_cap_is_bounded():

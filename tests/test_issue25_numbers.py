@@ -240,6 +240,42 @@ def test_bands_and_fold_regions_use_located_points_and_checked_range_ends():
     assert vd._nearest(ms, ("LP",)) is not None
 
 
+@pytest.mark.slow
+def test_default_rod_response_starting_inside_its_fold_region():
+    """Item 4 on the default rod (the exact rod, 3 modes): a range starting at Omega 0.91,
+    between its folds (LP2 0.893 below the range, LP1 0.933 in it), where three orbits coexist."""
+    from rest_reference import settle_from_rest
+
+    from cranksynth.study import serialize as ser
+    from cranksynth.study import verdict as vd
+    from cranksynth.study.commands import end_checks
+
+    d = cs.Design(S=0.5, xi=0.01, mu2=0.02)
+    assert d.variant == "exact"
+    rng = (0.91, 1.5)
+    br = cs.frequency_response(d, omega=rng)
+    units = ser.Units(None)
+    checks = end_checks(d, rng, units)
+    # the state the rod settles to from rest at 0.91 (CVODES from q = q' = 0, shooting polish)
+    rest = settle_from_rest(d, 0.91)
+    assert rest.state is not None
+    assert checks[0]["stable"] and checks[0]["amplitude"] == pytest.approx(rest.state.amplitude, rel=1e-6)
+    at_start = [a for w, a in zip(br.omega, br.amplitude, strict=True) if w == 0.91]
+    assert len(at_start) == 3 and max(at_start) > 3 * checks[0]["amplitude"]
+    # the unstable middle branch reaches the start beside the stable orbit from rest: it stops
+    # there ("="), it does not run below the range
+    bands = vd.unstable_bands(br, units, checks)
+    starts = [b for b in bands if not b["from"]["located"]]
+    assert starts and all(b["from"]["relation"] == "=" and b["from"]["checked"]["stable"] for b in starts)
+    assert not any(b["to"]["relation"] == ">" for b in bands)        # stable at 1.5, from rest too
+    # the fold region LP1 bounds runs below the range start (its LP2 is below it): a bound
+    folds = vd.fold_regions(br, units, checks)
+    assert {e["label"] for f in folds for e in (f["from"], f["to"]) if e["located"]} == {"LP1"}
+    assert [(f["from"]["relation"], f["complete"]) for f in folds] == [("<", False)]
+    ms = vd.margins(1.2, vd.speeds_to_avoid(bands, folds, [], None, units), units)
+    assert vd._nearest(ms, ("LP",)) is not None
+
+
 # ------------- 5. an interval with neither end in the search range is not "stable", no value
 
 def test_instability_with_neither_end_found_is_reported_as_not_found():
@@ -315,11 +351,13 @@ def test_default_rods_distributed_folds_move_beyond_the_criterion():
 
 # ------------- 8. a flat minimum is one minimum, with the variables it is flat in
 
-def test_multistart_reports_a_flat_minimum_once_with_its_inactive_variable():
+@pytest.mark.parametrize("variant", ["printed", "exact"])   # exact: the default rod (3 modes)
+def test_multistart_reports_a_flat_minimum_once_with_its_inactive_variable(variant):
     from cranksynth.analysis import design as dz
 
-    prob = dz.DesignProblem(base=cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="printed"),
-                            variables={"S": (0.0, 1.0), "mu2": (0.01, 0.03)},
+    base = cs.Design(S=0.5, xi=0.01, mu2=0.02, variant=variant)
+    assert variant == "printed" or base == cs.Design(S=0.5, xi=0.01, mu2=0.02)
+    prob = dz.DesignProblem(base=base, variables={"S": (0.0, 1.0), "mu2": (0.01, 0.03)},
                             objective=dz.damping_cost(mu2=1.0),
                             constraints=[dz.superharmonic_limit(2, 0.5, 3e-4)])
     res = cs.optimize(prob)
@@ -332,13 +370,14 @@ def test_multistart_reports_a_flat_minimum_once_with_its_inactive_variable():
     lo, hi = minima[0]["spread"]["S"]
     assert hi - lo > 0.1
     assert minima[0]["starts"] == sum(1 for r in res.starts if "end" in r)
-    # the far end of the spread is a feasible design too: its 2nd harmonic at Omega 0.5 by
-    # tight shooting is within the limit
-    d = cs.Design(S=hi, xi=0.01, mu2=0.01, variant="printed")
-    sh = shooting_orbit(d, 0.5, x0_guess=cs.periodic_orbit(d, 0.5).x0)
-    t = np.arange(256) * (2 * math.pi / 0.5) / 256
-    h2 = 2 * abs(np.fft.rfft(trace(d, 0.5, sh.x0, t)[0])[2]) / 256
-    assert h2 <= 3e-4 * (1 + 1e-5)
+    if variant == "printed":
+        # the far end of the spread is a feasible design too: its 2nd harmonic at Omega 0.5
+        # by tight shooting (of the printed equation, tests/reference.py) is within the limit
+        d = cs.Design(S=hi, xi=0.01, mu2=0.01, variant="printed")
+        sh = shooting_orbit(d, 0.5, x0_guess=cs.periodic_orbit(d, 0.5).x0)
+        t = np.arange(256) * (2 * math.pi / 0.5) / 256
+        h2 = 2 * abs(np.fft.rfft(trace(d, 0.5, sh.x0, t)[0])[2]) / 256
+        assert h2 <= 3e-4 * (1 + 1e-5)
     from cranksynth.cli import _optimum_si_lines
 
     lines = "\n".join(_optimum_si_lines(res, None))
