@@ -641,8 +641,10 @@ def _averaged(model: Model, p: np.ndarray, points: int) -> np.ndarray:
     if omega == 0.0:
         s, w = np.zeros(1), np.ones(1)
     else:
-        s, w = _phase_rule(points)
-    blocks = _jacobian_evaluator(model, s.size)(s * (2 * math.pi / max(omega, 1e-300)), 0.0, p)
+        s, w = _phase_rule(points * model.forcing_revolutions)
+    # over the forcing's own period: a four-stroke force's two revolutions differ
+    period = 2 * math.pi * model.forcing_revolutions / max(omega, 1e-300)
+    blocks = _jacobian_evaluator(model, s.size)(s * period, 0.0, p)
     return np.einsum("q,qij->ij", w, blocks[:, :, 1:1 + model.n])
 
 
@@ -655,7 +657,9 @@ def averaged_jacobian(system, omega: float = 0.0, points: int = AVERAGE_POINTS) 
     omega : float, default 0
         Forcing frequency, >= 0; at 0 the Jacobian at t = 0 (the rod at rest).
     points : int
-        Gauss-Legendre points of the average over ``[0, 2 pi / omega]``, 1..1024.
+        Gauss-Legendre points per crank revolution of the average over the forcing
+        period ``[0, 2 pi k / omega]``, k = ``model.forcing_revolutions`` (two
+        revolutions for a four-stroke slider force), 1..1024.
 
     Returns
     -------

@@ -4,9 +4,10 @@
   the undeformed rod (the state x = 0; a rod with a slider force: its static
   state compressed by the force's mean, or its value at a crank angle): at rest (``omega = 0``) the
   eigenvalues of ``df/dx``; at a crank speed, of ``df/dx`` averaged over one
-  crank revolution (frozen crank-angle averaging: the parametric terms with
-  zero mean drop out, the centrifugal ones, ``phi'^2`` and the mean of the
-  slider's inertia, stay).  Each damped pair ``-zeta w +- i w sqrt(1 - zeta^2)``
+  forcing period, a crank revolution or the two of a four-stroke slider force
+  (frozen crank-angle averaging: the parametric terms with zero mean drop
+  out, the centrifugal ones, ``phi'^2`` and the mean of the slider's inertia,
+  stay).  Each damped pair ``-zeta w +- i w sqrt(1 - zeta^2)``
   gives its undamped natural frequency ``w = |lambda|``.
 * :func:`campbell` -- those frequencies against the crank speed beside the
   crank-order lines ``k Omega``, with every crossing located: the speeds where
@@ -29,6 +30,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import brentq
+
+from cranksynth.collocation import stage_evaluator
+from cranksynth.errors import check_nonnegative
 
 from .collocation import averaged_jacobian
 from .continuation import Branch, InstabilityInterval, frequency_response, instability_width
@@ -56,11 +60,15 @@ def natural_frequencies(design, omega: float = 0.0, kind: str = "all",
         tell them apart, for the others "transverse" is "all" and "axial" is
         refused.
     crank_angle_deg : float, optional
-        A rod with a slider force (the distributed rod) is linearized about
-        its static state at rest under a constant end force, so its bending
-        frequencies carry the compression's geometric stiffness: the force's
-        cycle mean (None, the default) or its value at this crank angle [deg].
-        Refused (ParameterError) for a rod without a slider force.
+        A rod with a slider force is linearized at rest under a constant end
+        force, so its bending frequencies carry the compression's geometric
+        stiffness: the force's cycle mean (None, the default) or its value at
+        this crank angle [deg, any real, modulo the table's 360 or 720 deg].
+        The distributed rod about its static state under that force (also at
+        a crank speed, averaged); the exact rod about the straight rod, at rest
+        only (at ``omega > 0`` its averaged linearization carries the cycle
+        mean, and an angle is refused).  Refused (ParameterError) for a rod
+        without a slider force.
 
     Returns
     -------
@@ -88,15 +96,39 @@ def natural_frequencies(design, omega: float = 0.0, kind: str = "all",
         return np.sort(np.asarray(own(design, omega, kind, **extra), float))
     if kind == "axial":
         raise ParameterError("kind", kind, "'all' or 'transverse' (this model has no axial field)")
-    if crank_angle_deg is not None:
-        # the exact rod's frequencies come from its linearization about the straight rod,
-        # averaged over a revolution: the force's mean, never one crank angle's value
-        raise ParameterError("crank_angle_deg", crank_angle_deg, "None for this rod",
-                             "its frequencies carry the slider force's cycle mean, from the "
-                             "linearization averaged over a revolution")
-    lam = np.linalg.eigvals(averaged_jacobian(design, omega))
+    if getattr(design.model, "slider_force", None) is not None and check_nonnegative("omega", omega) == 0.0:
+        A = _preloaded_jacobian(design, crank_angle_deg)
+    elif crank_angle_deg is not None:
+        # the exact rod's linearization is about the straight rod, so at a crank speed the
+        # averaged one carries the force's cycle mean: one angle's value is not in it
+        raise ParameterError("crank_angle_deg", crank_angle_deg, "None at omega > 0 for this rod",
+                             "at a crank speed its frequencies carry the slider force's cycle mean "
+                             "(the linearization averaged over the cycle); the angle's preload is at rest")
+    else:
+        A = averaged_jacobian(design, omega)
+    lam = np.linalg.eigvals(A)
     osc = lam[lam.imag > 1e-12 * np.maximum(1.0, np.abs(lam))]
     return np.sort(np.abs(osc))
+
+
+def _preloaded_jacobian(design, crank_angle_deg: float | None) -> np.ndarray:
+    """df/dx at x = 0 of a rod at rest (no crank motion: xi = 0, the offset's rod angle) under a
+    constant slider force: the table's cycle mean (None) or its value at ``crank_angle_deg``.
+
+    The exact rod's preload needs no static state: about the straight rod the force's
+    geometric stiffness is linear in q.  At xi = 0 the only time dependence is the force, so
+    the rod under the constant F0 is the rod under the table at a crank angle theta* where the
+    spline equals F0 (:meth:`SliderForce.angle_of`), evaluated there at Omega = 1.
+    """
+    f = design.model.slider_force
+    if crank_angle_deg is None:
+        theta = f.angle_of(f.mean())
+    else:
+        theta = math.radians(check_finite("crank_angle_deg", crank_angle_deg))
+    p = np.asarray(design.vector(1.0), float)
+    p[design.model.index("xi")] = 0.0
+    n = design.model.n
+    return stage_evaluator(design.model, 1)(np.array([theta]), np.zeros(n), p)[0][:, 1:1 + n]
 
 
 @dataclass(frozen=True)

@@ -151,7 +151,8 @@ class Design:
         nonzero offset.
     slider_force : SliderForce, optional
         A gas or process force on the slider along the guide over one crank
-        revolution, positive towards the crank, in units of rho A L^2 omega_1t^2
+        revolution (or two: a 720 deg table, a four-stroke cycle, whose orbits span
+        two revolutions), positive towards the crank, in units of rho A L^2 omega_1t^2
         (so the Euler load pi^2 E I / L^2 is 1/pi^2; ``from_physical`` converts
         a table in N).  Its largest compression must stay below the rod's static
         buckling load (the exact rod's Euler load 1/pi^2; the distributed rod's with
@@ -265,10 +266,6 @@ class Design:
             object.__setattr__(self, "slider_force", f)
         if not isinstance(f, SliderForce):
             raise ParameterError("slider_force", type(f).__name__, "a SliderForce or None")
-        if f.revolutions != 1 and not self.distributed:
-            raise ParameterError("slider_force", f"a {360 * f.revolutions}-deg table",
-                                 f"a table over one revolution (0..360 deg) in the {self.variant} rod",
-                                 "four-stroke (720 deg) forces are built in the distributed rod only")
         # the inextensible rod buckles at the Euler load (1/pi^2 in these units)
         critical = _buckling_load(self.eta, self.alpha2) if self.distributed else 1.0 / math.pi**2
         peak = f.largest()[0]

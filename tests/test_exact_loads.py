@@ -217,9 +217,10 @@ def test_design_accepts_offset_and_force_for_the_exact_rod_and_checks_them():
         cs.Design(S=0.5, xi=0.05, mu2=0.02, variant="exact", offset=0.96)
     with pytest.raises(ParameterError, match=r"slider_force.*static buckling load"):
         cs.Design(S=0.5, xi=0.05, mu2=0.02, variant="exact", slider_force=_constant(1.001 / PI**2))
+    # a four-stroke table: orbits of two revolutions (tests/test_exact_cycle.py)
     four = SliderForce((0.0, 180.0, 360.0, 540.0, 720.0), (0.0, 0.01, 0.0, 0.0, 0.0))
-    with pytest.raises(ParameterError, match=r"slider_force.*one revolution"):
-        cs.Design(S=0.5, xi=0.05, mu2=0.02, variant="exact", slider_force=four)
+    d4 = cs.Design(S=0.5, xi=0.05, mu2=0.02, variant="exact", slider_force=four)
+    assert d4.model.forcing_revolutions == 2
     for kw in (dict(variant="printed"), dict(variant="galerkin", modes=2)):
         with pytest.raises(ParameterError, match=r"offset.*exact rod"):
             cs.Design(S=0.5, xi=0.05, mu2=0.02, offset=0.1, **kw)

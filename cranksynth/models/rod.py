@@ -302,6 +302,8 @@ class ExactRodModel(RodModel):
         self.position_states = modes        # x = (q, q'): the rows q' = 1 * q'
         self.offset = float(offset)
         self.slider_force = slider_force
+        # a four-stroke (720 deg) table repeats every two revolutions: so do the orbits
+        self.forcing_revolutions = 1 if slider_force is None else slider_force.revolutions
         # the offset and the table are part of the compiled graph: names of their own
         if self.offset != 0.0:
             self.name += f"-offset{abs(hash(self.offset)) % 10**8:08d}"
