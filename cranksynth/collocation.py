@@ -2289,6 +2289,16 @@ def periodic_orbit(design, omega: float, guess: PeriodicOrbit | None = None,
         except ConvergenceError as exc:
             failures.append((name, exc))
             continue
+        # a cold start can converge to a root of the truncated equations far beyond any
+        # motion the model means (the exact rod: a q_1 of 47 rod lengths at Omega 1.65 of
+        # examples/compressor_rod.toml, docs/limitations.md): that is no orbit of it
+        size = float(np.max(np.abs(x @ design.model.output)))
+        if size > design.model.output_bound:
+            failures.append((name, ConvergenceError(
+                f"converged to a state beyond the model's bound: max |output| {size:.3g} > "
+                f"{design.model.output_bound:g} (a root of the truncated equations, not a motion)",
+                it, [float(h) for h in hist])))
+            continue
         orb = build_orbit(system, design, omega, x, K, lin, hist, it, opts)
         if not design.model.periodic_forcing:
             check_periodic_forcing(orb)

@@ -269,3 +269,30 @@ def test_cold_solves_of_the_exact_and_distributed_rods_are_the_states_from_rest(
     state, both cold solves return it; where it does not, neither claims a stable orbit."""
     bad = [b for values, w, modes, dist in COLD_GRID for b in _check_cold(values, w, modes, dist)]
     assert not bad, bad
+
+
+@pytest.mark.slow
+def test_a_cold_start_that_converges_beyond_the_rods_bound_is_no_orbit():
+    """examples/compressor_rod.toml (S = 3.86, xi = 0.125) on the exact rod of two modes at
+    Omega 1.65: the slider's peak inertia force S xi Omega^2 (1 + xi) is 14.6 times the Euler
+    load 1/pi^2 (closed form), and scipy's DOP853 from the straight rod at rest swings to a
+    mid-span deflection of 0.89 rod lengths within 10 revolutions (45 times the validity
+    bound): no small steady state.  The simulation start's Newton converged (residual 1.8e-12)
+    to a state of max|v| = 47 rod lengths, a root of the truncated equations, which
+    periodic_orbit returned as the orbit (its amplitude then failed to refine); it is a
+    failed start now, named in the error."""
+    from scipy.integrate import solve_ivp
+
+    from cranksynth.simulate import rhs_function
+
+    d = cs.Design(S=3.8580246913580245, xi=0.125, mu2=0.01986071203799714, modes=2)
+    om = 1.65
+    assert d.S * d.xi * om**2 * (1 + d.xi) * math.pi**2 == pytest.approx(14.6, abs=0.05)
+    f, p = rhs_function(d.model), np.asarray(d.vector(om), float)
+    ts = np.linspace(0.0, 10 * 2 * math.pi / om, 2001)
+    sol = solve_ivp(lambda t, x: np.asarray(f(t, x, p)).ravel(), (0.0, ts[-1]), np.zeros(d.model.n),
+                    method="DOP853", rtol=1e-9, atol=1e-12, t_eval=ts)
+    assert sol.success and np.max(np.abs(d.model.output @ sol.y)) > 0.5
+    with pytest.raises(cs.ConvergenceError, match=r"from the simulation start: converged to a state beyond "
+                                                  r"the model's bound: max \|output\| 47\.3 > 1"):
+        cs.periodic_orbit(d, omega=om)

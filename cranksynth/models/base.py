@@ -71,8 +71,10 @@ class Model:
     output_bound : float
         The largest ``|output|`` a response of the model can mean (the rods:
         1, a deflection of one rod length); a simulation start that passes it
-        has diverged and is given up at once, and a simulation that passes it
-        is a ConvergenceError (:func:`cranksynth.simulate`).  inf (the default)
+        has diverged and is given up at once, a simulation that passes it
+        is a ConvergenceError (:func:`cranksynth.simulate`), and a start of
+        :func:`cranksynth.collocation.periodic_orbit` that converges beyond it
+        (a root of truncated equations) is a failed start.  inf (the default)
         leaves the growth tests alone (:func:`cranksynth.collocation.periodic_orbit`).
     periodic_forcing : bool
         True when the right-hand side is 2 pi/omega-periodic in t by
