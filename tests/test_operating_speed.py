@@ -314,3 +314,36 @@ def test_a_rod_file_without_an_operating_speed_says_so_in_rpm():
     run.data = {"notes": []}
     runner.section_operating(run)
     assert run.data["notes"] == [] and run.data["operating"]["given"] is True
+
+
+@pytest.mark.slow
+def test_an_operating_speed_where_the_rod_grows_from_rest_past_its_length_says_so():
+    """examples/compressor_rod.toml on the exact rod (the default, N = 3) at Omega 3: the
+    slider's inertia is 48 times the Euler load each revolution, scipy's DOP853 from rest swings
+    past 0.5 rod lengths within 10 revolutions, and periodic_orbit finds no orbit.  With no
+    response onset to name, the section's one line says that from rest the response grows far
+    beyond the validity bound there (it said only "no periodic orbit found")."""
+    from scipy.integrate import solve_ivp
+
+    from cranksynth.errors import ConvergenceError
+    from cranksynth.simulate import rhs_function
+    from cranksynth.study import design_of, serialize
+
+    spec, _ = load_study_file(str(COMPRESSOR))
+    full = study_spec({**spec, "operating": {"omega": 3.0}})
+    design, scales = design_of(full)
+    assert design.variant == "exact" and design.modes == 3
+    f, p = rhs_function(design.model), np.asarray(design.vector(3.0), float)
+    ts = np.linspace(0.0, 10 * 2 * math.pi / 3.0, 2001)
+    sol = solve_ivp(lambda t, x: np.asarray(f(t, x, p)).ravel(), (0.0, ts[-1]), np.zeros(design.model.n),
+                    method="DOP853", rtol=1e-9, atol=1e-12, t_eval=ts)
+    assert sol.success and np.max(np.abs(design.model.output @ sol.y)) > 0.5
+    run = runner.StudyRun(spec=full, design=design, scales=scales, units=serialize.Units(scales), lo=0.3,
+                          hi=3.0, near=2.0, problem=None, data={"notes": []}, objects={}, start=design)
+    with pytest.raises(ConvergenceError) as info:
+        runner.section_operating(run)
+    reason = runner.failure_reason(info.value, run)
+    rpm = scales.rpm_from_omega(3.0)
+    want = (rf"no periodic orbit found at Omega=3 \({rpm:.0f} rpm\) \(from rest the response grows to "
+            r"max \|v\|/L = 1\.[0-9]+ there, far beyond the model's validity, 0\.02\)")
+    assert re.fullmatch(want, reason), reason

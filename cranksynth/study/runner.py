@@ -327,10 +327,20 @@ def failure_reason(exc: BaseException, run: StudyRun) -> str:
 
     text = _OMEGA.sub(at, text)
     onset = (run.data.get("response") or {}).get("validity_from")
+    grown = _DIVERGED.search(exc.message if isinstance(exc, ConvergenceError) else str(exc))
     if onset and (not speeds or max(speeds) >= onset["omega"]):
         text += (f" (the response is beyond the model's validity, max |v|/L > {run.validity:g}, from "
                  f"{validity_onset_text(run)} up)")
+    elif grown:
+        # no response onset to name (none computed, or it ends below): the simulation start's
+        # growth from rest says the same at this speed
+        text += (f" (from rest the response grows to max |v|/L = {float(grown.group(1)):.3g} there, far "
+                 f"beyond the model's validity, {run.validity:g})")
     return text
+
+
+#: The simulation start's divergence in a periodic_orbit failure ("diverges: max |output| 1.08").
+_DIVERGED = re.compile(r"from the simulation start: diverges: max \|output\| ([0-9.]+(?:e[-+]?[0-9]+)?)")
 
 
 def validity_onset_text(run: StudyRun) -> str:
