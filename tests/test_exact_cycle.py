@@ -208,3 +208,54 @@ def test_exact_rod_frequencies_at_speed_average_a_four_stroke_force_over_its_two
     want = cs.natural_frequencies(cs.Design(**rod, slider_force=_halves_averaged(table)), omega=0.5)
     # two Gauss rules of 64 points a revolution on a C2 spline: measured 6.5e-8 apart
     np.testing.assert_allclose(got, want, rtol=1e-6)
+
+
+# ---------------------------------------------------------------------------
+# the four-stroke example through the report's operating sections
+# ---------------------------------------------------------------------------
+
+@pytest.mark.slow
+def test_four_stroke_engine_example_report_sections_read_crank_orders_and_the_720_deg_cycle():
+    """examples/engine_four_stroke.toml (the exact rod, a 720 deg cylinder-pressure table, 6000 rpm)
+    through the report's design, operating and verdict sections: the orbit spans two revolutions,
+    the harmonics table lists crank orders 0.5, 1, 1.5, ..., the peaks' crank angles are
+    peak_stress's within 0..720 deg, the gas force peaks in the firing revolution, and the largest
+    compression lies between the gas force less the rigid bodies' largest pull and the gas force
+    over cos(phi) (a physical bound)."""
+    import re
+    from html import unescape
+    from pathlib import Path
+
+    from test_slider_report import operating_sections
+
+    from cranksynth.report import sections
+    from cranksynth.report._html import Renderer
+    from cranksynth.study import load_study_file
+
+    example = Path(__file__).resolve().parents[1] / "examples" / "engine_four_stroke.toml"
+    raw, _ = load_study_file(str(example))
+    run = operating_sections(raw)
+    design, scales = run.design, run.scales
+    assert design.variant == "exact" and design.model.forcing_revolutions == 2
+    op = run.data["operating"]
+    assert op["k"] == 2 and op["rpm"] == pytest.approx(6000.0, rel=1e-12)
+    orders = [h["crank_order"] for h in op["harmonics"]]
+    assert orders[:4] == [0.5, 1.0, 1.5, 2.0]
+    orb = cs.periodic_orbit(design, scales.omega_from_rpm(6000.0))
+    st = cs.peak_stress(orb, scales)
+    data = op["stress"]
+    assert run.data["verdict"]["stress"] == data
+    for peak in ("bending", "combined", "compression"):
+        assert data[f"{peak}_crank_deg"] == pytest.approx(st.crank_angle_deg(getattr(st, f"{peak}_t")),
+                                                          abs=1e-9), peak
+    assert 360.0 < data["gas_force_crank_deg"] < 380.0 and 360.0 < data["compression_crank_deg"] < 390.0
+    assert data["buckling_ratio"] == pytest.approx(st.compression_force / scales.euler_load, rel=1e-9)
+    rod = raw["rod"]
+    w_si = 6000.0 * 2 * PI / 60
+    pull = (rod["m_slider"] + rod["rho"] * rod["A"] * rod["L"]) * rod["r"] * w_si**2 * (1 + design.xi)
+    gas = data["gas_force_max"]
+    assert gas - pull < st.compression_force < gas / math.sqrt(1 - design.xi**2)
+    html = sections.section_operating(Renderer({**run.data, "design": run.data["design"]}), {})
+    text = " ".join(unescape(re.sub(r"<[^>]+>", " ", html)).split())
+    table = r"crank order 2\|c\| \[mm\] 0\.5 [0-9.e-]+ [0-9.]+ 1 [0-9.e-]+ [0-9.]+ 1\.5 "
+    assert re.search(table, text), text
