@@ -646,3 +646,16 @@ def test_ctrl_c_swallowed_by_a_library_writes_nothing(tmp_path, capsys, monkeypa
     rc, _, err = run([*ORBIT, "--json", out], capsys)
     assert rc == 130 and err == "cranksynth: interrupted\n", (rc, err)
     assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_provenance_names_the_command_without_the_machines_path(monkeypatch):
+    """A report's provenance is committed with the examples: its command is the one a user
+    types (the program's name, then the arguments as given), not the path the installation put
+    the console script at (it recorded '/.../bin/cranksynth report ...')."""
+    from cranksynth._util.provenance import provenance
+
+    monkeypatch.setattr("sys.argv", ["/opt/venv/bin/cranksynth", "report", "examples/engine_rod.toml",
+                                     "--out", "examples/reports/engine_rod"])
+    want = "cranksynth report examples/engine_rod.toml --out examples/reports/engine_rod"
+    assert provenance()["command"] == want
+    assert provenance(command="orbit")["command"] == "orbit"

@@ -102,7 +102,8 @@ def provenance(source: str = "", options: dict | None = None, command: str | Non
     options : dict, optional
         ``{name: options dataclass}``; each is recorded by :func:`options_dict`.
     command : str, optional
-        The command line; default ``sys.argv`` joined.
+        The command line; default ``sys.argv`` joined, the program by its name only
+        (``cranksynth report ...``, not the installation's path to it).
     **extra
         Further keys (timings, the spec...), stored as given.
 
@@ -114,7 +115,15 @@ def provenance(source: str = "", options: dict | None = None, command: str | Non
     """
     rec = {"source": source, "started": time.strftime("%Y-%m-%d %H:%M:%S %z"), "versions": versions(),
            "git_commit": git_commit(), "platform": platform.platform(), "cpu_count": cpu_count(),
-           "command": command if command is not None else (" ".join(sys.argv) if sys.argv else ""),
+           "command": command if command is not None else _command_line(),
            "options": {k: options_dict(v) for k, v in (options or {}).items()}}
     rec.update(extra)
     return rec
+
+
+def _command_line() -> str:
+    """``sys.argv`` joined, argv[0] by its base name: a committed report's provenance names the
+    command as the user types it, never the path of the machine it ran on."""
+    if not sys.argv:
+        return ""
+    return " ".join([os.path.basename(sys.argv[0]), *sys.argv[1:]])
