@@ -115,18 +115,11 @@ def test_exact_four_stroke_table_of_two_equal_halves_gives_the_one_revolution_or
     """A 720 deg table made of one 360 deg table twice: the 2T orbit is the T orbit traversed
     twice (the half orders vanish, the integer orders are the T orbit's), and the 2T map's
     multipliers are the T map's squared."""
+    from test_slider_cycle import equal_halves_orbits
+
     ang = ANGLES[ANGLES <= 360.0]
     one = SliderForce(tuple(ang), tuple(_gas()[: ang.size - 1].tolist() + [_gas()[0]]))
-    twice = SliderForce(tuple(np.concatenate([ang, ang[1:] + 360.0])),
-                        tuple(np.concatenate([one.force, one.force[1:]])))
-    o1 = cs.periodic_orbit(cs.Design(**ROD, slider_force=one), omega=OMEGA)
-    o2 = cs.periodic_orbit(cs.Design(**ROD, slider_force=twice), omega=OMEGA)
-    assert (o1.k, o2.k) == (1, 2)
-    ts = np.linspace(0.0, o2.period, 401)
-    assert np.max(np.abs(_v(o2, ts) - _v(o1, ts))) < 1e-6 * o1.amplitude
-    h1, h2 = o1.harmonics(3)[0], o2.harmonics(6)[0]
-    assert np.max(h2[1::2]) < 1e-6 * h2[2]
-    assert np.max(np.abs(h2[2::2] - h1[1:])) < 1e-6 * h1[1]
+    o1, o2, _ = equal_halves_orbits(ROD, one, OMEGA, 1e-6, 1e-6)
     m1 = np.sort_complex(o1.multipliers ** 2)
     assert np.max(np.abs(np.sort_complex(o2.multipliers) - m1)) < 1e-8
 

@@ -49,6 +49,25 @@ def _v(orb, t) -> np.ndarray:
     return orb.model.output @ orb.state(np.asarray(t, float)).T
 
 
+def equal_halves_orbits(rod: dict, one: SliderForce, omega: float, v_tol: float, order_tol: float):
+    """The orbits of a 360 deg table and of the 720 deg table made of it twice, and that table:
+    the 2T orbit is the T orbit traversed twice (to ``v_tol`` of its amplitude), its half orders
+    (harmonics 2n - 1 of Omega/2) are below 1e-6 of order 1 and its integer orders (harmonic 2n
+    of Omega/2 is crank order n) the T orbit's to ``order_tol`` of its order 1."""
+    ang = np.array(one.crank_angle_deg)
+    twice = SliderForce(tuple(np.concatenate([ang, ang[1:] + 360.0])),
+                        tuple(np.concatenate([one.force, one.force[1:]])))
+    o1 = cs.periodic_orbit(cs.Design(**rod, slider_force=one), omega=omega)
+    o2 = cs.periodic_orbit(cs.Design(**rod, slider_force=twice), omega=omega)
+    assert (o1.k, o2.k) == (1, 2)
+    ts = np.linspace(0.0, o2.period, 401)
+    assert np.max(np.abs(_v(o2, ts) - _v(o1, ts))) < v_tol * o1.amplitude
+    h1, h2 = o1.harmonics(3)[0], o2.harmonics(6)[0]
+    assert np.max(h2[1::2]) < 1e-6 * h2[2]
+    assert np.max(np.abs(h2[2::2] - h1[1:])) < order_tol * h1[1]
+    return o1, o2, twice
+
+
 @pytest.mark.slow
 def test_four_stroke_orbit_spans_two_revolutions_and_is_the_simulated_steady_state():
     d = cs.Design(**ROD, slider_force=SliderForce(tuple(ANGLES), tuple(_gas())))
@@ -85,19 +104,7 @@ def test_four_stroke_orbit_spans_two_revolutions_and_is_the_simulated_steady_sta
 
 @pytest.mark.slow
 def test_four_stroke_table_of_two_equal_halves_gives_the_one_revolution_orbit():
-    one = _halves_averaged(_gas())
-    ang = np.array(one.crank_angle_deg)
-    twice = SliderForce(tuple(np.concatenate([ang, ang[1:] + 360.0])),
-                        tuple(np.concatenate([one.force, one.force[1:]])))
-    o1 = cs.periodic_orbit(cs.Design(**ROD, slider_force=one), omega=OMEGA)
-    o2 = cs.periodic_orbit(cs.Design(**ROD, slider_force=twice), omega=OMEGA)
-    assert (o1.k, o2.k) == (1, 2)
-    ts = np.linspace(0.0, o2.period, 401)
-    assert np.max(np.abs(_v(o2, ts) - _v(o1, ts))) < 1e-5 * o1.amplitude
-    h1, h2 = o1.harmonics(3)[0], o2.harmonics(6)[0]
-    # harmonic 2n of Omega/2 is crank order n; the half orders (odd n) vanish
-    assert np.max(h2[1::2]) < 1e-6 * h2[2]
-    assert np.max(np.abs(h2[2::2] - h1[1:])) < 1e-5 * h1[1]
+    o1, o2, twice = equal_halves_orbits(ROD, _halves_averaged(_gas()), OMEGA, 1e-5, 1e-5)
     # the multipliers of the two-revolution map are those of one revolution squared
     m1 = np.sort_complex(o1.multipliers[:2] ** 2)
     assert np.max(np.abs(np.sort_complex(o2.multipliers[:2]) - m1)) < 1e-6
