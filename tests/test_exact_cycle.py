@@ -252,3 +252,31 @@ def test_four_stroke_engine_example_report_sections_read_crank_orders_and_the_72
     text = " ".join(unescape(re.sub(r"<[^>]+>", " ", html)).split())
     table = r"crank order 2\|c\| \[mm\] 0\.5 [0-9.e-]+ [0-9.]+ 1 [0-9.e-]+ [0-9.]+ 1\.5 "
     assert re.search(table, text), text
+
+
+def test_four_stroke_rod_file_gives_the_exact_rod_with_the_pressure_times_the_bore_area(tmp_path):
+    """The rod-file path (--physical) of examples/engine_four_stroke.toml: the default exact rod with
+    the 720 deg table, each force the gauge pressure times pi bore^2 / 4 over rho A L^2 omega_1t^2
+    (omega_1t = pi^2 sqrt(E I / (rho A L^4)), closed forms), its peak below the Euler load; the
+    same table as a top-level rod file's [slider_force] gives the same design."""
+    import tomllib
+    from pathlib import Path
+
+    from cranksynth.study import load_rod_file
+
+    example = Path(__file__).resolve().parents[1] / "examples" / "engine_four_stroke.toml"
+    raw = tomllib.loads(example.read_text())
+    rod, table = raw["rod"], raw["rod"]["slider_force"]
+    d, sc = load_rod_file(str(example))
+    assert d.variant == "exact" and d.model.forcing_revolutions == 2 and d.slider_force.revolutions == 2
+    w1 = PI**2 * math.sqrt(rod["E"] * rod["I"] / (rod["rho"] * rod["A"] * rod["L"] ** 4))
+    unit = rod["rho"] * rod["A"] * rod["L"] ** 2 * w1**2
+    want = np.array(table["pressure"]) * PI * table["bore"] ** 2 / 4 / unit
+    np.testing.assert_allclose(d.slider_force.force, want, rtol=1e-12, atol=1e-15)
+    assert d.slider_force.largest()[0] < 1 / PI**2
+    lines = [f"{k} = {v!r}" for k, v in rod.items() if k != "slider_force"]
+    lines += ["[slider_force]"] + [f"{k} = {table[k]!r}" for k in ("bore", "crank_angle_deg", "pressure")]
+    flat = tmp_path / "rod.toml"
+    flat.write_text("\n".join(lines) + "\n")
+    d2, _ = load_rod_file(str(flat))
+    assert d2 == d and d2.model is d.model
