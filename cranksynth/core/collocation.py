@@ -641,8 +641,10 @@ def _averaged(model: Model, p: np.ndarray, points: int) -> np.ndarray:
     if omega == 0.0:
         s, w = np.zeros(1), np.ones(1)
     else:
-        s, w = _phase_rule(points)
-    blocks = _jacobian_evaluator(model, s.size)(s * (2 * math.pi / max(omega, 1e-300)), 0.0, p)
+        s, w = _phase_rule(points * model.forcing_revolutions)
+    # over the forcing's own period: a four-stroke force's two revolutions differ
+    period = 2 * math.pi * model.forcing_revolutions / max(omega, 1e-300)
+    blocks = _jacobian_evaluator(model, s.size)(s * period, 0.0, p)
     return np.einsum("q,qij->ij", w, blocks[:, :, 1:1 + model.n])
 
 
@@ -655,7 +657,9 @@ def averaged_jacobian(system, omega: float = 0.0, points: int = AVERAGE_POINTS) 
     omega : float, default 0
         Forcing frequency, >= 0; at 0 the Jacobian at t = 0 (the rod at rest).
     points : int
-        Gauss-Legendre points of the average over ``[0, 2 pi / omega]``, 1..1024.
+        Gauss-Legendre points per crank revolution of the average over the forcing
+        period ``[0, 2 pi k / omega]``, k = ``model.forcing_revolutions`` (two
+        revolutions for a four-stroke slider force), 1..1024.
 
     Returns
     -------
@@ -2284,6 +2288,16 @@ def periodic_orbit(design, omega: float, guess: PeriodicOrbit | None = None,
             x, K, lin, hist, it = run()
         except ConvergenceError as exc:
             failures.append((name, exc))
+            continue
+        # a cold start can converge to a root of the truncated equations far beyond any
+        # motion the model means (the exact rod: a q_1 of 47 rod lengths at Omega 1.65 of
+        # examples/compressor_rod.toml, docs/limitations.md): that is no orbit of it
+        size = float(np.max(np.abs(x @ design.model.output)))
+        if size > design.model.output_bound:
+            failures.append((name, ConvergenceError(
+                f"converged to a state beyond the model's bound: max |output| {size:.3g} > "
+                f"{design.model.output_bound:g} (a root of the truncated equations, not a motion)",
+                it, [float(h) for h in hist])))
             continue
         orb = build_orbit(system, design, omega, x, K, lin, hist, it, opts)
         if not design.model.periodic_forcing:
