@@ -633,7 +633,9 @@ def _phase_rule(points: int) -> tuple[np.ndarray, np.ndarray]:
 
 @cache
 def _jacobian_evaluator(model: Model, points: int):
-    return stage_evaluator(model, points)
+    # only df/dx is read: the omega column alone is the stage block the orbits use already (a
+    # structured model's full parameter block is a graph of its own, built and loaded for nothing)
+    return stage_evaluator(model, points, parameter_columns(model, (model.np - 1,)))
 
 
 def _averaged(model: Model, p: np.ndarray, points: int) -> np.ndarray:
@@ -716,8 +718,14 @@ def has_values(model: Model) -> bool:
 
 
 @cache
+def _value_function(model: Model) -> ca.Function:
+    # one graph and one library load per model, mapped for each count
+    return compiled(model.stage_value_function())
+
+
+@cache
 def _values_mapped(model: Model, count: int) -> ca.Function:
-    return compiled(model.stage_value_function()).map(f"values_{count}", "serial", count, [2], [])
+    return _value_function(model).map(f"values_{count}", "serial", count, [2], [])
 
 
 class _ValueEvaluator(_Buffered):
@@ -1690,15 +1698,18 @@ def refined_extreme(orbit: PeriodicOrbit, w: np.ndarray, nsub: int = 4) -> tuple
     -------
     (value, t) : the maximum of |w @ x| and its time.
     """
-    w = np.asarray(w, float).ravel()
+    return _refined_extreme(orbit, w, _interval_refiner(orbit, nsub), nsub)
+
+
+def _interval_refiner(orbit: PeriodicOrbit, nsub: int, memo: dict | None = None):
+    """j -> interval j of ``orbit`` re-integrated with ``nsub`` Gauss sub-steps (taus, hs, xs, Ks).
+
+    The sub-steps depend on the interval alone, not on the output weights: with ``memo``
+    (a dict the caller keeps for this orbit and ``nsub``) each interval is solved once for
+    every weight vector asked about (a search along the span)."""
     system = collocation_system(orbit.model, orbit.ncol, orbit.ntst, orbit.k)
     p = np.asarray(orbit.design.vector(orbit.omega), float)
     c = orbit.nodes
-    coef = basis_coefficients(orbit.ncol, orbit.scheme)
-    N, ns = orbit.ntst, 4 * orbit.ncol
-    W = integrated_basis(orbit.ncol, tuple(np.arange(ns + 1) / ns), orbit.scheme)
-    K0 = orbit.stages @ w
-    V = (orbit.mesh_x[:-1] @ w)[:, None] + orbit.mesh_h[:, None] * (K0 @ W.T)
 
     def kguess(tau, hs):
         ts = (tau + c * hs) * orbit.period
@@ -1706,6 +1717,24 @@ def refined_extreme(orbit: PeriodicOrbit, w: np.ndarray, nsub: int = 4) -> tuple
         L = lagrange_values(c, s)
         return np.einsum("qm,qmn->qn", L, orbit.stages[j]).ravel()
 
+    def refine(j: int):
+        if memo is not None and j in memo:
+            return memo[j]
+        out = system.refine_interval(j, orbit.mesh_x[j], kguess, p, nsub)
+        if memo is not None:
+            memo[j] = out
+        return out
+
+    return refine
+
+
+def _refined_extreme(orbit: PeriodicOrbit, w: np.ndarray, refine, nsub: int) -> tuple[float, float]:
+    w = np.asarray(w, float).ravel()
+    coef = basis_coefficients(orbit.ncol, orbit.scheme)
+    N, ns = orbit.ntst, 4 * orbit.ncol
+    W = integrated_basis(orbit.ncol, tuple(np.arange(ns + 1) / ns), orbit.scheme)
+    K0 = orbit.stages @ w
+    V = (orbit.mesh_x[:-1] @ w)[:, None] + orbit.mesh_h[:, None] * (K0 @ W.T)
     best, t_best = 0.0, 0.0
     for sign in (1.0, -1.0):
         idx = int(np.argmax(sign * V))
@@ -1713,7 +1742,7 @@ def refined_extreme(orbit: PeriodicOrbit, w: np.ndarray, nsub: int = 4) -> tuple
         # the extreme may sit just across an interval boundary: try the neighbours
         cands = {j0} | ({(j0 - 1) % N} if q <= 1 else set()) | ({(j0 + 1) % N} if q >= ns - 1 else set())
         for j in cands:
-            taus, hs, xs, Ks = system.refine_interval(j, orbit.mesh_x[j], kguess, p, nsub)
+            taus, hs, xs, Ks = refine(j)
             Ks0 = Ks.reshape(nsub, orbit.ncol, -1) @ w
             Vs = (xs[:-1] @ w)[:, None] + hs[:, None] * (Ks0 @ W.T)
             i0, qq = divmod(int(np.argmax(sign * Vs)), ns + 1)
@@ -1765,15 +1794,21 @@ def span_extreme(orbit: PeriodicOrbit, derivative: int = 0, nx: int = 41) -> tup
     F = np.abs(orbit.state(ts) @ shape(xs, derivative).T)
     i = int(np.argmax(F.max(axis=0)))
 
+    # every position's extreme re-integrates the same few intervals: solve each once
+    refine = _interval_refiner(orbit, 4, {})
+
+    def extreme(xv: float) -> tuple[float, float]:
+        return _refined_extreme(orbit, shape([xv], derivative)[0], refine, 4)
+
     def value(xv: float) -> float:
-        return refined_extreme(orbit, shape([xv], derivative)[0])[0]
+        return extreme(xv)[0]
 
     lo, hi = xs[max(i - 1, 0)], xs[min(i + 1, nx - 1)]
     res = minimize_scalar(lambda xv: -value(xv), bounds=(lo, hi), method="bounded",
                           options={"xatol": 1e-9})
     cands = [(value(xs[i]), xs[i]), (-res.fun, float(res.x))]
     best, xb = max(cands)
-    return best, float(xb), refined_extreme(orbit, shape([xb], derivative)[0])[1]
+    return best, float(xb), extreme(xb)[1]
 
 
 # ---------------------------------------------------------------------------

@@ -271,7 +271,8 @@ def max_modes(design) -> int:
 
 
 def modal_convergence(design, omega: tuple[float, float] = (0.3, 5.0),
-                      modes: tuple[int, ...] = (1, 2, 3, 4), near: float | None = 2.0) -> ModalConvergence:
+                      modes: tuple[int, ...] = (1, 2, 3, 4), near: float | None = 2.0,
+                      known: dict | None = None) -> ModalConvergence:
     """Every LP/PD/NS and the instability width for N = 1, 2, ... flexural modes.
 
     Parameters
@@ -288,6 +289,12 @@ def modal_convergence(design, omega: tuple[float, float] = (0.3, 5.0),
         Increasing numbers of modes, each 1..12.
     near : float or None
         A speed inside the principal parametric interval (None: no widths).
+    known : dict, optional
+        N -> (Branch, InstabilityInterval or None) computed already: the frequency response
+        of ``with_modes(design, N)`` over ``omega`` at the default ContinuationOptions and its
+        ``instability_width(..., near=near)`` (a study's own response and interval), used
+        instead of computing them again.  A branch of another design, range, parameter or
+        options, or a width near another speed, is a ParameterError.
 
     Returns
     -------
@@ -310,11 +317,18 @@ def modal_convergence(design, omega: tuple[float, float] = (0.3, 5.0),
     if not ns or list(ns) != sorted(set(ns)):
         raise ParameterError("modes", modes, "distinct integers 1..12 in increasing order")
     lo, hi = check_range("omega", omega, lower=0.0)
+    known = _checked_known(known or {}, design, ns, (lo, hi), near)
     branches: dict[int, Branch] = {}
     widths: dict[int, InstabilityInterval | None] = {}
     for n in ns:
         # the distributed rod resolves n modes with its own discretization
         d = with_modes(design, n)
+        if n in known:
+            branches[n], widths[n] = known[n]
+            if not branches[n].complete:
+                raise ParameterError("known", f"an incomplete branch with N = {n}",
+                                     f"a complete frequency response over Omega {lo:g}..{hi:g}")
+            continue
         branches[n] = frequency_response(d, omega=(lo, hi))
         if not branches[n].complete:
             lo_c, hi_c = branches[n].covered
@@ -335,6 +349,39 @@ def modal_convergence(design, omega: tuple[float, float] = (0.3, 5.0),
             prev = w
         rows.append(row)
     return ModalConvergence(ns, branches, widths, rows, (lo, hi))
+
+
+def _checked_known(known: dict, design, ns: tuple[int, ...], omega: tuple[float, float],
+                   near: float | None) -> dict:
+    """``known`` of :func:`modal_convergence`, each entry checked to be what it would compute."""
+    from dataclasses import replace
+
+    from cranksynth.collocation import orbit_multiple
+    from cranksynth.continuation import ContinuationOptions
+
+    out = {}
+    for n, entry in known.items():
+        if n not in ns or not isinstance(entry, tuple) or len(entry) != 2:
+            raise ParameterError("known", f"entry {n!r}",
+                                 f"N in {list(ns)} -> (Branch, InstabilityInterval or None)")
+        br, iv = entry
+        d = with_modes(design, n)
+        # frequency_response records the mesh it chose in its options: the rest must be the defaults
+        ok = (isinstance(br, Branch) and br.kind == "orbit" and br.parameter == "omega" and br.design == d
+              and br.k == orbit_multiple(d.model, None)
+              and replace(br.options, collocation=replace(br.options.collocation, ntst=None))
+              == ContinuationOptions()
+              and tuple(float(v) for v in br.bounds.get("omega", ())) == tuple(omega))
+        if not ok:
+            raise ParameterError("known", f"the branch given for N = {n}",
+                                 f"the default frequency response of this design with N = {n} over "
+                                 f"Omega {omega[0]:g}..{omega[1]:g}")
+        if (iv is None) != (near is None) or (iv is not None and (
+                not isinstance(iv, InstabilityInterval) or iv.near != float(near))):
+            raise ParameterError("known", f"the instability interval given for N = {n}",
+                                 f"instability_width(..., near={near}) of this design with N = {n}")
+        out[int(n)] = (br, iv)
+    return out
 
 
 # ---------------------------------------------------------------------------

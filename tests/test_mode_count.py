@@ -145,6 +145,9 @@ def test_the_default_report_states_the_exact_rod_and_its_n(tmp_path):
     assert model["omega"] == [w, w]
     d = res.objects["design"]
     assert (d.variant, d.modes) == ("exact", 3)
+    # the modal check's N = 3 is the study's own response and interval, not a second computation
+    mc = res.objects["modal_convergence"]
+    assert mc.branches[3] is res.objects["branch"] and mc.widths[3] is res.objects["instability"]
     a = {n: cs.periodic_orbit(d.replace(modes=n), w).amplitude for n in (3, 4, 5)}
     assert max(abs(a[4] - a[3]), abs(a[5] - a[3])) == pytest.approx(model["response_change"], rel=1e-9)
     assert model["response_change"] <= 1e-4

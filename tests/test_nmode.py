@@ -117,6 +117,28 @@ def test_modal_convergence_of_case_5(full):
     assert mc.widths[modes[-1]].status is cs.IntervalStatus.COMPLETE
 
 
+def test_modal_convergence_reuses_a_given_response_and_refuses_another():
+    """A response and interval computed already for one N (a study's own) are used as given, and
+    the rows are those of computing them afresh; a branch over another range, or of another N,
+    is refused with the field named."""
+    d1 = cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="galerkin", modes=1)
+    rng, near = (1.7, 2.4), 2.0
+    br, iv = cs.frequency_response(d1, omega=rng), cs.instability_width(d1, near=near)
+    fresh = cs.modal_convergence(d1, omega=rng, modes=(1, 2), near=near)
+    given = cs.modal_convergence(d1, omega=rng, modes=(1, 2), near=near, known={1: (br, iv)})
+    assert given.branches[1] is br and given.widths[1] is iv
+    assert [r["label"] for r in given.rows] == [r["label"] for r in fresh.rows] == ["PD1", "PD2"]
+    for a, b in zip(given.rows, fresh.rows, strict=True):
+        # the same computations: the same located points (to the location tolerance)
+        assert a["omega"]["1"] == pytest.approx(b["omega"]["1"], abs=1e-9)
+        assert a["omega"]["2"] == b["omega"]["2"]
+    other = cs.frequency_response(d1, omega=(1.7, 2.3))
+    for bad in ({1: (other, iv)}, {2: (br, iv)}, {1: (br, None)}):
+        with pytest.raises(cs.ParameterError) as exc:
+            cs.modal_convergence(d1, omega=rng, modes=(1, 2), near=near, known=bad)
+        assert exc.value.name == "known"
+
+
 def test_bad_modes_input_names_the_field():
     for bad in (0, 13, 2.5, True, "4"):
         with pytest.raises(cs.ParameterError) as exc:

@@ -283,7 +283,7 @@ CAMPBELL_ORDERS = (1, 2, 3, 4)
 
 def modal_result(design, scales, omega_range: tuple[float, float], orders=CAMPBELL_ORDERS,
                  samples: int = 60, modes_shown: int | None = None, convergence=None,
-                 near: float | None = 2.0) -> tuple[object, object, dict]:
+                 near: float | None = 2.0, known: dict | None = None) -> tuple[object, object, dict]:
     """Natural frequencies, the Campbell diagram and (optionally) modal convergence.
 
     Parameters
@@ -307,6 +307,9 @@ def modal_result(design, scales, omega_range: tuple[float, float], orders=CAMPBE
         seconds a point, so a narrow band).
     near : float or None
         A speed inside the principal parametric interval (convergence widths).
+    known : dict, optional
+        Responses and intervals computed already, as
+        :func:`~cranksynth.modal.modal_convergence` takes them.
 
     Returns
     -------
@@ -338,7 +341,7 @@ def modal_result(design, scales, omega_range: tuple[float, float], orders=CAMPBE
     cb = campbell(seen, omega=(lo, hi), samples=samples, orders=tuple(orders), kind=kind)
     conv = None
     if convergence is not None:
-        conv = modal_convergence(design, omega=(lo, hi), modes=tuple(convergence), near=near)
+        conv = modal_convergence(design, omega=(lo, hi), modes=tuple(convergence), near=near, known=known)
     units = ser.Units(scales)
     rest = natural_frequencies(seen, 0.0, kind)
     data = {"command": "modal", "design": design.as_dict(), "omega_range": [lo, hi],

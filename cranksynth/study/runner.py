@@ -659,7 +659,9 @@ def section_tongue(run: StudyRun) -> None:
 
         run.data["tongue"] = {"parameter": par, "available": False, "note": no_tongue_reason(iv)}
         return
-    ds = float(t_cfg.get("ds_max", 0.01))
+    # without the study's own ds_max the curve takes TongueOptions' steps: each point is a
+    # converged PD point and the tip is located, so a finer spacing only adds points to draw
+    ds = float(t_cfg.get("ds_max", TongueOptions.ds_max))
     steps = TongueOptions.max_steps
     if run.design.distributed:
         bounds, om = distributed_tongue_bounds(run.design, par, iv, t_cfg.get("bounds"), t_cfg.get("omega"))
@@ -667,7 +669,8 @@ def section_tongue(run: StudyRun) -> None:
     else:
         bounds, om = tongue_bounds(run.design, par, run.near, t_cfg.get("bounds"), t_cfg.get("omega"))
     cv = special_point_curve(iv.pd1 or iv.pd2, par, bounds, omega=om,
-                             options=TongueOptions(ds_max=ds, ds0=min(0.005, ds), max_steps=steps))
+                             options=TongueOptions(ds_max=ds, ds0=min(TongueOptions.ds0, ds),
+                                                   max_steps=steps))
     run.objects["tongue"] = cv
     run.data["tongue"] = ser.tongue_data(cv, run.design, bounds, om, run.units)
     if run.design.distributed:
@@ -838,8 +841,10 @@ def section_modal(run: StudyRun) -> None:
     # a centred study far below the parametric resonance compares no instability widths
     near = None if far_above(run, FAR_SECTIONS["instability"]) else run.near
     cb, mc, data = modal_result(run.design, run.scales, (run.lo, run.hi), orders=tuple(m_cfg["orders"]),
-                                samples=int(m_cfg.get("samples", 60)), convergence=conv, near=near)
+                                samples=int(m_cfg.get("samples", 60)), convergence=conv, near=near,
+                                known=_known_response(run, near) if conv else None)
     run.objects["campbell"] = cb
+    run.objects["modal_convergence"] = mc
     data.pop("command")
     data.pop("design")
     data["variant"] = run.design.variant
@@ -851,6 +856,19 @@ def section_modal(run: StudyRun) -> None:
     if n < top and not dist:
         data["operating_check"] = _operating_check(run, w, n + 1)
     run.data["modal"] = data
+
+
+def _known_response(run: StudyRun, near: float | None) -> dict | None:
+    """The study's own response and instability interval for the modal check's first N (the
+    same computations it would repeat: the default options over the study's range), or None
+    when the study's differ (a centred study's step limit) or a section did not give them."""
+    br, iv = run.objects.get("branch"), run.objects.get("instability")
+    n = int(run.design.modes)
+    # a dissertation's form is checked on the Galerkin rods, not on its own model
+    if response_options(run) is not None or br is None or with_modes(run.design, n) != run.design or (
+            near is not None and (iv is None or iv.near != near)):
+        return None
+    return {n: (br, iv if near is not None else None)}
 
 
 def section_distributed(run: StudyRun) -> None:
