@@ -28,6 +28,14 @@ Concurrency and failure:
   times out is killed with its whole process group (``cc`` runs ``cc1`` and
   ``as`` as children), as are compilers still running when the process exits.
 
+A model whose graphs are large to build (the exact rod of 3 modes: about a second of
+CPU for its stage blocks' AD and common-subexpression elimination, before the library
+is even looked up) names what its graphs depend on (``Model.kernel_key``), and
+:func:`compiled_keyed` finds the library of a kernel from that key and a digest of the
+package's source and of CasADi's and numpy's versions, without building the graph; a
+key not seen before (or any change to the package's code) builds the graph and goes
+through :func:`compiled` as any other.
+
 Set ``CRANKSYNTH_JIT=0`` to use the virtual machine throughout.
 """
 
@@ -43,10 +51,13 @@ import subprocess
 import tempfile
 import threading
 import warnings
+from collections.abc import Callable
 from concurrent.futures import Future
+from functools import cache
 from pathlib import Path
 
 import casadi as ca
+import numpy as np
 
 from .errors import ParameterError
 
@@ -340,3 +351,66 @@ def compiled(f: ca.Function) -> ca.Function:
     else:
         lib = job
     return ca.external(f.name(), str(lib))
+
+
+@cache
+def source_digest() -> str:
+    """A digest of every module of the package and of the CasADi and numpy versions: with a
+    model's :attr:`kernel_key` (its constructor's arguments) everything its graphs are built
+    from, so a change to any of the package's code reads no index entry written before it."""
+    root = Path(__file__).resolve().parent
+    h = hashlib.sha256(f"{ca.__version__}\0{np.__version__}".encode())
+    for path in sorted(root.rglob("*.py")):
+        h.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def _index_path(key: str) -> Path:
+    digest = hashlib.sha256(f"{key}\0{source_digest()}".encode()).hexdigest()[:24]
+    return cache_dir() / "index" / f"{digest}.txt"
+
+
+def compiled_keyed(key: str, build: Callable[[], ca.Function]) -> ca.Function:
+    """:func:`compiled` of ``build()``, without calling ``build`` when an earlier process
+    compiled the kernel ``key`` names.
+
+    Parameters
+    ----------
+    key : str
+        Everything the graph depends on besides the package's source and the library
+        versions (:func:`source_digest`): the model's ``kernel_key``, which kernel, its
+        columns.  Two graphs with one key would share a library: the key must name them all.
+    build : callable
+        () -> the SX/MX Function, called only when the index has no library for the key.
+
+    Returns
+    -------
+    casadi.Function
+        The cached library loaded (``casadi.external``), or ``compiled(build())``.
+    """
+    if os.environ.get("CRANKSYNTH_JIT", "1") == "0" or _compiler() is None:
+        return compiled(build())
+    index = _index_path(key)
+    try:
+        name, file = index.read_text(encoding="utf-8").split("\n")[:2]
+        lib = cache_dir() / file
+        if lib.is_file() and lib.parent == cache_dir():
+            return ca.external(name, str(lib))
+    except (OSError, ValueError, RuntimeError):
+        pass                    # no entry, a torn one or an unloadable library: build the graph
+    f = build()
+    out = compiled(f)
+    lib = library_path(f)
+    if out is not f and lib.is_file():
+        # written whole (a rename) so that a concurrent reader sees an entry or none
+        tmp = None
+        try:
+            index.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(prefix=".index-", dir=index.parent)
+            with os.fdopen(fd, "w", encoding="utf-8") as fh:
+                fh.write(f"{f.name()}\n{lib.name}\n")
+            os.replace(tmp, index)
+        except OSError:         # no entry: the next process builds the graph again
+            if tmp is not None:
+                Path(tmp).unlink(missing_ok=True)
+    return out

@@ -35,6 +35,8 @@ import numpy as np
 import scipy.linalg
 import scipy.linalg.lapack
 
+from cranksynth._compile import compiled_keyed
+
 from . import floquet
 from ._compile import c_name, compiled
 from ._compile import start as start_compile
@@ -527,6 +529,17 @@ def parameter_columns(model: Model, columns) -> tuple[int, ...] | None:
     return None if len(cols) == model.np else cols
 
 
+def model_kernel(model: Model, what: str, build) -> ca.Function:
+    """``compiled(build())``; for a model with a ``kernel_key`` the cached library of the
+    kernel ``what`` is found without building its graph (:func:`cranksynth._compile.compiled_keyed`).
+
+    ``what`` names the kernel among the model's (its kind and columns)."""
+    key = getattr(model, "kernel_key", None)
+    if not callable(key):
+        return compiled(build())
+    return compiled_keyed(f"{what}\0{key()}", build)
+
+
 @cache
 def stage_function(model: Model, columns: tuple[int, ...] | None = None) -> ca.Function:
     """(t, x, p) -> [f | df/dx | df/dp[:, columns] | df/dt] (n x (2 + n + nc)), compiled.
@@ -535,7 +548,7 @@ def stage_function(model: Model, columns: tuple[int, ...] | None = None) -> ca.F
     derivatives are computed, None for all.
     """
     if structured(model):
-        return compiled(model.stage_block_function(columns))
+        return model_kernel(model, f"stage_block {columns}", lambda: model.stage_block_function(columns))
     return compiled(_stage_graph(model))
 
 
@@ -720,7 +733,7 @@ def has_values(model: Model) -> bool:
 @cache
 def _value_function(model: Model) -> ca.Function:
     # one graph and one library load per model, mapped for each count
-    return compiled(model.stage_value_function())
+    return model_kernel(model, "stage_value", model.stage_value_function)
 
 
 @cache

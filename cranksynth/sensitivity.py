@@ -31,6 +31,8 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
+from cranksynth.collocation import model_kernel
+
 from . import floquet
 from ._compile import c_name, compiled
 from ._compile import start as start_compile
@@ -96,6 +98,12 @@ def stage_second_function(model: Model) -> ca.Function:
     same gradients faster (:func:`_stagewise_second` uses it); this graph stays
     its reference (tests/test_distributed_response.py).
     """
+    if structured(model):
+        return model_kernel(model, "stage_second", lambda: _stage_second_graph(model))
+    return compiled(_stage_second_graph(model))
+
+
+def _stage_second_graph(model: Model) -> ca.Function:
     n, npar = model.n, model.np
     if structured(model):
         blockf = model.stage_block_function(None)
@@ -107,7 +115,7 @@ def stage_second_function(model: Model) -> ca.Function:
     psi = ca.sum1(ca.sum2(W * fx))
     out = ca.densify(ca.vertcat(psi, ca.gradient(psi, x), ca.gradient(psi, p), ca.gradient(psi, t)))
     name = c_name(model.name)
-    return compiled(ca.Function(f"stage_second_{name}", [t, x, p, W], [out]))
+    return ca.Function(f"stage_second_{name}", [t, x, p, W], [out])
 
 
 @cache

@@ -74,6 +74,51 @@ def test_compiled_condensed_kernel_equals_the_virtual_machine(fresh):
             assert np.max(np.abs(a - b)) <= 1e-14 * max(1.0, np.max(np.abs(b)))
 
 
+def test_keyed_kernel_is_loaded_without_its_graph_and_a_code_change_rebuilds_it(fresh, monkeypatch):
+    # the first call builds the graph and compiles it; a later one (a later process: the
+    # index is on disk) loads that library without calling build; the loaded kernel is the
+    # graph (against the virtual machine); a different package source (the digest) or key
+    # does not read the entry, and a torn entry falls back to building
+    builds = []
+
+    def build():
+        builds.append(1)
+        return _small_function("cj_keyed")
+
+    first = _compile.compiled_keyed("test kernel", build)
+    assert len(builds) == 1 and first.class_name() != "SXFunction"
+    again = _compile.compiled_keyed("test kernel", build)
+    assert len(builds) == 1 and again.class_name() != "SXFunction"
+    graph = _small_function("cj_keyed")
+    for x, y in ((np.array([0.3, -1.2, 2.0]), 0.7), (np.array([1e-3, 4.0, -0.5]), -2.5)):
+        a, b = np.asarray(again(x, y)), np.asarray(graph(x, y))
+        assert np.max(np.abs(a - b)) <= 1e-14 * max(1.0, np.max(np.abs(b)))
+    _compile.compiled_keyed("another kernel", build)
+    assert len(builds) == 2
+    index = _compile._index_path("test kernel")
+    index.write_text("cj_keyed\n")                        # torn: no library named
+    _compile.compiled_keyed("test kernel", build)
+    assert len(builds) == 3 and index.read_text().split("\n")[1].endswith(".so")
+    monkeypatch.setattr(_compile, "source_digest", lambda: "other source")
+    _compile.compiled_keyed("test kernel", build)
+    assert len(builds) == 4
+
+
+def test_exact_rod_kernels_are_keyed_by_their_arguments():
+    # the key names the mode count, the pin offset and the slider force: models differing in
+    # any of them never share an entry; equal arguments give equal keys (a pickle, no id or hash)
+    from cranksynth.models.rod import StagedExactRodModel, exact_rod
+    from cranksynth.models.slider import SliderForce
+
+    force = SliderForce(crank_angle_deg=[0, 90, 180, 270, 360], force=[1e-3, 2e-3, 1e-3, 0.0, 1e-3])
+    keys = {exact_rod(n, e, f).kernel_key() for n in (2, 3) for e in (0.0, 0.01) for f in (None, force)}
+    assert len(keys) == 8
+    copy = SliderForce(crank_angle_deg=[0, 90, 180, 270, 360], force=[1e-3, 2e-3, 1e-3, 0.0, 1e-3])
+    other = StagedExactRodModel("exact", 3, 0.0, copy)         # another object, the same rod
+    assert other is not exact_rod(3, 0.0, force)
+    assert other.kernel_key() == exact_rod(3, 0.0, force).kernel_key()
+
+
 @pytest.mark.slow
 def test_two_processes_compiling_one_kernel_both_succeed_with_one_library(tmp_path):
     cache = tmp_path / "cache"

@@ -16,7 +16,9 @@ Design of that form uses the same compiled functions.
 
 from __future__ import annotations
 
+import hashlib
 import math
+import pickle
 from functools import cache
 
 import casadi as ca
@@ -339,6 +341,13 @@ class StagedExactRodModel(ExactRodModel):
         tag = "" if columns is None else "_p" + "_".join(map(str, columns))
         return exact.stage_block_function(self.modes, columns, f"stage_{c_name(self.name)}{tag}",
                                           self.offset, self.slider_force)
+
+    def kernel_key(self) -> str:
+        """What this model's graphs depend on besides the package's source (the compile
+        cache's key, :func:`cranksynth._compile.compiled_keyed`): its class and its
+        constructor's arguments, the mode count, pin offset and slider force table."""
+        args = (type(self).__qualname__, self.modes, self.offset, self.slider_force)
+        return hashlib.sha256(pickle.dumps(args, protocol=4)).hexdigest()
 
     def stage_value_function(self) -> ca.Function:
         """(t, x, p) -> f (n x 1), the right-hand side alone: the continuation's

@@ -106,13 +106,16 @@ def render_study(data: dict, figs: dict[str, bytes]) -> str:
 
 
 def _make_figures(data: dict, objects: dict, table_: dict) -> dict[str, bytes]:
-    from ._figures import png_bytes
+    from cranksynth.report._figures import DPI, plt, png_bytes
 
     out = {}
     for name, fn in table_.items():
-        fig = fn(data, objects)
-        if fig is not None:
-            out[name] = png_bytes(fig)
+        # drawn at the resolution they are saved at: the layout's text measurements are then
+        # the saved drawing's own (one renderer, its text cache), not a second set at 100 dpi
+        with plt.rc_context({"figure.dpi": DPI}):
+            fig = fn(data, objects)
+            if fig is not None:
+                out[name] = png_bytes(fig)
     return out
 
 
