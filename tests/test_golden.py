@@ -44,10 +44,32 @@ def test_table_6_1_special_points_unchanged(variant):
         assert br.complete, (variant, n)
 
 
+#: The tongue's step of the golden run (the study's default then; now TongueOptions' own).
+GOLDEN_TONGUE_STEP = {"ds_max": 0.01}
+
+
 @pytest.fixture(scope="module")
 def report_data():
-    # the golden numbers are the single-mode core's: the default study on the printed (4.21)
-    return run_study({"variant": "printed"}, quick=False, progress=False).data
+    # the golden numbers are the single-mode core's: the default study on the printed (4.21),
+    # its tongue followed with the steps the golden run took
+    return run_study({"variant": "printed", "tongue": GOLDEN_TONGUE_STEP}, quick=False, progress=False).data
+
+
+def test_default_tongue_step_locates_the_same_tip():
+    # the study's tongue now takes TongueOptions' steps (a third of the points): the located
+    # tip is the golden one to the PD points' own convergence (newton_tol 1e-10), not rounding
+    from cranksynth.continuation import TongueOptions, special_point_curve
+    from cranksynth.study.spec import design_of, study_spec, tongue_bounds
+
+    design, _ = design_of(study_spec({"variant": "printed"}))
+    iv = cs.instability_width(design, near=2.0)
+    bounds, om = tongue_bounds(design, "xi", 2.0)
+    cv = special_point_curve(iv.pd1, "xi", bounds, omega=om, options=TongueOptions())
+    ((w, xi),) = cv.turning_points
+    g = GOLDEN["report"]["tongue.tip"]
+    assert xi == pytest.approx(g["value"], rel=1e-8)
+    assert w == pytest.approx(g["omega"], abs=5e-8)
+    assert cv.complete and len(cv.omega) < 80
 
 
 def test_default_report_numbers_unchanged(report_data):
