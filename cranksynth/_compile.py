@@ -390,7 +390,10 @@ def compiled_keyed(key: str, build: Callable[[], ca.Function]) -> ca.Function:
     """
     if os.environ.get("CRANKSYNTH_JIT", "1") == "0" or _compiler() is None:
         return compiled(build())
-    index = _index_path(key)
+    try:
+        index = _index_path(key)
+    except OSError:             # the package's source unreadable: no index, the graph-keyed cache
+        return compiled(build())
     try:
         name, file = index.read_text(encoding="utf-8").split("\n")[:2]
         lib = cache_dir() / file
