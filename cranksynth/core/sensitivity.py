@@ -41,6 +41,7 @@ from cranksynth.core.collocation import (
     Linearization,
     System,
     collocation_system,
+    model_kernel,
     polynomial_extreme,
     stage_residual,
     structured,
@@ -96,6 +97,12 @@ def stage_second_function(model: Model) -> ca.Function:
     same gradients faster (:func:`_stagewise_second` uses it); this graph stays
     its reference (tests/test_distributed_response.py).
     """
+    if structured(model):
+        return model_kernel(model, "stage_second", lambda: _stage_second_graph(model))
+    return compiled(_stage_second_graph(model))
+
+
+def _stage_second_graph(model: Model) -> ca.Function:
     n, npar = model.n, model.np
     if structured(model):
         blockf = model.stage_block_function(None)
@@ -107,7 +114,7 @@ def stage_second_function(model: Model) -> ca.Function:
     psi = ca.sum1(ca.sum2(W * fx))
     out = ca.densify(ca.vertcat(psi, ca.gradient(psi, x), ca.gradient(psi, p), ca.gradient(psi, t)))
     name = c_name(model.name)
-    return compiled(ca.Function(f"stage_second_{name}", [t, x, p, W], [out]))
+    return ca.Function(f"stage_second_{name}", [t, x, p, W], [out])
 
 
 @cache
