@@ -753,10 +753,7 @@ class SecondOrderStages:
 
     def __init__(self, fx: np.ndarray, A: np.ndarray, Ph: np.ndarray, d: int) -> None:
         J, m = fx.shape[:2]
-        top = fx[:, :, :d]
-        self.v = fx[0, 0, np.arange(d), d + np.arange(d)].copy()
-        if np.any(top[..., :d] != 0) or np.any(top[..., d:] != self.v * np.eye(d)):
-            raise ValueError("the model declares position_states but its position rows are not q' = v s")
+        self._check(fx, d)
         self.A, self.Ph, self.d, self.m, self.J = A, Ph, d, m, J
         self.Fq = fx[:, :, d:, :d]
         # S_ik = delta_ik I - c A_ik F_s,i - c^2 (A^2)_ik F_q,i V (c = P h): for each
@@ -772,6 +769,13 @@ class SecondOrderStages:
         S[:, np.arange(m * d), np.arange(m * d)] += 1.0
         self.S = S
         self._lu: list | None = None
+
+    def _check(self, fx: np.ndarray, d: int) -> None:
+        """Set ``v`` from the position rows of f_x, which must be ``q' = v s``."""
+        top = fx[:, :, :d]
+        self.v = fx[0, 0, np.arange(d), d + np.arange(d)].copy()
+        if np.any(top[..., :d] != 0) or np.any(top[..., d:] != self.v * np.eye(d)):
+            raise ValueError("the model declares position_states but its position rows are not q' = v s")
 
     def factors(self) -> list:
         """The LU factors of the Schur complements, one (lu, piv) per interval,
@@ -836,6 +840,113 @@ class SecondOrderStages:
         FtW = np.swapaxes(self.Fq, 2, 3) @ w                                    # (J, m, d, C)
         yq = gq + c1 * (At @ FtW.reshape(J, m, d * C)).reshape(J, m, d, C)
         return np.concatenate([yq, w], axis=2).reshape(J, 2 * m * d, C)
+
+
+class InvertedStages(SecondOrderStages):
+    """The reduced stage elimination of :class:`SecondOrderStages` with the Schur
+    complements' inverses given (computed in compiled code by the Schur kernel,
+    :func:`schur_function`): its solves are batched products with them, no
+    factorization and no loop over the intervals.
+
+    Parameters
+    ----------
+    fx : (J, m, n, n) ndarray
+        The right-hand side's state Jacobian at the stage points.
+    A : (m, m) ndarray
+        The collocation matrix.
+    Ph : (J,) ndarray
+        Period times interval width.
+    d : int
+        Position states (n = 2 d).
+    Sinv : (J, d m, d m) ndarray
+        The inverses of the Schur complements ``S_j`` (stage-major rows and columns).
+    """
+
+    def __init__(self, fx: np.ndarray, A: np.ndarray, Ph: np.ndarray, d: int, Sinv: np.ndarray) -> None:
+        J, m = fx.shape[:2]
+        self._check(fx, d)
+        self.A, self.Ph, self.d, self.m, self.J = A, Ph, d, m, J
+        self.Fq = fx[:, :, d:, :d]
+        self.Sinv = Sinv
+        self._lu = None
+
+    def factors(self) -> list:
+        """The Schur complements' inverses (J, d m, d m): the factorization this elimination keeps."""
+        return self.Sinv
+
+    def _schur_solve(self, rho: np.ndarray, trans: int = 0) -> np.ndarray:
+        return (np.swapaxes(self.Sinv, 1, 2) if trans else self.Sinv) @ rho
+
+
+#: Largest Schur complement (position states times stages, d m) whose elimination
+#: the stagewise path runs in compiled code (:func:`schur_function`): the reduced
+#: exact rod of 2 and 3 modes at ncol = 4 (8 and 12).  Its symbolic inverse grows as
+#: (d m)^3 (about 11,000 instructions at 12, compiled in a few seconds); beyond,
+#: numpy factorizes the Schur complements interval by interval.
+SCHUR_COMPILED_MAX = 12
+
+
+@cache
+def _schur_graph(d: int, ncol: int, scheme: str) -> ca.Function:
+    c_, A, b = tableau(ncol, scheme)
+    n, m = 2 * d, ncol
+    nc = 1
+    width = 1 + n + nc
+    F = ca.SX.sym("F", n, m * d)            # column i d + r: row d + r of f_x at stage i
+    v = ca.SX.sym("v", d)
+    c = ca.SX.sym("c")                      # P h
+    h = ca.SX.sym("h")
+    r = ca.SX.sym("r", width, n * m)        # [R | dR/dx | dR/dp]^T of the interval
+    rows = [F[:, i * d:(i + 1) * d].T for i in range(m)]
+    Fq = [row[:, :d] for row in rows]
+    Fs = [row[:, d:] for row in rows]
+    FqV = [Fq[i] * ca.repmat(v.T, d, 1) for i in range(m)]
+    A2 = A @ A
+    S = ca.blockcat([[(ca.DM.eye(d) if i == k else ca.DM.zeros(d, d)) - c * A[i, k] * Fs[i]
+                      - c * c * A2[i, k] * FqV[i] for k in range(m)] for i in range(m)])
+    Sinv = ca.inv(S)
+    rt = r.T
+    rq = [rt[i * n:i * n + d, :] for i in range(m)]
+    rs = [rt[i * n + d:(i + 1) * n, :] for i in range(m)]
+    rho = ca.vertcat(*[rs[i] + c * ca.mtimes(Fq[i], sum(A[i, l] * rq[l] for l in range(m)))
+                       for i in range(m)])
+    zs = ca.mtimes(Sinv, rho)
+    zsi = [zs[i * d:(i + 1) * d, :] for i in range(m)]
+    zq = [rq[i] + c * ca.repmat(v, 1, width) * sum(A[i, l] * zsi[l] for l in range(m)) for i in range(m)]
+    sol = ca.vertcat(*[ca.vertcat(zq[i], zsi[i]) for i in range(m)])
+    # the mesh blocks h sum_i b_i [a_i | B_i | E_i]: h Bm a, Phi = I - h Bm B, G = -h Bm E
+    wsum = h * sum(b[i] * sol[i * n:(i + 1) * n, :] for i in range(m))
+    mesh = ca.horzcat(wsum[:, 0], ca.DM.eye(n) - wsum[:, 1:1 + n], -wsum[:, 1 + n:])
+    return ca.Function(f"schur_{scheme}_{d}_{ncol}", [F, v, c, h, r],
+                       [ca.densify(sol.T), ca.densify(Sinv.T), ca.densify(mesh.T)],
+                       ["F", "v", "c", "h", "r"], ["sol", "Sinv", "mesh"])
+
+
+@cache
+def schur_function(d: int, ncol: int, scheme: str) -> ca.Function:
+    """One interval's reduced stage elimination and condensation, compiled:
+    (F, v, c, h, r) -> (sol^T, S^-T, mesh^T).
+
+    For a model with ``x = (q, s)``, ``q' = v s`` (:class:`SecondOrderStages`), ``d``
+    position states and one parameter column: ``F`` (n x d m) holds the velocity rows
+    of f_x at the m stages (column ``i d + r``: row ``d + r`` at stage i), ``c = P h``,
+    ``r = [R | dR/dx | dR/dp]^T`` ((n + 2) x n m); ``sol = RK^-1 [R | dR/dx | dR/dp]``
+    (= ``[a | B | E]``), ``S^-1`` the Schur complement's inverse (the chord's and the
+    sensitivities' later solves) and ``mesh = [h Bm a | I - h Bm B | -h Bm E]``.
+    """
+    return compiled(_schur_graph(d, ncol, scheme))
+
+
+@cache
+def _schur_mapped(d: int, ncol: int, scheme: str, ntst: int) -> ca.Function:
+    return schur_function(d, ncol, scheme).map(f"schur_{ntst}", "serial", ntst, [1], [])
+
+
+def schur_compiled(d: int, ncol: int, columns) -> bool:
+    """Whether the stagewise elimination of ``d`` position states at ``ncol`` stages,
+    for the parameter ``columns`` (:func:`parameter_columns`), runs in the compiled
+    Schur kernel (:func:`schur_function`: one column, d ncol <= SCHUR_COMPILED_MAX)."""
+    return 0 < d * ncol <= SCHUR_COMPILED_MAX and columns is not None and len(columns) == 1
 
 
 class _Evaluator:
@@ -1022,6 +1133,7 @@ class System:
         self.Bmat = np.kron(self.b[None, :], np.eye(self.n))
         self._stage_evaluators: dict = {}
         self._value_evaluator: _ValueEvaluator | None = None
+        self._schur: tuple | None = None
 
     @property
     def ntst(self) -> int:
@@ -1176,6 +1288,8 @@ class System:
             rhs, fx, P, X = self.stage_rhs(x, K, self.mesh.tau, h, np.asarray(p, float), cols)
             R = rhs[:, :, 0].copy()        # kept by the Linearization; rhs is not
             stages = None
+            if self.position_states and schur_compiled(self.position_states, self.ncol, cols):
+                return self._schur_linearization(x, K, R, rhs, fx, P, X, cols)
             if self.position_states:
                 # the reduced elimination needs no full stage Jacobian (it would take
                 # N (n m)^2 doubles, 8 MB per point of a branch for the default rod)
@@ -1215,6 +1329,39 @@ class System:
         # Solve for [a | B | E] = RK^-1 [R | Rx | Rp] in one batched call.
         rhs = np.concatenate([blk[:, :, :1], blk[:, :, 1 + nm:]], axis=2)
         return self._condensed(x, K, R, RK, np.linalg.solve(RK, rhs))
+
+    def _schur_linearization(self, x, K, R, rhs, fx, P, X, cols) -> Linearization:
+        """The Linearization of the stagewise path from the compiled Schur kernel
+        (:func:`schur_function`, one parameter column ``cols``): the elimination,
+        the Schur complements' inverses and the mesh blocks in one mapped call."""
+        n, m, d, npar = self.n, self.ncol, self.position_states, self.npar
+        J = len(self.mesh.h)
+        F = np.ascontiguousarray(fx[:, :, d:, :])        # (J, m, d, n): the kernel's F, column-major
+        c = P * self.mesh.h
+        r = np.ascontiguousarray(rhs)
+        sol = np.empty((J, n * m, n + 2))
+        Sinv = np.empty((J, d * m, d * m))
+        mesh = np.empty((J, n, n + 2))
+        stages = InvertedStages(fx, self.A, c, d, Sinv)     # checks q' = v s; Sinv filled below
+        kernel = self._schur
+        if kernel is None:
+            kernel = self._schur = _schur_mapped(d, m, self.scheme, J).buffer()
+        buf, trigger = kernel
+        for i, a in enumerate((F, stages.v, c, self.mesh.h, r)):
+            buf.set_arg(i, memoryview(a))
+        for i, a in enumerate((sol, Sinv, mesh)):
+            buf.set_res(i, memoryview(a))
+        trigger()
+        if not (np.all(np.isfinite(sol)) and np.all(np.isfinite(Sinv))):
+            raise np.linalg.LinAlgError("singular stage Jacobian")
+        E = np.full((J, n * m, npar), np.nan)
+        E[:, :, cols[0]] = sol[:, :, 1 + n]
+        G = np.full((J, n, npar), np.nan)
+        G[:, :, cols[0]] = mesh[:, :, 1 + n]
+        C = self._continuity(x, K)
+        noise = self.rounding_levels(x, K, R, fx, X, P, self.mesh.h) if structured(self.model) else None
+        return Linearization(R, C, sol[:, :, 0], sol[:, :, 1:1 + n], E, mesh[:, :, 1:1 + n],
+                             C - mesh[:, :, 0], G, None, stages, noise)
 
     def _condensed(self, x, K, R, RK, sol, stages: SecondOrderStages | None = None,
                    noise: tuple | None = None) -> Linearization:

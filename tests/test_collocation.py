@@ -321,6 +321,75 @@ def test_second_order_stage_solves_are_the_dense_stage_jacobians():
             assert np.max(np.abs(got - want)) <= 1e-12 * np.max(np.abs(want))
 
 
+def test_compiled_schur_elimination_is_the_dense_stage_jacobians():
+    """The compiled Schur kernel (schur_function: the reduced stage elimination, the Schur
+    complement's inverse and the mesh blocks of one interval) against the dense stage Jacobian
+    RK = I - P h (A (x) f_x) solved by LAPACK: [a | B | E] = RK^-1 r, S^-1 against numpy's
+    inverse of the Schur complement, and the mesh blocks h sum_i b_i [a_i | B_i | E_i]; the
+    InvertedStages solves (the chord's RK^-1 r, the sensitivities' RK^-T g) to rounding."""
+    from cranksynth._gauss import tableau
+    from cranksynth.collocation import InvertedStages, SecondOrderStages, schur_function
+
+    rng = np.random.default_rng(7)
+    J, m, d = 3, 4, 3
+    n = 2 * d
+    _, A, b = tableau(m, "gauss")
+    v = rng.uniform(0.5, 2.0, d)
+    fx = np.zeros((J, m, n, n))
+    fx[:, :, :d, d:] = np.diag(v)
+    fx[:, :, d:, :] = 5.0 * rng.standard_normal((J, m, d, n))
+    Ph = rng.uniform(0.1, 0.4, J)
+    h = rng.uniform(0.01, 0.05, J)
+    r = rng.standard_normal((J, n * m, n + 2))
+    fun = schur_function(d, m, "gauss")
+    Sinv = np.empty((J, d * m, d * m))
+    for j in range(J):
+        F = fx[j, :, d:, :].reshape(m * d, n).T
+        sol, Si, mesh = (np.array(o).T for o in fun(F, v, Ph[j], h[j], r[j].T))
+        RK = np.eye(n * m) - Ph[j] * np.block([[A[i, k] * fx[j, i] for k in range(m)] for i in range(m)])
+        want = np.linalg.solve(RK, r[j])
+        assert np.max(np.abs(sol - want)) <= 1e-12 * np.max(np.abs(want))
+        S = SecondOrderStages(fx[j:j + 1], A, Ph[j:j + 1], d).S[0]
+        assert np.max(np.abs(Si - np.linalg.inv(S))) <= 1e-12 * np.max(np.abs(np.linalg.inv(S)))
+        w = h[j] * np.einsum("i,iac->ac", b, want.reshape(m, n, n + 2))
+        blocks = np.hstack([w[:, :1], np.eye(n) - w[:, 1:1 + n], -w[:, 1 + n:]])
+        assert np.max(np.abs(mesh - blocks)) <= 1e-12
+        Sinv[j] = Si
+    st = InvertedStages(fx, A, Ph, d, Sinv)
+    g = rng.standard_normal((J, n * m, 2))
+    z, y = st.solve(g), st.solve_transposed(g)
+    for j in range(J):
+        RK = np.eye(n * m) - Ph[j] * np.block([[A[i, k] * fx[j, i] for k in range(m)] for i in range(m)])
+        for got, want in ((z[j], np.linalg.solve(RK, g[j])), (y[j], np.linalg.solve(RK.T, g[j]))):
+            assert np.max(np.abs(got - want)) <= 1e-12 * np.max(np.abs(want))
+
+
+def test_compiled_schur_linearization_is_the_factorized_ones(monkeypatch):
+    """The exact rod of 3 modes (the default model) on its stagewise path: the linearization
+    from the compiled Schur kernel against the one from the Schur complements factorized by
+    LAPACK interval by interval (SCHUR_COMPILED_MAX 0), at an orbit of the primary resonance:
+    every block, the columns of the parameters not asked for nan in both."""
+    from cranksynth import collocation as co
+
+    d3 = cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exact", modes=3)
+    orb = cs.periodic_orbit(d3, omega=1.2)
+    system = co.collocation_system(d3.model, 4, orb.ntst, 1)
+    x, K = orb.mesh_x[:-1], orb.stages.reshape(orb.ntst, -1)
+    p = np.asarray(d3.vector(1.2), float)
+    assert co.schur_compiled(system.position_states, system.ncol, (5,))
+    got = system.linearize(x, K, p, (5,))
+    assert isinstance(got.stages, co.InvertedStages)
+    monkeypatch.setattr(co, "SCHUR_COMPILED_MAX", 0)
+    want = system.linearize(x, K, p, (5,))
+    assert not isinstance(want.stages, co.InvertedStages)
+    for name in ("R", "C", "a", "B", "E", "Phi", "c", "G"):
+        a, b = getattr(got, name), getattr(want, name)
+        np.testing.assert_array_equal(np.isnan(a), np.isnan(b))
+        ok = ~np.isnan(b)
+        assert np.max(np.abs(a[ok] - b[ok])) <= 1e-13 * max(1.0, np.max(np.abs(b[ok]))), name
+    np.testing.assert_array_equal(got.noise[0], want.noise[0])
+
+
 def test_amplitude_finds_a_peak_just_past_a_sub_step_end():
     """Case 1 at Omega = 0.3 + 4 (2.7 / 19): the peak of v lies 1.8e-3 past the end of a refinement
     sub-step, where the two sub-steps share the largest sample; max|v| must still be the shooting
