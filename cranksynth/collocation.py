@@ -860,11 +860,18 @@ class InvertedStages(SecondOrderStages):
         Position states (n = 2 d).
     Sinv : (J, d m, d m) ndarray
         The inverses of the Schur complements ``S_j`` (stage-major rows and columns).
+    check : bool
+        Whether the position rows of ``fx`` are checked to be ``q' = v s`` (a System
+        checks its model's on its first linearization: they are the model's structure).
     """
 
-    def __init__(self, fx: np.ndarray, A: np.ndarray, Ph: np.ndarray, d: int, Sinv: np.ndarray) -> None:
+    def __init__(self, fx: np.ndarray, A: np.ndarray, Ph: np.ndarray, d: int, Sinv: np.ndarray,
+                 check: bool = True) -> None:
         J, m = fx.shape[:2]
-        self._check(fx, d)
+        if check:
+            self._check(fx, d)
+        else:
+            self.v = fx[0, 0, np.arange(d), d + np.arange(d)].copy()
         self.A, self.Ph, self.d, self.m, self.J = A, Ph, d, m, J
         self.Fq = fx[:, :, d:, :d]
         self.Sinv = Sinv
@@ -1342,7 +1349,8 @@ class System:
         sol = np.empty((J, n * m, n + 2))
         Sinv = np.empty((J, d * m, d * m))
         mesh = np.empty((J, n, n + 2))
-        stages = InvertedStages(fx, self.A, c, d, Sinv)     # checks q' = v s; Sinv filled below
+        # q' = v s checked on the first linearization; Sinv is filled below
+        stages = InvertedStages(fx, self.A, c, d, Sinv, check=self._schur is None)
         kernel = self._schur
         if kernel is None:
             kernel = self._schur = _schur_mapped(d, m, self.scheme, J).buffer()
