@@ -1,7 +1,8 @@
 """AUTO (XPPAUT via xpplab) on the N-mode Galerkin rod beside cranksynth, in one run.
 
-For each Table 6.1 case (N = 2 modes by default) and each Omega range (0.3 .. 3
-and 0.3 .. 5):
+For each Table 6.1 case (N = 2 modes by default; ``--variant exact``: the reduced
+exact rod, the default model, instead of the Galerkin rod) and each Omega range
+(0.3 .. 3 and 0.3 .. 5):
 
 * AUTO on the .ode file generated from the model's CasADi expression
   (bench/xpp_ode.py), settings "default" and "fine" of bench/README.md
@@ -25,6 +26,7 @@ Run from the repository root::
     python bench/auto_nmode.py                          # cases 2,5,8,26; both settings (~15 min)
     python bench/auto_nmode.py --settings default       # ~3 min
     python bench/auto_nmode.py --all --settings default --repeats 1
+    python bench/auto_nmode.py --variant exact --modes 3 --cases 5 --ranges 3 --settings default
     python bench/auto_nmode.py --check-n1               # also: AUTO on the hand-written and the
                                                         # generated single-mode file, side by side
 """
@@ -80,9 +82,10 @@ def _kind(k: str) -> str:
     return "NS" if k == "TR" else k
 
 
-def nmode_design(case: int, modes: int):
+def nmode_design(case: int, modes: int, variant: str = "galerkin"):
+    """Table 6.1 case ``case`` as the N-mode rod of ``variant`` ("galerkin" or "exact")."""
     xi, S, mu2, mu3, mu4 = cs.TABLE_6_1[case]
-    return cs.Design(S=S, xi=xi, mu2=mu2, mu3=mu3, mu4=mu4, modes=modes, variant="galerkin")
+    return cs.Design(S=S, xi=xi, mu2=mu2, mu3=mu3, mu4=mu4, modes=modes, variant=variant)
 
 
 class _Aborted(Exception):
@@ -180,7 +183,11 @@ def main(argv=None) -> int:
     ap.add_argument("--cases", type=parse_cases, default=list(DEFAULT_CASES),
                     help="Table 6.1 cases, e.g. 2,5,8 or 1-27 [2,5,8,26]")
     ap.add_argument("--all", action="store_true", help="all 27 cases")
-    ap.add_argument("--modes", type=int, default=2, help="modes N of the Galerkin rod [2]")
+    ap.add_argument("--modes", type=int, default=2, help="modes N of the rod [2]")
+    ap.add_argument("--variant", choices=("galerkin", "exact"), default="galerkin",
+                    help="the N-mode rod: the Galerkin of (4.14) or the reduced exact rod (the default "
+                         "model; its .ode file is generated from its expression as the Galerkin rod's) "
+                         "[galerkin]")
     ap.add_argument("--ranges", default="3,5", help="upper ends of the Omega ranges from 0.3 [3,5]")
     ap.add_argument("--settings", nargs="+", choices=list(ALL_SETTINGS), default=list(SETTINGS),
                     help="AUTO settings [default fine]; 'tight' = default with EPSS 1e-7, ITMX 20 "
@@ -200,12 +207,12 @@ def main(argv=None) -> int:
 
     # cranksynth's first call builds (or loads) the model's functions: timed apart.
     t0 = time.perf_counter()
-    cs.frequency_response(nmode_design(cases[0], args.modes), omega=ranges[0])
+    cs.frequency_response(nmode_design(cases[0], args.modes, args.variant), omega=ranges[0])
     cs_first = time.perf_counter() - t0
 
     out_cases, all_rows = [], []
     for n in cases:
-        d = nmode_design(n, args.modes)
+        d = nmode_design(n, args.modes, args.variant)
         shooting = None if args.no_reference else Shooting(d)
         for rng in ranges:
             c = {"case": n, "range": list(rng), "design": d.as_dict()}
@@ -270,7 +277,8 @@ def main(argv=None) -> int:
             "xpplab": xpplab_version(), "cranksynth": getattr(cs, "__version__", "?"),
             "command": " ".join(["python bench/auto_nmode.py",
                                  *(argv if argv is not None else sys.argv[1:])]),
-            "modes": args.modes, "settings": {s: ALL_SETTINGS[s] for s in args.settings},
+            "modes": args.modes, "variant": args.variant,
+            "settings": {s: ALL_SETTINGS[s] for s in args.settings},
             "repeats": args.repeats, "repeats_fine": args.repeats_fine, "cs_first_call_s": cs_first,
             "load": f"{load0[0]:.2f} at start, {os.getloadavg()[0]:.2f} at end (1-min load average)"}
     text = report(meta, out_cases, all_rows, args.settings, n1)

@@ -924,29 +924,47 @@ def _schur_graph(d: int, ncol: int, scheme: str) -> ca.Function:
     # the mesh blocks h sum_i b_i [a_i | B_i | E_i]: h Bm a, Phi = I - h Bm B, G = -h Bm E
     wsum = h * sum(b[i] * sol[i * n:(i + 1) * n, :] for i in range(m))
     mesh = ca.horzcat(wsum[:, 0], ca.DM.eye(n) - wsum[:, 1:1 + n], -wsum[:, 1 + n:])
-    return ca.Function(f"schur_{scheme}_{d}_{ncol}", [F, v, c, h, r],
-                       [ca.densify(sol.T), ca.densify(Sinv.T), ca.densify(mesh.T)],
-                       ["F", "v", "c", "h", "r"], ["sol", "Sinv", "mesh"])
+    # the terms of System.rounding_levels: each stage residual's |K_i| + |P f_i| + P |f_x| |X_i|^
+    # (the largest over the stages), each continuity residual's |x_j| + h |b| |K| + |x_j+1|
+    x, xn, K, P = ca.SX.sym("x", n), ca.SX.sym("xn", n), ca.SX.sym("K", n * m), ca.SX.sym("P")
+    Ka = ca.fabs(K)
+    Ks = [Ka[i * n:(i + 1) * n] for i in range(m)]
+    terms = []
+    for i in range(m):
+        Xa = ca.fabs(x) + h * sum(abs(A[i, l]) * Ks[l] for l in range(m))
+        fxa = ca.vertcat(ca.fabs(v) * Xa[d:], ca.mtimes(ca.fabs(rows[i]), Xa))
+        terms.append(Ks[i] + ca.fabs(K[i * n:(i + 1) * n] - rt[i * n:(i + 1) * n, 0]) + P * fxa)
+    top = terms[0]
+    for t in terms[1:]:
+        top = ca.fmax(top, t)
+    cont = ca.fabs(x) + h * sum(abs(b[i]) * Ks[i] for i in range(m)) + ca.fabs(xn)
+    return ca.Function(f"schur_{scheme}_{d}_{ncol}", [F, v, c, h, r, x, xn, K, P],
+                       [ca.densify(sol.T), ca.densify(Sinv.T), ca.densify(mesh.T),
+                        ca.densify(ca.horzcat(top, cont))],
+                       ["F", "v", "c", "h", "r", "x", "xn", "K", "P"], ["sol", "Sinv", "mesh", "noise"])
 
 
 @cache
 def schur_function(d: int, ncol: int, scheme: str) -> ca.Function:
     """One interval's reduced stage elimination and condensation, compiled:
-    (F, v, c, h, r) -> (sol^T, S^-T, mesh^T).
+    (F, v, c, h, r, x, xn, K, P) -> (sol^T, S^-T, mesh^T, noise).
 
     For a model with ``x = (q, s)``, ``q' = v s`` (:class:`SecondOrderStages`), ``d``
     position states and one parameter column: ``F`` (n x d m) holds the velocity rows
     of f_x at the m stages (column ``i d + r``: row ``d + r`` at stage i), ``c = P h``,
     ``r = [R | dR/dx | dR/dp]^T`` ((n + 2) x n m); ``sol = RK^-1 [R | dR/dx | dR/dp]``
     (= ``[a | B | E]``), ``S^-1`` the Schur complement's inverse (the chord's and the
-    sensitivities' later solves) and ``mesh = [h Bm a | I - h Bm B | -h Bm E]``.
+    sensitivities' later solves) and ``mesh = [h Bm a | I - h Bm B | -h Bm E]``;
+    with the interval's ends ``x``, ``xn``, its stages ``K`` and the period ``P``,
+    ``noise`` (n x 2) holds the terms of :meth:`System.rounding_levels`: the largest
+    over the stages of each state's stage-residual terms, and its continuity terms.
     """
     return compiled(_schur_graph(d, ncol, scheme))
 
 
 @cache
 def _schur_mapped(d: int, ncol: int, scheme: str, ntst: int) -> ca.Function:
-    return schur_function(d, ncol, scheme).map(f"schur_{ntst}", "serial", ntst, [1], [])
+    return schur_function(d, ncol, scheme).map(f"schur_{ntst}", "serial", ntst, [1, 8], [])
 
 
 def schur_compiled(d: int, ncol: int, columns) -> bool:
@@ -1296,7 +1314,7 @@ class System:
             R = rhs[:, :, 0].copy()        # kept by the Linearization; rhs is not
             stages = None
             if self.position_states and schur_compiled(self.position_states, self.ncol, cols):
-                return self._schur_linearization(x, K, R, rhs, fx, P, X, cols)
+                return self._schur_linearization(x, K, R, rhs, fx, P, cols)
             if self.position_states:
                 # the reduced elimination needs no full stage Jacobian (it would take
                 # N (n m)^2 doubles, 8 MB per point of a branch for the default rod)
@@ -1337,10 +1355,11 @@ class System:
         rhs = np.concatenate([blk[:, :, :1], blk[:, :, 1 + nm:]], axis=2)
         return self._condensed(x, K, R, RK, np.linalg.solve(RK, rhs))
 
-    def _schur_linearization(self, x, K, R, rhs, fx, P, X, cols) -> Linearization:
+    def _schur_linearization(self, x, K, R, rhs, fx, P, cols) -> Linearization:
         """The Linearization of the stagewise path from the compiled Schur kernel
         (:func:`schur_function`, one parameter column ``cols``): the elimination,
-        the Schur complements' inverses and the mesh blocks in one mapped call."""
+        the Schur complements' inverses, the mesh blocks and the terms of the
+        rounding levels in one mapped call."""
         n, m, d, npar = self.n, self.ncol, self.position_states, self.npar
         J = len(self.mesh.h)
         F = np.ascontiguousarray(fx[:, :, d:, :])        # (J, m, d, n): the kernel's F, column-major
@@ -1349,15 +1368,20 @@ class System:
         sol = np.empty((J, n * m, n + 2))
         Sinv = np.empty((J, d * m, d * m))
         mesh = np.empty((J, n, n + 2))
+        terms = np.empty((J, 2, n))
+        xn = np.roll(x, -1, axis=0)
+        Kc = np.ascontiguousarray(K)
+        Pv = np.array([P])
         # q' = v s checked on the first linearization; Sinv is filled below
         stages = InvertedStages(fx, self.A, c, d, Sinv, check=self._schur is None)
         kernel = self._schur
         if kernel is None:
             kernel = self._schur = _schur_mapped(d, m, self.scheme, J).buffer()
         buf, trigger = kernel
-        for i, a in enumerate((F, stages.v, c, self.mesh.h, r)):
+        xc = np.ascontiguousarray(x)
+        for i, a in enumerate((F, stages.v, c, self.mesh.h, r, xc, xn, Kc, Pv)):
             buf.set_arg(i, memoryview(a))
-        for i, a in enumerate((sol, Sinv, mesh)):
+        for i, a in enumerate((sol, Sinv, mesh, terms)):
             buf.set_res(i, memoryview(a))
         trigger()
         if not (np.all(np.isfinite(sol)) and np.all(np.isfinite(Sinv))):
@@ -1367,7 +1391,13 @@ class System:
         G = np.full((J, n, npar), np.nan)
         G[:, :, cols[0]] = mesh[:, :, 1 + n]
         C = self._continuity(x, K)
-        noise = self.rounding_levels(x, K, R, fx, X, P, self.mesh.h) if structured(self.model) else None
+        noise = None
+        if structured(self.model):
+            # System.rounding_levels from the kernel's terms
+            eps = np.finfo(float).eps
+            top = terms[:, 0].max(axis=0)
+            noise = (eps * np.broadcast_to(np.tile(top, m), (J, n * m)),
+                     eps * np.broadcast_to(terms[:, 1].max(axis=0), (J, n)))
         return Linearization(R, C, sol[:, :, 0], sol[:, :, 1:1 + n], E, mesh[:, :, 1:1 + n],
                              C - mesh[:, :, 0], G, None, stages, noise)
 

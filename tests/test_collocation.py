@@ -341,11 +341,19 @@ def test_compiled_schur_elimination_is_the_dense_stage_jacobians():
     Ph = rng.uniform(0.1, 0.4, J)
     h = rng.uniform(0.01, 0.05, J)
     r = rng.standard_normal((J, n * m, n + 2))
+    x, xn, K = rng.standard_normal((J, n)), rng.standard_normal((J, n)), rng.standard_normal((J, n * m))
+    P = 7.0
     fun = schur_function(d, m, "gauss")
     Sinv = np.empty((J, d * m, d * m))
     for j in range(J):
         F = fx[j, :, d:, :].reshape(m * d, n).T
-        sol, Si, mesh = (np.array(o).T for o in fun(F, v, Ph[j], h[j], r[j].T))
+        sol, Si, mesh, noise = (np.array(o).T for o in fun(F, v, Ph[j], h[j], r[j].T, x[j], xn[j], K[j], P))
+        # the rounding-level terms: max over the stages of |K_i| + |K_i - R_i| + P |f_x| (|x| + h |A| |K|)
+        Ka = np.abs(K[j]).reshape(m, n)
+        Xa = np.abs(x[j]) + h[j] * (np.abs(A) @ Ka)
+        terms = Ka + np.abs(K[j] - r[j][:, 0]).reshape(m, n) + P * np.einsum("iab,ib->ia", np.abs(fx[j]), Xa)
+        cont = np.abs(x[j]) + h[j] * (np.abs(b) @ Ka) + np.abs(xn[j])
+        np.testing.assert_allclose(noise, np.vstack([terms.max(axis=0), cont]), rtol=1e-14)
         RK = np.eye(n * m) - Ph[j] * np.block([[A[i, k] * fx[j, i] for k in range(m)] for i in range(m)])
         want = np.linalg.solve(RK, r[j])
         assert np.max(np.abs(sol - want)) <= 1e-12 * np.max(np.abs(want))
@@ -387,7 +395,8 @@ def test_compiled_schur_linearization_is_the_factorized_ones(monkeypatch):
         np.testing.assert_array_equal(np.isnan(a), np.isnan(b))
         ok = ~np.isnan(b)
         assert np.max(np.abs(a[ok] - b[ok])) <= 1e-13 * max(1.0, np.max(np.abs(b[ok]))), name
-    np.testing.assert_array_equal(got.noise[0], want.noise[0])
+    for a, b in zip(got.noise, want.noise, strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-14)
 
 
 def test_amplitude_finds_a_peak_just_past_a_sub_step_end():
