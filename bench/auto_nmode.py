@@ -309,7 +309,8 @@ def _check_n1(cases, rng, repeats) -> list[dict]:
 
 
 def report(meta, cases, rows, settings, n1) -> str:
-    lines = [f"# AUTO vs cranksynth on the {meta['modes']}-mode Galerkin rod (generated .ode)", "",
+    rod = {"galerkin": "Galerkin", "exact": "reduced exact"}[meta.get("variant", "galerkin")]
+    lines = [f"# AUTO vs cranksynth on the {meta['modes']}-mode {rod} rod (generated .ode)", "",
              f"{meta['date']}, {meta['machine']}; xpplab {meta['xpplab']}; load {meta['load']}",
              f"command: {meta['command']}",
              f"cranksynth first call (builds the model's functions): {meta['cs_first_call_s']:.2f} s; "
