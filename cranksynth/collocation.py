@@ -850,14 +850,8 @@ class InvertedStages(SecondOrderStages):
 
     Parameters
     ----------
-    fx : (J, m, n, n) ndarray
-        The right-hand side's state Jacobian at the stage points.
-    A : (m, m) ndarray
-        The collocation matrix.
-    Ph : (J,) ndarray
-        Period times interval width.
-    d : int
-        Position states (n = 2 d).
+    fx, A, Ph, d
+        As for :class:`SecondOrderStages`.
     Sinv : (J, d m, d m) ndarray
         The inverses of the Schur complements ``S_j`` (stage-major rows and columns).
     check : bool

@@ -312,11 +312,20 @@ def test_second_order_stage_solves_are_the_dense_stage_jacobians():
     fx[:, :, d:, :] = rng.standard_normal((J, m, d, n))
     A = rng.standard_normal((m, m))
     Ph = rng.uniform(0.1, 0.3, J)
-    st = SecondOrderStages(fx, A, Ph, d)
-    r = rng.standard_normal((J, n * m, 3))
+    _assert_dense_stage_solves(SecondOrderStages(fx, A, Ph, d), fx, A, Ph, rng.standard_normal((J, n * m, 3)))
+
+
+def _dense_stage_jacobian(fxj: np.ndarray, A: np.ndarray, Phj: float) -> np.ndarray:
+    """RK = I - P h (A (x) f_x) of one interval, dense, from its stage Jacobians (m, n, n)."""
+    m, n = fxj.shape[:2]
+    return np.eye(n * m) - Phj * np.block([[A[i, k] * fxj[i] for k in range(m)] for i in range(m)])
+
+
+def _assert_dense_stage_solves(st, fx: np.ndarray, A: np.ndarray, Ph: np.ndarray, r: np.ndarray) -> None:
+    """A stage elimination's RK^-1 r and RK^-T r against LAPACK on the dense RK, to rounding."""
     z, y = st.solve(r), st.solve_transposed(r)
-    for j in range(J):
-        RK = np.eye(n * m) - Ph[j] * np.block([[A[i, k] * fx[j, i] for k in range(m)] for i in range(m)])
+    for j in range(len(Ph)):
+        RK = _dense_stage_jacobian(fx[j], A, Ph[j])
         for got, want in ((z[j], np.linalg.solve(RK, r[j])), (y[j], np.linalg.solve(RK.T, r[j]))):
             assert np.max(np.abs(got - want)) <= 1e-12 * np.max(np.abs(want))
 
@@ -354,8 +363,7 @@ def test_compiled_schur_elimination_is_the_dense_stage_jacobians():
         terms = Ka + np.abs(K[j] - r[j][:, 0]).reshape(m, n) + P * np.einsum("iab,ib->ia", np.abs(fx[j]), Xa)
         cont = np.abs(x[j]) + h[j] * (np.abs(b) @ Ka) + np.abs(xn[j])
         np.testing.assert_allclose(noise, np.vstack([terms.max(axis=0), cont]), rtol=1e-14)
-        RK = np.eye(n * m) - Ph[j] * np.block([[A[i, k] * fx[j, i] for k in range(m)] for i in range(m)])
-        want = np.linalg.solve(RK, r[j])
+        want = np.linalg.solve(_dense_stage_jacobian(fx[j], A, Ph[j]), r[j])
         assert np.max(np.abs(sol - want)) <= 1e-12 * np.max(np.abs(want))
         S = SecondOrderStages(fx[j:j + 1], A, Ph[j:j + 1], d).S[0]
         assert np.max(np.abs(Si - np.linalg.inv(S))) <= 1e-12 * np.max(np.abs(np.linalg.inv(S)))
@@ -363,13 +371,8 @@ def test_compiled_schur_elimination_is_the_dense_stage_jacobians():
         blocks = np.hstack([w[:, :1], np.eye(n) - w[:, 1:1 + n], -w[:, 1 + n:]])
         assert np.max(np.abs(mesh - blocks)) <= 1e-12
         Sinv[j] = Si
-    st = InvertedStages(fx, A, Ph, d, Sinv)
     g = rng.standard_normal((J, n * m, 2))
-    z, y = st.solve(g), st.solve_transposed(g)
-    for j in range(J):
-        RK = np.eye(n * m) - Ph[j] * np.block([[A[i, k] * fx[j, i] for k in range(m)] for i in range(m)])
-        for got, want in ((z[j], np.linalg.solve(RK, g[j])), (y[j], np.linalg.solve(RK.T, g[j]))):
-            assert np.max(np.abs(got - want)) <= 1e-12 * np.max(np.abs(want))
+    _assert_dense_stage_solves(InvertedStages(fx, A, Ph, d, Sinv), fx, A, Ph, g)
 
 
 def test_compiled_schur_linearization_is_the_factorized_ones(monkeypatch):
