@@ -553,10 +553,14 @@ def start_kernels(model: Model, ncol: int = 4) -> None:
     The interval function (condensed where the stage block is small enough)
     and the stage function (natural frequencies, mesh rates); returns at once
     (:func:`cranksynth._compile.start`).  A structured model compiles its own
-    kernels when it builds them (nothing is started here), as does a model
+    kernels when it builds them (only the compiled Schur kernel of its stage
+    elimination, :func:`schur_function`, is started here), as does a model
     whose orbits take the stagewise path.
     """
     if structured(model):
+        d = int(getattr(model, "position_states", 0) or 0)
+        if 2 * d == model.n and schur_compiled(d, ncol, (model.np - 1,)):
+            start_compile(_schur_graph(d, ncol, collocation_scheme(model)))
         return
     nm = model.n * ncol
     start_compile(_stage_graph(model))
