@@ -410,3 +410,18 @@ def test_amplitude_finds_a_peak_just_past_a_sub_step_end():
     orb = cs.periodic_orbit(cs.case(1), omega)
     so = ref.shooting_orbit(cs.case(1), omega)
     assert abs(orb.amplitude - so.amplitude) < 1e-9 * so.amplitude
+
+
+def test_start_kernels_starts_the_compiled_schur_kernel_of_a_structured_model(monkeypatch):
+    """A structured model's kernels are its own, built when first asked for; only the compiled
+    Schur kernel of its stage elimination is started early (the study runner's background
+    builds): for the exact rod of 3 modes (d m = 12), not for 5 (d m = 20, the LAPACK path)."""
+    from cranksynth import collocation as co
+
+    started = []
+    monkeypatch.setattr(co, "start_compile", lambda f: started.append(f.name()))
+    co.start_kernels(cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exact", modes=3).model)
+    assert started == ["schur_gauss_3_4"]
+    started.clear()
+    co.start_kernels(cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exact", modes=5).model)
+    assert started == []
