@@ -1360,24 +1360,26 @@ class System:
         rounding levels in one mapped call."""
         n, m, d, npar = self.n, self.ncol, self.position_states, self.npar
         J = len(self.mesh.h)
-        F = np.ascontiguousarray(fx[:, :, d:, :])        # (J, m, d, n): the kernel's F, column-major
-        c = P * self.mesh.h
-        r = np.ascontiguousarray(rhs)
+        # the kernel reads raw buffers: every input a contiguous float64 array of its own
+        F = np.ascontiguousarray(fx[:, :, d:, :], dtype=float)   # (J, m, d, n): F, column-major
+        h = np.ascontiguousarray(self.mesh.h, dtype=float)
+        c = P * h
+        r = np.ascontiguousarray(rhs, dtype=float)
         sol = np.empty((J, n * m, n + 2))
         Sinv = np.empty((J, d * m, d * m))
         mesh = np.empty((J, n, n + 2))
         terms = np.empty((J, 2, n))
-        xn = np.roll(x, -1, axis=0)
-        Kc = np.ascontiguousarray(K)
-        Pv = np.array([P])
+        xc = np.ascontiguousarray(x, dtype=float)
+        xn = np.roll(xc, -1, axis=0)
+        Kc = np.ascontiguousarray(K, dtype=float)
+        Pv = np.array([P], dtype=float)
         # q' = v s checked on the first linearization; Sinv is filled below
         stages = InvertedStages(fx, self.A, c, d, Sinv, check=self._schur is None)
         kernel = self._schur
         if kernel is None:
             kernel = self._schur = _schur_mapped(d, m, self.scheme, J).buffer()
         buf, trigger = kernel
-        xc = np.ascontiguousarray(x)
-        for i, a in enumerate((F, stages.v, c, self.mesh.h, r, xc, xn, Kc, Pv)):
+        for i, a in enumerate((F, stages.v, c, h, r, xc, xn, Kc, Pv)):
             buf.set_arg(i, memoryview(a))
         for i, a in enumerate((sol, Sinv, mesh, terms)):
             buf.set_res(i, memoryview(a))

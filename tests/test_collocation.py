@@ -425,3 +425,24 @@ def test_start_kernels_starts_the_compiled_schur_kernel_of_a_structured_model(mo
     started.clear()
     co.start_kernels(cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exact", modes=5).model)
     assert started == []
+
+
+def test_compiled_schur_linearization_reads_any_array_layout():
+    """The compiled Schur kernel reads raw buffers: mesh states and stages given as Fortran-
+    ordered copies and as strided views give the linearization of the C-ordered arrays."""
+    from cranksynth import collocation as co
+
+    d3 = cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exact", modes=3)
+    orb = cs.periodic_orbit(d3, omega=1.5)
+    system = co.collocation_system(d3.model, 4, orb.ntst, 1)
+    x, K = orb.mesh_x[:-1].copy(), orb.stages.reshape(orb.ntst, -1).copy()
+    p = np.asarray(d3.vector(1.5), float)
+    want = system.linearize(x, K, p, (5,))
+    wide = np.zeros((orb.ntst, 2 * K.shape[1]))
+    wide[:, ::2] = K
+    for xs, Ks in ((np.asfortranarray(x), np.asfortranarray(K)), (x, wide[:, ::2])):
+        got = system.linearize(xs, Ks, p, (5,))
+        for name in ("a", "B", "Phi", "c"):
+            np.testing.assert_array_equal(getattr(got, name), getattr(want, name))
+        for a, b in zip(got.noise, want.noise, strict=True):
+            np.testing.assert_array_equal(a, b)
