@@ -312,13 +312,94 @@ def test_second_order_stage_solves_are_the_dense_stage_jacobians():
     fx[:, :, d:, :] = rng.standard_normal((J, m, d, n))
     A = rng.standard_normal((m, m))
     Ph = rng.uniform(0.1, 0.3, J)
-    st = SecondOrderStages(fx, A, Ph, d)
-    r = rng.standard_normal((J, n * m, 3))
+    _assert_dense_stage_solves(SecondOrderStages(fx, A, Ph, d), fx, A, Ph, rng.standard_normal((J, n * m, 3)))
+
+
+def _dense_stage_jacobian(fxj: np.ndarray, A: np.ndarray, Phj: float) -> np.ndarray:
+    """RK = I - P h (A (x) f_x) of one interval, dense, from its stage Jacobians (m, n, n)."""
+    m, n = fxj.shape[:2]
+    return np.eye(n * m) - Phj * np.block([[A[i, k] * fxj[i] for k in range(m)] for i in range(m)])
+
+
+def _assert_dense_stage_solves(st, fx: np.ndarray, A: np.ndarray, Ph: np.ndarray, r: np.ndarray) -> None:
+    """A stage elimination's RK^-1 r and RK^-T r against LAPACK on the dense RK, to rounding."""
     z, y = st.solve(r), st.solve_transposed(r)
-    for j in range(J):
-        RK = np.eye(n * m) - Ph[j] * np.block([[A[i, k] * fx[j, i] for k in range(m)] for i in range(m)])
+    for j in range(len(Ph)):
+        RK = _dense_stage_jacobian(fx[j], A, Ph[j])
         for got, want in ((z[j], np.linalg.solve(RK, r[j])), (y[j], np.linalg.solve(RK.T, r[j]))):
             assert np.max(np.abs(got - want)) <= 1e-12 * np.max(np.abs(want))
+
+
+def test_compiled_schur_elimination_is_the_dense_stage_jacobians():
+    """The compiled Schur kernel (schur_function: the reduced stage elimination, the Schur
+    complement's inverse and the mesh blocks of one interval) against the dense stage Jacobian
+    RK = I - P h (A (x) f_x) solved by LAPACK: [a | B | E] = RK^-1 r, S^-1 against numpy's
+    inverse of the Schur complement, and the mesh blocks h sum_i b_i [a_i | B_i | E_i]; the
+    InvertedStages solves (the chord's RK^-1 r, the sensitivities' RK^-T g) to rounding."""
+    from cranksynth._gauss import tableau
+    from cranksynth.collocation import InvertedStages, SecondOrderStages, schur_function
+
+    rng = np.random.default_rng(7)
+    J, m, d = 3, 4, 3
+    n = 2 * d
+    _, A, b = tableau(m, "gauss")
+    v = rng.uniform(0.5, 2.0, d)
+    fx = np.zeros((J, m, n, n))
+    fx[:, :, :d, d:] = np.diag(v)
+    fx[:, :, d:, :] = 5.0 * rng.standard_normal((J, m, d, n))
+    Ph = rng.uniform(0.1, 0.4, J)
+    h = rng.uniform(0.01, 0.05, J)
+    r = rng.standard_normal((J, n * m, n + 2))
+    x, xn, K = rng.standard_normal((J, n)), rng.standard_normal((J, n)), rng.standard_normal((J, n * m))
+    P = 7.0
+    fun = schur_function(d, m, "gauss")
+    Sinv = np.empty((J, d * m, d * m))
+    for j in range(J):
+        F = fx[j, :, d:, :].reshape(m * d, n).T
+        sol, Si, mesh, noise = (np.array(o).T for o in fun(F, v, Ph[j], h[j], r[j].T, x[j], xn[j], K[j], P))
+        # the rounding-level terms: max over the stages of |K_i| + |K_i - R_i| + P |f_x| (|x| + h |A| |K|)
+        Ka = np.abs(K[j]).reshape(m, n)
+        Xa = np.abs(x[j]) + h[j] * (np.abs(A) @ Ka)
+        terms = Ka + np.abs(K[j] - r[j][:, 0]).reshape(m, n) + P * np.einsum("iab,ib->ia", np.abs(fx[j]), Xa)
+        cont = np.abs(x[j]) + h[j] * (np.abs(b) @ Ka) + np.abs(xn[j])
+        np.testing.assert_allclose(noise, np.vstack([terms.max(axis=0), cont]), rtol=1e-14)
+        want = np.linalg.solve(_dense_stage_jacobian(fx[j], A, Ph[j]), r[j])
+        assert np.max(np.abs(sol - want)) <= 1e-12 * np.max(np.abs(want))
+        S = SecondOrderStages(fx[j:j + 1], A, Ph[j:j + 1], d).S[0]
+        assert np.max(np.abs(Si - np.linalg.inv(S))) <= 1e-12 * np.max(np.abs(np.linalg.inv(S)))
+        w = h[j] * np.einsum("i,iac->ac", b, want.reshape(m, n, n + 2))
+        blocks = np.hstack([w[:, :1], np.eye(n) - w[:, 1:1 + n], -w[:, 1 + n:]])
+        assert np.max(np.abs(mesh - blocks)) <= 1e-12
+        Sinv[j] = Si
+    g = rng.standard_normal((J, n * m, 2))
+    _assert_dense_stage_solves(InvertedStages(fx, A, Ph, d, Sinv), fx, A, Ph, g)
+
+
+def test_compiled_schur_linearization_is_the_factorized_ones(monkeypatch):
+    """The exact rod of 3 modes (the default model) on its stagewise path: the linearization
+    from the compiled Schur kernel against the one from the Schur complements factorized by
+    LAPACK interval by interval (SCHUR_COMPILED_MAX 0), at an orbit of the primary resonance:
+    every block, the columns of the parameters not asked for nan in both."""
+    from cranksynth import collocation as co
+
+    d3 = cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exact", modes=3)
+    orb = cs.periodic_orbit(d3, omega=1.2)
+    system = co.collocation_system(d3.model, 4, orb.ntst, 1)
+    x, K = orb.mesh_x[:-1], orb.stages.reshape(orb.ntst, -1)
+    p = np.asarray(d3.vector(1.2), float)
+    assert co.schur_compiled(system.position_states, system.ncol, (5,))
+    got = system.linearize(x, K, p, (5,))
+    assert isinstance(got.stages, co.InvertedStages)
+    monkeypatch.setattr(co, "SCHUR_COMPILED_MAX", 0)
+    want = system.linearize(x, K, p, (5,))
+    assert not isinstance(want.stages, co.InvertedStages)
+    for name in ("R", "C", "a", "B", "E", "Phi", "c", "G"):
+        a, b = getattr(got, name), getattr(want, name)
+        np.testing.assert_array_equal(np.isnan(a), np.isnan(b))
+        ok = ~np.isnan(b)
+        assert np.max(np.abs(a[ok] - b[ok])) <= 1e-13 * max(1.0, np.max(np.abs(b[ok]))), name
+    for a, b in zip(got.noise, want.noise, strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-14)
 
 
 def test_amplitude_finds_a_peak_just_past_a_sub_step_end():
@@ -329,3 +410,39 @@ def test_amplitude_finds_a_peak_just_past_a_sub_step_end():
     orb = cs.periodic_orbit(cs.case(1), omega)
     so = ref.shooting_orbit(cs.case(1), omega)
     assert abs(orb.amplitude - so.amplitude) < 1e-9 * so.amplitude
+
+
+def test_start_kernels_starts_the_compiled_schur_kernel_of_a_structured_model(monkeypatch):
+    """A structured model's kernels are its own, built when first asked for; only the compiled
+    Schur kernel of its stage elimination is started early (the study runner's background
+    builds): for the exact rod of 3 modes (d m = 12), not for 5 (d m = 20, the LAPACK path)."""
+    from cranksynth import collocation as co
+
+    started = []
+    monkeypatch.setattr(co, "start_compile", lambda f: started.append(f.name()))
+    co.start_kernels(cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exact", modes=3).model)
+    assert started == ["schur_gauss_3_4"]
+    started.clear()
+    co.start_kernels(cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exact", modes=5).model)
+    assert started == []
+
+
+def test_compiled_schur_linearization_reads_any_array_layout():
+    """The compiled Schur kernel reads raw buffers: mesh states and stages given as Fortran-
+    ordered copies and as strided views give the linearization of the C-ordered arrays."""
+    from cranksynth import collocation as co
+
+    d3 = cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exact", modes=3)
+    orb = cs.periodic_orbit(d3, omega=1.5)
+    system = co.collocation_system(d3.model, 4, orb.ntst, 1)
+    x, K = orb.mesh_x[:-1].copy(), orb.stages.reshape(orb.ntst, -1).copy()
+    p = np.asarray(d3.vector(1.5), float)
+    want = system.linearize(x, K, p, (5,))
+    wide = np.zeros((orb.ntst, 2 * K.shape[1]))
+    wide[:, ::2] = K
+    for xs, Ks in ((np.asfortranarray(x), np.asfortranarray(K)), (x, wide[:, ::2])):
+        got = system.linearize(xs, Ks, p, (5,))
+        for name in ("a", "B", "Phi", "c"):
+            np.testing.assert_array_equal(getattr(got, name), getattr(want, name))
+        for a, b in zip(got.noise, want.noise, strict=True):
+            np.testing.assert_array_equal(a, b)
