@@ -336,8 +336,8 @@ def test_compiled_schur_elimination_is_the_dense_stage_jacobians():
     RK = I - P h (A (x) f_x) solved by LAPACK: [a | B | E] = RK^-1 r, S^-1 against numpy's
     inverse of the Schur complement, and the mesh blocks h sum_i b_i [a_i | B_i | E_i]; the
     InvertedStages solves (the chord's RK^-1 r, the sensitivities' RK^-T g) to rounding."""
-    from cranksynth._gauss import tableau
-    from cranksynth.collocation import InvertedStages, SecondOrderStages, schur_function
+    from cranksynth.core._gauss import tableau
+    from cranksynth.core.collocation import InvertedStages, SecondOrderStages, schur_function
 
     rng = np.random.default_rng(7)
     J, m, d = 3, 4, 3
@@ -380,7 +380,7 @@ def test_compiled_schur_linearization_is_the_factorized_ones(monkeypatch):
     from the compiled Schur kernel against the one from the Schur complements factorized by
     LAPACK interval by interval (SCHUR_COMPILED_MAX 0), at an orbit of the primary resonance:
     every block, the columns of the parameters not asked for nan in both."""
-    from cranksynth import collocation as co
+    from cranksynth.core import collocation as co
 
     d3 = cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exact", modes=3)
     orb = cs.periodic_orbit(d3, omega=1.2)
@@ -416,7 +416,7 @@ def test_start_kernels_starts_the_compiled_schur_kernel_of_a_structured_model(mo
     """A structured model's kernels are its own, built when first asked for; only the compiled
     Schur kernel of its stage elimination is started early (the study runner's background
     builds): for the exact rod of 3 modes (d m = 12), not for 5 (d m = 20, the LAPACK path)."""
-    from cranksynth import collocation as co
+    from cranksynth.core import collocation as co
 
     started = []
     monkeypatch.setattr(co, "start_compile", lambda f: started.append(f.name()))
@@ -430,7 +430,7 @@ def test_start_kernels_starts_the_compiled_schur_kernel_of_a_structured_model(mo
 def test_compiled_schur_linearization_reads_any_array_layout():
     """The compiled Schur kernel reads raw buffers: mesh states and stages given as Fortran-
     ordered copies and as strided views give the linearization of the C-ordered arrays."""
-    from cranksynth import collocation as co
+    from cranksynth.core import collocation as co
 
     d3 = cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exact", modes=3)
     orb = cs.periodic_orbit(d3, omega=1.5)

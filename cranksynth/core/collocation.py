@@ -35,6 +35,8 @@ import numpy as np
 import scipy.linalg
 import scipy.linalg.lapack
 
+from cranksynth._util.blas import single_threaded
+from cranksynth._util.fields import strict_fields
 from cranksynth.core import floquet
 from cranksynth.core._compile import c_name, compiled, compiled_keyed
 from cranksynth.core._compile import start as start_compile
@@ -561,7 +563,7 @@ def start_kernels(model: Model, ncol: int = 4) -> None:
 
     The interval function (condensed where the stage block is small enough)
     and the stage function (natural frequencies, mesh rates); returns at once
-    (:func:`cranksynth._compile.start`).  A structured model compiles its own
+    (:func:`cranksynth.core._compile.start`).  A structured model compiles its own
     kernels when it builds them (only the compiled Schur kernel of its stage
     elimination, :func:`schur_function`, is started here), as does a model
     whose orbits take the stagewise path.
