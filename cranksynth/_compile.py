@@ -61,12 +61,23 @@ _warned = False
 #: ones -O2 pays (the printed rod's condensed function, 116 kB: 103 against 112 us).
 O1_ABOVE = 150_000
 
+#: Optimization levels a caller may ask for (:func:`compiled`, :func:`start`).
+LEVELS = ("-O0", "-O1", "-O2")
+
 #: Default seconds a compile may take before it is killed.
 TIMEOUT = 300.0
 
 
-def _flags(csize: int) -> list[str]:
-    return ["-O1" if csize > O1_ABOVE else "-O2", "-fPIC", "-shared"]
+def _flags(csize: int, level: str | None = None) -> list[str]:
+    if level is None:
+        level = "-O1" if csize > O1_ABOVE else "-O2"
+    return [level, "-fPIC", "-shared"]
+
+
+def _check_level(level: str | None) -> str | None:
+    if level is not None and level not in LEVELS:
+        raise ParameterError("level", level, f"None or one of {', '.join(LEVELS)}")
+    return level
 
 
 def cache_dir() -> Path:
@@ -111,8 +122,8 @@ def c_name(text: str) -> str:
 
 def library_path(f: ca.Function) -> Path:
     """Where the compiled library of ``f`` is cached."""
-    # the optimization level is not part of the key: a library built at -O1 or -O2 (no
-    # fast-math at either) computes the same function, so either serves
+    # the optimization level is not part of the key: a library built at -O0, -O1 or -O2
+    # (no fast-math at any) computes the same function, so any serves
     key = hashlib.sha256((ca.__version__ + f.serialize()).encode()).hexdigest()[:20]
     return cache_dir() / f"{f.name()}_{key}.so"
 
@@ -120,8 +131,8 @@ def library_path(f: ca.Function) -> Path:
 class _Job:
     """One library to build: the generated C file in its own temporary directory."""
 
-    def __init__(self, cc: str, cfile: Path, lib: Path, timeout: float) -> None:
-        self.cc, self.cfile, self.lib, self.timeout = cc, cfile, lib, timeout
+    def __init__(self, cc: str, cfile: Path, lib: Path, timeout: float, level: str | None = None) -> None:
+        self.cc, self.cfile, self.lib, self.timeout, self.level = cc, cfile, lib, timeout, level
         self.tmp = cfile.parent
         self.size = cfile.stat().st_size
         self.future: Future = Future()
@@ -141,7 +152,7 @@ class _Job:
         error = None
         try:
             out = self.cfile.with_suffix(".so")
-            cmd = [self.cc, *_flags(self.size), str(self.cfile), "-o", str(out), "-lm"]
+            cmd = [self.cc, *_flags(self.size, self.level), str(self.cfile), "-o", str(out), "-lm"]
             _run_compiler(cmd, self.timeout)
             os.replace(out, self.lib)   # atomic: concurrent processes never see half a file
         except (OSError, subprocess.SubprocessError) as exc:
@@ -252,8 +263,9 @@ def _failed(exc: BaseException) -> _Job:
     return job
 
 
-def _job(f: ca.Function) -> _Job | Path | None:
+def _job(f: ca.Function, level: str | None = None) -> _Job | Path | None:
     """The build job of ``f`` (queued now if new), its cached library, or None (no JIT)."""
+    _check_level(level)
     if os.environ.get("CRANKSYNTH_JIT", "1") == "0":
         return None
     cc = _compiler()
@@ -285,7 +297,7 @@ def _job(f: ca.Function) -> _Job | Path | None:
         cg = ca.CodeGenerator(f"{name}.c", {"with_header": False})
         cg.add(f)
         cg.generate(str(tmp) + os.sep)
-        job = _Job(cc, tmp / f"{name}.c", lib, timeout)
+        job = _Job(cc, tmp / f"{name}.c", lib, timeout, level)
     except (OSError, RuntimeError) as exc:
         if tmp is not None:
             _discard(tmp)
@@ -305,13 +317,13 @@ def _job(f: ca.Function) -> _Job | Path | None:
     return job
 
 
-def start(f: ca.Function) -> None:
+def start(f: ca.Function, level: str | None = None) -> None:
     """Start compiling ``f`` in the background, if it is not cached (returns at once).
 
     A later :func:`compiled` of the same graph waits for this build instead of
-    starting another.
+    starting another.  ``level``: as for :func:`compiled`.
     """
-    _job(f)
+    _job(f, level)
 
 
 def _warn_vm(text: str) -> None:
@@ -321,10 +333,18 @@ def _warn_vm(text: str) -> None:
         _warned = True
 
 
-def compiled(f: ca.Function) -> ca.Function:
+def compiled(f: ca.Function, level: str | None = None) -> ca.Function:
     """A natively compiled equivalent of ``f`` (or ``f`` itself, the virtual machine,
-    if compiling fails: a warning says so once per process)."""
-    job = _job(f)
+    if compiling fails: a warning says so once per process).
+
+    ``level``: the C compiler's optimization level, one of :data:`LEVELS`, for a kernel
+    whose caller knows it is evaluated too few times to repay -O1's compile (-O0
+    compiles the exact rod's 0.9-1.5 MB stage blocks 8x faster and runs them 2.4x
+    slower); None (the default) chooses by the size of the generated C
+    (:data:`O1_ABOVE`).  The first build of a graph sets its level: the level is not
+    part of the cache key (every level computes the same function).
+    """
+    job = _job(f, level)
     if job is None:
         if os.environ.get("CRANKSYNTH_JIT", "1") != "0":
             _warn_vm("no C compiler found: CasADi functions run in the (slower) virtual machine")

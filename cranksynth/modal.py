@@ -501,6 +501,20 @@ def _point_changes(base: Branch, others: list) -> tuple:
     return tuple(out)
 
 
+def _start_kernels(design, counts) -> None:
+    """Start compiling the kernels of the exact rod's orbits with these mode counts."""
+    from cranksynth.collocation import start_kernels as start_orbit_kernels
+    from cranksynth.models.rod import start_stage_kernel
+
+    # the first comparison needs three mode counts: their kernels compile in the background,
+    # in parallel with each other and with the first count's numerics, rather than one
+    # after the other as each count's first orbit asks for its own
+    for n in counts:
+        model = design.replace(modes=n).model
+        start_orbit_kernels(model)
+        start_stage_kernel(model)
+
+
 def mode_count(design, omega: float | tuple[float, float], tolerance: float = MODE_TOLERANCE,
                cap: int = MODE_CAP, start: int = 1) -> ModeCount:
     """The exact rod's mode count N, chosen by modal convergence over a speed range.
@@ -568,6 +582,7 @@ def mode_count(design, omega: float | tuple[float, float], tolerance: float = MO
         raise ParameterError("tolerance", tolerance, "(0, 0.1]")
     cap = check_int("cap", cap, 3, MAX_MODES)
     start = check_int("start", start, 1, cap - 2)
+    _start_kernels(design, range(start, start + 3))
     solved: dict = {}
 
     def result(n: int):

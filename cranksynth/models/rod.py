@@ -22,6 +22,9 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
+from cranksynth._compile import compiled
+from cranksynth._compile import start as start_compile
+
 from .._compile import c_name
 from ..errors import ParameterError, check_int
 from ..model import PARAMETERS, Symbols, linear_response, rhs_expression
@@ -345,6 +348,87 @@ class StagedExactRodModel(ExactRodModel):
         Newton-chord corrector evaluates it where the full stage block is not needed."""
         t, x, p = ca.SX.sym("t"), ca.SX.sym("x", self.n), ca.SX.sym("p", self.np)
         return ca.Function(f"value_{c_name(self.name)}", [t, x, p], [self.expression(t, x, p)])
+
+    def stage_block_evaluator(self, count: int, columns: tuple[int, ...] | None = None) -> ColumnStageBlocks:
+        """The blocks of :meth:`stage_block_function` at ``count`` stage points at once, the
+        parameter columns ``columns`` (None: all) taken from the all-columns kernel.
+
+        One compiled library per rod then serves every column set (an orbit's Newton steps
+        ask for omega's column, the mesh rates and the parameter derivatives for all):
+        the omega-only graph is 90 % of the whole one at N = 3..5 and evaluates only
+        about 15 % faster, but a second library costs as much compiling as the first
+        (5 s of CPU at N = 3, 10 s at N = 4, 30 s at N = 5 at -O1; docs/numerics.md
+        section 1).
+        """
+        return ColumnStageBlocks(_full_stage_kernel(self), count, self.n, self.np, columns)
+
+
+#: Modes from which the staged exact rod's stage kernel is compiled at -O0: the default
+#: N is 3 (:data:`cranksynth.params.DEFAULT_MODES`), and N + 1 and N + 2 serve mode counts'
+#: checks (:func:`cranksynth.modal.mode_count`: three orbits at a report's operating speed,
+#: a few frequency responses over a command's range), which -O1's compile would dominate:
+#: at N = 4 (866 kB of C) it takes 13.5 s of CPU against 1.6 s at -O0, while a cold orbit
+#: takes 0.02 s instead of 0.01 s and the response over Omega 1.6..2.5 0.67 s instead of
+#: 0.35 s (N = 5, 1.5 MB: 34 s against about 3 s; docs/numerics.md section 1).
+O0_MIN_MODES = 4
+
+
+def _stage_level(model: StagedExactRodModel) -> str | None:
+    return "-O0" if model.modes >= O0_MIN_MODES else None
+
+
+@cache
+def _full_stage_kernel(model: StagedExactRodModel) -> ca.Function:
+    """The compiled all-columns stage block of a staged exact rod (one per model)."""
+    return compiled(model.stage_block_function(None), _stage_level(model))
+
+
+def start_stage_kernel(model: ExactRodModel) -> None:
+    """Start compiling, in the background, the stage kernel of a staged exact rod
+    (:meth:`StagedExactRodModel.stage_block_evaluator`'s; returns at once): its orbits
+    build it when they first need it, the one-mode rod's kernels are started by
+    :func:`cranksynth.collocation.start_kernels`.  Nothing for another model."""
+    if isinstance(model, StagedExactRodModel):
+        start_compile(model.stage_block_function(None), _stage_level(model))
+
+
+class ColumnStageBlocks:
+    """Stage blocks of a compiled all-columns stage kernel at ``count`` points, through
+    numpy buffers: ``ev(t (count,), x (count, n), p)`` -> (count, n, 2 + n + nc), the
+    parameter columns ``columns`` (None: all np) selected from the whole block.
+
+    Parameters
+    ----------
+    kernel : casadi.Function
+        (t, x, p) -> [f | df/dx | df/dp | df/dt]^T, (2 + n + np) x n.
+    count : int
+        Stage points per call, >= 1.
+    n, npar : int
+        States and parameters of the model.
+    columns : tuple of int, optional
+        Parameter indices (0..npar - 1) of the returned df/dp columns; None for all.
+    """
+
+    def __init__(self, kernel: ca.Function, count: int, n: int, npar: int,
+                 columns: tuple[int, ...] | None) -> None:
+        self.buf, self.trigger = kernel.map(f"stages_{count}", "serial", count, [2], []).buffer()
+        self.t = np.zeros(count)
+        self.x = np.zeros((count, n))          # column-major (n, count), as the map reads it
+        self.p = np.zeros(npar)
+        self.out = np.zeros((count, n, 2 + n + npar))
+        for i, a in enumerate((self.t, self.x, self.p)):
+            self.buf.set_arg(i, memoryview(a))
+        self.buf.set_res(0, memoryview(self.out))
+        self.select = None if columns is None else \
+            np.r_[0:1 + n, [1 + n + int(c) for c in columns], 1 + n + npar]
+
+    def __call__(self, t: np.ndarray, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """The blocks at the points (a fresh array)."""
+        self.t[...] = t
+        self.x[...] = x
+        self.p[...] = p
+        self.trigger()
+        return self.out.copy() if self.select is None else self.out[:, :, self.select]
 
 
 @cache
