@@ -239,3 +239,9 @@ def test_exit_kills_background_compilers_and_removes_their_build_directories(tmp
         time.sleep(0.05)
     assert not any(_alive(q) for q in pids)
     assert list(cache.iterdir()) == []
+
+
+def test_bad_compile_level_is_a_parameter_error(fresh):
+    with pytest.raises(cs.ParameterError) as exc:
+        _compile.compiled(_small_function("cj_level"), "-O3")
+    assert exc.value.name == "level" and "-O0" in str(exc.value)

@@ -202,6 +202,69 @@ def test_stage_block_is_the_forward_derivative_of_the_rhs(N):
         assert np.max(np.abs(sub - cols)) <= 1e-13 * np.max(np.abs(cols))
 
 
+def _logging_compiler(tmp_path, monkeypatch, fail: bool = False):
+    """An empty kernel cache and a compiler that logs its arguments, one call a line (and
+    fails without compiling when ``fail``)."""
+    import shutil
+
+    log = tmp_path / "calls"
+    cc = tmp_path / "cc"
+    run = "exit 1" if fail else f'exec {shutil.which("cc") or shutil.which("gcc")} "$@"'
+    cc.write_text(f'#!/bin/sh\necho "$@" >> {log}\n{run}\n')
+    cc.chmod(0o755)
+    monkeypatch.setenv("CRANKSYNTH_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setenv("CC", str(cc))
+    monkeypatch.delenv("CRANKSYNTH_JIT", raising=False)
+    monkeypatch.delenv("CRANKSYNTH_COMPILE_TIMEOUT", raising=False)
+    return log, tmp_path / "cache"
+
+
+def test_one_library_serves_every_parameter_column_set(tmp_path, monkeypatch):
+    """The staged exact rod's stage evaluation (stage_block_evaluator) for omega's column, for
+    (xi, omega) and for all against the virtual machine's evaluation of the uncompiled block of
+    those columns alone (stage_block_function(columns)), at random points: every entry to 1e-13
+    of the largest (the column sets' graphs eliminate common subexpressions in another order);
+    all three from one compiled library, built at the default level (N = 2)."""
+    from cranksynth import _compile
+
+    log, cache = _logging_compiler(tmp_path, monkeypatch)
+    # a model of its own (not the shared one another test may have compiled already)
+    model = type(cs.Design(S=0.5, xi=0.01, mu2=0.02, modes=2).model)("exact", 2, 1e-3)
+    rng = np.random.default_rng(91)
+    count, n = 7, model.n
+    t = rng.uniform(0, 20, count)
+    x = rng.normal(0, 0.05, (count, n))
+    p = np.array([0.5, 0.03, 0.02, 0.01, 0.01, 1.7])
+    for columns in ((5,), (1, 5), None):
+        got = model.stage_block_evaluator(count, columns)(t, x, p)
+        vm = model.stage_block_function(columns)
+        want = np.stack([np.array(vm(t[i], x[i], p)).T for i in range(count)])
+        assert got.shape == want.shape == (count, n, 2 + n + (6 if columns is None else len(columns)))
+        assert np.max(np.abs(got - want)) <= 1e-13 * np.max(np.abs(want))
+    lib = _compile.library_path(model.stage_block_function(None))
+    assert [f.name for f in cache.glob("*.so")] == [lib.name]
+    calls = log.read_text().splitlines()
+    assert len(calls) == 1 and calls[0].split()[0] == "-O1"
+
+
+def test_stage_kernels_from_four_modes_are_built_at_O0(tmp_path, monkeypatch):
+    """N >= O0_MIN_MODES (4): the stage kernel started for a mode count's check reaches the
+    compiler with -O0 (a compiler that fails at once: only its arguments are looked at, and the
+    failure falls back to the virtual machine with the one warning)."""
+    from cranksynth import _compile
+    from cranksynth.models.rod import O0_MIN_MODES, start_stage_kernel
+
+    log, _ = _logging_compiler(tmp_path, monkeypatch, fail=True)
+    monkeypatch.setattr(_compile, "_warned", False)
+    four = type(cs.Design(S=0.5, xi=0.01, mu2=0.02, modes=4).model)("exact", O0_MIN_MODES, 1e-3)
+    start_stage_kernel(four)
+    graph = four.stage_block_function(None)
+    with pytest.warns(RuntimeWarning, match="compiling stage_rod_exact_4_offset"):
+        assert _compile.compiled(graph) is graph
+    calls = log.read_text().splitlines()
+    assert len(calls) == 1 and calls[0].split()[0] == "-O0"
+
+
 @pytest.mark.slow
 def test_eight_mode_stage_block_compiles(tmp_path, monkeypatch):
     """The largest model, N = 8 (5 MB of C): compiled natively (not left to the virtual
