@@ -247,22 +247,76 @@ def test_one_library_serves_every_parameter_column_set(tmp_path, monkeypatch):
     assert len(calls) == 1 and calls[0].split()[0] == "-O1"
 
 
-def test_stage_kernels_from_four_modes_are_built_at_O0(tmp_path, monkeypatch):
-    """N >= O0_MIN_MODES (4): the stage kernel started for a mode count's check reaches the
-    compiler with -O0 (a compiler that fails at once: only its arguments are looked at, and the
-    failure falls back to the virtual machine with the one warning)."""
+def test_stage_kernels_of_the_mode_count_checks_are_built_at_O0(tmp_path, monkeypatch):
+    """N = 4 (O0_MODES: 4 and 5, the checks of the default N = 3): the stage kernel started for
+    a mode count's check reaches the compiler with -O0 (a compiler that fails at once: only its
+    arguments are looked at, and the failure falls back to the virtual machine with the one
+    warning)."""
     from cranksynth import _compile
-    from cranksynth.models.rod import O0_MIN_MODES, start_stage_kernel
+    from cranksynth.models.rod import O0_MODES, start_stage_kernel
 
     log, _ = _logging_compiler(tmp_path, monkeypatch, fail=True)
     monkeypatch.setattr(_compile, "_warned", False)
-    four = type(cs.Design(S=0.5, xi=0.01, mu2=0.02, modes=4).model)("exact", O0_MIN_MODES, 1e-3)
+    four = type(cs.Design(S=0.5, xi=0.01, mu2=0.02, modes=4).model)("exact", O0_MODES[0], 1e-3)
     start_stage_kernel(four)
     graph = four.stage_block_function(None)
     with pytest.warns(RuntimeWarning, match="compiling stage_rod_exact_4_offset"):
         assert _compile.compiled(graph) is graph
     calls = log.read_text().splitlines()
     assert len(calls) == 1 and calls[0].split()[0] == "-O0"
+
+
+def test_second_derivative_kernel_is_the_stage_blocks_reverse_sweep(monkeypatch):
+    """The staged exact rod's own second derivatives (stage_second_evaluator: the SX graph of
+    W : df/dx and its gradient, compiled) against the generic form of cranksynth.sensitivity
+    (the reverse derivative of the stage block's call, here in the virtual machine) at random
+    points and weights: every entry to 1e-12 of the largest."""
+    from cranksynth import sensitivity
+    from cranksynth.models.rod import StagedExactRodModel
+
+    model = StagedExactRodModel("exact", 2, 1e-3)
+    rng = np.random.default_rng(17)
+    count, n = 6, model.n
+    t = rng.uniform(0, 20, count)
+    x = rng.normal(0, 0.05, (count, n))
+    p = np.array([0.5, 0.03, 0.02, 0.01, 0.01, 1.7])
+    W = rng.normal(size=(count, n, n))
+    got = model.stage_second_evaluator(count)(t, x, p, W)
+    monkeypatch.setenv("CRANKSYNTH_JIT", "0")
+    generic = sensitivity.stage_second_function(model)
+    want = np.stack([np.array(generic(t[i], x[i], p, W[i])).ravel() for i in range(count)])
+    assert got.shape == want.shape == (count, 2 + n + 6)
+    assert np.max(np.abs(got - want)) <= 1e-12 * np.max(np.abs(want))
+
+
+def test_staged_rods_multiplier_gradient_is_the_finite_differences():
+    """d det(M + I)/dp of a two-mode exact-rod orbit (the second derivatives of
+    cranksynth.sensitivity through the model's own kernel) against central differences of
+    orbits on the same mesh, h = 1e-6: 1e-5 relative (tests/test_sensitivity.py's bound)."""
+    from cranksynth import sensitivity
+    from cranksynth.collocation import CollocationOptions
+
+    d = cs.Design(S=0.5, xi=0.03, mu2=0.02, mu3=0.01, mu4=0.05, modes=2)
+    omega = 1.6
+    orb = cs.periodic_orbit(d, omega)
+    g = sensitivity.monodromy_function_gradient(orb, "PD")
+    opts = CollocationOptions(ntst=orb.ntst)
+    eye = np.eye(orb.monodromy.shape[0])
+
+    def val(design, om):
+        return np.linalg.det(cs.periodic_orbit(design, om, guess=orb, options=opts).monodromy + eye)
+
+    h = 1e-6
+    fd = []
+    for name in ("S", "xi", "mu2", "mu3", "mu4", "omega"):
+        if name == "omega":
+            fd.append((val(d, omega + h) - val(d, omega - h)) / (2 * h))
+        else:
+            v = getattr(d, name)
+            up, down = d.replace(**{name: v + h}), d.replace(**{name: v - h})
+            fd.append((val(up, omega) - val(down, omega)) / (2 * h))
+    fd = np.array(fd)
+    np.testing.assert_allclose(g, fd, rtol=1e-5, atol=1e-7 * np.abs(fd).max())
 
 
 @pytest.mark.slow

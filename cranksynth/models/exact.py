@@ -576,6 +576,27 @@ def stage_block_function(modes: int, columns: tuple[int, ...] | None = None,
     return ca.Function(name or f"stage_exact_rod_{N}", [t, x, p], [block.T], ["t", "x", "p"], ["block"])
 
 
+def stage_second_function(modes: int, name: str | None = None, offset: float = 0.0,
+                          force: SliderForce | None = None) -> ca.Function:
+    """(t, x, p, W) -> [psi | dpsi/dx | dpsi/dp | dpsi/dt] ((2 + n + np) x 1), an SX Function,
+    with ``psi = W : df/dx`` (W n x n): the stage second derivatives of
+    :mod:`cranksynth.sensitivity`, from the SX right-hand side's Jacobian and its gradient.
+
+    The generic form (``sensitivity.stage_second_function``) takes the reverse derivative of
+    the compiled stage block's MX call: 1.6 MB of C at N = 3, 37 s of compiler CPU at -O1 and
+    62 us a stage point; this graph, common subexpressions eliminated, is 1.0 MB and at -O0
+    compiles in 1.3 s and runs at 42 us a point (docs/exact.md section 2).  ``offset``,
+    ``force``: as for :func:`rhs`.
+    """
+    N = check_modes(modes)
+    n = 2 * N
+    t, x, p, W = ca.SX.sym("t"), ca.SX.sym("x", n), ca.SX.sym("p", len(PARAMETERS)), ca.SX.sym("W", n, n)
+    psi = ca.sum1(ca.sum2(W * ca.jacobian(rhs(t, x, p, N, offset, force), x)))
+    out = ca.densify(ca.vertcat(psi, ca.gradient(psi, x), ca.gradient(psi, p), ca.gradient(psi, t)))
+    return ca.Function(name or f"second_exact_rod_{N}", [t, x, p, W], [ca.cse(out)], ["t", "x", "p", "W"],
+                       ["second"])
+
+
 # --------------------------------------------------------------------------
 # The axial force: the multiplier of the inextensibility constraint
 # --------------------------------------------------------------------------

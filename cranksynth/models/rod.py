@@ -362,25 +362,49 @@ class StagedExactRodModel(ExactRodModel):
         """
         return ColumnStageBlocks(_full_stage_kernel(self), count, self.n, self.np, columns)
 
+    def stage_second_function(self) -> ca.Function:
+        """(t, x, p, W) -> [psi | dpsi/dx | dpsi/dp | dpsi/dt], psi = W : df/dx, an SX Function
+        (:func:`cranksynth.models.exact.stage_second_function`)."""
+        return exact.stage_second_function(self.modes, f"stage_second_{c_name(self.name)}", self.offset,
+                                           self.slider_force)
 
-#: Modes from which the staged exact rod's stage kernel is compiled at -O0: the default
-#: N is 3 (:data:`cranksynth.params.DEFAULT_MODES`), and N + 1 and N + 2 serve mode counts'
-#: checks (:func:`cranksynth.modal.mode_count`: three orbits at a report's operating speed,
-#: a few frequency responses over a command's range), which -O1's compile would dominate:
-#: at N = 4 (866 kB of C) it takes 13.5 s of CPU against 1.6 s at -O0, while a cold orbit
-#: takes 0.02 s instead of 0.01 s and the response over Omega 1.6..2.5 0.67 s instead of
-#: 0.35 s (N = 5, 1.5 MB: 34 s against about 3 s; docs/numerics.md section 1).
-O0_MIN_MODES = 4
+    def stage_second_evaluator(self, count: int) -> StageSecondPoints:
+        """The gradients of weighted stage Jacobians ``W : df/dx`` at ``count`` points
+        (:meth:`stage_second_function`, compiled at -O0: the parameter derivatives' kernel)."""
+        return StageSecondPoints(_second_kernel(self), count, self.n, self.np)
+
+
+#: Mode counts whose staged exact-rod stage kernel is compiled at -O0: the default N is 3
+#: (:data:`cranksynth.params.DEFAULT_MODES`), and 4 and 5 are what confirm it
+#: (:func:`cranksynth.modal.mode_count`, cap 5: three orbits at a report's operating speed, a
+#: few frequency responses over a command's range), work -O1's compile would dominate: at
+#: N = 4 (866 kB of C) it takes 13.5 s of CPU against 1.6 s at -O0, while a cold orbit takes
+#: 0.02 s instead of 0.01 s and the response over Omega 1.6..2.5 0.67 s instead of 0.35 s; at
+#: N = 5 (1.5 MB) 34 s against 2.2 s.  From 6 modes on (chosen, not checked) -O1 stays: N = 8's
+#: response at -O0 took 28 s against 9.4 s, more than its compile saves (docs/exact.md section 5).
+O0_MODES = (4, 5)
 
 
 def _stage_level(model: StagedExactRodModel) -> str | None:
-    return "-O0" if model.modes >= O0_MIN_MODES else None
+    return "-O0" if model.modes in O0_MODES else None
 
 
 @cache
 def _full_stage_kernel(model: StagedExactRodModel) -> ca.Function:
     """The compiled all-columns stage block of a staged exact rod (one per model)."""
     return compiled(model.stage_block_function(None), _stage_level(model))
+
+
+#: Optimization level of the staged exact rod's second-derivative kernel: at N = 3 its 1.0 MB
+#: of C compiles in 1.3 s of CPU at -O0 against <O1> s at -O1, for 42 against <O1E> us a stage
+#: point; the default report evaluates about 92,000 points (its tongue and optimization).
+SECOND_LEVEL = "-O0"
+
+
+@cache
+def _second_kernel(model: StagedExactRodModel) -> ca.Function:
+    """The compiled second-derivative kernel of a staged exact rod (one per model)."""
+    return compiled(model.stage_second_function(), SECOND_LEVEL)
 
 
 def start_stage_kernel(model: ExactRodModel) -> None:
@@ -390,6 +414,42 @@ def start_stage_kernel(model: ExactRodModel) -> None:
     :func:`cranksynth.collocation.start_kernels`.  Nothing for another model."""
     if isinstance(model, StagedExactRodModel):
         start_compile(model.stage_block_function(None), _stage_level(model))
+
+
+class StageSecondPoints:
+    """The second-derivative kernel at ``count`` points through numpy buffers:
+    ``ev(t (count,), x (count, n), p, W (count, n, n))`` -> (count, 2 + n + np), per point
+    ``[psi | dpsi/dx | dpsi/dp | dpsi/dt]`` with ``psi = W : df/dx``.
+
+    Parameters
+    ----------
+    kernel : casadi.Function
+        (t, x, p, W) -> (2 + n + np) x 1 (:func:`cranksynth.models.exact.stage_second_function`).
+    count : int
+        Stage points per call, >= 1.
+    n, npar : int
+        States and parameters of the model.
+    """
+
+    def __init__(self, kernel: ca.Function, count: int, n: int, npar: int) -> None:
+        self.buf, self.trigger = kernel.map(f"seconds_{count}", "serial", count, [2], []).buffer()
+        self.t = np.zeros(count)
+        self.x = np.zeros((count, n))          # column-major (n, count), as the map reads it
+        self.p = np.zeros(npar)
+        self.W = np.zeros((count, n, n))       # per point its transpose, column-major
+        self.out = np.zeros((count, 2 + n + npar))
+        for i, a in enumerate((self.t, self.x, self.p, self.W)):
+            self.buf.set_arg(i, memoryview(a))
+        self.buf.set_res(0, memoryview(self.out))
+
+    def __call__(self, t: np.ndarray, x: np.ndarray, p: np.ndarray, W: np.ndarray) -> np.ndarray:
+        """The gradients at the points (a fresh array)."""
+        self.t[...] = t
+        self.x[...] = x
+        self.p[...] = p
+        self.W[...] = np.swapaxes(W, 1, 2)
+        self.trigger()
+        return self.out.copy()
 
 
 class ColumnStageBlocks:
