@@ -92,9 +92,10 @@ def stage_second_function(model: Model) -> ca.Function:
     graph per stage point.  A structured model's Jacobian is its assembled
     MX graph (``stage_block_function``), whose reverse derivative CasADi
     builds from the per-node functions' own; others' from the SX expression.
-    A model with ``stage_second_evaluator`` (the distributed rod) computes the
-    same gradients faster (:func:`_stagewise_second` uses it); this graph stays
-    its reference (tests/test_distributed_response.py).
+    A model with ``stage_second_evaluator`` (the distributed rod, the exact rod
+    from two modes) computes the same gradients faster (:func:`_stagewise_second`
+    uses it); this graph stays its reference (tests/test_distributed_response.py,
+    tests/test_exact.py).
     """
     n, npar = model.n, model.np
     if structured(model):

@@ -357,8 +357,8 @@ class StagedExactRodModel(ExactRodModel):
         ask for omega's column, the mesh rates and the parameter derivatives for all):
         the omega-only graph is 90 % of the whole one at N = 3..5 and evaluates only
         about 15 % faster, but a second library costs as much compiling as the first
-        (5 s of CPU at N = 3, 10 s at N = 4, 30 s at N = 5 at -O1; docs/numerics.md
-        section 1).
+        (5 s of CPU at N = 3, 10 s at N = 4, 30 s at N = 5 at -O1; docs/exact.md
+        section 2).
         """
         return ColumnStageBlocks(_full_stage_kernel(self), count, self.n, self.np, columns)
 
@@ -396,8 +396,9 @@ def _full_stage_kernel(model: StagedExactRodModel) -> ca.Function:
 
 
 #: Optimization level of the staged exact rod's second-derivative kernel: at N = 3 its 1.0 MB
-#: of C compiles in 1.3 s of CPU at -O0 against <O1> s at -O1, for 42 against <O1E> us a stage
-#: point; the default report evaluates about 92,000 points (its tongue and optimization).
+#: of C compiles in 1.3 s of CPU at -O0 against 23 s at -O1, for 42 against 16 us a stage
+#: point; the default report evaluates about 92,000 points (its optimization and tongue), so
+#: -O1 would save 2.4 s a report for 22 s more compiling (docs/exact.md section 5).
 SECOND_LEVEL = "-O0"
 
 
