@@ -47,10 +47,10 @@ CLI = """\
 import atexit, sys, time
 import cranksynth._compile as C
 orig, stall = C.compiled, [0.0]
-def timed(f):
+def timed(f, *args):
     t0 = time.perf_counter()
     try:
-        return orig(f)
+        return orig(f, *args)
     finally:
         stall[0] += time.perf_counter() - t0
 for m in list(sys.modules.values()):
