@@ -50,6 +50,7 @@ import casadi as ca
 import cranksynth as cs
 from cranksynth import _compile
 from cranksynth.models import exact as E
+from cranksynth.models.rod import O0_MODES
 
 try:
     from bench.orbits import fresh_cache
@@ -149,7 +150,8 @@ def main(argv: list[str] | None = None) -> int:
         old = instructions(E._lagrangian_equations_function(N), N) if N in ref else None
         blockf = E.stage_block_function(N, (len(E.PARAMETERS) - 1,))
         block, size = blockf.n_instructions(), c_size(blockf)
-        level = _compile._flags(size)[0]
+        # the level the model asks for (the mode count's checks at -O0), else the size's
+        level = "-O0" if N in O0_MODES else _compile._flags(size)[0]
         rows.append({"N": N, "rhs": new[0], "jacobian": new[1], "stage_block": block, "c_bytes": size,
                      "level": level, "lagrangian_rhs": old and old[0], "lagrangian_jacobian": old and old[1]})
         print(f"  N = {N}: {new[0]:7d} / {new[1]:7d}   stage block {block:7d}, {size // 1000:5d} kB {level}"
