@@ -108,7 +108,15 @@ def stage_second_function(model: Model) -> ca.Function:
     psi = ca.sum1(ca.sum2(W * fx))
     out = ca.densify(ca.vertcat(psi, ca.gradient(psi, x), ca.gradient(psi, p), ca.gradient(psi, t)))
     name = c_name(model.name)
-    return compiled(ca.Function(f"stage_second_{name}", [t, x, p, W], [out]))
+    # a model with its own evaluator takes this graph as its tests' reference only: -O0
+    # compiles the distributed rod's 0.8 MB of C in 1.2-1.6 s of CPU against 4.4-4.7 s at -O1
+    level = "-O0" if _stage_seconds_of(model) else None
+    return compiled(ca.Function(f"stage_second_{name}", [t, x, p, W], [out]), level)
+
+
+def _stage_seconds_of(model: Model) -> bool:
+    """Whether the model evaluates the stage second derivatives itself (``stage_second_evaluator``)."""
+    return callable(getattr(model, "stage_second_evaluator", None))
 
 
 @cache
@@ -120,8 +128,7 @@ def _stage_second_mapped(model: Model, count: int) -> ca.Function:
 def _stage_seconds(model: Model, count: int) -> Callable[..., np.ndarray] | None:
     """The model's own evaluator of :func:`stage_second_function` at ``count`` points
     (``stage_second_evaluator``: the distributed rod's, by node functions and BLAS), or None."""
-    make = getattr(model, "stage_second_evaluator", None)
-    return make(count) if callable(make) else None
+    return model.stage_second_evaluator(count) if _stage_seconds_of(model) else None
 
 
 def _stagewise_second(system: System, x: np.ndarray, K: np.ndarray, p: np.ndarray, Lam: np.ndarray,
