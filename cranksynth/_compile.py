@@ -339,7 +339,7 @@ def compiled(f: ca.Function, level: str | None = None) -> ca.Function:
 
     ``level``: the C compiler's optimization level, one of :data:`LEVELS`, for a kernel
     whose caller knows it is evaluated too few times to repay -O1's compile (-O0
-    compiles the exact rod's 0.9-1.5 MB stage blocks 8x faster and runs them 2.4x
+    compiles the exact rod's 0.9 MB stage block of N = 4 8x faster and runs it 2.4x
     slower); None (the default) chooses by the size of the generated C
     (:data:`O1_ABOVE`).  The first build of a graph sets its level: the level is not
     part of the cache key (every level computes the same function).

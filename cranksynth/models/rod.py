@@ -365,7 +365,8 @@ class StagedExactRodModel(ExactRodModel):
     def stage_second_function(self) -> ca.Function:
         """(t, x, p, W) -> [psi | dpsi/dx | dpsi/dp | dpsi/dt], psi = W : df/dx, an SX Function
         (:func:`cranksynth.models.exact.stage_second_function`)."""
-        return exact.stage_second_function(self.modes, f"stage_second_{c_name(self.name)}", self.offset,
+        # not "stage_second_...": that is the generic graph's name (cranksynth.sensitivity)
+        return exact.stage_second_function(self.modes, f"seconds_{c_name(self.name)}", self.offset,
                                            self.slider_force)
 
     def stage_second_evaluator(self, count: int) -> StageSecondPoints:
