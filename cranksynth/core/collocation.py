@@ -38,7 +38,7 @@ import scipy.linalg.lapack
 from cranksynth._util.blas import single_threaded
 from cranksynth._util.fields import strict_fields
 from cranksynth.core import floquet
-from cranksynth.core._compile import c_name, compiled, compiled_keyed
+from cranksynth.core._compile import c_name, compiled, compiled_keyed, start_keyed
 from cranksynth.core._compile import start as start_compile
 from cranksynth.core._gauss import (
     basis_coefficients,
@@ -527,15 +527,28 @@ def parameter_columns(model: Model, columns) -> tuple[int, ...] | None:
     return None if len(cols) == model.np else cols
 
 
-def model_kernel(model: Model, what: str, build) -> ca.Function:
-    """``compiled(build())``; for a model with a ``kernel_key`` the cached library of the
-    kernel ``what`` is found without building its graph (:func:`cranksynth.core._compile.compiled_keyed`).
+def model_kernel(model: Model, what: str, build, level: str | None = None) -> ca.Function:
+    """``compiled(build(), level)``; for a model with a ``kernel_key`` the cached library of
+    the kernel ``what`` is found without building its graph
+    (:func:`cranksynth.core._compile.compiled_keyed`).
 
-    ``what`` names the kernel among the model's (its kind and columns)."""
+    ``what`` names the kernel among the model's (its kind and columns); ``level`` as for
+    :func:`cranksynth.core._compile.compiled`."""
     key = getattr(model, "kernel_key", None)
     if not callable(key):
-        return compiled(build())
-    return compiled_keyed(f"{what}\0{key()}", build)
+        return compiled(build(), level)
+    return compiled_keyed(f"{what}\0{key()}", build, level)
+
+
+def start_model_kernel(model: Model, what: str, build, level: str | None = None) -> None:
+    """Start compiling :func:`model_kernel`'s kernel in the background (returns at once);
+    nothing when a model with a ``kernel_key`` has it in the index already, so a warm
+    process builds no graph for it (:func:`cranksynth.core._compile.start_keyed`)."""
+    key = getattr(model, "kernel_key", None)
+    if not callable(key):
+        start_compile(build(), level)
+        return
+    start_keyed(f"{what}\0{key()}", build, level)
 
 
 @cache

@@ -93,13 +93,22 @@ def stage_second_function(model: Model) -> ca.Function:
     graph per stage point.  A structured model's Jacobian is its assembled
     MX graph (``stage_block_function``), whose reverse derivative CasADi
     builds from the per-node functions' own; others' from the SX expression.
-    A model with ``stage_second_evaluator`` (the distributed rod) computes the
-    same gradients faster (:func:`_stagewise_second` uses it); this graph stays
-    its reference (tests/test_distributed_response.py).
+    A model with ``stage_second_evaluator`` (the distributed rod, the exact rod
+    from two modes) computes the same gradients faster (:func:`_stagewise_second`
+    uses it); this graph stays its reference (tests/test_distributed_response.py,
+    tests/test_exact.py).
     """
+    # a model with its own evaluator takes this graph as its tests' reference only: -O0
+    # compiles the distributed rod's 0.8 MB of C in 1.2-1.6 s of CPU against 4.4-4.7 s at -O1
+    level = "-O0" if _stage_seconds_of(model) else None
     if structured(model):
-        return model_kernel(model, "stage_second", lambda: _stage_second_graph(model))
-    return compiled(_stage_second_graph(model))
+        return model_kernel(model, "stage_second", lambda: _stage_second_graph(model), level)
+    return compiled(_stage_second_graph(model), level)
+
+
+def _stage_seconds_of(model: Model) -> bool:
+    """Whether the model evaluates the stage second derivatives itself (``stage_second_evaluator``)."""
+    return callable(getattr(model, "stage_second_evaluator", None))
 
 
 def _stage_second_graph(model: Model) -> ca.Function:
@@ -126,8 +135,7 @@ def _stage_second_mapped(model: Model, count: int) -> ca.Function:
 def _stage_seconds(model: Model, count: int) -> Callable[..., np.ndarray] | None:
     """The model's own evaluator of :func:`stage_second_function` at ``count`` points
     (``stage_second_evaluator``: the distributed rod's, by node functions and BLAS), or None."""
-    make = getattr(model, "stage_second_evaluator", None)
-    return make(count) if callable(make) else None
+    return model.stage_second_evaluator(count) if _stage_seconds_of(model) else None
 
 
 def _stagewise_second(system: System, x: np.ndarray, K: np.ndarray, p: np.ndarray, Lam: np.ndarray,

@@ -25,6 +25,7 @@ import casadi as ca
 import numpy as np
 
 from cranksynth.core._compile import c_name
+from cranksynth.core.collocation import model_kernel, start_model_kernel
 from cranksynth.core.model import Model, check_in_domain
 from cranksynth.errors import ParameterError, check_int
 from cranksynth.rod import exact, galerkin
@@ -356,6 +357,156 @@ class StagedExactRodModel(ExactRodModel):
         Newton-chord corrector evaluates it where the full stage block is not needed."""
         t, x, p = ca.SX.sym("t"), ca.SX.sym("x", self.n), ca.SX.sym("p", self.np)
         return ca.Function(f"value_{c_name(self.name)}", [t, x, p], [self.expression(t, x, p)])
+
+    def stage_block_evaluator(self, count: int, columns: tuple[int, ...] | None = None) -> ColumnStageBlocks:
+        """The blocks of :meth:`stage_block_function` at ``count`` stage points at once, the
+        parameter columns ``columns`` (None: all) taken from the all-columns kernel.
+
+        One compiled library per rod then serves every column set (an orbit's Newton steps
+        ask for omega's column, the mesh rates and the parameter derivatives for all):
+        the omega-only graph is 90 % of the whole one at N = 3..5 and evaluates only
+        about 15 % faster, but a second library costs as much compiling as the first
+        (5 s of CPU at N = 3, 10 s at N = 4, 30 s at N = 5 at -O1; docs/exact.md
+        section 2).
+        """
+        return ColumnStageBlocks(_full_stage_kernel(self), count, self.n, self.np, columns)
+
+    def stage_second_function(self) -> ca.Function:
+        """(t, x, p, W) -> [psi | dpsi/dx | dpsi/dp | dpsi/dt], psi = W : df/dx, an SX Function
+        (:func:`cranksynth.rod.exact.stage_second_function`)."""
+        # not "stage_second_...": that is the generic graph's name (cranksynth.core.sensitivity)
+        return exact.stage_second_function(self.modes, f"seconds_{c_name(self.name)}", self.offset,
+                                           self.slider_force)
+
+    def stage_second_evaluator(self, count: int) -> StageSecondPoints:
+        """The gradients of weighted stage Jacobians ``W : df/dx`` at ``count`` points
+        (:meth:`stage_second_function`, compiled at -O0: the parameter derivatives' kernel)."""
+        return StageSecondPoints(_second_kernel(self), count, self.n, self.np)
+
+
+#: Mode counts whose staged exact-rod stage kernel is compiled at -O0: the default N is 3
+#: (:data:`cranksynth.rod.params.DEFAULT_MODES`), and 4 and 5 are what confirm it
+#: (:func:`cranksynth.rod.modal.mode_count`, cap 5: three orbits at a report's operating speed, a
+#: few frequency responses over a command's range), work -O1's compile would dominate: at
+#: N = 4 (866 kB of C) it takes 13.5 s of CPU against 1.6 s at -O0, while a cold orbit takes
+#: 0.02 s instead of 0.01 s and the response over Omega 1.6..2.5 0.67 s instead of 0.35 s; at
+#: N = 5 (1.5 MB) 34 s against 2.2 s.  From 6 modes on (chosen, not checked) -O1 stays: N = 8's
+#: response at -O0 took 28 s against 9.4 s, more than its compile saves (docs/exact.md section 5).
+O0_MODES = (4, 5)
+
+
+def _stage_level(model: StagedExactRodModel) -> str | None:
+    return "-O0" if model.modes in O0_MODES else None
+
+
+#: The all-columns stage block's name in the compile index: the one
+#: :func:`cranksynth.core.collocation.stage_function` gives the same graph (columns None)
+STAGE_KERNEL = "stage_block None"
+
+
+@cache
+def _full_stage_kernel(model: StagedExactRodModel) -> ca.Function:
+    """The compiled all-columns stage block of a staged exact rod (one per model; a warm
+    process loads it from the compile index without building its graph)."""
+    return model_kernel(model, STAGE_KERNEL, lambda: model.stage_block_function(None), _stage_level(model))
+
+
+#: Optimization level of the staged exact rod's second-derivative kernel: at N = 3 its 1.0 MB
+#: of C compiles in 1.3 s of CPU at -O0 against 23 s at -O1, for 42 against 16 us a stage
+#: point; the default report evaluates about 92,000 points (its optimization and tongue), so
+#: -O1 would save 2.4 s a report for 22 s more compiling (docs/exact.md section 5).
+SECOND_LEVEL = "-O0"
+
+
+@cache
+def _second_kernel(model: StagedExactRodModel) -> ca.Function:
+    """The compiled second-derivative kernel of a staged exact rod (one per model; a warm
+    process loads it from the compile index without building its graph)."""
+    return model_kernel(model, "exact_seconds", model.stage_second_function, SECOND_LEVEL)
+
+
+def start_stage_kernel(model: ExactRodModel) -> None:
+    """Start compiling, in the background, the stage kernel of a staged exact rod
+    (:meth:`StagedExactRodModel.stage_block_evaluator`'s; returns at once): its orbits
+    build it when they first need it, the one-mode rod's kernels are started by
+    :func:`cranksynth.core.collocation.start_kernels`.  Nothing for another model."""
+    if isinstance(model, StagedExactRodModel):
+        start_model_kernel(model, STAGE_KERNEL, lambda: model.stage_block_function(None), _stage_level(model))
+
+
+class StageSecondPoints:
+    """The second-derivative kernel at ``count`` points through numpy buffers:
+    ``ev(t (count,), x (count, n), p, W (count, n, n))`` -> (count, 2 + n + np), per point
+    ``[psi | dpsi/dx | dpsi/dp | dpsi/dt]`` with ``psi = W : df/dx``.
+
+    Parameters
+    ----------
+    kernel : casadi.Function
+        (t, x, p, W) -> (2 + n + np) x 1 (:func:`cranksynth.rod.exact.stage_second_function`).
+    count : int
+        Stage points per call, >= 1.
+    n, npar : int
+        States and parameters of the model.
+    """
+
+    def __init__(self, kernel: ca.Function, count: int, n: int, npar: int) -> None:
+        self.buf, self.trigger = kernel.map(f"seconds_{count}", "serial", count, [2], []).buffer()
+        self.t = np.zeros(count)
+        self.x = np.zeros((count, n))          # column-major (n, count), as the map reads it
+        self.p = np.zeros(npar)
+        self.W = np.zeros((count, n, n))       # per point its transpose, column-major
+        self.out = np.zeros((count, 2 + n + npar))
+        for i, a in enumerate((self.t, self.x, self.p, self.W)):
+            self.buf.set_arg(i, memoryview(a))
+        self.buf.set_res(0, memoryview(self.out))
+
+    def __call__(self, t: np.ndarray, x: np.ndarray, p: np.ndarray, W: np.ndarray) -> np.ndarray:
+        """The gradients at the points (a fresh array)."""
+        self.t[...] = t
+        self.x[...] = x
+        self.p[...] = p
+        self.W[...] = np.swapaxes(W, 1, 2)
+        self.trigger()
+        return self.out.copy()
+
+
+class ColumnStageBlocks:
+    """Stage blocks of a compiled all-columns stage kernel at ``count`` points, through
+    numpy buffers: ``ev(t (count,), x (count, n), p)`` -> (count, n, 2 + n + nc), the
+    parameter columns ``columns`` (None: all np) selected from the whole block.
+
+    Parameters
+    ----------
+    kernel : casadi.Function
+        (t, x, p) -> [f | df/dx | df/dp | df/dt]^T, (2 + n + np) x n.
+    count : int
+        Stage points per call, >= 1.
+    n, npar : int
+        States and parameters of the model.
+    columns : tuple of int, optional
+        Parameter indices (0..npar - 1) of the returned df/dp columns; None for all.
+    """
+
+    def __init__(self, kernel: ca.Function, count: int, n: int, npar: int,
+                 columns: tuple[int, ...] | None) -> None:
+        self.buf, self.trigger = kernel.map(f"stages_{count}", "serial", count, [2], []).buffer()
+        self.t = np.zeros(count)
+        self.x = np.zeros((count, n))          # column-major (n, count), as the map reads it
+        self.p = np.zeros(npar)
+        self.out = np.zeros((count, n, 2 + n + npar))
+        for i, a in enumerate((self.t, self.x, self.p)):
+            self.buf.set_arg(i, memoryview(a))
+        self.buf.set_res(0, memoryview(self.out))
+        self.select = None if columns is None else \
+            np.r_[0:1 + n, [1 + n + int(c) for c in columns], 1 + n + npar]
+
+    def __call__(self, t: np.ndarray, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """The blocks at the points (a fresh array)."""
+        self.t[...] = t
+        self.x[...] = x
+        self.p[...] = p
+        self.trigger()
+        return self.out.copy() if self.select is None else self.out[:, :, self.select]
 
 
 @cache
