@@ -104,6 +104,29 @@ def test_keyed_kernel_is_loaded_without_its_graph_and_a_code_change_rebuilds_it(
     assert len(builds) == 4
 
 
+def test_keyed_start_builds_no_graph_for_an_indexed_kernel_and_keeps_the_level(fresh, monkeypatch):
+    # a background start of a kernel the index already has builds nothing (a warm process
+    # builds no graph); one it does not have is started once, at the level asked for, and
+    # compiled_keyed then passes that level to the compiler as well
+    builds, levels = [], []
+
+    def build():
+        builds.append(1)
+        return _small_function("cj_start")
+
+    real_start, real_compiled = _compile.start, _compile.compiled
+    monkeypatch.setattr(_compile, "start", lambda f, level=None: (levels.append(level), real_start(f, level)))
+    _compile.start_keyed("start kernel", build, "-O0")
+    assert builds == [1] and levels == ["-O0"]
+    monkeypatch.setattr(_compile, "compiled",
+                        lambda f, level=None: (levels.append(level), real_compiled(f, level))[1])
+    _compile.compiled_keyed("start kernel", build, "-O0")
+    assert len(builds) == 2 and levels == ["-O0", "-O0"]      # no entry yet: the graph once more
+    _compile.start_keyed("start kernel", build, "-O0")
+    _compile.compiled_keyed("start kernel", build, "-O0")
+    assert len(builds) == 2 and levels == ["-O0", "-O0"]      # indexed: neither builds
+
+
 def test_exact_rod_kernels_are_keyed_by_their_arguments():
     # the key names the mode count, the pin offset and the slider force: models differing in
     # any of them never share an entry; equal arguments give equal keys (a pickle, no id or hash)
