@@ -154,6 +154,34 @@ def locate(problem: Problem, a: Point, b: Point, ds: float, fa: float, fb: float
                            opts.locate_max_iter, [abs(la - lb)])
 
 
+#: A real multiplier at least this large in modulus at both ends of a step, with opposite
+#: signs, went through infinity: no step the controller accepts carries a multiplier of the
+#: orbit from beyond this through +1, 0 and -1 (the test functions' caps see it coming).
+POLE_MODULUS = 100.0
+
+
+def through_pole(a: np.ndarray, b: np.ndarray) -> float | None:
+    """The largest real multiplier of ``a`` (monodromy at one end of a step) if a real
+    multiplier of the other end ``b`` has the opposite sign and both moduli are at least
+    :data:`POLE_MODULUS`, else None.
+
+    A smooth flow's monodromy is finite, so a multiplier that changes sign through
+    infinity is the discretization's: one interval's collocation transfer map
+    ``R(h J)`` passed a pole of the stability function (``h`` times the orbit's own
+    local rates near a pole of the Gauss method, Re > 0), and ``det(M - I)`` and
+    ``det(M + I)`` changed sign with it, without a zero.
+    """
+    def largest_real(M: np.ndarray) -> float:
+        mu = np.linalg.eigvals(M)
+        real = mu[np.abs(mu.imag) <= 1e-9 * np.abs(mu)].real
+        return float(real[np.argmax(np.abs(real))]) if real.size else 0.0
+
+    ra, rb = largest_real(a), largest_real(b)
+    if min(abs(ra), abs(rb)) >= POLE_MODULUS and np.sign(ra) != np.sign(rb):
+        return ra
+    return None
+
+
 def _classify(problem: Problem, key: str, cur: Point, new: Point) -> str:
     """The kind of a sign change: LP on an orbit branch is a fold when the
     parameter turns, else a branch point; the other keys are their kinds."""
@@ -238,6 +266,14 @@ class _Follower:
                 a, b = self.psi[ev.key], psi_new[ev.key]
             if not (np.isfinite(a) and np.isfinite(b)) or np.sign(a) == np.sign(b):
                 continue
+            if ev.key in ("LP", "PD") and not problem.extras:
+                big = through_pole(cur.M, new.M)
+                if big is not None:
+                    raise _Stop(StopReason.UNRESOLVED,
+                                f"the mesh of {problem.system.ntst} intervals does not resolve the orbit "
+                                f"near {self.where(cur)}: a multiplier of its monodromy went through "
+                                f"infinity ({big:.3g} to {through_pole(new.M, cur.M):.3g}; a pole of the "
+                                f"collocation, not a special point)")
             kind = _classify(problem, ev.key, cur, new)
             if kind not in self.detect and ev.terminal is None:
                 continue

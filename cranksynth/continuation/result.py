@@ -31,6 +31,10 @@ class StopReason(enum.StrEnum):
     """Stopped at the first special point of a requested kind."""
     REJOINED = "rejoined"
     """A period-doubled branch came back onto the branch it left from."""
+    UNRESOLVED = "unresolved"
+    """The mesh does not resolve the orbit: a multiplier of the collocation's monodromy
+    passed through infinity (a pole of one interval's transfer map), so the test
+    functions changed sign where the orbit has no special point."""
 
 
 @dataclass(frozen=True)
