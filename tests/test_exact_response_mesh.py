@@ -48,8 +48,9 @@ def _period_map(design, omega: float, x0: np.ndarray) -> tuple[np.ndarray, np.nd
 
 def test_a_multiplier_through_infinity_is_told_from_one_through_plus_and_minus_one():
     """The step's two monodromies of case 9 (their real multipliers as measured) are a pole
-    passage; a multiplier that grows, or one that moves from 3 to -3 (through +1, 0 and -1: an
-    LP and a PD in one step), is not."""
+    passage; a multiplier that grows, one that moves from 3 to -3 (through +1, 0 and -1: an
+    LP and a PD in one step), one below POLE_MODULUS, and a large pair that changed sign
+    together are not."""
     rot = np.array([[0.0, -0.07], [0.07, 0.0]]) - 0.07 * np.eye(2)
 
     def M(*real):
@@ -64,6 +65,9 @@ def test_a_multiplier_through_infinity_is_told_from_one_through_plus_and_minus_o
     assert through_pole(a, M(9.0e4, -33.0, -0.29, 1.9e-4)) is None
     assert through_pole(M(3.0, 0.5, 0.1, 0.01), M(-3.0, 0.5, 0.1, 0.01)) is None
     assert through_pole(M(0.5 * POLE_MODULUS, 0.5, 0.1, 0.01), M(-4e5, 0.5, 0.1, 0.01)) is None
+    # a large real pair that reached the negative axis through a complex pair, while a third
+    # multiplier crossed +1 (an LP in the same step): not a pole
+    assert through_pole(M(300.0, 200.0, 1.1, 0.01), M(-300.0, -200.0, 0.9, 0.01)) is None
 
 
 @pytest.mark.slow

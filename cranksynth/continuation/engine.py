@@ -161,24 +161,28 @@ POLE_MODULUS = 100.0
 
 
 def through_pole(a: np.ndarray, b: np.ndarray) -> float | None:
-    """The largest real multiplier of ``a`` (monodromy at one end of a step) if a real
-    multiplier of the other end ``b`` has the opposite sign and both moduli are at least
-    :data:`POLE_MODULUS`, else None.
+    """The largest real multiplier of ``a`` (monodromy at one end of a step) if exactly one
+    real multiplier of modulus at least :data:`POLE_MODULUS` changed sign between ``a`` and
+    ``b`` (the other real ones and the complex ones keeping their count), else None.
 
     A smooth flow's monodromy is finite, so a multiplier that changes sign through
     infinity is the discretization's: one interval's collocation transfer map
     ``R(h J)`` passed a pole of the stability function (``h`` times the orbit's own
     local rates near a pole of the Gauss method, Re > 0), and ``det(M - I)`` and
-    ``det(M + I)`` changed sign with it, without a zero.
+    ``det(M + I)`` changed sign with it, without a zero.  (Two large real multipliers
+    may also reach the negative axis through a complex pair: their count changes by two.)
     """
-    def largest_real(M: np.ndarray) -> float:
+    def real_parts(M: np.ndarray) -> np.ndarray:
         mu = np.linalg.eigvals(M)
-        real = mu[np.abs(mu.imag) <= 1e-9 * np.abs(mu)].real
-        return float(real[np.argmax(np.abs(real))]) if real.size else 0.0
+        return mu[np.abs(mu.imag) <= 1e-9 * np.abs(mu)].real
 
-    ra, rb = largest_real(a), largest_real(b)
-    if min(abs(ra), abs(rb)) >= POLE_MODULUS and np.sign(ra) != np.sign(rb):
-        return ra
+    ra, rb = real_parts(a), real_parts(b)
+    if ra.size != rb.size or ra.size == 0:
+        return None
+    up = int(np.sum(ra >= POLE_MODULUS)) - int(np.sum(rb >= POLE_MODULUS))
+    down = int(np.sum(rb <= -POLE_MODULUS)) - int(np.sum(ra <= -POLE_MODULUS))
+    if abs(up) == 1 and up == down:
+        return float(ra[np.argmax(np.abs(ra))])
     return None
 
 
