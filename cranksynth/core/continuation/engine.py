@@ -154,6 +154,38 @@ def locate(problem: Problem, a: Point, b: Point, ds: float, fa: float, fb: float
                            opts.locate_max_iter, [abs(la - lb)])
 
 
+#: A real multiplier at least this large in modulus at both ends of a step, with opposite
+#: signs, went through infinity: no step the controller accepts carries a multiplier of the
+#: orbit from beyond this through +1, 0 and -1 (the test functions' caps see it coming).
+POLE_MODULUS = 100.0
+
+
+def through_pole(a: np.ndarray, b: np.ndarray) -> float | None:
+    """The largest real multiplier of ``a`` (monodromy at one end of a step) if exactly one
+    real multiplier of modulus at least :data:`POLE_MODULUS` changed sign between ``a`` and
+    ``b`` (the other real ones and the complex ones keeping their count), else None.
+
+    A smooth flow's monodromy is finite, so a multiplier that changes sign through
+    infinity is the discretization's: one interval's collocation transfer map
+    ``R(h J)`` passed a pole of the stability function (``h`` times the orbit's own
+    local rates near a pole of the Gauss method, Re > 0), and ``det(M - I)`` and
+    ``det(M + I)`` changed sign with it, without a zero.  (Two large real multipliers
+    may also reach the negative axis through a complex pair: their count changes by two.)
+    """
+    def real_parts(M: np.ndarray) -> np.ndarray:
+        mu = np.linalg.eigvals(M)
+        return mu[np.abs(mu.imag) <= 1e-9 * np.abs(mu)].real
+
+    ra, rb = real_parts(a), real_parts(b)
+    if ra.size != rb.size or ra.size == 0:
+        return None
+    up = int(np.sum(ra >= POLE_MODULUS)) - int(np.sum(rb >= POLE_MODULUS))
+    down = int(np.sum(rb <= -POLE_MODULUS)) - int(np.sum(ra <= -POLE_MODULUS))
+    if abs(up) == 1 and up == down:
+        return float(ra[np.argmax(np.abs(ra))])
+    return None
+
+
 def _classify(problem: Problem, key: str, cur: Point, new: Point) -> str:
     """The kind of a sign change: LP on an orbit branch is a fold when the
     parameter turns, else a branch point; the other keys are their kinds."""
@@ -238,6 +270,14 @@ class _Follower:
                 a, b = self.psi[ev.key], psi_new[ev.key]
             if not (np.isfinite(a) and np.isfinite(b)) or np.sign(a) == np.sign(b):
                 continue
+            if ev.key in ("LP", "PD") and not problem.extras:
+                big = through_pole(cur.M, new.M)
+                if big is not None:
+                    raise _Stop(StopReason.UNRESOLVED,
+                                f"the mesh of {problem.system.ntst} intervals does not resolve the orbit "
+                                f"near {self.where(cur)}: a multiplier of its monodromy went through "
+                                f"infinity ({big:.3g} to {through_pole(new.M, cur.M):.3g}; a pole of the "
+                                f"collocation, not a special point)")
             kind = _classify(problem, ev.key, cur, new)
             if kind not in self.detect and ev.terminal is None:
                 continue
