@@ -23,8 +23,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import cranksynth as cs
-from cranksynth.continuation.engine import POLE_MODULUS, through_pole
-from cranksynth.continuation.result import StopReason
+from cranksynth.core.continuation.engine import POLE_MODULUS, through_pole
+from cranksynth.core.continuation.result import StopReason
 
 
 def _period_map(design, omega: float, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
