@@ -883,7 +883,7 @@ def _tolerance_rod(args: argparse.Namespace) -> tuple[object, dict, bool]:
         raise ParameterError("--modes", design.modes, f"{default_n} (the default of the "
                              f"{design.variant} rod) for the tolerance study of a physical rod ("
                              + ("its rod table has no modes; docs/sweeps.md)" if design.distributed else
-                                "its stresses are the single-mode formula's; docs/sweeps.md)"))
+                                "the command runs the variant's default mode count; docs/sweeps.md)"))
     # the reader of every command's --physical (its modes, 1 here, is not a key of the SI rod)
     rod, *_ = read_rod_file(args.physical, "--physical")
     if "slider_force" in rod:

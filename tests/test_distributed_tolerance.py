@@ -255,7 +255,7 @@ def test_the_report_page_of_the_distributed_study_reads_its_numbers_from_data_js
     assert names == ["deflection_mm", "stress_MPa", "combined_MPa", "spectral_radius"]
     i = names.index("stress_MPa")
     assert data["quantities"][i]["nominal"] == study.nominal_value("stress_MPa")
-    assert "the distributed rod&#x27;s own strains" in html or "the distributed rod's own strains" in html
+    assert "|theta_x| / L (theta_x, the distributed rod's rotation field)" in html.replace("&#x27;", "'")
     assert "(pi/L)^2 v_mid" not in html
 
 

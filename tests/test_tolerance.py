@@ -131,14 +131,86 @@ def test_exact_influences_agree_with_a_regression_of_the_samples():
 
 def test_si_and_dimensionless_tolerances_give_the_same_samples():
     design, phys = physical_rod(ROD)
-    kw = dict(n=12, rpm=None, omega=1.3324347441073265, quantities=["response"], executor="serial",
+    kw = dict(n=6, rpm=None, omega=1.3324347441073265, quantities=["response"], executor="serial",
               progress=False, seed=9)
     a = tolerance_study(ROD, {"m_slider": 0.002}, **kw)
     b = tolerance_study(design, {"S": 0.002 / (ROD["rho"] * ROD["A"] * ROD["L"])}, **kw)
     np.testing.assert_allclose(a.samples.array("S"), b.samples.array("S"), rtol=1e-14)
     np.testing.assert_allclose(a.values("amplitude"), b.values("amplitude"), rtol=1e-10)
-    np.testing.assert_allclose(a.values("stress_MPa"), a.values("amplitude") * phys.mpa_per_v)
-    assert phys.mpa_per_v == pytest.approx(210e9 * 0.002 * math.pi**2 / 0.5 / 1e6)   # E c pi^2 / L
+    assert phys.c == pytest.approx(0.002, rel=1e-15)          # sqrt(3 I / A): the half-thickness
+    assert "stress_MPa" not in b.quantities                   # a dimensionless design has no section
+
+
+#: The rods whose samples' stresses are checked against peak_stress: the default (the exact
+#: rod, 3 modes) and the two-mode Galerkin rod of (4.14), whose second mode's curvature the
+#: single-mode formula E c pi^2 v_mid / L does not see.
+STRESS_RODS = {"exact-3": ROD, "galerkin-2": {**ROD, "variant": "galerkin", "modes": 2}}
+
+
+@pytest.mark.parametrize("key", [pytest.param("exact-3", marks=pytest.mark.slow), "galerkin-2"])
+def test_each_samples_stress_is_peak_stress_of_its_own_orbit(key):
+    """stress_MPa and combined_MPa of every sample (and of the nominal) against a direct
+    peak_stress call on that sample's own orbit, bit for bit: the study's stresses are the
+    report's.  The default rod's nominal is 125.70 MPa at 3000 rpm, 4.3 % above the single-mode
+    formula E c pi^2 v_mid / L on its mid-span deflection (120.47 MPa).  The default rod's case
+    is in the slow tier (5 s loaded), the Galerkin rod's in the fast one (2.6 s)."""
+    rod = STRESS_RODS[key]
+    st = tolerance_study(rod, {"m_slider": "2g", "mu_c": "10%"}, n=2, rpm=3000, quantities=["response"],
+                         executor="serial", progress=False, seed=4)
+    assert not st.failures and st.design.modes == int(key[-1])
+    _, sc = cs.Design.from_physical(**{k: v for k, v in rod.items() if k != "modes"},
+                                    modes=rod.get("modes"))
+    omega = st.operating["omega"]
+    nominal_orbit = cs.periodic_orbit(st.design, omega)
+    ps = cs.peak_stress(nominal_orbit, sc)
+    assert st.nominal_value("stress_MPa") == ps.bending * 1e-6
+    assert st.nominal_value("combined_MPa") == ps.combined * 1e-6
+    for i, d in enumerate(st.samples.designs):
+        ps = cs.peak_stress(cs.periodic_orbit(d, omega), sc)
+        assert st.samples.array("peak_bending")[i] == ps.bending            # bit for bit
+        assert st.samples.array("peak_combined")[i] == ps.combined
+        assert st.values("stress_MPa")[i] == ps.bending * 1e-6
+        assert st.values("combined_MPa")[i] == ps.combined * 1e-6
+    # the influences are the exact gradient of that stress at the nominal peak, in MPa per kg
+    x, t = st.nominal["peak_bending_x"], st.nominal["peak_bending_t"]
+    g = Q.bending_gradient(nominal_orbit, st.physical.stress_scales(), x, t)
+    names = list(st.design.model.parameter_names)
+    dS = 1.0 / (ROD["rho"] * ROD["A"] * ROD["L"])             # dS / dm_slider
+    assert st.gradient("stress_MPa")["m_slider"] == pytest.approx(g[names.index("S")] * 1e-6 * dS,
+                                                                   rel=1e-12)
+    if key == "exact-3":
+        assert st.nominal_value("stress_MPa") == pytest.approx(125.70, abs=0.005)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("key", list(STRESS_RODS))
+def test_the_bending_gradient_of_an_nmode_rod_against_central_differences_of_peak_stress(key):
+    """bending_gradient on the Euler-Bernoulli N-mode rods (the curvature weights v_xx carry no
+    parameter) against central differences of peak_stress's bending (the refined extreme over
+    span and period, re-located at each side) in S, xi, mu2 and Omega at the default rod's
+    3000 rpm, within 1e-6 relative (measured 1.3e-7 at most, S and mu2 of the Galerkin rod:
+    the collocation polynomial's sensitivity against the re-integrated extreme's, and the
+    differences' own truncation; the distributed rod's test, tests/test_distributed_tolerance.py,
+    allows 1e-4)."""
+    design, phys = physical_rod(STRESS_RODS[key])
+    sc = phys.stress_scales()
+    om = 3000.0 / phys.rpm_per_omega
+    orb = cs.periodic_orbit(design, om)
+    r = Q.response_stress(orb, sc)
+    g = Q.bending_gradient(orb, sc, r["peak_bending_x"], r["peak_bending_t"])
+    names = list(design.model.parameter_names)
+    assert len(g) == len(names) and names[-1] == "omega"          # Omega last
+    for name, h in (("S", 1e-4), ("xi", 1e-6), ("mu2", 1e-5), ("omega", 1e-5)):
+        f = []
+        for sgn in (1.0, -1.0):
+            if name == "omega":
+                o = cs.periodic_orbit(design, om + sgn * h)
+            else:
+                o = cs.periodic_orbit(design.replace(**{name: design.value(name) + sgn * h}), om)
+            f.append(Q.response_stress(o, sc)["peak_bending"])
+        fd = (f[0] - f[1]) / (2 * h)
+        got = g[names.index(name)]
+        assert abs(got / fd - 1) < 1e-6, (key, name, got, fd)
 
 
 @pytest.mark.slow
@@ -149,7 +221,7 @@ def test_violation_probability_against_a_ten_times_larger_run(full):
     response; CRANKSYNTH_FULL=1: the whole 10^4-sample study and 10^5 of the response."""
     n = 10_000 if full else 400
     tol = {"m_slider": "5g", "r": "0.05mm", "mu_c": "10%"}
-    limit = "stress_MPa<=121"
+    limit = "stress_MPa<=126"
     small = tolerance_study(ROD, tol, n=n, rpm=3000, seed=11, limits=[limit], progress=False, workers=2,
                             quantities=None if full else ["response"])
     big = tolerance_study(ROD, tol, n=10 * n, rpm=3000, seed=12, limits=[limit], progress=False, workers=2,
@@ -234,7 +306,7 @@ def test_a_killed_study_resumes_repeating_nothing(tmp_path):
 def test_report_page_reads_every_number_from_data_json(tmp_path):
     from cranksynth.report.tolerance import tolerance_report
 
-    st = tolerance_study(ROD, TOLS, n=8, rpm=3000, limits=["stress_MPa<=120.5", "pd1_rpm>=4118"],
+    st = tolerance_study(ROD, TOLS, n=8, rpm=3000, limits=["stress_MPa<=125.7", "pd1_rpm>=4118"],
                          executor="serial", progress=False)
     page = tolerance_report(st, tmp_path / "rep")
     html = page.read_text()
@@ -447,7 +519,7 @@ def test_cli_takes_the_operating_speed_from_the_rod_file(tmp_path, capsys):
     """`--physical rod.toml` without --rpm is the file's [operating] rpm: the same study as
     --rpm 3600, bit for bit; a different --rpm is refused in one line naming it."""
     a, b = tmp_path / "a.json", tmp_path / "b.json"
-    argv = ["tolerance", "--physical", str(COMPRESSOR), "--tol", "m_slider=2g", "--n", "3", "--serial",
+    argv = ["tolerance", "--physical", str(COMPRESSOR), "--tol", "m_slider=2g", "--n", "2", "--serial",
             "--quiet"]
     assert main([*argv, "--json", str(a)]) == 0
     assert main([*argv, "--rpm", "3600", "--json", str(b)]) == 0

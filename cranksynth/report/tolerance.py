@@ -198,10 +198,11 @@ def tolerance_section(data: dict, figs: dict[str, bytes]) -> str:
                    "at rest, with its margin; one more than " + r.num("resonance_factor", "g")
                    + " times the operating speed is not searched):</p><ul>" + "".join(searches) + "</ul>")
     if si:
-        stress = ("stresses of the distributed rod's own strains (cranksynth.peak_stress): bending E c "
-                  "|theta_x| / L, its peak over span and period, and the combined axial + bending "
-                  "stress at the outer fibre" if data["physical"].get("distributed") else
-                  "stress = E c (pi/L)^2 v_mid (single-mode bending stress at mid-span)")
+        kappa = ("theta_x, the distributed rod's rotation field" if data["physical"].get("distributed")
+                 else "kappa, the curvature of the whole deflected shape")
+        stress = ("stresses of each orbit at the operating speed (cranksynth.peak_stress): bending E c "
+                  f"|{kappa.split(',')[0]}| / L ({kappa}), its peak over span and period, and the combined "
+                  "axial + bending stress at the outer fibre")
         out.append(f"<p>Rod: L = {r.num('physical.si.L', '.4g', 'm')}, first flexural frequency "
                    f"{r.num('physical.omega_1t', '.6g', 'rad/s')} (Omega = 1 is "
                    f"{r.num('physical.rpm_per_omega', '.6g', 'rpm')}); {esc(stress)}, with c = "

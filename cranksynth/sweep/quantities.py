@@ -8,7 +8,7 @@ dimensionless terms (:mod:`cranksynth.sweep.tolerance` converts to SI):
   multiplier modulus) and ``stable`` (1/0); given the rod's SI section
   (``stress``), also the rod's own peak stresses of that orbit from
   :func:`cranksynth.peak_stress`: ``peak_bending`` and ``peak_combined`` [Pa]
-  (the physical distributed rod's stress quantities);
+  (a physical rod's stress quantities, for every rod model);
 * the principal parametric instability interval near ``near``: its ends
   ``pd1`` and ``pd2``, ``width`` and ``interval_status``
   (:data:`~cranksynth.sweep.tasks.STATUS_CODES`);
@@ -39,6 +39,8 @@ from dataclasses import replace
 from typing import Any
 
 import numpy as np
+
+from cranksynth.stress import curvature_weights
 
 from .._gauss import integrated_basis
 from ..collocation import CollocationOptions, PeriodicOrbit, intervals_for, periodic_orbit
@@ -247,25 +249,31 @@ def response_stress(orbit: PeriodicOrbit, stress: dict) -> dict[str, float]:
 
 
 def bending_gradient(orbit: PeriodicOrbit, stress: dict, x: float, t: float) -> np.ndarray:
-    """d(peak bending stress)/dp [Pa per unit of each parameter, Omega last] of the distributed
-    rod at its peak (x, t) (``peak_bending_x``, ``peak_bending_t`` of :func:`response_stress`).
+    """d(peak bending stress)/dp [Pa per unit of each parameter, Omega last] of a rod at its
+    peak (x, t) (``peak_bending_x``, ``peak_bending_t`` of :func:`response_stress`): the
+    derivative of :func:`cranksynth.peak_stress`'s ``bending``, E c |W(x; p) @ state(t)| / L,
+    for every rod model (single-mode, N-mode, exact, distributed).
 
     The envelope theorem at the maximizer of |W(x; p) @ state(t)| over x and t, as
     :func:`cranksynth.sensitivity.amplitude_gradient` does over t: the state's exact
     sensitivity on the collocation polynomial at t (implicit function theorem), and the
-    weights' own derivative: the Timoshenko curvature theta_x = v_xx - alpha2 eta^2 g_x
-    (``curvature_weights``) depends on eta and alpha2 through its shear part only, whose
-    derivatives are 2 / eta and 1 / alpha2 times that part.
+    weights' own derivative.  W is the curvature weights of
+    :func:`cranksynth.stress.curvature_weights`: v_xx of the modal shape for the
+    Euler-Bernoulli rods (no parameter in it), and for the distributed rod the Timoshenko
+    curvature theta_x = v_xx - alpha2 eta^2 g_x, which depends on eta and alpha2 through its
+    shear part only, whose derivatives are 2 / eta and 1 / alpha2 times that part.
     """
     sc = stress_scales(stress)
     model = orbit.model
     p = np.asarray(orbit.design.vector(orbit.omega), float)
-    W = np.asarray(model.curvature_weights(np.array([x]), p), float)[0]
-    shear = W - np.asarray(model.shape_weights(np.array([x]), 2), float)[0]
-    names = list(model.parameter_names)
-    ie, ia = names.index("eta"), names.index("alpha2")
+    W = curvature_weights(orbit, np.array([x]))[0]
     dW = np.zeros((p.size, W.size))
-    dW[ie], dW[ia] = 2.0 * shear / p[ie], shear / p[ia]
+    # the same test as peak_stress's: a model with its own curvature weights (the Timoshenko rod)
+    if callable(getattr(model, "curvature_weights", None)):
+        shear = W - np.asarray(model.shape_weights(np.array([x]), 2), float)[0]
+        names = list(model.parameter_names)
+        ie, ia = names.index("eta"), names.index("alpha2")
+        dW[ie], dW[ia] = 2.0 * shear / p[ie], shear / p[ia]
     system, lin, *_ = orbit_linearization(orbit)
     dx, dK = state_sensitivities(lin)
     j, s = orbit.locate(np.array([float(t)]))

@@ -24,17 +24,16 @@ and a number of samples, and returns a :class:`ToleranceStudy`:
 The samples run as a sweep (:func:`~cranksynth.sweep`): locally, on a Dask
 scheduler, resumable from a JSON-lines log.
 
-The bending stress of the single-mode and N-mode physical rod is the
-single-mode one, ``E c (pi / L)^2 v_mid`` (``c``: the outer fibre's distance
-from the neutral axis, by default ``sqrt(3 I / A)``, the half-thickness of a
-rectangular section).  The physical distributed rod (``model =
-"distributed"``) gives its own: each sample's design is
-:meth:`cranksynth.Design.from_physical` of the sampled SI values (so eta,
-alpha2, alpha3 follow the sampled section), and its stresses are
-:func:`cranksynth.peak_stress` of the orbit at the operating speed: the
-peak bending stress E c max|theta_x| / L over span and period
-(``stress_MPa``) and the peak combined axial + bending stress
-(``combined_MPa``).
+The stresses of a physical rod, whichever its model (the single-mode forms, the N-mode
+Galerkin rod, the default exact rod, the distributed rod), are
+:func:`cranksynth.peak_stress` of each sample's orbit at the operating speed: the peak
+bending stress E c max|kappa| / L over span and period (``stress_MPa``; kappa the
+curvature of the model's whole deflected shape, theta_x for the distributed rod) and the
+peak combined axial + bending stress at the outer fibre (``combined_MPa``), with ``c`` the
+outer fibre's distance from the neutral axis (by default ``sqrt(3 I / A)``, the
+half-thickness of a rectangular section).  The physical distributed rod's samples are
+:meth:`cranksynth.Design.from_physical` of the sampled SI values (so eta, alpha2, alpha3
+follow the sampled section).
 """
 
 from __future__ import annotations
@@ -123,8 +122,8 @@ _WIDTH_FOUND = (STATUS_CODES[IntervalStatus.COMPLETE], STATUS_CODES[IntervalStat
 
 #: Keys of a physical rod: a rod file's (:data:`cranksynth.params.ROD_KEYS`: those of
 #: :meth:`cranksynth.Design.from_physical` with ``c`` and ``allowable``, then the keys that
-#: select the distributed rod and give its section) and ``variant``.
-ROD_KEYS = (*FILE_ROD_KEYS, "variant")
+#: select the distributed rod and give its section), ``variant`` and ``modes``.
+ROD_KEYS = (*FILE_ROD_KEYS, "variant", "modes")
 
 
 # --------------------------------------------------------------------------- the rod
@@ -196,12 +195,6 @@ class Physical:
         """Mid-span deflection [mm] of v = 1 (v = v_mid / L)."""
         return self.si["L"] * 1e3
 
-    @property
-    def mpa_per_v(self) -> float:
-        """Single-mode bending stress [MPa] at mid-span of v = 1: E c (pi/L)^2 L."""
-        L = self.si["L"]
-        return self.si["E"] * self.c * math.pi**2 / L / 1e6
-
     def scale(self, name: str) -> float:
         """d(design parameter) / d(SI quantity) of an SI tolerance name at the nominal (all but
         G are linear)."""
@@ -218,8 +211,7 @@ class Physical:
     def as_dict(self) -> dict:
         return {"si": dict(self.si), "c": self.c, "omega_1t": self.omega_1t,
                 "rpm_per_omega": self.rpm_per_omega, "mm_per_v": self.mm_per_v,
-                # the single-mode stress factor is not the distributed rod's (its stresses are its own)
-                "mpa_per_v": None if self.distributed else self.mpa_per_v, "distributed": self.distributed,
+                "distributed": self.distributed,
                 "section": None if self.section is None else dict(self.section)}
 
 
@@ -232,7 +224,8 @@ def physical_rod(rod: Mapping, variant: str | None = None) -> tuple[Design, Phys
         The keys of :meth:`cranksynth.Design.from_physical` (L, r, E, I, A,
         rho, m_slider; mu_c, mu_b, mu_s default 0), optionally ``c`` [m]
         (default ``sqrt(3 I / A)``, the half-thickness of a rectangular
-        section), ``allowable`` [Pa] and ``variant``: a rod file's keys.
+        section), ``allowable`` [Pa], ``variant`` and ``modes`` (the mode count,
+        :meth:`cranksynth.Design.from_physical`'s; default the variant's own).
         ``model = "distributed"`` (or ``variant = "distributed"``) selects
         the distributed rod, with its section keys ``G``, ``nu``,
         ``shear_coefficient``, ``J`` (from_physical's defaults for those not
@@ -244,7 +237,7 @@ def physical_rod(rod: Mapping, variant: str | None = None) -> tuple[Design, Phys
         An unknown or missing key, or a value out of its domain (named).
     """
     check_keys(rod, ROD_KEYS, "", "a key of a physical rod")
-    si = {k: v for k, v in rod.items() if k not in ("c", "variant", *PHYSICAL_DISTRIBUTED)}
+    si = {k: v for k, v in rod.items() if k not in ("c", "variant", "modes", *PHYSICAL_DISTRIBUTED)}
     for key in ROD_KEYS[:7]:
         if key not in si:
             raise ParameterError(key, None, "a value (required for a physical rod, SI units)")
@@ -255,7 +248,7 @@ def physical_rod(rod: Mapping, variant: str | None = None) -> tuple[Design, Phys
         extra["model"] = DISTRIBUTED
     if extra.get("model") == DISTRIBUTED and variant is None:
         variant = DISTRIBUTED
-    design, scales = Design.from_physical(**si, variant=variant, **extra)
+    design, scales = Design.from_physical(**si, variant=variant, modes=rod.get("modes"), **extra)
     full = {k: float(si.get(k, 0.0)) for k in ROD_KEYS[:10]}
     c = rod.get("c")
     c = math.sqrt(3.0 * full["I"] / full["A"]) if c is None else check_positive("c", c)
@@ -511,16 +504,14 @@ def _catalog(physical: Physical | None, groups: Sequence[str], orders: Sequence[
         out.append(_Quantity("deflection_mm" if si else "amplitude", "amplitude", mm, "mm" if si else "",
                              "peak mid-span deflection at the operating speed" if si
                              else "peak response amplitude at the operating speed", "response"))
-        if si and physical.distributed:
+        if si:
+            kappa = "theta_x" if physical.distributed else "kappa"
             out.append(_Quantity("stress_MPa", "peak_bending", 1e-6, "MPa",
-                                 "peak bending stress E c |theta_x| / L over span and period at the "
+                                 f"peak bending stress E c |{kappa}| / L over span and period at the "
                                  "operating speed (cranksynth.peak_stress)", "response"))
             out.append(_Quantity("combined_MPa", "peak_combined", 1e-6, "MPa",
                                  "peak combined axial + bending stress at the outer fibre at the "
                                  "operating speed (cranksynth.peak_stress)", "response"))
-        elif si:
-            out.append(_Quantity("stress_MPa", "amplitude", physical.mpa_per_v, "MPa",
-                                 "peak single-mode bending stress at the operating speed", "response"))
         out.append(_Quantity("spectral_radius", "spectral_radius", 1.0, "",
                              "largest Floquet multiplier modulus at the operating speed (< 1: stable)",
                              "response"))
@@ -1113,8 +1104,9 @@ def _nominal(system: Any, groups: tuple, omega: float | None, near: float | None
              bands: dict[int, tuple[float, float]], stress: dict | None = None,
              window: tuple[float, float] | None = None) -> tuple[dict, dict, dict]:
     """The nominal design's quantities, exact gradients and the samples' task parameters
-    (``stress``: the rod's SI section, for the distributed rod's own peak stresses; the
-    combined one has no gradient here; ``window``: the instability interval's search range)."""
+    (``stress``: a physical rod's SI section, for its peak stresses by
+    :func:`cranksynth.peak_stress`; the bending one's gradient is :func:`bending_gradient`'s,
+    the combined one has none; ``window``: the instability interval's search range)."""
     names = design_parameters(system)
 
     def grad(g: np.ndarray) -> dict[str, float]:
@@ -1176,10 +1168,8 @@ def tolerance_study(rod: Any, tolerances: Mapping[str, Any], n: int = 1000, *,
         dimensionless design / any configured system (no SI names then).  The
         distributed rod runs as a physical rod (``model="distributed"`` and its
         section keys G, nu, shear_coefficient, J): each sample's design is then
-        ``Design.from_physical`` of its drawn SI values and ``stress_MPa`` /
-        ``combined_MPa`` are :func:`cranksynth.peak_stress`'s bending and
-        combined stresses of its orbit (about 0.4 s a sample for the 58-state
-        rod's response group, docs/sweeps.md); or as a dimensionless design
+        ``Design.from_physical`` of its drawn SI values (about 0.4 s a sample for
+        the 58-state rod's response group, docs/sweeps.md); or as a dimensionless design
         (``Design(..., eta=...)``, ``distributed_rod(...).at(...)``;
         tolerances on eta, alpha2, alpha3 too).
     tolerances : dict
@@ -1229,6 +1219,11 @@ def tolerance_study(rod: Any, tolerances: Mapping[str, Any], n: int = 1000, *,
     Returns
     -------
     ToleranceStudy
+        For a physical rod of any model, ``stress_MPa`` and ``combined_MPa`` of each
+        sample are :func:`cranksynth.peak_stress`'s ``bending`` and ``combined`` of its
+        orbit at the operating speed (what the report prints), and the influences on
+        ``stress_MPa`` come from its exact gradient at the nominal
+        (:func:`~cranksynth.sweep.quantities.bending_gradient`).
 
     Raises
     ------
@@ -1302,13 +1297,12 @@ def tolerance_study(rod: Any, tolerances: Mapping[str, Any], n: int = 1000, *,
                                  + ", ".join(q.name for q in _catalog(physical, groups, tuple(bands)))
                                  + (f" ({'; '.join(skipped)})" if skipped else ""))
 
-    own = physical is not None and physical.distributed
     values, grads, params = _nominal(design, groups, omega, near_v, bands,
-                                     physical.stress_scales() if own else None,
+                                     physical.stress_scales() if physical is not None else None,
                                      None if parametric is None else parametric.window)
     t1 = time.perf_counter()
     si_draws: dict[str, np.ndarray] = {}
-    if own:
+    if physical is not None and physical.distributed:
         # each sample is the rod at its drawn SI values (alpha2 is not linear in G), the same
         # variates as the parameter draws below would use
         z = variates(design, {t.parameter for t in tols}, n, seed, distribution, truncate)
