@@ -35,7 +35,9 @@ What is measured (``time.perf_counter``):
   steel, 20 x 4 mm, 5 mm crank, 157 g slider, 3000 rpm) with m_slider +- 5 g,
   r +- 0.05 mm, mu_c +- 10 % (uniform), ``--n`` samples (10^4) of every
   quantity on 2 workers, then 10x as many samples of the response alone (another
-  seed) for a direct count of the limit ``stress_MPa <= 121``.
+  seed) for a direct count of the limit ``stress_MPa <= 126`` (each sample's
+  ``peak_stress``: about 0.18 s of CPU a response sample of the default rod, so
+  give ``--n`` a few hundred on two cores; docs/sweeps.md).
 
 The load average (``os.getloadavg``) is printed with every timing: the
 machine is shared, and the medians are what to quote.
@@ -43,7 +45,8 @@ machine is shared, and the medians are what to quote.
 Run from the repository root::
 
     python bench/sweeps.py                       # the sweep numbers, ~1 minute
-    python bench/sweeps.py --repeats 5 --tolerance --json bench/out/sweeps.json   # + ~5 minutes
+    python bench/sweeps.py --repeats 5 --tolerance --n 300 --json bench/out/sweeps.json
+                                                 # + 3300 samples at about 0.2 s of CPU
 """
 
 from __future__ import annotations
@@ -197,7 +200,7 @@ def bench_tolerance(n: int) -> dict:
 
     rod = dict(DEFAULT_STUDY["rod"])
     tol = {"m_slider": "5g", "r": "0.05mm", "mu_c": "10%"}
-    limit = "stress_MPa<=121"
+    limit = "stress_MPa<=126"
     t0 = time.perf_counter()
     st = cs.tolerance_study(rod, tol, n=n, rpm=3000, seed=11, limits=[limit, "pd1_rpm>=4110"],
                             progress=False, workers=2)

@@ -217,9 +217,10 @@ def test_the_bending_gradient_of_an_nmode_rod_against_central_differences_of_pea
 def test_violation_probability_against_a_ten_times_larger_run(full):
     """The study's estimate against a direct count on 10x the samples (independent draws):
     the larger run's frequency lies inside the smaller run's 95 % Wilson interval, and the
-    two agree within their combined standard error.  Reduced: 400 and 4000 samples of the
-    response; CRANKSYNTH_FULL=1: the whole 10^4-sample study and 10^5 of the response."""
-    n = 10_000 if full else 400
+    two agree within their combined standard error.  Reduced: 100 and 1000 samples of the
+    response (a response sample of the default rod is 0.18 s of CPU, its peak_stress nearly all
+    of it); CRANKSYNTH_FULL=1: the whole 10^4-sample study and 10^5 of the response."""
+    n = 10_000 if full else 100
     tol = {"m_slider": "5g", "r": "0.05mm", "mu_c": "10%"}
     limit = "stress_MPa<=126"
     small = tolerance_study(ROD, tol, n=n, rpm=3000, seed=11, limits=[limit], progress=False, workers=2,

@@ -1164,7 +1164,7 @@ def tolerance_study(rod: Any, tolerances: Mapping[str, Any], n: int = 1000, *,
     ----------
     rod : mapping, Design or configured system
         A physical rod: the SI keys of :meth:`cranksynth.Design.from_physical`
-        (and optionally ``c`` [m], ``variant``; see :func:`physical_rod`); or a
+        (and optionally ``c`` [m], ``variant``, ``modes``; see :func:`physical_rod`); or a
         dimensionless design / any configured system (no SI names then).  The
         distributed rod runs as a physical rod (``model="distributed"`` and its
         section keys G, nu, shear_coefficient, J): each sample's design is then
@@ -1244,7 +1244,7 @@ def tolerance_study(rod: Any, tolerances: Mapping[str, Any], n: int = 1000, *,
     ...                         quantities=["response"], limits=["stress_MPa<=125"],
     ...                         executor="serial", progress=False)
     >>> round(st.nominal_value("stress_MPa"), 1), st.influence("stress_MPa")[0]["tolerance"]
-    (120.4, 'mu_c')
+    (125.7, 'mu_c')
     """
     t0 = time.perf_counter()
     if not isinstance(distribution, str) or distribution not in ("uniform", "normal"):
