@@ -182,6 +182,24 @@ def test_each_samples_stress_is_peak_stress_of_its_own_orbit(key):
         assert st.nominal_value("stress_MPa") == pytest.approx(125.70, abs=0.005)
 
 
+def test_the_axial_force_functions_of_many_peak_positions_stay_bounded():
+    """peak_stress compiles the axial force at each orbit's own peak position, so a tolerance
+    study (every sample a peak_stress) must not keep one compiled function per sample: 180 kB
+    each for the 3-mode exact rod, 18 GB over 10^5 samples.  The exact and Galerkin rods' caches
+    hold at most AXIAL_CACHE position tuples, the most recent."""
+    from cranksynth.models import exact
+    from cranksynth.models.rod import _axial_function
+
+    for fn in (exact.axial_force_function, _axial_function):
+        xs = [(0.5 + 1e-7 * i,) for i in range(exact.AXIAL_CACHE + 3)]
+        for x in xs:
+            fn(1, x)
+        assert fn.cache_info().currsize <= exact.AXIAL_CACHE
+        before = fn.cache_info().hits
+        fn(1, xs[-1])                                     # the latest is kept
+        assert fn.cache_info().hits == before + 1
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("key", list(STRESS_RODS))
 def test_the_bending_gradient_of_an_nmode_rod_against_central_differences_of_peak_stress(key):

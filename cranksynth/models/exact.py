@@ -41,7 +41,7 @@ which the w x part of v cancels, so it is the sine part's to O(xi q^4).
 from __future__ import annotations
 
 import math
-from functools import cache
+from functools import cache, lru_cache
 
 import casadi as ca
 import numpy as np
@@ -59,6 +59,12 @@ PARAMETERS = ("S", "xi", "mu2", "mu3", "mu4", "omega")
 #: at -O1 in seconds to N = 3 and in about 30 s of compiler CPU from N = 5 to 8 (gcc's
 #: time levels off with the size of the one function).
 MAX_MODES = 8
+
+#: Compiled axial-force functions kept, each for one tuple of positions (the span grids of
+#: cranksynth.peak_stress and its peak's own position): a bound, so that a study of many
+#: orbits does not keep one function per orbit (peak_stress uses two a call: its grid's and its
+#: peak's).
+AXIAL_CACHE = 16
 
 
 def check_modes(modes: object) -> int:
@@ -580,7 +586,9 @@ def stage_block_function(modes: int, columns: tuple[int, ...] | None = None,
 # The axial force: the multiplier of the inextensibility constraint
 # --------------------------------------------------------------------------
 
-@cache
+# bounded: peak_stress asks for the force at each orbit's own peak position, so a tolerance
+# study would keep one compiled function (about 180 kB) per sample
+@lru_cache(maxsize=AXIAL_CACHE)
 def axial_force_function(modes: int, xs: tuple[float, ...], offset: float = 0.0,
                          force: SliderForce | None = None) -> ca.Function:
     """(t, q, q', q'', p) -> the axial force N(x, t) at the positions ``xs`` (a column), in units of
@@ -705,7 +713,7 @@ def axial_force(t, states, rates, p, x, modes: int, offset: float = 0.0,
     return np.asarray(fun(t[None, :], X[:, :N].T, X[:, N:].T, R[:, N:].T, pm)).T
 
 
-__all__ = ["JET", "MAX_MODES", "PARAMETERS", "axial_force", "axial_force_function", "check_modes",
-           "cos_product", "energies", "equations_function",
+__all__ = ["AXIAL_CACHE", "JET", "MAX_MODES", "PARAMETERS", "axial_force", "axial_force_function",
+           "check_modes", "cos_product", "energies", "equations_function",
            "gram", "kinematics", "poly_cos", "rhs", "sin_cos_product", "sin_sin_product",
            "stage_block_function"]

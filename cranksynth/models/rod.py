@@ -17,7 +17,7 @@ Design of that form uses the same compiled functions.
 from __future__ import annotations
 
 import math
-from functools import cache
+from functools import cache, lru_cache
 
 import casadi as ca
 import numpy as np
@@ -183,7 +183,9 @@ class RodModel(Model):
         return (rod, (self.variant, self.modes))
 
 
-@cache
+# bounded: peak_stress asks for the force at each orbit's own peak position, so a tolerance
+# study would keep one compiled function (about 180 kB) per sample
+@lru_cache(maxsize=exact.AXIAL_CACHE)
 def _axial_function(modes: int, xs: tuple[float, ...]) -> ca.Function:
     """(t, q, q', q'', p) -> P at the positions xs (one time; map it over times)."""
     t, q, qd, qdd = ca.SX.sym("t"), ca.SX.sym("q", modes), ca.SX.sym("qd", modes), ca.SX.sym("qdd", modes)
