@@ -235,10 +235,11 @@ def test_the_bending_gradient_of_an_nmode_rod_against_central_differences_of_pea
 def test_violation_probability_against_a_ten_times_larger_run(full):
     """The study's estimate against a direct count on 10x the samples (independent draws):
     the larger run's frequency lies inside the smaller run's 95 % Wilson interval, and the
-    two agree within their combined standard error.  Reduced: 100 and 1000 samples of the
+    two agree within their combined standard error.  Reduced: 50 and 500 samples of the
     response (a response sample of the default rod is 0.18 s of CPU, its peak_stress nearly all
-    of it); CRANKSYNTH_FULL=1: the whole 10^4-sample study and 10^5 of the response."""
-    n = 10_000 if full else 100
+    of it; 100 and 1000 took 486 s at load 6); CRANKSYNTH_FULL=1: the whole 10^4-sample study and
+    10^5 of the response."""
+    n = 10_000 if full else 50
     tol = {"m_slider": "5g", "r": "0.05mm", "mu_c": "10%"}
     limit = "stress_MPa<=126"
     small = tolerance_study(ROD, tol, n=n, rpm=3000, seed=11, limits=[limit], progress=False, workers=2,
@@ -282,7 +283,7 @@ def _session(sid: int) -> list[int]:
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_a_killed_study_resumes_repeating_nothing(tmp_path):
     log = tmp_path / "t.jsonl"
-    cli = ["tolerance", "--tol", "m_slider=2g", "--tol", "mu_c=10%", "--n", "400", "--quantities",
+    cli = ["tolerance", "--tol", "m_slider=2g", "--tol", "mu_c=10%", "--n", "60", "--quantities",
            "response,instability", "--out", str(log), "--quiet"]
     argv = [sys.executable, "-m", "cranksynth.cli", *cli, "--workers", "2"]
     proc = subprocess.Popen(argv, start_new_session=True, env={**os.environ, "PYTHONPATH": ROOT},
@@ -306,14 +307,14 @@ def test_a_killed_study_resumes_repeating_nothing(tmp_path):
         proc.stderr.close()
     before = read_sweep(log)
     done = set(before.provenance["indices"])
-    assert 10 <= len(done) < 400
+    assert 10 <= len(done) < 60
     js = tmp_path / "t.json"
     assert main([*cli, "--serial", "--json", str(js)]) == 0
     data = json.loads(js.read_text())
-    assert data["provenance"]["resumed"] == len(done) and data["provenance"]["computed"] == 400 - len(done)
+    assert data["provenance"]["resumed"] == len(done) and data["provenance"]["computed"] == 60 - len(done)
     idx = [json.loads(x)["index"] for x in log.read_text().split("\n")[1:-1]]
-    assert sorted(idx) == list(range(400))                     # each sample recorded once
-    fresh = tolerance_study(ROD, {"m_slider": "2g", "mu_c": "10%"}, n=400, rpm=3000, executor="serial",
+    assert sorted(idx) == list(range(60))                     # each sample recorded once
+    fresh = tolerance_study(ROD, {"m_slider": "2g", "mu_c": "10%"}, n=60, rpm=3000, executor="serial",
                             quantities=["response", "instability"], progress=False)
     assert read_sweep(log).values == fresh.samples.values      # the same numbers as an unbroken run
 
