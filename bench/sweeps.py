@@ -25,8 +25,9 @@ What is measured (``time.perf_counter``):
   worker's; and the share of a core the serial run got (its CPU over its wall
   time) -- below 100 % the machine was busy;
 * ``cli``: the same sweeps as a user types them (``python -m cranksynth.cli
-  sweep ... --serial`` and ``--workers 2``), wall time of the process, once
-  each (interpreter start and imports included);
+  sweep ... --serial`` and ``--workers 2``, the default model), wall time of the
+  process (interpreter start and imports included), ``--cli-repeats`` times
+  alternately, and the ratio of their medians;
 * ``dask``: the grid on ``LocalCluster(n_workers=2, threads_per_worker=1,
   processes=True)`` through its address, compared bit for bit with the local
   run (last: the cluster leaves a thread behind, after which local sweeps spawn
@@ -157,21 +158,25 @@ def bench_grid(repeats: int, tmp: Path) -> tuple[dict, object]:
     return {"repeats": rows, "median": med, "all_identical": all(x["identical"] for x in rows)}, ref
 
 
-def bench_cli() -> dict:
+def bench_cli(repeats: int) -> dict:
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     argv = [sys.executable, "-m", "cranksynth.cli", "sweep", "--task", "orbit", "--omega", "1.5",
             "--grid", f"S=0:1:{N}", "--quiet"]
-    out = {}
-    for name, extra in (("serial", ["--serial"]), ("workers2", ["--workers", "2"])):
-        t0 = time.perf_counter()
-        subprocess.run(argv + extra, check=True, env=env)
-        out[name] = {"wall_s": time.perf_counter() - t0, "load": load()}
+    runs: dict[str, list[float]] = {"serial": [], "workers2": []}
+    for _ in range(repeats):             # alternately, so that both see the same load
+        for name, extra in (("serial", ["--serial"]), ("workers2", ["--workers", "2"])):
+            t0 = time.perf_counter()
+            subprocess.run(argv + extra, check=True, env=env)
+            runs[name].append(time.perf_counter() - t0)
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-c", "import cranksynth"], check=True, env=env)
+    out = {name: {"wall_s": statistics.median(t), "runs_s": t} for name, t in runs.items()}
     out["import_s"] = time.perf_counter() - t0
-    print(f"command line: --serial {out['serial']['wall_s']:.2f} s, --workers 2 "
-          f"{out['workers2']['wall_s']:.2f} s (python -c 'import cranksynth' alone: "
-          f"{out['import_s']:.2f} s)  [{load()}]", flush=True)
+    out["speedup"] = out["serial"]["wall_s"] / out["workers2"]["wall_s"]
+    out["load"] = load()
+    print(f"command line, medians of {repeats} alternating runs: --serial {out['serial']['wall_s']:.2f} s, "
+          f"--workers 2 {out['workers2']['wall_s']:.2f} s, speed-up {out['speedup']:.2f} (target >= 1.7; "
+          f"python -c 'import cranksynth' alone: {out['import_s']:.2f} s)  [{load()}]", flush=True)
     return out
 
 
@@ -231,6 +236,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3, help="serial/local repeats [3]")
     ap.add_argument("--no-cli", action="store_true", help="skip the command-line timings")
+    ap.add_argument("--cli-repeats", type=int, default=5, help="alternating command-line runs of each [5]")
     ap.add_argument("--no-dask", action="store_true", help="skip the Dask LocalCluster run")
     ap.add_argument("--tolerance", action="store_true", help="also the 10^4-sample tolerance study")
     ap.add_argument("--n", type=int, default=10_000, help="samples of the tolerance study [10000]")
@@ -241,7 +247,7 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         out["grid"], ref = bench_grid(args.repeats, Path(tmp))
     if not args.no_cli:
-        out["cli"] = bench_cli()
+        out["cli"] = bench_cli(args.cli_repeats)
     if args.tolerance:
         out["tolerance"] = bench_tolerance(args.n)
     if not args.no_dask:
