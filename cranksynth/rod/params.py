@@ -67,6 +67,12 @@ DEFAULT_VARIANT = "exact"
 #: the CLI and the report choose N by :func:`cranksynth.rod.modal.mode_count` over their range.
 DEFAULT_MODES = 3
 
+
+def resolved_variant(variant: str | None) -> str:
+    """The rod form a variant name selects: none named (None, in a Design, a rod file or a
+    study) is :data:`DEFAULT_VARIANT`; a name is itself (checked where it is used)."""
+    return DEFAULT_VARIANT if variant is None else variant
+
 #: Every variant a design may name (the rod family's and the distributed rod's).
 ALL_VARIANTS = (*VARIANTS, DISTRIBUTED)
 
@@ -218,7 +224,7 @@ class Design:
                     why = (f"modes without a variant select the {DEFAULT_VARIANT} rod; "
                            f"variant='galerkin' takes 1..{MODAL_VARIANTS['galerkin']}")
                     raise ParameterError("modes", self.modes, exc.allowed, why) from None
-            object.__setattr__(self, "variant", DEFAULT_VARIANT)
+            object.__setattr__(self, "variant", resolved_variant(None))
         if self.variant not in ALL_VARIANTS:
             raise ParameterError("variant", self.variant, " or ".join(map(repr, ALL_VARIANTS)))
         if self.modes is None:
@@ -522,7 +528,7 @@ class Design:
                     raise ParameterError(name, val, f"None unless model={DISTRIBUTED!r}",
                                          "it only enters the distributed rod")
         # a variant not named is the default's (the exact rod, which has offset and force)
-        if model is not None or (DEFAULT_VARIANT if variant is None else variant) == EXACT:
+        if model is not None or resolved_variant(variant) == EXACT:
             e = check_finite("offset", offset)
             if not abs(e) < L - r:
                 raise ParameterError("offset", offset, f"(-{L - r:g}, {L - r:g}) m, i.e. |e| < L - r",

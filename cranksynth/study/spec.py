@@ -18,7 +18,6 @@ from cranksynth._util.toml import load_toml, naming_file
 from cranksynth.errors import ParameterError
 from cranksynth.rod.params import (
     ALL_VARIANTS,
-    DEFAULT_VARIANT,
     DESIGN_FIELDS,
     DESIGN_KEYS,
     DISTRIBUTED,
@@ -29,6 +28,7 @@ from cranksynth.rod.params import (
     ROD_KEYS,
     Design,
     Scales,
+    resolved_variant,
 )
 from cranksynth.rod.reduced_model import MAX_MODES
 from cranksynth.rod.slider import SliderForce
@@ -186,8 +186,7 @@ def rod_force(rod: dict, where: str = "rod", variant: str | None = None) -> Slid
 def has_machine(rod: dict, variant: str | None) -> bool:
     """Whether an SI rod table with a study's variant is a rod that has the pin offset and
     the slider force: the exact rod (``variant = "exact"``) or the distributed one."""
-    # no variant named: the default's, the exact rod
-    return rod.get("model") == DISTRIBUTED or (variant or DEFAULT_VARIANT) in (DISTRIBUTED, EXACT)
+    return rod.get("model") == DISTRIBUTED or resolved_variant(variant) in (DISTRIBUTED, EXACT)
 
 
 def rod_model(rod: dict, variant: str | None) -> dict:
@@ -204,7 +203,7 @@ def rod_model(rod: dict, variant: str | None) -> dict:
         rod = {**rod, "model": DISTRIBUTED}
     if "model" not in rod:
         # the exact rod has the pin offset too (not the section keys)
-        exact = (variant or DEFAULT_VARIANT) == EXACT
+        exact = resolved_variant(variant) == EXACT
         extra = [k for k in PHYSICAL_DISTRIBUTED if k in rod and not (k == "offset" and exact)]
         if extra:
             raise ParameterError(extra[0], rod[extra[0]], f'a key only with model = "{DISTRIBUTED}"',
