@@ -1678,13 +1678,20 @@ def polynomial_extreme(x0v: float, h: float, K0: np.ndarray, coef: np.ndarray, s
     return sj, x0v + _horner(vl, sj) - _horner(vl, 0.0)
 
 
-def refined_extreme(orbit: PeriodicOrbit, w: np.ndarray, nsub: int = 4) -> tuple[float, float]:
+def refined_extreme(orbit: PeriodicOrbit, w: np.ndarray, nsub: int = 4,
+                    refinements: dict | None = None) -> tuple[float, float]:
     """max over the period of |w @ x(t)| and where, as accurate as ``orbit.amplitude``.
 
     The same procedure as the orbit's amplitude (the extreme bracketed on the
     collocation polynomial, then the interval re-integrated with ``nsub``
     Gauss sub-steps from its superconvergent mesh state and the extreme of the
     sub-step polynomial located by Newton), for any output weights ``w``.
+
+    ``refinements``: a dict kept by the caller for this one orbit, in which the
+    re-integrated intervals are stored and looked up (keyed by interval and
+    ``nsub``): the re-integration does not depend on ``w``, so the many weights of
+    a search over the span (:func:`span_extreme`) and several outputs of one orbit
+    share it, with the same numbers as without it.  None: nothing is kept.
 
     Returns
     -------
@@ -1713,7 +1720,12 @@ def refined_extreme(orbit: PeriodicOrbit, w: np.ndarray, nsub: int = 4) -> tuple
         # the extreme may sit just across an interval boundary: try the neighbours
         cands = {j0} | ({(j0 - 1) % N} if q <= 1 else set()) | ({(j0 + 1) % N} if q >= ns - 1 else set())
         for j in cands:
-            taus, hs, xs, Ks = system.refine_interval(j, orbit.mesh_x[j], kguess, p, nsub)
+            done = None if refinements is None else refinements.get((j, nsub))
+            if done is None:
+                done = system.refine_interval(j, orbit.mesh_x[j], kguess, p, nsub)
+                if refinements is not None:
+                    refinements[(j, nsub)] = done
+            taus, hs, xs, Ks = done
             Ks0 = Ks.reshape(nsub, orbit.ncol, -1) @ w
             Vs = (xs[:-1] @ w)[:, None] + hs[:, None] * (Ks0 @ W.T)
             i0, qq = divmod(int(np.argmax(sign * Vs)), ns + 1)
@@ -1749,14 +1761,19 @@ def _shape_weights(model: Model):
     return fn
 
 
-def span_extreme(orbit: PeriodicOrbit, derivative: int = 0, nx: int = 41) -> tuple[float, float, float]:
+def span_extreme(orbit: PeriodicOrbit, derivative: int = 0, nx: int = 41,
+                 refinements: dict | None = None) -> tuple[float, float, float]:
     """max over x in [0, 1] and t of |shape_weights(x, derivative) @ x(t)|: (value, x, t),
     for a model with a spatial shape (``model.shape_weights``).
 
     The span is scanned on ``nx`` points with the dense samples, then the best
     position is refined by a bounded scalar search of the refined extreme.
+    ``refinements``: the orbit's store of re-integrated intervals, shared by every
+    evaluation of the search (:func:`refined_extreme`); None: a store of this call's own.
     """
     from scipy.optimize import minimize_scalar
+
+    refinements = {} if refinements is None else refinements
 
     model = orbit.model
     shape = _shape_weights(model)
@@ -1766,14 +1783,14 @@ def span_extreme(orbit: PeriodicOrbit, derivative: int = 0, nx: int = 41) -> tup
     i = int(np.argmax(F.max(axis=0)))
 
     def value(xv: float) -> float:
-        return refined_extreme(orbit, shape([xv], derivative)[0])[0]
+        return refined_extreme(orbit, shape([xv], derivative)[0], refinements=refinements)[0]
 
     lo, hi = xs[max(i - 1, 0)], xs[min(i + 1, nx - 1)]
     res = minimize_scalar(lambda xv: -value(xv), bounds=(lo, hi), method="bounded",
                           options={"xatol": 1e-9})
     cands = [(value(xs[i]), xs[i]), (-res.fun, float(res.x))]
     best, xb = max(cands)
-    return best, float(xb), refined_extreme(orbit, shape([xb], derivative)[0])[1]
+    return best, float(xb), refined_extreme(orbit, shape([xb], derivative)[0], refinements=refinements)[1]
 
 
 # ---------------------------------------------------------------------------

@@ -53,13 +53,15 @@ from functools import cache
 
 import numpy as np
 
+from cranksynth._compile import compiled
+
 from .collocation import PeriodicOrbit, refined_extreme, span_extreme
 from .errors import ParameterError
 from .params import Design, Scales
 from .simulate import rhs_function
 
-__all__ = ["StressResult", "VALIDITY", "axial_force", "curvature", "curvature_weights", "deflection",
-           "euler_load", "peak_stress", "shape_weights", "static_buckling_load"]
+__all__ = ["BendingPeak", "StressResult", "VALIDITY", "axial_force", "curvature", "curvature_weights",
+           "deflection", "euler_load", "peak_bending", "peak_stress", "shape_weights", "static_buckling_load"]
 
 #: The validity bound of the deflection, max |v(x, t)| / L: beyond a few per cent of
 #: the rod length the single-mode, small-slope model (slopes pi v up to 0.06 rad,
@@ -131,7 +133,8 @@ def curvature(orbit: PeriodicOrbit, x, t) -> np.ndarray:
     return orbit.state(np.atleast_1d(np.asarray(t, float))) @ W.T
 
 
-def _span_extreme(orbit: PeriodicOrbit, weights, nx: int) -> tuple[float, float, float]:
+def _span_extreme(orbit: PeriodicOrbit, weights, nx: int, refinements: dict | None = None
+                  ) -> tuple[float, float, float]:
     """max over x in [0, 1] and t of |weights(x) @ x(t)|: (value, x, t), for a model with a
     parameter-dependent curvature (the distributed rod).
 
@@ -159,27 +162,31 @@ def _span_extreme(orbit: PeriodicOrbit, weights, nx: int) -> tuple[float, float,
     lo, hi = xs[max(ix - 1, 0)], xs[min(ix + 1, nx - 1)]
     res = minimize_scalar(lambda xv: -local(xv), bounds=(lo, hi), method="bounded", options={"xatol": 1e-9})
     xb = float(res.x) if -res.fun > local(xs[ix]) else float(xs[ix])
-    value, tb = refined_extreme(orbit, weights([xb])[0])
+    value, tb = refined_extreme(orbit, weights([xb])[0], refinements=refinements)
     return float(value), xb, float(tb)
 
 
-def _bending_extreme(orbit: PeriodicOrbit, nx: int) -> tuple[float, float, float]:
-    """max over x and t of |curvature|: (value, x, t)."""
+def _bending_extreme(orbit: PeriodicOrbit, nx: int, refinements: dict) -> tuple[float, float, float]:
+    """max over x and t of |curvature|: (value, x, t).  ``refinements``: the orbit's
+    re-integrated intervals (:func:`~cranksynth.collocation.refined_extreme`), shared."""
     if not callable(getattr(orbit.model, "curvature_weights", None)):
-        return span_extreme(orbit, 2, nx)
-    return _span_extreme(orbit, lambda x: curvature_weights(orbit, x), nx)
+        return span_extreme(orbit, 2, nx, refinements)
+    return _span_extreme(orbit, lambda x: curvature_weights(orbit, x), nx, refinements)
 
 
-def _deflection_extreme(orbit: PeriodicOrbit, nx: int) -> float:
-    """max over x and t of |v| / L."""
+def _deflection_extreme(orbit: PeriodicOrbit, nx: int, refinements: dict) -> float:
+    """max over x and t of |v| / L (``refinements`` as for :func:`_bending_extreme`)."""
     if not callable(getattr(orbit.model, "curvature_weights", None)):
-        return span_extreme(orbit, 0, nx)[0]
-    return _span_extreme(orbit, lambda x: shape_weights(orbit.model, x, 0), nx)[0]
+        return span_extreme(orbit, 0, nx, refinements)[0]
+    return _span_extreme(orbit, lambda x: shape_weights(orbit.model, x, 0), nx, refinements)[0]
 
 
 @cache
 def _rhs(model):
-    return rhs_function(model)
+    # compiled (once per model, cached on disk): the rates at every dense sample of every orbit
+    # are most of the axial force's cost in the virtual machine (9 ms an orbit of the 3-mode
+    # exact rod)
+    return compiled(rhs_function(model))
 
 
 def axial_force(orbit: PeriodicOrbit, x, t) -> np.ndarray | None:
@@ -312,6 +319,91 @@ class StressResult:
         return None if t is None else float(np.degrees(self.omega * t) % (360.0 * self.cycle_revolutions))
 
 
+@dataclass(frozen=True)
+class BendingPeak:
+    """The peak bending and combined stresses of a periodic response, where and when (SI
+    units; the same numbers as :class:`StressResult`'s fields of the same names).
+
+    Attributes
+    ----------
+    bending : float
+        Largest bending stress E c |curvature| over the period and the span [Pa].
+    bending_x, bending_t : float
+        Where (fraction of L from the crank pin) and when (dimensionless time).
+    combined : float
+        Largest |P / A| + E c |curvature| at one point and time [Pa].
+    combined_x, combined_t : float
+    """
+
+    bending: float
+    bending_x: float
+    bending_t: float
+    combined: float
+    combined_x: float
+    combined_t: float
+
+
+def _check(orbit, scales, nx, validity: float = VALIDITY) -> None:
+    if not isinstance(orbit, PeriodicOrbit):
+        raise ParameterError("orbit", type(orbit).__name__, "a PeriodicOrbit")
+    if not isinstance(scales, Scales) or not scales.has_section:
+        raise ParameterError("scales", scales, "Scales with the section and material (from "
+                             "Design.from_physical)")
+    if isinstance(nx, bool) or not isinstance(nx, (int, np.integer)) or not 5 <= nx <= 1001:
+        raise ParameterError("nx", nx, "an integer 5..1001")
+    if not (isinstance(validity, (int, float)) and 0.0 < validity <= 0.5):
+        raise ParameterError("validity", validity, "a number in (0, 0.5]")
+
+
+def _peaks(orbit: PeriodicOrbit, scales: Scales, nx: int, refinements: dict) -> tuple[BendingPeak, dict]:
+    """The bending and combined peaks and the axial numbers of :func:`peak_stress` (its
+    ``axial_tension`` ... ``compression_t`` fields, None without an axial force)."""
+    L, E, c = scales.length, scales.E, scales.c
+    kb, xb, tb = _bending_extreme(orbit, nx, refinements)
+    bending = E * c * kb / L
+    ts = orbit.t
+    xs = np.linspace(0.0, 1.0, 4 * nx + 1)
+    sig_b = E * c * np.abs(curvature(orbit, xs, ts)) / L
+    P = axial_force(orbit, xs, ts)
+    out = {"axial_tension": None, "axial_compression": None, "compression_force": None,
+           "euler_ratio": None, "mode_force_min": None, "compression_t": None}
+    if P is None:
+        comb = sig_b
+    else:
+        F = P * scales.force                             # N
+        sig_a = F / scales.A
+        comb = np.abs(sig_a) + sig_b
+        comp = float(max(0.0, -F.min()))
+        t_comp = float(ts[np.unravel_index(int(np.argmin(F)), F.shape)[0]])
+        # 2 int_0^1 F cos^2(pi x) dx by the trapezoidal rule on the fine grid
+        wts = np.cos(PI * xs) ** 2
+        mode = 2.0 * np.trapezoid(F * wts[None, :], xs, axis=1)
+        out.update({"axial_tension": float(max(0.0, sig_a.max())),
+                    "axial_compression": float(max(0.0, -sig_a.min())),
+                    "compression_force": comp, "euler_ratio": comp / scales.euler_load,
+                    "mode_force_min": float(mode.min()), "compression_t": t_comp})
+    it, ix = np.unravel_index(int(np.argmax(comb)), comb.shape)
+    combined, cx, ct = float(comb[it, ix]), float(xs[ix]), float(ts[it])
+    # at the refined bending peak the combination is at least the bending stress plus the axial one there
+    at_peak = bending + (0.0 if P is None else
+                         abs(float(axial_force(orbit, [xb], [tb])[0, 0])) * scales.force / scales.A)
+    if at_peak > combined:
+        combined, cx, ct = at_peak, xb, tb
+    return BendingPeak(float(bending), xb, tb, combined, cx, ct), out
+
+
+def peak_bending(orbit: PeriodicOrbit, scales: Scales, nx: int = 41) -> BendingPeak:
+    """The peak bending and combined stresses of :func:`peak_stress` alone, bit for bit its
+    ``bending``/``combined`` numbers and their places, without the deflection extreme (a
+    second search over the span) that only ``deflection_ratio`` needs: what a study of many
+    samples that reports these two stresses asks for (cranksynth.sweep.quantities).
+
+    Parameters and errors as :func:`peak_stress`'s (``nx``: 5..1001).
+    """
+    _check(orbit, scales, nx)
+    return _peaks(orbit, scales, nx, {})[0]
+
+
 def peak_stress(orbit: PeriodicOrbit, scales: Scales, nx: int = 41, validity: float = VALIDITY
                 ) -> StressResult:
     """Peak bending, axial and combined stresses of a periodic response, with margins.
@@ -350,51 +442,16 @@ def peak_stress(orbit: PeriodicOrbit, scales: Scales, nx: int = 41, validity: fl
     combined stresses are maximized on the orbit's dense time samples and a
     grid of ``4 nx + 1`` positions (relative accuracy about 1e-4).
     """
-    if not isinstance(orbit, PeriodicOrbit):
-        raise ParameterError("orbit", type(orbit).__name__, "a PeriodicOrbit")
-    if not isinstance(scales, Scales) or not scales.has_section:
-        raise ParameterError("scales", scales, "Scales with the section and material (from "
-                             "Design.from_physical)")
-    if isinstance(nx, bool) or not isinstance(nx, (int, np.integer)) or not 5 <= nx <= 1001:
-        raise ParameterError("nx", nx, "an integer 5..1001")
-    if not (isinstance(validity, (int, float)) and 0.0 < validity <= 0.5):
-        raise ParameterError("validity", validity, "a number in (0, 0.5]")
-    L, E, c = scales.length, scales.E, scales.c
-    kb, xb, tb = _bending_extreme(orbit, nx)
-    bending = E * c * kb / L
-    dv = _deflection_extreme(orbit, nx)
-    ts = orbit.t
-    xs = np.linspace(0.0, 1.0, 4 * nx + 1)
-    sig_b = E * c * np.abs(curvature(orbit, xs, ts)) / L
-    P = axial_force(orbit, xs, ts)
-    out = {"axial_tension": None, "axial_compression": None, "compression_force": None,
-           "euler_ratio": None, "mode_force_min": None, "compression_t": None}
-    if P is None:
-        comb = sig_b
-    else:
-        F = P * scales.force                             # N
-        sig_a = F / scales.A
-        comb = np.abs(sig_a) + sig_b
-        comp = float(max(0.0, -F.min()))
-        t_comp = float(ts[np.unravel_index(int(np.argmin(F)), F.shape)[0]])
-        # 2 int_0^1 F cos^2(pi x) dx by the trapezoidal rule on the fine grid
-        wts = np.cos(PI * xs) ** 2
-        mode = 2.0 * np.trapezoid(F * wts[None, :], xs, axis=1)
-        out.update({"axial_tension": float(max(0.0, sig_a.max())),
-                    "axial_compression": float(max(0.0, -sig_a.min())),
-                    "compression_force": comp, "euler_ratio": comp / scales.euler_load,
-                    "mode_force_min": float(mode.min()), "compression_t": t_comp})
-    it, ix = np.unravel_index(int(np.argmax(comb)), comb.shape)
-    combined, cx, ct = float(comb[it, ix]), float(xs[ix]), float(ts[it])
-    # at the refined bending peak the combination is at least the bending stress plus the axial one there
-    at_peak = bending + (0.0 if P is None else
-                         abs(float(axial_force(orbit, [xb], [tb])[0, 0])) * scales.force / scales.A)
-    if at_peak > combined:
-        combined, cx, ct = at_peak, xb, tb
+    _check(orbit, scales, nx, validity)
+    # the re-integrated intervals of the orbit, shared by the bending and deflection searches
+    refinements: dict = {}
+    peak, out = _peaks(orbit, scales, nx, refinements)
+    dv = _deflection_extreme(orbit, nx, refinements)
     allowable = scales.allowable
     return StressResult(
-        omega=float(orbit.omega), rpm=scales.rpm_from_omega(orbit.omega), bending=float(bending),
-        bending_x=xb, bending_t=tb, combined=combined, combined_x=cx, combined_t=ct,
-        allowable=allowable, safety_factor=None if allowable is None else allowable / combined,
+        omega=float(orbit.omega), rpm=scales.rpm_from_omega(orbit.omega), bending=peak.bending,
+        bending_x=peak.bending_x, bending_t=peak.bending_t, combined=peak.combined,
+        combined_x=peak.combined_x, combined_t=peak.combined_t, allowable=allowable,
+        safety_factor=None if allowable is None else allowable / peak.combined,
         euler_load=scales.euler_load, deflection_ratio=float(dv), validity=float(validity),
         cycle_revolutions=int(orbit.model.forcing_revolutions), **out)

@@ -182,22 +182,50 @@ def test_each_samples_stress_is_peak_stress_of_its_own_orbit(key):
         assert st.nominal_value("stress_MPa") == pytest.approx(125.70, abs=0.005)
 
 
-def test_the_axial_force_functions_of_many_peak_positions_stay_bounded():
-    """peak_stress compiles the axial force at each orbit's own peak position, so a tolerance
-    study (every sample a peak_stress) must not keep one compiled function per sample: 180 kB
-    each for the 3-mode exact rod, 18 GB over 10^5 samples.  The exact and Galerkin rods' caches
-    hold at most AXIAL_CACHE position tuples, the most recent."""
+def test_the_exact_rods_axial_force_is_compiled_once_for_any_peak_positions(monkeypatch):
+    """peak_stress evaluates the axial force at each orbit's own peak position: the exact rod
+    compiles it once per model (the positions are not part of the graph), not once per
+    orbit (31 ms of CPU and 180 kB a compile).  Counts the compiles over the peak_stress of
+    eight orbits of the default rod whose bending peaks lie at eight different positions; the
+    position-independent terms at one state are the same function wherever the force is
+    asked for (the values against the rigid rod's Newton-Euler forces: tests/test_exact_loads.py)."""
+    from cranksynth.models import exact
+
+    builds: list[str] = []
+    real = exact.compiled
+
+    def counting(f):
+        builds.append(f.name())
+        return real(f)
+
+    monkeypatch.setattr(exact, "compiled", counting)
+    exact.axial_terms_function.cache_clear()
+    design, phys = physical_rod(ROD)
+    _, sc = cs.Design.from_physical(**{k: v for k, v in ROD.items() if k != "modes"},
+                                    modes=ROD.get("modes"))
+    xs = set()
+    for rpm in np.linspace(2000.0, 3500.0, 8):
+        st = cs.peak_stress(cs.periodic_orbit(design, sc.omega_from_rpm(float(rpm))), sc)
+        assert st.axial_compression is not None and st.axial_compression > 0.0
+        xs.add(st.bending_x)
+    assert len(xs) == 8                                   # eight peak positions
+    assert builds == ["exact_rod_axial_terms_3"]          # one compile for all of them
+
+
+def test_the_galerkin_rods_axial_force_functions_of_many_peak_positions_stay_bounded():
+    """The Galerkin rod compiles its axial force for a tuple of positions: a tolerance study
+    (every sample a peak_stress at its own peak position) must not keep one function per
+    sample.  Its cache holds at most AXIAL_CACHE position tuples, the most recent."""
     from cranksynth.models import exact
     from cranksynth.models.rod import _axial_function
 
-    for fn in (exact.axial_force_function, _axial_function):
-        xs = [(0.5 + 1e-7 * i,) for i in range(exact.AXIAL_CACHE + 3)]
-        for x in xs:
-            fn(1, x)
-        assert fn.cache_info().currsize <= exact.AXIAL_CACHE
-        before = fn.cache_info().hits
-        fn(1, xs[-1])                                     # the latest is kept
-        assert fn.cache_info().hits == before + 1
+    xs = [(0.5 + 1e-7 * i,) for i in range(exact.AXIAL_CACHE + 3)]
+    for x in xs:
+        _axial_function(1, x)
+    assert _axial_function.cache_info().currsize <= exact.AXIAL_CACHE
+    before = _axial_function.cache_info().hits
+    _axial_function(1, xs[-1])                            # the latest is kept
+    assert _axial_function.cache_info().hits == before + 1
 
 
 @pytest.mark.slow

@@ -41,10 +41,13 @@ which the w x part of v cancels, so it is the sine part's to O(xi q^4).
 from __future__ import annotations
 
 import math
-from functools import cache, lru_cache
+from functools import cache
 
 import casadi as ca
 import numpy as np
+
+from cranksynth._compile import compiled
+from cranksynth._util.blas import single_threaded
 
 from ..errors import ParameterError, check_int
 from .slider import SliderForce
@@ -60,10 +63,10 @@ PARAMETERS = ("S", "xi", "mu2", "mu3", "mu4", "omega")
 #: time levels off with the size of the one function).
 MAX_MODES = 8
 
-#: Compiled axial-force functions kept, each for one tuple of positions (the span grids of
-#: cranksynth.peak_stress and its peak's own position): a bound, so that a study of many
-#: orbits does not keep one function per orbit (peak_stress uses two a call: its grid's and its
-#: peak's).
+#: Axial-force functions the Galerkin rod (cranksynth.models.rod) keeps, each for one tuple of
+#: positions: a bound, so that a study of many orbits (peak_stress at each orbit's own peak
+#: position) does not keep one function per orbit.  The exact rod's is one per model
+#: (:func:`axial_terms_function`), any position.
 AXIAL_CACHE = 16
 
 
@@ -586,17 +589,21 @@ def stage_block_function(modes: int, columns: tuple[int, ...] | None = None,
 # The axial force: the multiplier of the inextensibility constraint
 # --------------------------------------------------------------------------
 
-# bounded: peak_stress asks for the force at each orbit's own peak position, so a tolerance
-# study would keep one compiled function (about 180 kB) per sample
-@lru_cache(maxsize=AXIAL_CACHE)
-def axial_force_function(modes: int, xs: tuple[float, ...], offset: float = 0.0,
-                         force: SliderForce | None = None) -> ca.Function:
-    """(t, q, q', q'', p) -> the axial force N(x, t) at the positions ``xs`` (a column), in units of
-    rho A L^2 omega_1t^2, tension positive: the eta -> 0 limit of the distributed rod's
-    E A (e0 + 2 mu2 e0_t) (docs/exact.md section 6).
+# one function per model (modes, offset, slider force), compiled once: the positions are not
+# part of the graph, so a tolerance study asking at each orbit's own peak position compiles
+# nothing per sample
+@cache
+def axial_terms_function(modes: int, offset: float = 0.0, force: SliderForce | None = None) -> ca.Function:
+    """(t, q, q', q'', p) -> the position-independent terms of the axial force (one time; map
+    it over times), natively compiled (:func:`cranksynth._compile.compiled`) once per model:
+    ``(n1x, n1y, alpha, gamma, phi'^2, phi'', w, a_x (4N+1), a_y (4N+1))``, the pin force
+    n(1) in frame components, the kinematics and the acceleration series whose integrals from
+    x to 1 :func:`axial_force_at` takes in closed form at any x in [0, 1].
 
-    The inextensible rod's force along its tangent, from the balance of momentum of the rod
-    between x and the slider pin B (no rotary inertia, mass 1 per length)::
+    The inextensible rod's force along its tangent, in units of rho A L^2 omega_1t^2, tension
+    positive (the eta -> 0 limit of the distributed rod's E A (e0 + 2 mu2 e0_t), docs/exact.md
+    section 6), from the balance of momentum of the rod between x and the slider pin B (no
+    rotary inertia, mass 1 per length)::
 
         n(x) = n(1) - int_x^1 a dz,        N(x) = n(x) . (sqrt(1 - v_x^2), v_x)
 
@@ -611,7 +618,8 @@ def axial_force_function(modes: int, xs: tuple[float, ...], offset: float = 0.0,
     u = u2 + u3 + u4 (the model's foreshortening field to O(q^4), u3 = -w v0 - w^2 x / 2) and
     v = v0 + w x over x, sin(k pi x), k <= 4 N, every product integrated with the Gram matrix
     (:func:`gram`), so the balance adds no truncation of its own to the model's fields (exact
-    in xi; the fields' remainder is O(q^6) in u).
+    in xi; the fields' remainder is O(q^6) in u).  a_x and a_y are the series coefficients of
+    the acceleration's parts beyond alpha - phi'^2 z and gamma + phi'' z.
     """
     N = check_modes(modes)
     t, q, qd, qdd = ca.SX.sym("t"), ca.SX.sym("q", N), ca.SX.sym("qd", N), ca.SX.sym("qdd", N)
@@ -637,7 +645,6 @@ def axial_force_function(modes: int, xs: tuple[float, ...], offset: float = 0.0,
     w, delta, D = f["w"], f["delta"], f["D"]
     # u and v over one basis x, sin(k pi x), k = 1..4N: u = u2 + u3 + u4 with u3 = -w v0 - w^2 x / 2
     # (the cross and square terms of (v_x0 + w)^2 / 2), v = w x + v0
-    K = np.arange(1, 4 * N + 1)
     nb = 4 * N + 1
     u = f["U4"] + ca.vertcat(f["U"], ca.SX.zeros(nb - 2 * N - 1, 1))
     u = u + ca.vertcat(-w * w / 2, -w * q, ca.SX.zeros(nb - N - 1, 1))
@@ -665,29 +672,72 @@ def axial_force_function(modes: int, xs: tuple[float, ...], offset: float = 0.0,
     det = c * (1 - delta) - s * w
     n1x = (Pg * (1 - delta) + s * Mr) / det
     n1y = (c * Mr + w * Pg) / det
-    n = np.arange(1, N + 1)
-    npi = n * PI
-    out = []
-    for x in xs:
-        # int_x^1 b_j
-        Bx = ca.DM(np.concatenate([[(1 - x * x) / 2], (np.cos(K * PI * x) - (-1.0) ** K) / (K * PI)]))
-        Iu, Iut, Iutt = ca.dot(Bx, u), ca.dot(Bx, ut), ca.dot(Bx, utt)
-        Iv, Ivt, Ivtt = ca.dot(Bx, v), ca.dot(Bx, vt), ca.dot(Bx, vtt)
-        Iax = alpha * (1 - x) - phid**2 * ((1 - x * x) / 2 + Iu) + Iutt - 2 * phid * Ivt - phidd * Iv
-        Iay = gamma * (1 - x) + phidd * ((1 - x * x) / 2 + Iu) + Ivtt + 2 * phid * Iut - phid**2 * Iv
-        vx = ca.dot(ca.DM(npi * np.cos(npi * x)), q) + w
-        out.append(ca.sqrt(1 - vx * vx) * (n1x - Iax) + vx * (n1y - Iay))
-    Nx = ca.vertcat(*out)
-    Nf = ca.Function("n", [jet, q, qd, qdd, pv], [Nx])
-    body = Nf(kinematics(t, pv[1], pv[5], offset, force), q, qd, qdd, pv)
-    return ca.Function(f"exact_rod_axial_force_{N}", [t, q, qd, qdd, pv], [body],
-                       ["t", "q", "qd", "qdd", "p"], ["N"])
+    ax = -phid**2 * u + utt - 2 * phid * vt - phidd * v
+    ay = phidd * u + vtt + 2 * phid * ut - phid**2 * v
+    terms = ca.vertcat(n1x, n1y, alpha, gamma, phid**2, phidd, w, ax, ay)
+    Tf = ca.Function("terms", [jet, q, qd, qdd, pv], [terms])
+    body = Tf(kinematics(t, pv[1], pv[5], offset, force), q, qd, qdd, pv)
+    # the offset and the table are part of the graph, so of the compiled library's key
+    return compiled(ca.Function(f"exact_rod_axial_terms_{N}", [t, q, qd, qdd, pv], [body],
+                                ["t", "q", "qd", "qdd", "p"], ["terms"]))
+
+
+@single_threaded
+def axial_force_at(terms: np.ndarray, q: np.ndarray, x) -> np.ndarray:
+    """The axial force N(x, t) from the terms of :func:`axial_terms_function` at m times:
+    ``(m, len(x))``.
+
+    The integrals int_x^1 of the basis x, sin(k pi x) are closed forms, (1 - x^2) / 2 and
+    (cos(k pi x) - (-1)^k) / (k pi), and v_x = sum_n n pi cos(n pi x) q_n + w, so any x
+    costs a few products with the terms and no compiled function of its own.
+
+    Parameters
+    ----------
+    terms : (m, 7 + 2 (4 N + 1)) ndarray
+        The terms at m times.
+    q : (m, N) ndarray
+        The modal coordinates at those times.
+    x : (k,) array_like
+        Positions in [0, 1] (fractions of the length from the crank pin).
+    """
+    T, q = np.atleast_2d(np.asarray(terms, float)), np.atleast_2d(np.asarray(q, float))
+    x = np.atleast_1d(np.asarray(x, float)).ravel()
+    N = q.shape[1]
+    nb = 4 * N + 1
+    n1x, n1y, alpha, gamma, phid2, phidd, w = (T[:, i:i + 1] for i in range(7))
+    K = np.arange(1, 4 * N + 1)
+    # n(x) = n(1) - int_x^1 a dz over (1, 1 - x, int_x^1 b_j), the first b_j being x: one product
+    # a component, (m, nb + 2) by (nb + 2, k)
+    B = np.vstack([np.ones_like(x), 1.0 - x, (1.0 - x * x) / 2.0,
+                   ((np.cos(np.outer(K, x) * PI) - ((-1.0) ** K)[:, None]) / (K * PI)[:, None])])
+    ax, ay = T[:, 7:7 + nb], T[:, 7 + nb:7 + 2 * nb]
+    nx_ = np.hstack([n1x, -alpha, phid2 - ax[:, :1], -ax[:, 1:]]) @ B
+    ny_ = np.hstack([n1y, -gamma, -phidd - ay[:, :1], -ay[:, 1:]]) @ B
+    npi = np.arange(1, N + 1) * PI
+    vx = np.hstack([q, w]) @ np.vstack([npi[:, None] * np.cos(np.outer(npi, x)), np.ones_like(x)])
+    return np.sqrt(1.0 - vx * vx) * nx_ + vx * ny_
+
+
+def axial_force_function(modes: int, xs: tuple[float, ...], offset: float = 0.0,
+                         force: SliderForce | None = None):
+    """(t, q, q', q'', p) -> the axial force N(x, t) at the positions ``xs`` at one time,
+    ``(len(xs),)``, in units of rho A L^2 omega_1t^2, tension positive
+    (:func:`axial_terms_function`, :func:`axial_force_at`): the model's compiled terms, any
+    positions."""
+    fun = axial_terms_function(check_modes(modes), float(offset), force)
+    x = np.asarray(xs, float)
+
+    def axial(t, q, qd, qdd, p) -> np.ndarray:
+        T = np.asarray(fun(t, q, qd, qdd, p), float).T
+        return axial_force_at(T, np.asarray(q, float).reshape(1, -1), x)[0]
+
+    return axial
 
 
 def axial_force(t, states, rates, p, x, modes: int, offset: float = 0.0,
                 force: SliderForce | None = None) -> np.ndarray:
     """The axial force N(x, t) / (rho A L^2 omega_1t^2), tension positive, on states of the
-    reduced exact rod (:func:`axial_force_function`): ``(len(t), len(x))``.
+    reduced exact rod (:func:`axial_terms_function`, :func:`axial_force_at`): ``(len(t), len(x))``.
 
     Parameters
     ----------
@@ -707,13 +757,14 @@ def axial_force(t, states, rates, p, x, modes: int, offset: float = 0.0,
     X, R = np.atleast_2d(np.asarray(states, float)), np.atleast_2d(np.asarray(rates, float))
     if X.shape != (t.size, 2 * N) or R.shape != X.shape:
         raise ParameterError("states", f"arrays of shapes {X.shape}, {R.shape}", f"({t.size}, {2 * N}) each")
-    xs = tuple(float(v) for v in np.atleast_1d(np.asarray(x, float)).ravel())
-    fun = axial_force_function(N, xs, float(offset), force).map(t.size, "serial")
+    fun = axial_terms_function(N, float(offset), force).map(t.size, "serial")
     pm = np.repeat(np.asarray(p, float)[:, None], t.size, axis=1)
-    return np.asarray(fun(t[None, :], X[:, :N].T, X[:, N:].T, R[:, N:].T, pm)).T
+    T = np.asarray(fun(t[None, :], X[:, :N].T, X[:, N:].T, R[:, N:].T, pm)).T
+    return axial_force_at(T, X[:, :N], x)
 
 
-__all__ = ["AXIAL_CACHE", "JET", "MAX_MODES", "PARAMETERS", "axial_force", "axial_force_function",
+__all__ = ["AXIAL_CACHE", "JET", "MAX_MODES", "PARAMETERS", "axial_force", "axial_force_at",
+           "axial_force_function", "axial_terms_function",
            "check_modes", "cos_product", "energies", "equations_function",
            "gram", "kinematics", "poly_cos", "rhs", "sin_cos_product", "sin_sin_product",
            "stage_block_function"]

@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from cranksynth.stress import curvature_weights
+from cranksynth.stress import curvature_weights, peak_bending
 
 from .._gauss import integrated_basis
 from ..collocation import CollocationOptions, PeriodicOrbit, intervals_for, periodic_orbit
@@ -54,7 +54,6 @@ from ..sensitivity import (
     orbit_linearization,
     state_sensitivities,
 )
-from ..stress import peak_stress
 from .tasks import STATUS_CODES, register_task
 
 __all__ = ["GROUPS", "NEWTON_MAX_STATES", "STRESS_SCALES", "band_peak", "bending_gradient", "interval_ends",
@@ -242,8 +241,10 @@ def stress_scales(stress: dict) -> Scales:
 def response_stress(orbit: PeriodicOrbit, stress: dict) -> dict[str, float]:
     """``peak_bending`` and ``peak_combined`` [Pa] of an orbit, and where and when the bending
     peak is (``peak_bending_x``, fraction of L; ``peak_bending_t``, dimensionless time):
-    :func:`cranksynth.peak_stress` with the rod's SI section ``stress``."""
-    st = peak_stress(orbit, stress_scales(stress))
+    :func:`cranksynth.peak_stress`'s numbers with the rod's SI section ``stress``, bit for bit, from
+    :func:`cranksynth.stress.peak_bending` (the deflection extreme, which a sample does not report,
+    is not searched for)."""
+    st = peak_bending(orbit, stress_scales(stress))
     return {"peak_bending": st.bending, "peak_combined": st.combined, "peak_bending_x": st.bending_x,
             "peak_bending_t": st.bending_t}
 
