@@ -36,8 +36,8 @@ What is measured (``time.perf_counter``):
   r +- 0.05 mm, mu_c +- 10 % (uniform), ``--n`` samples (10^4) of every
   quantity on 2 workers, then 10x as many samples of the response alone (another
   seed) for a direct count of the limit ``stress_MPa <= 126`` (each sample's
-  ``peak_stress``: about 0.18 s of CPU a response sample of the default rod, so
-  give ``--n`` a few hundred on two cores; docs/sweeps.md).
+  stresses: about 16 ms of CPU a response sample of the default rod,
+  docs/sweeps.md).
 
 The load average (``os.getloadavg``) is printed with every timing: the
 machine is shared, and the medians are what to quote.
@@ -46,7 +46,7 @@ Run from the repository root::
 
     python bench/sweeps.py                       # the sweep numbers, ~1 minute
     python bench/sweeps.py --repeats 5 --tolerance --n 300 --json bench/out/sweeps.json
-                                                 # + 3300 samples at about 0.2 s of CPU
+                                                 # + 300 samples of every quantity, 3000 of the response
 """
 
 from __future__ import annotations

@@ -185,7 +185,7 @@ def test_each_samples_stress_is_peak_stress_of_its_own_orbit(key):
 def test_the_exact_rods_axial_force_is_compiled_once_for_any_peak_positions(monkeypatch):
     """peak_stress evaluates the axial force at each orbit's own peak position: the exact rod
     compiles it once per model (the positions are not part of the graph), not once per
-    orbit (31 ms of CPU and 180 kB a compile).  Counts the compiles over the peak_stress of
+    orbit (a compile is about 30 ms of CPU).  Counts the compiles over the peak_stress of
     eight orbits of the default rod whose bending peaks lie at eight different positions; the
     position-independent terms at one state are the same function wherever the force is
     asked for (the values against the rigid rod's Newton-Euler forces: tests/test_exact_loads.py)."""
@@ -264,9 +264,8 @@ def test_violation_probability_against_a_ten_times_larger_run(full):
     """The study's estimate against a direct count on 10x the samples (independent draws):
     the larger run's frequency lies inside the smaller run's 95 % Wilson interval, and the
     two agree within their combined standard error.  Reduced: 50 and 500 samples of the
-    response (a response sample of the default rod is 0.18 s of CPU, its peak_stress nearly all
-    of it; 100 and 1000 took 486 s at load 6); CRANKSYNTH_FULL=1: the whole 10^4-sample study and
-    10^5 of the response."""
+    response (a response sample of the default rod is about 16 ms of CPU, its stresses two
+    thirds of it); CRANKSYNTH_FULL=1: the whole 10^4-sample study and 10^5 of the response."""
     n = 10_000 if full else 50
     tol = {"m_slider": "5g", "r": "0.05mm", "mu_c": "10%"}
     limit = "stress_MPa<=126"
