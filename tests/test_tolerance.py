@@ -212,6 +212,23 @@ def test_the_exact_rods_axial_force_is_compiled_once_for_any_peak_positions(monk
     assert builds == ["exact_rod_axial_terms_3"]          # one compile for all of them
 
 
+def test_shared_refinements_give_the_unshared_extremes_bit_for_bit():
+    """peak_stress's span searches share the orbit's re-integrated intervals
+    (refined_extreme's ``refinements``): the extremes of the curvature at several positions
+    and of the deflection, one store for all, against each computed on its own, bit for bit;
+    the store re-integrates each interval once."""
+    from cranksynth.collocation import refined_extreme
+
+    design, _ = physical_rod(ROD)
+    orbit = cs.periodic_orbit(design, 1.3324347441073265)
+    W = np.vstack([design.model.shape_weights(np.array([0.3, 0.45, 0.55, 0.7]), 2),
+                   design.model.shape_weights(np.array([0.5]), 0)])
+    store: dict = {}
+    for w in W:
+        assert refined_extreme(orbit, w, refinements=store) == refined_extreme(orbit, w)
+    assert 0 < len(store) < 2 * len(W)
+
+
 def test_the_galerkin_rods_axial_force_functions_of_many_peak_positions_stay_bounded():
     """The Galerkin rod compiles its axial force for a tuple of positions: a tolerance study
     (every sample a peak_stress at its own peak position) must not keep one function per
