@@ -1899,7 +1899,8 @@ def polynomial_extreme(x0v: float, h: float, K0: np.ndarray, coef: np.ndarray, s
     return sj, x0v + _horner(vl, sj) - _horner(vl, 0.0)
 
 
-def refined_extreme(orbit: PeriodicOrbit, w: np.ndarray, nsub: int = 4) -> tuple[float, float]:
+def refined_extreme(orbit: PeriodicOrbit, w: np.ndarray, nsub: int = 4,
+                    refinements: dict | None = None) -> tuple[float, float]:
     """max over the period of |w @ x(t)| and where, as accurate as ``orbit.amplitude``.
 
     The same procedure as the orbit's amplitude (the extreme bracketed on the
@@ -1907,22 +1908,25 @@ def refined_extreme(orbit: PeriodicOrbit, w: np.ndarray, nsub: int = 4) -> tuple
     Gauss sub-steps from its superconvergent mesh state and the extreme of the
     sub-step polynomial located by Newton), for any output weights ``w``.
 
+    ``refinements``: a dict kept by the caller for this one orbit, in which the
+    re-integrated intervals are stored and looked up (keyed by interval and
+    ``nsub``): the re-integration does not depend on ``w``, so the many weights of
+    a search over the span (:func:`span_extreme`) and several outputs of one orbit
+    share it, with the same numbers as without it.  None: nothing is kept.
+
     Returns
     -------
     (value, t) : the maximum of |w @ x| and its time.
     """
-    return _refined_extreme(orbit, w, _interval_refiner(orbit, nsub), nsub)
-
-
-def _interval_refiner(orbit: PeriodicOrbit, nsub: int, memo: dict | None = None):
-    """j -> interval j of ``orbit`` re-integrated with ``nsub`` Gauss sub-steps (taus, hs, xs, Ks).
-
-    The sub-steps depend on the interval alone, not on the output weights: with ``memo``
-    (a dict the caller keeps for this orbit and ``nsub``) each interval is solved once for
-    every weight vector asked about (a search along the span)."""
+    w = np.asarray(w, float).ravel()
     system = collocation_system(orbit.model, orbit.ncol, orbit.ntst, orbit.k)
     p = np.asarray(orbit.design.vector(orbit.omega), float)
     c = orbit.nodes
+    coef = basis_coefficients(orbit.ncol, orbit.scheme)
+    N, ns = orbit.ntst, 4 * orbit.ncol
+    W = integrated_basis(orbit.ncol, tuple(np.arange(ns + 1) / ns), orbit.scheme)
+    K0 = orbit.stages @ w
+    V = (orbit.mesh_x[:-1] @ w)[:, None] + orbit.mesh_h[:, None] * (K0 @ W.T)
 
     def kguess(tau, hs):
         ts = (tau + c * hs) * orbit.period
@@ -1930,24 +1934,6 @@ def _interval_refiner(orbit: PeriodicOrbit, nsub: int, memo: dict | None = None)
         L = lagrange_values(c, s)
         return np.einsum("qm,qmn->qn", L, orbit.stages[j]).ravel()
 
-    def refine(j: int):
-        if memo is not None and j in memo:
-            return memo[j]
-        out = system.refine_interval(j, orbit.mesh_x[j], kguess, p, nsub)
-        if memo is not None:
-            memo[j] = out
-        return out
-
-    return refine
-
-
-def _refined_extreme(orbit: PeriodicOrbit, w: np.ndarray, refine, nsub: int) -> tuple[float, float]:
-    w = np.asarray(w, float).ravel()
-    coef = basis_coefficients(orbit.ncol, orbit.scheme)
-    N, ns = orbit.ntst, 4 * orbit.ncol
-    W = integrated_basis(orbit.ncol, tuple(np.arange(ns + 1) / ns), orbit.scheme)
-    K0 = orbit.stages @ w
-    V = (orbit.mesh_x[:-1] @ w)[:, None] + orbit.mesh_h[:, None] * (K0 @ W.T)
     best, t_best = 0.0, 0.0
     for sign in (1.0, -1.0):
         idx = int(np.argmax(sign * V))
@@ -1955,7 +1941,12 @@ def _refined_extreme(orbit: PeriodicOrbit, w: np.ndarray, refine, nsub: int) -> 
         # the extreme may sit just across an interval boundary: try the neighbours
         cands = {j0} | ({(j0 - 1) % N} if q <= 1 else set()) | ({(j0 + 1) % N} if q >= ns - 1 else set())
         for j in cands:
-            taus, hs, xs, Ks = refine(j)
+            done = None if refinements is None else refinements.get((j, nsub))
+            if done is None:
+                done = system.refine_interval(j, orbit.mesh_x[j], kguess, p, nsub)
+                if refinements is not None:
+                    refinements[(j, nsub)] = done
+            taus, hs, xs, Ks = done
             Ks0 = Ks.reshape(nsub, orbit.ncol, -1) @ w
             Vs = (xs[:-1] @ w)[:, None] + hs[:, None] * (Ks0 @ W.T)
             i0, qq = divmod(int(np.argmax(sign * Vs)), ns + 1)
@@ -1991,14 +1982,19 @@ def _shape_weights(model: Model):
     return fn
 
 
-def span_extreme(orbit: PeriodicOrbit, derivative: int = 0, nx: int = 41) -> tuple[float, float, float]:
+def span_extreme(orbit: PeriodicOrbit, derivative: int = 0, nx: int = 41,
+                 refinements: dict | None = None) -> tuple[float, float, float]:
     """max over x in [0, 1] and t of |shape_weights(x, derivative) @ x(t)|: (value, x, t),
     for a model with a spatial shape (``model.shape_weights``).
 
     The span is scanned on ``nx`` points with the dense samples, then the best
     position is refined by a bounded scalar search of the refined extreme.
+    ``refinements``: the orbit's store of re-integrated intervals, shared by every
+    evaluation of the search (:func:`refined_extreme`); None: a store of this call's own.
     """
     from scipy.optimize import minimize_scalar
+
+    refinements = {} if refinements is None else refinements
 
     model = orbit.model
     shape = _shape_weights(model)
@@ -2007,21 +2003,15 @@ def span_extreme(orbit: PeriodicOrbit, derivative: int = 0, nx: int = 41) -> tup
     F = np.abs(orbit.state(ts) @ shape(xs, derivative).T)
     i = int(np.argmax(F.max(axis=0)))
 
-    # every position's extreme re-integrates the same few intervals: solve each once
-    refine = _interval_refiner(orbit, 4, {})
-
-    def extreme(xv: float) -> tuple[float, float]:
-        return _refined_extreme(orbit, shape([xv], derivative)[0], refine, 4)
-
     def value(xv: float) -> float:
-        return extreme(xv)[0]
+        return refined_extreme(orbit, shape([xv], derivative)[0], refinements=refinements)[0]
 
     lo, hi = xs[max(i - 1, 0)], xs[min(i + 1, nx - 1)]
     res = minimize_scalar(lambda xv: -value(xv), bounds=(lo, hi), method="bounded",
                           options={"xatol": 1e-9})
     cands = [(value(xs[i]), xs[i]), (-res.fun, float(res.x))]
     best, xb = max(cands)
-    return best, float(xb), extreme(xb)[1]
+    return best, float(xb), refined_extreme(orbit, shape([xb], derivative)[0], refinements=refinements)[1]
 
 
 # ---------------------------------------------------------------------------

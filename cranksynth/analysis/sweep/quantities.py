@@ -53,7 +53,7 @@ from cranksynth.core.sensitivity import (
 from cranksynth.errors import ConvergenceError, ParameterError, check_omega, check_positive
 from cranksynth.rod.params import Scales
 from cranksynth.rod.ranges import superharmonic
-from cranksynth.rod.stress import curvature_weights, peak_stress
+from cranksynth.rod.stress import curvature_weights, peak_bending
 
 __all__ = ["GROUPS", "NEWTON_MAX_STATES", "STRESS_SCALES", "band_peak", "bending_gradient", "interval_ends",
            "interval_mesh", "peak_band", "quantities", "refine_peak", "response_stress", "stress_scales",
@@ -240,8 +240,10 @@ def stress_scales(stress: dict) -> Scales:
 def response_stress(orbit: PeriodicOrbit, stress: dict) -> dict[str, float]:
     """``peak_bending`` and ``peak_combined`` [Pa] of an orbit, and where and when the bending
     peak is (``peak_bending_x``, fraction of L; ``peak_bending_t``, dimensionless time):
-    :func:`cranksynth.peak_stress` with the rod's SI section ``stress``."""
-    st = peak_stress(orbit, stress_scales(stress))
+    :func:`cranksynth.peak_stress`'s numbers with the rod's SI section ``stress``, bit for bit, from
+    :func:`cranksynth.rod.stress.peak_bending` (the deflection extreme, which a sample does not report,
+    is not searched for)."""
+    st = peak_bending(orbit, stress_scales(stress))
     return {"peak_bending": st.bending, "peak_combined": st.combined, "peak_bending_x": st.bending_x,
             "peak_bending_t": st.bending_t}
 
