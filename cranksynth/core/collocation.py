@@ -599,10 +599,11 @@ def _stages_mapped(model: Model, count: int, columns: tuple[int, ...] | None = N
     return stage_function(model, columns).map(f"stages_{count}", "serial", count, [2], [])
 
 
-class _Buffered:
+class Buffered:
     """Zero-copy evaluation of a mapped CasADi function of (t, x, p): inputs and
     the output live in numpy buffers (converting a CasADi DM of ~10^5 entries
-    costs more than evaluating it)."""
+    costs more than evaluating it).  ``x`` is (count, n), read column-major as
+    the map's (n, count)."""
 
     def __init__(self, fun: ca.Function, count: int, n: int, n_par: int, out: tuple[int, ...]) -> None:
         self.buf, self.trigger = fun.buffer()
@@ -614,16 +615,20 @@ class _Buffered:
             self.buf.set_arg(i, memoryview(a))
         self.buf.set_res(0, memoryview(self.out))
 
-    def __call__(self, t: np.ndarray, x: np.ndarray, p: np.ndarray) -> np.ndarray:
-        """The output at the points (a fresh array)."""
+    def evaluate(self, t: np.ndarray, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """The output at the points, in the buffer itself (overwritten by the next call)."""
         self.t[...] = t
         self.x[...] = x
         self.p[...] = p
         self.trigger()
-        return self.out.copy()
+        return self.out
+
+    def __call__(self, t: np.ndarray, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """The output at the points (a fresh array)."""
+        return self.evaluate(t, x, p).copy()
 
 
-class _StageEvaluator(_Buffered):
+class _StageEvaluator(Buffered):
     """The mapped stage function: blocks (count, n, width), column-major
     (width, n count): [point, row, column]."""
 
@@ -760,7 +765,7 @@ def _values_mapped(model: Model, count: int) -> ca.Function:
     return _value_function(model).map(f"values_{count}", "serial", count, [2], [])
 
 
-class _ValueEvaluator(_Buffered):
+class _ValueEvaluator(Buffered):
     """The mapped right-hand side alone: (count, n)."""
 
     def __init__(self, model: Model, count: int) -> None:

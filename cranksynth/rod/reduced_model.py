@@ -25,7 +25,7 @@ import casadi as ca
 import numpy as np
 
 from cranksynth.core._compile import c_name
-from cranksynth.core.collocation import model_kernel, start_model_kernel
+from cranksynth.core.collocation import Buffered, model_kernel, start_model_kernel
 from cranksynth.core.model import Model, check_in_domain
 from cranksynth.errors import ParameterError, check_int
 from cranksynth.rod import exact, galerkin
@@ -472,7 +472,7 @@ class StageSecondPoints:
         return self.out.copy()
 
 
-class ColumnStageBlocks:
+class ColumnStageBlocks(Buffered):
     """Stage blocks of a compiled all-columns stage kernel at ``count`` points, through
     numpy buffers: ``ev(t (count,), x (count, n), p)`` -> (count, n, 2 + n + nc), the
     parameter columns ``columns`` (None: all np) selected from the whole block.
@@ -491,24 +491,15 @@ class ColumnStageBlocks:
 
     def __init__(self, kernel: ca.Function, count: int, n: int, npar: int,
                  columns: tuple[int, ...] | None) -> None:
-        self.buf, self.trigger = kernel.map(f"stages_{count}", "serial", count, [2], []).buffer()
-        self.t = np.zeros(count)
-        self.x = np.zeros((count, n))          # column-major (n, count), as the map reads it
-        self.p = np.zeros(npar)
-        self.out = np.zeros((count, n, 2 + n + npar))
-        for i, a in enumerate((self.t, self.x, self.p)):
-            self.buf.set_arg(i, memoryview(a))
-        self.buf.set_res(0, memoryview(self.out))
+        super().__init__(kernel.map(f"stages_{count}", "serial", count, [2], []), count, n, npar,
+                         (count, n, 2 + n + npar))
         self.select = None if columns is None else \
             np.r_[0:1 + n, [1 + n + int(c) for c in columns], 1 + n + npar]
 
     def __call__(self, t: np.ndarray, x: np.ndarray, p: np.ndarray) -> np.ndarray:
         """The blocks at the points (a fresh array)."""
-        self.t[...] = t
-        self.x[...] = x
-        self.p[...] = p
-        self.trigger()
-        return self.out.copy() if self.select is None else self.out[:, :, self.select]
+        out = self.evaluate(t, x, p)
+        return out.copy() if self.select is None else out[:, :, self.select]
 
 
 @cache
