@@ -233,13 +233,12 @@ def test_the_galerkin_rods_axial_force_functions_of_many_peak_positions_stay_bou
     """The Galerkin rod compiles its axial force for a tuple of positions: a tolerance study
     (every sample a peak_stress at its own peak position) must not keep one function per
     sample.  Its cache holds at most AXIAL_CACHE position tuples, the most recent."""
-    from cranksynth.rod import exact
-    from cranksynth.rod.reduced_model import _axial_function
+    from cranksynth.rod.reduced_model import AXIAL_CACHE, _axial_function
 
-    xs = [(0.5 + 1e-7 * i,) for i in range(exact.AXIAL_CACHE + 3)]
+    xs = [(0.5 + 1e-7 * i,) for i in range(AXIAL_CACHE + 3)]
     for x in xs:
         _axial_function(1, x)
-    assert _axial_function.cache_info().currsize <= exact.AXIAL_CACHE
+    assert _axial_function.cache_info().currsize <= AXIAL_CACHE
     before = _axial_function.cache_info().hits
     _axial_function(1, xs[-1])                            # the latest is kept
     assert _axial_function.cache_info().hits == before + 1

@@ -62,13 +62,6 @@ PARAMETERS = ("S", "xi", "mu2", "mu3", "mu4", "omega")
 #: time levels off with the size of the one function).
 MAX_MODES = 8
 
-#: Axial-force functions the Galerkin rod (cranksynth.rod.reduced_model) keeps, each for one tuple of
-#: positions: a bound, so that a study of many orbits (peak_stress at each orbit's own peak
-#: position) does not keep one function per orbit.  The exact rod's is one per model
-#: (:func:`axial_terms_function`), any position.
-AXIAL_CACHE = 16
-
-
 def check_modes(modes: object) -> int:
     """``modes`` as an int in 1..:data:`MAX_MODES`, or ParameterError naming the field."""
     return check_int("modes", modes, 1, MAX_MODES)
@@ -783,7 +776,7 @@ def axial_force(t, states, rates, p, x, modes: int, offset: float = 0.0,
     return axial_force_at(T, X[:, :N], x)
 
 
-__all__ = ["AXIAL_CACHE", "JET", "MAX_MODES", "PARAMETERS", "axial_force", "axial_force_at",
+__all__ = ["JET", "MAX_MODES", "PARAMETERS", "axial_force", "axial_force_at",
            "axial_force_function", "axial_terms_function",
            "check_modes", "cos_product", "energies", "equations_function",
            "gram", "kinematics", "poly_cos", "rhs", "sin_cos_product", "sin_sin_product",

@@ -186,9 +186,14 @@ class RodModel(Model):
         return (rod, (self.variant, self.modes))
 
 
-# bounded: peak_stress asks for the force at each orbit's own peak position, so a tolerance
-# study would keep one compiled function (about 180 kB) per sample
-@lru_cache(maxsize=exact.AXIAL_CACHE)
+#: Axial-force functions the Galerkin rod keeps, each for one tuple of positions: a bound,
+#: so that a study of many orbits (peak_stress at each orbit's own peak position) does not
+#: keep one function per orbit.  The exact rod's is one per model, any position
+#: (:func:`cranksynth.rod.exact.axial_terms_function`).
+AXIAL_CACHE = 16
+
+
+@lru_cache(maxsize=AXIAL_CACHE)
 def _axial_function(modes: int, xs: tuple[float, ...]) -> ca.Function:
     """(t, q, q', q'', p) -> P at the positions xs (one time; map it over times)."""
     t, q, qd, qdd = ca.SX.sym("t"), ca.SX.sym("q", modes), ca.SX.sym("qd", modes), ca.SX.sym("qdd", modes)
