@@ -1620,7 +1620,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("cranksynth: interrupted", file=sys.stderr)
         status = EXIT_INTERRUPTED
     finally:
-        interrupt.command_ended(status)
+        try:
+            interrupt.command_ended(status)
+        except KeyboardInterrupt:
+            # a Ctrl-C inside command_ended before its exit guard is in (the handler is
+            # swapped there): the command is interrupted, as one that comes just before
+            print("cranksynth: interrupted", file=sys.stderr)
+            status = EXIT_INTERRUPTED
+            interrupt.command_ended(status)
     return status
 
 
