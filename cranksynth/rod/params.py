@@ -195,6 +195,19 @@ class Design:
     slider_force: SliderForce | None = None
 
     def __post_init__(self) -> None:
+        self._check_dimensionless()
+        if self.eta is not None or self.variant == DISTRIBUTED:
+            self._check_distributed()
+            return
+        if self.alpha2 is not None or self.alpha3 != 1.0:
+            name = "alpha2" if self.alpha2 is not None else "alpha3"
+            raise ParameterError(name, getattr(self, name), "None (the default) unless eta is given",
+                                 "the shear flexibility and rotary inertia belong to the distributed rod")
+        self._resolve_variant()
+        self._check_machine()
+
+    def _check_dimensionless(self) -> None:
+        """S, xi, mu2, mu3, mu4 and the offset's finiteness: the fields every rod form has."""
         object.__setattr__(self, "S", check_nonnegative("S", self.S))
         xi = check_finite("xi", self.xi)
         if not 0.0 < xi < 1.0:
@@ -208,13 +221,9 @@ class Design:
         for name in ("mu3", "mu4"):
             object.__setattr__(self, name, check_nonnegative(name, getattr(self, name)))
         object.__setattr__(self, "offset", check_finite("offset", self.offset))
-        if self.eta is not None or self.variant == DISTRIBUTED:
-            self._check_distributed()
-            return
-        if self.alpha2 is not None or self.alpha3 != 1.0:
-            name = "alpha2" if self.alpha2 is not None else "alpha3"
-            raise ParameterError(name, getattr(self, name), "None (the default) unless eta is given",
-                                 "the shear flexibility and rotary inertia belong to the distributed rod")
+
+    def _resolve_variant(self) -> None:
+        """The variant (the default's when none is named) and its mode count, checked."""
         if self.variant is None:
             if self.modes is not None:
                 top = MODAL_VARIANTS[DEFAULT_VARIANT]
@@ -230,7 +239,10 @@ class Design:
         if self.modes is None:
             object.__setattr__(self, "modes", DEFAULT_MODES if self.variant == DEFAULT_VARIANT else 1)
         object.__setattr__(self, "modes", check_modes(self.variant, self.modes))
-        # after the variant is resolved: the exact rod has the offset and the force
+
+    def _check_machine(self) -> None:
+        """The offset and the slider force, once the variant is resolved: the exact rod has
+        them, the dissertation's forms refuse them."""
         if self.variant == EXACT:
             object.__setattr__(self, "offset", check_offset(self.offset, self.xi))
             self._check_slider_force()
@@ -476,47 +488,13 @@ class Design:
         >>> round(d.eta, 6), round(d.alpha2, 4), d.alpha3
         (0.004619, 3.06, 1.0)
         """
-        L = check_positive("L", L)
-        r = check_positive("r", r)
-        E = check_positive("E", E)
-        I = check_positive("I", I)  # noqa: E741 -- I is the conventional symbol
-        A = check_positive("A", A)
-        rho = check_positive("rho", rho)
-        m_slider = check_nonnegative("m_slider", m_slider)
-        mu_c = check_nonnegative("mu_c", mu_c)
-        mu_b = check_nonnegative("mu_b", mu_b)
-        mu_s = check_nonnegative("mu_s", mu_s)
+        si = _checked_si(L, r, E, I, A, rho, m_slider, mu_c, mu_b, mu_s)
+        L, r, E, I, A, rho = (si[k] for k in ("L", "r", "E", "I", "A", "rho"))  # noqa: E741
         allowable = None if allowable is None else check_positive("allowable", allowable)
         if r >= L:
             raise ParameterError("r", r, f"(0, L) = (0, {L})",
                                  "a crank radius >= rod length cannot complete a turn")
-        si = {"L": L, "r": r, "E": E, "I": I, "A": A, "rho": rho, "m_slider": m_slider,
-              "mu_c": mu_c, "mu_b": mu_b, "mu_s": mu_s}
-        rhoAL = _derived("rho A L", lambda: rho * A * L, si, ("rho", "A", "L"))
-        omega_1t = _derived("omega_1t = sqrt(E I pi^4 / (rho A L^4))",
-                            lambda: math.sqrt(E * I * math.pi**4 / (rho * A * L**4)), si,
-                            ("E", "I", "rho", "A", "L"))
-        dimensionless = {
-            "S": _derived("S = m_slider / (rho A L)", lambda: m_slider / rhoAL, si,
-                          ("m_slider", "rho", "A", "L"), zero_ok=m_slider == 0.0),
-            "mu2": _derived("mu2 = mu_c omega_1t / (2 E)", lambda: mu_c * omega_1t / (2.0 * E), si,
-                            ("mu_c", "E", "I", "rho", "A", "L"), zero_ok=mu_c == 0.0),
-            "mu3": _derived("mu3 = mu_b pi^4 / (2 rho A L^3 omega_1t)",
-                            lambda: mu_b * math.pi**4 / (2.0 * rho * A * L**3 * omega_1t), si,
-                            ("mu_b", "rho", "A", "L", "E", "I"), zero_ok=mu_b == 0.0),
-            "mu4": _derived("mu4 = mu_s / (2 rho A L omega_1t)",
-                            lambda: mu_s / (2.0 * rhoAL * omega_1t), si,
-                            ("mu_s", "rho", "A", "L", "E", "I"), zero_ok=mu_s == 0.0),
-        }
-        xi = _derived("xi = r / L", lambda: r / L, si, ("r", "L"))
-        # the dimensionless bounds named by the SI input that sets them
-        if xi > XI_MAX:
-            raise ParameterError("r", r, f"(0, {XI_MAX:g} L] = (0, {XI_MAX * L:.6g}]",
-                                 f"xi = r/L = {xi:.6g}: {DOMAIN_WHY['xi']}")
-        if dimensionless["mu2"] > MU2_MAX:
-            raise ParameterError("mu_c", mu_c, f"[0, {2.0 * E * MU2_MAX / omega_1t:.6g}] Pa s for this rod",
-                                 f"mu2 = mu_c omega_1t/(2 E) = {dimensionless['mu2']:.6g}: "
-                                 f"{DOMAIN_WHY['mu2']}")
+        rhoAL, omega_1t, xi, dimensionless = _dimensionless(si)
         if model is not None:
             if model != DISTRIBUTED:
                 raise ParameterError("model", model, f"None or {DISTRIBUTED!r}")
@@ -529,38 +507,97 @@ class Design:
                                          "it only enters the distributed rod")
         # a variant not named is the default's (the exact rod, which has offset and force)
         if model is not None or resolved_variant(variant) == EXACT:
-            e = check_finite("offset", offset)
-            if not abs(e) < L - r:
-                raise ParameterError("offset", offset, f"(-{L - r:g}, {L - r:g}) m, i.e. |e| < L - r",
-                                     "with |e| + r >= L the crank cannot complete a turn")
-            dimensionless["offset"] = e / L
-            if slider_force is not None:
-                if not isinstance(slider_force, SliderForce):
-                    raise ParameterError("slider_force", type(slider_force).__name__, "a SliderForce or None")
-                # the rod's axial-force unit rho A L^2 omega_1t^2 = pi^4 E I / L^2; the exact
-                # (inextensible, shear-rigid) rod buckles at the Euler load
-                unit = rhoAL * L * omega_1t**2
-                peak = slider_force.largest()[0]
-                critical = unit * (1.0 / math.pi**2 if model is None else
-                                   _buckling_load(dimensionless["eta"], dimensionless["alpha2"]))
-                if peak >= critical:
-                    raise ParameterError("slider_force", f"a largest force of {peak:.6g} N",
-                                         f"< {critical:.6g} N, the rod's static buckling load",
-                                         "the gas load alone buckles the rod")
-                dimensionless["slider_force"] = slider_force.scaled(1.0 / unit)
+            dimensionless.update(_machine(offset, slider_force, L, r, rhoAL * L * omega_1t**2,
+                                          None if model is None else dimensionless))
         else:
-            if slider_force is not None:
-                raise ParameterError("slider_force", "a table", f"None unless model={DISTRIBUTED!r} or "
-                                     f"variant={EXACT!r}",
-                                     "a slider force is built in the exact and the distributed rod only")
-            if check_finite("offset", offset) != 0.0:
-                raise ParameterError("offset", offset, f"0 (the default) unless model={DISTRIBUTED!r} or "
-                                     f"variant={EXACT!r}",
-                                     "a piston-pin offset is built in the exact and the distributed rod only")
+            _refuse_machine(offset, slider_force)
         c = _derived("c = sqrt(3 I / A)", lambda: math.sqrt(3.0 * I / A), si, ("I", "A")) if c is None \
             else check_positive("c", c)
         design = cls(xi=xi, variant=variant, modes=modes, **dimensionless)
         return design, Scales(omega_1t=omega_1t, length=L, E=E, I=I, A=A, rho=rho, c=c, allowable=allowable)
+
+
+def _checked_si(L: float, r: float, E: float, I: float, A: float, rho: float,  # noqa: E741
+                m_slider: float, mu_c: float, mu_b: float, mu_s: float) -> dict:
+    """The SI inputs of :meth:`Design.from_physical`, each in its range (the lengths, E, I,
+    A and rho > 0, the slider mass and the damping coefficients >= 0), by name."""
+    positive = {k: check_positive(k, v) for k, v in (("L", L), ("r", r), ("E", E), ("I", I), ("A", A),
+                                                     ("rho", rho))}
+    nonnegative = {k: check_nonnegative(k, v) for k, v in (("m_slider", m_slider), ("mu_c", mu_c),
+                                                           ("mu_b", mu_b), ("mu_s", mu_s))}
+    return {**positive, **nonnegative}
+
+
+def _dimensionless(si: dict) -> tuple[float, float, float, dict]:
+    """rho A L, omega_1t and xi of checked SI inputs, and the design's S, mu2, mu3, mu4;
+    xi and mu2 beyond their bounds are refused, named by the SI input that sets them."""
+    L, r, E, I, A, rho = (si[k] for k in ("L", "r", "E", "I", "A", "rho"))  # noqa: E741
+    m_slider, mu_c, mu_b, mu_s = (si[k] for k in ("m_slider", "mu_c", "mu_b", "mu_s"))
+    rhoAL = _derived("rho A L", lambda: rho * A * L, si, ("rho", "A", "L"))
+    omega_1t = _derived("omega_1t = sqrt(E I pi^4 / (rho A L^4))",
+                        lambda: math.sqrt(E * I * math.pi**4 / (rho * A * L**4)), si,
+                        ("E", "I", "rho", "A", "L"))
+    dimensionless = {
+        "S": _derived("S = m_slider / (rho A L)", lambda: m_slider / rhoAL, si,
+                      ("m_slider", "rho", "A", "L"), zero_ok=m_slider == 0.0),
+        "mu2": _derived("mu2 = mu_c omega_1t / (2 E)", lambda: mu_c * omega_1t / (2.0 * E), si,
+                        ("mu_c", "E", "I", "rho", "A", "L"), zero_ok=mu_c == 0.0),
+        "mu3": _derived("mu3 = mu_b pi^4 / (2 rho A L^3 omega_1t)",
+                        lambda: mu_b * math.pi**4 / (2.0 * rho * A * L**3 * omega_1t), si,
+                        ("mu_b", "rho", "A", "L", "E", "I"), zero_ok=mu_b == 0.0),
+        "mu4": _derived("mu4 = mu_s / (2 rho A L omega_1t)",
+                        lambda: mu_s / (2.0 * rhoAL * omega_1t), si,
+                        ("mu_s", "rho", "A", "L", "E", "I"), zero_ok=mu_s == 0.0),
+    }
+    xi = _derived("xi = r / L", lambda: r / L, si, ("r", "L"))
+    # the dimensionless bounds named by the SI input that sets them
+    if xi > XI_MAX:
+        raise ParameterError("r", r, f"(0, {XI_MAX:g} L] = (0, {XI_MAX * L:.6g}]",
+                             f"xi = r/L = {xi:.6g}: {DOMAIN_WHY['xi']}")
+    if dimensionless["mu2"] > MU2_MAX:
+        raise ParameterError("mu_c", mu_c, f"[0, {2.0 * E * MU2_MAX / omega_1t:.6g}] Pa s for this rod",
+                             f"mu2 = mu_c omega_1t/(2 E) = {dimensionless['mu2']:.6g}: "
+                             f"{DOMAIN_WHY['mu2']}")
+    return rhoAL, omega_1t, xi, dimensionless
+
+
+def _machine(offset: float, slider_force: SliderForce | None, L: float, r: float, unit: float,
+             section: dict | None) -> dict:
+    """The design's offset e/L and slider force in rod units, from the offset e [m] and the
+    force [N] of a rod that has them (the exact rod; the distributed rod with ``section``,
+    its eta and alpha2).  ``unit`` is the axial-force unit rho A L^2 omega_1t^2 [N]."""
+    e = check_finite("offset", offset)
+    if not abs(e) < L - r:
+        raise ParameterError("offset", offset, f"(-{L - r:g}, {L - r:g}) m, i.e. |e| < L - r",
+                             "with |e| + r >= L the crank cannot complete a turn")
+    out = {"offset": e / L}
+    if slider_force is None:
+        return out
+    if not isinstance(slider_force, SliderForce):
+        raise ParameterError("slider_force", type(slider_force).__name__, "a SliderForce or None")
+    # the rod's axial-force unit rho A L^2 omega_1t^2 = pi^4 E I / L^2; the exact
+    # (inextensible, shear-rigid) rod buckles at the Euler load
+    peak = slider_force.largest()[0]
+    critical = unit * (1.0 / math.pi**2 if section is None else
+                       _buckling_load(section["eta"], section["alpha2"]))
+    if peak >= critical:
+        raise ParameterError("slider_force", f"a largest force of {peak:.6g} N",
+                             f"< {critical:.6g} N, the rod's static buckling load",
+                             "the gas load alone buckles the rod")
+    out["slider_force"] = slider_force.scaled(1.0 / unit)
+    return out
+
+
+def _refuse_machine(offset: float, slider_force: SliderForce | None) -> None:
+    """A rod without a pin offset or slider force (the dissertation's forms) given one."""
+    if slider_force is not None:
+        raise ParameterError("slider_force", "a table", f"None unless model={DISTRIBUTED!r} or "
+                             f"variant={EXACT!r}",
+                             "a slider force is built in the exact and the distributed rod only")
+    if check_finite("offset", offset) != 0.0:
+        raise ParameterError("offset", offset, f"0 (the default) unless model={DISTRIBUTED!r} or "
+                             f"variant={EXACT!r}",
+                             "a piston-pin offset is built in the exact and the distributed rod only")
 
 
 def _buckling_load(eta: float, alpha2: float) -> float:
