@@ -57,62 +57,76 @@ def _png(fig) -> bytes:
     return buf.getvalue()
 
 
+def _histogram_panel(ax, study, q) -> None:
+    """One quantity's histogram of the samples, with its nominal value and its limits."""
+    x = study.values(q.name)
+    x = x[np.isfinite(x)]
+    if x.size:
+        ax.hist(x, bins=min(60, max(10, int(math.sqrt(x.size)))), color="tab:blue", alpha=0.75)
+    nom = study.nominal_value(q.name)
+    if math.isfinite(nom):
+        ax.axvline(nom, color="k", lw=1.0, ls="--", label="nominal")
+    for lim in study.limits:
+        if lim.quantity == q.name:
+            ax.axvline(lim.value, color="tab:red", lw=1.4, label=f"limit {lim.op} {lim.value:g}")
+    ax.set_xlabel(f"{q.name} [{q.unit}]" if q.unit else q.name, fontsize=8)
+    ax.set_ylabel("samples", fontsize=8)
+    ax.tick_params(labelsize=7)
+    ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 5), useOffset=False)
+    if not x.size:
+        ax.text(0.5, 0.5, "not found in the\nsearched window", transform=ax.transAxes,
+                ha="center", va="center", fontsize=8)
+    if ax.get_legend_handles_labels()[0]:       # a panel without a nominal or a limit has none
+        ax.legend(fontsize=6, loc="upper right")
+
+
+def _group_figure(study, group: str, qs: list) -> bytes:
+    """The PNG of one group's histograms, three panels a row."""
+    ncol = min(3, len(qs))
+    nrow = math.ceil(len(qs) / ncol)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(3.6 * ncol, 2.8 * nrow), squeeze=False)
+    for ax, q in zip(axes.ravel(), qs, strict=False):
+        _histogram_panel(ax, study, q)
+    for ax in axes.ravel()[len(qs):]:
+        ax.set_visible(False)
+    fig.suptitle(GROUP_TITLES.get(group, group), fontsize=10)
+    fig.tight_layout()
+    return _png(fig)
+
+
+def _influence_figure(study, rows: list) -> bytes:
+    """The PNG of each tolerance's share of each quantity's first-order variance (``rows``:
+    (quantity, its influence rows))."""
+    names = [t.name for t in study.tolerances]
+    fig, ax = plt.subplots(figsize=(7.2, 0.45 * len(rows) + 1.2))
+    left = np.zeros(len(rows))
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for j, tname in enumerate(names):
+        share = np.array([next(r["share"] for r in infl if r["tolerance"] == tname) for _, infl in rows])
+        ax.barh(range(len(rows)), share, left=left, color=colors[j % len(colors)], label=tname)
+        left += share
+    ax.set_yticks(range(len(rows)), [n for n, _ in rows], fontsize=8)
+    ax.invert_yaxis()
+    ax.set_xlim(0, 1)
+    ax.set_xlabel("share of the first-order variance (exact sensitivities x tolerance std)", fontsize=8)
+    ax.legend(fontsize=7, ncol=len(names), loc="lower center", bbox_to_anchor=(0.5, 1.0))
+    fig.tight_layout()
+    return _png(fig)
+
+
 def tolerance_figures(study) -> dict[str, bytes]:
     """PNG figures of a study: one histogram panel per quantity, grouped, and the
     influences (each tolerance's share of each quantity's first-order variance)."""
     figs = {}
     cat = study.catalog
-    limits = study.limits
     for group in study.groups:
         qs = [q for q in cat if q.group == group]
-        if not qs:
-            continue
-        ncol = min(3, len(qs))
-        nrow = math.ceil(len(qs) / ncol)
-        fig, axes = plt.subplots(nrow, ncol, figsize=(3.6 * ncol, 2.8 * nrow), squeeze=False)
-        for ax, q in zip(axes.ravel(), qs, strict=False):
-            x = study.values(q.name)
-            x = x[np.isfinite(x)]
-            if x.size:
-                ax.hist(x, bins=min(60, max(10, int(math.sqrt(x.size)))), color="tab:blue", alpha=0.75)
-            nom = study.nominal_value(q.name)
-            if math.isfinite(nom):
-                ax.axvline(nom, color="k", lw=1.0, ls="--", label="nominal")
-            for lim in limits:
-                if lim.quantity == q.name:
-                    ax.axvline(lim.value, color="tab:red", lw=1.4, label=f"limit {lim.op} {lim.value:g}")
-            ax.set_xlabel(f"{q.name} [{q.unit}]" if q.unit else q.name, fontsize=8)
-            ax.set_ylabel("samples", fontsize=8)
-            ax.tick_params(labelsize=7)
-            ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 5), useOffset=False)
-            if not x.size:
-                ax.text(0.5, 0.5, "not found in the\nsearched window", transform=ax.transAxes,
-                        ha="center", va="center", fontsize=8)
-            if ax.get_legend_handles_labels()[0]:       # a panel without a nominal or a limit has none
-                ax.legend(fontsize=6, loc="upper right")
-        for ax in axes.ravel()[len(qs):]:
-            ax.set_visible(False)
-        fig.suptitle(GROUP_TITLES.get(group, group), fontsize=10)
-        fig.tight_layout()
-        figs[f"hist_{group}"] = _png(fig)
+        if qs:
+            figs[f"hist_{group}"] = _group_figure(study, group, qs)
     # only where the linear picture holds (ToleranceStudy.linear_check)
     rows = [(q.name, study.influence(q.name)) for q in cat if study.most_influential(q.name)]
     if rows:
-        names = [t.name for t in study.tolerances]
-        fig, ax = plt.subplots(figsize=(7.2, 0.45 * len(rows) + 1.2))
-        left = np.zeros(len(rows))
-        colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-        for j, tname in enumerate(names):
-            share = np.array([next(r["share"] for r in infl if r["tolerance"] == tname) for _, infl in rows])
-            ax.barh(range(len(rows)), share, left=left, color=colors[j % len(colors)], label=tname)
-            left += share
-        ax.set_yticks(range(len(rows)), [n for n, _ in rows], fontsize=8)
-        ax.invert_yaxis()
-        ax.set_xlim(0, 1)
-        ax.set_xlabel("share of the first-order variance (exact sensitivities x tolerance std)", fontsize=8)
-        ax.legend(fontsize=7, ncol=len(names), loc="lower center", bbox_to_anchor=(0.5, 1.0))
-        fig.tight_layout()
-        figs["influence"] = _png(fig)
+        figs["influence"] = _influence_figure(study, rows)
     return figs
 
 
@@ -178,9 +192,8 @@ def _search_items(r: Renderer, data: dict, si: bool) -> list[str]:
     return out
 
 
-def tolerance_section(data: dict, figs: dict[str, bytes]) -> str:
-    """The HTML of a tolerance study (``data`` as read back from its data.json)."""
-    r = Renderer(data)
+def _summary_section(r: Renderer, data: dict) -> str:
+    """The samples, the operating speed, the searched resonances, the rod and the tolerances."""
     si = r.has("physical")
     dist = "uniform in nominal +- tolerance" if data["distribution"] == "uniform" else \
         f"normal, standard deviation = tolerance, truncated at +- {r.num('truncate', 'g')} std"
@@ -209,29 +222,39 @@ def tolerance_section(data: dict, figs: dict[str, bytes]) -> str:
                    f"{r.num('physical.c', '.4g', 'm')}.</p>")
     out.append(table(["tolerance", "varies", "nominal", "tolerance", "relative", "std"],
                      _tolerance_rows(r), {2, 3, 4, 5}) + "</section>")
-    if data.get("limits"):
-        rows = []
-        for i, _ in enumerate(data["limits"]):
-            k = f"limits.{i}"
-            rows.append([f"<code>{r.text(k + '.limit.text')}</code>", r.num(k + ".p", ".4g"),
-                         f"{r.num(k + '.lo', '.4g')} to {r.num(k + '.hi', '.4g')}",
-                         f"{r.num(k + '.violations', 'd')} of {r.num(k + '.n', 'd')}",
-                         r.num(k + ".failed", "d"), r.num(k + ".p_if_failed_violate", ".4g")])
-        out.append('<section id="limits"><h2>Limits</h2>'
-                   + table(["limit", "P(violation)", "95 % interval (Wilson score)", "violations",
-                            "failed samples", "P if every failed sample violated"], rows, {1, 2, 3, 4, 5})
-                   + "<p>A quantity that does not exist for a sample (no instability interval, so no "
-                     "<code>pd1</code>) satisfies its limit.</p></section>")
+    return "".join(out)
+
+
+def _limits_section(r: Renderer, data: dict) -> str:
+    """Each limit's probability of violation (empty without limits)."""
+    if not data.get("limits"):
+        return ""
+    rows = []
+    for i, _ in enumerate(data["limits"]):
+        k = f"limits.{i}"
+        rows.append([f"<code>{r.text(k + '.limit.text')}</code>", r.num(k + ".p", ".4g"),
+                     f"{r.num(k + '.lo', '.4g')} to {r.num(k + '.hi', '.4g')}",
+                     f"{r.num(k + '.violations', 'd')} of {r.num(k + '.n', 'd')}",
+                     r.num(k + ".failed", "d"), r.num(k + ".p_if_failed_violate", ".4g")])
+    return ('<section id="limits"><h2>Limits</h2>'
+            + table(["limit", "P(violation)", "95 % interval (Wilson score)", "violations",
+                     "failed samples", "P if every failed sample violated"], rows, {1, 2, 3, 4, 5})
+            + "<p>A quantity that does not exist for a sample (no instability interval, so no "
+              "<code>pd1</code>) satisfies its limit.</p></section>")
+
+
+def _quantities_section(r: Renderer, data: dict, figs: dict[str, bytes]) -> str:
+    """The quantities' statistics with their notes, and each group's histograms."""
     rows, notes = _quantity_rows(r, data)
-    out.append('<section id="quantities"><h2>Quantities</h2>'
-               + table(["quantity", "unit", "nominal", "mean", "std", "1 %", "median", "99 %",
-                        "first-order std", "most influential"], rows, set(range(2, 9)))
-               + "".join(f"<p>{n}</p>" for n in notes)
-               + "<p>First-order std: the root sum of squares of |dq/dx| std_x over the tolerances, from "
-                 "the exact sensitivities at the nominal design; close to the sample std where the "
-                 "quantity is nearly linear over the tolerances. The most influential tolerance is "
-                 f"given where the samples' linear fit has R<sup>2</sup> >= {r.num('r2_min', 'g')} and "
-                 "its slopes agree in sign with the exact ones.</p>")
+    out = ['<section id="quantities"><h2>Quantities</h2>'
+           + table(["quantity", "unit", "nominal", "mean", "std", "1 %", "median", "99 %",
+                    "first-order std", "most influential"], rows, set(range(2, 9)))
+           + "".join(f"<p>{n}</p>" for n in notes)
+           + "<p>First-order std: the root sum of squares of |dq/dx| std_x over the tolerances, from "
+             "the exact sensitivities at the nominal design; close to the sample std where the "
+             "quantity is nearly linear over the tolerances. The most influential tolerance is "
+             f"given where the samples' linear fit has R<sup>2</sup> >= {r.num('r2_min', 'g')} and "
+             "its slopes agree in sign with the exact ones.</p>"]
     for group in data["groups"]:
         name = f"hist_{group}"
         if name in figs:
@@ -239,36 +262,52 @@ def tolerance_section(data: dict, figs: dict[str, bytes]) -> str:
                    "nominal design; red: limits.")
             out.append(figure(name, figs[name], cap, f"histograms {group}"))
     out.append("</section>")
-    blocks = []
-    for i, q in enumerate(data["quantities"]):
-        if not q.get("influence"):
-            continue
-        k = f"quantities.{i}"
-        rows = []
-        for j, row in enumerate(q["influence"]):
-            kk = f"{k}.influence.{j}"
-            per = esc(row["unit"])
-            rows.append([f"<code>{esc(row['tolerance'])}</code>", r.num(kk + ".sensitivity", ".5g", per),
-                         r.num(f"{k}.regression.slopes.{row['tolerance']}", ".5g", per),
-                         r.num(kk + ".std", ".4g", esc(row["std_unit"])),
-                         r.num(kk + ".effect", ".4g", esc(q["unit"])), r.num(kk + ".share", ".1%")])
-        blocks.append(f"<h3><code>{esc(q['name'])}</code> ({esc(q['label'])})</h3>"
-                      + table(["tolerance x", "dq/dx exact", "dq/dx fitted to the samples", "std_x",
-                               "|dq/dx| std_x", "share"], rows, {1, 2, 3, 4, 5})
-                      + f"<p>Linear fit R<sup>2</sup> = {r.num(k + '.regression.r2', '.5f')}.</p>")
-    if blocks:
-        out.append('<section id="influence"><h2>Most influential tolerances</h2><p>Exact sensitivities '
-                   "(implicit function theorem on the collocation system; envelope theorem at a peak) "
-                   "times each tolerance's standard deviation, against the slopes of a least-squares fit "
-                   "of the samples.</p>"
-                   + (figure("influence", figs["influence"], "<b>Influence.</b> Each tolerance's share of "
-                             "each quantity's first-order variance.", "influence") if "influence" in figs
-                      else "") + "".join(blocks) + "</section>")
-    if data.get("failures"):
-        rows = [[r.num(f"failures.{i}.index", "d"), r.text(f"failures.{i}.error"),
-                 r.text(f"failures.{i}.message")] for i, _ in enumerate(data["failures"])]
-        out.append('<section id="failures"><h2>Failed samples</h2>'
-                   + table(["sample", "error", "message"], rows) + "</section>")
+    return "".join(out)
+
+
+def _influence_block(r: Renderer, i: int, q: dict) -> str:
+    """One quantity's exact and fitted sensitivities, and each tolerance's effect."""
+    k = f"quantities.{i}"
+    rows = []
+    for j, row in enumerate(q["influence"]):
+        kk = f"{k}.influence.{j}"
+        per = esc(row["unit"])
+        rows.append([f"<code>{esc(row['tolerance'])}</code>", r.num(kk + ".sensitivity", ".5g", per),
+                     r.num(f"{k}.regression.slopes.{row['tolerance']}", ".5g", per),
+                     r.num(kk + ".std", ".4g", esc(row["std_unit"])),
+                     r.num(kk + ".effect", ".4g", esc(q["unit"])), r.num(kk + ".share", ".1%")])
+    return (f"<h3><code>{esc(q['name'])}</code> ({esc(q['label'])})</h3>"
+            + table(["tolerance x", "dq/dx exact", "dq/dx fitted to the samples", "std_x",
+                     "|dq/dx| std_x", "share"], rows, {1, 2, 3, 4, 5})
+            + f"<p>Linear fit R<sup>2</sup> = {r.num(k + '.regression.r2', '.5f')}.</p>")
+
+
+def _influence_section(r: Renderer, data: dict, figs: dict[str, bytes]) -> str:
+    """The most influential tolerances of the quantities that have influences (else empty)."""
+    blocks = [_influence_block(r, i, q) for i, q in enumerate(data["quantities"]) if q.get("influence")]
+    if not blocks:
+        return ""
+    return ('<section id="influence"><h2>Most influential tolerances</h2><p>Exact sensitivities '
+            "(implicit function theorem on the collocation system; envelope theorem at a peak) "
+            "times each tolerance's standard deviation, against the slopes of a least-squares fit "
+            "of the samples.</p>"
+            + (figure("influence", figs["influence"], "<b>Influence.</b> Each tolerance's share of "
+                      "each quantity's first-order variance.", "influence") if "influence" in figs
+               else "") + "".join(blocks) + "</section>")
+
+
+def _failures_section(r: Renderer, data: dict) -> str:
+    """The samples that could not be computed (empty without failures)."""
+    if not data.get("failures"):
+        return ""
+    rows = [[r.num(f"failures.{i}.index", "d"), r.text(f"failures.{i}.error"),
+             r.text(f"failures.{i}.message")] for i, _ in enumerate(data["failures"])]
+    return ('<section id="failures"><h2>Failed samples</h2>'
+            + table(["sample", "error", "message"], rows) + "</section>")
+
+
+def _provenance_section(r: Renderer, data: dict) -> str:
+    """The provenance record, the timings and the versions."""
     p = "provenance"
     rows = [[esc(k), r.text(f"{p}.{k}") if isinstance(v, str) else r.num(f"{p}.{k}", "d" if isinstance(v, int)
                                                                           else ".3f")]
@@ -277,8 +316,15 @@ def tolerance_section(data: dict, figs: dict[str, bytes]) -> str:
     rows += [[esc(f"{k} [s]"), r.num(f"timings.{k}", ".2f")] for k in (data.get("timings") or {})]
     versions = (data.get("provenance") or {}).get("versions") or {}
     rows += [[esc(k), r.text(f"{p}.versions.{k}")] for k in versions]
-    out.append('<section id="provenance"><h2>Provenance</h2>' + table(["item", "value"], rows) + "</section>")
-    return "".join(out)
+    return '<section id="provenance"><h2>Provenance</h2>' + table(["item", "value"], rows) + "</section>"
+
+
+def tolerance_section(data: dict, figs: dict[str, bytes]) -> str:
+    """The HTML of a tolerance study (``data`` as read back from its data.json)."""
+    r = Renderer(data)
+    return "".join([_summary_section(r, data), _limits_section(r, data), _quantities_section(r, data, figs),
+                    _influence_section(r, data, figs), _failures_section(r, data),
+                    _provenance_section(r, data)])
 
 
 def render_tolerance(data: dict, figs: dict[str, bytes]) -> str:
