@@ -404,6 +404,29 @@ def study_spec(spec: dict | None = None, quick: bool = False) -> dict:
     """
     spec = t.table({} if spec is None else spec, "study", "a table of study settings")
     check_tables(spec)
+    out = merge(_base_of(spec), spec)
+    if quick:
+        out = merge(out, QUICK_OVERRIDES, ())
+    if out.get("optimization") is False:
+        out["optimization"] = None
+    _own_rod(out, spec)
+    _distributed_optimization(out, spec)
+    if "rpm" in out["operating"] and out.get("rod") is None:
+        raise ParameterError("operating.rpm", out["operating"]["rpm"], "only with an SI [rod] table "
+                             "(rpm needs omega_1t); give operating.omega for a dimensionless [design]")
+    if out["response"]["omega"] is None or out["harmonics"]["omega"] is None:
+        return out                      # checked by the runner once the range is derived
+    lo, hi = out["response"]["omega"]
+    w_lo, w_hi, _ = out["harmonics"]["omega"]
+    if not max(w_lo, lo) < min(w_hi, hi):
+        raise ParameterError("harmonics.omega", out["harmonics"]["omega"],
+                             f"a range overlapping response.omega = [{lo:g}, {hi:g}]")
+    return out
+
+
+def _base_of(spec: dict) -> dict:
+    """The default study without what a study's own rod replaces: the default rod (SI
+    ``rod`` or dimensionless ``design``) and its operating speed."""
     base = copy.deepcopy(DEFAULT_STUDY)
     if "design" in spec:
         base.pop("rod")
@@ -413,12 +436,12 @@ def study_spec(spec: dict | None = None, quick: bool = False) -> dict:
         base.pop("design", None)
         if "operating" not in spec:
             base["operating"] = {}      # the default rod's 3000 rpm is not this rod's operating speed
-    out = merge(base, spec)
-    if quick:
-        out = merge(out, QUICK_OVERRIDES, ())
-    if out.get("optimization") is False:
-        out["optimization"] = None
-    _own_rod(out, spec)
+    return base
+
+
+def _distributed_optimization(out: dict, spec: dict) -> None:
+    """The optimization of a distributed rod's study: only its own problem, by a method that
+    takes the rod's stage blocks."""
     if is_distributed(out) and out.get("optimization") and not spec.get("optimization"):
         # the default problem is the single-mode rod's: on the distributed rod one evaluation of
         # it (the instability width and 18 orbit samples with their gradients, what each SCP
@@ -436,17 +459,6 @@ def study_spec(spec: dict | None = None, quick: bool = False) -> dict:
                                  "distributed rod (one SCP run from the study's design)",
                                  "nlp does not take the rod's stage blocks and a multi-start runs SCP "
                                  "from every start")
-    if "rpm" in out["operating"] and out.get("rod") is None:
-        raise ParameterError("operating.rpm", out["operating"]["rpm"], "only with an SI [rod] table "
-                             "(rpm needs omega_1t); give operating.omega for a dimensionless [design]")
-    if out["response"]["omega"] is None or out["harmonics"]["omega"] is None:
-        return out                      # checked by the runner once the range is derived
-    lo, hi = out["response"]["omega"]
-    w_lo, w_hi, _ = out["harmonics"]["omega"]
-    if not max(w_lo, lo) < min(w_hi, hi):
-        raise ParameterError("harmonics.omega", out["harmonics"]["omega"],
-                             f"a range overlapping response.omega = [{lo:g}, {hi:g}]")
-    return out
 
 
 #: The ranges a study centred on its operating speed derives when its file does not give them
