@@ -375,26 +375,10 @@ def _units_of(data: dict) -> ser.Units:
     return _DataUnits(sc["rpm_at_omega_1"] if sc else None)
 
 
-def verdict(data: dict, threshold: float = SUPERHARMONIC_THRESHOLD) -> dict:
-    """The verdict at the operating speed from the study's data (``operating``, ``response``,
-    ``instability``, ``harmonics`` sections already filled).
-
-    Returns
-    -------
-    dict
-        ``status`` ("ok", "caution", "not ok"), ``reasons`` (why not ok / caution),
-        the operating point's numbers, ``nearest`` margins to a fold region, an
-        instability interval and a superharmonic peak, and ``advice``.
-    """
-    op = data.get("operating") or {}
-    if "omega" not in op:
-        return {"available": False}
-    ms = data.get("margins") or []
-    stress = op.get("stress") or {}
-    reasons, caution = [], []
-    given = bool(op.get("given", True))
-    # a study without an operating speed is judged at its range's middle: never called one
-    at = "the operating speed" if given else "the middle of the studied range"
+def _reasons(op: dict, ms: list, stress: dict, at: str) -> list[str]:
+    """Why the operating point is not ok: unstable, inside a region to avoid, beyond the
+    model's validity, overstressed or at the buckling load."""
+    reasons = []
     if not op.get("stable"):
         reasons.append(f"the periodic response at {at} is unstable")
     inside = [m for m in ms if m["side"] == "inside"]
@@ -407,6 +391,13 @@ def verdict(data: dict, threshold: float = SUPERHARMONIC_THRESHOLD) -> dict:
     if stress.get("buckling_ratio") is not None and stress["buckling_ratio"] >= 1.0:
         reasons.append("the largest compression (gas plus inertia load) reaches the rod's static "
                        "buckling load")
+    return reasons
+
+
+def _cautions(data: dict, ms: list, at: str) -> list[str]:
+    """Why the operating point needs caution: near a speed to avoid, a mode count not
+    converged there, a model that is not enough for the rod."""
+    caution = []
     for m in ms:
         if m["side"] != "inside" and m["margin_percent"] is not None and abs(m["margin_percent"]) < 10.0:
             caution.append(f"within 10 % of a speed to avoid ({m['label']})")
@@ -425,26 +416,63 @@ def verdict(data: dict, threshold: float = SUPERHARMONIC_THRESHOLD) -> dict:
         advice_ = ("" if dist["kind"] == "distributed" else
                    ' (analyse with model = "distributed" in the rod table)')
         caution.append(f"{simple} is not enough for this rod{advice_}: " + "; ".join(dist["reasons"]))
-    status = "not ok" if reasons else ("caution" if caution else "ok")
+    return caution
+
+
+def _nearest_superharmonic(data: dict, omega: float) -> dict | None:
+    """The margin from ``omega`` to the nearest superharmonic peak, with whether the peak is
+    above the threshold (None without peaks)."""
     peaks = data.get("speeds_to_avoid", {}).get("superharmonic_peaks", [])
     peak_rows = [{"what": f"superharmonic peak of order {p['order']}", "kind": f"H{p['order']}",
                   "omega_from": p["omega"], "omega_to": p["omega"], "relation_from": "=", "relation_to": "=",
                   "label": f"peak of 2|c_{p['order']}|"} for p in peaks]
-    sup = _nearest(margins(op["omega"], peak_rows, _units_of(data)), ("H",))
+    sup = _nearest(margins(omega, peak_rows, _units_of(data)), ("H",))
     if sup is not None:
         p = next(p for p in peaks if f"peak of 2|c_{p['order']}|" == sup["label"])
         sup.update({"above_threshold": p["above_threshold"], "ratio": p["ratio"]})
         if not p["above_threshold"]:
             sup["label"] += " (below the threshold)"
-    near = {"fold_region": _nearest(ms, ("LP",)), "instability": _nearest(ms, ("PD",)), "superharmonic": sup}
+    return sup
+
+
+def _runup_advice(data: dict, omega: float) -> list[dict]:
+    """The jumps of each fold region below ``omega`` (a run-up passes them), each marked
+    beyond the model's validity where it is."""
     advice = []
     bound = (data.get("design") or {}).get("validity")
     for f in data.get("fold_regions") or []:
-        below = f["to"]["omega"] is not None and f["to"]["omega"] < op["omega"]
+        below = f["to"]["omega"] is not None and f["to"]["omega"] < omega
         if below:
             jumps = [{**j, "beyond_validity": bool(bound is not None and max(
                 j["amplitude"] or 0.0, j["to_amplitude"] or 0.0) > bound)} for j in f["jumps"]]
             advice.append({"region": f"{f['from']['label']} to {f['to']['label']}", "jumps": jumps})
+    return advice
+
+
+def verdict(data: dict, threshold: float = SUPERHARMONIC_THRESHOLD) -> dict:
+    """The verdict at the operating speed from the study's data (``operating``, ``response``,
+    ``instability``, ``harmonics`` sections already filled).
+
+    Returns
+    -------
+    dict
+        ``status`` ("ok", "caution", "not ok"), ``reasons`` (why not ok / caution),
+        the operating point's numbers, ``nearest`` margins to a fold region, an
+        instability interval and a superharmonic peak, and ``advice``.
+    """
+    op = data.get("operating") or {}
+    if "omega" not in op:
+        return {"available": False}
+    ms = data.get("margins") or []
+    stress = op.get("stress") or {}
+    given = bool(op.get("given", True))
+    # a study without an operating speed is judged at its range's middle: never called one
+    at = "the operating speed" if given else "the middle of the studied range"
+    reasons, caution = _reasons(op, ms, stress, at), _cautions(data, ms, at)
+    status = "not ok" if reasons else ("caution" if caution else "ok")
+    near = {"fold_region": _nearest(ms, ("LP",)), "instability": _nearest(ms, ("PD",)),
+            "superharmonic": _nearest_superharmonic(data, op["omega"])}
+    advice = _runup_advice(data, op["omega"])
     return {"available": True, "status": status, "reasons": reasons, "cautions": caution,
             "operating_given": given,
             "omega": op["omega"], "rpm": op.get("rpm"), "stable": op.get("stable"),
