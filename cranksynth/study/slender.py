@@ -181,11 +181,36 @@ def distributed_check(design: Design, scales: Scales | None, units: ser.Units, o
         ``special_points`` (Omega of each point per model, relative change), ``bearing``,
         ``enough``, ``reasons``.
     """
-    from cranksynth.core.collocation import periodic_orbit
-    from cranksynth.core.continuation import frequency_response
+    hz = None if scales is None else scales.omega_1t / (2.0 * math.pi)
+    freqs = _frequency_rows(design, hz)
+    others = simple_models(design)
+    rows = _operating_rows(design, omega, orbit, others, units)
+    points = [] if branch is None else _point_rows(branch, others, band, units)
+    bearing = _bearing(design)
+    thr = THRESHOLDS
+    first = next(f for f in freqs if f["kind"] == "transverse")
+    reasons = _reasons_frequency(first, thr["speed"], design.eta, design.alpha2, design.alpha3)
+    reasons += _reasons_operating(rows, thr["amplitude"])
+    reasons += _reasons_points(points, thr["speed"])
+    reasons += _reasons_bearing(bearing, thr["damping"])
+    reasons += _reasons_machine(design)
+    unchecked = [] if branch is not None else ["special points"]
+    return {"available": True, "kind": "distributed", "eta": ser.finite(design.eta),
+            "alpha2": ser.finite(design.alpha2), "alpha3": ser.finite(design.alpha3),
+            "modes": int(design.modes), "frequencies": freqs,
+            "operating": {"omega": ser.finite(omega), "rpm": units.rpm(omega), "models": rows},
+            "special_points": points, "band": [ser.finite(band[0]), ser.finite(band[1])],
+            "compared_models": [{"key": name, "modes": d.modes} for name, d in others], "bearing": bearing,
+            "thresholds": dict(thr), "enough": False if reasons else (True if not unchecked else None),
+            "reasons": reasons, "checked": [c for c in CRITERIA if c not in unchecked],
+            "unchecked": unchecked}
+
+
+def _frequency_rows(design: Design, hz: float | None) -> list[dict]:
+    """The distributed rod's transverse and axial natural frequencies, the transverse ones
+    beside Euler-Bernoulli's j^2 (in Hz too when ``hz``, the Hz of Omega = 1, is known)."""
     from cranksynth.rod.modal import natural_frequencies
 
-    hz = None if scales is None else scales.omega_1t / (2.0 * math.pi)
     freqs = []
     # the unloaded rod's: the table compares its slenderness corrections with Euler-Bernoulli's
     # j^2 (a slider force's preload would lower them as well, docs/slider-force.md section 6)
@@ -197,60 +222,79 @@ def distributed_check(design: Design, scales: Scales | None, units: ser.Units, o
             if kind == "transverse":
                 row.update(euler_bernoulli=float(j * j), relative_change=ser.finite(w / j**2 - 1.0))
             freqs.append(row)
+    return freqs
+
+
+def _operating_rows(design: Design, omega: float, orbit, others: list, units: ser.Units) -> list[dict]:
+    """One row per model at the operating speed, the distributed rod's first; each simple
+    model's with its amplitude's relative change."""
+    from cranksynth.core.collocation import periodic_orbit
+
     orb = orbit if orbit is not None else periodic_orbit(design, omega)
     rows = [_orbit_row("distributed", design.modes, orb, units)]
-    others = simple_models(design)
     for name, d in others:
         rows.append(_orbit_row(name, d.modes, periodic_orbit(d, omega), units))
     a0 = rows[0]["amplitude"]
     for r in rows[1:]:
         r["relative_change"] = ser.finite((r["amplitude"] - a0) / a0) if a0 else None
+    return rows
+
+
+def _point_rows(branch, others: list, band: tuple[float, float], units: ser.Units) -> list[dict]:
+    """Each special point of the distributed rod's branch with the paired point of each simple
+    model's frequency response over ``band`` and its relative change (None: no pair)."""
+    from cranksynth.core.continuation import frequency_response
+
     points = []
-    if branch is not None:
-        ours = list(branch.special_points)
-        simple = {name: pair_points(ours, frequency_response(d, omega=band).special_points)
-                  for name, d in others}
-        for k, sp in enumerate(ours):
-            row = {"label": sp.label, "kind": sp.kind, "omega": {"distributed": ser.finite(sp.omega)},
-                   "rpm": units.rpm(sp.omega), "relative_change": {}}
-            for name, pairs in simple.items():
-                w = None if pairs[k] is None else float(pairs[k].omega)
-                row["omega"][name] = ser.finite(w)
-                row["relative_change"][name] = None if w is None else ser.finite((w - sp.omega) / sp.omega)
-            points.append(row)
-    bearing = _bearing(design)
-    thr = THRESHOLDS
-    first = next(f for f in freqs if f["kind"] == "transverse")
-    reasons = _reasons_frequency(first, thr["speed"], design.eta, design.alpha2, design.alpha3)
+    ours = list(branch.special_points)
+    simple = {name: pair_points(ours, frequency_response(d, omega=band).special_points)
+              for name, d in others}
+    for k, sp in enumerate(ours):
+        row = {"label": sp.label, "kind": sp.kind, "omega": {"distributed": ser.finite(sp.omega)},
+               "rpm": units.rpm(sp.omega), "relative_change": {}}
+        for name, pairs in simple.items():
+            w = None if pairs[k] is None else float(pairs[k].omega)
+            row["omega"][name] = ser.finite(w)
+            row["relative_change"][name] = None if w is None else ser.finite((w - sp.omega) / sp.omega)
+        points.append(row)
+    return points
+
+
+def _reasons_operating(rows: list[dict], threshold: float) -> list[str]:
+    """The single-mode response at the operating speed changed beyond ``threshold`` or of
+    another stability than the distributed rod's."""
     single = rows[1]
     change, same = single["relative_change"], single["stable"] == rows[0]["stable"]
-    if change is None or abs(change) > thr["amplitude"] or not same:
+    if change is None or abs(change) > threshold or not same:
         what = (f"changes by {100 * change:+.3g} %" if change is not None and same else
                 f"is {'stable' if single['stable'] else 'unstable'} where the distributed rod's is not")
-        reasons.append(f"the single-mode response at the operating speed {what} against the distributed "
-                       f"rod's (beyond {100 * thr['amplitude']:g} % or a change of stability)")
+        return [f"the single-mode response at the operating speed {what} against the distributed "
+                f"rod's (beyond {100 * threshold:g} % or a change of stability)"]
+    return []
+
+
+def _reasons_points(points: list[dict], threshold: float) -> list[str]:
+    """The distributed rod's special points the single-mode rod misses or moves beyond
+    ``threshold``."""
+    reasons = []
     for p in points:
         ch = p["relative_change"].get("single")
         if ch is None:
             reasons.append(f"the single-mode rod has no {p['kind']} near the distributed rod's {p['label']} "
                            f"at Omega {p['omega']['distributed']:.6g}")
-        elif abs(ch) > thr["speed"]:
+        elif abs(ch) > threshold:
             reasons.append(f"the single-mode rod puts {p['label']} {100 * ch:+.3g} % off the distributed "
-                           f"rod's Omega {p['omega']['distributed']:.6g} (beyond {100 * thr['speed']:g} %)")
-    reasons += _reasons_bearing(bearing, thr["damping"])
+                           f"rod's Omega {p['omega']['distributed']:.6g} (beyond {100 * threshold:g} %)")
+    return reasons
+
+
+def _reasons_machine(design: Design) -> list[str]:
+    """The pin offset and the slider force, which only the distributed rod models."""
+    reasons = []
     # the single-mode and Galerkin rods have neither: whatever the numbers, they do not model this machine
     if design.offset:
         reasons.append(f"the rod has a pin offset (e/L = {design.offset:g}), which only the distributed "
                        "rod models")
     if design.slider_force is not None:
         reasons.append("the rod carries a slider force, which only the distributed rod models")
-    unchecked = [] if branch is not None else ["special points"]
-    return {"available": True, "kind": "distributed", "eta": ser.finite(design.eta),
-            "alpha2": ser.finite(design.alpha2), "alpha3": ser.finite(design.alpha3),
-            "modes": int(design.modes), "frequencies": freqs,
-            "operating": {"omega": ser.finite(omega), "rpm": units.rpm(omega), "models": rows},
-            "special_points": points, "band": [ser.finite(band[0]), ser.finite(band[1])],
-            "compared_models": [{"key": name, "modes": d.modes} for name, d in others], "bearing": bearing,
-            "thresholds": dict(thr), "enough": False if reasons else (True if not unchecked else None),
-            "reasons": reasons, "checked": [c for c in CRITERIA if c not in unchecked],
-            "unchecked": unchecked}
+    return reasons
