@@ -592,6 +592,49 @@ def _start_kernels(design, counts) -> None:
         start_stage_kernel(model)
 
 
+def _speed_range(omega) -> tuple[float, float]:
+    """``mode_count``'s speed (lo == hi) or range as (lo, hi), 0 < lo <= hi."""
+    if isinstance(omega, (str, bytes)) or np.ndim(omega) not in (0, 1) or np.size(omega) not in (1, 2):
+        raise ParameterError("omega", omega, "a speed or a pair (lo, hi) with 0 < lo <= hi")
+    lo, hi = (check_finite("omega", float(w)) for w in np.broadcast_to(np.ravel(omega), 2)) \
+        if np.size(omega) == 1 else (check_finite("omega", w) for w in omega)
+    if not 0.0 < lo <= hi:
+        raise ParameterError("omega", omega, "a speed or a pair (lo, hi) with 0 < lo <= hi")
+    return lo, hi
+
+
+def _mode_response(design, lo: float, hi: float):
+    """The cold orbit at lo (lo == hi) or the frequency response over [lo, hi] of one mode
+    count, which must cover the range."""
+    from cranksynth.core.collocation import periodic_orbit
+
+    if lo == hi:
+        return periodic_orbit(design, lo)
+    br = frequency_response(design, omega=(lo, hi))
+    if not br.complete:
+        c_lo, c_hi = br.covered
+        raise ConvergenceError(f"the exact rod's frequency response with N = {design.modes} modes covers "
+                               f"Omega {c_lo:.6g}..{c_hi:.6g}, not {lo:g}..{hi:g}: "
+                               f"{br.stop_detail}")
+    return br
+
+
+def _mode_changes(base, others: list, lo: float, hi: float, tolerance: float) -> tuple[float, tuple]:
+    """The largest change of the response from ``base`` to ``others`` (nan: not compared,
+    a special point moved beyond ``tolerance`` already) and the special points' changes."""
+    if lo == hi:
+        return max(abs(o.amplitude - base.amplitude) for o in others), ()
+    points = _point_changes(base, others)
+    if not all(p.change <= tolerance for p in points):
+        return math.nan, points
+    change = 0.0
+    for o in others:
+        change = max(change, _response_change(base, o, lo, hi))
+        if change > tolerance:
+            break
+    return change, points
+
+
 def mode_count(design, omega: float | tuple[float, float], tolerance: float = MODE_TOLERANCE,
                cap: int = MODE_CAP, start: int = 1) -> ModeCount:
     """The exact rod's mode count N, chosen by modal convergence over a speed range.
@@ -641,19 +684,13 @@ def mode_count(design, omega: float | tuple[float, float], tolerance: float = MO
     >>> mc.modes, mc.status.value
     (3, 'converged')
     """
-    from cranksynth.core.collocation import periodic_orbit
     from cranksynth.rod.exact import MAX_MODES
     from cranksynth.rod.params import Design
 
     if not isinstance(design, Design) or design.variant != "exact":
         raise ParameterError("design", getattr(design, "variant", type(design).__name__),
                              "a cranksynth.Design of the exact rod (variant 'exact')")
-    if isinstance(omega, (str, bytes)) or np.ndim(omega) not in (0, 1) or np.size(omega) not in (1, 2):
-        raise ParameterError("omega", omega, "a speed or a pair (lo, hi) with 0 < lo <= hi")
-    lo, hi = (check_finite("omega", float(w)) for w in np.broadcast_to(np.ravel(omega), 2)) \
-        if np.size(omega) == 1 else (check_finite("omega", w) for w in omega)
-    if not 0.0 < lo <= hi:
-        raise ParameterError("omega", omega, "a speed or a pair (lo, hi) with 0 < lo <= hi")
+    lo, hi = _speed_range(omega)
     tolerance = check_finite("tolerance", tolerance)
     if not 0.0 < tolerance <= 0.1:
         raise ParameterError("tolerance", tolerance, "(0, 0.1]")
@@ -664,32 +701,12 @@ def mode_count(design, omega: float | tuple[float, float], tolerance: float = MO
 
     def result(n: int):
         if n not in solved:
-            d = design.replace(modes=n)
-            if lo == hi:
-                solved[n] = periodic_orbit(d, lo)
-            else:
-                br = frequency_response(d, omega=(lo, hi))
-                if not br.complete:
-                    c_lo, c_hi = br.covered
-                    raise ConvergenceError(f"the exact rod's frequency response with N = {n} modes covers "
-                                           f"Omega {c_lo:.6g}..{c_hi:.6g}, not {lo:g}..{hi:g}: "
-                                           f"{br.stop_detail}")
-                solved[n] = br
+            solved[n] = _mode_response(design.replace(modes=n), lo, hi)
         return solved[n]
 
     for n in range(start, cap - 1):
         base, others = result(n), [result(n + 1), result(n + 2)]
-        if lo == hi:
-            change, points = max(abs(o.amplitude - base.amplitude) for o in others), ()
-        else:
-            points = _point_changes(base, others)
-            change = math.nan       # not compared: a special point moved already
-            if all(p.change <= tolerance for p in points):
-                change = 0.0
-                for o in others:
-                    change = max(change, _response_change(base, o, lo, hi))
-                    if change > tolerance:
-                        break
+        change, points = _mode_changes(base, others, lo, hi, tolerance)
         if change <= tolerance and all(p.change <= tolerance for p in points):  # nan: False
             return ModeCount(n, tuple(sorted(solved)), (lo, hi), change, points,
                              ModeCountStatus.CONVERGED, tolerance, design.replace(modes=n))
