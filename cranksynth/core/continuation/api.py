@@ -408,6 +408,28 @@ def _odd(x: np.ndarray) -> np.ndarray:
     return (x[:n] - x[n:]).ravel()
 
 
+def _switch_point(problem: Problem, x2: np.ndarray, K2: np.ndarray, p: np.ndarray, w: np.ndarray,
+                  q: np.ndarray, qK: np.ndarray, delta: float, omega: float) -> Point:
+    """The first point of the period-doubled branch: the doubled PD orbit ``(x2, K2)`` offset
+    along the eigenfunction ``q`` (stages ``qK``, ``w`` at t = 0) and corrected, trying both
+    signs and offsets of 1, 3, 0.3 and 10 times ``delta`` until the corrected orbit has an odd
+    part (else the corrector fell back onto the period-1 orbit)."""
+    ncomp = np.concatenate([w * problem.w, [0.0]])      # the offset's direction in y
+    last_err = None
+    for sgn in (1.0, -1.0):
+        for d in (delta, 3 * delta, 0.3 * delta, 10 * delta):
+            y_pred = problem.y_of(x2[0] + sgn * d * w, p[-1:])
+            try:
+                cand = problem.correct(x2 + sgn * d * q, K2 + sgn * d * qK, p, ncomp, y_pred, max_iter=20)
+            except ConvergenceError as exc:
+                last_err = exc
+                continue
+            if np.abs(_odd(cand.x)).max() > 1e-3 * d:
+                return cand
+    raise ConvergenceError(f"could not switch onto the period-doubled branch at Omega="
+                           f"{omega:.8g}: {last_err}")
+
+
 @single_threaded
 def period_doubled_branch(point: SpecialPoint, omega: tuple[float, float] | None = None,
                           options: ContinuationOptions | None = None, delta: float = 1e-3,
@@ -471,25 +493,7 @@ def period_doubled_branch(point: SpecialPoint, omega: tuple[float, float] | None
     w /= np.linalg.norm(w)
     q = Ps[:-1] @ w
     qK = -np.einsum("jab,jb->ja", lin.B, q)
-    ncomp = np.concatenate([w * problem.w, [0.0]])      # the offset's direction in y
-    last_err = None
-    pt = None
-    for sgn in (1.0, -1.0):
-        for d in (delta, 3 * delta, 0.3 * delta, 10 * delta):
-            y_pred = problem.y_of(x2[0] + sgn * d * w, p[-1:])
-            try:
-                cand = problem.correct(x2 + sgn * d * q, K2 + sgn * d * qK, p, ncomp, y_pred, max_iter=20)
-            except ConvergenceError as exc:
-                last_err = exc
-                continue
-            if np.abs(_odd(cand.x)).max() > 1e-3 * d:
-                pt = cand
-                break
-        if pt is not None:
-            break
-    if pt is None:
-        raise ConvergenceError(f"could not switch onto the period-doubled branch at Omega="
-                               f"{orb.omega:.8g}: {last_err}")
+    pt = _switch_point(problem, x2, K2, p, w, q, qK, delta, orb.omega)
     # the PD orbit repeated solves the doubled problem as well as it solves its own
     pd_pt = problem.point(x2, K2, p)
     pt.tangent = problem.tangent(pt, None)
