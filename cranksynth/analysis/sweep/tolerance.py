@@ -1166,6 +1166,58 @@ def _nominal(system: Any, groups: tuple, omega: float | None, near: float | None
     return values, grads, params
 
 
+def _operating_speed(rpm: float | None, omega: float | None, physical: Physical | None,
+                     groups: tuple) -> tuple[float | None, dict | None]:
+    """The operating speed Omega of a tolerance study, given as rpm (a physical rod) or Omega,
+    and its record (Omega, and rpm for a physical rod); None when no group needs one."""
+    if rpm is not None and omega is not None:
+        raise ParameterError("rpm", rpm, "not together with omega (give the speed once)")
+    if rpm is not None:
+        if physical is None:
+            raise ParameterError("rpm", rpm, "only for a physical rod (omega_1t is needed); give omega")
+        omega = check_positive("rpm", rpm) / physical.rpm_per_omega
+    if omega is not None:
+        omega = check_omega(omega)
+        return omega, {"omega": omega, **({"rpm": omega * physical.rpm_per_omega} if physical else {})}
+    if "response" in groups:
+        raise ParameterError("rpm" if physical is not None else "omega", None,
+                             "the operating speed (needed for the response quantities)")
+    return None, None
+
+
+def _check_limits(lims: tuple, physical: Physical | None, groups: tuple, orders: tuple,
+                  searches: tuple) -> None:
+    """Each limit names a quantity the study computes (a physical rod's SI names or the
+    dimensionless ones); the message lists them and the resonances not searched."""
+    known = _catalog(physical, groups, orders)
+    if physical is not None:               # the dimensionless names are there too
+        known += _catalog(None, groups, orders)
+    rpm_f = physical.rpm_per_omega if physical is not None else None
+    for lim in lims:
+        if lim.quantity not in {q.name for q in known}:
+            skipped = [x.text(rpm_f) for x in searches if not x.searched]
+            raise ParameterError("limits", lim.text, "a limit on one of "
+                                 + ", ".join(q.name for q in _catalog(physical, groups, orders))
+                                 + (f" ({'; '.join(skipped)})" if skipped else ""))
+
+
+def _sample_designs(design: Any, physical: Physical | None, tols: tuple, n: int, seed: int,
+                    distribution: str, truncate: float) -> tuple[list, dict[str, np.ndarray]]:
+    """The n sampled systems and, for a physical distributed rod, the drawn SI values by
+    tolerance name (else empty)."""
+    if physical is not None and physical.distributed:
+        # each sample is the rod at its drawn SI values (alpha2 is not linear in G), the same
+        # variates as the parameter draws below would use
+        z = variates(design, {t.parameter for t in tols}, n, seed, distribution, truncate)
+        si_draws = {t.name: t.nominal + t.tolerance * z[t.parameter] for t in tols}
+        designs = [_sample_design(physical, design, {k: float(v[i]) for k, v in si_draws.items()})
+                   for i in range(n)]
+        return designs, si_draws
+    draws = draw(design, {t.parameter: t.tolerance * t.scale for t in tols}, n, seed, distribution,
+                 truncate)
+    return [design.replace(**{k: float(v[i]) for k, v in draws.items()}) for i in range(n)], {}
+
+
 def tolerance_study(rod: Any, tolerances: Mapping[str, Any], n: int = 1000, *,
                     distribution: str = "uniform", truncate: float = 3.0, seed: int = 0,
                     rpm: float | None = None, omega: float | None = None, near: float | None = None,
@@ -1276,19 +1328,7 @@ def tolerance_study(rod: Any, tolerances: Mapping[str, Any], n: int = 1000, *,
     asked = _orders(orders) if "superharmonic" in groups else {}
     tols = _tolerances(design, physical, tolerances, distribution, truncate)
     lims = tuple(parse_limit(x) for x in (limits or ()))
-    if rpm is not None and omega is not None:
-        raise ParameterError("rpm", rpm, "not together with omega (give the speed once)")
-    if rpm is not None:
-        if physical is None:
-            raise ParameterError("rpm", rpm, "only for a physical rod (omega_1t is needed); give omega")
-        omega = check_positive("rpm", rpm) / physical.rpm_per_omega
-    operating = None
-    if omega is not None:
-        omega = check_omega(omega)
-        operating = {"omega": omega, **({"rpm": omega * physical.rpm_per_omega} if physical else {})}
-    elif "response" in groups:
-        raise ParameterError("rpm" if physical is not None else "omega", None,
-                             "the operating speed (needed for the response quantities)")
+    omega, operating = _operating_speed(rpm, omega, physical, groups)
     near_v = check_omega(near, "near") if near is not None and "instability" in groups else None
     searches = tuple(_searches(design, groups, omega, near_v, asked))
     rpm_f = physical.rpm_per_omega if physical is not None else None
@@ -1302,32 +1342,13 @@ def tolerance_study(rod: Any, tolerances: Mapping[str, Any], n: int = 1000, *,
     if not groups:
         raise ParameterError("quantities", ",".join(wanted), "a group with something to compute ("
                              + "; ".join(x.text(rpm_f) for x in searches if not x.searched) + ")")
-    known = _catalog(physical, groups, tuple(bands))
-    if physical is not None:               # the dimensionless names are there too
-        known += _catalog(None, groups, tuple(bands))
-    for lim in lims:
-        if lim.quantity not in {q.name for q in known}:
-            skipped = [x.text(rpm_f) for x in searches if not x.searched]
-            raise ParameterError("limits", lim.text, "a limit on one of "
-                                 + ", ".join(q.name for q in _catalog(physical, groups, tuple(bands)))
-                                 + (f" ({'; '.join(skipped)})" if skipped else ""))
+    _check_limits(lims, physical, groups, tuple(bands), searches)
 
     values, grads, params = _nominal(design, groups, omega, near_v, bands,
                                      physical.stress_scales() if physical is not None else None,
                                      None if parametric is None else parametric.window)
     t1 = time.perf_counter()
-    si_draws: dict[str, np.ndarray] = {}
-    if physical is not None and physical.distributed:
-        # each sample is the rod at its drawn SI values (alpha2 is not linear in G), the same
-        # variates as the parameter draws below would use
-        z = variates(design, {t.parameter for t in tols}, n, seed, distribution, truncate)
-        si_draws = {t.name: t.nominal + t.tolerance * z[t.parameter] for t in tols}
-        designs = [_sample_design(physical, design, {k: float(v[i]) for k, v in si_draws.items()})
-                   for i in range(n)]
-    else:
-        draws = draw(design, {t.parameter: t.tolerance * t.scale for t in tols}, n, seed, distribution,
-                     truncate)
-        designs = [design.replace(**{k: float(v[i]) for k, v in draws.items()}) for i in range(n)]
+    designs, si_draws = _sample_designs(design, physical, tols, n, seed, distribution, truncate)
     opts = options or SweepOptions(max_items=max_items)
     res = sweep(designs, Task("tolerance_quantities", params), executor=executor, out=out,
                 progress=progress, workers=workers, options=opts)
