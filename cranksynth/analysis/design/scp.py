@@ -152,6 +152,97 @@ def _merit(ev: Evaluation, fs: float, cs_: list, mu: float) -> float:
     return ev.f / fs + mu * float(ev.violations(cs_).sum())
 
 
+@dataclass(frozen=True)
+class _Linearization:
+    """The objective and the constraints at an iterate, linear in the scaled step d
+    (``z + S d``, S = hi - lo) and normalized by their scales.
+
+    Attributes
+    ----------
+    groups : list of (int, int)
+        The objective's minimax groups, as slices of its samples.
+    f0, F : numpy.ndarray
+        The objective samples over ``f_scale`` and their gradients in d.
+    Gs : list of (numpy.ndarray, numpy.ndarray)
+        Each constraint's values and gradients in d over its scale.
+    """
+
+    groups: list
+    f0: np.ndarray
+    F: np.ndarray
+    Gs: list
+
+    @classmethod
+    def at(cls, ev: Evaluation, cols: list, Sc: np.ndarray, fs: float, cscales: list) -> _Linearization:
+        F = ev.objective.grads[:, cols] * Sc[None, :] / fs
+        Gs = [(c.values / s, c.grads[:, cols] * Sc[None, :] / s)
+              for c, s in zip(ev.constraints, cscales, strict=True)]
+        return cls(ev.objective.info["groups"], ev.objective.values / fs, F, Gs)
+
+    def merit(self, step: np.ndarray, mu: float) -> float:
+        """The linear model of the merit function at ``step``."""
+        return sum(float((self.f0[a:b] + self.F[a:b] @ step).max()) for a, b in self.groups) + mu * sum(
+            float(np.maximum(0.0, -(c0 + G @ step)).sum()) for c0, G in self.Gs)
+
+
+def _step(lin: _Linearization, z: np.ndarray, lo: np.ndarray, hi: np.ndarray, Sc: np.ndarray, r: float,
+          mu: float, solver: str | None, it: int) -> np.ndarray:
+    """The convex subproblem's step d (scaled, within the radius r and the bounds)."""
+    import cvxpy as cp
+
+    # The LP is posed in u = d / r (so its unknowns are O(1) at any
+    # radius), with each objective group shifted by its current maximum
+    # and everything divided by kappa, the largest first-order change
+    # attainable in the region: interior-point gap tolerances are absolute
+    # and relative to |objective|, and unscaled they swamp the tiny model
+    # decreases near a solution (the step then points the wrong way).
+    u = cp.Variable(len(z))
+    groups, f0, F, Gs = lin.groups, lin.f0, lin.F, lin.Gs
+    t = cp.Variable(len(groups))
+    kappa = r * max([float(np.abs(F).sum(axis=1).max())]
+                    + [mu * float(np.abs(G).sum(axis=1).max()) for _, G in Gs if G.size])
+    kappa = kappa if kappa > 0.0 else 1.0
+    cons = []
+    for gi, (a, b) in enumerate(groups):
+        cons.append(t[gi] >= (f0[a:b] - f0[a:b].max()) / kappa + (r / kappa) * F[a:b] @ u)
+    slack_terms = 0
+    for c0, G in Gs:
+        sl = cp.Variable(len(c0), nonneg=True)
+        cons.append(c0 / kappa + (r / kappa) * G @ u + sl >= 0)
+        slack_terms = slack_terms + cp.sum(sl)
+    cons += [u >= np.maximum(-1.0, (lo - z) / (Sc * r)), u <= np.minimum(1.0, (hi - z) / (Sc * r))]
+    prob = cp.Problem(cp.Minimize(cp.sum(t) + mu * slack_terms), cons)
+    try:
+        prob.solve(solver=solver or cp.CLARABEL)
+    except cp.error.SolverError as exc:
+        raise ConvergenceError(f"SCP subproblem solver failed at iteration {it}: {exc}") from None
+    if prob.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+        raise ConvergenceError(f"SCP subproblem status {prob.status!r} at iteration {it}")
+    step = np.clip(r * np.asarray(u.value).ravel(), -r, r)
+    return (np.clip(z + Sc * step, lo, hi) - z) / Sc
+
+
+def _evaluated(problem: DesignProblem, z: np.ndarray) -> Evaluation | None:
+    """The evaluation at z, or None where it fails (the trust region then shrinks)."""
+    try:
+        return evaluate(problem, z)
+    except ConvergenceError:
+        return None
+
+
+def _radius(r: float, ratio: float, step: np.ndarray, opts: SCPOptions) -> float:
+    """The trust region's next radius: grown after a very good full step, shrunk after a
+    rejected one, and at most half the step after a poor one."""
+    if ratio > opts.eta:
+        if ratio > 0.75 and np.abs(step).max() > 0.9 * r:
+            r = min(2.0 * r, opts.radius_max)
+    else:
+        r *= 0.3
+    if ratio < 0.25:
+        r = min(r, 0.5 * max(np.abs(step).max(), opts.radius_min))
+    return r
+
+
 def scp(problem: DesignProblem, options: SCPOptions | None = None, progress=None) -> SCPRun:
     """Run SCP from ``problem.start``.
 
@@ -159,8 +250,6 @@ def scp(problem: DesignProblem, options: SCPOptions | None = None, progress=None
     -------
     SCPRun
     """
-    import cvxpy as cp
-
     opts = options or SCPOptions()
     cols = problem.columns
     lo, hi = problem.lower, problem.upper
@@ -187,56 +276,18 @@ def scp(problem: DesignProblem, options: SCPOptions | None = None, progress=None
             progress(it, ev)
         # --- convex subproblem -------------------------------------------------
         ts = time.perf_counter()
-        n = len(z)
-        # The LP is posed in u = d / r (so its unknowns are O(1) at any
-        # radius), with each objective group shifted by its current maximum
-        # and everything divided by kappa, the largest first-order change
-        # attainable in the region: interior-point gap tolerances are absolute
-        # and relative to |objective|, and unscaled they swamp the tiny model
-        # decreases near a solution (the step then points the wrong way).
-        u = cp.Variable(n)
-        groups = ev.objective.info["groups"]
-        t = cp.Variable(len(groups))
-        F = ev.objective.grads[:, cols] * Sc[None, :] / fs
-        f0 = ev.objective.values / fs
-        Gs = [(c.values / s, c.grads[:, cols] * Sc[None, :] / s)
-              for c, s in zip(ev.constraints, cscales, strict=True)]
-        kappa = r * max([float(np.abs(F).sum(axis=1).max())]
-                        + [mu * float(np.abs(G).sum(axis=1).max()) for _, G in Gs if G.size])
-        kappa = kappa if kappa > 0.0 else 1.0
-        cons = []
-        for gi, (a, b) in enumerate(groups):
-            cons.append(t[gi] >= (f0[a:b] - f0[a:b].max()) / kappa + (r / kappa) * F[a:b] @ u)
-        slack_terms = 0
-        for c0, G in Gs:
-            sl = cp.Variable(len(c0), nonneg=True)
-            cons.append(c0 / kappa + (r / kappa) * G @ u + sl >= 0)
-            slack_terms = slack_terms + cp.sum(sl)
-        cons += [u >= np.maximum(-1.0, (lo - z) / (Sc * r)), u <= np.minimum(1.0, (hi - z) / (Sc * r))]
-        prob = cp.Problem(cp.Minimize(cp.sum(t) + mu * slack_terms), cons)
-        try:
-            prob.solve(solver=opts.solver or cp.CLARABEL)
-        except cp.error.SolverError as exc:
-            raise ConvergenceError(f"SCP subproblem solver failed at iteration {it}: {exc}") from None
+        lin = _Linearization.at(ev, cols, Sc, fs, cscales)
+        step = _step(lin, z, lo, hi, Sc, r, mu, opts.solver, it)
         t_sub += time.perf_counter() - ts
-        if prob.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
-            raise ConvergenceError(f"SCP subproblem status {prob.status!r} at iteration {it}")
-        step = np.clip(r * np.asarray(u.value).ravel(), -r, r)
-        step = (np.clip(z + Sc * step, lo, hi) - z) / Sc
         # the predicted decrease of the linear model at the step taken, in
         # numpy (not the solver's objective value, which carries its tolerance)
-        model = sum(float((f0[a:b] + F[a:b] @ step).max()) for a, b in groups) + mu * sum(
-            float(np.maximum(0.0, -(c0 + G @ step)).sum()) for c0, G in Gs)
-        predicted = merit0 - model
+        predicted = merit0 - lin.merit(step, mu)
         if predicted <= opts.opt_tol * max(1.0, abs(merit0)):
             stop = SCPStop.NO_DECREASE
             break
         z_new = np.clip(z + Sc * step, lo, hi)
         te = time.perf_counter()
-        try:
-            ev_new = evaluate(problem, z_new)
-        except ConvergenceError:
-            ev_new = None
+        ev_new = _evaluated(problem, z_new)
         t_eval += time.perf_counter() - te
         if ev_new is None:
             r *= 0.25
@@ -250,12 +301,7 @@ def scp(problem: DesignProblem, options: SCPOptions | None = None, progress=None
         history[-1].update({"predicted": predicted, "actual": actual, "accepted": ratio > opts.eta})
         if ratio > opts.eta:
             z, ev = z_new, ev_new
-            if ratio > 0.75 and np.abs(step).max() > 0.9 * r:
-                r = min(2.0 * r, opts.radius_max)
-        else:
-            r *= 0.3
-        if ratio < 0.25:
-            r = min(r, 0.5 * max(np.abs(step).max(), opts.radius_min))
+        r = _radius(r, ratio, step, opts)
         if r < opts.radius_min:
             stop = SCPStop.SMALL_RADIUS
             break
