@@ -130,6 +130,57 @@ def _scalar(term: Term, problem: DesignProblem, z) -> float:
     return evaluate(sub, np.asarray(z, float)).f
 
 
+def _checked_arguments(problem, objectives, n, method) -> tuple[Term, Term]:
+    """The two objectives of :func:`pareto`, with its problem, n and method checked."""
+    if not isinstance(problem, DesignProblem):
+        raise ParameterError("problem", problem, "a DesignProblem")
+    if not isinstance(objectives, (tuple, list)) or len(objectives) != 2:
+        raise ParameterError("objectives", objectives, "a pair (a, b) of objective terms")
+    a = _check_objective("objectives[0]", objectives[0])
+    b = _check_objective("objectives[1]", objectives[1])
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
+        raise ParameterError("n", n, "an integer >= 2")
+    if method not in METHODS or method == "nlp":
+        raise ParameterError("method", method, "'scp' or 'multistart'")
+    return a, b
+
+
+def _printer():
+    """A function printing one line of progress on stderr."""
+    from rich.console import Console
+
+    console = Console(stderr=True)
+
+    def show(msg: str) -> None:
+        console.print(msg, highlight=False)
+
+    return show
+
+
+def _eps_points(solve, problem: DesignProblem, a: Term, b: Term, eps_values: np.ndarray,
+                anchor: ParetoPoint) -> list[ParetoPoint]:
+    """The front's interior points: a minimized subject to b <= eps for each eps, in
+    increasing eps, each solve warm-started from the last point that improved on a
+    (``anchor``, the minimizer of b, first); a solve worse in a keeps the previous point."""
+    points = [anchor]
+    z, prev_a = anchor.z, anchor.a
+    for k, eps in enumerate(eps_values, start=1):
+        lim: ObjectiveLimit = objective_limit(b, float(eps))
+        r = solve(a, z, (lim,), label=f"eps point {k}/{len(eps_values)}: b <= {eps:.6g}")
+        bk = _scalar(b, problem, r.z)
+        if r.objective > prev_a and r.success:
+            # never worse than the warm start (feasible for this eps)
+            r_prev = points[-1]
+            points.append(ParetoPoint(r_prev.design, r_prev.z, r_prev.a, r_prev.b, float(eps),
+                                      r_prev.success, "kept the previous point (no improvement)",
+                                      "eps", r))
+            continue
+        points.append(ParetoPoint(r.design, r.z, r.objective, bk, float(eps), r.success, r.message,
+                                  "eps", r))
+        z, prev_a = r.z, r.objective
+    return points[1:]
+
+
 def pareto(problem: DesignProblem, objectives: tuple, n: int = 7, method: str = "scp",
            options: SCPOptions | None = None, progress: bool = False) -> ParetoFront:
     """Trace the Pareto front of two objectives by the epsilon-constraint method.
@@ -175,25 +226,9 @@ def pareto(problem: DesignProblem, objectives: tuple, n: int = 7, method: str = 
     >>> bool((np.diff(front.a) <= 1e-12).all() and (np.diff(front.b) >= -1e-9).all())
     True
     """
-    if not isinstance(problem, DesignProblem):
-        raise ParameterError("problem", problem, "a DesignProblem")
-    if not isinstance(objectives, (tuple, list)) or len(objectives) != 2:
-        raise ParameterError("objectives", objectives, "a pair (a, b) of objective terms")
-    a = _check_objective("objectives[0]", objectives[0])
-    b = _check_objective("objectives[1]", objectives[1])
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
-        raise ParameterError("n", n, "an integer >= 2")
-    if method not in METHODS or method == "nlp":
-        raise ParameterError("method", method, "'scp' or 'multistart'")
+    a, b = _checked_arguments(problem, objectives, n, method)
     t0 = time.perf_counter()
-    show = None
-    if progress:
-        from rich.console import Console
-
-        console = Console(stderr=True)
-
-        def show(msg: str) -> None:
-            console.print(msg, highlight=False)
+    show = _printer() if progress else None
 
     def solve(objective, start, extra=(), label=""):
         sub = DesignProblem(problem.base, problem.variables, objective,
@@ -219,22 +254,7 @@ def pareto(problem: DesignProblem, objectives: tuple, n: int = 7, method: str = 
     if b_of_A - b_of_B <= 1e-12 * max(1.0, abs(b_of_A)):
         return ParetoFront(problem, (a, b), tuple(points), method,
                            {"total": time.perf_counter() - t0})
-    z = rb.z
-    prev_a = a_of_B
-    for k, eps in enumerate(np.linspace(b_of_B, b_of_A, n)[1:-1], start=1):
-        lim: ObjectiveLimit = objective_limit(b, float(eps))
-        r = solve(a, z, (lim,), label=f"eps point {k}/{n - 2}: b <= {eps:.6g}")
-        bk = _scalar(b, problem, r.z)
-        if r.objective > prev_a and r.success:
-            # never worse than the warm start (feasible for this eps)
-            r_prev = points[-1]
-            points.append(ParetoPoint(r_prev.design, r_prev.z, r_prev.a, r_prev.b, float(eps),
-                                      r_prev.success, "kept the previous point (no improvement)",
-                                      "eps", r))
-            continue
-        points.append(ParetoPoint(r.design, r.z, r.objective, bk, float(eps), r.success, r.message,
-                                  "eps", r))
-        z, prev_a = r.z, r.objective
+    points += _eps_points(solve, problem, a, b, np.linspace(b_of_B, b_of_A, n)[1:-1], points[-1])
     points.append(ParetoPoint(ra.design, ra.z, a_of_A, b_of_A, b_of_A, ra.success, ra.message,
                               "anchor_a", ra))
     return ParetoFront(problem, (a, b), tuple(points), method, {"total": time.perf_counter() - t0})

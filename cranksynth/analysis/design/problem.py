@@ -30,6 +30,26 @@ class RodTableDeprecation(FutureWarning):
     (as in study files); the old name is still read."""
 
 
+def _checked_bounds(model, name: str, bounds: object) -> tuple[float, float]:
+    """A design variable's bounds (lo, hi): a design parameter of the model, lo < hi, both
+    inside its domain."""
+    if name not in model.design_parameters:
+        raise ParameterError("variables", name, f"names among {model.design_parameters}",
+                             suggestion(name, model.design_parameters))
+    if isinstance(bounds, (str, bytes)) or not hasattr(bounds, "__len__") or len(bounds) != 2:
+        raise ParameterError(name, bounds, "bounds (lo, hi)")
+    lo, hi = (check_finite(name, b) for b in bounds)
+    if not lo < hi:
+        raise ParameterError(name, bounds, "bounds with lo < hi (the range is empty)")
+    for v in (lo, hi):
+        try:
+            model.check_value(name, v)
+        except ParameterError as exc:
+            raise ParameterError(name, bounds,
+                                 f"bounds inside the domain of {name}: {exc.allowed}") from None
+    return lo, hi
+
+
 @strict_fields
 @dataclass(frozen=True)
 class DesignProblem:
@@ -81,23 +101,7 @@ class DesignProblem:
             raise ParameterError("variables", self.variables, "a non-empty {name: (lo, hi)} mapping")
         if not isinstance(self.name, str):
             raise ParameterError("name", self.name, "a string")
-        clean = {}
-        for name, bounds in self.variables.items():
-            if name not in model.design_parameters:
-                raise ParameterError("variables", name, f"names among {model.design_parameters}",
-                                     suggestion(name, model.design_parameters))
-            if isinstance(bounds, (str, bytes)) or not hasattr(bounds, "__len__") or len(bounds) != 2:
-                raise ParameterError(name, bounds, "bounds (lo, hi)")
-            lo, hi = (check_finite(name, b) for b in bounds)
-            if not lo < hi:
-                raise ParameterError(name, bounds, "bounds with lo < hi (the range is empty)")
-            for v in (lo, hi):
-                try:
-                    model.check_value(name, v)
-                except ParameterError as exc:
-                    raise ParameterError(name, bounds,
-                                         f"bounds inside the domain of {name}: {exc.allowed}") from None
-            clean[name] = (lo, hi)
+        clean = {name: _checked_bounds(model, name, bounds) for name, bounds in self.variables.items()}
         object.__setattr__(self, "variables", clean)
         self._check_slider_force()
         if not isinstance(self.objective, Term):
