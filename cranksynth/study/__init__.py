@@ -10,12 +10,7 @@ and what to compute about it; :func:`run_study` computes it and returns a
 * :mod:`.runner` -- :func:`run_study`, one function per section;
 * :mod:`.serialize` -- JSON-ready numbers of results, with SI columns.
 
-Examples
---------
->>> from cranksynth.study import DEFAULT_STUDY, run_study
->>> res = run_study(quick=True, progress=False)           # doctest: +SKIP
->>> res.data["response"]["special_points"][0]["kind"]     # doctest: +SKIP
-'LP'
+An example of a run is in :mod:`.runner`.
 """
 
 from cranksynth.study.runner import SECTIONS, StudyResult, StudyRun, run_study
