@@ -26,7 +26,10 @@ sys.path.insert(0, str(ROOT))
 MODULES = [
     ("cranksynth", None, "The package: designs, orbits, branches, tongues, sweeps, optimization."),
     ("cranksynth.analysis.design", None, "Design optimization: problems, objective and constraint terms, optimizers."),
-    ("cranksynth.analysis.certificates", None, "Quadratic Lyapunov (stability) certificates."),
+    ("cranksynth.core.lmi", None, "Quadratic Lyapunov (stability) certificates of sets of matrices."),
+    ("cranksynth.analysis.certificates", ["BandCertificate", "RobustEstimate", "RobustCertificate",
+                                          "band_certificate", "robust_certificate"],
+     "The rod's certificates over a speed band and a box of design tolerances."),
     ("cranksynth.rod.mms", None, "Multiple-scales (chapter 4) predictions."),
     ("cranksynth.rod.stress", None, "Stresses of a periodic response, the Euler load, the validity bound."),
     ("cranksynth.plotting", ["plot_branch", "plot_orbit", "plot_trajectory", "plot_tongue", "tongue_polygon",

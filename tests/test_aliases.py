@@ -33,6 +33,11 @@ def old_paths() -> list[tuple[str, str]]:
 
 OLD_PATHS = old_paths()
 
+#: Modules split out of a moved one, with no old path of their own: their names are reached
+#: by the old path of the module they came from, which re-exports them (CHANGELOG.md), but
+#: the helpers for the modules built on them.
+SPLIT = {"cranksynth.core.lmi": ("cranksynth.analysis.certificates", {"read_only", "sym_sqrt"})}
+
 
 @pytest.fixture(autouse=True)
 def _no_trace():
@@ -65,7 +70,22 @@ def test_the_table_covers_the_moves():
     for pkg in ("core", "rod", "analysis"):
         package = importlib.import_module(f"cranksynth.{pkg}")
         for info in pkgutil.walk_packages(package.__path__, prefix=package.__name__ + "."):
-            assert info.name in moved, f"{info.name} has no old path in cranksynth._util.aliases"
+            assert info.name in moved or info.name in SPLIT, \
+                f"{info.name} has no old path in cranksynth._util.aliases"
+
+
+@pytest.mark.parametrize("split", sorted(SPLIT))
+def test_a_split_module_s_names_are_reached_by_the_old_path(split):
+    home, helpers = SPLIT[split]
+    old = next(o for o, n in aliases.MOVED.items() if n == home)
+    module, caught = import_old(old)
+    assert [str(w.message) for w in caught] == [f"{old} is deprecated; import {home}"]
+    new = importlib.import_module(split)
+    names = set(new.__all__) - helpers
+    assert names <= set(module.__all__), names - set(module.__all__)
+    for name in names:
+        assert getattr(module, name) is getattr(new, name)
+        assert getattr(module, name).__module__ == split
 
 
 @pytest.mark.parametrize(("old", "new"), OLD_PATHS)

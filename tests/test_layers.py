@@ -21,7 +21,7 @@ PKG = Path(__file__).resolve().parents[1] / "cranksynth"
 LAYERS = [
     (0, ("errors", "files", "_version", "_util", "core._gauss", "core._compile", "core.special")),
     (1, ("core.model",)),
-    (2, ("core.floquet", "core.simulate", "core.collocation")),
+    (2, ("core.floquet", "core.lmi", "core.simulate", "core.collocation")),
     (3, ("core.sensitivity", "core.continuation")),
     (4, ("rod.slider", "rod.single_mode", "rod.galerkin", "rod.exact", "rod.distributed",
          "rod.distributed_blocks", "rod.reduced_model", "rod.distributed_model", "rod.params",

@@ -11,18 +11,10 @@
 
 from cranksynth.analysis.certificates import (
     BandCertificate,
-    Certificate,
-    CertificateOptions,
-    Refutation,
     RobustCertificate,
     RobustEstimate,
-    Verification,
     band_certificate,
-    lyapunov_certificate,
-    lyapunov_refutation,
-    p_norm,
     robust_certificate,
-    verify_certificate,
 )
 from cranksynth.analysis.design.optimize import METHODS, OptimizationResult, optimize
 from cranksynth.analysis.design.pareto import ParetoFront, ParetoPoint, pareto
@@ -48,6 +40,16 @@ from cranksynth.analysis.design.terms import (
     superharmonic_amplitude,
     superharmonic_limit,
     weighted,
+)
+from cranksynth.core.lmi import (
+    Certificate,
+    CertificateOptions,
+    Refutation,
+    Verification,
+    lyapunov_certificate,
+    lyapunov_refutation,
+    p_norm,
+    verify_certificate,
 )
 
 __all__ = [

@@ -78,7 +78,7 @@ class SCPOptions:
             raise ParameterError("eta", self.eta, "(0, 1)")
         if self.solver is None:
             return
-        import cvxpy as cp  # here, not at import: see cranksynth.analysis.certificates
+        import cvxpy as cp  # here, not at import: see cranksynth.core.lmi
 
         if not isinstance(self.solver, str) or self.solver.upper() not in cp.installed_solvers():
             raise ParameterError("solver", self.solver,
