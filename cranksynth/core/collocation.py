@@ -49,7 +49,7 @@ from cranksynth.core._gauss import (
     stability_roots,
     tableau,
 )
-from cranksynth.core.model import Model, check_system
+from cranksynth.core.model import SCHEMES, Model, check_system, contract
 from cranksynth.errors import (
     ConvergenceError,
     ParameterError,
@@ -128,6 +128,11 @@ class CollocationOptions:
         takes 2-4x the intervals and 3.9x a response's CPU time; its
         multipliers are then within 1e-9 of a 4x finer mesh at Omega 2,
         1.9e-9 at 1 and 2.3e-9 at 0.3 (docs/limitations.md).
+    scheme : {"gauss", "radau"} or None
+        The collocation points in time: "gauss" (order 2 ncol), "radau" (Radau
+        IIA, order 2 ncol - 1, L-stable: overdamped modes go to multipliers
+        near 0, not +-1).  None (default): the model's ``collocation_scheme``
+        (the distributed rod: "radau", every other model: "gauss").
     """
 
     ncol: int = 4
@@ -140,6 +145,7 @@ class CollocationOptions:
     mesh_tol: float = 1e-9
     samples_per_interval: int = 8
     resolve_modes: bool | None = None
+    scheme: str | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "ncol", check_int("ncol", self.ncol, 1, 7))
@@ -157,6 +163,8 @@ class CollocationOptions:
             raise ParameterError("mesh_check", self.mesh_check, "True or False")
         if self.resolve_modes is not None and not isinstance(self.resolve_modes, bool):
             raise ParameterError("resolve_modes", self.resolve_modes, "None, True or False")
+        if self.scheme is not None and self.scheme not in SCHEMES:
+            raise ParameterError("scheme", self.scheme, "None, 'gauss' or 'radau'")
         check_positive("mesh_tol", self.mesh_tol)
         object.__setattr__(self, "samples_per_interval",
                            check_int("samples_per_interval", self.samples_per_interval, 1, 64))
@@ -381,7 +389,7 @@ def intervals_for(system, options: CollocationOptions, period: float, omega: flo
     slow = period * w / REFINED_SPEED
     if period > slow:
         refine = max(1.0, refine * slow / period)
-    return options.intervals(period, refine, m.n, m.np, rates, collocation_scheme(m))
+    return options.intervals(period, refine, m.n, m.np, rates, collocation_scheme(m, options))
 
 
 # ---------------------------------------------------------------------------
@@ -394,20 +402,21 @@ def _cname(model: Model) -> str:
     return c_name(model.name)
 
 
-def collocation_scheme(model: Model) -> str:
-    """The collocation points of a model: "gauss" (default) or "radau" (stiff models)."""
-    scheme = getattr(model, "collocation_scheme", "gauss")
-    if scheme not in ("gauss", "radau"):
-        raise ParameterError("collocation_scheme", scheme, "'gauss' or 'radau'")
-    return scheme
+def collocation_scheme(model: Model, options: CollocationOptions | None = None) -> str:
+    """The collocation points of an orbit of a model: ``options.scheme`` where the options
+    name one, else the model's own ("gauss" by default, "radau" for stiff models)."""
+    if options is not None and options.scheme is not None:
+        return options.scheme
+    return contract(model).collocation_scheme
 
 
-def model_tableau(model: Model, ncol: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(c, A, b) of the model's ncol-stage collocation method."""
-    return tableau(ncol, collocation_scheme(model))
+def model_tableau(model: Model, ncol: int,
+                  scheme: str | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(c, A, b) of the ncol-stage collocation method of ``scheme`` (None: the model's)."""
+    return tableau(ncol, collocation_scheme(model) if scheme is None else scheme)
 
 
-def stage_residual(model: Model, ncol: int):
+def stage_residual(model: Model, ncol: int, scheme: str | None = None):
     """Symbols and the SX stage residual of one collocation interval.
 
     Returns ``(x_j, K_j, tau_j, h_j, p, k, R)`` with
@@ -416,7 +425,7 @@ def stage_residual(model: Model, ncol: int):
     Jacobians here, second derivatives in :mod:`.sensitivity`, the NLP's
     constraints in :mod:`.design.nlp`) is built from this one expression.
     """
-    c, A, _ = model_tableau(model, ncol)
+    c, A, _ = model_tableau(model, ncol, scheme)
     n, npar = model.n, model.np
     ts, xs, ps = ca.SX.sym("t"), ca.SX.sym("x", n), ca.SX.sym("p", npar)
     f = ca.Function("f", [ts, xs, ps], [model.expression(ts, xs, ps)])
@@ -435,23 +444,34 @@ def stage_residual(model: Model, ncol: int):
     return xj, K, tau, h, p, k, ca.vertcat(*R)
 
 
+def _graph_name(kind: str, model: Model, ncol: int, scheme: str) -> str:
+    # Gauss graphs keep the names they always had (and so their cached libraries)
+    return f"{kind}_{_cname(model)}_{ncol}" + ("" if scheme == "gauss" else f"_{scheme}")
+
+
 @cache
-def _interval_graph(model: Model, ncol: int) -> ca.Function:
-    xj, K, tau, h, p, k, R = stage_residual(model, ncol)
+def _interval_graph(model: Model, ncol: int, scheme: str | None = None) -> ca.Function:
+    scheme = collocation_scheme(model) if scheme is None else scheme
+    xj, K, tau, h, p, k, R = stage_residual(model, ncol, scheme)
     block = ca.densify(ca.horzcat(R, ca.jacobian(R, K), ca.jacobian(R, xj), ca.jacobian(R, p)))
-    return ca.Function(f"interval_{_cname(model)}_{ncol}", [xj, K, tau, h, p, k], [block.T],
+    return ca.Function(_graph_name("interval", model, ncol, scheme), [xj, K, tau, h, p, k], [block.T],
                        ["x", "K", "tau", "h", "p", "k"], ["block"])
 
 
-@cache
-def interval_function(model: Model, ncol: int) -> ca.Function:
+def interval_function(model: Model, ncol: int, scheme: str | None = None) -> ca.Function:
     """One interval: (x_j, K_j, tau_j, h_j, p, k) -> [R | dR/dK | dR/dx | dR/dp]^T.
 
     The transposed block layout makes the mapped output, read column-major
     into a C-ordered numpy array of shape (N, n m, 1 + n m + n + np), come out
     as ``[j, row, column]`` of the per-interval block: no copies or transposes.
+    ``scheme``: the collocation points (None: the model's).
     """
-    return compiled(_interval_graph(model, ncol))
+    return _interval_function(model, ncol, collocation_scheme(model) if scheme is None else scheme)
+
+
+@cache
+def _interval_function(model: Model, ncol: int, scheme: str) -> ca.Function:
+    return compiled(_interval_graph(model, ncol, scheme))
 
 
 #: Largest stage block (n ncol) whose elimination is compiled with the
@@ -462,8 +482,7 @@ def interval_function(model: Model, ncol: int) -> ca.Function:
 CONDENSE_MAX = 16
 
 
-@cache
-def condensed_interval_function(model: Model, ncol: int) -> ca.Function:
+def condensed_interval_function(model: Model, ncol: int, scheme: str | None = None) -> ca.Function:
     """One interval: (x_j, K_j, tau_j, h_j, p, k) -> two blocks, in compiled code:
 
     * ``[R | a | B | E | dR/dK]^T`` with ``[a | B | E] = (dR/dK)^-1 [R | dR/dx | dR/dp]``
@@ -471,15 +490,22 @@ def condensed_interval_function(model: Model, ncol: int) -> ca.Function:
     * ``[e | h Bm a | Phi | G]^T``: the interval's end state
       ``e = x_j + h Bm K_j``, the transfer matrix ``Phi = I - h Bm B`` and
       ``G = -h Bm E`` (``Bm`` sums the stages with the weights b).
+    ``scheme``: the collocation points (None: the model's).
     """
-    return compiled(_condensed_graph(model, ncol))
+    return _condensed_function(model, ncol, collocation_scheme(model) if scheme is None else scheme)
 
 
 @cache
-def _condensed_graph(model: Model, ncol: int) -> ca.Function:
-    xj, K, tau, h, p, k, R = stage_residual(model, ncol)
+def _condensed_function(model: Model, ncol: int, scheme: str) -> ca.Function:
+    return compiled(_condensed_graph(model, ncol, scheme))
+
+
+@cache
+def _condensed_graph(model: Model, ncol: int, scheme: str | None = None) -> ca.Function:
+    scheme = collocation_scheme(model) if scheme is None else scheme
+    xj, K, tau, h, p, k, R = stage_residual(model, ncol, scheme)
     n = model.n
-    _, _, bw = model_tableau(model, ncol)
+    _, _, bw = model_tableau(model, ncol, scheme)
     Bm = ca.DM(np.kron(bw[None, :], np.eye(n)))
     RK = ca.jacobian(R, K)
     sol = ca.solve(RK, ca.horzcat(R, ca.jacobian(R, xj), ca.jacobian(R, p)))
@@ -487,14 +513,15 @@ def _condensed_graph(model: Model, ncol: int) -> ca.Function:
     block = ca.densify(ca.horzcat(R, sol, RK))
     mesh = ca.densify(ca.horzcat(xj + h * ca.mtimes(Bm, K), h * ca.mtimes(Bm, a),
                                  ca.DM.eye(n) - h * ca.mtimes(Bm, B), -h * ca.mtimes(Bm, E)))
-    return ca.Function(f"condensed_{_cname(model)}_{ncol}", [xj, K, tau, h, p, k], [block.T, mesh.T],
-                       ["x", "K", "tau", "h", "p", "k"], ["block", "mesh"])
+    return ca.Function(_graph_name("condensed", model, ncol, scheme), [xj, K, tau, h, p, k],
+                       [block.T, mesh.T], ["x", "K", "tau", "h", "p", "k"], ["block", "mesh"])
 
 
 @cache
-def _mapped(model: Model, ncol: int, ntst: int, condensed: bool) -> ca.Function:
+def _mapped(model: Model, ncol: int, ntst: int, condensed: bool, scheme: str) -> ca.Function:
     # p and k are shared by all intervals (reduce_in), the rest is mapped.
-    fun = condensed_interval_function(model, ncol) if condensed else interval_function(model, ncol)
+    fun = (condensed_interval_function(model, ncol, scheme) if condensed
+           else interval_function(model, ncol, scheme))
     return fun.map(f"intervals_{ntst}", "serial", ntst, [4, 5], [])
 
 
@@ -511,7 +538,7 @@ def structured(model: Model) -> bool:
     """Whether a model provides its own stage evaluation (``stage_block_function``):
     its orbits always take the stagewise path (its expression graph is not
     meant to be differentiated as a whole)."""
-    return callable(getattr(model, "stage_block_function", None))
+    return contract(model).structured
 
 
 def parameter_columns(model: Model, columns) -> tuple[int, ...] | None:
@@ -534,21 +561,21 @@ def model_kernel(model: Model, what: str, build, level: str | None = None) -> ca
 
     ``what`` names the kernel among the model's (its kind and columns); ``level`` as for
     :func:`cranksynth.core._compile.compiled`."""
-    key = getattr(model, "kernel_key", None)
-    if not callable(key):
+    key = contract(model).kernel_key
+    if key is None:
         return compiled(build(), level)
-    return compiled_keyed(f"{what}\0{key()}", build, level)
+    return compiled_keyed(f"{what}\0{key}", build, level)
 
 
 def start_model_kernel(model: Model, what: str, build, level: str | None = None) -> None:
     """Start compiling :func:`model_kernel`'s kernel in the background (returns at once);
     nothing when a model with a ``kernel_key`` has it in the index already, so a warm
     process builds no graph for it (:func:`cranksynth.core._compile.start_keyed`)."""
-    key = getattr(model, "kernel_key", None)
-    if not callable(key):
+    key = contract(model).kernel_key
+    if key is None:
         start_compile(build(), level)
         return
-    start_keyed(f"{what}\0{key()}", build, level)
+    start_keyed(f"{what}\0{key}", build, level)
 
 
 @cache
@@ -582,16 +609,17 @@ def start_kernels(model: Model, ncol: int = 4) -> None:
     whose orbits take the stagewise path.
     """
     if structured(model):
-        d = int(getattr(model, "position_states", 0) or 0)
+        d = contract(model).position_states
         if 2 * d == model.n and schur_compiled(d, ncol, (model.np - 1,)):
             start_compile(_schur_graph(d, ncol, collocation_scheme(model)))
         return
     nm = model.n * ncol
     start_compile(_stage_graph(model))
     if nm <= STAGEWISE_MIN:
+        scheme = collocation_scheme(model)
         if nm <= CONDENSE_MAX:
-            start_compile(_condensed_graph(model, ncol))
-        start_compile(_interval_graph(model, ncol))
+            start_compile(_condensed_graph(model, ncol, scheme))
+        start_compile(_interval_graph(model, ncol, scheme))
 
 
 @cache
@@ -643,8 +671,8 @@ def stage_evaluator(model: Model, count: int, columns: tuple[int, ...] | None = 
     (count, n, 2 + n + nc).  The model's own ``stage_block_evaluator`` where it
     has one (the distributed rod assembles its force Jacobians by BLAS over all
     points), else the compiled :func:`stage_function` mapped over the points."""
-    make = getattr(model, "stage_block_evaluator", None)
-    if callable(make):
+    make = contract(model).stage_block_evaluator
+    if make is not None:
         return make(count, columns)
     return _StageEvaluator(model, count, columns)
 
@@ -751,7 +779,7 @@ def has_values(model: Model) -> bool:
     """Whether a structured model also provides its right-hand side alone
     (``stage_value_function``): residual-only evaluations for a Newton-chord
     corrector (:meth:`System.residuals`)."""
-    return structured(model) and callable(getattr(model, "stage_value_function", None))
+    return structured(model) and contract(model).stage_value_function is not None
 
 
 @cache
@@ -1168,27 +1196,30 @@ class Linearization:
 
 
 class System:
-    """The collocation system of one (model, ncol, mesh, k).
+    """The collocation system of one (model, ncol, mesh, k, scheme).
 
     Parameters are passed at evaluation, so one System serves a whole branch.
+    ``scheme`` is "gauss" or "radau", None for the model's (:func:`collocation_scheme`).
     """
 
-    def __init__(self, model: Model, ncol: int, mesh: Mesh, k: int = 1) -> None:
+    def __init__(self, model: Model, ncol: int, mesh: Mesh, k: int = 1, scheme: str | None = None) -> None:
         self.model = model
         self.n = model.n
         self.npar = model.np
         self.ncol = ncol
         self.mesh = mesh
         self.k = int(k)
-        self.scheme = collocation_scheme(model)
+        if scheme is not None and scheme not in SCHEMES:
+            raise ParameterError("scheme", scheme, "None, 'gauss' or 'radau'")
+        self.scheme = collocation_scheme(model) if scheme is None else scheme
         self.c, self.A, self.b = tableau(ncol, self.scheme)
         nm = self.n * ncol
         self.condensed = nm <= CONDENSE_MAX
         self.stagewise = nm > STAGEWISE_MIN or structured(model)
-        d = int(getattr(model, "position_states", 0) or 0)
+        d = contract(model).position_states
         self.position_states = d if d > 0 and 2 * d == self.n and self.stagewise else 0
         if not self.stagewise:
-            self.F = _mapped(model, ncol, mesh.ntst, self.condensed)
+            self.F = _mapped(model, ncol, mesh.ntst, self.condensed, self.scheme)
             self._eval = _Evaluator(self.F, mesh.ntst, ncol, self.n, self.npar, self.condensed)
             self._eval.tau[...] = mesh.tau
             self._eval.h[...] = mesh.h
@@ -1483,7 +1514,7 @@ class System:
         Returns the sub-mesh left ends (tau), widths, states (nsub+1, n) and
         stages (nsub, nm).
         """
-        fun = None if self.stagewise else interval_function(self.model, self.ncol)
+        fun = None if self.stagewise else interval_function(self.model, self.ncol, self.scheme)
         hs = self.mesh.h[j] / nsub
         taus = self.mesh.tau[j] + hs * np.arange(nsub)
         n, nm = self.n, self.n * self.ncol
@@ -1524,10 +1555,15 @@ class System:
         return taus, np.full(nsub, hs), xs, Ks
 
 
+def collocation_system(model: Model, ncol: int, ntst: int, k: int, scheme: str | None = None) -> System:
+    """The cached collocation System of a model on a uniform mesh; ``scheme`` None: the
+    model's (as ``CollocationOptions.scheme``)."""
+    return _collocation_system(model, ncol, ntst, k, collocation_scheme(model) if scheme is None else scheme)
+
+
 @lru_cache(maxsize=128)
-def collocation_system(model: Model, ncol: int, ntst: int, k: int) -> System:
-    """The cached collocation System of a model on a uniform mesh."""
-    return System(model, ncol, Mesh.uniform(ntst), k)
+def _collocation_system(model: Model, ncol: int, ntst: int, k: int, scheme: str) -> System:
+    return System(model, ncol, Mesh.uniform(ntst), k, scheme)
 
 
 # ---------------------------------------------------------------------------
@@ -1546,7 +1582,7 @@ def output_weights(model: Model, component: int | None = None, mode: int | None 
         w[i] = 1.0
         return w
     if mode is not None:
-        fn = getattr(model, "mode_weights", None)
+        fn = contract(model).mode_weights
         if fn is None:
             raise ParameterError("mode", mode, f"not available: model {model.name!r} has no modes "
                                  "(use component=i)")
@@ -1661,7 +1697,7 @@ class PeriodicOrbit:
     @property
     def vdot(self) -> np.ndarray:
         """The rate of the primary output at :attr:`t` (the rod: the velocity state)."""
-        rate = getattr(self.model, "output_rate", None)
+        rate = contract(self.model).output_rate
         if rate is not None:
             return self._dense[1] @ rate
         return self._dense[2] @ self.model.output
@@ -1676,8 +1712,8 @@ class PeriodicOrbit:
 
     @property
     def scheme(self) -> str:
-        """The collocation points ("gauss" or "radau", the model's)."""
-        return collocation_scheme(self.model)
+        """The collocation points ("gauss" or "radau": the options', else the model's)."""
+        return collocation_scheme(self.model, self.options)
 
     @property
     def nodes(self) -> np.ndarray:
@@ -1830,7 +1866,7 @@ def harmonic_weights(mesh_tau: np.ndarray, mesh_h: np.ndarray, ncol: int, kmax: 
     kmax : int
         Highest harmonic, >= 0.
     scheme : {"gauss", "radau"}
-        The model's collocation scheme (:func:`collocation_scheme`).
+        The orbit's collocation scheme (:func:`collocation_scheme`: the options', else the model's).
 
     Returns
     -------
@@ -1924,7 +1960,7 @@ def refined_extreme(orbit: PeriodicOrbit, w: np.ndarray, nsub: int = 4,
     (value, t) : the maximum of |w @ x| and its time.
     """
     w = np.asarray(w, float).ravel()
-    system = collocation_system(orbit.model, orbit.ncol, orbit.ntst, orbit.k)
+    system = collocation_system(orbit.model, orbit.ncol, orbit.ntst, orbit.k, orbit.scheme)
     p = np.asarray(orbit.design.vector(orbit.omega), float)
     c = orbit.nodes
     coef = basis_coefficients(orbit.ncol, orbit.scheme)
@@ -1980,7 +2016,7 @@ def refined_amplitude(orb: PeriodicOrbit, nsub: int = 4) -> float:
 
 
 def _shape_weights(model: Model):
-    fn = getattr(model, "shape_weights", None)
+    fn = contract(model).shape_weights
     if fn is None:
         raise ParameterError("model", model.name, "a model with a spatial shape "
                              "(shape_weights(x, derivative)): this one has none")
@@ -2113,7 +2149,7 @@ def _simulation_guess(system: System, cfg, omega: float, periods: int = 60):
     rate = max(float(mu), 1e-3) if mu is not None else 0.02
     n_per = min(4000, max(periods, int(math.ceil(12.0 / rate / Pf))))
     F = grid_integrator(model, 1e-9, 1e-12, 100000, tuple(np.arange(4 * SIMULATION_BLOCK + 1) * (Pf / 4)))
-    bound = float(getattr(model, "output_bound", math.inf))
+    bound = contract(model).output_bound
     done, first = 0, 0.0
     while done < n_per:
         try:
@@ -2504,7 +2540,8 @@ def periodic_orbit(design, omega: float, guess: PeriodicOrbit | None = None,
     if guess is not None and not isinstance(guess, PeriodicOrbit):
         raise ParameterError("guess", type(guess).__name__, "a PeriodicOrbit (or None)")
     P = 2 * math.pi * k / omega
-    system = collocation_system(design.model, opts.ncol, intervals_for(design, opts, P, omega), k)
+    ntst = intervals_for(design, opts, P, omega)
+    system = collocation_system(design.model, opts.ncol, ntst, k, opts.scheme)
     p = np.asarray(design.vector(omega), float)
     def solve(make, max_iter: int, stall: int | None = None, min_damping: float = 1e-4):
         return lambda: solve_collocation(system, p, *make(), opts.tol, max_iter, min_damping, stall)

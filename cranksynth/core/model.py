@@ -20,6 +20,12 @@ Models are pure factories (they build expressions, they hold no numerical
 state); they compare and hash by identity, and the numerical layers cache
 their compiled functions per model object.  :class:`ForcedODE` is the user's
 way in: a Python function of CasADi symbols is all it takes.
+
+A model's optional members (grouped by the protocols :class:`StageBlocks`,
+:class:`RodGeometry`, :class:`ModalInfo` and :class:`ContinuationHints`) are
+resolved once per model object by :func:`contract`, into a frozen
+:class:`ModelContract` with the defaults filled in and each member's kind
+checked; the numerical layers read that object, never the members by name.
 """
 
 from __future__ import annotations
@@ -27,7 +33,8 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
+from typing import Protocol, runtime_checkable
 
 import casadi as ca
 import numpy as np
@@ -64,7 +71,8 @@ class Model:
         ``orbit.v`` and ``orbit.harmonic(k)`` refer to (the rod's mid-span
         deflection; state 0 of a :class:`ForcedODE` unless given).
     collocation_scheme : {"gauss", "radau"}
-        The collocation points the model is discretized with in time.  Gauss
+        The collocation points the model is discretized with in time, unless
+        ``CollocationOptions.scheme`` names others.  Gauss
         (order 2m, the default) unless the model has strongly damped modes the
         mesh cannot resolve: Gauss maps them to multipliers near +-1, Radau IIA
         (order 2m - 1, L-stable) to 0 (:mod:`cranksynth.core._gauss`).
@@ -125,7 +133,8 @@ class Model:
     it: states of very different sizes would otherwise measure the step in the
     largest only), and ``relaxation_iterations``, the corrector iterations any
     predicted point needs to relax quasi-static fields, which the step control
-    does not count (0 without it).
+    does not count (0 without it); the fields of the same names of
+    ``ContinuationOptions`` override both.
 
     cold_homotopy : tuple of (name, value)
         Parameter values from which the model's own start converges where at
@@ -213,6 +222,13 @@ class Model:
 
     def __repr__(self) -> str:
         return f"<{type(self).__name__} {self.name!r}: n={self.n}, parameters {self.parameter_names}>"
+
+    def __getstate__(self) -> dict:
+        # a pickle or copy carries the definition, not the cached contract (whose bound
+        # methods are the original's): the copy resolves its own
+        state = dict(self.__dict__)
+        state.pop(_CACHE, None)
+        return state
 
 
 def domain_text(domain: tuple[float, float, bool, bool]) -> str:
@@ -494,3 +510,298 @@ def check_system(system: object, name: str = "system") -> object:
                              "a configured system: a cranksynth.Design or model.at(...)")
     return system
 
+
+
+# ---------------------------------------------------------------------------
+# The declared optional members: protocols and the resolved contract
+# ---------------------------------------------------------------------------
+
+
+@runtime_checkable
+class StageBlocks(Protocol):
+    """A model that evaluates its own stage blocks (the distributed rod, the exact rod of 2
+    or more modes): every member is optional on its own, :func:`contract` resolves each.
+
+    ``position_states`` (int, 0..n) declares ``x = (q, s)`` with ``q' = v(p) s``;
+    ``stage_block_function(columns)`` is an uncompiled CasADi Function ``(t, x, p) ->
+    [f | df/dx | df/dp[:, columns] | df/dt]^T``; ``stage_block_evaluator(count, columns)``
+    its blocks at ``count`` points at once, (count, n, 2 + n + nc);
+    ``stage_second_evaluator(count)`` the gradients of ``W : df/dx`` at ``count`` points,
+    (count, 2 + n + np); ``stage_value_function()`` the Function ``(t, x, p) -> f`` alone
+    (the Newton-chord corrector); ``kernel_key()`` a string naming what the model's graphs
+    depend on besides the package's source (the compile cache's key)."""
+
+    position_states: int
+
+    def stage_block_function(self, columns: tuple[int, ...] | None = None) -> ca.Function: ...
+
+    def stage_block_evaluator(self, count: int, columns: tuple[int, ...] | None = None) -> Callable: ...
+
+    def stage_second_evaluator(self, count: int) -> Callable: ...
+
+    def stage_value_function(self) -> ca.Function: ...
+
+    def kernel_key(self) -> str: ...
+
+
+@runtime_checkable
+class RodGeometry(Protocol):
+    """A model with a deflected shape over a span (the rods): what stresses and shapes need.
+
+    ``shape_weights(x, derivative)``: the (len(x), n) weights of the deflection (0), slope
+    (1) or curvature (2) at span positions x in [0, 1]; ``curvature_weights(x, values)``:
+    the bending curvature's weights when it is not v_xx (the Timoshenko rod's theta_x, a
+    function of the parameter vector ``values``); ``axial_force(t, states, rates, p, x)``:
+    the axial force over rho A L^2 omega_1t^2 at span positions x, (len(t), len(x)), tension
+    positive; ``axial_force_rates`` (bool): whether it needs the state rates."""
+
+    def shape_weights(self, x: np.ndarray, derivative: int = 0) -> np.ndarray: ...
+
+    def curvature_weights(self, x: np.ndarray, values: np.ndarray) -> np.ndarray: ...
+
+    def axial_force(self, t: np.ndarray, states: np.ndarray, rates: np.ndarray | None,
+                    p: np.ndarray, x: np.ndarray) -> np.ndarray: ...
+
+    axial_force_rates: bool
+
+
+@runtime_checkable
+class ModalInfo(Protocol):
+    """A model with modes: ``natural_frequencies(values, omega, kind)`` (its own, in units of
+    omega_1t), ``mode_weights(mode)`` ((n,) weights of modal coordinate ``mode``, 1-based),
+    ``output_rate`` ((n,) weights of the output's rate in the state) and ``slider_force``
+    (the rod's slider force table, or None)."""
+
+    output_rate: np.ndarray
+
+    def natural_frequencies(self, values: object, omega: float = 0.0, kind: str = "all") -> np.ndarray: ...
+
+    def mode_weights(self, mode: int) -> np.ndarray: ...
+
+
+@runtime_checkable
+class ContinuationHints(Protocol):
+    """A stiff model's defaults for the continuation (the distributed rod):
+    ``arclength_weights(values)``, the (n,) weights of the states in the arclength, and
+    ``relaxation_iterations``, the corrector iterations a predicted point needs to relax
+    quasi-static fields.  ``ContinuationOptions`` fields of the same names override them."""
+
+    relaxation_iterations: int
+
+    def arclength_weights(self, values: np.ndarray) -> np.ndarray: ...
+
+
+#: The collocation schemes a model or :class:`~cranksynth.core.collocation.CollocationOptions`
+#: may name (:mod:`cranksynth.core._gauss`).
+SCHEMES = ("gauss", "radau")
+
+#: Most crank revolutions a model's forcing may take to repeat (an orbit's period multiple
+#: is at most 64 and a multiple of it).
+MAX_FORCING_REVOLUTIONS = 64
+
+#: Most corrector iterations a model (or the continuation's options) may declare as
+#: relaxation (the corrector's own limit is at most 100 iterations).
+MAX_RELAXATION = 100
+
+
+@dataclass(frozen=True, eq=False)
+class ModelContract:
+    """Every optional member of one model, resolved once by :func:`contract`: defaults filled
+    in, kinds checked.  The numerical layers read this, never the model's attributes by name
+    (docs/architecture.md, "The model contract", has the table of the members).
+
+    Attributes
+    ----------
+    name : str
+        The model's name.
+    collocation_scheme : {"gauss", "radau"}
+        The model's default collocation points (``CollocationOptions.scheme`` overrides it).
+    output_bound : float
+        The largest meaningful |output|, > 0 (inf: no bound).
+    periodic_forcing : bool
+        The right-hand side is 2 pi/omega-periodic by construction.
+    forcing_revolutions : int
+        Crank revolutions over which the forcing repeats, 1..64.
+    position_states : int
+        d in 0..n: ``x = (q, s)`` with ``q' = v(p) s`` (0: no structure).
+    mesh_resolves_modes : bool
+        Whether the automatic mesh resolves every mode of the linearization.
+    cold_homotopy : tuple of (str, float)
+        Design parameter values from which a failed cold start is continued.
+    output_rate : (n,) ndarray or None
+        Weights of the output's rate in the state; None: from the right-hand side.
+    kernel_key : str or None
+        The model's ``kernel_key()``, called once; None: the model has none.
+    relaxation_iterations : int
+        0..100, the model's default (``ContinuationOptions.relaxation_iterations`` overrides it).
+    axial_force_rates : bool
+        Whether ``axial_force`` needs the state rates.
+    slider_force : object or None
+        The rod's slider force table (core does not know its type), or None.
+    mode_weights, stage_block_function, stage_block_evaluator : callable or None
+    stage_second_evaluator, stage_value_function, arclength_weights : callable or None
+    shape_weights, curvature_weights, axial_force, natural_frequencies : callable or None
+        The model's own (bound) functions (:data:`FUNCTIONS`), None where it has none
+        (the protocols :class:`StageBlocks`, :class:`RodGeometry`, :class:`ModalInfo`
+        and :class:`ContinuationHints` give their signatures).
+    """
+
+    name: str
+    collocation_scheme: str
+    output_bound: float
+    periodic_forcing: bool
+    forcing_revolutions: int
+    position_states: int
+    mesh_resolves_modes: bool
+    cold_homotopy: tuple[tuple[str, float], ...]
+    output_rate: np.ndarray | None
+    kernel_key: str | None
+    relaxation_iterations: int
+    axial_force_rates: bool
+    slider_force: object | None
+    mode_weights: Callable | None
+    stage_block_function: Callable | None
+    stage_block_evaluator: Callable | None
+    stage_second_evaluator: Callable | None
+    stage_value_function: Callable | None
+    arclength_weights: Callable | None
+    shape_weights: Callable | None
+    curvature_weights: Callable | None
+    axial_force: Callable | None
+    natural_frequencies: Callable | None
+
+    @property
+    def structured(self) -> bool:
+        """Whether the model evaluates its own stage blocks (``stage_block_function``)."""
+        return self.stage_block_function is not None
+
+    @property
+    def has_shape(self) -> bool:
+        """Whether the model has a deflected shape (``shape_weights``)."""
+        return self.shape_weights is not None
+
+
+#: The optional members whose value is a function of the model (None without it).
+FUNCTIONS = ("mode_weights", "stage_block_function", "stage_block_evaluator", "stage_second_evaluator",
+             "stage_value_function", "arclength_weights", "shape_weights", "curvature_weights",
+             "axial_force", "natural_frequencies")
+
+#: Every member of the contract (the fields of :class:`ModelContract`, and kernel_key);
+#: docs/architecture.md's table lists the same names.
+MEMBERS = tuple(f.name for f in fields(ModelContract))
+
+#: The instance attribute that caches a model's contract.  On the instance, not in a
+#: WeakKeyDictionary: the contract holds the model's bound methods, which would keep a
+#: dictionary's key alive; on the instance the two form a cycle the collector frees.
+_CACHE = "_cranksynth_contract"
+
+
+def contract(model: object) -> ModelContract:
+    """The model's :class:`ModelContract`, resolved at the first call and cached on the model
+    object (models compare and hash by identity; a copy or pickle resolves its own).
+
+    Raises
+    ------
+    ParameterError
+        A member of the wrong kind (a scheme other than "gauss" or "radau", a function that
+        is not callable, a negative count ...), naming the member and the model; or an
+        object that is not a :class:`Model`.
+    """
+    if not isinstance(model, Model):
+        raise ParameterError("model", type(model).__name__, "a cranksynth Model")
+    found = model.__dict__.get(_CACHE)
+    if found is None:
+        found = _resolve(model)
+        object.__setattr__(model, _CACHE, found)      # a frozen ForcedODE too
+    return found
+
+
+class _Reader:
+    """Reads a model's optional members, each with its default, checking its kind."""
+
+    def __init__(self, model: Model) -> None:
+        self.model = model
+        self.name = model.name
+        if not isinstance(self.name, str) or not self.name:
+            raise ParameterError("name", self.name, "a non-empty string (the model's name)")
+
+    def bad(self, member: str, value: object, allowed: str) -> ParameterError:
+        return ParameterError(member, value, allowed, f"a member of model {self.name!r}")
+
+    def flag(self, member: str, default: bool) -> bool:
+        value = getattr(self.model, member, default)
+        if not isinstance(value, (bool, np.bool_)):
+            raise self.bad(member, value, "True or False")
+        return bool(value)
+
+    def count(self, member: str, default: int, lo: int, hi: int) -> int:
+        value = getattr(self.model, member, default)
+        try:
+            return check_int(member, value, lo, hi)
+        except ParameterError:
+            raise self.bad(member, value, f"an integer {lo}..{hi}") from None
+
+    def function(self, member: str) -> Callable | None:
+        value = getattr(self.model, member, None)
+        if value is not None and not callable(value):
+            raise self.bad(member, type(value).__name__, "a function (or no such member)")
+        return value
+
+    def scheme(self) -> str:
+        value = getattr(self.model, "collocation_scheme", "gauss")
+        if value not in SCHEMES:
+            raise self.bad("collocation_scheme", value, "'gauss' or 'radau'")
+        return value
+
+    def bound(self) -> float:
+        value = getattr(self.model, "output_bound", math.inf)
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
+                or not float(value) > 0.0:
+            raise self.bad("output_bound", value, "a number > 0 (inf: no bound)")
+        return float(value)
+
+    def rate(self) -> np.ndarray | None:
+        value = getattr(self.model, "output_rate", None)
+        if value is None:
+            return None
+        rate = np.asarray(value)
+        n = self.model.n
+        if rate.shape != (n,) or not np.issubdtype(rate.dtype, np.number) or not np.all(np.isfinite(rate)):
+            raise self.bad("output_rate", f"shape {rate.shape}", f"{n} finite weights (or None)")
+        return rate
+
+    def homotopy(self) -> tuple[tuple[str, float], ...]:
+        value = getattr(self.model, "cold_homotopy", ())
+        names = self.model.design_parameters
+        try:
+            pairs = tuple((str(k), float(v)) for k, v in value)
+        except (TypeError, ValueError):
+            raise self.bad("cold_homotopy", value, "pairs (parameter name, value)") from None
+        for k, v in pairs:
+            if k not in names or not math.isfinite(v):
+                raise self.bad("cold_homotopy", (k, v), f"pairs (one of {', '.join(names)}, a finite value)")
+        return pairs
+
+    def key(self) -> str | None:
+        fn = self.function("kernel_key")
+        if fn is None:
+            return None
+        key = fn()
+        if not isinstance(key, str):
+            raise self.bad("kernel_key", type(key).__name__, "a function returning a string")
+        return key
+
+
+def _resolve(model: Model) -> ModelContract:
+    read = _Reader(model)
+    return ModelContract(
+        name=read.name, collocation_scheme=read.scheme(), output_bound=read.bound(),
+        periodic_forcing=read.flag("periodic_forcing", False),
+        forcing_revolutions=read.count("forcing_revolutions", 1, 1, MAX_FORCING_REVOLUTIONS),
+        position_states=read.count("position_states", 0, 0, model.n),
+        mesh_resolves_modes=read.flag("mesh_resolves_modes", True),
+        cold_homotopy=read.homotopy(), output_rate=read.rate(), kernel_key=read.key(),
+        relaxation_iterations=read.count("relaxation_iterations", 0, 0, MAX_RELAXATION),
+        axial_force_rates=read.flag("axial_force_rates", True),
+        slider_force=getattr(model, "slider_force", None),
+        **{member: read.function(member) for member in FUNCTIONS})

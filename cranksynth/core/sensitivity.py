@@ -40,6 +40,7 @@ from cranksynth.core.collocation import (
     STAGEWISE_MIN,
     Linearization,
     System,
+    collocation_scheme,
     collocation_system,
     model_kernel,
     polynomial_extreme,
@@ -48,18 +49,18 @@ from cranksynth.core.collocation import (
 )
 from cranksynth.core.collocation import harmonic_weights as harmonic_quadrature
 from cranksynth.core.collocation import start_kernels as collocation_start
-from cranksynth.core.model import Model
+from cranksynth.core.model import Model, contract
 
 
 @cache
-def _second_function(model: Model, ncol: int) -> ca.Function:
+def _second_function(model: Model, ncol: int, scheme: str) -> ca.Function:
     """(x, K, tau, h, p, k, Lam, Gam) -> grad_z [Lam : Rx - Gam : RK], z = (x, K, p)."""
-    return compiled(_second_graph(model, ncol))
+    return compiled(_second_graph(model, ncol, scheme))
 
 
 @cache
-def _second_graph(model: Model, ncol: int) -> ca.Function:
-    xj, K, tau, h, p, k, R = stage_residual(model, ncol)
+def _second_graph(model: Model, ncol: int, scheme: str) -> ca.Function:
+    xj, K, tau, h, p, k, R = stage_residual(model, ncol, scheme)
     n = model.n
     m2 = n * ncol
     Lam = ca.SX.sym("Lam", m2, n)
@@ -67,7 +68,9 @@ def _second_graph(model: Model, ncol: int) -> ca.Function:
     phi = ca.sum1(ca.sum2(Lam * ca.jacobian(R, xj))) - ca.sum1(ca.sum2(Gam * ca.jacobian(R, K)))
     z = ca.vertcat(xj, K, p)
     name = c_name(model.name)
-    return ca.Function(f"second_{name}_{ncol}", [xj, K, tau, h, p, k, Lam, Gam],
+    # Gauss graphs keep the names they always had (and so their cached libraries)
+    tag = "" if scheme == "gauss" else f"_{scheme}"
+    return ca.Function(f"second_{name}_{ncol}{tag}", [xj, K, tau, h, p, k, Lam, Gam],
                        [ca.densify(ca.gradient(phi, z))])
 
 
@@ -77,12 +80,12 @@ def start_kernels(model: Model, ncol: int = 4) -> None:
     interval second derivatives); returns at once."""
     collocation_start(model, ncol)
     if not structured(model) and model.n * ncol <= STAGEWISE_MIN:
-        start_compile(_second_graph(model, ncol))
+        start_compile(_second_graph(model, ncol, collocation_scheme(model)))
 
 
 @cache
-def _second_mapped(model: Model, ncol: int, ntst: int) -> ca.Function:
-    return _second_function(model, ncol).map(f"second_{ntst}", "serial", ntst, [4, 5], [])
+def _second_mapped(model: Model, ncol: int, ntst: int, scheme: str) -> ca.Function:
+    return _second_function(model, ncol, scheme).map(f"second_{ntst}", "serial", ntst, [4, 5], [])
 
 
 @cache
@@ -108,7 +111,7 @@ def stage_second_function(model: Model) -> ca.Function:
 
 def _stage_seconds_of(model: Model) -> bool:
     """Whether the model evaluates the stage second derivatives itself (``stage_second_evaluator``)."""
-    return callable(getattr(model, "stage_second_evaluator", None))
+    return contract(model).stage_second_evaluator is not None
 
 
 def _stage_second_graph(model: Model) -> ca.Function:
@@ -135,7 +138,8 @@ def _stage_second_mapped(model: Model, count: int) -> ca.Function:
 def _stage_seconds(model: Model, count: int) -> Callable[..., np.ndarray] | None:
     """The model's own evaluator of :func:`stage_second_function` at ``count`` points
     (``stage_second_evaluator``: the distributed rod's, by node functions and BLAS), or None."""
-    return model.stage_second_evaluator(count) if _stage_seconds_of(model) else None
+    make = contract(model).stage_second_evaluator
+    return None if make is None else make(count)
 
 
 def _stagewise_second(system: System, x: np.ndarray, K: np.ndarray, p: np.ndarray, Lam: np.ndarray,
@@ -225,7 +229,7 @@ def monodromy_partials(system: System, lin: Linearization, x: np.ndarray, K: np.
         g = -_stagewise_second(system, x, K, np.asarray(p, float), Lam, lin.B)
     else:
         Gam = Lam @ np.transpose(lin.B, (0, 2, 1))                    # (N, nm, nm)
-        F = _second_mapped(system.model, system.ncol, N)
+        F = _second_mapped(system.model, system.ncol, N, system.scheme)
         # mapped inputs are the per-interval matrices side by side
         Lam_in = np.concatenate(list(Lam), axis=1)
         Gam_in = np.concatenate(list(Gam), axis=1)
@@ -307,7 +311,7 @@ def total_derivative(lin: Linearization, cond: Condensed, part: MonodromyPartial
 
 def orbit_linearization(orbit):
     """(system, lin, x, K, p) at a converged PeriodicOrbit."""
-    system = collocation_system(orbit.model, orbit.ncol, orbit.ntst, orbit.k)
+    system = collocation_system(orbit.model, orbit.ncol, orbit.ntst, orbit.k, orbit.scheme)
     x = orbit.mesh_x[:-1]
     K = orbit.stages.reshape(orbit.ntst, -1)
     p = np.asarray(orbit.design.vector(orbit.omega), float)

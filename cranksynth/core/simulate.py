@@ -10,7 +10,7 @@ import casadi as ca
 import numpy as np
 
 from cranksynth._util.fields import strict_fields
-from cranksynth.core.model import Model, check_system
+from cranksynth.core.model import Model, check_system, contract
 from cranksynth.errors import (
     ConvergenceError,
     ParameterError,
@@ -252,7 +252,7 @@ def output_and_rate(design, omega: float, t: np.ndarray, x: np.ndarray) -> tuple
     """The primary output y = output @ x and its rate at states x (len(t), n)."""
     model = design.model
     v = x @ model.output
-    rate = getattr(model, "output_rate", None)
+    rate = contract(model).output_rate
     if rate is not None:
         return v, x @ rate
     f = rhs_function(model)

@@ -34,7 +34,7 @@ from scipy.optimize import brentq
 from cranksynth.core.collocation import averaged_jacobian, stage_evaluator
 from cranksynth.core.continuation import Branch, InstabilityInterval, frequency_response, instability_width
 from cranksynth.core.continuation.api import check_range
-from cranksynth.core.model import check_system
+from cranksynth.core.model import check_system, contract
 from cranksynth.errors import ConvergenceError, ParameterError, check_finite, check_int, check_nonnegative
 
 KINDS = ("all", "transverse", "axial")
@@ -84,16 +84,16 @@ def natural_frequencies(design, omega: float = 0.0, kind: str = "all",
     check_system(design, "design")
     if kind not in KINDS:
         raise ParameterError("kind", kind, " or ".join(map(repr, KINDS)))
-    if crank_angle_deg is not None and getattr(design.model, "slider_force", None) is None:
+    own = contract(design.model)
+    if crank_angle_deg is not None and own.slider_force is None:
         raise ParameterError("crank_angle_deg", crank_angle_deg, "None for a rod without a slider force",
                              "the angle picks the slider force's preload")
-    own = getattr(design.model, "natural_frequencies", None)
-    if own is not None:
+    if own.natural_frequencies is not None:
         extra = {} if crank_angle_deg is None else {"crank_angle_deg": crank_angle_deg}
-        return np.sort(np.asarray(own(design, omega, kind, **extra), float))
+        return np.sort(np.asarray(own.natural_frequencies(design, omega, kind, **extra), float))
     if kind == "axial":
         raise ParameterError("kind", kind, "'all' or 'transverse' (this model has no axial field)")
-    if getattr(design.model, "slider_force", None) is not None and check_nonnegative("omega", omega) == 0.0:
+    if own.slider_force is not None and check_nonnegative("omega", omega) == 0.0:
         A = _preloaded_jacobian(design, crank_angle_deg)
     elif crank_angle_deg is not None:
         # the exact rod's linearization is about the straight rod, so at a crank speed the

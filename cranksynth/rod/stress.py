@@ -55,6 +55,7 @@ import numpy as np
 
 from cranksynth.core._compile import compiled
 from cranksynth.core.collocation import PeriodicOrbit, refined_extreme, span_extreme
+from cranksynth.core.model import contract
 from cranksynth.core.simulate import rhs_function
 from cranksynth.errors import ParameterError
 from cranksynth.rod.params import Design, Scales
@@ -94,9 +95,9 @@ def shape_weights(model, x, derivative: int = 0) -> np.ndarray:
     -------
     (len(x), model.n) ndarray
     """
-    fn = getattr(model, "shape_weights", None)
-    if not callable(fn):
-        raise ParameterError("model", getattr(model, "name", model),
+    fn = contract(model).shape_weights
+    if fn is None:
+        raise ParameterError("model", model.name,
                              "a model with shape_weights(x, derivative) (the rod models): this one "
                              "has no deflected shape")
     return np.asarray(fn(_positions(x), _derivative(derivative)), float)
@@ -104,8 +105,7 @@ def shape_weights(model, x, derivative: int = 0) -> np.ndarray:
 
 def _axial(model):
     """The model's axial-force function, or None."""
-    fn = getattr(model, "axial_force", None)
-    return fn if callable(fn) else None
+    return contract(model).axial_force
 
 
 def deflection(orbit: PeriodicOrbit, x, t) -> np.ndarray:
@@ -118,8 +118,8 @@ def curvature_weights(orbit: PeriodicOrbit, x) -> np.ndarray:
     """Weights ``(len(x), n)`` of the bending curvature times L on the orbit's model: the
     model's ``curvature_weights(x, values)`` where it has one (the Timoshenko rod's theta_x,
     which depends on the parameters), else its ``shape_weights(x, 2)`` (v_xx)."""
-    fn = getattr(orbit.model, "curvature_weights", None)
-    if callable(fn):
+    fn = contract(orbit.model).curvature_weights
+    if fn is not None:
         return np.asarray(fn(_positions(x), np.asarray(orbit.design.vector(orbit.omega), float)), float)
     return shape_weights(orbit.model, x, 2)
 
@@ -168,14 +168,14 @@ def _span_extreme(orbit: PeriodicOrbit, weights, nx: int, refinements: dict | No
 def _bending_extreme(orbit: PeriodicOrbit, nx: int, refinements: dict) -> tuple[float, float, float]:
     """max over x and t of |curvature|: (value, x, t).  ``refinements``: the orbit's
     re-integrated intervals (:func:`~cranksynth.core.collocation.refined_extreme`), shared."""
-    if not callable(getattr(orbit.model, "curvature_weights", None)):
+    if contract(orbit.model).curvature_weights is None:
         return span_extreme(orbit, 2, nx, refinements)
     return _span_extreme(orbit, lambda x: curvature_weights(orbit, x), nx, refinements)
 
 
 def _deflection_extreme(orbit: PeriodicOrbit, nx: int, refinements: dict) -> float:
     """max over x and t of |v| / L (``refinements`` as for :func:`_bending_extreme`)."""
-    if not callable(getattr(orbit.model, "curvature_weights", None)):
+    if contract(orbit.model).curvature_weights is None:
         return span_extreme(orbit, 0, nx, refinements)[0]
     return _span_extreme(orbit, lambda x: shape_weights(orbit.model, x, 0), nx, refinements)[0]
 
@@ -200,7 +200,7 @@ def axial_force(orbit: PeriodicOrbit, x, t) -> np.ndarray | None:
     # a model that takes its strain rates from the velocity states says so (axial_force_rates =
     # False) and is spared the flat right-hand side (minutes to build for the distributed rod)
     rates = (np.asarray(_rhs(orbit.model)(t[None, :], X.T, p[:, None])).T
-             if getattr(orbit.model, "axial_force_rates", True) else None)
+             if contract(orbit.model).axial_force_rates else None)
     return np.asarray(fn(t, X, rates, p, _positions(x)), float)
 
 

@@ -50,6 +50,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cranksynth._util.provenance import provenance
+from cranksynth.core.model import contract
 from cranksynth.errors import ConvergenceError, ParameterError
 from cranksynth.rod.modal import max_modes, with_modes
 from cranksynth.rod.params import DEFAULT_MODES, DISTRIBUTED, Design, Scales, distributed_section
@@ -500,7 +501,7 @@ def stress_available(run: StudyRun) -> bool:
     """Whether stresses can be given: an SI rod with its section, and a model with a
     spatial shape (:func:`cranksynth.peak_stress` needs ``model.shape_weights``)."""
     return bool(run.scales is not None and run.scales.has_section
-                and callable(getattr(run.design.model, "shape_weights", None)))
+                and contract(run.design.model).has_shape)
 
 
 def section_pd_branches(run: StudyRun) -> None:

@@ -20,7 +20,6 @@ from cranksynth.analysis.design.terms import DampingCost, SuperharmonicAmplitude
 from cranksynth.core import sensitivity as se
 from cranksynth.core.collocation import (
     CollocationOptions,
-    collocation_scheme,
     model_tableau,
     periodic_orbit,
     stage_residual,
@@ -31,9 +30,9 @@ from cranksynth.errors import ConvergenceError, ParameterError
 
 
 @cache
-def _residual(model: Model, ncol: int) -> ca.Function:
+def _residual(model: Model, ncol: int, scheme: str) -> ca.Function:
     # SX, not compiled: IPOPT needs CasADi's derivatives of it
-    xj, K, tau, h, p, k, R = stage_residual(model, ncol)
+    xj, K, tau, h, p, k, R = stage_residual(model, ncol, scheme)
     return ca.Function("R", [xj, K, tau, h, p, k], [R])
 
 
@@ -110,10 +109,10 @@ def solve_nlp(problem: DesignProblem, collocation: CollocationOptions | None = N
         w_vars += [ca.vec(X), ca.vec(Kv)]
         w0 += [orb0.mesh_x[:-1].T.ravel(order="F"), orb0.stages.reshape(N, -1).T.ravel(order="F")]
         p = ca.vertcat(*pd, om)
-        F = _residual(model, m).map(N, "serial")
+        F = _residual(model, m, orb0.scheme).map(N, "serial")
         # the orbit's period multiple (2 for a four-stroke slider force)
         R = F(X, Kv, orb0.mesh_tau[None, :], orb0.mesh_h[None, :], ca.repmat(p, 1, N), orb0.k)
-        _, _, b = model_tableau(model, m)
+        _, _, b = model_tableau(model, m, orb0.scheme)
         Bm = np.kron(b[None, :], np.eye(nx))
         Xn = ca.horzcat(X[:, 1:], X[:, :1])
         C = X + (Bm @ Kv) * ca.repmat(ca.DM(orb0.mesh_h[None, :]), nx, 1) - Xn
@@ -122,7 +121,7 @@ def solve_nlp(problem: DesignProblem, collocation: CollocationOptions | None = N
                 {c.order for c in lims if float(c.omega) == om}:
             # crank order n is harmonic n k of the orbit's base frequency Omega / k
             alpha, beta = se.harmonic_weights(orb0.mesh_tau, orb0.mesh_h, m, int(n) * orb0.k,
-                                              collocation_scheme(model))
+                                              orb0.scheme)
             v0 = ca.mtimes(ca.DM(w_out[None, :]), X)             # (1, N): the primary output
             # (m, N): the output's component of the stages
             K0 = ca.vertcat(*[ca.mtimes(ca.DM(w_out[None, :]), Kv[i * nx:(i + 1) * nx, :]) for i in range(m)])

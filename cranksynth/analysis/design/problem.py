@@ -11,7 +11,7 @@ from cranksynth._util.fields import strict_fields
 from cranksynth._util.tables import check_keys, require, suggestion, table
 from cranksynth._util.toml import load_toml, naming_file
 from cranksynth.analysis.design.terms import CONSTRAINTS, OBJECTIVES, Term, Weighted, make_term
-from cranksynth.core.model import check_system
+from cranksynth.core.model import check_system, contract
 from cranksynth.errors import ParameterError, check_finite
 from cranksynth.rod.params import DESIGN_FIELDS, DESIGN_KEYS, PHYSICAL_REQUIRED, ROD_KEYS, Design
 from cranksynth.rod.slider import SliderForce
@@ -114,7 +114,7 @@ class DesignProblem:
         """A base with a slider force keeps it fixed over the box: refuse bounds of eta or
         alpha2 at which the force alone would buckle the rod (the static buckling load
         1/(pi^2 (1 + pi^2 alpha2 eta^2)) is least at their upper bounds), naming the variable."""
-        if getattr(self.base, "slider_force", None) is None:
+        if contract(self.base.model).slider_force is None:
             return
         upper = {n: hi for n, (_, hi) in self.variables.items() if n in ("eta", "alpha2")}
         if not upper:

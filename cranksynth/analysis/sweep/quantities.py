@@ -44,6 +44,7 @@ from cranksynth.analysis.sweep.tasks import STATUS_CODES, register_task
 from cranksynth.core._gauss import integrated_basis
 from cranksynth.core.collocation import CollocationOptions, PeriodicOrbit, intervals_for, periodic_orbit
 from cranksynth.core.continuation import IntervalStatus, instability_width
+from cranksynth.core.model import contract
 from cranksynth.core.sensitivity import (
     harmonic_gradient,
     monodromy_function_gradient,
@@ -269,8 +270,9 @@ def bending_gradient(orbit: PeriodicOrbit, stress: dict, x: float, t: float) -> 
     W = curvature_weights(orbit, np.array([x]))[0]
     dW = np.zeros((p.size, W.size))
     # the same test as peak_stress's: a model with its own curvature weights (the Timoshenko rod)
-    if callable(getattr(model, "curvature_weights", None)):
-        shear = W - np.asarray(model.shape_weights(np.array([x]), 2), float)[0]
+    own = contract(model)
+    if own.curvature_weights is not None:
+        shear = W - np.asarray(own.shape_weights(np.array([x]), 2), float)[0]
         names = list(model.parameter_names)
         ie, ia = names.index("eta"), names.index("alpha2")
         dW[ie], dW[ia] = 2.0 * shear / p[ie], shear / p[ia]

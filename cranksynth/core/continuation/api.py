@@ -81,7 +81,7 @@ def _system_of(problem: Problem, pt: Point):
     system = problem.system
     if pt.x.shape[0] == system.ntst:
         return system
-    return collocation_system(problem.model, system.ncol, pt.x.shape[0], system.k)
+    return collocation_system(problem.model, system.ncol, pt.x.shape[0], system.k, system.scheme)
 
 
 def _special(problem: Problem, config, f: Found, opts: ContinuationOptions, parameter: str) -> SpecialPoint:
@@ -165,8 +165,9 @@ def _orbit_point(problem: Problem, orbit: PeriodicOrbit, direction: float) -> Po
 
 def _orbit_problem(config, parameter: str, ntst: int, k: int, opts: ContinuationOptions) -> Problem:
     model = config.model
-    system = collocation_system(model, opts.collocation.ncol, ntst, int(k))
-    return Problem(system, config, (model.index(parameter),), (), opts.newton_tol, opts.newton_max_iter)
+    system = collocation_system(model, opts.collocation.ncol, ntst, int(k), opts.collocation.scheme)
+    return Problem(system, config, (model.index(parameter),), (), opts.newton_tol, opts.newton_max_iter,
+                   opts.arclength_weights, opts.relaxation_iterations)
 
 
 def _follow_orbits(problem: Problem, start: Point, bounds, opts, progress=None, stop_on=(), monitor=None,
@@ -624,9 +625,10 @@ def special_point_curve(point: SpecialPoint, parameter: str, bounds: tuple[float
                for v in (lo, hi))
     col = replace(col, ntst=ntst)
     opts = replace(opts, collocation=col)
-    system = collocation_system(model, col.ncol, ntst, orb.k)
+    system = collocation_system(model, col.ncol, ntst, orb.k, col.scheme)
     problem = Problem(system, cfg, (model.index("omega"), model.index(parameter)), (point.kind,),
-                      opts.newton_tol, opts.newton_max_iter)
+                      opts.newton_tol, opts.newton_max_iter,
+                      opts.arclength_weights, opts.relaxation_iterations)
     if orb.ntst != ntst:
         orb = periodic_orbit(cfg, orb.omega, guess=orb, options=col, k=orb.k)
     x = orb.mesh_x[:-1].copy()

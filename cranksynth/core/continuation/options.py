@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 
 from cranksynth._util.fields import strict_fields
 from cranksynth.core.collocation import CollocationOptions
+from cranksynth.core.model import MAX_RELAXATION
 from cranksynth.errors import ParameterError, check_int, check_positive
 
 #: Event kinds the engine can detect on branches of periodic orbits.
@@ -66,6 +67,15 @@ class ContinuationOptions:
         for models with a residual-only evaluation (the distributed rod),
         whose orbits cost in proportion to the mesh; an explicit
         ``collocation.ntst`` always fixes the mesh.
+    arclength_weights : sequence of float or None
+        The weights of the n states in the arclength (AUTO's THU), each finite and > 0,
+        one per state of the model (checked when the branch starts).  None (default): the
+        model's ``arclength_weights(values)`` at the configured parameters where it has
+        one (the distributed rod), else 1 for every state.
+    relaxation_iterations : int or None
+        Corrector iterations a predicted point needs to relax quasi-static fields, which
+        the step control does not count, 0 .. 100.  None (default): the model's
+        ``relaxation_iterations`` (the distributed rod: 2), else 0.
     """
 
     ds0: float = 0.01
@@ -83,6 +93,8 @@ class ContinuationOptions:
     detect: tuple = DETECTABLE
     collocation: CollocationOptions = field(default_factory=CollocationOptions)
     adapt_mesh: bool | None = None
+    arclength_weights: tuple | None = None
+    relaxation_iterations: int | None = None
 
     def __post_init__(self) -> None:
         for name in ("ds0", "ds_min", "ds_max", "newton_tol", "max_angle", "psi_fraction", "psi_small",
@@ -111,6 +123,22 @@ class ContinuationOptions:
             raise ParameterError("collocation", type(self.collocation).__name__, "a CollocationOptions")
         if self.adapt_mesh is not None and not isinstance(self.adapt_mesh, bool):
             raise ParameterError("adapt_mesh", self.adapt_mesh, "True, False or None")
+        if self.arclength_weights is not None:
+            object.__setattr__(self, "arclength_weights", _weights(self.arclength_weights))
+        if self.relaxation_iterations is not None:
+            relax = check_int("relaxation_iterations", self.relaxation_iterations, 0, MAX_RELAXATION)
+            object.__setattr__(self, "relaxation_iterations", relax)
+
+
+def _weights(value: object) -> tuple[float, ...]:
+    """Arclength weights as a tuple of floats, each finite and > 0, or a ParameterError."""
+    allowed = "None or a sequence of finite weights > 0, one per state"
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) == 0:
+        raise ParameterError("arclength_weights", value, allowed)
+    try:
+        return tuple(check_positive("arclength_weights", w) for w in value)
+    except ParameterError:
+        raise ParameterError("arclength_weights", value, allowed) from None
 
 
 @strict_fields

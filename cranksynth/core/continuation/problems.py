@@ -38,6 +38,7 @@ from cranksynth.core.collocation import (
     residuals_within,
     step_converged,
 )
+from cranksynth.core.model import contract
 from cranksynth.errors import ConvergenceError, ParameterError
 
 #: Most Newton-chord iterations of one correction before full Newton takes over.
@@ -86,10 +87,16 @@ class Problem:
         ``len(extras) == len(free) - 1``.
     newton_tol : float
     newton_max_iter : int
+    arclength_weights : sequence of float or None
+        The states' weights in the arclength (n, each > 0); None: the model's
+        (:class:`~cranksynth.core.continuation.options.ContinuationOptions`).
+    relaxation_iterations : int or None
+        None: the model's.
     """
 
     def __init__(self, system: System, config, free: tuple[int, ...], extras: tuple[str, ...] = (),
-                 newton_tol: float = 1e-11, newton_max_iter: int = 7) -> None:
+                 newton_tol: float = 1e-11, newton_max_iter: int = 7,
+                 arclength_weights=None, relaxation_iterations: int | None = None) -> None:
         if len(extras) != len(free) - 1:
             raise ValueError("a problem needs one free parameter more than extra equations")
         self.system = system
@@ -106,12 +113,13 @@ class Problem:
         # different physical sizes (the distributed rod stores u / eta^2, ~50
         # where v ~ 0.01) would otherwise measure the arclength, the tangent
         # angles and the step control in its largest states only.
-        wfun = getattr(self.model, "arclength_weights", None)
-        self.w = np.ones(self.n) if wfun is None else np.asarray(wfun(config.vector(1.0)), float)
-        self._unit = wfun is None
+        own = contract(self.model)
+        self.w = self._weights(own, config, arclength_weights)
+        self._unit = arclength_weights is None and own.arclength_weights is None
         # Newton iterations the corrector spends relaxing a stiff model's
         # quasi-static fields from any predictor (the step control discounts them)
-        self.relaxation_iterations = int(getattr(self.model, "relaxation_iterations", 0) or 0)
+        self.relaxation_iterations = (own.relaxation_iterations if relaxation_iterations is None
+                                      else int(relaxation_iterations))
         # Newton-chord corrector (the previous point's factorized linearization,
         # residual-only evaluations): for a model whose full linearization costs
         # many residuals (the distributed rod); not on curves of special points,
@@ -119,6 +127,18 @@ class Problem:
         self.chord = bool(has_values(self.model) and system.position_states and not self.extras)
         # ... and the same models predict along a parabola (see predict)
         self.curved = self.chord
+
+    def _weights(self, own, config, given) -> np.ndarray:
+        """The arclength weights: the options' (``given``), else the model's, else ones."""
+        if given is not None:
+            w = np.asarray(given, float)
+            if w.shape != (self.n,):
+                raise ParameterError("arclength_weights", f"{w.size} weights",
+                                     f"{self.n} (one per state of model {own.name!r})")
+            return w
+        if own.arclength_weights is not None:
+            return np.asarray(own.arclength_weights(config.vector(1.0)), float)
+        return np.ones(self.n)
 
     # -- coordinates ---------------------------------------------------------------
 

@@ -214,7 +214,7 @@ class Branch:
         d = self.design_at(i)
         ntst, n = self.states[i].shape
         ncol = self.stages[i].shape[1] // n
-        system = collocation_system(d.model, ncol, ntst, self.k)
+        system = collocation_system(d.model, ncol, ntst, self.k, self.options.collocation.scheme)
         p = np.asarray(d.vector(self.omega[i]), float)
         # the multipliers need the state Jacobian only: with the omega column alone a
         # structured model (the distributed rod) evaluates its stage blocks with the

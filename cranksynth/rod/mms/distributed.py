@@ -41,6 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cranksynth.core.collocation import periodic_orbit
+from cranksynth.core.model import check_system, contract
 from cranksynth.errors import ParameterError, check_nonnegative, check_positive
 from cranksynth.rod.mms._common import check_choice, check_int, readonly, solve_duffing, warn
 
@@ -583,9 +584,8 @@ def shift_coefficient(design, omega: float, xi=(0.01, 0.02),
     if len(xs) != 2 or not all(0 < x <= 0.2 for x in xs) or xs[0] == xs[1]:
         raise ParameterError("xi", xi, "two distinct length ratios in (0, 0.2]")
     if frequency is None:
-        model = getattr(design, "model", None)
-        nf = getattr(model, "natural_frequencies", None)
-        frequency = float(nf(design, kind="transverse")[0]) if callable(nf) else 1.0
+        nf = contract(check_system(design, "design").model).natural_frequencies
+        frequency = float(nf(design, kind="transverse")[0]) if nf is not None else 1.0
     frequency = check_positive("frequency", frequency)
     # the damped free frequency about the (nearly trivial) orbit at xi[0]/100
     w0 = _free_frequency(design.replace(xi=xs[0] / 100), omega, frequency, True)
