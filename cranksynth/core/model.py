@@ -707,12 +707,14 @@ def contract(model: object) -> ModelContract:
         is not callable, a negative count ...), naming the member and the model; or an
         object that is not a :class:`Model`.
     """
+    try:
+        return model.__dict__[_CACHE]                 # only contract() sets it, on a Model
+    except (AttributeError, KeyError):
+        pass
     if not isinstance(model, Model):
         raise ParameterError("model", type(model).__name__, "a cranksynth Model")
-    found = model.__dict__.get(_CACHE)
-    if found is None:
-        found = _resolve(model)
-        object.__setattr__(model, _CACHE, found)      # a frozen ForcedODE too
+    found = _resolve(model)
+    object.__setattr__(model, _CACHE, found)          # a frozen ForcedODE too
     return found
 
 

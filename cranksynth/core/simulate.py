@@ -188,7 +188,7 @@ def simulate(design, omega: float, t_end: float, v0: float = 0.0,
     v, vdot = output_and_rate(design, omega, tgrid, out)
     # a response beyond the model's bound (the rod: one rod length) has diverged:
     # CVODES can follow it to 1e66 without failing, and that is no trajectory
-    bound = float(model.output_bound)
+    bound = contract(model).output_bound
     over = np.flatnonzero(np.abs(v) > bound)
     if over.size:
         i = int(over[0])
@@ -204,7 +204,7 @@ def _failure(model: Model, opts: SimulationOptions, tgrid: np.ndarray, xs: np.nd
     period at a time, to say where it failed and whether the response had already passed
     the model's bound there (a diverging rod with several modes makes CVODES take too many
     steps before the end of the run, where the bound is checked)."""
-    bound = float(model.output_bound)
+    bound = contract(model).output_bound
     t_end = float(tgrid[-1])
     largest = 0.0
     x, i0 = xs, 0
