@@ -28,10 +28,10 @@ PACKAGE = ROOT / "cranksynth"
 
 
 @functools.cache
-def trees() -> tuple[tuple[str, ast.AST], ...]:
-    """(path relative to the repository, parsed module) of every module of the package but
-    core/model.py, parsed once for the tests below."""
-    return tuple((path.relative_to(ROOT).as_posix(), ast.parse(path.read_text(), filename=str(path)))
+def sources() -> tuple[tuple[str, str], ...]:
+    """(path relative to the repository, text) of every module of the package but
+    core/model.py, read once for the tests below."""
+    return tuple((path.relative_to(ROOT).as_posix(), path.read_text())
                  for path in sorted(PACKAGE.rglob("*.py"))
                  if path.relative_to(ROOT).as_posix() != "cranksynth/core/model.py")
 
@@ -50,17 +50,22 @@ def documented() -> set[str]:
 def test_every_member_of_the_contract_is_read_somewhere():
     """No member is listed that nothing reads: each is an attribute read in a module other
     than core/model.py (``contract(model).member`` or a declared ``model.member``)."""
-    read = {n.attr for _, tree in trees() for n in ast.walk(tree) if isinstance(n, ast.Attribute)}
+    read = {name for _, text in sources() for name in re.findall(r"\.([A-Za-z_]\w*)", text)}
     stale = set(base.MEMBERS) - read
     assert not stale, f"contract members nothing reads: {sorted(stale)}"
 
 
-def probes(names: set[str]) -> dict[str, set[str]]:
+def probes(names: set[str], files=None) -> dict[str, set[str]]:
     """Every ``getattr(obj, "member", ...)`` / ``hasattr(obj, "member")`` of one of ``names``
-    (on any object) in the package outside core/model.py: where each is."""
+    (on any object) in ``files`` ((path, text) pairs; None: the package outside
+    core/model.py): where each is."""
     found: dict[str, set[str]] = {}
-    for rel, tree in trees():
-        for node in ast.walk(tree):
+    quoted = re.compile("[\"']({})[\"']".format("|".join(map(re.escape, sorted(names)))))
+    for rel, text in sources() if files is None else files:
+        # only a module that names a member in quotes can probe it: parse those alone
+        if not quoted.search(text) or not re.search(r"\b(getattr|hasattr)\(", text):
+            continue
+        for node in ast.walk(ast.parse(text, filename=rel)):
             if (isinstance(node, ast.Call) and isinstance(node.func, ast.Name)
                     and node.func.id in ("getattr", "hasattr") and len(node.args) >= 2
                     and isinstance(node.args[1], ast.Constant) and node.args[1].value in names):
@@ -81,12 +86,15 @@ def test_no_module_but_the_contract_looks_up_an_optional_member():
 
 
 def test_the_scan_finds_a_probe():
-    """The scan above is not vacuous: it finds core/model.py's own look-ups when not skipping it."""
-    tree = ast.parse((PACKAGE / "core" / "model.py").read_text())
-    names = {n.args[1].value for n in ast.walk(tree)
-             if isinstance(n, ast.Call) and isinstance(n.func, ast.Name) and n.func.id == "getattr"
-             and len(n.args) >= 2 and isinstance(n.args[1], ast.Constant)}
-    assert {"collocation_scheme", "output_bound", "slider_force"} <= names
+    """The scan above is not vacuous: it finds probes on any object, over several lines, and
+    core/model.py's own look-ups when given that file."""
+    text = ('fn = getattr(orbit.model, "shape_weights", None)\nok = hasattr(\n    m, "kernel_key")\n'
+            'fine = getattr(m, "name", None), getattr(m, "other")\n')
+    found = probes(documented() - REQUIRED, (("example.py", text),))
+    assert found == {"shape_weights": {"example.py:1"}, "kernel_key": {"example.py:2"}}
+    model_py = (PACKAGE / "core" / "model.py").read_text()
+    own = probes(documented() - REQUIRED, (("cranksynth/core/model.py", model_py),))
+    assert {"collocation_scheme", "output_bound", "slider_force"} <= set(own)
 
 
 def test_the_table_lists_what_the_contract_resolves():
@@ -125,6 +133,12 @@ def test_the_rods_contracts():
     np.testing.assert_array_equal(c.output_rate, staged.output_rate)
     printed = contract(cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="printed").model)
     assert not printed.structured and printed.has_shape and printed.kernel_key is None
+    # the protocols as groups: the staged exact rod has every stage member, the distributed
+    # rod every geometric, modal and continuation one (and no kernel_key: not StageBlocks)
+    distributed = cs.Design(S=0.5, xi=0.01, mu2=0.02, eta=0.05, alpha2=3.06).model
+    assert isinstance(staged, base.StageBlocks) and not isinstance(staged, base.RodGeometry)
+    assert all(isinstance(distributed, P) for P in (base.RodGeometry, base.ModalInfo, base.ContinuationHints))
+    assert not isinstance(distributed, base.StageBlocks) and contract(distributed).structured
 
 
 def test_the_contract_is_resolved_once_per_model_object():

@@ -573,6 +573,7 @@ class ModalInfo(Protocol):
     (the rod's slider force table, or None)."""
 
     output_rate: np.ndarray
+    slider_force: object | None
 
     def natural_frequencies(self, values: object, omega: float = 0.0, kind: str = "all") -> np.ndarray: ...
 
@@ -686,7 +687,7 @@ FUNCTIONS = ("mode_weights", "stage_block_function", "stage_block_evaluator", "s
              "stage_value_function", "arclength_weights", "shape_weights", "curvature_weights",
              "axial_force", "natural_frequencies")
 
-#: Every member of the contract (the fields of :class:`ModelContract`, and kernel_key);
+#: Every member of the contract (the fields of :class:`ModelContract`);
 #: docs/architecture.md's table lists the same names.
 MEMBERS = tuple(f.name for f in fields(ModelContract))
 
