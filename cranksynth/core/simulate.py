@@ -10,7 +10,7 @@ import casadi as ca
 import numpy as np
 
 from cranksynth._util.fields import strict_fields
-from cranksynth.core.model import Model, check_system
+from cranksynth.core.model import Model, check_system, contract
 from cranksynth.errors import (
     ConvergenceError,
     ParameterError,
@@ -188,7 +188,7 @@ def simulate(design, omega: float, t_end: float, v0: float = 0.0,
     v, vdot = output_and_rate(design, omega, tgrid, out)
     # a response beyond the model's bound (the rod: one rod length) has diverged:
     # CVODES can follow it to 1e66 without failing, and that is no trajectory
-    bound = float(model.output_bound)
+    bound = contract(model).output_bound
     over = np.flatnonzero(np.abs(v) > bound)
     if over.size:
         i = int(over[0])
@@ -204,7 +204,7 @@ def _failure(model: Model, opts: SimulationOptions, tgrid: np.ndarray, xs: np.nd
     period at a time, to say where it failed and whether the response had already passed
     the model's bound there (a diverging rod with several modes makes CVODES take too many
     steps before the end of the run, where the bound is checked)."""
-    bound = float(model.output_bound)
+    bound = contract(model).output_bound
     t_end = float(tgrid[-1])
     largest = 0.0
     x, i0 = xs, 0
@@ -252,7 +252,7 @@ def output_and_rate(design, omega: float, t: np.ndarray, x: np.ndarray) -> tuple
     """The primary output y = output @ x and its rate at states x (len(t), n)."""
     model = design.model
     v = x @ model.output
-    rate = getattr(model, "output_rate", None)
+    rate = contract(model).output_rate
     if rate is not None:
         return v, x @ rate
     f = rhs_function(model)
