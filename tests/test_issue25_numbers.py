@@ -378,9 +378,9 @@ def test_multistart_reports_a_flat_minimum_once_with_its_inactive_variable(varia
         t = np.arange(256) * (2 * math.pi / 0.5) / 256
         h2 = 2 * abs(np.fft.rfft(trace(d, 0.5, sh.x0, t)[0])[2]) / 256
         assert h2 <= 3e-4 * (1 + 1e-5)
-    from cranksynth.cli import _optimum_si_lines
+    from cranksynth.cli.optimize import optimum_si_lines
 
-    lines = "\n".join(_optimum_si_lines(res, None))
+    lines = "\n".join(optimum_si_lines(res, None))
     assert "another local minimum" not in lines and "does not depend on S" in lines
 
 
