@@ -101,26 +101,32 @@ def main(argv: Sequence[str] | None = None) -> int:
     return status
 
 
-def _main(argv: Sequence[str] | None) -> int:
+def _run(argv: Sequence[str] | None) -> int:
+    """Parse ``argv`` and run its command; its exceptions are :func:`_main`'s."""
+    parser = build_parser()
     try:
-        parser = build_parser()
-        try:
-            args = parser.parse_args(argv)
-        except SystemExit as exc:           # --help (0) or a bad flag (2, one line printed)
-            return exc.code if isinstance(exc.code, int) else 2
-        if not args.command:
-            parser.print_help()
-            return 2
-        _, _, run = COMMANDS[args.command]
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            rc = int(run(args) or 0)
-        if interrupt.received():
-            # a Ctrl-C that a library swallowed: files.atomic_write and the report's
-            # directory writer refused to write after it
-            raise KeyboardInterrupt
-        _print_notes(caught, args)
-        return rc
+        args = parser.parse_args(argv)
+    except SystemExit as exc:           # --help (0) or a bad flag (2, one line printed)
+        return exc.code if isinstance(exc.code, int) else 2
+    if not args.command:
+        parser.print_help()
+        return 2
+    _, _, run = COMMANDS[args.command]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        rc = int(run(args) or 0)
+    if interrupt.received():
+        # a Ctrl-C that a library swallowed: files.atomic_write and the report's
+        # directory writer refused to write after it
+        raise KeyboardInterrupt
+    _print_notes(caught, args)
+    return rc
+
+
+def _main(argv: Sequence[str] | None) -> int:
+    """:func:`_run` with every exception as one line on stderr and its exit status."""
+    try:
+        return _run(argv)
     except ParameterError as exc:
         print(f"cranksynth: error: {one_line(exc)}", file=sys.stderr)
         return 2

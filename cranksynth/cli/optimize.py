@@ -99,14 +99,12 @@ def _check_optimize_flags(args: argparse.Namespace, problem) -> int | None:
     return grid
 
 
-def run(args: argparse.Namespace) -> int:
-    from cranksynth.analysis.design import DesignProblem, optimize
+def _problem(args: argparse.Namespace):
+    """(problem, SI scales of its [rod] or None) of the problem file, every table checked; the
+    file's notes printed."""
+    from cranksynth.analysis.design import DesignProblem
     from cranksynth.study import load_study_file
 
-    if args.json is not None:
-        outdir.check_output_file(args.json, "--json")
-    if args.report is not None:
-        outdir.check_output_dir(args.report, force=args.force, name="--report")
     spec, problem = load_study_file(args.problem)      # every table checked, [report] too
     if problem is None:
         raise ParameterError("PROBLEM.toml", args.problem, "a design-problem file ([variables], "
@@ -120,6 +118,33 @@ def run(args: argparse.Namespace) -> int:
         from cranksynth.study import design_of, study_spec
 
         _, scales = design_of(study_spec({k: v for k, v in spec.items() if k in ("rod", "variant")}))
+    return problem, scales
+
+
+def _status(args: argparse.Namespace, res) -> int:
+    """The exit status of an optimization: 1 (with its line) if it failed or if --certify's
+    certificate could not be verified."""
+    if not res.success:
+        print(f"cranksynth: optimization failed: {res.message}", file=sys.stderr)
+        return 1
+    if args.certify:
+        certs = res.certificate if isinstance(res.certificate, list) else [res.certificate]
+        if not all(_certificate_ok(c) for c in certs):
+            why = "; ".join(r for c in certs for r in getattr(c, "reasons", ()))
+            print("cranksynth: numerical failure: the stability certificate could not be verified"
+                  + (f": {why}" if why else ""), file=sys.stderr)
+            return 1
+    return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    from cranksynth.analysis.design import optimize
+
+    if args.json is not None:
+        outdir.check_output_file(args.json, "--json")
+    if args.report is not None:
+        outdir.check_output_dir(args.report, force=args.force, name="--report")
+    problem, scales = _problem(args)
     grid = _check_optimize_flags(args, problem)
     res = optimize(problem, method=args.method, grid=grid, progress=not args.quiet,
                    certify=False if args.no_certify else (True if args.certify else None))
@@ -136,17 +161,7 @@ def run(args: argparse.Namespace) -> int:
         print("\n".join(optimum_si_lines(res, scales)))
         if report is not None:
             print(f"  report: {report}")
-    if not res.success:
-        print(f"cranksynth: optimization failed: {res.message}", file=sys.stderr)
-        return 1
-    if args.certify:
-        certs = res.certificate if isinstance(res.certificate, list) else [res.certificate]
-        if not all(_certificate_ok(c) for c in certs):
-            why = "; ".join(r for c in certs for r in getattr(c, "reasons", ()))
-            print("cranksynth: numerical failure: the stability certificate could not be verified"
-                  + (f": {why}" if why else ""), file=sys.stderr)
-            return 1
-    return 0
+    return _status(args, res)
 
 
 def register(p: argparse.ArgumentParser) -> None:
