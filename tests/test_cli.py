@@ -265,6 +265,19 @@ def test_version(capsys):
     assert rc == 0 and out.strip() == f"cranksynth {cs.__version__}"
 
 
+def test_python_dash_m_cranksynth_is_the_command():
+    """`python -m cranksynth` runs main (`python -m cranksynth.cli` is run by the Ctrl-C tests of
+    test_files_and_errors.py): a bad flag is main's one line and exit 2 (one process: about a
+    second of CPU for its imports)."""
+    import subprocess
+    import sys
+
+    p = subprocess.run([sys.executable, "-m", "cranksynth", "orbit", "--nope"], capture_output=True,
+                       text=True, timeout=60, check=False)
+    assert p.returncode == 2 and p.stdout == "", p
+    assert p.stderr == "cranksynth: error: unrecognized arguments: --nope\n", p
+
+
 def test_each_command_has_its_own_examples(capsys):
     helps = {}
     for cmd in cli.COMMANDS:

@@ -5,9 +5,9 @@ The ``cranksynth`` command turns Ctrl-C into one line and exit status 130
 (about a second), and after it returns the interpreter is shutting down;
 Python's own handling would print a traceback there, and late in the
 shutdown (handlers reset to the system's default) the signal would kill the
-process silently.  In the command's process only (its console script, or
-``python -m cranksynth.cli``; never in a user's program that imports
-cranksynth) those windows get :func:`_exit_interrupted` as the SIGINT handler
+process silently.  In the command's process only (its console script,
+``python -m cranksynth`` or ``python -m cranksynth.cli``; never in a user's
+program that imports cranksynth) those windows get :func:`_exit_interrupted` as the SIGINT handler
 (one line, exit 130), and the process ends with the last atexit step, with
 the command's exit status, before Python's finalization (where Ctrl-C would
 kill it silently).
@@ -35,7 +35,8 @@ def is_command_line() -> bool:
     if argv0 in ("cranksynth", "cranksynth.exe"):
         return True
     orig = list(getattr(sys, "orig_argv", ()))
-    return any(a == "-m" and b == "cranksynth.cli" for a, b in zip(orig, orig[1:], strict=False))
+    modules = ("cranksynth", "cranksynth.cli")      # python -m of either runs the command
+    return any(a == "-m" and b in modules for a, b in zip(orig, orig[1:], strict=False))
 
 
 def _exit_interrupted(signum: int, frame: object) -> None:
