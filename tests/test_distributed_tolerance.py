@@ -217,7 +217,7 @@ def test_bad_input_is_one_parameter_error_naming_the_field(rod, tols, field):
 @pytest.mark.parametrize("argv, field", [
     (["--tol", "G=120%"], "tolerance of G"),
     (["--tol", "J=-1"], "tolerance of J"),
-    (["--tol", "m_slider=2g", "--modes", 2], "--modes"),
+    (["--tol", "m_slider=2g", "--modes", 9], "--modes"),                 # its range is 1..8
     (["--tol", "m_slider=2g", "--n", 0], "--n"),
     (["--tol", "m_slider=2g", "--limit", "stress<=3"], "--limit"),
 ])

@@ -412,6 +412,32 @@ def test_cli_tolerance_on_the_default_rod(tmp_path, capsys):
     assert stress["nominal"] == pytest.approx(120.366, abs=0.01) and stress["most_influential"] == "r"
 
 
+@pytest.mark.parametrize("rod_file", [False, True])
+def test_cli_modes_reach_the_study(rod_file, tmp_path, capsys):
+    """`tolerance --modes 1` runs the default rod (no rod flags, or the same rod as a
+    --physical file) as the exact rod with one mode: the study's design has it, and its nominal
+    stress is a direct peak_stress of that rod's own orbit at the operating speed (120.05 MPa,
+    not the three modes' 125.70 MPa)."""
+    js = tmp_path / "t.json"
+    rod = []
+    if rod_file:
+        (tmp_path / "rod.toml").write_text("".join(f"{k} = {v!r}\n" for k, v in ROD.items()))
+        rod = ["--physical", str(tmp_path / "rod.toml"), "--rpm", "3000"]
+    assert main(["tolerance", *rod, "--modes", "1", "--tol", "m_slider=2g", "--n", "2", "--quantities",
+                 "response", "--serial", "--json", str(js)]) == 0
+    assert "model: the exact rod with N = 1 modes" in capsys.readouterr().out
+    data = json.loads(js.read_text())
+    assert data["design"]["variant"] == "exact" and data["design"]["modes"] == 1
+    design, sc = cs.Design.from_physical(**ROD, modes=1)
+    assert design.modes == 1 and data["operating"]["rpm"] == 3000.0
+    omega = data["operating"]["omega"]
+    assert omega == pytest.approx(sc.omega_from_rpm(3000.0), rel=1e-14)
+    ps = cs.peak_stress(cs.periodic_orbit(design, omega), sc)
+    stress = next(q for q in data["quantities"] if q["name"] == "stress_MPa")
+    assert stress["nominal"] == pytest.approx(ps.bending * 1e-6, rel=1e-9)
+    assert abs(stress["nominal"] - 125.70) > 5.0
+
+
 @pytest.mark.parametrize("tols, kw, name", [
     ({"m_slider": "-2g"}, {}, "tolerance of m_slider"),
     ({"m_slider": "200g"}, {}, "tolerance of m_slider"),          # beyond the mass itself
@@ -452,6 +478,11 @@ def test_bad_input_is_named_before_any_work(tols, kw, name):
     (["--tol", "m_slider=2g", "--scheduler", "nowhere"], "--scheduler"),
     (["--n", "10"], "--tol"),
     (["--tol", "m_slider=2g", "--rpm", "3000", "--omega", "1.3"], "--rpm"),
+    (["--tol", "m_slider=2g", "--modes", "9"], "--modes"),                  # the exact rod's 1..8
+    (["--tol", "m_slider=2g", "--modes", "0"], "--modes"),
+    (["--tol", "m_slider=2g", "--variant", "galerkin", "--modes", "13"], "--modes"),
+    (["--tol", "m_slider=2g", "--variant", "printed", "--modes", "2"], "--variant"),
+    (["--tol", "S=0.01", "--S", "0.5", "--modes", "9"], "--modes"),
 ])
 def test_cli_bad_input_exits_2_with_one_line(args, flag, capsys):
     assert main(["tolerance", *args, "--quiet"]) == 2

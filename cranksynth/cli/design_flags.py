@@ -5,9 +5,11 @@ command runs.
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass
 
+from cranksynth.cli.common import check_outputs, omega_from_args
 from cranksynth.errors import ParameterError, check_int
-from cranksynth.rod.params import ALL_VARIANTS, DISTRIBUTED, Design
+from cranksynth.rod.params import ALL_VARIANTS, DISTRIBUTED, Design, Scales
 from cranksynth.rod.reduced_model import MAX_MODES
 
 
@@ -56,8 +58,31 @@ DEFAULT_DESIGN = {"S": 0.5, "xi": 0.01, "mu2": 0.02, "mu3": 0.0, "mu4": 0.0}
 DISTRIBUTED_FLAGS = ("eta", "alpha2", "alpha3")
 
 
-def design_from_args(args: argparse.Namespace, distributed: str | None = ""):
-    """Build (Design, Scales or None) from the shared flags.
+@dataclass(frozen=True)
+class FlagDesign:
+    """What the design flags give a command.
+
+    Attributes
+    ----------
+    design : Design
+        The rod of the flags (of ``--physical``'s file, of ``--case``, or the default design).
+    scales : Scales or None
+        The SI scales of ``--physical``'s rod (rpm, mm, MPa); None for a dimensionless design.
+    modes_given : bool
+        Whether ``--modes`` or the rod file fixes the mode count (else the exact rod's is
+        chosen by convergence: :func:`chosen_model`).
+    rod : dict or None
+        ``--physical``'s SI table as read (:func:`cranksynth.study.read_rod_file`), None without it.
+    """
+
+    design: Design
+    scales: Scales | None
+    modes_given: bool
+    rod: dict | None = None
+
+
+def design_from_args(args: argparse.Namespace, distributed: str | None = "") -> FlagDesign:
+    """The design of the shared flags (and the SI scales of --physical), every flag checked.
 
     ``distributed``: "" if the command runs the distributed rod, else why it does not
     (a ParameterError naming --eta, --variant or the rod file's model then refuses it).
@@ -74,33 +99,48 @@ def design_from_args(args: argparse.Namespace, distributed: str | None = ""):
         if variant == DISTRIBUTED:
             raise ParameterError("--variant", variant, f"not {DISTRIBUTED!r} here: {distributed}")
     if args.physical is not None:
-        if any(v is not None for v in flags.values()):
-            raise ParameterError("--physical", args.physical,
-                                 "not combined with --S/--xi/--mu2/--mu3/--mu4")
-        given = next((k for k, v in dist.items() if v is not None), None)
-        if given is not None:
-            raise ParameterError(f"--{given}", dist[given], "not combined with --physical (the rod file "
-                                 "gives the section: model = \"distributed\" and G or nu, "
-                                 "shear_coefficient, J)")
-        if case_n is not None:
-            raise ParameterError("--case", case_n, "not combined with --physical")
-        from cranksynth.study import load_rod_file
-
-        design, scales = load_rod_file(args.physical, variant=variant, name="--physical", modes=modes)
-        if distributed and design.distributed:
-            raise ParameterError("model", DISTRIBUTED, f"a rod file without model = \"distributed\" "
-                                 f"here: {distributed}")
-        return design, scales
+        return _physical_design(args, flags, dist, modes, distributed)
     base, variant = _case_base(case_n, variant, modes, dist["eta"] is not None)
     vals = {k: (base[k] if v is None else v) for k, v in flags.items()}
     if dist["eta"] is not None or variant == DISTRIBUTED:
-        return _distributed_design(vals, dist, variant, modes), None
+        return FlagDesign(_distributed_design(vals, dist, variant, modes), None, modes is not None)
     given = next((k for k, v in dist.items() if v is not None), None)
     if given is not None:
         raise ParameterError(f"--{given}", dist[given], "only with --eta (the distributed rod)")
     if modes is not None and modes > 1 and variant not in (None, "galerkin", "exact"):
         raise ParameterError("--variant", variant, "galerkin, exact (or no --variant) with --modes > 1")
-    return _flag_design(vals, variant, modes), None
+    return FlagDesign(_flag_design(vals, variant, modes), None, modes is not None)
+
+
+def _physical_design(args: argparse.Namespace, flags: dict, dist: dict, modes: int | None,
+                     distributed: str | None) -> FlagDesign:
+    """The rod of --physical, its file read once (the design and whether it fixes the modes
+    come from that one reading); the design flags it excludes refused."""
+    if any(v is not None for v in flags.values()):
+        raise ParameterError("--physical", args.physical,
+                             "not combined with --S/--xi/--mu2/--mu3/--mu4")
+    given = next((k for k, v in dist.items() if v is not None), None)
+    if given is not None:
+        raise ParameterError(f"--{given}", dist[given], "not combined with --physical (the rod file "
+                             "gives the section: model = \"distributed\" and G or nu, "
+                             "shear_coefficient, J)")
+    if getattr(args, "case", None) is not None:
+        raise ParameterError("--case", args.case, "not combined with --physical")
+    from cranksynth.study.spec import read_rod_file, rod_file_design
+
+    read = read_rod_file(args.physical, "--physical")
+    try:
+        design, scales = rod_file_design(read, args.physical, variant=args.variant, modes=modes)
+    except ParameterError as exc:
+        if exc.name != "modes" or modes is None or read[3] is not None:
+            raise
+        # a count outside the rod's range that --modes gave, not the file: named as the flag
+        why = (exc.why or "").removesuffix(f"in {args.physical}").removesuffix("; ") or None
+        raise ParameterError("--modes", exc.value, exc.allowed, why) from None
+    if distributed and design.distributed:
+        raise ParameterError("model", DISTRIBUTED, f"a rod file without model = \"distributed\" "
+                             f"here: {distributed}")
+    return FlagDesign(design, scales, modes is not None or read[3] is not None, read[0])
 
 
 def _case_base(case_n: int | None, variant: str | None, modes: int | None,
@@ -128,19 +168,9 @@ def _flag_design(vals: dict, variant: str | None, modes: int | None) -> Design:
         raise
 
 
-def _modes_given(args: argparse.Namespace) -> bool:
-    """Whether the command line or the rod file fixes the mode count."""
-    if args.modes is not None:
-        return True
-    if getattr(args, "physical", None) is None:
-        return False
-    from cranksynth.study import read_rod_file
-
-    return read_rod_file(args.physical, "--physical")[3] is not None
-
-
-def chosen_model(args: argparse.Namespace, design: Design, omega, what: str = "") -> tuple[Design, dict]:
-    """The design a command runs and the record of its model (``line``: what the output says).
+def chosen_model(given: FlagDesign, omega, what: str = "") -> tuple[Design, dict]:
+    """The design a command runs of the flags' ``given`` and the record of its model (``line``:
+    what the output says).
 
     The exact rod without a mode count (no --modes, none in the rod file) takes the N that
     :func:`cranksynth.rod.modal.mode_count` chooses over the command's speed or range ``omega``
@@ -148,16 +178,28 @@ def chosen_model(args: argparse.Namespace, design: Design, omega, what: str = ""
     design whose modes are given, and the other variants, run as given.  ``what`` says where
     the range comes from when it is not the command's own speeds.
     """
-    if design.variant != "exact" or _modes_given(args):
-        given = " (modes as given)" if design.variant == "exact" else ""
+    design = given.design
+    if design.variant != "exact" or given.modes_given:
+        note = " (modes as given)" if design.variant == "exact" else ""
         return design, {"model": design.variant, "modes": design.modes,
-                        "line": f"model: {design.model_name}{given}"}
+                        "line": f"model: {design.model_name}{note}"}
     from cranksynth.rod.modal import mode_count
 
     mc = mode_count(design, omega)
     record = mc.as_dict()
     record["line"] = f"model: {mc.summary()}{what}"
     return mc.design, record
+
+
+def design_at_speed(args: argparse.Namespace) -> tuple[Design, Scales | None, float, dict]:
+    """(design, scales, Omega, model record) of a command at one speed (simulate, orbit): its
+    output paths, design flags and --omega/--rpm checked, then the model it runs chosen
+    (:func:`chosen_model`) at that speed."""
+    check_outputs(args)
+    rod_flags = design_from_args(args)
+    omega = omega_from_args(args, rod_flags.scales, single=True)
+    design, model = chosen_model(rod_flags, omega)
+    return design, rod_flags.scales, omega, model
 
 
 def model_line(design: Design, what: str) -> str:

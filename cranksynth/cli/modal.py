@@ -25,7 +25,8 @@ def run(args: argparse.Namespace) -> int:
     from cranksynth.study.commands import modal_result
 
     check_outputs(args)
-    design, scales = design_from_args(args)
+    rod_flags = design_from_args(args)
+    design, scales = rod_flags.design, rod_flags.scales
     given = args.omega is not None or args.rpm is not None
     lo, hi = omega_from_args(args, scales, single=False) if given else (0.05, 5.0)
     conv = None

@@ -10,12 +10,10 @@ from cranksynth import files
 from cranksynth.cli.common import (
     add_omega_flags,
     add_output_flags,
-    check_outputs,
     fmt_mult,
-    omega_from_args,
     validity_line,
 )
-from cranksynth.cli.design_flags import add_design_flags, chosen_model, design_from_args
+from cranksynth.cli.design_flags import add_design_flags, design_at_speed
 
 #: The command's name, its help line and the examples of its --help.
 NAME = "orbit"
@@ -29,10 +27,7 @@ EXAMPLES = ["cranksynth orbit --case 5 --omega 1.5 --plot orbit.png",
 def run(args: argparse.Namespace) -> int:
     from cranksynth.study.commands import orbit_result
 
-    check_outputs(args)
-    design, scales = design_from_args(args)
-    omega = omega_from_args(args, scales, single=True)
-    design, model = chosen_model(args, design, omega)
+    design, scales, omega, model = design_at_speed(args)
     orb, data = orbit_result(design, scales, omega, args.k)
     data["model"] = model
     if args.json:

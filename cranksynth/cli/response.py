@@ -65,10 +65,11 @@ def run(args: argparse.Namespace) -> int:
     from cranksynth.study.commands import response_result
 
     check_outputs(args)
-    design, scales = design_from_args(args)
+    rod_flags = design_from_args(args)
+    design, scales = rod_flags.design, rod_flags.scales
     lo, hi = omega_from_args(args, scales, single=False)
     check_int("--pd-max-steps", args.pd_max_steps, 1)
-    design, model = chosen_model(args, design, (lo, hi))
+    design, model = chosen_model(rod_flags, (lo, hi))
     cb = _progress(args, "period-1 branch")
     try:
         br, pd_list, data = response_result(design, scales, lo, hi, args.pd_branches, args.pd_max_steps,

@@ -7,8 +7,8 @@ import argparse
 import numpy as np
 
 from cranksynth import files
-from cranksynth.cli.common import add_omega_flags, add_output_flags, check_outputs, omega_from_args
-from cranksynth.cli.design_flags import add_design_flags, chosen_model, design_from_args
+from cranksynth.cli.common import add_omega_flags, add_output_flags
+from cranksynth.cli.design_flags import add_design_flags, design_at_speed
 from cranksynth.errors import ParameterError
 
 #: The command's name, its help line and the examples of its --help.
@@ -21,10 +21,7 @@ EXAMPLES = ["cranksynth simulate --S 0.5 --xi 0.01 --mu2 0.02 --omega 0.5 --t-en
 def run(args: argparse.Namespace) -> int:
     from cranksynth.core.simulate import simulate
 
-    check_outputs(args)
-    design, scales = design_from_args(args)
-    omega = omega_from_args(args, scales, single=True)
-    design, model = chosen_model(args, design, omega)
+    design, _, omega, model = design_at_speed(args)
     n = design.model.n
     if args.x0 is not None:
         if args.v0 or args.vdot0:

@@ -139,7 +139,8 @@ def run(args: argparse.Namespace) -> int:
             print(f"{name}: {doc}")
         return 0
     max_items = _check_sweep_flags(sw, args)
-    base, scales = design_from_args(args)
+    rod_flags = design_from_args(args)
+    base, scales = rod_flags.design, rod_flags.scales
     task = _sweep_task(sw, args, scales)
     designs = _sweep_designs(sw, args, base, max_items)
     executor = executor_from_args(args)

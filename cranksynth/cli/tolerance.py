@@ -23,7 +23,7 @@ from cranksynth.cli.design_flags import (
     model_line,
 )
 from cranksynth.errors import ParameterError, check_int
-from cranksynth.rod.params import DEFAULT_MODES, DISTRIBUTED
+from cranksynth.rod.params import DISTRIBUTED
 
 #: The command's name, its help line and the examples of its --help.
 NAME = "tolerance"
@@ -37,35 +37,33 @@ EXAMPLES = ["cranksynth tolerance --physical rod.toml --rpm 3000 --tol m_slider=
 def _tolerance_rod(args: argparse.Namespace) -> tuple[object, dict, bool]:
     """(rod for tolerance_study, its operating speed {"rpm": x} or {"omega": x} or {}, whether
     that speed is the file's own): the SI rod of --physical (and its file's [operating]), the
-    dimensionless design of the design flags, or the default study's rod (at its 3000 rpm)."""
+    dimensionless design of the design flags, or the default study's rod (at its 3000 rpm);
+    each with the mode count --modes (or the rod file) gives, checked as for every command."""
     flags = [getattr(args, k) for k in (*DEFAULT_DESIGN, *DISTRIBUTED_FLAGS, "case")]
+    # checks --physical (or the flags), --variant and --modes in full
+    rod_flags = design_from_args(args)
+    design = rod_flags.design
     if args.physical is None and all(v is None for v in flags) and args.variant != DISTRIBUTED:
         from cranksynth.study import DEFAULT_STUDY
 
         rod = dict(DEFAULT_STUDY["rod"])
         if args.variant or DEFAULT_STUDY.get("variant"):
             rod["variant"] = args.variant or DEFAULT_STUDY["variant"]
+        if args.modes is not None:
+            rod["modes"] = design.modes
         return rod, dict(DEFAULT_STUDY["operating"]), False
-    # checks --physical (or the flags) in full
-    design, _ = design_from_args(args)
     if args.physical is None:
         return design, {}, False
-    from cranksynth.study import read_rod_file, rod_file_operating
+    from cranksynth.study import rod_file_operating
 
-    # the study rebuilds each sample from the SI rod and its variant, with the variant's default
-    # mode count: another --modes would be dropped, so it is refused
-    default_n = DEFAULT_MODES if design.variant == "exact" else 1
-    if design.modes != default_n:
-        raise ParameterError("--modes", design.modes, f"{default_n} (the default of the "
-                             f"{design.variant} rod) for the tolerance study of a physical rod ("
-                             + ("its rod table has no modes; docs/sweeps.md)" if design.distributed else
-                                "the command runs the variant's default mode count; docs/sweeps.md)"))
-    # the reader of every command's --physical (its modes, 1 here, is not a key of the SI rod)
-    rod, *_ = read_rod_file(args.physical, "--physical")
+    # the SI table read for the design (every command's reader of --physical)
+    rod = dict(rod_flags.rod)
     if "slider_force" in rod:
         raise ParameterError("slider_force", "a table", "no [slider_force] in a tolerance study's rod file",
                              "its samples do not carry the slider force")
+    # each sample is rebuilt from the SI rod: its variant and mode count are the design's
     rod["variant"] = design.variant
+    rod["modes"] = design.modes
     return rod, rod_file_operating(args.physical), True
 
 

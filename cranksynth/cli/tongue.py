@@ -58,7 +58,8 @@ def run(args: argparse.Namespace) -> int:
     from cranksynth.study.commands import check_tongue_args, tongue_result
 
     check_outputs(args)
-    design, scales = design_from_args(args)
+    rod_flags = design_from_args(args)
+    design, scales = rod_flags.design, rod_flags.scales
     par = args.param
     given = args.omega is not None or args.rpm is not None
     om = omega_from_args(args, scales, single=False) if given else None
@@ -68,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
     check_tongue_args(design, par, args.range, args.near, om, steps)      # bad input costs nothing
     # the mode count at the design, over the speeds of the instability (its interval lies
     # within 25 % of `near` for the rod's damping and xi <= 0.35)
-    design, model = chosen_model(args, design, om or (0.75 * args.near, 1.25 * args.near),
+    design, model = chosen_model(rod_flags, om or (0.75 * args.near, 1.25 * args.near),
                                  "" if om else f", at the design's {par}")
     cb = _CurveProgress(args, f"PD curve in (Omega, {par})", steps)
     try:

@@ -860,7 +860,29 @@ def load_rod_file(path: str, variant: str | None = None, name: str = "--physical
         is not a number or out of its domain, a ``[design]`` table (a
         dimensionless design is given by the design flags instead).
     """
-    rod, where, file_variant, file_modes = read_rod_file(path, name)
+    return rod_file_design(read_rod_file(path, name), path, variant, modes)
+
+
+def rod_file_design(read: tuple[dict, str, str | None, int | None], path: str, variant: str | None = None,
+                    modes: int | None = None) -> tuple[Design, Scales]:
+    """The Design and Scales of a rod file already read: :func:`load_rod_file` of what
+    :func:`read_rod_file` returned (``read``) for ``path``, without reading the file again.
+
+    Parameters
+    ----------
+    read : tuple
+        ``read_rod_file(path, name)``: the SI table, where it is, the file's variant and modes.
+    path : str
+        The file, for messages.
+    variant, modes : optional
+        As for :func:`load_rod_file`.
+
+    Raises
+    ------
+    ParameterError
+        As :func:`load_rod_file`.
+    """
+    rod, where, file_variant, file_modes = read
     with naming_file(path):
         return _design_of_rod(rod, where, file_variant, file_modes, path, variant, modes)
 
