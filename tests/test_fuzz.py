@@ -398,19 +398,24 @@ def _argv_design(draw, cmd: str, paths, argv: list) -> None:
                 argv += [flag, draw(strat)]
 
 
+def _argv_one_speed(draw, cmd: str, argv: list, speed) -> None:
+    """The speed, period multiple and time flags of orbit and simulate."""
+    if draw(st.booleans()) or draw(st.booleans()):
+        argv += ["--omega", draw(speed)]
+    if draw(st.integers(0, 4)) == 0:
+        argv += ["--rpm", draw(_num(st.floats(500, 5000)))]
+    if cmd == "orbit" and draw(st.integers(0, 3)) == 0:
+        argv += ["--k", draw(_num(st.integers(-1, 2)))]
+    if cmd == "simulate":
+        argv += ["--t-end", draw(_num(st.floats(1.0, 30.0)))]
+        if draw(st.integers(0, 3)) == 0:
+            argv += ["--v0", draw(_num(st.floats(-0.01, 0.01)))]
+
+
 def _argv_speeds_and_outputs(draw, cmd: str, paths, argv: list, out_paths, plot_paths):
     speed = _num(st.floats(0.3, 2.5))
     if cmd in ("orbit", "simulate"):
-        if draw(st.booleans()) or draw(st.booleans()):
-            argv += ["--omega", draw(speed)]
-        if draw(st.integers(0, 4)) == 0:
-            argv += ["--rpm", draw(_num(st.floats(500, 5000)))]
-        if cmd == "orbit" and draw(st.integers(0, 3)) == 0:
-            argv += ["--k", draw(_num(st.integers(-1, 2)))]
-        if cmd == "simulate":
-            argv += ["--t-end", draw(_num(st.floats(1.0, 30.0)))]
-            if draw(st.integers(0, 3)) == 0:
-                argv += ["--v0", draw(_num(st.floats(-0.01, 0.01)))]
+        _argv_one_speed(draw, cmd, argv, speed)
     if cmd == "response":
         lo = draw(st.floats(0.4, 0.5))
         argv += ["--omega", draw(st.one_of(st.just(repr(lo)), _num(st.floats(0.4, 0.5)))),

@@ -97,19 +97,7 @@ class ContinuationOptions:
     relaxation_iterations: int | None = None
 
     def __post_init__(self) -> None:
-        for name in ("ds0", "ds_min", "ds_max", "newton_tol", "max_angle", "psi_fraction", "psi_small",
-                     "ds_floor", "locate_tol"):
-            check_positive(name, getattr(self, name))
-        if self.ds_max > DS_MAX:
-            raise ParameterError("ds_max", self.ds_max, f"(0, {DS_MAX:g}]",
-                                 "the angle and corrector tests keep every accepted step shorter "
-                                 "(a longer cap is never used)")
-        if not self.ds_min <= self.ds0 <= self.ds_max:
-            raise ParameterError("ds0", self.ds0, f"[ds_min, ds_max] = [{self.ds_min}, {self.ds_max}]")
-        for name, hi in (("newton_tol", 1e-3), ("locate_tol", 1e-3), ("max_angle", 1.5707963267948966),
-                         ("psi_fraction", 1.0)):
-            if getattr(self, name) > hi:
-                raise ParameterError(name, getattr(self, name), f"(0, {hi:g}]")
+        self._check_steps()
         object.__setattr__(self, "max_steps", check_int("max_steps", self.max_steps, 1, MAX_STEPS))
         for name, hi in (("newton_max_iter", 100), ("locate_max_iter", 200)):
             object.__setattr__(self, name, check_int(name, getattr(self, name), 1, hi))
@@ -129,6 +117,21 @@ class ContinuationOptions:
             relax = check_int("relaxation_iterations", self.relaxation_iterations, 0, MAX_RELAXATION)
             object.__setattr__(self, "relaxation_iterations", relax)
 
+    def _check_steps(self) -> None:
+        """The step sizes, tolerances and angle: finite, > 0, ordered and below their caps."""
+        for name in ("ds0", "ds_min", "ds_max", "newton_tol", "max_angle", "psi_fraction", "psi_small",
+                     "ds_floor", "locate_tol"):
+            check_positive(name, getattr(self, name))
+        if self.ds_max > DS_MAX:
+            raise ParameterError("ds_max", self.ds_max, f"(0, {DS_MAX:g}]",
+                                 "the angle and corrector tests keep every accepted step shorter "
+                                 "(a longer cap is never used)")
+        if not self.ds_min <= self.ds0 <= self.ds_max:
+            raise ParameterError("ds0", self.ds0, f"[ds_min, ds_max] = [{self.ds_min}, {self.ds_max}]")
+        for name, hi in (("newton_tol", 1e-3), ("locate_tol", 1e-3), ("max_angle", 1.5707963267948966),
+                         ("psi_fraction", 1.0)):
+            if getattr(self, name) > hi:
+                raise ParameterError(name, getattr(self, name), f"(0, {hi:g}]")
 
 def _weights(value: object) -> tuple[float, ...]:
     """Arclength weights as a tuple of floats, each finite and > 0, or a ParameterError."""
