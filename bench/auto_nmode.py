@@ -178,7 +178,8 @@ def _f(x, fmt="{:.7f}") -> str:
     return "" if x is None or not np.isfinite(x) else fmt.format(x)
 
 
-def main(argv=None) -> int:
+def _parse_args(argv=None) -> argparse.Namespace:
+    """The command line (``argv``, default ``sys.argv[1:]``) as parsed options."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--cases", type=parse_cases, default=list(DEFAULT_CASES),
                     help="Table 6.1 cases, e.g. 2,5,8 or 1-27 [2,5,8,26]")
@@ -200,7 +201,101 @@ def main(argv=None) -> int:
     ap.add_argument("--cs-max-time", type=float, default=30.0,
                     help="abort a cranksynth curve after this many seconds [30]")
     ap.add_argument("--json", type=Path, default=None, help="write all numbers to this JSON file")
-    args = ap.parse_args(argv)
+    return ap.parse_args(argv)
+
+
+def _auto_curves(d, n: int, rng, args, c: dict, tools: dict) -> tuple[dict, list]:
+    """AUTO in every setting of ``args`` on one curve: the results by setting and their seeds.
+
+    Records each setting's times and points (or its error) in the curve's entry ``c``
+    and its special points in ``tools``; a setting reporting more than
+    :data:`MAX_SEEDS` points gives no seeds for the reference.
+    """
+    autos, seeds = {}, []
+    for s in args.settings:
+        reps = args.repeats_fine if s == "fine" else args.repeats
+        try:
+            r = run_auto(d, rng, s if s in SETTINGS else ALL_SETTINGS[s], repeats=reps)
+        except RuntimeError as err:
+            c[f"auto_{s}_error"] = str(err).splitlines()[0]
+            print(f"case {n} {rng} AUTO {s}: {err}", file=sys.stderr)
+            continue
+        autos[s] = r
+        c[f"t_auto_{s}"] = r.wall_time_s
+        c[f"auto_{s}"] = {"times": list(r.wall_times_s), "points": r.n_points, "stop": r.stop,
+                          "special": [[p.kind, p.omega] for p in r.special],
+                          "repeats_agree": r.repeats_agree, "ode_lines": r.ode_lines}
+        tools[f"auto_{s}"] = [(_kind(p.kind), p.omega) for p in r.special]
+        nz = d.model.n
+        if len(r.special) <= MAX_SEEDS:
+            seeds += [(f"auto_{s}", _kind(p.kind), p.omega, np.array(p.u0[:nz]),
+                       math.atan2(p.u0[nz], p.u0[nz + 1])) for p in r.special]
+    return autos, seeds
+
+
+def _cranksynth_curve(d, n: int, rng, args, c: dict, tools: dict) -> tuple[float, list]:
+    """cranksynth on one curve: its median time and its seeds for the reference.
+
+    Records its times, points and note in the curve's entry ``c`` (with the ratio to
+    AUTO default, NaN if aborted) and its special points in ``tools``.
+    """
+    t_cs, times_cs, br, note = run_cranksynth(d, rng, args.repeats, args.cs_max_time)
+    c["t_cranksynth"] = t_cs
+    sps = [] if br is None else br.special_points
+    c["cranksynth"] = {"times": times_cs, "points": 0 if br is None else len(br),
+                       "complete": br is not None and bool(br.complete), "note": note,
+                       "steps": 0 if br is None else br.steps,
+                       "special": [[sp.kind, sp.omega] for sp in sps]}
+    if br is not None:
+        tools["cranksynth"] = [(sp.kind, float(sp.omega)) for sp in sps]
+    seeds = []
+    if len(sps) <= MAX_SEEDS:
+        seeds = [("cranksynth", sp.kind, float(sp.omega), sp.orbit.x0, 0.0)
+                 for sp in sps if sp.orbit is not None]
+    if note:
+        print(f"case {n} {rng} cranksynth: {note}, {len(sps)} special points", file=sys.stderr)
+    aborted = note.startswith("aborted")
+    c["ratio"] = float("nan") if aborted else t_cs / c.get("t_auto_default", float("nan"))
+    return t_cs, seeds
+
+
+def _curve_rows(n: int, rng, refs, tools: dict, autos: dict) -> list[dict]:
+    """One curve's rows of :func:`point_rows`, with its case, range and cranksynth - AUTO."""
+    rows = point_rows(refs, tools)
+    for r in rows:
+        r["case"], r["range"] = n, rng[1]
+        for s in autos:
+            a = r.get(f"auto_{s}")
+            if a is not None and "cranksynth" in r:
+                r[f"cs_minus_auto_{s}"] = r["cranksynth"] - a
+    return rows
+
+
+def _run_curve(d, n: int, rng, shooting, args) -> dict:
+    """Every tool and the reference on one case's curve over the Omega range ``rng``.
+
+    Returns the curve's entry (times, points, reference, rows); a progress line goes
+    to stderr.
+    """
+    c = {"case": n, "range": list(rng), "design": d.as_dict()}
+    tools: dict[str, list] = {}
+    autos, seeds = _auto_curves(d, n, rng, args, c, tools)
+    t_cs, cs_seeds = _cranksynth_curve(d, n, rng, args, c, tools)
+    # cranksynth's seeds first: a point several seeds refine to keeps the first one's result.
+    seeds = cs_seeds + seeds
+    refs, c["t_ref"] = ([], 0.0) if shooting is None else reference(shooting, seeds, rng)
+    c["reference"] = refs
+    c["rows"] = _curve_rows(n, rng, refs, tools, autos)
+    line = [f"case {n:2d} 0.3..{rng[1]:g}"]
+    line += [f"AUTO {s} {autos[s].wall_time_s:.3f} s" for s in autos]
+    line += [f"cs {t_cs:.3f} s", f"cs/AUTO {c['ratio']:.3f}",
+             f"ref {len(refs)} pts {c['t_ref']:.1f} s"]
+    print(" | ".join(line), file=sys.stderr, flush=True)
+    return c
+
+
+def main(argv=None) -> int:
+    args = _parse_args(argv)
     cases = list(cs.TABLE_6_1) if args.all else args.cases
     ranges = [(0.3, float(h)) for h in args.ranges.split(",")]
     load0 = os.getloadavg()
@@ -215,61 +310,9 @@ def main(argv=None) -> int:
         d = nmode_design(n, args.modes, args.variant)
         shooting = None if args.no_reference else Shooting(d)
         for rng in ranges:
-            c = {"case": n, "range": list(rng), "design": d.as_dict()}
-            tools: dict[str, list] = {}
-            seeds = []
-            autos = {}
-            for s in args.settings:
-                reps = args.repeats_fine if s == "fine" else args.repeats
-                try:
-                    r = run_auto(d, rng, s if s in SETTINGS else ALL_SETTINGS[s], repeats=reps)
-                except RuntimeError as err:
-                    c[f"auto_{s}_error"] = str(err).splitlines()[0]
-                    print(f"case {n} {rng} AUTO {s}: {err}", file=sys.stderr)
-                    continue
-                autos[s] = r
-                c[f"t_auto_{s}"] = r.wall_time_s
-                c[f"auto_{s}"] = {"times": list(r.wall_times_s), "points": r.n_points, "stop": r.stop,
-                                  "special": [[p.kind, p.omega] for p in r.special],
-                                  "repeats_agree": r.repeats_agree, "ode_lines": r.ode_lines}
-                tools[f"auto_{s}"] = [(_kind(p.kind), p.omega) for p in r.special]
-                nz = d.model.n
-                if len(r.special) <= MAX_SEEDS:
-                    seeds += [(f"auto_{s}", _kind(p.kind), p.omega, np.array(p.u0[:nz]),
-                               math.atan2(p.u0[nz], p.u0[nz + 1])) for p in r.special]
-            t_cs, times_cs, br, note = run_cranksynth(d, rng, args.repeats, args.cs_max_time)
-            c["t_cranksynth"] = t_cs
-            sps = [] if br is None else br.special_points
-            c["cranksynth"] = {"times": times_cs, "points": 0 if br is None else len(br),
-                               "complete": br is not None and bool(br.complete), "note": note,
-                               "steps": 0 if br is None else br.steps,
-                               "special": [[sp.kind, sp.omega] for sp in sps]}
-            if br is not None:
-                tools["cranksynth"] = [(sp.kind, float(sp.omega)) for sp in sps]
-            if len(sps) <= MAX_SEEDS:
-                seeds = [("cranksynth", sp.kind, float(sp.omega), sp.orbit.x0, 0.0)
-                         for sp in sps if sp.orbit is not None] + seeds
-            if note:
-                print(f"case {n} {rng} cranksynth: {note}, {len(sps)} special points", file=sys.stderr)
-            aborted = note.startswith("aborted")
-            c["ratio"] = float("nan") if aborted else t_cs / c.get("t_auto_default", float("nan"))
-            refs, c["t_ref"] = ([], 0.0) if shooting is None else reference(shooting, seeds, rng)
-            c["reference"] = refs
-            rows = point_rows(refs, tools)
-            for r in rows:
-                r["case"], r["range"] = n, rng[1]
-                for s in autos:
-                    a = r.get(f"auto_{s}")
-                    if a is not None and "cranksynth" in r:
-                        r[f"cs_minus_auto_{s}"] = r["cranksynth"] - a
-            c["rows"] = rows
-            all_rows += rows
+            c = _run_curve(d, n, rng, shooting, args)
+            all_rows += c["rows"]
             out_cases.append(c)
-            line = [f"case {n:2d} 0.3..{rng[1]:g}"]
-            line += [f"AUTO {s} {autos[s].wall_time_s:.3f} s" for s in autos]
-            line += [f"cs {t_cs:.3f} s", f"cs/AUTO {c['ratio']:.3f}",
-                     f"ref {len(refs)} pts {c['t_ref']:.1f} s"]
-            print(" | ".join(line), file=sys.stderr, flush=True)
 
     n1 = _check_n1(cases, ranges[0], args.repeats) if args.check_n1 else []
     meta = {"date": time.strftime("%Y-%m-%d %H:%M"),
