@@ -319,31 +319,24 @@ def match(points, anchors, tol=MATCH_TOL):
 TOOLS = ("auto_default", "auto_fine", "cranksynth")
 
 
-def case_rows(case: int, refs, tool_points: dict) -> list[dict]:
-    """One row per bifurcation: the reference (if any) and each tool's Omega."""
+def _anchor_rows(case: int, refs, tool_points: dict) -> tuple[list, list[dict]]:
+    """The anchors (kind, omega) of one case's rows and the rows: the reference's points,
+    or without a reference the points of the most complete tool available."""
     if refs:
         anchors = [(r.kind, r.omega) for r in refs]
         rows = [{"case": case, "kind": r.kind, "ref": r.omega, "ref_amplitude": r.amplitude}
                 for r in refs]
-    else:
-        # No reference: anchor on the most complete tool available.
-        base = next((t for t in ("cranksynth", "auto_fine", "auto_default")
-                     if tool_points.get(t)), None)
-        anchors = [(k, w) for k, w, *_ in tool_points.get(base, [])] if base else []
-        rows = [{"case": case, "kind": k, "ref": float("nan"), "ref_amplitude": float("nan"),
-                 "anchor": base} for k, _ in anchors]
-    extra = []
-    for tool in TOOLS:
-        pts = tool_points.get(tool)
-        if pts is None:
-            continue
-        m, unmatched = match([(p[0], p[1]) for p in pts], anchors)
-        for j, i in m.items():
-            rows[j][tool] = pts[i][1]
-        for i in unmatched:
-            extra.append({"case": case, "kind": pts[i][0], "ref": float("nan"),
-                          "ref_amplitude": float("nan"), tool: pts[i][1], "unconfirmed": tool})
-    # Unconfirmed points of different tools at the same place share a row.
+        return anchors, rows
+    base = next((t for t in ("cranksynth", "auto_fine", "auto_default")
+                 if tool_points.get(t)), None)
+    anchors = [(k, w) for k, w, *_ in tool_points.get(base, [])] if base else []
+    rows = [{"case": case, "kind": k, "ref": float("nan"), "ref_amplitude": float("nan"),
+             "anchor": base} for k, _ in anchors]
+    return anchors, rows
+
+
+def _merge_unconfirmed(extra: list[dict]) -> list[dict]:
+    """Unconfirmed points of different tools at the same place share a row."""
     merged: list[dict] = []
     for e in sorted(extra, key=lambda e: next(e[t] for t in TOOLS if t in e)):
         w = next(e[t] for t in TOOLS if t in e)
@@ -356,7 +349,24 @@ def case_rows(case: int, refs, tool_points: dict) -> list[dict]:
                 break
         else:
             merged.append(dict(e))
-    out = rows + merged
+    return merged
+
+
+def case_rows(case: int, refs, tool_points: dict) -> list[dict]:
+    """One row per bifurcation: the reference (if any) and each tool's Omega."""
+    anchors, rows = _anchor_rows(case, refs, tool_points)
+    extra = []
+    for tool in TOOLS:
+        pts = tool_points.get(tool)
+        if pts is None:
+            continue
+        m, unmatched = match([(p[0], p[1]) for p in pts], anchors)
+        for j, i in m.items():
+            rows[j][tool] = pts[i][1]
+        for i in unmatched:
+            extra.append({"case": case, "kind": pts[i][0], "ref": float("nan"),
+                          "ref_amplitude": float("nan"), tool: pts[i][1], "unconfirmed": tool})
+    out = rows + _merge_unconfirmed(extra)
     for r in out:
         for tool in TOOLS:
             if tool in r and np.isfinite(r["ref"]):
@@ -491,7 +501,8 @@ def parse_cases(s: str) -> list[int]:
     return out
 
 
-def main(argv=None) -> int:
+def _parse_args(argv=None) -> argparse.Namespace:
+    """The command line (``argv``, default ``sys.argv[1:]``) as parsed options."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--cases", type=parse_cases, default=list(cs.TABLE_6_1),
                     help="e.g. 1-27 (default), 2,5,8")
@@ -503,7 +514,116 @@ def main(argv=None) -> int:
     ap.add_argument("--no-reference", action="store_true", help="skip the shooting reference")
     ap.add_argument("--variant", choices=("printed", "consistent"), default="printed")
     ap.add_argument("--out", type=Path, default=OUT_DIR, help="output directory")
-    args = ap.parse_args(argv)
+    return ap.parse_args(argv)
+
+
+def _auto_case(design, n: int, args, c: dict) -> tuple[dict, dict, list]:
+    """AUTO in every setting of ``args`` on case ``n``: results, special points and seeds.
+
+    Records each setting's time, points and stop (or its error) in the case's entry ``c``.
+    """
+    autos, tool_points, seeds = {}, {}, []
+    for s in args.settings:
+        reps = args.repeats if s == "default" else args.repeats_fine
+        try:
+            r = run_auto(design, OMEGA_RANGE, s, repeats=reps)
+        except RuntimeError as err:
+            print(f"case {n} AUTO {s}: {err}", file=sys.stderr)
+            c[f"auto_{s}_error"] = str(err).splitlines()[0]
+            continue
+        autos[s] = r
+        c[f"t_auto_{s}"] = r.wall_time_s
+        c[f"n_auto_{s}"] = r.n_points
+        c[f"stop_auto_{s}"] = r.stop
+        tool_points[f"auto_{s}"] = [(p.kind, p.omega, p.amplitude) for p in r.special]
+        seeds += [(f"auto_{s}", p.kind, p.omega, p.amplitude, p.u0) for p in r.special]
+        c[f"auto_{s}_points"] = " ".join(f"{k} {w:.7f}" for k, w in r.special_points)
+        if not r.repeats_agree:
+            print(f"case {n} AUTO {s}: repeats labelled different points", file=sys.stderr)
+    return autos, tool_points, seeds
+
+
+def _cranksynth_case(fr, design, n: int, args, c: dict, tool_points: dict, seeds: list) -> None:
+    """cranksynth on case ``n``: its time and points (or its error) into ``c``, its
+    special points into ``tool_points`` and its seeds appended to ``seeds``."""
+    cr = run_cranksynth(fr, design, args.repeats)
+    if cr.error:
+        c["cs_error"] = cr.error
+        print(f"case {n} cranksynth: {cr.error}", file=sys.stderr)
+        return
+    c["t_cranksynth"] = cr.wall_time_s
+    tool_points["cranksynth"] = cr.special_points
+    seeds += [("cranksynth", k, w, a, None) for k, w, a in cr.special_points]
+    c["cs_points"] = " ".join(f"{k} {w:.7f}" for k, w, _ in cr.special_points)
+
+
+def _case_dump(n: int, design, c: dict, autos: dict, refs, rows) -> dict:
+    """Case ``n``'s entry of the JSON file: design, summary, AUTO runs, reference, rows."""
+    return {"case": n, "design": design.as_dict(), "summary": c,
+            "auto": {s: r.as_dict() for s, r in autos.items()},
+            "reference": [{"kind": q.kind, "omega": q.omega, "amplitude": q.amplitude,
+                           "residual": q.residual, "iterations": q.iterations,
+                           "seeds": list(q.seeds),
+                           "multipliers": [[float(m.real), float(m.imag)]
+                                           for m in q.multipliers]} for q in refs],
+            "points": rows}
+
+
+def _print_case(n: int, settings, autos: dict, c: dict, refs) -> None:
+    """Case ``n``'s progress line on stderr: each tool's time and AUTO's special points."""
+    line = [f"case {n:2d}"]
+    for s in settings:
+        if s in autos:
+            line.append(f"AUTO {s} {autos[s].wall_time_s:6.3f} s "
+                        + " ".join(f"{k} {w:.6f}" for k, w in autos[s].special_points))
+    if "t_cranksynth" in c:
+        line.append(f"cs {c['t_cranksynth']:.3f} s")
+    if "t_ref" in c:
+        line.append(f"ref {len(refs)} pts {c['t_ref']:.1f} s")
+    print(" | ".join(line), file=sys.stderr, flush=True)
+
+
+def _run_case(fr, n: int, args) -> tuple[dict, list[dict], dict]:
+    """Every tool (cranksynth if ``fr``) and the reference on case ``n``.
+
+    Returns the case's entry of the times table, its rows of the points table and
+    its entry of the JSON file.
+    """
+    design = cs.case(n, args.variant)
+    c = {"case": n, **{k: float(getattr(design, k)) for k in ("xi", "S", "mu2", "mu3", "mu4")}}
+    autos, tool_points, seeds = _auto_case(design, n, args, c)
+    if fr is not None:
+        _cranksynth_case(fr, design, n, args, c, tool_points, seeds)
+    c["ratio"] = c.get("t_cranksynth", np.nan) / c.get("t_auto_default", np.nan)
+    refs: list[ReferencePoint] = []
+    if not args.no_reference and autos:
+        # Prefer seeds from the finer runs: same refined point, fewer iterations.
+        order = {"auto_fine": 0, "cranksynth": 1, "auto_default": 2}
+        seeds.sort(key=lambda s: order.get(s[0], 3))
+        refs, c["t_ref"] = reference_points(design, seeds, list(autos.values()))
+    rows = case_rows(n, refs, tool_points)
+    dump = _case_dump(n, design, c, autos, refs, rows)
+    _print_case(n, args.settings, autos, c, refs)
+    return c, rows, dump
+
+
+def _write_outputs(out: Path, md: str, meta: dict, summary: dict, case_table, point_rows, dump) -> None:
+    """The report into directory ``out``: markdown, the points and cases CSV, JSON."""
+    out.mkdir(parents=True, exist_ok=True)
+    write_whole(out / "auto_vs_cranksynth.md", md)
+    pcols = ["case", "kind", "ref", "ref_amplitude"] + [x for t in TOOLS for x in (t, "d_" + t)] + [
+        "cs_minus_auto", "unconfirmed"]
+    write_whole(out / "auto_vs_cranksynth_points.csv", _csv_text(point_rows, pcols))
+    ccols = ["case", "xi", "S", "mu2", "mu3", "mu4", "t_auto_default", "n_auto_default",
+             "stop_auto_default", "t_auto_fine", "n_auto_fine", "stop_auto_fine", "t_cranksynth",
+             "ratio", "t_ref", "auto_default_points", "auto_fine_points", "cs_points", "cs_error"]
+    write_whole(out / "auto_vs_cranksynth_cases.csv", _csv_text(case_table, ccols))
+    write_whole(out / "auto_vs_cranksynth.json",
+           json.dumps({"meta": meta, "summary": summary, "cases": dump}, indent=1, default=to_json))
+
+
+def main(argv=None) -> int:
+    args = _parse_args(argv)
 
     fr, fr_source = (None, "not run (--no-cranksynth)") if args.no_cranksynth else find_frequency_response()
     have_cs = fr is not None
@@ -520,64 +640,10 @@ def main(argv=None) -> int:
 
     case_table, point_rows, dump = [], [], []
     for n in args.cases:
-        design = cs.case(n, args.variant)
-        c = {"case": n, **{k: float(getattr(design, k)) for k in ("xi", "S", "mu2", "mu3", "mu4")}}
-        autos, tool_points, seeds = {}, {}, []
-        for s in args.settings:
-            reps = args.repeats if s == "default" else args.repeats_fine
-            try:
-                r = run_auto(design, OMEGA_RANGE, s, repeats=reps)
-            except RuntimeError as err:
-                print(f"case {n} AUTO {s}: {err}", file=sys.stderr)
-                c[f"auto_{s}_error"] = str(err).splitlines()[0]
-                continue
-            autos[s] = r
-            c[f"t_auto_{s}"] = r.wall_time_s
-            c[f"n_auto_{s}"] = r.n_points
-            c[f"stop_auto_{s}"] = r.stop
-            tool_points[f"auto_{s}"] = [(p.kind, p.omega, p.amplitude) for p in r.special]
-            seeds += [(f"auto_{s}", p.kind, p.omega, p.amplitude, p.u0) for p in r.special]
-            c[f"auto_{s}_points"] = " ".join(f"{k} {w:.7f}" for k, w in r.special_points)
-            if not r.repeats_agree:
-                print(f"case {n} AUTO {s}: repeats labelled different points", file=sys.stderr)
-        if have_cs:
-            cr = run_cranksynth(fr, design, args.repeats)
-            if cr.error:
-                c["cs_error"] = cr.error
-                print(f"case {n} cranksynth: {cr.error}", file=sys.stderr)
-            else:
-                c["t_cranksynth"] = cr.wall_time_s
-                tool_points["cranksynth"] = cr.special_points
-                seeds += [("cranksynth", k, w, a, None) for k, w, a in cr.special_points]
-                c["cs_points"] = " ".join(f"{k} {w:.7f}" for k, w, _ in cr.special_points)
-        c["ratio"] = c.get("t_cranksynth", np.nan) / c.get("t_auto_default", np.nan)
-        refs: list[ReferencePoint] = []
-        if not args.no_reference and autos:
-            # Prefer seeds from the finer runs: same refined point, fewer iterations.
-            order = {"auto_fine": 0, "cranksynth": 1, "auto_default": 2}
-            seeds.sort(key=lambda s: order.get(s[0], 3))
-            refs, c["t_ref"] = reference_points(design, seeds, list(autos.values()))
-        rows = case_rows(n, refs, tool_points)
+        c, rows, case_dump = _run_case(fr, n, args)
         point_rows += rows
         case_table.append(c)
-        dump.append({"case": n, "design": design.as_dict(), "summary": c,
-                     "auto": {s: r.as_dict() for s, r in autos.items()},
-                     "reference": [{"kind": q.kind, "omega": q.omega, "amplitude": q.amplitude,
-                                    "residual": q.residual, "iterations": q.iterations,
-                                    "seeds": list(q.seeds),
-                                    "multipliers": [[float(m.real), float(m.imag)]
-                                                    for m in q.multipliers]} for q in refs],
-                     "points": rows})
-        line = [f"case {n:2d}"]
-        for s in args.settings:
-            if s in autos:
-                line.append(f"AUTO {s} {autos[s].wall_time_s:6.3f} s "
-                            + " ".join(f"{k} {w:.6f}" for k, w in autos[s].special_points))
-        if "t_cranksynth" in c:
-            line.append(f"cs {c['t_cranksynth']:.3f} s")
-        if "t_ref" in c:
-            line.append(f"ref {len(refs)} pts {c['t_ref']:.1f} s")
-        print(" | ".join(line), file=sys.stderr, flush=True)
+        dump.append(case_dump)
 
     summary = _summary(case_table, point_rows, tools_run, cs_cold)
     meta = {"date": time.strftime("%Y-%m-%d %H:%M"),
@@ -588,17 +654,7 @@ def main(argv=None) -> int:
             "reference": not args.no_reference,
             "load": f"{load_start[0]:.2f} at start, {os.getloadavg()[0]:.2f} at end (1-min load average)"}
     md = markdown(meta, case_table, point_rows, summary, tools_run)
-    args.out.mkdir(parents=True, exist_ok=True)
-    write_whole(args.out / "auto_vs_cranksynth.md", md)
-    pcols = ["case", "kind", "ref", "ref_amplitude"] + [x for t in TOOLS for x in (t, "d_" + t)] + [
-        "cs_minus_auto", "unconfirmed"]
-    write_whole(args.out / "auto_vs_cranksynth_points.csv", _csv_text(point_rows, pcols))
-    ccols = ["case", "xi", "S", "mu2", "mu3", "mu4", "t_auto_default", "n_auto_default",
-             "stop_auto_default", "t_auto_fine", "n_auto_fine", "stop_auto_fine", "t_cranksynth",
-             "ratio", "t_ref", "auto_default_points", "auto_fine_points", "cs_points", "cs_error"]
-    write_whole(args.out / "auto_vs_cranksynth_cases.csv", _csv_text(case_table, ccols))
-    write_whole(args.out / "auto_vs_cranksynth.json",
-           json.dumps({"meta": meta, "summary": summary, "cases": dump}, indent=1, default=to_json))
+    _write_outputs(args.out, md, meta, summary, case_table, point_rows, dump)
     print(md)
     return 0
 
