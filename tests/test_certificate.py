@@ -272,6 +272,48 @@ def test_band_low_speeds_certified(band_low):
     assert np.allclose(c.monodromies[j], orb.monodromy, atol=1e-8)
 
 
+def test_band_certificate_of_a_computed_branch_continues_nothing(case5, band_low, monkeypatch):
+    # the branch an optimizer's last evaluation continued over the band: the same certificate,
+    # without continuing the band again
+    from cranksynth.analysis import certificates
+
+    def no_continuation(*args, **kwargs):
+        raise AssertionError("the band was continued again")
+
+    monkeypatch.setattr(certificates, "frequency_response", no_continuation)
+    bc = band_certificate(case5, omega=(0.3, 0.8), samples=9, branch=band_low.branch)
+    assert bc.branch is band_low.branch and bc.certified
+    assert np.array_equal(bc.sample_omega, band_low.sample_omega)
+    # the same monodromies; the SDP's rho to its rounding (two fresh runs differ by 4e-16)
+    assert np.array_equal(bc.certificate.monodromies, band_low.certificate.monodromies)
+    assert np.allclose(bc.certificate.rho, band_low.certificate.rho, rtol=0, atol=1e-12)
+    # a branch of another band or design is refused before anything is computed
+    for design, band in ((case5, (0.3, 0.7)), (case5.replace(S=0.6), (0.3, 0.8))):
+        with pytest.raises(cs.ParameterError, match="branch"):
+            band_certificate(design, omega=band, branch=band_low.branch)
+
+
+def test_scp_certificate_uses_the_last_evaluations_branch(monkeypatch):
+    # optimize(method="scp") certifies its optimum from the band its last evaluation continued:
+    # band_certificate continues nothing, and its numbers are those of a fresh certificate
+    from cranksynth import design as dz
+    from cranksynth.analysis import certificates
+
+    prob = dz.DesignProblem(base=cs.case(5), variables={"mu2": (0.01, 0.03)},
+                            objective=dz.instability_width(near=2.0),
+                            constraints=[dz.floquet_margin((0.3, 0.8), 0.98, samples=5)])
+    calls = []
+    real = certificates.frequency_response
+    monkeypatch.setattr(certificates, "frequency_response", lambda *a, **k: calls.append(a) or real(*a, **k))
+    res = cs.optimize(prob, method="scp", certify=True)
+    assert res.success and calls == []
+    monkeypatch.undo()
+    fresh = band_certificate(res.design, omega=(0.3, 0.8), samples=5, rho_max=0.98)
+    assert np.array_equal(res.certificate.branch_omega, fresh.branch_omega)
+    assert np.array_equal(res.certificate.certificate.monodromies, fresh.certificate.monodromies)
+    assert np.allclose(res.certificate.certificate.rho, fresh.certificate.rho, rtol=0, atol=1e-12)
+
+
 def test_band_with_period_doubling_refused(case5):
     bc = band_certificate(case5, omega=(1.7, 2.0), samples=9)
     assert not bc.certified

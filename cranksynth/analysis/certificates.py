@@ -53,7 +53,7 @@ import numpy as np
 
 from cranksynth._util.fields import strict_fields
 from cranksynth.core import sensitivity as _sens
-from cranksynth.core.collocation import PeriodicOrbit, periodic_orbit
+from cranksynth.core.collocation import PeriodicOrbit, orbit_multiple, periodic_orbit
 from cranksynth.core.continuation import Branch, ContinuationOptions, frequency_response
 from cranksynth.core.model import check_system
 from cranksynth.errors import ConvergenceError, ParameterError, check_finite, check_int, check_positive
@@ -971,6 +971,23 @@ def _orbits_on_branch(design, br: Branch, speeds: np.ndarray) -> list[PeriodicOr
     return out
 
 
+def _known_band(br, design, band: tuple[float, float], options: ContinuationOptions) -> Branch:
+    """``br`` if it is the frequency response band_certificate would continue: of ``design``
+    over ``band`` with ``options`` (the mesh frequency_response chose aside)."""
+    from dataclasses import replace
+
+    ok = (isinstance(br, Branch) and br.kind == "orbit" and br.parameter == "omega" and br.design == design
+          and br.k == orbit_multiple(design.model, None)
+          and tuple(float(v) for v in br.bounds.get("omega", ())) == tuple(band)
+          and replace(br.options, collocation=replace(br.options.collocation, ntst=options.collocation.ntst))
+          == options)
+    if not ok:
+        raise ParameterError("branch", "a branch of another design, band or options",
+                             f"the frequency response of this design over Omega {band[0]:g}..{band[1]:g} "
+                             "with the certificate's continuation options")
+    return br
+
+
 def _branch_facts(br: Branch, lo: float, hi: float, rho_max: float) -> dict:
     rad = np.max(np.abs(br.multipliers), axis=1)
     inside = tuple(sp for sp in br.special_points if lo <= sp.omega <= hi)
@@ -1099,7 +1116,8 @@ class BandCertificate:
 
 def band_certificate(design, omega=(0.3, 0.8), samples=9, rho_max: float = 0.98, *,
                      solver=None, options: CertificateOptions | None = None,
-                     continuation: ContinuationOptions | None = None) -> BandCertificate:
+                     continuation: ContinuationOptions | None = None,
+                     branch: Branch | None = None) -> BandCertificate:
     """Certify the periodic response of ``design`` sample by sample over a speed band.
 
     The branch is continued over the whole band first (so that a fold or
@@ -1121,6 +1139,10 @@ def band_certificate(design, omega=(0.3, 0.8), samples=9, rho_max: float = 0.98,
     options : CertificateOptions, optional
     continuation : ContinuationOptions, optional
         For :func:`cranksynth.frequency_response`.
+    branch : Branch, optional
+        That frequency response, computed already (an optimizer's last evaluation of the
+        design continues the same band): used instead of continuing it again.  A branch
+        of another design, band or options is a ParameterError.
 
     Returns
     -------
@@ -1150,7 +1172,10 @@ def band_certificate(design, omega=(0.3, 0.8), samples=9, rho_max: float = 0.98,
     lo, hi = _check_band(omega)
     speeds = _sample_speeds(samples, lo, hi)
     rho_max = _check_rho_max(rho_max)
-    br = frequency_response(design, omega=(lo, hi), options=continuation)
+    if branch is None:
+        br = frequency_response(design, omega=(lo, hi), options=continuation)
+    else:
+        br = _known_band(branch, design, (lo, hi), continuation or ContinuationOptions())
     facts = _branch_facts(br, lo, hi, rho_max)
     iw = int(np.argmax(facts["radius"]))
     ws = np.unique(np.append(speeds, br.omega[iw])) if lo <= br.omega[iw] <= hi else speeds

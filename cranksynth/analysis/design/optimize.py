@@ -5,6 +5,7 @@ from __future__ import annotations
 import itertools
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -14,6 +15,9 @@ from cranksynth.analysis.design.scp import SCPOptions, evaluate, scp
 from cranksynth.errors import ConvergenceError, ParameterError, check_int
 from cranksynth.rod import mms
 from cranksynth.rod.params import Design
+
+if TYPE_CHECKING:
+    from cranksynth.analysis.design.terms import EvalCache
 
 METHODS = ("auto", "scp", "nlp", "multistart")
 
@@ -270,15 +274,16 @@ def optimize(problem: DesignProblem, method: str | None = "auto", options: SCPOp
     opts = options or SCPOptions()
     t0 = time.perf_counter()
     show, _ = _progress_printer(progress)
+    cache = None
     if method == "nlp":
         res = _optimize_nlp(problem, opts, t0)
     elif method == "scp":
-        res = _run_scp(problem, opts, show)
+        res, cache = _scp_result(problem, opts, show)
         res = OptimizationResult(**{**res.__dict__, "timings": {**res.timings,
                                                                 "total": time.perf_counter() - t0}})
     else:
         res = _multistart(problem, opts, show, starts, grid, t0)
-    return _certify(res) if certify else res
+    return _certify(res, cache) if certify else res
 
 
 #: Most states of a model :func:`optimize` certifies by default.  The Lyapunov SDP of one
@@ -444,6 +449,11 @@ def _multistart(problem: DesignProblem, opts: SCPOptions, show, starts, grid, t0
 
 
 def _run_scp(problem: DesignProblem, opts: SCPOptions, show) -> OptimizationResult:
+    return _scp_result(problem, opts, show)[0]
+
+
+def _scp_result(problem: DesignProblem, opts: SCPOptions, show) -> tuple[OptimizationResult, EvalCache]:
+    """One SCP run's result, and the orbits and branches of its end point (their EvalCache)."""
     run = scp(problem, opts, progress=show)
     ev, history, message = run.evaluation, run.history, run.stop.value
     cons, worst, index = _finish(problem, ev, run.constraint_scales, opts.feas_tol)
@@ -458,7 +468,8 @@ def _run_scp(problem: DesignProblem, opts: SCPOptions, show) -> OptimizationResu
                                     "constraint_index": index,
                                     # d(objective components)/d(variables) at the end point: which
                                     # variables the objective does not depend on there
-                                    "objective_gradient": ev.objective.grads[:, problem.columns].tolist()})
+                                    "objective_gradient": ev.objective.grads[:, problem.columns].tolist()}
+                              ), ev.cache
 
 
 def _mms_starts(problem: DesignProblem) -> list:
@@ -484,12 +495,20 @@ def _mms_starts(problem: DesignProblem) -> list:
     return out
 
 
-def _certify(res: OptimizationResult) -> OptimizationResult:
+def _certify(res: OptimizationResult, cache: EvalCache | None = None) -> OptimizationResult:
+    """``res`` with the certificates of its problem's floquet_margin bands; ``cache`` (the end
+    point's, when it is ``res.design``) gives the bands' branches its last evaluation continued."""
     from cranksynth.analysis.design.terms import FloquetMargin
 
     bands = [c for c in res.problem.constraints if isinstance(c, FloquetMargin)]
     if not bands:
         return res
-    certs = [band_certificate(res.design, omega=c.omega, samples=c.samples, rho_max=c.rho_max)
+    from cranksynth.core.collocation import CollocationOptions
+
+    # band_certificate continues its band at the default options, as the cache's branches are
+    if cache is not None and (cache.design != res.design or cache.col != CollocationOptions()):
+        cache = None
+    certs = [band_certificate(res.design, omega=c.omega, samples=c.samples, rho_max=c.rho_max,
+                              branch=None if cache is None else cache.computed_branch(*c.omega))
              for c in bands]
     return OptimizationResult(**{**res.__dict__, "certificate": certs[0] if len(certs) == 1 else certs})

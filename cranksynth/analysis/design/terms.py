@@ -95,6 +95,10 @@ class EvalCache:
                 self.design, omega=(lo, hi), options=ContinuationOptions(collocation=self.col))
         return self._branches[key]
 
+    def computed_branch(self, lo: float, hi: float):
+        """The branch :meth:`branch` continued over [lo, hi] already, or None."""
+        return self._branches.get((round(lo, 12), round(hi, 12)))
+
     def width(self, near: float, omega):
         key = (near, omega)
         if key not in self._widths:
