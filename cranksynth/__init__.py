@@ -25,7 +25,13 @@ from cranksynth.analysis.sweep import (
     tolerance_study,
 )
 from cranksynth.core import floquet, sensitivity
-from cranksynth.core.collocation import CollocationOptions, MeshWarning, PeriodicOrbit, periodic_orbit
+from cranksynth.core.collocation import (
+    CollocationOptions,
+    MeshWarning,
+    OrbitStart,
+    PeriodicOrbit,
+    periodic_orbit,
+)
 from cranksynth.core.continuation import (
     Branch,
     ContinuationOptions,
@@ -72,7 +78,7 @@ __all__ = [
     "SweepFailure", "SweepOptions", "SweepResult", "Task", "grid_designs", "read_sweep",
     "register_task", "sweep", "tolerance_designs", "ToleranceStudy", "tolerance_study",
     "Branch", "ContinuationOptions", "continuation", "frequency_response", "period_doubled_branch",
-    "CollocationOptions", "MeshWarning", "PeriodicOrbit", "floquet", "periodic_orbit",
+    "CollocationOptions", "MeshWarning", "OrbitStart", "PeriodicOrbit", "floquet", "periodic_orbit",
     "ConvergenceError", "Design", "ExecutionError", "ParameterError", "Scales", "SimulationOptions",
     "SliderForce", "CompressorCycle", "compressor_cycle",
     "SpecialPoint", "StressResult", "TABLE_6_1", "Trajectory", "case", "omega_from_rpm", "peak_stress",

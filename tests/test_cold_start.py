@@ -235,6 +235,27 @@ def test_exact_rod_cold_solve_at_a_real_rods_length_ratio():
     assert not _check_cold({"S": 1.0, "xi": 0.35, "mu2": 0.05}, 0.3, 3, False)
 
 
+def test_cold_orbits_name_their_start():
+    """A cold orbit says which start reached it: case 5 at Omega 0.5 (far from resonance) from the
+    linear response; the same orbit as a guess at a neighbouring speed is the guess's."""
+    d = cs.Design(S=0.5, xi=0.01, mu2=0.02)
+    orb = cs.periodic_orbit(d, 0.5)
+    assert orb.stable and orb.start is cs.OrbitStart.MODEL
+    assert cs.periodic_orbit(d, 0.52, guess=orb).start is cs.OrbitStart.GUESS
+
+
+@pytest.mark.slow
+def test_a_cold_start_that_reaches_an_unstable_orbit_tries_the_others():
+    """xi 0.35, S 1, mu2 0.02, Omega 0.5: from rest the exact rod settles to a stable state of max|v|
+    0.317; the linear response converges to an unstable orbit (max|v| 0.092, |multiplier| 4.2) and the
+    ramp to another (0.297).  The cold solve goes on to the simulation start and returns the stable
+    state, the one from rest (max|v| to 1e-4, the multipliers to 2e-7 of the shooting's)."""
+    values = {"S": 1.0, "xi": 0.35, "mu2": 0.02}
+    assert not _check_cold(values, 0.5, 3, False)
+    orb = cs.periodic_orbit(cs.Design(**values, variant="exact", modes=3), 0.5)
+    assert orb.stable and orb.start is cs.OrbitStart.SIMULATION
+
+
 @pytest.mark.slow
 def test_distributed_cold_solve_at_a_real_rods_speed():
     """xi = 0.35, Omega = 0.1: the distributed rod's cold orbit is the state the exact rod settles to

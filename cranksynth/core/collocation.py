@@ -28,6 +28,7 @@ import cmath
 import math
 import warnings
 from dataclasses import dataclass, field
+from enum import StrEnum
 from functools import cache, cached_property, lru_cache
 
 import casadi as ca
@@ -1554,6 +1555,24 @@ def output_weights(model: Model, component: int | None = None, mode: int | None 
     return model.output
 
 
+class OrbitStart(StrEnum):
+    """The start from which :func:`periodic_orbit` reached an orbit (``PeriodicOrbit.start``).
+
+    ``GUESS``: the caller's orbit; the cold starts, tried in this order: ``MODEL`` (the
+    model's own guess, the rod: the linear response, or rest), ``HOMOTOPY`` (the model's
+    ``cold_homotopy`` values continued to the configured ones), ``RAMP`` (continuation in
+    omega from speeds below and above), ``SIMULATION`` (the last period of a long
+    simulation); ``NONE``: an orbit not made by :func:`periodic_orbit` (a branch's point).
+    """
+
+    GUESS = "guess"
+    MODEL = "model"
+    HOMOTOPY = "homotopy"
+    RAMP = "ramp"
+    SIMULATION = "simulation"
+    NONE = "none"
+
+
 @dataclass(frozen=True)
 class PeriodicOrbit:
     """A periodic steady state of a forced model on its collocation mesh.
@@ -1597,6 +1616,10 @@ class PeriodicOrbit:
     residuals : tuple of float
         Residual norm history.
     options : CollocationOptions
+    start : OrbitStart
+        The start the orbit was reached from.  A cold solve returns the first stable
+        orbit of its starts, so an unstable orbit from a cold start means that no start
+        reached a stable one (:func:`periodic_orbit`).
     """
 
     design: object
@@ -1615,6 +1638,7 @@ class PeriodicOrbit:
     iterations: int
     residuals: tuple = field(repr=False)
     options: CollocationOptions = field(repr=False)
+    start: OrbitStart = OrbitStart.NONE
 
     @property
     def model(self) -> Model:
@@ -2395,8 +2419,9 @@ def solve_collocation(system: System, p: np.ndarray, x: np.ndarray, K: np.ndarra
 
 
 def build_orbit(system: System, cfg, omega: float, x: np.ndarray, K: np.ndarray,
-                lin: Linearization, history, it: int, options: CollocationOptions) -> PeriodicOrbit:
-    """The PeriodicOrbit of a converged collocation solution."""
+                lin: Linearization, history, it: int, options: CollocationOptions,
+                start: OrbitStart = OrbitStart.NONE) -> PeriodicOrbit:
+    """The PeriodicOrbit of a converged collocation solution (``start``: where it came from)."""
     M = floquet.monodromy(lin.Phi)
     mults = floquet.multipliers(M)
     amp, norm = orbit_amplitude(system.mesh, x, K, system.ncol, system.model.output, system.scheme)
@@ -2405,7 +2430,8 @@ def build_orbit(system: System, cfg, omega: float, x: np.ndarray, K: np.ndarray,
         mesh_tau=system.mesh.tau, mesh_h=system.mesh.h,
         mesh_x=np.vstack([x, x[:1]]), stages=K.reshape(system.ntst, system.ncol, system.n),
         monodromy=M, multipliers=mults, stable=bool(np.all(np.abs(mults) < 1.0)),
-        amplitude_fast=amp, norm=norm, iterations=it, residuals=tuple(history), options=options)
+        amplitude_fast=amp, norm=norm, iterations=it, residuals=tuple(history), options=options,
+        start=start)
 
 
 #: The smallest Newton step fraction from the model's own start: a start that needs
@@ -2462,7 +2488,11 @@ def periodic_orbit(design, omega: float, guess: PeriodicOrbit | None = None,
         model's ``cold_homotopy`` values continued to the configured ones
         (the distributed rod: eta from 0.02), then by a ramp in omega from
         speeds below and above, and last from the last period of a long
-        simulation.
+        simulation.  A start that reaches an unstable orbit is followed by the
+        later ones: the first stable orbit is returned, the first unstable
+        one only if no start reaches a stable one (``orbit.start`` names the
+        start, :class:`OrbitStart`).  The orbit from a given guess is returned
+        stable or not.
     options : CollocationOptions, optional
     k : int, optional
         Period multiple 1..64: solve for an orbit of period ``k 2 pi / Omega``
@@ -2511,44 +2541,62 @@ def periodic_orbit(design, omega: float, guess: PeriodicOrbit | None = None,
 
     starts = []
     if guess is not None:
-        starts.append(("guess", solve(lambda: guess_from_orbit(system, guess, omega), opts.max_iter)))
+        starts.append((OrbitStart.GUESS,
+                       solve(lambda: guess_from_orbit(system, guess, omega), opts.max_iter)))
     # A start that has not converged in 12 iterations is far off (near a
     # resonance the linear response overshoots): the ramp is cheaper than
     # more iterations from it.
-    starts.append(("model", solve(lambda: _model_guess(system, design, omega) or _zero_guess(system),
-                                  min(opts.max_iter, 12), stall=4, min_damping=MODEL_START_DAMPING)))
+    starts.append((OrbitStart.MODEL, solve(lambda: _model_guess(system, design, omega) or _zero_guess(system),
+                                           min(opts.max_iter, 12), stall=4, min_damping=MODEL_START_DAMPING)))
     if design.model.cold_homotopy:
-        starts.append(("homotopy", lambda: _homotopy(system, design, omega, opts)))
-    starts.append(("ramp", lambda: _ramp(system, design, omega, opts)))
-    starts.append(("simulation", solve(lambda: _simulation_guess(system, design, omega), opts.max_iter)))
+        starts.append((OrbitStart.HOMOTOPY, lambda: _homotopy(system, design, omega, opts)))
+    starts.append((OrbitStart.RAMP, lambda: _ramp(system, design, omega, opts)))
+    starts.append((OrbitStart.SIMULATION,
+                   solve(lambda: _simulation_guess(system, design, omega), opts.max_iter)))
     failures = []
-    for name, run in starts:
+    unstable: PeriodicOrbit | None = None
+    for start, run in starts:
         try:
             x, K, lin, hist, it = run()
         except ConvergenceError as exc:
-            failures.append((name, exc))
+            failures.append((start.value, exc))
             continue
         # a cold start can converge to a root of the truncated equations far beyond any
         # motion the model means (the exact rod: a q_1 of 47 rod lengths at Omega 1.65 of
         # examples/compressor_rod.toml, docs/limitations.md): that is no orbit of it
         size = float(np.max(np.abs(x @ design.model.output)))
         if size > design.model.output_bound:
-            failures.append((name, ConvergenceError(
+            failures.append((start.value, ConvergenceError(
                 f"converged to a state beyond the model's bound: max |output| {size:.3g} > "
                 f"{design.model.output_bound:g} (a root of the truncated equations, not a motion)",
                 it, [float(h) for h in hist])))
             continue
-        orb = build_orbit(system, design, omega, x, K, lin, hist, it, opts)
+        orb = build_orbit(system, design, omega, x, K, lin, hist, it, opts, start)
         if not design.model.periodic_forcing:
             check_periodic_forcing(orb)
-        if opts.mesh_check:
-            _check_mesh(orb, omega, opts)
-        return orb
+        # The caller's guess is followed wherever it leads (continuation, refinement).  A
+        # cold start that reaches an unstable orbit may have missed the stable state beside
+        # it (the exact rod at xi 0.35, S 1, Omega 0.5: the linear response and the ramp
+        # reach unstable orbits, the simulation the stable state the rod settles to from
+        # rest), so the later starts are tried; the first unstable orbit is kept for when
+        # none of them reaches a stable one.
+        if orb.stable or start is OrbitStart.GUESS:
+            return _checked(orb, omega, opts)
+        unstable = unstable or orb
+    if unstable is not None:
+        return _checked(unstable, omega, opts)
     last = failures[-1][1]
     # the last failure's count and history end the message (they are this error's)
     msg = "; ".join(f"from the {n} start: {e if e is not last else e.message}" for n, e in failures)
     raise ConvergenceError(f"no periodic orbit found at Omega={omega}: {msg}", last.iterations,
                            last.residuals)
+
+
+def _checked(orb: PeriodicOrbit, omega: float, opts: CollocationOptions) -> PeriodicOrbit:
+    """The orbit :func:`periodic_orbit` returns, its mesh checked if the options ask."""
+    if opts.mesh_check:
+        _check_mesh(orb, omega, opts)
+    return orb
 
 
 #: Relative change of a model's right-hand side over the orbit's period beyond which it is
