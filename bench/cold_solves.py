@@ -11,13 +11,14 @@ it runs
   ``--distributed``, for the distributed rod at eta 0.0025, alpha2 3.06,
 
 and prints one row per point: the reference's max|v| (or why there is none), each
-cold solve's outcome (``S`` stable, ``u`` unstable, ``F`` ConvergenceError), its CPU
-time and its max|v| relative to the reference.  A point fails when the reference
-has a stable period-1 state and the cold solve does not return it (the exact rod:
-max|v| to 1e-4 relative; the distributed rod, a different model: to 1.5 %, its
-agreement with the exact rod where max|v| > 0.06, docs/distributed.md), or when the
-reference has none and a cold solve claims a stable orbit.  Run from the repository
-root::
+cold solve's outcome (``S`` stable, ``u`` unstable, ``F`` ConvergenceError) with the
+start that reached it (``orbit.start``: ``m`` the model's, ``h`` the homotopy, ``r``
+the ramp, ``s`` the simulation), its CPU time and its max|v| relative to the
+reference.  A point fails when the reference has a stable period-1 state and the cold
+solve does not return it (the exact rod: max|v| to 1e-4 relative; the distributed rod,
+a different model: to 1.5 %, its agreement with the exact rod where max|v| > 0.06,
+docs/distributed.md), or when the reference has none and a cold solve claims a stable
+orbit.  Run from the repository root::
 
     python bench/cold_solves.py                          # the exact rod, N = 3, the whole grid
     python bench/cold_solves.py --cases 1-6 --no-xi --distributed
@@ -25,8 +26,8 @@ root::
 
 The reference takes 1-10 s of CPU a point where the rod settles and up to a minute
 where it does not (it simulates up to 8 settle times of 8 / mu2), a cold solve of the
-exact rod milliseconds (seconds where every start fails), of the distributed rod 0.3-40 s:
-the whole grid takes hours (docs/exact.md section 4 says what ran).
+exact rod milliseconds (seconds where every start fails or finds only unstable orbits),
+of the distributed rod 0.3-40 s: the whole grid takes hours (docs/exact.md section 4 says what ran).
 """
 
 from __future__ import annotations
@@ -66,16 +67,19 @@ def _cases(text: str) -> list[int]:
 
 
 def cold(design, omega: float):
-    """(outcome letter, CPU s, max|v| or nan, the orbit or the error message)."""
+    """(outcome letter, CPU s, max|v| or nan, the orbit or the error message); the letter
+    is followed by the start's initial (``S:s``: stable, from the simulation start)."""
     t0 = time.process_time()
     try:
         orb = cs.periodic_orbit(design, omega)
     except cs.ConvergenceError as exc:
         return "F", time.process_time() - t0, math.nan, exc.message
-    return ("S" if orb.stable else "u"), time.process_time() - t0, orb.amplitude, orb
+    return (("S" if orb.stable else "u") + ":" + orb.start.value[0], time.process_time() - t0,
+            orb.amplitude, orb)
 
 
 def verdict(ref, outcome: str, amp: float, rtol: float) -> str:
+    outcome = outcome[0]
     if ref.state is None:
         return "ok" if outcome != "S" else "CLAIM"
     if outcome != "S":
