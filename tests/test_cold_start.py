@@ -242,6 +242,8 @@ def test_cold_orbits_name_their_start():
     orb = cs.periodic_orbit(d, 0.5)
     assert orb.stable and orb.start is cs.OrbitStart.MODEL
     assert cs.periodic_orbit(d, 0.52, guess=orb).start is cs.OrbitStart.GUESS
+    with pytest.raises(cs.ParameterError, match="prefer_stable"):
+        cs.periodic_orbit(d, 0.5, prefer_stable="yes")
 
 
 @pytest.mark.slow
@@ -252,8 +254,13 @@ def test_a_cold_start_that_reaches_an_unstable_orbit_tries_the_others():
     state, the one from rest (max|v| to 1e-4, the multipliers to 2e-7 of the shooting's)."""
     values = {"S": 1.0, "xi": 0.35, "mu2": 0.02}
     assert not _check_cold(values, 0.5, 3, False)
-    orb = cs.periodic_orbit(cs.Design(**values, variant="exact", modes=3), 0.5)
+    design = cs.Design(**values, variant="exact", modes=3)
+    orb = cs.periodic_orbit(design, 0.5)
     assert orb.stable and orb.start is cs.OrbitStart.SIMULATION
+    # without the preference the first orbit reached is returned: the linear response's
+    first = cs.periodic_orbit(design, 0.5, prefer_stable=False)
+    assert not first.stable and first.start is cs.OrbitStart.MODEL
+    assert abs(first.amplitude - 0.092) < 0.005
 
 
 @pytest.mark.slow

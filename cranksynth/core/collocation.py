@@ -2508,7 +2508,8 @@ def orbit_multiple(model: Model, k: int | None) -> int:
 
 @single_threaded
 def periodic_orbit(design, omega: float, guess: PeriodicOrbit | None = None,
-                   options: CollocationOptions | None = None, k: int | None = None) -> PeriodicOrbit:
+                   options: CollocationOptions | None = None, k: int | None = None, *,
+                   prefer_stable: bool = True) -> PeriodicOrbit:
     """The periodic steady state of a forced model at frequency ``omega``.
 
     Parameters
@@ -2538,6 +2539,11 @@ def periodic_orbit(design, omega: float, guess: PeriodicOrbit | None = None,
         model's ``forcing_revolutions`` (1; 2 for a rod with a four-stroke,
         720 deg, slider force, whose response repeats every two revolutions),
         and a given k must be a multiple of it (:func:`orbit_multiple`).
+    prefer_stable : bool
+        True (default): a cold start that reaches an unstable orbit is followed by the later
+        starts, as above (seconds more where no stable orbit exists).  False: the first
+        orbit any start reaches is returned, for callers that want an orbit known to be
+        unstable (a point inside an instability interval) or any orbit to continue from.
 
     Returns
     -------
@@ -2560,15 +2566,7 @@ def periodic_orbit(design, omega: float, guess: PeriodicOrbit | None = None,
     >>> orb.stable, round(orb.amplitude, 6)
     (True, 0.011463)
     """
-    check_system(design, "design")
-    # the model's own domain bounds the speed (the rod's: rod.OMEGA_MAX)
-    omega = design.model.check_value("omega", check_omega(omega))
-    k = orbit_multiple(design.model, k)
-    opts = options or CollocationOptions()
-    if not isinstance(opts, CollocationOptions):
-        raise ParameterError("options", type(opts).__name__, "a CollocationOptions")
-    if guess is not None and not isinstance(guess, PeriodicOrbit):
-        raise ParameterError("guess", type(guess).__name__, "a PeriodicOrbit (or None)")
+    omega, k, opts = _orbit_request(design, omega, guess, options, k, prefer_stable)
     P = 2 * math.pi * k / omega
     ntst = intervals_for(design, opts, P, omega)
     system = collocation_system(design.model, opts.ncol, ntst, k, opts.scheme)
@@ -2617,7 +2615,7 @@ def periodic_orbit(design, omega: float, guess: PeriodicOrbit | None = None,
         # reach unstable orbits, the simulation the stable state the rod settles to from
         # rest), so the later starts are tried; the first unstable orbit is kept for when
         # none of them reaches a stable one.
-        if orb.stable or start is OrbitStart.GUESS:
+        if orb.stable or start is OrbitStart.GUESS or not prefer_stable:
             return _checked(orb, omega, opts)
         unstable = unstable or orb
     if unstable is not None:
@@ -2627,6 +2625,23 @@ def periodic_orbit(design, omega: float, guess: PeriodicOrbit | None = None,
     msg = "; ".join(f"from the {n} start: {e if e is not last else e.message}" for n, e in failures)
     raise ConvergenceError(f"no periodic orbit found at Omega={omega}: {msg}", last.iterations,
                            last.residuals)
+
+
+def _orbit_request(design, omega: float, guess, options, k,
+                   prefer_stable) -> tuple[float, int, CollocationOptions]:
+    """(omega, k, options) of a :func:`periodic_orbit` call, each argument checked."""
+    check_system(design, "design")
+    # the model's own domain bounds the speed (the rod's: rod.OMEGA_MAX)
+    omega = design.model.check_value("omega", check_omega(omega))
+    k = orbit_multiple(design.model, k)
+    opts = options or CollocationOptions()
+    if not isinstance(opts, CollocationOptions):
+        raise ParameterError("options", type(opts).__name__, "a CollocationOptions")
+    if guess is not None and not isinstance(guess, PeriodicOrbit):
+        raise ParameterError("guess", type(guess).__name__, "a PeriodicOrbit (or None)")
+    if not isinstance(prefer_stable, bool):
+        raise ParameterError("prefer_stable", prefer_stable, "True or False")
+    return omega, k, opts
 
 
 def _checked(orb: PeriodicOrbit, omega: float, opts: CollocationOptions) -> PeriodicOrbit:

@@ -154,7 +154,8 @@ def interval_ends(system: Any, near: float, omega_range: tuple[float, float],
     lo, hi = omega_range
     if start is not None:
         opts = interval_mesh(system, near, omega_range)
-        orb = periodic_orbit(system, near, options=opts)
+        # near is inside the interval: its period-1 orbit is unstable, no stable one is sought
+        orb = periodic_orbit(system, near, options=opts, prefer_stable=False)
         if any(_flip(m) for m in orb.multipliers):
             pd1 = _pd_newton(system, start[0], opts, lo, near)
             pd2 = _pd_newton(system, start[1], opts, near, hi) if pd1 is not None else None

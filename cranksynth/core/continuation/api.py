@@ -293,7 +293,8 @@ def frequency_response(design, omega: tuple[float, float] = (0.3, 3.0),
     opts = replace(opts, collocation=col)
     problem = _orbit_problem(design, "omega", ntst, k, opts)
     if start is None:
-        start = periodic_orbit(design, lo, options=col, k=k)
+        # the branch is followed through stable and unstable parts: any orbit at lo starts it
+        start = periodic_orbit(design, lo, options=col, k=k, prefer_stable=False)
     elif not isinstance(start, PeriodicOrbit):
         raise ParameterError("start", type(start).__name__, "a PeriodicOrbit")
     elif not lo <= start.omega <= hi:
@@ -315,7 +316,7 @@ def frequency_response(design, omega: tuple[float, float] = (0.3, 3.0),
             if adapt:
                 top_problem = remesh.problem(remesh.need(hi))
                 top_col = replace(col, ntst=top_problem.system.ntst)
-            top = periodic_orbit(design, hi, options=top_col, k=k)
+            top = periodic_orbit(design, hi, options=top_col, k=k, prefer_stable=False)
             back = _follow_orbits(top_problem, _orbit_point(top_problem, top, -1.0), bounds, opts, progress,
                                   remesh=remesh)
             back.detail = "continued from the other end: " + back.detail
@@ -714,7 +715,8 @@ def instability_width(design, near: float = 2.0, omega: tuple[float, float] | No
     ntst = intervals_for(design, opts.collocation, 2 * math.pi / lo, lo)
     col = replace(opts.collocation, ntst=ntst)
     opts = replace(opts, collocation=col, detect=("PD",))
-    orb = periodic_orbit(design, near, options=col)
+    # near is inside the interval: its period-1 orbit is unstable, no stable one is sought
+    orb = periodic_orbit(design, near, options=col, prefer_stable=False)
     mults = orb.multipliers
 
     def flip(m: complex) -> bool:
