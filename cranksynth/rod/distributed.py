@@ -8,47 +8,25 @@ friction as the end condition at x = 1.  Everything is dimensionless as in
 section 2.4 (lengths over L, time t = omega_1t t_dim); docs/distributed.md
 derives the equations, settles the misprints and reports the validation.
 
-Formulation
------------
-The equations of motion are the Lagrange-d'Alembert equations of the rod with
-
-* strains of Chow's theory used by the dissertation, kept *exact* (no
-  truncation of the geometric nonlinearity): axial ``e0 = |r'| - 1``, shear
-  ``gamma = atan2(v_x, 1 + u_x) - theta``, curvature ``theta_x`` (2.5)-(2.8);
-* energies ``(1/2) int [EA e0^2 + k'GA gamma^2 + EI theta_x^2]``, Kelvin-Voigt
-  dissipation on ``e0`` and ``theta_x`` (2.16)-(2.17), optionally on ``gamma``;
-* kinetic energy of the rod (absolute velocity of each point, so centrifugal,
-  Coriolis, Euler and crank-pin accelerations (2.11)-(2.12) come out exactly),
-  of the sections' rotation ``J (phi' + theta')^2 / 2`` and of the slider;
-* bearing friction moments ``mu_b x (relative angular speed)`` at A and B and
-  the slider friction ``mu_s x (slider speed)``, as a Rayleigh function.
-
-Discretization (Ritz-Galerkin, polynomial in x)
------------------------------------------------
-With ``eta2 = eta^2`` and ``e(x)`` the end function (degree ``degree``,
-``e(0) = 0``, ``e(1) = 1``, L2-orthogonal to the interior functions)::
-
-    u(x, t)     = eta2 [ delta(t) cos(phi) e(x) + sum_k a_k(t) L_k(x) ]     k = 2..axial_degree
-    v(x, t)     = -eta2 delta(t) sin(phi) e(x) + sum_k b_k(t) L_k(x)        k = 2..degree
-    theta(x, t) = sum_k b_k L_k'(x) - alpha2 eta2 sum_m g_m(t) P_m(2x - 1)   m = 0..degree-1
-
-``L_k`` are integrated Legendre polynomials (vanish at both ends), ``P_m``
-Legendre polynomials.  ``eta2 delta`` is the slider's elastic displacement
-along the slider axis, so ``v(1) = -u(1) tan(phi)`` (2.57) holds identically
-and the slider equation (2.59) is the natural end condition of the variational
-form (the test functions obey the same constraint).  ``g`` is the shear force
-in units of E I / L^2: ``theta = v_x - alpha2 eta^2 g`` to first order, which
-keeps the Euler-Bernoulli limit (eta -> 0) regular.  Because ``e`` is
-orthogonal to the interior functions the mass matrix is constant and block
-diagonal in ``(delta, a, b, c)`` with ``c`` the Legendre coefficients of
-theta, so the explicit form costs one small constant matrix product per block.
+The equations of motion are the Lagrange-d'Alembert equations of the rod
+with the exact strains of Chow's theory (2.5)-(2.8), Kelvin-Voigt dissipation
+(2.16)-(2.17) (optionally on the shear strain too), the kinetic energy of the
+rod, its sections' rotation and the slider, and the bearing and slider
+friction as a Rayleigh function (docs/distributed.md section 2, with the
+departures from the print).  They are discretized by Ritz-Galerkin in
+integrated Legendre polynomials, with the slider's elastic displacement
+``delta`` as a coordinate, so ``u(0) = v(0) = 0`` and ``v(1) = -u(1) tan(phi)``
+(2.57) hold identically and the mass matrix is constant and block diagonal
+(docs/distributed.md sections 2.3 and 3).
 
 State layout (``n = 2 * n_dof``, ``n_dof = axial_degree + 2 * degree - 1``)::
 
     x = [delta | a (axial_degree-1) | b (degree-1) | g (degree)              positions
          | tau_a delta' | tau_a a' | b' | tau_g g']                          scaled velocities
 
-with the axial time scale ``tau_a = pi^2 eta`` and the shear-branch time scale
+(``a``, ``b`` the coefficients of u / eta^2 and v, ``g`` the shear force in
+units of E I / L^2; docs/distributed.md section 3), with the axial time scale
+``tau_a = pi^2 eta`` and the shear-branch time scale
 ``tau_g = pi^2 eta^2 sqrt(alpha2 alpha3)``: the velocities of the stiff fields
 are measured on their own time scales so that the Jacobian's blocks are of
 comparable size (the axial frequencies are ~ 1/(pi^2 eta), the second,

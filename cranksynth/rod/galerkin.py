@@ -161,7 +161,7 @@ def coefficients(modes: int) -> GalerkinCoefficients:
     --------
     >>> from cranksynth.rod.galerkin import coefficients
     >>> co = coefficients(1)
-    >>> round(co.K1[0, 0] / 3.141592653589793**2, 12), round(co.G[0, 0, 0] / 3.141592653589793, 12)
+    >>> float(round(co.K1[0, 0] / 3.141592653589793**2, 12)), float(round(co.G[0, 0, 0] / 3.141592653589793, 12))
     (-0.5, -1.0)
     """
     N = _check_modes(modes)
@@ -413,69 +413,19 @@ def modal_equations(t: ca.SX, q: ca.SX, qd: ca.SX, p: dict, modes: int,
                     corrections=()) -> tuple[ca.SX, ca.SX]:
     """Mass matrix and right side of the N-mode rod equations, ``M(t, q) q'' = F(t, q, q')``.
 
-    Galerkin projection of the transverse beam equation (sign of eq. 4.7) with
-    the axial force P(x, t) of eq. (4.9), onto sin(m pi x), m = 1..N, with
-    v(x, t) = sum_n q_n(t) sin(n pi x).  Dimensionless throughout (docs/model.md):
-    x in [0, 1], v in units of the rod length L, t in units of 1/omega_1t;
-    theta = Omega t, T = tan(phi), exact kinematics sin(phi) = -xi sin(theta).
-    Projection: 2 int_0^1 (.) sin(m pi x) dx, so the coefficient of q_m'' is 1.
+    Galerkin projection, 2 int_0^1 (.) sin(m pi x) dx (so the coefficient of
+    q_m'' is 1), of the transverse beam equation (sign of eq. 4.7) with the
+    axial force P(x, t) of eq. (4.9), for v(x, t) = sum_n q_n(t) sin(n pi x).
+    Dimensionless throughout: x in [0, 1], v in units of the rod length L,
+    t in units of 1/omega_1t, exact kinematics sin(phi) = -xi sin(theta).
+    Chapter 4's assumptions hold (Euler-Bernoulli rod, axial displacement u
+    neglected, pinned-pinned modes, no piston force); without ``corrections``
+    the equations are (4.14)'s, with the bearing moments (4.17)-(4.18), the
+    sign of (4.18)'s phi' corrected.  The only linear coupling of the modes is the rod's own axial
+    inertia (the K1, K2, G coefficients of :class:`GalerkinCoefficients`).
 
-    Equation m, every term (``R_m = (M q'' - F)_m = 0``):
-
-    ``q_m''``
-        transverse inertia of the rod (v_tt in a_y).
-    ``2 mu2 m^4 q_m'``
-        Kelvin-Voigt damping mu_c I v_xxxxt.
-    ``m^4 q_m``
-        bending stiffness E I v_xxxx.
-    ``f_m = 2 (-xi Omega^2 sin(theta - phi) s_m + phi'' c_m)``
-        rigid-body transverse acceleration of the rod, a_y = -xi Omega^2 sin(theta - phi)
-        (crank pin) + phi'' x (rod angular acceleration); s_m = int sin(m pi x),
-        c_m = int x sin(m pi x).  Linearized, f_m = -(2/(m pi)) xi Omega^2 sin(theta):
-        the forcing of mode m is proportional to 1/m, of the same sign for every m.
-    ``-phi'^2 q_m``
-        the centrifugal part -phi'^2 v of a_y.
-    ``(m pi)^2 q_m P_u``
-        axial force uniform along the rod (the slider end force, eq. 4.9 without
-        its first term), acting through -(P v_x)_x.  P_u is the sum of
-
-        - ``S delta''``: slider inertia on the foreshortening acceleration,
-          delta = (1/2) int v_x^2 = (pi^2/4) sum n^2 q_n^2 (eq. 4.13, all modes);
-        - ``2 mu4 delta'``: slider friction on the foreshortening rate;
-        - ``-(S Z'' + 2 mu4 Z')/cos(phi)``: slider inertia and friction on the
-          rigid-body slider motion Z = xi cos(theta) + cos(phi) (eq. 4.12);
-        - ``T int (a_y x - a_x v) dx``: the transverse end force at B from the rod's
-          moment balance about A, times tan(phi) (its component along the rod);
-          int a_y x = -xi Omega^2 sin(theta - phi)/2 + phi''/3 + sum c_n (q_n'' - phi'^2 q_n),
-          int a_x v = -xi Omega^2 cos(theta - phi) sum s_n q_n - phi' sum q_n q_n'
-          - (phi''/2) sum q_n^2 - phi'^2 sum c_n q_n;
-        - ``-(2 mu3/pi^4)(Omega - 2 phi' - sum e_n q_n') T``: the bearing moments,
-          (M_A + M_B) tan(phi)/L with M_A + M_B = -mu_b (omega - 2 phi' - v_xt(0) - v_xt(L)),
-          minus the friction couples on the rod at A (crank/rod, relative rotation
-          omega - phi' - v_xt(0)) and at B (rod/slider, relative rotation phi' + v_xt(L));
-          e_n = n pi (1 + (-1)^n) (even modes only).  This is eq. (4.17) and eq.
-          (4.18) with the sign of its phi' corrected (docs/model.md section 7.2).
-    ``2 int P_d v_x (m pi) cos(m pi x) dx``
-        the axial force of the rod's own axial inertia, P_d(x) = int_1^x a_x dz with
-        a_x = -xi Omega^2 cos(theta - phi) - 2 phi' v_t - phi'' v - phi'^2 x (u
-        neglected, eq. 4.6): ``sum_n (c1 K1[m,n] + c2 K2[m,n]) q_n + sum_{n,k} G[m,n,k]
-        q_n r_k`` with c1 = -xi Omega^2 cos(theta - phi), c2 = -phi'^2,
-        r_k = -2 phi' q_k' - phi'' q_k (see :class:`GalerkinCoefficients`).  The only
-        terms that couple the modes linearly.
-
-    Assumptions (kept from chapter 4 of the dissertation): Euler-Bernoulli rod,
-    axial displacement u neglected in the accelerations and in the slider
-    position (so the slider's elastic displacement is -delta along the rod:
-    the 1/cos(phi) on delta'' and delta' and the change of phi with the chord
-    length are dropped, O(xi^2) relative to the kept foreshortening terms),
-    pinned-pinned modes (the bearing moments are kept in P but not in the
-    moment boundary conditions, as in the dissertation), no piston force.
-    Three of these drop terms of the order the equations keep (docs/distributed.md
-    5.1, E3): the modes have v(1) = 0, so the pin B leaves the slider guide by
-    delta sin(phi) (eq. 4.16 is violated); u is left out of a_y but its partner
-    terms in a_x are kept; the rod's axial inertia and exact curvature (cubic)
-    are absent.  ``corrections`` adds them; without it (the default) the
-    equations are (4.14)'s.
+    Derivation, every term and the assumptions: docs/model.md sections 7.1-7.2;
+    the terms ``corrections`` adds: docs/distributed.md section 5.1 (E3).
 
     Parameters
     ----------
@@ -499,9 +449,11 @@ def modal_equations(t: ca.SX, q: ca.SX, qd: ca.SX, p: dict, modes: int,
     Returns
     -------
     M : casadi.SX, shape (N, N)
-        Mass matrix I + a b^T, a_m = (m pi)^2 q_m, b_n = T c_n + (S pi^2/2) n^2 q_n;
-        det M = 1 + b . a (for N = 1 this is 1 + pi T v + (S/2) pi^4 v^2 of eq. 4.21).
+        Mass matrix I + a b^T, a_m = (m pi)^2 q_m, b_n = T c_n + (S pi^2/2) n^2 q_n
+        (T = tan(phi), c_n = (-1)^(n+1)/(n pi)); det M = 1 + b . a (for N = 1
+        this is 1 + pi T v + (S/2) pi^4 v^2 of eq. 4.21).
     F : casadi.SX, shape (N, 1)
+        Right side: every term of the equations but the q'' terms, moved over.
 
     Raises
     ------
@@ -591,7 +543,7 @@ def make_function(modes: int) -> ca.Function:
     --------
     >>> from cranksynth.rod.galerkin import make_function
     >>> f = make_function(2)
-    >>> [float(v) for v in f(0.0, [0, 0, 0, 0], [0.5, 0.01, 0.02, 0, 0, 1.5])][:2]
+    >>> f(0.0, [0, 0, 0, 0], [0.5, 0.01, 0.02, 0, 0, 1.5]).full().ravel()[:2].tolist()
     [0.0, 0.0]
     """
     N = _check_modes(modes)

@@ -1,50 +1,20 @@
 """The slider-crank's rigid-body kinematics with a piston-pin offset (shared by the rod models).
 
-Geometry and signs
-------------------
-The crank O-A (length r) turns about O at the crank angle ``theta = Omega t``
-(counter-clockwise, theta = 0 with the crank pin A on the slider's side of O);
-the slider guide is the line parallel to the x axis at height ``y = e`` (the
-piston-pin offset, dimensionless e/L): a positive offset puts the guide on the
-side the crank pin passes at theta = 90 deg.  The rod angle phi is measured from
-the guide direction to A-B, counter-clockwise, the convention of eq. (4.11)
-that every rod model uses (sin(phi) = -xi sin(Omega t) without offset), so with
-the offset::
+Conventions: the crank angle ``theta = Omega t`` [rad] turns counter-clockwise,
+theta = 0 with the crank pin A on the slider's side of O; the guide is the
+line ``y = offset`` (offset = e/L, positive on the side the crank pin passes at
+theta = 90 deg); the rod angle phi is measured from the guide to A-B,
+counter-clockwise (eq. 4.11), so ``sin(phi) = offset - xi sin(theta)`` and the
+slider's position along the guide is ``Z = xi cos(theta) + cos(phi)`` [L].  The
+crank completes a turn only if ``|offset| + xi < 1``.  :func:`dead_centres` and
+:func:`stroke` give the closed forms; docs/slider-force.md section 1 derives them.
 
-    sin(phi) = offset - xi sin(Omega t)                      (xi = r/L)
-
-i.e. the textbook ``sin(phi') = xi sin(theta) - e/L`` for the angle phi' = -phi
-measured the other way.  The slider (piston-pin) position along the guide,
-from O, in units of L::
-
-    Z = xi cos(theta) + cos(phi)
-
-It moves between the outer dead centre (rod and crank in line, extended:
-|OB| = 1 + xi) at ``theta = asin(offset/(1 + xi))`` and the inner one (folded:
-|OB| = 1 - xi) at ``theta = pi + asin(offset/(1 - xi))``; the stroke is
-``sqrt((1 + xi)^2 - offset^2) - sqrt((1 - xi)^2 - offset^2)`` (> 2 xi for a
-nonzero offset) and the two half-strokes take unequal crank angles (the quick
-return of an offset slider-crank).  The crank completes a turn only if
-``|offset| + xi < 1`` (otherwise ``|sin(phi)|`` would reach 1).
-
-Slider force
-------------
-:class:`SliderForce` is a gas or process force F(theta) on the slider along the
-guide, positive when it pushes the piston towards the crank (a gauge pressure
-on the piston crown), given as a periodic table over one crank revolution
-(0..360 deg) or two (0..720 deg, a four-stroke cycle).  Between the table's
-points it is the periodic cubic spline through them (scipy's ``CubicSpline``
-with ``bc_type="periodic"``: C2, so the collocation's stage equations see a
-force with continuous second derivative; it passes through every point and,
-unlike a truncated Fourier series of a table with sharp corners, does not ring
-over the whole cycle).  :meth:`SliderForce.expression` writes the same spline
-as a CasADi expression of the crank angle (one cubic per table interval,
-selected by ``if_else``).
-
-The rod models take the force dimensionless, in units of rho A L^2 omega_1t^2
-(the unit of their axial force N): ``f = F / (rho A L^2 omega_1t^2) = F L^2 /
-(pi^4 E I)``, so that the Euler load pi^2 E I / L^2 is ``f = 1/pi^2``
-(docs/distributed.md, "Pin offset and slider force").
+:class:`SliderForce` is a gas or process force on the slider along the guide,
+positive towards the crank, as a periodic table over one crank revolution
+(0..360 deg) or two (0..720 deg), interpolated by the periodic cubic spline
+(C2, through every point); :meth:`SliderForce.expression` is the same spline as
+a CasADi expression.  The rod models take it in units of rho A L^2 omega_1t^2,
+in which the Euler load is 1/pi^2 (docs/slider-force.md section 2).
 
 Nothing here depends on a rod model: the CasADi expressions are what the rod
 models differentiate, the numpy closed forms what their tests check against.
