@@ -3,10 +3,9 @@
 The collocation blocks are many small matrices (the distributed rod's stage
 Schur complements are 116 x 116 for one mode, the mesh maps 58 x 58): OpenBLAS
 gains nothing from threads on them, and on a machine whose cores are busy its
-spinning threads make each call wait for a core.  Measured for the default
-distributed rod (degree 10, 24 intervals) with the two cores of the machine
-shared by other work: the batched stage solve takes 1370 ms with two OpenBLAS
-threads and 12.8 ms with one, a whole linearization 1810 ms against 38 ms.
+spinning threads make each call wait for a core, which on a loaded machine
+costs up to two orders of magnitude (docs/distributed.md section 8.2
+measures it).
 
 :func:`single_threaded` sets every OpenBLAS loaded in the process (numpy's and
 scipy's each bundle one) to one thread for the duration of a call and

@@ -34,8 +34,8 @@ def versions() -> dict[str, str]:
 
 @cache
 def _versions() -> tuple[tuple[str, str], ...]:
-    # read once per process: the metadata lookups cost about 10 ms, as much as a
-    # small sweep, and the modules a process has imported do not change under it
+    # read once per process: the metadata lookups cost as much as a small sweep, and
+    # the modules a process has imported do not change under it
     from importlib import metadata
 
     out = [("python", platform.python_version())]

@@ -65,8 +65,7 @@ def affine_prefix(Phi: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarra
     r = cc.shape[2]
     if n > SCAN_MAX:
         # the scan does log2 N times the products of the loop: beyond two dozen
-        # states the products cost more than the interpreter (measured: n = 30,
-        # N = 53: 0.38 ms against 0.59 ms; n = 58: 0.61 against 3.6)
+        # states (SCAN_MAX) the products cost more than the interpreter's loop
         P = np.empty((N + 1, n, n))
         q = np.empty((N + 1, n, r))
         P[0], q[0] = np.eye(n), 0.0

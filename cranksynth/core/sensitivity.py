@@ -102,7 +102,7 @@ def stage_second_function(model: Model) -> ca.Function:
     tests/test_exact.py).
     """
     # a model with its own evaluator takes this graph as its tests' reference only: -O0
-    # compiles the distributed rod's 0.8 MB of C in 1.2-1.6 s of CPU against 4.4-4.7 s at -O1
+    # compiles its large C source several times faster than -O1 (bench/compile_flags.py)
     level = "-O0" if _stage_seconds_of(model) else None
     if structured(model):
         return model_kernel(model, "stage_second", lambda: _stage_second_graph(model), level)

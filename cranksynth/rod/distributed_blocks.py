@@ -7,9 +7,8 @@ from the per-node ones, ``F_q = sum_k B_k^T H_k B_k + B_G^T H_G B_G`` (the
 quadrature nodes k, the constant maps ``B_k`` of :func:`~.distributed.structure`
 from the coordinates to a node's local coordinates).  As per-point sparse
 products in compiled CasADi code that assembly runs at well under 1 GFlop/s
-(13 ms of the 14 ms of a block for the 96 stage points of 24 intervals at
-degree 10); written as matrix products over all stage points at once it is a
-few BLAS calls.
+and is nearly all of a block's time; written as matrix products over all stage
+points at once it is a few BLAS calls (docs/distributed.md section 8.2).
 
 The coordinates split into fields (delta, the axial a, the transverse b, the
 shear g) whose local coordinates see only that field's columns.  For a pair of
@@ -281,8 +280,8 @@ class StageSeconds:
     compiled node function (:func:`~.distributed.node_second_function`) mapped
     over all nodes of all points, chained in numpy through ``Y_k = B_k q``,
     ``Y_k' = B_k V s``, a_F(t, p) (:func:`~.distributed.outer_second_function`)
-    and v(p).  For the 96 stage points of 24 intervals at degree 10 that is
-    6 ms of CPU against 125 ms for the graph's reverse sweep.
+    and v(p): an order of magnitude less CPU than the graph's reverse sweep
+    (docs/distributed.md section 8.2 measures both).
 
     Parameters
     ----------

@@ -63,7 +63,8 @@ DEFAULT_VARIANT = "exact"
 #: steps of two modes: N = 1 misses mode 3's +2.3 % at Omega 2.5, N = 3 is within 0.5 % of the
 #: exact rod to Omega ~ 2.5 (mode 5 adds 0.17 % there, 0.8 % at Omega 5) and its special points
 #: of Table 6.1 case 5 within 1e-5 of N = 4's (docs/exact.md section 3).  N = 5, for 0.5 % to
-#: Omega 5, costs about twice N = 3's response and its stage block compiles in 40 s of CPU:
+#: Omega 5, costs about twice N = 3's response and a far longer compilation of its stage
+#: block (bench/exact_rod.py measures both; docs/exact.md section 5):
 #: the CLI and the report choose N by :func:`cranksynth.rod.modal.mode_count` over their range.
 DEFAULT_MODES = 3
 

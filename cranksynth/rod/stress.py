@@ -39,9 +39,9 @@ Examples
 --------
 >>> import cranksynth as cs
 >>> d, sc = cs.Design.from_physical(L=0.5, r=0.005, E=210e9, I=0.02 * 0.004**3 / 12,
-...     A=0.02 * 0.004, rho=7850.0, m_slider=0.157, mu_c=3.56e7)
+...     A=0.02 * 0.004, rho=7850.0, m_slider=0.157, mu_c=3.56e7, variant="printed")
 >>> st = cs.peak_stress(cs.periodic_orbit(d, sc.omega_from_rpm(3000.0)), sc)
->>> round(st.bending / 1e6)          # MPa, at mid-span
+>>> round(st.bending / 1e6)          # MPa, at mid-span (docs/strength.md section 2)
 120
 """
 
@@ -141,7 +141,7 @@ def _span_extreme(orbit: PeriodicOrbit, weights, nx: int, refinements: dict | No
     dense samples, a bounded search in x, the extreme over the period refined as
     ``orbit.amplitude`` is), except that the search in x runs on the collocation
     polynomial near the peak time and only the final position is refined: each refinement
-    re-integrates an interval of the large model (about 0.2 s for the 58-state rod), and
+    re-integrates an interval of the large model (docs/strength.md section 8), and
     the peak is flat in x, so the polynomial's error moves the position, not the value,
     to first order.
     """
@@ -183,8 +183,7 @@ def _deflection_extreme(orbit: PeriodicOrbit, nx: int, refinements: dict) -> flo
 @cache
 def _rhs(model):
     # compiled (once per model, cached on disk): the rates at every dense sample of every orbit
-    # are most of the axial force's cost in the virtual machine (9 ms an orbit of the 3-mode
-    # exact rod)
+    # are most of the axial force's cost in CasADi's virtual machine
     return compiled(rhs_function(model))
 
 

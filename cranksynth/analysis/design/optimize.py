@@ -286,10 +286,10 @@ def optimize(problem: DesignProblem, method: str | None = "auto", options: SCPOp
     return _certify(res, cache) if certify else res
 
 
-#: Most states of a model :func:`optimize` certifies by default.  The Lyapunov SDP of one
-#: monodromy grows like n^6: 31 s for the 34-state distributed rod at degree 6, minutes at its
-#: shipped 58 states; the Galerkin rod's 2 to 24 states (1..12 modes) and the exact rod's 2 to
-#: 16 (1..8 modes, the default 3: 6 states) take at most 4 s and 0.3 s by that rule.
+#: Most states of a model :func:`optimize` certifies by default.  The cost of the Lyapunov
+#: SDP of one monodromy grows like n^6, so the bound admits every Galerkin rod (2 to 24
+#: states, 1..12 modes) and exact rod (2 to 16, 1..8 modes) and leaves out the distributed
+#: rod (34 states and more; docs/distributed.md section 8.4 measures its SDP).
 CERTIFY_MAX_STATES = 24
 
 

@@ -4,7 +4,7 @@ Local workers are started by the first sweep that needs them, before its
 progress bar: on Linux they are forked from the sweeping process when it runs
 a single thread (they start in milliseconds with the model's compiled
 functions already loaded), otherwise spawned (a fresh interpreter that
-imports cranksynth, about 2 s).  A sweep that ends cleanly leaves them
+imports cranksynth).  A sweep that ends cleanly leaves them
 running for the next sweep of the same process (like joblib's reusable
 executor), which then starts at once; :func:`close_workers` stops them, and
 so does the interpreter's exit.  They die with the process that started them:
@@ -47,7 +47,7 @@ def default_start_method() -> str:
     Forking a process with other threads can deadlock the child (a lock held
     by a thread that does not exist there); with one thread it is safe, and
     the workers start at once with the model's compiled functions already
-    loaded, instead of importing cranksynth anew (about 2 s each).
+    loaded, instead of importing cranksynth anew.
     """
     if sys.platform.startswith("linux") and threading.active_count() == 1:
         return "fork"

@@ -37,8 +37,8 @@ MAX_ITEMS = 100_000
 #: [bytes], for the cost shown when a sweep is refused.
 ITEM_BYTES = 1500
 
-#: Seconds per item of a fast and of a slow task, for that cost: the ``orbit`` task takes
-#: about 1 ms, ``steady_amplitude`` 0.05 to 2 s.
+#: Seconds per item of a fast and of a slow task, for that cost: estimates of the order of
+#: the ``orbit`` task and of ``steady_amplitude`` (docs/sweeps.md, "Tasks" and "Performance").
 ITEM_SECONDS = (1e-3, 0.1)
 
 

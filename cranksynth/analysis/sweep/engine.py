@@ -55,9 +55,8 @@ __all__ = ["MAX_CHUNK", "SweepOptions", "default_chunk", "plan_chunks", "run_chu
 
 #: The largest default chunk (designs per task call).  Each chunk costs the
 #: sweeping process two pickled messages and its executor threads' wake-ups, and a
-#: chained task (``orbit``) a cold start: on a 20,000-design orbit grid chunks of
-#: 128 instead of 32 took the sweeping process 0.25 s of CPU instead of 0.47 s and
-#: the two workers 8 % less (cores both busy, load 12).
+#: chained task (``orbit``) a cold start; beyond 128 designs that overhead is a
+#: small part of a chunk's work (docs/sweeps.md, "Chunks").
 MAX_CHUNK = 128
 
 
@@ -67,9 +66,10 @@ def default_chunk(n: int) -> int:
     It depends on ``n`` only (not on the executor or the worker count), so
     every executor cuts the sweep the same way: chunks of a chained task
     (warm starts) then give the same numbers everywhere.  At least 64
-    chunks keep two to a few dozen workers busy to the end; 128 designs of a
-    0.4 ms task make the per-call cost (pickling, a pipe or a Dask round trip,
-    about 0.5 ms, and the cold start of a chained task) about 1 %.
+    chunks keep two to a few dozen workers busy to the end; at 128 designs of
+    the fastest task the per-call cost (pickling, a pipe or a Dask round trip,
+    and the cold start of a chained task) is a small fraction of the chunk
+    (docs/sweeps.md, "Chunks" and "Performance").
     """
     return max(1, min(MAX_CHUNK, n // 64))
 
@@ -92,7 +92,7 @@ class SweepOptions:
         Start method of local worker processes; default ``"fork"`` on Linux
         when the sweeping process runs one thread (the workers start in
         milliseconds), else ``"spawn"`` (safe with threads, the same on every
-        OS, but each worker imports cranksynth anew: about 2 s).  A spawned
+        OS, but each worker imports cranksynth anew).  A spawned
         worker needs a task (and model right-hand side) it can import or
         unpickle.
     catch : tuple of exception types
@@ -105,7 +105,7 @@ class SweepOptions:
     keep_workers : bool, default True
         Keep the local worker processes after a clean sweep for the next
         sweep of this process, which then starts at once (no fork, no
-        copy-on-write faults; for spawned workers no 2 s start).  They are
+        copy-on-write faults; for spawned workers no new import).  They are
         reused while the worker count, the start method and the task
         registry are those they were started with; they are copies of this
         process as it was then, so a task that reads module state changed

@@ -78,9 +78,9 @@ MAX_ITER = 12
 
 #: The largest model (states) whose samples' interval ends are found by Newton with the exact
 #: derivative; larger models (the distributed rod, 46 states and more) go to the continuation
-#: directly: the derivative contracts the monodromy's second derivatives (11 s an iteration for
-#: the 58-state rod), and there the continuation costs 5.5 s a sample against 172 s for
-#: Newton, which also did not reach OMEGA_TOL in MAX_ITER and fell back (measured under load).
+#: directly: the derivative contracts the monodromy's second derivatives, whose cost grows
+#: far faster than the continuation's with the states, and on the 58-state rod Newton did not
+#: reach OMEGA_TOL in MAX_ITER either (docs/sweeps.md, "Tolerance studies", measures both).
 NEWTON_MAX_STATES = 24
 
 #: Points of a band scan for a superharmonic peak (the resonance is about

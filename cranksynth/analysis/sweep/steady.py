@@ -26,12 +26,12 @@ from cranksynth.errors import (
 
 __all__ = ["steady_amplitude", "validate_steady"]
 
-#: Wall time of one period of the single-mode rod [s] (10 ms measured: 400 periods of
-#: an undamped rod at Omega = 0.5 in 3.9 s), for the cost the cap on max_periods names.
+#: Estimated time of one period of the single-mode rod [s], for the cost the cap on
+#: max_periods names (an estimate of the order only; docs/sweeps.md, "Tasks", gives it).
 PERIOD_COST = 0.01
 
-#: CPU time of one period of the default rod, the exact rod with 3 modes [s] (63 ms measured:
-#: 200 periods of the undamped rod at Omega = 0.5; 5 modes take 200 ms), for the same cost.
+#: Estimated CPU time of one period of the default rod, the exact rod with 3 modes [s],
+#: for the same cost (more modes cost more; docs/sweeps.md, "Tasks").
 DEFAULT_ROD_PERIOD_COST = 0.06
 
 
@@ -64,9 +64,9 @@ def steady_amplitude(design, omega: float, v0: float = 0.0, vdot0: float = 0.0,
         extrapolated by their contraction ratio), over the state's size.
     max_periods : int, default 2000
         Give up (ConvergenceError) after this many periods, 2..100000 (each
-        period is one integration, about 10 ms for the single-mode rod and
-        60 ms for the default rod, the exact rod with 3 modes: the cap is 17
-        and 100 minutes per item; an undamped rod never settles).
+        period is one integration, so the cap bounds an item's time: see
+        :data:`PERIOD_COST` and docs/sweeps.md, "Tasks"; an undamped rod never
+        settles).
     max_multiple : int, default 3
         Largest period multiple p looked for (p = 2 past a period doubling,
         3 for the 1/3 subharmonic), >= 1.
@@ -99,7 +99,7 @@ def steady_amplitude(design, omega: float, v0: float = 0.0, vdot0: float = 0.0,
     >>> from cranksynth.analysis.sweep import steady_amplitude
     >>> r = steady_amplitude(cs.Design(S=0.5, xi=0.01, mu2=0.02), omega=0.5)
     >>> round(r["amplitude"], 6), r["period_multiple"]
-    (0.002377, 1.0)
+    (0.002378, 1.0)
     """
     check_system(design, "design")
     p = validate_steady({"omega": omega, "v0": v0, "vdot0": vdot0, "rtol": rtol,

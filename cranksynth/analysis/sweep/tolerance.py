@@ -1235,8 +1235,8 @@ def tolerance_study(rod: Any, tolerances: Mapping[str, Any], n: int = 1000, *,
         dimensionless design / any configured system (no SI names then).  The
         distributed rod runs as a physical rod (``model="distributed"`` and its
         section keys G, nu, shear_coefficient, J): each sample's design is then
-        ``Design.from_physical`` of its drawn SI values (about 0.4 s a sample for
-        the 58-state rod's response group, docs/sweeps.md); or as a dimensionless design
+        ``Design.from_physical`` of its drawn SI values (docs/sweeps.md, "Tolerance
+        studies", gives the cost a sample); or as a dimensionless design
         (``Design(..., eta=...)``, ``distributed_rod(...).at(...)``;
         tolerances on eta, alpha2, alpha3 too).
     tolerances : dict
