@@ -52,8 +52,8 @@ from cranksynth.errors import ConvergenceError, ParameterError, check_finite, ch
 
 if TYPE_CHECKING:
     import cvxpy as cp
-# cvxpy is imported by the functions that solve or check solvers: it is about 0.9 s of
-# the 1.1 s `import cranksynth` would take, and orbits, sweeps and most commands never use it
+# cvxpy is imported by the functions that solve or check solvers: it would be most of
+# the time `import cranksynth` takes, and orbits, sweeps and most commands never use it
 
 __all__ = [
     "Certificate", "CertificateOptions", "Refutation", "Verification", "lyapunov_certificate",
@@ -799,8 +799,12 @@ class Certificate:
 def lyapunov_certificate(monodromies, rho: float | None = None, solver=None, *,
                          mode: str = "common",
                          options: CertificateOptions | None = None) -> Certificate:
-    """Find and verify quadratic Lyapunov matrices for monodromy matrices.
+    """Find and verify quadratic Lyapunov matrices for a set of square matrices.
 
+    The matrices are linear maps ``x -> M_i x`` (monodromy matrices of
+    periodic orbits, say, or any discrete-time systems); a verified P proves
+    ``||M_i x||_P < rho ||x||_P`` for every i and x, ``||x||_P = sqrt(x^T P x)``
+    (with ``mode="per_sample"``, each M_i in its own P_i).
     Solves, with cvxpy, ``maximize eps`` over symmetric P subject to
     ``I <= P <= p_cap I`` and ``M_i^T P M_i - rho^2 P <= -eps I``; the P
     returned is then verified in numpy (:func:`verify_certificate`).
@@ -808,7 +812,8 @@ def lyapunov_certificate(monodromies, rho: float | None = None, solver=None, *,
     Parameters
     ----------
     monodromies : sequence of (d, d) array_like
-        The matrices (2 x 2 monodromies of the rod; any common size works).
+        The matrices M_i, at least one, all d x d with d >= 1, finite real entries.
+        An SDP has O(d^2) unknowns, so its cost grows quickly with d.
     rho : float, optional
         Contraction factor to certify, > 0.  None: find the smallest
         verifiable rho by bisection between the largest spectral radius (a
