@@ -159,9 +159,10 @@ def coefficients(modes: int) -> GalerkinCoefficients:
 
     Examples
     --------
+    >>> import math
     >>> from cranksynth.rod.galerkin import coefficients
     >>> co = coefficients(1)
-    >>> float(round(co.K1[0, 0] / 3.141592653589793**2, 12)), float(round(co.G[0, 0, 0] / 3.141592653589793, 12))
+    >>> float(round(co.K1[0, 0] / math.pi**2, 12)), float(round(co.G[0, 0, 0] / math.pi, 12))
     (-0.5, -1.0)
     """
     N = _check_modes(modes)

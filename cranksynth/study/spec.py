@@ -445,11 +445,12 @@ def _distributed_optimization(out: dict, spec: dict) -> None:
     if is_distributed(out) and out.get("optimization") and not spec.get("optimization"):
         # the default problem is the single-mode rod's: on the distributed rod one evaluation of
         # it (the instability width and 18 orbit samples with their gradients, what each SCP
-        # iteration needs) takes about 17 s of CPU (the default rod as distributed, docs/distributed.md 8.4)
+        # iteration needs) takes over ten seconds of CPU (docs/distributed.md 8.4 measures it on the
+        # default rod as distributed)
         out["optimization"] = None
         out["notes"] = [*out.get("notes", []), "No design optimization: a study of the distributed rod "
                         "optimizes only the problem of its own [optimization] table (one SCP run from its "
-                        "design with an iteration limit); the default problem costs about 20 s of CPU "
+                        "design with an iteration limit); the default problem costs over ten seconds of CPU "
                         "per SCP iteration on this model (docs/distributed.md section 8.4)."]
     if is_distributed(out) and out.get("optimization"):
         method = out["optimization"].get("method", "auto")
