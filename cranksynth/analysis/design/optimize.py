@@ -253,10 +253,10 @@ def optimize(problem: DesignProblem, method: str | None = "auto", options: SCPOp
     --------
     >>> import cranksynth as cs
     >>> from cranksynth import design as dz
-    >>> prob = dz.DesignProblem(base=cs.Design(S=2.0, xi=0.05, mu2=0.02),
+    >>> prob = dz.DesignProblem(base=cs.Design(S=2.0, xi=0.05, mu2=0.02, variant="printed"),
     ...     variables={"S": (0.0, 2.5)}, objective=dz.superharmonic_amplitude(3, 1 / 3))
     >>> res = cs.optimize(prob)                  # global: two local minima, the lower one wins
-    >>> res.method, round(res.design.S, 4), len(res.info["local_minima"])
+    >>> res.method, round(res.design.S, 4), len(res.info["local_minima"])   # docs/validation.md 3
     ('multistart', 0.1438, 2)
     """
     if not isinstance(problem, DesignProblem):
