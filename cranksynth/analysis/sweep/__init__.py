@@ -30,7 +30,7 @@ Examples
 >>> res = sweep(designs, ("steady_amplitude", {"omega": 0.5}), executor="serial",
 ...             progress=False)
 >>> [round(float(a), 5) for a in res.array("amplitude")]
-[0.00219, 0.0027]
+[0.00218, 0.0027]
 """
 
 from cranksynth.analysis.sweep import quantities  # noqa: F401  (registers the tolerance_quantities task)

@@ -82,7 +82,7 @@ def linear_response(design: Design, omega) -> LinearResponse:
     Examples
     --------
     >>> import cranksynth as cs
-    >>> r = cs.mms.linear_response(cs.Design(S=0.5, xi=0.01, mu2=0.02), [0.5, 1.5])
+    >>> r = cs.mms.linear_response(cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="printed"), [0.5, 1.5])
     >>> [round(float(x), 6) for x in r.amplitude]
     [0.002121, 0.011446]
     """

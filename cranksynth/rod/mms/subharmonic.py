@@ -123,7 +123,7 @@ def subharmonic_resonance(design: Design, omega=None, n: int = 400,
     Examples
     --------
     >>> import cranksynth as cs
-    >>> r = cs.mms.subharmonic_resonance(cs.Design(S=0.5, xi=0.01, mu2=0.001))
+    >>> r = cs.mms.subharmonic_resonance(cs.Design(S=0.5, xi=0.01, mu2=0.001, variant="printed"))
     >>> [round(w, 3) for w in r.fold_omega]
     [3.106]
     """

@@ -117,7 +117,7 @@ def superharmonic_resonance(design: Design, order: int, omega=None, n: int = 400
     Examples
     --------
     >>> import cranksynth as cs
-    >>> r = cs.mms.superharmonic_resonance(cs.Design(S=0.5, xi=0.01, mu2=0.02), 2)
+    >>> r = cs.mms.superharmonic_resonance(cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="printed"), 2)
     >>> round(r.peak_omega, 6), round(r.peak_amplitude, 8)
     (0.5, 0.00025661)
     """
