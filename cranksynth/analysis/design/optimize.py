@@ -253,10 +253,10 @@ def optimize(problem: DesignProblem, method: str | None = "auto", options: SCPOp
     --------
     >>> import cranksynth as cs
     >>> from cranksynth import design as dz
-    >>> prob = dz.DesignProblem(base=cs.Design(S=2.0, xi=0.05, mu2=0.02),
+    >>> prob = dz.DesignProblem(base=cs.Design(S=2.0, xi=0.05, mu2=0.02, variant="printed"),
     ...     variables={"S": (0.0, 2.5)}, objective=dz.superharmonic_amplitude(3, 1 / 3))
     >>> res = cs.optimize(prob)                  # global: two local minima, the lower one wins
-    >>> res.method, round(res.design.S, 4), len(res.info["local_minima"])
+    >>> res.method, round(res.design.S, 4), len(res.info["local_minima"])   # docs/validation.md 3
     ('multistart', 0.1438, 2)
     """
     if not isinstance(problem, DesignProblem):
@@ -286,10 +286,10 @@ def optimize(problem: DesignProblem, method: str | None = "auto", options: SCPOp
     return _certify(res, cache) if certify else res
 
 
-#: Most states of a model :func:`optimize` certifies by default.  The Lyapunov SDP of one
-#: monodromy grows like n^6: 31 s for the 34-state distributed rod at degree 6, minutes at its
-#: shipped 58 states; the Galerkin rod's 2 to 24 states (1..12 modes) and the exact rod's 2 to
-#: 16 (1..8 modes, the default 3: 6 states) take at most 4 s and 0.3 s by that rule.
+#: Most states of a model :func:`optimize` certifies by default.  The cost of the Lyapunov
+#: SDP of one monodromy grows like n^6, so the bound admits every Galerkin rod (2 to 24
+#: states, 1..12 modes) and exact rod (2 to 16, 1..8 modes) and leaves out the distributed
+#: rod (34 states and more; docs/distributed.md section 8.4 measures its SDP).
 CERTIFY_MAX_STATES = 24
 
 
