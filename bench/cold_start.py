@@ -1,6 +1,6 @@
 """A first run against a warm one: the default study's report with an empty kernel cache and with a full one.
 
-Runs ``cranksynth report --out DIR`` (the default study, the single-mode rod) in
+Runs ``cranksynth report --out DIR`` (the default study, the exact rod of 3 modes) in
 fresh processes, alternately
 
 * cold: ``CRANKSYNTH_CACHE`` a new empty directory, so every compiled kernel is
@@ -8,10 +8,10 @@ fresh processes, alternately
 * warm: ``CRANKSYNTH_CACHE`` a directory filled by one untimed run beforehand;
 
 and prints per run the wall time, the CPU time of the process and all its children
-(the C compilers included) and the stall: the wall time the numerics spent inside
-``cranksynth.core._compile.compiled`` (waiting for a compiler, or loading a cached library),
-then the medians and the ratios cold/warm,
-with the load average before and after (the machine may be shared: CPU times are
+(the C compilers included), the compilers' CPU alone and the stall: the wall time the
+numerics spent inside ``cranksynth.core._compile.compiled`` (waiting for a compiler, or
+loading a cached library), then the medians and the ratios cold/warm, with the load
+average before and after (the machine may be shared: CPU times are
 the steadier numbers; the wall-time ratio is what a user waits).  Run from the
 repository root::
 
@@ -44,7 +44,7 @@ def _children_cpu() -> float:
 #: The report command, with the wall time spent inside ``_compile.compiled`` (the
 #: numerics waiting for a compiler, or loading a library) written to stderr at exit.
 CLI = """\
-import atexit, sys, time
+import atexit, resource, sys, time
 import cranksynth.core._compile as C
 orig, stall = C.compiled, [0.0]
 def timed(f, *args):
@@ -56,15 +56,20 @@ def timed(f, *args):
 for m in list(sys.modules.values()):
     if getattr(m, "compiled", None) is orig:
         m.compiled = timed
-atexit.register(lambda: print(f"cold_start_stall={stall[0]:.3f}", file=sys.stderr))
+def report():
+    cc = resource.getrusage(resource.RUSAGE_CHILDREN)
+    print(f"cold_start_stall={stall[0]:.3f}", file=sys.stderr)
+    print(f"cold_start_cc={cc.ru_utime + cc.ru_stime:.3f}", file=sys.stderr)
+atexit.register(report)
 from cranksynth.cli import main
 sys.exit(main())
 """
 
 
-def run_report(cache: Path, out: Path, code: Path, jobs: int | None) -> tuple[float, float, float]:
-    """(wall, CPU, stall) seconds of one ``cranksynth report`` process: CPU with the
-    compilers, stall the wall time its numerics spent in ``_compile.compiled``."""
+def run_report(cache: Path, out: Path, code: Path, jobs: int | None) -> tuple[float, float, float, float]:
+    """(wall, CPU, compilers' CPU, stall) seconds of one ``cranksynth report`` process: CPU
+    with the compilers, the compilers' CPU alone (the process's waited children), stall the
+    wall time its numerics spent in ``_compile.compiled``."""
     env = dict(os.environ, CRANKSYNTH_CACHE=str(cache), PYTHONPATH=str(code))
     env.pop("CRANKSYNTH_JIT", None)
     if jobs is not None:
@@ -75,9 +80,12 @@ def run_report(cache: Path, out: Path, code: Path, jobs: int | None) -> tuple[fl
     wall, cpu = time.perf_counter() - t0, _children_cpu() - c0
     if proc.returncode != 0:
         raise SystemExit(f"cranksynth report failed (exit {proc.returncode}): {proc.stderr.strip()[-400:]}")
-    stall = [float(line.split("=", 1)[1]) for line in proc.stderr.splitlines()
-             if line.startswith("cold_start_stall=")]
-    return wall, cpu, stall[-1]
+
+    def value(name: str) -> float:
+        return [float(line.split("=", 1)[1]) for line in proc.stderr.splitlines()
+                if line.startswith(f"cold_start_{name}=")][-1]
+
+    return wall, cpu, value("cc"), value("stall")
 
 
 def _load() -> str:
@@ -100,18 +108,21 @@ def main() -> None:
         print(f"code {code}, load average {_load()}; filling the warm cache ...", flush=True)
         run_report(warm_cache, root / "fill", code, args.jobs)
         cold, warm = [], []
-        print(f"{'run':<8}{'wall [s]':>10}{'cpu [s]':>10}{'stall [s]':>11}{'load (1 min)':>14}")
+        print(f"{'run':<8}{'wall [s]':>10}{'cpu [s]':>10}{'cc cpu [s]':>12}{'stall [s]':>11}"
+              f"{'load (1 min)':>14}")
         for i in range(args.runs):
             for kind, rows in (("cold", cold), ("warm", warm)):
                 cache = root / f"cold-cache-{i}" if kind == "cold" else warm_cache
-                w, c, st = run_report(cache, root / f"{kind}-{i}", code, args.jobs)
-                rows.append((w, c, st))
-                print(f"{kind:<8}{w:>10.2f}{c:>10.2f}{st:>11.2f}{os.getloadavg()[0]:>14.2f}", flush=True)
+                w, c, cc, st = run_report(cache, root / f"{kind}-{i}", code, args.jobs)
+                rows.append((w, c, cc, st))
+                print(f"{kind:<8}{w:>10.2f}{c:>10.2f}{cc:>12.2f}{st:>11.2f}{os.getloadavg()[0]:>14.2f}",
+                      flush=True)
         mw = [statistics.median(r[j] for r in cold) / statistics.median(r[j] for r in warm) for j in (0, 1)]
         for kind, rows in (("cold", cold), ("warm", warm)):
             print(f"median {kind}: wall {statistics.median(r[0] for r in rows):.2f} s, "
                   f"cpu {statistics.median(r[1] for r in rows):.2f} s, "
-                  f"stall {statistics.median(r[2] for r in rows):.2f} s")
+                  f"compilers' cpu {statistics.median(r[2] for r in rows):.2f} s, "
+                  f"stall {statistics.median(r[3] for r in rows):.2f} s")
         print(f"cold/warm (medians): wall {mw[0]:.2f}, cpu {mw[1]:.2f}; load average now {_load()}")
     finally:
         shutil.rmtree(root, ignore_errors=True)

@@ -106,8 +106,8 @@ def test_keyed_kernel_is_loaded_without_its_graph_and_a_code_change_rebuilds_it(
 
 def test_keyed_start_builds_no_graph_for_an_indexed_kernel_and_keeps_the_level(fresh, monkeypatch):
     # a background start of a kernel the index already has builds nothing (a warm process
-    # builds no graph); one it does not have is started once, at the level asked for, and
-    # compiled_keyed then passes that level to the compiler as well
+    # builds no graph); one it does not have is built and started once, at the level asked
+    # for, and compiled_keyed then compiles that graph (not a second one) at that level too
     builds, levels = [], []
 
     def build():
@@ -120,11 +120,81 @@ def test_keyed_start_builds_no_graph_for_an_indexed_kernel_and_keeps_the_level(f
     assert builds == [1] and levels == ["-O0"]
     monkeypatch.setattr(_compile, "compiled",
                         lambda f, level=None: (levels.append(level), real_compiled(f, level))[1])
+    _compile.start_keyed("start kernel", build, "-O0")
+    assert builds == [1] and levels == ["-O0"]                # started already: nothing more
     _compile.compiled_keyed("start kernel", build, "-O0")
-    assert len(builds) == 2 and levels == ["-O0", "-O0"]      # no entry yet: the graph once more
+    assert builds == [1] and levels == ["-O0", "-O0"]         # the started graph, not a new one
+    assert _compile._index_path("start kernel") not in _compile._started
     _compile.start_keyed("start kernel", build, "-O0")
     _compile.compiled_keyed("start kernel", build, "-O0")
-    assert len(builds) == 2 and levels == ["-O0", "-O0"]      # indexed: neither builds
+    assert builds == [1] and levels == ["-O0", "-O0"]         # indexed: neither builds
+
+
+def test_a_started_keyed_build_that_fails_is_not_silent(fresh, tmp_path, monkeypatch):
+    # the graph start_keyed built is handed to compiled_keyed: when its background compile
+    # fails, compiled_keyed warns (once) and returns that graph itself (the virtual machine),
+    # builds no second graph and writes no index entry (a later process compiles again)
+    monkeypatch.setenv("CC", _script(tmp_path / "cc", "exit 1\n"))
+    builds = []
+
+    def build():
+        builds.append(_small_function("cj_failing"))
+        return builds[-1]
+
+    _compile.start_keyed("failing kernel", build)
+    with pytest.warns(RuntimeWarning, match="compiling cj_failing failed"):
+        out = _compile.compiled_keyed("failing kernel", build)
+    assert len(builds) == 1 and out is builds[0]
+    assert not _compile._index_path("failing kernel").exists()
+
+
+def test_study_starts_the_kernels_of_its_sections(monkeypatch):
+    # the default study's model (the exact rod, N = 3) with every section: start_kernels
+    # queues, before the first section, each kernel the sections compile that the mode count
+    # does not start itself (its stage blocks): the Schur elimination, the chord corrector's
+    # right-hand side (the axial force's rates too: one library), the axial force's terms, the
+    # second derivatives (the tongue), the printed form's (the dissertation section) and the
+    # modal check's N + 1 right-hand side; a warm process (the index has them) builds none
+    from types import SimpleNamespace
+
+    from cranksynth.study import runner
+
+    started = []
+    monkeypatch.setattr(_compile, "_job", lambda f, level=None: started.append((f.name(), level)))
+    monkeypatch.setattr(_compile, "_indexed", lambda index: None)
+    monkeypatch.setattr(_compile, "_started", {})
+    design = cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exact", modes=3)
+    runner.start_kernels(SimpleNamespace(design=design), [s[0] for s in runner.SECTIONS])
+    names = {name for name, _ in started}
+    assert names == {"schur_gauss_3_4", "value_rod_exact_3", "exact_rod_axial_terms_3", "seconds_rod_exact_3",
+                     "stage_rod_printed", "condensed_rod_printed_4", "interval_rod_printed_4", "rhs",
+                     "value_rod_exact_4"}
+    assert ("seconds_rod_exact_3", "-O0") in started
+    assert [name for name, _ in started].count("value_rod_exact_3") == 1     # started once
+    monkeypatch.setattr(_compile, "_indexed", lambda index: ("name", "lib.so"))
+    monkeypatch.setattr(_compile, "_started", {})
+    started.clear()
+    runner.start_kernels(SimpleNamespace(design=design), ["tongue", "modal"])
+    # the kernels without a key are looked up by their graphs, which their users build anyway
+    assert {name for name, _ in started} == {"schur_gauss_3_4", "exact_rod_axial_terms_3"}
+
+
+def test_staged_rod_axial_rates_come_from_its_right_hand_side_kernel(monkeypatch):
+    # the stress module takes a staged exact rod's rates from the model's own right-hand-side
+    # kernel (the Newton-chord corrector's): the same graph as the generic rhs_function, so
+    # equal results (both in the virtual machine here, on a model object of this test's own)
+    from cranksynth.core.simulate import rhs_function
+    from cranksynth.rod import stress
+    from cranksynth.rod.reduced_model import StagedExactRodModel
+
+    monkeypatch.setenv("CRANKSYNTH_JIT", "0")
+    model = StagedExactRodModel("exact", 2, 1e-3)
+    fn = stress._rhs(model)
+    assert fn.name() == f"value_{_compile.c_name(model.name)}"
+    rng = np.random.default_rng(3)
+    t, x = rng.uniform(0, 5, (1, 7)), rng.normal(0, 0.05, (4, 7))
+    p = np.array([[0.5, 0.03, 0.02, 0.01, 0.01, 1.7]]).T
+    assert np.array_equal(np.asarray(fn(t, x, p)), np.asarray(rhs_function(model)(t, x, p)))
 
 
 def test_exact_rod_kernels_are_keyed_by_their_arguments():

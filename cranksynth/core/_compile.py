@@ -385,6 +385,12 @@ def source_digest() -> str:
     return h.hexdigest()
 
 
+#: Graphs :func:`start_keyed` built, by index path, until :func:`compiled_keyed` of the same
+#: key takes them: a first run builds each keyed graph once (the exact rod's stage blocks
+#: take 0.2-0.9 s of CPU each at N = 3..5), not once to start it and again to load it.
+_started: dict[Path, ca.Function] = {}
+
+
 def _index_path(key: str) -> Path:
     digest = hashlib.sha256(f"{key}\0{source_digest()}".encode()).hexdigest()[:24]
     return cache_dir() / "index" / f"{digest}.txt"
@@ -416,13 +422,16 @@ def compiled_keyed(key: str, build: Callable[[], ca.Function], level: str | None
         index = _index_path(key)
     except OSError:             # the package's source unreadable: no index, the graph-keyed cache
         return compiled(build(), level)
+    with _lock:
+        f = _started.pop(index, None)
     entry = _indexed(index)
     if entry is not None:
         try:
             return ca.external(*entry)
         except RuntimeError:    # an unloadable library: build the graph
             pass
-    f = build()
+    if f is None:
+        f = build()
     out = compiled(f, level)
     lib = library_path(f)
     if out is not f and lib.is_file():
@@ -454,12 +463,25 @@ def _indexed(index: Path) -> tuple[str, str] | None:
 def start_keyed(key: str, build: Callable[[], ca.Function], level: str | None = None) -> None:
     """Start compiling ``build()`` in the background (:func:`start`), unless the index
     already has the library of the kernel ``key`` names: then nothing is built, and a
-    later :func:`compiled_keyed` of that key loads it (returns at once)."""
+    later :func:`compiled_keyed` of that key loads it (returns at once).
+
+    The graph built here is kept for the first :func:`compiled_keyed` of ``key``, which
+    then waits for this build without building the graph again; a second start of the
+    same key builds nothing."""
     if os.environ.get("CRANKSYNTH_JIT", "1") == "0" or _compiler() is None:
         return
     try:
-        if _indexed(_index_path(key)) is not None:
-            return
+        index = _index_path(key)
     except OSError:             # the package's source unreadable: the graph-keyed cache
-        pass
-    start(build(), level)
+        index = None
+    if index is not None:
+        with _lock:
+            if index in _started:
+                return
+        if _indexed(index) is not None:
+            return
+    f = build()
+    if index is not None:
+        with _lock:
+            _started[index] = f
+    start(f, level)

@@ -760,6 +760,21 @@ def _value_function(model: Model) -> ca.Function:
     return model_kernel(model, "stage_value", model.stage_value_function)
 
 
+def value_function(model: Model) -> ca.Function:
+    """The compiled right-hand side alone, (t, x, p) -> f (n x 1), of a model that gives it
+    (``stage_value_function``, :func:`has_values`): one library per model, shared by the
+    Newton-chord corrector and any caller that needs the rates alone."""
+    return _value_function(model)
+
+
+def start_value_kernel(model: Model) -> None:
+    """Start compiling, in the background, the right-hand side alone of a model that gives
+    it (``stage_value_function``: the continuation's Newton-chord corrector; returns at
+    once); nothing for another model (:func:`start_model_kernel`)."""
+    if has_values(model):
+        start_model_kernel(model, "stage_value", model.stage_value_function)
+
+
 @cache
 def _values_mapped(model: Model, count: int) -> ca.Function:
     return _value_function(model).map(f"values_{count}", "serial", count, [2], [])

@@ -47,7 +47,7 @@ import casadi as ca
 import numpy as np
 
 from cranksynth._util.blas import single_threaded
-from cranksynth.core._compile import compiled
+from cranksynth.core._compile import compiled, start
 from cranksynth.errors import ParameterError, check_int
 from cranksynth.rod.slider import SliderForce
 
@@ -634,6 +634,13 @@ def axial_terms_function(modes: int, offset: float = 0.0, force: SliderForce | N
     in xi; the fields' remainder is O(q^6) in u).  a_x and a_y are the series coefficients of
     the acceleration's parts beyond alpha - phi'^2 z and gamma + phi'' z.
     """
+    return compiled(axial_terms_graph(modes, offset, force))
+
+
+@cache
+def axial_terms_graph(modes: int, offset: float = 0.0, force: SliderForce | None = None) -> ca.Function:
+    """The SX Function :func:`axial_terms_function` compiles (one per model): a background
+    start of its compile (:func:`start_axial_kernel`) and the compiled function share it."""
     N = check_modes(modes)
     t, q, qd, qdd = ca.SX.sym("t"), ca.SX.sym("q", N), ca.SX.sym("qd", N), ca.SX.sym("qdd", N)
     pv = ca.SX.sym("p", len(PARAMETERS))
@@ -691,8 +698,14 @@ def axial_terms_function(modes: int, offset: float = 0.0, force: SliderForce | N
     Tf = ca.Function("terms", [jet, q, qd, qdd, pv], [terms])
     body = Tf(kinematics(t, pv[1], pv[5], offset, force), q, qd, qdd, pv)
     # the offset and the table are part of the graph, so of the compiled library's key
-    return compiled(ca.Function(f"exact_rod_axial_terms_{N}", [t, q, qd, qdd, pv], [body],
-                                ["t", "q", "qd", "qdd", "p"], ["terms"]))
+    return ca.Function(f"exact_rod_axial_terms_{N}", [t, q, qd, qdd, pv], [body],
+                       ["t", "q", "qd", "qdd", "p"], ["terms"])
+
+
+def start_axial_kernel(modes: int, offset: float = 0.0, force: SliderForce | None = None) -> None:
+    """Start compiling :func:`axial_terms_function`'s kernel in the background (returns at once;
+    :func:`cranksynth.core._compile.start`)."""
+    start(axial_terms_graph(check_modes(modes), float(offset), force))
 
 
 @single_threaded
@@ -777,7 +790,7 @@ def axial_force(t, states, rates, p, x, modes: int, offset: float = 0.0,
 
 
 __all__ = ["JET", "MAX_MODES", "PARAMETERS", "axial_force", "axial_force_at",
-           "axial_force_function", "axial_terms_function",
+           "axial_force_function", "axial_terms_function", "axial_terms_graph",
            "check_modes", "cos_product", "energies", "equations_function",
            "gram", "kinematics", "poly_cos", "rhs", "sin_cos_product", "sin_sin_product",
-           "stage_block_function"]
+           "stage_block_function", "start_axial_kernel"]

@@ -424,12 +424,15 @@ def _full_stage_kernel(model: StagedExactRodModel) -> ca.Function:
 #: -O1 would save 2.4 s a report for 22 s more compiling (docs/exact.md section 5).
 SECOND_LEVEL = "-O0"
 
+#: The second-derivative kernel's name in the compile index.
+SECOND_KERNEL = "exact_seconds"
+
 
 @cache
 def _second_kernel(model: StagedExactRodModel) -> ca.Function:
     """The compiled second-derivative kernel of a staged exact rod (one per model; a warm
     process loads it from the compile index without building its graph)."""
-    return model_kernel(model, "exact_seconds", model.stage_second_function, SECOND_LEVEL)
+    return model_kernel(model, SECOND_KERNEL, model.stage_second_function, SECOND_LEVEL)
 
 
 def start_stage_kernel(model: ExactRodModel) -> None:
@@ -439,6 +442,15 @@ def start_stage_kernel(model: ExactRodModel) -> None:
     :func:`cranksynth.core.collocation.start_kernels`.  Nothing for another model."""
     if isinstance(model, StagedExactRodModel):
         start_model_kernel(model, STAGE_KERNEL, lambda: model.stage_block_function(None), _stage_level(model))
+
+
+def start_second_kernel(model: ExactRodModel) -> None:
+    """Start compiling, in the background, the second-derivative kernel of a staged exact
+    rod (:meth:`StagedExactRodModel.stage_second_evaluator`'s: the parameter derivatives of
+    its tongues, optimizations and sensitivities; returns at once).  Nothing for another
+    model."""
+    if isinstance(model, StagedExactRodModel):
+        start_model_kernel(model, SECOND_KERNEL, model.stage_second_function, SECOND_LEVEL)
 
 
 class StageSecondPoints:

@@ -53,11 +53,20 @@ from functools import cache
 
 import numpy as np
 
-from cranksynth.core._compile import compiled
-from cranksynth.core.collocation import PeriodicOrbit, refined_extreme, span_extreme
+from cranksynth.core._compile import compiled, start
+from cranksynth.core.collocation import (
+    PeriodicOrbit,
+    has_values,
+    refined_extreme,
+    span_extreme,
+    start_value_kernel,
+    value_function,
+)
 from cranksynth.core.simulate import rhs_function
 from cranksynth.errors import ParameterError
+from cranksynth.rod.exact import start_axial_kernel
 from cranksynth.rod.params import Design, Scales
+from cranksynth.rod.reduced_model import ExactRodModel
 
 __all__ = ["BendingPeak", "StressResult", "VALIDITY", "axial_force", "curvature", "curvature_weights",
            "deflection", "euler_load", "peak_bending", "peak_stress", "shape_weights", "static_buckling_load"]
@@ -184,8 +193,25 @@ def _deflection_extreme(orbit: PeriodicOrbit, nx: int, refinements: dict) -> flo
 def _rhs(model):
     # compiled (once per model, cached on disk): the rates at every dense sample of every orbit
     # are most of the axial force's cost in the virtual machine (9 ms an orbit of the 3-mode
-    # exact rod)
+    # exact rod); a model with its own right-hand-side kernel (the staged exact rod's, for the
+    # Newton-chord corrector) is the same graph: one library, not two
+    if has_values(model):
+        return value_function(model)
     return compiled(rhs_function(model))
+
+
+def start_kernels(model) -> None:
+    """Start compiling, in the background, the kernels of the axial force of ``model``'s orbits:
+    the right-hand side it takes the rates from and the exact rod's force terms (returns at
+    once; nothing for a model without an axial force or one that needs no rates)."""
+    if _axial(model) is None or not getattr(model, "axial_force_rates", True):
+        return
+    if has_values(model):
+        start_value_kernel(model)
+    else:
+        start(rhs_function(model))
+    if isinstance(model, ExactRodModel):
+        start_axial_kernel(model.modes, model.offset, model.slider_force)
 
 
 def axial_force(orbit: PeriodicOrbit, x, t) -> np.ndarray | None:

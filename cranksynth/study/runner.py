@@ -1117,24 +1117,37 @@ def start_kernels(run: StudyRun, names) -> None:
 
     On a first run (an empty kernel cache) the compilers then work in the
     background, in parallel, while the first sections compute, instead of each
-    kernel waiting for the section that first needs it: the study's model, and
+    kernel waiting for the section that first needs it: the study's model (its
+    orbits, the Newton-chord corrector's right-hand side, the axial force's rates),
     the Galerkin rods of the modal check (its own modes and one more), and the
-    parameter derivatives of the study's model when it optimizes.  Only the
-    start: every kernel is still built (or waited for) by the code that uses it.
+    parameter derivatives of the study's model when it optimizes or follows a
+    tongue.  Only the start: every kernel is still built (or waited for) by the
+    code that uses it.
     """
     from cranksynth.core.collocation import start_kernels as start_orbits
+    from cranksynth.core.collocation import start_value_kernel
     from cranksynth.core.sensitivity import start_kernels as start_derivatives
+    from cranksynth.rod.reduced_model import start_second_kernel
+    from cranksynth.rod.stress import start_kernels as start_stress
 
     design = run.design
     # parameter derivatives (the interval second derivatives) are the optimization's
     (start_derivatives if "optimization" in names else start_orbits)(design.model)
+    start_value_kernel(design.model)
+    start_stress(design.model)
     if "dissertation" in names and design.variant != dissertation.PRINTED:
-        start_orbits(dissertation.printed_form(design).model)
+        printed = dissertation.printed_form(design).model
+        start_orbits(printed)
+        start_stress(printed)
     n = int(design.modes)
     if "modal" in names and not design.distributed:
         # the modal check takes orbits and frequencies of these, no parameter derivatives
         for m in range(n, min(n + 1, max_modes(design)) + 1):
             start_orbits(with_modes(design, m).model)
+            start_value_kernel(with_modes(design, m).model)
+    if "tongue" in names or "optimization" in names:
+        # the exact rod's own second-derivative kernel (the generic ones start above)
+        start_second_kernel(design.model)
 
 
 def sections_for(run: StudyRun) -> list:
