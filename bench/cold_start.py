@@ -18,6 +18,7 @@ repository root::
     python bench/cold_start.py                      # 3 cold and 3 warm runs
     python bench/cold_start.py --runs 5 --jobs 1    # one background compiler thread
     python bench/cold_start.py --code /path/to/other/checkout   # the same against other code
+    python bench/cold_start.py --runs 1 --waits     # and where the numerics waited
 
 Every temporary directory it makes (caches, report directories) is removed at the end.
 """
@@ -46,13 +47,16 @@ def _children_cpu() -> float:
 CLI = """\
 import atexit, resource, sys, time
 import cranksynth.core._compile as C
-orig, stall = C.compiled, [0.0]
+orig, stall, waits = C.compiled, [0.0], []
 def timed(f, *args):
     t0 = time.perf_counter()
     try:
         return orig(f, *args)
     finally:
-        stall[0] += time.perf_counter() - t0
+        dt = time.perf_counter() - t0
+        stall[0] += dt
+        if dt > 0.1:
+            waits.append(f"{f.name()}:{dt:.2f}")
 for m in list(sys.modules.values()):
     if getattr(m, "compiled", None) is orig:
         m.compiled = timed
@@ -60,16 +64,19 @@ def report():
     cc = resource.getrusage(resource.RUSAGE_CHILDREN)
     print(f"cold_start_stall={stall[0]:.3f}", file=sys.stderr)
     print(f"cold_start_cc={cc.ru_utime + cc.ru_stime:.3f}", file=sys.stderr)
+    print(f"cold_start_waits={' '.join(waits)}", file=sys.stderr)
 atexit.register(report)
 from cranksynth.cli import main
 sys.exit(main())
 """
 
 
-def run_report(cache: Path, out: Path, code: Path, jobs: int | None) -> tuple[float, float, float, float]:
-    """(wall, CPU, compilers' CPU, stall) seconds of one ``cranksynth report`` process: CPU
-    with the compilers, the compilers' CPU alone (the process's waited children), stall the
-    wall time its numerics spent in ``_compile.compiled``."""
+def run_report(cache: Path, out: Path, code: Path,
+               jobs: int | None) -> tuple[float, float, float, float, str]:
+    """(wall, CPU, compilers' CPU, stall) seconds of one ``cranksynth report`` process and its
+    waits: CPU with the compilers, the compilers' CPU alone (the process's waited children),
+    stall the wall time its numerics spent in ``_compile.compiled``, waits each call of it
+    longer than 0.1 s (``name:seconds``, in order)."""
     env = dict(os.environ, CRANKSYNTH_CACHE=str(cache), PYTHONPATH=str(code))
     env.pop("CRANKSYNTH_JIT", None)
     if jobs is not None:
@@ -81,11 +88,11 @@ def run_report(cache: Path, out: Path, code: Path, jobs: int | None) -> tuple[fl
     if proc.returncode != 0:
         raise SystemExit(f"cranksynth report failed (exit {proc.returncode}): {proc.stderr.strip()[-400:]}")
 
-    def value(name: str) -> float:
-        return [float(line.split("=", 1)[1]) for line in proc.stderr.splitlines()
+    def value(name: str) -> str:
+        return [line.split("=", 1)[1] for line in proc.stderr.splitlines()
                 if line.startswith(f"cold_start_{name}=")][-1]
 
-    return wall, cpu, value("cc"), value("stall")
+    return wall, cpu, float(value("cc")), float(value("stall")), value("waits")
 
 
 def _load() -> str:
@@ -96,6 +103,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=3, help="cold and warm runs each (default 3)")
     ap.add_argument("--jobs", type=int, default=None, help="CRANKSYNTH_COMPILE_JOBS (default: cranksynth's)")
+    ap.add_argument("--waits", action="store_true",
+                    help="print each wait of the numerics for a kernel longer than 0.1 s (kernel:seconds)")
     ap.add_argument("--code", default=str(Path(__file__).resolve().parents[1]),
                     help="checkout whose cranksynth runs (default: this one)")
     args = ap.parse_args()
@@ -113,10 +122,12 @@ def main() -> None:
         for i in range(args.runs):
             for kind, rows in (("cold", cold), ("warm", warm)):
                 cache = root / f"cold-cache-{i}" if kind == "cold" else warm_cache
-                w, c, cc, st = run_report(cache, root / f"{kind}-{i}", code, args.jobs)
+                w, c, cc, st, waits = run_report(cache, root / f"{kind}-{i}", code, args.jobs)
                 rows.append((w, c, cc, st))
                 print(f"{kind:<8}{w:>10.2f}{c:>10.2f}{cc:>12.2f}{st:>11.2f}{os.getloadavg()[0]:>14.2f}",
                       flush=True)
+                if args.waits and waits:
+                    print(f"    waits [s]: {waits}", flush=True)
         mw = [statistics.median(r[j] for r in cold) / statistics.median(r[j] for r in warm) for j in (0, 1)]
         for kind, rows in (("cold", cold), ("warm", warm)):
             print(f"median {kind}: wall {statistics.median(r[0] for r in rows):.2f} s, "
