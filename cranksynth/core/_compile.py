@@ -386,8 +386,8 @@ def source_digest() -> str:
 
 
 #: Graphs :func:`start_keyed` built, by index path, until :func:`compiled_keyed` of the same
-#: key takes them: a first run builds each keyed graph once (the exact rod's stage blocks
-#: take 0.2-0.9 s of CPU each at N = 3..5), not once to start it and again to load it.
+#: key takes them: a first run builds each keyed graph once (the exact rod's stage blocks are
+#: its costliest graphs to build, bench/cold_start.py), not once to start it and again to load it.
 _started: dict[Path, ca.Function] = {}
 
 

@@ -586,7 +586,7 @@ def _start_kernels(design, counts) -> None:
     # the first comparison needs three mode counts: their kernels compile in the background,
     # in parallel with each other and with the first count's numerics, rather than one
     # after the other as each count's first orbit asks for its own; each count's stage block
-    # first, the longest build (N = 3's at -O1: 4.9 s of CPU, the first orbit waits for it)
+    # first, the longest build (N = 3's, at -O1: the first orbit waits for it)
     for n in counts:
         model = design.replace(modes=n).model
         start_stage_kernel(model)

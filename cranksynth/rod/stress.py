@@ -204,7 +204,7 @@ def start_kernels(model) -> None:
     """Start compiling, in the background, the kernels of the axial force of ``model``'s orbits:
     the right-hand side it takes the rates from and the exact rod's force terms (returns at
     once; nothing for a model without an axial force or one that needs no rates)."""
-    if _axial(model) is None or not getattr(model, "axial_force_rates", True):
+    if _axial(model) is None or not contract(model).axial_force_rates:
         return
     if has_values(model):
         start_value_kernel(model)
