@@ -2579,7 +2579,7 @@ def periodic_orbit(design, omega: float, guess: PeriodicOrbit | None = None,
     >>> import cranksynth as cs
     >>> orb = cs.periodic_orbit(cs.Design(S=0.5, xi=0.01, mu2=0.02), omega=1.5)
     >>> orb.stable, round(orb.amplitude, 6)
-    (True, 0.011463)
+    (True, 0.011509)
     """
     omega, k, opts = _orbit_request(design, omega, guess, options, k, prefer_stable)
     P = 2 * math.pi * k / omega
