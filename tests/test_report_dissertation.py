@@ -268,7 +268,7 @@ def test_the_page_shows_the_data(which, request):
 
 def test_a_rod_that_is_the_printed_form_has_nothing_to_compare():
     data = _study({"design": {"S": 0.5, "xi": 0.01, "mu2": 0.02, "variant": "printed"},
-                   "response": {"omega": [1.6, 2.6]}, "operating": {"omega": 2.1}, "optimization": False})
+                   "response": {"omega": [1.6, 2.6]}, "operating": {"omega": 1.7}, "optimization": False})
     d = data["dissertation"]
     assert d == {"available": False, "same": True, "note": d["note"]} and "nothing to compare" in d["note"]
     html = sections.section_dissertation(Renderer(data), {})
@@ -287,7 +287,7 @@ def test_a_failed_printed_response_is_one_line(monkeypatch):
 
     monkeypatch.setattr(package, "frequency_response", failing)
     data = _study_failing({"design": {"S": 0.5, "xi": 0.01, "mu2": 0.02, "variant": "exact"},
-                           "response": {"omega": [1.6, 2.6]}, "operating": {"omega": 2.1},
+                           "response": {"omega": [1.6, 2.6]}, "operating": {"omega": 1.7},
                            "optimization": False})
     d = data["dissertation"]
     assert "available" not in d and d["reason"].startswith("no periodic orbit at Omega=1.234")
