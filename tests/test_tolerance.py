@@ -609,13 +609,21 @@ def _json_without_run(path: Path) -> dict:
     return data
 
 
-def test_cli_takes_the_operating_speed_from_the_rod_file(tmp_path, capsys):
+def test_cli_takes_the_operating_speed_from_the_rod_file(tmp_path, capsys, monkeypatch):
     """`--physical rod.toml` without --rpm is the file's [operating] rpm: the same study as
-    --rpm 3600, bit for bit; a different --rpm is refused in one line naming it."""
+    --rpm 3600, bit for bit, the file read once for the rod and its speed; a different --rpm is
+    refused in one line naming it."""
+    from cranksynth.study import spec
+
+    reads = []
+    real = spec.load_toml
+    monkeypatch.setattr(spec, "load_toml",
+                        lambda path, *a, **k: reads.append(str(path)) or real(path, *a, **k))
     a, b = tmp_path / "a.json", tmp_path / "b.json"
     argv = ["tolerance", "--physical", str(COMPRESSOR), "--tol", "m_slider=2g", "--n", "2", "--serial",
             "--quiet"]
     assert main([*argv, "--json", str(a)]) == 0
+    assert reads == [str(COMPRESSOR)]
     assert main([*argv, "--rpm", "3600", "--json", str(b)]) == 0
     da, db = _json_without_run(a), _json_without_run(b)
     assert da["operating"]["rpm"] == 3600.0 and da == db

@@ -6,11 +6,15 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from cranksynth.cli.common import check_outputs, omega_from_args
 from cranksynth.errors import ParameterError, check_int
 from cranksynth.rod.params import ALL_VARIANTS, DISTRIBUTED, Design, Scales
 from cranksynth.rod.reduced_model import MAX_MODES
+
+if TYPE_CHECKING:                  # the study layer is imported when a file is read
+    from cranksynth.study.spec import RodFile
 
 
 def add_design_flags(p: argparse.ArgumentParser) -> None:
@@ -71,14 +75,15 @@ class FlagDesign:
     modes_given : bool
         Whether ``--modes`` or the rod file fixes the mode count (else the exact rod's is
         chosen by convergence: :func:`chosen_model`).
-    rod : dict or None
-        ``--physical``'s SI table as read (:func:`cranksynth.study.read_rod_file`), None without it.
+    file : RodFile or None
+        ``--physical``'s file as read (:func:`cranksynth.study.read_rod_file`: its SI table,
+        variant, modes and operating speed), None without it.
     """
 
     design: Design
     scales: Scales | None
     modes_given: bool
-    rod: dict | None = None
+    file: RodFile | None = None
 
 
 def design_from_args(args: argparse.Namespace, distributed: str | None = "") -> FlagDesign:
@@ -132,7 +137,7 @@ def _physical_design(args: argparse.Namespace, flags: dict, dist: dict, modes: i
     try:
         design, scales = rod_file_design(read, args.physical, variant=args.variant, modes=modes)
     except ParameterError as exc:
-        if exc.name != "modes" or modes is None or read[3] is not None:
+        if exc.name != "modes" or modes is None or read.modes is not None:
             raise
         # a count outside the rod's range that --modes gave, not the file: named as the flag
         why = (exc.why or "").removesuffix(f"in {args.physical}").removesuffix("; ") or None
@@ -140,7 +145,7 @@ def _physical_design(args: argparse.Namespace, flags: dict, dist: dict, modes: i
     if distributed and design.distributed:
         raise ParameterError("model", DISTRIBUTED, f"a rod file without model = \"distributed\" "
                              f"here: {distributed}")
-    return FlagDesign(design, scales, modes is not None or read[3] is not None, read[0])
+    return FlagDesign(design, scales, modes is not None or read.modes is not None, read)
 
 
 def _case_base(case_n: int | None, variant: str | None, modes: int | None,

@@ -54,17 +54,15 @@ def _tolerance_rod(args: argparse.Namespace) -> tuple[object, dict, bool]:
         return rod, dict(DEFAULT_STUDY["operating"]), False
     if args.physical is None:
         return design, {}, False
-    from cranksynth.study import rod_file_operating
-
     # the SI table read for the design (every command's reader of --physical)
-    rod = dict(rod_flags.rod)
+    rod = dict(rod_flags.file.rod)
     if "slider_force" in rod:
         raise ParameterError("slider_force", "a table", "no [slider_force] in a tolerance study's rod file",
                              "its samples do not carry the slider force")
     # each sample is rebuilt from the SI rod: its variant and mode count are the design's
     rod["variant"] = design.variant
     rod["modes"] = design.modes
-    return rod, rod_file_operating(args.physical), True
+    return rod, dict(rod_flags.file.operating), True
 
 
 def _tolerance_speed(args: argparse.Namespace, speed: dict, own: bool) -> tuple[float | None, float | None]:

@@ -32,6 +32,7 @@ from cranksynth.study.spec import (
     STUDY_KEYS,
     TABLE_KEYS,
     WHOLE_TABLES,
+    RodFile,
     check_tables,
     describe_rod,
     design_of,
@@ -40,15 +41,14 @@ from cranksynth.study.spec import (
     merge,
     problem_band,
     read_rod_file,
-    rod_file_operating,
     study_problem,
     study_spec,
     tongue_bounds,
 )
 
 __all__ = ["DEFAULT_STUDY", "QUICK_OVERRIDES", "REPORT_KEYS", "SECTIONS", "STUDY_KEYS", "TABLE_KEYS",
-           "WHOLE_TABLES", "StudyResult", "StudyRun", "Units", "branch_data", "certificate_data",
+           "WHOLE_TABLES", "RodFile", "StudyResult", "StudyRun", "Units", "branch_data", "certificate_data",
            "check_tables", "describe_rod", "design_of", "instability_data", "load_rod_file", "read_rod_file",
            "load_study_file", "merge", "optimization_data", "orbit_data", "plain", "point_data",
-           "problem_band", "rod_file_operating", "run_study", "study_problem", "study_spec", "tongue_bounds",
+           "problem_band", "run_study", "study_problem", "study_spec", "tongue_bounds",
            "tongue_data"]

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import copy
 import warnings
+from dataclasses import dataclass
 
 from cranksynth._util import tables as t
 from cranksynth._util.toml import load_toml, naming_file
@@ -774,7 +775,35 @@ def _report_spec_errors(spec: dict) -> None:
         raise
 
 
-def read_rod_file(path: str, name: str = "--physical") -> tuple[dict, str, str | None, int | None]:
+@dataclass(frozen=True)
+class RodFile:
+    """A rod file (``--physical``) as read once and checked: :func:`read_rod_file`.
+
+    Attributes
+    ----------
+    rod : dict
+        The SI fields (:data:`~cranksynth.rod.params.ROD_KEYS`), as in the file, and a rod
+        file's ``[slider_force]`` table (a study file's ``[rod.slider_force]``) as
+        ``slider_force``, a checked SliderForce [N].
+    where : str
+        ``"rod"`` for a study file's table, ``""`` for a rod file.
+    variant : str or None
+        The file's ``variant`` (None where it has none).
+    modes : int or None
+        The file's ``modes`` (None where it has none).
+    operating : dict
+        A study file's ``[operating]`` table (``rpm`` or ``omega``, checked with the study),
+        ``{}`` for a file without one (a plain rod file has none).
+    """
+
+    rod: dict
+    where: str
+    variant: str | None
+    modes: int | None
+    operating: dict
+
+
+def read_rod_file(path: str, name: str = "--physical") -> RodFile:
     """The SI rod table of a rod file, checked: the one reader of every command's ``--physical``.
 
     Parameters
@@ -788,14 +817,8 @@ def read_rod_file(path: str, name: str = "--physical") -> tuple[dict, str, str |
 
     Returns
     -------
-    rod : dict
-        The SI fields (:data:`~cranksynth.rod.params.ROD_KEYS`), as in the file, and a rod
-        file's ``[slider_force]`` table (a study file's ``[rod.slider_force]``) as
-        ``slider_force``, a checked SliderForce [N].
-    where : str
-        ``"rod"`` for a study file's table, ``""`` for a rod file.
-    variant, modes
-        The file's ``variant`` and ``modes`` (None where it has none).
+    RodFile
+        The rod table, where it is, the file's variant, modes and operating speed.
 
     Raises
     ------
@@ -804,15 +827,9 @@ def read_rod_file(path: str, name: str = "--physical") -> tuple[dict, str, str |
     """
     data = load_toml(path, name)
     with naming_file(path):
-        return _rod_table(data, name)
-
-
-def rod_file_operating(path: str, name: str = "--physical") -> dict:
-    """The operating speed a rod file gives: a study file's ``[operating]`` table (``rpm`` or
-    ``omega``, checked by :func:`read_rod_file`), ``{}`` for a file without one (a plain rod
-    file has none)."""
-    data = load_toml(path, name)
-    return dict(data.get("operating") or {}) if "rod" in data else {}
+        rod, where, variant, modes = _rod_table(data, name)
+    operating = dict(data.get("operating") or {}) if where else {}
+    return RodFile(rod, where, variant, modes, operating)
 
 
 def _rod_table(data: dict, name: str) -> tuple[dict, str, str | None, int | None]:
@@ -876,14 +893,14 @@ def load_rod_file(path: str, variant: str | None = None, name: str = "--physical
     return rod_file_design(read_rod_file(path, name), path, variant, modes)
 
 
-def rod_file_design(read: tuple[dict, str, str | None, int | None], path: str, variant: str | None = None,
+def rod_file_design(read: RodFile, path: str, variant: str | None = None,
                     modes: int | None = None) -> tuple[Design, Scales]:
     """The Design and Scales of a rod file already read: :func:`load_rod_file` of what
     :func:`read_rod_file` returned (``read``) for ``path``, without reading the file again.
 
     Parameters
     ----------
-    read : tuple
+    read : RodFile
         ``read_rod_file(path, name)``: the SI table, where it is, the file's variant and modes.
     path : str
         The file, for messages.
@@ -895,9 +912,8 @@ def rod_file_design(read: tuple[dict, str, str | None, int | None], path: str, v
     ParameterError
         As :func:`load_rod_file`.
     """
-    rod, where, file_variant, file_modes = read
     with naming_file(path):
-        return _design_of_rod(rod, where, file_variant, file_modes, path, variant, modes)
+        return _design_of_rod(read.rod, read.where, read.variant, read.modes, path, variant, modes)
 
 
 def _design_of_rod(rod: dict, where: str, file_variant: str | None, file_modes: int | None, path: str,
