@@ -1,9 +1,10 @@
 """Compile CasADi Functions to native code, cached on disk, in the background.
 
-CasADi's SX virtual machine evaluates the collocation interval function at
-about 10 us per interval; the same graph compiled by a C compiler runs about
-ten times faster, and it is the inner loop of every Newton step.  The C code
-is generated once per graph and compiled into a shared library kept under
+CasADi's SX virtual machine interprets the collocation interval function
+instruction by instruction; the same graph compiled by a C compiler runs an
+order of magnitude faster (docs/exact.md section 5 measures it for the exact
+rod), and it is the inner loop of every Newton step.  The C code is generated
+once per graph and compiled into a shared library kept under
 ``$CRANKSYNTH_CACHE`` (default ``~/.cache/cranksynth``), keyed by a hash of the
 serialized graph and the CasADi version, so later processes load it in
 milliseconds.
@@ -28,13 +29,13 @@ Concurrency and failure:
   times out is killed with its whole process group (``cc`` runs ``cc1`` and
   ``as`` as children), as are compilers still running when the process exits.
 
-A model whose graphs are large to build (the exact rod of 3 modes: about a second of
-CPU for its stage blocks' AD and common-subexpression elimination, before the library
-is even looked up) names what its graphs depend on (``Model.kernel_key``), and
-:func:`compiled_keyed` finds the library of a kernel from that key and a digest of the
-package's source and of CasADi's and numpy's versions, without building the graph; a
-key not seen before (or any change to the package's code) builds the graph and goes
-through :func:`compiled` as any other.
+A model whose graphs are large to build (the exact rod: its stage blocks' AD and
+common-subexpression elimination cost far more than loading their library, and the
+graph's hash needs them done; docs/numerics.md section 1 measures both) names what its
+graphs depend on (``Model.kernel_key``), and :func:`compiled_keyed` finds the library of
+a kernel from that key and a digest of the package's source and of CasADi's and numpy's
+versions, without building the graph; a key not seen before (or any change to the
+package's code) builds the graph and goes through :func:`compiled` as any other.
 
 Set ``CRANKSYNTH_JIT=0`` to use the virtual machine throughout.
 """
@@ -65,11 +66,10 @@ _warned = False
 
 #: Generated C code above this size (bytes) is compiled at -O1, below it at -O2.
 #: For the large graphs (the distributed rod's stage parts, 206-268 kB, the
-#: two-mode Galerkin rod's condensed interval function, 508 kB) -O1 runs within
-#: 2 % of -O2 (3.45 against 3.38 ms for the parts at 96 points, 0.21 against
-#: 0.22 ms for the Galerkin function at 24 intervals) and compiles in half to two
-#: thirds of the time (0.50 against 0.94 s, 2.2 against 3.3 s of CPU); for smaller
-#: ones -O2 pays (the printed rod's condensed function, 116 kB: 103 against 112 us).
+#: two-mode Galerkin rod's condensed interval function, 508 kB) -O1 runs about as
+#: fast as -O2 and compiles in a fraction of its time; for smaller ones -O2's
+#: faster code pays (docs/distributed.md section 8.3 gives the measurements;
+#: ``python bench/compile_flags.py`` prints them).
 O1_ABOVE = 150_000
 
 #: Optimization levels a caller may ask for (:func:`compiled`, :func:`start`).
@@ -350,9 +350,9 @@ def compiled(f: ca.Function, level: str | None = None) -> ca.Function:
 
     ``level``: the C compiler's optimization level, one of :data:`LEVELS`, for a kernel
     whose caller knows it is evaluated too few times to repay -O1's compile (-O0
-    compiles the exact rod's 0.9 MB stage block of N = 4 8x faster and runs it 2.4x
-    slower); None (the default) chooses by the size of the generated C
-    (:data:`O1_ABOVE`).  The first build of a graph sets its level: the level is not
+    compiles the exact rod's large stage blocks several times faster and runs them a
+    few times slower, docs/exact.md section 5); None (the default) chooses by the size
+    of the generated C (:data:`O1_ABOVE`).  The first build of a graph sets its level: the level is not
     part of the cache key (every level computes the same function).
     """
     job = _job(f, level)

@@ -126,7 +126,7 @@ class CollocationOptions:
         of every mode: None follows the model (its ``mesh_resolves_modes``;
         the distributed rod says False), True refines for every model, False
         for none (the period's ``h_max`` only).  On the distributed rod True
-        takes 2-4x the intervals and 3.9x a response's CPU time; its
+        takes 2-4x the intervals and several times a response's CPU time; its
         multipliers are then within 1e-9 of a 4x finer mesh at Omega 2,
         1.9e-9 at 1 and 2.3e-9 at 0.3 (docs/limitations.md).
     scheme : {"gauss", "radau"} or None
@@ -923,7 +923,7 @@ class SecondOrderStages:
         gq, gs = g4[:, :, :d], g4[:, :, d:]
         c1 = self.Ph[:, None, None, None]
         At = self.A.T
-        # batched matmuls, as in solve (the three-operand einsum ran as a plain loop, 50 ms)
+        # batched matmuls, as in solve (the three-operand einsum runs as a slow plain loop)
         xg = c1 * self.v[None, None, :, None] * (At @ gq.reshape(J, m, d * C)).reshape(J, m, d, C)
         w = self._schur_solve((gs + xg).reshape(J, m * d, C), trans=1).reshape(J, m, d, C)
         FtW = np.swapaxes(self.Fq, 2, 3) @ w                                    # (J, m, d, C)

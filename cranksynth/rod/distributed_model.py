@@ -55,13 +55,14 @@ PARAMETERS = ("S", "xi", "mu2", "mu3", "mu4", "eta", "alpha2", "alpha3", "offset
 #: rectangle, about 10 for a thin-walled section (k' ~ 0.3); fibre composites along the
 #: fibres reach E/G ~ 30-60.  Beyond, the rod is shear-soft (its buckling load and first
 #: frequency fall by 1 + pi^2 eta^2 alpha2) and its orbits are not found: at eta = 0.02,
-#: Omega = 1.5 the orbit takes 0.07 s at alpha2 = 100, fails after 39 s at 300 and runs
-#: past 60 s at 1000 (1e9 ran past 90 s).
+#: Omega = 1.5 the orbit is found at once at alpha2 = 100, fails after a long search at 300
+#: and does not finish at 1000 (docs/limitations.md, Input limits).
 ALPHA2_MAX = 100.0
 
 #: Largest rotary inertia J/(rho I): 1 for a homogeneous section, a few for a layered one.
-#: At eta = 0.02, Omega = 1.5 the orbit takes 0.4 s at alpha3 = 1000; at 1e4 Newton stalls
-#: at a residual of 2e-10 (rounding) and the fallback starts spend 37 s (1e9 ran past 90 s).
+#: At eta = 0.02, Omega = 1.5 the orbit is found at alpha3 = 1000; at 1e4 Newton stalls at a
+#: residual of 2e-10 (rounding) and the fallback starts search long without an orbit
+#: (docs/limitations.md, Input limits).
 ALPHA3_MAX = 100.0
 
 #: The bounds on xi and mu2 are the reduced rods' (:data:`.rod.XI_MAX`, :data:`.rod.MU2_MAX`

@@ -57,9 +57,9 @@ PI = math.pi
 PARAMETERS = ("S", "xi", "mu2", "mu3", "mu4", "omega")
 
 #: Most bending modes: mode n decays at mu2 n^4.  The stage block grows about as N^3
-#: (21,746 instructions at N = 3, 245,940 at N = 8, docs/exact.md section 5): it compiles
-#: at -O1 in seconds to N = 3 and in about 30 s of compiler CPU from N = 5 to 8 (gcc's
-#: time levels off with the size of the one function).
+#: (21,746 instructions at N = 3, 245,940 at N = 8, docs/exact.md section 5), but gcc's time
+#: at -O1 levels off with the size of the one function, so every N up to 8 compiles within
+#: the compile timeout (docs/exact.md section 5 measures the compile times).
 MAX_MODES = 8
 
 def check_modes(modes: object) -> int:
@@ -584,10 +584,10 @@ def stage_second_function(modes: int, name: str | None = None, offset: float = 0
     :mod:`cranksynth.core.sensitivity`, from the SX right-hand side's Jacobian and its gradient.
 
     The generic form (``sensitivity.stage_second_function``) takes the reverse derivative of
-    the compiled stage block's MX call: 1.6 MB of C at N = 3, 37 s of compiler CPU at -O1 and
-    62 us a stage point; this graph, common subexpressions eliminated, is 1.0 MB and at -O0
-    compiles in 1.3 s and runs at 42 us a point (docs/exact.md section 2).  ``offset``,
-    ``force``: as for :func:`rhs`.
+    the compiled stage block's MX call; this graph, common subexpressions eliminated, has
+    less C, compiles at -O0 in a fraction of the generic graph's -O1 time and still runs
+    faster a stage point (docs/exact.md section 2 measures both).  ``offset``, ``force``:
+    as for :func:`rhs`.
     """
     N = check_modes(modes)
     n = 2 * N

@@ -372,9 +372,8 @@ class StagedExactRodModel(ExactRodModel):
         One compiled library per rod then serves every column set (an orbit's Newton steps
         ask for omega's column, the mesh rates and the parameter derivatives for all):
         the omega-only graph is 90 % of the whole one at N = 3..5 and evaluates only
-        about 15 % faster, but a second library costs as much compiling as the first
-        (5 s of CPU at N = 3, 10 s at N = 4, 30 s at N = 5 at -O1; docs/exact.md
-        section 2).
+        a little faster, but a second library costs as much compiling as the first
+        (docs/exact.md section 2 measures both).
         """
         return ColumnStageBlocks(_full_stage_kernel(self), count, self.n, self.np, columns)
 
@@ -394,11 +393,10 @@ class StagedExactRodModel(ExactRodModel):
 #: Mode counts whose staged exact-rod stage kernel is compiled at -O0: the default N is 3
 #: (:data:`cranksynth.rod.params.DEFAULT_MODES`), and 4 and 5 are what confirm it
 #: (:func:`cranksynth.rod.modal.mode_count`, cap 5: three orbits at a report's operating speed, a
-#: few frequency responses over a command's range), work -O1's compile would dominate: at
-#: N = 4 (866 kB of C) it takes 13.5 s of CPU against 1.6 s at -O0, while a cold orbit takes
-#: 0.02 s instead of 0.01 s and the response over Omega 1.6..2.5 0.67 s instead of 0.35 s; at
-#: N = 5 (1.5 MB) 34 s against 2.2 s.  From 6 modes on (chosen, not checked) -O1 stays: N = 8's
-#: response at -O0 took 28 s against 9.4 s, more than its compile saves (docs/exact.md section 5).
+#: few frequency responses over a command's range), work -O1's compile would dominate: -O1
+#: takes several times -O0's compile for these blocks, and its faster code saves less than
+#: that over so few solves.  From 6 modes on (chosen, not checked) -O1 stays: N = 8's response
+#: at -O0 costs more than its compile saves (docs/exact.md section 5 measures both).
 O0_MODES = (4, 5)
 
 
@@ -418,10 +416,10 @@ def _full_stage_kernel(model: StagedExactRodModel) -> ca.Function:
     return model_kernel(model, STAGE_KERNEL, lambda: model.stage_block_function(None), _stage_level(model))
 
 
-#: Optimization level of the staged exact rod's second-derivative kernel: at N = 3 its 1.0 MB
-#: of C compiles in 1.3 s of CPU at -O0 against 23 s at -O1, for 42 against 16 us a stage
-#: point; the default report evaluates about 92,000 points (its optimization and tongue), so
-#: -O1 would save 2.4 s a report for 22 s more compiling (docs/exact.md section 5).
+#: Optimization level of the staged exact rod's second-derivative kernel: -O1 compiles it many
+#: times slower than -O0 for code a few times faster a stage point, and the default report
+#: evaluates too few points (its optimization and tongue) for that to repay the compile
+#: (``python bench/compile_flags.py --exact 3 --flags "-O1" "-O0"`` prints both).
 SECOND_LEVEL = "-O0"
 
 #: The second-derivative kernel's name in the compile index.

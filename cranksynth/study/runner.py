@@ -538,7 +538,8 @@ def section_pd_branches(run: StudyRun) -> None:
 DISTRIBUTED_PD_WINDOW = 0.1
 
 #: Step limit of each period-2 branch of a distributed rod (those of the default rod as
-#: distributed have 8 and 25 points over the window, 8.7 s of CPU for both).
+#: distributed reach the window's end in far fewer points: docs/distributed.md 8.4, from
+#: ``python bench/distributed_report.py --rod default``).
 DISTRIBUTED_PD_STEPS = 100
 
 
@@ -705,8 +706,8 @@ def section_tongue(run: StudyRun) -> None:
 #: parameter (by default): the part of the curve through the tip and the design's two PDs.
 DISTRIBUTED_TONGUE_FACTOR = 1.25
 
-#: Step limit of a distributed rod's tongue in each direction from its PD (the default rod as
-#: distributed: 56 points in all, complete, 102 s of CPU; docs/distributed.md 8.4).
+#: Step limit of a distributed rod's tongue in each direction from its PD (the default rod's
+#: tongue as distributed is complete well within it; docs/distributed.md 8.4).
 DISTRIBUTED_TONGUE_STEPS = 80
 
 
@@ -774,9 +775,9 @@ def _branch_harmonics(run: StudyRun, w_lo: float, w_hi: float, n: int, kmax: int
     """(Omega, harmonics) at up to ``n`` (and DISTRIBUTED_HARMONIC_POINTS) points of the study's
     response branch inside [w_lo, w_hi], in branch order.
 
-    A distributed rod's orbits cost seconds each, and started cold or from the orbit at
-    the previous speed in a fold region they took 5 to 16 Newton iterations of about 2 s
-    (the stubby rod of tests/test_distributed_cli_files.py: 83 s for 3 speeds); the
+    A distributed rod's orbits are expensive, and started cold or from the orbit at the
+    previous speed in a fold region they took 5 to 16 Newton iterations, each a full
+    linearization (the stubby rod of tests/test_distributed_cli_files.py); the
     branch's points are solved already, one linearization each rebuilds their orbits, and
     they follow the branch through the folds.
     """
@@ -1223,9 +1224,9 @@ def study_model(spec: dict, design: Design, scales: Scales | None) -> tuple[Desi
     (:data:`~cranksynth.rod.params.DEFAULT_MODES`, converged over Omega 0.3..3 at Table 6.1's case 5,
     docs/exact.md section 3) unless N + 1 and N + 2 modes change the response at the operating
     speed (the middle of the range if none is given): then :func:`cranksynth.rod.modal.mode_count`
-    raises it (three orbits, a tenth of a second).  Choosing N over the whole response range
-    costs about 9 s of CPU (five frequency responses and their comparisons), as much as the
-    budget of the whole report, so the page states where N was checked and that
+    raises it (three orbits, cheap).  Choosing N over the whole response range costs five
+    frequency responses and their comparisons, as much as the budget of the whole report
+    (docs/exact.md section 8), so the page states where N was checked and that
     `cranksynth response` checks a range.
     """
     if design.variant != "exact" or spec.get("modes") is not None or "modes" in (spec.get("design") or {}):
