@@ -1,41 +1,21 @@
 """The exact rod, reduced: N bending modes of the inextensible elastica behind the slider crank.
 
 The eta -> 0 limit of the chapter-2 distributed rod (:mod:`cranksynth.rod.distributed`):
-as the slenderness goes to zero the axial strain e0, the shear angle and the rotary
-inertia vanish (the axial field becomes quasi-static and the rod inextensible), and what
-is left is the planar elastica with the distributed rod's exact kinematics, pinned at the
-crank pin A and at the slider pin B, whose pin stays on the slider guide.  This module
-writes its Lagrangian in N bending coordinates and returns the Euler-Lagrange equations
-(docs/exact.md derives every term; docs/derive_exact.py checks the projections with sympy).
+the planar elastica with the distributed rod's exact kinematics, pinned at the crank pin A
+and at the slider pin B, whose pin stays on the slider guide.  This module writes its
+Lagrangian in N bending coordinates q_n (v = sum_n q_n sin(n pi x) + w x, the w x part
+keeping B on the guide) and returns its Euler-Lagrange equations: the Lagrangian is complete
+to the fourth order in q (to the sixth in the terms that are not O(xi)), exact in xi, every
+x integral a closed form (:func:`gram`, :func:`poly_cos`), so the graph has no quadrature loop.  The
+output is the mid-span distance from the chord A-B, sum_n sin(n pi / 2) q_n.
 
-Dimensionless as the rest of the toolkit (x in [0, 1] along the rod, v and u over L, t in
-units of 1/omega_1t, energies over rho A L^3 omega_1t^2).  In the frame that turns with the
-rigid rod (origin A, x axis through the rigid-body position of B)::
+Dimensionless as the rest of the toolkit: x in [0, 1] along the rod, v and u over L, t in
+units of 1/omega_1t, energies over rho A L^3 omega_1t^2, in the frame that turns with the
+rigid rod (origin A, x axis through the rigid-body position of B).
 
-    v(x, t) = sum_n q_n sin(n pi x) + w x,        w = v(1) = delta tan(phi)
-    u(x, t) = -int_0^x (1 - sqrt(1 - v_z^2)) dz   (inextensible),  delta = -u(1)
-
-w puts the pin B on the guide (v(1) = -u(1) tan phi) and delta is the foreshortening;
-the slider moves by D = -delta / cos(phi) along the guide.  With
-V = the absolute velocity of a material point in frame components (the distributed rod's)::
-
-    T = (1/2) int |V|^2 dx + (S/2) (Z' + D')^2
-    U = (1/(2 pi^4)) int theta_x^2 dx,   theta = asin(v_x)     (exact curvature)
-    R = (mu2/pi^4) int theta_xt^2 dx + (mu3/pi^4) [(Omega - phi' - theta_t(0))^2
-        + (phi' + theta_t(1))^2] + mu4 (Z' + D')^2
-
-and the equations are d/dt dL/dq' - dL/dq + dR/dq' = 0 (L = T - U).  The Lagrangian is
-complete to the fourth order in the coordinates (the equations to the third), and to the
-sixth in the terms that are not O(xi) (the slider's and the rod's axial inertia on the exact
-foreshortening, the exact curvature): at max|v| = 0.1 those move max|v| by 1 %
-(docs/exact.md section 3).  The square roots are expanded; the rigid-body kinematics are not
-(exact in xi).  Every x integral is a closed form: the fields are finite sums over 1, x,
-sin(k pi x) and cos(k pi x), k <= 4 N, whose products integrate in closed form
-(:func:`gram`, :func:`poly_cos`), so the graph has no quadrature loop.
-
-The mid-span output is sum_n sin(n pi / 2) q_n: the material mid-point's distance from the
-line through the two pins is v(1/2) - (1/2 + u(1/2)) v(1) / (1 + u(1)) + O(w^2 q), in
-which the w x part of v cancels, so it is the sine part's to O(xi q^4).
+Derivation: docs/exact.md sections 1 (the fields, the Lagrangian and the output), 2 (the
+closed forms and the equations term by term) and 3 (which terms, and their accuracy);
+docs/derive_exact.py checks the projections with sympy.
 """
 
 from __future__ import annotations
@@ -613,26 +593,18 @@ def axial_terms_function(modes: int, offset: float = 0.0, force: SliderForce | N
     n(1) in frame components, the kinematics and the acceleration series whose integrals from
     x to 1 :func:`axial_force_at` takes in closed form at any x in [0, 1].
 
-    The inextensible rod's force along its tangent, in units of rho A L^2 omega_1t^2, tension
-    positive (the eta -> 0 limit of the distributed rod's E A (e0 + 2 mu2 e0_t), docs/exact.md
-    section 6), from the balance of momentum of the rod between x and the slider pin B (no
-    rotary inertia, mass 1 per length)::
+    The axial force is the inextensible rod's force along its tangent, in units of
+    rho A L^2 omega_1t^2, tension positive, from the balance of momentum of the rod between x
+    and the slider pin B; a_x and a_y are the series coefficients (over x, sin(k pi x),
+    k <= 4 N) of the absolute acceleration's parts beyond alpha - phi'^2 z and
+    gamma + phi'' z.  Derivation: docs/exact.md section 6 (Axial force).
 
-        n(x) = n(1) - int_x^1 a dz,        N(x) = n(x) . (sqrt(1 - v_x^2), v_x)
-
-    with a the absolute acceleration of the material point in frame components,
-    a_x = alpha - phi'^2 (z + u) + u_tt - 2 phi' v_t - phi'' v,
-    a_y = gamma + phi'' (z + u) + v_tt + 2 phi' u_t - phi'^2 v, and the pin force n(1)
-    from the slider's equation along the guide g = (cos phi, -sin phi),
-    n(1) . g = -S (Z'' + D'') - P - 2 mu4 (Z' + D'), and the balance of moments about the
-    crank pin A, r_B x n(1) = int (z + u, v) x a dz - M_A - M_B, r_B = (1 - delta, w), with
-    the bearing moments M_A = (2 mu3 / pi^4) (Omega - phi' - theta_t(0)) and
-    M_B = -(2 mu3 / pi^4) (phi' + theta_t(1)).  The integrals are closed forms of the series:
-    u = u2 + u3 + u4 (the model's foreshortening field to O(q^4), u3 = -w v0 - w^2 x / 2) and
-    v = v0 + w x over x, sin(k pi x), k <= 4 N, every product integrated with the Gram matrix
-    (:func:`gram`), so the balance adds no truncation of its own to the model's fields (exact
-    in xi; the fields' remainder is O(q^6) in u).  a_x and a_y are the series coefficients of
-    the acceleration's parts beyond alpha - phi'^2 z and gamma + phi'' z.
+    Parameters
+    ----------
+    modes : int
+        N, 1..:data:`MAX_MODES` (a ParameterError names ``modes`` outside).
+    offset, force : float, SliderForce or None
+        The mechanism's pin offset and slider force, as for :func:`rhs`.
     """
     return compiled(axial_terms_graph(modes, offset, force))
 
