@@ -334,8 +334,8 @@ class ExactRodModel(RodModel):
 
 
 #: Modes from which the exact rod evaluates its equations stage by stage
-#: (:class:`StagedExactRodModel`): the interval function of two modes already takes
-#: tens of seconds to compile, of three minutes.
+#: (:class:`StagedExactRodModel`): the interval function repeats the equations at every
+#: stage and densifies their Jacobian, so from two modes on its compile dominates a run.
 STAGED_MIN_MODES = 2
 
 
