@@ -1,6 +1,6 @@
 """The cost of the reduced exact rod (variant "exact") against the printed (4.21), in one run.
 
-Issue 24's targets: the exact rod's graph compiles for N <= 8, and an orbit and a
+The targets: the exact rod's graph compiles for N <= 8, and an orbit and a
 frequency response of it cost at most 3x those of variant "printed".  In one run, side by
 side for the printed form and the exact rod with N = 1, 2, 3, 5, 8 modes (Table 6.1 case 5,
 S = 0.5, xi = 0.01, mu2 = 0.02):

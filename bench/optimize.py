@@ -1,4 +1,4 @@
-"""Design-optimization wall times (issue 6; the targets are listed in bench/README.md).
+"""Design-optimization wall times (the targets are listed in bench/README.md).
 
 Targets: a single-variable optimization in under 5 s; a three-variable band
 problem (Floquet margin over an operating band, superharmonic caps) in under

@@ -1,6 +1,6 @@
 """Sweep throughput and the tolerance study at scale (docs/sweeps.md, "Performance").
 
-The targets (issue 15): the 2000-design orbit grid ``--task orbit --omega 1.5
+The targets: the 2000-design orbit grid ``--task orbit --omega 1.5
 --grid S=0:1:2000`` at <= 2.5 ms a design serially; the two-worker run at
 least 1.7 times faster than serial on a 2-core machine; a Dask LocalCluster
 giving the local numbers to the last bit; a 10^4-sample tolerance study of the

@@ -53,7 +53,7 @@ REFERENCE = Path(os.environ.get("CRANKSYNTH_REFERENCE", "")) if os.environ.get("
     else None
 GOLD = (math.sqrt(5.0) - 1.0) / 2.0
 
-#: The two problems of issue 6.
+#: The two single-variable problems: suppress the 2nd harmonic at Omega = 1/2 and the 3rd at 1/3.
 CASES = {
     "half": {"order": 2, "omega": 0.5, "xi": 0.01, "mu2": 0.02, "S": (0.0, 1.0), "grid": 401,
              "label": "2nd harmonic at Omega = 1/2", "dissertation_S": 0.11},
