@@ -211,7 +211,13 @@ def test_compressor_rod_report_is_about_its_operating_speed(tmp_path, capsys):
     assert "Speeds studied: 900 rpm (Omega 0.01559 ) to 14400 rpm (Omega 0.2495 )" in page
     assert "the primary resonance at 57721 rpm (Omega 1 ) is far above the operating speed ( 16 times)" \
         in page
-    assert "residual" not in page and "iterations" not in page
+    # no solver diagnostics (residual histories, iteration counts) on the page; the provenance's
+    # tables of the options used name every option, relaxation_iterations among them
+    html = re.sub(r"<details><summary>\w+ options.*?</details>", " ", (out / "index.html").read_text(),
+                  flags=re.S)
+    shown = " ".join(unescape(re.sub(r"<[^>]+>", " ", html)).split())
+    assert "relaxation_iterations" in page and "Speeds studied" in shown
+    assert "residual" not in shown and "iterations" not in shown
 
 
 @pytest.mark.slow
