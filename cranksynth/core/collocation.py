@@ -2540,11 +2540,11 @@ def periodic_orbit(design, omega: float, guess: PeriodicOrbit | None = None,
         model's ``cold_homotopy`` values continued to the configured ones
         (the distributed rod: eta from 0.02), then by a ramp in omega from
         speeds below and above, and last from the last period of a long
-        simulation.  A start that reaches an unstable orbit is followed by the
-        later ones: the first stable orbit is returned, the first unstable
-        one only if no start reaches a stable one (``orbit.start`` names the
-        start, :class:`OrbitStart`).  The orbit from a given guess is returned
-        stable or not.
+        simulation.  Without a guess, a start that reaches an unstable orbit
+        is followed by the later ones: the first stable orbit is returned, the
+        first unstable one only if no start reaches a stable one
+        (``orbit.start`` names the start, :class:`OrbitStart`).  With a guess,
+        the first orbit reached is returned, stable or not.
     options : CollocationOptions, optional
     k : int, optional
         Period multiple 1..64: solve for an orbit of period ``k 2 pi / Omega``
@@ -2555,10 +2555,12 @@ def periodic_orbit(design, omega: float, guess: PeriodicOrbit | None = None,
         720 deg, slider force, whose response repeats every two revolutions),
         and a given k must be a multiple of it (:func:`orbit_multiple`).
     prefer_stable : bool
-        True (default): a cold start that reaches an unstable orbit is followed by the later
-        starts, as above (seconds more where no stable orbit exists).  False: the first
-        orbit any start reaches is returned, for callers that want an orbit known to be
-        unstable (a point inside an instability interval) or any orbit to continue from.
+        True (default): without a guess, a cold start that reaches an unstable orbit is
+        followed by the later starts, as above (seconds more where no stable orbit exists).
+        False, or with a guess (the caller follows an orbit: the orbit near it is wanted,
+        and the cold starts are only a fallback): the first orbit any start reaches is
+        returned, as for callers that want an orbit known to be unstable (a point inside
+        an instability interval) or any orbit to continue from.
 
     Returns
     -------
@@ -2604,6 +2606,8 @@ def periodic_orbit(design, omega: float, guess: PeriodicOrbit | None = None,
     starts.append((OrbitStart.SIMULATION,
                    solve(lambda: _simulation_guess(system, design, omega), opts.max_iter)))
     failures = []
+    # a caller with a guess follows an orbit: the cold starts are its fallback, not a search
+    prefer_stable = prefer_stable and guess is None
     unstable: PeriodicOrbit | None = None
     for start, run in starts:
         try:
@@ -2625,7 +2629,7 @@ def periodic_orbit(design, omega: float, guess: PeriodicOrbit | None = None,
         if not design.model.periodic_forcing:
             check_periodic_forcing(orb)
         # The caller's guess is followed wherever it leads (continuation, refinement).  A
-        # cold start that reaches an unstable orbit may have missed the stable state beside
+        # cold solve that reaches an unstable orbit may have missed the stable state beside
         # it (the exact rod at xi 0.35, S 1, Omega 0.5: the linear response and the ramp
         # reach unstable orbits, the simulation the stable state the rod settles to from
         # rest), so the later starts are tried; the first unstable orbit is kept for when

@@ -112,7 +112,8 @@ def _pd_newton(system: Any, w0: float, opts: CollocationOptions, lo: float, hi: 
     n = system.model.n
     for _ in range(MAX_ITER):
         try:
-            orb = periodic_orbit(system, w, guess=orb, options=opts)
+            # the orbit whose multiplier crosses -1 near w0, stable or not: no stable one is sought
+            orb = periodic_orbit(system, w, guess=orb, options=opts, prefer_stable=False)
             g = float(np.linalg.det(orb.monodromy + np.eye(n)))
             dg = float(monodromy_function_gradient(orb, "PD")[-1])
         except (ConvergenceError, np.linalg.LinAlgError):
