@@ -52,8 +52,11 @@ def _steady_state(design, omega: float, samples: int = 64):
     return t, sol.y.T
 
 
-def _page_text(path: Path) -> str:
+def _page_text(path: Path, drop: str | None = None) -> str:
+    """The page's visible text; ``drop``: a pattern of HTML removed first."""
     html = path.read_text()
+    if drop is not None:
+        html = re.sub(drop, " ", html, flags=re.S)
     html = re.sub(r"<img[^>]*>|<style.*?</style>|<script.*?</script>", " ", html, flags=re.S)
     return " ".join(unescape(re.sub(r"<[^>]+>", " ", html)).replace("\xa0", " ").split())
 
@@ -213,9 +216,7 @@ def test_compressor_rod_report_is_about_its_operating_speed(tmp_path, capsys):
         in page
     # no solver diagnostics (residual histories, iteration counts) on the page; the provenance's
     # tables of the options used name every option, relaxation_iterations among them
-    html = re.sub(r"<details><summary>\w+ options.*?</details>", " ", (out / "index.html").read_text(),
-                  flags=re.S)
-    shown = " ".join(unescape(re.sub(r"<[^>]+>", " ", html)).split())
+    shown = _page_text(out / "index.html", drop=r"<details><summary>\w+ options.*?</details>")
     assert "relaxation_iterations" in page and "Speeds studied" in shown
     assert "residual" not in shown and "iterations" not in shown
 
