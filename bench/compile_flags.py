@@ -26,7 +26,7 @@ import casadi as ca
 import numpy as np
 
 from cranksynth.core._compile import _compiler
-from cranksynth.core.collocation import _condensed_graph, _interval_graph
+from cranksynth.core.collocation.kernels import _condensed_graph, _interval_graph
 from cranksynth.rod import exact
 from cranksynth.rod.reduced_model import rod
 

@@ -67,6 +67,7 @@ def _run(args) -> None:
     sys.path.insert(0, str(ROOT))
     import cranksynth as cs
     from cranksynth.core import collocation as co
+    from cranksynth.core.collocation import kernels
     from cranksynth.core.continuation import problems
     from cranksynth.study.spec import DEFAULT_STUDY
 
@@ -106,7 +107,7 @@ def _run(args) -> None:
         t0, c0 = time.perf_counter(), _cpu(True)
         co.stage_evaluator(model, 4 * 24, None)
         co.stage_evaluator(model, 4 * 24, (model.np - 1,))
-        co._values_mapped(model, 4 * 24)
+        kernels._values_mapped(model, 4 * 24)
         t_compile, c_compile = time.perf_counter() - t0, _cpu(True) - c0
         orb = cs.periodic_orbit(system, 0.5)
         cold, cold_cpu = [], []

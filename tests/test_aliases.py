@@ -171,4 +171,4 @@ def test_a_pickle_naming_an_old_module_loads():
     assert cls is cs.CollocationOptions
     options = pickle.loads(pickle.dumps(cs.CollocationOptions(ncol=5)))
     assert options == cs.CollocationOptions(ncol=5)
-    assert type(options).__module__ == "cranksynth.core.collocation"
+    assert type(options).__module__ == "cranksynth.core.collocation.options"

@@ -111,10 +111,11 @@ def test_model_start_alone_fails_at_the_issue_point():
     m = distributed_rod(1)
     system = m.at(**{**ISSUE, "eta": 0.01})
     from cranksynth.core import collocation as C
+    from cranksynth.core.collocation.starts import model_guess
 
     opts = C.CollocationOptions()
     sys_ = C.collocation_system(m, opts.ncol, C.intervals_for(system, opts, 2 * math.pi), 1)
-    x, K = C._model_guess(sys_, system, 1.0)
+    x, K = model_guess(sys_, system, 1.0)
     with pytest.raises(cs.ConvergenceError):
         C.solve_collocation(sys_, np.asarray(system.vector(1.0), float), x, K, opts.tol, 12,
                             min_damping=C.MODEL_START_DAMPING, stall=4)

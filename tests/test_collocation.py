@@ -286,6 +286,7 @@ def _unstable_rhs(t, x, p):
 
 def test_a_simulation_start_growing_a_thousandfold_is_given_up_without_a_bound():
     from cranksynth.core import collocation as co
+    from cranksynth.core.collocation import starts
     from cranksynth.models import ForcedODE
 
     m = ForcedODE("unstable", n=2, rhs=_unstable_rhs, parameters={"zeta": 0.02, "omega": 0.5})
@@ -294,7 +295,7 @@ def test_a_simulation_start_growing_a_thousandfold_is_given_up_without_a_bound()
     # the first 10 periods (t up to 126) end exp(0.02 * 126) = 12 times above the start; a
     # thousand times their peak is passed at t = 126 + ln(1e3) / 0.02 = 471, period 37.5
     with pytest.raises(cs.ConvergenceError, match=r"diverges: max \|output\| .* in periods 30\.\.40"):
-        co._simulation_guess(system, m.at(), 0.5)
+        starts.simulation_guess(system, m.at(), 0.5)
 
 
 def test_second_order_stage_solves_are_the_dense_stage_jacobians():
@@ -381,6 +382,7 @@ def test_compiled_schur_linearization_is_the_factorized_ones(monkeypatch):
     LAPACK interval by interval (SCHUR_COMPILED_MAX 0), at an orbit of the primary resonance:
     every block, the columns of the parameters not asked for nan in both."""
     from cranksynth.core import collocation as co
+    from cranksynth.core.collocation import kernels
 
     d3 = cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exact", modes=3)
     orb = cs.periodic_orbit(d3, omega=1.2)
@@ -390,7 +392,7 @@ def test_compiled_schur_linearization_is_the_factorized_ones(monkeypatch):
     assert co.schur_compiled(system.position_states, system.ncol, (5,))
     got = system.linearize(x, K, p, (5,))
     assert isinstance(got.stages, co.InvertedStages)
-    monkeypatch.setattr(co, "SCHUR_COMPILED_MAX", 0)
+    monkeypatch.setattr(kernels, "SCHUR_COMPILED_MAX", 0)
     want = system.linearize(x, K, p, (5,))
     assert not isinstance(want.stages, co.InvertedStages)
     for name in ("R", "C", "a", "B", "E", "Phi", "c", "G"):
@@ -417,9 +419,10 @@ def test_start_kernels_starts_the_compiled_schur_kernel_of_a_structured_model(mo
     Schur kernel of its stage elimination is started early (the study runner's background
     builds): for the exact rod of 3 modes (d m = 12), not for 5 (d m = 20, the LAPACK path)."""
     from cranksynth.core import collocation as co
+    from cranksynth.core.collocation import kernels
 
     started = []
-    monkeypatch.setattr(co, "start_compile", lambda f: started.append(f.name()))
+    monkeypatch.setattr(kernels, "start_compile", lambda f: started.append(f.name()))
     co.start_kernels(cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exact", modes=3).model)
     assert started == ["schur_gauss_3_4"]
     started.clear()

@@ -21,7 +21,7 @@ import reference as ref
 
 import cranksynth as cs
 from cranksynth.core import _compile
-from cranksynth.core.collocation import _condensed_graph
+from cranksynth.core.collocation.kernels import _condensed_graph
 from cranksynth.rod.reduced_model import rod
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -18,6 +18,7 @@ import cranksynth as cs
 from cranksynth.core import collocation as co
 from cranksynth.core import sensitivity as se
 from cranksynth.core._compile import compiled
+from cranksynth.core.collocation import starts
 from cranksynth.core.continuation.options import ContinuationOptions, TongueOptions
 
 #: The default rod (tests/rods.py, Design.from_physical(..., model="distributed")), rounded.
@@ -115,7 +116,7 @@ def test_residuals_and_the_cached_stage_solve_equal_the_linearizations():
     system = cs.models.distributed_rod(1).at(**ROD)            # the shipped degree (compiled once)
     S = co.collocation_system(system.model, 4, 24, 1)
     # the linear response (the model's guess), perturbed: any state will do
-    x, K = co._model_guess(S, system, 1.2)
+    x, K = starts.model_guess(S, system, 1.2)
     rng = np.random.default_rng(2)
     x = x + 1e-4 * rng.standard_normal(x.shape)
     K = K * (1 + 1e-4 * rng.standard_normal(K.shape))

@@ -51,7 +51,7 @@ MODULES = _modules()
 def test_the_package_has_examples():
     # the finder sees the examples at all (a broken walk would pass every test below)
     assert len(MODULES) >= 30
-    assert "cranksynth.core.collocation" in MODULES
+    assert "cranksynth.core.collocation.orbit" in MODULES
 
 
 @pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW else n

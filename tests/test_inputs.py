@@ -62,8 +62,10 @@ def no_numerics(monkeypatch):
     def ran(*a, **k):
         raise AssertionError("a computation started before the input was checked")
 
-    for mod, name in (("cranksynth.core.collocation", "periodic_orbit"), ("cranksynth.core.continuation",
-                      "frequency_response"), ("cranksynth.core.simulate", "simulate"),
+    for mod, name in (("cranksynth.core.collocation", "periodic_orbit"),
+                      ("cranksynth.core.collocation.orbit", "periodic_orbit"),
+                      ("cranksynth.core.continuation", "frequency_response"),
+                      ("cranksynth.core.simulate", "simulate"),
                       ("cranksynth.study", "run_study"), ("cranksynth.analysis.design", "optimize"),
                       ("cranksynth.core.continuation", "instability_width")):
         monkeypatch.setattr(importlib.import_module(mod), name, ran)

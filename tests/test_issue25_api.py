@@ -450,7 +450,7 @@ def test_start_orbit_outside_the_requested_range_is_refused():
 # ---------------------------------------------------------------------------
 
 def test_orbit_command_notes_a_mesh_too_coarse_for_its_multipliers(monkeypatch, capsys):
-    import cranksynth.core.collocation as col
+    import cranksynth.core.collocation.orbit as col
 
     argv = ["orbit", "--variant", "printed", "--S", "0.5", "--xi", "0.05", "--mu2", "0.02", "--omega", "1.5"]
     rc, out, err = run(argv, capsys)

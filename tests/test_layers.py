@@ -164,6 +164,22 @@ def test_no_import_cycles():
             visit(m)
 
 
+def test_collocation_modules_import_in_the_order_of_its_docstring():
+    """core/collocation/ is one module per job; its __init__ lists them in an order, and each
+    imports only modules listed before it (never the package itself: that would be a cycle)."""
+    import re
+
+    doc = ast.get_docstring(ast.parse(MODULES["core.collocation"].read_text(encoding="utf-8")))
+    order = re.findall(r"^\* :mod:`\.(\w+)`", doc, flags=re.M)
+    assert sorted(order) == sorted(m.rsplit(".", 1)[1] for m in MODULES if m.startswith("core.collocation."))
+    for i, name in enumerate(order):
+        for target, _, line in imports(f"core.collocation.{name}"):
+            if target == "core.collocation" or target.startswith("core.collocation."):
+                assert target.rsplit(".", 1)[1] in order[:i], (
+                    f"cranksynth.core.collocation.{name}:{line} imports cranksynth.{target}, "
+                    f"not one of the modules before it ({', '.join(order[:i]) or 'none'})")
+
+
 def test_layer_packages_only_document():
     for pkg in LAYER_PACKAGES:
         assert pkg in MODULES, f"cranksynth/{pkg}/__init__.py is missing"

@@ -36,6 +36,15 @@ def sources() -> tuple[tuple[str, str], ...]:
                  if path.relative_to(ROOT).as_posix() != "cranksynth/core/model.py")
 
 
+def test_the_sources_are_every_module_of_the_package():
+    """The scans below read every module, those of subpackages too (core/collocation/ is a
+    package of modules): the files on disk, less core/model.py."""
+    scanned = {rel for rel, _ in sources()}
+    collocation = {p.relative_to(ROOT).as_posix() for p in (PACKAGE / "core" / "collocation").glob("*.py")}
+    assert len(collocation) >= 10 and collocation <= scanned
+    assert "cranksynth/core/model.py" not in scanned
+
+
 def documented() -> set[str]:
     lines = (ROOT / "docs" / "architecture.md").read_text().splitlines()
     start = next(i for i, line in enumerate(lines) if line.strip().startswith("| member | default"))
