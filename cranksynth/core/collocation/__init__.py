@@ -43,7 +43,11 @@ The package's modules, each importing only those before it in this order:
 * :mod:`.orbit` -- :func:`periodic_orbit` and its checks (:func:`orbit_multiple`,
   :func:`check_periodic_forcing`, :func:`mesh_error_estimate`).
 
-This package re-exports the public names of all of them.
+The package re-exports the modules' public names but the helpers they share among
+themselves (:mod:`.kernels`' ``mapped_intervals``, ``schur_mapped`` and evaluators,
+:mod:`.extremes`' ``MeshOrbit`` and ``shape_weights_of``, :mod:`.starts`' cold starts):
+import those from their module.  A module's constant is read in that module (to change
+``SCHUR_COMPILED_MAX`` in a test, patch :mod:`.kernels`, not the package).
 """
 
 from cranksynth.core.collocation.extremes import (
