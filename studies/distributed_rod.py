@@ -318,15 +318,15 @@ def one_mode_rod(disc) -> tuple[ca.Function, np.ndarray]:
         T[i, jb + 1 + j] = 1.0
     t = ca.SX.sym("t")
     xr = ca.SX.sym("x", 2 * m)
-    pv, pd = D._symbolic_parameters()
+    pv, pd = D.symbolic_parameters()
     Td = ca.DM(T)
     # velocities scaled as in the full model (axial tau_a, shear tau_g, beta unscaled)
-    tau_a, tau_g = D._scales(pd)
+    tau_a, tau_g = D.scales(pd)
     na, ng = disc.axial_degree - 1, disc.degree
     scale = ca.vertcat(tau_a, tau_a * ca.DM.ones(na), 1, tau_g * ca.DM.ones(ng))
     rd = xr[m:] / scale
     q, qd = ca.mtimes(Td, xr[:m]), ca.mtimes(Td, rd)
-    F = D._force_function(disc, True)(t, q, qd, pv)
+    F = D.force_function(disc, True)(t, q, qd, pv)
     M = D.mass_matrix(disc, t, pd)
     acc = ca.solve(ca.mtimes([Td.T, M, Td]), ca.mtimes(Td.T, F))
     f = ca.vertcat(rd, scale * acc)
@@ -360,7 +360,7 @@ def _forces_without_u_in_rod_inertia(disc) -> ca.Function:
     sl = D.layout(disc)
     q, qd = ca.SX.sym("q", disc.n_dof), ca.SX.sym("qd", disc.n_dof)
     t = ca.SX.sym("t")
-    pv, p = D._symbolic_parameters()
+    pv, p = D.symbolic_parameters()
     xi, Om = p["xi"], p["omega"]
     eta2 = p["eta"] ** 2
     phi, phid, _ = kinematics_exact(t, xi, Om)
@@ -368,7 +368,7 @@ def _forces_without_u_in_rod_inertia(disc) -> ca.Function:
     def dt(e):
         return ca.jtimes(e, q, qd) + ca.jacobian(e, t)
 
-    f = D._fields(B, q, t, p, sl, phi)
+    f = D.kinematics(B, q, t, p, sl, phi)
     w, x = ca.DM(B.w), ca.DM(B.x)
     pi4 = math.pi**4
     th = Om * t - phi
@@ -405,10 +405,10 @@ def one_mode_without_u(omega: float = 1.5, xi: float = 0.02, eta: float = 0.005)
     m = T.shape[1]
     t = ca.SX.sym("t")
     xr = ca.SX.sym("x", 2 * m)
-    pv, pd = D._symbolic_parameters()
+    pv, pd = D.symbolic_parameters()
     Td = ca.DM(T)
     tau_a = 1e-3 * math.pi**2 * pd["eta"]          # the axial frequencies are 1e3 x higher now
-    tau_g = D._scales(pd)[1]
+    tau_g = D.scales(pd)[1]
     na, ng = disc.axial_degree - 1, disc.degree
     scale = ca.vertcat(tau_a, tau_a * ca.DM.ones(na), 1, tau_g * ca.DM.ones(ng))
     rd = xr[m:] / scale

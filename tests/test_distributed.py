@@ -132,11 +132,11 @@ def test_mass_matrix_form_and_block_structure():
     p = D.parameter_vector(dict(REST, xi=0.05, omega=1.3, mu2=0.02, mu3=0.01, mu4=0.03))
     t = ca.SX.sym("t")
     xs = ca.SX.sym("x", disc.n_state)
-    pv, pd = D._symbolic_parameters()
+    pv, pd = D.symbolic_parameters()
     M, F = D.equations(t, xs, pd, disc, form="mass")
     f = D.equations(t, xs, pd, disc)
     q, qd = ca.SX.sym("q", disc.n_dof), ca.SX.sym("qd", disc.n_dof)
-    T = D._mechanics(disc, q, qd, t, pd, True).T
+    T = D.mechanics(disc, q, qd, t, pd, True).T
     chk = ca.Function("chk", [t, xs, q, qd, pv],
                       [ca.mtimes(M, f) - F, ca.hessian(T, qd)[0] - D.mass_matrix(disc, t, pd)])
     r1, r2 = chk(0.7, x, x[:disc.n_dof], x[disc.n_dof:], p)

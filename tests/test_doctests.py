@@ -24,7 +24,7 @@ SLOW = {
     "cranksynth.rod.modal",
     "cranksynth.analysis.sweep",
     "cranksynth.analysis.sweep.steady",
-    "cranksynth.rod.distributed",
+    "cranksynth.rod.distributed.frequencies",
     "cranksynth.analysis.sweep.tolerance",
 }
 
