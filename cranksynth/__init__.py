@@ -65,7 +65,8 @@ from cranksynth.rod.modal import (
     mode_count,
     natural_frequencies,
 )
-from cranksynth.rod.params import Design, Scales, omega_from_rpm
+from cranksynth.rod.params import Design
+from cranksynth.rod.units import RodUnits, omega_from_rpm
 from cranksynth.rod.slider import CompressorCycle, SliderForce, compressor_cycle
 from cranksynth.rod.stress import StressResult, peak_stress
 
@@ -79,7 +80,7 @@ __all__ = [
     "register_task", "sweep", "tolerance_designs", "ToleranceStudy", "tolerance_study",
     "Branch", "ContinuationOptions", "continuation", "frequency_response", "period_doubled_branch",
     "CollocationOptions", "MeshWarning", "OrbitStart", "PeriodicOrbit", "floquet", "periodic_orbit",
-    "ConvergenceError", "Design", "ExecutionError", "ParameterError", "Scales", "SimulationOptions",
+    "ConvergenceError", "Design", "ExecutionError", "ParameterError", "RodUnits", "SimulationOptions",
     "SliderForce", "CompressorCycle", "compressor_cycle",
     "SpecialPoint", "StressResult", "TABLE_6_1", "Trajectory", "case", "omega_from_rpm", "peak_stress",
     "simulate",
@@ -92,5 +93,8 @@ _aliases.adopt(__name__)
 
 def __getattr__(name: str):
     """``cs.collocation`` and the other modules that were the package's submodules
-    (deprecated: :mod:`cranksynth._util.aliases`)."""
+    (deprecated: :mod:`cranksynth._util.aliases`), and ``cs.Scales``, the deprecated name of
+    :class:`RodUnits`."""
+    if name == "Scales":
+        return _aliases.deprecated_name(__name__, name, "cranksynth.RodUnits", RodUnits)
     return _aliases.attribute(__name__, name)

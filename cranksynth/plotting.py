@@ -385,8 +385,8 @@ def plot_tongue(data: dict, rpm=None, ax=None):
         :func:`cranksynth.study.tongue_data` and
         :func:`cranksynth.study.instability_data` give them (what
         ``cranksynth tongue --json`` writes).
-    rpm : Scales or float, optional
-        Adds a crank-speed axis in rpm on top: the rod's Scales, or the crank
+    rpm : RodUnits or float, optional
+        Adds a crank-speed axis in rpm on top: the rod's RodUnits, or the crank
         speed [rpm] at Omega = 1.
     ax : matplotlib Axes, optional
 
@@ -457,8 +457,8 @@ def plot_campbell(cb, rpm=None, ax=None, modelled: int | None = None):
     ----------
     cb : Campbell
         From :func:`cranksynth.campbell` (or its ``as_dict()``).
-    rpm : Scales or float, optional
-        Adds a top axis in rpm (a Scales, or the rpm at Omega = 1).
+    rpm : RodUnits or float, optional
+        Adds a top axis in rpm (a RodUnits, or the rpm at Omega = 1).
     ax : matplotlib Axes, optional
     modelled : int, optional
         Modes the analysed model includes; frequencies of the modes beyond

@@ -6,7 +6,7 @@ The rod is the slender steel rod of the ``Design.from_physical`` docstring:
 internal damping mu_c = 8.9 MPa s; so S = 0.5, xi = 0.05, mu2 = 0.02 and
 omega_1t = 943.1 rad/s (9006 rpm).  The crank runs from 2500 to 5000 rpm,
 through both superharmonic resonances (Omega = 1/3 at 3002 rpm and 1/2 at
-4503 rpm), every speed converted with ``Scales.omega_from_rpm``.
+4503 rpm), every speed converted with ``RodUnits.omega_from_rpm``.
 
 The design problem (the same as ``examples/band_design.toml``, which the
 script checks):

@@ -35,8 +35,11 @@ OLD_PATHS = old_paths()
 
 #: Modules split out of a moved one, with no old path of their own: their names are reached
 #: by the old path of the module they came from, which re-exports them (CHANGELOG.md), but
-#: the helpers for the modules built on them.
-SPLIT = {"cranksynth.core.lmi": ("cranksynth.analysis.certificates", {"read_only", "sym_sqrt"})}
+#: the helpers for the modules built on them and the names the split module added.
+SPLIT = {"cranksynth.core.lmi": ("cranksynth.analysis.certificates", {"read_only", "sym_sqrt"}),
+         # RodUnits (the former Scales) and omega_from_rpm came from rod.params; the units of a
+         # dimensionless study are new
+         "cranksynth.rod.units": ("cranksynth.rod.params", {"NO_UNITS", "NoUnits", "units_of"})}
 
 
 @pytest.fixture(autouse=True)

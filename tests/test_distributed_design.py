@@ -20,11 +20,11 @@ from cranksynth.analysis import design as dz
 from cranksynth.errors import ParameterError
 from cranksynth.rod import distributed as D
 from cranksynth.rod import stress
-from cranksynth.rod.params import Scales
+from cranksynth.rod.units import RodUnits
 
 CASE5 = dict(S=0.5, xi=0.01, mu2=0.02, mu3=0.0, mu4=0.0)
 #: A rod's SI scales (the stresses are compared between models at the same scales).
-SCALES = Scales(omega_1t=100.0, length=0.5, E=210e9, I=1.0e-10, A=8e-5, rho=7850.0, c=0.002)
+SCALES = RodUnits(omega_1t=100.0, length=0.5, E=210e9, I=1.0e-10, A=8e-5, rho=7850.0, c=0.002)
 
 
 def rod(eta: float = 0.01, degree: int = 8, **kw):

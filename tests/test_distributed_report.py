@@ -19,7 +19,8 @@ import cranksynth as cs
 from cranksynth.core.continuation import ContinuationOptions, TongueOptions
 from cranksynth.report import sections
 from cranksynth.report._html import Renderer
-from cranksynth.study import runner, serialize, study_spec
+from cranksynth.rod.units import units_of
+from cranksynth.study import runner, study_spec
 from cranksynth.study.spec import design_of, study_problem
 
 CASE5 = {"S": 0.5, "xi": 0.01, "mu2": 0.02}
@@ -36,7 +37,7 @@ def study_run(extra: dict) -> runner.StudyRun:
     spec = study_spec({**base, **extra})
     design, scales = design_of(spec)
     lo, hi = spec["response"]["omega"]
-    run = runner.StudyRun(spec=spec, design=design, scales=scales, units=serialize.Units(scales), lo=lo,
+    run = runner.StudyRun(spec=spec, design=design, scales=scales, units=units_of(scales), lo=lo,
                           hi=hi, near=float(spec["instability"]["near"]), problem=study_problem(spec, design),
                           data={"notes": []}, objects={"design": design}, start=design)
     run.bar = runner._Steps([], False)

@@ -118,10 +118,10 @@ def test_cli_tolerance_of_a_distributed_rod_file_prints_the_apis_numbers(study, 
 def test_a_sample_design_is_from_physical_at_its_si_values_then_its_dimensionless_ones():
     """A study may mix SI tolerances with dimensionless ones (eta itself): the sample is the rod
     at the SI values with the dimensionless values set on it."""
-    from cranksynth.analysis.sweep.tolerance import _sample_design, physical_rod
+    from cranksynth.analysis.sweep.tolerance import physical_rod, sample_design
 
     design, phys = physical_rod(ROD)
-    d = _sample_design(phys, design, {"m_slider": 0.158, "G": 75e9, "J": 9e-7, "eta": 0.003})
+    d = sample_design(phys, design, {"m_slider": 0.158, "G": 75e9, "J": 9e-7, "eta": 0.003})
     ref, _ = cs.Design.from_physical(**{**PLAIN, "m_slider": 0.158}, model="distributed", G=75e9,
                                      shear_coefficient=0.88, J=9e-7)
     assert d == ref.replace(eta=0.003)

@@ -26,6 +26,7 @@ SLOW = {
     "cranksynth.analysis.sweep.steady",
     "cranksynth.rod.distributed",
     "cranksynth.analysis.sweep.tolerance",
+    "cranksynth.analysis.sweep.tolerance.study",
 }
 
 

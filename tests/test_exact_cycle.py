@@ -133,7 +133,7 @@ def test_slow_four_stroke_exact_rods_axial_force_is_the_rigid_slider_cranks_forc
     largest compression near the firing peak, within the 720 deg cycle."""
     from test_exact_loads import _rigid_axial_force
 
-    from cranksynth.rod.params import Scales
+    from cranksynth.rod.units import RodUnits
 
     d = cs.Design(S=0.5, xi=0.2, mu2=0.05, mu3=0.01, mu4=0.01, modes=2, offset=0.1,
                   slider_force=_four_stroke())
@@ -150,7 +150,7 @@ def test_slow_four_stroke_exact_rods_axial_force_is_the_rigid_slider_cranks_forc
                      for ti in t])
     assert np.max(np.abs(got - want)) < 1e-6 * np.max(np.abs(want))
     # the compression's peak follows the firing peak in the second revolution
-    scales = Scales(omega_1t=100.0, length=0.5, E=210e9, I=1.0e-10, A=8e-5, rho=7850.0, c=0.002)
+    scales = RodUnits(omega_1t=100.0, length=0.5, E=210e9, I=1.0e-10, A=8e-5, rho=7850.0, c=0.002)
     st = cs.peak_stress(orb, scales)
     assert st.cycle_revolutions == 2 and 360.0 < st.crank_angle_deg(st.compression_t) < 385.0
 

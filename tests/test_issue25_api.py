@@ -24,7 +24,7 @@ from cranksynth.analysis.design.scp import SCPOptions
 #: builds by keyword), with a valid construction
 PUBLIC = [
     (cs.Design, dict(S=0.5, xi=0.01, mu2=0.02)),
-    (cs.Scales, dict(omega_1t=100.0, length=0.5)),
+    (cs.RodUnits, dict(omega_1t=100.0, length=0.5)),
     (cs.CollocationOptions, {}),
     (cs.ContinuationOptions, {}),
     (cs.TongueOptions, {}),
@@ -72,7 +72,7 @@ def test_the_issue_s_design_and_options_calls():
         cs.Design(0.5, 0.01, 0.02, S=1.0, variant="printed")
     # Scales.time is derived (init=False): naming it is an unknown field, not a silent drop
     with pytest.raises(cs.ParameterError) as exc:
-        cs.Scales(omega_1t=1.0, length=1.0, time=2.0)
+        cs.RodUnits(omega_1t=1.0, length=1.0, time=2.0)
     assert exc.value.name == "time"
 
 

@@ -16,6 +16,7 @@ from scipy.optimize import fsolve
 
 import cranksynth as cs
 from cranksynth.models import ForcedODE
+from cranksynth.rod.units import units_of
 
 # ------------------------------------------- 1. the sweep's harmonics in the model's scheme
 
@@ -184,7 +185,7 @@ def test_mms_comparison_pairs_only_points_inside_the_formulas_validity():
             for om in (0.39, 0.41)]
     assert mins[0] > -1.0 > mins[1]
     br = cs.frequency_response(d, omega=(0.3, 3.0))
-    units = ser.Units(None)
+    units = units_of(None)
     numeric = [ser.point_data(sp, units) for sp in br.special_points]
     assert any(p["kind"] == "PD" and 0.39 < p["omega"] < 0.41 for p in numeric)
     predicted = [{**ser.point_data(sp, units), "window": list(w)} for sp, w in windows]
@@ -205,13 +206,12 @@ def test_mms_comparison_pairs_only_points_inside_the_formulas_validity():
 # ------------------------- 4. bands from located points and a checked stability at each end
 
 def test_bands_and_fold_regions_use_located_points_and_checked_range_ends():
-    from cranksynth.study import serialize as ser
     from cranksynth.study import verdict as vd
     from cranksynth.study.commands import end_checks
 
     d = _compressor_design()
     br = cs.frequency_response(d, omega=(0.3, 3.0))
-    units = ser.Units(None)
+    units = units_of(None)
     checks = end_checks(d, (0.3, 3.0), units)
     # the orbit found from rest at 0.3 is the small stable one (tight shooting from it agrees),
     # while the branch also reaches 0.3 on a large orbit (the first segment's exit)
@@ -246,7 +246,6 @@ def test_default_rod_response_starting_inside_its_fold_region():
     between its folds (LP2 0.893 below the range, LP1 0.933 in it), where three orbits coexist."""
     from rest_reference import settle_from_rest
 
-    from cranksynth.study import serialize as ser
     from cranksynth.study import verdict as vd
     from cranksynth.study.commands import end_checks
 
@@ -254,7 +253,7 @@ def test_default_rod_response_starting_inside_its_fold_region():
     assert d.variant == "exact"
     rng = (0.91, 1.5)
     br = cs.frequency_response(d, omega=rng)
-    units = ser.Units(None)
+    units = units_of(None)
     checks = end_checks(d, rng, units)
     # the state the rod settles to from rest at 0.91 (CVODES from q = q' = 0, shooting polish)
     rest = settle_from_rest(d, 0.91)

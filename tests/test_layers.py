@@ -24,7 +24,7 @@ LAYERS = [
     (2, ("core.floquet", "core.lmi", "core.simulate", "core.collocation")),
     (3, ("core.sensitivity", "core.continuation")),
     (4, ("rod.slider", "rod.single_mode", "rod.galerkin", "rod.exact", "rod.distributed",
-         "rod.distributed_blocks", "rod.reduced_model", "rod.distributed_model", "rod.params",
+         "rod.distributed_blocks", "rod.reduced_model", "rod.distributed_model", "rod.params", "rod.units",
          "rod.cases", "rod.ranges", "models")),
     (5, ("rod.stress", "rod.modal", "rod.mms")),
     (6, ("analysis.certificates",)),

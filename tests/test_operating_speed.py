@@ -23,6 +23,7 @@ import reference
 
 import cranksynth as cs
 from cranksynth import cli
+from cranksynth.rod.units import units_of
 from cranksynth.study import DEFAULT_STUDY, load_rod_file, load_study_file, run_study, runner, study_spec
 from cranksynth.study.ranges import RESONANCE_FACTOR, harmonics_range, study_range
 
@@ -141,7 +142,7 @@ def test_validity_onset_is_the_first_crossing_in_speed():
 def test_a_failed_section_reason_is_one_line_with_speeds_in_rpm():
     design, scales = load_rod_file(str(COMPRESSOR))
     onset = {"omega": 0.3, "rpm": scales.rpm_from_omega(0.3)}
-    run = SimpleNamespace(units=cs.study.Units(scales), validity=0.02,
+    run = SimpleNamespace(units=units_of(scales), validity=0.02,
                           data={"response": {"validity_from": onset}})
     exc = cs.ConvergenceError("no periodic orbit found at Omega=0.7375: from the guess start: collocation "
                               "Newton: line search failed", 6, [8.15e-3, 7.42e-3, 6.73e-3])
@@ -154,7 +155,7 @@ def test_a_failed_section_reason_is_one_line_with_speeds_in_rpm():
     low = runner.failure_reason(cs.ConvergenceError("no periodic orbit found at Omega=0.2: x"), run)
     assert low == f"no periodic orbit found at Omega=0.2 ({scales.rpm_from_omega(0.2):.0f} rpm)"
     # a speed is given to 6 digits; without an SI rod, in Omega only
-    run.units = cs.study.Units(None)
+    run.units = units_of(None)
     exc = cs.ConvergenceError("no periodic orbit found at Omega=0.3699777610484377")
     long = runner.failure_reason(exc, run)
     assert long.startswith("no periodic orbit found at Omega=0.369978 (the response is beyond")
@@ -279,7 +280,7 @@ def test_a_rod_file_without_an_operating_speed_says_so_in_rpm():
     3000 rpm): one note names the range studied and why, in rpm (omega_1t 60 / (2 pi) per unit of
     Omega, omega_1t = pi^2 sqrt(E I / (rho A L^4))); the section and the verdict at the range's
     middle are cs.periodic_orbit's there, and the verdict never says "operating speed"."""
-    from cranksynth.study import design_of, serialize, verdict
+    from cranksynth.study import design_of, verdict
 
     spec, _ = load_study_file(str(COMPRESSOR))
     # the printed form: at Omega 1.65 this rod's period-1 orbit is far out of the validity bound
@@ -292,7 +293,7 @@ def test_a_rod_file_without_an_operating_speed_says_so_in_rpm():
     rod = spec["rod"]
     w1 = math.pi**2 * math.sqrt(rod["E"] * rod["I"] / (rod["rho"] * rod["A"] * rod["L"] ** 4))
     rpm1 = w1 * 60 / (2 * math.pi)
-    run = runner.StudyRun(spec=full, design=design, scales=scales, units=serialize.Units(scales), lo=0.3,
+    run = runner.StudyRun(spec=full, design=design, scales=scales, units=units_of(scales), lo=0.3,
                           hi=3.0, near=2.0, problem=None, data={"notes": []}, objects={}, start=design)
     runner.section_operating(run)
     notes = run.data["notes"]
@@ -334,7 +335,7 @@ def test_an_operating_speed_where_the_rod_grows_from_rest_past_its_length_says_s
 
     from cranksynth.core.simulate import rhs_function
     from cranksynth.errors import ConvergenceError
-    from cranksynth.study import design_of, serialize
+    from cranksynth.study import design_of
 
     spec, _ = load_study_file(str(COMPRESSOR))
     full = study_spec({**spec, "operating": {"omega": 3.0}})
@@ -345,7 +346,7 @@ def test_an_operating_speed_where_the_rod_grows_from_rest_past_its_length_says_s
     sol = solve_ivp(lambda t, x: np.asarray(f(t, x, p)).ravel(), (0.0, ts[-1]), np.zeros(design.model.n),
                     method="DOP853", rtol=1e-9, atol=1e-12, t_eval=ts)
     assert sol.success and np.max(np.abs(design.model.output @ sol.y)) > 0.5
-    run = runner.StudyRun(spec=full, design=design, scales=scales, units=serialize.Units(scales), lo=0.3,
+    run = runner.StudyRun(spec=full, design=design, scales=scales, units=units_of(scales), lo=0.3,
                           hi=3.0, near=2.0, problem=None, data={"notes": []}, objects={}, start=design)
     with pytest.raises(ConvergenceError) as info:
         runner.section_operating(run)

@@ -65,7 +65,7 @@ def dimensionless() -> dict:
                    "operating": {}, "optimization": False})
 
 
-def _designs(data: dict) -> tuple[cs.Design, cs.Design, cs.Scales | None]:
+def _designs(data: dict) -> tuple[cs.Design, cs.Design, cs.RodUnits | None]:
     """The study's rod and the printed form, built afresh from the study's own numbers."""
     if data["design"]["si"] is not None:
         si = data["design"]["si"]
@@ -377,13 +377,13 @@ def test_the_figure_draws_both_responses(physical_run, physical):
 def test_an_interval_beyond_its_search_range_reads_as_a_bound(dimensionless):
     """Both intervals searched over (1.9, 2.1), inside the case-5 interval (1.83, 2.23): neither
     end is found, the widths are lower bounds and no difference is claimed."""
-    from cranksynth.study import Units
+    from cranksynth.rod.units import units_of
     from cranksynth.study.dissertation import _interval
 
     rod = cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exact")
     ivs = [cs.instability_width(d, near=2.0, omega=(1.9, 2.1)) for d in (rod, printed_form(rod))]
     assert [iv.status.value for iv in ivs] == ["bound", "bound"]
-    iv = _interval(*ivs, Units(None))
+    iv = _interval(*ivs, units_of(None))
     assert iv["difference"]["width"] == {"omega": None, "percent": None, "rpm": None}
     data = {**dimensionless, "dissertation": {**dimensionless["dissertation"], "instability": iv}}
     text = _text(sections.section_dissertation(Renderer(data), {}), " ")      # table cells apart

@@ -86,9 +86,9 @@ def test_four_stroke_orbit_spans_two_revolutions_and_is_the_simulated_steady_sta
     assert np.max(np.abs(_v(orb, ts + P / 2) - _v(orb, ts))) > 0.05 * orb.amplitude
     assert orb.harmonic(1) > 1e-3 * orb.harmonic(2)   # crank order 1/2 against order 1
     # the largest compression follows the firing peak at 370 deg: crank angles run over the cycle
-    from cranksynth.rod.params import Scales
+    from cranksynth.rod.units import RodUnits
 
-    scales = Scales(omega_1t=100.0, length=0.5, E=210e9, I=1.0e-10, A=8e-5, rho=7850.0, c=0.002)
+    scales = RodUnits(omega_1t=100.0, length=0.5, E=210e9, I=1.0e-10, A=8e-5, rho=7850.0, c=0.002)
     st = cs.peak_stress(orb, scales)
     assert st.cycle_revolutions == 2 and 355.0 < st.crank_angle_deg(st.compression_t) < 395.0
     # the frequency response is the branch of these orbits

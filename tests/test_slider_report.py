@@ -24,7 +24,8 @@ from cranksynth.errors import ParameterError
 from cranksynth.report import sections
 from cranksynth.report._html import Renderer, lookup
 from cranksynth.rod.slider import SliderForce
-from cranksynth.study import load_study_file, runner, serialize, study_spec
+from cranksynth.rod.units import units_of
+from cranksynth.study import load_study_file, runner, study_spec
 from cranksynth.study.spec import design_of, load_rod_file, study_problem
 
 EXAMPLE = Path(__file__).parent.parent / "examples" / "compressor_gas_rod.toml"
@@ -48,7 +49,7 @@ def _study_file(tmp_path: Path, model: str = 'model = "distributed"\n', table: s
     return path
 
 
-def _api_design() -> tuple[cs.Design, cs.Scales]:
+def _api_design() -> tuple[cs.Design, cs.RodUnits]:
     area = math.pi * BORE**2 / 4
     return cs.Design.from_physical(**ROD, model="distributed",
                                    slider_force=SliderForce(ANGLES, [area * p for p in PRESSURE]))
@@ -200,7 +201,7 @@ def operating_sections(raw: dict) -> runner.StudyRun:
     spec = study_spec({**raw, "optimization": False, "response": {"omega": [0.25, 0.28]},
                        "harmonics": {"omega": [0.25, 0.28, 3]}})
     design, scales = design_of(spec)
-    run = runner.StudyRun(spec=spec, design=design, scales=scales, units=serialize.Units(scales), lo=0.25,
+    run = runner.StudyRun(spec=spec, design=design, scales=scales, units=units_of(scales), lo=0.25,
                           hi=0.28, near=float(spec["instability"]["near"]),
                           problem=study_problem(spec, design),
                           data={"notes": [], "title": "", "description": ""}, objects={"design": design},

@@ -76,7 +76,7 @@ def test_refusals():
     d, sc = cs.Design.from_physical(**ROD, variant="printed")
     orb = cs.periodic_orbit(d, 0.5)
     with pytest.raises(cs.ParameterError):
-        cs.peak_stress(orb, cs.Scales(omega_1t=sc.omega_1t, length=sc.length))
+        cs.peak_stress(orb, cs.RodUnits(omega_1t=sc.omega_1t, length=sc.length))
     with pytest.raises(cs.ParameterError):
         cs.peak_stress(orb, sc, nx=2)
     with pytest.raises(cs.ParameterError):

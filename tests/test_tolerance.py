@@ -525,12 +525,12 @@ def test_search_windows_are_the_range_rule_around_the_systems_own_frequency(w):
     """A spring x'' + 2 zeta x' + k x = F cos(Omega t) has f1 = sqrt(k) = 0.5: the parametric
     interval is searched in 2 f1 (1 -+ 0.25), the order-k peak in f1 / k (1 -+ 0.15), each only
     when it is at most 4 times the operating speed w (closed form, written out here)."""
-    from cranksynth.analysis.sweep.tolerance import _searches
+    from cranksynth.analysis.sweep.tolerance import search_plan
 
     spring = cs.models.ForcedODE("spring", n=2, rhs=_spring_rhs,
                                  parameters={"zeta": 0.05, "k": 0.25, "F": 0.1, "omega": 1.0}).at()
     f1 = math.sqrt(0.25)
-    got = {x.resonance.key: x for x in _searches(spring, ("instability", "superharmonic"), w, None,
+    got = {x.resonance.key: x for x in search_plan(spring, ("instability", "superharmonic"), w, None,
                                                  {2: None, 3: None, 4: None})}
     expect = {"parametric": (2 * f1, 0.25)} | {f"superharmonic_{k}": (f1 / k, 0.15) for k in (2, 3, 4)}
     for key, (at, margin) in expect.items():
@@ -543,7 +543,7 @@ def test_search_windows_are_the_range_rule_around_the_systems_own_frequency(w):
         else:
             assert x.window is None and x.text().endswith(f"({at / w:.3g} times): not searched")
     # a given near or band is searched whatever the operating speed
-    given = _searches(spring, ("instability", "superharmonic"), 0.01, 1.2, {2: (0.2, 0.3)})
+    given = search_plan(spring, ("instability", "superharmonic"), 0.01, 1.2, {2: (0.2, 0.3)})
     assert [x.window for x in given] == [pytest.approx((0.9, 1.5)), (0.2, 0.3)]
 
 

@@ -142,6 +142,14 @@ def attribute(package: str, name: str) -> types.ModuleType:
     return importlib.import_module(f"{package}.{name}")
 
 
+def deprecated_name(module: str, name: str, new: str, value: Any) -> Any:
+    """``value``, the object a renamed public name of ``module`` now is, with a
+    :class:`DeprecationWarning` naming the new name ``new`` (a module ``__getattr__``
+    calls it: CHANGELOG.md lists the renamed names)."""
+    warnings.warn(f"{module}.{name} is deprecated; use {new}", DeprecationWarning, stacklevel=3)
+    return value
+
+
 def adopt(package: str) -> None:
     """Give the (imported) package ``package`` the module type :class:`Package`."""
     sys.modules[package].__class__ = Package

@@ -63,7 +63,7 @@ def strict_fields(cls: T) -> T:
     params = [p for p in sig.parameters.values() if p.name != "self"]
     names = [p.name for p in params]
     required = [p.name for p in params if p.default is inspect.Parameter.empty]
-    # the fields with init=False (Scales.time) are not arguments: naming one is an unknown field
+    # the fields with init=False (RodUnits.time) are not arguments: naming one is an unknown field
     listed = ", ".join(names)
 
     @functools.wraps(init)

@@ -10,8 +10,9 @@ from typing import TYPE_CHECKING
 
 from cranksynth.cli.common import check_outputs, omega_from_args
 from cranksynth.errors import ParameterError, check_int
-from cranksynth.rod.params import ALL_VARIANTS, DISTRIBUTED, Design, Scales
+from cranksynth.rod.params import ALL_VARIANTS, DISTRIBUTED, Design
 from cranksynth.rod.reduced_model import MAX_MODES
+from cranksynth.rod.units import RodUnits
 
 if TYPE_CHECKING:                  # the study layer is imported when a file is read
     from cranksynth.study.spec import RodFile
@@ -70,7 +71,7 @@ class FlagDesign:
     ----------
     design : Design
         The rod of the flags (of ``--physical``'s file, of ``--case``, or the default design).
-    scales : Scales or None
+    scales : RodUnits or None
         The SI scales of ``--physical``'s rod (rpm, mm, MPa); None for a dimensionless design.
     modes_given : bool
         Whether ``--modes`` or the rod file fixes the mode count (else the exact rod's is
@@ -81,7 +82,7 @@ class FlagDesign:
     """
 
     design: Design
-    scales: Scales | None
+    scales: RodUnits | None
     modes_given: bool
     file: RodFile | None = None
 
@@ -196,7 +197,7 @@ def chosen_model(given: FlagDesign, omega, what: str = "") -> tuple[Design, dict
     return mc.design, record
 
 
-def design_at_speed(args: argparse.Namespace) -> tuple[Design, Scales | None, float, dict]:
+def design_at_speed(args: argparse.Namespace) -> tuple[Design, RodUnits | None, float, dict]:
     """(design, scales, Omega, model record) of a command at one speed (simulate, orbit): its
     output paths, design flags and --omega/--rpm checked, then the model it runs chosen
     (:func:`chosen_model`) at that speed."""

@@ -1,2 +1,2 @@
 """The connecting rod's physics: its forms (equations and Model named alike), Design and
-Scales, Table 6.1, the speed rule, the slider, stresses, natural frequencies, the MMS."""
+units (RodUnits), Table 6.1, the speed rule, the slider, stresses, natural frequencies, the MMS."""

@@ -19,7 +19,7 @@
   smallest N that N + 1 and N + 2 modes leave unchanged to 1e-4.
 
 Frequencies are dimensionless, in units of omega_1t (the rod's first
-flexural frequency); ``Scales.rpm_from_omega`` turns them into crank speeds.
+flexural frequency); ``RodUnits.rpm_from_omega`` turns them into crank speeds.
 """
 
 from __future__ import annotations

@@ -11,10 +11,11 @@ not part of the design; it is passed to the solvers.  Giving the slenderness
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
+from cranksynth._util.aliases import deprecated_name
 from cranksynth._util.fields import strict_fields
 from cranksynth.core.model import check_in_domain
 from cranksynth.errors import ParameterError, check_finite, check_int, check_nonnegative, check_positive
@@ -32,6 +33,12 @@ from cranksynth.rod.reduced_model import (
     rod,
 )
 from cranksynth.rod.slider import SliderForce, check_offset
+from cranksynth.rod.units import RodUnits, omega_from_rpm
+
+__all__ = ["ALL_VARIANTS", "DEFAULT_MODES", "DEFAULT_VARIANT", "DESIGN_FIELDS", "DESIGN_KEYS", "DISTRIBUTED",
+           "DISTRIBUTED_FIELDS", "EXACT", "MACHINE_FIELDS", "PHYSICAL_DISTRIBUTED", "PHYSICAL_FIELDS",
+           "PHYSICAL_REQUIRED", "PHYSICAL_ROD_KEYS", "ROD_KEYS", "Design", "RodUnits", "distributed_section",
+           "omega_from_rpm", "resolved_variant"]
 
 #: Names of the design parameters, in the order the model's parameter vector uses.
 DESIGN_FIELDS = ("S", "xi", "mu2", "mu3", "mu4")
@@ -92,8 +99,13 @@ PHYSICAL_REQUIRED = PHYSICAL_FIELDS[:7]
 #: others are optional).
 PHYSICAL_DISTRIBUTED = ("model", "G", "nu", "shear_coefficient", "J", "offset")
 
-#: The keys of an SI rod table (rod files, ``[rod]`` of study and problem files).
+#: The keys of an SI rod table (rod files, ``[rod]`` of study and problem files): the one
+#: list of the SI description of a rod; :data:`PHYSICAL_ROD_KEYS` adds the model's form.
 ROD_KEYS = (*PHYSICAL_FIELDS, *PHYSICAL_DISTRIBUTED)
+
+#: The keys of an SI rod given as a mapping with its model's form (a tolerance study's rod,
+#: a problem file's ``[rod]``, a rod file's table): :data:`ROD_KEYS`, ``variant`` and ``modes``.
+PHYSICAL_ROD_KEYS = (*ROD_KEYS, "variant", "modes")
 
 
 @strict_fields
@@ -393,7 +405,7 @@ class Design:
                       G: float | None = None, nu: float | None = None,
                       shear_coefficient: float | None = None,
                       J: float | None = None, offset: float = 0.0,
-                      slider_force: SliderForce | None = None) -> tuple[Design, Scales]:
+                      slider_force: SliderForce | None = None) -> tuple[Design, RodUnits]:
         """Build a design from SI quantities (section 2.4 of the dissertation).
 
         Parameters
@@ -458,10 +470,12 @@ class Design:
         Returns
         -------
         design : Design
-        scales : Scales
-            omega_1t [rad/s], the length scale L [m], the time scale, and the
+        units : RodUnits
+            omega_1t [rad/s], the length scale L [m], the time scale, the
             SI section and material (E, I, A, rho, c, allowable) that stresses
-            and SI results need.
+            and SI results need, the checked SI inputs (``si``) and the distributed
+            rod's resolved section (``section``): every SI conversion of the rod's
+            results (:mod:`cranksynth.rod.units`).
 
         Examples
         --------
@@ -499,9 +513,11 @@ class Design:
         if model is not None:
             if model != DISTRIBUTED:
                 raise ParameterError("model", model, f"None or {DISTRIBUTED!r}")
-            dimensionless.update(_section(E, I, A, rho, L, G, nu, shear_coefficient, J, si))
+            section, derived = _section(E, I, A, rho, L, G, nu, shear_coefficient, J, si)
+            dimensionless.update(derived)
             variant = DISTRIBUTED if variant is None else variant
         else:
+            section = None
             for name, val in (("G", G), ("nu", nu), ("shear_coefficient", shear_coefficient), ("J", J)):
                 if val is not None:
                     raise ParameterError(name, val, f"None unless model={DISTRIBUTED!r}",
@@ -515,7 +531,8 @@ class Design:
         c = _derived("c = sqrt(3 I / A)", lambda: math.sqrt(3.0 * I / A), si, ("I", "A")) if c is None \
             else check_positive("c", c)
         design = cls(xi=xi, variant=variant, modes=modes, **dimensionless)
-        return design, Scales(omega_1t=omega_1t, length=L, E=E, I=I, A=A, rho=rho, c=c, allowable=allowable)
+        return design, RodUnits(omega_1t=omega_1t, length=L, E=E, I=I, A=A, rho=rho, c=c, allowable=allowable,
+                                si=dict(si), section=section)
 
 
 def _checked_si(L: float, r: float, E: float, I: float, A: float, rho: float,  # noqa: E741
@@ -647,8 +664,9 @@ def distributed_section(E: float, I: float, rho: float, G: float | None = None, 
 
 
 def _section(E: float, I: float, A: float, rho: float, L: float, G, nu, shear_coefficient, J,  # noqa: E741
-             si: dict) -> dict:
-    """eta, alpha2, alpha3 of the distributed rod from SI section data (see from_physical)."""
+             si: dict) -> tuple[dict, dict]:
+    """The resolved section (:func:`distributed_section`) of the distributed rod from SI
+    section data, and its eta, alpha2, alpha3 (see from_physical)."""
     sec = distributed_section(E, I, rho, G, nu, shear_coefficient, J)
     G, k, J = sec["G"], sec["shear_coefficient"], sec["J"]
     si = {**si, "G": G, "J": J}
@@ -664,7 +682,7 @@ def _section(E: float, I: float, A: float, rho: float, L: float, G, nu, shear_co
         raise ParameterError("J", J, f"a rotary inertia with alpha3 = J/(rho I) <= {continuum.ALPHA3_MAX:g} "
                              f"(J <= {continuum.ALPHA3_MAX * rho * I:.4g} kg m)",
                              f"it gives alpha3 = {out['alpha3']:.4g}")
-    return out
+    return sec, out
 
 
 def _derived(what: str, compute, si: dict, inputs: tuple, zero_ok: bool = False) -> float:
@@ -689,118 +707,8 @@ def _derived(what: str, compute, si: dict, inputs: tuple, zero_ok: bool = False)
                          "numbers (check the units)", f"{what} comes out as {x!r}")
 
 
-@strict_fields
-@dataclass(frozen=True)
-class Scales:
-    """Scales that turn dimensionless results back into SI units.
-
-    :meth:`Design.from_physical` fills every field; ``Scales(omega_1t, length)``
-    alone converts speeds and deflections but not stresses or masses (the
-    section fields are then None).
-
-    Attributes
-    ----------
-    omega_1t : float
-        First flexural natural frequency of the pinned-pinned rod [rad/s].
-    length : float
-        Length scale L [m]: the dimensionless deflection v is v_mid / L.
-    time : float
-        Time scale 1 / omega_1t [s].
-    E, I, A, rho : float or None
-        Young's modulus [Pa], second moment of area [m^4], section area
-        [m^2] and density [kg/m^3] of the rod.
-    c : float or None
-        Outer-fibre distance from the neutral axis [m].
-    allowable : float or None
-        Allowable (or endurance) stress [Pa], if one was given.
-    """
-
-    omega_1t: float
-    length: float
-    time: float = field(init=False)
-    E: float | None = None
-    I: float | None = None  # noqa: E741 -- I is the conventional symbol
-    A: float | None = None
-    rho: float | None = None
-    c: float | None = None
-    allowable: float | None = None
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "time", 1.0 / self.omega_1t)
-
-    @property
-    def has_section(self) -> bool:
-        """Whether the section and material are known (stresses and masses can be given)."""
-        return None not in (self.E, self.I, self.A, self.rho, self.c)
-
-    def _need_section(self, what: str) -> None:
-        if not self.has_section:
-            raise ParameterError("scales", self, f"Scales with E, I, A, rho and c (from "
-                                 f"Design.from_physical) for {what}")
-
-    def omega_from_rpm(self, rpm: float) -> float:
-        """Frequency ratio Omega for a crank speed in revolutions per minute."""
-        return omega_from_rpm(rpm, self.omega_1t)
-
-    def rpm_from_omega(self, omega: float) -> float:
-        """Crank speed [rpm] for a frequency ratio Omega."""
-        return check_positive("omega", omega) * self.omega_1t * 60.0 / (2.0 * math.pi)
-
-    def deflection_m(self, v: float) -> float:
-        """Mid-span deflection in metres for a dimensionless deflection v."""
-        return v * self.length
-
-    @property
-    def rod_mass(self) -> float:
-        """rho A L [kg]."""
-        self._need_section("the rod mass")
-        return self.rho * self.A * self.length
-
-    @property
-    def euler_load(self) -> float:
-        """Euler buckling load of the pinned-pinned rod, pi^2 E I / L^2 [N]."""
-        self._need_section("the Euler load")
-        return math.pi**2 * self.E * self.I / self.length**2
-
-    @property
-    def force(self) -> float:
-        """The unit of the dimensionless axial force, rho A L^2 omega_1t^2 [N]
-        (= pi^2 times the Euler load)."""
-        self._need_section("forces")
-        return self.rho * self.A * self.length**2 * self.omega_1t**2
-
-    def physical(self, design: Design) -> dict:
-        """The SI rod of a design with this rod's length, section and material.
-
-        The inverse of :meth:`Design.from_physical`: ``m_slider = S rho A L``,
-        ``r = xi L``, ``mu_c = 2 E mu2 / omega_1t``, ``mu_b = 2 mu3 rho A L^3
-        omega_1t / pi^4``, ``mu_s = 2 mu4 rho A L omega_1t``; L, E, I, A, rho, c
-        and allowable are this rod's.  Used to give an optimized design in SI.
-
-        Returns
-        -------
-        dict
-            Keys :data:`PHYSICAL_FIELDS` (allowable None if none was given).
-        """
-        self._need_section("an SI rod")
-        L, w = self.length, self.omega_1t
-        m = self.rho * self.A * L
-        return {"L": L, "r": design.xi * L, "E": self.E, "I": self.I, "A": self.A, "rho": self.rho,
-                "m_slider": design.S * m, "mu_c": 2.0 * self.E * design.mu2 / w,
-                "mu_b": 2.0 * design.mu3 * m * L**2 * w / math.pi**4,
-                "mu_s": 2.0 * design.mu4 * m * w, "c": self.c, "allowable": self.allowable}
-
-
-def omega_from_rpm(rpm: float, omega_1t: float) -> float:
-    """Frequency ratio Omega = (2 pi rpm / 60) / omega_1t.
-
-    Parameters
-    ----------
-    rpm : float
-        Crank speed [rev/min], > 0.
-    omega_1t : float
-        First flexural natural frequency [rad/s], > 0.
-    """
-    rpm = check_positive("rpm", rpm)
-    omega_1t = check_positive("omega_1t", omega_1t)
-    return 2.0 * math.pi * rpm / 60.0 / omega_1t
+def __getattr__(name: str) -> type:
+    """``Scales``, the deprecated name of :class:`~cranksynth.rod.units.RodUnits`."""
+    if name == "Scales":
+        return deprecated_name(__name__, name, "cranksynth.rod.units.RodUnits", RodUnits)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,7 +1,7 @@
 """Stresses in the rod of a periodic response: bending, axial, combined; buckling margin.
 
 :func:`peak_stress` turns a periodic orbit of the rod and the rod's SI
-:class:`~cranksynth.Scales` into the engineer's numbers: the largest bending
+the rod's :class:`~cranksynth.RodUnits` into the engineer's numbers: the largest bending
 stress over the period and the span (from the curvature of the deflected
 shape), the largest axial tension and compression (from the rod's axial
 force), their combination at the outer fibre, a safety factor against an
@@ -66,8 +66,9 @@ from cranksynth.core.model import contract
 from cranksynth.core.simulate import rhs_function
 from cranksynth.errors import ParameterError
 from cranksynth.rod.exact import start_axial_kernel
-from cranksynth.rod.params import Design, Scales
+from cranksynth.rod.params import Design
 from cranksynth.rod.reduced_model import ExactRodModel
+from cranksynth.rod.units import RodUnits
 
 __all__ = ["BendingPeak", "StressResult", "VALIDITY", "axial_force", "curvature", "curvature_weights",
            "deflection", "euler_load", "peak_bending", "peak_stress", "shape_weights", "static_buckling_load"]
@@ -230,12 +231,12 @@ def axial_force(orbit: PeriodicOrbit, x, t) -> np.ndarray | None:
     return np.asarray(fn(t, X, rates, p, _positions(x)), float)
 
 
-def euler_load(scales: Scales) -> float:
+def euler_load(scales: RodUnits) -> float:
     """Euler buckling load pi^2 E I / L^2 of the pinned-pinned rod [N]."""
     return scales.euler_load
 
 
-def static_buckling_load(design: Design, scales: Scales) -> float:
+def static_buckling_load(design: Design, scales: RodUnits) -> float:
     """The rod's static buckling load under an end force [N].
 
     The Euler load pi^2 E I / L^2 for the single-mode and Galerkin rods (they have no
@@ -247,7 +248,7 @@ def static_buckling_load(design: Design, scales: Scales) -> float:
     ----------
     design : Design
         The rod (its eta and alpha2 for the distributed rod).
-    scales : Scales
+    scales : RodUnits
         From :meth:`Design.from_physical` (E, I, L).
     """
     p_e = scales.euler_load
@@ -371,8 +372,8 @@ class BendingPeak:
 def _check(orbit, scales, nx, validity: float = VALIDITY) -> None:
     if not isinstance(orbit, PeriodicOrbit):
         raise ParameterError("orbit", type(orbit).__name__, "a PeriodicOrbit")
-    if not isinstance(scales, Scales) or not scales.has_section:
-        raise ParameterError("scales", scales, "Scales with the section and material (from "
+    if not isinstance(scales, RodUnits) or not scales.has_section:
+        raise ParameterError("scales", scales, "RodUnits with the section and material (from "
                              "Design.from_physical)")
     if isinstance(nx, bool) or not isinstance(nx, (int, np.integer)) or not 5 <= nx <= 1001:
         raise ParameterError("nx", nx, "an integer 5..1001")
@@ -380,7 +381,7 @@ def _check(orbit, scales, nx, validity: float = VALIDITY) -> None:
         raise ParameterError("validity", validity, "a number in (0, 0.5]")
 
 
-def _peaks(orbit: PeriodicOrbit, scales: Scales, nx: int, refinements: dict) -> tuple[BendingPeak, dict]:
+def _peaks(orbit: PeriodicOrbit, scales: RodUnits, nx: int, refinements: dict) -> tuple[BendingPeak, dict]:
     """The bending and combined peaks and the axial numbers of :func:`peak_stress` (its
     ``axial_tension`` ... ``compression_t`` fields, None without an axial force)."""
     L, E, c = scales.length, scales.E, scales.c
@@ -417,7 +418,7 @@ def _peaks(orbit: PeriodicOrbit, scales: Scales, nx: int, refinements: dict) -> 
     return BendingPeak(float(bending), xb, tb, combined, cx, ct), out
 
 
-def peak_bending(orbit: PeriodicOrbit, scales: Scales, nx: int = 41) -> BendingPeak:
+def peak_bending(orbit: PeriodicOrbit, scales: RodUnits, nx: int = 41) -> BendingPeak:
     """The peak bending and combined stresses of :func:`peak_stress` alone, bit for bit its
     ``bending``/``combined`` numbers and their places, without the deflection extreme (a
     second search over the span) that only ``deflection_ratio`` needs: what a study of many
@@ -429,7 +430,7 @@ def peak_bending(orbit: PeriodicOrbit, scales: Scales, nx: int = 41) -> BendingP
     return _peaks(orbit, scales, nx, {})[0]
 
 
-def peak_stress(orbit: PeriodicOrbit, scales: Scales, nx: int = 41, validity: float = VALIDITY
+def peak_stress(orbit: PeriodicOrbit, scales: RodUnits, nx: int = 41, validity: float = VALIDITY
                 ) -> StressResult:
     """Peak bending, axial and combined stresses of a periodic response, with margins.
 
@@ -437,7 +438,7 @@ def peak_stress(orbit: PeriodicOrbit, scales: Scales, nx: int = 41, validity: fl
     ----------
     orbit : PeriodicOrbit
         A periodic response of a rod model (:func:`cranksynth.periodic_orbit`).
-    scales : Scales
+    scales : RodUnits
         From :meth:`Design.from_physical` (it carries E, I, A, rho, c and the
         allowable stress).
     nx : int
@@ -452,7 +453,7 @@ def peak_stress(orbit: PeriodicOrbit, scales: Scales, nx: int = 41, validity: fl
     Raises
     ------
     ParameterError
-        Scales without a section (``Scales(omega_1t, length)`` alone), a model
+        RodUnits without a section (``RodUnits(omega_1t, length)`` alone), a model
         without a deflected shape, ``nx`` or ``validity`` out of range.
 
     Notes

@@ -13,9 +13,10 @@ and what to compute about it; :func:`run_study` computes it and returns a
 An example of a run is in :mod:`.runner`.
 """
 
+from cranksynth._util.aliases import deprecated_name
+from cranksynth.rod.units import units_of
 from cranksynth.study.runner import SECTIONS, StudyResult, StudyRun, run_study
 from cranksynth.study.serialize import (
-    Units,
     branch_data,
     certificate_data,
     instability_data,
@@ -47,8 +48,16 @@ from cranksynth.study.spec import (
 )
 
 __all__ = ["DEFAULT_STUDY", "QUICK_OVERRIDES", "REPORT_KEYS", "SECTIONS", "STUDY_KEYS", "TABLE_KEYS",
-           "WHOLE_TABLES", "RodFile", "StudyResult", "StudyRun", "Units", "branch_data", "certificate_data",
+           "WHOLE_TABLES", "RodFile", "StudyResult", "StudyRun", "branch_data", "certificate_data",
            "check_tables", "describe_rod", "design_of", "instability_data", "load_rod_file", "read_rod_file",
            "load_study_file", "merge", "optimization_data", "orbit_data", "plain", "point_data",
            "problem_band", "run_study", "study_problem", "study_spec", "tongue_bounds",
            "tongue_data"]
+
+
+def __getattr__(name: str):
+    """``Units``, the deprecated name of :func:`cranksynth.rod.units.units_of` (the rod's
+    :class:`~cranksynth.RodUnits`, or :data:`~cranksynth.rod.units.NO_UNITS` for None)."""
+    if name == "Units":
+        return deprecated_name(__name__, name, "cranksynth.rod.units.units_of", units_of)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -16,6 +16,7 @@ import numpy as np
 from cranksynth.core.model import domain_text
 from cranksynth.errors import ConvergenceError, ParameterError, check_finite, check_int, check_omega
 from cranksynth.rod.stress import VALIDITY
+from cranksynth.rod.units import NoUnits, RodUnits, units_of
 from cranksynth.study import serialize as ser
 from cranksynth.study import verdict as vd
 from cranksynth.study.spec import tongue_bounds
@@ -58,7 +59,7 @@ def orbit_result(design, scales, omega: float, k: int | None = None) -> tuple[ob
         warnings.warn(f"the mesh of ntst={orb.ntst} may be too coarse at Omega={omega:g}: the multipliers "
                       f"(largest {scale:.4g}) are uncertain by about {err:.1e}, more than "
                       f"{ORBIT_MESH_RTOL:.0e} relative", MeshWarning, stacklevel=2)
-    units = ser.Units(scales)
+    units = units_of(scales)
     data = {"command": "orbit", **orb.as_dict(), "t": orb.t, "v": orb.v, "vdot": orb.vdot,
             "period_one_repeated": ser.period_one_repeated(orb), "mesh_error": err}
     if scales is not None:
@@ -93,7 +94,7 @@ def response_result(design, scales, lo: float, hi: float, pd_branches: bool = Fa
             "complete": br.complete, "branch": br.as_dict(),
             "pd_branches": [{"from": pd.label, "from_omega": pd.omega, "branch": b.as_dict()}
                             for pd, b in pd_list]}
-    units = ser.Units(scales)
+    units = units_of(scales)
     if scales is not None:
         data["rpm_range"] = [units.rpm(lo), units.rpm(hi)]
         data["special_points_si"] = [ser.point_data(sp, units) for sp in br.special_points]
@@ -128,7 +129,7 @@ def no_tongue_reason(iv) -> str:
             "no period doubling to continue")
 
 
-def end_checks(design, omegas, units: ser.Units) -> list[dict]:
+def end_checks(design, omegas, units: RodUnits | NoUnits) -> list[dict]:
     """The orbit found from rest (``periodic_orbit`` with its default starts, as
     ``cranksynth orbit`` finds it) at each speed of ``omegas`` (the ends of a response's
     range), as :func:`~cranksynth.study.verdict.end_check` records: a branch can reach an
@@ -155,7 +156,7 @@ CSV_COLUMNS = ["branch", "k", "run", "point", "type", "label", "omega", "rpm", "
 def branch_table(branches: list[tuple[str, object]], scales=None) -> list[list]:
     """Rows of :data:`CSV_COLUMNS` for named branches: each point of each branch, with its
     located special points inserted after the point they follow (type LP/PD/NS/BP, a label)."""
-    units = ser.Units(scales)
+    units = units_of(scales)
     rows = []
     for name, br in branches:
         run_of = np.zeros(len(br), int)
@@ -265,7 +266,7 @@ def tongue_result(design, scales, parameter: str = "xi", value_range=None, near:
     if start is None:
         raise ConvergenceError(f"no tongue to continue near Omega={near:g}: {no_tongue_reason(iv)}")
     cv = special_point_curve(start, parameter, bounds, omega=om, options=options, progress=progress)
-    units = ser.Units(scales)
+    units = units_of(scales)
     t = ser.tongue_data(cv, design, bounds, om, units)
     w_lo, w_hi = float(np.min(cv.omega)), float(np.max(cv.omega))
     t["covered"] = {"omega": [w_lo, w_hi], "values": list(cv.covered),
@@ -289,7 +290,7 @@ def modal_result(design, scales, omega_range: tuple[float, float], orders=CAMPBE
     Parameters
     ----------
     design : Design
-    scales : Scales or None
+    scales : RodUnits or None
     omega_range : (float, float)
         Crank speeds (frequency ratio), 0 < lo < hi.
     orders : tuple of int
@@ -342,7 +343,7 @@ def modal_result(design, scales, omega_range: tuple[float, float], orders=CAMPBE
     conv = None
     if convergence is not None:
         conv = modal_convergence(design, omega=(lo, hi), modes=tuple(convergence), near=near, known=known)
-    units = ser.Units(scales)
+    units = units_of(scales)
     rest = natural_frequencies(seen, 0.0, kind)
     data = {"command": "modal", "design": design.as_dict(), "omega_range": [lo, hi],
             "model_modes": n_model, "modes_shown": shown, "campbell": cb.as_dict(),

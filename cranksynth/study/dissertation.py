@@ -21,7 +21,8 @@ import numpy as np
 
 from cranksynth.errors import ConvergenceError
 from cranksynth.rod.modal import pair_points
-from cranksynth.rod.params import DESIGN_FIELDS, Design, Scales
+from cranksynth.rod.params import DESIGN_FIELDS, Design
+from cranksynth.rod.units import NoUnits, RodUnits
 from cranksynth.study import serialize as ser
 
 #: The variant the section compares against: eq. (4.21) as printed.
@@ -78,7 +79,7 @@ def left_out(design: Design) -> list[str]:
     return out
 
 
-def _stress(orb, scales: Scales | None, validity: float) -> dict | None:
+def _stress(orb, scales: RodUnits | None, validity: float) -> dict | None:
     """Peak bending and combined stress [MPa] of an orbit (None without scales; the combined
     one None for a model without an axial force, whose "combined" stress would be the
     bending stress alone)."""
@@ -92,7 +93,7 @@ def _stress(orb, scales: Scales | None, validity: float) -> dict | None:
             "combined_mpa": ser.finite(st.combined / 1e6) if axial else None}
 
 
-def _orbit_side(orb, units: ser.Units, scales: Scales | None, validity: float) -> dict:
+def _orbit_side(orb, units: RodUnits | NoUnits, scales: RodUnits | None, validity: float) -> dict:
     """An orbit's row: max |v| (and mm), first harmonic, stability, stresses (with ``scales``)."""
     return {"amplitude": ser.finite(orb.amplitude), "amplitude_mm": units.mm(orb.amplitude),
             "harmonic_1": ser.finite(orb.harmonic(1)), "stable": bool(orb.stable),
@@ -107,7 +108,7 @@ def _percent(ours: float | None, theirs: float | None) -> float | None:
     return ser.finite(100.0 * (theirs - ours) / ours)
 
 
-def _speed_difference(ours: float | None, theirs: float | None, units: ser.Units) -> dict:
+def _speed_difference(ours: float | None, theirs: float | None, units: RodUnits | NoUnits) -> dict:
     """The printed form's speed against the rod's: in Omega, in % and in rpm (SI rod)."""
     if ours is None or theirs is None:
         return {"omega": None, "percent": None, "rpm": None}
@@ -115,14 +116,15 @@ def _speed_difference(ours: float | None, theirs: float | None, units: ser.Units
             "rpm": units.rpm_width(theirs - ours)}
 
 
-def _point_side(sp, units: ser.Units, validity: float) -> dict:
+def _point_side(sp, units: RodUnits | NoUnits, validity: float) -> dict:
     return {"label": sp.label, "omega": ser.finite(sp.omega), "rpm": units.rpm(sp.omega),
             "amplitude": ser.finite(sp.amplitude), "amplitude_mm": units.mm(sp.amplitude),
             # nan > validity is False: an unknown amplitude is not flagged
             "beyond_validity": bool(sp.amplitude > validity)}
 
 
-def _points(rod_points: list, printed_points: list, units: ser.Units, validity: float) -> tuple[list, list]:
+def _points(rod_points: list, printed_points: list, units: RodUnits | NoUnits,
+            validity: float) -> tuple[list, list]:
     """Rows pairing each special point of the rod with the printed form's, and the printed
     form's points no rod point pairs with."""
     pairs = pair_points(rod_points, printed_points)
@@ -138,7 +140,7 @@ def _points(rod_points: list, printed_points: list, units: ser.Units, validity: 
     return rows, only
 
 
-def _interval(rod_iv, printed_iv, units: ser.Units) -> dict:
+def _interval(rod_iv, printed_iv, units: RodUnits | NoUnits) -> dict:
     """Both instability intervals and the printed form's ends and width against the rod's."""
     def omega(sp):
         return None if sp is None else float(sp.omega)
@@ -154,7 +156,7 @@ def _interval(rod_iv, printed_iv, units: ser.Units) -> dict:
             "difference": diff}
 
 
-def dissertation_check(design: Design, scales: Scales | None, units: ser.Units, omega: float,
+def dissertation_check(design: Design, scales: RodUnits | None, units: RodUnits | NoUnits, omega: float,
                        band: tuple[float, float], branch, orbit=None, interval=None, near: float = 2.0,
                        options=None, validity: float = 0.02, stresses: bool = False) -> tuple[dict, object]:
     """The dissertation's printed equation (4.21) against ``design``.
@@ -163,9 +165,9 @@ def dissertation_check(design: Design, scales: Scales | None, units: ser.Units, 
     ----------
     design : Design
         The rod the study analyses (any form).
-    scales : Scales or None
+    scales : RodUnits or None
         Its SI scales (rpm, mm, MPa); None for a dimensionless rod.
-    units : serialize.Units
+    units : RodUnits or NoUnits
     omega : float
         The operating speed (frequency ratio, > 0).
     band : (float, float)

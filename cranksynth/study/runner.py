@@ -53,8 +53,9 @@ from cranksynth._util.provenance import provenance
 from cranksynth.core.model import contract
 from cranksynth.errors import ConvergenceError, ParameterError
 from cranksynth.rod.modal import max_modes, with_modes
-from cranksynth.rod.params import DEFAULT_MODES, DISTRIBUTED, Design, Scales, distributed_section
+from cranksynth.rod.params import DEFAULT_MODES, DISTRIBUTED, Design, distributed_section
 from cranksynth.rod.stress import VALIDITY, StressResult, static_buckling_load
+from cranksynth.rod.units import NoUnits, RodUnits, units_of
 from cranksynth.study import dissertation, slender
 from cranksynth.study import serialize as ser
 from cranksynth.study import verdict as vd
@@ -153,8 +154,8 @@ class StudyRun:
         The full, checked specification.
     design : Design
         The design analysed.
-    scales : Scales or None
-    units : serialize.Units
+    scales : RodUnits or None
+    units : RodUnits or NoUnits
     lo, hi : float
         The response range in Omega.
     near : float
@@ -172,8 +173,8 @@ class StudyRun:
 
     spec: dict
     design: Design
-    scales: Scales | None
-    units: ser.Units
+    scales: RodUnits | None
+    units: RodUnits | NoUnits
     lo: float
     hi: float
     near: float
@@ -199,7 +200,7 @@ class StudyRun:
 # the studied range
 # ---------------------------------------------------------------------------
 
-def centred_spec(spec: dict, design: Design, scales: Scales | None, quick: bool) -> StudyRange:
+def centred_spec(spec: dict, design: Design, scales: RodUnits | None, quick: bool) -> StudyRange:
     """Fill in the ranges a study centred on its operating speed leaves None
     (``spec.CENTRED_KEYS``) from the operating speed and the rod's first natural frequency
     at rest (:func:`cranksynth.study.ranges.study_range`), in place.
@@ -567,7 +568,7 @@ def operating_omega(run: StudyRun) -> float:
     return 0.5 * (run.lo + run.hi) if w is None else w
 
 
-def given_operating(spec: dict, scales: Scales | None) -> float | None:
+def given_operating(spec: dict, scales: RodUnits | None) -> float | None:
     """The operating speed a study gives, in Omega (None if it gives none)."""
     op = spec.get("operating") or {}
     if "rpm" in op:                       # study_spec: only with an SI rod
@@ -625,7 +626,7 @@ def section_operating(run: StudyRun) -> None:
             run.data["operating"]["stress"].update(gas_load_data(run.design, run.scales, st))
 
 
-def gas_load_data(design: Design, scales: Scales, st: StressResult) -> dict:
+def gas_load_data(design: Design, scales: RodUnits, st: StressResult) -> dict:
     """The slider force's numbers at the operating speed, in N: the largest gas force and its
     crank angle, the rod's static buckling load under an end force and the buckling ratio of
     the largest compression (gas plus inertia load, from the rod's own axial strain).
@@ -634,7 +635,7 @@ def gas_load_data(design: Design, scales: Scales, st: StressResult) -> dict:
     ----------
     design : Design
         A distributed rod with a ``slider_force``.
-    scales : Scales
+    scales : RodUnits
         Its SI scales (from :meth:`Design.from_physical`).
     st : StressResult
         :func:`cranksynth.peak_stress` of its orbit at the operating speed.
@@ -1217,7 +1218,7 @@ def _record_warnings(run: StudyRun, name: str, caught: list) -> None:
         run.data[name].setdefault("warnings", []).extend(out)
 
 
-def study_model(spec: dict, design: Design, scales: Scales | None) -> tuple[Design, dict]:
+def study_model(spec: dict, design: Design, scales: RodUnits | None) -> tuple[Design, dict]:
     """The design a study analyses and the record of its model (``summary``: what the page says).
 
     The exact rod without a mode count in the study keeps the Design's default N
@@ -1306,7 +1307,7 @@ def run_study(spec: dict | None = None, quick: bool = False, progress: bool = Tr
     data: dict = {"schema": "cranksynth.report/1", "kind": "study", "title": spec.get("name", ""),
                   "description": spec.get("description", ""), "notes": list(spec.get("notes", [])),
                   "model": model}
-    run = StudyRun(spec=spec, design=design, scales=scales, units=ser.Units(scales), lo=lo, hi=hi,
+    run = StudyRun(spec=spec, design=design, scales=scales, units=units_of(scales), lo=lo, hi=hi,
                    near=float(spec["instability"]["near"]), problem=problem, data=data,
                    objects={"design": design, "scales": scales}, start=design,
                    subject=analyse if problem is not None else "design", centre=centre)

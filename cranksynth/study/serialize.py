@@ -3,9 +3,10 @@
 Each function turns one result (a special point, a branch, an instability
 interval, a tongue, a certificate, an optimization, an orbit) into plain
 dicts of floats, strings and lists; NaN and infinities become None (JSON
-has none).  With :class:`Units` built from the rod's
-:class:`~cranksynth.Scales`, every speed also comes in rpm, every deflection
-in mm, every stress in MPa and every mass in g; without, those entries are
+has none).  With the rod's :class:`~cranksynth.RodUnits` (from
+``Design.from_physical``), every speed also comes in rpm, every deflection
+in mm, every stress in MPa and every mass in g; with
+:data:`~cranksynth.rod.units.NO_UNITS` (a dimensionless design), those entries are
 None.  The study (:mod:`.runner`), the CLI and the report use these, so a
 number means the same thing wherever it is shown.
 """
@@ -16,7 +17,9 @@ import math
 
 import numpy as np
 
-from cranksynth.rod.params import DESIGN_FIELDS, Scales
+from cranksynth._util.aliases import deprecated_name
+from cranksynth.rod.params import DESIGN_FIELDS
+from cranksynth.rod.units import NO_UNITS, NoUnits, RodUnits, units_of
 
 
 def finite(x) -> float | None:
@@ -61,41 +64,15 @@ def plain(obj):
     return str(obj)
 
 
-class Units:
-    """SI conversions of a study (None everywhere without Scales).
-
-    Parameters
-    ----------
-    scales : Scales or None
-    """
-
-    def __init__(self, scales: Scales | None) -> None:
-        self.scales = scales
-
-    @property
-    def si(self) -> bool:
-        return self.scales is not None
-
-    def rpm(self, omega) -> float | None:
-        """Crank speed [rpm] of a frequency ratio."""
-        if self.scales is None or omega is None or not math.isfinite(float(omega)) or float(omega) <= 0:
-            return None
-        return finite(self.scales.rpm_from_omega(float(omega)))
-
-    def mm(self, v) -> float | None:
-        """Mid-span deflection [mm] of a dimensionless deflection."""
-        if self.scales is None or v is None or not math.isfinite(float(v)):
-            return None
-        return finite(1e3 * self.scales.deflection_m(float(v)))
-
-    def rpm_width(self, d_omega) -> float | None:
-        """A width in Omega as a width in rpm."""
-        if self.scales is None or d_omega is None or not math.isfinite(float(d_omega)):
-            return None
-        return finite(float(d_omega) * self.scales.omega_1t * 60.0 / (2.0 * math.pi))
+def __getattr__(name: str):
+    """``Units``, the deprecated name of :func:`cranksynth.rod.units.units_of` (``Units(scales)``
+    gives the rod's :class:`~cranksynth.rod.units.RodUnits`, ``Units(None)`` :data:`NO_UNITS`)."""
+    if name == "Units":
+        return deprecated_name(__name__, name, "cranksynth.rod.units.units_of", units_of)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-def point_data(sp, units: Units, k: int = 1) -> dict:
+def point_data(sp, units: RodUnits | NoUnits, k: int = 1) -> dict:
     """A special point: kind, label ("PD1", "LP1 (2T)"), Omega and rpm, amplitude (and mm),
     location precision, multipliers, source."""
     mult = np.asarray(sp.multipliers, complex)
@@ -116,7 +93,7 @@ def stability_runs(stable) -> list[tuple[int, int, bool]]:
     return [(int(a), int(b), bool(s[a])) for a, b in zip(starts, ends, strict=True)]
 
 
-def branch_data(br, units: Units) -> dict:
+def branch_data(br, units: RodUnits | NoUnits) -> dict:
     """A branch: its points (Omega, amplitude, stability, spectral radius), its runs
     (``segments``: start, stop, why each ended), completeness, special points."""
     rho = np.abs(br.multipliers).max(axis=1) if len(br) else np.zeros(0)
@@ -129,10 +106,10 @@ def branch_data(br, units: Units) -> dict:
             "special_points": [point_data(sp, units, br.k) for sp in br.special_points]}
 
 
-def instability_data(iv, units: Units | None = None) -> dict:
+def instability_data(iv, units: RodUnits | NoUnits | None = None) -> dict:
     """An :class:`~cranksynth.InstabilityInterval`: PD1, PD2, the width (exact, or a lower
     bound with the missing end as a bound), its status."""
-    units = units or Units(None)
+    units = units or NO_UNITS
     lo, hi = (float(w) for w in iv.omega_range)
     out = {"near": finite(iv.near), "width": finite(iv.width), "complete": bool(iv.complete),
            "status": iv.status.value, "width_rpm": units.rpm_width(iv.width),
@@ -149,14 +126,14 @@ def instability_data(iv, units: Units | None = None) -> dict:
     return out
 
 
-def _tip_dict(w: float, q: float, par: str, units: Units) -> dict:
+def _tip_dict(w: float, q: float, par: str, units: RodUnits | NoUnits) -> dict:
     tip = {"omega": finite(w), "value": finite(q), "rpm": units.rpm(w)}
-    if par == "xi" and units.scales is not None:
-        tip["crank_radius_mm"] = finite(1e3 * q * units.scales.length)
+    if par == "xi" and isinstance(units, RodUnits):
+        tip["crank_radius_mm"] = finite(1e3 * q * units.length)
     return tip
 
 
-def tongue_data(cv, design, bounds, omega, units: Units | None = None) -> dict:
+def tongue_data(cv, design, bounds, omega, units: RodUnits | NoUnits | None = None) -> dict:
     """A PD (or LP) curve in (Omega, parameter): its points, runs and where each left the
     bounds (for shading), its located turning points and the least one (``tip``).
 
@@ -164,7 +141,7 @@ def tongue_data(cv, design, bounds, omega, units: Units | None = None) -> dict:
     each located by the continuation engine (an Illinois iteration on the
     tangent's parameter component to an arclength bracket of 1e-11).
     """
-    units = units or Units(None)
+    units = units or NO_UNITS
     par = cv.parameter
     v = design.value(par)
     tips = [{**_tip_dict(w, q, par, units), "located": True} for w, q in cv.turning_points]
@@ -178,13 +155,14 @@ def tongue_data(cv, design, bounds, omega, units: Units | None = None) -> dict:
             "margin_factor": None if tip is None or not tip["value"] else finite(v / tip["value"])}
 
 
-def certificate_data(cert, units: Units | None = None, operating_omega: float | None = None) -> dict | None:
+def certificate_data(cert, units: RodUnits | NoUnits | None = None,
+                     operating_omega: float | None = None) -> dict | None:
     """A band certificate (or a list of them: the first is shown, ``all`` has each):
     what it certifies, over which band (Omega and rpm), and whether the operating
     speed lies inside that band."""
     if cert is None:
         return None
-    units = units or Units(None)
+    units = units or NO_UNITS
     if isinstance(cert, (list, tuple)):
         items = [certificate_data(c, units, operating_omega) for c in cert]
         return {**items[0], "all": items}
@@ -224,13 +202,14 @@ def certificate_data(cert, units: Units | None = None, operating_omega: float | 
     return out
 
 
-def optimization_data(res, units: Units | None = None, operating_omega: float | None = None) -> dict:
+def optimization_data(res, units: RodUnits | NoUnits | None = None,
+                      operating_omega: float | None = None) -> dict:
     """An OptimizationResult: variables (start, optimum, at a bound), every constraint
     sample in the user's terms, the history, each distinct local minimum of a global
     search, the certificate, and (with SI units) the optimum as hardware."""
     from cranksynth.analysis.design.optimize import sample_name
 
-    units = units or Units(None)
+    units = units or NO_UNITS
     prob = res.problem
     start = dict(zip(prob.names, map(float, prob.start), strict=True))
     final = dict(zip(prob.names, map(float, res.z), strict=True))
@@ -268,10 +247,10 @@ def optimization_data(res, units: Units | None = None, operating_omega: float | 
     }
 
 
-def orbit_data(orb, units: Units | None = None, kmax: int = 6) -> dict:
+def orbit_data(orb, units: RodUnits | NoUnits | None = None, kmax: int = 6) -> dict:
     """A periodic orbit: speed (and rpm), amplitude (and mm), stability, multipliers,
     harmonics (and mm)."""
-    units = units or Units(None)
+    units = units or NO_UNITS
     amps = orb.harmonics(int(kmax))[0]
     return {"omega": finite(orb.omega), "rpm": units.rpm(orb.omega), "k": int(orb.k),
             "period": finite(orb.period), "amplitude": finite(orb.amplitude),
@@ -296,7 +275,7 @@ def period_one_repeated(orb, rtol: float = 1e-7) -> bool:
     return bool(shift < rtol * max(1e-12, float(np.abs(orb.mesh_x).max())))
 
 
-def compare_points(numeric: list, predicted: list, units: Units) -> list:
+def compare_points(numeric: list, predicted: list, units: RodUnits | NoUnits) -> list:
     """Pair each numerical LP/PD with the nearest unused predicted (MMS) point of its kind
     inside that point's validity window (``window``: (lo, hi) in Omega, the neighbourhood
     of its resonance, :func:`cranksynth.rod.mms.predicted_windows`; a point without one pairs

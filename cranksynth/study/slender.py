@@ -38,7 +38,8 @@ import numpy as np
 from scipy.optimize import brentq
 
 from cranksynth.rod.modal import pair_points
-from cranksynth.rod.params import DESIGN_FIELDS, Design, Scales, distributed_section
+from cranksynth.rod.params import DESIGN_FIELDS, Design, distributed_section
+from cranksynth.rod.units import NoUnits, RodUnits
 from cranksynth.study import serialize as ser
 
 #: The criterion: the simple model is enough when the response at the operating speed
@@ -103,7 +104,7 @@ def _reasons_bearing(b: dict, thr: float) -> list[str]:
     return []
 
 
-def slenderness_check(design: Design, scales: Scales, rod: dict) -> dict:
+def slenderness_check(design: Design, scales: RodUnits, rod: dict) -> dict:
     """The closed-form check of a single-mode study of an SI rod (see the module docstring).
 
     The rod's shear modulus is not part of a single-mode rod: nu = 0.3 and a rectangular
@@ -137,7 +138,7 @@ def slenderness_check(design: Design, scales: Scales, rod: dict) -> dict:
             "unchecked": [c for c in CRITERIA if c not in checked]}
 
 
-def _orbit_row(name: str, modes: int, orb, units: ser.Units) -> dict:
+def _orbit_row(name: str, modes: int, orb, units: RodUnits | NoUnits) -> dict:
     return {"model": name, "modes": modes, "amplitude": ser.finite(orb.amplitude),
             "amplitude_mm": units.mm(orb.amplitude),
             "harmonic_1": ser.finite(orb.harmonic(1)), "stable": bool(orb.stable),
@@ -153,7 +154,7 @@ def simple_models(design: Design) -> list[tuple[str, Design]]:
             ("nmode", Design(**base, variant="galerkin", modes=n))]
 
 
-def distributed_check(design: Design, scales: Scales | None, units: ser.Units, omega: float,
+def distributed_check(design: Design, scales: RodUnits | None, units: RodUnits | NoUnits, omega: float,
                       band: tuple[float, float], branch=None, orbit=None) -> dict:
     """The distributed rod of a study against the single-mode and N-mode Galerkin rods.
 
@@ -161,8 +162,8 @@ def distributed_check(design: Design, scales: Scales | None, units: ser.Units, o
     ----------
     design : Design
         The distributed rod (``design.distributed``).
-    scales : Scales or None
-    units : serialize.Units
+    scales : RodUnits or None
+    units : RodUnits or NoUnits
     omega : float
         The operating speed (frequency ratio).
     band : (float, float)
@@ -225,7 +226,8 @@ def _frequency_rows(design: Design, hz: float | None) -> list[dict]:
     return freqs
 
 
-def _operating_rows(design: Design, omega: float, orbit, others: list, units: ser.Units) -> list[dict]:
+def _operating_rows(design: Design, omega: float, orbit, others: list,
+                    units: RodUnits | NoUnits) -> list[dict]:
     """One row per model at the operating speed, the distributed rod's first; each simple
     model's with its amplitude's relative change."""
     from cranksynth.core.collocation import periodic_orbit
@@ -240,7 +242,7 @@ def _operating_rows(design: Design, omega: float, orbit, others: list, units: se
     return rows
 
 
-def _point_rows(branch, others: list, band: tuple[float, float], units: ser.Units) -> list[dict]:
+def _point_rows(branch, others: list, band: tuple[float, float], units: RodUnits | NoUnits) -> list[dict]:
     """Each special point of the distributed rod's branch with the paired point of each simple
     model's frequency response over ``band`` and its relative change (None: no pair)."""
     from cranksynth.core.continuation import frequency_response

@@ -26,13 +26,14 @@ from cranksynth.rod.params import (
     PHYSICAL_DISTRIBUTED,
     PHYSICAL_FIELDS,
     PHYSICAL_REQUIRED,
+    PHYSICAL_ROD_KEYS,
     ROD_KEYS,
     Design,
-    Scales,
     resolved_variant,
 )
 from cranksynth.rod.reduced_model import MAX_MODES
 from cranksynth.rod.slider import SliderForce
+from cranksynth.rod.units import RodUnits
 from cranksynth.study.ranges import harmonics_range
 
 #: The default study.  A 0.5 m steel connecting rod of 20 mm x 4 mm section
@@ -512,8 +513,8 @@ def _prefixed(exc: ParameterError, prefix: str, names) -> ParameterError:
     return exc
 
 
-def design_of(spec: dict) -> tuple[Design, Scales | None]:
-    """Design (and Scales if the rod is given in SI units) of a study spec.
+def design_of(spec: dict) -> tuple[Design, RodUnits | None]:
+    """Design (and RodUnits if the rod is given in SI units) of a study spec.
 
     Raises
     ------
@@ -845,7 +846,7 @@ def _rod_table(data: dict, name: str) -> tuple[dict, str, str | None, int | None
         if force is not None:
             rod["slider_force"] = force
         return rod, "rod", data.get("variant"), data.get("modes")
-    t.check_keys(data, (*ROD_KEYS, "variant", "modes", "slider_force"), "",
+    t.check_keys(data, (*PHYSICAL_ROD_KEYS, "slider_force"), "",
                  f"a key of a rod file ({name})")
     rod = {k: v for k, v in data.items() if k not in ("variant", "modes", "slider_force")}
     file_variant, file_modes = data.get("variant"), data.get("modes")
@@ -867,8 +868,8 @@ def _rod_table(data: dict, name: str) -> tuple[dict, str, str | None, int | None
 
 
 def load_rod_file(path: str, variant: str | None = None, name: str = "--physical", modes: int | None = None
-                  ) -> tuple[Design, Scales]:
-    """The Design and Scales of a rod file (``--physical``): a TOML file with the SI
+                  ) -> tuple[Design, RodUnits]:
+    """The Design and RodUnits of a rod file (``--physical``): a TOML file with the SI
     rod fields at the top level (and optionally ``variant`` and, for the distributed
     rod, a ``[slider_force]`` table: :meth:`~cranksynth.rod.slider.SliderForce.from_table`),
     or a study file with a ``[rod]`` table (the whole study file is checked).
@@ -894,8 +895,8 @@ def load_rod_file(path: str, variant: str | None = None, name: str = "--physical
 
 
 def rod_file_design(read: RodFile, path: str, variant: str | None = None,
-                    modes: int | None = None) -> tuple[Design, Scales]:
-    """The Design and Scales of a rod file already read: :func:`load_rod_file` of what
+                    modes: int | None = None) -> tuple[Design, RodUnits]:
+    """The Design and RodUnits of a rod file already read: :func:`load_rod_file` of what
     :func:`read_rod_file` returned (``read``) for ``path``, without reading the file again.
 
     Parameters
@@ -917,8 +918,8 @@ def rod_file_design(read: RodFile, path: str, variant: str | None = None,
 
 
 def _design_of_rod(rod: dict, where: str, file_variant: str | None, file_modes: int | None, path: str,
-                   variant: str | None, modes: int | None) -> tuple[Design, Scales]:
-    """The Design and Scales of a rod file's checked SI table (see :func:`load_rod_file`)."""
+                   variant: str | None, modes: int | None) -> tuple[Design, RodUnits]:
+    """The Design and RodUnits of a rod file's checked SI table (see :func:`load_rod_file`)."""
     if variant is not None and file_variant is not None and variant != file_variant:
         raise ParameterError("--variant", variant,
                              f"the variant of {path} ({file_variant!r}), or no --variant")

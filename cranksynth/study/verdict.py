@@ -15,6 +15,7 @@ import math
 
 import numpy as np
 
+from cranksynth.rod.units import NoUnits, RodUnits
 from cranksynth.study import serialize as ser
 
 #: Default threshold of a superharmonic peak among the speeds to avoid: its harmonic is at
@@ -44,7 +45,7 @@ def _runs(br) -> list[tuple[int, int]]:
     return [(a, b) for a, b in out] or [(0, len(br))]
 
 
-def _end(br, sp, at_index: int, units: ser.Units, bound: str) -> dict:
+def _end(br, sp, at_index: int, units: RodUnits | NoUnits, bound: str) -> dict:
     """One end of a band: a located special point, or the range bound the band runs past."""
     if sp is not None:
         return {"label": sp.label or sp.kind, "kind": sp.kind, "omega": ser.finite(sp.omega),
@@ -72,7 +73,7 @@ def _bound_end(e: dict, checks: list[dict] | None, rel: str) -> None:
     e["relation"] = "=" if c is not None and c.get("stable") else rel
 
 
-def end_check(omega: float, orbit, units: ser.Units) -> dict:
+def end_check(omega: float, orbit, units: RodUnits | NoUnits) -> dict:
     """The record of the orbit found from rest (``periodic_orbit`` with no guess) at a range
     end, or of its failure (``orbit`` None): what the bands' and the peak's ends are checked
     against."""
@@ -84,7 +85,7 @@ def end_check(omega: float, orbit, units: ser.Units) -> dict:
             "rpm": units.rpm(omega)}
 
 
-def unstable_bands(br, units: ser.Units, checks: list[dict] | None = None) -> list[dict]:
+def unstable_bands(br, units: RodUnits | NoUnits, checks: list[dict] | None = None) -> list[dict]:
     """The speed bands over which a branch is unstable, each end the located special point
     where stability changes (or, where the band reaches the end of the computed range, that
     bound, marked ``located: False``).
@@ -169,7 +170,7 @@ def _fold_pairs(br) -> list[tuple]:
     return out
 
 
-def fold_regions(br, units: ser.Units, checks: list[dict] | None = None) -> list[dict]:
+def fold_regions(br, units: RodUnits | NoUnits, checks: list[dict] | None = None) -> list[dict]:
     """Speed bands between pairs of folds (LP) of the period-1 response, where two stable
     responses coexist and the rod jumps between them.
 
@@ -205,7 +206,7 @@ def fold_regions(br, units: ser.Units, checks: list[dict] | None = None) -> list
     return sorted(out, key=lambda f: f["from"]["omega"])
 
 
-def _jumps(br, folds: tuple, units: ser.Units) -> list[dict]:
+def _jumps(br, folds: tuple, units: RodUnits | NoUnits) -> list[dict]:
     """The jumps at folds: the sweep reaching each on a stable branch and where it lands."""
     jumps = []
     for sp in folds:
@@ -243,7 +244,7 @@ def superharmonic_rows(harmonics: dict | None, threshold: float) -> list[dict]:
 
 
 def speeds_to_avoid(bands: list[dict], folds: list[dict], peaks: list[dict], instability: dict | None,
-                    units: ser.Units) -> list[dict]:
+                    units: RodUnits | NoUnits) -> list[dict]:
     """Rows of the "speeds to avoid" table, sorted by speed: fold regions (jumps),
     parametric instability intervals (PD to PD, or a bound), other unstable bands,
     superharmonic peaks above the threshold."""
@@ -287,7 +288,7 @@ def speeds_to_avoid(bands: list[dict], folds: list[dict], peaks: list[dict], ins
     return sorted(rows, key=lambda r: r["omega_from"] if r["omega_from"] is not None else math.inf)
 
 
-def margins(omega: float, rows: list[dict], units: ser.Units) -> list[dict]:
+def margins(omega: float, rows: list[dict], units: RodUnits | NoUnits) -> list[dict]:
     """The distance of the operating speed to each row of the speeds to avoid: 0 inside, else
     to the nearer end, in Omega, rpm and per cent of the operating speed (signed: negative
     when the band lies below)."""
@@ -352,11 +353,10 @@ def hardware_flags(si: dict | None, design) -> list[dict]:
     return flags
 
 
-class _DataUnits(ser.Units):
+class _DataUnits(NoUnits):
     """Units from a study's data (its rpm at Omega = 1), for conversions after the run."""
 
     def __init__(self, rpm_at_1: float | None) -> None:
-        super().__init__(None)
         self.k = rpm_at_1
 
     @property
@@ -370,7 +370,7 @@ class _DataUnits(ser.Units):
         return self.rpm(d_omega)
 
 
-def _units_of(data: dict) -> ser.Units:
+def _units_of(data: dict) -> RodUnits | NoUnits:
     sc = (data.get("design") or {}).get("scales")
     return _DataUnits(sc["rpm_at_omega_1"] if sc else None)
 

@@ -13,16 +13,15 @@ from cranksynth._util.toml import load_toml, naming_file
 from cranksynth.analysis.design.terms import CONSTRAINTS, OBJECTIVES, Term, Weighted, make_term
 from cranksynth.core.model import check_system, contract
 from cranksynth.errors import ParameterError, check_finite
-from cranksynth.rod.params import DESIGN_FIELDS, DESIGN_KEYS, PHYSICAL_REQUIRED, ROD_KEYS, Design
+from cranksynth.rod.params import DESIGN_FIELDS, DESIGN_KEYS, PHYSICAL_REQUIRED, PHYSICAL_ROD_KEYS, Design
 from cranksynth.rod.slider import SliderForce
 
 #: Tables of a problem file (``report`` holds study settings for ``cranksynth report``;
 #: ``physical`` is the former name of ``rod``, still read, with a deprecation note).
 TOP_KEYS = ("name", "base", "rod", "physical", "variables", "objective", "constraints", "report")
 
-#: Fields of a problem file's [rod] table (SI units; the first seven are required; the
-#: distributed rod's section keys with ``model = "distributed"``).
-PHYSICAL_KEYS = (*ROD_KEYS, "variant", "modes")
+# The fields of a problem file's [rod] table are params.PHYSICAL_ROD_KEYS (SI units; the
+# first seven are required; the distributed rod's section keys with model = "distributed").
 
 
 class RodTableDeprecation(FutureWarning):
@@ -254,12 +253,12 @@ def _base_of(data: dict) -> Design:
     if where == "physical":
         warnings.warn("the problem file's [physical] table is now called [rod] (as in study files); "
                       "[physical] is still read", RodTableDeprecation, stacklevel=3)
-    rod = dict(table(data[where], where, "a table of SI rod fields (" + ", ".join(PHYSICAL_KEYS) + ")"))
+    rod = dict(table(data[where], where, "a table of SI rod fields (" + ", ".join(PHYSICAL_ROD_KEYS) + ")"))
     force = None
     if "slider_force" in rod:
         # the exact or the distributed rod's gas or process force [N] (a [rod.slider_force] table)
         force = SliderForce.from_table(rod.pop("slider_force"), f"{where}.slider_force")
-    check_keys(rod, PHYSICAL_KEYS, where)
+    check_keys(rod, PHYSICAL_ROD_KEYS, where)
     require(rod, PHYSICAL_REQUIRED, where, f"a [{where}] table with every one of "
             + ", ".join(PHYSICAL_REQUIRED) + " (SI units)")
     if "base" in data:

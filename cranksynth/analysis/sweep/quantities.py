@@ -52,9 +52,9 @@ from cranksynth.core.sensitivity import (
     state_sensitivities,
 )
 from cranksynth.errors import ConvergenceError, ParameterError, check_omega, check_positive
-from cranksynth.rod.params import Scales
 from cranksynth.rod.ranges import superharmonic
 from cranksynth.rod.stress import curvature_weights, peak_bending
+from cranksynth.rod.units import STRESS_FIELDS, RodUnits
 
 __all__ = ["GROUPS", "NEWTON_MAX_STATES", "STRESS_SCALES", "band_peak", "bending_gradient", "interval_ends",
            "interval_mesh", "peak_band", "quantities", "refine_peak", "response_stress", "stress_scales",
@@ -65,9 +65,9 @@ GROUPS = {"response": ("amplitude", "spectral_radius", "stable"),
           "instability": ("pd1", "pd2", "width", "interval_status", "pd_fallback"),
           "superharmonic": ()}   # h{k}_peak, h{k}_omega for each order k
 
-#: The :class:`~cranksynth.Scales` fields the ``stress`` parameter gives (SI: rad/s, m, Pa,
+#: The :class:`~cranksynth.RodUnits` fields the ``stress`` parameter gives (SI: rad/s, m, Pa,
 #: m^4, m^2, kg/m^3, m): what :func:`cranksynth.peak_stress` needs of the rod.
-STRESS_SCALES = ("omega_1t", "length", "E", "I", "A", "rho", "c")
+STRESS_SCALES = STRESS_FIELDS
 
 #: Convergence of the Newton and secant iterations in Omega (the continuation
 #: locates special points to 1e-10).
@@ -235,9 +235,9 @@ def band_peak(system: Any, order: int, band: tuple[float, float],
     return orbits[i]
 
 
-def stress_scales(stress: dict) -> Scales:
-    """The :class:`~cranksynth.Scales` of a ``stress`` parameter (a dict of :data:`STRESS_SCALES`)."""
-    return Scales(**{k: float(stress[k]) for k in STRESS_SCALES})
+def stress_scales(stress: dict) -> RodUnits:
+    """The :class:`~cranksynth.RodUnits` of a ``stress`` parameter (a dict of :data:`STRESS_SCALES`)."""
+    return RodUnits(**{k: float(stress[k]) for k in STRESS_SCALES})
 
 
 def response_stress(orbit: PeriodicOrbit, stress: dict) -> dict[str, float]:
