@@ -26,6 +26,7 @@ SLOW = {
     "cranksynth.analysis.sweep.steady",
     "cranksynth.rod.distributed.frequencies",
     "cranksynth.analysis.sweep.tolerance",
+    "cranksynth.analysis.sweep.tolerance.study",
 }
 
 
