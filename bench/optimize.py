@@ -93,7 +93,7 @@ def bench_one(name: str, repeats: int) -> dict:
     row = {
         "name": name, "problem": prob.name, "file": f"examples/{fname}", "method": method,
         "variables": dict(zip(prob.names, map(float, res.z), strict=True)),
-        "objective": res.objective, "success": res.success, "message": res.message,
+        "objective": res.objective, "success": res.ok, "message": res.message,
         "iterations": res.iterations,
         "evaluations": None if res.method in ("nlp", "multistart") else evaluations(res),
         "starts": len(res.starts) if res.starts else None,
@@ -101,7 +101,7 @@ def bench_one(name: str, repeats: int) -> dict:
         "meets_target": None if target is None else med < target,
     }
     ev = "-" if row["evaluations"] is None else row["evaluations"]
-    print(f"   {'ok' if res.success else 'FAILED'}  z = {row['variables']}  objective {res.objective:.8e}")
+    print(f"   {'ok' if res.ok else 'FAILED'}  z = {row['variables']}  objective {res.objective:.8e}")
     verdict = "" if target is None else \
         f"; target < {target:g} s: {'met' if row['meets_target'] else 'MISSED'}"
     print(f"   median {med:.3f} s over {repeats} (first call {t_first:.3f} s), "

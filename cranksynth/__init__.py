@@ -10,7 +10,7 @@ from cranksynth._util import aliases as _aliases
 from cranksynth import models
 from cranksynth._version import __version__  # noqa: F401  (the package version, cs.__version__)
 from cranksynth.analysis import design
-from cranksynth.analysis.design import DesignProblem, OptimizationResult, optimize
+from cranksynth.analysis.design import DesignProblem, OptimizationResult, OptimizationStatus, optimize
 from cranksynth.analysis.sweep import (
     SweepFailure,
     SweepOptions,
@@ -72,7 +72,7 @@ from cranksynth.rod.stress import StressResult, peak_stress
 __all__ = [
     "Campbell", "ModalConvergence", "ModeCount", "ModeCountStatus", "campbell", "modal_convergence",
     "mode_count", "natural_frequencies",
-    "DesignProblem", "OptimizationResult", "design", "mms", "optimize",
+    "DesignProblem", "OptimizationResult", "OptimizationStatus", "design", "mms", "optimize",
     "Curve", "InstabilityInterval", "IntervalStatus", "Segment", "StopReason", "TongueOptions",
     "instability_width", "models", "period_doubled_branches", "sensitivity", "special_point_curve", "tongue",
     "SweepFailure", "SweepOptions", "SweepResult", "Task", "grid_designs", "read_sweep",

@@ -277,7 +277,7 @@ def main(argv=None) -> int:
         "speeds": speeds, "problem": prob.as_dict(), "example": same_as_example(prob),
         "before": d0.as_dict(), "after": d1.as_dict(),
         "si_before": si(d0, ROD, sc), "si_after": si(d1, ROD, sc),
-        "result": {"success": res.success, "message": res.message, "method": res.method,
+        "result": {"success": res.ok, "message": res.message, "method": res.method,
                    "iterations": res.iterations, "objective": res.objective,
                    "evaluations": 1 + sum(1 for h in res.history if "accepted" in h),
                    "wall_time_s": wall, "history": res.history, "constraints": res.constraints},
@@ -314,7 +314,7 @@ def main(argv=None) -> int:
     files.write_text(out / "band_design.md", md)
     if not args.quiet:
         print(md)
-    ok = res.success and data["check_after"]["feasible"] and (data["certificate"] is None
+    ok = res.ok and data["check_after"]["feasible"] and (data["certificate"] is None
                                                               or data["certificate"]["certified"])
     return 0 if ok else 1
 

@@ -145,7 +145,7 @@ def optimum(base: cs.Design, case: dict, grid: int) -> dict:
                             objective=dz.superharmonic_amplitude(case["order"], case["omega"], samples=5),
                             name=case["label"])
     res = cs.optimize(prob, method="multistart")
-    if not res.success:
+    if not res.ok:
         raise cs.ConvergenceError(f"{case['label']}: multistart did not converge ({res.message})")
     return {"minima": g["minima"], "grid_step": g["step"], "multistart_S": float(res.design.S),
             "multistart_amplitude": float(res.objective),

@@ -82,7 +82,7 @@ def suppressing_mass_ratio(modes: tuple) -> dict:
         t0 = time.perf_counter()
         res = cs.optimize(prob, method="multistart", grid=5)
         out[str(n)] = {"S": float(res.design.S), "objective": float(res.objective),
-                       "success": bool(res.success), "seconds": time.perf_counter() - t0}
+                       "success": bool(res.ok), "seconds": time.perf_counter() - t0}
         print(f"N = {n}: S* = {res.design.S:.6f} (2|c_2| = {res.objective:.4e})", flush=True)
     return out
 

@@ -191,7 +191,7 @@ def run_methods(case: dict, progress: bool) -> dict:
     for method in ("scp", "nlp", "multistart"):
         t0 = time.perf_counter()
         res = cs.optimize(problem(case), method=method, progress=progress and method == "scp")
-        out[method] = {"S": float(res.design.S), "amplitude": res.objective, "success": res.success,
+        out[method] = {"S": float(res.design.S), "amplitude": res.objective, "success": res.ok,
                        "message": res.message, "iterations": res.iterations,
                        "wall_time_s": time.perf_counter() - t0,
                        "starts": [{"start": r["start"][0], "end": r.get("end", [None])[0],
@@ -201,7 +201,7 @@ def run_methods(case: dict, progress: bool) -> dict:
     start = 0.8 * hi
     res = cs.optimize(problem(case, start=start))
     out["scp_from_high_S"] = {"start": start, "S": float(res.design.S), "amplitude": res.objective,
-                              "success": res.success, "iterations": res.iterations}
+                              "success": res.ok, "iterations": res.iterations}
     return out
 
 

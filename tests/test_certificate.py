@@ -306,7 +306,7 @@ def test_scp_certificate_uses_the_last_evaluations_branch(monkeypatch):
     real = certificates.frequency_response
     monkeypatch.setattr(certificates, "frequency_response", lambda *a, **k: calls.append(a) or real(*a, **k))
     res = cs.optimize(prob, method="scp", certify=True)
-    assert res.success and calls == []
+    assert res.ok and calls == []
     monkeypatch.undo()
     fresh = band_certificate(res.design, omega=(0.3, 0.8), samples=5, rho_max=0.98)
     assert np.array_equal(res.certificate.branch_omega, fresh.branch_omega)

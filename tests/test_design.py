@@ -100,7 +100,7 @@ def test_single_variable_optimum_matches_grid_search(which, request):
     prob = h2_problem() if which == "h2" else h3_problem()
     scp = cs.optimize(prob, method="scp")
     nlp = cs.optimize(prob, method="nlp")
-    assert scp.success and nlp.success, (scp.message, nlp.message)
+    assert scp.ok and nlp.ok, (scp.message, nlp.message)
     # the grid's best point is within one step, the golden-section minimizer within 1e-3
     assert abs(ref["S_grid"] - ref["S"]) <= ref["step"]
     assert abs(scp.design.S - ref["S"]) < 1e-3
@@ -221,7 +221,7 @@ def constrained_result():
 
 def test_constrained_result_satisfies_every_constraint_when_rechecked(constrained_result):
     res = constrained_result
-    assert res.success, res.message
+    assert res.ok, res.message
     chk = independent_check(res.design)
     assert chk["feasible"], chk
     assert chk["complete"]
@@ -281,7 +281,7 @@ def test_infeasible_problem_names_the_constraint(h2_reference):
                             objective=dz.damping_cost(),
                             constraints=[dz.superharmonic_limit(2, 0.5, max_amplitude=cap)])
     res = cs.optimize(prob)
-    assert not res.success
+    assert not res.ok
     label = f"h2@0.5<={cap:g}"
     # the message names the constraint as written, not the internal sample label (kept in the data)
     assert res.message.startswith(f"infeasible: [[constraints]] 1, superharmonic_limit (order = 2, "
@@ -393,7 +393,7 @@ def test_multistart_finds_the_global_minimum_a_single_start_misses(h3_reference)
     prob = h3_problem(start_S=2.0)
     single = cs.optimize(prob, method="scp")
     multi = cs.optimize(prob, method="multistart", grid=3)
-    assert single.success and multi.success
+    assert single.ok and multi.ok
     assert abs(single.design.S - h3_reference["S"]) > 0.5      # a different, local minimum
     assert multi.objective < single.objective
     assert abs(multi.design.S - h3_reference["S"]) < 1e-3
@@ -415,7 +415,7 @@ def test_the_default_method_is_global_for_few_variables(h3_reference):
     t0 = time.process_time()
     res = cs.optimize(prob)
     dt = time.process_time() - t0
-    assert res.method == "multistart" and res.success
+    assert res.method == "multistart" and res.ok
     assert round(res.design.S, 4) == 0.1438 and abs(res.design.S - h3_reference["S"]) < 1e-3
     assert dt < 2.0, dt
     minima = res.info["local_minima"]
@@ -437,7 +437,7 @@ def test_the_default_method_is_global_for_few_variables(h3_reference):
 def test_a_floquet_margin_problem_is_certified_by_default():
     band = dz.floquet_margin((0.3, 0.6), rho_max=0.98, samples=4)
     res = cs.optimize(h2_problem(constraints=[band]))
-    assert res.success and res.certificate is not None
+    assert res.ok and res.certificate is not None
     assert res.certificate.certified and res.certificate.certificate.verified
     assert tuple(res.certificate.omega) == (0.3, 0.6)
     assert cs.optimize(h2_problem(constraints=[band]), certify=False).certificate is None
@@ -458,7 +458,7 @@ def front():
 
 
 def test_pareto_front_is_monotone_and_meets_each_bound(front, h2_reference):
-    assert len(front) == 5 and front.success
+    assert len(front) == 5 and front.ok
     assert (np.diff(front.a) <= 1e-15).all()             # a non-increasing as eps grows
     assert (np.diff(front.eps) > 0).all()
     for p in front.points:

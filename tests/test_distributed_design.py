@@ -191,7 +191,7 @@ def test_optimizing_the_section_stops_where_the_amplitude_limit_binds(full):
     best = cs.periodic_orbit(base.replace(eta=root), 1.2).harmonic(1)
     for eta0 in ((0.02, 0.015) if full else (0.02,)):
         res = cs.optimize(_section_problem(eta0, limit), method="scp")
-        assert res.success, res.message
+        assert res.ok, res.message
         # the SCP stops on its predicted merit decrease (opt_tol): measured 2.5e-6 in eta, 1.5e-7
         # in the objective, on the feasible side
         assert abs(res.z[0] / root - 1) < 1e-5, (res.z, root)
@@ -217,7 +217,7 @@ def test_optimizing_section_and_mass_ratio_together(full):
                             objective=dz.superharmonic_amplitude(1, 1.2),
                             constraints=(dz.amplitude_limit(0.8, limit),))
     res = cs.optimize(prob, method="scp")
-    assert res.success, res.message
+    assert res.ok, res.message
     eta, S = res.z
     assert 1.0 - S < 1e-3, res.z
     at_S = rod(0.015, degree=OPT_DEGREE, S=float(S))

@@ -361,7 +361,7 @@ def test_multistart_reports_a_flat_minimum_once_with_its_inactive_variable(varia
                             objective=dz.damping_cost(mu2=1.0),
                             constraints=[dz.superharmonic_limit(2, 0.5, 3e-4)])
     res = cs.optimize(prob)
-    assert res.method == "multistart" and res.success
+    assert res.method == "multistart" and res.ok
     # the objective is mu2 itself (closed form): its minimum is the bound 0.01 for every
     # feasible S, so the runs end along S at one objective value: one minimum, flat in S
     minima = res.info["local_minima"]

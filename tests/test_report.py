@@ -419,7 +419,8 @@ def test_report_exits_1_when_its_optimization_is_infeasible(study, tmp_path, mon
     ok = study.objects["optimization"]
     msg = ("infeasible: [[constraints]] 1, superharmonic_limit (order = 2, omega = 0.5, "
            "max_amplitude = 1e-09): the order-2 harmonic amplitude is too large")
-    monkeypatch.setattr(dz, "optimize", lambda *a, **k: dataclasses.replace(ok, success=False, message=msg))
+    monkeypatch.setattr(dz, "optimize", lambda *a, **k: dataclasses.replace(
+        ok, status=dz.OptimizationStatus.INFEASIBLE, message=msg))
     f = tmp_path / "study.toml"
     f.write_text("[response]\nomega = [0.3, 2.6]\npd_branches = false\n")
     out = tmp_path / "rep"

@@ -249,7 +249,7 @@ def test_optimum_with_a_slider_force_is_the_grids():
     s_star = float(best.x)
     prob = dz.DesignProblem(base=d, variables={"S": (3.0, 5.0)}, objective=dz.superharmonic_amplitude(2, 0.5))
     res = cs.optimize(prob, method="scp")
-    assert res.success, res.message
+    assert res.ok, res.message
     assert res.design.slider_force is table                # the force held fixed
     assert abs(res.design.S - s_star) < 1e-3
     assert res.objective <= vals[i] * (1 + 1e-9)

@@ -40,6 +40,7 @@ from cranksynth.core.continuation import Branch, ContinuationOptions, frequency_
 from cranksynth.core.lmi import (
     Certificate,
     CertificateOptions,
+    CertificateStatus,
     Refutation,
     Verification,
     lyapunov_certificate,
@@ -53,7 +54,8 @@ from cranksynth.core.model import check_system
 from cranksynth.errors import ParameterError, check_finite
 
 __all__ = [
-    "BandCertificate", "Certificate", "CertificateOptions", "Refutation", "RobustCertificate",
+    "BandCertificate", "Certificate", "CertificateOptions", "CertificateStatus", "Refutation",
+    "RobustCertificate",
     "RobustEstimate", "Verification", "band_certificate", "lyapunov_certificate",
     "lyapunov_refutation", "p_norm", "robust_certificate", "verify_certificate",
 ]

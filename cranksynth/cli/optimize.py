@@ -26,7 +26,7 @@ def _certificate_ok(c) -> bool:
 
 def _optimize_summary(res) -> list[str]:
     prob = res.problem
-    status = "success" if res.success else "FAILED"
+    status = "success" if res.ok else "FAILED"
     rows = [f"optimized {prob.name!r} by {res.method}: {status} ({res.message})"]
     for name, v, (lo, hi) in zip(prob.names, res.z, prob.variables.values(), strict=True):
         rows.append(f"  {name:<4} = {float(v):.8g}   in [{lo:g}, {hi:g}]")
@@ -124,7 +124,7 @@ def _problem(args: argparse.Namespace):
 def _status(args: argparse.Namespace, res) -> int:
     """The exit status of an optimization: 1 (with its line) if it failed or if --certify's
     certificate could not be verified."""
-    if not res.success:
+    if not res.ok:
         print(f"cranksynth: optimization failed: {res.message}", file=sys.stderr)
         return 1
     if args.certify:

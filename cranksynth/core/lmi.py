@@ -37,6 +37,7 @@ and for the modules that build on them :func:`sym_sqrt` and :func:`read_only`.
 
 from __future__ import annotations
 
+import enum
 import math
 import threading
 import warnings
@@ -644,6 +645,17 @@ class _Group:
 # ---------------------------------------------------------------------------
 
 
+class CertificateStatus(enum.StrEnum):
+    """What a :class:`Certificate` established (its ``status``)."""
+
+    #: every matrix certified with its P and rho, checked in numpy
+    CERTIFIED = "certified"
+    #: a dual proof that no P > 0 exists at the requested rho (only with a fixed rho)
+    REFUTED = "refuted"
+    #: neither: no P verified, and no proof that none exists
+    NOT_CERTIFIED = "not certified"
+
+
 @dataclass(frozen=True, eq=False)
 class Certificate:
     """Quadratic Lyapunov certificate(s) for a set of monodromy matrices.
@@ -686,9 +698,10 @@ class Certificate:
     rho_lower : (n,) ndarray
         Proved lower bound on any certifiable rho for matrix i (within its
         group): the spectral radius, raised by proved refutations.
-    status : {"certified", "refuted", "not certified"}
-        "refuted": a refutation proves that no P > 0 exists at the requested
-        rho (only with a fixed rho).
+    status : CertificateStatus
+        CERTIFIED (``ok``, ``verified``), REFUTED (a refutation proves that no
+        P > 0 exists at the requested rho; only with a fixed rho) or
+        NOT_CERTIFIED; ``message`` says it in one line.
     claim : str
         What the certificate asserts (or that it asserts nothing).
     """
@@ -712,7 +725,7 @@ class Certificate:
     margin: np.ndarray = field(init=False, repr=False)
     p_eigmin: np.ndarray = field(init=False, repr=False)
     rho_lower: np.ndarray = field(init=False, repr=False)
-    status: str = field(init=False)
+    status: CertificateStatus = field(init=False)
     claim: str = field(init=False)
 
     def __post_init__(self) -> None:
@@ -749,9 +762,23 @@ class Certificate:
         object.__setattr__(self, "verification", ver)
         object.__setattr__(self, "verified", ver.verified)
         object.__setattr__(self, "rho_lower", read_only(lower))
-        status = "certified" if ver.verified else ("refuted" if refuted else "not certified")
+        status = (CertificateStatus.CERTIFIED if ver.verified else
+                  CertificateStatus.REFUTED if refuted else CertificateStatus.NOT_CERTIFIED)
         object.__setattr__(self, "status", status)
         object.__setattr__(self, "claim", self._claim())
+
+    @property
+    def ok(self) -> bool:
+        """Whether every matrix is certified (``status`` CERTIFIED, ``verified``)."""
+        return self.status is CertificateStatus.CERTIFIED
+
+    @property
+    def message(self) -> str:
+        """One line: the status, how many matrices pass and at which rho (the largest)."""
+        n = len(self.monodromies)
+        return (f"{self.status}: {int(np.sum(self.certified))} of {n} matrices at rho <= "
+                f"{float(np.max(self.rho)):.9g} (spectral radius <= "
+                f"{float(np.max(self.spectral_radius)):.9g}, {self.mode})")
 
     @property
     def common_P(self) -> np.ndarray | None:

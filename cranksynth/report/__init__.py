@@ -243,7 +243,7 @@ def optimization_report(result, directory: str | os.PathLike, force: bool = Fals
             "optimization": opt, "result": plain(result.as_dict()),
             "provenance": provenance(source="optimization result", command="OptimizationResult.report",
                                      quick=False, timings=dict(result.timings))}
-    if not result.success:
+    if not result.ok:
         data["notes"].append(f"The optimization did not succeed: {result.message}")
     figs = _make_figures(data, {}, {"optimization": fig_optimization, "certificate": fig_certificate})
     data["figures"] = [{"name": n, "file": f"fig_{n}.png"} for n in figs]

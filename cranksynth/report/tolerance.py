@@ -16,12 +16,12 @@ import json
 import math
 import os
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from cranksynth import plotting  # noqa: F401  (selects the Agg backend before pyplot is imported)
 from cranksynth._util import outdir
+from cranksynth._util.data import to_data
 from cranksynth.report._html import Renderer, esc, figure, page, table
 
 plt = getattr(plotting, "plt", None) or importlib.import_module("matplotlib.pyplot")
@@ -32,22 +32,6 @@ DPI = 110
 
 GROUP_TITLES = {"instability": "Parametric instability interval",
                 "response": "Response at the operating speed", "superharmonic": "Superharmonic peaks"}
-
-
-def _plain(obj: Any) -> Any:
-    """JSON-ready: NaN and infinities as None, numpy scalars as Python numbers."""
-    if isinstance(obj, dict):
-        return {str(k): _plain(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_plain(v) for v in obj]
-    if isinstance(obj, (np.floating, float)):
-        x = float(obj)
-        return x if math.isfinite(x) else None
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    return obj
 
 
 def _png(fig) -> bytes:
@@ -353,7 +337,7 @@ def tolerance_report(study, out: str | os.PathLike, force: bool = False) -> Path
         ``out/index.html``.
     """
     outdir.check_output_dir(out, force=force)
-    data = json.loads(json.dumps(_plain(study.as_dict()), allow_nan=False))
+    data = json.loads(json.dumps(to_data(study.as_dict()), allow_nan=False))
     figs = tolerance_figures(study)
     data["figures"] = [{"name": n, "file": f"fig_{n}.png"} for n in figs]
     files = {"index.html": render_tolerance(data, figs).encode("utf-8"),

@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import brentq
 
+from cranksynth._util.data import fields_data
 from cranksynth.core.collocation import averaged_jacobian, stage_evaluator
 from cranksynth.core.continuation import Branch, InstabilityInterval, frequency_response, instability_width
 from cranksynth.core.continuation.api import check_range
@@ -166,8 +167,7 @@ class Campbell:
     def as_dict(self) -> dict:
         return {"omega": self.omega, "frequencies": self.frequencies, "orders": list(self.orders),
                 "kind": self.kind,
-                "crossings": [{"order": c.order, "mode": c.mode, "omega": c.omega, "frequency": c.frequency}
-                              for c in self.crossings]}
+                "crossings": [fields_data(c) for c in self.crossings]}
 
 
 def campbell(design, omega: tuple[float, float] = (0.05, 5.0), samples: int = 60,
@@ -434,8 +434,8 @@ MODE_CAP = 5
 FOLD_MARGIN = 0.005
 
 
-class ModeCountStatus(enum.Enum):
-    """Whether :func:`mode_count` found a converged N."""
+class ModeCountStatus(enum.StrEnum):
+    """Whether :func:`mode_count` found a converged N (the ``status`` of a :class:`ModeCount`)."""
 
     CONVERGED = "converged"
     CAP_REACHED = "not converged at the cap"
@@ -501,6 +501,16 @@ class ModeCount:
     def converged(self) -> bool:
         """Whether the chosen N was confirmed by N + 1 and N + 2 modes."""
         return self.status is ModeCountStatus.CONVERGED
+
+    @property
+    def ok(self) -> bool:
+        """Whether the chosen N converged (``status`` CONVERGED): ``converged``."""
+        return self.converged
+
+    @property
+    def message(self) -> str:
+        """One line: the model, N, the range and the changes (:meth:`summary`)."""
+        return self.summary()
 
     @property
     def point_change(self) -> float:

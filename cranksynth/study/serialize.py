@@ -16,15 +16,8 @@ import math
 
 import numpy as np
 
+from cranksynth._util.data import finite, to_data
 from cranksynth.rod.params import DESIGN_FIELDS, Scales
-
-
-def finite(x) -> float | None:
-    """A finite float or None (JSON has no NaN)."""
-    if x is None:
-        return None
-    x = float(x)
-    return x if math.isfinite(x) else None
 
 
 def floats(a) -> list:
@@ -38,27 +31,10 @@ def complex_pairs(m) -> list:
 
 
 def plain(obj):
-    """Numbers as floats (NaN -> None), tuples as lists, objects with ``as_dict`` as dicts:
-    JSON-ready."""
-    if isinstance(obj, dict):
-        return {str(k): plain(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [plain(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return plain(obj.tolist())
-    if isinstance(obj, (bool, np.bool_)):
-        return bool(obj)
-    if isinstance(obj, (int, np.integer)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        return finite(obj)
-    if isinstance(obj, complex):
-        return [finite(obj.real), finite(obj.imag)]
-    if obj is None or isinstance(obj, str):
-        return obj
-    if hasattr(obj, "as_dict"):
-        return plain(obj.as_dict())
-    return str(obj)
+    """JSON-ready data of ``obj``: :func:`cranksynth._util.data.to_data` (numbers as floats,
+    NaN -> None, tuples as lists, enums as their values, dataclasses and objects with
+    ``as_dict`` as dicts)."""
+    return to_data(obj)
 
 
 class Units:
@@ -254,7 +230,7 @@ def optimization_data(res, units: Units | None = None, operating_omega: float | 
              "satisfied": bool(v >= -1e-12)} for k, v in res.constraints.items()]
     binding = sorted(cons, key=lambda c: abs(c["value"]) if c["value"] is not None else math.inf)
     return {
-        "name": prob.name, "method": res.method, "success": bool(res.success), "message": res.message,
+        "name": prob.name, "method": res.method, "success": bool(res.ok), "message": res.message,
         "iterations": int(res.iterations), "objective": finite(res.objective), "objective_start": start_obj,
         "objective_type": prob.objective.as_dict().get("type", ""), "problem": plain(prob.as_dict()),
         "variables": variables, "max_violation": finite(res.max_violation), "constraints": cons,

@@ -16,7 +16,7 @@ from cranksynth.analysis.certificates import (
     band_certificate,
     robust_certificate,
 )
-from cranksynth.analysis.design.optimize import METHODS, OptimizationResult, optimize
+from cranksynth.analysis.design.optimize import METHODS, OptimizationResult, OptimizationStatus, optimize
 from cranksynth.analysis.design.pareto import ParetoFront, ParetoPoint, pareto
 from cranksynth.analysis.design.problem import DesignProblem
 from cranksynth.analysis.design.scp import SCPOptions
@@ -44,6 +44,7 @@ from cranksynth.analysis.design.terms import (
 from cranksynth.core.lmi import (
     Certificate,
     CertificateOptions,
+    CertificateStatus,
     Refutation,
     Verification,
     lyapunov_certificate,
@@ -53,11 +54,13 @@ from cranksynth.core.lmi import (
 )
 
 __all__ = [
-    "BandCertificate", "Certificate", "CertificateOptions", "Refutation", "RobustCertificate",
+    "BandCertificate", "Certificate", "CertificateOptions", "CertificateStatus", "Refutation",
+    "RobustCertificate",
     "RobustEstimate", "Verification", "band_certificate", "lyapunov_certificate",
     "lyapunov_refutation", "p_norm", "robust_certificate", "verify_certificate",
     "METHODS", "AmplitudeLimit", "DampingCost", "DesignProblem", "FloquetMargin",
-    "InstabilityWidth", "ObjectiveLimit", "OptimizationResult", "ParetoFront", "ParetoPoint",
+    "InstabilityWidth", "ObjectiveLimit", "OptimizationResult", "OptimizationStatus", "ParetoFront",
+    "ParetoPoint",
     "PeakAmplitude", "SCPOptions",
     "SuperharmonicAmplitude", "SuperharmonicLimit", "Term", "Weighted", "amplitude_limit",
     "damping_cost", "floquet_margin", "instability_width", "objective_limit", "optimize", "pareto",

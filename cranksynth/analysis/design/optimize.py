@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import enum
 import itertools
 import time
 from dataclasses import dataclass, field
@@ -9,6 +10,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from cranksynth._util.data import deprecated_alias
 from cranksynth.analysis.certificates import band_certificate
 from cranksynth.analysis.design.problem import DesignProblem
 from cranksynth.analysis.design.scp import SCPOptions, evaluate, scp
@@ -67,6 +69,26 @@ class _Merged(Exception):
         self.index = index
 
 
+class OptimizationStatus(enum.StrEnum):
+    """How an optimization ended (the ``status`` of an :class:`OptimizationResult`)."""
+
+    #: the method converged at a point meeting every constraint to ``feas_tol``
+    CONVERGED = "converged"
+    #: the end point violates a constraint by more than ``feas_tol`` (the message names it)
+    INFEASIBLE = "infeasible"
+    #: a feasible end point at which the method had not converged (SCP: the iteration limit,
+    #: or a trust region collapsed by failed evaluations)
+    NOT_CONVERGED = "not_converged"
+
+    @classmethod
+    def of(cls, converged: bool, feasible: bool) -> OptimizationStatus:
+        """The status of an end point: INFEASIBLE before NOT_CONVERGED (an unmet constraint
+        is the first thing to say)."""
+        if not feasible:
+            return cls.INFEASIBLE
+        return cls.CONVERGED if converged else cls.NOT_CONVERGED
+
+
 @dataclass(frozen=True)
 class OptimizationResult:
     """The outcome of :func:`optimize`.
@@ -74,7 +96,7 @@ class OptimizationResult:
     Attributes
     ----------
     design : Design
-        The best design found (feasible if ``success``).
+        The best design found (feasible if ``ok``).
     z : ndarray
         The variable values, in ``problem.names`` order.
     objective : float
@@ -83,8 +105,8 @@ class OptimizationResult:
         Label -> value of each constraint sample (``>= 0`` is satisfied).
     max_violation : float
         Largest normalized violation (0 when feasible).
-    success : bool
-        Converged and feasible.
+    status : OptimizationStatus
+        CONVERGED (``ok``: converged and feasible), INFEASIBLE or NOT_CONVERGED.
     message : str
         Why it stopped; for infeasible problems, which constraint could not
         be met.
@@ -106,7 +128,7 @@ class OptimizationResult:
     objective: float
     constraints: dict
     max_violation: float
-    success: bool
+    status: OptimizationStatus
     message: str
     method: str
     iterations: int
@@ -117,12 +139,21 @@ class OptimizationResult:
     timings: dict = field(default_factory=dict)
     info: dict = field(default_factory=dict)
 
+    @property
+    def ok(self) -> bool:
+        """Whether the optimization converged at a feasible point (``status`` CONVERGED)."""
+        return self.status is OptimizationStatus.CONVERGED
+
+    # no warning: the study's optimization section (study/runner.py) still reads ``success``,
+    # and a study records its sections' warnings in data.json
+    success = deprecated_alias("success", "ok", lambda self: self.ok, warn=False)
+
     def as_dict(self) -> dict:
         return {
             "problem": self.problem.as_dict(), "design": self.design.as_dict(),
             "variables": dict(zip(self.problem.names, map(float, self.z), strict=True)),
             "objective": self.objective, "constraints": self.constraints,
-            "max_violation": self.max_violation, "success": self.success,
+            "max_violation": self.max_violation, "success": self.ok,
             "message": self.message, "method": self.method, "iterations": self.iterations,
             "history": self.history, "starts": self.starts, "timings": self.timings,
             "certificate": None if self.certificate is None else
@@ -245,7 +276,7 @@ def optimize(problem: DesignProblem, method: str | None = "auto", options: SCPOp
     Returns
     -------
     OptimizationResult
-        ``success`` is False, with a message naming the unmet constraint,
+        ``status`` INFEASIBLE (``ok`` False), with a message naming the unmet constraint,
         when no feasible point was found.  ``method`` is the method that ran
         (``"multistart"`` or ``"scp"`` for ``"auto"``).
 
@@ -313,7 +344,9 @@ def _optimize_nlp(problem: DesignProblem, opts: SCPOptions, t0: float) -> Optimi
     cons, worst, index = _finish(problem, ev, cscales, opts.feas_tol)
     feasible = worst[0] <= opts.feas_tol
     msg = f"IPOPT: {status}" + ("" if feasible else "; " + _infeasible(problem, index, worst))
-    return OptimizationResult(problem.design(z), z, ev.f, cons, float(worst[0]), feasible, msg,
+    # IPOPT's failures raise in solve_nlp: what reaches here converged
+    return OptimizationResult(problem.design(z), z, ev.f, cons, float(worst[0]),
+                              OptimizationStatus.of(True, feasible), msg,
                               "nlp", int(stats.get("iter_count", 0)), [], problem,
                               timings={"total": time.perf_counter() - t0, **tim},
                               info={"constraint_index": index})
@@ -359,7 +392,7 @@ def _one_minimum(a, b, span: np.ndarray) -> bool:
     """Whether the end points a, b are one (flat) minimum: equally feasible, objectives equal
     to :data:`SAME_OBJECTIVE`, and wherever their variables differ (beyond SAME_MINIMUM) the
     objective depends on that variable at neither."""
-    if a.success != b.success:
+    if a.ok != b.ok:
         return False
     apart = np.abs(a.z - b.z) / span > SAME_MINIMUM
     if not apart.any():
@@ -381,7 +414,7 @@ def distinct_ends(problem: DesignProblem, results: list) -> list[dict]:
     """
     span = problem.upper - problem.lower
     groups: list[list] = []
-    for r in sorted(results, key=lambda r: (not r.success, r.objective)):
+    for r in sorted(results, key=lambda r: (not r.ok, r.objective)):
         for g in groups:
             if _one_minimum(g[0], r, span):
                 g.append(r)
@@ -393,7 +426,7 @@ def distinct_ends(problem: DesignProblem, results: list) -> list[dict]:
         Z = np.array([r.z for r in g])
         moved = [i for i in range(len(span)) if np.ptp(Z[:, i]) / span[i] > SAME_MINIMUM]
         out.append({"variables": dict(zip(problem.names, map(float, g[0].z), strict=True)),
-                    "objective": float(g[0].objective), "feasible": bool(g[0].success),
+                    "objective": float(g[0].objective), "feasible": bool(g[0].ok),
                     "max_violation": float(g[0].max_violation), "starts": len(g),
                     "inactive": [problem.names[i] for i in moved],
                     "spread": {problem.names[i]: [float(Z[:, i].min()), float(Z[:, i].max())]
@@ -413,7 +446,7 @@ def _multistart(problem: DesignProblem, opts: SCPOptions, show, starts, grid, t0
         viol = float(ev.violations([1.0] * len(ev.constraints)).max()) if ev.constraints else 0.0
         for k, r in enumerate(found):
             near = np.max(np.abs(ev.z - r.z) / span) <= MERGE_RADIUS
-            if near and ev.f >= r.objective - 1e-12 * abs(r.objective) and (r.success or viol > 0.0):
+            if near and ev.f >= r.objective - 1e-12 * abs(r.objective) and (r.ok or viol > 0.0):
                 raise _Merged(k)
 
     for p in _start_points(problem, starts, grid):
@@ -421,7 +454,7 @@ def _multistart(problem: DesignProblem, opts: SCPOptions, show, starts, grid, t0
             r = _run_scp(problem.with_start(p), opts, watch)
         except _Merged as m:
             records.append({"start": p.tolist(), "end": found[m.index].z.tolist(),
-                            "objective": found[m.index].objective, "success": found[m.index].success,
+                            "objective": found[m.index].objective, "success": found[m.index].ok,
                             "max_violation": found[m.index].max_violation, "merged": True})
             results.append(found[m.index])
             continue
@@ -432,10 +465,10 @@ def _multistart(problem: DesignProblem, opts: SCPOptions, show, starts, grid, t0
         if not any(np.max(np.abs(r.z - q.z) / span) <= SAME_MINIMUM for q in found):
             found.append(r)
         records.append({"start": p.tolist(), "end": r.z.tolist(), "objective": r.objective,
-                        "success": r.success, "max_violation": r.max_violation, "merged": False})
+                        "ok": r.ok, "max_violation": r.max_violation, "merged": False})
     if not results:
         raise ConvergenceError("multi-start: every start failed")
-    feas = [r for r in results if r.success]
+    feas = [r for r in results if r.ok]
     best = min(feas or results, key=lambda r: (r.objective if feas else r.max_violation))
     ends = distinct_ends(problem, results)
     # a local minimum is a converged feasible end point; the others are where runs from
@@ -455,13 +488,13 @@ def _run_scp(problem: DesignProblem, opts: SCPOptions, show) -> OptimizationResu
 def _scp_result(problem: DesignProblem, opts: SCPOptions, show) -> tuple[OptimizationResult, EvalCache]:
     """One SCP run's result, and the orbits and branches of its end point (their EvalCache)."""
     run = scp(problem, opts, progress=show)
-    ev, history, message = run.evaluation, run.history, run.stop.value
+    ev, history, message = run.evaluation, run.history, run.message
     cons, worst, index = _finish(problem, ev, run.constraint_scales, opts.feas_tol)
     feasible = worst[0] <= opts.feas_tol
     if not feasible:
         message = f"{_infeasible(problem, index, worst)}; {message}"
     return OptimizationResult(problem.design(ev.z), ev.z, ev.f, cons, float(worst[0]),
-                              bool(run.stop.converged and feasible), message, "scp", len(history), history,
+                              OptimizationStatus.of(run.ok, feasible), message, "scp", len(history), history,
                               problem, timings=run.timings,
                               info={"objective_info": {k: v for k, v in ev.objective.info.items()
                                                        if k != "groups"},

@@ -19,7 +19,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cranksynth.analysis.design.optimize import METHODS, OptimizationResult, optimize
+from cranksynth._util.data import deprecated_alias
+from cranksynth.analysis.design.optimize import METHODS, OptimizationResult, OptimizationStatus, optimize
 from cranksynth.analysis.design.problem import DesignProblem
 from cranksynth.analysis.design.scp import SCPOptions, evaluate
 from cranksynth.analysis.design.terms import CONSTRAINTS, ObjectiveLimit, Term, objective_limit
@@ -41,8 +42,8 @@ class ParetoPoint:
     eps : float
         The bound on b this point satisfies: min b for the anchor minimizing
         b, b itself for the anchor minimizing a (a solved without it).
-    success : bool
-        The solve converged to a feasible point.
+    status : OptimizationStatus
+        The solve's: CONVERGED (``ok``) at a feasible point, INFEASIBLE or NOT_CONVERGED.
     message : str
     kind : {"anchor_b", "eps", "anchor_a"}
     result : OptimizationResult
@@ -53,14 +54,21 @@ class ParetoPoint:
     a: float
     b: float
     eps: float
-    success: bool
+    status: OptimizationStatus
     message: str
     kind: str
     result: OptimizationResult = field(repr=False, default=None)
 
+    @property
+    def ok(self) -> bool:
+        """Whether the solve converged to a feasible point."""
+        return self.status is OptimizationStatus.CONVERGED
+
+    success = deprecated_alias("success", "ok", lambda self: self.ok)
+
     def as_dict(self) -> dict:
         return {"design": self.design.as_dict(), "z": self.z.tolist(), "a": self.a, "b": self.b,
-                "eps": self.eps, "success": self.success, "message": self.message,
+                "eps": self.eps, "success": self.ok, "message": self.message,
                 "kind": self.kind, "iterations": None if self.result is None else self.result.iterations}
 
 
@@ -104,9 +112,11 @@ class ParetoFront:
         return np.array([p.eps for p in self.points])
 
     @property
-    def success(self) -> bool:
+    def ok(self) -> bool:
         """Every solve converged to a feasible point."""
-        return all(p.success for p in self.points)
+        return all(p.ok for p in self.points)
+
+    success = deprecated_alias("success", "ok", lambda self: self.ok)
 
     def __len__(self) -> int:
         return len(self.points)
@@ -115,7 +125,7 @@ class ParetoFront:
         return {"problem": self.problem.as_dict(),
                 "objectives": [t.as_dict() for t in self.objectives],
                 "method": self.method, "points": [p.as_dict() for p in self.points],
-                "success": self.success, "timings": self.timings}
+                "success": self.ok, "timings": self.timings}
 
 
 def _check_objective(name: str, term) -> Term:
@@ -168,14 +178,14 @@ def _eps_points(solve, problem: DesignProblem, a: Term, b: Term, eps_values: np.
         lim: ObjectiveLimit = objective_limit(b, float(eps))
         r = solve(a, z, (lim,), label=f"eps point {k}/{len(eps_values)}: b <= {eps:.6g}")
         bk = _scalar(b, problem, r.z)
-        if r.objective > prev_a and r.success:
+        if r.objective > prev_a and r.ok:
             # never worse than the warm start (feasible for this eps)
             r_prev = points[-1]
             points.append(ParetoPoint(r_prev.design, r_prev.z, r_prev.a, r_prev.b, float(eps),
-                                      r_prev.success, "kept the previous point (no improvement)",
+                                      r_prev.status, "kept the previous point (no improvement)",
                                       "eps", r))
             continue
-        points.append(ParetoPoint(r.design, r.z, r.objective, bk, float(eps), r.success, r.message,
+        points.append(ParetoPoint(r.design, r.z, r.objective, bk, float(eps), r.status, r.message,
                                   "eps", r))
         z, prev_a = r.z, r.objective
     return points[1:]
@@ -250,11 +260,11 @@ def pareto(problem: DesignProblem, objectives: tuple, n: int = 7, method: str = 
         # The minimizer of b is better in a as well: the a-anchor was a local
         # minimum; the b-anchor then dominates it.
         ra, a_of_A, b_of_A = rb, a_of_B, b_of_B
-    points = [ParetoPoint(rb.design, rb.z, a_of_B, b_of_B, b_of_B, rb.success, rb.message, "anchor_b", rb)]
+    points = [ParetoPoint(rb.design, rb.z, a_of_B, b_of_B, b_of_B, rb.status, rb.message, "anchor_b", rb)]
     if b_of_A - b_of_B <= 1e-12 * max(1.0, abs(b_of_A)):
         return ParetoFront(problem, (a, b), tuple(points), method,
                            {"total": time.perf_counter() - t0})
     points += _eps_points(solve, problem, a, b, np.linspace(b_of_B, b_of_A, n)[1:-1], points[-1])
-    points.append(ParetoPoint(ra.design, ra.z, a_of_A, b_of_A, b_of_A, ra.success, ra.message,
+    points.append(ParetoPoint(ra.design, ra.z, a_of_A, b_of_A, b_of_A, ra.status, ra.message,
                               "anchor_a", ra))
     return ParetoFront(problem, (a, b), tuple(points), method, {"total": time.perf_counter() - t0})

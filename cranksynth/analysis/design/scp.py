@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cranksynth._util.data import deprecated_alias
 from cranksynth._util.fields import strict_fields
 from cranksynth.analysis.design.problem import DesignProblem
 from cranksynth.analysis.design.terms import EvalCache, TermValue, evaluate_objective, scalar_objective
@@ -102,17 +103,30 @@ class Evaluation:
         return np.maximum(0.0, -g)
 
 
-class SCPStop(enum.Enum):
-    """Why an SCP run ended."""
+class SCPStop(enum.StrEnum):
+    """Why an SCP run ended (the ``status`` of an :class:`SCPRun`)."""
 
-    NO_DECREASE = "converged: no predicted decrease within the trust region"
-    SMALL_RADIUS = "converged: trust region below radius_min"
-    ITERATIONS = "iteration limit reached"
-    EVALUATION_FAILED = "trust region collapsed: evaluation failed near the iterate"
+    NO_DECREASE = "no_decrease"
+    SMALL_RADIUS = "small_radius"
+    ITERATIONS = "iterations"
+    EVALUATION_FAILED = "evaluation_failed"
 
     @property
     def converged(self) -> bool:
         return self in (SCPStop.NO_DECREASE, SCPStop.SMALL_RADIUS)
+
+    @property
+    def message(self) -> str:
+        """The one-line text of this ending (an optimization's message)."""
+        return _SCP_MESSAGES[self]
+
+
+_SCP_MESSAGES = {
+    SCPStop.NO_DECREASE: "converged: no predicted decrease within the trust region",
+    SCPStop.SMALL_RADIUS: "converged: trust region below radius_min",
+    SCPStop.ITERATIONS: "iteration limit reached",
+    SCPStop.EVALUATION_FAILED: "trust region collapsed: evaluation failed near the iterate",
+}
 
 
 @dataclass(frozen=True)
@@ -125,8 +139,8 @@ class SCPRun:
         The last accepted iterate, its objective and constraints.
     history : list of dict
         One entry per iteration.
-    stop : SCPStop
-        Why it ended (``stop.converged``; ``stop.value`` is the message).
+    status : SCPStop
+        Why it ended (``ok``: it converged; ``message`` says how).
     constraint_scales : list of numpy.ndarray
         The constraints' scales the merit function used.
     timings : dict
@@ -135,9 +149,22 @@ class SCPRun:
 
     evaluation: Evaluation
     history: list
-    stop: SCPStop
+    status: SCPStop
     constraint_scales: list
     timings: dict
+
+    @property
+    def ok(self) -> bool:
+        """Whether the run converged (no predicted decrease, or the trust region below
+        ``radius_min``)."""
+        return self.status.converged
+
+    @property
+    def message(self) -> str:
+        """One line: how the run ended."""
+        return self.status.message
+
+    stop = deprecated_alias("stop", "status", lambda self: self.status)
 
 
 def evaluate(problem: DesignProblem, z: np.ndarray) -> Evaluation:

@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from cranksynth._util.data import fields_data
 from cranksynth.errors import ParameterError
 
 __all__ = ["SweepFailure", "SweepResult", "design_value"]
@@ -57,8 +58,7 @@ class SweepFailure:
     message: str
 
     def as_dict(self) -> dict:
-        d = self.design if isinstance(self.design, Mapping) else self.design.as_dict()
-        return {"index": self.index, "design": d, "error": self.error, "message": self.message}
+        return fields_data(self)
 
 
 @dataclass(frozen=True)

@@ -47,6 +47,7 @@ from typing import Any
 
 import numpy as np
 
+from cranksynth._util.data import fields_data
 from cranksynth._util.tables import check_keys
 from cranksynth.analysis.sweep.designs import (
     MAX_ITEMS,
@@ -457,7 +458,7 @@ class Limit:
         return ~ok & np.isfinite(x)
 
     def as_dict(self) -> dict:
-        return {"quantity": self.quantity, "op": self.op, "value": self.value, "text": self.text}
+        return {**fields_data(self), "text": self.text}
 
 
 def parse_limit(spec: Any, name: str = "limits") -> Limit:

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cranksynth._util.blas import single_threaded
+from cranksynth._util.data import fields_data
 from cranksynth.core.collocation import PeriodicOrbit, build_orbit, collocation_system
 from cranksynth.core.continuation.options import ContinuationOptions
 
@@ -64,9 +65,7 @@ class Segment:
     joined: bool = False
 
     def as_dict(self) -> dict:
-        return {"start": self.start, "stop": self.stop, "reason": self.reason.value,
-                "detail": self.detail, "exit": None if self.exit is None else list(self.exit),
-                "joined": self.joined}
+        return fields_data(self)
 
 
 @dataclass(frozen=True)
