@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from cranksynth._util.data import fields_data
 from cranksynth._util.tables import check_keys
 from cranksynth.analysis.sweep.designs import design_parameters, tolerance_std
 from cranksynth.errors import ParameterError, check_finite, check_int, check_omega
@@ -283,7 +284,7 @@ class Limit:
         return ~ok & np.isfinite(x)
 
     def as_dict(self) -> dict:
-        return {"quantity": self.quantity, "op": self.op, "value": self.value, "text": self.text}
+        return {**fields_data(self), "text": self.text}
 
 
 def parse_limit(spec: Any, name: str = "limits") -> Limit:
