@@ -49,6 +49,8 @@ MODULES = [
      "The dissertation's printed equation (4.21) against the rod a study analyses."),
     ("cranksynth.report", None, "HTML reports with figures and data.json."),
     ("cranksynth.report.sections", ["SECTIONS", "register_section"], "The sections of a report page."),
+    ("cranksynth.report.data", ["from_data", "ReportData", "Section", "Num", "Text", "Flag", "Raw"],
+     "The typed data of a report page: one schema per section of data.json."),
     ("cranksynth.cli", ["main", "COMMANDS"], "The `cranksynth` command line."),
 ]
 

@@ -18,7 +18,7 @@ import pytest
 import cranksynth as cs
 from cranksynth.core.continuation import ContinuationOptions, TongueOptions
 from cranksynth.report import sections
-from cranksynth.report._html import Renderer
+from cranksynth.report.data import from_data
 from cranksynth.study import runner, serialize, study_spec
 from cranksynth.study.spec import design_of, study_problem
 
@@ -67,7 +67,7 @@ def test_the_instability_interval_is_the_apis(interval):
     for key in ("pd1", "pd2"):
         m = cs.periodic_orbit(d, got[key]["omega"]).multipliers
         assert np.min(np.abs(m + 1.0)) < 1e-6, (key, m)
-    page = text(sections.section_instability(Renderer(interval.data), {}))
+    page = text(sections.section_instability(from_data(interval.data), {}))
     assert f"{got['width']:.6f}" in page and "both ends located: yes" in page
 
 
@@ -108,7 +108,7 @@ def test_a_tongue_cut_by_the_step_limit_says_what_it_covers_in_si(monkeypatch):
         [w_ * omega_1t * 60 / (2 * np.pi) for w_ in b["omega_covered"]], rel=1e-9)
     # the ends of the curve are period doublings of the design at their xi
     _tongue_points_are_period_doublings(cv, d, (0, len(cv.values) - 1))
-    page = text(sections.section_instability(Renderer(run.data), {}))
+    page = text(sections.section_instability(from_data(run.data), {}))
     lo, hi = b["covered"]
     assert "the curve stopped inside them" in page and f"it covers only xi {lo:.5g} to {hi:.5g}" in page
     assert f"(crank radius {b['covered_mm'][0]:.4g} to {b['covered_mm'][1]:.4g} mm)" in page
@@ -130,7 +130,7 @@ def test_a_tongue_within_given_bounds_is_complete_and_the_apis(interval):
     assert tg["bounded"]["covered"] == pytest.approx(list(cv.covered), rel=1e-14)
     assert cv.covered[0] < 0.0095 + 1e-4 and cv.covered[1] > 0.0105 - 1e-4
     _tongue_points_are_period_doublings(cv, d, range(0, len(cv), 3))
-    page = text(sections.section_instability(Renderer(interval.data), {}))
+    page = text(sections.section_instability(from_data(interval.data), {}))
     assert "both ends of the curve left those bounds" in page
     assert f"xi {tg['bounded']['covered'][0]:.5g} to {tg['bounded']['covered'][1]:.5g}" in page
     # the study gave the xi bounds, not the Omega window: only the window is a default
@@ -162,7 +162,7 @@ def test_period_two_branches_over_the_window_around_the_pds(monkeypatch):
         assert row["omega_max"] == pytest.approx(float(np.max(b.omega)), rel=1e-10)
     cut = [r for r in pb["branches"] if r["stop"] == "max_steps"]
     assert cut, "three steps end the branch from PD1 before the window's end"
-    page = text(sections._pd_bounded(Renderer(run.data)))
+    page = text(sections._pd_bounded(from_data(run.data)))
     assert f"Omega {window[0]:.6g} to {window[1]:.6g} only" in page
     for r in cut:
         assert f"{r['from']} (Omega {r['omega_min']:.6g} to {r['omega_max']:.6g})" in page
@@ -181,7 +181,7 @@ def test_superharmonics_on_a_reduced_s_grid():
     cold = cs.periodic_orbit(d.replace(S=sh["S"][j]), 0.5).harmonic(2)
     assert sh["curves"][0]["amplitude"][j] == pytest.approx(cold, rel=1e-7)
     assert sh["curves"][0]["at_design"] == pytest.approx(cold, rel=1e-7)
-    page = text(sections.section_superharmonic(Renderer({**run.data, "design": {}}), {}))
+    page = text(sections.section_superharmonic(from_data({**run.data, "design": {}}), {}))
     assert f"a grid of {n} values from 0.3 to 0.7" in page and "(the study asked for 9)" in page
 
 
@@ -211,7 +211,7 @@ def test_the_optimization_is_a_bounded_scp_landing_where_the_limit_binds():
     best = cs.periodic_orbit(base.replace(eta=eta), 1.2).harmonic(1)
     assert o["objective"] == pytest.approx(best, rel=1e-9)
     assert "response_after" in o
-    page = text(sections.optimization_body(Renderer({**run.data, "design": {}}), {}))
+    page = text(sections.optimization_body(from_data({**run.data, "design": {}}), {}))
     assert f"at most {runner.DISTRIBUTED_SCP_ITERATIONS} iterations." in page
 
 

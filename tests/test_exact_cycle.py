@@ -222,7 +222,7 @@ def test_four_stroke_engine_example_report_sections_read_crank_orders_and_the_72
     from test_slider_report import operating_sections
 
     from cranksynth.report import sections
-    from cranksynth.report._html import Renderer
+    from cranksynth.report.data import from_data
     from cranksynth.study import load_study_file
 
     example = Path(__file__).resolve().parents[1] / "examples" / "engine_four_stroke.toml"
@@ -248,7 +248,7 @@ def test_four_stroke_engine_example_report_sections_read_crank_orders_and_the_72
     pull = (rod["m_slider"] + rod["rho"] * rod["A"] * rod["L"]) * rod["r"] * w_si**2 * (1 + design.xi)
     gas = data["gas_force_max"]
     assert gas - pull < st.compression_force < gas / math.sqrt(1 - design.xi**2)
-    html = sections.section_operating(Renderer({**run.data, "design": run.data["design"]}), {})
+    html = sections.section_operating(from_data({**run.data, "design": run.data["design"]}), {})
     text = " ".join(unescape(re.sub(r"<[^>]+>", " ", html)).split())
     table = r"crank order 2\|c\| \[mm\] 0\.5 [0-9.e-]+ [0-9.]+ 1 [0-9.e-]+ [0-9.]+ 1\.5 "
     assert re.search(table, text), text

@@ -279,7 +279,7 @@ def test_default_rod_response_starting_inside_its_fold_region():
 # ------------- 5. an interval with neither end in the search range is not "stable", no value
 
 def test_instability_with_neither_end_found_is_reported_as_not_found():
-    from cranksynth.report._html import Renderer
+    from cranksynth.report.data import from_data
     from cranksynth.report.sections import _modal_width, section_instability
     from cranksynth.study import serialize as ser
     from cranksynth.study.commands import no_tongue_reason
@@ -295,20 +295,20 @@ def test_instability_with_neither_end_found_is_reported_as_not_found():
     data = {"instability": ser.instability_data(iv), "tongue": {"available": False, "note": note},
             "modal": {"convergence": {"widths": {"1": iv.as_dict()}}}}
     data = json.loads(json.dumps(data, default=float))
-    r = Renderer(data)
+    r = from_data(data)
     html = section_instability(r, {})
     text = re.sub(r"<[^>]+>", "", html)
     assert "not found in Omega 0.8 to 3.2" in text
     assert "&lt; 0.8" not in text and "&ge;" not in text and "2.4" not in text
     assert "is stable" not in text and "response there is period-doubling unstable" in text
-    cell = re.sub(r"<[^>]+>", "", _modal_width(r, "modal.convergence.widths.1"))
+    cell = re.sub(r"<[^>]+>", "", _modal_width(r.modal.convergence.widths["1"]))
     assert cell == "not found in Omega 0.8 to 3.2" and "2.4" not in cell
 
 
 # ------------- 6. the slender-rod section claims no more than it checked
 
 def test_single_mode_slenderness_check_does_not_claim_enough():
-    from cranksynth.report._html import Renderer
+    from cranksynth.report.data import from_data
     from cranksynth.report.sections import section_distributed
     from cranksynth.study import slender
     from cranksynth.study.spec import DEFAULT_STUDY
@@ -322,7 +322,7 @@ def test_single_mode_slenderness_check_does_not_claim_enough():
     # ... but they do not check the special points, which the criterion names
     assert chk["enough"] is None and "special points" in chk["unchecked"]
     data = json.loads(json.dumps({"distributed": chk}))
-    text = re.sub(r"<[^>]+>", "", section_distributed(Renderer(data), {}))
+    text = re.sub(r"<[^>]+>", "", section_distributed(from_data(data), {}))
     assert "enough for this rod" not in text and "Not decided" in text and "special points" in text
     v = verdict({"operating": {"omega": 1.33, "stable": True}, "distributed": chk})
     assert not any("not enough" in c for c in v["cautions"])

@@ -310,10 +310,10 @@ def test_a_rod_file_without_an_operating_speed_says_so_in_rpm():
     assert runner.range_data(run)["operating_given"] is False
     # the verdict section of the page: "operating speed" only where it says none was given
     from cranksynth.report import sections
-    from cranksynth.report._html import Renderer
+    from cranksynth.report.data import from_data
 
     data = {**run.data, "range": runner.range_data(run), "verdict": v, "speeds_to_avoid": {"threshold": 0.1}}
-    text = " ".join(unescape(re.sub(r"<[^>]+>", " ", sections.section_verdict(Renderer(data), {}))).split())
+    text = " ".join(unescape(re.sub(r"<[^>]+>", " ", sections.section_verdict(from_data(data), {}))).split())
     assert "Omega 1.65 , the middle of the studied range (no operating speed was given)" in text
     assert "operating speed" not in text.replace("no operating speed was given", "")
     # with an operating speed the verdict is about it

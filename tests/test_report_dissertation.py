@@ -22,7 +22,7 @@ import pytest
 
 import cranksynth as cs
 from cranksynth.report import sections
-from cranksynth.report._html import Renderer
+from cranksynth.report.data import from_data
 from cranksynth.study import DEFAULT_STUDY, plain, run_study, runner
 from cranksynth.study.dissertation import left_out, printed_form
 
@@ -240,7 +240,7 @@ def test_the_page_shows_the_data(which, request):
     data = request.getfixturevalue(which)
     p = _Spans()
     # the section alone: the study ran only the sections it reads, not the ones the page has
-    html_ = sections.section_dissertation(Renderer(data), {})
+    html_ = sections.section_dissertation(from_data(data), {})
     p.feed('<section id="dissertation">' + html_ + "</section>")
     # no table cell has a number of its own (identifiers such as PD1 are not numbers)
     bare = re.sub(r'<span class="n" data-key=[^>]*>[^<]*</span>', "", html_)
@@ -271,7 +271,7 @@ def test_a_rod_that_is_the_printed_form_has_nothing_to_compare():
                    "response": {"omega": [1.6, 2.6]}, "operating": {"omega": 1.7}, "optimization": False})
     d = data["dissertation"]
     assert d == {"available": False, "same": True, "note": d["note"]} and "nothing to compare" in d["note"]
-    html = sections.section_dissertation(Renderer(data), {})
+    html = sections.section_dissertation(from_data(data), {})
     assert html.count("<p>") == 1 and "nothing to compare" in html
 
 
@@ -291,7 +291,7 @@ def test_a_failed_printed_response_is_one_line(monkeypatch):
                            "optimization": False})
     d = data["dissertation"]
     assert "available" not in d and d["reason"].startswith("no periodic orbit at Omega=1.234")
-    html = sections.section_dissertation(Renderer(data), {})
+    html = sections.section_dissertation(from_data(data), {})
     assert html.count('class="fail"') == 1 and "could not be computed" in html
     assert "Newton diverged" not in html          # the first clause only, as other sections do
 
@@ -319,7 +319,7 @@ def test_the_printed_form_drops_what_it_does_not_model(physical):
     assert any("offset (e/L = 0.05)" in g for g in gone) and any("slider" in g for g in gone)
     # the page says so, above the numbers
     data = {**physical, "dissertation": {**physical["dissertation"], "left_out": gone}}
-    html = sections.section_dissertation(Renderer(data), {})
+    html = sections.section_dissertation(from_data(data), {})
     assert html.index("The printed equation leaves out") < html.index("<h3>")
     assert "piston-pin offset" in html
 
@@ -345,7 +345,7 @@ def test_a_distributed_rod_with_an_offset_against_the_printed_form():
     assert d["instability"] is None and "not in this report" in d["instability_note"]
     assert any("offset (e/L = 0.02)" in g for g in d["left_out"])
     assert any("distributed rod (eta = 0.005" in g for g in d["left_out"])
-    text = _text(sections.section_dissertation(Renderer({"dissertation": d, "verdict": {}}), {}))
+    text = _text(sections.section_dissertation(from_data({"dissertation": d, "verdict": {}}), {}))
     assert "The printed equation leaves out what this rod has: the piston-pin offset (e/L = 0.02); " \
            "the axial field" in text
     assert "Not compared: the rod's instability interval is not in this report" in text
@@ -386,7 +386,7 @@ def test_an_interval_beyond_its_search_range_reads_as_a_bound(dimensionless):
     iv = _interval(*ivs, Units(None))
     assert iv["difference"]["width"] == {"omega": None, "percent": None, "rpm": None}
     data = {**dimensionless, "dissertation": {**dimensionless["dissertation"], "instability": iv}}
-    text = _text(sections.section_dissertation(Renderer(data), {}), " ")      # table cells apart
+    text = _text(sections.section_dissertation(from_data(data), {}), " ")      # table cells apart
     part = text[text.index("Principal parametric instability interval"):]
     assert "lower end (PD1) Omega < 1.900000 Omega < 1.900000 \u2013" in part
     assert "upper end (PD2) Omega > 2.100000 Omega > 2.100000 \u2013" in part

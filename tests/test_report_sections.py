@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from cranksynth.report import register_section, render_study, sections
+from cranksynth.report._html import text
 from cranksynth.report.sections import common
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "reports" / "engine_rod"
@@ -54,7 +55,7 @@ def test_the_page_shows_the_sections_with_numbers_in_that_order(data):
 
 
 def test_register_section_inserts_replaces_and_leaves_out_an_empty_one(data, restored):
-    register_section("extra", "Extra", lambda r, figs: f"<p>{r.text('title')}</p>")
+    register_section("extra", "Extra", lambda d, figs: f"<p>{text(d.title)}</p>")
     register_section("early", "Early", lambda r, figs: "<p>early</p>", after="verdict")
     register_section("empty", "Empty", lambda r, figs: "")
     register_section("design", "Design", lambda r, figs: "<p>replaced</p>")

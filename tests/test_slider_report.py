@@ -22,7 +22,8 @@ import pytest
 import cranksynth as cs
 from cranksynth.errors import ParameterError
 from cranksynth.report import sections
-from cranksynth.report._html import Renderer, lookup
+from cranksynth.report._html import lookup
+from cranksynth.report.data import from_data
 from cranksynth.rod.slider import SliderForce
 from cranksynth.study import load_study_file, runner, serialize, study_spec
 from cranksynth.study.spec import design_of, load_rod_file, study_problem
@@ -243,8 +244,8 @@ def test_report_buckling_ratio_and_crank_angles_are_peak_stress_s(operating_run)
     assert st_data["bending_mpa"] == pytest.approx(st.bending / 1e6, rel=1e-9)
     # the page shows each of them, every span equal to the data
     data = json.loads(json.dumps(run.data))
-    r = Renderer(data)
-    html = sections._gas_load_text(r, "verdict.stress") + sections.section_operating(r, {})
+    r = from_data(data)
+    html = sections._gas_load_text(r.verdict.stress) + sections.section_operating(r, {})
     keys = set(re.findall(r'data-key="([^"]+)"', html))
     for k in ("combined_mpa", "buckling_ratio", "buckling_load", "bending_crank_deg", "combined_crank_deg",
               "compression_crank_deg", "gas_force_max"):

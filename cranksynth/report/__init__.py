@@ -6,7 +6,8 @@ A report is a directory::
                        inline CSS, no external resources: opens offline)
     DIR/fig_*.png      the figures as separate files
     DIR/data.json      every number shown on the page, under the keys the
-                       page's <span data-key="..."> elements name
+                       page's <span data-key="..."> elements name (read back into
+                       one typed schema per section: cranksynth.report.data)
     DIR/.cranksynth-output.json   the marker: cranksynth's version and the
                        names of the files it wrote
 
@@ -42,7 +43,8 @@ from pathlib import Path
 
 from cranksynth._util import outdir
 from cranksynth.report import sections
-from cranksynth.report._html import Renderer, esc, page, table
+from cranksynth.report._html import esc, num, page, table, text
+from cranksynth.report.data import Dimensionless, ReportData, from_data
 from cranksynth.study import StudyResult, optimization_data, plain, run_study
 
 __all__ = ["optimization_report", "register_section", "render_optimization", "render_study", "sections",
@@ -85,24 +87,34 @@ def _json_ready(data: dict) -> tuple[dict, bytes]:
 
 def render_study(data: dict, figs: dict[str, bytes]) -> str:
     """index.html of a study (``data`` as read back from data.json): the title and the rod
-    described from its own numbers, the notes, then each of :data:`sections.SECTIONS`."""
-    r = Renderer(data)
-    body = [f'<p class="lead">{r.text("description")}</p>']
-    if r.has("user_description"):
-        body.append(f'<p class="lead">{r.text("user_description")}</p>')
-    for i, _ in enumerate(data.get("notes") or []):
-        body.append(f'<div class="note">{r.text(f"notes.{i}")}</div>')
+    described from its own numbers, the notes, then each of :data:`sections.SECTIONS`.
+
+    Raises
+    ------
+    ParameterError
+        A value of ``data`` of the wrong type (:func:`cranksynth.report.data.from_data`).
+    """
+    d = from_data(data)
+    body = [f'<p class="lead">{text(d.description)}</p>']
+    if d.user_description is not None and d.user_description.value is not None:
+        body.append(f'<p class="lead">{text(d.user_description)}</p>')
+    for note in d.notes:
+        body.append(f'<div class="note">{text(note)}</div>')
     nav = []
     for anchor, title, render in sections.SECTIONS:
-        html_ = render(r, figs)
+        html_ = render(d, figs)
         if not html_:
             continue
         nav.append((anchor, title))
         body.append(f'<section id="{anchor}"><h2>{esc(title)}</h2>{html_}</section>')
-    files = "".join(f"<li><code>{r.text(f'figures.{i}.file')}</code></li>"
-                    for i, _ in enumerate(data["figures"]))
-    body.append(f"<h3>Files</h3><p>Beside this page: <code>data.json</code> and</p><ul>{files}</ul>")
-    return page(str(data.get("title", "cranksynth report")), r.text("title"), "".join(body), nav)
+    body.append(_files(d))
+    return page(str(data.get("title", "cranksynth report")), text(d.title), "".join(body), nav)
+
+
+def _files(d: ReportData) -> str:
+    """The list of the figure files beside the page."""
+    files = "".join(f"<li><code>{text(f.file)}</code></li>" for f in d.figures)
+    return f"<h3>Files</h3><p>Beside this page: <code>data.json</code> and</p><ul>{files}</ul>"
 
 
 def _make_figures(data: dict, objects: dict, table_: dict) -> dict[str, bytes]:
@@ -188,23 +200,26 @@ def study_report(out: str | os.PathLike, spec: dict | None = None, quick: bool =
 # ---------------------------------------------------------------------------
 
 def render_optimization(data: dict, figs: dict[str, bytes]) -> str:
-    """index.html of an optimization result."""
-    r = Renderer(data)
-    body = []
-    for i, _ in enumerate(data.get("notes") or []):
-        body.append(f'<div class="note">{r.text(f"notes.{i}")}</div>')
+    """index.html of an optimization result (``data`` as read back from data.json).
+
+    Raises
+    ------
+    ParameterError
+        A value of ``data`` of the wrong type (:func:`cranksynth.report.data.from_data`).
+    """
+    d = from_data(data)
+    body = [f'<div class="note">{text(note)}</div>' for note in d.notes]
     nav = [("design", "Base design"), ("optimization", "Optimization"), ("provenance", "Provenance")]
-    rows = [[f"<code>{k}</code>", r.num(f"base.{k}", ".6g"), r.num(f"optimization.design.{k}", ".6g")]
+    base, opt = d.base or Dimensionless(), d.optimization.design or Dimensionless()
+    rows = [[f"<code>{k}</code>", num(getattr(base, k), ".6g"), num(getattr(opt, k), ".6g")]
             for k in ("S", "xi", "mu2", "mu3", "mu4")]
     parts = {"design": table(["parameter", "base (start)", "optimized"], rows, {1, 2}),
-             "optimization": sections.optimization_body(r, figs),
-             "provenance": sections.section_provenance(r)}
+             "optimization": sections.optimization_body(d, figs),
+             "provenance": sections.section_provenance(d.provenance)}
     for key, t in nav:
         body.append(f'<section id="{key}"><h2>{esc(t)}</h2>{parts[key]}</section>')
-    files = "".join(f"<li><code>{r.text(f'figures.{i}.file')}</code></li>"
-                    for i, _ in enumerate(data["figures"]))
-    body.append(f"<h3>Files</h3><p>Beside this page: <code>data.json</code> and</p><ul>{files}</ul>")
-    return page(str(data.get("title", "optimization report")), r.text("title"), "".join(body), nav)
+    body.append(_files(d))
+    return page(str(data.get("title", "optimization report")), text(d.title), "".join(body), nav)
 
 
 def optimization_report(result, directory: str | os.PathLike, force: bool = False) -> Path:

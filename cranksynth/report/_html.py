@@ -1,7 +1,7 @@
-"""Self-contained HTML rendering of a report's data dict.
+"""Self-contained HTML rendering of a report's typed data (:mod:`cranksynth.report.data`).
 
-Every number on the page is looked up in the data dict (the one written to
-``data.json``) and wrapped as ``<span data-key="a.b.0.c" data-fmt=".6g">``,
+Every number on the page is a leaf of the typed data (read from ``data.json``)
+and wrapped as ``<span data-key="a.b.0.c" data-fmt=".6g">`` with the leaf's key,
 so a reader (or a test) can check it against the JSON: the text is
 ``format(value, fmt)`` of the value at that key.  Special formats:
 ``data-fmt="str"`` (the text is the value), ``"bool:YES|NO"`` and
@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import base64
 import html
+
+from cranksynth.report.data import Flag, Num, Raw, Text
 
 _CSS = """
 body{font-family:system-ui,-apple-system,'Segoe UI',Roboto,Helvetica,Arial,sans-serif;color:#1d2329;
@@ -79,7 +81,8 @@ def lookup(data, key: str):
     return cur
 
 
-def has(data, key: str) -> bool:
+def has_key(data, key: str) -> bool:
+    """Whether ``data`` has the dotted key."""
     try:
         lookup(data, key)
     except MissingKey:
@@ -88,7 +91,8 @@ def has(data, key: str) -> bool:
 
 
 class Renderer:
-    """Renders values of ``data`` as checkable spans."""
+    """Renders values of a data dict by dotted key (the tolerance study's page, whose data has no
+    schema); a study's page renders its typed data with :func:`num`, :func:`text`, :func:`flag`."""
 
     def __init__(self, data: dict) -> None:
         self.data = data
@@ -100,7 +104,7 @@ class Renderer:
             return default
 
     def has(self, key: str) -> bool:
-        return has(self.data, key) and lookup(self.data, key) is not None
+        return has_key(self.data, key) and lookup(self.data, key) is not None
 
     def num(self, key: str, fmt: str = ".6g", unit: str = "") -> str:
         """A number: ``<span data-key data-fmt>format(value, fmt)</span> unit``."""
@@ -123,6 +127,52 @@ class Renderer:
         v = bool(lookup(self.data, key))
         cls = "" if good is None else (' class="ok"' if v == good else ' class="bad"')
         return f'<span{cls} data-key="{key}" data-fmt="bool:{yes}|{no}">{yes if v else no}</span>'
+
+
+def _absent(what: str) -> KeyError:
+    return MissingKey(f"{what}: the field is not in data.json (check it is there before showing it)")
+
+
+def num(x: Num | None, fmt: str = ".6g", unit: str = "") -> str:
+    """A number: ``<span data-key data-fmt>format(value, fmt)</span> unit`` (a dash for null)."""
+    if x is None:
+        raise _absent("num")
+    v, key = x.value, x.key
+    if v is None:
+        return f'<span class="n" data-key="{key}" data-fmt="none">&ndash;</span>'
+    text_ = format(v, fmt)
+    u = f"&nbsp;{unit}" if unit else ""
+    return f'<span class="n" data-key="{key}" data-fmt="{fmt}">{text_}</span>{u}'
+
+
+def text(x: Text | Raw | None) -> str:
+    """A string (a dash for null)."""
+    if x is None:
+        raise _absent("text")
+    if x.value is None:
+        return f'<span data-key="{x.key}" data-fmt="none">&ndash;</span>'
+    return f'<span data-key="{x.key}" data-fmt="str">{html.escape(str(x.value))}</span>'
+
+
+def flag(x: Flag | Raw | None, yes: str = "yes", no: str = "no", good: bool | None = True) -> str:
+    """A boolean as ``yes`` or ``no``, marked good or bad by whether it is ``good`` (None: unmarked)."""
+    if x is None:
+        raise _absent("flag")
+    v = bool(x.value)
+    cls = "" if good is None else (' class="ok"' if v == good else ' class="bad"')
+    return f'<span{cls} data-key="{x.key}" data-fmt="bool:{yes}|{no}">{yes if v else no}</span>'
+
+
+def has(x) -> bool:
+    """Whether data.json has the value and it is not null (a leaf), or has the object (a schema)."""
+    if x is None:
+        return False
+    return x.value is not None if isinstance(x, (Num, Text, Flag, Raw)) else True
+
+
+def val(x, default=None):
+    """The value of a leaf, or ``default`` where data.json lacks the field (not where it is null)."""
+    return default if x is None else x.value
 
 
 def esc(s: str) -> str:

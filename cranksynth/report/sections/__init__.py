@@ -1,10 +1,13 @@
 """The sections of a report page: one renderer per section, listed in :data:`SECTIONS`.
 
-A renderer is ``fn(r, figs) -> str``: ``r`` a :class:`~cranksynth.report._html.Renderer`
-over the data dict (what data.json holds), ``figs`` the figures by name.  It
-returns the section's HTML or ``""`` when the data have nothing for it; every
-number it shows is a ``data-key`` span (``r.num``, ``r.text``, ``r.flag``), so
-nothing on the page is computed here.  :func:`register_section` adds a
+A renderer is ``fn(d, figs) -> str``: ``d`` the page's typed data, a
+:class:`~cranksynth.report.data.ReportData` (what data.json holds, one schema per
+section: ``d.operating.rpm``), ``figs`` the figures by name.  It returns the
+section's HTML or ``""`` when the data have nothing for it; every number it shows
+is a ``data-key`` span of a leaf of ``d`` (``num(d.operating.rpm, ".6g", "rpm")``,
+``text``, ``flag``; ``has`` and ``val`` say whether a field is there and give its
+value; all re-exported here), so nothing on the page is computed here; a misspelt
+field is an ``AttributeError``.  :func:`register_section` adds a
 section (the N-mode rod's natural frequencies, a tolerance study...) without
 touching the others.
 
@@ -18,6 +21,7 @@ and the shared pieces.
 
 from __future__ import annotations
 
+from cranksynth.report._html import flag, has, num, text, val
 from cranksynth.report.sections.common import (
     SECTIONS,
     beyond,
@@ -53,12 +57,12 @@ from cranksynth.report.sections.verdict import gas_load_text, section_verdict
 _modal_width, _pd_bounded, _gas_load_text = modal_width, pd_bounded, gas_load_text
 
 __all__ = [
-    "SECTIONS", "beyond", "failed", "fig", "gas_load_text", "hardware", "judged", "modal_width",
-    "mults", "optimization_body", "pd_bounded", "register_section", "section_comparison",
-    "section_design", "section_dissertation", "section_distributed", "section_instability",
-    "section_mms", "section_modal", "section_operating", "section_optimization",
+    "SECTIONS", "beyond", "failed", "fig", "flag", "gas_load_text", "hardware", "has", "judged",
+    "modal_width", "mults", "num", "optimization_body", "pd_bounded", "register_section",
+    "section_comparison", "section_design", "section_dissertation", "section_distributed",
+    "section_instability", "section_mms", "section_modal", "section_operating", "section_optimization",
     "section_provenance", "section_response", "section_superharmonic", "section_verdict", "si_on",
-    "sp_head", "sp_rows", "speed", "stress_on", "value", "warnings_of",
+    "sp_head", "sp_rows", "speed", "stress_on", "text", "val", "value", "warnings_of",
 ]
 
 # the page's order (a section whose renderer returns "" is left out)
@@ -75,5 +79,5 @@ SECTIONS.extend([
     ("dissertation", "The dissertation's equation against the rod", section_dissertation),
     ("mms", "MMS vs numerics", section_mms),
     ("optimization", "Optimization", section_optimization),
-    ("provenance", "Provenance", lambda r, figs: section_provenance(r)),
+    ("provenance", "Provenance", lambda d, figs: section_provenance(d.provenance)),
 ])

@@ -5,12 +5,15 @@ A renderer of :data:`cranksynth.report.sections.SECTIONS` (see that package).
 
 from __future__ import annotations
 
-from cranksynth.report._html import Renderer, esc, table
+from cranksynth.report._html import esc, has, num, table, text, val
+from cranksynth.report.data import SI, Dimensionless, ReportData, Scales
 from cranksynth.report.sections.common import hardware, si_on
 
 
-def section_design(r: Renderer, figs: dict | None = None) -> str:
-    si = si_on(r)
+def section_design(d: ReportData, figs: dict | None = None) -> str:
+    si = si_on(d)
+    g = d.design
+    dd = g.dimensionless or Dimensionless()
     dim = [
         ("S", "mass ratio m_slider / (rho A L)", ".6g"),
         ("xi", "length ratio r / L", ".6g"),
@@ -21,19 +24,20 @@ def section_design(r: Renderer, figs: dict | None = None) -> str:
     dim += [(n, t, ".6g") for n, t in (("eta", "slenderness sqrt(I/A) / L"),
                                          ("alpha2", "shear flexibility E / (k' G)"),
                                          ("alpha3", "rotary inertia J / (rho I)"))
-            if r.has(f"design.dimensionless.{n}")]
-    rows = [[f"<code>{n}</code>", esc(t), r.num(f"design.dimensionless.{n}", f)] for n, t, f in dim]
+            if has(getattr(dd, n))]
+    rows = [[f"<code>{n}</code>", esc(t), num(getattr(dd, n), f)] for n, t, f in dim]
     rows.append(["variant", "form of the rod equation (docs/exact.md, docs/model.md, docs/distributed.md)",
-                 r.text("design.variant")])
-    if r.has("model.summary"):
+                 text(g.variant)])
+    if has(d.model.summary):
         # the model and its mode count, with where N was checked (study.runner.study_model)
-        rows.append(["model", "the equations every section solves", r.text("model.summary")])
+        rows.append(["model", "the equations every section solves", text(d.model.summary)])
     right = table(["symbol", "dimensionless parameter", "value"], rows, {2})
     if not si:
         return (
             f"<p>The design is given in dimensionless form (no SI rod: speeds are shown as Omega "
-            f"only).</p>{right}" + hardware(r, "design.hardware")
+            f"only).</p>{right}" + hardware(g.hardware)
         )
+    ds, sc = g.si or SI(), g.scales or Scales()
     q = [
         ("L", "rod length between pins", "m", ".4g"),
         ("r", "crank radius", "m", ".4g"),
@@ -50,35 +54,35 @@ def section_design(r: Renderer, figs: dict | None = None) -> str:
     ]
     q += [x for x in (("G", "shear modulus", "Pa", ".4g"), ("nu", "Poisson's ratio", "", ".3g"),
                       ("shear_coefficient", "shear coefficient k'", "", ".4g"),
-                      ("J", "rotary inertia per length", "kg m", ".4g")) if r.has(f"design.si.{x[0]}")]
-    rows = [[f"<code>{k}</code>", esc(t), r.num(f"design.si.{k}", f), esc(u)] for k, t, u, f in q]
+                      ("J", "rotary inertia per length", "kg m", ".4g")) if has(getattr(ds, x[0]))]
+    rows = [[f"<code>{k}</code>", esc(t), num(getattr(ds, k), f), esc(u)] for k, t, u, f in q]
     rows += [
         [
             "<code>allowable</code>",
             "allowable stress",
-            r.num("design.si.allowable_mpa", ".4g") if r.has("design.si.allowable_mpa") else "not given",
+            num(ds.allowable_mpa, ".4g") if has(ds.allowable_mpa) else "not given",
             "MPa",
         ],
         [
             "<code>omega_1t</code>",
             "first flexural frequency",
-            r.num("design.scales.omega_1t", ".6g"),
+            num(sc.omega_1t, ".6g"),
             "rad/s",
         ],
-        ["<code>f_1t</code>", "the same in Hz", r.num("design.scales.f_1t_hz", ".5g"), "Hz"],
+        ["<code>f_1t</code>", "the same in Hz", num(sc.f_1t_hz, ".5g"), "Hz"],
         [
             "",
             "crank speed at the first flexural frequency",
-            r.num("design.scales.rpm_at_omega_1", ".6g"),
+            num(sc.rpm_at_omega_1, ".6g"),
             "rpm",
         ],
-        ["<code>P_E</code>", "Euler load pi^2 E I / L^2", r.num("design.scales.euler_load", ".4g"), "N"],
-        ["", "validity bound of the deflection", r.num("design.scales.validity_mm", ".3g"), "mm"],
+        ["<code>P_E</code>", "Euler load pi^2 E I / L^2", num(sc.euler_load, ".4g"), "N"],
+        ["", "validity bound of the deflection", num(sc.validity_mm, ".3g"), "mm"],
     ]
     left = table(["symbol", "SI quantity", "value", "unit"], rows, {2})
     return (
         f'<div class="grid2"><div><h3>The rod in SI units</h3>{left}</div>'
         f"<div><h3>Dimensionless design (section 2.4)</h3>{right}</div></div>"
         # the plausibility flags are in the verdict at the top when there is one
-        + ("" if r.get("verdict.available") else hardware(r, "design.hardware"))
+        + ("" if val(d.verdict.available) else hardware(g.hardware))
     )

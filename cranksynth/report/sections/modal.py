@@ -5,56 +5,58 @@ A renderer of :data:`cranksynth.report.sections.SECTIONS` (see that package).
 
 from __future__ import annotations
 
-from cranksynth.report._html import Renderer, table
+from cranksynth.report._html import flag, num, table, text, val
+from cranksynth.report.data import Interval, OperatingCheck, ReportData
 from cranksynth.report.sections.common import failed, fig, si_on, speed, warnings_of
 
 
-def _modal_crossings(r: Renderer, si: bool) -> str:
+def _modal_crossings(d: ReportData, si: bool) -> str:
     rows = []
-    for i, _ in enumerate(r.get("modal.crossings") or []):
-        k = f"modal.crossings.{i}"
-        rows.append([r.num(f"{k}.order", "d"), r.num(f"{k}.mode", "d"), r.num(f"{k}.omega", ".6f")]
-                    + ([r.num(f"{k}.rpm", ".1f")] if si else [])
-                    + [r.num(f"{k}.frequency", ".6g"),
-                       r.flag(f"{k}.modelled", "in the model", "left out", good=True)])
+    for c in d.modal.crossings or ():
+        rows.append([num(c.order, "d"), num(c.mode, "d"), num(c.omega, ".6f")]
+                    + ([num(c.rpm, ".1f")] if si else [])
+                    + [num(c.frequency, ".6g"),
+                       flag(c.modelled, "in the model", "left out", good=True)])
     if not rows:
         return "<p>No crank order meets a natural frequency inside the range.</p>"
     head = ["crank order k", "mode j", "Omega"] + (["rpm"] if si else []) + ["omega_j / omega_1t", "mode"]
     return table(head, rows, {0, 1, 2, 3} if si else {0, 1, 2})
 
 
-def _modal_convergence(r: Renderer, si: bool) -> str:
-    ns = [str(n) for n in r.get("modal.convergence.modes") or []]
+def _modal_convergence(d: ReportData, si: bool) -> str:
+    m = d.modal
+    c = m.convergence
+    ns = [str(n.value) for n in (c.modes if c is not None else None) or ()]
     if not ns:
         return ""
-    fam = r.get("modal.convergence.model") or "galerkin"
+    fam = val(c.model) or "galerkin"
     if fam == "galerkin":
         out = [f"<h3>Modal convergence: {' and '.join(ns)} Galerkin modes</h3>",
                "<p>Each special point of the frequency response with "
                + " and ".join(f"N = {n}" for n in ns) + " modes of the Galerkin rod over the same range"
-               + ("" if r.get("modal.variant") == "galerkin" else
-                  f" (N = 1 is the Galerkin single-mode equation, beside the {r.text('modal.variant')} form "
+               + ("" if val(m.variant) == "galerkin" else
+                  f" (N = 1 is the Galerkin single-mode equation, beside the {text(m.variant)} form "
                   "the other sections use; docs/model.md)") + ".</p>"]
     else:
         # a loaded exact rod against itself with more modes (the Galerkin rods carry no load)
         out = [f"<h3>Modal convergence: {' and '.join(ns)} modes</h3>",
                "<p>Each special point of the frequency response with "
                + " and ".join(f"N = {n}" for n in ns)
-               + f" modes of the study's {r.text('modal.convergence.model')} rod over the same range "
+               + f" modes of the study's {text(c.model)} rod over the same range "
                "(its pin offset and slider force included).</p>"]
     rows = []
-    for i, _ in enumerate(r.get("modal.convergence.rows") or []):
-        k = f"modal.convergence.rows.{i}"
-        row = [r.text(f"{k}.label")]
+    for row_ in c.rows or ():
+        omega, rpm, change = row_.omega or {}, row_.rpm or {}, row_.change or {}
+        row = [text(row_.label)]
         for n in ns:
-            row.append(r.num(f"{k}.omega.{n}", ".7f"))
+            row.append(num(omega.get(n), ".7f"))
             if si:
-                row.append(r.num(f"{k}.rpm.{n}", ".1f"))
-        row.append(r.num(f"{k}.change.{ns[-1]}", "+.2e"))
+                row.append(num(rpm.get(n), ".1f"))
+        row.append(num(change.get(ns[-1]), "+.2e"))
         rows.append(row)
     wrow = ["instability width"]
     for n in ns:
-        wrow.append(modal_width(r, f"modal.convergence.widths.{n}"))
+        wrow.append(modal_width((c.widths or {}).get(n)))
         if si:
             wrow.append("")
     wrow.append("")
@@ -62,75 +64,78 @@ def _modal_convergence(r: Renderer, si: bool) -> str:
     head = ["point"] + [h for n in ns for h in ([f"Omega, N = {n}"] + ([f"rpm, N = {n}"] if si else []))]
     head.append(f"change N = {ns[0]} to {ns[-1]}")
     out.append(table(head, rows, set(range(1, len(head)))))
-    new = r.get("modal.convergence.new_points") or []
+    new = c.new_points or ()
     if new:
-        items = ", ".join(f"{r.text(f'modal.convergence.new_points.{i}.label')} at Omega "
-                          f"{r.num(f'modal.convergence.new_points.{i}.omega', '.5f')}"
-                          for i, _ in enumerate(new))
+        items = ", ".join(f"{text(p.label)} at Omega {num(p.omega, '.5f')}" for p in new)
         out.append(f'<div class="note">Only with {ns[-1]} modes: {items}. The {ns[0]}-mode model does '
                    "not see these points.</div>")
     return "".join(out)
 
 
-def modal_width(r: Renderer, k: str) -> str:
+def modal_width(w: Interval | None) -> str:
     """A width of the modal table by its status: exact, a lower bound (one end beyond the
     search range), or not found (neither end in it)."""
-    if not r.has(k):
+    if w is None:
         return "&ndash;"
-    status = r.get(k + ".status")
-    if status == "bound" and r.get(k + ".pd1") is None and r.get(k + ".pd2") is None:
-        return (f"not found in Omega {r.num(k + '.omega_range.0', '.4g')} to "
-                f"{r.num(k + '.omega_range.1', '.4g')}")
+    status = val(w.status)
+    if status == "bound" and w.pd1 is None and w.pd2 is None:
+        return (f"not found in Omega {num(w.omega_range[0], '.4g')} to "
+                f"{num(w.omega_range[1], '.4g')}")
     if status == "bound":
-        return "&ge; " + r.num(k + ".width", ".6f")
+        return "&ge; " + num(w.width, ".6f")
     if status == "other_instability":
         return "&ndash; (another instability)"
-    return r.num(k + ".width", ".6f")
+    return num(w.width, ".6f")
 
 
-def section_modal(r: Renderer, figs: dict) -> str:
-    out = [failed(r, "modal")]
-    if not r.has("modal.crossings"):
+def _operating_check(k: OperatingCheck, si: bool) -> str:
+    mm = (f" ({num(k.amplitude_mm, '.4g')} and {num(k.amplitude_more_mm, '.4g')}&nbsp;mm)"
+          if si else "")
+    cls = "note" if not val(k.converged) else "info"
+    return (f'<div class="{cls}">At the operating speed, the largest deflection over the span is '
+            f"{num(k.amplitude, '.5g')} with this model and "
+            f"{num(k.amplitude_more, '.5g')} "
+            f"with {num(k.modes, 'd')} modes{mm}: a change of "
+            f"{num(k.relative_change, '+.2%')}; stable: {flag(k.stable, good=None)} and "
+            f"{flag(k.stable_more, good=None)}. "
+            f"{flag(k.converged, 'Converged in the modes', 'Not converged in the modes')} "
+            f"(change within {num(k.threshold, '.0%')}, same stability).</div>")
+
+
+def section_modal(d: ReportData, figs: dict) -> str:
+    m = d.modal
+    out = [failed(m)]
+    if m.crossings is None:
         return "".join(out)
-    si = si_on(r)
-    n_rest = len(r.get("modal.at_rest") or [])
-    freqs = ", ".join(r.num(f"modal.at_rest.{i}", ".5g") + (
-        f" ({r.num(f'modal.at_rest_hz.{i}', '.4g')}&nbsp;Hz)" if si else "") for i in range(n_rest))
-    n_ax = len(r.get("modal.at_rest_axial") or [])
-    if n_ax:
-        axial = ", ".join(r.num(f"modal.at_rest_axial.{i}", ".5g") + (
-            f" ({r.num(f'modal.at_rest_axial_hz.{i}', '.4g')}&nbsp;Hz)" if si else "") for i in range(n_ax))
+    si = si_on(d)
+    hz = m.at_rest_hz or ()
+    freqs = ", ".join(num(f, ".5g") + (
+        f" ({num(hz[i] if i < len(hz) else None, '.4g')}&nbsp;Hz)" if si else "")
+        for i, f in enumerate(m.at_rest or ()))
+    if m.at_rest_axial:
+        ax_hz = m.at_rest_axial_hz or ()
+        axial = ", ".join(num(f, ".5g") + (
+            f" ({num(ax_hz[i] if i < len(ax_hz) else None, '.4g')}&nbsp;Hz)" if si else "")
+            for i, f in enumerate(m.at_rest_axial))
         freqs = f"transverse {freqs}; axial {axial}"
     out.append(f"<p>The natural frequencies of the rod at rest, in units of its first flexural frequency: "
-               f"{freqs}. The model of this study has {r.num('modal.model_modes', 'd')} flexural "
-               f"mode{'' if r.get('modal.model_modes') == 1 else 's'}; the "
-               f"Campbell diagram draws {r.num('modal.modes_shown', 'd')}, so that a crank order meeting a "
+               f"{freqs}. The model of this study has {num(m.model_modes, 'd')} flexural "
+               f"mode{'' if val(m.model_modes) == 1 else 's'}; the "
+               f"Campbell diagram draws {num(m.modes_shown, 'd')}, so that a crank order meeting a "
                "mode the model leaves out is seen. Each crossing is a speed where the k-th harmonic of the "
                "crank motion excites a mode (frozen-crank-angle averaging of the linearized rod; "
                "docs/numerics.md).</p>")
-    for i, _ in enumerate(r.get("modal.near_operating") or []):
-        k = f"modal.near_operating.{i}"
-        out.append(f"<p>The operating speed is {r.num(f'{k}.margin_percent', '+.2f')} % off the crank-order "
-                   f"{r.num(f'{k}.order', 'd')} excitation of mode {r.num(f'{k}.mode', 'd')} "
-                   f"at {speed(r, f'{k}.omega', f'{k}.rpm', fmt='.5f')}, a mode this model leaves out.</p>")
-    if r.has("modal.operating_check"):
-        k = "modal.operating_check"
-        mm = (f" ({r.num(f'{k}.amplitude_mm', '.4g')} and {r.num(f'{k}.amplitude_more_mm', '.4g')}&nbsp;mm)"
-              if si else "")
-        cls = "note" if not r.get(f"{k}.converged") else "info"
-        out.append(f'<div class="{cls}">At the operating speed, the largest deflection over the span is '
-                   f"{r.num(f'{k}.amplitude', '.5g')} with this model and "
-                   f"{r.num(f'{k}.amplitude_more', '.5g')} "
-                   f"with {r.num(f'{k}.modes', 'd')} modes{mm}: a change of "
-                   f"{r.num(f'{k}.relative_change', '+.2%')}; stable: {r.flag(f'{k}.stable', good=None)} and "
-                   f"{r.flag(f'{k}.stable_more', good=None)}. "
-                   f"{r.flag(f'{k}.converged', 'Converged in the modes', 'Not converged in the modes')} "
-                   f"(change within {r.num(f'{k}.threshold', '.0%')}, same stability).</div>")
-    out.append(_modal_crossings(r, si))
+    for k in m.near_operating or ():
+        out.append(f"<p>The operating speed is {num(k.margin_percent, '+.2f')} % off the crank-order "
+                   f"{num(k.order, 'd')} excitation of mode {num(k.mode, 'd')} "
+                   f"at {speed(d, k.omega, k.rpm, fmt='.5f')}, a mode this model leaves out.</p>")
+    if m.operating_check is not None:
+        out.append(_operating_check(m.operating_check, si))
+    out.append(_modal_crossings(d, si))
     cap = ("<b>Campbell diagram.</b> Natural frequencies (solid: in the model; dashed: left out) and the "
            "crank-order lines k Omega against the speed; circles mark the crossings (open: a mode left out)"
            "; the dotted line is the operating speed.")
-    out.append(fig(r, figs, "campbell", cap, "Campbell diagram"))
-    out.append(_modal_convergence(r, si))
-    out.append(warnings_of(r, "modal"))
+    out.append(fig(figs, "campbell", cap, "Campbell diagram"))
+    out.append(_modal_convergence(d, si))
+    out.append(warnings_of(m))
     return "".join(out)

@@ -7,7 +7,8 @@ A renderer of :data:`cranksynth.report.sections.SECTIONS` (see that package).
 
 from __future__ import annotations
 
-from cranksynth.report._html import Renderer, esc, table
+from cranksynth.report._html import esc, flag, num, table, text, val
+from cranksynth.report.data import Certificate, Optimization, OptimumSI, ReportData
 from cranksynth.report.sections.common import (
     failed,
     fig,
@@ -20,19 +21,19 @@ from cranksynth.report.sections.common import (
 )
 
 
-def _local_minima(r: Renderer, p: str) -> str:
-    mins = r.get(f"{p}.local_minima") or []
+def _local_minima(o: Optimization) -> str:
+    mins = o.local_minima or ()
     if not mins:
         return ""
-    names = list((mins[0].get("variables") or {}).keys())
+    names = list((mins[0].variables or {}).keys())
     rows = []
-    for i, m in enumerate(mins):
-        k = f"{p}.local_minima.{i}"
-        flat = "; ".join(f"<code>{esc(n)}</code> {r.num(f'{k}.spread.{n}.0', '.4g')} to "
-                         f"{r.num(f'{k}.spread.{n}.1', '.4g')}" for n in m.get("inactive") or [])
+    for m in mins:
+        spread = m.spread or {}
+        flat = "; ".join(f"<code>{esc(n.value)}</code> {num(spread[n.value][0], '.4g')} to "
+                         f"{num(spread[n.value][1], '.4g')}" for n in m.inactive or ())
         rows.append(
-            [r.num(f"{k}.variables.{n}", ".6g") for n in names]
-            + [r.num(f"{k}.objective", ".6g"), r.num(f"{k}.starts", "d"), flat or "&ndash;"]
+            [num((m.variables or {}).get(n), ".6g") for n in names]
+            + [num(m.objective, ".6g"), num(m.starts, "d"), flat or "&ndash;"]
         )
     return (
         "<h3>Local minima found</h3><p>The search ran a local SCP from each start (a grid of the box, "
@@ -49,8 +50,8 @@ def _local_minima(r: Renderer, p: str) -> str:
     )
 
 
-def _si_optimum(r: Renderer, p: str) -> str:
-    if not r.has(f"{p}.si"):
+def _si_optimum(o: Optimization) -> str:
+    if o.si is None:
         return ""
     q = [
         ("m_slider_g", "slider mass", "g", ".4g"),
@@ -59,11 +60,12 @@ def _si_optimum(r: Renderer, p: str) -> str:
         ("mu_b", "bearing friction", "N m s", ".4g"),
         ("mu_s", "slider friction", "N s/m", ".4g"),
     ]
+    start = o.start_si or OptimumSI()
     rows = [
         [
             esc(t),
-            r.num(f"{p}.start_si.{k}", f) if r.has(f"{p}.start_si") else "&ndash;",
-            r.num(f"{p}.si.{k}", f),
+            num(getattr(start, k), f) if o.start_si is not None else "&ndash;",
+            num(getattr(o.si, k), f),
             esc(u),
         ]
         for k, t, u, f in q
@@ -71,34 +73,34 @@ def _si_optimum(r: Renderer, p: str) -> str:
     return (
         "<h3>The optimum as hardware</h3>"
         + table(["quantity", "start", "optimum", "unit"], rows, {1, 2})
-        + hardware(r, f"{p}.hardware")
+        + hardware(o.hardware)
     )
 
 
-def _certificate(r: Renderer, figs: dict, c: str) -> str:
+def _certificate(d: ReportData, figs: dict, c: Certificate | None) -> str:
     out = ["<h3>Stability certificate</h3>"]
-    if not r.has(c):
+    if c is None:
         out.append(
             '<div class="note">No stability certificate: the problem has no floquet_margin band.</div>'
         )
         return "".join(out)
     band = ""
-    if r.has(c + ".omega"):
-        band = f" over the band Omega = {r.num(c + '.omega.0', 'g')} to {r.num(c + '.omega.1', 'g')}"
-        if r.has(c + ".rpm"):
-            band += f" ({r.num(c + '.rpm.0', '.0f')} to {r.num(c + '.rpm.1', '.0f')} rpm)"
+    if c.omega is not None:
+        band = f" over the band Omega = {num(c.omega[0], 'g')} to {num(c.omega[1], 'g')}"
+        if c.rpm is not None:
+            band += f" ({num(c.rpm[0], '.0f')} to {num(c.rpm[1], '.0f')} rpm)"
     out.append(
-        f"<p>Certificate ({r.text(c + '.type')}){band}: "
-        f"{r.flag(c + '.certified', 'CERTIFIED', 'NOT CERTIFIED')}; "
-        f"{r.num(c + '.n_samples', 'd')} sampled monodromy matrices, largest certified bound "
-        f"rho = {r.num(c + '.max_rho', '.6f')} against the required rho_max = "
-        f"{r.num(c + '.rho_max', 'g')}.</p>"
+        f"<p>Certificate ({text(c.type)}){band}: "
+        f"{flag(c.certified, 'CERTIFIED', 'NOT CERTIFIED')}; "
+        f"{num(c.n_samples, 'd')} sampled monodromy matrices, largest certified bound "
+        f"rho = {num(c.max_rho, '.6f')} against the required rho_max = "
+        f"{num(c.rho_max, 'g')}.</p>"
     )
-    if r.get(c + ".operating_inside") is not None:
-        inside = r.get(c + ".operating_inside")
+    if val(c.operating_inside) is not None:
+        inside = val(c.operating_inside)
         out.append(
             f'<p class="{"ok" if inside else "bad"}">The operating speed '
-            f"{speed(r, c + '.operating_omega', c + '.operating_rpm')} is "
+            f"{speed(d, c.operating_omega, c.operating_rpm)} is "
             + (
                 "inside the certified band."
                 if inside
@@ -106,42 +108,58 @@ def _certificate(r: Renderer, figs: dict, c: str) -> str:
             )
             + "</p>"
         )
-    out.append(f'<div class="claim">{r.text(c + ".claim")}</div>')
-    reasons = r.get(c + ".reasons") or []
-    if reasons:
-        out.append(
-            "<ul>"
-            + "".join(f"<li>{r.text(f'{c}.reasons.{i}')}</li>" for i, _ in enumerate(reasons))
-            + "</ul>"
-        )
+    out.append(f'<div class="claim">{text(c.claim)}</div>')
+    if c.reasons:
+        out.append("<ul>" + "".join(f"<li>{text(t)}</li>" for t in c.reasons) + "</ul>")
     cap = (
         "<b>Stability certificate.</b> The largest Floquet multiplier modulus along the continued branch "
         "over the certified band (line) and the bound rho_i certified at each sample by a Lyapunov "
         "matrix P_i (triangles), against the required rho_max (dashed); the operating speed is the "
         "vertical line."
     )
-    out.append(fig(r, figs, "certificate", cap, "stability certificate"))
+    out.append(fig(figs, "certificate", cap, "stability certificate"))
     return "".join(out)
 
 
-def optimization_body(r: Renderer, figs: dict, p: str = "optimization") -> str:
-    out = [failed(r, p), warnings_of(r, p)]
-    if not r.has(f"{p}.variables"):
+def _constraints(o: Optimization) -> str:
+    out = []
+    rows = [[text(c.constraint), num(c.value, ".4e")] for c in o.tightest or ()]
+    if rows:
+        out.append(
+            "<h3>Tightest constraints at the optimum</h3>"
+            + table(["constraint", "g (>= 0 holds)"], rows, {1})
+        )
+    rows = [[text(c.constraint), num(c.value, ".4e"), flag(c.satisfied)] for c in o.constraints or ()]
+    if rows:
+        out.append(
+            "<details><summary>All constraint samples</summary>"
+            + table(["constraint", "g", "satisfied"], rows, {1})
+            + "</details>"
+        )
+    return "".join(out)
+
+
+def optimization_body(d: ReportData, figs: dict) -> str:
+    """The optimization's result (``d.optimization``): the study page's section and the body of an
+    optimization result's own page."""
+    o = d.optimization
+    out = [failed(o), warnings_of(o)]
+    if o.variables is None:
         return "".join(out)
-    ok = r.get(f"{p}.success")
+    ok = val(o.success)
     out.append(
-        f"<p>Problem <b>{r.text(p + '.name')}</b>: minimize {r.text(p + '.objective_type')} by "
-        f"{r.text(p + '.method')} over the variables below, subject to "
-        f"{r.num(p + '.n_constraints', 'd')} constraint samples (g &ge; 0). Result: "
-        f"{r.flag(p + '.success', 'success', 'no success')} after {r.num(p + '.iterations', 'd')} "
-        f"iterations; {r.text(p + '.message')}.</p>"
+        f"<p>Problem <b>{text(o.name)}</b>: minimize {text(o.objective_type)} by "
+        f"{text(o.method)} over the variables below, subject to "
+        f"{num(o.n_constraints, 'd')} constraint samples (g &ge; 0). Result: "
+        f"{flag(o.success, 'success', 'no success')} after {num(o.iterations, 'd')} "
+        f"iterations; {text(o.message)}.</p>"
     )
-    b = f"{p}.bounded"
-    if r.has(b):
+    b = o.bounded
+    if b is not None:
         out.append(
             f"<p>For the distributed rod the optimization is one SCP run from the study's design, at most "
-            f"{r.num(b + '.max_iter', 'd')} iterations"
-            + (": it stopped at that limit." if r.get(b + ".at_limit") else ".")
+            f"{num(b.max_iter, 'd')} iterations"
+            + (": it stopped at that limit." if val(b.at_limit) else ".")
             + "</p>"
         )
     if not ok:
@@ -150,59 +168,36 @@ def optimization_body(r: Renderer, figs: dict, p: str = "optimization") -> str:
             "shown is the best it reached.</div>"
         )
     rows = []
-    for i, _ in enumerate(r.get(f"{p}.variables")):
-        k = f"{p}.variables.{i}"
+    for v in o.variables:
         rows.append(
             [
-                f"<code>{r.text(k + '.name')}</code>",
-                r.num(k + ".lower", ".4g"),
-                r.num(k + ".upper", ".4g"),
-                r.num(k + ".start", ".6g"),
-                r.num(k + ".optimum", ".6g"),
-                r.flag(k + ".at_bound", "at a bound", "interior", good=None),
+                f"<code>{text(v.name)}</code>",
+                num(v.lower, ".4g"),
+                num(v.upper, ".4g"),
+                num(v.start, ".6g"),
+                num(v.optimum, ".6g"),
+                flag(v.at_bound, "at a bound", "interior", good=None),
             ]
         )
     out.append(table(["variable", "lower", "upper", "start", "optimum", ""], rows, {1, 2, 3, 4}))
     out.append(
-        f"<p>Objective: {r.num(p + '.objective_start', '.6g')} at the start, "
-        f"{r.num(p + '.objective', '.6g')} at the optimum; largest normalized constraint violation "
-        f"{r.num(p + '.max_violation', '.2e')}; {r.num(p + '.n_satisfied', 'd')} of "
-        f"{r.num(p + '.n_constraints', 'd')} constraint samples satisfied. Wall time "
-        f"{r.num(p + '.timings.total', '.2f')} s.</p>"
+        f"<p>Objective: {num(o.objective_start, '.6g')} at the start, "
+        f"{num(o.objective, '.6g')} at the optimum; largest normalized constraint violation "
+        f"{num(o.max_violation, '.2e')}; {num(o.n_satisfied, 'd')} of "
+        f"{num(o.n_constraints, 'd')} constraint samples satisfied. Wall time "
+        f"{num((o.timings or {}).get('total'), '.2f')} s.</p>"
     )
-    out.append(_si_optimum(r, p))
-    out.append(_local_minima(r, p))
-    rows = [
-        [r.text(f"{p}.tightest.{i}.constraint"), r.num(f"{p}.tightest.{i}.value", ".4e")]
-        for i, _ in enumerate(r.get(f"{p}.tightest") or [])
-    ]
-    if rows:
-        out.append(
-            "<h3>Tightest constraints at the optimum</h3>"
-            + table(["constraint", "g (>= 0 holds)"], rows, {1})
-        )
-    rows = [
-        [
-            r.text(f"{p}.constraints.{i}.constraint"),
-            r.num(f"{p}.constraints.{i}.value", ".4e"),
-            r.flag(f"{p}.constraints.{i}.satisfied"),
-        ]
-        for i, _ in enumerate(r.get(f"{p}.constraints") or [])
-    ]
-    if rows:
-        out.append(
-            "<details><summary>All constraint samples</summary>"
-            + table(["constraint", "g", "satisfied"], rows, {1})
-            + "</details>"
-        )
-    if r.has(f"{p}.response_after"):
-        rows = sp_rows(r, f"{p}.response_after.special_points", si_on(r), stress=False)
-        head, right = sp_head(si_on(r), False)
+    out.append(_si_optimum(o))
+    out.append(_local_minima(o))
+    out.append(_constraints(o))
+    if o.response_after is not None:
+        rows = sp_rows(d, o.response_after.special_points, si_on(d), stress=False)
+        head, right = sp_head(si_on(d), False)
         out.append(
             "<h3>Special points of the optimized design</h3>"
             + (table(head, rows, right) if rows else "<p>None in the range.</p>")
         )
-    both = "optimization" in figs and r.has(f"{p}.response_after")
+    both = "optimization" in figs and o.response_after is not None
     cap = (
         "<b>Optimization.</b> The objective per iteration (with the largest constraint violation, red, "
         "where non-zero)"
@@ -212,21 +207,21 @@ def optimization_body(r: Renderer, figs: dict, p: str = "optimization") -> str:
             else "."
         )
     )
-    out.append(fig(r, figs, "optimization", cap, "optimization history"))
-    if r.get(b + ".uncertified_band"):
+    out.append(fig(figs, "optimization", cap, "optimization history"))
+    if b is not None and val(b.uncertified_band):
         out.append(
             '<h3>Stability certificate</h3><div class="note">No stability certificate: the Lyapunov SDP '
             "of the floquet_margin band is not computed for the distributed rod (it grows like n^6 in the "
-            f"rod's {r.num(b + '.states', 'd')} states; <code>cs.optimize(problem, certify=True)</code> "
+            f"rod's {num(b.states, 'd')} states; <code>cs.optimize(problem, certify=True)</code> "
             "computes it). The band is checked at its sampled speeds only (the constraint samples "
             "above).</div>"
         )
     else:
-        out.append(_certificate(r, figs, f"{p}.certificate"))
+        out.append(_certificate(d, figs, o.certificate))
     return "".join(out)
 
 
-def section_optimization(r: Renderer, figs: dict) -> str:
-    if not isinstance(r.get("optimization"), dict):
+def section_optimization(d: ReportData, figs: dict) -> str:
+    if not d.optimization.given:
         return "<p>No optimization in this study.</p>"
-    return optimization_body(r, figs)
+    return optimization_body(d, figs)

@@ -5,32 +5,30 @@ A renderer of :data:`cranksynth.report.sections.SECTIONS` (see that package).
 
 from __future__ import annotations
 
-from cranksynth.report._html import Renderer, esc, table
+from cranksynth.report._html import esc, flag, num, table, text
+from cranksynth.report.data import Provenance
 from cranksynth.report.sections.common import value
 
 
-def section_provenance(r: Renderer, prefix: str = "provenance") -> str:
-    p = prefix
-    v = r.get(f"{p}.versions") or {}
-    rows = [[esc(k), r.text(f"{p}.versions.{k}")] for k in v]
+def section_provenance(p: Provenance) -> str:
+    rows = [[esc(k), text(v)] for k, v in (p.versions or {}).items()]
     rows += [
-        ["git commit", r.text(f"{p}.git_commit")],
-        ["platform", r.text(f"{p}.platform")],
-        ["CPUs", r.num(f"{p}.cpu_count", "d")],
-        ["started", r.text(f"{p}.started")],
-        ["command", f'<span class="mono">{r.text(f"{p}.command")}</span>'],
-        ["source", r.text(f"{p}.source")],
-        ["reduced (quick) run", r.flag(f"{p}.quick", good=None)],
+        ["git commit", text(p.git_commit)],
+        ["platform", text(p.platform)],
+        ["CPUs", num(p.cpu_count, "d")],
+        ["started", text(p.started)],
+        ["command", f'<span class="mono">{text(p.command)}</span>'],
+        ["source", text(p.source)],
+        ["reduced (quick) run", flag(p.quick, good=None)],
     ]
     out = [table(["item", "value"], rows)]
-    t = r.get(f"{p}.timings") or {}
-    if t:
-        rows = [[esc(k), r.num(f"{p}.timings.{k}", ".3f")] for k in t]
+    if p.timings:
+        rows = [[esc(k), num(t, ".3f")] for k, t in p.timings.items()]
         out.append("<h3>Timings [s]</h3>" + table(["step", "wall time"], rows, {1}))
     for name in ("collocation", "continuation"):
-        o = r.get(f"{p}.options.{name}") or {}
+        o = (p.options or {}).get(name) or {}
         if o:
-            rows = [[f"<code>{esc(k)}</code>", value(r, f"{p}.options.{name}.{k}")] for k in o]
+            rows = [[f"<code>{esc(k)}</code>", value(x)] for k, x in o.items()]
             out.append(
                 f"<details><summary>{esc(name)} options (defaults used)</summary>"
                 + table(["option", "value"], rows)
