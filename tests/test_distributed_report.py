@@ -83,7 +83,9 @@ def test_a_tongue_cut_by_the_step_limit_says_what_it_covers_in_si(monkeypatch):
     the tongue; the page gives the covered range in Omega and rpm, xi and crank radius."""
     from cranksynth.study import DEFAULT_STUDY
 
-    monkeypatch.setattr(runner, "DISTRIBUTED_TONGUE_STEPS", 2)
+    from cranksynth.study.sections import tongue
+
+    monkeypatch.setattr(tongue, "DISTRIBUTED_TONGUE_STEPS", 2)
     rod = {**DEFAULT_STUDY["rod"], "model": "distributed"}
     run = study_run({"rod": rod})
     runner.section_instability(run)
@@ -142,7 +144,9 @@ def test_a_tongue_within_given_bounds_is_complete_and_the_apis(interval):
 def test_period_two_branches_over_the_window_around_the_pds(monkeypatch):
     """A response band holding PD1 only (Omega 1.827 at eta = 0.005): the window is that PD
     widened by a tenth of its Omega, clipped to the band; three steps cut its branch."""
-    monkeypatch.setattr(runner, "DISTRIBUTED_PD_STEPS", 3)
+    from cranksynth.study.sections import pd_branches
+
+    monkeypatch.setattr(pd_branches, "DISTRIBUTED_PD_STEPS", 3)
     run = study_run({"response": {"omega": [1.8, 1.85], "pd_max_steps": 50}, "operating": {"omega": 1.82},
                      "harmonics": {"omega": [1.8, 1.85, 3]}})
     runner.section_response(run)

@@ -7,7 +7,8 @@ and what to compute about it; :func:`run_study` computes it and returns a
 
 * :mod:`.spec` -- the default study, merging, strict validation, study /
   problem / rod files;
-* :mod:`.runner` -- :func:`run_study`, one function per section;
+* :mod:`.runner` -- :func:`run_study`: the sections in order, their failures and warnings;
+* :mod:`.sections` -- one module per section of a study;
 * :mod:`.serialize` -- JSON-ready numbers of results, with SI columns.
 
 An example of a run is in :mod:`.runner`.

@@ -23,8 +23,9 @@ values of S, one SCP run of at most 12 iterations), and each records under
 own data (the branches' and the curve's ranges and stop reasons).
 
 Each section is a function ``section(run)`` of a :class:`StudyRun` (the
-spec, the design, the units and the ``data`` / ``objects`` being filled),
-listed in :data:`SECTIONS` in order; a section that fails numerically is
+spec, the design, the units and the ``data`` / ``objects`` being filled), one
+module per section in :mod:`cranksynth.study.sections` (what they share in its
+``common``), listed here in :data:`SECTIONS` in order; a section that fails numerically is
 recorded in ``data`` and ``failures`` and the others go on (only the
 frequency response is required).  Warnings raised inside a section (mesh,
 MMS validity) are captured into ``data[section]["warnings"]`` instead of
@@ -40,7 +41,6 @@ Examples
 
 from __future__ import annotations
 
-import math
 import re
 import time
 import warnings
@@ -50,27 +50,82 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cranksynth._util.provenance import provenance
-from cranksynth.core.model import contract
 from cranksynth.errors import ConvergenceError, ParameterError
 from cranksynth.rod.modal import max_modes, with_modes
-from cranksynth.rod.params import DEFAULT_MODES, DISTRIBUTED, Design, Scales, distributed_section
-from cranksynth.rod.stress import VALIDITY, StressResult, static_buckling_load
-from cranksynth.study import dissertation, slender
+from cranksynth.rod.params import DEFAULT_MODES, Design, Scales
+from cranksynth.study import dissertation
 from cranksynth.study import serialize as ser
-from cranksynth.study import verdict as vd
 from cranksynth.study.ranges import RESONANCES, StudyRange, harmonics_range, study_range
+from cranksynth.study.sections.common import (
+    CENTRED_RESPONSE_STEPS,
+    DISTRIBUTED_PD_WINDOW,
+    FAR_SECTIONS,
+    Steps,
+    StudyRun,
+    far_above,
+    given_operating,
+    operating_omega,
+    response_options,
+    si_data,
+    stress_available,
+    validity_onset_text,
+)
+from cranksynth.study.sections.comparison import section_comparison
+from cranksynth.study.sections.design import section_design
+from cranksynth.study.sections.dissertation import section_dissertation
+from cranksynth.study.sections.distributed import section_distributed
+from cranksynth.study.sections.harmonics import DISTRIBUTED_HARMONIC_POINTS, crank_orders, section_harmonics
+from cranksynth.study.sections.instability import section_instability
+from cranksynth.study.sections.mms import section_mms
+from cranksynth.study.sections.modal import MODAL_CHANGE_CAUTION, section_modal
+from cranksynth.study.sections.operating import gas_load_data, no_operating_note, section_operating
+from cranksynth.study.sections.optimization import (
+    DISTRIBUTED_SCP_ITERATIONS,
+    section_optimization,
+    section_optimum,
+)
+from cranksynth.study.sections.pd_branches import (
+    DISTRIBUTED_PD_STEPS,
+    distributed_pd_window,
+    section_pd_branches,
+)
+from cranksynth.study.sections.response import section_response, validity_onset
+from cranksynth.study.sections.superharmonic import DISTRIBUTED_SUPERHARMONIC_POINTS, section_superharmonic
+from cranksynth.study.sections.tongue import (
+    DISTRIBUTED_TONGUE_FACTOR,
+    DISTRIBUTED_TONGUE_STEPS,
+    distributed_tongue_bounds,
+    section_tongue,
+)
+from cranksynth.study.sections.verdict import section_verdict
 from cranksynth.study.spec import (
     DEFAULT_STUDY,
     QUICK_OVERRIDES,
-    describe_design,
-    describe_rod,
     design_of,
     merge,
-    rod_title,
     study_problem,
     study_spec,
-    tongue_bounds,
 )
+
+#: The progress bar's name in this module (``sections.common.Steps``).
+_Steps = Steps
+
+#: The orchestration's names, and those of the sections' modules it gives as well (the tests and
+#: the benches read them here).
+__all__ = [
+    "CENTRED_RESPONSE_STEPS", "COMPARISON", "DISTRIBUTED_HARMONIC_POINTS", "DISTRIBUTED_PD_STEPS",
+    "DISTRIBUTED_PD_WINDOW", "DISTRIBUTED_SCP_ITERATIONS", "DISTRIBUTED_SUPERHARMONIC_POINTS",
+    "DISTRIBUTED_TONGUE_FACTOR", "DISTRIBUTED_TONGUE_STEPS", "FAR_SECTIONS", "INCOMPLETE_WITHOUT",
+    "MODAL_CHANGE_CAUTION", "OPTIMUM", "SECTIONS", "StudyResult", "StudyRun", "centred_spec",
+    "crank_orders", "distributed_pd_window", "distributed_tongue_bounds", "far_above", "failure_reason",
+    "gas_load_data", "given_operating", "no_operating_note", "not_studied", "operating_omega",
+    "range_data", "response_options", "run_study", "section_comparison", "section_design",
+    "section_dissertation", "section_distributed", "section_harmonics", "section_instability",
+    "section_mms", "section_modal", "section_operating", "section_optimization", "section_optimum",
+    "section_pd_branches", "section_response", "section_superharmonic", "section_tongue",
+    "section_verdict", "sections_for", "si_data", "start_kernels", "stress_available",
+    "study_model", "validity_onset", "validity_onset_text",
+]
 
 
 @dataclass
@@ -97,107 +152,6 @@ class StudyResult:
     failures: list = field(default_factory=list)
     incomplete: list = field(default_factory=list)
 
-
-class _Steps:
-    """A rich progress bar over the study's steps (or nothing)."""
-
-    def __init__(self, steps: list[tuple[str, float]], enabled: bool) -> None:
-        self.weights = dict(steps)
-        self.progress = None
-        self.task = None
-        self.done = 0.0
-        self.current = None
-        if enabled:
-            from rich.console import Console
-            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
-            self.progress = Progress(TextColumn("{task.description:<44}"), BarColumn(),
-                                     TextColumn("{task.percentage:>3.0f}%"), TimeElapsedColumn(),
-                                     console=Console(stderr=True), transient=False)
-            self.task = self.progress.add_task("study", total=sum(self.weights.values()))
-
-    def __enter__(self):
-        if self.progress is not None:
-            self.progress.start()
-        return self
-
-    def __exit__(self, *exc) -> None:
-        if self.progress is not None:
-            self.progress.update(self.task, description="done")
-            self.progress.stop()
-
-    def start(self, name: str, text: str) -> None:
-        self.current = name
-        if self.progress is not None:
-            self.progress.update(self.task, description=text, completed=self.done)
-
-    def fraction(self, f: float) -> None:
-        """Progress within the current step, f in [0, 1]."""
-        if self.progress is not None and self.current is not None:
-            f = min(max(f, 0.0), 1.0)
-            self.progress.update(self.task, completed=self.done + f * self.weights[self.current])
-
-    def finish(self) -> None:
-        self.done += self.weights.get(self.current, 0.0)
-        if self.progress is not None:
-            self.progress.update(self.task, completed=self.done)
-
-
-@dataclass
-class StudyRun:
-    """The state a section works on.
-
-    Attributes
-    ----------
-    spec : dict
-        The full, checked specification.
-    design : Design
-        The design analysed.
-    scales : Scales or None
-    units : serialize.Units
-    lo, hi : float
-        The response range in Omega.
-    near : float
-        The parametric resonance searched (instability, tongue).
-    problem : DesignProblem or None
-        The design problem to optimize.
-    centre : StudyRange or None
-        The range rule's result when the study is centred on its operating speed
-        (:func:`centred_spec`); None when the study gives its range.
-    data, objects : dict
-        What the sections fill (see :class:`StudyResult`).
-    bar : progress bar
-        ``fraction(f)`` reports progress within the current section.
-    """
-
-    spec: dict
-    design: Design
-    scales: Scales | None
-    units: ser.Units
-    lo: float
-    hi: float
-    near: float
-    problem: object
-    data: dict
-    objects: dict
-    bar: _Steps | None = None
-    failures: list = field(default_factory=list)
-    incomplete: list = field(default_factory=list)
-    start: Design | None = None
-    subject: str = "design"
-    centre: StudyRange | None = None
-
-    def note(self, text: str) -> None:
-        self.data["notes"].append(text)
-
-    @property
-    def validity(self) -> float:
-        return float((self.spec.get("verdict") or {}).get("validity", VALIDITY))
-
-
-# ---------------------------------------------------------------------------
-# the studied range
-# ---------------------------------------------------------------------------
 
 def centred_spec(spec: dict, design: Design, scales: Scales | None, quick: bool) -> StudyRange:
     """Fill in the ranges a study centred on its operating speed leaves None
@@ -260,47 +214,6 @@ def range_data(run: StudyRun) -> dict:
                             "side": "above" if r.ratio > 1.0 else "below"} for r in rows]}
 
 
-#: A centred study's response takes at least this many steps over its range: the default
-#: step limit (0.1 in arclength) crosses the quasi-static response of a rod far below its
-#: resonances, 0.016..0.25 for the compressor rod, in 7 points, a polygon on the page.
-CENTRED_RESPONSE_STEPS = 40
-
-
-def response_options(run: StudyRun):
-    """The frequency response's continuation options: the defaults, with the step limit of a
-    centred study set so that the branch has about :data:`CENTRED_RESPONSE_STEPS` points or
-    more over the range."""
-    from cranksynth.core.continuation import ContinuationOptions
-
-    if run.centre is None:
-        return None
-    base = ContinuationOptions()
-    ds_max = min(base.ds_max, (run.hi - run.lo) / CENTRED_RESPONSE_STEPS)
-    return ContinuationOptions(ds_max=ds_max, ds0=min(base.ds0, ds_max))
-
-
-def far_above(run: StudyRun, keys: tuple[str, ...]) -> str:
-    """ "the principal parametric resonance at 115400 rpm (Omega 2) is far above the operating
-    speed (32 times)" for the resonances ``keys`` a centred study's range does not cover ("" if it
-    covers one, and for a study that gives its range)."""
-    if run.centre is None:
-        return ""
-    rows = [r for r in run.data["range"]["resonances"] if r["key"] in keys]
-    if not rows or any(r["studied"] for r in rows):
-        return ""
-    parts = [f"the {r['name']} at " + (f"{r['rpm']:.0f} rpm (Omega {r['omega']:.4g})" if r["rpm"] is not None
-                                       else f"Omega {r['omega']:.4g}") for r in rows]
-    times = ", ".join(f"{r['ratio']:.3g}" for r in rows)
-    return (f"{' and '.join(parts)} {'is' if len(rows) == 1 else 'are'} far above the operating speed "
-            f"({times} times; the study covers resonances up to {run.data['range']['factor']:g} times it)")
-
-
-#: Sections a study centred on its operating speed leaves out when the resonances they are about
-#: lie far above it (a study file that gives response.omega studies its own range instead).
-FAR_SECTIONS = {"instability": ("parametric",), "tongue": ("parametric",),
-                "superharmonic": ("superharmonic_2", "superharmonic_3")}
-
-
 def not_studied(run: StudyRun, name: str) -> str:
     """Why a centred study leaves section ``name`` out ("" when it computes it)."""
     if run.centre is None or name not in FAR_SECTIONS:
@@ -344,743 +257,6 @@ def failure_reason(exc: BaseException, run: StudyRun) -> str:
 _DIVERGED = re.compile(r"from the simulation start: diverges: max \|output\| ([0-9.]+(?:e[-+]?[0-9]+)?)")
 
 
-def validity_onset_text(run: StudyRun) -> str:
-    """ "14539 rpm" (or "Omega 0.2906"): where the response first exceeds the validity bound
-    ("" where it never does or no response was computed)."""
-    onset = (run.data.get("response") or {}).get("validity_from")
-    if not onset:
-        return ""
-    return f"{onset['rpm']:.0f} rpm" if onset.get("rpm") is not None else f"Omega {onset['omega']:.4g}"
-
-
-# ---------------------------------------------------------------------------
-# sections
-# ---------------------------------------------------------------------------
-
-def _si_rod(run: StudyRun, design: Design) -> dict | None:
-    """The SI rod of a design: the study's own rod, or (for an optimized design) the same
-    length, section and material with the slider mass, crank radius and damping of the design."""
-    if run.scales is None:
-        return None
-    if design is run.start or run.subject == "design":
-        # the slider force is the design's (a SliderForce), not one of the rod's SI numbers
-        rod = {k: v for k, v in run.spec["rod"].items() if k != "slider_force"}
-        rod.setdefault("c", run.scales.c)
-        rod.setdefault("allowable", run.scales.allowable)
-    else:
-        rod = run.scales.physical(design)
-    for k in ("mu_c", "mu_b", "mu_s"):
-        rod.setdefault(k, 0.0)
-    return rod
-
-
-def si_data(rod: dict | None) -> dict | None:
-    """An SI rod as shown: every field, the rod mass, and the slider mass in g, crank radius in mm."""
-    if rod is None:
-        return None
-    out = {k: (v if k == "model" else ser.finite(v)) for k, v in rod.items()}
-    if rod.get("model") == DISTRIBUTED:
-        # the section as the distributed rod uses it (the defaults of from_physical filled in)
-        out.update({k: ser.finite(v) for k, v in distributed_section(
-            rod["E"], rod["I"], rod["rho"], rod.get("G"), rod.get("nu"), rod.get("shear_coefficient"),
-            rod.get("J")).items()})
-    out["rhoAL"] = ser.finite(rod["rho"] * rod["A"] * rod["L"])
-    out["m_slider_g"] = ser.finite(1e3 * rod["m_slider"])
-    out["r_mm"] = ser.finite(1e3 * rod["r"])
-    out["c_mm"] = ser.finite(1e3 * rod["c"]) if rod.get("c") else None
-    out["allowable_mpa"] = ser.finite(rod["allowable"] / 1e6) if rod.get("allowable") else None
-    return out
-
-
-def section_design(run: StudyRun) -> None:
-    """The design analysed, in both unit systems, with its plausibility as hardware."""
-    design, scales, units = run.design, run.scales, run.units
-    rod = _si_rod(run, design)
-    # the exact rod's offset is part of its model, not of its parameter vector (design.fields)
-    shown = design.fields + (("offset",) if design.variant == "exact" and design.offset else ())
-    dd = {"dimensionless": {k: ser.finite(getattr(design, k)) for k in shown},
-          "variant": design.variant, "si": si_data(rod), "scales": None, "subject": run.subject,
-          "hardware": vd.hardware_flags(rod, design), "validity": run.validity}
-    if scales is not None:
-        dd["scales"] = {"omega_1t": ser.finite(scales.omega_1t),
-                        "f_1t_hz": ser.finite(scales.omega_1t / (2 * math.pi)),
-                        "rpm_at_omega_1": units.rpm(1.0), "length": ser.finite(scales.length),
-                        "time": ser.finite(scales.time), "euler_load": ser.finite(scales.euler_load),
-                        "validity_mm": ser.finite(1e3 * run.validity * scales.length)}
-    run.data["design"] = dd
-    # the page speaks about this rod, from its own numbers
-    generated = describe_rod(rod) if rod is not None else describe_design(design)
-    if design.slider_force is not None and scales is not None:
-        f = design.slider_force
-        peak, angle = f.largest()
-        cycle = "the revolution" if f.revolutions == 1 else "the two revolutions of a four-stroke cycle"
-        generated += (f" A slider (gas or process) force acts on the piston: a table of "
-                      f"{len(f.force)} points over {cycle}, at most "
-                      f"{peak * scales.force:.4g} N at a crank angle of "
-                      f"{angle % (360.0 * f.revolutions):.1f} deg.")
-    if run.subject == "optimum":
-        generated = "The optimized design of the problem below. " + generated
-    if run.data["description"] and "user_description" not in run.data:
-        run.data["user_description"] = run.data["description"]
-    run.data["description"] = generated
-    if not run.data["title"]:
-        run.data["title"] = rod_title(run.spec["rod"]) if scales is not None else (
-            f"Design S = {design.S:.4g}, xi = {design.xi:.4g}, mu2 = {design.mu2:.4g}")
-
-
-def section_response(run: StudyRun) -> None:
-    """The frequency response over the range (required: a failure stops the study)."""
-    from cranksynth.core.continuation import frequency_response
-
-    lo, hi, units = run.lo, run.hi, run.units
-
-    def cb(w: float) -> None:
-        run.bar.fraction((w - lo) / (hi - lo))
-
-    br = frequency_response(run.design, omega=(lo, hi), options=response_options(run), progress=cb)
-    run.objects["branch"] = br
-    d = ser.branch_data(br, units)
-    d.update({"omega_range": [lo, hi], "rpm_range": [units.rpm(lo), units.rpm(hi)],
-              "complete": bool(br.complete)})
-    i = int(np.argmax(br.amplitude))
-    d["peak"] = {"omega": ser.finite(br.omega[i]), "rpm": units.rpm(br.omega[i]),
-                 "amplitude": ser.finite(br.amplitude[i]), "amplitude_mm": units.mm(br.amplitude[i])}
-    # the orbit found from rest at each end of the range (as `cranksynth orbit` finds it): a
-    # branch can reach an end on another orbit (inside a fold region), and a band or the
-    # peak there describes that orbit, not the response the rod starts on
-    from cranksynth.study.commands import end_checks
-
-    checks = end_checks(run.design, (lo, hi), units)
-    d["end_checks"] = checks
-    peak_check = vd.check_at(checks, d["peak"]["omega"])
-    if peak_check is not None:
-        d["peak"]["end_check"] = peak_check
-        d["peak"]["other_orbit"] = bool(peak_check["amplitude"] is None or not math.isclose(
-            peak_check["amplitude"], d["peak"]["amplitude"], rel_tol=1e-6))
-    # the unstable bands end at the located special points (and a checked range end), not at
-    # continuation points
-    d["unstable_intervals"] = vd.unstable_bands(br, units, checks)
-    d["fold_regions"] = vd.fold_regions(br, units, checks)
-    _flag_amplitudes(run, d)
-    run.data["response"] = d
-    if not d["complete"]:
-        raise ConvergenceError(f"the frequency response stopped at Omega={float(br.omega[-1]):.6g} "
-                               f"before {hi:g}: {br.stop_detail}")
-
-
-def _flag_amplitudes(run: StudyRun, d: dict) -> None:
-    """Mark special points beyond the validity bound; bending stress at each (SI rod)."""
-    br_points = {sp.label: sp for sp in run.objects["branch"].special_points}
-    for p in d["special_points"]:
-        p["beyond_validity"] = bool(p["amplitude"] is not None and p["amplitude"] > run.validity)
-        sp = br_points.get(p["label"])
-        if stress_available(run) and sp is not None and sp.orbit is not None:
-            from cranksynth.rod.stress import peak_stress
-
-            p["bending_mpa"] = ser.finite(peak_stress(sp.orbit, run.scales).bending / 1e6)
-    d["peak"]["beyond_validity"] = bool(d["peak"]["amplitude"] > run.validity)
-    d["n_beyond_validity"] = int(np.sum(np.asarray(run.objects["branch"].amplitude) > run.validity))
-    w = validity_onset(run.objects["branch"], run.validity)
-    d["validity_from"] = None if w is None else {"omega": ser.finite(w), "rpm": run.units.rpm(w)}
-
-
-def validity_onset(branch, bound: float) -> float | None:
-    """The lowest speed at which the branch's amplitude exceeds ``bound`` (linear between the
-    two points that straddle it; the point's own speed where the branch starts beyond it),
-    None where it never does."""
-    w, a = np.asarray(branch.omega, float), np.asarray(branch.amplitude, float)
-    out = [float(w[i]) for i in np.flatnonzero(a > bound)
-           if i == 0 or a[i - 1] > bound]       # the branch starts (or a joined run restarts) beyond it
-    for i in np.flatnonzero((a[:-1] <= bound) & (a[1:] > bound) | (a[:-1] > bound) & (a[1:] <= bound)):
-        f = (bound - a[i]) / (a[i + 1] - a[i])
-        out.append(float(w[i] + f * (w[i + 1] - w[i])))
-    return min(out) if out else None
-
-
-def stress_available(run: StudyRun) -> bool:
-    """Whether stresses can be given: an SI rod with its section, and a model with a
-    spatial shape (:func:`cranksynth.peak_stress` needs ``model.shape_weights``)."""
-    return bool(run.scales is not None and run.scales.has_section
-                and contract(run.design.model).has_shape)
-
-
-def section_pd_branches(run: StudyRun) -> None:
-    """The period-2 branches born at the period doublings (a distributed rod's over the window
-    around its located PDs, :func:`distributed_pd_window`, with a bounded step count)."""
-    from cranksynth.core.continuation import ContinuationOptions, period_doubled_branches
-
-    br = run.objects["branch"]
-    steps = int(run.spec["response"].get("pd_max_steps", 2000))
-    rng = (run.lo, run.hi)
-    bound = None
-    if run.design.distributed:
-        steps = min(steps, DISTRIBUTED_PD_STEPS)
-        rng = distributed_pd_window(br, run.lo, run.hi)
-        bound = {"omega": ser.floats(rng) if rng else None, "max_steps": steps,
-                 "window": DISTRIBUTED_PD_WINDOW,
-                 "rpm": [run.units.rpm(w) for w in rng] if rng else None}
-    pdl = period_doubled_branches(br, rng, ContinuationOptions(max_steps=steps)) if rng else []
-    run.objects["pd_branches"] = pdl
-    rows = []
-    for pd, b in pdl:
-        amax = float(np.max(b.amplitude)) if len(b) else math.nan
-        rows.append({"from": pd.label, "from_omega": ser.finite(pd.omega),
-                     "from_rpm": run.units.rpm(pd.omega),
-                     **ser.branch_data(b, run.units), "max_amplitude": ser.finite(amax),
-                     "max_amplitude_mm": run.units.mm(amax), "beyond_validity": bool(amax > run.validity)})
-    run.data["pd_branches"] = {"branches": rows, "bounded": bound}
-
-
-#: The distributed rod's period-2 branches are followed over its located PDs widened by this
-#: fraction of their spread (PD2 - PD1) on each side (of its Omega for a single PD).  At the
-#: window's lower end the branch from PD2 of the default rod as distributed reaches max |v| =
-#: 0.15, 7.5 times the 2 % validity bound (docs/distributed.md 8.4).
-DISTRIBUTED_PD_WINDOW = 0.1
-
-#: Step limit of each period-2 branch of a distributed rod (those of the default rod as
-#: distributed reach the window's end in far fewer points: docs/distributed.md 8.4, from
-#: ``python bench/distributed_report.py --rod default``).
-DISTRIBUTED_PD_STEPS = 100
-
-
-def distributed_pd_window(branch, lo: float, hi: float) -> tuple[float, float] | None:
-    """The Omega window over which a distributed rod's period-2 branches are followed: the
-    located PDs of ``branch`` widened by :data:`DISTRIBUTED_PD_WINDOW` of their spread on
-    each side, clipped to the response range [lo, hi] (None without a PD)."""
-    pds = [float(sp.omega) for sp in branch.points("PD")]
-    if not pds:
-        return None
-    a, b = _widened(min(pds), max(pds))
-    return max(lo, a), min(hi, b)
-
-
-def _widened(a: float, b: float) -> tuple[float, float]:
-    """[a, b] widened by :data:`DISTRIBUTED_PD_WINDOW` of its width on each side (of a for
-    a single speed, a == b)."""
-    pad = DISTRIBUTED_PD_WINDOW * (b - a if b > a else a)
-    return a - pad, b + pad
-
-
-def operating_omega(run: StudyRun) -> float:
-    """The operating speed in Omega (the middle of the range if none was given)."""
-    w = given_operating(run.spec, run.scales)
-    return 0.5 * (run.lo + run.hi) if w is None else w
-
-
-def given_operating(spec: dict, scales: Scales | None) -> float | None:
-    """The operating speed a study gives, in Omega (None if it gives none)."""
-    op = spec.get("operating") or {}
-    if "rpm" in op:                       # study_spec: only with an SI rod
-        return scales.omega_from_rpm(float(op["rpm"]))
-    if "omega" in op:
-        return float(op["omega"])
-    return None
-
-
-def no_operating_note(run: StudyRun, w: float) -> str:
-    """The one line of a study that gives no operating speed: which range it studies and why,
-    in rpm for an SI rod, and that the verdict is at the range's middle ``w`` (Omega)."""
-    u = run.units
-
-    def at(x: float) -> str:
-        return f"{u.rpm(x):.0f} rpm (Omega {x:.4g})" if u.si else f"Omega {x:.4g}"
-
-    lo, hi = run.lo, run.hi
-    default = [lo, hi] == list(DEFAULT_STUDY["response"]["omega"])
-    why = ("the range the study gives (response.omega)" if not default else
-           "the default range in units of the rod's first flexural frequency, from below its "
-           "superharmonic resonance of order 3 to above its principal parametric resonance")
-    return (f"No operating speed was given (no [operating] table): the study covers {at(lo)} to {at(hi)}, "
-            f"{why}; the operating-speed section and the verdict are at its middle, {at(w)}, not at an "
-            "operating speed (give [operating] rpm to centre the study on one).")
-
-
-def section_operating(run: StudyRun) -> None:
-    """The periodic response at the operating speed."""
-    from cranksynth.core.collocation import periodic_orbit
-
-    w = operating_omega(run)
-    given = given_operating(run.spec, run.scales) is not None
-    if not given:
-        run.note(no_operating_note(run, w))
-    orb = periodic_orbit(run.design, w)
-    run.objects["operating_orbit"] = orb
-    run.data["operating"] = ser.orbit_data(orb, run.units, int(run.spec["harmonics"]["kmax"]))
-    run.data["operating"]["given"] = given
-    run.data["operating"]["beyond_validity"] = bool(orb.amplitude > run.validity)
-    if orb.amplitude > run.validity:
-        at = f"{run.units.rpm(w):.0f} rpm (Omega {w:.4g})" if run.units.si else f"Omega {w:.4g}"
-        onset = validity_onset_text(run)
-        run.data["operating"]["validity_reason"] = (
-            f"The response at the operating speed {at} is beyond the model's validity: max |v|/L = "
-            f"{orb.amplitude:.3g} > {run.validity:g}" + (f"; the response exceeds it from {onset} up" if onset
-                                                       else ""))
-    if stress_available(run):
-        from cranksynth.rod.stress import peak_stress
-
-        st = peak_stress(orb, run.scales, validity=run.validity)
-        run.objects["operating_stress"] = st
-        run.data["operating"]["stress"] = ser.stress_data(st)
-        if run.design.slider_force is not None:
-            run.data["operating"]["stress"].update(gas_load_data(run.design, run.scales, st))
-
-
-def gas_load_data(design: Design, scales: Scales, st: StressResult) -> dict:
-    """The slider force's numbers at the operating speed, in N: the largest gas force and its
-    crank angle, the rod's static buckling load under an end force and the buckling ratio of
-    the largest compression (gas plus inertia load, from the rod's own axial strain).
-
-    Parameters
-    ----------
-    design : Design
-        A distributed rod with a ``slider_force``.
-    scales : Scales
-        Its SI scales (from :meth:`Design.from_physical`).
-    st : StressResult
-        :func:`cranksynth.peak_stress` of its orbit at the operating speed.
-    """
-    peak, angle = design.slider_force.largest()
-    load = static_buckling_load(design, scales)
-    comp = st.compression_force
-    return {"gas_force_max": ser.finite(peak * scales.force),
-            # within the table's cycle: 0..720 deg for a four-stroke force
-            "gas_force_crank_deg": ser.finite(angle % (360.0 * design.slider_force.revolutions)),
-            "buckling_load": ser.finite(load),
-            "buckling_ratio": None if comp is None else ser.finite(comp / load)}
-
-
-def section_instability(run: StudyRun) -> None:
-    """The principal parametric instability interval around ``near``."""
-    from cranksynth.core.continuation import instability_width
-
-    iv = instability_width(run.design, near=run.near)
-    run.objects["instability"] = iv
-    run.data["instability"] = ser.instability_data(iv, run.units)
-
-
-def section_tongue(run: StudyRun) -> None:
-    """The PD curve in (Omega, parameter) through the interval's first PD (a distributed rod's
-    over :func:`distributed_tongue_bounds` with a bounded step count)."""
-    from cranksynth.core.continuation import TongueOptions, special_point_curve
-
-    iv = run.objects.get("instability")
-    t_cfg = run.spec["tongue"]
-    par = t_cfg.get("parameter", "xi")
-    if iv is None or (iv.pd1 or iv.pd2) is None:
-        from cranksynth.study.commands import no_tongue_reason
-
-        run.data["tongue"] = {"parameter": par, "available": False, "note": no_tongue_reason(iv)}
-        return
-    # without the study's own ds_max the curve takes TongueOptions' steps: each point is a
-    # converged PD point and the tip is located, so a finer spacing only adds points to draw
-    ds = float(t_cfg.get("ds_max", TongueOptions.ds_max))
-    steps = TongueOptions.max_steps
-    if run.design.distributed:
-        bounds, om = distributed_tongue_bounds(run.design, par, iv, t_cfg.get("bounds"), t_cfg.get("omega"))
-        steps = DISTRIBUTED_TONGUE_STEPS
-    else:
-        bounds, om = tongue_bounds(run.design, par, run.near, t_cfg.get("bounds"), t_cfg.get("omega"))
-    cv = special_point_curve(iv.pd1 or iv.pd2, par, bounds, omega=om,
-                             options=TongueOptions(ds_max=ds, ds0=min(TongueOptions.ds0, ds),
-                                                   max_steps=steps))
-    run.objects["tongue"] = cv
-    run.data["tongue"] = ser.tongue_data(cv, run.design, bounds, om, run.units)
-    if run.design.distributed:
-        # what the bounded curve covered, from its own points (tongue_data has its completeness)
-        run.data["tongue"]["bounded"] = {
-            "max_steps": steps, "factor": DISTRIBUTED_TONGUE_FACTOR, "window": DISTRIBUTED_PD_WINDOW,
-            "covered": ser.floats(cv.covered),
-            "omega_covered": ser.floats((np.min(cv.omega), np.max(cv.omega))),
-            "given_bounds": bool(t_cfg.get("bounds")), "given_omega": bool(t_cfg.get("omega"))}
-        b = run.data["tongue"]["bounded"]
-        if run.scales is not None:
-            # the same ranges in the rod's units: crank speed, and xi as the crank radius
-            b["omega_bounds_rpm"] = [run.units.rpm(w) for w in om]
-            b["omega_covered_rpm"] = [run.units.rpm(w) for w in b["omega_covered"]]
-            if par == "xi":
-                b["covered_mm"] = [ser.finite(1e3 * v * run.scales.length) for v in b["covered"]]
-                b["bounds_mm"] = [ser.finite(1e3 * v * run.scales.length) for v in bounds]
-
-
-#: A distributed rod's tongue is continued from 0 to this multiple of the design's value of the
-#: parameter (by default): the part of the curve through the tip and the design's two PDs.
-DISTRIBUTED_TONGUE_FACTOR = 1.25
-
-#: Step limit of a distributed rod's tongue in each direction from its PD (the default rod's
-#: tongue as distributed is complete well within it; docs/distributed.md 8.4).
-DISTRIBUTED_TONGUE_STEPS = 80
-
-
-def distributed_tongue_bounds(design: Design, parameter: str, iv, bounds=None, omega=None):
-    """Bounds of a distributed rod's tongue: the parameter from 0 to
-    :data:`DISTRIBUTED_TONGUE_FACTOR` times its value (inside its domain), Omega over the
-    located PDs of ``iv`` widened by :data:`DISTRIBUTED_PD_WINDOW` of the interval's
-    width on each side; given ``bounds`` / ``omega`` are kept."""
-    from cranksynth.core.continuation import domain_bounds
-
-    if not bounds:
-        v = float(getattr(design, parameter))
-        top = DISTRIBUTED_TONGUE_FACTOR * v if v > 0 else 1.0
-        bounds = domain_bounds(design, parameter, (0.0, min(0.99, top) if parameter == "xi" else top))
-    if not omega:
-        a = float(iv.pd1.omega) if iv.pd1 is not None else float(iv.omega_range[0])
-        b = float(iv.pd2.omega) if iv.pd2 is not None else float(iv.omega_range[1])
-        omega = _widened(a, b)
-    return (float(bounds[0]), float(bounds[1])), (float(omega[0]), float(omega[1]))
-
-
-def section_superharmonic(run: StudyRun) -> None:
-    """The k-th harmonic at Omega = 1/k against the mass ratio S."""
-    from cranksynth.core.collocation import periodic_orbit
-
-    s_lo, s_hi, n = run.spec["superharmonic"]["S"]
-    asked = int(n)
-    if run.design.distributed:
-        n = min(asked, DISTRIBUTED_SUPERHARMONIC_POINTS)
-    grid = np.linspace(float(s_lo), float(s_hi), int(n))
-    orders = [int(o) for o in run.spec["superharmonic"]["orders"]]
-    curves, done, total = [], 0, len(orders) * (len(grid) + 1)
-    for order in orders:
-        w = 1.0 / order
-        amps, prev = [], None
-        for s in grid:
-            prev = periodic_orbit(run.design.replace(S=float(s)), w, guess=prev)
-            amps.append(prev.harmonic(order * prev.k))
-            done += 1
-            run.bar.fraction(done / total)
-        top = periodic_orbit(run.design, w)
-        at = top.harmonic(order * top.k)
-        done += 1
-        i = int(np.argmin(amps))
-        curves.append({"order": order, "omega": ser.finite(w), "rpm": run.units.rpm(w),
-                       "amplitude": ser.floats(amps), "at_design": ser.finite(at),
-                       "at_design_mm": run.units.mm(at), "grid_min_S": ser.finite(grid[i]),
-                       "grid_min_amplitude": ser.finite(amps[i])})
-    run.data["superharmonic"] = {"S": ser.floats(grid), "design_S": ser.finite(run.design.S),
-                                 "curves": curves, "n_points": len(grid), "n_asked": asked}
-    if run.design.distributed:
-        run.data["superharmonic"]["bounded"] = {"max_points": DISTRIBUTED_SUPERHARMONIC_POINTS}
-
-
-#: Values of S a distributed rod's superharmonics are computed at, at most (one orbit per value
-#: and order, each started from the previous S's).
-DISTRIBUTED_SUPERHARMONIC_POINTS = 7
-
-
-#: Points of the response branch the harmonics of a distributed rod are taken at, at most.
-DISTRIBUTED_HARMONIC_POINTS = 21
-
-
-def _branch_harmonics(run: StudyRun, w_lo: float, w_hi: float, n: int, kmax: int):
-    """(Omega, harmonics) at up to ``n`` (and DISTRIBUTED_HARMONIC_POINTS) points of the study's
-    response branch inside [w_lo, w_hi], in branch order.
-
-    A distributed rod's orbits are expensive, and started cold or from the orbit at the
-    previous speed in a fold region they took 5 to 16 Newton iterations, each a full
-    linearization (the stubby rod of tests/test_distributed_cli_files.py); the
-    branch's points are solved already, one linearization each rebuilds their orbits, and
-    they follow the branch through the folds.
-    """
-    br = run.objects["branch"]
-    idx = np.flatnonzero((br.omega >= w_lo) & (br.omega <= w_hi))
-    if not len(idx):            # a range between two points of the branch: the nearest one
-        idx = np.array([int(np.argmin(np.abs(br.omega - 0.5 * (w_lo + w_hi))))])
-    m = min(n, DISTRIBUTED_HARMONIC_POINTS)
-    if len(idx) > m:
-        idx = idx[np.unique(np.linspace(0, len(idx) - 1, m).round().astype(int))]
-    run.note(f"The harmonics of the distributed rod are those of {len(idx)} points of its response branch "
-             f"in Omega {w_lo:.4g}..{w_hi:.4g} (at most {DISTRIBUTED_HARMONIC_POINTS}; no separate run-up).")
-    rows = []
-    for j, i in enumerate(idx):
-        rows.append(crank_orders(br.orbit(int(i)), kmax))
-        run.bar.fraction((j + 1) / len(idx))
-    return np.asarray(br.omega[idx], float), np.array(rows)
-
-
-def crank_orders(orb, kmax: int) -> np.ndarray:
-    """Amplitudes 2|c| of the crank orders 1..kmax of an orbit: its harmonics n k of the base
-    frequency Omega / k (k = 2 for a four-stroke slider force, whose half orders this table
-    leaves out; the orbit's own harmonics hold them)."""
-    return orb.harmonics(kmax * orb.k)[0][orb.k::orb.k]
-
-
-def section_harmonics(run: StudyRun) -> None:
-    """The harmonic content along a warm-started run-up, and the superharmonic peaks."""
-    from cranksynth.core.collocation import periodic_orbit
-
-    h_cfg = run.spec["harmonics"]
-    kmax = int(h_cfg["kmax"])
-    w_lo, w_hi, n = h_cfg["omega"]
-    w_lo, w_hi = max(float(w_lo), run.lo), min(float(w_hi), run.hi)
-    if run.design.distributed:
-        grid, H = _branch_harmonics(run, w_lo, w_hi, int(n), kmax)
-    else:
-        grid = np.linspace(w_lo, w_hi, int(n))
-        rows, prev = [], None
-        for j, w in enumerate(grid):
-            # warm-started run-up: follows the branch as the machine speeds up
-            prev = periodic_orbit(run.design, float(w), guess=prev)
-            rows.append(crank_orders(prev, kmax))
-            run.bar.fraction((j + 1) / len(grid))
-        H = np.array(rows)
-    peaks = []
-    for order in range(2, kmax + 1):
-        m = (grid >= 0.85 / order) & (grid <= 1.15 / order)
-        if m.sum() < 3:
-            continue
-        idx = np.flatnonzero(m)
-        j = int(idx[np.argmax(H[idx, order - 1])])
-        peaks.append({"order": order, "omega": ser.finite(grid[j]), "rpm": run.units.rpm(grid[j]),
-                      "amplitude": ser.finite(H[j, order - 1]), "amplitude_mm": run.units.mm(H[j, order - 1]),
-                      "interior": bool(idx[0] < j < idx[-1])})
-    run.data["harmonics"] = {"kmax": kmax, "omega": ser.floats(grid), "n_points": len(grid),
-                             "omega_range": [ser.finite(w_lo), ser.finite(w_hi)],
-                             "amplitude": [ser.floats(H[:, k]) for k in range(kmax)],
-                             "superharmonic_peaks": peaks}
-
-
-def section_modal(run: StudyRun) -> None:
-    """Natural frequencies, the Campbell diagram over the range and the modal convergence
-    (the study's modes against one more), with the crossings of modes the model leaves out."""
-    from cranksynth.study.commands import modal_result
-
-    m_cfg = run.spec["modal"]
-    n = int(run.design.modes)
-    dist = run.design.distributed
-    top = max_modes(run.design)
-    # the distributed rod's check against the Galerkin rods is its own section
-    conv = (n, n + 1) if m_cfg.get("convergence", True) and n < top and not dist else None
-    # a centred study far below the parametric resonance compares no instability widths
-    near = None if far_above(run, FAR_SECTIONS["instability"]) else run.near
-    cb, mc, data = modal_result(run.design, run.scales, (run.lo, run.hi), orders=tuple(m_cfg["orders"]),
-                                samples=int(m_cfg.get("samples", 60)), convergence=conv, near=near,
-                                known=_known_response(run, near) if conv else None)
-    run.objects["campbell"] = cb
-    run.objects["modal_convergence"] = mc
-    data.pop("command")
-    data.pop("design")
-    data["variant"] = run.design.variant
-    w = operating_omega(run)
-    data["operating_omega"] = ser.finite(w)
-    data["near_operating"] = [
-        {**c, "margin_percent": ser.finite(100.0 * (w - c["omega"]) / c["omega"])}
-        for c in data["crossings"] if not c["modelled"] and abs(w - c["omega"]) <= 0.1 * c["omega"]]
-    if n < top and not dist:
-        data["operating_check"] = _operating_check(run, w, n + 1)
-    run.data["modal"] = data
-
-
-def _known_response(run: StudyRun, near: float | None) -> dict | None:
-    """The study's own response and instability interval for the modal check's first N (the
-    same computations it would repeat: the default options over the study's range), or None
-    when the study's differ (a centred study's step limit) or a section did not give them."""
-    br, iv = run.objects.get("branch"), run.objects.get("instability")
-    n = int(run.design.modes)
-    # a dissertation's form is checked on the Galerkin rods, not on its own model
-    if response_options(run) is not None or br is None or with_modes(run.design, n) != run.design or (
-            near is not None and (iv is None or iv.near != near)):
-        return None
-    return {n: (br, iv if near is not None else None)}
-
-
-def section_distributed(run: StudyRun) -> None:
-    """Whether the simple model is enough: a distributed rod against the single-mode and N-mode
-    Galerkin rods (frequencies, the operating speed, the located special points); a single-mode
-    SI rod's slenderness, first Timoshenko and axial frequencies (closed forms)."""
-    if run.design.distributed:
-        run.data["distributed"] = slender.distributed_check(
-            run.design, run.scales, run.units, operating_omega(run), (run.lo, run.hi),
-            run.objects.get("branch"), run.objects.get("operating_orbit"))
-    elif run.scales is not None and run.scales.has_section and run.subject == "design":
-        run.data["distributed"] = slender.slenderness_check(run.design, run.scales, _si_rod(run, run.design))
-    else:
-        run.data["distributed"] = {"available": False}
-
-
-def section_dissertation(run: StudyRun) -> None:
-    """The dissertation's printed equation (4.21) against the study's rod: the response at the
-    operating speed, each special point, the instability interval's ends
-    (:func:`cranksynth.study.dissertation.dissertation_check`; the rod's response, orbit and
-    interval are the study's own)."""
-    iv = run.objects.get("instability")
-    d, bp = dissertation.dissertation_check(
-        run.design, run.scales, run.units, operating_omega(run), (run.lo, run.hi), run.objects["branch"],
-        orbit=run.objects.get("operating_orbit"), interval=iv, near=run.near, options=response_options(run),
-        validity=run.validity, stresses=stress_available(run))
-    if d["available"] and iv is None:
-        # the instability section was left out (far above a centred study's range) or failed
-        why = (run.data.get("instability") or {}).get("not_studied") or "its section did not compute it"
-        d["instability_note"] = f"the rod's instability interval is not in this report ({why})"
-    run.objects["dissertation_branch"] = bp
-    run.data["dissertation"] = d
-
-
-#: Relative change of the operating response with one more mode beyond which the
-#: verdict cautions that the study's model is not converged there.
-MODAL_CHANGE_CAUTION = 0.05
-
-
-def _operating_check(run: StudyRun, w: float, modes: int) -> dict:
-    """The response at the operating speed with ``modes`` modes beside the study's (the exact
-    rod's own, the Galerkin rod's for the dissertation's forms: :func:`~cranksynth.rod.modal.with_modes`)."""
-    from cranksynth.core.collocation import periodic_orbit
-
-    base = run.objects.get("operating_orbit") or periodic_orbit(run.design, w)
-    more = periodic_orbit(with_modes(run.design, modes), w)
-    a0, a1 = base.span_amplitude, more.span_amplitude
-    change = (a1 - a0) / a0 if a0 > 0 else None
-    return {"modes": modes, "omega": ser.finite(w), "amplitude": ser.finite(a0),
-            "amplitude_more": ser.finite(a1), "amplitude_mm": run.units.mm(a0),
-            "amplitude_more_mm": run.units.mm(a1), "relative_change": ser.finite(change),
-            "stable": bool(base.stable), "stable_more": bool(more.stable),
-            "spectral_radius_more": ser.finite(float(np.abs(more.multipliers).max())),
-            "converged": bool(change is not None and abs(change) <= MODAL_CHANGE_CAUTION
-                              and base.stable == more.stable),
-            "threshold": MODAL_CHANGE_CAUTION}
-
-
-def section_mms(run: StudyRun) -> None:
-    """The multiple-scales predictions of chapter 4 beside the numerics (the single-mode
-    equation only: another model gets a note saying so)."""
-    from cranksynth.rod import mms
-
-    design = run.design
-    d = {"available": False, "note": "", "special_points": [], "comparison": [], "curves": [],
-         "suppressing_S": []}
-    run.data["mms"] = d
-    if design.variant not in mms.MMS_VARIANTS:
-        d["note"] = (f"the multiple-scales analysis of chapter 4 is that of the single-mode equation (4.21) "
-                     f"({' or '.join(mms.MMS_VARIANTS)}); this study's rod is the {design.variant} form "
-                     f"with {design.modes} mode{'s' if design.modes > 1 else ''}")
-        run.note(f"The multiple-scales comparison is not in this report: {d['note']}.")
-        return
-    d["available"] = True
-    d["special_points"] = [{**ser.point_data(sp, run.units), "window": list(w)}
-                           for sp, w in mms.predicted_windows(design)]
-    d["comparison"] = ser.compare_points(run.data["response"]["special_points"], d["special_points"],
-                                         run.units)
-    curves = [{"label": c.label, "omega": c.omega, "amplitude": c.amplitude, "harmonic": float(c.harmonic),
-               "stable": c.stable} for c in mms.frequency_response(design, omega=(run.lo, run.hi))]
-    run.objects["mms_curves"] = curves
-    d["curves"] = [{"label": c["label"], "omega": ser.floats(c["omega"]),
-                    "amplitude": ser.floats(c["amplitude"]), "harmonic": c["harmonic"],
-                    "stable": [bool(x) for x in c["stable"]]} for c in curves]
-    for order in (2, 3):
-        vals = mms.suppressing_mass_ratio(order, mu3=design.mu3, mu4=design.mu4, variant=design.variant)
-        d["suppressing_S"].append({"order": order, "S": ser.floats(np.atleast_1d(vals))})
-
-
-#: SCP iteration limit of a distributed rod's optimization (SCP from the study's design: one
-#: iteration evaluates the objective and every constraint sample with their exact gradients).
-DISTRIBUTED_SCP_ITERATIONS = 12
-
-
-def _optimize(run: StudyRun):
-    from cranksynth.analysis.design import SCPOptions, optimize
-
-    # a design-problem report's method is the optimizer's default; a study's is its table's
-    method = None if run.subject == "optimum" else (run.spec.get("optimization") or {}).get("method")
-    if run.problem.base.distributed:
-        # SCP from the study's design, bounded; no Lyapunov certificate by default (the
-        # optimizer's default_certify: its SDP grows like n^6 in the rod's states)
-        res = optimize(run.problem, method="scp", options=SCPOptions(max_iter=DISTRIBUTED_SCP_ITERATIONS))
-    else:
-        res = optimize(run.problem, method=method, certify=True)
-    run.objects["optimization"] = res
-    d = ser.optimization_data(res, run.units, operating_omega(run))
-    if run.problem.base.distributed:
-        from cranksynth.analysis.design.terms import FloquetMargin
-
-        banded = any(isinstance(c, FloquetMargin) for c in run.problem.constraints)
-        d["bounded"] = {"max_iter": DISTRIBUTED_SCP_ITERATIONS, "states": int(run.problem.base.model.n),
-                        "at_limit": bool(res.iterations >= DISTRIBUTED_SCP_ITERATIONS),
-                        "uncertified_band": bool(banded and res.certificate is None)}
-    if run.scales is not None and run.scales.has_section:
-        si = run.scales.physical(res.design)
-        d["si"] = si_data({**si, "mu_b": si["mu_b"], "mu_s": si["mu_s"]})
-        d["start_si"] = si_data(_si_rod(run, run.start))
-    d["hardware"] = vd.hardware_flags(run.scales.physical(res.design) if run.scales is not None
-                                      and run.scales.has_section else None, res.design)
-    run.data["optimization"] = d
-    if not res.success:
-        # an infeasible or unconverged optimization is a failure of the study (exit 1),
-        # as it is for `cranksynth optimize`; the report still shows what was reached
-        msg = f"design optimization did not succeed: {res.message}"
-        run.failures.append(msg)
-        run.incomplete.append(" ".join(msg.split()))
-        run.note(msg)
-    return res
-
-
-def section_optimization(run: StudyRun) -> None:
-    """One design optimization with its stability certificate, and the response after it."""
-    from cranksynth.core.continuation import frequency_response
-
-    res = _optimize(run)
-    after = None
-    try:
-        after = frequency_response(res.design, omega=(run.lo, run.hi))
-    except ConvergenceError as exc:
-        run.data["optimization"]["response_after_error"] = str(exc)
-    run.objects["response_after"] = after
-    if after is not None:
-        run.data["optimization"]["response_after"] = ser.branch_data(after, run.units)
-
-
-def section_optimum(run: StudyRun) -> None:
-    """A design problem's report: optimize first; the rest of the study analyses the optimum."""
-    res = _optimize(run)
-    run.design = res.design
-    run.objects["design"] = res.design
-
-
-def section_comparison(run: StudyRun) -> None:
-    """The start design beside the optimum over the same speed band: response, special
-    points, the response and stresses at the operating speed."""
-    from cranksynth.core.collocation import periodic_orbit
-    from cranksynth.core.continuation import frequency_response
-
-    w = operating_omega(run)
-    sides = {}
-    for name, design in (("start", run.start), ("optimum", run.design)):
-        br = (run.objects.get("branch") if name == "optimum"
-              else frequency_response(design, omega=(run.lo, run.hi)))
-        if name == "start":
-            run.objects["response_start"] = br
-        orb = run.objects.get("operating_orbit") if name == "optimum" else periodic_orbit(design, w)
-        side = {"design": {k: ser.finite(getattr(design, k)) for k in design.fields},
-                "si": si_data(_si_rod(run, design)), "peak_amplitude": ser.finite(np.max(br.amplitude)),
-                "peak_amplitude_mm": run.units.mm(np.max(br.amplitude)),
-                "max_spectral_radius": ser.finite(np.abs(br.multipliers).max()),
-                "complete": bool(br.complete),
-                "special_points": [ser.point_data(sp, run.units) for sp in br.special_points],
-                "unstable_intervals": vd.unstable_bands(br, run.units),
-                "operating": ser.orbit_data(orb, run.units, 3)}
-        if run.scales is not None and run.scales.has_section:
-            from cranksynth.rod.stress import peak_stress
-
-            side["operating"]["stress"] = ser.stress_data(peak_stress(orb, run.scales, validity=run.validity))
-        sides[name] = side
-    run.data["comparison"] = {"omega_range": [run.lo, run.hi], "rpm_range": [run.units.rpm(run.lo),
-                              run.units.rpm(run.hi)], **sides}
-
-
-def section_verdict(run: StudyRun) -> None:
-    """Speeds to avoid, the operating speed's margins to them, and the verdict."""
-    data = run.data
-    threshold = float((run.spec.get("verdict") or {}).get("superharmonic_threshold",
-                                                             vd.SUPERHARMONIC_THRESHOLD))
-    resp = data.get("response") or {}
-    peaks = vd.superharmonic_rows(data.get("harmonics"), threshold)
-    rows = vd.speeds_to_avoid(resp.get("unstable_intervals", []), resp.get("fold_regions", []), peaks,
-                              data.get("instability"), run.units)
-    data["speeds_to_avoid"] = {"rows": rows, "superharmonic_peaks": peaks, "threshold": threshold}
-    data["fold_regions"] = resp.get("fold_regions", [])
-    op = data.get("operating") or {}
-    data["margins"] = vd.margins(op["omega"], rows, run.units) if "omega" in op else []
-    data["verdict"] = vd.verdict(data, threshold)
-
-
 #: The sections of a study in order: (name, progress text, progress weight, function,
 #: required).  A design problem's report (:func:`run_study` with ``problem``) runs
 #: ``optimum`` first and ``comparison`` after the others instead of ``optimization``
@@ -1102,7 +278,10 @@ SECTIONS: list[tuple[str, str, float, Callable[[StudyRun], None], bool]] = [
     ("verdict", "verdict and speeds to avoid", 0.1, section_verdict, False),
 ]
 
+
 OPTIMUM = ("optimization", "design optimization + certificate", 8.0, section_optimum, True)
+
+
 COMPARISON = ("comparison", "start and optimum side by side", 3.0, section_comparison, False)
 
 

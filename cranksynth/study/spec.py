@@ -76,7 +76,7 @@ QUICK_OVERRIDES: dict = {
 }
 
 #: Optimization methods of a study of the distributed rod: either runs one bounded SCP from the
-#: study's design (study.runner.DISTRIBUTED_SCP_ITERATIONS).
+#: study's design (study.sections.optimization.DISTRIBUTED_SCP_ITERATIONS).
 DISTRIBUTED_METHODS = ("auto", "scp")
 
 #: Keys a study file may have at the top level.
