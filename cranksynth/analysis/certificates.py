@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cranksynth.core import sensitivity as _sens
-from cranksynth.core.collocation import PeriodicOrbit, orbit_multiple, periodic_orbit
+from cranksynth.core.collocation import PeriodicOrbit, orbit_multiple
 from cranksynth.core.continuation import Branch, ContinuationOptions, frequency_response
 from cranksynth.core.lmi import (
     Certificate,
@@ -97,20 +97,7 @@ def _sample_speeds(samples, lo: float, hi: float) -> np.ndarray:
 
 def _orbits_on_branch(design, br: Branch, speeds: np.ndarray) -> list[PeriodicOrbit]:
     """Orbits of the continued branch at the given speeds (first crossing along the arc)."""
-    om = br.omega
-    col = br.options.collocation
-    out = []
-    for w in speeds:
-        s = (om[:-1] - w) * (om[1:] - w)
-        hits = np.nonzero(s <= 0)[0]
-        if hits.size:
-            i = int(hits[0])
-            i = i if abs(om[i] - w) <= abs(om[i + 1] - w) else i + 1
-        else:
-            i = int(np.argmin(np.abs(om - w)))
-        guess = br.orbit(i)
-        out.append(guess if om[i] == w else periodic_orbit(design, float(w), guess=guess, options=col))
-    return out
+    return [br.orbit_at(float(w)) for w in speeds]
 
 
 def _known_band(br, design, band: tuple[float, float], options: ContinuationOptions) -> Branch:

@@ -22,7 +22,7 @@ import numpy as np
 from cranksynth._util.fields import strict_fields
 from cranksynth.core import sensitivity as se
 from cranksynth.core.collocation import CollocationOptions, PeriodicOrbit, periodic_orbit
-from cranksynth.core.continuation import ContinuationOptions, IntervalStatus, frequency_response
+from cranksynth.core.continuation import ContinuationOptions, IntervalStatus, frequency_response, natural
 from cranksynth.core.continuation import instability_width as _instability_width
 from cranksynth.core.floquet import jury_margins
 from cranksynth.errors import (
@@ -82,11 +82,7 @@ class EvalCache:
     def sweep(self, omegas) -> list[PeriodicOrbit]:
         """Orbits at increasing speeds, each warm-started from the previous
         (follows the branch the way a run-up of the machine does)."""
-        out, prev = [], None
-        for w in omegas:
-            prev = self.orbit(w, guess=prev)
-            out.append(prev)
-        return out
+        return list(natural(self.design, omegas, corrector=lambda w, g: self.orbit(w, guess=g)).require())
 
     def branch(self, lo: float, hi: float):
         key = (round(lo, 12), round(hi, 12))

@@ -43,7 +43,7 @@ import numpy as np
 from cranksynth.analysis.sweep.tasks import STATUS_CODES, register_task
 from cranksynth.core._gauss import integrated_basis
 from cranksynth.core.collocation import CollocationOptions, PeriodicOrbit, intervals_for, periodic_orbit
-from cranksynth.core.continuation import IntervalStatus, instability_width
+from cranksynth.core.continuation import IntervalStatus, NaturalOptions, instability_width, natural
 from cranksynth.core.model import contract
 from cranksynth.core.sensitivity import (
     harmonic_gradient,
@@ -221,10 +221,7 @@ def band_peak(system: Any, order: int, band: tuple[float, float],
     k = system.model.forcing_revolutions
     opts = replace(base, ntst=intervals_for(system, base, 2 * math.pi * k / lo, lo))
     ws = np.linspace(lo, hi, points)
-    orbits, prev = [], None
-    for w in ws:
-        prev = periodic_orbit(system, float(w), guess=prev, options=opts)
-        orbits.append(prev)
+    orbits = natural(system, ws, options=NaturalOptions(collocation=opts)).require()
     amps = [o.harmonic(order * k) for o in orbits]
     i = int(np.argmax(amps))
     if 0 < i < points - 1:

@@ -11,6 +11,9 @@
 
 All of them are problems (:mod:`.problems`) run by the pseudo-arclength
 engine (:mod:`.engine`) and return a :class:`Branch` (:mod:`.result`).
+Beside it, :func:`natural` (:mod:`.natural`) steps one parameter along a grid,
+each orbit predicted from the ones before (a warm-started run-up), and returns
+a :class:`NaturalBranch` with a typed :class:`NaturalStop`.
 """
 
 from cranksynth.core.continuation.api import (
@@ -25,8 +28,16 @@ from cranksynth.core.continuation.api import (
     special_point_curve,
     tongue,
 )
+from cranksynth.core.continuation.natural import (
+    NaturalBranch,
+    NaturalFailure,
+    NaturalOptions,
+    NaturalStop,
+    natural,
+)
 from cranksynth.core.continuation.options import ContinuationOptions, TongueOptions
 from cranksynth.core.continuation.result import (
+    Band,
     Branch,
     Curve,
     InstabilityInterval,
@@ -35,8 +46,8 @@ from cranksynth.core.continuation.result import (
     StopReason,
 )
 
-__all__ = ["Branch", "ContinuationOptions", "Curve", "InstabilityInterval", "IntervalStatus", "Segment",
-           "StopReason", "TongueOptions", "check_range", "continuation", "default_tongue_bounds",
-           "domain_bounds", "frequency_response",
-           "instability_width", "period_doubled_branch", "period_doubled_branches", "special_point_curve",
-           "tongue"]
+__all__ = ["Band", "Branch", "ContinuationOptions", "Curve", "InstabilityInterval", "IntervalStatus",
+           "NaturalBranch", "NaturalFailure", "NaturalOptions", "NaturalStop", "Segment", "StopReason",
+           "TongueOptions", "check_range", "continuation", "default_tongue_bounds", "domain_bounds",
+           "frequency_response", "instability_width", "natural", "period_doubled_branch",
+           "period_doubled_branches", "special_point_curve", "tongue"]

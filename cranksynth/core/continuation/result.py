@@ -8,8 +8,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cranksynth._util.blas import single_threaded
-from cranksynth.core.collocation import PeriodicOrbit, build_orbit, collocation_system
+from cranksynth.core.collocation import PeriodicOrbit, build_orbit, collocation_system, periodic_orbit
 from cranksynth.core.continuation.options import ContinuationOptions
+from cranksynth.core.special import SpecialPoint
+from cranksynth.errors import ParameterError
+
+#: Special points at which an orbit branch's stability changes (the ends of its unstable bands).
+STABILITY_CHANGES = ("LP", "PD", "NS", "BP")
 
 
 class StopReason(enum.StrEnum):
@@ -67,6 +72,50 @@ class Segment:
         return {"start": self.start, "stop": self.stop, "reason": self.reason.value,
                 "detail": self.detail, "exit": None if self.exit is None else list(self.exit),
                 "joined": self.joined}
+
+
+@dataclass(frozen=True)
+class Band:
+    """An interval of a branch's parameter: an unstable band or a fold region.
+
+    Attributes
+    ----------
+    lo, hi : float
+        The ends in the branch's parameter, lo <= hi: the located special
+        point's value where the end is one, else the value of the branch
+        point where the band reaches the end of a run (the computed range).
+    lo_point, hi_point : SpecialPoint or None
+        The located special points at the ends (None: the end of a run).
+    first, last : int
+        Indices of the band's first and last branch points (branch order; a
+        fold region's: the first fold's point before it, the second's).
+    """
+
+    lo: float
+    hi: float
+    lo_point: SpecialPoint | None
+    hi_point: SpecialPoint | None
+    first: int
+    last: int
+
+    @property
+    def located(self) -> bool:
+        """Both ends are located special points (the band lies inside the computed range)."""
+        return self.lo_point is not None and self.hi_point is not None
+
+    @property
+    def width(self) -> float:
+        """hi - lo."""
+        return self.hi - self.lo
+
+
+def _band(values: np.ndarray, a: SpecialPoint | None, ia: int, b: SpecialPoint | None, ib: int) -> Band:
+    """A Band between two ends, each a special point or (None) the branch point there."""
+    va = float(a.value) if a is not None else float(values[ia])
+    vb = float(b.value) if b is not None else float(values[ib])
+    if vb < va:
+        va, vb, a, b = vb, va, b, a
+    return Band(va, vb, a, b, min(ia, ib), max(ia, ib))
 
 
 @dataclass(frozen=True)
@@ -226,6 +275,108 @@ class Branch:
     def points(self, kind: str) -> list:
         """The special points of one kind."""
         return [sp for sp in self.special_points if sp.kind == kind]
+
+    def runs(self) -> list[tuple[int, int]]:
+        """Index ranges ``(start, stop)`` (stop exclusive) of the continuous runs: a joined
+        segment continues the one before it."""
+        out: list[list[int]] = []
+        for s in self.segments:
+            if s.stop <= s.start:
+                continue
+            if s.joined and out:
+                out[-1][1] = s.stop
+            else:
+                out.append([s.start, s.stop])
+        return [(a, b) for a, b in out] or [(0, len(self))]
+
+    def nearest_index(self, value: float) -> int:
+        """The branch point to start a solve at ``value`` of the parameter from: of the first
+        pair of successive points (in branch order) that brackets it the nearer one, else
+        the nearest point."""
+        v = np.asarray(self.values, float)
+        hits = np.nonzero((v[:-1] - value) * (v[1:] - value) <= 0)[0]
+        if hits.size:
+            i = int(hits[0])
+            return i if abs(v[i] - value) <= abs(v[i + 1] - value) else i + 1
+        return int(np.argmin(np.abs(v - value)))
+
+    def orbit_at(self, omega: float) -> PeriodicOrbit:
+        """The orbit at ``omega`` on an orbit branch in omega: the orbit of the branch point
+        :meth:`nearest_index` picks where it is at ``omega`` exactly, else corrected from it
+        by ``periodic_orbit`` with the branch's collocation options (its mesh follows omega
+        unless the options fix one).  Where the branch passes ``omega`` several times (a fold
+        region) it is the first pass along the branch.
+
+        Raises
+        ------
+        ParameterError
+            The branch is a curve or in another parameter; omega not finite and > 0.
+        ConvergenceError
+            The correction fails.
+        """
+        if self.kind != "orbit" or self.parameter != "omega":
+            raise ParameterError("branch", f"a {self.kind} branch in {self.parameter}",
+                                 "an orbit branch in omega for orbit_at")
+        w = float(omega)
+        if not (np.isfinite(w) and w > 0):
+            raise ParameterError("omega", omega, "a finite frequency > 0")
+        i = self.nearest_index(w)
+        guess = self.orbit(i)
+        if self.omega[i] == w:
+            return guess
+        return periodic_orbit(self.design, w, guess=guess, options=self.options.collocation, k=self.k)
+
+    def peaks(self) -> np.ndarray:
+        """Indices of the interior local maxima of ``amplitude`` along each continuous run
+        (a point above its predecessor and not below its successor), in branch order."""
+        a = np.asarray(self.amplitude, float)
+        out = [i for p0, p1 in self.runs() for i in range(p0 + 1, p1 - 1) if a[i - 1] < a[i] >= a[i + 1]]
+        return np.array(out, int)
+
+    def unstable_bands(self) -> tuple[Band, ...]:
+        """The intervals of the parameter over which an orbit branch is unstable: each run of
+        unstable points of a continuous run, its ends the located special points where the
+        stability changes (LP, PD, NS, BP at the point before the change) or, where the run
+        starts or ends unstable, its end point (``lo_point`` / ``hi_point`` None)."""
+        by_index = {sp.index: sp for sp in self.special_points if sp.kind in STABILITY_CHANGES}
+        st = np.asarray(self.stable, bool)
+        out = []
+        for p0, p1 in self.runs():
+            cuts = [p0, *(np.flatnonzero(st[p0 + 1:p1] != st[p0:p1 - 1]) + p0 + 1), p1]
+            for a, b in zip(cuts[:-1], cuts[1:], strict=True):
+                if st[a]:
+                    continue
+                start = by_index.get(a - 1) if a > p0 else None
+                stop = by_index.get(b - 1) if b < p1 else None
+                out.append(_band(self.values, start, a, stop, b - 1))
+        return tuple(out)
+
+    def fold_regions(self) -> tuple[Band, ...]:
+        """The intervals of the parameter between pairs of folds (LP) of each continuous run,
+        where the branch has three orbits (two stable and the unstable middle one).
+
+        At a fold the branch turns back; the side it turns onto is the unstable middle
+        branch when the point after the fold is unstable, and that region ends at the next
+        fold.  A fold whose partner lies beyond the computed range (the point after it is
+        stable and no region is open, or a region is open at the run's end) pairs with the
+        run's end on its unstable side (``lo_point`` or ``hi_point`` None).
+        """
+        st = np.asarray(self.stable, bool)
+        out = []
+        for p0, p1 in self.runs():
+            opened = None
+            lps = sorted((sp for sp in self.points("LP") if p0 <= sp.index < p1), key=lambda sp: sp.index)
+            for sp in lps:
+                if opened is not None:
+                    out.append(_band(self.values, opened, opened.index, sp, sp.index))
+                    opened = None
+                elif not st[min(sp.index + 1, p1 - 1)]:
+                    opened = sp
+                else:
+                    out.append(_band(self.values, sp, sp.index, None, p0))
+            if opened is not None:
+                out.append(_band(self.values, opened, opened.index, None, p1 - 1))
+        return tuple(out)
 
     def as_dict(self) -> dict:
         return {
