@@ -31,25 +31,11 @@ METAL_LOSS_FACTOR = 0.01
 MAX_LOSS_FACTOR = 1.0
 
 
-def _runs(br) -> list[tuple[int, int]]:
-    """Index ranges of a branch's continuous runs (a joined segment continues the one before)."""
-    out: list[list[int]] = []
-    for s in br.segments:
-        if s.stop <= s.start:
-            continue
-        if s.joined and out:
-            out[-1][1] = s.stop
-        else:
-            out.append([s.start, s.stop])
-    return [(a, b) for a, b in out] or [(0, len(br))]
-
-
-def _end(br, sp, at_index: int, units: ser.Units, bound: str) -> dict:
-    """One end of a band: a located special point, or the range bound the band runs past."""
+def _end(sp, w: float, units: ser.Units, bound: str) -> dict:
+    """One end of a band: a located special point, or the range bound ``w`` the band runs past."""
     if sp is not None:
         return {"label": sp.label or sp.kind, "kind": sp.kind, "omega": ser.finite(sp.omega),
                 "rpm": units.rpm(sp.omega), "located": True, "relation": "="}
-    w = float(br.omega[at_index])
     return {"label": "range " + ("start" if bound == "<" else "end"), "kind": "", "omega": ser.finite(w),
             "rpm": units.rpm(w), "located": False, "relation": bound}
 
@@ -100,26 +86,17 @@ def unstable_bands(br, units: ser.Units, checks: list[dict] | None = None) -> li
         ``from``, ``to`` (ends as above, from the lower to the higher speed),
         ``kinds`` (e.g. "LP-LP", "PD-PD") and ``complete`` (both ends located).
     """
-    by_index = {sp.index: sp for sp in br.special_points if sp.kind in ("LP", "PD", "NS", "BP")}
     out = []
-    for p0, p1 in _runs(br):
-        for a, b, st in ser.stability_runs(br.stable[p0:p1]):
-            if st:
-                continue
-            a, b = a + p0, b + p0
-            start = by_index.get(a - 1) if a > p0 else None
-            stop = by_index.get(b - 1) if b < p1 else None
-            e0 = _end(br, start, a, units, "<" if br.omega[a] <= br.omega[b - 1] else ">")
-            e1 = _end(br, stop, b - 1, units, ">" if br.omega[a] <= br.omega[b - 1] else "<")
-            lo, hi = sorted((e0, e1), key=lambda e: e["omega"])
-            if not lo["located"]:
-                _bound_end(lo, checks, "<")
-            if not hi["located"]:
-                _bound_end(hi, checks, ">")
-            out.append({"from": lo, "to": hi, "kinds": f"{lo['kind'] or '?'}-{hi['kind'] or '?'}",
-                        "complete": bool(lo["located"] and hi["located"]),
-                        "rpm_width": units.rpm_width(hi["omega"] - lo["omega"]),
-                        "omega_width": ser.finite(hi["omega"] - lo["omega"])})
+    for band in br.unstable_bands():
+        lo, hi = _end(band.lo_point, band.lo, units, "<"), _end(band.hi_point, band.hi, units, ">")
+        if not lo["located"]:
+            _bound_end(lo, checks, "<")
+        if not hi["located"]:
+            _bound_end(hi, checks, ">")
+        out.append({"from": lo, "to": hi, "kinds": f"{lo['kind'] or '?'}-{hi['kind'] or '?'}",
+                    "complete": bool(lo["located"] and hi["located"]),
+                    "rpm_width": units.rpm_width(hi["omega"] - lo["omega"]),
+                    "omega_width": ser.finite(hi["omega"] - lo["omega"])})
     return out
 
 
@@ -128,7 +105,7 @@ def _other_stable_amplitude(br, omega: float, skip: set[int]) -> float | None:
     (linear interpolation between consecutive stable points that bracket omega)."""
     best = None
     w, a, s = np.asarray(br.omega), np.asarray(br.amplitude), np.asarray(br.stable)
-    for p0, p1 in _runs(br):
+    for p0, p1 in br.runs():
         for i in range(p0, p1 - 1):
             if i in skip or i + 1 in skip or not (s[i] and s[i + 1]):
                 continue
@@ -140,41 +117,12 @@ def _other_stable_amplitude(br, omega: float, skip: set[int]) -> float | None:
     return best
 
 
-def _fold_pairs(br) -> list[tuple]:
-    """The folds of each continuous run paired along the branch, as (fold, fold) or, for a
-    fold whose partner lies beyond the computed range, (fold, None, index of the run's end
-    on its unstable side).
-
-    At a fold the branch turns back: on one side it continues stable, on the other it is
-    the unstable middle branch of the fold region, which ends at the partner fold.  So a
-    fold with the unstable side after it (in branch order) opens a region the next fold
-    closes; one with the unstable side before it and no open region, or an open region at
-    the end of the run, has its partner beyond the range end the run reaches there.
-    """
-    out: list[tuple] = []
-    for p0, p1 in _runs(br):
-        lps = sorted((sp for sp in br.points("LP") if p0 <= sp.index < p1), key=lambda sp: sp.index)
-        opened = None
-        for sp in lps:
-            unstable_after = not br.stable[min(sp.index + 1, p1 - 1)]
-            if opened is not None:
-                out.append((opened, sp, None))
-                opened = None
-            elif unstable_after:
-                opened = sp
-            else:
-                out.append((sp, None, p0))
-        if opened is not None:
-            out.append((opened, None, p1 - 1))
-    return out
-
-
 def fold_regions(br, units: ser.Units, checks: list[dict] | None = None) -> list[dict]:
     """Speed bands between pairs of folds (LP) of the period-1 response, where two stable
     responses coexist and the rod jumps between them.
 
-    Folds pair along the branch (:func:`_fold_pairs`: a fold followed by the unstable middle
-    branch opens a region the next fold of its run closes).  A fold whose partner lies
+    Folds pair along the branch (``Branch.fold_regions``: a fold followed by the unstable
+    middle branch opens a region the next fold of its run closes).  A fold whose partner lies
     beyond the computed range bounds a region that runs to the run's end on its unstable
     side: that end is ``located: False`` with relation "<" or ">", and ``checked`` the orbit
     found from rest there (``checks``, :func:`end_check`).
@@ -185,9 +133,9 @@ def fold_regions(br, units: ser.Units, checks: list[dict] | None = None) -> list
     of the stable response the rod jumps to.
     """
     out = []
-    for a, b, end in _fold_pairs(br):
-        if b is None:
-            w = float(br.omega[end])
+    for f in br.fold_regions():
+        if not f.located:
+            a, w = (f.lo_point, f.hi) if f.lo_point is not None else (f.hi_point, f.lo)
             rel = "<" if w < a.omega else ">"
             bound = {"label": "range " + ("start" if rel == "<" else "end"), "omega": ser.finite(w),
                      "rpm": units.rpm(w), "located": False, "relation": rel,
@@ -196,7 +144,7 @@ def fold_regions(br, units: ser.Units, checks: list[dict] | None = None) -> list
                             "located": True, "relation": "="}, bound), key=lambda e: e["omega"])
             out.append({"from": ends[0], "to": ends[1], "jumps": _jumps(br, (a,), units), "complete": False})
             continue
-        a, b = sorted((a, b), key=lambda p: p.omega)
+        a, b = f.lo_point, f.hi_point
         out.append({"from": {"label": a.label, "omega": ser.finite(a.omega), "rpm": units.rpm(a.omega),
                              "located": True, "relation": "="},
                     "to": {"label": b.label, "omega": ser.finite(b.omega), "rpm": units.rpm(b.omega),

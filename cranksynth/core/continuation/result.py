@@ -115,7 +115,7 @@ def _band(values: np.ndarray, a: SpecialPoint | None, ia: int, b: SpecialPoint |
     vb = float(b.value) if b is not None else float(values[ib])
     if vb < va:
         va, vb, a, b = vb, va, b, a
-    return Band(va, vb, a, b, min(ia, ib), max(ia, ib))
+    return Band(va, vb, a, b, int(min(ia, ib)), int(max(ia, ib)))
 
 
 @dataclass(frozen=True)
