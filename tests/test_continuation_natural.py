@@ -75,6 +75,17 @@ def test_secant_predictor_saves_iterations_on_a_nonlinear_branch():
     assert its[0] < its[1]
 
 
+def test_restarts_past_a_fold():
+    # up through the upper fold of the hardening Duffing response (LP1 1.1201): past it the
+    # previous orbit leads nowhere and periodic_orbit's cold starts reach the lower branch
+    ws = np.linspace(1.0, 1.2, 11)
+    nb = natural(DUFFING.at(), ws)
+    assert nb.complete
+    jump = int(np.argmax(np.diff(-nb.amplitude))) + 1
+    assert ws[jump - 1] < 1.1201 < ws[jump] and nb.amplitude[jump] < 0.5 * nb.amplitude[jump - 1]
+    assert jump in nb.restarts and len(natural(LINEAR.at(), ws).restarts) == 0
+
+
 def _crossing() -> float:
     """The speed at which the linear response's amplitude reaches the bound 0.5."""
     return brentq(lambda w: amplitude(w) - 0.5, 0.9, 0.95)

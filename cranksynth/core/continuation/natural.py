@@ -19,7 +19,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from cranksynth._util.fields import strict_fields
-from cranksynth.core.collocation import CollocationOptions, PeriodicOrbit, periodic_orbit
+from cranksynth.core.collocation import CollocationOptions, OrbitStart, PeriodicOrbit, periodic_orbit
 from cranksynth.errors import ConvergenceError, ParameterError, check_int
 
 #: Predictors of :class:`NaturalOptions`.
@@ -169,6 +169,14 @@ class NaturalBranch:
     def stable(self) -> np.ndarray:
         """Stability per orbit."""
         return np.array([o.stable for o in self.orbits], bool)
+
+    @property
+    def restarts(self) -> np.ndarray:
+        """Indices of the orbits after the first that ``periodic_orbit`` reached from a cold
+        start, not from the predicted orbit (``PeriodicOrbit.start``): where the predicted
+        orbit failed, past a fold, the run may have landed on another branch."""
+        return np.array([i for i, o in enumerate(self.orbits) if i and o.start not in
+                         (OrbitStart.GUESS, OrbitStart.NONE)], int)
 
     def require(self) -> tuple:
         """The orbits of every grid value.
