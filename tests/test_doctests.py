@@ -25,7 +25,6 @@ SLOW = {
     "cranksynth.analysis.sweep",
     "cranksynth.analysis.sweep.steady",
     "cranksynth.rod.distributed",
-    "cranksynth.analysis.sweep.tolerance",
     "cranksynth.analysis.sweep.tolerance.study",
 }
 
