@@ -340,7 +340,7 @@ class Scales:
 
 @dataclass(frozen=True)
 class SI:
-    """An SI rod (docs/units: m, Pa, kg, ...), as the design section shows it."""
+    """An SI rod (m, Pa, kg, s), as the design section shows it."""
 
     L: Num | None = None
     r: Num | None = None
