@@ -158,6 +158,29 @@ def test_report_files(report_dir, data, study):
     assert not [p for p in report_dir.parent.iterdir() if p.name.startswith(".")]
 
 
+def test_data_json_holds_the_results_by_their_convention(study, data):
+    # the status, message and run records of data.json, against the result objects
+    # written out here by hand (not through cranksynth._util.data)
+    res = study.objects["optimization"]
+    opt = data["optimization"]
+    assert opt["success"] is res.ok and opt["message"] == res.message and opt["method"] == res.method
+    assert opt["certificate"]["status"] == res.certificate.status.value
+    br = study.objects["branch"]
+    assert data["response"]["stop"] == br.stop_reason.value
+    assert data["response"]["segments"] == [
+        {"start": s.start, "stop": s.stop, "reason": s.reason.value, "detail": s.detail,
+         "exit": None if s.exit is None else [s.exit[0], float(s.exit[1])], "joined": s.joined}
+        for s in br.segments]
+    iv = study.objects["instability"]
+    assert data["instability"]["status"] == iv.status.value
+    assert data["instability"]["width"] == float(iv.width)
+    cb = study.objects["campbell"]
+    assert data["modal"]["campbell"]["crossings"] == [
+        {"order": c.order, "mode": c.mode, "omega": float(c.omega), "frequency": float(c.frequency)}
+        for c in cb.crossings]
+    assert len(cb.crossings) >= 1
+
+
 def test_images_are_embedded_pngs(report_dir, page, data):
     assert len(page.imgs) == len(data["figures"])
     import matplotlib.image

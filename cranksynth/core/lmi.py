@@ -883,7 +883,7 @@ def lyapunov_certificate(monodromies, rho: float | None = None, solver=None, *,
     >>> c = lyapunov_certificate([M])
     >>> c.verified, round(float(c.rho[0]), 5), round(float(c.spectral_radius[0]), 5)
     (True, 0.6245, 0.6245)
-    >>> lyapunov_certificate([M], rho=0.6).status
+    >>> lyapunov_certificate([M], rho=0.6).status.value
     'refuted'
     """
     M = _as_stack(monodromies)
