@@ -164,7 +164,7 @@ def test_data_json_holds_the_results_by_their_convention(study, data):
     res = study.objects["optimization"]
     opt = data["optimization"]
     assert opt["success"] is res.ok and opt["message"] == res.message and opt["method"] == res.method
-    assert opt["certificate"]["status"] == res.certificate.status.value
+    assert opt["certificate"]["status"] == res.certificate.certificate.status.value
     br = study.objects["branch"]
     assert data["response"]["stop"] == br.stop_reason.value
     assert data["response"]["segments"] == [

@@ -51,7 +51,7 @@ def test_the_package_has_its_result_dataclasses(dataclasses_of_the_package):
     # the enumeration sees the results the convention is about (not an empty set that passes)
     names = {k.rsplit(".", 1)[1] for k in dataclasses_of_the_package}
     assert {"OptimizationResult", "ParetoPoint", "SCPRun", "ModeCount", "Certificate",
-            "InstabilityInterval", "Branch", "PeriodicOrbit"} <= names
+            "InstabilityInterval", "Branch", "PeriodicOrbit", "NLPRun"} <= names
 
 
 def test_every_result_with_a_status_has_a_message(dataclasses_of_the_package):
@@ -70,7 +70,7 @@ def test_no_result_has_a_bare_success_field(dataclasses_of_the_package):
 def test_every_enum_of_the_package_is_a_strenum():
     enums = _classes_of(lambda c: issubclass(c, enum.Enum))
     assert {"OptimizationStatus", "SCPStop", "ModeCountStatus", "CertificateStatus",
-            "StopReason", "IntervalStatus"} <= {k.rsplit(".", 1)[1] for k in enums}
+            "StopReason", "IntervalStatus", "NLPStatus"} <= {k.rsplit(".", 1)[1] for k in enums}
     assert {k for k, c in enums.items() if not issubclass(c, enum.StrEnum)} == set()
 
 

@@ -9,7 +9,9 @@ and limits on harmonic amplitudes at fixed speeds.
 
 from __future__ import annotations
 
+import enum
 import time
+from dataclasses import dataclass
 from functools import cache
 
 import casadi as ca
@@ -55,13 +57,56 @@ def _objective_parts(term):
     return harm, damp
 
 
+class NLPStatus(enum.StrEnum):
+    """How IPOPT ended a :func:`solve_nlp` (its other endings raise ConvergenceError)."""
+
+    #: IPOPT's "Solve_Succeeded": converged to its ``tol``
+    SOLVED = "solved"
+    #: IPOPT's "Solved_To_Acceptable_Level": converged to its ``acceptable_tol``
+    ACCEPTABLE = "acceptable"
+
+
+#: IPOPT's return statuses that give a result, and their :class:`NLPStatus`.
+IPOPT_STATUSES = {"Solve_Succeeded": NLPStatus.SOLVED, "Solved_To_Acceptable_Level": NLPStatus.ACCEPTABLE}
+
+
+@dataclass(frozen=True)
+class NLPRun:
+    """The end of one :func:`solve_nlp`.
+
+    Attributes
+    ----------
+    z : ndarray
+        The design variables, in ``problem.names`` order.
+    objective : float
+        The objective at ``z`` (IPOPT's value, unscaled).
+    status : NLPStatus
+        SOLVED or ACCEPTABLE (``message``: IPOPT's return status).
+    stats : dict
+        IPOPT's statistics (``return_status``, ``iter_count``, ...).
+    timings : dict
+        Seconds: ``total``.
+    """
+
+    z: np.ndarray
+    objective: float
+    status: NLPStatus
+    stats: dict
+    timings: dict
+
+    @property
+    def message(self) -> str:
+        """One line: IPOPT's return status (``"IPOPT: Solve_Succeeded"``)."""
+        return f"IPOPT: {self.stats['return_status']}"
+
+
 def solve_nlp(problem: DesignProblem, collocation: CollocationOptions | None = None,
-              ipopt_options: dict | None = None):
+              ipopt_options: dict | None = None) -> NLPRun:
     """Solve the problem as one NLP.
 
     Returns
     -------
-    (z, objective, status, stats, timings)
+    NLPRun
 
     Raises
     ------
@@ -162,7 +207,8 @@ def solve_nlp(problem: DesignProblem, collocation: CollocationOptions | None = N
     sol = solver(x0=np.concatenate(w0), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     stats = solver.stats()
     status = stats.get("return_status", "unknown")
-    if status not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
+    if status not in IPOPT_STATUSES:
         raise ConvergenceError(f"IPOPT did not succeed: {status}", int(stats.get("iter_count", 0)))
     zopt = np.asarray(sol["x"]).ravel()[:len(names)]
-    return zopt, float(sol["f"]) / scale, status, stats, {"total": time.perf_counter() - t0}
+    return NLPRun(zopt, float(sol["f"]) / scale, IPOPT_STATUSES[status], stats,
+                  {"total": time.perf_counter() - t0})

@@ -338,17 +338,18 @@ def default_certify(problem: DesignProblem) -> bool:
 def _optimize_nlp(problem: DesignProblem, opts: SCPOptions, t0: float) -> OptimizationResult:
     from cranksynth.analysis.design.nlp import solve_nlp
 
-    z, _, status, stats, tim = solve_nlp(problem)
+    run = solve_nlp(problem)
+    z = run.z
     ev = evaluate(problem, z)       # independent re-check by the numerical model
     cscales = [max(float(np.abs(c.values).max()), 1e-9) for c in ev.constraints]
     cons, worst, index = _finish(problem, ev, cscales, opts.feas_tol)
     feasible = worst[0] <= opts.feas_tol
-    msg = f"IPOPT: {status}" + ("" if feasible else "; " + _infeasible(problem, index, worst))
+    msg = run.message + ("" if feasible else "; " + _infeasible(problem, index, worst))
     # IPOPT's failures raise in solve_nlp: what reaches here converged
     return OptimizationResult(problem.design(z), z, ev.f, cons, float(worst[0]),
                               OptimizationStatus.of(True, feasible), msg,
-                              "nlp", int(stats.get("iter_count", 0)), [], problem,
-                              timings={"total": time.perf_counter() - t0, **tim},
+                              "nlp", int(run.stats.get("iter_count", 0)), [], problem,
+                              timings={"total": time.perf_counter() - t0, **run.timings},
                               info={"constraint_index": index})
 
 
