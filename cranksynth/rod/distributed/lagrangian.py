@@ -295,15 +295,20 @@ def slider_load(t: ca.SX, p: Mapping[str, ca.SX], force: SliderForce | None) -> 
     return -PI**4 * p["eta"] ** 2 * force.expression(p["omega"] * t)
 
 
+def _rhs_graph(disc: Discretization, shear_damping: bool,
+               force: SliderForce | None) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+    """The symbols (t, x, p) and the explicit right-hand side of :func:`equations` on them."""
+    t = ca.SX.sym("t")
+    x = ca.SX.sym("x", disc.n_state)
+    pv, pd = symbolic_parameters()
+    return t, x, pv, equations(t, x, pd, disc, shear_damping=shear_damping, force=force)
+
 
 @cache
 def rhs_function(disc: Discretization, shear_damping: bool = True,
                  force: SliderForce | None = None) -> ca.Function:
     """Cached ``f(t, x, p) -> xdot`` with p the vector in :data:`PARAMETERS` order."""
-    t = ca.SX.sym("t")
-    x = ca.SX.sym("x", disc.n_state)
-    pv, pd = symbolic_parameters()
-    f = equations(t, x, pd, disc, shear_damping=shear_damping, force=force)
+    t, x, pv, f = _rhs_graph(disc, shear_damping, force)
     return ca.Function("distributed_rhs", [t, x, pv], [f],
                        ["t", "x", "p"], ["xdot"])
 
@@ -312,9 +317,6 @@ def rhs_function(disc: Discretization, shear_damping: bool = True,
 def rhs_jacobian_function(disc: Discretization, shear_damping: bool = True,
                           force: SliderForce | None = None) -> ca.Function:
     """Cached ``(t, x, p) -> (xdot, df/dx)``."""
-    t = ca.SX.sym("t")
-    x = ca.SX.sym("x", disc.n_state)
-    pv, pd = symbolic_parameters()
-    f = equations(t, x, pd, disc, shear_damping=shear_damping, force=force)
+    t, x, pv, f = _rhs_graph(disc, shear_damping, force)
     return ca.Function("distributed_rhs_jac", [t, x, pv], [f, ca.jacobian(f, x)], ["t", "x", "p"],
                        ["xdot", "A"])
