@@ -153,7 +153,7 @@ def test_the_model_start_carries_the_foreshortening_of_its_deflection():
 @pytest.mark.slow
 def test_distributed_model_start_converges_at_a_large_response():
     """S 0, xi 0.05, mu2 0.02, Omega 0.81, eta 0.0025 (max|v| 0.060): Newton from the bare linear
-    response stalls at a residual of 7e3 (its foreshortening left out, 1.3e7 at the start); from the
+    response stalls at a residual of 6e3 (its foreshortening left out, 1.3e7 at the start); from the
     model's start, which carries it, it converges in 5 iterations.  The orbit is the exact rod's
     (1.5 %, docs/exact.md section 4) and a fixed point of scipy's Radau period map."""
     from scipy.integrate import solve_ivp
