@@ -127,6 +127,15 @@ def cpu_median(fn, repeats: int) -> tuple[float, float, object]:
     return statistics.median(cpu), statistics.median(wall), out
 
 
+def write_json(where: str, out: dict) -> None:
+    """``out`` as JSON at ``where`` (its directory made), written whole or not at all."""
+    path = Path(where)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(out, indent=1))
+    os.replace(tmp, path)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--modes", default="1,2,3,4,5,6,7,8")
@@ -206,11 +215,7 @@ def main(argv: list[str] | None = None) -> int:
     out["load_average_end"] = os.getloadavg()
     print(f"\nload average {os.getloadavg()[0]:.1f} {os.getloadavg()[1]:.1f} {os.getloadavg()[2]:.1f}")
     if a.json:
-        path = Path(a.json)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(path.name + ".tmp")
-        tmp.write_text(json.dumps(out, indent=1))
-        os.replace(tmp, path)           # written whole or not at all
+        write_json(a.json, out)
     return 0
 
 
