@@ -82,7 +82,6 @@ def test_a_tongue_cut_by_the_step_limit_says_what_it_covers_in_si(monkeypatch):
     """The default study's rod as the distributed rod (eta = 0.00231): two steps each way cut
     the tongue; the page gives the covered range in Omega and rpm, xi and crank radius."""
     from cranksynth.study import DEFAULT_STUDY
-
     from cranksynth.study.sections import tongue
 
     monkeypatch.setattr(tongue, "DISTRIBUTED_TONGUE_STEPS", 2)

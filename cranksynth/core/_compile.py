@@ -337,6 +337,14 @@ def start(f: ca.Function, level: str | None = None) -> None:
     _job(f, level)
 
 
+def idle() -> bool:
+    """Whether no build is queued or running in this process: a process forked now inherits
+    no half-done build (whose compiler thread the fork would not have, so that a kernel the
+    child needs would be waited for for ever)."""
+    with _lock:
+        return all(job.future.done() for job in _jobs.values())
+
+
 def _warn_vm(text: str) -> None:
     global _warned
     if not _warned:

@@ -106,6 +106,21 @@ def render_study(data: dict, figs: dict[str, bytes]) -> str:
 
 
 def _make_figures(data: dict, objects: dict, table_: dict) -> dict[str, bytes]:
+    """The figures of ``table_`` as PNG bytes, in its order: every other one drawn in a forked
+    process where two CPUs are available (:mod:`cranksynth._util.forked`; the same bytes)."""
+    from cranksynth._util import forked
+    from cranksynth.core._compile import idle
+
+    names = list(table_)
+    if len(names) < 4 or not forked.available() or not idle():
+        return _draw_figures(data, objects, table_)
+    there = forked.start(_draw_figures, data, objects, {n: table_[n] for n in names[1::2]})
+    drawn = _draw_figures(data, objects, {n: table_[n] for n in names[0::2]})
+    drawn.update(there.result())
+    return {n: drawn[n] for n in names if n in drawn}
+
+
+def _draw_figures(data: dict, objects: dict, table_: dict) -> dict[str, bytes]:
     from cranksynth.report._figures import DPI, plt, png_bytes
 
     out = {}

@@ -396,6 +396,135 @@ def _record_warnings(run: StudyRun, name: str, caught: list) -> None:
         run.data[name].setdefault("warnings", []).extend(out)
 
 
+#: Sections a study runs in a second process beside the others (:func:`run_study` with
+#: ``jobs=2``): each reads only the study's inputs and what the sections of
+#: :data:`CONCURRENT_AFTER` give (the response branch, the instability interval, the
+#: response's validity onset for a failure's reason), and no other section but those of
+#: :data:`JOINED` reads what they give.  Together they cost about as much as the others.
+CONCURRENT = ("pd_branches", "tongue", "optimization")
+
+#: The sections the second process starts after (it is forked once they have run).
+CONCURRENT_AFTER = ("design", "response", "instability")
+
+#: Sections that read every other section's results: they run once both processes are done.
+JOINED = ("verdict",)
+
+
+@dataclass(frozen=True)
+class SectionDelta:
+    """What one section added to a :class:`StudyRun`, to be applied to another run's state.
+
+    Attributes
+    ----------
+    data, objects : tuple of (str, object)
+        The top-level entries of ``run.data`` / ``run.objects`` the section added or replaced,
+        in the order it set them.
+    notes, failures, incomplete : tuple of str
+        What it appended to ``data["notes"]``, ``run.failures`` and ``run.incomplete``.
+    """
+
+    data: tuple
+    objects: tuple
+    notes: tuple
+    failures: tuple
+    incomplete: tuple
+
+
+def _delta_of(run: StudyRun, section: tuple, timings: dict) -> SectionDelta:
+    """Run ``section`` (as :func:`_run_section`) and return what it changed."""
+    name, text, _, fn, required = section
+    data, objects = dict(run.data), dict(run.objects)
+    notes, failures, incomplete = len(run.data["notes"]), len(run.failures), len(run.incomplete)
+    _run_section(run, name, text, fn, required, timings)
+    return SectionDelta(
+        data=tuple((k, v) for k, v in run.data.items() if k not in data or data[k] is not v),
+        objects=tuple((k, v) for k, v in run.objects.items() if k not in objects or objects[k] is not v),
+        notes=tuple(run.data["notes"][notes:]), failures=tuple(run.failures[failures:]),
+        incomplete=tuple(run.incomplete[incomplete:]))
+
+
+def _second_process(run: StudyRun, sections: list) -> tuple[list, dict]:
+    """The second process of :func:`_run_two`: its sections' (name, delta) pairs and timings."""
+    run.bar = Steps([], False)          # the parent's bar draws; this one only counts
+    timings: dict = {}
+    return [(s[0], _delta_of(run, s, timings)) for s in sections], timings
+
+
+def _apply(run: StudyRun, base: tuple, todo: list, deltas: dict) -> None:
+    """Set ``run``'s state to ``base`` with the ``deltas`` of ``todo``'s sections applied in order."""
+    data, notes, objects, failures, incomplete = base
+    data["notes"] = notes
+    for name, _, _, _, _ in todo:
+        d = deltas.get(name)
+        if d is not None:
+            data.update(d.data)
+            objects.update(d.objects)
+            notes.extend(d.notes)
+            failures.extend(d.failures)
+            incomplete.extend(d.incomplete)
+    run.data, run.objects = data, objects
+    run.failures[:], run.incomplete[:] = failures, incomplete
+
+
+def _run_two(run: StudyRun, todo: list, timings: dict) -> None:
+    """Run ``todo`` on two processes: the sections of :data:`CONCURRENT` in a forked one once
+    those of :data:`CONCURRENT_AFTER` have run, the others here, then :data:`JOINED`.
+
+    Every section from the first concurrent one on is recorded as a :class:`SectionDelta`
+    and the deltas are applied in ``todo``'s order to the state before it, so that ``data``
+    (its keys' order too), the notes, failures and objects are those of the sections run one
+    after the other.  While a kernel is still compiling (a first run) the fork would not
+    inherit its build: the concurrent sections then run here after the others.
+    """
+    from cranksynth._util import forked
+    from cranksynth.core._compile import idle
+
+    names = [s[0] for s in todo]
+    first = min(names.index(n) for n in CONCURRENT if n in names)
+    for s in todo[:first]:
+        _run_section(run, s[0], s[1], s[3], s[4], timings)
+    base = (dict(run.data), list(run.data["notes"]), dict(run.objects), list(run.failures),
+            list(run.incomplete))
+    rest = todo[first:]
+    moved = [s for s in rest if s[0] in CONCURRENT]
+    deltas: dict[str, SectionDelta] = {}
+    waiting = [n for n in CONCURRENT_AFTER if n in names[first:]]
+    proc = None
+    for s in [None] + [s for s in rest if s[0] not in CONCURRENT and s[0] not in JOINED]:
+        if s is not None:
+            deltas[s[0]] = _delta_of(run, s, timings)
+        if proc is None and all(n in deltas for n in waiting) and idle():
+            proc = forked.start(_second_process, run, moved)
+    if proc is None:                    # never forked: they run here
+        deltas.update((s[0], _delta_of(run, s, timings)) for s in moved)
+    else:
+        out, seconds = proc.result()
+        for name, delta in out:
+            deltas[name] = delta
+            run.bar.start(name, next(s[1] for s in moved if s[0] == name))
+            run.bar.finish()
+        timings.update(seconds)
+    _apply(run, base, rest, deltas)
+    for s in rest:
+        if s[0] in JOINED:
+            _run_section(run, s[0], s[1], s[3], s[4], timings)
+
+
+def study_jobs(jobs: int | None) -> int:
+    """The processes a study runs its sections on: ``jobs`` (1 or 2), or by default 2 where
+    this process may use two CPUs or more and processes can be forked
+    (:func:`cranksynth._util.forked.available`), else 1."""
+    from cranksynth._util import forked
+
+    if jobs is None:
+        return 2 if forked.available() else 1
+    if isinstance(jobs, bool) or jobs not in (1, 2):
+        raise ParameterError("jobs", jobs, "1, 2 or None (2 where two CPUs are available)")
+    if jobs == 2 and not forked.can_fork():
+        raise ParameterError("jobs", jobs, "1 on a platform without fork")
+    return int(jobs)
+
+
 def study_model(spec: dict, design: Design, scales: Scales | None) -> tuple[Design, dict]:
     """The design a study analyses and the record of its model (``summary``: what the page says).
 
@@ -425,7 +554,8 @@ def study_model(spec: dict, design: Design, scales: Scales | None) -> tuple[Desi
 
 
 def run_study(spec: dict | None = None, quick: bool = False, progress: bool = True,
-              problem=None, source: str = "default study", analyse: str | None = None) -> StudyResult:
+              problem=None, source: str = "default study", analyse: str | None = None,
+              jobs: int | None = None) -> StudyResult:
     """Compute a study.
 
     Parameters
@@ -447,6 +577,11 @@ def run_study(spec: dict | None = None, quick: bool = False, progress: bool = Tr
         What the sections analyse: the study's design (the default for a
         study), or the optimum of the design problem, with the start beside
         it (the default when ``problem`` is given: a design-problem report).
+    jobs : {1, 2}, optional
+        Processes the sections run on: 2 runs those of :data:`CONCURRENT` in a forked
+        process beside the others (a study of the design only; the numbers, their order
+        and the notes are those of one process); 1 runs them one after the other.  By
+        default 2 where two CPUs are available (:func:`study_jobs`).
 
     Returns
     -------
@@ -462,6 +597,7 @@ def run_study(spec: dict | None = None, quick: bool = False, progress: bool = Tr
         report can still be written).
     """
     t_start = time.perf_counter()
+    jobs = study_jobs(jobs)
     started = time.strftime("%Y-%m-%d %H:%M:%S %z")
     spec = study_spec(spec, quick=quick)
     design, scales = design_of(spec)
@@ -499,8 +635,14 @@ def run_study(spec: dict | None = None, quick: bool = False, progress: bool = Tr
     start_kernels(run, [n for n, _, _, _, _ in todo])
     with _Steps([(n, w) for n, _, w, _, _ in todo], progress) as bar:
         run.bar = bar
-        for name, text, _, fn, required in todo:
-            _run_section(run, name, text, fn, required, timings)
+        if jobs == 2 and run.subject == "design" and any(n in CONCURRENT for n, _, _, _, _ in todo):
+            _run_two(run, todo, timings)
+            data = run.data
+        else:
+            for name, text, _, fn, required in todo:
+                _run_section(run, name, text, fn, required, timings)
+    # in the sections' order whichever process ran them
+    timings = {n: timings[n] for n, _, _, _, _ in todo if n in timings}
     if "optimization" not in data:
         data["optimization"] = None
     timings["total"] = time.perf_counter() - t_start
