@@ -53,6 +53,7 @@ def test_linear_amplitude_along_omega_grid(options):
     # the collocation's error on these meshes is below 1e-10 relative
     np.testing.assert_allclose(nb.amplitude, amplitude(ws), rtol=1e-8)
     assert nb.stable.all()
+    assert nb.ok and nb.message == f"complete: 11 of 11 values of omega, {nb.solves} solves"
 
 
 def test_linear_amplitude_along_forcing_grid():
@@ -101,6 +102,11 @@ def test_failure_names_the_parameter_where_the_corrector_fails():
     assert fl.reason is NaturalStop.FAILED and fl.halvings == 0
     assert fl.target == fl.value == ws[3] and fl.reached == ws[2] < wc < fl.value
     assert "beyond the model's bound" in fl.message
+    # the run's one line says how far it got, where it stopped and the corrector's reason
+    assert not nb.ok and nb.message.startswith(
+        f"failed: 3 of 5 values of omega, stopped after {ws[2]:.6g} heading for {ws[3]:.6g} "
+        f"(last solve at {ws[3]:.6g}, 0 halvings): ")
+    assert nb.message.endswith(fl.message)
     with pytest.raises(ConvergenceError) as err:
         nb.require()
     assert err.value is fl.error

@@ -28,10 +28,17 @@ def _modules() -> list:
     return [importlib.import_module(n) for n in names]
 
 
+#: Modules whose dataclasses are not results: ``report.data`` holds the schemas of data.json,
+#: whose fields (``status``, ``success``) mirror the keys a study writes.
+NOT_RESULTS = ("cranksynth.report.data",)
+
+
 def _classes_of(predicate) -> dict:
     """Every class defined in the package (not re-exported) that satisfies ``predicate``."""
     out = {}
     for mod in _modules():
+        if mod.__name__ in NOT_RESULTS:
+            continue
         for obj in vars(mod).values():
             if isinstance(obj, type) and obj.__module__ == mod.__name__ and predicate(obj):
                 out[f"{obj.__module__}.{obj.__qualname__}"] = obj

@@ -161,6 +161,22 @@ class NaturalBranch:
         return self.status is NaturalStop.COMPLETE
 
     @property
+    def ok(self) -> bool:
+        """The run reached the end of its grid (``complete``)."""
+        return self.complete
+
+    @property
+    def message(self) -> str:
+        """One line: how many grid values have an orbit and, if the run stopped, where and why."""
+        done = f"{len(self.values)} of {len(self.grid)} values of {self.parameter}"
+        if self.failure is None:
+            return f"complete: {done}, {self.solves} solves"
+        f = self.failure
+        at = "before the first value" if f.reached is None else f"after {f.reached:.6g}"
+        return (f"{f.reason.value}: {done}, stopped {at} heading for {f.target:.6g} "
+                f"(last solve at {f.value:.6g}, {f.halvings} halvings): {f.message}")
+
+    @property
     def amplitude(self) -> np.ndarray:
         """max |y| of the primary output per orbit (the orbits' refined ``amplitude``)."""
         return np.array([o.amplitude for o in self.orbits], float)
