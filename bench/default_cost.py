@@ -19,7 +19,7 @@ as the exact rod of each N in ``--modes``, every kernel compiled and loaded firs
 CPU time is the process's (``time.process_time``): the machine may be shared, and the
 load average is printed at the start and the end.  Run from the repository root::
 
-    python bench/default_cost.py                      # about 1 minute on a quiet machine
+    python bench/default_cost.py                      # 20 s at load 3, 2-3 minutes at load 14
     python bench/default_cost.py --rounds 7 --json bench/out/default_cost.json
 """
 
