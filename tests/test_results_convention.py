@@ -16,10 +16,7 @@ import cranksynth
 
 #: Results with a ``status`` but no ``message`` yet, each with the reason it is left: the test
 #: fails when one gains a message (remove it here) and when another class lacks one.
-NO_MESSAGE_YET = {
-    # its module's enums and as_dict only are this change's (the engine is being reworked)
-    "cranksynth.core.continuation.result.InstabilityInterval",
-}
+NO_MESSAGE_YET: set = set()
 
 
 def _modules() -> list:
@@ -128,6 +125,28 @@ def test_an_optimization_result_is_ok_when_converged_and_its_success_is_deprecat
 
     assert [result(s).ok for s in OptimizationStatus] == [s is OptimizationStatus.CONVERGED
                                                           for s in OptimizationStatus]
-    # this alias does not warn (docs/architecture.md, "Results": the study reads it)
-    assert result(OptimizationStatus.INFEASIBLE).success is False
-    assert result(OptimizationStatus.CONVERGED).success is True
+    with pytest.warns(DeprecationWarning, match=r"success is deprecated; use ok"):
+        assert result(OptimizationStatus.INFEASIBLE).success is False
+    with pytest.warns(DeprecationWarning, match=r"success is deprecated; use ok"):
+        assert result(OptimizationStatus.CONVERGED).success is True
+
+
+@pytest.mark.parametrize("status,pd1,pd2,width,start", [
+    ("COMPLETE", 0.95, 1.05, 0.1, "width 0.1 between PD1 0.95, PD2 1.05; searched Omega 0.8..1.2 around 1"),
+    ("BOUND", 0.95, None, 0.25, "width at least 0.25 (PD1 0.95, PD2 beyond the range); searched"),
+    ("NO_INTERVAL", None, None, 0.0, "no interval: the orbit at 1 is stable against period doubling"),
+    ("OTHER_INSTABILITY", None, None, float("nan"),
+     "no parametric interval: the orbit at 1 is unstable otherwise (largest |multiplier| 1.5)"),
+])
+def test_an_instability_interval_says_its_width_in_one_line(status, pd1, pd2, width, start):
+    from types import SimpleNamespace
+
+    from cranksynth.core.continuation.result import InstabilityInterval, IntervalStatus
+
+    def sp(w):
+        return None if w is None else SimpleNamespace(omega=w)
+
+    iv = InstabilityInterval(sp(pd1), sp(pd2), width, IntervalStatus[status], 1.0, (0.8, 1.2),
+                             np.array([1.5, -0.2], complex))
+    assert iv.message.startswith(start) and "\n" not in iv.message
+    assert iv.ok is (status in ("COMPLETE", "NO_INTERVAL"))

@@ -144,9 +144,7 @@ class OptimizationResult:
         """Whether the optimization converged at a feasible point (``status`` CONVERGED)."""
         return self.status is OptimizationStatus.CONVERGED
 
-    # no warning: the study's optimization section (study/runner.py) still reads ``success``,
-    # and a study records its sections' warnings in data.json
-    success = deprecated_alias("success", "ok", lambda self: self.ok, warn=False)
+    success = deprecated_alias("success", "ok", lambda self: self.ok)
 
     def as_dict(self) -> dict:
         return {

@@ -444,6 +444,28 @@ class InstabilityInterval:
         """True when ``width`` is exact (COMPLETE or NO_INTERVAL)."""
         return self.status in (IntervalStatus.COMPLETE, IntervalStatus.NO_INTERVAL)
 
+    @property
+    def ok(self) -> bool:
+        """``width`` is exact (``complete``)."""
+        return self.complete
+
+    @property
+    def message(self) -> str:
+        """One line from the numbers: the width and its ends, or why there is no interval."""
+        ends = ", ".join(f"{name} {'beyond the range' if sp is None else f'{float(sp.omega):.6g}'}"
+                         for name, sp in (("PD1", self.pd1), ("PD2", self.pd2)))
+        lo, hi = self.omega_range
+        rng = f"searched Omega {float(lo):.6g}..{float(hi):.6g} around {self.near:.6g}"
+        if self.status is IntervalStatus.COMPLETE:
+            return f"width {self.width:.6g} between {ends}; {rng}"
+        if self.status is IntervalStatus.BOUND:
+            return f"width at least {self.width:.6g} ({ends}); {rng}"
+        if self.status is IntervalStatus.NO_INTERVAL:
+            return f"no interval: the orbit at {self.near:.6g} is stable against period doubling; {rng}"
+        rho = float(np.max(np.abs(self.multipliers))) if len(self.multipliers) else float("nan")
+        return (f"no parametric interval: the orbit at {self.near:.6g} is unstable otherwise "
+                f"(largest |multiplier| {rho:.6g}); {rng}")
+
     def as_dict(self) -> dict:
         return {"pd1": None if self.pd1 is None else self.pd1.as_dict(),
                 "pd2": None if self.pd2 is None else self.pd2.as_dict(),

@@ -45,7 +45,7 @@ def _optimize(run: StudyRun):
     d["hardware"] = vd.hardware_flags(run.scales.physical(res.design) if run.scales is not None
                                       and run.scales.has_section else None, res.design)
     run.data["optimization"] = d
-    if not res.success:
+    if not res.ok:
         # an infeasible or unconverged optimization is a failure of the study (exit 1),
         # as it is for `cranksynth optimize`; the report still shows what was reached
         msg = f"design optimization did not succeed: {res.message}"
