@@ -58,17 +58,6 @@ def point_data(sp, units: RodUnits | NoUnits, k: int = 1) -> dict:
             "multipliers": complex_pairs(mult), "source": sp.source}
 
 
-def stability_runs(stable) -> list[tuple[int, int, bool]]:
-    """Runs of equal stability, (start, stop exclusive, stable)."""
-    s = np.asarray(stable, bool)
-    if not len(s):
-        return []
-    cuts = np.flatnonzero(s[1:] != s[:-1]) + 1
-    starts = np.concatenate([[0], cuts])
-    ends = np.concatenate([cuts, [len(s)]])
-    return [(int(a), int(b), bool(s[a])) for a, b in zip(starts, ends, strict=True)]
-
-
 def branch_data(br, units: RodUnits | NoUnits) -> dict:
     """A branch: its points (Omega, amplitude, stability, spectral radius), its runs
     (``segments``: start, stop, why each ended), completeness, special points."""

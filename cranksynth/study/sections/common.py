@@ -210,6 +210,20 @@ def stress_available(run: StudyRun) -> bool:
 DISTRIBUTED_PD_WINDOW = 0.1
 
 
+def progress_corrector(solve, run: StudyRun, total: int, done: int = 0):
+    """``solve(value, guess)`` (a natural-parameter run's corrector) that also moves the
+    section's progress bar: after the i-th solve it stands at (done + i) / total."""
+    count = [done]
+
+    def corrector(value: float, guess):
+        orb = solve(value, guess)
+        count[0] += 1
+        run.bar.fraction(count[0] / total)
+        return orb
+
+    return corrector
+
+
 def widened(a: float, b: float) -> tuple[float, float]:
     """[a, b] widened by :data:`DISTRIBUTED_PD_WINDOW` of its width on each side (of a for
     a single speed, a == b)."""

@@ -5,9 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from cranksynth.study import serialize as ser
-from cranksynth.study.sections.common import (
-    StudyRun,
-)
+from cranksynth.study.sections.common import StudyRun, progress_corrector
 
 #: Points of the response branch the harmonics of a distributed rod are taken at, at most.
 DISTRIBUTED_HARMONIC_POINTS = 21
@@ -49,6 +47,7 @@ def crank_orders(orb, kmax: int) -> np.ndarray:
 def section_harmonics(run: StudyRun) -> None:
     """The harmonic content along a warm-started run-up, and the superharmonic peaks."""
     from cranksynth.core.collocation import periodic_orbit
+    from cranksynth.core.continuation.natural import natural
 
     h_cfg = run.spec["harmonics"]
     kmax = int(h_cfg["kmax"])
@@ -58,13 +57,10 @@ def section_harmonics(run: StudyRun) -> None:
         grid, H = _branch_harmonics(run, w_lo, w_hi, int(n), kmax)
     else:
         grid = np.linspace(w_lo, w_hi, int(n))
-        rows, prev = [], None
-        for j, w in enumerate(grid):
-            # warm-started run-up: follows the branch as the machine speeds up
-            prev = periodic_orbit(run.design, float(w), guess=prev)
-            rows.append(crank_orders(prev, kmax))
-            run.bar.fraction((j + 1) / len(grid))
-        H = np.array(rows)
+        # a warm-started run-up: follows the branch as the machine speeds up
+        orbits = natural(run.design, grid, corrector=progress_corrector(
+            lambda w, g: periodic_orbit(run.design, w, guess=g), run, len(grid))).require()
+        H = np.array([crank_orders(o, kmax) for o in orbits])
     peaks = []
     for order in range(2, kmax + 1):
         m = (grid >= 0.85 / order) & (grid <= 1.15 / order)

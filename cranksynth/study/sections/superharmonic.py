@@ -5,14 +5,13 @@ from __future__ import annotations
 import numpy as np
 
 from cranksynth.study import serialize as ser
-from cranksynth.study.sections.common import (
-    StudyRun,
-)
+from cranksynth.study.sections.common import StudyRun, progress_corrector
 
 
 def section_superharmonic(run: StudyRun) -> None:
     """The k-th harmonic at Omega = 1/k against the mass ratio S."""
     from cranksynth.core.collocation import periodic_orbit
+    from cranksynth.core.continuation.natural import natural
 
     s_lo, s_hi, n = run.spec["superharmonic"]["S"]
     asked = int(n)
@@ -23,12 +22,12 @@ def section_superharmonic(run: StudyRun) -> None:
     curves, done, total = [], 0, len(orders) * (len(grid) + 1)
     for order in orders:
         w = 1.0 / order
-        amps, prev = [], None
-        for s in grid:
-            prev = periodic_orbit(run.design.replace(S=float(s)), w, guess=prev)
-            amps.append(prev.harmonic(order * prev.k))
-            done += 1
-            run.bar.fraction(done / total)
+        # the design's S stepped over the grid, each orbit started from the previous S's
+        solve = progress_corrector(lambda s, g, w=w: periodic_orbit(run.design.replace(S=s), w, guess=g),
+                                   run, total, done)
+        orbits = natural(run.design, grid, parameter="S", omega=w, corrector=solve).require()
+        amps = [o.harmonic(order * o.k) for o in orbits]
+        done += len(grid)
         top = periodic_orbit(run.design, w)
         at = top.harmonic(order * top.k)
         done += 1
