@@ -61,9 +61,15 @@ def test_offset_dead_centres_and_stroke_equal_the_closed_form(xi, offset):
         assert abs((th_i - th_o) - math.pi) > 1e-3
 
 
-def test_offset_zero_orbit_is_bit_identical_to_the_orbit_before_the_offset():
+def test_offset_zero_orbit_is_the_orbit_before_the_offset():
+    # the golden orbit was computed before the offset existed; the distributed rod's start
+    # has since gained the deflection's foreshortening, which takes Newton another way to the
+    # same orbit: equal to 1e-12 of the largest state (the golden tests' tolerance; measured
+    # 5.9e-13), not bit for bit
     orb = cs.periodic_orbit(cs.Design(**GOLDEN_DESIGN), omega=GOLDEN_OMEGA)
-    assert np.array_equal(orb.x, np.load(GOLDEN)["x"])
+    x = np.load(GOLDEN)["x"]
+    assert orb.x.shape == x.shape
+    np.testing.assert_allclose(orb.x, x, rtol=0, atol=1e-12 * np.max(np.abs(x)))
 
 
 def test_offset_changes_the_orbit_and_enters_the_parameter_vector():

@@ -108,6 +108,44 @@ def test_jobs_by_default_follow_the_cpus(monkeypatch):
     assert runner.study_jobs(None) == 2
 
 
+def _figure_table(n: int) -> dict:
+    """n small figures (a line each, its slope the figure's number) and who drew them."""
+    from cranksynth.report._figures import plt
+
+    def fig(i: int):
+        def draw(data, objects):
+            f, ax = plt.subplots(figsize=(2, 1.5))
+            ax.plot([0, 1], [0, i])
+            return f
+        return draw
+
+    return {f"f{i}": fig(i) for i in range(n)}
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_the_figures_are_the_same_bytes_on_one_or_two_processes(monkeypatch, jobs):
+    from cranksynth._util import forked
+    from cranksynth.report import _draw_figures, _make_figures
+
+    table = _figure_table(4)
+    started = []
+    real = forked.start
+    monkeypatch.setattr(forked, "start", lambda *a: started.append(a) or real(*a))
+    got = _make_figures({}, {}, table, jobs)
+    # jobs=1 draws everything here; jobs=2 draws every other figure in the fork
+    assert len(started) == (jobs == 2)
+    assert list(got) == list(table)
+    assert got == _draw_figures({}, {}, table)
+
+
+def test_write_report_refuses_a_bad_jobs_before_drawing(tmp_path):
+    from cranksynth.report import write_report
+
+    with pytest.raises(ParameterError, match="jobs"):
+        write_report(None, tmp_path / "out", jobs=3)
+    assert not (tmp_path / "out").exists()
+
+
 def _close(a, b, path: str = "") -> list[str]:
     """Where two data trees differ beyond 1e-12 relative (wall times aside)."""
     if isinstance(a, dict) and isinstance(b, dict):

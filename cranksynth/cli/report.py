@@ -28,8 +28,8 @@ def run(args: argparse.Namespace) -> int:
     outdir.check_output_dir(args.out, force=args.force)
     spec, problem = (None, None) if args.file is None else load_study_file(args.file)
     res = run_study(spec, quick=args.quick, progress=not args.quiet, problem=problem,
-                    source=args.file or "default study")
-    path = write_report(res, args.out, force=args.force)
+                    source=args.file or "default study", jobs=args.jobs)
+    path = write_report(res, args.out, force=args.force, jobs=args.jobs)
     if not args.quiet:
         n = len([f for f in path.parent.iterdir() if f.suffix == ".png"])
         print(f"report written: {path} ({n} figures, data.json) in {time.perf_counter() - t0:.1f} s")
@@ -62,6 +62,9 @@ def register(p: argparse.ArgumentParser) -> None:
                    help="replace --out even if it holds files cranksynth did not write (never the "
                         "working, home or root directory or their parents)")
     p.add_argument("--quick", action="store_true", help="reduced grids (a fast check of the pipeline)")
+    p.add_argument("--jobs", type=int, choices=(1, 2), default=None,
+                   help="processes the study's sections and the figures run on (default: 2 where "
+                        "two CPUs are available; the same numbers either way)")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     p.add_argument("--verbose", action="store_true",
                    help="print the full message of each section that could not be computed (with its "

@@ -117,14 +117,16 @@ def _files(d: ReportData) -> str:
     return f"<h3>Files</h3><p>Beside this page: <code>data.json</code> and</p><ul>{files}</ul>"
 
 
-def _make_figures(data: dict, objects: dict, table_: dict) -> dict[str, bytes]:
-    """The figures of ``table_`` as PNG bytes, in its order: every other one drawn in a forked
-    process where two CPUs are available (:mod:`cranksynth._util.forked`; the same bytes)."""
+def _make_figures(data: dict, objects: dict, table_: dict, jobs: int | None = None) -> dict[str, bytes]:
+    """The figures of ``table_`` as PNG bytes, in its order: on two processes
+    (:func:`cranksynth.study.runner.study_jobs` of ``jobs``) every other one drawn in a forked
+    one (:mod:`cranksynth._util.forked`; the same bytes)."""
     from cranksynth._util import forked
     from cranksynth.core._compile import idle
+    from cranksynth.study.runner import study_jobs
 
     names = list(table_)
-    if len(names) < 4 or not forked.available() or not idle():
+    if study_jobs(jobs) == 1 or len(names) < 4 or not idle():
         return _draw_figures(data, objects, table_)
     there = forked.start(_draw_figures, data, objects, {n: table_[n] for n in names[1::2]})
     drawn = _draw_figures(data, objects, {n: table_[n] for n in names[0::2]})
@@ -146,7 +148,8 @@ def _draw_figures(data: dict, objects: dict, table_: dict) -> dict[str, bytes]:
     return out
 
 
-def write_report(result: StudyResult, out: str | os.PathLike, force: bool = False) -> Path:
+def write_report(result: StudyResult, out: str | os.PathLike, force: bool = False,
+                 jobs: int | None = None) -> Path:
     """Write the report of a computed study into the directory ``out``.
 
     Parameters
@@ -157,6 +160,9 @@ def write_report(result: StudyResult, out: str | os.PathLike, force: bool = Fals
         (replaced atomically); see :func:`write_directory`.
     force : bool, default False
         Replace a directory holding files cranksynth did not write.
+    jobs : {1, 2} or None
+        Processes the figures are drawn on, as for :func:`~cranksynth.study.run_study`
+        (None: 2 where two CPUs are available; the same bytes either way).
 
     Returns
     -------
@@ -169,11 +175,13 @@ def write_report(result: StudyResult, out: str | os.PathLike, force: bool = Fals
         ``out`` is refused (checked before the figures are drawn).
     """
     from cranksynth.report._figures import STUDY_FIGURES
+    from cranksynth.study.runner import study_jobs
 
     outdir.check_output_dir(out, force=force)
+    study_jobs(jobs)                    # a bad jobs is refused before the figures are drawn
     t0 = time.perf_counter()
     data = dict(result.data)
-    figs = _make_figures(data, result.objects, STUDY_FIGURES)
+    figs = _make_figures(data, result.objects, STUDY_FIGURES, jobs)
     data["figures"] = [{"name": n, "file": f"fig_{n}.png"} for n in figs]
     prov = dict(data.get("provenance") or {})
     prov.setdefault("timings", {})["figures"] = time.perf_counter() - t0
@@ -187,7 +195,7 @@ def write_report(result: StudyResult, out: str | os.PathLike, force: bool = Fals
 
 def study_report(out: str | os.PathLike, spec: dict | None = None, quick: bool = False,
                  progress: bool = True, problem=None, source: str = "default study",
-                 force: bool = False) -> Path:
+                 force: bool = False, jobs: int | None = None) -> Path:
     """Run a study (:func:`cranksynth.study.run_study`) and write its report.
 
     Parameters
@@ -195,8 +203,8 @@ def study_report(out: str | os.PathLike, spec: dict | None = None, quick: bool =
     out : path
         The report directory (replaced atomically if it exists; checked
         before the study runs, see :func:`write_directory`).
-    spec, quick, progress, problem, source
-        As for :func:`~cranksynth.study.run_study`.
+    spec, quick, progress, problem, source, jobs
+        As for :func:`~cranksynth.study.run_study` (``jobs`` also for the figures).
     force : bool, default False
         Replace a directory holding files cranksynth did not write.
 
@@ -206,8 +214,8 @@ def study_report(out: str | os.PathLike, spec: dict | None = None, quick: bool =
         ``out/index.html``.
     """
     outdir.check_output_dir(out, force=force)
-    res = run_study(spec, quick=quick, progress=progress, problem=problem, source=source)
-    return write_report(res, out, force=force)
+    res = run_study(spec, quick=quick, progress=progress, problem=problem, source=source, jobs=jobs)
+    return write_report(res, out, force=force, jobs=jobs)
 
 
 # ---------------------------------------------------------------------------
