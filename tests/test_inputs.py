@@ -341,6 +341,8 @@ def test_bad_flags_fail_before_the_computation(argv, field, tmp_path, monkeypatc
     ["response", "--omega", "0.5", "1.5", "--pd-max-steps", "2.5"],
     ["orbit", "--no-such-flag"],
     ["no-such-command"],
+    ["report", "--jobs", "3"],
+    ["report", "--jobs", "two"],
 ])
 def test_unparsable_flags_are_one_line_exit_2(argv, capsys, no_numerics):
     rc, out, err, dt = run(argv, capsys)

@@ -138,6 +138,27 @@ def test_the_figures_are_the_same_bytes_on_one_or_two_processes(monkeypatch, job
     assert got == _draw_figures({}, {}, table)
 
 
+def test_the_report_command_passes_its_jobs_to_the_study_and_the_figures(monkeypatch, tmp_path):
+    from types import SimpleNamespace
+
+    from cranksynth import cli, report, study
+
+    seen = {}
+
+    def fake_study(spec, **kw):
+        seen["study"] = kw["jobs"]
+        return SimpleNamespace(failures=[], incomplete=[], data={})
+
+    def fake_write(res, out, force=False, jobs=None):
+        seen["write"] = jobs
+        return tmp_path / "index.html"
+
+    monkeypatch.setattr(study, "run_study", fake_study)
+    monkeypatch.setattr(report, "write_report", fake_write)
+    assert cli.main(["report", "--jobs", "1", "--out", str(tmp_path / "r"), "--quiet"]) == 0
+    assert seen == {"study": 1, "write": 1}
+
+
 def test_write_report_refuses_a_bad_jobs_before_drawing(tmp_path):
     from cranksynth.report import write_report
 
