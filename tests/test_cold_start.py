@@ -121,58 +121,6 @@ def test_model_start_alone_fails_at_the_issue_point():
                             min_damping=C.MODEL_START_DAMPING, stall=4)
 
 
-def test_the_model_start_carries_the_foreshortening_of_its_deflection():
-    """The distributed rod's start adds to the linear response the axial field of an inextensible
-    median line: for v = 0.1 sin(pi x) (slope up to 0.31) the axial displacement is
-    -int_0^x (1 - sqrt(1 - v_z^2)) dz (scipy's quad of the closed form; to 1e-5, the axial
-    functions' projection of the square root), and the axial force of the rod (``D.fields``, mu2 = 0:
-    e0 / eta^2) falls from about 7e3 to below 1e-3 of that."""
-    from scipy.integrate import quad
-
-    from cranksynth.rod.distributed_model import PARAMETERS, foreshortening
-
-    m = distributed_rod(1)
-    amp = 0.1
-    xs = np.linspace(0.0, 1.0, 201)
-    bent = np.linalg.lstsq(m.deflection_weights(xs), amp * np.sin(math.pi * xs), rcond=None)[0]
-    values = {"S": 0.5, "xi": 0.1, "mu2": 0.0, "mu3": 0.0, "mu4": 0.0, "eta": 0.0025, "alpha2": 3.06,
-              "alpha3": 1.0, "offset": 0.0, "omega": 0.8}
-    change = foreshortening(m, np.array([values[k] for k in PARAMETERS]), 0.8, np.array([0.0]),
-                            bent[None, :])[0]
-    shortened = bent.copy()
-    shortened[:change.size] += change
-    pts = [0.1, 0.3, 0.5, 0.7, 0.9, 1.0]
-    ref = np.array([-quad(lambda z: 1.0 - math.sqrt(1.0 - (amp * math.pi * math.cos(math.pi * z)) ** 2),
-                          0.0, x, epsabs=1e-14)[0] for x in pts])
-    before = D.fields(pts, 0.0, bent, values, m.disc)
-    after = D.fields(pts, 0.0, shortened, values, m.disc)
-    assert np.abs(after["u"] - ref).max() < 1e-5 * np.abs(ref).max()
-    assert np.abs(before["axial_force"]).max() > 5e3
-    assert np.abs(after["axial_force"]).max() < 1e-3 * np.abs(before["axial_force"]).max()
-
-
-@pytest.mark.slow
-def test_distributed_model_start_converges_at_a_large_response():
-    """S 0, xi 0.05, mu2 0.02, Omega 0.81, eta 0.0025 (max|v| 0.060): Newton from the bare linear
-    response stalls at a residual of 6e3 (its foreshortening left out, 1.3e7 at the start); from the
-    model's start, which carries it, it converges in 5 iterations.  The orbit is the exact rod's
-    (1.5 %, docs/exact.md section 4) and a fixed point of scipy's Radau period map."""
-    from scipy.integrate import solve_ivp
-
-    values = {"S": 0.0, "xi": 0.05, "mu2": 0.02, **THIN}
-    d = cs.Design(**values)
-    orb = cs.periodic_orbit(d, 0.81)
-    assert orb.stable and orb.start is cs.OrbitStart.MODEL
-    exact = cs.periodic_orbit(cs.Design(S=0.0, xi=0.05, mu2=0.02, variant="exact", modes=3), 0.81)
-    assert abs(orb.amplitude - exact.amplitude) < 0.015 * exact.amplitude
-    fun, jac = _distributed_scipy(d.model.disc, values, 0.81)
-    x0 = orb.state(0.0)
-    # rtol 1e-8 as on the coarse discretization above: a third of 1e-10's time
-    sol = solve_ivp(fun, (0.0, 2 * math.pi / 0.81), x0, method="Radau", jac=jac, rtol=1e-8, atol=1e-10)
-    assert sol.success
-    _assert_periodic(d.model, x0, sol.y[:, -1], orb.amplitude, 2e-6)
-
-
 # -- the single-mode rod: Table 6.1 x 20 speeds, and xi up to 0.35 ------------------------------
 
 OMEGAS = tuple(float(w) for w in np.linspace(0.3, 3.0, 20))

@@ -21,7 +21,6 @@ import cranksynth as cs
 from cranksynth.errors import ParameterError
 from cranksynth.rod import slider, stress
 from cranksynth.rod.slider import SliderForce
-from cranksynth.rod.units import units_of
 
 GOLDEN = Path(__file__).parent / "golden" / "distributed_orbit_offset0.npz"
 #: The golden orbit's design and speed (tests/golden/make_offset_golden.py).
@@ -61,15 +60,9 @@ def test_offset_dead_centres_and_stroke_equal_the_closed_form(xi, offset):
         assert abs((th_i - th_o) - math.pi) > 1e-3
 
 
-def test_offset_zero_orbit_is_the_orbit_before_the_offset():
-    # the golden orbit was computed before the offset existed; the distributed rod's start
-    # has since gained the deflection's foreshortening, which takes Newton another way to the
-    # same orbit: equal to 1e-12 of the largest state (the golden tests' tolerance; measured
-    # 5.9e-13), not bit for bit
+def test_offset_zero_orbit_is_bit_identical_to_the_orbit_before_the_offset():
     orb = cs.periodic_orbit(cs.Design(**GOLDEN_DESIGN), omega=GOLDEN_OMEGA)
-    x = np.load(GOLDEN)["x"]
-    assert orb.x.shape == x.shape
-    np.testing.assert_allclose(orb.x, x, rtol=0, atol=1e-12 * np.max(np.abs(x)))
+    assert np.array_equal(orb.x, np.load(GOLDEN)["x"])
 
 
 def test_offset_changes_the_orbit_and_enters_the_parameter_vector():
@@ -413,10 +406,11 @@ def test_design_with_offset_and_force_round_trips_through_json_and_pickle():
 def test_slenderness_check_never_calls_the_simple_rods_enough_for_an_offset_or_a_slider_force():
     """The single-mode and Galerkin rods have neither: the study's comparison must say so whatever
     the numbers (here a small offset and a small force, whose responses barely differ)."""
+    from cranksynth.study import serialize as ser
     from cranksynth.study.slender import distributed_check
 
     for kw, word in ((dict(offset=0.01), "offset"), (dict(slider_force=_table(0.001)), "slider force")):
-        out = distributed_check(cs.Design(**GOLDEN_DESIGN, **kw), None, units_of(None), 0.5, (0.3, 0.6))
+        out = distributed_check(cs.Design(**GOLDEN_DESIGN, **kw), None, ser.Units(None), 0.5, (0.3, 0.6))
         assert not out["enough"] and any(word in r for r in out["reasons"])
 
 

@@ -164,8 +164,7 @@ class DistributedRodModel(Model):
     #: At eta = 0.02 Newton converges from the linear response even at the
     #: primary resonance (S = 1.5, xi = 0.02, mu2 = 0.01, Omega = 1: two
     #: iterations); at eta = 0.0025 the stiff axial field makes it crawl from
-    #: the linear response without the foreshortening :meth:`guess` adds
-    #: (residual 2e2 after 25 iterations at Omega = 0.5), while a
+    #: there (residual 2e2 after 25 iterations at Omega = 0.5), while a
     #: continuation in eta from 0.02 takes about five corrections of five
     #: iterations each.
     cold_homotopy = (("eta", 0.02),)
@@ -345,61 +344,37 @@ class DistributedRodModel(Model):
     # -- cold starts ---------------------------------------------------------------
 
     def guess(self, values: np.ndarray, omega: float, t: np.ndarray):
-        """The linear response about the undeformed rod, by harmonic balance, with the
-        foreshortening of its deflection in the axial field.
+        """The linear response about the undeformed rod, by harmonic balance.
 
         The right-hand side at x = 0 (the rigid-body inertia loads) is
         expanded in harmonics k Omega, k <= 4, and each is passed through the
         crank-angle-averaged linearization A0: ``x_k = (i k Omega - A0)^-1 f_k``.
-        Exact for the linear part up to the O(xi) modulation of A(t).  With a
+        Exact for the linear part up to the O(xi) modulation of A(t); Newton
+        converges from it wherever the response is not near a resonance.  With a
         slider force the linearization is taken about the mean compressed state
         instead (the averaged static response to the mean load), where the
         compression's geometric stiffness is: about the undeformed rod the guess
         would miss the beam-column factor 1/(1 - F/F_cr) of the transverse response.
-
-        The axial coordinates then get the foreshortening of that deflection
-        (:func:`foreshortening`): the linear response leaves it out, and its
-        axial strain v_x^2 / 2 over eta^2 (the axial rows' scale) is the start's
-        largest residual by far (at xi 0.05, S 0, Omega 0.63, eta 0.0025: 1e7
-        without it).  Newton converges from it wherever the response is not near
-        a resonance.
         """
         t = np.asarray(t, float)
         v = np.asarray(values, float)
-        om = float(omega)
-        static, harmonics = self._linear_harmonics(v, om)
-        x, xd = _harmonic_values(static, harmonics, om, t)
-        # the foreshortening on a grid of the period, evaluated at t by its Fourier series
-        grid = 2.0 * math.pi / om * np.arange(START_SAMPLES) / START_SAMPLES
-        xg, _ = _harmonic_values(static, harmonics, om, grid)
-        change = foreshortening(self, v, om, grid, xg)
-        c = np.fft.rfft(change, axis=0) / START_SAMPLES
-        c[1:] *= 2.0
-        c = c[:START_SAMPLES // 2]                   # the Nyquist term is left out (not resolved)
-        k = np.arange(c.shape[0])
-        e = np.exp(1j * om * np.outer(t, k))         # (len(t), harmonics)
-        d = self.disc.n_dof
-        ax = np.arange(d)[self._layout["axial"]]
-        tau_a = math.pi**2 * v[PARAMETERS.index("eta")]
-        rate = 1j * om * k[:, None]
-        x[:, ax] += (e @ c).real
-        x[:, d + ax] += tau_a * (e @ (rate * c)).real
-        xd[:, ax] += (e @ (rate * c)).real
-        xd[:, d + ax] += tau_a * (e @ (rate**2 * c)).real
-        return x, xd
-
-    def _linear_harmonics(self, v: np.ndarray, omega: float):
-        """The linear response's static part (n,) and its harmonics [(k, X_k)], k = 1..4
-        (x(t) = static + sum 2 Re(X_k e^{i k Omega t}))."""
         x0 = None
         if self.slider_force is not None:
-            A0, fk = self._averaged(v, omega, kmax=0)
+            A0, fk = self._averaged(v, float(omega), kmax=0)
             x0 = np.linalg.solve(-A0, fk[0].real)
-        A0, fk = self._averaged(v, omega, kmax=4, x0=x0)
-        static = np.linalg.solve(-A0, fk[0].real) + (0.0 if x0 is None else x0)
-        harmonics = [(k, np.linalg.solve(1j * k * omega * np.eye(self.n) - A0, f))
-                     for k, f in enumerate(fk) if k > 0]
-        return static, harmonics
+        A0, fk = self._averaged(v, float(omega), kmax=4, x0=x0)
+        x = np.zeros((t.size, self.n)) if x0 is None else np.repeat(x0[None, :], t.size, axis=0)
+        xd = np.zeros((t.size, self.n))
+        for k, f in enumerate(fk):
+            if k == 0:
+                X = np.linalg.solve(-A0, f.real)
+                x += X[None, :]
+                continue
+            X = np.linalg.solve(1j * k * omega * np.eye(self.n) - A0, f)
+            e = np.exp(1j * k * omega * t)[:, None]
+            x += 2.0 * (e * X[None, :]).real
+            xd += 2.0 * (1j * k * omega * e * X[None, :]).real
+        return x, xd
 
     def _averaged(self, values: np.ndarray, omega: float, kmax: int, x0: np.ndarray | None = None,
                   samples: int = 32):
@@ -615,88 +590,6 @@ def _mass(model: DistributedRodModel, v: np.ndarray) -> np.ndarray:
 
 def _velocity(model: DistributedRodModel, v: np.ndarray) -> np.ndarray:
     return np.array(D.velocity_function(model.disc, PARAMETERS)(v)[0]).ravel()
-
-
-#: Samples per period on which :meth:`DistributedRodModel.guess` evaluates the foreshortening
-#: of the linear response (harmonics up to 31 Omega; the response's own reach 4 Omega, their
-#: foreshortening twice that and beyond).
-START_SAMPLES = 64
-
-#: Gauss points of the integral of the foreshortening from 0 to each quadrature node.
-SHORTENING_POINTS = 32
-
-
-def _harmonic_values(static: np.ndarray, harmonics, omega: float, t: np.ndarray):
-    """x(t) and x'(t) (len(t), n) of a static part and harmonics [(k, X_k)]."""
-    x = np.repeat(static[None, :], t.size, axis=0)
-    xd = np.zeros_like(x)
-    for k, X in harmonics:
-        e = np.exp(1j * k * omega * t)[:, None]
-        x += 2.0 * (e * X[None, :]).real
-        xd += 2.0 * (1j * k * omega * e * X[None, :]).real
-    return x, xd
-
-
-@cache
-def _shortening_rule(disc: D.Discretization) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The integrals int_0^X of the quadrature nodes X and of X = 1 as Gauss rules:
-    the slope weights of the interior functions (P, nb) and of the end function (P,) at
-    their P = (nq + 1) SHORTENING_POINTS points, the rules' weights (nq + 1, points), and
-    the projection Ma^-1 (La w) on the axial functions (na, nq)."""
-    B = disc.basis
-    s, ws = npleg.leggauss(SHORTENING_POINTS)
-    s, ws = 0.5 * (s + 1.0), 0.5 * ws
-    ends = np.append(B.x, 1.0)
-    at = B.at((ends[:, None] * s[None, :]).ravel())
-    return (at["dLv"].T.copy(), at["dev"].copy(), ends[:, None] * ws[None, :],
-            np.linalg.solve(B.Ma, B.La * B.w))
-
-
-def foreshortening(model: DistributedRodModel, values: np.ndarray, omega: float, t: np.ndarray,
-                   states: np.ndarray) -> np.ndarray:
-    """The axial displacement the deflection of ``states`` implies, in the axial coordinates.
-
-    An inextensible median line with the slope v_x shortens by ``1 - sqrt(1 - v_x^2)``
-    per length: ``u_s(x) = -int_0^x (1 - sqrt(1 - v_z^2)) dz`` over L (docs/exact.md
-    section 1).  In the coordinates ``u = eta^2 (delta cos(phi) e_u + La a)``
-    (docs/distributed.md section 3) it is ``delta = u_s(1) / (eta^2 cos phi)`` and ``a``
-    the projection of ``u_s / eta^2`` on the axial functions (e_u is orthogonal to them).
-    The slope includes the slider's share ``-eta^2 delta sin(phi) e_v'``, which depends on
-    delta: three fixed-point passes (each shrinks the change by about xi v_x).
-
-    Parameters
-    ----------
-    model : DistributedRodModel
-    values : (np,) ndarray
-        The parameter vector (:data:`PARAMETERS`, omega last; omega is ``omega``).
-    omega : float
-        Omega > 0.
-    t : (M,) ndarray
-        Times (dimensionless, omega_1t t).
-    states : (M, n) ndarray
-        States at t, whose delta is the start of the fixed point and whose b give v_x.
-
-    Returns
-    -------
-    (M, 1 + na) ndarray
-        What to add to (delta, a) at each time.  A slope |v_x| near 1 or beyond (no
-        inextensible line has it: a start that far off) is taken as 0.999.
-    """
-    v = np.asarray(values, float)
-    eta2 = v[PARAMETERS.index("eta")] ** 2
-    xi, offset = v[PARAMETERS.index("xi")], v[PARAMETERS.index("offset")]
-    phi = -np.arcsin(xi * np.sin(omega * t) - offset)
-    slope, end_slope, weights, project = _shortening_rule(model.disc)
-    sl = model._layout
-    vxb = slope @ states[:, sl["b"]].T                                   # (P, M)
-    delta0 = states[:, sl["delta"].start]
-    delta = delta0.copy()
-    for _ in range(3):
-        vx = vxb - eta2 * end_slope[:, None] * (delta * np.sin(phi))[None, :]
-        short = np.sqrt(1.0 - np.minimum(vx * vx, 0.999**2)) - 1.0
-        u = np.einsum("kp,kpm->km", weights, short.reshape(weights.shape[0], weights.shape[1], -1))
-        delta = delta0 + u[-1] / (eta2 * np.cos(phi))
-    return np.column_stack([delta - delta0, (project @ u[:-1]).T / eta2])
 
 
 @cache
