@@ -64,7 +64,7 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quick", action="store_true", help="reduced grids (a fast check of the pipeline)")
     p.add_argument("--jobs", type=int, choices=(1, 2), default=None,
                    help="processes the study's sections and the figures run on (default: 2 where "
-                        "two CPUs are available; the same numbers either way)")
+                        "two CPUs are available; the same numbers, to rounding)")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     p.add_argument("--verbose", action="store_true",
                    help="print the full message of each section that could not be computed (with its "
