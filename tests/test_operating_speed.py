@@ -173,7 +173,7 @@ def test_report_exit_code_follows_the_verdict(tmp_path, monkeypatch, capsys):
     done = st.StudyResult(data={"harmonics": {"error": full, "reason": why}, "verdict": {"available": True}},
                           failures=[full])
     monkeypatch.setattr(st, "run_study", lambda *a, **k: done)
-    monkeypatch.setattr(rep, "write_report", lambda res, out, force=False: tmp_path / "index.html")
+    monkeypatch.setattr(rep, "write_report", lambda res, out, force=False, jobs=None: tmp_path / "index.html")
     argv = ["report", "--out", str(tmp_path / "r"), "--quiet"]
     assert cli.main(argv) == 0 and capsys.readouterr().err == ""
     rc = cli.main(["report", "--out", str(tmp_path / "r"), "--verbose"])
