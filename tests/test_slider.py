@@ -406,11 +406,11 @@ def test_design_with_offset_and_force_round_trips_through_json_and_pickle():
 def test_slenderness_check_never_calls_the_simple_rods_enough_for_an_offset_or_a_slider_force():
     """The single-mode and Galerkin rods have neither: the study's comparison must say so whatever
     the numbers (here a small offset and a small force, whose responses barely differ)."""
-    from cranksynth.study import serialize as ser
+    from cranksynth.rod.units import NO_UNITS
     from cranksynth.study.slender import distributed_check
 
     for kw, word in ((dict(offset=0.01), "offset"), (dict(slider_force=_table(0.001)), "slider force")):
-        out = distributed_check(cs.Design(**GOLDEN_DESIGN, **kw), None, ser.Units(None), 0.5, (0.3, 0.6))
+        out = distributed_check(cs.Design(**GOLDEN_DESIGN, **kw), None, NO_UNITS, 0.5, (0.3, 0.6))
         assert not out["enough"] and any(word in r for r in out["reasons"])
 
 

@@ -214,11 +214,11 @@ def dissertation_check(design: Design, scales: RodUnits | None, units: RodUnits 
     Examples
     --------
     >>> import cranksynth as cs
-    >>> from cranksynth.study import Units
+    >>> from cranksynth.rod.units import NO_UNITS
     >>> from cranksynth.study.dissertation import dissertation_check
     >>> rod = cs.Design(S=0.5, xi=0.01, mu2=0.02, variant="exact")
     >>> br = cs.frequency_response(rod, omega=(1.6, 2.6))
-    >>> data, _ = dissertation_check(rod, None, Units(None), 2.1, (1.6, 2.6), br,
+    >>> data, _ = dissertation_check(rod, None, NO_UNITS, 2.1, (1.6, 2.6), br,
     ...                              interval=cs.instability_width(rod, near=2.0))
     >>> [row["printed"]["label"] for row in data["special_points"]]
     ['PD1', 'PD2']
