@@ -129,17 +129,9 @@ def stability_segments(stable: np.ndarray) -> list[tuple[int, int, bool]]:
 def branch_pieces(branch) -> list[tuple[int, int]]:
     """Index ranges (start, stop) of the continuous polylines of a branch:
     its segments, a joined segment merged into the one before (drawn
-    through), the others apart (a gap between two runs)."""
-    segs = getattr(branch, "segments", None) or ()
-    out: list[list[int]] = []
-    for s in segs:
-        if s.stop <= s.start:
-            continue
-        if getattr(s, "joined", False) and out:
-            out[-1][1] = s.stop
-        else:
-            out.append([s.start, s.stop])
-    return [(a, b) for a, b in out] or [(0, len(branch))]
+    through), the others apart (a gap between two runs): :meth:`Branch.runs
+    <cranksynth.core.continuation.result.Branch.runs>`."""
+    return branch.runs()
 
 
 def _as_list(x) -> list:
