@@ -82,16 +82,13 @@ def to_data(obj: Any) -> Any:
     return str(obj)
 
 
-def deprecated_alias(old: str, new: str, get: Callable[[Any], Any], warn: bool = True) -> property:
-    """A read-only property ``old`` that returns ``get(self)``: the old name of a result's field
-    kept for the callers that read it.  ``warn``: it warns (DeprecationWarning, naming ``new``);
-    False for a name the package itself still reads where a warning would reach the user's
-    output (a study records its sections' warnings)."""
+def deprecated_alias(old: str, new: str, get: Callable[[Any], Any]) -> property:
+    """A read-only property ``old`` that returns ``get(self)`` with a DeprecationWarning
+    naming ``new``: the old name of a result's field kept for the callers that read it."""
 
     def fget(self: Any) -> Any:
-        if warn:
-            warnings.warn(f"{type(self).__name__}.{old} is deprecated; use {new}", DeprecationWarning,
-                          stacklevel=2)
+        warnings.warn(f"{type(self).__name__}.{old} is deprecated; use {new}", DeprecationWarning,
+                      stacklevel=2)
         return get(self)
 
     return property(fget, doc=f"Deprecated: use ``{new}``.")
