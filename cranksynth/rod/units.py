@@ -21,6 +21,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from cranksynth._util.data import finite
 from cranksynth._util.fields import strict_fields
 from cranksynth.errors import ParameterError, check_positive
 
@@ -44,12 +45,6 @@ def omega_from_rpm(rpm: float, omega_1t: float) -> float:
     rpm = check_positive("rpm", rpm)
     omega_1t = check_positive("omega_1t", omega_1t)
     return 2.0 * math.pi * rpm / 60.0 / omega_1t
-
-
-def _finite(x: float) -> float | None:
-    """A finite float or None (the conversions' JSON-ready form)."""
-    x = float(x)
-    return x if math.isfinite(x) else None
 
 
 def _given(x: Any) -> bool:
@@ -158,19 +153,19 @@ class RodUnits:
         """Crank speed [rpm] of a frequency ratio, JSON-ready: None for None, nan or Omega <= 0."""
         if not _given(omega) or float(omega) <= 0:
             return None
-        return _finite(self.rpm_from_omega(float(omega)))
+        return finite(self.rpm_from_omega(float(omega)))
 
     def mm(self, v: float | None) -> float | None:
         """Mid-span deflection [mm] of a dimensionless deflection, JSON-ready (None for None, nan)."""
         if not _given(v):
             return None
-        return _finite(1e3 * self.deflection_m(float(v)))
+        return finite(1e3 * self.deflection_m(float(v)))
 
     def rpm_width(self, d_omega: float | None) -> float | None:
         """A width in Omega as a width in rpm, JSON-ready (None for None, nan)."""
         if not _given(d_omega):
             return None
-        return _finite(float(d_omega) * self.omega_1t * 60.0 / (2.0 * math.pi))
+        return finite(float(d_omega) * self.omega_1t * 60.0 / (2.0 * math.pi))
 
     # -- forces and masses
 
