@@ -634,7 +634,7 @@ def run_study(spec: dict | None = None, quick: bool = False, progress: bool = Tr
                  "single-mode model' says whether the simple model is enough here.")
     timings: dict = {}
     start_kernels(run, [n for n, _, _, _, _ in todo])
-    with _Steps([(n, w) for n, _, w, _, _ in todo], progress) as bar:
+    with Steps([(n, w) for n, _, w, _, _ in todo], progress) as bar:
         run.bar = bar
         if jobs == 2 and run.subject == "design" and any(n in CONCURRENT for n, _, _, _, _ in todo):
             _run_two(run, todo, timings)
